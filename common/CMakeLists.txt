@@ -1,0 +1,29 @@
+# The shared vocabulary: math, camera, wall and tile frusta, wire protocol,
+# configuration, camera paths, meshes. Links nothing heavy: no GL, MPI or Asio.
+add_library(tessera_common STATIC
+  camera.cpp
+  mesh.cpp
+  camera_path.cpp
+  wall.cpp
+  protocol.cpp
+  image.cpp
+)
+target_include_directories(tessera_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(tessera_common
+  PUBLIC glm::glm nlohmann_json::nlohmann_json
+  PRIVATE tessera_warnings)
+target_compile_definitions(tessera_common PUBLIC GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL)
+
+# Image files and comparison through OpenImageIO: kept out of tessera_common so
+# that the vocabulary library stays light.
+find_package(OpenImageIO REQUIRED)
+# Debian's OpenImageIO target lists /usr/include/opencv4, which is not
+# installed; the real headers live under /usr/include.
+set_target_properties(OpenImageIO::OpenImageIO PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "/usr/include")
+if(TARGET OpenImageIO::OpenImageIO_Util)
+  set_target_properties(OpenImageIO::OpenImageIO_Util PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "/usr/include")
+endif()
+add_library(tessera_image_io STATIC image_io.cpp)
+target_link_libraries(tessera_image_io
+  PUBLIC tessera_common
+  PRIVATE OpenImageIO::OpenImageIO tessera_warnings)

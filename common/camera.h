@@ -1,0 +1,63 @@
+// The camera the client streams to every tile server, and the off-axis frusta
+// and matrices derived from it. All computed in double precision.
+#pragma once
+
+#include <glm/gtc/quaternion.hpp>
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+
+namespace tessera {
+
+// A viewer in world coordinates (metres). `orientation` rotates camera-local
+// axes into world axes; in camera space the viewer looks down -Z with +Y up and
+// +X to the right (OpenGL convention). `fov_y_rad` is the vertical field of
+// view of the whole wall. near_m/far_m bound the depth range (reversed-Z keeps
+// precision even for near 1e-3 and far 1e7).
+struct Camera {
+  glm::dvec3 position{0.0};
+  glm::dquat orientation{1.0, 0.0, 0.0, 0.0};
+  double fov_y_rad = 0.8726646259971648;  // 50 degrees
+  double near_m = 0.1;
+  double far_m = 10000.0;
+
+  glm::dvec3 forward() const { return orientation * glm::dvec3(0.0, 0.0, -1.0); }
+  glm::dvec3 up() const { return orientation * glm::dvec3(0.0, 1.0, 0.0); }
+  glm::dvec3 right() const { return orientation * glm::dvec3(1.0, 0.0, 0.0); }
+};
+
+// A camera at `eye` looking at `target`, with `up` as close to the camera's +Y
+// as the view direction allows. `up` must not be parallel to target - eye.
+Camera lookAt(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up,
+              double fov_y_rad);
+
+// An off-axis frustum in camera space: the window [left,right]x[bottom,top]
+// on the plane z = -near, and the far distance. Units are metres.
+struct Frustum {
+  double left = -1.0, right = 1.0, bottom = -1.0, top = 1.0;
+  double near_m = 0.1, far_m = 10000.0;
+};
+
+// Rotation-only view matrix: world directions to camera space. Rendering is
+// relative to the eye (invariant 7): translations are applied per node, as
+// (node_origin - eye), before this rotation.
+glm::dmat4 viewRotation(const Camera& camera);
+
+// Reversed-Z projection for a [0,1] clip depth (glClipControl ZERO_TO_ONE):
+// depth 1 at near, 0 at far. Use with a floating-point depth buffer cleared to
+// 0 and glDepthFunc(GL_GREATER).
+glm::dmat4 projectionReversedZ(const Frustum& f);
+
+// The six planes of a frustum in camera space, each as (n, d) with n pointing
+// inwards: a point p is inside when dot(n, p) + d >= 0 for all six.
+struct FrustumPlanes {
+  glm::dvec4 planes[6];
+};
+FrustumPlanes frustumPlanes(const Frustum& f);
+
+// True when the box (given in camera space as centre and half extents along
+// camera axes after rotation, i.e. an oriented box) may intersect the frustum.
+// Conservative: may return true for a box just outside a corner.
+bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam,
+                     const glm::dvec3 axes_cam[3], const glm::dvec3& half_extent);
+
+}  // namespace tessera

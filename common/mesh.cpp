@@ -1,0 +1,44 @@
+// Mesh helpers: bounds and area-weighted vertex normals (each face adds its
+// unnormalised cross product to its three vertices). O(triangles).
+#include "common/mesh.h"
+
+#include <glm/geometric.hpp>
+
+namespace tessera {
+
+void Box3::extend(const glm::dvec3& p) {
+  min = glm::min(min, p);
+  max = glm::max(max, p);
+}
+
+void Box3::extend(const Box3& b) {
+  if (b.empty()) return;
+  extend(b.min);
+  extend(b.max);
+}
+
+Box3 bounds(const Mesh& mesh) {
+  Box3 box;
+  for (const glm::dvec3& p : mesh.positions) box.extend(p);
+  return box;
+}
+
+void computeVertexNormals(Mesh& mesh) {
+  if (mesh.hasNormals()) return;
+  std::vector<glm::dvec3> sum(mesh.positions.size(), glm::dvec3(0.0));
+  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
+    const std::uint32_t a = mesh.indices[t], b = mesh.indices[t + 1], c = mesh.indices[t + 2];
+    const glm::dvec3 n = glm::cross(mesh.positions[b] - mesh.positions[a],
+                                    mesh.positions[c] - mesh.positions[a]);
+    sum[a] += n;
+    sum[b] += n;
+    sum[c] += n;
+  }
+  mesh.normals.resize(mesh.positions.size());
+  for (std::size_t i = 0; i < sum.size(); ++i) {
+    const double len = glm::length(sum[i]);
+    mesh.normals[i] = len > 0.0 ? glm::vec3(sum[i] / len) : glm::vec3(0.0f, 0.0f, 1.0f);
+  }
+}
+
+}  // namespace tessera

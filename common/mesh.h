@@ -1,0 +1,51 @@
+// An indexed triangle mesh held in memory: the form every reader and generator
+// produces and the in-memory ("draw everything") renderer consumes.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace tessera {
+
+// Colour of one vertex, 8 bits per channel, linear 0..255.
+struct Rgba8 {
+  std::uint8_t r = 255, g = 255, b = 255, a = 255;
+};
+
+// Positions are in metres, in world coordinates, in double precision so that a
+// model placed 10^7 m from the origin keeps millimetre detail (invariant 7).
+// `normals` and `colors` are either empty (the input has none) or exactly
+// positions.size() long; normals are unit length. `indices` holds three
+// entries per triangle, each < positions.size().
+struct Mesh {
+  std::vector<glm::dvec3> positions;
+  std::vector<glm::vec3> normals;
+  std::vector<Rgba8> colors;
+  std::vector<std::uint32_t> indices;
+
+  std::size_t vertexCount() const { return positions.size(); }
+  std::size_t triangleCount() const { return indices.size() / 3; }
+  bool hasNormals() const { return !normals.empty(); }
+  bool hasColors() const { return !colors.empty(); }
+};
+
+// Axis-aligned box in world metres. An empty box has min > max.
+struct Box3 {
+  glm::dvec3 min{1e300, 1e300, 1e300};
+  glm::dvec3 max{-1e300, -1e300, -1e300};
+
+  bool empty() const { return min.x > max.x; }
+  void extend(const glm::dvec3& p);
+  void extend(const Box3& b);
+  glm::dvec3 center() const { return (min + max) * 0.5; }
+  glm::dvec3 size() const { return max - min; }
+};
+
+Box3 bounds(const Mesh& mesh);
+
+// Fills `mesh.normals` with area-weighted vertex normals when it has none.
+void computeVertexNormals(Mesh& mesh);
+
+}  // namespace tessera

@@ -1,0 +1,144 @@
+// The wire protocol between tessera-client and the tile servers. Every
+// message type is documented here; the bytes are pinned by tests/common.
+//
+// Transport: one TCP connection per tile server, opened by the server to the
+// client's listening port. Both directions carry frames:
+//
+//   offset size field
+//   0      4    magic    0x41525354, bytes "TSRA" on the wire
+//   4      2    version  kProtocolVersion
+//   6      2    type     MessageType
+//   8      4    length   payload bytes that follow (excludes this header)
+//   12     ...  payload  the message, layout per type below
+//
+// All integers and floats are little-endian; f64 is IEEE 754 binary64, f32
+// binary32. A frame whose magic or version is wrong, whose type is unknown,
+// whose length exceeds kMaxPayloadBytes or differs from what the type allows,
+// or whose fields are invalid (e.g. a non-finite camera) is a protocol error:
+// the receiver logs the reason and closes that one connection.
+//
+// Messages, server -> client:
+//   kHello (1)      u32 tile, u32 tile_count, u32 tile_width_px, u32 tile_height_px,
+//                   u32 thumb_width_px, u32 thumb_height_px             (24 bytes)
+//                   First frame on every connection.
+//   kFrameStats (2) u32 tile, u64 frame, u64 seq, u64 triangles, u32 chunks_drawn,
+//                   u32 chunks_total, f32 sync_ms, f32 cull_ms, f32 draw_ms,
+//                   f32 readback_ms, f32 barrier_ms, f32 frame_ms        (64 bytes)
+//                   One per drawn frame. `frame` counts drawn frames, the same
+//                   on every rank; `seq` is the camera drawn.
+//   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
+//                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
+//                   Sent when the link is free; dropped otherwise.
+// Messages, client -> server (invariant 3: cameras and control only):
+//   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
+//                   Reply to kHello. tile_count must match the server's wall.
+//   kCamera (17)    u64 seq, u32 flags, f64 position[3], f64 orientation[4] (w,x,y,z),
+//                   f64 fov_y_rad, f64 near_m, f64 far_m                (92 bytes)
+//                   seq increases within a session. flags: kCameraCapture.
+//   kControl (18)   u32 command (ControlCommand), u64 argument          (12 bytes)
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "common/camera.h"
+
+namespace tessera::proto {
+
+constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
+constexpr std::uint16_t kProtocolVersion = 1;
+constexpr std::size_t kHeaderBytes = 12;
+constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
+constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
+
+enum class MessageType : std::uint16_t {
+  kHello = 1,
+  kFrameStats = 2,
+  kThumbnail = 3,
+  kWelcome = 16,
+  kCamera = 17,
+  kControl = 18,
+};
+
+// Camera flags.
+constexpr std::uint32_t kCameraCapture = 1u;  // write this frame's tiles and wall image
+
+enum class ControlCommand : std::uint32_t {
+  kQuit = 1,  // servers finish the frame in flight and exit
+};
+
+struct Hello {
+  std::uint32_t tile = 0, tile_count = 0;
+  std::uint32_t tile_width_px = 0, tile_height_px = 0;
+  std::uint32_t thumb_width_px = 0, thumb_height_px = 0;
+};
+
+struct FrameStats {
+  std::uint32_t tile = 0;
+  std::uint64_t frame = 0, seq = 0, triangles = 0;
+  std::uint32_t chunks_drawn = 0, chunks_total = 0;
+  float sync_ms = 0, cull_ms = 0, draw_ms = 0, readback_ms = 0, barrier_ms = 0, frame_ms = 0;
+};
+
+struct Thumbnail {
+  std::uint32_t tile = 0;
+  std::uint64_t frame = 0, seq = 0;
+  std::uint16_t width = 0, height = 0;
+  std::vector<std::uint8_t> rgb;  // width*height*3
+};
+
+struct Welcome {
+  std::uint64_t session = 0;
+  std::uint32_t tile_count = 0;
+};
+
+struct CameraMsg {
+  std::uint64_t seq = 0;
+  std::uint32_t flags = 0;
+  Camera camera;
+};
+
+struct Control {
+  ControlCommand command = ControlCommand::kQuit;
+  std::uint64_t argument = 0;
+};
+
+using Message = std::variant<Hello, FrameStats, Thumbnail, Welcome, CameraMsg, Control>;
+
+// One complete frame, header included.
+std::vector<std::uint8_t> encode(const Message& message);
+
+// Incremental decoder for one connection's byte stream. Feed bytes as they
+// arrive, then call next() until it returns kNeedMore. After kError the
+// stream is unusable: close the connection. Buffers at most one frame.
+class FrameDecoder {
+ public:
+  enum class Result { kNeedMore, kMessage, kError };
+
+  void feed(const std::uint8_t* data, std::size_t size);
+  Result next(Message& out);
+  // Why the last kError happened, e.g. "bad magic 0x12345678 at stream offset 0".
+  const std::string& error() const { return error_; }
+  // Bytes consumed from the stream so far (the offset of the next frame).
+  std::uint64_t offset() const { return offset_; }
+
+ private:
+  Result fail(std::string why);
+
+  std::vector<std::uint8_t> buffer_;
+  std::size_t read_pos_ = 0;
+  std::uint64_t offset_ = 0;
+  std::string error_;
+  bool failed_ = false;
+};
+
+// Decodes exactly one whole frame (header + payload). Returns false and sets
+// `error` for anything but a single valid frame.
+bool decodeFrame(const std::uint8_t* data, std::size_t size, Message& out, std::string& error);
+
+const char* messageTypeName(MessageType type);
+
+}  // namespace tessera::proto

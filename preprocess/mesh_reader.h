@@ -1,0 +1,39 @@
+// Readers for small real meshes (OBJ, PLY ascii and binary) into an in-memory
+// Mesh. The streaming, out-of-core readers of the dataset builder build on
+// these parsers.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+#include "common/mesh.h"
+
+namespace tessera {
+
+// Refused input file. what() names the file, the line (text formats) or byte
+// offset (binary formats), what was expected and what was found, e.g.
+// `bunny.ply: byte 1234: file ends inside vertex 17 of 35947 (truncated?)`.
+class InputError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// What a reader skipped; reading goes on past bad primitives and fails only
+// when nothing usable remains.
+struct ReadReport {
+  std::uint64_t triangles = 0;             // triangles kept
+  std::uint64_t polygons_split = 0;        // faces with > 3 corners fan-triangulated
+  std::uint64_t degenerate_dropped = 0;    // repeated corner indices
+  std::uint64_t bad_index_dropped = 0;     // corner index out of range
+  std::uint64_t non_finite_dropped = 0;    // triangles touching a NaN/inf vertex
+  std::string summary() const;
+};
+
+Mesh readObj(const std::string& path, ReadReport* report = nullptr);
+Mesh readPly(const std::string& path, ReadReport* report = nullptr);
+// Chooses the reader by extension (.obj, .ply, case-insensitive). Throws
+// InputError naming the valid extensions otherwise.
+Mesh readMesh(const std::string& path, ReadReport* report = nullptr);
+
+}  // namespace tessera

@@ -1,0 +1,26 @@
+// The built-in default scene: a procedural industrial plant (pipes, tanks,
+// boxes, walkways) of high depth complexity.
+#pragma once
+
+#include <cstdint>
+
+#include "common/mesh.h"
+
+namespace tessera {
+
+struct PlantOptions {
+  std::uint64_t target_triangles = 2'000'000;
+  std::uint64_t seed = 1;
+};
+
+// Deterministic: the same options give the same mesh, bit for bit, on every
+// platform (own PRNG, no std distributions). The result has per-vertex
+// normals and colours and about target_triangles triangles (within 5%).
+// World frame: Z up, metres; the plant always fills plantSiteBounds(), so
+// the camera paths in config/paths/ fit any triangle count: more triangles
+// make a denser plant, not a larger one.
+Mesh generatePlant(const PlantOptions& options);
+
+Box3 plantSiteBounds();  // x, y in [-100, 100], z in [0, 40]
+
+}  // namespace tessera

@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages Tessera builds and runs with. Idempotent:
+# when every package is already present it installs nothing and exits at once.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  mpich libmpich-dev                        # process start and frame sync
+  libboost-dev libboost-system-dev          # camera and thumbnail sockets (Asio)
+  libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri   # headless OpenGL 4.5 (llvmpipe)
+  libglfw3-dev xvfb xauth                   # windows on real screens; Xvfb for tests
+  libglm-dev                                # math
+  libopenimageio-dev openimageio-tools fonts-dejavu-core  # images, image error, labels
+  libmeshoptimizer-dev libzstd-dev liblz4-dev          # simplification and codecs
+  libcli11-dev nlohmann-json3-dev           # command lines and configuration
+  libgtest-dev libgmock-dev libbenchmark-dev           # tests and benchmarks
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if ((${#missing[@]} == 0)); then
+  exit 0
+fi
+
+echo "setup: installing ${#missing[@]} missing packages: ${missing[*]}"
+sudo_cmd=()
+if [[ $(id -u) -ne 0 ]]; then sudo_cmd=(sudo); fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -1,0 +1,16 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# tessera_add_mpi_test(NAME <name> RANKS <n> COMMAND <cmd...>): registers a test
+# that needs <n> MPI ranks, launched with the mpiexec of the MPI the build found.
+function(tessera_add_mpi_test)
+  cmake_parse_arguments(T "" "NAME;RANKS" "COMMAND" ${ARGN})
+  add_test(NAME ${T_NAME} COMMAND ${T_COMMAND})
+  set_tests_properties(${T_NAME} PROPERTIES PROCESSORS ${T_RANKS} LABELS "mpi;ranks=${T_RANKS}")
+endfunction()
+
+add_subdirectory(common)
+add_subdirectory(preprocess)
+add_subdirectory(server)
+add_subdirectory(client)
+add_subdirectory(integration)
