@@ -1,0 +1,138 @@
+// Camera-path files: parsing with line-numbered errors, and sampling with a
+// uniform Catmull-Rom spline through eye and target
+// keyframes (end keyframes duplicated), linear up and fov. O(log keys) per sample.
+#include "common/camera_path.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+
+#include <glm/geometric.hpp>
+
+#include "common/wall.h"  // ConfigError
+
+namespace tessera {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dvec3& p2, const glm::dvec3& p3,
+                      double t) {
+  const double t2 = t * t, t3 = t2 * t;
+  return 0.5 * ((2.0 * p1) + (-p0 + p2) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 +
+                (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3);
+}
+
+}  // namespace
+
+CameraPath CameraPath::parse(const std::string& text, const std::string& source) {
+  CameraPath path;
+  std::istringstream in(text);
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (auto hash = line.find('#'); hash != std::string::npos) line.erase(hash);
+    std::istringstream fields(line);
+    std::vector<double> v;
+    std::string token;
+    while (fields >> token) {
+      char* end = nullptr;
+      const double d = std::strtod(token.c_str(), &end);
+      if (end == token.c_str() || *end != '\0' || !std::isfinite(d)) {
+        throw ConfigError(source + ":" + std::to_string(line_no) + ": \"" + token + "\" is not a finite number");
+      }
+      v.push_back(d);
+    }
+    if (v.empty()) continue;
+    const std::string where = source + ":" + std::to_string(line_no) + ": ";
+    if (v.size() != 11) {
+      throw ConfigError(where + "expected 11 numbers (time_s eye[3] target[3] up[3] fov_y_deg), found " +
+                        std::to_string(v.size()));
+    }
+    Keyframe k;
+    k.time_s = v[0];
+    k.eye = {v[1], v[2], v[3]};
+    k.target = {v[4], v[5], v[6]};
+    k.up = {v[7], v[8], v[9]};
+    k.fov_y_deg = v[10];
+    if (!path.keys_.empty() && !(k.time_s > path.keys_.back().time_s)) {
+      throw ConfigError(where + "time " + token + " must be greater than the previous keyframe's " +
+                        std::to_string(path.keys_.back().time_s));
+    }
+    if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0)) {
+      throw ConfigError(where + "fov_y_deg must be in (0, 180)");
+    }
+    const glm::dvec3 dir = k.target - k.eye;
+    if (glm::length(dir) <= 0.0) throw ConfigError(where + "eye and target coincide");
+    if (glm::length(glm::cross(dir, k.up)) <= 1e-9 * glm::length(dir) * glm::length(k.up)) {
+      throw ConfigError(where + "up is zero or parallel to the view direction");
+    }
+    path.keys_.push_back(k);
+  }
+  if (path.keys_.empty()) throw ConfigError(source + ": a camera path needs at least one keyframe");
+  return path;
+}
+
+CameraPath CameraPath::load(const std::string& file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw ConfigError(file + ": cannot open camera path");
+  std::ostringstream text;
+  text << in.rdbuf();
+  return parse(text.str(), file);
+}
+
+Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
+  const std::size_t n = keys_.size();
+  const Keyframe& a = keys_.front();
+  glm::dvec3 eye = a.eye, target = a.target, up = a.up;
+  double fov = a.fov_y_deg;
+  if (n > 1 && t_s > keys_.front().time_s) {
+    if (t_s >= keys_.back().time_s) {
+      eye = keys_.back().eye, target = keys_.back().target, up = keys_.back().up;
+      fov = keys_.back().fov_y_deg;
+    } else {
+      const auto it = std::upper_bound(keys_.begin(), keys_.end(), t_s,
+                                       [](double t, const Keyframe& k) { return t < k.time_s; });
+      const std::size_t i1 = static_cast<std::size_t>(it - keys_.begin());  // first key after t
+      const std::size_t i0 = i1 - 1;
+      const Keyframe& k0 = keys_[i0 == 0 ? 0 : i0 - 1];
+      const Keyframe& k1 = keys_[i0];
+      const Keyframe& k2 = keys_[i1];
+      const Keyframe& k3 = keys_[std::min(i1 + 1, n - 1)];
+      const double s = (t_s - k1.time_s) / (k2.time_s - k1.time_s);
+      eye = catmullRom(k0.eye, k1.eye, k2.eye, k3.eye, s);
+      target = catmullRom(k0.target, k1.target, k2.target, k3.target, s);
+      up = glm::mix(k1.up, k2.up, s);
+      fov = k1.fov_y_deg + (k2.fov_y_deg - k1.fov_y_deg) * s;
+    }
+  }
+  // A spline can bring eye and target close or make up parallel; keep the
+  // previous key's direction in that case.
+  glm::dvec3 dir = target - eye;
+  if (glm::length(dir) < 1e-9) dir = keys_.front().target - keys_.front().eye;
+  if (glm::length(glm::cross(glm::normalize(dir), glm::normalize(up))) < 1e-6) {
+    up = std::abs(dir.z) < 0.9 * glm::length(dir) ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
+  }
+  Camera c = lookAt(eye, eye + dir, up, fov * kPi / 180.0);
+  c.near_m = near_m;
+  c.far_m = far_m;
+  return c;
+}
+
+std::string CameraPath::toText() const {
+  std::ostringstream out;
+  out << "# tessera camera path\n"
+         "# time_s  eye_x eye_y eye_z  target_x target_y target_z  up_x up_y up_z  fov_y_deg\n";
+  out << std::setprecision(17);
+  for (const Keyframe& k : keys_) {
+    out << k.time_s << "  " << k.eye.x << ' ' << k.eye.y << ' ' << k.eye.z << "  " << k.target.x << ' '
+        << k.target.y << ' ' << k.target.z << "  " << k.up.x << ' ' << k.up.y << ' ' << k.up.z << "  "
+        << k.fov_y_deg << '\n';
+  }
+  return out.str();
+}
+
+}  // namespace tessera
