@@ -1,6 +1,6 @@
 // Camera-path files: parsing with line-numbered errors, and sampling with a
 // uniform Catmull-Rom spline through eye and target
-// keyframes (end keyframes duplicated), linear up and fov. O(log keys) per sample.
+// keyframes (end control points reflected), linear up and fov. O(log keys) per sample.
 #include "common/camera_path.h"
 
 #include <algorithm>
@@ -98,13 +98,18 @@ Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
                                        [](double t, const Keyframe& k) { return t < k.time_s; });
       const std::size_t i1 = static_cast<std::size_t>(it - keys_.begin());  // first key after t
       const std::size_t i0 = i1 - 1;
-      const Keyframe& k0 = keys_[i0 == 0 ? 0 : i0 - 1];
       const Keyframe& k1 = keys_[i0];
       const Keyframe& k2 = keys_[i1];
-      const Keyframe& k3 = keys_[std::min(i1 + 1, n - 1)];
+      // Past either end the missing control point is reflected (2*p1 - p2), so
+      // motion at constant speed keeps constant speed up to the last keyframe.
+      const bool has0 = i0 > 0, has3 = i1 + 1 < n;
+      const glm::dvec3 e0 = has0 ? keys_[i0 - 1].eye : 2.0 * k1.eye - k2.eye;
+      const glm::dvec3 t0 = has0 ? keys_[i0 - 1].target : 2.0 * k1.target - k2.target;
+      const glm::dvec3 e3 = has3 ? keys_[i1 + 1].eye : 2.0 * k2.eye - k1.eye;
+      const glm::dvec3 t3 = has3 ? keys_[i1 + 1].target : 2.0 * k2.target - k1.target;
       const double s = (t_s - k1.time_s) / (k2.time_s - k1.time_s);
-      eye = catmullRom(k0.eye, k1.eye, k2.eye, k3.eye, s);
-      target = catmullRom(k0.target, k1.target, k2.target, k3.target, s);
+      eye = catmullRom(e0, k1.eye, k2.eye, e3, s);
+      target = catmullRom(t0, k1.target, k2.target, t3, s);
       up = glm::mix(k1.up, k2.up, s);
       fov = k1.fov_y_deg + (k2.fov_y_deg - k1.fov_y_deg) * s;
     }

@@ -78,9 +78,14 @@ bool compareImages(const RgbImage& a, const RgbImage& b, double threshold, Image
   }
   const OIIO::ImageBuf ba = wrap(a), bb = wrap(b);
   const auto r = OIIO::ImageBufAlgo::compare(ba, bb, static_cast<float>(threshold), 1.0f);
+  // OpenImageIO raises `error` also when pixels merely exceed the threshold;
+  // only a message in geterror() means the comparison itself failed.
   if (r.error) {
-    error = "comparison failed: " + OIIO::geterror();
-    return false;
+    const std::string why = OIIO::geterror();
+    if (!why.empty()) {
+      error = "comparison failed: " + why;
+      return false;
+    }
   }
   out.psnr_db = r.PSNR;
   out.rms = r.rms_error;

@@ -57,7 +57,7 @@ class Reader {
 };
 
 constexpr std::size_t kHelloBytes = 24;
-constexpr std::size_t kStatsBytes = 64;
+constexpr std::size_t kStatsBytes = 60;
 constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 92;

@@ -23,7 +23,7 @@
 //                   First frame on every connection.
 //   kFrameStats (2) u32 tile, u64 frame, u64 seq, u64 triangles, u32 chunks_drawn,
 //                   u32 chunks_total, f32 sync_ms, f32 cull_ms, f32 draw_ms,
-//                   f32 readback_ms, f32 barrier_ms, f32 frame_ms        (64 bytes)
+//                   f32 readback_ms, f32 barrier_ms, f32 frame_ms        (60 bytes)
 //                   One per drawn frame. `frame` counts drawn frames, the same
 //                   on every rank; `seq` is the camera drawn.
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,

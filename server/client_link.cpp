@@ -1,0 +1,339 @@
+// The tile server's side of the camera link (Boost.Asio, one thread): a
+// reconnect loop, a validating frame decoder per connection, a ring of recent
+// cameras, and a send path that never blocks the render loop: statistics in a
+// bounded queue, thumbnails in a one-slot mailbox that newer ones overwrite.
+#include "server/client_link.h"
+
+#include <chrono>
+#include <cstdio>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <thread>
+
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp uses std::exchange unincluded
+
+#include <boost/asio.hpp>
+
+namespace tessera {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+
+struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
+  Impl(std::string h, std::uint16_t p, proto::Hello hi)
+      : host(std::move(h)), port(p), hello(hi), socket(io), retry(io) {}
+
+  // ---- configuration
+  std::string host;
+  std::uint16_t port;
+  proto::Hello hello;
+
+  // ---- Asio objects, touched only on the link thread
+  asio::io_context io;
+  tcp::socket socket;
+  asio::steady_timer retry;
+  std::thread thread;
+  proto::FrameDecoder decoder;
+  std::array<std::uint8_t, 64 * 1024> read_buf{};
+  bool writing = false;
+  bool announced_waiting = false;
+  std::vector<std::uint8_t> write_buf;
+
+  // ---- shared with the render thread, under `mutex`
+  mutable std::mutex mutex;
+  LinkState st;
+  bool welcomed = false;
+  std::map<std::uint64_t, proto::CameraMsg> cameras;  // seq -> camera, current session
+  std::deque<std::vector<std::uint8_t>> stats_queue;
+  bool thumb_pending = false;
+  RgbImage thumb_tile;
+  int thumb_factor = 8;
+  std::uint64_t thumb_frame = 0, thumb_seq = 0;
+  std::uint64_t thumbs_sent = 0, thumbs_dropped = 0;
+  bool stopping = false;
+
+  void log(const std::string& what) {
+    std::fprintf(stderr, "[tile %u] %s\n", hello.tile, what.c_str());
+  }
+
+  void connect() {
+    tcp::resolver resolver(io);
+    boost::system::error_code ec;
+    auto endpoints = resolver.resolve(host, std::to_string(port), ec);
+    if (ec) {
+      log("cannot resolve " + host + ": " + ec.message() + "; retrying");
+      scheduleReconnect(1000);
+      return;
+    }
+    auto self = shared_from_this();
+    asio::async_connect(socket, endpoints, [this, self](boost::system::error_code e, const tcp::endpoint&) {
+      if (e) {
+        if (!announced_waiting) {
+          log("waiting for tessera-client at " + host + ":" + std::to_string(port) + " (" + e.message() + ")");
+          announced_waiting = true;
+        }
+        socket.close();
+        scheduleReconnect(200);
+        return;
+      }
+      announced_waiting = false;
+      socket.set_option(tcp::no_delay(true));
+      decoder = proto::FrameDecoder();
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        st.connected = true;
+        welcomed = false;
+        // The hello goes first, ahead of anything queued.
+        stats_queue.push_front(proto::encode(hello));
+      }
+      log("connected to tessera-client at " + host + ":" + std::to_string(port));
+      readMore();
+      pump();
+    });
+  }
+
+  void scheduleReconnect(int delay_ms) {
+    if (stopping) return;
+    auto self = shared_from_this();
+    retry.expires_after(std::chrono::milliseconds(delay_ms));
+    retry.async_wait([this, self](boost::system::error_code e) {
+      if (!e && !stopping) connect();
+    });
+  }
+
+  void drop(const std::string& why) {
+    if (!socket.is_open()) return;
+    log("closing client connection: " + why);
+    boost::system::error_code ignored;
+    socket.shutdown(tcp::socket::shutdown_both, ignored);
+    socket.close(ignored);
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      st.connected = false;
+      welcomed = false;
+      // Statistics for a client that is gone are of no use to the next one.
+      stats_queue.clear();
+    }
+    writing = false;
+    scheduleReconnect(200);
+  }
+
+  void readMore() {
+    auto self = shared_from_this();
+    socket.async_read_some(asio::buffer(read_buf), [this, self](boost::system::error_code e, std::size_t n) {
+      if (e) {
+        if (e != asio::error::operation_aborted) drop(e == asio::error::eof ? "client closed the link" : e.message());
+        return;
+      }
+      decoder.feed(read_buf.data(), n);
+      proto::Message m;
+      for (;;) {
+        const auto r = decoder.next(m);
+        if (r == proto::FrameDecoder::Result::kNeedMore) break;
+        if (r == proto::FrameDecoder::Result::kError) {
+          drop("protocol error: " + decoder.error());
+          return;
+        }
+        if (!handle(m)) return;
+      }
+      readMore();
+    });
+  }
+
+  // Returns false when the connection was dropped.
+  bool handle(const proto::Message& m) {
+    if (auto* w = std::get_if<proto::Welcome>(&m)) {
+      if (w->tile_count != hello.tile_count) {
+        drop("client drives a wall of " + std::to_string(w->tile_count) + " tiles, this one has " +
+             std::to_string(hello.tile_count));
+        return false;
+      }
+      std::lock_guard<std::mutex> lock(mutex);
+      if (w->session != st.session) {
+        st.session = w->session;
+        st.latest_seq = 0;
+        cameras.clear();
+      }
+      welcomed = true;
+      return true;
+    }
+    if (auto* c = std::get_if<proto::CameraMsg>(&m)) {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!welcomed) {
+        lockedDropLater("camera before welcome");
+        return false;
+      }
+      if (c->seq == 0 || c->seq < st.latest_seq) {
+        lockedDropLater("camera sequence went backwards: " + std::to_string(c->seq) + " after " +
+                        std::to_string(st.latest_seq));
+        return false;
+      }
+      cameras[c->seq] = *c;
+      while (cameras.size() > kCameraHistory) cameras.erase(cameras.begin());
+      st.latest_seq = c->seq;
+      return true;
+    }
+    if (auto* k = std::get_if<proto::Control>(&m)) {
+      if (k->command == proto::ControlCommand::kQuit) {
+        std::lock_guard<std::mutex> lock(mutex);
+        st.quit = true;
+      }
+      return true;
+    }
+    static const char* const kNames[] = {"hello", "frame-stats", "thumbnail", "welcome", "camera", "control"};
+    drop(std::string("unexpected ") + kNames[m.index()] + " message from the client");
+    return false;
+  }
+
+  // drop() takes the mutex itself; called with it held, defer the drop.
+  void lockedDropLater(std::string why) {
+    auto self = shared_from_this();
+    asio::post(io, [this, self, why = std::move(why)] { drop(why); });
+  }
+
+  // Starts the next write if none is in flight: hello/statistics first, then
+  // the thumbnail.
+  void pump() {
+    if (writing || !socket.is_open()) return;
+    RgbImage tile;
+    proto::Thumbnail t;
+    int factor = 1;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (!st.connected) return;
+      if (!stats_queue.empty()) {
+        write_buf = std::move(stats_queue.front());
+        stats_queue.pop_front();
+      } else if (thumb_pending && welcomed) {
+        tile = std::move(thumb_tile);
+        factor = thumb_factor;
+        t.frame = thumb_frame;
+        t.seq = thumb_seq;
+        thumb_pending = false;
+        ++thumbs_sent;
+      } else {
+        return;
+      }
+    }
+    if (tile.width > 0) {
+      // Downsampled here, outside the lock and off the render thread.
+      RgbImage small = downsample(tile, factor);
+      t.tile = hello.tile;
+      t.width = static_cast<std::uint16_t>(small.width);
+      t.height = static_cast<std::uint16_t>(small.height);
+      t.rgb = std::move(small.pixels);
+      write_buf = proto::encode(t);
+    }
+    writing = true;
+    auto self = shared_from_this();
+    asio::async_write(socket, asio::buffer(write_buf), [this, self](boost::system::error_code e, std::size_t) {
+      writing = false;
+      if (e) {
+        if (e != asio::error::operation_aborted) drop("send failed: " + e.message());
+        return;
+      }
+      pump();
+    });
+  }
+};
+
+ClientLink::ClientLink(std::string host, std::uint16_t port, proto::Hello hello)
+    : impl_(std::make_shared<Impl>(std::move(host), port, hello)) {}
+
+ClientLink::~ClientLink() { stop(0); }
+
+void ClientLink::start() {
+  auto impl = impl_;
+  asio::post(impl->io, [impl] { impl->connect(); });
+  impl->thread = std::thread([impl] {
+    auto guard = asio::make_work_guard(impl->io);
+    impl->io.run();
+  });
+}
+
+void ClientLink::stop(int flush_ms) {
+  auto impl = impl_;
+  if (!impl->thread.joinable()) return;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(flush_ms);
+  while (std::chrono::steady_clock::now() < deadline) {
+    {
+      std::lock_guard<std::mutex> lock(impl->mutex);
+      if (!impl->st.connected || impl->stats_queue.empty()) break;
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  asio::post(impl->io, [impl] {
+    impl->stopping = true;
+    boost::system::error_code ignored;
+    impl->retry.cancel();
+    impl->socket.close(ignored);
+    impl->io.stop();
+  });
+  impl->thread.join();
+}
+
+LinkState ClientLink::state() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->st;
+}
+
+bool ClientLink::camera(std::uint64_t session, std::uint64_t seq, proto::CameraMsg& out) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (session != impl_->st.session) return false;
+  auto it = impl_->cameras.find(seq);
+  if (it == impl_->cameras.end()) return false;
+  out = it->second;
+  return true;
+}
+
+bool ClientLink::captureRequested(std::uint64_t session, std::uint64_t first_seq, std::uint64_t last_seq) const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  if (session != impl_->st.session) return false;
+  for (auto it = impl_->cameras.lower_bound(first_seq); it != impl_->cameras.end() && it->first <= last_seq; ++it) {
+    if (it->second.flags & proto::kCameraCapture) return true;
+  }
+  return false;
+}
+
+void ClientLink::sendStats(const proto::FrameStats& stats) {
+  auto impl = impl_;
+  {
+    std::lock_guard<std::mutex> lock(impl->mutex);
+    if (!impl->st.connected) return;
+    impl->stats_queue.push_back(proto::encode(stats));
+    while (impl->stats_queue.size() > kMaxQueuedStats) impl->stats_queue.pop_front();
+  }
+  asio::post(impl->io, [impl] { impl->pump(); });
+}
+
+bool ClientLink::thumbnailWanted() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->st.connected && impl_->welcomed && !impl_->thumb_pending;
+}
+
+void ClientLink::offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq) {
+  auto impl = impl_;
+  {
+    std::lock_guard<std::mutex> lock(impl->mutex);
+    if (impl->thumb_pending) ++impl->thumbs_dropped;
+    impl->thumb_tile = std::move(tile);
+    impl->thumb_factor = factor;
+    impl->thumb_frame = frame;
+    impl->thumb_seq = seq;
+    impl->thumb_pending = true;
+  }
+  asio::post(impl->io, [impl] { impl->pump(); });
+}
+
+std::uint64_t ClientLink::thumbnailsSent() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->thumbs_sent;
+}
+
+std::uint64_t ClientLink::thumbnailsDropped() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->thumbs_dropped;
+}
+
+}  // namespace tessera

@@ -1,0 +1,68 @@
+// A tile server's TCP link to tessera-client: connects (and reconnects, for
+// as long as the server runs), announces the tile, receives the camera
+// stream, and sends frame statistics and thumbnails back.
+//
+// Threads: the link runs its own Asio thread. Every public method may be
+// called from the render thread; none of them blocks on the network.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "common/image.h"
+#include "common/protocol.h"
+
+namespace tessera {
+
+struct LinkState {
+  std::uint64_t session = 0;     // 0: never welcomed by a client
+  std::uint64_t latest_seq = 0;  // newest camera of `session`, 0: none yet
+  bool connected = false;
+  bool quit = false;             // a client asked the servers to exit
+};
+
+class ClientLink {
+ public:
+  // `hello` is what the link announces on every (re)connection.
+  ClientLink(std::string host, std::uint16_t port, proto::Hello hello);
+  ~ClientLink();
+  ClientLink(const ClientLink&) = delete;
+  ClientLink& operator=(const ClientLink&) = delete;
+
+  void start();
+  // Sends what is queued (for at most `flush_ms`), then closes.
+  void stop(int flush_ms = 1000);
+
+  LinkState state() const;
+  // The camera `seq` of `session`, if it is still among the most recent
+  // kCameraHistory cameras received.
+  bool camera(std::uint64_t session, std::uint64_t seq, proto::CameraMsg& out) const;
+  // True when any camera of `session` with first_seq <= seq <= last_seq
+  // carried kCameraCapture.
+  bool captureRequested(std::uint64_t session, std::uint64_t first_seq, std::uint64_t last_seq) const;
+
+  // Queued in order; when more than kMaxQueuedStats wait (client gone or
+  // slow), the oldest are dropped.
+  void sendStats(const proto::FrameStats& stats);
+  // True when no thumbnail is waiting to be sent: only then is it worth
+  // reading pixels back for one.
+  bool thumbnailWanted() const;
+  // Takes a full-resolution tile; the link thread downsamples it by `factor`,
+  // encodes and sends it. Replaces a thumbnail that is still waiting
+  // (dropped, never queued).
+  void offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq);
+
+  std::uint64_t thumbnailsSent() const;
+  std::uint64_t thumbnailsDropped() const;
+
+  static constexpr std::size_t kCameraHistory = 1024;
+  static constexpr std::size_t kMaxQueuedStats = 4096;
+
+ private:
+  struct Impl;
+  std::shared_ptr<Impl> impl_;
+};
+
+}  // namespace tessera

@@ -1,0 +1,39 @@
+// The once-per-frame collective of the tile servers: the swap barrier of the
+// frame just drawn and the agreement on the camera of the next, in one
+// MPI_Iallreduce polled with MPI_Test + sched_yield (a blocking collective
+// spins for 8-32 ms on an oversubscribed machine; this costs tens of µs).
+//
+// Every rank must call exchange() the same number of times, from one thread.
+#pragma once
+
+#include <cstdint>
+
+#include <mpi.h>
+
+namespace tessera {
+
+struct SyncInput {
+  std::uint64_t session = 0;  // client session this rank follows; 0: none
+  std::uint64_t latest_seq = 0;
+  bool quit = false;
+};
+
+struct SyncResult {
+  // True when every rank follows the same session and has a camera of it.
+  bool ready = false;
+  std::uint64_t session = 0;
+  std::uint64_t seq = 0;   // the minimum of the ranks' latest cameras
+  bool quit = false;       // some rank was asked to quit
+  double wait_ms = 0.0;    // time spent in the collective
+};
+
+class FrameSync {
+ public:
+  explicit FrameSync(MPI_Comm comm) : comm_(comm) {}
+  SyncResult exchange(const SyncInput& in);
+
+ private:
+  MPI_Comm comm_;
+};
+
+}  // namespace tessera

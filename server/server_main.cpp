@@ -1,0 +1,305 @@
+// tessera-server: one MPI rank per wall tile. Each rank draws its tile of the
+// camera the ranks agreed on, culling with its own off-axis sub-frustum, and
+// meets the others in one polled collective before it swaps (seeds/000 ch. 5).
+//
+// Frame loop, per rank:
+//   collective  = swap barrier of frame N and agreement on the camera of N+1
+//   present N   (swap), send N's statistics (with its barrier wait)
+//   draw N+1    if the agreed camera is new: cull, draw, finish, read back
+#include <mpi.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <thread>
+
+#include <CLI/CLI.hpp>
+
+#include "common/image_io.h"
+#include "common/wall.h"
+#include "preprocess/mesh_reader.h"
+#include "preprocess/scene_source.h"
+#include "server/client_link.h"
+#include "server/frame_sync.h"
+#include "server/render/platform.h"
+#include "server/render/scene_renderer.h"
+
+namespace {
+
+using namespace tessera;
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+struct Options {
+  std::string wall_path;
+  std::string client = "127.0.0.1:7450";
+  SceneSource scene;
+  int thumb_factor = 8;
+  double max_fps = 0.0;
+  std::string capture_dir;
+  std::string display = "config";
+  std::uint32_t chunk_triangles = 65536;
+  bool quiet = false;
+};
+
+// Writes this rank's tile and gathers the whole wall on rank 0, which writes
+// it with bezels black. The gather is polled like the frame collective.
+void capture(const Options& opt, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile) {
+  char name[64];
+  std::snprintf(name, sizeof name, "tile%d_seq%06llu.png", rank, static_cast<unsigned long long>(seq));
+  std::string error;
+  if (!writeImage((std::filesystem::path(opt.capture_dir) / name).string(), tile, error)) {
+    std::fprintf(stderr, "[tile %d] capture failed: %s\n", rank, error.c_str());
+  }
+  const int n = wall.tileCount();
+  const std::size_t bytes = tile.pixels.size();
+  std::vector<std::uint8_t> all(rank == 0 ? bytes * n : 0);
+  MPI_Request request;
+  MPI_Igather(tile.pixels.data(), static_cast<int>(bytes), MPI_BYTE, all.data(), static_cast<int>(bytes),
+              MPI_BYTE, 0, MPI_COMM_WORLD, &request);
+  for (int done = 0; !done;) {
+    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
+    if (!done) std::this_thread::sleep_for(std::chrono::microseconds(100));
+  }
+  if (rank != 0) return;
+  RgbImage image(wall.wallWidthPx(), wall.wallHeightPx(), 0);
+  for (int t = 0; t < n; ++t) {
+    RgbImage part(tile.width, tile.height);
+    std::copy(all.begin() + static_cast<std::ptrdiff_t>(bytes * t),
+              all.begin() + static_cast<std::ptrdiff_t>(bytes * (t + 1)), part.pixels.begin());
+    blit(part, image, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t));
+  }
+  std::snprintf(name, sizeof name, "wall_seq%06llu.png", static_cast<unsigned long long>(seq));
+  if (!writeImage((std::filesystem::path(opt.capture_dir) / name).string(), image, error)) {
+    std::fprintf(stderr, "[tile 0] wall capture failed: %s\n", error.c_str());
+  }
+}
+
+// Startup agreement: true only when every rank succeeded, so a rank that
+// failed to start never leaves the others waiting in the frame collective.
+bool allRanksOk(bool ok) {
+  int mine = ok ? 1 : 0, all = 0;
+  MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+  return all == 1;
+}
+
+int run(const Options& opt, int rank, int size) {
+  const WallConfig wall = loadWallConfig(opt.wall_path);
+  if (size != wall.tileCount()) {
+    if (rank == 0) {
+      std::fprintf(stderr,
+                   "tessera-server: %s has %d tiles but %d MPI rank%s started; run `mpiexec -n %d "
+                   "tessera-server ...`. (If you did start %d, your mpirun belongs to another MPI than "
+                   "the one tessera-server was built with: use mpiexec.mpich.)\n",
+                   opt.wall_path.c_str(), wall.tileCount(), size, size == 1 ? " was" : "s were",
+                   wall.tileCount(), wall.tileCount());
+    }
+    return 1;
+  }
+  const TileConfig& tile = wall.tiles[rank];
+  const int width = wall.tile_width_px, height = wall.tile_height_px;
+
+  DisplayMode mode = tile.display.mode;
+  if (opt.display == "headless") mode = DisplayMode::kHeadless;
+  if (opt.display == "window") mode = DisplayMode::kWindow;
+  std::unique_ptr<Platform> platform;
+  if (mode == DisplayMode::kWindow) {
+    WindowOptions w;
+    w.title = "Tessera tile " + std::to_string(rank) + " (column " + std::to_string(tile.column) + ", row " +
+              std::to_string(tile.row) + ")";
+    w.monitor = tile.display.monitor;
+    w.x = tile.display.position_px[0];
+    w.y = tile.display.position_px[1];
+    w.fullscreen = tile.display.fullscreen;
+    platform = makeWindowPlatform(w);
+    if (!platform) std::fprintf(stderr, "[tile %d] this build has no window support (TESSERA_WITH_GLFW=OFF)\n", rank);
+  } else {
+    platform = makeHeadlessPlatform();
+  }
+  std::string error;
+  SceneRenderer renderer;
+  bool ok = platform != nullptr;
+  if (ok && !platform->init(width, height, error)) {
+    std::fprintf(stderr, "[tile %d] %s platform: %s\n", rank, platform->name(), error.c_str());
+    ok = false;
+  }
+  if (ok && !renderer.init(width, height, error)) {
+    std::fprintf(stderr, "[tile %d] renderer: %s\n", rank, error.c_str());
+    ok = false;
+  }
+  if (!allRanksOk(ok)) {
+    if (rank == 0) std::fprintf(stderr, "tessera-server: a tile failed to start (see above); all tiles exit\n");
+    return 1;
+  }
+  {
+    const auto t0 = Clock::now();
+    std::string description;
+    Mesh mesh = loadScene(opt.scene, &description);
+    renderer.setMesh(mesh, opt.chunk_triangles);
+    if (rank == 0 && !opt.quiet) {
+      std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
+                   msSince(t0) / 1000.0);
+    }
+  }
+
+  const auto colon = opt.client.rfind(':');
+  proto::Hello hello;
+  hello.tile = static_cast<std::uint32_t>(rank);
+  hello.tile_count = static_cast<std::uint32_t>(wall.tileCount());
+  hello.tile_width_px = static_cast<std::uint32_t>(width);
+  hello.tile_height_px = static_cast<std::uint32_t>(height);
+  hello.thumb_width_px = static_cast<std::uint32_t>((width + opt.thumb_factor - 1) / opt.thumb_factor);
+  hello.thumb_height_px = static_cast<std::uint32_t>((height + opt.thumb_factor - 1) / opt.thumb_factor);
+  ClientLink link(opt.client.substr(0, colon), static_cast<std::uint16_t>(std::stoi(opt.client.substr(colon + 1))),
+                  hello);
+  link.start();
+
+  FrameSync sync(MPI_COMM_WORLD);
+  std::uint64_t frame = 0, drawn_session = 0, drawn_seq = 0;
+  bool have_pending = false;  // a drawn frame waits for its swap
+  proto::FrameStats pending;
+  double barrier_sum_ms = 0.0;
+  auto frame_start = Clock::now();
+  for (;;) {
+    const LinkState st = link.state();
+    const bool close_requested = platform->pollCloseRequested();
+    const SyncResult agreed = sync.exchange({st.session, st.latest_seq, st.quit || close_requested});
+
+    if (have_pending) {  // frame N: past the barrier, swap and report
+      platform->present(renderer.framebuffer(), width, height);
+      pending.barrier_ms = static_cast<float>(agreed.wait_ms);
+      pending.frame_ms = static_cast<float>(msSince(frame_start));
+      barrier_sum_ms += agreed.wait_ms;
+      link.sendStats(pending);
+      have_pending = false;
+    }
+    if (agreed.quit) break;
+    const bool is_new = agreed.ready && (agreed.session != drawn_session || agreed.seq != drawn_seq);
+    if (!is_new) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+      continue;
+    }
+
+    // Frame N+1.
+    frame_start = Clock::now();
+    proto::CameraMsg cam;
+    const auto t_sync = Clock::now();
+    const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
+    if (!have_camera) {
+      // Only possible when this rank's history no longer holds the agreed
+      // camera (it ran kCameraHistory cameras ahead). The frame is drawn with
+      // the newest camera and reported as seq 0, so the client counts it as
+      // a skewed frame rather than hiding it.
+      link.camera(agreed.session, link.state().latest_seq, cam);
+      std::fprintf(stderr, "[tile %d] camera %llu no longer in history\n", rank,
+                   static_cast<unsigned long long>(agreed.seq));
+    }
+    const std::uint64_t first = agreed.session == drawn_session ? drawn_seq + 1 : 1;
+    const bool want_capture = !opt.capture_dir.empty() && link.captureRequested(agreed.session, first, agreed.seq);
+    const double sync_ms = msSince(t_sync);
+
+    const Frustum frustum = tileFrustum(wall, cam.camera, rank);
+    const RenderStats rs = renderer.draw(cam.camera, frustum);
+    const auto t_read = Clock::now();
+    renderer.finish();
+    const bool want_thumb = link.thumbnailWanted();
+    RgbImage pixels;
+    if (want_thumb || want_capture) pixels = renderer.readback();
+    const double readback_ms = msSince(t_read);
+    if (want_capture) capture(opt, wall, rank, agreed.seq, pixels);
+    if (want_thumb) link.offerThumbnail(std::move(pixels), opt.thumb_factor, frame, agreed.seq);
+
+    pending = {};
+    pending.tile = static_cast<std::uint32_t>(rank);
+    pending.frame = frame;
+    pending.seq = have_camera ? agreed.seq : 0;
+    pending.triangles = rs.triangles;
+    pending.chunks_drawn = rs.chunks_drawn;
+    pending.chunks_total = rs.chunks_total;
+    pending.sync_ms = static_cast<float>(sync_ms);
+    pending.cull_ms = static_cast<float>(rs.cull_ms);
+    pending.draw_ms = static_cast<float>(rs.draw_ms);
+    pending.readback_ms = static_cast<float>(readback_ms);
+    have_pending = true;
+    ++frame;
+    drawn_session = agreed.session;
+    drawn_seq = agreed.seq;
+
+    if (opt.max_fps > 0.0) {
+      const double budget_ms = 1000.0 / opt.max_fps;
+      const double used_ms = msSince(frame_start);
+      if (used_ms < budget_ms) {
+        std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(budget_ms - used_ms));
+      }
+    }
+  }
+  link.stop(2000);
+  if (!opt.quiet) {
+    std::fprintf(stderr, "[tile %d] exiting after %llu frames, mean barrier wait %.3f ms, thumbnails sent %llu, "
+                 "dropped %llu\n", rank, static_cast<unsigned long long>(frame),
+                 frame ? barrier_sum_ms / frame : 0.0, static_cast<unsigned long long>(link.thumbnailsSent()),
+                 static_cast<unsigned long long>(link.thumbnailsDropped()));
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int rank = 0, size = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+
+  Options opt;
+  CLI::App app{
+      "tessera-server: one tile server of a Tessera display wall. Start one rank per tile with the\n"
+      "mpiexec of the MPI it was built with, e.g.\n"
+      "  mpiexec -n 4 tessera-server --wall config/wall_2x2.json --client 127.0.0.1:7450\n"
+      "Each rank connects to tessera-client, draws its tile of the camera all ranks agreed on,\n"
+      "and swaps after a barrier shared by all ranks."};
+  app.add_option("--wall", opt.wall_path, "Wall configuration (JSON), see config/")->required()->check(CLI::ExistingFile);
+  app.add_option("--client", opt.client, "Address of tessera-client, HOST:PORT")->capture_default_str();
+  addSceneOptions(app, opt.scene);
+  app.add_option("--thumb-factor", opt.thumb_factor, "Thumbnails are the tile downsampled by this factor")
+      ->check(CLI::Range(1, 64))->capture_default_str();
+  app.add_option("--max-fps", opt.max_fps, "Frame-rate cap in frames per second (0: none)")->capture_default_str();
+  app.add_option("--capture-dir", opt.capture_dir,
+                 "Write full-resolution tiles and the gathered wall image of camera frames the client marks "
+                 "for capture into this folder");
+  app.add_option("--display", opt.display, "Where tiles are shown: config (as the wall file says), headless, window")
+      ->check(CLI::IsMember({"config", "headless", "window"}))->capture_default_str();
+  app.add_option("--chunk-triangles", opt.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
+  app.add_flag("--quiet", opt.quiet, "Print errors only");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = rank == 0 ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 1);
+    MPI_Finalize();
+    return code;
+  }
+  if (opt.client.rfind(':') == std::string::npos) {
+    if (rank == 0) std::fprintf(stderr, "tessera-server: --client must be HOST:PORT, got \"%s\"\n", opt.client.c_str());
+    MPI_Finalize();
+    return 1;
+  }
+  if (!opt.capture_dir.empty()) std::filesystem::create_directories(opt.capture_dir);
+
+  int code = 1;
+  try {
+    code = run(opt, rank, size);
+  } catch (const ConfigError& e) {
+    if (rank == 0) std::fprintf(stderr, "tessera-server: %s\n", e.what());
+  } catch (const InputError& e) {
+    if (rank == 0) std::fprintf(stderr, "tessera-server: %s\n", e.what());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "[tile %d] tessera-server: %s\n", rank, e.what());
+    MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  MPI_Finalize();
+  return code;
+}

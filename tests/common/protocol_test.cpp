@@ -1,0 +1,198 @@
+// Wire protocol: every message round-trips, stored bytes pin the format, and
+// truncated frames, bad magic, wrong versions, unknown types and lying
+// lengths are refused with a reason.
+#include <cstring>
+
+#include <gtest/gtest.h>
+
+#include "common/protocol.h"
+
+namespace tessera::proto {
+namespace {
+
+std::string hex(const std::vector<std::uint8_t>& bytes) {
+  static const char* d = "0123456789abcdef";
+  std::string s;
+  for (std::uint8_t b : bytes) s += {d[b >> 4], d[b & 15]};
+  return s;
+}
+
+Message roundTrip(const Message& m) {
+  const std::vector<std::uint8_t> bytes = encode(m);
+  Message out;
+  std::string error;
+  EXPECT_TRUE(decodeFrame(bytes.data(), bytes.size(), out, error)) << error;
+  EXPECT_EQ(out.index(), m.index());
+  return out;
+}
+
+CameraMsg sampleCamera() {
+  CameraMsg c;
+  c.seq = 42;
+  c.flags = kCameraCapture;
+  c.camera.position = {1.5, -2.0, 1e7};
+  c.camera.orientation = glm::dquat(0.5, 0.5, 0.5, 0.5);
+  c.camera.fov_y_rad = 1.0;
+  c.camera.near_m = 0.25;
+  c.camera.far_m = 1000.0;
+  return c;
+}
+
+TEST(Protocol, EveryMessageRoundTrips) {
+  Hello h{3, 4, 1280, 1024, 160, 128};
+  auto h2 = std::get<Hello>(roundTrip(h));
+  EXPECT_EQ(h2.tile, 3u);
+  EXPECT_EQ(h2.thumb_height_px, 128u);
+
+  FrameStats s;
+  s.tile = 1, s.frame = 7, s.seq = 9, s.triangles = 123456789012ull, s.chunks_drawn = 5, s.chunks_total = 10;
+  s.sync_ms = 0.5f, s.cull_ms = 0.25f, s.draw_ms = 12.0f, s.readback_ms = 0.75f, s.barrier_ms = 0.04f, s.frame_ms = 20.0f;
+  auto s2 = std::get<FrameStats>(roundTrip(s));
+  EXPECT_EQ(s2.triangles, s.triangles);
+  EXPECT_EQ(s2.barrier_ms, s.barrier_ms);
+
+  Thumbnail t;
+  t.tile = 2, t.frame = 1, t.seq = 2, t.width = 3, t.height = 2;
+  t.rgb = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17, 18};
+  EXPECT_EQ(std::get<Thumbnail>(roundTrip(t)).rgb, t.rgb);
+
+  Welcome w{0x0123456789abcdefull, 4};
+  EXPECT_EQ(std::get<Welcome>(roundTrip(w)).session, w.session);
+
+  const CameraMsg c = sampleCamera();
+  const CameraMsg c2 = std::get<CameraMsg>(roundTrip(c));
+  EXPECT_EQ(c2.seq, 42u);
+  EXPECT_EQ(c2.camera.position.z, 1e7);
+  EXPECT_EQ(c2.camera.orientation.w, 0.5);
+  EXPECT_EQ(c2.camera.far_m, 1000.0);
+
+  Control k{ControlCommand::kQuit, 17};
+  EXPECT_EQ(std::get<Control>(roundTrip(k)).argument, 17u);
+}
+
+TEST(Protocol, CameraMessageFitsInvariant3) {
+  EXPECT_LE(encode(sampleCamera()).size(), kMaxCameraFrameBytes);
+  EXPECT_EQ(encode(sampleCamera()).size(), 104u);
+}
+
+// These bytes are the format. A change here is a protocol change: bump
+// kProtocolVersion.
+TEST(Protocol, StoredBytesPinTheFormat) {
+  EXPECT_EQ(hex(encode(Hello{3, 4, 1280, 1024, 160, 128})),
+            "545352410100010018000000"  // "TSRA", version 1, type 1, length 24
+            "03000000040000000005000000040000a000000080000000");
+  EXPECT_EQ(hex(encode(Welcome{0x0123456789abcdefull, 4})),
+            "54535241010010000c000000"
+            "efcdab896745230104000000");
+  EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
+            "54535241010012000c000000"
+            "010000001100000000000000");
+  EXPECT_EQ(hex(encode(sampleCamera())),
+            "54535241010011005c000000"
+            "2a00000000000000" "01000000"
+            "000000000000f83f" "00000000000000c0" "00000000d0126341"
+            "000000000000e03f" "000000000000e03f" "000000000000e03f" "000000000000e03f"
+            "000000000000f03f" "000000000000d03f" "0000000000408f40");
+}
+
+std::vector<std::uint8_t> withHeader(std::uint32_t magic, std::uint16_t version, std::uint16_t type,
+                                     std::uint32_t length, std::size_t payload_bytes) {
+  std::vector<std::uint8_t> b(kHeaderBytes + payload_bytes, 0);
+  std::memcpy(b.data(), &magic, 4);
+  std::memcpy(b.data() + 4, &version, 2);
+  std::memcpy(b.data() + 6, &type, 2);
+  std::memcpy(b.data() + 8, &length, 4);
+  return b;
+}
+
+std::string refusal(const std::vector<std::uint8_t>& bytes) {
+  FrameDecoder d;
+  d.feed(bytes.data(), bytes.size());
+  Message m;
+  const auto r = d.next(m);
+  if (r == FrameDecoder::Result::kError) return d.error();
+  return r == FrameDecoder::Result::kNeedMore ? "(need more)" : "(accepted)";
+}
+
+TEST(Protocol, RefusesBadMagicAtOnce) {
+  // Four bytes are enough to refuse: the decoder does not wait for a header.
+  const std::vector<std::uint8_t> garbage = {'G', 'E', 'T', ' '};
+  EXPECT_NE(refusal(garbage).find("bad magic 0x20544547 at stream offset 0"), std::string::npos);
+}
+
+TEST(Protocol, RefusesWrongVersion) {
+  EXPECT_NE(refusal(withHeader(kMagic, 2, 17, 92, 92)).find("protocol version 2"), std::string::npos);
+}
+
+TEST(Protocol, RefusesUnknownType) {
+  EXPECT_NE(refusal(withHeader(kMagic, 1, 99, 0, 0)).find("unknown message type 99"), std::string::npos);
+}
+
+TEST(Protocol, RefusesLyingLengths) {
+  // A camera is exactly 92 bytes; a length that says otherwise is refused
+  // before any payload is read.
+  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 91, 91)).find("camera payload must be 92 bytes, length field says 91"),
+            std::string::npos);
+  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 0xfffffff0u, 0)).find("exceeds the limit"), std::string::npos);
+  // A thumbnail whose pixel count disagrees with its width and height.
+  Thumbnail t;
+  t.width = 4, t.height = 4, t.rgb.assign(10, 0);
+  EXPECT_NE(refusal(encode(t)).find("needs 48 pixel bytes, frame carries 10"), std::string::npos);
+}
+
+TEST(Protocol, TruncatedFramesWaitThenFailWhole) {
+  const std::vector<std::uint8_t> full = encode(sampleCamera());
+  for (std::size_t n = 0; n < full.size(); ++n) {
+    Message m;
+    std::string error;
+    EXPECT_FALSE(decodeFrame(full.data(), n, m, error));
+    if (n >= 4) {
+      EXPECT_NE(error.find("truncated"), std::string::npos) << n << ": " << error;
+    }
+  }
+}
+
+TEST(Protocol, RefusesInvalidCameraValues) {
+  CameraMsg c = sampleCamera();
+  c.camera.position.x = std::nan("");
+  EXPECT_NE(refusal(encode(c)).find("non-finite position"), std::string::npos);
+  c = sampleCamera();
+  c.camera.near_m = -1;
+  EXPECT_NE(refusal(encode(c)).find("0 < near_m < far_m"), std::string::npos);
+  c = sampleCamera();
+  c.flags = 0x80;
+  EXPECT_NE(refusal(encode(c)).find("unknown flags 0x00000080"), std::string::npos);
+}
+
+TEST(Protocol, DecoderSplitsAStreamFedByteByByte) {
+  std::vector<std::uint8_t> stream;
+  for (std::uint64_t i = 1; i <= 3; ++i) {
+    CameraMsg c = sampleCamera();
+    c.seq = i;
+    const auto f = encode(c);
+    stream.insert(stream.end(), f.begin(), f.end());
+  }
+  FrameDecoder d;
+  std::vector<std::uint64_t> seqs;
+  for (std::uint8_t b : stream) {
+    d.feed(&b, 1);
+    Message m;
+    while (d.next(m) == FrameDecoder::Result::kMessage) seqs.push_back(std::get<CameraMsg>(m).seq);
+  }
+  EXPECT_EQ(seqs, (std::vector<std::uint64_t>{1, 2, 3}));
+  EXPECT_EQ(d.offset(), stream.size());
+}
+
+TEST(Protocol, ErrorIsFinal) {
+  FrameDecoder d;
+  const std::vector<std::uint8_t> garbage = {1, 2, 3, 4};
+  d.feed(garbage.data(), garbage.size());
+  Message m;
+  EXPECT_EQ(d.next(m), FrameDecoder::Result::kError);
+  const auto good = encode(sampleCamera());
+  d.feed(good.data(), good.size());
+  EXPECT_EQ(d.next(m), FrameDecoder::Result::kError);
+}
+
+}  // namespace
+}  // namespace tessera::proto

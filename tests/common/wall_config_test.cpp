@@ -1,0 +1,106 @@
+// Wall configuration: the shipped examples parse, and bad configurations are
+// refused with a message that names the field and the valid values.
+#include <gtest/gtest.h>
+
+#include "common/wall.h"
+
+#ifndef TESSERA_SOURCE_DIR
+#error "TESSERA_SOURCE_DIR must point at the repository"
+#endif
+
+namespace tessera {
+namespace {
+
+const char* kBase = R"({
+  "wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [2,0,0], "top_left_m": [0,1,0],
+           "columns": 2, "rows": 1, "tile_pixels": [640, 512], "bezel_m": [0.02, 0]},
+  "tiles": [{"column": 0, "row": 0}, {"column": 1, "row": 0, "display": "window", "monitor": 1,
+             "position_px": [1920, 0], "fullscreen": true}]
+})";
+
+std::string refusal(const std::string& json) {
+  try {
+    parseWallConfig(json, "test.json");
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "(accepted)";
+}
+
+std::string replaced(std::string s, const std::string& from, const std::string& to) {
+  const auto at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return s.replace(at, from.size(), to);
+}
+
+TEST(WallConfig, ParsesEveryField) {
+  const WallConfig w = parseWallConfig(kBase, "test.json");
+  EXPECT_EQ(w.columns, 2);
+  EXPECT_EQ(w.tileCount(), 2);
+  EXPECT_DOUBLE_EQ(w.bezel_x_m, 0.02);
+  EXPECT_EQ(w.tiles[1].display.mode, DisplayMode::kWindow);
+  EXPECT_EQ(w.tiles[1].display.monitor, 1);
+  EXPECT_EQ(w.tiles[1].display.position_px[0], 1920);
+  EXPECT_TRUE(w.tiles[1].display.fullscreen);
+  EXPECT_EQ(w.tiles[0].display.mode, DisplayMode::kHeadless);
+}
+
+TEST(WallConfig, ShippedExamplesParse) {
+  for (const char* name : {"wall_2x2.json", "wall_3x1_bezels.json", "desktop_1x1.json", "wall_2x2_small.json"}) {
+    SCOPED_TRACE(name);
+    const WallConfig w = loadWallConfig(std::string(TESSERA_SOURCE_DIR) + "/config/" + name);
+    EXPECT_EQ(w.tileCount(), w.columns * w.rows);
+  }
+}
+
+TEST(WallConfig, RefusesMissingField) {
+  const std::string msg = refusal(replaced(kBase, R"("rows": 1,)", ""));
+  EXPECT_NE(msg.find("test.json: wall.rows: missing"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesOverlappingTiles) {
+  const std::string msg = refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")", R"({"column": 0, "row": 0, "display")"));
+  EXPECT_NE(msg.find("tiles[1]: overlaps tiles[0]"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesNegativeBezelAsOverlap) {
+  const std::string msg = refusal(replaced(kBase, "[0.02, 0]", "[-0.02, 0]"));
+  EXPECT_NE(msg.find("wall.bezel_m: must be >= 0"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("overlap"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesOutOfRangeCellWithValidRange) {
+  const std::string msg = refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")", R"({"column": 5, "row": 0, "display")"));
+  EXPECT_NE(msg.find("tiles[1].column: 5 is out of range; valid 0..1"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesWrongTileCount) {
+  const std::string msg = refusal(replaced(kBase, R"("columns": 2)", R"("columns": 3)"));
+  EXPECT_NE(msg.find("tiles: lists 2 tiles; the 3x1 grid needs exactly 3"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesUnknownDisplayNamingValidOnes) {
+  const std::string msg = refusal(replaced(kBase, R"("display": "window")", R"("display": "projector")"));
+  EXPECT_NE(msg.find("valid: \"headless\", \"window\""), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesBadTypesAndSyntax) {
+  EXPECT_NE(refusal(replaced(kBase, "[640, 512]", "[640]")).find("wall.tile_pixels: expected [width, height]"),
+            std::string::npos);
+  EXPECT_NE(refusal(replaced(kBase, "[2,0,0]", "[2,\"x\",0]")).find("wall.bottom_right_m[1]: expected a number"),
+            std::string::npos);
+  EXPECT_NE(refusal("{ \"wall\": ").find("not valid JSON"), std::string::npos);
+  EXPECT_NE(refusal(replaced(kBase, "[0,1,0]", "[1,1,0]")).find("perpendicular"), std::string::npos);
+}
+
+TEST(WallConfig, DefaultTilesAreHeadlessRowMajor) {
+  const WallConfig w = parseWallConfig(R"({"wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [2,0,0],
+      "top_left_m": [0,1,0], "columns": 2, "rows": 2, "tile_pixels": [64, 32]}})", "t.json");
+  ASSERT_EQ(w.tileCount(), 4);
+  EXPECT_EQ(w.tiles[3].column, 1);
+  EXPECT_EQ(w.tiles[3].row, 1);
+  EXPECT_EQ(w.tileAt(1, 0), 1);
+}
+
+}  // namespace
+}  // namespace tessera
