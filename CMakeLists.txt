@@ -35,6 +35,7 @@ add_subdirectory(common)
 add_subdirectory(preprocess)
 add_subdirectory(server)
 add_subdirectory(client)
+add_subdirectory(bench)
 
 if(TESSERA_BUILD_TESTS)
   enable_testing()

@@ -13,7 +13,7 @@ packages=(
   libopenimageio-dev openimageio-tools fonts-dejavu-core  # images, image error, labels
   libmeshoptimizer-dev libzstd-dev liblz4-dev          # simplification and codecs
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
-  libgtest-dev libgmock-dev libbenchmark-dev           # tests and benchmarks
+  libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
 )
 
 missing=()

@@ -1,0 +1,22 @@
+# Integration tests: the real binaries, mpiexec ranks, sockets on loopback,
+# files on disk. Each script is one test; it prints what it checks.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+set(env
+  TESSERA_BUILD_DIR=${PROJECT_BINARY_DIR}
+  TESSERA_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+  TESSERA_MPIEXEC=${TESSERA_MPIEXEC}
+  PYTHONPATH=${CMAKE_CURRENT_SOURCE_DIR}
+  PYTHONUNBUFFERED=1)
+
+function(tessera_integration_test name ranks script)
+  tessera_add_mpi_test(NAME ${name} RANKS ${ranks}
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
+  set_tests_properties(${name} PROPERTIES ENVIRONMENT "${env}" TIMEOUT 900 SKIP_RETURN_CODE 77)
+endfunction()
+
+tessera_integration_test(wall_refusals 4 test_refusals.py)
+tessera_integration_test(wall_one_frame_one_camera 4 test_one_frame_one_camera.py)
+tessera_integration_test(wall_stitching 4 test_stitching.py)
+tessera_integration_test(wall_recovery 4 test_recovery.py)
+tessera_integration_test(wall_windows 2 test_windows.py)
+tessera_integration_test(wall_main_command 4 test_main_command.py)

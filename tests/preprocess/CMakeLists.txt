@@ -1,0 +1,14 @@
+# Readers (OBJ, PLY), the plant generator and the scene command line.
+add_executable(tessera_input_tests
+  obj_reader_test.cpp
+  ply_reader_test.cpp
+  mesh_reader_test.cpp
+  plant_generator_test.cpp
+  reader_robustness_test.cpp
+  scene_source_test.cpp
+)
+target_link_libraries(tessera_input_tests PRIVATE tessera_input CLI11::CLI11 GTest::gtest_main tessera_warnings)
+# The real models live beside the checkout; the tests skip when they are absent.
+target_compile_definitions(tessera_input_tests PRIVATE
+  TESSERA_MODELS_DIR="${PROJECT_SOURCE_DIR}/../shared/data/models")
+gtest_discover_tests(tessera_input_tests DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,58 @@
+# The chunker: no GL, and no OpenImageIO (whose 250 shared libraries take
+# about a second to load in every test process).
+add_executable(server_chunker_tests chunker_test.cpp)
+target_link_libraries(server_chunker_tests PRIVATE tessera_render GTest::gtest_main tessera_warnings)
+gtest_discover_tests(server_chunker_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
+
+# Headless rendering through EGL surfaceless (llvmpipe here); each test skips
+# when no OpenGL 4.5 core context can be made. Set TESSERA_TEST_DUMP=1 to
+# write the stitching images into the working directory.
+add_executable(server_render_tests scene_renderer_test.cpp)
+target_link_libraries(server_render_tests PRIVATE
+  tessera_render tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
+gtest_discover_tests(server_render_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
+
+if(TESSERA_WITH_GLFW)
+  # The window platform. Without DISPLAY the drawing test skips; under
+  # xvfb-run (when installed) it runs for real.
+  add_executable(server_window_tests window_platform_test.cpp)
+  target_link_libraries(server_window_tests PRIVATE tessera_render GTest::gtest_main tessera_warnings)
+  gtest_discover_tests(server_window_tests PROPERTIES LABELS "render;window" DISCOVERY_TIMEOUT 60)
+  find_program(TESSERA_XVFB_RUN xvfb-run)
+  if(TESSERA_XVFB_RUN)
+    add_test(NAME server_window_tests_under_xvfb
+             COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24" $<TARGET_FILE:server_window_tests>)
+    set_tests_properties(server_window_tests_under_xvfb PROPERTIES LABELS "render;window")
+  endif()
+endif()
+
+# The reference renderer binary: a small plant on the small wall, and the
+# errors it must give for bad input.
+set(render_out ${CMAKE_CURRENT_BINARY_DIR}/render_out)
+file(MAKE_DIRECTORY ${render_out})
+add_test(NAME tessera_render_whole_wall
+         COMMAND tessera-render --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json --triangles 20000
+                 --path ${PROJECT_SOURCE_DIR}/config/paths/plant_orbit.path --frame 3 --rate 30
+                 --output ${render_out}/whole.png)
+set_tests_properties(tessera_render_whole_wall PROPERTIES LABELS "render"
+                     PASS_REGULAR_EXPRESSION "whole wall [0-9]+x[0-9]+.*triangles drawn")
+add_test(NAME tessera_render_one_tile
+         COMMAND tessera-render --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json --triangles 20000
+                 --eye=-80,-60,25 --target=0,0,5 --tile 1 --output ${render_out}/tile1.png)
+set_tests_properties(tessera_render_one_tile PROPERTIES LABELS "render"
+                     PASS_REGULAR_EXPRESSION "tile 1 [0-9]+x[0-9]+")
+add_test(NAME tessera_render_rejects_missing_tile
+         COMMAND tessera-render --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json --triangles 100
+                 --eye 1,1,1 --target 0,0,0 --tile 9 --output ${render_out}/never.png)
+set_tests_properties(tessera_render_rejects_missing_tile PROPERTIES LABELS "render"
+                     PASS_REGULAR_EXPRESSION "--tile 9 does not exist.*valid 0..3")
+add_test(NAME tessera_render_rejects_missing_wall_file
+         COMMAND tessera-render --wall ${render_out}/no-such-wall.json --eye 1,1,1 --target 0,0,0
+                 --output ${render_out}/never.png)
+set_tests_properties(tessera_render_rejects_missing_wall_file PROPERTIES LABELS "render"
+                     PASS_REGULAR_EXPRESSION "no-such-wall.json: cannot open")
+add_test(NAME tessera_render_rejects_bad_vector
+         COMMAND tessera-render --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json --eye 1,1
+                 --target 0,0,0 --output ${render_out}/never.png)
+set_tests_properties(tessera_render_rejects_bad_vector PROPERTIES LABELS "render"
+                     PASS_REGULAR_EXPRESSION "three comma-separated numbers")

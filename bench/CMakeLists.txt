@@ -1,0 +1,5 @@
+# Benchmarks print figures; they are never timed assertions.
+find_package(MPI REQUIRED COMPONENTS CXX)
+add_executable(tessera-bench-barrier barrier_bench.cpp ${PROJECT_SOURCE_DIR}/server/frame_sync.cpp)
+target_include_directories(tessera-bench-barrier PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(tessera-bench-barrier PRIVATE MPI::MPI_CXX tessera_warnings)

@@ -1,0 +1,51 @@
+// tessera-client's command line: every option, its unit and default, parsed
+// with CLI11 and checked (ranges, --far > --near, fov in (0,180)).
+#pragma once
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <glm/vec3.hpp>
+
+namespace tessera::client {
+
+enum class Pace {
+  kLockstep,  // camera k+1 only after every tile drew camera k
+  kRealtime,  // cameras at the wall-clock rate; the wall draws the newest
+};
+
+struct ClientOptions {
+  std::string wall_path;               // --wall (required)
+  std::string bind_address = "0.0.0.0";
+  int port = 7450;                     // 0 picks a free port (printed)
+  double connect_timeout_s = 60.0;
+  std::string path_file;               // --path; empty: none
+  bool interactive = false;            // also the mode when no --path is given
+  double rate_hz = 30.0;
+  int max_frames = 0;                  // --frames; 0: the whole path
+  double near_m = 0.1;
+  double far_m = 5000.0;
+  Pace pace = Pace::kLockstep;
+  std::vector<int> capture_frames;
+  bool capture_last = false;
+  bool keep_servers = false;
+  double stall_timeout_s = 30.0;
+  std::string out_dir = "out";
+  int mosaic_every = 10;               // 0: no periodic mosaics
+  std::string summary_json;            // empty: none
+  std::optional<glm::dvec3> eye, target, up;
+  std::optional<double> fov_deg;
+  bool quit_servers_on_exit = false;
+
+  // Headless when a path is given and --interactive is not.
+  bool headless() const { return !path_file.empty() && !interactive; }
+};
+
+// Parses and checks `argv`. Returns -1 when the client should run with
+// `options` filled in; otherwise the process exit status, the message already
+// printed: 0 after --help, 1 for a bad command line (naming the option, what
+// was given and what is valid).
+int parseClientOptions(int argc, const char* const* argv, ClientOptions& options);
+
+}  // namespace tessera::client

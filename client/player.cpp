@@ -1,0 +1,202 @@
+// Headless camera-path playback. Lockstep: camera k+1 leaves once every tile
+// reported a frame with seq >= k+1's predecessor, so the wall never skips a
+// camera; realtime: camera k leaves at t0 + k/rate on the steady clock. A
+// mosaic falls due when every tile reported a frame that is a multiple of
+// --mosaic-every and is written once the tiles' thumbnails caught up (or
+// after a short grace: servers drop thumbnails when their link is busy).
+#include "client/player.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "client/client_log.h"
+#include "client/path_frames.h"
+#include "client/stop_signal.h"
+#include "common/image_io.h"
+
+namespace tessera::client {
+
+namespace {
+
+constexpr std::chrono::milliseconds kMosaicGrace{500};
+constexpr std::chrono::milliseconds kFinalThumbnailWait{2000};
+constexpr std::chrono::milliseconds kPumpSlice{50};
+constexpr std::chrono::seconds kProgressEvery{5};
+
+}  // namespace
+
+std::string mosaicPath(const std::string& out_dir, std::uint64_t frame) {
+  char name[48];
+  std::snprintf(name, sizeof name, "mosaic_%06llu.png", static_cast<unsigned long long>(frame));
+  return out_dir + "/" + name;
+}
+
+HeadlessPlayer::HeadlessPlayer(const ClientOptions& options, const WallConfig& wall,
+                               const CameraPath& path, TileHub& hub, WallMonitor& monitor)
+    : options_(options), wall_(wall), path_(path), hub_(hub), monitor_(monitor) {}
+
+PlaybackResult HeadlessPlayer::run() {
+  const int frame_count = pathFrameCount(path_, options_.rate_hz, options_.max_frames);
+  const bool lockstep = options_.pace == Pace::kLockstep;
+  char rate[32];
+  std::snprintf(rate, sizeof rate, "%g", options_.rate_hz);
+  logInfo("playing " + std::to_string(frame_count) + " frames of " + options_.path_file + " at " +
+          rate + " Hz, " + (lockstep ? "lockstep" : "realtime"));
+
+  // Events that arrived while the tiles connected (their kHellos) come first.
+  pumpUntil(Clock::now());
+  const Clock::time_point start = Clock::now();
+  monitor_.setPlaybackStart(start);
+  last_progress_ = start;
+
+  bool stalled = false;
+  for (int k = 0; k < frame_count && !stalled; ++k) {
+    if (!lockstep) {
+      const auto due = start + std::chrono::duration_cast<Clock::duration>(
+                                   std::chrono::duration<double>(k / options_.rate_hz));
+      while (Clock::now() < due && !stopRequested()) pumpUntil(due);
+      if (stopRequested()) {
+        interrupted_ = true;
+        break;
+      }
+    }
+    proto::CameraMsg camera;
+    camera.seq = pathFrameSeq(k);
+    camera.flags = pathFrameFlags(k, frame_count, options_.capture_frames, options_.capture_last);
+    camera.camera = pathFrameCamera(path_, k, options_.rate_hz, options_.near_m, options_.far_m);
+    monitor_.setSentSeq(camera.seq);
+    hub_.sendCamera(camera);
+    ++result_.cameras_sent;
+    if (lockstep) stalled = !waitForSeq(camera.seq, "the next camera");
+    pumpUntil(Clock::now());
+    logProgress(k + 1, frame_count);
+  }
+
+  if (interrupted_) stalled = true;
+  const std::uint64_t last_seq = pathFrameSeq(frame_count - 1);
+  if (!stalled) stalled = !waitForSeq(last_seq, "the last camera");
+  if (!stalled) {
+    // The last frame's thumbnails follow its stats; give them a moment.
+    const Clock::time_point deadline = Clock::now() + kFinalThumbnailWait;
+    while (!monitor_.tilesWithThumbnailBelowSeq(last_seq).empty() && Clock::now() < deadline) {
+      pumpUntil(deadline);
+    }
+  }
+  writeDueMosaics(true);
+  if (monitor_.anyFrame()) {
+    writeMosaic(monitor_.lastFrame());
+  } else {
+    logWarning("no tile drew a frame; no final mosaic written");
+  }
+  result_.elapsed_s = std::chrono::duration<double>(Clock::now() - start).count();
+  if (interrupted_) {
+    logWarning("interrupted: stopping playback");
+    result_.status = "interrupted";
+  } else if (stalled) {
+    result_.status = "stalled";
+  }
+  return result_;
+}
+
+void HeadlessPlayer::pumpUntil(Clock::time_point deadline) {
+  std::vector<HubEvent> events;
+  const auto now = Clock::now();
+  const auto wait = deadline > now ? std::min(std::chrono::duration_cast<std::chrono::milliseconds>(
+                                                  deadline - now),
+                                              kPumpSlice)
+                                   : std::chrono::milliseconds(0);
+  hub_.waitEvents(events, wait);
+  for (const HubEvent& event : events) {
+    if (event.kind == HubEvent::Kind::kTileDisconnected && !event.reason.empty()) {
+      logWarning("tile " + describeTiles(wall_, {event.tile}) + " left the wall: " +
+                 event.reason + "; waiting for it to reconnect");
+    }
+    monitor_.apply(event);
+  }
+  scheduleMosaics();
+  writeDueMosaics(false);
+}
+
+bool HeadlessPlayer::waitForSeq(std::uint64_t seq, const char* what) {
+  const auto timeout = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options_.stall_timeout_s));
+  const Clock::time_point deadline = Clock::now() + timeout;
+  while (!monitor_.tilesBelowSeq(seq).empty()) {
+    if (stopRequested()) {
+      interrupted_ = true;
+      return false;
+    }
+    if (Clock::now() >= deadline) {
+      std::string tiles;
+      for (int t : monitor_.tilesBelowSeq(seq)) {
+        if (!tiles.empty()) tiles += ", ";
+        tiles += describeTiles(wall_, {t});
+        tiles += monitor_.connected(t) ? " [connected, last seq " +
+                                             std::to_string(monitor_.reportedSeq(t)) + "]"
+                                       : " [disconnected]";
+      }
+      char seconds[32];
+      std::snprintf(seconds, sizeof seconds, "%g", options_.stall_timeout_s);
+      logError(std::string("tiles stopped answering: no frame with camera seq ") +
+               std::to_string(seq) + " after " + seconds + " s (--stall-timeout), waiting for " +
+               what + ": " + tiles);
+      return false;
+    }
+    pumpUntil(deadline);
+  }
+  return true;
+}
+
+void HeadlessPlayer::scheduleMosaics() {
+  const std::vector<std::uint64_t> frames = monitor_.takeCompletedFrames();
+  if (options_.mosaic_every <= 0) return;
+  for (std::uint64_t frame : frames) {
+    if (frame % static_cast<std::uint64_t>(options_.mosaic_every) == 0) {
+      pending_mosaics_.push_back({frame, Clock::now()});
+    }
+  }
+}
+
+void HeadlessPlayer::writeDueMosaics(bool force) {
+  while (!pending_mosaics_.empty()) {
+    const PendingMosaic pending = pending_mosaics_.front();
+    bool thumbnails_caught_up = true;
+    for (int t = 0; t < wall_.tileCount(); ++t) {
+      const Mosaic& mosaic = monitor_.mosaic();
+      if (!mosaic.hasThumbnail(t) || mosaic.thumbnailFrame(t) < pending.frame) {
+        thumbnails_caught_up = false;
+      }
+    }
+    const bool due = force || thumbnails_caught_up || pending_mosaics_.size() > 1 ||
+                     Clock::now() - pending.since >= kMosaicGrace;
+    if (!due) return;
+    pending_mosaics_.pop_front();
+    writeMosaic(pending.frame);
+  }
+}
+
+void HeadlessPlayer::writeMosaic(std::uint64_t frame) {
+  const std::string path = mosaicPath(options_.out_dir, frame);
+  std::string error;
+  if (!writeImage(path, monitor_.composeMosaic(), error)) {
+    logError("cannot write mosaic " + path + ": " + error);
+    result_.output_failed = true;
+    return;
+  }
+  if (std::find(result_.mosaics.begin(), result_.mosaics.end(), path) == result_.mosaics.end()) {
+    result_.mosaics.push_back(path);
+  }
+}
+
+void HeadlessPlayer::logProgress(int sent, int total) {
+  const Clock::time_point now = Clock::now();
+  if (now - last_progress_ < kProgressEvery && sent != total) return;
+  last_progress_ = now;
+  logInfo("sent " + std::to_string(sent) + "/" + std::to_string(total) +
+          " cameras; wall at frame " + std::to_string(monitor_.lastFrame()) +
+          (monitor_.tilesBelowSeq(static_cast<std::uint64_t>(sent)).empty()
+               ? ""
+               : " (some tiles behind)"));
+}
+
+}  // namespace tessera::client

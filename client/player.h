@@ -1,0 +1,70 @@
+// Headless playback: sends the camera path frame by frame (lockstep or at the
+// wall-clock rate), folds the wall's answers into a WallMonitor, writes the
+// periodic and final mosaic PNGs, and waits until every tile drew the last
+// camera. Connecting the tiles before, and quitting the servers after, is the
+// caller's job (client_app.cpp).
+//
+// Threads: run() on the main thread; the hub's networking thread feeds it.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <deque>
+#include <string>
+#include <vector>
+
+#include "client/client_options.h"
+#include "client/tile_hub.h"
+#include "client/wall_monitor.h"
+#include "common/camera_path.h"
+#include "common/wall.h"
+
+namespace tessera::client {
+
+struct PlaybackResult {
+  std::string status = "ok";  // "ok", "stalled" (tiles stopped answering), "interrupted"
+  std::uint64_t cameras_sent = 0;
+  std::vector<std::string> mosaics;  // files written, in order
+  bool output_failed = false;        // a mosaic could not be written
+  double elapsed_s = 0.0;
+};
+
+// The name of the mosaic of `frame` in `out_dir`: mosaic_<frame, 6 digits>.png.
+std::string mosaicPath(const std::string& out_dir, std::uint64_t frame);
+
+class HeadlessPlayer {
+ public:
+  // All references must outlive the player. Every tile should be connected.
+  HeadlessPlayer(const ClientOptions& options, const WallConfig& wall, const CameraPath& path,
+                 TileHub& hub, WallMonitor& monitor);
+
+  PlaybackResult run();
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  struct PendingMosaic {
+    std::uint64_t frame;
+    Clock::time_point since;
+  };
+
+  // Applies the hub's events until `deadline` (at least one wait).
+  void pumpUntil(Clock::time_point deadline);
+  // Waits until every tile reported `seq`; false (logged) after the stall timeout.
+  bool waitForSeq(std::uint64_t seq, const char* what);
+  void scheduleMosaics();
+  void writeDueMosaics(bool force);
+  void writeMosaic(std::uint64_t frame);
+  void logProgress(int sent, int total);
+
+  const ClientOptions& options_;
+  const WallConfig& wall_;
+  const CameraPath& path_;
+  TileHub& hub_;
+  WallMonitor& monitor_;
+  PlaybackResult result_;
+  std::deque<PendingMosaic> pending_mosaics_;
+  Clock::time_point last_progress_;
+  bool interrupted_ = false;  // SIGINT/SIGTERM (stop_signal.h)
+};
+
+}  // namespace tessera::client

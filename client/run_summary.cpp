@@ -1,0 +1,114 @@
+// Formatting of the end-of-run summary (text and JSON) and the atomic file
+// write used for it. Cost: linear in the number of output files.
+#include "client/run_summary.h"
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <sstream>
+
+namespace tessera::client {
+
+namespace {
+
+std::string fixed(double value, int decimals) {
+  char text[64];
+  std::snprintf(text, sizeof text, "%.*f", decimals, value);
+  return text;
+}
+
+}  // namespace
+
+std::string summaryText(const RunSummary& s) {
+  const StatsFigures& f = s.figures;
+  std::ostringstream text;
+  text << "tessera-client summary (" << s.mode;
+  if (!s.pace.empty()) text << ", " << s.pace;
+  text << ", " << s.tiles << " tiles): " << s.status << '\n';
+  text << "  frames drawn           " << f.frames_drawn << '\n';
+  text << "  cameras sent           " << s.cameras_sent << '\n';
+  text << "  frame time             median " << fixed(f.frame_ms_median, 2) << " ms, p95 "
+       << fixed(f.frame_ms_p95, 2) << " ms (slowest tile of each frame)\n";
+  text << "  barrier wait           median " << fixed(f.barrier_ms_median, 3)
+       << " ms (all tiles, all frames)\n";
+  text << "  tile skew              " << f.tile_skew
+       << " frames where tiles drew different cameras";
+  if (!f.skewed_frames.empty()) {
+    text << " (frames";
+    for (std::uint64_t frame : f.skewed_frames) text << ' ' << frame;
+    if (f.tile_skew > f.skewed_frames.size()) text << " ...";
+    text << ')';
+  }
+  text << '\n';
+  text << "  frames missing a tile  " << f.frames_missing_tile << '\n';
+  text << "  thumbnails received    " << s.thumbnails_received << '\n';
+  text << "  stats rows             " << f.rows << '\n';
+  text << "  elapsed                " << fixed(s.elapsed_s, 2) << " s\n";
+  text << "  output files           ";
+  bool first = true;
+  for (const std::string& file : s.output_files) {
+    bool is_mosaic = false;
+    for (const std::string& mosaic : s.mosaics) is_mosaic = is_mosaic || mosaic == file;
+    if (is_mosaic) continue;
+    text << (first ? "" : ", ") << file;
+    first = false;
+  }
+  if (!s.mosaics.empty()) {
+    text << (first ? "" : ", ") << s.mosaics.size() << " mosaic PNG"
+         << (s.mosaics.size() == 1 ? "" : "s") << " (" << s.mosaics.front();
+    if (s.mosaics.size() > 1) text << " .. " << s.mosaics.back();
+    text << ')';
+    first = false;
+  }
+  if (first) text << "none";
+  text << '\n';
+  return text.str();
+}
+
+nlohmann::json summaryJson(const RunSummary& s) {
+  const StatsFigures& f = s.figures;
+  return nlohmann::json{
+      {"mode", s.mode},
+      {"pace", s.pace},
+      {"status", s.status},
+      {"tiles", s.tiles},
+      {"session", s.session},
+      {"elapsed_s", s.elapsed_s},
+      {"frames_drawn", f.frames_drawn},
+      {"cameras_sent", s.cameras_sent},
+      {"frame_ms_median", f.frame_ms_median},
+      {"frame_ms_p95", f.frame_ms_p95},
+      {"barrier_ms_median", f.barrier_ms_median},
+      {"tile_skew", f.tile_skew},
+      {"skewed_frames", f.skewed_frames},
+      {"frames_missing_tile", f.frames_missing_tile},
+      {"thumbnails_received", s.thumbnails_received},
+      {"stats_rows", f.rows},
+      {"mosaics", s.mosaics},
+      {"output_files", s.output_files},
+  };
+}
+
+bool writeFileAtomically(const std::string& path, const std::string& text, std::string& error) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* file = std::fopen(tmp.c_str(), "w");
+  if (file == nullptr) {
+    error = "cannot create " + tmp + ": " + std::strerror(errno);
+    return false;
+  }
+  const bool written = std::fwrite(text.data(), 1, text.size(), file) == text.size();
+  const bool closed = std::fclose(file) == 0;
+  if (!written || !closed) {
+    error = "cannot write " + tmp + ": " + std::strerror(errno);
+    std::remove(tmp.c_str());
+    return false;
+  }
+  if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    error = "cannot rename " + tmp + " to " + path + ": " + std::strerror(errno);
+    std::remove(tmp.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace tessera::client

@@ -1,0 +1,41 @@
+// The end-of-run summary: printed to stdout, written to <out>/summary.txt and,
+// on request, as JSON (--summary-json) for tests and scripts.
+//
+// JSON keys: mode, pace, status ("ok", "stalled", "failed"), tiles, session,
+// elapsed_s, frames_drawn, cameras_sent, frame_ms_median, frame_ms_p95,
+// barrier_ms_median, tile_skew, skewed_frames, frames_missing_tile,
+// thumbnails_received, stats_rows, mosaics, output_files.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "client/stats.h"
+
+namespace tessera::client {
+
+struct RunSummary {
+  std::string mode;            // "headless" or "interactive"
+  std::string pace;            // "lockstep", "realtime" or "" (interactive)
+  std::string status = "ok";   // "ok", "stalled" (tiles stopped answering), "failed"
+  int tiles = 0;
+  std::uint64_t session = 0;
+  double elapsed_s = 0.0;      // playback start to the end of the run
+  std::uint64_t cameras_sent = 0;
+  std::uint64_t thumbnails_received = 0;
+  StatsFigures figures;
+  std::vector<std::string> mosaics;       // the mosaic PNGs written, in order
+  std::vector<std::string> output_files;  // every file written (mosaics included)
+};
+
+std::string summaryText(const RunSummary& summary);
+nlohmann::json summaryJson(const RunSummary& summary);
+
+// Writes `text` to `path` through `path.tmp` and a rename. Returns false and
+// sets `error` (naming the file and the reason) on failure.
+bool writeFileAtomically(const std::string& path, const std::string& text, std::string& error);
+
+}  // namespace tessera::client

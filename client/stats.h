@@ -1,0 +1,90 @@
+// Frame statistics as the client aggregates them: one row per tile per drawn
+// frame (a kFrameStats plus where and when it arrived), the run's figures
+// over all rows (frame time percentiles, barrier wait, tile skew) and each
+// tile's recent rate for the mosaic labels.
+//
+// Not thread-safe: the main thread owns these.
+#pragma once
+
+#include <cstdint>
+#include <deque>
+#include <map>
+#include <vector>
+
+#include "common/protocol.h"
+
+namespace tessera::client {
+
+struct StatsRow {
+  int tile = 0;
+  int column = 0;
+  int row = 0;
+  proto::FrameStats stats;
+  double received_s = 0.0;  // seconds since playback start (steady clock)
+};
+
+struct StatsFigures {
+  std::uint64_t rows = 0;
+  std::uint64_t frames_drawn = 0;    // distinct `frame` values seen
+  double frame_ms_median = 0.0;      // per frame: the largest frame_ms over its tiles
+  double frame_ms_p95 = 0.0;         // nearest-rank 95th percentile of the same
+  double barrier_ms_median = 0.0;    // over all rows
+  std::uint64_t tile_skew = 0;       // frames whose tiles drew different seq values
+  std::uint64_t frames_missing_tile = 0;  // frames not reported by every tile
+  std::vector<std::uint64_t> skewed_frames;  // the first few skewed frame numbers
+};
+
+// Median of `values` (the mean of the two middle ones for an even count); 0
+// for none.
+double median(std::vector<double> values);
+// Nearest-rank percentile, `p` in (0,100]: the smallest value with at least p%
+// of the values at or below it; 0 for none.
+double percentileNearestRank(std::vector<double> values, double p);
+
+class StatsAggregator {
+ public:
+  // `tile_count` >= 1: the tiles every frame should be reported by.
+  explicit StatsAggregator(int tile_count);
+
+  // `row.tile` must be in 0..tile_count-1.
+  void add(const StatsRow& row);
+  // How many distinct tiles have reported `frame` so far.
+  int tilesReported(std::uint64_t frame) const;
+  StatsFigures figures() const;
+
+ private:
+  struct FrameAggregate {
+    double max_frame_ms = 0.0;
+    std::uint64_t min_seq = 0, max_seq = 0;
+    std::vector<bool> tiles;
+    int distinct_tiles = 0;
+  };
+  int tile_count_;
+  std::uint64_t rows_ = 0;
+  std::map<std::uint64_t, FrameAggregate> frames_;
+  std::vector<double> barrier_ms_;
+};
+
+// A tile's recent frames, for the labels: the rate at which its frames
+// arrived and its median barrier wait, over the last kWindow frames.
+class TileRecentStats {
+ public:
+  static constexpr std::size_t kWindow = 16;
+
+  void add(double received_s, float frame_ms, float barrier_ms);
+  // Frames per second from arrival times; from 1000/frame_ms while fewer than
+  // two frames arrived (0 when none did).
+  double fps() const;
+  double barrierMedianMs() const;
+  std::size_t count() const { return samples_.size(); }
+
+ private:
+  struct Sample {
+    double received_s;
+    float frame_ms;
+    float barrier_ms;
+  };
+  std::deque<Sample> samples_;
+};
+
+}  // namespace tessera::client

@@ -1,0 +1,74 @@
+// stats.csv, appended row by row. The stdio buffer is larger than any row and
+// flushed after each one, so the file only ever grows by whole lines.
+// Cost: one formatted line and one write(2) per row.
+#include "client/stats_csv.h"
+
+#include <cerrno>
+#include <cinttypes>
+#include <cstring>
+
+namespace tessera::client {
+
+namespace {
+constexpr std::size_t kBufferBytes = 64 * 1024;
+}
+
+const char* StatsCsvWriter::header() {
+  return "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
+         "draw_ms,readback_ms,barrier_ms,frame_ms,received_s";
+}
+
+StatsCsvWriter::~StatsCsvWriter() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+bool StatsCsvWriter::open(const std::string& path, std::string& error) {
+  path_ = path;
+  failed_ = false;
+  file_ = std::fopen(path.c_str(), "w");
+  if (file_ == nullptr) {
+    error = "cannot create " + path + ": " + std::strerror(errno);
+    return false;
+  }
+  buffer_.resize(kBufferBytes);
+  std::setvbuf(file_, buffer_.data(), _IOFBF, buffer_.size());
+  if (std::fprintf(file_, "%s\n", header()) < 0 || std::fflush(file_) != 0) failed_ = true;
+  return true;
+}
+
+void StatsCsvWriter::write(const StatsRow& row) {
+  if (file_ == nullptr) return;
+  const proto::FrameStats& s = row.stats;
+  const int written = std::fprintf(
+      file_,
+      "%d,%d,%d,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%" PRIu32 ",%" PRIu32
+      ",%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.6f\n",
+      row.tile, row.column, row.row, s.frame, s.seq, s.triangles, s.chunks_drawn, s.chunks_total,
+      static_cast<double>(s.sync_ms), static_cast<double>(s.cull_ms),
+      static_cast<double>(s.draw_ms), static_cast<double>(s.readback_ms),
+      static_cast<double>(s.barrier_ms), static_cast<double>(s.frame_ms), row.received_s);
+  if (written < 0 || std::fflush(file_) != 0) failed_ = true;
+}
+
+void StatsCsvWriter::discard() {
+  if (file_ == nullptr) return;
+  std::fclose(file_);
+  file_ = nullptr;
+  std::remove(path_.c_str());
+}
+
+bool StatsCsvWriter::close(std::string& error) {
+  if (file_ == nullptr) {
+    error = "stats file " + path_ + " was never opened";
+    return false;
+  }
+  const bool closed = std::fclose(file_) == 0;
+  file_ = nullptr;
+  if (failed_ || !closed) {
+    error = "cannot write " + path_ + ": " + std::strerror(errno);
+    return false;
+  }
+  return true;
+}
+
+}  // namespace tessera::client

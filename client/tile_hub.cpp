@@ -1,0 +1,616 @@
+// The tile links over Boost.Asio: one acceptor, one connection object per tile
+// server (async read -> proto::FrameDecoder -> events; an in-order write queue
+// of shared, once-encoded frames), all on one networking thread. State the
+// main thread reads (tile status, events, pending writes) sits behind a mutex.
+#include "client/tile_hub.h"
+
+#include <array>
+#include <cassert>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <thread>
+#include <utility>
+
+#include <boost/asio.hpp>
+
+#include "client/client_log.h"
+
+namespace tessera::client {
+
+namespace asio = boost::asio;
+using asio::ip::tcp;
+using Frame = std::shared_ptr<const std::vector<std::uint8_t>>;
+
+namespace {
+
+constexpr std::chrono::seconds kHelloTimeout{10};
+constexpr std::size_t kReadChunkBytes = 64 * 1024;
+
+Frame encodeShared(const proto::Message& message) {
+  return std::make_shared<const std::vector<std::uint8_t>>(proto::encode(message));
+}
+
+std::string endpointText(const tcp::socket& socket) {
+  boost::system::error_code ec;
+  const tcp::endpoint peer = socket.remote_endpoint(ec);
+  if (ec) return "an unknown peer";
+  std::ostringstream text;
+  text << peer.address().to_string() << ':' << peer.port();
+  return text.str();
+}
+
+}  // namespace
+
+struct TileHub::Impl {
+  class Connection;
+
+  Impl(const WallConfig& wall_config, std::uint64_t session_id)
+      : wall(wall_config),
+        session(session_id),
+        by_tile(static_cast<std::size_t>(wall_config.tileCount())),
+        status(static_cast<std::size_t>(wall_config.tileCount())),
+        queued_thumbnail(static_cast<std::size_t>(wall_config.tileCount()), -1) {}
+
+  // Declared first so that it is destroyed last: sockets and timers below
+  // must go before their io_context.
+  asio::io_context io;
+  asio::executor_work_guard<asio::io_context::executor_type> work{io.get_executor()};
+  tcp::acceptor acceptor{io};
+  std::thread thread;
+  bool running = false;  // main thread only
+  std::uint16_t bound_port = 0;
+
+  const WallConfig wall;
+  const std::uint64_t session;
+
+  // Networking thread only.
+  std::vector<std::shared_ptr<Connection>> by_tile;
+  std::set<std::shared_ptr<Connection>> all;
+  Frame latest_camera;
+
+  // Shared with the callers, under `mutex`.
+  mutable std::mutex mutex;
+  std::condition_variable changed;
+  std::vector<TileLinkStatus> status;
+  std::vector<HubEvent> events;
+  std::vector<int> queued_thumbnail;  // index into `events` per tile, or -1
+  std::size_t pending_ops = 0;        // posted to the networking thread, not run yet
+  std::size_t pending_writes = 0;     // frames queued on connections, not yet written
+  std::uint64_t thumbnails = 0;
+
+  void accept();
+  void post(std::function<void()> op);
+  void pushEvent(HubEvent event);
+  void registerTile(const std::shared_ptr<Connection>& connection, const proto::Hello& hello);
+  void unregister(Connection& connection, const std::string& reason);
+  void writesDone(std::size_t count);
+  void closeAll(const std::string& reason);
+  std::string validateHello(const proto::Hello& hello) const;
+};
+
+// One accepted socket. Lives while an async operation holds it.
+class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection> {
+ public:
+  Connection(Impl& hub, tcp::socket socket)
+      : hub_(hub), socket_(std::move(socket)), hello_timer_(hub.io), peer_(endpointText(socket_)) {}
+
+  void start() {
+    boost::system::error_code ignored;
+    socket_.set_option(tcp::no_delay(true), ignored);
+    hello_timer_.expires_after(kHelloTimeout);
+    hello_timer_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
+      if (ec || self->closed_ || self->tile_ >= 0) return;
+      self->close("no kHello within " + std::to_string(kHelloTimeout.count()) + " s", true);
+    });
+    read();
+  }
+
+  int tile() const { return tile_; }
+
+  // "tile 2 (127.0.0.1:40000)" or "connection from 127.0.0.1:40000 (no kHello yet)".
+  std::string name() const {
+    if (tile_ >= 0) return "tile " + std::to_string(tile_) + " (" + peer_ + ")";
+    return "connection from " + peer_ + " (no kHello yet)";
+  }
+
+  void queue(const Frame& frame) {
+    if (closed_) return;
+    {
+      const std::lock_guard<std::mutex> lock(hub_.mutex);
+      ++hub_.pending_writes;
+    }
+    queue_.push_back(frame);
+    if (!writing_) write();
+  }
+
+  // FIN after the last queued byte; reading goes on until the peer closes.
+  void shutdownAfterWrites() {
+    shutdown_requested_ = true;
+    if (!writing_ && queue_.empty()) shutdownSend();
+  }
+
+  // Idempotent. Logs `reason` (as an error when `is_error`), drops the queue.
+  void close(const std::string& reason, bool is_error) {
+    if (closed_) return;
+    closed_ = true;
+    const std::shared_ptr<Connection> keep_alive = shared_from_this();  // `all` may hold the last
+    if (!reason.empty()) {
+      const std::string line = "closing " + name() + ": " + reason;
+      if (is_error) {
+        logError(line);
+      } else {
+        logInfo(line);
+      }
+    }
+    boost::system::error_code ignored;
+    socket_.shutdown(tcp::socket::shutdown_both, ignored);
+    socket_.close(ignored);
+    hello_timer_.cancel();
+    hub_.writesDone(queue_.size());
+    queue_.clear();
+    hub_.unregister(*this, reason);
+  }
+
+  // Forgets the tile without logging a disconnect (its slot went to a newer
+  // connection), then closes.
+  void replacedBy(const std::string& newer_peer) {
+    close("replaced by a new connection of the same tile from " + newer_peer, false);
+  }
+
+  const std::string& peer() const { return peer_; }
+
+ private:
+  void read() {
+    socket_.async_read_some(
+        asio::buffer(read_buffer_),
+        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t bytes) {
+          self->onRead(ec, bytes);
+        });
+  }
+
+  void onRead(const boost::system::error_code& ec, std::size_t bytes) {
+    if (closed_) return;
+    if (ec) {
+      if (ec == asio::error::eof) {
+        close("the server closed the connection", false);
+      } else if (shutdown_requested_ && ec == asio::error::connection_reset) {
+        // A server that exits on kQuit may reset rather than close.
+        close("the server closed the connection (reset)", false);
+      } else {
+        close("read failed: " + ec.message(), true);
+      }
+      return;
+    }
+    decoder_.feed(read_buffer_.data(), bytes);
+    proto::Message message;
+    for (;;) {
+      const proto::FrameDecoder::Result result = decoder_.next(message);
+      if (result == proto::FrameDecoder::Result::kNeedMore) break;
+      if (result == proto::FrameDecoder::Result::kError) {
+        close("protocol error: " + decoder_.error(), true);
+        return;
+      }
+      handle(std::move(message));
+      if (closed_) return;
+    }
+    read();
+  }
+
+  void handle(proto::Message&& message) {
+    const auto received = std::chrono::steady_clock::now();
+    if (auto* hello = std::get_if<proto::Hello>(&message)) {
+      if (tile_ >= 0) {
+        close("protocol error: a second kHello on one connection", true);
+        return;
+      }
+      const std::string refusal = hub_.validateHello(*hello);
+      if (!refusal.empty()) {
+        close("refused kHello: " + refusal, true);
+        return;
+      }
+      tile_ = static_cast<int>(hello->tile);
+      hub_.registerTile(shared_from_this(), *hello);
+      return;
+    }
+    if (auto* stats = std::get_if<proto::FrameStats>(&message)) {
+      if (!checkSender("kFrameStats", stats->tile)) return;
+      HubEvent event;
+      event.kind = HubEvent::Kind::kFrameStats;
+      event.tile = tile_;
+      event.received = received;
+      event.stats = *stats;
+      hub_.pushEvent(std::move(event));
+      return;
+    }
+    if (auto* thumbnail = std::get_if<proto::Thumbnail>(&message)) {
+      if (!checkSender("kThumbnail", thumbnail->tile)) return;
+      HubEvent event;
+      event.kind = HubEvent::Kind::kThumbnail;
+      event.tile = tile_;
+      event.received = received;
+      event.thumbnail = std::move(*thumbnail);
+      hub_.pushEvent(std::move(event));
+      return;
+    }
+    const char* type = std::holds_alternative<proto::Welcome>(message) ? "kWelcome"
+                       : std::holds_alternative<proto::CameraMsg>(message) ? "kCamera"
+                                                                          : "kControl";
+    close(std::string("protocol error: unexpected ") + type +
+              " (a client->server message) from a tile server",
+          true);
+  }
+
+  // A server message must follow kHello and name this connection's tile.
+  bool checkSender(const char* type, std::uint32_t message_tile) {
+    if (tile_ < 0) {
+      close(std::string("protocol error: ") + type + " before kHello", true);
+      return false;
+    }
+    if (message_tile != static_cast<std::uint32_t>(tile_)) {
+      close(std::string("protocol error: ") + type + " names tile " +
+                std::to_string(message_tile) + " on the connection of tile " +
+                std::to_string(tile_),
+            true);
+      return false;
+    }
+    return true;
+  }
+
+  void write() {
+    writing_ = true;
+    const Frame frame = queue_.front();
+    asio::async_write(socket_, asio::buffer(*frame),
+                      [self = shared_from_this(), frame](const boost::system::error_code& ec,
+                                                         std::size_t) { self->onWritten(ec); });
+  }
+
+  void onWritten(const boost::system::error_code& ec) {
+    writing_ = false;
+    if (closed_) return;  // close() already accounted for the queue
+    if (ec) {
+      close("write failed: " + ec.message(), true);
+      return;
+    }
+    queue_.pop_front();
+    hub_.writesDone(1);
+    if (!queue_.empty()) {
+      write();
+    } else if (shutdown_requested_) {
+      shutdownSend();
+    }
+  }
+
+  void shutdownSend() {
+    boost::system::error_code ignored;
+    socket_.shutdown(tcp::socket::shutdown_send, ignored);
+  }
+
+  Impl& hub_;
+  tcp::socket socket_;
+  asio::steady_timer hello_timer_;
+  std::string peer_;
+  std::array<std::uint8_t, kReadChunkBytes> read_buffer_{};
+  proto::FrameDecoder decoder_;
+  std::deque<Frame> queue_;
+  bool writing_ = false;
+  bool shutdown_requested_ = false;
+  bool closed_ = false;
+  int tile_ = -1;
+};
+
+// ---- Impl ------------------------------------------------------------------
+
+void TileHub::Impl::accept() {
+  acceptor.async_accept([this](const boost::system::error_code& ec, tcp::socket socket) {
+    if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;
+    if (ec) {
+      logWarning("accept failed: " + ec.message());
+    } else {
+      auto connection = std::make_shared<Connection>(*this, std::move(socket));
+      all.insert(connection);
+      connection->start();
+    }
+    accept();
+  });
+}
+
+void TileHub::Impl::post(std::function<void()> op) {
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    ++pending_ops;
+  }
+  asio::post(io, [this, op = std::move(op)] {
+    op();
+    const std::lock_guard<std::mutex> lock(mutex);
+    --pending_ops;
+    changed.notify_all();
+  });
+}
+
+void TileHub::Impl::pushEvent(HubEvent event) {
+  const std::lock_guard<std::mutex> lock(mutex);
+  const auto tile = static_cast<std::size_t>(event.tile);
+  if (event.kind == HubEvent::Kind::kThumbnail) {
+    ++thumbnails;
+    if (queued_thumbnail[tile] >= 0) {
+      events[static_cast<std::size_t>(queued_thumbnail[tile])] = std::move(event);
+      changed.notify_all();
+      return;
+    }
+    queued_thumbnail[tile] = static_cast<int>(events.size());
+  }
+  events.push_back(std::move(event));
+  changed.notify_all();
+}
+
+std::string TileHub::Impl::validateHello(const proto::Hello& hello) const {
+  const std::uint32_t tile_count = static_cast<std::uint32_t>(wall.tileCount());
+  std::ostringstream why;
+  if (hello.tile_count != tile_count) {
+    why << "the server's wall has " << hello.tile_count << " tiles, this client's wall '"
+        << wall.name << "' has " << tile_count
+        << " (do the server and the client use the same wall config?)";
+  } else if (hello.tile >= tile_count) {
+    why << "tile " << hello.tile << " is out of range; valid 0.." << tile_count - 1;
+  } else if (hello.tile_width_px != static_cast<std::uint32_t>(wall.tile_width_px) ||
+             hello.tile_height_px != static_cast<std::uint32_t>(wall.tile_height_px)) {
+    why << "tile " << hello.tile << " is " << hello.tile_width_px << "x" << hello.tile_height_px
+        << " px, this client's wall '" << wall.name << "' has " << wall.tile_width_px << "x"
+        << wall.tile_height_px << " px tiles";
+  } else if (hello.thumb_width_px == 0 || hello.thumb_height_px == 0 ||
+             hello.thumb_width_px > hello.tile_width_px ||
+             hello.thumb_height_px > hello.tile_height_px) {
+    why << "thumbnail size " << hello.thumb_width_px << "x" << hello.thumb_height_px
+        << " px is invalid; valid 1x1 up to the tile size " << hello.tile_width_px << "x"
+        << hello.tile_height_px;
+  }
+  return why.str();
+}
+
+void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection,
+                                 const proto::Hello& hello) {
+  const auto tile = static_cast<std::size_t>(hello.tile);
+  std::shared_ptr<Connection> previous = std::move(by_tile[tile]);
+  by_tile[tile] = connection;
+  if (previous) {
+    {
+      HubEvent event;
+      event.kind = HubEvent::Kind::kTileDisconnected;
+      event.tile = static_cast<int>(tile);
+      event.received = std::chrono::steady_clock::now();
+      event.reason = "replaced by a new connection from " + connection->peer();
+      pushEvent(std::move(event));
+    }
+    previous->replacedBy(connection->peer());
+  }
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    status[tile].connected = true;
+    status[tile].hello = hello;
+    ++status[tile].connections;
+  }
+  logInfo(connection->name() + " connected (thumbnails " + std::to_string(hello.thumb_width_px) +
+          "x" + std::to_string(hello.thumb_height_px) + " px)");
+  HubEvent event;
+  event.kind = HubEvent::Kind::kTileConnected;
+  event.tile = static_cast<int>(tile);
+  event.received = std::chrono::steady_clock::now();
+  event.hello = hello;
+  pushEvent(std::move(event));
+
+  proto::Welcome welcome;
+  welcome.session = session;
+  welcome.tile_count = static_cast<std::uint32_t>(wall.tileCount());
+  connection->queue(encodeShared(welcome));
+  if (latest_camera) connection->queue(latest_camera);
+}
+
+void TileHub::Impl::unregister(Connection& connection, const std::string& reason) {
+  for (auto it = all.begin(); it != all.end(); ++it) {
+    if (it->get() == &connection) {
+      all.erase(it);  // the caller keeps `connection` alive
+      break;
+    }
+  }
+  const int tile = connection.tile();
+  if (tile < 0 || by_tile[static_cast<std::size_t>(tile)].get() != &connection) return;
+  by_tile[static_cast<std::size_t>(tile)].reset();
+  {
+    const std::lock_guard<std::mutex> lock(mutex);
+    status[static_cast<std::size_t>(tile)].connected = false;
+  }
+  HubEvent event;
+  event.kind = HubEvent::Kind::kTileDisconnected;
+  event.tile = tile;
+  event.received = std::chrono::steady_clock::now();
+  event.reason = reason;
+  pushEvent(std::move(event));
+}
+
+void TileHub::Impl::writesDone(std::size_t count) {
+  if (count == 0) return;
+  const std::lock_guard<std::mutex> lock(mutex);
+  assert(pending_writes >= count);
+  pending_writes -= count;
+  changed.notify_all();
+}
+
+void TileHub::Impl::closeAll(const std::string& reason) {
+  boost::system::error_code ignored;
+  acceptor.close(ignored);
+  const std::set<std::shared_ptr<Connection>> connections = all;  // close() edits `all`
+  for (const auto& connection : connections) connection->close(reason, false);
+}
+
+// ---- TileHub ---------------------------------------------------------------
+
+TileHub::TileHub(const WallConfig& wall, std::uint64_t session)
+    : session_(session), impl_(std::make_unique<Impl>(wall, session)) {}
+
+TileHub::~TileHub() { stop(); }
+
+bool TileHub::start(const std::string& bind_address, std::uint16_t port, std::string& error) {
+  assert(!impl_->running && "TileHub::start() is called once");
+  const std::string where = bind_address + ":" + std::to_string(port);
+  boost::system::error_code ec;
+  const asio::ip::address address = asio::ip::make_address(bind_address, ec);
+  if (ec) {
+    error = "--bind " + bind_address + " is not an IPv4 or IPv6 address (" + ec.message() + ")";
+    return false;
+  }
+  const tcp::endpoint endpoint(address, port);
+  tcp::acceptor& acceptor = impl_->acceptor;
+  if (acceptor.open(endpoint.protocol(), ec) ||
+      acceptor.set_option(tcp::acceptor::reuse_address(true), ec) || acceptor.bind(endpoint, ec) ||
+      acceptor.listen(asio::socket_base::max_listen_connections, ec)) {
+    error = "cannot listen on " + where + ": " + ec.message();
+    boost::system::error_code ignored;
+    acceptor.close(ignored);
+    return false;
+  }
+  impl_->bound_port = acceptor.local_endpoint(ec).port();
+  impl_->accept();
+  impl_->running = true;
+  impl_->thread = std::thread([impl = impl_.get()] { impl->io.run(); });
+  return true;
+}
+
+std::uint16_t TileHub::port() const { return impl_->bound_port; }
+
+void TileHub::stop() {
+  if (!impl_->running) return;
+  impl_->running = false;
+  Impl* impl = impl_.get();
+  asio::post(impl->io, [impl] { impl->closeAll(""); });
+  impl->work.reset();
+  impl->thread.join();
+  impl->by_tile.assign(impl->by_tile.size(), nullptr);
+  impl->all.clear();
+  const std::lock_guard<std::mutex> lock(impl->mutex);
+  for (TileLinkStatus& status : impl->status) status.connected = false;
+  impl->pending_writes = 0;
+  impl->pending_ops = 0;
+  impl->changed.notify_all();
+}
+
+bool TileHub::waitAllConnected(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  return impl_->changed.wait_for(lock, timeout, [this] {
+    for (const TileLinkStatus& status : impl_->status) {
+      if (!status.connected) return false;
+    }
+    return true;
+  });
+}
+
+std::vector<int> TileHub::missingTiles() const {
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  std::vector<int> missing;
+  for (std::size_t t = 0; t < impl_->status.size(); ++t) {
+    if (!impl_->status[t].connected) missing.push_back(static_cast<int>(t));
+  }
+  return missing;
+}
+
+TileLinkStatus TileHub::tileStatus(int tile) const {
+  assert(tile >= 0 && static_cast<std::size_t>(tile) < impl_->status.size());
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->status[static_cast<std::size_t>(tile)];
+}
+
+void TileHub::sendCamera(const proto::CameraMsg& camera) {
+  if (!impl_->running) return;
+  Frame frame = encodeShared(camera);
+  assert(frame->size() <= proto::kMaxCameraFrameBytes);
+  Impl* impl = impl_.get();
+  impl->post([impl, frame = std::move(frame)] {
+    impl->latest_camera = frame;
+    for (const auto& connection : impl->by_tile) {
+      if (connection) connection->queue(frame);
+    }
+  });
+}
+
+void TileHub::sendControl(const proto::Control& control) {
+  if (!impl_->running) return;
+  Impl* impl = impl_.get();
+  impl->post([impl, frame = encodeShared(control)] {
+    for (const auto& connection : impl->by_tile) {
+      if (connection) connection->queue(frame);
+    }
+  });
+}
+
+bool TileHub::flush(std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  return impl_->changed.wait_for(lock, timeout, [this] {
+    return impl_->pending_ops == 0 && impl_->pending_writes == 0;
+  });
+}
+
+bool TileHub::closeGracefully(std::chrono::milliseconds timeout) {
+  if (!impl_->running) return true;
+  Impl* impl = impl_.get();
+  impl->post([impl] {
+    boost::system::error_code ignored;
+    impl->acceptor.close(ignored);
+    const std::set<std::shared_ptr<Impl::Connection>> connections = impl->all;
+    for (const auto& connection : connections) {
+      if (connection->tile() < 0) {
+        connection->close("", false);
+      } else {
+        connection->shutdownAfterWrites();
+      }
+    }
+  });
+  std::unique_lock<std::mutex> lock(impl->mutex);
+  return impl->changed.wait_for(lock, timeout, [impl] {
+    if (impl->pending_ops != 0) return false;
+    for (const TileLinkStatus& status : impl->status) {
+      if (status.connected) return false;
+    }
+    return true;
+  });
+}
+
+bool TileHub::waitEvents(std::vector<HubEvent>& out, std::chrono::milliseconds timeout) {
+  std::unique_lock<std::mutex> lock(impl_->mutex);
+  if (!impl_->changed.wait_for(lock, timeout, [this] { return !impl_->events.empty(); })) {
+    return false;
+  }
+  for (HubEvent& event : impl_->events) out.push_back(std::move(event));
+  impl_->events.clear();
+  impl_->queued_thumbnail.assign(impl_->queued_thumbnail.size(), -1);
+  return true;
+}
+
+std::uint64_t TileHub::thumbnailsReceived() const {
+  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->thumbnails;
+}
+
+std::uint64_t sessionNow() {
+  const auto since_epoch = std::chrono::system_clock::now().time_since_epoch();
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::microseconds>(since_epoch).count());
+}
+
+std::string describeTiles(const WallConfig& wall, const std::vector<int>& tiles) {
+  std::ostringstream text;
+  for (std::size_t i = 0; i < tiles.size(); ++i) {
+    const int t = tiles[i];
+    if (i > 0) text << ", ";
+    text << t;
+    if (t >= 0 && t < wall.tileCount()) {
+      const TileConfig& tile = wall.tiles[static_cast<std::size_t>(t)];
+      text << " (column " << tile.column << ", row " << tile.row << ")";
+    }
+  }
+  return text.str();
+}
+
+}  // namespace tessera::client

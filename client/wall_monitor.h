@@ -1,0 +1,100 @@
+// What the client knows about the running wall, built from the hub's events:
+// which tiles are connected, the newest seq each tile drew, the frame stats
+// (aggregated, streamed to stats.csv, and kept per tile for the labels) and
+// the mosaic of the newest thumbnails. The headless player and the
+// interactive window both feed their events through one of these.
+//
+// Not thread-safe: the main thread owns it.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "client/mosaic.h"
+#include "client/stats.h"
+#include "client/stats_csv.h"
+#include "client/tile_hub.h"
+#include "common/wall.h"
+
+namespace tessera::client {
+
+class WallMonitor {
+ public:
+  // `wall` must outlive the monitor. Until a tile's kHello gives the
+  // thumbnail size, the mosaic assumes thumbnails of 1/8 of the tile.
+  explicit WallMonitor(const WallConfig& wall);
+
+  // Zero of the stats rows' received_s.
+  void setPlaybackStart(std::chrono::steady_clock::time_point start) { start_ = start; }
+  // Rows also go to `csv` (not owned; may be null).
+  void setCsv(StatsCsvWriter* csv) { csv_ = csv; }
+
+  // The newest seq this client has sent. Frame stats naming a larger seq
+  // cannot be about this client's cameras (a server's leftover from an earlier
+  // client): they are ignored, with one warning per tile.
+  void setSentSeq(std::uint64_t seq) { sent_seq_ = seq; }
+
+  void apply(const HubEvent& event);
+  // kFrameStats ignored by the rule above.
+  std::uint64_t staleRows() const { return stale_rows_; }
+
+  bool connected(int tile) const { return tiles_[static_cast<std::size_t>(tile)].connected; }
+  int connectedCount() const;
+  // Highest seq the tile reported in a kFrameStats; 0 before its first.
+  std::uint64_t reportedSeq(int tile) const {
+    return tiles_[static_cast<std::size_t>(tile)].reported_seq;
+  }
+  // Tiles whose reportedSeq() is below `seq`, ascending.
+  std::vector<int> tilesBelowSeq(std::uint64_t seq) const;
+  // Tiles whose newest thumbnail is older than `seq` (or absent).
+  std::vector<int> tilesWithThumbnailBelowSeq(std::uint64_t seq) const;
+  // The largest frame number reported by any tile; 0 before any.
+  std::uint64_t lastFrame() const { return last_frame_; }
+  bool anyFrame() const { return any_frame_; }
+  // Frame numbers that every tile has now reported, in the order they
+  // completed, since the previous call.
+  std::vector<std::uint64_t> takeCompletedFrames();
+  // Grows with every event that changes what the mosaic shows.
+  std::uint64_t version() const { return version_; }
+
+  const StatsAggregator& aggregator() const { return aggregator_; }
+  const Mosaic& mosaic() const { return *mosaic_; }
+  const TileRecentStats& recent(int tile) const {
+    return tiles_[static_cast<std::size_t>(tile)].recent;
+  }
+
+  // Label parts of every tile, e.g. {"2 (0,1)", "14.2 fps", "bar 0.05 ms"}
+  // (see Mosaic::compose).
+  std::vector<std::vector<std::string>> labels() const;
+  // The mosaic with labels, enlarged `zoom` times (see Mosaic::compose). The
+  // first time no font is found, a warning is logged.
+  RgbImage composeMosaic(int zoom = 1);
+
+ private:
+  struct TileState {
+    bool connected = false;
+    bool hello_seen = false;
+    bool warned_stale = false;
+    std::uint64_t reported_seq = 0;
+    TileRecentStats recent;
+  };
+  const WallConfig& wall_;
+  std::vector<TileState> tiles_;
+  std::unique_ptr<Mosaic> mosaic_;
+  bool layout_from_hello_ = false;
+  StatsAggregator aggregator_;
+  StatsCsvWriter* csv_ = nullptr;
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  std::uint64_t last_frame_ = 0;
+  bool any_frame_ = false;
+  std::vector<std::uint64_t> completed_;
+  std::uint64_t version_ = 0;
+  std::uint64_t sent_seq_ = 0;
+  std::uint64_t stale_rows_ = 0;
+  bool warned_no_font_ = false;
+};
+
+}  // namespace tessera::client

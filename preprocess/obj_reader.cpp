@@ -1,0 +1,218 @@
+// Wavefront OBJ reader: one streaming pass over the lines (v, vn, f; the rest
+// skipped), polygons fan-triangulated, then MeshAssembly's checks. Format as in
+// the Wavefront "Advanced Visualizer" manual, appendix B1. O(file size).
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "preprocess/file_reader.h"
+#include "preprocess/mesh_assembly.h"
+#include "preprocess/mesh_reader.h"
+
+namespace tessera {
+
+namespace {
+
+constexpr std::uint32_t kNoNormal = 0xffffffffu;
+
+class ObjParser {
+ public:
+  explicit ObjParser(const std::string& path) : in_(path) {}
+
+  Mesh parse(ReadReport* report);
+
+ private:
+  [[noreturn]] void fail(const std::string& what) const {
+    throw InputError(in_.path() + ": line " + std::to_string(in_.line()) + ": " + what);
+  }
+  double number(std::string_view token, const char* what) const {
+    double value = 0.0;
+    if (!parseDouble(token, value)) {
+      fail(std::string("expected a number for ") + what + ", found " + quoted(token));
+    }
+    return value;
+  }
+  // Resolves a 1-based or negative (relative) OBJ index against `count`
+  // elements read so far; returns MeshAssembly::kBadIndex for 0 or out of range.
+  std::uint32_t index(std::string_view token, std::size_t count, const char* what) const {
+    std::int64_t value = 0;
+    if (!parseInt(token, value)) {
+      fail(std::string("expected an integer ") + what + " index, found " + quoted(token));
+    }
+    if (value > 0) return MeshAssembly::toCorner(value - 1);
+    if (value < 0) return MeshAssembly::toCorner(static_cast<std::int64_t>(count) + value);
+    return MeshAssembly::kBadIndex;
+  }
+
+  void vertex(std::string_view rest);
+  void normal(std::string_view rest);
+  void face(std::string_view rest);
+  void resolveNormals();
+
+  FileReader in_;
+  MeshAssembly mesh_;
+  std::vector<glm::vec3> colors_;        // as read; one per vertex while all have one
+  bool all_colored_ = true;
+  std::vector<glm::vec3> file_normals_;  // the vn list
+  std::vector<std::uint32_t> corner_normals_;  // parallel to mesh_.corners
+  std::vector<std::uint32_t> face_pos_, face_nrm_;
+};
+
+void ObjParser::vertex(std::string_view rest) {
+  double v[7];
+  int count = 0;
+  static const char* const kWhat[7] = {"the x coordinate of a vertex", "the y coordinate of a vertex",
+                                       "the z coordinate of a vertex", "a vertex's 4th value",
+                                       "a vertex's 5th value", "a vertex's 6th value",
+                                       "a vertex's 7th value"};
+  for (std::string_view token = nextToken(rest); !token.empty(); token = nextToken(rest)) {
+    if (count == 7) fail("too many values after 'v': expected x y z [w] or x y z r g b");
+    v[count] = number(token, kWhat[count]);
+    ++count;
+  }
+  if (count != 3 && count != 4 && count != 6) {
+    fail("expected 3, 4 or 6 numbers after 'v' (x y z [w] or x y z r g b), found " +
+         std::to_string(count));
+  }
+  mesh_.positions.emplace_back(v[0], v[1], v[2]);
+  if (count == 6 && all_colored_) {
+    colors_.emplace_back(static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5]));
+  } else {
+    all_colored_ = false;
+    colors_.clear();
+  }
+}
+
+void ObjParser::normal(std::string_view rest) {
+  double v[3];
+  static const char* const kWhat[3] = {"the x component of a normal", "the y component of a normal",
+                                       "the z component of a normal"};
+  for (int i = 0; i < 3; ++i) {
+    const std::string_view token = nextToken(rest);
+    if (token.empty()) fail("expected 3 numbers after 'vn', found " + std::to_string(i));
+    v[i] = number(token, kWhat[i]);
+  }
+  if (!nextToken(rest).empty()) fail("expected 3 numbers after 'vn', found more");
+  file_normals_.emplace_back(static_cast<float>(v[0]), static_cast<float>(v[1]),
+                             static_cast<float>(v[2]));
+}
+
+void ObjParser::face(std::string_view rest) {
+  face_pos_.clear();
+  face_nrm_.clear();
+  for (std::string_view token = nextToken(rest); !token.empty(); token = nextToken(rest)) {
+    // i, i/t, i//n or i/t/n; the texture index is not used.
+    const std::size_t s1 = token.find('/');
+    const std::string_view pos_text = token.substr(0, s1);
+    std::uint32_t nrm = kNoNormal;
+    if (s1 != std::string_view::npos) {
+      const std::size_t s2 = token.find('/', s1 + 1);
+      if (s2 != std::string_view::npos) {
+        const std::string_view nrm_text = token.substr(s2 + 1);
+        if (nrm_text.find('/') != std::string_view::npos) {
+          fail("expected a face corner i, i/t, i//n or i/t/n, found " + quoted(token));
+        }
+        if (!nrm_text.empty()) nrm = index(nrm_text, file_normals_.size(), "normal");
+      }
+    }
+    face_pos_.push_back(index(pos_text, mesh_.positions.size(), "vertex"));
+    face_nrm_.push_back(nrm);
+  }
+  if (face_pos_.size() < 3) {
+    ++mesh_.report.degenerate_dropped;  // a face with fewer than 3 corners
+    return;
+  }
+  if (face_pos_.size() > 3) ++mesh_.report.polygons_split;
+  for (std::size_t i = 1; i + 1 < face_pos_.size(); ++i) {
+    mesh_.addTriangle(face_pos_[0], face_pos_[i], face_pos_[i + 1]);
+    corner_normals_.push_back(face_nrm_[0]);
+    corner_normals_.push_back(face_nrm_[i]);
+    corner_normals_.push_back(face_nrm_[i + 1]);
+  }
+}
+
+// The Mesh has one normal per position: file normals are used only when every
+// corner that uses a position names the same normal (by index or by value).
+void ObjParser::resolveNormals() {
+  if (file_normals_.empty()) return;
+  mesh_.file_had_normals = true;
+  const std::size_t n = mesh_.positions.size();
+  std::vector<std::uint32_t> chosen(n, kNoNormal);
+  const std::vector<std::uint32_t>& corners = mesh_.corners;
+  for (std::size_t t = 0; t + 2 < corners.size(); t += 3) {
+    if (corners[t] >= n || corners[t + 1] >= n || corners[t + 2] >= n) continue;  // dropped later
+    for (std::size_t k = t; k < t + 3; ++k) {
+      const std::uint32_t nrm = corner_normals_[k];
+      if (nrm >= file_normals_.size()) return;  // a corner without a usable normal
+      std::uint32_t& mine = chosen[corners[k]];
+      if (mine == kNoNormal) {
+        mine = nrm;
+      } else if (mine != nrm && file_normals_[mine] != file_normals_[nrm]) {
+        return;  // the position has two different normals
+      }
+    }
+  }
+  mesh_.normals.resize(n, glm::vec3(0.0f, 0.0f, 1.0f));
+  for (std::size_t i = 0; i < n; ++i) {
+    if (chosen[i] != kNoNormal) mesh_.normals[i] = file_normals_[chosen[i]];
+  }
+}
+
+Mesh ObjParser::parse(ReadReport* report) {
+  std::string_view line;
+  std::string joined;  // a logical line continued with a trailing backslash
+  while (in_.readLine(line)) {
+    if (!line.empty() && line.back() == '\\') {
+      joined.append(line.substr(0, line.size() - 1));
+      joined += ' ';
+      continue;
+    }
+    if (!joined.empty()) {
+      joined.append(line);
+      line = joined;
+    }
+    const std::size_t hash = line.find('#');
+    if (hash != std::string_view::npos) line = line.substr(0, hash);
+    std::string_view rest = line;
+    const std::string_view keyword = nextToken(rest);
+    if (keyword == "v") {
+      vertex(rest);
+    } else if (keyword == "f") {
+      face(rest);
+    } else if (keyword == "vn") {
+      normal(rest);
+    }
+    // vt, o, g, s, usemtl, mtllib, l, p and unknown keywords: skipped.
+    joined.clear();
+  }
+
+  if (all_colored_ && colors_.size() == mesh_.positions.size() && !colors_.empty()) {
+    // Colours are 0..1 floats; some exporters write 0..255 instead.
+    float max_value = 0.0f;
+    for (const glm::vec3& c : colors_) max_value = std::max({max_value, c.x, c.y, c.z});
+    const float scale = max_value > 1.0f ? 1.0f : 255.0f;
+    auto channel = [scale](float value) {
+      const float v = value * scale;
+      if (!(v > 0.0f)) return std::uint8_t{0};
+      if (v >= 255.0f) return std::uint8_t{255};
+      return static_cast<std::uint8_t>(std::lround(v));
+    };
+    mesh_.colors.reserve(colors_.size());
+    for (const glm::vec3& c : colors_) {
+      mesh_.colors.push_back(Rgba8{channel(c.x), channel(c.y), channel(c.z), 255});
+    }
+  }
+  resolveNormals();
+  return mesh_.finish(in_.path(), report);
+}
+
+}  // namespace
+
+Mesh readObj(const std::string& path, ReadReport* report) {
+  ObjParser parser(path);
+  return parser.parse(report);
+}
+
+}  // namespace tessera

@@ -1,0 +1,50 @@
+// The scene a server or the reference renderer draws: a mesh file or the
+// built-in plant, chosen on the command line. Cost: that of the reader or
+// generator plus one normal pass when the file has none.
+#include "preprocess/scene_source.h"
+
+#include <CLI/CLI.hpp>
+
+#include "preprocess/mesh_reader.h"
+#include "preprocess/plant_generator.h"
+
+namespace tessera {
+
+void addSceneOptions(CLI::App& app, SceneSource& source) {
+  app.add_option("--mesh", source.mesh_path,
+                 "mesh file (.obj, .ply) to draw instead of the built-in plant");
+  app.add_option("--triangles", source.triangles,
+                 "triangles of the built-in plant (more make it denser, not larger)")
+      ->capture_default_str()
+      ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1'000'000'000}));
+  app.add_option("--seed", source.seed, "seed of the built-in plant")->capture_default_str();
+}
+
+Mesh loadScene(const SceneSource& source, std::string* description) {
+  Mesh mesh;
+  std::string what;
+  if (source.mesh_path.empty()) {
+    PlantOptions options;
+    options.target_triangles = source.triangles;
+    options.seed = source.seed;
+    mesh = generatePlant(options);
+    what = "plant seed " + std::to_string(source.seed);
+  } else {
+    ReadReport report;
+    mesh = readMesh(source.mesh_path, &report);
+    what = source.mesh_path;
+    if (report.polygons_split + report.degenerate_dropped + report.bad_index_dropped +
+            report.non_finite_dropped !=
+        0) {
+      what += " (" + report.summary() + ")";
+    }
+  }
+  computeVertexNormals(mesh);
+  if (description != nullptr) {
+    *description = what + ": " + std::to_string(mesh.triangleCount()) + " triangles, " +
+                   std::to_string(mesh.vertexCount()) + " vertices";
+  }
+  return mesh;
+}
+
+}  // namespace tessera

@@ -1,0 +1,126 @@
+#!/usr/bin/env bash
+# The main job: builds Tessera if needed, then starts a simulated wall on this
+# machine (one tessera-server rank per tile under mpiexec, headless) and the
+# headless tessera-client playing a camera path over the built-in plant scene.
+# Writes mosaics, the full-resolution wall image of the last frame, the
+# statistics CSV and a summary into one output folder.
+#
+#   scripts/run_wall.sh                      # 2x2 wall, 2M-triangle plant, built-in fly-through
+#   scripts/run_wall.sh --triangles 200000 --frames 30 --out out/small
+#   scripts/run_wall.sh --window --interactive   # real windows per tile + the interactive client
+#
+# Every option is listed by --help.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${TESSERA_BUILD_DIR:-$root/build}
+
+wall=$root/config/wall_2x2.json
+path=$root/config/paths/plant_flythrough.path
+triangles=2000000
+seed=1
+frames=
+rate=30
+out=$root/out/wall
+port=${TESSERA_PORT:-7450}
+display=headless
+interactive=0
+mesh=
+thumb=8
+mosaic_every=10
+
+usage() {
+  cat <<USAGE
+Usage: scripts/run_wall.sh [options]
+  --wall FILE        wall configuration (default config/wall_2x2.json)
+  --path FILE        camera path to play (default config/paths/plant_flythrough.path)
+  --triangles N      triangles of the built-in plant scene (default 2000000)
+  --seed S           seed of the plant generator (default 1)
+  --mesh FILE        draw this .obj/.ply instead of the plant
+  --frames N         play at most N frames of the path (default: all of it)
+  --rate HZ          path sampling rate, frames per second of path time (default 30)
+  --out DIR          output folder (default out/wall)
+  --port P           client port (default 7450, or \$TESSERA_PORT)
+  --thumb-factor F   thumbnail downsampling factor (default 8)
+  --mosaic-every K   write a mosaic PNG every K frames (default 10)
+  --window           show each tile in its own window (needs X; DISPLAY must be set)
+  --interactive      run the interactive client instead of playing the path
+USAGE
+}
+
+while (($#)); do
+  case $1 in
+    --wall) wall=$2; shift 2 ;;
+    --path) path=$2; shift 2 ;;
+    --triangles) triangles=$2; shift 2 ;;
+    --seed) seed=$2; shift 2 ;;
+    --mesh) mesh=$2; shift 2 ;;
+    --frames) frames=$2; shift 2 ;;
+    --rate) rate=$2; shift 2 ;;
+    --out) out=$2; shift 2 ;;
+    --port) port=$2; shift 2 ;;
+    --thumb-factor) thumb=$2; shift 2 ;;
+    --mosaic-every) mosaic_every=$2; shift 2 ;;
+    --window) display=window; shift ;;
+    --interactive) interactive=1; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "run_wall.sh: unknown option $1" >&2; usage >&2; exit 1 ;;
+  esac
+done
+
+"$root/scripts/build.sh" >/dev/null
+mpiexec=$(sed -n 's/^TESSERA_MPIEXEC:INTERNAL=//p' "$build/CMakeCache.txt")
+mpiexec=${mpiexec:-mpiexec.mpich}
+tiles=$(python3 -c 'import json,sys; w=json.load(open(sys.argv[1]))["wall"]; print(w["columns"]*w["rows"])' "$wall")
+
+mkdir -p "$out"
+rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/stats.csv
+scene=(--triangles "$triangles" --seed "$seed")
+[[ -n $mesh ]] && scene=(--mesh "$mesh")
+
+client=("$build/bin/tessera-client" --wall "$wall" --port "$port" --out "$out" --mosaic-every "$mosaic_every")
+if ((interactive)); then
+  client+=(--interactive --path "$path" --quit-servers-on-exit)
+else
+  client+=(--path "$path" --rate "$rate" --capture-last --summary-json "$out/summary.json")
+  [[ -n $frames ]] && client+=(--frames "$frames")
+fi
+
+echo "Tessera: $tiles tiles ($(basename "$wall")), scene: ${mesh:-plant of $triangles triangles}, output: $out"
+"${client[@]}" &
+client_pid=$!
+# llvmpipe threads per rank: the machine's cores shared among the ranks.
+lp_threads=$(( $(nproc) / tiles )); ((lp_threads >= 1)) || lp_threads=1
+LP_NUM_THREADS=$lp_threads "$mpiexec" -n "$tiles" "$build/bin/tessera-server" --wall "$wall" \
+  --client "127.0.0.1:$port" "${scene[@]}" --thumb-factor "$thumb" --capture-dir "$out" \
+  --display "$display" --quiet &
+servers_pid=$!
+
+wait -n "$client_pid" "$servers_pid" || true
+if kill -0 "$client_pid" 2>/dev/null; then
+  echo "run_wall.sh: the tile servers exited before the client finished (see their messages above)" >&2
+  kill "$client_pid" 2>/dev/null || true
+  wait "$client_pid" 2>/dev/null || true
+  exit 1
+fi
+client_status=0
+wait "$client_pid" || client_status=$?
+if ((client_status != 0)); then
+  echo "run_wall.sh: tessera-client failed (status $client_status); stopping the tile servers" >&2
+  kill "$servers_pid" 2>/dev/null || true
+  wait "$servers_pid" 2>/dev/null || true
+  exit "$client_status"
+fi
+# The client asked the servers to quit; give them a moment to flush.
+for _ in $(seq 1 100); do kill -0 "$servers_pid" 2>/dev/null || break; sleep 0.1; done
+if kill -0 "$servers_pid" 2>/dev/null; then
+  echo "run_wall.sh: tile servers did not exit after the quit message; stopping them" >&2
+  kill "$servers_pid" 2>/dev/null || true
+fi
+servers_status=0
+wait "$servers_pid" || servers_status=$?
+last=$(ls "$out"/wall_seq*.png 2>/dev/null | sort | tail -n 1 || true)
+if [[ -n $last ]]; then
+  mv -f "$last" "$out/wall_last_frame.png"
+  echo "full-resolution wall image of the last frame: $out/wall_last_frame.png"
+fi
+exit "$servers_status"

@@ -1,0 +1,14 @@
+#!/usr/bin/env bash
+# Builds Tessera and runs the whole test suite (unit, MPI and integration
+# tests) with CTest. Usage: scripts/test.sh [extra ctest arguments]
+# Window tests need an X display; when there is none, the suite runs under
+# xvfb-run so they run anyway.
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${TESSERA_BUILD_DIR:-$root/build}
+"$root/scripts/build.sh"
+cd "$build"
+if [[ -z ${DISPLAY:-} ]] && command -v xvfb-run >/dev/null; then
+  exec xvfb-run -a -s "-screen 0 1920x1200x24" ctest --output-on-failure "$@"
+fi
+exec ctest --output-on-failure "$@"

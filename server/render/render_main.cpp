@@ -1,0 +1,282 @@
+// tessera-render: the reference renderer. One process draws the whole wall at
+// full resolution (or a single tile) of the same scene with the same renderer
+// as the tile servers, into an image file: the other side of the stitching
+// test (invariant 1). Cost: one scene load and one frame.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <exception>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "common/camera.h"
+#include "common/camera_path.h"
+#include "common/image_io.h"
+#include "common/wall.h"
+#include "preprocess/mesh_reader.h"
+#include "preprocess/scene_source.h"
+#include "server/render/platform.h"
+#include "server/render/scene_renderer.h"
+
+namespace tessera {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// "x,y,z" -> vector; nullopt unless exactly three finite numbers.
+std::optional<glm::dvec3> parseVec3(const std::string& text) {
+  std::vector<double> values;
+  std::stringstream stream(text);
+  std::string item;
+  while (std::getline(stream, item, ',')) {
+    try {
+      std::size_t used = 0;
+      const double v = std::stod(item, &used);
+      if (item.find_first_not_of(" \t", used) != std::string::npos || !std::isfinite(v)) {
+        return std::nullopt;
+      }
+      values.push_back(v);
+    } catch (const std::exception&) {
+      return std::nullopt;
+    }
+  }
+  if (values.size() != 3) return std::nullopt;
+  return glm::dvec3(values[0], values[1], values[2]);
+}
+
+const CLI::Validator kVec3Validator(
+    [](std::string& text) -> std::string {
+      return parseVec3(text) ? std::string() : "expected three comma-separated numbers x,y,z, got '" + text + "'";
+    },
+    "X,Y,Z");
+
+struct Options {
+  std::string wall_path;
+  SceneSource scene;
+  std::string path_file;
+  std::optional<int> frame;
+  double rate_hz = 30.0;
+  std::optional<double> time_s;
+  std::string eye, target, up = "0,0,1";
+  double fov_deg = 50.0;
+  double near_m = 0.1;
+  double far_m = 5000.0;
+  std::optional<int> tile;
+  std::string output;
+  std::uint32_t chunk_triangles = 65536;
+  int repeat = 1;
+};
+
+int run(int argc, char** argv) {
+  Options opt;
+  CLI::App app(
+      "tessera-render: the reference renderer. Draws one frame of a scene with the tile servers'\n"
+      "renderer (headless EGL) into an image file: the whole wall at full resolution (bezels\n"
+      "included, the pixels a bezel hides are drawn too), or with --tile N only that tile.\n"
+      "The camera comes from a camera path (--path, at --frame K of a --rate HZ playback, or at\n"
+      "--time T seconds) or from --eye/--target/--up/--fov. Frame K of a path is the camera at\n"
+      "t0 + K / rate, exactly as tessera-client samples it, so the image can be compared with\n"
+      "the wall's own capture of that frame.\n\n"
+      "Vectors are X,Y,Z; one that starts with a minus sign needs '=': --eye=-80,-60,25.\n"
+      "Errors (bad wall file, path, mesh, options, no EGL) print a message and exit with 1.\n\n"
+      "Examples:\n"
+      "  tessera-render --wall config/wall_2x2.json --path config/paths/plant_orbit.path\n"
+      "                 --frame 30 --rate 30 --output whole.png\n"
+      "  tessera-render --wall config/wall_2x2.json --eye=-80,-60,25 --target 0,0,5 --tile 1\n"
+      "                 --output tile1.png",
+      "tessera-render");
+  app.add_option("--wall", opt.wall_path, "wall configuration (JSON), e.g. config/wall_2x2.json")
+      ->required();
+  addSceneOptions(app, opt.scene);
+
+  auto* path_opt = app.add_option("--path", opt.path_file, "camera path file (see common/camera_path.h)")
+                       ->group("Camera from a path");
+  auto* frame_opt = app.add_option("--frame", opt.frame, "frame K of the path played at --rate (default 0)")
+                        ->check(CLI::NonNegativeNumber)
+                        ->needs(path_opt)
+                        ->group("Camera from a path");
+  app.add_option("--rate", opt.rate_hz, "playback rate in Hz for --frame")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber)
+      ->needs(frame_opt)
+      ->group("Camera from a path");
+  app.add_option("--time", opt.time_s, "time on the path in seconds (clamped to the path)")
+      ->needs(path_opt)
+      ->excludes(frame_opt)
+      ->group("Camera from a path");
+
+  auto* eye_opt = app.add_option("--eye", opt.eye, "eye position in world metres")
+                      ->check(kVec3Validator)
+                      ->excludes(path_opt)
+                      ->group("Camera by hand");
+  auto* target_opt = app.add_option("--target", opt.target, "point looked at in world metres")
+                         ->check(kVec3Validator)
+                         ->needs(eye_opt)
+                         ->excludes(path_opt)
+                         ->group("Camera by hand");
+  eye_opt->needs(target_opt);
+  app.add_option("--up", opt.up, "up direction (not parallel to the view direction)")
+      ->capture_default_str()
+      ->check(kVec3Validator)
+      ->needs(eye_opt)
+      ->group("Camera by hand");
+  app.add_option("--fov", opt.fov_deg, "vertical field of view of the whole wall in degrees")
+      ->capture_default_str()
+      ->check(CLI::Range(1e-3, 179.999))
+      ->needs(eye_opt)
+      ->group("Camera by hand");
+
+  app.add_option("--near", opt.near_m, "near plane distance in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--far", opt.far_m, "far plane distance in metres")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  app.add_option("--tile", opt.tile, "render only tile N (its rank) at the tile's size")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--chunk-triangles", opt.chunk_triangles,
+                 "triangles per culling chunk (as tessera-server's option of that name)")
+      ->capture_default_str()
+      ->check(CLI::Range(1u, 1u << 24));
+  app.add_option("--repeat", opt.repeat,
+                 "draw the frame N times and report the last (the first includes shader compilation)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1000));
+  app.add_option("--output", opt.output, "image file to write (.png, .exr, ...)")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 1;  // --help is not an error
+  }
+
+  if (!(opt.far_m > opt.near_m)) {
+    std::fprintf(stderr, "tessera-render: --far (%g) must be greater than --near (%g)\n", opt.far_m,
+                 opt.near_m);
+    return 1;
+  }
+  if (opt.path_file.empty() && opt.eye.empty()) {
+    std::fprintf(stderr,
+                 "tessera-render: no camera: give --path FILE (with --frame K --rate HZ or --time T) "
+                 "or --eye X,Y,Z --target X,Y,Z [--up X,Y,Z --fov DEG]\n");
+    return 1;
+  }
+
+  const WallConfig wall = loadWallConfig(opt.wall_path);
+  if (opt.tile && *opt.tile >= wall.tileCount()) {
+    std::fprintf(stderr, "tessera-render: --tile %d does not exist in %s; valid 0..%d\n", *opt.tile,
+                 opt.wall_path.c_str(), wall.tileCount() - 1);
+    return 1;
+  }
+
+  Camera camera;
+  std::string camera_text;
+  if (!opt.path_file.empty()) {
+    const CameraPath path = CameraPath::load(opt.path_file);
+    const double t0 = path.keyframes().front().time_s;
+    // The client samples frame K at t0 + double(K) / rate: the same expression.
+    const double t = opt.time_s ? *opt.time_s : t0 + static_cast<double>(opt.frame.value_or(0)) / opt.rate_hz;
+    camera = path.sample(t, opt.near_m, opt.far_m);
+    char buffer[96];
+    if (opt.time_s) {
+      std::snprintf(buffer, sizeof buffer, "t=%.6g s", t);
+    } else {
+      std::snprintf(buffer, sizeof buffer, "frame %d at %g Hz (t=%.6g s)", opt.frame.value_or(0),
+                    opt.rate_hz, t);
+    }
+    camera_text = opt.path_file + " " + buffer;
+  } else {
+    const glm::dvec3 eye = *parseVec3(opt.eye), target = *parseVec3(opt.target), up = *parseVec3(opt.up);
+    const glm::dvec3 view = target - eye;
+    if (glm::length(view) == 0.0) {
+      std::fprintf(stderr, "tessera-render: --eye and --target are the same point\n");
+      return 1;
+    }
+    if (glm::length(glm::cross(glm::normalize(view), up)) < 1e-9) {
+      std::fprintf(stderr, "tessera-render: --up (%s) is parallel to the view direction\n", opt.up.c_str());
+      return 1;
+    }
+    camera = lookAt(eye, target, up, opt.fov_deg * kPi / 180.0);
+    camera.near_m = opt.near_m;
+    camera.far_m = opt.far_m;
+    camera_text = "eye " + opt.eye + " target " + opt.target;
+  }
+
+  int width = 0, height = 0;
+  Frustum frustum;
+  if (opt.tile) {
+    width = wall.tile_width_px;
+    height = wall.tile_height_px;
+    frustum = tileFrustum(wall, camera, *opt.tile);
+  } else {
+    width = wall.wallWidthPx();
+    height = wall.wallHeightPx();
+    frustum = pixelRectFrustum(wall, camera, 0, 0, width, height);
+  }
+
+  // The context first, so that a missing EGL fails before a long scene load.
+  std::unique_ptr<Platform> platform = makeHeadlessPlatform();
+  std::string error;
+  if (!platform->init(width, height, error)) {
+    std::fprintf(stderr, "tessera-render: %s platform: %s\n", platform->name(), error.c_str());
+    return 1;
+  }
+  SceneRenderer renderer;
+  if (!renderer.init(width, height, error)) {
+    std::fprintf(stderr, "tessera-render: renderer: %s\n", error.c_str());
+    return 1;
+  }
+  std::string scene_text;
+  const auto load_start = std::chrono::steady_clock::now();
+  {
+    const Mesh mesh = loadScene(opt.scene, &scene_text);
+    renderer.setMesh(mesh, opt.chunk_triangles);
+  }  // the renderer keeps its own copy on the GPU
+  const double load_ms =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+
+  RenderStats stats;
+  double frame_ms = 0.0;
+  for (int i = 0; i < opt.repeat; ++i) {
+    const auto frame_start = std::chrono::steady_clock::now();
+    stats = renderer.draw(camera, frustum);
+    renderer.finish();
+    frame_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+  }
+  const RgbImage image = renderer.readback();
+  if (!writeImage(opt.output, image, error)) {
+    std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+    return 1;
+  }
+
+  const std::string what = opt.tile ? "tile " + std::to_string(*opt.tile) : std::string("whole wall");
+  std::printf(
+      "tessera-render: %s %dx%d, %s; %s; %llu triangles drawn (%u of %u chunks), cull %.2f ms, "
+      "frame %.1f ms (%.2f M triangles/s), scene load and upload %.0f ms -> %s\n",
+      what.c_str(), width, height, camera_text.c_str(), scene_text.c_str(),
+      static_cast<unsigned long long>(stats.triangles), stats.chunks_drawn, stats.chunks_total,
+      stats.cull_ms, frame_ms, frame_ms > 0.0 ? stats.triangles / frame_ms * 1e-3 : 0.0, load_ms,
+      opt.output.c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace tessera
+
+int main(int argc, char** argv) {
+  try {
+    return tessera::run(argc, argv);
+  } catch (const tessera::ConfigError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+  } catch (const tessera::InputError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "tessera-render: %s\n", e.what());
+  }
+  return 1;
+}

@@ -1,0 +1,127 @@
+// Stats aggregation with hand-made rows: median and nearest-rank p95 of the
+// per-frame slowest tile, the barrier median over all rows, and tile skew
+// (a frame whose tiles drew different cameras) and missing tiles.
+#include "client/stats.h"
+
+#include <gtest/gtest.h>
+
+#include "client/run_summary.h"
+
+namespace tessera::client {
+namespace {
+
+StatsRow row(int tile, std::uint64_t frame, std::uint64_t seq, float frame_ms, float barrier_ms) {
+  StatsRow r;
+  r.tile = tile;
+  r.stats.tile = static_cast<std::uint32_t>(tile);
+  r.stats.frame = frame;
+  r.stats.seq = seq;
+  r.stats.frame_ms = frame_ms;
+  r.stats.barrier_ms = barrier_ms;
+  return r;
+}
+
+TEST(Percentiles, MedianOfOddAndEvenCounts) {
+  EXPECT_DOUBLE_EQ(median({}), 0.0);
+  EXPECT_DOUBLE_EQ(median({3.0}), 3.0);
+  EXPECT_DOUBLE_EQ(median({5.0, 1.0, 3.0}), 3.0);
+  EXPECT_DOUBLE_EQ(median({4.0, 1.0, 3.0, 2.0}), 2.5);
+}
+
+TEST(Percentiles, NearestRank) {
+  std::vector<double> values;
+  for (int i = 1; i <= 20; ++i) values.push_back(i);
+  EXPECT_DOUBLE_EQ(percentileNearestRank(values, 95.0), 19.0);  // ceil(0.95*20) = 19th
+  EXPECT_DOUBLE_EQ(percentileNearestRank(values, 100.0), 20.0);
+  EXPECT_DOUBLE_EQ(percentileNearestRank({7.0}, 95.0), 7.0);
+  EXPECT_DOUBLE_EQ(percentileNearestRank({}, 95.0), 0.0);
+}
+
+TEST(StatsAggregator, FrameTimeIsTheSlowestTileOfEachFrame) {
+  StatsAggregator aggregator(2);
+  // Frame f: tile 0 takes 10+f ms, tile 1 takes 20+f ms; barrier = tile.
+  for (std::uint64_t f = 0; f < 20; ++f) {
+    aggregator.add(row(0, f, f + 1, 10.0f + f, 0.0f));
+    aggregator.add(row(1, f, f + 1, 20.0f + f, 1.0f));
+  }
+  const StatsFigures figures = aggregator.figures();
+  EXPECT_EQ(figures.rows, 40u);
+  EXPECT_EQ(figures.frames_drawn, 20u);
+  EXPECT_DOUBLE_EQ(figures.frame_ms_median, 29.5);  // median of 20..39
+  EXPECT_DOUBLE_EQ(figures.frame_ms_p95, 38.0);     // 19th of 20..39
+  EXPECT_DOUBLE_EQ(figures.barrier_ms_median, 0.5);
+  EXPECT_EQ(figures.tile_skew, 0u);
+  EXPECT_EQ(figures.frames_missing_tile, 0u);
+}
+
+TEST(StatsAggregator, DetectsSkewAndMissingTiles) {
+  StatsAggregator aggregator(3);
+  for (std::uint64_t f = 0; f < 5; ++f) {
+    for (int t = 0; t < 3; ++t) {
+      // Frame 2: tile 1 drew another camera. Frame 4: tile 2 never reported.
+      const std::uint64_t seq = (f == 2 && t == 1) ? 99 : f + 1;
+      if (f == 4 && t == 2) continue;
+      aggregator.add(row(t, f, seq, 10.0f, 0.1f));
+    }
+  }
+  EXPECT_EQ(aggregator.tilesReported(0), 3);
+  EXPECT_EQ(aggregator.tilesReported(4), 2);
+  EXPECT_EQ(aggregator.tilesReported(17), 0);
+  const StatsFigures figures = aggregator.figures();
+  EXPECT_EQ(figures.frames_drawn, 5u);
+  EXPECT_EQ(figures.tile_skew, 1u);
+  ASSERT_EQ(figures.skewed_frames.size(), 1u);
+  EXPECT_EQ(figures.skewed_frames[0], 2u);
+  EXPECT_EQ(figures.frames_missing_tile, 1u);
+}
+
+TEST(StatsAggregator, ADuplicateRowDoesNotCountAsAnotherTile) {
+  StatsAggregator aggregator(2);
+  aggregator.add(row(0, 3, 4, 1.0f, 0.0f));
+  aggregator.add(row(0, 3, 4, 1.0f, 0.0f));
+  EXPECT_EQ(aggregator.tilesReported(3), 1);
+  EXPECT_EQ(aggregator.figures().frames_missing_tile, 1u);
+}
+
+TEST(TileRecentStats, FpsFromArrivalsAndBarrierMedian) {
+  TileRecentStats recent;
+  EXPECT_DOUBLE_EQ(recent.fps(), 0.0);
+  recent.add(0.0, 50.0f, 0.2f);
+  EXPECT_DOUBLE_EQ(recent.fps(), 20.0);  // one frame: from frame_ms
+  for (int i = 1; i <= 30; ++i) recent.add(i * 0.1, 50.0f, i <= 20 ? 0.2f : 0.4f);
+  EXPECT_EQ(recent.count(), TileRecentStats::kWindow);
+  EXPECT_NEAR(recent.fps(), 10.0, 1e-9);  // one frame per 0.1 s
+  EXPECT_NEAR(recent.barrierMedianMs(), 0.4, 1e-6);
+}
+
+TEST(RunSummary, TextAndJsonCarryTheFigures) {
+  RunSummary summary;
+  summary.mode = "headless";
+  summary.pace = "lockstep";
+  summary.tiles = 4;
+  summary.cameras_sent = 12;
+  summary.thumbnails_received = 40;
+  summary.figures.frames_drawn = 12;
+  summary.figures.frame_ms_median = 31.25;
+  summary.figures.frame_ms_p95 = 40.5;
+  summary.figures.barrier_ms_median = 0.05;
+  summary.mosaics = {"out/mosaic_000000.png", "out/mosaic_000010.png"};
+  summary.output_files = {"out/stats.csv", "out/mosaic_000000.png", "out/mosaic_000010.png",
+                          "out/summary.txt"};
+  const std::string text = summaryText(summary);
+  for (const char* word : {"frames drawn", "cameras sent", "median 31.25 ms", "p95 40.50 ms",
+                           "barrier", "tile skew", "missing", "thumbnails received",
+                           "out/stats.csv", "2 mosaic PNGs"}) {
+    EXPECT_NE(text.find(word), std::string::npos) << word << " in\n" << text;
+  }
+  const nlohmann::json json = summaryJson(summary);
+  EXPECT_EQ(json["frames_drawn"], 12);
+  EXPECT_EQ(json["cameras_sent"], 12);
+  EXPECT_EQ(json["tile_skew"], 0);
+  EXPECT_DOUBLE_EQ(json["frame_ms_p95"].get<double>(), 40.5);
+  EXPECT_EQ(json["output_files"].size(), 4u);
+  EXPECT_EQ(json["status"], "ok");
+}
+
+}  // namespace
+}  // namespace tessera::client

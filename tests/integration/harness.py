@@ -1,0 +1,113 @@
+"""Helpers for the integration tests: start the real tessera-client and real
+tessera-server ranks under mpiexec on loopback, wait for them, read what they
+wrote. Each test script is a CTest test; it exits non-zero on failure."""
+
+import csv
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+BUILD = os.environ["TESSERA_BUILD_DIR"]
+SOURCE = os.environ["TESSERA_SOURCE_DIR"]
+MPIEXEC = os.environ.get("TESSERA_MPIEXEC") or "mpiexec.mpich"
+BIN = os.path.join(BUILD, "bin")
+
+
+def config(name):
+    return os.path.join(SOURCE, "config", name)
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def fail(message):
+    print("FAIL: " + message, flush=True)
+    sys.exit(1)
+
+
+def check(condition, message):
+    if not condition:
+        fail(message)
+    print("ok: " + message, flush=True)
+
+
+def start_client(port, wall, out, *args, log=None):
+    cmd = [os.path.join(BIN, "tessera-client"), "--wall", wall, "--port", str(port), "--out", out,
+           "--summary-json", os.path.join(out, "summary.json"), *args]
+    print("+ " + " ".join(cmd), flush=True)
+    return subprocess.Popen(cmd, stdout=log or None, stderr=subprocess.STDOUT if log else None)
+
+
+def start_servers(port, wall, ranks, *args, log=None):
+    cmd = [MPIEXEC, "-n", str(ranks), os.path.join(BIN, "tessera-server"), "--wall", wall,
+           "--client", "127.0.0.1:%d" % port, *args]
+    print("+ " + " ".join(cmd), flush=True)
+    env = dict(os.environ, LP_NUM_THREADS="1")
+    return subprocess.Popen(cmd, env=env, stdout=log or None, stderr=subprocess.STDOUT if log else None,
+                            start_new_session=True)
+
+
+def wait(proc, timeout, what):
+    try:
+        return proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        stop(proc)
+        fail("%s did not finish within %d s" % (what, timeout))
+
+
+def stop(proc):
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def read_stats(out):
+    with open(os.path.join(out, "stats.csv"), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def read_summary(out):
+    with open(os.path.join(out, "summary.json")) as f:
+        return json.load(f)
+
+
+def seqs_by_frame(rows):
+    """frame -> {tile: seq}"""
+    frames = {}
+    for r in rows:
+        frames.setdefault(int(r["frame"]), {})[int(r["tile"])] = int(r["seq"])
+    return frames
+
+
+def skewed_frames(rows, tiles):
+    """Frames where the tiles did not all draw the same camera, or some tile is missing."""
+    bad = []
+    for frame, seqs in sorted(seqs_by_frame(rows).items()):
+        if len(seqs) != tiles or len(set(seqs.values())) != 1:
+            bad.append((frame, seqs))
+    return bad
+
+
+def tmpdir(name):
+    path = os.path.join(BUILD, "test-output", name)
+    subprocess.run(["rm", "-rf", path], check=True)
+    os.makedirs(path)
+    return path

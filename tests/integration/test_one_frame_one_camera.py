@@ -1,0 +1,34 @@
+"""Invariant 2, one frame, one camera: 4 tile servers under mpiexec and the
+real client on loopback. Over 100+ drawn frames every tile's drawn camera
+sequence number agrees at every swap, both when the client waits for the
+wall (lockstep) and when it streams cameras faster than the wall draws
+(realtime), where the ranks' newest cameras differ and only the per-frame
+agreement keeps them together."""
+
+import os
+from harness import *
+
+wall = config("wall_2x2_small.json")
+scene = ["--triangles", "20000", "--thumb-factor", "4"]
+
+for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 600)):
+    out = tmpdir("sync_" + pace)
+    port = free_port()
+    client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--rate", str(rate),
+                          "--frames", str(frames), "--pace", pace, "--mosaic-every", "0")
+    servers = start_servers(port, wall, 4, *scene)
+    check(wait(client, 300, "client (%s)" % pace) == 0, "%s: client finished" % pace)
+    check(wait(servers, 60, "servers") == 0, "%s: servers exited cleanly after the quit message" % pace)
+    rows = read_stats(out)
+    drawn = seqs_by_frame(rows)
+    print("%s: %d frames drawn, %d stats rows" % (pace, len(drawn), len(rows)))
+    check(len(drawn) >= 100, "%s: at least 100 frames drawn (%d)" % (pace, len(drawn)))
+    bad = skewed_frames(rows, 4)
+    check(not bad, "%s: every tile drew the same camera at every swap (first bad: %s)" % (pace, bad[:3]))
+    seqs = [next(iter(s.values())) for _, s in sorted(drawn.items())]
+    check(all(a < b for a, b in zip(seqs, seqs[1:])), "%s: drawn cameras strictly increase" % pace)
+    check(seqs[-1] == frames, "%s: the last camera (%d) was drawn (%d)" % (pace, frames, seqs[-1]))
+    if pace == "lockstep":
+        check(seqs == list(range(1, frames + 1)), "lockstep: every camera drawn exactly once")
+    summary = read_summary(out)
+    check(summary.get("tile_skew") == 0, "%s: client summary reports tile skew 0" % pace)

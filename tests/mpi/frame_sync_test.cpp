@@ -1,0 +1,60 @@
+// FrameSync under real MPI ranks (own main; registered with 4 ranks): the
+// agreed camera is the minimum of the ranks' newest, a session mismatch or a
+// rank without a camera holds the wall, and one rank's quit stops all.
+#include <mpi.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+#include "server/frame_sync.h"
+
+namespace {
+
+int failures = 0;
+
+void expect(bool ok, const char* what, int rank) {
+  if (!ok) {
+    std::fprintf(stderr, "rank %d: FAILED: %s\n", rank, what);
+    ++failures;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  MPI_Init(&argc, &argv);
+  int rank = 0, size = 0;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  tessera::FrameSync sync(MPI_COMM_WORLD);
+
+  // Every rank follows session 7; rank r has received cameras up to 10 + r.
+  tessera::SyncResult r = sync.exchange({7, static_cast<std::uint64_t>(10 + rank), false});
+  expect(r.ready, "ready when all ranks follow one session", rank);
+  expect(r.session == 7, "agreed session", rank);
+  expect(r.seq == 10, "agreed camera is the minimum of the newest", rank);
+  expect(!r.quit, "no quit", rank);
+
+  // The last rank still follows an older client session: hold the wall.
+  r = sync.exchange({rank == size - 1 ? 5u : 9u, 3, false});
+  expect(!r.ready, "not ready while sessions differ", rank);
+
+  // One rank has no camera yet.
+  r = sync.exchange({9, rank == 0 ? 0u : 4u, false});
+  expect(!r.ready, "not ready while a rank has no camera", rank);
+
+  // One rank was asked to quit: all see it.
+  r = sync.exchange({9, 4, rank == 1 % size});
+  expect(r.quit, "one rank's quit reaches every rank", rank);
+
+  // Polled wait stays cheap: 200 exchanges, report the mean.
+  double total_ms = 0.0;
+  for (int i = 0; i < 200; ++i) total_ms += sync.exchange({9, 4, false}).wait_ms;
+  if (rank == 0) std::printf("mean polled collective wait over 200 frames: %.3f ms (%d ranks)\n", total_ms / 200, size);
+
+  int all_failures = 0;
+  MPI_Allreduce(&failures, &all_failures, 1, MPI_INT, MPI_SUM, MPI_COMM_WORLD);
+  if (rank == 0) std::printf(all_failures ? "FAILED\n" : "PASSED\n");
+  MPI_Finalize();
+  return all_failures ? EXIT_FAILURE : EXIT_SUCCESS;
+}

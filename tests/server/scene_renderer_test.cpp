@@ -1,0 +1,419 @@
+// Headless rendering (EGL surfaceless, llvmpipe) of small hand-made meshes:
+// colours and background, chunk culling, reversed-Z depth precision,
+// relative-to-eye precision far from the origin, and stitching of a 2x2
+// wall's tiles against one whole-wall render (invariant 1).
+// Each test skips (GTEST_SKIP) when no OpenGL 4.5 core context can be made.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "common/camera.h"
+#include "common/image.h"
+#include "common/image_io.h"
+#include "common/wall.h"
+#include "server/render/platform.h"
+#include "server/render/scene_renderer.h"
+
+namespace tessera {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+// The renderer's sky, 0.10/0.12/0.15 in RGBA8.
+constexpr int kSky[3] = {26, 31, 38};
+
+struct Rgb {
+  int r, g, b;
+};
+
+Rgb pixel(const RgbImage& image, int x, int y) {
+  const std::uint8_t* p = image.row(y) + 3 * x;
+  return {p[0], p[1], p[2]};
+}
+
+::testing::AssertionResult near(const Rgb& got, int r, int g, int b, int tolerance = 1) {
+  if (std::abs(got.r - r) <= tolerance && std::abs(got.g - g) <= tolerance &&
+      std::abs(got.b - b) <= tolerance) {
+    return ::testing::AssertionSuccess();
+  }
+  return ::testing::AssertionFailure() << "pixel (" << got.r << "," << got.g << "," << got.b
+                                       << ") is not (" << r << "," << g << "," << b << ") +-"
+                                       << tolerance;
+}
+
+bool isSky(const Rgb& p) { return near(p, kSky[0], kSky[1], kSky[2]); }
+
+// How two images of equal size differ: pixels with any channel off by at
+// least 1 and by more than 1 step, the largest channel error, and PSNR/RMS
+// from compareImages. (The pixel counts are done here: compareImages is asked
+// with a threshold of 1.0 so that no pixel "fails".)
+struct Difference {
+  long long pixels_differing = 0;
+  long long pixels_over_one_step = 0;
+  int max_error = 0;  // in 1/255 steps
+  ImageDifference stats;
+};
+
+Difference difference(const RgbImage& a, const RgbImage& b) {
+  Difference d;
+  EXPECT_EQ(a.width, b.width);
+  EXPECT_EQ(a.height, b.height);
+  if (a.width != b.width || a.height != b.height) return d;
+  for (std::size_t i = 0; i < a.pixels.size(); i += 3) {
+    int worst = 0;
+    for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(int(a.pixels[i + c]) - int(b.pixels[i + c])));
+    d.pixels_differing += worst > 0;
+    d.pixels_over_one_step += worst > 1;
+    d.max_error = std::max(d.max_error, worst);
+  }
+  std::string error;
+  EXPECT_TRUE(compareImages(a, b, 1.0, d.stats, error)) << error;
+  return d;
+}
+
+// An axis-aligned rectangle facing +Z at height z, with a normal and colour.
+void addQuadZ(Mesh& mesh, glm::dvec3 center, double half_w, double half_h, Rgba8 color) {
+  const std::uint32_t base = static_cast<std::uint32_t>(mesh.positions.size());
+  mesh.positions.push_back(center + glm::dvec3(-half_w, -half_h, 0.0));
+  mesh.positions.push_back(center + glm::dvec3(half_w, -half_h, 0.0));
+  mesh.positions.push_back(center + glm::dvec3(half_w, half_h, 0.0));
+  mesh.positions.push_back(center + glm::dvec3(-half_w, half_h, 0.0));
+  for (int i = 0; i < 4; ++i) {
+    mesh.normals.push_back(glm::vec3(0.0f, 0.0f, 1.0f));
+    mesh.colors.push_back(color);
+  }
+  mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+}
+
+// A closed box: 12 triangles, per-face normals and colour.
+void addBox(Mesh& mesh, glm::dvec3 lo, glm::dvec3 hi, Rgba8 color) {
+  const glm::dvec3 c[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z},
+                           {lo.x, hi.y, lo.z}, {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z},
+                           {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
+  const int faces[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
+                           {2, 3, 7, 6}, {1, 2, 6, 5}, {0, 4, 7, 3}};
+  const glm::vec3 normals[6] = {{0, 0, -1}, {0, 0, 1}, {0, -1, 0}, {0, 1, 0}, {1, 0, 0}, {-1, 0, 0}};
+  for (int f = 0; f < 6; ++f) {
+    const std::uint32_t base = static_cast<std::uint32_t>(mesh.positions.size());
+    for (int k = 0; k < 4; ++k) {
+      mesh.positions.push_back(c[faces[f][k]]);
+      mesh.normals.push_back(normals[f]);
+      mesh.colors.push_back(color);
+    }
+    mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+  }
+}
+
+// A camera at `eye` looking down -Z (orientation identity), world +Y up.
+Camera cameraLookingDownZ(glm::dvec3 eye, double near_m, double far_m) {
+  Camera camera;
+  camera.position = eye;
+  camera.near_m = near_m;
+  camera.far_m = far_m;
+  return camera;
+}
+
+Frustum symmetricFrustum(const Camera& camera, double aspect) {
+  Frustum f;
+  f.near_m = camera.near_m;
+  f.far_m = camera.far_m;
+  f.top = camera.near_m * std::tan(camera.fov_y_rad * 0.5);
+  f.bottom = -f.top;
+  f.right = f.top * aspect;
+  f.left = -f.right;
+  return f;
+}
+
+class SceneRendererTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    platform_ = makeHeadlessPlatform();
+    std::string error;
+    if (!platform_->init(1, 1, error)) {
+      GTEST_SKIP() << "no headless OpenGL 4.5 core context (" << error << "); GL tests skipped";
+    }
+  }
+
+  // A renderer of the given size, or a fatal failure.
+  std::unique_ptr<SceneRenderer> makeRenderer(int width_px, int height_px) {
+    auto renderer = std::make_unique<SceneRenderer>();
+    std::string error;
+    EXPECT_TRUE(renderer->init(width_px, height_px, error)) << error;
+    return renderer;
+  }
+
+  std::unique_ptr<Platform> platform_;
+};
+
+TEST_F(SceneRendererTest, QuadInFrontHasItsColourAndCornersAreSky) {
+  Mesh mesh;
+  addQuadZ(mesh, {0.0, 0.0, -5.0}, 1.0, 1.0, {200, 100, 50, 255});
+  auto renderer = makeRenderer(64, 48);
+  renderer->setMesh(mesh);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const RenderStats stats = renderer->draw(camera, symmetricFrustum(camera, 64.0 / 48.0));
+  EXPECT_EQ(stats.chunks_total, 1u);
+  EXPECT_EQ(stats.chunks_drawn, 1u);
+  EXPECT_EQ(stats.triangles, 2u);
+  const RgbImage image = renderer->readback();
+  ASSERT_EQ(image.width, 64);
+  ASSERT_EQ(image.height, 48);
+  // Facing the headlight: Lambert 1, so the vertex colour itself.
+  EXPECT_TRUE(near(pixel(image, 32, 24), 200, 100, 50));
+  EXPECT_TRUE(isSky(pixel(image, 0, 0)));
+  EXPECT_TRUE(isSky(pixel(image, 63, 0)));
+  EXPECT_TRUE(isSky(pixel(image, 0, 47)));
+  EXPECT_TRUE(isSky(pixel(image, 63, 47)));
+}
+
+TEST_F(SceneRendererTest, RowsRunTopToBottom) {
+  // Red above the view axis, blue below.
+  Mesh mesh;
+  addQuadZ(mesh, {0.0, 0.5, -5.0}, 1.0, 0.5, {255, 0, 0, 255});
+  addQuadZ(mesh, {0.0, -0.5, -5.0}, 1.0, 0.5, {0, 0, 255, 255});
+  auto renderer = makeRenderer(32, 32);
+  renderer->setMesh(mesh);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  renderer->draw(camera, symmetricFrustum(camera, 1.0));
+  const RgbImage image = renderer->readback();
+  const Rgb top = pixel(image, 16, 10), bottom = pixel(image, 16, 22);
+  EXPECT_GT(top.r, 200);
+  EXPECT_LT(top.b, 20);
+  EXPECT_GT(bottom.b, 200);
+  EXPECT_LT(bottom.r, 20);
+}
+
+TEST_F(SceneRendererTest, MeshWithoutNormalsOrColoursIsLitGrey) {
+  Mesh mesh;
+  addQuadZ(mesh, {0.0, 0.0, -5.0}, 1.0, 1.0, {});
+  mesh.normals.clear();
+  mesh.colors.clear();
+  auto renderer = makeRenderer(32, 32);
+  renderer->setMesh(mesh);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  renderer->draw(camera, symmetricFrustum(camera, 1.0));
+  EXPECT_TRUE(near(pixel(renderer->readback(), 16, 16), 180, 180, 180));
+}
+
+TEST_F(SceneRendererTest, EmptySceneIsSkyAndMeshesCanBeReplacedAndResized) {
+  auto renderer = makeRenderer(32, 32);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  RenderStats stats = renderer->draw(camera, symmetricFrustum(camera, 1.0));
+  EXPECT_EQ(stats.chunks_total, 0u);
+  EXPECT_TRUE(isSky(pixel(renderer->readback(), 16, 16)));
+
+  Mesh red, blue;
+  addQuadZ(red, {0.0, 0.0, -5.0}, 1.0, 1.0, {255, 0, 0, 255});
+  addQuadZ(blue, {0.0, 0.0, -5.0}, 1.0, 1.0, {0, 0, 255, 255});
+  renderer->setMesh(red);
+  renderer->setMesh(blue);
+  std::string error;
+  ASSERT_TRUE(renderer->init(20, 10, error)) << error;
+  EXPECT_EQ(renderer->width(), 20);
+  EXPECT_EQ(renderer->height(), 10);
+  EXPECT_NE(renderer->framebuffer(), 0u);
+  stats = renderer->draw(camera, symmetricFrustum(camera, 2.0));
+  EXPECT_EQ(stats.chunks_total, 1u);
+  const RgbImage image = renderer->readback();
+  ASSERT_EQ(image.width, 20);
+  ASSERT_EQ(image.height, 10);
+  EXPECT_TRUE(near(pixel(image, 10, 5), 0, 0, 255));
+}
+
+TEST_F(SceneRendererTest, BoxBehindTheCameraIsCulled) {
+  Mesh mesh;
+  addBox(mesh, {-1.0, -1.0, 4.0}, {1.0, 1.0, 6.0}, {255, 255, 0, 255});  // behind: +Z
+  auto renderer = makeRenderer(32, 32);
+  renderer->setMesh(mesh);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const RenderStats stats = renderer->draw(camera, symmetricFrustum(camera, 1.0));
+  EXPECT_EQ(stats.chunks_total, 1u);
+  EXPECT_EQ(stats.chunks_drawn, 0u);
+  EXPECT_EQ(stats.triangles, 0u);
+  const RgbImage image = renderer->readback();
+  EXPECT_TRUE(isSky(pixel(image, 16, 16)));
+}
+
+TEST_F(SceneRendererTest, BoxOutsideTheTileFrustumIsCulledAndOthersDrawn) {
+  // One box straight ahead, one far to the right; one chunk each.
+  Mesh mesh;
+  addBox(mesh, {-1.0, -1.0, -12.0}, {1.0, 1.0, -10.0}, {255, 0, 0, 255});
+  addBox(mesh, {40.0, -1.0, -12.0}, {42.0, 1.0, -10.0}, {0, 255, 0, 255});
+  auto renderer = makeRenderer(32, 32);
+  renderer->setMesh(mesh, 12);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const Frustum whole = symmetricFrustum(camera, 1.0);
+  RenderStats stats = renderer->draw(camera, whole);
+  EXPECT_EQ(stats.chunks_total, 2u);
+  EXPECT_EQ(stats.chunks_drawn, 1u);
+  EXPECT_EQ(stats.triangles, 12u);
+
+  // The right half of that frustum as a tile: the centred box (x <= 1 m at
+  // 10 m) stays left of it, the other box right of it.
+  Frustum right_tile = whole;
+  right_tile.left = whole.right * 0.5;
+  stats = renderer->draw(camera, right_tile);
+  EXPECT_EQ(stats.chunks_drawn, 0u);
+  EXPECT_EQ(stats.triangles, 0u);
+  EXPECT_TRUE(isSky(pixel(renderer->readback(), 16, 16)));
+
+  // Beyond the far plane.
+  Camera short_sight = camera;
+  short_sight.far_m = 5.0;
+  stats = renderer->draw(short_sight, symmetricFrustum(short_sight, 1.0));
+  EXPECT_EQ(stats.chunks_drawn, 0u);
+}
+
+// Reversed-Z with a float depth buffer keeps relative depth precision of a
+// float everywhere: near 1e-3 m and far 1e7 m still separate two quads 1 mm
+// apart at 10 km. (A conventional [-1,1] depth mapping would store both as
+// 1 - 2e-7, one float step below 1, and fight.)
+TEST_F(SceneRendererTest, ReversedZSeparatesOneMillimetreAtTenKilometres) {
+  const double distance_m = 1e4, gap_m = 1e-3;
+  for (const bool near_first : {true, false}) {
+    SCOPED_TRACE(near_first ? "near quad drawn first" : "far quad drawn first");
+    Mesh mesh;
+    const Rgba8 green{0, 255, 0, 255}, red{255, 0, 0, 255};
+    if (near_first) {
+      addQuadZ(mesh, {0.0, 0.0, -distance_m}, 1e4, 1e4, green);
+      addQuadZ(mesh, {0.0, 0.0, -distance_m - gap_m}, 1e4, 1e4, red);
+    } else {
+      addQuadZ(mesh, {0.0, 0.0, -distance_m - gap_m}, 1e4, 1e4, red);
+      addQuadZ(mesh, {0.0, 0.0, -distance_m}, 1e4, 1e4, green);
+    }
+    auto renderer = makeRenderer(32, 32);
+    renderer->setMesh(mesh);
+    const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 1e-3, 1e7);
+    renderer->draw(camera, symmetricFrustum(camera, 1.0));
+    const RgbImage image = renderer->readback();
+    int green_pixels = 0, red_pixels = 0;
+    for (int y = 8; y < 24; ++y) {
+      for (int x = 8; x < 24; ++x) {
+        const Rgb p = pixel(image, x, y);
+        green_pixels += p.g > 200 && p.r < 50;
+        red_pixels += p.r > 200 && p.g < 50;
+      }
+    }
+    EXPECT_EQ(green_pixels, 256) << red_pixels << " of 256 pixels show the farther quad";
+  }
+}
+
+// Invariant 7: the same scene and camera moved by (1e7, 1e7, 0) m render the
+// same image. Coordinates are not binary fractions, so the translated world
+// positions are rounded in double (to ~2e-9 m); the renderer subtracts the
+// eye in double before anything reaches float. Tolerance: no pixel may differ
+// by more than 1/255 (float rounding of a vertex can move an edge's coverage
+// or a shade by one step), and at most 0.5% of pixels may differ at all.
+// In practice the images are identical.
+TEST_F(SceneRendererTest, FarFromTheOriginRendersTheSameImage) {
+  // Float world coordinates could not even hold this scene: at 1e7 m a float
+  // has a spacing of 1 m.
+  static_assert(static_cast<float>(1e7 + 0.3) == static_cast<float>(1e7));
+  const auto scene = [](glm::dvec3 shift) {
+    Mesh mesh;
+    addBox(mesh, shift + glm::dvec3(-0.73, -0.41, -3.3), shift + glm::dvec3(0.29, 0.37, -2.1),
+           {220, 60, 40, 255});
+    addBox(mesh, shift + glm::dvec3(0.13, -0.9, -4.7), shift + glm::dvec3(1.1, 0.7, -3.9),
+           {40, 200, 90, 255});
+    addQuadZ(mesh, shift + glm::dvec3(0.1, 0.1, -6.3), 3.3, 2.7, {90, 90, 230, 255});
+    return mesh;
+  };
+  const auto render = [this](const Mesh& mesh, glm::dvec3 eye, glm::dvec3 target) {
+    auto renderer = makeRenderer(96, 72);
+    renderer->setMesh(mesh);
+    Camera camera = lookAt(eye, target, {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
+    camera.near_m = 0.01;
+    camera.far_m = 1000.0;
+    renderer->draw(camera, symmetricFrustum(camera, 96.0 / 72.0));
+    return renderer->readback();
+  };
+  const glm::dvec3 shift(1e7, 1e7, 0.0);
+  const glm::dvec3 eye(0.37, 0.53, 1.1), target(0.05, -0.1, -3.0);
+  const RgbImage at_origin = render(scene(glm::dvec3(0.0)), eye, target);
+  const RgbImage far_away = render(scene(shift), eye + shift, target + shift);
+
+  const Difference diff = difference(at_origin, far_away);
+  const long long total = static_cast<long long>(at_origin.width) * at_origin.height;
+  std::printf("relative-to-eye at 1e7 m: %lld of %lld pixels differ, max error %d/255, PSNR %.1f dB\n",
+              diff.pixels_differing, total, diff.max_error, diff.stats.psnr_db);
+  RecordProperty("pixels_differing", std::to_string(diff.pixels_differing));
+  EXPECT_LE(diff.max_error, 1);
+  EXPECT_LE(diff.pixels_differing, total / 200);
+  // And the scene is really there: most of the image is not sky.
+  int sky = 0;
+  for (int y = 0; y < far_away.height; ++y) {
+    for (int x = 0; x < far_away.width; ++x) sky += isSky(pixel(far_away, x, y));
+  }
+  EXPECT_LT(sky, far_away.width * far_away.height / 2);
+}
+
+// Invariant 1 at the renderer: on a bezel-free 2x2 wall, the four tiles drawn
+// with tileFrustum and pasted side by side equal one render of the whole wall
+// with pixelRectFrustum of the full image. The sub-frusta differ from the whole
+// only by an exact pixel offset, but their matrices are computed separately,
+// so float rounding of vertex positions can flip the coverage of a pixel whose
+// centre lies on an edge, or a shade by one step. Tolerance: at most 0.2% of
+// pixels may differ, and only where an edge passes (any error allowed there).
+TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
+  const WallConfig wall = parseWallConfig(R"({
+    "name": "test 2x2",
+    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [2.0, 0, 0], "top_left_m": [0, 1.6, 0],
+             "columns": 2, "rows": 2, "tile_pixels": [120, 96], "bezel_m": [0, 0]}
+  })",
+                                          "test-wall.json");
+  ASSERT_EQ(wall.tileCount(), 4);
+  const int wall_w = wall.wallWidthPx(), wall_h = wall.wallHeightPx();
+  ASSERT_EQ(wall_w, 240);
+  ASSERT_EQ(wall_h, 192);
+
+  // Many oblique edges cross the seams: a field of boxes at varied depths
+  // and a tilted, many-coloured ground.
+  Mesh mesh;
+  for (int i = 0; i < 7; ++i) {
+    for (int j = 0; j < 5; ++j) {
+      const double x = -3.1 + i * 0.93, y = -1.9 + j * 0.87, z = -4.0 - 0.61 * ((i * 3 + j) % 5);
+      const Rgba8 color{static_cast<std::uint8_t>(40 + 30 * i), static_cast<std::uint8_t>(60 + 35 * j),
+                        static_cast<std::uint8_t>(200 - 20 * i), 255};
+      addBox(mesh, {x, y, z}, {x + 0.41 + 0.05 * j, y + 0.37 + 0.04 * i, z + 0.5}, color);
+    }
+  }
+  addQuadZ(mesh, {0.0, 0.0, -8.0}, 6.0, 4.0, {150, 150, 120, 255});
+
+  Camera camera = lookAt({0.71, 0.43, 2.0}, {0.0, 0.0, -5.0}, {0.1, 1.0, 0.0}, 55.0 * kPi / 180.0);
+  camera.near_m = 0.05;
+  camera.far_m = 500.0;
+
+  RgbImage stitched(wall_w, wall_h);
+  for (int tile = 0; tile < wall.tileCount(); ++tile) {
+    auto renderer = makeRenderer(wall.tile_width_px, wall.tile_height_px);
+    renderer->setMesh(mesh, 24);
+    renderer->draw(camera, tileFrustum(wall, camera, tile));
+    blit(renderer->readback(), stitched, wall.tileOffsetXPx(tile), wall.tileOffsetYPx(tile));
+  }
+  auto whole_renderer = makeRenderer(wall_w, wall_h);
+  whole_renderer->setMesh(mesh, 24);
+  whole_renderer->draw(camera, pixelRectFrustum(wall, camera, 0, 0, wall_w, wall_h));
+  const RgbImage whole = whole_renderer->readback();
+
+  const Difference diff = difference(stitched, whole);
+  const long long total = static_cast<long long>(wall_w) * wall_h;
+  std::printf(
+      "stitching 2x2 of %dx%d: %lld of %lld pixels differ (%lld by more than 1/255), "
+      "max error %d/255, PSNR %.1f dB\n",
+      wall.tile_width_px, wall.tile_height_px, diff.pixels_differing, total,
+      diff.pixels_over_one_step, diff.max_error, diff.stats.psnr_db);
+  RecordProperty("pixels_differing", std::to_string(diff.pixels_differing));
+  if (std::getenv("TESSERA_TEST_DUMP") != nullptr) {
+    std::string ignored;
+    writeImage("stitch-tiles.png", stitched, ignored);
+    writeImage("stitch-whole.png", whole, ignored);
+  }
+  EXPECT_LE(diff.pixels_differing, total / 500);
+}
+
+}  // namespace
+}  // namespace tessera
