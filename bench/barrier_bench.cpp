@@ -1,6 +1,6 @@
 // Swap-barrier cost when ranks outnumber cores: a blocking MPI_Barrier
 // against the polled MPI_Iallreduce that tessera-server uses (FrameSync).
-// Prints the mean and 95th percentile per frame on rank 0.
+// Prints the mean, median and 95th percentile wait per frame on rank 0.
 //   mpiexec.mpich -n 4 build/bin/tessera-bench-barrier [frames]
 #include <mpi.h>
 
@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <thread>
 #include <vector>
 
 #include "server/frame_sync.h"
@@ -32,31 +33,31 @@ int main(int argc, char** argv) {
   const int frames = argc > 1 ? std::atoi(argv[1]) : 300;
   using Clock = std::chrono::steady_clock;
 
-  // Simulated frames: each rank "draws" for a rank-dependent 1-3 ms (busy),
-  // then meets the others.
-  auto draw = [&](int frame) {
-    const auto until = Clock::now() + std::chrono::microseconds(1000 + 500 * ((rank + frame) % 5));
-    while (Clock::now() < until) {
-    }
-  };
-  std::vector<double> blocking, polled;
-  for (int f = 0; f < frames; ++f) {
-    draw(f);
-    const auto t0 = Clock::now();
-    MPI_Barrier(MPI_COMM_WORLD);
-    blocking.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
-  }
+  // Two scenarios, each measured with both barriers: ranks that arrive
+  // together (the barrier's own cost), and ranks whose frames take a
+  // rank-dependent 1-3 ms (slept, leaving the cores free, as a rank waiting
+  // on its GPU would), where rank 0 also waits for the slowest.
   tessera::FrameSync sync(MPI_COMM_WORLD);
-  for (int f = 0; f < frames; ++f) {
-    draw(f);
-    polled.push_back(sync.exchange({1, 1, false}).wait_ms);
-  }
-  // Rank 0's view includes waiting for the slowest rank's drawing; both
-  // columns carry the same drawing imbalance, so their difference is the
-  // cost of the barrier itself.
-  if (rank == 0) {
-    report("blocking MPI_Barrier", blocking, size);
-    report("polled MPI_Iallreduce (FrameSync)", polled, size);
+  for (const bool imbalanced : {false, true}) {
+    auto work = [&](int frame) {
+      if (imbalanced) std::this_thread::sleep_for(std::chrono::microseconds(1000 + 500 * ((rank + frame) % 5)));
+    };
+    std::vector<double> blocking, polled;
+    for (int f = 0; f < frames; ++f) {
+      work(f);
+      const auto t0 = Clock::now();
+      MPI_Barrier(MPI_COMM_WORLD);
+      blocking.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+    }
+    for (int f = 0; f < frames; ++f) {
+      work(f);
+      polled.push_back(sync.exchange({1, 1, false}).wait_ms);
+    }
+    if (rank == 0) {
+      std::printf("%s\n", imbalanced ? "frames of 1-3 ms, imbalanced:" : "ranks arrive together:");
+      report("  blocking MPI_Barrier", blocking, size);
+      report("  polled MPI_Iallreduce (FrameSync)", polled, size);
+    }
   }
   MPI_Finalize();
   return 0;

@@ -89,6 +89,31 @@ bool startView(const ClientOptions& options, const std::optional<CameraPath>& pa
   return true;
 }
 
+// kQuit to every tile, then waits for the servers to close their ends.
+void quitServers(TileHub& hub, const WallConfig& wall) {
+  proto::Control quit;
+  quit.command = proto::ControlCommand::kQuit;
+  hub.sendControl(quit);
+  if (!hub.flush(kFlushTimeout)) logWarning("could not send quit to every tile in time");
+  if (hub.closeGracefully(kServersExitTimeout)) return;
+  std::vector<int> still_connected;
+  for (int t = 0; t < wall.tileCount(); ++t) {
+    if (hub.tileStatus(t).connected) still_connected.push_back(t);
+  }
+  logWarning("tiles still connected " + std::to_string(kServersExitTimeout.count()) +
+             " s after quit: " + describeTiles(wall, still_connected));
+}
+
+// Waits for every tile, in slices so that SIGINT/SIGTERM are noticed. Returns
+// false after the timeout or a stop request.
+bool waitForTiles(TileHub& hub, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + toMs(timeout_s);
+  for (;;) {
+    if (hub.waitAllConnected(std::chrono::milliseconds(100))) return true;
+    if (stopRequested() || std::chrono::steady_clock::now() >= deadline) return false;
+  }
+}
+
 int fail(const std::string& message) {
   logError(message);
   return kExitBadInput;
@@ -179,14 +204,15 @@ int runClient(int argc, const char* const* argv) {
   bool output_failed = false;
 
   if (headless) {
-    if (!hub.waitAllConnected(toMs(options.connect_timeout_s))) {
+    if (!waitForTiles(hub, options.connect_timeout_s)) {
+      hub.stop();
+      csv.discard();
+      if (stopRequested()) return kExitInterrupted;
       const std::vector<int> missing = hub.missingTiles();
       logError("tiles not connected after " + seconds(options.connect_timeout_s) +
                " s: " + describeTiles(wall, missing) + "; is tessera-server running with " +
                "mpiexec -n " + std::to_string(wall.tileCount()) + " and --client HOST:" +
                std::to_string(hub.port()) + "?");
-      hub.stop();
-      csv.discard();
       return kExitNotConnected;
     }
     HeadlessPlayer player(options, wall, *path, hub, monitor);
@@ -198,6 +224,7 @@ int runClient(int argc, const char* const* argv) {
     output_failed = played.output_failed;
   } else {
     const InteractiveResult result = interactive->run();
+    interactive.reset();  // the window closes now, not after the servers quit
     summary.cameras_sent = result.cameras_sent;
     summary.elapsed_s = result.elapsed_s;
     if (stopRequested()) summary.status = "interrupted";
@@ -205,18 +232,7 @@ int runClient(int argc, const char* const* argv) {
 
   const bool quit_servers = headless ? !options.keep_servers : options.quit_servers_on_exit;
   if (quit_servers) {
-    proto::Control quit;
-    quit.command = proto::ControlCommand::kQuit;
-    hub.sendControl(quit);
-    if (!hub.flush(kFlushTimeout)) logWarning("could not send quit to every tile in time");
-    if (!hub.closeGracefully(kServersExitTimeout)) {
-      std::vector<int> still_connected;
-      for (int t = 0; t < wall.tileCount(); ++t) {
-        if (hub.tileStatus(t).connected) still_connected.push_back(t);
-      }
-      logWarning("tiles still connected " + std::to_string(kServersExitTimeout.count()) +
-                 " s after quit: " + describeTiles(wall, still_connected));
-    }
+    quitServers(hub, wall);
   } else {
     hub.flush(kFlushTimeout);
   }

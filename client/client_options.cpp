@@ -14,7 +14,10 @@ namespace {
 
 void addVec3(CLI::App& app, const char* name, std::vector<double>& storage,
              const std::string& help) {
-  app.add_option(name, storage, help)->expected(3)->delimiter(',')->type_name("X Y Z");
+  app.add_option(name, storage, help + "; three numbers, e.g. 1 2 3 or 1,2,3")
+      ->expected(3)
+      ->delimiter(',')
+      ->type_name("FLOAT");
 }
 
 // CLI11's PositiveNumber and NonNegativeNumber print the range up to DBL_MAX;
@@ -59,9 +62,13 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       "scroll zooms), Esc quits.",
       "tessera-client"};
   app.footer(
-      "Exit status: 0 done; 1 bad command line or configuration; 2 tiles did not connect "
-      "within --connect-timeout; 3 the run failed (tiles stopped answering, an output file "
-      "could not be written).");
+      "Log lines (the listening address and port, tiles connecting and leaving, refused "
+      "connections with their reason) go to stderr; the summary to stdout.\n"
+      "Exit status: 0 done; 1 bad command line, configuration or environment (no display, "
+      "port in use); 2 tiles did not connect within --connect-timeout (headless); 3 the run "
+      "failed (tiles stopped answering within --stall-timeout, an output file could not be "
+      "written); 130 interrupted by SIGINT/SIGTERM (outputs written, servers told to quit "
+      "unless --keep-servers).");
 
   std::string pace = "lockstep";
   std::vector<double> eye, target, up;
@@ -78,7 +85,8 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->type_name("ADDR")
       ->capture_default_str();
   app.add_option("--connect-timeout", options.connect_timeout_s,
-                 "Seconds to wait for every tile to connect before playback; exit 2 after")
+                 "Seconds to wait for every tile to connect before playback; headless: exit 2 "
+                 "after, naming the missing tiles; interactive: a warning, the window waits")
       ->check(numberAbove(0.0, false))
       ->type_name("SECONDS")
       ->capture_default_str();

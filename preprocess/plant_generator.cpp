@@ -3,29 +3,18 @@
 // buildings and stacks, bridged by pipes over the roads. The triangle budget
 // is met by solving for one "richness" factor with counting-only passes
 // (secant steps on an almost linear count), then topping up with small items.
-// Cost: O(triangles) to emit, plus about a dozen counting passes of O(items).
+// Cost: O(triangles) to emit, plus about six counting passes of O(items).
 //
 // Sections:
 //   [SITE]    roads, plots and the open corridors (documented for camera paths)
 //   [DETAIL]  tessellation and feature levels chosen from the target count
 //   [UNITS]   racks, bridges, tanks, modules, buildings, stacks, filler
 //   [BUDGET]  solving for the richness, then emitting
-//
-// Open corridors (kept free of any solid, for fly-through camera paths): the
-// ground (z = 0) and road markings (z <= 0.03) are the only geometry with
-//   |y| < 7, or |x| < 7                     (the two main roads, 14 m wide)
-//   |y - 60| < 5, |y + 60| < 5, |x - 60| < 5 or |x + 60| < 5  (ring roads)
-// for 0.05 <= z <= 12, at every x (resp. y) in [-100, 100]. Above z = 12.4
-// pipe bridges cross the roads: a camera at z = 2..10 along a road centre
-// line never meets a solid. The roads cross at (0,0), (+-60,0), (0,+-60) and
-// (+-60,+-60), so paths can turn there.
 #include "preprocess/plant_generator.h"
 
 #include <algorithm>
 #include <cassert>
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <vector>
 
 #include <glm/geometric.hpp>
@@ -43,11 +32,23 @@ using plant::Rng;
 using glm::dvec3;
 
 // ---- [SITE] -----------------------------------------------------------------
+//
+// Open corridors, kept free of any solid for fly-through camera paths: the
+// roads. Within them the ground (z = 0) and road markings (z <= 0.03) are the
+// only geometry for 0.05 <= z <= kClearZ (12 m), over their whole length:
+//   |y| < 7 and |x| < 7                                   the main roads
+//   |y - 60|, |y + 60|, |x - 60|, |x + 60| < 5            the ring roads
+// Pipe bridges cross the roads with their undersides at kBridgeZ (12.5 m), so
+// a camera at z = 2..10 on a road centre line never meets a solid; the roads
+// cross at (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60), where paths can
+// turn. Racks and cells keep kRoadMargin from a road edge; the bridge
+// portals' columns stand 0.25 m from it.
 
 constexpr double kSiteHalf = 100.0;
 constexpr double kSiteTop = 40.0;
 constexpr double kClearZ = 12.0;    // roads are free of solids below this
 constexpr double kBridgeZ = 12.5;   // underside of the bridge beams
+static_assert(kBridgeZ > kClearZ, "bridges must clear the corridors");
 // Roads between the four plot columns (and rows): centre and half width.
 constexpr double kRoadCenter[3] = {-60.0, 0.0, 60.0};
 constexpr double kRoadHalf[3] = {5.0, 7.0, 5.0};
@@ -55,8 +56,8 @@ constexpr int kMainRoad = 1;
 // Plot extents along either axis, road edge to road edge.
 constexpr double kPlotLo[4] = {-100.0, -55.0, 7.0, 65.0};
 constexpr double kPlotHi[4] = {-65.0, -7.0, 55.0, 100.0};
-constexpr double kRoadMargin = 0.6;   // solids keep this far from a road edge
-constexpr double kEdgeMargin = 0.5;   // and from the site edge
+constexpr double kRoadMargin = 0.6;   // plots start this far from a road edge
+constexpr double kEdgeMargin = 0.5;   // and end this far from the site edge
 constexpr double kStripWidth = 6.0;   // pipe rack strips along the roads
 constexpr double kStripGap = 1.0;     // between a strip and the cells behind it
 
@@ -182,6 +183,10 @@ double pipeRadius(Rng& rng) {
 int roundCount(double x) { return static_cast<int>(std::floor(x + 0.5)); }
 
 // ---- [UNITS] ----------------------------------------------------------------
+//
+// Determinism rule: never draw twice from a stream within one function call's
+// arguments (their evaluation order differs between compilers); draw into
+// locals first.
 
 class PlantLayout {
  public:
@@ -452,7 +457,7 @@ void PlantLayout::bridges() {
         const double lo = kPlotLo[seg] + kStripWidth + 1.5, hi = kPlotHi[seg] - kStripWidth - 1.5;
         const int count = std::clamp(1 + static_cast<int>(std::floor(r_ * rng.uniform(0.1, 0.3))), 1, 3);
         const double c = kRoadCenter[road], half = kRoadHalf[road];
-        // Crossing coordinate: from the far side of strip A to that of strip B.
+        // The plot edges on either side of the road (the strips' road sides).
         const double edge_a = c - half - kRoadMargin, edge_b = c + half + kRoadMargin;
         for (int k = 0; k < count; ++k) {
           if (!present(rng)) continue;
@@ -502,7 +507,6 @@ void PlantLayout::tank(const dvec3& centre, double radius, double height, double
   for (int i = 0; i <= shell_pieces; ++i) {
     profile.push_back({radius, height * i / shell_pieces, 1.0, 0.0, true});
   }
-  double roof_top = height;
   if (rng.chance(0.6)) {
     const double rise = radius * rng.uniform(0.10, 0.22);
     const double rho = (radius * radius + rise * rise) / (2.0 * rise);
@@ -513,14 +517,11 @@ void PlantLayout::tank(const dvec3& centre, double radius, double height, double
       const double h = c + std::sqrt(std::max(0.0, rho * rho - rr * rr));
       profile.push_back({rr, h, rr / rho, (h - c) / rho, i != 0});
     }
-    roof_top = height + rise;
   } else {
     const double rise = radius * rng.uniform(0.08, 0.18);
     profile.push_back({radius, height, rise, radius, false});
     profile.push_back({0.0, height + rise, rise, radius, true});
-    roof_top = height + rise;
   }
-  (void)roof_top;
   b_.lathe(centre, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, profile.data(), static_cast<int>(profile.size()),
            segs, color);
 
@@ -746,8 +747,9 @@ void PlantLayout::moduleCell(const Rect& rect, Rng& rng) {
     if (rng.chance(0.2)) {
       const double rad = std::min(1.2, 0.2 * std::min(inner.width(), inner.height()));
       const double height = std::min(34.0, top + rng.uniform(2.0, 8.0));
-      const dvec3 c(inner.x0 + rad + rng.uniform() * (inner.width() - 2 * rad),
-                    inner.y0 + rad + rng.uniform() * (inner.height() - 2 * rad), 0.0);
+      const double ux = rng.uniform(), uy = rng.uniform();  // drawn in a fixed order
+      const dvec3 c(inner.x0 + rad + ux * (inner.width() - 2 * rad),
+                    inner.y0 + rad + uy * (inner.height() - 2 * rad), 0.0);
       const int pieces = std::max(1, static_cast<int>(std::ceil(height / d_.max_piece_m)));
       std::vector<ProfilePoint> prof;
       for (int i = 0; i <= pieces; ++i) prof.push_back({rad, height * i / pieces, 1.0, 0.0, true});
@@ -767,8 +769,14 @@ void PlantLayout::moduleCell(const Rect& rect, Rng& rng) {
       const double ax = inner.x0 + rad + rng.uniform() * (inner.width() - 2 * rad);
       const double ay = inner.y0 + rad + rng.uniform() * (inner.height() - 2 * rad);
       double bx = inner.x0 + rad + rng.uniform() * (inner.width() - 2 * rad);
-      const double by = inner.y0 + rad + rng.uniform() * (inner.height() - 2 * rad);
-      if (std::fabs(bx - ax) < 0.6 && std::fabs(by - ay) < 0.6) bx = ax + (ax < 0.5 * (f.x0 + f.x1) ? 0.8 : -0.8);
+      const double by_drawn = inner.y0 + rad + rng.uniform() * (inner.height() - 2 * rad);
+      double by = by_drawn;
+      // A leg shorter than two bend radii would fold the bend: drop it, and
+      // keep at least one horizontal leg (a pipe never turns straight back).
+      const double min_leg = 4.0 * rad + 0.2;
+      if (std::fabs(bx - ax) < min_leg) bx = ax;
+      if (std::fabs(by - ay) < min_leg) by = ay;
+      if (bx == ax && by == ay) bx = ax + (ax < 0.5 * (inner.x0 + inner.x1) ? min_leg : -min_leg);
       const double za = (ka == 0 ? 0.0 : level_h * ka + 0.05) + rad + 0.3;
       const double zb = (kb == 0 ? 0.0 : level_h * kb + 0.05) + rad + 0.3;
       // Route just below the floor above the higher end (or above the top).
@@ -934,8 +942,9 @@ void PlantLayout::fill(std::uint64_t triangles) {
   auto spot = [&](double margin) {
     const Plot& p = plots_[rng.below(static_cast<int>(plots_.size()))];
     const Rect& a = p.interior;
-    return dvec3(a.x0 + margin + rng.uniform() * (a.width() - 2 * margin),
-                 a.y0 + margin + rng.uniform() * (a.height() - 2 * margin), 0.0);
+    const double ux = rng.uniform(), uy = rng.uniform();
+    return dvec3(a.x0 + margin + ux * (a.width() - 2 * margin), a.y0 + margin + uy * (a.height() - 2 * margin),
+                 0.0);
   };
   while (left >= post_tris + 12) {
     const dvec3 p = spot(0.5);
@@ -945,7 +954,9 @@ void PlantLayout::fill(std::uint64_t triangles) {
     style.flanges = false;
     style.cap_start = false;
     const std::uint64_t before = b_.triangles();
-    plant::pipe(b_, {p, p + dvec3(0.0, 0.0, rng.uniform(0.6, 1.2))}, style, pipeColor(rng));
+    const double height = rng.uniform(0.6, 1.2);
+    const Rgba8 color = pipeColor(rng);
+    plant::pipe(b_, {p, p + dvec3(0.0, 0.0, height)}, style, color);
     assert(b_.triangles() - before == post_tris);
     (void)before;
     left -= post_tris;
@@ -993,12 +1004,18 @@ Mesh generatePlant(const PlantOptions& options) {
   double best_r = lo_r;
   std::uint64_t best_t = lo_t;
   if (lo_t < target) {
+    // Bracket: extrapolate linearly from the last two counts (with some
+    // overshoot), at most kMaxRichness so a saturated count cannot hang.
+    constexpr double kMaxRichness = 1.0e5;
     double hi_r = 1.0;
     std::uint64_t hi_t = countMain(detail, hi_r, options.seed);
-    for (int i = 0; i < 40 && hi_t <= target; ++i) {
+    for (int i = 0; i < 12 && hi_t <= target && hi_r < kMaxRichness; ++i) {
+      const double slope = (static_cast<double>(hi_t) - static_cast<double>(lo_t)) / (hi_r - lo_r);
+      double next = slope > 0.0 ? hi_r + 1.2 * (goal - static_cast<double>(hi_t)) / slope : 2.0 * hi_r;
+      next = std::clamp(next, 1.25 * hi_r, std::min(8.0 * hi_r, kMaxRichness));
       lo_r = hi_r;
       lo_t = hi_t;
-      hi_r *= 2.0;
+      hi_r = next;
       hi_t = countMain(detail, hi_r, options.seed);
     }
     best_r = lo_r;
@@ -1013,7 +1030,6 @@ Mesh generatePlant(const PlantOptions& options) {
       const double margin = 0.02 * (hi_r - lo_r);
       r = std::clamp(r, lo_r + margin, hi_r - margin);
       const std::uint64_t t = countMain(detail, r, options.seed);
-      if (std::getenv("TESSERA_PLANT_DEBUG")) std::fprintf(stderr, "  r %.4f -> %llu\n", r, (unsigned long long)t);
       if (t <= target) {
         lo_r = r;
         lo_t = t;
@@ -1031,7 +1047,6 @@ Mesh generatePlant(const PlantOptions& options) {
   // Emit: one counting pass of everything for exact reservations, then the
   // real pass.
   const std::uint64_t filler = best_t < target ? target - best_t : 0;
-  if (std::getenv("TESSERA_PLANT_DEBUG")) std::fprintf(stderr, "target %llu: r %.4f main %llu filler %llu (lo %llu)\n", (unsigned long long)target, best_r, (unsigned long long)best_t, (unsigned long long)filler, (unsigned long long)countMain(detail, 0.0, options.seed));
   MeshBuilder counter(nullptr);
   {
     PlantLayout layout(counter, detail, best_r, options.seed);

@@ -23,4 +23,12 @@ Mesh generatePlant(const PlantOptions& options);
 
 Box3 plantSiteBounds();  // x, y in [-100, 100], z in [0, 40]
 
+// Open corridors for fly-through camera paths, at every target and seed: the
+// roads. Inside them only the ground (z = 0) and road markings (z <= 0.03)
+// exist for 0.05 <= z <= 12; pipe bridges cross above z = 12.5.
+//   main roads:  |y| < 7 (along x) and |x| < 7 (along y), x or y in [-100, 100]
+//   ring roads:  |x - 60|, |x + 60|, |y - 60| or |y + 60| < 5, likewise full length
+// They cross at (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60). Details in
+// plant_generator.cpp; tests/preprocess/plant_generator_test.cpp checks them.
+
 }  // namespace tessera

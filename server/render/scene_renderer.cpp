@@ -1,8 +1,9 @@
 // Draw-everything renderer: per-chunk frustum culling of oriented boxes, then
 // one indexed draw per visible chunk, front to back, relative to the eye
-// (Ohlarik, "Precisions, Precisions", 3D Engine Design for Virtual Globes,
-// 2011, sec. 5.4) with reversed-Z float depth (Reed, "Depth Precision
-// Visualized", 2015). Cost: O(chunks) culling on the CPU, O(triangles drawn).
+// (Cozzi and Ring, 3D Engine Design for Virtual Globes, 2011, ch. 5 "Vertex
+// Transform Precision") with reversed-Z float depth (Reed, "Depth Precision
+// Visualized", NVIDIA 2015). Cost: O(chunks) culling on the CPU, O(triangles
+// drawn) on the GL.
 #include "server/render/scene_renderer.h"
 
 #include <algorithm>

@@ -1,11 +1,20 @@
 // Stats aggregation with hand-made rows: median and nearest-rank p95 of the
 // per-frame slowest tile, the barrier median over all rows, and tile skew
-// (a frame whose tiles drew different cameras) and missing tiles.
+// (a frame whose tiles drew different cameras) and missing tiles; the CSV
+// lines and the summary's text and JSON.
 #include "client/stats.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
 #include "client/run_summary.h"
+#include "client/stats_csv.h"
 
 namespace tessera::client {
 namespace {
@@ -121,6 +130,49 @@ TEST(RunSummary, TextAndJsonCarryTheFigures) {
   EXPECT_DOUBLE_EQ(json["frame_ms_p95"].get<double>(), 40.5);
   EXPECT_EQ(json["output_files"].size(), 4u);
   EXPECT_EQ(json["status"], "ok");
+}
+
+TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
+  const std::string path =
+      (std::filesystem::temp_directory_path() / ("tessera_stats_test_" +
+                                                 std::to_string(::getpid()) + ".csv"))
+          .string();
+  StatsCsvWriter csv;
+  std::string error;
+  ASSERT_TRUE(csv.open(path, error)) << error;
+  StatsRow r = row(3, 17, 18, 33.5f, 0.125f);
+  r.column = 1;
+  r.row = 1;
+  r.stats.triangles = 123456;
+  r.stats.chunks_drawn = 7;
+  r.stats.chunks_total = 9;
+  r.stats.draw_ms = 30.25f;
+  r.received_s = 1.5;
+  csv.write(r);
+  // Readable before close: each row is flushed whole.
+  auto readAll = [&] {
+    std::ifstream in(path);
+    std::stringstream text;
+    text << in.rdbuf();
+    return text.str();
+  };
+  const std::string expected = std::string(StatsCsvWriter::header()) + "\n" +
+                               "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
+                               "1.500000\n";
+  EXPECT_EQ(readAll(), expected);
+  ASSERT_TRUE(csv.close(error)) << error;
+  EXPECT_EQ(readAll(), expected);
+  EXPECT_EQ(std::string(StatsCsvWriter::header()),
+            "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
+            "draw_ms,readback_ms,barrier_ms,frame_ms,received_s");
+  std::remove(path.c_str());
+}
+
+TEST(StatsCsvWriter, UnwritablePathIsAnError) {
+  StatsCsvWriter csv;
+  std::string error;
+  EXPECT_FALSE(csv.open("/nonexistent-dir/stats.csv", error));
+  EXPECT_NE(error.find("/nonexistent-dir/stats.csv"), std::string::npos);
 }
 
 }  // namespace

@@ -1,14 +1,19 @@
 """Invariant 1, stitching: 4 headless tile servers on a bezel-free 2x2 wall
 capture their tiles; the tiles side by side (the gathered wall image) equal
 the reference renderer's image of the whole wall at full resolution for the
-same camera.
+same camera, culling and scene.
 
-Tolerance: none needed on this renderer -- see the assertion below. A tile's
-projection is the whole-wall projection scaled and shifted in NDC; both are
-computed in double and rounded once to float, so llvmpipe's fixed-point
-rasterizer can land an edge on the other side of a pixel centre in rare
-cases. We allow at most 0.05% of pixels to differ (by any amount) and report
-the real count."""
+Tolerance, and why one is needed: a tile's projection is the whole wall's
+projection scaled and shifted in NDC, computed in double and rounded once to
+float, but llvmpipe rasterizes in each framebuffer's own fixed-point window
+coordinates and interpolates depth and colour from its own origin. So an
+edge, or two nearly equal depths, that pass within rounding of a pixel centre
+can fall the other way in one of the two images; everywhere else the pixels
+are identical. (Drawing each tile with the whole-wall projection and a
+shifted viewport does not remove it either.) Measured: 0.03-0.05% of pixels
+differ at all on this 640x512 wall, 0.08% on the 2560x2048 wall, isolated
+single pixels. Allowed: 0.2% of pixels differing by one step or more, 0.02%
+by more than 12 steps (0.05)."""
 
 import os
 import subprocess
@@ -28,6 +33,26 @@ servers = start_servers(port, wall, 4, *scene, "--capture-dir", out)
 check(wait(client, 300, "client") == 0, "client finished")
 check(wait(servers, 60, "servers") == 0, "servers exited")
 
+
+
+def differing_pixels(a, b):
+    """{threshold: pixels over it} for the thresholds 0.003 (any step) and 0.05, by idiff."""
+    diff = subprocess.run(["idiff", "-warn", "0.003", "-fail", "0.05", "-failpercent", "0", "-warnpercent", "0",
+                           a, b], capture_output=True, text=True)
+    print(diff.stdout)
+    # With zero percentages idiff prints "N pixels (P%) over T" for each
+    # threshold that some pixel exceeds, and only PASS when none does.
+    over = {}
+    for line in diff.stdout.splitlines():
+        words = line.split()
+        if len(words) >= 5 and words[1] == "pixels" and words[3] == "over":
+            over[float(words[4])] = int(words[0])
+    check("PASS" in diff.stdout or over, "idiff compared %s and %s" % (a, b))
+    over.setdefault(0.003, 0)
+    over.setdefault(0.05, 0)
+    return over
+
+
 worst = 0.0
 for k in frames:
     seq = k + 1
@@ -40,17 +65,15 @@ for k in frames:
            "--rate", str(rate), "--output", ref]
     print("+ " + " ".join(cmd), flush=True)
     check(subprocess.run(cmd).returncode == 0, "reference render of frame %d" % k)
-    # idiff: -fail 0 counts every pixel that differs at all.
-    diff = subprocess.run(["idiff", "-fail", "0", "-failpercent", "100", tiled, ref],
-                          capture_output=True, text=True)
-    print(diff.stdout)
-    failed = 0
+    over = differing_pixels(tiled, ref)
     total = 320 * 256 * 4
-    for line in diff.stdout.splitlines():
-        if "pixels" in line and "over" in line:  # "  N pixels (P%) over 0"
-            failed = int(line.split()[0])
-    share = failed / total
-    worst = max(worst, share)
-    print("frame %d: %d of %d pixels differ (%.4f%%)" % (k, failed, total, 100 * share))
-    check(share <= 0.0005, "frame %d: tiles stitch to the whole-wall image (<= 0.05%% pixels differ)" % k)
+    any_share, big_share = over[0.003] / total, over[0.05] / total
+    worst = max(worst, any_share)
+    print("frame %d: %d of %d pixels differ (%.4f%%), %d by more than 0.05" % (k, over[0.003], total,
+          100 * any_share, over[0.05]))
+    check(any_share <= 0.002 and big_share <= 0.0002,
+          "frame %d: tiles stitch to the whole-wall image (within the stated tolerance)" % k)
+# The comparison can fail: the wall of frame 0 against the reference of frame 4.
+wrong = differing_pixels(os.path.join(out, "wall_seq%06d.png" % 1), os.path.join(out, "reference_4.png"))
+check(wrong[0.05] / (320 * 256 * 4) > 0.01, "a different camera's image is far outside the tolerance")
 print("worst share of differing pixels: %.4f%%" % (100 * worst))

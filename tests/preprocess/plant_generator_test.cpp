@@ -120,7 +120,7 @@ TEST(PlantGenerator, OutputIsPinned) {
   const Mesh mesh = generatePlant({20'000, 1});
   const std::uint64_t h = hashMesh(mesh);
   std::printf("plant 20000 seed 1: hash 0x%016llx\n", static_cast<unsigned long long>(h));
-  EXPECT_EQ(h, 0x0000000000000000ull);
+  EXPECT_EQ(h, 0x847ac4e1b3add4a4ull);
 }
 
 TEST(PlantGenerator, DifferentSeedsDiffer) {
@@ -142,23 +142,26 @@ TEST(PlantGenerator, CountWithinFivePercentAcrossTargets) {
 // The corridors documented in plant_generator.cpp: nothing but the ground
 // and road markings (z <= 0.03) may reach into them for 0.05 <= z <= 12.
 TEST(PlantGenerator, RoadCorridorsAreClear) {
-  const Mesh mesh = generatePlant({400'000, 1});
   struct Band {
     int axis;  // 0: the band limits x, 1: it limits y
     double lo, hi;
   };
   const Band bands[] = {{1, -7.0, 7.0},  {0, -7.0, 7.0},  {1, 55.0, 65.0},
                         {1, -65.0, -55.0}, {0, 55.0, 65.0}, {0, -65.0, -55.0}};
-  std::size_t blocked = 0;
-  for (std::size_t t = 0; t < mesh.indices.size(); t += 3) {
-    Box3 box;
-    for (int k = 0; k < 3; ++k) box.extend(mesh.positions[mesh.indices[t + k]]);
-    if (box.max.z <= 0.03 || box.min.z >= 12.0) continue;
-    for (const Band& band : bands) {
-      if (box.max[band.axis] > band.lo && box.min[band.axis] < band.hi) ++blocked;
+  const PlantOptions cases[] = {{20'000, 1}, {20'000, 2}, {400'000, 1}, {2'000'000, 2}};
+  for (const PlantOptions& options : cases) {
+    const Mesh mesh = generatePlant(options);
+    std::size_t blocked = 0;
+    for (std::size_t t = 0; t < mesh.indices.size(); t += 3) {
+      Box3 box;
+      for (int k = 0; k < 3; ++k) box.extend(mesh.positions[mesh.indices[t + k]]);
+      if (box.max.z <= 0.03 || box.min.z >= 12.0) continue;
+      for (const Band& band : bands) {
+        if (box.max[band.axis] > band.lo && box.min[band.axis] < band.hi) ++blocked;
+      }
     }
+    EXPECT_EQ(blocked, 0u) << "target " << options.target_triangles << " seed " << options.seed;
   }
-  EXPECT_EQ(blocked, 0u);
 }
 
 }  // namespace

@@ -49,8 +49,7 @@ bool isSky(const Rgb& p) { return near(p, kSky[0], kSky[1], kSky[2]); }
 
 // How two images of equal size differ: pixels with any channel off by at
 // least 1 and by more than 1 step, the largest channel error, and PSNR/RMS
-// from compareImages. (The pixel counts are done here: compareImages is asked
-// with a threshold of 1.0 so that no pixel "fails".)
+// from compareImages, whose count of pixels over half a step must agree.
 struct Difference {
   long long pixels_differing = 0;
   long long pixels_over_one_step = 0;
@@ -71,7 +70,8 @@ Difference difference(const RgbImage& a, const RgbImage& b) {
     d.max_error = std::max(d.max_error, worst);
   }
   std::string error;
-  EXPECT_TRUE(compareImages(a, b, 1.0, d.stats, error)) << error;
+  EXPECT_TRUE(compareImages(a, b, 0.5 / 255.0, d.stats, error)) << error;
+  EXPECT_EQ(d.stats.pixels_over, d.pixels_differing);
   return d;
 }
 
@@ -109,9 +109,13 @@ void addBox(Mesh& mesh, glm::dvec3 lo, glm::dvec3 hi, Rgba8 color) {
 }
 
 // A camera at `eye` looking down -Z (orientation identity), world +Y up.
-Camera cameraLookingDownZ(glm::dvec3 eye, double near_m, double far_m) {
+// Colour checks use a narrow field of view: lighting is per vertex, and a
+// quad seen within +-5 degrees has Lambert >= cos(5 deg) everywhere, so its
+// pixels are its colour to within one step.
+Camera cameraLookingDownZ(glm::dvec3 eye, double near_m, double far_m, double fov_y_deg = 50.0) {
   Camera camera;
   camera.position = eye;
+  camera.fov_y_rad = fov_y_deg * kPi / 180.0;
   camera.near_m = near_m;
   camera.far_m = far_m;
   return camera;
@@ -151,10 +155,10 @@ class SceneRendererTest : public ::testing::Test {
 
 TEST_F(SceneRendererTest, QuadInFrontHasItsColourAndCornersAreSky) {
   Mesh mesh;
-  addQuadZ(mesh, {0.0, 0.0, -5.0}, 1.0, 1.0, {200, 100, 50, 255});
+  addQuadZ(mesh, {0.0, 0.0, -5.0}, 0.25, 0.2, {200, 100, 50, 255});
   auto renderer = makeRenderer(64, 48);
   renderer->setMesh(mesh);
-  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 10.0);
   const RenderStats stats = renderer->draw(camera, symmetricFrustum(camera, 64.0 / 48.0));
   EXPECT_EQ(stats.chunks_total, 1u);
   EXPECT_EQ(stats.chunks_drawn, 1u);
@@ -173,11 +177,11 @@ TEST_F(SceneRendererTest, QuadInFrontHasItsColourAndCornersAreSky) {
 TEST_F(SceneRendererTest, RowsRunTopToBottom) {
   // Red above the view axis, blue below.
   Mesh mesh;
-  addQuadZ(mesh, {0.0, 0.5, -5.0}, 1.0, 0.5, {255, 0, 0, 255});
-  addQuadZ(mesh, {0.0, -0.5, -5.0}, 1.0, 0.5, {0, 0, 255, 255});
+  addQuadZ(mesh, {0.0, 0.25, -5.0}, 1.0, 0.25, {255, 0, 0, 255});
+  addQuadZ(mesh, {0.0, -0.25, -5.0}, 1.0, 0.25, {0, 0, 255, 255});
   auto renderer = makeRenderer(32, 32);
   renderer->setMesh(mesh);
-  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 10.0);
   renderer->draw(camera, symmetricFrustum(camera, 1.0));
   const RgbImage image = renderer->readback();
   const Rgb top = pixel(image, 16, 10), bottom = pixel(image, 16, 22);
@@ -189,26 +193,26 @@ TEST_F(SceneRendererTest, RowsRunTopToBottom) {
 
 TEST_F(SceneRendererTest, MeshWithoutNormalsOrColoursIsLitGrey) {
   Mesh mesh;
-  addQuadZ(mesh, {0.0, 0.0, -5.0}, 1.0, 1.0, {});
+  addQuadZ(mesh, {0.0, 0.0, -5.0}, 0.3, 0.3, {});
   mesh.normals.clear();
   mesh.colors.clear();
   auto renderer = makeRenderer(32, 32);
   renderer->setMesh(mesh);
-  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 10.0);
   renderer->draw(camera, symmetricFrustum(camera, 1.0));
   EXPECT_TRUE(near(pixel(renderer->readback(), 16, 16), 180, 180, 180));
 }
 
 TEST_F(SceneRendererTest, EmptySceneIsSkyAndMeshesCanBeReplacedAndResized) {
   auto renderer = makeRenderer(32, 32);
-  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 10.0);
   RenderStats stats = renderer->draw(camera, symmetricFrustum(camera, 1.0));
   EXPECT_EQ(stats.chunks_total, 0u);
   EXPECT_TRUE(isSky(pixel(renderer->readback(), 16, 16)));
 
   Mesh red, blue;
-  addQuadZ(red, {0.0, 0.0, -5.0}, 1.0, 1.0, {255, 0, 0, 255});
-  addQuadZ(blue, {0.0, 0.0, -5.0}, 1.0, 1.0, {0, 0, 255, 255});
+  addQuadZ(red, {0.0, 0.0, -5.0}, 0.3, 0.3, {255, 0, 0, 255});
+  addQuadZ(blue, {0.0, 0.0, -5.0}, 0.3, 0.3, {0, 0, 255, 255});
   renderer->setMesh(red);
   renderer->setMesh(blue);
   std::string error;
@@ -279,23 +283,23 @@ TEST_F(SceneRendererTest, ReversedZSeparatesOneMillimetreAtTenKilometres) {
     Mesh mesh;
     const Rgba8 green{0, 255, 0, 255}, red{255, 0, 0, 255};
     if (near_first) {
-      addQuadZ(mesh, {0.0, 0.0, -distance_m}, 1e4, 1e4, green);
-      addQuadZ(mesh, {0.0, 0.0, -distance_m - gap_m}, 1e4, 1e4, red);
+      addQuadZ(mesh, {0.0, 0.0, -distance_m}, 1000.0, 1000.0, green);
+      addQuadZ(mesh, {0.0, 0.0, -distance_m - gap_m}, 1000.0, 1000.0, red);
     } else {
-      addQuadZ(mesh, {0.0, 0.0, -distance_m - gap_m}, 1e4, 1e4, red);
-      addQuadZ(mesh, {0.0, 0.0, -distance_m}, 1e4, 1e4, green);
+      addQuadZ(mesh, {0.0, 0.0, -distance_m - gap_m}, 1000.0, 1000.0, red);
+      addQuadZ(mesh, {0.0, 0.0, -distance_m}, 1000.0, 1000.0, green);
     }
     auto renderer = makeRenderer(32, 32);
     renderer->setMesh(mesh);
-    const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 1e-3, 1e7);
+    const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 1e-3, 1e7, 10.0);
     renderer->draw(camera, symmetricFrustum(camera, 1.0));
     const RgbImage image = renderer->readback();
     int green_pixels = 0, red_pixels = 0;
     for (int y = 8; y < 24; ++y) {
       for (int x = 8; x < 24; ++x) {
         const Rgb p = pixel(image, x, y);
-        green_pixels += p.g > 200 && p.r < 50;
-        red_pixels += p.r > 200 && p.g < 50;
+        green_pixels += p.g > 150 && p.r < 20;
+        red_pixels += p.r > 150 && p.g < 20;
       }
     }
     EXPECT_EQ(green_pixels, 256) << red_pixels << " of 256 pixels show the farther quad";
@@ -353,11 +357,16 @@ TEST_F(SceneRendererTest, FarFromTheOriginRendersTheSameImage) {
 
 // Invariant 1 at the renderer: on a bezel-free 2x2 wall, the four tiles drawn
 // with tileFrustum and pasted side by side equal one render of the whole wall
-// with pixelRectFrustum of the full image. The sub-frusta differ from the whole
-// only by an exact pixel offset, but their matrices are computed separately,
-// so float rounding of vertex positions can flip the coverage of a pixel whose
-// centre lies on an edge, or a shade by one step. Tolerance: at most 0.2% of
-// pixels may differ, and only where an edge passes (any error allowed there).
+// with pixelRectFrustum of the full image, up to rounding. The tile's matrices
+// are computed apart from the whole wall's, and the rasterizer evaluates depth
+// and colour plane equations from its own framebuffer origin, so the float
+// rounding differs: a colour can land one step off, and where an edge or two
+// surfaces' depths pass within rounding of a pixel centre the pixel can take
+// the other surface. (Drawing a tile with the whole wall's projection and a
+// shifted viewport still differs, on 0.05% of the 2M-triangle plant's pixels:
+// the rasterizer's share cannot be removed from outside.)
+// Tolerance: at most 0.2% of pixels differ, at most 0.02% by more than one
+// step. Measured here: 1-2 pixels of 46080, by one step.
 TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
   const WallConfig wall = parseWallConfig(R"({
     "name": "test 2x2",
@@ -413,6 +422,7 @@ TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
     writeImage("stitch-whole.png", whole, ignored);
   }
   EXPECT_LE(diff.pixels_differing, total / 500);
+  EXPECT_LE(diff.pixels_over_one_step, total / 5000);
 }
 
 }  // namespace

@@ -28,7 +28,7 @@ TEST(WindowPlatform, DrawsAndPresentsUnderX) {
   ASSERT_TRUE(platform->init(64, 48, error)) << error;
 
   Mesh mesh;
-  mesh.positions = {{-1, -1, -5}, {1, -1, -5}, {1, 1, -5}, {-1, 1, -5}};
+  mesh.positions = {{-0.2, -0.2, -5}, {0.2, -0.2, -5}, {0.2, 0.2, -5}, {-0.2, 0.2, -5}};
   mesh.normals.assign(4, glm::vec3(0, 0, 1));
   mesh.colors.assign(4, Rgba8{20, 200, 100, 255});
   mesh.indices = {0, 1, 2, 0, 2, 3};
@@ -39,9 +39,9 @@ TEST(WindowPlatform, DrawsAndPresentsUnderX) {
   Frustum frustum;
   frustum.near_m = camera.near_m;
   frustum.far_m = camera.far_m;
-  frustum.top = 0.05;
-  frustum.bottom = -0.05;
-  frustum.right = 0.05 * 64.0 / 48.0;
+  frustum.top = 0.01;
+  frustum.bottom = -0.01;
+  frustum.right = 0.01 * 64.0 / 48.0;
   frustum.left = -frustum.right;
   const RenderStats stats = renderer.draw(camera, frustum);
   EXPECT_EQ(stats.chunks_drawn, 1u);
