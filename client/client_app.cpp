@@ -205,10 +205,10 @@ int runClient(int argc, const char* const* argv) {
 
   if (headless) {
     if (!waitForTiles(hub, options.connect_timeout_s)) {
+      const std::vector<int> missing = hub.missingTiles();
       hub.stop();
       csv.discard();
       if (stopRequested()) return kExitInterrupted;
-      const std::vector<int> missing = hub.missingTiles();
       logError("tiles not connected after " + seconds(options.connect_timeout_s) +
                " s: " + describeTiles(wall, missing) + "; is tessera-server running with " +
                "mpiexec -n " + std::to_string(wall.tileCount()) + " and --client HOST:" +

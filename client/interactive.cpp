@@ -106,7 +106,7 @@ InteractiveResult InteractiveSession::run() {
     last_poll = now;
 
     if (controller.update(input, dt_s)) camera_dirty = true;
-    if (input.toggle_orbit) redraw = true;  // the title names the mode
+    if (input.toggle_orbit || input.resized) redraw = true;  // the title names the mode; a new size
     if (camera_dirty && secondsBetween(last_send, now) >= 1.0 / kMaxCamerasPerSecond) {
       send();
       last_send = now;
@@ -128,7 +128,7 @@ InteractiveResult InteractiveSession::run() {
       }
     }
 
-    if ((redraw || input.resized || monitor_.version() != drawn_version) &&
+    if ((redraw || monitor_.version() != drawn_version) &&
         secondsBetween(last_draw, now) >= kRedrawIntervalS) {
       drawn_version = monitor_.version();
       redraw = false;

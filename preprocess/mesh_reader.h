@@ -30,6 +30,10 @@ struct ReadReport {
   std::string summary() const;
 };
 
+// The readers keep only vertices that some kept triangle uses (a file's
+// unused or NaN vertices are dropped), so vertex counts can be below what a
+// file declares. Normals are empty when the file has none; colours likewise.
+// Record numbers in messages count from 0.
 Mesh readObj(const std::string& path, ReadReport* report = nullptr);
 Mesh readPly(const std::string& path, ReadReport* report = nullptr);
 // Chooses the reader by extension (.obj, .ply, case-insensitive). Throws

@@ -38,10 +38,11 @@ using glm::dvec3;
 // only geometry for 0.05 <= z <= kClearZ (12 m), over their whole length:
 //   |y| < 7 and |x| < 7                                   the main roads
 //   |y - 60|, |y + 60|, |x - 60|, |x + 60| < 5            the ring roads
-// Pipe bridges cross the roads with their undersides at kBridgeZ (12.5 m), so
-// a camera at z = 2..10 on a road centre line never meets a solid; the roads
-// cross at (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60), where paths can
-// turn. Racks and cells keep kRoadMargin from a road edge; the bridge
+// Pipe bridges cross the roads with their undersides at kBridgeZ (12.5 m) and
+// their tops below 14 m, only within a block's length less kStripWidth + 1.5
+// at either end (|c| in (14, 48) or (72, 93) along the road); so a camera at
+// z = 2..10 on a road centre line never meets a solid. The roads cross at
+// (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60), where paths can turn. Racks and cells keep kRoadMargin from a road edge; the bridge
 // portals' columns stand 0.25 m from it.
 
 constexpr double kSiteHalf = 100.0;

@@ -28,7 +28,10 @@ Box3 plantSiteBounds();  // x, y in [-100, 100], z in [0, 40]
 // exist for 0.05 <= z <= 12; pipe bridges cross above z = 12.5.
 //   main roads:  |y| < 7 (along x) and |x| < 7 (along y), x or y in [-100, 100]
 //   ring roads:  |x - 60|, |x + 60|, |y - 60| or |y + 60| < 5, likewise full length
-// They cross at (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60). Details in
+// They cross at (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60). The bridges
+// are the only solids above a road: 12.5 <= z <= 14, and only where the
+// coordinate along the road, c, has 14 < |c| < 48 or 72 < |c| < 93. So a
+// path may also climb out of a road, or fly above z = 14 anywhere. Details in
 // plant_generator.cpp; tests/preprocess/plant_generator_test.cpp checks them.
 
 }  // namespace tessera

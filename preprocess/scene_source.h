@@ -25,7 +25,7 @@ void addSceneOptions(CLI::App& app, SceneSource& source);
 
 // Loads or generates the scene. Throws InputError for a bad mesh file.
 // `description` (optional) receives one line such as
-// "plant seed 1: 2000112 triangles, 1200400 vertices".
+// "plant seed 1: 2000000 triangles, 1818258 vertices".
 Mesh loadScene(const SceneSource& source, std::string* description = nullptr);
 
 }  // namespace tessera

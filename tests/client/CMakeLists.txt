@@ -13,3 +13,19 @@ add_executable(tessera_client_tests
 target_link_libraries(tessera_client_tests PRIVATE
   tessera_client_lib GTest::gtest_main tessera_warnings)
 gtest_discover_tests(tessera_client_tests DISCOVERY_TIMEOUT 30)
+
+# The window layer, in its own executable so that it can also run under
+# xvfb-run (when installed); without DISPLAY the drawing test skips.
+add_executable(tessera_client_window_tests window_test.cpp)
+target_link_libraries(tessera_client_window_tests PRIVATE
+  tessera_client_lib GTest::gtest_main tessera_warnings)
+gtest_discover_tests(tessera_client_window_tests PROPERTIES LABELS "window" DISCOVERY_TIMEOUT 30)
+if(TESSERA_WITH_GLFW)
+  find_program(TESSERA_XVFB_RUN xvfb-run)
+  if(TESSERA_XVFB_RUN)
+    add_test(NAME tessera_client_window_tests_under_xvfb
+             COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24"
+                     $<TARGET_FILE:tessera_client_window_tests>)
+    set_tests_properties(tessera_client_window_tests_under_xvfb PROPERTIES LABELS "window")
+  endif()
+endif()

@@ -139,8 +139,10 @@ TEST(PlantGenerator, CountWithinFivePercentAcrossTargets) {
   }
 }
 
-// The corridors documented in plant_generator.cpp: nothing but the ground
-// and road markings (z <= 0.03) may reach into them for 0.05 <= z <= 12.
+// The corridors documented in plant_generator.h: nothing but the ground and
+// road markings (z <= 0.03) may reach into them for 0.05 <= z <= 12, and
+// above them only bridges, with 12.5 <= z <= 14 and the coordinate along the
+// road c in 14 < |c| < 48 or 72 < |c| < 93.
 TEST(PlantGenerator, RoadCorridorsAreClear) {
   struct Band {
     int axis;  // 0: the band limits x, 1: it limits y
@@ -151,16 +153,32 @@ TEST(PlantGenerator, RoadCorridorsAreClear) {
   const PlantOptions cases[] = {{20'000, 1}, {20'000, 2}, {400'000, 1}, {2'000'000, 2}};
   for (const PlantOptions& options : cases) {
     const Mesh mesh = generatePlant(options);
-    std::size_t blocked = 0;
+    auto inBridgeZone = [](double lo, double hi) {
+      const double zones[4][2] = {{-93.0, -72.0}, {-48.0, -14.0}, {14.0, 48.0}, {72.0, 93.0}};
+      for (const auto& z : zones) {
+        if (lo >= z[0] && hi <= z[1]) return true;
+      }
+      return false;
+    };
+    std::size_t blocked = 0, misplaced_bridges = 0;
     for (std::size_t t = 0; t < mesh.indices.size(); t += 3) {
       Box3 box;
       for (int k = 0; k < 3; ++k) box.extend(mesh.positions[mesh.indices[t + k]]);
-      if (box.max.z <= 0.03 || box.min.z >= 12.0) continue;
+      if (box.max.z <= 0.03) continue;
       for (const Band& band : bands) {
-        if (box.max[band.axis] > band.lo && box.min[band.axis] < band.hi) ++blocked;
+        if (!(box.max[band.axis] > band.lo && box.min[band.axis] < band.hi)) continue;
+        if (box.min.z < 12.0) {
+          ++blocked;
+        } else {
+          const int along = 1 - band.axis;
+          if (box.min.z < 12.5 || box.max.z > 14.0 || !inBridgeZone(box.min[along], box.max[along])) {
+            ++misplaced_bridges;
+          }
+        }
       }
     }
     EXPECT_EQ(blocked, 0u) << "target " << options.target_triangles << " seed " << options.seed;
+    EXPECT_EQ(misplaced_bridges, 0u) << "target " << options.target_triangles << " seed " << options.seed;
   }
 }
 
