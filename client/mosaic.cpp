@@ -119,21 +119,36 @@ RgbImage Mosaic::compose(const std::vector<std::vector<std::string>>& labels,
     cell.y *= zoom;
     cell.width *= zoom;
     cell.height *= zoom;
+    if (cell.width <= 0 || cell.height <= 0) continue;
     const int text_px = std::clamp(cell.height / 9, 9, 22);
     const int line_px = text_px + 2;
-    const std::vector<std::string> lines = packLabel(labels[t], cell.width - 6, text_px);
+    std::vector<std::string> lines = packLabel(labels[t], cell.width - 6, text_px);
+    // At most half the cell is label: in small cells the rest of the parts
+    // run on in the last line (and are clipped) so the picture stays visible.
+    const std::size_t max_lines = static_cast<std::size_t>(std::max(1, cell.height / 2 / line_px));
+    while (lines.size() > max_lines) {
+      lines[lines.size() - 2] += "  " + lines.back();
+      lines.pop_back();
+    }
     int band_width = 0;
     for (const std::string& line : lines) {
       band_width = std::max(band_width, estimatedTextWidth(line, text_px) + 6);
     }
-    darkenRect(image, cell.x, cell.y, cell.x + std::min(band_width, cell.width),
-               cell.y + 2 + line_px * static_cast<int>(lines.size()));
+    // Drawn on a copy of the cell and copied back: labels never spill over
+    // the bezels or the neighbouring tiles.
+    RgbImage cell_image(cell.width, cell.height);
+    for (int y = 0; y < cell.height; ++y) {
+      const std::uint8_t* src = image.row(cell.y + y) + static_cast<std::size_t>(cell.x) * 3;
+      std::copy(src, src + static_cast<std::size_t>(cell.width) * 3, cell_image.row(y));
+    }
+    darkenRect(cell_image, 0, 0, band_width, 2 + line_px * static_cast<int>(lines.size()));
     for (std::size_t i = 0; i < lines.size(); ++i) {
-      const int y = cell.y + 2 + line_px * static_cast<int>(i);
-      if (!drawText(image, cell.x + 3, y, lines[i], text_px, kWhite) && labels_drawn != nullptr) {
+      const int y = 2 + line_px * static_cast<int>(i);
+      if (!drawText(cell_image, 3, y, lines[i], text_px, kWhite) && labels_drawn != nullptr) {
         *labels_drawn = false;
       }
     }
+    blit(cell_image, image, cell.x, cell.y);
   }
   return image;
 }

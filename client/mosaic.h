@@ -49,11 +49,12 @@ class Mosaic {
   std::uint64_t thumbnailSeq(int tile) const;
 
   // The composed mosaic. `labels[t]` (when present) are the parts of tile t's
-  // label, drawn at the top-left of its cell over a darkened band: parts share
-  // a line (two spaces apart) while it fits the cell's width, else each starts
-  // a new one. `labels_drawn` (may be null) becomes false when no font was
-  // available for them. `zoom` >= 1 enlarges the mosaic (nearest) before the
-  // labels are drawn, so that a window gets crisp labels at its own size.
+  // label, drawn at the top-left of its cell over a darkened band and clipped
+  // to the cell: parts share a line (two spaces apart) while it fits the
+  // cell's width, else each starts a new one, and the band covers at most
+  // half the cell (the last line runs on). `labels_drawn` (may be null)
+  // becomes false when no font was available. `zoom` >= 1 enlarges the mosaic
+  // (nearest) before the labels are drawn, so a window gets crisp text.
   RgbImage compose(const std::vector<std::vector<std::string>>& labels,
                    bool* labels_drawn = nullptr, int zoom = 1) const;
 

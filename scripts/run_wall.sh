@@ -19,7 +19,7 @@ path=$root/config/paths/plant_flythrough.path
 triangles=2000000
 seed=1
 frames=
-rate=30
+rate=10
 out=$root/out/wall
 port=${TESSERA_PORT:-7450}
 display=headless
@@ -37,7 +37,7 @@ Usage: scripts/run_wall.sh [options]
   --seed S           seed of the plant generator (default 1)
   --mesh FILE        draw this .obj/.ply instead of the plant
   --frames N         play at most N frames of the path (default: all of it)
-  --rate HZ          path sampling rate, frames per second of path time (default 30)
+  --rate HZ          path sampling rate, frames per second of path time (default 10)
   --out DIR          output folder (default out/wall)
   --port P           client port (default 7450, or \$TESSERA_PORT)
   --thumb-factor F   thumbnail downsampling factor (default 8)

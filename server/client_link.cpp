@@ -104,7 +104,13 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
 
   void drop(const std::string& why) {
     if (!socket.is_open()) return;
-    log("closing client connection: " + why);
+    bool quitting;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      quitting = st.quit;
+    }
+    // After a quit the client closing its end is the expected goodbye.
+    if (!quitting) log("closing client connection: " + why);
     boost::system::error_code ignored;
     socket.shutdown(tcp::socket::shutdown_both, ignored);
     socket.close(ignored);
@@ -296,11 +302,11 @@ bool ClientLink::captureRequested(std::uint64_t session, std::uint64_t first_seq
   return false;
 }
 
-void ClientLink::sendStats(const proto::FrameStats& stats) {
+void ClientLink::sendStats(const proto::FrameStats& stats, std::uint64_t session) {
   auto impl = impl_;
   {
     std::lock_guard<std::mutex> lock(impl->mutex);
-    if (!impl->st.connected) return;
+    if (!impl->st.connected || !impl->welcomed || session != impl->st.session) return;
     impl->stats_queue.push_back(proto::encode(stats));
     while (impl->stats_queue.size() > kMaxQueuedStats) impl->stats_queue.pop_front();
   }

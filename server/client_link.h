@@ -43,9 +43,11 @@ class ClientLink {
   // carried kCameraCapture.
   bool captureRequested(std::uint64_t session, std::uint64_t first_seq, std::uint64_t last_seq) const;
 
-  // Queued in order; when more than kMaxQueuedStats wait (client gone or
-  // slow), the oldest are dropped.
-  void sendStats(const proto::FrameStats& stats);
+  // Queued in order; when more than kMaxQueuedStats wait (client slow), the
+  // oldest are dropped. Statistics of a frame drawn for another session than
+  // the one the current client welcomed are dropped: a restarted client only
+  // hears of its own cameras.
+  void sendStats(const proto::FrameStats& stats, std::uint64_t session);
   // True when no thumbnail is waiting to be sent: only then is it worth
   // reading pixels back for one.
   bool thumbnailWanted() const;

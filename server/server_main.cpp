@@ -174,7 +174,7 @@ int run(const Options& opt, int rank, int size) {
       pending.barrier_ms = static_cast<float>(agreed.wait_ms);
       pending.frame_ms = static_cast<float>(msSince(frame_start));
       barrier_sum_ms += agreed.wait_ms;
-      link.sendStats(pending);
+      link.sendStats(pending, drawn_session);
       have_pending = false;
     }
     if (agreed.quit) break;
