@@ -175,10 +175,18 @@ void HeadlessPlayer::writeDueMosaics(bool force) {
   }
 }
 
+namespace {
+constexpr int kMosaicMinWidthPx = 960;
+}  // namespace
+
 void HeadlessPlayer::writeMosaic(std::uint64_t frame) {
   const std::string path = mosaicPath(options_.out_dir, frame);
   std::string error;
-  if (!writeImage(path, monitor_.composeMosaic(), error)) {
+  // Small thumbnails are enlarged (nearest) to at least kMosaicMinWidthPx, so
+  // the labels stay legible next to the pictures.
+  const int width = std::max(1, monitor_.mosaic().layout().width);
+  const int zoom = std::clamp((kMosaicMinWidthPx + width - 1) / width, 1, 8);
+  if (!writeImage(path, monitor_.composeMosaic(zoom), error)) {
     logError("cannot write mosaic " + path + ": " + error);
     result_.output_failed = true;
     return;

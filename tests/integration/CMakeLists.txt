@@ -19,4 +19,5 @@ tessera_integration_test(wall_one_frame_one_camera 4 test_one_frame_one_camera.p
 tessera_integration_test(wall_stitching 4 test_stitching.py)
 tessera_integration_test(wall_recovery 4 test_recovery.py)
 tessera_integration_test(wall_windows 2 test_windows.py)
+tessera_integration_test(wall_interactive 4 test_interactive.py)
 tessera_integration_test(wall_main_command 4 test_main_command.py)

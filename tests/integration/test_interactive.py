@@ -1,0 +1,57 @@
+"""The interactive client on an X display (Xvfb in CI): it opens its mosaic
+window, sends a first camera, and a held W key (sent with xdotool) flies the
+camera forward, so the wall draws a stream of new frames; SIGTERM closes the
+client, which tells the servers to quit (--quit-servers-on-exit)."""
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from harness import *
+
+if not os.environ.get("DISPLAY"):
+    print("SKIP: no X display (DISPLAY unset); scripts/test.sh runs the suite under xvfb-run")
+    sys.exit(77)
+if not shutil.which("xdotool"):
+    print("SKIP: xdotool not installed (scripts/setup.sh installs it)")
+    sys.exit(77)
+
+wall = config("wall_2x2_small.json")
+out = tmpdir("interactive")
+port = free_port()
+client = start_client(port, wall, out, "--interactive", "--quit-servers-on-exit")
+servers = start_servers(port, wall, 4, "--triangles", "20000", "--thumb-factor", "2")
+
+
+def frames_drawn():
+    try:
+        return len(seqs_by_frame(read_stats(out)))
+    except (FileNotFoundError, KeyError):
+        return 0
+
+
+deadline = time.time() + 120
+while frames_drawn() < 1 and time.time() < deadline:
+    time.sleep(0.2)
+check(frames_drawn() >= 1, "the wall drew the interactive client's first camera")
+
+found = subprocess.run(["xdotool", "search", "--name", "Tessera"], capture_output=True, text=True)
+windows = found.stdout.split()
+check(bool(windows), "the client's mosaic window is on the display")
+before = frames_drawn()
+for wid in windows:
+    subprocess.run(["xdotool", "keydown", "--window", wid, "w"])
+time.sleep(2.0)
+for wid in windows:
+    subprocess.run(["xdotool", "keyup", "--window", wid, "w"])
+time.sleep(0.5)
+after = frames_drawn()
+print("frames drawn before the key: %d, after: %d" % (before, after))
+check(after >= before + 5, "holding W flew the camera: the wall drew new frames")
+check(not skewed_frames(read_stats(out), 4), "interactive frames agree across tiles")
+
+client.send_signal(signal.SIGTERM)
+wait(client, 60, "interactive client")
+check(wait(servers, 60, "servers") == 0, "servers quit when the interactive client closed")
