@@ -27,6 +27,7 @@ add_library(tessera_client_lib STATIC
   stop_signal.cpp
   tile_hub.cpp
   wall_monitor.cpp
+  write_queue.cpp
   ${tessera_client_window}
 )
 target_include_directories(tessera_client_lib PUBLIC ${PROJECT_SOURCE_DIR})

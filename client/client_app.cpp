@@ -227,7 +227,6 @@ int runClient(int argc, const char* const* argv) {
     interactive.reset();  // the window closes now, not after the servers quit
     summary.cameras_sent = result.cameras_sent;
     summary.elapsed_s = result.elapsed_s;
-    if (stopRequested()) summary.status = "interrupted";
   }
 
   const bool quit_servers = headless ? !options.keep_servers : options.quit_servers_on_exit;
@@ -236,6 +235,9 @@ int runClient(int argc, const char* const* argv) {
   } else {
     hub.flush(kFlushTimeout);
   }
+  // Interactive runs end by the window or by a signal; one that arrived while
+  // the servers were quitting still makes the exit status 130.
+  if (!headless && stopRequested()) summary.status = "interrupted";
   // Frames drawn while the servers finished count too.
   std::vector<HubEvent> events;
   hub.waitEvents(events, std::chrono::milliseconds(0));

@@ -20,10 +20,7 @@ int pathFrameCount(const CameraPath& path, double rate_hz, int max_frames) {
   return frames;
 }
 
-double pathFrameTime(const CameraPath& path, int k, double rate_hz) {
-  const double t0 = path.keyframes().empty() ? 0.0 : path.keyframes().front().time_s;
-  return t0 + static_cast<double>(k) / rate_hz;
-}
+double pathFrameTime(const CameraPath& path, int k, double rate_hz) { return path.frameTime(k, rate_hz); }
 
 Camera pathFrameCamera(const CameraPath& path, int k, double rate_hz, double near_m,
                        double far_m) {

@@ -41,6 +41,11 @@ double median(std::vector<double> values);
 // of the values at or below it; 0 for none.
 double percentileNearestRank(std::vector<double> values, double p);
 
+// Keeps every frame (the summary's medians and percentiles are exact over the
+// whole run): about 100 bytes per frame plus 8 bytes per row. An interactive
+// session at 60 fps on 16 tiles grows by about 50 MB an hour; the live labels
+// do not use it (they read TileRecentStats, which is bounded). Bounding it for
+// long interactive sessions needs approximate quantiles; not done yet.
 class StatsAggregator {
  public:
   // `tile_count` >= 1: the tiles every frame should be reported by.

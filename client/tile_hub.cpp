@@ -1,13 +1,13 @@
 // The tile links over Boost.Asio: one acceptor, one connection object per tile
 // server (async read -> proto::FrameDecoder -> events; an in-order write queue
-// of shared, once-encoded frames), all on one networking thread. State the
-// main thread reads (tile status, events, pending writes) sits behind a mutex.
+// of shared, once-encoded frames, bounded by dropping superseded cameras), all
+// on one networking thread. State the main thread reads (tile status, events,
+// pending writes) sits behind a mutex.
 #include "client/tile_hub.h"
 
 #include <array>
 #include <cassert>
 #include <condition_variable>
-#include <deque>
 #include <functional>
 #include <mutex>
 #include <set>
@@ -18,12 +18,13 @@
 #include <boost/asio.hpp>
 
 #include "client/client_log.h"
+#include "client/write_queue.h"
 
 namespace tessera::client {
 
 namespace asio = boost::asio;
 using asio::ip::tcp;
-using Frame = std::shared_ptr<const std::vector<std::uint8_t>>;
+using Frame = EncodedFrame;
 
 namespace {
 
@@ -49,38 +50,38 @@ struct TileHub::Impl {
   class Connection;
 
   Impl(const WallConfig& wall_config, std::uint64_t session_id)
-      : wall(wall_config),
-        session(session_id),
-        by_tile(static_cast<std::size_t>(wall_config.tileCount())),
-        status(static_cast<std::size_t>(wall_config.tileCount())),
-        queued_thumbnail(static_cast<std::size_t>(wall_config.tileCount()), -1) {}
+      : wall_(wall_config),
+        session_(session_id),
+        by_tile_(static_cast<std::size_t>(wall_config.tileCount())),
+        status_(static_cast<std::size_t>(wall_config.tileCount())),
+        queued_thumbnail_(static_cast<std::size_t>(wall_config.tileCount()), -1) {}
 
   // Declared first so that it is destroyed last: sockets and timers below
   // must go before their io_context.
-  asio::io_context io;
-  asio::executor_work_guard<asio::io_context::executor_type> work{io.get_executor()};
-  tcp::acceptor acceptor{io};
-  std::thread thread;
-  bool running = false;  // main thread only
-  std::uint16_t bound_port = 0;
+  asio::io_context io_;
+  asio::executor_work_guard<asio::io_context::executor_type> work_{io_.get_executor()};
+  tcp::acceptor acceptor_{io_};
+  std::thread thread_;
+  bool running_ = false;  // main thread only
+  std::uint16_t bound_port_ = 0;
 
-  const WallConfig wall;
-  const std::uint64_t session;
+  const WallConfig wall_;
+  const std::uint64_t session_;
 
   // Networking thread only.
-  std::vector<std::shared_ptr<Connection>> by_tile;
-  std::set<std::shared_ptr<Connection>> all;
-  Frame latest_camera;
+  std::vector<std::shared_ptr<Connection>> by_tile_;
+  std::set<std::shared_ptr<Connection>> all_;
+  Frame latest_camera_;
 
-  // Shared with the callers, under `mutex`.
-  mutable std::mutex mutex;
-  std::condition_variable changed;
-  std::vector<TileLinkStatus> status;
-  std::vector<HubEvent> events;
-  std::vector<int> queued_thumbnail;  // index into `events` per tile, or -1
-  std::size_t pending_ops = 0;        // posted to the networking thread, not run yet
-  std::size_t pending_writes = 0;     // frames queued on connections, not yet written
-  std::uint64_t thumbnails = 0;
+  // Shared with the callers, under `mutex_`.
+  mutable std::mutex mutex_;
+  std::condition_variable changed_;
+  std::vector<TileLinkStatus> status_;
+  std::vector<HubEvent> events_;
+  std::vector<int> queued_thumbnail_;  // index into `events_` per tile, or -1
+  std::size_t pending_ops_ = 0;        // posted to the networking thread, not run yet
+  std::size_t pending_writes_ = 0;     // frames queued on connections, not yet written
+  std::uint64_t thumbnails_ = 0;
 
   void accept();
   void post(std::function<void()> op);
@@ -96,7 +97,7 @@ struct TileHub::Impl {
 class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection> {
  public:
   Connection(Impl& hub, tcp::socket socket)
-      : hub_(hub), socket_(std::move(socket)), hello_timer_(hub.io), peer_(endpointText(socket_)) {}
+      : hub_(hub), socket_(std::move(socket)), hello_timer_(hub.io_), peer_(endpointText(socket_)) {}
 
   void start() {
     boost::system::error_code ignored;
@@ -117,13 +118,24 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
     return "connection from " + peer_ + " (no kHello yet)";
   }
 
-  void queue(const Frame& frame) {
+  // `is_camera`: a kCamera, which the next camera supersedes; past the
+  // queue's cap the oldest queued ones are dropped (write_queue.h).
+  void queue(const Frame& frame, bool is_camera) {
     if (closed_) return;
     {
-      const std::lock_guard<std::mutex> lock(hub_.mutex);
-      ++hub_.pending_writes;
+      const std::lock_guard<std::mutex> lock(hub_.mutex_);
+      ++hub_.pending_writes_;
     }
-    queue_.push_back(frame);
+    const std::size_t dropped = queue_.push(frame, is_camera, writing_);
+    if (dropped > 0) {
+      hub_.writesDone(dropped);
+      if (!warned_dropping_) {
+        warned_dropping_ = true;
+        logWarning(name() + " is not reading its link: more than " +
+                   std::to_string(FrameWriteQueue::kDefaultMaxFrames) +
+                   " frames queued, dropping the oldest queued cameras (logged once)");
+      }
+    }
     if (!writing_) write();
   }
 
@@ -137,7 +149,7 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
   void close(const std::string& reason, bool is_error) {
     if (closed_) return;
     closed_ = true;
-    const std::shared_ptr<Connection> keep_alive = shared_from_this();  // `all` may hold the last
+    const std::shared_ptr<Connection> keep_alive = shared_from_this();  // `all_` may hold the last
     if (!reason.empty()) {
       const std::string line = "closing " + name() + ": " + reason;
       if (is_error) {
@@ -275,7 +287,7 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
       close("write failed: " + ec.message(), true);
       return;
     }
-    queue_.pop_front();
+    queue_.popFront();
     hub_.writesDone(1);
     if (!queue_.empty()) {
       write();
@@ -295,8 +307,9 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
   std::string peer_;
   std::array<std::uint8_t, kReadChunkBytes> read_buffer_{};
   proto::FrameDecoder decoder_;
-  std::deque<Frame> queue_;
+  FrameWriteQueue queue_;
   bool writing_ = false;
+  bool warned_dropping_ = false;
   bool shutdown_requested_ = false;
   bool closed_ = false;
   int tile_ = -1;
@@ -305,13 +318,13 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
 // ---- Impl ------------------------------------------------------------------
 
 void TileHub::Impl::accept() {
-  acceptor.async_accept([this](const boost::system::error_code& ec, tcp::socket socket) {
-    if (ec == asio::error::operation_aborted || !acceptor.is_open()) return;
+  acceptor_.async_accept([this](const boost::system::error_code& ec, tcp::socket socket) {
+    if (ec == asio::error::operation_aborted || !acceptor_.is_open()) return;
     if (ec) {
       logWarning("accept failed: " + ec.message());
     } else {
       auto connection = std::make_shared<Connection>(*this, std::move(socket));
-      all.insert(connection);
+      all_.insert(connection);
       connection->start();
     }
     accept();
@@ -320,47 +333,47 @@ void TileHub::Impl::accept() {
 
 void TileHub::Impl::post(std::function<void()> op) {
   {
-    const std::lock_guard<std::mutex> lock(mutex);
-    ++pending_ops;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    ++pending_ops_;
   }
-  asio::post(io, [this, op = std::move(op)] {
+  asio::post(io_, [this, op = std::move(op)] {
     op();
-    const std::lock_guard<std::mutex> lock(mutex);
-    --pending_ops;
-    changed.notify_all();
+    const std::lock_guard<std::mutex> lock(mutex_);
+    --pending_ops_;
+    changed_.notify_all();
   });
 }
 
 void TileHub::Impl::pushEvent(HubEvent event) {
-  const std::lock_guard<std::mutex> lock(mutex);
+  const std::lock_guard<std::mutex> lock(mutex_);
   const auto tile = static_cast<std::size_t>(event.tile);
   if (event.kind == HubEvent::Kind::kThumbnail) {
-    ++thumbnails;
-    if (queued_thumbnail[tile] >= 0) {
-      events[static_cast<std::size_t>(queued_thumbnail[tile])] = std::move(event);
-      changed.notify_all();
+    ++thumbnails_;
+    if (queued_thumbnail_[tile] >= 0) {
+      events_[static_cast<std::size_t>(queued_thumbnail_[tile])] = std::move(event);
+      changed_.notify_all();
       return;
     }
-    queued_thumbnail[tile] = static_cast<int>(events.size());
+    queued_thumbnail_[tile] = static_cast<int>(events_.size());
   }
-  events.push_back(std::move(event));
-  changed.notify_all();
+  events_.push_back(std::move(event));
+  changed_.notify_all();
 }
 
 std::string TileHub::Impl::validateHello(const proto::Hello& hello) const {
-  const std::uint32_t tile_count = static_cast<std::uint32_t>(wall.tileCount());
+  const std::uint32_t tile_count = static_cast<std::uint32_t>(wall_.tileCount());
   std::ostringstream why;
   if (hello.tile_count != tile_count) {
     why << "the server's wall has " << hello.tile_count << " tiles, this client's wall '"
-        << wall.name << "' has " << tile_count
+        << wall_.name << "' has " << tile_count
         << " (do the server and the client use the same wall config?)";
   } else if (hello.tile >= tile_count) {
     why << "tile " << hello.tile << " is out of range; valid 0.." << tile_count - 1;
-  } else if (hello.tile_width_px != static_cast<std::uint32_t>(wall.tile_width_px) ||
-             hello.tile_height_px != static_cast<std::uint32_t>(wall.tile_height_px)) {
+  } else if (hello.tile_width_px != static_cast<std::uint32_t>(wall_.tile_width_px) ||
+             hello.tile_height_px != static_cast<std::uint32_t>(wall_.tile_height_px)) {
     why << "tile " << hello.tile << " is " << hello.tile_width_px << "x" << hello.tile_height_px
-        << " px, this client's wall '" << wall.name << "' has " << wall.tile_width_px << "x"
-        << wall.tile_height_px << " px tiles";
+        << " px, this client's wall '" << wall_.name << "' has " << wall_.tile_width_px << "x"
+        << wall_.tile_height_px << " px tiles";
   } else if (hello.thumb_width_px == 0 || hello.thumb_height_px == 0 ||
              hello.thumb_width_px > hello.tile_width_px ||
              hello.thumb_height_px > hello.tile_height_px) {
@@ -374,8 +387,8 @@ std::string TileHub::Impl::validateHello(const proto::Hello& hello) const {
 void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection,
                                  const proto::Hello& hello) {
   const auto tile = static_cast<std::size_t>(hello.tile);
-  std::shared_ptr<Connection> previous = std::move(by_tile[tile]);
-  by_tile[tile] = connection;
+  std::shared_ptr<Connection> previous = std::move(by_tile_[tile]);
+  by_tile_[tile] = connection;
   if (previous) {
     {
       HubEvent event;
@@ -388,10 +401,10 @@ void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection,
     previous->replacedBy(connection->peer());
   }
   {
-    const std::lock_guard<std::mutex> lock(mutex);
-    status[tile].connected = true;
-    status[tile].hello = hello;
-    ++status[tile].connections;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    status_[tile].connected = true;
+    status_[tile].hello = hello;
+    ++status_[tile].connections;
   }
   logInfo(connection->name() + " connected (thumbnails " + std::to_string(hello.thumb_width_px) +
           "x" + std::to_string(hello.thumb_height_px) + " px)");
@@ -403,25 +416,25 @@ void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection,
   pushEvent(std::move(event));
 
   proto::Welcome welcome;
-  welcome.session = session;
-  welcome.tile_count = static_cast<std::uint32_t>(wall.tileCount());
-  connection->queue(encodeShared(welcome));
-  if (latest_camera) connection->queue(latest_camera);
+  welcome.session = session_;
+  welcome.tile_count = static_cast<std::uint32_t>(wall_.tileCount());
+  connection->queue(encodeShared(welcome), false);
+  if (latest_camera_) connection->queue(latest_camera_, true);
 }
 
 void TileHub::Impl::unregister(Connection& connection, const std::string& reason) {
-  for (auto it = all.begin(); it != all.end(); ++it) {
+  for (auto it = all_.begin(); it != all_.end(); ++it) {
     if (it->get() == &connection) {
-      all.erase(it);  // the caller keeps `connection` alive
+      all_.erase(it);  // the caller keeps `connection` alive
       break;
     }
   }
   const int tile = connection.tile();
-  if (tile < 0 || by_tile[static_cast<std::size_t>(tile)].get() != &connection) return;
-  by_tile[static_cast<std::size_t>(tile)].reset();
+  if (tile < 0 || by_tile_[static_cast<std::size_t>(tile)].get() != &connection) return;
+  by_tile_[static_cast<std::size_t>(tile)].reset();
   {
-    const std::lock_guard<std::mutex> lock(mutex);
-    status[static_cast<std::size_t>(tile)].connected = false;
+    const std::lock_guard<std::mutex> lock(mutex_);
+    status_[static_cast<std::size_t>(tile)].connected = false;
   }
   HubEvent event;
   event.kind = HubEvent::Kind::kTileDisconnected;
@@ -433,16 +446,16 @@ void TileHub::Impl::unregister(Connection& connection, const std::string& reason
 
 void TileHub::Impl::writesDone(std::size_t count) {
   if (count == 0) return;
-  const std::lock_guard<std::mutex> lock(mutex);
-  assert(pending_writes >= count);
-  pending_writes -= count;
-  changed.notify_all();
+  const std::lock_guard<std::mutex> lock(mutex_);
+  assert(pending_writes_ >= count);
+  pending_writes_ -= count;
+  changed_.notify_all();
 }
 
 void TileHub::Impl::closeAll(const std::string& reason) {
   boost::system::error_code ignored;
-  acceptor.close(ignored);
-  const std::set<std::shared_ptr<Connection>> connections = all;  // close() edits `all`
+  acceptor_.close(ignored);
+  const std::set<std::shared_ptr<Connection>> connections = all_;  // close() edits `all_`
   for (const auto& connection : connections) connection->close(reason, false);
 }
 
@@ -454,7 +467,7 @@ TileHub::TileHub(const WallConfig& wall, std::uint64_t session)
 TileHub::~TileHub() { stop(); }
 
 bool TileHub::start(const std::string& bind_address, std::uint16_t port, std::string& error) {
-  assert(!impl_->running && "TileHub::start() is called once");
+  assert(!impl_->running_ && "TileHub::start() is called once");
   const std::string where = bind_address + ":" + std::to_string(port);
   boost::system::error_code ec;
   const asio::ip::address address = asio::ip::make_address(bind_address, ec);
@@ -463,7 +476,7 @@ bool TileHub::start(const std::string& bind_address, std::uint16_t port, std::st
     return false;
   }
   const tcp::endpoint endpoint(address, port);
-  tcp::acceptor& acceptor = impl_->acceptor;
+  tcp::acceptor& acceptor = impl_->acceptor_;
   if (acceptor.open(endpoint.protocol(), ec) ||
       acceptor.set_option(tcp::acceptor::reuse_address(true), ec) || acceptor.bind(endpoint, ec) ||
       acceptor.listen(asio::socket_base::max_listen_connections, ec)) {
@@ -472,35 +485,35 @@ bool TileHub::start(const std::string& bind_address, std::uint16_t port, std::st
     acceptor.close(ignored);
     return false;
   }
-  impl_->bound_port = acceptor.local_endpoint(ec).port();
+  impl_->bound_port_ = acceptor.local_endpoint(ec).port();
   impl_->accept();
-  impl_->running = true;
-  impl_->thread = std::thread([impl = impl_.get()] { impl->io.run(); });
+  impl_->running_ = true;
+  impl_->thread_ = std::thread([impl = impl_.get()] { impl->io_.run(); });
   return true;
 }
 
-std::uint16_t TileHub::port() const { return impl_->bound_port; }
+std::uint16_t TileHub::port() const { return impl_->bound_port_; }
 
 void TileHub::stop() {
-  if (!impl_->running) return;
-  impl_->running = false;
+  if (!impl_->running_) return;
+  impl_->running_ = false;
   Impl* impl = impl_.get();
-  asio::post(impl->io, [impl] { impl->closeAll(""); });
-  impl->work.reset();
-  impl->thread.join();
-  impl->by_tile.assign(impl->by_tile.size(), nullptr);
-  impl->all.clear();
-  const std::lock_guard<std::mutex> lock(impl->mutex);
-  for (TileLinkStatus& status : impl->status) status.connected = false;
-  impl->pending_writes = 0;
-  impl->pending_ops = 0;
-  impl->changed.notify_all();
+  asio::post(impl->io_, [impl] { impl->closeAll(""); });
+  impl->work_.reset();
+  impl->thread_.join();
+  impl->by_tile_.assign(impl->by_tile_.size(), nullptr);
+  impl->all_.clear();
+  const std::lock_guard<std::mutex> lock(impl->mutex_);
+  for (TileLinkStatus& status : impl->status_) status.connected = false;
+  impl->pending_writes_ = 0;
+  impl->pending_ops_ = 0;
+  impl->changed_.notify_all();
 }
 
 bool TileHub::waitAllConnected(std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(impl_->mutex);
-  return impl_->changed.wait_for(lock, timeout, [this] {
-    for (const TileLinkStatus& status : impl_->status) {
+  std::unique_lock<std::mutex> lock(impl_->mutex_);
+  return impl_->changed_.wait_for(lock, timeout, [this] {
+    for (const TileLinkStatus& status : impl_->status_) {
       if (!status.connected) return false;
     }
     return true;
@@ -508,57 +521,57 @@ bool TileHub::waitAllConnected(std::chrono::milliseconds timeout) {
 }
 
 std::vector<int> TileHub::missingTiles() const {
-  const std::lock_guard<std::mutex> lock(impl_->mutex);
+  const std::lock_guard<std::mutex> lock(impl_->mutex_);
   std::vector<int> missing;
-  for (std::size_t t = 0; t < impl_->status.size(); ++t) {
-    if (!impl_->status[t].connected) missing.push_back(static_cast<int>(t));
+  for (std::size_t t = 0; t < impl_->status_.size(); ++t) {
+    if (!impl_->status_[t].connected) missing.push_back(static_cast<int>(t));
   }
   return missing;
 }
 
 TileLinkStatus TileHub::tileStatus(int tile) const {
-  assert(tile >= 0 && static_cast<std::size_t>(tile) < impl_->status.size());
-  const std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->status[static_cast<std::size_t>(tile)];
+  assert(tile >= 0 && static_cast<std::size_t>(tile) < impl_->status_.size());
+  const std::lock_guard<std::mutex> lock(impl_->mutex_);
+  return impl_->status_[static_cast<std::size_t>(tile)];
 }
 
 void TileHub::sendCamera(const proto::CameraMsg& camera) {
-  if (!impl_->running) return;
+  if (!impl_->running_) return;
   Frame frame = encodeShared(camera);
   assert(frame->size() <= proto::kMaxCameraFrameBytes);
   Impl* impl = impl_.get();
   impl->post([impl, frame = std::move(frame)] {
-    impl->latest_camera = frame;
-    for (const auto& connection : impl->by_tile) {
-      if (connection) connection->queue(frame);
+    impl->latest_camera_ = frame;
+    for (const auto& connection : impl->by_tile_) {
+      if (connection) connection->queue(frame, true);
     }
   });
 }
 
 void TileHub::sendControl(const proto::Control& control) {
-  if (!impl_->running) return;
+  if (!impl_->running_) return;
   Impl* impl = impl_.get();
   impl->post([impl, frame = encodeShared(control)] {
-    for (const auto& connection : impl->by_tile) {
-      if (connection) connection->queue(frame);
+    for (const auto& connection : impl->by_tile_) {
+      if (connection) connection->queue(frame, false);
     }
   });
 }
 
 bool TileHub::flush(std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(impl_->mutex);
-  return impl_->changed.wait_for(lock, timeout, [this] {
-    return impl_->pending_ops == 0 && impl_->pending_writes == 0;
+  std::unique_lock<std::mutex> lock(impl_->mutex_);
+  return impl_->changed_.wait_for(lock, timeout, [this] {
+    return impl_->pending_ops_ == 0 && impl_->pending_writes_ == 0;
   });
 }
 
 bool TileHub::closeGracefully(std::chrono::milliseconds timeout) {
-  if (!impl_->running) return true;
+  if (!impl_->running_) return true;
   Impl* impl = impl_.get();
   impl->post([impl] {
     boost::system::error_code ignored;
-    impl->acceptor.close(ignored);
-    const std::set<std::shared_ptr<Impl::Connection>> connections = impl->all;
+    impl->acceptor_.close(ignored);
+    const std::set<std::shared_ptr<Impl::Connection>> connections = impl->all_;
     for (const auto& connection : connections) {
       if (connection->tile() < 0) {
         connection->close("", false);
@@ -567,10 +580,10 @@ bool TileHub::closeGracefully(std::chrono::milliseconds timeout) {
       }
     }
   });
-  std::unique_lock<std::mutex> lock(impl->mutex);
-  return impl->changed.wait_for(lock, timeout, [impl] {
-    if (impl->pending_ops != 0) return false;
-    for (const TileLinkStatus& status : impl->status) {
+  std::unique_lock<std::mutex> lock(impl->mutex_);
+  return impl->changed_.wait_for(lock, timeout, [impl] {
+    if (impl->pending_ops_ != 0) return false;
+    for (const TileLinkStatus& status : impl->status_) {
       if (status.connected) return false;
     }
     return true;
@@ -578,19 +591,19 @@ bool TileHub::closeGracefully(std::chrono::milliseconds timeout) {
 }
 
 bool TileHub::waitEvents(std::vector<HubEvent>& out, std::chrono::milliseconds timeout) {
-  std::unique_lock<std::mutex> lock(impl_->mutex);
-  if (!impl_->changed.wait_for(lock, timeout, [this] { return !impl_->events.empty(); })) {
+  std::unique_lock<std::mutex> lock(impl_->mutex_);
+  if (!impl_->changed_.wait_for(lock, timeout, [this] { return !impl_->events_.empty(); })) {
     return false;
   }
-  for (HubEvent& event : impl_->events) out.push_back(std::move(event));
-  impl_->events.clear();
-  impl_->queued_thumbnail.assign(impl_->queued_thumbnail.size(), -1);
+  for (HubEvent& event : impl_->events_) out.push_back(std::move(event));
+  impl_->events_.clear();
+  impl_->queued_thumbnail_.assign(impl_->queued_thumbnail_.size(), -1);
   return true;
 }
 
 std::uint64_t TileHub::thumbnailsReceived() const {
-  const std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->thumbnails;
+  const std::lock_guard<std::mutex> lock(impl_->mutex_);
+  return impl_->thumbnails_;
 }
 
 std::uint64_t sessionNow() {

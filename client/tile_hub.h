@@ -78,6 +78,10 @@ class TileHub {
   // Queues `camera` to every connected tile and remembers it as the latest:
   // a tile that connects (or reconnects) later receives it right after its
   // kWelcome. The frame is encoded once; each connection writes in order.
+  // A connection whose server stops reading keeps at most
+  // FrameWriteQueue::kDefaultMaxFrames frames queued: the oldest cameras are
+  // dropped (logged once per connection); kWelcome, control frames and the
+  // newest camera never are.
   void sendCamera(const proto::CameraMsg& camera);
   // Queues `control` to every connected tile (not remembered).
   void sendControl(const proto::Control& control);

@@ -82,6 +82,16 @@ void WallMonitor::apply(const HubEvent& event) {
     }
     case HubEvent::Kind::kThumbnail: {
       const proto::Thumbnail& thumbnail = event.thumbnail;
+      if (thumbnail.seq > sent_seq_) {
+        ++stale_thumbnails_;
+        if (!tile.warned_stale_thumbnail) {
+          tile.warned_stale_thumbnail = true;
+          logWarning("tile " + describeTiles(wall_, {event.tile}) + " sent a thumbnail of camera " +
+                     "seq " + std::to_string(thumbnail.seq) + ", which this client has not sent " +
+                     "(left over from an earlier client?); ignoring such thumbnails");
+        }
+        break;
+      }
       RgbImage image;
       image.width = thumbnail.width;
       image.height = thumbnail.height;
@@ -105,7 +115,9 @@ std::vector<int> WallMonitor::tilesBelowSeq(std::uint64_t seq) const {
 std::vector<int> WallMonitor::tilesWithThumbnailBelowSeq(std::uint64_t seq) const {
   std::vector<int> tiles;
   for (int t = 0; t < wall_.tileCount(); ++t) {
-    if (!mosaic_->hasThumbnail(t) || mosaic_->thumbnailSeq(t) < seq) tiles.push_back(t);
+    const bool current = mosaic_->hasThumbnail(t) && mosaic_->thumbnailSeq(t) >= seq &&
+                         mosaic_->thumbnailSeq(t) <= sent_seq_;
+    if (!current) tiles.push_back(t);
   }
   return tiles;
 }

@@ -32,14 +32,16 @@ class WallMonitor {
   // Rows also go to `csv` (not owned; may be null).
   void setCsv(StatsCsvWriter* csv) { csv_ = csv; }
 
-  // The newest seq this client has sent. Frame stats naming a larger seq
-  // cannot be about this client's cameras (a server's leftover from an earlier
-  // client): they are ignored, with one warning per tile.
+  // The newest seq this client has sent. Frame stats and thumbnails naming a
+  // larger seq cannot be about this client's cameras (a server's leftover from
+  // an earlier client): they are ignored, with one warning per tile and kind,
+  // so that a restarted client's mosaic never shows the dead client's view.
   void setSentSeq(std::uint64_t seq) { sent_seq_ = seq; }
 
   void apply(const HubEvent& event);
-  // kFrameStats ignored by the rule above.
+  // kFrameStats and kThumbnail ignored by the rule above.
   std::uint64_t staleRows() const { return stale_rows_; }
+  std::uint64_t staleThumbnails() const { return stale_thumbnails_; }
 
   bool connected(int tile) const { return tiles_[static_cast<std::size_t>(tile)].connected; }
   int connectedCount() const;
@@ -49,7 +51,8 @@ class WallMonitor {
   }
   // Tiles whose reportedSeq() is below `seq`, ascending.
   std::vector<int> tilesBelowSeq(std::uint64_t seq) const;
-  // Tiles whose newest thumbnail is older than `seq` (or absent).
+  // Tiles whose newest thumbnail is older than `seq`, absent, or newer than
+  // any camera sent (see setSentSeq()).
   std::vector<int> tilesWithThumbnailBelowSeq(std::uint64_t seq) const;
   // The largest frame number reported by any tile; 0 before any.
   std::uint64_t lastFrame() const { return last_frame_; }
@@ -78,6 +81,7 @@ class WallMonitor {
     bool connected = false;
     bool hello_seen = false;
     bool warned_stale = false;
+    bool warned_stale_thumbnail = false;
     std::uint64_t reported_seq = 0;
     TileRecentStats recent;
   };
@@ -94,6 +98,7 @@ class WallMonitor {
   std::uint64_t version_ = 0;
   std::uint64_t sent_seq_ = 0;
   std::uint64_t stale_rows_ = 0;
+  std::uint64_t stale_thumbnails_ = 0;
   bool warned_no_font_ = false;
 };
 

@@ -23,13 +23,13 @@ void onGlfwError(int code, const char* description) {
 }  // namespace
 
 struct MosaicWindow::Impl {
-  GLFWwindow* window = nullptr;
-  bool glfw_initialised = false;
-  GLuint texture = 0;
-  int texture_width = 0, texture_height = 0;
-  WindowInput pending;
-  bool dragging = false;
-  double cursor_x = 0.0, cursor_y = 0.0;
+  GLFWwindow* window_ = nullptr;
+  bool glfw_initialised_ = false;
+  GLuint texture_ = 0;
+  int texture_width_ = 0, texture_height_ = 0;
+  WindowInput pending_;
+  bool dragging_ = false;
+  double cursor_x_ = 0.0, cursor_y_ = 0.0;
 
   static Impl& of(GLFWwindow* window) {
     return *static_cast<Impl*>(glfwGetWindowUserPointer(window));
@@ -38,41 +38,41 @@ struct MosaicWindow::Impl {
   static void onKey(GLFWwindow* window, int key, int, int action, int) {
     Impl& impl = of(window);
     if (action != GLFW_PRESS) return;
-    if (key == GLFW_KEY_ESCAPE) impl.pending.close_requested = true;
-    if (key == GLFW_KEY_O) impl.pending.toggle_orbit = !impl.pending.toggle_orbit;
+    if (key == GLFW_KEY_ESCAPE) impl.pending_.close_requested = true;
+    if (key == GLFW_KEY_O) impl.pending_.toggle_orbit = !impl.pending_.toggle_orbit;
   }
 
   static void onMouseButton(GLFWwindow* window, int button, int action, int) {
     Impl& impl = of(window);
     if (button != GLFW_MOUSE_BUTTON_LEFT) return;
-    impl.dragging = action == GLFW_PRESS;
-    glfwGetCursorPos(window, &impl.cursor_x, &impl.cursor_y);
+    impl.dragging_ = action == GLFW_PRESS;
+    glfwGetCursorPos(window, &impl.cursor_x_, &impl.cursor_y_);
   }
 
   static void onCursor(GLFWwindow* window, double x, double y) {
     Impl& impl = of(window);
-    if (impl.dragging) {
-      impl.pending.look_dx_px += x - impl.cursor_x;
-      impl.pending.look_dy_px += y - impl.cursor_y;
+    if (impl.dragging_) {
+      impl.pending_.look_dx_px += x - impl.cursor_x_;
+      impl.pending_.look_dy_px += y - impl.cursor_y_;
     }
-    impl.cursor_x = x;
-    impl.cursor_y = y;
+    impl.cursor_x_ = x;
+    impl.cursor_y_ = y;
   }
 
-  static void onScroll(GLFWwindow* window, double, double dy) { of(window).pending.scroll += dy; }
+  static void onScroll(GLFWwindow* window, double, double dy) { of(window).pending_.scroll += dy; }
 
-  static void onFramebufferSize(GLFWwindow* window, int, int) { of(window).pending.resized = true; }
+  static void onFramebufferSize(GLFWwindow* window, int, int) { of(window).pending_.resized = true; }
 };
 
 MosaicWindow::MosaicWindow() : impl_(std::make_unique<Impl>()) {}
 
 MosaicWindow::~MosaicWindow() {
-  if (impl_->window != nullptr) {
-    glfwMakeContextCurrent(impl_->window);
-    if (impl_->texture != 0) glDeleteTextures(1, &impl_->texture);
-    glfwDestroyWindow(impl_->window);
+  if (impl_->window_ != nullptr) {
+    glfwMakeContextCurrent(impl_->window_);
+    if (impl_->texture_ != 0) glDeleteTextures(1, &impl_->texture_);
+    glfwDestroyWindow(impl_->window_);
   }
-  if (impl_->glfw_initialised) glfwTerminate();
+  if (impl_->glfw_initialised_) glfwTerminate();
 }
 
 bool MosaicWindow::open(const std::string& title, int width_px, int height_px,
@@ -83,25 +83,25 @@ bool MosaicWindow::open(const std::string& title, int width_px, int height_px,
             lastGlfwError();
     return false;
   }
-  impl_->glfw_initialised = true;
+  impl_->glfw_initialised_ = true;
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 2);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 1);
-  impl_->window = glfwCreateWindow(std::max(width_px, 64), std::max(height_px, 64), title.c_str(),
+  impl_->window_ = glfwCreateWindow(std::max(width_px, 64), std::max(height_px, 64), title.c_str(),
                                    nullptr, nullptr);
-  if (impl_->window == nullptr) {
+  if (impl_->window_ == nullptr) {
     error = "cannot open a window with an OpenGL 2.1 context: " + lastGlfwError();
     return false;
   }
-  glfwSetWindowUserPointer(impl_->window, impl_.get());
-  glfwSetKeyCallback(impl_->window, Impl::onKey);
-  glfwSetMouseButtonCallback(impl_->window, Impl::onMouseButton);
-  glfwSetCursorPosCallback(impl_->window, Impl::onCursor);
-  glfwSetScrollCallback(impl_->window, Impl::onScroll);
-  glfwSetFramebufferSizeCallback(impl_->window, Impl::onFramebufferSize);
-  glfwMakeContextCurrent(impl_->window);
+  glfwSetWindowUserPointer(impl_->window_, impl_.get());
+  glfwSetKeyCallback(impl_->window_, Impl::onKey);
+  glfwSetMouseButtonCallback(impl_->window_, Impl::onMouseButton);
+  glfwSetCursorPosCallback(impl_->window_, Impl::onCursor);
+  glfwSetScrollCallback(impl_->window_, Impl::onScroll);
+  glfwSetFramebufferSizeCallback(impl_->window_, Impl::onFramebufferSize);
+  glfwMakeContextCurrent(impl_->window_);
   glfwSwapInterval(1);
-  glGenTextures(1, &impl_->texture);
-  glBindTexture(GL_TEXTURE_2D, impl_->texture);
+  glGenTextures(1, &impl_->texture_);
+  glBindTexture(GL_TEXTURE_2D, impl_->texture_);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
   glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
@@ -111,14 +111,14 @@ bool MosaicWindow::open(const std::string& title, int width_px, int height_px,
 
 void MosaicWindow::poll(double timeout_s, WindowInput& input) {
   input = WindowInput{};
-  if (impl_->window == nullptr) {
+  if (impl_->window_ == nullptr) {
     input.close_requested = true;
     return;
   }
   glfwWaitEventsTimeout(std::max(timeout_s, 0.0));
-  input = impl_->pending;
-  impl_->pending = WindowInput{};
-  GLFWwindow* w = impl_->window;
+  input = impl_->pending_;
+  impl_->pending_ = WindowInput{};
+  GLFWwindow* w = impl_->window_;
   input.close_requested = input.close_requested || glfwWindowShouldClose(w) == GLFW_TRUE;
   input.move_forward = glfwGetKey(w, GLFW_KEY_W) == GLFW_PRESS;
   input.move_back = glfwGetKey(w, GLFW_KEY_S) == GLFW_PRESS;
@@ -131,22 +131,22 @@ void MosaicWindow::poll(double timeout_s, WindowInput& input) {
 }
 
 void MosaicWindow::show(const RgbImage& image) {
-  if (impl_->window == nullptr || image.width <= 0 || image.height <= 0) return;
-  glfwMakeContextCurrent(impl_->window);
+  if (impl_->window_ == nullptr || image.width <= 0 || image.height <= 0) return;
+  glfwMakeContextCurrent(impl_->window_);
   int fb_width = 0, fb_height = 0;
-  glfwGetFramebufferSize(impl_->window, &fb_width, &fb_height);
+  glfwGetFramebufferSize(impl_->window_, &fb_width, &fb_height);
   if (fb_width <= 0 || fb_height <= 0) return;  // minimised
   glViewport(0, 0, fb_width, fb_height);
   glClearColor(0.1f, 0.1f, 0.1f, 1.0f);
   glClear(GL_COLOR_BUFFER_BIT);
 
-  glBindTexture(GL_TEXTURE_2D, impl_->texture);
+  glBindTexture(GL_TEXTURE_2D, impl_->texture_);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-  if (image.width != impl_->texture_width || image.height != impl_->texture_height) {
+  if (image.width != impl_->texture_width_ || image.height != impl_->texture_height_) {
     glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, image.width, image.height, 0, GL_RGB,
                  GL_UNSIGNED_BYTE, image.pixels.data());
-    impl_->texture_width = image.width;
-    impl_->texture_height = image.height;
+    impl_->texture_width_ = image.width;
+    impl_->texture_height_ = image.height;
   } else {
     glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, image.width, image.height, GL_RGB, GL_UNSIGNED_BYTE,
                     image.pixels.data());
@@ -175,17 +175,17 @@ void MosaicWindow::show(const RgbImage& image) {
   glVertex2f(-half_w, half_h);
   glEnd();
   glDisable(GL_TEXTURE_2D);
-  glfwSwapBuffers(impl_->window);
+  glfwSwapBuffers(impl_->window_);
 }
 
 void MosaicWindow::framebufferSize(int& width_px, int& height_px) const {
   width_px = 0;
   height_px = 0;
-  if (impl_->window != nullptr) glfwGetFramebufferSize(impl_->window, &width_px, &height_px);
+  if (impl_->window_ != nullptr) glfwGetFramebufferSize(impl_->window_, &width_px, &height_px);
 }
 
 void MosaicWindow::setTitle(const std::string& title) {
-  if (impl_->window != nullptr) glfwSetWindowTitle(impl_->window, title.c_str());
+  if (impl_->window_ != nullptr) glfwSetWindowTitle(impl_->window_, title.c_str());
 }
 
 }  // namespace tessera::client

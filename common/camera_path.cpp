@@ -127,6 +127,10 @@ Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
   return c;
 }
 
+double CameraPath::frameTime(int k, double rate_hz) const {
+  return keys_.front().time_s + static_cast<double>(k) / rate_hz;
+}
+
 std::string CameraPath::toText() const {
   std::ostringstream out;
   out << "# tessera camera path\n"

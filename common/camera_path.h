@@ -39,6 +39,10 @@ class CameraPath {
   double durationS() const { return keys_.empty() ? 0.0 : keys_.back().time_s - keys_.front().time_s; }
   // Camera at time t (clamped to the path), with the given depth range.
   Camera sample(double t_s, double near_m, double far_m) const;
+  // The time of frame k when the path is played at rate_hz: t0 + k / rate.
+  // The client and the reference renderer both sample frames through this,
+  // so a wall's capture of frame k and the reference image share a camera.
+  double frameTime(int k, double rate_hz) const;
   std::string toText() const;
 
  private:

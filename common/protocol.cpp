@@ -198,12 +198,20 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
     case MessageType::kWelcome: {
       Welcome w;
       w.session = r.get<std::uint64_t>(), w.tile_count = r.get<std::uint32_t>();
+      if (w.session == 0 || w.session >= kMaxSequence) {
+        error = "welcome session " + std::to_string(w.session) + " is outside 1..2^63-1";
+        return false;
+      }
       out = w;
       break;
     }
     case MessageType::kCamera: {
       CameraMsg c;
       c.seq = r.get<std::uint64_t>(), c.flags = r.get<std::uint32_t>();
+      if (c.seq == 0 || c.seq >= kMaxSequence) {
+        error = "camera seq " + std::to_string(c.seq) + " is outside 1..2^63-1";
+        return false;
+      }
       Camera& cam = c.camera;
       cam.position.x = r.get<double>(), cam.position.y = r.get<double>(), cam.position.z = r.get<double>();
       cam.orientation.w = r.get<double>(), cam.orientation.x = r.get<double>();

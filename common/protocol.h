@@ -31,10 +31,12 @@
 //                   Sent when the link is free; dropped otherwise.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
-//                   Reply to kHello. tile_count must match the server's wall.
+//                   Reply to kHello. tile_count must match the server's wall;
+//                   session in 1..2^63-1, larger for a later client.
 //   kCamera (17)    u64 seq, u32 flags, f64 position[3], f64 orientation[4] (w,x,y,z),
 //                   f64 fov_y_rad, f64 near_m, f64 far_m                (92 bytes)
-//                   seq increases within a session. flags: kCameraCapture.
+//                   seq in 1..2^63-1, increasing within a session.
+//                   flags: kCameraCapture.
 //   kControl (18)   u32 command (ControlCommand), u64 argument          (12 bytes)
 #pragma once
 
@@ -53,6 +55,9 @@ constexpr std::uint16_t kProtocolVersion = 1;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
+// Sessions and camera seqs are in 1..kMaxSequence-1 (they fit a signed
+// 64-bit integer, as the servers' frame collective reduces them).
+constexpr std::uint64_t kMaxSequence = 1ull << 63;
 
 enum class MessageType : std::uint16_t {
   kHello = 1,

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <initializer_list>
 #include <sstream>
 
 #include <glm/geometric.hpp>
@@ -54,14 +55,31 @@ glm::dvec3 point3(const json& v, const std::string& field, const std::string& so
           number(v[2], field + "[2]", source)};
 }
 
+// Refuses keys a reader would silently ignore (a typo such as "bezels_m"
+// would otherwise quietly mean "no bezel").
+void refuseUnknownKeys(const json& obj, const std::string& field, const std::string& source,
+                       std::initializer_list<const char*> valid) {
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    bool known = false;
+    for (const char* k : valid) known = known || it.key() == k;
+    if (!known) {
+      std::string list;
+      for (const char* k : valid) list += (list.empty() ? "" : ", ") + std::string(k);
+      refuse(source, field.empty() ? it.key() : field + "." + it.key(), "unknown field; valid: " + list);
+    }
+  }
+}
+
 TileDisplay parseDisplay(const json& tile, const std::string& field, const std::string& source) {
   TileDisplay d;
-  auto it = tile.find("display");
-  if (it == tile.end()) return d;
-  if (!it->is_string() || (*it != "headless" && *it != "window")) {
-    refuse(source, field + ".display", it->dump() + " is not a display; valid: \"headless\", \"window\"");
+  if (auto it = tile.find("display"); it != tile.end()) {
+    if (!it->is_string() || (*it != "headless" && *it != "window")) {
+      refuse(source, field + ".display", it->dump() + " is not a display; valid: \"headless\", \"window\"");
+    }
+    d.mode = *it == "window" ? DisplayMode::kWindow : DisplayMode::kHeadless;
   }
-  d.mode = *it == "window" ? DisplayMode::kWindow : DisplayMode::kHeadless;
+  // The window fields count even for a headless tile: `tessera-server
+  // --display window` opens windows where they say.
   if (auto m = tile.find("monitor"); m != tile.end()) {
     if (!m->is_number_integer() || m->get<int>() < 0) {
       refuse(source, field + ".monitor", "expected a monitor index >= 0, found " + m->dump());
@@ -80,6 +98,22 @@ TileDisplay parseDisplay(const json& tile, const std::string& field, const std::
     d.fullscreen = f->get<bool>();
   }
   return d;
+}
+
+// Square pixels: a tile's picture has the aspect of its pixels, else every
+// image would come out stretched.
+void checkSquarePixels(const WallConfig& cfg, const std::string& source) {
+  const double tile_w_m = (cfg.widthM() - cfg.bezel_x_m * (cfg.columns - 1)) / cfg.columns;
+  const double tile_h_m = (cfg.heightM() - cfg.bezel_y_m * (cfg.rows - 1)) / cfg.rows;
+  const double aspect_m = tile_w_m / tile_h_m;
+  const double aspect_px = static_cast<double>(cfg.tile_width_px) / cfg.tile_height_px;
+  if (std::abs(aspect_m / aspect_px - 1.0) > 0.01) {
+    refuse(source, "wall", "each tile is " + std::to_string(tile_w_m) + " m x " + std::to_string(tile_h_m) +
+                               " m (aspect " + std::to_string(aspect_m) + ") but " +
+                               std::to_string(cfg.tile_width_px) + "x" + std::to_string(cfg.tile_height_px) +
+                               " pixels (aspect " + std::to_string(aspect_px) +
+                               "); corners, bezels and tile_pixels must agree within 1%");
+  }
 }
 
 }  // namespace
@@ -144,10 +178,14 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     throw ConfigError(source + ": not valid JSON at byte " + std::to_string(e.byte) + ": " + e.what());
   }
   if (!root.is_object()) refuse(source, "(top level)", "expected an object with \"wall\" and \"tiles\"");
+  refuseUnknownKeys(root, "", source, {"name", "wall", "tiles"});
 
   WallConfig cfg;
   if (auto n = root.find("name"); n != root.end() && n->is_string()) cfg.name = *n;
   const json& wall = need(root, "wall", "", source, "an object describing the wall");
+  if (!wall.is_object()) refuse(source, "wall", "expected an object describing the wall");
+  refuseUnknownKeys(wall, "wall", source,
+                    {"bottom_left_m", "bottom_right_m", "top_left_m", "columns", "rows", "tile_pixels", "bezel_m"});
   cfg.bottom_left_m = point3(need(wall, "bottom_left_m", "wall", source, "[x, y, z] in metres"),
                              "wall.bottom_left_m", source);
   cfg.bottom_right_m = point3(need(wall, "bottom_right_m", "wall", source, "[x, y, z] in metres"),
@@ -197,6 +235,7 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     for (int r = 0; r < cfg.rows; ++r) {
       for (int c = 0; c < cfg.columns; ++c) cfg.tiles.push_back({c, r, r * cfg.columns + c, {}});
     }
+    checkSquarePixels(cfg, source);
     return cfg;
   }
   if (!tiles_it->is_array()) refuse(source, "tiles", "expected an array of tile objects");
@@ -211,6 +250,7 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     const json& t = (*tiles_it)[i];
     const std::string field = "tiles[" + std::to_string(i) + "]";
     if (!t.is_object()) refuse(source, field, "expected an object with column, row");
+    refuseUnknownKeys(t, field, source, {"column", "row", "rank", "display", "monitor", "position_px", "fullscreen"});
     TileConfig tc;
     auto cell = [&](const char* key, int limit) {
       const json& v = need(t, key, field, source, "an integer");
@@ -240,6 +280,7 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     by_rank[tc.rank] = tc;
   }
   cfg.tiles = std::move(by_rank);
+  checkSquarePixels(cfg, source);
   return cfg;
 }
 

@@ -70,10 +70,17 @@ done
 "$root/scripts/build.sh" >/dev/null
 mpiexec=$(sed -n 's/^TESSERA_MPIEXEC:INTERNAL=//p' "$build/CMakeCache.txt")
 mpiexec=${mpiexec:-mpiexec.mpich}
-tiles=$(python3 -c 'import json,sys; w=json.load(open(sys.argv[1]))["wall"]; print(w["columns"]*w["rows"])' "$wall")
+tiles=$(python3 -c 'import json,sys; w=json.load(open(sys.argv[1]))["wall"]; print(int(w["columns"])*int(w["rows"]))' \
+  "$wall" 2>/dev/null || echo 0)
+if ((tiles < 1)); then
+  # Let the client say what is wrong with the file (field, valid values).
+  "$build/bin/tessera-client" --wall "$wall" --path "$path" --connect-timeout 1 --out "$(mktemp -d)" >&2 || exit 1
+  exit 1
+fi
 
 mkdir -p "$out"
-rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/stats.csv
+rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall_last_frame.png \
+  "$out"/stats.csv "$out"/summary.txt "$out"/summary.json
 scene=(--triangles "$triangles" --seed "$seed")
 [[ -n $mesh ]] && scene=(--mesh "$mesh")
 

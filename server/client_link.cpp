@@ -4,6 +4,8 @@
 // bounded queue, thumbnails in a one-slot mailbox that newer ones overwrite.
 #include "server/client_link.h"
 
+#include "server/frame_sync.h"  // kNoCapture
+
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -49,7 +51,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   bool thumb_pending = false;
   RgbImage thumb_tile;
   int thumb_factor = 8;
-  std::uint64_t thumb_frame = 0, thumb_seq = 0;
+  std::uint64_t thumb_frame = 0, thumb_seq = 0, thumb_session = 0;
   std::uint64_t thumbs_sent = 0, thumbs_dropped = 0;
   bool stopping = false;
 
@@ -118,8 +120,11 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
       std::lock_guard<std::mutex> lock(mutex);
       st.connected = false;
       welcomed = false;
-      // Statistics for a client that is gone are of no use to the next one.
+      // Statistics and pictures for a client that is gone are of no use to
+      // the next one.
       stats_queue.clear();
+      thumb_pending = false;
+      thumb_tile = RgbImage();
     }
     writing = false;
     scheduleReconnect(200);
@@ -211,7 +216,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
       if (!stats_queue.empty()) {
         write_buf = std::move(stats_queue.front());
         stats_queue.pop_front();
-      } else if (thumb_pending && welcomed) {
+      } else if (thumb_pending && welcomed && thumb_session == st.session) {
         tile = std::move(thumb_tile);
         factor = thumb_factor;
         t.frame = thumb_frame;
@@ -293,13 +298,13 @@ bool ClientLink::camera(std::uint64_t session, std::uint64_t seq, proto::CameraM
   return true;
 }
 
-bool ClientLink::captureRequested(std::uint64_t session, std::uint64_t first_seq, std::uint64_t last_seq) const {
+std::uint64_t ClientLink::firstCaptureAfter(std::uint64_t session, std::uint64_t after_seq) const {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  if (session != impl_->st.session) return false;
-  for (auto it = impl_->cameras.lower_bound(first_seq); it != impl_->cameras.end() && it->first <= last_seq; ++it) {
-    if (it->second.flags & proto::kCameraCapture) return true;
+  if (session != impl_->st.session) return kNoCapture;
+  for (auto it = impl_->cameras.upper_bound(after_seq); it != impl_->cameras.end(); ++it) {
+    if (it->second.flags & proto::kCameraCapture) return it->first;
   }
-  return false;
+  return kNoCapture;
 }
 
 void ClientLink::sendStats(const proto::FrameStats& stats, std::uint64_t session) {
@@ -318,7 +323,8 @@ bool ClientLink::thumbnailWanted() const {
   return impl_->st.connected && impl_->welcomed && !impl_->thumb_pending;
 }
 
-void ClientLink::offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq) {
+void ClientLink::offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq,
+                                std::uint64_t session) {
   auto impl = impl_;
   {
     std::lock_guard<std::mutex> lock(impl->mutex);
@@ -327,6 +333,7 @@ void ClientLink::offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, 
     impl->thumb_factor = factor;
     impl->thumb_frame = frame;
     impl->thumb_seq = seq;
+    impl->thumb_session = session;
     impl->thumb_pending = true;
   }
   asio::post(impl->io, [impl] { impl->pump(); });

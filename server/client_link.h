@@ -39,9 +39,9 @@ class ClientLink {
   // The camera `seq` of `session`, if it is still among the most recent
   // kCameraHistory cameras received.
   bool camera(std::uint64_t session, std::uint64_t seq, proto::CameraMsg& out) const;
-  // True when any camera of `session` with first_seq <= seq <= last_seq
-  // carried kCameraCapture.
-  bool captureRequested(std::uint64_t session, std::uint64_t first_seq, std::uint64_t last_seq) const;
+  // The smallest seq > after_seq of a camera of `session` that carries
+  // kCameraCapture, or kNoCapture (server/frame_sync.h) when none is held.
+  std::uint64_t firstCaptureAfter(std::uint64_t session, std::uint64_t after_seq) const;
 
   // Queued in order; when more than kMaxQueuedStats wait (client slow), the
   // oldest are dropped. Statistics of a frame drawn for another session than
@@ -51,10 +51,12 @@ class ClientLink {
   // True when no thumbnail is waiting to be sent: only then is it worth
   // reading pixels back for one.
   bool thumbnailWanted() const;
-  // Takes a full-resolution tile; the link thread downsamples it by `factor`,
-  // encodes and sends it. Replaces a thumbnail that is still waiting
+  // Takes a full-resolution tile drawn for `session`; the link thread
+  // downsamples it by `factor`, encodes and sends it, unless the client of
+  // that session is gone by then. Replaces a thumbnail that is still waiting
   // (dropped, never queued).
-  void offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq);
+  void offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq,
+                      std::uint64_t session);
 
   std::uint64_t thumbnailsSent() const;
   std::uint64_t thumbnailsDropped() const;

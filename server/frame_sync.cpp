@@ -1,5 +1,5 @@
-// One MPI_Iallreduce(MIN) over four int64 per frame: (-session, session, seq,
-// -quit). min(-session) = -max(session), so max == min tells every rank
+// One MPI_Iallreduce(MIN) over five int64 per frame: (-session, session, seq,
+// -quit, capture_seq). min(-session) = -max(session), so max == min tells every rank
 // follows one client session; min(seq) is a camera every rank has received
 // (TCP delivers each rank's stream in order). Polled: MPI_Test + sched_yield,
 // and short sleeps once the wait exceeds 2 ms so idle ranks leave the cores
@@ -10,37 +10,40 @@
 
 #include <chrono>
 #include <cstdint>
-#include <limits>
 #include <thread>
 
 namespace tessera {
 
-SyncResult FrameSync::exchange(const SyncInput& in) {
+double waitPolled(MPI_Request& request) {
   const auto t0 = std::chrono::steady_clock::now();
-  const std::int64_t session = static_cast<std::int64_t>(in.session);
-  std::int64_t send[4] = {-session, session, in.session ? static_cast<std::int64_t>(in.latest_seq) : 0,
-                          in.quit ? -1 : 0};
-  std::int64_t recv[4] = {0, 0, 0, 0};
-  MPI_Request request;
-  MPI_Iallreduce(send, recv, 4, MPI_INT64_T, MPI_MIN, comm_, &request);
-  int done = 0;
-  for (;;) {
+  for (int done = 0;;) {
     MPI_Test(&request, &done, MPI_STATUS_IGNORE);
     if (done) break;
-    const auto waited = std::chrono::steady_clock::now() - t0;
-    if (waited > std::chrono::milliseconds(2)) {
+    if (std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(2)) {
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     } else {
       sched_yield();
     }
   }
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+SyncResult FrameSync::exchange(const SyncInput& in) {
+  // Sessions and seqs come from the decoder, which refuses values >= 2^63.
+  const std::int64_t session = static_cast<std::int64_t>(in.session);
+  std::int64_t send[5] = {-session, session, in.session ? static_cast<std::int64_t>(in.latest_seq) : 0,
+                          in.quit ? -1 : 0, static_cast<std::int64_t>(in.capture_seq)};
+  std::int64_t recv[5] = {0, 0, 0, 0, 0};
+  MPI_Request request;
+  MPI_Iallreduce(send, recv, 5, MPI_INT64_T, MPI_MIN, comm_, &request);
   SyncResult r;
-  r.wait_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  r.wait_ms = waitPolled(request);
   const std::int64_t max_session = -recv[0], min_session = recv[1];
   r.session = static_cast<std::uint64_t>(max_session);
   r.seq = static_cast<std::uint64_t>(recv[2]);
   r.ready = max_session == min_session && max_session > 0 && recv[2] > 0;
   r.quit = recv[3] < 0;
+  r.capture_seq = static_cast<std::uint64_t>(recv[4]);
   return r;
 }
 

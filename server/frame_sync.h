@@ -12,10 +12,15 @@
 
 namespace tessera {
 
+constexpr std::uint64_t kNoCapture = 0x7fffffffffffffffull;
+
 struct SyncInput {
   std::uint64_t session = 0;  // client session this rank follows; 0: none
   std::uint64_t latest_seq = 0;
   bool quit = false;
+  // The smallest camera seq after the last drawn one that carries the capture
+  // flag, among the cameras this rank holds; kNoCapture when none.
+  std::uint64_t capture_seq = kNoCapture;
 };
 
 struct SyncResult {
@@ -24,8 +29,15 @@ struct SyncResult {
   std::uint64_t session = 0;
   std::uint64_t seq = 0;   // the minimum of the ranks' latest cameras
   bool quit = false;       // some rank was asked to quit
+  // The smallest flagged seq any rank holds: the frame drawn with `seq` is
+  // captured by every rank when capture_seq <= seq.
+  std::uint64_t capture_seq = kNoCapture;
   double wait_ms = 0.0;    // time spent in the collective
 };
+
+// Completes a non-blocking MPI request by polling: MPI_Test + sched_yield, and
+// short sleeps once the wait exceeds 2 ms. Returns the milliseconds waited.
+double waitPolled(MPI_Request& request);
 
 class FrameSync {
  public:

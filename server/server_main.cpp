@@ -10,6 +10,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <thread>
@@ -37,6 +38,8 @@ double msSince(Clock::time_point t0) {
 struct Options {
   std::string wall_path;
   std::string client = "127.0.0.1:7450";
+  std::string client_host;         // parsed from `client`
+  std::uint16_t client_port = 0;
   SceneSource scene;
   int thumb_factor = 8;
   double max_fps = 0.0;
@@ -47,7 +50,8 @@ struct Options {
 };
 
 // Writes this rank's tile and gathers the whole wall on rank 0, which writes
-// it with bezels black. The gather is polled like the frame collective.
+// it with bezels black. Every rank calls it for the same frames: the decision
+// comes out of the frame collective (SyncResult::capture_seq).
 void capture(const Options& opt, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile) {
   char name[64];
   std::snprintf(name, sizeof name, "tile%d_seq%06llu.png", rank, static_cast<unsigned long long>(seq));
@@ -61,10 +65,7 @@ void capture(const Options& opt, const WallConfig& wall, int rank, std::uint64_t
   MPI_Request request;
   MPI_Igather(tile.pixels.data(), static_cast<int>(bytes), MPI_BYTE, all.data(), static_cast<int>(bytes),
               MPI_BYTE, 0, MPI_COMM_WORLD, &request);
-  for (int done = 0; !done;) {
-    MPI_Test(&request, &done, MPI_STATUS_IGNORE);
-    if (!done) std::this_thread::sleep_for(std::chrono::microseconds(100));
-  }
+  waitPolled(request);
   if (rank != 0) return;
   RgbImage image(wall.wallWidthPx(), wall.wallHeightPx(), 0);
   for (int t = 0; t < n; ++t) {
@@ -131,22 +132,28 @@ int run(const Options& opt, int rank, int size) {
     std::fprintf(stderr, "[tile %d] renderer: %s\n", rank, error.c_str());
     ok = false;
   }
+  if (ok) {
+    // Each rank reads its own copy of the scene (a shared or local path), so
+    // one rank can fail where the others succeed: agree before going on.
+    try {
+      const auto t0 = Clock::now();
+      std::string description;
+      Mesh mesh = loadScene(opt.scene, &description);
+      renderer.setMesh(mesh, opt.chunk_triangles);
+      if (rank == 0 && !opt.quiet) {
+        std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
+                     msSince(t0) / 1000.0);
+      }
+    } catch (const InputError& e) {
+      std::fprintf(stderr, "[tile %d] %s\n", rank, e.what());
+      ok = false;
+    }
+  }
   if (!allRanksOk(ok)) {
     if (rank == 0) std::fprintf(stderr, "tessera-server: a tile failed to start (see above); all tiles exit\n");
     return 1;
   }
-  {
-    const auto t0 = Clock::now();
-    std::string description;
-    Mesh mesh = loadScene(opt.scene, &description);
-    renderer.setMesh(mesh, opt.chunk_triangles);
-    if (rank == 0 && !opt.quiet) {
-      std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
-                   msSince(t0) / 1000.0);
-    }
-  }
 
-  const auto colon = opt.client.rfind(':');
   proto::Hello hello;
   hello.tile = static_cast<std::uint32_t>(rank);
   hello.tile_count = static_cast<std::uint32_t>(wall.tileCount());
@@ -154,12 +161,12 @@ int run(const Options& opt, int rank, int size) {
   hello.tile_height_px = static_cast<std::uint32_t>(height);
   hello.thumb_width_px = static_cast<std::uint32_t>((width + opt.thumb_factor - 1) / opt.thumb_factor);
   hello.thumb_height_px = static_cast<std::uint32_t>((height + opt.thumb_factor - 1) / opt.thumb_factor);
-  ClientLink link(opt.client.substr(0, colon), static_cast<std::uint16_t>(std::stoi(opt.client.substr(colon + 1))),
-                  hello);
+  ClientLink link(opt.client_host, opt.client_port, hello);
   link.start();
 
   FrameSync sync(MPI_COMM_WORLD);
   std::uint64_t frame = 0, drawn_session = 0, drawn_seq = 0;
+  proto::CameraMsg drawn{};   // the camera of the last drawn frame
   bool have_pending = false;  // a drawn frame waits for its swap
   proto::FrameStats pending;
   double barrier_sum_ms = 0.0;
@@ -167,7 +174,11 @@ int run(const Options& opt, int rank, int size) {
   for (;;) {
     const LinkState st = link.state();
     const bool close_requested = platform->pollCloseRequested();
-    const SyncResult agreed = sync.exchange({st.session, st.latest_seq, st.quit || close_requested});
+    SyncInput in{st.session, st.latest_seq, st.quit || close_requested, kNoCapture};
+    if (!opt.capture_dir.empty()) {
+      in.capture_seq = link.firstCaptureAfter(st.session, st.session == drawn_session ? drawn_seq : 0);
+    }
+    const SyncResult agreed = sync.exchange(in);
 
     if (have_pending) {  // frame N: past the barrier, swap and report
       platform->present(renderer.framebuffer(), width, height);
@@ -187,20 +198,19 @@ int run(const Options& opt, int rank, int size) {
     // Frame N+1.
     frame_start = Clock::now();
     proto::CameraMsg cam;
-    const auto t_sync = Clock::now();
-    const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
-    if (!have_camera) {
+    if (!link.camera(agreed.session, agreed.seq, cam)) {
       // Only possible when this rank's history no longer holds the agreed
-      // camera (it ran kCameraHistory cameras ahead). The frame is drawn with
-      // the newest camera and reported as seq 0, so the client counts it as
-      // a skewed frame rather than hiding it.
-      link.camera(agreed.session, link.state().latest_seq, cam);
-      std::fprintf(stderr, "[tile %d] camera %llu no longer in history\n", rank,
-                   static_cast<unsigned long long>(agreed.seq));
+      // camera (it ran kCameraHistory cameras ahead, or its client changed
+      // in between). The tile redraws its last camera and reports that seq,
+      // so the client counts the frame as skewed rather than hiding it.
+      std::fprintf(stderr, "[tile %d] camera %llu of session %llu is not held; redrawing camera %llu\n", rank,
+                   static_cast<unsigned long long>(agreed.seq), static_cast<unsigned long long>(agreed.session),
+                   static_cast<unsigned long long>(drawn.seq));
+      cam = drawn;
     }
-    const std::uint64_t first = agreed.session == drawn_session ? drawn_seq + 1 : 1;
-    const bool want_capture = !opt.capture_dir.empty() && link.captureRequested(agreed.session, first, agreed.seq);
-    const double sync_ms = msSince(t_sync);
+    // Decided from reduced values only, so every rank enters capture() alike.
+    const bool want_capture = !opt.capture_dir.empty() && agreed.capture_seq <= agreed.seq;
+    const double sync_ms = msSince(frame_start);
 
     const Frustum frustum = tileFrustum(wall, cam.camera, rank);
     const RenderStats rs = renderer.draw(cam.camera, frustum);
@@ -211,12 +221,12 @@ int run(const Options& opt, int rank, int size) {
     if (want_thumb || want_capture) pixels = renderer.readback();
     const double readback_ms = msSince(t_read);
     if (want_capture) capture(opt, wall, rank, agreed.seq, pixels);
-    if (want_thumb) link.offerThumbnail(std::move(pixels), opt.thumb_factor, frame, agreed.seq);
+    if (want_thumb) link.offerThumbnail(std::move(pixels), opt.thumb_factor, frame, cam.seq, agreed.session);
 
     pending = {};
     pending.tile = static_cast<std::uint32_t>(rank);
     pending.frame = frame;
-    pending.seq = have_camera ? agreed.seq : 0;
+    pending.seq = cam.seq;
     pending.triangles = rs.triangles;
     pending.chunks_drawn = rs.chunks_drawn;
     pending.chunks_total = rs.chunks_total;
@@ -228,6 +238,7 @@ int run(const Options& opt, int rank, int size) {
     ++frame;
     drawn_session = agreed.session;
     drawn_seq = agreed.seq;
+    drawn = cam;
 
     if (opt.max_fps > 0.0) {
       const double budget_ms = 1000.0 / opt.max_fps;
@@ -282,10 +293,21 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return code;
   }
-  if (opt.client.rfind(':') == std::string::npos) {
-    if (rank == 0) std::fprintf(stderr, "tessera-server: --client must be HOST:PORT, got \"%s\"\n", opt.client.c_str());
-    MPI_Finalize();
-    return 1;
+  {
+    const auto colon = opt.client.rfind(':');
+    const std::string port = colon == std::string::npos ? "" : opt.client.substr(colon + 1);
+    char* end = nullptr;
+    const long value = port.empty() ? 0 : std::strtol(port.c_str(), &end, 10);
+    if (colon == 0 || port.empty() || *end != '\0' || value < 1 || value > 65535) {
+      if (rank == 0) {
+        std::fprintf(stderr, "tessera-server: --client must be HOST:PORT with a port in 1..65535, got \"%s\"\n",
+                     opt.client.c_str());
+      }
+      MPI_Finalize();
+      return 1;
+    }
+    opt.client_host = opt.client.substr(0, colon);
+    opt.client_port = static_cast<std::uint16_t>(value);
   }
   if (!opt.capture_dir.empty()) std::filesystem::create_directories(opt.capture_dir);
 
@@ -293,8 +315,7 @@ int main(int argc, char** argv) {
   try {
     code = run(opt, rank, size);
   } catch (const ConfigError& e) {
-    if (rank == 0) std::fprintf(stderr, "tessera-server: %s\n", e.what());
-  } catch (const InputError& e) {
+    // Every rank reads the same wall file: one message is enough.
     if (rank == 0) std::fprintf(stderr, "tessera-server: %s\n", e.what());
   } catch (const std::exception& e) {
     std::fprintf(stderr, "[tile %d] tessera-server: %s\n", rank, e.what());

@@ -177,9 +177,8 @@ int run(int argc, char** argv) {
   std::string camera_text;
   if (!opt.path_file.empty()) {
     const CameraPath path = CameraPath::load(opt.path_file);
-    const double t0 = path.keyframes().front().time_s;
-    // The client samples frame K at t0 + double(K) / rate: the same expression.
-    const double t = opt.time_s ? *opt.time_s : t0 + static_cast<double>(opt.frame.value_or(0)) / opt.rate_hz;
+    // CameraPath::frameTime is how the client samples frame K too.
+    const double t = opt.time_s ? *opt.time_s : path.frameTime(opt.frame.value_or(0), opt.rate_hz);
     camera = path.sample(t, opt.near_m, opt.far_m);
     char buffer[96];
     if (opt.time_s) {

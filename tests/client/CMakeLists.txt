@@ -9,6 +9,7 @@ add_executable(tessera_client_tests
   stats_test.cpp
   tile_hub_test.cpp
   wall_monitor_test.cpp
+  write_queue_test.cpp
 )
 target_link_libraries(tessera_client_tests PRIVATE
   tessera_client_lib GTest::gtest_main tessera_warnings)

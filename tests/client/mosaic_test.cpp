@@ -5,30 +5,13 @@
 #include <gtest/gtest.h>
 
 #include "common/wall.h"
+#include "tests/client/test_walls.h"
 
 namespace tessera::client {
 namespace {
 
-// 2x2 wall of 320x256 tiles, no bezels.
-WallConfig wall2x2() {
-  return parseWallConfig(R"({
-    "name": "2x2",
-    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [1.6, 0, 0], "top_left_m": [0, 1.28, 0],
-             "columns": 2, "rows": 2, "tile_pixels": [320, 256]}
-  })",
-                         "wall2x2.json");
-}
-
-// 3x1 wall of 100x80 px tiles 0.5 m wide with 0.1 m mullions: 20 px bezels,
-// 340 px wall.
-WallConfig wall3x1Bezels() {
-  return parseWallConfig(R"({
-    "name": "3x1 bezels",
-    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [1.7, 0, 0], "top_left_m": [0, 0.4, 0],
-             "columns": 3, "rows": 1, "tile_pixels": [100, 80], "bezel_m": [0.1, 0.0]}
-  })",
-                         "wall3x1.json");
-}
+using test::wall2x2;
+using test::wall3x1Bezels;
 
 RgbImage solid(int w, int h, std::uint8_t r, std::uint8_t g, std::uint8_t b) {
   RgbImage image(w, h);

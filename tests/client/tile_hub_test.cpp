@@ -20,6 +20,7 @@
 
 #include "common/protocol.h"
 #include "common/wall.h"
+#include "tests/client/test_walls.h"
 
 namespace tessera::client {
 namespace {
@@ -31,8 +32,13 @@ constexpr int kTimeoutMs = 5000;
 // A tile server's end of one connection.
 class FakeTile {
  public:
-  explicit FakeTile(std::uint16_t port) {
+  // `receive_buffer_bytes` > 0 shrinks the socket's receive buffer (a slow
+  // reader fills up sooner).
+  explicit FakeTile(std::uint16_t port, int receive_buffer_bytes = 0) {
     fd_ = ::socket(AF_INET, SOCK_STREAM, 0);
+    if (receive_buffer_bytes > 0) {
+      ::setsockopt(fd_, SOL_SOCKET, SO_RCVBUF, &receive_buffer_bytes, sizeof receive_buffer_bytes);
+    }
     sockaddr_in address{};
     address.sin_family = AF_INET;
     address.sin_port = htons(port);
@@ -110,16 +116,6 @@ class FakeTile {
   proto::FrameDecoder decoder_;
 };
 
-// 2x1 wall of 64x32 px tiles.
-WallConfig testWall() {
-  return parseWallConfig(R"({
-    "name": "hub test",
-    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [2, 0, 0], "top_left_m": [0, 0.5, 0],
-             "columns": 2, "rows": 1, "tile_pixels": [64, 32]}
-  })",
-                         "hub_test.json");
-}
-
 proto::Hello hello(std::uint32_t tile, std::uint32_t tile_count = 2) {
   proto::Hello h;
   h.tile = tile;
@@ -171,8 +167,8 @@ class TileHubTest : public ::testing::Test {
     ASSERT_NE(hub_.port(), 0);
   }
 
-  std::unique_ptr<FakeTile> connectTile(std::uint32_t tile) {
-    auto fake = std::make_unique<FakeTile>(hub_.port());
+  std::unique_ptr<FakeTile> connectTile(std::uint32_t tile, int receive_buffer_bytes = 0) {
+    auto fake = std::make_unique<FakeTile>(hub_.port(), receive_buffer_bytes);
     EXPECT_TRUE(fake->connected());
     fake->send(hello(tile));
     const proto::Welcome welcome = fake->expect<proto::Welcome>();
@@ -182,7 +178,7 @@ class TileHubTest : public ::testing::Test {
   }
 
   static constexpr std::uint64_t kSession = 1234567;
-  WallConfig wall_ = testWall();
+  WallConfig wall_ = test::wall2x1();
   TileHub hub_{wall_, kSession};
 };
 
@@ -330,8 +326,42 @@ TEST_F(TileHubTest, GracefulCloseHalfClosesTheLink) {
   EXPECT_TRUE(tile0->closedByPeer());
 }
 
+// A server that stops reading: the hub's queue for it stays bounded by
+// dropping the oldest cameras (far more than the kernel buffers hold are
+// sent), yet what it then reads is in order, ends with the newest camera and
+// still carries the kQuit sent after them.
+TEST_F(TileHubTest, AServerThatStopsReadingGetsTheNewestCameraAndTheQuit) {
+  auto tile0 = connectTile(0, 4096);
+  constexpr std::uint64_t kCameras = 100000;  // ~12.8 MB of kCamera frames
+  for (std::uint64_t seq = 1; seq <= kCameras; ++seq) hub_.sendCamera(camera(seq));
+  proto::Control quit;
+  quit.command = proto::ControlCommand::kQuit;
+  hub_.sendControl(quit);
+
+  std::uint64_t cameras = 0, last_seq = 0;
+  bool in_order = true, quit_seen = false;
+  proto::Message message;
+  while (!quit_seen && tile0->receive(message)) {
+    if (const auto* received = std::get_if<proto::CameraMsg>(&message)) {
+      in_order = in_order && received->seq > last_seq;
+      last_seq = received->seq;
+      ++cameras;
+    } else {
+      const auto* control = std::get_if<proto::Control>(&message);
+      ASSERT_NE(control, nullptr) << "message index " << message.index();
+      EXPECT_EQ(control->command, proto::ControlCommand::kQuit);
+      quit_seen = true;
+    }
+  }
+  EXPECT_TRUE(quit_seen);
+  EXPECT_TRUE(in_order);
+  EXPECT_EQ(last_seq, kCameras);
+  EXPECT_LT(cameras, kCameras) << "no camera was dropped";
+  EXPECT_TRUE(hub_.flush(std::chrono::milliseconds(kTimeoutMs)));
+}
+
 TEST(TileHubStart, RefusesAnAddressInUse) {
-  const WallConfig wall = testWall();
+  const WallConfig wall = test::wall2x1();
   TileHub first(wall, 1);
   std::string error;
   ASSERT_TRUE(first.start("127.0.0.1", 0, error)) << error;
@@ -342,12 +372,7 @@ TEST(TileHubStart, RefusesAnAddressInUse) {
 }
 
 TEST(DescribeTiles, NamesIndexColumnAndRow) {
-  const WallConfig wall = parseWallConfig(R"({
-    "name": "2x2",
-    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [2, 0, 0], "top_left_m": [0, 1, 0],
-             "columns": 2, "rows": 2, "tile_pixels": [64, 32]}
-  })",
-                                          "2x2.json");
+  const WallConfig wall = test::wall2x2Small();
   const int a = wall.tileAt(1, 0), b = wall.tileAt(1, 1);
   EXPECT_EQ(describeTiles(wall, {a, b}), std::to_string(a) + " (column 1, row 0), " +
                                              std::to_string(b) + " (column 1, row 1)");

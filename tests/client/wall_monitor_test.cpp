@@ -5,17 +5,12 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/client/test_walls.h"
+
 namespace tessera::client {
 namespace {
 
-WallConfig wall2x1() {
-  return parseWallConfig(R"({
-    "name": "2x1",
-    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [2, 0, 0], "top_left_m": [0, 0.5, 0],
-             "columns": 2, "rows": 1, "tile_pixels": [64, 32]}
-  })",
-                         "2x1.json");
-}
+using test::wall2x1;
 
 HubEvent connected(int tile) {
   HubEvent e;
@@ -76,22 +71,53 @@ TEST(WallMonitor, TracksSeqsCompletedFramesAndTheLayout) {
   EXPECT_NE(labels[0][2].find("bar "), std::string::npos);
 }
 
+HubEvent thumbnail(int tile, std::uint64_t number, std::uint64_t seq) {
+  HubEvent e;
+  e.kind = HubEvent::Kind::kThumbnail;
+  e.tile = tile;
+  e.thumbnail.tile = static_cast<std::uint32_t>(tile);
+  e.thumbnail.frame = number;
+  e.thumbnail.seq = seq;
+  e.thumbnail.width = 16;
+  e.thumbnail.height = 8;
+  e.thumbnail.rgb.assign(16 * 8 * 3, 200);
+  return e;
+}
+
 TEST(WallMonitor, ThumbnailsGoToTheMosaic) {
   const WallConfig wall = wall2x1();
   WallMonitor monitor(wall);
   monitor.apply(connected(0));
-  HubEvent e;
-  e.kind = HubEvent::Kind::kThumbnail;
-  e.tile = 1;
-  e.thumbnail.tile = 1;
-  e.thumbnail.frame = 4;
-  e.thumbnail.seq = 5;
-  e.thumbnail.width = 16;
-  e.thumbnail.height = 8;
-  e.thumbnail.rgb.assign(16 * 8 * 3, 200);
-  monitor.apply(e);
+  monitor.setSentSeq(5);
+  monitor.apply(thumbnail(1, 4, 5));
   EXPECT_TRUE(monitor.mosaic().hasThumbnail(1));
   EXPECT_EQ(monitor.tilesWithThumbnailBelowSeq(5), (std::vector<int>{0}));
+  EXPECT_EQ(monitor.staleThumbnails(), 0u);
+}
+
+// A restarted client: the servers still send the dead client's view, with
+// seqs this client has not reached. They must not show in the mosaic nor
+// count as the newest camera's thumbnail.
+TEST(WallMonitor, ThumbnailsOfCamerasNeverSentAreIgnored) {
+  const WallConfig wall = wall2x1();
+  WallMonitor monitor(wall);
+  monitor.apply(connected(0));
+  monitor.apply(connected(1));
+  monitor.setSentSeq(3);
+  const std::uint64_t before = monitor.version();
+  monitor.apply(thumbnail(0, 900, 1000));
+  EXPECT_FALSE(monitor.mosaic().hasThumbnail(0));
+  EXPECT_EQ(monitor.staleThumbnails(), 1u);
+  EXPECT_EQ(monitor.version(), before);
+  EXPECT_EQ(monitor.tilesWithThumbnailBelowSeq(3), (std::vector<int>{0, 1}));
+
+  monitor.apply(thumbnail(0, 2, 3));
+  monitor.apply(thumbnail(1, 2, 3));
+  EXPECT_TRUE(monitor.tilesWithThumbnailBelowSeq(3).empty());
+  monitor.apply(thumbnail(1, 901, 1001));  // stale again: tile 1 keeps seq 3
+  EXPECT_EQ(monitor.mosaic().thumbnailSeq(1), 3u);
+  EXPECT_EQ(monitor.staleThumbnails(), 2u);
+  EXPECT_TRUE(monitor.tilesWithThumbnailBelowSeq(3).empty());
 }
 
 }  // namespace

@@ -87,6 +87,18 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
             "54535241010012000c000000"
             "010000001100000000000000");
+  FrameStats s;
+  s.tile = 1, s.frame = 2, s.seq = 3, s.triangles = 4, s.chunks_drawn = 5, s.chunks_total = 6;
+  s.sync_ms = 0.5f, s.cull_ms = 1.0f, s.draw_ms = 2.0f, s.readback_ms = 4.0f, s.barrier_ms = 8.0f, s.frame_ms = 16.0f;
+  EXPECT_EQ(hex(encode(s)),
+            "5453524101000200" "3c000000"  // type 2, length 60
+            "01000000" "0200000000000000" "0300000000000000" "0400000000000000" "05000000" "06000000"
+            "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041");
+  Thumbnail t;
+  t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
+  EXPECT_EQ(hex(encode(t)),
+            "5453524101000300" "1e000000"  // type 3, length 24 + 6
+            "01000000" "0200000000000000" "0300000000000000" "0200" "0100" "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
             "54535241010011005c000000"
             "2a00000000000000" "01000000"
@@ -162,6 +174,66 @@ TEST(Protocol, RefusesInvalidCameraValues) {
   c = sampleCamera();
   c.flags = 0x80;
   EXPECT_NE(refusal(encode(c)).find("unknown flags 0x00000080"), std::string::npos);
+}
+
+TEST(Protocol, RefusesSequencesOutsideTheReducibleRange) {
+  CameraMsg c = sampleCamera();
+  c.seq = 0;
+  EXPECT_NE(refusal(encode(c)).find("camera seq 0 is outside 1..2^63-1"), std::string::npos);
+  c.seq = 1ull << 63;
+  EXPECT_NE(refusal(encode(c)).find("is outside 1..2^63-1"), std::string::npos);
+  EXPECT_NE(refusal(encode(Welcome{0, 4})).find("welcome session 0"), std::string::npos);
+}
+
+// Untrusted bytes: random mutations of valid frames, fed in random chunks,
+// either decode or stop with an error; nothing crashes or over-reads (run
+// under the sanitizer build to see the latter).
+TEST(Protocol, MutatedStreamsNeverCrash) {
+  std::vector<std::vector<std::uint8_t>> samples = {encode(sampleCamera()), encode(Hello{1, 4, 64, 32, 8, 4}),
+                                                    encode(Welcome{5, 4}), encode(Control{ControlCommand::kQuit, 1})};
+  Thumbnail t;
+  t.width = 3, t.height = 2, t.rgb.assign(18, 7);
+  samples.push_back(encode(t));
+  std::uint64_t state = 0x9e3779b97f4a7c15ull;
+  auto next = [&] {
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    return state;
+  };
+  int errors = 0, messages = 0;
+  for (int round = 0; round < 5000; ++round) {
+    std::vector<std::uint8_t> stream;
+    for (int i = 0; i < 3; ++i) {
+      const auto& s = samples[next() % samples.size()];
+      stream.insert(stream.end(), s.begin(), s.end());
+    }
+    for (int m = 0, n = 1 + static_cast<int>(next() % 4); m < n; ++m) {
+      stream[next() % stream.size()] = static_cast<std::uint8_t>(next());
+    }
+    FrameDecoder d;
+    std::size_t pos = 0;
+    bool failed = false;
+    while (pos < stream.size() && !failed) {
+      const std::size_t chunk = std::min<std::size_t>(stream.size() - pos, 1 + next() % 40);
+      d.feed(stream.data() + pos, chunk);
+      pos += chunk;
+      Message m;
+      for (;;) {
+        const auto r = d.next(m);
+        if (r == FrameDecoder::Result::kMessage) {
+          ++messages;
+          continue;
+        }
+        if (r == FrameDecoder::Result::kError) {
+          EXPECT_FALSE(d.error().empty());
+          failed = true;
+          ++errors;
+        }
+        break;
+      }
+    }
+  }
+  EXPECT_GT(errors, 1000);
+  EXPECT_GT(messages, 1000);
 }
 
 TEST(Protocol, DecoderSplitsAStreamFedByteByByte) {

@@ -12,7 +12,7 @@ namespace tessera {
 namespace {
 
 const char* kBase = R"({
-  "wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [2,0,0], "top_left_m": [0,1,0],
+  "wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [2.02,0,0], "top_left_m": [0,0.8,0],
            "columns": 2, "rows": 1, "tile_pixels": [640, 512], "bezel_m": [0.02, 0]},
   "tiles": [{"column": 0, "row": 0}, {"column": 1, "row": 0, "display": "window", "monitor": 1,
              "position_px": [1920, 0], "fullscreen": true}]
@@ -87,10 +87,33 @@ TEST(WallConfig, RefusesUnknownDisplayNamingValidOnes) {
 TEST(WallConfig, RefusesBadTypesAndSyntax) {
   EXPECT_NE(refusal(replaced(kBase, "[640, 512]", "[640]")).find("wall.tile_pixels: expected [width, height]"),
             std::string::npos);
-  EXPECT_NE(refusal(replaced(kBase, "[2,0,0]", "[2,\"x\",0]")).find("wall.bottom_right_m[1]: expected a number"),
+  EXPECT_NE(refusal(replaced(kBase, "[2.02,0,0]", "[2.02,\"x\",0]")).find("wall.bottom_right_m[1]: expected a number"),
             std::string::npos);
   EXPECT_NE(refusal("{ \"wall\": ").find("not valid JSON"), std::string::npos);
-  EXPECT_NE(refusal(replaced(kBase, "[0,1,0]", "[1,1,0]")).find("perpendicular"), std::string::npos);
+  EXPECT_NE(refusal(replaced(kBase, "[0,0.8,0]", "[1,0.8,0]")).find("perpendicular"), std::string::npos);
+}
+
+TEST(WallConfig, RefusesUnknownFieldsNamingValidOnes) {
+  std::string msg = refusal(replaced(kBase, R"("bezel_m")", R"("bezels_m")"));
+  EXPECT_NE(msg.find("wall.bezels_m: unknown field; valid: bottom_left_m"), std::string::npos) << msg;
+  msg = refusal(replaced(kBase, R"("fullscreen")", R"("fulscreen")"));
+  EXPECT_NE(msg.find("tiles[1].fulscreen: unknown field"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, RefusesStretchedPixels) {
+  const std::string msg = refusal(replaced(kBase, "[640, 512]", "[640, 400]"));
+  EXPECT_NE(msg.find("must agree within 1%"), std::string::npos) << msg;
+}
+
+TEST(WallConfig, HeadlessTilesKeepTheirWindowPlacement) {
+  // --display window opens windows where the file says, even for tiles the
+  // file shows headless.
+  const WallConfig w = parseWallConfig(replaced(kBase, R"({"column": 0, "row": 0})",
+                                                R"({"column": 0, "row": 0, "position_px": [10, 20], "monitor": 2})"),
+                                       "test.json");
+  EXPECT_EQ(w.tiles[0].display.mode, DisplayMode::kHeadless);
+  EXPECT_EQ(w.tiles[0].display.position_px[1], 20);
+  EXPECT_EQ(w.tiles[0].display.monitor, 2);
 }
 
 TEST(WallConfig, DefaultTilesAreHeadlessRowMajor) {

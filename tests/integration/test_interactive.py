@@ -53,5 +53,5 @@ check(after >= before + 5, "holding W flew the camera: the wall drew new frames"
 check(not skewed_frames(read_stats(out), 4), "interactive frames agree across tiles")
 
 client.send_signal(signal.SIGTERM)
-wait(client, 60, "interactive client")
+check(wait(client, 60, "interactive client") == 130, "SIGTERM ends the interactive client with status 130")
 check(wait(servers, 60, "servers") == 0, "servers quit when the interactive client closed")

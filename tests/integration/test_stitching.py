@@ -35,24 +35,6 @@ check(wait(servers, 60, "servers") == 0, "servers exited")
 
 
 
-def differing_pixels(a, b):
-    """{threshold: pixels over it} for the thresholds 0.003 (any step) and 0.05, by idiff."""
-    diff = subprocess.run(["idiff", "-warn", "0.003", "-fail", "0.05", "-failpercent", "0", "-warnpercent", "0",
-                           a, b], capture_output=True, text=True)
-    print(diff.stdout)
-    # With zero percentages idiff prints "N pixels (P%) over T" for each
-    # threshold that some pixel exceeds, and only PASS when none does.
-    over = {}
-    for line in diff.stdout.splitlines():
-        words = line.split()
-        if len(words) >= 5 and words[1] == "pixels" and words[3] == "over":
-            over[float(words[4])] = int(words[0])
-    check("PASS" in diff.stdout or over, "idiff compared %s and %s" % (a, b))
-    over.setdefault(0.003, 0)
-    over.setdefault(0.05, 0)
-    return over
-
-
 worst = 0.0
 for k in frames:
     seq = k + 1

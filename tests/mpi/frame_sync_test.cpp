@@ -47,6 +47,13 @@ int main(int argc, char** argv) {
   r = sync.exchange({9, 4, rank == 1 % size});
   expect(r.quit, "one rank's quit reaches every rank", rank);
 
+  // Capture: one rank holds a flagged camera the others already trimmed; the
+  // reduced value tells every rank alike.
+  r = sync.exchange({9, 4, false, rank == size - 1 ? 3u : tessera::kNoCapture});
+  expect(r.capture_seq == 3, "the smallest flagged camera reaches every rank", rank);
+  r = sync.exchange({9, 4, false, tessera::kNoCapture});
+  expect(r.capture_seq == tessera::kNoCapture, "no capture when no rank holds a flagged camera", rank);
+
   // Polled wait stays cheap: 200 exchanges, report the mean.
   double total_ms = 0.0;
   for (int i = 0; i < 200; ++i) total_ms += sync.exchange({9, 4, false}).wait_ms;
