@@ -318,9 +318,14 @@ void ClientLink::sendStats(const proto::FrameStats& stats, std::uint64_t session
   asio::post(impl->io, [impl] { impl->pump(); });
 }
 
-bool ClientLink::thumbnailWanted() const {
+bool ClientLink::thumbnailWanted() {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->st.connected && impl_->welcomed && !impl_->thumb_pending;
+  if (!impl_->st.connected || !impl_->welcomed) return false;
+  if (impl_->thumb_pending) {
+    ++impl_->thumbs_dropped;
+    return false;
+  }
+  return true;
 }
 
 void ClientLink::offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq,
@@ -328,7 +333,7 @@ void ClientLink::offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, 
   auto impl = impl_;
   {
     std::lock_guard<std::mutex> lock(impl->mutex);
-    if (impl->thumb_pending) ++impl->thumbs_dropped;
+    if (impl->thumb_pending) ++impl->thumbs_dropped;  // not after thumbnailWanted(); kept as a guard
     impl->thumb_tile = std::move(tile);
     impl->thumb_factor = factor;
     impl->thumb_frame = frame;

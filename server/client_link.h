@@ -49,8 +49,9 @@ class ClientLink {
   // hears of its own cameras.
   void sendStats(const proto::FrameStats& stats, std::uint64_t session);
   // True when no thumbnail is waiting to be sent: only then is it worth
-  // reading pixels back for one.
-  bool thumbnailWanted() const;
+  // reading pixels back for one. When one still waits, this frame's
+  // thumbnail is counted as dropped.
+  bool thumbnailWanted();
   // Takes a full-resolution tile drawn for `session`; the link thread
   // downsamples it by `factor`, encodes and sends it, unless the client of
   // that session is gone by then. Replaces a thumbnail that is still waiting
