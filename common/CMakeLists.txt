@@ -27,3 +27,4 @@ add_library(tessera_image_io STATIC image_io.cpp)
 target_link_libraries(tessera_image_io
   PUBLIC tessera_common
   PRIVATE OpenImageIO::OpenImageIO tessera_warnings)
+add_subdirectory(dataset)

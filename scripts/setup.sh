@@ -11,7 +11,7 @@ packages=(
   libglfw3-dev xvfb xauth xdotool           # windows on real screens; Xvfb and key presses for tests
   libglm-dev                                # math
   libopenimageio-dev openimageio-tools fonts-dejavu-core  # images, image error, labels
-  libmeshoptimizer-dev libzstd-dev liblz4-dev          # simplification and codecs
+  libmeshoptimizer-dev libzstd-dev liblz4-dev libxxhash-dev  # simplification, codecs, checksums
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
   libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
 )

@@ -1,0 +1,13 @@
+# The dataset format: stored bytes, round trips, rejection of hostile files,
+# atomic publishing, and a mutation fuzzer over the hierarchy and payloads.
+find_package(meshoptimizer REQUIRED)
+add_executable(tessera_dataset_tests
+  dataset_test_util.cpp
+  hierarchy_format_test.cpp
+  dataset_roundtrip_test.cpp
+  dataset_rejection_test.cpp
+  dataset_fuzz_test.cpp
+)
+target_link_libraries(tessera_dataset_tests PRIVATE
+  tessera_dataset tessera_input meshoptimizer::meshoptimizer GTest::gtest_main tessera_warnings)
+gtest_discover_tests(tessera_dataset_tests DISCOVERY_TIMEOUT 60)
