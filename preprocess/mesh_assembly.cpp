@@ -83,13 +83,10 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
   std::size_t kept = 0;
   for (std::size_t t = 0; t + 2 < corners.size(); t += 3) {
     const std::uint32_t a = corners[t], b = corners[t + 1], c = corners[t + 2];
-    if (a >= n || b >= n || c >= n) {
-      ++report.bad_index_dropped;
-    } else if (non_finite[a] || non_finite[b] || non_finite[c]) {
-      ++report.non_finite_dropped;
-    } else if (a == b || b == c || a == c) {
-      ++report.degenerate_dropped;
-    } else {
+    const bool bad_index = a >= n || b >= n || c >= n;
+    if (keepTriangle(report, bad_index,
+                     !bad_index && (non_finite[a] || non_finite[b] || non_finite[c]),
+                     a == b || b == c || a == c)) {
       corners[kept++] = a;
       corners[kept++] = b;
       corners[kept++] = c;

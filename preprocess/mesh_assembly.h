@@ -26,6 +26,23 @@ std::string_view nextToken(std::string_view& rest);
 // unprintable bytes shown as \xNN.
 std::string quoted(std::string_view text);
 
+// The dropping rule every reader and streaming source applies to one raw
+// triangle, in this order: an index out of range, then a corner on a NaN/inf
+// vertex, then repeated corners. Counts the reason in `report` and returns
+// false for a dropped triangle; true (nothing counted) for a kept one.
+inline bool keepTriangle(ReadReport& report, bool bad_index, bool non_finite, bool repeated) {
+  if (bad_index) {
+    ++report.bad_index_dropped;
+  } else if (non_finite) {
+    ++report.non_finite_dropped;
+  } else if (repeated) {
+    ++report.degenerate_dropped;
+  } else {
+    return true;
+  }
+  return false;
+}
+
 // The parsed content of one file. Readers fill the arrays, then call finish().
 struct MeshAssembly {
   // Corner value for an index that cannot name any vertex (negative, or too

@@ -33,9 +33,10 @@ Mesh readMesh(const std::string& path, ReadReport* report) {
   }
   if (ext == ".obj") return readObj(path, report);
   if (ext == ".ply") return readPly(path, report);
+  if (ext == ".stl") return readStl(path, report);
   throw InputError(path + ": unknown mesh file extension " +
                    (ext.empty() ? std::string("(none)") : "'" + ext + "'") +
-                   "; valid extensions: .obj, .ply (case-insensitive)");
+                   "; valid extensions: .obj, .ply, .stl (case-insensitive)");
 }
 
 }  // namespace tessera

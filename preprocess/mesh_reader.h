@@ -1,4 +1,4 @@
-// Readers for small real meshes (OBJ, PLY ascii and binary) into an in-memory
+// Readers for small real meshes (OBJ, PLY ascii and binary, STL) into an in-memory
 // Mesh. The streaming, out-of-core readers of the dataset builder build on
 // these parsers.
 #pragma once
@@ -36,7 +36,12 @@ struct ReadReport {
 // Record numbers in messages count from 0.
 Mesh readObj(const std::string& path, ReadReport* report = nullptr);
 Mesh readPly(const std::string& path, ReadReport* report = nullptr);
-// Chooses the reader by extension (.obj, .ply, case-insensitive). Throws
+// Binary or ascii STL (told apart by the binary size formula, see
+// stl_parser.h). STL shares no vertices: corners are welded where their
+// positions are bit-identical; normals are computed (area-weighted), not
+// taken from the facets; no colours.
+Mesh readStl(const std::string& path, ReadReport* report = nullptr);
+// Chooses the reader by extension (.obj, .ply, .stl, case-insensitive). Throws
 // InputError naming the valid extensions otherwise.
 Mesh readMesh(const std::string& path, ReadReport* report = nullptr);
 

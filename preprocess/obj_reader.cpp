@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "preprocess/file_reader.h"
+#include "preprocess/indexed_parser.h"
 #include "preprocess/mesh_assembly.h"
 #include "preprocess/mesh_reader.h"
 
@@ -17,11 +18,30 @@ namespace {
 
 constexpr std::uint32_t kNoNormal = 0xffffffffu;
 
-class ObjParser {
+class ObjParser final : public IndexedParser {
  public:
-  explicit ObjParser(const std::string& path) : in_(path) {}
+  // `streaming`: colours are not collected (the Mesh path alone uses them).
+  ObjParser(const std::string& path, bool streaming) : in_(path), streaming_(streaming) {}
 
   Mesh parse(ReadReport* report);
+
+  bool parseMore(std::size_t min_triangles) override;
+  MeshAssembly& assembly() override { return mesh_; }
+  bool cornerNormal(std::size_t k, glm::vec3& out) const override {
+    const std::uint32_t nrm = corner_normals_[k];
+    if (nrm >= file_normals_.size()) return false;
+    out = file_normals_[nrm];
+    return true;
+  }
+  void clearPending() override {
+    mesh_.corners.clear();
+    corner_normals_.clear();
+  }
+  bool hasNormals() const override { return !file_normals_.empty(); }
+  bool hasColors() const override { return false; }
+  std::uint64_t offset() const override { return in_.offset(); }
+  std::uint64_t size() const override { return in_.size(); }
+  std::string description() const override { return in_.path() + " (OBJ)"; }
 
  private:
   [[noreturn]] void fail(const std::string& what) const {
@@ -41,6 +61,11 @@ class ObjParser {
     if (!parseInt(token, value)) {
       fail(std::string("expected an integer ") + what + " index, found " + quoted(token));
     }
+    // Streaming, a face can only name vertices already read: a forward
+    // reference is out of range, whatever the parse chunk.
+    if (value > 0 && streaming_ && value > static_cast<std::int64_t>(count)) {
+      return MeshAssembly::kBadIndex;
+    }
     if (value > 0) return MeshAssembly::toCorner(value - 1);
     if (value < 0) return MeshAssembly::toCorner(static_cast<std::int64_t>(count) + value);
     return MeshAssembly::kBadIndex;
@@ -52,6 +77,8 @@ class ObjParser {
   void resolveNormals();
 
   FileReader in_;
+  bool streaming_;
+  std::string joined_;  // a logical line continued with a trailing backslash
   MeshAssembly mesh_;
   std::vector<glm::vec3> colors_;        // as read; one per vertex while all have one
   bool all_colored_ = true;
@@ -77,6 +104,7 @@ void ObjParser::vertex(std::string_view rest) {
          std::to_string(count));
   }
   mesh_.positions.emplace_back(v[0], v[1], v[2]);
+  if (streaming_) return;
   if (count == 6 && all_colored_) {
     colors_.emplace_back(static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5]));
   } else {
@@ -160,18 +188,18 @@ void ObjParser::resolveNormals() {
   }
 }
 
-Mesh ObjParser::parse(ReadReport* report) {
+bool ObjParser::parseMore(std::size_t min_triangles) {
   std::string_view line;
-  std::string joined;  // a logical line continued with a trailing backslash
-  while (in_.readLine(line)) {
+  while (mesh_.corners.size() / 3 < min_triangles) {
+    if (!in_.readLine(line)) return false;
     if (!line.empty() && line.back() == '\\') {
-      joined.append(line.substr(0, line.size() - 1));
-      joined += ' ';
+      joined_.append(line.substr(0, line.size() - 1));
+      joined_ += ' ';
       continue;
     }
-    if (!joined.empty()) {
-      joined.append(line);
-      line = joined;
+    if (!joined_.empty()) {
+      joined_.append(line);
+      line = joined_;
     }
     const std::size_t hash = line.find('#');
     if (hash != std::string_view::npos) line = line.substr(0, hash);
@@ -185,7 +213,13 @@ Mesh ObjParser::parse(ReadReport* report) {
       normal(rest);
     }
     // vt, o, g, s, usemtl, mtllib, l, p and unknown keywords: skipped.
-    joined.clear();
+    joined_.clear();
+  }
+  return true;
+}
+
+Mesh ObjParser::parse(ReadReport* report) {
+  while (parseMore(~std::size_t{0})) {
   }
 
   if (all_colored_ && colors_.size() == mesh_.positions.size() && !colors_.empty()) {
@@ -211,8 +245,14 @@ Mesh ObjParser::parse(ReadReport* report) {
 }  // namespace
 
 Mesh readObj(const std::string& path, ReadReport* report) {
-  ObjParser parser(path);
+  ObjParser parser(path, false);
   return parser.parse(report);
+}
+
+std::unique_ptr<IndexedParser> openObjParser(const std::string& path) {
+  auto parser = std::make_unique<ObjParser>(path, true);
+  parser->parseMore(1);  // up to the first face, so that hasNormals() is known
+  return parser;
 }
 
 }  // namespace tessera

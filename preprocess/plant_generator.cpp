@@ -20,6 +20,7 @@
 #include <glm/geometric.hpp>
 
 #include "preprocess/plant_builder.h"
+#include "preprocess/plant_stream.h"
 
 namespace tessera {
 
@@ -197,6 +198,14 @@ class PlantLayout {
   void build();
   void fill(std::uint64_t triangles);
 
+  // build() in pieces, for streaming: prepare(), then buildUnit(u) for u in
+  // [0, unitCount()): the ground, each plot's racks and each of its cells,
+  // the bridges. Every unit draws from its own seeded streams, so the pieces
+  // are exactly build()'s output in build()'s order.
+  void prepare();
+  std::size_t unitCount() const { return units_.size(); }
+  void buildUnit(std::size_t u);
+
  private:
   Rng stream(std::uint64_t a, std::uint64_t b = 0, std::uint64_t c = 0) const {
     return Rng(plant::mixSeed(plant::mixSeed(plant::mixSeed(seed_, a), b), c));
@@ -236,6 +245,12 @@ class PlantLayout {
   double r_;
   std::uint64_t seed_;
   std::vector<Plot> plots_;
+  struct Unit {
+    enum Kind : std::uint8_t { kGround, kRacks, kCell, kBridges } kind;
+    int plot = 0;
+    int i = 0, j = 0, nx = 0, ny = 0;  // kCell: the cell in its plot's grid
+  };
+  std::vector<Unit> units_;
 };
 
 void PlantLayout::layoutPlots() {
@@ -909,28 +924,57 @@ void PlantLayout::cell(const Plot& plot, const Rect& rect, int index) {
   }
 }
 
-void PlantLayout::build() {
+void PlantLayout::prepare() {
   layoutPlots();
-  ground();
-  for (const Plot& plot : plots_) {
-    for (int side = 0; side < 4; ++side) {
-      if (plot.strip[side]) rackStrip(plot, side);
-    }
+  units_.clear();
+  units_.push_back({Unit::kGround});
+  for (std::size_t p = 0; p < plots_.size(); ++p) {
+    const Plot& plot = plots_[p];
+    units_.push_back({Unit::kRacks, static_cast<int>(p)});
     const Rect& in = plot.interior;
     // Tank farms keep big cells: storage tanks do not shrink with the budget.
     const double pitch = plot.kind == PlotKind::kTankFarm ? std::max(d_.cell_m, 16.0) : d_.cell_m;
     const int nx = std::max(1, roundCount(in.width() / pitch));
     const int ny = std::max(1, roundCount(in.height() / pitch));
     for (int j = 0; j < ny; ++j) {
-      for (int i = 0; i < nx; ++i) {
-        const Rect rect{in.x0 + in.width() * i / nx, in.y0 + in.height() * j / ny,
-                        in.x0 + in.width() * (i + 1) / nx, in.y0 + in.height() * (j + 1) / ny};
-        const Rect inset{rect.x0 + 0.4, rect.y0 + 0.4, rect.x1 - 0.4, rect.y1 - 0.4};
-        cell(plot, inset, j * nx + i);
-      }
+      for (int i = 0; i < nx; ++i) units_.push_back({Unit::kCell, static_cast<int>(p), i, j, nx, ny});
     }
   }
-  bridges();
+  units_.push_back({Unit::kBridges});
+}
+
+void PlantLayout::buildUnit(std::size_t u) {
+  const Unit& unit = units_[u];
+  switch (unit.kind) {
+    case Unit::kGround:
+      ground();
+      break;
+    case Unit::kRacks: {
+      const Plot& plot = plots_[static_cast<std::size_t>(unit.plot)];
+      for (int side = 0; side < 4; ++side) {
+        if (plot.strip[side]) rackStrip(plot, side);
+      }
+      break;
+    }
+    case Unit::kCell: {
+      const Plot& plot = plots_[static_cast<std::size_t>(unit.plot)];
+      const Rect& in = plot.interior;
+      const int i = unit.i, j = unit.j, nx = unit.nx, ny = unit.ny;
+      const Rect rect{in.x0 + in.width() * i / nx, in.y0 + in.height() * j / ny,
+                      in.x0 + in.width() * (i + 1) / nx, in.y0 + in.height() * (j + 1) / ny};
+      const Rect inset{rect.x0 + 0.4, rect.y0 + 0.4, rect.x1 - 0.4, rect.y1 - 0.4};
+      cell(plot, inset, j * nx + i);
+      break;
+    }
+    case Unit::kBridges:
+      bridges();
+      break;
+  }
+}
+
+void PlantLayout::build() {
+  prepare();
+  for (std::size_t u = 0; u < units_.size(); ++u) buildUnit(u);
 }
 
 // Small items that bring the count to the target exactly: valve posts (short
@@ -977,6 +1021,13 @@ void PlantLayout::fill(std::uint64_t triangles) {
 
 // ---- [BUDGET] ---------------------------------------------------------------
 
+// What the budget solve decides: the emission passes depend on nothing else.
+struct PlantPlan {
+  Detail detail;
+  double richness;
+  std::uint64_t filler;  // triangles of small items after the main build
+};
+
 std::uint64_t countMain(const Detail& detail, double richness, std::uint64_t seed) {
   MeshBuilder counter(nullptr);
   PlantLayout layout(counter, detail, richness, seed);
@@ -993,7 +1044,7 @@ Box3 plantSiteBounds() {
   return box;
 }
 
-Mesh generatePlant(const PlantOptions& options) {
+static PlantPlan planPlant(const PlantOptions& options) {
   const std::uint64_t target = options.target_triangles;
   const Detail detail = detailFor(target);
   const double goal = static_cast<double>(target);
@@ -1045,9 +1096,17 @@ Mesh generatePlant(const PlantOptions& options) {
     }
   }
 
+  PlantPlan plan{detail, best_r, best_t < target ? target - best_t : 0};
+  return plan;
+}
+
+Mesh generatePlant(const PlantOptions& options) {
+  const PlantPlan plan = planPlant(options);
+  const Detail& detail = plan.detail;
+  const double best_r = plan.richness;
+  const std::uint64_t filler = plan.filler;
   // Emit: one counting pass of everything for exact reservations, then the
   // real pass.
-  const std::uint64_t filler = best_t < target ? target - best_t : 0;
   MeshBuilder counter(nullptr);
   {
     PlantLayout layout(counter, detail, best_r, options.seed);
@@ -1066,6 +1125,56 @@ Mesh generatePlant(const PlantOptions& options) {
   assert(builder.triangles() == counter.triangles() && mesh.triangleCount() == counter.triangles());
   assert(mesh.vertexCount() == counter.vertices());
   return mesh;
+}
+
+}  // namespace tessera
+
+namespace tessera {
+
+struct PlantStream::Impl {
+  PlantPlan plan;
+  Mesh scratch;  // the builder writes here; moved out unit by unit
+  MeshBuilder builder{&scratch};
+  PlantLayout layout;
+  std::size_t next = 0;  // next unit; unitCount() is the filler
+  std::uint64_t total = 0;
+  Impl(const PlantOptions& options, const PlantPlan& p)
+      : plan(p), layout(builder, plan.detail, plan.richness, options.seed) {}
+};
+
+PlantStream::PlantStream(const PlantOptions& options) {
+  const PlantPlan plan = planPlant(options);
+  impl_ = std::make_unique<Impl>(options, plan);
+  MeshBuilder counter(nullptr);
+  PlantLayout layout(counter, plan.detail, plan.richness, options.seed);
+  layout.build();
+  layout.fill(plan.filler);
+  impl_->total = counter.triangles();
+  impl_->layout.prepare();
+}
+
+PlantStream::~PlantStream() = default;
+
+std::uint64_t PlantStream::totalTriangles() const { return impl_->total; }
+
+bool PlantStream::nextUnit(Mesh& unit) {
+  Impl& s = *impl_;
+  if (s.next > s.layout.unitCount()) return false;
+  s.scratch.positions.clear();
+  s.scratch.normals.clear();
+  s.scratch.colors.clear();
+  s.scratch.indices.clear();
+  const std::uint64_t base = s.builder.vertices();
+  if (s.next < s.layout.unitCount()) {
+    s.layout.buildUnit(s.next);
+  } else {
+    s.layout.fill(s.plan.filler);
+  }
+  ++s.next;
+  // The builder numbers vertices across the whole plant: make them local.
+  for (std::uint32_t& i : s.scratch.indices) i = static_cast<std::uint32_t>(i - base);
+  std::swap(unit, s.scratch);
+  return true;
 }
 
 }  // namespace tessera

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "preprocess/file_reader.h"
+#include "preprocess/indexed_parser.h"
 #include "preprocess/mesh_assembly.h"
 #include "preprocess/mesh_reader.h"
 
@@ -88,10 +89,34 @@ struct Value {
   bool integral = true;  // false for a float value that is not a whole number
 };
 
-class PlyParser {
+class PlyParser final : public IndexedParser {
  public:
-  explicit PlyParser(const std::string& path) : in_(path) {}
+  // `streaming`: faces must come after the vertices (they are taken as read).
+  PlyParser(const std::string& path, bool streaming) : in_(path), streaming_(streaming) {}
   Mesh parse(ReadReport* report);
+  void open() {
+    parseHeader();
+    assignRoles();
+  }
+
+  bool parseMore(std::size_t min_triangles) override;
+  MeshAssembly& assembly() override { return mesh_; }
+  bool cornerNormal(std::size_t k, glm::vec3& out) const override {
+    if (!vertex_normals_) return false;
+    out = mesh_.normals[mesh_.corners[k]];
+    return true;
+  }
+  void clearPending() override { mesh_.corners.clear(); }
+  bool hasNormals() const override { return vertex_normals_; }
+  bool hasColors() const override { return vertex_colors_; }
+  std::uint64_t offset() const override { return in_.offset(); }
+  std::uint64_t size() const override { return in_.size(); }
+  std::string description() const override {
+    const char* kind = format_ == PlyFormat::kAscii          ? "ascii"
+                       : format_ == PlyFormat::kBinaryLittle ? "binary little-endian"
+                                                             : "binary big-endian";
+    return in_.path() + " (" + kind + " PLY)";
+  }
 
  private:
   [[noreturn]] void failLine(const std::string& what) const {
@@ -108,7 +133,8 @@ class PlyParser {
 
   void parseHeader();
   void assignRoles();
-  void readElement(const PlyElement& element);
+  bool beginElement(const PlyElement& element);  // false: nothing to read record by record
+  void readRecord(const PlyElement& element);
   Value readValue(PlyType type, const PlyProperty& prop);
   Value readBinary(PlyType type);
   Value readAscii(PlyType type, const PlyProperty& prop);
@@ -118,6 +144,10 @@ class PlyParser {
   void addStrip();
 
   FileReader in_;
+  bool streaming_;
+  std::size_t element_index_ = 0;    // the element parseMore() is in
+  bool element_begun_ = false;
+  bool vertices_read_ = false;
   PlyFormat format_ = PlyFormat::kAscii;
   bool have_format_ = false;
   std::vector<PlyElement> elements_;
@@ -447,11 +477,9 @@ void PlyParser::addStrip() {
   }
 }
 
-void PlyParser::readElement(const PlyElement& element) {
+bool PlyParser::beginElement(const PlyElement& element) {
   element_ = &element;
   const bool is_vertex = element.name == "vertex";
-  const bool is_face = element.name == "face";
-  const bool is_strip = element.name == "tristrips";
   const bool binary = format_ != PlyFormat::kAscii;
 
   // A binary element whose records have no lists and no used property is
@@ -462,7 +490,7 @@ void PlyParser::readElement(const PlyElement& element) {
     fixed = fixed && !p.is_list;
     record_bytes += typeBytes(p.type);
   }
-  if (element.properties.empty()) return;  // records of nothing, however many
+  if (element.properties.empty()) return false;  // records of nothing, however many
   if (binary && fixed && !is_vertex) {
     const std::uint64_t remaining = in_.size() - std::min(in_.size(), in_.offset());
     const std::uint64_t whole = std::min(element.count, remaining / record_bytes);
@@ -472,7 +500,14 @@ void PlyParser::readElement(const PlyElement& element) {
       in_.skip(~std::uint64_t{0});  // to the end, whose offset the message names
       failAt("file ends inside " + where() + " (truncated?)");
     }
-    return;
+    return false;
+  }
+  if (streaming_ && !is_vertex && !vertices_read_ &&
+      (element.name == "face" || element.name == "tristrips")) {
+    throw InputError(in_.path() + ": line " + std::to_string(element.header_line) +
+                     ": element '" + element.name +
+                     "' comes before the vertices: faces cannot be streamed; expected the "
+                     "'vertex' element first (readPly reads such files whole)");
   }
 
   if (is_vertex) {
@@ -485,58 +520,84 @@ void PlyParser::readElement(const PlyElement& element) {
     if (vertex_normals_) mesh_.normals.reserve(reserve);
     if (vertex_colors_) mesh_.colors.reserve(reserve);
   }
+  return true;
+}
 
-  for (record_ = 0; record_ < element.count; ++record_) {
-    glm::dvec3 pos(0.0);
-    glm::dvec3 nrm(0.0);
-    Rgba8 color;
-    list_.clear();
-    for (const PlyProperty& p : element.properties) {
-      if (p.is_list) {
-        const std::uint64_t count = listCount(p);
-        if (p.role == Role::kIndices) {
-          for (std::uint64_t k = 0; k < count; ++k) {
-            const Value v = readValue(p.type, p);
-            list_.push_back(v.integral ? v.i : std::int64_t{-2});
-          }
-        } else if (binary) {
-          skipBinaryList(p, count);
-        } else {
-          for (std::uint64_t k = 0; k < count; ++k) readAscii(p.type, p);
+void PlyParser::readRecord(const PlyElement& element) {
+  const bool is_vertex = element.name == "vertex";
+  const bool is_face = element.name == "face";
+  const bool is_strip = element.name == "tristrips";
+  const bool binary = format_ != PlyFormat::kAscii;
+  glm::dvec3 pos(0.0);
+  glm::dvec3 nrm(0.0);
+  Rgba8 color;
+  list_.clear();
+  for (const PlyProperty& p : element.properties) {
+    if (p.is_list) {
+      const std::uint64_t count = listCount(p);
+      if (p.role == Role::kIndices) {
+        for (std::uint64_t k = 0; k < count; ++k) {
+          const Value v = readValue(p.type, p);
+          list_.push_back(v.integral ? v.i : std::int64_t{-2});
         }
-        continue;
+      } else if (binary) {
+        skipBinaryList(p, count);
+      } else {
+        for (std::uint64_t k = 0; k < count; ++k) readAscii(p.type, p);
       }
-      const Value v = readValue(p.type, p);
-      switch (p.role) {
-        case Role::kX: pos.x = v.f; break;
-        case Role::kY: pos.y = v.f; break;
-        case Role::kZ: pos.z = v.f; break;
-        case Role::kNx: nrm.x = v.f; break;
-        case Role::kNy: nrm.y = v.f; break;
-        case Role::kNz: nrm.z = v.f; break;
-        case Role::kRed: color.r = colorChannel(v, p.type); break;
-        case Role::kGreen: color.g = colorChannel(v, p.type); break;
-        case Role::kBlue: color.b = colorChannel(v, p.type); break;
-        case Role::kAlpha: color.a = colorChannel(v, p.type); break;
-        default: break;
-      }
+      continue;
     }
-    if (is_vertex) {
-      mesh_.positions.push_back(pos);
-      if (vertex_normals_) mesh_.normals.emplace_back(nrm);
-      if (vertex_colors_) mesh_.colors.push_back(color);
-    } else if (is_face) {
-      addPolygon();
-    } else if (is_strip) {
-      addStrip();
+    const Value v = readValue(p.type, p);
+    switch (p.role) {
+      case Role::kX: pos.x = v.f; break;
+      case Role::kY: pos.y = v.f; break;
+      case Role::kZ: pos.z = v.f; break;
+      case Role::kNx: nrm.x = v.f; break;
+      case Role::kNy: nrm.y = v.f; break;
+      case Role::kNz: nrm.z = v.f; break;
+      case Role::kRed: color.r = colorChannel(v, p.type); break;
+      case Role::kGreen: color.g = colorChannel(v, p.type); break;
+      case Role::kBlue: color.b = colorChannel(v, p.type); break;
+      case Role::kAlpha: color.a = colorChannel(v, p.type); break;
+      default: break;
     }
+  }
+  if (is_vertex) {
+    mesh_.positions.push_back(pos);
+    if (vertex_normals_) mesh_.normals.emplace_back(nrm);
+    if (vertex_colors_) mesh_.colors.push_back(color);
+  } else if (is_face) {
+    addPolygon();
+  } else if (is_strip) {
+    addStrip();
   }
 }
 
+bool PlyParser::parseMore(std::size_t min_triangles) {
+  while (element_index_ < elements_.size()) {
+    const PlyElement& e = elements_[element_index_];
+    if (!element_begun_) {
+      element_begun_ = true;
+      record_ = 0;
+      if (!beginElement(e)) record_ = e.count;
+    }
+    element_ = &e;
+    while (record_ < e.count) {
+      if (mesh_.corners.size() / 3 >= min_triangles) return true;
+      readRecord(e);
+      ++record_;
+    }
+    if (e.name == "vertex") vertices_read_ = true;
+    ++element_index_;
+    element_begun_ = false;
+  }
+  return false;
+}
+
 Mesh PlyParser::parse(ReadReport* report) {
-  parseHeader();
-  assignRoles();
-  for (const PlyElement& e : elements_) readElement(e);
+  open();
+  while (parseMore(~std::size_t{0})) {
+  }
   mesh_.file_had_normals = vertex_normals_;
   return mesh_.finish(in_.path(), report);
 }
@@ -544,8 +605,14 @@ Mesh PlyParser::parse(ReadReport* report) {
 }  // namespace
 
 Mesh readPly(const std::string& path, ReadReport* report) {
-  PlyParser parser(path);
+  PlyParser parser(path, false);
   return parser.parse(report);
+}
+
+std::unique_ptr<IndexedParser> openPlyParser(const std::string& path) {
+  auto parser = std::make_unique<PlyParser>(path, true);
+  parser->open();
+  return parser;
 }
 
 }  // namespace tessera

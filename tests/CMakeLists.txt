@@ -11,6 +11,7 @@ endfunction()
 
 add_subdirectory(common)
 add_subdirectory(preprocess)
+add_subdirectory(builder)
 add_subdirectory(server)
 add_subdirectory(client)
 add_subdirectory(dataset)

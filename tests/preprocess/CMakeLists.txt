@@ -1,4 +1,5 @@
-# Readers (OBJ, PLY), the plant generator and the scene command line.
+# Readers (OBJ, PLY, STL), streaming sources, the generators and the scene
+# command line.
 add_executable(tessera_input_tests
   obj_reader_test.cpp
   ply_reader_test.cpp
@@ -6,6 +7,8 @@ add_executable(tessera_input_tests
   plant_generator_test.cpp
   reader_robustness_test.cpp
   scene_source_test.cpp
+  file_sources_test.cpp
+  generator_sources_test.cpp
 )
 target_link_libraries(tessera_input_tests PRIVATE tessera_input CLI11::CLI11 GTest::gtest_main tessera_warnings)
 # The real models live beside the checkout; the tests skip when they are absent.

@@ -29,11 +29,11 @@ TEST(MeshReader, DispatchesByExtensionIgnoringCase) {
 
 TEST(MeshReader, UnknownExtensionListsTheValidOnes) {
   TempDir dir;
-  const std::string path = dir.write("model.stl", "solid x\n");
+  const std::string path = dir.write("model.3ds", "solid x\n");
   std::string msg = errorOf([&] { readMesh(path); });
   EXPECT_NE(msg.find(path), std::string::npos) << msg;
-  EXPECT_NE(msg.find("'.stl'"), std::string::npos) << msg;
-  EXPECT_NE(msg.find(".obj, .ply"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("'.3ds'"), std::string::npos) << msg;
+  EXPECT_NE(msg.find(".obj, .ply, .stl"), std::string::npos) << msg;
   msg = errorOf([&] { readMesh(dir.write("dir.d/noext", "")); });
   EXPECT_NE(msg.find("(none)"), std::string::npos) << msg;
 }

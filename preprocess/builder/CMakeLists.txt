@@ -1,0 +1,16 @@
+# The out-of-core dataset builder (issue 3): partition into spill files,
+# levels of detail, HLOD, and the tessera-build tool.
+find_package(meshoptimizer REQUIRED)
+
+add_library(tessera_builder STATIC
+  mesh_triangle_source.cpp
+  spill_file.cpp
+  lod_simplifier.cpp
+  dataset_builder.cpp
+)
+target_link_libraries(tessera_builder
+  PUBLIC tessera_input tessera_dataset
+  PRIVATE meshoptimizer::meshoptimizer tessera_warnings)
+
+add_executable(tessera-build build_main.cpp)
+target_link_libraries(tessera-build PRIVATE tessera_builder CLI11::CLI11 tessera_warnings)

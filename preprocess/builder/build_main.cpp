@@ -1,0 +1,246 @@
+// tessera-build: input meshes or generated scenes -> a dataset directory
+// (docs/dataset_format.md), out of core, with levels of detail. Prints a
+// progress bar on a terminal (plain lines otherwise) and a summary.
+#include <sys/resource.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "preprocess/builder/dataset_builder.h"
+#include "preprocess/builder/mesh_triangle_source.h"
+
+namespace {
+
+using namespace tessera;
+
+// The inputs one after another, opened when reached (so only one generated
+// scene is in memory at a time). Attributes are those of the first input;
+// a later input with others is refused.
+class ConcatSource : public TriangleSource {
+ public:
+  explicit ConcatSource(std::vector<std::string> specs) : specs_(std::move(specs)) {
+    current_ = builder::openBuilderInput(specs_[0]);
+    normals_ = current_->hasNormals(), colors_ = current_->hasColors();
+    description_ = current_->description();
+    for (std::size_t i = 1; i < specs_.size(); ++i) description_ += " + " + specs_[i];
+  }
+  bool next(TriangleBatch& out, std::size_t max_triangles) override {
+    for (;;) {
+      if (current_->next(out, max_triangles)) return true;
+      accumulate();
+      if (++index_ >= specs_.size()) return false;
+      current_ = builder::openBuilderInput(specs_[index_]);
+      if (current_->hasNormals() != normals_ || current_->hasColors() != colors_) {
+        throw InputError(specs_[index_] + ": has " + attributes(*current_) + " but " + specs_[0] + " has " +
+                         attributes(normals_, colors_) + "; all inputs of one dataset must agree");
+      }
+    }
+  }
+  bool hasNormals() const override { return normals_; }
+  bool hasColors() const override { return colors_; }
+  std::uint64_t progressDone() const override { return index_ < specs_.size() ? current_->progressDone() : 0; }
+  std::uint64_t progressTotal() const override { return index_ < specs_.size() ? current_->progressTotal() : 0; }
+  const ReadReport& report() const override { return report_; }
+  std::string description() const override { return description_; }
+  std::size_t inputIndex() const { return index_; }
+  std::size_t inputCount() const { return specs_.size(); }
+
+ private:
+  static std::string attributes(bool n, bool c) {
+    return std::string(n ? "normals" : "no normals") + (c ? " and colours" : " and no colours");
+  }
+  static std::string attributes(const TriangleSource& s) { return attributes(s.hasNormals(), s.hasColors()); }
+  void accumulate() {
+    const ReadReport& r = current_->report();
+    report_.triangles += r.triangles;
+    report_.polygons_split += r.polygons_split;
+    report_.degenerate_dropped += r.degenerate_dropped;
+    report_.bad_index_dropped += r.bad_index_dropped;
+    report_.non_finite_dropped += r.non_finite_dropped;
+  }
+  std::vector<std::string> specs_;
+  std::size_t index_ = 0;
+  std::unique_ptr<TriangleSource> current_;
+  bool normals_ = false, colors_ = false;
+  std::string description_;
+  ReadReport report_;
+};
+
+bool parseBytes(const std::string& text, std::uint64_t& out) {
+  std::size_t used = 0;
+  double v = 0;
+  try {
+    v = std::stod(text, &used);
+  } catch (...) {
+    return false;
+  }
+  std::string unit = text.substr(used);
+  if (!unit.empty() && (unit.back() == 'B' || unit.back() == 'b')) unit.pop_back();
+  if (unit.size() == 2 && (unit[1] == 'i' || unit[1] == 'I')) unit.pop_back();
+  double scale = 1;
+  if (unit.empty()) scale = 1;
+  else if (unit == "K" || unit == "k") scale = 1024.0;
+  else if (unit == "M" || unit == "m") scale = 1024.0 * 1024;
+  else if (unit == "G" || unit == "g") scale = 1024.0 * 1024 * 1024;
+  else return false;
+  if (!(v > 0) || !std::isfinite(v)) return false;
+  out = static_cast<std::uint64_t>(v * scale);
+  return true;
+}
+
+std::string human(double v) {
+  char buf[32];
+  if (v >= 1e9) std::snprintf(buf, sizeof buf, "%.2f G", v / 1e9);
+  else if (v >= 1e6) std::snprintf(buf, sizeof buf, "%.2f M", v / 1e6);
+  else if (v >= 1e3) std::snprintf(buf, sizeof buf, "%.1f k", v / 1e3);
+  else std::snprintf(buf, sizeof buf, "%.0f ", v);
+  return buf;
+}
+
+// Progress on stderr: a redrawn bar on a terminal, a line per 10% otherwise.
+class Progress {
+ public:
+  Progress() : tty_(::isatty(STDERR_FILENO) == 1) {}
+  void operator()(const char* phase, std::uint64_t done, std::uint64_t total) {
+    const auto now = std::chrono::steady_clock::now();
+    if (phase_ != phase) {
+      finishLine();
+      phase_ = phase, start_ = now, last_decile_ = -1;
+    }
+    const double seconds = std::chrono::duration<double>(now - start_).count();
+    const double fraction = total > 0 ? std::min(1.0, static_cast<double>(done) / static_cast<double>(total)) : 0.0;
+    const double rate = seconds > 0 ? static_cast<double>(done) / seconds : 0.0;
+    const double left = fraction > 0 ? seconds * (1 - fraction) / fraction : 0.0;
+    const char* unit = phase_ == "read" ? "units" : "tri";
+    if (tty_) {
+      if (now - last_draw_ < std::chrono::milliseconds(100) && done < total) return;
+      last_draw_ = now;
+      char bar[31];
+      const int filled = static_cast<int>(fraction * 30);
+      for (int i = 0; i < 30; ++i) bar[i] = i < filled ? '#' : '.';
+      bar[30] = 0;
+      std::fprintf(stderr, "\r%-5s [%s] %3.0f%%  %s%s/s  %.0f s left   ", phase, bar, fraction * 100,
+                   human(rate).c_str(), unit, left);
+      drawn_ = true;
+    } else {
+      const int decile = static_cast<int>(fraction * 10);
+      if (decile == last_decile_) return;
+      last_decile_ = decile;
+      std::fprintf(stderr, "%s: %3d%%  %s%s/s  %.0f s left\n", phase, decile * 10, human(rate).c_str(), unit, left);
+    }
+  }
+  void finishLine() {
+    if (drawn_) std::fprintf(stderr, "\n");
+    drawn_ = false;
+  }
+
+ private:
+  bool tty_;
+  bool drawn_ = false;
+  std::string phase_;
+  int last_decile_ = -1;
+  std::chrono::steady_clock::time_point start_, last_draw_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "tessera-build: turns meshes or generated scenes into a Tessera dataset directory (docs/dataset_format.md):\n"
+      "an octree whose leaves hold at most --max-triangles-per-leaf triangles, each node with levels of detail\n"
+      "about a quarter of the previous and inner nodes with coarse versions of their subtree (HLOD). Out of core:\n"
+      "triangles are streamed into spill files beside the output (DIR.spill-PID, removed afterwards), so memory is\n"
+      "set by --memory, not by the input. The dataset appears under DIR only when complete."};
+  std::vector<std::string> inputs;
+  tessera::builder::BuildOptions options;
+  std::string memory = "2G", lod = "meshopt";
+  int threads = 1;
+  app.add_option("INPUT", inputs,
+                 "mesh files (.obj, .ply, .stl; streamed), plant:TRIANGLES[:SEED] for the generated plant "
+                 "(e.g. plant:2000000:1) or iso:TRIANGLES[:SEED] for the generated isosurface; several inputs "
+                 "go into one dataset")
+      ->required();
+  app.add_option("-o,--output", options.output_dir, "dataset directory to create")->required();
+  app.add_option("--memory", memory, "memory budget, e.g. 512M, 2G (sets batch and buffer sizes)")
+      ->capture_default_str();
+  app.add_option("--max-triangles-per-leaf", options.max_triangles_per_leaf,
+                 "a cell with more triangles is split into octants")
+      ->capture_default_str();
+  app.add_option("--max-depth", options.max_cell_depth,
+                 "octree subdivisions before a cluster that no split separates is kept as one leaf")
+      ->capture_default_str();
+  app.add_option("--batch-triangles", options.batch_triangles,
+                 "triangles read at once from the input or a spill file (0: from --memory)")
+      ->capture_default_str();
+  app.add_option("--threads", threads, "worker threads (accepted; this version builds on one thread)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  app.add_option("--lod", lod, "levels of detail: meshopt (quadric edge collapse, HLOD in inner nodes) or none")
+      ->check(CLI::IsMember({"meshopt", "none"}))
+      ->capture_default_str();
+  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files (default DIR.spill-PID)");
+  bool no_zstd = false;
+  app.add_flag("--no-zstd", no_zstd, "store payloads without zstd");
+  app.add_flag("--overwrite", options.overwrite, "replace an existing dataset at DIR (atomically)");
+  CLI11_PARSE(app, argc, argv);
+
+  if (!parseBytes(memory, options.memory_bytes)) {
+    std::fprintf(stderr, "tessera-build: --memory %s: expected a positive size such as 512M, 2G or 1073741824\n",
+                 memory.c_str());
+    return 2;
+  }
+  options.lod = lod == "none" ? tessera::builder::LodMethod::kNone : tessera::builder::LodMethod::kMeshopt;
+  options.compress = !no_zstd;
+
+  std::unique_ptr<ConcatSource> source;
+  try {
+    source = std::make_unique<ConcatSource>(inputs);
+  } catch (const tessera::InputError& e) {
+    std::fprintf(stderr, "tessera-build: %s\n", e.what());
+    return 1;
+  }
+  Progress progress;
+  tessera::builder::BuildSummary s;
+  std::string error;
+  const bool ok = tessera::builder::buildDataset(
+      *source, options, s, error, [&](const char* phase, std::uint64_t done, std::uint64_t total) {
+        progress(phase, done, total);
+      });
+  progress.finishLine();
+  if (!ok) {
+    std::fprintf(stderr, "tessera-build: %s\nnothing was written to %s\n", error.c_str(), options.output_dir.c_str());
+    return 1;
+  }
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  const double tin = static_cast<double>(s.triangles_in);
+  std::printf("dataset          %s\n", options.output_dir.c_str());
+  std::printf("input            %s\n", s.input.c_str());
+  std::printf("dropped on read  %s\n", s.read_report.c_str());
+  std::printf("triangles in     %llu\n", static_cast<unsigned long long>(s.triangles_in));
+  std::printf("triangles out    %llu in the finest levels (replication 1.00: triangles go whole to one leaf), "
+              "%llu in all levels\n",
+              static_cast<unsigned long long>(s.triangles_finest), static_cast<unsigned long long>(s.triangles_stored));
+  std::printf("nodes            %llu (%llu leaves, largest %llu triangles), depth %d\n",
+              static_cast<unsigned long long>(s.nodes), static_cast<unsigned long long>(s.leaves),
+              static_cast<unsigned long long>(s.largest_leaf), s.max_depth);
+  std::printf("depth-cap hits   %llu%s\n", static_cast<unsigned long long>(s.depth_cap_hits),
+              s.depth_cap_hits ? " (clusters that no split separates, kept whole as one leaf each)" : "");
+  std::printf("on disk          %.1f MiB, %.2f bytes per input triangle\n",
+              static_cast<double>(s.dataset_bytes) / (1 << 20), static_cast<double>(s.dataset_bytes) / tin);
+  std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end)\n", s.seconds,
+              human(tin / s.seconds).c_str());
+  std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
+              static_cast<double>(options.memory_bytes) / (1 << 20));
+  std::printf("not computed     visibility coefficients (all 255), normal cones (cos -1)\n");
+  return 0;
+}

@@ -1,0 +1,63 @@
+// The out-of-core dataset builder (issue 3): triangles from a TriangleSource
+// -> an octree of spill files on disk -> a dataset directory (DatasetWriter)
+// with levels of detail in every leaf and hierarchical LODs in inner nodes.
+//
+// Memory is bounded by the read batch, the open spill writers' buffers, one
+// leaf (max_triangles_per_leaf) and the coarse levels of the children along
+// the current path of the depth-first build; never by the input size. The
+// only exception is a cluster that no split separates (depth cap), which is
+// loaded whole as one leaf. One build runs on the calling thread.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "preprocess/triangle_source.h"
+
+namespace tessera::builder {
+
+enum class LodMethod { kMeshopt, kNone };
+
+struct BuildOptions {
+  std::string output_dir;
+  // Spill files go to `<output_dir>.spill-<pid>` (same file system as the
+  // output) unless set; the directory is removed in every outcome.
+  std::string spill_dir;
+  std::uint64_t memory_bytes = 2ull << 30;
+  std::uint64_t max_triangles_per_leaf = 32768;
+  // Triangles read from the source or a spill file at once; 0: derived from
+  // memory_bytes.
+  std::uint64_t batch_triangles = 0;
+  int max_cell_depth = 24;  // octree subdivisions before a cluster is kept as it is
+  LodMethod lod = LodMethod::kMeshopt;
+  bool overwrite = false;
+  bool compress = true;
+};
+
+struct BuildSummary {
+  std::string input;                   // the source's description
+  std::uint64_t triangles_in = 0;      // read from the source
+  std::uint64_t triangles_finest = 0;  // level 0 of the leaves (no clipping, no replication: = triangles_in)
+  std::uint64_t triangles_stored = 0;  // all levels of all nodes
+  std::uint64_t nodes = 0, leaves = 0;
+  int max_depth = 0;                   // tree depth of the deepest node
+  std::uint64_t depth_cap_hits = 0;    // leaves kept whole because no split separated them
+  std::uint64_t largest_leaf = 0;      // triangles
+  std::uint64_t spill_bytes_written = 0;
+  std::uint64_t dataset_bytes = 0;     // every file of the published directory
+  double seconds = 0;
+  std::string read_report;             // the source's dropped primitives
+};
+
+// Phase "read" (done/total in the source's progress unit, total may be 0),
+// then "build" (triangles placed in leaves / triangles read).
+using ProgressFn = std::function<void(const char* phase, std::uint64_t done, std::uint64_t total)>;
+
+// Builds the dataset. On failure returns false with `error` naming what and
+// where, and leaves neither a dataset nor spill files behind. An InputError
+// from the source is caught and reported the same way.
+bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSummary& summary, std::string& error,
+                  const ProgressFn& progress = {});
+
+}  // namespace tessera::builder

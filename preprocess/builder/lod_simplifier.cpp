@@ -1,0 +1,138 @@
+// Node levels of detail by edge collapse with quadric error (meshoptimizer
+// 0.18, after Garland & Heckbert 1997) and hierarchical LOD of inner nodes
+// (Guthe et al., 001 sec. 4.1: coarse versions of the subtree, errors
+// accumulated so they never decrease upwards). Cost: O(n log n) per level.
+#include "preprocess/builder/lod_simplifier.h"
+
+#include <algorithm>
+#include <cassert>
+
+#include <meshoptimizer.h>
+
+namespace tessera::builder {
+
+void weldVertices(Mesh& soup) {
+  const std::size_t n = soup.positions.size();
+  if (n == 0) return;
+  std::vector<meshopt_Stream> streams{{soup.positions.data(), sizeof(glm::dvec3), sizeof(glm::dvec3)}};
+  if (soup.hasNormals()) streams.push_back({soup.normals.data(), sizeof(glm::vec3), sizeof(glm::vec3)});
+  if (soup.hasColors()) streams.push_back({soup.colors.data(), sizeof(Rgba8), sizeof(Rgba8)});
+  std::vector<unsigned int> remap(n);
+  const std::size_t unique = meshopt_generateVertexRemapMulti(remap.data(), soup.indices.data(), soup.indices.size(), n,
+                                                              streams.data(), streams.size());
+  Mesh out;
+  out.positions.resize(unique);
+  meshopt_remapVertexBuffer(out.positions.data(), soup.positions.data(), n, sizeof(glm::dvec3), remap.data());
+  if (soup.hasNormals()) {
+    out.normals.resize(unique);
+    meshopt_remapVertexBuffer(out.normals.data(), soup.normals.data(), n, sizeof(glm::vec3), remap.data());
+  }
+  if (soup.hasColors()) {
+    out.colors.resize(unique);
+    meshopt_remapVertexBuffer(out.colors.data(), soup.colors.data(), n, sizeof(Rgba8), remap.data());
+  }
+  out.indices.resize(soup.indices.size());
+  meshopt_remapIndexBuffer(out.indices.data(), soup.indices.data(), soup.indices.size(), remap.data());
+  soup = std::move(out);
+}
+
+void compactVertices(Mesh& mesh) {
+  constexpr std::uint32_t kUnused = 0xffffffffu;
+  std::vector<std::uint32_t> remap(mesh.positions.size(), kUnused);
+  Mesh out;
+  out.indices.reserve(mesh.indices.size());
+  for (std::uint32_t v : mesh.indices) {
+    if (remap[v] == kUnused) {
+      remap[v] = static_cast<std::uint32_t>(out.positions.size());
+      out.positions.push_back(mesh.positions[v]);
+      if (mesh.hasNormals()) out.normals.push_back(mesh.normals[v]);
+      if (mesh.hasColors()) out.colors.push_back(mesh.colors[v]);
+    }
+    out.indices.push_back(remap[v]);
+  }
+  mesh = std::move(out);
+}
+
+float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out) {
+  const glm::dvec3 centre = bounds(in).center();
+  std::vector<float> xyz(3 * in.positions.size());
+  for (std::size_t v = 0; v < in.positions.size(); ++v) {
+    const glm::dvec3 p = in.positions[v] - centre;
+    xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y), xyz[3 * v + 2] = static_cast<float>(p.z);
+  }
+  const float scale = meshopt_simplifyScale(xyz.data(), in.positions.size(), 12);
+  std::vector<unsigned int> dst(in.indices.size());
+  float relative_error = 0.f;
+  // target_error 1 (the whole extent): the triangle target drives each step,
+  // and the error it costs is measured and stored.
+  constexpr float kMaxRelativeError = 1.0f;
+  std::size_t count = 0;
+  if (mode == SimplifyMode::kSloppy) {
+    count = meshopt_simplifySloppy(dst.data(), in.indices.data(), in.indices.size(), xyz.data(), in.positions.size(), 12,
+                                   3 * target_triangles, kMaxRelativeError, &relative_error);
+  } else {
+    const unsigned int flags = mode == SimplifyMode::kLockBorder ? unsigned{meshopt_SimplifyLockBorder} : 0u;
+    count = meshopt_simplify(dst.data(), in.indices.data(), in.indices.size(), xyz.data(), in.positions.size(), 12,
+                             3 * target_triangles, kMaxRelativeError, flags, &relative_error);
+  }
+  dst.resize(count);
+  out.positions = in.positions;
+  out.normals = in.normals;
+  out.colors = in.colors;
+  out.indices.assign(dst.begin(), dst.end());
+  compactVertices(out);
+  return relative_error * scale;
+}
+
+void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options) {
+  assert(!levels.empty());
+  while (levels.size() < options.max_levels) {
+    const LodLevel& prev = levels.back();
+    const std::size_t have = prev.mesh.triangleCount();
+    const auto target = static_cast<std::size_t>(static_cast<double>(have) * options.ratio);
+    if (target < options.min_triangles) break;
+    LodLevel next;
+    const float step_m = simplifyOnce(prev.mesh, target, SimplifyMode::kLockBorder, next.mesh);
+    const std::size_t got = next.mesh.triangleCount();
+    if (got == 0 || static_cast<double>(got) > options.min_progress * static_cast<double>(have)) break;
+    next.error_m = prev.error_m + step_m;
+    levels.push_back(std::move(next));
+  }
+}
+
+LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles) {
+  assert(!children.empty());
+  Mesh soup;
+  float child_error_m = 0.f;
+  const bool normals = children.front()->mesh.hasNormals(), colors = children.front()->mesh.hasColors();
+  for (const LodLevel* c : children) {
+    child_error_m = std::max(child_error_m, c->error_m);
+    for (std::uint32_t v : c->mesh.indices) {
+      soup.indices.push_back(static_cast<std::uint32_t>(soup.positions.size()));
+      soup.positions.push_back(c->mesh.positions[v]);
+      if (normals) soup.normals.push_back(c->mesh.normals[v]);
+      if (colors) soup.colors.push_back(c->mesh.colors[v]);
+    }
+  }
+  weldVertices(soup);  // children's locked borders meet again here
+  LodLevel out;
+  out.error_m = child_error_m;
+  if (soup.triangleCount() <= target_triangles) {
+    out.mesh = std::move(soup);
+    return out;
+  }
+  float step_m = 0.f;
+  for (SimplifyMode mode : {SimplifyMode::kLockBorder, SimplifyMode::kFree, SimplifyMode::kSloppy}) {
+    Mesh candidate;
+    const float e = simplifyOnce(soup, target_triangles, mode, candidate);
+    if (candidate.triangleCount() == 0) continue;
+    out.mesh = std::move(candidate);
+    step_m = e;
+    if (out.mesh.triangleCount() <= 2 * target_triangles) break;
+  }
+  if (out.mesh.triangleCount() == 0) out.mesh = std::move(soup);  // nothing simplified: keep the gathered mesh
+  out.error_m = child_error_m + step_m;
+  return out;
+}
+
+}  // namespace tessera::builder

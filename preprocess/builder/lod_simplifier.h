@@ -1,0 +1,56 @@
+// Levels of detail of one octree node with meshoptimizer 0.18: welding a
+// triangle soup, one simplification step on compact buffers (0.18 clears
+// arrays sized by the whole vertex count on every call), and the chain of
+// coarser levels, each about a quarter of the previous, with errors in
+// object-space metres that never decrease. Pure functions, any thread.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "common/mesh.h"
+
+namespace tessera::builder {
+
+struct LodLevel {
+  Mesh mesh;            // compact: every vertex is referenced
+  float error_m = 0.f;  // geometric error against the finest input, metres
+};
+
+// Merges corners that agree bit for bit in position, normal and colour;
+// keeps triangle order. `soup` is replaced by the indexed mesh.
+void weldVertices(Mesh& soup);
+
+// Drops unreferenced vertices (keeps first-use order).
+void compactVertices(Mesh& mesh);
+
+enum class SimplifyMode {
+  kLockBorder,  // meshopt_simplify with meshopt_SimplifyLockBorder: neighbours' seams stay shared
+  kFree,        // meshopt_simplify, borders may move
+  kSloppy,      // meshopt_simplifySloppy: any topology, reaches the target
+};
+
+// One step towards `target_triangles`. `out` is compact. Returns the error
+// in metres that meshopt reports (relative error x meshopt_simplifyScale).
+// Positions are handed to meshopt as floats relative to the mesh's box
+// centre, so a model far from the origin keeps its precision.
+float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out);
+
+struct LodChainOptions {
+  std::size_t max_levels = 8;          // including the first
+  std::size_t min_triangles = 64;      // no coarser level below this
+  double ratio = 0.25;                 // each level about this fraction of the previous
+  double min_progress = 0.75;          // stop when a step keeps more than this fraction
+};
+
+// levels[0] must be set (its mesh and error). Appends coarser levels made
+// with kLockBorder, each error = previous error + this step's error.
+void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options);
+
+// Coarse version of a subtree (HLOD, 001 sec. 4.1): the children's coarsest
+// levels merged and welded, simplified to about `target_triangles`
+// (kLockBorder, then kFree, then kSloppy while the result stays above twice
+// the target). Error = max(children's errors) + this step's error.
+LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
+
+}  // namespace tessera::builder

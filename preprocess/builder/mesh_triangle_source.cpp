@@ -1,0 +1,76 @@
+// MeshTriangleSource: a Mesh handed out in batches of triangle soup; and the
+// builder's input spec (plant generator or a mesh file). Cost: O(triangles).
+#include "preprocess/builder/mesh_triangle_source.h"
+
+#include <charconv>
+
+#include "preprocess/isosurface_generator.h"
+#include "preprocess/mesh_reader.h"
+#include "preprocess/plant_generator.h"
+#include "preprocess/sources.h"
+
+namespace tessera::builder {
+
+MeshTriangleSource::MeshTriangleSource(Mesh mesh, std::string description)
+    : mesh_(std::move(mesh)), description_(std::move(description)) {
+  report_.triangles = mesh_.triangleCount();
+}
+
+bool MeshTriangleSource::next(TriangleBatch& out, std::size_t max_triangles) {
+  out.clear();
+  const std::size_t total = mesh_.triangleCount();
+  const std::size_t end = std::min(total, next_triangle_ + max_triangles);
+  for (std::size_t t = next_triangle_; t < end; ++t) {
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t v = mesh_.indices[3 * t + c];
+      out.corners.push_back(mesh_.positions[v]);
+      if (mesh_.hasNormals()) out.normals.push_back(mesh_.normals[v]);
+      if (mesh_.hasColors()) out.colors.push_back(mesh_.colors[v]);
+    }
+  }
+  next_triangle_ = end;
+  return !out.corners.empty();
+}
+
+namespace {
+
+bool parseU64(const std::string& s, std::uint64_t& v) {
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
+  return r.ec == std::errc() && r.ptr == s.data() + s.size() && !s.empty();
+}
+
+}  // namespace
+
+namespace {
+
+// "NAME:TRIANGLES[:SEED]" -> (triangles, seed); false when malformed.
+bool parseGenerator(const std::string& rest, std::uint64_t& triangles, std::uint64_t& seed) {
+  const std::size_t colon = rest.find(':');
+  seed = 1;
+  return parseU64(rest.substr(0, colon), triangles) &&
+         (colon == std::string::npos || parseU64(rest.substr(colon + 1), seed)) && triangles > 0;
+}
+
+}  // namespace
+
+// Every input is streamed: the generators unit by unit (plant) or slab by
+// slab (isosurface), mesh files through the readers' resumable parsers.
+std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec) {
+  if (spec.rfind("plant:", 0) == 0) {
+    PlantOptions po;
+    if (!parseGenerator(spec.substr(6), po.target_triangles, po.seed)) {
+      throw InputError(spec + ": expected plant:TRIANGLES[:SEED] with positive integers, e.g. plant:2000000:1");
+    }
+    return plantSource(po);
+  }
+  if (spec.rfind("iso:", 0) == 0) {
+    IsosurfaceOptions io;
+    if (!parseGenerator(spec.substr(4), io.target_triangles, io.seed)) {
+      throw InputError(spec + ": expected iso:TRIANGLES[:SEED] with positive integers, e.g. iso:2000000:1");
+    }
+    return isosurfaceSource(io);
+  }
+  return openTriangleSource(spec);  // throws InputError naming the file and the valid extensions
+}
+
+}  // namespace tessera::builder

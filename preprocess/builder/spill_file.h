@@ -1,0 +1,92 @@
+// Spill files of the out-of-core partition: one per octree cell, in a
+// temporary directory beside the output, holding the cell's triangles as
+// fixed-size binary records (native little-endian, never kept):
+//
+//   f64[3] x 3   corners, world metres (exact: no rounding before the payload
+//                codec quantizes them to the node box)
+//   f32[3] x 3   corner normals        (only when the input has normals)
+//   u8[4]  x 3   corner colours RGBA8  (only when the input has colours)
+//
+// So the plant costs 120 bytes a triangle. Writers buffer `buffer_bytes`;
+// memory is bounded by the open writers' buffers and the read batch.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "common/mesh.h"
+#include "preprocess/triangle_source.h"
+
+namespace tessera::builder {
+
+struct SpillLayout {
+  bool normals = false;
+  bool colors = false;
+  std::size_t recordBytes() const { return 72 + (normals ? 36 : 0) + (colors ? 12 : 0); }
+};
+
+// Appends the records of `batch` (which must have normals/colours iff the
+// layout does) to `out`.
+void encodeRecords(const TriangleBatch& batch, const SpillLayout& layout, std::vector<std::uint8_t>& out);
+// Appends `count` records as an unindexed soup (3 vertices per triangle,
+// indices 0..3n-1) to `soup`.
+void decodeRecords(const std::uint8_t* data, std::size_t count, const SpillLayout& layout, Mesh& soup);
+// Centroid and box of one record's corners.
+void recordGeometry(const std::uint8_t* record, glm::dvec3& centroid, Box3& box);
+
+class SpillWriter {
+ public:
+  SpillWriter() = default;
+  ~SpillWriter();  // closes without reporting errors; call close() to see them
+  SpillWriter(const SpillWriter&) = delete;
+  SpillWriter& operator=(const SpillWriter&) = delete;
+
+  bool open(const std::string& path, std::size_t buffer_bytes, std::string& error);
+  bool append(const std::uint8_t* data, std::size_t bytes, std::string& error);
+  bool close(std::string& error);
+  bool isOpen() const { return fd_ >= 0; }
+
+ private:
+  bool flush(std::string& error);
+  int fd_ = -1;
+  std::string path_;
+  std::vector<std::uint8_t> buffer_;
+  std::size_t used_ = 0;
+};
+
+class SpillReader {
+ public:
+  SpillReader() = default;
+  ~SpillReader();
+  SpillReader(const SpillReader&) = delete;
+  SpillReader& operator=(const SpillReader&) = delete;
+
+  bool open(const std::string& path, std::size_t record_bytes, std::string& error);
+  // Replaces `out` with up to `max_records` whole records; returns their
+  // count (0 at the end), or -1 with `error` set.
+  long long read(std::vector<std::uint8_t>& out, std::size_t max_records, std::string& error);
+
+ private:
+  int fd_ = -1;
+  std::string path_;
+  std::size_t record_bytes_ = 0;
+  std::uint64_t left_bytes_ = 0;  // file size at open() minus what read() returned
+};
+
+// A directory that removes itself, and everything in it, when destroyed.
+class TempDirectory {
+ public:
+  TempDirectory() = default;
+  ~TempDirectory();
+  TempDirectory(const TempDirectory&) = delete;
+  TempDirectory& operator=(const TempDirectory&) = delete;
+  bool create(const std::string& path, std::string& error);
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+}  // namespace tessera::builder

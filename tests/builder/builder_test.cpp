@@ -1,0 +1,295 @@
+// The builder end to end on small generated inputs, read back with the
+// untrusted DatasetReader; and one real tessera-build run whose peak RSS is
+// read from the child's rusage.
+#include <gtest/gtest.h>
+
+#include <fcntl.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "common/dataset/dataset_reader.h"
+#include "preprocess/builder/dataset_builder.h"
+#include "preprocess/builder/mesh_triangle_source.h"
+#include "preprocess/plant_generator.h"
+
+namespace tessera::builder {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct TempDir {
+  fs::path path;
+  TempDir() {
+    path = fs::temp_directory_path() / ("tessera_builder_test_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(path);
+    fs::create_directories(path);
+  }
+  ~TempDir() { fs::remove_all(path); }
+  std::vector<std::string> entries() const {
+    std::vector<std::string> names;
+    for (const auto& e : fs::directory_iterator(path)) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    return names;
+  }
+};
+
+Mesh smallPlant(std::uint64_t triangles = 30000) {
+  PlantOptions po;
+  po.target_triangles = triangles;
+  po.seed = 3;
+  return generatePlant(po);
+}
+
+BuildOptions smallOptions(const fs::path& out) {
+  BuildOptions o;
+  o.output_dir = out.string();
+  o.max_triangles_per_leaf = 1500;
+  o.batch_triangles = 1000;
+  o.memory_bytes = 64u << 20;
+  return o;
+}
+
+std::string readFile(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+using Tri = std::array<glm::dvec3, 3>;
+
+// Corner-set equality within `tol` per axis (the codec may rotate corners).
+bool sameTriangle(const Tri& a, const Tri& b, double tol) {
+  const auto near = [&](const glm::dvec3& p, const glm::dvec3& q) {
+    return std::abs(p.x - q.x) <= tol && std::abs(p.y - q.y) <= tol && std::abs(p.z - q.z) <= tol;
+  };
+  for (const glm::dvec3& p : a) {
+    if (!near(p, b[0]) && !near(p, b[1]) && !near(p, b[2])) return false;
+  }
+  for (const glm::dvec3& p : b) {
+    if (!near(p, a[0]) && !near(p, a[1]) && !near(p, a[2])) return false;
+  }
+  return true;
+}
+
+glm::dvec3 centroid(const Tri& t) { return (t[0] + t[1] + t[2]) / 3.0; }
+
+TEST(Builder, EveryInputTriangleIsInTheFinestLevelsAndBoxesHoldTheirGeometry) {
+  TempDir dir;
+  const Mesh mesh = smallPlant();
+  std::vector<Tri> input;
+  for (std::size_t t = 0; t < mesh.triangleCount(); ++t) {
+    input.push_back({mesh.positions[mesh.indices[3 * t]], mesh.positions[mesh.indices[3 * t + 1]],
+                     mesh.positions[mesh.indices[3 * t + 2]]});
+  }
+  MeshTriangleSource source(mesh, "small plant");
+  BuildSummary s;
+  std::string error;
+  ASSERT_TRUE(buildDataset(source, smallOptions(dir.path / "d.tess"), s, error)) << error;
+  EXPECT_EQ(s.triangles_in, input.size());
+  EXPECT_EQ(s.triangles_finest, input.size());
+  EXPECT_GT(s.leaves, 8u);
+  EXPECT_EQ(s.depth_cap_hits, 0u);
+
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open((dir.path / "d.tess").string(), error)) << error;  // validates monotonic errors too
+  const dataset::Hierarchy& h = reader.hierarchy();
+  EXPECT_EQ(h.total_triangles, input.size());
+  std::vector<Tri> finest;
+  double tol = 0;
+  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
+    const dataset::NodeRecord& r = h.nodes[n];
+    const glm::dvec3 ext = r.box.max - r.box.min;
+    const double q = std::max({ext.x, ext.y, ext.z}) / 65535.0 + 1e-5;  // quantization + float offsets
+    if (r.child_count == 0) {
+      EXPECT_GE(r.level_count, 1u) << "leaf " << n;
+    }
+    for (std::uint32_t l = 0; l < r.level_count; ++l) {
+      if (l > 0) {
+        EXPECT_GE(r.levels[l].error_m, r.levels[l - 1].error_m);
+      }
+      dataset::NodeGeometry g;
+      ASSERT_TRUE(reader.loadLevel(n, l, g, error)) << error;
+      for (const glm::vec3& p : g.positions) {
+        const glm::dvec3 w = r.origin + glm::dvec3(p);
+        for (int a = 0; a < 3; ++a) {
+          EXPECT_GE(w[a], r.box.min[a] - q) << "node " << n << " level " << l;
+          EXPECT_LE(w[a], r.box.max[a] + q) << "node " << n << " level " << l;
+        }
+      }
+      if (l == 0 && r.child_count == 0) {
+        tol = std::max(tol, q);
+        for (std::size_t t = 0; t < g.triangleCount(); ++t) {
+          Tri tri;
+          for (int c = 0; c < 3; ++c) tri[c] = r.origin + glm::dvec3(g.positions[g.indices[3 * t + c]]);
+          finest.push_back(tri);
+        }
+      }
+    }
+    if (r.parent != dataset::kNoParent && r.level_count > 0) {
+      const dataset::NodeRecord& p = h.nodes[r.parent];
+      if (p.level_count > 0) {
+        EXPECT_LE(r.levels[r.level_count - 1].error_m, p.levels[p.level_count - 1].error_m);
+      }
+    }
+  }
+  ASSERT_EQ(finest.size(), input.size());
+  // Match as a multiset: both sorted by centroid x, candidates within the tolerance.
+  const auto by_x = [](const Tri& a, const Tri& b) { return centroid(a).x < centroid(b).x; };
+  std::sort(input.begin(), input.end(), by_x);
+  std::sort(finest.begin(), finest.end(), by_x);
+  std::vector<bool> used(finest.size(), false);
+  std::size_t missing = 0;
+  std::size_t lo = 0;
+  for (const Tri& t : input) {
+    const double cx = centroid(t).x;
+    while (lo < finest.size() && centroid(finest[lo]).x < cx - 2 * tol) ++lo;
+    bool found = false;
+    for (std::size_t i = lo; i < finest.size() && centroid(finest[i]).x <= cx + 2 * tol; ++i) {
+      if (!used[i] && sameTriangle(t, finest[i], tol)) {
+        used[i] = found = true;
+        break;
+      }
+    }
+    if (!found) ++missing;
+  }
+  EXPECT_EQ(missing, 0u) << "tolerance " << tol << " m";
+}
+
+TEST(Builder, InnerNodesCarryCoarserHlodLevels) {
+  TempDir dir;
+  MeshTriangleSource source(smallPlant(), "small plant");
+  BuildSummary s;
+  std::string error;
+  ASSERT_TRUE(buildDataset(source, smallOptions(dir.path / "d.tess"), s, error)) << error;
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open((dir.path / "d.tess").string(), error)) << error;
+  const dataset::NodeRecord& root = reader.hierarchy().nodes[0];
+  ASSERT_GT(root.child_count, 0u);
+  ASSERT_GE(root.level_count, 1u);
+  EXPECT_LE(root.levels[0].triangle_count, smallOptions("").max_triangles_per_leaf);
+  EXPECT_GT(root.levels[0].error_m, 0.f);
+  EXPECT_GT(s.triangles_stored, s.triangles_finest);
+}
+
+TEST(Builder, TwoBuildsAreByteIdentical) {
+  TempDir dir;
+  std::string error;
+  for (const char* name : {"a.tess", "b.tess"}) {
+    MeshTriangleSource source(smallPlant(), "small plant");
+    BuildSummary s;
+    ASSERT_TRUE(buildDataset(source, smallOptions(dir.path / name), s, error)) << error;
+  }
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir.path / "a.tess")) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), dir.path / "a.tess");
+    EXPECT_EQ(readFile(e.path()), readFile(dir.path / "b.tess" / rel)) << rel;
+    ++files;
+  }
+  EXPECT_GE(files, 3u);
+}
+
+TEST(Builder, CoincidentClusterStopsAtTheDepthCap) {
+  TempDir dir;
+  Mesh mesh;
+  mesh.positions = {{1, 2, 3}, {1.5, 2, 3}, {1, 2.5, 3}};
+  for (int i = 0; i < 1000; ++i) mesh.indices.insert(mesh.indices.end(), {0u, 1u, 2u});
+  // And a few triangles elsewhere, so the root must split.
+  for (int i = 0; i < 20; ++i) {
+    const auto b = static_cast<std::uint32_t>(mesh.positions.size());
+    const double x = 10.0 + i;
+    mesh.positions.insert(mesh.positions.end(), {{x, 0, 0}, {x + 0.5, 0, 0}, {x, 0.5, 0}});
+    mesh.indices.insert(mesh.indices.end(), {b, b + 1, b + 2});
+  }
+  MeshTriangleSource source(mesh, "cluster");
+  BuildOptions o = smallOptions(dir.path / "d.tess");
+  o.max_triangles_per_leaf = 100;
+  BuildSummary s;
+  std::string error;
+  ASSERT_TRUE(buildDataset(source, o, s, error)) << error;
+  EXPECT_EQ(s.depth_cap_hits, 1u);
+  EXPECT_EQ(s.largest_leaf, 1000u);
+  EXPECT_EQ(s.triangles_finest, 1020u);
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open((dir.path / "d.tess").string(), error)) << error;
+  EXPECT_EQ(reader.hierarchy().total_triangles, 1020u);
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"d.tess"});
+}
+
+// Throws after handing out two batches.
+class FailingSource : public MeshTriangleSource {
+ public:
+  using MeshTriangleSource::MeshTriangleSource;
+  bool next(TriangleBatch& out, std::size_t max_triangles) override {
+    if (++calls_ > 2) throw InputError("broken.ply: byte 12345: unexpected end of file");
+    return MeshTriangleSource::next(out, max_triangles);
+  }
+
+ private:
+  int calls_ = 0;
+};
+
+TEST(Builder, AFailingInputLeavesNoDatasetAndNoTemporaryFiles) {
+  TempDir dir;
+  FailingSource source(smallPlant(10000), "broken");
+  BuildSummary s;
+  std::string error;
+  EXPECT_FALSE(buildDataset(source, smallOptions(dir.path / "d.tess"), s, error));
+  EXPECT_NE(error.find("broken.ply: byte 12345"), std::string::npos) << error;
+  EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
+}
+
+TEST(Builder, AnExistingOutputIsRefusedAndKept) {
+  TempDir dir;
+  fs::create_directories(dir.path / "d.tess");
+  MeshTriangleSource source(smallPlant(5000), "plant");
+  BuildSummary s;
+  std::string error;
+  EXPECT_FALSE(buildDataset(source, smallOptions(dir.path / "d.tess"), s, error));
+  EXPECT_NE(error.find("already exists"), std::string::npos) << error;
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"d.tess"});
+}
+
+TEST(Builder, TheToolRefusesABadInputAndWritesNothing) {
+  TempDir dir;
+  const std::string cmd = std::string(TESSERA_BUILD_TOOL) + " plant:lots -o " + (dir.path / "d.tess").string() +
+                          " > " + (dir.path.parent_path() / "tessera_bad_input.log").string() + " 2>&1";
+  EXPECT_NE(std::system(cmd.c_str()), 0);
+  EXPECT_TRUE(dir.entries().empty());
+  fs::remove(dir.path.parent_path() / "tessera_bad_input.log");
+}
+
+// Peak RSS of a 2M-triangle plant build with a small batch. The bound is
+// measured (see the report in the commit): about 205 MiB, of which ~100 MiB
+// is the generated plant mesh itself (the generator makes it whole).
+TEST(Builder, PeakMemoryOfA2MTrianglePlantBuildIsBounded) {
+  TempDir dir;
+  const std::string out = (dir.path / "p.tess").string();
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int null_fd = ::open("/dev/null", O_WRONLY);
+    ::dup2(null_fd, 1), ::dup2(null_fd, 2);
+    ::execl(TESSERA_BUILD_TOOL, TESSERA_BUILD_TOOL, "plant:2000000:1", "-o", out.c_str(), "--batch-triangles", "4096",
+            "--memory", "256M", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  int status = 0;
+  rusage ru{};
+  ASSERT_EQ(::wait4(pid, &status, 0, &ru), pid);
+  ASSERT_TRUE(WIFEXITED(status));
+  ASSERT_EQ(WEXITSTATUS(status), 0);
+  const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  std::printf("peak RSS of the 2M-triangle plant build: %.1f MiB\n", peak_mib);
+  EXPECT_LT(peak_mib, 256.0);
+  EXPECT_EQ(dir.entries(), std::vector<std::string>{"p.tess"});
+}
+
+}  // namespace
+}  // namespace tessera::builder
