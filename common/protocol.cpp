@@ -4,6 +4,8 @@
 // received byte as untrusted. Cost: O(frame bytes).
 #include "common/protocol.h"
 
+#include "common/byte_io.h"
+
 #include <cmath>
 #include <bit>
 #include <cstdio>
@@ -12,24 +14,6 @@
 
 namespace tessera::proto {
 namespace {
-
-class Writer {
- public:
-  explicit Writer(std::vector<std::uint8_t>& out) : out_(out) {}
-  template <typename T>
-  void put(T value) {
-    static_assert(std::is_arithmetic_v<T>);
-    std::uint8_t bytes[sizeof(T)];
-    std::memcpy(bytes, &value, sizeof(T));
-    // Hosts here are little-endian; the static_assert below keeps it honest.
-    out_.insert(out_.end(), bytes, bytes + sizeof(T));
-  }
-  void putBytes(const std::uint8_t* p, std::size_t n) { out_.insert(out_.end(), p, p + n); }
-
- private:
-  std::vector<std::uint8_t>& out_;
-};
-static_assert(std::endian::native == std::endian::little, "protocol encoder assumes a little-endian host");
 
 class Reader {
  public:
@@ -76,7 +60,7 @@ MessageType typeOf(const Message& m) {
   return std::visit(V{}, m);
 }
 
-void encodePayload(const Message& m, Writer& w) {
+void encodePayload(const Message& m, ByteWriter& w) {
   if (auto* h = std::get_if<Hello>(&m)) {
     w.put(h->tile), w.put(h->tile_count), w.put(h->tile_width_px), w.put(h->tile_height_px);
     w.put(h->thumb_width_px), w.put(h->thumb_height_px);
@@ -274,7 +258,7 @@ const char* messageTypeName(MessageType type) {
 
 std::vector<std::uint8_t> encode(const Message& message) {
   std::vector<std::uint8_t> out;
-  Writer w(out);
+  ByteWriter w(out);
   w.put(kMagic);
   w.put(kProtocolVersion);
   w.put(static_cast<std::uint16_t>(typeOf(message)));

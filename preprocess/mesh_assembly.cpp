@@ -3,6 +3,8 @@
 // O(vertices + triangles) time, one extra index array of memory.
 #include "preprocess/mesh_assembly.h"
 
+#include <cctype>
+
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -150,6 +152,23 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
     computeVertexNormals(mesh);
   }
   return mesh;
+}
+
+std::string meshExtension(const std::string& path) {
+  const std::size_t slash = path.find_last_of('/');
+  const std::size_t dot = path.find_last_of('.');
+  std::string ext;
+  if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) {
+    ext = path.substr(dot);
+    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  }
+  return ext;
+}
+
+void refuseMeshExtension(const std::string& path, const std::string& ext) {
+  throw InputError(path + ": unknown mesh file extension " +
+                   (ext.empty() ? std::string("(none)") : "'" + ext + "'") +
+                   "; valid extensions: .obj, .ply, .stl (case-insensitive)");
 }
 
 }  // namespace tessera

@@ -77,4 +77,9 @@ struct MeshAssembly {
   Mesh finish(const std::string& path, ReadReport* out_report);
 };
 
+// The lower-case extension of `path` (".obj"), empty when it has none.
+std::string meshExtension(const std::string& path);
+// Throws the InputError for a file whose extension no reader takes.
+[[noreturn]] void refuseMeshExtension(const std::string& path, const std::string& ext);
+
 }  // namespace tessera

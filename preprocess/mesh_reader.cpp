@@ -2,8 +2,9 @@
 // O(1) besides the chosen reader.
 #include "preprocess/mesh_reader.h"
 
-#include <cctype>
 #include <string>
+
+#include "preprocess/mesh_assembly.h"
 
 namespace tessera {
 
@@ -24,19 +25,11 @@ std::string ReadReport::summary() const {
 }
 
 Mesh readMesh(const std::string& path, ReadReport* report) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::size_t dot = path.find_last_of('.');
-  std::string ext;
-  if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) {
-    ext = path.substr(dot);
-    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  }
+  const std::string ext = meshExtension(path);
   if (ext == ".obj") return readObj(path, report);
   if (ext == ".ply") return readPly(path, report);
   if (ext == ".stl") return readStl(path, report);
-  throw InputError(path + ": unknown mesh file extension " +
-                   (ext.empty() ? std::string("(none)") : "'" + ext + "'") +
-                   "; valid extensions: .obj, .ply, .stl (case-insensitive)");
+  refuseMeshExtension(path, ext);
 }
 
 }  // namespace tessera

@@ -164,19 +164,11 @@ class IndexedSource final : public TriangleSource {
 }  // namespace
 
 std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path) {
-  const std::size_t slash = path.find_last_of('/');
-  const std::size_t dot = path.find_last_of('.');
-  std::string ext;
-  if (dot != std::string::npos && (slash == std::string::npos || dot > slash)) {
-    ext = path.substr(dot);
-    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
-  }
+  const std::string ext = meshExtension(path);
   if (ext == ".stl") return std::make_unique<StlSource>(path);
   if (ext == ".obj") return std::make_unique<IndexedSource>(openObjParser(path));
   if (ext == ".ply") return std::make_unique<IndexedSource>(openPlyParser(path));
-  throw InputError(path + ": unknown mesh file extension " +
-                   (ext.empty() ? std::string("(none)") : "'" + ext + "'") +
-                   "; valid extensions: .obj, .ply, .stl (case-insensitive)");
+  refuseMeshExtension(path, ext);
 }
 
 }  // namespace tessera

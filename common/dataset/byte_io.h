@@ -1,46 +1,19 @@
-// Little-endian field-by-field encoding shared by the dataset codecs, in the
-// style of common/protocol.cpp. Internal to tessera_dataset.
+// The dataset codecs' names for the shared little-endian helpers
+// (common/byte_io.h). Internal to tessera_dataset.
 #pragma once
 
-#include <bit>
 #include <cstddef>
 #include <cstdint>
-#include <cstring>
-#include <type_traits>
-#include <vector>
+
+#include "common/byte_io.h"
 
 namespace tessera::dataset::detail {
 
-static_assert(std::endian::native == std::endian::little, "dataset codecs assume a little-endian host");
+using tessera::ByteWriter;
 
-class ByteWriter {
- public:
-  explicit ByteWriter(std::vector<std::uint8_t>& out) : out_(out) {}
-  template <typename T>
-  void put(T value) {
-    static_assert(std::is_arithmetic_v<T>);
-    std::uint8_t bytes[sizeof(T)];
-    std::memcpy(bytes, &value, sizeof(T));
-    out_.insert(out_.end(), bytes, bytes + sizeof(T));
-  }
-  void putBytes(const void* p, std::size_t n) {
-    const auto* b = static_cast<const std::uint8_t*>(p);
-    out_.insert(out_.end(), b, b + n);
-  }
-  void putZeros(std::size_t n) { out_.insert(out_.end(), n, std::uint8_t{0}); }
-  std::size_t size() const { return out_.size(); }
-
- private:
-  std::vector<std::uint8_t>& out_;
-};
-
-// Reads at absolute offsets; the caller has checked the size beforehand.
 template <typename T>
 T load(const std::uint8_t* p, std::size_t offset) {
-  static_assert(std::is_arithmetic_v<T>);
-  T value;
-  std::memcpy(&value, p + offset, sizeof(T));
-  return value;
+  return loadLittleEndian<T>(p, offset);
 }
 
 }  // namespace tessera::dataset::detail
