@@ -70,6 +70,8 @@ class DatasetWriter {
   NodeId addNode(NodeId parent, const Box3& box);
   void setVisibility(NodeId node, const std::array<std::uint8_t, kVisibilitySamples>& coverage);
   void setNormalCone(NodeId node, const glm::vec3& axis, float cos_half_angle);
+  // Sets (or replaces) one entry of WriterOptions::build_options before finish().
+  void setBuildOption(const std::string& key, const nlohmann::json& value) { options_.build_options[key] = value; }
 
   // Encodes and appends the next level (level_count so far) of `node`:
   // error_m is its geometric error in object-space metres, at least that of

@@ -7,10 +7,11 @@ add_library(tessera_builder STATIC
   spill_file.cpp
   lod_simplifier.cpp
   dataset_builder.cpp
+  visibility_coefficients.cpp
 )
 target_link_libraries(tessera_builder
   PUBLIC tessera_input tessera_dataset
-  PRIVATE meshoptimizer::meshoptimizer tessera_warnings)
+  PRIVATE meshoptimizer::meshoptimizer tessera_render tessera_warnings)
 
 add_executable(tessera-build build_main.cpp)
 target_link_libraries(tessera-build PRIVATE tessera_builder CLI11::CLI11 tessera_warnings)

@@ -187,6 +187,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--spill-dir", options.spill_dir, "directory for the spill files (default DIR.spill-PID)");
   bool no_zstd = false;
+  bool no_visibility = false;
+  app.add_flag("--no-visibility", no_visibility,
+               "skip the visibility coefficients (all 255) and normal cones (cos -1) of the leaves: faster");
   app.add_flag("--no-zstd", no_zstd, "store payloads without zstd");
   app.add_flag("--overwrite", options.overwrite, "replace an existing dataset at DIR (atomically)");
   CLI11_PARSE(app, argc, argv);
@@ -198,6 +201,7 @@ int main(int argc, char** argv) {
   }
   options.lod = lod == "none" ? tessera::builder::LodMethod::kNone : tessera::builder::LodMethod::kMeshopt;
   options.compress = !no_zstd;
+  options.visibility = !no_visibility;
 
   std::unique_ptr<ConcatSource> source;
   try {
@@ -241,6 +245,15 @@ int main(int argc, char** argv) {
               human(tin / s.seconds).c_str());
   std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
               static_cast<double>(options.memory_bytes) / (1 << 20));
-  std::printf("not computed     visibility coefficients (all 255), normal cones (cos -1)\n");
+  if (!options.visibility) {
+    std::printf("not computed     visibility coefficients (all 255), normal cones (cos -1): --no-visibility\n");
+  } else if (!s.visibility_note.empty()) {
+    std::printf("visibility       %s; normal cones of the leaves computed\n", s.visibility_note.c_str());
+  } else {
+    std::printf("visibility       %llu leaves measured (20 directions at 64x64) and their normal cones, %.2f s "
+                "(%.2f s per 1000 leaves)\n",
+                static_cast<unsigned long long>(s.visibility_leaves), s.visibility_seconds,
+                s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
+  }
   return 0;
 }

@@ -27,6 +27,7 @@
 #include "common/dataset/dataset_writer.h"
 #include "preprocess/builder/lod_simplifier.h"
 #include "preprocess/builder/spill_file.h"
+#include "preprocess/builder/visibility_coefficients.h"
 
 namespace tessera::builder {
 namespace {
@@ -76,7 +77,9 @@ class Builder {
 
  private:
   bool readSource(TriangleSource& source, Cell& root, std::string& error);
-  bool processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, std::string& error);
+  bool processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, VisibilityCoefficients& visibility,
+                   std::string& error);
+  void measureLeaf(NodeId node, const Mesh& mesh, const Box3& box, VisibilityCoefficients& visibility);
   bool splitCell(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
   bool writeLevels(NodeId node, const std::vector<LodLevel>& levels, std::string& error);
   std::string newSpillPath() { return spill_.path() + "/c" + std::to_string(next_spill_++) + ".spill"; }
@@ -94,6 +97,7 @@ class Builder {
   std::uint64_t next_spill_ = 0;
   dataset::DatasetWriter writer_;
   LodChainOptions chain_;
+  VisibilityRenderer visibility_;
 };
 
 bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error) {
@@ -177,11 +181,23 @@ bool Builder::writeLevels(NodeId node, const std::vector<LodLevel>& levels, std:
   return true;
 }
 
-bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, std::string& error) {
+// Leaves: coefficients and cone measured (255 and -1 when off or without GL).
+void Builder::measureLeaf(NodeId node, const Mesh& mesh, const Box3& box, VisibilityCoefficients& visibility) {
+  visibility.fill(255);
+  if (!options_.visibility) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  const NormalCone cone = computeNormalCone(mesh);
+  writer_.setNormalCone(node, cone.axis, cone.cos_half_angle);
+  if (visibility_.compute(mesh, box, visibility)) ++summary_.visibility_leaves;
+  writer_.setVisibility(node, visibility);
+  summary_.visibility_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, VisibilityCoefficients& visibility,
+                          std::string& error) {
   const NodeId node = writer_.addNode(parent, cell.loose);
-  std::array<std::uint8_t, dataset::kVisibilitySamples> opaque;
-  opaque.fill(255);  // visibility coefficients not computed yet: never cull on them
-  writer_.setVisibility(node, opaque);
+  visibility.fill(255);  // until measured: never cull on it
+  writer_.setVisibility(node, visibility);
   ++summary_.nodes;
   summary_.max_depth = std::max(summary_.max_depth, depth);
 
@@ -224,6 +240,7 @@ bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarse
     levels[0].error_m = 0.f;
     if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_);
     if (!writeLevels(node, levels, error)) return false;
+    measureLeaf(node, levels[0].mesh, cell.loose, visibility);
     ++summary_.leaves;
     summary_.triangles_finest += levels[0].mesh.triangleCount();
     summary_.largest_leaf = std::max<std::uint64_t>(summary_.largest_leaf, levels[0].mesh.triangleCount());
@@ -237,12 +254,16 @@ bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarse
   fs::remove(cell.path, ec);  // its triangles now live in the children's files
   std::vector<LodLevel> coarse;
   coarse.reserve(8);
+  visibility.fill(0);  // inner node: per-direction maximum of its children (conservative); cone stays -1
   for (Cell& child : children) {
     if (child.count == 0) continue;
     LodLevel child_coarsest;
-    if (!processCell(child, node, depth + 1, child_coarsest, error)) return false;
+    VisibilityCoefficients child_visibility;
+    if (!processCell(child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
     coarse.push_back(std::move(child_coarsest));
+    mergeVisibility(visibility, child_visibility);
   }
+  writer_.setVisibility(node, visibility);
   if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
   std::vector<const LodLevel*> inputs;
   std::uint64_t gathered = 0;
@@ -298,8 +319,10 @@ bool Builder::run(TriangleSource& source, std::string& error) {
                       {"max_cell_depth", options_.max_cell_depth},
                       {"lod", options_.lod == LodMethod::kMeshopt ? "meshopt" : "none"},
                       {"partition", "octree, triangles by centroid, loose boxes"},
-                      {"visibility", "not computed (255)"},
-                      {"normal_cones", "not computed (cos -1)"}};
+                      {"visibility", options_.visibility ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
+                                                         : "not computed (255)"},
+                      {"normal_cones", options_.visibility ? "leaves: area-weighted, -1 over 90 degrees; inner: -1"
+                                                           : "not computed (cos -1)"}};
   if (!writer_.open(out, wo, error)) return false;
   const std::string spill_path =
       options_.spill_dir.empty() ? out + ".spill-" + std::to_string(::getpid()) : options_.spill_dir;
@@ -315,7 +338,12 @@ bool Builder::run(TriangleSource& source, std::string& error) {
   }
   summary_.read_report = source.report().summary();
   LodLevel coarsest;
-  if (!processCell(root, dataset::kNoNode, 0, coarsest, error)) return false;
+  VisibilityCoefficients root_visibility;
+  if (!processCell(root, dataset::kNoNode, 0, coarsest, root_visibility, error)) return false;
+  if (options_.visibility && !visibility_.available()) {
+    summary_.visibility_note = visibility_.unavailableReason() + "; visibility coefficients left at 255";
+    writer_.setBuildOption("visibility", "not computed (255): " + visibility_.unavailableReason());
+  }
   if (!writer_.finish(error)) return false;
   for (const auto& entry : fs::recursive_directory_iterator(out)) {
     if (entry.is_regular_file()) summary_.dataset_bytes += entry.file_size();

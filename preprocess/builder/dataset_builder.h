@@ -33,6 +33,9 @@ struct BuildOptions {
   LodMethod lod = LodMethod::kMeshopt;
   bool overwrite = false;
   bool compress = true;
+  // Visibility coefficients and normal cones of the leaves
+  // (visibility_coefficients.h); off: coefficients 255, cones -1.
+  bool visibility = true;
 };
 
 struct BuildSummary {
@@ -47,6 +50,9 @@ struct BuildSummary {
   std::uint64_t spill_bytes_written = 0;
   std::uint64_t dataset_bytes = 0;     // every file of the published directory
   double seconds = 0;
+  std::uint64_t visibility_leaves = 0;  // leaves with measured coefficients
+  double visibility_seconds = 0;        // spent measuring them (GL context included)
+  std::string visibility_note;          // why coefficients are 255, when they are
   std::string read_report;             // the source's dropped primitives
 };
 

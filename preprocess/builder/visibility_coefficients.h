@@ -1,0 +1,67 @@
+// Per-leaf visibility coefficients and normal cones (iWalk, 000 ch. 3.2):
+// coverage of the geometry over its box from the 20 sample directions, drawn
+// at 64x64 with the headless SceneRenderer. Cost: one upload plus 20 draws and
+// readbacks per leaf: about 24 ms per leaf of ~7.5k triangles on llvmpipe.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include <glm/vec2.hpp>
+#include <glm/vec3.hpp>
+
+#include "common/dataset/dataset_format.h"
+#include "common/mesh.h"
+
+namespace tessera::builder {
+
+using VisibilityCoefficients = std::array<std::uint8_t, dataset::kVisibilitySamples>;
+
+// Normal cone of a mesh's faces (face normals from the winding): axis = the
+// normalized area-weighted mean normal, cos = min over faces of dot(n, axis).
+// cos = -1 (no culling) when that spread is over 90 degrees or the mean
+// vanishes (a closed surface).
+struct NormalCone {
+  glm::vec3 axis{0.0f, 0.0f, 1.0f};
+  float cos_half_angle = -1.0f;
+};
+NormalCone computeNormalCone(const Mesh& mesh);
+
+// Pixels of the box's projection (fitted to a size x size viewport) covered by
+// the convex hull of its 8 corners, counted at pixel centres like a GL
+// rasterizer. `corners_ndc` are the corners in [-1,1]^2.
+int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size);
+
+// Owns the one headless GL context of a build, created lazily by the first
+// compute(). All calls from one thread.
+class VisibilityRenderer {
+ public:
+  static constexpr int kSize = 64;
+  VisibilityRenderer();
+  ~VisibilityRenderer();
+  VisibilityRenderer(const VisibilityRenderer&) = delete;
+  VisibilityRenderer& operator=(const VisibilityRenderer&) = delete;
+
+  // Fills `out` for `mesh` inside `box` (the node box): for each sample
+  // direction, 255 * geometry pixels / box pixels (0 where the box covers no
+  // pixel, e.g. a flat box seen edge-on). Returns false, leaving `out` as it
+  // is, when no GL context can be made (then unavailableReason() says why and
+  // later calls return false at once).
+  bool compute(const Mesh& mesh, const Box3& box, VisibilityCoefficients& out);
+  bool available() const { return !failed_; }
+  const std::string& unavailableReason() const { return reason_; }
+
+ private:
+  bool ensureContext();
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  bool failed_ = false;
+  std::string reason_;
+};
+
+// Per-direction maximum: the conservative coefficient of an inner node.
+void mergeVisibility(VisibilityCoefficients& into, const VisibilityCoefficients& child);
+
+}  // namespace tessera::builder

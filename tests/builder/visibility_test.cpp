@@ -1,0 +1,141 @@
+// Visibility coefficients and normal cones (iWalk ch. 3.2): a flat square is
+// opaque face-on and invisible edge-on, a sparse leaf is mostly see-through,
+// cones of flat and closed surfaces, and inner nodes bound their children.
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include "common/dataset/dataset_reader.h"
+#include "preprocess/builder/dataset_builder.h"
+#include "preprocess/builder/mesh_triangle_source.h"
+#include "preprocess/builder/visibility_coefficients.h"
+#include "preprocess/plant_generator.h"
+
+namespace tessera::builder {
+namespace {
+
+namespace fs = std::filesystem;
+
+void addQuad(Mesh& m, const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, const glm::dvec3& d) {
+  const auto base = static_cast<std::uint32_t>(m.positions.size());
+  m.positions.insert(m.positions.end(), {a, b, c, d});
+  m.indices.insert(m.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+}
+
+Mesh flatSquare() {  // [0,1]^2 at z = 0, counter-clockwise seen from +Z
+  Mesh m;
+  addQuad(m, {0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0});
+  return m;
+}
+
+Mesh sphere(int rings, int segments) {
+  Mesh m;
+  const double pi = 3.14159265358979323846;
+  for (int r = 0; r <= rings; ++r) {
+    for (int s = 0; s < segments; ++s) {
+      const double th = pi * r / rings, ph = 2 * pi * s / segments;
+      m.positions.emplace_back(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+    }
+  }
+  for (int r = 0; r < rings; ++r) {
+    for (int s = 0; s < segments; ++s) {
+      const auto i = [&](int rr, int ss) { return static_cast<std::uint32_t>(rr * segments + (ss % segments)); };
+      m.indices.insert(m.indices.end(), {i(r, s), i(r + 1, s), i(r + 1, s + 1), i(r, s), i(r + 1, s + 1), i(r, s + 1)});
+    }
+  }
+  return m;
+}
+
+// One renderer (one GL context) for the whole test program.
+VisibilityRenderer& renderer() {
+  static VisibilityRenderer r;
+  return r;
+}
+
+TEST(BuilderVisibility, AFlatSquareIsOpaqueFaceOnAndEmptyEdgeOn) {
+  const Mesh m = flatSquare();
+  VisibilityCoefficients v;
+  if (!renderer().compute(m, bounds(m), v)) GTEST_SKIP() << renderer().unavailableReason();
+  const auto& dirs = dataset::sampleDirections();
+  for (std::size_t k = 0; k < dirs.size(); ++k) {
+    const double z = std::abs(dirs[k].z);
+    if (z > 0.5) {
+      EXPECT_GE(v[k], 245) << "direction " << k;  // the box is the square: full coverage
+    }
+    if (z < 1e-6) {
+      EXPECT_LE(v[k], 20) << "direction " << k;  // edge-on
+    }
+  }
+}
+
+TEST(BuilderVisibility, ASparseLeafIsMostlySeeThrough) {
+  Mesh m;
+  for (int i = 0; i < 4; ++i) {  // four thin slivers across a 10 m box
+    const double o = 1.0 + 2.0 * i;
+    addQuad(m, {o, 0, o}, {o + 0.05, 0, o}, {o + 0.05, 10, o + 0.05}, {o, 10, o + 0.05});
+  }
+  Box3 box;
+  box.extend(glm::dvec3(0.0));
+  box.extend(glm::dvec3(10.0));
+  VisibilityCoefficients v;
+  if (!renderer().compute(m, box, v)) GTEST_SKIP() << renderer().unavailableReason();
+  for (std::size_t k = 0; k < v.size(); ++k) EXPECT_LE(v[k], 60) << "direction " << k;
+}
+
+TEST(BuilderVisibility, NormalConesOfAFlatPatchAndAClosedSphere) {
+  Mesh patch;
+  for (int y = 0; y < 4; ++y) {
+    for (int x = 0; x < 4; ++x) addQuad(patch, {x, y, 2}, {x + 1, y, 2}, {x + 1, y + 1, 2}, {x, y + 1, 2});
+  }
+  const NormalCone flat = computeNormalCone(patch);
+  EXPECT_GT(flat.cos_half_angle, 0.999f);
+  EXPECT_NEAR(flat.axis.z, 1.0f, 1e-5f);
+  EXPECT_NEAR(flat.axis.x, 0.0f, 1e-5f);
+  EXPECT_EQ(computeNormalCone(sphere(12, 16)).cos_half_angle, -1.0f);
+}
+
+TEST(BuilderVisibility, LeavesAreMeasuredAndInnerNodesBoundTheirChildren) {
+  const fs::path dir = fs::temp_directory_path() / ("tessera_visibility_test_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  PlantOptions po;
+  po.target_triangles = 20000;
+  po.seed = 5;
+  MeshTriangleSource source(generatePlant(po), "plant");
+  BuildOptions o;
+  o.output_dir = (dir / "d.tess").string();
+  o.max_triangles_per_leaf = 1500;
+  o.memory_bytes = 64u << 20;
+  BuildSummary s;
+  std::string error;
+  ASSERT_TRUE(buildDataset(source, o, s, error)) << error;
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open(o.output_dir, error)) << error;
+  const auto& nodes = reader.hierarchy().nodes;
+  if (!s.visibility_note.empty()) {
+    EXPECT_EQ(s.visibility_leaves, 0u);
+    fs::remove_all(dir);
+    GTEST_SKIP() << s.visibility_note;
+  }
+  EXPECT_EQ(s.visibility_leaves, s.leaves);
+  bool some_below_255 = false;
+  for (const auto& n : nodes) {
+    for (std::uint32_t c = n.first_child; c < n.first_child + n.child_count; ++c) {
+      for (std::size_t k = 0; k < dataset::kVisibilitySamples; ++k) {
+        EXPECT_GE(n.visibility[k], nodes[c].visibility[k]);
+      }
+    }
+    if (n.child_count == 0) {
+      for (std::uint8_t v : n.visibility) some_below_255 |= v < 255;
+    } else {
+      EXPECT_EQ(n.cone_cos, -1.0f);
+    }
+  }
+  EXPECT_TRUE(some_below_255);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace tessera::builder
