@@ -154,6 +154,12 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
   return mesh;
 }
 
+std::uint8_t toChannel8(double scaled) {
+  if (!(scaled > 0.0)) return 0;
+  if (scaled >= 255.0) return 255;
+  return static_cast<std::uint8_t>(std::lround(scaled));
+}
+
 std::string meshExtension(const std::string& path) {
   const std::size_t slash = path.find_last_of('/');
   const std::size_t dot = path.find_last_of('.');

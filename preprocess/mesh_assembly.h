@@ -77,6 +77,9 @@ struct MeshAssembly {
   Mesh finish(const std::string& path, ReadReport* out_report);
 };
 
+// A colour channel already scaled to 0..255, rounded and clamped; NaN gives 0.
+std::uint8_t toChannel8(double scaled);
+
 // The lower-case extension of `path` (".obj"), empty when it has none.
 std::string meshExtension(const std::string& path);
 // Throws the InputError for a file whose extension no reader takes.

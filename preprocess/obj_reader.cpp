@@ -227,12 +227,7 @@ Mesh ObjParser::parse(ReadReport* report) {
     float max_value = 0.0f;
     for (const glm::vec3& c : colors_) max_value = std::max({max_value, c.x, c.y, c.z});
     const float scale = max_value > 1.0f ? 1.0f : 255.0f;
-    auto channel = [scale](float value) {
-      const float v = value * scale;
-      if (!(v > 0.0f)) return std::uint8_t{0};
-      if (v >= 255.0f) return std::uint8_t{255};
-      return static_cast<std::uint8_t>(std::lround(v));
-    };
+    auto channel = [scale](float value) { return toChannel8(value * scale); };
     mesh_.colors.reserve(colors_.size());
     for (const glm::vec3& c : colors_) {
       mesh_.colors.push_back(Rgba8{channel(c.x), channel(c.y), channel(c.z), 255});

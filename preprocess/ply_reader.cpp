@@ -440,9 +440,7 @@ std::uint8_t colorChannel(const Value& v, PlyType type) {
   } else if (type == PlyType::kUint16) {
     c /= 257.0;
   }
-  if (!(c > 0.0)) return 0;
-  if (c >= 255.0) return 255;
-  return static_cast<std::uint8_t>(std::lround(c));
+  return toChannel8(c);
 }
 
 void PlyParser::addPolygon() {
