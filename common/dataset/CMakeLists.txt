@@ -11,6 +11,7 @@ add_library(tessera_dataset STATIC
   payload_codec.cpp
   dataset_writer.cpp
   dataset_reader.cpp
+  octree_cells.cpp
 )
 target_link_libraries(tessera_dataset
   PUBLIC tessera_common

@@ -88,6 +88,7 @@ bool DatasetWriter::open(const std::string& dir, const WriterOptions& options, s
   file_index_.clear();
   pack_fd_ = -1;
   failed_ = false;
+  write_cells_ = false;
   open_ = true;
   return true;
 }
@@ -114,6 +115,17 @@ void DatasetWriter::setNormalCone(NodeId node, const glm::vec3& axis, float cos_
   assert(node < nodes_.size());
   nodes_[node].record.cone_axis = axis;
   nodes_[node].record.cone_cos = cos_half_angle;
+}
+
+void DatasetWriter::setCell(NodeId node, const OctreeCell& cell) {
+  assert(node < nodes_.size());
+  nodes_[node].cell = cell;
+  nodes_[node].has_cell = true;
+}
+
+void DatasetWriter::setCellParameters(const CellBuildParameters& parameters) {
+  write_cells_ = true;
+  cell_parameters_ = parameters;
 }
 
 bool DatasetWriter::closePack(std::string& error) {
@@ -222,6 +234,55 @@ bool DatasetWriter::addLevel(NodeId node, const MeshView& mesh, float error_m, s
   return true;
 }
 
+bool DatasetWriter::addStoredLevel(NodeId node, const LevelRecord& source, const std::vector<std::uint8_t>& bytes,
+                                   std::string& error) {
+  assert(open_ && node < nodes_.size());
+  if (failed_) {
+    error = "the writer failed earlier; abort() and start again";
+    return false;
+  }
+  NodeRecord& r = nodes_[node].record;
+  const std::string where = "node " + std::to_string(node) + " level " + std::to_string(r.level_count) + ": ";
+  if (r.level_count >= kMaxLevels) {
+    error = where + "a node holds at most " + std::to_string(kMaxLevels) + " levels";
+    return false;
+  }
+  if (bytes.size() != source.length || checksum64(bytes.data(), bytes.size()) != source.checksum) {
+    error = where + "stored payload does not match its record (length or checksum)";
+    return false;
+  }
+  if (bytes.size() < kPayloadHeaderBytes) {
+    error = where + "stored payload is shorter than its header";
+    return false;
+  }
+  const std::uint8_t flags = bytes[8];
+  const bool normals = (flags & kPayloadNormals) != 0, colors = (flags & kPayloadColors) != 0;
+  const bool normals16 = (flags & kPayloadNormals16) != 0;
+  if (normals != options_.has_normals || colors != options_.has_colors ||
+      (normals && normals16 != (options_.normal_bits == 16))) {
+    error = where + "stored payload's attributes differ from this dataset's";
+    return false;
+  }
+  if (r.level_count > 0 && source.error_m < r.levels[r.level_count - 1].error_m) {
+    error = where + "error below the finer level's";
+    return false;
+  }
+  LevelRecord& l = r.levels[r.level_count];
+  std::string why;
+  if (!appendPayload(bytes, l.pack, l.offset, why)) {
+    failed_ = true;
+    error = where + why;
+    return false;
+  }
+  l.triangle_count = source.triangle_count;
+  l.vertex_count = source.vertex_count;
+  l.length = source.length;
+  l.error_m = source.error_m;
+  l.checksum = source.checksum;
+  ++r.level_count;
+  return true;
+}
+
 bool DatasetWriter::writeFile(const std::string& path, const void* data, std::size_t size, std::string& error) {
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) {
@@ -319,6 +380,24 @@ bool DatasetWriter::finish(std::string& error) {
         {"pack_limit_bytes", options_.pack_limit_bytes}}},
       {"build_options", options_.build_options},
   };
+  if (write_cells_) {
+    OctreeCells cells;
+    cells.parameters = cell_parameters_;
+    cells.cells.resize(order.size());
+    for (std::size_t i = 0; i < order.size(); ++i) {
+      if (!nodes_[order[i]].has_cell) {
+        error = dir_ + ": node " + std::to_string(order[i]) + " has no octree cell";
+        return false;
+      }
+      cells.cells[i] = nodes_[order[i]].cell;
+    }
+    const std::string cells_name = temp_dir_ + "/" + kCellsFileName;
+    const std::vector<std::uint8_t> cell_bytes = encodeOctreeCells(cells);
+    OctreeCells check;
+    if (!decodeOctreeCells(cell_bytes.data(), cell_bytes.size(), cells_name, h, check, error)) return false;
+    if (!writeFile(cells_name, cell_bytes.data(), cell_bytes.size(), error)) return false;
+    manifest["cells_bytes"] = cell_bytes.size();
+  }
   const std::string text = manifest.dump(2) + "\n";
   if (!writeFile(temp_dir_ + "/dataset.json", text.data(), text.size(), error)) return false;
   if (!fsyncPath(temp_dir_ + "/packs", error) || !fsyncPath(temp_dir_, error)) return false;

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/dataset/dataset_format.h"
+#include "common/dataset/octree_cells.h"
 #include "common/dataset/payload_codec.h"
 
 namespace tessera::dataset {
@@ -70,6 +71,10 @@ class DatasetWriter {
   NodeId addNode(NodeId parent, const Box3& box);
   void setVisibility(NodeId node, const std::array<std::uint8_t, kVisibilitySamples>& coverage);
   void setNormalCone(NodeId node, const glm::vec3& axis, float cos_half_angle);
+  // The octree cell of `node` (octree_cells.h). When setCellParameters() was
+  // called, finish() writes cells.tsc and every node must have a cell.
+  void setCell(NodeId node, const OctreeCell& cell);
+  void setCellParameters(const CellBuildParameters& parameters);
   // Sets (or replaces) one entry of WriterOptions::build_options before finish().
   void setBuildOption(const std::string& key, const nlohmann::json& value) { options_.build_options[key] = value; }
 
@@ -79,6 +84,13 @@ class DatasetWriter {
   // geometry, a ninth level, or an I/O error; the writer stays usable after a
   // geometry error, not after an I/O error.
   bool addLevel(NodeId node, const MeshView& mesh, float error_m, std::string& error, LevelStats* stats = nullptr);
+
+  // Appends the next level of `node` as stored bytes of another dataset
+  // (`source` is that level's record): for a node copied unchanged, whose box
+  // is the same, so its payload is too. The bytes must match the record's
+  // length and checksum and the dataset's attributes.
+  bool addStoredLevel(NodeId node, const LevelRecord& source, const std::vector<std::uint8_t>& bytes,
+                      std::string& error);
 
   // Writes hierarchy.tsh and dataset.json, validates the hierarchy as a
   // reader would, fsyncs, and renames the temporary directory to `dir`.
@@ -96,6 +108,8 @@ class DatasetWriter {
     NodeRecord record;               // parent/child fields filled at finish()
     NodeId parent = kNoNode;
     std::vector<NodeId> children;
+    OctreeCell cell;
+    bool has_cell = false;
   };
   bool appendPayload(const std::vector<std::uint8_t>& bytes, std::uint16_t& pack, std::uint64_t& offset,
                      std::string& error);
@@ -110,6 +124,8 @@ class DatasetWriter {
   std::vector<std::uint64_t> pack_bytes_;
   int pack_fd_ = -1;
   std::vector<std::uint32_t> file_index_;
+  bool write_cells_ = false;
+  CellBuildParameters cell_parameters_;
 };
 
 }  // namespace tessera::dataset

@@ -149,15 +149,58 @@ class Progress {
   std::chrono::steady_clock::time_point start_, last_draw_;
 };
 
-}  // namespace
+// The summary after a build or an add.
+void printSummary(const std::string& dir, const builder::BuildOptions& options, const builder::BuildSummary& s) {
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  const double tin = static_cast<double>(s.triangles_in);
+  std::printf("dataset          %s\n", dir.c_str());
+  std::printf("input            %s\n", s.input.c_str());
+  std::printf("dropped on read  %s\n", s.read_report.c_str());
+  std::printf("triangles in     %llu\n", static_cast<unsigned long long>(s.triangles_in));
+  if (s.appended) {
+    std::printf("added to         %llu triangles already there; root cell grown %d times; %llu nodes copied "
+                "unchanged, %llu leaves merged with new data, %llu shrunk subtrees rebuilt\n",
+                static_cast<unsigned long long>(s.triangles_existing), s.root_growth,
+                static_cast<unsigned long long>(s.nodes_copied), static_cast<unsigned long long>(s.leaves_merged),
+                static_cast<unsigned long long>(s.subtrees_rebuilt));
+  }
+  std::printf("triangles out    %llu in the finest levels (replication 1.00: triangles go whole to one leaf), "
+              "%llu in all levels\n",
+              static_cast<unsigned long long>(s.triangles_finest), static_cast<unsigned long long>(s.triangles_stored));
+  std::printf("nodes            %llu (%llu leaves, largest %llu triangles), depth %d\n",
+              static_cast<unsigned long long>(s.nodes), static_cast<unsigned long long>(s.leaves),
+              static_cast<unsigned long long>(s.largest_leaf), s.max_depth);
+  std::printf("depth-cap hits   %llu%s\n", static_cast<unsigned long long>(s.depth_cap_hits),
+              s.depth_cap_hits ? " (clusters that no split separates, kept whole as one leaf each)" : "");
+  std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n",
+              static_cast<double>(s.dataset_bytes) / (1 << 20), static_cast<double>(s.dataset_bytes) / static_cast<double>(s.triangles_finest));
+  std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end)\n", s.seconds,
+              human(tin / s.seconds).c_str());
+  std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
+              static_cast<double>(options.memory_bytes) / (1 << 20));
+  if (!options.visibility) {
+    std::printf("not computed     visibility coefficients (all 255), normal cones (cos -1): --no-visibility\n");
+  } else if (!s.visibility_note.empty()) {
+    std::printf("visibility       %s; normal cones of the leaves computed\n", s.visibility_note.c_str());
+  } else {
+    std::printf("visibility       %llu leaves measured (20 directions at 64x64) and their normal cones, %.2f s "
+                "(%.2f s per 1000 leaves)\n",
+                static_cast<unsigned long long>(s.visibility_leaves), s.visibility_seconds,
+                s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
+  }
+}
 
-int main(int argc, char** argv) {
+int buildMain(int argc, char** argv) {
   CLI::App app{
       "tessera-build: turns meshes or generated scenes into a Tessera dataset directory (docs/dataset_format.md):\n"
       "an octree whose leaves hold at most --max-triangles-per-leaf triangles, each node with levels of detail\n"
       "about a quarter of the previous and inner nodes with coarse versions of their subtree (HLOD). Out of core:\n"
       "triangles are streamed into spill files beside the output (DIR.spill-PID, removed afterwards), so memory is\n"
-      "set by --memory, not by the input. The dataset appears under DIR only when complete."};
+      "set by --memory, not by the input. The dataset appears under DIR only when complete.\n"
+      "Grow a dataset later with: tessera-build add DIR INPUT... (tessera-build add --help)"};
   std::vector<std::string> inputs;
   tessera::builder::BuildOptions options;
   std::string memory = "2G", lod = "meshopt";
@@ -222,38 +265,62 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "tessera-build: %s\nnothing was written to %s\n", error.c_str(), options.output_dir.c_str());
     return 1;
   }
-  rusage ru{};
-  ::getrusage(RUSAGE_SELF, &ru);
-  const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
-  const double tin = static_cast<double>(s.triangles_in);
-  std::printf("dataset          %s\n", options.output_dir.c_str());
-  std::printf("input            %s\n", s.input.c_str());
-  std::printf("dropped on read  %s\n", s.read_report.c_str());
-  std::printf("triangles in     %llu\n", static_cast<unsigned long long>(s.triangles_in));
-  std::printf("triangles out    %llu in the finest levels (replication 1.00: triangles go whole to one leaf), "
-              "%llu in all levels\n",
-              static_cast<unsigned long long>(s.triangles_finest), static_cast<unsigned long long>(s.triangles_stored));
-  std::printf("nodes            %llu (%llu leaves, largest %llu triangles), depth %d\n",
-              static_cast<unsigned long long>(s.nodes), static_cast<unsigned long long>(s.leaves),
-              static_cast<unsigned long long>(s.largest_leaf), s.max_depth);
-  std::printf("depth-cap hits   %llu%s\n", static_cast<unsigned long long>(s.depth_cap_hits),
-              s.depth_cap_hits ? " (clusters that no split separates, kept whole as one leaf each)" : "");
-  std::printf("on disk          %.1f MiB, %.2f bytes per input triangle\n",
-              static_cast<double>(s.dataset_bytes) / (1 << 20), static_cast<double>(s.dataset_bytes) / tin);
-  std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
-  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end)\n", s.seconds,
-              human(tin / s.seconds).c_str());
-  std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
-              static_cast<double>(options.memory_bytes) / (1 << 20));
-  if (!options.visibility) {
-    std::printf("not computed     visibility coefficients (all 255), normal cones (cos -1): --no-visibility\n");
-  } else if (!s.visibility_note.empty()) {
-    std::printf("visibility       %s; normal cones of the leaves computed\n", s.visibility_note.c_str());
-  } else {
-    std::printf("visibility       %llu leaves measured (20 directions at 64x64) and their normal cones, %.2f s "
-                "(%.2f s per 1000 leaves)\n",
-                static_cast<unsigned long long>(s.visibility_leaves), s.visibility_seconds,
-                s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
-  }
+  printSummary(options.output_dir, options, s);
   return 0;
+}
+
+// tessera-build add DIR INPUT...: grows an existing dataset (appendToDataset).
+int addMain(int argc, char** argv) {
+  CLI::App app{
+      "tessera-build add: grows the dataset DIR with more triangles, as a section (iWalk ch. 3.1): the root cell\n"
+      "doubles towards new data outside it, new triangles are routed down the octree, only the leaves they reach\n"
+      "are re-read and rebuilt, and every other node is copied unchanged. The build parameters are those DIR was\n"
+      "built with (its cells.tsc). DIR is replaced atomically; on any failure it stays as it was.",
+      "tessera-build add"};
+  std::string dir, memory = "2G";
+  std::vector<std::string> inputs;
+  tessera::builder::BuildOptions options;
+  int threads = 1;
+  app.add_option("DIR", dir, "dataset directory made by tessera-build")->required();
+  app.add_option("INPUT", inputs, "mesh files, plant:TRIANGLES[:SEED] or iso:TRIANGLES[:SEED], as for a build")
+      ->required();
+  app.add_option("--memory", memory, "memory budget, e.g. 512M, 2G")->capture_default_str();
+  app.add_option("--batch-triangles", options.batch_triangles,
+                 "triangles read at once from the input or a spill file (0: from --memory)")
+      ->capture_default_str();
+  app.add_option("--threads", threads, "worker threads")->check(CLI::Range(1, 256))->capture_default_str();
+  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files (default DIR.spill-PID)");
+  CLI11_PARSE(app, argc, argv);
+  if (!parseBytes(memory, options.memory_bytes)) {
+    std::fprintf(stderr, "tessera-build add: --memory %s: expected a positive size such as 512M, 2G or 1073741824\n",
+                 memory.c_str());
+    return 2;
+  }
+  std::unique_ptr<ConcatSource> source;
+  try {
+    source = std::make_unique<ConcatSource>(inputs);
+  } catch (const tessera::InputError& e) {
+    std::fprintf(stderr, "tessera-build add: %s\n", e.what());
+    return 1;
+  }
+  Progress progress;
+  tessera::builder::BuildSummary s;
+  std::string error;
+  const bool ok = tessera::builder::appendToDataset(
+      dir, *source, options, s, error,
+      [&](const char* phase, std::uint64_t done, std::uint64_t total) { progress(phase, done, total); });
+  progress.finishLine();
+  if (!ok) {
+    std::fprintf(stderr, "tessera-build add: %s\n%s was left as it was\n", error.c_str(), dir.c_str());
+    return 1;
+  }
+  printSummary(dir, options, s);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc > 1 && std::string(argv[1]) == "add") return addMain(argc - 1, argv + 1);
+  return buildMain(argc, argv);
 }

@@ -24,7 +24,11 @@
 
 #include <unistd.h>
 
+#include <glm/common.hpp>
+
+#include "common/dataset/dataset_reader.h"
 #include "common/dataset/dataset_writer.h"
+#include "common/dataset/octree_cells.h"
 #include "preprocess/builder/lod_simplifier.h"
 #include "preprocess/builder/spill_file.h"
 #include "preprocess/builder/visibility_coefficients.h"
@@ -74,8 +78,27 @@ class Builder {
       : options_(options), summary_(summary), progress_(progress) {}
 
   bool run(TriangleSource& source, std::string& error);
+  // `tessera-build add`: options_ already hold the dataset's parameters.
+  bool runAppend(const std::string& dir, TriangleSource& source, std::string& error);
 
  private:
+  // One node of the dataset being grown: an old node, or one of the roots
+  // added above the old root (grown = 1 is the old root's new parent).
+  struct OldRef {
+    std::int64_t index = -1;
+    int grown = 0;
+  };
+  bool openOutput(const std::string& dir, bool overwrite, std::string& error);
+  bool publish(const std::string& dir, std::string& error);
+  bool buildInnerLevels(NodeId node, std::vector<LodLevel>& coarse, LodLevel& coarsest, std::string& error);
+  void recordCell(NodeId node, const Cell& cell);
+  bool mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLevel& coarsest,
+                 VisibilityCoefficients& visibility, std::string& error);
+  bool copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
+                   VisibilityCoefficients& visibility, std::string& error);
+  bool appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell, std::string& error);
+  bool appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error);
+  bool decodeOld(std::uint32_t index, std::uint32_t level, Mesh& mesh, std::string& error);
   bool readSource(TriangleSource& source, Cell& root, std::string& error);
   bool processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, VisibilityCoefficients& visibility,
                    std::string& error);
@@ -98,6 +121,11 @@ class Builder {
   dataset::DatasetWriter writer_;
   LodChainOptions chain_;
   VisibilityRenderer visibility_;
+  // add: the dataset being grown
+  const dataset::DatasetReader* old_ = nullptr;
+  dataset::OctreeCells old_cells_;
+  std::vector<int> grow_octants_;  // octant the previous root takes in each added root, innermost first
+  std::uint64_t build_total_ = 0;  // triangles the "build" phase places
 };
 
 bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error) {
@@ -219,6 +247,7 @@ bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarse
     }
   }
 
+  recordCell(node, cell);
   std::error_code ec;
   if (leaf) {
     Mesh soup;
@@ -244,7 +273,7 @@ bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarse
     ++summary_.leaves;
     summary_.triangles_finest += levels[0].mesh.triangleCount();
     summary_.largest_leaf = std::max<std::uint64_t>(summary_.largest_leaf, levels[0].mesh.triangleCount());
-    report("build", summary_.triangles_finest, summary_.triangles_in);
+    report("build", summary_.triangles_finest, build_total_);
     coarsest = std::move(levels.back());
     return true;
   }
@@ -264,6 +293,12 @@ bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarse
     mergeVisibility(visibility, child_visibility);
   }
   writer_.setVisibility(node, visibility);
+  return buildInnerLevels(node, coarse, coarsest, error);
+}
+
+// An inner node's own levels: the simplified union of its children's coarsest
+// levels (HLOD), error = max(children) + this step, then the usual chain.
+bool Builder::buildInnerLevels(NodeId node, std::vector<LodLevel>& coarse, LodLevel& coarsest, std::string& error) {
   if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
   std::vector<const LodLevel*> inputs;
   std::uint64_t gathered = 0;
@@ -284,8 +319,18 @@ bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarse
   return true;
 }
 
-bool Builder::run(TriangleSource& source, std::string& error) {
-  std::string out = options_.output_dir;
+void Builder::recordCell(NodeId node, const Cell& cell) {
+  dataset::OctreeCell c;
+  c.min = cell.region.min;
+  c.size_m = cell.region.max.x - cell.region.min.x;
+  c.cell_depth = static_cast<std::uint8_t>(std::clamp(cell.cell_depth, 0, 255));
+  writer_.setCell(node, c);
+}
+
+// Checks the options, sizes the buffers for layout_ (set by the caller),
+// opens the writer on `dir` and creates the spill directory.
+bool Builder::openOutput(const std::string& dir, bool overwrite, std::string& error) {
+  std::string out = dir;
   while (out.size() > 1 && out.back() == '/') out.pop_back();
   if (out.empty()) {
     error = "no output directory given";
@@ -300,8 +345,6 @@ bool Builder::run(TriangleSource& source, std::string& error) {
     error = "max_cell_depth must be in 0 .. 200, not " + std::to_string(options_.max_cell_depth);
     return false;
   }
-  layout_.normals = source.hasNormals();
-  layout_.colors = source.hasColors();
   const std::uint64_t rb = layout_.recordBytes();
   // About an eighth of the budget for a read batch (source batch + records),
   // a sixty-fourth for each of the 8 spill writers' buffers.
@@ -313,7 +356,7 @@ bool Builder::run(TriangleSource& source, std::string& error) {
   dataset::WriterOptions wo;
   wo.has_normals = layout_.normals;
   wo.has_colors = layout_.colors;
-  wo.overwrite = options_.overwrite;
+  wo.overwrite = overwrite;
   wo.compress = options_.compress;
   wo.build_options = {{"max_triangles_per_leaf", options_.max_triangles_per_leaf},
                       {"max_cell_depth", options_.max_cell_depth},
@@ -323,10 +366,25 @@ bool Builder::run(TriangleSource& source, std::string& error) {
                                                          : "not computed (255)"},
                       {"normal_cones", options_.visibility ? "leaves: area-weighted, -1 over 90 degrees; inner: -1"
                                                            : "not computed (cos -1)"}};
+  wo.normal_bits = options_.normal_bits;
   if (!writer_.open(out, wo, error)) return false;
+  dataset::CellBuildParameters cp;
+  cp.max_triangles_per_leaf = static_cast<std::uint32_t>(options_.max_triangles_per_leaf);
+  cp.max_cell_depth = static_cast<std::uint8_t>(options_.max_cell_depth);
+  cp.lod_meshopt = options_.lod == LodMethod::kMeshopt;
+  cp.visibility = options_.visibility;
+  cp.compress = options_.compress;
+  cp.normal_bits = static_cast<std::uint8_t>(options_.normal_bits);
+  writer_.setCellParameters(cp);
   const std::string spill_path =
       options_.spill_dir.empty() ? out + ".spill-" + std::to_string(::getpid()) : options_.spill_dir;
-  if (!spill_.create(spill_path, error)) return false;
+  return spill_.create(spill_path, error);
+}
+
+bool Builder::run(TriangleSource& source, std::string& error) {
+  layout_.normals = source.hasNormals();
+  layout_.colors = source.hasColors();
+  if (!openOutput(options_.output_dir, options_.overwrite, error)) return false;
 
   summary_.input = source.description();
   Cell root;
@@ -337,20 +395,288 @@ bool Builder::run(TriangleSource& source, std::string& error) {
     return false;
   }
   summary_.read_report = source.report().summary();
+  build_total_ = summary_.triangles_in;
   LodLevel coarsest;
   VisibilityCoefficients root_visibility;
   if (!processCell(root, dataset::kNoNode, 0, coarsest, root_visibility, error)) return false;
+  return publish(options_.output_dir, error);
+}
+
+bool Builder::publish(const std::string& dir, std::string& error) {
   if (options_.visibility && !visibility_.available()) {
     summary_.visibility_note = visibility_.unavailableReason() + "; visibility coefficients left at 255";
     writer_.setBuildOption("visibility", "not computed (255): " + visibility_.unavailableReason());
   }
   if (!writer_.finish(error)) return false;
-  for (const auto& entry : fs::recursive_directory_iterator(out)) {
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
     if (entry.is_regular_file()) summary_.dataset_bytes += entry.file_size();
   }
   return true;
 }
 
+
+// ---- add: growing an existing dataset (000 ch. 3.1) ----
+
+bool containsPoints(const Box3& region, const Box3& points) {
+  for (int a = 0; a < 3; ++a) {
+    if (points.min[a] < region.min[a] || points.max[a] > region.max[a]) return false;
+  }
+  return true;
+}
+
+// Level `level` of old node `index` as a world-space mesh, clamped into the
+// node box (float offsets from the origin may overshoot it by rounding).
+bool Builder::decodeOld(std::uint32_t index, std::uint32_t level, Mesh& mesh, std::string& error) {
+  dataset::NodeGeometry g;
+  if (!old_->loadLevel(index, level, g, error)) return false;
+  const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
+  mesh = Mesh{};
+  mesh.positions.resize(g.positions.size());
+  for (std::size_t v = 0; v < g.positions.size(); ++v) {
+    mesh.positions[v] = glm::clamp(r.origin + glm::dvec3(g.positions[v]), r.box.min, r.box.max);
+  }
+  mesh.normals.reserve(g.normals.size());
+  for (std::uint32_t n : g.normals) mesh.normals.push_back(dataset::unpackNormal2101010(n));
+  mesh.colors = std::move(g.colors);
+  mesh.indices = std::move(g.indices);
+  return true;
+}
+
+// Appends the finest triangles of every leaf under old node `index` to `out`.
+bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell, std::string& error) {
+  const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
+  if (r.child_count > 0) {
+    for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+      if (!appendOldLeaves(c, out, cell, error)) return false;
+    }
+    return true;
+  }
+  Mesh mesh;
+  if (!decodeOld(index, 0, mesh, error)) return false;
+  TriangleBatch batch;
+  for (std::uint32_t i : mesh.indices) {
+    batch.corners.push_back(mesh.positions[i]);
+    if (layout_.normals) batch.normals.push_back(mesh.normals[i]);
+    if (layout_.colors) batch.colors.push_back(mesh.colors[i]);
+  }
+  std::vector<std::uint8_t> bytes;
+  encodeRecords(batch, layout_, bytes);
+  const std::size_t rb = layout_.recordBytes();
+  for (std::size_t t = 0; t < batch.triangleCount(); ++t) cell.add(bytes.data() + t * rb);
+  summary_.spill_bytes_written += bytes.size();
+  return out.append(bytes.data(), bytes.size(), error);
+}
+
+// Appends the records of `from`'s spill file to `out` (and removes the file).
+bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
+  if (from.count == 0) return true;
+  SpillReader in;
+  const std::size_t rb = layout_.recordBytes();
+  if (!in.open(from.path, rb, error)) return false;
+  std::vector<std::uint8_t> bytes;
+  for (;;) {
+    const long long n = in.read(bytes, batch_triangles_, error);
+    if (n < 0) return false;
+    if (n == 0) break;
+    for (long long t = 0; t < n; ++t) cell.add(bytes.data() + static_cast<std::size_t>(t) * rb);
+    if (!out.append(bytes.data(), bytes.size(), error)) return false;
+    summary_.spill_bytes_written += bytes.size();
+  }
+  std::error_code ec;
+  fs::remove(from.path, ec);
+  return true;
+}
+
+// An untouched subtree: boxes, cells, coefficients and payload bytes as they were.
+bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
+                          VisibilityCoefficients& visibility, std::string& error) {
+  const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
+  const NodeId node = writer_.addNode(parent, r.box);
+  writer_.setVisibility(node, r.visibility);
+  writer_.setNormalCone(node, r.cone_axis, r.cone_cos);
+  dataset::OctreeCell cell = old_cells_.cells[index];
+  const int cell_depth = cell.cell_depth + static_cast<int>(grow_octants_.size());
+  if (cell_depth > 255) {
+    error = "growing the root made a cell deeper than 255 subdivisions";
+    return false;
+  }
+  cell.cell_depth = static_cast<std::uint8_t>(cell_depth);
+  writer_.setCell(node, cell);
+  ++summary_.nodes, ++summary_.nodes_copied;
+  summary_.max_depth = std::max(summary_.max_depth, depth);
+  std::vector<std::uint8_t> raw;
+  for (std::uint32_t l = 0; l < r.level_count; ++l) {
+    if (!old_->readLevel(index, l, raw, error) || !writer_.addStoredLevel(node, r.levels[l], raw, error)) return false;
+    summary_.triangles_stored += r.levels[l].triangle_count;
+  }
+  if (r.child_count == 0) {
+    ++summary_.leaves;
+    summary_.triangles_finest += r.levels[0].triangle_count;
+    summary_.largest_leaf = std::max<std::uint64_t>(summary_.largest_leaf, r.levels[0].triangle_count);
+  }
+  for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+    LodLevel unused;
+    VisibilityCoefficients child_visibility;
+    if (!copySubtree(c, node, depth + 1, unused, child_visibility, error)) return false;
+  }
+  visibility = r.visibility;
+  coarsest = LodLevel{};
+  if (r.level_count > 0) {
+    if (!decodeOld(index, r.level_count - 1u, coarsest.mesh, error)) return false;
+    coarsest.error_m = r.levels[r.level_count - 1].error_m;
+  }
+  return true;
+}
+
+// `fresh` holds the new triangles of this node, all centroids inside
+// fresh.region, which is the node's cell before any shrink step.
+bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLevel& coarsest,
+                        VisibilityCoefficients& visibility, std::string& error) {
+  const dataset::Hierarchy& h = old_->hierarchy();
+  if (ref.grown == 0 && fresh.count == 0) return copySubtree(static_cast<std::uint32_t>(ref.index), parent, depth,
+                                                             coarsest, visibility, error);
+  std::error_code ec;
+  if (ref.grown == 0) {
+    const auto index = static_cast<std::uint32_t>(ref.index);
+    const dataset::NodeRecord& r = h.nodes[index];
+    const Box3 shrunk = old_cells_.cells[index].region();
+    if (r.child_count == 0 || !containsPoints(shrunk, fresh.centroids)) {
+      // A leaf, or a shrunk inner cell the new data falls outside of: its old
+      // triangles and the new ones are built again as one cell.
+      Cell merged;
+      merged.path = newSpillPath();
+      merged.region = fresh.region;
+      merged.cell_depth = fresh.cell_depth;
+      SpillWriter out;
+      if (!out.open(merged.path, spill_buffer_bytes_, error) || !appendOldLeaves(index, out, merged, error) ||
+          !appendSpill(fresh, out, merged, error) || !out.close(error)) {
+        return false;
+      }
+      ++(r.child_count == 0 ? summary_.leaves_merged : summary_.subtrees_rebuilt);
+      return processCell(merged, parent, depth, coarsest, visibility, error);
+    }
+  }
+
+  // An inner node that stays: new triangles go to its octants.
+  Box3 box = fresh.loose;
+  Cell cell;  // this node's cell, after the shrink steps of the old build
+  std::array<std::int64_t, 8> old_children;
+  old_children.fill(-1);
+  if (ref.grown == 0) {
+    const auto index = static_cast<std::uint32_t>(ref.index);
+    const dataset::NodeRecord& r = h.nodes[index];
+    box.extend(r.box);
+    cell.region = old_cells_.cells[index].region();
+    cell.cell_depth = old_cells_.cells[index].cell_depth + static_cast<int>(grow_octants_.size());
+    const glm::dvec3 mid = cell.region.center();
+    for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+      old_children[octantOf(old_cells_.cells[c].region().center(), mid)] = c;
+    }
+  } else {
+    box.extend(h.nodes[0].box);
+    cell.region = fresh.region;
+    cell.cell_depth = fresh.cell_depth;
+    old_children[grow_octants_[ref.grown - 1]] = -2;  // the root below
+  }
+  const NodeId node = writer_.addNode(parent, box);
+  recordCell(node, cell);
+  ++summary_.nodes;
+  summary_.max_depth = std::max(summary_.max_depth, depth);
+
+  std::array<Cell, 8> children;
+  if (fresh.count > 0) {
+    fresh.region = cell.region;
+    if (!splitCell(fresh, children, error)) return false;
+    fs::remove(fresh.path, ec);
+  }
+  std::vector<LodLevel> coarse;
+  visibility.fill(0);
+  for (int o = 0; o < 8; ++o) {
+    Cell& child = children[o];
+    if (child.count == 0) {  // splitCell leaves empty octants unset
+      child.region = octantRegion(cell.region, o);
+      child.cell_depth = cell.cell_depth + 1;
+    }
+    LodLevel child_coarsest;
+    VisibilityCoefficients child_visibility;
+    if (old_children[o] == -2) {
+      const OldRef below = ref.grown > 1 ? OldRef{-1, ref.grown - 1} : OldRef{0, 0};
+      if (!mergeNode(below, child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
+    } else if (old_children[o] >= 0) {
+      if (!mergeNode({old_children[o], 0}, child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
+    } else if (child.count > 0) {
+      if (!processCell(child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
+    } else {
+      continue;
+    }
+    coarse.push_back(std::move(child_coarsest));
+    mergeVisibility(visibility, child_visibility);
+  }
+  writer_.setVisibility(node, visibility);
+  return buildInnerLevels(node, coarse, coarsest, error);
+}
+
+bool Builder::runAppend(const std::string& dir, TriangleSource& source, std::string& error) {
+  dataset::DatasetReader old;
+  if (!old.open(dir, error)) return false;
+  const dataset::Hierarchy& h = old.hierarchy();
+  if (!dataset::readOctreeCells(old.dir(), h, old_cells_, error)) return false;
+  old_ = &old;
+  summary_.appended = true;
+  summary_.triangles_existing = h.total_triangles;
+  layout_.normals = h.hasNormals();
+  layout_.colors = h.hasColors();
+  if (source.hasNormals() != layout_.normals || source.hasColors() != layout_.colors) {
+    const auto attributes = [](bool n, bool c) {
+      return std::string(n ? "normals" : "no normals") + (c ? " and colours" : ", no colours");
+    };
+    error = source.description() + " has " + attributes(source.hasNormals(), source.hasColors()) + ", but " + dir +
+            " has " + attributes(layout_.normals, layout_.colors) + ": a dataset keeps the attributes it was built with";
+    return false;
+  }
+  if (!openOutput(dir, true, error)) return false;
+
+  summary_.input = source.description();
+  Cell fresh;
+  try {
+    if (!readSource(source, fresh, error)) return false;
+  } catch (const InputError& e) {
+    error = e.what();
+    return false;
+  }
+  summary_.read_report = source.report().summary();
+  build_total_ = summary_.triangles_in + summary_.triangles_existing;
+
+  // Grow the root cell towards the new data, the old root taking one octant
+  // of each new root, until it holds every new centroid.
+  Box3 region = old_cells_.cells[0].region();
+  while (!containsPoints(region, fresh.centroids)) {
+    if (grow_octants_.size() >= 64) {
+      error = summary_.input + ": new data lies more than 2^64 root cells away from " + dir;
+      return false;
+    }
+    const double size = region.max.x - region.min.x;
+    int octant = 0;
+    for (int a = 0; a < 3; ++a) {
+      if (fresh.centroids.min[a] < region.min[a]) {
+        octant |= 1 << a;  // the old root is the upper half on this axis
+        region.min[a] -= size;
+      } else {
+        region.max[a] += size;
+      }
+    }
+    grow_octants_.push_back(octant);
+  }
+  summary_.root_growth = static_cast<int>(grow_octants_.size());
+  fresh.region = region;
+  fresh.cell_depth = 0;
+  const OldRef root = grow_octants_.empty() ? OldRef{0, 0} : OldRef{-1, static_cast<int>(grow_octants_.size())};
+  LodLevel coarsest;
+  VisibilityCoefficients root_visibility;
+  if (!mergeNode(root, fresh, dataset::kNoNode, 0, coarsest, root_visibility, error)) return false;
+  old.close();
+  return publish(dir, error);
+}
 }  // namespace
 
 bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSummary& summary, std::string& error,
@@ -363,6 +689,35 @@ bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSumm
     ok = b.run(source, error);
     // ~Builder: the writer abort()s its temporary directory unless finish()
     // succeeded, and the spill directory is removed in every case.
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ok;
+}
+
+
+bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options,
+                     BuildSummary& summary, std::string& error, const ProgressFn& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  summary = BuildSummary{};
+  bool ok = false;
+  {
+    // The parameters of the first build, from its cells.tsc.
+    dataset::DatasetReader probe;
+    dataset::OctreeCells cells;
+    if (!probe.open(dir, error) || !dataset::readOctreeCells(probe.dir(), probe.hierarchy(), cells, error)) {
+      return false;
+    }
+    probe.close();
+    BuildOptions o = options;
+    o.output_dir = dir;
+    o.max_triangles_per_leaf = cells.parameters.max_triangles_per_leaf;
+    o.max_cell_depth = cells.parameters.max_cell_depth;
+    o.lod = cells.parameters.lod_meshopt ? LodMethod::kMeshopt : LodMethod::kNone;
+    o.visibility = cells.parameters.visibility;
+    o.compress = cells.parameters.compress;
+    o.normal_bits = cells.parameters.normal_bits;
+    Builder b(o, summary, progress);
+    ok = b.runAppend(dir, source, error);
   }
   summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return ok;

@@ -33,6 +33,7 @@ struct BuildOptions {
   LodMethod lod = LodMethod::kMeshopt;
   bool overwrite = false;
   bool compress = true;
+  int normal_bits = 8;  // octahedral normals: 8 or 16 bits per component
   // Visibility coefficients and normal cones of the leaves
   // (visibility_coefficients.h); off: coefficients 255, cones -1.
   bool visibility = true;
@@ -54,6 +55,13 @@ struct BuildSummary {
   double visibility_seconds = 0;        // spent measuring them (GL context included)
   std::string visibility_note;          // why coefficients are 255, when they are
   std::string read_report;             // the source's dropped primitives
+  // `tessera-build add` only (appendToDataset):
+  bool appended = false;
+  std::uint64_t triangles_existing = 0;  // level 0 of the dataset before the add
+  std::uint64_t nodes_copied = 0;        // untouched nodes, payloads copied byte for byte
+  std::uint64_t leaves_merged = 0;       // old leaves whose triangles were re-read and rebuilt with new ones
+  std::uint64_t subtrees_rebuilt = 0;    // shrunk inner cells new data fell outside of, rebuilt whole
+  int root_growth = 0;                   // times the root cell doubled towards the new data
 };
 
 // Phase "read" (done/total in the source's progress unit, total may be 0),
@@ -65,5 +73,17 @@ using ProgressFn = std::function<void(const char* phase, std::uint64_t done, std
 // from the source is caught and reported the same way.
 bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSummary& summary, std::string& error,
                   const ProgressFn& progress = {});
+
+// Grows the dataset at `dir` with the triangles of `source` (iWalk's section
+// insertion, 000 ch. 3.1): the root cell doubles towards new data outside it;
+// new triangles are routed down the existing octree by centroid; only the
+// leaves they reach are re-read (their finest level, decoded) and rebuilt
+// with them, inner nodes on their paths get new coarse levels, and every
+// other node is copied with its payload bytes unchanged. The build
+// parameters come from the dataset's cells.tsc; of `options` only
+// memory_bytes, batch_triangles and spill_dir are used. The dataset is
+// replaced atomically; on failure it is left as it was.
+bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options,
+                     BuildSummary& summary, std::string& error, const ProgressFn& progress = {});
 
 }  // namespace tessera::builder

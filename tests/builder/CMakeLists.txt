@@ -1,8 +1,9 @@
 # The out-of-core builder: every triangle arrives, boxes hold their geometry,
 # errors are monotonic, builds are deterministic, coincident clusters stop,
-# failures leave nothing behind, and peak memory of a real build is bounded.
-add_executable(tessera_builder_tests builder_test.cpp visibility_test.cpp)
-target_link_libraries(tessera_builder_tests PRIVATE tessera_builder GTest::gtest_main tessera_warnings)
+# failures leave nothing behind, peak memory of a real build is bounded, and a
+# dataset grown by `add` in sections equals one built at once.
+add_executable(tessera_builder_tests builder_test.cpp visibility_test.cpp append_test.cpp)
+target_link_libraries(tessera_builder_tests PRIVATE tessera_builder tessera_render tessera_image_io GTest::gtest_main tessera_warnings)
 target_compile_definitions(tessera_builder_tests PRIVATE TESSERA_BUILD_TOOL="$<TARGET_FILE:tessera-build>")
 add_dependencies(tessera_builder_tests tessera-build)
 gtest_discover_tests(tessera_builder_tests DISCOVERY_TIMEOUT 60)

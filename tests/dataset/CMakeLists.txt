@@ -7,6 +7,7 @@ add_executable(tessera_dataset_tests
   dataset_roundtrip_test.cpp
   dataset_rejection_test.cpp
   dataset_fuzz_test.cpp
+  octree_cells_test.cpp
 )
 target_link_libraries(tessera_dataset_tests PRIVATE
   tessera_dataset tessera_input meshoptimizer::meshoptimizer GTest::gtest_main tessera_warnings)
