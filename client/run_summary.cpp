@@ -41,6 +41,18 @@ std::string summaryText(const RunSummary& s) {
   }
   text << '\n';
   text << "  frames missing a tile  " << f.frames_missing_tile << '\n';
+  text << "  triangles per frame    median " << fixed(f.triangles_median, 0) << " (all tiles)\n";
+  text << "  server CPU per frame   mean " << fixed(f.cpu_ms_mean, 2) << " ms per tile\n";
+  if (f.bytes_demand + f.bytes_prefetch + f.resident_bytes_max > 0) {
+    const double frames = f.frames_drawn > 0 ? static_cast<double>(f.frames_drawn) : 1.0;
+    text << "  stall frames           " << f.stall_frames << " of " << f.frames_drawn << " ("
+         << fixed(100.0 * static_cast<double>(f.stall_frames) / frames, 2)
+         << "%: a node drawn coarser than wanted, or not at all)\n";
+    text << "  read from disk         " << fixed(static_cast<double>(f.bytes_demand) / (1 << 20), 1)
+         << " MiB on demand, " << fixed(static_cast<double>(f.bytes_prefetch) / (1 << 20), 1)
+         << " MiB by prefetching; largest cache " << fixed(static_cast<double>(f.resident_bytes_max) / (1 << 20), 1)
+         << " MiB\n";
+  }
   text << "  thumbnails received    " << s.thumbnails_received << '\n';
   text << "  stats rows             " << f.rows << '\n';
   text << "  elapsed                " << fixed(s.elapsed_s, 2) << " s\n";
@@ -82,6 +94,12 @@ nlohmann::json summaryJson(const RunSummary& s) {
       {"tile_skew", f.tile_skew},
       {"skewed_frames", f.skewed_frames},
       {"frames_missing_tile", f.frames_missing_tile},
+      {"triangles_median", f.triangles_median},
+      {"cpu_ms_mean", f.cpu_ms_mean},
+      {"stall_frames", f.stall_frames},
+      {"bytes_demand", f.bytes_demand},
+      {"bytes_prefetch", f.bytes_prefetch},
+      {"resident_bytes_max", f.resident_bytes_max},
       {"thumbnails_received", s.thumbnails_received},
       {"stats_rows", f.rows},
       {"mosaics", s.mosaics},

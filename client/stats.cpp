@@ -49,6 +49,12 @@ void StatsAggregator::add(const StatsRow& row) {
     frame.max_seq = std::max(frame.max_seq, row.stats.seq);
     frame.max_frame_ms = std::max(frame.max_frame_ms, static_cast<double>(row.stats.frame_ms));
   }
+  frame.triangles += row.stats.triangles;
+  frame.stalled = frame.stalled || row.stats.stalls > 0;
+  bytes_demand_ += row.stats.bytes_demand;
+  bytes_prefetch_ += row.stats.bytes_prefetch;
+  resident_bytes_max_ = std::max(resident_bytes_max_, row.stats.resident_bytes);
+  cpu_ms_sum_ += row.stats.cpu_ms;
   if (!frame.tiles[static_cast<std::size_t>(row.tile)]) {
     frame.tiles[static_cast<std::size_t>(row.tile)] = true;
     ++frame.distinct_tiles;
@@ -64,10 +70,13 @@ StatsFigures StatsAggregator::figures() const {
   StatsFigures figures;
   figures.rows = rows_;
   figures.frames_drawn = frames_.size();
-  std::vector<double> frame_ms;
+  std::vector<double> frame_ms, triangles;
   frame_ms.reserve(frames_.size());
+  triangles.reserve(frames_.size());
   for (const auto& [number, frame] : frames_) {
     frame_ms.push_back(frame.max_frame_ms);
+    triangles.push_back(static_cast<double>(frame.triangles));
+    figures.stall_frames += frame.stalled;
     if (frame.min_seq != frame.max_seq) {
       ++figures.tile_skew;
       if (figures.skewed_frames.size() < kSkewedFramesListed) {
@@ -76,6 +85,11 @@ StatsFigures StatsAggregator::figures() const {
     }
     if (frame.distinct_tiles < tile_count_) ++figures.frames_missing_tile;
   }
+  figures.triangles_median = median(std::move(triangles));
+  figures.bytes_demand = bytes_demand_;
+  figures.bytes_prefetch = bytes_prefetch_;
+  figures.resident_bytes_max = resident_bytes_max_;
+  figures.cpu_ms_mean = rows_ > 0 ? cpu_ms_sum_ / static_cast<double>(rows_) : 0.0;
   figures.frame_ms_median = median(frame_ms);
   figures.frame_ms_p95 = percentileNearestRank(std::move(frame_ms), 95.0);
   figures.barrier_ms_median = median(barrier_ms_);

@@ -32,6 +32,13 @@ struct StatsFigures {
   std::uint64_t tile_skew = 0;       // frames whose tiles drew different seq values
   std::uint64_t frames_missing_tile = 0;  // frames not reported by every tile
   std::vector<std::uint64_t> skewed_frames;  // the first few skewed frame numbers
+  // Out-of-core figures (0 for an in-memory scene).
+  double triangles_median = 0.0;     // per frame: triangles drawn summed over its tiles
+  std::uint64_t stall_frames = 0;    // frames where some tile drew a node coarser than wanted, or not at all
+  std::uint64_t bytes_demand = 0;    // read from disk on demand, all tiles
+  std::uint64_t bytes_prefetch = 0;  // read from disk by prefetching, all tiles
+  std::uint64_t resident_bytes_max = 0;  // largest geometry cache of any tile
+  double cpu_ms_mean = 0.0;          // server CPU time per frame, mean over all rows
 };
 
 // Median of `values` (the mean of the two middle ones for an even count); 0
@@ -60,6 +67,8 @@ class StatsAggregator {
  private:
   struct FrameAggregate {
     double max_frame_ms = 0.0;
+    std::uint64_t triangles = 0;
+    bool stalled = false;
     std::uint64_t min_seq = 0, max_seq = 0;
     std::vector<bool> tiles;
     int distinct_tiles = 0;
@@ -68,6 +77,8 @@ class StatsAggregator {
   std::uint64_t rows_ = 0;
   std::map<std::uint64_t, FrameAggregate> frames_;
   std::vector<double> barrier_ms_;
+  std::uint64_t bytes_demand_ = 0, bytes_prefetch_ = 0, resident_bytes_max_ = 0;
+  double cpu_ms_sum_ = 0.0;
 };
 
 // A tile's recent frames, for the labels: the rate at which its frames

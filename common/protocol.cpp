@@ -41,7 +41,7 @@ class Reader {
 };
 
 constexpr std::size_t kHelloBytes = 24;
-constexpr std::size_t kStatsBytes = 60;
+constexpr std::size_t kStatsBytes = 116;
 constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 92;
@@ -69,6 +69,9 @@ void encodePayload(const Message& m, ByteWriter& w) {
     w.put(s->chunks_drawn), w.put(s->chunks_total);
     w.put(s->sync_ms), w.put(s->cull_ms), w.put(s->draw_ms), w.put(s->readback_ms);
     w.put(s->barrier_ms), w.put(s->frame_ms);
+    w.put(s->nodes_visible), w.put(s->nodes_drawn), w.put(s->stalls), w.put(s->cache_hits), w.put(s->cache_misses);
+    w.put(s->bytes_demand), w.put(s->bytes_prefetch), w.put(s->resident_bytes);
+    w.put(s->visibility_ms), w.put(s->fetch_wait_ms), w.put(s->cpu_ms);
   } else if (auto* t = std::get_if<Thumbnail>(&m)) {
     w.put(t->tile), w.put(t->frame), w.put(t->seq), w.put(t->width), w.put(t->height);
     w.putBytes(t->rgb.data(), t->rgb.size());
@@ -156,7 +159,13 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       s.chunks_drawn = r.get<std::uint32_t>(), s.chunks_total = r.get<std::uint32_t>();
       s.sync_ms = r.get<float>(), s.cull_ms = r.get<float>(), s.draw_ms = r.get<float>();
       s.readback_ms = r.get<float>(), s.barrier_ms = r.get<float>(), s.frame_ms = r.get<float>();
-      for (float v : {s.sync_ms, s.cull_ms, s.draw_ms, s.readback_ms, s.barrier_ms, s.frame_ms}) {
+      s.nodes_visible = r.get<std::uint32_t>(), s.nodes_drawn = r.get<std::uint32_t>();
+      s.stalls = r.get<std::uint32_t>(), s.cache_hits = r.get<std::uint32_t>(), s.cache_misses = r.get<std::uint32_t>();
+      s.bytes_demand = r.get<std::uint64_t>(), s.bytes_prefetch = r.get<std::uint64_t>();
+      s.resident_bytes = r.get<std::uint64_t>();
+      s.visibility_ms = r.get<float>(), s.fetch_wait_ms = r.get<float>(), s.cpu_ms = r.get<float>();
+      for (float v : {s.sync_ms, s.cull_ms, s.draw_ms, s.readback_ms, s.barrier_ms, s.frame_ms, s.visibility_ms,
+                      s.fetch_wait_ms, s.cpu_ms}) {
         if (!std::isfinite(v)) {
           error = "frame statistics hold a non-finite time";
           return false;

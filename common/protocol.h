@@ -23,12 +23,18 @@
 //                   First frame on every connection.
 //   kFrameStats (2) u32 tile, u64 frame, u64 seq, u64 triangles, u32 chunks_drawn,
 //                   u32 chunks_total, f32 sync_ms, f32 cull_ms, f32 draw_ms,
-//                   f32 readback_ms, f32 barrier_ms, f32 frame_ms        (60 bytes)
+//                   f32 readback_ms, f32 barrier_ms, f32 frame_ms,
+//                   then out-of-core figures (0 for an in-memory scene):
+//                   u32 nodes_visible, u32 nodes_drawn, u32 stalls,
+//                   u32 cache_hits, u32 cache_misses, u64 bytes_demand,
+//                   u64 bytes_prefetch, u64 resident_bytes, f32 visibility_ms,
+//                   f32 fetch_wait_ms, f32 cpu_ms                        (116 bytes)
 //                   One per drawn frame. `frame` counts drawn frames, the same
 //                   on every rank; `seq` is the camera drawn.
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
 //                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
 //                   Sent when the link is free; dropped otherwise.
+// Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -51,7 +57,7 @@
 namespace tessera::proto {
 
 constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
-constexpr std::uint16_t kProtocolVersion = 1;
+constexpr std::uint16_t kProtocolVersion = 2;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
@@ -86,6 +92,17 @@ struct FrameStats {
   std::uint64_t frame = 0, seq = 0, triangles = 0;
   std::uint32_t chunks_drawn = 0, chunks_total = 0;
   float sync_ms = 0, cull_ms = 0, draw_ms = 0, readback_ms = 0, barrier_ms = 0, frame_ms = 0;
+  // Out-of-core rendering of a dataset (all 0 for an in-memory scene).
+  std::uint32_t nodes_visible = 0;  // nodes the selection found visible (frustum, cone, occlusion)
+  std::uint32_t nodes_drawn = 0;
+  std::uint32_t stalls = 0;         // nodes wanted at a level that was not resident: drawn coarser or not at all
+  std::uint32_t cache_hits = 0, cache_misses = 0;
+  std::uint64_t bytes_demand = 0;   // read from disk for this frame's fetches
+  std::uint64_t bytes_prefetch = 0; // read from disk by prefetching
+  std::uint64_t resident_bytes = 0; // geometry cache, after the frame
+  float visibility_ms = 0;          // choosing the nodes (culling, LOD, visibility tests)
+  float fetch_wait_ms = 0;          // the render loop waiting for geometry
+  float cpu_ms = 0;                 // CPU time of the whole server process during this frame (all threads)
 };
 
 struct Thumbnail {

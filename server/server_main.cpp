@@ -8,6 +8,8 @@
 //   draw N+1    if the agreed camera is new: cull, draw, finish, read back
 #include <mpi.h>
 
+#include <time.h>
+
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -33,6 +35,13 @@ using Clock = std::chrono::steady_clock;
 
 double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// CPU time of the whole process (every thread: fetches, the GL driver's), ms.
+double processCpuMs() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
 }
 
 struct Options {
@@ -197,6 +206,7 @@ int run(const Options& opt, int rank, int size) {
 
     // Frame N+1.
     frame_start = Clock::now();
+    const double cpu_start_ms = processCpuMs();
     proto::CameraMsg cam;
     if (!link.camera(agreed.session, agreed.seq, cam)) {
       // Only possible when this rank's history no longer holds the agreed
@@ -234,6 +244,8 @@ int run(const Options& opt, int rank, int size) {
     pending.cull_ms = static_cast<float>(rs.cull_ms);
     pending.draw_ms = static_cast<float>(rs.draw_ms);
     pending.readback_ms = static_cast<float>(readback_ms);
+    // From the camera to the finished image, not the barrier's polling.
+    pending.cpu_ms = static_cast<float>(processCpuMs() - cpu_start_ms);
     have_pending = true;
     ++frame;
     drawn_session = agreed.session;

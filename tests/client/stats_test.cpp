@@ -147,6 +147,10 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   r.stats.chunks_drawn = 7;
   r.stats.chunks_total = 9;
   r.stats.draw_ms = 30.25f;
+  r.stats.nodes_visible = 40, r.stats.nodes_drawn = 38, r.stats.stalls = 2;
+  r.stats.cache_hits = 36, r.stats.cache_misses = 4;
+  r.stats.bytes_demand = 1000, r.stats.bytes_prefetch = 2000, r.stats.resident_bytes = 3000000;
+  r.stats.visibility_ms = 1.5f, r.stats.fetch_wait_ms = 0.25f, r.stats.cpu_ms = 40.0f;
   r.received_s = 1.5;
   csv.write(r);
   // Readable before close: each row is flushed whole.
@@ -158,13 +162,14 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   };
   const std::string expected = std::string(StatsCsvWriter::header()) + "\n" +
                                "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
-                               "1.500000\n";
+                               "1.500000,40,38,2,36,4,1000,2000,3000000,1.500,0.250,40.000\n";
   EXPECT_EQ(readAll(), expected);
   ASSERT_TRUE(csv.close(error)) << error;
   EXPECT_EQ(readAll(), expected);
   EXPECT_EQ(std::string(StatsCsvWriter::header()),
             "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
-            "draw_ms,readback_ms,barrier_ms,frame_ms,received_s");
+            "draw_ms,readback_ms,barrier_ms,frame_ms,received_s,nodes_visible,nodes_drawn,stalls,cache_hits,"
+            "cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms");
   std::remove(path.c_str());
 }
 

@@ -79,28 +79,34 @@ TEST(Protocol, CameraMessageFitsInvariant3) {
 // kProtocolVersion.
 TEST(Protocol, StoredBytesPinTheFormat) {
   EXPECT_EQ(hex(encode(Hello{3, 4, 1280, 1024, 160, 128})),
-            "545352410100010018000000"  // "TSRA", version 1, type 1, length 24
+            "545352410200010018000000"  // "TSRA", version 2, type 1, length 24
             "03000000040000000005000000040000a000000080000000");
   EXPECT_EQ(hex(encode(Welcome{0x0123456789abcdefull, 4})),
-            "54535241010010000c000000"
+            "54535241020010000c000000"
             "efcdab896745230104000000");
   EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
-            "54535241010012000c000000"
+            "54535241020012000c000000"
             "010000001100000000000000");
   FrameStats s;
   s.tile = 1, s.frame = 2, s.seq = 3, s.triangles = 4, s.chunks_drawn = 5, s.chunks_total = 6;
   s.sync_ms = 0.5f, s.cull_ms = 1.0f, s.draw_ms = 2.0f, s.readback_ms = 4.0f, s.barrier_ms = 8.0f, s.frame_ms = 16.0f;
+  s.nodes_visible = 7, s.nodes_drawn = 8, s.stalls = 9, s.cache_hits = 10, s.cache_misses = 11;
+  s.bytes_demand = 12, s.bytes_prefetch = 13, s.resident_bytes = 14;
+  s.visibility_ms = 32.0f, s.fetch_wait_ms = 64.0f, s.cpu_ms = 0.25f;
   EXPECT_EQ(hex(encode(s)),
-            "5453524101000200" "3c000000"  // type 2, length 60
+            "5453524102000200" "74000000"  // type 2, length 116
             "01000000" "0200000000000000" "0300000000000000" "0400000000000000" "05000000" "06000000"
-            "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041");
+            "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041"
+            "07000000" "08000000" "09000000" "0a000000" "0b000000"
+            "0c00000000000000" "0d00000000000000" "0e00000000000000"
+            "00000042" "00008042" "0000803e");
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),
-            "5453524101000300" "1e000000"  // type 3, length 24 + 6
+            "5453524102000300" "1e000000"  // type 3, length 24 + 6
             "01000000" "0200000000000000" "0300000000000000" "0200" "0100" "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
-            "54535241010011005c000000"
+            "54535241020011005c000000"
             "2a00000000000000" "01000000"
             "000000000000f83f" "00000000000000c0" "00000000d0126341"
             "000000000000e03f" "000000000000e03f" "000000000000e03f" "000000000000e03f"
@@ -133,19 +139,19 @@ TEST(Protocol, RefusesBadMagicAtOnce) {
 }
 
 TEST(Protocol, RefusesWrongVersion) {
-  EXPECT_NE(refusal(withHeader(kMagic, 2, 17, 92, 92)).find("protocol version 2"), std::string::npos);
+  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 92, 92)).find("protocol version 1"), std::string::npos);
 }
 
 TEST(Protocol, RefusesUnknownType) {
-  EXPECT_NE(refusal(withHeader(kMagic, 1, 99, 0, 0)).find("unknown message type 99"), std::string::npos);
+  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 99, 0, 0)).find("unknown message type 99"), std::string::npos);
 }
 
 TEST(Protocol, RefusesLyingLengths) {
   // A camera is exactly 92 bytes; a length that says otherwise is refused
   // before any payload is read.
-  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 91, 91)).find("camera payload must be 92 bytes, length field says 91"),
+  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 91, 91)).find("camera payload must be 92 bytes, length field says 91"),
             std::string::npos);
-  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 0xfffffff0u, 0)).find("exceeds the limit"), std::string::npos);
+  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 0xfffffff0u, 0)).find("exceeds the limit"), std::string::npos);
   // A thumbnail whose pixel count disagrees with its width and height.
   Thumbnail t;
   t.width = 4, t.height = 4, t.rgb.assign(10, 0);

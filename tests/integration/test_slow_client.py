@@ -14,7 +14,7 @@ import struct
 import time
 from harness import *
 
-MAGIC, VERSION = 0x41525354, 1
+MAGIC, VERSION = 0x41525354, 2
 HELLO, STATS, THUMB, WELCOME, CAMERA, CONTROL = 1, 2, 3, 16, 17, 18
 
 
