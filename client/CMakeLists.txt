@@ -20,6 +20,7 @@ add_library(tessera_client_lib STATIC
   interactive.cpp
   mosaic.cpp
   path_frames.cpp
+  path_recorder.cpp
   player.cpp
   run_summary.cpp
   stats.cpp

@@ -30,6 +30,8 @@ class CameraController {
   bool update(const WindowInput& input, double dt_s);
   Camera camera() const;
   bool orbiting() const { return orbiting_; }
+  // The distance of the orbit pivot in front of the eye, metres.
+  double focusDistance() const { return orbit_distance_m_; }
   double speedMps() const { return speed_mps_; }
 
  private:

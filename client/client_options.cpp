@@ -159,6 +159,9 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
                  "Interactive: vertical field of view of the whole wall in degrees, (0,180) "
                  "(default: the path's first keyframe, else 50)")
       ->type_name("DEGREES");
+  app.add_option("--record-path", options.record_path,
+                 "Interactive: write the flight to this camera-path file (a keyframe every 0.1 s), to replay "
+                 "with --path");
   app.add_flag("--quit-servers-on-exit", options.quit_servers_on_exit,
                "Interactive: send the servers quit when the window closes");
 

@@ -37,6 +37,7 @@ struct ClientOptions {
   std::optional<glm::dvec3> eye, target, up;
   std::optional<double> fov_deg;
   bool quit_servers_on_exit = false;
+  std::string record_path;             // --record-path: the interactive flight as a path file; empty: none
 
   // Headless when a path is given and --interactive is not.
   bool headless() const { return !path_file.empty() && !interactive; }

@@ -11,6 +11,7 @@
 
 #include "client/camera_controller.h"
 #include "client/client_log.h"
+#include "client/path_recorder.h"
 #include "client/stop_signal.h"
 #include "client/window.h"
 
@@ -78,6 +79,15 @@ InteractiveResult InteractiveSession::run() {
   const Clock::time_point start = Clock::now();
   monitor_.setPlaybackStart(start);
   CameraController controller(initial_, world_up_, focus_distance_m_);
+  PathRecorder recorder;
+  if (!options_.record_path.empty()) {
+    std::string error;
+    if (recorder.open(options_.record_path, 0.1, error)) {
+      logInfo("recording the flight to " + options_.record_path);
+    } else {
+      logWarning(error + "; the flight is not recorded");
+    }
+  }
   std::uint64_t seq = 0;
   auto send = [&] {
     proto::CameraMsg message;
@@ -86,6 +96,7 @@ InteractiveResult InteractiveSession::run() {
     monitor_.setSentSeq(message.seq);
     hub_.sendCamera(message);
     ++result.cameras_sent;
+    recorder.add(secondsBetween(start, Clock::now()), message.camera, controller.focusDistance());
   };
   send();
   Clock::time_point last_send = Clock::now();
@@ -145,6 +156,14 @@ InteractiveResult InteractiveSession::run() {
     }
   }
   result.elapsed_s = secondsBetween(start, Clock::now());
+  if (recorder.isOpen()) {
+    std::string error;
+    if (recorder.close(error)) {
+      logInfo("recorded " + std::to_string(recorder.keyframes()) + " keyframes to " + options_.record_path);
+    } else {
+      logWarning(error);
+    }
+  }
   return result;
 }
 

@@ -6,6 +6,7 @@ add_executable(tessera_client_tests
   client_options_test.cpp
   mosaic_test.cpp
   path_frames_test.cpp
+  path_recorder_test.cpp
   stats_test.cpp
   tile_hub_test.cpp
   wall_monitor_test.cpp

@@ -1,7 +1,8 @@
 """The interactive client on an X display (Xvfb in CI): it opens its mosaic
 window, sends a first camera, and a held W key (sent with xdotool) flies the
 camera forward, so the wall draws a stream of new frames; SIGTERM closes the
-client, which tells the servers to quit (--quit-servers-on-exit)."""
+client, which tells the servers to quit (--quit-servers-on-exit). The flight
+is recorded (--record-path) as a camera path whose eye moved forward."""
 
 import os
 import shutil
@@ -21,7 +22,8 @@ if not shutil.which("xdotool"):
 wall = config("wall_2x2_small.json")
 out = tmpdir("interactive")
 port = free_port()
-client = start_client(port, wall, out, "--interactive", "--quit-servers-on-exit")
+recorded = os.path.join(out, "flight.path")
+client = start_client(port, wall, out, "--interactive", "--quit-servers-on-exit", "--record-path", recorded)
 servers = start_servers(port, wall, 4, "--triangles", "20000", "--thumb-factor", "2")
 
 
@@ -55,3 +57,15 @@ check(not skewed_frames(read_stats(out), 4), "interactive frames agree across ti
 client.send_signal(signal.SIGTERM)
 check(wait(client, 60, "interactive client") == 130, "SIGTERM ends the interactive client with status 130")
 check(wait(servers, 60, "servers") == 0, "servers quit when the interactive client closed")
+
+keys = []
+with open(recorded) as f:
+    for line in f:
+        line = line.split("#")[0].split()
+        if line:
+            keys.append([float(v) for v in line])
+print("recorded %d keyframes over %.1f s" % (len(keys), keys[-1][0] - keys[0][0] if keys else 0))
+check(len(keys) >= 5 and all(len(k) == 11 for k in keys), "the flight was recorded as keyframes of 11 numbers")
+check(all(b[0] > a[0] for a, b in zip(keys, keys[1:])), "recorded times increase strictly")
+moved = sum((keys[-1][i] - keys[0][i]) ** 2 for i in (1, 2, 3)) ** 0.5
+check(moved > 1.0, "the recorded eye moved with the W key (%.1f m)" % moved)
