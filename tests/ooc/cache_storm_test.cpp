@@ -1,0 +1,137 @@
+// A random storm of demand requests, prefetches, direct pins and releases
+// from several threads against a cache much smaller than the dataset: the
+// cache checks its invariants (byte sums, budget, LRU membership) after every
+// change, a sampler thread reads the accounted bytes continuously, and every
+// pinned level is checked unchanged when it is released (a busy entry that
+// was evicted or rewritten would differ, or be caught by the sanitizers).
+#include <atomic>
+#include <cstdio>
+#include <deque>
+#include <random>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "server/ooc/geometry_fetcher.h"
+#include "tests/ooc/ooc_test_util.h"
+
+namespace tessera::ooc {
+namespace {
+
+struct Held {
+  GeometryPin pin;
+  std::uint64_t fingerprint = 0;
+};
+
+std::uint64_t fingerprint(const dataset::NodeGeometry& g) {
+  return dataset::checksum64(g.positions.data(), g.positions.size() * sizeof(glm::vec3)) ^
+         (dataset::checksum64(g.indices.data(), g.indices.size() * sizeof(std::uint32_t)) * 31);
+}
+
+TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
+  test::OpenDataset data;
+  std::string error;
+  ASSERT_TRUE(data.create(2, error)) << error;
+  const dataset::Hierarchy& h = data.hierarchy();
+  const std::vector<LevelKey> keys = test::allLevels(h);
+  std::uint64_t total = 0;
+  for (LevelKey k : keys) total += residentChargeBytes(h, k);
+
+  CacheSettings cs;
+  cs.budget_bytes = total / 4;
+  cs.check_invariants = true;
+  GeometryCache cache(cs);
+  std::atomic<std::uint64_t> over_budget_samples{0}, samples{0}, pins_checked{0}, mismatches{0};
+  std::atomic<bool> done{false};
+  std::atomic<std::uint64_t> evictions{0}, memory_waits{0}, reads{0};
+  {
+    FetcherSettings fs;
+    fs.fetch_threads = 3;
+    fs.prefetch_bytes_per_frame = 16 << 10;
+    GeometryFetcher fetcher(data.reader, cache, fs);
+
+    std::thread sampler([&] {
+      while (!done.load()) {
+        if (cache.accountedBytes() > cs.budget_bytes || cache.residentBytes() > cs.budget_bytes) ++over_budget_samples;
+        ++samples;
+        std::this_thread::yield();
+      }
+    });
+    std::thread frames([&] {
+      std::mt19937 rng(99);
+      std::vector<LevelKey> guess(16);
+      while (!done.load()) {
+        fetcher.beginFrame();
+        for (LevelKey& k : guess) k = keys[rng() % keys.size()];
+        fetcher.replacePrefetches(guess);
+        const OocStats s = fetcher.endFrame();
+        if (s.peak_accounted_bytes > cs.budget_bytes) ++over_budget_samples;
+        evictions += s.evictions, memory_waits += s.memory_waits, reads += s.demand_reads + s.prefetch_reads;
+        std::this_thread::sleep_for(std::chrono::microseconds(500));
+      }
+    });
+    std::vector<std::thread> clients;
+    for (unsigned t = 0; t < 4; ++t) {
+      clients.emplace_back([&, t] {
+        std::mt19937 rng(1234 + t);
+        std::deque<Held> held;
+        std::vector<FetchResult> results;
+        const auto hold = [&](GeometryPin&& pin) {
+          const dataset::LevelRecord& l = h.nodes[pin.key().node].levels[pin.key().level];
+          if (pin.geometry().vertexCount() != l.vertex_count) ++mismatches;
+          const std::uint64_t fp = fingerprint(pin.geometry());
+          held.push_back({std::move(pin), fp});
+        };
+        for (int iter = 0; iter < 3000; ++iter) {
+          const LevelKey k = keys[rng() % keys.size()];
+          const unsigned what = rng() % 10;
+          if (what < 6) {
+            fetcher.request(k, Priority::Demand);
+          } else if (what < 8) {
+            if (GeometryPin pin = cache.tryPin(k)) hold(std::move(pin));
+          } else {
+            fetcher.request(k, Priority::Prefetch);
+          }
+          results.clear();
+          fetcher.poll(results);
+          for (FetchResult& r : results) {
+            if (r.status == FetchStatus::Ready) hold(std::move(r.pin));
+          }
+          const std::size_t keep = rng() % 5;
+          while (held.size() > keep) {
+            if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
+            ++pins_checked;
+            held.pop_front();
+          }
+        }
+        while (!held.empty()) {
+          if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
+          held.pop_front();
+        }
+      });
+    }
+    for (std::thread& c : clients) c.join();
+    done = true;
+    sampler.join();
+    frames.join();
+    // Reads still queued or in flight end with the fetcher, here.
+  }
+  EXPECT_GT(evictions.load(), 0u) << "the budget should have forced evictions";
+  EXPECT_GT(reads.load(), 100u);
+  std::printf("storm: %llu reads, %llu evictions, %llu memory waits, %llu pins checked, %llu budget samples\n",
+              static_cast<unsigned long long>(reads.load()), static_cast<unsigned long long>(evictions.load()),
+              static_cast<unsigned long long>(memory_waits.load()),
+              static_cast<unsigned long long>(pins_checked.load()), static_cast<unsigned long long>(samples.load()));
+  EXPECT_EQ(over_budget_samples.load(), 0u);
+  EXPECT_GT(samples.load(), 0u);
+  EXPECT_GT(pins_checked.load(), 1000u) << "the storm should pin and release a lot";
+  EXPECT_EQ(mismatches.load(), 0u);
+  EXPECT_LE(cache.peakAccountedBytes(), cs.budget_bytes);
+  EXPECT_EQ(cache.invariantViolations(), 0u) << cache.firstViolation();
+  EXPECT_EQ(cache.checkInvariants(), "");
+  EXPECT_EQ(cache.pinnedCount(), 0u);
+  EXPECT_EQ(cache.loadingCount(), 0u);
+}
+
+}  // namespace
+}  // namespace tessera::ooc
