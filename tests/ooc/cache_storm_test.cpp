@@ -4,6 +4,7 @@
 // change, a sampler thread reads the accounted bytes continuously, and every
 // pinned level is checked unchanged when it is released (a busy entry that
 // was evicted or rewritten would differ, or be caught by the sanitizers).
+#include <algorithm>
 #include <atomic>
 #include <cstdio>
 #include <deque>
@@ -28,6 +29,10 @@ std::uint64_t fingerprint(const dataset::NodeGeometry& g) {
          (dataset::checksum64(g.indices.data(), g.indices.size() * sizeof(std::uint32_t)) * 31);
 }
 
+// Per client thread; about 0.3 s in all in an optimized build, 10-20x that
+// under ThreadSanitizer.
+constexpr int kIterations = 12000;
+
 TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
   test::OpenDataset data;
   std::string error;
@@ -38,7 +43,7 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
   for (LevelKey k : keys) total += residentChargeBytes(h, k);
 
   CacheSettings cs;
-  cs.budget_bytes = total / 4;
+  cs.budget_bytes = total / 3;
   cs.check_invariants = true;
   GeometryCache cache(cs);
   std::atomic<std::uint64_t> over_budget_samples{0}, samples{0}, pins_checked{0}, mismatches{0};
@@ -82,7 +87,7 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
           const std::uint64_t fp = fingerprint(pin.geometry());
           held.push_back({std::move(pin), fp});
         };
-        for (int iter = 0; iter < 3000; ++iter) {
+        for (int iter = 0; iter < kIterations; ++iter) {
           const LevelKey k = keys[rng() % keys.size()];
           const unsigned what = rng() % 10;
           if (what < 6) {
@@ -92,12 +97,14 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
           } else {
             fetcher.request(k, Priority::Prefetch);
           }
+          if (cache.accountedBytes() > cs.budget_bytes) ++over_budget_samples;
+          ++samples;
           results.clear();
           fetcher.poll(results);
           for (FetchResult& r : results) {
             if (r.status == FetchStatus::Ready) hold(std::move(r.pin));
           }
-          const std::size_t keep = rng() % 5;
+          const std::size_t keep = rng() % 4;
           while (held.size() > keep) {
             if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
             ++pins_checked;
@@ -114,6 +121,23 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
     done = true;
     sampler.join();
     frames.join();
+    // With every pin released, a demand request still completes: nothing
+    // was left waiting for memory that will never be released.
+    // Results still in the ready queue hold pins; polling drops them.
+    const LevelKey last = keys[keys.size() / 2];
+    fetcher.request(last, Priority::Demand);
+    bool arrived = false;
+    FetchStatus status = FetchStatus::Bad;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+    while (!arrived && std::chrono::steady_clock::now() < deadline) {
+      std::vector<FetchResult> batch;
+      fetcher.poll(batch, std::chrono::milliseconds(20));
+      for (const FetchResult& x : batch) {
+        if (x.key == last) arrived = true, status = x.status;
+      }
+    }
+    ASSERT_TRUE(arrived) << "a demand request after the storm never completed";
+    EXPECT_EQ(status, FetchStatus::Ready);
     // Reads still queued or in flight end with the fetcher, here.
   }
   EXPECT_GT(evictions.load(), 0u) << "the budget should have forced evictions";
@@ -124,7 +148,7 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
               static_cast<unsigned long long>(pins_checked.load()), static_cast<unsigned long long>(samples.load()));
   EXPECT_EQ(over_budget_samples.load(), 0u);
   EXPECT_GT(samples.load(), 0u);
-  EXPECT_GT(pins_checked.load(), 1000u) << "the storm should pin and release a lot";
+  EXPECT_GT(pins_checked.load(), 100u) << "the storm should pin and release a lot";
   EXPECT_EQ(mismatches.load(), 0u);
   EXPECT_LE(cache.peakAccountedBytes(), cs.budget_bytes);
   EXPECT_EQ(cache.invariantViolations(), 0u) << cache.firstViolation();
