@@ -171,7 +171,6 @@ class GeometryFetcher {
   bool tryStart(Item item, Pending& p, Job& job);  // lock held
   void finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& g, std::string& error);  // lock held
   bool prefetchEligible() const;              // lock held
-  bool hasDemandWork() const { return !demand_.empty(); }
   void unpark();                              // lock held
   void onMemoryReleased();
   void deliver(LevelKey key, FetchStatus status, bool hit, GeometryPin&& pin, std::string reason);  // lock held
