@@ -1,4 +1,5 @@
 add_subdirectory(render)
+add_subdirectory(selection)
 
 # The tile server: one MPI rank per tile.
 find_package(MPI REQUIRED COMPONENTS CXX)
