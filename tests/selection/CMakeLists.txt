@@ -13,3 +13,9 @@ add_executable(test_selection
 )
 target_link_libraries(test_selection PRIVATE tessera_selection GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_selection)
+
+# On a real dataset made by the builder library (which brings in the GL
+# renderer for the visibility coefficients, so it is its own executable).
+add_executable(test_selection_dataset real_dataset_test.cpp)
+target_link_libraries(test_selection_dataset PRIVATE tessera_selection tessera_builder GTest::gtest_main tessera_warnings)
+gtest_discover_tests(test_selection_dataset DISCOVERY_TIMEOUT 60)
