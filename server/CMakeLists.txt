@@ -1,5 +1,6 @@
 add_subdirectory(render)
 add_subdirectory(ooc)
+add_subdirectory(selection)
 
 # The tile server: one MPI rank per tile.
 find_package(MPI REQUIRED COMPONENTS CXX)
