@@ -13,13 +13,17 @@ else()
 endif()
 
 add_library(tessera_render STATIC
+  gl_common.cpp
   scene_renderer.cpp
   chunker.cpp
+  range_allocator.cpp
+  node_renderer.cpp
+  box_visibility.cpp
   ${platform_sources}
 )
 target_compile_definitions(tessera_render PUBLIC GL_GLEXT_PROTOTYPES)
 target_link_libraries(tessera_render
-  PUBLIC tessera_common OpenGL::OpenGL
+  PUBLIC tessera_common tessera_dataset OpenGL::OpenGL
   PRIVATE ${platform_libs} tessera_warnings)
 
 # Reference renderer: one process draws the whole wall, or one tile, into a file.

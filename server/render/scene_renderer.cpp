@@ -25,98 +25,12 @@
 #include <glm/mat3x3.hpp>
 
 #include "server/render/chunker.h"
+#include "server/render/gl_common.h"
 
 namespace tessera {
 namespace {
 
-// Sky behind the scene, linear RGB.
-constexpr float kBackground[4] = {0.10f, 0.12f, 0.15f, 1.0f};
-// Colour of meshes that carry none.
-constexpr Rgba8 kDefaultColor{180, 180, 180, 255};
-
-// 20 bytes per vertex: float offset from the chunk origin, a normal in
-// GL_INT_2_10_10_10_REV (signed normalized), RGBA8 normalized.
-struct PackedVertex {
-  float offset[3];
-  std::uint32_t normal;
-  std::uint8_t color[4];
-};
-static_assert(sizeof(PackedVertex) == 20);
-
-std::uint32_t packNormal(const glm::vec3& n) {
-  const auto component = [](float v) {
-    const float clamped = std::isfinite(v) ? std::clamp(v, -1.0f, 1.0f) : 0.0f;
-    const int q = static_cast<int>(std::lround(clamped * 511.0f));
-    return static_cast<std::uint32_t>(q) & 0x3FFu;
-  };
-  return component(n.x) | (component(n.y) << 10) | (component(n.z) << 20);
-}
-
-// Locations fixed in the shaders (GL 4.3 explicit uniform locations).
-constexpr GLint kMvpLocation = 0;
-constexpr GLint kModelViewLocation = 1;
-
-// A headlight: a point light at the eye, two-sided Lambert plus ambient,
-// evaluated per vertex (Gouraud): on llvmpipe it saves 10-30% of a frame's
-// CPU time against per-fragment lighting, as only one colour is interpolated.
-// It depends only on camera-space positions, never on the viewport, so a tile
-// shades exactly like the same pixels of the whole wall.
-const char* const kVertexShader = R"(#version 450 core
-layout(location = 0) in vec3 a_offset;   // metres from the chunk origin
-layout(location = 1) in vec3 a_normal;   // world frame
-layout(location = 2) in vec4 a_color;
-layout(location = 0) uniform mat4 u_mvp;         // proj * view rotation * (origin - eye)
-layout(location = 1) uniform mat4 u_model_view;  // view rotation * (origin - eye)
-out vec3 v_color;
-const float kAmbient = 0.25;
-void main() {
-  gl_Position = u_mvp * vec4(a_offset, 1.0);
-  vec3 position_cam = (u_model_view * vec4(a_offset, 1.0)).xyz;
-  vec3 normal_cam = mat3(u_model_view) * a_normal;
-  float normal_len2 = dot(normal_cam, normal_cam);
-  float eye_len2 = dot(position_cam, position_cam);
-  float lambert = 1.0;
-  if (normal_len2 > 0.0 && eye_len2 > 0.0) {
-    lambert = abs(dot(normal_cam, -position_cam)) * inversesqrt(normal_len2 * eye_len2);
-  }
-  v_color = a_color.rgb * (kAmbient + (1.0 - kAmbient) * lambert);
-}
-)";
-
-const char* const kFragmentShader = R"(#version 450 core
-in vec3 v_color;
-layout(location = 0) out vec4 o_color;
-void main() { o_color = vec4(v_color, 1.0); }
-)";
-
-bool compileShader(GLenum type, const char* source, GLuint& shader, std::string& error) {
-  shader = glCreateShader(type);
-  glShaderSource(shader, 1, &source, nullptr);
-  glCompileShader(shader);
-  GLint ok = GL_FALSE;
-  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
-  if (ok == GL_TRUE) return true;
-  GLint length = 0;
-  glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &length);
-  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-  glGetShaderInfoLog(shader, length, nullptr, log.data());
-  error = std::string(type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
-          " shader does not compile: " + log.c_str();
-  glDeleteShader(shader);
-  shader = 0;
-  return false;
-}
-
-const char* glErrorName(GLenum code) {
-  switch (code) {
-    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
-    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
-    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
-    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
-    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
-    default: return "unknown GL error";
-  }
-}
+using gl::PackedVertex;
 
 double millisecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
@@ -139,12 +53,10 @@ struct SceneRenderer::Impl {
     std::uint32_t chunk;
   };
 
-  int width_ = 0, height_ = 0;
-  GLuint framebuffer_ = 0, color_buffer_ = 0, depth_buffer_ = 0;
+  gl::RenderTarget target_;
   GLuint program_ = 0, vertex_array_ = 0, vertex_buffer_ = 0, index_buffer_ = 0;
   std::vector<ChunkRecord> chunks_;
-  std::vector<Visible> visible_;             // reused by every draw()
-  std::vector<std::uint8_t> readback_rgba_;  // reused by every readback()
+  std::vector<Visible> visible_;  // reused by every draw()
 
   ~Impl() {
     releaseMesh();
@@ -159,36 +71,10 @@ struct SceneRenderer::Impl {
   }
 
   void releaseTargets() {
-    if (framebuffer_ != 0) glDeleteFramebuffers(1, &framebuffer_);
-    if (color_buffer_ != 0) glDeleteRenderbuffers(1, &color_buffer_);
-    if (depth_buffer_ != 0) glDeleteRenderbuffers(1, &depth_buffer_);
+    target_.release();
     if (vertex_array_ != 0) glDeleteVertexArrays(1, &vertex_array_);
     if (program_ != 0) glDeleteProgram(program_);
-    framebuffer_ = color_buffer_ = depth_buffer_ = vertex_array_ = program_ = 0;
-  }
-
-  bool createProgram(std::string& error) {
-    GLuint vs = 0, fs = 0;
-    if (!compileShader(GL_VERTEX_SHADER, kVertexShader, vs, error)) return false;
-    if (!compileShader(GL_FRAGMENT_SHADER, kFragmentShader, fs, error)) {
-      glDeleteShader(vs);
-      return false;
-    }
-    program_ = glCreateProgram();
-    glAttachShader(program_, vs);
-    glAttachShader(program_, fs);
-    glLinkProgram(program_);
-    glDeleteShader(vs);
-    glDeleteShader(fs);
-    GLint ok = GL_FALSE;
-    glGetProgramiv(program_, GL_LINK_STATUS, &ok);
-    if (ok == GL_TRUE) return true;
-    GLint length = 0;
-    glGetProgramiv(program_, GL_INFO_LOG_LENGTH, &length);
-    std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-    glGetProgramInfoLog(program_, length, nullptr, log.data());
-    error = std::string("shader program does not link: ") + log.c_str();
-    return false;
+    vertex_array_ = program_ = 0;
   }
 
   void bindVertexFormat() {
@@ -203,72 +89,15 @@ SceneRenderer::~SceneRenderer() = default;
 bool SceneRenderer::init(int width_px, int height_px, std::string& error) {
   Impl& s = *impl_;
   s.releaseTargets();
-  if (width_px <= 0 || height_px <= 0) {
-    error = "render size " + std::to_string(width_px) + "x" + std::to_string(height_px) +
-            " is not positive";
-    return false;
-  }
-  GLint major = 0, minor = 0;
-  glGetIntegerv(GL_MAJOR_VERSION, &major);
-  glGetIntegerv(GL_MINOR_VERSION, &minor);
-  if (major < 4 || (major == 4 && minor < 5)) {
-    const GLubyte* version = glGetString(GL_VERSION);
-    error = "needs a current OpenGL 4.5 core context; have " +
-            std::string(version ? reinterpret_cast<const char*>(version) : "none");
-    return false;
-  }
-  GLint max_renderbuffer = 0;
-  GLint max_viewport[2] = {0, 0};
-  glGetIntegerv(GL_MAX_RENDERBUFFER_SIZE, &max_renderbuffer);
-  glGetIntegerv(GL_MAX_VIEWPORT_DIMS, max_viewport);
-  const int limit = std::min({max_renderbuffer, max_viewport[0], max_viewport[1]});
-  if (width_px > limit || height_px > limit) {
-    error = "render size " + std::to_string(width_px) + "x" + std::to_string(height_px) +
-            " exceeds the driver's limit of " + std::to_string(limit) + " pixels a side";
-    return false;
-  }
-  s.width_ = width_px;
-  s.height_ = height_px;
-
-  glCreateRenderbuffers(1, &s.color_buffer_);
-  glNamedRenderbufferStorage(s.color_buffer_, GL_RGBA8, width_px, height_px);
-  glCreateRenderbuffers(1, &s.depth_buffer_);
-  glNamedRenderbufferStorage(s.depth_buffer_, GL_DEPTH_COMPONENT32F, width_px, height_px);
-  glCreateFramebuffers(1, &s.framebuffer_);
-  glNamedFramebufferRenderbuffer(s.framebuffer_, GL_COLOR_ATTACHMENT0, GL_RENDERBUFFER,
-                                 s.color_buffer_);
-  glNamedFramebufferRenderbuffer(s.framebuffer_, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER,
-                                 s.depth_buffer_);
-  glNamedFramebufferDrawBuffer(s.framebuffer_, GL_COLOR_ATTACHMENT0);
-  glNamedFramebufferReadBuffer(s.framebuffer_, GL_COLOR_ATTACHMENT0);
-  const GLenum status = glCheckNamedFramebufferStatus(s.framebuffer_, GL_FRAMEBUFFER);
-  if (status != GL_FRAMEBUFFER_COMPLETE) {
-    char code[16];
-    std::snprintf(code, sizeof code, "0x%04X", status);
-    error = std::string("framebuffer (RGBA8 + DEPTH_COMPONENT32F) is incomplete: status ") + code;
-    return false;
-  }
-  if (!s.createProgram(error)) return false;
-
-  glCreateVertexArrays(1, &s.vertex_array_);
-  glEnableVertexArrayAttrib(s.vertex_array_, 0);
-  glVertexArrayAttribFormat(s.vertex_array_, 0, 3, GL_FLOAT, GL_FALSE,
-                            offsetof(PackedVertex, offset));
-  glVertexArrayAttribBinding(s.vertex_array_, 0, 0);
-  glEnableVertexArrayAttrib(s.vertex_array_, 1);
-  glVertexArrayAttribFormat(s.vertex_array_, 1, 4, GL_INT_2_10_10_10_REV, GL_TRUE,
-                            offsetof(PackedVertex, normal));
-  glVertexArrayAttribBinding(s.vertex_array_, 1, 0);
-  glEnableVertexArrayAttrib(s.vertex_array_, 2);
-  glVertexArrayAttribFormat(s.vertex_array_, 2, 4, GL_UNSIGNED_BYTE, GL_TRUE,
-                            offsetof(PackedVertex, color));
-  glVertexArrayAttribBinding(s.vertex_array_, 2, 0);
+  if (!s.target_.create(width_px, height_px, error)) return false;
+  if (!gl::createLitProgram(s.program_, error)) return false;
+  s.vertex_array_ = gl::createPackedVertexArray();
   if (s.vertex_buffer_ != 0) s.bindVertexFormat();
 
   const GLenum gl_error = glGetError();
   if (gl_error != GL_NO_ERROR) {
     error = std::string("OpenGL error while creating the framebuffer and shaders: ") +
-            glErrorName(gl_error);
+            gl::errorName(gl_error);
     return false;
   }
   return true;
@@ -312,7 +141,7 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
     throw std::runtime_error("SceneRenderer::setMesh: glNamedBufferStorage of " +
                              std::to_string(vertex_total * sizeof(PackedVertex) +
                                             index_total * sizeof(std::uint32_t)) +
-                             " bytes failed: " + glErrorName(storage_error));
+                             " bytes failed: " + gl::errorName(storage_error));
   }
 
   // Upload chunk by chunk and free each as it goes, so the peak stays near
@@ -326,8 +155,8 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
       const std::uint32_t source = piece.source_vertices[i];
       PackedVertex& v = packed[i];
       std::memcpy(v.offset, &piece.offsets[i], sizeof v.offset);
-      v.normal = packNormal(normals[source]);
-      const Rgba8 c = mesh.hasColors() ? mesh.colors[source] : kDefaultColor;
+      v.normal = gl::packNormal(normals[source]);
+      const Rgba8 c = mesh.hasColors() ? mesh.colors[source] : gl::kDefaultColor;
       v.color[0] = c.r;
       v.color[1] = c.g;
       v.color[2] = c.b;
@@ -357,7 +186,7 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
 
 RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   Impl& s = *impl_;
-  assert(s.framebuffer_ != 0 && "SceneRenderer::init() must succeed before draw()");
+  assert(s.target_.framebuffer() != 0 && "SceneRenderer::init() must succeed before draw()");
   RenderStats stats;
   stats.chunks_total = static_cast<std::uint32_t>(s.chunks_.size());
 
@@ -385,32 +214,15 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   stats.cull_ms = millisecondsSince(cull_start);
 
   const auto draw_start = std::chrono::steady_clock::now();
-  glBindFramebuffer(GL_DRAW_FRAMEBUFFER, s.framebuffer_);
-  glViewport(0, 0, s.width_, s.height_);
-  glDisable(GL_SCISSOR_TEST);
-  glDisable(GL_BLEND);
-  glDisable(GL_CULL_FACE);  // meshes may have inconsistent winding
-  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
-  glDepthMask(GL_TRUE);
-  glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
-  glClearNamedFramebufferfv(s.framebuffer_, GL_COLOR, 0, kBackground);
-  const GLfloat far_depth = 0.0f;  // reversed-Z: 0 is the far plane
-  glClearNamedFramebufferfv(s.framebuffer_, GL_DEPTH, 0, &far_depth);
-  glEnable(GL_DEPTH_TEST);
-  glDepthFunc(GL_GREATER);
+  s.target_.beginFrame();
   glUseProgram(s.program_);
   glBindVertexArray(s.vertex_array_);
   const glm::dmat4 projection = projectionReversedZ(frustum);
   for (const Impl::Visible& v : s.visible_) {
     const Impl::ChunkRecord& chunk = s.chunks_[v.chunk];
-    // Relative to the eye: the large world coordinates cancel here, in double,
-    // and only the small (origin - eye) translation reaches float.
-    const glm::dmat4 model_view =
-        view_rotation * glm::translate(glm::dmat4(1.0), chunk.center - camera.position);
-    const glm::mat4 mvp(projection * model_view);
-    const glm::mat4 mv(model_view);
-    glProgramUniformMatrix4fv(s.program_, kMvpLocation, 1, GL_FALSE, glm::value_ptr(mvp));
-    glProgramUniformMatrix4fv(s.program_, kModelViewLocation, 1, GL_FALSE, glm::value_ptr(mv));
+    // Relative to the eye: the large world coordinates cancel in double, and
+    // only the small (origin - eye) translation reaches float.
+    gl::setLitTransform(s.program_, projection, view_rotation, chunk.center, camera.position);
     glDrawElementsBaseVertex(GL_TRIANGLES, chunk.index_count, GL_UNSIGNED_INT,
                              reinterpret_cast<const void*>(chunk.first_index * sizeof(std::uint32_t)),
                              chunk.base_vertex);
@@ -427,30 +239,12 @@ void SceneRenderer::finish() { glFinish(); }
 
 RgbImage SceneRenderer::readback() {
   Impl& s = *impl_;
-  assert(s.framebuffer_ != 0 && "SceneRenderer::init() must succeed before readback()");
-  glFinish();
-  const std::size_t w = static_cast<std::size_t>(s.width_), h = static_cast<std::size_t>(s.height_);
-  s.readback_rgba_.resize(w * h * 4);
-  glBindFramebuffer(GL_READ_FRAMEBUFFER, s.framebuffer_);
-  glPixelStorei(GL_PACK_ALIGNMENT, 1);
-  glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
-  glReadPixels(0, 0, s.width_, s.height_, GL_RGBA, GL_UNSIGNED_BYTE, s.readback_rgba_.data());
-  // GL rows run bottom to top; RgbImage rows top to bottom.
-  RgbImage image(s.width_, s.height_);
-  for (std::size_t y = 0; y < h; ++y) {
-    const std::uint8_t* src = s.readback_rgba_.data() + (h - 1 - y) * w * 4;
-    std::uint8_t* dst = image.row(static_cast<int>(y));
-    for (std::size_t x = 0; x < w; ++x) {
-      dst[3 * x + 0] = src[4 * x + 0];
-      dst[3 * x + 1] = src[4 * x + 1];
-      dst[3 * x + 2] = src[4 * x + 2];
-    }
-  }
-  return image;
+  assert(s.target_.framebuffer() != 0 && "SceneRenderer::init() must succeed before readback()");
+  return s.target_.readback();
 }
 
-unsigned SceneRenderer::framebuffer() const { return impl_->framebuffer_; }
-int SceneRenderer::width() const { return impl_->width_; }
-int SceneRenderer::height() const { return impl_->height_; }
+unsigned SceneRenderer::framebuffer() const { return impl_->target_.framebuffer(); }
+int SceneRenderer::width() const { return impl_->target_.width(); }
+int SceneRenderer::height() const { return impl_->target_.height(); }
 
 }  // namespace tessera

@@ -1,0 +1,96 @@
+// What the renderers in server/render share, so that the in-memory path
+// (SceneRenderer) and the out-of-core path (NodeRenderer) shade alike by
+// construction: the 20-byte vertex, the headlight program, the framebuffer
+// object (RGBA8 + DEPTH_COMPONENT32F, reversed-Z) and its readback.
+// Internal to server/render; public headers do not include it.
+//
+// All calls must come from the thread whose GL context is current.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include <GL/gl.h>
+#include <GL/glext.h>
+#include <glm/mat4x4.hpp>
+#include <glm/vec3.hpp>
+
+#include "common/image.h"
+#include "common/mesh.h"
+
+namespace tessera::gl {
+
+// Sky behind the scene, linear RGB.
+constexpr float kBackground[4] = {0.10f, 0.12f, 0.15f, 1.0f};
+// Colour of vertices that carry none.
+constexpr Rgba8 kDefaultColor{180, 180, 180, 255};
+
+// 20 bytes per vertex: float offset from the node or chunk origin (metres), a
+// normal in GL_INT_2_10_10_10_REV (signed normalized; 0 means "no normal",
+// drawn unlit at full colour), RGBA8 normalized.
+struct PackedVertex {
+  float offset[3];
+  std::uint32_t normal;
+  std::uint8_t color[4];
+};
+static_assert(sizeof(PackedVertex) == 20);
+
+std::uint32_t packNormal(const glm::vec3& n);
+
+const char* errorName(GLenum code);
+
+// Compiles and links a vertex + fragment program. On failure returns false,
+// leaves `program` 0 and says which stage failed with the driver's log.
+bool compileProgram(const char* vertex_source, const char* fragment_source, GLuint& program,
+                    std::string& error);
+
+// The headlight program: two-sided Lambert plus ambient, per vertex. Uniform
+// locations are fixed: kMvpLocation (projection * view rotation *
+// translate(origin - eye)) and kModelViewLocation (view rotation *
+// translate(origin - eye)), both float matrices computed in double.
+constexpr GLint kMvpLocation = 0;
+constexpr GLint kModelViewLocation = 1;
+bool createLitProgram(GLuint& program, std::string& error);
+// Loads the two matrices of one node or chunk whose origin is `origin_m`
+// (world, double) for `camera_position_m`; the large coordinates cancel in
+// double before anything reaches float (invariant 7).
+void setLitTransform(GLuint program, const glm::dmat4& projection, const glm::dmat4& view_rotation,
+                     const glm::dvec3& origin_m, const glm::dvec3& camera_position_m);
+
+// A vertex array with PackedVertex's three attributes on binding 0 (no
+// buffer bound yet). The caller owns it (glDeleteVertexArrays).
+GLuint createPackedVertexArray();
+
+// The offscreen framebuffer every renderer draws into.
+class RenderTarget {
+ public:
+  RenderTarget() = default;
+  ~RenderTarget() { release(); }
+  RenderTarget(const RenderTarget&) = delete;
+  RenderTarget& operator=(const RenderTarget&) = delete;
+
+  // Checks for an OpenGL 4.5 context and the driver's size limits, then
+  // creates the FBO. Returns false with `error` on failure.
+  bool create(int width_px, int height_px, std::string& error);
+  void release();
+  // Binds the FBO for drawing with the renderers' fixed state (no blending,
+  // no face culling, reversed-Z GL_GREATER with ZERO_TO_ONE clip depth) and
+  // clears colour to kBackground and depth to 0 (the far plane).
+  void beginFrame();
+  // Binds the FBO and sets that state without clearing.
+  void bindForDrawing();
+  // glFinish, then the colour buffer, rows top to bottom.
+  RgbImage readback();
+
+  GLuint framebuffer() const { return framebuffer_; }
+  int width() const { return width_; }
+  int height() const { return height_; }
+
+ private:
+  int width_ = 0, height_ = 0;
+  GLuint framebuffer_ = 0, color_buffer_ = 0, depth_buffer_ = 0;
+  std::vector<std::uint8_t> readback_rgba_;
+};
+
+}  // namespace tessera::gl
