@@ -56,3 +56,10 @@ add_test(NAME tessera_render_rejects_bad_vector
                  --target 0,0,0 --output ${render_out}/never.png)
 set_tests_properties(tessera_render_rejects_bad_vector PROPERTIES LABELS "render"
                      PASS_REGULAR_EXPRESSION "three comma-separated numbers")
+
+# The out-of-core renderer and the box visibility tests, headless like the
+# above; the dataset comes from the real builder in a temporary directory.
+add_executable(server_node_render_tests node_renderer_test.cpp box_visibility_test.cpp range_allocator_test.cpp)
+target_link_libraries(server_node_render_tests PRIVATE
+  tessera_render tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
+gtest_discover_tests(server_node_render_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
