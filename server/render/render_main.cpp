@@ -2,6 +2,7 @@
 // full resolution (or a single tile) of the same scene with the same renderer
 // as the tile servers, into an image file: the other side of the stitching
 // test (invariant 1). Cost: one scene load and one frame.
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -15,10 +16,12 @@
 
 #include "common/camera.h"
 #include "common/camera_path.h"
+#include "common/dataset/dataset_reader.h"
 #include "common/image_io.h"
 #include "common/wall.h"
 #include "preprocess/mesh_reader.h"
 #include "preprocess/scene_source.h"
+#include "server/render/node_renderer.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
 
@@ -69,7 +72,75 @@ struct Options {
   std::string output;
   std::uint32_t chunk_triangles = 65536;
   int repeat = 1;
+  std::string dataset_dir;
+  std::uint64_t arena_mib = 512;
 };
+
+struct DatasetFrame {
+  std::uint64_t triangles = 0;
+  std::uint32_t leaves_drawn = 0, leaves_total = 0, passes = 0;
+  std::uint64_t bytes_read = 0;
+};
+
+// The "finest level, draw everything" reference of the out-of-core path:
+// every leaf that may intersect the frustum, at level 0, nearest first,
+// through the tile servers' NodeRenderer. Leaves go to the arena in passes
+// when they do not fit at once (the depth buffer carries over), so any
+// dataset draws with a bounded arena. Throws InputError naming the file on
+// bad payloads.
+DatasetFrame drawDatasetLeaves(const dataset::DatasetReader& reader, NodeRenderer& renderer, const Camera& camera,
+                               const Frustum& frustum) {
+  DatasetFrame frame;
+  const dataset::Hierarchy& h = reader.hierarchy();
+  const glm::dmat3 rotation(viewRotation(camera));
+  const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
+  const FrustumPlanes planes = frustumPlanes(frustum);
+  std::vector<std::pair<double, std::uint32_t>> leaves;
+  for (std::uint32_t i = 0; i < h.nodes.size(); ++i) {
+    const dataset::NodeRecord& n = h.nodes[i];
+    if (n.child_count != 0 || n.level_count == 0) continue;
+    ++frame.leaves_total;
+    const glm::dvec3 center_cam = rotation * (n.box.center() - camera.position);
+    if (boxMayBeVisible(planes, center_cam, axes_cam, n.box.size() * 0.5)) {
+      leaves.push_back({glm::dot(center_cam, center_cam), i});
+    }
+  }
+  std::sort(leaves.begin(), leaves.end());
+  renderer.releaseAll();
+  renderer.beginFrame(camera, frustum);
+  std::vector<NodeKey> pass;
+  std::string error;
+  std::size_t next = 0;
+  while (next < leaves.size()) {
+    pass.clear();
+    while (next < leaves.size()) {
+      const std::uint32_t node = leaves[next].second;
+      auto geometry = std::make_shared<dataset::NodeGeometry>();
+      if (!reader.loadLevel(node, 0, *geometry, error)) throw InputError(error);
+      const UploadResult result = renderer.upload({node, 0}, h.nodes[node].origin, geometry);
+      if (result == UploadResult::kNoSpace && !pass.empty()) break;  // draw this pass, then retry
+      if (result == UploadResult::kNoSpace || result == UploadResult::kTooLarge) {
+        throw InputError(reader.dir() + ": node " + std::to_string(node) + " level 0 (" +
+                         std::to_string(geometry->vertexCount()) + " vertices, " +
+                         std::to_string(geometry->triangleCount()) + " triangles) does not fit the " +
+                         std::to_string(renderer.arenaBytes()) + "-byte arena; raise --arena-mib");
+      }
+      frame.bytes_read += h.nodes[node].levels[0].length;
+      if (result == UploadResult::kQueued) pass.push_back({node, 0});
+      ++next;
+    }
+    renderer.pumpUploads(0);
+    const NodeDrawStats stats = renderer.draw(pass);
+    frame.triangles += stats.triangles;
+    frame.leaves_drawn += stats.levels_drawn;
+    ++frame.passes;
+    if (next < leaves.size()) {
+      renderer.finish();  // the arena is rewritten next; let this pass rasterize first
+      renderer.releaseAll();
+    }
+  }
+  return frame;
+}
 
 int run(int argc, char** argv) {
   Options opt;
@@ -81,13 +152,17 @@ int run(int argc, char** argv) {
       "--time T seconds) or from --eye/--target/--up/--fov. Frame K of a path is the camera at\n"
       "t0 + K / rate, exactly as tessera-client samples it, so the image can be compared with\n"
       "the wall's own capture of that frame.\n\n"
+      "With --dataset DIR it draws a dataset (tessera-build) instead: every leaf at level 0 through\n"
+      "the tile servers' node renderer, the out-of-core path's \"finest level\" reference.\n\n"
       "Vectors are X,Y,Z; one that starts with a minus sign needs '=': --eye=-80,-60,25.\n"
       "Errors (bad wall file, path, mesh, options, no EGL) print a message and exit with 1.\n\n"
       "Examples:\n"
       "  tessera-render --wall config/wall_2x2.json --path config/paths/plant_orbit.path\n"
       "                 --frame 30 --rate 30 --output whole.png\n"
       "  tessera-render --wall config/wall_2x2.json --eye=-80,-60,25 --target 0,0,5 --tile 1\n"
-      "                 --output tile1.png",
+      "                 --output tile1.png\n"
+      "  tessera-render --wall config/wall_2x2.json --dataset plant.tess --path config/paths/plant_orbit.path\n"
+      "                 --frame 30 --output whole-dataset.png",
       "tessera-render");
   app.add_option("--wall", opt.wall_path, "wall configuration (JSON), e.g. config/wall_2x2.json")
       ->required();
@@ -146,6 +221,18 @@ int run(int argc, char** argv) {
                  "draw the frame N times and report the last (the first includes shader compilation)")
       ->capture_default_str()
       ->check(CLI::Range(1, 1000));
+  auto* dataset_opt =
+      app.add_option("--dataset", opt.dataset_dir,
+                     "draw a dataset directory (tessera-build) instead of a scene: every leaf at level 0, the\n"
+                     "out-of-core path's \"finest level, draw everything\" reference")
+          ->check(CLI::ExistingDirectory)
+          ->group("Dataset");
+  app.add_option("--arena-mib", opt.arena_mib,
+                 "GPU geometry arena for --dataset in MiB; leaves that do not fit go in further passes")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 1 << 16))
+      ->needs(dataset_opt)
+      ->group("Dataset");
   app.add_option("--output", opt.output, "image file to write (.png, .exr, ...)")->required();
 
   try {
@@ -224,6 +311,44 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "tessera-render: %s platform: %s\n", platform->name(), error.c_str());
     return 1;
   }
+  const std::string what = opt.tile ? "tile " + std::to_string(*opt.tile) : std::string("whole wall");
+  if (!opt.dataset_dir.empty()) {
+    if (!opt.scene.mesh_path.empty()) {
+      std::fprintf(stderr, "tessera-render: --dataset and --mesh exclude each other; give one\n");
+      return 1;
+    }
+    dataset::DatasetReader reader;
+    if (!reader.open(opt.dataset_dir, error)) {
+      std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+      return 1;
+    }
+    NodeRenderer nodes;
+    if (!nodes.init(width, height, {opt.arena_mib << 20, 0}, error)) {
+      std::fprintf(stderr, "tessera-render: node renderer: %s\n", error.c_str());
+      return 1;
+    }
+    DatasetFrame frame;
+    double frame_ms = 0.0;
+    for (int i = 0; i < opt.repeat; ++i) {
+      const auto frame_start = std::chrono::steady_clock::now();
+      frame = drawDatasetLeaves(reader, nodes, camera, frustum);
+      nodes.finish();
+      frame_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+    }
+    if (!writeImage(opt.output, nodes.readback(), error)) {
+      std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf(
+        "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%u of %u leaves at level 0, "
+        "%u pass%s, %.1f MB read), frame with reads %.1f ms -> %s\n",
+        what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
+        static_cast<unsigned long long>(frame.triangles), frame.leaves_drawn, frame.leaves_total, frame.passes,
+        frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, frame_ms, opt.output.c_str());
+    return 0;
+  }
+
   SceneRenderer renderer;
   if (!renderer.init(width, height, error)) {
     std::fprintf(stderr, "tessera-render: renderer: %s\n", error.c_str());
@@ -253,7 +378,6 @@ int run(int argc, char** argv) {
     return 1;
   }
 
-  const std::string what = opt.tile ? "tile " + std::to_string(*opt.tile) : std::string("whole wall");
   std::printf(
       "tessera-render: %s %dx%d, %s; %s; %llu triangles drawn (%u of %u chunks), cull %.2f ms, "
       "frame %.1f ms (%.2f M triangles/s), scene load and upload %.0f ms -> %s\n",

@@ -63,3 +63,34 @@ add_executable(server_node_render_tests node_renderer_test.cpp box_visibility_te
 target_link_libraries(server_node_render_tests PRIVATE
   tessera_render tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(server_node_render_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
+
+# tessera-render --dataset: the out-of-core "draw everything" reference (in
+# two arena passes) against the in-memory renderer for one tile of the same
+# 60k-triangle plant. Tolerance (idiff): at most 0.2% of pixels off by more
+# than 32/255 and 0.5% by more than 2/255 (16-bit positions and 8-bit
+# normals in the dataset).
+find_program(TESSERA_IDIFF idiff)
+set(dataset_out ${CMAKE_CURRENT_BINARY_DIR}/dataset_out)
+add_test(NAME tessera_render_dataset_setup
+         COMMAND tessera-build plant:60000 -o ${dataset_out}/plant.tess --max-triangles-per-leaf 2000 --overwrite)
+set_tests_properties(tessera_render_dataset_setup PROPERTIES FIXTURES_SETUP render_dataset LABELS "render")
+add_test(NAME tessera_render_dataset_tile
+         COMMAND tessera-render --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json
+                 --dataset ${dataset_out}/plant.tess --arena-mib 1 --tile 2
+                 --path ${PROJECT_SOURCE_DIR}/config/paths/plant_orbit.path --frame 3 --rate 30
+                 --output ${dataset_out}/tile2_dataset.png)
+set_tests_properties(tessera_render_dataset_tile PROPERTIES FIXTURES_REQUIRED render_dataset
+                     FIXTURES_SETUP render_dataset_images LABELS "render"
+                     PASS_REGULAR_EXPRESSION "tile 2 [0-9]+x[0-9]+.*leaves at level 0, [2-9] passes")
+add_test(NAME tessera_render_dataset_mesh_tile
+         COMMAND tessera-render --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json --triangles 60000 --tile 2
+                 --path ${PROJECT_SOURCE_DIR}/config/paths/plant_orbit.path --frame 3 --rate 30
+                 --output ${dataset_out}/tile2_mesh.png)
+set_tests_properties(tessera_render_dataset_mesh_tile PROPERTIES FIXTURES_SETUP render_dataset_images LABELS "render")
+if(TESSERA_IDIFF)
+  add_test(NAME tessera_render_dataset_matches_mesh
+           COMMAND ${TESSERA_IDIFF} -fail 0.126 -failpercent 0.2 -warn 0.0079 -warnpercent 0.5
+                   ${dataset_out}/tile2_dataset.png ${dataset_out}/tile2_mesh.png)
+  set_tests_properties(tessera_render_dataset_matches_mesh PROPERTIES FIXTURES_REQUIRED render_dataset_images
+                       LABELS "render")
+endif()
