@@ -8,6 +8,7 @@
 #   scripts/run_wall.sh                      # 2x2 wall, 2M-triangle plant, built-in fly-through
 #   scripts/run_wall.sh --triangles 200000 --frames 30 --out out/small
 #   scripts/run_wall.sh --window --interactive   # real windows per tile + the interactive client
+#   scripts/run_wall.sh --dataset out/plant20m.tess   # out of core, a dataset from tessera-build
 #
 # Every option is listed by --help.
 set -euo pipefail
@@ -25,6 +26,8 @@ port=${TESSERA_PORT:-7450}
 display=headless
 interactive=0
 mesh=
+dataset=
+server_args=()
 thumb=8
 mosaic_every=10
 
@@ -36,6 +39,8 @@ Usage: scripts/run_wall.sh [options]
   --triangles N      triangles of the built-in plant scene (default 2000000)
   --seed S           seed of the plant generator (default 1)
   --mesh FILE        draw this .obj/.ply instead of the plant
+  --dataset DIR      draw this dataset (tessera-build) out of core instead of a scene in memory
+  --server-args "A"  more tessera-server options, e.g. "--cache-mb 256 --error-px 2" (see tessera-server --help)
   --frames N         play at most N frames of the path (default: all of it)
   --rate HZ          path sampling rate, frames per second of path time (default 10)
   --out DIR          output folder (default out/wall)
@@ -54,6 +59,8 @@ while (($#)); do
     --triangles) triangles=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
     --mesh) mesh=$2; shift 2 ;;
+    --dataset) dataset=$2; shift 2 ;;
+    --server-args) read -r -a more <<<"$2"; server_args+=("${more[@]}"); shift 2 ;;
     --frames) frames=$2; shift 2 ;;
     --rate) rate=$2; shift 2 ;;
     --out) out=$2; shift 2 ;;
@@ -83,6 +90,7 @@ rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall
   "$out"/stats.csv "$out"/summary.txt "$out"/summary.json
 scene=(--triangles "$triangles" --seed "$seed")
 [[ -n $mesh ]] && scene=(--mesh "$mesh")
+[[ -n $dataset ]] && scene=(--dataset "$dataset")
 
 client=("$build/bin/tessera-client" --wall "$wall" --port "$port" --out "$out" --mosaic-every "$mosaic_every")
 if ((interactive)); then
@@ -92,14 +100,15 @@ else
   [[ -n $frames ]] && client+=(--frames "$frames")
 fi
 
-echo "Tessera: $tiles tiles ($(basename "$wall")), scene: ${mesh:-plant of $triangles triangles}, output: $out"
+what=${dataset:+dataset $dataset}
+echo "Tessera: $tiles tiles ($(basename "$wall")), scene: ${what:-${mesh:-plant of $triangles triangles}}, output: $out"
 "${client[@]}" &
 client_pid=$!
 # llvmpipe threads per rank: the machine's cores shared among the ranks.
 lp_threads=$(( $(nproc) / tiles )); ((lp_threads >= 1)) || lp_threads=1
 LP_NUM_THREADS=$lp_threads "$mpiexec" -n "$tiles" "$build/bin/tessera-server" --wall "$wall" \
   --client "127.0.0.1:$port" "${scene[@]}" --thumb-factor "$thumb" --capture-dir "$out" \
-  --display "$display" --quiet &
+  --display "$display" --quiet ${server_args[@]+"${server_args[@]}"} &
 servers_pid=$!
 
 wait -n "$client_pid" "$servers_pid" || true

@@ -9,9 +9,10 @@ add_executable(tessera-server
   server_main.cpp
   client_link.cpp
   frame_sync.cpp
+  dataset_tile.cpp
 )
 target_link_libraries(tessera-server PRIVATE
-  tessera_render tessera_input tessera_image_io tessera_common
+  tessera_ooc tessera_selection tessera_render tessera_input tessera_image_io tessera_common
   MPI::MPI_CXX Boost::system CLI11::CLI11 Threads::Threads tessera_warnings)
 # Launch with this, never a bare `mpirun`: /usr/bin/mpiexec is an alternatives
 # link that flips to OpenMPI's when that is installed too (ParaView pulls it

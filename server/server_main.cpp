@@ -24,9 +24,11 @@
 #include "preprocess/mesh_reader.h"
 #include "preprocess/scene_source.h"
 #include "server/client_link.h"
+#include "server/dataset_tile.h"
 #include "server/frame_sync.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
+#include "server/selection/selection_view.h"
 
 namespace {
 
@@ -56,6 +58,8 @@ struct Options {
   std::string display = "config";
   std::uint32_t chunk_triangles = 65536;
   bool quiet = false;
+  // Out-of-core: draw a dataset directory (tessera-build) instead of a scene.
+  DatasetTileSettings dataset;
 };
 
 // Writes this rank's tile and gathers the whole wall on rank 0, which writes
@@ -131,17 +135,32 @@ int run(const Options& opt, int rank, int size) {
     platform = makeHeadlessPlatform();
   }
   std::string error;
+  const bool out_of_core = !opt.dataset.dataset_dir.empty();
   SceneRenderer renderer;
+  DatasetTile dataset_tile;
   bool ok = platform != nullptr;
   if (ok && !platform->init(width, height, error)) {
     std::fprintf(stderr, "[tile %d] %s platform: %s\n", rank, platform->name(), error.c_str());
     ok = false;
   }
-  if (ok && !renderer.init(width, height, error)) {
+  if (ok && out_of_core) {
+    const auto t0 = Clock::now();
+    if (dataset_tile.init(opt.dataset, width, height, error)) {
+      if (!opt.quiet) {
+        std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", rank,
+                     opt.dataset.dataset_dir.c_str(), static_cast<unsigned long long>(dataset_tile.totalTriangles()),
+                     dataset_tile.hierarchy().nodes.size(), msSince(t0) / 1000.0);
+        if (rank == 0) std::fprintf(stderr, "%s", dataset_tile.choices().c_str());
+      }
+    } else {
+      std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
+      ok = false;
+    }
+  } else if (ok && !renderer.init(width, height, error)) {
     std::fprintf(stderr, "[tile %d] renderer: %s\n", rank, error.c_str());
     ok = false;
   }
-  if (ok) {
+  if (ok && !out_of_core) {
     // Each rank reads its own copy of the scene (a shared or local path), so
     // one rank can fail where the others succeed: agree before going on.
     try {
@@ -190,7 +209,7 @@ int run(const Options& opt, int rank, int size) {
     const SyncResult agreed = sync.exchange(in);
 
     if (have_pending) {  // frame N: past the barrier, swap and report
-      platform->present(renderer.framebuffer(), width, height);
+      platform->present(out_of_core ? dataset_tile.framebuffer() : renderer.framebuffer(), width, height);
       pending.barrier_ms = static_cast<float>(agreed.wait_ms);
       pending.frame_ms = static_cast<float>(msSince(frame_start));
       barrier_sum_ms += agreed.wait_ms;
@@ -222,27 +241,53 @@ int run(const Options& opt, int rank, int size) {
     const bool want_capture = !opt.capture_dir.empty() && agreed.capture_seq <= agreed.seq;
     const double sync_ms = msSince(frame_start);
 
-    const Frustum frustum = tileFrustum(wall, cam.camera, rank);
-    const RenderStats rs = renderer.draw(cam.camera, frustum);
-    const auto t_read = Clock::now();
-    renderer.finish();
+    pending = {};
+    const auto t_read = [&] {
+      if (out_of_core) {
+        const selection::SelectionView view = selection::tileView(wall, cam.camera, rank, opt.dataset.ray_fraction);
+        const double shown_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+        const DatasetFrameStats ds = dataset_tile.draw(view, shown_s);
+        pending.triangles = ds.triangles;
+        pending.chunks_drawn = ds.nodes_drawn;
+        pending.chunks_total = static_cast<std::uint32_t>(dataset_tile.hierarchy().nodes.size());
+        pending.cull_ms = static_cast<float>(ds.visibility_ms);
+        pending.draw_ms = static_cast<float>(ds.draw_ms + ds.upload_ms);
+        pending.nodes_visible = ds.nodes_visible;
+        pending.nodes_drawn = ds.nodes_drawn;
+        pending.stalls = ds.stalls;
+        pending.cache_hits = ds.cache_hits;
+        pending.cache_misses = ds.cache_misses;
+        pending.bytes_demand = ds.bytes_demand;
+        pending.bytes_prefetch = ds.bytes_prefetch;
+        pending.resident_bytes = ds.resident_bytes;
+        pending.visibility_ms = static_cast<float>(ds.visibility_ms);
+        pending.fetch_wait_ms = static_cast<float>(ds.fetch_wait_ms);
+        const auto t = Clock::now();
+        dataset_tile.finish();
+        return t;
+      }
+      const Frustum frustum = tileFrustum(wall, cam.camera, rank);
+      const RenderStats rs = renderer.draw(cam.camera, frustum);
+      pending.triangles = rs.triangles;
+      pending.chunks_drawn = rs.chunks_drawn;
+      pending.chunks_total = rs.chunks_total;
+      pending.cull_ms = static_cast<float>(rs.cull_ms);
+      pending.draw_ms = static_cast<float>(rs.draw_ms);
+      const auto t = Clock::now();
+      renderer.finish();
+      return t;
+    }();
     const bool want_thumb = link.thumbnailWanted();
     RgbImage pixels;
-    if (want_thumb || want_capture) pixels = renderer.readback();
+    if (want_thumb || want_capture) pixels = out_of_core ? dataset_tile.readback() : renderer.readback();
     const double readback_ms = msSince(t_read);
     if (want_capture) capture(opt, wall, rank, agreed.seq, pixels);
     if (want_thumb) link.offerThumbnail(std::move(pixels), opt.thumb_factor, frame, cam.seq, agreed.session);
 
-    pending = {};
     pending.tile = static_cast<std::uint32_t>(rank);
     pending.frame = frame;
     pending.seq = cam.seq;
-    pending.triangles = rs.triangles;
-    pending.chunks_drawn = rs.chunks_drawn;
-    pending.chunks_total = rs.chunks_total;
     pending.sync_ms = static_cast<float>(sync_ms);
-    pending.cull_ms = static_cast<float>(rs.cull_ms);
-    pending.draw_ms = static_cast<float>(rs.draw_ms);
     pending.readback_ms = static_cast<float>(readback_ms);
     // From the camera to the finished image, not the barrier's polling.
     pending.cpu_ms = static_cast<float>(processCpuMs() - cpu_start_ms);
@@ -298,6 +343,46 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"config", "headless", "window"}))->capture_default_str();
   app.add_option("--chunk-triangles", opt.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
   app.add_flag("--quiet", opt.quiet, "Print errors only");
+  DatasetTileSettings& ds = opt.dataset;
+  const auto group = app.add_option_group("out-of-core", "Drawing a dataset built by tessera-build");
+  group->add_option("--dataset", ds.dataset_dir,
+                    "Dataset directory (tessera-build) to draw out of core, instead of --mesh or the plant")
+      ->check(CLI::ExistingDirectory);
+  double cache_mb = static_cast<double>(ds.cache_bytes >> 20), gpu_mb = static_cast<double>(ds.gpu_bytes >> 20);
+  double prefetch_mb = 2.0, upload_mb = static_cast<double>(ds.upload_bytes_per_frame >> 20);
+  std::string visibility = "auto", lod = "auto", box_test = "flags", prefetch = "on", predictor = "quadratic";
+  group->add_option("--cache-mb", cache_mb, "CPU geometry cache (decoded levels), MiB; never exceeded")
+      ->check(CLI::Range(1.0, 1e7))->capture_default_str();
+  group->add_option("--gpu-mb", gpu_mb, "GPU arena for drawable levels, MiB")
+      ->check(CLI::Range(1.0, 1e7))->capture_default_str();
+  group->add_option("--upload-mb-per-frame", upload_mb, "Bytes uploaded to the GPU per frame at most, MiB")
+      ->check(CLI::Range(0.0, 1e7))->capture_default_str();
+  group->add_option("--error-px", ds.threshold_px, "Largest projected geometric error on screen, pixels")
+      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  group->add_option("--triangle-budget", ds.triangle_budget,
+                    "Triangles per tile and frame for the PLP front (0: none)")->capture_default_str();
+  group->add_option("--visibility", visibility,
+                    "auto (conservative cPLP, occlusion tests dropped if they cull under 5%), conservative, "
+                    "approximate (PLP to the triangle budget, no tests), frustum (frustum culling only)")
+      ->check(CLI::IsMember({"auto", "conservative", "approximate", "frustum"}))->capture_default_str();
+  group->add_option("--box-test", box_test, "Image-space box tests: flags (one draw writes flags) or queries")
+      ->check(CLI::IsMember({"flags", "queries"}))->capture_default_str();
+  group->add_option("--lod", lod, "Levels of detail: auto (off when the finest levels fit the budgets), on, off")
+      ->check(CLI::IsMember({"auto", "on", "off"}))->capture_default_str();
+  group->add_flag("--cone-culling", ds.cone_culling, "Cull back-facing nodes by normal cone (one-sided data only)");
+  group->add_option("--prefetch", prefetch, "Look-ahead prefetching: on or off")
+      ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
+  group->add_option("--predictor", predictor, "Camera prediction for prefetching: quadratic or linear")
+      ->check(CLI::IsMember({"quadratic", "linear"}))->capture_default_str();
+  group->add_option("--prefetch-frames", ds.prefetch_frames_ahead, "Frames predicted ahead")
+      ->check(CLI::Range(1, 64))->capture_default_str();
+  group->add_option("--prefetch-mb-per-frame", prefetch_mb, "Prefetch reads started per frame at most, MiB")
+      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  group->add_option("--fetch-threads", ds.fetch_threads, "Threads reading the dataset")
+      ->check(CLI::Range(1u, 64u))->capture_default_str();
+  group->add_option("--fetch-wait-ms", ds.max_fetch_wait_ms,
+                    "Wait up to this long per frame for wanted geometry (0: never, draw coarser: a stall)")
+      ->check(CLI::Range(0.0, 1e7))->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -305,6 +390,18 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return code;
   }
+  ds.cache_bytes = static_cast<std::uint64_t>(cache_mb * (1 << 20));
+  ds.gpu_bytes = static_cast<std::uint64_t>(gpu_mb * (1 << 20));
+  ds.upload_bytes_per_frame = static_cast<std::uint64_t>(upload_mb * (1 << 20));
+  ds.prefetch_bytes_per_frame = static_cast<std::uint64_t>(prefetch_mb * (1 << 20));
+  ds.lod = lod == "on" ? AutoSwitch::kOn : lod == "off" ? AutoSwitch::kOff : AutoSwitch::kAuto;
+  ds.occlusion = visibility == "conservative" ? AutoSwitch::kOn
+                 : visibility == "frustum"    ? AutoSwitch::kOff
+                                              : AutoSwitch::kAuto;
+  ds.approximate_only = visibility == "approximate";
+  ds.box_test = box_test == "queries" ? BoxTestMethod::kOcclusionQueries : BoxTestMethod::kFlagDraw;
+  ds.prefetch = prefetch == "on";
+  ds.predictor = predictor == "linear" ? selection::PredictorKind::kLinear : selection::PredictorKind::kQuadratic;
   {
     const auto colon = opt.client.rfind(':');
     const std::string port = colon == std::string::npos ? "" : opt.client.substr(colon + 1);

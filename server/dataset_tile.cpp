@@ -1,0 +1,469 @@
+// The out-of-core tile renderer (dataset_tile.h). Cost per frame: the
+// selection (O(nodes visited)), one upload pass bounded by its byte budget,
+// the draws, and for cPLP one batch of box tests per box_batch front nodes,
+// two batches in flight so the CPU never waits on one result.
+#include "server/dataset_tile.h"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <deque>
+#include <mutex>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "common/dataset/dataset_reader.h"
+#include "server/ooc/geometry_cache.h"
+#include "server/ooc/geometry_fetcher.h"
+#include "server/render/node_renderer.h"
+
+namespace tessera {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+std::uint64_t packed(std::uint32_t node, std::uint32_t level) { return (std::uint64_t{node} << 32) | level; }
+
+std::string mib(std::uint64_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.0f MiB", static_cast<double>(bytes) / (1 << 20));
+  return text;
+}
+
+// Frames over which the automatic occlusion choice is measured.
+constexpr int kOcclusionProbeFrames = 24;
+// Occlusion tests stay on when they cull at least this share of the nodes
+// they test (fewer: the tests cost more than the triangles they save).
+constexpr double kOcclusionKeepShare = 0.05;
+
+}  // namespace
+
+struct DatasetTile::Impl {
+  DatasetTileSettings settings;
+  dataset::DatasetReader reader;
+  std::unique_ptr<ooc::GeometryCache> cache;
+  std::unique_ptr<ooc::GeometryFetcher> fetcher;
+  NodeRenderer renderer;
+  BoxVisibilityTester tester;
+  std::unique_ptr<selection::Selector> selector;
+  selection::SelectionSettings selection;
+  std::string choices;
+
+  // GPU residency: the frame each level was last drawn or uploaded in.
+  std::unordered_map<std::uint64_t, std::uint64_t> gpu_last_used;
+  std::uint64_t frame = 0;
+  // Levels being uploaded or waiting for arena space, with the pins that keep
+  // their decoded geometry alive until then.
+  std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting_for_space;
+
+  // Automatic occlusion choice.
+  bool occlusion_probe = false;
+  std::uint64_t probe_tests = 0, probe_culled = 0;
+  int probe_frames = 0;
+
+  // Look-ahead thread (prefetch): the render loop posts the cameras it drew.
+  std::thread lookahead;
+  std::mutex lookahead_mutex;
+  std::condition_variable lookahead_cv;
+  bool lookahead_stop = false;
+  bool lookahead_new = false;
+  selection::CameraPredictor predictor;  // guarded by lookahead_mutex
+  selection::SelectionView last_view;    // guarded by lookahead_mutex
+  // Levels drawable now, for the look-ahead thread's residency test.
+  std::mutex gpu_set_mutex;
+  std::unordered_set<std::uint64_t> gpu_set;
+
+  bool lodFitsEverything(std::string& why) const;
+  void uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry);
+  void releaseLeastRecent(std::uint64_t needed_bytes);
+  void takeArrivals();
+  void requestMissing(std::size_t& handled);
+  void runSelection(const selection::SelectionView& view);
+  void drawRange(std::size_t& drawn, DatasetFrameStats& out);
+  void lookaheadLoop();
+  void markGpu(NodeKey key, bool present);
+};
+
+bool DatasetTile::Impl::lodFitsEverything(std::string& why) const {
+  const dataset::Hierarchy& h = reader.hierarchy();
+  std::uint64_t bytes = 0;
+  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
+    if (h.nodes[n].child_count == 0 && h.nodes[n].level_count > 0) bytes += ooc::residentChargeBytes(h, {n, 0});
+  }
+  const bool fits = bytes <= settings.cache_bytes && bytes <= settings.gpu_bytes &&
+                    (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
+  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) +
+        " decoded) " + (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ") and arena (" +
+        mib(settings.gpu_bytes) + ")";
+  return fits;
+}
+
+void DatasetTile::Impl::markGpu(NodeKey key, bool present) {
+  std::lock_guard<std::mutex> lock(gpu_set_mutex);
+  if (present) {
+    gpu_set.insert(packed(key.node, key.level));
+  } else {
+    gpu_set.erase(packed(key.node, key.level));
+  }
+}
+
+// Frees arena space, least recently drawn first, never a level of this frame.
+void DatasetTile::Impl::releaseLeastRecent(std::uint64_t needed_bytes) {
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> candidates;  // (last used, key)
+  for (const auto& [key, used] : gpu_last_used) {
+    if (used < frame) candidates.emplace_back(used, key);
+  }
+  std::sort(candidates.begin(), candidates.end());
+  for (const auto& [used, key] : candidates) {
+    if (renderer.largestFreeBytes() >= needed_bytes) break;
+    const NodeKey k{static_cast<std::uint32_t>(key >> 32), static_cast<std::uint32_t>(key & 0xffffffffu)};
+    renderer.release(k);
+    gpu_last_used.erase(key);
+    markGpu(k, false);
+  }
+}
+
+void DatasetTile::Impl::uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry) {
+  const dataset::NodeRecord& r = reader.hierarchy().nodes[key.node];
+  UploadResult result = renderer.upload(key, r.origin, geometry);
+  if (result == UploadResult::kNoSpace) {
+    const std::uint64_t need = 20 * geometry->vertexCount() + 4 * geometry->indices.size() + 20;
+    releaseLeastRecent(need);
+    result = renderer.upload(key, r.origin, geometry);
+  }
+  if (result == UploadResult::kQueued || result == UploadResult::kAlreadyPresent) {
+    gpu_last_used[packed(key.node, key.level)] = frame;
+  } else if (result == UploadResult::kNoSpace) {
+    waiting_for_space.emplace_back(key, std::move(geometry));  // everything in the arena is drawn this frame
+  } else if (result == UploadResult::kTooLarge) {
+    std::fprintf(stderr, "dataset tile: node %u level %u is larger than the GPU arena (%s); not drawn\n", key.node,
+                 key.level, mib(settings.gpu_bytes).c_str());
+  }
+}
+
+void DatasetTile::Impl::takeArrivals() {
+  // Levels that waited for arena space get the first chance.
+  std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting;
+  waiting.swap(waiting_for_space);
+  for (auto& [key, geometry] : waiting) uploadGeometry(key, std::move(geometry));
+  std::vector<ooc::FetchResult> results;
+  fetcher->poll(results);
+  for (ooc::FetchResult& r : results) {
+    if (r.status != ooc::FetchStatus::Ready) continue;  // bad or refused: logged by the fetcher, drawn coarser
+    auto holder = std::make_shared<ooc::GeometryPin>(std::move(r.pin));
+    std::shared_ptr<const dataset::NodeGeometry> geometry(holder, &holder->geometry());
+    uploadGeometry({r.key.node, r.key.level}, std::move(geometry));
+  }
+}
+
+// Fetches what the selection wanted and was not drawable: a CPU-cache hit is
+// uploaded now, a miss is read by the fetch threads.
+void DatasetTile::Impl::requestMissing(std::size_t& handled) {
+  const auto& requests = selector->fetchRequests();
+  for (; handled < requests.size(); ++handled) {
+    const NodeKey key{requests[handled].node, static_cast<std::uint32_t>(requests[handled].level)};
+    if (renderer.isPresent(key)) continue;  // uploading
+    const ooc::LevelKey lk{key.node, key.level};
+    if (ooc::GeometryPin pin = cache->tryPin(lk)) {
+      auto holder = std::make_shared<ooc::GeometryPin>(std::move(pin));
+      uploadGeometry(key, std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
+    } else {
+      fetcher->request(lk, ooc::Priority::Demand);
+    }
+  }
+}
+
+void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
+  selector->begin(view, selection, [this](std::uint32_t node, int level) {
+    return renderer.isResident({node, static_cast<std::uint32_t>(level)});
+  });
+}
+
+void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
+  const auto& draws = selector->draws();
+  if (drawn >= draws.size()) return;
+  std::vector<NodeKey> keys;
+  keys.reserve(draws.size() - drawn);
+  for (; drawn < draws.size(); ++drawn) {
+    const NodeKey k{draws[drawn].node, static_cast<std::uint32_t>(draws[drawn].level)};
+    keys.push_back(k);
+    gpu_last_used[packed(k.node, k.level)] = frame;
+  }
+  const NodeDrawStats ds = renderer.draw(keys);
+  out.triangles += ds.triangles;
+  out.nodes_drawn += ds.levels_drawn;
+  out.draw_ms += ds.draw_ms;
+}
+
+void DatasetTile::Impl::lookaheadLoop() {
+  selection::Selector ahead(reader.hierarchy());
+  selection::SelectionSettings s = selection;
+  s.visibility = selection::VisibilityMode::kApproximate;  // what would be seen, without image-space tests
+  const auto resident = [this](std::uint32_t node, int level) {
+    const ooc::LevelKey key{node, static_cast<std::uint32_t>(level)};
+    if (cache->isResident(key)) return true;
+    std::lock_guard<std::mutex> lock(gpu_set_mutex);
+    return gpu_set.count(key.packed()) > 0;
+  };
+  std::vector<ooc::LevelKey> keys;
+  std::unordered_set<std::uint64_t> seen;
+  for (;;) {
+    std::vector<selection::CameraSample> predicted;
+    selection::SelectionView view;
+    {
+      std::unique_lock<std::mutex> lock(lookahead_mutex);
+      lookahead_cv.wait(lock, [&] { return lookahead_stop || lookahead_new; });
+      if (lookahead_stop) return;
+      lookahead_new = false;
+      predicted = predictor.predict(settings.predictor, settings.prefetch_frames_ahead);
+      view = last_view;
+    }
+    keys.clear();
+    seen.clear();
+    for (const selection::CameraSample& sample : predicted) {
+      view.camera = sample.camera;
+      ahead.begin(view, s, resident);
+      for (const selection::FetchRequest& r : ahead.fetchRequests()) {
+        const ooc::LevelKey key{r.node, static_cast<std::uint32_t>(r.level)};
+        if (seen.insert(key.packed()).second) keys.push_back(key);
+      }
+    }
+    fetcher->replacePrefetches(keys);
+  }
+}
+
+DatasetTile::DatasetTile() : impl_(std::make_unique<Impl>()) {}
+
+DatasetTile::~DatasetTile() {
+  Impl& m = *impl_;
+  if (m.lookahead.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(m.lookahead_mutex);
+      m.lookahead_stop = true;
+    }
+    m.lookahead_cv.notify_all();
+    m.lookahead.join();
+  }
+  m.waiting_for_space.clear();
+  if (m.fetcher) m.fetcher->stop();
+  m.renderer.releaseAll();  // drops the pins of levels still uploading
+  m.fetcher.reset();
+  m.cache.reset();
+}
+
+bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int height_px, std::string& error) {
+  Impl& m = *impl_;
+  m.settings = settings;
+  if (!m.reader.open(settings.dataset_dir, error)) return false;
+  const dataset::Hierarchy& h = m.reader.hierarchy();
+  ooc::CacheSettings cs;
+  cs.budget_bytes = settings.cache_bytes;
+  m.cache = std::make_unique<ooc::GeometryCache>(cs);
+  ooc::FetcherSettings fs;
+  fs.fetch_threads = std::max(1u, settings.fetch_threads);
+  fs.prefetch_bytes_per_frame = settings.prefetch_bytes_per_frame;
+  m.fetcher = std::make_unique<ooc::GeometryFetcher>(m.reader, *m.cache, fs);
+  NodeRendererSettings rs;
+  rs.arena_bytes = settings.gpu_bytes;
+  rs.upload_budget_bytes_per_frame = settings.upload_bytes_per_frame;
+  if (!m.renderer.init(width_px, height_px, rs, error)) return false;
+  if (!m.tester.init(error)) return false;
+  m.selector = std::make_unique<selection::Selector>(h);
+
+  selection::SelectionSettings& s = m.selection;
+  s.threshold_px = settings.threshold_px;
+  s.triangle_budget = settings.triangle_budget;
+  s.cone_culling = settings.cone_culling;
+  std::string why;
+  const bool fits = m.lodFitsEverything(why);
+  s.lod = settings.lod == AutoSwitch::kOn || (settings.lod == AutoSwitch::kAuto && !fits);
+  m.choices += std::string("levels of detail ") + (s.lod ? "on" : "off") + ": " +
+               (settings.lod == AutoSwitch::kAuto ? why : "as asked") +
+               (s.lod ? ", error bound " + std::to_string(settings.threshold_px) + " px" : "") + "\n";
+  if (settings.approximate_only) {
+    s.visibility = selection::VisibilityMode::kApproximate;
+    m.choices += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
+                 "): as asked; occlusion is estimated, not tested\n";
+  } else if (settings.occlusion == AutoSwitch::kOff) {
+    s.visibility = selection::VisibilityMode::kAll;
+    m.choices += "visibility: frustum culling only, as asked\n";
+  } else {
+    s.visibility = selection::VisibilityMode::kConservative;
+    m.occlusion_probe = settings.occlusion == AutoSwitch::kAuto;
+    m.choices += std::string("visibility conservative (cPLP, ") + boxTestMethodName(settings.box_test) +
+                 " box tests in batches of " + std::to_string(settings.box_batch) + ")" +
+                 (m.occlusion_probe ? ": kept if the tests cull at least 5% of the nodes they test over the first " +
+                                          std::to_string(kOcclusionProbeFrames) + " frames"
+                                    : ": as asked") +
+                 "\n";
+  }
+  m.choices += std::string("normal-cone culling ") + (s.cone_culling ? "on: as asked (one-sided data)" :
+               "off: the renderer draws both sides of every triangle; turn it on for one-sided data") + "\n";
+  m.choices += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
+               (settings.prefetch ? std::string(settings.predictor == selection::PredictorKind::kQuadratic
+                                                    ? "quadratic" : "linear") +
+                                        " prediction " + std::to_string(settings.prefetch_frames_ahead) +
+                                        " frames ahead, " + mib(settings.prefetch_bytes_per_frame) + " per frame)"
+                                  : "") +
+               "; cache " + mib(settings.cache_bytes) + ", GPU arena " + mib(settings.gpu_bytes) + "\n";
+  if (settings.prefetch) m.lookahead = std::thread([&m] { m.lookaheadLoop(); });
+  return true;
+}
+
+const std::string& DatasetTile::choices() const { return impl_->choices; }
+const dataset::Hierarchy& DatasetTile::hierarchy() const { return impl_->reader.hierarchy(); }
+std::uint64_t DatasetTile::totalTriangles() const { return impl_->reader.hierarchy().total_triangles; }
+unsigned DatasetTile::framebuffer() const { return impl_->renderer.target().framebuffer; }
+void DatasetTile::finish() { impl_->renderer.finish(); }
+RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
+
+DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s) {
+  Impl& m = *impl_;
+  DatasetFrameStats out;
+  ++m.frame;
+  m.fetcher->beginFrame();
+
+  // Geometry that arrived, then the selection against what is drawable.
+  const auto t_upload = Clock::now();
+  m.takeArrivals();
+  UploadStats us = m.renderer.pumpUploads();
+  out.upload_ms += msSince(t_upload);
+  const auto t_select = Clock::now();
+  m.runSelection(view);
+  std::size_t handled = 0;
+  m.requestMissing(handled);
+  out.visibility_ms += msSince(t_select);
+
+  // Optionally wait for what this frame wanted (captures, tests).
+  if (m.settings.max_fetch_wait_ms > 0 && m.selector->stats().stalls > 0) {
+    const auto deadline = Clock::now() + std::chrono::duration<double, std::milli>(m.settings.max_fetch_wait_ms);
+    while (m.selector->stats().stalls > 0 && Clock::now() < deadline) {
+      const auto t_wait = Clock::now();
+      std::vector<ooc::FetchResult> results;
+      m.fetcher->poll(results, std::chrono::microseconds(2000));
+      for (ooc::FetchResult& r : results) {
+        if (r.status != ooc::FetchStatus::Ready) continue;
+        auto holder = std::make_shared<ooc::GeometryPin>(std::move(r.pin));
+        m.uploadGeometry({r.key.node, r.key.level},
+                         std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
+      }
+      m.renderer.pumpUploads(0);
+      out.fetch_wait_ms += msSince(t_wait);
+      const auto t_reselect = Clock::now();
+      m.runSelection(view);
+      handled = 0;
+      m.requestMissing(handled);
+      out.visibility_ms += msSince(t_reselect);
+    }
+  }
+
+  m.renderer.beginFrame(view.camera, view.frustum);
+  std::size_t drawn = 0;
+  m.drawRange(drawn, out);
+
+  // cPLP: test the rest of the front against the depth drawn so far, two
+  // batches in flight, drawing what each batch finds visible.
+  if (!m.selector->done()) {
+    const auto t_tests = Clock::now();
+    struct InFlight {
+      selection::OcclusionBatch batch;
+      BoxVisibilityTester::Ticket ticket;
+    };
+    std::deque<InFlight> flight;
+    std::vector<Box3> boxes;
+    std::vector<std::uint8_t> flags;
+    std::vector<std::uint32_t> visible;
+    bool front_empty = false;
+    const auto submitNext = [&] {
+      selection::OcclusionBatch b = m.selector->takeBatch(m.settings.box_batch);
+      m.drawRange(drawn, out);  // taking a batch may add draws (nodes at the near plane)
+      if (b.candidates.empty()) {
+        front_empty = b.id == 0;
+        if (b.id != 0) m.selector->submitBatch(b, {});
+        return;
+      }
+      boxes.clear();
+      for (const auto& c : b.candidates) boxes.push_back(c.box);
+      const auto ticket =
+          m.tester.submit(m.settings.box_test, m.renderer.target(), view.camera, view.frustum, boxes);
+      flight.push_back({std::move(b), ticket});
+    };
+    while (!m.selector->done()) {
+      while (!front_empty && flight.size() < 2) {
+        const std::size_t before = flight.size();
+        submitNext();
+        if (flight.size() == before) break;
+      }
+      if (flight.empty()) {
+        if (front_empty) break;
+        continue;
+      }
+      InFlight f = std::move(flight.front());
+      flight.pop_front();
+      m.tester.wait(f.ticket, flags);
+      visible.assign(flags.begin(), flags.end());
+      m.selector->submitBatch(f.batch, visible);
+      m.drawRange(drawn, out);
+      front_empty = false;  // visible nodes may have refined into new front entries
+    }
+    m.requestMissing(handled);
+    out.visibility_ms += msSince(t_tests);
+    if (m.occlusion_probe) {
+      const selection::SelectionStats& st = m.selector->stats();
+      m.probe_tests += st.occlusion_tests;
+      m.probe_culled += st.culled_occlusion;
+      if (++m.probe_frames == kOcclusionProbeFrames) {
+        m.occlusion_probe = false;
+        const double share = m.probe_tests ? static_cast<double>(m.probe_culled) / m.probe_tests : 0.0;
+        char line[256];
+        const bool keep = share >= kOcclusionKeepShare;
+        std::snprintf(line, sizeof line,
+                      "occlusion tests %s: over %d frames they culled %llu of %llu tested nodes (%.1f%%)\n",
+                      keep ? "kept" : "turned off", kOcclusionProbeFrames,
+                      static_cast<unsigned long long>(m.probe_culled), static_cast<unsigned long long>(m.probe_tests),
+                      100.0 * share);
+        m.choices += line;
+        std::fprintf(stderr, "%s", line);
+        if (!keep) m.selection.visibility = selection::VisibilityMode::kAll;
+      }
+    }
+  }
+
+  const selection::SelectionStats& st = m.selector->stats();
+  out.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
+  out.stalls = static_cast<std::uint32_t>(st.stalls);
+  const ooc::OocStats os = m.fetcher->endFrame();
+  out.cache_hits = static_cast<std::uint32_t>(os.hits);
+  out.cache_misses = static_cast<std::uint32_t>(os.misses);
+  out.bytes_demand = os.demand_bytes_read;
+  out.bytes_prefetch = os.prefetch_bytes_read;
+  out.resident_bytes = m.cache->accountedBytes() + m.renderer.usedBytes();
+  out.fetch_wait_ms += os.poll_wait_ms;
+  out.upload_ms += us.upload_ms;
+
+  // What is drawable now, and the camera, for the look-ahead thread.
+  if (m.settings.prefetch) {
+    {
+      std::lock_guard<std::mutex> lock(m.gpu_set_mutex);
+      m.gpu_set.clear();
+      for (const auto& [key, used] : m.gpu_last_used) m.gpu_set.insert(key);
+    }
+    {
+      std::lock_guard<std::mutex> lock(m.lookahead_mutex);
+      m.predictor.add({time_s, view.camera});
+      m.last_view = view;
+      m.lookahead_new = true;
+    }
+    m.lookahead_cv.notify_one();
+  }
+  return out;
+}
+
+}  // namespace tessera

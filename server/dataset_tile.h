@@ -1,0 +1,98 @@
+// One tile server's out-of-core renderer of a dataset (issue 4): the
+// hierarchy in memory, levels of detail read on demand by fetch threads into
+// a CPU cache of decoded geometry (server/ooc), uploaded into a GPU arena
+// (NodeRenderer), chosen per frame by the selector (server/selection:
+// frustum, normal cones, screen-space error, PLP front, cPLP image-space
+// tests), and a look-ahead thread that prefetches what predicted cameras
+// will see.
+//
+// Memory: the CPU cache never holds more than cache_bytes (decoded arrays,
+// see GeometryCache) and the GPU arena is gpu_bytes; besides those the tile
+// holds the hierarchy, the framebuffer, one upload staging buffer and the
+// fetch threads' read buffers.
+//
+// Frame: levels that arrived since the last frame are uploaded (a byte
+// budget per frame), the selection runs with "resident" = drawable in the
+// GPU arena now, what it wanted and was not resident is fetched (a CPU-cache
+// hit is uploaded at once, a miss goes to the fetch threads) and drawn
+// coarser meanwhile (a stall). With max_fetch_wait_ms > 0 the frame waits up
+// to that long for the wanted levels (lockstep captures, tests).
+//
+// Thread: every call from the thread whose GL context is current; the fetch
+// threads and the look-ahead thread are internal.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "common/camera.h"
+#include "common/image.h"
+#include "server/render/box_visibility.h"
+#include "server/selection/camera_predictor.h"
+#include "server/selection/selector.h"
+
+namespace tessera {
+
+// A setting the server may decide from the dataset or from measurements.
+enum class AutoSwitch { kAuto, kOn, kOff };
+
+struct DatasetTileSettings {
+  std::string dataset_dir;
+  std::uint64_t cache_bytes = 512ull << 20;   // decoded geometry in CPU memory
+  std::uint64_t gpu_bytes = 512ull << 20;     // GPU arena of drawable levels
+  std::uint64_t upload_bytes_per_frame = 32ull << 20;
+  unsigned fetch_threads = 2;
+  double threshold_px = 1.0;                  // screen-space error bound
+  std::uint64_t triangle_budget = 0;          // per tile and frame for the PLP front; 0: none
+  // kAuto: conservative (cPLP) until measured; occlusion tests are dropped
+  // when, over the first frames, they cull almost nothing.
+  AutoSwitch occlusion = AutoSwitch::kAuto;
+  bool approximate_only = false;              // PLP without image-space tests (accuracy reported, not guaranteed)
+  AutoSwitch lod = AutoSwitch::kAuto;         // kAuto: off when the finest levels fit the budgets
+  bool cone_culling = false;                  // only for one-sided data: the renderer draws both sides
+  BoxTestMethod box_test = BoxTestMethod::kFlagDraw;
+  std::size_t box_batch = 256;
+  bool prefetch = true;
+  selection::PredictorKind predictor = selection::PredictorKind::kQuadratic;
+  int prefetch_frames_ahead = 4;
+  std::uint64_t prefetch_bytes_per_frame = 2ull << 20;  // iWalk ch. 4.6
+  double max_fetch_wait_ms = 0.0;
+  double ray_fraction = 0.001;                // PLP priority rays: 0.1% of the tile's pixels
+};
+
+struct DatasetFrameStats {
+  std::uint64_t triangles = 0;
+  std::uint32_t nodes_visible = 0, nodes_drawn = 0, stalls = 0;
+  std::uint32_t cache_hits = 0, cache_misses = 0;
+  std::uint64_t bytes_demand = 0, bytes_prefetch = 0, resident_bytes = 0;
+  double visibility_ms = 0, fetch_wait_ms = 0, upload_ms = 0, draw_ms = 0;
+};
+
+class DatasetTile {
+ public:
+  DatasetTile();
+  ~DatasetTile();
+  DatasetTile(const DatasetTile&) = delete;
+  DatasetTile& operator=(const DatasetTile&) = delete;
+
+  // Opens the dataset (validated whole), sizes the caches, makes the GL
+  // objects and starts the threads. Needs a current OpenGL 4.5 context.
+  bool init(const DatasetTileSettings& settings, int width_px, int height_px, std::string& error);
+  // What the tile decided for the settings left to it, and why (one line each).
+  const std::string& choices() const;
+  // Draws one frame of `view` (the tile's camera, sub-frustum and the whole
+  // wall's pixel density); `time_s` is when it will be shown (for prediction).
+  DatasetFrameStats draw(const selection::SelectionView& view, double time_s);
+  void finish();
+  RgbImage readback();
+  unsigned framebuffer() const;
+  const dataset::Hierarchy& hierarchy() const;
+  std::uint64_t totalTriangles() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tessera
