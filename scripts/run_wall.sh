@@ -90,7 +90,9 @@ rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall
   "$out"/stats.csv "$out"/summary.txt "$out"/summary.json
 scene=(--triangles "$triangles" --seed "$seed")
 [[ -n $mesh ]] && scene=(--mesh "$mesh")
-[[ -n $dataset ]] && scene=(--dataset "$dataset")
+# Out of core the servers say what they chose (LOD, visibility, prefetch) and their peak memory.
+quiet=(--quiet)
+[[ -n $dataset ]] && scene=(--dataset "$dataset") && quiet=()
 
 client=("$build/bin/tessera-client" --wall "$wall" --port "$port" --out "$out" --mosaic-every "$mosaic_every")
 if ((interactive)); then
@@ -108,7 +110,7 @@ client_pid=$!
 lp_threads=$(( $(nproc) / tiles )); ((lp_threads >= 1)) || lp_threads=1
 LP_NUM_THREADS=$lp_threads "$mpiexec" -n "$tiles" "$build/bin/tessera-server" --wall "$wall" \
   --client "127.0.0.1:$port" "${scene[@]}" --thumb-factor "$thumb" --capture-dir "$out" \
-  --display "$display" --quiet ${server_args[@]+"${server_args[@]}"} &
+  --display "$display" ${quiet[@]+"${quiet[@]}"} ${server_args[@]+"${server_args[@]}"} &
 servers_pid=$!
 
 wait -n "$client_pid" "$servers_pid" || true

@@ -8,6 +8,7 @@
 //   draw N+1    if the agreed camera is new: cull, draw, finish, read back
 #include <mpi.h>
 
+#include <sys/resource.h>
 #include <time.h>
 
 #include <chrono>
@@ -307,10 +308,12 @@ int run(const Options& opt, int rank, int size) {
   }
   link.stop(2000);
   if (!opt.quiet) {
+    rusage ru{};
+    ::getrusage(RUSAGE_SELF, &ru);
     std::fprintf(stderr, "[tile %d] exiting after %llu frames, mean barrier wait %.3f ms, thumbnails sent %llu, "
-                 "dropped %llu\n", rank, static_cast<unsigned long long>(frame),
+                 "dropped %llu, peak resident memory %.1f MiB\n", rank, static_cast<unsigned long long>(frame),
                  frame ? barrier_sum_ms / frame : 0.0, static_cast<unsigned long long>(link.thumbnailsSent()),
-                 static_cast<unsigned long long>(link.thumbnailsDropped()));
+                 static_cast<unsigned long long>(link.thumbnailsDropped()), static_cast<double>(ru.ru_maxrss) / 1024.0);
   }
   return 0;
 }
