@@ -2,6 +2,7 @@
 # built-in scene generators.
 add_library(tessera_input STATIC
   file_reader.cpp
+  vertex_store.cpp
   mesh_assembly.cpp
   obj_reader.cpp
   ply_reader.cpp

@@ -1,9 +1,11 @@
 // The OBJ and PLY parsers as the streaming sources drive them: one pass over
-// the file, a little at a time. The vertex arrays read so far stay in
-// assembly() (faces may name any earlier vertex); triangles wait in
+// the file, a little at a time. The vertices read so far stay in vertices()
+// (faces may name any earlier vertex), in memory up to a budget and in a
+// spill file beyond it (vertex_store.h); triangles wait in
 // assembly().corners, raw and unchecked, until the caller takes them and
-// calls clearPending(). readObj()/readPly() run the same parsers to the end.
-// Private to preprocess/. One instance per thread.
+// calls clearPending(). readObj()/readPly() run the same parsers to the end,
+// with every array in assembly(). Private to preprocess/. One instance per
+// thread.
 #pragma once
 
 #include <cstdint>
@@ -13,6 +15,7 @@
 #include <glm/vec3.hpp>
 
 #include "preprocess/mesh_assembly.h"
+#include "preprocess/vertex_store.h"
 
 namespace tessera {
 
@@ -23,10 +26,16 @@ class IndexedParser {
   // ends; false once the file has ended (triangles may still be pending).
   // Throws InputError as the Mesh readers do.
   virtual bool parseMore(std::size_t min_triangles) = 0;
+  // Pending corners and the counts of faces dropped while parsing; its
+  // vertex arrays stay empty.
   virtual MeshAssembly& assembly() = 0;
-  // The file's normal for pending corner k (an index into corners); false
-  // when the file gives that corner none (a normal index out of range too).
-  virtual bool cornerNormal(std::size_t k, glm::vec3& out) const = 0;
+  // Every vertex read so far, by index; its layout has colours iff
+  // hasColors().
+  virtual VertexStore& vertices() = 0;
+  // The file's normal for pending corner k (an index into corners) whose
+  // vertex is `v` (fetched from vertices()); false when the file gives that
+  // corner none (a normal index out of range too). May read the spill file.
+  virtual bool cornerNormal(std::size_t k, const StoredVertex& v, glm::vec3& out) = 0;
   virtual void clearPending() = 0;
   // Whether corners carry file normals or colours; fixed once the first
   // triangle has been parsed (OBJ: a "vn" line before the first face).
@@ -41,7 +50,8 @@ class IndexedParser {
 // Throw InputError for a file that cannot be read. A PLY file whose face or
 // tristrips element comes before its vertex element cannot be streamed and is
 // refused (readPly reads it).
-std::unique_ptr<IndexedParser> openObjParser(const std::string& path);
-std::unique_ptr<IndexedParser> openPlyParser(const std::string& path);
+// `options` sets the memory of the vertex stores and where they spill.
+std::unique_ptr<IndexedParser> openObjParser(const std::string& path, const VertexStoreOptions& options);
+std::unique_ptr<IndexedParser> openPlyParser(const std::string& path, const VertexStoreOptions& options);
 
 }  // namespace tessera

@@ -2,6 +2,7 @@
 // skipped), polygons fan-triangulated, then MeshAssembly's checks. Format as in
 // the Wavefront "Advanced Visualizer" manual, appendix B1. O(file size).
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 #include <string>
 #include <string_view>
@@ -11,6 +12,7 @@
 #include "preprocess/indexed_parser.h"
 #include "preprocess/mesh_assembly.h"
 #include "preprocess/mesh_reader.h"
+#include "preprocess/vertex_store.h"
 
 namespace tessera {
 
@@ -20,24 +22,43 @@ constexpr std::uint32_t kNoNormal = 0xffffffffu;
 
 class ObjParser final : public IndexedParser {
  public:
-  // `streaming`: colours are not collected (the Mesh path alone uses them).
-  ObjParser(const std::string& path, bool streaming) : in_(path), streaming_(streaming) {}
+  // `streaming` not null: vertices and normals go to bounded stores (and
+  // colours are not collected: the Mesh path alone uses them); null: every
+  // array stays in assembly() for readObj.
+  ObjParser(const std::string& path, const VertexStoreOptions* streaming)
+      : in_(path), streaming_(streaming != nullptr) {
+    if (streaming_) {
+      budget_.bytes_left = streaming->memory_bytes;
+      positions_ = std::make_unique<VertexStore>(false, false, *streaming, &budget_);
+      normal_store_ = std::make_unique<RecordStore>(sizeof(glm::vec3), *streaming, &budget_, "normals");
+    }
+  }
 
   Mesh parse(ReadReport* report);
 
   bool parseMore(std::size_t min_triangles) override;
   MeshAssembly& assembly() override { return mesh_; }
-  bool cornerNormal(std::size_t k, glm::vec3& out) const override {
+  VertexStore& vertices() override {
+    assert(streaming_);
+    return *positions_;
+  }
+  bool cornerNormal(std::size_t k, const StoredVertex&, glm::vec3& out) override {
     const std::uint32_t nrm = corner_normals_[k];
-    if (nrm >= file_normals_.size()) return false;
-    out = file_normals_[nrm];
+    if (nrm >= normalCount()) return false;
+    if (streaming_) {
+      normal_store_->get(nrm, &out);
+    } else {
+      out = file_normals_[nrm];
+    }
     return true;
   }
+  // Streaming, fixed by the first face (see openObjParser).
+  void fixNormals() { has_normals_ = normalCount() > 0; }
   void clearPending() override {
     mesh_.corners.clear();
     corner_normals_.clear();
   }
-  bool hasNormals() const override { return !file_normals_.empty(); }
+  bool hasNormals() const override { return has_normals_; }
   bool hasColors() const override { return false; }
   std::uint64_t offset() const override { return in_.offset(); }
   std::uint64_t size() const override { return in_.size(); }
@@ -71,6 +92,9 @@ class ObjParser final : public IndexedParser {
     return MeshAssembly::kBadIndex;
   }
 
+  std::size_t vertexCount() const { return streaming_ ? positions_->size() : mesh_.positions.size(); }
+  std::size_t normalCount() const { return streaming_ ? normal_store_->size() : file_normals_.size(); }
+
   void vertex(std::string_view rest);
   void normal(std::string_view rest);
   void face(std::string_view rest);
@@ -78,11 +102,15 @@ class ObjParser final : public IndexedParser {
 
   FileReader in_;
   bool streaming_;
+  bool has_normals_ = false;
+  MemoryBudget budget_;                       // shared by the two stores below
+  std::unique_ptr<VertexStore> positions_;    // streaming: the v list
+  std::unique_ptr<RecordStore> normal_store_; // streaming: the vn list
   std::string joined_;  // a logical line continued with a trailing backslash
   MeshAssembly mesh_;
   std::vector<glm::vec3> colors_;        // as read; one per vertex while all have one
   bool all_colored_ = true;
-  std::vector<glm::vec3> file_normals_;  // the vn list
+  std::vector<glm::vec3> file_normals_;  // the vn list (readObj)
   std::vector<std::uint32_t> corner_normals_;  // parallel to mesh_.corners
   std::vector<std::uint32_t> face_pos_, face_nrm_;
 };
@@ -103,8 +131,11 @@ void ObjParser::vertex(std::string_view rest) {
     fail("expected 3, 4 or 6 numbers after 'v' (x y z [w] or x y z r g b), found " +
          std::to_string(count));
   }
+  if (streaming_) {
+    positions_->append(glm::dvec3(v[0], v[1], v[2]), glm::vec3(0.0f), Rgba8{});
+    return;
+  }
   mesh_.positions.emplace_back(v[0], v[1], v[2]);
-  if (streaming_) return;
   if (count == 6 && all_colored_) {
     colors_.emplace_back(static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5]));
   } else {
@@ -123,8 +154,12 @@ void ObjParser::normal(std::string_view rest) {
     v[i] = number(token, kWhat[i]);
   }
   if (!nextToken(rest).empty()) fail("expected 3 numbers after 'vn', found more");
-  file_normals_.emplace_back(static_cast<float>(v[0]), static_cast<float>(v[1]),
-                             static_cast<float>(v[2]));
+  const glm::vec3 n(static_cast<float>(v[0]), static_cast<float>(v[1]), static_cast<float>(v[2]));
+  if (streaming_) {
+    normal_store_->append(&n);
+  } else {
+    file_normals_.push_back(n);
+  }
 }
 
 void ObjParser::face(std::string_view rest) {
@@ -142,10 +177,10 @@ void ObjParser::face(std::string_view rest) {
         if (nrm_text.find('/') != std::string_view::npos) {
           fail("expected a face corner i, i/t, i//n or i/t/n, found " + quoted(token));
         }
-        if (!nrm_text.empty()) nrm = index(nrm_text, file_normals_.size(), "normal");
+        if (!nrm_text.empty()) nrm = index(nrm_text, normalCount(), "normal");
       }
     }
-    face_pos_.push_back(index(pos_text, mesh_.positions.size(), "vertex"));
+    face_pos_.push_back(index(pos_text, vertexCount(), "vertex"));
     face_nrm_.push_back(nrm);
   }
   if (face_pos_.size() < 3) {
@@ -165,6 +200,7 @@ void ObjParser::face(std::string_view rest) {
 // corner that uses a position names the same normal (by index or by value).
 void ObjParser::resolveNormals() {
   if (file_normals_.empty()) return;
+  has_normals_ = true;
   mesh_.file_had_normals = true;
   const std::size_t n = mesh_.positions.size();
   std::vector<std::uint32_t> chosen(n, kNoNormal);
@@ -240,13 +276,14 @@ Mesh ObjParser::parse(ReadReport* report) {
 }  // namespace
 
 Mesh readObj(const std::string& path, ReadReport* report) {
-  ObjParser parser(path, false);
+  ObjParser parser(path, nullptr);
   return parser.parse(report);
 }
 
-std::unique_ptr<IndexedParser> openObjParser(const std::string& path) {
-  auto parser = std::make_unique<ObjParser>(path, true);
+std::unique_ptr<IndexedParser> openObjParser(const std::string& path, const VertexStoreOptions& options) {
+  auto parser = std::make_unique<ObjParser>(path, &options);
   parser->parseMore(1);  // up to the first face, so that hasNormals() is known
+  parser->fixNormals();
   return parser;
 }
 

@@ -6,6 +6,7 @@
 // Element indices in messages count from 0, as the face lists do.
 #include <algorithm>
 #include <bit>
+#include <cassert>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -16,6 +17,7 @@
 #include "preprocess/indexed_parser.h"
 #include "preprocess/mesh_assembly.h"
 #include "preprocess/mesh_reader.h"
+#include "preprocess/vertex_store.h"
 
 namespace tessera {
 
@@ -91,19 +93,32 @@ struct Value {
 
 class PlyParser final : public IndexedParser {
  public:
-  // `streaming`: faces must come after the vertices (they are taken as read).
-  PlyParser(const std::string& path, bool streaming) : in_(path), streaming_(streaming) {}
+  // `streaming` not null: faces must come after the vertices (they are
+  // taken as read), and vertices go to a bounded store; null: every array
+  // stays in assembly() for readPly.
+  PlyParser(const std::string& path, const VertexStoreOptions* streaming)
+      : in_(path), streaming_(streaming != nullptr) {
+    if (streaming_) store_options_ = *streaming;
+  }
   Mesh parse(ReadReport* report);
   void open() {
     parseHeader();
     assignRoles();
+    if (streaming_) {
+      budget_.bytes_left = store_options_.memory_bytes;
+      store_ = std::make_unique<VertexStore>(vertex_normals_, vertex_colors_, store_options_, &budget_);
+    }
   }
 
   bool parseMore(std::size_t min_triangles) override;
   MeshAssembly& assembly() override { return mesh_; }
-  bool cornerNormal(std::size_t k, glm::vec3& out) const override {
+  VertexStore& vertices() override {
+    assert(store_ != nullptr);
+    return *store_;
+  }
+  bool cornerNormal(std::size_t, const StoredVertex& v, glm::vec3& out) override {
     if (!vertex_normals_) return false;
-    out = mesh_.normals[mesh_.corners[k]];
+    out = v.normal;
     return true;
   }
   void clearPending() override { mesh_.corners.clear(); }
@@ -145,6 +160,9 @@ class PlyParser final : public IndexedParser {
 
   FileReader in_;
   bool streaming_;
+  VertexStoreOptions store_options_;
+  MemoryBudget budget_;
+  std::unique_ptr<VertexStore> store_;  // streaming: the vertex element
   std::size_t element_index_ = 0;    // the element parseMore() is in
   bool element_begun_ = false;
   bool vertices_read_ = false;
@@ -508,7 +526,7 @@ bool PlyParser::beginElement(const PlyElement& element) {
                      "'vertex' element first (readPly reads such files whole)");
   }
 
-  if (is_vertex) {
+  if (is_vertex && !streaming_) {
     // Reserve no more than the file can hold, whatever the header claims.
     const std::uint64_t min_bytes = binary ? std::max<std::uint64_t>(record_bytes, 1) : 2;
     constexpr std::uint64_t kMaxReserve = std::uint64_t{1} << 26;  // beyond: grow as read
@@ -560,7 +578,9 @@ void PlyParser::readRecord(const PlyElement& element) {
       default: break;
     }
   }
-  if (is_vertex) {
+  if (is_vertex && streaming_) {
+    store_->append(pos, glm::vec3(nrm), color);
+  } else if (is_vertex) {
     mesh_.positions.push_back(pos);
     if (vertex_normals_) mesh_.normals.emplace_back(nrm);
     if (vertex_colors_) mesh_.colors.push_back(color);
@@ -603,12 +623,12 @@ Mesh PlyParser::parse(ReadReport* report) {
 }  // namespace
 
 Mesh readPly(const std::string& path, ReadReport* report) {
-  PlyParser parser(path, false);
+  PlyParser parser(path, nullptr);
   return parser.parse(report);
 }
 
-std::unique_ptr<IndexedParser> openPlyParser(const std::string& path) {
-  auto parser = std::make_unique<PlyParser>(path, true);
+std::unique_ptr<IndexedParser> openPlyParser(const std::string& path, const VertexStoreOptions& options) {
+  auto parser = std::make_unique<PlyParser>(path, &options);
   parser->open();
   return parser;
 }

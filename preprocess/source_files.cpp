@@ -1,7 +1,8 @@
 // Streaming sources for mesh files: STL facets and OBJ/PLY faces read a chunk
 // at a time through the same parsers as the Mesh readers, checked with the
-// same dropping rules, and handed out as triangle soup. O(file size) time;
-// memory as in sources.h.
+// same dropping rules, and handed out as triangle soup; OBJ/PLY vertices come
+// from a bounded store that spills to disk (vertex_store.h). O(file size)
+// time; memory as in sources.h.
 #include <cassert>
 #include <cctype>
 #include <cmath>
@@ -96,8 +97,10 @@ class IndexedSource final : public TriangleSource {
     assert(max_triangles > 0);
     out.clear();
     MeshAssembly& m = parser_->assembly();
+    VertexStore& vertices = parser_->vertices();
     const bool normals = parser_->hasNormals();
     const bool colors = parser_->hasColors();
+    StoredVertex v[3];
     while (out.triangleCount() < max_triangles) {
       if (pos_ >= m.corners.size()) {
         if (ended_) break;
@@ -113,24 +116,29 @@ class IndexedSource final : public TriangleSource {
       }
       const std::size_t k = pos_;
       pos_ += 3;
-      const std::size_t n = m.positions.size();
+      const std::uint64_t n = vertices.size();
       const std::uint32_t ia = m.corners[k], ib = m.corners[k + 1], ic = m.corners[k + 2];
       const bool bad_index = ia >= n || ib >= n || ic >= n;
+      if (!bad_index) {
+        vertices.get(ia, v[0]);
+        vertices.get(ib, v[1]);
+        vertices.get(ic, v[2]);
+      }
       const bool non_finite =
-          !bad_index && !(finite(m.positions[ia]) && finite(m.positions[ib]) && finite(m.positions[ic]));
+          !bad_index && !(finite(v[0].position) && finite(v[1].position) && finite(v[2].position));
       if (!keepTriangle(report_, bad_index, non_finite, ia == ib || ib == ic || ia == ic)) continue;
-      const glm::dvec3& a = m.positions[ia];
-      const glm::dvec3& b = m.positions[ib];
-      const glm::dvec3& c = m.positions[ic];
+      const glm::dvec3& a = v[0].position;
+      const glm::dvec3& b = v[1].position;
+      const glm::dvec3& c = v[2].position;
       out.corners.push_back(a);
       out.corners.push_back(b);
       out.corners.push_back(c);
       if (normals) {
         bool flat_done = false;
         glm::vec3 flat{};
-        for (std::size_t j = k; j < k + 3; ++j) {
+        for (std::size_t j = 0; j < 3; ++j) {
           glm::vec3 file_normal, nrm;
-          if (!parser_->cornerNormal(j, file_normal) || !usableNormal(file_normal, nrm)) {
+          if (!parser_->cornerNormal(k + j, v[j], file_normal) || !usableNormal(file_normal, nrm)) {
             if (!flat_done) flat = flatNormal(a, b, c);
             flat_done = true;
             nrm = flat;
@@ -139,9 +147,9 @@ class IndexedSource final : public TriangleSource {
         }
       }
       if (colors) {
-        out.colors.push_back(m.colors[ia]);
-        out.colors.push_back(m.colors[ib]);
-        out.colors.push_back(m.colors[ic]);
+        out.colors.push_back(v[0].color);
+        out.colors.push_back(v[1].color);
+        out.colors.push_back(v[2].color);
       }
       ++report_.triangles;
     }
@@ -163,11 +171,11 @@ class IndexedSource final : public TriangleSource {
 
 }  // namespace
 
-std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path) {
+std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path, const VertexStoreOptions& options) {
   const std::string ext = meshExtension(path);
   if (ext == ".stl") return std::make_unique<StlSource>(path);
-  if (ext == ".obj") return std::make_unique<IndexedSource>(openObjParser(path));
-  if (ext == ".ply") return std::make_unique<IndexedSource>(openPlyParser(path));
+  if (ext == ".obj") return std::make_unique<IndexedSource>(openObjParser(path, options));
+  if (ext == ".ply") return std::make_unique<IndexedSource>(openPlyParser(path, options));
   refuseMeshExtension(path, ext);
 }
 

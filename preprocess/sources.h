@@ -4,9 +4,12 @@
 //
 // Memory: an STL source holds one read buffer (1 MiB) and a few thousand
 // facets. OBJ and PLY faces name vertices by index, so their sources keep
-// every vertex read so far: 24 bytes per vertex for positions, plus 12 for
-// normals and (PLY) 4 for colours, so 24-40 bytes per vertex, besides the
-// 1 MiB buffer and a chunk of 8192 pending triangles. Faces are never held.
+// every vertex read so far (24 bytes per vertex for positions, plus 12 for
+// normals and (PLY) 4 for colours, so 24-40 bytes per vertex) in a store
+// bounded by VertexStoreOptions::memory_bytes: beyond it the vertices spill
+// to an unlinked temporary file read back through a block cache of that
+// size (vertex_store.h). Besides, each holds the 1 MiB buffer and a chunk of
+// 8192 pending triangles. Faces are never held.
 #pragma once
 
 #include <memory>
@@ -14,6 +17,7 @@
 
 #include "preprocess/plant_generator.h"
 #include "preprocess/triangle_source.h"
+#include "preprocess/vertex_store.h"
 
 namespace tessera {
 
@@ -31,8 +35,12 @@ namespace tessera {
 //  - STL: facet normals become the corners' normals (recomputed from the
 //    corners where the facet normal is zero, not finite or not unit).
 // Corners without a file normal get their triangle's flat normal.
-// Progress is in bytes of the file.
-std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path);
+// Progress is in bytes of the file. `vertex_store` bounds the memory of OBJ
+// and PLY vertices and names the spill directory (STL needs neither); the
+// triangles are bit-identical whether or not the vertices spill. Errors of
+// the spill file (a full disk) throw InputError naming it.
+std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path,
+                                                   const VertexStoreOptions& vertex_store = {});
 
 // The built-in plant, streamed unit by unit (the ground, each plot's racks,
 // each cell, the bridges, the filler): the same triangles, in the same order,
