@@ -4,13 +4,19 @@
 // neighbouring cubes split their shared faces alike and the surface has no
 // cracks; see Treece, Prager and Gee, "Regularised marching tetrahedra",
 // 1999). One pass over the grid, slab by slab: O(cells^3) field evaluations,
-// two grid slices of memory; the resolution is solved from the target by
-// counting on small grids (triangles grow as cells^2).
+// two grid slices of memory. The gyroid's period is a fixed number of grid
+// cells (about 14), so its area grows as cells and its triangles as cells^3,
+// like the field evaluations: the cost per triangle does not depend on the
+// target. The grid is solved from a density counted on a small grid, then the
+// period is tuned (triangles go as 1/period) against counts of the final grid:
+// every row for small grids, a quasi-random sample of rows (R2 sequence,
+// Roberts 2018) for large ones.
 #include "preprocess/isosurface_generator.h"
 
 #include <algorithm>
 #include <cassert>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <glm/geometric.hpp>
@@ -26,15 +32,25 @@ using glm::dvec3;
 constexpr double kHalf = 50.0;        // the grid spans [-kHalf, kHalf]^3
 constexpr double kBall = 45.0;        // radius where the shell term takes over
 constexpr double kShell = 3.0;        // shell term at kBall, beyond |gyroid + noise|
-constexpr double kPeriod = 22.0;      // gyroid period, metres
 constexpr int kWaves = 3;             // noise terms
-constexpr int kSmallGrid = 48;        // first counting grid
-constexpr int kMaxCountedGrid = 160;  // largest grid counted exactly
+constexpr double kCellsPerPeriod = 14.0;  // nominal gyroid period in grid cells
+constexpr double kMinCellsPerPeriod = 8.0, kMaxCellsPerPeriod = 24.0;
+constexpr int kMinCells = 16;         // coarsest grid
+constexpr int kMaxCells = 4096;       // finest grid (about 4e10 triangles)
+constexpr int kDensityGrid = 48;      // grid of the first density count
+constexpr int kSampleRows = 4096;     // rows counted on a larger grid
+// Largest grid whose every row is counted: beyond, the sample costs less
+// (4 rows of field values per sampled row against one per row).
+constexpr int kMaxCountedGrid = 127;
 
-// The scalar field and its gradient; parameters drawn from the seed.
+// The scalar field and its gradient at the points of a grid of `cells`^3
+// cells over the box; parameters drawn from the seed. Every term is a sine of
+// a sum of per-axis angles, so the sines and cosines of each axis's grid
+// coordinates are tabulated once (O(cells)) and a value costs a few dozen
+// multiplications by the angle-sum formulas, no sine.
 class Field {
  public:
-  explicit Field(std::uint64_t seed) {
+  Field(std::uint64_t seed, double period_m, int cells) : period_(period_m), cells_(cells), h_(2.0 * kHalf / cells) {
     plant::Rng rng(plant::mixSeed(seed, 0x150));
     for (int w = 0; w < kWaves; ++w) {
       // A direction, a wavelength (15..40 m), a phase and an amplitude.
@@ -45,24 +61,41 @@ class Field {
       waves_[w].phase = rng.uniform();
       waves_[w].amplitude = rng.uniform(0.15, 0.3);
     }
-    offset_ = dvec3(rng.uniform(), rng.uniform(), rng.uniform());  // gyroid shift, turns
+    const dvec3 offset(rng.uniform(), rng.uniform(), rng.uniform());  // gyroid shift, turns
+    for (int a = 0; a < 3; ++a) {
+      axis_[a].resize(static_cast<std::size_t>(cells) + 1);
+      for (int t = 0; t <= cells; ++t) {
+        const double x = coordinate(t);
+        AxisTerms& e = axis_[a][static_cast<std::size_t>(t)];
+        plant::sinCosTurns(x / period_ + offset[a], e.s, e.c);
+        for (int w = 0; w < kWaves; ++w) {
+          plant::sinCosTurns(waves_[w].k[a] * x + (a == 0 ? waves_[w].phase : 0.0), e.ws[w], e.wc[w]);
+        }
+      }
+    }
   }
 
-  // f(p), and its gradient in `grad`: the same six sines give both.
-  double value(const dvec3& p, glm::vec3& grad) const {
-    double s[3], c[3];
-    for (int a = 0; a < 3; ++a) plant::sinCosTurns(p[a] / kPeriod + offset_[a], s[a], c[a]);
+  double coordinate(int t) const { return -kHalf + t * h_; }
+
+  // f at grid point (i, j, k), each in [0, cells], and its gradient in `grad`.
+  double value(int i, int j, int k, glm::vec3& grad) const {
+    const AxisTerms& ex = axis_[0][static_cast<std::size_t>(i)];
+    const AxisTerms& ey = axis_[1][static_cast<std::size_t>(j)];
+    const AxisTerms& ez = axis_[2][static_cast<std::size_t>(k)];
     constexpr double kTurn = 6.283185307179586;
-    const double k = kTurn / kPeriod;
-    double f = s[0] * c[1] + s[1] * c[2] + s[2] * c[0];
-    dvec3 g(k * (c[0] * c[1] - s[2] * s[0]), k * (c[1] * c[2] - s[0] * s[1]),
-            k * (c[2] * c[0] - s[1] * s[2]));
-    for (const Wave& w : waves_) {
-      double sn = 0.0, cs = 0.0;
-      plant::sinCosTurns(w.k.x * p.x + w.k.y * p.y + w.k.z * p.z + w.phase, sn, cs);
-      f += w.amplitude * sn;
-      g += (w.amplitude * cs * kTurn) * w.k;
+    const double kg = kTurn / period_;
+    double f = ex.s * ey.c + ey.s * ez.c + ez.s * ex.c;
+    dvec3 g(kg * (ex.c * ey.c - ez.s * ex.s), kg * (ey.c * ez.c - ex.s * ey.s), kg * (ez.c * ex.c - ey.s * ez.s));
+    for (int w = 0; w < kWaves; ++w) {
+      // sin and cos of (x + y + z) from those of x, y and z.
+      const double sxy = ex.ws[w] * ey.wc[w] + ex.wc[w] * ey.ws[w];
+      const double cxy = ex.wc[w] * ey.wc[w] - ex.ws[w] * ey.ws[w];
+      const double sn = sxy * ez.wc[w] + cxy * ez.ws[w];
+      const double cs = cxy * ez.wc[w] - sxy * ez.ws[w];
+      f += waves_[w].amplitude * sn;
+      g += (waves_[w].amplitude * cs * kTurn) * waves_[w].k;
     }
+    const dvec3 p(coordinate(i), coordinate(j), coordinate(k));
     const double r2 = (p.x * p.x + p.y * p.y + p.z * p.z) / (kBall * kBall);
     const double r6 = r2 * r2 * r2;
     g += (8.0 * kShell * r6 / (kBall * kBall)) * p;
@@ -70,27 +103,50 @@ class Field {
     return f + kShell * r6 * r2 - 0.3;
   }
 
+  int cells() const { return cells_; }
+
  private:
   struct Wave {
     dvec3 k;
     double phase = 0.0, amplitude = 0.0;
   };
+  // Sines and cosines of one axis coordinate: the gyroid's, each wave's.
+  struct AxisTerms {
+    double s = 0.0, c = 0.0;
+    double ws[kWaves] = {}, wc[kWaves] = {};
+  };
+  double period_;  // gyroid period, metres
+  int cells_;
+  double h_;
   Wave waves_[kWaves];
-  dvec3 offset_;
+  std::vector<AxisTerms> axis_[3];
 };
+
+// Triangles that marching tetrahedra makes in a cube with corner values `f`.
+int cubeTriangles(const double f[8]);
 
 // The six tetrahedra of a cube around its diagonal 0-7 (corner bits: x 1,
 // y 2, z 4), each as a path 0 -> one axis -> two axes -> 7.
 constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7},
                              {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}};
 
+int cubeTriangles(const double f[8]) {
+  int count = 0;
+  for (const auto& tet : kTets) {
+    int n_in = 0;
+    for (int v = 0; v < 4; ++v) n_in += f[tet[v]] < 0.0;
+    count += n_in == 2 ? 2 : (n_in == 1 || n_in == 3 ? 1 : 0);
+  }
+  return count;
+}
+
 // Marches the grid of `cells`^3 over the box, slab by slab and row by row.
 // With `out` null it only counts.
 class Marcher {
  public:
-  Marcher(const Field& field, int cells)
-      : field_(field), n_(cells), h_(2.0 * kHalf / cells),
-        lower_(static_cast<std::size_t>(cells + 1) * (cells + 1)),
+  explicit Marcher(const Field& field)
+      : field_(field), n_(field.cells()), h_(2.0 * kHalf / n_),
+        lower_(static_cast<std::size_t>(n_ + 1) * (n_ + 1)),
         upper_(lower_.size()), lower_grad_(lower_.size()), upper_grad_(lower_.size()) {}
 
   static std::uint64_t workingBytes(int cells) {
@@ -139,7 +195,7 @@ class Marcher {
   }
 
  private:
-  dvec3 point(int i, int j, int k) const { return {-kHalf + i * h_, -kHalf + j * h_, -kHalf + k * h_}; }
+  dvec3 point(int i, int j, int k) const { return {field_.coordinate(i), field_.coordinate(j), field_.coordinate(k)}; }
 
   struct Cube {
     double f[8];
@@ -149,7 +205,7 @@ class Marcher {
   void fillSlice(std::vector<double>& slice, std::vector<glm::vec3>& grad, int k) const {
     std::size_t idx = 0;
     for (int j = 0; j <= n_; ++j) {
-      for (int i = 0; i <= n_; ++i, ++idx) slice[idx] = field_.value(point(i, j, k), grad[idx]);
+      for (int i = 0; i <= n_; ++i, ++idx) slice[idx] = field_.value(i, j, k, grad[idx]);
     }
   }
 
@@ -236,23 +292,49 @@ class Marcher {
   std::vector<glm::vec3> lower_grad_, upper_grad_;  // its gradient there
 };
 
-std::uint64_t countTriangles(const Field& field, int cells) {
-  Marcher m(field, cells);
+std::uint64_t countTriangles(const Field& field) {
+  Marcher m(field);
   std::uint64_t total = 0;
   while (!m.done()) total += m.row(nullptr, nullptr);
   return total;
 }
 
-int predict(int cells, std::uint64_t counted, double goal) {
-  const double c = std::max<double>(static_cast<double>(counted), 1.0);
-  const double n = static_cast<double>(cells) * std::sqrt(goal / c);
-  return static_cast<int>(std::clamp(std::floor(n + 0.5), 4.0, 1.0e5));
+// Estimates the triangles of the whole grid from kSampleRows rows of cubes
+// (j, k) spread by the R2 sequence, which does not alias with the gyroid's
+// period as a regular stride would. Each row costs 4 (cells + 1) field values.
+std::uint64_t sampleTriangles(const Field& field) {
+  constexpr double kA1 = 0.7548776662466927, kA2 = 0.5698402909980532;  // 1/g, 1/g^2; g^3 = g + 1
+  const int cells = field.cells();
+  const std::size_t stride = static_cast<std::size_t>(cells) + 1;
+  std::vector<double> f(4 * stride);  // the rows (j, k), (j + 1, k), (j, k + 1), (j + 1, k + 1)
+  glm::vec3 unused_grad;
+  std::uint64_t sampled = 0;
+  for (int r = 0; r < kSampleRows; ++r) {
+    const double u = 0.5 + kA1 * r, v = 0.5 + kA2 * r;
+    const int j = std::min(cells - 1, static_cast<int>((u - std::floor(u)) * cells));
+    const int k = std::min(cells - 1, static_cast<int>((v - std::floor(v)) * cells));
+    for (int q = 0; q < 4; ++q) {
+      for (int i = 0; i <= cells; ++i) f[q * stride + i] = field.value(i, j + (q & 1), k + (q >> 1), unused_grad);
+    }
+    for (int i = 0; i < cells; ++i) {
+      double c[8];
+      for (int vtx = 0; vtx < 8; ++vtx) {
+        // Corner bits: x 1, y 2, z 4; rows q = y + 2 z.
+        c[vtx] = f[static_cast<std::size_t>((vtx >> 1) & 3) * stride + i + (vtx & 1)];
+      }
+      sampled += static_cast<std::uint64_t>(cubeTriangles(c));
+    }
+  }
+  const double rows = static_cast<double>(cells) * cells;
+  return static_cast<std::uint64_t>(std::llround(static_cast<double>(sampled) * rows / kSampleRows));
 }
+
+double periodMetres(int cells, double cells_per_period) { return cells_per_period * 2.0 * kHalf / cells; }
 
 class IsosurfaceSource final : public TriangleSource {
  public:
   IsosurfaceSource(const IsosurfaceOptions& options, const IsosurfacePlan& plan)
-      : field_(options.seed), plan_(plan), marcher_(field_, plan.cells), seed_(options.seed) {}
+      : field_(options.seed, plan.period_m, plan.cells), plan_(plan), marcher_(field_), seed_(options.seed) {}
 
   bool next(TriangleBatch& out, std::size_t max_triangles) override {
     assert(max_triangles > 0);
@@ -284,8 +366,10 @@ class IsosurfaceSource final : public TriangleSource {
   }
   const ReadReport& report() const override { return report_; }
   std::string description() const override {
-    return "isosurface seed " + std::to_string(seed_) + " (" + std::to_string(plan_.cells) +
-           "^3 grid, about " + std::to_string(plan_.triangles) + " triangles)";
+    char period[32];
+    std::snprintf(period, sizeof period, "%.3f", plan_.period_m);
+    return "isosurface seed " + std::to_string(seed_) + " (" + std::to_string(plan_.cells) + "^3 grid, period " +
+           period + " m, about " + std::to_string(plan_.triangles) + " triangles)";
   }
 
  private:
@@ -307,42 +391,53 @@ Box3 isosurfaceBounds() {
   return box;
 }
 
+// Only + - * / and comparisons below: the plan, and so the stream, must not
+// depend on the platform's libm.
 IsosurfacePlan planIsosurface(const IsosurfaceOptions& options) {
-  const Field field(options.seed);
   const double goal = static_cast<double>(std::max<std::uint64_t>(options.target_triangles, 1));
-  IsosurfacePlan plan;
-  std::uint64_t counted = countTriangles(field, kSmallGrid);
-  int cells = predict(kSmallGrid, counted, goal);
-  if (cells <= kMaxCountedGrid) {
-    // Count on the predicted grid and correct, up to three times.
-    int best = cells;
-    std::uint64_t best_count = 0;
-    double best_err = 1e300;
-    for (int step = 0; step < 3; ++step) {
-      const std::uint64_t c = countTriangles(field, cells);
-      const double err = std::fabs(static_cast<double>(c) - goal);
-      if (err < best_err) {
-        best = cells;
-        best_count = c;
-        best_err = err;
-      }
-      if (err <= 0.02 * goal) break;
-      const int next = predict(cells, c, goal);
-      if (next == cells || next > kMaxCountedGrid) break;
-      cells = next;
+  // Triangles per cell at the nominal period, from a small grid.
+  const double density =
+      static_cast<double>(std::max<std::uint64_t>(
+          countTriangles(Field(options.seed, periodMetres(kDensityGrid, kCellsPerPeriod), kDensityGrid)), 1)) /
+      (static_cast<double>(kDensityGrid) * kDensityGrid * kDensityGrid);
+  // The grid whose cube is nearest the goal at that density.
+  int cells = kMinCells;
+  auto cube = [](int n) { return static_cast<double>(n) * n * n; };
+  while (cells < kMaxCells && density * cube(cells + 1) < goal) ++cells;
+  if (cells < kMaxCells && goal - density * cube(cells) > density * cube(cells + 1) - goal) ++cells;
+  const bool exact = cells <= kMaxCountedGrid;
+  // The period makes up for the grid's rounding and the density's error:
+  // triangles go about as 1/period; then secant steps on the counts.
+  double cells_per_period = kCellsPerPeriod * density * cube(cells) / goal;
+  double prev_cpp = 0.0, prev_count = 0.0;
+  IsosurfacePlan best;
+  double best_err = 1e300;
+  for (int step = 0; step < 3; ++step) {
+    cells_per_period = std::clamp(cells_per_period, kMinCellsPerPeriod, kMaxCellsPerPeriod);
+    const Field field(options.seed, periodMetres(cells, cells_per_period), cells);
+    const std::uint64_t counted = exact ? countTriangles(field) : sampleTriangles(field);
+    const double count = static_cast<double>(counted);
+    const double err = std::fabs(count - goal);
+    if (err < best_err) {
+      best_err = err;
+      best.cells = cells;
+      best.period_m = periodMetres(cells, cells_per_period);
+      best.triangles = counted;
     }
-    plan.cells = best;
-    plan.triangles = best_count;
-    plan.exact = true;
-  } else {
-    // Beyond, the cells^2 law from the largest counted grid is within 1-2%.
-    counted = countTriangles(field, kMaxCountedGrid);
-    plan.cells = predict(kMaxCountedGrid, counted, goal);
-    const double ratio = static_cast<double>(plan.cells) / kMaxCountedGrid;
-    plan.triangles = static_cast<std::uint64_t>(static_cast<double>(counted) * ratio * ratio);
+    if (err <= 0.01 * goal || counted == 0) break;
+    double next = cells_per_period * count / goal;
+    if (step > 0 && count != prev_count) {
+      const double secant = cells_per_period + (goal - count) * (cells_per_period - prev_cpp) / (count - prev_count);
+      if (secant > 0.5 * cells_per_period && secant < 2.0 * cells_per_period) next = secant;
+    }
+    prev_cpp = cells_per_period;
+    prev_count = count;
+    if (next == cells_per_period) break;
+    cells_per_period = next;
   }
-  plan.working_bytes = Marcher::workingBytes(plan.cells);
-  return plan;
+  best.exact = exact;
+  best.working_bytes = Marcher::workingBytes(best.cells);
+  return best;
 }
 
 std::unique_ptr<TriangleSource> isosurfaceSource(const IsosurfaceOptions& options) {

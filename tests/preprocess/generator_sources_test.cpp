@@ -1,7 +1,8 @@
 // Generator sources: the isosurface meets its triangle target within 5%, is
 // deterministic and independent of the batch size, keeps its working memory
-// bounded by its grid, and lies in its box; the plant source streams exactly
-// generatePlant()'s triangles. Also prints throughput (not asserted).
+// bounded by its grid and its work per triangle bounded whatever the target,
+// and lies in its box; the plant source streams exactly generatePlant()'s
+// triangles. Also prints throughput (not asserted).
 #include <chrono>
 #include <cstdio>
 #include <map>
@@ -60,10 +61,45 @@ TEST(IsosurfaceSource, MeetsTheTargetWithinFivePercent) {
   }
 }
 
+TEST(IsosurfaceSource, SampledPlansMeetTheTargetToo) {
+  // Beyond 127^3 cells the plan counts a sample of the grid's rows.
+  IsosurfaceOptions options;
+  options.target_triangles = 2'000'000;
+  const IsosurfacePlan plan = planIsosurface(options);
+  EXPECT_FALSE(plan.exact);
+  auto source = isosurfaceSource(options);
+  TriangleBatch batch;
+  std::uint64_t triangles = 0;
+  while (source->next(batch, 65536)) triangles += batch.triangleCount();
+  const double total = static_cast<double>(triangles + source->report().degenerate_dropped);
+  std::printf("isosurface target 2000000: %llu triangles, grid %d^3, period %.3f m, plan %llu\n",
+              static_cast<unsigned long long>(triangles), plan.cells, plan.period_m,
+              static_cast<unsigned long long>(plan.triangles));
+  EXPECT_NEAR(total / static_cast<double>(plan.triangles), 1.0, 0.015);
+  EXPECT_NEAR(static_cast<double>(triangles) / 2e6, 1.0, 0.03);
+}
+
+TEST(IsosurfaceSource, WorkPerTriangleDoesNotGrowWithTheTarget) {
+  // Field values ((cells + 1)^3) per triangle: a surface of fixed period on a
+  // finer grid would need cells^3 / cells^2 more of them (40 at 100 M).
+  for (std::uint64_t target : {20'000ull, 1'000'000ull, 100'000'000ull}) {
+    IsosurfaceOptions options;
+    options.target_triangles = target;
+    const IsosurfacePlan plan = planIsosurface(options);
+    const double n1 = plan.cells + 1.0;
+    const double per_triangle = n1 * n1 * n1 / static_cast<double>(plan.triangles);
+    std::printf("isosurface target %llu: grid %d^3, period %.3f m = %.1f cells, %.2f field values per triangle\n",
+                static_cast<unsigned long long>(target), plan.cells, plan.period_m,
+                plan.period_m * plan.cells / 100.0, per_triangle);
+    EXPECT_GT(per_triangle, 1.0) << target;
+    EXPECT_LT(per_triangle, 2.5) << target;
+  }
+}
+
 TEST(IsosurfaceSource, IsClosed) {
   // Every edge of a closed, crack-free surface is shared by exactly two triangles.
   IsosurfaceOptions options;
-  options.target_triangles = 20'000;
+  options.target_triangles = 100'000;
   const test::Drained d = drain(*isosurfaceSource(options), 4096);
   std::map<std::array<double, 6>, int> edges;
   for (const test::Corners& c : d.triangles) {
@@ -102,7 +138,7 @@ TEST(IsosurfaceSource, WorkingMemoryIsBoundedByTheGrid) {
   std::printf("isosurface 100M: grid %d^3, about %llu triangles, %.1f MB working memory\n", plan.cells,
               static_cast<unsigned long long>(plan.triangles), static_cast<double>(plan.working_bytes) / 1e6);
   EXPECT_NEAR(static_cast<double>(plan.triangles) / 1e8, 1.0, 0.05);
-  EXPECT_LT(plan.working_bytes, std::uint64_t{200} << 20);
+  EXPECT_LT(plan.working_bytes, std::uint64_t{32} << 20);
   const std::uint64_t slice = static_cast<std::uint64_t>(plan.cells + 1) * (plan.cells + 1) * 8;
   EXPECT_LT(plan.working_bytes, 3 * slice * 20 / 8);
 }

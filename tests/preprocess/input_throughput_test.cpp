@@ -12,6 +12,8 @@
 #include <filesystem>
 #include <string>
 
+#include <time.h>
+
 #include <gtest/gtest.h>
 
 #include "mesh_generators.h"
@@ -30,6 +32,14 @@ double benchScale() {
 
 double secondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// CPU time of the calling thread: less disturbed than wall time when other
+// processes share the cores.
+double threadCpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
 struct Run {
@@ -125,20 +135,24 @@ TEST(DISABLED_InputThroughput, Isosurface) {
   for (double millions : {1.0, 10.0, 50.0}) {
     IsosurfaceOptions options;
     options.target_triangles = static_cast<std::uint64_t>(millions * scale * 1e6);
+    double cpu = threadCpuSeconds();
     auto start = std::chrono::steady_clock::now();
+    auto source = isosurfaceSource(options);  // plans
+    const double plan_s = secondsSince(start), plan_cpu = threadCpuSeconds() - cpu;
     const IsosurfacePlan plan = planIsosurface(options);
-    const double plan_s = secondsSince(start);
+    cpu = threadCpuSeconds();
     start = std::chrono::steady_clock::now();
-    auto source = isosurfaceSource(options);
     TriangleBatch batch;
     std::uint64_t triangles = 0;
     while (source->next(batch, 65536)) triangles += batch.triangleCount();
-    const double s = secondsSince(start);
-    std::printf("isosurface target %6.1f M: %llu triangles (%+.2f%%), grid %d^3, plan %.2f s, "
-                "generation %.2f s = %.2f M triangles/s, %.1f MB working memory\n",
+    const double s = secondsSince(start), gen_cpu = threadCpuSeconds() - cpu;
+    const double t = static_cast<double>(triangles);
+    std::printf("isosurface target %5.1f M: %llu triangles (%+.2f%%), grid %d^3, period %.2f m; "
+                "plan %.2f s (cpu %.2f), generation %.2f s (cpu %.2f): %.2f M triangles/s "
+                "(cpu: %.2f, with the plan %.2f), %.1f MB working memory\n",
                 static_cast<double>(options.target_triangles) * 1e-6, static_cast<unsigned long long>(triangles),
-                100.0 * (static_cast<double>(triangles) / static_cast<double>(options.target_triangles) - 1.0),
-                plan.cells, plan_s, s, static_cast<double>(triangles) / s * 1e-6,
+                100.0 * (t / static_cast<double>(options.target_triangles) - 1.0), plan.cells, plan.period_m,
+                plan_s, plan_cpu, s, gen_cpu, t / s * 1e-6, t / gen_cpu * 1e-6, t / (gen_cpu + plan_cpu) * 1e-6,
                 static_cast<double>(plan.working_bytes) / 1e6);
   }
 }
