@@ -50,7 +50,7 @@ void RecordStore::startBlock(std::uint64_t block) {
   if (fd_ < 0) {
     if (budget_->bytes_left >= block_bytes_) {
       budget_->bytes_left -= block_bytes_;
-      slots_.push_back(std::make_unique<std::uint8_t[]>(block_bytes_));
+      slots_.push_back(std::make_unique_for_overwrite<std::uint8_t[]>(block_bytes_));
       tail_data_ = slots_.back().get();
       tail_slot_ = static_cast<std::int32_t>(slots_.size() - 1);
       tail_block_ = block;
@@ -104,7 +104,7 @@ void RecordStore::spill() {
   }
   // Free slots up to the minimum, least recent of all: used first.
   while (slots_.size() < kMinCacheBlocks) {
-    slots_.push_back(std::make_unique<std::uint8_t[]>(block_bytes_));
+    slots_.push_back(std::make_unique_for_overwrite<std::uint8_t[]>(block_bytes_));
     block_of_slot_.push_back(kNone);
     if (options_.stats != nullptr) options_.stats->peak_memory_bytes += block_bytes_;
   }

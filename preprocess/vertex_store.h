@@ -43,7 +43,10 @@ struct VertexSpillStats {
 // the rest goes.
 struct VertexStoreOptions {
   static constexpr std::uint64_t kDefaultMemoryBytes = std::uint64_t{256} << 20;
-  static constexpr std::size_t kDefaultBlockBytes = std::size_t{64} << 10;
+  // Blocks of 16 KiB: faces in file order cost the same as in memory; faces
+  // in random order cost a pread per missed corner, cheaper on small blocks
+  // (measured in tests/preprocess/input_throughput_test.cpp).
+  static constexpr std::size_t kDefaultBlockBytes = std::size_t{16} << 10;
 
   // Memory for vertex records (positions, and for PLY normals and colours)
   // of one source, all of its stores together: an OBJ file's vertex and

@@ -44,6 +44,7 @@ double threadCpuSeconds() {
 
 struct Run {
   double seconds = 1e300;
+  double cpu_seconds = 0.0;  // of the same run (user + system: pread and pwrite included)
   std::uint64_t triangles = 0;
   VertexSpillStats stats;
 };
@@ -53,6 +54,7 @@ void drainFile(const std::string& path, const VertexStoreOptions& options, Run& 
   VertexStoreOptions o = options;
   VertexSpillStats stats;
   o.stats = &stats;
+  const double cpu = threadCpuSeconds();
   const auto start = std::chrono::steady_clock::now();
   auto source = openTriangleSource(path, o);
   TriangleBatch batch;
@@ -61,13 +63,15 @@ void drainFile(const std::string& path, const VertexStoreOptions& options, Run& 
   const double s = secondsSince(start);
   if (s < best.seconds) {
     best.seconds = s;
+    best.cpu_seconds = threadCpuSeconds() - cpu;
     best.triangles = triangles;
     best.stats = stats;
   }
 }
 
 void compare(const std::string& label, const std::string& path, std::uint64_t vertices, std::size_t vertex_bytes,
-             const std::vector<std::uint64_t>& cache_bytes, const std::string& spill_dir) {
+             const std::vector<std::uint64_t>& cache_bytes, const std::string& spill_dir,
+             std::size_t block_bytes = VertexStoreOptions::kDefaultBlockBytes) {
   const double file_mb = static_cast<double>(std::filesystem::file_size(path)) / 1e6;
   VertexStoreOptions memory;
   memory.memory_bytes = std::uint64_t{4} << 30;
@@ -79,22 +83,25 @@ void compare(const std::string& label, const std::string& path, std::uint64_t ve
       VertexStoreOptions o;
       o.memory_bytes = cache_bytes[c];
       o.spill_dir = spill_dir;
+      o.block_bytes = block_bytes;
       drainFile(path, o, spilled[c]);
     }
   }
   std::printf("%s: %.2f M vertices (%.0f MB of vertex records), %.2f M triangles, file %.0f MB\n", label.c_str(),
               static_cast<double>(vertices) * 1e-6, static_cast<double>(vertices * vertex_bytes) / 1e6,
               static_cast<double>(in_memory.triangles) * 1e-6, file_mb);
-  std::printf("  in memory          %6.2f s  %6.2f M triangles/s  %6.0f MB/s\n", in_memory.seconds,
-              static_cast<double>(in_memory.triangles) / in_memory.seconds * 1e-6, file_mb / in_memory.seconds);
+  std::printf("  in memory          %6.2f s (cpu %6.2f)  %6.2f M triangles/s  %6.0f MB/s\n", in_memory.seconds,
+              in_memory.cpu_seconds, static_cast<double>(in_memory.triangles) / in_memory.seconds * 1e-6,
+              file_mb / in_memory.seconds);
   for (std::size_t c = 0; c < cache_bytes.size(); ++c) {
     const Run& r = spilled[c];
     const double lookups = static_cast<double>(std::max<std::uint64_t>(r.stats.block_lookups, 1));
-    std::printf("  spilled, %5.1f MiB %6.2f s  %6.2f M triangles/s  %6.0f MB/s  x%.2f of in memory; "
-                "%.0f MB spilled, %llu block reads (%.2f%% of block lookups)\n",
-                static_cast<double>(cache_bytes[c]) / 1048576.0, r.seconds,
+    std::printf("  spilled, %5.1f MiB %6.2f s (cpu %6.2f)  %6.2f M triangles/s  %6.0f MB/s  x%.2f of in memory "
+                "(cpu x%.2f); %zu KiB blocks, %.0f MB spilled, %llu block reads (%.2f%% of block lookups)\n",
+                static_cast<double>(cache_bytes[c]) / 1048576.0, r.seconds, r.cpu_seconds,
                 static_cast<double>(r.triangles) / r.seconds * 1e-6, file_mb / r.seconds,
-                in_memory.seconds / r.seconds, static_cast<double>(r.stats.bytes_spilled) / 1e6,
+                in_memory.seconds / r.seconds, in_memory.cpu_seconds / r.cpu_seconds, block_bytes >> 10,
+                static_cast<double>(r.stats.bytes_spilled) / 1e6,
                 static_cast<unsigned long long>(r.stats.block_reads),
                 100.0 * static_cast<double>(r.stats.block_reads) / lookups);
     EXPECT_EQ(r.triangles, in_memory.triangles);
@@ -127,6 +134,8 @@ TEST(DISABLED_InputThroughput, VertexSpill) {
     test::writeGridPly(path, g);
     const std::uint64_t n = static_cast<std::uint64_t>(g.side) * g.side;
     compare("binary PLY, faces in random order", path, n, 40, {std::uint64_t{8} << 20}, dir.path("spill"));
+    compare("binary PLY, faces in random order", path, n, 40, {std::uint64_t{8} << 20}, dir.path("spill"), 4096);
+    compare("binary PLY, faces in random order", path, n, 40, {std::uint64_t{8} << 20}, dir.path("spill"), 65536);
   }
 }
 
