@@ -84,7 +84,7 @@ struct DatasetTile::Impl {
   void uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry);
   void releaseLeastRecent(std::uint64_t needed_bytes);
   void takeArrivals();
-  void requestMissing(std::size_t& handled);
+  std::size_t requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
   void lookaheadLoop();
@@ -165,8 +165,10 @@ void DatasetTile::Impl::takeArrivals() {
 
 // Fetches what the selection wanted and was not drawable: a CPU-cache hit is
 // uploaded now, a miss is read by the fetch threads.
-void DatasetTile::Impl::requestMissing(std::size_t& handled) {
+// Returns how many were CPU-cache hits queued for upload.
+std::size_t DatasetTile::Impl::requestMissing(std::size_t& handled) {
   const auto& requests = selector->fetchRequests();
+  std::size_t uploads = 0;
   for (; handled < requests.size(); ++handled) {
     const NodeKey key{requests[handled].node, static_cast<std::uint32_t>(requests[handled].level)};
     if (renderer.isPresent(key)) continue;  // uploading
@@ -174,10 +176,12 @@ void DatasetTile::Impl::requestMissing(std::size_t& handled) {
     if (ooc::GeometryPin pin = cache->tryPin(lk)) {
       auto holder = std::make_shared<ooc::GeometryPin>(std::move(pin));
       uploadGeometry(key, std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
+      ++uploads;
     } else {
       fetcher->request(lk, ooc::Priority::Demand);
     }
   }
+  return uploads;
 }
 
 void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
@@ -296,9 +300,11 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
     m.choices += "visibility: frustum culling only, as asked\n";
   } else {
     s.visibility = selection::VisibilityMode::kConservative;
+    if (s.triangle_budget == 0) s.triangle_budget = settings.cplp_seed_triangles;
     m.occlusion_probe = settings.occlusion == AutoSwitch::kAuto;
-    m.choices += std::string("visibility conservative (cPLP, ") + boxTestMethodName(settings.box_test) +
-                 " box tests in batches of " + std::to_string(settings.box_batch) + ")" +
+    m.choices += std::string("visibility conservative (cPLP: ") + std::to_string(s.triangle_budget) +
+                 " triangles by priority, then " + boxTestMethodName(settings.box_test) + " box tests in batches of " +
+                 std::to_string(settings.box_batch) + ")" +
                  (m.occlusion_probe ? ": kept if the tests cull at least 5% of the nodes they test over the first " +
                                           std::to_string(kOcclusionProbeFrames) + " frames"
                                     : ": as asked") +
@@ -324,7 +330,7 @@ unsigned DatasetTile::framebuffer() const { return impl_->renderer.target().fram
 void DatasetTile::finish() { impl_->renderer.finish(); }
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
-DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s) {
+DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s, double fetch_wait_ms) {
   Impl& m = *impl_;
   DatasetFrameStats out;
   ++m.frame;
@@ -334,16 +340,32 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   const auto t_upload = Clock::now();
   m.takeArrivals();
   UploadStats us = m.renderer.pumpUploads();
+  fetch_wait_ms = std::max(fetch_wait_ms, m.settings.max_fetch_wait_ms);
   out.upload_ms += msSince(t_upload);
   const auto t_select = Clock::now();
   m.runSelection(view);
   std::size_t handled = 0;
-  m.requestMissing(handled);
+  if (m.requestMissing(handled) > 0) {
+    // Wanted levels already in the CPU cache (prefetched, or evicted from
+    // the arena only) are uploaded now and drawn in this frame.
+    out.visibility_ms += msSince(t_select);
+    const std::uint64_t budget = m.settings.upload_bytes_per_frame;
+    const auto t_more = Clock::now();
+    if (budget == 0 || us.bytes < budget) {
+      const UploadStats more = m.renderer.pumpUploads(budget == 0 ? 0 : budget - us.bytes);
+      us.bytes += more.bytes;
+    }
+    out.upload_ms += msSince(t_more);
+    m.runSelection(view);
+    handled = 0;
+    m.requestMissing(handled);
+  }
   out.visibility_ms += msSince(t_select);
 
-  // Optionally wait for what this frame wanted (captures, tests).
-  if (m.settings.max_fetch_wait_ms > 0 && m.selector->stats().stalls > 0) {
-    const auto deadline = Clock::now() + std::chrono::duration<double, std::milli>(m.settings.max_fetch_wait_ms);
+  // Wait up to fetch_wait_ms for what this frame still wants (the slack of a
+  // frame-rate cap, lockstep captures, tests).
+  if (fetch_wait_ms > 0 && m.selector->stats().stalls > 0) {
+    const auto deadline = Clock::now() + std::chrono::duration<double, std::milli>(fetch_wait_ms);
     while (m.selector->stats().stalls > 0 && Clock::now() < deadline) {
       const auto t_wait = Clock::now();
       std::vector<ooc::FetchResult> results;
@@ -431,7 +453,10 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
                       100.0 * share);
         m.choices += line;
         std::fprintf(stderr, "%s", line);
-        if (!keep) m.selection.visibility = selection::VisibilityMode::kAll;
+        if (!keep) {
+          m.selection.visibility = selection::VisibilityMode::kAll;
+          m.selection.triangle_budget = m.settings.triangle_budget;
+        }
       }
     }
   }

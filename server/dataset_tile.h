@@ -39,12 +39,15 @@ enum class AutoSwitch { kAuto, kOn, kOff };
 
 struct DatasetTileSettings {
   std::string dataset_dir;
-  std::uint64_t cache_bytes = 512ull << 20;   // decoded geometry in CPU memory
-  std::uint64_t gpu_bytes = 512ull << 20;     // GPU arena of drawable levels
+  std::uint64_t cache_bytes = 256ull << 20;   // decoded geometry in CPU memory (iWalk used 256 MB)
+  std::uint64_t gpu_bytes = 256ull << 20;     // GPU arena of drawable levels
   std::uint64_t upload_bytes_per_frame = 32ull << 20;
   unsigned fetch_threads = 2;
   double threshold_px = 1.0;                  // screen-space error bound
   std::uint64_t triangle_budget = 0;          // per tile and frame for the PLP front; 0: none
+  // cPLP without a budget: PLP draws this many triangles first (the most
+  // likely visible), then the rest of the front is tested against them.
+  std::uint64_t cplp_seed_triangles = 200000;
   // kAuto: conservative (cPLP) until measured; occlusion tests are dropped
   // when, over the first frames, they cull almost nothing.
   AutoSwitch occlusion = AutoSwitch::kAuto;
@@ -82,8 +85,10 @@ class DatasetTile {
   // What the tile decided for the settings left to it, and why (one line each).
   const std::string& choices() const;
   // Draws one frame of `view` (the tile's camera, sub-frustum and the whole
-  // wall's pixel density); `time_s` is when it will be shown (for prediction).
-  DatasetFrameStats draw(const selection::SelectionView& view, double time_s);
+  // wall's pixel density); `time_s` is when it will be shown (for
+  // prediction). Waits up to max(fetch_wait_ms, settings.max_fetch_wait_ms)
+  // for wanted levels that are not resident.
+  DatasetFrameStats draw(const selection::SelectionView& view, double time_s, double fetch_wait_ms = 0.0);
   void finish();
   RgbImage readback();
   unsigned framebuffer() const;

@@ -247,7 +247,11 @@ int run(const Options& opt, int rank, int size) {
       if (out_of_core) {
         const selection::SelectionView view = selection::tileView(wall, cam.camera, rank, opt.dataset.ray_fraction);
         const double shown_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-        const DatasetFrameStats ds = dataset_tile.draw(view, shown_s);
+        // With a frame-rate cap, half of what is left of the frame may go to
+        // waiting for geometry instead of sleeping at the end.
+        double slack_ms = 0.0;
+        if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.5 * (1000.0 / opt.max_fps - msSince(frame_start)));
+        const DatasetFrameStats ds = dataset_tile.draw(view, shown_s, slack_ms);
         pending.triangles = ds.triangles;
         pending.chunks_drawn = ds.nodes_drawn;
         pending.chunks_total = static_cast<std::uint32_t>(dataset_tile.hierarchy().nodes.size());
