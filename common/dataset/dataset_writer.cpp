@@ -171,8 +171,31 @@ bool DatasetWriter::appendPayload(const std::vector<std::uint8_t>& bytes, std::u
   return true;
 }
 
+PayloadOptions DatasetWriter::payloadOptions() const {
+  PayloadOptions po;
+  po.keep_normals = options_.has_normals;
+  po.keep_colors = options_.has_colors;
+  po.normal_bits = options_.normal_bits;
+  po.optimize_order = options_.optimize_order;
+  po.compress = options_.compress;
+  po.zstd_level = options_.zstd_level;
+  return po;
+}
+
 bool DatasetWriter::addLevel(NodeId node, const MeshView& mesh, float error_m, std::string& error,
                              LevelStats* stats) {
+  assert(open_ && node < nodes_.size());
+  EncodedPayload encoded;
+  std::string why;
+  if (!encodePayload(mesh, nodes_[node].record.box, payloadOptions(), encoded, why)) {
+    error = "node " + std::to_string(node) + " level " + std::to_string(nodes_[node].record.level_count) + ": " + why;
+    return false;
+  }
+  return addEncodedLevel(node, encoded, error_m, error, stats);
+}
+
+bool DatasetWriter::addEncodedLevel(NodeId node, const EncodedPayload& encoded, float error_m, std::string& error,
+                                    LevelStats* stats) {
   assert(open_ && node < nodes_.size());
   if (failed_) {
     error = "the writer failed earlier; abort() and start again";
@@ -189,19 +212,7 @@ bool DatasetWriter::addLevel(NodeId node, const MeshView& mesh, float error_m, s
     error = where + "error " + std::to_string(error_m) + " m must be finite, >= 0 and >= the finer level's";
     return false;
   }
-  PayloadOptions po;
-  po.keep_normals = options_.has_normals;
-  po.keep_colors = options_.has_colors;
-  po.normal_bits = options_.normal_bits;
-  po.optimize_order = options_.optimize_order;
-  po.compress = options_.compress;
-  po.zstd_level = options_.zstd_level;
-  EncodedPayload encoded;
   std::string why;
-  if (!encodePayload(mesh, r.box, po, encoded, why)) {
-    error = where + why;
-    return false;
-  }
   if (encoded.bytes.size() > 0xffffffffu) {
     error = where + "payload exceeds 4 GiB";
     return false;

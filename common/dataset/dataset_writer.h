@@ -79,6 +79,14 @@ class DatasetWriter {
   // geometry, a ninth level, or an I/O error; the writer stays usable after a
   // geometry error, not after an I/O error.
   bool addLevel(NodeId node, const MeshView& mesh, float error_m, std::string& error, LevelStats* stats = nullptr);
+  // The same, for a level encoded elsewhere (e.g. on another thread) by
+  // encodePayload(mesh, box of `node`, payloadOptions()); gives the same
+  // bytes as addLevel() of that mesh.
+  bool addEncodedLevel(NodeId node, const EncodedPayload& encoded, float error_m, std::string& error,
+                       LevelStats* stats = nullptr);
+  // What addLevel() encodes with; fixed by open(). Any thread may read it
+  // while no open() runs.
+  PayloadOptions payloadOptions() const;
 
   // Writes hierarchy.tsh and dataset.json, validates the hierarchy as a
   // reader would, fsyncs, and renames the temporary directory to `dir`.

@@ -161,7 +161,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> inputs;
   tessera::builder::BuildOptions options;
   std::string memory = "2G", lod = "meshopt";
-  int threads = 1;
+  int threads = 0;
   app.add_option("INPUT", inputs,
                  "mesh files (.obj, .ply, .stl; streamed), plant:TRIANGLES[:SEED] for the generated plant "
                  "(e.g. plant:2000000:1) or iso:TRIANGLES[:SEED] for the generated isosurface; several inputs "
@@ -179,8 +179,10 @@ int main(int argc, char** argv) {
   app.add_option("--batch-triangles", options.batch_triangles,
                  "triangles read at once from the input or a spill file (0: from --memory)")
       ->capture_default_str();
-  app.add_option("--threads", threads, "worker threads (accepted; this version builds on one thread)")
-      ->check(CLI::Range(1, 256))
+  app.add_option("--threads", threads,
+                 "worker threads for splits, leaves and HLOD (0: one per hardware thread); the dataset is the same "
+                 "for every value")
+      ->check(CLI::Range(0, 256))
       ->capture_default_str();
   app.add_option("--lod", lod, "levels of detail: meshopt (quadric edge collapse, HLOD in inner nodes) or none")
       ->check(CLI::IsMember({"meshopt", "none"}))
@@ -202,6 +204,7 @@ int main(int argc, char** argv) {
   options.lod = lod == "none" ? tessera::builder::LodMethod::kNone : tessera::builder::LodMethod::kMeshopt;
   options.compress = !no_zstd;
   options.visibility = !no_visibility;
+  options.threads = threads;
 
   std::unique_ptr<ConcatSource> source;
   try {
@@ -225,6 +228,8 @@ int main(int argc, char** argv) {
   rusage ru{};
   ::getrusage(RUSAGE_SELF, &ru);
   const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
   const double tin = static_cast<double>(s.triangles_in);
   std::printf("dataset          %s\n", options.output_dir.c_str());
   std::printf("input            %s\n", s.input.c_str());
@@ -241,8 +246,14 @@ int main(int argc, char** argv) {
   std::printf("on disk          %.1f MiB, %.2f bytes per input triangle\n",
               static_cast<double>(s.dataset_bytes) / (1 << 20), static_cast<double>(s.dataset_bytes) / tin);
   std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
-  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end)\n", s.seconds,
-              human(tin / s.seconds).c_str());
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker threads\n",
+              s.seconds, human(tin / s.seconds).c_str(), s.threads);
+  std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s,
+              1e6 * cpu_s / tin);
+  std::printf("time by phase    read %.2f s, disk splits %.2f s (wall); CPU: in-memory splits %.2f s, leaves %.2f s, "
+              "HLOD %.2f s, payload encoding %.2f s\n",
+              s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
+              s.encode_cpu_seconds);
   std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
               static_cast<double>(options.memory_bytes) / (1 << 20));
   if (!options.visibility) {
@@ -250,9 +261,10 @@ int main(int argc, char** argv) {
   } else if (!s.visibility_note.empty()) {
     std::printf("visibility       %s; normal cones of the leaves computed\n", s.visibility_note.c_str());
   } else {
-    std::printf("visibility       %llu leaves measured (20 directions at 64x64) and their normal cones, %.2f s "
-                "(%.2f s per 1000 leaves)\n",
-                static_cast<unsigned long long>(s.visibility_leaves), s.visibility_seconds,
+    std::printf("visibility       %llu leaves measured (20 directions at 64x64, %llu proxy triangles drawn per "
+                "direction) and their normal cones, %.2f s CPU of the GL thread (%.2f s per 1000 leaves)\n",
+                static_cast<unsigned long long>(s.visibility_leaves),
+                static_cast<unsigned long long>(s.visibility_triangles), s.visibility_seconds,
                 s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
   }
   return 0;

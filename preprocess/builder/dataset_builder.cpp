@@ -1,28 +1,45 @@
 // Out-of-core octree build (iWalk, 000 ch. 3.1) with HLOD (001 sec. 4.1).
-// 1. The source is streamed once into the root's spill file; that pass also
-//    gives the exact root box (a TriangleSource cannot be rewound, and a
-//    file's parse is the slow part, so no separate bounds pass).
-// 2. A cell over max_triangles_per_leaf is split into its 8 octants by
-//    re-reading its spill file; a triangle goes to the octant of its centroid
-//    (no clipping, no replication), so node boxes are the loose union of
-//    their triangles' boxes. Octants with nothing are not made; a cell whose
-//    centroids all fall in one octant shrinks to it without any I/O, up to
-//    max_cell_depth (coincident clusters stop there and are counted).
-// 3. Depth-first: a leaf is loaded, welded and simplified into its levels
-//    (lod_simplifier.h); an inner node, once its children are done, gets the
-//    simplified union of their coarsest levels.
-// Cost: each triangle is written and read once per octree level it passes
-// through, plus O(n log n) simplification.
+// 1. The source is streamed once into the root's spill segments (one writer
+//    thread encodes and writes while the calling thread reads); that pass
+//    also gives the exact root box (a TriangleSource cannot be rewound).
+// 2. A cell too large to load (over a tenth of the memory budget) is split
+//    into its 8 octants on disk, one task per spill segment; a triangle goes
+//    to the octant of its centroid (no clipping, no replication), so node
+//    boxes are the loose union of their triangles' boxes. Octants with
+//    nothing are not made; a cell whose centroids all fall in one octant
+//    shrinks to it without any I/O, up to max_cell_depth (coincident
+//    clusters stop there and are counted).
+// 3. A cell that fits is loaded whole and its subtree split in memory (the
+//    same rules, a stable counting sort per level: buildCellSubtree); each
+//    leaf is welded, simplified into its levels (lod_simplifier.h) and
+//    encoded by a worker, its coefficients measured on the GL thread; an
+//    inner node, once its children are done, gets the simplified union of
+//    their coarsest levels.
+// 4. The calling thread hands every node to the writer depth first, in the
+//    same order whatever the thread count, as the results arrive.
+// Cost: the triangles are written twice and read twice per disk split
+// level (60 B each for the plant), plus O(n log n) simplification; cells in
+// memory cost a pass of arithmetic per octree level.
 #include "preprocess/builder/dataset_builder.h"
+
+#include <malloc.h>
+#include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cassert>
 #include <chrono>
+#include <condition_variable>
+#include <cstring>
+#include <deque>
 #include <filesystem>
+#include <functional>
 #include <memory>
-
-#include <unistd.h>
+#include <mutex>
+#include <queue>
+#include <thread>
 
 #include "common/dataset/dataset_writer.h"
 #include "preprocess/builder/lod_simplifier.h"
@@ -34,24 +51,48 @@ namespace {
 
 namespace fs = std::filesystem;
 using dataset::NodeId;
+using Clock = std::chrono::steady_clock;
 
-struct Cell {
-  std::string path;
-  std::uint64_t count = 0;
-  Box3 loose;      // union of its triangles' boxes: the node box
-  Box3 centroids;  // box of its triangles' centroids: what a split can separate
-  Box3 region;     // the octree cell; splits are at its centre
-  int cell_depth = 0;
+double seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
-  void add(const std::uint8_t* record) {
-    glm::dvec3 c;
-    Box3 b;
-    recordGeometry(record, c, b);
-    loose.extend(b);
-    centroids.extend(c);
-    ++count;
+double threadCpuSeconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Adds the calling thread's CPU time since construction to `into` (an
+// atomic double updated by compare-exchange).
+class CpuTimer {
+ public:
+  explicit CpuTimer(std::atomic<double>& into) : into_(into), start_(threadCpuSeconds()) {}
+  ~CpuTimer() {
+    const double d = threadCpuSeconds() - start_;
+    double v = into_.load();
+    while (!into_.compare_exchange_weak(v, v + d)) {
+    }
   }
+
+ private:
+  std::atomic<double>& into_;
+  double start_;
 };
+
+// What a build holds whatever its input and budget: the program and its
+// libraries, the GL context of the coefficients (llvmpipe: about 80 MiB
+// resident), and per worker the largest leaf or HLOD gathering in flight
+// (meshopt's simplifier included). Measured with the plant at 32768
+// triangles per leaf; the rest of the budget is scaled.
+constexpr std::uint64_t kProgramBytes = 24ull << 20, kGlContextBytes = 88ull << 20, kWorkerBytes = 72ull << 20;
+constexpr std::uint64_t kMinScaledBytes = 48ull << 20;
+std::uint64_t memoryReserveBytes(bool visibility, int threads) {
+  return kProgramBytes + (visibility ? kGlContextBytes : 0) + static_cast<std::uint64_t>(threads) * kWorkerBytes;
+}
+
+std::uint64_t meshBytes(const Mesh& m) {
+  return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
+         m.colors.size() * sizeof(Rgba8) + m.indices.size() * sizeof(std::uint32_t);
+}
 
 int octantOf(const glm::dvec3& p, const glm::dvec3& mid) {
   return (p.x >= mid.x ? 1 : 0) | (p.y >= mid.y ? 2 : 0) | (p.z >= mid.z ? 4 : 0);
@@ -68,20 +109,168 @@ Box3 octantRegion(const Box3& region, int octant) {
   return r;
 }
 
+// What the split rules need of a cell, on disk or in memory.
+struct CellStats {
+  std::uint64_t count = 0;
+  Box3 loose;      // union of its triangles' boxes: the node box
+  Box3 centroids;  // box of its triangles' centroids: what a split can separate
+  void add(const glm::dvec3& c, const Box3& b) {
+    loose.extend(b);
+    centroids.extend(c);
+    ++count;
+  }
+  void add(const CellStats& o) {
+    if (o.count == 0) return;
+    loose.extend(o.loose);
+    centroids.extend(o.centroids);
+    count += o.count;
+  }
+};
+
+// A cell on disk: its triangles are the records of `segments`, in order.
+struct Cell {
+  std::vector<std::string> segments;
+  CellStats stats;
+  Box3 region;  // the octree cell; splits are at its centre
+  int cell_depth = 0;
+};
+
+// A cell's records loaded whole, and the scratch of its in-memory split; the
+// last leaf to decode its range releases them.
+struct LoadedCell {
+  std::vector<std::uint8_t> a, b;
+  std::uint64_t charged_bytes = 0;
+  std::atomic<std::uint64_t> leaves_left{0};
+};
+
+// One node of the tree being built. The tree shape above and including
+// `shaped` nodes is fixed; results are filled by the tasks and read by the
+// emitter, all under Builder::mutex_.
+struct TreeNode {
+  Box3 box;
+  int depth = 0;
+  bool leaf = false;
+  bool depth_capped = false;
+  TreeNode* parent = nullptr;
+  std::vector<std::unique_ptr<TreeNode>> children;  // octant order
+  std::uint64_t key = 0;                            // scheduling priority: lower first
+
+  bool shaped = false;  // children (or leafness) known
+  bool levels_ready = false;
+  bool visibility_ready = false;
+  int children_pending = 0;
+
+  // Results.
+  std::vector<dataset::EncodedPayload> payloads;
+  std::vector<float> errors_m;
+  std::vector<std::uint64_t> level_triangles;
+  LodLevel coarsest;  // for the parent's HLOD, moved out by it
+  VisibilityCoefficients visibility{};
+  NormalCone cone;
+  bool has_cone = false;
+  bool visibility_measured = false;
+};
+
+std::uint64_t resultBytes(const TreeNode& n) {
+  std::uint64_t b = 0;
+  for (const auto& p : n.payloads) b += p.bytes.size();
+  return b;
+}
+
+// Tasks by priority (lower key first, then submission order).
+class TaskPool {
+ public:
+  using Fn = std::function<void()>;
+  explicit TaskPool(int threads) {
+    for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { loop(); });
+  }
+  ~TaskPool() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : workers_) t.join();
+  }
+  void submit(std::uint64_t key, Fn fn) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      queue_.push(Task{key, next_++, std::move(fn)});
+    }
+    cv_.notify_one();
+  }
+
+ private:
+  struct Task {
+    std::uint64_t key, seq;
+    Fn fn;
+    bool operator<(const Task& o) const { return key != o.key ? key > o.key : seq > o.seq; }
+  };
+  void loop() {
+    for (;;) {
+      Task t;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        t = queue_.top();
+        queue_.pop();
+      }
+      t.fn();
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::priority_queue<Task> queue_;
+  std::uint64_t next_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> workers_;
+};
+
 class Builder {
  public:
   Builder(const BuildOptions& options, BuildSummary& summary, const ProgressFn& progress)
       : options_(options), summary_(summary), progress_(progress) {}
+  ~Builder();
 
   bool run(TriangleSource& source, std::string& error);
 
+  // Builds the subtree of one cell (its spill segments, octree region and
+  // cell depth) and hands it to the writer under `parent` (kNoNode: the
+  // root): node ids written depth first from `node`, its coarsest level in
+  // `coarsest`, its visibility coefficients in `visibility`. Removes the
+  // cell's spill files. Calling thread only.
+  bool buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node, LodLevel& coarsest,
+                        VisibilityCoefficients& visibility, std::string& error);
+
  private:
   bool readSource(TriangleSource& source, Cell& root, std::string& error);
-  bool processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, VisibilityCoefficients& visibility,
+  // Out-of-core part: splits `cell` on disk while it is too large to load;
+  // appends the cells to load, in depth-first order, to `frontier`.
+  bool splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
                    std::string& error);
-  void measureLeaf(NodeId node, const Mesh& mesh, const Box3& box, VisibilityCoefficients& visibility);
-  bool splitCell(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
-  bool writeLevels(NodeId node, const std::vector<LodLevel>& levels, std::string& error);
+  bool splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
+  // Shrinks the cell's region to the octant holding every centroid while
+  // that holds; true when the cell must stay a leaf (the depth cap).
+  bool shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth) const;
+  void admitFrontier();  // under mutex_
+  void loadAndSplit(Cell cell, TreeNode* node);
+  struct LeafRange {
+    TreeNode* node;
+    const std::uint8_t* records;
+    std::size_t count;
+  };
+  void splitInMemory(LoadedCell& loaded, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
+                     int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves);
+  void buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
+                 TreeNode* node);
+  void buildInner(TreeNode* node);
+  bool encodeLevels(TreeNode* node, std::vector<LodLevel>& levels);
+  void childDone(TreeNode* node);  // under mutex_
+  void visibilityLoop();
+  bool emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility, std::string& error);
+  void fail(const std::string& why);
+  void releaseLoaded(LoadedCell& loaded);
   std::string newSpillPath() { return spill_.path() + "/c" + std::to_string(next_spill_++) + ".spill"; }
   void report(const char* phase, std::uint64_t done, std::uint64_t total) {
     if (progress_) progress_(phase, done, total);
@@ -93,194 +282,671 @@ class Builder {
   SpillLayout layout_;
   std::size_t batch_triangles_ = 0;
   std::size_t spill_buffer_bytes_ = 0;
+  std::uint64_t segment_records_ = 0;
+  std::uint64_t load_limit_bytes_ = 0;    // a cell larger than this is split on disk
+  std::uint64_t loaded_budget_bytes_ = 0;  // loaded cells together (charged twice: records and scratch)
   TempDirectory spill_;
-  std::uint64_t next_spill_ = 0;
+  std::atomic<std::uint64_t> next_spill_{0};
   dataset::DatasetWriter writer_;
+  dataset::PayloadOptions payload_options_;
   LodChainOptions chain_;
+  int threads_ = 1;
+  std::unique_ptr<TaskPool> pool_;
+
+  std::mutex mutex_;
+  std::condition_variable cv_;  // any change the emitter or admission waits for
+  bool failed_ = false;
+  std::string failure_;
+  std::deque<std::pair<Cell, TreeNode*>> pending_frontier_;
+  std::uint64_t loaded_bytes_ = 0;
+  // Results made but not yet written (payloads) or measured (meshes queued
+  // for the GL thread): they count against the same budget as loaded cells,
+  // so workers cannot run ahead of the writer or the GL thread unboundedly.
+  std::uint64_t results_bytes_ = 0;
+  std::vector<std::unique_ptr<TreeNode>> roots_;  // outlive the pool's tasks
+
+  // Visibility: jobs for the GL thread (leaf, mesh to draw, box).
+  struct VisibilityJob {
+    TreeNode* node;
+    Mesh mesh;
+  };
+  std::deque<VisibilityJob> visibility_jobs_;
+  std::condition_variable visibility_cv_;
+  bool visibility_stop_ = false;
+  std::thread visibility_thread_;
   VisibilityRenderer visibility_;
+  std::uint64_t drawn_triangles_ = 0;  // GL thread only; read after it is joined
+  std::atomic<double> visibility_seconds_{0}, partition_cpu_{0}, leaf_cpu_{0}, hlod_cpu_{0}, encode_cpu_{0};
 };
 
-bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error) {
-  root.path = newSpillPath();
-  SpillWriter out;
-  if (!out.open(root.path, spill_buffer_bytes_, error)) return false;
-  TriangleBatch batch;
-  std::vector<std::uint8_t> bytes;
-  const std::size_t rb = layout_.recordBytes();
-  while (source.next(batch, batch_triangles_)) {
-    const std::size_t n = batch.triangleCount();
-    if (batch.corners.size() != 3 * n || (layout_.normals && batch.normals.size() != 3 * n) ||
-        (layout_.colors && batch.colors.size() != 3 * n)) {
-      error = source.description() + ": a batch lacks the normals or colours the source announced";
-      return false;
+Builder::~Builder() {
+  pool_.reset();  // joins the workers; tasks left see failed_ and return
+  if (visibility_thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      visibility_stop_ = true;
     }
-    bytes.clear();
-    encodeRecords(batch, layout_, bytes);
-    for (std::size_t t = 0; t < n; ++t) root.add(bytes.data() + t * rb);
-    if (!out.append(bytes.data(), bytes.size(), error)) return false;
-    summary_.spill_bytes_written += bytes.size();
-    report("read", source.progressDone(), source.progressTotal());
+    visibility_cv_.notify_all();
+    visibility_thread_.join();
   }
-  if (!out.close(error)) return false;
-  summary_.triangles_in = root.count;
-  if (root.count == 0) {
+}
+
+void Builder::fail(const std::string& why) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!failed_) failure_ = why;
+    failed_ = true;
+  }
+  cv_.notify_all();
+  visibility_cv_.notify_all();
+}
+
+bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error) {
+  // The calling thread reads; one thread encodes and writes segments.
+  std::mutex m;
+  std::condition_variable cv;
+  std::deque<TriangleBatch> full;
+  std::vector<TriangleBatch> spare;
+  bool done = false, write_failed = false;
+  std::string write_error;
+  constexpr std::size_t kQueued = 2;
+  std::thread writer([&] {
+    SpillWriter out;
+    std::uint64_t in_segment = 0;
+    std::vector<std::uint8_t> bytes;
+    std::string err;
+    const std::size_t rb = layout_.recordBytes();
+    auto failWith = [&](const std::string& e) {
+      std::lock_guard<std::mutex> lock(m);
+      write_failed = true;
+      write_error = e;
+      cv.notify_all();
+    };
+    for (;;) {
+      TriangleBatch batch;
+      {
+        std::unique_lock<std::mutex> lock(m);
+        cv.wait(lock, [&] { return done || !full.empty(); });
+        if (full.empty()) break;
+        batch = std::move(full.front());
+        full.pop_front();
+      }
+      cv.notify_all();
+      const std::size_t n = batch.triangleCount();
+      bytes.clear();
+      encodeRecords(batch, layout_, bytes);
+      std::size_t t = 0;
+      while (t < n) {
+        if (!out.isOpen()) {
+          root.segments.push_back(newSpillPath());
+          if (!out.open(root.segments.back(), spill_buffer_bytes_, err)) return failWith(err);
+          in_segment = 0;
+        }
+        const std::size_t take = static_cast<std::size_t>(std::min<std::uint64_t>(n - t, segment_records_ - in_segment));
+        for (std::size_t k = t; k < t + take; ++k) {
+          glm::dvec3 c;
+          Box3 b;
+          recordGeometry(bytes.data() + k * rb, layout_, c, b);
+          root.stats.add(c, b);
+        }
+        if (!out.append(bytes.data() + t * rb, take * rb, err)) return failWith(err);
+        t += take;
+        in_segment += take;
+        if (in_segment == segment_records_ && !out.close(err)) return failWith(err);
+      }
+      summary_.spill_bytes_written += bytes.size();
+      std::lock_guard<std::mutex> lock(m);
+      spare.push_back(std::move(batch));
+    }
+    if (!out.close(err)) failWith(err);
+  });
+  const auto finishWriter = [&] {
+    {
+      std::lock_guard<std::mutex> lock(m);
+      done = true;
+    }
+    cv.notify_all();
+    writer.join();
+  };
+  bool have_origin = false;
+  try {
+    for (;;) {
+      TriangleBatch batch;
+      {
+        std::unique_lock<std::mutex> lock(m);
+        cv.wait(lock, [&] { return write_failed || full.size() < kQueued; });
+        if (write_failed) break;
+        if (!spare.empty()) {
+          batch = std::move(spare.back());
+          spare.pop_back();
+        }
+      }
+      if (!source.next(batch, batch_triangles_)) break;
+      const std::size_t n = batch.triangleCount();
+      if (batch.corners.size() != 3 * n || (layout_.normals && batch.normals.size() != 3 * n) ||
+          (layout_.colors && batch.colors.size() != 3 * n)) {
+        finishWriter();
+        error = source.description() + ": a batch lacks the normals or colours the source announced";
+        return false;
+      }
+      if (!have_origin && n > 0) {
+        layout_.origin = batch.corners[0];  // read by the writer thread only after the push below
+        have_origin = true;
+      }
+      {
+        std::lock_guard<std::mutex> lock(m);
+        full.push_back(std::move(batch));
+      }
+      cv.notify_all();
+      report("read", source.progressDone(), source.progressTotal());
+    }
+  } catch (...) {
+    finishWriter();
+    throw;
+  }
+  finishWriter();
+  if (write_failed) {
+    error = write_error;
+    return false;
+  }
+  summary_.triangles_in = root.stats.count;
+  if (root.stats.count == 0) {
     error = source.description() + ": no usable triangles (" + source.report().summary() + ")";
     return false;
   }
   // The root cell is the cube around the data, so cells stay cubes.
-  const glm::dvec3 size = root.loose.size();
+  const glm::dvec3 size = root.stats.loose.size();
   const double half = 0.5 * std::max({size.x, size.y, size.z});
-  const glm::dvec3 c = root.loose.center();
+  const glm::dvec3 c = root.stats.loose.center();
   root.region.min = c - glm::dvec3(half);
   root.region.max = c + glm::dvec3(half);
   return true;
 }
 
-bool Builder::splitCell(const Cell& cell, std::array<Cell, 8>& children, std::string& error) {
-  const glm::dvec3 mid = cell.region.center();
-  std::array<std::unique_ptr<SpillWriter>, 8> outs;
-  SpillReader in;
-  const std::size_t rb = layout_.recordBytes();
-  if (!in.open(cell.path, rb, error)) return false;
-  std::vector<std::uint8_t> bytes;
+bool Builder::shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth) const {
+  // Arithmetic only, no I/O. A cluster no split separates ends at the cap.
   for (;;) {
-    const long long n = in.read(bytes, batch_triangles_, error);
-    if (n < 0) return false;
-    if (n == 0) break;
-    for (long long t = 0; t < n; ++t) {
-      const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
-      glm::dvec3 c;
-      Box3 b;
-      recordGeometry(rec, c, b);
-      const int o = octantOf(c, mid);
-      if (!outs[o]) {
-        outs[o] = std::make_unique<SpillWriter>();
-        children[o].path = newSpillPath();
-        children[o].region = octantRegion(cell.region, o);
-        children[o].cell_depth = cell.cell_depth + 1;
-        if (!outs[o]->open(children[o].path, spill_buffer_bytes_, error)) return false;
-      }
-      children[o].loose.extend(b);
-      children[o].centroids.extend(c);
-      ++children[o].count;
-      if (!outs[o]->append(rec, rb, error)) return false;
+    if (cell_depth >= options_.max_cell_depth) return true;
+    const glm::dvec3 mid = region.center();
+    const int lo = octantOf(stats.centroids.min, mid), hi = octantOf(stats.centroids.max, mid);
+    if (lo != hi) return false;
+    region = octantRegion(region, lo);
+    ++cell_depth;
+  }
+}
+
+bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error) {
+  const glm::dvec3 mid = cell.region.center();
+  const std::size_t rb = layout_.recordBytes();
+  struct Part {
+    std::array<std::string, 8> paths;
+    std::array<CellStats, 8> stats;
+    std::uint64_t bytes = 0;
+    std::string error;
+  };
+  const std::size_t n = cell.segments.size();
+  std::vector<Part> parts(n);
+  std::mutex m;
+  std::condition_variable cv;
+  std::size_t left = n;
+  for (std::size_t s = 0; s < n; ++s) {
+    pool_->submit(0, [&, s] {
+      Part& part = parts[s];
+      [&] {
+        std::array<std::unique_ptr<SpillWriter>, 8> outs;
+        SpillReader in;
+        if (!in.open(cell.segments[s], rb, part.error)) return;
+        std::vector<std::uint8_t> bytes;
+        for (;;) {
+          const long long got = in.read(bytes, batch_triangles_, part.error);
+          if (got < 0) return;
+          if (got == 0) break;
+          for (long long t = 0; t < got; ++t) {
+            const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
+            glm::dvec3 c;
+            Box3 b;
+            recordGeometry(rec, layout_, c, b);
+            const int o = octantOf(c, mid);
+            if (!outs[o]) {
+              outs[o] = std::make_unique<SpillWriter>();
+              part.paths[o] = newSpillPath();
+              if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return;
+            }
+            part.stats[o].add(c, b);
+            if (!outs[o]->append(rec, rb, part.error)) return;
+          }
+          part.bytes += bytes.size();
+        }
+        for (auto& o : outs) {
+          if (o && !o->close(part.error)) return;
+        }
+      }();
+      std::lock_guard<std::mutex> lock(m);
+      if (--left == 0) cv.notify_all();
+    });
+  }
+  {
+    std::unique_lock<std::mutex> lock(m);
+    cv.wait(lock, [&] { return left == 0; });
+  }
+  for (std::size_t s = 0; s < n; ++s) {
+    if (!parts[s].error.empty()) {
+      error = parts[s].error;
+      return false;
     }
-    summary_.spill_bytes_written += bytes.size();
-  }
-  for (auto& o : outs) {
-    if (o && !o->close(error)) return false;
-  }
-  return true;
-}
-
-bool Builder::writeLevels(NodeId node, const std::vector<LodLevel>& levels, std::string& error) {
-  for (const LodLevel& l : levels) {
-    if (!writer_.addLevel(node, dataset::MeshView::of(l.mesh), l.error_m, error)) return false;
-    summary_.triangles_stored += l.mesh.triangleCount();
-  }
-  return true;
-}
-
-// Leaves: coefficients and cone measured (255 and -1 when off or without GL).
-void Builder::measureLeaf(NodeId node, const Mesh& mesh, const Box3& box, VisibilityCoefficients& visibility) {
-  visibility.fill(255);
-  if (!options_.visibility) return;
-  const auto t0 = std::chrono::steady_clock::now();
-  const NormalCone cone = computeNormalCone(mesh);
-  writer_.setNormalCone(node, cone.axis, cone.cos_half_angle);
-  if (visibility_.compute(mesh, box, visibility)) ++summary_.visibility_leaves;
-  writer_.setVisibility(node, visibility);
-  summary_.visibility_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
-
-bool Builder::processCell(Cell& cell, NodeId parent, int depth, LodLevel& coarsest, VisibilityCoefficients& visibility,
-                          std::string& error) {
-  const NodeId node = writer_.addNode(parent, cell.loose);
-  visibility.fill(255);  // until measured: never cull on it
-  writer_.setVisibility(node, visibility);
-  ++summary_.nodes;
-  summary_.max_depth = std::max(summary_.max_depth, depth);
-
-  bool leaf = cell.count <= options_.max_triangles_per_leaf;
-  if (!leaf) {
-    // Shrink to the octant holding every centroid, as often as that holds:
-    // arithmetic only, no I/O. A cluster no split separates ends at the cap.
-    for (;;) {
-      if (cell.cell_depth >= options_.max_cell_depth) {
-        leaf = true;
-        ++summary_.depth_cap_hits;
-        break;
-      }
-      const glm::dvec3 mid = cell.region.center();
-      const int lo = octantOf(cell.centroids.min, mid), hi = octantOf(cell.centroids.max, mid);
-      if (lo != hi) break;
-      cell.region = octantRegion(cell.region, lo);
-      ++cell.cell_depth;
+    summary_.spill_bytes_written += parts[s].bytes;
+    for (int o = 0; o < 8; ++o) {
+      if (parts[s].paths[o].empty()) continue;
+      children[o].segments.push_back(parts[s].paths[o]);
+      children[o].stats.add(parts[s].stats[o]);
     }
   }
-
+  for (int o = 0; o < 8; ++o) {
+    children[o].region = octantRegion(cell.region, o);
+    children[o].cell_depth = cell.cell_depth + 1;
+  }
   std::error_code ec;
-  if (leaf) {
-    Mesh soup;
-    {
-      SpillReader in;
-      if (!in.open(cell.path, layout_.recordBytes(), error)) return false;
-      std::vector<std::uint8_t> bytes;
-      for (;;) {
-        const long long n = in.read(bytes, batch_triangles_, error);
-        if (n < 0) return false;
-        if (n == 0) break;
-        decodeRecords(bytes.data(), static_cast<std::size_t>(n), layout_, soup);
-      }
-    }
-    fs::remove(cell.path, ec);
-    weldVertices(soup);
-    std::vector<LodLevel> levels(1);
-    levels[0].mesh = std::move(soup);
-    levels[0].error_m = 0.f;
-    if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_);
-    if (!writeLevels(node, levels, error)) return false;
-    measureLeaf(node, levels[0].mesh, cell.loose, visibility);
-    ++summary_.leaves;
-    summary_.triangles_finest += levels[0].mesh.triangleCount();
-    summary_.largest_leaf = std::max<std::uint64_t>(summary_.largest_leaf, levels[0].mesh.triangleCount());
-    report("build", summary_.triangles_finest, summary_.triangles_in);
-    coarsest = std::move(levels.back());
+  for (const std::string& p : cell.segments) fs::remove(p, ec);  // now in the children's files
+  return true;
+}
+
+bool Builder::splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                          std::string& error) {
+  node.box = cell.stats.loose;
+  const std::uint64_t bytes = cell.stats.count * layout_.recordBytes();
+  if (cell.stats.count <= options_.max_triangles_per_leaf || bytes <= load_limit_bytes_ ||
+      shrinkRegion(cell.stats, cell.region, cell.cell_depth)) {
+    frontier.emplace_back(std::move(cell), &node);  // loaded whole; its split rules run again in memory
     return true;
   }
-
   std::array<Cell, 8> children;
-  if (!splitCell(cell, children, error)) return false;
-  fs::remove(cell.path, ec);  // its triangles now live in the children's files
-  std::vector<LodLevel> coarse;
-  coarse.reserve(8);
-  visibility.fill(0);  // inner node: per-direction maximum of its children (conservative); cone stays -1
+  if (!splitCellOnDisk(cell, children, error)) return false;
+  node.shaped = true;
   for (Cell& child : children) {
-    if (child.count == 0) continue;
-    LodLevel child_coarsest;
-    VisibilityCoefficients child_visibility;
-    if (!processCell(child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
-    coarse.push_back(std::move(child_coarsest));
-    mergeVisibility(visibility, child_visibility);
+    if (child.stats.count == 0) continue;
+    auto c = std::make_unique<TreeNode>();
+    c->parent = &node;
+    c->depth = node.depth + 1;
+    TreeNode& ref = *c;
+    node.children.push_back(std::move(c));
+    ++node.children_pending;
+    if (!splitOnDisk(child, ref, frontier, error)) return false;
   }
-  writer_.setVisibility(node, visibility);
-  if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
-  std::vector<const LodLevel*> inputs;
-  std::uint64_t gathered = 0;
-  float max_child_error = 0.f;
-  for (const LodLevel& l : coarse) {
-    inputs.push_back(&l);
-    gathered += l.mesh.triangleCount();
-    max_child_error = std::max(max_child_error, l.error_m);
+  return true;
+}
+
+void Builder::releaseLoaded(LoadedCell& loaded) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    loaded_bytes_ -= loaded.charged_bytes;
+    loaded.charged_bytes = 0;
+    loaded.a = {};
+    loaded.b = {};
+    admitFrontier();
   }
-  const std::size_t target = static_cast<std::size_t>(std::min<std::uint64_t>(options_.max_triangles_per_leaf, gathered / 2));
+  cv_.notify_all();
+}
+
+void Builder::admitFrontier() {
+  // In depth-first order, while they fit (one always may, so a cell over
+  // the budget, a depth-capped cluster, still gets built).
+  while (!pending_frontier_.empty() && !failed_) {
+    const std::uint64_t cost = 2 * pending_frontier_.front().first.stats.count * layout_.recordBytes();
+    if ((loaded_bytes_ > 0 || results_bytes_ > 0) && loaded_bytes_ + results_bytes_ + cost > loaded_budget_bytes_) break;
+    loaded_bytes_ += cost;
+    auto item = std::make_shared<std::pair<Cell, TreeNode*>>(std::move(pending_frontier_.front()));
+    pending_frontier_.pop_front();
+    const std::uint64_t key = item->second->key;
+    pool_->submit(key, [this, item] {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (failed_) return;
+      }
+      loadAndSplit(std::move(item->first), item->second);
+    });
+  }
+}
+
+void Builder::loadAndSplit(Cell cell, TreeNode* node) {
+  auto loaded = std::make_shared<LoadedCell>();
+  const std::size_t rb = layout_.recordBytes();
+  loaded->charged_bytes = 2 * cell.stats.count * rb;
+  std::vector<LeafRange> leaves;
+  {
+    CpuTimer timer(partition_cpu_);
+    loaded->a.resize(cell.stats.count * rb);
+    std::size_t at = 0;
+    std::string error;
+    std::vector<std::uint8_t> bytes;
+    for (const std::string& path : cell.segments) {
+      SpillReader in;
+      if (!in.open(path, rb, error)) return fail(error);
+      for (;;) {
+        const long long got = in.read(bytes, batch_triangles_, error);
+        if (got < 0) return fail(error);
+        if (got == 0) break;
+        if (at + bytes.size() > loaded->a.size()) return fail(path + ": spill file holds more records than counted");
+        std::memcpy(loaded->a.data() + at, bytes.data(), bytes.size());
+        at += bytes.size();
+      }
+    }
+    if (at != loaded->a.size()) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
+    std::error_code ec;
+    for (const std::string& p : cell.segments) fs::remove(p, ec);
+    loaded->b.resize(loaded->a.size());
+    std::uint64_t key = node->key + 1;
+    splitInMemory(*loaded, true, 0, cell.stats, cell.region, cell.cell_depth, node, key, leaves);
+  }
+  loaded->leaves_left = leaves.size();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // Shapes are published together: the emitter walks them from here.
+    std::vector<TreeNode*> stack{node};
+    while (!stack.empty()) {
+      TreeNode* n = stack.back();
+      stack.pop_back();
+      n->shaped = true;
+      for (auto& c : n->children) stack.push_back(c.get());
+    }
+  }
+  cv_.notify_all();
+  for (const LeafRange& r : leaves) {
+    pool_->submit(r.node->key, [this, loaded, r] {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (failed_) return;
+      }
+      buildLeaf(loaded, r.records, r.count, r.node);
+    });
+  }
+}
+
+// Splits the records [begin, begin + stats.count) of loaded.a (in_a) or
+// loaded.b by octant into the other buffer at the same offsets, stable (a
+// counting sort), and recurses; a leaf's records stay where the last split
+// put them. The caller has set node->box; children get boxes and keys here.
+void Builder::splitInMemory(LoadedCell& loaded, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
+                            int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
+  const std::size_t rb = layout_.recordBytes();
+  std::uint8_t* src = (in_a ? loaded.a : loaded.b).data() + begin * rb;
+  bool leaf = stats.count <= options_.max_triangles_per_leaf;
+  if (!leaf && shrinkRegion(stats, region, cell_depth)) {
+    leaf = true;
+    node->depth_capped = true;
+  }
+  if (leaf) {
+    node->leaf = true;
+    leaves.push_back({node, src, static_cast<std::size_t>(stats.count)});
+    return;
+  }
+  const glm::dvec3 mid = region.center();
+  std::array<CellStats, 8> child;
+  std::vector<std::uint8_t> octant(stats.count);
+  for (std::uint64_t t = 0; t < stats.count; ++t) {
+    glm::dvec3 c;
+    Box3 b;
+    recordGeometry(src + t * rb, layout_, c, b);
+    const int o = octantOf(c, mid);
+    octant[t] = static_cast<std::uint8_t>(o);
+    child[o].add(c, b);
+  }
+  std::array<std::size_t, 8> offset{};
+  for (int o = 1; o < 8; ++o) offset[o] = offset[o - 1] + child[o - 1].count;
+  std::uint8_t* dst = (in_a ? loaded.b : loaded.a).data() + begin * rb;
+  std::array<std::size_t, 8> cursor = offset;
+  for (std::uint64_t t = 0; t < stats.count; ++t) {
+    std::memcpy(dst + cursor[octant[t]]++ * rb, src + t * rb, rb);
+  }
+  octant = {};
+  for (int o = 0; o < 8; ++o) {
+    if (child[o].count == 0) continue;
+    auto c = std::make_unique<TreeNode>();
+    c->parent = node;
+    c->depth = node->depth + 1;
+    c->box = child[o].loose;
+    c->key = key++;
+    TreeNode* ref = c.get();
+    node->children.push_back(std::move(c));
+    ++node->children_pending;
+    splitInMemory(loaded, !in_a, begin + offset[o], child[o], octantRegion(region, o), cell_depth + 1, ref, key,
+                  leaves);
+  }
+}
+
+bool Builder::encodeLevels(TreeNode* node, std::vector<LodLevel>& levels) {
+  CpuTimer timer(encode_cpu_);
+  node->payloads.resize(levels.size());
+  node->errors_m.clear();
+  node->level_triangles.clear();
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    std::string why;
+    if (!dataset::encodePayload(dataset::MeshView::of(levels[l].mesh), node->box, payload_options_, node->payloads[l],
+                                why)) {
+      fail("node at depth " + std::to_string(node->depth) + " level " + std::to_string(l) + ": " + why);
+      return false;
+    }
+    node->errors_m.push_back(levels[l].error_m);
+    node->level_triangles.push_back(levels[l].mesh.triangleCount());
+  }
+  return true;
+}
+
+void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
+                        TreeNode* node) {
+  std::vector<LodLevel> levels(1);
+  {
+    CpuTimer timer(leaf_cpu_);
+    decodeRecords(records, count, layout_, levels[0].mesh);
+    if (--loaded->leaves_left == 0) releaseLoaded(*loaded);
+    weldVertices(levels[0].mesh);
+    levels[0].error_m = 0.f;
+    if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_);
+  }
+  if (!encodeLevels(node, levels)) return;
+  Mesh to_measure;
+  if (options_.visibility) {
+    CpuTimer timer(leaf_cpu_);
+    node->cone = computeNormalCone(levels[0].mesh);
+    node->has_cone = true;
+    to_measure = coverageProxy(levels[0].mesh, node->box);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (options_.lod != LodMethod::kNone) node->coarsest = std::move(levels.back());
+    node->levels_ready = true;
+    results_bytes_ += resultBytes(*node);
+    if (options_.visibility) {
+      results_bytes_ += meshBytes(to_measure);
+      visibility_jobs_.push_back({node, std::move(to_measure)});
+      visibility_cv_.notify_one();
+    } else {
+      node->visibility.fill(255);
+      node->visibility_ready = true;
+    }
+    if (node->parent) childDone(node->parent);
+  }
+  cv_.notify_all();
+}
+
+void Builder::childDone(TreeNode* node) {
+  if (--node->children_pending > 0) return;
+  if (options_.lod == LodMethod::kNone) {
+    node->levels_ready = true;  // inner nodes without geometry of their own
+    if (node->parent) childDone(node->parent);
+    return;
+  }
+  pool_->submit(node->key, [this, node] {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (failed_) return;
+    }
+    buildInner(node);
+  });
+}
+
+void Builder::buildInner(TreeNode* node) {
   std::vector<LodLevel> levels;
-  levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
-  coarse.clear();
-  levels[0].error_m = std::max(levels[0].error_m, max_child_error);
-  buildLodChain(levels, chain_);
-  if (!writeLevels(node, levels, error)) return false;
-  coarsest = std::move(levels.back());
+  {
+    CpuTimer timer(hlod_cpu_);
+    std::vector<LodLevel> coarse;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto& c : node->children) coarse.push_back(std::move(c->coarsest));
+    }
+    std::vector<const LodLevel*> inputs;
+    std::uint64_t gathered = 0;
+    float max_child_error = 0.f;
+    for (const LodLevel& l : coarse) {
+      inputs.push_back(&l);
+      gathered += l.mesh.triangleCount();
+      max_child_error = std::max(max_child_error, l.error_m);
+    }
+    const std::size_t target =
+        static_cast<std::size_t>(std::min<std::uint64_t>(options_.max_triangles_per_leaf, gathered / 2));
+    levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
+    coarse.clear();
+    levels[0].error_m = std::max(levels[0].error_m, max_child_error);
+    buildLodChain(levels, chain_);
+  }
+  if (!encodeLevels(node, levels)) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    node->coarsest = std::move(levels.back());
+    node->levels_ready = true;
+    results_bytes_ += resultBytes(*node);
+    if (node->parent) childDone(node->parent);
+  }
+  cv_.notify_all();
+}
+
+void Builder::visibilityLoop() {
+  for (;;) {
+    VisibilityJob job;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      visibility_cv_.wait(lock, [&] { return visibility_stop_ || failed_ || !visibility_jobs_.empty(); });
+      if (visibility_stop_ || failed_) return;
+      job = std::move(visibility_jobs_.front());
+      visibility_jobs_.pop_front();
+    }
+    VisibilityCoefficients v;
+    v.fill(255);  // until measured: never cull on it
+    bool measured = false;
+    {
+      CpuTimer timer(visibility_seconds_);
+      measured = visibility_.compute(job.mesh, job.node->box, v);
+    }
+    drawn_triangles_ += job.mesh.triangleCount();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job.node->visibility = v;
+      job.node->visibility_measured = measured;
+      job.node->visibility_ready = true;
+      results_bytes_ -= meshBytes(job.mesh);
+      admitFrontier();
+    }
+    cv_.notify_all();
+  }
+}
+
+// Hands `node` and its subtree to the writer depth first: the node, its
+// children's subtrees, then its levels (the order of the one-thread build).
+bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility,
+                   std::string& error) {
+  id = writer_.addNode(parent, node->box);
+  ++summary_.nodes;
+  summary_.max_depth = std::max(summary_.max_depth, node->depth);
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return failed_ || node->shaped; });
+    if (failed_) return false;
+  }
+  if (node->leaf) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return failed_ || (node->levels_ready && node->visibility_ready); });
+    if (failed_) return false;
+    visibility = node->visibility;
+  } else {
+    visibility.fill(0);  // inner node: per-direction maximum of its children (conservative); cone stays -1
+    for (auto& child : node->children) {
+      NodeId child_id = 0;
+      VisibilityCoefficients child_visibility{};
+      if (!emit(child.get(), id, child_id, child_visibility, error)) return false;
+      mergeVisibility(visibility, child_visibility);
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    cv_.wait(lock, [&] { return failed_ || node->levels_ready; });
+    if (failed_) return false;
+  }
+  for (std::size_t l = 0; l < node->payloads.size(); ++l) {
+    if (!writer_.addEncodedLevel(id, node->payloads[l], node->errors_m[l], error)) return false;
+    summary_.triangles_stored += node->level_triangles[l];
+  }
+  writer_.setVisibility(id, visibility);
+  if (node->leaf) {
+    if (node->has_cone) writer_.setNormalCone(id, node->cone.axis, node->cone.cos_half_angle);
+    ++summary_.leaves;
+    if (node->visibility_measured) ++summary_.visibility_leaves;
+    if (node->depth_capped) ++summary_.depth_cap_hits;
+    const std::uint64_t finest = node->level_triangles.empty() ? 0 : node->level_triangles[0];
+    summary_.triangles_finest += finest;
+    summary_.largest_leaf = std::max(summary_.largest_leaf, finest);
+    report("build", summary_.triangles_finest, summary_.triangles_in);
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  results_bytes_ -= resultBytes(*node);
+  node->payloads = {};
+  node->children.clear();  // their results are written and their coarsest levels used
+  admitFrontier();
+  return true;
+}
+
+bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node, LodLevel& coarsest,
+                               VisibilityCoefficients& visibility, std::string& error) {
+  roots_.push_back(std::make_unique<TreeNode>());
+  TreeNode& root = *roots_.back();
+  root.depth = depth;
+  std::vector<std::pair<Cell, TreeNode*>> frontier;
+  {
+    const auto t0 = Clock::now();
+    if (!splitOnDisk(cell, root, frontier, error)) return false;
+    summary_.split_seconds += seconds(t0);
+  }
+  // Priorities follow the depth-first order: each frontier cell's subtree
+  // numbers its nodes from its key up (2^32 apart; more nodes than that
+  // under one cell only mix priorities, never the output).
+  std::uint64_t frontier_index = 0;
+  for (auto& [c, n] : frontier) n->key = (frontier_index++) << 32;
+  std::vector<TreeNode*> stack{&root};  // inner nodes above the frontier: after their last cell
+  while (!stack.empty()) {
+    TreeNode* n = stack.back();
+    stack.pop_back();
+    if (!n->shaped) continue;  // a frontier cell: keyed above
+    std::uint64_t last = 0;
+    std::vector<TreeNode*> sub{n};
+    while (!sub.empty()) {
+      TreeNode* s = sub.back();
+      sub.pop_back();
+      if (!s->shaped) last = std::max(last, s->key);
+      for (auto& c : s->children) sub.push_back(c.get());
+    }
+    n->key = last | 0xffffffffu;
+    for (auto& c : n->children) stack.push_back(c.get());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& f : frontier) pending_frontier_.push_back(std::move(f));
+    admitFrontier();
+  }
+  bool ok = emit(&root, parent, node, visibility, error);
+  if (!ok) {
+    fail(error);  // stops the tasks; keeps an earlier failure's message
+    std::lock_guard<std::mutex> lock(mutex_);
+    error = failure_;
+    pending_frontier_.clear();
+  }
+  if (!ok) return false;
+  coarsest = std::move(root.coarsest);
   return true;
 }
 
@@ -300,15 +966,37 @@ bool Builder::run(TriangleSource& source, std::string& error) {
     error = "max_cell_depth must be in 0 .. 200, not " + std::to_string(options_.max_cell_depth);
     return false;
   }
+  if (options_.threads < 0 || options_.threads > 256) {
+    error = "threads must be in 0 .. 256 (0: one per hardware thread), not " + std::to_string(options_.threads);
+    return false;
+  }
+  threads_ = options_.threads != 0 ? options_.threads
+                                   : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  summary_.threads = threads_;
+  const std::uint64_t reserve = memoryReserveBytes(options_.visibility, threads_);
+  if (options_.memory_bytes < reserve + kMinScaledBytes) {
+    error = "memory budget " + std::to_string(options_.memory_bytes >> 20) + " MiB is under the floor of " +
+            std::to_string((reserve + kMinScaledBytes) >> 20) + " MiB for " + std::to_string(threads_) +
+            " worker threads" + (options_.visibility ? " with visibility coefficients" : "") +
+            " (the GL context, the program and each worker's leaf take that much whatever the input); give more, or "
+            "fewer threads" + (options_.visibility ? ", or no visibility coefficients" : "");
+    return false;
+  }
   layout_.normals = source.hasNormals();
   layout_.colors = source.hasColors();
   const std::uint64_t rb = layout_.recordBytes();
-  // About an eighth of the budget for a read batch (source batch + records),
-  // a sixty-fourth for each of the 8 spill writers' buffers.
+  const std::uint64_t m = options_.memory_bytes - reserve;
+  // Of what the reserve leaves: a read batch (source batch in doubles +
+  // records) is about a sixteenth, three in flight; spill writers' buffers a
+  // sixty-fourth for 8 of them; loaded cells and waiting results 45% (a
+  // cell at most a tenth).
   batch_triangles_ = options_.batch_triangles != 0
                          ? static_cast<std::size_t>(options_.batch_triangles)
-                         : static_cast<std::size_t>(std::clamp<std::uint64_t>(options_.memory_bytes / 8 / (2 * rb), 1024, 1u << 18));
-  spill_buffer_bytes_ = static_cast<std::size_t>(std::clamp<std::uint64_t>(options_.memory_bytes / 64 / 8, 64u << 10, 4u << 20));
+                         : static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 16 / (120 + rb), 1024, 1u << 17));
+  spill_buffer_bytes_ = static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 64 / 8, 64u << 10, 1u << 20));
+  segment_records_ = std::max<std::uint64_t>(1u << 20, options_.max_triangles_per_leaf);
+  load_limit_bytes_ = std::max<std::uint64_t>(m / 10, options_.max_triangles_per_leaf * rb);
+  loaded_budget_bytes_ = m * 45 / 100;
 
   dataset::WriterOptions wo;
   wo.has_normals = layout_.normals;
@@ -324,6 +1012,7 @@ bool Builder::run(TriangleSource& source, std::string& error) {
                       {"normal_cones", options_.visibility ? "leaves: area-weighted, -1 over 90 degrees; inner: -1"
                                                            : "not computed (cos -1)"}};
   if (!writer_.open(out, wo, error)) return false;
+  payload_options_ = writer_.payloadOptions();
   const std::string spill_path =
       options_.spill_dir.empty() ? out + ".spill-" + std::to_string(::getpid()) : options_.spill_dir;
   if (!spill_.create(spill_path, error)) return false;
@@ -331,15 +1020,34 @@ bool Builder::run(TriangleSource& source, std::string& error) {
   summary_.input = source.description();
   Cell root;
   try {
+    const auto t0 = Clock::now();
     if (!readSource(source, root, error)) return false;
+    summary_.read_seconds = seconds(t0);
   } catch (const InputError& e) {
     error = e.what();
     return false;
   }
   summary_.read_report = source.report().summary();
+  pool_ = std::make_unique<TaskPool>(threads_);
+  if (options_.visibility) visibility_thread_ = std::thread([this] { visibilityLoop(); });
+  NodeId root_id = 0;
   LodLevel coarsest;
   VisibilityCoefficients root_visibility;
-  if (!processCell(root, dataset::kNoNode, 0, coarsest, root_visibility, error)) return false;
+  if (!buildCellSubtree(std::move(root), dataset::kNoNode, 0, root_id, coarsest, root_visibility, error)) return false;
+  summary_.visibility_seconds = visibility_seconds_.load();
+  summary_.partition_cpu_seconds = partition_cpu_.load();
+  summary_.leaf_cpu_seconds = leaf_cpu_.load();
+  summary_.hlod_cpu_seconds = hlod_cpu_.load();
+  summary_.encode_cpu_seconds = encode_cpu_.load();
+  if (visibility_thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      visibility_stop_ = true;
+    }
+    visibility_cv_.notify_all();
+    visibility_thread_.join();
+  }
+  summary_.visibility_triangles = drawn_triangles_;
   if (options_.visibility && !visibility_.available()) {
     summary_.visibility_note = visibility_.unavailableReason() + "; visibility coefficients left at 255";
     writer_.setBuildOption("visibility", "not computed (255): " + visibility_.unavailableReason());
@@ -355,16 +1063,24 @@ bool Builder::run(TriangleSource& source, std::string& error) {
 
 bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSummary& summary, std::string& error,
                   const ProgressFn& progress) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = Clock::now();
   summary = BuildSummary{};
+#ifdef __GLIBC__
+  // Buffers of a megabyte and more are mapped and unmapped, not kept in the
+  // heaps of the threads that freed them: otherwise glibc's growing mmap
+  // threshold lets freed cells and leaves pile up as resident memory that no
+  // later allocation of another thread reuses (peak RSS 20-40% over the budget).
+  ::mallopt(M_MMAP_THRESHOLD, 1 << 20);
+#endif
   bool ok = false;
   {
     Builder b(options, summary, progress);
     ok = b.run(source, error);
-    // ~Builder: the writer abort()s its temporary directory unless finish()
-    // succeeded, and the spill directory is removed in every case.
+    // ~Builder: joins the threads; the writer abort()s its temporary
+    // directory unless finish() succeeded, and the spill directory is
+    // removed in every case.
   }
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  summary.seconds = seconds(t0);
   return ok;
 }
 

@@ -2,11 +2,18 @@
 // -> an octree of spill files on disk -> a dataset directory (DatasetWriter)
 // with levels of detail in every leaf and hierarchical LODs in inner nodes.
 //
-// Memory is bounded by the read batch, the open spill writers' buffers, one
-// leaf (max_triangles_per_leaf) and the coarse levels of the children along
-// the current path of the depth-first build; never by the input size. The
-// only exception is a cluster that no split separates (depth cap), which is
-// loaded whole as one leaf. One build runs on the calling thread.
+// Threads: the calling thread reads the source and hands the dataset writer
+// every node, level and coefficient in one fixed order (depth first), so the
+// output does not depend on `threads`; `threads` workers split cells, build
+// leaves (weld, simplify, encode) and inner nodes' HLOD; one more thread owns
+// the headless GL context of the visibility coefficients.
+//
+// Memory is bounded by the read batch, the open spill writers' buffers, the
+// cells loaded whole (each at most a tenth of memory_bytes, at most about
+// 45% of it together, twice over for the in-memory split), the leaves in
+// flight and the results waiting for their turn at the writer; never by the
+// input size. The only exception is a cluster that no split separates (depth
+// cap), which is loaded whole as one leaf.
 #pragma once
 
 #include <cstdint>
@@ -24,6 +31,11 @@ struct BuildOptions {
   // Spill files go to `<output_dir>.spill-<pid>` (same file system as the
   // output) unless set; the directory is removed in every outcome.
   std::string spill_dir;
+  // Peak resident memory the build stays under. A fixed part is reserved
+  // first (about 24 MiB for the program, 88 MiB for the GL context of the
+  // visibility coefficients, 72 MiB per worker thread for its leaf or HLOD
+  // gathering); less than that plus 48 MiB is refused (2 workers with
+  // coefficients: 304 MiB; 1 worker: 232 MiB; 2 without: 216 MiB).
   std::uint64_t memory_bytes = 2ull << 30;
   std::uint64_t max_triangles_per_leaf = 32768;
   // Triangles read from the source or a spill file at once; 0: derived from
@@ -36,6 +48,9 @@ struct BuildOptions {
   // Visibility coefficients and normal cones of the leaves
   // (visibility_coefficients.h); off: coefficients 255, cones -1.
   bool visibility = true;
+  // Worker threads; 0: std::thread::hardware_concurrency(). The dataset is
+  // byte-identical for every value.
+  int threads = 0;
 };
 
 struct BuildSummary {
@@ -51,9 +66,19 @@ struct BuildSummary {
   std::uint64_t dataset_bytes = 0;     // every file of the published directory
   double seconds = 0;
   std::uint64_t visibility_leaves = 0;  // leaves with measured coefficients
-  double visibility_seconds = 0;        // spent measuring them (GL context included)
+  double visibility_seconds = 0;        // CPU seconds of the GL thread measuring them (context included; not
+                                        // llvmpipe's own rasterizer threads)
   std::string visibility_note;          // why coefficients are 255, when they are
   std::string read_report;             // the source's dropped primitives
+  int threads = 0;                      // workers used
+  // Where the time went: wall seconds of the read phase and of the
+  // out-of-core splits, and CPU seconds summed over all threads of the rest.
+  double read_seconds = 0, split_seconds = 0;
+  double partition_cpu_seconds = 0;     // cells loaded and split in memory
+  double leaf_cpu_seconds = 0;          // leaves: decode, weld, LOD chain
+  double hlod_cpu_seconds = 0;          // inner nodes: gather, simplify, chain
+  double encode_cpu_seconds = 0;        // payload encoding of every level
+  std::uint64_t visibility_triangles = 0;  // drawn per direction for the coefficients
 };
 
 // Phase "read" (done/total in the source's progress unit, total may be 0),

@@ -8,9 +8,13 @@
 #include <cstring>
 #include <filesystem>
 
+#include <glm/common.hpp>
+
 #include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include "common/dataset/payload_codec.h"
 
 namespace tessera::builder {
 namespace {
@@ -19,64 +23,72 @@ std::string sysError(const std::string& path, const char* what) {
   return path + ": " + what + ": " + std::strerror(errno);
 }
 
-template <typename T>
-void put(std::vector<std::uint8_t>& out, const T& v) {
-  const auto* p = reinterpret_cast<const std::uint8_t*>(&v);
-  out.insert(out.end(), p, p + sizeof(T));
-}
-
 }  // namespace
 
 void encodeRecords(const TriangleBatch& batch, const SpillLayout& layout, std::vector<std::uint8_t>& out) {
   const std::size_t n = batch.triangleCount();
   assert(!layout.normals || batch.normals.size() == 3 * n);
   assert(!layout.colors || batch.colors.size() == 3 * n);
-  out.reserve(out.size() + n * layout.recordBytes());
-  for (std::size_t t = 0; t < n; ++t) {
-    for (int c = 0; c < 3; ++c) put(out, batch.corners[3 * t + c]);
+  const std::size_t rb = layout.recordBytes();
+  const std::size_t at = out.size();
+  out.resize(at + n * rb);
+  std::uint8_t* r = out.data() + at;
+  for (std::size_t t = 0; t < n; ++t, r += rb) {
+    float xyz[9];
+    for (int c = 0; c < 3; ++c) {
+      const glm::dvec3 p = batch.corners[3 * t + c] - layout.origin;
+      xyz[3 * c] = static_cast<float>(p.x), xyz[3 * c + 1] = static_cast<float>(p.y), xyz[3 * c + 2] = static_cast<float>(p.z);
+    }
+    std::memcpy(r, xyz, 36);
+    std::size_t o = 36;
     if (layout.normals) {
-      for (int c = 0; c < 3; ++c) put(out, batch.normals[3 * t + c]);
+      std::int16_t oct[6];
+      for (int c = 0; c < 3; ++c) {
+        std::int32_t x = 0, y = 0;
+        dataset::octEncode(batch.normals[3 * t + c], 16, x, y);
+        oct[2 * c] = static_cast<std::int16_t>(x), oct[2 * c + 1] = static_cast<std::int16_t>(y);
+      }
+      std::memcpy(r + o, oct, 12);
+      o += 12;
     }
-    if (layout.colors) {
-      for (int c = 0; c < 3; ++c) put(out, batch.colors[3 * t + c]);
-    }
+    if (layout.colors) std::memcpy(r + o, &batch.colors[3 * t], 12);
   }
 }
 
 void decodeRecords(const std::uint8_t* data, std::size_t count, const SpillLayout& layout, Mesh& soup) {
   const std::size_t rb = layout.recordBytes();
+  const std::size_t v0 = soup.positions.size();
+  soup.positions.resize(v0 + 3 * count);
+  soup.indices.resize(v0 + 3 * count);
+  if (layout.normals) soup.normals.resize(v0 + 3 * count);
+  if (layout.colors) soup.colors.resize(v0 + 3 * count);
   for (std::size_t t = 0; t < count; ++t) {
     const std::uint8_t* r = data + t * rb;
+    float xyz[9];
+    std::memcpy(xyz, r, 36);
     for (int c = 0; c < 3; ++c) {
-      glm::dvec3 p;
-      std::memcpy(&p, r + 24 * c, 24);
-      soup.indices.push_back(static_cast<std::uint32_t>(soup.positions.size()));
-      soup.positions.push_back(p);
+      const std::size_t v = v0 + 3 * t + c;
+      soup.indices[v] = static_cast<std::uint32_t>(v);
+      soup.positions[v] = layout.origin + glm::dvec3(xyz[3 * c], xyz[3 * c + 1], xyz[3 * c + 2]);
     }
-    std::size_t at = 72;
+    std::size_t o = 36;
     if (layout.normals) {
-      for (int c = 0; c < 3; ++c) {
-        glm::vec3 nrm;
-        std::memcpy(&nrm, r + at + 12 * c, 12);
-        soup.normals.push_back(nrm);
-      }
-      at += 36;
+      std::int16_t oct[6];
+      std::memcpy(oct, r + o, 12);
+      for (int c = 0; c < 3; ++c) soup.normals[v0 + 3 * t + c] = dataset::octDecode(oct[2 * c], oct[2 * c + 1], 16);
+      o += 12;
     }
-    if (layout.colors) {
-      for (int c = 0; c < 3; ++c) {
-        Rgba8 col;
-        std::memcpy(&col, r + at + 4 * c, 4);
-        soup.colors.push_back(col);
-      }
-    }
+    if (layout.colors) std::memcpy(&soup.colors[v0 + 3 * t], r + o, 12);
   }
 }
 
-void recordGeometry(const std::uint8_t* record, glm::dvec3& centroid, Box3& box) {
+void recordGeometry(const std::uint8_t* record, const SpillLayout& layout, glm::dvec3& centroid, Box3& box) {
+  float xyz[9];
+  std::memcpy(xyz, record, 36);
   glm::dvec3 p[3];
-  std::memcpy(p, record, 72);
-  box = Box3{};
-  for (const glm::dvec3& q : p) box.extend(q);
+  for (int c = 0; c < 3; ++c) p[c] = layout.origin + glm::dvec3(xyz[3 * c], xyz[3 * c + 1], xyz[3 * c + 2]);
+  box.min = glm::min(glm::min(p[0], p[1]), p[2]);
+  box.max = glm::max(glm::max(p[0], p[1]), p[2]);
   centroid = (p[0] + p[1] + p[2]) / 3.0;
 }
 

@@ -1,14 +1,21 @@
-// Spill files of the out-of-core partition: one per octree cell, in a
-// temporary directory beside the output, holding the cell's triangles as
+// Spill files of the out-of-core partition: one or more per octree cell, in
+// a temporary directory beside the output, holding the cell's triangles as
 // fixed-size binary records (native little-endian, never kept):
 //
-//   f64[3] x 3   corners, world metres (exact: no rounding before the payload
-//                codec quantizes them to the node box)
-//   f32[3] x 3   corner normals        (only when the input has normals)
+//   f32[3] x 3   corners, metres, relative to the build's spill origin (a
+//                double-precision point near the data: the first corner read)
+//   s16[2] x 3   corner normals, octahedral snorm16 (only when the input has normals)
 //   u8[4]  x 3   corner colours RGBA8  (only when the input has colours)
 //
-// So the plant costs 120 bytes a triangle. Writers buffer `buffer_bytes`;
-// memory is bounded by the open writers' buffers and the read batch.
+// So the plant costs 60 bytes a triangle (f64 corners and f32 normals took
+// 120). Precision: a corner is rounded once, to float relative to the
+// origin, i.e. within 6e-8 of its distance from the origin; every box and
+// every later step works on the decoded values (origin + float, in double),
+// so boxes contain their geometry exactly. The payload's 16-bit quantization
+// to the node box is coarser than that rounding for every node larger than
+// 1/256 of the model's extent; the normals' 16 bits are finer than the
+// payload's 8. Writers buffer `buffer_bytes`; memory is bounded by the open
+// writers' buffers and the read batch.
 #pragma once
 
 #include <cstddef>
@@ -24,17 +31,18 @@ namespace tessera::builder {
 struct SpillLayout {
   bool normals = false;
   bool colors = false;
-  std::size_t recordBytes() const { return 72 + (normals ? 36 : 0) + (colors ? 12 : 0); }
+  glm::dvec3 origin{0.0};  // what corners are stored relative to
+  std::size_t recordBytes() const { return 36 + (normals ? 12 : 0) + (colors ? 12 : 0); }
 };
 
 // Appends the records of `batch` (which must have normals/colours iff the
 // layout does) to `out`.
 void encodeRecords(const TriangleBatch& batch, const SpillLayout& layout, std::vector<std::uint8_t>& out);
 // Appends `count` records as an unindexed soup (3 vertices per triangle,
-// indices 0..3n-1) to `soup`.
+// indices continuing from the soup's vertex count) to `soup`.
 void decodeRecords(const std::uint8_t* data, std::size_t count, const SpillLayout& layout, Mesh& soup);
-// Centroid and box of one record's corners.
-void recordGeometry(const std::uint8_t* record, glm::dvec3& centroid, Box3& box);
+// Centroid and box of one record's decoded corners.
+void recordGeometry(const std::uint8_t* record, const SpillLayout& layout, glm::dvec3& centroid, Box3& box);
 
 class SpillWriter {
  public:

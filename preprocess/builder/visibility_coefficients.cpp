@@ -1,21 +1,30 @@
 // Visibility coefficients (iWalk, 000 ch. 3.2) and normal cones of a leaf.
-// The "orthographic" view along a sample direction is a perspective camera
-// 1000 box diagonals away whose frustum is fitted to the box's projection:
-// the perspective distortion across the box is about 1e-3 (well under a
-// pixel at 64x64), and relative-to-eye rendering keeps float precision. The
-// box's own coverage is the convex hull of its projected corners, counted
-// on the CPU at the same pixel centres.
+// The view along a sample direction is orthographic, its window fitted to
+// the box's projection (the camera axes of lookAt from that direction). All
+// 20 views of a leaf are drawn by one instanced draw into the 64x64 tiles of
+// a 5x4 atlas (a pixel of gutter around each) of one 8-bit channel, with no
+// depth test, lighting or culling (coverage is all that is counted), and
+// read back once. Positions go up as floats relative to the box centre.
+// The box's own coverage is the convex hull of its projected corners,
+// counted on the CPU at the same pixel centres. Cost per leaf: one upload,
+// one draw of 20 x its triangles, one 330x264 readback.
 #include "preprocess/builder/visibility_coefficients.h"
 
 #include <algorithm>
 #include <cmath>
+#include <vector>
+
+#include <GL/gl.h>
+#include <GL/glext.h>
 
 #include <glm/geometric.hpp>
 #include <glm/mat3x3.hpp>
 
+#include <meshoptimizer.h>
+
 #include "common/camera.h"
+#include "preprocess/builder/lod_simplifier.h"
 #include "server/render/platform.h"
-#include "server/render/scene_renderer.h"
 
 namespace tessera::builder {
 
@@ -86,14 +95,153 @@ int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
   return count;
 }
 
+Mesh coverageProxy(const Mesh& mesh, const Box3& box) {
+  Mesh out;
+  const glm::dvec3 e = box.size();
+  double ext[3] = {e.x, e.y, e.z};
+  std::sort(ext, ext + 3);
+  if (mesh.triangleCount() == 0 || !(ext[2] > 0.0)) {
+    out.positions = mesh.positions;
+    out.indices = mesh.indices;
+    return out;
+  }
+  // meshopt's error is relative to the largest extent of the mesh.
+  const double pixel_m = ext[1] / VisibilityRenderer::kSize;
+  const glm::dvec3 mesh_extent = bounds(mesh).size();
+  const double largest = std::max({mesh_extent.x, mesh_extent.y, mesh_extent.z});
+  const float relative = largest > 0 ? static_cast<float>(0.5 * pixel_m / largest) : 0.f;
+  const glm::dvec3 centre = box.center();
+  std::vector<float> xyz(3 * mesh.positions.size());
+  for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+    const glm::dvec3 p = mesh.positions[v] - centre;
+    xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y), xyz[3 * v + 2] = static_cast<float>(p.z);
+  }
+  std::vector<unsigned int> dst(mesh.indices.size());
+  std::size_t n = mesh.indices.size();
+  if (relative >= 1e-3f) {  // meshopt's finest grid is 1/1000 of the extent: finer than that, draw it all
+    n = meshopt_simplifySloppy(dst.data(), mesh.indices.data(), mesh.indices.size(), xyz.data(), mesh.positions.size(),
+                               12, 0, relative, nullptr);
+  }
+  if (n == 0 || n == mesh.indices.size()) {
+    out.positions = mesh.positions;
+    out.indices = mesh.indices;
+    return out;
+  }
+  dst.resize(n);
+  out.positions = mesh.positions;
+  out.indices.assign(dst.begin(), dst.end());
+  compactVertices(out);
+  return out;
+}
+
 void mergeVisibility(VisibilityCoefficients& into, const VisibilityCoefficients& child) {
   for (std::size_t k = 0; k < into.size(); ++k) into[k] = std::max(into[k], child[k]);
 }
 
+namespace {
+
+constexpr int kColumns = 5, kRows = 4;  // 20 tiles
+constexpr int kGutter = 1;
+constexpr int kPitch = VisibilityRenderer::kSize + 2 * kGutter;
+constexpr int kAtlasWidth = kColumns * kPitch, kAtlasHeight = kRows * kPitch;
+static_assert(kColumns * kRows >= static_cast<int>(dataset::kVisibilitySamples));
+
+const char* const kVertexShader = R"(#version 450 core
+layout(location = 0) in vec3 position;  // metres from the box centre
+uniform vec4 u_x[20];  // atlas clip x = dot(u_x.xyz, position) + u_x.w, per direction
+uniform vec4 u_y[20];
+void main() {
+  vec4 x = u_x[gl_InstanceID], y = u_y[gl_InstanceID];
+  gl_Position = vec4(dot(x.xyz, position) + x.w, dot(y.xyz, position) + y.w, 0.0, 1.0);
+}
+)";
+
+const char* const kFragmentShader = R"(#version 450 core
+layout(location = 0) out float o_covered;
+void main() { o_covered = 1.0; }
+)";
+
+bool compile(GLenum type, const char* source, GLuint program, std::string& error) {
+  const GLuint shader = glCreateShader(type);
+  glShaderSource(shader, 1, &source, nullptr);
+  glCompileShader(shader);
+  GLint ok = GL_FALSE;
+  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
+  if (ok != GL_TRUE) {
+    char log[1024] = {0};
+    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
+    error = std::string("coverage ") + (type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
+            " shader does not compile: " + log;
+    glDeleteShader(shader);
+    return false;
+  }
+  glAttachShader(program, shader);
+  glDeleteShader(shader);  // freed with the program
+  return true;
+}
+
+}  // namespace
+
 struct VisibilityRenderer::Impl {
   std::unique_ptr<Platform> platform;
-  SceneRenderer renderer;
-  Mesh flat;  // the leaf's positions and indices, white, one normal: geometry pixels are grey
+  GLuint program = 0, framebuffer = 0, target = 0, vertex_array = 0, vertices = 0, indices = 0;
+  GLint u_x = -1, u_y = -1;
+  std::size_t vertex_capacity = 0, index_capacity = 0;  // bytes
+  std::vector<float> xyz;
+  std::vector<std::uint8_t> pixels;
+
+  bool init(std::string& error) {
+    program = glCreateProgram();
+    if (!compile(GL_VERTEX_SHADER, kVertexShader, program, error) ||
+        !compile(GL_FRAGMENT_SHADER, kFragmentShader, program, error)) {
+      return false;
+    }
+    glLinkProgram(program);
+    GLint ok = GL_FALSE;
+    glGetProgramiv(program, GL_LINK_STATUS, &ok);
+    if (ok != GL_TRUE) {
+      error = "coverage program does not link";
+      return false;
+    }
+    u_x = glGetUniformLocation(program, "u_x");
+    u_y = glGetUniformLocation(program, "u_y");
+    glCreateTextures(GL_TEXTURE_2D, 1, &target);
+    glTextureStorage2D(target, 1, GL_R8, kAtlasWidth, kAtlasHeight);
+    glCreateFramebuffers(1, &framebuffer);
+    glNamedFramebufferTexture(framebuffer, GL_COLOR_ATTACHMENT0, target, 0);
+    if (glCheckNamedFramebufferStatus(framebuffer, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+      error = "coverage framebuffer (R8, " + std::to_string(kAtlasWidth) + "x" + std::to_string(kAtlasHeight) +
+              ") is incomplete";
+      return false;
+    }
+    glCreateVertexArrays(1, &vertex_array);
+    glCreateBuffers(1, &vertices);
+    glCreateBuffers(1, &indices);
+    glEnableVertexArrayAttrib(vertex_array, 0);
+    glVertexArrayAttribFormat(vertex_array, 0, 3, GL_FLOAT, GL_FALSE, 0);
+    glVertexArrayAttribBinding(vertex_array, 0, 0);
+    glVertexArrayVertexBuffer(vertex_array, 0, vertices, 0, 12);
+    glVertexArrayElementBuffer(vertex_array, indices);
+    glDisable(GL_DEPTH_TEST);
+    glDisable(GL_CULL_FACE);  // coverage from both sides
+    glDisable(GL_BLEND);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    const GLenum err = glGetError();
+    if (err != GL_NO_ERROR) {
+      error = "coverage pass setup failed: GL error " + std::to_string(err);
+      return false;
+    }
+    return true;
+  }
+
+  // Uploads the buffers, growing them by doubling.
+  void upload(GLuint buffer, std::size_t& capacity, const void* data, std::size_t bytes) {
+    if (bytes > capacity) {
+      capacity = std::max(bytes, 2 * capacity);
+      glNamedBufferData(buffer, static_cast<GLsizeiptr>(capacity), nullptr, GL_STREAM_DRAW);
+    }
+    glNamedBufferSubData(buffer, 0, static_cast<GLsizeiptr>(bytes), data);
+  }
 };
 
 VisibilityRenderer::VisibilityRenderer() = default;
@@ -105,14 +253,14 @@ bool VisibilityRenderer::ensureContext() {
   auto impl = std::make_unique<Impl>();
   impl->platform = makeHeadlessPlatform();
   std::string error;
-  if (!impl->platform || !impl->platform->init(kSize, kSize, error)) {
+  if (!impl->platform || !impl->platform->init(kAtlasWidth, kAtlasHeight, error)) {
     failed_ = true;
     reason_ = "no headless GL context: " + (error.empty() ? std::string("no platform") : error);
     return false;
   }
-  if (!impl->renderer.init(kSize, kSize, error)) {
+  if (!impl->init(error)) {
     failed_ = true;
-    reason_ = "renderer init failed: " + error;
+    reason_ = error;
     return false;
   }
   impl_ = std::move(impl);
@@ -126,65 +274,87 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
     out.fill(255);  // nothing to measure: never cull on it
     return true;
   }
-  Mesh& flat = impl_->flat;
-  flat.positions = mesh.positions;
-  flat.indices = mesh.indices;
-  flat.normals.assign(flat.positions.size(), glm::vec3(0.0f, 0.0f, 1.0f));
-  flat.colors.assign(flat.positions.size(), Rgba8{});
-  impl_->renderer.setMesh(flat);
-
+  Impl& g = *impl_;
   const glm::dvec3 center = box.center();
-  const double distance = 1000.0 * diag;
+  g.xyz.resize(3 * mesh.positions.size());
+  for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
+    const glm::dvec3 p = mesh.positions[v] - center;
+    g.xyz[3 * v] = static_cast<float>(p.x), g.xyz[3 * v + 1] = static_cast<float>(p.y),
+    g.xyz[3 * v + 2] = static_cast<float>(p.z);
+  }
+  g.upload(g.vertices, g.vertex_capacity, g.xyz.data(), g.xyz.size() * sizeof(float));
+  g.upload(g.indices, g.index_capacity, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
+
   const auto& dirs = dataset::sampleDirections();
   std::array<glm::dvec3, 8> corners;
   for (int i = 0; i < 8; ++i) {
     corners[i] = glm::dvec3((i & 1) ? box.max.x : box.min.x, (i & 2) ? box.max.y : box.min.y,
-                            (i & 4) ? box.max.z : box.min.z);
+                            (i & 4) ? box.max.z : box.min.z) - center;
   }
+  std::array<float, 80> ux{}, uy{};
+  std::array<int, dataset::kVisibilitySamples> box_pixels{};
   for (std::size_t k = 0; k < dirs.size(); ++k) {
     const glm::dvec3 d = glm::normalize(glm::dvec3(dirs[k]));
     const glm::dvec3 up = std::abs(d.z) < 0.9 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
-    const Camera camera = lookAt(center + d * distance, center, up, 0.01);
-    const glm::dmat3 rotation(viewRotation(camera));
-    Frustum f;
-    f.near_m = distance - diag;
-    f.far_m = distance + diag;
-    std::array<glm::dvec2, 8> on_near;
+    const glm::dmat3 rotation(viewRotation(lookAt(center + d * diag, center, up, 0.01)));
+    // View x and y of a vector v are (rotation * v).x and .y: rows 0 and 1.
+    const glm::dvec3 right_axis(rotation[0][0], rotation[1][0], rotation[2][0]);
+    const glm::dvec3 up_axis(rotation[0][1], rotation[1][1], rotation[2][1]);
+    std::array<glm::dvec2, 8> on_view;
     double l = 1e300, r = -1e300, b = 1e300, t = -1e300;
     for (int i = 0; i < 8; ++i) {
-      const glm::dvec3 p = rotation * (corners[i] - camera.position);
-      on_near[i] = glm::dvec2(p.x, p.y) * (f.near_m / -p.z);
-      l = std::min(l, on_near[i].x);
-      r = std::max(r, on_near[i].x);
-      b = std::min(b, on_near[i].y);
-      t = std::max(t, on_near[i].y);
+      on_view[i] = glm::dvec2(glm::dot(corners[i], right_axis), glm::dot(corners[i], up_axis));
+      l = std::min(l, on_view[i].x), r = std::max(r, on_view[i].x);
+      b = std::min(b, on_view[i].y), t = std::max(t, on_view[i].y);
     }
     // A flat box seen edge-on projects to a segment: widen the window a
-    // little so the frustum stays valid (its hull then covers ~no pixel).
-    const double min_extent = 1e-3 * std::max(r - l, t - b) + 1e-12 * f.near_m;
+    // little so the mapping stays finite (its hull then covers ~no pixel).
+    const double min_extent = 1e-3 * std::max(r - l, t - b) + 1e-12 * diag;
     if (r - l < min_extent) { const double m = 0.5 * (l + r); l = m - 0.5 * min_extent; r = m + 0.5 * min_extent; }
     if (t - b < min_extent) { const double m = 0.5 * (b + t); b = m - 0.5 * min_extent; t = m + 0.5 * min_extent; }
-    f.left = l;
-    f.right = r;
-    f.bottom = b;
-    f.top = t;
     std::array<glm::dvec2, 8> ndc;
     for (int i = 0; i < 8; ++i) {
-      ndc[i] = glm::dvec2((on_near[i].x - l) / (r - l) * 2.0 - 1.0, (on_near[i].y - b) / (t - b) * 2.0 - 1.0);
+      ndc[i] = glm::dvec2((on_view[i].x - l) / (r - l) * 2.0 - 1.0, (on_view[i].y - b) / (t - b) * 2.0 - 1.0);
     }
-    const int box_pixels = boxCoveragePixels(ndc, kSize);
-    if (box_pixels == 0) {
+    box_pixels[k] = boxCoveragePixels(ndc, kSize);
+    // View coordinate -> tile pixel -> atlas clip coordinate, as one affine map.
+    const double ox = (static_cast<int>(k) % kColumns) * kPitch + kGutter;
+    const double oy = (static_cast<int>(k) / kColumns) * kPitch + kGutter;
+    const double sx = kSize / (r - l) * 2.0 / kAtlasWidth, sy = kSize / (t - b) * 2.0 / kAtlasHeight;
+    const double cx = (ox - l * kSize / (r - l)) * 2.0 / kAtlasWidth - 1.0;
+    const double cy = (oy - b * kSize / (t - b)) * 2.0 / kAtlasHeight - 1.0;
+    for (int a = 0; a < 3; ++a) {
+      ux[4 * k + a] = static_cast<float>(right_axis[a] * sx);
+      uy[4 * k + a] = static_cast<float>(up_axis[a] * sy);
+    }
+    ux[4 * k + 3] = static_cast<float>(cx);
+    uy[4 * k + 3] = static_cast<float>(cy);
+  }
+  glBindFramebuffer(GL_FRAMEBUFFER, g.framebuffer);
+  glViewport(0, 0, kAtlasWidth, kAtlasHeight);
+  const GLfloat zero[4] = {0, 0, 0, 0};
+  glClearNamedFramebufferfv(g.framebuffer, GL_COLOR, 0, zero);
+  glUseProgram(g.program);
+  glUniform4fv(g.u_x, static_cast<GLsizei>(dirs.size()), ux.data());
+  glUniform4fv(g.u_y, static_cast<GLsizei>(dirs.size()), uy.data());
+  glBindVertexArray(g.vertex_array);
+  glDrawElementsInstanced(GL_TRIANGLES, static_cast<GLsizei>(mesh.indices.size()), GL_UNSIGNED_INT, nullptr,
+                          static_cast<GLsizei>(dirs.size()));
+  g.pixels.resize(static_cast<std::size_t>(kAtlasWidth) * kAtlasHeight);
+  glReadPixels(0, 0, kAtlasWidth, kAtlasHeight, GL_RED, GL_UNSIGNED_BYTE, g.pixels.data());
+  for (std::size_t k = 0; k < dirs.size(); ++k) {
+    if (box_pixels[k] == 0) {
       out[k] = 0;
       continue;
     }
-    impl_->renderer.draw(camera, f);
-    const RgbImage image = impl_->renderer.readback();
+    const int ox = (static_cast<int>(k) % kColumns) * kPitch + kGutter;
+    const int oy = (static_cast<int>(k) / kColumns) * kPitch + kGutter;
     int geometry_pixels = 0;
-    for (std::size_t p = 0; p + 2 < image.pixels.size(); p += 3) {
-      // The background is not grey; white geometry under any light is.
-      geometry_pixels += (image.pixels[p] == image.pixels[p + 1] && image.pixels[p + 1] == image.pixels[p + 2]) ? 1 : 0;
+    for (int y = 0; y < kSize; ++y) {
+      const std::uint8_t* row = g.pixels.data() + static_cast<std::size_t>(oy + y) * kAtlasWidth + ox;
+      for (int x = 0; x < kSize; ++x) geometry_pixels += row[x] != 0 ? 1 : 0;
     }
-    const double ratio = std::min(1.0, static_cast<double>(geometry_pixels) / box_pixels);
+    const double ratio = std::min(1.0, static_cast<double>(geometry_pixels) / box_pixels[k]);
     out[k] = static_cast<std::uint8_t>(std::lround(ratio * 255.0));
   }
   return true;

@@ -1,7 +1,8 @@
 // Per-leaf visibility coefficients and normal cones (iWalk, 000 ch. 3.2):
 // coverage of the geometry over its box from the 20 sample directions, drawn
-// at 64x64 with the headless SceneRenderer. Cost: one upload plus 20 draws and
-// readbacks per leaf: about 24 ms per leaf of ~7.5k triangles on llvmpipe.
+// at 64x64 in the headless GL context of server/render (its EGL platform)
+// by a coverage pass of its own: one channel, no depth or lighting, all 20
+// views in one instanced draw into an atlas and one readback per leaf.
 #pragma once
 
 #include <array>
@@ -35,7 +36,7 @@ NormalCone computeNormalCone(const Mesh& mesh);
 int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size);
 
 // Owns the one headless GL context of a build, created lazily by the first
-// compute(). All calls from one thread.
+// compute(). All calls from one thread (the one that made the context).
 class VisibilityRenderer {
  public:
   static constexpr int kSize = 64;
@@ -60,6 +61,14 @@ class VisibilityRenderer {
   bool failed_ = false;
   std::string reason_;
 };
+
+// What compute() should draw for `mesh` in `box`: its vertices clustered on
+// a grid (meshopt_simplifySloppy, vertex clustering as in iWalk ch. 3.3)
+// whose error is at most half a pixel of the 64x64 view of the box's two
+// largest extents, so the counted coverage barely changes (plant and
+// isosurface leaves: 1-2% of 255 on average) while 4-7 times fewer
+// triangles are drawn. Positions and indices only. Any thread.
+Mesh coverageProxy(const Mesh& mesh, const Box3& box);
 
 // Per-direction maximum: the conservative coefficient of an inner node.
 void mergeVisibility(VisibilityCoefficients& into, const VisibilityCoefficients& child);

@@ -52,7 +52,7 @@ BuildOptions smallOptions(const fs::path& out) {
   o.output_dir = out.string();
   o.max_triangles_per_leaf = 1500;
   o.batch_triangles = 1000;
-  o.memory_bytes = 64u << 20;
+  o.memory_bytes = 512u << 20;  // over the floor (BuildOptions::memory_bytes) for any thread count used here
   return o;
 }
 
@@ -265,10 +265,67 @@ TEST(Builder, TheToolRefusesABadInputAndWritesNothing) {
   fs::remove(dir.path.parent_path() / "tessera_bad_input.log");
 }
 
-// Peak RSS of a 2M-triangle plant build with a small batch. The bound is
-// measured (see the report in the commit): about 205 MiB, of which ~100 MiB
-// is the generated plant mesh itself (the generator makes it whole).
-TEST(Builder, PeakMemoryOfA2MTrianglePlantBuildIsBounded) {
+TEST(Builder, OneAndThreeThreadsGiveByteIdenticalDatasets) {
+  TempDir dir;
+  std::string error;
+  for (int threads : {1, 3}) {
+    MeshTriangleSource source(smallPlant(60000), "small plant");
+    BuildOptions o = smallOptions(dir.path / ("t" + std::to_string(threads) + ".tess"));
+    o.threads = threads;
+    o.memory_bytes = 512u << 20;
+    o.batch_triangles = 0;
+    BuildSummary s;
+    ASSERT_TRUE(buildDataset(source, o, s, error)) << error;
+    EXPECT_EQ(s.threads, threads);
+    EXPECT_GT(s.leaves, 16u);
+  }
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir.path / "t1.tess")) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), dir.path / "t1.tess");
+    EXPECT_EQ(readFile(e.path()), readFile(dir.path / "t3.tess" / rel)) << rel;
+    ++files;
+  }
+  EXPECT_GE(files, 3u);
+}
+
+TEST(Builder, CellsTooLargeToLoadAreSplitOnDiskWithTheSameResultEverywhere) {
+  // A budget whose loadable cell is far smaller than the input forces disk
+  // splits over several segments; every triangle still arrives, once.
+  TempDir dir;
+  MeshTriangleSource source(smallPlant(60000), "small plant");
+  BuildOptions o = smallOptions(dir.path / "d.tess");
+  o.memory_bytes = 224u << 20;  // 2 workers without coefficients: the floor is 216 MiB
+  o.visibility = false;
+  o.threads = 2;
+  BuildSummary s;
+  std::string error;
+  ASSERT_TRUE(buildDataset(source, o, s, error)) << error;
+  EXPECT_GT(s.split_seconds, 0.0);
+  EXPECT_EQ(s.triangles_finest, s.triangles_in);
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open((dir.path / "d.tess").string(), error)) << error;
+  EXPECT_EQ(reader.hierarchy().total_triangles, s.triangles_in);
+}
+
+TEST(Builder, ABudgetUnderTheFloorIsRefusedWithTheFloor) {
+  TempDir dir;
+  MeshTriangleSource source(smallPlant(5000), "plant");
+  BuildOptions o = smallOptions(dir.path / "d.tess");
+  o.memory_bytes = 100u << 20;
+  o.threads = 2;
+  BuildSummary s;
+  std::string error;
+  EXPECT_FALSE(buildDataset(source, o, s, error));
+  EXPECT_NE(error.find("under the floor of 304 MiB"), std::string::npos) << error;
+  EXPECT_TRUE(dir.entries().empty());
+}
+
+// Peak RSS of the real tool, read from the child's rusage: a 5M-triangle
+// plant (600 MB as a triangle soup in doubles, 300 MB of spill records) under
+// --memory 232M, one worker and the visibility coefficients on (the floor for
+// that is 232 MiB: see BuildOptions::memory_bytes).
+TEST(Builder, PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnderIt) {
   TempDir dir;
   const std::string out = (dir.path / "p.tess").string();
   const pid_t pid = ::fork();
@@ -276,8 +333,8 @@ TEST(Builder, PeakMemoryOfA2MTrianglePlantBuildIsBounded) {
   if (pid == 0) {
     const int null_fd = ::open("/dev/null", O_WRONLY);
     ::dup2(null_fd, 1), ::dup2(null_fd, 2);
-    ::execl(TESSERA_BUILD_TOOL, TESSERA_BUILD_TOOL, "plant:2000000:1", "-o", out.c_str(), "--batch-triangles", "4096",
-            "--memory", "256M", static_cast<char*>(nullptr));
+    ::execl(TESSERA_BUILD_TOOL, TESSERA_BUILD_TOOL, "plant:5000000:1", "-o", out.c_str(), "--memory", "232M",
+            "--threads", "1", static_cast<char*>(nullptr));
     ::_exit(127);
   }
   int status = 0;
@@ -286,8 +343,8 @@ TEST(Builder, PeakMemoryOfA2MTrianglePlantBuildIsBounded) {
   ASSERT_TRUE(WIFEXITED(status));
   ASSERT_EQ(WEXITSTATUS(status), 0);
   const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
-  std::printf("peak RSS of the 2M-triangle plant build: %.1f MiB\n", peak_mib);
-  EXPECT_LT(peak_mib, 256.0);
+  std::printf("peak RSS of the 5M-triangle plant build under --memory 232M: %.1f MiB\n", peak_mib);
+  EXPECT_LT(peak_mib, 232.0);
   EXPECT_EQ(dir.entries(), std::vector<std::string>{"p.tess"});
 }
 
