@@ -8,11 +8,12 @@
 // leaves (weld, simplify, encode) and inner nodes' HLOD; one more thread owns
 // the headless GL context of the visibility coefficients.
 //
-// Memory is bounded by the read batch, the open spill writers' buffers, the
-// cells loaded whole (each at most a tenth of memory_bytes, at most about
-// 45% of it together, twice over for the in-memory split), the leaves in
-// flight and the results waiting for their turn at the writer; never by the
-// input size. The only exception is a cluster that no split separates (depth
+// Memory is bounded by a fixed reserve (program, GL context, one leaf or
+// HLOD gathering per worker: BuildOptions::memory_bytes) and, out of the
+// rest, the read batch, the open spill writers' buffers, the cells loaded
+// whole (each at most a tenth, twice over for the in-memory split) and the
+// results waiting for the writer or the GL thread (together about 45%);
+// never by the input size. The only exception is a cluster that no split separates (depth
 // cap), which is loaded whole as one leaf.
 #pragma once
 
