@@ -52,7 +52,8 @@ BuildOptions smallOptions(const fs::path& out) {
   o.output_dir = out.string();
   o.max_triangles_per_leaf = 1500;
   o.batch_triangles = 1000;
-  o.memory_bytes = 512u << 20;  // over the floor (BuildOptions::memory_bytes) for any thread count used here
+  o.memory_bytes = 512u << 20;  // over the floor (BuildOptions::memory_bytes) for the threads used here
+  o.threads = 2;                // not the host's count: the floor grows with it
   return o;
 }
 

@@ -107,7 +107,8 @@ TEST(BuilderVisibility, LeavesAreMeasuredAndInnerNodesBoundTheirChildren) {
   BuildOptions o;
   o.output_dir = (dir / "d.tess").string();
   o.max_triangles_per_leaf = 1500;
-  o.memory_bytes = 512u << 20;  // over the floor (BuildOptions::memory_bytes) for any thread count used here
+  o.memory_bytes = 512u << 20;  // over the floor (BuildOptions::memory_bytes) for the threads used here
+  o.threads = 2;                // not the host's count: the floor grows with it
   BuildSummary s;
   std::string error;
   ASSERT_TRUE(buildDataset(source, o, s, error)) << error;
