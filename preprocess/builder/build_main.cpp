@@ -25,8 +25,9 @@ using namespace tessera;
 // a later input with others is refused.
 class ConcatSource : public TriangleSource {
  public:
-  explicit ConcatSource(std::vector<std::string> specs) : specs_(std::move(specs)) {
-    current_ = builder::openBuilderInput(specs_[0]);
+  ConcatSource(std::vector<std::string> specs, VertexStoreOptions vertex_store)
+      : specs_(std::move(specs)), vertex_store_(std::move(vertex_store)) {
+    current_ = builder::openBuilderInput(specs_[0], vertex_store_);
     normals_ = current_->hasNormals(), colors_ = current_->hasColors();
     description_ = current_->description();
     for (std::size_t i = 1; i < specs_.size(); ++i) description_ += " + " + specs_[i];
@@ -36,7 +37,8 @@ class ConcatSource : public TriangleSource {
       if (current_->next(out, max_triangles)) return true;
       accumulate();
       if (++index_ >= specs_.size()) return false;
-      current_ = builder::openBuilderInput(specs_[index_]);
+      current_.reset();  // one input's vertex store at a time
+      current_ = builder::openBuilderInput(specs_[index_], vertex_store_);
       if (current_->hasNormals() != normals_ || current_->hasColors() != colors_) {
         throw InputError(specs_[index_] + ": has " + attributes(*current_) + " but " + specs_[0] + " has " +
                          attributes(normals_, colors_) + "; all inputs of one dataset must agree");
@@ -66,6 +68,7 @@ class ConcatSource : public TriangleSource {
     report_.non_finite_dropped += r.non_finite_dropped;
   }
   std::vector<std::string> specs_;
+  VertexStoreOptions vertex_store_;
   std::size_t index_ = 0;
   std::unique_ptr<TriangleSource> current_;
   bool normals_ = false, colors_ = false;
@@ -149,11 +152,28 @@ class Progress {
   std::chrono::steady_clock::time_point start_, last_draw_;
 };
 
+// OBJ and PLY inputs keep their vertices in a store of an eighth of the
+// budget (spilled beyond it, preprocess/vertex_store.h); the builder gets the rest.
+VertexStoreOptions vertexStoreFor(const std::vector<std::string>& inputs, const std::string& dir,
+                                  std::uint64_t memory_bytes) {
+  VertexStoreOptions v;
+  bool files = false;
+  for (const std::string& in : inputs) files = files || (in.rfind("plant:", 0) != 0 && in.rfind("iso:", 0) != 0);
+  if (!files) return v;
+  v.memory_bytes = memory_bytes / 8;
+  std::string clean = dir;
+  while (clean.size() > 1 && clean.back() == '/') clean.pop_back();
+  v.spill_dir = clean + ".vertices-" + std::to_string(::getpid());
+  return v;
+}
+
 // The summary after a build or an add.
 void printSummary(const std::string& dir, const builder::BuildOptions& options, const builder::BuildSummary& s) {
   rusage ru{};
   ::getrusage(RUSAGE_SELF, &ru);
   const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
   const double tin = static_cast<double>(s.triangles_in);
   std::printf("dataset          %s\n", dir.c_str());
   std::printf("input            %s\n", s.input.c_str());
@@ -174,11 +194,17 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
               static_cast<unsigned long long>(s.largest_leaf), s.max_depth);
   std::printf("depth-cap hits   %llu%s\n", static_cast<unsigned long long>(s.depth_cap_hits),
               s.depth_cap_hits ? " (clusters that no split separates, kept whole as one leaf each)" : "");
-  std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n",
-              static_cast<double>(s.dataset_bytes) / (1 << 20), static_cast<double>(s.dataset_bytes) / static_cast<double>(s.triangles_finest));
+  std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n", static_cast<double>(s.dataset_bytes) / (1 << 20),
+              static_cast<double>(s.dataset_bytes) / static_cast<double>(std::max<std::uint64_t>(s.triangles_finest, 1)));
   std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
-  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end)\n", s.seconds,
-              human(tin / s.seconds).c_str());
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker threads\n",
+              s.seconds, human(tin / s.seconds).c_str(), s.threads);
+  std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s,
+              1e6 * cpu_s / tin);
+  std::printf("time by phase    read %.2f s, disk splits %.2f s (wall); CPU: in-memory splits %.2f s, leaves %.2f s, "
+              "HLOD %.2f s, payload encoding %.2f s\n",
+              s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
+              s.encode_cpu_seconds);
   std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
               static_cast<double>(options.memory_bytes) / (1 << 20));
   if (!options.visibility) {
@@ -186,9 +212,10 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   } else if (!s.visibility_note.empty()) {
     std::printf("visibility       %s; normal cones of the leaves computed\n", s.visibility_note.c_str());
   } else {
-    std::printf("visibility       %llu leaves measured (20 directions at 64x64) and their normal cones, %.2f s "
-                "(%.2f s per 1000 leaves)\n",
-                static_cast<unsigned long long>(s.visibility_leaves), s.visibility_seconds,
+    std::printf("visibility       %llu leaves measured (20 directions at 64x64, %llu proxy triangles drawn per "
+                "direction) and their normal cones, %.2f s CPU of the GL thread (%.2f s per 1000 leaves)\n",
+                static_cast<unsigned long long>(s.visibility_leaves),
+                static_cast<unsigned long long>(s.visibility_triangles), s.visibility_seconds,
                 s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
   }
 }
@@ -204,7 +231,7 @@ int buildMain(int argc, char** argv) {
   std::vector<std::string> inputs;
   tessera::builder::BuildOptions options;
   std::string memory = "2G", lod = "meshopt";
-  int threads = 1;
+  int threads = 0;
   app.add_option("INPUT", inputs,
                  "mesh files (.obj, .ply, .stl; streamed), plant:TRIANGLES[:SEED] for the generated plant "
                  "(e.g. plant:2000000:1) or iso:TRIANGLES[:SEED] for the generated isosurface; several inputs "
@@ -222,13 +249,15 @@ int buildMain(int argc, char** argv) {
   app.add_option("--batch-triangles", options.batch_triangles,
                  "triangles read at once from the input or a spill file (0: from --memory)")
       ->capture_default_str();
-  app.add_option("--threads", threads, "worker threads (accepted; this version builds on one thread)")
-      ->check(CLI::Range(1, 256))
+  app.add_option("--threads", threads,
+                 "worker threads for splits, leaves and HLOD (0: one per hardware thread); the dataset is the same "
+                 "for every value")
+      ->check(CLI::Range(0, 256))
       ->capture_default_str();
   app.add_option("--lod", lod, "levels of detail: meshopt (quadric edge collapse, HLOD in inner nodes) or none")
       ->check(CLI::IsMember({"meshopt", "none"}))
       ->capture_default_str();
-  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files (default DIR.spill-PID)");
+  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files, a new path: created, then removed with everything in it (default DIR.spill-PID)");
   bool no_zstd = false;
   bool no_visibility = false;
   app.add_flag("--no-visibility", no_visibility,
@@ -245,10 +274,14 @@ int buildMain(int argc, char** argv) {
   options.lod = lod == "none" ? tessera::builder::LodMethod::kNone : tessera::builder::LodMethod::kMeshopt;
   options.compress = !no_zstd;
   options.visibility = !no_visibility;
+  options.threads = threads;
 
+  const VertexStoreOptions vertex_store = vertexStoreFor(inputs, options.output_dir, options.memory_bytes);
+  tessera::builder::BuildOptions for_builder = options;
+  for_builder.memory_bytes -= vertex_store.memory_bytes;
   std::unique_ptr<ConcatSource> source;
   try {
-    source = std::make_unique<ConcatSource>(inputs);
+    source = std::make_unique<ConcatSource>(inputs, vertex_store);
   } catch (const tessera::InputError& e) {
     std::fprintf(stderr, "tessera-build: %s\n", e.what());
     return 1;
@@ -257,7 +290,7 @@ int buildMain(int argc, char** argv) {
   tessera::builder::BuildSummary s;
   std::string error;
   const bool ok = tessera::builder::buildDataset(
-      *source, options, s, error, [&](const char* phase, std::uint64_t done, std::uint64_t total) {
+      *source, for_builder, s, error, [&](const char* phase, std::uint64_t done, std::uint64_t total) {
         progress(phase, done, total);
       });
   progress.finishLine();
@@ -280,7 +313,6 @@ int addMain(int argc, char** argv) {
   std::string dir, memory = "2G";
   std::vector<std::string> inputs;
   tessera::builder::BuildOptions options;
-  int threads = 1;
   app.add_option("DIR", dir, "dataset directory made by tessera-build")->required();
   app.add_option("INPUT", inputs, "mesh files, plant:TRIANGLES[:SEED] or iso:TRIANGLES[:SEED], as for a build")
       ->required();
@@ -288,17 +320,22 @@ int addMain(int argc, char** argv) {
   app.add_option("--batch-triangles", options.batch_triangles,
                  "triangles read at once from the input or a spill file (0: from --memory)")
       ->capture_default_str();
-  app.add_option("--threads", threads, "worker threads")->check(CLI::Range(1, 256))->capture_default_str();
-  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files (default DIR.spill-PID)");
+  app.add_option("--threads", options.threads, "worker threads (0: one per hardware thread)")
+      ->check(CLI::Range(0, 256))
+      ->capture_default_str();
+  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files, a new path: created, then removed with everything in it (default DIR.spill-PID)");
   CLI11_PARSE(app, argc, argv);
   if (!parseBytes(memory, options.memory_bytes)) {
     std::fprintf(stderr, "tessera-build add: --memory %s: expected a positive size such as 512M, 2G or 1073741824\n",
                  memory.c_str());
     return 2;
   }
+  const VertexStoreOptions vertex_store = vertexStoreFor(inputs, dir, options.memory_bytes);
+  tessera::builder::BuildOptions for_builder = options;
+  for_builder.memory_bytes -= vertex_store.memory_bytes;
   std::unique_ptr<ConcatSource> source;
   try {
-    source = std::make_unique<ConcatSource>(inputs);
+    source = std::make_unique<ConcatSource>(inputs, vertex_store);
   } catch (const tessera::InputError& e) {
     std::fprintf(stderr, "tessera-build add: %s\n", e.what());
     return 1;
@@ -307,7 +344,7 @@ int addMain(int argc, char** argv) {
   tessera::builder::BuildSummary s;
   std::string error;
   const bool ok = tessera::builder::appendToDataset(
-      dir, *source, options, s, error,
+      dir, *source, for_builder, s, error,
       [&](const char* phase, std::uint64_t done, std::uint64_t total) { progress(phase, done, total); });
   progress.finishLine();
   if (!ok) {

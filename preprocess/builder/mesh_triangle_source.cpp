@@ -55,7 +55,7 @@ bool parseGenerator(const std::string& rest, std::uint64_t& triangles, std::uint
 
 // Every input is streamed: the generators unit by unit (plant) or slab by
 // slab (isosurface), mesh files through the readers' resumable parsers.
-std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec) {
+std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec, const VertexStoreOptions& vertex_store) {
   if (spec.rfind("plant:", 0) == 0) {
     PlantOptions po;
     if (!parseGenerator(spec.substr(6), po.target_triangles, po.seed)) {
@@ -70,7 +70,7 @@ std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec) {
     }
     return isosurfaceSource(io);
   }
-  return openTriangleSource(spec);  // throws InputError naming the file and the valid extensions
+  return openTriangleSource(spec, vertex_store);  // throws InputError naming the file and the valid extensions
 }
 
 }  // namespace tessera::builder

@@ -10,6 +10,7 @@
 
 #include "common/mesh.h"
 #include "preprocess/triangle_source.h"
+#include "preprocess/vertex_store.h"
 
 namespace tessera::builder {
 
@@ -35,6 +36,6 @@ class MeshTriangleSource : public TriangleSource {
 
 // `plant:TRIANGLES[:SEED]` (the plant generator) or a mesh file path (OBJ,
 // PLY; read whole). Throws InputError naming the spec and the valid forms.
-std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec);
+std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec, const VertexStoreOptions& vertex_store = {});
 
 }  // namespace tessera::builder

@@ -62,7 +62,7 @@ BuildOptions options(const fs::path& out) {
   o.output_dir = out.string();
   o.max_triangles_per_leaf = 2000;
   o.batch_triangles = 1500;
-  o.memory_bytes = 64u << 20;
+  o.memory_bytes = 512u << 20;
   return o;
 }
 

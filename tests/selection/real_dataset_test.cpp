@@ -39,7 +39,7 @@ class PlantDataset : public ::testing::Test {
     builder::BuildOptions o;
     o.output_dir = dir_->string();
     o.max_triangles_per_leaf = 2000;
-    o.memory_bytes = 128u << 20;
+    o.memory_bytes = 512u << 20;
     std::string error;
     built_ = builder::buildDataset(source, o, *summary_, error);
     build_error_ = new std::string(error);

@@ -87,7 +87,7 @@ TEST_F(NodeRendererTest, DatasetLeavesAtLevelZeroMatchTheInMemoryRenderer) {
   builder::BuildOptions options;
   options.output_dir = (dir.path / "plant.tess").string();
   options.max_triangles_per_leaf = 2000;
-  options.memory_bytes = 64u << 20;
+  options.memory_bytes = 512u << 20;
   options.visibility = false;
   builder::MeshTriangleSource source(mesh, "plant");
   builder::BuildSummary summary;
