@@ -159,7 +159,10 @@ VertexStoreOptions vertexStoreFor(const std::vector<std::string>& inputs, const 
   VertexStoreOptions v;
   bool files = false;
   for (const std::string& in : inputs) files = files || (in.rfind("plant:", 0) != 0 && in.rfind("iso:", 0) != 0);
-  if (!files) return v;
+  if (!files) {
+    v.memory_bytes = 0;  // generators only: no vertex store, the builder gets the whole budget
+    return v;
+  }
   v.memory_bytes = memory_bytes / 8;
   std::string clean = dir;
   while (clean.size() > 1 && clean.back() == '/') clean.pop_back();

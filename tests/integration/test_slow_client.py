@@ -119,5 +119,5 @@ print("shortest frame under --max-fps 10: %.1f ms" % shortest)
 check(shortest >= 99.0, "the frame-rate cap holds every frame to at least 100 ms")
 text = open(log_path).read()
 print(text)
-dropped = [int(line.split("dropped ")[1].split()[0]) for line in text.splitlines() if "dropped " in line]
+dropped = [int(line.split("dropped ")[1].split()[0].rstrip(",")) for line in text.splitlines() if "dropped " in line]
 check(len(dropped) == 4 and sum(dropped) > 0, "thumbnails were dropped, not queued, while the client did not read")
