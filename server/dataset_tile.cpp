@@ -42,6 +42,8 @@ constexpr int kOcclusionProbeFrames = 24;
 // Occlusion tests stay on when they cull at least this share of the nodes
 // they test (fewer: the tests cost more than the triangles they save).
 constexpr double kOcclusionKeepShare = 0.05;
+// The longest a frame with nothing drawable waits for its first geometry.
+constexpr double kColdStartWaitMs = 10000.0;
 
 }  // namespace
 
@@ -341,6 +343,9 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   m.takeArrivals();
   UploadStats us = m.renderer.pumpUploads();
   fetch_wait_ms = std::max(fetch_wait_ms, m.settings.max_fetch_wait_ms);
+  // A cold start (nothing drawable yet) waits for its geometry rather than
+  // showing an empty first frame.
+  if (m.renderer.levelCount() == 0) fetch_wait_ms = std::max(fetch_wait_ms, kColdStartWaitMs);
   out.upload_ms += msSince(t_upload);
   const auto t_select = Clock::now();
   m.runSelection(view);

@@ -8,6 +8,7 @@
 //   draw N+1    if the agreed camera is new: cull, draw, finish, read back
 #include <mpi.h>
 
+#include <malloc.h>
 #include <sys/resource.h>
 #include <time.h>
 
@@ -325,6 +326,14 @@ int run(const Options& opt, int rank, int size) {
 }  // namespace
 
 int main(int argc, char** argv) {
+#ifdef __GLIBC__
+  // llvmpipe allocates and frees its binning memory every frame. Once glibc's
+  // adaptive mmap threshold sits low (it depends on what was freed earlier),
+  // those blocks are mapped and unmapped each frame and every page faults
+  // anew: measured 4-8x slower draws. Fixed thresholds keep them in the heap.
+  ::mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  ::mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
   MPI_Init(&argc, &argv);
   int rank = 0, size = 1;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
