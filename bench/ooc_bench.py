@@ -1,0 +1,189 @@
+#!/usr/bin/env python3
+"""Out-of-core rendering against drawing everything (issue 4's figures); run
+by scripts/bench_ooc.sh, which documents the options.
+
+Per camera path (interior fly-through, exterior orbit), four wall runs on the
+same frames:
+  draw everything   the plant in memory, every chunk in the frustum drawn
+  out of core       the same plant as a dataset, the servers' defaults
+  prefetch on/off   out of core under a frame-rate cap (slack for the
+                    look-ahead thread), once with and once without prefetching
+The first two capture the same frames; the out-of-core images are compared
+with the draw-everything ones (share of correct pixels, PSNR, mean error).
+"""
+
+import argparse
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import wall_bench as wb  # noqa: E402
+
+PATHS = {
+    "interior": "config/paths/plant_flythrough.path",
+    "exterior": "config/paths/plant_orbit.path",
+}
+
+COLUMNS = [
+    ("path", "path", 0), ("setting", "setting", 0), ("frames", "frames", 0), ("timed_frames", "timed", 0),
+    ("frame_ms_median", "median ms", 1), ("frame_ms_p95", "p95 ms", 1), ("speedup_median", "speed-up med", 1),
+    ("speedup_p95", "speed-up p95", 1), ("compared_frames", "compared", 0),
+    ("correct_pct_median", "correct % med", 2), ("correct_pct_min", "correct % min", 2),
+    ("psnr_db_median", "PSNR dB med", 1), ("stall_frames_pct", "stall %", 2),
+    ("triangles_median", "triangles med", 0), ("bytes_demand_mib", "demand MiB", 1),
+    ("bytes_prefetch_mib", "prefetch MiB", 1), ("peak_rss_mib_max", "peak RSS MiB", 0),
+]
+CSV_COLUMNS = ["path", "setting", "server_options", "max_fps", "frames", "timed_frames", "frame_ms_median",
+               "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median",
+               "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median",
+               "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "elapsed_s"]
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build-dir", default=os.environ.get("TESSERA_BUILD_DIR", os.path.join(wb.ROOT, "build")))
+    ap.add_argument("--out", default=os.path.join(wb.ROOT, "out", "bench_ooc"))
+    ap.add_argument("--datasets", default=os.path.join(wb.ROOT, "out", "datasets"),
+                    help="where built plant datasets are kept and reused")
+    ap.add_argument("--dataset", help="use this dataset (built from plant:TRIANGLES:SEED) instead of building one")
+    ap.add_argument("--wall", default=os.path.join(wb.ROOT, "config", "wall_2x2.json"))
+    ap.add_argument("--triangles", type=int, default=20000000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--paths", default="interior,exterior", help="comma-separated: interior, exterior")
+    ap.add_argument("--rate", type=float, default=10.0, help="path frames per second of path time")
+    ap.add_argument("--frames", type=int, default=0, help="frames per path (0: the whole path)")
+    ap.add_argument("--compare-frames", type=int, default=12, help="frames captured and compared per path")
+    ap.add_argument("--max-fps", type=float, default=0.0,
+                    help="frame-rate cap of the prefetch runs (0: half the uncapped out-of-core median rate)")
+    ap.add_argument("--threshold", type=float, default=0.05,
+                    help="a pixel is correct when every channel is within this of the reference (0..1)")
+    ap.add_argument("--server-args", default="", help="more tessera-server options for every out-of-core run")
+    ap.add_argument("--check", action="store_true",
+                    help="after the run, check that the CSV and table exist and parse (no timing checked)")
+    args = ap.parse_args(argv)
+
+    try:
+        tools = wb.Tools(args.build_dir)
+        os.makedirs(args.out, exist_ok=True)
+        dataset = args.dataset or wb.ensure_dataset(tools, args.triangles, args.seed, args.datasets)
+        rows, frame_entries = [], []
+        for name in args.paths.split(","):
+            if name not in PATHS:
+                raise wb.BenchError("--paths: unknown path %r; valid: %s" % (name, ", ".join(PATHS)))
+            rows += bench_path(tools, args, name, dataset, frame_entries)
+    except wb.BenchError as e:
+        print("bench_ooc: %s" % e, file=sys.stderr)
+        return 1
+
+    csv_file = os.path.join(args.out, "ooc.csv")
+    wb.write_csv(csv_file, CSV_COLUMNS, rows)
+    wb.write_frames_csv(os.path.join(args.out, "ooc_frames.csv"), frame_entries)
+    print()
+    print("Out of core against drawing everything: plant of %d triangles (seed %d), %s, rate %g Hz; "
+          "correct pixel: every channel within %g" % (args.triangles, args.seed, os.path.basename(args.wall),
+                                                        args.rate, args.threshold))
+    with open(os.path.join(args.out, "ooc_table.txt"), "w") as table:
+        for out in (sys.stdout, table):
+            wb.print_table(COLUMNS, rows, out)
+            for line in prefetch_lines(rows):
+                out.write(line + "\n")
+    print("CSV: %s, per frame: %s" % (csv_file, os.path.join(args.out, "ooc_frames.csv")))
+    if args.check:
+        return check_outputs(args.out, len(args.paths.split(",")))
+    return 0
+
+
+def bench_path(tools, args, name, dataset, frame_entries):
+    path = os.path.join(wb.ROOT, PATHS[name])
+    frames = args.frames or wb.path_frame_count(path, args.rate)
+    compare = wb.evenly_spaced(frames, args.compare_frames)
+    extra = args.server_args.split()
+    base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames)
+    out = lambda setting: os.path.join(args.out, name, setting)  # noqa: E731
+    print("%s path (%s): %d frames, comparing frames %s" % (name, PATHS[name], frames,
+                                                           ",".join(str(k) for k in compare)))
+    everything = wb.run_wall(tools, wb.RunSpec("draw everything", scene=["--triangles", args.triangles, "--seed",
+                                                                        args.seed], capture_frames=compare, **base),
+                             out("everything"))
+    ooc = wb.run_wall(tools, wb.RunSpec("out of core", scene=["--dataset", dataset], server_args=extra,
+                                        capture_frames=compare, **base), out("ooc"))
+    for line in ooc.choices:
+        print("    " + line)
+    accuracy = wb.compare_runs(tools, ooc, everything, args.threshold)
+    ooc_median = wb.median(ooc.timed())
+    max_fps = args.max_fps or round(max(0.1, 0.5 * 1000.0 / ooc_median), 1)
+    capped = {}
+    for prefetch in ("on", "off"):
+        capped[prefetch] = wb.run_wall(
+            tools, wb.RunSpec("prefetch %s" % prefetch, scene=["--dataset", dataset],
+                              server_args=extra + ["--prefetch", prefetch], max_fps=max_fps, **base),
+            out("prefetch_" + prefetch))
+
+    ref_time = wb.time_figures(everything)
+    rows = []
+    for setting, run, comparisons in (("draw everything (in memory)", everything, None),
+                                      ("out of core (default)", ooc, accuracy),
+                                      ("out of core; %g fps cap; prefetch on" % max_fps, capped["on"], None),
+                                      ("out of core; %g fps cap; prefetch off" % max_fps, capped["off"], None)):
+        row = dict(path=name, setting=setting, server_options=run.spec.describe(), max_fps=run.spec.max_fps,
+                   elapsed_s=run.elapsed_s)
+        row.update(wb.time_figures(run))
+        if run is everything or run is ooc:
+            row["speedup_median"] = ref_time["frame_ms_median"] / row["frame_ms_median"]
+            row["speedup_p95"] = ref_time["frame_ms_p95"] / row["frame_ms_p95"]
+        if comparisons is not None:
+            row.update(wb.accuracy_figures(comparisons))
+        rows.append(row)
+        frame_entries.append(({"path": name, "setting": setting}, run, comparisons or {}))
+    return rows
+
+
+def prefetch_lines(rows):
+    lines = []
+    by_path = {}
+    for row in rows:
+        by_path.setdefault(row["path"], {})[row["setting"].rsplit(" ", 1)[-1]] = row
+    for name, settings in by_path.items():
+        on, off = settings.get("on"), settings.get("off")
+        if on is None or off is None:
+            continue
+        if on["stall_frames_pct"] > 0:
+            ratio = "%.1fx fewer" % (off["stall_frames_pct"] / on["stall_frames_pct"])
+        else:
+            ratio = "none left" if off["stall_frames_pct"] > 0 else "no stalls either way"
+        lines.append("%s: stall frames %.2f%% with prefetching, %.2f%% without (%s)" %
+                     (name, on["stall_frames_pct"], off["stall_frames_pct"], ratio))
+    return lines
+
+
+def check_outputs(out_dir, paths):
+    """The outputs exist and parse: 4 rows per path, numeric figures present."""
+    import csv
+    problems = []
+    try:
+        with open(os.path.join(out_dir, "ooc.csv"), newline="") as f:
+            rows = list(csv.DictReader(f))
+        if len(rows) != 4 * paths:
+            problems.append("ooc.csv has %d rows, expected %d" % (len(rows), 4 * paths))
+        for row in rows:
+            for key in ("frame_ms_median", "frame_ms_p95", "stall_frames_pct"):
+                float(row[key])
+            if row["setting"].startswith("out of core (default)"):
+                float(row["speedup_median"])
+                if not 0.0 <= float(row["correct_pct_median"]) <= 100.0:
+                    problems.append("correct_pct_median out of range: %s" % row["correct_pct_median"])
+        with open(os.path.join(out_dir, "ooc_frames.csv"), newline="") as f:
+            if not list(csv.DictReader(f)):
+                problems.append("ooc_frames.csv has no rows")
+        if os.path.getsize(os.path.join(out_dir, "ooc_table.txt")) == 0:
+            problems.append("ooc_table.txt is empty")
+    except (OSError, KeyError, ValueError) as e:
+        problems.append(str(e))
+    for p in problems:
+        print("check: " + p, file=sys.stderr)
+    print("check: outputs %s" % ("parse" if not problems else "FAILED"))
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,480 @@
+#!/usr/bin/env python3
+"""Wall benchmarks: runs real tessera-server ranks under mpiexec and the
+headless tessera-client along a camera path, then reads back the per-frame
+statistics and the captured wall images, and compares images with
+OpenImageIO's idiff.
+
+Two benchmarks use it (each has a shell wrapper in scripts/):
+  ooc      out-of-core default against the in-memory draw-everything path
+           (frame times, image accuracy, stall frames with and without
+           prefetching): scripts/bench_ooc.sh
+  quality  image error against frame time over a sweep of quality settings,
+           against a conservative finest-level reference: scripts/bench_quality.sh
+
+Timing: frames whose camera was marked for capture also write PNGs inside
+their frame, so frame-time figures are taken over the other frames only, and
+image figures over the captured ones. Frame time of a wall frame is its
+slowest tile's (frame_ms in stats.csv: camera to swap, barrier included).
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# [SECTION] statistics
+
+
+def median(values):
+    values = sorted(values)
+    n = len(values)
+    if n == 0:
+        return float("nan")
+    return values[n // 2] if n % 2 else 0.5 * (values[n // 2 - 1] + values[n // 2])
+
+
+def percentile(values, p):
+    """Nearest-rank percentile, as tessera-client's summary computes it."""
+    values = sorted(values)
+    if not values:
+        return float("nan")
+    rank = max(1, math.ceil(p / 100.0 * len(values)))
+    return values[min(rank, len(values)) - 1]
+
+
+def mean(values):
+    values = list(values)
+    return sum(values) / len(values) if values else float("nan")
+
+
+class BenchError(RuntimeError):
+    """A run that did not complete: the message names the command, what went
+    wrong and where its logs are."""
+
+
+# [SECTION] tools and inputs
+
+
+class Tools:
+    """The built programs and the MPI launcher the build found."""
+
+    def __init__(self, build_dir):
+        self.build_dir = os.path.abspath(build_dir)
+        self.bin = os.path.join(self.build_dir, "bin")
+        for name in ("tessera-server", "tessera-client", "tessera-build"):
+            if not os.access(os.path.join(self.bin, name), os.X_OK):
+                raise BenchError("%s not found in %s: build it first (scripts/build.sh, or "
+                                 "cmake --build %s --target %s)" % (name, self.bin, self.build_dir, name))
+        self.idiff = shutil.which("idiff")
+        if self.idiff is None:
+            raise BenchError("idiff not found: install openimageio-tools (scripts/setup.sh)")
+        self.mpiexec = None
+        cache = os.path.join(self.build_dir, "CMakeCache.txt")
+        if os.path.exists(cache):
+            with open(cache) as f:
+                for line in f:
+                    if line.startswith("TESSERA_MPIEXEC:INTERNAL="):
+                        self.mpiexec = line.split("=", 1)[1].strip() or None
+        self.mpiexec = self.mpiexec or shutil.which("mpiexec.mpich") or "mpiexec"
+
+    def path(self, name):
+        return os.path.join(self.bin, name)
+
+
+def wall_tiles(wall_file):
+    """(tile count, wall width px, wall height px) of a wall file."""
+    with open(wall_file) as f:
+        wall = json.load(f)["wall"]
+    columns, rows = int(wall["columns"]), int(wall["rows"])
+    width, height = (int(v) for v in wall["tile_pixels"])
+    return columns * rows, columns * width, rows * height
+
+
+def path_frame_count(path_file, rate_hz):
+    """Frames the client plays of a whole path at rate_hz (floor(duration * rate) + 1)."""
+    times = []
+    with open(path_file) as f:
+        for line in f:
+            words = line.split("#", 1)[0].split()
+            if words:
+                times.append(float(words[0]))
+    if len(times) < 2:
+        raise BenchError("%s: fewer than two keyframes" % path_file)
+    return int(math.floor((times[-1] - times[0]) * rate_hz + 1e-9)) + 1
+
+
+def ensure_dataset(tools, triangles, seed, cache_dir, log=print):
+    """The plant dataset of `triangles` and `seed` under cache_dir, built by
+    tessera-build when it is not there yet (the builder swaps a finished
+    dataset into place, so an existing directory is complete)."""
+    os.makedirs(cache_dir, exist_ok=True)
+    out = os.path.join(cache_dir, "plant_%d_%d.tess" % (triangles, seed))
+    if os.path.isdir(out):
+        return out
+    cmd = [tools.path("tessera-build"), "plant:%d:%d" % (triangles, seed), "-o", out]
+    log("building dataset: " + " ".join(cmd))
+    t0 = time.monotonic()
+    with open(out + ".build.log", "w") as logfile:
+        code = subprocess.call(cmd, stdout=logfile, stderr=subprocess.STDOUT)
+    if code != 0 or not os.path.isdir(out):
+        raise BenchError("tessera-build failed (status %d), log: %s.build.log" % (code, out))
+    log("  built in %.1f s" % (time.monotonic() - t0))
+    return out
+
+
+# [SECTION] one wall run
+
+
+class RunSpec:
+    """One wall configuration: what the servers draw and how the client plays
+    the path. `scene` is ["--dataset", DIR] or ["--triangles", N, "--seed", S];
+    `server_args` are further tessera-server options."""
+
+    def __init__(self, name, wall, path, rate_hz, frames, scene, server_args=(), capture_frames=(),
+                 max_fps=0.0, pace="lockstep", timeout_s=None):
+        self.name = name
+        self.wall = wall
+        self.path = path
+        self.rate_hz = rate_hz
+        self.frames = frames
+        self.scene = [str(v) for v in scene]
+        self.server_args = [str(v) for v in server_args]
+        self.capture_frames = sorted(set(int(k) for k in capture_frames))
+        self.max_fps = max_fps
+        self.pace = pace
+        self.timeout_s = timeout_s
+
+    def describe(self):
+        return " ".join(self.scene + self.server_args + (["--max-fps", "%g" % self.max_fps] if self.max_fps else []))
+
+
+class RunResult:
+    """What one run left: per path frame (k, 0-based) the wall figures, the
+    captured wall images by k, the servers' peak memory and their choices."""
+
+    def __init__(self, spec, out_dir, frames, images, peak_rss_mib, choices, elapsed_s):
+        self.spec = spec
+        self.out_dir = out_dir
+        self.frames = frames            # {k: dict(frame_ms, stalled, triangles, ...)}
+        self.images = images            # {k: path of the wall PNG}
+        self.peak_rss_mib = peak_rss_mib  # [per tile]
+        self.choices = choices          # server lines saying what the tiles chose
+        self.elapsed_s = elapsed_s
+
+    def timed(self):
+        """Frame times (ms) of the frames that wrote no capture."""
+        return [f["frame_ms"] for k, f in sorted(self.frames.items()) if k not in self.images]
+
+    def stall_share(self):
+        frames = list(self.frames.values())
+        return sum(1 for f in frames if f["stalled"]) / len(frames) if frames else float("nan")
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _tail(file_name, lines=25):
+    try:
+        with open(file_name, errors="replace") as f:
+            return "".join(f.readlines()[-lines:])
+    except OSError:
+        return "(no log)"
+
+
+def _stop(proc):
+    if proc.poll() is not None:
+        return
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError):
+        proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.wait()
+
+
+def _read_frames(stats_csv, tiles):
+    """Per path frame k (seq - 1): the slowest tile's frame time and the wall's
+    sums. Raises when a frame misses a tile or tiles drew different cameras."""
+    by_frame = {}
+    with open(stats_csv, newline="") as f:
+        for row in csv.DictReader(f):
+            by_frame.setdefault(int(row["frame"]), []).append(row)
+    frames = {}
+    for number, rows in sorted(by_frame.items()):
+        seqs = {int(r["seq"]) for r in rows}
+        if len(rows) != tiles or len({int(r["tile"]) for r in rows}) != tiles or len(seqs) != 1:
+            raise BenchError("%s: server frame %d has %d rows of %d tiles, cameras %s" %
+                             (stats_csv, number, len(rows), tiles, sorted(seqs)))
+        k = seqs.pop() - 1
+        frames[k] = {
+            "frame_ms": max(float(r["frame_ms"]) for r in rows),
+            "cpu_ms_max": max(float(r["cpu_ms"]) for r in rows),
+            "cpu_ms_mean": mean(float(r["cpu_ms"]) for r in rows),
+            "stalled": any(int(r["stalls"]) > 0 for r in rows),
+            "stalls": sum(int(r["stalls"]) for r in rows),
+            "triangles": sum(int(r["triangles"]) for r in rows),
+            "nodes_drawn": sum(int(r["nodes_drawn"]) for r in rows),
+            "bytes_demand": sum(int(r["bytes_demand"]) for r in rows),
+            "bytes_prefetch": sum(int(r["bytes_prefetch"]) for r in rows),
+            "resident_bytes": max(int(r["resident_bytes"]) for r in rows),
+            "visibility_ms": max(float(r["visibility_ms"]) for r in rows),
+            "fetch_wait_ms": max(float(r["fetch_wait_ms"]) for r in rows),
+        }
+    return frames
+
+
+def run_wall(tools, spec, out_dir, log=print):
+    """Runs one wall configuration to the end of its frames and returns its
+    RunResult. Writes into out_dir (emptied first): stats.csv, summary.json,
+    client.log, servers.log and capture/ (tile and wall PNGs). Raises
+    BenchError when a process fails, hangs past the time limit, or leaves
+    frames or images missing."""
+    if os.path.isdir(out_dir):
+        shutil.rmtree(out_dir)
+    capture_dir = os.path.join(out_dir, "capture")
+    os.makedirs(capture_dir)
+    tiles, _, _ = wall_tiles(spec.wall)
+    frames = spec.frames or path_frame_count(spec.path, spec.rate_hz)
+    port = _free_port()
+    client_cmd = [tools.path("tessera-client"), "--wall", spec.wall, "--port", str(port), "--out", out_dir,
+                  "--path", spec.path, "--rate", "%g" % spec.rate_hz, "--frames", str(frames),
+                  "--pace", spec.pace, "--mosaic-every", "0", "--connect-timeout", "120",
+                  "--summary-json", os.path.join(out_dir, "summary.json")]
+    if spec.capture_frames:
+        client_cmd += ["--capture-frames", ",".join(str(k) for k in spec.capture_frames)]
+    server_cmd = [tools.mpiexec, "-n", str(tiles), tools.path("tessera-server"), "--wall", spec.wall,
+                  "--client", "127.0.0.1:%d" % port, "--display", "headless", "--capture-dir", capture_dir,
+                  *spec.scene, *spec.server_args]
+    if spec.max_fps:
+        server_cmd += ["--max-fps", "%g" % spec.max_fps]
+    with open(os.path.join(out_dir, "command.txt"), "w") as f:
+        f.write(" ".join(client_cmd) + " &\n" + " ".join(server_cmd) + "\n")
+    log("  %s: %s" % (spec.name, spec.describe()))
+    # llvmpipe threads per rank: the machine's cores shared among the ranks (as scripts/run_wall.sh).
+    env = dict(os.environ, LP_NUM_THREADS=str(max(1, (os.cpu_count() or 1) // tiles)))
+    client_log = os.path.join(out_dir, "client.log")
+    server_log = os.path.join(out_dir, "servers.log")
+    timeout_s = spec.timeout_s or 120 + 30.0 * frames
+    t0 = time.monotonic()
+    with open(client_log, "w") as clog, open(server_log, "w") as slog:
+        client = subprocess.Popen(client_cmd, stdout=clog, stderr=subprocess.STDOUT, start_new_session=True)
+        servers = subprocess.Popen(server_cmd, env=env, stdout=slog, stderr=subprocess.STDOUT,
+                                   start_new_session=True)
+        try:
+            while client.poll() is None:
+                if servers.poll() is not None:
+                    # Servers gone first: give the client a moment to say what it saw.
+                    try:
+                        client.wait(timeout=5)
+                    except subprocess.TimeoutExpired:
+                        pass
+                    break
+                if time.monotonic() - t0 > timeout_s:
+                    raise BenchError("%s: no end after %.0f s (%d frames): the wall hangs.\n"
+                                     "commands: %s\nclient log tail:\n%s\nserver log tail:\n%s" %
+                                     (spec.name, timeout_s, frames, os.path.join(out_dir, "command.txt"),
+                                      _tail(client_log), _tail(server_log)))
+                time.sleep(0.1)
+            try:
+                servers.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                raise BenchError("%s: the servers did not exit 30 s after the client finished.\nserver log tail:\n%s"
+                                 % (spec.name, _tail(server_log)))
+        finally:
+            _stop(client)
+            _stop(servers)
+    elapsed_s = time.monotonic() - t0
+    if client.returncode != 0 or servers.returncode != 0:
+        raise BenchError("%s: tessera-client exited %s, servers (mpiexec) exited %s.\ncommands: %s\n"
+                         "client log tail:\n%s\nserver log tail:\n%s" %
+                         (spec.name, client.returncode, servers.returncode, os.path.join(out_dir, "command.txt"),
+                          _tail(client_log), _tail(server_log)))
+    per_frame = _read_frames(os.path.join(out_dir, "stats.csv"), tiles)
+    missing = [k for k in range(frames) if k not in per_frame]
+    if missing:
+        raise BenchError("%s: stats.csv lacks path frames %s" % (spec.name, missing[:10]))
+    images = {}
+    for k in spec.capture_frames:
+        image = os.path.join(capture_dir, "wall_seq%06d.png" % (k + 1))
+        if not os.path.exists(image):
+            raise BenchError("%s: frame %d was marked for capture but %s was not written" % (spec.name, k, image))
+        images[k] = image
+    peak, choices = [], []
+    with open(server_log, errors="replace") as f:
+        for line in f:
+            if "peak resident memory" in line:
+                try:
+                    peak.append(float(line.rsplit("peak resident memory", 1)[1].split()[0]))
+                except (IndexError, ValueError):
+                    pass
+            elif not line.startswith("[tile"):
+                choices.append(line.rstrip())
+    return RunResult(spec, out_dir, per_frame, images, peak, choices, elapsed_s)
+
+
+# [SECTION] image comparison
+
+
+def compare_images(tools, image, reference, threshold):
+    """Compares `image` with `reference` by idiff. Returns correct_pct (pixels
+    whose every channel is within `threshold` of the reference, 0..1 scale),
+    psnr_db (inf when equal), mean_error and rms_error (0..1) and max_error."""
+    proc = subprocess.run([tools.idiff, "-fail", "%g" % threshold, "-failpercent", "0", "-warn", "%g" % threshold,
+                           "-warnpercent", "0", image, reference], capture_output=True, text=True)
+    figures = {"mean_error": None, "rms_error": None, "psnr_db": None, "max_error": 0.0, "over": 0}
+    for line in proc.stdout.splitlines():
+        words = line.replace("=", " = ").split()
+        if line.strip().startswith("Mean error"):
+            figures["mean_error"] = float(words[-1])
+        elif line.strip().startswith("RMS error"):
+            figures["rms_error"] = float(words[-1])
+        elif line.strip().startswith("Peak SNR"):
+            figures["psnr_db"] = float(words[-1])
+        elif line.strip().startswith("Max error"):
+            figures["max_error"] = float(words[words.index("=") + 1])
+        elif len(words) >= 5 and words[1] == "pixels" and words[3] == "over":
+            figures["over"] = max(figures["over"], int(words[0]))
+    if figures["mean_error"] is None and "PASS" not in proc.stdout:
+        raise BenchError("idiff could not compare %s with %s (status %d):\n%s%s" %
+                         (image, reference, proc.returncode, proc.stdout, proc.stderr))
+    for key in ("mean_error", "rms_error"):
+        figures[key] = figures[key] or 0.0
+    if figures["psnr_db"] is None or figures["rms_error"] == 0.0:
+        figures["psnr_db"] = float("inf")
+    width, height = _png_size(reference)
+    figures["correct_pct"] = 100.0 * (1.0 - figures["over"] / float(width * height))
+    return figures
+
+
+def _png_size(file_name):
+    with open(file_name, "rb") as f:
+        head = f.read(24)
+    if head[:8] != b"\x89PNG\r\n\x1a\n":
+        raise BenchError("%s: not a PNG" % file_name)
+    return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
+
+
+def compare_runs(tools, run, reference, threshold):
+    """Per captured frame k of both runs: compare_images(run's, reference's)."""
+    out = {}
+    for k, image in sorted(run.images.items()):
+        if k in reference.images:
+            out[k] = compare_images(tools, image, reference.images[k], threshold)
+    return out
+
+
+def accuracy_figures(comparisons):
+    correct = [c["correct_pct"] for c in comparisons.values()]
+    psnr = [c["psnr_db"] for c in comparisons.values()]
+    return {
+        "compared_frames": len(correct),
+        "correct_pct_median": median(correct),
+        "correct_pct_min": min(correct) if correct else float("nan"),
+        "psnr_db_median": median(psnr),
+        "mean_error_mean": mean(c["mean_error"] for c in comparisons.values()),
+    }
+
+
+def time_figures(run):
+    timed = run.timed()
+    frames = list(run.frames.values())
+    return {
+        "frames": len(frames),
+        "timed_frames": len(timed),
+        "frame_ms_median": median(timed),
+        "frame_ms_p95": percentile(timed, 95),
+        "stall_frames_pct": 100.0 * run.stall_share(),
+        "triangles_median": median(f["triangles"] for f in frames),
+        "bytes_demand_mib": sum(f["bytes_demand"] for f in frames) / 2.0 ** 20,
+        "bytes_prefetch_mib": sum(f["bytes_prefetch"] for f in frames) / 2.0 ** 20,
+        "resident_max_mib": max(f["resident_bytes"] for f in frames) / 2.0 ** 20 if frames else 0.0,
+        "peak_rss_mib_max": max(run.peak_rss_mib) if run.peak_rss_mib else float("nan"),
+    }
+
+
+# [SECTION] output
+
+
+def fmt(value, digits=1):
+    if value is None or value == "":
+        return "-"
+    if isinstance(value, float):
+        if math.isnan(value):
+            return "-"
+        if math.isinf(value):
+            return "inf"
+        return "%.*f" % (digits, value)
+    return str(value)
+
+
+def print_table(columns, rows, out=sys.stdout):
+    """columns: [(key, title, digits)]; rows: dicts."""
+    cells = [[title for _, title, _ in columns]]
+    for row in rows:
+        cells.append([fmt(row.get(key), digits) for key, _, digits in columns])
+    widths = [max(len(r[i]) for r in cells) for i in range(len(columns))]
+    for n, r in enumerate(cells):
+        out.write("  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))) + "\n")
+        if n == 0:
+            out.write("  ".join("-" * w for w in widths) + "\n")
+
+
+def write_csv(file_name, columns, rows):
+    with open(file_name, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(columns)
+        for row in rows:
+            writer.writerow([_csv_value(row.get(c)) for c in columns])
+
+
+def _csv_value(value):
+    if isinstance(value, float):
+        if math.isnan(value):
+            return ""
+        if math.isinf(value):
+            return "inf"
+        return "%.6g" % value
+    return "" if value is None else value
+
+
+def write_frames_csv(file_name, entries):
+    """entries: [(labels dict, RunResult, comparisons dict)]: one row per path frame."""
+    columns = ["path", "setting", "frame", "captured", "frame_ms", "cpu_ms_max", "stalled", "triangles",
+               "bytes_demand", "bytes_prefetch", "correct_pct", "psnr_db", "mean_error"]
+    rows = []
+    for labels, run, comparisons in entries:
+        for k, f in sorted(run.frames.items()):
+            c = comparisons.get(k, {})
+            rows.append(dict(labels, frame=k, captured=int(k in run.images), frame_ms=f["frame_ms"],
+                             cpu_ms_max=f["cpu_ms_max"], stalled=int(f["stalled"]), triangles=f["triangles"],
+                             bytes_demand=f["bytes_demand"], bytes_prefetch=f["bytes_prefetch"],
+                             correct_pct=c.get("correct_pct"), psnr_db=c.get("psnr_db"),
+                             mean_error=c.get("mean_error")))
+    write_csv(file_name, columns, rows)
+
+
+def evenly_spaced(frames, count, skip=0):
+    """`count` path frames spread over [skip, frames), the last frame included."""
+    count = max(1, min(count, frames - skip))
+    if count == 1:
+        return [frames - 1]
+    step = (frames - 1 - skip) / float(count - 1)
+    return sorted({skip + int(round(i * step)) for i in range(count)})

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Out-of-core rendering against drawing everything in memory (issue 4's
+# figures). On a generated plant dataset (built once, kept in out/datasets/)
+# and a 2x2 wall of 1280x1024 tiles, along the interior fly-through and the
+# exterior orbit: median and 95th-percentile frame time of the out-of-core
+# default against the in-memory draw-everything path in the same run (the
+# speed-up as a ratio), image accuracy of the out-of-core frames against the
+# draw-everything frames of the same cameras (share of correct pixels, PSNR),
+# and the share of stall frames with and without prefetching under a
+# frame-rate cap. Prints a table and writes out/bench_ooc/ooc.csv,
+# ooc_frames.csv (one row per frame) and ooc_table.txt; each run's logs,
+# stats.csv and captured images are under out/bench_ooc/<path>/<setting>/.
+#
+#   scripts/bench_ooc.sh                      # 20M-triangle plant, both paths, whole paths
+#   scripts/bench_ooc.sh --small              # quick check: 300k triangles, 20 frames, small tiles
+#   scripts/bench_ooc.sh --triangles 5000000 --frames 100 --server-args "--cache-mb 128"
+#
+# Options (after --small, which only sets defaults, any of them may follow):
+#   --triangles N  --seed S  --dataset DIR  --wall FILE  --paths interior,exterior
+#   --rate HZ  --frames N  --compare-frames K  --max-fps F  --threshold T
+#   --server-args "..."  --out DIR  --check (verify the outputs parse)
+#   --no-build (use the build in ${TESSERA_BUILD_DIR:-build} as it is)
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${TESSERA_BUILD_DIR:-$root/build}
+# Debian's interpreter, where python3-matplotlib is installed, when there is one.
+python=python3
+[[ -x /usr/bin/python3 ]] && python=/usr/bin/python3
+
+args=()
+build_first=1
+for a in "$@"; do
+  case $a in
+    --small) args+=(--triangles 300000 --frames 20 --compare-frames 4 --wall "$root/config/wall_2x2_small.json"
+                    --out "$root/out/bench_ooc_small") ;;
+    -h|--help) sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d; s/^# \{0,1\}//'
+               exec "$python" "$root/bench/ooc_bench.py" --help ;;
+    --no-build) build_first=0 ;;
+    *) args+=("$a") ;;
+  esac
+done
+((build_first)) && "$root/scripts/build.sh" >/dev/null
+exec "$python" "$root/bench/ooc_bench.py" --build-dir "$build" "${args[@]}"
