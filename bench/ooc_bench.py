@@ -35,7 +35,7 @@ COLUMNS = [
 ]
 CSV_COLUMNS = ["path", "setting", "server_options", "max_fps", "frames", "timed_frames", "frame_ms_median",
                "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median",
-               "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median",
+               "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median",
                "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "elapsed_s"]
 
 
@@ -57,7 +57,8 @@ def main(argv=None):
                     help="frame-rate cap of the prefetch runs (0: half the uncapped out-of-core median rate)")
     ap.add_argument("--threshold", type=float, default=0.05,
                     help="a pixel is correct when every channel is within this of the reference (0..1)")
-    ap.add_argument("--server-args", default="", help="more tessera-server options for every out-of-core run")
+    ap.add_argument("--server-args", action="append", default=[],
+                    help="more tessera-server options (repeatable) for every out-of-core run")
     ap.add_argument("--check", action="store_true",
                     help="after the run, check that the CSV and table exist and parse (no timing checked)")
     args = ap.parse_args(argv)
@@ -97,7 +98,7 @@ def bench_path(tools, args, name, dataset, frame_entries):
     path = os.path.join(wb.ROOT, PATHS[name])
     frames = args.frames or wb.path_frame_count(path, args.rate)
     compare = wb.evenly_spaced(frames, args.compare_frames)
-    extra = args.server_args.split()
+    extra = " ".join(args.server_args).split()
     base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames)
     out = lambda setting: os.path.join(args.out, name, setting)  # noqa: E731
     print("%s path (%s): %d frames, comparing frames %s" % (name, PATHS[name], frames,

@@ -2,7 +2,7 @@
 """Wall benchmarks: runs real tessera-server ranks under mpiexec and the
 headless tessera-client along a camera path, then reads back the per-frame
 statistics and the captured wall images, and compares images with
-OpenImageIO's idiff.
+OpenImageIO (oiiotool --diff, the comparison idiff makes).
 
 Two benchmarks use it (each has a shell wrapper in scripts/):
   ooc      out-of-core default against the in-memory draw-everything path
@@ -74,9 +74,9 @@ class Tools:
             if not os.access(os.path.join(self.bin, name), os.X_OK):
                 raise BenchError("%s not found in %s: build it first (scripts/build.sh, or "
                                  "cmake --build %s --target %s)" % (name, self.bin, self.build_dir, name))
-        self.idiff = shutil.which("idiff")
-        if self.idiff is None:
-            raise BenchError("idiff not found: install openimageio-tools (scripts/setup.sh)")
+        self.oiiotool = shutil.which("oiiotool")
+        if self.oiiotool is None:
+            raise BenchError("oiiotool not found: install openimageio-tools (scripts/setup.sh)")
         self.mpiexec = None
         cache = os.path.join(self.build_dir, "CMakeCache.txt")
         if os.path.exists(cache):
@@ -333,35 +333,48 @@ def run_wall(tools, spec, out_dir, log=print):
 # [SECTION] image comparison
 
 
-def compare_images(tools, image, reference, threshold):
-    """Compares `image` with `reference` by idiff. Returns correct_pct (pixels
-    whose every channel is within `threshold` of the reference, 0..1 scale),
-    psnr_db (inf when equal), mean_error and rms_error (0..1) and max_error."""
-    proc = subprocess.run([tools.idiff, "-fail", "%g" % threshold, "-failpercent", "0", "-warn", "%g" % threshold,
-                           "-warnpercent", "0", image, reference], capture_output=True, text=True)
-    figures = {"mean_error": None, "rms_error": None, "psnr_db": None, "max_error": 0.0, "over": 0}
+def compare_images(tools, pairs, threshold):
+    """Compares each (image, reference) pair with OpenImageIO (oiiotool --diff,
+    the comparison idiff makes, all pairs in one process). Returns one dict
+    per pair: correct_pct (share of pixels whose every channel is within
+    `threshold` of the reference, 0..1 scale), psnr_db (inf when equal),
+    mean_error, rms_error and max_error (0..1)."""
+    if not pairs:
+        return []
+    # A warning threshold under one 8-bit step makes oiiotool print the
+    # figures of every pair that differs at all; equal pairs print PASS only.
+    cmd = [tools.oiiotool, "--warn", "1e-6", "--fail", "%g" % threshold, "--failpercent", "0"]
+    for n, (image, reference) in enumerate(pairs):
+        cmd += ([] if n == 0 else ["--pop", "--pop"]) + [image, reference, "--diff"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    blocks = []
     for line in proc.stdout.splitlines():
         words = line.replace("=", " = ").split()
-        if line.strip().startswith("Mean error"):
-            figures["mean_error"] = float(words[-1])
-        elif line.strip().startswith("RMS error"):
-            figures["rms_error"] = float(words[-1])
-        elif line.strip().startswith("Peak SNR"):
-            figures["psnr_db"] = float(words[-1])
-        elif line.strip().startswith("Max error"):
-            figures["max_error"] = float(words[words.index("=") + 1])
+        if line.startswith("Computing diff of"):
+            blocks.append({"mean_error": 0.0, "rms_error": 0.0, "psnr_db": float("inf"), "max_error": 0.0,
+                           "over": 0})
+        elif not blocks:
+            continue
+        elif words[:2] == ["Mean", "error"]:
+            blocks[-1]["mean_error"] = float(words[-1])
+        elif words[:2] == ["RMS", "error"]:
+            blocks[-1]["rms_error"] = float(words[-1])
+        elif words[:2] == ["Peak", "SNR"]:
+            blocks[-1]["psnr_db"] = float(words[-1])
+        elif words[:2] == ["Max", "error"]:
+            blocks[-1]["max_error"] = float(words[3])
         elif len(words) >= 5 and words[1] == "pixels" and words[3] == "over":
-            figures["over"] = max(figures["over"], int(words[0]))
-    if figures["mean_error"] is None and "PASS" not in proc.stdout:
-        raise BenchError("idiff could not compare %s with %s (status %d):\n%s%s" %
-                         (image, reference, proc.returncode, proc.stdout, proc.stderr))
-    for key in ("mean_error", "rms_error"):
-        figures[key] = figures[key] or 0.0
-    if figures["psnr_db"] is None or figures["rms_error"] == 0.0:
-        figures["psnr_db"] = float("inf")
-    width, height = _png_size(reference)
-    figures["correct_pct"] = 100.0 * (1.0 - figures["over"] / float(width * height))
-    return figures
+            if abs(float(words[4]) - threshold) <= 1e-9 + 1e-6 * threshold:
+                blocks[-1]["over"] = int(words[0])
+    if len(blocks) != len(pairs):
+        raise BenchError("oiiotool compared %d of %d image pairs (status %d):\n%s%s" %
+                         (len(blocks), len(pairs), proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:]))
+    for (_, reference), figures in zip(pairs, blocks):
+        width, height = _png_size(reference)
+        figures["correct_pct"] = 100.0 * (1.0 - figures["over"] / float(width * height))
+        if figures["rms_error"] == 0.0:
+            figures["psnr_db"] = float("inf")
+    return blocks
 
 
 def _png_size(file_name):
@@ -373,12 +386,10 @@ def _png_size(file_name):
 
 
 def compare_runs(tools, run, reference, threshold):
-    """Per captured frame k of both runs: compare_images(run's, reference's)."""
-    out = {}
-    for k, image in sorted(run.images.items()):
-        if k in reference.images:
-            out[k] = compare_images(tools, image, reference.images[k], threshold)
-    return out
+    """Per frame k captured by both runs: compare_images(run's, reference's)."""
+    frames = [k for k in sorted(run.images) if k in reference.images]
+    figures = compare_images(tools, [(run.images[k], reference.images[k]) for k in frames], threshold)
+    return dict(zip(frames, figures))
 
 
 def accuracy_figures(comparisons):
@@ -387,6 +398,7 @@ def accuracy_figures(comparisons):
     return {
         "compared_frames": len(correct),
         "correct_pct_median": median(correct),
+        "correct_pct_mean": mean(correct),
         "correct_pct_min": min(correct) if correct else float("nan"),
         "psnr_db_median": median(psnr),
         "mean_error_mean": mean(c["mean_error"] for c in comparisons.values()),

@@ -12,7 +12,8 @@
 # stats.csv and captured images are under out/bench_ooc/<path>/<setting>/.
 #
 #   scripts/bench_ooc.sh                      # 20M-triangle plant, both paths, whole paths
-#   scripts/bench_ooc.sh --small              # quick check: 300k triangles, 20 frames, small tiles
+#   scripts/bench_ooc.sh --small              # quick check: 300k triangles, 20 frames, 320x256 tiles,
+#                                             # 64 MiB cache and GPU arena
 #   scripts/bench_ooc.sh --triangles 5000000 --frames 100 --server-args "--cache-mb 128"
 #
 # Options (after --small, which only sets defaults, any of them may follow):
@@ -32,6 +33,7 @@ build_first=1
 for a in "$@"; do
   case $a in
     --small) args+=(--triangles 300000 --frames 20 --compare-frames 4 --wall "$root/config/wall_2x2_small.json"
+                    --server-args "--gpu-mb 64 --cache-mb 64"
                     --out "$root/out/bench_ooc_small") ;;
     -h|--help) sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d; s/^# \{0,1\}//'
                exec "$python" "$root/bench/ooc_bench.py" --help ;;

@@ -14,6 +14,7 @@ packages=(
   libmeshoptimizer-dev libzstd-dev liblz4-dev libxxhash-dev  # simplification, codecs, checksums
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
   libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
+  python3-matplotlib                        # benchmark plots (scripts/bench_quality.sh)
 )
 
 missing=()

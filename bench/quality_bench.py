@@ -1,0 +1,312 @@
+#!/usr/bin/env python3
+"""Image error against frame time (issue 5); run by scripts/bench_quality.sh,
+which documents the options.
+
+On one dataset and camera path: a reference run drawn conservatively at the
+finest level (--visibility conservative --lod off, waiting for every wanted
+node), the in-memory draw-everything path (the baseline of the speed-up), and
+one run per quality setting (triangle budget, screen-space error threshold,
+approximate against conservative visibility, LOD on or off). Every run
+captures the same frames; each setting's images are compared with the
+reference's. Output: quality.csv (one row per setting), quality_frames.csv
+(one row per frame and setting), a table, and quality.png (error against
+median frame time, one point per setting, the Pareto front drawn).
+"""
+
+import argparse
+import csv
+import os
+import shutil
+import subprocess
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import wall_bench as wb  # noqa: E402
+
+PATHS = {
+    "interior": "config/paths/plant_flythrough.path",
+    "exterior": "config/paths/plant_orbit.path",
+}
+
+COLUMNS = [
+    ("setting", "setting", 0), ("timed_frames", "timed", 0), ("frame_ms_median", "median ms", 1),
+    ("frame_ms_p95", "p95 ms", 1), ("speedup_median", "speed-up", 1), ("compared_frames", "compared", 0),
+    ("correct_pct_median", "correct % med", 2), ("correct_pct_mean", "correct % mean", 2),
+    ("correct_pct_min", "correct % min", 2), ("psnr_db_median", "PSNR dB med", 1), ("mean_error_mean", "mean err", 4),
+    ("stall_frames_pct", "stall %", 1), ("triangles_median", "triangles med", 0),
+]
+CSV_COLUMNS = ["path", "setting", "server_options", "frames", "timed_frames", "frame_ms_median", "frame_ms_p95",
+               "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median", "correct_pct_mean",
+               "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median", "bytes_demand_mib",
+               "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "elapsed_s"]
+
+REFERENCE = ["--visibility", "conservative", "--lod", "off"]
+
+
+def settings(total_triangles, tiles, small):
+    """(label, tessera-server options) of the sweep. Triangle budgets are per
+    tile and frame, as shares of the dataset's triangles per tile."""
+    per_tile = total_triangles / float(tiles)
+
+    def budget(share):
+        return max(1000, int(round(per_tile * share)))
+
+    if small:
+        return [
+            ("default (auto)", []),
+            ("conservative; LOD on; 2 px", ["--visibility", "conservative", "--lod", "on", "--error-px", "2"]),
+            ("approximate; budget %d" % budget(0.5),
+             ["--visibility", "approximate", "--triangle-budget", budget(0.5)]),
+            ("conservative; LOD off", ["--visibility", "conservative", "--lod", "off"]),
+        ]
+    out = [("default (auto)", [])]
+    for px in (0.5, 1, 2, 4, 8):
+        out.append(("conservative; LOD on; %g px" % px,
+                    ["--visibility", "conservative", "--lod", "on", "--error-px", px]))
+    for share in (0.005, 0.01, 0.02, 0.05, 0.1):
+        out.append(("approximate; budget %d" % budget(share),
+                    ["--visibility", "approximate", "--triangle-budget", budget(share)]))
+    out.append(("approximate; LOD off; budget %d" % budget(0.02),
+                ["--visibility", "approximate", "--lod", "off", "--triangle-budget", budget(0.02)]))
+    out.append(("conservative; LOD off", ["--visibility", "conservative", "--lod", "off"]))
+    out.append(("frustum only; LOD on; 1 px", ["--visibility", "frustum", "--lod", "on", "--error-px", "1"]))
+    return out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--build-dir", default=os.environ.get("TESSERA_BUILD_DIR", os.path.join(wb.ROOT, "build")))
+    ap.add_argument("--out", default=os.path.join(wb.ROOT, "out", "bench_quality"))
+    ap.add_argument("--datasets", default=os.path.join(wb.ROOT, "out", "datasets"))
+    ap.add_argument("--dataset", help="use this dataset (built from plant:TRIANGLES:SEED) instead of building one")
+    ap.add_argument("--wall", default=os.path.join(wb.ROOT, "config", "wall_2x2.json"))
+    ap.add_argument("--triangles", type=int, default=20000000)
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--path", default="interior", help="interior, exterior, or a .path file")
+    ap.add_argument("--rate", type=float, default=10.0)
+    ap.add_argument("--frames", type=int, default=0, help="frames of the path (0: all of it)")
+    ap.add_argument("--compare-every", type=int, default=4,
+                    help="capture and compare every K-th frame (the others are timed)")
+    ap.add_argument("--threshold", type=float, default=0.05)
+    ap.add_argument("--reference-wait-ms", type=float, default=600000.0,
+                    help="--fetch-wait-ms of the reference run: it draws every wanted node")
+    ap.add_argument("--server-args", action="append", default=[],
+                    help="more tessera-server options (repeatable) for every setting")
+    ap.add_argument("--small", action="store_true", help="four settings only")
+    ap.add_argument("--no-baseline", action="store_true", help="skip the in-memory draw-everything run")
+    ap.add_argument("--check", action="store_true",
+                    help="after the run, check that the outputs exist and parse (no timing checked)")
+    args = ap.parse_args(argv)
+
+    path = os.path.join(wb.ROOT, PATHS[args.path]) if args.path in PATHS else args.path
+    try:
+        if not os.path.exists(path):
+            raise wb.BenchError("--path %s: no such file; valid: %s or a .path file" % (args.path, ", ".join(PATHS)))
+        tools = wb.Tools(args.build_dir)
+        os.makedirs(args.out, exist_ok=True)
+        dataset = args.dataset or wb.ensure_dataset(tools, args.triangles, args.seed, args.datasets)
+        rows, frame_entries = sweep(tools, args, path, dataset)
+    except wb.BenchError as e:
+        print("bench_quality: %s" % e, file=sys.stderr)
+        return 1
+
+    csv_file = os.path.join(args.out, "quality.csv")
+    wb.write_csv(csv_file, CSV_COLUMNS, rows)
+    wb.write_frames_csv(os.path.join(args.out, "quality_frames.csv"), frame_entries)
+    title = ("Image error against frame time: plant of %d triangles (seed %d), %s, %s path, %d frames; reference: "
+             "conservative, finest level; correct pixel: every channel within %g"
+             % (args.triangles, args.seed, os.path.basename(args.wall), args.path, rows[0]["frames"], args.threshold))
+    print()
+    print(title)
+    with open(os.path.join(args.out, "quality_table.txt"), "w") as table:
+        table.write(title + "\n")
+        for out in (sys.stdout, table):
+            wb.print_table(COLUMNS, rows, out)
+    plot = os.path.join(args.out, "quality.png")
+    plotted = plot_quality(csv_file, plot, title)
+    print("CSV: %s, per frame: %s, plot: %s" % (csv_file, os.path.join(args.out, "quality_frames.csv"),
+                                                plot if plotted else "not drawn (" + plotted.reason + ")"))
+    if args.check:
+        return check_outputs(args.out, len(rows), bool(plotted))
+    return 0
+
+
+def sweep(tools, args, path, dataset):
+    tiles, _, _ = wb.wall_tiles(args.wall)
+    frames = args.frames or wb.path_frame_count(path, args.rate)
+    compare = list(range(0, frames, max(1, args.compare_every)))
+    if frames - 1 not in compare:
+        compare.append(frames - 1)
+    extra = " ".join(args.server_args).split()
+    base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames, capture_frames=compare)
+    print("%s: %d frames, %d compared (every %d-th)" % (os.path.basename(path), frames, len(compare),
+                                                      args.compare_every))
+    reference = wb.run_wall(tools, wb.RunSpec(
+        "reference", scene=["--dataset", dataset],
+        server_args=extra + REFERENCE + ["--fetch-wait-ms", "%g" % args.reference_wait_ms], **base),
+        os.path.join(args.out, "runs", "reference"))
+    runs = [("reference (conservative; finest level)", reference)]
+    if not args.no_baseline:
+        runs.append(("draw everything (in memory)", wb.run_wall(
+            tools, wb.RunSpec("draw everything", scene=["--triangles", args.triangles, "--seed", args.seed], **base),
+            os.path.join(args.out, "runs", "everything"))))
+    for n, (label, options) in enumerate(settings(args.triangles, tiles, args.small)):
+        runs.append((label, wb.run_wall(tools, wb.RunSpec(label, scene=["--dataset", dataset],
+                                                          server_args=extra + [str(o) for o in options], **base),
+                                        os.path.join(args.out, "runs", "setting%02d" % n))))
+    baseline = dict(runs).get("draw everything (in memory)")
+    base_median = wb.median(baseline.timed()) if baseline else float("nan")
+    base_p95 = wb.percentile(baseline.timed(), 95) if baseline else float("nan")
+    rows, frame_entries = [], []
+    for label, run in runs:
+        comparisons = wb.compare_runs(tools, run, reference, args.threshold)
+        row = dict(path=os.path.basename(path), setting=label, server_options=run.spec.describe(),
+                   elapsed_s=run.elapsed_s)
+        row.update(wb.time_figures(run))
+        row.update(wb.accuracy_figures(comparisons))
+        row["speedup_median"] = base_median / row["frame_ms_median"]
+        row["speedup_p95"] = base_p95 / row["frame_ms_p95"]
+        rows.append(row)
+        frame_entries.append(({"path": os.path.basename(path), "setting": label}, run, comparisons))
+    return rows, frame_entries
+
+
+class _NotPlotted:
+    def __init__(self, reason):
+        self.reason = reason
+
+    def __bool__(self):
+        return False
+
+
+def pareto(points):
+    """Indices of the points no other point beats in both time (lower) and
+    accuracy (higher)."""
+    front = []
+    for i, (t, a) in enumerate(points):
+        if not any((t2 <= t and a2 >= a) and (t2 < t or a2 > a) for j, (t2, a2) in enumerate(points) if j != i):
+            front.append(i)
+    return sorted(front, key=lambda i: points[i][0])
+
+
+def plot_quality(csv_file, png, title):
+    """Draws quality.png from quality.csv with matplotlib, else gnuplot: per
+    setting, the mean share of incorrect pixels and the mean error over the
+    compared frames against the median frame time; the reference is a
+    vertical line (its error is zero by definition). Returns True, or a false
+    value whose .reason says why nothing was drawn."""
+    with open(csv_file, newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["frame_ms_median"] and r["correct_pct_mean"]]
+    reference = [r for r in rows if r["setting"].startswith("reference")]
+    rows = [r for r in rows if not r["setting"].startswith("reference")]
+    if not rows:
+        return _NotPlotted("no setting has both a frame time and an image error")
+    labels = [r["setting"] for r in rows]
+    times = [float(r["frame_ms_median"]) for r in rows]
+    wrong = [100.0 - float(r["correct_pct_mean"]) for r in rows]
+    errors = [float(r["mean_error_mean"]) for r in rows]
+    ref_ms = float(reference[0]["frame_ms_median"]) if reference else None
+    front = pareto(list(zip(times, [-w for w in wrong])))
+
+    def floor(values):  # log axes: exact frames sit on a floor a decade under the least error
+        positive = [v for v in values if v > 0]
+        low = min(positive) / 10.0 if positive else 1e-4
+        return [max(v, low) for v in values], low
+
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        plt = None
+    if plt is not None:
+        fig, axes = plt.subplots(1, 2, figsize=(14, 6.5))
+        panels = ((axes[0], wrong, "incorrect pixels, mean over compared frames (%)"),
+                  (axes[1], errors, "mean error per pixel and channel, mean over frames (0..1)"))
+        for ax, values, ylabel in panels:
+            shown, low = floor(values)
+            placed = []
+            for i, (t, v, label) in enumerate(zip(times, shown, labels)):
+                marker = "s" if label.startswith("draw everything") else "o"
+                ax.scatter([t], [v], marker=marker, color="tab:red" if i in front else "tab:blue", zorder=3)
+                # Labels of points that (nearly) coincide are stacked, not drawn over each other.
+                near = sum(1 for (t2, v2) in placed if abs(t2 / t - 1) < 0.25 and abs(v2 / v - 1) < 0.25)
+                placed.append((t, v))
+                ax.annotate(label, (t, v), textcoords="offset points", xytext=(5, 4 - 10 * near), fontsize=7)
+            if values is wrong:
+                ax.plot([times[i] for i in front], [shown[i] for i in front], color="tab:red", lw=1,
+                        label="Pareto front (time against incorrect pixels)")
+            if ref_ms is not None:
+                ax.axvline(ref_ms, color="gray", ls="--", lw=1, label="reference's median frame time")
+            ax.axhline(low, color="gray", ls=":", lw=0.8)
+            ax.legend(loc="upper right", fontsize=8)
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_xlabel("median frame time (ms, log scale)")
+            ax.set_ylabel(ylabel + "; dotted: no error")
+            ax.grid(True, which="both", alpha=0.3)
+        fig.suptitle(title, fontsize=9, wrap=True)
+        fig.tight_layout()
+        fig.savefig(png, dpi=110)
+        plt.close(fig)
+        return True
+    gnuplot = shutil.which("gnuplot")
+    if gnuplot is None:
+        return _NotPlotted("neither python3-matplotlib nor gnuplot is installed; scripts/setup.sh installs them")
+    data = png + ".dat"
+    shown, _ = floor(wrong)
+    with open(data, "w") as f:
+        for i, (t, w, label) in enumerate(zip(times, shown, labels)):
+            f.write('%g %g %d "%s"\n' % (t, w, 1 if i in front else 0, label.replace('"', "'")))
+    script = "\n".join([
+        "set terminal pngcairo size 1100,700 font ',9'",
+        "set output '%s'" % png,
+        "set title '%s' noenhanced" % title.replace("'", ""),
+        "set logscale xy", "set grid",
+        "set xlabel 'median frame time (ms)'", "set ylabel 'incorrect pixels, mean over compared frames (%)'",
+        "plot '%s' using 1:2 with points pt 7 title 'setting', "
+        "'' using 1:2:4 with labels offset 1,0.5 left noenhanced notitle, "
+        "'' using 1:($3 > 0 ? $2 : 1/0) with linespoints lc rgb 'red' title 'Pareto front'" % data,
+    ])
+    proc = subprocess.run([gnuplot], input=script, text=True, capture_output=True)
+    if proc.returncode != 0 or not os.path.exists(png):
+        return _NotPlotted("gnuplot failed: " + proc.stderr.strip())
+    return True
+
+
+def check_outputs(out_dir, settings_count, plotted):
+    problems = []
+    try:
+        with open(os.path.join(out_dir, "quality.csv"), newline="") as f:
+            rows = list(csv.DictReader(f))
+        if len(rows) != settings_count or not rows:
+            problems.append("quality.csv has %d rows, expected %d" % (len(rows), settings_count))
+        for row in rows:
+            for key in ("frame_ms_median", "frame_ms_p95", "correct_pct_median", "correct_pct_min",
+                        "mean_error_mean", "stall_frames_pct"):
+                float(row[key])
+            if not 0.0 <= float(row["correct_pct_min"]) <= float(row["correct_pct_median"]) <= 100.0:
+                problems.append("%s: correct %% out of order: min %s, median %s" %
+                                (row["setting"], row["correct_pct_min"], row["correct_pct_median"]))
+        if rows and float(rows[0]["correct_pct_min"]) != 100.0:
+            problems.append("the reference compared with itself is not 100% correct")
+        with open(os.path.join(out_dir, "quality_frames.csv"), newline="") as f:
+            if not list(csv.DictReader(f)):
+                problems.append("quality_frames.csv has no rows")
+        png = os.path.join(out_dir, "quality.png")
+        if plotted:
+            with open(png, "rb") as f:
+                if f.read(8) != b"\x89PNG\r\n\x1a\n":
+                    problems.append("quality.png is not a PNG")
+        else:
+            print("check: no plot to check (no plotting package installed)")
+    except (OSError, KeyError, ValueError) as e:
+        problems.append(str(e))
+    for p in problems:
+        print("check: " + p, file=sys.stderr)
+    print("check: outputs %s" % ("parse" if not problems else "FAILED"))
+    return 1 if problems else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,43 @@
+#!/usr/bin/env bash
+# Image error against frame time (issue 5). On one plant dataset and camera
+# path, sweeps the quality settings (triangle budget, screen-space error
+# threshold, approximate against conservative visibility, LOD on or off) and
+# reports for each its median and 95th-percentile frame time and the image
+# error of every compared frame against a reference drawn conservatively at
+# the finest level (--visibility conservative --lod off, waiting for every
+# wanted node); the in-memory draw-everything path runs on the same frames for
+# the speed-up. Writes out/bench_quality/quality.csv, quality_frames.csv,
+# quality_table.txt and quality.png (error against median frame time, one
+# point per setting, the Pareto front marked).
+#
+#   scripts/bench_quality.sh                   # 20M-triangle plant, interior path
+#   scripts/bench_quality.sh --path exterior
+#   scripts/bench_quality.sh --small           # CI: 300k triangles, 20 frames, 320x256 tiles, 64 MiB
+#                                              # cache and arena, 4 settings; checks the outputs parse
+#
+# Options (after --small, which only sets defaults, any of them may follow):
+#   --triangles N  --seed S  --dataset DIR  --wall FILE  --path interior|exterior|FILE
+#   --rate HZ  --frames N  --compare-every K  --threshold T  --reference-wait-ms MS
+#   --server-args "..."  --no-baseline  --out DIR  --check  --no-build
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${TESSERA_BUILD_DIR:-$root/build}
+# Debian's interpreter, where python3-matplotlib is installed, when there is one.
+python=python3
+[[ -x /usr/bin/python3 ]] && python=/usr/bin/python3
+
+args=()
+build_first=1
+for a in "$@"; do
+  case $a in
+    --small) args+=(--small --triangles 300000 --frames 20 --compare-every 2 --wall "$root/config/wall_2x2_small.json"
+                    --server-args "--gpu-mb 64 --cache-mb 64"
+                    --out "$root/out/bench_quality_small" --check) ;;
+    -h|--help) sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d; s/^# \{0,1\}//'
+               exec "$python" "$root/bench/quality_bench.py" --help ;;
+    --no-build) build_first=0 ;;
+    *) args+=("$a") ;;
+  esac
+done
+((build_first)) && "$root/scripts/build.sh" >/dev/null
+exec "$python" "$root/bench/quality_bench.py" --build-dir "$build" "${args[@]}"
