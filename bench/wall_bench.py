@@ -17,7 +17,6 @@ image figures over the captured ones. Frame time of a wall frame is its
 slowest tile's (frame_ms in stats.csv: camera to swap, barrier included).
 """
 
-import argparse
 import csv
 import json
 import math
