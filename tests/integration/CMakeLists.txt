@@ -22,3 +22,14 @@ tessera_integration_test(wall_windows 2 test_windows.py)
 tessera_integration_test(wall_interactive 4 test_interactive.py)
 tessera_integration_test(wall_slow_client 4 test_slow_client.py)
 tessera_integration_test(wall_main_command 4 test_main_command.py)
+
+# The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
+# every run completes and the CSV, table and plot exist and parse; nothing is
+# timed.
+foreach(bench ooc quality)
+  tessera_add_mpi_test(NAME bench_${bench}_small RANKS 4
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench_${bench}.sh --small --no-build --check
+            --out ${PROJECT_BINARY_DIR}/test-output/bench_${bench}_small
+            --datasets ${PROJECT_BINARY_DIR}/test-output/datasets)
+  set_tests_properties(bench_${bench}_small PROPERTIES ENVIRONMENT "${env}" TIMEOUT 900 RUN_SERIAL TRUE)
+endforeach()
