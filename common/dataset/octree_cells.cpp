@@ -19,7 +19,8 @@ namespace {
 constexpr std::uint16_t kCellLodMeshopt = 1u << 0;
 constexpr std::uint16_t kCellVisibility = 1u << 1;
 constexpr std::uint16_t kCellZstd = 1u << 2;
-constexpr std::uint16_t kKnownCellFlags = kCellLodMeshopt | kCellVisibility | kCellZstd;
+constexpr std::uint16_t kCellLodCluster = 1u << 3;
+constexpr std::uint16_t kKnownCellFlags = kCellLodMeshopt | kCellVisibility | kCellZstd | kCellLodCluster;
 
 std::string at(const std::string& name, std::uint64_t offset) {
   return name + ": byte " + std::to_string(offset) + ": ";
@@ -40,7 +41,8 @@ std::vector<std::uint8_t> encodeOctreeCells(const OctreeCells& c) {
   const CellBuildParameters& p = c.parameters;
   const std::uint16_t flags = static_cast<std::uint16_t>((p.lod_meshopt ? kCellLodMeshopt : 0) |
                                                          (p.visibility ? kCellVisibility : 0) |
-                                                         (p.compress ? kCellZstd : 0));
+                                                         (p.compress ? kCellZstd : 0) |
+                                                         (p.lod_cluster ? kCellLodCluster : 0));
   w.put(kCellsMagic), w.put(kCellsVersion), w.put(flags);
   w.put(static_cast<std::uint32_t>(c.cells.size()));
   w.put(p.max_triangles_per_leaf);
@@ -76,7 +78,7 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
   }
   const std::uint16_t flags = load<std::uint16_t>(p, 6);
   if (flags & ~kKnownCellFlags) {
-    error = at(name, 6) + "unknown flags (known: 1 lod meshopt, 2 visibility, 4 zstd)";
+    error = at(name, 6) + "unknown flags (known: 1 lod meshopt, 2 visibility, 4 zstd, 8 lod cluster)";
     return false;
   }
   if (load<std::uint32_t>(p, 8) != n) {
@@ -100,6 +102,7 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
   }
   OctreeCells c;
   c.parameters.lod_meshopt = (flags & kCellLodMeshopt) != 0;
+  c.parameters.lod_cluster = (flags & kCellLodCluster) != 0;
   c.parameters.visibility = (flags & kCellVisibility) != 0;
   c.parameters.compress = (flags & kCellZstd) != 0;
   c.parameters.max_triangles_per_leaf = load<std::uint32_t>(p, 12);

@@ -33,6 +33,7 @@ struct CellBuildParameters {
   std::uint32_t max_triangles_per_leaf = 32768;
   std::uint8_t max_cell_depth = 24;
   bool lod_meshopt = true;   // else levels: none (leaves hold level 0 only)
+  bool lod_cluster = false;  // levels by vertex clustering (then lod_meshopt is false)
   bool visibility = true;    // coefficients and cones measured
   bool compress = true;      // zstd allowed on payloads
   std::uint8_t normal_bits = 8;

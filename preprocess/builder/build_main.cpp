@@ -254,8 +254,11 @@ int buildMain(int argc, char** argv) {
                  "for every value")
       ->check(CLI::Range(0, 256))
       ->capture_default_str();
-  app.add_option("--lod", lod, "levels of detail: meshopt (quadric edge collapse, HLOD in inner nodes) or none")
-      ->check(CLI::IsMember({"meshopt", "none"}))
+  app.add_option("--lod", lod,
+                 "levels of detail: meshopt (quadric edge collapse), cluster (vertex clustering on grids over the "
+                 "node box, iWalk ch. 3.3: faster) or none; both methods give inner nodes coarse versions of their "
+                 "subtree (HLOD)")
+      ->check(CLI::IsMember({"meshopt", "cluster", "none"}))
       ->capture_default_str();
   app.add_option("--spill-dir", options.spill_dir, "directory for the spill files, a new path: created, then removed with everything in it (default DIR.spill-PID)");
   bool no_zstd = false;
@@ -271,7 +274,9 @@ int buildMain(int argc, char** argv) {
                  memory.c_str());
     return 2;
   }
-  options.lod = lod == "none" ? tessera::builder::LodMethod::kNone : tessera::builder::LodMethod::kMeshopt;
+  options.lod = lod == "none"      ? tessera::builder::LodMethod::kNone
+                : lod == "cluster" ? tessera::builder::LodMethod::kCluster
+                                   : tessera::builder::LodMethod::kMeshopt;
   options.compress = !no_zstd;
   options.visibility = !no_visibility;
   options.threads = threads;

@@ -48,6 +48,7 @@
 #include "common/dataset/octree_cells.h"
 #include "preprocess/builder/lod_simplifier.h"
 #include "preprocess/builder/spill_file.h"
+#include "preprocess/builder/vertex_clustering.h"
 #include "preprocess/builder/visibility_coefficients.h"
 
 namespace tessera::builder {
@@ -56,6 +57,15 @@ namespace {
 namespace fs = std::filesystem;
 using dataset::NodeId;
 using Clock = std::chrono::steady_clock;
+
+const char* lodMethodName(LodMethod m) {
+  switch (m) {
+    case LodMethod::kMeshopt: return "meshopt";
+    case LodMethod::kCluster: return "cluster";
+    case LodMethod::kNone: return "none";
+  }
+  return "none";
+}
 
 double seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
@@ -273,7 +283,15 @@ class Builder {
   void buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
                  TreeNode* node);
   void buildInner(TreeNode* node);
-  std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse) const;
+  std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
+  // The level of a node that its parent's HLOD gathers, given the triangle
+  // counts of its levels: with meshopt the coarsest; with clustering (whose
+  // chains run down to a few dozen triangles) the coarsest that keeps an
+  // eighth of a leaf, so eight children give the parent about a leaf's worth.
+  std::size_t hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const;
+  // That level's mesh, with the error of the node's coarsest level (a bound
+  // for it too), so no parent's coarsest error undercuts a child's.
+  LodLevel hlodInput(std::vector<LodLevel>& levels) const;
   // Checks the options, sizes the buffers for layout_ (set by the caller),
   // opens the writer on `dir` and creates the spill directory.
   bool prepare(const std::string& dir, bool overwrite, std::string& error);
@@ -782,6 +800,9 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
     weldVertices(levels[0].mesh);
     levels[0].error_m = 0.f;
     if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_);
+    if (options_.lod == LodMethod::kCluster) {
+      buildClusterChain(levels, std::vector<float>(levels[0].mesh.positions.size(), 0.f), node->box, chain_);
+    }
   }
   if (!encodeLevels(node, levels)) return;
   Mesh to_measure;
@@ -793,7 +814,7 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (options_.lod != LodMethod::kNone) node->coarsest = std::move(levels.back());
+    if (options_.lod != LodMethod::kNone) node->coarsest = hlodInput(levels);
     node->levels_ready = true;
     results_bytes_ += resultBytes(*node);
     if (options_.visibility) {
@@ -825,9 +846,26 @@ void Builder::childDone(TreeNode* node) {
   });
 }
 
+std::size_t Builder::hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const {
+  assert(!triangle_counts.empty());
+  if (options_.lod != LodMethod::kCluster) return triangle_counts.size() - 1;
+  const std::uint64_t share = std::max<std::uint64_t>(options_.max_triangles_per_leaf / 8, 1);
+  std::size_t l = 0;
+  while (l + 1 < triangle_counts.size() && triangle_counts[l + 1] >= share) ++l;
+  return l;
+}
+
+LodLevel Builder::hlodInput(std::vector<LodLevel>& levels) const {
+  std::vector<std::uint64_t> counts;
+  for (const LodLevel& l : levels) counts.push_back(l.mesh.triangleCount());
+  LodLevel out = std::move(levels[hlodInputLevel(counts)]);
+  out.error_m = std::max(out.error_m, levels.back().error_m);
+  return out;
+}
+
 // An inner node's own levels: the simplified union of its children's
 // coarsest levels (HLOD), error = max(children) + this step, then the chain.
-std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse) const {
+std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const Box3& box) const {
   std::vector<const LodLevel*> inputs;
   std::uint64_t gathered = 0;
   float max_child_error = 0.f;
@@ -838,6 +876,7 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse) const {
   }
   const std::size_t target =
       static_cast<std::size_t>(std::min<std::uint64_t>(options_.max_triangles_per_leaf, gathered / 2));
+  if (options_.lod == LodMethod::kCluster) return clusterGathered(inputs, box, std::max<std::size_t>(target, 1), chain_);
   std::vector<LodLevel> levels;
   levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
   coarse.clear();
@@ -855,12 +894,12 @@ void Builder::buildInner(TreeNode* node) {
       std::lock_guard<std::mutex> lock(mutex_);
       for (auto& c : node->children) coarse.push_back(std::move(c->coarsest));
     }
-    levels = innerLevels(std::move(coarse));
+    levels = innerLevels(std::move(coarse), node->box);
   }
   if (!encodeLevels(node, levels)) return;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    node->coarsest = std::move(levels.back());
+    node->coarsest = hlodInput(levels);
     node->levels_ready = true;
     results_bytes_ += resultBytes(*node);
     if (node->parent) childDone(node->parent);
@@ -1053,7 +1092,7 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   wo.compress = options_.compress;
   wo.build_options = {{"max_triangles_per_leaf", options_.max_triangles_per_leaf},
                       {"max_cell_depth", options_.max_cell_depth},
-                      {"lod", options_.lod == LodMethod::kMeshopt ? "meshopt" : "none"},
+                      {"lod", lodMethodName(options_.lod)},
                       {"partition", "octree, triangles by centroid, loose boxes"},
                       {"visibility", options_.visibility ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
                                                          : "not computed (255)"},
@@ -1065,6 +1104,7 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   cp.max_triangles_per_leaf = static_cast<std::uint32_t>(options_.max_triangles_per_leaf);
   cp.max_cell_depth = static_cast<std::uint8_t>(options_.max_cell_depth);
   cp.lod_meshopt = options_.lod == LodMethod::kMeshopt;
+  cp.lod_cluster = options_.lod == LodMethod::kCluster;
   cp.visibility = options_.visibility;
   cp.compress = options_.compress;
   cp.normal_bits = static_cast<std::uint8_t>(options_.normal_bits);
@@ -1263,7 +1303,9 @@ bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLeve
   visibility = r.visibility;
   coarsest = LodLevel{};
   if (r.level_count > 0) {
-    if (!decodeOld(index, r.level_count - 1u, coarsest.mesh, error)) return false;
+    std::vector<std::uint64_t> counts;
+    for (std::uint32_t l = 0; l < r.level_count; ++l) counts.push_back(r.levels[l].triangle_count);
+    if (!decodeOld(index, static_cast<std::uint32_t>(hlodInputLevel(counts)), coarsest.mesh, error)) return false;
     coarsest.error_m = r.levels[r.level_count - 1].error_m;
   }
   return true;
@@ -1362,12 +1404,12 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLe
   }
   writer_.setVisibility(node, visibility);
   if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
-  std::vector<LodLevel> levels = innerLevels(std::move(coarse));
+  std::vector<LodLevel> levels = innerLevels(std::move(coarse), box);
   for (const LodLevel& l : levels) {
     if (!writer_.addLevel(node, dataset::MeshView::of(l.mesh), l.error_m, error)) return false;
     summary_.triangles_stored += l.mesh.triangleCount();
   }
-  coarsest = std::move(levels.back());
+  coarsest = hlodInput(levels);
   return true;
 }
 
@@ -1482,7 +1524,9 @@ bool appendToDataset(const std::string& dir, TriangleSource& source, const Build
     o.output_dir = dir;
     o.max_triangles_per_leaf = cells.parameters.max_triangles_per_leaf;
     o.max_cell_depth = cells.parameters.max_cell_depth;
-    o.lod = cells.parameters.lod_meshopt ? LodMethod::kMeshopt : LodMethod::kNone;
+    o.lod = cells.parameters.lod_cluster   ? LodMethod::kCluster
+            : cells.parameters.lod_meshopt ? LodMethod::kMeshopt
+                                           : LodMethod::kNone;
     o.visibility = cells.parameters.visibility;
     o.compress = cells.parameters.compress;
     o.normal_bits = cells.parameters.normal_bits;

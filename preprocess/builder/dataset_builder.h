@@ -25,7 +25,10 @@
 
 namespace tessera::builder {
 
-enum class LodMethod { kMeshopt, kNone };
+// kMeshopt: quadric edge collapse (meshopt_simplify, LockBorder chains);
+// kCluster: vertex clustering on grids over the node box (iWalk ch. 3.3,
+// vertex_clustering.h); kNone: leaves hold level 0 only.
+enum class LodMethod { kMeshopt, kCluster, kNone };
 
 struct BuildOptions {
   std::string output_dir;
