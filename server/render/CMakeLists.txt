@@ -29,4 +29,4 @@ target_link_libraries(tessera_render
 # Reference renderer: one process draws the whole wall, or one tile, into a file.
 add_executable(tessera-render render_main.cpp)
 target_link_libraries(tessera-render PRIVATE
-  tessera_render tessera_input tessera_image_io tessera_common CLI11::CLI11 tessera_warnings)
+  tessera_render tessera_selection tessera_input tessera_image_io tessera_common CLI11::CLI11 tessera_warnings)

@@ -1,7 +1,9 @@
 // tessera-render: the reference renderer. One process draws the whole wall at
 // full resolution (or a single tile) of the same scene with the same renderer
 // as the tile servers, into an image file: the other side of the stitching
-// test (invariant 1). Cost: one scene load and one frame.
+// test (invariant 1). With --dataset it draws a dataset at its finest level or,
+// with --lod-error-px, at the levels of detail the tile servers choose: the
+// out-of-core tests' references. Cost: one scene load and one frame.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -24,6 +26,8 @@
 #include "server/render/node_renderer.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
+#include "server/selection/selection_view.h"
+#include "server/selection/selector.h"
 
 namespace tessera {
 namespace {
@@ -74,24 +78,22 @@ struct Options {
   int repeat = 1;
   std::string dataset_dir;
   std::uint64_t arena_mib = 512;
+  std::optional<double> lod_error_px;
+  bool skip_bad = false;
 };
 
 struct DatasetFrame {
   std::uint64_t triangles = 0;
-  std::uint32_t leaves_drawn = 0, leaves_total = 0, passes = 0;
+  std::uint64_t finest_triangles = 0;  // of the leaves in the frustum at level 0 (LOD mode: for comparison)
+  std::uint32_t levels_drawn = 0, levels_wanted = 0, inner_levels = 0, leaves_total = 0, passes = 0;
+  std::uint32_t skipped_bad = 0;
   std::uint64_t bytes_read = 0;
 };
 
-// The "finest level, draw everything" reference of the out-of-core path:
-// every leaf that may intersect the frustum, at level 0, nearest first,
-// through the tile servers' NodeRenderer. Leaves go to the arena in passes
-// when they do not fit at once (the depth buffer carries over), so any
-// dataset draws with a bounded arena. Throws InputError naming the file on
-// bad payloads.
-DatasetFrame drawDatasetLeaves(const dataset::DatasetReader& reader, NodeRenderer& renderer, const Camera& camera,
-                               const Frustum& frustum) {
-  DatasetFrame frame;
-  const dataset::Hierarchy& h = reader.hierarchy();
+// The leaves at level 0 that may intersect the frustum, nearest first: the
+// "finest level, draw everything" reference of the out-of-core path.
+std::vector<NodeKey> finestLeaves(const dataset::Hierarchy& h, const Camera& camera, const Frustum& frustum,
+                                  DatasetFrame& frame) {
   const glm::dmat3 rotation(viewRotation(camera));
   const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
   const FrustumPlanes planes = frustumPlanes(frustum);
@@ -106,40 +108,98 @@ DatasetFrame drawDatasetLeaves(const dataset::DatasetReader& reader, NodeRendere
     }
   }
   std::sort(leaves.begin(), leaves.end());
+  std::vector<NodeKey> keys;
+  keys.reserve(leaves.size());
+  for (const auto& [distance2, node] : leaves) {
+    keys.push_back({node, 0});
+    frame.finest_triangles += h.nodes[node].levels[0].triangle_count;
+  }
+  return keys;
+}
+
+// The node levels a tile server draws with "--lod on --error-px PX
+// --visibility frustum" once everything it wants is resident: the selector
+// (server/selection) with frustum culling against `frustum`, the level of
+// detail from the whole wall's pixel density, no visibility estimate, in the
+// selector's order. So tiles drawn by the servers and this whole-wall image
+// make the same level-of-detail choice for every node (invariant 1).
+std::vector<NodeKey> lodLevels(const dataset::Hierarchy& h, const WallConfig& wall, const Camera& camera,
+                               const Frustum& frustum, double threshold_px, DatasetFrame& frame) {
+  selection::SelectionView view;
+  view.camera = camera;
+  view.frustum = frustum;
+  view.pixels_per_radian = selection::wallPixelsPerRadian(wall, camera);
+  selection::SelectionSettings settings;
+  settings.visibility = selection::VisibilityMode::kAll;
+  settings.lod = true;
+  settings.threshold_px = threshold_px;
+  selection::Selector selector(h);
+  selector.begin(view, settings);
+  std::vector<NodeKey> keys;
+  keys.reserve(selector.draws().size());
+  for (const selection::DrawItem& d : selector.draws()) {
+    keys.push_back({d.node, static_cast<std::uint32_t>(d.level)});
+    if (h.nodes[d.node].child_count != 0) ++frame.inner_levels;
+  }
+  DatasetFrame finest;
+  finestLeaves(h, camera, frustum, finest);
+  frame.finest_triangles = finest.finest_triangles;
+  frame.leaves_total = finest.leaves_total;
+  return keys;
+}
+
+// Draws `keys` in order through the tile servers' NodeRenderer. Levels go to
+// the arena in passes when they do not fit at once (the depth buffer carries
+// over), so any dataset draws with a bounded arena. A payload that fails to
+// load throws InputError naming the file and offset, or with `skip_bad` is
+// reported on stderr and left out: what a tile server draws when it marks a
+// level bad and has nothing coarser resident.
+void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& renderer, const Camera& camera,
+                       const Frustum& frustum, const std::vector<NodeKey>& keys, bool skip_bad,
+                       DatasetFrame& frame) {
+  const dataset::Hierarchy& h = reader.hierarchy();
+  frame.levels_wanted = static_cast<std::uint32_t>(keys.size());
   renderer.releaseAll();
   renderer.beginFrame(camera, frustum);
   std::vector<NodeKey> pass;
   std::string error;
   std::size_t next = 0;
-  while (next < leaves.size()) {
+  bool first_pass = true;
+  while (first_pass || next < keys.size()) {
+    first_pass = false;
     pass.clear();
-    while (next < leaves.size()) {
-      const std::uint32_t node = leaves[next].second;
+    while (next < keys.size()) {
+      const NodeKey key = keys[next];
       auto geometry = std::make_shared<dataset::NodeGeometry>();
-      if (!reader.loadLevel(node, 0, *geometry, error)) throw InputError(error);
-      const UploadResult result = renderer.upload({node, 0}, h.nodes[node].origin, geometry);
+      if (!reader.loadLevel(key.node, key.level, *geometry, error)) {
+        if (!skip_bad) throw InputError(error);
+        std::fprintf(stderr, "tessera-render: left out: %s\n", error.c_str());
+        ++frame.skipped_bad;
+        ++next;
+        continue;
+      }
+      const UploadResult result = renderer.upload(key, h.nodes[key.node].origin, geometry);
       if (result == UploadResult::kNoSpace && !pass.empty()) break;  // draw this pass, then retry
       if (result == UploadResult::kNoSpace || result == UploadResult::kTooLarge) {
-        throw InputError(reader.dir() + ": node " + std::to_string(node) + " level 0 (" +
-                         std::to_string(geometry->vertexCount()) + " vertices, " +
-                         std::to_string(geometry->triangleCount()) + " triangles) does not fit the " +
+        throw InputError(reader.dir() + ": node " + std::to_string(key.node) + " level " +
+                         std::to_string(key.level) + " (" + std::to_string(geometry->vertexCount()) +
+                         " vertices, " + std::to_string(geometry->triangleCount()) + " triangles) does not fit the " +
                          std::to_string(renderer.arenaBytes()) + "-byte arena; raise --arena-mib");
       }
-      frame.bytes_read += h.nodes[node].levels[0].length;
-      if (result == UploadResult::kQueued) pass.push_back({node, 0});
+      frame.bytes_read += h.nodes[key.node].levels[key.level].length;
+      if (result == UploadResult::kQueued) pass.push_back(key);
       ++next;
     }
     renderer.pumpUploads(0);
     const NodeDrawStats stats = renderer.draw(pass);
     frame.triangles += stats.triangles;
-    frame.leaves_drawn += stats.levels_drawn;
+    frame.levels_drawn += stats.levels_drawn;
     ++frame.passes;
-    if (next < leaves.size()) {
+    if (next < keys.size()) {
       renderer.finish();  // the arena is rewritten next; let this pass rasterize first
       renderer.releaseAll();
     }
   }
-  return frame;
 }
 
 int run(int argc, char** argv) {
@@ -153,7 +213,10 @@ int run(int argc, char** argv) {
       "t0 + K / rate, exactly as tessera-client samples it, so the image can be compared with\n"
       "the wall's own capture of that frame.\n\n"
       "With --dataset DIR it draws a dataset (tessera-build) instead: every leaf at level 0 through\n"
-      "the tile servers' node renderer, the out-of-core path's \"finest level\" reference.\n\n"
+      "the tile servers' node renderer, the out-of-core path's \"finest level\" reference. With\n"
+      "--lod-error-px PX as well it draws the levels of detail the tile servers choose with\n"
+      "--lod on --error-px PX --visibility frustum (chosen from the whole wall's pixel density, so\n"
+      "the same for every tile), everything resident: the reference with levels of detail.\n\n"
       "Vectors are X,Y,Z; one that starts with a minus sign needs '=': --eye=-80,-60,25.\n"
       "Errors (bad wall file, path, mesh, options, no EGL) print a message and exit with 1.\n\n"
       "Examples:\n"
@@ -231,6 +294,17 @@ int run(int argc, char** argv) {
                  "GPU geometry arena for --dataset in MiB; leaves that do not fit go in further passes")
       ->capture_default_str()
       ->check(CLI::Range(1, 1 << 16))
+      ->needs(dataset_opt)
+      ->group("Dataset");
+  app.add_option("--lod-error-px", opt.lod_error_px,
+                 "draw the levels of detail a tile server chooses for this screen-space error bound in\n"
+                 "pixels (its --lod on --error-px), frustum culling only, instead of every leaf at level 0")
+      ->check(CLI::Range(0.0, 1e6))
+      ->needs(dataset_opt)
+      ->group("Dataset");
+  app.add_flag("--skip-bad-payloads", opt.skip_bad,
+               "report a payload that fails to load (checksum, decode) on stderr and draw the frame\n"
+               "without it, as a tile server does with nothing coarser resident (default: exit with 1)")
       ->needs(dataset_opt)
       ->group("Dataset");
   app.add_option("--output", opt.output, "image file to write (.png, .exr, ...)")->required();
@@ -331,7 +405,11 @@ int run(int argc, char** argv) {
     double frame_ms = 0.0;
     for (int i = 0; i < opt.repeat; ++i) {
       const auto frame_start = std::chrono::steady_clock::now();
-      frame = drawDatasetLeaves(reader, nodes, camera, frustum);
+      frame = DatasetFrame{};
+      const std::vector<NodeKey> keys =
+          opt.lod_error_px ? lodLevels(reader.hierarchy(), wall, camera, frustum, *opt.lod_error_px, frame)
+                           : finestLeaves(reader.hierarchy(), camera, frustum, frame);
+      drawDatasetLevels(reader, nodes, camera, frustum, keys, opt.skip_bad, frame);
       nodes.finish();
       frame_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
@@ -340,11 +418,24 @@ int run(int argc, char** argv) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
       return 1;
     }
+    std::string drawn_text;
+    char buffer[192];
+    if (opt.lod_error_px) {
+      std::snprintf(buffer, sizeof buffer,
+                    "levels of detail at %g px: %u node levels (%u of them inner-node HLODs), %llu triangles "
+                    "at the finest level",
+                    *opt.lod_error_px, frame.levels_drawn, frame.inner_levels,
+                    static_cast<unsigned long long>(frame.finest_triangles));
+    } else {
+      std::snprintf(buffer, sizeof buffer, "%u of %u leaves at level 0", frame.levels_drawn, frame.leaves_total);
+    }
+    drawn_text = buffer;
+    if (frame.skipped_bad > 0) drawn_text += ", " + std::to_string(frame.skipped_bad) + " bad payloads left out";
     std::printf(
-        "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%u of %u leaves at level 0, "
-        "%u pass%s, %.1f MB read), frame with reads %.1f ms -> %s\n",
+        "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%s, %u pass%s, %.1f MB read), "
+        "frame with reads %.1f ms -> %s\n",
         what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
-        static_cast<unsigned long long>(frame.triangles), frame.leaves_drawn, frame.leaves_total, frame.passes,
+        static_cast<unsigned long long>(frame.triangles), drawn_text.c_str(), frame.passes,
         frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, frame_ms, opt.output.c_str());
     return 0;
   }

@@ -1,0 +1,90 @@
+"""Out-of-core accuracy of approximate visibility (PLP, iWalk seeds/000 ch.
+4.2-4.3.1): 4 headless tile servers draw a dataset built from the plant with
+--visibility approximate and a triangle budget per tile and frame, every
+leaf at level 0 (--lod off), and --fetch-wait-ms large so that every frame
+has the geometry its front chose. PLP promises no image, so the test reports
+its accuracy: the share of correct pixels of each captured wall image against
+the dataset drawn whole at level 0 by tessera-render --dataset (the same
+geometry, so only visibility can differ). A pixel is correct when no channel
+differs by more than 0.05 (12 of 255 steps; edges rasterized a little
+differently by the tiles stay correct, see test_stitching.py).
+
+The budget, 20000 triangles, is about two thirds of the 27-30 k triangles a
+tile's frustum holds along this exterior orbit, where most of the plant is in
+view and little is hidden. iWalk reported a median of 98% correct pixels.
+Measured here: 96.7%, 98.2% and 92.4% on frames 0, 4 and 9 (median 96.7%).
+Checked: every frame at least 88% and the median at least 94%, so a front
+that stops at the budget in a worse order (the priorities ignored) fails.
+The same frames with no budget must be correct (100% within the stitching
+tolerance) and the budget must have cut triangles, or the figure means
+nothing."""
+
+import os
+import statistics
+import subprocess
+from harness import *
+
+wall = config("wall_2x2_small.json")
+path = config("paths/plant_orbit.path")
+rate = 1.0
+frames = [0, 4, 9]
+budget = 20000
+wall_pixels = 640 * 512
+
+out = tmpdir("ooc_approximate")
+dataset = os.path.join(out, "plant.tess")
+cmd = [os.path.join(BIN, "tessera-build"), "plant:60000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
+print("+ " + " ".join(cmd), flush=True)
+check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from plant:60000:1")
+
+
+def run_wall(name, *options):
+    run_out = os.path.join(out, name)
+    os.makedirs(run_out)
+    port = free_port()
+    log_path = os.path.join(run_out, "servers.log")
+    with open(log_path, "w") as log:
+        client = start_client(port, wall, run_out, "--path", path, "--rate", str(rate), "--frames",
+                              str(frames[-1] + 1), "--capture-frames", ",".join(map(str, frames)),
+                              "--mosaic-every", "0")
+        servers = start_servers(port, wall, 4, "--dataset", dataset, "--lod", "off", "--fetch-wait-ms", "60000",
+                                "--capture-dir", run_out, *options, log=log)
+        check(wait(client, 300, "client") == 0, name + ": client finished")
+        check(wait(servers, 60, "servers") == 0, name + ": servers exited")
+    print(open(log_path).read())
+    rows = read_stats(run_out)
+    per_frame = {}
+    for r in rows:
+        f = per_frame.setdefault(int(r["frame"]), {"triangles": 0, "stalls": 0})
+        f["triangles"] += int(r["triangles"])
+        f["stalls"] += int(r["stalls"])
+    return run_out, per_frame
+
+
+approx_out, approx = run_wall("approximate", "--visibility", "approximate", "--triangle-budget", str(budget))
+full_out, full = run_wall("unbudgeted", "--visibility", "approximate")
+
+shares = []
+for k in frames:
+    check(approx[k]["stalls"] == 0 and full[k]["stalls"] == 0, "frame %d: every tile drew what it chose" % k)
+    ref = os.path.join(out, "reference_%d.png" % k)
+    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", path, "--frame", str(k),
+           "--rate", str(rate), "--output", ref]
+    print("+ " + " ".join(cmd), flush=True)
+    check(subprocess.run(cmd).returncode == 0, "reference render of frame %d" % k)
+    over = differing_pixels(os.path.join(full_out, "wall_seq%06d.png" % (k + 1)), ref)
+    check(over[0.003] / wall_pixels <= 0.002 and over[0.05] / wall_pixels <= 0.0002,
+          "frame %d without a budget equals the dataset drawn whole" % k)
+    over = differing_pixels(os.path.join(approx_out, "wall_seq%06d.png" % (k + 1)), ref)
+    correct = 1.0 - over[0.05] / wall_pixels
+    exact = 1.0 - over[0.003] / wall_pixels
+    shares.append(correct)
+    print("frame %d: budget %d per tile: %d triangles drawn over the tiles (%d without a budget), "
+          "%.2f%% of pixels correct (%.2f%% within one step)" %
+          (k, budget, approx[k]["triangles"], full[k]["triangles"], 100 * correct, 100 * exact))
+    check(approx[k]["triangles"] < full[k]["triangles"], "frame %d: the budget cut the triangles drawn" % k)
+    check(correct >= 0.88, "frame %d: at least 88%% of pixels correct (%.2f%%)" % (k, 100 * correct))
+median = statistics.median(shares)
+print("approximate visibility, budget %d triangles per tile: median %.2f%% correct pixels (iWalk: 98%%)" %
+      (budget, 100 * median))
+check(median >= 0.94, "median share of correct pixels at least 94%")

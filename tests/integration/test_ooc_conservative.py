@@ -1,0 +1,109 @@
+"""Out-of-core correctness: 4 headless tile servers draw a dataset built from
+the plant with conservative visibility (cPLP: a triangle budget for the
+prioritized front, then image-space box tests until the front is empty),
+every leaf at level 0 (--lod off), and --fetch-wait-ms large so that a frame
+waits for the geometry it wants. Each gathered wall image must equal the
+draw-everything renders of the same camera:
+
+- the dataset drawn whole at level 0 by tessera-render --dataset (the same
+  quantized geometry): the stitching tolerance of test_stitching.py, 0.2% of
+  pixels differing by one step or more, 0.02% by more than 12 steps (0.05);
+  occlusion culling that hid a visible node would break it;
+- the in-memory plant drawn by tessera-render --triangles --seed (the input
+  itself). The dataset stores positions as 16-bit steps of each node's box
+  and normals as 8-bit octahedral pairs, so shading moves by a step on many
+  pixels and edges by a fraction of a pixel. Measured: 4.0-4.6% of pixels
+  differ by a step or more, 0.01-0.02% by more than 0.05. Allowed: 8% and
+  0.1%.
+
+The camera path dwells: each camera is sent twice (frames 2i and 2i+1), and
+both frames are captured. A frame in which some tile drew a node coarser than
+wanted or not at all (stats: stalls > 0) is reported and not compared; the
+second frame of each camera must have none. (tessera-server's fetch wait
+covers the levels the budgeted front wants, not those the box tests find
+visible afterwards, so the first frame of a new camera can still miss some.)
+A negative control shows the comparison can fail: one camera's wall against
+another camera's reference."""
+
+import os
+import subprocess
+from harness import *
+
+wall = config("wall_2x2_small.json")
+orbit = config("paths/plant_orbit.path")
+plant = ["--triangles", "60000", "--seed", "1"]
+wall_pixels = 640 * 512
+
+out = tmpdir("ooc_conservative")
+dataset = os.path.join(out, "plant.tess")
+cmd = [os.path.join(BIN, "tessera-build"), "plant:60000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
+print("+ " + " ".join(cmd), flush=True)
+check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from plant:60000:1")
+
+# Three cameras of the exterior orbit, each held for two frames. Frames fall
+# on keyframe times (1 Hz), where the spline passes exactly through the key.
+keys = [line for line in open(orbit) if line.strip() and not line.startswith("#")]
+held = [keys[0], keys[4], keys[9]]
+path = os.path.join(out, "dwell.path")
+with open(path, "w") as f:
+    f.write("# time_s eye target up fov: cameras of plant_orbit.path, each held for two frames\n")
+    for i, key in enumerate(k for k in held for _ in range(2)):
+        f.write("%d %s\n" % (i, " ".join(key.split()[1:])))
+frames = list(range(2 * len(held)))
+
+port = free_port()
+log_path = os.path.join(out, "servers.log")
+with open(log_path, "w") as log:
+    client = start_client(port, wall, out, "--path", path, "--rate", "1", "--capture-frames",
+                          ",".join(map(str, frames)), "--mosaic-every", "0")
+    servers = start_servers(port, wall, 4, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
+                            "--triangle-budget", "4000", "--fetch-wait-ms", "60000", "--capture-dir", out, log=log)
+    check(wait(client, 300, "client") == 0, "client finished")
+    check(wait(servers, 60, "servers") == 0, "servers exited")
+print(open(log_path).read())
+check("visibility conservative" in open(log_path).read(), "the servers use conservative visibility")
+
+stalls = {}
+for r in read_stats(out):
+    stalls[int(r["frame"])] = stalls.get(int(r["frame"]), 0) + int(r["stalls"])
+
+
+def render(k, *source):
+    image = os.path.join(out, "reference_%s_%d.png" % ("dataset" if "--dataset" in source else "memory", k))
+    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, *source, "--path", path, "--frame", str(k),
+           "--rate", "1", "--output", image]
+    print("+ " + " ".join(cmd), flush=True)
+    check(subprocess.run(cmd).returncode == 0, "reference render of frame %d" % k)
+    return image
+
+
+compared = 0
+worst = {}
+for k in frames:
+    tiled = os.path.join(out, "wall_seq%06d.png" % (k + 1))
+    check(os.path.exists(tiled), "gathered wall image of frame %d exists" % k)
+    if stalls[k] > 0:
+        if k % 2 == 1:
+            fail("frame %d, the second of its camera, has %d stalls: the tiles did not draw all they wanted" %
+                 (k, stalls[k]))
+        print("frame %d: %d stalls over the tiles (geometry the box tests found visible was not resident yet); "
+              "not compared" % (k, stalls[k]))
+        continue
+    for ref, any_max, big_max, what in ((render(k, "--dataset", dataset), 0.002, 0.0002, "the dataset drawn whole"),
+                                        (render(k, *plant), 0.08, 0.001, "the in-memory plant")):
+        over = differing_pixels(tiled, ref)
+        any_share, big_share = over[0.003] / wall_pixels, over[0.05] / wall_pixels
+        print("frame %d against %s: %.4f%% of pixels differ, %.4f%% by more than 0.05" %
+              (k, what, 100 * any_share, 100 * big_share))
+        w = worst.get(what, (0.0, 0.0))
+        worst[what] = (max(w[0], any_share), max(w[1], big_share))
+        check(any_share <= any_max and big_share <= big_max,
+              "frame %d equals %s within the stated tolerance" % (k, what))
+    compared += 1
+check(compared >= len(held), "%d captured frames compared" % compared)
+for what, (any_share, big_share) in worst.items():
+    print("worst against %s: %.4f%% of pixels differ, %.4f%% by more than 0.05" %
+          (what, 100 * any_share, 100 * big_share))
+
+wrong = differing_pixels(os.path.join(out, "wall_seq%06d.png" % 2), os.path.join(out, "reference_dataset_3.png"))
+check(wrong[0.05] / wall_pixels > 0.01, "a different camera's image is far outside the tolerance")
