@@ -437,6 +437,22 @@ int run(int argc, char** argv) {
         what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
         static_cast<unsigned long long>(frame.triangles), drawn_text.c_str(), frame.passes,
         frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, frame_ms, opt.output.c_str());
+    if (opt.lod_error_px && !opt.tile) {
+      // What each tile server draws of this camera (its own sub-frustum, the
+      // same level-of-detail choice): selection only, no drawing.
+      for (int t = 0; t < wall.tileCount(); ++t) {
+        DatasetFrame tile_frame;
+        const std::vector<NodeKey> keys = lodLevels(reader.hierarchy(), wall, camera, tileFrustum(wall, camera, t),
+                                                    *opt.lod_error_px, tile_frame);
+        std::uint64_t triangles = 0;
+        for (const NodeKey& k : keys) triangles += reader.hierarchy().nodes[k.node].levels[k.level].triangle_count;
+        std::printf("tessera-render: tile %d at pixel %d,%d (%dx%d): %llu triangles in %zu node levels with LOD, "
+                    "%llu at the finest level\n",
+                    t, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t), wall.tile_width_px, wall.tile_height_px,
+                    static_cast<unsigned long long>(triangles), keys.size(),
+                    static_cast<unsigned long long>(tile_frame.finest_triangles));
+      }
+    }
     return 0;
   }
 

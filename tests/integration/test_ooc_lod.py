@@ -1,0 +1,124 @@
+"""Levels of detail on the wall (DESIGN invariant 1 with LOD): 4 headless
+tile servers draw a dataset with --lod on --error-px 2, frustum culling only
+and --fetch-wait-ms large (every frame waits for the levels it wants). The
+level of a node is chosen from the whole wall's pixel density, so the tiles
+side by side must be the image tessera-render --lod-error-px 2 draws of the
+whole wall with the same selection; a tile that chose from its own size
+would differ along the seams. Checked per captured frame:
+
+- the gathered wall (the tiles side by side) against the whole-wall
+  reference, and on their own the strips 8 pixels wide across the vertical
+  and the horizontal seam, with the stitching tolerance of test_stitching.py
+  (0.2% of pixels differing by a step or more, 0.02% by more than 0.05;
+  measured here: 0 to 4 pixels of the wall differ, by one step);
+- each tile's triangle count in stats.csv equal to what the reference's
+  selection gives for that tile's sub-frustum (the same selection, so
+  exactly equal);
+- that LOD drew fewer triangles than the finest levels of the same tiles
+  (measured 60-70% of them; allowed at most 85%). The bound on the on-screen
+  error of each node is unit-tested in tests/selection.
+
+The dataset is the isosurface generator's (iso:60000:1), not the plant: the
+plant's coarser levels carry errors of metres (thin pipes collapse), so at 2
+pixels along this orbit its tiles choose coarser levels for under 3% of the
+triangles and the test would not see LOD at all. Negative controls: the wall
+against the finest-level reference (LOD changed the image), and against
+another camera's reference."""
+
+import os
+import re
+import subprocess
+from harness import *
+
+wall = config("wall_2x2_small.json")
+path = config("paths/plant_orbit.path")
+rate = 1.0
+frames = [0, 2, 4]
+error_px = "2"
+wall_w, wall_h = 640, 512
+
+out = tmpdir("ooc_lod")
+dataset = os.path.join(out, "iso.tess")
+cmd = [os.path.join(BIN, "tessera-build"), "iso:60000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
+print("+ " + " ".join(cmd), flush=True)
+check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from iso:60000:1")
+
+port = free_port()
+log_path = os.path.join(out, "servers.log")
+with open(log_path, "w") as log:
+    client = start_client(port, wall, out, "--path", path, "--rate", str(rate), "--frames", str(frames[-1] + 1),
+                          "--capture-frames", ",".join(map(str, frames)), "--mosaic-every", "0")
+    servers = start_servers(port, wall, 4, "--dataset", dataset, "--lod", "on", "--error-px", error_px,
+                            "--visibility", "frustum", "--fetch-wait-ms", "60000", "--capture-dir", out, log=log)
+    check(wait(client, 300, "client") == 0, "client finished")
+    check(wait(servers, 60, "servers") == 0, "servers exited")
+print(open(log_path).read())
+check("levels of detail on" in open(log_path).read(), "the servers draw with levels of detail")
+stats = {(int(r["frame"]), int(r["tile"])): r for r in read_stats(out)}
+
+
+def render(k, image, *options):
+    """Draws the reference; returns its per-tile lines: tile -> (x, y, triangles, finest triangles)."""
+    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", path,
+           "--frame", str(k), "--rate", str(rate), "--output", image, *options]
+    print("+ " + " ".join(cmd), flush=True)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    print(r.stdout + r.stderr, end="")
+    check(r.returncode == 0, "reference render " + os.path.basename(image))
+    tiles = {}
+    for m in re.finditer(r"tile (\d+) at pixel (\d+),(\d+) \(\d+x\d+\): (\d+) triangles in \d+ node levels "
+                         r"with LOD, (\d+) at the finest level", r.stdout):
+        tiles[int(m.group(1))] = tuple(int(g) for g in m.groups()[1:])
+    return tiles
+
+
+def strips(image, name):
+    """The 8-pixel strips across the vertical and the horizontal seam of a wall image."""
+    vertical, horizontal = os.path.join(out, name + "_vertical.png"), os.path.join(out, name + "_horizontal.png")
+    cmd = ["oiiotool", image, "--dup", "--cut", "8x%d+%d+0" % (wall_h, wall_w // 2 - 4), "-o", vertical, "--pop",
+           "--cut", "%dx8+0+%d" % (wall_w, wall_h // 2 - 4), "-o", horizontal]
+    check(subprocess.run(cmd).returncode == 0, "seam strips cut out of " + os.path.basename(image))
+    return (("vertical", vertical, 8 * wall_h), ("horizontal", horizontal, 8 * wall_w))
+
+
+def within_tolerance(a, b, pixels, what):
+    over = differing_pixels(a, b)
+    any_share, big_share = over[0.003] / pixels, over[0.05] / pixels
+    print("%s: %d of %d pixels differ (%.4f%%), %d by more than 0.05" % (what, over[0.003], pixels,
+                                                                        100 * any_share, over[0.05]))
+    check(any_share <= 0.002 and big_share <= 0.0002, what + ": within the stitching tolerance")
+
+
+for k in frames:
+    seq = k + 1
+    tiled = os.path.join(out, "wall_seq%06d.png" % seq)
+    check(os.path.exists(tiled), "gathered wall image of frame %d exists" % k)
+    ref = os.path.join(out, "reference_lod_%d.png" % k)
+    tiles = render(k, ref, "--lod-error-px", error_px)
+    check(sorted(tiles) == [0, 1, 2, 3], "the reference reports what each tile draws")
+    within_tolerance(tiled, ref, wall_w * wall_h, "frame %d, whole wall" % k)
+    for (name, a, pixels), (_, b, _) in zip(strips(tiled, "wall_%d" % k), strips(ref, "reference_lod_%d" % k)):
+        within_tolerance(a, b, pixels, "frame %d, %s seam" % (k, name))
+    lod_total = finest_total = 0
+    for t in range(4):
+        _, _, drawn, finest = tiles[t]
+        row = stats[(k, t)]
+        check(int(row["stalls"]) == 0, "frame %d tile %d drew every level it wanted" % (k, t))
+        check(int(row["triangles"]) == drawn, "frame %d tile %d drew the reference's %d triangles (stats: %s)" %
+              (k, t, drawn, row["triangles"]))
+        lod_total += drawn
+        finest_total += finest
+    share = lod_total / finest_total
+    print("frame %d: the tiles drew %d triangles with LOD at %s px, %d at the finest level (%.1f%%)" %
+          (k, lod_total, error_px, finest_total, 100 * share))
+    check(share <= 0.85, "frame %d: levels of detail cut the triangles drawn" % k)
+
+finest_ref = os.path.join(out, "reference_finest_%d.png" % frames[0])
+render(frames[0], finest_ref)
+coarse = differing_pixels(os.path.join(out, "wall_seq%06d.png" % (frames[0] + 1)), finest_ref)
+print("LOD at %s px against the finest levels: %d pixels differ, %d by more than 0.05" %
+      (error_px, coarse[0.003], coarse[0.05]))
+check(coarse[0.003] / (wall_w * wall_h) > 0.002, "the finest-level image is outside the tolerance (LOD is visible)")
+wrong = differing_pixels(os.path.join(out, "wall_seq%06d.png" % (frames[0] + 1)),
+                         os.path.join(out, "reference_lod_%d.png" % frames[1]))
+check(wrong[0.05] / (wall_w * wall_h) > 0.01, "a different camera's image is far outside the tolerance")
