@@ -22,6 +22,11 @@ tessera_integration_test(wall_windows 2 test_windows.py)
 tessera_integration_test(wall_interactive 4 test_interactive.py)
 tessera_integration_test(wall_slow_client 4 test_slow_client.py)
 tessera_integration_test(wall_main_command 4 test_main_command.py)
+tessera_integration_test(ooc_conservative 4 test_ooc_conservative.py)
+tessera_integration_test(ooc_approximate 4 test_ooc_approximate.py)
+tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
+tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
+tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
 
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
 # every run completes and the CSV, table and plot exist and parse; nothing is
