@@ -89,6 +89,12 @@ struct DatasetTile::Impl {
   std::size_t requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
+  // Selection, uploads of CPU-cache hits, the draws and the cPLP tests of
+  // one attempt at the frame; true when box tests ran.
+  bool drawOnce(const selection::SelectionView& view, UploadStats& us, DatasetFrameStats& out);
+  // Wanted levels that may still arrive this frame: not marked bad, not
+  // waiting for arena space.
+  std::size_t waitableMisses() const;
   void lookaheadLoop();
   void markGpu(NodeKey key, bool present);
 };
@@ -206,6 +212,94 @@ void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   out.triangles += ds.triangles;
   out.nodes_drawn += ds.levels_drawn;
   out.draw_ms += ds.draw_ms;
+}
+
+bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, UploadStats& us, DatasetFrameStats& out) {
+  out.triangles = 0;
+  out.nodes_drawn = 0;
+  const auto t_select = Clock::now();
+  runSelection(view);
+  std::size_t handled = 0;
+  if (requestMissing(handled) > 0) {
+    // Wanted levels already in the CPU cache (prefetched, or evicted from
+    // the arena only) are uploaded now and drawn in this frame.
+    out.visibility_ms += msSince(t_select);
+    const std::uint64_t budget = settings.upload_bytes_per_frame;
+    const auto t_more = Clock::now();
+    if (budget == 0 || us.bytes < budget) {
+      const UploadStats more = renderer.pumpUploads(budget == 0 ? 0 : budget - us.bytes);
+      us.bytes += more.bytes;
+    }
+    out.upload_ms += msSince(t_more);
+    runSelection(view);
+    handled = 0;
+    requestMissing(handled);
+  }
+  out.visibility_ms += msSince(t_select);
+
+  renderer.beginFrame(view.camera, view.frustum);
+  std::size_t drawn = 0;
+  drawRange(drawn, out);
+  if (selector->done()) return false;
+
+  // cPLP: test the rest of the front against the depth drawn so far, two
+  // batches in flight, drawing what each batch finds visible.
+  const auto t_tests = Clock::now();
+  struct InFlight {
+    selection::OcclusionBatch batch;
+    BoxVisibilityTester::Ticket ticket;
+  };
+  std::deque<InFlight> flight;
+  std::vector<Box3> boxes;
+  std::vector<std::uint8_t> flags;
+  std::vector<std::uint32_t> visible;
+  bool front_empty = false;
+  const auto submitNext = [&] {
+    selection::OcclusionBatch b = selector->takeBatch(settings.box_batch);
+    drawRange(drawn, out);  // taking a batch may add draws (nodes at the near plane)
+    if (b.candidates.empty()) {
+      front_empty = b.id == 0;
+      if (b.id != 0) selector->submitBatch(b, {});
+      return;
+    }
+    boxes.clear();
+    for (const auto& c : b.candidates) boxes.push_back(c.box);
+    const auto ticket = tester.submit(settings.box_test, renderer.target(), view.camera, view.frustum, boxes);
+    flight.push_back({std::move(b), ticket});
+  };
+  while (!selector->done()) {
+    while (!front_empty && flight.size() < 2) {
+      const std::size_t before = flight.size();
+      submitNext();
+      if (flight.size() == before) break;
+    }
+    if (flight.empty()) {
+      if (front_empty) break;
+      continue;
+    }
+    InFlight f = std::move(flight.front());
+    flight.pop_front();
+    tester.wait(f.ticket, flags);
+    visible.assign(flags.begin(), flags.end());
+    selector->submitBatch(f.batch, visible);
+    drawRange(drawn, out);
+    front_empty = false;  // visible nodes may have refined into new front entries
+  }
+  requestMissing(handled);
+  out.visibility_ms += msSince(t_tests);
+  return true;
+}
+
+std::size_t DatasetTile::Impl::waitableMisses() const {
+  std::size_t n = 0;
+  for (const selection::FetchRequest& r : selector->fetchRequests()) {
+    const NodeKey key{r.node, static_cast<std::uint32_t>(r.level)};
+    if (cache->isBad({key.node, key.level})) continue;
+    bool stuck = false;
+    for (const auto& w : waiting_for_space) stuck = stuck || w.first == key;
+    if (!stuck) ++n;
+  }
+  return n;
 }
 
 void DatasetTile::Impl::lookaheadLoop() {
@@ -347,101 +441,32 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   // showing an empty first frame.
   if (m.renderer.levelCount() == 0) fetch_wait_ms = std::max(fetch_wait_ms, kColdStartWaitMs);
   out.upload_ms += msSince(t_upload);
-  const auto t_select = Clock::now();
-  m.runSelection(view);
-  std::size_t handled = 0;
-  if (m.requestMissing(handled) > 0) {
-    // Wanted levels already in the CPU cache (prefetched, or evicted from
-    // the arena only) are uploaded now and drawn in this frame.
-    out.visibility_ms += msSince(t_select);
-    const std::uint64_t budget = m.settings.upload_bytes_per_frame;
-    const auto t_more = Clock::now();
-    if (budget == 0 || us.bytes < budget) {
-      const UploadStats more = m.renderer.pumpUploads(budget == 0 ? 0 : budget - us.bytes);
-      us.bytes += more.bytes;
+  const auto deadline = Clock::now() + std::chrono::duration<double, std::milli>(fetch_wait_ms);
+  bool tested = false;
+  for (;;) {
+    tested = m.drawOnce(view, us, out);
+    // Wait (up to fetch_wait_ms: the slack of a frame-rate cap, lockstep
+    // captures, tests) for what this frame still wants, then draw it again
+    // whole: the box tests depend on everything drawn before them.
+    if (m.waitableMisses() == 0 || Clock::now() >= deadline) break;
+    const auto t_wait = Clock::now();
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    m.fetcher->waitIdle(std::max(left, std::chrono::milliseconds(1)));
+    std::vector<ooc::FetchResult> results;
+    m.fetcher->poll(results);
+    std::size_t arrived = 0;
+    for (ooc::FetchResult& r : results) {
+      if (r.status != ooc::FetchStatus::Ready) continue;
+      auto holder = std::make_shared<ooc::GeometryPin>(std::move(r.pin));
+      m.uploadGeometry({r.key.node, r.key.level},
+                       std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
+      ++arrived;
     }
-    out.upload_ms += msSince(t_more);
-    m.runSelection(view);
-    handled = 0;
-    m.requestMissing(handled);
+    m.renderer.pumpUploads(0);
+    out.fetch_wait_ms += msSince(t_wait);
+    if (arrived == 0 && m.renderer.pendingUploadBytes() == 0) break;  // nothing more will come in time
   }
-  out.visibility_ms += msSince(t_select);
-
-  // Wait up to fetch_wait_ms for what this frame still wants (the slack of a
-  // frame-rate cap, lockstep captures, tests).
-  if (fetch_wait_ms > 0 && m.selector->stats().stalls > 0) {
-    const auto deadline = Clock::now() + std::chrono::duration<double, std::milli>(fetch_wait_ms);
-    while (m.selector->stats().stalls > 0 && Clock::now() < deadline) {
-      const auto t_wait = Clock::now();
-      std::vector<ooc::FetchResult> results;
-      m.fetcher->poll(results, std::chrono::microseconds(2000));
-      for (ooc::FetchResult& r : results) {
-        if (r.status != ooc::FetchStatus::Ready) continue;
-        auto holder = std::make_shared<ooc::GeometryPin>(std::move(r.pin));
-        m.uploadGeometry({r.key.node, r.key.level},
-                         std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
-      }
-      m.renderer.pumpUploads(0);
-      out.fetch_wait_ms += msSince(t_wait);
-      const auto t_reselect = Clock::now();
-      m.runSelection(view);
-      handled = 0;
-      m.requestMissing(handled);
-      out.visibility_ms += msSince(t_reselect);
-    }
-  }
-
-  m.renderer.beginFrame(view.camera, view.frustum);
-  std::size_t drawn = 0;
-  m.drawRange(drawn, out);
-
-  // cPLP: test the rest of the front against the depth drawn so far, two
-  // batches in flight, drawing what each batch finds visible.
-  if (!m.selector->done()) {
-    const auto t_tests = Clock::now();
-    struct InFlight {
-      selection::OcclusionBatch batch;
-      BoxVisibilityTester::Ticket ticket;
-    };
-    std::deque<InFlight> flight;
-    std::vector<Box3> boxes;
-    std::vector<std::uint8_t> flags;
-    std::vector<std::uint32_t> visible;
-    bool front_empty = false;
-    const auto submitNext = [&] {
-      selection::OcclusionBatch b = m.selector->takeBatch(m.settings.box_batch);
-      m.drawRange(drawn, out);  // taking a batch may add draws (nodes at the near plane)
-      if (b.candidates.empty()) {
-        front_empty = b.id == 0;
-        if (b.id != 0) m.selector->submitBatch(b, {});
-        return;
-      }
-      boxes.clear();
-      for (const auto& c : b.candidates) boxes.push_back(c.box);
-      const auto ticket =
-          m.tester.submit(m.settings.box_test, m.renderer.target(), view.camera, view.frustum, boxes);
-      flight.push_back({std::move(b), ticket});
-    };
-    while (!m.selector->done()) {
-      while (!front_empty && flight.size() < 2) {
-        const std::size_t before = flight.size();
-        submitNext();
-        if (flight.size() == before) break;
-      }
-      if (flight.empty()) {
-        if (front_empty) break;
-        continue;
-      }
-      InFlight f = std::move(flight.front());
-      flight.pop_front();
-      m.tester.wait(f.ticket, flags);
-      visible.assign(flags.begin(), flags.end());
-      m.selector->submitBatch(f.batch, visible);
-      m.drawRange(drawn, out);
-      front_empty = false;  // visible nodes may have refined into new front entries
-    }
-    m.requestMissing(handled);
-    out.visibility_ms += msSince(t_tests);
+  if (tested) {
     if (m.occlusion_probe) {
       const selection::SelectionStats& st = m.selector->stats();
       m.probe_tests += st.occlusion_tests;

@@ -36,7 +36,7 @@ out = tmpdir("ooc_memory")
 
 def build(source, name, *options):
     dataset = os.path.join(out, name)
-    cmd = [os.path.join(BIN, "tessera-build"), source, "-o", dataset, "--memory", "256M", *options]
+    cmd = [os.path.join(BIN, "tessera-build"), source, "-o", dataset, "--memory", "512M", *options]
     print("+ " + " ".join(cmd), flush=True)
     check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from " + source)
     return dataset
