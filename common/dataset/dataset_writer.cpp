@@ -248,16 +248,8 @@ bool DatasetWriter::addEncodedLevel(NodeId node, const EncodedPayload& encoded, 
 bool DatasetWriter::addStoredLevel(NodeId node, const LevelRecord& source, const std::vector<std::uint8_t>& bytes,
                                    std::string& error) {
   assert(open_ && node < nodes_.size());
-  if (failed_) {
-    error = "the writer failed earlier; abort() and start again";
-    return false;
-  }
-  NodeRecord& r = nodes_[node].record;
-  const std::string where = "node " + std::to_string(node) + " level " + std::to_string(r.level_count) + ": ";
-  if (r.level_count >= kMaxLevels) {
-    error = where + "a node holds at most " + std::to_string(kMaxLevels) + " levels";
-    return false;
-  }
+  const std::string where =
+      "node " + std::to_string(node) + " level " + std::to_string(nodes_[node].record.level_count) + ": ";
   if (bytes.size() != source.length || checksum64(bytes.data(), bytes.size()) != source.checksum) {
     error = where + "stored payload does not match its record (length or checksum)";
     return false;
@@ -274,24 +266,11 @@ bool DatasetWriter::addStoredLevel(NodeId node, const LevelRecord& source, const
     error = where + "stored payload's attributes differ from this dataset's";
     return false;
   }
-  if (r.level_count > 0 && source.error_m < r.levels[r.level_count - 1].error_m) {
-    error = where + "error below the finer level's";
-    return false;
-  }
-  LevelRecord& l = r.levels[r.level_count];
-  std::string why;
-  if (!appendPayload(bytes, l.pack, l.offset, why)) {
-    failed_ = true;
-    error = where + why;
-    return false;
-  }
-  l.triangle_count = source.triangle_count;
-  l.vertex_count = source.vertex_count;
-  l.length = source.length;
-  l.error_m = source.error_m;
-  l.checksum = source.checksum;
-  ++r.level_count;
-  return true;
+  EncodedPayload payload;
+  payload.bytes = bytes;
+  payload.vertex_count = source.vertex_count;
+  payload.triangle_count = source.triangle_count;
+  return addEncodedLevel(node, payload, source.error_m, error);
 }
 
 bool DatasetWriter::writeFile(const std::string& path, const void* data, std::size_t size, std::string& error) {

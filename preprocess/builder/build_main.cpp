@@ -223,6 +223,38 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   }
 }
 
+// Streams `inputs` into a new dataset at `dir` (or, with `add`, into the
+// existing one), with the progress bar and the summary. Returns the exit status.
+int run(const char* tool, const std::vector<std::string>& inputs, const std::string& dir,
+        const builder::BuildOptions& options, bool add) {
+  const VertexStoreOptions vertex_store = vertexStoreFor(inputs, dir, options.memory_bytes);
+  builder::BuildOptions for_builder = options;
+  for_builder.memory_bytes -= vertex_store.memory_bytes;
+  std::unique_ptr<ConcatSource> source;
+  try {
+    source = std::make_unique<ConcatSource>(inputs, vertex_store);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: %s\n", tool, e.what());
+    return 1;
+  }
+  Progress progress;
+  builder::BuildSummary s;
+  std::string error;
+  const builder::ProgressFn report = [&](const char* phase, std::uint64_t done, std::uint64_t total) {
+    progress(phase, done, total);
+  };
+  const bool ok = add ? builder::appendToDataset(dir, *source, for_builder, s, error, report)
+                      : builder::buildDataset(*source, for_builder, s, error, report);
+  progress.finishLine();
+  if (!ok) {
+    std::fprintf(stderr, add ? "%s: %s\n%s was left as it was\n" : "%s: %s\nnothing was written to %s\n", tool,
+                 error.c_str(), dir.c_str());
+    return 1;
+  }
+  printSummary(dir, options, s);
+  return 0;
+}
+
 int buildMain(int argc, char** argv) {
   CLI::App app{
       "tessera-build: turns meshes or generated scenes into a Tessera dataset directory (docs/dataset_format.md):\n"
@@ -284,30 +316,7 @@ int buildMain(int argc, char** argv) {
   options.visibility = !no_visibility;
   options.threads = threads;
 
-  const VertexStoreOptions vertex_store = vertexStoreFor(inputs, options.output_dir, options.memory_bytes);
-  tessera::builder::BuildOptions for_builder = options;
-  for_builder.memory_bytes -= vertex_store.memory_bytes;
-  std::unique_ptr<ConcatSource> source;
-  try {
-    source = std::make_unique<ConcatSource>(inputs, vertex_store);
-  } catch (const tessera::InputError& e) {
-    std::fprintf(stderr, "tessera-build: %s\n", e.what());
-    return 1;
-  }
-  Progress progress;
-  tessera::builder::BuildSummary s;
-  std::string error;
-  const bool ok = tessera::builder::buildDataset(
-      *source, for_builder, s, error, [&](const char* phase, std::uint64_t done, std::uint64_t total) {
-        progress(phase, done, total);
-      });
-  progress.finishLine();
-  if (!ok) {
-    std::fprintf(stderr, "tessera-build: %s\nnothing was written to %s\n", error.c_str(), options.output_dir.c_str());
-    return 1;
-  }
-  printSummary(options.output_dir, options, s);
-  return 0;
+  return run("tessera-build", inputs, options.output_dir, options, false);
 }
 
 // tessera-build add DIR INPUT...: grows an existing dataset (appendToDataset).
@@ -338,29 +347,7 @@ int addMain(int argc, char** argv) {
                  memory.c_str());
     return 2;
   }
-  const VertexStoreOptions vertex_store = vertexStoreFor(inputs, dir, options.memory_bytes);
-  tessera::builder::BuildOptions for_builder = options;
-  for_builder.memory_bytes -= vertex_store.memory_bytes;
-  std::unique_ptr<ConcatSource> source;
-  try {
-    source = std::make_unique<ConcatSource>(inputs, vertex_store);
-  } catch (const tessera::InputError& e) {
-    std::fprintf(stderr, "tessera-build add: %s\n", e.what());
-    return 1;
-  }
-  Progress progress;
-  tessera::builder::BuildSummary s;
-  std::string error;
-  const bool ok = tessera::builder::appendToDataset(
-      dir, *source, for_builder, s, error,
-      [&](const char* phase, std::uint64_t done, std::uint64_t total) { progress(phase, done, total); });
-  progress.finishLine();
-  if (!ok) {
-    std::fprintf(stderr, "tessera-build add: %s\n%s was left as it was\n", error.c_str(), dir.c_str());
-    return 1;
-  }
-  printSummary(dir, options, s);
-  return 0;
+  return run("tessera-build add", inputs, dir, options, true);
 }
 
 }  // namespace
