@@ -5,7 +5,6 @@
 #include "server/dataset_tile.h"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -29,7 +28,8 @@ double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-std::uint64_t packed(std::uint32_t node, std::uint32_t level) { return (std::uint64_t{node} << 32) | level; }
+// The cache's key for a renderer key: one 64-bit value per (node, level).
+std::uint64_t packed(NodeKey k) { return ooc::LevelKey{k.node, k.level}.packed(); }
 
 std::string mib(std::uint64_t bytes) {
   char text[32];
@@ -78,7 +78,7 @@ struct DatasetTile::Impl {
   bool lookahead_new = false;
   selection::CameraPredictor predictor;  // guarded by lookahead_mutex
   selection::SelectionView last_view;    // guarded by lookahead_mutex
-  // Levels drawable now, for the look-ahead thread's residency test.
+  // Levels in the arena (drawable or uploading), for the look-ahead thread.
   std::mutex gpu_set_mutex;
   std::unordered_set<std::uint64_t> gpu_set;
 
@@ -86,6 +86,9 @@ struct DatasetTile::Impl {
   void uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry);
   void releaseLeastRecent(std::uint64_t needed_bytes);
   void takeArrivals();
+  void uploadPinned(ooc::GeometryPin pin);
+  // Uploads every level the fetch threads delivered; returns how many.
+  std::size_t uploadFetched();
   std::size_t requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
@@ -116,9 +119,9 @@ bool DatasetTile::Impl::lodFitsEverything(std::string& why) const {
 void DatasetTile::Impl::markGpu(NodeKey key, bool present) {
   std::lock_guard<std::mutex> lock(gpu_set_mutex);
   if (present) {
-    gpu_set.insert(packed(key.node, key.level));
+    gpu_set.insert(packed(key));
   } else {
-    gpu_set.erase(packed(key.node, key.level));
+    gpu_set.erase(packed(key));
   }
 }
 
@@ -147,7 +150,8 @@ void DatasetTile::Impl::uploadGeometry(NodeKey key, std::shared_ptr<const datase
     result = renderer.upload(key, r.origin, geometry);
   }
   if (result == UploadResult::kQueued || result == UploadResult::kAlreadyPresent) {
-    gpu_last_used[packed(key.node, key.level)] = frame;
+    gpu_last_used[packed(key)] = frame;
+    markGpu(key, true);
   } else if (result == UploadResult::kNoSpace) {
     waiting_for_space.emplace_back(key, std::move(geometry));  // everything in the arena is drawn this frame
   } else if (result == UploadResult::kTooLarge) {
@@ -156,19 +160,31 @@ void DatasetTile::Impl::uploadGeometry(NodeKey key, std::shared_ptr<const datase
   }
 }
 
+// Uploads a pinned level; the pin lives until the upload is complete.
+void DatasetTile::Impl::uploadPinned(ooc::GeometryPin pin) {
+  const ooc::LevelKey key = pin.key();
+  auto holder = std::make_shared<ooc::GeometryPin>(std::move(pin));
+  uploadGeometry({key.node, key.level}, std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
+}
+
+std::size_t DatasetTile::Impl::uploadFetched() {
+  std::vector<ooc::FetchResult> results;
+  fetcher->poll(results);
+  std::size_t uploaded = 0;
+  for (ooc::FetchResult& r : results) {
+    if (r.status != ooc::FetchStatus::Ready) continue;  // bad or refused: logged by the fetcher, drawn coarser
+    uploadPinned(std::move(r.pin));
+    ++uploaded;
+  }
+  return uploaded;
+}
+
 void DatasetTile::Impl::takeArrivals() {
   // Levels that waited for arena space get the first chance.
   std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting;
   waiting.swap(waiting_for_space);
   for (auto& [key, geometry] : waiting) uploadGeometry(key, std::move(geometry));
-  std::vector<ooc::FetchResult> results;
-  fetcher->poll(results);
-  for (ooc::FetchResult& r : results) {
-    if (r.status != ooc::FetchStatus::Ready) continue;  // bad or refused: logged by the fetcher, drawn coarser
-    auto holder = std::make_shared<ooc::GeometryPin>(std::move(r.pin));
-    std::shared_ptr<const dataset::NodeGeometry> geometry(holder, &holder->geometry());
-    uploadGeometry({r.key.node, r.key.level}, std::move(geometry));
-  }
+  uploadFetched();
 }
 
 // Fetches what the selection wanted and was not drawable: a CPU-cache hit is
@@ -182,8 +198,7 @@ std::size_t DatasetTile::Impl::requestMissing(std::size_t& handled) {
     if (renderer.isPresent(key)) continue;  // uploading
     const ooc::LevelKey lk{key.node, key.level};
     if (ooc::GeometryPin pin = cache->tryPin(lk)) {
-      auto holder = std::make_shared<ooc::GeometryPin>(std::move(pin));
-      uploadGeometry(key, std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
+      uploadPinned(std::move(pin));
       ++uploads;
     } else {
       fetcher->request(lk, ooc::Priority::Demand);
@@ -206,7 +221,7 @@ void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   for (; drawn < draws.size(); ++drawn) {
     const NodeKey k{draws[drawn].node, static_cast<std::uint32_t>(draws[drawn].level)};
     keys.push_back(k);
-    gpu_last_used[packed(k.node, k.level)] = frame;
+    gpu_last_used[packed(k)] = frame;
   }
   const NodeDrawStats ds = renderer.draw(keys);
   out.triangles += ds.triangles;
@@ -452,16 +467,7 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
     const auto t_wait = Clock::now();
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
     m.fetcher->waitIdle(std::max(left, std::chrono::milliseconds(1)));
-    std::vector<ooc::FetchResult> results;
-    m.fetcher->poll(results);
-    std::size_t arrived = 0;
-    for (ooc::FetchResult& r : results) {
-      if (r.status != ooc::FetchStatus::Ready) continue;
-      auto holder = std::make_shared<ooc::GeometryPin>(std::move(r.pin));
-      m.uploadGeometry({r.key.node, r.key.level},
-                       std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
-      ++arrived;
-    }
+    const std::size_t arrived = m.uploadFetched();
     m.renderer.pumpUploads(0);
     out.fetch_wait_ms += msSince(t_wait);
     if (arrived == 0 && m.renderer.pendingUploadBytes() == 0) break;  // nothing more will come in time
@@ -503,13 +509,9 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   out.fetch_wait_ms += os.poll_wait_ms;
   out.upload_ms += us.upload_ms;
 
-  // What is drawable now, and the camera, for the look-ahead thread.
+  // The camera, for the look-ahead thread (gpu_set follows the arena as
+  // levels are queued and released).
   if (m.settings.prefetch) {
-    {
-      std::lock_guard<std::mutex> lock(m.gpu_set_mutex);
-      m.gpu_set.clear();
-      for (const auto& [key, used] : m.gpu_last_used) m.gpu_set.insert(key);
-    }
     {
       std::lock_guard<std::mutex> lock(m.lookahead_mutex);
       m.predictor.add({time_s, view.camera});
