@@ -28,11 +28,16 @@ tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
 tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
 
-# The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
-# every run completes and the CSV, table and plot exist and parse; nothing is
-# timed.
-foreach(bench ooc quality)
-  tessera_add_mpi_test(NAME bench_${bench}_small RANKS 4
+# The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh,
+# scripts/bench_scaling.sh): every run completes and the CSV, table and plot
+# exist and parse; nothing is timed. The scaling one starts up to 8 ranks.
+foreach(bench ooc quality scaling)
+  if(bench STREQUAL "scaling")
+    set(ranks 8)
+  else()
+    set(ranks 4)
+  endif()
+  tessera_add_mpi_test(NAME bench_${bench}_small RANKS ${ranks}
     COMMAND ${PROJECT_SOURCE_DIR}/scripts/bench_${bench}.sh --small --no-build --check
             --out ${PROJECT_BINARY_DIR}/test-output/bench_${bench}_small
             --datasets ${PROJECT_BINARY_DIR}/test-output/datasets)
