@@ -120,11 +120,16 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
   if (settings_.visibility != VisibilityMode::kAll) castRays();
   push(0, false);
   const bool budgeted = settings_.visibility != VisibilityMode::kAll && settings_.triangle_budget > 0;
+  // PLP draws its highest-priority node even when that node alone is over
+  // the budget, so that a budget under one node's triangles still shows the
+  // most likely visible geometry rather than nothing. cPLP needs no such
+  // rule: what the budget leaves out is tested and drawn after.
+  const bool first_always = settings_.visibility == VisibilityMode::kApproximate;
   while (!front_.empty()) {
     FrontEntry e = pop();
     if (!e.checked && !survivesCulling(e.node, e.parent_inside)) continue;
     const LodChoice choice = lodChoice(e.node);
-    if (budgeted && choice.action == LodAction::kDraw &&
+    if (budgeted && choice.action == LodAction::kDraw && !(first_always && stats_.triangles_wanted == 0) &&
         stats_.triangles_wanted + h_.nodes[e.node].levels[choice.level].triangle_count > settings_.triangle_budget) {
       // PLP stops here; cPLP goes on from this node with image-space tests.
       e.checked = true;

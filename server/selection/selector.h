@@ -51,7 +51,9 @@ struct SelectionSettings {
   VisibilityMode visibility = VisibilityMode::kApproximate;
   // Triangles of the wanted levels the budgeted front may select; 0: no
   // limit. The front stops before a node that would exceed it, so the wanted
-  // triangles never do. Ignored by kAll and by the test phase of kConservative.
+  // triangles never do, with one exception: kApproximate always takes its
+  // first drawable node, however large. Ignored by kAll and by the test phase
+  // of kConservative.
   std::uint64_t triangle_budget = 0;
   bool frustum_culling = true;
   bool cone_culling = false;   // only for one-sided scenes

@@ -221,6 +221,34 @@ TEST(Selector, BudgetStopsTheFrontAtAPrefixOfThePriorityOrder) {
   for (std::size_t i = 0; i < again.size(); ++i) EXPECT_EQ(sel.draws()[i].node, again[i].node);
 }
 
+TEST(Selector, ABudgetUnderOneNodeStillDrawsTheHighestPriorityNode) {
+  const dataset::Hierarchy h = testing::makeOctree(box({-64, -64, -64}, {64, 64, 64}), 3, [](dataset::NodeRecord& n, bool leaf) {
+    testing::defaultLevels(n, leaf);
+    for (std::size_t k = 0; k < n.visibility.size(); ++k) {
+      n.visibility[k] = static_cast<std::uint8_t>(40 + (static_cast<int>(n.box.min.x + n.box.min.y * 3 + k) & 127));
+    }
+  });
+  const SelectionView view = tileView(grid(2, 2), cameras({0, 0, 0})[2], 2, 0.004);
+  SelectionSettings s;
+  s.visibility = VisibilityMode::kApproximate;
+  Selector sel(h);
+  sel.begin(view, s);
+  const std::vector<DrawItem> full = sel.draws();
+  ASSERT_GT(full.size(), 2u);
+  ASSERT_GT(full[0].triangles, 1u);
+  // PLP: the first node alone, over the budget; nothing after it.
+  s.triangle_budget = 1;
+  sel.begin(view, s);
+  ASSERT_EQ(sel.draws().size(), 1u);
+  EXPECT_EQ(sel.draws()[0].node, full[0].node);
+  EXPECT_EQ(sel.draws()[0].level, full[0].level);
+  EXPECT_TRUE(sel.stats().budget_reached);
+  // The next node is still refused when the first fits and the second does not.
+  s.triangle_budget = full[0].triangles + full[1].triangles - 1;
+  sel.begin(view, s);
+  EXPECT_EQ(sel.draws().size(), 1u);
+}
+
 // Two leaves on the view axis, 2 m cubes at z in [-3, -1] and [-7, -5], and a
 // third off to the side; one priority ray straight down -z.
 dataset::Hierarchy occluderScene(std::uint8_t near_coverage, bool near_first) {
