@@ -61,7 +61,7 @@ bool isZero(const LevelRecord& l) {
          std::bit_cast<std::uint32_t>(l.error_m) == 0 && l.checksum == 0;
 }
 
-float coarsestError(const NodeRecord& n) { return n.levels[n.level_count - 1].error_m; }
+float finestError(const NodeRecord& n) { return n.levels[0].error_m; }
 
 }  // namespace
 
@@ -399,16 +399,17 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
       }
     }
     if (i > 0 && n.level_count > 0) {
-      // A parent's coarsest level stands in for the whole subtree, so its
-      // error bounds every descendant's (checked child by child).
+      // A runtime refines a node whose finest level is too coarse for the
+      // view, so a child's finest error must not exceed the nearest
+      // geometry-holding ancestor's (checked child by child): refining never
+      // makes the error larger.
       for (std::uint32_t up = n.parent; up != kNoParent; up = h.nodes[up].parent) {
         const NodeRecord& a = h.nodes[up];
         if (a.level_count == 0) continue;
-        if (coarsestError(a) < coarsestError(n)) {
-          error = atLevel(name, base + kNodeLevels + (n.level_count - 1) * kLevelRecordBytes + kLevelError, i,
-                          n.level_count - 1) +
-                  "coarsest error " + fmt(coarsestError(n)) + " m exceeds ancestor " + std::to_string(up) + "'s " +
-                  fmt(coarsestError(a)) + " m (errors must not grow towards the leaves)";
+        if (finestError(a) < finestError(n)) {
+          error = atLevel(name, base + kNodeLevels + kLevelError, i, 0) + "finest error " + fmt(finestError(n)) +
+                  " m exceeds ancestor " + std::to_string(up) + "'s " + fmt(finestError(a)) +
+                  " m (errors must not grow towards the leaves)";
           return false;
         }
         break;  // the nearest ancestor with geometry; it was checked against its own in turn

@@ -14,7 +14,7 @@
 //    leaf is welded, simplified into its levels (lod_simplifier.h) and
 //    encoded by a worker, its coefficients measured on the GL thread; an
 //    inner node, once its children are done, gets the simplified union of
-//    their coarsest levels.
+//    one level of each (hlodInputLevel).
 // 4. The calling thread hands every node to the writer depth first, in the
 //    same order whatever the thread count, as the results arrive.
 // Cost: the triangles are written twice and read twice per disk split
@@ -285,12 +285,12 @@ class Builder {
   void buildInner(TreeNode* node);
   std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
   // The level of a node that its parent's HLOD gathers, given the triangle
-  // counts of its levels: with meshopt the coarsest; with clustering (whose
-  // chains run down to a few dozen triangles) the coarsest that keeps an
-  // eighth of a leaf, so eight children give the parent about a leaf's worth.
+  // counts of its levels: the coarsest that keeps an eighth of a leaf, so
+  // eight children give the parent about a leaf's worth. Not the coarsest:
+  // the parent's finest error starts from its input's, and a child's
+  // coarsest level (a few dozen triangles) carries an error near its size.
   std::size_t hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const;
-  // That level's mesh, with the error of the node's coarsest level (a bound
-  // for it too), so no parent's coarsest error undercuts a child's.
+  // That level's mesh and error.
   LodLevel hlodInput(std::vector<LodLevel>& levels) const;
   // Checks the options, sizes the buffers for layout_ (set by the caller),
   // opens the writer on `dir` and creates the spill directory.
@@ -848,7 +848,6 @@ void Builder::childDone(TreeNode* node) {
 
 std::size_t Builder::hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const {
   assert(!triangle_counts.empty());
-  if (options_.lod != LodMethod::kCluster) return triangle_counts.size() - 1;
   const std::uint64_t share = std::max<std::uint64_t>(options_.max_triangles_per_leaf / 8, 1);
   std::size_t l = 0;
   while (l + 1 < triangle_counts.size() && triangle_counts[l + 1] >= share) ++l;
@@ -858,13 +857,11 @@ std::size_t Builder::hlodInputLevel(const std::vector<std::uint64_t>& triangle_c
 LodLevel Builder::hlodInput(std::vector<LodLevel>& levels) const {
   std::vector<std::uint64_t> counts;
   for (const LodLevel& l : levels) counts.push_back(l.mesh.triangleCount());
-  LodLevel out = std::move(levels[hlodInputLevel(counts)]);
-  out.error_m = std::max(out.error_m, levels.back().error_m);
-  return out;
+  return std::move(levels[hlodInputLevel(counts)]);
 }
 
-// An inner node's own levels: the simplified union of its children's
-// coarsest levels (HLOD), error = max(children) + this step, then the chain.
+// An inner node's own levels: the simplified union of one level of each child
+// (HLOD), error = max(those levels' errors) + this step, then the chain.
 std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const Box3& box) const {
   std::vector<const LodLevel*> inputs;
   std::uint64_t gathered = 0;
@@ -1305,8 +1302,9 @@ bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLeve
   if (r.level_count > 0) {
     std::vector<std::uint64_t> counts;
     for (std::uint32_t l = 0; l < r.level_count; ++l) counts.push_back(r.levels[l].triangle_count);
-    if (!decodeOld(index, static_cast<std::uint32_t>(hlodInputLevel(counts)), coarsest.mesh, error)) return false;
-    coarsest.error_m = r.levels[r.level_count - 1].error_m;
+    const auto l = static_cast<std::uint32_t>(hlodInputLevel(counts));
+    if (!decodeOld(index, l, coarsest.mesh, error)) return false;
+    coarsest.error_m = r.levels[l].error_m;
   }
   return true;
 }

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cmath>
 
 #include <meshoptimizer.h>
 
@@ -53,7 +54,8 @@ void compactVertices(Mesh& mesh) {
   mesh = std::move(out);
 }
 
-float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out) {
+float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
+                   float max_relative_error) {
   const glm::dvec3 centre = bounds(in).center();
   std::vector<float> xyz(3 * in.positions.size());
   for (std::size_t v = 0; v < in.positions.size(); ++v) {
@@ -63,17 +65,14 @@ float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mo
   const float scale = meshopt_simplifyScale(xyz.data(), in.positions.size(), 12);
   std::vector<unsigned int> dst(in.indices.size());
   float relative_error = 0.f;
-  // target_error 1 (the whole extent): the triangle target drives each step,
-  // and the error it costs is measured and stored.
-  constexpr float kMaxRelativeError = 1.0f;
   std::size_t count = 0;
   if (mode == SimplifyMode::kSloppy) {
     count = meshopt_simplifySloppy(dst.data(), in.indices.data(), in.indices.size(), xyz.data(), in.positions.size(), 12,
-                                   3 * target_triangles, kMaxRelativeError, &relative_error);
+                                   3 * target_triangles, max_relative_error, &relative_error);
   } else {
     const unsigned int flags = mode == SimplifyMode::kLockBorder ? unsigned{meshopt_SimplifyLockBorder} : 0u;
     count = meshopt_simplify(dst.data(), in.indices.data(), in.indices.size(), xyz.data(), in.positions.size(), 12,
-                             3 * target_triangles, kMaxRelativeError, flags, &relative_error);
+                             3 * target_triangles, max_relative_error, flags, &relative_error);
   }
   dst.resize(count);
   out.positions = in.positions;
@@ -84,6 +83,8 @@ float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mo
   return relative_error * scale;
 }
 
+constexpr float kFirstLevelRelativeError = 1.0f / 128.0f;
+
 void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options) {
   assert(!levels.empty());
   while (levels.size() < options.max_levels) {
@@ -92,7 +93,8 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
     const auto target = static_cast<std::size_t>(static_cast<double>(have) * options.ratio);
     if (target < options.min_triangles) break;
     LodLevel next;
-    const float step_m = simplifyOnce(prev.mesh, target, SimplifyMode::kLockBorder, next.mesh);
+    const float cap = std::min(1.0f, std::ldexp(kFirstLevelRelativeError, static_cast<int>(levels.size()) - 1));
+    const float step_m = simplifyOnce(prev.mesh, target, SimplifyMode::kLockBorder, next.mesh, cap);
     const std::size_t got = next.mesh.triangleCount();
     if (got == 0 || static_cast<double>(got) > options.min_progress * static_cast<double>(have)) break;
     next.error_m = prev.error_m + step_m;
@@ -122,13 +124,26 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
     return out;
   }
   float step_m = 0.f;
-  for (SimplifyMode mode : {SimplifyMode::kLockBorder, SimplifyMode::kFree, SimplifyMode::kSloppy}) {
+  const glm::dvec3 size = bounds(soup).size();
+  const double extent = std::max({size.x, size.y, size.z});  // what meshopt_simplifyScale measures
+  float cap = kFirstLevelRelativeError;
+  if (extent > 0.0) cap = std::max(cap, static_cast<float>(2.0 * child_error_m / extent));
+  bool done = false;
+  for (; !done && cap < 1.0f; cap *= 8.0f) {
+    for (SimplifyMode mode : {SimplifyMode::kLockBorder, SimplifyMode::kFree}) {
+      Mesh candidate;
+      const float e = simplifyOnce(soup, target_triangles, mode, candidate, cap);
+      if (candidate.triangleCount() == 0 || candidate.triangleCount() > 2 * target_triangles) continue;
+      out.mesh = std::move(candidate);
+      step_m = e;
+      done = true;
+      break;
+    }
+  }
+  if (!done) {
     Mesh candidate;
-    const float e = simplifyOnce(soup, target_triangles, mode, candidate);
-    if (candidate.triangleCount() == 0) continue;
-    out.mesh = std::move(candidate);
-    step_m = e;
-    if (out.mesh.triangleCount() <= 2 * target_triangles) break;
+    const float e = simplifyOnce(soup, target_triangles, SimplifyMode::kSloppy, candidate);
+    if (candidate.triangleCount() > 0) out.mesh = std::move(candidate), step_m = e;
   }
   if (out.mesh.triangleCount() == 0) out.mesh = std::move(soup);  // nothing simplified: keep the gathered mesh
   out.error_m = child_error_m + step_m;

@@ -34,7 +34,8 @@ enum class SimplifyMode {
 // in metres that meshopt reports (relative error x meshopt_simplifyScale).
 // Positions are handed to meshopt as floats relative to the mesh's box
 // centre, so a model far from the origin keeps its precision.
-float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out);
+float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
+                   float max_relative_error = 1.0f);
 
 struct LodChainOptions {
   std::size_t max_levels = 8;          // including the first
@@ -44,13 +45,19 @@ struct LodChainOptions {
 };
 
 // levels[0] must be set (its mesh and error). Appends coarser levels made
-// with kLockBorder, each error = previous error + this step's error.
+// with kLockBorder, each error = previous error + this step's error. Level l
+// may cost at most 2^(l-1)/128 of the mesh's extent: meshoptimizer reaches a
+// triangle target at any error it must (a pipe or box collapsed whole), and
+// a level that is off by half its node is never drawn; the chain stops where
+// the cap holds the step under min_progress.
 void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options);
 
-// Coarse version of a subtree (HLOD, 001 sec. 4.1): the children's coarsest
-// levels merged and welded, simplified to about `target_triangles`
-// (kLockBorder, then kFree, then kSloppy while the result stays above twice
-// the target). Error = max(children's errors) + this step's error.
+// Coarse version of a subtree (HLOD, 001 sec. 4.1): the given levels of the
+// children merged and welded, simplified to about `target_triangles` under
+// an error cap that starts at twice the children's error (or 1/128 of the
+// extent) and grows eightfold until kLockBorder or kFree gets within twice
+// the target; kSloppy without a cap is the last resort. Error = max(the
+// children's errors) + this step's error.
 LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
 
 }  // namespace tessera::builder

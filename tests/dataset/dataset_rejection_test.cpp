@@ -117,9 +117,20 @@ TEST_F(DatasetRejection, NonMonotonicErrors) {
   h.nodes[1].levels[1].error_m = 0.001f;  // below level 0's? level 0 is 0: make level 0 larger
   h.nodes[1].levels[0].error_m = 0.005f;
   expectRefused(h, "node 1 level 1: error 0.00100000005 m is below the finer level 0's");
+  // A child's finest level may be coarser than its parent's coarsest (that
+  // level is never drawn in the parent's place), not than its finest.
   h = good_;
-  h.nodes[2].levels[1].error_m = 0.75f;  // coarser than the root's 0.5
-  expectRefused(h, "exceeds ancestor 0's 0.5 m");
+  ASSERT_EQ(h.nodes[2].parent, 0u);
+  ASSERT_EQ(h.nodes[2].level_count, 2u);
+  h.nodes[2].levels[1].error_m = 0.75f;  // coarser than the root's only level, 0.5
+  const std::vector<std::uint8_t> allowed = encodeHierarchy(h);
+  Hierarchy back;
+  std::string error;
+  EXPECT_TRUE(decodeHierarchy(allowed.data(), allowed.size(), name(), back, error)) << error;
+  h = good_;
+  h.nodes[0].levels[0].error_m = 0.25f;
+  for (std::uint32_t l = 0; l < h.nodes[2].level_count; ++l) h.nodes[2].levels[l].error_m = 0.375f;
+  expectRefused(h, "node 2 level 0: finest error 0.375 m exceeds ancestor 0's 0.25 m");
 }
 
 TEST_F(DatasetRejection, LevelCountsAndUnusedSlots) {
