@@ -64,6 +64,15 @@ target_link_libraries(server_node_render_tests PRIVATE
   tessera_render tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(server_node_render_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
 
+# Extreme numbers and frusta: a path 1e7 m away, near 1e-3 and far 1e7 in one
+# view, fields of view of 1 and 170 degrees, a 16x1 wall, a camera on a node's
+# face and inside the model (issue 6), each against a reference image or an
+# exact count.
+add_executable(server_extreme_tests extreme_cases_test.cpp)
+target_link_libraries(server_extreme_tests PRIVATE
+  tessera_render tessera_selection tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
+gtest_discover_tests(server_extreme_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
+
 # tessera-render --dataset: the out-of-core "draw everything" reference (in
 # two arena passes) against the in-memory renderer for one tile of the same
 # 60k-triangle plant. Tolerance (idiff): at most 0.2% of pixels off by more
