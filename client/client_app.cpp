@@ -196,6 +196,9 @@ int runClient(int argc, const char* const* argv) {
           std::to_string(hub.session()) + ")");
 
   monitor.setCsv(&csv);
+  monitor.setRestartHint("start them with mpiexec -n " + std::to_string(wall.tileCount()) +
+                         " tessera-server --wall " + options.wall_path + " --client HOST:" +
+                         std::to_string(hub.port()) + "; this client keeps listening");
   RunSummary summary;
   summary.mode = headless ? "headless" : "interactive";
   summary.pace = headless ? (options.pace == Pace::kLockstep ? "lockstep" : "realtime") : "";
@@ -230,6 +233,8 @@ int runClient(int argc, const char* const* argv) {
   }
 
   const bool quit_servers = headless ? !options.keep_servers : options.quit_servers_on_exit;
+  summary.faults = monitor.faults(std::chrono::steady_clock::now());
+  monitor.setClosing();
   if (quit_servers) {
     quitServers(hub, wall);
   } else {
@@ -259,6 +264,7 @@ int runClient(int argc, const char* const* argv) {
   summary.output_files.push_back(summary_path);
   if (!options.summary_json.empty()) summary.output_files.push_back(options.summary_json);
   summary.figures = monitor.aggregator().figures();
+  for (int t = 0; t < wall.tileCount(); ++t) summary.tile_names.push_back(describeTiles(wall, {t}));
   if (output_failed && summary.status == "ok") summary.status = "failed";
 
   const std::string text = summaryText(summary);

@@ -66,8 +66,8 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       "connections with their reason) go to stderr; the summary to stdout.\n"
       "Exit status: 0 done; 1 bad command line, configuration or environment (no display, "
       "port in use); 2 tiles did not connect within --connect-timeout (headless); 3 the run "
-      "failed (tiles stopped answering within --stall-timeout, an output file could not be "
-      "written); 130 interrupted by SIGINT/SIGTERM (outputs written, servers told to quit "
+      "failed (tiles stopped answering within --stall-timeout, tiles that left did not come "
+      "back within --reconnect-timeout, an output file could not be written); 130 interrupted by SIGINT/SIGTERM (outputs written, servers told to quit "
       "unless --keep-servers).");
 
   std::string pace = "lockstep";
@@ -131,6 +131,14 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
                "Leave the servers running after the path (default: send them quit)");
   app.add_option("--stall-timeout", options.stall_timeout_s,
                  "Seconds without an answer from a tile before the run fails (exit 3)")
+      ->check(numberAbove(0.0, false))
+      ->type_name("SECONDS")
+      ->capture_default_str();
+  app.add_option("--reconnect-timeout", options.reconnect_timeout_s,
+                 "Headless: seconds to wait for tiles that left the wall (a server died) to come back "
+                 "before the run fails (exit 3); the path pauses (lockstep) or goes on (realtime) "
+                 "meanwhile, and --stall-timeout only counts while every tile is connected. "
+                 "Interactive: the window waits as long as it takes")
       ->check(numberAbove(0.0, false))
       ->type_name("SECONDS")
       ->capture_default_str();

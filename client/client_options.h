@@ -31,6 +31,9 @@ struct ClientOptions {
   bool capture_last = false;
   bool keep_servers = false;
   double stall_timeout_s = 30.0;
+  // Headless: how long the run waits for tiles that left the wall to come
+  // back (e.g. the servers started again) before it gives up (exit 3).
+  double reconnect_timeout_s = 300.0;
   std::string out_dir = "out";
   int mosaic_every = 10;               // 0: no periodic mosaics
   std::string summary_json;            // empty: none

@@ -52,6 +52,25 @@ std::vector<std::string> packLabel(const std::vector<std::string>& parts, int wi
   return lines;
 }
 
+// Tints the cell's picture a third of the way to red and draws a red frame.
+void markMissing(RgbImage& image, MosaicCell cell, int zoom) {
+  const int x0 = std::max(cell.x * zoom, 0), y0 = std::max(cell.y * zoom, 0);
+  const int x1 = std::min((cell.x + cell.width) * zoom, image.width);
+  const int y1 = std::min((cell.y + cell.height) * zoom, image.height);
+  const int border = 2 * zoom;
+  for (int y = y0; y < y1; ++y) {
+    std::uint8_t* p = image.row(y);
+    for (int x = x0; x < x1; ++x) {
+      std::uint8_t* px = p + static_cast<std::size_t>(x) * 3;
+      const bool edge = x - x0 < border || x1 - 1 - x < border || y - y0 < border || y1 - 1 - y < border;
+      for (int c = 0; c < 3; ++c) {
+        px[c] = edge ? kMosaicMissingRgb[c]
+                     : static_cast<std::uint8_t>((2 * px[c] + kMosaicMissingRgb[c]) / 3);
+      }
+    }
+  }
+}
+
 }  // namespace
 
 MosaicLayout layoutMosaic(const WallConfig& wall, int thumb_width_px, int thumb_height_px) {
@@ -100,6 +119,13 @@ std::uint64_t Mosaic::thumbnailSeq(int tile) const {
   return pictures_[static_cast<std::size_t>(tile)].seq;
 }
 
+void Mosaic::setMissing(int tile, bool missing) {
+  assert(tile >= 0 && static_cast<std::size_t>(tile) < pictures_.size());
+  pictures_[static_cast<std::size_t>(tile)].missing = missing;
+}
+
+bool Mosaic::missing(int tile) const { return pictures_[static_cast<std::size_t>(tile)].missing; }
+
 RgbImage Mosaic::compose(const std::vector<std::vector<std::string>>& labels,
                          bool* labels_drawn, int zoom) const {
   assert(zoom >= 1);
@@ -110,6 +136,9 @@ RgbImage Mosaic::compose(const std::vector<std::vector<std::string>>& labels,
     }
   }
   if (zoom > 1) image = resizeNearest(image, layout_.width * zoom, layout_.height * zoom);
+  for (std::size_t t = 0; t < pictures_.size(); ++t) {
+    if (pictures_[t].missing) markMissing(image, layout_.cells[t], zoom);
+  }
   if (labels_drawn != nullptr) *labels_drawn = true;
   constexpr float kWhite[3] = {1.0f, 1.0f, 1.0f};
   for (std::size_t t = 0; t < labels.size() && t < layout_.cells.size(); ++t) {

@@ -20,6 +20,9 @@
 namespace tessera::client {
 
 constexpr std::uint8_t kMosaicGrey = 48;  // bezels and tiles with no thumbnail yet
+// A tile marked missing (its server is gone) gets a frame of this colour, and
+// its last picture is shown tinted a third of the way towards it.
+constexpr std::uint8_t kMosaicMissingRgb[3] = {220, 40, 40};
 
 struct MosaicCell {
   int x = 0, y = 0;  // top-left in mosaic pixels
@@ -47,6 +50,10 @@ class Mosaic {
   // Frame and seq of the tile's newest thumbnail; 0 when it has none.
   std::uint64_t thumbnailFrame(int tile) const;
   std::uint64_t thumbnailSeq(int tile) const;
+  // Marks the tile as missing (its server left the wall) or present again.
+  // The picture is kept: a missing tile shows its last thumbnail, marked.
+  void setMissing(int tile, bool missing);
+  bool missing(int tile) const;
 
   // The composed mosaic. `labels[t]` (when present) are the parts of tile t's
   // label, drawn at the top-left of its cell over a darkened band and clipped
@@ -55,6 +62,8 @@ class Mosaic {
   // half the cell (the last line runs on). `labels_drawn` (may be null)
   // becomes false when no font was available. `zoom` >= 1 enlarges the mosaic
   // (nearest) before the labels are drawn, so a window gets crisp text.
+  // Missing tiles (setMissing()) are framed in kMosaicMissingRgb, 2 * zoom
+  // pixels wide, and their picture is tinted a third of the way to it.
   RgbImage compose(const std::vector<std::vector<std::string>>& labels,
                    bool* labels_drawn = nullptr, int zoom = 1) const;
 
@@ -63,6 +72,7 @@ class Mosaic {
     RgbImage image;
     std::uint64_t frame = 0, seq = 0;
     bool present = false;
+    bool missing = false;
   };
   MosaicLayout layout_;
   std::vector<TilePicture> pictures_;

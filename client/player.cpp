@@ -22,6 +22,7 @@ constexpr std::chrono::milliseconds kMosaicGrace{500};
 constexpr std::chrono::milliseconds kFinalThumbnailWait{2000};
 constexpr std::chrono::milliseconds kPumpSlice{50};
 constexpr std::chrono::seconds kProgressEvery{5};
+constexpr std::chrono::seconds kReminderEvery{10};
 
 }  // namespace
 
@@ -29,6 +30,10 @@ std::string mosaicPath(const std::string& out_dir, std::uint64_t frame) {
   char name[48];
   std::snprintf(name, sizeof name, "mosaic_%06llu.png", static_cast<unsigned long long>(frame));
   return out_dir + "/" + name;
+}
+
+std::string outageMosaicPath(const std::string& out_dir, std::uint64_t outage) {
+  return out_dir + "/outage_" + std::to_string(outage) + ".png";
 }
 
 HeadlessPlayer::HeadlessPlayer(const ClientOptions& options, const WallConfig& wall,
@@ -92,6 +97,8 @@ PlaybackResult HeadlessPlayer::run() {
   if (interrupted_) {
     logWarning("interrupted: stopping playback");
     result_.status = "interrupted";
+  } else if (result_.lost) {
+    result_.status = "lost";
   } else if (stalled) {
     result_.status = "stalled";
   }
@@ -106,27 +113,52 @@ void HeadlessPlayer::pumpUntil(Clock::time_point deadline) {
                                               kPumpSlice)
                                    : std::chrono::milliseconds(0);
   hub_.waitEvents(events, wait);
-  for (const HubEvent& event : events) {
-    if (event.kind == HubEvent::Kind::kTileDisconnected && !event.reason.empty()) {
-      logWarning("tile " + describeTiles(wall_, {event.tile}) + " left the wall: " +
-                 event.reason + "; waiting for it to reconnect");
-    }
-    monitor_.apply(event);
-  }
+  for (const HubEvent& event : events) monitor_.apply(event);
+  writeOutageMosaic();
   scheduleMosaics();
   writeDueMosaics(false);
 }
 
 bool HeadlessPlayer::waitForSeq(std::uint64_t seq, const char* what) {
-  const auto timeout = std::chrono::duration_cast<Clock::duration>(
+  const auto stall_timeout = std::chrono::duration_cast<Clock::duration>(
       std::chrono::duration<double>(options_.stall_timeout_s));
-  const Clock::time_point deadline = Clock::now() + timeout;
+  const auto reconnect_timeout = std::chrono::duration_cast<Clock::duration>(
+      std::chrono::duration<double>(options_.reconnect_timeout_s));
+  // The stall clock runs only while the wall is whole: a missing tile is
+  // waited for under --reconnect-timeout instead.
+  Clock::time_point deadline = Clock::now() + stall_timeout;
+  Clock::time_point last_reminder = Clock::now();
   while (!monitor_.tilesBelowSeq(seq).empty()) {
     if (stopRequested()) {
       interrupted_ = true;
       return false;
     }
-    if (Clock::now() >= deadline) {
+    const Clock::time_point now = Clock::now();
+    if (const auto missing_since = monitor_.missingSince()) {
+      deadline = now + stall_timeout;
+      std::vector<int> missing;
+      for (int t = 0; t < wall_.tileCount(); ++t) {
+        if (!monitor_.connected(t)) missing.push_back(t);
+      }
+      const double away_s = std::chrono::duration<double>(now - *missing_since).count();
+      char text[160];
+      if (now - *missing_since >= reconnect_timeout) {
+        std::snprintf(text, sizeof text, " did not come back within %g s (--reconnect-timeout); giving up",
+                      options_.reconnect_timeout_s);
+        logError("tiles " + describeTiles(wall_, missing) + text + " while waiting for " + what);
+        result_.lost = true;
+        return false;
+      }
+      if (now - last_reminder >= kReminderEvery && !missing.empty()) {
+        last_reminder = now;
+        std::snprintf(text, sizeof text, " (missing for %.0f s; the run gives up after %g s)", away_s,
+                      options_.reconnect_timeout_s);
+        logInfo("still waiting for tiles " + describeTiles(wall_, missing) + " to come back" + text);
+      }
+      pumpUntil(std::min(now + kPumpSlice, *missing_since + reconnect_timeout));
+      continue;
+    }
+    if (now >= deadline) {
       std::string tiles;
       for (int t : monitor_.tilesBelowSeq(seq)) {
         if (!tiles.empty()) tiles += ", ";
@@ -179,8 +211,18 @@ namespace {
 constexpr int kMosaicMinWidthPx = 960;
 }  // namespace
 
-void HeadlessPlayer::writeMosaic(std::uint64_t frame) {
-  const std::string path = mosaicPath(options_.out_dir, frame);
+void HeadlessPlayer::writeMosaic(std::uint64_t frame) { writeMosaicFile(mosaicPath(options_.out_dir, frame)); }
+
+void HeadlessPlayer::writeOutageMosaic() {
+  const auto since = monitor_.missingSince();
+  if (!since || monitor_.outages() <= outage_mosaics_) return;
+  outage_mosaics_ = monitor_.outages();
+  const std::string path = outageMosaicPath(options_.out_dir, outage_mosaics_);
+  writeMosaicFile(path);
+  logInfo("wrote " + path + ": the wall with its missing tiles marked");
+}
+
+void HeadlessPlayer::writeMosaicFile(const std::string& path) {
   std::string error;
   // Small thumbnails are enlarged (nearest) to at least kMosaicMinWidthPx, so
   // the labels stay legible next to the pictures.

@@ -22,7 +22,10 @@
 namespace tessera::client {
 
 struct PlaybackResult {
-  std::string status = "ok";  // "ok", "stalled" (tiles stopped answering), "interrupted"
+  // "ok", "stalled" (tiles stopped answering), "lost" (tiles that left the
+  // wall did not come back within --reconnect-timeout), "interrupted"
+  std::string status = "ok";
+  bool lost = false;
   std::uint64_t cameras_sent = 0;
   std::vector<std::string> mosaics;  // files written, in order
   bool output_failed = false;        // a mosaic could not be written
@@ -31,6 +34,10 @@ struct PlaybackResult {
 
 // The name of the mosaic of `frame` in `out_dir`: mosaic_<frame, 6 digits>.png.
 std::string mosaicPath(const std::string& out_dir, std::uint64_t frame);
+// The mosaic written once per outage (the wall lost a tile), as soon as the
+// player sees it begin: outage_<n, from 1>.png. It shows the tiles missing by
+// then marked over their last pictures, the others as they were.
+std::string outageMosaicPath(const std::string& out_dir, std::uint64_t outage);
 
 class HeadlessPlayer {
  public:
@@ -54,6 +61,8 @@ class HeadlessPlayer {
   void scheduleMosaics();
   void writeDueMosaics(bool force);
   void writeMosaic(std::uint64_t frame);
+  void writeOutageMosaic();
+  void writeMosaicFile(const std::string& path);
   void logProgress(int sent, int total);
 
   const ClientOptions& options_;
@@ -65,6 +74,7 @@ class HeadlessPlayer {
   std::deque<PendingMosaic> pending_mosaics_;
   Clock::time_point last_progress_;
   bool interrupted_ = false;  // SIGINT/SIGTERM (stop_signal.h)
+  std::uint64_t outage_mosaics_ = 0;  // outages whose mosaic was written
 };
 
 }  // namespace tessera::client

@@ -17,6 +17,11 @@ std::string fixed(double value, int decimals) {
   return text;
 }
 
+std::string tileName(const RunSummary& s, int tile) {
+  if (tile >= 0 && static_cast<std::size_t>(tile) < s.tile_names.size()) return s.tile_names[tile];
+  return std::to_string(tile);
+}
+
 }  // namespace
 
 std::string summaryText(const RunSummary& s) {
@@ -41,6 +46,33 @@ std::string summaryText(const RunSummary& s) {
   }
   text << '\n';
   text << "  frames missing a tile  " << f.frames_missing_tile << '\n';
+  if (!f.hold_back.empty()) {
+    const TileHoldBack& top = f.hold_back.front();
+    text << "  held the wall back     tile " << tileName(s, top.tile) << ": last at the barrier in "
+         << top.frames_last << " frames, the others waited " << fixed(top.others_waited_ms, 1)
+         << " ms more";
+    if (f.hold_back.size() > 1) {
+      const TileHoldBack& next = f.hold_back[1];
+      text << " (next: tile " << next.tile << ", " << next.frames_last << " frames, "
+           << fixed(next.others_waited_ms, 1) << " ms)";
+    }
+    text << '\n';
+  }
+  if (f.camera_age_ms_max > 0.0) {
+    text << "  camera age at report   mean " << fixed(f.camera_age_ms_mean, 1) << " ms, max "
+         << fixed(f.camera_age_ms_max, 1) << " ms (camera sent to its frame's stats received)\n";
+  }
+  const WallMonitor::Faults& faults = s.faults;
+  if (faults.outages > 0 || faults.server_runs > 1) {
+    text << "  tiles lost             " << faults.outages << " outage" << (faults.outages == 1 ? "" : "s")
+         << ", " << fixed(faults.outage_s, 1) << " s with a tile missing, " << faults.server_runs
+         << " server run" << (faults.server_runs == 1 ? "" : "s") << ":";
+    for (const WallMonitor::TileFaults& t : faults.tiles) {
+      text << " tile " << tileName(s, t.tile) << " left " << t.disconnects << "x, away "
+           << fixed(t.missing_s, 1) << " s;";
+    }
+    text << '\n';
+  }
   text << "  triangles per frame    median " << fixed(f.triangles_median, 0) << " (all tiles)\n";
   text << "  server CPU per frame   mean " << fixed(f.cpu_ms_mean, 2) << " ms per tile\n";
   if (f.bytes_demand + f.bytes_prefetch + f.resident_bytes_max > 0) {
@@ -79,6 +111,14 @@ std::string summaryText(const RunSummary& s) {
 
 nlohmann::json summaryJson(const RunSummary& s) {
   const StatsFigures& f = s.figures;
+  nlohmann::json held_back = nlohmann::json::array();
+  for (const TileHoldBack& h : f.hold_back) {
+    held_back.push_back({{"tile", h.tile}, {"frames_last", h.frames_last}, {"others_waited_ms", h.others_waited_ms}});
+  }
+  nlohmann::json fault_tiles = nlohmann::json::array();
+  for (const WallMonitor::TileFaults& t : s.faults.tiles) {
+    fault_tiles.push_back({{"tile", t.tile}, {"disconnects", t.disconnects}, {"missing_s", t.missing_s}});
+  }
   return nlohmann::json{
       {"mode", s.mode},
       {"pace", s.pace},
@@ -94,6 +134,15 @@ nlohmann::json summaryJson(const RunSummary& s) {
       {"tile_skew", f.tile_skew},
       {"skewed_frames", f.skewed_frames},
       {"frames_missing_tile", f.frames_missing_tile},
+      {"held_back", held_back},
+      {"slowest_tile", f.hold_back.empty() ? -1 : f.hold_back.front().tile},
+      {"camera_age_ms_max", f.camera_age_ms_max},
+      {"camera_age_ms_mean", f.camera_age_ms_mean},
+      {"faults",
+       {{"outages", s.faults.outages},
+        {"outage_s", s.faults.outage_s},
+        {"server_runs", s.faults.server_runs},
+        {"tiles", fault_tiles}}},
       {"triangles_median", f.triangles_median},
       {"cpu_ms_mean", f.cpu_ms_mean},
       {"stall_frames", f.stall_frames},

@@ -1,9 +1,13 @@
 // The end-of-run summary: printed to stdout, written to <out>/summary.txt and,
 // on request, as JSON (--summary-json) for tests and scripts.
 //
-// JSON keys: mode, pace, status ("ok", "stalled", "failed"), tiles, session,
-// elapsed_s, frames_drawn, cameras_sent, frame_ms_median, frame_ms_p95,
-// barrier_ms_median, tile_skew, skewed_frames, frames_missing_tile,
+// JSON keys: mode, pace, status ("ok", "stalled", "lost", "failed",
+// "interrupted"), tiles, session, elapsed_s, frames_drawn, cameras_sent,
+// frame_ms_median, frame_ms_p95, barrier_ms_median, tile_skew, skewed_frames,
+// frames_missing_tile, held_back (per tile: tile, frames_last,
+// others_waited_ms; the tile that held the wall back most first),
+// slowest_tile (-1: one tile), camera_age_ms_max, camera_age_ms_mean, faults
+// (outages, outage_s, server_runs, tiles: [{tile, disconnects, missing_s}]),
 // thumbnails_received, stats_rows, mosaics, output_files.
 #pragma once
 
@@ -14,19 +18,22 @@
 #include <nlohmann/json.hpp>
 
 #include "client/stats.h"
+#include "client/wall_monitor.h"
 
 namespace tessera::client {
 
 struct RunSummary {
   std::string mode;            // "headless" or "interactive"
   std::string pace;            // "lockstep", "realtime" or "" (interactive)
-  std::string status = "ok";   // "ok", "stalled" (tiles stopped answering), "failed"
+  std::string status = "ok";   // "ok", "stalled", "lost" (see PlaybackResult), "failed"
   int tiles = 0;
   std::uint64_t session = 0;
   double elapsed_s = 0.0;      // playback start to the end of the run
   std::uint64_t cameras_sent = 0;
   std::uint64_t thumbnails_received = 0;
   StatsFigures figures;
+  WallMonitor::Faults faults;
+  std::vector<std::string> tile_names;  // "2 (column 0, row 1)" per tile
   std::vector<std::string> mosaics;       // the mosaic PNGs written, in order
   std::vector<std::string> output_files;  // every file written (mosaics included)
 };

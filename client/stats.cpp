@@ -44,7 +44,14 @@ void StatsAggregator::add(const StatsRow& row) {
     frame.tiles.assign(static_cast<std::size_t>(tile_count_), false);
     frame.min_seq = frame.max_seq = row.stats.seq;
     frame.max_frame_ms = row.stats.frame_ms;
+    frame.min_barrier_ms = frame.max_barrier_ms = row.stats.barrier_ms;
+    frame.min_barrier_tile = row.tile;
   } else {
+    if (row.stats.barrier_ms < frame.min_barrier_ms) {
+      frame.min_barrier_ms = row.stats.barrier_ms;
+      frame.min_barrier_tile = row.tile;
+    }
+    frame.max_barrier_ms = std::max(frame.max_barrier_ms, row.stats.barrier_ms);
     frame.min_seq = std::min(frame.min_seq, row.stats.seq);
     frame.max_seq = std::max(frame.max_seq, row.stats.seq);
     frame.max_frame_ms = std::max(frame.max_frame_ms, static_cast<double>(row.stats.frame_ms));
@@ -55,6 +62,11 @@ void StatsAggregator::add(const StatsRow& row) {
   bytes_prefetch_ += row.stats.bytes_prefetch;
   resident_bytes_max_ = std::max(resident_bytes_max_, row.stats.resident_bytes);
   cpu_ms_sum_ += row.stats.cpu_ms;
+  if (row.camera_age_ms >= 0.0) {
+    camera_age_ms_sum_ += row.camera_age_ms;
+    camera_age_ms_max_ = std::max(camera_age_ms_max_, row.camera_age_ms);
+    ++camera_age_rows_;
+  }
   if (!frame.tiles[static_cast<std::size_t>(row.tile)]) {
     frame.tiles[static_cast<std::size_t>(row.tile)] = true;
     ++frame.distinct_tiles;
@@ -70,6 +82,11 @@ StatsFigures StatsAggregator::figures() const {
   StatsFigures figures;
   figures.rows = rows_;
   figures.frames_drawn = frames_.size();
+  std::vector<TileHoldBack> hold_back;
+  if (tile_count_ > 1) {
+    hold_back.resize(static_cast<std::size_t>(tile_count_));
+    for (int t = 0; t < tile_count_; ++t) hold_back[static_cast<std::size_t>(t)].tile = t;
+  }
   std::vector<double> frame_ms, triangles;
   frame_ms.reserve(frames_.size());
   triangles.reserve(frames_.size());
@@ -83,7 +100,21 @@ StatsFigures StatsAggregator::figures() const {
         figures.skewed_frames.push_back(number);
       }
     }
-    if (frame.distinct_tiles < tile_count_) ++figures.frames_missing_tile;
+    if (frame.distinct_tiles < tile_count_) {
+      ++figures.frames_missing_tile;
+    } else if (!hold_back.empty()) {
+      TileHoldBack& last = hold_back[static_cast<std::size_t>(frame.min_barrier_tile)];
+      ++last.frames_last;
+      last.others_waited_ms += frame.max_barrier_ms - frame.min_barrier_ms;
+    }
+  }
+  std::stable_sort(hold_back.begin(), hold_back.end(), [](const TileHoldBack& a, const TileHoldBack& b) {
+    return a.others_waited_ms > b.others_waited_ms;
+  });
+  figures.hold_back = std::move(hold_back);
+  if (camera_age_rows_ > 0) {
+    figures.camera_age_ms_max = camera_age_ms_max_;
+    figures.camera_age_ms_mean = camera_age_ms_sum_ / static_cast<double>(camera_age_rows_);
   }
   figures.triangles_median = median(std::move(triangles));
   figures.bytes_demand = bytes_demand_;

@@ -21,6 +21,18 @@ struct StatsRow {
   int row = 0;
   proto::FrameStats stats;
   double received_s = 0.0;  // seconds since playback start (steady clock)
+  // From the moment this client sent the frame's camera to the moment the
+  // row arrived, ms; negative when the send time is no longer known.
+  double camera_age_ms = -1.0;
+};
+
+// How much one tile held the wall back: frames it reached the barrier last
+// (its wait was the shortest of the frame's tiles), and the sum over those
+// frames of how much longer the tile that waited most had to wait, ms.
+struct TileHoldBack {
+  int tile = 0;
+  std::uint64_t frames_last = 0;
+  double others_waited_ms = 0.0;
 };
 
 struct StatsFigures {
@@ -39,6 +51,13 @@ struct StatsFigures {
   std::uint64_t bytes_prefetch = 0;  // read from disk by prefetching, all tiles
   std::uint64_t resident_bytes_max = 0;  // largest geometry cache of any tile
   double cpu_ms_mean = 0.0;          // server CPU time per frame, mean over all rows
+  // Over the frames every tile reported, for walls of two tiles or more; one
+  // entry per tile, the one that held the wall back most (largest
+  // others_waited_ms) first. Empty for one tile.
+  std::vector<TileHoldBack> hold_back;
+  // camera_age_ms over the rows that know it; 0 when none does.
+  double camera_age_ms_max = 0.0;
+  double camera_age_ms_mean = 0.0;
 };
 
 // Median of `values` (the mean of the two middle ones for an even count); 0
@@ -72,6 +91,8 @@ class StatsAggregator {
     std::uint64_t min_seq = 0, max_seq = 0;
     std::vector<bool> tiles;
     int distinct_tiles = 0;
+    float min_barrier_ms = 0.0f, max_barrier_ms = 0.0f;
+    int min_barrier_tile = 0;
   };
   int tile_count_;
   std::uint64_t rows_ = 0;
@@ -79,6 +100,8 @@ class StatsAggregator {
   std::vector<double> barrier_ms_;
   std::uint64_t bytes_demand_ = 0, bytes_prefetch_ = 0, resident_bytes_max_ = 0;
   double cpu_ms_sum_ = 0.0;
+  double camera_age_ms_sum_ = 0.0, camera_age_ms_max_ = 0.0;
+  std::uint64_t camera_age_rows_ = 0;
 };
 
 // A tile's recent frames, for the labels: the rate at which its frames

@@ -25,6 +25,110 @@ WallMonitor::WallMonitor(const WallConfig& wall)
       mosaic_(std::make_unique<Mosaic>(provisionalLayout(wall))),
       aggregator_(std::max(1, wall.tileCount())) {}
 
+void WallMonitor::setSentSeq(std::uint64_t seq) {
+  sent_seq_ = seq;
+  if (send_times_.empty()) {
+    send_times_.resize(kSendTimes);
+    send_seqs_.assign(kSendTimes, 0);
+  }
+  send_times_[seq % kSendTimes] = std::chrono::steady_clock::now();
+  send_seqs_[seq % kSendTimes] = seq;
+}
+
+std::uint64_t WallMonitor::wallFrame(int t, std::uint64_t server_frame) {
+  TileState& tile = tiles_[static_cast<std::size_t>(t)];
+  if (tile.check_restart) {
+    tile.check_restart = false;
+    if (!tile.any_server_frame) {
+      tile.run = run_offsets_.size() - 1;  // never drew before: it belongs to the newest run
+    } else if (server_frame <= tile.max_server_frame) {
+      // Frame numbers only grow within one server run: this is a new one.
+      tile.run += 1;
+      tile.any_server_frame = false;
+      tile.max_server_frame = 0;
+      if (tile.run >= run_offsets_.size()) {
+        run_offsets_.push_back(any_wall_frame_ ? max_wall_frame_ + 1 : 0);
+        logInfo("tile " + describeTiles(wall_, {t}) + " is a new server run (its frames count from " +
+                std::to_string(server_frame) + " again): run " + std::to_string(tile.run + 1) +
+                ", numbered from wall frame " + std::to_string(run_offsets_.back()) + " on");
+      }
+    }
+  }
+  tile.max_server_frame = std::max(tile.max_server_frame, server_frame);
+  tile.any_server_frame = true;
+  const std::uint64_t frame = run_offsets_[std::min(tile.run, run_offsets_.size() - 1)] + server_frame;
+  max_wall_frame_ = any_wall_frame_ ? std::max(max_wall_frame_, frame) : frame;
+  any_wall_frame_ = true;
+  return frame;
+}
+
+void WallMonitor::tileConnected(int t, std::chrono::steady_clock::time_point when) {
+  TileState& tile = tiles_[static_cast<std::size_t>(t)];
+  if (tile.hello_seen) tile.check_restart = true;
+  tile.connected = true;
+  tile.hello_seen = true;
+  mosaic_->setMissing(t, false);
+  if (!tile.missing_since) return;
+  const double away_s = std::chrono::duration<double>(when - *tile.missing_since).count();
+  tile.missing_s += away_s;
+  tile.missing_since.reset();
+  bool whole = true;
+  for (const TileState& other : tiles_) whole = whole && !other.missing_since;
+  char text[160];
+  std::snprintf(text, sizeof text, " is back after %.1f s (%d of %d tiles connected)", away_s, connectedCount(),
+                wall_.tileCount());
+  logInfo("tile " + describeTiles(wall_, {t}) + text);
+  if (whole && wall_missing_since_) {
+    const double outage_s = std::chrono::duration<double>(when - *wall_missing_since_).count();
+    outage_s_ += outage_s;
+    wall_missing_since_.reset();
+    std::snprintf(text, sizeof text, "every tile is back after %.1f s: the wall resumes", outage_s);
+    logInfo(text);
+  }
+}
+
+void WallMonitor::tileDisconnected(int t, std::chrono::steady_clock::time_point when, const std::string& reason) {
+  TileState& tile = tiles_[static_cast<std::size_t>(t)];
+  const bool was_connected = tile.connected;
+  tile.connected = false;
+  // An empty reason: the client itself closed the link (stop()).
+  if (closing_ || reason.empty() || !was_connected) return;
+  mosaic_->setMissing(t, true);
+  ++tile.disconnects;
+  if (!tile.missing_since) tile.missing_since = when;
+  if (!wall_missing_since_) {
+    ++outages_;
+    wall_missing_since_ = when;
+  }
+  const int left = connectedCount();
+  logWarning("tile " + describeTiles(wall_, {t}) + " left the wall: " + reason + "; " + std::to_string(left) +
+             " of " + std::to_string(wall_.tileCount()) +
+             " tiles connected. The wall waits for it to come back; the mosaic keeps its last picture, marked");
+  if (left == 0) {
+    logWarning("every tile is gone (the server job ended?): waiting for the servers to be started again" +
+               (restart_hint_.empty() ? std::string() : " (" + restart_hint_ + ")"));
+  }
+}
+
+WallMonitor::Faults WallMonitor::faults(std::chrono::steady_clock::time_point now) const {
+  Faults f;
+  for (std::size_t t = 0; t < tiles_.size(); ++t) {
+    const TileState& tile = tiles_[t];
+    if (tile.disconnects == 0) continue;
+    TileFaults tf;
+    tf.tile = static_cast<int>(t);
+    tf.disconnects = tile.disconnects;
+    tf.missing_s = tile.missing_s;
+    if (tile.missing_since) tf.missing_s += std::chrono::duration<double>(now - *tile.missing_since).count();
+    f.tiles.push_back(tf);
+  }
+  f.outages = outages_;
+  f.outage_s = outage_s_;
+  if (wall_missing_since_) f.outage_s += std::chrono::duration<double>(now - *wall_missing_since_).count();
+  f.server_runs = static_cast<int>(run_offsets_.size());
+  return f;
+}
+
 int WallMonitor::connectedCount() const {
   return static_cast<int>(
       std::count_if(tiles_.begin(), tiles_.end(), [](const TileState& t) { return t.connected; }));
@@ -35,8 +139,6 @@ void WallMonitor::apply(const HubEvent& event) {
   TileState& tile = tiles_[static_cast<std::size_t>(event.tile)];
   switch (event.kind) {
     case HubEvent::Kind::kTileConnected:
-      tile.connected = true;
-      tile.hello_seen = true;
       if (!layout_from_hello_) {
         // The first kHello fixes the mosaic scale for the whole run.
         layout_from_hello_ = true;
@@ -44,10 +146,11 @@ void WallMonitor::apply(const HubEvent& event) {
             layoutMosaic(wall_, static_cast<int>(event.hello.thumb_width_px),
                          static_cast<int>(event.hello.thumb_height_px)));
       }
+      tileConnected(event.tile, event.received);
       ++version_;
       break;
     case HubEvent::Kind::kTileDisconnected:
-      tile.connected = false;
+      tileDisconnected(event.tile, event.received, event.reason);
       ++version_;
       break;
     case HubEvent::Kind::kFrameStats: {
@@ -67,7 +170,13 @@ void WallMonitor::apply(const HubEvent& event) {
       row.column = config.column;
       row.row = config.row;
       row.stats = event.stats;
+      row.stats.frame = wallFrame(event.tile, event.stats.frame);
       row.received_s = std::chrono::duration<double>(event.received - start_).count();
+      if (!send_seqs_.empty() && send_seqs_[row.stats.seq % kSendTimes] == row.stats.seq) {
+        row.camera_age_ms =
+            std::chrono::duration<double, std::milli>(event.received - send_times_[row.stats.seq % kSendTimes])
+                .count();
+      }
       aggregator_.add(row);
       if (csv_ != nullptr) csv_->write(row);
       tile.recent.add(row.received_s, row.stats.frame_ms, row.stats.barrier_ms);
@@ -97,7 +206,7 @@ void WallMonitor::apply(const HubEvent& event) {
       image.height = thumbnail.height;
       image.pixels = thumbnail.rgb;
       if (image.pixels.size() != static_cast<std::size_t>(image.width) * image.height * 3) break;
-      mosaic_->setThumbnail(event.tile, std::move(image), thumbnail.frame, thumbnail.seq);
+      mosaic_->setThumbnail(event.tile, std::move(image), wallFrame(event.tile, thumbnail.frame), thumbnail.seq);
       ++version_;
       break;
     }
@@ -137,7 +246,7 @@ std::vector<std::vector<std::string>> WallMonitor::labels() const {
     std::snprintf(line, sizeof line, "%zu (%d,%d)", t, config.column, config.row);
     labels[t].push_back(line);
     if (!tile.connected) {
-      labels[t].push_back(tile.hello_seen ? "disconnected" : "not connected");
+      labels[t].push_back(tile.hello_seen ? "MISSING: disconnected" : "not connected");
     } else if (tile.recent.count() == 0) {
       labels[t].push_back("connected");
     } else {

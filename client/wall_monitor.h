@@ -4,12 +4,22 @@
 // the mosaic of the newest thumbnails. The headless player and the
 // interactive window both feed their events through one of these.
 //
+// Faults: a tile that leaves the wall is logged (with how many are left, and
+// a hint on restarting the servers once none is), marked missing in the
+// mosaic (its last picture stays), and its time away is counted. A server
+// that comes back as a new run (its frame numbers start again from 0: the
+// MPI job was started anew) is told apart from a link that reconnected
+// (frame numbers go on): the new run's frames are renumbered to follow the
+// wall's last frame, so frame numbers in stats.csv, the summary and the
+// mosaic names keep growing over restarts.
+//
 // Not thread-safe: the main thread owns it.
 #pragma once
 
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -36,7 +46,17 @@ class WallMonitor {
   // larger seq cannot be about this client's cameras (a server's leftover from
   // an earlier client): they are ignored, with one warning per tile and kind,
   // so that a restarted client's mosaic never shows the dead client's view.
-  void setSentSeq(std::uint64_t seq) { sent_seq_ = seq; }
+  // Also remembers when `seq` was sent (now), for the rows' camera_age_ms;
+  // the last kSendTimes seqs are kept.
+  void setSentSeq(std::uint64_t seq);
+  static constexpr std::size_t kSendTimes = 1 << 16;
+
+  // Appended to the log line that says every tile is gone, e.g. "start them
+  // with --client HOST:7450".
+  void setRestartHint(std::string hint) { restart_hint_ = std::move(hint); }
+  // From now on disconnections are the expected end of the run (the servers
+  // were told to quit): neither logged nor counted as faults.
+  void setClosing() { closing_ = true; }
 
   void apply(const HubEvent& event);
   // kFrameStats and kThumbnail ignored by the rule above.
@@ -45,6 +65,24 @@ class WallMonitor {
 
   bool connected(int tile) const { return tiles_[static_cast<std::size_t>(tile)].connected; }
   int connectedCount() const;
+  // Since when some tile has been missing (left the wall and not back);
+  // nullopt while every tile that ever connected is connected.
+  std::optional<std::chrono::steady_clock::time_point> missingSince() const { return wall_missing_since_; }
+
+  // Faults seen so far. `now` closes the intervals still open.
+  struct TileFaults {
+    int tile = 0;
+    std::uint64_t disconnects = 0;  // times it left the wall
+    double missing_s = 0.0;         // time it was away
+  };
+  struct Faults {
+    std::vector<TileFaults> tiles;  // tiles that left the wall at least once, ascending
+    std::uint64_t outages = 0;      // times the wall went from whole to missing a tile
+    double outage_s = 0.0;          // time with some tile missing
+    int server_runs = 1;            // server runs seen: 1 + the restarts told apart from reconnections
+  };
+  Faults faults(std::chrono::steady_clock::time_point now) const;
+  std::uint64_t outages() const { return outages_; }
   // Highest seq the tile reported in a kFrameStats; 0 before its first.
   std::uint64_t reportedSeq(int tile) const {
     return tiles_[static_cast<std::size_t>(tile)].reported_seq;
@@ -84,7 +122,20 @@ class WallMonitor {
     bool warned_stale_thumbnail = false;
     std::uint64_t reported_seq = 0;
     TileRecentStats recent;
+    // Server run bookkeeping (see the file comment).
+    bool check_restart = false;  // reconnected: the next frame number tells run from link
+    bool any_server_frame = false;
+    std::uint64_t max_server_frame = 0;  // as the server numbers it, this run
+    std::size_t run = 0;
+    // Faults.
+    std::uint64_t disconnects = 0;
+    double missing_s = 0.0;
+    std::optional<std::chrono::steady_clock::time_point> missing_since;
   };
+  // The wall frame of `server_frame` reported by `tile` (stats or thumbnail).
+  std::uint64_t wallFrame(int tile, std::uint64_t server_frame);
+  void tileConnected(int tile, std::chrono::steady_clock::time_point when);
+  void tileDisconnected(int tile, std::chrono::steady_clock::time_point when, const std::string& reason);
   const WallConfig& wall_;
   std::vector<TileState> tiles_;
   std::unique_ptr<Mosaic> mosaic_;
@@ -100,6 +151,16 @@ class WallMonitor {
   std::uint64_t stale_rows_ = 0;
   std::uint64_t stale_thumbnails_ = 0;
   bool warned_no_font_ = false;
+  std::vector<std::chrono::steady_clock::time_point> send_times_;
+  std::vector<std::uint64_t> send_seqs_;
+  std::vector<std::uint64_t> run_offsets_{0};  // wall frame of each server run's frame 0
+  std::uint64_t max_wall_frame_ = 0;
+  bool any_wall_frame_ = false;
+  std::string restart_hint_;
+  bool closing_ = false;
+  std::uint64_t outages_ = 0;
+  double outage_s_ = 0.0;
+  std::optional<std::chrono::steady_clock::time_point> wall_missing_since_;
 };
 
 }  // namespace tessera::client

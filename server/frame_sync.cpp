@@ -14,18 +14,33 @@
 
 namespace tessera {
 
-double waitPolled(MPI_Request& request) {
+bool waitPolledFor(MPI_Request& request, double timeout_ms, double& waited_ms) {
   const auto t0 = std::chrono::steady_clock::now();
+  const auto elapsed_ms = [&] {
+    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  };
   for (int done = 0;;) {
     MPI_Test(&request, &done, MPI_STATUS_IGNORE);
     if (done) break;
-    if (std::chrono::steady_clock::now() - t0 > std::chrono::milliseconds(2)) {
+    const double ms = elapsed_ms();
+    if (timeout_ms > 0.0 && ms > timeout_ms) {
+      waited_ms = ms;
+      return false;
+    }
+    if (ms > 2.0) {
       std::this_thread::sleep_for(std::chrono::microseconds(50));
     } else {
       sched_yield();
     }
   }
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  waited_ms = elapsed_ms();
+  return true;
+}
+
+double waitPolled(MPI_Request& request) {
+  double waited_ms = 0.0;
+  waitPolledFor(request, 0.0, waited_ms);
+  return waited_ms;
 }
 
 SyncResult FrameSync::exchange(const SyncInput& in) {
@@ -37,7 +52,10 @@ SyncResult FrameSync::exchange(const SyncInput& in) {
   MPI_Request request;
   MPI_Iallreduce(send, recv, 5, MPI_INT64_T, MPI_MIN, comm_, &request);
   SyncResult r;
-  r.wait_ms = waitPolled(request);
+  if (!waitPolledFor(request, timeout_ms_, r.wait_ms)) {
+    r.timed_out = true;
+    return r;
+  }
   const std::int64_t max_session = -recv[0], min_session = recv[1];
   r.session = static_cast<std::uint64_t>(max_session);
   r.seq = static_cast<std::uint64_t>(recv[2]);

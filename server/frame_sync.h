@@ -33,19 +33,31 @@ struct SyncResult {
   // captured by every rank when capture_seq <= seq.
   std::uint64_t capture_seq = kNoCapture;
   double wait_ms = 0.0;    // time spent in the collective
+  // The collective did not complete within the timeout (setTimeoutMs()):
+  // some rank died or hangs. The other fields are meaningless then, and the
+  // request is left pending: the caller can only exit.
+  bool timed_out = false;
 };
 
 // Completes a non-blocking MPI request by polling: MPI_Test + sched_yield, and
 // short sleeps once the wait exceeds 2 ms. Returns the milliseconds waited.
 double waitPolled(MPI_Request& request);
+// The same, giving up after `timeout_ms` (> 0; <= 0: never): returns false
+// with the request still pending. `waited_ms` is the time spent.
+bool waitPolledFor(MPI_Request& request, double timeout_ms, double& waited_ms);
 
 class FrameSync {
  public:
   explicit FrameSync(MPI_Comm comm) : comm_(comm) {}
+  // An exchange that takes longer than `timeout_ms` returns timed_out
+  // (<= 0, the default: wait for ever). Under mpiexec a rank that dies takes
+  // the others down with it; this is for launchers that leave them running.
+  void setTimeoutMs(double timeout_ms) { timeout_ms_ = timeout_ms; }
   SyncResult exchange(const SyncInput& in);
 
  private:
   MPI_Comm comm_;
+  double timeout_ms_ = 0.0;
 };
 
 }  // namespace tessera

@@ -60,6 +60,13 @@ struct Options {
   std::string display = "config";
   std::uint32_t chunk_triangles = 65536;
   bool quiet = false;
+  // Testing aid: rank `stall_rank` sleeps `stall_ms` after drawing each of
+  // the frames stall_first .. stall_first + stall_count - 1 (frame numbers of
+  // this server run, from 0), as a slow tile would.
+  double stall_ms = 0.0;
+  std::uint64_t stall_first = 0, stall_count = 0;
+  int stall_rank = 0;
+  double peer_timeout_s = 0.0;  // 0: wait for the other ranks for ever
   // Out-of-core: draw a dataset directory (tessera-build) instead of a scene.
   DatasetTileSettings dataset;
 };
@@ -105,6 +112,13 @@ bool allRanksOk(bool ok) {
 
 int run(const Options& opt, int rank, int size) {
   const WallConfig wall = loadWallConfig(opt.wall_path);
+  if (opt.stall_ms > 0.0 && opt.stall_rank >= size) {
+    if (rank == 0) {
+      std::fprintf(stderr, "tessera-server: --inject-stall-rank %d: valid ranks are 0..%d\n", opt.stall_rank,
+                   size - 1);
+    }
+    return 1;
+  }
   if (size != wall.tileCount()) {
     if (rank == 0) {
       std::fprintf(stderr,
@@ -195,6 +209,7 @@ int run(const Options& opt, int rank, int size) {
   link.start();
 
   FrameSync sync(MPI_COMM_WORLD);
+  sync.setTimeoutMs(opt.peer_timeout_s * 1000.0);
   std::uint64_t frame = 0, drawn_session = 0, drawn_seq = 0;
   proto::CameraMsg drawn{};   // the camera of the last drawn frame
   bool have_pending = false;  // a drawn frame waits for its swap
@@ -209,6 +224,17 @@ int run(const Options& opt, int rank, int size) {
       in.capture_seq = link.firstCaptureAfter(st.session, st.session == drawn_session ? drawn_seq : 0);
     }
     const SyncResult agreed = sync.exchange(in);
+    if (agreed.timed_out) {
+      // A rank that died leaves the collective pending for good (MPI has no
+      // way back from that); mpiexec normally kills the others itself. Exit
+      // without MPI_Finalize, which would wait for the dead rank too.
+      std::fprintf(stderr,
+                   "[tile %d] the frame collective did not complete within %g s (--peer-timeout): another "
+                   "rank died or hangs; exiting\n",
+                   rank, opt.peer_timeout_s);
+      std::fflush(stderr);
+      std::_Exit(3);
+    }
 
     if (have_pending) {  // frame N: past the barrier, swap and report
       platform->present(out_of_core ? dataset_tile.framebuffer() : renderer.framebuffer(), width, height);
@@ -242,6 +268,11 @@ int run(const Options& opt, int rank, int size) {
     // Decided from reduced values only, so every rank enters capture() alike.
     const bool want_capture = !opt.capture_dir.empty() && agreed.capture_seq <= agreed.seq;
     const double sync_ms = msSince(frame_start);
+
+    // Counted as drawing time: to the statistics it is a tile that draws slowly.
+    const bool stalled = opt.stall_ms > 0.0 && rank == opt.stall_rank && frame >= opt.stall_first &&
+                         frame - opt.stall_first < opt.stall_count;
+    if (stalled) std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(opt.stall_ms));
 
     pending = {};
     const auto t_read = [&] {
@@ -283,6 +314,7 @@ int run(const Options& opt, int rank, int size) {
       renderer.finish();
       return t;
     }();
+    if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
     const bool want_thumb = link.thumbnailWanted();
     RgbImage pixels;
     if (want_thumb || want_capture) pixels = out_of_core ? dataset_tile.readback() : renderer.readback();
@@ -359,6 +391,22 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"config", "headless", "window"}))->capture_default_str();
   app.add_option("--chunk-triangles", opt.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
   app.add_flag("--quiet", opt.quiet, "Print errors only");
+  std::string stall_frames;
+  const auto testing = app.add_option_group("testing", "Fault injection, for tests of the wall");
+  testing->add_option("--inject-stall-ms", opt.stall_ms,
+                      "Testing aid: one rank sleeps this long after drawing each stalled frame, so the other "
+                      "tiles wait for it at the barrier (0: never)")
+      ->check(CLI::Range(0.0, 600000.0))->capture_default_str();
+  testing->add_option("--inject-stall-frames", stall_frames,
+                      "Testing aid: the frames to stall, FIRST:COUNT (frame numbers of this server run, from 0; "
+                      "default 0:1000000000 with --inject-stall-ms)");
+  app.add_option("--peer-timeout", opt.peer_timeout_s,
+                 "Exit (status 3) when the other ranks have not met this rank at the frame barrier for this "
+                 "many seconds: a rank died or hangs and the launcher left this one running (mpiexec.mpich "
+                 "kills the others itself unless -disable-auto-cleanup). 0: wait for ever")
+      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+  testing->add_option("--inject-stall-rank", opt.stall_rank, "Testing aid: the rank that stalls")
+      ->check(CLI::NonNegativeNumber)->capture_default_str();
   DatasetTileSettings& ds = opt.dataset;
   const auto group = app.add_option_group("out-of-core", "Drawing a dataset built by tessera-build");
   group->add_option("--dataset", ds.dataset_dir,
@@ -405,6 +453,28 @@ int main(int argc, char** argv) {
     const int code = rank == 0 ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 1);
     MPI_Finalize();
     return code;
+  }
+  opt.stall_first = 0;
+  opt.stall_count = opt.stall_ms > 0.0 ? 1000000000ull : 0;
+  if (!stall_frames.empty()) {
+    const auto colon = stall_frames.find(':');
+    char* end_first = nullptr;
+    char* end_count = nullptr;
+    const std::string first = stall_frames.substr(0, colon);
+    const std::string count = colon == std::string::npos ? "" : stall_frames.substr(colon + 1);
+    const unsigned long long f = std::strtoull(first.c_str(), &end_first, 10);
+    const unsigned long long c = std::strtoull(count.c_str(), &end_count, 10);
+    if (first.empty() || count.empty() || *end_first != '\0' || *end_count != '\0' || first[0] == '-' ||
+        count[0] == '-') {
+      if (rank == 0) {
+        std::fprintf(stderr, "tessera-server: --inject-stall-frames must be FIRST:COUNT (two non-negative "
+                     "integers, e.g. 30:20), got \"%s\"\n", stall_frames.c_str());
+      }
+      MPI_Finalize();
+      return 1;
+    }
+    opt.stall_first = f;
+    opt.stall_count = c;
   }
   ds.cache_bytes = static_cast<std::uint64_t>(cache_mb * (1 << 20));
   ds.gpu_bytes = static_cast<std::uint64_t>(gpu_mb * (1 << 20));

@@ -125,5 +125,31 @@ TEST(Mosaic, LabelsDarkenOnlyTheirBand) {
   EXPECT_EQ(pixel(image, 1, 1), darkened);
 }
 
+TEST(Mosaic, AMissingTileKeepsItsPictureFramedAndTinted) {
+  const WallConfig wall = wall2x2();
+  Mosaic mosaic(layoutMosaic(wall, 80, 64));
+  for (int t = 0; t < 4; ++t) mosaic.setThumbnail(t, solid(80, 64, 0, 0, 240), 1, 1);
+  mosaic.setMissing(1, true);
+  EXPECT_TRUE(mosaic.missing(1));
+  EXPECT_TRUE(mosaic.hasThumbnail(1));
+  const RgbImage image = mosaic.compose({}, nullptr, 2);
+  const std::array<std::uint8_t, 3> red = {kMosaicMissingRgb[0], kMosaicMissingRgb[1], kMosaicMissingRgb[2]};
+  const std::array<std::uint8_t, 3> blue = {0, 0, 240};
+  // Tile 1 is column 1, row 0: x 160..319, y 0..127 at zoom 2; a 4 px frame.
+  EXPECT_EQ(pixel(image, 160, 60), red);
+  EXPECT_EQ(pixel(image, 319, 60), red);
+  EXPECT_EQ(pixel(image, 240, 127), red);
+  // Inside: the last picture, tinted: (2 c + red_c) / 3.
+  const std::array<std::uint8_t, 3> dimmed = {static_cast<std::uint8_t>(kMosaicMissingRgb[0] / 3),
+                                              static_cast<std::uint8_t>(kMosaicMissingRgb[1] / 3),
+                                              static_cast<std::uint8_t>((2 * 240 + kMosaicMissingRgb[2]) / 3)};
+  EXPECT_EQ(pixel(image, 240, 64), dimmed);
+  // The other tiles are untouched, and so is tile 1 once it is back.
+  EXPECT_EQ(pixel(image, 159, 60), blue);
+  EXPECT_EQ(pixel(image, 100, 200), blue);
+  mosaic.setMissing(1, false);
+  EXPECT_EQ(pixel(mosaic.compose({}, nullptr, 2), 160, 60), blue);
+}
+
 }  // namespace
 }  // namespace tessera::client

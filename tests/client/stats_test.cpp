@@ -162,15 +162,45 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   };
   const std::string expected = std::string(StatsCsvWriter::header()) + "\n" +
                                "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
-                               "1.500000,40,38,2,36,4,1000,2000,3000000,1.500,0.250,40.000\n";
+                               "1.500000,40,38,2,36,4,1000,2000,3000000,1.500,0.250,40.000,-1.000\n";
   EXPECT_EQ(readAll(), expected);
   ASSERT_TRUE(csv.close(error)) << error;
   EXPECT_EQ(readAll(), expected);
   EXPECT_EQ(std::string(StatsCsvWriter::header()),
             "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
             "draw_ms,readback_ms,barrier_ms,frame_ms,received_s,nodes_visible,nodes_drawn,stalls,cache_hits,"
-            "cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms");
+            "cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms,"
+            "camera_age_ms");
   std::remove(path.c_str());
+}
+
+TEST(StatsAggregator, NamesTheTileThatHeldTheWallBack) {
+  StatsAggregator aggregator(3);
+  // Frames 0..9: tile 2 arrives last at the barrier by 40 ms; frames 10..19:
+  // tile 0 by 1 ms; frame 20 lacks tile 1 and counts for nobody.
+  for (std::uint64_t f = 0; f < 10; ++f) {
+    aggregator.add(row(0, f, f + 1, 50.0f, 40.0f));
+    aggregator.add(row(1, f, f + 1, 50.0f, 35.0f));
+    aggregator.add(row(2, f, f + 1, 50.0f, 0.1f));
+  }
+  for (std::uint64_t f = 10; f < 20; ++f) {
+    aggregator.add(row(0, f, f + 1, 10.0f, 0.5f));
+    aggregator.add(row(1, f, f + 1, 10.0f, 1.5f));
+    aggregator.add(row(2, f, f + 1, 10.0f, 1.0f));
+  }
+  aggregator.add(row(0, 20, 21, 10.0f, 0.0f));
+  aggregator.add(row(2, 20, 21, 10.0f, 9.0f));
+  const StatsFigures figures = aggregator.figures();
+  ASSERT_EQ(figures.hold_back.size(), 3u);
+  EXPECT_EQ(figures.hold_back[0].tile, 2);
+  EXPECT_EQ(figures.hold_back[0].frames_last, 10u);
+  EXPECT_NEAR(figures.hold_back[0].others_waited_ms, 10 * 39.9, 1e-3);
+  EXPECT_EQ(figures.hold_back[1].tile, 0);
+  EXPECT_EQ(figures.hold_back[1].frames_last, 10u);
+  EXPECT_NEAR(figures.hold_back[1].others_waited_ms, 10.0, 1e-4);
+  EXPECT_EQ(figures.hold_back[2].tile, 1);
+  EXPECT_EQ(figures.hold_back[2].frames_last, 0u);
+  EXPECT_TRUE(StatsAggregator(1).figures().hold_back.empty());
 }
 
 TEST(StatsCsvWriter, UnwritablePathIsAnError) {

@@ -120,5 +120,99 @@ TEST(WallMonitor, ThumbnailsOfCamerasNeverSentAreIgnored) {
   EXPECT_TRUE(monitor.tilesWithThumbnailBelowSeq(3).empty());
 }
 
+HubEvent disconnected(int tile, std::chrono::steady_clock::time_point when) {
+  HubEvent e;
+  e.kind = HubEvent::Kind::kTileDisconnected;
+  e.tile = tile;
+  e.received = when;
+  e.reason = "peer closed the connection";
+  return e;
+}
+
+// A server run that died and was started again: its frames count from 0
+// again and are renumbered after the wall's last frame; a link that merely
+// reconnected keeps its numbers. The missing tile is marked in the mosaic and
+// its time away counted.
+TEST(WallMonitor, ServerRestartsAreNewRunsAndOutagesAreCounted) {
+  const WallConfig wall = wall2x1();
+  WallMonitor monitor(wall);
+  const auto t0 = std::chrono::steady_clock::now();
+  monitor.apply(connected(0));
+  monitor.apply(connected(1));
+  monitor.setSentSeq(20);
+  for (std::uint64_t f = 0; f < 5; ++f) {
+    monitor.apply(frame(0, f, f + 1));
+    monitor.apply(frame(1, f, f + 1));
+  }
+  EXPECT_EQ(monitor.takeCompletedFrames().size(), 5u);
+  EXPECT_FALSE(monitor.missingSince());
+
+  monitor.apply(disconnected(1, t0));
+  EXPECT_FALSE(monitor.connected(1));
+  EXPECT_TRUE(monitor.mosaic().missing(1));
+  EXPECT_EQ(*monitor.missingSince(), t0);
+  EXPECT_EQ(monitor.labels()[1][1], "MISSING: disconnected");
+  monitor.apply(disconnected(0, t0 + std::chrono::seconds(1)));
+  HubEvent back0 = connected(0), back1 = connected(1);
+  back0.received = t0 + std::chrono::seconds(3);
+  back1.received = t0 + std::chrono::seconds(4);
+  monitor.apply(back0);
+  EXPECT_TRUE(monitor.missingSince());
+  monitor.apply(back1);
+  EXPECT_FALSE(monitor.missingSince());
+  EXPECT_FALSE(monitor.mosaic().missing(1));
+
+  // The new run: frame 0 again, seq 6. It becomes wall frame 5.
+  monitor.apply(thumbnail(0, 0, 6));
+  EXPECT_EQ(monitor.mosaic().thumbnailFrame(0), 5u);
+  monitor.apply(frame(0, 0, 6));
+  monitor.apply(frame(1, 0, 6));
+  EXPECT_EQ(monitor.takeCompletedFrames(), (std::vector<std::uint64_t>{5}));
+  EXPECT_EQ(monitor.lastFrame(), 5u);
+  const StatsFigures figures = monitor.aggregator().figures();
+  EXPECT_EQ(figures.frames_drawn, 6u);
+  EXPECT_EQ(figures.tile_skew, 0u);
+  EXPECT_EQ(figures.frames_missing_tile, 0u);
+
+  // A link that reconnects within one run: numbers go on.
+  monitor.apply(disconnected(0, t0 + std::chrono::seconds(10)));
+  HubEvent again = connected(0);
+  again.received = t0 + std::chrono::seconds(12);
+  monitor.apply(again);
+  monitor.apply(frame(0, 1, 7));
+  monitor.apply(frame(1, 1, 7));
+  EXPECT_EQ(monitor.takeCompletedFrames(), (std::vector<std::uint64_t>{6}));
+
+  const WallMonitor::Faults faults = monitor.faults(t0 + std::chrono::seconds(20));
+  EXPECT_EQ(faults.server_runs, 2);
+  EXPECT_EQ(faults.outages, 2u);
+  EXPECT_NEAR(faults.outage_s, 4.0 + 2.0, 1e-9);
+  ASSERT_EQ(faults.tiles.size(), 2u);
+  EXPECT_EQ(faults.tiles[0].disconnects, 2u);
+  EXPECT_NEAR(faults.tiles[0].missing_s, 2.0 + 2.0, 1e-9);
+  EXPECT_EQ(faults.tiles[1].disconnects, 1u);
+  EXPECT_NEAR(faults.tiles[1].missing_s, 4.0, 1e-9);
+
+  // After setClosing() the servers leaving is the expected end.
+  monitor.setClosing();
+  monitor.apply(disconnected(1, t0 + std::chrono::seconds(21)));
+  EXPECT_FALSE(monitor.mosaic().missing(1));
+  EXPECT_EQ(monitor.faults(t0 + std::chrono::seconds(30)).outages, 2u);
+}
+
+TEST(WallMonitor, CameraAgeIsFromSendToReport) {
+  const WallConfig wall = wall2x1();
+  WallMonitor monitor(wall);
+  monitor.apply(connected(0));
+  monitor.apply(connected(1));
+  monitor.setSentSeq(1);
+  HubEvent e = frame(0, 0, 1);
+  e.received = std::chrono::steady_clock::now() + std::chrono::milliseconds(40);
+  monitor.apply(e);
+  const StatsFigures figures = monitor.aggregator().figures();
+  EXPECT_GE(figures.camera_age_ms_max, 40.0);
+  EXPECT_LT(figures.camera_age_ms_max, 1000.0);
+}
+
 }  // namespace
 }  // namespace tessera::client

@@ -27,6 +27,13 @@ tessera_integration_test(ooc_approximate 4 test_ooc_approximate.py)
 tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
 tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
+# Faults: a server rank that dies or hangs, a cut link, a stalled tile, a disk
+# that fills up or is read-only during a build.
+function(tessera_fault_test name ranks script)
+  tessera_integration_test(${name} ${ranks} ${script})
+  set_property(TEST ${name} APPEND PROPERTY LABELS faults)
+endfunction()
+tessera_fault_test(faults_server_death 4 test_faults_server_death.py)
 
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
 # every run completes and the CSV, table and plot exist and parse; nothing is
