@@ -34,6 +34,7 @@ function(tessera_fault_test name ranks script)
   set_property(TEST ${name} APPEND PROPERTY LABELS faults)
 endfunction()
 tessera_fault_test(faults_server_death 4 test_faults_server_death.py)
+tessera_fault_test(faults_stall 4 test_faults_stall.py)
 
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
 # every run completes and the CSV, table and plot exist and parse; nothing is
