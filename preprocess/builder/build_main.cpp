@@ -6,7 +6,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <csignal>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -170,6 +172,30 @@ VertexStoreOptions vertexStoreFor(const std::vector<std::string>& inputs, const 
   return v;
 }
 
+// What this process left beside `dir` after a failure: its temporary names
+// (DIR.partial-PID, DIR.spill-PID, DIR.vertices-PID, ...) that could not be
+// removed, e.g. on a file system that turned read-only, and a --spill-dir.
+std::vector<std::string> leftovers(const std::string& dir, const std::string& spill_dir) {
+  namespace fs = std::filesystem;
+  std::string clean = dir;
+  while (clean.size() > 1 && clean.back() == '/') clean.pop_back();
+  const fs::path path(clean);
+  const std::string prefix = path.filename().string() + ".";
+  const std::string suffix = "-" + std::to_string(::getpid());
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (fs::directory_iterator it(path.has_parent_path() ? path.parent_path() : fs::path("."), ec), end;
+       !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() > prefix.size() + suffix.size() && name.compare(0, prefix.size(), prefix) == 0 &&
+        name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0) {
+      found.push_back(it->path().string());
+    }
+  }
+  if (!spill_dir.empty() && fs::exists(spill_dir, ec)) found.push_back(spill_dir);
+  return found;
+}
+
 // The summary after a build or an add.
 void printSummary(const std::string& dir, const builder::BuildOptions& options, const builder::BuildSummary& s) {
   rusage ru{};
@@ -247,8 +273,14 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
                       : builder::buildDataset(*source, for_builder, s, error, report);
   progress.finishLine();
   if (!ok) {
-    std::fprintf(stderr, add ? "%s: %s\n%s was left as it was\n" : "%s: %s\nnothing was written to %s\n", tool,
+    std::fprintf(stderr, add ? "%s: %s\n%s was left as it was\n" : "%s: %s\nno dataset was published at %s\n", tool,
                  error.c_str(), dir.c_str());
+    // A file system that is full or turned read-only may also refuse the
+    // clean-up: say what is left, so that nobody takes it for a dataset.
+    for (const std::string& left : leftovers(dir, options.spill_dir)) {
+      std::fprintf(stderr, "%s: could not remove %s (incomplete, not a dataset): remove it by hand\n", tool,
+                   left.c_str());
+    }
     return 1;
   }
   printSummary(dir, options, s);
@@ -353,6 +385,9 @@ int addMain(int argc, char** argv) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // A file-size limit (ulimit -f) would kill the build with SIGXFSZ and no
+  // message; ignored, the write fails with EFBIG and the error names the file.
+  std::signal(SIGXFSZ, SIG_IGN);
   if (argc > 1 && std::string(argv[1]) == "add") return addMain(argc - 1, argv + 1);
   return buildMain(argc, argv);
 }

@@ -35,6 +35,7 @@ function(tessera_fault_test name ranks script)
 endfunction()
 tessera_fault_test(faults_server_death 4 test_faults_server_death.py)
 tessera_fault_test(faults_stall 4 test_faults_stall.py)
+tessera_fault_test(faults_disk 1 test_faults_disk.py)
 
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
 # every run completes and the CSV, table and plot exist and parse; nothing is
