@@ -24,6 +24,12 @@ struct StatsRow {
   // From the moment this client sent the frame's camera to the moment the
   // row arrived, ms; negative when the send time is no longer known.
   double camera_age_ms = -1.0;
+  // How long before the row arrived this client had sent a newer camera
+  // (seq + 1) than the one drawn, ms; 0 when it had not (yet), or the send
+  // time is no longer known. The wall owes the frame no newer camera than
+  // the tiles held when the frame began, so this stays under the frame's
+  // time plus the barrier wait before it (and the link's latency).
+  double stale_ms = 0.0;
 };
 
 // How much one tile held the wall back: frames it reached the barrier last

@@ -3,7 +3,9 @@
 // sees complete lines only, and a killed client leaves the rows it had.
 // Columns (header line first):
 //   tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,
-//   cull_ms,draw_ms,readback_ms,barrier_ms,frame_ms,received_s
+//   cull_ms,draw_ms,readback_ms,barrier_ms,frame_ms,received_s, the
+//   out-of-core figures (StatsCsvWriter::header()), then camera_age_ms and
+//   stale_ms (StatsRow)
 // Times in milliseconds with 3 decimals; received_s in seconds since playback
 // start with 6 decimals. Not thread-safe.
 #pragma once

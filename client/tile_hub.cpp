@@ -540,10 +540,12 @@ void TileHub::sendCamera(const proto::CameraMsg& camera) {
   Frame frame = encodeShared(camera);
   assert(frame->size() <= proto::kMaxCameraFrameBytes);
   Impl* impl = impl_.get();
-  impl->post([impl, frame = std::move(frame)] {
+  // A camera marked for capture is never dropped: its frame must be drawn.
+  const bool droppable = (camera.flags & proto::kCameraCapture) == 0;
+  impl->post([impl, frame = std::move(frame), droppable] {
     impl->latest_camera_ = frame;
     for (const auto& connection : impl->by_tile_) {
-      if (connection) connection->queue(frame, true);
+      if (connection) connection->queue(frame, droppable);
     }
   });
 }

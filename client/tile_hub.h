@@ -80,8 +80,9 @@ class TileHub {
   // kWelcome. The frame is encoded once; each connection writes in order.
   // A connection whose server stops reading keeps at most
   // FrameWriteQueue::kDefaultMaxFrames frames queued: the oldest cameras are
-  // dropped (logged once per connection); kWelcome, control frames and the
-  // newest camera never are.
+  // dropped (logged once per connection); kWelcome, control frames, cameras
+  // marked for capture and the newest camera never are. Ranks that miss a
+  // dropped camera get it from another rank (server/frame_sync.h).
   void sendCamera(const proto::CameraMsg& camera);
   // Queues `control` to every connected tile (not remembered).
   void sendControl(const proto::Control& control);

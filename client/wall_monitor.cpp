@@ -177,6 +177,11 @@ void WallMonitor::apply(const HubEvent& event) {
             std::chrono::duration<double, std::milli>(event.received - send_times_[row.stats.seq % kSendTimes])
                 .count();
       }
+      if (const std::uint64_t newer = row.stats.seq + 1;
+          !send_seqs_.empty() && send_seqs_[newer % kSendTimes] == newer) {
+        row.stale_ms = std::max(
+            0.0, std::chrono::duration<double, std::milli>(event.received - send_times_[newer % kSendTimes]).count());
+      }
       aggregator_.add(row);
       if (csv_ != nullptr) csv_->write(row);
       tile.recent.add(row.received_s, row.stats.frame_ms, row.stats.barrier_ms);

@@ -19,7 +19,9 @@ using EncodedFrame = std::shared_ptr<const std::vector<std::uint8_t>>;
 
 class FrameWriteQueue {
  public:
-  static constexpr std::size_t kDefaultMaxFrames = 256;
+  // At 1000 cameras a second, 32 ms of cameras: more would only make a busy
+  // tile draw older ones (the newest is always kept).
+  static constexpr std::size_t kDefaultMaxFrames = 32;
 
   // `max_frames` >= 1: the length past which cameras are dropped.
   explicit FrameWriteQueue(std::size_t max_frames = kDefaultMaxFrames);

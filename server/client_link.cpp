@@ -22,6 +22,9 @@ namespace tessera {
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
+// About 80 camera messages; the kernel doubles it and adds its overhead.
+constexpr int kReceiveBufferBytes = 8 * 1024;
+
 struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   Impl(std::string h, std::uint16_t p, proto::Hello hi)
       : host(std::move(h)), port(p), hello(hi), socket(io), retry(io) {}
@@ -35,6 +38,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   asio::io_context io;
   tcp::socket socket;
   asio::steady_timer retry;
+  std::vector<tcp::resolver::results_type::value_type> endpoints;
   std::thread thread;
   proto::FrameDecoder decoder;
   std::array<std::uint8_t, 64 * 1024> read_buf{};
@@ -62,21 +66,44 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   void connect() {
     tcp::resolver resolver(io);
     boost::system::error_code ec;
-    auto endpoints = resolver.resolve(host, std::to_string(port), ec);
+    auto results = resolver.resolve(host, std::to_string(port), ec);
     if (ec) {
       log("cannot resolve " + host + ": " + ec.message() + "; retrying");
       scheduleReconnect(1000);
       return;
     }
+    endpoints.assign(results.begin(), results.end());
+    connectTo(0, boost::system::error_code());
+  }
+
+  // Tries endpoints[index..] in turn. The socket is opened here, not by
+  // async_connect, so that its receive buffer is set before the handshake:
+  // a small one (kReceiveBufferBytes) keeps the cameras the kernel queues for
+  // a busy render loop to a few milliseconds' worth, so the tile draws fresh
+  // cameras instead of working through a backlog (the client drops the
+  // oldest cameras it cannot send; the ranks share those they miss).
+  void connectTo(std::size_t index, boost::system::error_code last_error) {
+    if (index >= endpoints.size()) {
+      if (!announced_waiting) {
+        log("waiting for tessera-client at " + host + ":" + std::to_string(port) + " (" + last_error.message() + ")");
+        announced_waiting = true;
+      }
+      scheduleReconnect(200);
+      return;
+    }
+    boost::system::error_code ec;
+    socket.close(ec);
+    socket.open(endpoints[index].endpoint().protocol(), ec);
+    if (!ec) socket.set_option(asio::socket_base::receive_buffer_size(kReceiveBufferBytes), ec);
+    if (ec) {
+      connectTo(index + 1, ec);
+      return;
+    }
     auto self = shared_from_this();
-    asio::async_connect(socket, endpoints, [this, self](boost::system::error_code e, const tcp::endpoint&) {
+    socket.async_connect(endpoints[index].endpoint(), [this, self, index](boost::system::error_code e) {
       if (e) {
-        if (!announced_waiting) {
-          log("waiting for tessera-client at " + host + ":" + std::to_string(port) + " (" + e.message() + ")");
-          announced_waiting = true;
-        }
         socket.close();
-        scheduleReconnect(200);
+        if (e != asio::error::operation_aborted && !stopping) connectTo(index + 1, e);
         return;
       }
       announced_waiting = false;

@@ -65,4 +65,30 @@ SyncResult FrameSync::exchange(const SyncInput& in) {
   return r;
 }
 
+FrameSync::ShareResult FrameSync::share(bool have, void* data, int bytes) {
+  int rank = 0, size = 1;
+  MPI_Comm_rank(comm_, &rank);
+  MPI_Comm_size(comm_, &size);
+  int send[2] = {have ? 1 : 0, have ? rank : size};
+  int recv[2] = {0, size};
+  MPI_Request request;
+  MPI_Iallreduce(send, recv, 2, MPI_INT, MPI_MIN, comm_, &request);
+  ShareResult r;
+  double waited_ms = 0.0;
+  if (!waitPolledFor(request, timeout_ms_, waited_ms)) {
+    r.timed_out = true;
+    return r;
+  }
+  r.all_had = recv[0] == 1;
+  if (r.all_had) return r;
+  if (recv[1] >= size) {
+    r.none_had = true;
+    return r;
+  }
+  r.root = recv[1];
+  MPI_Ibcast(data, bytes, MPI_BYTE, r.root, comm_, &request);
+  if (!waitPolledFor(request, timeout_ms_, waited_ms)) r.timed_out = true;
+  return r;
+}
+
 }  // namespace tessera

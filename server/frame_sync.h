@@ -55,6 +55,21 @@ class FrameSync {
   void setTimeoutMs(double timeout_ms) { timeout_ms_ = timeout_ms; }
   SyncResult exchange(const SyncInput& in);
 
+  // After an exchange() that agreed on a new camera: makes `bytes` bytes at
+  // `data` (the agreed camera) the same on every rank. `have` tells whether
+  // this rank holds it; every rank must call share() in the same frame. When
+  // all hold it, one polled Iallreduce; when some do not (the client dropped
+  // cameras for a busy link, so ranks hold different seqs), the lowest rank
+  // that holds it broadcasts it to the others (a polled Ibcast), so every
+  // tile still draws the agreed camera.
+  struct ShareResult {
+    bool all_had = true;
+    int root = -1;       // the rank whose copy was broadcast; -1: none was
+    bool none_had = false;
+    bool timed_out = false;  // as SyncResult::timed_out
+  };
+  ShareResult share(bool have, void* data, int bytes);
+
  private:
   MPI_Comm comm_;
   double timeout_ms_ = 0.0;

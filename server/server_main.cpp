@@ -4,6 +4,8 @@
 //
 // Frame loop, per rank:
 //   collective  = swap barrier of frame N and agreement on the camera of N+1
+//   share       the agreed camera, broadcast by a rank that holds it when
+//               some rank does not (its client link dropped that camera)
 //   present N   (swap), send N's statistics (with its barrier wait)
 //   draw N+1    if the agreed camera is new: cull, draw, finish, read back
 #include <mpi.h>
@@ -215,6 +217,7 @@ int run(const Options& opt, int rank, int size) {
   bool have_pending = false;  // a drawn frame waits for its swap
   proto::FrameStats pending;
   double barrier_sum_ms = 0.0;
+  std::uint64_t cameras_shared = 0;  // agreed cameras this rank lacked and got from another rank
   auto frame_start = Clock::now();
   for (;;) {
     const LinkState st = link.state();
@@ -254,13 +257,21 @@ int run(const Options& opt, int rank, int size) {
     // Frame N+1.
     frame_start = Clock::now();
     const double cpu_start_ms = processCpuMs();
-    proto::CameraMsg cam;
-    if (!link.camera(agreed.session, agreed.seq, cam)) {
-      // Only possible when this rank's history no longer holds the agreed
-      // camera (it ran kCameraHistory cameras ahead, or its client changed
-      // in between). The tile redraws its last camera and reports that seq,
-      // so the client counts the frame as skewed rather than hiding it.
-      std::fprintf(stderr, "[tile %d] camera %llu of session %llu is not held; redrawing camera %llu\n", rank,
+    proto::CameraMsg cam{};
+    const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
+    const FrameSync::ShareResult shared = sync.share(have_camera, &cam, static_cast<int>(sizeof cam));
+    if (shared.timed_out) {
+      std::fprintf(stderr, "[tile %d] the other ranks did not share the camera within %g s (--peer-timeout); "
+                   "exiting\n", rank, opt.peer_timeout_s);
+      std::fflush(stderr);
+      std::_Exit(3);
+    }
+    if (!have_camera && shared.root >= 0) ++cameras_shared;
+    if (shared.none_had) {
+      // No rank holds the agreed camera any more: impossible while the rank
+      // whose latest camera was the minimum keeps its history. Every tile
+      // redraws its last camera and reports that seq, so the client sees it.
+      std::fprintf(stderr, "[tile %d] camera %llu of session %llu is held by no rank; redrawing camera %llu\n", rank,
                    static_cast<unsigned long long>(agreed.seq), static_cast<unsigned long long>(agreed.session),
                    static_cast<unsigned long long>(drawn.seq));
       cam = drawn;
@@ -348,9 +359,11 @@ int run(const Options& opt, int rank, int size) {
     rusage ru{};
     ::getrusage(RUSAGE_SELF, &ru);
     std::fprintf(stderr, "[tile %d] exiting after %llu frames, mean barrier wait %.3f ms, thumbnails sent %llu, "
-                 "dropped %llu, peak resident memory %.1f MiB\n", rank, static_cast<unsigned long long>(frame),
-                 frame ? barrier_sum_ms / frame : 0.0, static_cast<unsigned long long>(link.thumbnailsSent()),
-                 static_cast<unsigned long long>(link.thumbnailsDropped()), static_cast<double>(ru.ru_maxrss) / 1024.0);
+                 "dropped %llu, cameras taken from another rank %llu, peak resident memory %.1f MiB\n", rank,
+                 static_cast<unsigned long long>(frame), frame ? barrier_sum_ms / frame : 0.0,
+                 static_cast<unsigned long long>(link.thumbnailsSent()),
+                 static_cast<unsigned long long>(link.thumbnailsDropped()),
+                 static_cast<unsigned long long>(cameras_shared), static_cast<double>(ru.ru_maxrss) / 1024.0);
   }
   return 0;
 }

@@ -3,6 +3,9 @@
 // first kHello sets the mosaic scale, and labels name tile, column and row.
 #include "client/wall_monitor.h"
 
+#include <cstdio>
+#include <fstream>
+
 #include <gtest/gtest.h>
 
 #include "tests/client/test_walls.h"
@@ -212,6 +215,31 @@ TEST(WallMonitor, CameraAgeIsFromSendToReport) {
   const StatsFigures figures = monitor.aggregator().figures();
   EXPECT_GE(figures.camera_age_ms_max, 40.0);
   EXPECT_LT(figures.camera_age_ms_max, 1000.0);
+
+  // stale_ms: how long a newer camera had been out when the row arrived.
+  StatsCsvWriter csv;
+  const std::string path = ::testing::TempDir() + "/monitor_stale.csv";
+  std::string error;
+  ASSERT_TRUE(csv.open(path, error)) << error;
+  monitor.setCsv(&csv);
+  monitor.setSentSeq(2);
+  HubEvent late = frame(1, 0, 1);
+  late.received = std::chrono::steady_clock::now() + std::chrono::milliseconds(30);
+  monitor.apply(late);
+  HubEvent newest = frame(0, 1, 2);
+  newest.received = std::chrono::steady_clock::now();
+  monitor.apply(newest);
+  ASSERT_TRUE(csv.close(error)) << error;
+  std::ifstream in(path);
+  std::string header, first, second;
+  std::getline(in, header);
+  std::getline(in, first);
+  std::getline(in, second);
+  const double stale_first = std::stod(first.substr(first.rfind(',') + 1));
+  EXPECT_GE(stale_first, 30.0);
+  EXPECT_LT(stale_first, 1000.0);
+  EXPECT_EQ(second.substr(second.rfind(',') + 1), "0.000");  // seq 3 was never sent
+  std::remove(path.c_str());
 }
 
 }  // namespace
