@@ -37,6 +37,14 @@ tessera_fault_test(faults_server_death 4 test_faults_server_death.py)
 tessera_fault_test(faults_stall 4 test_faults_stall.py)
 tessera_fault_test(faults_disk 1 test_faults_disk.py)
 
+# scripts/load_test.sh --short: 8 ranks, 1 kHz cameras, 60 s; memory flat and
+# every frame's camera within the barrier's bound. Label load (exclude with -LE load).
+tessera_add_mpi_test(NAME load_short RANKS 8
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/load_test.sh --short --no-build
+          --out ${PROJECT_BINARY_DIR}/test-output/load_short)
+set_tests_properties(load_short PROPERTIES ENVIRONMENT "${env}" TIMEOUT 600 RUN_SERIAL TRUE)
+set_property(TEST load_short APPEND PROPERTY LABELS "faults;load")
+
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh):
 # every run completes and the CSV, table and plot exist and parse; nothing is
 # timed.
