@@ -27,6 +27,23 @@ tessera_integration_test(ooc_approximate 4 test_ooc_approximate.py)
 tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
 tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
+# Faults: a server rank that dies or hangs, a cut link, a stalled tile, a disk
+# that fills up or is read-only during a build.
+function(tessera_fault_test name ranks script)
+  tessera_integration_test(${name} ${ranks} ${script})
+  set_property(TEST ${name} APPEND PROPERTY LABELS faults)
+endfunction()
+tessera_fault_test(faults_server_death 4 test_faults_server_death.py)
+tessera_fault_test(faults_stall 4 test_faults_stall.py)
+tessera_fault_test(faults_disk 1 test_faults_disk.py)
+
+# scripts/load_test.sh --short: 8 ranks, 1 kHz cameras, 60 s; memory flat and
+# every frame's camera within the barrier's bound. Label load (exclude with -LE load).
+tessera_add_mpi_test(NAME load_short RANKS 8
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/load_test.sh --short --no-build
+          --out ${PROJECT_BINARY_DIR}/test-output/load_short)
+set_tests_properties(load_short PROPERTIES ENVIRONMENT "${env}" TIMEOUT 600 RUN_SERIAL TRUE)
+set_property(TEST load_short APPEND PROPERTY LABELS "faults;load")
 
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh,
 # scripts/bench_scaling.sh): every run completes and the CSV, table and plot
