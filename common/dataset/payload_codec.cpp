@@ -31,6 +31,15 @@ std::string at(std::uint64_t offset) { return "payload byte " + std::to_string(o
 
 float snormScale(int bits) { return static_cast<float>((1 << (bits - 1)) - 1); }
 
+constexpr std::uint32_t kMaxValenceToReorder = 1024;
+
+std::uint32_t maxValence(const std::vector<std::uint32_t>& indices, std::size_t vertex_count) {
+  std::vector<std::uint32_t> valence(vertex_count, 0);
+  std::uint32_t most = 0;
+  for (std::uint32_t v : indices) most = std::max(most, ++valence[v]);
+  return most;
+}
+
 }  // namespace
 
 std::uint16_t quantizeCoordinate(double p, double min, double max) {
@@ -158,7 +167,13 @@ bool encodePayload(const MeshView& mesh, const Box3& box, const PayloadOptions& 
   std::vector<std::uint32_t> indices(mesh.indices, mesh.indices + index_count);
 
   if (options.optimize_order) {
-    meshopt_optimizeVertexCache(indices.data(), indices.data(), index_count, n);
+    // The cache optimizer rescores every triangle of a vertex each time one
+    // is emitted: quadratic in a vertex's valence. Real meshes stay under a
+    // few dozen; a pile of coincident triangles (a million on three
+    // vertices) would take hours, so such meshes keep their order.
+    if (maxValence(indices, n) <= kMaxValenceToReorder) {
+      meshopt_optimizeVertexCache(indices.data(), indices.data(), index_count, n);
+    }
     std::vector<std::uint32_t> remap(n);
     const std::size_t unique = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), index_count, n);
     meshopt_remapIndexBuffer(indices.data(), indices.data(), index_count, remap.data());

@@ -5,6 +5,7 @@
 #include "preprocess/builder/lod_simplifier.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
 #include <cmath>
 
@@ -54,6 +55,28 @@ void compactVertices(Mesh& mesh) {
   mesh = std::move(out);
 }
 
+std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& indices) {
+  // Each triangle rotated so its smallest index comes first (winding kept),
+  // then sorted: equal triangles meet.
+  std::vector<std::array<std::uint32_t, 3>> tris;
+  tris.reserve(indices.size() / 3);
+  for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+    std::uint32_t a = indices[t], b = indices[t + 1], c = indices[t + 2];
+    if (a == b || b == c || a == c) continue;
+    while (a > b || a > c) {
+      const std::uint32_t first = a;
+      a = b, b = c, c = first;
+    }
+    tris.push_back({a, b, c});
+  }
+  std::sort(tris.begin(), tris.end());
+  tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
+  std::vector<std::uint32_t> out;
+  out.reserve(3 * tris.size());
+  for (const auto& t : tris) out.insert(out.end(), t.begin(), t.end());
+  return out;
+}
+
 float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
                    float max_relative_error) {
   const glm::dvec3 centre = bounds(in).center();
@@ -63,15 +86,19 @@ float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mo
     xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y), xyz[3 * v + 2] = static_cast<float>(p.z);
   }
   const float scale = meshopt_simplifyScale(xyz.data(), in.positions.size(), 12);
-  std::vector<unsigned int> dst(in.indices.size());
+  const std::vector<std::uint32_t> src = distinctTriangles(in.indices);
+  std::vector<unsigned int> dst(src.size());
   float relative_error = 0.f;
   std::size_t count = 0;
-  if (mode == SimplifyMode::kSloppy) {
-    count = meshopt_simplifySloppy(dst.data(), in.indices.data(), in.indices.size(), xyz.data(), in.positions.size(), 12,
+  if (src.size() <= 3 * target_triangles) {  // the copies alone were over the target
+    dst = src;
+    count = src.size();
+  } else if (mode == SimplifyMode::kSloppy) {
+    count = meshopt_simplifySloppy(dst.data(), src.data(), src.size(), xyz.data(), in.positions.size(), 12,
                                    3 * target_triangles, max_relative_error, &relative_error);
   } else {
     const unsigned int flags = mode == SimplifyMode::kLockBorder ? unsigned{meshopt_SimplifyLockBorder} : 0u;
-    count = meshopt_simplify(dst.data(), in.indices.data(), in.indices.size(), xyz.data(), in.positions.size(), 12,
+    count = meshopt_simplify(dst.data(), src.data(), src.size(), xyz.data(), in.positions.size(), 12,
                              3 * target_triangles, max_relative_error, flags, &relative_error);
   }
   dst.resize(count);

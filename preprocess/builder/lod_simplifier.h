@@ -30,10 +30,19 @@ enum class SimplifyMode {
   kSloppy,      // meshopt_simplifySloppy: any topology, reaches the target
 };
 
-// One step towards `target_triangles`. `out` is compact. Returns the error
-// in metres that meshopt reports (relative error x meshopt_simplifyScale).
-// Positions are handed to meshopt as floats relative to the mesh's box
-// centre, so a model far from the origin keeps its precision.
+// The triangles of `indices` without repeats and without those that use a
+// vertex twice, each rotated to start at its smallest index (winding kept),
+// sorted. A simplifier's input: the finest level keeps every input triangle,
+// but a million copies of one triangle (coincident input) would stall
+// meshoptimizer's edge collapse, and copies add nothing to a coarser level.
+std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& indices);
+
+// One step towards `target_triangles` from distinctTriangles() of `in`, at
+// most `max_relative_error` of the mesh's extent (1: the triangle target
+// alone decides). `out` is compact. Returns the error in metres that meshopt
+// reports (relative error x meshopt_simplifyScale). Positions are handed to
+// meshopt as floats relative to the mesh's box centre, so a model far from
+// the origin keeps its precision.
 float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
                    float max_relative_error = 1.0f);
 
