@@ -41,8 +41,11 @@ std::uint64_t WallMonitor::wallFrame(int t, std::uint64_t server_frame) {
     tile.check_restart = false;
     if (!tile.any_server_frame) {
       tile.run = run_offsets_.size() - 1;  // never drew before: it belongs to the newest run
-    } else if (server_frame <= tile.max_server_frame) {
-      // Frame numbers only grow within one server run: this is a new one.
+    } else if (server_frame < tile.max_server_frame) {
+      // Frame numbers never fall within one server run: this is a new one.
+      // (Equal is the same run: a reconnected link repeats its last frame's
+      // statistics, or its thumbnail arrives late. A run that drew only its
+      // frame 0 before another run began is taken for the same run.)
       tile.run += 1;
       tile.any_server_frame = false;
       tile.max_server_frame = 0;
@@ -154,6 +157,12 @@ void WallMonitor::apply(const HubEvent& event) {
       ++version_;
       break;
     case HubEvent::Kind::kFrameStats: {
+      // After a reconnection a server sends its last frame's statistics
+      // again (the original may have been lost with the link); a copy of a
+      // row already received is dropped here.
+      if (tile.any_stats && event.stats.frame == tile.last_stats_frame && event.stats.seq == tile.reported_seq) {
+        break;
+      }
       if (event.stats.seq > sent_seq_) {
         ++stale_rows_;
         if (!tile.warned_stale) {
@@ -186,6 +195,8 @@ void WallMonitor::apply(const HubEvent& event) {
       if (csv_ != nullptr) csv_->write(row);
       tile.recent.add(row.received_s, row.stats.frame_ms, row.stats.barrier_ms);
       tile.reported_seq = std::max(tile.reported_seq, row.stats.seq);
+      tile.any_stats = true;
+      tile.last_stats_frame = event.stats.frame;
       if (!any_frame_ || row.stats.frame > last_frame_) last_frame_ = row.stats.frame;
       any_frame_ = true;
       if (aggregator_.tilesReported(row.stats.frame) == wall_.tileCount()) {

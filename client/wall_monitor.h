@@ -124,6 +124,8 @@ class WallMonitor {
     TileRecentStats recent;
     // Server run bookkeeping (see the file comment).
     bool check_restart = false;  // reconnected: the next frame number tells run from link
+    bool any_stats = false;           // a stats row was taken from this tile
+    std::uint64_t last_stats_frame = 0;  // its frame, as the server numbers it
     bool any_server_frame = false;
     std::uint64_t max_server_frame = 0;  // as the server numbers it, this run
     std::size_t run = 0;

@@ -52,6 +52,13 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   bool welcomed = false;
   std::map<std::uint64_t, proto::CameraMsg> cameras;  // seq -> camera, current session
   std::deque<std::vector<std::uint8_t>> stats_queue;
+  // The last frame's statistics, sent again after a reconnection to the same
+  // client session: the report of a frame drawn while the link was down (or
+  // lost with the dying socket's buffers) would otherwise never arrive, and
+  // a lockstep client would wait for it forever. The client drops the copy
+  // when it had the original.
+  std::vector<std::uint8_t> last_stats;
+  std::uint64_t last_stats_session = 0;
   bool thumb_pending = false;
   RgbImage thumb_tile;
   int thumb_factor = 8;
@@ -194,6 +201,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
         cameras.clear();
       }
       welcomed = true;
+      if (!last_stats.empty() && last_stats_session == st.session) stats_queue.push_back(last_stats);
       return true;
     }
     if (auto* c = std::get_if<proto::CameraMsg>(&m)) {
@@ -338,8 +346,10 @@ void ClientLink::sendStats(const proto::FrameStats& stats, std::uint64_t session
   auto impl = impl_;
   {
     std::lock_guard<std::mutex> lock(impl->mutex);
+    impl->last_stats = proto::encode(stats);
+    impl->last_stats_session = session;
     if (!impl->st.connected || !impl->welcomed || session != impl->st.session) return;
-    impl->stats_queue.push_back(proto::encode(stats));
+    impl->stats_queue.push_back(impl->last_stats);
     while (impl->stats_queue.size() > kMaxQueuedStats) impl->stats_queue.pop_front();
   }
   asio::post(impl->io, [impl] { impl->pump(); });

@@ -208,7 +208,9 @@ try:
     logs[1].flush()
     with open(os.path.join(out, "servers_B.log")) as f:
         text_b = f.read()
-    check(text_b.count("did not complete within 5 s (--peer-timeout)") == 3,
+    # The hung rank stops the others either in the frame collective or while
+    # they wait for it to share the agreed camera; either way --peer-timeout.
+    check(text_b.count("within 5 s (--peer-timeout)") == 3,
           "each of the 3 waiting ranks of job B said why it exits")
 
     # 4. Job C finishes the path.
