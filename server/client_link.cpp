@@ -194,14 +194,19 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
              std::to_string(hello.tile_count));
         return false;
       }
-      std::lock_guard<std::mutex> lock(mutex);
-      if (w->session != st.session) {
-        st.session = w->session;
-        st.latest_seq = 0;
-        cameras.clear();
+      bool repeat = false;
+      {
+        std::lock_guard<std::mutex> lock(mutex);
+        if (w->session != st.session) {
+          st.session = w->session;
+          st.latest_seq = 0;
+          cameras.clear();
+        }
+        welcomed = true;
+        repeat = !last_stats.empty() && last_stats_session == st.session;
+        if (repeat) stats_queue.push_back(last_stats);
       }
-      welcomed = true;
-      if (!last_stats.empty() && last_stats_session == st.session) stats_queue.push_back(last_stats);
+      if (repeat) asio::post(io, [self = shared_from_this()] { self->pump(); });
       return true;
     }
     if (auto* c = std::get_if<proto::CameraMsg>(&m)) {
