@@ -81,6 +81,10 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
     error = at(name, 6) + "unknown flags (known: 1 lod meshopt, 2 visibility, 4 zstd, 8 lod cluster)";
     return false;
   }
+  if ((flags & kCellLodMeshopt) && (flags & kCellLodCluster)) {
+    error = at(name, 6) + "flags ask for levels by meshopt and by vertex clustering at once";
+    return false;
+  }
   if (load<std::uint32_t>(p, 8) != n) {
     error = at(name, 8) + std::to_string(load<std::uint32_t>(p, 8)) + " cells for a hierarchy of " +
             std::to_string(n) + " nodes (the file belongs to another dataset)";
@@ -117,6 +121,12 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
     error = at(name, 17) + "normal bits must be 8 or 16";
     return false;
   }
+  for (std::size_t o = 18; o < kCellsHeaderBytes; ++o) {
+    if (p[o] != 0) {
+      error = at(name, o) + "reserved header byte is not zero";
+      return false;
+    }
+  }
   c.cells.resize(n);
   for (std::size_t i = 0; i < n; ++i) {
     const std::size_t o = kCellsHeaderBytes + i * kCellRecordBytes;
@@ -125,6 +135,12 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
     cell.size_m = load<double>(p, o + 24);
     cell.cell_depth = load<std::uint8_t>(p, o + 32);
     const std::string where = at(name, o) + "cell of node " + std::to_string(i) + ": ";
+    for (std::size_t r = 33; r < kCellRecordBytes; ++r) {
+      if (p[o + r] != 0) {
+        error = at(name, o + r) + "cell of node " + std::to_string(i) + ": reserved byte is not zero";
+        return false;
+      }
+    }
     if (!std::isfinite(cell.min.x) || !std::isfinite(cell.min.y) || !std::isfinite(cell.min.z) ||
         !std::isfinite(cell.size_m) || !(cell.size_m > 0.0) || !std::isfinite(cell.min.x + cell.size_m)) {
       error = where + "not a finite cube of positive size";

@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# Builds the whole project with AddressSanitizer and UndefinedBehaviorSanitizer
+# (GCC, the compiler of the ordinary build; the clang fuzz build covers the
+# same decoders under clang's sanitizers) in build-asan and runs the CTest
+# suite under them. Undefined behaviour stops the process
+# (-fno-sanitize-recover=all), so it fails the test it happens in; so does
+# any memory error and, at exit, any leak. Reports that come from the system's
+# libraries (Mesa/llvmpipe, MPICH and what they load) are suppressed by name
+# in scripts/sanitizers/*.supp, never our code. Prints the build and test
+# times.
+# Usage: scripts/sanitize.sh [--quick] [extra ctest arguments]
+#   --quick  unit tests only: leaves out the tests labelled "mpi" (the
+#            integration tests, the MPI tests and the benchmarks' small modes)
+# Environment: TESSERA_ASAN_BUILD_DIR (default build-asan), TESSERA_ASAN_JOBS
+# (default 2).
+set -euo pipefail
+root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+build=${TESSERA_ASAN_BUILD_DIR:-$root/build-asan}
+jobs=${TESSERA_ASAN_JOBS:-2}
+quick=0
+ctest_args=()
+for a in "$@"; do
+  if [[ $a == --quick ]]; then quick=1; else ctest_args+=("$a"); fi
+done
+flags="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1"
+
+start=$SECONDS
+if [[ ! -f $build/CMakeCache.txt ]]; then
+  mkdir -p "$build"
+  CC=gcc CXX=g++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
+    -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_C_FLAGS="$flags" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
+    -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >"$build/configure.log" 2>&1 ||
+    { cat "$build/configure.log"; exit 1; }
+fi
+cmake --build "$build" -j"$jobs"
+build_s=$((SECONDS - start))
+
+supp=$root/scripts/sanitizers
+export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:${ASAN_OPTIONS:-}"
+export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
+export UBSAN_OPTIONS="suppressions=$supp/ubsan.supp:print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
+if ((quick)); then ctest_args=(-LE mpi "${ctest_args[@]}"); fi
+
+start=$SECONDS
+status=0
+cd "$build"
+if [[ -z ${DISPLAY:-} ]] && command -v xvfb-run >/dev/null; then
+  xvfb-run -a -s "-screen 0 1920x1200x24" ctest --output-on-failure "${ctest_args[@]}" || status=$?
+else
+  ctest --output-on-failure "${ctest_args[@]}" || status=$?
+fi
+test_s=$((SECONDS - start))
+mode=full; ((quick)) && mode=quick
+echo "sanitize.sh ($mode): build ${build_s} s, tests ${test_s} s"
+if ((status != 0)); then
+  echo "sanitize.sh: tests failed under ASan/UBSan (exit $status); see the output above" >&2
+  exit "$status"
+fi
+echo "sanitize.sh: clean under AddressSanitizer, LeakSanitizer and UndefinedBehaviorSanitizer"
