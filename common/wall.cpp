@@ -213,8 +213,9 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
 
   const glm::dvec3 right = cfg.bottom_right_m - cfg.bottom_left_m;
   const glm::dvec3 up = cfg.top_left_m - cfg.bottom_left_m;
-  if (glm::length(right) <= 0 || glm::length(up) <= 0) {
-    refuse(source, "wall", "corners must span a rectangle of non-zero width and height");
+  if (!(glm::length(right) > 0) || !(glm::length(up) > 0) || !std::isfinite(glm::length(right)) ||
+      !std::isfinite(glm::length(up))) {
+    refuse(source, "wall", "corners must span a rectangle of finite, non-zero width and height");
   }
   if (std::abs(glm::dot(glm::normalize(right), glm::normalize(up))) > 1e-6) {
     refuse(source, "wall", "bottom_right_m - bottom_left_m must be perpendicular to top_left_m - bottom_left_m");
@@ -226,6 +227,22 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
   if (cfg.bezel_y_m * (cfg.rows - 1) >= cfg.heightM()) {
     refuse(source, "wall.bezel_m[1]", "bezels leave no room for the tiles; the wall is " +
                                            std::to_string(cfg.heightM()) + " m high");
+  }
+
+  // The full wall image (wallWidthPx/wallHeightPx) must stay small enough for
+  // int pixel arithmetic everywhere: bezels far wider than the tiles would
+  // overflow it.
+  const auto wallPx = [](int count, int tile_px, double span_m, double bezel_m) {
+    const double tile_m = (span_m - bezel_m * (count - 1)) / count;
+    return static_cast<double>(count) * tile_px + (count - 1) * std::round(bezel_m * tile_px / tile_m);
+  };
+  if (!(wallPx(cfg.columns, cfg.tile_width_px, cfg.widthM(), cfg.bezel_x_m) <= kMaxWallImagePx)) {
+    refuse(source, "wall.bezel_m[0]", "the whole wall would be wider than " + std::to_string(kMaxWallImagePx) +
+                                          " pixels at the tiles' pixel density");
+  }
+  if (!(wallPx(cfg.rows, cfg.tile_height_px, cfg.heightM(), cfg.bezel_y_m) <= kMaxWallImagePx)) {
+    refuse(source, "wall.bezel_m[1]", "the whole wall would be higher than " + std::to_string(kMaxWallImagePx) +
+                                          " pixels at the tiles' pixel density");
   }
 
   const int n = cfg.columns * cfg.rows;

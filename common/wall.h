@@ -75,11 +75,16 @@ struct WallConfig {
   int tileOffsetYPx(int tile) const;
 };
 
+// Largest width or height of the whole wall's image (WallConfig::wallWidthPx,
+// bezels included) that a configuration may ask for.
+constexpr int kMaxWallImagePx = 1 << 24;
+
 // Parses and validates. Throws ConfigError naming `source` (a file name) and
 // the field. Checks: required fields present with the right types, positive
 // grid and pixel sizes, non-negative bezels that leave room for the tiles,
-// perpendicular corners, every (column,row) in range and used exactly once
-// (tiles never overlap), ranks a permutation of 0..n-1.
+// perpendicular corners spanning a finite rectangle, a whole-wall image of at
+// most kMaxWallImagePx a side, every (column,row) in range and used exactly
+// once (tiles never overlap), ranks a permutation of 0..n-1.
 WallConfig parseWallConfig(const std::string& json_text, const std::string& source);
 WallConfig loadWallConfig(const std::string& path);
 

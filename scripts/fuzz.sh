@@ -2,7 +2,8 @@
 # Builds the libFuzzer targets of tests/fuzz with clang (AddressSanitizer and
 # UndefinedBehaviorSanitizer included) in build-fuzz and runs each target for
 # a fixed time, one after the other. Each starts from its stored inputs
-# (tests/fuzz/corpus/<target>, tests/fuzz/regressions/<target>); inputs that
+# (tests/fuzz/corpus/<target>, tests/fuzz/regressions/<target>), with the
+# dictionary tests/fuzz/dict/<target>.dict where there is one; inputs that
 # find new coverage go to build-fuzz/fuzz-corpus/<target>, outside the
 # repository, so later runs build on them. Prints per target the executions
 # and the corpus size, then the totals. Exits non-zero when a target crashes,
@@ -68,11 +69,13 @@ for t in "${targets[@]}"; do
   mkdir -p "$work" "$artifacts"
   seeds=("$root/tests/fuzz/corpus/$t")
   [[ -d $root/tests/fuzz/regressions/$t ]] && seeds+=("$root/tests/fuzz/regressions/$t")
+  dict=()
+  [[ -f $root/tests/fuzz/dict/$t.dict ]] && dict=(-dict="$root/tests/fuzz/dict/$t.dict")
   log=$build/fuzz-$t.log
   status=0
   # shellcheck disable=SC2086
   "$build/bin/fuzz_$t" "$work" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-    -max_len=16384 -print_final_stats=1 -artifact_prefix="$artifacts/" ${TESSERA_FUZZ_ARGS:-} >"$log" 2>&1 ||
+    -max_len=16384 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dict[@]}" ${TESSERA_FUZZ_ARGS:-} >"$log" 2>&1 ||
     status=$?
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   done_line=$(grep -E '^#[0-9]+[[:space:]]+(DONE|INITED)' "$log" | tail -1 || true)

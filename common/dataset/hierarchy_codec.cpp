@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 #include <xxhash.h>
 
@@ -261,6 +262,25 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
     if (!finite(n.origin)) {
       error = atNode(name, base + kNodeOrigin, i) + "origin is not finite";
       return false;
+    }
+    // Payload positions decode as floats relative to the origin: the box's
+    // extent must be finite as a float, and the origin inside the box.
+    {
+      const glm::dvec3 extent = n.box.max - n.box.min;
+      const double largest = std::max({extent.x, extent.y, extent.z});
+      if (!(largest < static_cast<double>(std::numeric_limits<float>::max()))) {
+        error = atNode(name, base + kNodeBoxMin, i) + "box extent " + fmt(largest) +
+                " m is too large for float positions";
+        return false;
+      }
+      const double tol = 1e-6 * largest + 1e-9;
+      for (int a = 0; a < 3; ++a) {
+        if (!(n.origin[a] >= n.box.min[a] - tol && n.origin[a] <= n.box.max[a] + tol)) {
+          error = atNode(name, base + kNodeOrigin + 8 * a, i) + "origin " + fmt(n.origin[a]) + " on axis " +
+                  "xyz"[a] + " is outside the box";
+          return false;
+        }
+      }
     }
     // The tree: node 0 is the root; every other node's parent comes before it
     // and lists it in its contiguous child range. So each node has exactly one

@@ -164,6 +164,7 @@ void textSeeds(const fs::path& source_dir) {
   for (const auto& e : fs::directory_iterator(source_dir / "config" / "paths")) {
     if (e.is_regular_file()) put("camera_path", e.path().filename().string(), dataset::test::readFile(e.path().string()));
   }
+  put("camera_path", "extreme_times.path", "-1e308  0 0 5  1 0 5  0 0 1  50\n1e308  0 0 5  1 0 5  0 0 1  50\n");
   put("camera_path", "one_key.path", "0 0 0 5  0 0 0  0 1 0  60\n");
   put("camera_path", "spline.path",
       "# time eye target up fov\n0 -10 0 2  0 0 0  0 0 1  40\n1.5 0 -10 2 0 0 0 0 0 1 45 # comment\n"
