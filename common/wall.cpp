@@ -173,7 +173,15 @@ int WallConfig::tileOffsetYPx(int tile) const {
 WallConfig parseWallConfig(const std::string& json_text, const std::string& source) {
   json root;
   try {
-    root = json::parse(json_text);
+    // Refuse deep nesting while parsing: values are printed in messages, and
+    // printing recurses once per level.
+    constexpr int kMaxDepth = 32;
+    root = json::parse(json_text, [&source](int depth, json::parse_event_t, json&) {
+      if (depth > kMaxDepth) {
+        throw ConfigError(source + ": JSON nested deeper than " + std::to_string(kMaxDepth) + " levels");
+      }
+      return true;
+    });
   } catch (const json::parse_error& e) {
     throw ConfigError(source + ": not valid JSON at byte " + std::to_string(e.byte) + ": " + e.what());
   }
