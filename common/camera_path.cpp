@@ -62,7 +62,10 @@ CameraPath CameraPath::parse(const std::string& text, const std::string& source)
       throw ConfigError(where + "time " + token + " must be greater than the previous keyframe's " +
                         std::to_string(path.keys_.back().time_s));
     }
-    if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0)) {
+    // In radians as sample() converts it, too: a tiny positive number of
+    // degrees must not become 0 radians (the servers refuse such a camera).
+    const double fov_rad = k.fov_y_deg * kPi / 180.0;
+    if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0) || !(fov_rad > 0.0 && fov_rad < kPi)) {
       throw ConfigError(where + "fov_y_deg must be in (0, 180)");
     }
     const glm::dvec3 dir = k.target - k.eye;

@@ -40,6 +40,7 @@ class Reader {
   bool short_ = false;
 };
 
+constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kHelloBytes = 24;
 constexpr std::size_t kStatsBytes = 116;
 constexpr std::size_t kThumbHeaderBytes = 24;
@@ -218,7 +219,7 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
         error = "camera " + std::to_string(c.seq) + " has a non-finite position or a non-unit orientation";
         return false;
       }
-      if (!(cam.fov_y_rad > 0.0 && cam.fov_y_rad < 3.14159) || !(cam.near_m > 0.0) ||
+      if (!(cam.fov_y_rad > 0.0 && cam.fov_y_rad < kPi) || !(cam.near_m > 0.0) ||
           !(cam.far_m > cam.near_m) || !std::isfinite(cam.far_m)) {
         error = "camera " + std::to_string(c.seq) +
                 " needs 0 < fov_y_rad < pi and 0 < near_m < far_m < infinity";

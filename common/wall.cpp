@@ -184,6 +184,8 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     });
   } catch (const json::parse_error& e) {
     throw ConfigError(source + ": not valid JSON at byte " + std::to_string(e.byte) + ": " + e.what());
+  } catch (const json::exception& e) {  // e.g. a number beyond the double range
+    throw ConfigError(source + ": not valid JSON: " + e.what());
   }
   if (!root.is_object()) refuse(source, "(top level)", "expected an object with \"wall\" and \"tiles\"");
   refuseUnknownKeys(root, "", source, {"name", "wall", "tiles"});

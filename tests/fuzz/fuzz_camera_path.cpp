@@ -2,13 +2,15 @@
 // the path file's text. Checked: refusals are ConfigErrors naming the
 // source; an accepted path has keyframes as the header promises (times
 // strictly increasing, 0 < fov < 180, finite numbers), samples anywhere on
-// it (and past its ends) are finite cameras with a unit orientation and a
-// field of view in (0, pi), and toText() parses back to the same keyframes.
+// it (and past its ends) are finite cameras with a unit orientation that the
+// wire protocol's decoder accepts (as the servers receive them), and toText()
+// parses back to the same keyframes.
 #include <cmath>
 #include <cstring>
 #include <string>
 
 #include "common/camera_path.h"
+#include "common/protocol.h"
 #include "common/wall.h"  // ConfigError
 #include "tests/fuzz/fuzz_util.h"
 
@@ -56,7 +58,17 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     const glm::dquat& q = c.orientation;
     const double q2 = q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z;
     FUZZ_CHECK(std::isfinite(q2) && std::fabs(q2 - 1.0) < 1e-6);
-    FUZZ_CHECK(c.fov_y_rad > 0 && c.fov_y_rad < 3.14159266);
+    // The client sends this camera to the servers: their decoder must take it.
+    tessera::proto::CameraMsg msg;
+    msg.seq = 1;
+    msg.camera = c;
+    tessera::proto::Message decoded;
+    std::string error;
+    const std::vector<std::uint8_t> frame = tessera::proto::encode(msg);
+    if (!tessera::proto::decodeFrame(frame.data(), frame.size(), decoded, error)) {
+      std::fprintf(stderr, "sampled camera refused by the protocol: %s\n", error.c_str());
+      FUZZ_CHECK(false);
+    }
   }
   const tessera::CameraPath again = tessera::CameraPath::parse(path.toText(), "fuzz.path (written back)");
   FUZZ_CHECK(sameKeys(path, again));
