@@ -119,12 +119,19 @@ Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
   }
   // A spline can bring eye and target close or make up parallel; keep the
   // previous key's direction in that case.
+  // The same for an up that interpolates to (nearly) zero, and a tiny up is
+  // made unit length first. The camera is built at the origin and moved to
+  // the eye: eye + dir would lose a short dir far from the origin.
   glm::dvec3 dir = target - eye;
-  if (glm::length(dir) < 1e-9) dir = keys_.front().target - keys_.front().eye;
-  if (glm::length(glm::cross(glm::normalize(dir), glm::normalize(up))) < 1e-6) {
-    up = std::abs(dir.z) < 0.9 * glm::length(dir) ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
+  if (!(glm::length(dir) >= 1e-9)) dir = keys_.front().target - keys_.front().eye;
+  dir = glm::normalize(dir);
+  const double up_len = glm::length(up);
+  up = up_len > 0.0 && std::isfinite(up_len) ? up / up_len : glm::dvec3(0.0);
+  if (!(glm::length(glm::cross(dir, up)) >= 1e-6)) {
+    up = std::abs(dir.z) < 0.9 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
   }
-  Camera c = lookAt(eye, eye + dir, up, fov * kPi / 180.0);
+  Camera c = lookAt(glm::dvec3(0.0), dir, up, fov * kPi / 180.0);
+  c.position = eye;
   c.near_m = near_m;
   c.far_m = far_m;
   return c;
