@@ -40,7 +40,12 @@ supp=$root/scripts/sanitizers
 export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:${ASAN_OPTIONS:-}"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 export UBSAN_OPTIONS="suppressions=$supp/ubsan.supp:print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
+# Tests that measure the process's resident memory cannot pass under ASan
+# (shadow memory and the free quarantine multiply it); they run in the
+# ordinary build.
+rss_tests='^(Builder\.PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnderIt|ooc_memory)$'
 if ((quick)); then ctest_args=(-LE mpi "${ctest_args[@]}"); fi
+ctest_args=(-E "$rss_tests" "${ctest_args[@]}")
 
 start=$SECONDS
 status=0

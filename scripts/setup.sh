@@ -15,6 +15,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
   libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
   python3-matplotlib                        # benchmark plots (scripts/bench_quality.sh)
+  clang libclang-rt-14-dev                  # fuzz targets with libFuzzer (scripts/fuzz.sh)
 )
 
 missing=()
