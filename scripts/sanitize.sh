@@ -37,7 +37,12 @@ cmake --build "$build" -j"$jobs"
 build_s=$((SECONDS - start))
 
 supp=$root/scripts/sanitizers
-export ASAN_OPTIONS="detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:${ASAN_OPTIONS:-}"
+# dlclose() that keeps libraries mapped (keep_loaded.c), so that leaks of an
+# unloaded driver are still attributed to it. Not instrumented, hence
+# verify_asan_link_order=0.
+gcc -shared -fPIC -O2 -o "$build/keep_loaded.so" "$supp/keep_loaded.c"
+export LD_PRELOAD="$build/keep_loaded.so${LD_PRELOAD:+:$LD_PRELOAD}"
+export ASAN_OPTIONS="verify_asan_link_order=0:detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:${ASAN_OPTIONS:-}"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 export UBSAN_OPTIONS="suppressions=$supp/ubsan.supp:print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 # Tests that measure the process's resident memory cannot pass under ASan
