@@ -17,6 +17,9 @@ namespace tessera {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Largest magnitude of any number in a path: the spline's arithmetic on
+// coordinates, times and up vectors stays far from overflow.
+constexpr double kMaxMagnitude = 1e12;
 
 glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dvec3& p2, const glm::dvec3& p3,
                       double t) {
@@ -43,6 +46,9 @@ CameraPath CameraPath::parse(const std::string& text, const std::string& source)
       const double d = std::strtod(token.c_str(), &end);
       if (end == token.c_str() || *end != '\0' || !std::isfinite(d)) {
         throw ConfigError(source + ":" + std::to_string(line_no) + ": \"" + token + "\" is not a finite number");
+      }
+      if (std::fabs(d) > kMaxMagnitude) {
+        throw ConfigError(source + ":" + std::to_string(line_no) + ": \"" + token + "\" is beyond +-1e12");
       }
       v.push_back(d);
     }
@@ -114,7 +120,9 @@ Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
       eye = catmullRom(e0, k1.eye, k2.eye, e3, s);
       target = catmullRom(t0, k1.target, k2.target, t3, s);
       up = glm::mix(k1.up, k2.up, s);
-      fov = k1.fov_y_deg + (k2.fov_y_deg - k1.fov_y_deg) * s;
+      // Clamped: rounding may carry the sum past either key (to 0 for a tiny one).
+      fov = std::clamp(k1.fov_y_deg + (k2.fov_y_deg - k1.fov_y_deg) * s, std::min(k1.fov_y_deg, k2.fov_y_deg),
+                       std::max(k1.fov_y_deg, k2.fov_y_deg));
     }
   }
   // A spline can bring eye and target close or make up parallel; keep the

@@ -9,7 +9,8 @@
 // Eleven numbers per line: the time in seconds (strictly increasing), the eye
 // and the point looked at in world metres, the up direction (need not be unit
 // length, must not be parallel to target - eye) and the vertical field of view
-// of the whole wall in degrees (0 < fov < 180). Between keyframes the eye and
+// of the whole wall in degrees (0 < fov < 180). No number may exceed 1e12 in
+// magnitude (metres or seconds). Between keyframes the eye and
 // target follow a Catmull-Rom spline through the keyframes, up and fov are
 // interpolated linearly. A path needs at least one keyframe.
 #pragma once

@@ -50,7 +50,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (i > 0) FUZZ_CHECK(keys[i].time_s > keys[i - 1].time_s);
   }
   const double t0 = keys.front().time_s, t1 = keys.back().time_s;
-  FUZZ_CHECK(path.durationS() >= 0);  // may be infinite for times near the double range
+  FUZZ_CHECK(std::isfinite(path.durationS()) && path.durationS() >= 0);
   for (int k = -1; k <= 17; ++k) {
     const double t = t0 + (t1 - t0) * k / 16.0;
     const tessera::Camera c = path.sample(std::isfinite(t) ? t : t0, 0.1, 1000.0);
