@@ -2,6 +2,9 @@
 // unnormalised cross product to its three vertices). O(triangles).
 #include "common/mesh.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include <glm/geometric.hpp>
 
 namespace tessera {
@@ -37,7 +40,15 @@ void computeVertexNormals(Mesh& mesh) {
   mesh.normals.resize(mesh.positions.size());
   for (std::size_t i = 0; i < sum.size(); ++i) {
     const double len = glm::length(sum[i]);
-    mesh.normals[i] = len > 0.0 ? glm::vec3(sum[i] / len) : glm::vec3(0.0f, 0.0f, 1.0f);
+    if (len > 0.0 && std::isfinite(len)) {
+      mesh.normals[i] = glm::vec3(sum[i] / len);
+      continue;
+    }
+    // Coordinates near the double range overflow the length (or the sum):
+    // scale a finite sum down first; anything else gets +z, as a zero sum does.
+    const double largest = std::max({std::fabs(sum[i].x), std::fabs(sum[i].y), std::fabs(sum[i].z)});
+    mesh.normals[i] = largest > 0.0 && std::isfinite(largest) ? glm::vec3(glm::normalize(sum[i] / largest))
+                                                              : glm::vec3(0.0f, 0.0f, 1.0f);
   }
 }
 
