@@ -17,6 +17,9 @@ namespace tessera {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Largest magnitude of any number in a path: the spline's arithmetic on
+// coordinates, times and up vectors stays far from overflow.
+constexpr double kMaxMagnitude = 1e12;
 
 glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dvec3& p2, const glm::dvec3& p3,
                       double t) {
@@ -44,6 +47,9 @@ CameraPath CameraPath::parse(const std::string& text, const std::string& source)
       if (end == token.c_str() || *end != '\0' || !std::isfinite(d)) {
         throw ConfigError(source + ":" + std::to_string(line_no) + ": \"" + token + "\" is not a finite number");
       }
+      if (std::fabs(d) > kMaxMagnitude) {
+        throw ConfigError(source + ":" + std::to_string(line_no) + ": \"" + token + "\" is beyond +-1e12");
+      }
       v.push_back(d);
     }
     if (v.empty()) continue;
@@ -62,7 +68,10 @@ CameraPath CameraPath::parse(const std::string& text, const std::string& source)
       throw ConfigError(where + "time " + token + " must be greater than the previous keyframe's " +
                         std::to_string(path.keys_.back().time_s));
     }
-    if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0)) {
+    // In radians as sample() converts it, too: a tiny positive number of
+    // degrees must not become 0 radians (the servers refuse such a camera).
+    const double fov_rad = k.fov_y_deg * kPi / 180.0;
+    if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0) || !(fov_rad > 0.0 && fov_rad < kPi)) {
       throw ConfigError(where + "fov_y_deg must be in (0, 180)");
     }
     const glm::dvec3 dir = k.target - k.eye;
@@ -111,17 +120,26 @@ Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
       eye = catmullRom(e0, k1.eye, k2.eye, e3, s);
       target = catmullRom(t0, k1.target, k2.target, t3, s);
       up = glm::mix(k1.up, k2.up, s);
-      fov = k1.fov_y_deg + (k2.fov_y_deg - k1.fov_y_deg) * s;
+      // Clamped: rounding may carry the sum past either key (to 0 for a tiny one).
+      fov = std::clamp(k1.fov_y_deg + (k2.fov_y_deg - k1.fov_y_deg) * s, std::min(k1.fov_y_deg, k2.fov_y_deg),
+                       std::max(k1.fov_y_deg, k2.fov_y_deg));
     }
   }
   // A spline can bring eye and target close or make up parallel; keep the
   // previous key's direction in that case.
+  // The same for an up that interpolates to (nearly) zero, and a tiny up is
+  // made unit length first. The camera is built at the origin and moved to
+  // the eye: eye + dir would lose a short dir far from the origin.
   glm::dvec3 dir = target - eye;
-  if (glm::length(dir) < 1e-9) dir = keys_.front().target - keys_.front().eye;
-  if (glm::length(glm::cross(glm::normalize(dir), glm::normalize(up))) < 1e-6) {
-    up = std::abs(dir.z) < 0.9 * glm::length(dir) ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
+  if (!(glm::length(dir) >= 1e-9)) dir = keys_.front().target - keys_.front().eye;
+  dir = glm::normalize(dir);
+  const double up_len = glm::length(up);
+  up = up_len > 0.0 && std::isfinite(up_len) ? up / up_len : glm::dvec3(0.0);
+  if (!(glm::length(glm::cross(dir, up)) >= 1e-6)) {
+    up = std::abs(dir.z) < 0.9 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
   }
-  Camera c = lookAt(eye, eye + dir, up, fov * kPi / 180.0);
+  Camera c = lookAt(glm::dvec3(0.0), dir, up, fov * kPi / 180.0);
+  c.position = eye;
   c.near_m = near_m;
   c.far_m = far_m;
   return c;
