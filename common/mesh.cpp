@@ -46,9 +46,10 @@ void computeVertexNormals(Mesh& mesh) {
     }
     // Coordinates near the double range overflow the length (or the sum):
     // scale a finite sum down first; anything else gets +z, as a zero sum does.
-    const double largest = std::max({std::fabs(sum[i].x), std::fabs(sum[i].y), std::fabs(sum[i].z)});
-    mesh.normals[i] = largest > 0.0 && std::isfinite(largest) ? glm::vec3(glm::normalize(sum[i] / largest))
-                                                              : glm::vec3(0.0f, 0.0f, 1.0f);
+    const glm::dvec3& v = sum[i];
+    const double largest = std::max({std::fabs(v.x), std::fabs(v.y), std::fabs(v.z)});
+    const bool finite = std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
+    mesh.normals[i] = finite && largest > 0.0 ? glm::vec3(glm::normalize(v / largest)) : glm::vec3(0.0f, 0.0f, 1.0f);
   }
 }
 
