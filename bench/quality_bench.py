@@ -116,12 +116,7 @@ def main(argv=None):
     title = ("Image error against frame time: plant of %d triangles (seed %d), %s, %s path, %d frames; reference: "
              "conservative, finest level; correct pixel: every channel within %g"
              % (args.triangles, args.seed, os.path.basename(args.wall), args.path, rows[0]["frames"], args.threshold))
-    print()
-    print(title)
-    with open(os.path.join(args.out, "quality_table.txt"), "w") as table:
-        table.write(title + "\n")
-        for out in (sys.stdout, table):
-            wb.print_table(COLUMNS, rows, out)
+    wb.write_table(os.path.join(args.out, "quality_table.txt"), title, COLUMNS, rows)
     plot = os.path.join(args.out, "quality.png")
     plotted = plot_quality(csv_file, plot, title)
     print("CSV: %s, per frame: %s, plot: %s" % (csv_file, os.path.join(args.out, "quality_frames.csv"),
@@ -171,14 +166,6 @@ def sweep(tools, args, path, dataset):
     return rows, frame_entries
 
 
-class _NotPlotted:
-    def __init__(self, reason):
-        self.reason = reason
-
-    def __bool__(self):
-        return False
-
-
 def pareto(points):
     """Indices of the points no other point beats in both time (lower) and
     accuracy (higher)."""
@@ -200,7 +187,7 @@ def plot_quality(csv_file, png, title):
     reference = [r for r in rows if r["setting"].startswith("reference")]
     rows = [r for r in rows if not r["setting"].startswith("reference")]
     if not rows:
-        return _NotPlotted("no setting has both a frame time and an image error")
+        return wb.NotPlotted("no setting has both a frame time and an image error")
     labels = [r["setting"] for r in rows]
     times = [float(r["frame_ms_median"]) for r in rows]
     wrong = [100.0 - float(r["correct_pct_mean"]) for r in rows]
@@ -252,7 +239,7 @@ def plot_quality(csv_file, png, title):
         return True
     gnuplot = shutil.which("gnuplot")
     if gnuplot is None:
-        return _NotPlotted("neither python3-matplotlib nor gnuplot is installed; scripts/setup.sh installs them")
+        return wb.NotPlotted("neither python3-matplotlib nor gnuplot is installed; scripts/setup.sh installs them")
     data = png + ".dat"
     shown, _ = floor(wrong)
     with open(data, "w") as f:
@@ -270,7 +257,7 @@ def plot_quality(csv_file, png, title):
     ])
     proc = subprocess.run([gnuplot], input=script, text=True, capture_output=True)
     if proc.returncode != 0 or not os.path.exists(png):
-        return _NotPlotted("gnuplot failed: " + proc.stderr.strip())
+        return wb.NotPlotted("gnuplot failed: " + proc.stderr.strip())
     return True
 
 

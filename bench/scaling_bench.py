@@ -218,14 +218,6 @@ def add_ratios(rows):
             r["ooc_speedup"] = everything["frame_ms_median"] / r["frame_ms_median"]
 
 
-class _NotPlotted:
-    def __init__(self, reason):
-        self.reason = reason
-
-    def __bool__(self):
-        return False
-
-
 def plot_scaling(rows, png, title):
     """scaling.png: per mode, frame time (wall clock, and the slowest tile's
     CPU time that predicts a cluster) and efficiency against server count."""
@@ -234,7 +226,7 @@ def plot_scaling(rows, png, title):
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
     except ImportError:
-        return _NotPlotted("python3-matplotlib is not installed; scripts/setup.sh installs it")
+        return wb.NotPlotted("python3-matplotlib is not installed; scripts/setup.sh installs it")
     modes = sorted({r["mode"] for r in rows}, key=lambda m: m != "strong")
     runs = sorted({r["run"] for r in rows}, key=lambda n: n != "out of core")
     fig, axes = plt.subplots(2, len(modes), figsize=(7 * len(modes), 10), squeeze=False)
@@ -377,12 +369,7 @@ def main(argv=None):
              "%dx%d pixels in all; weak: %dx%d per tile; %d cores on this machine"
              % (args.triangles, args.seed, args.path, rows[0]["frames"], args.rate, args.warmup, args.total_px[0],
                 args.total_px[1], args.tile_px[0], args.tile_px[1], os.cpu_count() or 0))
-    print()
-    print(title)
-    with open(os.path.join(args.out, "scaling_table.txt"), "w") as table:
-        table.write(title + "\n")
-        for out in (sys.stdout, table):
-            wb.print_table(COLUMNS, rows, out)
+    wb.write_table(os.path.join(args.out, "scaling_table.txt"), title, COLUMNS, rows)
     png = os.path.join(args.out, "scaling.png")
     plotted = plot_scaling(rows, png, title)
     print("CSV: %s, table: %s, plot: %s" % (csv_file, os.path.join(args.out, "scaling_table.txt"),

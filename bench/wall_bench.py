@@ -448,6 +448,26 @@ def print_table(columns, rows, out=sys.stdout):
             out.write("  ".join("-" * w for w in widths) + "\n")
 
 
+class NotPlotted:
+    """A false value standing for a plot that was not drawn; .reason says why."""
+
+    def __init__(self, reason):
+        self.reason = reason
+
+    def __bool__(self):
+        return False
+
+
+def write_table(file_name, title, columns, rows):
+    """Prints the title and table to the terminal and writes both to file_name."""
+    print()
+    print(title)
+    with open(file_name, "w") as table:
+        table.write(title + "\n")
+        for out in (sys.stdout, table):
+            print_table(columns, rows, out)
+
+
 def write_csv(file_name, columns, rows):
     with open(file_name, "w", newline="") as f:
         writer = csv.writer(f)
