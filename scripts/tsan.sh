@@ -1,7 +1,14 @@
 #!/usr/bin/env bash
-# Builds the geometry cache tests (tests/ooc) with ThreadSanitizer in their
-# own build directory and runs them; exits non-zero on a failed test or any
-# ThreadSanitizer report. Only the targets those tests need are built.
+# Builds the threaded code's tests with ThreadSanitizer in their own build
+# directory and runs them; exits non-zero on a failed test or any
+# ThreadSanitizer report (system libraries that are not instrumented are
+# suppressed by name in scripts/sanitizers/tsan.supp). Only the targets those
+# tests need are built:
+#   tessera_ooc_tests    the geometry cache and its fetch threads (tests/ooc)
+#   server_link_tests    the server's camera link against the client's tile
+#                        hub over loopback sockets, each on its Asio thread
+#   tessera_client_tests the tile hub against fake tiles, the write queues,
+#                        the client's statistics and monitor
 # Usage: scripts/tsan.sh [gtest arguments, e.g. --gtest_filter=CacheStorm*]
 # Environment: TESSERA_TSAN_BUILD_DIR (default build-tsan), TESSERA_TSAN_JOBS
 # (default 2), CXX (default: the system's c++).
@@ -10,6 +17,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_TSAN_BUILD_DIR:-$root/build-tsan}
 jobs=${TESSERA_TSAN_JOBS:-2}
 flags="-fsanitize=thread -fno-omit-frame-pointer -g -O1"
+targets=(tessera_ooc_tests server_link_tests tessera_client_tests)
 
 if [[ ! -f $build/CMakeCache.txt ]]; then
   mkdir -p "$build"
@@ -18,28 +26,32 @@ if [[ ! -f $build/CMakeCache.txt ]]; then
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >"$build/configure.log" 2>&1 ||
     { cat "$build/configure.log"; exit 1; }
 fi
-cmake --build "$build" --target tessera_ooc_tests -j"$jobs"
+cmake --build "$build" --target "${targets[@]}" -j"$jobs"
 
 log=$(mktemp)
 trap 'rm -f "$log"' EXIT
-export TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1 ${TSAN_OPTIONS:-}"
-run() { "$@" "$build/bin/tessera_ooc_tests" "${gtest_args[@]}" 2>&1 | tee "$log"; return "${PIPESTATUS[0]}"; }
+export TSAN_OPTIONS="halt_on_error=1 exitcode=66 second_deadlock_stack=1 suppressions=$root/scripts/sanitizers/tsan.supp ${TSAN_OPTIONS:-}"
 gtest_args=("$@")
-status=0
-run || status=$?
-# Kernels with wide mmap randomisation break older TSan runtimes before main();
-# without address randomisation the same binary runs.
-if [[ $status -ne 0 ]] && grep -q "unexpected memory mapping" "$log"; then
-  echo "tsan.sh: rerunning without address space randomisation (setarch -R)"
+run() { "$@" "${gtest_args[@]}" 2>&1 | tee -a "$log"; return "${PIPESTATUS[0]}"; }
+for target in "${targets[@]}"; do
   status=0
-  run setarch "$(uname -m)" -R || status=$?
-fi
-if grep -q "WARNING: ThreadSanitizer" "$log"; then
-  echo "tsan.sh: ThreadSanitizer reported a problem (see above)" >&2
-  exit 1
-fi
-if [[ $status -ne 0 ]]; then
-  echo "tsan.sh: tests failed (exit $status)" >&2
-  exit "$status"
-fi
-echo "tsan.sh: tessera_ooc_tests clean under ThreadSanitizer"
+  run "$build/bin/$target" || status=$?
+  # Kernels with wide mmap randomisation break older TSan runtimes before
+  # main(); without address randomisation the same binary runs.
+  if [[ $status -ne 0 ]] && grep -q "unexpected memory mapping" "$log"; then
+    echo "tsan.sh: rerunning $target without address space randomisation (setarch -R)"
+    status=0
+    : >"$log"
+    run setarch "$(uname -m)" -R "$build/bin/$target" || status=$?
+  fi
+  if grep -q "WARNING: ThreadSanitizer" "$log"; then
+    echo "tsan.sh: ThreadSanitizer reported a problem in $target (see above)" >&2
+    exit 1
+  fi
+  if [[ $status -ne 0 ]]; then
+    echo "tsan.sh: $target failed (exit $status)" >&2
+    exit "$status"
+  fi
+  : >"$log"
+done
+echo "tsan.sh: ${targets[*]} clean under ThreadSanitizer"

@@ -4,7 +4,7 @@
 // bounded queue, thumbnails in a one-slot mailbox that newer ones overwrite.
 #include "server/client_link.h"
 
-#include "server/frame_sync.h"  // kNoCapture
+#include "server/no_capture.h"
 
 #include <chrono>
 #include <cstdio>
@@ -322,6 +322,11 @@ void ClientLink::stop(int flush_ms) {
     impl->io.stop();
   });
   impl->thread.join();
+  // The stopped context still holds the aborted handlers of the closed socket
+  // and timer, each keeping a reference to impl: run them (they see
+  // `stopping` or operation_aborted and return) so that impl is freed.
+  impl->io.restart();
+  impl->io.poll();
 }
 
 LinkState ClientLink::state() const {

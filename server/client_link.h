@@ -40,7 +40,7 @@ class ClientLink {
   // kCameraHistory cameras received.
   bool camera(std::uint64_t session, std::uint64_t seq, proto::CameraMsg& out) const;
   // The smallest seq > after_seq of a camera of `session` that carries
-  // kCameraCapture, or kNoCapture (server/frame_sync.h) when none is held.
+  // kCameraCapture, or kNoCapture (server/no_capture.h) when none is held.
   std::uint64_t firstCaptureAfter(std::uint64_t session, std::uint64_t after_seq) const;
 
   // Queued in order; when more than kMaxQueuedStats wait (client slow), the

@@ -10,9 +10,9 @@
 
 #include <mpi.h>
 
-namespace tessera {
+#include "server/no_capture.h"
 
-constexpr std::uint64_t kNoCapture = 0x7fffffffffffffffull;
+namespace tessera {
 
 struct SyncInput {
   std::uint64_t session = 0;  // client session this rank follows; 0: none

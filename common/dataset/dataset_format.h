@@ -122,8 +122,9 @@ bool decodeHierarchy(const std::uint8_t* data, std::size_t size, const std::stri
 // Structural checks of a decoded hierarchy (also run by the writer before it
 // publishes a dataset): a tree in breadth-first order, finite boxes with child
 // boxes inside their parent's, level counts and byte ranges in bounds,
-// monotonic errors (finer level <= coarser; a parent's coarsest error >= each
-// child's coarsest), consistent totals. Offsets in messages are where the
+// monotonic errors (finer level <= coarser; a node's finest error >= the
+// finest of each descendant under its nearest ancestor with geometry),
+// consistent totals. Offsets in messages are where the
 // field sits in the file.
 bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string& error);
 

@@ -1,6 +1,6 @@
 // cells.tsc codec (octree_cells.h). Layout:
 //   header 32 B: u32 "TSDC", u16 version, u16 flags (1 lod meshopt,
-//                2 visibility, 4 zstd), u32 node count, u32 max triangles per
+//                2 visibility, 4 zstd, 8 lod clustering), u32 node count, u32 max triangles per
 //                leaf, u8 max cell depth, u8 normal bits, u8[14] zero
 //   cells 40 B each, hierarchy order: f64[3] min, f64 size, u8 depth, u8[7] zero
 //   trailer 12 B: u64 XXH64 of everything before it, u32 "TSDE"
@@ -117,6 +117,11 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
             " outside 1.." + std::to_string(kMaxLevelTriangles);
     return false;
   }
+  if (c.parameters.max_cell_depth > kMaxCellDepth) {
+    error = at(name, 16) + "max cell depth " + std::to_string(c.parameters.max_cell_depth) + " above " +
+            std::to_string(kMaxCellDepth);
+    return false;
+  }
   if (c.parameters.normal_bits != 8 && c.parameters.normal_bits != 16) {
     error = at(name, 17) + "normal bits must be 8 or 16";
     return false;
@@ -142,7 +147,8 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
       }
     }
     if (!std::isfinite(cell.min.x) || !std::isfinite(cell.min.y) || !std::isfinite(cell.min.z) ||
-        !std::isfinite(cell.size_m) || !(cell.size_m > 0.0) || !std::isfinite(cell.min.x + cell.size_m)) {
+        !std::isfinite(cell.size_m) || !(cell.size_m > 0.0) || !std::isfinite(cell.min.x + cell.size_m) ||
+        !std::isfinite(cell.min.y + cell.size_m) || !std::isfinite(cell.min.z + cell.size_m)) {
       error = where + "not a finite cube of positive size";
       return false;
     }

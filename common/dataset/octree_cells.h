@@ -26,6 +26,8 @@ constexpr std::uint16_t kCellsVersion = 1;
 constexpr std::size_t kCellsHeaderBytes = 32;
 constexpr std::size_t kCellRecordBytes = 40;
 constexpr const char* kCellsFileName = "cells.tsc";
+// The deepest subdivision a build may ask for (--max-cell-depth).
+constexpr int kMaxCellDepth = 200;
 
 // Build parameters a later `add` must reuse so the grown dataset is built
 // like the first one.

@@ -1048,8 +1048,9 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
             std::to_string(options_.max_triangles_per_leaf);
     return false;
   }
-  if (options_.max_cell_depth < 0 || options_.max_cell_depth > 200) {
-    error = "max_cell_depth must be in 0 .. 200, not " + std::to_string(options_.max_cell_depth);
+  if (options_.max_cell_depth < 0 || options_.max_cell_depth > dataset::kMaxCellDepth) {
+    error = "max_cell_depth must be in 0 .. " + std::to_string(dataset::kMaxCellDepth) + ", not " +
+            std::to_string(options_.max_cell_depth);
     return false;
   }
   if (options_.threads < 0 || options_.threads > 256) {

@@ -104,5 +104,28 @@ TEST(OctreeCells, CellsOutsideTheirParentAreRefused) {
   EXPECT_NE(error.find("positive size"), std::string::npos) << error;
 }
 
+TEST(OctreeCells, ADepthCapAbove200AndARootCubeReachingInfinityAreRefused) {
+  OctreeCells c = threeCells();
+  c.parameters.max_cell_depth = 201;
+  std::vector<std::uint8_t> bytes = encodeOctreeCells(c);
+  OctreeCells out;
+  std::string error;
+  EXPECT_FALSE(decodeOctreeCells(bytes.data(), bytes.size(), "c.tsc", threeNodes(), out, error));
+  EXPECT_EQ(error.rfind("c.tsc: byte 16: max cell depth 201 above 200", 0), 0u) << error;
+  c.parameters.max_cell_depth = 200;
+  bytes = encodeOctreeCells(c);
+  EXPECT_TRUE(decodeOctreeCells(bytes.data(), bytes.size(), "c.tsc", threeNodes(), out, error)) << error;
+
+  // The root has no parent to hold it; each axis's far corner must be finite.
+  for (int axis = 0; axis < 3; ++axis) {
+    c = threeCells();
+    c.cells[0].min[axis] = 1.7e308;
+    c.cells[0].size_m = 1.7e308;
+    bytes = encodeOctreeCells(c);
+    EXPECT_FALSE(decodeOctreeCells(bytes.data(), bytes.size(), "c.tsc", threeNodes(), out, error)) << axis;
+    EXPECT_NE(error.find("cell of node 0: not a finite cube"), std::string::npos) << error;
+  }
+}
+
 }  // namespace
 }  // namespace tessera::dataset

@@ -103,3 +103,13 @@ if(TESSERA_IDIFF)
   set_tests_properties(tessera_render_dataset_matches_mesh PROPERTIES FIXTURES_REQUIRED render_dataset_images
                        LABELS "render")
 endif()
+
+# The server's camera link against the client's tile hub over loopback
+# sockets (both real, each on its own Asio thread); scripts/tsan.sh runs it
+# under ThreadSanitizer.
+find_package(Boost 1.74 REQUIRED COMPONENTS system)
+add_executable(server_link_tests client_link_test.cpp ${PROJECT_SOURCE_DIR}/server/client_link.cpp)
+target_include_directories(server_link_tests PRIVATE ${PROJECT_SOURCE_DIR})
+target_link_libraries(server_link_tests PRIVATE
+  tessera_client_lib tessera_common Boost::system Threads::Threads GTest::gtest_main tessera_warnings)
+gtest_discover_tests(server_link_tests PROPERTIES LABELS "net" DISCOVERY_TIMEOUT 60)

@@ -1,0 +1,255 @@
+// The server's ClientLink against the client's TileHub over real loopback
+// sockets: both ends are the production code, each with its own Asio thread,
+// so this is also what scripts/tsan.sh runs for the network code. Cameras
+// reach the link, statistics and thumbnails reach the hub; a new client
+// session is found after the old client goes away and hears only of its own
+// frames; a reconnection to the same session repeats the last statistics;
+// quit reaches the link; stopping a link that never connected returns (and,
+// under LeakSanitizer, frees everything).
+#include "server/client_link.h"
+
+#include <chrono>
+#include <functional>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "client/tile_hub.h"
+#include "common/camera.h"
+#include "common/protocol.h"
+#include "common/wall.h"
+#include "server/no_capture.h"
+
+namespace tessera {
+namespace {
+
+using namespace std::chrono_literals;
+using client::HubEvent;
+using client::TileHub;
+
+constexpr auto kTimeout = 10s;
+
+// 2x1 wall of 64x32 px tiles; links announce 16x8 px thumbnails.
+WallConfig wall2x1() {
+  return parseWallConfig(R"({
+    "name": "2x1",
+    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [2, 0, 0], "top_left_m": [0, 0.5, 0],
+             "columns": 2, "rows": 1, "tile_pixels": [64, 32]}
+  })",
+                         "wall2x1.json");
+}
+
+proto::Hello hello(std::uint32_t tile) {
+  proto::Hello h;
+  h.tile = tile;
+  h.tile_count = 2;
+  h.tile_width_px = 64;
+  h.tile_height_px = 32;
+  h.thumb_width_px = 16;
+  h.thumb_height_px = 8;
+  return h;
+}
+
+proto::CameraMsg camera(std::uint64_t seq, std::uint32_t flags = 0) {
+  proto::CameraMsg c;
+  c.seq = seq;
+  c.flags = flags;
+  c.camera = lookAt({1.0, 2.0, static_cast<double>(seq)}, {0.0, 0.0, 0.0}, {0.0, 0.0, 1.0}, 0.9);
+  return c;
+}
+
+proto::FrameStats stats(std::uint64_t frame, std::uint64_t seq) {
+  proto::FrameStats s;
+  s.tile = 0;
+  s.frame = frame;
+  s.seq = seq;
+  s.frame_ms = 20.0f;
+  return s;
+}
+
+// Polls `done` every 5 ms until it holds or kTimeout passes.
+bool eventually(const std::function<bool()>& done) {
+  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
+  while (!done()) {
+    if (std::chrono::steady_clock::now() > deadline) return false;
+    std::this_thread::sleep_for(5ms);
+  }
+  return true;
+}
+
+// The next event of `kind` for tile 0 (the others are skipped), or an event
+// with tile -1 after kTimeout.
+HubEvent waitFor(TileHub& hub, HubEvent::Kind kind) {
+  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
+  std::vector<HubEvent> events;
+  while (std::chrono::steady_clock::now() < deadline) {
+    events.clear();
+    hub.waitEvents(events, 20ms);
+    for (HubEvent& event : events) {
+      if (event.kind == kind && event.tile == 0) return event;
+    }
+  }
+  return HubEvent{};
+}
+
+// Waits for tile 0's statistics of `frame` (earlier frames are skipped).
+bool statsArrive(TileHub& hub, std::uint64_t frame) {
+  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
+  std::vector<HubEvent> events;
+  while (std::chrono::steady_clock::now() < deadline) {
+    events.clear();
+    hub.waitEvents(events, 20ms);
+    for (const HubEvent& event : events) {
+      if (event.kind == HubEvent::Kind::kFrameStats && event.tile == 0 && event.stats.frame == frame) return true;
+    }
+  }
+  return false;
+}
+
+// A hub on a free loopback port, or on `port` (a restarted client).
+std::unique_ptr<TileHub> startHub(std::uint64_t session, std::uint16_t port = 0) {
+  auto hub = std::make_unique<TileHub>(wall2x1(), session);
+  std::string error;
+  EXPECT_TRUE(hub->start("127.0.0.1", port, error)) << error;
+  return hub;
+}
+
+// Waits until `link` is connected and welcomed into `session`.
+bool welcomed(const ClientLink& link, std::uint64_t session) {
+  return eventually([&] {
+    const LinkState s = link.state();
+    return s.connected && s.session == session;
+  });
+}
+
+TEST(ClientLink, CamerasArriveStatisticsAndThumbnailsGoBack) {
+  constexpr std::uint64_t kSession = 1001;
+  auto hub = startHub(kSession);
+  ClientLink link("127.0.0.1", hub->port(), hello(0));
+  link.start();
+  const HubEvent connected = waitFor(*hub, HubEvent::Kind::kTileConnected);
+  ASSERT_EQ(connected.tile, 0);
+  EXPECT_EQ(connected.hello.thumb_width_px, 16u);
+  ASSERT_TRUE(welcomed(link, kSession));
+
+  for (std::uint64_t seq = 1; seq <= 3; ++seq) hub->sendCamera(camera(seq));
+  hub->sendCamera(camera(4, proto::kCameraCapture));
+  ASSERT_TRUE(eventually([&] { return link.state().latest_seq == 4; }));
+  proto::CameraMsg got;
+  ASSERT_TRUE(link.camera(kSession, 2, got));
+  EXPECT_EQ(got.camera.position, camera(2).camera.position);
+  EXPECT_FALSE(link.camera(kSession + 1, 2, got)) << "a camera of another session";
+  EXPECT_FALSE(link.camera(kSession, 5, got)) << "a camera never sent";
+  EXPECT_EQ(link.firstCaptureAfter(kSession, 0), 4u);
+  EXPECT_EQ(link.firstCaptureAfter(kSession, 4), kNoCapture);
+
+  link.sendStats(stats(0, 4), kSession);
+  const HubEvent report = waitFor(*hub, HubEvent::Kind::kFrameStats);
+  ASSERT_EQ(report.tile, 0);
+  EXPECT_EQ(report.stats.seq, 4u);
+  EXPECT_FLOAT_EQ(report.stats.frame_ms, 20.0f);
+
+  // A 64x32 tile, left half black and right half white, downsampled by 4 on
+  // the link's thread into the announced 16x8 thumbnail.
+  RgbImage tile(64, 32, 0);
+  for (int y = 0; y < 32; ++y) {
+    for (int x = 32; x < 64; ++x) {
+      for (int c = 0; c < 3; ++c) tile.row(y)[x * 3 + c] = 255;
+    }
+  }
+  ASSERT_TRUE(link.thumbnailWanted());
+  link.offerThumbnail(std::move(tile), 4, 0, 4, kSession);
+  const HubEvent thumb = waitFor(*hub, HubEvent::Kind::kThumbnail);
+  ASSERT_EQ(thumb.tile, 0);
+  ASSERT_EQ(thumb.thumbnail.width, 16);
+  ASSERT_EQ(thumb.thumbnail.height, 8);
+  EXPECT_EQ(thumb.thumbnail.rgb[0], 0);
+  EXPECT_EQ(thumb.thumbnail.rgb[(8 * 16 - 1) * 3], 255);
+  EXPECT_EQ(thumb.thumbnail.seq, 4u);
+  EXPECT_EQ(link.thumbnailsSent(), 1u);
+  link.stop();
+}
+
+TEST(ClientLink, ARestartedClientIsFoundAndHearsOnlyOfItsOwnFrames) {
+  constexpr std::uint64_t kFirst = 2001, kSecond = 2002;
+  auto hub = startHub(kFirst);
+  const std::uint16_t port = hub->port();
+  ClientLink link("127.0.0.1", port, hello(0));
+  link.start();
+  ASSERT_TRUE(welcomed(link, kFirst));
+  hub->sendCamera(camera(7));
+  ASSERT_TRUE(eventually([&] { return link.state().latest_seq == 7; }));
+
+  hub.reset();  // the client exits
+  ASSERT_TRUE(eventually([&] { return !link.state().connected; }));
+  auto restarted = startHub(kSecond, port);
+  ASSERT_TRUE(welcomed(link, kSecond)) << "the link did not find the client started on the same port";
+  proto::CameraMsg got;
+  EXPECT_FALSE(link.camera(kFirst, 7, got)) << "the old session's cameras are gone";
+  EXPECT_EQ(link.state().latest_seq, 0u);
+
+  // A frame drawn for the old session is not reported to the new client; one
+  // of its own is.
+  link.sendStats(stats(10, 7), kFirst);
+  restarted->sendCamera(camera(1));
+  ASSERT_TRUE(eventually([&] { return link.state().latest_seq == 1; }));
+  link.sendStats(stats(11, 1), kSecond);
+  const HubEvent report = waitFor(*restarted, HubEvent::Kind::kFrameStats);
+  ASSERT_EQ(report.tile, 0);
+  EXPECT_EQ(report.stats.frame, 11u) << "the first report the new client hears is its own frame";
+  link.stop();
+}
+
+TEST(ClientLink, AReconnectionToTheSameSessionRepeatsTheLastStatistics) {
+  constexpr std::uint64_t kSession = 3001;
+  auto hub = startHub(kSession);
+  const std::uint16_t port = hub->port();
+  ClientLink link("127.0.0.1", port, hello(0));
+  link.start();
+  ASSERT_TRUE(welcomed(link, kSession));
+  link.sendStats(stats(41, 0), kSession);
+  link.sendStats(stats(42, 0), kSession);
+  ASSERT_TRUE(statsArrive(*hub, 42));
+
+  // The connection breaks and the same client session takes the link again
+  // (a socket reset, not a new client): the last report is sent once more,
+  // unasked, since the one of a frame drawn meanwhile could have been lost.
+  hub.reset();
+  ASSERT_TRUE(eventually([&] { return !link.state().connected; }));
+  auto again = startHub(kSession, port);
+  ASSERT_TRUE(welcomed(link, kSession));
+  const HubEvent repeated = waitFor(*again, HubEvent::Kind::kFrameStats);
+  ASSERT_EQ(repeated.tile, 0) << "no statistics after the reconnection";
+  EXPECT_EQ(repeated.stats.frame, 42u);
+  link.stop();
+}
+
+TEST(ClientLink, QuitReachesTheLink) {
+  constexpr std::uint64_t kSession = 4001;
+  auto hub = startHub(kSession);
+  ClientLink link("127.0.0.1", hub->port(), hello(0));
+  link.start();
+  ASSERT_TRUE(welcomed(link, kSession));
+  EXPECT_FALSE(link.state().quit);
+  hub->sendControl(proto::Control{proto::ControlCommand::kQuit, 0});
+  EXPECT_TRUE(eventually([&] { return link.state().quit; }));
+  link.stop();
+}
+
+TEST(ClientLink, StopsWhileNoClientListens) {
+  // A port that was free a moment ago: the link retries every 200 ms.
+  std::uint16_t port = 0;
+  {
+    auto hub = startHub(5001);
+    port = hub->port();
+  }
+  ClientLink link("127.0.0.1", port, hello(0));
+  link.start();
+  std::this_thread::sleep_for(300ms);
+  EXPECT_FALSE(link.state().connected);
+  link.stop(0);
+  link.stop(0);  // a second stop does nothing
+}
+
+}  // namespace
+}  // namespace tessera
