@@ -6,5 +6,5 @@ add_executable(test_common
   image_test.cpp
 )
 target_link_libraries(test_common PRIVATE tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
-gtest_discover_tests(test_common)
+gtest_discover_tests(test_common DISCOVERY_TIMEOUT 60)
 target_compile_definitions(test_common PRIVATE TESSERA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

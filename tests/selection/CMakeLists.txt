@@ -12,7 +12,7 @@ add_executable(test_selection
   test_hierarchy.cpp
 )
 target_link_libraries(test_selection PRIVATE tessera_selection GTest::gtest_main tessera_warnings)
-gtest_discover_tests(test_selection)
+gtest_discover_tests(test_selection DISCOVERY_TIMEOUT 60)
 
 # On a real dataset made by the builder library (which brings in the GL
 # renderer for the visibility coefficients, so it is its own executable).
