@@ -118,6 +118,20 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
       });
     }
     for (std::thread& c : clients) c.join();
+    // The clients can queue their requests faster than the fetch threads
+    // read (much faster under a sanitizer). Until the storm has read enough to
+    // force evictions, one more client asks for random nodes on demand, one
+    // at a time, while the budget is still sampled.
+    {
+      std::mt19937 rng(4321);
+      std::vector<FetchResult> results;
+      const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+      while ((reads.load() <= 100 || evictions.load() == 0) && std::chrono::steady_clock::now() < deadline) {
+        fetcher.request(keys[rng() % keys.size()], Priority::Demand);
+        results.clear();
+        fetcher.poll(results, std::chrono::milliseconds(5));
+      }
+    }
     done = true;
     sampler.join();
     frames.join();
