@@ -77,37 +77,87 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
   return out;
 }
 
-float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
-                   float max_relative_error) {
-  const glm::dvec3 centre = bounds(in).center();
-  std::vector<float> xyz(3 * in.positions.size());
-  for (std::size_t v = 0; v < in.positions.size(); ++v) {
-    const glm::dvec3 p = in.positions[v] - centre;
-    xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y), xyz[3 * v + 2] = static_cast<float>(p.z);
+namespace {
+
+// A mesh handed to meshopt one or more times: positions as floats relative
+// to its box centre (a model far from the origin keeps its precision),
+// meshopt's scale of them, and distinctTriangles() of its indices.
+struct PreparedMesh {
+  const Mesh* mesh = nullptr;
+  std::vector<float> xyz;
+  float scale = 0.f;
+  std::vector<std::uint32_t> triangles;
+
+  explicit PreparedMesh(const Mesh& in) : mesh(&in), xyz(3 * in.positions.size()) {
+    const glm::dvec3 centre = bounds(in).center();
+    for (std::size_t v = 0; v < in.positions.size(); ++v) {
+      const glm::dvec3 p = in.positions[v] - centre;
+      xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y),
+      xyz[3 * v + 2] = static_cast<float>(p.z);
+    }
+    scale = meshopt_simplifyScale(xyz.data(), in.positions.size(), 12);
+    triangles = distinctTriangles(in.indices);
   }
-  const float scale = meshopt_simplifyScale(xyz.data(), in.positions.size(), 12);
-  const std::vector<std::uint32_t> src = distinctTriangles(in.indices);
-  std::vector<unsigned int> dst(src.size());
+};
+
+// `out` = the vertices of `in` that `indices` use, in first-use order, and
+// the indices renumbered to them (compactVertices() without copying `in`).
+void compactInto(const Mesh& in, const std::uint32_t* indices, std::size_t count, Mesh& out) {
+  constexpr std::uint32_t kUnused = 0xffffffffu;
+  std::vector<std::uint32_t> remap(in.positions.size(), kUnused);
+  std::vector<std::uint32_t> order;  // new vertex -> old vertex
+  order.reserve(std::min(count, in.positions.size()));
+  out.indices.resize(count);
+  for (std::size_t i = 0; i < count; ++i) {
+    const std::uint32_t v = indices[i];
+    if (remap[v] == kUnused) {
+      remap[v] = static_cast<std::uint32_t>(order.size());
+      order.push_back(v);
+    }
+    out.indices[i] = remap[v];
+  }
+  out.positions.resize(order.size());
+  for (std::size_t n = 0; n < order.size(); ++n) out.positions[n] = in.positions[order[n]];
+  out.normals.clear();
+  out.colors.clear();
+  if (in.hasNormals()) {
+    out.normals.resize(order.size());
+    for (std::size_t n = 0; n < order.size(); ++n) out.normals[n] = in.normals[order[n]];
+  }
+  if (in.hasColors()) {
+    out.colors.resize(order.size());
+    for (std::size_t n = 0; n < order.size(); ++n) out.colors[n] = in.colors[order[n]];
+  }
+}
+
+float simplifyPrepared(const PreparedMesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
+                       float max_relative_error) {
+  const std::vector<std::uint32_t>& src = in.triangles;
+  const std::size_t vertex_count = in.mesh->positions.size();
   float relative_error = 0.f;
-  std::size_t count = 0;
   if (src.size() <= 3 * target_triangles) {  // the copies alone were over the target
-    dst = src;
-    count = src.size();
-  } else if (mode == SimplifyMode::kSloppy) {
-    count = meshopt_simplifySloppy(dst.data(), src.data(), src.size(), xyz.data(), in.positions.size(), 12,
+    compactInto(*in.mesh, src.data(), src.size(), out);
+    return 0.f;
+  }
+  std::vector<unsigned int> dst(src.size());
+  std::size_t count = 0;
+  if (mode == SimplifyMode::kSloppy) {
+    count = meshopt_simplifySloppy(dst.data(), src.data(), src.size(), in.xyz.data(), vertex_count, 12,
                                    3 * target_triangles, max_relative_error, &relative_error);
   } else {
     const unsigned int flags = mode == SimplifyMode::kLockBorder ? unsigned{meshopt_SimplifyLockBorder} : 0u;
-    count = meshopt_simplify(dst.data(), src.data(), src.size(), xyz.data(), in.positions.size(), 12,
+    count = meshopt_simplify(dst.data(), src.data(), src.size(), in.xyz.data(), vertex_count, 12,
                              3 * target_triangles, max_relative_error, flags, &relative_error);
   }
-  dst.resize(count);
-  out.positions = in.positions;
-  out.normals = in.normals;
-  out.colors = in.colors;
-  out.indices.assign(dst.begin(), dst.end());
-  compactVertices(out);
-  return relative_error * scale;
+  compactInto(*in.mesh, dst.data(), count, out);
+  return relative_error * in.scale;
+}
+
+}  // namespace
+
+float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
+                   float max_relative_error) {
+  return simplifyPrepared(PreparedMesh(in), target_triangles, mode, out, max_relative_error);
 }
 
 constexpr float kFirstLevelRelativeError = 1.0f / 128.0f;
@@ -134,6 +184,12 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
   Mesh soup;
   float child_error_m = 0.f;
   const bool normals = children.front()->mesh.hasNormals(), colors = children.front()->mesh.hasColors();
+  std::size_t corners = 0;
+  for (const LodLevel* c : children) corners += c->mesh.indices.size();
+  soup.indices.reserve(corners);
+  soup.positions.reserve(corners);
+  if (normals) soup.normals.reserve(corners);
+  if (colors) soup.colors.reserve(corners);
   for (const LodLevel* c : children) {
     child_error_m = std::max(child_error_m, c->error_m);
     for (std::uint32_t v : c->mesh.indices) {
@@ -150,26 +206,43 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
     out.mesh = std::move(soup);
     return out;
   }
+  const PreparedMesh prepared(soup);
+  const auto near_target = [&](const Mesh& m) {
+    return m.triangleCount() > 0 && m.triangleCount() <= 2 * target_triangles;
+  };
   float step_m = 0.f;
   const glm::dvec3 size = bounds(soup).size();
   const double extent = std::max({size.x, size.y, size.z});  // what meshopt_simplifyScale measures
   float cap = kFirstLevelRelativeError;
   if (extent > 0.0) cap = std::max(cap, static_cast<float>(2.0 * child_error_m / extent));
   bool done = false;
-  for (; !done && cap < 1.0f; cap *= 8.0f) {
+  for (bool first = true; !done && cap < 1.0f; cap *= 8.0f, first = false) {
+    Mesh free_result;
     for (SimplifyMode mode : {SimplifyMode::kLockBorder, SimplifyMode::kFree}) {
       Mesh candidate;
-      const float e = simplifyOnce(soup, target_triangles, mode, candidate, cap);
-      if (candidate.triangleCount() == 0 || candidate.triangleCount() > 2 * target_triangles) continue;
+      const float e = simplifyPrepared(prepared, target_triangles, mode, candidate, cap);
+      if (!near_target(candidate)) {
+        if (mode == SimplifyMode::kFree) free_result = std::move(candidate);
+        continue;
+      }
       out.mesh = std::move(candidate);
       step_m = e;
       done = true;
       break;
     }
+    if (done || !first || cap * 8.0f >= 1.0f || free_result.triangleCount() == 0) continue;
+    // Over twice the target at the first cap. kFree without a cap, carried
+    // on from where the first cap stopped (a fraction of the gathering):
+    // when that stays over twice the target too, the parts and borders stop
+    // the collapse, not the cap, and the larger caps (each two more passes
+    // over the whole gathering) would not get there either: kSloppy next.
+    Mesh unbounded;
+    simplifyPrepared(PreparedMesh(free_result), target_triangles, SimplifyMode::kFree, unbounded, 1.0f);
+    if (!near_target(unbounded)) break;
   }
   if (!done) {
     Mesh candidate;
-    const float e = simplifyOnce(soup, target_triangles, SimplifyMode::kSloppy, candidate);
+    const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kSloppy, candidate, 1.0f);
     if (candidate.triangleCount() > 0) out.mesh = std::move(candidate), step_m = e;
   }
   if (out.mesh.triangleCount() == 0) out.mesh = std::move(soup);  // nothing simplified: keep the gathered mesh

@@ -39,10 +39,10 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
 
 // One step towards `target_triangles` from distinctTriangles() of `in`, at
 // most `max_relative_error` of the mesh's extent (1: the triangle target
-// alone decides). `out` is compact. Returns the error in metres that meshopt
-// reports (relative error x meshopt_simplifyScale). Positions are handed to
-// meshopt as floats relative to the mesh's box centre, so a model far from
-// the origin keeps its precision.
+// alone decides). `out` is compact and must not be `in`. Returns the error
+// in metres that meshopt reports (relative error x meshopt_simplifyScale).
+// Positions are handed to meshopt as floats relative to the mesh's box
+// centre, so a model far from the origin keeps its precision.
 float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
                    float max_relative_error = 1.0f);
 
@@ -65,8 +65,11 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
 // children merged and welded, simplified to about `target_triangles` under
 // an error cap that starts at twice the children's error (or 1/128 of the
 // extent) and grows eightfold until kLockBorder or kFree gets within twice
-// the target; kSloppy without a cap is the last resort. Error = max(the
-// children's errors) + this step's error.
+// the target; kSloppy without a cap is the last resort, taken already after
+// the first cap when kFree without a cap, carried on from that cap's
+// result, stays over twice the target too (then the parts and borders stop
+// the collapse, not the cap). The gathering is prepared for meshopt once for
+// all these calls. Error = max(the children's errors) + this step's error.
 LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
 
 }  // namespace tessera::builder
