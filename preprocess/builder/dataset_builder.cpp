@@ -1082,6 +1082,11 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   segment_records_ = std::max<std::uint64_t>(1u << 20, options_.max_triangles_per_leaf);
   load_limit_bytes_ = std::max<std::uint64_t>(m / 10, options_.max_triangles_per_leaf * rb);
   loaded_budget_bytes_ = m * 45 / 100;
+  // meshopt's scratch kept per worker between its calls (useMeshoptScratchCache):
+  // an eighth of what the reserve leaves, of the third that the shares above
+  // leave unassigned, at most 64 MiB a worker (an HLOD gathering of 250k
+  // vertices needs about that much).
+  useMeshoptScratchCache(static_cast<std::size_t>(std::min<std::uint64_t>(m / 8 / threads_, 64ull << 20)));
 
   dataset::WriterOptions wo;
   wo.has_normals = layout_.normals;
@@ -1491,6 +1496,7 @@ bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSumm
   // later allocation of another thread reuses (peak RSS 20-40% over the budget).
   ::mallopt(M_MMAP_THRESHOLD, 1 << 20);
 #endif
+  useMeshoptScratchCache(0);  // installed before any thread of the build uses meshopt; prepare() sets its room
   bool ok = false;
   {
     Builder b(options, summary, progress);
@@ -1510,6 +1516,7 @@ bool appendToDataset(const std::string& dir, TriangleSource& source, const Build
 #ifdef __GLIBC__
   ::mallopt(M_MMAP_THRESHOLD, 1 << 20);  // as buildDataset()
 #endif
+  useMeshoptScratchCache(0);  // installed before any thread of the build uses meshopt; prepare() sets its room
   bool ok = false;
   {
     // The parameters of the first build, from its cells.tsc.

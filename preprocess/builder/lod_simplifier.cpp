@@ -6,12 +6,90 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cassert>
 #include <cmath>
+#include <cstdlib>
+#include <mutex>
+#include <new>
 
 #include <meshoptimizer.h>
 
 namespace tessera::builder {
+
+namespace {
+
+// A block starts with a header that records its capacity; the caller gets
+// the bytes after it (16-byte aligned, as from malloc).
+std::atomic<std::size_t> cache_limit_bytes{0};
+
+struct alignas(16) BlockHeader {
+  std::size_t capacity;
+};
+
+class ScratchCache {
+ public:
+  ~ScratchCache() {
+    for (BlockHeader* b : free_) std::free(b);
+  }
+
+  void* allocate(std::size_t bytes) {
+    // The smallest free block that fits; blocks much larger than asked for
+    // stay for a later, larger request.
+    std::size_t best = free_.size();
+    for (std::size_t i = 0; i < free_.size(); ++i) {
+      const std::size_t c = free_[i]->capacity;
+      if (c >= bytes && c / 4 <= bytes && (best == free_.size() || c < free_[best]->capacity)) best = i;
+    }
+    BlockHeader* b = nullptr;
+    if (best < free_.size()) {
+      b = free_[best];
+      cached_bytes_ -= b->capacity;
+      free_[best] = free_.back();
+      free_.pop_back();
+    } else {
+      b = static_cast<BlockHeader*>(std::malloc(sizeof(BlockHeader) + bytes));
+      if (!b) throw std::bad_alloc();  // as meshopt's default (operator new)
+      b->capacity = bytes;
+    }
+    return b + 1;
+  }
+
+  void release(void* p) {
+    if (!p) return;
+    BlockHeader* b = static_cast<BlockHeader*>(p) - 1;
+    const std::size_t limit = cache_limit_bytes.load(std::memory_order_relaxed);
+    if (b->capacity > limit) {
+      std::free(b);
+      return;
+    }
+    // Over the limit: the oldest blocks go first.
+    while (!free_.empty() && cached_bytes_ + b->capacity > limit) {
+      cached_bytes_ -= free_.front()->capacity;
+      std::free(free_.front());
+      free_.erase(free_.begin());
+    }
+    free_.push_back(b);
+    cached_bytes_ += b->capacity;
+  }
+
+ private:
+  std::vector<BlockHeader*> free_;
+  std::size_t cached_bytes_ = 0;
+};
+
+thread_local ScratchCache scratch_cache;
+
+void* cachedAllocate(std::size_t bytes) { return scratch_cache.allocate(bytes); }
+void cachedRelease(void* p) { scratch_cache.release(p); }
+
+}  // namespace
+
+void useMeshoptScratchCache(std::size_t bytes_per_thread) {
+  cache_limit_bytes.store(bytes_per_thread, std::memory_order_relaxed);
+  static std::once_flag once;
+  std::call_once(once, [] { meshopt_setAllocator(cachedAllocate, cachedRelease); });
+}
 
 void weldVertices(Mesh& soup) {
   const std::size_t n = soup.positions.size();

@@ -17,6 +17,18 @@ struct LodLevel {
   float error_m = 0.f;  // geometric error against the finest input, metres
 };
 
+// Hands meshoptimizer an allocator that keeps, per thread, the scratch
+// blocks of its last calls (at most `bytes_per_thread`, 0: none) for the
+// next ones. meshopt 0.18 allocates a dozen arrays sized by the vertex and
+// index counts on every call; with buffers over 1 MiB mapped and unmapped
+// (buildDataset's mallopt) each call paid a page fault per 4 KiB of them,
+// about half the time of HLOD. What a thread keeps is resident between its
+// calls, so the caller gives it room in its memory budget. The allocator is
+// installed by the first call, which must come before any thread uses
+// meshopt; later calls only change the limit (the process-wide last one
+// holds), and a thread's blocks are freed when it ends.
+void useMeshoptScratchCache(std::size_t bytes_per_thread);
+
 // Merges corners that agree bit for bit in position, normal and colour;
 // keeps triangle order. `soup` is replaced by the indexed mesh.
 void weldVertices(Mesh& soup);
