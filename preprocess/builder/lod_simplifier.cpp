@@ -262,20 +262,23 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
   Mesh soup;
   float child_error_m = 0.f;
   const bool normals = children.front()->mesh.hasNormals(), colors = children.front()->mesh.hasColors();
-  std::size_t corners = 0;
-  for (const LodLevel* c : children) corners += c->mesh.indices.size();
+  // The children's indexed meshes one after the other: welding them gives
+  // the same mesh as welding the soup of their corners (meshopt numbers the
+  // unique vertices in the order the indices first use them, and every
+  // child's vertex is used), with a third of the vertices to hash.
+  std::size_t vertices = 0, corners = 0;
+  for (const LodLevel* c : children) vertices += c->mesh.positions.size(), corners += c->mesh.indices.size();
+  soup.positions.reserve(vertices);
+  if (normals) soup.normals.reserve(vertices);
+  if (colors) soup.colors.reserve(vertices);
   soup.indices.reserve(corners);
-  soup.positions.reserve(corners);
-  if (normals) soup.normals.reserve(corners);
-  if (colors) soup.colors.reserve(corners);
   for (const LodLevel* c : children) {
     child_error_m = std::max(child_error_m, c->error_m);
-    for (std::uint32_t v : c->mesh.indices) {
-      soup.indices.push_back(static_cast<std::uint32_t>(soup.positions.size()));
-      soup.positions.push_back(c->mesh.positions[v]);
-      if (normals) soup.normals.push_back(c->mesh.normals[v]);
-      if (colors) soup.colors.push_back(c->mesh.colors[v]);
-    }
+    const auto base = static_cast<std::uint32_t>(soup.positions.size());
+    for (std::uint32_t v : c->mesh.indices) soup.indices.push_back(base + v);
+    soup.positions.insert(soup.positions.end(), c->mesh.positions.begin(), c->mesh.positions.end());
+    if (normals) soup.normals.insert(soup.normals.end(), c->mesh.normals.begin(), c->mesh.normals.end());
+    if (colors) soup.colors.insert(soup.colors.end(), c->mesh.colors.begin(), c->mesh.colors.end());
   }
   weldVertices(soup);  // children's locked borders meet again here
   LodLevel out;
