@@ -1087,6 +1087,13 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   // leave unassigned, at most 64 MiB a worker (an HLOD gathering of 250k
   // vertices needs about that much).
   useMeshoptScratchCache(static_cast<std::size_t>(std::min<std::uint64_t>(m / 8 / threads_, 64ull << 20)));
+#ifdef __GLIBC__
+  // Free memory at the top of a heap is handed back to the kernel above this
+  // (glibc's default: 128 KiB), and faulted in again by the next leaf's
+  // buffers: keep a sixteenth of what the reserve leaves per worker, at most
+  // 16 MiB.
+  ::mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::min<std::uint64_t>(m / 16 / threads_, 16ull << 20)));
+#endif
 
   dataset::WriterOptions wo;
   wo.has_normals = layout_.normals;
