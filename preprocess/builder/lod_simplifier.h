@@ -17,6 +17,18 @@ struct LodLevel {
   float error_m = 0.f;  // geometric error against the finest input, metres
 };
 
+// Hands meshoptimizer an allocator that keeps, per thread, the scratch
+// blocks of its last calls (at most `bytes_per_thread`, 0: none) for the
+// next ones. meshopt 0.18 allocates a dozen arrays sized by the vertex and
+// index counts on every call; with buffers over 1 MiB mapped and unmapped
+// (buildDataset's mallopt) each call paid a page fault per 4 KiB of them,
+// about half the time of HLOD. What a thread keeps is resident between its
+// calls, so the caller gives it room in its memory budget. The allocator is
+// installed by the first call, which must come before any thread uses
+// meshopt; later calls only change the limit (the process-wide last one
+// holds), and a thread's blocks are freed when it ends.
+void useMeshoptScratchCache(std::size_t bytes_per_thread);
+
 // Merges corners that agree bit for bit in position, normal and colour;
 // keeps triangle order. `soup` is replaced by the indexed mesh.
 void weldVertices(Mesh& soup);
@@ -39,10 +51,10 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
 
 // One step towards `target_triangles` from distinctTriangles() of `in`, at
 // most `max_relative_error` of the mesh's extent (1: the triangle target
-// alone decides). `out` is compact. Returns the error in metres that meshopt
-// reports (relative error x meshopt_simplifyScale). Positions are handed to
-// meshopt as floats relative to the mesh's box centre, so a model far from
-// the origin keeps its precision.
+// alone decides). `out` is compact and must not be `in`. Returns the error
+// in metres that meshopt reports (relative error x meshopt_simplifyScale).
+// Positions are handed to meshopt as floats relative to the mesh's box
+// centre, so a model far from the origin keeps its precision.
 float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
                    float max_relative_error = 1.0f);
 
@@ -65,8 +77,11 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
 // children merged and welded, simplified to about `target_triangles` under
 // an error cap that starts at twice the children's error (or 1/128 of the
 // extent) and grows eightfold until kLockBorder or kFree gets within twice
-// the target; kSloppy without a cap is the last resort. Error = max(the
-// children's errors) + this step's error.
+// the target; kSloppy without a cap is the last resort, taken already after
+// the first cap when kFree without a cap, carried on from that cap's
+// result, stays over twice the target too (then the parts and borders stop
+// the collapse, not the cap). The gathering is prepared for meshopt once for
+// all these calls. Error = max(the children's errors) + this step's error.
 LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
 
 }  // namespace tessera::builder
