@@ -19,6 +19,7 @@
 #include "common/protocol.h"
 #include "common/wall.h"
 #include "server/no_capture.h"
+#include "tests/client/test_walls.h"
 
 namespace tessera {
 namespace {
@@ -29,16 +30,8 @@ using client::TileHub;
 
 constexpr auto kTimeout = 10s;
 
-// 2x1 wall of 64x32 px tiles; links announce 16x8 px thumbnails.
-WallConfig wall2x1() {
-  return parseWallConfig(R"({
-    "name": "2x1",
-    "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [2, 0, 0], "top_left_m": [0, 0.5, 0],
-             "columns": 2, "rows": 1, "tile_pixels": [64, 32]}
-  })",
-                         "wall2x1.json");
-}
-
+// Links announce 16x8 px thumbnails of the 64x32 px tiles of
+// client::test::wall2x1().
 proto::Hello hello(std::uint32_t tile) {
   proto::Hello h;
   h.tile = tile;
@@ -108,7 +101,7 @@ bool statsArrive(TileHub& hub, std::uint64_t frame) {
 
 // A hub on a free loopback port, or on `port` (a restarted client).
 std::unique_ptr<TileHub> startHub(std::uint64_t session, std::uint16_t port = 0) {
-  auto hub = std::make_unique<TileHub>(wall2x1(), session);
+  auto hub = std::make_unique<TileHub>(client::test::wall2x1(), session);
   std::string error;
   EXPECT_TRUE(hub->start("127.0.0.1", port, error)) << error;
   return hub;
