@@ -20,6 +20,7 @@
 
 #include "common/protocol.h"
 #include "common/wall.h"
+#include "tests/client/hub_test_util.h"
 #include "tests/client/test_walls.h"
 
 namespace tessera::client {
@@ -144,19 +145,10 @@ proto::FrameStats stats(std::uint32_t tile, std::uint64_t frame, std::uint64_t s
   return s;
 }
 
-// Collects events until one of `kind` for `tile` arrives (and returns it) or
-// the timeout passes (returns an event with tile -1).
+// The next event of `kind` for `tile`, or an event with tile -1 after the
+// timeout.
 HubEvent waitFor(TileHub& hub, HubEvent::Kind kind, int tile) {
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(kTimeoutMs);
-  std::vector<HubEvent> events;
-  while (std::chrono::steady_clock::now() < deadline) {
-    events.clear();
-    hub.waitEvents(events, 50ms);
-    for (HubEvent& event : events) {
-      if (event.kind == kind && event.tile == tile) return event;
-    }
-  }
-  return HubEvent{};
+  return test::waitForEvent(hub, kind, tile, std::chrono::milliseconds(kTimeoutMs));
 }
 
 class TileHubTest : public ::testing::Test {

@@ -19,6 +19,7 @@
 #include "common/protocol.h"
 #include "common/wall.h"
 #include "server/no_capture.h"
+#include "tests/client/hub_test_util.h"
 #include "tests/client/test_walls.h"
 
 namespace tessera {
@@ -72,31 +73,17 @@ bool eventually(const std::function<bool()>& done) {
 
 // The next event of `kind` for tile 0 (the others are skipped), or an event
 // with tile -1 after kTimeout.
-HubEvent waitFor(TileHub& hub, HubEvent::Kind kind) {
-  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
-  std::vector<HubEvent> events;
-  while (std::chrono::steady_clock::now() < deadline) {
-    events.clear();
-    hub.waitEvents(events, 20ms);
-    for (HubEvent& event : events) {
-      if (event.kind == kind && event.tile == 0) return event;
-    }
-  }
-  return HubEvent{};
-}
+HubEvent waitFor(TileHub& hub, HubEvent::Kind kind) { return client::test::waitForEvent(hub, kind, 0, kTimeout); }
 
 // Waits for tile 0's statistics of `frame` (earlier frames are skipped).
 bool statsArrive(TileHub& hub, std::uint64_t frame) {
-  const auto deadline = std::chrono::steady_clock::now() + kTimeout;
-  std::vector<HubEvent> events;
-  while (std::chrono::steady_clock::now() < deadline) {
-    events.clear();
-    hub.waitEvents(events, 20ms);
-    for (const HubEvent& event : events) {
-      if (event.kind == HubEvent::Kind::kFrameStats && event.tile == 0 && event.stats.frame == frame) return true;
-    }
-  }
-  return false;
+  const HubEvent event = client::test::waitForEvent(
+      hub,
+      [frame](const HubEvent& e) {
+        return e.kind == HubEvent::Kind::kFrameStats && e.tile == 0 && e.stats.frame == frame;
+      },
+      kTimeout);
+  return event.tile == 0;
 }
 
 // A hub on a free loopback port, or on `port` (a restarted client).
