@@ -23,21 +23,16 @@
 #include "preprocess/plant_generator.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera::builder {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tessera_append_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
+// A fresh directory per test, removed afterwards.
+struct TempDir : test::TestDir {
+  TempDir() : test::TestDir("tessera_append_test") {}
 };
 
 Mesh plant(std::uint64_t triangles, std::uint32_t seed, const glm::dvec3& offset) {

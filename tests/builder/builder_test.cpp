@@ -17,27 +17,16 @@
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
 #include "preprocess/plant_generator.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera::builder {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tessera_builder_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::vector<std::string> entries() const {
-    std::vector<std::string> names;
-    for (const auto& e : fs::directory_iterator(path)) names.push_back(e.path().filename().string());
-    std::sort(names.begin(), names.end());
-    return names;
-  }
+// A fresh directory per test, removed afterwards.
+struct TempDir : test::TestDir {
+  TempDir() : test::TestDir("tessera_builder_test") {}
 };
 
 Mesh smallPlant(std::uint64_t triangles = 30000) {

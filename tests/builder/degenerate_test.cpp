@@ -18,24 +18,16 @@
 #include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera::builder {
 namespace {
 
 namespace fs = std::filesystem;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tessera_degenerate_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
-  std::size_t entries() const {
-    return static_cast<std::size_t>(std::distance(fs::directory_iterator(path), fs::directory_iterator()));
-  }
+// A fresh directory per test, removed afterwards.
+struct TempDir : test::TestDir {
+  TempDir() : test::TestDir("tessera_degenerate_test") {}
 };
 
 BuildOptions options(const fs::path& out) {
@@ -204,7 +196,7 @@ TEST(Degenerate, AnEmptyModelIsRefusedAndWritesNothing) {
   std::string error;
   EXPECT_FALSE(buildDataset(source, options(dir.path / "e.tess"), s, error));
   EXPECT_NE(error.find("empty.obj: no usable triangles"), std::string::npos) << error;
-  EXPECT_EQ(dir.entries(), 0u);
+  EXPECT_TRUE(dir.entries().empty());
 }
 
 }  // namespace

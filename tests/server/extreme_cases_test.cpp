@@ -36,6 +36,7 @@
 #include "server/selection/selection_view.h"
 #include "server/selection/selector.h"
 #include "tests/server/render_test_util.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera {
 namespace {
@@ -228,15 +229,9 @@ TEST_F(ExtremeCasesTest, ASixteenByOneWallStitchesIntoTheWholeImage) {
   EXPECT_LE(d.pixels_over(1), total / 5000);
 }
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tessera_extreme_cases_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
+// A fresh directory per test, removed afterwards.
+struct TempDir : test::TestDir {
+  TempDir() : test::TestDir("tessera_extreme_cases_test") {}
 };
 
 // The eye exactly on the face of a leaf's box (the plane x = box.min.x,

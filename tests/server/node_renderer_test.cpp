@@ -26,6 +26,7 @@
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
 #include "tests/server/render_test_util.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera {
 namespace {
@@ -33,15 +34,9 @@ namespace {
 namespace fs = std::filesystem;
 using dataset::NodeGeometry;
 
-struct TempDir {
-  fs::path path;
-  TempDir() {
-    path = fs::temp_directory_path() / ("tessera_node_renderer_test_" + std::to_string(::getpid()) + "_" +
-                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(path);
-    fs::create_directories(path);
-  }
-  ~TempDir() { fs::remove_all(path); }
+// A fresh directory per test, removed afterwards.
+struct TempDir : test::TestDir {
+  TempDir() : test::TestDir("tessera_node_renderer_test") {}
 };
 
 // Draws every leaf of `dir` at level 0, as tessera-render --dataset does.
