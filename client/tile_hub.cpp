@@ -118,24 +118,15 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
     return "connection from " + peer_ + " (no kHello yet)";
   }
 
-  // `is_camera`: a kCamera, which the next camera supersedes; past the
-  // queue's cap the oldest queued ones are dropped (write_queue.h).
-  void queue(const Frame& frame, bool is_camera) {
+  // `droppable`: a camera the next camera supersedes (write_queue.h).
+  void queue(const Frame& frame, bool droppable) {
     if (closed_) return;
     {
       const std::lock_guard<std::mutex> lock(hub_.mutex_);
       ++hub_.pending_writes_;
     }
-    const std::size_t dropped = queue_.push(frame, is_camera, writing_);
-    if (dropped > 0) {
-      hub_.writesDone(dropped);
-      if (!warned_dropping_) {
-        warned_dropping_ = true;
-        logWarning(name() + " is not reading its link: more than " +
-                   std::to_string(FrameWriteQueue::kDefaultMaxFrames) +
-                   " frames queued, dropping the oldest queued cameras (logged once)");
-      }
-    }
+    const std::size_t dropped = queue_.push(frame, droppable, writing_);
+    if (dropped > 0) hub_.writesDone(dropped);
     if (!writing_) write();
   }
 
@@ -309,7 +300,6 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
   proto::FrameDecoder decoder_;
   FrameWriteQueue queue_;
   bool writing_ = false;
-  bool warned_dropping_ = false;
   bool shutdown_requested_ = false;
   bool closed_ = false;
   int tile_ = -1;

@@ -78,11 +78,11 @@ class TileHub {
   // Queues `camera` to every connected tile and remembers it as the latest:
   // a tile that connects (or reconnects) later receives it right after its
   // kWelcome. The frame is encoded once; each connection writes in order.
-  // A connection whose server stops reading keeps at most
-  // FrameWriteQueue::kDefaultMaxFrames frames queued: the oldest cameras are
-  // dropped (logged once per connection); kWelcome, control frames, cameras
-  // marked for capture and the newest camera never are. Ranks that miss a
-  // dropped camera get it from another rank (server/frame_sync.h).
+  // A camera still waiting on a connection when a newer one is queued is
+  // dropped there (a server that reads slowly or not at all, or a busy
+  // client, gets the newest camera next); kWelcome, control frames and
+  // cameras marked for capture never are. Ranks that miss a dropped camera
+  // get it from another rank (server/frame_sync.h).
   void sendCamera(const proto::CameraMsg& camera);
   // Queues `control` to every connected tile (not remembered).
   void sendControl(const proto::Control& control);

@@ -78,9 +78,12 @@ mpiexec=${mpiexec:-mpiexec.mpich}
 mkdir -p "$out"
 rm -f "$out"/rss.csv "$out"/stats.csv "$out"/summary.* "$out"/load_report.txt "$out"/mosaic_*.png
 
+export PYTHONPATH="$root/scripts${PYTHONPATH:+:$PYTHONPATH}"  # procs.py
 exec python3 - "$build" "$mpiexec" "$out" "$ranks" "$seconds" "$rate" "$triangles" "$max_growth_mib" \
   "$slack_ms" <<'PY'
 import csv, json, math, os, signal, socket, subprocess, sys, time, uuid
+
+import procs
 
 build, mpiexec, out = sys.argv[1:4]
 ranks, seconds, rate, triangles = int(sys.argv[4]), float(sys.argv[5]), float(sys.argv[6]), int(sys.argv[7])
@@ -91,6 +94,29 @@ report_lines = []
 def report(line):
     print(line, flush=True)
     report_lines.append(line)
+
+
+# The kernel's TCP counters (the whole machine's, from /proc/net/snmp and
+# /proc/net/netstat) that tell a camera held up in TCP from one waiting for a
+# CPU: receive windows closed to zero, segments dropped for a full receive
+# queue, retransmissions and retransmission timeouts.
+TCP_COUNTERS = (("TcpExt", "TCPToZeroWindowAdv"), ("TcpExt", "TCPRcvQDrop"), ("Tcp", "RetransSegs"),
+                ("TcpExt", "TCPTimeouts"))
+
+
+def tcp_counters():
+    values = {}
+    for name in ("/proc/net/snmp", "/proc/net/netstat"):
+        try:
+            with open(name) as f:
+                lines = f.read().splitlines()
+        except OSError:
+            continue
+        for header, row in zip(lines[::2], lines[1::2]):
+            prefix, keys = header.split(":", 1)
+            for key, value in zip(keys.split(), row.split(":", 1)[1].split()):
+                values[(prefix, key)] = int(value)
+    return values
 
 
 # A wall of `ranks` 320x256 tiles, two rows when the count is even.
@@ -131,25 +157,6 @@ servers = subprocess.Popen(server_cmd, stdout=servers_log, stderr=subprocess.STD
                            env=dict(os.environ, LP_NUM_THREADS="1", TESSERA_LOAD_TEST=tag))
 
 
-def server_pids():
-    """{rank: pid} of this run's tessera-server processes (marked in their environment)."""
-    found = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open("/proc/%s/cmdline" % entry, "rb") as f:
-                if b"tessera-server" not in f.read().split(b"\0")[0]:
-                    continue
-            with open("/proc/%s/environ" % entry, "rb") as f:
-                env = dict(v.split(b"=", 1) for v in f.read().split(b"\0") if b"=" in v)
-        except OSError:
-            continue
-        if env.get(b"TESSERA_LOAD_TEST") == tag.encode():
-            found[int(env.get(b"PMI_RANK", b"-1"))] = int(entry)
-    return found
-
-
 def rss_kib(pid):
     try:
         with open("/proc/%d/status" % pid) as f:
@@ -165,6 +172,7 @@ samples = {}  # process name -> [(t_s, rss_kib)]
 pids = {"client": client.pid}
 rss_file = open(os.path.join(out, "rss.csv"), "w")
 rss_file.write("t_s,process,pid,rss_kib\n")
+tcp_before = tcp_counters()
 start = time.time()
 next_sample = start
 try:
@@ -173,7 +181,7 @@ try:
             report("FAIL: the servers exited (status %d) before the client finished" % servers.returncode)
             break
         if len(pids) < ranks + 1:
-            for rank, pid in server_pids().items():
+            for rank, pid in procs.tagged_servers("TESSERA_LOAD_TEST", tag).items():
                 pids.setdefault("server%d" % rank, pid)
         t = time.time() - start
         for name, pid in sorted(pids.items()):
@@ -197,6 +205,7 @@ finally:
         servers.wait()
 rss_file.close()
 client_status = client.wait()
+tcp_after = tcp_counters()
 
 ok = True
 
@@ -263,6 +272,9 @@ report("frames %d (%.1f per second), median frame %.1f ms; cameras drawn %d of %
        "median %.1f ms, max %.1f ms; stale_ms max %.1f ms, at most %.1f ms over frame_ms + previous barrier"
        % (len(by_frame), len(by_frame) / max(t_end, 1e-9), median(frame_ms), len(drawn_seqs), frames,
           median(ages), max(ages, default=0.0), worst_stale, worst_margin))
+report("kernel TCP counters over the run (whole machine): " +
+       ", ".join("%s %s" % (key, tcp_after[(prefix, key)] - tcp_before[(prefix, key)] if (prefix, key) in tcp_after
+                            and (prefix, key) in tcp_before else "n/a") for prefix, key in TCP_COUNTERS))
 check(not over, "no frame shows a camera older than the barrier allows (stale_ms <= frame_ms + previous "
       "barrier wait + %g ms): %d rows over%s" % (slack_ms, len(over), (", first %s" % over[:3]) if over else ""))
 

@@ -22,9 +22,6 @@ namespace tessera {
 namespace asio = boost::asio;
 using asio::ip::tcp;
 
-// About 80 camera messages; the kernel doubles it and adds its overhead.
-constexpr int kReceiveBufferBytes = 8 * 1024;
-
 struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   Impl(std::string h, std::uint16_t p, proto::Hello hi)
       : host(std::move(h)), port(p), hello(hi), socket(io), retry(io) {}
@@ -83,12 +80,11 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
     connectTo(0, boost::system::error_code());
   }
 
-  // Tries endpoints[index..] in turn. The socket is opened here, not by
-  // async_connect, so that its receive buffer is set before the handshake:
-  // a small one (kReceiveBufferBytes) keeps the cameras the kernel queues for
-  // a busy render loop to a few milliseconds' worth, so the tile draws fresh
-  // cameras instead of working through a backlog (the client drops the
-  // oldest cameras it cannot send; the ranks share those they miss).
+  // Tries endpoints[index..] in turn. The receive buffer is left to the
+  // kernel's autotuning: a backlog there costs no freshness, since every read
+  // takes all that has arrived and the render loop draws the newest camera,
+  // while a small fixed buffer closes the TCP window whenever the link thread
+  // waits for a CPU, and the client's cameras wait for it to reopen.
   void connectTo(std::size_t index, boost::system::error_code last_error) {
     if (index >= endpoints.size()) {
       if (!announced_waiting) {
@@ -101,7 +97,6 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
     boost::system::error_code ec;
     socket.close(ec);
     socket.open(endpoints[index].endpoint().protocol(), ec);
-    if (!ec) socket.set_option(asio::socket_base::receive_buffer_size(kReceiveBufferBytes), ec);
     if (ec) {
       connectTo(index + 1, ec);
       return;

@@ -318,9 +318,9 @@ TEST_F(TileHubTest, GracefulCloseHalfClosesTheLink) {
   EXPECT_TRUE(tile0->closedByPeer());
 }
 
-// A server that stops reading: the hub's queue for it stays bounded by
-// dropping the oldest cameras (far more than the kernel buffers hold are
-// sent), yet what it then reads is in order, ends with the newest camera and
+// A server that stops reading: the hub's queue for it stays bounded, each
+// camera replacing the one still waiting (far more than the kernel buffers
+// hold are sent), yet what it then reads is in order, ends with the newest camera and
 // still carries the kQuit sent after them.
 TEST_F(TileHubTest, AServerThatStopsReadingGetsTheNewestCameraAndTheQuit) {
   auto tile0 = connectTile(0, 4096);

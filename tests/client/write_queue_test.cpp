@@ -1,5 +1,6 @@
-// The tile link's bounded write queue: past the cap the oldest cameras go, the
-// kWelcome, control frames, the frame in flight and the newest camera stay.
+// The tile link's write queue: a droppable camera replaces the droppable
+// cameras still waiting; kWelcome, control frames, capture cameras and the
+// frame in flight stay, in order.
 #include "client/write_queue.h"
 
 #include <gtest/gtest.h>
@@ -21,40 +22,41 @@ std::vector<std::uint8_t> tags(FrameWriteQueue queue) {
   return out;
 }
 
-TEST(FrameWriteQueue, KeepsEverythingUpToTheCap) {
-  FrameWriteQueue queue(3);
-  EXPECT_EQ(queue.push(tagged(0), false, false), 0u);
+TEST(FrameWriteQueue, ACameraReplacesTheCamerasStillWaiting) {
+  FrameWriteQueue queue;
+  EXPECT_EQ(queue.push(tagged(0), false, false), 0u);  // kWelcome
   EXPECT_EQ(queue.push(tagged(1), true, false), 0u);
-  EXPECT_EQ(queue.push(tagged(2), true, false), 0u);
-  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 1, 2}));
-  EXPECT_EQ(queue.dropped(), 0u);
-}
-
-TEST(FrameWriteQueue, DropsTheOldestCamerasButNotTheWelcome) {
-  FrameWriteQueue queue(3);
-  queue.push(tagged(0), false, false);  // kWelcome
-  for (std::uint8_t seq = 1; seq <= 10; ++seq) queue.push(tagged(seq), true, false);
-  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 9, 10}));
-  EXPECT_EQ(queue.dropped(), 8u);
+  EXPECT_EQ(queue.push(tagged(2), true, false), 1u);
+  for (std::uint8_t seq = 3; seq <= 10; ++seq) EXPECT_EQ(queue.push(tagged(seq), true, false), 1u);
+  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 10}));
+  EXPECT_EQ(queue.dropped(), 9u);
 }
 
 TEST(FrameWriteQueue, TheFrameInFlightStays) {
-  FrameWriteQueue queue(2);
+  FrameWriteQueue queue;
   queue.push(tagged(1), true, false);
   queue.push(tagged(2), true, true);  // camera 1 is being written
   queue.push(tagged(3), true, true);
   EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{1, 3}));
+  EXPECT_EQ(queue.dropped(), 1u);
 }
 
-TEST(FrameWriteQueue, ControlFramesAndTheNewestCameraStayPastTheCap) {
-  FrameWriteQueue queue(2);
+TEST(FrameWriteQueue, ControlFramesAndCaptureCamerasStayInOrder) {
+  FrameWriteQueue queue;
   queue.push(tagged(0), false, false);  // kWelcome
   queue.push(tagged(1), true, false);   // camera
-  queue.push(tagged(2), false, false);  // kControl: camera 1 is the newest, it stays
-  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 1, 2}));
-  queue.push(tagged(3), true, false);   // camera 1 is superseded now
-  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 2, 3}));
+  queue.push(tagged(2), false, false);  // camera marked for capture
+  queue.push(tagged(3), false, false);  // kControl
+  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 1, 2, 3}));
+  queue.push(tagged(4), true, false);  // camera 1 is superseded now
+  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{0, 2, 3, 4}));
   EXPECT_EQ(queue.dropped(), 1u);
+}
+
+TEST(FrameWriteQueue, AnEmptyQueueInFlightFlagChangesNothing) {
+  FrameWriteQueue queue;
+  EXPECT_EQ(queue.push(tagged(7), true, true), 0u);
+  EXPECT_EQ(tags(queue), (std::vector<std::uint8_t>{7}));
 }
 
 }  // namespace
