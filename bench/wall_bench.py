@@ -22,11 +22,13 @@ import json
 import math
 import os
 import shutil
-import signal
 import socket
 import subprocess
 import sys
 import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "scripts"))
+import procs  # noqa: E402
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -192,23 +194,6 @@ def _tail(file_name, lines=25):
         return "(no log)"
 
 
-def _stop(proc):
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-    except (ProcessLookupError, PermissionError):
-        proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
-
-
 def _read_frames(stats_csv, tiles):
     """Per path frame k (seq - 1): the slowest tile's frame time and the wall's
     sums. Raises when a frame misses a tile or tiles drew different cameras."""
@@ -298,8 +283,8 @@ def run_wall(tools, spec, out_dir, log=print):
                 raise BenchError("%s: the servers did not exit 30 s after the client finished.\nserver log tail:\n%s"
                                  % (spec.name, _tail(server_log)))
         finally:
-            _stop(client)
-            _stop(servers)
+            procs.stop_group(client)
+            procs.stop_group(servers)
     elapsed_s = time.monotonic() - t0
     if client.returncode != 0 or servers.returncode != 0:
         raise BenchError("%s: tessera-client exited %s, servers (mpiexec) exited %s.\ncommands: %s\n"

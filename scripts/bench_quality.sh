@@ -21,23 +21,8 @@
 #   --server-args "..."  --no-baseline  --out DIR  --check  --no-build
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-build=${TESSERA_BUILD_DIR:-$root/build}
-# Debian's interpreter, where python3-matplotlib is installed, when there is one.
-python=python3
-[[ -x /usr/bin/python3 ]] && python=/usr/bin/python3
-
-args=()
-build_first=1
-for a in "$@"; do
-  case $a in
-    --small) args+=(--small --triangles 300000 --frames 20 --compare-every 2 --wall "$root/config/wall_2x2_small.json"
-                    --server-args "--gpu-mb 64 --cache-mb 64"
-                    --out "$root/out/bench_quality_small" --check) ;;
-    -h|--help) sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d; s/^# \{0,1\}//'
-               exec "$python" "$root/bench/quality_bench.py" --help ;;
-    --no-build) build_first=0 ;;
-    *) args+=("$a") ;;
-  esac
-done
-((build_first)) && "$root/scripts/build.sh" >/dev/null
-exec "$python" "$root/bench/quality_bench.py" --build-dir "$build" "${args[@]}"
+bench=quality_bench.py
+small_args=(--small --triangles 300000 --frames 20 --compare-every 2 --wall "$root/config/wall_2x2_small.json"
+            --server-args "--gpu-mb 64 --cache-mb 64"
+            --out "$root/out/bench_quality_small" --check)
+source "$root/scripts/bench_wrapper.sh" "$@"

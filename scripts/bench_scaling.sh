@@ -23,23 +23,8 @@
 #   --server-args "..."  --no-baseline  --out DIR  --datasets DIR  --check  --no-build
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
-build=${TESSERA_BUILD_DIR:-$root/build}
-# Debian's interpreter, where python3-matplotlib is installed, when there is one.
-python=python3
-[[ -x /usr/bin/python3 ]] && python=/usr/bin/python3
-
-args=()
-build_first=1
-for a in "$@"; do
-  case $a in
-    --small) args+=(--triangles 300000 --frames 12 --warmup 2 --total-px 640x512 --tile-px 320x256
-                    --server-args "--gpu-mb 64 --cache-mb 64"
-                    --out "$root/out/bench_scaling_small") ;;
-    -h|--help) sed -n '2,/^set -euo/p' "${BASH_SOURCE[0]}" | sed '$d; s/^# \{0,1\}//'
-               exec "$python" "$root/bench/scaling_bench.py" --help ;;
-    --no-build) build_first=0 ;;
-    *) args+=("$a") ;;
-  esac
-done
-((build_first)) && "$root/scripts/build.sh" >/dev/null
-exec "$python" "$root/bench/scaling_bench.py" --build-dir "$build" "${args[@]}"
+bench=scaling_bench.py
+small_args=(--triangles 300000 --frames 12 --warmup 2 --total-px 640x512 --tile-px 320x256
+            --server-args "--gpu-mb 64 --cache-mb 64"
+            --out "$root/out/bench_scaling_small")
+source "$root/scripts/bench_wrapper.sh" "$@"

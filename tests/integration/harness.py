@@ -5,7 +5,6 @@ wrote. Each test script is a CTest test; it exits non-zero on failure."""
 import csv
 import json
 import os
-import signal
 import socket
 import subprocess
 import sys
@@ -15,6 +14,9 @@ BUILD = os.environ["TESSERA_BUILD_DIR"]
 SOURCE = os.environ["TESSERA_SOURCE_DIR"]
 MPIEXEC = os.environ.get("TESSERA_MPIEXEC") or "mpiexec.mpich"
 BIN = os.path.join(BUILD, "bin")
+
+sys.path.insert(0, os.path.join(SOURCE, "scripts"))
+from procs import stop_group, tagged_servers  # noqa: E402,F401  (tagged_servers: for the tests)
 
 
 def config(name):
@@ -58,25 +60,8 @@ def wait(proc, timeout, what):
     try:
         return proc.wait(timeout=timeout)
     except subprocess.TimeoutExpired:
-        stop(proc)
+        stop_group(proc)
         fail("%s did not finish within %d s" % (what, timeout))
-
-
-def stop(proc):
-    if proc.poll() is not None:
-        return
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-    except (ProcessLookupError, PermissionError):
-        proc.terminate()
-    try:
-        proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass
-        proc.wait()
 
 
 def read_stats(out):

@@ -20,6 +20,7 @@ comes back each time on the same port:
 
 import os
 import shutil
+import signal
 import subprocess
 import time
 import uuid
@@ -43,25 +44,8 @@ def start_job(port, tag, log, *extra_server_args, launcher_args=()):
 
 
 def job_servers(tag):
-    """{rank: pid} of the live tessera-server processes marked with `tag`."""
-    found = {}
-    for entry in os.listdir("/proc"):
-        if not entry.isdigit():
-            continue
-        try:
-            with open("/proc/%s/cmdline" % entry, "rb") as f:
-                if b"tessera-server" not in f.read().split(b"\0")[0]:
-                    continue
-            with open("/proc/%s/environ" % entry, "rb") as f:
-                env = dict(v.split(b"=", 1) for v in f.read().split(b"\0") if b"=" in v)
-            with open("/proc/%s/stat" % entry) as f:
-                if f.read().rsplit(")", 1)[1].split()[0] == "Z":
-                    continue  # a zombie holds nothing; its parent reaps it
-        except (FileNotFoundError, ProcessLookupError, PermissionError):
-            continue
-        if env.get(b"TESSERA_FAULT_JOB") == tag.encode():
-            found[int(env.get(b"PMI_RANK", b"-1"))] = int(entry)
-    return found
+    """{rank: pid} of the live tessera-server processes of the job marked `tag`."""
+    return tagged_servers("TESSERA_FAULT_JOB", tag)
 
 
 def wait_until(condition, timeout, what):
