@@ -65,8 +65,14 @@ def wait(proc, timeout, what):
 
 
 def read_stats(out):
+    """The rows of `out`/stats.csv. The client may be writing it: only whole
+    lines count (a file without its whole header line has no rows)."""
     with open(os.path.join(out, "stats.csv"), newline="") as f:
-        return list(csv.DictReader(f))
+        text = f.read()
+    lines = text.splitlines(keepends=True)
+    if lines and not lines[-1].endswith("\n"):
+        lines.pop()
+    return list(csv.DictReader(lines))
 
 
 def read_summary(out):

@@ -112,7 +112,12 @@ TEST(ClientLink, CamerasArriveStatisticsAndThumbnailsGoBack) {
   EXPECT_EQ(connected.hello.thumb_width_px, 16u);
   ASSERT_TRUE(welcomed(link, kSession));
 
-  for (std::uint64_t seq = 1; seq <= 3; ++seq) hub->sendCamera(camera(seq));
+  // One at a time: a camera still queued when the next is sent gives way to
+  // it (client/write_queue.h), and the link's history is what is tested.
+  for (std::uint64_t seq = 1; seq <= 3; ++seq) {
+    hub->sendCamera(camera(seq));
+    ASSERT_TRUE(eventually([&] { return link.state().latest_seq == seq; })) << "camera " << seq;
+  }
   hub->sendCamera(camera(4, proto::kCameraCapture));
   ASSERT_TRUE(eventually([&] { return link.state().latest_seq == 4; }));
   proto::CameraMsg got;
