@@ -18,13 +18,12 @@
 #include "common/wall.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
+#include "tests/server/render_test_util.h"
 
 namespace tessera {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-// The renderer's sky, 0.10/0.12/0.15 in RGBA8.
-constexpr int kSky[3] = {26, 31, 38};
+using namespace test;
 
 struct Rgb {
   int r, g, b;
@@ -47,101 +46,12 @@ Rgb pixel(const RgbImage& image, int x, int y) {
 
 bool isSky(const Rgb& p) { return near(p, kSky[0], kSky[1], kSky[2]); }
 
-// How two images of equal size differ: pixels with any channel off by at
-// least 1 and by more than 1 step, the largest channel error, and PSNR/RMS
-// from compareImages, whose count of pixels over half a step must agree.
-struct Difference {
-  long long pixels_differing = 0;
-  long long pixels_over_one_step = 0;
-  int max_error = 0;  // in 1/255 steps
-  ImageDifference stats;
-};
-
-Difference difference(const RgbImage& a, const RgbImage& b) {
-  Difference d;
-  EXPECT_EQ(a.width, b.width);
-  EXPECT_EQ(a.height, b.height);
-  if (a.width != b.width || a.height != b.height) return d;
-  for (std::size_t i = 0; i < a.pixels.size(); i += 3) {
-    int worst = 0;
-    for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(int(a.pixels[i + c]) - int(b.pixels[i + c])));
-    d.pixels_differing += worst > 0;
-    d.pixels_over_one_step += worst > 1;
-    d.max_error = std::max(d.max_error, worst);
-  }
-  std::string error;
-  EXPECT_TRUE(compareImages(a, b, 0.5 / 255.0, d.stats, error)) << error;
-  EXPECT_EQ(d.stats.pixels_over, d.pixels_differing);
-  return d;
-}
-
-// An axis-aligned rectangle facing +Z at height z, with a normal and colour.
-void addQuadZ(Mesh& mesh, glm::dvec3 center, double half_w, double half_h, Rgba8 color) {
-  const std::uint32_t base = static_cast<std::uint32_t>(mesh.positions.size());
-  mesh.positions.push_back(center + glm::dvec3(-half_w, -half_h, 0.0));
-  mesh.positions.push_back(center + glm::dvec3(half_w, -half_h, 0.0));
-  mesh.positions.push_back(center + glm::dvec3(half_w, half_h, 0.0));
-  mesh.positions.push_back(center + glm::dvec3(-half_w, half_h, 0.0));
-  for (int i = 0; i < 4; ++i) {
-    mesh.normals.push_back(glm::vec3(0.0f, 0.0f, 1.0f));
-    mesh.colors.push_back(color);
-  }
-  mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-}
-
-// A closed box: 12 triangles, per-face normals and colour.
-void addBox(Mesh& mesh, glm::dvec3 lo, glm::dvec3 hi, Rgba8 color) {
-  const glm::dvec3 c[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z},
-                           {lo.x, hi.y, lo.z}, {lo.x, lo.y, hi.z}, {hi.x, lo.y, hi.z},
-                           {hi.x, hi.y, hi.z}, {lo.x, hi.y, hi.z}};
-  const int faces[6][4] = {{0, 3, 2, 1}, {4, 5, 6, 7}, {0, 1, 5, 4},
-                           {2, 3, 7, 6}, {1, 2, 6, 5}, {0, 4, 7, 3}};
-  const glm::vec3 normals[6] = {{0, 0, -1}, {0, 0, 1}, {0, -1, 0}, {0, 1, 0}, {1, 0, 0}, {-1, 0, 0}};
-  for (int f = 0; f < 6; ++f) {
-    const std::uint32_t base = static_cast<std::uint32_t>(mesh.positions.size());
-    for (int k = 0; k < 4; ++k) {
-      mesh.positions.push_back(c[faces[f][k]]);
-      mesh.normals.push_back(normals[f]);
-      mesh.colors.push_back(color);
-    }
-    mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-  }
-}
-
-// A camera at `eye` looking down -Z (orientation identity), world +Y up.
-// Colour checks use a narrow field of view: lighting is per vertex, and a
-// quad seen within +-5 degrees has Lambert >= cos(5 deg) everywhere, so its
-// pixels are its colour to within one step.
-Camera cameraLookingDownZ(glm::dvec3 eye, double near_m, double far_m, double fov_y_deg = 50.0) {
-  Camera camera;
-  camera.position = eye;
-  camera.fov_y_rad = fov_y_deg * kPi / 180.0;
-  camera.near_m = near_m;
-  camera.far_m = far_m;
-  return camera;
-}
-
-Frustum symmetricFrustum(const Camera& camera, double aspect) {
-  Frustum f;
-  f.near_m = camera.near_m;
-  f.far_m = camera.far_m;
-  f.top = camera.near_m * std::tan(camera.fov_y_rad * 0.5);
-  f.bottom = -f.top;
-  f.right = f.top * aspect;
-  f.left = -f.right;
-  return f;
-}
-
-class SceneRendererTest : public ::testing::Test {
+// Colour checks use a narrow field of view (cameraLookingDownZ's
+// fov_y_deg): lighting is per vertex, and a quad seen within +-5 degrees has
+// Lambert >= cos(5 deg) everywhere, so its pixels are its colour to within
+// one step.
+class SceneRendererTest : public GlTest {
  protected:
-  void SetUp() override {
-    platform_ = makeHeadlessPlatform();
-    std::string error;
-    if (!platform_->init(1, 1, error)) {
-      GTEST_SKIP() << "no headless OpenGL 4.5 core context (" << error << "); GL tests skipped";
-    }
-  }
-
   // A renderer of the given size, or a fatal failure.
   std::unique_ptr<SceneRenderer> makeRenderer(int width_px, int height_px) {
     auto renderer = std::make_unique<SceneRenderer>();
@@ -149,8 +59,6 @@ class SceneRendererTest : public ::testing::Test {
     EXPECT_TRUE(renderer->init(width_px, height_px, error)) << error;
     return renderer;
   }
-
-  std::unique_ptr<Platform> platform_;
 };
 
 TEST_F(SceneRendererTest, QuadInFrontHasItsColourAndCornersAreSky) {
@@ -341,12 +249,13 @@ TEST_F(SceneRendererTest, FarFromTheOriginRendersTheSameImage) {
   const RgbImage far_away = render(scene(shift), eye + shift, target + shift);
 
   const Difference diff = difference(at_origin, far_away);
+  EXPECT_EQ(diff.stats.pixels_over, diff.pixels_over(0)) << "compareImages counts the pixels that differ";
   const long long total = static_cast<long long>(at_origin.width) * at_origin.height;
   std::printf("relative-to-eye at 1e7 m: %lld of %lld pixels differ, max error %d/255, PSNR %.1f dB\n",
-              diff.pixels_differing, total, diff.max_error, diff.stats.psnr_db);
-  RecordProperty("pixels_differing", std::to_string(diff.pixels_differing));
+              diff.pixels_over(0), total, diff.max_error, diff.stats.psnr_db);
+  RecordProperty("pixels_differing", std::to_string(diff.pixels_over(0)));
   EXPECT_LE(diff.max_error, 1);
-  EXPECT_LE(diff.pixels_differing, total / 200);
+  EXPECT_LE(diff.pixels_over(0), total / 200);
   // And the scene is really there: most of the image is not sky.
   int sky = 0;
   for (int y = 0; y < far_away.height; ++y) {
@@ -409,20 +318,21 @@ TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
   const RgbImage whole = whole_renderer->readback();
 
   const Difference diff = difference(stitched, whole);
+  EXPECT_EQ(diff.stats.pixels_over, diff.pixels_over(0)) << "compareImages counts the pixels that differ";
   const long long total = static_cast<long long>(wall_w) * wall_h;
   std::printf(
       "stitching 2x2 of %dx%d: %lld of %lld pixels differ (%lld by more than 1/255), "
       "max error %d/255, PSNR %.1f dB\n",
-      wall.tile_width_px, wall.tile_height_px, diff.pixels_differing, total,
-      diff.pixels_over_one_step, diff.max_error, diff.stats.psnr_db);
-  RecordProperty("pixels_differing", std::to_string(diff.pixels_differing));
+      wall.tile_width_px, wall.tile_height_px, diff.pixels_over(0), total,
+      diff.pixels_over(1), diff.max_error, diff.stats.psnr_db);
+  RecordProperty("pixels_differing", std::to_string(diff.pixels_over(0)));
   if (std::getenv("TESSERA_TEST_DUMP") != nullptr) {
     std::string ignored;
     writeImage("stitch-tiles.png", stitched, ignored);
     writeImage("stitch-whole.png", whole, ignored);
   }
-  EXPECT_LE(diff.pixels_differing, total / 500);
-  EXPECT_LE(diff.pixels_over_one_step, total / 5000);
+  EXPECT_LE(diff.pixels_over(0), total / 500);
+  EXPECT_LE(diff.pixels_over(1), total / 5000);
 }
 
 }  // namespace
