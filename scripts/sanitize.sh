@@ -46,9 +46,10 @@ export ASAN_OPTIONS="verify_asan_link_order=0:detect_leaks=1:halt_on_error=1:det
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 export UBSAN_OPTIONS="suppressions=$supp/ubsan.supp:print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 # Tests that measure the process's resident memory cannot pass under ASan
-# (shadow memory and the free quarantine multiply it); they run in the
+# (shadow memory and the free quarantine multiply it: under load_short's 1 kHz
+# cameras the client's quarantine alone grows by 225 MiB); they run in the
 # ordinary build.
-rss_tests='^(Builder\.PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnderIt|ooc_memory)$'
+rss_tests='^(Builder\.PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnderIt|ooc_memory|load_short)$'
 if ((quick)); then ctest_args=(-LE mpi "${ctest_args[@]}"); fi
 ctest_args=(-E "$rss_tests" "${ctest_args[@]}")
 

@@ -1,8 +1,10 @@
-"""A stalled server: rank 2 sleeps 150 ms after drawing each of its frames
-30..49 (--inject-stall-ms 150 --inject-stall-frames 30:20
+"""A stalled server: rank 2 sleeps 300 ms after drawing each of its frames
+30..49 (--inject-stall-ms 300 --inject-stall-frames 30:20
 --inject-stall-rank 2). Checks, from stats.csv and the summary:
   - during the stall the other tiles wait for it at the barrier (their
-    barrier wait is most of the 150 ms), while the stalled tile's draw time
+    barrier wait is most of the 300 ms; the stall is long against a frame's
+    own work, up to 90 ms a tile under AddressSanitizer, so that the others'
+    wait shows it in every frame), while the stalled tile's draw time
     holds the stall and its barrier wait is the shortest of every frame;
   - the summary names tile 2 as the tile that held the wall back most;
   - after the stall the wall goes back to its earlier frame time;
@@ -14,7 +16,7 @@ import os
 import subprocess
 from harness import *
 
-STALL_MS, FIRST, COUNT, RANK = 150.0, 30, 20, 2
+STALL_MS, FIRST, COUNT, RANK = 300.0, 30, 20, 2
 wall = config("wall_2x2_small.json")
 path = config("paths/plant_orbit.path")
 

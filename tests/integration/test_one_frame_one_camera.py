@@ -11,7 +11,10 @@ from harness import *
 wall = config("wall_2x2_small.json")
 scene = ["--triangles", "20000", "--thumb-factor", "4"]
 
-for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 600)):
+# Realtime streams for 10 s: the wall draws only while cameras come (each
+# tile takes the newest), so the stream, not the camera count, sets how many
+# frames are drawn (about 120 under AddressSanitizer here).
+for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 2000)):
     out = tmpdir("sync_" + pace)
     port = free_port()
     client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--rate", str(rate),
