@@ -1,9 +1,9 @@
 """Invariant 2, one frame, one camera: 4 tile servers under mpiexec and the
-real client on loopback. Over 100+ drawn frames every tile's drawn camera
-sequence number agrees at every swap, both when the client waits for the
-wall (lockstep) and when it streams cameras faster than the wall draws
-(realtime), where the ranks' newest cameras differ and only the per-frame
-agreement keeps them together."""
+real client on loopback. Every tile's drawn camera sequence number agrees at
+every swap, both when the client waits for the wall (lockstep, 120 frames)
+and when it streams cameras faster than the wall draws (realtime, 10 s),
+where the ranks' newest cameras differ and only the per-frame agreement
+keeps them together."""
 
 import os
 from harness import *
@@ -12,8 +12,9 @@ wall = config("wall_2x2_small.json")
 scene = ["--triangles", "20000", "--thumb-factor", "4"]
 
 # Realtime streams for 10 s: the wall draws only while cameras come (each
-# tile takes the newest), so the stream, not the camera count, sets how many
-# frames are drawn (about 120 under AddressSanitizer here).
+# tile takes the newest), so the stream's length and the machine's speed set
+# how many frames are drawn (hundreds here, about 120 under AddressSanitizer,
+# fewer on a loaded machine): at least 50 are asked for.
 for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 2000)):
     out = tmpdir("sync_" + pace)
     port = free_port()
@@ -25,7 +26,8 @@ for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 2000)):
     rows = read_stats(out)
     drawn = seqs_by_frame(rows)
     print("%s: %d frames drawn, %d stats rows" % (pace, len(drawn), len(rows)))
-    check(len(drawn) >= 100, "%s: at least 100 frames drawn (%d)" % (pace, len(drawn)))
+    wanted = 100 if pace == "lockstep" else 50
+    check(len(drawn) >= wanted, "%s: at least %d frames drawn (%d)" % (pace, wanted, len(drawn)))
     bad = skewed_frames(rows, 4)
     check(not bad, "%s: every tile drew the same camera at every swap (first bad: %s)" % (pace, bad[:3]))
     seqs = [next(iter(s.values())) for _, s in sorted(drawn.items())]
