@@ -13,7 +13,7 @@ scene = ["--triangles", "20000", "--thumb-factor", "4"]
 
 # Realtime streams for 10 s: the wall draws only while cameras come (each
 # tile takes the newest), so the stream's length and the machine's speed set
-# how many frames are drawn (hundreds here, about 120 under AddressSanitizer,
+# how many frames are drawn (about 300 here, 170 under AddressSanitizer,
 # fewer on a loaded machine): at least 50 are asked for.
 for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 2000)):
     out = tmpdir("sync_" + pace)
