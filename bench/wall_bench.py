@@ -186,6 +186,20 @@ def _free_port():
         return s.getsockname()[1]
 
 
+def _wait_listening(client, client_log, timeout_s=30):
+    """True once `client` says it listens (its log), False when it exits first
+    or stays silent for `timeout_s`."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        with open(client_log) as f:
+            if "listening on" in f.read():
+                return True
+        if client.poll() is not None:
+            return False
+        time.sleep(0.05)
+    return False
+
+
 def _tail(file_name, lines=25):
     try:
         with open(file_name, errors="replace") as f:
@@ -237,20 +251,23 @@ def run_wall(tools, spec, out_dir, log=print):
     os.makedirs(capture_dir)
     tiles, _, _ = wall_tiles(spec.wall)
     frames = spec.frames or path_frame_count(spec.path, spec.rate_hz)
+
+    def client_cmd_for(port):
+        cmd = [tools.path("tessera-client"), "--wall", spec.wall, "--port", str(port), "--out", out_dir,
+               "--path", spec.path, "--rate", "%g" % spec.rate_hz, "--frames", str(frames),
+               "--pace", spec.pace, "--mosaic-every", "0", "--connect-timeout", "120",
+               "--summary-json", os.path.join(out_dir, "summary.json")]
+        if spec.capture_frames:
+            cmd += ["--capture-frames", ",".join(str(k) for k in spec.capture_frames)]
+        return cmd
+
     port = _free_port()
-    client_cmd = [tools.path("tessera-client"), "--wall", spec.wall, "--port", str(port), "--out", out_dir,
-                  "--path", spec.path, "--rate", "%g" % spec.rate_hz, "--frames", str(frames),
-                  "--pace", spec.pace, "--mosaic-every", "0", "--connect-timeout", "120",
-                  "--summary-json", os.path.join(out_dir, "summary.json")]
-    if spec.capture_frames:
-        client_cmd += ["--capture-frames", ",".join(str(k) for k in spec.capture_frames)]
+    client_cmd = client_cmd_for(port)
     server_cmd = [tools.mpiexec, "-n", str(tiles), tools.path("tessera-server"), "--wall", spec.wall,
                   "--client", "127.0.0.1:%d" % port, "--display", "headless", "--capture-dir", capture_dir,
                   *spec.scene, *spec.server_args]
     if spec.max_fps:
         server_cmd += ["--max-fps", "%g" % spec.max_fps]
-    with open(os.path.join(out_dir, "command.txt"), "w") as f:
-        f.write(" ".join(client_cmd) + " &\n" + " ".join(server_cmd) + "\n")
     log("  %s: %s" % (spec.name, spec.describe()))
     # llvmpipe threads per rank: the machine's cores shared among the ranks (as scripts/run_wall.sh).
     env = dict(os.environ, LP_NUM_THREADS=str(max(1, (os.cpu_count() or 1) // tiles)))
@@ -259,7 +276,19 @@ def run_wall(tools, spec, out_dir, log=print):
     timeout_s = spec.timeout_s or 120 + 30.0 * frames
     t0 = time.monotonic()
     with open(client_log, "w") as clog, open(server_log, "w") as slog:
-        client = subprocess.Popen(client_cmd, stdout=clog, stderr=subprocess.STDOUT, start_new_session=True)
+        # The client listens before mpiexec starts: MPICH's processes open
+        # connections of their own, and one may take the port picked above
+        # while it is free. A port taken anyway is picked again.
+        for attempt in range(5):
+            client = subprocess.Popen(client_cmd, stdout=clog, stderr=subprocess.STDOUT, start_new_session=True)
+            listening = _wait_listening(client, client_log)
+            if listening or "Address already in use" not in _tail(client_log, 5) or attempt == 4:
+                break
+            port = _free_port()
+            client_cmd = client_cmd_for(port)
+            server_cmd[server_cmd.index("--client") + 1] = "127.0.0.1:%d" % port
+        with open(os.path.join(out_dir, "command.txt"), "w") as f:
+            f.write(" ".join(client_cmd) + " &\n" + " ".join(server_cmd) + "\n")
         servers = subprocess.Popen(server_cmd, env=env, stdout=slog, stderr=subprocess.STDOUT,
                                    start_new_session=True)
         try:
