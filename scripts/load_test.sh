@@ -272,9 +272,11 @@ report("frames %d (%.1f per second), median frame %.1f ms; cameras drawn %d of %
        "median %.1f ms, max %.1f ms; stale_ms max %.1f ms, at most %.1f ms over frame_ms + previous barrier"
        % (len(by_frame), len(by_frame) / max(t_end, 1e-9), median(frame_ms), len(drawn_seqs), frames,
           median(ages), max(ages, default=0.0), worst_stale, worst_margin))
-report("kernel TCP counters over the run (whole machine): " +
-       ", ".join("%s %s" % (key, tcp_after[(prefix, key)] - tcp_before[(prefix, key)] if (prefix, key) in tcp_after
-                            and (prefix, key) in tcp_before else "n/a") for prefix, key in TCP_COUNTERS))
+tcp_delta = []
+for counter in TCP_COUNTERS:
+    known = counter in tcp_before and counter in tcp_after
+    tcp_delta.append("%s %s" % (counter[1], tcp_after[counter] - tcp_before[counter] if known else "n/a"))
+report("kernel TCP counters over the run (whole machine): " + ", ".join(tcp_delta))
 check(not over, "no frame shows a camera older than the barrier allows (stale_ms <= frame_ms + previous "
       "barrier wait + %g ms): %d rows over%s" % (slack_ms, len(over), (", first %s" % over[:3]) if over else ""))
 

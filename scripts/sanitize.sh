@@ -46,8 +46,8 @@ export ASAN_OPTIONS="verify_asan_link_order=0:detect_leaks=1:halt_on_error=1:det
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 export UBSAN_OPTIONS="suppressions=$supp/ubsan.supp:print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 # Tests that measure the process's resident memory cannot pass under ASan
-# (shadow memory and the free quarantine multiply it: under load_short's 1 kHz
-# cameras the client's quarantine alone grows by 225 MiB); they run in the
+# (shadow memory and the free quarantine multiply it: under ASan the client's
+# RSS grew by 225 MiB over load_short's second half); they run in the
 # ordinary build.
 rss_tests='^(Builder\.PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnderIt|ooc_memory|load_short)$'
 if ((quick)); then ctest_args=(-LE mpi "${ctest_args[@]}"); fi

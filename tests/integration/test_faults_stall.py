@@ -2,9 +2,10 @@
 30..49 (--inject-stall-ms 300 --inject-stall-frames 30:20
 --inject-stall-rank 2). Checks, from stats.csv and the summary:
   - during the stall the other tiles wait for it at the barrier (their
-    barrier wait is most of the 300 ms; the stall is long against a frame's
-    own work, up to 90 ms a tile under AddressSanitizer, so that the others'
-    wait shows it in every frame), while the stalled tile's draw time
+    barrier wait is most of the 300 ms; the stall is long against a tile's
+    own work per frame, 64 ms median and 87 ms at the 95th percentile under
+    AddressSanitizer here, so that the others' wait shows it in every
+    frame), while the stalled tile's draw time
     holds the stall and its barrier wait is the shortest of every frame;
   - the summary names tile 2 as the tile that held the wall back most;
   - after the stall the wall goes back to its earlier frame time;
