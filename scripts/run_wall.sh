@@ -113,12 +113,21 @@ LP_NUM_THREADS=$lp_threads "$mpiexec" -n "$tiles" "$build/bin/tessera-server" --
   --display "$display" ${quiet[@]+"${quiet[@]}"} ${server_args[@]+"${server_args[@]}"} &
 servers_pid=$!
 
-wait -n "$client_pid" "$servers_pid" || true
+first_status=0
+wait -n "$client_pid" "$servers_pid" || first_status=$?
 if kill -0 "$client_pid" 2>/dev/null; then
-  echo "run_wall.sh: the tile servers exited before the client finished (see their messages above)" >&2
-  kill "$client_pid" 2>/dev/null || true
-  wait "$client_pid" 2>/dev/null || true
-  exit 1
+  # The servers went first. Status 0: they quit because the client told
+  # them to, and the client is still writing its summary and images (under
+  # a sanitizer its exit takes seconds); give it a minute.
+  if ((first_status == 0)); then
+    for _ in $(seq 1 600); do kill -0 "$client_pid" 2>/dev/null || break; sleep 0.1; done
+  fi
+  if kill -0 "$client_pid" 2>/dev/null; then
+    echo "run_wall.sh: the tile servers exited (status $first_status) before the client finished (see their messages above)" >&2
+    kill "$client_pid" 2>/dev/null || true
+    wait "$client_pid" 2>/dev/null || true
+    exit 1
+  fi
 fi
 client_status=0
 wait "$client_pid" || client_status=$?

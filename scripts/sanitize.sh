@@ -53,13 +53,27 @@ rss_tests='^(Builder\.PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnde
 if ((quick)); then ctest_args=(-LE mpi "${ctest_args[@]}"); fi
 ctest_args=(-E "$rss_tests" "${ctest_args[@]}")
 
+run_ctest() {
+  if [[ -z ${DISPLAY:-} ]] && command -v xvfb-run >/dev/null; then
+    xvfb-run -a -s "-screen 0 1920x1200x24" ctest "$@"
+  else
+    ctest "$@"
+  fi
+}
 start=$SECONDS
 status=0
 cd "$build"
-if [[ -z ${DISPLAY:-} ]] && command -v xvfb-run >/dev/null; then
-  xvfb-run -a -s "-screen 0 1920x1200x24" ctest --output-on-failure "${ctest_args[@]}" || status=$?
-else
-  ctest --output-on-failure "${ctest_args[@]}" || status=$?
+junit=$build/sanitize-junit.xml
+run_ctest --output-on-failure --output-junit "$junit" "${ctest_args[@]}" || status=$?
+# LeakSanitizer's stop-the-world tracer now and then crashes at a process's
+# exit (seen here in a GL test whose body had passed: "Tracer caught signal
+# 11"); no leak check ran, so it is neither a finding nor a pass. When every
+# failure is that crash and nothing else, those tests run once more, and
+# their second result stands.
+if ((status != 0)) && crashed=$(python3 "$supp/tracer_crashes.py" "$junit") && [[ -n $crashed ]]; then
+  echo "sanitize.sh: LeakSanitizer's tracer crashed at exit in: $(echo $crashed); running those once more"
+  status=0
+  run_ctest --output-on-failure -R "^($(echo $crashed | tr ' ' '|'))\$" || status=$?
 fi
 test_s=$((SECONDS - start))
 mode=full; ((quick)) && mode=quick
