@@ -42,7 +42,12 @@ supp=$root/scripts/sanitizers
 # verify_asan_link_order=0.
 gcc -shared -fPIC -O2 -o "$build/keep_loaded.so" "$supp/keep_loaded.c"
 export LD_PRELOAD="$build/keep_loaded.so${LD_PRELOAD:+:$LD_PRELOAD}"
-export ASAN_OPTIONS="verify_asan_link_order=0:detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:${ASAN_OPTIONS:-}"
+# intercept_tls_get_addr=0: LeakSanitizer's tracer read a stale dynamic-TLS
+# range of the GL driver's libraries and crashed at exit (a GL test, 3 runs
+# of 3 under CTest: "DTLS 40 at 0x2c05", "Tracer caught signal 11"). Without
+# it, dynamic TLS blocks are no longer scanned as roots, which can only add
+# leak reports, never hide one; the render and window tests report none.
+export ASAN_OPTIONS="verify_asan_link_order=0:detect_leaks=1:halt_on_error=1:detect_stack_use_after_return=0:strict_string_checks=1:check_initialization_order=1:intercept_tls_get_addr=0:${ASAN_OPTIONS:-}"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0:${LSAN_OPTIONS:-}"
 export UBSAN_OPTIONS="suppressions=$supp/ubsan.supp:print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 # Tests that measure the process's resident memory cannot pass under ASan
@@ -65,9 +70,9 @@ status=0
 cd "$build"
 junit=$build/sanitize-junit.xml
 run_ctest --output-on-failure --output-junit "$junit" "${ctest_args[@]}" || status=$?
-# LeakSanitizer's stop-the-world tracer now and then crashes at a process's
-# exit (seen here in a GL test whose body had passed: "Tracer caught signal
-# 11"); no leak check ran, so it is neither a finding nor a pass. When every
+# Should LeakSanitizer's stop-the-world tracer still crash at a process's
+# exit ("Tracer caught signal 11", see intercept_tls_get_addr above), no
+# leak check ran, so it is neither a finding nor a pass. When every
 # failure is that crash and nothing else, those tests run once more, and
 # their second result stands.
 if ((status != 0)) && crashed=$(python3 "$supp/tracer_crashes.py" "$junit") && [[ -n $crashed ]]; then
