@@ -32,6 +32,7 @@
 #include <cassert>
 #include <chrono>
 #include <condition_variable>
+#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -149,10 +150,27 @@ struct Cell {
   int cell_depth = 0;
 };
 
+// Bytes left uninitialized when allocated: a loaded cell's buffers are
+// written whole before they are read, and zeroing them first (as
+// std::vector::resize does) cost a pass over every cell's records.
+struct RecordBuffer {
+  std::unique_ptr<std::uint8_t[]> bytes;
+  std::size_t size = 0;
+  void allocate(std::size_t n) {
+    bytes.reset(new std::uint8_t[n]);
+    size = n;
+  }
+  void release() {
+    bytes.reset();
+    size = 0;
+  }
+  std::uint8_t* data() { return bytes.get(); }
+};
+
 // A cell's records loaded whole, and the scratch of its in-memory split; the
 // last leaf to decode its range releases them.
 struct LoadedCell {
-  std::vector<std::uint8_t> a, b;
+  RecordBuffer a, b;
   std::uint64_t charged_bytes = 0;
   std::atomic<std::uint64_t> leaves_left{0};
 };
@@ -637,8 +655,8 @@ void Builder::releaseLoaded(LoadedCell& loaded) {
     std::lock_guard<std::mutex> lock(mutex_);
     loaded_bytes_ -= loaded.charged_bytes;
     loaded.charged_bytes = 0;
-    loaded.a = {};
-    loaded.b = {};
+    loaded.a.release();
+    loaded.b.release();
     admitFrontier();
   }
   cv_.notify_all();
@@ -671,26 +689,23 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
   std::vector<LeafRange> leaves;
   {
     CpuTimer timer(partition_cpu_);
-    loaded->a.resize(cell.stats.count * rb);
-    std::size_t at = 0;
+    loaded->a.allocate(cell.stats.count * rb);
+    std::size_t at = 0;  // records
     std::string error;
-    std::vector<std::uint8_t> bytes;
     for (const std::string& path : cell.segments) {
       SpillReader in;
       if (!in.open(path, rb, error)) return fail(error);
-      for (;;) {
-        const long long got = in.read(bytes, batch_triangles_, error);
-        if (got < 0) return fail(error);
-        if (got == 0) break;
-        if (at + bytes.size() > loaded->a.size()) return fail(path + ": spill file holds more records than counted");
-        std::memcpy(loaded->a.data() + at, bytes.data(), bytes.size());
-        at += bytes.size();
+      if (in.bytesLeft() > (cell.stats.count - at) * rb) {
+        return fail(path + ": spill file holds more records than counted");
       }
+      const long long got = in.read(loaded->a.data() + at * rb, cell.stats.count - at, error);  // straight into the cell
+      if (got < 0) return fail(error);
+      at += static_cast<std::size_t>(got);
     }
-    if (at != loaded->a.size()) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
+    if (at != cell.stats.count) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
     std::error_code ec;
     for (const std::string& p : cell.segments) fs::remove(p, ec);
-    loaded->b.resize(loaded->a.size());
+    loaded->b.allocate(loaded->a.size);
     std::uint64_t key = node->key + 1;
     splitInMemory(*loaded, true, 0, cell.stats, cell.region, cell.cell_depth, node, key, leaves);
   }
@@ -878,7 +893,9 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
   levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
   coarse.clear();
   levels[0].error_m = std::max(levels[0].error_m, max_child_error);
-  buildLodChain(levels, chain_);
+  LodChainOptions inner_chain = chain_;
+  inner_chain.free_borders = true;
+  buildLodChain(levels, inner_chain);
   return levels;
 }
 
@@ -892,6 +909,14 @@ void Builder::buildInner(TreeNode* node) {
       for (auto& c : node->children) coarse.push_back(std::move(c->coarsest));
     }
     levels = innerLevels(std::move(coarse), node->box);
+    // A parent's coarsest error is at least its children's coarsest too
+    // (their chains may go further than the parent's): a bound raised is
+    // still a bound.
+    float children_coarsest = 0.f;
+    for (const auto& c : node->children) {
+      if (!c->errors_m.empty()) children_coarsest = std::max(children_coarsest, c->errors_m.back());
+    }
+    if (!levels.empty()) levels.back().error_m = std::max(levels.back().error_m, children_coarsest);
   }
   if (!encodeLevels(node, levels)) return;
   {
@@ -1087,12 +1112,27 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   // leave unassigned, at most 64 MiB a worker (an HLOD gathering of 250k
   // vertices needs about that much).
   useMeshoptScratchCache(static_cast<std::size_t>(std::min<std::uint64_t>(m / 8 / threads_, 64ull << 20)));
+  // llvmpipe's rasterizer threads (one per core by default) for the
+  // coefficients' 64x64 atlas, beside workers that already keep every core
+  // busy: drawing on the GL thread itself cost less CPU (4M plant: 18.5 s
+  // against 19.8 s with 2 threads, 2 cores). A value the user set stands.
+  if (options_.visibility) ::setenv("LP_NUM_THREADS", "0", 0);
 #ifdef __GLIBC__
-  // Free memory at the top of a heap is handed back to the kernel above this
-  // (glibc's default: 128 KiB), and faulted in again by the next leaf's
-  // buffers: keep a sixteenth of what the reserve leaves per worker, at most
-  // 16 MiB.
-  ::mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::min<std::uint64_t>(m / 16 / threads_, 16ull << 20)));
+  // glibc's heaps, set before the build starts any thread. A block over the
+  // mmap threshold is mapped when allocated and unmapped when freed, so the
+  // next cell or leaf faults its pages in again (a 10M plant at --memory 1G
+  // took 655k page faults and 10 s of system time); below it, freed blocks
+  // are reused. Every thread allocates from two shared arenas rather than
+  // glibc's own per-thread ones, where blocks freed by one worker were not
+  // reused by the next and piled up (peak RSS 20-40% over the budget before
+  // the threshold was held at 1 MiB). Both thresholds scale with what the
+  // reserve leaves: mmap at a sixteenth (1 to 64 MiB), free memory at a
+  // heap's top handed back above a quarter (1 to 256 MiB). Measured on that
+  // build: 134k faults, 4.4 s of system time, CPU 48.5 s against 59.6 s,
+  // peak RSS 537 against 548 MiB.
+  ::mallopt(M_ARENA_MAX, 2);
+  ::mallopt(M_MMAP_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 16, 1ull << 20, 64ull << 20)));
+  ::mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 4, 1ull << 20, 256ull << 20)));
 #endif
 
   dataset::WriterOptions wo;
@@ -1496,13 +1536,6 @@ bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSumm
                   const ProgressFn& progress) {
   const auto t0 = Clock::now();
   summary = BuildSummary{};
-#ifdef __GLIBC__
-  // Buffers of a megabyte and more are mapped and unmapped, not kept in the
-  // heaps of the threads that freed them: otherwise glibc's growing mmap
-  // threshold lets freed cells and leaves pile up as resident memory that no
-  // later allocation of another thread reuses (peak RSS 20-40% over the budget).
-  ::mallopt(M_MMAP_THRESHOLD, 1 << 20);
-#endif
   useMeshoptScratchCache(0);  // installed before any thread of the build uses meshopt; prepare() sets its room
   bool ok = false;
   {
@@ -1520,9 +1553,6 @@ bool appendToDataset(const std::string& dir, TriangleSource& source, const Build
                      BuildSummary& summary, std::string& error, const ProgressFn& progress) {
   const auto t0 = std::chrono::steady_clock::now();
   summary = BuildSummary{};
-#ifdef __GLIBC__
-  ::mallopt(M_MMAP_THRESHOLD, 1 << 20);  // as buildDataset()
-#endif
   useMeshoptScratchCache(0);  // installed before any thread of the build uses meshopt; prepare() sets its room
   bool ok = false;
   {

@@ -249,9 +249,16 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
     if (target < options.min_triangles) break;
     LodLevel next;
     const float cap = std::min(1.0f, std::ldexp(kFirstLevelRelativeError, static_cast<int>(levels.size()) - 1));
-    const float step_m = simplifyOnce(prev.mesh, target, SimplifyMode::kLockBorder, next.mesh, cap);
-    const std::size_t got = next.mesh.triangleCount();
-    if (got == 0 || static_cast<double>(got) > options.min_progress * static_cast<double>(have)) break;
+    const auto stalled = [&](const Mesh& m) {
+      return m.triangleCount() == 0 || static_cast<double>(m.triangleCount()) > options.min_progress * static_cast<double>(have);
+    };
+    const PreparedMesh prepared(prev.mesh);
+    float step_m = simplifyPrepared(prepared, target, options.free_borders ? SimplifyMode::kFree : SimplifyMode::kLockBorder,
+                                    next.mesh, cap);
+    if (options.free_borders && stalled(next.mesh)) {
+      step_m = simplifyPrepared(prepared, target, SimplifyMode::kSloppy, next.mesh, cap);
+    }
+    if (stalled(next.mesh)) break;
     next.error_m = prev.error_m + step_m;
     levels.push_back(std::move(next));
   }
@@ -299,23 +306,18 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
   bool done = false;
   for (bool first = true; !done && cap < 1.0f; cap *= 8.0f, first = false) {
     Mesh free_result;
-    for (SimplifyMode mode : {SimplifyMode::kLockBorder, SimplifyMode::kFree}) {
-      Mesh candidate;
-      const float e = simplifyPrepared(prepared, target_triangles, mode, candidate, cap);
-      if (!near_target(candidate)) {
-        if (mode == SimplifyMode::kFree) free_result = std::move(candidate);
-        continue;
-      }
-      out.mesh = std::move(candidate);
+    const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kFree, free_result, cap);
+    if (near_target(free_result)) {
+      out.mesh = std::move(free_result);
       step_m = e;
       done = true;
-      break;
+      continue;
     }
     if (done || !first || cap * 8.0f >= 1.0f || free_result.triangleCount() == 0) continue;
     // Over twice the target at the first cap. kFree without a cap, carried
     // on from where the first cap stopped (a fraction of the gathering):
     // when that stays over twice the target too, the parts and borders stop
-    // the collapse, not the cap, and the larger caps (each two more passes
+    // the collapse, not the cap, and the larger caps (each another pass
     // over the whole gathering) would not get there either: kSloppy next.
     Mesh unbounded;
     simplifyPrepared(PreparedMesh(free_result), target_triangles, SimplifyMode::kFree, unbounded, 1.0f);

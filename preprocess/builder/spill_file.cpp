@@ -169,12 +169,19 @@ bool SpillReader::open(const std::string& path, std::size_t record_bytes, std::s
 }
 
 long long SpillReader::read(std::vector<std::uint8_t>& out, std::size_t max_records, std::string& error) {
-  assert(fd_ >= 0);
   // Sized by what is left, so a small file does not zero a whole batch.
   out.resize(static_cast<std::size_t>(std::min<std::uint64_t>(max_records * record_bytes_, left_bytes_)));
+  const long long n = read(out.data(), out.size() / record_bytes_, error);
+  out.resize(n > 0 ? static_cast<std::size_t>(n) * record_bytes_ : 0);
+  return n;
+}
+
+long long SpillReader::read(std::uint8_t* out, std::size_t max_records, std::string& error) {
+  assert(fd_ >= 0);
+  const auto want = static_cast<std::size_t>(std::min<std::uint64_t>(max_records * record_bytes_, left_bytes_));
   std::size_t got = 0;
-  while (got < out.size()) {
-    const ssize_t n = ::read(fd_, out.data() + got, out.size() - got);
+  while (got < want) {
+    const ssize_t n = ::read(fd_, out + got, want - got);
     if (n < 0 && errno == EINTR) continue;
     if (n < 0) {
       error = sysError(path_, "read spill file");
@@ -187,7 +194,6 @@ long long SpillReader::read(std::vector<std::uint8_t>& out, std::size_t max_reco
     error = path_ + ": spill file ends inside a record (byte " + std::to_string(got) + " of a batch)";
     return -1;
   }
-  out.resize(got);
   left_bytes_ -= std::min<std::uint64_t>(left_bytes_, got);
   return static_cast<long long>(got / record_bytes_);
 }
