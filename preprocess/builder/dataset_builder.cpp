@@ -151,8 +151,9 @@ struct Cell {
 };
 
 // Bytes left uninitialized when allocated: a loaded cell's buffers are
-// written whole before they are read, and zeroing them first (as
-// std::vector::resize does) cost a pass over every cell's records.
+// written whole before they are read, so zeroing them first (as
+// std::vector::resize does) would be a pass over the records that nothing
+// reads.
 struct RecordBuffer {
   std::unique_ptr<std::uint8_t[]> bytes;
   std::size_t size = 0;
@@ -1128,8 +1129,9 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   // the threshold was held at 1 MiB). Both thresholds scale with what the
   // reserve leaves: mmap at a sixteenth (1 to 64 MiB), free memory at a
   // heap's top handed back above a quarter (1 to 256 MiB). Measured on that
-  // build: 134k faults, 4.4 s of system time, CPU 48.5 s against 59.6 s,
-  // peak RSS 537 against 548 MiB.
+  // build with 64 and 256 MiB (the values at the default 2G): 134k faults,
+  // 4.4 s of system time, CPU 48.5 s against 59.6 s, peak RSS 537 against
+  // 548 MiB; a 5M plant at --memory 232M with one thread peaks at 218 MiB.
   ::mallopt(M_ARENA_MAX, 2);
   ::mallopt(M_MMAP_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 16, 1ull << 20, 64ull << 20)));
   ::mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 4, 1ull << 20, 256ull << 20)));
