@@ -167,12 +167,15 @@ bool encodePayload(const MeshView& mesh, const Box3& box, const PayloadOptions& 
   std::vector<std::uint32_t> indices(mesh.indices, mesh.indices + index_count);
 
   if (options.optimize_order) {
-    // The cache optimizer rescores every triangle of a vertex each time one
-    // is emitted: quadratic in a vertex's valence. Real meshes stay under a
-    // few dozen; a pile of coincident triangles (a million on three
-    // vertices) would take hours, so such meshes keep their order.
+    // Triangle order for a 16-entry FIFO vertex cache: measured on the 4M
+    // plant, the builder's encoding took 1.5 s of CPU against 1.9-2.1 s
+    // with meshopt_optimizeVertexCache (which rescores every triangle of a
+    // vertex each time one is emitted), and the dataset came out 0.3% smaller.
+    // Meshes with a vertex of extreme valence (a pile of coincident
+    // triangles, a million on three vertices) keep their order, as they did
+    // when the rescoring made that quadratic.
     if (maxValence(indices, n) <= kMaxValenceToReorder) {
-      meshopt_optimizeVertexCache(indices.data(), indices.data(), index_count, n);
+      meshopt_optimizeVertexCacheFifo(indices.data(), indices.data(), index_count, n, 16);
     }
     std::vector<std::uint32_t> remap(n);
     const std::size_t unique = meshopt_optimizeVertexFetchRemap(remap.data(), indices.data(), index_count, n);

@@ -109,7 +109,7 @@ Mesh coverageProxy(const Mesh& mesh, const Box3& box) {
   const double pixel_m = ext[1] / VisibilityRenderer::kSize;
   const glm::dvec3 mesh_extent = bounds(mesh).size();
   const double largest = std::max({mesh_extent.x, mesh_extent.y, mesh_extent.z});
-  const float relative = largest > 0 ? static_cast<float>(0.5 * pixel_m / largest) : 0.f;
+  const float relative = largest > 0 ? static_cast<float>(kCoverageProxyPixels * pixel_m / largest) : 0.f;
   const glm::dvec3 centre = box.center();
   std::vector<float> xyz(3 * mesh.positions.size());
   for (std::size_t v = 0; v < mesh.positions.size(); ++v) {

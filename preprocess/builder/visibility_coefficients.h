@@ -64,10 +64,13 @@ class VisibilityRenderer {
 
 // What compute() should draw for `mesh` in `box`: its vertices clustered on
 // a grid (meshopt_simplifySloppy, vertex clustering as in iWalk ch. 3.3)
-// whose error is at most half a pixel of the 64x64 view of the box's two
-// largest extents, so the counted coverage barely changes (plant and
-// isosurface leaves: 1-2% of 255 on average) while 4-7 times fewer
-// triangles are drawn. Positions and indices only. Any thread.
+// whose error is at most kCoverageProxyPixels of the 64x64 view of the
+// box's two largest extents. Measured on the 4M plant's 544 leaves against
+// drawing every triangle: at 1 pixel 5.1 times fewer triangles, coefficients
+// off by 2.8 of 255 on average (at most 29; 0.4% of them by more than 13),
+// half the GL thread's time of 0.5 pixel (2.1 times fewer, 1.2 of 255 on
+// average). Positions and indices only. Any thread.
+constexpr double kCoverageProxyPixels = 1.0;
 Mesh coverageProxy(const Mesh& mesh, const Box3& box);
 
 // Per-direction maximum: the conservative coefficient of an inner node.
