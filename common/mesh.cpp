@@ -9,17 +9,6 @@
 
 namespace tessera {
 
-void Box3::extend(const glm::dvec3& p) {
-  min = glm::min(min, p);
-  max = glm::max(max, p);
-}
-
-void Box3::extend(const Box3& b) {
-  if (b.empty()) return;
-  extend(b.min);
-  extend(b.max);
-}
-
 Box3 bounds(const Mesh& mesh) {
   Box3 box;
   for (const glm::dvec3& p : mesh.positions) box.extend(p);

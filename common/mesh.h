@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include <glm/common.hpp>
 #include <glm/vec3.hpp>
 
 namespace tessera {
@@ -37,8 +38,17 @@ struct Box3 {
   glm::dvec3 max{-1e300, -1e300, -1e300};
 
   bool empty() const { return min.x > max.x; }
-  void extend(const glm::dvec3& p);
-  void extend(const Box3& b);
+  // Inline: the builder's partition extends boxes once per triangle and
+  // octree level.
+  void extend(const glm::dvec3& p) {
+    min = glm::min(min, p);
+    max = glm::max(max, p);
+  }
+  void extend(const Box3& b) {
+    if (b.empty()) return;
+    extend(b.min);
+    extend(b.max);
+  }
   glm::dvec3 center() const { return (min + max) * 0.5; }
   glm::dvec3 size() const { return max - min; }
 };

@@ -82,16 +82,6 @@ void decodeRecords(const std::uint8_t* data, std::size_t count, const SpillLayou
   }
 }
 
-void recordGeometry(const std::uint8_t* record, const SpillLayout& layout, glm::dvec3& centroid, Box3& box) {
-  float xyz[9];
-  std::memcpy(xyz, record, 36);
-  glm::dvec3 p[3];
-  for (int c = 0; c < 3; ++c) p[c] = layout.origin + glm::dvec3(xyz[3 * c], xyz[3 * c + 1], xyz[3 * c + 2]);
-  box.min = glm::min(glm::min(p[0], p[1]), p[2]);
-  box.max = glm::max(glm::max(p[0], p[1]), p[2]);
-  centroid = (p[0] + p[1] + p[2]) / 3.0;
-}
-
 SpillWriter::~SpillWriter() {
   if (fd_ >= 0) ::close(fd_);
 }

@@ -20,6 +20,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -41,8 +42,17 @@ void encodeRecords(const TriangleBatch& batch, const SpillLayout& layout, std::v
 // Appends `count` records as an unindexed soup (3 vertices per triangle,
 // indices continuing from the soup's vertex count) to `soup`.
 void decodeRecords(const std::uint8_t* data, std::size_t count, const SpillLayout& layout, Mesh& soup);
-// Centroid and box of one record's decoded corners.
-void recordGeometry(const std::uint8_t* record, const SpillLayout& layout, glm::dvec3& centroid, Box3& box);
+// Centroid and box of one record's decoded corners. Inline: the partition
+// calls it once per triangle and octree level.
+inline void recordGeometry(const std::uint8_t* record, const SpillLayout& layout, glm::dvec3& centroid, Box3& box) {
+  float xyz[9];
+  std::memcpy(xyz, record, 36);
+  glm::dvec3 p[3];
+  for (int c = 0; c < 3; ++c) p[c] = layout.origin + glm::dvec3(xyz[3 * c], xyz[3 * c + 1], xyz[3 * c + 2]);
+  box.min = glm::min(glm::min(p[0], p[1]), p[2]);
+  box.max = glm::max(glm::max(p[0], p[1]), p[2]);
+  centroid = (p[0] + p[1] + p[2]) / 3.0;
+}
 
 class SpillWriter {
  public:
