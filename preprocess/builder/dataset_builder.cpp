@@ -32,7 +32,6 @@
 #include <cassert>
 #include <chrono>
 #include <condition_variable>
-#include <cstdlib>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -1113,11 +1112,6 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   // leave unassigned, at most 64 MiB a worker (an HLOD gathering of 250k
   // vertices needs about that much).
   useMeshoptScratchCache(static_cast<std::size_t>(std::min<std::uint64_t>(m / 8 / threads_, 64ull << 20)));
-  // llvmpipe's rasterizer threads (one per core by default) for the
-  // coefficients' 64x64 atlas, beside workers that already keep every core
-  // busy: drawing on the GL thread itself cost less CPU (4M plant: 18.5 s
-  // against 19.8 s with 2 threads, 2 cores). A value the user set stands.
-  if (options_.visibility) ::setenv("LP_NUM_THREADS", "0", 0);
 #ifdef __GLIBC__
   // glibc's heaps, set before the build starts any thread. A block over the
   // mmap threshold is mapped when allocated and unmapped when freed, so the
