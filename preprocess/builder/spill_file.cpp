@@ -161,7 +161,7 @@ bool SpillReader::open(const std::string& path, std::size_t record_bytes, std::s
 long long SpillReader::read(std::vector<std::uint8_t>& out, std::size_t max_records, std::string& error) {
   // Sized by what is left, so a small file does not zero a whole batch.
   out.resize(static_cast<std::size_t>(std::min<std::uint64_t>(max_records * record_bytes_, left_bytes_)));
-  const long long n = read(out.data(), out.size() / record_bytes_, error);
+  const long long n = read(out.data(), max_records, error);  // reads out.size() bytes, a torn record included
   out.resize(n > 0 ? static_cast<std::size_t>(n) * record_bytes_ : 0);
   return n;
 }

@@ -85,7 +85,8 @@ class SpillReader {
   // Replaces `out` with up to `max_records` whole records; returns their
   // count (0 at the end), or -1 with `error` set.
   long long read(std::vector<std::uint8_t>& out, std::size_t max_records, std::string& error);
-  // The same into `out`, which has room for `max_records` records.
+  // The same into `out`, which has room for min(`max_records` records,
+  // bytesLeft()) bytes; a file that ends inside a record is an error.
   long long read(std::uint8_t* out, std::size_t max_records, std::string& error);
   // Bytes not yet returned by read() (the file's size at open() less them).
   std::uint64_t bytesLeft() const { return left_bytes_; }
