@@ -157,7 +157,7 @@ struct RecordBuffer {
   std::unique_ptr<std::uint8_t[]> bytes;
   std::size_t size = 0;
   void allocate(std::size_t n) {
-    bytes.reset(new std::uint8_t[n]);
+    bytes = std::make_unique_for_overwrite<std::uint8_t[]>(n);
     size = n;
   }
   void release() {
@@ -911,7 +911,8 @@ void Builder::buildInner(TreeNode* node) {
     levels = innerLevels(std::move(coarse), node->box);
     // A parent's coarsest error is at least its children's coarsest too
     // (their chains may go further than the parent's): a bound raised is
-    // still a bound.
+    // still a bound. mergeNode (add) has no children's errors at hand and
+    // leaves its rebuilt inner nodes as innerLevels made them.
     float children_coarsest = 0.f;
     for (const auto& c : node->children) {
       if (!c->errors_m.empty()) children_coarsest = std::max(children_coarsest, c->errors_m.back());
