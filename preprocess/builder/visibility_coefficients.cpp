@@ -1,13 +1,19 @@
 // Visibility coefficients (iWalk, 000 ch. 3.2) and normal cones of a leaf.
 // The view along a sample direction is orthographic, its window fitted to
-// the box's projection (the camera axes of lookAt from that direction). All
-// 20 views of a leaf are drawn by one instanced draw into the 64x64 tiles of
-// a 5x4 atlas (a pixel of gutter around each) of one 8-bit channel, with no
-// depth test, lighting or culling (coverage is all that is counted), and
-// read back once. Positions go up as floats relative to the box centre.
-// The box's own coverage is the convex hull of its projected corners,
-// counted on the CPU at the same pixel centres. Cost per leaf: one upload,
-// one draw of 20 x its triangles, one 330x264 readback.
+// the box's projection (the camera axes of lookAt from that direction).
+// The 20 directions are 10 opposite pairs (a dodecahedron is centrally
+// symmetric), and an orthographic view along -d with no culling is the
+// view along d mirrored left to right (lookAt flips the right axis and
+// keeps up; the box's window mirrors with it), so the same pixel centres
+// are covered, geometry and box alike: one view of each pair is drawn and
+// its coefficient is both. The 10 views of a leaf are drawn by one
+// instanced draw into the 64x64 tiles of a 5x2 atlas (a pixel of gutter
+// around each) of one 8-bit channel, with no depth test, lighting or
+// culling (coverage is all that is counted), and read back once. Positions
+// go up as floats relative to the box centre. The box's own coverage is the
+// convex hull of its projected corners, counted on the CPU at the same
+// pixel centres. Cost per leaf: one upload, one draw of 10 x its
+// triangles, one 330x132 readback.
 #include "preprocess/builder/visibility_coefficients.h"
 
 #include <algorithm>
@@ -140,16 +146,36 @@ void mergeVisibility(VisibilityCoefficients& into, const VisibilityCoefficients&
 
 namespace {
 
-constexpr int kColumns = 5, kRows = 4;  // 20 tiles
+constexpr std::size_t kViews = dataset::kVisibilitySamples / 2;  // one of each opposite pair
+constexpr int kColumns = 5, kRows = 2;                           // 10 tiles
 constexpr int kGutter = 1;
 constexpr int kPitch = VisibilityRenderer::kSize + 2 * kGutter;
 constexpr int kAtlasWidth = kColumns * kPitch, kAtlasHeight = kRows * kPitch;
-static_assert(kColumns * kRows >= static_cast<int>(dataset::kVisibilitySamples));
+static_assert(kColumns * kRows >= static_cast<int>(kViews));
+
+// The drawn directions: each that comes before its opposite in
+// sampleDirections(), with the index of that opposite.
+struct View {
+  std::size_t direction, opposite;
+};
+const std::array<View, kViews>& drawnViews() {
+  static const std::array<View, kViews> views = [] {
+    const auto& dirs = dataset::sampleDirections();
+    std::array<View, kViews> v{};
+    std::size_t n = 0;
+    for (std::size_t k = 0; k < dirs.size(); ++k) {
+      const std::size_t opposite = dataset::nearestSampleDirection(-dirs[k]);
+      if (k < opposite && n < kViews) v[n++] = {k, opposite};
+    }
+    return v;
+  }();
+  return views;
+}
 
 const char* const kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;  // metres from the box centre
-uniform vec4 u_x[20];  // atlas clip x = dot(u_x.xyz, position) + u_x.w, per direction
-uniform vec4 u_y[20];
+uniform vec4 u_x[10];  // atlas clip x = dot(u_x.xyz, position) + u_x.w, per direction
+uniform vec4 u_y[10];
 void main() {
   vec4 x = u_x[gl_InstanceID], y = u_y[gl_InstanceID];
   gl_Position = vec4(dot(x.xyz, position) + x.w, dot(y.xyz, position) + y.w, 0.0, 1.0);
@@ -286,15 +312,16 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
   g.upload(g.indices, g.index_capacity, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
 
   const auto& dirs = dataset::sampleDirections();
+  const auto& views = drawnViews();
   std::array<glm::dvec3, 8> corners;
   for (int i = 0; i < 8; ++i) {
     corners[i] = glm::dvec3((i & 1) ? box.max.x : box.min.x, (i & 2) ? box.max.y : box.min.y,
                             (i & 4) ? box.max.z : box.min.z) - center;
   }
-  std::array<float, 80> ux{}, uy{};
-  std::array<int, dataset::kVisibilitySamples> box_pixels{};
-  for (std::size_t k = 0; k < dirs.size(); ++k) {
-    const glm::dvec3 d = glm::normalize(glm::dvec3(dirs[k]));
+  std::array<float, 4 * kViews> ux{}, uy{};
+  std::array<int, kViews> box_pixels{};
+  for (std::size_t k = 0; k < kViews; ++k) {
+    const glm::dvec3 d = glm::normalize(glm::dvec3(dirs[views[k].direction]));
     const glm::dvec3 up = std::abs(d.z) < 0.9 ? glm::dvec3(0, 0, 1) : glm::dvec3(0, 1, 0);
     const glm::dmat3 rotation(viewRotation(lookAt(center + d * diag, center, up, 0.01)));
     // View x and y of a vector v are (rotation * v).x and .y: rows 0 and 1.
@@ -335,16 +362,16 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
   const GLfloat zero[4] = {0, 0, 0, 0};
   glClearNamedFramebufferfv(g.framebuffer, GL_COLOR, 0, zero);
   glUseProgram(g.program);
-  glUniform4fv(g.u_x, static_cast<GLsizei>(dirs.size()), ux.data());
-  glUniform4fv(g.u_y, static_cast<GLsizei>(dirs.size()), uy.data());
+  glUniform4fv(g.u_x, static_cast<GLsizei>(kViews), ux.data());
+  glUniform4fv(g.u_y, static_cast<GLsizei>(kViews), uy.data());
   glBindVertexArray(g.vertex_array);
   glDrawElementsInstanced(GL_TRIANGLES, static_cast<GLsizei>(mesh.indices.size()), GL_UNSIGNED_INT, nullptr,
-                          static_cast<GLsizei>(dirs.size()));
+                          static_cast<GLsizei>(kViews));
   g.pixels.resize(static_cast<std::size_t>(kAtlasWidth) * kAtlasHeight);
   glReadPixels(0, 0, kAtlasWidth, kAtlasHeight, GL_RED, GL_UNSIGNED_BYTE, g.pixels.data());
-  for (std::size_t k = 0; k < dirs.size(); ++k) {
+  for (std::size_t k = 0; k < kViews; ++k) {
     if (box_pixels[k] == 0) {
-      out[k] = 0;
+      out[views[k].direction] = out[views[k].opposite] = 0;
       continue;
     }
     const int ox = (static_cast<int>(k) % kColumns) * kPitch + kGutter;
@@ -355,7 +382,7 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
       for (int x = 0; x < kSize; ++x) geometry_pixels += row[x] != 0 ? 1 : 0;
     }
     const double ratio = std::min(1.0, static_cast<double>(geometry_pixels) / box_pixels[k]);
-    out[k] = static_cast<std::uint8_t>(std::lround(ratio * 255.0));
+    out[views[k].direction] = out[views[k].opposite] = static_cast<std::uint8_t>(std::lround(ratio * 255.0));
   }
   return true;
 }

@@ -1,8 +1,13 @@
 // Per-leaf visibility coefficients and normal cones (iWalk, 000 ch. 3.2):
 // coverage of the geometry over its box from the 20 sample directions, drawn
 // at 64x64 in the headless GL context of server/render (its EGL platform)
-// by a coverage pass of its own: one channel, no depth or lighting, all 20
-// views in one instanced draw into an atlas and one readback per leaf.
+// by a coverage pass of its own: one channel, no depth or lighting, one
+// view of each of the 10 opposite pairs of directions (the other is its
+// mirror image) in one instanced draw into an atlas and one readback per
+// leaf. Measured on the 4M plant's 544 leaves against drawing all 20: 97.3%
+// of the coefficients equal, the rest off by at most 4 of 255 (pixel
+// centres on an edge, rounded the other way), the GL thread's time 1.97 ->
+// 1.16 s.
 #pragma once
 
 #include <array>
