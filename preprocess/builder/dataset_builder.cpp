@@ -123,6 +123,21 @@ Box3 octantRegion(const Box3& region, int octant) {
   return r;
 }
 
+// The cell of centroid `c` `levels` octree levels below `region`, as the
+// octants taken at each level, the first most significant (so a subtree's
+// cells are consecutive). The splits' own arithmetic (octantOf,
+// octantRegion), so this is the cell that splitting level by level sends
+// the triangle to.
+std::uint32_t fineCellOf(const glm::dvec3& c, Box3 region, int levels) {
+  std::uint32_t index = 0;
+  for (int l = 0; l < levels; ++l) {
+    const int o = octantOf(c, region.center());
+    index = index << 3 | static_cast<std::uint32_t>(o);
+    region = octantRegion(region, o);
+  }
+  return index;
+}
+
 // What the split rules need of a cell, on disk or in memory.
 struct CellStats {
   std::uint64_t count = 0;
@@ -233,6 +248,22 @@ class TaskPool {
     }
     cv_.notify_one();
   }
+  // Runs task(0) .. task(n - 1) on the workers at the first priority and
+  // returns when all have. Not from a worker.
+  void runAll(std::size_t n, const std::function<void(std::size_t)>& task) {
+    std::mutex m;
+    std::condition_variable done;
+    std::size_t left = n;
+    for (std::size_t i = 0; i < n; ++i) {
+      submit(0, [&, i] {
+        task(i);
+        std::lock_guard<std::mutex> lock(m);
+        if (--left == 0) done.notify_all();
+      });
+    }
+    std::unique_lock<std::mutex> lock(m);
+    done.wait(lock, [&] { return left == 0; });
+  }
 
  private:
   struct Task {
@@ -286,9 +317,25 @@ class Builder {
   bool splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
                    std::string& error);
   bool splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
+  // Small enough to be loaded whole and split in memory.
+  bool loadable(const CellStats& stats) const {
+    return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= load_limit_bytes_;
+  }
+  // splitOnDisk's split of a cell too large to load (its region shrunk):
+  // several octree levels in one pass over its records (distributeOnDisk).
+  bool splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                         std::string& error);
+  struct PlannedCell;
+  static constexpr std::uint32_t kNoPlannedCell = 0xffffffffu;
+  void planSplit(const std::vector<CellStats>& fine, int levels, const Box3& region, int cell_depth, int rel,
+                 std::uint64_t prefix, TreeNode* node, std::vector<PlannedCell>& planned) const;
+  bool countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error);
+  bool distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& cell_of_fine,
+                        std::vector<PlannedCell>& planned, std::string& error);
   // Shrinks the cell's region to the octant holding every centroid while
-  // that holds; true when the cell must stay a leaf (the depth cap).
-  bool shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth) const;
+  // that holds; true when the cell must stay a leaf (the depth cap). Each
+  // step appends its octant to `path` (x 8 + octant) when given.
+  bool shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth, std::uint64_t* path = nullptr) const;
   void admitFrontier();  // under mutex_
   void loadAndSplit(Cell cell, TreeNode* node);
   struct LeafRange {
@@ -536,7 +583,7 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   return true;
 }
 
-bool Builder::shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth) const {
+bool Builder::shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth, std::uint64_t* path) const {
   // Arithmetic only, no I/O. A cluster no split separates ends at the cap.
   for (;;) {
     if (cell_depth >= options_.max_cell_depth) return true;
@@ -545,6 +592,7 @@ bool Builder::shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth
     if (lo != hi) return false;
     region = octantRegion(region, lo);
     ++cell_depth;
+    if (path) *path = *path << 3 | static_cast<std::uint64_t>(lo);
   }
 }
 
@@ -559,49 +607,38 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
   };
   const std::size_t n = cell.segments.size();
   std::vector<Part> parts(n);
-  std::mutex m;
-  std::condition_variable cv;
-  std::size_t left = n;
-  for (std::size_t s = 0; s < n; ++s) {
-    pool_->submit(0, [&, s] {
-      Part& part = parts[s];
-      [&] {
-        std::array<std::unique_ptr<SpillWriter>, 8> outs;
-        SpillReader in;
-        if (!in.open(cell.segments[s], rb, part.error)) return;
-        std::vector<std::uint8_t> bytes;
-        for (;;) {
-          const long long got = in.read(bytes, batch_triangles_, part.error);
-          if (got < 0) return;
-          if (got == 0) break;
-          for (long long t = 0; t < got; ++t) {
-            const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
-            glm::dvec3 c;
-            Box3 b;
-            recordGeometry(rec, layout_, c, b);
-            const int o = octantOf(c, mid);
-            if (!outs[o]) {
-              outs[o] = std::make_unique<SpillWriter>();
-              part.paths[o] = newSpillPath();
-              if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return;
-            }
-            part.stats[o].add(c, b);
-            if (!outs[o]->append(rec, rb, part.error)) return;
+  pool_->runAll(n, [&](std::size_t s) {
+    Part& part = parts[s];
+    [&] {
+      std::array<std::unique_ptr<SpillWriter>, 8> outs;
+      SpillReader in;
+      if (!in.open(cell.segments[s], rb, part.error)) return;
+      std::vector<std::uint8_t> bytes;
+      for (;;) {
+        const long long got = in.read(bytes, batch_triangles_, part.error);
+        if (got < 0) return;
+        if (got == 0) break;
+        for (long long t = 0; t < got; ++t) {
+          const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
+          glm::dvec3 c;
+          Box3 b;
+          recordGeometry(rec, layout_, c, b);
+          const int o = octantOf(c, mid);
+          if (!outs[o]) {
+            outs[o] = std::make_unique<SpillWriter>();
+            part.paths[o] = newSpillPath();
+            if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return;
           }
-          part.bytes += bytes.size();
+          part.stats[o].add(c, b);
+          if (!outs[o]->append(rec, rb, part.error)) return;
         }
-        for (auto& o : outs) {
-          if (o && !o->close(part.error)) return;
-        }
-      }();
-      std::lock_guard<std::mutex> lock(m);
-      if (--left == 0) cv.notify_all();
-    });
-  }
-  {
-    std::unique_lock<std::mutex> lock(m);
-    cv.wait(lock, [&] { return left == 0; });
-  }
+        part.bytes += bytes.size();
+      }
+      for (auto& o : outs) {
+        if (o && !o->close(part.error)) return;
+      }
+    }();
+  });
   for (std::size_t s = 0; s < n; ++s) {
     if (!parts[s].error.empty()) {
       error = parts[s].error;
@@ -626,27 +663,238 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
 bool Builder::splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
                           std::string& error) {
   node.box = cell.stats.loose;
-  const std::uint64_t bytes = cell.stats.count * layout_.recordBytes();
-  if (cell.stats.count <= options_.max_triangles_per_leaf || bytes <= load_limit_bytes_ ||
-      shrinkRegion(cell.stats, cell.region, cell.cell_depth)) {
+  if (loadable(cell.stats) || shrinkRegion(cell.stats, cell.region, cell.cell_depth)) {
     frontier.emplace_back(std::move(cell), &node);  // loaded whole; its split rules run again in memory
     return true;
   }
-  std::array<Cell, 8> children;
-  node.region = cell.region;
-  node.cell_depth = cell.cell_depth;
-  if (!splitCellOnDisk(cell, children, error)) return false;
-  node.shaped = true;
-  for (Cell& child : children) {
-    if (child.stats.count == 0) continue;
-    auto c = std::make_unique<TreeNode>();
-    c->parent = &node;
-    c->depth = node.depth + 1;
-    TreeNode& ref = *c;
-    node.children.push_back(std::move(c));
-    ++node.children_pending;
-    if (!splitOnDisk(child, ref, frontier, error)) return false;
+  return splitLevelsOnDisk(cell, node, frontier, error);
+}
+
+// A cell of a split's plan: loaded next, or split on disk again when the
+// plan's levels do not reach far enough to separate it.
+struct Builder::PlannedCell {
+  Cell cell;
+  TreeNode* node = nullptr;
+  bool load = false;
+  std::uint32_t first_fine = 0, fine_count = 0;  // its cells of the count
+};
+
+// Splitting level by level wrote every record once per level (the 50M
+// plant at --memory 1G: 13 GB of spill files for 3 GB of records). Here one
+// pass counts the records per cell `levels` octree levels down (a few MiB
+// of stats), the split rules run on those counts as they would on the
+// records (the same cells, stats, shrink steps and depth cap: the same
+// tree), and a second pass writes each record once, to the cell it ends
+// in. Deeper than the counted levels, a cell is split on disk again.
+bool Builder::splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                                std::string& error) {
+  // Levels: at most 5 (32768 cells), while a count per group and their sum
+  // fit in a quarter of the loaded cells' share (nothing is loaded yet).
+  const std::size_t groups = std::min<std::size_t>(static_cast<std::size_t>(threads_), cell.segments.size());
+  int levels = 5;
+  while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > loaded_budget_bytes_ / 4) {
+    --levels;
   }
+  std::vector<CellStats> fine;
+  if (!countFineCells(cell, levels, fine, error)) return false;
+  // The writers of a pass: at most what the level-by-level split used
+  // (8 per group at spill_buffer_bytes_), none under 16 KiB, and few enough
+  // file descriptors.
+  const std::size_t max_cells = std::min<std::size_t>(8 * spill_buffer_bytes_ / (16u << 10), 512 / groups);
+  std::vector<PlannedCell> planned;
+  for (;;) {
+    planned.clear();
+    planSplit(fine, levels, cell.region, cell.cell_depth, 0, 0, nullptr, planned);
+    if (planned.size() <= max_cells || levels == 1) break;
+    std::vector<CellStats> coarser(fine.size() / 8);  // one level less
+    for (std::size_t i = 0; i < fine.size(); ++i) coarser[i / 8].add(fine[i]);
+    fine.swap(coarser);
+    --levels;
+  }
+  planned.clear();
+  planSplit(fine, levels, cell.region, cell.cell_depth, 0, 0, &node, planned);
+  std::vector<std::uint32_t> planned_of_fine(fine.size(), kNoPlannedCell);
+  for (std::size_t p = 0; p < planned.size(); ++p) {
+    for (std::uint32_t i = 0; i < planned[p].fine_count; ++i) {
+      planned_of_fine[planned[p].first_fine + i] = static_cast<std::uint32_t>(p);
+    }
+  }
+  if (!distributeOnDisk(cell, levels, planned_of_fine, planned, error)) return false;
+  for (PlannedCell& p : planned) {
+    if (p.load) {
+      frontier.emplace_back(std::move(p.cell), p.node);
+    } else if (!splitOnDisk(p.cell, *p.node, frontier, error)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// The split rules of splitOnDisk on the counts: `region` (at `cell_depth`,
+// `rel` levels below the counted cell, its cells from `prefix` on) is split
+// into octants; each is planned to be loaded, split further here, or split
+// on disk again. Appends the planned cells in depth-first order; makes the
+// tree under `node` unless it is null (then it only counts).
+void Builder::planSplit(const std::vector<CellStats>& fine, int levels, const Box3& region, int cell_depth, int rel,
+                        std::uint64_t prefix, TreeNode* node, std::vector<PlannedCell>& planned) const {
+  if (node) {
+    node->region = region;
+    node->cell_depth = cell_depth;
+    node->shaped = true;
+  }
+  for (int o = 0; o < 8; ++o) {
+    const std::uint64_t path = prefix << 3 | static_cast<std::uint64_t>(o);
+    const int shift = 3 * (levels - rel - 1);
+    PlannedCell p;
+    p.first_fine = static_cast<std::uint32_t>(path << shift);
+    p.fine_count = std::uint32_t{1} << shift;
+    for (std::uint32_t i = 0; i < p.fine_count; ++i) p.cell.stats.add(fine[p.first_fine + i]);
+    if (p.cell.stats.count == 0) continue;
+    p.cell.region = octantRegion(region, o);
+    p.cell.cell_depth = cell_depth + 1;
+    if (node) {
+      auto c = std::make_unique<TreeNode>();
+      c->parent = node;
+      c->depth = node->depth + 1;
+      c->box = p.cell.stats.loose;
+      p.node = c.get();
+      node->children.push_back(std::move(c));
+      ++node->children_pending;
+    }
+    Box3 shrunk = p.cell.region;
+    int shrunk_depth = p.cell.cell_depth;
+    std::uint64_t shrunk_path = path;
+    if (loadable(p.cell.stats)) {
+      p.load = true;
+    } else if (shrinkRegion(p.cell.stats, shrunk, shrunk_depth, &shrunk_path)) {
+      p.load = true;  // the depth cap: loaded whole, as splitOnDisk hands it on
+      p.cell.region = shrunk;
+      p.cell.cell_depth = shrunk_depth;
+    } else if (const int shrunk_rel = rel + 1 + (shrunk_depth - p.cell.cell_depth); shrunk_rel < levels) {
+      planSplit(fine, levels, shrunk, shrunk_depth, shrunk_rel, shrunk_path, p.node, planned);
+      continue;  // its octants are planned instead
+    }
+    planned.push_back(std::move(p));  // split on disk again when !load: splitOnDisk redoes its rules
+  }
+}
+
+bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error) {
+  const std::size_t rb = layout_.recordBytes();
+  const std::size_t n = cell.segments.size();
+  const std::size_t groups = std::min<std::size_t>(static_cast<std::size_t>(threads_), n);
+  std::vector<std::vector<CellStats>> counts(groups);
+  std::vector<std::string> errors(groups);
+  pool_->runAll(groups, [&](std::size_t g) {
+    std::vector<CellStats>& mine = counts[g];
+    mine.resize(std::size_t{1} << (3 * levels));
+    std::vector<std::uint8_t> bytes;
+    for (std::size_t s = g * n / groups; s < (g + 1) * n / groups; ++s) {
+      SpillReader in;
+      if (!in.open(cell.segments[s], rb, errors[g])) return;
+      for (;;) {
+        const long long got = in.read(bytes, batch_triangles_, errors[g]);
+        if (got < 0) return;
+        if (got == 0) break;
+        for (long long t = 0; t < got; ++t) {
+          glm::dvec3 c;
+          Box3 b;
+          recordGeometry(bytes.data() + static_cast<std::size_t>(t) * rb, layout_, c, b);
+          mine[fineCellOf(c, cell.region, levels)].add(c, b);
+        }
+      }
+    }
+  });
+  for (std::size_t g = 0; g < groups; ++g) {
+    if (!errors[g].empty()) {
+      error = errors[g];
+      return false;
+    }
+  }
+  fine = std::move(counts[0]);
+  for (std::size_t g = 1; g < groups; ++g) {
+    for (std::size_t i = 0; i < fine.size(); ++i) fine[i].add(counts[g][i]);
+  }
+  return true;
+}
+
+bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& planned_of_fine,
+                               std::vector<PlannedCell>& planned, std::string& error) {
+  // Groups of consecutive segments, each writing a file per planned cell:
+  // a cell's files in group order hold its records in the input's order,
+  // whatever the number of groups (threads).
+  const std::size_t rb = layout_.recordBytes();
+  const std::size_t n = cell.segments.size();
+  const std::size_t groups = std::min<std::size_t>(static_cast<std::size_t>(threads_), n);
+  const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * spill_buffer_bytes_ / planned.size(), 16u << 10,
+                                                           spill_buffer_bytes_);
+  struct Part {
+    std::vector<std::string> paths;
+    std::vector<std::uint64_t> counts;
+    std::uint64_t bytes = 0;
+    std::string error;
+  };
+  std::vector<Part> parts(groups);
+  pool_->runAll(groups, [&](std::size_t g) {
+    Part& part = parts[g];
+    part.paths.resize(planned.size());
+    part.counts.resize(planned.size());
+    std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
+    std::vector<std::uint8_t> bytes;
+    for (std::size_t s = g * n / groups; s < (g + 1) * n / groups; ++s) {
+      SpillReader in;
+      if (!in.open(cell.segments[s], rb, part.error)) return;
+      for (;;) {
+        const long long got = in.read(bytes, batch_triangles_, part.error);
+        if (got < 0) return;
+        if (got == 0) break;
+        for (long long t = 0; t < got; ++t) {
+          const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
+          glm::dvec3 c;
+          Box3 b;
+          recordGeometry(rec, layout_, c, b);
+          const std::uint32_t p = planned_of_fine[fineCellOf(c, cell.region, levels)];
+          if (p == kNoPlannedCell) {
+            part.error = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
+            return;
+          }
+          if (!outs[p]) {
+            outs[p] = std::make_unique<SpillWriter>();
+            part.paths[p] = newSpillPath();
+            if (!outs[p]->open(part.paths[p], buffer_bytes, part.error)) return;
+          }
+          ++part.counts[p];
+          if (!outs[p]->append(rec, rb, part.error)) return;
+        }
+        part.bytes += bytes.size();
+      }
+    }
+    for (auto& o : outs) {
+      if (o && !o->close(part.error)) return;
+    }
+  });
+  for (const Part& part : parts) {
+    if (!part.error.empty()) {
+      error = part.error;
+      return false;
+    }
+    summary_.spill_bytes_written += part.bytes;
+  }
+  for (std::size_t p = 0; p < planned.size(); ++p) {
+    std::uint64_t written = 0;
+    for (const Part& part : parts) {
+      if (part.paths[p].empty()) continue;
+      planned[p].cell.segments.push_back(part.paths[p]);
+      written += part.counts[p];
+    }
+    if (written != planned[p].cell.stats.count) {
+      error = cell.segments.front() + ": the second pass over the cell's spill files found " +
+              std::to_string(written) + " records where the count found " +
+              std::to_string(planned[p].cell.stats.count) + " (the files changed)";
+      return false;
+    }
+  }
+  std::error_code ec;
+  for (const std::string& p : cell.segments) fs::remove(p, ec);  // now in the planned cells' files
   return true;
 }
 
@@ -1105,7 +1353,9 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
                          ? static_cast<std::size_t>(options_.batch_triangles)
                          : static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 16 / (120 + rb), 1024, 1u << 17));
   spill_buffer_bytes_ = static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 64 / 8, 64u << 10, 1u << 20));
-  segment_records_ = std::max<std::uint64_t>(1u << 20, options_.max_triangles_per_leaf);
+  segment_records_ = options_.segment_triangles != 0
+                         ? options_.segment_triangles
+                         : std::max<std::uint64_t>(1u << 20, options_.max_triangles_per_leaf);
   load_limit_bytes_ = std::max<std::uint64_t>(m / 10, options_.max_triangles_per_leaf * rb);
   loaded_budget_bytes_ = m * 45 / 100;
   // meshopt's scratch kept per worker between its calls (useMeshoptScratchCache):

@@ -45,6 +45,9 @@ struct BuildOptions {
   // Triangles read from the source or a spill file at once; 0: derived from
   // memory_bytes.
   std::uint64_t batch_triangles = 0;
+  // Triangles per spill file of the read (the disk splits work on these in
+  // parallel); 0: 2^20 or a leaf, whichever is more.
+  std::uint64_t segment_triangles = 0;
   int max_cell_depth = 24;  // octree subdivisions before a cluster is kept as it is
   LodMethod lod = LodMethod::kMeshopt;
   bool overwrite = false;

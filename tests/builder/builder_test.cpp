@@ -69,6 +69,18 @@ bool sameTriangle(const Tri& a, const Tri& b, double tol) {
 
 glm::dvec3 centroid(const Tri& t) { return (t[0] + t[1] + t[2]) / 3.0; }
 
+// Every file of dataset `a` has the same bytes in `b`; returns the count.
+std::size_t expectSameDataset(const fs::path& a, const fs::path& b) {
+  std::size_t files = 0;
+  for (const auto& e : fs::recursive_directory_iterator(a)) {
+    if (!e.is_regular_file()) continue;
+    const fs::path rel = fs::relative(e.path(), a);
+    EXPECT_EQ(readFile(e.path()), readFile(b / rel)) << rel;
+    ++files;
+  }
+  return files;
+}
+
 TEST(Builder, EveryInputTriangleIsInTheFinestLevelsAndBoxesHoldTheirGeometry) {
   TempDir dir;
   const Mesh mesh = smallPlant();
@@ -175,14 +187,7 @@ TEST(Builder, TwoBuildsAreByteIdentical) {
     BuildSummary s;
     ASSERT_TRUE(buildDataset(source, smallOptions(dir.path / name), s, error)) << error;
   }
-  std::size_t files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(dir.path / "a.tess")) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), dir.path / "a.tess");
-    EXPECT_EQ(readFile(e.path()), readFile(dir.path / "b.tess" / rel)) << rel;
-    ++files;
-  }
-  EXPECT_GE(files, 3u);
+  EXPECT_GE(expectSameDataset(dir.path / "a.tess", dir.path / "b.tess"), 3u);
 }
 
 TEST(Builder, CoincidentClusterStopsAtTheDepthCap) {
@@ -269,33 +274,72 @@ TEST(Builder, OneAndThreeThreadsGiveByteIdenticalDatasets) {
     EXPECT_EQ(s.threads, threads);
     EXPECT_GT(s.leaves, 16u);
   }
-  std::size_t files = 0;
-  for (const auto& e : fs::recursive_directory_iterator(dir.path / "t1.tess")) {
-    if (!e.is_regular_file()) continue;
-    const fs::path rel = fs::relative(e.path(), dir.path / "t1.tess");
-    EXPECT_EQ(readFile(e.path()), readFile(dir.path / "t3.tess" / rel)) << rel;
-    ++files;
+  EXPECT_GE(expectSameDataset(dir.path / "t1.tess", dir.path / "t3.tess"), 3u);
+}
+
+// Builds `mesh` at a budget whose loadable cell is far smaller than the
+// input (disk splits over several segments) and at one that loads it whole,
+// and expects the same bytes; returns the small budget's summary.
+BuildSummary buildSplitOnDiskAndInMemory(const Mesh& mesh, const fs::path& dir, int threads) {
+  BuildSummary on_disk, in_memory;
+  std::string error;
+  for (bool small : {true, false}) {
+    MeshTriangleSource source(mesh, "mesh");
+    BuildOptions o = smallOptions(dir / (small ? "disk.tess" : "memory.tess"));
+    // 1 or 2 workers without coefficients: floors of 144 and 216 MiB.
+    o.memory_bytes = (small ? (threads == 1 ? 152u : 224u) : 1024u) << 20;
+    o.visibility = false;
+    o.threads = threads;
+    o.segment_triangles = 50000;  // several spill files to split in parallel
+    o.batch_triangles = 0;
+    EXPECT_TRUE(buildDataset(source, o, small ? on_disk : in_memory, error)) << error;
   }
-  EXPECT_GE(files, 3u);
+  EXPECT_GT(on_disk.split_seconds, 0.0);
+  EXPECT_EQ(on_disk.triangles_finest, on_disk.triangles_in);
+  EXPECT_EQ(in_memory.triangles_in, on_disk.triangles_in);
+  EXPECT_GE(expectSameDataset(dir / "memory.tess", dir / "disk.tess"), 3u);
+  std::error_code ec;
+  fs::remove_all(dir / "disk.tess", ec);
+  fs::remove_all(dir / "memory.tess", ec);
+  return on_disk;
 }
 
 TEST(Builder, CellsTooLargeToLoadAreSplitOnDiskWithTheSameResultEverywhere) {
-  // A budget whose loadable cell is far smaller than the input forces disk
-  // splits over several segments; every triangle still arrives, once.
+  // The disk split plans several octree levels from a count and writes each
+  // record once: the spill files hold the input twice (the read, the split),
+  // and the tree is the one an in-memory split makes.
   TempDir dir;
-  MeshTriangleSource source(smallPlant(60000), "small plant");
-  BuildOptions o = smallOptions(dir.path / "d.tess");
-  o.memory_bytes = 224u << 20;  // 2 workers without coefficients: the floor is 216 MiB
-  o.visibility = false;
-  o.threads = 2;
-  BuildSummary s;
-  std::string error;
-  ASSERT_TRUE(buildDataset(source, o, s, error)) << error;
-  EXPECT_GT(s.split_seconds, 0.0);
-  EXPECT_EQ(s.triangles_finest, s.triangles_in);
-  dataset::DatasetReader reader;
-  ASSERT_TRUE(reader.open((dir.path / "d.tess").string(), error)) << error;
-  EXPECT_EQ(reader.hierarchy().total_triangles, s.triangles_in);
+  const Mesh plant = smallPlant(300000);  // 17 MiB of records against 5.6 MiB loadable
+  for (int threads : {1, 2}) {
+    const BuildSummary s = buildSplitOnDiskAndInMemory(plant, dir.path, threads);
+    const std::uint64_t record_bytes = 36 + 12 + 12;  // corners, normals, colours (spill_file.h)
+    EXPECT_EQ(s.spill_bytes_written, 2 * s.triangles_in * record_bytes) << threads << " threads";
+  }
+}
+
+TEST(Builder, ADenseClusterFinerThanTheCountedLevelsIsSplitOnDiskAgain) {
+  // 250000 triangles in a 1 cm cube at one corner of a 1 km box: the cell
+  // holding them shrinks below the levels the first count covers, so it is
+  // counted and split again, with the result of splitting it in memory.
+  TempDir dir;
+  Mesh mesh;
+  const auto addTriangle = [&](const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c) {
+    const auto v = static_cast<std::uint32_t>(mesh.positions.size());
+    mesh.positions.insert(mesh.positions.end(), {a, b, c});
+    mesh.indices.insert(mesh.indices.end(), {v, v + 1, v + 2});
+  };
+  for (int i = 0; i < 250000; ++i) {
+    const glm::dvec3 o(0.01 / 63 * (i % 63), 0.01 / 63 * (i / 63 % 63), 0.01 / 63 * (i / (63 * 63)));  // a grid
+    addTriangle(o, o + glm::dvec3(1e-4, 0, 0), o + glm::dvec3(0, 1e-4, 0));
+  }
+  for (int i = 0; i < 200; ++i) {
+    const glm::dvec3 o(1000.0 - i, 1000.0, 1000.0 - 3 * i);
+    addTriangle(o, o + glm::dvec3(0.5, 0, 0), o + glm::dvec3(0, 0, 0.5));
+  }
+  const BuildSummary s = buildSplitOnDiskAndInMemory(mesh, dir.path, 2);
+  const std::uint64_t record_bytes = 36;  // corners only
+  EXPECT_GT(s.spill_bytes_written, 2 * s.triangles_in * record_bytes);  // the cluster went through twice
+  EXPECT_GT(s.leaves, 20u);
 }
 
 TEST(Builder, ABudgetUnderTheFloorIsRefusedWithTheFloor) {
