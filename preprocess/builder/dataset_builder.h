@@ -10,10 +10,12 @@
 //
 // Memory is bounded by a fixed reserve (program, GL context, one leaf or
 // HLOD gathering per worker: BuildOptions::memory_bytes) and, out of the
-// rest, the read batch, the open spill writers' buffers, the cells loaded
-// whole (each at most a tenth, twice over for the in-memory split) and the
-// results waiting for the writer or the GL thread (together about 45%);
-// never by the input size. The only exception is a cluster that no split separates (depth
+// rest, the read batch, the open spill writers' buffers, a disk split's
+// counts per cell (at most a quarter of the loaded cells' share, used
+// before any cell is loaded), the cells loaded whole (each at most a
+// tenth, twice over for the in-memory split) and the results waiting for
+// the writer or the GL thread (together about 45%); never by the input
+// size. The only exception is a cluster that no split separates (depth
 // cap), which is loaded whole as one leaf.
 #pragma once
 
