@@ -5,6 +5,7 @@
 // RENAME_EXCHANGE, so publishing is one atomic step). Cost: O(payload bytes).
 #include "common/dataset/dataset_writer.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cerrno>
 #include <cstdio>
@@ -104,6 +105,16 @@ NodeId DatasetWriter::addNode(NodeId parent, const Box3& box) {
   n.parent = parent;
   if (parent != kNoNode) nodes_[parent].children.push_back(id);
   return id;
+}
+
+float DatasetWriter::childrenCoarsestError(NodeId node) const {
+  assert(node < nodes_.size());
+  float e = 0.f;
+  for (NodeId c : nodes_[node].children) {
+    const NodeRecord& r = nodes_[c].record;
+    if (r.level_count > 0) e = std::max(e, r.levels[r.level_count - 1].error_m);
+  }
+  return e;
 }
 
 void DatasetWriter::setVisibility(NodeId node, const std::array<std::uint8_t, kVisibilitySamples>& coverage) {

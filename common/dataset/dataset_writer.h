@@ -89,6 +89,9 @@ class DatasetWriter {
   // bytes as addLevel() of that mesh.
   bool addEncodedLevel(NodeId node, const EncodedPayload& encoded, float error_m, std::string& error,
                        LevelStats* stats = nullptr);
+  // The largest error of the coarsest levels added so far to the children
+  // of `node` (0 when none has a level).
+  float childrenCoarsestError(NodeId node) const;
   // What addLevel() encodes with; fixed by open(). Any thread may read it
   // while no open() runs.
   PayloadOptions payloadOptions() const;

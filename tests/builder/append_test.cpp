@@ -159,6 +159,13 @@ TEST_F(Append, ThreeSectionsEqualOneBuildInTrianglesAndImages) {
   ASSERT_TRUE(b.open(grown, error)) << error;
   EXPECT_EQ(a.hierarchy().total_triangles, whole_.triangleCount());
   EXPECT_EQ(b.hierarchy().total_triangles, whole_.triangleCount());
+  for (const dataset::NodeRecord& r : b.hierarchy().nodes) {  // the inner nodes add rebuilt bound their children
+    if (r.parent == dataset::kNoParent || r.level_count == 0) continue;
+    const dataset::NodeRecord& p = b.hierarchy().nodes[r.parent];
+    if (p.level_count > 0) {
+      EXPECT_LE(r.levels[r.level_count - 1].error_m, p.levels[p.level_count - 1].error_m);
+    }
+  }
   dataset::OctreeCells cells;
   EXPECT_TRUE(dataset::readOctreeCells(grown, b.hierarchy(), cells, error)) << error;
 
