@@ -350,10 +350,15 @@ class Builder {
   void buildInner(TreeNode* node);
   std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
   // The level of a node that its parent's HLOD gathers, given the triangle
-  // counts of its levels: the coarsest that keeps an eighth of a leaf, so
-  // eight children give the parent about a leaf's worth. Not the coarsest:
-  // the parent's finest error starts from its input's, and a child's
-  // coarsest level (a few dozen triangles) carries an error near its size.
+  // counts of its levels: the coarsest that keeps a sixteenth of a leaf, so
+  // eight children give the parent half a leaf's worth or more. Not the
+  // coarsest: the parent's finest error starts from its input's, and a
+  // child's coarsest level (a few dozen triangles) carries an error near its
+  // size. An eighth (the levels a quarter apart: gatherings twice as large)
+  // cost 30% more HLOD time (4M plant: 3.07 against 2.36 s) for the same
+  // images: 2M plant, bench_quality --small, 60 frames, 2 px, 99.51 against
+  // 99.49% correct pixels inside (1.395 against 1.400M triangles drawn),
+  // 88.48 against 88.44% outside (1.090 against 1.103M).
   std::size_t hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const;
   // That level's mesh and error.
   LodLevel hlodInput(std::vector<LodLevel>& levels) const;
@@ -1111,7 +1116,7 @@ void Builder::childDone(TreeNode* node) {
 
 std::size_t Builder::hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const {
   assert(!triangle_counts.empty());
-  const std::uint64_t share = std::max<std::uint64_t>(options_.max_triangles_per_leaf / 8, 1);
+  const std::uint64_t share = std::max<std::uint64_t>(options_.max_triangles_per_leaf / 16, 1);
   std::size_t l = 0;
   while (l + 1 < triangle_counts.size() && triangle_counts[l + 1] >= share) ++l;
   return l;
@@ -1159,8 +1164,7 @@ void Builder::buildInner(TreeNode* node) {
     levels = innerLevels(std::move(coarse), node->box);
     // A parent's coarsest error is at least its children's coarsest too
     // (their chains may go further than the parent's): a bound raised is
-    // still a bound. mergeNode (add) has no children's errors at hand and
-    // leaves its rebuilt inner nodes as innerLevels made them.
+    // still a bound. mergeNode (add) does the same from the written children.
     float children_coarsest = 0.f;
     for (const auto& c : node->children) {
       if (!c->errors_m.empty()) children_coarsest = std::max(children_coarsest, c->errors_m.back());
@@ -1703,6 +1707,9 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLe
   writer_.setVisibility(node, visibility);
   if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
   std::vector<LodLevel> levels = innerLevels(std::move(coarse), box);
+  // As buildInner: the coarsest error at least the children's coarsest
+  // (theirs are written: the children come first).
+  if (!levels.empty()) levels.back().error_m = std::max(levels.back().error_m, writer_.childrenCoarsestError(node));
   for (const LodLevel& l : levels) {
     if (!writer_.addLevel(node, dataset::MeshView::of(l.mesh), l.error_m, error)) return false;
     summary_.triangles_stored += l.mesh.triangleCount();
