@@ -138,6 +138,34 @@ std::uint32_t fineCellOf(const glm::dvec3& c, Box3 region, int levels) {
   return index;
 }
 
+// Hands every record of the spill files paths[first, last) to
+// fn(record, file index, centroid, box), in order, `batch` records read at
+// a time. False with `error` set when a file cannot be read, or when fn
+// returns false (having set `error`).
+template <class Fn>
+bool forEachRecord(const std::vector<std::string>& paths, std::size_t first, std::size_t last,
+                   const SpillLayout& layout, std::size_t batch, std::string& error, Fn&& fn) {
+  const std::size_t rb = layout.recordBytes();
+  std::vector<std::uint8_t> bytes;
+  for (std::size_t s = first; s < last; ++s) {
+    SpillReader in;
+    if (!in.open(paths[s], rb, error)) return false;
+    for (;;) {
+      const long long got = in.read(bytes, batch, error);
+      if (got < 0) return false;
+      if (got == 0) break;
+      for (long long t = 0; t < got; ++t) {
+        const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
+        glm::dvec3 c;
+        Box3 b;
+        recordGeometry(rec, layout, c, b);
+        if (!fn(rec, s, c, b)) return false;
+      }
+    }
+  }
+  return true;
+}
+
 // What the split rules need of a cell, on disk or in memory.
 struct CellStats {
   std::uint64_t count = 0;
@@ -320,6 +348,11 @@ class Builder {
   // Small enough to be loaded whole and split in memory.
   bool loadable(const CellStats& stats) const {
     return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= load_limit_bytes_;
+  }
+  // The tasks of a pass over a cell's spill files: one per worker, each
+  // taking a run of consecutive segments.
+  std::size_t segmentGroups(const Cell& cell) const {
+    return std::min<std::size_t>(static_cast<std::size_t>(threads_), cell.segments.size());
   }
   // splitOnDisk's split of a cell too large to load (its region shrunk):
   // several octree levels in one pass over its records (distributeOnDisk).
@@ -614,35 +647,23 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
   std::vector<Part> parts(n);
   pool_->runAll(n, [&](std::size_t s) {
     Part& part = parts[s];
-    [&] {
-      std::array<std::unique_ptr<SpillWriter>, 8> outs;
-      SpillReader in;
-      if (!in.open(cell.segments[s], rb, part.error)) return;
-      std::vector<std::uint8_t> bytes;
-      for (;;) {
-        const long long got = in.read(bytes, batch_triangles_, part.error);
-        if (got < 0) return;
-        if (got == 0) break;
-        for (long long t = 0; t < got; ++t) {
-          const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
-          glm::dvec3 c;
-          Box3 b;
-          recordGeometry(rec, layout_, c, b);
-          const int o = octantOf(c, mid);
-          if (!outs[o]) {
-            outs[o] = std::make_unique<SpillWriter>();
-            part.paths[o] = newSpillPath();
-            if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return;
-          }
-          part.stats[o].add(c, b);
-          if (!outs[o]->append(rec, rb, part.error)) return;
-        }
-        part.bytes += bytes.size();
-      }
-      for (auto& o : outs) {
-        if (o && !o->close(part.error)) return;
-      }
-    }();
+    std::array<std::unique_ptr<SpillWriter>, 8> outs;
+    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, part.error,
+                                  [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                                    const int o = octantOf(c, mid);
+                                    if (!outs[o]) {
+                                      outs[o] = std::make_unique<SpillWriter>();
+                                      part.paths[o] = newSpillPath();
+                                      if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return false;
+                                    }
+                                    part.stats[o].add(c, b);
+                                    part.bytes += rb;
+                                    return outs[o]->append(rec, rb, part.error);
+                                  });
+    if (!ok) return;
+    for (auto& o : outs) {
+      if (o && !o->close(part.error)) return;
+    }
   });
   for (std::size_t s = 0; s < n; ++s) {
     if (!parts[s].error.empty()) {
@@ -695,7 +716,7 @@ bool Builder::splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pai
                                 std::string& error) {
   // Levels: at most 5 (32768 cells), while a count per group and their sum
   // fit in a quarter of the loaded cells' share (nothing is loaded yet).
-  const std::size_t groups = std::min<std::size_t>(static_cast<std::size_t>(threads_), cell.segments.size());
+  const std::size_t groups = segmentGroups(cell);
   int levels = 5;
   while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > loaded_budget_bytes_ / 4) {
     --levels;
@@ -784,30 +805,18 @@ void Builder::planSplit(const std::vector<CellStats>& fine, int levels, const Bo
 }
 
 bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error) {
-  const std::size_t rb = layout_.recordBytes();
   const std::size_t n = cell.segments.size();
-  const std::size_t groups = std::min<std::size_t>(static_cast<std::size_t>(threads_), n);
+  const std::size_t groups = segmentGroups(cell);
   std::vector<std::vector<CellStats>> counts(groups);
   std::vector<std::string> errors(groups);
   pool_->runAll(groups, [&](std::size_t g) {
     std::vector<CellStats>& mine = counts[g];
     mine.resize(std::size_t{1} << (3 * levels));
-    std::vector<std::uint8_t> bytes;
-    for (std::size_t s = g * n / groups; s < (g + 1) * n / groups; ++s) {
-      SpillReader in;
-      if (!in.open(cell.segments[s], rb, errors[g])) return;
-      for (;;) {
-        const long long got = in.read(bytes, batch_triangles_, errors[g]);
-        if (got < 0) return;
-        if (got == 0) break;
-        for (long long t = 0; t < got; ++t) {
-          glm::dvec3 c;
-          Box3 b;
-          recordGeometry(bytes.data() + static_cast<std::size_t>(t) * rb, layout_, c, b);
-          mine[fineCellOf(c, cell.region, levels)].add(c, b);
-        }
-      }
-    }
+    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, errors[g],
+                  [&](const std::uint8_t*, std::size_t, const glm::dvec3& c, const Box3& b) {
+                    mine[fineCellOf(c, cell.region, levels)].add(c, b);
+                    return true;
+                  });
   });
   for (std::size_t g = 0; g < groups; ++g) {
     if (!errors[g].empty()) {
@@ -829,7 +838,7 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
   // whatever the number of groups (threads).
   const std::size_t rb = layout_.recordBytes();
   const std::size_t n = cell.segments.size();
-  const std::size_t groups = std::min<std::size_t>(static_cast<std::size_t>(threads_), n);
+  const std::size_t groups = segmentGroups(cell);
   const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * spill_buffer_bytes_ / planned.size(), 16u << 10,
                                                            spill_buffer_bytes_);
   struct Part {
@@ -844,35 +853,24 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
     part.paths.resize(planned.size());
     part.counts.resize(planned.size());
     std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
-    std::vector<std::uint8_t> bytes;
-    for (std::size_t s = g * n / groups; s < (g + 1) * n / groups; ++s) {
-      SpillReader in;
-      if (!in.open(cell.segments[s], rb, part.error)) return;
-      for (;;) {
-        const long long got = in.read(bytes, batch_triangles_, part.error);
-        if (got < 0) return;
-        if (got == 0) break;
-        for (long long t = 0; t < got; ++t) {
-          const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
-          glm::dvec3 c;
-          Box3 b;
-          recordGeometry(rec, layout_, c, b);
+    const bool ok = forEachRecord(
+        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, part.error,
+        [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3&) {
           const std::uint32_t p = planned_of_fine[fineCellOf(c, cell.region, levels)];
           if (p == kNoPlannedCell) {
             part.error = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
-            return;
+            return false;
           }
           if (!outs[p]) {
             outs[p] = std::make_unique<SpillWriter>();
             part.paths[p] = newSpillPath();
-            if (!outs[p]->open(part.paths[p], buffer_bytes, part.error)) return;
+            if (!outs[p]->open(part.paths[p], buffer_bytes, part.error)) return false;
           }
           ++part.counts[p];
-          if (!outs[p]->append(rec, rb, part.error)) return;
-        }
-        part.bytes += bytes.size();
-      }
-    }
+          part.bytes += rb;
+          return outs[p]->append(rec, rb, part.error);
+        });
+    if (!ok) return;
     for (auto& o : outs) {
       if (o && !o->close(part.error)) return;
     }
@@ -1546,27 +1544,15 @@ bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell,
 // Appends the records of `from`'s spill files to `out` (and removes them).
 bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
   const std::size_t rb = layout_.recordBytes();
-  std::vector<std::uint8_t> bytes;
+  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, batch_triangles_, error,
+                                [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                                  cell.stats.add(c, b);
+                                  summary_.spill_bytes_written += rb;
+                                  return out.append(rec, rb, error);
+                                });
   std::error_code ec;
-  for (const std::string& path : from.segments) {
-    SpillReader in;
-    if (!in.open(path, rb, error)) return false;
-    for (;;) {
-      const long long n = in.read(bytes, batch_triangles_, error);
-      if (n < 0) return false;
-      if (n == 0) break;
-      for (long long t = 0; t < n; ++t) {
-        glm::dvec3 c;
-        Box3 b;
-        recordGeometry(bytes.data() + static_cast<std::size_t>(t) * rb, layout_, c, b);
-        cell.stats.add(c, b);
-      }
-      if (!out.append(bytes.data(), bytes.size(), error)) return false;
-      summary_.spill_bytes_written += bytes.size();
-    }
-    fs::remove(path, ec);
-  }
-  return true;
+  for (const std::string& path : from.segments) fs::remove(path, ec);
+  return ok;
 }
 
 // An untouched subtree: boxes, cells, coefficients and payload bytes as they were.
