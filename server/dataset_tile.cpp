@@ -61,6 +61,7 @@ struct DatasetTile::Impl {
   // GPU residency: the frame each level was last drawn or uploaded in.
   std::unordered_map<std::uint64_t, std::uint64_t> gpu_last_used;
   std::uint64_t frame = 0;
+  std::uint64_t frame_upload_bytes = 0;  // this frame's, against upload_bytes_per_frame
   // Levels being uploaded or waiting for arena space, with the pins that keep
   // their decoded geometry alive until then.
   std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting_for_space;
@@ -92,9 +93,15 @@ struct DatasetTile::Impl {
   std::size_t requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
-  // Selection, uploads of CPU-cache hits, the draws and the cPLP tests of
-  // one attempt at the frame; true when box tests ran.
-  bool drawOnce(const selection::SelectionView& view, UploadStats& us, DatasetFrameStats& out);
+  // The selection's residency test: a level in the arena, or one the CPU
+  // cache holds, uploaded now within the frame's upload budget so that it is
+  // drawn in this frame (during the box tests an upload makes llvmpipe
+  // finish the draws queued before it, which the next test result waits for
+  // anyway). Levels it answers yes for stay in the arena until the frame ends.
+  bool makeResident(NodeKey key);
+  // Selection (with its uploads of CPU-cache hits), the draws and the cPLP
+  // tests of one attempt at the frame; true when box tests ran.
+  bool drawOnce(const selection::SelectionView& view, DatasetFrameStats& out);
   // Wanted levels that may still arrive this frame: not marked bad, not
   // waiting for arena space.
   std::size_t waitableMisses() const;
@@ -187,9 +194,9 @@ void DatasetTile::Impl::takeArrivals() {
   uploadFetched();
 }
 
-// Fetches what the selection wanted and was not drawable: a CPU-cache hit is
-// uploaded now, a miss is read by the fetch threads.
-// Returns how many were CPU-cache hits queued for upload.
+// Fetches what the selection wanted and was not drawable: a CPU-cache hit
+// (one the frame's upload budget left out) is queued for upload, a miss is
+// read by the fetch threads. Returns how many were CPU-cache hits.
 std::size_t DatasetTile::Impl::requestMissing(std::size_t& handled) {
   const auto& requests = selector->fetchRequests();
   std::size_t uploads = 0;
@@ -209,7 +216,7 @@ std::size_t DatasetTile::Impl::requestMissing(std::size_t& handled) {
 
 void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
   selector->begin(view, selection, [this](std::uint32_t node, int level) {
-    return renderer.isResident({node, static_cast<std::uint32_t>(level)});
+    return makeResident({node, static_cast<std::uint32_t>(level)});
   });
 }
 
@@ -229,27 +236,27 @@ void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   out.draw_ms += ds.draw_ms;
 }
 
-bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, UploadStats& us, DatasetFrameStats& out) {
+bool DatasetTile::Impl::makeResident(NodeKey key) {
+  if (!renderer.isResident(key)) {
+    const std::uint64_t budget = settings.upload_bytes_per_frame;
+    if (renderer.isPresent(key) || (budget != 0 && frame_upload_bytes >= budget)) return false;
+    ooc::GeometryPin pin = cache->tryPin({key.node, key.level});
+    if (!pin) return false;
+    uploadPinned(std::move(pin));
+    frame_upload_bytes += renderer.pumpUploads(budget == 0 ? 0 : budget - frame_upload_bytes).bytes;
+    if (!renderer.isResident(key)) return false;
+  }
+  gpu_last_used[packed(key)] = frame;
+  return true;
+}
+
+bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, DatasetFrameStats& out) {
   out.triangles = 0;
   out.nodes_drawn = 0;
   const auto t_select = Clock::now();
   runSelection(view);
   std::size_t handled = 0;
-  if (requestMissing(handled) > 0) {
-    // Wanted levels already in the CPU cache (prefetched, or evicted from
-    // the arena only) are uploaded now and drawn in this frame.
-    out.visibility_ms += msSince(t_select);
-    const std::uint64_t budget = settings.upload_bytes_per_frame;
-    const auto t_more = Clock::now();
-    if (budget == 0 || us.bytes < budget) {
-      const UploadStats more = renderer.pumpUploads(budget == 0 ? 0 : budget - us.bytes);
-      us.bytes += more.bytes;
-    }
-    out.upload_ms += msSince(t_more);
-    runSelection(view);
-    handled = 0;
-    requestMissing(handled);
-  }
+  requestMissing(handled);
   out.visibility_ms += msSince(t_select);
 
   renderer.beginFrame(view.camera, view.frustum);
@@ -320,7 +327,11 @@ std::size_t DatasetTile::Impl::waitableMisses() const {
 void DatasetTile::Impl::lookaheadLoop() {
   selection::Selector ahead(reader.hierarchy());
   selection::SelectionSettings s = selection;
-  s.visibility = selection::VisibilityMode::kApproximate;  // what would be seen, without image-space tests
+  // What would be seen, without image-space tests. cPLP's budget only
+  // seeds its tests and it draws everything they find, so prefetching for
+  // it looks at the whole front, most likely visible first.
+  if (s.visibility == selection::VisibilityMode::kConservative) s.triangle_budget = 0;
+  s.visibility = selection::VisibilityMode::kApproximate;
   const auto resident = [this](std::uint32_t node, int level) {
     const ooc::LevelKey key{node, static_cast<std::uint32_t>(level)};
     if (cache->isResident(key)) return true;
@@ -441,7 +452,7 @@ unsigned DatasetTile::framebuffer() const { return impl_->renderer.target().fram
 void DatasetTile::finish() { impl_->renderer.finish(); }
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
-DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s, double fetch_wait_ms) {
+DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms) {
   Impl& m = *impl_;
   DatasetFrameStats out;
   ++m.frame;
@@ -450,27 +461,35 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   // Geometry that arrived, then the selection against what is drawable.
   const auto t_upload = Clock::now();
   m.takeArrivals();
-  UploadStats us = m.renderer.pumpUploads();
-  fetch_wait_ms = std::max(fetch_wait_ms, m.settings.max_fetch_wait_ms);
+  m.frame_upload_bytes = m.renderer.pumpUploads().bytes;
+  double fetch_wait_ms = m.settings.max_fetch_wait_ms;
   // A cold start (nothing drawable yet) waits for its geometry rather than
   // showing an empty first frame.
   if (m.renderer.levelCount() == 0) fetch_wait_ms = std::max(fetch_wait_ms, kColdStartWaitMs);
   out.upload_ms += msSince(t_upload);
-  const auto deadline = Clock::now() + std::chrono::duration<double, std::milli>(fetch_wait_ms);
+  const auto start = Clock::now();
+  const auto wait_limit = start + std::chrono::duration<double, std::milli>(fetch_wait_ms);
+  const auto frame_end = start + std::chrono::duration<double, std::milli>(slack_ms);
   bool tested = false;
   for (;;) {
-    tested = m.drawOnce(view, us, out);
-    // Wait (up to fetch_wait_ms: the slack of a frame-rate cap, lockstep
-    // captures, tests) for what this frame still wants, then draw it again
-    // whole: the box tests depend on everything drawn before them.
-    if (m.waitableMisses() == 0 || Clock::now() >= deadline) break;
-    const auto t_wait = Clock::now();
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - Clock::now());
+    const auto t_attempt = Clock::now();
+    tested = m.drawOnce(view, out);
+    // Wait for what this frame still wants, then draw it again whole (the
+    // box tests depend on everything drawn before them): up to
+    // fetch_wait_ms, or while a redraw as long as this attempt still ends
+    // within the slack of a frame-rate cap.
+    if (m.waitableMisses() == 0) break;
+    const auto now = Clock::now();
+    const auto until = std::max(wait_limit, frame_end - (now - t_attempt));
+    if (now >= until) break;
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - now);
     m.fetcher->waitIdle(std::max(left, std::chrono::milliseconds(1)));
     const std::size_t arrived = m.uploadFetched();
-    m.renderer.pumpUploads(0);
-    out.fetch_wait_ms += msSince(t_wait);
-    if (arrived == 0 && m.renderer.pendingUploadBytes() == 0) break;  // nothing more will come in time
+    // Also completes CPU-cache hits the attempt queued past its upload budget.
+    const UploadStats pumped = m.renderer.pumpUploads(0);
+    m.frame_upload_bytes += pumped.bytes;
+    out.fetch_wait_ms += msSince(now);
+    if (arrived == 0 && pumped.levels_completed == 0) break;  // nothing more will come in time
   }
   if (tested) {
     if (m.occlusion_probe) {
@@ -507,7 +526,6 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   out.bytes_prefetch = os.prefetch_bytes_read;
   out.resident_bytes = m.cache->accountedBytes() + m.renderer.usedBytes();
   out.fetch_wait_ms += os.poll_wait_ms;
-  out.upload_ms += us.upload_ms;
 
   // The camera, for the look-ahead thread (gpu_set follows the arena as
   // levels are queued and released).

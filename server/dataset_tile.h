@@ -13,10 +13,13 @@
 //
 // Frame: levels that arrived since the last frame are uploaded (a byte
 // budget per frame), the selection runs with "resident" = drawable in the
-// GPU arena now, what it wanted and was not resident is fetched (a CPU-cache
-// hit is uploaded at once, a miss goes to the fetch threads) and drawn
+// GPU arena, where a level the CPU cache holds is uploaded the moment the
+// selection asks for it (within the budget) and drawn in the same frame;
+// what it wanted and was not resident is fetched (a miss goes to the fetch
+// threads, a hit over the budget is queued for the next frame) and drawn
 // coarser meanwhile (a stall). With max_fetch_wait_ms > 0 the frame waits up
-// to that long for the wanted levels (lockstep captures, tests).
+// to that long for the wanted levels (lockstep captures, tests); under a
+// frame-rate cap it waits in the frame's slack while a redraw still fits.
 //
 // Thread: every call from the thread whose GL context is current; the fetch
 // threads and the look-ahead thread are internal.
@@ -86,9 +89,11 @@ class DatasetTile {
   const std::string& choices() const;
   // Draws one frame of `view` (the tile's camera, sub-frustum and the whole
   // wall's pixel density); `time_s` is when it will be shown (for
-  // prediction). Waits up to max(fetch_wait_ms, settings.max_fetch_wait_ms)
-  // for wanted levels that are not resident.
-  DatasetFrameStats draw(const selection::SelectionView& view, double time_s, double fetch_wait_ms = 0.0);
+  // prediction). Waits for wanted levels that are not resident up to
+  // settings.max_fetch_wait_ms, and also while a redraw as long as the last
+  // attempt still ends within `slack_ms` of the call (the time a frame-rate
+  // cap leaves this frame); then draws again with what arrived.
+  DatasetFrameStats draw(const selection::SelectionView& view, double time_s, double slack_ms = 0.0);
   void finish();
   RgbImage readback();
   unsigned framebuffer() const;

@@ -290,10 +290,11 @@ int run(const Options& opt, int rank, int size) {
       if (out_of_core) {
         const selection::SelectionView view = selection::tileView(wall, cam.camera, rank, opt.dataset.ray_fraction);
         const double shown_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-        // With a frame-rate cap, half of what is left of the frame may go to
-        // waiting for geometry instead of sleeping at the end.
+        // With a frame-rate cap, what is left of the frame (less a tenth for
+        // the readback and the barrier) may go to waiting for geometry and
+        // drawing again instead of sleeping at the end.
         double slack_ms = 0.0;
-        if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.5 * (1000.0 / opt.max_fps - msSince(frame_start)));
+        if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.9 * (1000.0 / opt.max_fps - msSince(frame_start)));
         const DatasetFrameStats ds = dataset_tile.draw(view, shown_s, slack_ms);
         pending.triangles = ds.triangles;
         pending.chunks_drawn = ds.nodes_drawn;

@@ -17,12 +17,10 @@ draw-everything renders of the same camera:
   0.1%.
 
 The camera path dwells: each camera is sent twice (frames 2i and 2i+1), and
-both frames are captured. A frame in which some tile drew a node coarser than
-wanted or not at all (stats: stalls > 0) is reported and not compared; the
-second frame of each camera must have none. (tessera-server's fetch wait
-covers the levels the budgeted front wants, not those the box tests find
-visible afterwards, so the first frame of a new camera can still miss some.)
-A negative control shows the comparison can fail: one camera's wall against
+both frames are captured. No frame may have a tile that drew a node coarser
+than wanted or not at all (stats: stalls > 0): the fetch wait covers the
+levels the budgeted front wants and those the box tests find visible after
+it, since the frame is drawn again once they arrive. A negative control shows the comparison can fail: one camera's wall against
 another camera's reference."""
 
 import os
@@ -82,13 +80,7 @@ worst = {}
 for k in frames:
     tiled = os.path.join(out, "wall_seq%06d.png" % (k + 1))
     check(os.path.exists(tiled), "gathered wall image of frame %d exists" % k)
-    if stalls[k] > 0:
-        if k % 2 == 1:
-            fail("frame %d, the second of its camera, has %d stalls: the tiles did not draw all they wanted" %
-                 (k, stalls[k]))
-        print("frame %d: %d stalls over the tiles (geometry the box tests found visible was not resident yet); "
-              "not compared" % (k, stalls[k]))
-        continue
+    check(stalls[k] == 0, "frame %d: the tiles drew every level they wanted (%d stalls)" % (k, stalls[k]))
     for ref, any_max, big_max, what in ((render(k, "--dataset", dataset), 0.002, 0.0002, "the dataset drawn whole"),
                                         (render(k, *plant), 0.08, 0.001, "the in-memory plant")):
         over = differing_pixels(tiled, ref)
@@ -100,7 +92,7 @@ for k in frames:
         check(any_share <= any_max and big_share <= big_max,
               "frame %d equals %s within the stated tolerance" % (k, what))
     compared += 1
-check(compared >= len(held), "%d captured frames compared" % compared)
+check(compared == len(frames), "%d captured frames compared" % compared)
 for what, (any_share, big_share) in worst.items():
     print("worst against %s: %.4f%% of pixels differ, %.4f%% by more than 0.05" %
           (what, 100 * any_share, 100 * big_share))
