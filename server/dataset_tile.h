@@ -50,7 +50,11 @@ struct DatasetTileSettings {
   std::uint64_t triangle_budget = 0;          // per tile and frame for the PLP front; 0: none
   // cPLP without a budget: PLP draws this many triangles first (the most
   // likely visible), then the rest of the front is tested against them.
-  std::uint64_t cplp_seed_triangles = 200000;
+  // Measured on the 20M plant's interior walk (2x2 of 1280x1024, median of
+  // the triangles drawn over the tiles): 50k 8.81M, 200k 7.38M, 350k
+  // 6.69M, 500k 6.62M, 700k 7.02M, 1M 8.22M; a fuller depth buffer before
+  // the tests culls more, a larger seed draws more that is hidden.
+  std::uint64_t cplp_seed_triangles = 500000;
   // kAuto: conservative (cPLP) until measured; occlusion tests are dropped
   // when, over the first frames, they cull almost nothing.
   AutoSwitch occlusion = AutoSwitch::kAuto;
