@@ -120,3 +120,27 @@ def tmpdir(name):
     subprocess.run(["rm", "-rf", path], check=True)
     os.makedirs(path)
     return path
+
+
+def build_dataset(out, source, name):
+    """Builds generated input `source` (e.g. plant:60000:1) into out/name with
+    leaves of at most 1500 triangles; returns the dataset directory."""
+    dataset = os.path.join(out, name)
+    cmd = [os.path.join(BIN, "tessera-build"), source, "-o", dataset, "--max-triangles-per-leaf", "1500"]
+    print("+ " + " ".join(cmd), flush=True)
+    check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from " + source)
+    return dataset
+
+
+def path_keys(path):
+    """The keyframes of a camera path file, each as its list of fields."""
+    return [line.split() for line in open(path) if line.strip() and not line.startswith("#")]
+
+
+def write_held_path(path, keys, comment):
+    """A camera path with key i of `keys` (path_keys rows) at time i seconds,
+    so that frame i of a 1 Hz playback is exactly that camera."""
+    with open(path, "w") as f:
+        f.write("# time_s eye target up fov: %s\n" % comment)
+        for i, key in enumerate(keys):
+            f.write("%d %s\n" % (i, " ".join(key[1:])))

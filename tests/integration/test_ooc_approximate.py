@@ -32,10 +32,7 @@ budget = 20000
 wall_pixels = 640 * 512
 
 out = tmpdir("ooc_approximate")
-dataset = os.path.join(out, "plant.tess")
-cmd = [os.path.join(BIN, "tessera-build"), "plant:60000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
-print("+ " + " ".join(cmd), flush=True)
-check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from plant:60000:1")
+dataset = build_dataset(out, "plant:60000:1", "plant.tess")
 
 
 def run_wall(name, *options):

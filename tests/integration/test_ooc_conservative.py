@@ -33,20 +33,14 @@ plant = ["--triangles", "60000", "--seed", "1"]
 wall_pixels = 640 * 512
 
 out = tmpdir("ooc_conservative")
-dataset = os.path.join(out, "plant.tess")
-cmd = [os.path.join(BIN, "tessera-build"), "plant:60000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
-print("+ " + " ".join(cmd), flush=True)
-check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from plant:60000:1")
+dataset = build_dataset(out, "plant:60000:1", "plant.tess")
 
 # Three cameras of the exterior orbit, each held for two frames. Frames fall
 # on keyframe times (1 Hz), where the spline passes exactly through the key.
-keys = [line for line in open(orbit) if line.strip() and not line.startswith("#")]
+keys = path_keys(orbit)
 held = [keys[0], keys[4], keys[9]]
 path = os.path.join(out, "dwell.path")
-with open(path, "w") as f:
-    f.write("# time_s eye target up fov: cameras of plant_orbit.path, each held for two frames\n")
-    for i, key in enumerate(k for k in held for _ in range(2)):
-        f.write("%d %s\n" % (i, " ".join(key.split()[1:])))
+write_held_path(path, [k for k in held for _ in range(2)], "cameras of plant_orbit.path, each held for two frames")
 frames = list(range(2 * len(held)))
 
 port = free_port()

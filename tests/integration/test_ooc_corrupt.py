@@ -29,22 +29,16 @@ orbit = config("paths/plant_orbit.path")
 wall_pixels = 640 * 512
 
 out = tmpdir("ooc_corrupt")
-intact = os.path.join(out, "plant.tess")
-cmd = [os.path.join(BIN, "tessera-build"), "plant:60000:1", "-o", intact, "--max-triangles-per-leaf", "1500"]
-print("+ " + " ".join(cmd), flush=True)
-check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from plant:60000:1")
+intact = build_dataset(out, "plant:60000:1", "plant.tess")
 corrupt = os.path.join(out, "corrupt.tess")
 shutil.copytree(intact, corrupt)
 
 # The camera path: the first orbit camera held for three frames, then three
 # more cameras of the orbit (frames fall on keyframe times at 1 Hz).
-keys = [line.split() for line in open(orbit) if line.strip() and not line.startswith("#")]
+keys = path_keys(orbit)
 held = [keys[0]] * 3 + keys[1:4]
 path = os.path.join(out, "path.path")
-with open(path, "w") as f:
-    f.write("# time_s eye target up fov: the first camera of plant_orbit.path held, then the orbit\n")
-    for i, key in enumerate(held):
-        f.write("%d %s\n" % (i, " ".join(key[1:])))
+write_held_path(path, held, "the first camera of plant_orbit.path held, then the orbit")
 frames = len(held)
 captured = 2
 eye = tuple(float(v) for v in keys[0][1:4])

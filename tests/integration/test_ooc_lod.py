@@ -38,10 +38,7 @@ error_px = "2"
 wall_w, wall_h = 640, 512
 
 out = tmpdir("ooc_lod")
-dataset = os.path.join(out, "iso.tess")
-cmd = [os.path.join(BIN, "tessera-build"), "iso:60000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
-print("+ " + " ".join(cmd), flush=True)
-check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from iso:60000:1")
+dataset = build_dataset(out, "iso:60000:1", "iso.tess")
 
 port = free_port()
 log_path = os.path.join(out, "servers.log")

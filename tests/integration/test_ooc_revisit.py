@@ -20,7 +20,6 @@ The upload budget per frame is a tenth of a MiB, under what one frame
 uploads, so a frame only completes by waiting and drawing again."""
 
 import os
-import subprocess
 from harness import *
 
 wall = config("wall_2x2_small.json")
@@ -28,22 +27,16 @@ flythrough = config("paths/plant_flythrough.path")
 wall_pixels = 640 * 512
 
 out = tmpdir("ooc_revisit")
-dataset = os.path.join(out, "plant.tess")
-cmd = [os.path.join(BIN, "tessera-build"), "plant:400000:1", "-o", dataset, "--max-triangles-per-leaf", "1500"]
-print("+ " + " ".join(cmd), flush=True)
-check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from plant:400000:1")
+dataset = build_dataset(out, "plant:400000:1", "plant.tess")
 
 # Keys of the interior walk, each looking at a different part of the plant:
 # A is the first. Frames fall on whole seconds, where the spline passes
 # exactly through the keys.
-keys = [line for line in open(flythrough) if line.strip() and not line.startswith("#")]
+keys = path_keys(flythrough)
 order = [0, 0, 2, 4, 6, 8, 0, 0]
 back = [6, 7]  # the frames back at A
 path = os.path.join(out, "revisit.path")
-with open(path, "w") as f:
-    f.write("# time_s eye target up fov: keys %s of plant_flythrough.path\n" % order)
-    for i, k in enumerate(order):
-        f.write("%d %s\n" % (i, " ".join(keys[k].split()[1:])))
+write_held_path(path, [keys[k] for k in order], "keys %s of plant_flythrough.path" % order)
 frames = list(range(len(order)))
 
 port = free_port()
