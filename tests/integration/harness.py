@@ -144,3 +144,19 @@ def write_held_path(path, keys, comment):
         f.write("# time_s eye target up fov: %s\n" % comment)
         for i, key in enumerate(keys):
             f.write("%d %s\n" % (i, " ".join(key[1:])))
+
+
+def play_captured(out, wall, path, frames, *server_args):
+    """Plays camera path `path` at 1 Hz on 4 headless tile servers started with
+    `server_args`, capturing `frames` into `out`; returns the servers' log."""
+    port = free_port()
+    log_path = os.path.join(out, "servers.log")
+    with open(log_path, "w") as log:
+        client = start_client(port, wall, out, "--path", path, "--rate", "1", "--capture-frames",
+                              ",".join(map(str, frames)), "--mosaic-every", "0")
+        servers = start_servers(port, wall, 4, *server_args, "--capture-dir", out, log=log)
+        check(wait(client, 300, "client") == 0, "client finished")
+        check(wait(servers, 60, "servers") == 0, "servers exited")
+    text = open(log_path).read()
+    print(text)
+    return text

@@ -43,17 +43,9 @@ path = os.path.join(out, "dwell.path")
 write_held_path(path, [k for k in held for _ in range(2)], "cameras of plant_orbit.path, each held for two frames")
 frames = list(range(2 * len(held)))
 
-port = free_port()
-log_path = os.path.join(out, "servers.log")
-with open(log_path, "w") as log:
-    client = start_client(port, wall, out, "--path", path, "--rate", "1", "--capture-frames",
-                          ",".join(map(str, frames)), "--mosaic-every", "0")
-    servers = start_servers(port, wall, 4, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
-                            "--triangle-budget", "4000", "--fetch-wait-ms", "60000", "--capture-dir", out, log=log)
-    check(wait(client, 300, "client") == 0, "client finished")
-    check(wait(servers, 60, "servers") == 0, "servers exited")
-print(open(log_path).read())
-check("visibility conservative" in open(log_path).read(), "the servers use conservative visibility")
+log = play_captured(out, wall, path, frames, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
+                    "--triangle-budget", "4000", "--fetch-wait-ms", "60000")
+check("visibility conservative" in log, "the servers use conservative visibility")
 
 stalls = {}
 for r in read_stats(out):

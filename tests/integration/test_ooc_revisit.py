@@ -39,18 +39,9 @@ path = os.path.join(out, "revisit.path")
 write_held_path(path, [keys[k] for k in order], "keys %s of plant_flythrough.path" % order)
 frames = list(range(len(order)))
 
-port = free_port()
-log_path = os.path.join(out, "servers.log")
-with open(log_path, "w") as log:
-    client = start_client(port, wall, out, "--path", path, "--rate", "1", "--capture-frames",
-                          ",".join(map(str, frames)), "--mosaic-every", "0")
-    servers = start_servers(port, wall, 4, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
-                            "--triangle-budget", "4000", "--gpu-mb", "8", "--cache-mb", "64",
-                            "--upload-mb-per-frame", "0.1", "--prefetch", "off", "--fetch-wait-ms", "60000",
-                            "--capture-dir", out, log=log)
-    check(wait(client, 300, "client") == 0, "client finished")
-    check(wait(servers, 60, "servers") == 0, "servers exited")
-print(open(log_path).read())
+play_captured(out, wall, path, frames, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
+              "--triangle-budget", "4000", "--gpu-mb", "8", "--cache-mb", "64", "--upload-mb-per-frame", "0.1",
+              "--prefetch", "off", "--fetch-wait-ms", "60000")
 
 per_frame = {}
 for r in read_stats(out):
