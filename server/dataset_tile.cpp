@@ -90,7 +90,7 @@ struct DatasetTile::Impl {
   void uploadPinned(ooc::GeometryPin pin);
   // Uploads every level the fetch threads delivered; returns how many.
   std::size_t uploadFetched();
-  std::size_t requestMissing(std::size_t& handled);
+  void requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
   // The selection's residency test: a level in the arena, or one the CPU
@@ -196,22 +196,19 @@ void DatasetTile::Impl::takeArrivals() {
 
 // Fetches what the selection wanted and was not drawable: a CPU-cache hit
 // (one the frame's upload budget left out) is queued for upload, a miss is
-// read by the fetch threads. Returns how many were CPU-cache hits.
-std::size_t DatasetTile::Impl::requestMissing(std::size_t& handled) {
+// read by the fetch threads.
+void DatasetTile::Impl::requestMissing(std::size_t& handled) {
   const auto& requests = selector->fetchRequests();
-  std::size_t uploads = 0;
   for (; handled < requests.size(); ++handled) {
     const NodeKey key{requests[handled].node, static_cast<std::uint32_t>(requests[handled].level)};
     if (renderer.isPresent(key)) continue;  // uploading
     const ooc::LevelKey lk{key.node, key.level};
     if (ooc::GeometryPin pin = cache->tryPin(lk)) {
       uploadPinned(std::move(pin));
-      ++uploads;
     } else {
       fetcher->request(lk, ooc::Priority::Demand);
     }
   }
-  return uploads;
 }
 
 void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
