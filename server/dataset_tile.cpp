@@ -224,8 +224,7 @@ void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   keys.reserve(draws.size() - drawn);
   for (; drawn < draws.size(); ++drawn) {
     const NodeKey k{draws[drawn].node, static_cast<std::uint32_t>(draws[drawn].level)};
-    keys.push_back(k);
-    gpu_last_used[packed(k)] = frame;
+    keys.push_back(k);  // kept in the arena this frame by makeResident, which said yes for it
   }
   const NodeDrawStats ds = renderer.draw(keys);
   out.triangles += ds.triangles;

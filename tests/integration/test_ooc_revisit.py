@@ -2,9 +2,9 @@
 dataset with conservative visibility from camera A (two frames), then four
 other cameras, then A again (two frames), with a GPU arena too small to keep
 A's levels while the others are drawn and a CPU cache that keeps them all,
-and --fetch-wait-ms large. Back at A the levels come from the CPU cache (stats: cache hits, no
-demand reads) and are uploaded while the frame is drawn, most of them when
-the box tests find them visible. Checked:
+and --fetch-wait-ms large. Back at A the levels come from the CPU cache
+(stats: cache hits, no demand reads) and are uploaded while the frame is
+drawn, some of them when the box tests find them visible. Checked:
 
 - no frame has a stall (a node drawn coarser than wanted or not at all):
   every frame waits for what it wants and draws it, however the levels reach
