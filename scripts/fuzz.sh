@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz with clang (AddressSanitizer and
 # UndefinedBehaviorSanitizer included) in build-fuzz and runs each target for
-# a fixed time, one after the other. Each starts from its stored inputs
+# a fixed time, as many at once as there are cores. Each starts from its stored inputs
 # (tests/fuzz/corpus/<target>, tests/fuzz/regressions/<target>), with the
 # dictionary tests/fuzz/dict/<target>.dict where there is one; inputs that
 # find new coverage go to build-fuzz/fuzz-corpus/<target>, outside the
@@ -14,11 +14,12 @@
 #   --seconds S   run time of each target (default 20)
 #   --target NAME only this target (repeatable; default all)
 # Environment: TESSERA_FUZZ_BUILD_DIR (default build-fuzz), TESSERA_FUZZ_JOBS
-# (build jobs, default 2), TESSERA_FUZZ_ARGS (more libFuzzer flags).
+# (build jobs and targets run at once, default: the cores), TESSERA_FUZZ_ARGS
+# (more libFuzzer flags).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_FUZZ_BUILD_DIR:-$root/build-fuzz}
-jobs=${TESSERA_FUZZ_JOBS:-2}
+jobs=${TESSERA_FUZZ_JOBS:-$(nproc)}
 all_targets=(protocol ply obj stl wall_config camera_path hierarchy cells payload dataset_reader)
 seconds=20
 targets=()
@@ -59,24 +60,32 @@ trap 'rm -rf "$TMPDIR"' EXIT
 export ASAN_OPTIONS="abort_on_error=0:detect_leaks=1:${ASAN_OPTIONS:-}"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 
+# One target: its log and exit status under $build (fuzz-<target>.log,
+# fuzz-<target>.status), read back below in the targets' order.
+fuzz_one() {
+  local t=$1 work=$build/fuzz-corpus/$1 artifacts=$build/fuzz-artifacts/$1 status=0
+  mkdir -p "$work" "$artifacts"
+  local seeds=("$root/tests/fuzz/corpus/$t") dict=()
+  [[ -d $root/tests/fuzz/regressions/$t ]] && seeds+=("$root/tests/fuzz/regressions/$t")
+  [[ -f $root/tests/fuzz/dict/$t.dict ]] && dict=(-dict="$root/tests/fuzz/dict/$t.dict")
+  "$build/bin/fuzz_$t" "$work" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
+    -max_len=16384 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dict[@]}" ${TESSERA_FUZZ_ARGS:-} \
+    >"$build/fuzz-$t.log" 2>&1 || status=$?
+  echo "$status" >"$build/fuzz-$t.status"
+}
+for t in "${targets[@]}"; do
+  while (($(jobs -rp | wc -l) >= jobs)); do wait -n || true; done
+  fuzz_one "$t" &
+done
+wait
+
 total_execs=0
 total_corpus=0
 failed=()
 printf '%-15s %12s %10s %8s\n' target executions "corpus" "cov"
 for t in "${targets[@]}"; do
-  work=$build/fuzz-corpus/$t
-  artifacts=$build/fuzz-artifacts/$t
-  mkdir -p "$work" "$artifacts"
-  seeds=("$root/tests/fuzz/corpus/$t")
-  [[ -d $root/tests/fuzz/regressions/$t ]] && seeds+=("$root/tests/fuzz/regressions/$t")
-  dict=()
-  [[ -f $root/tests/fuzz/dict/$t.dict ]] && dict=(-dict="$root/tests/fuzz/dict/$t.dict")
   log=$build/fuzz-$t.log
-  status=0
-  # shellcheck disable=SC2086
-  "$build/bin/fuzz_$t" "$work" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
-    -max_len=16384 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dict[@]}" ${TESSERA_FUZZ_ARGS:-} >"$log" 2>&1 ||
-    status=$?
+  status=$(cat "$build/fuzz-$t.status")
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   done_line=$(grep -E '^#[0-9]+[[:space:]]+(DONE|INITED)' "$log" | tail -1 || true)
   corpus=$(sed -E -n 's/.* corp: ([0-9]+)\/.*/\1/p' <<<"$done_line")
@@ -99,4 +108,4 @@ if ((${#failed[@]})); then
   echo "fuzz.sh: ${#failed[@]} target(s) failed: ${failed[*]}" >&2
   exit 1
 fi
-echo "fuzz.sh: ${#targets[@]} targets, ${seconds} s each, $total_execs executions, no failure"
+echo "fuzz.sh: ${#targets[@]} targets, ${seconds} s each, $jobs at once, $total_execs executions, no failure"

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # Builds the whole project with AddressSanitizer and UndefinedBehaviorSanitizer
-# (GCC, the compiler of the ordinary build; the clang fuzz build covers the
-# same decoders under clang's sanitizers) in build-asan and runs the CTest
-# suite under them. Undefined behaviour stops the process
+# in build-asan and runs the CTest suite under them, as many tests at once as
+# there are cores. Clang by default: it builds this tree with the sanitizers
+# in half the time GCC takes (clang 14 against GCC 12, 4.6 against 9.2 s for
+# tests/builder/builder_test.cpp), and line tables (-g1) are
+# all a report needs to name file and line; CC=gcc CXX=g++ builds it with GCC
+# (the compiler of the ordinary build) in a fresh build directory. Undefined behaviour stops the process
 # (-fno-sanitize-recover=all), so it fails the test it happens in; so does
 # any memory error and, at exit, any leak. Reports that come from the system's
 # libraries (Mesa/llvmpipe, MPICH and what they load) are suppressed by name
@@ -12,23 +15,27 @@
 #   --quick  unit tests only: leaves out the tests labelled "mpi" (the
 #            integration tests, the MPI tests and the benchmarks' small modes)
 # Environment: TESSERA_ASAN_BUILD_DIR (default build-asan), TESSERA_ASAN_JOBS
-# (default 2).
+# (build jobs and tests at once, default: the cores), CC and CXX (default
+# clang and clang++; read when the build directory is configured).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_ASAN_BUILD_DIR:-$root/build-asan}
-jobs=${TESSERA_ASAN_JOBS:-2}
+jobs=${TESSERA_ASAN_JOBS:-$(nproc)}
 quick=0
 ctest_args=()
 for a in "$@"; do
   if [[ $a == --quick ]]; then quick=1; else ctest_args+=("$a"); fi
 done
-flags="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g -O1"
+flags="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
 
 start=$SECONDS
 if [[ ! -f $build/CMakeCache.txt ]]; then
   mkdir -p "$build"
-  CC=gcc CXX=g++ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
+  cc=${CC:-clang} cxx=${CXX:-clang++}
+  debug="-O1 -g1"  # line tables only; the build type's flags come last on a command line
+  CC=$cc CXX=$cxx cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
     -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_C_FLAGS="$flags" \
+    -DCMAKE_CXX_FLAGS_DEBUG="$debug" -DCMAKE_C_FLAGS_DEBUG="$debug" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" \
     -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >"$build/configure.log" 2>&1 ||
     { cat "$build/configure.log"; exit 1; }
@@ -69,7 +76,7 @@ start=$SECONDS
 status=0
 cd "$build"
 junit=$build/sanitize-junit.xml
-run_ctest --output-on-failure --output-junit "$junit" "${ctest_args[@]}" || status=$?
+run_ctest --output-on-failure -j"$jobs" --output-junit "$junit" "${ctest_args[@]}" || status=$?
 # Should LeakSanitizer's stop-the-world tracer still crash at a process's
 # exit ("Tracer caught signal 11", see intercept_tls_get_addr above), no
 # leak check ran, so it is neither a finding nor a pass. When every

@@ -11,18 +11,21 @@
 #                        the client's statistics and monitor
 # Usage: scripts/tsan.sh [gtest arguments, e.g. --gtest_filter=CacheStorm*]
 # Environment: TESSERA_TSAN_BUILD_DIR (default build-tsan), TESSERA_TSAN_JOBS
-# (default 2), CXX (default: the system's c++).
+# (default: the cores), CC and CXX (default clang and clang++, which build
+# these targets with the sanitizer faster than GCC; read when the build
+# directory is configured). Line tables only (-g1): all a report needs.
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_TSAN_BUILD_DIR:-$root/build-tsan}
-jobs=${TESSERA_TSAN_JOBS:-2}
-flags="-fsanitize=thread -fno-omit-frame-pointer -g -O1"
+jobs=${TESSERA_TSAN_JOBS:-$(nproc)}
+flags="-fsanitize=thread -fno-omit-frame-pointer"
 targets=(tessera_ooc_tests server_link_tests tessera_client_tests)
 
 if [[ ! -f $build/CMakeCache.txt ]]; then
   mkdir -p "$build"
-  cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
+  CC=${CC:-clang} CXX=${CXX:-clang++} cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Debug \
     -DCMAKE_CXX_FLAGS="$flags" -DCMAKE_C_FLAGS="$flags" \
+    -DCMAKE_CXX_FLAGS_DEBUG="-O1 -g1" -DCMAKE_C_FLAGS_DEBUG="-O1 -g1" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" >"$build/configure.log" 2>&1 ||
     { cat "$build/configure.log"; exit 1; }
 fi

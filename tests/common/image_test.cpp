@@ -6,6 +6,7 @@
 
 #include "common/image.h"
 #include "common/image_io.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera {
 namespace {
@@ -32,8 +33,8 @@ TEST(Image, BlitClipsToTheDestination) {
 }
 
 TEST(ImageIo, WritesAtomicallyAndReadsBack) {
-  const auto dir = std::filesystem::temp_directory_path() / "tessera_image_test";
-  std::filesystem::create_directories(dir);
+  const tessera::test::TestDir scratch("tessera_image_test");
+  const std::filesystem::path& dir = scratch.path;
   RgbImage img(7, 5, 0);
   img.row(2)[3 * 3 + 1] = 255;
   std::string error;
@@ -52,7 +53,6 @@ TEST(ImageIo, WritesAtomicallyAndReadsBack) {
   ASSERT_TRUE(compareImages(img, back, 0.5, diff, error)) << error;
   EXPECT_EQ(diff.pixels_over, 1);
   EXPECT_FALSE(writeImage((dir / "x.unknown-format").string(), img, error));
-  std::filesystem::remove_all(dir);
 }
 
 TEST(ImageIo, DrawsLabels) {
