@@ -189,7 +189,12 @@ TEST_F(BoxVisibilityTest, RandomScenesNeverHideAVisibleBoxAndBothMethodsAgree) {
     const auto flags = test(BoxTestMethod::kFlagDraw, camera, frustum, boxes);
     EXPECT_EQ(bits(queries), bits(flags)) << "scene " << scene_index;
 
-    // Truth: does drawing the box (magenta) change the in-memory image?
+    // Truth: does the box (magenta) show in the in-memory image? A pixel of
+    // the box is one that changed and is less green than red and blue, which
+    // no quad of the scene is. A changed pixel alone is not enough: adding
+    // the box to the mesh can move a scene pixel by one step of rounding
+    // (a clang build changed (59,108,59) to (59,109,59) for a box that the
+    // frustum test rightly found outside).
     SceneRenderer reference;
     std::string error;
     ASSERT_TRUE(reference.init(kWidth, kHeight, error)) << error;
@@ -201,7 +206,15 @@ TEST_F(BoxVisibilityTest, RandomScenesNeverHideAVisibleBoxAndBothMethodsAgree) {
       test::addBox(with, boxes[i].min, boxes[i].max, {255, 0, 255, 255});
       reference.setMesh(with);
       reference.draw(camera, frustum);
-      const bool truly_visible = test::difference(without, reference.readback()).pixels_over(0) > 0;
+      const RgbImage with_box = reference.readback();
+      bool truly_visible = false;
+      for (int y = 0; y < with_box.height && !truly_visible; ++y) {
+        const std::uint8_t* a = without.row(y);
+        const std::uint8_t* b = with_box.row(y);
+        for (int x = 0; x < with_box.width && !truly_visible; ++x, a += 3, b += 3) {
+          truly_visible = (a[0] != b[0] || a[1] != b[1] || a[2] != b[2]) && b[1] < b[0] && b[1] < b[2];
+        }
+      }
       if (truly_visible) {
         EXPECT_TRUE(flags[i]) << "scene " << scene_index << " box " << i << " has pixels but was reported hidden";
       }
