@@ -196,7 +196,7 @@ void GeometryFetcher::resume() {
 bool GeometryFetcher::waitIdle(std::chrono::milliseconds timeout) {
   std::unique_lock lock(mutex_);
   return idle_cv_.wait_for(lock, timeout, [&] {
-    return reading_ == 0 && (paused_ || stop_ || (demand_.empty() && !prefetchEligible()));
+    return reading_ == 0 && logging_ == 0 && (paused_ || stop_ || (demand_.empty() && !prefetchEligible()));
   });
 }
 
@@ -372,10 +372,13 @@ void GeometryFetcher::worker() {
     lock.lock();
     finish(job, read_ok, ok, std::move(geometry), error);
     if (!error.empty()) {
+      ++logging_;  // waitIdle() waits for the line as well as for the read
       lock.unlock();
       if (settings_.log) settings_.log(error);
       else std::fprintf(stderr, "%s\n", error.c_str());
       lock.lock();
+      --logging_;
+      idle_cv_.notify_all();
     }
   }
 }

@@ -137,7 +137,8 @@ class GeometryFetcher {
   void pause();
   void resume();
   // Waits until no read is in flight and nothing queued can start now
-  // (queues empty, or only prefetches over this frame's cap, or paused).
+  // (queues empty, or only prefetches over this frame's cap, or paused),
+  // and every finished read's log line has been handed to the log.
   // False on timeout.
   bool waitIdle(std::chrono::milliseconds timeout);
 
@@ -195,6 +196,7 @@ class GeometryFetcher {
   bool prefetch_blocked_ = false;  // nothing queued fits this frame's remaining cap
   unsigned demand_reading_ = 0;
   unsigned reading_ = 0;
+  unsigned logging_ = 0;  // finished reads whose log line a fetch thread is writing, no lock held
   bool paused_ = false;
   bool stop_ = false;
   std::size_t live_prefetches_ = 0;  // queued prefetch entries in pending_
