@@ -1,9 +1,9 @@
 #!/usr/bin/env bash
 # Builds the libFuzzer targets of tests/fuzz with clang (AddressSanitizer and
 # UndefinedBehaviorSanitizer included) in build-fuzz and runs each target for
-# a fixed time, as many at once as there are cores. Each starts from its stored inputs
-# (tests/fuzz/corpus/<target>, tests/fuzz/regressions/<target>), with the
-# dictionary tests/fuzz/dict/<target>.dict where there is one; inputs that
+# a fixed time, as many at once as there are cores. Each starts from its
+# stored inputs (tests/fuzz/corpus/<target>, tests/fuzz/regressions/<target>),
+# with the dictionary tests/fuzz/dict/<target>.dict where there is one; inputs that
 # find new coverage go to build-fuzz/fuzz-corpus/<target>, outside the
 # repository, so later runs build on them. Prints per target the executions
 # and the corpus size, then the totals. Exits non-zero when a target crashes,
@@ -68,11 +68,13 @@ fuzz_one() {
   local seeds=("$root/tests/fuzz/corpus/$t") dict=()
   [[ -d $root/tests/fuzz/regressions/$t ]] && seeds+=("$root/tests/fuzz/regressions/$t")
   [[ -f $root/tests/fuzz/dict/$t.dict ]] && dict=(-dict="$root/tests/fuzz/dict/$t.dict")
+  # shellcheck disable=SC2086
   "$build/bin/fuzz_$t" "$work" "${seeds[@]}" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
     -max_len=16384 -print_final_stats=1 -artifact_prefix="$artifacts/" "${dict[@]}" ${TESSERA_FUZZ_ARGS:-} \
     >"$build/fuzz-$t.log" 2>&1 || status=$?
   echo "$status" >"$build/fuzz-$t.status"
 }
+for t in "${targets[@]}"; do rm -f "$build/fuzz-$t.status"; done  # none left from an earlier run
 for t in "${targets[@]}"; do
   while (($(jobs -rp | wc -l) >= jobs)); do wait -n || true; done
   fuzz_one "$t" &

@@ -3,9 +3,10 @@
 # in build-asan and runs the CTest suite under them, as many tests at once as
 # there are cores. Clang by default: it builds this tree with the sanitizers
 # in half the time GCC takes (clang 14 against GCC 12, 4.6 against 9.2 s for
-# tests/builder/builder_test.cpp), and line tables (-g1) are
-# all a report needs to name file and line; CC=gcc CXX=g++ builds it with GCC
-# (the compiler of the ordinary build) in a fresh build directory. Undefined behaviour stops the process
+# tests/builder/builder_test.cpp), and line tables (-g1) are all a report
+# needs to name file and line; CC=gcc CXX=g++ builds it with GCC (the
+# compiler of the ordinary build) in a fresh build directory. Undefined
+# behaviour stops the process
 # (-fno-sanitize-recover=all), so it fails the test it happens in; so does
 # any memory error and, at exit, any leak. Reports that come from the system's
 # libraries (Mesa/llvmpipe, MPICH and what they load) are suppressed by name
