@@ -119,18 +119,37 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
     }
     for (std::thread& c : clients) c.join();
     // The clients can queue their requests faster than the fetch threads
-    // read (much faster under a sanitizer). Until the storm has read enough to
-    // force evictions, one more client asks for random nodes on demand, one
-    // at a time, while the budget is still sampled.
+    // read (much faster under a sanitizer, or beside another test). Until
+    // the storm has read enough to force evictions and pinned enough, one
+    // more client asks for random nodes on demand, one at a time, holding
+    // what arrives over its next request (evictions go on meanwhile) and
+    // checking it on release, while the budget is still sampled.
     {
       std::mt19937 rng(4321);
       std::vector<FetchResult> results;
+      std::deque<Held> held;
+      const auto release_all = [&] {
+        for (; !held.empty(); held.pop_front()) {
+          if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
+          ++pins_checked;
+        }
+      };
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-      while ((reads.load() <= 100 || evictions.load() == 0) && std::chrono::steady_clock::now() < deadline) {
+      while ((reads.load() <= 100 || evictions.load() == 0 || pins_checked.load() <= 100) &&
+             std::chrono::steady_clock::now() < deadline) {
         fetcher.request(keys[rng() % keys.size()], Priority::Demand);
+        release_all();
         results.clear();
         fetcher.poll(results, std::chrono::milliseconds(5));
+        for (FetchResult& r : results) {
+          if (r.status != FetchStatus::Ready) continue;
+          const dataset::LevelRecord& l = h.nodes[r.pin.key().node].levels[r.pin.key().level];
+          if (r.pin.geometry().vertexCount() != l.vertex_count) ++mismatches;
+          const std::uint64_t fp = fingerprint(r.pin.geometry());
+          held.push_back({std::move(r.pin), fp});
+        }
       }
+      release_all();
     }
     done = true;
     sampler.join();
