@@ -64,6 +64,7 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1:${UBSAN_OPTIONS:-}"
 # fuzz-<target>.status), read back below in the targets' order.
 fuzz_one() {
   local t=$1 work=$build/fuzz-corpus/$1 artifacts=$build/fuzz-artifacts/$1 status=0
+  rm -f "$build/fuzz-$t.status"  # none left from an earlier run
   mkdir -p "$work" "$artifacts"
   local seeds=("$root/tests/fuzz/corpus/$t") dict=()
   [[ -d $root/tests/fuzz/regressions/$t ]] && seeds+=("$root/tests/fuzz/regressions/$t")
@@ -74,7 +75,6 @@ fuzz_one() {
     >"$build/fuzz-$t.log" 2>&1 || status=$?
   echo "$status" >"$build/fuzz-$t.status"
 }
-for t in "${targets[@]}"; do rm -f "$build/fuzz-$t.status"; done  # none left from an earlier run
 for t in "${targets[@]}"; do
   while (($(jobs -rp | wc -l) >= jobs)); do wait -n || true; done
   fuzz_one "$t" &

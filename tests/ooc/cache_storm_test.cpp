@@ -29,6 +29,34 @@ std::uint64_t fingerprint(const dataset::NodeGeometry& g) {
          (dataset::checksum64(g.indices.data(), g.indices.size() * sizeof(std::uint32_t)) * 31);
 }
 
+// The pins one client holds, each with its geometry's fingerprint when it
+// arrived, checked again (and counted in `checked`) when it is released;
+// any change, or a vertex count off the hierarchy's, counts a mismatch.
+class HeldPins {
+ public:
+  HeldPins(const dataset::Hierarchy& h, std::atomic<std::uint64_t>& mismatches, std::atomic<std::uint64_t>& checked)
+      : h_(h), mismatches_(mismatches), checked_(checked) {}
+  void hold(GeometryPin&& pin) {
+    const dataset::LevelRecord& l = h_.nodes[pin.key().node].levels[pin.key().level];
+    if (pin.geometry().vertexCount() != l.vertex_count) ++mismatches_;
+    const std::uint64_t fp = fingerprint(pin.geometry());
+    held_.push_back({std::move(pin), fp});
+  }
+  // Releases the oldest until `keep` are left; `count`: in `checked`.
+  void releaseTo(std::size_t keep, bool count = true) {
+    for (; held_.size() > keep; held_.pop_front()) {
+      if (fingerprint(held_.front().pin.geometry()) != held_.front().fingerprint) ++mismatches_;
+      if (count) ++checked_;
+    }
+  }
+
+ private:
+  const dataset::Hierarchy& h_;
+  std::atomic<std::uint64_t>& mismatches_;
+  std::atomic<std::uint64_t>& checked_;
+  std::deque<Held> held_;
+};
+
 // Per client thread; about 0.3 s in all in an optimized build, 10-20x that
 // under ThreadSanitizer.
 constexpr int kIterations = 12000;
@@ -79,21 +107,15 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
     for (unsigned t = 0; t < 4; ++t) {
       clients.emplace_back([&, t] {
         std::mt19937 rng(1234 + t);
-        std::deque<Held> held;
+        HeldPins held(h, mismatches, pins_checked);
         std::vector<FetchResult> results;
-        const auto hold = [&](GeometryPin&& pin) {
-          const dataset::LevelRecord& l = h.nodes[pin.key().node].levels[pin.key().level];
-          if (pin.geometry().vertexCount() != l.vertex_count) ++mismatches;
-          const std::uint64_t fp = fingerprint(pin.geometry());
-          held.push_back({std::move(pin), fp});
-        };
         for (int iter = 0; iter < kIterations; ++iter) {
           const LevelKey k = keys[rng() % keys.size()];
           const unsigned what = rng() % 10;
           if (what < 6) {
             fetcher.request(k, Priority::Demand);
           } else if (what < 8) {
-            if (GeometryPin pin = cache.tryPin(k)) hold(std::move(pin));
+            if (GeometryPin pin = cache.tryPin(k)) held.hold(std::move(pin));
           } else {
             fetcher.request(k, Priority::Prefetch);
           }
@@ -102,19 +124,11 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
           results.clear();
           fetcher.poll(results);
           for (FetchResult& r : results) {
-            if (r.status == FetchStatus::Ready) hold(std::move(r.pin));
+            if (r.status == FetchStatus::Ready) held.hold(std::move(r.pin));
           }
-          const std::size_t keep = rng() % 4;
-          while (held.size() > keep) {
-            if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
-            ++pins_checked;
-            held.pop_front();
-          }
+          held.releaseTo(rng() % 4);
         }
-        while (!held.empty()) {
-          if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
-          held.pop_front();
-        }
+        held.releaseTo(0, false);
       });
     }
     for (std::thread& c : clients) c.join();
@@ -127,29 +141,19 @@ TEST(CacheStorm, BudgetIsNeverExceededAndBusyEntriesAreNeverEvicted) {
     {
       std::mt19937 rng(4321);
       std::vector<FetchResult> results;
-      std::deque<Held> held;
-      const auto release_all = [&] {
-        for (; !held.empty(); held.pop_front()) {
-          if (fingerprint(held.front().pin.geometry()) != held.front().fingerprint) ++mismatches;
-          ++pins_checked;
-        }
-      };
+      HeldPins held(h, mismatches, pins_checked);
       const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
       while ((reads.load() <= 100 || evictions.load() == 0 || pins_checked.load() <= 100) &&
              std::chrono::steady_clock::now() < deadline) {
         fetcher.request(keys[rng() % keys.size()], Priority::Demand);
-        release_all();
+        held.releaseTo(0);
         results.clear();
         fetcher.poll(results, std::chrono::milliseconds(5));
         for (FetchResult& r : results) {
-          if (r.status != FetchStatus::Ready) continue;
-          const dataset::LevelRecord& l = h.nodes[r.pin.key().node].levels[r.pin.key().level];
-          if (r.pin.geometry().vertexCount() != l.vertex_count) ++mismatches;
-          const std::uint64_t fp = fingerprint(r.pin.geometry());
-          held.push_back({std::move(r.pin), fp});
+          if (r.status == FetchStatus::Ready) held.hold(std::move(r.pin));
         }
       }
-      release_all();
+      held.releaseTo(0);
     }
     done = true;
     sampler.join();
