@@ -23,6 +23,7 @@
 #include "preprocess/builder/dataset_builder.h"
 
 #include <malloc.h>
+#include <sys/mman.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -176,6 +177,10 @@ struct CellStats {
     centroids.extend(c);
     ++count;
   }
+  void addCentroid(const glm::dvec3& c) {  // the loose box is filled in later
+    centroids.extend(c);
+    ++count;
+  }
   void add(const CellStats& o) {
     if (o.count == 0) return;
     loose.extend(o.loose);
@@ -192,31 +197,82 @@ struct Cell {
   int cell_depth = 0;
 };
 
-// Bytes left uninitialized when allocated: a loaded cell's buffers are
-// written whole before they are read, so zeroing them first (as
-// std::vector::resize does) would be a pass over the records that nothing
-// reads.
-struct RecordBuffer {
-  std::unique_ptr<std::uint8_t[]> bytes;
-  std::size_t size = 0;
-  void allocate(std::size_t n) {
-    bytes = std::make_unique_for_overwrite<std::uint8_t[]>(n);
-    size = n;
+// An array of a loaded cell (its records, the split's refs), left
+// uninitialized (each is written whole before it is read). Large ones are
+// mapped on their own, asking for transparent huge pages: a fresh 4 KiB page
+// costs a fault when first written, and a cell of 90 MiB is 23,000 of them
+// each time a cell is loaded.
+template <class T>
+class CellBuffer {
+ public:
+  CellBuffer() = default;
+  ~CellBuffer() { release(); }
+  CellBuffer(CellBuffer&& o) noexcept : data_(o.data_), bytes_(o.bytes_), mapped_(o.mapped_) { o.data_ = nullptr; }
+  CellBuffer& operator=(CellBuffer&& o) noexcept {
+    if (this != &o) {
+      release();
+      data_ = o.data_, bytes_ = o.bytes_, mapped_ = o.mapped_;
+      o.data_ = nullptr;
+    }
+    return *this;
+  }
+  void allocate(std::size_t count) {
+    release();
+    bytes_ = std::max<std::size_t>(count, 1) * sizeof(T);
+    mapped_ = false;
+#ifdef MADV_HUGEPAGE
+    if (bytes_ >= kMapBytes) {
+      void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (p != MAP_FAILED) {
+        ::madvise(p, bytes_, MADV_HUGEPAGE);  // a hint: without it, 4 KiB pages
+        data_ = static_cast<T*>(p);
+        mapped_ = true;
+        return;
+      }
+    }
+#endif
+    data_ = static_cast<T*>(::operator new(bytes_, std::align_val_t{alignof(T)}));
   }
   void release() {
-    bytes.reset();
-    size = 0;
+    if (!data_) return;
+    if (mapped_) {
+      ::munmap(data_, bytes_);
+    } else {
+      ::operator delete(data_, std::align_val_t{alignof(T)});
+    }
+    data_ = nullptr;
   }
-  std::uint8_t* data() { return bytes.get(); }
+  T* data() { return data_; }
+  T& operator[](std::size_t i) { return data_[i]; }
+
+ private:
+  static constexpr std::size_t kMapBytes = 4u << 20;
+  T* data_ = nullptr;
+  std::size_t bytes_ = 0;
+  bool mapped_ = false;
 };
 
-// A cell's records loaded whole, and the scratch of its in-memory split; the
-// last leaf to decode its range releases them.
+// A cell's records loaded whole, in leaf order once split; the last leaf to
+// decode its range releases them.
 struct LoadedCell {
-  RecordBuffer a, b;
+  CellBuffer<std::uint8_t> records;
   std::uint64_t charged_bytes = 0;
   std::atomic<std::uint64_t> leaves_left{0};
 };
+
+// What the in-memory split moves instead of the records: a record's
+// centroid (the split rules' arithmetic works on it, in double, exactly as
+// on the records) and its index among the loaded records.
+struct CentroidRef {
+  glm::dvec3 centroid;
+  std::uint32_t record;
+};
+
+// The two buffers of the split's counting sorts, by octree level in turn.
+struct CentroidRefs {
+  CellBuffer<CentroidRef> a, b;
+};
+constexpr std::uint64_t kCentroidRefsBytesPerRecord = 2 * sizeof(CentroidRef);
 
 // One node of the tree being built. The tree shape above and including
 // `shaped` nodes is fixed; results are filled by the tasks and read by the
@@ -373,11 +429,18 @@ class Builder {
   void loadAndSplit(Cell cell, TreeNode* node);
   struct LeafRange {
     TreeNode* node;
-    const std::uint8_t* records;
-    std::size_t count;
+    std::size_t begin, count;  // records of the loaded cell, in leaf order
+    bool in_a;                 // whose refs the split left in CentroidRefs::a
   };
-  void splitInMemory(LoadedCell& loaded, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
+  void splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
                      int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves);
+  // The charge of a loaded cell of `count` records while it is split.
+  // Splitting: the records and the refs; then the records, the same in leaf
+  // order, and that order.
+  std::uint64_t loadCost(std::uint64_t count) const {
+    const std::uint64_t rb = layout_.recordBytes();
+    return count * std::max(rb + kCentroidRefsBytesPerRecord, 2 * rb + sizeof(std::uint32_t));
+  }
   void buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
                  TreeNode* node);
   void buildInner(TreeNode* node);
@@ -906,8 +969,7 @@ void Builder::releaseLoaded(LoadedCell& loaded) {
     std::lock_guard<std::mutex> lock(mutex_);
     loaded_bytes_ -= loaded.charged_bytes;
     loaded.charged_bytes = 0;
-    loaded.a.release();
-    loaded.b.release();
+    loaded.records.release();
     admitFrontier();
   }
   cv_.notify_all();
@@ -917,7 +979,7 @@ void Builder::admitFrontier() {
   // In depth-first order, while they fit (one always may, so a cell over
   // the budget, a depth-capped cluster, still gets built).
   while (!pending_frontier_.empty() && !failed_) {
-    const std::uint64_t cost = 2 * pending_frontier_.front().first.stats.count * layout_.recordBytes();
+    const std::uint64_t cost = loadCost(pending_frontier_.front().first.stats.count);
     if ((loaded_bytes_ > 0 || results_bytes_ > 0) && loaded_bytes_ + results_bytes_ + cost > loaded_budget_bytes_) break;
     loaded_bytes_ += cost;
     auto item = std::make_shared<std::pair<Cell, TreeNode*>>(std::move(pending_frontier_.front()));
@@ -936,62 +998,102 @@ void Builder::admitFrontier() {
 void Builder::loadAndSplit(Cell cell, TreeNode* node) {
   auto loaded = std::make_shared<LoadedCell>();
   const std::size_t rb = layout_.recordBytes();
-  loaded->charged_bytes = 2 * cell.stats.count * rb;
+  const std::size_t n = cell.stats.count;
+  loaded->charged_bytes = loadCost(n);
   std::vector<LeafRange> leaves;
   {
     CpuTimer timer(partition_cpu_);
-    loaded->a.allocate(cell.stats.count * rb);
+    loaded->records.allocate(n * rb);
+    std::uint8_t* records = loaded->records.data();
     std::size_t at = 0;  // records
     std::string error;
     for (const std::string& path : cell.segments) {
       SpillReader in;
       if (!in.open(path, rb, error)) return fail(error);
-      if (in.bytesLeft() > (cell.stats.count - at) * rb) {
+      if (in.bytesLeft() > (n - at) * rb) {
         return fail(path + ": spill file holds more records than counted");
       }
-      const long long got = in.read(loaded->a.data() + at * rb, cell.stats.count - at, error);  // straight into the cell
+      const long long got = in.read(records + at * rb, n - at, error);  // straight into the cell
       if (got < 0) return fail(error);
       at += static_cast<std::size_t>(got);
     }
-    if (at != cell.stats.count) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
+    if (at != n) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
     std::error_code ec;
     for (const std::string& p : cell.segments) fs::remove(p, ec);
-    loaded->b.allocate(loaded->a.size);
+    CentroidRefs refs;
+    refs.a.allocate(n);
+    refs.b.allocate(n);
+    for (std::size_t t = 0; t < n; ++t) {
+      Box3 unused;
+      recordGeometry(records + t * rb, layout_, refs.a[t].centroid, unused);
+      refs.a[t].record = static_cast<std::uint32_t>(t);
+    }
     std::uint64_t key = node->key + 1;
-    splitInMemory(*loaded, true, 0, cell.stats, cell.region, cell.cell_depth, node, key, leaves);
+    splitInMemory(refs, true, 0, cell.stats, cell.region, cell.cell_depth, node, key, leaves);
+    // The records into leaf order, in a second buffer (independent reads,
+    // where following the permutation's cycles in place would chain each
+    // cache miss on the last), and the node boxes on the way: each leaf's
+    // the union of its triangles' boxes, each inner node's the union of its
+    // children's (the subtree root's is set).
+    std::vector<std::uint32_t> order(n);
+    for (const LeafRange& r : leaves) {
+      const CentroidRef* from = (r.in_a ? refs.a : refs.b).data() + r.begin;
+      for (std::size_t i = 0; i < r.count; ++i) order[r.begin + i] = from[i].record;
+    }
+    refs.a.release();
+    refs.b.release();
+    CellBuffer<std::uint8_t> sorted;
+    sorted.allocate(n * rb);
+    for (const LeafRange& r : leaves) {
+      Box3 box;
+      for (std::size_t i = r.begin; i < r.begin + r.count; ++i) {
+        std::uint8_t* to = sorted.data() + i * rb;
+        std::memcpy(to, records + static_cast<std::size_t>(order[i]) * rb, rb);
+        glm::dvec3 c;
+        Box3 b;
+        recordGeometry(to, layout_, c, b);
+        box.extend(b);
+      }
+      for (TreeNode* up = r.node; up != node; up = up->parent) up->box.extend(box);
+    }
+    loaded->records = std::move(sorted);
   }
   loaded->leaves_left = leaves.size();
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    // The refs are gone: only the records stay charged.
+    loaded_bytes_ -= loaded->charged_bytes - n * rb;
+    loaded->charged_bytes = n * rb;
+    admitFrontier();
     // Shapes are published together: the emitter walks them from here.
     std::vector<TreeNode*> stack{node};
     while (!stack.empty()) {
-      TreeNode* n = stack.back();
+      TreeNode* t = stack.back();
       stack.pop_back();
-      n->shaped = true;
-      for (auto& c : n->children) stack.push_back(c.get());
+      t->shaped = true;
+      for (auto& c : t->children) stack.push_back(c.get());
     }
   }
   cv_.notify_all();
   for (const LeafRange& r : leaves) {
-    pool_->submit(r.node->key, [this, loaded, r] {
+    const std::uint8_t* records = loaded->records.data() + r.begin * rb;
+    pool_->submit(r.node->key, [this, loaded, records, r] {
       {
         std::lock_guard<std::mutex> lock(mutex_);
         if (failed_) return;
       }
-      buildLeaf(loaded, r.records, r.count, r.node);
+      buildLeaf(loaded, records, r.count, r.node);
     });
   }
 }
 
-// Splits the records [begin, begin + stats.count) of loaded.a (in_a) or
-// loaded.b by octant into the other buffer at the same offsets, stable (a
-// counting sort), and recurses; a leaf's records stay where the last split
-// put them. The caller has set node->box; children get boxes and keys here.
-void Builder::splitInMemory(LoadedCell& loaded, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
+// Splits the refs [begin, begin + stats.count) of refs.a (in_a) or refs.b by
+// octant into the other buffer at the same offsets, stable (a counting
+// sort), and recurses; a leaf's refs stay where the last split put them.
+// Children get keys here; their boxes are filled in by loadAndSplit.
+void Builder::splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
                             int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
-  const std::size_t rb = layout_.recordBytes();
-  std::uint8_t* src = (in_a ? loaded.a : loaded.b).data() + begin * rb;
+  const CentroidRef* src = (in_a ? refs.a : refs.b).data() + begin;
   bool leaf = stats.count <= options_.max_triangles_per_leaf;
   if (!leaf && shrinkRegion(stats, region, cell_depth)) {
     leaf = true;
@@ -1001,40 +1103,27 @@ void Builder::splitInMemory(LoadedCell& loaded, bool in_a, std::size_t begin, co
   node->cell_depth = cell_depth;
   if (leaf) {
     node->leaf = true;
-    leaves.push_back({node, src, static_cast<std::size_t>(stats.count)});
+    leaves.push_back({node, begin, static_cast<std::size_t>(stats.count), in_a});
     return;
   }
   const glm::dvec3 mid = region.center();
   std::array<CellStats, 8> child;
-  std::vector<std::uint8_t> octant(stats.count);
-  for (std::uint64_t t = 0; t < stats.count; ++t) {
-    glm::dvec3 c;
-    Box3 b;
-    recordGeometry(src + t * rb, layout_, c, b);
-    const int o = octantOf(c, mid);
-    octant[t] = static_cast<std::uint8_t>(o);
-    child[o].add(c, b);
-  }
+  for (std::uint64_t t = 0; t < stats.count; ++t) child[octantOf(src[t].centroid, mid)].addCentroid(src[t].centroid);
   std::array<std::size_t, 8> offset{};
   for (int o = 1; o < 8; ++o) offset[o] = offset[o - 1] + child[o - 1].count;
-  std::uint8_t* dst = (in_a ? loaded.b : loaded.a).data() + begin * rb;
+  CentroidRef* dst = (in_a ? refs.b : refs.a).data() + begin;
   std::array<std::size_t, 8> cursor = offset;
-  for (std::uint64_t t = 0; t < stats.count; ++t) {
-    std::memcpy(dst + cursor[octant[t]]++ * rb, src + t * rb, rb);
-  }
-  octant = {};
+  for (std::uint64_t t = 0; t < stats.count; ++t) dst[cursor[octantOf(src[t].centroid, mid)]++] = src[t];
   for (int o = 0; o < 8; ++o) {
     if (child[o].count == 0) continue;
     auto c = std::make_unique<TreeNode>();
     c->parent = node;
     c->depth = node->depth + 1;
-    c->box = child[o].loose;
     c->key = key++;
     TreeNode* ref = c.get();
     node->children.push_back(std::move(c));
     ++node->children_pending;
-    splitInMemory(loaded, !in_a, begin + offset[o], child[o], octantRegion(region, o), cell_depth + 1, ref, key,
-                  leaves);
+    splitInMemory(refs, !in_a, begin + offset[o], child[o], octantRegion(region, o), cell_depth + 1, ref, key, leaves);
   }
 }
 
@@ -1076,7 +1165,9 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
     CpuTimer timer(leaf_cpu_);
     node->cone = computeNormalCone(levels[0].mesh);
     node->has_cone = true;
-    to_measure = coverageProxy(levels[0].mesh, node->box);
+    std::vector<float> errors_m;
+    for (const LodLevel& l : levels) errors_m.push_back(l.error_m);
+    to_measure = coverageProxy(levels[coverageProxyLevel(errors_m, node->box, kCoverageProxyLevelPixels)].mesh, node->box);
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -43,15 +43,23 @@ void encodeRecords(const TriangleBatch& batch, const SpillLayout& layout, std::v
 // indices continuing from the soup's vertex count) to `soup`.
 void decodeRecords(const std::uint8_t* data, std::size_t count, const SpillLayout& layout, Mesh& soup);
 // Centroid and box of one record's decoded corners. Inline: the partition
-// calls it once per triangle and octree level.
+// calls it once per triangle and pass. The box's min and max are taken on
+// the floats, then decoded: origin + x rounds monotonically in x, so that is
+// the box of the decoded corners, bit for bit.
 inline void recordGeometry(const std::uint8_t* record, const SpillLayout& layout, glm::dvec3& centroid, Box3& box) {
   float xyz[9];
   std::memcpy(xyz, record, 36);
-  glm::dvec3 p[3];
-  for (int c = 0; c < 3; ++c) p[c] = layout.origin + glm::dvec3(xyz[3 * c], xyz[3 * c + 1], xyz[3 * c + 2]);
-  box.min = glm::min(glm::min(p[0], p[1]), p[2]);
-  box.max = glm::max(glm::max(p[0], p[1]), p[2]);
-  centroid = (p[0] + p[1] + p[2]) / 3.0;
+  // Minima and maxima by value (std::min's rule, b < a ? b : a), which
+  // compile to minss/maxss instead of a branch on the data.
+  const auto lower = [](float a, float b) { return b < a ? b : a; };
+  const auto upper = [](float a, float b) { return a < b ? b : a; };
+  for (int a = 0; a < 3; ++a) {
+    const float f0 = xyz[a], f1 = xyz[3 + a], f2 = xyz[6 + a];
+    const double o = layout.origin[a];
+    box.min[a] = o + static_cast<double>(lower(lower(f0, f1), f2));
+    box.max[a] = o + static_cast<double>(upper(upper(f0, f1), f2));
+    centroid[a] = ((o + static_cast<double>(f0)) + (o + static_cast<double>(f1)) + (o + static_cast<double>(f2))) / 3.0;
+  }
 }
 
 class SpillWriter {

@@ -88,34 +88,78 @@ int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
   }
   const int m = k - 1;  // the last point repeats the first
   if (m < 3) return 0;
+  // Per row, each edge's test is monotone in x (q.x grows with x and every
+  // rounding is monotone), so the centres inside form one run: its ends
+  // are found by bisection, edge by edge, with the very test a per-pixel
+  // loop would make (the same count, 64 tests a row instead of 64 x 8).
+  const auto pixelCentre = [size](int i) { return (i + 0.5) / size * 2.0 - 1.0; };
   int count = 0;
   for (int y = 0; y < size; ++y) {
-    const double py = (y + 0.5) / size * 2.0 - 1.0;
-    for (int x = 0; x < size; ++x) {
-      const glm::dvec2 q((x + 0.5) / size * 2.0 - 1.0, py);
-      bool inside = true;
-      for (int e = 0; e < m && inside; ++e) inside = cross(hull[e], hull[e + 1], q) >= 0;
-      count += inside ? 1 : 0;
+    const double py = pixelCentre(y);
+    int first = 0, last = size - 1;  // the run so far, inclusive
+    for (int e = 0; e < m && first <= last; ++e) {
+      const auto inside = [&](int x) { return cross(hull[e], hull[e + 1], glm::dvec2(pixelCentre(x), py)) >= 0; };
+      const double dy = hull[e + 1].y - hull[e].y;
+      if (dy == 0.0) {  // the test does not depend on x
+        if (!inside(first)) first = last + 1;
+        continue;
+      }
+      if (dy > 0.0) {  // true up to some x: the last inside in [first, last]
+        if (!inside(first)) {
+          first = last + 1;
+          continue;
+        }
+        int lo = first, hi = last;  // inside(lo)
+        while (lo < hi) {
+          const int mid = lo + (hi - lo + 1) / 2;
+          if (inside(mid)) lo = mid; else hi = mid - 1;
+        }
+        last = lo;
+      } else {  // true from some x on: the first inside in [first, last]
+        if (!inside(last)) {
+          first = last + 1;
+          continue;
+        }
+        int lo = first, hi = last;  // inside(hi)
+        while (lo < hi) {
+          const int mid = lo + (hi - lo) / 2;
+          if (inside(mid)) hi = mid; else lo = mid + 1;
+        }
+        first = hi;
+      }
     }
+    count += std::max(0, last - first + 1);
   }
   return count;
 }
 
-Mesh coverageProxy(const Mesh& mesh, const Box3& box) {
-  Mesh out;
+double coveragePixelMetres(const Box3& box) {
   const glm::dvec3 e = box.size();
   double ext[3] = {e.x, e.y, e.z};
   std::sort(ext, ext + 3);
-  if (mesh.triangleCount() == 0 || !(ext[2] > 0.0)) {
+  return ext[1] / VisibilityRenderer::kSize;
+}
+
+std::size_t coverageProxyLevel(const std::vector<float>& errors_m, const Box3& box, double pixels) {
+  const double limit = pixels * coveragePixelMetres(box);
+  std::size_t level = 0;
+  while (level + 1 < errors_m.size() && errors_m[level + 1] <= limit) ++level;
+  return level;
+}
+
+Mesh coverageProxy(const Mesh& mesh, const Box3& box, double pixels) {
+  Mesh out;
+  const glm::dvec3 e = box.size();
+  if (mesh.triangleCount() == 0 || !(std::max({e.x, e.y, e.z}) > 0.0) || !(pixels > 0.0)) {
     out.positions = mesh.positions;
     out.indices = mesh.indices;
     return out;
   }
   // meshopt's error is relative to the largest extent of the mesh.
-  const double pixel_m = ext[1] / VisibilityRenderer::kSize;
+  const double pixel_m = coveragePixelMetres(box);
   const glm::dvec3 mesh_extent = bounds(mesh).size();
   const double largest = std::max({mesh_extent.x, mesh_extent.y, mesh_extent.z});
-  const float relative = largest > 0 ? static_cast<float>(kCoverageProxyPixels * pixel_m / largest) : 0.f;
+  const float relative = largest > 0 ? static_cast<float>(pixels * pixel_m / largest) : 0.f;
   const glm::dvec3 centre = box.center();
   std::vector<float> xyz(3 * mesh.positions.size());
   for (std::size_t v = 0; v < mesh.positions.size(); ++v) {

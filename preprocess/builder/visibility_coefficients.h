@@ -14,6 +14,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
@@ -76,7 +77,19 @@ class VisibilityRenderer {
 // half the GL thread's time of 0.5 pixel (2.1 times fewer, 1.2 of 255 on
 // average). Positions and indices only. Any thread.
 constexpr double kCoverageProxyPixels = 1.0;
-Mesh coverageProxy(const Mesh& mesh, const Box3& box);
+Mesh coverageProxy(const Mesh& mesh, const Box3& box, double pixels = kCoverageProxyPixels);
+
+// The level the builder's proxy starts from: the coarsest within this
+// many pixels (coverageProxyLevel), then clustered at kCoverageProxyPixels.
+constexpr double kCoverageProxyLevelPixels = 0.5;
+
+// One pixel of the 64x64 view of `box`, in metres: its second largest
+// extent / 64 (the views fit the box's projection, which is at least that).
+double coveragePixelMetres(const Box3& box);
+
+// The coarsest level of a node's chain (errors_m, finest first, never
+// decreasing) whose error is at most `pixels` of the 64x64 view of `box`.
+std::size_t coverageProxyLevel(const std::vector<float>& errors_m, const Box3& box, double pixels);
 
 // Per-direction maximum: the conservative coefficient of an inner node.
 void mergeVisibility(VisibilityCoefficients& into, const VisibilityCoefficients& child);

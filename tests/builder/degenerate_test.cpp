@@ -17,6 +17,7 @@
 
 #include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
+#include "preprocess/builder/lod_simplifier.h"
 #include "preprocess/builder/mesh_triangle_source.h"
 #include "tests/common/test_dir.h"
 
@@ -153,6 +154,24 @@ TEST(Degenerate, AMillionCoincidentTrianglesEndAtTheDepthCap) {
 
 // One triangle: one node, no children, holding that triangle; its corners
 // come back within the 16-bit quantization step of its box.
+TEST(Degenerate, DistinctTrianglesDropsRepeatsAndDegeneratesWhateverTheIndexRange) {
+  // Repeats (also rotated), a reversed copy (another triangle: its winding
+  // differs), triangles that use a vertex twice, in a scrambled order.
+  const std::vector<std::uint32_t> small{7, 3, 5,  3, 5, 7,  5, 7, 3,  7, 5, 3,  1, 1, 2,  4, 9, 4,
+                                         0, 1, 2,  2, 0, 1,  9, 8, 6,  6, 9, 8,  3, 3, 3,  0, 2, 1};
+  const std::vector<std::uint32_t> expected{0, 1, 2,  0, 2, 1,  3, 5, 7,  3, 7, 5,  6, 9, 8};
+  EXPECT_EQ(distinctTriangles(small), expected);
+  // Up to 2^21 - 1 (the largest index: 9 + offset) the triangles sort as
+  // packed keys; past it, as index triples. The same triangles either way.
+  for (const std::uint32_t offset : {(1u << 21) - 10, (1u << 21) - 9, 0xfffffff0u}) {
+    std::vector<std::uint32_t> shifted = small, shifted_expected = expected;
+    for (auto& i : shifted) i += offset;
+    for (auto& i : shifted_expected) i += offset;
+    EXPECT_EQ(distinctTriangles(shifted), shifted_expected) << "offset " << offset;
+  }
+  EXPECT_TRUE(distinctTriangles({}).empty());
+}
+
 TEST(Degenerate, AModelOfOneTriangle) {
   TempDir dir;
   Mesh mesh;

@@ -5,8 +5,11 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
+#include <vector>
 
 #include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
@@ -53,6 +56,71 @@ Mesh sphere(int rings, int segments) {
 VisibilityRenderer& renderer() {
   static VisibilityRenderer r;
   return r;
+}
+
+// The definition boxCoveragePixels() counts by: every pixel centre tested
+// against every edge of the corners' convex hull.
+int coveragePixelsOneByOne(const std::array<glm::dvec2, 8>& corners, int size) {
+  std::array<glm::dvec2, 8> p = corners;
+  std::sort(p.begin(), p.end(), [](const glm::dvec2& a, const glm::dvec2& b) {
+    return a.x < b.x || (a.x == b.x && a.y < b.y);
+  });
+  const auto cross = [](const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b) {
+    return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+  };
+  std::vector<glm::dvec2> hull(17);
+  int k = 0;
+  for (int i = 0; i < 8; ++i) {
+    while (k >= 2 && cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
+    hull[k++] = p[i];
+  }
+  for (int i = 6, lower = k + 1; i >= 0; --i) {
+    while (k >= lower && cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
+    hull[k++] = p[i];
+  }
+  if (k - 1 < 3) return 0;
+  int count = 0;
+  for (int y = 0; y < size; ++y) {
+    for (int x = 0; x < size; ++x) {
+      const glm::dvec2 q((x + 0.5) / size * 2.0 - 1.0, (y + 0.5) / size * 2.0 - 1.0);
+      bool inside = true;
+      for (int e = 0; e + 1 < k && inside; ++e) inside = cross(hull[e], hull[e + 1], q) >= 0;
+      count += inside ? 1 : 0;
+    }
+  }
+  return count;
+}
+
+TEST(BuilderVisibility, BoxPixelsAreCountedAsAPixelByPixelTestWould) {
+  std::uint64_t state = 12345;
+  const auto uniform = [&state](double lo, double hi) {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return lo + (hi - lo) * static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+  };
+  int nonzero = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    // A box's 8 corners under a random linear map: parallelepipeds seen at
+    // any angle, some reaching outside [-1, 1], some flat (one axis 0).
+    glm::dvec2 axes[3];
+    for (auto& a : axes) a = glm::dvec2(uniform(-1.2, 1.2), uniform(-1.2, 1.2));
+    if (trial % 10 == 0) axes[trial % 3] = glm::dvec2(0.0);
+    if (trial % 10 == 1) axes[1] = axes[0] * 0.5;  // a hull of fewer corners
+    const glm::dvec2 centre(uniform(-0.3, 0.3), uniform(-0.3, 0.3));
+    std::array<glm::dvec2, 8> corners;
+    for (int i = 0; i < 8; ++i) {
+      corners[i] = centre + ((i & 1) ? 0.5 : -0.5) * axes[0] + ((i & 2) ? 0.5 : -0.5) * axes[1] +
+                   ((i & 4) ? 0.5 : -0.5) * axes[2];
+    }
+    if (trial % 10 == 2) {  // corners on pixel centres: the edges pass through them
+      for (auto& c : corners) c = glm::round((c + 1.0) * 32.0 - 0.5) / 32.0 + (0.5 / 32.0) - 1.0;
+    }
+    for (int size : {1, 7, 64}) {
+      const int expected = coveragePixelsOneByOne(corners, size);
+      ASSERT_EQ(boxCoveragePixels(corners, size), expected) << "trial " << trial << " size " << size;
+      nonzero += expected > 0 ? 1 : 0;
+    }
+  }
+  EXPECT_GT(nonzero, 800);  // the cases are not all empty
 }
 
 TEST(BuilderVisibility, AFlatSquareIsOpaqueFaceOnAndEmptyEdgeOn) {
