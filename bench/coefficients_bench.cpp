@@ -4,9 +4,11 @@
 // evenly) the reference is the finest level drawn whole; each variant draws
 // a proxy: the coarsest level of the leaf's chain whose stored error is at
 // most L pixels of the 64x64 view (L = 0: the finest), clustered on a grid
-// of C pixels (C = 0: not clustered). Prints per variant the triangles drawn
-// against the reference, the CPU seconds of making the proxy and of drawing
-// it, and the coefficients' error in 255ths. Figures, never assertions.
+// of C pixels (C = 0: not clustered); tessera-build's proxy is 1:1. Prints
+// per variant the triangles drawn against the reference, the CPU seconds of
+// making the proxy and of drawing it (the process's, llvmpipe's threads
+// included: LP_NUM_THREADS=0 as tessera-build sets it puts them on this
+// one), and the coefficients' error in 255ths. Figures, never assertions.
 //   tessera-bench-coefficients DATASET [--leaves N] [--variant L:C ...]
 #include <algorithm>
 #include <cmath>

@@ -454,7 +454,12 @@ class Builder {
   // cost 30% more HLOD time (4M plant: 3.07 against 2.36 s) for the same
   // images: 2M plant, bench_quality --small, 60 frames, 2 px, 99.51 against
   // 99.49% correct pixels inside (1.395 against 1.400M triangles drawn),
-  // 88.48 against 88.44% outside (1.090 against 1.103M).
+  // 88.48 against 88.44% outside (1.090 against 1.103M). A thirty-second
+  // (tried on the 10M isosurface, whose leaves of 6k triangles then give
+  // their level 1 instead of level 0) cut its HLOD CPU from 4.7 to 2.2 s
+  // and its build from 11.5 to 9.6 s, but drew fewer correct pixels: 2M
+  // plant, same command, 99.38 against 99.49% inside, 88.15 against 88.44%
+  // outside, with as many triangles.
   std::size_t hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const;
   // That level's mesh and error.
   LodLevel hlodInput(std::vector<LodLevel>& levels) const;
@@ -1441,7 +1446,8 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   // Of what the reserve leaves: a read batch (source batch in doubles +
   // records) is about a sixteenth, three in flight; spill writers' buffers a
   // sixty-fourth for 8 of them; loaded cells and waiting results 45% (a
-  // cell at most a tenth).
+  // cell's records at most a tenth, charged with its split's refs and
+  // second buffer: loadCost).
   batch_triangles_ = options_.batch_triangles != 0
                          ? static_cast<std::size_t>(options_.batch_triangles)
                          : static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 16 / (120 + rb), 1024, 1u << 17));

@@ -70,18 +70,22 @@ class VisibilityRenderer {
 
 // What compute() should draw for `mesh` in `box`: its vertices clustered on
 // a grid (meshopt_simplifySloppy, vertex clustering as in iWalk ch. 3.3)
-// whose error is at most kCoverageProxyPixels of the 64x64 view of the
-// box's two largest extents. Measured on the 4M plant's 544 leaves against
-// drawing every triangle: at 1 pixel 5.1 times fewer triangles, coefficients
-// off by 2.8 of 255 on average (at most 29; 0.4% of them by more than 13),
-// half the GL thread's time of 0.5 pixel (2.1 times fewer, 1.2 of 255 on
-// average). Positions and indices only. Any thread.
+// whose error is at most `pixels` of the 64x64 view of the box's two
+// largest extents. Positions and indices only. Any thread.
+//
+// The builder clusters at 1 pixel the coarsest level of the leaf's chain
+// whose stored error is within 1 pixel (coverageProxyLevel). Measured with
+// tessera-bench-coefficients on 400 leaves of each dataset, against drawing
+// the finest level whole (errors in 255ths, mean / 99th percentile / max):
+//   10M plant: 17.3% of the triangles, 2.14 / 9 / 18 (the finest level
+//              clustered at 1 pixel: 29.5%, 1.81 / 8 / 16)
+//   50M plant: 29.8%, 0.91 / 6 / 11 (56.6%, 0.83 / 6 / 11)
+//   10M isosurface: 24.3%, 0.21 / 1 / 1 (77.7%, 0.23 / 1 / 2)
+// Clustering at 1.5 pixels instead drew a third fewer on the 10M plant but
+// its mean error rose to 3.55.
 constexpr double kCoverageProxyPixels = 1.0;
+constexpr double kCoverageProxyLevelPixels = 1.0;
 Mesh coverageProxy(const Mesh& mesh, const Box3& box, double pixels = kCoverageProxyPixels);
-
-// The level the builder's proxy starts from: the coarsest within this
-// many pixels (coverageProxyLevel), then clustered at kCoverageProxyPixels.
-constexpr double kCoverageProxyLevelPixels = 0.5;
 
 // One pixel of the 64x64 view of `box`, in metres: its second largest
 // extent / 64 (the views fit the box's projection, which is at least that).
