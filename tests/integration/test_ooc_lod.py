@@ -9,8 +9,9 @@ would differ along the seams. Checked per captured frame:
 - the gathered wall (the tiles side by side) against the whole-wall
   reference, and on their own the strips 8 pixels wide across the vertical
   and the horizontal seam, with the stitching tolerance of test_stitching.py
-  (0.2% of pixels differing by a step or more, 0.02% by more than 0.05;
-  measured here: 0 to 4 pixels of the wall differ, by one step);
+  (0.2% of pixels differing by a step or more, 0.02% by more than 0.05,
+  in a strip at least 2 pixels; measured here: 0 to 4 pixels of the wall
+  differ, by one step);
 - each tile's triangle count in stats.csv equal to what the reference's
   selection gives for that tile's sub-frustum (the same selection, so
   exactly equal);
@@ -22,8 +23,8 @@ The dataset is the isosurface generator's (iso:60000:1), not the plant: the
 plant's coarser levels carry errors of metres (thin pipes collapse), so at 2
 pixels along this orbit its tiles choose coarser levels for under 3% of the
 triangles and the test would not see LOD at all. Negative controls: the wall
-against the finest-level reference (LOD changed the image), and against
-another camera's reference."""
+and its seam strips against the finest-level reference (LOD changed the
+image), and the wall against another camera's reference."""
 
 import os
 import re
@@ -78,12 +79,25 @@ def strips(image, name):
     return (("vertical", vertical, 8 * wall_h), ("horizontal", horizontal, 8 * wall_w))
 
 
-def within_tolerance(a, b, pixels, what):
+def within(a, b, pixels, big_floor, what):
+    """Whether b is image a within the stitching tolerance; at least big_floor pixels may differ by more than 0.05."""
     over = differing_pixels(a, b)
-    any_share, big_share = over[0.003] / pixels, over[0.05] / pixels
+    any_share = over[0.003] / pixels
     print("%s: %d of %d pixels differ (%.4f%%), %d by more than 0.05" % (what, over[0.003], pixels,
                                                                         100 * any_share, over[0.05]))
-    check(any_share <= 0.002 and big_share <= 0.0002, what + ": within the stitching tolerance")
+    return any_share <= 0.002 and over[0.05] <= max(0.0002 * pixels, big_floor)
+
+
+def within_tolerance(a, b, pixels, what, big_floor=0):
+    check(within(a, b, pixels, big_floor, what), what + ": within the stitching tolerance")
+
+
+# A strip of 4096 pixels would allow no pixel at all by more than 0.05, yet a
+# pixel centre on a triangle edge may round either way between a tile's
+# frustum and the whole wall's (a clang build differed at one such pixel of a
+# seam, by 0.34). The strips allow 2; a seam drawn from other levels differs
+# along its length (the control at the end: the finest levels' strips).
+STRIP_BIG_FLOOR = 2
 
 
 for k in frames:
@@ -95,7 +109,7 @@ for k in frames:
     check(sorted(tiles) == [0, 1, 2, 3], "the reference reports what each tile draws")
     within_tolerance(tiled, ref, wall_w * wall_h, "frame %d, whole wall" % k)
     for (name, a, pixels), (_, b, _) in zip(strips(tiled, "wall_%d" % k), strips(ref, "reference_lod_%d" % k)):
-        within_tolerance(a, b, pixels, "frame %d, %s seam" % (k, name))
+        within_tolerance(a, b, pixels, "frame %d, %s seam" % (k, name), STRIP_BIG_FLOOR)
     lod_total = finest_total = 0
     for t in range(4):
         _, _, drawn, finest = tiles[t]
@@ -116,6 +130,11 @@ coarse = differing_pixels(os.path.join(out, "wall_seq%06d.png" % (frames[0] + 1)
 print("LOD at %s px against the finest levels: %d pixels differ, %d by more than 0.05" %
       (error_px, coarse[0.003], coarse[0.05]))
 check(coarse[0.003] / (wall_w * wall_h) > 0.002, "the finest-level image is outside the tolerance (LOD is visible)")
+first_wall = os.path.join(out, "wall_seq%06d.png" % (frames[0] + 1))
+for (name, a, pixels), (_, b, _) in zip(strips(first_wall, "wall_%d" % frames[0]),
+                                        strips(finest_ref, "reference_finest_%d" % frames[0])):
+    check(not within(a, b, pixels, STRIP_BIG_FLOOR, "frame %d, %s seam against the finest levels" % (frames[0], name)),
+          "the finest levels' %s seam strip is outside the strips' tolerance" % name)
 wrong = differing_pixels(os.path.join(out, "wall_seq%06d.png" % (frames[0] + 1)),
                          os.path.join(out, "reference_lod_%d.png" % frames[1]))
 check(wrong[0.05] / (wall_w * wall_h) > 0.01, "a different camera's image is far outside the tolerance")
