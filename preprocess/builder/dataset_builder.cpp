@@ -10,7 +10,8 @@
 //    shrinks to it without any I/O, up to max_cell_depth (coincident
 //    clusters stop there and are counted).
 // 3. A cell that fits is loaded whole and its subtree split in memory (the
-//    same rules, a stable counting sort per level: buildCellSubtree); each
+//    same rules, a stable counting sort per level of 32-byte centroid refs,
+//    then each record moved once into leaf order: loadAndSplit); each
 //    leaf is welded, simplified into its levels (lod_simplifier.h) and
 //    encoded by a worker, its coefficients measured on the GL thread; an
 //    inner node, once its children are done, gets the simplified union of
@@ -19,7 +20,7 @@
 //    same order whatever the thread count, as the results arrive.
 // Cost: the triangles are written twice and read twice per disk split
 // level (60 B each for the plant), plus O(n log n) simplification; cells in
-// memory cost a pass of arithmetic per octree level.
+// memory cost a pass over their refs per octree level.
 #include "preprocess/builder/dataset_builder.h"
 
 #include <malloc.h>
@@ -434,12 +435,12 @@ class Builder {
   };
   void splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
                      int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves);
-  // The charge of a loaded cell of `count` records while it is split.
-  // Splitting: the records and the refs; then the records, the same in leaf
-  // order, and that order.
+  // The charge of a loaded cell of `count` records while it is split: the
+  // records and the leaf order, with the refs while splitting, then with
+  // the records in leaf order.
   std::uint64_t loadCost(std::uint64_t count) const {
     const std::uint64_t rb = layout_.recordBytes();
-    return count * std::max(rb + kCentroidRefsBytesPerRecord, 2 * rb + sizeof(std::uint32_t));
+    return count * (rb + sizeof(std::uint32_t) + std::max(kCentroidRefsBytesPerRecord, rb));
   }
   void buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
                  TreeNode* node);
@@ -1066,7 +1067,7 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
   loaded->leaves_left = leaves.size();
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    // The refs are gone: only the records stay charged.
+    // The refs and the order are gone: only the records stay charged.
     loaded_bytes_ -= loaded->charged_bytes - n * rb;
     loaded->charged_bytes = n * rb;
     admitFrontier();

@@ -137,8 +137,8 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
   // Each triangle rotated so its smallest index comes first (winding kept),
   // then sorted: equal triangles meet. Indices under 2^21 (every leaf and
   // gathering the builder makes) sort as one 63-bit key each, whose order
-  // is the triangles' lexicographic order: the same result, a third of the
-  // time of sorting index triples.
+  // is the triangles' lexicographic order: the same result as sorting the
+  // index triples, with plain integer compares.
   constexpr std::uint32_t kKeyBits = 21;
   const auto rotated = [](std::uint32_t a, std::uint32_t b, std::uint32_t c, auto&& emit) {
     if (a == b || b == c || a == c) return;

@@ -91,7 +91,8 @@ int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
   // Per row, each edge's test is monotone in x (q.x grows with x and every
   // rounding is monotone), so the centres inside form one run: its ends
   // are found by bisection, edge by edge, with the very test a per-pixel
-  // loop would make (the same count, 64 tests a row instead of 64 x 8).
+  // loop would make (the same count; at most 7 tests an edge and row
+  // instead of 64).
   const auto pixelCentre = [size](int i) { return (i + 0.5) / size * 2.0 - 1.0; };
   int count = 0;
   for (int y = 0; y < size; ++y) {
