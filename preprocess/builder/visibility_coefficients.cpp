@@ -67,27 +67,35 @@ NormalCone computeNormalCone(const Mesh& mesh) {
   return cone;
 }
 
-int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
-  // Convex hull (Andrew's monotone chain), counter-clockwise.
-  std::array<glm::dvec2, 8> p = corners_ndc;
+double hullCross(const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b) {
+  return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
+}
+
+ProjectedHull projectedHull(const std::array<glm::dvec2, 8>& corners) {
+  // Andrew's monotone chain.
+  std::array<glm::dvec2, 8> p = corners;
   std::sort(p.begin(), p.end(), [](const glm::dvec2& a, const glm::dvec2& b) {
     return a.x < b.x || (a.x == b.x && a.y < b.y);
   });
-  auto cross = [](const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b) {
-    return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
-  };
-  std::array<glm::dvec2, 17> hull;
+  ProjectedHull h;
   int k = 0;
   for (int i = 0; i < 8; ++i) {
-    while (k >= 2 && cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
-    hull[k++] = p[i];
+    while (k >= 2 && hullCross(h.points[k - 2], h.points[k - 1], p[i]) <= 0) --k;
+    h.points[k++] = p[i];
   }
   for (int i = 6, lower = k + 1; i >= 0; --i) {
-    while (k >= lower && cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
-    hull[k++] = p[i];
+    while (k >= lower && hullCross(h.points[k - 2], h.points[k - 1], p[i]) <= 0) --k;
+    h.points[k++] = p[i];
   }
-  const int m = k - 1;  // the last point repeats the first
-  if (m < 3) return 0;
+  h.edges = k - 1 >= 3 ? k - 1 : 0;  // the last point repeats the first
+  return h;
+}
+
+int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
+  const ProjectedHull h = projectedHull(corners_ndc);
+  const auto& hull = h.points;
+  const int m = h.edges;
+  if (m == 0) return 0;
   // Per row, each edge's test is monotone in x (q.x grows with x and every
   // rounding is monotone), so the centres inside form one run: its ends
   // are found by bisection, edge by edge, with the very test a per-pixel
@@ -99,7 +107,7 @@ int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
     const double py = pixelCentre(y);
     int first = 0, last = size - 1;  // the run so far, inclusive
     for (int e = 0; e < m && first <= last; ++e) {
-      const auto inside = [&](int x) { return cross(hull[e], hull[e + 1], glm::dvec2(pixelCentre(x), py)) >= 0; };
+      const auto inside = [&](int x) { return hullCross(hull[e], hull[e + 1], glm::dvec2(pixelCentre(x), py)) >= 0; };
       const double dy = hull[e + 1].y - hull[e].y;
       if (dy == 0.0) {  // the test does not depend on x
         if (!inside(first)) first = last + 1;

@@ -36,6 +36,16 @@ struct NormalCone {
 };
 NormalCone computeNormalCone(const Mesh& mesh);
 
+// The convex hull of a box's 8 projected corners, counter-clockwise: edges
+// points[e] -> points[e + 1] for e < edges (0: no area).
+struct ProjectedHull {
+  std::array<glm::dvec2, 17> points;
+  int edges = 0;
+};
+ProjectedHull projectedHull(const std::array<glm::dvec2, 8>& corners);
+// Twice the signed area of (o, a, b): >= 0 where b is on or left of o -> a.
+double hullCross(const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b);
+
 // Pixels of the box's projection (fitted to a size x size viewport) covered by
 // the convex hull of its 8 corners, counted at pixel centres like a GL
 // rasterizer. `corners_ndc` are the corners in [-1,1]^2.

@@ -61,30 +61,13 @@ VisibilityRenderer& renderer() {
 // The definition boxCoveragePixels() counts by: every pixel centre tested
 // against every edge of the corners' convex hull.
 int coveragePixelsOneByOne(const std::array<glm::dvec2, 8>& corners, int size) {
-  std::array<glm::dvec2, 8> p = corners;
-  std::sort(p.begin(), p.end(), [](const glm::dvec2& a, const glm::dvec2& b) {
-    return a.x < b.x || (a.x == b.x && a.y < b.y);
-  });
-  const auto cross = [](const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b) {
-    return (a.x - o.x) * (b.y - o.y) - (a.y - o.y) * (b.x - o.x);
-  };
-  std::vector<glm::dvec2> hull(17);
-  int k = 0;
-  for (int i = 0; i < 8; ++i) {
-    while (k >= 2 && cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
-    hull[k++] = p[i];
-  }
-  for (int i = 6, lower = k + 1; i >= 0; --i) {
-    while (k >= lower && cross(hull[k - 2], hull[k - 1], p[i]) <= 0) --k;
-    hull[k++] = p[i];
-  }
-  if (k - 1 < 3) return 0;
+  const ProjectedHull h = projectedHull(corners);
   int count = 0;
   for (int y = 0; y < size; ++y) {
     for (int x = 0; x < size; ++x) {
       const glm::dvec2 q((x + 0.5) / size * 2.0 - 1.0, (y + 0.5) / size * 2.0 - 1.0);
-      bool inside = true;
-      for (int e = 0; e + 1 < k && inside; ++e) inside = cross(hull[e], hull[e + 1], q) >= 0;
+      bool inside = h.edges > 0;
+      for (int e = 0; e < h.edges && inside; ++e) inside = hullCross(h.points[e], h.points[e + 1], q) >= 0;
       count += inside ? 1 : 0;
     }
   }
