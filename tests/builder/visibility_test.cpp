@@ -5,11 +5,9 @@
 
 #include <unistd.h>
 
-#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
-#include <vector>
 
 #include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
