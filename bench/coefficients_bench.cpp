@@ -153,7 +153,8 @@ int run(int argc, char** argv) {
     const int worst = v.errors.empty() ? 0 : v.errors.back();
     char name[32];
     std::snprintf(name, sizeof name, "%g:%g", v.level_pixels, v.cluster_pixels);
-    std::printf("%-8s %12llu %8.3f %9.2f %9.2f %9.2f %8.2f %8d %8d\n", name, static_cast<unsigned long long>(v.triangles),
+    std::printf("%-8s %12llu %8.3f %9.2f %9.2f %9.2f %8.2f %8d %8d\n", name,
+                static_cast<unsigned long long>(v.triangles),
                 reference_triangles ? static_cast<double>(v.triangles) / static_cast<double>(reference_triangles) : 0.0,
                 v.proxy_s, v.draw_s, (v.proxy_s + v.draw_s) > 0 ? reference_s / (v.proxy_s + v.draw_s) : 0.0, mean, p99,
                 worst);

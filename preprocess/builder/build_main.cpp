@@ -4,9 +4,10 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
-#include <cstdlib>
 #include <cmath>
+#include <cstdlib>
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -22,6 +23,27 @@
 namespace {
 
 using namespace tessera;
+
+// Ctrl-C or SIGTERM during a build: the handler only sets the flag the
+// builder polls (a lock-free atomic store is async-signal-safe); the build
+// then fails as any failure does, removing its spill files and publishing
+// nothing. The handler resets itself, so a second signal kills at once.
+std::atomic<bool> interrupted{false};
+volatile std::sig_atomic_t interrupt_signal = 0;
+static_assert(std::atomic<bool>::is_always_lock_free);
+
+extern "C" void onInterrupt(int sig) {
+  interrupt_signal = sig;
+  interrupted.store(true, std::memory_order_relaxed);
+}
+
+void catchInterrupts() {
+  struct sigaction action {};
+  action.sa_handler = onInterrupt;
+  action.sa_flags = SA_RESETHAND;
+  sigemptyset(&action.sa_mask);
+  for (int sig : {SIGINT, SIGTERM}) sigaction(sig, &action, nullptr);
+}
 
 // The inputs one after another, opened when reached (so only one generated
 // scene is in memory at a time). Attributes are those of the first input;
@@ -257,6 +279,8 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
   const VertexStoreOptions vertex_store = vertexStoreFor(inputs, dir, options.memory_bytes);
   builder::BuildOptions for_builder = options;
   for_builder.memory_bytes -= vertex_store.memory_bytes;
+  for_builder.cancel = &interrupted;
+  catchInterrupts();
   std::unique_ptr<ConcatSource> source;
   try {
     source = std::make_unique<ConcatSource>(inputs, vertex_store);
@@ -274,6 +298,7 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
                       : builder::buildDataset(*source, for_builder, s, error, report);
   progress.finishLine();
   if (!ok) {
+    if (error == builder::kInterrupted) error += interrupt_signal == SIGTERM ? " by SIGTERM" : " by SIGINT";
     std::fprintf(stderr, add ? "%s: %s\n%s was left as it was\n" : "%s: %s\nno dataset was published at %s\n", tool,
                  error.c_str(), dir.c_str());
     // A file system that is full or turned read-only may also refuse the
@@ -282,6 +307,7 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
       std::fprintf(stderr, "%s: could not remove %s (incomplete, not a dataset): remove it by hand\n", tool,
                    left.c_str());
     }
+    if (interrupted.load()) return 128 + static_cast<int>(interrupt_signal);  // the shell's convention
     return 1;
   }
   printSummary(dir, options, s);
@@ -294,7 +320,8 @@ int buildMain(int argc, char** argv) {
       "an octree whose leaves hold at most --max-triangles-per-leaf triangles, each node with levels of detail\n"
       "about a quarter of the previous and inner nodes with coarse versions of their subtree (HLOD). Out of core:\n"
       "triangles are streamed into spill files beside the output (DIR.spill-PID, removed afterwards), so memory is\n"
-      "set by --memory, not by the input. The dataset appears under DIR only when complete.\n"
+      "set by --memory, not by the input. The dataset appears under DIR only when complete; Ctrl-C stops the\n"
+      "build and removes what it wrote (exit status 130).\n"
       "Grow a dataset later with: tessera-build add DIR INPUT... (tessera-build add --help)"};
   std::vector<std::string> inputs;
   tessera::builder::BuildOptions options;

@@ -142,17 +142,23 @@ std::uint32_t fineCellOf(const glm::dvec3& c, Box3 region, int levels) {
 
 // Hands every record of the spill files paths[first, last) to
 // fn(record, file index, centroid, box), in order, `batch` records read at
-// a time. False with `error` set when a file cannot be read, or when fn
-// returns false (having set `error`).
+// a time. False with `error` set when a file cannot be read, when fn
+// returns false (having set `error`), or when *cancel (if given) is true
+// before a batch.
 template <class Fn>
 bool forEachRecord(const std::vector<std::string>& paths, std::size_t first, std::size_t last,
-                   const SpillLayout& layout, std::size_t batch, std::string& error, Fn&& fn) {
+                   const SpillLayout& layout, std::size_t batch, const std::atomic<bool>* cancel, std::string& error,
+                   Fn&& fn) {
   const std::size_t rb = layout.recordBytes();
   std::vector<std::uint8_t> bytes;
   for (std::size_t s = first; s < last; ++s) {
     SpillReader in;
     if (!in.open(paths[s], rb, error)) return false;
     for (;;) {
+      if (cancel && cancel->load(std::memory_order_relaxed)) {
+        error = kInterrupted;
+        return false;
+      }
       const long long got = in.read(bytes, batch, error);
       if (got < 0) return false;
       if (got == 0) break;
@@ -318,13 +324,17 @@ class TaskPool {
   explicit TaskPool(int threads) {
     for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { loop(); });
   }
-  ~TaskPool() {
+  ~TaskPool() { join(); }
+  // Runs what is queued, and what those tasks submit, then stops the
+  // workers. The pool stays usable for submit() until it returns.
+  void join() {
     {
       std::lock_guard<std::mutex> lock(mutex_);
       stop_ = true;
     }
     cv_.notify_all();
     for (auto& t : workers_) t.join();
+    workers_.clear();
   }
   void submit(std::uint64_t key, Fn fn) {
     {
@@ -496,6 +506,22 @@ class Builder {
   void report(const char* phase, std::uint64_t done, std::uint64_t total) {
     if (progress_) progress_(phase, done, total);
   }
+  bool cancelled() const { return options_.cancel && options_.cancel->load(std::memory_order_relaxed); }
+  // cv_.wait(lock, pred) for the emitter that turns a cancellation into a
+  // failure, checked before each wait and every 50 ms of one (a signal
+  // handler can only set the flag). `pred` must be true once failed_ is.
+  template <class Pred>
+  void waitForResult(std::unique_lock<std::mutex>& lock, Pred pred) {
+    for (;;) {
+      if (cancelled() && !failed_) {
+        failure_ = kInterrupted;
+        failed_ = true;
+        cv_.notify_all();
+        visibility_cv_.notify_all();
+      }
+      if (cv_.wait_for(lock, std::chrono::milliseconds(50), pred)) return;
+    }
+  }
 
   const BuildOptions& options_;
   BuildSummary& summary_;
@@ -505,7 +531,7 @@ class Builder {
   std::size_t spill_buffer_bytes_ = 0;
   std::uint64_t segment_records_ = 0;
   std::uint64_t load_limit_bytes_ = 0;    // a cell larger than this is split on disk
-  std::uint64_t loaded_budget_bytes_ = 0;  // loaded cells together (charged twice: records and scratch)
+  std::uint64_t loaded_budget_bytes_ = 0;  // loaded cells together (each charged loadCost)
   TempDirectory spill_;
   std::atomic<std::uint64_t> next_spill_{0};
   dataset::DatasetWriter writer_;
@@ -547,7 +573,11 @@ class Builder {
 };
 
 Builder::~Builder() {
-  pool_.reset();  // joins the workers; tasks left see failed_ and return
+  // Joins the workers while pool_ is still set: a task running when the
+  // build failed may still submit its parent (childDone); tasks left see
+  // failed_ and return.
+  if (pool_) pool_->join();
+  pool_.reset();
   if (visibility_thread_.joinable()) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
@@ -648,6 +678,11 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
           spare.pop_back();
         }
       }
+      if (cancelled()) {
+        finishWriter();
+        error = kInterrupted;
+        return false;
+      }
       if (!source.next(batch, batch_triangles_)) break;
       const std::size_t n = batch.triangleCount();
       if (batch.corners.size() != 3 * n || (layout_.normals && batch.normals.size() != 3 * n) ||
@@ -717,7 +752,7 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
   pool_->runAll(n, [&](std::size_t s) {
     Part& part = parts[s];
     std::array<std::unique_ptr<SpillWriter>, 8> outs;
-    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, part.error,
+    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, options_.cancel, part.error,
                                   [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                     const int o = octantOf(c, mid);
                                     if (!outs[o]) {
@@ -881,7 +916,8 @@ bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats
   pool_->runAll(groups, [&](std::size_t g) {
     std::vector<CellStats>& mine = counts[g];
     mine.resize(std::size_t{1} << (3 * levels));
-    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, errors[g],
+    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel,
+                  errors[g],
                   [&](const std::uint8_t*, std::size_t, const glm::dvec3& c, const Box3& b) {
                     mine[fineCellOf(c, cell.region, levels)].add(c, b);
                     return true;
@@ -923,7 +959,7 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
     part.counts.resize(planned.size());
     std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
     const bool ok = forEachRecord(
-        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, part.error,
+        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel, part.error,
         [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3&) {
           const std::uint32_t p = planned_of_fine[fineCellOf(c, cell.region, levels)];
           if (p == kNoPlannedCell) {
@@ -1316,12 +1352,12 @@ bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoeffici
   summary_.max_depth = std::max(summary_.max_depth, node->depth);
   {
     std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [&] { return failed_ || node->shaped; });
+    waitForResult(lock, [&] { return failed_ || node->shaped; });
     if (failed_) return false;
   }
   if (node->leaf) {
     std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [&] { return failed_ || (node->levels_ready && node->visibility_ready); });
+    waitForResult(lock, [&] { return failed_ || (node->levels_ready && node->visibility_ready); });
     if (failed_) return false;
     visibility = node->visibility;
   } else {
@@ -1333,7 +1369,7 @@ bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoeffici
       mergeVisibility(visibility, child_visibility);
     }
     std::unique_lock<std::mutex> lock(mutex_);
-    cv_.wait(lock, [&] { return failed_ || node->levels_ready; });
+    waitForResult(lock, [&] { return failed_ || node->levels_ready; });
     if (failed_) return false;
   }
   for (std::size_t l = 0; l < node->payloads.size(); ++l) {
@@ -1642,7 +1678,8 @@ bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell,
 // Appends the records of `from`'s spill files to `out` (and removes them).
 bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
   const std::size_t rb = layout_.recordBytes();
-  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, batch_triangles_, error,
+  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, batch_triangles_, options_.cancel,
+                                error,
                                 [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                   cell.stats.add(c, b);
                                   summary_.spill_bytes_written += rb;

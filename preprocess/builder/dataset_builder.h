@@ -19,6 +19,7 @@
 // cap), which is loaded whole as one leaf.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <string>
@@ -61,7 +62,14 @@ struct BuildOptions {
   // Worker threads; 0: std::thread::hardware_concurrency(). The dataset is
   // byte-identical for every value.
   int threads = 0;
+  // When set, the build stops soon after *cancel turns true (a signal
+  // handler may set it: the flag is only read) and fails with
+  // kInterrupted, leaving nothing behind as any failure does.
+  const std::atomic<bool>* cancel = nullptr;
 };
+
+// The error of a build stopped through BuildOptions::cancel.
+inline constexpr const char* kInterrupted = "interrupted";
 
 struct BuildSummary {
   std::string input;                   // the source's description
@@ -115,7 +123,7 @@ bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSumm
 // with them, inner nodes on their paths get new coarse levels, and every
 // other node is copied with its payload bytes unchanged. The build
 // parameters come from the dataset's cells.tsc; of `options` only
-// memory_bytes, batch_triangles and spill_dir are used. The dataset is
+// memory_bytes, batch_triangles, spill_dir and cancel are used. The dataset is
 // replaced atomically; on failure it is left as it was.
 bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options,
                      BuildSummary& summary, std::string& error, const ProgressFn& progress = {});

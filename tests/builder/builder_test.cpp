@@ -1,6 +1,7 @@
 // The builder end to end on small generated inputs, read back with the
-// untrusted DatasetReader; and one real tessera-build run whose peak RSS is
-// read from the child's rusage.
+// untrusted DatasetReader; builds cancelled on the way; and real
+// tessera-build runs: one stopped by SIGINT, one whose peak RSS is read
+// from the child's rusage.
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
@@ -9,6 +10,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -237,6 +240,84 @@ TEST(Builder, AFailingInputLeavesNoDatasetAndNoTemporaryFiles) {
   std::string error;
   EXPECT_FALSE(buildDataset(source, smallOptions(dir.path / "d.tess"), s, error));
   EXPECT_NE(error.find("broken.ply: byte 12345"), std::string::npos) << error;
+  EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
+}
+
+// Cancelled before the read, and from the progress callback at the first
+// leaf written (tasks of cells, leaves and HLOD in flight on both workers:
+// a task still running when the build failed once submitted its parent to
+// a pool being destroyed). Either way: kInterrupted and nothing left.
+TEST(Builder, ACancelledBuildStopsAndLeavesNothing) {
+  TempDir dir;
+  const Mesh plant = smallPlant(60000);
+  {
+    std::atomic<bool> cancel{true};
+    MeshTriangleSource source(plant, "plant");
+    BuildOptions o = smallOptions(dir.path / "before.tess");
+    o.cancel = &cancel;
+    BuildSummary s;
+    std::string error;
+    EXPECT_FALSE(buildDataset(source, o, s, error));
+    EXPECT_EQ(error, kInterrupted);
+    EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
+  }
+  for (int run = 0; run < 5; ++run) {
+    std::atomic<bool> cancel{false};
+    MeshTriangleSource source(plant, "plant");
+    BuildOptions o = smallOptions(dir.path / "during.tess");
+    o.cancel = &cancel;
+    BuildSummary s;
+    std::string error;
+    bool building = false;
+    const ProgressFn progress = [&](const char* phase, std::uint64_t done, std::uint64_t) {
+      if (std::string(phase) == "build" && done > 0) building = true, cancel = true;
+    };
+    EXPECT_FALSE(buildDataset(source, o, s, error, progress));
+    EXPECT_TRUE(building);
+    EXPECT_EQ(error, kInterrupted);
+    EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
+  }
+}
+
+// The tool on SIGINT: exit status 130 (128 + the signal), a message, and
+// neither the dataset nor its spill files left.
+TEST(Builder, TheToolStopsOnSigintAndLeavesNothing) {
+  TempDir dir;
+  const std::string out = (dir.path / "s.tess").string();
+  const fs::path log = dir.path.parent_path() / "tessera_sigint.log";
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    ::dup2(log_fd, 1), ::dup2(log_fd, 2);
+    ::execl(TESSERA_BUILD_TOOL, TESSERA_BUILD_TOOL, "plant:3000000:1", "-o", out.c_str(), "--memory", "512M",
+            "--threads", "2", static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  // Signal once the build has started writing spill files.
+  const auto spilling = [&] {
+    for (const auto& e : fs::directory_iterator(dir.path)) {
+      if (e.path().filename().string().find(".spill-") != std::string::npos && !fs::is_empty(e.path())) return true;
+    }
+    return false;
+  };
+  int status = 0;
+  bool exited_early = false;
+  for (int i = 0; i < 3000 && !spilling(); ++i) {
+    if (::waitpid(pid, &status, WNOHANG) == pid) {
+      exited_early = true;
+      break;
+    }
+    ::usleep(10000);
+  }
+  ASSERT_FALSE(exited_early) << "the build ended before it could be interrupted";
+  ASSERT_EQ(::kill(pid, SIGINT), 0);
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  const std::string said = readFile(log);
+  fs::remove(log);
+  ASSERT_TRUE(WIFEXITED(status)) << said;
+  EXPECT_EQ(WEXITSTATUS(status), 128 + SIGINT) << said;
+  EXPECT_NE(said.find("interrupted by SIGINT"), std::string::npos) << said;
   EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
 }
 
