@@ -250,32 +250,25 @@ TEST(Builder, AFailingInputLeavesNoDatasetAndNoTemporaryFiles) {
 TEST(Builder, ACancelledBuildStopsAndLeavesNothing) {
   TempDir dir;
   const Mesh plant = smallPlant(60000);
-  {
-    std::atomic<bool> cancel{true};
+  const auto cancelledBuild = [&](std::atomic<bool>& cancel, const ProgressFn& progress) {
     MeshTriangleSource source(plant, "plant");
-    BuildOptions o = smallOptions(dir.path / "before.tess");
+    BuildOptions o = smallOptions(dir.path / "d.tess");
     o.cancel = &cancel;
     BuildSummary s;
     std::string error;
-    EXPECT_FALSE(buildDataset(source, o, s, error));
-    EXPECT_EQ(error, kInterrupted);
-    EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
-  }
-  for (int run = 0; run < 5; ++run) {
-    std::atomic<bool> cancel{false};
-    MeshTriangleSource source(plant, "plant");
-    BuildOptions o = smallOptions(dir.path / "during.tess");
-    o.cancel = &cancel;
-    BuildSummary s;
-    std::string error;
-    bool building = false;
-    const ProgressFn progress = [&](const char* phase, std::uint64_t done, std::uint64_t) {
-      if (std::string(phase) == "build" && done > 0) building = true, cancel = true;
-    };
     EXPECT_FALSE(buildDataset(source, o, s, error, progress));
-    EXPECT_TRUE(building);
     EXPECT_EQ(error, kInterrupted);
     EXPECT_TRUE(dir.entries().empty()) << dir.entries().front();
+  };
+  std::atomic<bool> before{true};
+  cancelledBuild(before, {});
+  for (int run = 0; run < 5; ++run) {
+    std::atomic<bool> during{false};
+    bool building = false;
+    cancelledBuild(during, [&](const char* phase, std::uint64_t done, std::uint64_t) {
+      if (std::string(phase) == "build" && done > 0) building = true, during = true;
+    });
+    EXPECT_TRUE(building);
   }
 }
 
