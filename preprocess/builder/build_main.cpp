@@ -40,7 +40,7 @@ extern "C" void onInterrupt(int sig) {
 void catchInterrupts() {
   struct sigaction action {};
   action.sa_handler = onInterrupt;
-  action.sa_flags = SA_RESETHAND;
+  action.sa_flags = SA_RESETHAND | SA_RESTART;  // system calls go on; the builder polls the flag
   sigemptyset(&action.sa_mask);
   for (int sig : {SIGINT, SIGTERM}) sigaction(sig, &action, nullptr);
 }
