@@ -7,8 +7,9 @@
 // of C pixels (C = 0: not clustered); tessera-build's proxy is 1:1. Prints
 // per variant the triangles drawn against the reference, the CPU seconds of
 // making the proxy and of drawing it (the process's, llvmpipe's threads
-// included: LP_NUM_THREADS=0 as tessera-build sets it puts them on this
-// one), and the coefficients' error in 255ths. Figures, never assertions.
+// included; tessera-build draws with LP_NUM_THREADS=0, so run this with it
+// to time as the builder draws), and the coefficients' error in 255ths.
+// Figures, never assertions.
 //   tessera-bench-coefficients DATASET [--leaves N] [--variant L:C ...]
 #include <algorithm>
 #include <cmath>
@@ -102,6 +103,15 @@ int run(int argc, char** argv) {
     leaves = std::move(picked);
   }
   builder::VisibilityRenderer renderer;
+  if (!leaves.empty()) {
+    // Untimed: the GL context and the shaders' first compile would count in
+    // the first leaf's reference otherwise.
+    dataset::NodeGeometry g;
+    builder::VisibilityCoefficients unused{};
+    if (reader.loadLevel(leaves[0], 0, g, error)) {
+      renderer.compute(toMesh(g, h.nodes[leaves[0]].origin), h.nodes[leaves[0]].box, unused);
+    }
+  }
   std::uint64_t reference_triangles = 0;
   double reference_s = 0.0;
   for (std::size_t i = 0; i < leaves.size(); ++i) {

@@ -418,8 +418,9 @@ int main(int argc, char** argv) {
   std::signal(SIGXFSZ, SIG_IGN);
   // The coverage pass draws 64x64 views, one leaf at a time: llvmpipe's
   // rasterizer threads cost more in handing each small scene over than they
-  // save (the 10M plant: 1.4 s less CPU drawn on the GL thread itself, the
-  // same coefficients). Set before any thread starts; a user's value stands.
+  // save (the 10M plant: 1.4 s less CPU drawn on the GL thread itself; the
+  // 1M plant's dataset came out the same with 0 and 2 threads). Set before
+  // any thread starts; a user's value stands.
   ::setenv("LP_NUM_THREADS", "0", 0);
   if (argc > 1 && std::string(argv[1]) == "add") return addMain(argc - 1, argv + 1);
   return buildMain(argc, argv);

@@ -15,6 +15,8 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <vector>
 
 #include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
@@ -52,6 +54,22 @@ BuildOptions smallOptions(const fs::path& out) {
 std::string readFile(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Starts tessera-build with `args`, its output to `log` (/dev/null when
+// empty); returns the child's pid, or -1 when fork fails.
+pid_t startTool(const std::vector<std::string>& args, const std::string& log = {}) {
+  // Everything allocated before the fork: the child only opens, dups and execs.
+  std::vector<char*> argv{const_cast<char*>(TESSERA_BUILD_TOOL)};
+  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+  argv.push_back(nullptr);
+  const char* out = log.empty() ? "/dev/null" : log.c_str();
+  const pid_t pid = ::fork();
+  if (pid != 0) return pid;
+  const int fd = ::open(out, O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  ::dup2(fd, 1), ::dup2(fd, 2);
+  ::execv(TESSERA_BUILD_TOOL, argv.data());
+  ::_exit(127);
 }
 
 using Tri = std::array<glm::dvec3, 3>;
@@ -278,15 +296,8 @@ TEST(Builder, TheToolStopsOnSigintAndLeavesNothing) {
   TempDir dir;
   const std::string out = (dir.path / "s.tess").string();
   const fs::path log = dir.path.parent_path() / "tessera_sigint.log";
-  const pid_t pid = ::fork();
+  const pid_t pid = startTool({"plant:3000000:1", "-o", out, "--memory", "512M", "--threads", "2"}, log.string());
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int log_fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    ::dup2(log_fd, 1), ::dup2(log_fd, 2);
-    ::execl(TESSERA_BUILD_TOOL, TESSERA_BUILD_TOOL, "plant:3000000:1", "-o", out.c_str(), "--memory", "512M",
-            "--threads", "2", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   // Signal once the build has started writing spill files.
   const auto spilling = [&] {
     for (const auto& e : fs::directory_iterator(dir.path)) {
@@ -436,15 +447,8 @@ TEST(Builder, ABudgetUnderTheFloorIsRefusedWithTheFloor) {
 TEST(Builder, PeakMemoryOfABuildSeveralTimesLargerThanTheBudgetStaysUnderIt) {
   TempDir dir;
   const std::string out = (dir.path / "p.tess").string();
-  const pid_t pid = ::fork();
+  const pid_t pid = startTool({"plant:5000000:1", "-o", out, "--memory", "232M", "--threads", "1"});
   ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const int null_fd = ::open("/dev/null", O_WRONLY);
-    ::dup2(null_fd, 1), ::dup2(null_fd, 2);
-    ::execl(TESSERA_BUILD_TOOL, TESSERA_BUILD_TOOL, "plant:5000000:1", "-o", out.c_str(), "--memory", "232M",
-            "--threads", "1", static_cast<char*>(nullptr));
-    ::_exit(127);
-  }
   int status = 0;
   rusage ru{};
   ASSERT_EQ(::wait4(pid, &status, 0, &ru), pid);
