@@ -105,6 +105,20 @@ std::uint64_t memoryReserveBytes(bool visibility, int threads) {
   return kProgramBytes + (visibility ? kGlContextBytes : 0) + static_cast<std::uint64_t>(threads) * kWorkerBytes;
 }
 
+// Deletes a spill file whose records are now elsewhere (errors ignored: the
+// spill directory goes with everything in it at the end). Removed as soon
+// as it is read, not after the pass: its page cache pages go back to the
+// kernel while the pass is still writing, and the writes take them again
+// at once. On this machine a page the kernel has had free for a few
+// seconds is handed back to the hypervisor (free page reporting), and
+// writing into a fresh one costs about 1 ms a MiB more: 3000 MiB written
+// with dd took 3.5 s into new pages, 0.36 s right after deleting a file
+// of that size.
+void removeSpillFile(const std::string& path) {
+  std::error_code ec;
+  fs::remove(path, ec);
+}
+
 std::uint64_t meshBytes(const Mesh& m) {
   return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
          m.colors.size() * sizeof(Rgba8) + m.indices.size() * sizeof(std::uint32_t);
@@ -140,15 +154,21 @@ std::uint32_t fineCellOf(const glm::dvec3& c, Box3 region, int levels) {
   return index;
 }
 
+// What forEachRecord does with a file it has read to the end.
+enum class AfterRead { kKeep, kRemove };
+
 // Hands every record of the spill files paths[first, last) to
 // fn(record, file index, centroid, box), in order, `batch` records read at
 // a time. False with `error` set when a file cannot be read, when fn
 // returns false (having set `error`), or when *cancel (if given) is true
-// before a batch.
+// before a batch. kRemove deletes each file once read: a pass that copies
+// records into new files then writes into the page cache pages the old
+// ones just gave back, which this machine's hypervisor maps again only
+// slowly once they have been free a while (see removeSpillFile).
 template <class Fn>
 bool forEachRecord(const std::vector<std::string>& paths, std::size_t first, std::size_t last,
                    const SpillLayout& layout, std::size_t batch, const std::atomic<bool>* cancel, std::string& error,
-                   Fn&& fn) {
+                   AfterRead after, Fn&& fn) {
   const std::size_t rb = layout.recordBytes();
   std::vector<std::uint8_t> bytes;
   for (std::size_t s = first; s < last; ++s) {
@@ -170,6 +190,7 @@ bool forEachRecord(const std::vector<std::string>& paths, std::size_t first, std
         if (!fn(rec, s, c, b)) return false;
       }
     }
+    if (after == AfterRead::kRemove) removeSpillFile(paths[s]);
   }
   return true;
 }
@@ -204,12 +225,11 @@ struct Cell {
   int cell_depth = 0;
 };
 
-// An array of a loaded cell (its records, the split's refs), left
-// uninitialized (each is written whole before it is read). Large ones are
+// Memory of a loaded cell (its records, the split's refs), left
+// uninitialized (each byte is written before it is read). Large ones are
 // mapped on their own, asking for transparent huge pages: a fresh 4 KiB page
 // costs a fault when first written, and a cell of 90 MiB is 23,000 of them
 // each time a cell is loaded.
-template <class T>
 class CellBuffer {
  public:
   CellBuffer() = default;
@@ -223,38 +243,43 @@ class CellBuffer {
     }
     return *this;
   }
-  void allocate(std::size_t count) {
+  void allocate(std::size_t bytes) {
     release();
-    bytes_ = std::max<std::size_t>(count, 1) * sizeof(T);
+    bytes_ = std::max<std::size_t>(bytes, 1);
     mapped_ = false;
 #ifdef MADV_HUGEPAGE
     if (bytes_ >= kMapBytes) {
       void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
       if (p != MAP_FAILED) {
         ::madvise(p, bytes_, MADV_HUGEPAGE);  // a hint: without it, 4 KiB pages
-        data_ = static_cast<T*>(p);
+        data_ = static_cast<std::uint8_t*>(p);
         mapped_ = true;
         return;
       }
     }
 #endif
-    data_ = static_cast<T*>(::operator new(bytes_, std::align_val_t{alignof(T)}));
+    data_ = static_cast<std::uint8_t*>(::operator new(bytes_, std::align_val_t{kAlign}));
   }
   void release() {
     if (!data_) return;
     if (mapped_) {
       ::munmap(data_, bytes_);
     } else {
-      ::operator delete(data_, std::align_val_t{alignof(T)});
+      ::operator delete(data_, std::align_val_t{kAlign});
     }
     data_ = nullptr;
   }
-  T* data() { return data_; }
-  T& operator[](std::size_t i) { return data_[i]; }
+  std::size_t bytes() const { return data_ ? bytes_ : 0; }
+  std::uint8_t* data() { return data_; }
+  template <class T>
+  T* as() {
+    static_assert(alignof(T) <= kAlign);
+    return reinterpret_cast<T*>(data_);
+  }
 
  private:
-  static constexpr std::size_t kMapBytes = 4u << 20;
-  T* data_ = nullptr;
+  static constexpr std::size_t kMapBytes = 4u << 20, kAlign = 64;
+  std::uint8_t* data_ = nullptr;
   std::size_t bytes_ = 0;
   bool mapped_ = false;
 };
@@ -262,7 +287,7 @@ class CellBuffer {
 // A cell's records loaded whole, in leaf order once split; the last leaf to
 // decode its range releases them.
 struct LoadedCell {
-  CellBuffer<std::uint8_t> records;
+  CellBuffer records;
   std::uint64_t charged_bytes = 0;
   std::atomic<std::uint64_t> leaves_left{0};
 };
@@ -276,8 +301,18 @@ struct CentroidRef {
 };
 
 // The two buffers of the split's counting sorts, by octree level in turn.
+// The two halves of one buffer, which then takes the records in leaf order
+// (a record is at most 60 bytes, two refs 64): one fresh mapping a cell
+// less, and fresh pages are dear on this machine (see removeSpillFile).
 struct CentroidRefs {
-  CellBuffer<CentroidRef> a, b;
+  CellBuffer storage;
+  CentroidRef* a = nullptr;
+  CentroidRef* b = nullptr;
+  void allocate(std::size_t n) {
+    storage.allocate(2 * n * sizeof(CentroidRef));
+    a = storage.as<CentroidRef>();
+    b = a + n;
+  }
 };
 constexpr std::uint64_t kCentroidRefsBytesPerRecord = 2 * sizeof(CentroidRef);
 
@@ -599,79 +634,83 @@ void Builder::fail(const std::string& why) {
 }
 
 bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error) {
-  // The calling thread reads; one thread encodes and writes segments.
+  // The calling thread reads; up to two threads encode batches and write
+  // each at its place in the spill files. On this machine the writes are
+  // the read's bottleneck, not the sources: the 50M plant's read took 6.4 s
+  // with one writer thread busy all along (three quarters of it in the
+  // kernel, copying into new page cache pages) and the reading thread a
+  // quarter busy.
+  const int writers = std::clamp(threads_, 1, 2);
+  constexpr std::size_t kInFlight = 3;  // batches queued or being written
+  struct Queued {
+    TriangleBatch batch;
+    std::uint64_t first = 0;  // its first record's place in the stream
+  };
   std::mutex m;
   std::condition_variable cv;
-  std::deque<TriangleBatch> full;
+  std::deque<Queued> full;
+  std::size_t writing = 0;
   std::vector<TriangleBatch> spare;
   bool done = false, write_failed = false;
   std::string write_error;
-  constexpr std::size_t kQueued = 2;
-  std::thread writer([&] {
-    SpillWriter out;
-    std::uint64_t in_segment = 0;
-    std::vector<std::uint8_t> bytes;
-    std::string err;
-    const std::size_t rb = layout_.recordBytes();
-    auto failWith = [&](const std::string& e) {
-      std::lock_guard<std::mutex> lock(m);
-      write_failed = true;
-      write_error = e;
-      cv.notify_all();
-    };
-    for (;;) {
-      TriangleBatch batch;
-      {
-        std::unique_lock<std::mutex> lock(m);
-        cv.wait(lock, [&] { return done || !full.empty(); });
-        if (full.empty()) break;
-        batch = std::move(full.front());
-        full.pop_front();
-      }
-      cv.notify_all();
-      const std::size_t n = batch.triangleCount();
-      bytes.clear();
-      encodeRecords(batch, layout_, bytes);
-      std::size_t t = 0;
-      while (t < n) {
-        if (!out.isOpen()) {
-          root.segments.push_back(newSpillPath());
-          if (!out.open(root.segments.back(), spill_buffer_bytes_, err)) return failWith(err);
-          in_segment = 0;
+  SpillSegments segments(layout_.recordBytes(), segment_records_, [this] { return newSpillPath(); });
+  std::vector<CellStats> stats(static_cast<std::size_t>(writers));
+  std::vector<std::uint64_t> bytes_written(static_cast<std::size_t>(writers), 0);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < writers; ++w) {
+    threads.emplace_back([&, w] {
+      std::vector<std::uint8_t> bytes;
+      std::string err;
+      const std::size_t rb = layout_.recordBytes();
+      CellStats& mine = stats[static_cast<std::size_t>(w)];
+      for (;;) {
+        Queued q;
+        {
+          std::unique_lock<std::mutex> lock(m);
+          cv.wait(lock, [&] { return done || write_failed || !full.empty(); });
+          if (write_failed || full.empty()) break;
+          q = std::move(full.front());
+          full.pop_front();
+          ++writing;
         }
-        const std::size_t take = static_cast<std::size_t>(std::min<std::uint64_t>(n - t, segment_records_ - in_segment));
-        for (std::size_t k = t; k < t + take; ++k) {
+        const std::size_t n = q.batch.triangleCount();
+        bytes.clear();
+        encodeRecords(q.batch, layout_, bytes);
+        for (std::size_t k = 0; k < n; ++k) {
           glm::dvec3 c;
           Box3 b;
           recordGeometry(bytes.data() + k * rb, layout_, c, b);
-          root.stats.add(c, b);
+          mine.add(c, b);
         }
-        if (!out.append(bytes.data() + t * rb, take * rb, err)) return failWith(err);
-        t += take;
-        in_segment += take;
-        if (in_segment == segment_records_ && !out.close(err)) return failWith(err);
+        const bool ok = segments.write(q.first, bytes.data(), n, err);
+        {
+          std::lock_guard<std::mutex> lock(m);
+          --writing;
+          bytes_written[static_cast<std::size_t>(w)] += bytes.size();
+          spare.push_back(std::move(q.batch));
+          if (!ok && !write_failed) write_failed = true, write_error = err;
+        }
+        cv.notify_all();
+        if (!ok) break;
       }
-      summary_.spill_bytes_written += bytes.size();
-      std::lock_guard<std::mutex> lock(m);
-      spare.push_back(std::move(batch));
-    }
-    if (!out.close(err)) failWith(err);
-  });
+    });
+  }
   const auto finishWriter = [&] {
     {
       std::lock_guard<std::mutex> lock(m);
       done = true;
     }
     cv.notify_all();
-    writer.join();
+    for (std::thread& t : threads) t.join();
   };
+  std::uint64_t next_record = 0;
   bool have_origin = false;
   try {
     for (;;) {
       TriangleBatch batch;
       {
         std::unique_lock<std::mutex> lock(m);
-        cv.wait(lock, [&] { return write_failed || full.size() < kQueued; });
+        cv.wait(lock, [&] { return write_failed || full.size() + writing < kInFlight; });
         if (write_failed) break;
         if (!spare.empty()) {
           batch = std::move(spare.back());
@@ -692,13 +731,14 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
         return false;
       }
       if (!have_origin && n > 0) {
-        layout_.origin = batch.corners[0];  // read by the writer thread only after the push below
+        layout_.origin = batch.corners[0];  // read by the writer threads only after the push below
         have_origin = true;
       }
       {
         std::lock_guard<std::mutex> lock(m);
-        full.push_back(std::move(batch));
+        full.push_back({std::move(batch), next_record});
       }
+      next_record += n;
       cv.notify_all();
       report("read", source.progressDone(), source.progressTotal());
     }
@@ -710,6 +750,11 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   if (write_failed) {
     error = write_error;
     return false;
+  }
+  if (!segments.close(root.segments, error)) return false;
+  for (int w = 0; w < writers; ++w) {
+    root.stats.add(stats[static_cast<std::size_t>(w)]);  // boxes and counts: the same in any order
+    summary_.spill_bytes_written += bytes_written[static_cast<std::size_t>(w)];
   }
   summary_.triangles_in = root.stats.count;
   if (root.stats.count == 0) {
@@ -753,7 +798,7 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
     Part& part = parts[s];
     std::array<std::unique_ptr<SpillWriter>, 8> outs;
     const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, options_.cancel, part.error,
-                                  [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                                  AfterRead::kRemove, [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                     const int o = octantOf(c, mid);
                                     if (!outs[o]) {
                                       outs[o] = std::make_unique<SpillWriter>();
@@ -785,9 +830,7 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
     children[o].region = octantRegion(cell.region, o);
     children[o].cell_depth = cell.cell_depth + 1;
   }
-  std::error_code ec;
-  for (const std::string& p : cell.segments) fs::remove(p, ec);  // now in the children's files
-  return true;
+  return true;  // the cell's files were removed as they were read
 }
 
 bool Builder::splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
@@ -917,7 +960,7 @@ bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats
     std::vector<CellStats>& mine = counts[g];
     mine.resize(std::size_t{1} << (3 * levels));
     forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel,
-                  errors[g],
+                  errors[g], AfterRead::kKeep,
                   [&](const std::uint8_t*, std::size_t, const glm::dvec3& c, const Box3& b) {
                     mine[fineCellOf(c, cell.region, levels)].add(c, b);
                     return true;
@@ -960,7 +1003,7 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
     std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
     const bool ok = forEachRecord(
         cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel, part.error,
-        [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3&) {
+        AfterRead::kRemove, [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3&) {
           const std::uint32_t p = planned_of_fine[fineCellOf(c, cell.region, levels)];
           if (p == kNoPlannedCell) {
             part.error = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
@@ -1001,9 +1044,7 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
       return false;
     }
   }
-  std::error_code ec;
-  for (const std::string& p : cell.segments) fs::remove(p, ec);  // now in the planned cells' files
-  return true;
+  return true;  // the cell's files were removed as they were read
 }
 
 void Builder::releaseLoaded(LoadedCell& loaded) {
@@ -1058,13 +1099,11 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
       const long long got = in.read(records + at * rb, n - at, error);  // straight into the cell
       if (got < 0) return fail(error);
       at += static_cast<std::size_t>(got);
+      removeSpillFile(path);  // its pages back before the next file's part of the cell faults in
     }
     if (at != n) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
-    std::error_code ec;
-    for (const std::string& p : cell.segments) fs::remove(p, ec);
     CentroidRefs refs;
-    refs.a.allocate(n);
-    refs.b.allocate(n);
+    refs.allocate(n);
     for (std::size_t t = 0; t < n; ++t) {
       Box3 unused;
       recordGeometry(records + t * rb, layout_, refs.a[t].centroid, unused);
@@ -1079,13 +1118,11 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
     // children's (the subtree root's is set).
     std::vector<std::uint32_t> order(n);
     for (const LeafRange& r : leaves) {
-      const CentroidRef* from = (r.in_a ? refs.a : refs.b).data() + r.begin;
+      const CentroidRef* from = (r.in_a ? refs.a : refs.b) + r.begin;
       for (std::size_t i = 0; i < r.count; ++i) order[r.begin + i] = from[i].record;
     }
-    refs.a.release();
-    refs.b.release();
-    CellBuffer<std::uint8_t> sorted;
-    sorted.allocate(n * rb);
+    static_assert(SpillLayout::kMaxRecordBytes <= kCentroidRefsBytesPerRecord);
+    CellBuffer sorted = std::move(refs.storage);  // the refs are done with
     for (const LeafRange& r : leaves) {
       Box3 box;
       for (std::size_t i = r.begin; i < r.begin + r.count; ++i) {
@@ -1135,7 +1172,7 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
 // Children get keys here; their boxes are filled in by loadAndSplit.
 void Builder::splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
                             int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
-  const CentroidRef* src = (in_a ? refs.a : refs.b).data() + begin;
+  const CentroidRef* src = (in_a ? refs.a : refs.b) + begin;
   bool leaf = stats.count <= options_.max_triangles_per_leaf;
   if (!leaf && shrinkRegion(stats, region, cell_depth)) {
     leaf = true;
@@ -1153,7 +1190,7 @@ void Builder::splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, co
   for (std::uint64_t t = 0; t < stats.count; ++t) child[octantOf(src[t].centroid, mid)].addCentroid(src[t].centroid);
   std::array<std::size_t, 8> offset{};
   for (int o = 1; o < 8; ++o) offset[o] = offset[o - 1] + child[o - 1].count;
-  CentroidRef* dst = (in_a ? refs.b : refs.a).data() + begin;
+  CentroidRef* dst = (in_a ? refs.b : refs.a) + begin;
   std::array<std::size_t, 8> cursor = offset;
   for (std::uint64_t t = 0; t < stats.count; ++t) dst[cursor[octantOf(src[t].centroid, mid)]++] = src[t];
   for (int o = 0; o < 8; ++o) {
@@ -1679,7 +1716,7 @@ bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell,
 bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
   const std::size_t rb = layout_.recordBytes();
   const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, batch_triangles_, options_.cancel,
-                                error,
+                                error, AfterRead::kRemove,
                                 [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                   cell.stats.add(c, b);
                                   summary_.spill_bytes_written += rb;

@@ -135,6 +135,89 @@ bool SpillWriter::close(std::string& error) {
   return ok;
 }
 
+SpillSegments::SpillSegments(std::size_t record_bytes, std::uint64_t records_per_file,
+                             std::function<std::string()> new_path)
+    : record_bytes_(record_bytes), records_per_file_(records_per_file), new_path_(std::move(new_path)) {
+  assert(record_bytes > 0 && records_per_file > 0);
+}
+
+SpillSegments::~SpillSegments() {
+  for (File& f : files_) {
+    if (f.fd >= 0) ::close(f.fd);
+  }
+}
+
+bool SpillSegments::closeFile(File& f, std::string& error) {
+  const int fd = f.fd;
+  f.fd = -1;
+  if (fd >= 0 && ::close(fd) != 0) {
+    error = sysError(f.path, "close spill file");
+    return false;
+  }
+  return true;
+}
+
+bool SpillSegments::write(std::uint64_t first, const std::uint8_t* data, std::size_t count, std::string& error) {
+  while (count > 0) {
+    const std::uint64_t index = first / records_per_file_, at = first % records_per_file_;
+    const std::size_t take = static_cast<std::size_t>(std::min<std::uint64_t>(count, records_per_file_ - at));
+    int fd = -1;
+    std::string path;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (files_.size() <= index) files_.resize(index + 1);
+      File& f = files_[index];
+      if (f.path.empty()) {
+        f.path = new_path_();
+        f.fd = ::open(f.path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+        if (f.fd < 0) {
+          error = sysError(f.path, "create spill file");
+          return false;
+        }
+      }
+      fd = f.fd, path = f.path;
+    }
+    const std::uint8_t* p = data;
+    std::size_t left = take * record_bytes_;
+    auto offset = static_cast<off_t>(at * record_bytes_);
+    while (left > 0) {
+      const ssize_t n = ::pwrite(fd, p, left, offset);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0) {
+        error = sysError(path, "write spill file");
+        return false;
+      }
+      p += n, left -= static_cast<std::size_t>(n), offset += n;
+    }
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      File& f = files_[index];
+      f.written += take;
+      if (f.written == records_per_file_ && !closeFile(f, error)) return false;
+    }
+    first += take, data += take * record_bytes_, count -= take;
+  }
+  return true;
+}
+
+bool SpillSegments::close(std::vector<std::string>& paths, std::string& error) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  paths.clear();
+  bool ok = true;
+  for (std::size_t i = 0; i < files_.size(); ++i) {
+    File& f = files_[i];
+    if (!closeFile(f, error)) ok = false;
+    if (ok && (f.path.empty() || (i + 1 < files_.size() && f.written != records_per_file_))) {
+      error = (f.path.empty() ? "spill file " + std::to_string(i) : f.path) +
+              ": records of the stream were never written (" + std::to_string(f.written) + " of " +
+              std::to_string(records_per_file_) + ")";
+      ok = false;
+    }
+    paths.push_back(f.path);
+  }
+  return ok;
+}
+
 SpillReader::~SpillReader() {
   if (fd_ >= 0) ::close(fd_);
 }

@@ -21,6 +21,8 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <functional>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -33,6 +35,7 @@ struct SpillLayout {
   bool normals = false;
   bool colors = false;
   glm::dvec3 origin{0.0};  // what corners are stored relative to
+  static constexpr std::size_t kMaxRecordBytes = 36 + 12 + 12;
   std::size_t recordBytes() const { return 36 + (normals ? 12 : 0) + (colors ? 12 : 0); }
 };
 
@@ -80,6 +83,39 @@ class SpillWriter {
   std::string path_;
   std::vector<std::uint8_t> buffer_;
   std::size_t used_ = 0;
+};
+
+// One stream of records cut into files of `records_per_file` records,
+// written by several threads at once: write() puts records at their place
+// in the stream (record i goes to file i / records_per_file), so the files
+// hold the stream in order whichever thread writes which part. Each write
+// is one pwrite per file it touches; a file is closed once it is full.
+class SpillSegments {
+ public:
+  SpillSegments(std::size_t record_bytes, std::uint64_t records_per_file, std::function<std::string()> new_path);
+  ~SpillSegments();  // closes without reporting errors
+  SpillSegments(const SpillSegments&) = delete;
+  SpillSegments& operator=(const SpillSegments&) = delete;
+
+  // Records [first, first + count) of the stream, from `data`. Thread-safe;
+  // no two calls may write the same records.
+  bool write(std::uint64_t first, const std::uint8_t* data, std::size_t count, std::string& error);
+  // Closes the files still open. The paths, in stream order, of the files
+  // written so far: a stream with a gap (records never written) is an error.
+  bool close(std::vector<std::string>& paths, std::string& error);
+
+ private:
+  struct File {
+    std::string path;
+    int fd = -1;
+    std::uint64_t written = 0;  // records
+  };
+  bool closeFile(File& f, std::string& error);
+  const std::size_t record_bytes_;
+  const std::uint64_t records_per_file_;
+  std::function<std::string()> new_path_;
+  std::mutex mutex_;
+  std::vector<File> files_;
 };
 
 class SpillReader {
