@@ -269,7 +269,12 @@ class CellBuffer {
     }
     data_ = nullptr;
   }
-  std::size_t bytes() const { return data_ ? bytes_ : 0; }
+  // Gives back the pages past the first `used` bytes (a mapping only), so
+  // that what stays resident is what is charged.
+  void trimTo(std::size_t used) {
+    const std::size_t keep = (used + kMapBytes - 1) / kMapBytes * kMapBytes;
+    if (data_ && mapped_ && keep < bytes_) ::madvise(data_ + keep, bytes_ - keep, MADV_DONTNEED);
+  }
   std::uint8_t* data() { return data_; }
   template <class T>
   T* as() {
@@ -278,7 +283,7 @@ class CellBuffer {
   }
 
  private:
-  static constexpr std::size_t kMapBytes = 4u << 20, kAlign = 64;
+  static constexpr std::size_t kMapBytes = 4u << 20, kAlign = 64;  // kMapBytes: two huge pages
   std::uint8_t* data_ = nullptr;
   std::size_t bytes_ = 0;
   bool mapped_ = false;
@@ -1135,6 +1140,7 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
       }
       for (TreeNode* up = r.node; up != node; up = up->parent) up->box.extend(box);
     }
+    sorted.trimTo(n * rb);  // the refs' second half, beyond the records
     loaded->records = std::move(sorted);
   }
   loaded->leaves_left = leaves.size();
