@@ -305,10 +305,10 @@ struct CentroidRef {
   std::uint32_t record;
 };
 
-// The two buffers of the split's counting sorts, by octree level in turn.
-// The two halves of one buffer, which then takes the records in leaf order
-// (a record is at most 60 bytes, two refs 64): one fresh mapping a cell
-// less, and fresh pages are dear on this machine (see removeSpillFile).
+// The two buffers of the split's counting sorts, by octree level in turn:
+// the two halves of one mapping, which then takes the records in leaf
+// order (a record is at most 60 bytes, two refs 64). One fresh mapping a
+// cell less, and fresh pages are dear on this machine (see removeSpillFile).
 struct CentroidRefs {
   CellBuffer storage;
   CentroidRef* a = nullptr;
@@ -803,7 +803,8 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
     Part& part = parts[s];
     std::array<std::unique_ptr<SpillWriter>, 8> outs;
     const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, options_.cancel, part.error,
-                                  AfterRead::kRemove, [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                                  AfterRead::kRemove,
+                                  [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                     const int o = octantOf(c, mid);
                                     if (!outs[o]) {
                                       outs[o] = std::make_unique<SpillWriter>();
