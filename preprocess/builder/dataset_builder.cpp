@@ -642,9 +642,8 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   // The calling thread reads; up to two threads encode batches and write
   // each at its place in the spill files. On this machine the writes are
   // the read's bottleneck, not the sources: the 50M plant's read took 6.4 s
-  // with one writer thread busy all along (three quarters of it in the
-  // kernel, copying into new page cache pages) and the reading thread a
-  // quarter busy.
+  // with one writer thread busy all along (60-70% of it in the kernel,
+  // copying into new page cache pages) and the reading thread a fifth busy.
   const int writers = std::clamp(threads_, 1, 2);
   constexpr std::size_t kInFlight = 3;  // batches queued or being written
   struct Queued {
