@@ -9,8 +9,9 @@
 // making the proxy and of drawing it (the process's, llvmpipe's threads
 // included; tessera-build draws with LP_NUM_THREADS=0, so run this with it
 // to time as the builder draws), and the coefficients' error in 255ths.
+// The variant "leaf" is tessera-build's choice (leafCoverageProxy).
 // Figures, never assertions.
-//   tessera-bench-coefficients DATASET [--leaves N] [--variant L:C ...]
+//   tessera-bench-coefficients DATASET [--leaves N] [--variant L:C|leaf ...]
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -35,6 +36,7 @@ double cpuSeconds() {
 }
 
 struct Variant {
+  bool leaf = false;            // leafCoverageProxy, not L:C
   double level_pixels = 0.0;    // L
   double cluster_pixels = 0.0;  // C
   std::uint64_t triangles = 0;
@@ -43,6 +45,10 @@ struct Variant {
 };
 
 bool parseVariant(const std::string& text, Variant& v) {
+  if (text == "leaf") {
+    v.leaf = true;
+    return true;
+  }
   const auto colon = text.find(':');
   if (colon == std::string::npos) return false;
   try {
@@ -66,11 +72,12 @@ int run(int argc, char** argv) {
   CLI::App app{"Cost and accuracy of the builder's coverage proxy against drawing every triangle of each leaf"};
   std::string dir;
   std::size_t max_leaves = 0;
-  std::vector<std::string> variant_texts{"0:0", "0:1", "0:2", "0.5:1", "1:1", "1:2"};
+  std::vector<std::string> variant_texts{"0:0", "0:1", "0.5:1", "1:1", "2:2", "leaf"};
   app.add_option("dataset", dir, "dataset directory (tessera-build output)")->required();
   app.add_option("--leaves", max_leaves, "leaves to measure, spread evenly (0: all)");
   app.add_option("--variant", variant_texts,
-                 "L:C, the proxy from the coarsest level within L pixels, clustered at C pixels (0: not)");
+                 "L:C, the proxy from the coarsest level within L pixels, clustered at C pixels (0: not); "
+                 "leaf: tessera-build's choice per leaf");
   CLI11_PARSE(app, argc, argv);
 
   // The heap as tessera-build sets it at --memory 1G: freed blocks stay
@@ -81,7 +88,8 @@ int run(int argc, char** argv) {
   for (const std::string& t : variant_texts) {
     Variant v;
     if (!parseVariant(t, v)) {
-      std::fprintf(stderr, "tessera-bench-coefficients: --variant %s: expected L:C, two numbers >= 0\n", t.c_str());
+      std::fprintf(stderr, "tessera-bench-coefficients: --variant %s: expected L:C (two numbers >= 0) or leaf\n",
+                   t.c_str());
       return 2;
     }
     variants.push_back(v);
@@ -117,6 +125,7 @@ int run(int argc, char** argv) {
   for (std::size_t i = 0; i < leaves.size(); ++i) {
     const dataset::NodeRecord& node = h.nodes[leaves[i]];
     std::vector<Mesh> levels;
+    std::vector<const Mesh*> level_pointers;
     std::vector<float> errors_m;
     for (std::uint32_t l = 0; l < node.level_count; ++l) {
       dataset::NodeGeometry g;
@@ -127,6 +136,7 @@ int run(int argc, char** argv) {
       levels.push_back(toMesh(g, node.origin));
       errors_m.push_back(node.levels[l].error_m);
     }
+    for (const Mesh& m : levels) level_pointers.push_back(&m);
     builder::VisibilityCoefficients reference{};
     double t0 = cpuSeconds();
     if (!renderer.compute(levels[0], node.box, reference)) {
@@ -138,7 +148,9 @@ int run(int argc, char** argv) {
     for (Variant& v : variants) {
       t0 = cpuSeconds();
       const Mesh& source = levels[builder::coverageProxyLevel(errors_m, node.box, v.level_pixels)];
-      const Mesh proxy = v.cluster_pixels > 0.0 ? builder::coverageProxy(source, node.box, v.cluster_pixels) : source;
+      const Mesh proxy = v.leaf                  ? builder::leafCoverageProxy(level_pointers, errors_m, node.box)
+                         : v.cluster_pixels > 0.0 ? builder::coverageProxy(source, node.box, v.cluster_pixels)
+                                                  : source;
       const double t1 = cpuSeconds();
       builder::VisibilityCoefficients got{};
       renderer.compute(proxy, node.box, got);
@@ -163,6 +175,7 @@ int run(int argc, char** argv) {
     const int worst = v.errors.empty() ? 0 : v.errors.back();
     char name[32];
     std::snprintf(name, sizeof name, "%g:%g", v.level_pixels, v.cluster_pixels);
+    if (v.leaf) std::snprintf(name, sizeof name, "leaf");
     std::printf("%-8s %12llu %8.3f %9.2f %9.2f %9.2f %8.2f %8d %8d\n", name,
                 static_cast<unsigned long long>(v.triangles),
                 reference_triangles ? static_cast<double>(v.triangles) / static_cast<double>(reference_triangles) : 0.0,

@@ -1251,8 +1251,9 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
     node->cone = computeNormalCone(levels[0].mesh);
     node->has_cone = true;
     std::vector<float> errors_m;
-    for (const LodLevel& l : levels) errors_m.push_back(l.error_m);
-    to_measure = coverageProxy(levels[coverageProxyLevel(errors_m, node->box, kCoverageProxyLevelPixels)].mesh, node->box);
+    std::vector<const Mesh*> meshes;
+    for (const LodLevel& l : levels) errors_m.push_back(l.error_m), meshes.push_back(&l.mesh);
+    to_measure = leafCoverageProxy(meshes, errors_m, node->box);
   }
   {
     std::lock_guard<std::mutex> lock(mutex_);

@@ -83,19 +83,46 @@ class VisibilityRenderer {
 // whose error is at most `pixels` of the 64x64 view of the box's two
 // largest extents. Positions and indices only. Any thread.
 //
-// The builder clusters at 1 pixel the coarsest level of the leaf's chain
-// whose stored error is within 1 pixel (coverageProxyLevel). Measured with
+// At 1 pixel, from the coarsest level of the leaf's chain whose stored
+// error is within 1 pixel (coverageProxyLevel), measured with
 // tessera-bench-coefficients on 400 leaves of each dataset, against drawing
 // the finest level whole (errors in 255ths, mean / 99th percentile / max):
 //   10M plant: 17.3% of the triangles, 2.14 / 9 / 18 (the finest level
 //              clustered at 1 pixel: 29.5%, 1.81 / 8 / 16)
 //   50M plant: 29.8%, 0.91 / 6 / 11 (56.6%, 0.83 / 6 / 11)
 //   10M isosurface: 24.3%, 0.21 / 1 / 1 (77.7%, 0.23 / 1 / 2)
-// Clustering at 1.5 pixels instead drew a third fewer on the 10M plant but
-// its mean error rose to 3.55.
+// Clustering at 1.5 pixels everywhere drew a third fewer on the 10M plant
+// but its mean error rose to 3.55. The builder's choice per leaf is
+// leafCoverageProxy.
 constexpr double kCoverageProxyPixels = 1.0;
-constexpr double kCoverageProxyLevelPixels = 1.0;
 Mesh coverageProxy(const Mesh& mesh, const Box3& box, double pixels = kCoverageProxyPixels);
+
+// A leaf's proxy (levels: its chain, finest first; errors_m: theirs): the
+// one at kCoarseProxyPixels (the level within 2 pixels, clustered at 2)
+// when it keeps at least kCoarseProxyMinArea of the area of the level the
+// 1-pixel proxy starts from, else the 1-pixel proxy. Where clustering at 2
+// pixels loses area, thin parts (the plant's pipes) have collapsed, and
+// their coverage with them; where it keeps the area (a smooth surface), the
+// coverage stays within a few 255ths. Measured with
+// tessera-bench-coefficients (--variant leaf) on 400 leaves each: triangles
+// drawn against the 1-pixel proxy, and the error in 255ths (mean / 99th
+// percentile / max) against drawing the finest level whole, the 1-pixel
+// proxy's in brackets:
+//   10M plant: 98.6%, 2.17 / 9 / 18 (2.14 / 9 / 18)
+//   50M plant: 79.7%, 1.16 / 7 / 12 (0.91 / 6 / 11)
+//   10M isosurface: 54.9%, 0.71 / 3 / 6 (0.21 / 1 / 1)
+// Against the 1-pixel proxy's area instead (both proxies made for every
+// leaf): 95.1%, 78.4% and 54.9% of the triangles, at 2.21, 1.19 and 0.71.
+// The 0.98: on the 10M plant the mean over leaves of each leaf's worst
+// error was 4.71 with the 1-pixel proxy, 4.86 at 0.98 and 5.49 at 0.95 (the
+// coarse proxy on 16% and 36% of the leaves; compared with the 1-pixel
+// proxy's area).
+constexpr double kCoarseProxyPixels = 2.0;
+constexpr double kCoarseProxyMinArea = 0.98;
+Mesh leafCoverageProxy(const std::vector<const Mesh*>& levels, const std::vector<float>& errors_m, const Box3& box);
+
+// Sum of the triangles' areas, m^2.
+double meshArea(const Mesh& mesh);
 
 // One pixel of the 64x64 view of `box`, in metres: its second largest
 // extent / 64 (the views fit the box's projection, which is at least that).

@@ -1,6 +1,7 @@
 // Visibility coefficients and normal cones (iWalk ch. 3.2): a flat square is
 // opaque face-on and invisible edge-on, a sparse leaf is mostly see-through,
-// cones of flat and closed surfaces, and inner nodes bound their children.
+// the leaf proxy is coarse on a smooth surface and fine on thin tubes, cones
+// of flat and closed surfaces, and inner nodes bound their children.
 #include <gtest/gtest.h>
 
 #include <unistd.h>
@@ -132,6 +133,55 @@ TEST(BuilderVisibility, ASparseLeafIsMostlySeeThrough) {
   VisibilityCoefficients v;
   if (!renderer().compute(m, box, v)) GTEST_SKIP() << renderer().unavailableReason();
   for (std::size_t k = 0; k < v.size(); ++k) EXPECT_LE(v[k], 60) << "direction " << k;
+}
+
+// A bundle of thin tubes across a 2 m box (the plant's pipes).
+Mesh thinTubes(int tubes, double radius) {
+  Mesh m;
+  const double pi = 3.14159265358979323846;
+  constexpr int kSides = 8, kRings = 24;
+  for (int t = 0; t < tubes; ++t) {
+    const double cy = -0.9 + 1.8 * t / (tubes - 1), cz = 0.3 * std::sin(3.0 * t);
+    const auto base = static_cast<std::uint32_t>(m.positions.size());
+    for (int r = 0; r <= kRings; ++r) {
+      for (int s = 0; s < kSides; ++s) {
+        const double a = 2 * pi * s / kSides;
+        m.positions.emplace_back(-1.0 + 2.0 * r / kRings, cy + radius * std::cos(a), cz + radius * std::sin(a));
+      }
+    }
+    for (int r = 0; r < kRings; ++r) {
+      for (int s = 0; s < kSides; ++s) {
+        const auto i = [&](int rr, int ss) { return base + static_cast<std::uint32_t>(rr * kSides + ss % kSides); };
+        m.indices.insert(m.indices.end(), {i(r, s), i(r + 1, s), i(r + 1, s + 1), i(r, s), i(r + 1, s + 1), i(r, s + 1)});
+      }
+    }
+  }
+  return m;
+}
+
+TEST(BuilderVisibility, TheLeafProxyIsCoarseOnASmoothSurfaceAndFineOnThinTubes) {
+  Box3 box;
+  box.extend(glm::dvec3(-1.0));
+  box.extend(glm::dvec3(1.0));  // a pixel of its 64x64 view is 2/64 m
+  const std::vector<float> errors{0.f};
+  {
+    const Mesh ball = sphere(160, 320);  // a smooth closed surface
+    const Mesh fine = coverageProxy(ball, box, kCoverageProxyPixels);
+    const Mesh coarse = coverageProxy(ball, box, kCoarseProxyPixels);
+    EXPECT_GE(meshArea(coarse), kCoarseProxyMinArea * meshArea(ball));
+    const Mesh chosen = leafCoverageProxy({&ball}, errors, box);
+    EXPECT_EQ(chosen.triangleCount(), coarse.triangleCount());
+    EXPECT_LT(chosen.triangleCount(), fine.triangleCount() / 2) << "the coarse proxy draws a quarter as many";
+  }
+  {
+    const Mesh tubes = thinTubes(30, 0.02);  // 1.3 pixels across
+    const Mesh fine = coverageProxy(tubes, box, kCoverageProxyPixels);
+    const Mesh coarse = coverageProxy(tubes, box, kCoarseProxyPixels);
+    EXPECT_LT(meshArea(coarse), kCoarseProxyMinArea * meshArea(tubes)) << "clustering at 2 pixels flattens the tubes";
+    const Mesh chosen = leafCoverageProxy({&tubes}, errors, box);
+    EXPECT_EQ(chosen.triangleCount(), fine.triangleCount());
+    EXPECT_EQ(chosen.positions, fine.positions);
+  }
 }
 
 TEST(BuilderVisibility, NormalConesOfAFlatPatchAndAClosedSphere) {
