@@ -141,15 +141,20 @@ Box3 octantRegion(const Box3& region, int octant) {
 
 // The cell of centroid `c` `levels` octree levels below `region`, as the
 // octants taken at each level, the first most significant (so a subtree's
-// cells are consecutive). The splits' own arithmetic (octantOf,
-// octantRegion), so this is the cell that splitting level by level sends
-// the triangle to.
-std::uint32_t fineCellOf(const glm::dvec3& c, Box3 region, int levels) {
+// cells are consecutive). The splits' own arithmetic (octantOf's test
+// against Box3::center(), octantRegion's halves), axis by axis: so this is
+// the cell that splitting level by level sends the triangle to.
+std::uint32_t fineCellOf(const glm::dvec3& c, const Box3& region, int levels) {
   std::uint32_t index = 0;
-  for (int l = 0; l < levels; ++l) {
-    const int o = octantOf(c, region.center());
-    index = index << 3 | static_cast<std::uint32_t>(o);
-    region = octantRegion(region, o);
+  for (int a = 0; a < 3; ++a) {
+    double lo = region.min[a], hi = region.max[a];
+    const double x = c[a];
+    for (int l = levels - 1; l >= 0; --l) {
+      const double mid = (lo + hi) * 0.5;
+      const bool upper = x >= mid;
+      index |= static_cast<std::uint32_t>(upper) << (3 * l + a);
+      (upper ? lo : hi) = mid;
+    }
   }
   return index;
 }
