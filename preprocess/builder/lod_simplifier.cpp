@@ -12,6 +12,7 @@
 #include <cstdlib>
 #include <mutex>
 #include <new>
+#include <utility>
 
 #include <meshoptimizer.h>
 
@@ -133,13 +134,36 @@ void compactVertices(Mesh& mesh) {
   mesh = std::move(out);
 }
 
+namespace {
+
+// Sorts `keys` (each under 2^bits) by least significant digit first, 11
+// bits a pass, through `scratch`: the same order as std::sort, in
+// ceil(bits / 11) passes over them.
+void radixSort(std::vector<std::uint64_t>& keys, int bits, std::vector<std::uint64_t>& scratch) {
+  constexpr int kDigitBits = 11;
+  constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
+  scratch.resize(keys.size());
+  std::vector<std::size_t> count(kBuckets);
+  for (int shift = 0; shift < bits; shift += kDigitBits) {
+    std::fill(count.begin(), count.end(), 0);
+    for (const std::uint64_t k : keys) ++count[(k >> shift) & (kBuckets - 1)];
+    std::size_t at = 0;
+    for (std::size_t& c : count) at += std::exchange(c, at);
+    for (const std::uint64_t k : keys) scratch[count[(k >> shift) & (kBuckets - 1)]++] = k;
+    keys.swap(scratch);
+  }
+}
+
+}  // namespace
+
 std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& indices) {
   // Each triangle rotated so its smallest index comes first (winding kept),
   // then sorted: equal triangles meet. Indices under 2^21 (every leaf and
-  // gathering the builder makes) sort as one 63-bit key each, whose order
-  // is the triangles' lexicographic order: the same result as sorting the
-  // index triples, with plain integer compares.
-  constexpr std::uint32_t kKeyBits = 21;
+  // gathering the builder makes) sort as one key each, the three indices
+  // in `bits` bits apiece (as many as the largest needs), whose order is the
+  // triangles' lexicographic order: the same result as sorting the index
+  // triples, by a radix sort over 3 * bits bits.
+  constexpr int kMaxKeyBits = 21;
   const auto rotated = [](std::uint32_t a, std::uint32_t b, std::uint32_t c, auto&& emit) {
     if (a == b || b == c || a == c) return;
     while (a > b || a > c) {
@@ -150,22 +174,25 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
   };
   const std::uint32_t largest = indices.empty() ? 0 : *std::max_element(indices.begin(), indices.end());
   std::vector<std::uint32_t> out;
-  if (largest < (1u << kKeyBits)) {
+  if (largest < (1u << kMaxKeyBits)) {
+    int bits = 1;
+    while ((largest >> bits) != 0) ++bits;
     std::vector<std::uint64_t> keys;
     keys.reserve(indices.size() / 3);
     for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
       rotated(indices[t], indices[t + 1], indices[t + 2], [&](std::uint64_t a, std::uint64_t b, std::uint64_t c) {
-        keys.push_back(a << (2 * kKeyBits) | b << kKeyBits | c);
+        keys.push_back(a << (2 * bits) | b << bits | c);
       });
     }
-    std::sort(keys.begin(), keys.end());
+    std::vector<std::uint64_t> scratch;
+    radixSort(keys, 3 * bits, scratch);
     keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
     out.resize(3 * keys.size());
-    constexpr std::uint64_t kMask = (1u << kKeyBits) - 1;
+    const std::uint64_t mask = (std::uint64_t{1} << bits) - 1;
     for (std::size_t t = 0; t < keys.size(); ++t) {
-      out[3 * t] = static_cast<std::uint32_t>(keys[t] >> (2 * kKeyBits));
-      out[3 * t + 1] = static_cast<std::uint32_t>(keys[t] >> kKeyBits & kMask);
-      out[3 * t + 2] = static_cast<std::uint32_t>(keys[t] & kMask);
+      out[3 * t] = static_cast<std::uint32_t>(keys[t] >> (2 * bits));
+      out[3 * t + 1] = static_cast<std::uint32_t>(keys[t] >> bits & mask);
+      out[3 * t + 2] = static_cast<std::uint32_t>(keys[t] & mask);
     }
     return out;
   }

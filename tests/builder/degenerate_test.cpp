@@ -8,8 +8,10 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <filesystem>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -152,8 +154,6 @@ TEST(Degenerate, AMillionCoincidentTrianglesEndAtTheDepthCap) {
   EXPECT_EQ(reader.hierarchy().total_triangles, 1000010u);
 }
 
-// One triangle: one node, no children, holding that triangle; its corners
-// come back within the 16-bit quantization step of its box.
 TEST(Degenerate, DistinctTrianglesDropsRepeatsAndDegeneratesWhateverTheIndexRange) {
   // Repeats (also rotated), a reversed copy (another triangle: its winding
   // differs), triangles that use a vertex twice, in a scrambled order.
@@ -170,8 +170,35 @@ TEST(Degenerate, DistinctTrianglesDropsRepeatsAndDegeneratesWhateverTheIndexRang
     EXPECT_EQ(distinctTriangles(shifted), shifted_expected) << "offset " << offset;
   }
   EXPECT_TRUE(distinctTriangles({}).empty());
+  // Random triangles with many repeats, their largest index just under and
+  // at each power of two (keys of 1 to 21 bits an index, and past them):
+  // the same as rotating and sorting the triples.
+  std::mt19937 rng(11);
+  for (int bits = 1; bits <= 22; ++bits) {
+    for (const std::uint32_t largest : {(1u << bits) - 1, 1u << bits}) {
+      std::vector<std::uint32_t> tris;
+      for (int t = 0; t < 600; ++t) {
+        for (int c = 0; c < 3; ++c) tris.push_back(t % 50 == 0 ? largest : static_cast<std::uint32_t>(rng() % (largest + 1)));
+        if (t % 3 == 0) tris.insert(tris.end(), tris.end() - 3, tris.end());  // a repeat
+      }
+      std::vector<std::array<std::uint32_t, 3>> reference;
+      for (std::size_t t = 0; t + 2 < tris.size(); t += 3) {
+        std::array<std::uint32_t, 3> r{tris[t], tris[t + 1], tris[t + 2]};
+        if (r[0] == r[1] || r[1] == r[2] || r[0] == r[2]) continue;
+        std::rotate(r.begin(), std::min_element(r.begin(), r.end()), r.end());
+        reference.push_back(r);
+      }
+      std::sort(reference.begin(), reference.end());
+      reference.erase(std::unique(reference.begin(), reference.end()), reference.end());
+      std::vector<std::uint32_t> want;
+      for (const auto& r : reference) want.insert(want.end(), r.begin(), r.end());
+      EXPECT_EQ(distinctTriangles(tris), want) << "largest index " << largest;
+    }
+  }
 }
 
+// One triangle: one node, no children, holding that triangle; its corners
+// come back within the 16-bit quantization step of its box.
 TEST(Degenerate, AModelOfOneTriangle) {
   TempDir dir;
   Mesh mesh;
