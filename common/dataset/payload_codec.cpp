@@ -55,6 +55,15 @@ double dequantizeCoordinate(std::uint16_t q, double min, double max) {
   return min + static_cast<double>(q) * (extent / 65535.0);
 }
 
+// std::lround for |x| < 2^31, inline (lroundf is a call into libm, once per
+// normal component). From |x| = 1/2 up, x + 1/2 needs at most 25 significant
+// bits, so it is exact in double and truncating it rounds half away from
+// zero; under 1/2 the sum stays under 1 and both give 0.
+std::int32_t roundHalfAway(float x) {
+  const double d = static_cast<double>(x);
+  return static_cast<std::int32_t>(d + (d >= 0.0 ? 0.5 : -0.5));
+}
+
 void octEncode(const glm::vec3& n, int bits, std::int32_t& x, std::int32_t& y) {
   const float l1 = std::abs(n.x) + std::abs(n.y) + std::abs(n.z);
   float u = 0.0f, v = 0.0f;
@@ -67,8 +76,8 @@ void octEncode(const glm::vec3& n, int bits, std::int32_t& x, std::int32_t& y) {
     }
   }
   const float s = snormScale(bits);
-  x = static_cast<std::int32_t>(std::lround(std::clamp(u, -1.0f, 1.0f) * s));
-  y = static_cast<std::int32_t>(std::lround(std::clamp(v, -1.0f, 1.0f) * s));
+  x = roundHalfAway(std::clamp(u, -1.0f, 1.0f) * s);
+  y = roundHalfAway(std::clamp(v, -1.0f, 1.0f) * s);
 }
 
 glm::vec3 octDecode(std::int32_t x, std::int32_t y, int bits) {

@@ -95,6 +95,8 @@ double dequantizeCoordinate(std::uint16_t q, double min, double max);
 // Octahedral encoding of a unit vector into two snorm values of `bits` bits
 // (8 or 16); a zero or non-finite vector encodes as +Z.
 void octEncode(const glm::vec3& n, int bits, std::int32_t& x, std::int32_t& y);
+// std::lround(x) for |x| < 2^31, without the call into libm (octEncode's rounding).
+std::int32_t roundHalfAway(float x);
 glm::vec3 octDecode(std::int32_t x, std::int32_t y, int bits);
 std::uint32_t packNormal2101010(const glm::vec3& n);
 glm::vec3 unpackNormal2101010(std::uint32_t packed);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <tuple>
 
@@ -302,6 +303,34 @@ TEST(DatasetWriter, RefusesGeometryOutsideTheNodeBoxAndBadIndices) {
   EXPECT_TRUE(w.addLevel(root, MeshView::of(m), 0.1f, error)) << error;
   EXPECT_FALSE(w.addLevel(root, MeshView::of(m), 0.05f, error));  // errors must not decrease
   EXPECT_TRUE(w.finish(error)) << error;
+}
+
+// octEncode's rounding against std::lround: one float in 97 of
+// [-2^15, 2^15] (every exponent, all sorts of low bits), the four floats
+// on each side of every half integer there, and the extremes.
+TEST(PayloadCodec, RoundHalfAwayIsStdLround) {
+  std::size_t checked = 0, wrong = 0;
+  float first_wrong = 0.0f;
+  const auto check = [&](float x) {
+    if (roundHalfAway(x) != static_cast<std::int32_t>(std::lround(x)) && wrong++ == 0) first_wrong = x;
+    ++checked;
+  };
+  for (std::uint32_t bits = 0; bits <= 0x47000000u; bits += 97) {  // 0x47000000 is 2^15
+    float x;
+    std::memcpy(&x, &bits, sizeof x);
+    check(x);
+    check(-x);
+  }
+  for (int k = -32768; k < 32768; ++k) {
+    float lo = static_cast<float>(k) + 0.5f, hi = lo;
+    for (int step = 0; step < 5; ++step) {
+      check(lo), check(hi);
+      lo = std::nextafter(lo, -1e9f), hi = std::nextafter(hi, 1e9f);
+    }
+  }
+  for (const float x : {0.0f, -0.0f, 0.49999997f, -0.49999997f, 127.0f, -127.0f, 32767.0f, -32767.0f}) check(x);
+  EXPECT_EQ(wrong, 0u) << "first at x = " << first_wrong;
+  EXPECT_GT(checked, 20000000u);
 }
 
 }  // namespace
