@@ -15,6 +15,18 @@ Box3 bounds(const Mesh& mesh) {
   return box;
 }
 
+double triangleArea(const Mesh& mesh, std::size_t t) {
+  const glm::dvec3& a = mesh.positions[mesh.indices[3 * t]];
+  return 0.5 * glm::length(glm::cross(mesh.positions[mesh.indices[3 * t + 1]] - a,
+                                      mesh.positions[mesh.indices[3 * t + 2]] - a));
+}
+
+double surfaceArea(const Mesh& mesh) {
+  double area = 0.0;
+  for (std::size_t t = 0; t < mesh.triangleCount(); ++t) area += triangleArea(mesh, t);
+  return area;
+}
+
 void computeVertexNormals(Mesh& mesh) {
   if (mesh.hasNormals()) return;
   std::vector<glm::dvec3> sum(mesh.positions.size(), glm::dvec3(0.0));

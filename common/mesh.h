@@ -55,6 +55,10 @@ struct Box3 {
 
 Box3 bounds(const Mesh& mesh);
 
+// Area of triangle t, and the sum over the mesh's triangles in order (m^2).
+double triangleArea(const Mesh& mesh, std::size_t t);
+double surfaceArea(const Mesh& mesh);
+
 // Fills `mesh.normals` with area-weighted vertex normals when it has none.
 void computeVertexNormals(Mesh& mesh);
 

@@ -20,11 +20,6 @@ constexpr std::int64_t kMaxCell = (std::int64_t{1} << 21) - 1;  // 21 bits per a
 constexpr std::uint64_t kEmptyKey = ~std::uint64_t{0};
 constexpr std::uint32_t kUnused = 0xffffffffu;
 
-double triangleArea(const Mesh& m, std::size_t t) {
-  const glm::dvec3& a = m.positions[m.indices[3 * t]];
-  return 0.5 * glm::length(glm::cross(m.positions[m.indices[3 * t + 1]] - a, m.positions[m.indices[3 * t + 2]] - a));
-}
-
 std::int64_t cellCoordinate(double offset_m, double inv_cell) {
   const double q = std::floor(offset_m * inv_cell);
   if (!(q > 0.0)) return 0;  // also NaN
@@ -155,8 +150,7 @@ float clusterTowards(const Mesh& in, const std::vector<float>& in_error_m, const
   if (!(s > 0.0) || !std::isfinite(s)) {
     // A surface of area A crosses about 1.5 A / s^2 cubes of side s, and a
     // closed surface has about twice as many triangles as vertices.
-    double area = 0.0;
-    for (std::size_t t = 0; t < in.triangleCount(); ++t) area += triangleArea(in, t);
+    const double area = surfaceArea(in);
     s = std::sqrt(1.5 * area / std::max(1.0, 0.5 * target));
     if (!(s > 0.0) || !std::isfinite(s)) s = largest / std::max(1.0, std::cbrt(0.5 * target));
   }

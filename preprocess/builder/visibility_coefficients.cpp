@@ -194,20 +194,11 @@ Mesh coverageProxy(const Mesh& mesh, const Box3& box, double pixels) {
   return out;
 }
 
-double meshArea(const Mesh& mesh) {
-  double twice = 0.0;
-  for (std::size_t t = 0; t + 2 < mesh.indices.size(); t += 3) {
-    const glm::dvec3& a = mesh.positions[mesh.indices[t]];
-    twice += glm::length(glm::cross(mesh.positions[mesh.indices[t + 1]] - a, mesh.positions[mesh.indices[t + 2]] - a));
-  }
-  return 0.5 * twice;
-}
-
 Mesh leafCoverageProxy(const std::vector<const Mesh*>& levels, const std::vector<float>& errors_m, const Box3& box) {
   assert(!levels.empty() && levels.size() == errors_m.size());
   const Mesh& fine_source = *levels[coverageProxyLevel(errors_m, box, kCoverageProxyPixels)];
   Mesh coarse = coverageProxy(*levels[coverageProxyLevel(errors_m, box, kCoarseProxyPixels)], box, kCoarseProxyPixels);
-  if (coarse.triangleCount() > 0 && meshArea(coarse) >= kCoarseProxyMinArea * meshArea(fine_source)) return coarse;
+  if (coarse.triangleCount() > 0 && surfaceArea(coarse) >= kCoarseProxyMinArea * surfaceArea(fine_source)) return coarse;
   return coverageProxy(fine_source, box, kCoverageProxyPixels);
 }
 

@@ -121,9 +121,6 @@ constexpr double kCoarseProxyPixels = 2.0;
 constexpr double kCoarseProxyMinArea = 0.98;
 Mesh leafCoverageProxy(const std::vector<const Mesh*>& levels, const std::vector<float>& errors_m, const Box3& box);
 
-// Sum of the triangles' areas, m^2.
-double meshArea(const Mesh& mesh);
-
 // One pixel of the 64x64 view of `box`, in metres: its second largest
 // extent / 64 (the views fit the box's projection, which is at least that).
 double coveragePixelMetres(const Box3& box);

@@ -168,7 +168,7 @@ TEST(BuilderVisibility, TheLeafProxyIsCoarseOnASmoothSurfaceAndFineOnThinTubes) 
     const Mesh ball = sphere(160, 320);  // a smooth closed surface
     const Mesh fine = coverageProxy(ball, box, kCoverageProxyPixels);
     const Mesh coarse = coverageProxy(ball, box, kCoarseProxyPixels);
-    EXPECT_GE(meshArea(coarse), kCoarseProxyMinArea * meshArea(ball));
+    EXPECT_GE(surfaceArea(coarse), kCoarseProxyMinArea * surfaceArea(ball));
     const Mesh chosen = leafCoverageProxy({&ball}, errors, box);
     EXPECT_EQ(chosen.triangleCount(), coarse.triangleCount());
     EXPECT_LT(chosen.triangleCount(), fine.triangleCount() / 2) << "the coarse proxy draws a quarter as many";
@@ -177,7 +177,7 @@ TEST(BuilderVisibility, TheLeafProxyIsCoarseOnASmoothSurfaceAndFineOnThinTubes) 
     const Mesh tubes = thinTubes(30, 0.02);  // 1.3 pixels across
     const Mesh fine = coverageProxy(tubes, box, kCoverageProxyPixels);
     const Mesh coarse = coverageProxy(tubes, box, kCoarseProxyPixels);
-    EXPECT_LT(meshArea(coarse), kCoarseProxyMinArea * meshArea(tubes)) << "clustering at 2 pixels flattens the tubes";
+    EXPECT_LT(surfaceArea(coarse), kCoarseProxyMinArea * surfaceArea(tubes)) << "clustering at 2 pixels flattens the tubes";
     const Mesh chosen = leafCoverageProxy({&tubes}, errors, box);
     EXPECT_EQ(chosen.triangleCount(), fine.triangleCount());
     EXPECT_EQ(chosen.positions, fine.positions);
