@@ -2,13 +2,15 @@
 """Out-of-core rendering against drawing everything (issue 4's figures); run
 by scripts/bench_ooc.sh, which documents the options.
 
-Per camera path (interior fly-through, exterior orbit), four wall runs on the
+Per camera path (interior fly-through, exterior orbit), five wall runs on the
 same frames:
   draw everything   the plant in memory, every chunk in the frustum drawn
   out of core       the same plant as a dataset, the servers' defaults
+  approximate       out of core with approximate visibility (PLP) and a
+                    triangle budget per tile (--plp-budget)
   prefetch on/off   out of core under a frame-rate cap (slack for the
                     look-ahead thread), once with and once without prefetching
-The first two capture the same frames; the out-of-core images are compared
+The first three capture the same frames; the out-of-core images are compared
 with the draw-everything ones (share of correct pixels, PSNR, mean error).
 """
 
@@ -55,6 +57,8 @@ def main(argv=None):
     ap.add_argument("--compare-frames", type=int, default=12, help="frames captured and compared per path")
     ap.add_argument("--max-fps", type=float, default=0.0,
                     help="frame-rate cap of the prefetch runs (0: half the uncapped out-of-core median rate)")
+    ap.add_argument("--plp-budget", type=int, default=400000,
+                    help="triangles per tile and frame of the approximate-visibility run (0: no such run)")
     ap.add_argument("--threshold", type=float, default=0.05,
                     help="a pixel is correct when every channel is within this of the reference (0..1)")
     ap.add_argument("--server-args", action="append", default=[],
@@ -77,6 +81,7 @@ def main(argv=None):
         return 1
 
     csv_file = os.path.join(args.out, "ooc.csv")
+    rows_per_path = 5 if args.plp_budget > 0 else 4
     wb.write_csv(csv_file, CSV_COLUMNS, rows)
     wb.write_frames_csv(os.path.join(args.out, "ooc_frames.csv"), frame_entries)
     print()
@@ -90,7 +95,7 @@ def main(argv=None):
                 out.write(line + "\n")
     print("CSV: %s, per frame: %s" % (csv_file, os.path.join(args.out, "ooc_frames.csv")))
     if args.check:
-        return check_outputs(args.out, len(args.paths.split(",")))
+        return check_outputs(args.out, len(args.paths.split(",")) * rows_per_path)
     return 0
 
 
@@ -111,6 +116,13 @@ def bench_path(tools, args, name, dataset, frame_entries):
     for line in ooc.choices:
         print("    " + line)
     accuracy = wb.compare_runs(tools, ooc, everything, args.threshold)
+    plp = plp_accuracy = None
+    if args.plp_budget > 0:
+        plp = wb.run_wall(tools, wb.RunSpec("approximate", scene=["--dataset", dataset],
+                                            server_args=extra + ["--visibility", "approximate", "--triangle-budget",
+                                                                 args.plp_budget],
+                                            capture_frames=compare, **base), out("approximate"))
+        plp_accuracy = wb.compare_runs(tools, plp, everything, args.threshold)
     ooc_median = wb.median(ooc.timed())
     max_fps = args.max_fps or round(max(0.1, 0.5 * 1000.0 / ooc_median), 1)
     capped = {}
@@ -122,14 +134,16 @@ def bench_path(tools, args, name, dataset, frame_entries):
 
     ref_time = wb.time_figures(everything)
     rows = []
-    for setting, run, comparisons in (("draw everything (in memory)", everything, None),
-                                      ("out of core (default)", ooc, accuracy),
-                                      ("out of core; %g fps cap; prefetch on" % max_fps, capped["on"], None),
-                                      ("out of core; %g fps cap; prefetch off" % max_fps, capped["off"], None)):
+    settings = [("draw everything (in memory)", everything, None), ("out of core (default)", ooc, accuracy)]
+    if plp is not None:
+        settings.append(("out of core; approximate, %d per tile" % args.plp_budget, plp, plp_accuracy))
+    settings += [("out of core; %g fps cap; prefetch on" % max_fps, capped["on"], None),
+                 ("out of core; %g fps cap; prefetch off" % max_fps, capped["off"], None)]
+    for setting, run, comparisons in settings:
         row = dict(path=name, setting=setting, server_options=run.spec.describe(), max_fps=run.spec.max_fps,
                    elapsed_s=run.elapsed_s)
         row.update(wb.time_figures(run))
-        if run is everything or run is ooc:
+        if comparisons is not None or run is everything:
             row["speedup_median"] = ref_time["frame_ms_median"] / row["frame_ms_median"]
             row["speedup_p95"] = ref_time["frame_ms_p95"] / row["frame_ms_p95"]
         if comparisons is not None:
@@ -157,19 +171,19 @@ def prefetch_lines(rows):
     return lines
 
 
-def check_outputs(out_dir, paths):
-    """The outputs exist and parse: 4 rows per path, numeric figures present."""
+def check_outputs(out_dir, expected_rows):
+    """The outputs exist and parse: the expected rows, numeric figures present."""
     import csv
     problems = []
     try:
         with open(os.path.join(out_dir, "ooc.csv"), newline="") as f:
             rows = list(csv.DictReader(f))
-        if len(rows) != 4 * paths:
-            problems.append("ooc.csv has %d rows, expected %d" % (len(rows), 4 * paths))
+        if len(rows) != expected_rows:
+            problems.append("ooc.csv has %d rows, expected %d" % (len(rows), expected_rows))
         for row in rows:
             for key in ("frame_ms_median", "frame_ms_p95", "stall_frames_pct"):
                 float(row[key])
-            if row["setting"].startswith("out of core (default)"):
+            if row["setting"].startswith("out of core (default)") or "approximate" in row["setting"]:
                 float(row["speedup_median"])
                 if not 0.0 <= float(row["correct_pct_median"]) <= 100.0:
                     problems.append("correct_pct_median out of range: %s" % row["correct_pct_median"])

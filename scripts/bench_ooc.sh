@@ -13,18 +13,19 @@
 #
 #   scripts/bench_ooc.sh                      # 20M-triangle plant, both paths, whole paths
 #   scripts/bench_ooc.sh --small              # quick check: 300k triangles, 20 frames, 320x256 tiles,
-#                                             # 64 MiB cache and GPU arena
+#                                             # 64 MiB cache and GPU arena, PLP budget 20000
 #   scripts/bench_ooc.sh --triangles 5000000 --frames 100 --server-args "--cache-mb 128"
 #
 # Options (after --small, which only sets defaults, any of them may follow):
 #   --triangles N  --seed S  --dataset DIR  --wall FILE  --paths interior,exterior
 #   --rate HZ  --frames N  --compare-frames K  --max-fps F  --threshold T
+#   --plp-budget N (triangles per tile of the approximate-visibility run, default 400000; 0: no such run)
 #   --server-args "..."  --out DIR  --check (verify the outputs parse)
 #   --no-build (use the build in ${TESSERA_BUILD_DIR:-build} as it is)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bench=ooc_bench.py
 small_args=(--triangles 300000 --frames 20 --compare-frames 4 --wall "$root/config/wall_2x2_small.json"
-            --server-args "--gpu-mb 64 --cache-mb 64"
+            --server-args "--gpu-mb 64 --cache-mb 64" --plp-budget 20000
             --out "$root/out/bench_ooc_small")
 source "$root/scripts/bench_wrapper.sh" "$@"

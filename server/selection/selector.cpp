@@ -1,7 +1,8 @@
 // The per-tile selection front: hierarchical frustum and normal-cone culling,
 // HLOD refinement by screen-space error (seeds/001 sec. 6.2), a priority
-// front stopped by a triangle budget (PLP, seeds/000 ch. 4.2-4.3.1; priorities
-// in selector_rays.cpp), its conservative continuation with batched
+// front bounded by a triangle budget (PLP, seeds/000 ch. 4.2-4.3.1, filling
+// it by value for cost; priorities in selector_rays.cpp), the conservative
+// continuation of a front stopped at the budget with batched
 // image-space tests (cPLP, ch. 4.3.2), and the fallback to resident geometry.
 // Cost: O(v log v) for v visited nodes, plus O(depth) per draw for the
 // fallback bookkeeping.
@@ -10,6 +11,7 @@
 #include <algorithm>
 #include <cassert>
 #include <chrono>
+#include <limits>
 
 #include "server/selection/normal_cone.h"
 
@@ -59,10 +61,22 @@ LodChoice Selector::lodChoice(std::uint32_t node) {
   return s.lod;
 }
 
+bool Selector::fillsBudget() const {
+  return settings_.visibility == VisibilityMode::kApproximate && settings_.triangle_budget > 0;
+}
+
 float Selector::priority(std::uint32_t node) {
   const LodChoice choice = lodChoice(node);
   const NodeState& s = state(node);
   if (s.ray_hits == 0) return 0.0f;
+  if (fillsBudget()) {
+    // Value for cost: the rays' summed contribution (the node's expected
+    // visible pixels, in rays) per triangle of the wanted level. Refining
+    // draws nothing, so a node that a ray reached refines first.
+    if (choice.action != LodAction::kDraw) return std::numeric_limits<float>::max();
+    const std::uint32_t triangles = h_.nodes[node].levels[choice.level].triangle_count;
+    return s.ray_sum / static_cast<float>(std::max<std::uint32_t>(triangles, 1));
+  }
   if (choice.action != LodAction::kDraw) return s.ray_max;
   // The mean, kept under the maximum that float rounding of the sum might pass.
   return std::min(s.ray_sum / static_cast<float>(s.ray_hits), s.ray_max);
@@ -131,19 +145,23 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
     const LodChoice choice = lodChoice(e.node);
     if (budgeted && choice.action == LodAction::kDraw && !(first_always && stats_.triangles_wanted == 0) &&
         stats_.triangles_wanted + h_.nodes[e.node].levels[choice.level].triangle_count > settings_.triangle_budget) {
-      // PLP stops here; cPLP goes on from this node with image-space tests.
+      stats_.budget_reached = true;
+      if (fillsBudget()) {  // PLP leaves this node out; a smaller one may still fit
+        ++stats_.front_left;
+        continue;
+      }
+      // cPLP goes on from this node with image-space tests.
       e.checked = true;
       front_.push_back(e);
       std::push_heap(front_.begin(), front_.end(), [](const FrontEntry& a, const FrontEntry& b) {
         return lowerInFront(a.priority, a.node, b.priority, b.node);
       });
-      stats_.budget_reached = true;
       break;
     }
     expand(e.node);
   }
   if (settings_.visibility != VisibilityMode::kConservative) {
-    stats_.front_left = front_.size();
+    stats_.front_left += front_.size();
     front_.clear();
   }
 }

@@ -43,17 +43,19 @@ namespace tessera::selection {
 
 enum class VisibilityMode : std::uint8_t {
   kAll,           // no visibility estimate: every node that survives culling, in node order, no budget
-  kApproximate,   // PLP: the front in priority order, stopped by the triangle budget
-  kConservative,  // cPLP: PLP up to the budget, then image-space tests until the front is empty
+  kApproximate,   // PLP: the front in priority order, filling the triangle budget
+  kConservative,  // cPLP: the front in priority order up to the budget, then image-space tests until it is empty
 };
 
 struct SelectionSettings {
   VisibilityMode visibility = VisibilityMode::kApproximate;
   // Triangles of the wanted levels the budgeted front may select; 0: no
-  // limit. The front stops before a node that would exceed it, so the wanted
-  // triangles never do, with one exception: kApproximate always takes its
-  // first drawable node, however large. Ignored by kAll and by the test phase
-  // of kConservative.
+  // limit. The wanted triangles never exceed it, with one exception:
+  // kApproximate always takes its first drawable node, however large.
+  // kApproximate leaves out a node that would exceed it and goes on with the
+  // rest of the front (a smaller node may fit); kConservative stops there
+  // and tests the rest. Ignored by kAll and by the test phase of
+  // kConservative.
   std::uint64_t triangle_budget = 0;
   bool frustum_culling = true;
   bool cone_culling = false;   // only for one-sided scenes
@@ -111,7 +113,7 @@ struct SelectionStats {
   std::uint64_t occlusion_batches = 0;
   std::uint64_t near_plane_visible = 0;  // front nodes reaching the near plane: taken as visible untested
   bool budget_reached = false;
-  std::uint64_t front_left = 0;        // nodes the budget left unvisited (kApproximate)
+  std::uint64_t front_left = 0;        // front nodes the budget left out (kApproximate)
   std::uint64_t stalls = 0;            // wanted levels not resident
   std::uint64_t fallback_coarser = 0;  // drawn at a coarser resident level of the same node
   std::uint64_t fallback_ancestor = 0; // an ancestor drawn in place of its subtree
@@ -160,11 +162,13 @@ class Selector {
   const SelectionView& view() const { return view_; }
   const SelectionSettings& settings() const { return settings_; }
 
-  // The front priority of `node` this frame, in [0, 1]: for a node drawn
-  // whole, the mean contribution of the priority rays that reached it; for a
-  // node refined into children, the largest (an upper bound on its
-  // descendants', so the front pops drawn nodes in falling priority); 0 when
-  // no ray reached it or no rays were cast.
+  // The front priority of `node` this frame; 0 when no ray reached it or no
+  // rays were cast. Budgeted kApproximate (PLP fills its budget by value for
+  // cost): for a node drawn whole, the summed contribution of the rays that
+  // reached it per triangle of its wanted level; for a node refined, the
+  // largest float, so the front pops drawn nodes in falling priority. Else,
+  // in [0, 1]: for a node drawn whole, the mean contribution of the rays; for
+  // a node refined, the largest (an upper bound on its descendants').
   float priority(std::uint32_t node);
 
   // The level-of-detail choice for `node` this frame (see lod.h).
@@ -193,6 +197,7 @@ class Selector {
 
   NodeState& state(std::uint32_t node);
   bool coneAway(std::uint32_t node);
+  bool fillsBudget() const;  // budgeted kApproximate
   void push(std::uint32_t node, bool parent_inside);
   FrontEntry pop();
   bool survivesCulling(std::uint32_t node, bool parent_inside);

@@ -12,9 +12,11 @@ differently by the tiles stay correct, see test_stitching.py).
 The budget, 20000 triangles, is about two thirds of the 27-30 k triangles a
 tile's frustum holds along this exterior orbit, where most of the plant is in
 view and little is hidden. iWalk reported a median of 98% correct pixels.
-Measured here: 96.7%, 98.2% and 92.4% on frames 0, 4 and 9 (median 96.7%).
-Checked: every frame at least 88% and the median at least 94%, so a front
-that stops at the budget in a worse order (the priorities ignored) fails.
+Measured here: 98.0%, 99.3% and 99.2% on frames 0, 4 and 9 (median 99.2%);
+a front that stopped at the first node over the budget, in mean ray
+contribution order, gave 96.7%, 98.2% and 92.4%. Checked: every frame at
+least 94% and the median at least 97%, so that front fails, and so does one
+in a worse order (the priorities ignored).
 The same frames with no budget must be correct (100% within the stitching
 tolerance) and the budget must have cut triangles, or the figure means
 nothing."""
@@ -80,8 +82,8 @@ for k in frames:
           "%.2f%% of pixels correct (%.2f%% within one step)" %
           (k, budget, approx[k]["triangles"], full[k]["triangles"], 100 * correct, 100 * exact))
     check(approx[k]["triangles"] < full[k]["triangles"], "frame %d: the budget cut the triangles drawn" % k)
-    check(correct >= 0.88, "frame %d: at least 88%% of pixels correct (%.2f%%)" % (k, 100 * correct))
+    check(correct >= 0.94, "frame %d: at least 94%% of pixels correct (%.2f%%)" % (k, 100 * correct))
 median = statistics.median(shares)
 print("approximate visibility, budget %d triangles per tile: median %.2f%% correct pixels (iWalk: 98%%)" %
       (budget, 100 * median))
-check(median >= 0.94, "median share of correct pixels at least 94%")
+check(median >= 0.97, "median share of correct pixels at least 97%")

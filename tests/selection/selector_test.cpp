@@ -177,65 +177,120 @@ TEST(Selector, AdjacentTilesAgreeAcrossTheirSeams) {
   EXPECT_GT(seamMismatches(h, drawSet(a), drawSet(b), FrustumCuller(cam, right.frustum), teeth), 0);
 }
 
-TEST(Selector, BudgetStopsTheFrontAtAPrefixOfThePriorityOrder) {
-  const dataset::Hierarchy h = testing::makeOctree(box({-64, -64, -64}, {64, 64, 64}), 4, [](dataset::NodeRecord& n, bool leaf) {
+dataset::Hierarchy variedCoverageOctree(int depth) {
+  return testing::makeOctree(box({-64, -64, -64}, {64, 64, 64}), depth, [](dataset::NodeRecord& n, bool leaf) {
     testing::defaultLevels(n, leaf);
     // Coverage that varies from node to node, so priorities do too.
     for (std::size_t k = 0; k < n.visibility.size(); ++k) {
       n.visibility[k] = static_cast<std::uint8_t>(40 + (static_cast<int>(n.box.min.x + n.box.min.y * 3 + k) & 127));
     }
   });
-  const WallConfig wall = grid(2, 2);
-  const Camera cam = cameras({0, 0, 0})[2];
-  const SelectionView view = tileView(wall, cam, 2, 0.004);
-  SelectionSettings s;
-  s.visibility = VisibilityMode::kApproximate;
-  Selector sel(h);
-  sel.begin(view, s);
-  const std::vector<DrawItem> full = sel.draws();
-  ASSERT_GT(full.size(), 20u);
-  EXPECT_FALSE(sel.stats().budget_reached);
-  // Drawn nodes come out in falling priority.
-  for (std::size_t i = 1; i < full.size(); ++i) EXPECT_GE(full[i - 1].priority, full[i].priority);
-  EXPECT_GT(full.front().priority, full.back().priority);
-  // A budget that ends just short of draw k's triangles keeps draws 0..k-1.
-  const std::size_t k = full.size() / 2;
-  std::uint64_t before = 0;
-  for (std::size_t i = 0; i < k; ++i) before += full[i].triangles;
-  s.triangle_budget = before + full[k].triangles - 1;
-  sel.begin(view, s);
-  ASSERT_EQ(sel.draws().size(), k);
-  for (std::size_t i = 0; i < k; ++i) {
-    EXPECT_EQ(sel.draws()[i].node, full[i].node);
-    EXPECT_EQ(sel.draws()[i].level, full[i].level);
-  }
-  EXPECT_EQ(sel.stats().triangles_wanted, before);
-  EXPECT_LE(sel.stats().triangles_wanted, s.triangle_budget);
-  EXPECT_TRUE(sel.stats().budget_reached);
-  EXPECT_GT(sel.stats().front_left, 0u);
-  EXPECT_TRUE(sel.done());
-  // The same selection twice gives the same draws, in the same order.
-  const std::vector<DrawItem> again = sel.draws();
-  sel.begin(view, s);
-  ASSERT_EQ(sel.draws().size(), again.size());
-  for (std::size_t i = 0; i < again.size(); ++i) EXPECT_EQ(sel.draws()[i].node, again[i].node);
 }
 
-TEST(Selector, ABudgetUnderOneNodeStillDrawsTheHighestPriorityNode) {
-  const dataset::Hierarchy h = testing::makeOctree(box({-64, -64, -64}, {64, 64, 64}), 3, [](dataset::NodeRecord& n, bool leaf) {
-    testing::defaultLevels(n, leaf);
-    for (std::size_t k = 0; k < n.visibility.size(); ++k) {
-      n.visibility[k] = static_cast<std::uint8_t>(40 + (static_cast<int>(n.box.min.x + n.box.min.y * 3 + k) & 127));
-    }
-  });
+TEST(Selector, PlpFillsItsBudgetInFallingValuePerTriangle) {
+  const dataset::Hierarchy h = variedCoverageOctree(4);
   const SelectionView view = tileView(grid(2, 2), cameras({0, 0, 0})[2], 2, 0.004);
   SelectionSettings s;
   s.visibility = VisibilityMode::kApproximate;
+  s.triangle_budget = h.total_triangles * 4;  // everything fits, in the budgeted order
+  Selector sel(h);
+  sel.begin(view, s);
+  const std::vector<DrawItem> all = sel.draws();
+  ASSERT_GT(all.size(), 20u);
+  EXPECT_FALSE(sel.stats().budget_reached);
+  for (std::size_t i = 1; i < all.size(); ++i) EXPECT_GE(all[i - 1].priority, all[i].priority);
+  EXPECT_GT(all.front().priority, all.back().priority);
+  // A node k with a smaller one after it, and a budget that ends just short
+  // of k: k is left out and the rest of the front still fills the budget.
+  // (Not the first node, which PLP takes whatever its size.)
+  std::size_t k = 0, j = 0;
+  for (std::size_t a = 1; a < all.size() && j == 0; ++a) {
+    for (std::size_t b = a + 1; b < all.size(); ++b) {
+      if (all[b].triangles < all[a].triangles) {
+        k = a, j = b;
+        break;
+      }
+    }
+  }
+  ASSERT_GT(j, 0u) << "the test scene needs levels of several sizes";
+  std::uint64_t before = 0;
+  for (std::size_t i = 0; i < k; ++i) before += all[i].triangles;
+  s.triangle_budget = before + all[k].triangles - 1;
+  sel.begin(view, s);
+  const std::vector<DrawItem> got = sel.draws();
+  ASSERT_GT(got.size(), k);
+  for (std::size_t i = 0; i < k; ++i) EXPECT_EQ(got[i].node, all[i].node);
+  for (std::size_t i = 1; i < got.size(); ++i) EXPECT_GE(got[i - 1].priority, got[i].priority);
+  EXPECT_LE(sel.stats().triangles_wanted, s.triangle_budget);
+  EXPECT_TRUE(sel.stats().budget_reached);
+  EXPECT_TRUE(sel.done());
+  std::set<std::uint32_t> drawn;
+  for (const DrawItem& d : got) drawn.insert(d.node);
+  EXPECT_EQ(drawn.count(all[k].node), 0u);
+  EXPECT_EQ(drawn.count(all[j].node), 1u);
+  // Filled: every node left out is larger than what the budget has left.
+  const std::uint64_t room = s.triangle_budget - sel.stats().triangles_wanted;
+  std::size_t left_out = 0;
+  for (const DrawItem& d : all) {
+    if (drawn.count(d.node) != 0) continue;
+    ++left_out;
+    EXPECT_GT(d.triangles, room) << "node " << d.node << " would have fit";
+  }
+  EXPECT_EQ(sel.stats().front_left, left_out);
+  // The same selection twice gives the same draws, in the same order.
+  sel.begin(view, s);
+  ASSERT_EQ(sel.draws().size(), got.size());
+  for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(sel.draws()[i].node, got[i].node);
+}
+
+TEST(Selector, PlpTakesTheCheaperOfTwoEquallyVisibleNodesFirst) {
+  // Two 2 m cubes side by side, one priority ray through the middle of each;
+  // the first has ten times the triangles.
+  const dataset::Hierarchy h = testing::makeFlat(
+      box({-3.5, -1, -6}, {3.5, 1, -4}), {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4})},
+      [](dataset::NodeRecord& n, bool) { testing::setLevels(n, {0.0f}, {n.box.min.x < 0 ? 1000u : 100u}); });
+  SelectionView v;
+  v.frustum.left = v.frustum.bottom = -0.1;
+  v.frustum.right = v.frustum.top = 0.1;
+  v.frustum.near_m = v.camera.near_m = 0.1;
+  v.frustum.far_m = v.camera.far_m = 100;
+  v.ray_columns = 2;
+  v.ray_rows = 1;
+  SelectionSettings s;
+  s.visibility = VisibilityMode::kApproximate;
+  Selector sel(h);
+  sel.begin(v, s);  // no budget: mean contributions, a tie broken by node id
+  EXPECT_EQ(sel.priority(1), 1.0f);
+  EXPECT_EQ(sel.priority(2), 1.0f);
+  ASSERT_EQ(sel.draws().size(), 2u);
+  EXPECT_EQ(sel.draws()[0].node, 1u);
+  // A budget for one of them: the one with fewer triangles per ray.
+  s.triangle_budget = 1050;
+  sel.begin(v, s);
+  EXPECT_FLOAT_EQ(sel.priority(1), 1.0f / 1000);
+  EXPECT_FLOAT_EQ(sel.priority(2), 1.0f / 100);
+  ASSERT_EQ(sel.draws().size(), 1u);
+  EXPECT_EQ(sel.draws()[0].node, 2u);
+  EXPECT_EQ(sel.stats().front_left, 1u);
+  s.triangle_budget = 1100;
+  sel.begin(v, s);
+  ASSERT_EQ(sel.draws().size(), 2u);
+  EXPECT_EQ(sel.draws()[0].node, 2u);
+  EXPECT_EQ(sel.draws()[1].node, 1u);
+}
+
+TEST(Selector, ABudgetUnderOneNodeStillDrawsTheHighestPriorityNode) {
+  const dataset::Hierarchy h = variedCoverageOctree(3);
+  const SelectionView view = tileView(grid(2, 2), cameras({0, 0, 0})[2], 2, 0.004);
+  SelectionSettings s;
+  s.visibility = VisibilityMode::kApproximate;
+  s.triangle_budget = h.total_triangles * 4;  // everything fits, in the budgeted order
   Selector sel(h);
   sel.begin(view, s);
   const std::vector<DrawItem> full = sel.draws();
   ASSERT_GT(full.size(), 2u);
   ASSERT_GT(full[0].triangles, 1u);
+  EXPECT_FALSE(sel.stats().budget_reached);
   // PLP: the first node alone, over the budget; nothing after it.
   s.triangle_budget = 1;
   sel.begin(view, s);
@@ -243,10 +298,7 @@ TEST(Selector, ABudgetUnderOneNodeStillDrawsTheHighestPriorityNode) {
   EXPECT_EQ(sel.draws()[0].node, full[0].node);
   EXPECT_EQ(sel.draws()[0].level, full[0].level);
   EXPECT_TRUE(sel.stats().budget_reached);
-  // The next node is still refused when the first fits and the second does not.
-  s.triangle_budget = full[0].triangles + full[1].triangles - 1;
-  sel.begin(view, s);
-  EXPECT_EQ(sel.draws().size(), 1u);
+  EXPECT_EQ(sel.stats().front_left, full.size() - 1);
 }
 
 // Two leaves on the view axis, 2 m cubes at z in [-3, -1] and [-7, -5], and a
