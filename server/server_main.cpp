@@ -438,8 +438,9 @@ int main(int argc, char** argv) {
   group->add_option("--error-px", ds.threshold_px, "Largest projected geometric error on screen, pixels")
       ->check(CLI::Range(0.0, 1e6))->capture_default_str();
   group->add_option("--triangle-budget", ds.triangle_budget,
-                    "Triangles per tile and frame for the PLP front (0: none); with conservative visibility "
-                    "what is drawn before the box tests (0: 500000)")->capture_default_str();
+                    "Triangles per tile and frame: approximate visibility fills it, the most visible per "
+                    "triangle first (0: none); with conservative visibility what is drawn before the box tests "
+                    "(0: 500000)")->capture_default_str();
   group->add_option("--visibility", visibility,
                     "auto (conservative cPLP, occlusion tests dropped if they cull under 5%), conservative, "
                     "approximate (PLP to the triangle budget, no tests), frustum (frustum culling only)")
