@@ -160,10 +160,9 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
     }
     expand(e.node);
   }
-  if (settings_.visibility != VisibilityMode::kConservative) {
-    stats_.front_left += front_.size();
-    front_.clear();
-  }
+  // Only cPLP stops with a front left, for its tests; PLP and kAll take
+  // the front until it is empty.
+  assert(front_.empty() || settings_.visibility == VisibilityMode::kConservative);
 }
 
 bool Selector::survivesCulling(std::uint32_t node, bool parent_inside) {
