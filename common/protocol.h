@@ -28,13 +28,15 @@
 //                   u32 nodes_visible, u32 nodes_drawn, u32 stalls,
 //                   u32 cache_hits, u32 cache_misses, u64 bytes_demand,
 //                   u64 bytes_prefetch, u64 resident_bytes, f32 visibility_ms,
-//                   f32 fetch_wait_ms, f32 cpu_ms                        (116 bytes)
+//                   f32 fetch_wait_ms, f32 cpu_ms,
+//                   then i64 back_pixels                              (124 bytes)
 //                   One per drawn frame. `frame` counts drawn frames, the same
 //                   on every rank; `seq` is the camera drawn.
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
 //                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
 //                   Sent when the link is free; dropped otherwise.
-// Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats.
+// Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
+// 3 adds back_pixels.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -57,7 +59,7 @@
 namespace tessera::proto {
 
 constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
-constexpr std::uint16_t kProtocolVersion = 2;
+constexpr std::uint16_t kProtocolVersion = 3;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
@@ -103,6 +105,9 @@ struct FrameStats {
   float visibility_ms = 0;          // choosing the nodes (culling, LOD, visibility tests)
   float fetch_wait_ms = 0;          // the render loop waiting for geometry
   float cpu_ms = 0;                 // CPU time of the whole server process during this frame (all threads)
+  // Pixels where the frame's back pass found a back face nearest
+  // (--back-faces auto, server/render/back_faces.h); -1: no back pass.
+  std::int64_t back_pixels = -1;
 };
 
 struct Thumbnail {

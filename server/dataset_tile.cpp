@@ -395,6 +395,7 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
   NodeRendererSettings rs;
   rs.arena_bytes = settings.gpu_bytes;
   rs.upload_budget_bytes_per_frame = settings.upload_bytes_per_frame;
+  rs.back_faces = settings.back_faces;
   if (!m.renderer.init(width_px, height_px, rs, error)) return false;
   if (!m.tester.init(error)) return false;
   m.selector = std::make_unique<selection::Selector>(h);
@@ -428,8 +429,9 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
                                     : ": as asked") +
                  "\n";
   }
-  m.choices += std::string("normal-cone culling ") + (s.cone_culling ? "on: as asked (one-sided data)" :
-               "off: the renderer draws both sides of every triangle; turn it on for one-sided data") + "\n";
+  m.choices += std::string("normal-cone culling ") +
+               (s.cone_culling ? "on: as asked (one-sided data)" : "off: turn it on for one-sided data") + "\n";
+  m.choices += backFacesChoice(settings.back_faces) + "\n";
   m.choices += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
                (settings.prefetch ? std::string(settings.predictor == selection::PredictorKind::kQuadratic
                                                     ? "quadratic" : "linear") +
@@ -446,6 +448,7 @@ const dataset::Hierarchy& DatasetTile::hierarchy() const { return impl_->reader.
 std::uint64_t DatasetTile::totalTriangles() const { return impl_->reader.hierarchy().total_triangles; }
 unsigned DatasetTile::framebuffer() const { return impl_->renderer.target().framebuffer; }
 void DatasetTile::finish() { impl_->renderer.finish(); }
+BackFaceFrame DatasetTile::backFaces() const { return impl_->renderer.backFaces(); }
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
 DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms) {
@@ -511,6 +514,8 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
       }
     }
   }
+
+  out.draw_ms += m.renderer.drawBackPass().draw_ms;
 
   const selection::SelectionStats& st = m.selector->stats();
   out.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);

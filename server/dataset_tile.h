@@ -31,6 +31,7 @@
 
 #include "common/camera.h"
 #include "common/image.h"
+#include "server/render/back_faces.h"
 #include "server/render/box_visibility.h"
 #include "server/selection/camera_predictor.h"
 #include "server/selection/selector.h"
@@ -60,7 +61,8 @@ struct DatasetTileSettings {
   AutoSwitch occlusion = AutoSwitch::kAuto;
   bool approximate_only = false;              // PLP without image-space tests (accuracy reported, not guaranteed)
   AutoSwitch lod = AutoSwitch::kAuto;         // kAuto: off when the finest levels fit the budgets
-  bool cone_culling = false;                  // only for one-sided data: the renderer draws both sides
+  bool cone_culling = false;                  // only for one-sided data
+  BackFaces back_faces = BackFaces::kAuto;    // what the renderer does with back faces (back_faces.h)
   BoxTestMethod box_test = BoxTestMethod::kFlagDraw;
   std::size_t box_batch = 256;
   bool prefetch = true;
@@ -99,6 +101,8 @@ class DatasetTile {
   // cap leaves this frame); then draws again with what arrived.
   DatasetFrameStats draw(const selection::SelectionView& view, double time_s, double slack_ms = 0.0);
   void finish();
+  // What the last frame ended by finish() measured of its back faces.
+  BackFaceFrame backFaces() const;
   RgbImage readback();
   unsigned framebuffer() const;
   const dataset::Hierarchy& hierarchy() const;

@@ -14,10 +14,12 @@
 #include <sys/resource.h>
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <thread>
 
@@ -41,6 +43,12 @@ using Clock = std::chrono::steady_clock;
 
 double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The statistics' back_pixels: what the back pass found, -1 without one.
+std::int64_t backPixels(const BackFaceFrame& f) {
+  if (!f.back_pass) return -1;
+  return static_cast<std::int64_t>(std::min<std::uint64_t>(f.pixels, std::numeric_limits<std::int64_t>::max()));
 }
 
 // CPU time of the whole process (every thread: fetches, the GL driver's), ms.
@@ -177,6 +185,9 @@ int run(const Options& opt, int rank, int size) {
   } else if (ok && !renderer.init(width, height, error)) {
     std::fprintf(stderr, "[tile %d] renderer: %s\n", rank, error.c_str());
     ok = false;
+  } else if (ok) {
+    renderer.setBackFaces(opt.dataset.back_faces);
+    if (rank == 0 && !opt.quiet) std::fprintf(stderr, "%s\n", backFacesChoice(opt.dataset.back_faces).c_str());
   }
   if (ok && !out_of_core) {
     // Each rank reads its own copy of the scene (a shared or local path), so
@@ -313,6 +324,7 @@ int run(const Options& opt, int rank, int size) {
         pending.fetch_wait_ms = static_cast<float>(ds.fetch_wait_ms);
         const auto t = Clock::now();
         dataset_tile.finish();
+        pending.back_pixels = backPixels(dataset_tile.backFaces());
         return t;
       }
       const Frustum frustum = tileFrustum(wall, cam.camera, rank);
@@ -324,6 +336,7 @@ int run(const Options& opt, int rank, int size) {
       pending.draw_ms = static_cast<float>(rs.draw_ms);
       const auto t = Clock::now();
       renderer.finish();
+      pending.back_pixels = backPixels(renderer.backFaces());
       return t;
     }();
     if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
@@ -405,6 +418,15 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"config", "headless", "window"}))->capture_default_str();
   app.add_option("--chunk-triangles", opt.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
   app.add_flag("--quiet", opt.quiet, "Print errors only");
+  std::string back_faces = "auto";
+  app.add_option("--back-faces", back_faces,
+                 "Back faces (triangles wound clockwise on screen), in both the in-memory and the out-of-core "
+                 "paths: draw (both sides, any data), cull (closed surfaces seen from outside: about half the "
+                 "rasterization), auto (culled while probe frames, the first " +
+                     std::to_string(kBackFaceProbeFrames) + " and one in " + std::to_string(kBackFaceProbeInterval) +
+                     " after, find none in front of the front faces; drawn on every frame for " +
+                     std::to_string(kBackFaceCalmFrames) + " frames after a probe finds some)")
+      ->check(CLI::IsMember({"auto", "cull", "draw"}))->capture_default_str();
   std::string stall_frames;
   const auto testing = app.add_option_group("testing", "Fault injection, for tests of the wall");
   testing->add_option("--inject-stall-ms", opt.stall_ms,
@@ -492,6 +514,7 @@ int main(int argc, char** argv) {
     opt.stall_first = f;
     opt.stall_count = c;
   }
+  ds.back_faces = *parseBackFaces(back_faces);  // checked by CLI::IsMember
   ds.cache_bytes = static_cast<std::uint64_t>(cache_mb * (1 << 20));
   ds.gpu_bytes = static_cast<std::uint64_t>(gpu_mb * (1 << 20));
   ds.upload_bytes_per_frame = static_cast<std::uint64_t>(upload_mb * (1 << 20));

@@ -8,6 +8,8 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdio>
+#include <optional>
+#include <string_view>
 
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/type_ptr.hpp>
@@ -190,6 +192,62 @@ bool RenderTarget::create(int width_px, int height_px, std::string& error) {
   return true;
 }
 
+void BackFacePolicy::set(BackFaces mode, std::uint64_t tile_pixels) {
+  mode_ = mode;
+  found_pixels_ = static_cast<std::uint64_t>(kBackFaceVisibleShare * static_cast<double>(tile_pixels));
+  frame_ = 0;
+  calm_left_ = 0;
+  pass_drawn_ = false;
+}
+
+bool BackFacePolicy::wantsBackPass() const {
+  if (mode_ != BackFaces::kAuto) return false;
+  return frame_ < kBackFaceProbeFrames || frame_ % kBackFaceProbeInterval == 0 || calm_left_ > 0;
+}
+
+void BackFacePolicy::beginBackPass() {
+  glEnable(GL_CULL_FACE);
+  glCullFace(GL_FRONT);
+  glEnable(GL_BLEND);
+  glBlendFuncSeparate(GL_ONE, GL_ZERO, GL_ZERO, GL_ZERO);  // the fragment's colour, alpha 0
+  pass_drawn_ = true;
+}
+
+void BackFacePolicy::endBackPass() {
+  glDisable(GL_BLEND);
+  glCullFace(GL_BACK);
+}
+
+BackFaceFrame BackFacePolicy::endFrame(std::uint64_t back_pixels) {
+  BackFaceFrame f;
+  if (pass_drawn_) {
+    f.back_pass = true;
+    f.pixels = back_pixels;
+    if (back_pixels > found_pixels_) {
+      calm_left_ = kBackFaceCalmFrames;
+    } else if (calm_left_ > 0) {
+      --calm_left_;
+    }
+  }
+  pass_drawn_ = false;
+  ++frame_;
+  return f;
+}
+
+BackFaceFrame RenderTarget::endFrame() {
+  glFinish();
+  std::uint64_t marked = 0;
+  if (back_faces_.backPassDrawn()) {
+    readback_rgba_.resize(static_cast<std::size_t>(width_) * static_cast<std::size_t>(height_) * 4);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, framebuffer_);
+    glPixelStorei(GL_PACK_ALIGNMENT, 1);
+    glBindBuffer(GL_PIXEL_PACK_BUFFER, 0);
+    glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, readback_rgba_.data());
+    for (std::size_t i = 3; i < readback_rgba_.size(); i += 4) marked += readback_rgba_[i] == 0;
+  }
+  return back_faces_.endFrame(marked);
+}
+
 void RenderTarget::release() {
   if (framebuffer_ != 0) glDeleteFramebuffers(1, &framebuffer_);
   if (color_buffer_ != 0) glDeleteRenderbuffers(1, &color_buffer_);
@@ -202,7 +260,13 @@ void RenderTarget::bindForDrawing() {
   glViewport(0, 0, width_, height_);
   glDisable(GL_SCISSOR_TEST);
   glDisable(GL_BLEND);
-  glDisable(GL_CULL_FACE);  // meshes may have inconsistent winding
+  if (back_faces_.cullsMainPass()) {
+    glEnable(GL_CULL_FACE);
+  } else {
+    glDisable(GL_CULL_FACE);
+  }
+  glCullFace(GL_BACK);
+  glFrontFace(GL_CCW);
   glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
   glDepthMask(GL_TRUE);
   glClipControl(GL_LOWER_LEFT, GL_ZERO_TO_ONE);
@@ -240,3 +304,38 @@ RgbImage RenderTarget::readback() {
 }
 
 }  // namespace tessera::gl
+
+namespace tessera {
+
+const char* backFacesName(BackFaces mode) {
+  switch (mode) {
+    case BackFaces::kDraw: return "draw";
+    case BackFaces::kCull: return "cull";
+    case BackFaces::kAuto: return "auto";
+  }
+  return "unknown";
+}
+
+std::optional<BackFaces> parseBackFaces(std::string_view name) {
+  for (BackFaces m : {BackFaces::kDraw, BackFaces::kCull, BackFaces::kAuto}) {
+    if (name == backFacesName(m)) return m;
+  }
+  return std::nullopt;
+}
+
+std::string backFacesChoice(BackFaces mode) {
+  switch (mode) {
+    case BackFaces::kDraw: return "back faces drawn: as asked";
+    case BackFaces::kCull: return "back faces culled: as asked (closed surfaces seen from outside)";
+    case BackFaces::kAuto: break;
+  }
+  char line[320];
+  std::snprintf(line, sizeof line,
+                "back faces culled while measurements find none in front of the front faces: a back pass on "
+                "the first %d frames and one in %d after counts them, and is drawn on every frame for %d "
+                "frames after it finds more than %.2f%% of the tile's pixels",
+                kBackFaceProbeFrames, kBackFaceProbeInterval, kBackFaceCalmFrames, 100.0 * kBackFaceVisibleShare);
+  return line;
+}
+
+}  // namespace tessera

@@ -18,6 +18,7 @@
 
 #include "common/image.h"
 #include "common/mesh.h"
+#include "server/render/back_faces.h"
 
 namespace tessera::gl {
 
@@ -62,6 +63,37 @@ void setLitTransform(GLuint program, const glm::dmat4& projection, const glm::dm
 // buffer bound yet). The caller owns it (glDeleteVertexArrays).
 GLuint createPackedVertexArray();
 
+// How a renderer's passes treat back faces (back_faces.h): whether the main
+// pass culls them, and for kAuto the schedule of probe frames and what they
+// found.
+class BackFacePolicy {
+ public:
+  // `tile_pixels` sets what counts as back faces found (kBackFaceVisibleShare
+  // of them). Starts the probe schedule again.
+  void set(BackFaces mode, std::uint64_t tile_pixels);
+  BackFaces mode() const { return mode_; }
+  bool cullsMainPass() const { return mode_ != BackFaces::kDraw; }
+  // kAuto on a probe frame, or while a recent probe found back faces.
+  bool wantsBackPass() const;
+  // Around the back pass's draws, after RenderTarget::bindForDrawing():
+  // culls front faces instead (the depth test stays GL_GREATER with writes,
+  // so only back faces nearer than everything drawn before pass) and writes
+  // alpha 0 where they do (every other pass writes 1).
+  void beginBackPass();
+  void endBackPass();
+  bool backPassDrawn() const { return pass_drawn_; }
+  // This frame's figures, given the pixels the back pass marked; the next
+  // call to wantsBackPass() is about the next frame.
+  BackFaceFrame endFrame(std::uint64_t back_pixels);
+
+ private:
+  BackFaces mode_ = BackFaces::kDraw;
+  std::uint64_t found_pixels_ = 0;  // more than this is "back faces found"
+  std::uint64_t frame_ = 0;
+  int calm_left_ = 0;  // frames the back pass is still drawn after the last probe that found back faces
+  bool pass_drawn_ = false;
+};
+
 // The offscreen framebuffer every renderer draws into.
 class RenderTarget {
  public:
@@ -75,11 +107,17 @@ class RenderTarget {
   bool create(int width_px, int height_px, std::string& error);
   void release();
   // Binds the FBO for drawing with the renderers' fixed state (no blending,
-  // no face culling, reversed-Z GL_GREATER with ZERO_TO_ONE clip depth) and
-  // clears colour to kBackground and depth to 0 (the far plane).
+  // back faces culled as backFaces() says, counter-clockwise front faces,
+  // reversed-Z GL_GREATER with ZERO_TO_ONE clip depth) and clears colour to
+  // kBackground and depth to 0 (the far plane).
   void beginFrame();
   // Binds the FBO and sets that state without clearing.
   void bindForDrawing();
+  BackFacePolicy& backFaces() { return back_faces_; }
+  const BackFacePolicy& backFaces() const { return back_faces_; }
+  // glFinish, then the frame's back faces: with a back pass, the pixels it
+  // marked are counted in a readback of the colour buffer.
+  BackFaceFrame endFrame();
   // glFinish, then the colour buffer, rows top to bottom.
   RgbImage readback();
 
@@ -91,6 +129,7 @@ class RenderTarget {
   int width_ = 0, height_ = 0;
   GLuint framebuffer_ = 0, color_buffer_ = 0, depth_buffer_ = 0;
   std::vector<std::uint8_t> readback_rgba_;
+  BackFacePolicy back_faces_;
 };
 
 }  // namespace tessera::gl

@@ -71,8 +71,43 @@ struct NodeRenderer::Impl {
   // Fixed by beginFrame().
   Camera camera_;
   glm::dmat4 projection_{1.0}, view_rotation_{1.0};
+  // The levels drawn since beginFrame(), for the back pass; the frame is
+  // open from beginFrame() until finish() or readback().
+  std::vector<NodeKey> frame_keys_;
+  bool frame_open_ = false, back_pass_done_ = false;
+  BackFaceFrame last_back_faces_;
 
   ~Impl() { releaseGl(); }
+
+  // Draws the resident levels among `keys` with the state already set.
+  void drawLevels(std::span<const NodeKey> keys, NodeDrawStats& stats, std::vector<NodeKey>* drawn) {
+    glUseProgram(program_);
+    glBindVertexArray(vertex_array_);
+    for (const NodeKey& key : keys) {
+      const auto found = levels_.find(key);
+      if (found == levels_.end() || !found->second.resident()) {
+        ++stats.levels_not_resident;
+        continue;
+      }
+      const Level& level = found->second;
+      gl::setLitTransform(program_, projection_, view_rotation_, level.origin_m, camera_.position);
+      const std::uint64_t first_index_byte = (level.start_unit + level.vertex_count) * kUnitBytes;
+      glDrawElementsBaseVertex(GL_TRIANGLES, static_cast<GLsizei>(level.index_count), GL_UNSIGNED_INT,
+                               reinterpret_cast<const void*>(static_cast<std::uintptr_t>(first_index_byte)),
+                               static_cast<GLint>(level.start_unit));
+      stats.triangles += level.index_count / 3;
+      ++stats.levels_drawn;
+      if (drawn) drawn->push_back(key);
+    }
+    glBindVertexArray(0);
+    glUseProgram(0);
+  }
+
+  void endFrame() {
+    if (!frame_open_) return;
+    last_back_faces_ = target_.endFrame();
+    frame_open_ = false;
+  }
 
   void releaseGl() {
     target_.release();
@@ -146,6 +181,7 @@ bool NodeRenderer::init(int width_px, int height_px, const NodeRendererSettings&
   s.releaseGl();
   s.settings_ = settings;
   if (!s.target_.create(width_px, height_px, error)) return false;
+  s.target_.backFaces().set(settings.back_faces, static_cast<std::uint64_t>(width_px) * height_px);
   if (!gl::createLitProgram(s.program_, error)) return false;
   s.vertex_array_ = gl::createPackedVertexArray();
 
@@ -279,6 +315,9 @@ void NodeRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.projection_ = projectionReversedZ(frustum);
   s.view_rotation_ = viewRotation(camera);
   s.target_.beginFrame();
+  s.frame_keys_.clear();
+  s.frame_open_ = true;
+  s.back_pass_done_ = false;
 }
 
 NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
@@ -288,33 +327,35 @@ NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
   NodeDrawStats stats;
   // Other passes (box tests) change state between draws of one frame.
   s.target_.bindForDrawing();
-  glUseProgram(s.program_);
-  glBindVertexArray(s.vertex_array_);
-  for (const NodeKey& key : keys) {
-    const auto found = s.levels_.find(key);
-    if (found == s.levels_.end() || !found->second.resident()) {
-      ++stats.levels_not_resident;
-      continue;
-    }
-    const Impl::Level& level = found->second;
-    gl::setLitTransform(s.program_, s.projection_, s.view_rotation_, level.origin_m, s.camera_.position);
-    const std::uint64_t first_index_byte = (level.start_unit + level.vertex_count) * kUnitBytes;
-    glDrawElementsBaseVertex(GL_TRIANGLES, static_cast<GLsizei>(level.index_count), GL_UNSIGNED_INT,
-                             reinterpret_cast<const void*>(static_cast<std::uintptr_t>(first_index_byte)),
-                             static_cast<GLint>(level.start_unit));
-    stats.triangles += level.index_count / 3;
-    ++stats.levels_drawn;
-  }
-  glBindVertexArray(0);
-  glUseProgram(0);
+  s.drawLevels(keys, stats, &s.frame_keys_);
   stats.draw_ms = millisecondsSince(start);
   return stats;
 }
 
-void NodeRenderer::finish() { glFinish(); }
+NodeDrawStats NodeRenderer::drawBackPass() {
+  Impl& s = *impl_;
+  NodeDrawStats stats;
+  if (!s.frame_open_ || s.back_pass_done_ || !s.target_.backFaces().wantsBackPass()) return stats;
+  const auto start = std::chrono::steady_clock::now();
+  s.back_pass_done_ = true;
+  s.target_.bindForDrawing();
+  s.target_.backFaces().beginBackPass();
+  s.drawLevels(s.frame_keys_, stats, nullptr);
+  s.target_.backFaces().endBackPass();
+  stats.draw_ms = millisecondsSince(start);
+  return stats;
+}
+
+BackFaceFrame NodeRenderer::backFaces() const { return impl_->last_back_faces_; }
+
+void NodeRenderer::finish() {
+  drawBackPass();
+  impl_->endFrame();
+}
 
 RgbImage NodeRenderer::readback() {
   assert(impl_->target_.framebuffer() != 0 && "NodeRenderer::init() must succeed before readback()");
+  finish();
   return impl_->target_.readback();
 }
 

@@ -28,6 +28,7 @@
 #include "common/camera.h"
 #include "common/dataset/payload_codec.h"
 #include "common/image.h"
+#include "server/render/back_faces.h"
 
 namespace tessera {
 
@@ -45,6 +46,8 @@ struct NodeRendererSettings {
   // a larger level is spread over several frames and is drawable only once
   // complete. 0: no limit.
   std::uint64_t upload_budget_bytes_per_frame = 8ull << 20;
+  // Back faces of every level drawn (back_faces.h).
+  BackFaces back_faces = BackFaces::kDraw;
 };
 
 enum class UploadResult {
@@ -124,9 +127,16 @@ class NodeRenderer {
   // culling here: the caller has chosen what to draw. May be called several
   // times per frame (cPLP draws, tests boxes, draws again).
   NodeDrawStats draw(std::span<const NodeKey> keys);
-  // Waits for the GPU (glFinish).
+  // With BackFaces::kAuto on a probe frame, draws the back faces of every
+  // level draw() drew since beginFrame() (back_faces.h); otherwise nothing.
+  // Once per frame, after its last draw(): finish() and readback() call it
+  // when the caller has not.
+  NodeDrawStats drawBackPass();
+  // Ends the frame: the back pass if due, then waits for the GPU (glFinish).
   void finish();
-  // The framebuffer contents, rows top to bottom (glFinish first).
+  // What the last frame ended by finish() measured of its back faces.
+  BackFaceFrame backFaces() const;
+  // The framebuffer contents, rows top to bottom (finish() first).
   RgbImage readback();
   RenderTargetView target() const;
   int width() const;

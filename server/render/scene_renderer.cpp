@@ -57,6 +57,37 @@ struct SceneRenderer::Impl {
   GLuint program_ = 0, vertex_array_ = 0, vertex_buffer_ = 0, index_buffer_ = 0;
   std::vector<ChunkRecord> chunks_;
   std::vector<Visible> visible_;  // reused by every draw()
+  bool frame_open_ = false;       // from draw() to finish() or readback()
+  BackFaceFrame last_back_faces_;
+
+  // The visible chunks, with the state already set.
+  void drawVisible(const Camera& camera, const Frustum& frustum, RenderStats* stats) {
+    glUseProgram(program_);
+    glBindVertexArray(vertex_array_);
+    const glm::dmat4 projection = projectionReversedZ(frustum);
+    const glm::dmat4 view_rotation = viewRotation(camera);
+    for (const Visible& v : visible_) {
+      const ChunkRecord& chunk = chunks_[v.chunk];
+      // Relative to the eye: the large world coordinates cancel in double, and
+      // only the small (origin - eye) translation reaches float.
+      gl::setLitTransform(program_, projection, view_rotation, chunk.center, camera.position);
+      glDrawElementsBaseVertex(GL_TRIANGLES, chunk.index_count, GL_UNSIGNED_INT,
+                               reinterpret_cast<const void*>(chunk.first_index * sizeof(std::uint32_t)),
+                               chunk.base_vertex);
+      if (stats) {
+        stats->triangles += static_cast<std::uint64_t>(chunk.index_count / 3);
+        ++stats->chunks_drawn;
+      }
+    }
+    glBindVertexArray(0);
+    glUseProgram(0);
+  }
+
+  void endFrame() {
+    if (!frame_open_) return;
+    last_back_faces_ = target_.endFrame();
+    frame_open_ = false;
+  }
 
   ~Impl() {
     releaseMesh();
@@ -214,32 +245,32 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   stats.cull_ms = millisecondsSince(cull_start);
 
   const auto draw_start = std::chrono::steady_clock::now();
+  s.endFrame();  // a frame nobody finished
   s.target_.beginFrame();
-  glUseProgram(s.program_);
-  glBindVertexArray(s.vertex_array_);
-  const glm::dmat4 projection = projectionReversedZ(frustum);
-  for (const Impl::Visible& v : s.visible_) {
-    const Impl::ChunkRecord& chunk = s.chunks_[v.chunk];
-    // Relative to the eye: the large world coordinates cancel in double, and
-    // only the small (origin - eye) translation reaches float.
-    gl::setLitTransform(s.program_, projection, view_rotation, chunk.center, camera.position);
-    glDrawElementsBaseVertex(GL_TRIANGLES, chunk.index_count, GL_UNSIGNED_INT,
-                             reinterpret_cast<const void*>(chunk.first_index * sizeof(std::uint32_t)),
-                             chunk.base_vertex);
-    stats.triangles += static_cast<std::uint64_t>(chunk.index_count / 3);
-    ++stats.chunks_drawn;
+  s.frame_open_ = true;
+  s.drawVisible(camera, frustum, &stats);
+  if (s.target_.backFaces().wantsBackPass()) {
+    s.target_.backFaces().beginBackPass();
+    s.drawVisible(camera, frustum, nullptr);
+    s.target_.backFaces().endBackPass();
   }
-  glBindVertexArray(0);
-  glUseProgram(0);
   stats.draw_ms = millisecondsSince(draw_start);
   return stats;
 }
 
-void SceneRenderer::finish() { glFinish(); }
+void SceneRenderer::setBackFaces(BackFaces mode) {
+  Impl& s = *impl_;
+  s.target_.backFaces().set(mode, static_cast<std::uint64_t>(s.target_.width()) * s.target_.height());
+}
+
+void SceneRenderer::finish() { impl_->endFrame(); }
+
+BackFaceFrame SceneRenderer::backFaces() const { return impl_->last_back_faces_; }
 
 RgbImage SceneRenderer::readback() {
   Impl& s = *impl_;
   assert(s.target_.framebuffer() != 0 && "SceneRenderer::init() must succeed before readback()");
+  s.endFrame();
   return s.target_.readback();
 }
 

@@ -14,6 +14,7 @@
 #include "common/camera.h"
 #include "common/image.h"
 #include "common/mesh.h"
+#include "server/render/back_faces.h"
 
 namespace tessera {
 
@@ -42,9 +43,18 @@ class SceneRenderer {
   // Clears and draws every chunk that may intersect `frustum` (camera space
   // of `camera`). Decisions depend only on the camera and the frustum, so a
   // tile and the whole-wall render agree (invariant 1).
+  // With BackFaces::kAuto on a probe frame, the back pass follows
+  // (back_faces.h).
   RenderStats draw(const Camera& camera, const Frustum& frustum);
-  // Waits for the GPU (glFinish).
+  // What draw() does with back faces; kDraw until set. Starts kAuto's probe
+  // schedule again. After init(): the probe's threshold is a share of the
+  // framebuffer's pixels.
+  void setBackFaces(BackFaces mode);
+  // Ends the frame: waits for the GPU (glFinish).
   void finish();
+  // What the last frame ended by finish() or readback() measured of its
+  // back faces.
+  BackFaceFrame backFaces() const;
   // The FBO contents, rows top to bottom.
   RgbImage readback();
   unsigned framebuffer() const;

@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "common/camera.h"
@@ -270,6 +271,44 @@ TEST_F(NodeRendererTest, NodeFarFromTheOriginRendersAsAtTheOrigin) {
   EXPECT_LE(d.max_error, 1);
   EXPECT_LE(d.pixels_over(0), total / 200);
   EXPECT_LT(test::skyShare(far_away), 0.5);
+}
+
+
+// kAuto's back pass draws the back faces of every level drawn since
+// beginFrame(), over several draw() calls, and its image is kDraw's.
+TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
+  Mesh box, quad;
+  test::addBox(box, {-1.2, -0.5, -7.0}, {-0.2, 0.5, -6.0}, {200, 80, 40, 255});
+  test::addQuadZ(quad, {0.6, 0.0, -6.5}, 0.6, 0.6, {40, 90, 200, 255});
+  for (std::size_t t = 0; t < quad.indices.size(); t += 3) std::swap(quad.indices[t + 1], quad.indices[t + 2]);
+  const Camera camera = test::cameraLookingDownZ({0.0, 0.2, 0.0}, 0.1, 100.0, 40.0);
+  const Frustum frustum = test::symmetricFrustum(camera, 64.0 / 48.0);
+  const NodeKey box_key{1, 0}, quad_key{2, 0};
+  const auto render = [&](BackFaces mode, BackFaceFrame* measured) {
+    NodeRenderer renderer;
+    std::string error;
+    NodeRendererSettings settings;
+    settings.back_faces = mode;
+    EXPECT_TRUE(renderer.init(64, 48, settings, error)) << error;
+    renderer.upload(box_key, {-0.7, 0.0, -6.5}, geometryOf(box, {-0.7, 0.0, -6.5}));
+    renderer.upload(quad_key, {0.6, 0.0, -6.5}, geometryOf(quad, {0.6, 0.0, -6.5}));
+    renderer.pumpUploads(0);
+    renderer.beginFrame(camera, frustum);
+    renderer.draw(std::span<const NodeKey>(&box_key, 1));
+    renderer.draw(std::span<const NodeKey>(&quad_key, 1));
+    renderer.finish();
+    if (measured) *measured = renderer.backFaces();
+    return renderer.readback();
+  };
+  const RgbImage both = render(BackFaces::kDraw, nullptr);
+  const RgbImage culled = render(BackFaces::kCull, nullptr);
+  BackFaceFrame measured;
+  const RgbImage automatic = render(BackFaces::kAuto, &measured);
+  const long long quad_pixels = test::difference(culled, both).pixels_over(0);
+  EXPECT_GT(quad_pixels, 100) << "the reversed quad is drawn with kDraw only";
+  EXPECT_EQ(test::difference(automatic, both).pixels_over(0), 0);
+  EXPECT_TRUE(measured.back_pass);
+  EXPECT_EQ(measured.pixels, static_cast<std::uint64_t>(quad_pixels));
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <cstdlib>
 #include <memory>
 #include <string>
+#include <utility>
 
 #include <gtest/gtest.h>
 
@@ -16,6 +17,7 @@
 #include "common/image.h"
 #include "common/image_io.h"
 #include "common/wall.h"
+#include "server/render/back_faces.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
 #include "tests/server/render_test_util.h"
@@ -333,6 +335,101 @@ TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
   }
   EXPECT_LE(diff.pixels_over(0), total / 500);
   EXPECT_LE(diff.pixels_over(1), total / 5000);
+}
+
+
+// Back faces (back_faces.h). The boxes of addBox are wound counter-clockwise
+// seen from outside; a quad whose corners run clockwise seen from the camera
+// is a back face.
+Mesh backFacingQuad(glm::dvec3 center, double half_size, Rgba8 color) {
+  Mesh mesh;
+  addQuadZ(mesh, center, half_size, half_size, color);
+  for (std::size_t t = 0; t < mesh.indices.size(); t += 3) std::swap(mesh.indices[t + 1], mesh.indices[t + 2]);
+  return mesh;
+}
+
+long long pixelsNotSky(const RgbImage& image) {
+  long long n = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) n += !isSky(pixel(image, x, y));
+  }
+  return n;
+}
+
+TEST_F(SceneRendererTest, BackFacesCulledOrNotGiveOneImageOfClosedBoxes) {
+  Mesh mesh;
+  addBox(mesh, {-1.0, -0.8, -7.0}, {0.2, 0.4, -5.5}, {200, 120, 60, 255});
+  addBox(mesh, {0.1, -0.3, -9.0}, {1.5, 1.2, -6.0}, {60, 160, 90, 255});
+  Camera camera = cameraLookingDownZ({0.6, 1.1, 0.0}, 0.1, 100.0, 40.0);
+  camera.orientation = glm::angleAxis(-0.25, glm::dvec3(1.0, 0.0, 0.0));  // looking down a little: tops show too
+  const Frustum frustum = symmetricFrustum(camera, 4.0 / 3.0);
+  RgbImage images[3];
+  const BackFaces modes[3] = {BackFaces::kDraw, BackFaces::kCull, BackFaces::kAuto};
+  for (int m = 0; m < 3; ++m) {
+    auto renderer = makeRenderer(96, 72);
+    renderer->setMesh(mesh);
+    renderer->setBackFaces(modes[m]);
+    renderer->draw(camera, frustum);
+    images[m] = renderer->readback();
+  }
+  ASSERT_GT(pixelsNotSky(images[0]), 96 * 72 / 10);
+  EXPECT_EQ(difference(images[1], images[0]).pixels_over(0), 0) << "culling changed a closed box";
+  EXPECT_EQ(difference(images[2], images[0]).pixels_over(0), 0);
+}
+
+TEST_F(SceneRendererTest, BackFacesAutoProbesAClosedBoxAndStopsItsBackPass) {
+  Mesh mesh;
+  addBox(mesh, {-1.0, -1.0, -7.0}, {1.0, 1.0, -5.0}, {200, 120, 60, 255});
+  auto renderer = makeRenderer(64, 48);
+  renderer->setMesh(mesh);
+  renderer->setBackFaces(BackFaces::kAuto);
+  const Camera camera = cameraLookingDownZ({0.3, 0.2, 0.0}, 0.1, 100.0, 40.0);
+  for (int frame = 0; frame < 3 * kBackFaceProbeInterval; ++frame) {
+    renderer->draw(camera, symmetricFrustum(camera, 64.0 / 48.0));
+    renderer->finish();
+    const bool probe = frame < kBackFaceProbeFrames || frame % kBackFaceProbeInterval == 0;
+    EXPECT_EQ(renderer->backFaces().back_pass, probe) << "frame " << frame;
+    EXPECT_EQ(renderer->backFaces().pixels, 0u) << "frame " << frame;
+  }
+}
+
+TEST_F(SceneRendererTest, BackFacesAutoDrawsWhatItFindsUntilItIsGone) {
+  const Rgba8 color{220, 90, 40, 255};
+  Mesh mesh = backFacingQuad({0.0, 0.0, -5.0}, 0.5, color);
+  auto culled = makeRenderer(64, 48), both = makeRenderer(64, 48), automatic = makeRenderer(64, 48);
+  for (auto* r : {culled.get(), both.get(), automatic.get()}) r->setMesh(mesh);
+  culled->setBackFaces(BackFaces::kCull);
+  both->setBackFaces(BackFaces::kDraw);
+  automatic->setBackFaces(BackFaces::kAuto);
+  const Camera facing = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 40.0);
+  const Camera past = cameraLookingDownZ({0.0, 0.0, -6.0}, 0.1, 100.0, 40.0);  // the quad is behind it
+  const Frustum frustum = symmetricFrustum(facing, 64.0 / 48.0);
+
+  culled->draw(facing, frustum);
+  EXPECT_EQ(pixelsNotSky(culled->readback()), 0) << "a back face was drawn with kCull";
+  both->draw(facing, frustum);
+  const RgbImage reference = both->readback();
+  const long long quad_pixels = pixelsNotSky(reference);
+  ASSERT_GT(quad_pixels, 100);
+  EXPECT_TRUE(near(pixel(reference, 32, 24), color.r, color.g, color.b, 3));  // Lambert near 1 at the centre
+
+  // Found on frame 0, so drawn every frame the camera sees it, and the image
+  // is kDraw's; then kBackFaceCalmFrames more frames after it left the view.
+  const int seen_until = 2 * kBackFaceProbeInterval + 3;  // past the probe frames
+  for (int frame = 0; frame < seen_until; ++frame) {
+    automatic->draw(facing, frustum);
+    const RgbImage image = automatic->readback();
+    ASSERT_TRUE(automatic->backFaces().back_pass) << "frame " << frame;
+    EXPECT_EQ(automatic->backFaces().pixels, static_cast<std::uint64_t>(quad_pixels)) << "frame " << frame;
+    EXPECT_EQ(difference(image, reference).pixels_over(0), 0) << "frame " << frame;
+  }
+  for (int frame = seen_until; frame < seen_until + 2 * kBackFaceProbeInterval; ++frame) {
+    automatic->draw(past, frustum);
+    automatic->finish();
+    const bool calm = frame < seen_until + kBackFaceCalmFrames;
+    EXPECT_EQ(automatic->backFaces().back_pass, calm || frame % kBackFaceProbeInterval == 0) << "frame " << frame;
+    EXPECT_EQ(automatic->backFaces().pixels, 0u) << "frame " << frame;
+  }
 }
 
 }  // namespace

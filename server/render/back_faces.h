@@ -1,0 +1,52 @@
+// What the renderers do with back faces (triangles wound clockwise on the
+// screen), and what one frame measured of them. Both renderers (SceneRenderer,
+// NodeRenderer) take the same setting, so the in-memory and the out-of-core
+// paths give the same image of the same triangles.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+
+namespace tessera {
+
+enum class BackFaces {
+  // Both sides drawn: right for any data.
+  kDraw,
+  // Culled (GL_CULL_FACE): right for closed surfaces wound counter-clockwise
+  // seen from outside, and twice as cheap to rasterize.
+  kCull,
+  // Culled while a measurement says culling hides next to nothing. On probe
+  // frames (the first kBackFaceProbeFrames, one in kBackFaceProbeInterval
+  // after them, and every frame while a probe finds back faces) a second
+  // pass draws only the back faces, where they are nearer than the front
+  // faces drawn before, marking the pixels it writes (alpha 0). Front pass
+  // plus back pass is the image of drawing both sides, and the marked pixels
+  // are exactly those that culling changes.
+  kAuto,
+};
+
+constexpr int kBackFaceProbeFrames = 4;
+constexpr int kBackFaceProbeInterval = 8;
+// A probe "finds back faces" when they are the nearest surface in more than
+// this share of the tile's pixels; after one does, the back pass is drawn
+// every frame until kBackFaceCalmFrames frames in a row stay at or under it.
+// Measured on the 20M plant's interior walk (2x2 of 1280x1024, 40 frames):
+// drawing everything at the finest level, at most 0.044% of a tile's pixels
+// (median 0.015%) show back faces.
+constexpr double kBackFaceVisibleShare = 1e-3;
+constexpr int kBackFaceCalmFrames = 8;
+
+const char* backFacesName(BackFaces mode);  // "draw", "cull", "auto"
+std::optional<BackFaces> parseBackFaces(std::string_view name);
+// One line for the server's report of its choices: what `mode` does, and why.
+std::string backFacesChoice(BackFaces mode);
+
+// One frame's back faces, for the statistics.
+struct BackFaceFrame {
+  bool back_pass = false;    // the frame was finished by a back pass (kAuto's probe)
+  std::uint64_t pixels = 0;  // pixels where a back face is the nearest surface (back_pass only)
+};
+
+}  // namespace tessera
