@@ -18,12 +18,15 @@ enum class BackFaces {
   // seen from outside, and twice as cheap to rasterize.
   kCull,
   // Culled while a measurement says culling hides next to nothing. On probe
-  // frames (the first kBackFaceProbeFrames, one in kBackFaceProbeInterval
-  // after them, and every frame while a probe finds back faces) a second
-  // pass draws only the back faces, where they are nearer than the front
-  // faces drawn before, marking the pixels it writes (alpha 0). Front pass
-  // plus back pass is the image of drawing both sides, and the marked pixels
-  // are exactly those that culling changes.
+  // frames (the first kBackFaceProbeFrames, then one in
+  // kBackFaceProbeInterval) a second pass rasterizes only the back faces,
+  // where they are nearer than the front faces drawn before, and marks the
+  // pixels they cover (alpha 0): exactly the pixels that culling changes.
+  // When a probe finds more than kBackFaceVisibleShare of the tile, the pass
+  // draws them (front pass plus back pass is the image of drawing both
+  // sides) on every frame until kBackFaceCalmFrames frames in a row find no
+  // more than that. A probe that finds less only counts: the image of a
+  // camera is the same on probe frames and between them.
   kAuto,
 };
 
@@ -45,7 +48,9 @@ std::string backFacesChoice(BackFaces mode);
 
 // One frame's back faces, for the statistics.
 struct BackFaceFrame {
-  bool back_pass = false;    // the frame was finished by a back pass (kAuto's probe)
+  bool back_pass = false;    // the frame ended with a back pass (kAuto)
+  bool shown = false;        // that pass drew the back faces (else it only counted them)
+  bool found = false;        // more than kBackFaceVisibleShare: the next frames draw them
   std::uint64_t pixels = 0;  // pixels where a back face is the nearest surface (back_pass only)
 };
 

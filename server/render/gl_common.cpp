@@ -210,20 +210,29 @@ void BackFacePolicy::beginBackPass() {
   glCullFace(GL_FRONT);
   glEnable(GL_BLEND);
   glBlendFuncSeparate(GL_ONE, GL_ZERO, GL_ZERO, GL_ZERO);  // the fragment's colour, alpha 0
+  pass_shows_ = calm_left_ > 0;
+  if (!pass_shows_) {  // a probe that only counts: the image stays the culled one
+    glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_TRUE);
+    glDepthMask(GL_FALSE);
+  }
   pass_drawn_ = true;
 }
 
 void BackFacePolicy::endBackPass() {
   glDisable(GL_BLEND);
   glCullFace(GL_BACK);
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDepthMask(GL_TRUE);
 }
 
 BackFaceFrame BackFacePolicy::endFrame(std::uint64_t back_pixels) {
   BackFaceFrame f;
   if (pass_drawn_) {
     f.back_pass = true;
+    f.shown = pass_shows_;
     f.pixels = back_pixels;
-    if (back_pixels > found_pixels_) {
+    f.found = back_pixels > found_pixels_;
+    if (f.found) {
       calm_left_ = kBackFaceCalmFrames;
     } else if (calm_left_ > 0) {
       --calm_left_;

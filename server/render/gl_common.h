@@ -76,9 +76,11 @@ class BackFacePolicy {
   // kAuto on a probe frame, or while a recent probe found back faces.
   bool wantsBackPass() const;
   // Around the back pass's draws, after RenderTarget::bindForDrawing():
-  // culls front faces instead (the depth test stays GL_GREATER with writes,
-  // so only back faces nearer than everything drawn before pass) and writes
-  // alpha 0 where they do (every other pass writes 1).
+  // culls front faces instead (the depth test stays GL_GREATER, so only back
+  // faces nearer than everything drawn before pass) and writes alpha 0 where
+  // they do (every other pass writes 1). Their colour and depth are written
+  // only while a recent probe found back faces; before that the pass just
+  // counts, and the frame shows the culled image.
   void beginBackPass();
   void endBackPass();
   bool backPassDrawn() const { return pass_drawn_; }
@@ -91,7 +93,7 @@ class BackFacePolicy {
   std::uint64_t found_pixels_ = 0;  // more than this is "back faces found"
   std::uint64_t frame_ = 0;
   int calm_left_ = 0;  // frames the back pass is still drawn after the last probe that found back faces
-  bool pass_drawn_ = false;
+  bool pass_drawn_ = false, pass_shows_ = false;
 };
 
 // The offscreen framebuffer every renderer draws into.

@@ -71,10 +71,10 @@ struct NodeRenderer::Impl {
   // Fixed by beginFrame().
   Camera camera_;
   glm::dmat4 projection_{1.0}, view_rotation_{1.0};
-  // The levels drawn since beginFrame(), for the back pass; the frame is
-  // open from beginFrame() until finish() or readback().
+  // The levels drawn since beginFrame() or the last back pass, for the
+  // next; the frame is open from beginFrame() until finish() or readback().
   std::vector<NodeKey> frame_keys_;
-  bool frame_open_ = false, back_pass_done_ = false;
+  bool frame_open_ = false;
   BackFaceFrame last_back_faces_;
 
   ~Impl() { releaseGl(); }
@@ -317,7 +317,6 @@ void NodeRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.target_.beginFrame();
   s.frame_keys_.clear();
   s.frame_open_ = true;
-  s.back_pass_done_ = false;
 }
 
 NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
@@ -335,18 +334,29 @@ NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
 NodeDrawStats NodeRenderer::drawBackPass() {
   Impl& s = *impl_;
   NodeDrawStats stats;
-  if (!s.frame_open_ || s.back_pass_done_ || !s.target_.backFaces().wantsBackPass()) return stats;
+  if (!s.frame_open_ || s.frame_keys_.empty() || !s.target_.backFaces().wantsBackPass()) return stats;
   const auto start = std::chrono::steady_clock::now();
-  s.back_pass_done_ = true;
   s.target_.bindForDrawing();
   s.target_.backFaces().beginBackPass();
   s.drawLevels(s.frame_keys_, stats, nullptr);
   s.target_.backFaces().endBackPass();
+  s.frame_keys_.clear();
   stats.draw_ms = millisecondsSince(start);
   return stats;
 }
 
 BackFaceFrame NodeRenderer::backFaces() const { return impl_->last_back_faces_; }
+
+void NodeRenderer::setBackFaces(BackFaces mode) {
+  Impl& s = *impl_;
+  s.settings_.back_faces = mode;
+  s.target_.backFaces().set(mode, static_cast<std::uint64_t>(s.target_.width()) * s.target_.height());
+}
+
+void NodeRenderer::endPass() {
+  drawBackPass();
+  glFinish();
+}
 
 void NodeRenderer::finish() {
   drawBackPass();

@@ -128,14 +128,21 @@ class NodeRenderer {
   // times per frame (cPLP draws, tests boxes, draws again).
   NodeDrawStats draw(std::span<const NodeKey> keys);
   // With BackFaces::kAuto on a probe frame, draws the back faces of every
-  // level draw() drew since beginFrame() (back_faces.h); otherwise nothing.
-  // Once per frame, after its last draw(): finish() and readback() call it
-  // when the caller has not.
+  // level draw() drew since beginFrame() or the last back pass
+  // (back_faces.h); otherwise nothing. After the frame's last draw():
+  // endPass() and finish() call it too.
   NodeDrawStats drawBackPass();
+  // The back pass if due, then waits for the GPU (glFinish) without ending
+  // the frame: before the arena is rewritten for more levels of the same
+  // frame (the depth buffer carries over).
+  void endPass();
   // Ends the frame: the back pass if due, then waits for the GPU (glFinish).
   void finish();
   // What the last frame ended by finish() measured of its back faces.
   BackFaceFrame backFaces() const;
+  // Replaces NodeRendererSettings::back_faces; starts kAuto's probe schedule
+  // again.
+  void setBackFaces(BackFaces mode);
   // The framebuffer contents, rows top to bottom (finish() first).
   RgbImage readback();
   RenderTargetView target() const;

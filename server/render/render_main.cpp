@@ -80,7 +80,15 @@ struct Options {
   std::uint64_t arena_mib = 512;
   std::optional<double> lod_error_px;
   bool skip_bad = false;
+  std::string back_faces = "auto";
 };
+
+// What an image's back faces came to, for the report line.
+std::string backFacesText(BackFaces mode, const BackFaceFrame& f) {
+  if (mode != BackFaces::kAuto) return std::string("back faces ") + (mode == BackFaces::kCull ? "culled" : "drawn");
+  return std::string("back faces ") + (f.found ? "drawn" : "culled") + " (nearest in " + std::to_string(f.pixels) +
+         " pixels)";
+}
 
 struct DatasetFrame {
   std::uint64_t triangles = 0;
@@ -196,7 +204,7 @@ void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& rende
     frame.levels_drawn += stats.levels_drawn;
     ++frame.passes;
     if (next < keys.size()) {
-      renderer.finish();  // the arena is rewritten next; let this pass rasterize first
+      renderer.endPass();  // the arena is rewritten next; let this pass rasterize first
       renderer.releaseAll();
     }
   }
@@ -307,6 +315,12 @@ int run(int argc, char** argv) {
                "without it, as a tile server does with nothing coarser resident (default: exit with 1)")
       ->needs(dataset_opt)
       ->group("Dataset");
+  app.add_option("--back-faces", opt.back_faces,
+                 "as tessera-server's option: draw, cull, or auto (the image a tile server shows once its\n"
+                 "probe has measured this view: culled unless back faces are nearest in more than " +
+                     std::to_string(100.0 * kBackFaceVisibleShare).substr(0, 4) + "% of the pixels)")
+      ->check(CLI::IsMember({"auto", "cull", "draw"}))
+      ->capture_default_str();
   app.add_option("--output", opt.output, "image file to write (.png, .exr, ...)")->required();
 
   try {
@@ -378,6 +392,7 @@ int run(int argc, char** argv) {
     frustum = pixelRectFrustum(wall, camera, 0, 0, width, height);
   }
 
+  const BackFaces back_faces = *parseBackFaces(opt.back_faces);  // checked by CLI::IsMember
   // The context first, so that a missing EGL fails before a long scene load.
   std::unique_ptr<Platform> platform = makeHeadlessPlatform();
   std::string error;
@@ -403,16 +418,23 @@ int run(int argc, char** argv) {
     }
     DatasetFrame frame;
     double frame_ms = 0.0;
+    BackFaceFrame back;
     for (int i = 0; i < opt.repeat; ++i) {
-      const auto frame_start = std::chrono::steady_clock::now();
-      frame = DatasetFrame{};
-      const std::vector<NodeKey> keys =
-          opt.lod_error_px ? lodLevels(reader.hierarchy(), wall, camera, frustum, *opt.lod_error_px, frame)
-                           : finestLeaves(reader.hierarchy(), camera, frustum, frame);
-      drawDatasetLevels(reader, nodes, camera, frustum, keys, opt.skip_bad, frame);
-      nodes.finish();
-      frame_ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+      nodes.setBackFaces(back_faces);
+      // kAuto: a second frame when the first one's probe found back faces.
+      for (int attempt = 0; attempt < 2; ++attempt) {
+        const auto frame_start = std::chrono::steady_clock::now();
+        frame = DatasetFrame{};
+        const std::vector<NodeKey> keys =
+            opt.lod_error_px ? lodLevels(reader.hierarchy(), wall, camera, frustum, *opt.lod_error_px, frame)
+                             : finestLeaves(reader.hierarchy(), camera, frustum, frame);
+        drawDatasetLevels(reader, nodes, camera, frustum, keys, opt.skip_bad, frame);
+        nodes.finish();
+        frame_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+        if (attempt == 0) back = nodes.backFaces();
+        if (!back.found) break;
+      }
     }
     if (!writeImage(opt.output, nodes.readback(), error)) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
@@ -431,6 +453,7 @@ int run(int argc, char** argv) {
     }
     drawn_text = buffer;
     if (frame.skipped_bad > 0) drawn_text += ", " + std::to_string(frame.skipped_bad) + " bad payloads left out";
+    drawn_text += ", " + backFacesText(back_faces, back);
     std::printf(
         "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%s, %u pass%s, %.1f MB read), "
         "frame with reads %.1f ms -> %s\n",
@@ -472,12 +495,18 @@ int run(int argc, char** argv) {
 
   RenderStats stats;
   double frame_ms = 0.0;
+  BackFaceFrame back;
   for (int i = 0; i < opt.repeat; ++i) {
-    const auto frame_start = std::chrono::steady_clock::now();
-    stats = renderer.draw(camera, frustum);
-    renderer.finish();
-    frame_ms =
-        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+    renderer.setBackFaces(back_faces);
+    for (int attempt = 0; attempt < 2; ++attempt) {  // as for a dataset
+      const auto frame_start = std::chrono::steady_clock::now();
+      stats = renderer.draw(camera, frustum);
+      renderer.finish();
+      frame_ms =
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+      if (attempt == 0) back = renderer.backFaces();
+      if (!back.found) break;
+    }
   }
   const RgbImage image = renderer.readback();
   if (!writeImage(opt.output, image, error)) {
@@ -486,10 +515,11 @@ int run(int argc, char** argv) {
   }
 
   std::printf(
-      "tessera-render: %s %dx%d, %s; %s; %llu triangles drawn (%u of %u chunks), cull %.2f ms, "
+      "tessera-render: %s %dx%d, %s; %s; %llu triangles drawn (%u of %u chunks, %s), cull %.2f ms, "
       "frame %.1f ms (%.2f M triangles/s), scene load and upload %.0f ms -> %s\n",
       what.c_str(), width, height, camera_text.c_str(), scene_text.c_str(),
       static_cast<unsigned long long>(stats.triangles), stats.chunks_drawn, stats.chunks_total,
+      backFacesText(back_faces, back).c_str(),
       stats.cull_ms, frame_ms, frame_ms > 0.0 ? stats.triangles / frame_ms * 1e-3 : 0.0, load_ms,
       opt.output.c_str());
   return 0;

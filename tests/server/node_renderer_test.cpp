@@ -274,8 +274,9 @@ TEST_F(NodeRendererTest, NodeFarFromTheOriginRendersAsAtTheOrigin) {
 }
 
 
-// kAuto's back pass draws the back faces of every level drawn since
-// beginFrame(), over several draw() calls, and its image is kDraw's.
+// kAuto's back pass covers every level drawn since beginFrame(), over
+// several draw() calls: the first frame's probe counts the back faces, and
+// the next frame draws them, so its image is kDraw's.
 TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
   Mesh box, quad;
   test::addBox(box, {-1.2, -0.5, -7.0}, {-0.2, 0.5, -6.0}, {200, 80, 40, 255});
@@ -284,7 +285,7 @@ TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
   const Camera camera = test::cameraLookingDownZ({0.0, 0.2, 0.0}, 0.1, 100.0, 40.0);
   const Frustum frustum = test::symmetricFrustum(camera, 64.0 / 48.0);
   const NodeKey box_key{1, 0}, quad_key{2, 0};
-  const auto render = [&](BackFaces mode, BackFaceFrame* measured) {
+  const auto render = [&](BackFaces mode, int frames, BackFaceFrame* measured) {
     NodeRenderer renderer;
     std::string error;
     NodeRendererSettings settings;
@@ -293,22 +294,31 @@ TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
     renderer.upload(box_key, {-0.7, 0.0, -6.5}, geometryOf(box, {-0.7, 0.0, -6.5}));
     renderer.upload(quad_key, {0.6, 0.0, -6.5}, geometryOf(quad, {0.6, 0.0, -6.5}));
     renderer.pumpUploads(0);
-    renderer.beginFrame(camera, frustum);
-    renderer.draw(std::span<const NodeKey>(&box_key, 1));
-    renderer.draw(std::span<const NodeKey>(&quad_key, 1));
-    renderer.finish();
-    if (measured) *measured = renderer.backFaces();
-    return renderer.readback();
+    RgbImage image;
+    for (int f = 0; f < frames; ++f) {
+      renderer.beginFrame(camera, frustum);
+      renderer.draw(std::span<const NodeKey>(&box_key, 1));
+      renderer.draw(std::span<const NodeKey>(&quad_key, 1));
+      renderer.finish();
+      if (measured) measured[f] = renderer.backFaces();
+      image = renderer.readback();
+    }
+    return image;
   };
-  const RgbImage both = render(BackFaces::kDraw, nullptr);
-  const RgbImage culled = render(BackFaces::kCull, nullptr);
-  BackFaceFrame measured;
-  const RgbImage automatic = render(BackFaces::kAuto, &measured);
+  const RgbImage both = render(BackFaces::kDraw, 1, nullptr);
+  const RgbImage culled = render(BackFaces::kCull, 1, nullptr);
+  BackFaceFrame measured[2];
+  const RgbImage automatic = render(BackFaces::kAuto, 2, measured);
   const long long quad_pixels = test::difference(culled, both).pixels_over(0);
   EXPECT_GT(quad_pixels, 100) << "the reversed quad is drawn with kDraw only";
   EXPECT_EQ(test::difference(automatic, both).pixels_over(0), 0);
-  EXPECT_TRUE(measured.back_pass);
-  EXPECT_EQ(measured.pixels, static_cast<std::uint64_t>(quad_pixels));
+  for (const BackFaceFrame& m : measured) {
+    EXPECT_TRUE(m.back_pass);
+    EXPECT_TRUE(m.found);
+    EXPECT_EQ(m.pixels, static_cast<std::uint64_t>(quad_pixels));
+  }
+  EXPECT_FALSE(measured[0].shown);
+  EXPECT_TRUE(measured[1].shown);
 }
 
 }  // namespace

@@ -413,21 +413,29 @@ TEST_F(SceneRendererTest, BackFacesAutoDrawsWhatItFindsUntilItIsGone) {
   ASSERT_GT(quad_pixels, 100);
   EXPECT_TRUE(near(pixel(reference, 32, 24), color.r, color.g, color.b, 3));  // Lambert near 1 at the centre
 
-  // Found on frame 0, so drawn every frame the camera sees it, and the image
-  // is kDraw's; then kBackFaceCalmFrames more frames after it left the view.
+  // Found by frame 0's probe, which only counts (its image is the culled
+  // one); from frame 1 drawn every frame the camera sees it, so the image is
+  // kDraw's; then kBackFaceCalmFrames more frames after it left the view.
   const int seen_until = 2 * kBackFaceProbeInterval + 3;  // past the probe frames
   for (int frame = 0; frame < seen_until; ++frame) {
     automatic->draw(facing, frustum);
     const RgbImage image = automatic->readback();
-    ASSERT_TRUE(automatic->backFaces().back_pass) << "frame " << frame;
-    EXPECT_EQ(automatic->backFaces().pixels, static_cast<std::uint64_t>(quad_pixels)) << "frame " << frame;
-    EXPECT_EQ(difference(image, reference).pixels_over(0), 0) << "frame " << frame;
+    const BackFaceFrame measured = automatic->backFaces();
+    ASSERT_TRUE(measured.back_pass) << "frame " << frame;
+    EXPECT_TRUE(measured.found) << "frame " << frame;
+    EXPECT_EQ(measured.shown, frame > 0) << "frame " << frame;
+    EXPECT_EQ(measured.pixels, static_cast<std::uint64_t>(quad_pixels)) << "frame " << frame;
+    EXPECT_EQ(pixelsNotSky(image), frame > 0 ? quad_pixels : 0) << "frame " << frame;
+    if (frame > 0) {
+      EXPECT_EQ(difference(image, reference).pixels_over(0), 0) << "frame " << frame;
+    }
   }
   for (int frame = seen_until; frame < seen_until + 2 * kBackFaceProbeInterval; ++frame) {
     automatic->draw(past, frustum);
     automatic->finish();
     const bool calm = frame < seen_until + kBackFaceCalmFrames;
     EXPECT_EQ(automatic->backFaces().back_pass, calm || frame % kBackFaceProbeInterval == 0) << "frame " << frame;
+    EXPECT_EQ(automatic->backFaces().shown, calm) << "frame " << frame;
     EXPECT_EQ(automatic->backFaces().pixels, 0u) << "frame " << frame;
   }
 }
