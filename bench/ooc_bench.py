@@ -34,11 +34,13 @@ COLUMNS = [
     ("psnr_db_median", "PSNR dB med", 1), ("stall_frames_pct", "stall %", 2),
     ("triangles_median", "triangles med", 0), ("bytes_demand_mib", "demand MiB", 1),
     ("bytes_prefetch_mib", "prefetch MiB", 1), ("peak_rss_mib_max", "peak RSS MiB", 0),
+    ("back_pass_pct", "back pass %", 1),
 ]
 CSV_COLUMNS = ["path", "setting", "server_options", "max_fps", "frames", "timed_frames", "frame_ms_median",
                "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median",
                "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median",
-               "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "elapsed_s"]
+               "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "back_pass_pct",
+               "elapsed_s"]
 
 
 def main(argv=None):
@@ -63,6 +65,9 @@ def main(argv=None):
                     help="a pixel is correct when every channel is within this of the reference (0..1)")
     ap.add_argument("--server-args", action="append", default=[],
                     help="more tessera-server options (repeatable) for every out-of-core run")
+    ap.add_argument("--back-faces", choices=["auto", "cull", "draw"],
+                    help="tessera-server --back-faces for every run, drawing everything included "
+                         "(default: the server's, auto)")
     ap.add_argument("--check", action="store_true",
                     help="after the run, check that the CSV and table exist and parse (no timing checked)")
     args = ap.parse_args(argv)
@@ -103,13 +108,15 @@ def bench_path(tools, args, name, dataset, frame_entries):
     path = os.path.join(wb.ROOT, PATHS[name])
     frames = args.frames or wb.path_frame_count(path, args.rate)
     compare = wb.evenly_spaced(frames, args.compare_frames)
-    extra = " ".join(args.server_args).split()
+    both = ["--back-faces", args.back_faces] if args.back_faces else []
+    extra = both + " ".join(args.server_args).split()
     base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames)
     out = lambda setting: os.path.join(args.out, name, setting)  # noqa: E731
     print("%s path (%s): %d frames, comparing frames %s" % (name, PATHS[name], frames,
                                                            ",".join(str(k) for k in compare)))
     everything = wb.run_wall(tools, wb.RunSpec("draw everything", scene=["--triangles", args.triangles, "--seed",
-                                                                        args.seed], capture_frames=compare, **base),
+                                                                        args.seed], server_args=both,
+                                               capture_frames=compare, **base),
                              out("everything"))
     ooc = wb.run_wall(tools, wb.RunSpec("out of core", scene=["--dataset", dataset], server_args=extra,
                                         capture_frames=compare, **base), out("ooc"))

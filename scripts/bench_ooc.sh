@@ -20,7 +20,8 @@
 #   --triangles N  --seed S  --dataset DIR  --wall FILE  --paths interior,exterior
 #   --rate HZ  --frames N  --compare-frames K  --max-fps F  --threshold T
 #   --plp-budget N (triangles per tile of the approximate-visibility run, default 400000; 0: no such run)
-#   --server-args "..."  --out DIR  --check (verify the outputs parse)
+#   --back-faces auto|cull|draw (tessera-server's option for every run, drawing everything included)
+#   --server-args "..." (more options for the out-of-core runs)  --out DIR  --check (verify the outputs parse)
 #   --no-build (use the build in ${TESSERA_BUILD_DIR:-build} as it is)
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)

@@ -453,13 +453,13 @@ int run(int argc, char** argv) {
     }
     drawn_text = buffer;
     if (frame.skipped_bad > 0) drawn_text += ", " + std::to_string(frame.skipped_bad) + " bad payloads left out";
-    drawn_text += ", " + backFacesText(back_faces, back);
     std::printf(
-        "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%s, %u pass%s, %.1f MB read), "
+        "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%s, %u pass%s, %.1f MB read; %s), "
         "frame with reads %.1f ms -> %s\n",
         what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
         static_cast<unsigned long long>(frame.triangles), drawn_text.c_str(), frame.passes,
-        frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, frame_ms, opt.output.c_str());
+        frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, backFacesText(back_faces, back).c_str(), frame_ms,
+        opt.output.c_str());
     if (opt.lod_error_px && !opt.tile) {
       // What each tile server draws of this camera (its own sub-frustum, the
       // same level-of-detail choice): selection only, no drawing.
