@@ -34,12 +34,12 @@ COLUMNS = [
     ("psnr_db_median", "PSNR dB med", 1), ("stall_frames_pct", "stall %", 2),
     ("triangles_median", "triangles med", 0), ("bytes_demand_mib", "demand MiB", 1),
     ("bytes_prefetch_mib", "prefetch MiB", 1), ("peak_rss_mib_max", "peak RSS MiB", 0),
-    ("back_pass_pct", "back pass %", 1),
+    ("back_drawn_pct", "back faces drawn %", 1),
 ]
 CSV_COLUMNS = ["path", "setting", "server_options", "max_fps", "frames", "timed_frames", "frame_ms_median",
                "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median",
                "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median",
-               "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "back_pass_pct",
+               "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "back_drawn_pct",
                "elapsed_s"]
 
 

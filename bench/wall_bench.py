@@ -236,7 +236,7 @@ def _read_frames(stats_csv, tiles):
             "visibility_ms": max(float(r["visibility_ms"]) for r in rows),
             "fetch_wait_ms": max(float(r["fetch_wait_ms"]) for r in rows),
             "tiles": len(rows),
-            "back_passes": sum(1 for r in rows if int(r["back_pixels"]) >= 0),
+            "back_drawn": sum(1 for r in rows if int(r["back_pass"]) == 3),  # protocol.h kBackPassDrawn
         }
     return frames
 
@@ -434,8 +434,8 @@ def time_figures(run):
         "bytes_prefetch_mib": sum(f["bytes_prefetch"] for f in frames) / 2.0 ** 20,
         "resident_max_mib": max(f["resident_bytes"] for f in frames) / 2.0 ** 20 if frames else 0.0,
         "peak_rss_mib_max": max(run.peak_rss_mib) if run.peak_rss_mib else float("nan"),
-        # tile frames that ended with a back pass (--back-faces auto's probes and draws)
-        "back_pass_pct": 100.0 * sum(f["back_passes"] for f in frames) / max(1, sum(f["tiles"] for f in frames)),
+        # tile frames whose back pass drew the back faces (--back-faces auto found them)
+        "back_drawn_pct": 100.0 * sum(f["back_drawn"] for f in frames) / max(1, sum(f["tiles"] for f in frames)),
     }
 
 

@@ -42,7 +42,7 @@ class Reader {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kHelloBytes = 24;
-constexpr std::size_t kStatsBytes = 124;
+constexpr std::size_t kStatsBytes = 128;
 constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 92;
@@ -73,7 +73,7 @@ void encodePayload(const Message& m, ByteWriter& w) {
     w.put(s->nodes_visible), w.put(s->nodes_drawn), w.put(s->stalls), w.put(s->cache_hits), w.put(s->cache_misses);
     w.put(s->bytes_demand), w.put(s->bytes_prefetch), w.put(s->resident_bytes);
     w.put(s->visibility_ms), w.put(s->fetch_wait_ms), w.put(s->cpu_ms);
-    w.put(s->back_pixels);
+    w.put(s->back_pixels), w.put(s->back_pass);
   } else if (auto* t = std::get_if<Thumbnail>(&m)) {
     w.put(t->tile), w.put(t->frame), w.put(t->seq), w.put(t->width), w.put(t->height);
     w.putBytes(t->rgb.data(), t->rgb.size());
@@ -166,9 +166,10 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       s.bytes_demand = r.get<std::uint64_t>(), s.bytes_prefetch = r.get<std::uint64_t>();
       s.resident_bytes = r.get<std::uint64_t>();
       s.visibility_ms = r.get<float>(), s.fetch_wait_ms = r.get<float>(), s.cpu_ms = r.get<float>();
-      s.back_pixels = r.get<std::int64_t>();
-      if (s.back_pixels < -1) {
-        error = "frame statistics hold back_pixels " + std::to_string(s.back_pixels) + " (must be -1 or more)";
+      s.back_pixels = r.get<std::int64_t>(), s.back_pass = r.get<std::uint32_t>();
+      if (s.back_pixels < -1 || s.back_pass > kBackPassDrawn || (s.back_pass == kBackPassNone) != (s.back_pixels == -1)) {
+        error = "frame statistics hold back_pixels " + std::to_string(s.back_pixels) + " with back_pass " +
+                std::to_string(s.back_pass) + " (-1 exactly without a back pass, back_pass 0..3)";
         return false;
       }
       for (float v : {s.sync_ms, s.cull_ms, s.draw_ms, s.readback_ms, s.barrier_ms, s.frame_ms, s.visibility_ms,

@@ -29,14 +29,14 @@
 //                   u32 cache_hits, u32 cache_misses, u64 bytes_demand,
 //                   u64 bytes_prefetch, u64 resident_bytes, f32 visibility_ms,
 //                   f32 fetch_wait_ms, f32 cpu_ms,
-//                   then i64 back_pixels                              (124 bytes)
+//                   then i64 back_pixels, u32 back_pass                  (128 bytes)
 //                   One per drawn frame. `frame` counts drawn frames, the same
 //                   on every rank; `seq` is the camera drawn.
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
 //                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
 //                   Sent when the link is free; dropped otherwise.
 // Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
-// 3 adds back_pixels.
+// 3 adds back_pixels and back_pass.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -89,6 +89,14 @@ struct Hello {
   std::uint32_t thumb_width_px = 0, thumb_height_px = 0;
 };
 
+// FrameStats::back_pass.
+enum BackPass : std::uint32_t {
+  kBackPassNone = 0,     // back faces drawn or culled as asked, nothing measured
+  kBackPassSlice = 1,    // counted in one slice of the geometry
+  kBackPassCounted = 2,  // counted in everything drawn
+  kBackPassDrawn = 3,    // drawn, over everything drawn, and counted
+};
+
 struct FrameStats {
   std::uint32_t tile = 0;
   std::uint64_t frame = 0, seq = 0, triangles = 0;
@@ -108,6 +116,7 @@ struct FrameStats {
   // Pixels where the frame's back pass found a back face nearest
   // (--back-faces auto, server/render/back_faces.h); -1: no back pass.
   std::int64_t back_pixels = -1;
+  std::uint32_t back_pass = 0;  // BackPass: what that pass covered and did
 };
 
 struct Thumbnail {

@@ -45,10 +45,15 @@ double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// The statistics' back_pixels: what the back pass found, -1 without one.
-std::int64_t backPixels(const BackFaceFrame& f) {
-  if (!f.back_pass) return -1;
-  return static_cast<std::int64_t>(std::min<std::uint64_t>(f.pixels, std::numeric_limits<std::int64_t>::max()));
+// The statistics' back_pixels and back_pass.
+void setBackFaceStats(const BackFaceFrame& f, proto::FrameStats& s) {
+  s.back_pixels = f.back_pass ? static_cast<std::int64_t>(std::min<std::uint64_t>(
+                                    f.pixels, std::numeric_limits<std::int64_t>::max()))
+                              : -1;
+  s.back_pass = !f.back_pass ? proto::kBackPassNone
+                : f.shown    ? proto::kBackPassDrawn
+                : f.whole    ? proto::kBackPassCounted
+                             : proto::kBackPassSlice;
 }
 
 // CPU time of the whole process (every thread: fetches, the GL driver's), ms.
@@ -324,7 +329,7 @@ int run(const Options& opt, int rank, int size) {
         pending.fetch_wait_ms = static_cast<float>(ds.fetch_wait_ms);
         const auto t = Clock::now();
         dataset_tile.finish();
-        pending.back_pixels = backPixels(dataset_tile.backFaces());
+        setBackFaceStats(dataset_tile.backFaces(), pending);
         return t;
       }
       const Frustum frustum = tileFrustum(wall, cam.camera, rank);
@@ -336,7 +341,7 @@ int run(const Options& opt, int rank, int size) {
       pending.draw_ms = static_cast<float>(rs.draw_ms);
       const auto t = Clock::now();
       renderer.finish();
-      pending.back_pixels = backPixels(renderer.backFaces());
+      setBackFaceStats(renderer.backFaces(), pending);
       return t;
     }();
     if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
@@ -422,10 +427,11 @@ int main(int argc, char** argv) {
   app.add_option("--back-faces", back_faces,
                  "Back faces (triangles wound clockwise on screen), in both the in-memory and the out-of-core "
                  "paths: draw (both sides, any data), cull (closed surfaces seen from outside: about half the "
-                 "rasterization), auto (culled while probe frames, the first " +
-                     std::to_string(kBackFaceProbeFrames) + " and one in " + std::to_string(kBackFaceProbeInterval) +
-                     " after, find none in front of the front faces; drawn on every frame for " +
-                     std::to_string(kBackFaceCalmFrames) + " frames after a probe finds some)")
+                 "rasterization), auto (culled while a back pass each frame, over everything on the first and "
+                 "then over one slice of " +
+                     std::to_string(kBackFaceProbeSlices) + " of the geometry a frame, finds them nearest in at "
+                     "most 0.1% of the tile's pixels; drawn on every frame for " +
+                     std::to_string(kBackFaceCalmFrames) + " frames after it finds more)")
       ->check(CLI::IsMember({"auto", "cull", "draw"}))->capture_default_str();
   std::string stall_frames;
   const auto testing = app.add_option_group("testing", "Fault injection, for tests of the wall");

@@ -200,11 +200,6 @@ void BackFacePolicy::set(BackFaces mode, std::uint64_t tile_pixels) {
   pass_drawn_ = false;
 }
 
-bool BackFacePolicy::wantsBackPass() const {
-  if (mode_ != BackFaces::kAuto) return false;
-  return frame_ < kBackFaceProbeFrames || frame_ % kBackFaceProbeInterval == 0 || calm_left_ > 0;
-}
-
 void BackFacePolicy::beginBackPass() {
   glEnable(GL_CULL_FACE);
   glCullFace(GL_FRONT);
@@ -229,9 +224,12 @@ BackFaceFrame BackFacePolicy::endFrame(std::uint64_t back_pixels) {
   BackFaceFrame f;
   if (pass_drawn_) {
     f.back_pass = true;
+    f.whole = whole();
     f.shown = pass_shows_;
     f.pixels = back_pixels;
-    f.found = back_pixels > found_pixels_;
+    // A slice that finds more than its share: the whole would find more
+    // than found_pixels_ if the slices' pixels were disjoint.
+    f.found = back_pixels > (f.whole ? found_pixels_ : found_pixels_ / kBackFaceProbeSlices);
     if (f.found) {
       calm_left_ = kBackFaceCalmFrames;
     } else if (calm_left_ > 0) {
@@ -340,10 +338,10 @@ std::string backFacesChoice(BackFaces mode) {
   }
   char line[320];
   std::snprintf(line, sizeof line,
-                "back faces culled while measurements find none in front of the front faces: a back pass on "
-                "the first %d frames and one in %d after counts them, and is drawn on every frame for %d "
-                "frames after it finds more than %.2f%% of the tile's pixels",
-                kBackFaceProbeFrames, kBackFaceProbeInterval, kBackFaceCalmFrames, 100.0 * kBackFaceVisibleShare);
+                "back faces culled while probes find them nearest in at most %.2f%% of the tile's pixels (a back "
+                "pass counts them: everything on frame 0, then one slice of %d a frame); drawn on every frame for "
+                "%d frames after a probe finds more",
+                100.0 * kBackFaceVisibleShare, kBackFaceProbeSlices, kBackFaceCalmFrames);
   return line;
 }
 

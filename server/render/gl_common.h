@@ -73,8 +73,14 @@ class BackFacePolicy {
   void set(BackFaces mode, std::uint64_t tile_pixels);
   BackFaces mode() const { return mode_; }
   bool cullsMainPass() const { return mode_ != BackFaces::kDraw; }
-  // kAuto on a probe frame, or while a recent probe found back faces.
-  bool wantsBackPass() const;
+  // kAuto: every frame ends with a back pass.
+  bool wantsBackPass() const { return mode_ == BackFaces::kAuto; }
+  // Whether this frame's back pass covers the chunk or node numbered `id`:
+  // all of them on the first frame and while back faces are drawn, else one
+  // slice (id modulo kBackFaceProbeSlices is the frame's).
+  bool passCovers(std::uint32_t id) const {
+    return whole() || id % kBackFaceProbeSlices == frame_ % kBackFaceProbeSlices;
+  }
   // Around the back pass's draws, after RenderTarget::bindForDrawing():
   // culls front faces instead (the depth test stays GL_GREATER, so only back
   // faces nearer than everything drawn before pass) and writes alpha 0 where
@@ -94,6 +100,8 @@ class BackFacePolicy {
   std::uint64_t frame_ = 0;
   int calm_left_ = 0;  // frames the back pass is still drawn after the last probe that found back faces
   bool pass_drawn_ = false, pass_shows_ = false;
+
+  bool whole() const { return frame_ == 0 || calm_left_ > 0; }
 };
 
 // The offscreen framebuffer every renderer draws into.

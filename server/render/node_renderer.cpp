@@ -336,6 +336,8 @@ NodeDrawStats NodeRenderer::drawBackPass() {
   NodeDrawStats stats;
   if (!s.frame_open_ || s.frame_keys_.empty() || !s.target_.backFaces().wantsBackPass()) return stats;
   const auto start = std::chrono::steady_clock::now();
+  const gl::BackFacePolicy& policy = s.target_.backFaces();
+  std::erase_if(s.frame_keys_, [&](const NodeKey& k) { return !policy.passCovers(k.node); });
   s.target_.bindForDrawing();
   s.target_.backFaces().beginBackPass();
   s.drawLevels(s.frame_keys_, stats, nullptr);

@@ -60,13 +60,16 @@ struct SceneRenderer::Impl {
   bool frame_open_ = false;       // from draw() to finish() or readback()
   BackFaceFrame last_back_faces_;
 
-  // The visible chunks, with the state already set.
-  void drawVisible(const Camera& camera, const Frustum& frustum, RenderStats* stats) {
+  // The visible chunks (a back pass: those it covers), with the state
+  // already set.
+  void drawVisible(const Camera& camera, const Frustum& frustum, RenderStats* stats,
+                   const gl::BackFacePolicy* back_pass = nullptr) {
     glUseProgram(program_);
     glBindVertexArray(vertex_array_);
     const glm::dmat4 projection = projectionReversedZ(frustum);
     const glm::dmat4 view_rotation = viewRotation(camera);
     for (const Visible& v : visible_) {
+      if (back_pass && !back_pass->passCovers(v.chunk)) continue;
       const ChunkRecord& chunk = chunks_[v.chunk];
       // Relative to the eye: the large world coordinates cancel in double, and
       // only the small (origin - eye) translation reaches float.
@@ -251,7 +254,7 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   s.drawVisible(camera, frustum, &stats);
   if (s.target_.backFaces().wantsBackPass()) {
     s.target_.backFaces().beginBackPass();
-    s.drawVisible(camera, frustum, nullptr);
+    s.drawVisible(camera, frustum, nullptr, &s.target_.backFaces());
     s.target_.backFaces().endBackPass();
   }
   stats.draw_ms = millisecondsSince(draw_start);

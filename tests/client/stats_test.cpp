@@ -151,7 +151,7 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   r.stats.cache_hits = 36, r.stats.cache_misses = 4;
   r.stats.bytes_demand = 1000, r.stats.bytes_prefetch = 2000, r.stats.resident_bytes = 3000000;
   r.stats.visibility_ms = 1.5f, r.stats.fetch_wait_ms = 0.25f, r.stats.cpu_ms = 40.0f;
-  r.stats.back_pixels = 12;
+  r.stats.back_pixels = 12, r.stats.back_pass = proto::kBackPassDrawn;
   r.received_s = 1.5;
   csv.write(r);
   // Readable before close: each row is flushed whole.
@@ -163,7 +163,7 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   };
   const std::string expected = std::string(StatsCsvWriter::header()) + "\n" +
                                "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
-                               "1.500000,40,38,2,36,4,1000,2000,3000000,1.500,0.250,40.000,12,-1.000,0.000\n";
+                               "1.500000,40,38,2,36,4,1000,2000,3000000,1.500,0.250,40.000,12,3,-1.000,0.000\n";
   EXPECT_EQ(readAll(), expected);
   ASSERT_TRUE(csv.close(error)) << error;
   EXPECT_EQ(readAll(), expected);
@@ -171,7 +171,7 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
             "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
             "draw_ms,readback_ms,barrier_ms,frame_ms,received_s,nodes_visible,nodes_drawn,stalls,cache_hits,"
             "cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms,"
-            "back_pixels,camera_age_ms,stale_ms");
+            "back_pixels,back_pass,camera_age_ms,stale_ms");
   std::remove(path.c_str());
 }
 

@@ -93,14 +93,14 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   s.nodes_visible = 7, s.nodes_drawn = 8, s.stalls = 9, s.cache_hits = 10, s.cache_misses = 11;
   s.bytes_demand = 12, s.bytes_prefetch = 13, s.resident_bytes = 14;
   s.visibility_ms = 32.0f, s.fetch_wait_ms = 64.0f, s.cpu_ms = 0.25f;
-  s.back_pixels = 15;
+  s.back_pixels = 15, s.back_pass = kBackPassSlice;
   EXPECT_EQ(hex(encode(s)),
-            "5453524103000200" "7c000000"  // type 2, length 124
+            "5453524103000200" "80000000"  // type 2, length 128
             "01000000" "0200000000000000" "0300000000000000" "0400000000000000" "05000000" "06000000"
             "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041"
             "07000000" "08000000" "09000000" "0a000000" "0b000000"
             "0c00000000000000" "0d00000000000000" "0e00000000000000"
-            "00000042" "00008042" "0000803e" "0f00000000000000");
+            "00000042" "00008042" "0000803e" "0f00000000000000" "01000000");
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),

@@ -377,25 +377,33 @@ TEST_F(SceneRendererTest, BackFacesCulledOrNotGiveOneImageOfClosedBoxes) {
   EXPECT_EQ(difference(images[2], images[0]).pixels_over(0), 0);
 }
 
-TEST_F(SceneRendererTest, BackFacesAutoProbesAClosedBoxAndStopsItsBackPass) {
+TEST_F(SceneRendererTest, BackFacesAutoProbesClosedBoxesASliceAFrameAndNeverDrawsThem) {
   Mesh mesh;
-  addBox(mesh, {-1.0, -1.0, -7.0}, {1.0, 1.0, -5.0}, {200, 120, 60, 255});
-  auto renderer = makeRenderer(64, 48);
-  renderer->setMesh(mesh);
+  for (int i = 0; i < 6; ++i) addBox(mesh, {-1.5 + 0.5 * i, -0.5, -7.0}, {-1.1 + 0.5 * i, 0.5, -6.0}, {200, 120, 60, 255});
+  auto renderer = makeRenderer(64, 48), reference = makeRenderer(64, 48);
+  renderer->setMesh(mesh, 24);  // a few chunks, so the slices differ
+  reference->setMesh(mesh, 24);
   renderer->setBackFaces(BackFaces::kAuto);
-  const Camera camera = cameraLookingDownZ({0.3, 0.2, 0.0}, 0.1, 100.0, 40.0);
-  for (int frame = 0; frame < 3 * kBackFaceProbeInterval; ++frame) {
-    renderer->draw(camera, symmetricFrustum(camera, 64.0 / 48.0));
-    renderer->finish();
-    const bool probe = frame < kBackFaceProbeFrames || frame % kBackFaceProbeInterval == 0;
-    EXPECT_EQ(renderer->backFaces().back_pass, probe) << "frame " << frame;
-    EXPECT_EQ(renderer->backFaces().pixels, 0u) << "frame " << frame;
+  const Camera camera = cameraLookingDownZ({0.3, 0.6, 0.0}, 0.1, 100.0, 40.0);
+  const Frustum frustum = symmetricFrustum(camera, 64.0 / 48.0);
+  const RenderStats all = reference->draw(camera, frustum);
+  ASSERT_GE(all.chunks_drawn, 3u);
+  const RgbImage both = reference->readback();
+  for (int frame = 0; frame < 3 * kBackFaceProbeSlices; ++frame) {
+    renderer->draw(camera, frustum);
+    const RgbImage image = renderer->readback();
+    const BackFaceFrame measured = renderer->backFaces();
+    EXPECT_TRUE(measured.back_pass) << "frame " << frame;
+    EXPECT_EQ(measured.whole, frame == 0) << "frame " << frame;
+    EXPECT_FALSE(measured.shown) << "frame " << frame;
+    EXPECT_EQ(measured.pixels, 0u) << "closed boxes show no back face, frame " << frame;
+    EXPECT_EQ(difference(image, both).pixels_over(0), 0) << "frame " << frame;
   }
 }
 
 TEST_F(SceneRendererTest, BackFacesAutoDrawsWhatItFindsUntilItIsGone) {
   const Rgba8 color{220, 90, 40, 255};
-  Mesh mesh = backFacingQuad({0.0, 0.0, -5.0}, 0.5, color);
+  Mesh mesh = backFacingQuad({0.0, 0.0, -5.0}, 0.5, color);  // one chunk: index 0
   auto culled = makeRenderer(64, 48), both = makeRenderer(64, 48), automatic = makeRenderer(64, 48);
   for (auto* r : {culled.get(), both.get(), automatic.get()}) r->setMesh(mesh);
   culled->setBackFaces(BackFaces::kCull);
@@ -413,28 +421,34 @@ TEST_F(SceneRendererTest, BackFacesAutoDrawsWhatItFindsUntilItIsGone) {
   ASSERT_GT(quad_pixels, 100);
   EXPECT_TRUE(near(pixel(reference, 32, 24), color.r, color.g, color.b, 3));  // Lambert near 1 at the centre
 
-  // Found by frame 0's probe, which only counts (its image is the culled
-  // one); from frame 1 drawn every frame the camera sees it, so the image is
-  // kDraw's; then kBackFaceCalmFrames more frames after it left the view.
-  const int seen_until = 2 * kBackFaceProbeInterval + 3;  // past the probe frames
+  // Frames 0-3 look past the quad: nothing found. From frame 4 the camera
+  // faces it, but the slices of frames 4-7 do not hold chunk 0, so the image
+  // is the culled one; frame 8's probe finds it (counting only), and from
+  // frame 9 every frame draws it: kDraw's image.
+  const int facing_from = 4, found_at = kBackFaceProbeSlices, seen_until = 3 * kBackFaceProbeSlices + 3;
   for (int frame = 0; frame < seen_until; ++frame) {
-    automatic->draw(facing, frustum);
+    automatic->draw(frame < facing_from ? past : facing, frustum);
     const RgbImage image = automatic->readback();
     const BackFaceFrame measured = automatic->backFaces();
     ASSERT_TRUE(measured.back_pass) << "frame " << frame;
-    EXPECT_TRUE(measured.found) << "frame " << frame;
-    EXPECT_EQ(measured.shown, frame > 0) << "frame " << frame;
-    EXPECT_EQ(measured.pixels, static_cast<std::uint64_t>(quad_pixels)) << "frame " << frame;
-    EXPECT_EQ(pixelsNotSky(image), frame > 0 ? quad_pixels : 0) << "frame " << frame;
-    if (frame > 0) {
+    const bool counted = frame >= found_at;
+    EXPECT_EQ(measured.found, counted) << "frame " << frame;
+    EXPECT_EQ(measured.shown, frame > found_at) << "frame " << frame;
+    EXPECT_EQ(measured.whole, frame == 0 || frame > found_at) << "frame " << frame;
+    EXPECT_EQ(measured.pixels, counted ? static_cast<std::uint64_t>(quad_pixels) : 0u) << "frame " << frame;
+    EXPECT_EQ(pixelsNotSky(image), frame > found_at ? quad_pixels : 0) << "frame " << frame;
+    if (frame > found_at) {
       EXPECT_EQ(difference(image, reference).pixels_over(0), 0) << "frame " << frame;
     }
   }
-  for (int frame = seen_until; frame < seen_until + 2 * kBackFaceProbeInterval; ++frame) {
+  // After it left the view: drawn whole kBackFaceCalmFrames more frames,
+  // then back to one slice a frame.
+  for (int frame = seen_until; frame < seen_until + 2 * kBackFaceProbeSlices; ++frame) {
     automatic->draw(past, frustum);
     automatic->finish();
     const bool calm = frame < seen_until + kBackFaceCalmFrames;
-    EXPECT_EQ(automatic->backFaces().back_pass, calm || frame % kBackFaceProbeInterval == 0) << "frame " << frame;
+    EXPECT_TRUE(automatic->backFaces().back_pass) << "frame " << frame;
+    EXPECT_EQ(automatic->backFaces().whole, calm) << "frame " << frame;
     EXPECT_EQ(automatic->backFaces().shown, calm) << "frame " << frame;
     EXPECT_EQ(automatic->backFaces().pixels, 0u) << "frame " << frame;
   }
