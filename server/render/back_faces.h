@@ -25,8 +25,8 @@ enum class BackFaces {
   // geometry in turn (the chunks or nodes whose index is the frame number
   // modulo kBackFaceProbeSlices), so every part is probed once in that many
   // frames at a steady cost. When a probe finds more than
-  // kBackFaceVisibleShare of the tile (a slice: that share over
-  // kBackFaceProbeSlices), the pass covers everything and draws the back
+  // kBackFaceVisibleShare of the tile (a slice: summed with the last count
+  // of every other slice), the pass covers everything and draws the back
   // faces (front pass plus back pass is the image of drawing both sides) on
   // every frame until kBackFaceCalmFrames frames in a row find no more than
   // that. A probe that finds less only counts: the image of a camera is the

@@ -198,6 +198,7 @@ void BackFacePolicy::set(BackFaces mode, std::uint64_t tile_pixels) {
   frame_ = 0;
   calm_left_ = 0;
   pass_drawn_ = false;
+  round_.fill(0);
 }
 
 void BackFacePolicy::beginBackPass() {
@@ -227,9 +228,17 @@ BackFaceFrame BackFacePolicy::endFrame(std::uint64_t back_pixels) {
     f.whole = whole();
     f.shown = pass_shows_;
     f.pixels = back_pixels;
-    // A slice that finds more than its share: the whole would find more
-    // than found_pixels_ if the slices' pixels were disjoint.
-    f.found = back_pixels > (f.whole ? found_pixels_ : found_pixels_ / kBackFaceProbeSlices);
+    // A slice counts against the last round of slices: every part of the
+    // geometry once, as a whole pass would have counted it.
+    std::uint64_t round = back_pixels;
+    if (f.whole) {
+      round_.fill(0);
+    } else {
+      round_[frame_ % kBackFaceProbeSlices] = back_pixels;
+      round = 0;
+      for (std::uint64_t n : round_) round += n;
+    }
+    f.found = round > found_pixels_;
     if (f.found) {
       calm_left_ = kBackFaceCalmFrames;
     } else if (calm_left_ > 0) {

@@ -7,6 +7,7 @@
 // All calls must come from the thread whose GL context is current.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -100,6 +101,7 @@ class BackFacePolicy {
   std::uint64_t frame_ = 0;
   int calm_left_ = 0;  // frames the back pass is still drawn after the last probe that found back faces
   bool pass_drawn_ = false, pass_shows_ = false;
+  std::array<std::uint64_t, kBackFaceProbeSlices> round_{};  // the last count of each slice since a whole pass
 
   bool whole() const { return frame_ == 0 || calm_left_ > 0; }
 };

@@ -454,5 +454,45 @@ TEST_F(SceneRendererTest, BackFacesAutoDrawsWhatItFindsUntilItIsGone) {
   }
 }
 
+
+TEST_F(SceneRendererTest, BackFacesAutoAddsUpTheSlicesOfARound) {
+  // Two back-facing quads in two chunks, each under the threshold alone,
+  // over it together: found when the second one's slice comes round.
+  const int w = 200, h = 100;
+  const double threshold = kBackFaceVisibleShare * w * h;  // 20 pixels
+  Mesh mesh = backFacingQuad({-0.6, 0.0, -5.0}, 0.035, {220, 90, 40, 255});
+  append(mesh, backFacingQuad({0.6, 0.0, -5.0}, 0.035, {40, 90, 220, 255}));
+  auto automatic = makeRenderer(w, h), both = makeRenderer(w, h);
+  automatic->setMesh(mesh, 2);  // one quad a chunk
+  both->setMesh(mesh, 2);
+  automatic->setBackFaces(BackFaces::kAuto);
+  both->setBackFaces(BackFaces::kDraw);
+  const Camera facing = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 20.0);
+  const Camera away = cameraLookingDownZ({0.0, 0.0, -6.0}, 0.1, 100.0, 20.0);
+  const Frustum frustum = symmetricFrustum(facing, double(w) / h);
+  ASSERT_EQ(both->draw(facing, frustum).chunks_drawn, 2u);
+  const long long both_pixels = pixelsNotSky(both->readback());
+  ASSERT_GT(both_pixels, threshold) << "the two quads together must be over the threshold";
+  ASSERT_LT(both_pixels, 2 * threshold) << "each quad alone must be under it";
+  std::uint64_t first = 0;
+  for (int frame = 0; frame < kBackFaceProbeSlices + 2; ++frame) {
+    automatic->draw(frame < 2 ? away : facing, frustum);
+    automatic->finish();
+    const BackFaceFrame m = automatic->backFaces();
+    if (frame < kBackFaceProbeSlices) {
+      EXPECT_EQ(m.pixels, 0u) << "frame " << frame << ": chunks 0 and 1 are in the slices of frames 8 and 9";
+      EXPECT_FALSE(m.found) << "frame " << frame;
+    } else if (frame == kBackFaceProbeSlices) {
+      first = m.pixels;
+      EXPECT_GT(first, 0u);
+      EXPECT_LE(first, static_cast<std::uint64_t>(threshold));
+      EXPECT_FALSE(m.found) << "one quad is under the threshold";
+    } else {
+      EXPECT_EQ(first + m.pixels, static_cast<std::uint64_t>(both_pixels));
+      EXPECT_TRUE(m.found) << "the round of slices adds up both quads";
+    }
+  }
+}
+
 }  // namespace
 }  // namespace tessera
