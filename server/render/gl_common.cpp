@@ -250,7 +250,9 @@ BackFaceFrame BackFacePolicy::endFrame(std::uint64_t back_pixels) {
   return f;
 }
 
-BackFaceFrame RenderTarget::endFrame() {
+void RenderTarget::endFrame() {
+  if (!frame_open_) return;
+  frame_open_ = false;
   glFinish();
   std::uint64_t marked = 0;
   if (back_faces_.backPassDrawn()) {
@@ -261,10 +263,11 @@ BackFaceFrame RenderTarget::endFrame() {
     glReadPixels(0, 0, width_, height_, GL_RGBA, GL_UNSIGNED_BYTE, readback_rgba_.data());
     for (std::size_t i = 3; i < readback_rgba_.size(); i += 4) marked += readback_rgba_[i] == 0;
   }
-  return back_faces_.endFrame(marked);
+  last_back_faces_ = back_faces_.endFrame(marked);
 }
 
 void RenderTarget::release() {
+  frame_open_ = false;
   if (framebuffer_ != 0) glDeleteFramebuffers(1, &framebuffer_);
   if (color_buffer_ != 0) glDeleteRenderbuffers(1, &color_buffer_);
   if (depth_buffer_ != 0) glDeleteRenderbuffers(1, &depth_buffer_);
@@ -292,6 +295,7 @@ void RenderTarget::bindForDrawing() {
 
 void RenderTarget::beginFrame() {
   bindForDrawing();
+  frame_open_ = true;
   glClearNamedFramebufferfv(framebuffer_, GL_COLOR, 0, kBackground);
   const GLfloat far_depth = 0.0f;  // reversed-Z: 0 is the far plane
   glClearNamedFramebufferfv(framebuffer_, GL_DEPTH, 0, &far_depth);

@@ -127,9 +127,13 @@ class RenderTarget {
   void bindForDrawing();
   BackFacePolicy& backFaces() { return back_faces_; }
   const BackFacePolicy& backFaces() const { return back_faces_; }
-  // glFinish, then the frame's back faces: with a back pass, the pixels it
-  // marked are counted in a readback of the colour buffer.
-  BackFaceFrame endFrame();
+  // A frame is open from beginFrame() to endFrame().
+  bool frameOpen() const { return frame_open_; }
+  // Ends an open frame (else does nothing): glFinish, then its back faces
+  // (with a back pass, the pixels it marked are counted in a readback of the
+  // colour buffer), kept for lastBackFaces().
+  void endFrame();
+  const BackFaceFrame& lastBackFaces() const { return last_back_faces_; }
   // glFinish, then the colour buffer, rows top to bottom.
   RgbImage readback();
 
@@ -142,6 +146,8 @@ class RenderTarget {
   GLuint framebuffer_ = 0, color_buffer_ = 0, depth_buffer_ = 0;
   std::vector<std::uint8_t> readback_rgba_;
   BackFacePolicy back_faces_;
+  bool frame_open_ = false;
+  BackFaceFrame last_back_faces_;
 };
 
 }  // namespace tessera::gl

@@ -74,8 +74,6 @@ struct NodeRenderer::Impl {
   // The levels drawn since beginFrame() or the last back pass, for the
   // next; the frame is open from beginFrame() until finish() or readback().
   std::vector<NodeKey> frame_keys_;
-  bool frame_open_ = false;
-  BackFaceFrame last_back_faces_;
 
   ~Impl() { releaseGl(); }
 
@@ -101,12 +99,6 @@ struct NodeRenderer::Impl {
     }
     glBindVertexArray(0);
     glUseProgram(0);
-  }
-
-  void endFrame() {
-    if (!frame_open_) return;
-    last_back_faces_ = target_.endFrame();
-    frame_open_ = false;
   }
 
   void releaseGl() {
@@ -316,7 +308,6 @@ void NodeRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.view_rotation_ = viewRotation(camera);
   s.target_.beginFrame();
   s.frame_keys_.clear();
-  s.frame_open_ = true;
 }
 
 NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
@@ -334,7 +325,7 @@ NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
 NodeDrawStats NodeRenderer::drawBackPass() {
   Impl& s = *impl_;
   NodeDrawStats stats;
-  if (!s.frame_open_ || s.frame_keys_.empty() || !s.target_.backFaces().wantsBackPass()) return stats;
+  if (!s.target_.frameOpen() || s.frame_keys_.empty() || !s.target_.backFaces().wantsBackPass()) return stats;
   const auto start = std::chrono::steady_clock::now();
   const gl::BackFacePolicy& policy = s.target_.backFaces();
   std::erase_if(s.frame_keys_, [&](const NodeKey& k) { return !policy.passCovers(k.node); });
@@ -347,7 +338,7 @@ NodeDrawStats NodeRenderer::drawBackPass() {
   return stats;
 }
 
-BackFaceFrame NodeRenderer::backFaces() const { return impl_->last_back_faces_; }
+BackFaceFrame NodeRenderer::backFaces() const { return impl_->target_.lastBackFaces(); }
 
 void NodeRenderer::setBackFaces(BackFaces mode) {
   Impl& s = *impl_;
@@ -362,7 +353,7 @@ void NodeRenderer::endPass() {
 
 void NodeRenderer::finish() {
   drawBackPass();
-  impl_->endFrame();
+  impl_->target_.endFrame();
 }
 
 RgbImage NodeRenderer::readback() {

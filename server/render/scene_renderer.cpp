@@ -57,8 +57,6 @@ struct SceneRenderer::Impl {
   GLuint program_ = 0, vertex_array_ = 0, vertex_buffer_ = 0, index_buffer_ = 0;
   std::vector<ChunkRecord> chunks_;
   std::vector<Visible> visible_;  // reused by every draw()
-  bool frame_open_ = false;       // from draw() to finish() or readback()
-  BackFaceFrame last_back_faces_;
 
   // The visible chunks (a back pass: those it covers), with the state
   // already set.
@@ -84,12 +82,6 @@ struct SceneRenderer::Impl {
     }
     glBindVertexArray(0);
     glUseProgram(0);
-  }
-
-  void endFrame() {
-    if (!frame_open_) return;
-    last_back_faces_ = target_.endFrame();
-    frame_open_ = false;
   }
 
   ~Impl() {
@@ -248,9 +240,8 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   stats.cull_ms = millisecondsSince(cull_start);
 
   const auto draw_start = std::chrono::steady_clock::now();
-  s.endFrame();  // a frame nobody finished
+  s.target_.endFrame();  // a frame nobody finished
   s.target_.beginFrame();
-  s.frame_open_ = true;
   s.drawVisible(camera, frustum, &stats);
   if (s.target_.backFaces().wantsBackPass()) {
     s.target_.backFaces().beginBackPass();
@@ -266,14 +257,14 @@ void SceneRenderer::setBackFaces(BackFaces mode) {
   s.target_.backFaces().set(mode, static_cast<std::uint64_t>(s.target_.width()) * s.target_.height());
 }
 
-void SceneRenderer::finish() { impl_->endFrame(); }
+void SceneRenderer::finish() { impl_->target_.endFrame(); }
 
-BackFaceFrame SceneRenderer::backFaces() const { return impl_->last_back_faces_; }
+BackFaceFrame SceneRenderer::backFaces() const { return impl_->target_.lastBackFaces(); }
 
 RgbImage SceneRenderer::readback() {
   Impl& s = *impl_;
   assert(s.target_.framebuffer() != 0 && "SceneRenderer::init() must succeed before readback()");
-  s.endFrame();
+  s.target_.endFrame();
   return s.target_.readback();
 }
 
