@@ -72,7 +72,6 @@ class BackFacePolicy {
   // `tile_pixels` sets what counts as back faces found (kBackFaceVisibleShare
   // of them). Starts the probe schedule again.
   void set(BackFaces mode, std::uint64_t tile_pixels);
-  BackFaces mode() const { return mode_; }
   bool cullsMainPass() const { return mode_ != BackFaces::kDraw; }
   // kAuto: every frame ends with a back pass.
   bool wantsBackPass() const { return mode_ == BackFaces::kAuto; }
