@@ -17,7 +17,10 @@ would differ along the seams. Checked per captured frame:
   exactly equal);
 - that LOD drew fewer triangles than the finest levels of the same tiles
   (measured 60-70% of them; allowed at most 85%). The bound on the on-screen
-  error of each node is unit-tested in tests/selection.
+  error of each node is unit-tested in tests/selection;
+- that every tile frame reports its back pass (--back-faces auto, the
+  default) in stats.csv: a count over everything on frame 0, then a slice
+  or a drawn pass.
 
 The dataset is the isosurface generator's (iso:60000:1), not the plant: the
 plant's coarser levels carry errors of metres (thin pipes collapse), so at 2
@@ -53,6 +56,15 @@ with open(log_path, "w") as log:
 print(open(log_path).read())
 check("levels of detail on" in open(log_path).read(), "the servers draw with levels of detail")
 stats = {(int(r["frame"]), int(r["tile"])): r for r in read_stats(out)}
+# Back faces as the servers choose by default (--back-faces auto,
+# server/render/back_faces.h): every frame ends with a back pass that counts
+# them, over everything on frame 0, then one slice a frame (or everything
+# drawn, after one found them), and stats.csv says which and what it found.
+for (k, t), row in sorted(stats.items()):
+    back_pass, back_pixels = int(row["back_pass"]), int(row["back_pixels"])
+    check(back_pixels >= 0 and back_pass in ((2,) if k == 0 else (1, 3)),
+          "frame %d tile %d: back pass %d (0 none, 1 slice, 2 counted everything, 3 drawn), %d pixels" %
+          (k, t, back_pass, back_pixels))
 
 
 def render(k, image, *options):
