@@ -79,6 +79,9 @@ class WindowPlatform final : public Platform {
     glfwWindowHint(GLFW_OPENGL_FORWARD_COMPAT, GLFW_TRUE);
     glfwWindowHint(GLFW_RESIZABLE, GLFW_FALSE);
     glfwWindowHint(GLFW_DOUBLEBUFFER, GLFW_TRUE);
+    // Opaque: the frame's alpha marks back faces (back_faces.h), which a
+    // compositor must not show as holes.
+    glfwWindowHint(GLFW_ALPHA_BITS, 0);
     // The renderer draws into its own FBO; the window needs no depth buffer.
     glfwWindowHint(GLFW_DEPTH_BITS, 0);
     glfwWindowHint(GLFW_STENCIL_BITS, 0);
