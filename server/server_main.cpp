@@ -426,12 +426,8 @@ int main(int argc, char** argv) {
   std::string back_faces = "auto";
   app.add_option("--back-faces", back_faces,
                  "Back faces (triangles wound clockwise on screen), in both the in-memory and the out-of-core "
-                 "paths: draw (both sides, any data), cull (closed surfaces seen from outside: about half the "
-                 "rasterization), auto (culled while a back pass each frame, over everything on the first and "
-                 "then over one slice of " +
-                     std::to_string(kBackFaceProbeSlices) + " of the geometry a frame, finds them nearest in at "
-                     "most 0.1% of the tile's pixels; drawn on every frame for " +
-                     std::to_string(kBackFaceCalmFrames) + " frames after it finds more)")
+                 "paths: draw (both sides, any data), cull (closed surfaces seen from outside), auto (" +
+                     backFacesChoice(BackFaces::kAuto) + ")")
       ->check(CLI::IsMember({"auto", "cull", "draw"}))->capture_default_str();
   std::string stall_frames;
   const auto testing = app.add_option_group("testing", "Fault injection, for tests of the wall");

@@ -83,6 +83,19 @@ struct Options {
   std::string back_faces = "auto";
 };
 
+// Draws one image as a tile server shows it once it has measured the view:
+// `draw_frame` draws and finishes one frame, and kAuto draws a second one
+// when the first one's probe found back faces. Returns that first frame's
+// measurement.
+template <typename Renderer, typename DrawFrame>
+BackFaceFrame drawMeasured(Renderer& renderer, BackFaces mode, DrawFrame&& draw_frame) {
+  renderer.setBackFaces(mode);
+  draw_frame();
+  const BackFaceFrame first = renderer.backFaces();
+  if (first.found) draw_frame();
+  return first;
+}
+
 // What an image's back faces came to, for the report line.
 std::string backFacesText(BackFaces mode, const BackFaceFrame& f) {
   if (mode != BackFaces::kAuto) return std::string("back faces ") + (mode == BackFaces::kCull ? "culled" : "drawn");
@@ -316,9 +329,8 @@ int run(int argc, char** argv) {
       ->needs(dataset_opt)
       ->group("Dataset");
   app.add_option("--back-faces", opt.back_faces,
-                 "as tessera-server's option: draw, cull, or auto (the image a tile server shows once its\n"
-                 "probe has measured this view: culled unless back faces are nearest in more than " +
-                     std::to_string(100.0 * kBackFaceVisibleShare).substr(0, 4) + "% of the pixels)")
+                 "as tessera-server's option (its --help says how auto measures): draw, cull, or auto, the\n"
+                 "image a tile server shows once it has measured this view")
       ->check(CLI::IsMember({"auto", "cull", "draw"}))
       ->capture_default_str();
   app.add_option("--output", opt.output, "image file to write (.png, .exr, ...)")->required();
@@ -420,9 +432,7 @@ int run(int argc, char** argv) {
     double frame_ms = 0.0;
     BackFaceFrame back;
     for (int i = 0; i < opt.repeat; ++i) {
-      nodes.setBackFaces(back_faces);
-      // kAuto: a second frame when the first one's probe found back faces.
-      for (int attempt = 0; attempt < 2; ++attempt) {
+      back = drawMeasured(nodes, back_faces, [&] {
         const auto frame_start = std::chrono::steady_clock::now();
         frame = DatasetFrame{};
         const std::vector<NodeKey> keys =
@@ -432,9 +442,7 @@ int run(int argc, char** argv) {
         nodes.finish();
         frame_ms =
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
-        if (attempt == 0) back = nodes.backFaces();
-        if (!back.found) break;
-      }
+      });
     }
     if (!writeImage(opt.output, nodes.readback(), error)) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
@@ -497,16 +505,13 @@ int run(int argc, char** argv) {
   double frame_ms = 0.0;
   BackFaceFrame back;
   for (int i = 0; i < opt.repeat; ++i) {
-    renderer.setBackFaces(back_faces);
-    for (int attempt = 0; attempt < 2; ++attempt) {  // as for a dataset
+    back = drawMeasured(renderer, back_faces, [&] {
       const auto frame_start = std::chrono::steady_clock::now();
       stats = renderer.draw(camera, frustum);
       renderer.finish();
       frame_ms =
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
-      if (attempt == 0) back = renderer.backFaces();
-      if (!back.found) break;
-    }
+    });
   }
   const RgbImage image = renderer.readback();
   if (!writeImage(opt.output, image, error)) {
