@@ -70,6 +70,10 @@ struct DatasetTile::Impl {
   bool occlusion_probe = false;
   std::uint64_t probe_tests = 0, probe_culled = 0;
   int probe_frames = 0;
+  // Normal cones under the back-face probe: what they kept out of the main
+  // pass over the first kOcclusionProbeFrames frames, reported once.
+  int cone_frames = 0;
+  std::uint64_t cone_triangles = 0, cone_drawn_triangles = 0;
 
   // Look-ahead thread (prefetch): the render loop posts the cameras it drew.
   std::thread lookahead;
@@ -84,6 +88,9 @@ struct DatasetTile::Impl {
   std::unordered_set<std::uint64_t> gpu_set;
 
   bool lodFitsEverything(std::string& why) const;
+  // What settings.cone_culling comes to for this dataset and back-face mode.
+  enum class ConeChoice { kNone, kCull, kMainPassOnly };
+  ConeChoice chooseCones(std::string& why) const;
   void uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry);
   void releaseLeastRecent(std::uint64_t needed_bytes);
   void takeArrivals();
@@ -108,6 +115,45 @@ struct DatasetTile::Impl {
   void lookaheadLoop();
   void markGpu(NodeKey key, bool present);
 };
+
+DatasetTile::Impl::ConeChoice DatasetTile::Impl::chooseCones(std::string& why) const {
+  const dataset::Hierarchy& h = reader.hierarchy();
+  std::size_t leaves = 0, narrow = 0;
+  for (const dataset::NodeRecord& n : h.nodes) {
+    if (n.child_count != 0 || n.level_count == 0) continue;
+    ++leaves;
+    if (n.cone_cos > 0.0f) ++narrow;
+  }
+  const std::string count = std::to_string(narrow) + " of " + std::to_string(leaves) +
+                            " leaves have a normal cone under 90 degrees";
+  switch (settings.cone_culling) {
+    case AutoSwitch::kOn:
+      why = "on: as asked (one-sided data; " + count + ")";
+      return ConeChoice::kCull;
+    case AutoSwitch::kOff:
+      why = "off: as asked";
+      return ConeChoice::kNone;
+    case AutoSwitch::kAuto:
+      break;
+  }
+  if (narrow == 0) {
+    why = "off: none of the " + std::to_string(leaves) + " leaves has a normal cone under 90 degrees";
+    return ConeChoice::kNone;
+  }
+  switch (settings.back_faces) {
+    case BackFaces::kDraw:
+      why = "off: back faces are drawn (" + count + ")";
+      return ConeChoice::kNone;
+    case BackFaces::kCull:
+      why = "on: back faces are culled, so a leaf facing away draws nothing (" + count + ")";
+      return ConeChoice::kCull;
+    case BackFaces::kAuto:
+      break;
+  }
+  why = "with the back-face probe: leaves facing away skip the main pass, which culls back faces, and stay in "
+        "the back pass (" + count + ")";
+  return ConeChoice::kMainPassOnly;
+}
 
 bool DatasetTile::Impl::lodFitsEverything(std::string& why) const {
   const dataset::Hierarchy& h = reader.hierarchy();
@@ -220,13 +266,15 @@ void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
 void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   const auto& draws = selector->draws();
   if (drawn >= draws.size()) return;
-  std::vector<NodeKey> keys;
+  std::vector<NodeKey> keys, away;
   keys.reserve(draws.size() - drawn);
   for (; drawn < draws.size(); ++drawn) {
     const NodeKey k{draws[drawn].node, static_cast<std::uint32_t>(draws[drawn].level)};
-    keys.push_back(k);  // kept in the arena this frame by makeResident, which said yes for it
+    // Kept in the arena this frame by makeResident, which said yes for it.
+    (draws[drawn].cone_away ? away : keys).push_back(k);
   }
   const NodeDrawStats ds = renderer.draw(keys);
+  renderer.coverInBackPass(away);
   out.triangles += ds.triangles;
   out.nodes_drawn += ds.levels_drawn;
   out.draw_ms += ds.draw_ms;
@@ -403,7 +451,10 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
   selection::SelectionSettings& s = m.selection;
   s.threshold_px = settings.threshold_px;
   s.triangle_budget = settings.triangle_budget;
-  s.cone_culling = settings.cone_culling;
+  std::string cone_why;
+  const Impl::ConeChoice cone = m.chooseCones(cone_why);
+  s.cone_culling = cone == Impl::ConeChoice::kCull;
+  s.cone_marking = cone == Impl::ConeChoice::kMainPassOnly;
   std::string why;
   const bool fits = m.lodFitsEverything(why);
   s.lod = settings.lod == AutoSwitch::kOn || (settings.lod == AutoSwitch::kAuto && !fits);
@@ -429,8 +480,7 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
                                     : ": as asked") +
                  "\n";
   }
-  m.choices += std::string("normal-cone culling ") +
-               (s.cone_culling ? "on: as asked (one-sided data)" : "off: turn it on for one-sided data") + "\n";
+  m.choices += "normal-cone culling " + cone_why + "\n";
   m.choices += backFacesChoice(settings.back_faces) + "\n";
   m.choices += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
                (settings.prefetch ? std::string(settings.predictor == selection::PredictorKind::kQuadratic
@@ -506,7 +556,7 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
                       static_cast<unsigned long long>(m.probe_culled), static_cast<unsigned long long>(m.probe_tests),
                       100.0 * share);
         m.choices += line;
-        std::fprintf(stderr, "%s", line);
+        std::fprintf(stderr, "%s%s", m.settings.log_prefix.c_str(), line);
         if (!keep) {
           m.selection.visibility = selection::VisibilityMode::kAll;
           m.selection.triangle_budget = m.settings.triangle_budget;
@@ -518,6 +568,23 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   out.draw_ms += m.renderer.drawBackPass().draw_ms;
 
   const selection::SelectionStats& st = m.selector->stats();
+  if (m.selection.cone_marking && m.cone_frames < kOcclusionProbeFrames) {
+    m.cone_triangles += st.triangles_marked_cone;
+    m.cone_drawn_triangles += st.triangles_drawn;
+    if (++m.cone_frames == kOcclusionProbeFrames) {
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "normal-cone culling: over %d frames %llu of %llu selected triangles (%.1f%%) were in leaves "
+                    "facing away, left out of the main pass\n",
+                    kOcclusionProbeFrames, static_cast<unsigned long long>(m.cone_triangles),
+                    static_cast<unsigned long long>(m.cone_drawn_triangles),
+                    m.cone_drawn_triangles ? 100.0 * static_cast<double>(m.cone_triangles) /
+                                                 static_cast<double>(m.cone_drawn_triangles)
+                                           : 0.0);
+      m.choices += line;
+      std::fprintf(stderr, "%s%s", m.settings.log_prefix.c_str(), line);
+    }
+  }
   out.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
   out.stalls = static_cast<std::uint32_t>(st.stalls);
   const ooc::OocStats os = m.fetcher->endFrame();

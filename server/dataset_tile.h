@@ -61,7 +61,15 @@ struct DatasetTileSettings {
   AutoSwitch occlusion = AutoSwitch::kAuto;
   bool approximate_only = false;              // PLP without image-space tests (accuracy reported, not guaranteed)
   AutoSwitch lod = AutoSwitch::kAuto;         // kAuto: off when the finest levels fit the budgets
-  bool cone_culling = false;                  // only for one-sided data
+  // Normal cones (leaves whose faces all turn away from the eye). kOn: not
+  // read, not drawn (one-sided data). kAuto follows back_faces: as kOn under
+  // kCull, nothing under kDraw, and under kAuto such leaves are selected as
+  // usual but skip the main pass, where their faces would all be culled, and
+  // stay in the back pass, so its probe still finds their back faces. A
+  // node's cone bounds the faces of its level 0 (tessera-build); its coarser
+  // levels are not bounded by it (measured: meshoptimizer 0.18's locked-border
+  // steps fold over a triangle now and then).
+  AutoSwitch cone_culling = AutoSwitch::kAuto;
   BackFaces back_faces = BackFaces::kAuto;    // what the renderer does with back faces (back_faces.h)
   BoxTestMethod box_test = BoxTestMethod::kFlagDraw;
   std::size_t box_batch = 256;
@@ -71,6 +79,7 @@ struct DatasetTileSettings {
   std::uint64_t prefetch_bytes_per_frame = 2ull << 20;  // iWalk ch. 4.6
   double max_fetch_wait_ms = 0.0;
   double ray_fraction = 0.001;                // PLP priority rays: 0.1% of the tile's pixels
+  std::string log_prefix;                     // starts the lines it prints when it decides later
 };
 
 struct DatasetFrameStats {

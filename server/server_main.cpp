@@ -176,7 +176,9 @@ int run(const Options& opt, int rank, int size) {
   }
   if (ok && out_of_core) {
     const auto t0 = Clock::now();
-    if (dataset_tile.init(opt.dataset, width, height, error)) {
+    DatasetTileSettings settings = opt.dataset;
+    settings.log_prefix = "[tile " + std::to_string(rank) + "] ";
+    if (dataset_tile.init(settings, width, height, error)) {
       if (!opt.quiet) {
         std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", rank,
                      opt.dataset.dataset_dir.c_str(), static_cast<unsigned long long>(dataset_tile.totalTriangles()),
@@ -452,7 +454,8 @@ int main(int argc, char** argv) {
       ->check(CLI::ExistingDirectory);
   double cache_mb = static_cast<double>(ds.cache_bytes >> 20), gpu_mb = static_cast<double>(ds.gpu_bytes >> 20);
   double prefetch_mb = 2.0, upload_mb = static_cast<double>(ds.upload_bytes_per_frame >> 20);
-  std::string visibility = "auto", lod = "auto", box_test = "flags", prefetch = "on", predictor = "quadratic";
+  std::string visibility = "auto", lod = "auto", cones = "auto", box_test = "flags", prefetch = "on",
+              predictor = "quadratic";
   group->add_option("--cache-mb", cache_mb, "CPU geometry cache (decoded levels), MiB; never exceeded")
       ->check(CLI::Range(1.0, 1e7))->capture_default_str();
   group->add_option("--gpu-mb", gpu_mb, "GPU arena for drawable levels, MiB")
@@ -473,7 +476,12 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"flags", "queries"}))->capture_default_str();
   group->add_option("--lod", lod, "Levels of detail: auto (off when the finest levels fit the budgets), on, off")
       ->check(CLI::IsMember({"auto", "on", "off"}))->capture_default_str();
-  group->add_flag("--cone-culling", ds.cone_culling, "Cull back-facing nodes by normal cone (one-sided data only)");
+  group->add_option("--cone-culling", cones,
+                    "Leaves whose faces all turn away from the eye (normal cones): on (neither read nor drawn: "
+                    "one-sided data), off, or auto: as on with --back-faces cull, off with draw, and with auto "
+                    "selected as usual but left out of the main pass (whose culling would draw nothing of them) "
+                    "and drawn in the back pass, whose probe still finds them")
+      ->check(CLI::IsMember({"auto", "on", "off"}))->capture_default_str();
   group->add_option("--prefetch", prefetch, "Look-ahead prefetching: on or off")
       ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
   group->add_option("--predictor", predictor, "Camera prediction for prefetching: quadratic or linear")
@@ -522,6 +530,7 @@ int main(int argc, char** argv) {
   ds.upload_bytes_per_frame = static_cast<std::uint64_t>(upload_mb * (1 << 20));
   ds.prefetch_bytes_per_frame = static_cast<std::uint64_t>(prefetch_mb * (1 << 20));
   ds.lod = lod == "on" ? AutoSwitch::kOn : lod == "off" ? AutoSwitch::kOff : AutoSwitch::kAuto;
+  ds.cone_culling = cones == "on" ? AutoSwitch::kOn : cones == "off" ? AutoSwitch::kOff : AutoSwitch::kAuto;
   ds.occlusion = visibility == "conservative" ? AutoSwitch::kOn
                  : visibility == "frustum"    ? AutoSwitch::kOff
                                               : AutoSwitch::kAuto;

@@ -322,6 +322,14 @@ NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
   return stats;
 }
 
+void NodeRenderer::coverInBackPass(std::span<const NodeKey> keys) {
+  Impl& s = *impl_;
+  if (!s.target_.frameOpen() || !s.target_.backFaces().wantsBackPass()) return;
+  for (const NodeKey& k : keys) {
+    if (isResident(k)) s.frame_keys_.push_back(k);
+  }
+}
+
 NodeDrawStats NodeRenderer::drawBackPass() {
   Impl& s = *impl_;
   NodeDrawStats stats;

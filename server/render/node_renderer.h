@@ -127,8 +127,15 @@ class NodeRenderer {
   // culling here: the caller has chosen what to draw. May be called several
   // times per frame (cPLP draws, tests boxes, draws again).
   NodeDrawStats draw(std::span<const NodeKey> keys);
+  // Levels left out of the main pass because every face of theirs turns
+  // away from the eye (normal cones; the main pass would cull them all):
+  // with BackFaces::kAuto the next back pass covers the resident ones as it
+  // covers drawn levels, so the probe still finds their back faces and, once
+  // it has, draws them; otherwise nothing.
+  void coverInBackPass(std::span<const NodeKey> keys);
   // With BackFaces::kAuto on a probe frame, draws the back faces of every
-  // level draw() drew since beginFrame() or the last back pass
+  // level draw() drew (or coverInBackPass() named) since beginFrame() or the
+  // last back pass
   // (back_faces.h); otherwise nothing. After the frame's last draw():
   // endPass() and finish() call it too.
   NodeDrawStats drawBackPass();

@@ -206,9 +206,12 @@ void Selector::expand(std::uint32_t node) {
 
 void Selector::addDraw(std::uint32_t node, int level, std::uint32_t wanted_node, int wanted_level) {
   const std::uint32_t tris = h_.nodes[node].levels[level].triangle_count;
-  draws_.push_back({node, level, wanted_node, wanted_level, tris, priority(wanted_node)});
+  // Only leaves carry cones; an ancestor standing in is never marked.
+  const bool away = settings_.cone_marking && !settings_.cone_culling && coneAway(node);
+  draws_.push_back({node, level, wanted_node, wanted_level, tris, priority(wanted_node), away});
   ++stats_.nodes_drawn;
   stats_.triangles_drawn += tris;
+  if (away) ++stats_.marked_cone, stats_.triangles_marked_cone += tris;
   for (std::uint32_t a = node; a != dataset::kNoParent; a = h_.nodes[a].parent) ++state(a).emitted_below;
 }
 

@@ -59,6 +59,11 @@ struct SelectionSettings {
   std::uint64_t triangle_budget = 0;
   bool frustum_culling = true;
   bool cone_culling = false;   // only for one-sided scenes
+  // The selection of cone_culling false, with the draws of wholly
+  // back-facing leaves marked (DrawItem::cone_away) for a renderer that culls
+  // back faces and leaves them out of its main pass. Ignored when
+  // cone_culling is set.
+  bool cone_marking = false;
   bool lod = true;             // false: leaves at level 0, inner nodes always refined
   double threshold_px = 1.0;   // largest projected error on screen
   double ray_cutoff = 0.01;    // a priority ray stops when its contribution falls below this
@@ -79,6 +84,9 @@ struct DrawItem {
   int wanted_level = 0;
   std::uint32_t triangles = 0;  // of (node, level)
   float priority = 0.0f;        // the wanted node's visibility priority
+  // With SelectionSettings::cone_marking: every face of (node, level) is
+  // back-facing from the eye (its normal cone).
+  bool cone_away = false;
 };
 
 // A wanted level that was not resident, in the order the selection wanted
@@ -108,6 +116,8 @@ struct SelectionStats {
   std::uint64_t triangles_drawn = 0;   // of the draw items
   std::uint64_t culled_frustum = 0;
   std::uint64_t culled_cone = 0;
+  std::uint64_t marked_cone = 0;       // draw items marked cone_away
+  std::uint64_t triangles_marked_cone = 0;  // of those items
   std::uint64_t culled_occlusion = 0;
   std::uint64_t occlusion_tests = 0;   // boxes handed out in batches
   std::uint64_t occlusion_batches = 0;

@@ -14,7 +14,8 @@ would differ along the seams. Checked per captured frame:
   differ, by one step);
 - each tile's triangle count in stats.csv equal to what the reference's
   selection gives for that tile's sub-frustum (the same selection, so
-  exactly equal);
+  exactly equal; --cone-culling off, so that the main pass draws every
+  level chosen: by default leaves facing away leave it, test_ooc_cones.py);
 - that LOD drew fewer triangles than the finest levels of the same tiles
   (measured 60-70% of them; allowed at most 85%). The bound on the on-screen
   error of each node is unit-tested in tests/selection;
@@ -50,7 +51,8 @@ with open(log_path, "w") as log:
     client = start_client(port, wall, out, "--path", path, "--rate", str(rate), "--frames", str(frames[-1] + 1),
                           "--capture-frames", ",".join(map(str, frames)), "--mosaic-every", "0")
     servers = start_servers(port, wall, 4, "--dataset", dataset, "--lod", "on", "--error-px", error_px,
-                            "--visibility", "frustum", "--fetch-wait-ms", "60000", "--capture-dir", out, log=log)
+                            "--visibility", "frustum", "--cone-culling", "off", "--fetch-wait-ms", "60000", "--capture-dir", out,
+                            log=log)
     check(wait(client, 300, "client") == 0, "client finished")
     check(wait(servers, 60, "servers") == 0, "servers exited")
 print(open(log_path).read())

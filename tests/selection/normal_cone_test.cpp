@@ -107,7 +107,24 @@ TEST(NormalCone, SelectorDropsBackFacingLeaves) {
   EXPECT_EQ(sel.stats().culled_cone, 2u);
   s.cone_culling = false;
   sel.begin(view, s);
-  EXPECT_EQ(sel.draws().size(), 4u);
+  ASSERT_EQ(sel.draws().size(), 4u);
+  for (const DrawItem& d : sel.draws()) EXPECT_FALSE(d.cone_away);
+  // Marking selects what no culling selects, and flags the leaves culling drops.
+  s.cone_marking = true;
+  sel.begin(view, s);
+  ASSERT_EQ(sel.draws().size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(sel.draws()[i].node, i + 1);
+    EXPECT_EQ(sel.draws()[i].cone_away, i % 2 == 1) << "leaf " << i + 1;
+  }
+  EXPECT_EQ(sel.stats().culled_cone, 0u);
+  EXPECT_EQ(sel.stats().marked_cone, 2u);
+  EXPECT_EQ(sel.stats().triangles_marked_cone, 200u);
+  // Culling wins over marking.
+  s.cone_culling = true;
+  sel.begin(view, s);
+  ASSERT_EQ(sel.draws().size(), 2u);
+  EXPECT_EQ(sel.stats().marked_cone, 0u);
 }
 
 }  // namespace

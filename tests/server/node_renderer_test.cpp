@@ -275,8 +275,10 @@ TEST_F(NodeRendererTest, NodeFarFromTheOriginRendersAsAtTheOrigin) {
 
 
 // kAuto's back pass covers every level drawn since beginFrame(), over
-// several draw() calls: the first frame's probe counts the back faces, and
-// the next frame draws them, so its image is kDraw's.
+// several draw() calls, and those coverInBackPass() names without drawing
+// them (a leaf that faces away by its normal cone): the first frame's probe
+// counts the back faces, and the next frame draws them, so its image is
+// kDraw's.
 TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
   Mesh box, quad;
   test::addBox(box, {-1.2, -0.5, -7.0}, {-0.2, 0.5, -6.0}, {200, 80, 40, 255});
@@ -285,7 +287,7 @@ TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
   const Camera camera = test::cameraLookingDownZ({0.0, 0.2, 0.0}, 0.1, 100.0, 40.0);
   const Frustum frustum = test::symmetricFrustum(camera, 64.0 / 48.0);
   const NodeKey box_key{1, 0}, quad_key{2, 0};
-  const auto render = [&](BackFaces mode, int frames, BackFaceFrame* measured) {
+  const auto render = [&](BackFaces mode, int frames, BackFaceFrame* measured, bool quad_in_back_pass_only = false) {
     NodeRenderer renderer;
     std::string error;
     NodeRendererSettings settings;
@@ -298,7 +300,11 @@ TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
     for (int f = 0; f < frames; ++f) {
       renderer.beginFrame(camera, frustum);
       renderer.draw(std::span<const NodeKey>(&box_key, 1));
-      renderer.draw(std::span<const NodeKey>(&quad_key, 1));
+      if (quad_in_back_pass_only) {
+        renderer.coverInBackPass(std::span<const NodeKey>(&quad_key, 1));
+      } else {
+        renderer.draw(std::span<const NodeKey>(&quad_key, 1));
+      }
       renderer.finish();
       if (measured) measured[f] = renderer.backFaces();
       image = renderer.readback();
@@ -319,6 +325,15 @@ TEST_F(NodeRendererTest, BackPassCoversEveryDrawOfTheFrame) {
   }
   EXPECT_FALSE(measured[0].shown);
   EXPECT_TRUE(measured[1].shown);
+
+  // The quad only in the back pass: found and drawn alike under kAuto;
+  // under kCull and kDraw there is no back pass and nothing of it is drawn.
+  const RgbImage covered = render(BackFaces::kAuto, 2, measured, true);
+  EXPECT_EQ(test::difference(covered, both).pixels_over(0), 0);
+  EXPECT_EQ(measured[0].pixels, static_cast<std::uint64_t>(quad_pixels));
+  EXPECT_TRUE(measured[1].shown);
+  EXPECT_EQ(test::difference(render(BackFaces::kCull, 1, nullptr, true), culled).pixels_over(0), 0);
+  EXPECT_EQ(test::difference(render(BackFaces::kDraw, 1, nullptr, true), culled).pixels_over(0), 0);
 }
 
 }  // namespace
