@@ -63,7 +63,7 @@ struct DatasetTileSettings {
   AutoSwitch lod = AutoSwitch::kAuto;         // kAuto: off when the finest levels fit the budgets
   // Normal cones (leaves whose faces all turn away from the eye). kOn: not
   // read, not drawn (one-sided data). kAuto follows back_faces: as kOn under
-  // kCull, nothing under kDraw, and under kAuto such leaves are selected as
+  // kCull, as kOff under kDraw, and under kAuto such leaves are selected as
   // usual but skip the main pass, where their faces would all be culled, and
   // stay in the back pass, so its probe still finds their back faces. A
   // node's cone bounds the faces of its level 0 (tessera-build); its coarser

@@ -206,7 +206,8 @@ void Selector::expand(std::uint32_t node) {
 
 void Selector::addDraw(std::uint32_t node, int level, std::uint32_t wanted_node, int wanted_level) {
   const std::uint32_t tris = h_.nodes[node].levels[level].triangle_count;
-  // Only leaves carry cones; an ancestor standing in is never marked.
+  // Tested on the node drawn: tessera-build gives inner nodes no cone, so an
+  // ancestor standing in for a leaf is not marked.
   const bool away = settings_.cone_marking && !settings_.cone_culling && coneAway(node);
   draws_.push_back({node, level, wanted_node, wanted_level, tris, priority(wanted_node), away});
   ++stats_.nodes_drawn;
