@@ -18,10 +18,15 @@ RgbImage downsample(const RgbImage& src, int factor) {
     std::fill(sum.begin(), sum.end(), 0u);
     const int y0 = oy * factor, y1 = std::min(src.height, y0 + factor);
     for (int y = y0; y < y1; ++y) {
-      const std::uint8_t* row = src.row(y);
-      for (int x = 0; x < src.width; ++x) {
-        std::uint32_t* s = &sum[static_cast<std::size_t>(x / factor) * 3];
-        s[0] += row[x * 3], s[1] += row[x * 3 + 1], s[2] += row[x * 3 + 2];
+      // Box by box along the row: no division per pixel (the thumbnails are
+      // made every frame, from every tile).
+      const std::uint8_t* p = src.row(y);
+      for (int ox = 0; ox < w; ++ox) {
+        const int n = std::min(factor, src.width - ox * factor);
+        std::uint32_t r = 0, g = 0, b = 0;
+        for (int k = 0; k < n; ++k, p += 3) r += p[0], g += p[1], b += p[2];
+        std::uint32_t* s = &sum[static_cast<std::size_t>(ox) * 3];
+        s[0] += r, s[1] += g, s[2] += b;
       }
     }
     std::uint8_t* out = dst.row(oy);

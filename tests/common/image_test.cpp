@@ -1,6 +1,8 @@
 // Image helpers: box downsampling (thumbnails), blits (mosaic), and the
 // OpenImageIO file round trip and comparison.
+#include <algorithm>
 #include <filesystem>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -21,6 +23,34 @@ TEST(Image, DownsampleAveragesBoxesIncludingPartialEdges) {
   EXPECT_EQ(s.row(0)[0], 30);   // (0 + 10 + 50 + 60) / 4
   EXPECT_EQ(s.row(0)[6], 65);   // (40 + 90) / 2, a partial box
   EXPECT_EQ(s.row(1)[6], 140);  // the single corner pixel
+}
+
+// Against the definition, pixel by pixel: every channel of every output
+// pixel is the rounded mean of the source pixels its box covers, for sizes
+// and factors that leave partial boxes at the right and bottom edges.
+TEST(Image, DownsampleIsTheRoundedMeanOfEachBox) {
+  std::mt19937 rng(7);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int w = 1 + static_cast<int>(rng() % 90), h = 1 + static_cast<int>(rng() % 40);
+    const int factor = 1 + static_cast<int>(rng() % 9);
+    RgbImage img(w, h);
+    for (std::uint8_t& v : img.pixels) v = static_cast<std::uint8_t>(rng());
+    const RgbImage s = downsample(img, factor);
+    ASSERT_EQ(s.width, (w + factor - 1) / factor);
+    ASSERT_EQ(s.height, (h + factor - 1) / factor);
+    for (int oy = 0; oy < s.height; ++oy) {
+      for (int ox = 0; ox < s.width; ++ox) {
+        for (int c = 0; c < 3; ++c) {
+          unsigned sum = 0, count = 0;
+          for (int y = oy * factor; y < std::min(h, (oy + 1) * factor); ++y) {
+            for (int x = ox * factor; x < std::min(w, (ox + 1) * factor); ++x) sum += img.row(y)[3 * x + c], ++count;
+          }
+          ASSERT_EQ(s.row(oy)[3 * ox + c], (sum + count / 2) / count)
+              << w << "x" << h << " by " << factor << ", pixel " << ox << "," << oy << " channel " << c;
+        }
+      }
+    }
+  }
 }
 
 TEST(Image, BlitClipsToTheDestination) {
