@@ -8,6 +8,7 @@ add_library(tessera_builder STATIC
   lod_simplifier.cpp
   vertex_clustering.cpp
   dataset_builder.cpp
+  fine_cells.cpp
   visibility_coefficients.cpp
 )
 target_link_libraries(tessera_builder

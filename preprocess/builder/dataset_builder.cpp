@@ -48,6 +48,7 @@
 #include "common/dataset/dataset_reader.h"
 #include "common/dataset/dataset_writer.h"
 #include "common/dataset/octree_cells.h"
+#include "preprocess/builder/fine_cells.h"
 #include "preprocess/builder/lod_simplifier.h"
 #include "preprocess/builder/spill_file.h"
 #include "preprocess/builder/vertex_clustering.h"
@@ -137,26 +138,6 @@ Box3 octantRegion(const Box3& region, int octant) {
     r.max[a] = upper ? region.max[a] : mid[a];
   }
   return r;
-}
-
-// The cell of centroid `c` `levels` octree levels below `region`, as the
-// octants taken at each level, the first most significant (so a subtree's
-// cells are consecutive). The splits' own arithmetic (octantOf's test
-// against Box3::center(), octantRegion's halves), axis by axis: so this is
-// the cell that splitting level by level sends the triangle to.
-std::uint32_t fineCellOf(const glm::dvec3& c, const Box3& region, int levels) {
-  std::uint32_t index = 0;
-  for (int a = 0; a < 3; ++a) {
-    double lo = region.min[a], hi = region.max[a];
-    const double x = c[a];
-    for (int l = levels - 1; l >= 0; --l) {
-      const double mid = (lo + hi) * 0.5;
-      const bool upper = x >= mid;
-      index |= static_cast<std::uint32_t>(upper) << (3 * l + a);
-      (upper ? lo : hi) = mid;
-    }
-  }
-  return index;
 }
 
 // What forEachRecord does with a file it has read to the end.
@@ -971,8 +952,9 @@ bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats
     mine.resize(std::size_t{1} << (3 * levels));
     forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel,
                   errors[g], AfterRead::kKeep,
-                  [&](const std::uint8_t*, std::size_t, const glm::dvec3& c, const Box3& b) {
-                    mine[fineCellOf(c, cell.region, levels)].add(c, b);
+                  [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t,
+                                                                 const glm::dvec3& c, const Box3& b) {
+                    mine[grid.cellOf(c)].add(c, b);
                     return true;
                   });
   });
@@ -1013,8 +995,10 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
     std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
     const bool ok = forEachRecord(
         cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel, part.error,
-        AfterRead::kRemove, [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3&) {
-          const std::uint32_t p = planned_of_fine[fineCellOf(c, cell.region, levels)];
+        AfterRead::kRemove,
+        [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c,
+                                                       const Box3&) {
+          const std::uint32_t p = planned_of_fine[grid.cellOf(c)];
           if (p == kNoPlannedCell) {
             part.error = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
             return false;
