@@ -17,6 +17,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/dataset/dataset_format.h"
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
 
@@ -335,9 +336,17 @@ int buildMain(int argc, char** argv) {
   app.add_option("-o,--output", options.output_dir, "dataset directory to create")->required();
   app.add_option("--memory", memory, "memory budget, e.g. 512M, 2G (sets batch and buffer sizes)")
       ->capture_default_str();
-  app.add_option("--max-triangles-per-leaf", options.max_triangles_per_leaf,
-                 "a cell with more triangles is split into octants")
-      ->capture_default_str();
+  const auto triangles_per_leaf =
+      app.add_option("--max-triangles-per-leaf", options.max_triangles_per_leaf,
+                     "a cell with more triangles is split into octants")
+          ->capture_default_str();
+  std::uint64_t vertices_per_leaf = 0;
+  app.add_option("--max-vertices-per-leaf", vertices_per_leaf,
+                 "the same bound counted as iWalk counts it, in vertices of the triangle soup (3 a triangle): "
+                 "N sets --max-triangles-per-leaf to N / 3. Welding shares most corners: a leaf of a closed mesh "
+                 "keeps about N / 6 distinct vertices")
+      ->check(CLI::Range(std::uint64_t{3}, std::uint64_t{3} * tessera::dataset::kMaxLevelTriangles))
+      ->excludes(triangles_per_leaf);
   app.add_option("--max-depth", options.max_cell_depth,
                  "octree subdivisions before a cluster that no split separates is kept as one leaf")
       ->capture_default_str();
@@ -372,6 +381,7 @@ int buildMain(int argc, char** argv) {
   options.lod = lod == "none"      ? tessera::builder::LodMethod::kNone
                 : lod == "cluster" ? tessera::builder::LodMethod::kCluster
                                    : tessera::builder::LodMethod::kMeshopt;
+  if (vertices_per_leaf != 0) options.max_triangles_per_leaf = vertices_per_leaf / 3;
   options.compress = !no_zstd;
   options.visibility = !no_visibility;
   options.threads = threads;

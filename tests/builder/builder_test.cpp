@@ -345,6 +345,32 @@ TEST(Builder, TheToolRefusesABadInputAndWritesNothing) {
   fs::remove(dir.path.parent_path() / "tessera_bad_input.log");
 }
 
+// --max-vertices-per-leaf counts soup vertices, as iWalk's leaves do: 3000
+// of them is --max-triangles-per-leaf 1000, byte for byte; the two options
+// exclude each other, and under 3 vertices is refused.
+TEST(Builder, TheToolTakesTheLeafBoundInVerticesToo) {
+  TempDir dir;
+  const auto build = [&](const std::vector<std::string>& bound, const std::string& name) {
+    std::vector<std::string> args{"plant:20000:1", "-o", (dir.path / name).string(), "--memory", "512M",
+                                  "--threads", "2"};
+    args.insert(args.end(), bound.begin(), bound.end());
+    const pid_t pid = startTool(args);
+    int status = 0;
+    EXPECT_EQ(::waitpid(pid, &status, 0), pid);
+    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  };
+  ASSERT_EQ(build({"--max-vertices-per-leaf", "3000"}, "v.tess"), 0);
+  ASSERT_EQ(build({"--max-triangles-per-leaf", "1000"}, "t.tess"), 0);
+  EXPECT_GT(expectSameDataset(dir.path / "v.tess", dir.path / "t.tess"), 3u);
+  ASSERT_EQ(build({"--max-triangles-per-leaf", "3000"}, "t3.tess"), 0);
+  EXPECT_NE(readFile(dir.path / "v.tess" / "hierarchy.tsh"), readFile(dir.path / "t3.tess" / "hierarchy.tsh"))
+      << "the bound changed nothing: the comparison above would not see a wrong one";
+  EXPECT_NE(build({"--max-vertices-per-leaf", "3000", "--max-triangles-per-leaf", "1000"}, "both.tess"), 0);
+  EXPECT_NE(build({"--max-vertices-per-leaf", "2"}, "two.tess"), 0);
+  EXPECT_FALSE(fs::exists(dir.path / "both.tess"));
+  EXPECT_FALSE(fs::exists(dir.path / "two.tess"));
+}
+
 TEST(Builder, OneAndThreeThreadsGiveByteIdenticalDatasets) {
   TempDir dir;
   std::string error;
