@@ -1524,7 +1524,7 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   spill_buffer_bytes_ = static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 64 / 8, 64u << 10, 1u << 20));
   segment_records_ = options_.segment_triangles != 0
                          ? options_.segment_triangles
-                         : std::max<std::uint64_t>(batch_triangles_, options_.max_triangles_per_leaf);
+                         : std::max<std::uint64_t>({batch_triangles_, options_.max_triangles_per_leaf, 1u << 16});
   load_limit_bytes_ = std::max<std::uint64_t>(m / 10, options_.max_triangles_per_leaf * rb);
   loaded_budget_bytes_ = m * 45 / 100;
   // meshopt's scratch kept per worker between its calls (useMeshoptScratchCache):

@@ -49,10 +49,11 @@ struct BuildOptions {
   // memory_bytes.
   std::uint64_t batch_triangles = 0;
   // Triangles per spill file of the read (the disk splits work on these in
-  // parallel); 0: a read batch or a leaf, whichever is more, so that the
-  // writer threads, a batch each, write different files (ext4 serializes
-  // buffered writes into one file on its inode lock: the 50M plant's read
-  // took 4.7-5.1 s with files of 2^20 triangles, 4.1 s like this).
+  // parallel); 0: a read batch, a leaf or 2^16, whichever is more, so that
+  // the writer threads, a batch each, write different files (ext4
+  // serializes buffered writes into one file on its inode lock: the 50M
+  // plant's read took 4.7-5.1 s with files of 2^20 triangles, 4.1 s like
+  // this), and a small budget's small batches still make few files.
   std::uint64_t segment_triangles = 0;
   int max_cell_depth = 24;  // octree subdivisions before a cluster is kept as it is
   LodMethod lod = LodMethod::kMeshopt;
