@@ -4,9 +4,7 @@
 // land on the other side of a centre that the bisection rounded.
 #include "preprocess/builder/fine_cells.h"
 
-#include <algorithm>
 #include <cassert>
-#include <cmath>
 
 namespace tessera::builder {
 
@@ -49,7 +47,7 @@ std::uint32_t spreadBits(std::uint32_t v) {
 }  // namespace
 
 FineCellGrid::FineCellGrid(const Box3& region, int levels)
-    : levels_(levels), last_((std::uint32_t{1} << levels) - 1) {
+    : last_((std::uint32_t{1} << levels) - 1) {
   assert(levels >= 1 && levels <= 10);
   for (int a = 0; a < 3; ++a) {
     centres_[a].reserve(last_);

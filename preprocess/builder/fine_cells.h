@@ -29,7 +29,6 @@ class FineCellGrid {
   std::uint32_t cellOf(const glm::dvec3& c) const;
 
  private:
-  int levels_;
   std::uint32_t last_;  // 2^levels - 1: the last rank
   std::array<std::vector<double>, 3> centres_;
   std::array<double, 3> min_{}, scale_{};
