@@ -343,8 +343,8 @@ int buildMain(int argc, char** argv) {
   std::uint64_t vertices_per_leaf = 0;
   app.add_option("--max-vertices-per-leaf", vertices_per_leaf,
                  "the same bound counted as iWalk counts it, in vertices of the triangle soup (3 a triangle): "
-                 "N sets --max-triangles-per-leaf to N / 3. Welding shares most corners: a leaf of a closed mesh "
-                 "keeps about N / 6 distinct vertices")
+                 "N sets --max-triangles-per-leaf to N / 3. Welding shares corners: a closed mesh has about half "
+                 "as many vertices as triangles, so such a leaf keeps about N / 6 (more along its border)")
       ->check(CLI::Range(std::uint64_t{3}, std::uint64_t{3} * tessera::dataset::kMaxLevelTriangles))
       ->excludes(triangles_per_leaf);
   app.add_option("--max-depth", options.max_cell_depth,

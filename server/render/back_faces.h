@@ -15,7 +15,7 @@ enum class BackFaces {
   // Both sides drawn: right for any data.
   kDraw,
   // Culled (GL_CULL_FACE): right for closed surfaces wound counter-clockwise
-  // seen from outside; about half the triangles are never rasterized.
+  // seen from outside; the rasterizer skips every triangle facing away.
   kCull,
   // Culled while a measurement says culling hides next to nothing. Each
   // frame ends with a back pass that rasterizes back faces only, where they

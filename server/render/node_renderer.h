@@ -133,11 +133,11 @@ class NodeRenderer {
   // covers drawn levels, so the probe still finds their back faces and, once
   // it has, draws them; otherwise nothing.
   void coverInBackPass(std::span<const NodeKey> keys);
-  // With BackFaces::kAuto on a probe frame, draws the back faces of every
-  // level draw() drew (or coverInBackPass() named) since beginFrame() or the
-  // last back pass
-  // (back_faces.h); otherwise nothing. After the frame's last draw():
-  // endPass() and finish() call it too.
+  // With BackFaces::kAuto, draws the back faces of the levels draw() drew
+  // (or coverInBackPass() named) since beginFrame() or the last back pass
+  // that this frame's pass covers (all, or one slice: back_faces.h);
+  // otherwise nothing. After the frame's last draw(): endPass() and finish()
+  // call it too.
   NodeDrawStats drawBackPass();
   // The back pass if due, then waits for the GPU (glFinish) without ending
   // the frame: before the arena is rewritten for more levels of the same
