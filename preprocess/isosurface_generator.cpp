@@ -145,7 +145,7 @@ int cubeTriangles(const double f[8]) {
 class Marcher {
  public:
   explicit Marcher(const Field& field)
-      : field_(field), n_(field.cells()), h_(2.0 * kHalf / n_),
+      : field_(field), n_(field.cells()),
         lower_(static_cast<std::size_t>(n_ + 1) * (n_ + 1)),
         upper_(lower_.size()), lower_grad_(lower_.size()), upper_grad_(lower_.size()) {}
 
@@ -286,7 +286,6 @@ class Marcher {
 
   const Field& field_;
   int n_;
-  double h_;
   int j_ = 0, k_ = 0;  // next row and slab
   std::vector<double> lower_, upper_;  // field on slices k_ and k_ + 1
   std::vector<glm::vec3> lower_grad_, upper_grad_;  // its gradient there
