@@ -2,9 +2,11 @@
 tessera-server ranks under mpiexec on loopback, wait for them, read what they
 wrote. Each test script is a CTest test; it exits non-zero on failure."""
 
+import atexit
 import csv
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -17,6 +19,28 @@ BIN = os.path.join(BUILD, "bin")
 
 sys.path.insert(0, os.path.join(SOURCE, "scripts"))
 from procs import stop_group, tagged_servers  # noqa: E402,F401  (tagged_servers: for the tests)
+
+# Every process group a test starts. They run in sessions of their own, so
+# nothing stops them when the test script ends: a failed check (sys.exit) or
+# CTest's timeout (SIGTERM) would leave servers drawing for nobody and slow
+# down every test after. At exit, those still running are stopped.
+_started = []
+
+
+def started(proc):
+    """Registers `proc` (a process group leader) to be stopped when the test
+    ends, if it still runs then; returns it."""
+    _started.append(proc)
+    return proc
+
+
+def _stop_leftovers():
+    for proc in _started:
+        stop_group(proc)
+
+
+atexit.register(_stop_leftovers)
+signal.signal(signal.SIGTERM, lambda signum, frame: sys.exit(128 + signum))
 
 
 def config(name):
@@ -44,7 +68,7 @@ def start_client(port, wall, out, *args, log=None):
     cmd = [os.path.join(BIN, "tessera-client"), "--wall", wall, "--port", str(port), "--out", out,
            "--summary-json", os.path.join(out, "summary.json"), *args]
     print("+ " + " ".join(cmd), flush=True)
-    return subprocess.Popen(cmd, stdout=log or None, stderr=subprocess.STDOUT if log else None)
+    return started(subprocess.Popen(cmd, stdout=log or None, stderr=subprocess.STDOUT if log else None))
 
 
 def start_servers(port, wall, ranks, *args, log=None):
@@ -52,8 +76,8 @@ def start_servers(port, wall, ranks, *args, log=None):
            "--client", "127.0.0.1:%d" % port, *args]
     print("+ " + " ".join(cmd), flush=True)
     env = dict(os.environ, LP_NUM_THREADS="1")
-    return subprocess.Popen(cmd, env=env, stdout=log or None, stderr=subprocess.STDOUT if log else None,
-                            start_new_session=True)
+    return started(subprocess.Popen(cmd, env=env, stdout=log or None, stderr=subprocess.STDOUT if log else None,
+                                    start_new_session=True))
 
 
 def wait(proc, timeout, what):

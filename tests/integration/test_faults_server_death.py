@@ -40,7 +40,7 @@ def start_job(port, tag, log, *extra_server_args, launcher_args=()):
            "--client", "127.0.0.1:%d" % port, *scene, *extra_server_args]
     print("+ " + " ".join(cmd), flush=True)
     env = dict(os.environ, LP_NUM_THREADS="1", TESSERA_FAULT_JOB=tag)
-    return subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    return started(subprocess.Popen(cmd, env=env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
 
 
 def job_servers(tag):
