@@ -80,6 +80,8 @@ std::string summaryText(const RunSummary& s) {
     text << "  stall frames           " << f.stall_frames << " of " << f.frames_drawn << " ("
          << fixed(100.0 * static_cast<double>(f.stall_frames) / frames, 2)
          << "%: a node drawn coarser than wanted, or not at all)\n";
+    text << "  late draws             " << f.late_draws
+         << " (levels that arrived while their frame waited, drawn at its end)\n";
     text << "  read from disk         " << fixed(static_cast<double>(f.bytes_demand) / (1 << 20), 1)
          << " MiB on demand, " << fixed(static_cast<double>(f.bytes_prefetch) / (1 << 20), 1)
          << " MiB by prefetching; largest cache " << fixed(static_cast<double>(f.resident_bytes_max) / (1 << 20), 1)
@@ -146,6 +148,7 @@ nlohmann::json summaryJson(const RunSummary& s) {
       {"triangles_median", f.triangles_median},
       {"cpu_ms_mean", f.cpu_ms_mean},
       {"stall_frames", f.stall_frames},
+      {"late_draws", f.late_draws},
       {"bytes_demand", f.bytes_demand},
       {"bytes_prefetch", f.bytes_prefetch},
       {"resident_bytes_max", f.resident_bytes_max},

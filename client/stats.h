@@ -53,6 +53,7 @@ struct StatsFigures {
   // Out-of-core figures (0 for an in-memory scene).
   double triangles_median = 0.0;     // per frame: triangles drawn summed over its tiles
   std::uint64_t stall_frames = 0;    // frames where some tile drew a node coarser than wanted, or not at all
+  std::uint64_t late_draws = 0;      // wanted levels drawn at the end of their frame once they arrived, all tiles
   std::uint64_t bytes_demand = 0;    // read from disk on demand, all tiles
   std::uint64_t bytes_prefetch = 0;  // read from disk by prefetching, all tiles
   std::uint64_t resident_bytes_max = 0;  // largest geometry cache of any tile
@@ -104,7 +105,7 @@ class StatsAggregator {
   std::uint64_t rows_ = 0;
   std::map<std::uint64_t, FrameAggregate> frames_;
   std::vector<double> barrier_ms_;
-  std::uint64_t bytes_demand_ = 0, bytes_prefetch_ = 0, resident_bytes_max_ = 0;
+  std::uint64_t bytes_demand_ = 0, bytes_prefetch_ = 0, resident_bytes_max_ = 0, late_draws_ = 0;
   double cpu_ms_sum_ = 0.0;
   double camera_age_ms_sum_ = 0.0, camera_age_ms_max_ = 0.0;
   std::uint64_t camera_age_rows_ = 0;

@@ -42,7 +42,7 @@ class Reader {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kHelloBytes = 24;
-constexpr std::size_t kStatsBytes = 128;
+constexpr std::size_t kStatsBytes = 132;
 constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 92;
@@ -73,7 +73,7 @@ void encodePayload(const Message& m, ByteWriter& w) {
     w.put(s->nodes_visible), w.put(s->nodes_drawn), w.put(s->stalls), w.put(s->cache_hits), w.put(s->cache_misses);
     w.put(s->bytes_demand), w.put(s->bytes_prefetch), w.put(s->resident_bytes);
     w.put(s->visibility_ms), w.put(s->fetch_wait_ms), w.put(s->cpu_ms);
-    w.put(s->back_pixels), w.put(s->back_pass);
+    w.put(s->back_pixels), w.put(s->back_pass), w.put(s->late_draws);
   } else if (auto* t = std::get_if<Thumbnail>(&m)) {
     w.put(t->tile), w.put(t->frame), w.put(t->seq), w.put(t->width), w.put(t->height);
     w.putBytes(t->rgb.data(), t->rgb.size());
@@ -167,6 +167,7 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       s.resident_bytes = r.get<std::uint64_t>();
       s.visibility_ms = r.get<float>(), s.fetch_wait_ms = r.get<float>(), s.cpu_ms = r.get<float>();
       s.back_pixels = r.get<std::int64_t>(), s.back_pass = r.get<std::uint32_t>();
+      s.late_draws = r.get<std::uint32_t>();
       if (s.back_pixels < -1 || s.back_pass > kBackPassDrawn || (s.back_pass == kBackPassNone) != (s.back_pixels == -1)) {
         error = "frame statistics hold back_pixels " + std::to_string(s.back_pixels) + " with back_pass " +
                 std::to_string(s.back_pass) + " (-1 exactly without a back pass, back_pass 0..3)";

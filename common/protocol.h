@@ -29,14 +29,14 @@
 //                   u32 cache_hits, u32 cache_misses, u64 bytes_demand,
 //                   u64 bytes_prefetch, u64 resident_bytes, f32 visibility_ms,
 //                   f32 fetch_wait_ms, f32 cpu_ms,
-//                   then i64 back_pixels, u32 back_pass                  (128 bytes)
+//                   then i64 back_pixels, u32 back_pass, u32 late_draws  (132 bytes)
 //                   One per drawn frame. `frame` counts drawn frames, the same
 //                   on every rank; `seq` is the camera drawn.
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
 //                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
 //                   Sent when the link is free; dropped otherwise.
 // Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
-// 3 adds back_pixels and back_pass.
+// 3 adds back_pixels and back_pass; 4 adds late_draws.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -59,7 +59,7 @@
 namespace tessera::proto {
 
 constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
-constexpr std::uint16_t kProtocolVersion = 3;
+constexpr std::uint16_t kProtocolVersion = 4;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
@@ -117,6 +117,9 @@ struct FrameStats {
   // (--back-faces auto, server/render/back_faces.h); -1: no back pass.
   std::int64_t back_pixels = -1;
   std::uint32_t back_pass = 0;  // BackPass: what that pass covered and did
+  // Wanted levels that arrived while the frame waited and were drawn at its
+  // end, after the rest (not stalls; 0 for an in-memory scene).
+  std::uint32_t late_draws = 0;
 };
 
 struct Thumbnail {

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <deque>
 #include <mutex>
+#include <span>
 #include <thread>
 #include <unordered_map>
 #include <unordered_set>
@@ -65,6 +66,13 @@ struct DatasetTile::Impl {
   // Levels being uploaded or waiting for arena space, with the pins that keep
   // their decoded geometry alive until then.
   std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting_for_space;
+  // Stall draws put off to the end of the frame: a visible node whose wanted
+  // level is not resident, drawn after its level had the frame's remaining
+  // time to arrive (drawDeferred), else at the coarser level it fell back to.
+  bool may_defer = false;        // this attempt has time to wait in
+  double attempt_draw_ms = 0.0;  // draw time of the attempt so far (drawOnce resets it)
+  std::vector<selection::DrawItem> deferred;
+  std::unordered_set<std::uint64_t> late_keys;  // wanted levels drawn late this attempt
 
   // Automatic occlusion choice.
   bool occlusion_probe = false;
@@ -100,6 +108,14 @@ struct DatasetTile::Impl {
   void requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
+  void drawItems(std::span<const selection::DrawItem> items, DatasetFrameStats& out);
+  // With may_defer: adds the selection's undrawn wanted draws to the
+  // deferred ones, waits for their wanted levels until the wait limit or,
+  // under a cap, until the end of the slack less the time they take to draw,
+  // then draws each at its wanted level if it came, else at its fallback
+  // (undrawn ones: not at all). Returns how many got their wanted level
+  // (stalls avoided).
+  std::size_t drawDeferred(Clock::time_point wait_limit, Clock::time_point frame_end, DatasetFrameStats& out);
   // The selection's residency test: a level in the arena, or one the CPU
   // cache holds, uploaded now within the frame's upload budget so that it is
   // drawn in this frame (during the box tests an upload makes llvmpipe
@@ -109,9 +125,16 @@ struct DatasetTile::Impl {
   // Selection (with its uploads of CPU-cache hits), the draws and the cPLP
   // tests of one attempt at the frame; true when box tests ran.
   bool drawOnce(const selection::SelectionView& view, DatasetFrameStats& out);
-  // Wanted levels that may still arrive this frame: not marked bad, not
-  // waiting for arena space.
-  std::size_t waitableMisses() const;
+  // The wanted levels this attempt drew coarser or not at all, less those
+  // drawn late: now resident (a redraw would draw them), or still to come
+  // (not marked bad, not waiting for arena space).
+  struct Misses {
+    std::size_t arrived = 0, waitable = 0;
+  };
+  Misses missesLeft() const;
+  // A level not resident that may still arrive this frame: not marked bad,
+  // not waiting for arena space.
+  bool mayStillArrive(NodeKey key) const;
   void lookaheadLoop();
   void markGpu(NodeKey key, bool present);
 };
@@ -266,18 +289,110 @@ void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
 void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   const auto& draws = selector->draws();
   if (drawn >= draws.size()) return;
+  const std::size_t first = drawn;
+  drawn = draws.size();
+  if (!may_defer) {
+    drawItems(std::span(draws).subspan(first), out);
+    return;
+  }
+  std::vector<selection::DrawItem> now;
+  now.reserve(drawn - first);
+  for (std::size_t i = first; i < drawn; ++i) {
+    const selection::DrawItem& d = draws[i];
+    // A coarser level of the same node can wait for the wanted one; an
+    // ancestor standing in for a subtree cannot (the subtree's nodes may be
+    // drawn as they arrive).
+    const bool stalled = d.node == d.wanted_node && d.level != d.wanted_level;
+    (stalled ? deferred : now).push_back(d);
+  }
+  drawItems(now, out);
+}
+
+void DatasetTile::Impl::drawItems(std::span<const selection::DrawItem> items, DatasetFrameStats& out) {
+  if (items.empty()) return;
   std::vector<NodeKey> keys, away;
-  keys.reserve(draws.size() - drawn);
-  for (; drawn < draws.size(); ++drawn) {
-    const NodeKey k{draws[drawn].node, static_cast<std::uint32_t>(draws[drawn].level)};
+  keys.reserve(items.size());
+  for (const selection::DrawItem& d : items) {
     // Kept in the arena this frame by makeResident, which said yes for it.
-    (draws[drawn].cone_away ? away : keys).push_back(k);
+    (d.cone_away ? away : keys).push_back({d.node, static_cast<std::uint32_t>(d.level)});
   }
   const NodeDrawStats ds = renderer.draw(keys);
   renderer.coverInBackPass(away);
   out.triangles += ds.triangles;
   out.nodes_drawn += ds.levels_drawn;
   out.draw_ms += ds.draw_ms;
+  attempt_draw_ms += ds.draw_ms;
+}
+
+std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock::time_point frame_end,
+                                            DatasetFrameStats& out) {
+  if (!may_defer) return 0;
+  const auto& undrawn = selector->undrawn();
+  deferred.insert(deferred.end(), undrawn.begin(), undrawn.end());
+  if (deferred.empty()) return 0;
+  const auto wantedKey = [](const selection::DrawItem& d) {
+    return NodeKey{d.wanted_node, static_cast<std::uint32_t>(d.wanted_level)};
+  };
+  // Under a cap, the wait ends in time to draw them: twice what their
+  // triangles cost at this frame's rate so far.
+  std::uint64_t wanted_triangles = 0;
+  for (const selection::DrawItem& d : deferred) {
+    wanted_triangles += reader.hierarchy().nodes[d.wanted_node].levels[d.wanted_level].triangle_count;
+  }
+  const double draw_ms = out.triangles ? attempt_draw_ms * static_cast<double>(wanted_triangles) /
+                                             static_cast<double>(out.triangles)
+                                       : 0.0;
+  const Clock::time_point deadline = std::max(
+      wait_limit, frame_end - std::chrono::duration_cast<Clock::duration>(
+                                  std::chrono::duration<double, std::milli>(2.0 * draw_ms)));
+  std::vector<ooc::FetchResult> results;  // poll() counts the time it blocks as fetch wait
+  std::unordered_set<std::uint64_t> failed;  // bad or refused this frame: drawn as they are
+  // Wanted levels queued for upload in an earlier frame are this frame's
+  // now, so that no upload during the wait releases them.
+  for (const selection::DrawItem& d : deferred) {
+    const NodeKey k = wantedKey(d);
+    if (renderer.isPresent(k)) gpu_last_used[packed(k)] = frame;
+  }
+  for (;;) {
+    frame_upload_bytes += renderer.pumpUploads(0).bytes;
+    std::size_t waitable = 0;
+    for (const selection::DrawItem& d : deferred) {
+      const NodeKey k = wantedKey(d);
+      if (!renderer.isResident(k) && !failed.count(packed(k)) && mayStillArrive(k)) ++waitable;
+    }
+    const auto now = Clock::now();
+    if (waitable == 0 || now >= deadline) break;
+    results.clear();
+    fetcher->poll(results, std::chrono::duration_cast<std::chrono::microseconds>(
+                               std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))));
+    for (ooc::FetchResult& r : results) {
+      if (r.status == ooc::FetchStatus::Ready) {
+        uploadPinned(std::move(r.pin));
+      } else {
+        failed.insert(r.key.packed());
+      }
+    }
+    if (results.empty() && !fetcher->awaitingResults()) break;  // nothing more will come
+  }
+  std::size_t avoided = 0;
+  std::vector<selection::DrawItem> items;
+  items.reserve(deferred.size());
+  for (selection::DrawItem& d : deferred) {
+    const NodeKey k = wantedKey(d);
+    if (renderer.isResident(k)) {
+      gpu_last_used[packed(k)] = frame;
+      late_keys.insert(packed(k));
+      d.node = d.wanted_node;
+      d.level = d.wanted_level;
+      ++avoided;
+    } else if (d.level == d.wanted_level) {
+      continue;  // undrawn: nothing stands in for it
+    }  // else the fallback, which makeResident kept in the arena
+    items.push_back(d);
+  }
+  drawItems(items, out);
+  deferred.clear();
+  return avoided;
 }
 
 bool DatasetTile::Impl::makeResident(NodeKey key) {
@@ -297,6 +412,7 @@ bool DatasetTile::Impl::makeResident(NodeKey key) {
 bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, DatasetFrameStats& out) {
   out.triangles = 0;
   out.nodes_drawn = 0;
+  attempt_draw_ms = 0.0;
   const auto t_select = Clock::now();
   runSelection(view);
   std::size_t handled = 0;
@@ -304,6 +420,8 @@ bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, DatasetFr
   out.visibility_ms += msSince(t_select);
 
   renderer.beginFrame(view.camera, view.frustum);
+  deferred.clear();
+  late_keys.clear();
   std::size_t drawn = 0;
   drawRange(drawn, out);
   if (selector->done()) return false;
@@ -356,16 +474,26 @@ bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, DatasetFr
   return true;
 }
 
-std::size_t DatasetTile::Impl::waitableMisses() const {
-  std::size_t n = 0;
+bool DatasetTile::Impl::mayStillArrive(NodeKey key) const {
+  if (cache->isBad({key.node, key.level})) return false;
+  for (const auto& w : waiting_for_space) {
+    if (w.first == key) return false;
+  }
+  return true;
+}
+
+DatasetTile::Impl::Misses DatasetTile::Impl::missesLeft() const {
+  Misses m;
   for (const selection::FetchRequest& r : selector->fetchRequests()) {
     const NodeKey key{r.node, static_cast<std::uint32_t>(r.level)};
-    if (cache->isBad({key.node, key.level})) continue;
-    bool stuck = false;
-    for (const auto& w : waiting_for_space) stuck = stuck || w.first == key;
-    if (!stuck) ++n;
+    if (late_keys.count(packed(key))) continue;
+    if (renderer.isResident(key)) {
+      ++m.arrived;
+      continue;
+    }
+    if (mayStillArrive(key)) ++m.waitable;
   }
-  return n;
+  return m;
 }
 
 void DatasetTile::Impl::lookaheadLoop() {
@@ -514,31 +642,46 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
   double fetch_wait_ms = m.settings.max_fetch_wait_ms;
   // A cold start (nothing drawable yet) waits for its geometry rather than
   // showing an empty first frame.
-  if (m.renderer.levelCount() == 0) fetch_wait_ms = std::max(fetch_wait_ms, kColdStartWaitMs);
+  const bool cold = m.renderer.levelCount() == 0;
+  if (cold) fetch_wait_ms = std::max(fetch_wait_ms, kColdStartWaitMs);
   out.upload_ms += msSince(t_upload);
   const auto start = Clock::now();
-  const auto wait_limit = start + std::chrono::duration<double, std::milli>(fetch_wait_ms);
-  const auto frame_end = start + std::chrono::duration<double, std::milli>(slack_ms);
+  const auto after = [&](double ms) {
+    return start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+  };
+  const Clock::time_point wait_limit = after(fetch_wait_ms), frame_end = after(slack_ms);
+  // Stalled draws may wait at the end of the frame when it has time to wait
+  // in, except in a cold start's first attempt: its box tests ran against
+  // an empty depth buffer and found everything visible, so it is drawn again
+  // whole once its levels came.
+  const bool may_defer = fetch_wait_ms > 0.0 || slack_ms > 0.0;
+  m.may_defer = may_defer && !cold;
   bool tested = false;
+  std::size_t late = 0;
   for (;;) {
     const auto t_attempt = Clock::now();
     tested = m.drawOnce(view, out);
-    // Wait for what this frame still wants, then draw it again whole (the
-    // box tests depend on everything drawn before them): up to
-    // fetch_wait_ms, or while a redraw as long as this attempt still ends
-    // within the slack of a frame-rate cap.
-    if (m.waitableMisses() == 0) break;
+    late = m.drawDeferred(wait_limit, frame_end, out);
+    // What is still missing (levels an ancestor stood in for) needs the
+    // frame drawn again whole, since the box tests depend on everything
+    // drawn before them: wait for it up to fetch_wait_ms, or while a redraw
+    // as long as this attempt still ends within the slack of a frame-rate cap.
+    Impl::Misses left = m.missesLeft();
+    if (left.arrived == 0 && left.waitable == 0) break;
     const auto now = Clock::now();
     const auto until = std::max(wait_limit, frame_end - (now - t_attempt));
     if (now >= until) break;
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(until - now);
-    m.fetcher->waitIdle(std::max(left, std::chrono::milliseconds(1)));
-    const std::size_t arrived = m.uploadFetched();
-    // Also completes CPU-cache hits the attempt queued past its upload budget.
-    const UploadStats pumped = m.renderer.pumpUploads(0);
-    m.frame_upload_bytes += pumped.bytes;
-    out.fetch_wait_ms += msSince(now);
-    if (arrived == 0 && pumped.levels_completed == 0) break;  // nothing more will come in time
+    if (left.waitable > 0) {
+      const auto time_left = std::chrono::duration_cast<std::chrono::milliseconds>(until - now);
+      m.fetcher->waitIdle(std::max(time_left, std::chrono::milliseconds(1)));
+      m.uploadFetched();
+      // Also completes CPU-cache hits the attempt queued past its upload budget.
+      m.frame_upload_bytes += m.renderer.pumpUploads(0).bytes;
+      out.fetch_wait_ms += msSince(now);
+      left = m.missesLeft();
+    }
+    if (left.arrived == 0) break;  // nothing more came in time
+    m.may_defer = may_defer;
   }
   if (tested) {
     if (m.occlusion_probe) {
@@ -586,7 +729,8 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
     }
   }
   out.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
-  out.stalls = static_cast<std::uint32_t>(st.stalls);
+  out.stalls = static_cast<std::uint32_t>(st.stalls - late);
+  out.late_draws = static_cast<std::uint32_t>(late);
   const ooc::OocStats os = m.fetcher->endFrame();
   out.cache_hits = static_cast<std::uint32_t>(os.hits);
   out.cache_misses = static_cast<std::uint32_t>(os.misses);

@@ -17,9 +17,12 @@
 // selection asks for it (within the budget) and drawn in the same frame;
 // what it wanted and was not resident is fetched (a miss goes to the fetch
 // threads, a hit over the budget is queued for the next frame) and drawn
-// coarser meanwhile (a stall). With max_fetch_wait_ms > 0 the frame waits up
-// to that long for the wanted levels (lockstep captures, tests); under a
-// frame-rate cap it waits in the frame's slack while a redraw still fits.
+// coarser meanwhile, or not at all (a stall). When the frame has time to wait
+// in (max_fetch_wait_ms > 0 for lockstep captures and tests, or the slack a
+// frame-rate cap leaves), such a node is drawn late instead: after the rest,
+// once its level arrived, and coarser only if it did not arrive in time. A
+// node an ancestor stood in for needs the frame drawn again whole, which
+// happens while a redraw still fits.
 //
 // Thread: every call from the thread whose GL context is current; the fetch
 // threads and the look-ahead thread are internal.
@@ -85,6 +88,7 @@ struct DatasetTileSettings {
 struct DatasetFrameStats {
   std::uint64_t triangles = 0;
   std::uint32_t nodes_visible = 0, nodes_drawn = 0, stalls = 0;
+  std::uint32_t late_draws = 0;  // wanted levels drawn at the end of the frame, once they arrived (not stalls)
   std::uint32_t cache_hits = 0, cache_misses = 0;
   std::uint64_t bytes_demand = 0, bytes_prefetch = 0, resident_bytes = 0;
   double visibility_ms = 0, fetch_wait_ms = 0, upload_ms = 0, draw_ms = 0;
@@ -105,9 +109,10 @@ class DatasetTile {
   // Draws one frame of `view` (the tile's camera, sub-frustum and the whole
   // wall's pixel density); `time_s` is when it will be shown (for
   // prediction). Waits for wanted levels that are not resident up to
-  // settings.max_fetch_wait_ms, and also while a redraw as long as the last
-  // attempt still ends within `slack_ms` of the call (the time a frame-rate
-  // cap leaves this frame); then draws again with what arrived.
+  // settings.max_fetch_wait_ms, and also within `slack_ms` of the call (the
+  // time a frame-rate cap leaves this frame): for late draws until the end of
+  // the slack less their draw time, for a redraw while one as long as the
+  // last attempt still ends within it.
   DatasetFrameStats draw(const selection::SelectionView& view, double time_s, double slack_ms = 0.0);
   void finish();
   // What the last frame ended by finish() measured of its back faces.

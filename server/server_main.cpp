@@ -322,6 +322,7 @@ int run(const Options& opt, int rank, int size) {
         pending.nodes_visible = ds.nodes_visible;
         pending.nodes_drawn = ds.nodes_drawn;
         pending.stalls = ds.stalls;
+        pending.late_draws = ds.late_draws;
         pending.cache_hits = ds.cache_hits;
         pending.cache_misses = ds.cache_misses;
         pending.bytes_demand = ds.bytes_demand;

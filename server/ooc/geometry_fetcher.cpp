@@ -6,6 +6,7 @@
 // entries too large for what is left of the frame's cap.
 #include "server/ooc/geometry_fetcher.h"
 
+#include <algorithm>
 #include <cassert>
 #include <cstdio>
 
@@ -191,6 +192,14 @@ void GeometryFetcher::resume() {
     paused_ = false;
   }
   work_cv_.notify_all();
+}
+
+bool GeometryFetcher::awaitingResults() {
+  std::lock_guard lock(mutex_);
+  if (!ready_.empty()) return true;
+  return std::any_of(pending_.begin(), pending_.end(), [](const auto& p) {
+    return p.second.deliver && p.second.where != Pending::Where::Parked;
+  });
 }
 
 bool GeometryFetcher::waitIdle(std::chrono::milliseconds timeout) {

@@ -141,6 +141,12 @@ class GeometryFetcher {
   // and every finished read's log line has been handed to the log.
   // False on timeout.
   bool waitIdle(std::chrono::milliseconds timeout);
+  // True while a demand request has a result on its way: one not yet
+  // polled, or a level a demand asked for that is queued or being read. A
+  // level parked for memory does not count (it moves only when a pin is
+  // released, as waitIdle() also takes it). False: poll() finds nothing more
+  // until the next request or released pin.
+  bool awaitingResults();
 
   // Stops taking work, drops everything queued, waits for reads in flight to
   // finish (they are committed to the cache), joins the threads and releases

@@ -125,6 +125,7 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
   }
   front_.clear();
   draws_.clear();
+  undrawn_.clear();
   fetches_.clear();
   outstanding_.clear();
   stats_ = SelectionStats{};
@@ -253,11 +254,31 @@ void Selector::emit(std::uint32_t node, int level) {
         ++stats_.fallback_ancestor;
         s.substitute = true;
         addDraw(a, l, node, level);
+        coverUndrawn(a);
         return;
       }
     }
   }
   ++stats_.fallback_none;
+  const bool away = settings_.cone_marking && !settings_.cone_culling && coneAway(node);
+  undrawn_.push_back({node, level, node, level, rec.levels[level].triangle_count, priority(node), away});
+}
+
+// An ancestor that became resident during the selection stands in for a
+// subtree in which some wanted draws found nothing resident before: they are
+// covered now, and no longer undrawn.
+void Selector::coverUndrawn(std::uint32_t ancestor) {
+  const auto inside = [&](const DrawItem& d) {
+    for (std::uint32_t a = h_.nodes[d.node].parent; a != dataset::kNoParent; a = h_.nodes[a].parent) {
+      if (a == ancestor) return true;
+    }
+    return false;
+  };
+  const auto end = std::remove_if(undrawn_.begin(), undrawn_.end(), inside);
+  const auto now_covered = static_cast<std::uint64_t>(undrawn_.end() - end);
+  stats_.covered += now_covered;
+  stats_.fallback_none -= now_covered;
+  undrawn_.erase(end, undrawn_.end());
 }
 
 bool Selector::done() const { return front_.empty() && outstanding_.empty(); }

@@ -167,6 +167,12 @@ class Selector {
   void submitBatch(const OcclusionBatch& batch, std::span<const std::uint32_t> visible);
 
   const std::vector<DrawItem>& draws() const { return draws_; }
+  // Wanted draws with nothing resident to stand in for them (counted in
+  // fallback_none): (node, level) is the wanted level, which is not
+  // resident. A renderer that waits for it may draw it late; nothing overlaps
+  // it (one that an ancestor came to stand in for later is dropped here and
+  // counted as covered).
+  const std::vector<DrawItem>& undrawn() const { return undrawn_; }
   const std::vector<FetchRequest>& fetchRequests() const { return fetches_; }
   const SelectionStats& stats() const { return stats_; }
   const SelectionView& view() const { return view_; }
@@ -214,6 +220,7 @@ class Selector {
   void expand(std::uint32_t node);
   void emit(std::uint32_t node, int level);
   void addDraw(std::uint32_t node, int level, std::uint32_t wanted_node, int wanted_level);
+  void coverUndrawn(std::uint32_t ancestor);
   void castRays();
   void traceRay(std::uint32_t node, double t0, double t1, const glm::dvec3& dir, const glm::dvec3& inv_dir,
                 std::size_t sample, float& contribution);
@@ -228,6 +235,7 @@ class Selector {
   std::uint32_t frame_ = 0;
   std::vector<FrontEntry> front_;  // a binary heap
   std::vector<DrawItem> draws_;
+  std::vector<DrawItem> undrawn_;
   std::vector<FetchRequest> fetches_;
   SelectionStats stats_;
   std::uint64_t next_batch_id_ = 1;

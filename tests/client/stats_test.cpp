@@ -84,6 +84,22 @@ TEST(StatsAggregator, DetectsSkewAndMissingTiles) {
   EXPECT_EQ(figures.frames_missing_tile, 1u);
 }
 
+TEST(StatsAggregator, CountsStallFramesAndLateDraws) {
+  StatsAggregator aggregator(2);
+  // Frame 0: tile 1 stalls. Frame 1: both draw late, neither stalls.
+  StatsRow a = row(0, 0, 1, 10.0f, 0.0f), b = row(1, 0, 1, 10.0f, 0.0f);
+  b.stats.stalls = 3;
+  aggregator.add(a);
+  aggregator.add(b);
+  a = row(0, 1, 2, 10.0f, 0.0f), b = row(1, 1, 2, 10.0f, 0.0f);
+  a.stats.late_draws = 4, b.stats.late_draws = 5;
+  aggregator.add(a);
+  aggregator.add(b);
+  const StatsFigures figures = aggregator.figures();
+  EXPECT_EQ(figures.stall_frames, 1u);
+  EXPECT_EQ(figures.late_draws, 9u);
+}
+
 TEST(StatsAggregator, ADuplicateRowDoesNotCountAsAnotherTile) {
   StatsAggregator aggregator(2);
   aggregator.add(row(0, 3, 4, 1.0f, 0.0f));
@@ -147,7 +163,7 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   r.stats.chunks_drawn = 7;
   r.stats.chunks_total = 9;
   r.stats.draw_ms = 30.25f;
-  r.stats.nodes_visible = 40, r.stats.nodes_drawn = 38, r.stats.stalls = 2;
+  r.stats.nodes_visible = 40, r.stats.nodes_drawn = 38, r.stats.stalls = 2, r.stats.late_draws = 5;
   r.stats.cache_hits = 36, r.stats.cache_misses = 4;
   r.stats.bytes_demand = 1000, r.stats.bytes_prefetch = 2000, r.stats.resident_bytes = 3000000;
   r.stats.visibility_ms = 1.5f, r.stats.fetch_wait_ms = 0.25f, r.stats.cpu_ms = 40.0f;
@@ -163,14 +179,14 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   };
   const std::string expected = std::string(StatsCsvWriter::header()) + "\n" +
                                "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
-                               "1.500000,40,38,2,36,4,1000,2000,3000000,1.500,0.250,40.000,12,3,-1.000,0.000\n";
+                               "1.500000,40,38,2,5,36,4,1000,2000,3000000,1.500,0.250,40.000,12,3,-1.000,0.000\n";
   EXPECT_EQ(readAll(), expected);
   ASSERT_TRUE(csv.close(error)) << error;
   EXPECT_EQ(readAll(), expected);
   EXPECT_EQ(std::string(StatsCsvWriter::header()),
             "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
-            "draw_ms,readback_ms,barrier_ms,frame_ms,received_s,nodes_visible,nodes_drawn,stalls,cache_hits,"
-            "cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms,"
+            "draw_ms,readback_ms,barrier_ms,frame_ms,received_s,nodes_visible,nodes_drawn,stalls,late_draws,"
+            "cache_hits,cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms,"
             "back_pixels,back_pass,camera_age_ms,stale_ms");
   std::remove(path.c_str());
 }

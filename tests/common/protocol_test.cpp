@@ -47,9 +47,11 @@ TEST(Protocol, EveryMessageRoundTrips) {
   FrameStats s;
   s.tile = 1, s.frame = 7, s.seq = 9, s.triangles = 123456789012ull, s.chunks_drawn = 5, s.chunks_total = 10;
   s.sync_ms = 0.5f, s.cull_ms = 0.25f, s.draw_ms = 12.0f, s.readback_ms = 0.75f, s.barrier_ms = 0.04f, s.frame_ms = 20.0f;
+  s.late_draws = 3;
   auto s2 = std::get<FrameStats>(roundTrip(s));
   EXPECT_EQ(s2.triangles, s.triangles);
   EXPECT_EQ(s2.barrier_ms, s.barrier_ms);
+  EXPECT_EQ(s2.late_draws, 3u);
 
   Thumbnail t;
   t.tile = 2, t.frame = 1, t.seq = 2, t.width = 3, t.height = 2;
@@ -79,13 +81,13 @@ TEST(Protocol, CameraMessageFitsInvariant3) {
 // kProtocolVersion.
 TEST(Protocol, StoredBytesPinTheFormat) {
   EXPECT_EQ(hex(encode(Hello{3, 4, 1280, 1024, 160, 128})),
-            "545352410300010018000000"  // "TSRA", version 3, type 1, length 24
+            "545352410400010018000000"  // "TSRA", version 4, type 1, length 24
             "03000000040000000005000000040000a000000080000000");
   EXPECT_EQ(hex(encode(Welcome{0x0123456789abcdefull, 4})),
-            "54535241030010000c000000"
+            "54535241040010000c000000"
             "efcdab896745230104000000");
   EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
-            "54535241030012000c000000"
+            "54535241040012000c000000"
             "010000001100000000000000");
   FrameStats s;
   s.tile = 1, s.frame = 2, s.seq = 3, s.triangles = 4, s.chunks_drawn = 5, s.chunks_total = 6;
@@ -93,21 +95,21 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   s.nodes_visible = 7, s.nodes_drawn = 8, s.stalls = 9, s.cache_hits = 10, s.cache_misses = 11;
   s.bytes_demand = 12, s.bytes_prefetch = 13, s.resident_bytes = 14;
   s.visibility_ms = 32.0f, s.fetch_wait_ms = 64.0f, s.cpu_ms = 0.25f;
-  s.back_pixels = 15, s.back_pass = kBackPassSlice;
+  s.back_pixels = 15, s.back_pass = kBackPassSlice, s.late_draws = 16;
   EXPECT_EQ(hex(encode(s)),
-            "5453524103000200" "80000000"  // type 2, length 128
+            "5453524104000200" "84000000"  // type 2, length 132
             "01000000" "0200000000000000" "0300000000000000" "0400000000000000" "05000000" "06000000"
             "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041"
             "07000000" "08000000" "09000000" "0a000000" "0b000000"
             "0c00000000000000" "0d00000000000000" "0e00000000000000"
-            "00000042" "00008042" "0000803e" "0f00000000000000" "01000000");
+            "00000042" "00008042" "0000803e" "0f00000000000000" "01000000" "10000000");
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),
-            "5453524103000300" "1e000000"  // type 3, length 24 + 6
+            "5453524104000300" "1e000000"  // type 3, length 24 + 6
             "01000000" "0200000000000000" "0300000000000000" "0200" "0100" "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
-            "54535241030011005c000000"
+            "54535241040011005c000000"
             "2a00000000000000" "01000000"
             "000000000000f83f" "00000000000000c0" "00000000d0126341"
             "000000000000e03f" "000000000000e03f" "000000000000e03f" "000000000000e03f"

@@ -29,6 +29,7 @@ tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
 tessera_integration_test(ooc_revisit 4 test_ooc_revisit.py)
 tessera_integration_test(ooc_cones 4 test_ooc_cones.py)
+tessera_integration_test(ooc_late 4 test_ooc_late.py)
 # Faults: a server rank that dies or hangs, a cut link, a stalled tile, a disk
 # that fills up or is read-only during a build.
 function(tessera_fault_test name ranks script)

@@ -70,8 +70,11 @@ TEST_F(GeometryFetcherTest, AMissIsReadFromDiskAndARepeatIsAHit) {
   GeometryCache cache(cacheSettings());
   GeometryFetcher fetcher(data_.reader, cache, fetcherSettings());
   const LevelKey k{1, 0};
+  EXPECT_FALSE(fetcher.awaitingResults());
   EXPECT_EQ(fetcher.request(k, Priority::Demand), RequestOutcome::Queued);
+  EXPECT_TRUE(fetcher.awaitingResults());  // queued, being read, or in the ready queue
   std::vector<FetchResult> r = pollFor(fetcher, 1);
+  EXPECT_FALSE(fetcher.awaitingResults());
   ASSERT_EQ(r.size(), 1u);
   ASSERT_EQ(r[0].status, FetchStatus::Ready) << r[0].reason;
   EXPECT_FALSE(r[0].hit);
@@ -291,6 +294,7 @@ TEST_F(GeometryFetcherTest, ADemandWaitsForMemoryWhileEverythingIsPinned) {
   ASSERT_TRUE(fetcher.waitIdle(10s));
   std::vector<FetchResult> r;
   EXPECT_EQ(fetcher.poll(r, 50ms), 0u) << "b must wait while a is pinned";
+  EXPECT_FALSE(fetcher.awaitingResults()) << "b is parked: nothing comes until a pin is released";
   OocStats s = fetcher.takeStats();
   EXPECT_EQ(s.memory_waits, 1u);
   EXPECT_EQ(s.queued_demand, 1u);
@@ -299,6 +303,7 @@ TEST_F(GeometryFetcherTest, ADemandWaitsForMemoryWhileEverythingIsPinned) {
 
   held.clear();  // unpins a: b is retried and evicts it
   r = pollFor(fetcher, 1);
+  EXPECT_FALSE(fetcher.awaitingResults());  // b's result polled, the prefetch asked for none
   ASSERT_EQ(r.size(), 1u);
   EXPECT_TRUE(r[0].key == b);
   EXPECT_EQ(r[0].status, FetchStatus::Ready) << r[0].reason;

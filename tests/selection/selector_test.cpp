@@ -404,6 +404,7 @@ TEST(Selector, NonResidentLevelsFallBackToCoarserOnes) {
   EXPECT_EQ(sel.stats().fallback_coarser, 1u);
   EXPECT_EQ(sel.stats().triangles_wanted, 1600u);
   EXPECT_EQ(sel.stats().triangles_drawn, 1000u);
+  EXPECT_TRUE(sel.undrawn().empty());  // the coarser level stands in
   // Everything resident: no stalls, no requests.
   sel.begin(nearView(), s);
   EXPECT_EQ(sel.stats().stalls, 0u);
@@ -425,6 +426,7 @@ TEST(Selector, AnAncestorStandsInForItsWholeSubtree) {
   EXPECT_EQ(sel.stats().covered, 1u);  // leaf 2, resident, is inside the root's geometry
   ASSERT_EQ(sel.fetchRequests().size(), 1u);
   EXPECT_EQ(sel.fetchRequests()[0].node, 1u);
+  EXPECT_TRUE(sel.undrawn().empty());
 
   // Leaf 1 drawn first: the root may no longer stand in for leaf 2, which
   // is then not drawn at all.
@@ -435,6 +437,30 @@ TEST(Selector, AnAncestorStandsInForItsWholeSubtree) {
   EXPECT_EQ(sel.stats().stalls, 1u);
   ASSERT_EQ(sel.fetchRequests().size(), 1u);
   EXPECT_EQ(sel.fetchRequests()[0].node, 2u);
+  // What a renderer that waits for leaf 2 may draw once it is resident.
+  ASSERT_EQ(sel.undrawn().size(), 1u);
+  EXPECT_EQ(sel.undrawn()[0].node, 2u);
+  EXPECT_EQ(sel.undrawn()[0].level, 0);
+  EXPECT_EQ(sel.undrawn()[0].wanted_node, 2u);
+  EXPECT_EQ(sel.undrawn()[0].wanted_level, 0);
+  EXPECT_EQ(sel.undrawn()[0].triangles, h.nodes[2].levels[0].triangle_count);
+
+  // The root becomes resident between leaf 1 (undrawn then) and leaf 2: it
+  // stands in for leaf 2 and covers leaf 1, which is then no longer undrawn
+  // (drawing it late would overlap the root's geometry).
+  bool asked_for_2 = false;
+  sel.begin(nearView(), s, [&](std::uint32_t node, int) {
+    if (node == 2) asked_for_2 = true;
+    return node == 0 && asked_for_2;
+  });
+  ASSERT_EQ(sel.draws().size(), 1u);
+  EXPECT_EQ(sel.draws()[0].node, 0u);
+  EXPECT_EQ(sel.draws()[0].wanted_node, 2u);
+  EXPECT_TRUE(sel.undrawn().empty());
+  EXPECT_EQ(sel.stats().covered, 1u);
+  EXPECT_EQ(sel.stats().fallback_none, 0u);
+  EXPECT_EQ(sel.stats().stalls, 2u);
+  EXPECT_EQ(sel.fetchRequests().size(), 2u);
 
   // No ancestor with geometry: nothing to fall back to.
   const dataset::Hierarchy bare = residencyScene();
