@@ -579,6 +579,7 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
   selection::SelectionSettings& s = m.selection;
   s.threshold_px = settings.threshold_px;
   s.triangle_budget = settings.triangle_budget;
+  s.coarse_share = settings.coarse_share;
   std::string cone_why;
   const Impl::ConeChoice cone = m.chooseCones(cone_why);
   s.cone_culling = cone == Impl::ConeChoice::kCull;
@@ -591,8 +592,11 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
                (s.lod ? ", error bound " + std::to_string(settings.threshold_px) + " px" : "") + "\n";
   if (settings.approximate_only) {
     s.visibility = selection::VisibilityMode::kApproximate;
+    char share[32];
+    std::snprintf(share, sizeof share, "%.2f", settings.coarse_share);
     m.choices += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
-                 "): as asked; occlusion is estimated, not tested\n";
+                 ", a share of " + share + " of it for the coarsest levels of what the rest leaves out): as "
+                 "asked; occlusion is estimated, not tested\n";
   } else if (settings.occlusion == AutoSwitch::kOff) {
     s.visibility = selection::VisibilityMode::kAll;
     m.choices += "visibility: frustum culling only, as asked\n";

@@ -52,6 +52,7 @@ struct DatasetTileSettings {
   unsigned fetch_threads = 2;
   double threshold_px = 1.0;                  // screen-space error bound
   std::uint64_t triangle_budget = 0;          // per tile and frame for the PLP front; 0: none
+  double coarse_share = 0.35;                 // of the PLP budget, for coarse levels of what it leaves out
   // cPLP without a budget: PLP draws this many triangles first (the most
   // likely visible), then the rest of the front is tested against them.
   // Measured on the 20M plant's interior walk (2x2 of 1280x1024, median of

@@ -469,6 +469,10 @@ int main(int argc, char** argv) {
                     "Triangles per tile and frame: approximate visibility fills it, the most visible per "
                     "triangle first (0: none); with conservative visibility what is drawn before the box tests "
                     "(0: 500000)")->capture_default_str();
+  group->add_option("--coarse-share", ds.coarse_share,
+                    "Approximate visibility: share of the triangle budget kept for the nodes the rest leaves out, "
+                    "each drawn at its coarsest level while the budget allows (0, or --lod off: left out)")
+      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
   group->add_option("--visibility", visibility,
                     "auto (conservative cPLP, occlusion tests dropped if they cull under 5%), conservative, "
                     "approximate (PLP to the triangle budget, no tests), frustum (frustum culling only)")

@@ -140,15 +140,22 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
   // most likely visible geometry rather than nothing. cPLP needs no such
   // rule: what the budget leaves out is tested and drawn after.
   const bool first_always = settings_.visibility == VisibilityMode::kApproximate;
+  // PLP keeps coarse_share of its budget for the nodes the rest leaves out.
+  const bool coarse_fill = fillsBudget() && settings_.lod && settings_.coarse_share > 0.0;
+  const std::uint64_t main_budget =
+      coarse_fill ? static_cast<std::uint64_t>(static_cast<double>(settings_.triangle_budget) *
+                                               (1.0 - std::min(settings_.coarse_share, 1.0)))
+                  : settings_.triangle_budget;
+  left_out_.clear();
   while (!front_.empty()) {
     FrontEntry e = pop();
     if (!e.checked && !survivesCulling(e.node, e.parent_inside)) continue;
     const LodChoice choice = lodChoice(e.node);
     if (budgeted && choice.action == LodAction::kDraw && !(first_always && stats_.triangles_wanted == 0) &&
-        stats_.triangles_wanted + h_.nodes[e.node].levels[choice.level].triangle_count > settings_.triangle_budget) {
+        stats_.triangles_wanted + h_.nodes[e.node].levels[choice.level].triangle_count > main_budget) {
       stats_.budget_reached = true;
-      if (fillsBudget()) {  // PLP leaves this node out; a smaller one may still fit
-        ++stats_.front_left;
+      if (fillsBudget()) {  // PLP leaves this node out for now; a smaller one may still fit
+        left_out_.push_back(e);
         continue;
       }
       // cPLP goes on from this node with image-space tests.
@@ -161,9 +168,31 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
     }
     expand(e.node);
   }
+  if (coarse_fill) {
+    drawCoarsestLeftOut();
+  } else {
+    stats_.front_left += left_out_.size();
+  }
   // Only cPLP stops with a front left, for its tests; PLP and kAll take
   // the front until it is empty.
   assert(front_.empty() || settings_.visibility == VisibilityMode::kConservative);
+}
+
+void Selector::drawCoarsestLeftOut() {
+  for (const FrontEntry& e : left_out_) {
+    const dataset::NodeRecord& n = h_.nodes[e.node];
+    const int level = n.level_count - 1;
+    // A node no priority ray reached is most likely hidden.
+    if (e.priority <= 0.0f ||
+        stats_.triangles_wanted + n.levels[level].triangle_count > settings_.triangle_budget) {
+      ++stats_.front_left;
+      continue;
+    }
+    ++stats_.nodes_visible;
+    ++stats_.coarse_fill;
+    stats_.triangles_wanted += n.levels[level].triangle_count;
+    emit(e.node, level);
+  }
 }
 
 bool Selector::survivesCulling(std::uint32_t node, bool parent_inside) {

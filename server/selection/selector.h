@@ -57,6 +57,13 @@ struct SelectionSettings {
   // and tests the rest. Ignored by kAll and by the test phase of
   // kConservative.
   std::uint64_t triangle_budget = 0;
+  // kApproximate: the share of the budget kept for coarse levels. The front
+  // fills triangle_budget x (1 - coarse_share) at the wanted levels; then
+  // each node it left out that a priority ray reached gets its coarsest
+  // level, in priority order, while the whole budget allows. A distant
+  // region the wanted levels cannot afford is drawn roughly instead of not
+  // at all. 0, or lod false: left out.
+  double coarse_share = 0.0;
   bool frustum_culling = true;
   bool cone_culling = false;   // only for one-sided scenes
   // The selection of cone_culling false, with the draws of wholly
@@ -124,6 +131,7 @@ struct SelectionStats {
   std::uint64_t near_plane_visible = 0;  // front nodes reaching the near plane: taken as visible untested
   bool budget_reached = false;
   std::uint64_t front_left = 0;        // front nodes the budget left out (kApproximate)
+  std::uint64_t coarse_fill = 0;       // left-out nodes drawn at their coarsest level (coarse_share)
   std::uint64_t stalls = 0;            // wanted levels not resident
   std::uint64_t fallback_coarser = 0;  // drawn at a coarser resident level of the same node
   std::uint64_t fallback_ancestor = 0; // an ancestor drawn in place of its subtree
@@ -216,6 +224,8 @@ class Selector {
   bool fillsBudget() const;  // budgeted kApproximate
   void push(std::uint32_t node, bool parent_inside);
   FrontEntry pop();
+  // PLP after its front: the coarsest levels of left_out_ (coarse_share).
+  void drawCoarsestLeftOut();
   bool survivesCulling(std::uint32_t node, bool parent_inside);
   void expand(std::uint32_t node);
   void emit(std::uint32_t node, int level);
@@ -234,6 +244,7 @@ class Selector {
   std::vector<NodeState> state_;
   std::uint32_t frame_ = 0;
   std::vector<FrontEntry> front_;  // a binary heap
+  std::vector<FrontEntry> left_out_;  // PLP: the nodes over the budget, in priority order
   std::vector<DrawItem> draws_;
   std::vector<DrawItem> undrawn_;
   std::vector<FetchRequest> fetches_;

@@ -279,6 +279,78 @@ TEST(Selector, PlpTakesTheCheaperOfTwoEquallyVisibleNodesFirst) {
   EXPECT_EQ(sel.draws()[1].node, 1u);
 }
 
+TEST(Selector, PlpKeepsAShareOfItsBudgetForTheCoarsestLevelsOfWhatItLeavesOut) {
+  // Two 2 m cubes side by side, one priority ray through the middle of each,
+  // and a third above them in view that no ray reaches. Level 0 (exact) is
+  // wanted; level 1 is coarse.
+  const dataset::Hierarchy h = testing::makeFlat(
+      box({-3.5, -1, -6}, {3.5, 4, -4}),
+      {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4}), box({-1, 2, -6}, {1, 4, -4})},
+      [](dataset::NodeRecord& n, bool) {
+        const bool big = n.box.min.x < 0;
+        testing::setLevels(n, {0.0f, 10.0f}, {big ? 1000u : 100u, big ? 40u : 10u});
+      });
+  SelectionView v;
+  v.frustum.left = v.frustum.bottom = -0.1;
+  v.frustum.right = v.frustum.top = 0.1;
+  v.frustum.near_m = v.camera.near_m = 0.1;
+  v.frustum.far_m = v.camera.far_m = 100;
+  v.ray_columns = 2;
+  v.ray_rows = 1;
+  SelectionSettings s;
+  s.visibility = VisibilityMode::kApproximate;
+  s.triangle_budget = 1050;
+  Selector sel(h);
+  const auto drawn = [&] {
+    std::vector<std::pair<std::uint32_t, int>> out;
+    for (const DrawItem& d : sel.draws()) {
+      EXPECT_EQ(d.level, d.wanted_level);
+      out.emplace_back(d.node, d.level);
+    }
+    return out;
+  };
+  using Drawn = std::vector<std::pair<std::uint32_t, int>>;
+  // No share: the cheaper cube at level 0 and nothing else (1000 + 100 and
+  // 1000 + 1000 do not fit).
+  sel.begin(v, s);
+  ASSERT_GT(sel.priority(1), 0.0f);
+  ASSERT_EQ(sel.priority(3), 0.0f);
+  EXPECT_EQ(drawn(), (Drawn{{2, 0}}));
+  EXPECT_EQ(sel.stats().front_left, 2u);
+  EXPECT_EQ(sel.stats().coarse_fill, 0u);
+  // A share: the front fills 1050 x 0.9 = 945 the same way; then the left-out
+  // cube a ray reached gets its coarsest level; the one no ray reached does not.
+  s.coarse_share = 0.1;
+  sel.begin(v, s);
+  EXPECT_EQ(drawn(), (Drawn{{2, 0}, {1, 1}}));
+  EXPECT_EQ(sel.stats().coarse_fill, 1u);
+  EXPECT_EQ(sel.stats().front_left, 1u);
+  EXPECT_EQ(sel.stats().triangles_wanted, 140u);
+  // The whole budget still bounds the coarse levels: 100 + 40 > 120.
+  s.triangle_budget = 120;
+  sel.begin(v, s);
+  EXPECT_EQ(drawn(), (Drawn{{2, 0}}));
+  EXPECT_EQ(sel.stats().front_left, 2u);
+  EXPECT_LE(sel.stats().triangles_wanted, s.triangle_budget);
+  // Without levels of detail, only level 0 is drawn: no share is kept.
+  s.triangle_budget = 1050;
+  s.lod = false;
+  sel.begin(v, s);
+  EXPECT_EQ(drawn(), (Drawn{{2, 0}}));
+  EXPECT_EQ(sel.stats().coarse_fill, 0u);
+  s.lod = true;
+  // Conservative visibility ignores the share: its budget seeds the tests.
+  s.visibility = VisibilityMode::kConservative;
+  s.coarse_share = 0.5;
+  SelectionSettings no_share = s;
+  no_share.coarse_share = 0.0;
+  sel.begin(v, no_share);
+  const Drawn without = drawn();
+  sel.begin(v, s);
+  EXPECT_EQ(drawn(), without);
+  EXPECT_EQ(sel.stats().coarse_fill, 0u);
+}
+
 TEST(Selector, ABudgetUnderOneNodeStillDrawsTheHighestPriorityNode) {
   const dataset::Hierarchy h = variedCoverageOctree(3);
   const SelectionView view = tileView(grid(2, 2), cameras({0, 0, 0})[2], 2, 0.004);
