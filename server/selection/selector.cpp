@@ -1,7 +1,8 @@
 // The per-tile selection front: hierarchical frustum and normal-cone culling,
 // HLOD refinement by screen-space error (seeds/001 sec. 6.2), a priority
 // front bounded by a triangle budget (PLP, seeds/000 ch. 4.2-4.3.1, filling
-// it by value for cost; priorities in selector_rays.cpp), the conservative
+// it by value for cost, a share kept for the coarsest levels of what it
+// leaves out; priorities in selector_rays.cpp), the conservative
 // continuation of a front stopped at the budget with batched
 // image-space tests (cPLP, ch. 4.3.2), and the fallback to resident geometry.
 // Cost: O(v log v) for v visited nodes, plus O(depth) per draw for the

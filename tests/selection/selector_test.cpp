@@ -243,12 +243,9 @@ TEST(Selector, PlpFillsItsBudgetInFallingValuePerTriangle) {
   for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(sel.draws()[i].node, got[i].node);
 }
 
-TEST(Selector, PlpTakesTheCheaperOfTwoEquallyVisibleNodesFirst) {
-  // Two 2 m cubes side by side, one priority ray through the middle of each;
-  // the first has ten times the triangles.
-  const dataset::Hierarchy h = testing::makeFlat(
-      box({-3.5, -1, -6}, {3.5, 1, -4}), {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4})},
-      [](dataset::NodeRecord& n, bool) { testing::setLevels(n, {0.0f}, {n.box.min.x < 0 ? 1000u : 100u}); });
+// Looking down -z from the origin, 90 degrees wide, with one priority ray
+// through the middle of each half of the view.
+SelectionView twoRayView() {
   SelectionView v;
   v.frustum.left = v.frustum.bottom = -0.1;
   v.frustum.right = v.frustum.top = 0.1;
@@ -256,6 +253,16 @@ TEST(Selector, PlpTakesTheCheaperOfTwoEquallyVisibleNodesFirst) {
   v.frustum.far_m = v.camera.far_m = 100;
   v.ray_columns = 2;
   v.ray_rows = 1;
+  return v;
+}
+
+TEST(Selector, PlpTakesTheCheaperOfTwoEquallyVisibleNodesFirst) {
+  // Two 2 m cubes side by side, one priority ray through the middle of each;
+  // the first has ten times the triangles.
+  const dataset::Hierarchy h = testing::makeFlat(
+      box({-3.5, -1, -6}, {3.5, 1, -4}), {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4})},
+      [](dataset::NodeRecord& n, bool) { testing::setLevels(n, {0.0f}, {n.box.min.x < 0 ? 1000u : 100u}); });
+  const SelectionView v = twoRayView();
   SelectionSettings s;
   s.visibility = VisibilityMode::kApproximate;
   Selector sel(h);
@@ -290,13 +297,7 @@ TEST(Selector, PlpKeepsAShareOfItsBudgetForTheCoarsestLevelsOfWhatItLeavesOut) {
         const bool big = n.box.min.x < 0;
         testing::setLevels(n, {0.0f, 10.0f}, {big ? 1000u : 100u, big ? 40u : 10u});
       });
-  SelectionView v;
-  v.frustum.left = v.frustum.bottom = -0.1;
-  v.frustum.right = v.frustum.top = 0.1;
-  v.frustum.near_m = v.camera.near_m = 0.1;
-  v.frustum.far_m = v.camera.far_m = 100;
-  v.ray_columns = 2;
-  v.ray_rows = 1;
+  const SelectionView v = twoRayView();
   SelectionSettings s;
   s.visibility = VisibilityMode::kApproximate;
   s.triangle_budget = 1050;
