@@ -58,8 +58,8 @@ void StatsAggregator::add(const StatsRow& row) {
   }
   frame.triangles += row.stats.triangles;
   frame.stalled = frame.stalled || row.stats.stalls > 0;
-  bytes_demand_ += row.stats.bytes_demand;
   late_draws_ += row.stats.late_draws;
+  bytes_demand_ += row.stats.bytes_demand;
   bytes_prefetch_ += row.stats.bytes_prefetch;
   resident_bytes_max_ = std::max(resident_bytes_max_, row.stats.resident_bytes);
   cpu_ms_sum_ += row.stats.cpu_ms;
@@ -118,8 +118,8 @@ StatsFigures StatsAggregator::figures() const {
     figures.camera_age_ms_mean = camera_age_ms_sum_ / static_cast<double>(camera_age_rows_);
   }
   figures.triangles_median = median(std::move(triangles));
-  figures.bytes_demand = bytes_demand_;
   figures.late_draws = late_draws_;
+  figures.bytes_demand = bytes_demand_;
   figures.bytes_prefetch = bytes_prefetch_;
   figures.resident_bytes_max = resident_bytes_max_;
   figures.cpu_ms_mean = rows_ > 0 ? cpu_ms_sum_ / static_cast<double>(rows_) : 0.0;

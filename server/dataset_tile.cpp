@@ -103,8 +103,11 @@ struct DatasetTile::Impl {
   void releaseLeastRecent(std::uint64_t needed_bytes);
   void takeArrivals();
   void uploadPinned(ooc::GeometryPin pin);
-  // Uploads every level the fetch threads delivered; returns how many.
-  std::size_t uploadFetched();
+  // Uploads every level the fetch threads delivered, waiting up to `wait` for
+  // the first; the keys of those that came bad or refused go to `failed` when
+  // given. Returns how many results came, uploaded or not.
+  std::size_t uploadFetched(std::chrono::microseconds wait = std::chrono::microseconds(0),
+                            std::unordered_set<std::uint64_t>* failed = nullptr);
   void requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, DatasetFrameStats& out);
@@ -243,16 +246,18 @@ void DatasetTile::Impl::uploadPinned(ooc::GeometryPin pin) {
   uploadGeometry({key.node, key.level}, std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
 }
 
-std::size_t DatasetTile::Impl::uploadFetched() {
+std::size_t DatasetTile::Impl::uploadFetched(std::chrono::microseconds wait,
+                                             std::unordered_set<std::uint64_t>* failed) {
   std::vector<ooc::FetchResult> results;
-  fetcher->poll(results);
-  std::size_t uploaded = 0;
+  fetcher->poll(results, wait);  // counts the time it blocks as fetch wait
   for (ooc::FetchResult& r : results) {
-    if (r.status != ooc::FetchStatus::Ready) continue;  // bad or refused: logged by the fetcher, drawn coarser
-    uploadPinned(std::move(r.pin));
-    ++uploaded;
+    if (r.status == ooc::FetchStatus::Ready) {
+      uploadPinned(std::move(r.pin));
+    } else if (failed) {  // bad or refused: logged by the fetcher, drawn coarser
+      failed->insert(r.key.packed());
+    }
   }
-  return uploaded;
+  return results.size();
 }
 
 void DatasetTile::Impl::takeArrivals() {
@@ -345,7 +350,6 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
   const Clock::time_point deadline = std::max(
       wait_limit, frame_end - std::chrono::duration_cast<Clock::duration>(
                                   std::chrono::duration<double, std::milli>(2.0 * draw_ms)));
-  std::vector<ooc::FetchResult> results;  // poll() counts the time it blocks as fetch wait
   std::unordered_set<std::uint64_t> failed;  // bad or refused this frame: drawn as they are
   // Wanted levels queued for upload in an earlier frame are this frame's
   // now, so that no upload during the wait releases them.
@@ -362,17 +366,11 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
     }
     const auto now = Clock::now();
     if (waitable == 0 || now >= deadline) break;
-    results.clear();
-    fetcher->poll(results, std::chrono::duration_cast<std::chrono::microseconds>(
-                               std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))));
-    for (ooc::FetchResult& r : results) {
-      if (r.status == ooc::FetchStatus::Ready) {
-        uploadPinned(std::move(r.pin));
-      } else {
-        failed.insert(r.key.packed());
-      }
-    }
-    if (results.empty() && !fetcher->awaitingResults()) break;  // nothing more will come
+    const std::size_t came = uploadFetched(
+        std::chrono::duration_cast<std::chrono::microseconds>(
+            std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))),
+        &failed);
+    if (came == 0 && !fetcher->awaitingResults()) break;  // nothing more will come
   }
   std::size_t avoided = 0;
   std::vector<selection::DrawItem> items;

@@ -93,6 +93,10 @@ bool Selector::coneAway(std::uint32_t node) {
   return s.cone_away;
 }
 
+bool Selector::markedAway(std::uint32_t node) {
+  return settings_.cone_marking && !settings_.cone_culling && coneAway(node);
+}
+
 void Selector::push(std::uint32_t node, bool parent_inside) {
   front_.push_back({priority(node), node, parent_inside, false});
   std::push_heap(front_.begin(), front_.end(), [](const FrontEntry& a, const FrontEntry& b) {
@@ -239,7 +243,7 @@ void Selector::addDraw(std::uint32_t node, int level, std::uint32_t wanted_node,
   const std::uint32_t tris = h_.nodes[node].levels[level].triangle_count;
   // Tested on the node drawn: tessera-build gives inner nodes no cone, so an
   // ancestor standing in for a leaf is not marked.
-  const bool away = settings_.cone_marking && !settings_.cone_culling && coneAway(node);
+  const bool away = markedAway(node);
   draws_.push_back({node, level, wanted_node, wanted_level, tris, priority(wanted_node), away});
   ++stats_.nodes_drawn;
   stats_.triangles_drawn += tris;
@@ -290,8 +294,7 @@ void Selector::emit(std::uint32_t node, int level) {
     }
   }
   ++stats_.fallback_none;
-  const bool away = settings_.cone_marking && !settings_.cone_culling && coneAway(node);
-  undrawn_.push_back({node, level, node, level, rec.levels[level].triangle_count, priority(node), away});
+  undrawn_.push_back({node, level, node, level, rec.levels[level].triangle_count, priority(node), markedAway(node)});
 }
 
 // An ancestor that became resident during the selection stands in for a

@@ -221,6 +221,7 @@ class Selector {
 
   NodeState& state(std::uint32_t node);
   bool coneAway(std::uint32_t node);
+  bool markedAway(std::uint32_t node);  // DrawItem::cone_away for a draw of `node`
   bool fillsBudget() const;  // budgeted kApproximate
   void push(std::uint32_t node, bool parent_inside);
   FrontEntry pop();
