@@ -2,8 +2,10 @@
 # configuration, camera paths, meshes. Links nothing heavy: no GL, MPI or Asio.
 add_library(tessera_common STATIC
   camera.cpp
+  camera_fit.cpp
   mesh.cpp
   camera_path.cpp
+  thumbnail_factor.cpp
   wall.cpp
   protocol.cpp
   image.cpp

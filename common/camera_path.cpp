@@ -4,6 +4,9 @@
 #include "common/camera_path.h"
 
 #include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
@@ -26,6 +29,29 @@ glm::dvec3 catmullRom(const glm::dvec3& p0, const glm::dvec3& p1, const glm::dve
   const double t2 = t * t, t3 = t2 * t;
   return 0.5 * ((2.0 * p1) + (-p0 + p2) * t + (2.0 * p0 - 5.0 * p1 + 4.0 * p2 - p3) * t2 +
                 (-p0 + 3.0 * p1 - 3.0 * p2 + p3) * t3);
+}
+
+// The rules every keyframe of a path obeys, whether parsed or generated;
+// `previous` is the keyframe before it (null for the first). Throws
+// ConfigError starting with `where`.
+void checkKeyframe(const Keyframe& k, const Keyframe* previous, const std::string& where) {
+  if (previous && !(k.time_s > previous->time_s)) {
+    std::ostringstream text;
+    text << std::setprecision(17) << where << "time " << k.time_s << " must be greater than the previous keyframe's "
+         << previous->time_s;
+    throw ConfigError(text.str());
+  }
+  // In radians as sample() converts it, too: a tiny positive number of
+  // degrees must not become 0 radians (the servers refuse such a camera).
+  const double fov_rad = k.fov_y_deg * kPi / 180.0;
+  if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0) || !(fov_rad > 0.0 && fov_rad < kPi)) {
+    throw ConfigError(where + "fov_y_deg must be in (0, 180)");
+  }
+  const glm::dvec3 dir = k.target - k.eye;
+  if (glm::length(dir) <= 0.0) throw ConfigError(where + "eye and target coincide");
+  if (glm::length(glm::cross(dir, k.up)) <= 1e-9 * glm::length(dir) * glm::length(k.up)) {
+    throw ConfigError(where + "up is zero or parallel to the view direction");
+  }
 }
 
 }  // namespace
@@ -64,24 +90,30 @@ CameraPath CameraPath::parse(const std::string& text, const std::string& source)
     k.target = {v[4], v[5], v[6]};
     k.up = {v[7], v[8], v[9]};
     k.fov_y_deg = v[10];
-    if (!path.keys_.empty() && !(k.time_s > path.keys_.back().time_s)) {
-      throw ConfigError(where + "time " + token + " must be greater than the previous keyframe's " +
-                        std::to_string(path.keys_.back().time_s));
-    }
-    // In radians as sample() converts it, too: a tiny positive number of
-    // degrees must not become 0 radians (the servers refuse such a camera).
-    const double fov_rad = k.fov_y_deg * kPi / 180.0;
-    if (!(k.fov_y_deg > 0.0 && k.fov_y_deg < 180.0) || !(fov_rad > 0.0 && fov_rad < kPi)) {
-      throw ConfigError(where + "fov_y_deg must be in (0, 180)");
-    }
-    const glm::dvec3 dir = k.target - k.eye;
-    if (glm::length(dir) <= 0.0) throw ConfigError(where + "eye and target coincide");
-    if (glm::length(glm::cross(dir, k.up)) <= 1e-9 * glm::length(dir) * glm::length(k.up)) {
-      throw ConfigError(where + "up is zero or parallel to the view direction");
-    }
+    checkKeyframe(k, path.keys_.empty() ? nullptr : &path.keys_.back(), where);
     path.keys_.push_back(k);
   }
   if (path.keys_.empty()) throw ConfigError(source + ": a camera path needs at least one keyframe");
+  return path;
+}
+
+CameraPath CameraPath::fromKeyframes(std::vector<Keyframe> keys, const std::string& source) {
+  if (keys.empty()) throw ConfigError(source + ": a camera path needs at least one keyframe");
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const Keyframe& k = keys[i];
+    const std::string where = source + ": keyframe " + std::to_string(i) + ": ";
+    for (double d : {k.time_s, k.eye.x, k.eye.y, k.eye.z, k.target.x, k.target.y, k.target.z, k.up.x, k.up.y,
+                     k.up.z, k.fov_y_deg}) {
+      if (!std::isfinite(d) || std::fabs(d) > kMaxMagnitude) {
+        std::ostringstream text;
+        text << std::setprecision(17) << where << d << " is not a finite number within +-1e12";
+        throw ConfigError(text.str());
+      }
+    }
+    checkKeyframe(k, i == 0 ? nullptr : &keys[i - 1], where);
+  }
+  CameraPath path;
+  path.keys_ = std::move(keys);
   return path;
 }
 
@@ -160,6 +192,31 @@ std::string CameraPath::toText() const {
         << k.fov_y_deg << '\n';
   }
   return out.str();
+}
+
+bool CameraPath::save(const std::string& file, std::string& error) const {
+  const std::string tmp = file + ".tmp";
+  const std::string text = toText();
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) {
+      error = tmp + ": cannot create: " + std::strerror(errno);
+      return false;
+    }
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.close();
+    if (!out) {
+      error = tmp + ": cannot write: " + std::strerror(errno);
+      std::remove(tmp.c_str());
+      return false;
+    }
+  }
+  if (std::rename(tmp.c_str(), file.c_str()) != 0) {
+    error = file + ": cannot rename " + tmp + " over it: " + std::strerror(errno);
+    std::remove(tmp.c_str());
+    return false;
+  }
+  return true;
 }
 
 }  // namespace tessera

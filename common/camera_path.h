@@ -35,6 +35,12 @@ class CameraPath {
   // Throws ConfigError naming `source` and the line for malformed input.
   static CameraPath parse(const std::string& text, const std::string& source);
   static CameraPath load(const std::string& path);
+  // A path of generated keyframes (e.g. common/camera_fit.h's orbit), held to
+  // the rules a parsed file obeys: the numbers finite and within +-1e12,
+  // times increasing, the fov, eye, target and up as above. Throws
+  // ConfigError naming `source` and the keyframe's index otherwise. A path
+  // written with toText() parses back to exactly these keyframes.
+  static CameraPath fromKeyframes(std::vector<Keyframe> keys, const std::string& source);
 
   const std::vector<Keyframe>& keyframes() const { return keys_; }
   double durationS() const { return keys_.empty() ? 0.0 : keys_.back().time_s - keys_.front().time_s; }
@@ -44,7 +50,13 @@ class CameraPath {
   // The client and the reference renderer both sample frames through this,
   // so a wall's capture of frame k and the reference image share a camera.
   double frameTime(int k, double rate_hz) const;
+  // The file form: every number with 17 significant digits, so that it
+  // parses back to the same doubles.
   std::string toText() const;
+  // Writes toText() to `file` whole or not at all (a temporary file renamed
+  // over it). Returns false and sets `error`, naming the file and the
+  // system's reason, when it cannot.
+  bool save(const std::string& file, std::string& error) const;
 
  private:
   std::vector<Keyframe> keys_;

@@ -3,6 +3,8 @@ add_executable(test_common
   wall_config_test.cpp
   protocol_test.cpp
   camera_path_test.cpp
+  camera_fit_test.cpp
+  thumbnail_factor_test.cpp
   image_test.cpp
 )
 target_link_libraries(test_common PRIVATE tessera_image_io tessera_common GTest::gtest_main tessera_warnings)

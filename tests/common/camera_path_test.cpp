@@ -70,5 +70,42 @@ TEST(CameraPath, ShippedPathsParse) {
   }
 }
 
+
+// Generated keyframes obey the rules of a parsed file and say which one broke them.
+TEST(CameraPath, FromKeyframesChecksLikeParse) {
+  Keyframe a;
+  a.time_s = 0.0, a.eye = {0, 0, 5}, a.target = {0, 0, 0}, a.up = {0, 1, 0};
+  Keyframe b = a;
+  b.time_s = 1.0, b.eye = {5, 0, 0};
+  const CameraPath ok = CameraPath::fromKeyframes({a, b}, "orbit");
+  EXPECT_EQ(ok.keyframes().size(), 2u);
+  EXPECT_EQ(CameraPath::parse(ok.toText(), "again").keyframes()[1].eye, b.eye);
+  auto why = [](std::vector<Keyframe> keys) {
+    try {
+      CameraPath::fromKeyframes(std::move(keys), "orbit");
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  Keyframe late = b;
+  late.time_s = 0.0;
+  EXPECT_NE(why({a, late}).find("orbit: keyframe 1: time 0 must be greater"), std::string::npos);
+  Keyframe far = b;
+  far.eye.x = 2e12;
+  EXPECT_NE(why({a, far}).find("orbit: keyframe 1: 2000000000000 is not a finite number within +-1e12"),
+            std::string::npos);
+  Keyframe nan = a;
+  nan.target.y = std::nan("");
+  EXPECT_NE(why({nan}).find("keyframe 0: nan"), std::string::npos);
+  Keyframe same = a;
+  same.target = same.eye;
+  EXPECT_NE(why({same}).find("eye and target coincide"), std::string::npos);
+  Keyframe parallel = a;
+  parallel.up = {0, 0, 1};
+  EXPECT_NE(why({parallel}).find("up is zero or parallel"), std::string::npos);
+  EXPECT_NE(why({}).find("at least one keyframe"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace tessera
