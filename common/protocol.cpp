@@ -47,6 +47,7 @@ constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 92;
 constexpr std::size_t kControlBytes = 12;
+constexpr std::size_t kSceneBoundsBytes = 60;
 static_assert(kHeaderBytes + kCameraBytes <= kMaxCameraFrameBytes);
 
 MessageType typeOf(const Message& m) {
@@ -57,6 +58,7 @@ MessageType typeOf(const Message& m) {
     MessageType operator()(const Welcome&) { return MessageType::kWelcome; }
     MessageType operator()(const CameraMsg&) { return MessageType::kCamera; }
     MessageType operator()(const Control&) { return MessageType::kControl; }
+    MessageType operator()(const SceneBounds&) { return MessageType::kSceneBounds; }
   };
   return std::visit(V{}, m);
 }
@@ -87,6 +89,9 @@ void encodePayload(const Message& m, ByteWriter& w) {
     w.put(cam.fov_y_rad), w.put(cam.near_m), w.put(cam.far_m);
   } else if (auto* k = std::get_if<Control>(&m)) {
     w.put(static_cast<std::uint32_t>(k->command)), w.put(k->argument);
+  } else if (auto* b = std::get_if<SceneBounds>(&m)) {
+    w.put(b->tile), w.put(b->triangles);
+    w.put(b->min.x), w.put(b->min.y), w.put(b->min.z), w.put(b->max.x), w.put(b->max.y), w.put(b->max.z);
   }
 }
 
@@ -104,6 +109,7 @@ bool isKnownType(std::uint16_t t) {
     case MessageType::kWelcome:
     case MessageType::kCamera:
     case MessageType::kControl:
+    case MessageType::kSceneBounds:
       return true;
   }
   return false;
@@ -118,6 +124,7 @@ bool lengthAllowed(MessageType type, std::uint32_t length, std::string& error) {
     case MessageType::kWelcome: expected = kWelcomeBytes; break;
     case MessageType::kCamera: expected = kCameraBytes; break;
     case MessageType::kControl: expected = kControlBytes; break;
+    case MessageType::kSceneBounds: expected = kSceneBoundsBytes; break;
     case MessageType::kThumbnail:
       if (length < kThumbHeaderBytes) {
         error = "thumbnail payload of " + std::to_string(length) + " bytes is shorter than its 24-byte header";
@@ -252,6 +259,34 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       out = k;
       break;
     }
+    case MessageType::kSceneBounds: {
+      SceneBounds b;
+      b.tile = r.get<std::uint32_t>(), b.triangles = r.get<std::uint64_t>();
+      b.min.x = r.get<double>(), b.min.y = r.get<double>(), b.min.z = r.get<double>();
+      b.max.x = r.get<double>(), b.max.y = r.get<double>(), b.max.z = r.get<double>();
+      bool within = true, ordered = true, zero = true;
+      for (int a = 0; a < 3; ++a) {
+        for (double v : {b.min[a], b.max[a]}) {
+          within = within && std::isfinite(v) && std::abs(v) <= kMaxBoundsM;
+          zero = zero && v == 0.0;
+        }
+        ordered = ordered && b.min[a] <= b.max[a];
+      }
+      if (!within) {
+        error = "scene bounds hold a coordinate that is not finite or beyond +-1e12 m";
+        return false;
+      }
+      if (b.triangles > 0 && !ordered) {
+        error = "scene bounds of " + std::to_string(b.triangles) + " triangles have min > max on an axis";
+        return false;
+      }
+      if (b.triangles == 0 && !zero) {
+        error = "scene bounds of 0 triangles must have all six coordinates 0";
+        return false;
+      }
+      out = b;
+      break;
+    }
   }
   if (!r.ok()) {  // unreachable after lengthAllowed(); kept as a guard
     error = "payload shorter than its fields";
@@ -270,8 +305,31 @@ const char* messageTypeName(MessageType type) {
     case MessageType::kWelcome: return "welcome";
     case MessageType::kCamera: return "camera";
     case MessageType::kControl: return "control";
+    case MessageType::kSceneBounds: return "scene-bounds";
   }
   return "unknown";
+}
+
+SceneBounds sceneBoundsMessage(const Box3& box, std::uint64_t triangles) {
+  SceneBounds b;
+  if (triangles == 0 || box.empty()) return b;
+  for (int a = 0; a < 3; ++a) {
+    for (double v : {box.min[a], box.max[a]}) {
+      if (!(std::abs(v) <= kMaxBoundsM)) return b;
+    }
+  }
+  b.triangles = triangles;
+  b.min = box.min;
+  b.max = box.max;
+  return b;
+}
+
+Box3 boxOf(const SceneBounds& bounds) {
+  Box3 box;
+  if (bounds.triangles == 0) return box;
+  box.min = bounds.min;
+  box.max = bounds.max;
+  return box;
 }
 
 std::vector<std::uint8_t> encode(const Message& message) {

@@ -35,8 +35,18 @@
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
 //                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
 //                   Sent when the link is free; dropped otherwise.
+//   kSceneBounds (4) u32 tile, u64 triangles, f64 min[3], f64 max[3] (world metres)
+//                                                                       (60 bytes)
+//                   Sent by tile 0 only, right after its kHello on every
+//                   connection: the axis-aligned box of the scene's triangles
+//                   (common/camera_fit.h, triangleBounds(); a dataset's root
+//                   box), from which the client fits its views, orbits and
+//                   depth range. Every coordinate finite and within
+//                   +-kMaxBoundsM, min <= max on each axis; triangles == 0 (an
+//                   empty scene, or one the server cannot describe) with all
+//                   six coordinates 0.
 // Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
-// 3 adds back_pixels and back_pass; 4 adds late_draws.
+// 3 adds back_pixels and back_pass; 4 adds late_draws; 5 adds kSceneBounds.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -55,22 +65,27 @@
 #include <vector>
 
 #include "common/camera.h"
+#include "common/mesh.h"  // Box3
 
 namespace tessera::proto {
 
 constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
-constexpr std::uint16_t kProtocolVersion = 4;
+constexpr std::uint16_t kProtocolVersion = 5;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
 // Sessions and camera seqs are in 1..kMaxSequence-1 (they fit a signed
 // 64-bit integer, as the servers' frame collective reduces them).
 constexpr std::uint64_t kMaxSequence = 1ull << 63;
+// Largest magnitude of a kSceneBounds coordinate: a camera path's limit
+// (common/camera_path.h), so that a view of the box can be written as one.
+constexpr double kMaxBoundsM = 1e12;
 
 enum class MessageType : std::uint16_t {
   kHello = 1,
   kFrameStats = 2,
   kThumbnail = 3,
+  kSceneBounds = 4,
   kWelcome = 16,
   kCamera = 17,
   kControl = 18,
@@ -129,6 +144,19 @@ struct Thumbnail {
   std::vector<std::uint8_t> rgb;  // width*height*3
 };
 
+struct SceneBounds {
+  std::uint32_t tile = 0;
+  std::uint64_t triangles = 0;
+  glm::dvec3 min{0.0}, max{0.0};
+};
+
+// The kSceneBounds that describes `box` of a scene of `triangles` triangles
+// (tile 0): the box itself, or the empty form (triangles 0, zeros) when the
+// scene is empty or its box is beyond kMaxBoundsM.
+SceneBounds sceneBoundsMessage(const Box3& box, std::uint64_t triangles);
+// The box a kSceneBounds describes; empty (Box3::empty()) for the empty form.
+Box3 boxOf(const SceneBounds& bounds);
+
 struct Welcome {
   std::uint64_t session = 0;
   std::uint32_t tile_count = 0;
@@ -145,7 +173,7 @@ struct Control {
   std::uint64_t argument = 0;
 };
 
-using Message = std::variant<Hello, FrameStats, Thumbnail, Welcome, CameraMsg, Control>;
+using Message = std::variant<Hello, FrameStats, Thumbnail, Welcome, CameraMsg, Control, SceneBounds>;
 
 // One complete frame, header included.
 std::vector<std::uint8_t> encode(const Message& message);

@@ -81,13 +81,13 @@ TEST(Protocol, CameraMessageFitsInvariant3) {
 // kProtocolVersion.
 TEST(Protocol, StoredBytesPinTheFormat) {
   EXPECT_EQ(hex(encode(Hello{3, 4, 1280, 1024, 160, 128})),
-            "545352410400010018000000"  // "TSRA", version 4, type 1, length 24
+            "545352410500010018000000"  // "TSRA", version 5, type 1, length 24
             "03000000040000000005000000040000a000000080000000");
   EXPECT_EQ(hex(encode(Welcome{0x0123456789abcdefull, 4})),
-            "54535241040010000c000000"
+            "54535241050010000c000000"
             "efcdab896745230104000000");
   EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
-            "54535241040012000c000000"
+            "54535241050012000c000000"
             "010000001100000000000000");
   FrameStats s;
   s.tile = 1, s.frame = 2, s.seq = 3, s.triangles = 4, s.chunks_drawn = 5, s.chunks_total = 6;
@@ -97,7 +97,7 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   s.visibility_ms = 32.0f, s.fetch_wait_ms = 64.0f, s.cpu_ms = 0.25f;
   s.back_pixels = 15, s.back_pass = kBackPassSlice, s.late_draws = 16;
   EXPECT_EQ(hex(encode(s)),
-            "5453524104000200" "84000000"  // type 2, length 132
+            "5453524105000200" "84000000"  // type 2, length 132
             "01000000" "0200000000000000" "0300000000000000" "0400000000000000" "05000000" "06000000"
             "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041"
             "07000000" "08000000" "09000000" "0a000000" "0b000000"
@@ -106,10 +106,10 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),
-            "5453524104000300" "1e000000"  // type 3, length 24 + 6
+            "5453524105000300" "1e000000"  // type 3, length 24 + 6
             "01000000" "0200000000000000" "0300000000000000" "0200" "0100" "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
-            "54535241040011005c000000"
+            "54535241050011005c000000"
             "2a00000000000000" "01000000"
             "000000000000f83f" "00000000000000c0" "00000000d0126341"
             "000000000000e03f" "000000000000e03f" "000000000000e03f" "000000000000e03f"
@@ -273,6 +273,127 @@ TEST(Protocol, ErrorIsFinal) {
   const auto good = encode(sampleCamera());
   d.feed(good.data(), good.size());
   EXPECT_EQ(d.next(m), FrameDecoder::Result::kError);
+}
+
+
+// ---- kSceneBounds (version 5): tile 0 tells the client the scene's box.
+
+SceneBounds sampleBounds() {
+  SceneBounds b;
+  b.tile = 0, b.triangles = 3;
+  b.min = {-1.0, -2.0, 0.5}, b.max = {1.0, 2.0, 4.0};
+  return b;
+}
+
+TEST(Protocol, SceneBoundsRoundTrip) {
+  SceneBounds b = sampleBounds();
+  b.min = {1e7 - 0.05, -0.125, 1e-300}, b.max = {1e7 + 0.05, 0.0, 1e12};
+  const SceneBounds b2 = std::get<SceneBounds>(roundTrip(b));
+  EXPECT_EQ(b2.tile, 0u);
+  EXPECT_EQ(b2.triangles, 3u);
+  EXPECT_EQ(b2.min, b.min);
+  EXPECT_EQ(b2.max, b.max);
+  const SceneBounds none = std::get<SceneBounds>(roundTrip(SceneBounds{}));
+  EXPECT_EQ(none.triangles, 0u);
+  EXPECT_TRUE(boxOf(none).empty());
+}
+
+// These bytes are the format of the message (see StoredBytesPinTheFormat).
+TEST(Protocol, StoredBytesPinSceneBounds) {
+  EXPECT_EQ(hex(encode(sampleBounds())),
+            "5453524105000400" "3c000000"  // version 5, type 4, length 60
+            "00000000" "0300000000000000"
+            "000000000000f0bf" "00000000000000c0" "000000000000e03f"
+            "000000000000f03f" "0000000000000040" "0000000000001040");
+}
+
+TEST(Protocol, RefusesLyingSceneBoundsLengths) {
+  for (std::uint32_t length : {0u, 59u, 61u, 68u}) {
+    EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 4, length, length))
+                  .find("scene-bounds payload must be 60 bytes, length field says " + std::to_string(length)),
+              std::string::npos)
+        << length;
+  }
+  // The right length with a payload still to come waits for it.
+  EXPECT_EQ(refusal(withHeader(kMagic, kProtocolVersion, 4, 60, 20)), "(need more)");
+}
+
+TEST(Protocol, RefusesInvalidSceneBounds) {
+  SceneBounds b = sampleBounds();
+  b.max.y = std::nan("");
+  EXPECT_NE(refusal(encode(b)).find("not finite or beyond +-1e12 m"), std::string::npos);
+  b = sampleBounds();
+  b.min.z = -2e12;
+  EXPECT_NE(refusal(encode(b)).find("not finite or beyond +-1e12 m"), std::string::npos);
+  b = sampleBounds();
+  b.min.x = 1.5;  // above max.x
+  EXPECT_NE(refusal(encode(b)).find("min > max on an axis"), std::string::npos);
+  b = sampleBounds();
+  b.triangles = 0;
+  EXPECT_NE(refusal(encode(b)).find("of 0 triangles must have all six coordinates 0"), std::string::npos);
+  b = sampleBounds();
+  b.min = b.max;  // one point is a box
+  EXPECT_EQ(refusal(encode(b)), "(accepted)");
+}
+
+TEST(Protocol, SceneBoundsMessageOfABox) {
+  Box3 box;
+  box.extend({-1.0, -2.0, 0.5});
+  box.extend({1.0, 2.0, 4.0});
+  const SceneBounds b = sceneBoundsMessage(box, 3);
+  EXPECT_EQ(hex(encode(b)), hex(encode(sampleBounds())));
+  EXPECT_EQ(boxOf(b).min, box.min);
+  EXPECT_EQ(boxOf(b).max, box.max);
+  // No triangles, an empty box, or one beyond the limit: the empty form.
+  EXPECT_EQ(sceneBoundsMessage(box, 0).triangles, 0u);
+  EXPECT_EQ(sceneBoundsMessage(Box3{}, 5).triangles, 0u);
+  box.extend({0.0, 0.0, 3e12});
+  const SceneBounds huge = sceneBoundsMessage(box, 3);
+  EXPECT_EQ(huge.triangles, 0u);
+  EXPECT_EQ(refusal(encode(huge)), "(accepted)");
+}
+
+TEST(Protocol, CameraMessageStillFitsInvariant3) {
+  // Version 5 changed only server-to-client traffic.
+  EXPECT_EQ(encode(sampleCamera()).size(), 104u);
+  EXPECT_LE(encode(sampleCamera()).size(), kMaxCameraFrameBytes);
+}
+
+TEST(Protocol, MutatedBoundsStreamsNeverCrash) {
+  const std::vector<std::uint8_t> hello = encode(Hello{0, 4, 64, 32, 8, 4}), bounds = encode(sampleBounds());
+  std::uint64_t state = 0x2545f4914f6cdd1dull;
+  auto next = [&] {
+    state ^= state << 13, state ^= state >> 7, state ^= state << 17;
+    return state;
+  };
+  int errors = 0, accepted = 0;
+  for (int round = 0; round < 5000; ++round) {
+    std::vector<std::uint8_t> stream = hello;
+    stream.insert(stream.end(), bounds.begin(), bounds.end());
+    // Mutate only the bounds frame: its header, tile, count or coordinates.
+    stream[hello.size() + next() % bounds.size()] = static_cast<std::uint8_t>(next());
+    FrameDecoder d;
+    d.feed(stream.data(), stream.size());
+    Message m;
+    ASSERT_EQ(d.next(m), FrameDecoder::Result::kMessage);
+    const auto r = d.next(m);
+    if (r == FrameDecoder::Result::kError) {
+      EXPECT_FALSE(d.error().empty());
+      ++errors;
+    } else if (r == FrameDecoder::Result::kMessage) {
+      if (const auto* b = std::get_if<SceneBounds>(&m)) {
+        for (int a = 0; a < 3; ++a) {
+          EXPECT_TRUE(std::isfinite(b->min[a]) && std::isfinite(b->max[a]));
+          if (b->triangles > 0) {
+            EXPECT_LE(b->min[a], b->max[a]);
+          }
+        }
+      }
+      ++accepted;
+    }
+  }
+  EXPECT_GT(errors, 100);
+  EXPECT_GT(accepted, 100);
 }
 
 }  // namespace
