@@ -23,6 +23,7 @@ add_library(tessera_client_lib STATIC
   path_recorder.cpp
   player.cpp
   run_summary.cpp
+  start_view.cpp
   stats.cpp
   stats_csv.cpp
   stop_signal.cpp

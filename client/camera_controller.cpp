@@ -12,15 +12,21 @@
 namespace tessera::client {
 
 CameraController::CameraController(const Camera& initial, const glm::dvec3& world_up,
-                                   double focus_distance_m)
-    : up_(glm::normalize(world_up)),
-      eye_(initial.position),
-      fov_y_rad_(initial.fov_y_rad),
-      near_m_(initial.near_m),
-      far_m_(initial.far_m),
-      orbit_distance_m_(focus_distance_m),
-      speed_mps_(std::max(0.5 * focus_distance_m, 0.1)) {
+                                   double focus_distance_m) {
+  setView(initial, world_up, focus_distance_m);
+}
+
+void CameraController::setView(const Camera& initial, const glm::dvec3& world_up, double focus_distance_m) {
   assert(glm::length(world_up) > 0.0 && focus_distance_m > 0.0);
+  up_ = glm::normalize(world_up);
+  eye_ = initial.position;
+  fov_y_rad_ = initial.fov_y_rad;
+  near_m_ = initial.near_m;
+  far_m_ = initial.far_m;
+  orbit_distance_m_ = focus_distance_m;
+  // Scale-free: half the focus distance per second, for a 10 cm model as for
+  // a 10 km one.
+  speed_mps_ = 0.5 * focus_distance_m;
   const glm::dvec3 f = glm::normalize(initial.forward());
   glm::dvec3 horizontal = f - glm::dot(f, up_) * up_;
   if (glm::length(horizontal) < 1e-6) {
@@ -31,8 +37,10 @@ CameraController::CameraController(const Camera& initial, const glm::dvec3& worl
   }
   e1_ = glm::normalize(horizontal);
   e2_ = glm::cross(up_, e1_);
+  yaw_rad_ = 0.0;
   pitch_rad_ = std::clamp(std::asin(std::clamp(glm::dot(f, up_), -1.0, 1.0)), -kMaxPitchRad,
                           kMaxPitchRad);
+  pivot_ = eye_ + forward() * orbit_distance_m_;
 }
 
 glm::dvec3 CameraController::forward() const {
@@ -73,8 +81,8 @@ bool CameraController::update(const WindowInput& input, double dt_s) {
 
   if (orbiting_) {
     if (input.scroll != 0.0) {
-      orbit_distance_m_ = std::max(orbit_distance_m_ * std::pow(kZoomPerStep, input.scroll),
-                                   1e-3);
+      // Never closer than the near plane, whatever the scene's size.
+      orbit_distance_m_ = std::max(orbit_distance_m_ * std::pow(kZoomPerStep, input.scroll), near_m_);
       changed = true;
     }
     if (changed) eye_ = pivot_ - f * orbit_distance_m_;

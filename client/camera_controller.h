@@ -1,8 +1,9 @@
 // The interactive camera: fly mode (W/A/S/D along the view and sideways, Q/E
 // along the world up, left-drag turns about the world up and tilts) and orbit
 // mode (left-drag orbits a pivot in front of the camera, the wheel moves
-// towards or away from it). O toggles between them. Units: metres, seconds,
-// screen pixels of mouse motion. Not thread-safe.
+// towards or away from it). O toggles between them; R (WindowInput::refit)
+// is the caller's: it hands a fitted view to setView(). Units: metres,
+// seconds, screen pixels of mouse motion. Not thread-safe.
 #pragma once
 
 #include <glm/vec3.hpp>
@@ -22,8 +23,14 @@ class CameraController {
   // `initial` gives the eye, view direction, fov and depth range; `world_up`
   // (non-zero) is the axis the camera turns about; `focus_distance_m` (> 0) is
   // the distance of the orbit pivot in front of the eye and sets the flying
-  // speed (half of it per second).
+  // speed (half of it per second); the wheel never brings the pivot nearer
+  // than the near plane.
   CameraController(const Camera& initial, const glm::dvec3& world_up, double focus_distance_m);
+
+  // Starts again from `view` as the constructor does, keeping the mode: in
+  // orbit mode the pivot becomes the point `focus_distance_m` in front of
+  // the new eye (a fitted view's target).
+  void setView(const Camera& view, const glm::dvec3& world_up, double focus_distance_m);
 
   // Applies one poll's input over `dt_s` seconds. Returns true when the camera
   // changed (a mode switch alone does not change it).

@@ -7,10 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
-#include <numbers>
 #include <optional>
 
-#include <glm/geometric.hpp>
 
 #include "client/client_log.h"
 #include "client/client_options.h"
@@ -18,10 +16,12 @@
 #include "client/path_frames.h"
 #include "client/player.h"
 #include "client/run_summary.h"
+#include "client/start_view.h"
 #include "client/stats_csv.h"
 #include "client/stop_signal.h"
 #include "client/tile_hub.h"
 #include "client/wall_monitor.h"
+#include "common/camera_fit.h"
 #include "common/camera_path.h"
 #include "common/wall.h"
 
@@ -48,44 +48,18 @@ std::chrono::milliseconds toMs(double s) {
   return std::chrono::milliseconds(static_cast<long long>(std::ceil(s * 1000.0)));
 }
 
-// The interactive start: the overview, else the path's first keyframe, each
-// field overridden by its option.
-struct StartView {
-  Camera camera;
-  glm::dvec3 up{0.0, 0.0, 1.0};
-  double focus_distance_m = 1.0;
-};
-
-bool startView(const ClientOptions& options, const std::optional<CameraPath>& path,
-               StartView& view, std::string& error) {
-  glm::dvec3 eye(-150.0, -120.0, 60.0), target(0.0, 0.0, 5.0), up(0.0, 0.0, 1.0);
-  double fov_deg = 50.0;
-  if (path && !path->keyframes().empty()) {
-    const Keyframe& first = path->keyframes().front();
-    eye = first.eye;
-    target = first.target;
-    up = first.up;
-    fov_deg = first.fov_y_deg;
+// Waits, in slices so that SIGINT/SIGTERM are noticed, until tile 0 has
+// reported the scene's bounds, applying the hub's events to `monitor`.
+// Returns false after `timeout_s`, a stop request, or a tile that left.
+bool waitForSceneBounds(TileHub& hub, WallMonitor& monitor, double timeout_s) {
+  const auto deadline = std::chrono::steady_clock::now() + toMs(timeout_s);
+  std::vector<HubEvent> events;
+  while (!monitor.sceneBounds()) {
+    if (stopRequested() || std::chrono::steady_clock::now() >= deadline) return false;
+    events.clear();
+    hub.waitEvents(events, std::chrono::milliseconds(100));
+    for (const HubEvent& event : events) monitor.apply(event);
   }
-  if (options.eye) eye = *options.eye;
-  if (options.target) target = *options.target;
-  if (options.up) up = *options.up;
-  if (options.fov_deg) fov_deg = *options.fov_deg;
-  const glm::dvec3 view_dir = target - eye;
-  if (glm::length(view_dir) < 1e-9) {
-    error = "--target must differ from --eye";
-    return false;
-  }
-  if (glm::length(up) < 1e-12 ||
-      glm::length(glm::cross(glm::normalize(view_dir), glm::normalize(up))) < 1e-6) {
-    error = "--up must not be zero or parallel to the view direction (--target - --eye)";
-    return false;
-  }
-  view.camera = lookAt(eye, target, up, fov_deg * std::numbers::pi / 180.0);
-  view.camera.near_m = options.near_m;
-  view.camera.far_m = options.far_m;
-  view.up = up;
-  view.focus_distance_m = glm::length(view_dir);
   return true;
 }
 
@@ -143,7 +117,8 @@ int runClient(int argc, const char* const* argv) {
   const bool headless = options.headless();
   int frame_count = 0;
   if (headless) {
-    frame_count = pathFrameCount(*path, options.rate_hz, options.max_frames);
+    // The orbit's duration does not depend on the bounds it is fitted to.
+    frame_count = pathFrameCount(path ? *path : orbitPath(Box3{}, wall), options.rate_hz, options.max_frames);
     for (int k : options.capture_frames) {
       if (k >= frame_count) {
         return fail("--capture-frames " + std::to_string(k) + " is beyond the last frame; valid 0.." +
@@ -152,10 +127,9 @@ int runClient(int argc, const char* const* argv) {
       }
     }
   }
-  StartView start_view;
   if (!headless) {
     std::string error;
-    if (!startView(options, path, start_view, error)) return fail(error);
+    if (!checkViewOptions(options, error)) return fail(error);
   }
 
   std::error_code fs_error;
@@ -176,8 +150,7 @@ int runClient(int argc, const char* const* argv) {
   WallMonitor monitor(wall);
   std::optional<InteractiveSession> interactive;
   if (!headless) {
-    interactive.emplace(options, wall, start_view.camera, start_view.up,
-                        start_view.focus_distance_m, hub, monitor);
+    interactive.emplace(options, wall, path, hub, monitor);
     std::string error;
     if (!interactive->openWindow(error)) {
       csv.discard();
@@ -218,13 +191,53 @@ int runClient(int argc, const char* const* argv) {
                std::to_string(hub.port()) + "?");
       return kExitNotConnected;
     }
-    HeadlessPlayer player(options, wall, *path, hub, monitor);
+    // What the cameras need of the scene: tile 0 reports its bounds right
+    // after its kHello.
+    if (needsSceneBounds(options, path.has_value()) &&
+        !waitForSceneBounds(hub, monitor, options.stall_timeout_s)) {
+      const bool interrupted = stopRequested();
+      if (!interrupted) {
+        logError("tile 0 did not report the scene's bounds within " + seconds(options.stall_timeout_s) +
+                 " s (--stall-timeout); they set the " + (options.orbit ? "orbit and the " : "") +
+                 "depth range (or give --near and --far)");
+      }
+      quitServers(hub, wall);
+      hub.stop();
+      csv.discard();
+      return interrupted ? kExitInterrupted : kExitRunFailed;
+    }
+    DepthRange depth;
+    std::string error;
+    try {
+      if (options.orbit) path = orbitPath(*monitor.sceneBounds(), wall, options.fov_deg.value_or(kFitFovYDeg));
+    } catch (const ConfigError& e) {
+      error = e.what();
+    }
+    if (error.empty()) resolveDepthRange(options, monitor.sceneBounds(), depth, error);
+    if (!error.empty()) {
+      logError(error);
+      quitServers(hub, wall);
+      hub.stop();
+      csv.discard();
+      return kExitBadInput;
+    }
+    if (!options.write_path.empty()) {
+      if (path->save(options.write_path, error)) {
+        logInfo("wrote the camera path played to " + options.write_path);
+        summary.output_files.push_back(options.write_path);
+      } else {
+        logError(error);
+        output_failed = true;
+      }
+    }
+    HeadlessPlayer player(options, wall, *path, options.orbit ? "the generated orbit" : options.path_file, depth,
+                          hub, monitor);
     const PlaybackResult played = player.run();
     summary.status = played.status;
     summary.cameras_sent = played.cameras_sent;
     summary.elapsed_s = played.elapsed_s;
     summary.mosaics = played.mosaics;
-    output_failed = played.output_failed;
+    output_failed = output_failed || played.output_failed;
   } else {
     const InteractiveResult result = interactive->run();
     interactive.reset();  // the window closes now, not after the servers quit

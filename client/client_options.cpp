@@ -55,11 +55,15 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       "tessera-client: streams cameras to the tile servers of a Tessera display wall and "
       "shows their thumbnails as a mosaic of the wall.\n"
       "The client listens; every tessera-server rank connects to it (--client HOST:PORT).\n"
-      "Headless (when --path is given without --interactive): plays the camera path, writes "
-      "stats.csv, mosaic_<frame>.png and summary.txt to --out, prints the summary, and exits.\n"
-      "Interactive (--interactive, or no --path): a window with the live mosaic; W/A/S/D move, "
-      "Q/E down/up, Shift faster, left-drag looks, O toggles orbit mode (left-drag orbits, "
-      "scroll zooms), Esc quits.",
+      "Headless (when --path or --orbit is given without --interactive): plays the camera path, "
+      "or the orbit generated around the scene, writes stats.csv, mosaic_<frame>.png and "
+      "summary.txt to --out, prints the summary, and exits.\n"
+      "Interactive (--interactive, or neither --path nor --orbit): a window with the live mosaic, "
+      "starting from the path's first keyframe or else from the view that fits the whole scene; "
+      "W/A/S/D move, Q/E down/up, Shift faster, left-drag looks, O toggles orbit mode (left-drag "
+      "orbits, scroll zooms), R re-fits the view to the whole scene, Esc quits.\n"
+      "The client never reads the scene: tile 0 reports its bounds, from which it fits views, the "
+      "orbit and the depth range (common/camera_fit.h).",
       "tessera-client"};
   app.footer(
       "Log lines (the listening address and port, tiles connecting and leaving, refused "
@@ -90,12 +94,23 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->check(numberAbove(0.0, false))
       ->type_name("SECONDS")
       ->capture_default_str();
-  app.add_option("--path", options.path_file,
-                 "Camera-path file to play (headless unless --interactive); see "
-                 "common/camera_path.h for the format")
+  auto* path_option = app.add_option("--path", options.path_file,
+                                     "Camera-path file to play (headless unless --interactive); see "
+                                     "common/camera_path.h for the format")
+                          ->type_name("FILE");
+  auto* orbit_option =
+      app.add_flag("--orbit", options.orbit,
+                   "Headless: play the orbit generated around the scene (a full turn in 24 s about the "
+                   "view that fits the bounds tile 0 reports, slightly above; the first camera waits for "
+                   "the bounds)")
+          ->excludes(path_option);
+  app.add_option("--write-path", options.write_path,
+                 "Headless: also write the camera path played (the generated orbit, or the --path loaded) "
+                 "to FILE, for a benchmark to replay with --path")
       ->type_name("FILE");
   app.add_flag("--interactive", options.interactive,
-               "Open the mosaic window and fly the camera (the default without --path)");
+               "Open the mosaic window and fly the camera (the default without --path or --orbit)")
+      ->excludes(orbit_option);
   app.add_option("--rate", options.rate_hz, "Cameras per second of path time")
       ->check(numberAbove(0.0, false))
       ->type_name("HZ")
@@ -105,14 +120,15 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->check(numberAbove(0.0, true))
       ->type_name("N")
       ->capture_default_str();
-  app.add_option("--near", options.near_m, "Near clipping distance in metres")
+  app.add_option("--near", options.near_m,
+                 "Near clipping distance in metres (default: 1e-4 of the scene's bounding radius)")
       ->check(numberAbove(0.0, false))
-      ->type_name("METRES")
-      ->capture_default_str();
-  app.add_option("--far", options.far_m, "Far clipping distance in metres (> --near)")
+      ->type_name("METRES");
+  app.add_option("--far", options.far_m,
+                 "Far clipping distance in metres, > --near (default: 1000 times the scene's bounding "
+                 "radius)")
       ->check(numberAbove(0.0, false))
-      ->type_name("METRES")
-      ->capture_default_str();
+      ->type_name("METRES");
   app.add_option("--pace", pace,
                  "lockstep: send camera k+1 after every tile drew camera k; realtime: send at "
                  "--rate regardless (the wall draws the newest)")
@@ -156,16 +172,16 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->type_name("FILE");
   addVec3(app, "--eye", eye,
           "Interactive: initial eye position in world metres (default: the path's first "
-          "keyframe, else -150 -120 60)");
+          "keyframe, else the fitted view's)");
   addVec3(app, "--target", target,
           "Interactive: initial point looked at, world metres (default: the path's first "
-          "keyframe, else 0 0 5)");
+          "keyframe, else the centre of the scene's bounds)");
   addVec3(app, "--up", up,
           "Interactive: up direction, also the axis the fly camera turns about (default: the "
-          "path's first keyframe, else 0 0 1)");
+          "path's first keyframe, else the fitted view's: the thin axis of a flat scene, else +Y)");
   app.add_option("--fov", fov_deg,
-                 "Interactive: vertical field of view of the whole wall in degrees, (0,180) "
-                 "(default: the path's first keyframe, else 50)")
+                 "Vertical field of view of the whole wall in degrees, (0,180): the interactive start "
+                 "(default: the path's first keyframe, else 50) and the generated orbit's (50)")
       ->type_name("DEGREES");
   app.add_option("--record-path", options.record_path,
                  "Interactive: write the flight to this camera-path file (a keyframe every 0.1 s), to replay "
@@ -181,9 +197,13 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
   }
 
   options.pace = pace == "realtime" ? Pace::kRealtime : Pace::kLockstep;
-  if (options.far_m <= options.near_m) {
-    return badArgument("--far " + number(options.far_m) + " must be greater than --near " +
-                       number(options.near_m));
+  if (options.near_m && options.far_m && *options.far_m <= *options.near_m) {
+    return badArgument("--far " + number(*options.far_m) + " must be greater than --near " +
+                       number(*options.near_m));
+  }
+  if (!options.write_path.empty() && !options.headless()) {
+    return badArgument("--write-path needs a headless run (--path or --orbit, without --interactive); "
+                       "an interactive flight is written with --record-path");
   }
   if (app.count("--fov") > 0) {
     if (!(fov_deg > 0.0 && fov_deg < 180.0)) {

@@ -21,11 +21,14 @@ struct ClientOptions {
   int port = 7450;                     // 0 picks a free port (printed)
   double connect_timeout_s = 60.0;
   std::string path_file;               // --path; empty: none
-  bool interactive = false;            // also the mode when no --path is given
+  bool orbit = false;                  // --orbit: play the generated orbit of the scene
+  std::string write_path;              // --write-path: the played path as a file; empty: none
+  bool interactive = false;            // also the mode when neither --path nor --orbit is given
   double rate_hz = 30.0;
   int max_frames = 0;                  // --frames; 0: the whole path
-  double near_m = 0.1;
-  double far_m = 5000.0;
+  // Depth range; unset: from the scene's size (common/camera_fit.h,
+  // fitDepthRange() of the bounds tile 0 reports).
+  std::optional<double> near_m, far_m;
   Pace pace = Pace::kLockstep;
   std::vector<int> capture_frames;
   bool capture_last = false;
@@ -42,8 +45,8 @@ struct ClientOptions {
   bool quit_servers_on_exit = false;
   std::string record_path;             // --record-path: the interactive flight as a path file; empty: none
 
-  // Headless when a path is given and --interactive is not.
-  bool headless() const { return !path_file.empty() && !interactive; }
+  // Headless when a path (or the orbit) is given and --interactive is not.
+  bool headless() const { return (!path_file.empty() || orbit) && !interactive; }
 };
 
 // Parses and checks `argv`. Returns -1 when the client should run with

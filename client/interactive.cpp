@@ -12,8 +12,10 @@
 #include "client/camera_controller.h"
 #include "client/client_log.h"
 #include "client/path_recorder.h"
+#include "client/start_view.h"
 #include "client/stop_signal.h"
 #include "client/window.h"
+#include "common/thumbnail_factor.h"
 
 namespace tessera::client {
 
@@ -30,18 +32,11 @@ double secondsBetween(Clock::time_point a, Clock::time_point b) {
 }  // namespace
 
 InteractiveSession::InteractiveSession(const ClientOptions& options, const WallConfig& wall,
-                                       const Camera& initial, const glm::dvec3& world_up,
-                                       double focus_distance_m, TileHub& hub,
+                                       const std::optional<CameraPath>& path, TileHub& hub,
                                        WallMonitor& monitor)
-    : options_(options),
-      wall_(wall),
-      initial_(initial),
-      world_up_(world_up),
-      focus_distance_m_(focus_distance_m),
-      hub_(hub),
-      monitor_(monitor) {}
+    : options_(options), wall_(wall), path_(path), hub_(hub), monitor_(monitor) {}
 
-std::string InteractiveSession::title(bool orbiting, std::uint64_t seq) const {
+std::string InteractiveSession::title(bool orbiting, std::uint64_t seq, bool started) const {
   double slowest_fps = std::numeric_limits<double>::infinity();
   for (int t = 0; t < wall_.tileCount(); ++t) {
     if (monitor_.connected(t) && monitor_.recent(t).count() > 0) {
@@ -57,20 +52,18 @@ std::string InteractiveSession::title(bool orbiting, std::uint64_t seq) const {
                 wall_.name.empty() ? "wall" : wall_.name.c_str(), monitor_.connectedCount(),
                 wall_.tileCount(), static_cast<unsigned long long>(monitor_.lastFrame()), fps_text,
                 static_cast<unsigned long long>(seq),
-                orbiting ? "orbit (O: fly, wheel: zoom)" : "fly (O: orbit)");
+                !started   ? "waiting for the scene's bounds from tile 0"
+                : orbiting ? "orbit (O: fly, wheel: zoom, R: fit)"
+                           : "fly (O: orbit, R: fit)");
   return text;
 }
 
 bool InteractiveSession::openWindow(std::string& error) {
-  // About 1280 px wide or 800 px high, with the wall's aspect ratio.
-  const double aspect = static_cast<double>(wall_.wallWidthPx()) / wall_.wallHeightPx();
-  int width = 1280;
-  int height = static_cast<int>(1280.0 / aspect);
-  if (height > 800) {
-    height = 800;
-    width = static_cast<int>(800.0 * aspect);
-  }
-  return window_.open(title(false, 0), width, height, error);
+  // About 1280 px wide or 800 px high, with the wall's aspect ratio: the
+  // size the servers' automatic thumbnail factor fills.
+  int width = 0, height = 0;
+  mosaicViewSize(wall_, width, height);
+  return window_.open(title(false, 0, false), width, height, error);
 }
 
 InteractiveResult InteractiveSession::run() {
@@ -78,7 +71,10 @@ InteractiveResult InteractiveSession::run() {
   MosaicWindow& window = window_;
   const Clock::time_point start = Clock::now();
   monitor_.setPlaybackStart(start);
-  CameraController controller(initial_, world_up_, focus_distance_m_);
+  // Constructed with the first camera, once its start view is known.
+  std::optional<CameraController> controller;
+  DepthRange depth;
+  const bool wait_for_bounds = needsSceneBounds(options_, path_.has_value());
   PathRecorder recorder;
   if (!options_.record_path.empty()) {
     std::string error;
@@ -92,13 +88,31 @@ InteractiveResult InteractiveSession::run() {
   auto send = [&] {
     proto::CameraMsg message;
     message.seq = ++seq;
-    message.camera = controller.camera();
+    message.camera = controller->camera();
     monitor_.setSentSeq(message.seq);
     hub_.sendCamera(message);
     ++result.cameras_sent;
-    recorder.add(secondsBetween(start, Clock::now()), message.camera, controller.focusDistance());
+    recorder.add(secondsBetween(start, Clock::now()), message.camera, controller->focusDistance());
   };
-  send();
+  // Starts the camera when what it needs is known; false while it waits.
+  auto tryStart = [&]() -> bool {
+    const std::optional<Box3> bounds = monitor_.sceneBounds();
+    if (wait_for_bounds && !bounds) return false;
+    std::string error;
+    if (!resolveDepthRange(options_, bounds, depth, error)) {
+      logWarning(error + "; using the scene's own depth range");
+      depth = fitDepthRange(bounds.value_or(Box3{}));
+    }
+    StartView view;
+    if (!startView(options_, wall_, path_, bounds, depth, view, error)) {
+      logWarning(error + "; starting from the view that fits the whole scene");
+      view = fittedStartView(wall_, bounds.value_or(Box3{}), options_.fov_deg.value_or(kFitFovYDeg), depth);
+    }
+    controller.emplace(view.camera, view.up, view.focus_distance_m);
+    return true;
+  };
+  if (!tryStart()) logInfo("waiting for tile 0 to report the scene's bounds before the first camera");
+  if (controller) send();
   Clock::time_point last_send = Clock::now();
   Clock::time_point last_poll = last_send;
   Clock::time_point last_draw = start - std::chrono::seconds(1);
@@ -116,17 +130,39 @@ InteractiveResult InteractiveSession::run() {
     const double dt_s = std::min(secondsBetween(last_poll, now), 0.1);
     last_poll = now;
 
-    if (controller.update(input, dt_s)) camera_dirty = true;
+    events.clear();
+    hub_.waitEvents(events, std::chrono::milliseconds(0));
+    for (const HubEvent& event : events) monitor_.apply(event);
+
+    if (!controller) {
+      if (tryStart()) {
+        send();
+        last_send = now;
+        redraw = true;
+      }
+    } else {
+      if (input.refit) {
+        if (const std::optional<Box3> bounds = monitor_.sceneBounds()) {
+          // The fitted view of the scene as it is now (a restarted server may
+          // draw another), with the current field of view.
+          const double fov_deg = controller->camera().fov_y_rad * 180.0 / 3.14159265358979323846;
+          std::string error;
+          if (!resolveDepthRange(options_, bounds, depth, error)) depth = fitDepthRange(*bounds);
+          const StartView view = fittedStartView(wall_, *bounds, fov_deg, depth);
+          controller->setView(view.camera, view.up, view.focus_distance_m);
+          camera_dirty = true;
+        } else {
+          logWarning("R: tile 0 has not reported the scene's bounds yet; nothing to fit");
+        }
+      }
+      if (controller->update(input, dt_s)) camera_dirty = true;
+    }
     if (input.toggle_orbit || input.resized) redraw = true;  // the title names the mode; a new size
     if (camera_dirty && secondsBetween(last_send, now) >= 1.0 / kMaxCamerasPerSecond) {
       send();
       last_send = now;
       camera_dirty = false;
     }
-
-    events.clear();
-    hub_.waitEvents(events, std::chrono::milliseconds(0));
-    for (const HubEvent& event : events) monitor_.apply(event);
 
     if (!connect_warned && secondsBetween(start, now) > options_.connect_timeout_s) {
       connect_warned = true;
@@ -152,7 +188,7 @@ InteractiveResult InteractiveSession::run() {
                                            fb_height / std::max(layout.height, 1)),
                                   1, 16);
       window.show(monitor_.composeMosaic(zoom));
-      window.setTitle(title(controller.orbiting(), seq));
+      window.setTitle(title(controller && controller->orbiting(), seq, controller.has_value()));
     }
   }
   result.elapsed_s = secondsBetween(start, Clock::now());

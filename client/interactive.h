@@ -1,13 +1,17 @@
 // Interactive mode: the mosaic window, redrawn as thumbnails arrive, with
 // per-tile fps and barrier labels and the wall's status in the title bar; the
 // user flies or orbits the camera and every change goes to the wall as a new
-// camera (at most 60 per second). Ends when the window closes or Esc is
-// pressed. Quitting the servers afterwards is the caller's job.
+// camera (at most 60 per second). The first camera starts from the path's
+// first keyframe or from the view that fits the whole scene (client/
+// start_view.h); when that needs the scene's bounds, it waits for tile 0 to
+// report them. R returns to the fitted view. Ends when the window closes or
+// Esc is pressed. Quitting the servers afterwards is the caller's job.
 //
 // Threads: run() on the main thread (GLFW needs it).
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include <glm/vec3.hpp>
@@ -17,6 +21,7 @@
 #include "client/wall_monitor.h"
 #include "client/window.h"
 #include "common/camera.h"
+#include "common/camera_path.h"
 #include "common/wall.h"
 
 namespace tessera::client {
@@ -30,11 +35,10 @@ class InteractiveSession {
  public:
   static constexpr double kMaxCamerasPerSecond = 60.0;
 
-  // All references must outlive the session. `initial` is the first camera;
-  // `world_up` and `focus_distance_m` configure the CameraController.
-  InteractiveSession(const ClientOptions& options, const WallConfig& wall, const Camera& initial,
-                     const glm::dvec3& world_up, double focus_distance_m, TileHub& hub,
-                     WallMonitor& monitor);
+  // All references must outlive the session. `path` (may be empty) gives
+  // the start view when present.
+  InteractiveSession(const ClientOptions& options, const WallConfig& wall, const std::optional<CameraPath>& path,
+                     TileHub& hub, WallMonitor& monitor);
 
   // Opens the window (before the hub starts, so that a missing display is
   // reported first). Returns false and sets `error` when none could be opened.
@@ -42,15 +46,13 @@ class InteractiveSession {
   // Runs until the window closes, Esc, or SIGINT/SIGTERM. Call after openWindow().
   InteractiveResult run();
 
-  std::string title(bool orbiting, std::uint64_t seq) const;
+  // `started` false: the first camera still waits for the scene's bounds.
+  std::string title(bool orbiting, std::uint64_t seq, bool started = true) const;
 
  private:
-
   const ClientOptions& options_;
   const WallConfig& wall_;
-  Camera initial_;
-  glm::dvec3 world_up_;
-  double focus_distance_m_;
+  const std::optional<CameraPath>& path_;
   TileHub& hub_;
   WallMonitor& monitor_;
   MosaicWindow window_;

@@ -37,16 +37,25 @@ std::string outageMosaicPath(const std::string& out_dir, std::uint64_t outage) {
 }
 
 HeadlessPlayer::HeadlessPlayer(const ClientOptions& options, const WallConfig& wall,
-                               const CameraPath& path, TileHub& hub, WallMonitor& monitor)
-    : options_(options), wall_(wall), path_(path), hub_(hub), monitor_(monitor) {}
+                               const CameraPath& path, std::string path_name, DepthRange depth,
+                               TileHub& hub, WallMonitor& monitor)
+    : options_(options),
+      wall_(wall),
+      path_(path),
+      path_name_(std::move(path_name)),
+      depth_(depth),
+      hub_(hub),
+      monitor_(monitor) {}
 
 PlaybackResult HeadlessPlayer::run() {
   const int frame_count = pathFrameCount(path_, options_.rate_hz, options_.max_frames);
   const bool lockstep = options_.pace == Pace::kLockstep;
   char rate[32];
   std::snprintf(rate, sizeof rate, "%g", options_.rate_hz);
-  logInfo("playing " + std::to_string(frame_count) + " frames of " + options_.path_file + " at " +
-          rate + " Hz, " + (lockstep ? "lockstep" : "realtime"));
+  char depth[64];
+  std::snprintf(depth, sizeof depth, "depth %.3g .. %.3g m", depth_.near_m, depth_.far_m);
+  logInfo("playing " + std::to_string(frame_count) + " frames of " + path_name_ + " at " + rate + " Hz, " +
+          (lockstep ? "lockstep" : "realtime") + ", " + depth);
 
   // Events that arrived while the tiles connected (their kHellos) come first.
   pumpUntil(Clock::now());
@@ -68,7 +77,7 @@ PlaybackResult HeadlessPlayer::run() {
     proto::CameraMsg camera;
     camera.seq = pathFrameSeq(k);
     camera.flags = pathFrameFlags(k, frame_count, options_.capture_frames, options_.capture_last);
-    camera.camera = pathFrameCamera(path_, k, options_.rate_hz, options_.near_m, options_.far_m);
+    camera.camera = pathFrameCamera(path_, k, options_.rate_hz, depth_.near_m, depth_.far_m);
     monitor_.setSentSeq(camera.seq);
     hub_.sendCamera(camera);
     ++result_.cameras_sent;

@@ -16,6 +16,7 @@
 #include "client/client_options.h"
 #include "client/tile_hub.h"
 #include "client/wall_monitor.h"
+#include "common/camera_fit.h"
 #include "common/camera_path.h"
 #include "common/wall.h"
 
@@ -42,8 +43,10 @@ std::string outageMosaicPath(const std::string& out_dir, std::uint64_t outage);
 class HeadlessPlayer {
  public:
   // All references must outlive the player. Every tile should be connected.
+  // `path_name` names the path in the log (its file, or "the generated
+  // orbit"); every camera gets the depth range `depth`.
   HeadlessPlayer(const ClientOptions& options, const WallConfig& wall, const CameraPath& path,
-                 TileHub& hub, WallMonitor& monitor);
+                 std::string path_name, DepthRange depth, TileHub& hub, WallMonitor& monitor);
 
   PlaybackResult run();
 
@@ -68,6 +71,8 @@ class HeadlessPlayer {
   const ClientOptions& options_;
   const WallConfig& wall_;
   const CameraPath& path_;
+  std::string path_name_;
+  DepthRange depth_;
   TileHub& hub_;
   WallMonitor& monitor_;
   PlaybackResult result_;

@@ -239,6 +239,21 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
       hub_.pushEvent(std::move(event));
       return;
     }
+    if (auto* bounds = std::get_if<proto::SceneBounds>(&message)) {
+      if (!checkSender("kSceneBounds", bounds->tile)) return;
+      if (tile_ != 0) {
+        close("protocol error: kSceneBounds from tile " + std::to_string(tile_) + "; only tile 0 reports them",
+              true);
+        return;
+      }
+      HubEvent event;
+      event.kind = HubEvent::Kind::kSceneBounds;
+      event.tile = tile_;
+      event.received = received;
+      event.bounds = *bounds;
+      hub_.pushEvent(std::move(event));
+      return;
+    }
     const char* type = std::holds_alternative<proto::Welcome>(message) ? "kWelcome"
                        : std::holds_alternative<proto::CameraMsg>(message) ? "kCamera"
                                                                           : "kControl";

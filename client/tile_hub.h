@@ -1,8 +1,8 @@
 // The client's side of the tile links: a TCP listener that every tile server
 // connects to (common/protocol.h), one connection per tile. Validates each
 // kHello against the wall, answers kWelcome, streams cameras and control to
-// every tile and hands the servers' frame stats and thumbnails to the main
-// thread as events.
+// every tile and hands the servers' frame stats, thumbnails and tile 0's
+// scene bounds to the main thread as events.
 //
 // Threads: start() runs one networking thread (the only code that touches
 // sockets). Every public member may be called from any other thread (in
@@ -30,6 +30,7 @@ struct HubEvent {
     kTileDisconnected,  // `reason` says why (peer closed, protocol error, replaced)
     kFrameStats,        // `stats`
     kThumbnail,         // `thumbnail`
+    kSceneBounds,       // `bounds`, from tile 0 (right after its kHello)
   };
   Kind kind = Kind::kFrameStats;
   int tile = -1;
@@ -37,6 +38,7 @@ struct HubEvent {
   proto::Hello hello;
   proto::FrameStats stats;
   proto::Thumbnail thumbnail;
+  proto::SceneBounds bounds;
   std::string reason;
 };
 

@@ -7,14 +7,16 @@
 #include <cstdio>
 
 #include "client/client_log.h"
+#include "common/thumbnail_factor.h"
 
 namespace tessera::client {
 
 namespace {
 
 MosaicLayout provisionalLayout(const WallConfig& wall) {
-  return layoutMosaic(wall, std::max(1, wall.tile_width_px / 8),
-                      std::max(1, wall.tile_height_px / 8));
+  const int f = autoThumbFactor(wall);
+  return layoutMosaic(wall, std::max(1, (wall.tile_width_px + f - 1) / f),
+                      std::max(1, (wall.tile_height_px + f - 1) / f));
 }
 
 }  // namespace
@@ -203,6 +205,26 @@ void WallMonitor::apply(const HubEvent& event) {
         completed_.push_back(row.stats.frame);
       }
       ++version_;
+      break;
+    }
+    case HubEvent::Kind::kSceneBounds: {
+      const Box3 box = proto::boxOf(event.bounds);
+      const bool changed = !scene_bounds_ || scene_bounds_->min != box.min || scene_bounds_->max != box.max ||
+                           scene_triangles_ != event.bounds.triangles;
+      scene_bounds_ = box;
+      scene_triangles_ = event.bounds.triangles;
+      if (changed) {
+        char text[256];
+        if (box.empty()) {
+          std::snprintf(text, sizeof text, "tile 0 reports an empty scene (or one beyond +-1e12 m): views fit "
+                        "the unit sphere at the origin");
+        } else {
+          std::snprintf(text, sizeof text, "scene: %llu triangles within [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m",
+                        static_cast<unsigned long long>(event.bounds.triangles), box.min.x, box.min.y, box.min.z,
+                        box.max.x, box.max.y, box.max.z);
+        }
+        logInfo(text);
+      }
       break;
     }
     case HubEvent::Kind::kThumbnail: {

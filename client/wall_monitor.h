@@ -34,7 +34,8 @@ namespace tessera::client {
 class WallMonitor {
  public:
   // `wall` must outlive the monitor. Until a tile's kHello gives the
-  // thumbnail size, the mosaic assumes thumbnails of 1/8 of the tile.
+  // thumbnail size, the mosaic assumes the servers' automatic factor
+  // (common/thumbnail_factor.h).
   explicit WallMonitor(const WallConfig& wall);
 
   // Zero of the stats rows' received_s.
@@ -98,6 +99,11 @@ class WallMonitor {
   // Frame numbers that every tile has now reported, in the order they
   // completed, since the previous call.
   std::vector<std::uint64_t> takeCompletedFrames();
+  // The box of the scene's triangles, as tile 0 last reported it (empty for
+  // an empty scene); nullopt before its first kSceneBounds.
+  const std::optional<Box3>& sceneBounds() const { return scene_bounds_; }
+  std::uint64_t sceneTriangles() const { return scene_triangles_; }
+
   // Grows with every event that changes what the mosaic shows.
   std::uint64_t version() const { return version_; }
 
@@ -160,6 +166,8 @@ class WallMonitor {
   bool any_wall_frame_ = false;
   std::string restart_hint_;
   bool closing_ = false;
+  std::optional<Box3> scene_bounds_;
+  std::uint64_t scene_triangles_ = 0;
   std::uint64_t outages_ = 0;
   double outage_s_ = 0.0;
   std::optional<std::chrono::steady_clock::time_point> wall_missing_since_;

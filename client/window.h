@@ -19,6 +19,7 @@ namespace tessera::client {
 struct WindowInput {
   bool close_requested = false;  // window closed or Esc pressed
   bool toggle_orbit = false;     // O pressed (an odd number of times)
+  bool refit = false;            // R pressed: back to the view that fits the whole scene
   bool move_forward = false, move_back = false;  // W, S
   bool move_left = false, move_right = false;    // A, D
   bool move_down = false, move_up = false;       // Q, E

@@ -40,6 +40,7 @@ struct MosaicWindow::Impl {
     if (action != GLFW_PRESS) return;
     if (key == GLFW_KEY_ESCAPE) impl.pending_.close_requested = true;
     if (key == GLFW_KEY_O) impl.pending_.toggle_orbit = !impl.pending_.toggle_orbit;
+    if (key == GLFW_KEY_R) impl.pending_.refit = true;
   }
 
   static void onMouseButton(GLFWwindow* window, int button, int action, int) {

@@ -6,6 +6,7 @@
 
 #include "server/no_capture.h"
 
+#include <cassert>
 #include <chrono>
 #include <cstdio>
 #include <deque>
@@ -30,6 +31,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   std::string host;
   std::uint16_t port;
   proto::Hello hello;
+  std::vector<std::uint8_t> bounds_frame;  // empty: not announced (tiles other than 0)
 
   // ---- Asio objects, touched only on the link thread
   asio::io_context io;
@@ -115,7 +117,9 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
         std::lock_guard<std::mutex> lock(mutex);
         st.connected = true;
         welcomed = false;
-        // The hello goes first, ahead of anything queued.
+        // The hello goes first, ahead of anything queued, then tile 0's
+        // scene bounds.
+        if (!bounds_frame.empty()) stats_queue.push_front(bounds_frame);
         stats_queue.push_front(proto::encode(hello));
       }
       log("connected to tessera-client at " + host + ":" + std::to_string(port));
@@ -227,7 +231,8 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
       }
       return true;
     }
-    static const char* const kNames[] = {"hello", "frame-stats", "thumbnail", "welcome", "camera", "control"};
+    static const char* const kNames[] = {"hello",  "frame-stats", "thumbnail",   "welcome",
+                                         "camera", "control",     "scene-bounds"};
     drop(std::string("unexpected ") + kNames[m.index()] + " message from the client");
     return false;
   }
@@ -288,6 +293,11 @@ ClientLink::ClientLink(std::string host, std::uint16_t port, proto::Hello hello)
     : impl_(std::make_shared<Impl>(std::move(host), port, hello)) {}
 
 ClientLink::~ClientLink() { stop(0); }
+
+void ClientLink::announceSceneBounds(const proto::SceneBounds& bounds) {
+  assert(!impl_->thread.joinable() && "announce before start()");
+  impl_->bounds_frame = proto::encode(bounds);
+}
 
 void ClientLink::start() {
   auto impl = impl_;

@@ -1,5 +1,6 @@
 // A tile server's TCP link to tessera-client: connects (and reconnects, for
-// as long as the server runs), announces the tile, receives the camera
+// as long as the server runs), announces the tile (and, on tile 0, the
+// scene's bounds), receives the camera
 // stream, and sends frame statistics and thumbnails back.
 //
 // Threads: the link runs its own Asio thread. Every public method may be
@@ -30,6 +31,11 @@ class ClientLink {
   ~ClientLink();
   ClientLink(const ClientLink&) = delete;
   ClientLink& operator=(const ClientLink&) = delete;
+
+  // Tile 0's link also tells every client it connects to the scene's box:
+  // `bounds` goes right after the kHello on every (re)connection. Call
+  // before start().
+  void announceSceneBounds(const proto::SceneBounds& bounds);
 
   void start();
   // Sends what is queued (for at most `flush_ms`), then closes.

@@ -25,7 +25,9 @@
 
 #include <CLI/CLI.hpp>
 
+#include "common/camera_fit.h"
 #include "common/image_io.h"
+#include "common/thumbnail_factor.h"
 #include "common/wall.h"
 #include "preprocess/mesh_reader.h"
 #include "preprocess/scene_source.h"
@@ -69,7 +71,7 @@ struct Options {
   std::string client_host;         // parsed from `client`
   std::uint16_t client_port = 0;
   SceneSource scene;
-  int thumb_factor = 8;
+  int thumb_factor = 0;  // 0: autoThumbFactor() of the wall
   double max_fps = 0.0;
   std::string capture_dir;
   std::string display = "config";
@@ -169,6 +171,9 @@ int run(const Options& opt, int rank, int size) {
   const bool out_of_core = !opt.dataset.dataset_dir.empty();
   SceneRenderer renderer;
   DatasetTile dataset_tile;
+  // What tile 0 tells the client of the scene: the box of its triangles.
+  Box3 scene_box;
+  std::uint64_t scene_triangles = 0;
   bool ok = platform != nullptr;
   if (ok && !platform->init(width, height, error)) {
     std::fprintf(stderr, "[tile %d] %s platform: %s\n", rank, platform->name(), error.c_str());
@@ -179,6 +184,8 @@ int run(const Options& opt, int rank, int size) {
     DatasetTileSettings settings = opt.dataset;
     settings.log_prefix = "[tile " + std::to_string(rank) + "] ";
     if (dataset_tile.init(settings, width, height, error)) {
+      scene_box = dataset_tile.hierarchy().bounds;
+      scene_triangles = dataset_tile.totalTriangles();
       if (!opt.quiet) {
         std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", rank,
                      opt.dataset.dataset_dir.c_str(), static_cast<unsigned long long>(dataset_tile.totalTriangles()),
@@ -204,6 +211,8 @@ int run(const Options& opt, int rank, int size) {
       std::string description;
       Mesh mesh = loadScene(opt.scene, &description);
       renderer.setMesh(mesh, opt.chunk_triangles);
+      scene_box = triangleBounds(mesh);
+      scene_triangles = mesh.triangleCount();
       if (rank == 0 && !opt.quiet) {
         std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
                      msSince(t0) / 1000.0);
@@ -218,14 +227,28 @@ int run(const Options& opt, int rank, int size) {
     return 1;
   }
 
+  const int thumb_factor = opt.thumb_factor > 0 ? opt.thumb_factor : autoThumbFactor(wall);
   proto::Hello hello;
   hello.tile = static_cast<std::uint32_t>(rank);
   hello.tile_count = static_cast<std::uint32_t>(wall.tileCount());
   hello.tile_width_px = static_cast<std::uint32_t>(width);
   hello.tile_height_px = static_cast<std::uint32_t>(height);
-  hello.thumb_width_px = static_cast<std::uint32_t>((width + opt.thumb_factor - 1) / opt.thumb_factor);
-  hello.thumb_height_px = static_cast<std::uint32_t>((height + opt.thumb_factor - 1) / opt.thumb_factor);
+  hello.thumb_width_px = static_cast<std::uint32_t>((width + thumb_factor - 1) / thumb_factor);
+  hello.thumb_height_px = static_cast<std::uint32_t>((height + thumb_factor - 1) / thumb_factor);
   ClientLink link(opt.client_host, opt.client_port, hello);
+  if (rank == 0) {
+    const proto::SceneBounds bounds = proto::sceneBoundsMessage(scene_box, scene_triangles);
+    if (bounds.triangles == 0 && scene_triangles > 0) {
+      std::fprintf(stderr, "[tile 0] the scene's bounds reach beyond +-%g m: the client is told none, and a view "
+                   "it fits looks at the origin\n", proto::kMaxBoundsM);
+    }
+    if (!opt.quiet) {
+      std::fprintf(stderr, "[tile 0] scene bounds [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m; thumbnails 1/%d%s\n",
+                   bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z,
+                   thumb_factor, opt.thumb_factor > 0 ? "" : " (auto: they fill the mosaic view)");
+    }
+    link.announceSceneBounds(bounds);
+  }
   link.start();
 
   FrameSync sync(MPI_COMM_WORLD);
@@ -353,7 +376,7 @@ int run(const Options& opt, int rank, int size) {
     if (want_thumb || want_capture) pixels = out_of_core ? dataset_tile.readback() : renderer.readback();
     const double readback_ms = msSince(t_read);
     if (want_capture) capture(opt, wall, rank, agreed.seq, pixels);
-    if (want_thumb) link.offerThumbnail(std::move(pixels), opt.thumb_factor, frame, cam.seq, agreed.session);
+    if (want_thumb) link.offerThumbnail(std::move(pixels), thumb_factor, frame, cam.seq, agreed.session);
 
     pending.tile = static_cast<std::uint32_t>(rank);
     pending.frame = frame;
@@ -416,8 +439,21 @@ int main(int argc, char** argv) {
   app.add_option("--wall", opt.wall_path, "Wall configuration (JSON), see config/")->required()->check(CLI::ExistingFile);
   app.add_option("--client", opt.client, "Address of tessera-client, HOST:PORT")->capture_default_str();
   addSceneOptions(app, opt.scene);
-  app.add_option("--thumb-factor", opt.thumb_factor, "Thumbnails are the tile downsampled by this factor")
-      ->check(CLI::Range(1, 64))->capture_default_str();
+  std::string thumb_factor = "auto";
+  app.add_option("--thumb-factor", thumb_factor,
+                 "Thumbnails are the tile downsampled by this factor, 1..64, or auto: the largest whose "
+                 "mosaic still fills the client's mosaic view (about 1280x800 with the wall's aspect) at 1:1 "
+                 "or better (2 for 2x2 tiles of 1280x1024, 1 for small tiles)")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            if (text == "auto") return {};
+            char* end = nullptr;
+            const long f = std::strtol(text.c_str(), &end, 10);
+            if (!text.empty() && *end == '\0' && f >= 1 && f <= 64) return {};
+            return "--thumb-factor must be auto or an integer in 1..64, got \"" + text + "\"";
+          },
+          "auto|1..64"))
+      ->capture_default_str();
   app.add_option("--max-fps", opt.max_fps, "Frame-rate cap in frames per second (0: none)")->capture_default_str();
   app.add_option("--capture-dir", opt.capture_dir,
                  "Write full-resolution tiles and the gathered wall image of camera frames the client marks "
@@ -507,6 +543,7 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return code;
   }
+  opt.thumb_factor = thumb_factor == "auto" ? 0 : static_cast<int>(std::strtol(thumb_factor.c_str(), nullptr, 10));
   opt.stall_first = 0;
   opt.stall_count = opt.stall_ms > 0.0 ? 1000000000ull : 0;
   if (!stall_frames.empty()) {

@@ -17,6 +17,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/camera.h"
+#include "common/camera_fit.h"
 #include "common/camera_path.h"
 #include "common/dataset/dataset_reader.h"
 #include "common/image_io.h"
@@ -69,9 +70,9 @@ struct Options {
   double rate_hz = 30.0;
   std::optional<double> time_s;
   std::string eye, target, up = "0,0,1";
-  double fov_deg = 50.0;
-  double near_m = 0.1;
-  double far_m = 5000.0;
+  double fov_deg = kFitFovYDeg;
+  std::optional<double> near_m, far_m;  // unset: fitDepthRange() of the scene's bounds
+  std::string write_path;
   std::optional<int> tile;
   std::string output;
   std::uint32_t chunk_triangles = 65536;
@@ -230,9 +231,16 @@ int run(int argc, char** argv) {
       "renderer (headless EGL) into an image file: the whole wall at full resolution (bezels\n"
       "included, the pixels a bezel hides are drawn too), or with --tile N only that tile.\n"
       "The camera comes from a camera path (--path, at --frame K of a --rate HZ playback, or at\n"
-      "--time T seconds) or from --eye/--target/--up/--fov. Frame K of a path is the camera at\n"
-      "t0 + K / rate, exactly as tessera-client samples it, so the image can be compared with\n"
-      "the wall's own capture of that frame.\n\n"
+      "--time T seconds), from --eye/--target/--up/--fov, or, given neither, is the view that fits\n"
+      "the whole scene (common/camera_fit.h: its bounding sphere in the whole wall's view, from\n"
+      "20 degrees above), the first camera of the scene's generated orbit. Frame K of a path is\n"
+      "the camera at t0 + K / rate, exactly as tessera-client samples it, so the image can be\n"
+      "compared with the wall's own capture of that frame. The depth range follows the scene's\n"
+      "size unless --near and --far say otherwise, as in tessera-client.\n\n"
+      "With --write-path FILE it writes the scene's generated orbit for the wall (the camera path\n"
+      "tessera-client --orbit plays: a full turn in 24 s about the fitted view) and, without\n"
+      "--output, exits without drawing (and without needing EGL):\n"
+      "  tessera-render --wall config/wall_2x2.json --mesh bunny.obj --write-path bunny.path\n\n"
       "With --dataset DIR it draws a dataset (tessera-build) instead: every leaf at level 0 through\n"
       "the tile servers' node renderer, the out-of-core path's \"finest level\" reference. With\n"
       "--lod-error-px PX as well it draws the levels of detail the tile servers choose with\n"
@@ -283,17 +291,22 @@ int run(int argc, char** argv) {
       ->check(kVec3Validator)
       ->needs(eye_opt)
       ->group("Camera by hand");
-  app.add_option("--fov", opt.fov_deg, "vertical field of view of the whole wall in degrees")
+  app.add_option("--fov", opt.fov_deg,
+                 "vertical field of view of the whole wall in degrees (by hand, and of the fitted view and\n"
+                 "the orbit)")
       ->capture_default_str()
       ->check(CLI::Range(1e-3, 179.999))
-      ->needs(eye_opt)
+      ->excludes(path_opt)
       ->group("Camera by hand");
+  app.add_option("--write-path", opt.write_path,
+                 "write the scene's generated orbit for this wall to FILE (a camera path; without --output,\n"
+                 "nothing is drawn)")
+      ->excludes(path_opt)
+      ->excludes(eye_opt);
 
-  app.add_option("--near", opt.near_m, "near plane distance in metres")
-      ->capture_default_str()
+  app.add_option("--near", opt.near_m, "near plane distance in metres (default: 1e-4 of the scene's bounding radius)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--far", opt.far_m, "far plane distance in metres")
-      ->capture_default_str()
+  app.add_option("--far", opt.far_m, "far plane distance in metres (default: 1000 times the scene's bounding radius)")
       ->check(CLI::PositiveNumber);
   app.add_option("--tile", opt.tile, "render only tile N (its rank) at the tile's size")
       ->check(CLI::NonNegativeNumber);
@@ -333,7 +346,7 @@ int run(int argc, char** argv) {
                  "image a tile server shows once it has measured this view")
       ->check(CLI::IsMember({"auto", "cull", "draw"}))
       ->capture_default_str();
-  app.add_option("--output", opt.output, "image file to write (.png, .exr, ...)")->required();
+  app.add_option("--output", opt.output, "image file to write (.png, .exr, ...); required unless --write-path");
 
   try {
     app.parse(argc, argv);
@@ -341,15 +354,17 @@ int run(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 1;  // --help is not an error
   }
 
-  if (!(opt.far_m > opt.near_m)) {
-    std::fprintf(stderr, "tessera-render: --far (%g) must be greater than --near (%g)\n", opt.far_m,
-                 opt.near_m);
+  if (opt.near_m && opt.far_m && !(*opt.far_m > *opt.near_m)) {
+    std::fprintf(stderr, "tessera-render: --far (%g) must be greater than --near (%g)\n", *opt.far_m, *opt.near_m);
     return 1;
   }
-  if (opt.path_file.empty() && opt.eye.empty()) {
-    std::fprintf(stderr,
-                 "tessera-render: no camera: give --path FILE (with --frame K --rate HZ or --time T) "
-                 "or --eye X,Y,Z --target X,Y,Z [--up X,Y,Z --fov DEG]\n");
+  if (opt.output.empty() && opt.write_path.empty()) {
+    std::fprintf(stderr, "tessera-render: --output FILE is required (or --write-path FILE alone, to write the "
+                 "scene's orbit without drawing)\n");
+    return 1;
+  }
+  if (!opt.dataset_dir.empty() && !opt.scene.mesh_path.empty()) {
+    std::fprintf(stderr, "tessera-render: --dataset and --mesh exclude each other; give one\n");
     return 1;
   }
 
@@ -359,14 +374,70 @@ int run(int argc, char** argv) {
                  opt.wall_path.c_str(), wall.tileCount() - 1);
     return 1;
   }
+  const bool draw = !opt.output.empty();
+  const BackFaces back_faces = *parseBackFaces(opt.back_faces);  // checked by CLI::IsMember
+  const int width = opt.tile ? wall.tile_width_px : wall.wallWidthPx();
+  const int height = opt.tile ? wall.tile_height_px : wall.wallHeightPx();
+  // The context first, so that a missing EGL fails before a long scene load.
+  std::unique_ptr<Platform> platform;
+  std::string error;
+  if (draw) {
+    platform = makeHeadlessPlatform();
+    if (!platform->init(width, height, error)) {
+      std::fprintf(stderr, "tessera-render: %s platform: %s\n", platform->name(), error.c_str());
+      return 1;
+    }
+  }
 
+  // The scene, and the box of its triangles: what the tile servers report to
+  // the client (a dataset's root box equals the mesh's it was built from).
+  dataset::DatasetReader reader;
+  std::optional<Mesh> mesh;
+  std::string scene_text;
+  double load_ms = 0.0;
+  Box3 bounds;
+  if (!opt.dataset_dir.empty()) {
+    if (!reader.open(opt.dataset_dir, error)) {
+      std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+      return 1;
+    }
+    bounds = reader.hierarchy().bounds;
+    scene_text = "dataset " + opt.dataset_dir;
+  } else {
+    const auto load_start = std::chrono::steady_clock::now();
+    mesh = loadScene(opt.scene, &scene_text);
+    load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+    bounds = triangleBounds(*mesh);
+  }
+
+  if (!opt.write_path.empty()) {
+    const CameraPath orbit = orbitPath(bounds, wall, opt.fov_deg);
+    if (!orbit.save(opt.write_path, error)) {
+      std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf("tessera-render: wrote the generated orbit of %s (bounds [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m) "
+                "for %s: %zu keyframes over %g s -> %s\n",
+                scene_text.c_str(), bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y,
+                bounds.max.z, opt.wall_path.c_str(), orbit.keyframes().size(), orbit.durationS(),
+                opt.write_path.c_str());
+    if (!draw) return 0;
+  }
+
+  const DepthRange fitted_depth = fitDepthRange(bounds);
+  const DepthRange depth{opt.near_m.value_or(fitted_depth.near_m), opt.far_m.value_or(fitted_depth.far_m)};
+  if (!(depth.far_m > depth.near_m)) {
+    std::fprintf(stderr, "tessera-render: the far plane (%g m) must lie beyond the near plane (%g m); the one not "
+                 "given comes from the scene's size: give both --near and --far\n", depth.far_m, depth.near_m);
+    return 1;
+  }
   Camera camera;
   std::string camera_text;
   if (!opt.path_file.empty()) {
     const CameraPath path = CameraPath::load(opt.path_file);
     // CameraPath::frameTime is how the client samples frame K too.
     const double t = opt.time_s ? *opt.time_s : path.frameTime(opt.frame.value_or(0), opt.rate_hz);
-    camera = path.sample(t, opt.near_m, opt.far_m);
+    camera = path.sample(t, depth.near_m, depth.far_m);
     char buffer[96];
     if (opt.time_s) {
       std::snprintf(buffer, sizeof buffer, "t=%.6g s", t);
@@ -375,7 +446,7 @@ int run(int argc, char** argv) {
                     opt.rate_hz, t);
     }
     camera_text = opt.path_file + " " + buffer;
-  } else {
+  } else if (!opt.eye.empty()) {
     const glm::dvec3 eye = *parseVec3(opt.eye), target = *parseVec3(opt.target), up = *parseVec3(opt.up);
     const glm::dvec3 view = target - eye;
     if (glm::length(view) == 0.0) {
@@ -387,42 +458,22 @@ int run(int argc, char** argv) {
       return 1;
     }
     camera = lookAt(eye, target, up, opt.fov_deg * kPi / 180.0);
-    camera.near_m = opt.near_m;
-    camera.far_m = opt.far_m;
+    camera.near_m = depth.near_m;
+    camera.far_m = depth.far_m;
     camera_text = "eye " + opt.eye + " target " + opt.target;
-  }
-
-  int width = 0, height = 0;
-  Frustum frustum;
-  if (opt.tile) {
-    width = wall.tile_width_px;
-    height = wall.tile_height_px;
-    frustum = tileFrustum(wall, camera, *opt.tile);
   } else {
-    width = wall.wallWidthPx();
-    height = wall.wallHeightPx();
-    frustum = pixelRectFrustum(wall, camera, 0, 0, width, height);
+    // The first camera of the orbit: the same numbers a written path holds.
+    camera = orbitPath(bounds, wall, opt.fov_deg).sample(0.0, depth.near_m, depth.far_m);
+    char buffer[160];
+    std::snprintf(buffer, sizeof buffer, "the fitted view (eye %.9g,%.9g,%.9g)", camera.position.x,
+                  camera.position.y, camera.position.z);
+    camera_text = buffer;
   }
 
-  const BackFaces back_faces = *parseBackFaces(opt.back_faces);  // checked by CLI::IsMember
-  // The context first, so that a missing EGL fails before a long scene load.
-  std::unique_ptr<Platform> platform = makeHeadlessPlatform();
-  std::string error;
-  if (!platform->init(width, height, error)) {
-    std::fprintf(stderr, "tessera-render: %s platform: %s\n", platform->name(), error.c_str());
-    return 1;
-  }
+  const Frustum frustum =
+      opt.tile ? tileFrustum(wall, camera, *opt.tile) : pixelRectFrustum(wall, camera, 0, 0, width, height);
   const std::string what = opt.tile ? "tile " + std::to_string(*opt.tile) : std::string("whole wall");
   if (!opt.dataset_dir.empty()) {
-    if (!opt.scene.mesh_path.empty()) {
-      std::fprintf(stderr, "tessera-render: --dataset and --mesh exclude each other; give one\n");
-      return 1;
-    }
-    dataset::DatasetReader reader;
-    if (!reader.open(opt.dataset_dir, error)) {
-      std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
-      return 1;
-    }
     NodeRenderer nodes;
     if (!nodes.init(width, height, {opt.arena_mib << 20, 0}, error)) {
       std::fprintf(stderr, "tessera-render: node renderer: %s\n", error.c_str());
@@ -492,14 +543,12 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "tessera-render: renderer: %s\n", error.c_str());
     return 1;
   }
-  std::string scene_text;
-  const auto load_start = std::chrono::steady_clock::now();
   {
-    const Mesh mesh = loadScene(opt.scene, &scene_text);
-    renderer.setMesh(mesh, opt.chunk_triangles);
-  }  // the renderer keeps its own copy on the GPU
-  const double load_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+    const auto upload_start = std::chrono::steady_clock::now();
+    renderer.setMesh(*mesh, opt.chunk_triangles);
+    mesh.reset();  // the renderer keeps its own copy on the GPU
+    load_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - upload_start).count();
+  }
 
   RenderStats stats;
   double frame_ms = 0.0;

@@ -7,6 +7,7 @@ add_executable(tessera_client_tests
   mosaic_test.cpp
   path_frames_test.cpp
   path_recorder_test.cpp
+  start_view_test.cpp
   stats_test.cpp
   tile_hub_test.cpp
   wall_monitor_test.cpp

@@ -86,5 +86,38 @@ TEST(CameraController, OrbitKeepsThePivotAndZooms) {
   EXPECT_FALSE(controller.orbiting());
 }
 
+
+// What R does: the controller starts again from a fitted view, keeping its mode.
+TEST(CameraController, SetViewStartsAgainKeepingTheMode) {
+  CameraController controller(start(), {0.0, 0.0, 1.0}, 10.0);
+  WindowInput fly;
+  fly.move_forward = true;
+  controller.update(fly, 1.0);
+  WindowInput toggle;
+  toggle.toggle_orbit = true;
+  controller.update(toggle, 0.0);
+  ASSERT_TRUE(controller.orbiting());
+  Camera fitted = lookAt({0.3, 0.0, 0.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 0.7);
+  fitted.near_m = 1e-5;
+  fitted.far_m = 100.0;
+  controller.setView(fitted, {0.0, 1.0, 0.0}, 0.3);
+  EXPECT_TRUE(controller.orbiting());
+  const Camera c = controller.camera();
+  EXPECT_NEAR(glm::length(c.position - fitted.position), 0.0, kEps);
+  EXPECT_NEAR(glm::length(c.forward() - fitted.forward()), 0.0, 1e-9);
+  EXPECT_DOUBLE_EQ(c.near_m, 1e-5);
+  EXPECT_DOUBLE_EQ(controller.speedMps(), 0.15);  // no plant-scale floor
+  // The orbit pivot is the fitted target: orbiting keeps the eye 0.3 m from it.
+  WindowInput drag;
+  drag.look_dx_px = 100.0;
+  controller.update(drag, 0.016);
+  EXPECT_NEAR(glm::length(controller.camera().position), 0.3, 1e-9);
+  // The wheel never zooms nearer than the near plane.
+  WindowInput zoom;
+  zoom.scroll = 500.0;
+  controller.update(zoom, 0.016);
+  EXPECT_NEAR(controller.focusDistance(), 1e-5, 1e-12);
+}
+
 }  // namespace
 }  // namespace tessera::client

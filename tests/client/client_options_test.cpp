@@ -21,8 +21,9 @@ TEST(ClientOptions, Defaults) {
   EXPECT_DOUBLE_EQ(o.connect_timeout_s, 60.0);
   EXPECT_DOUBLE_EQ(o.rate_hz, 30.0);
   EXPECT_EQ(o.max_frames, 0);
-  EXPECT_DOUBLE_EQ(o.near_m, 0.1);
-  EXPECT_DOUBLE_EQ(o.far_m, 5000.0);
+  EXPECT_FALSE(o.near_m.has_value());  // from the scene's size
+  EXPECT_FALSE(o.far_m.has_value());
+  EXPECT_FALSE(o.orbit);
   EXPECT_EQ(o.pace, Pace::kLockstep);
   EXPECT_EQ(o.out_dir, "out");
   EXPECT_EQ(o.mosaic_every, 10);
@@ -46,6 +47,8 @@ TEST(ClientOptions, EveryOption) {
   EXPECT_TRUE(o.headless());
   EXPECT_DOUBLE_EQ(o.rate_hz, 60.0);
   EXPECT_EQ(o.max_frames, 12);
+  EXPECT_DOUBLE_EQ(*o.near_m, 0.5);
+  EXPECT_DOUBLE_EQ(*o.far_m, 900.0);
   EXPECT_EQ(o.pace, Pace::kRealtime);
   EXPECT_EQ(o.capture_frames, (std::vector<int>{0, 5, 11}));
   EXPECT_TRUE(o.capture_last);
@@ -60,6 +63,16 @@ TEST(ClientOptions, EveryOption) {
   EXPECT_EQ(*o.up, glm::dvec3(0.0, 0.0, 1.0));
   EXPECT_DOUBLE_EQ(*o.fov_deg, 70.0);
   EXPECT_TRUE(o.quit_servers_on_exit);
+}
+
+TEST(ClientOptions, OrbitIsHeadlessAndWritesItsPath) {
+  ClientOptions o;
+  ASSERT_EQ(parse({"--wall", "w.json", "--orbit", "--write-path", "orbit.path", "--near", "0.001"}, o), -1);
+  EXPECT_TRUE(o.orbit);
+  EXPECT_TRUE(o.headless());
+  EXPECT_EQ(o.write_path, "orbit.path");
+  EXPECT_DOUBLE_EQ(*o.near_m, 0.001);
+  EXPECT_FALSE(o.far_m.has_value());
 }
 
 TEST(ClientOptions, InteractiveWithAPath) {
@@ -79,6 +92,9 @@ TEST(ClientOptions, BadArgumentsExitWithOne) {
            {"--wall", "w.json", "--eye", "1", "2"},
            {"--wall", "w.json", "--frames", "-3"},
            {"--wall", "w.json", "--no-such-option"},
+           {"--wall", "w.json", "--orbit", "--path", "p.path"},
+           {"--wall", "w.json", "--orbit", "--interactive"},
+           {"--wall", "w.json", "--write-path", "o.path"},  // interactive: --record-path
        }) {
     ClientOptions o;
     EXPECT_EQ(parse(args, o), 1) << (args.empty() ? "(no arguments)" : args.back());
@@ -94,7 +110,8 @@ TEST(ClientOptions, HelpExitsWithZero) {
        {"--wall", "--port", "--bind", "--connect-timeout", "--path", "--interactive", "--rate",
         "--frames", "--near", "--far", "--pace", "--capture-frames", "--capture-last",
         "--keep-servers", "--stall-timeout", "--out", "--mosaic-every", "--summary-json",
-        "--eye", "--target", "--up", "--fov", "--quit-servers-on-exit"}) {
+        "--eye", "--target", "--up", "--fov", "--quit-servers-on-exit", "--orbit", "--write-path",
+        "R re-fits"}) {
     EXPECT_NE(help.find(option), std::string::npos) << option;
   }
 }

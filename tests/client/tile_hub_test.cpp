@@ -352,6 +352,27 @@ TEST_F(TileHubTest, AServerThatStopsReadingGetsTheNewestCameraAndTheQuit) {
   EXPECT_TRUE(hub_.flush(std::chrono::milliseconds(kTimeoutMs)));
 }
 
+TEST_F(TileHubTest, SceneBoundsComeFromTileZeroOnly) {
+  auto tile0 = connectTile(0);
+  proto::SceneBounds bounds;
+  bounds.tile = 0;
+  bounds.triangles = 12;
+  bounds.min = {-1.0, -2.0, -3.0};
+  bounds.max = {1.0, 2.0, 3.0};
+  tile0->send(bounds);
+  const HubEvent event = waitFor(hub_, HubEvent::Kind::kSceneBounds, 0);
+  ASSERT_EQ(event.tile, 0);
+  EXPECT_EQ(event.bounds.triangles, 12u);
+  EXPECT_EQ(event.bounds.max, bounds.max);
+
+  auto tile1 = connectTile(1);
+  bounds.tile = 1;
+  tile1->send(bounds);  // only tile 0 reports the scene
+  EXPECT_TRUE(tile1->closedByPeer());
+  EXPECT_EQ(waitFor(hub_, HubEvent::Kind::kTileDisconnected, 1).tile, 1);
+  EXPECT_TRUE(hub_.tileStatus(0).connected);
+}
+
 TEST(TileHubStart, RefusesAnAddressInUse) {
   const WallConfig wall = test::wall2x1();
   TileHub first(wall, 1);

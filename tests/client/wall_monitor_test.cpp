@@ -43,7 +43,8 @@ HubEvent frame(int tile, std::uint64_t number, std::uint64_t seq) {
 TEST(WallMonitor, TracksSeqsCompletedFramesAndTheLayout) {
   const WallConfig wall = wall2x1();
   WallMonitor monitor(wall);
-  EXPECT_EQ(monitor.mosaic().layout().width, 16);  // provisional: 1/8 of 128 px
+  // Provisional: the automatic factor, 1 for a wall this small.
+  EXPECT_EQ(monitor.mosaic().layout().width, 128);
   monitor.apply(connected(0));
   monitor.apply(connected(1));
   EXPECT_EQ(monitor.connectedCount(), 2);
@@ -240,6 +241,28 @@ TEST(WallMonitor, CameraAgeIsFromSendToReport) {
   EXPECT_LT(stale_first, 1000.0);
   EXPECT_EQ(second.substr(second.rfind(',') + 1), "0.000");  // seq 3 was never sent
   std::remove(path.c_str());
+}
+
+
+TEST(WallMonitor, KeepsTheSceneBoundsTileZeroReports) {
+  const WallConfig wall = wall2x1();
+  WallMonitor monitor(wall);
+  EXPECT_FALSE(monitor.sceneBounds().has_value());
+  HubEvent e;
+  e.kind = HubEvent::Kind::kSceneBounds;
+  e.tile = 0;
+  e.bounds.triangles = 5;
+  e.bounds.min = {0.0, 0.0, 0.0};
+  e.bounds.max = {0.1, 0.2, 0.3};
+  monitor.apply(e);
+  ASSERT_TRUE(monitor.sceneBounds().has_value());
+  EXPECT_EQ(monitor.sceneBounds()->max, glm::dvec3(0.1, 0.2, 0.3));
+  EXPECT_EQ(monitor.sceneTriangles(), 5u);
+  // An empty scene is known too: its box is empty.
+  e.bounds = proto::SceneBounds{};
+  monitor.apply(e);
+  ASSERT_TRUE(monitor.sceneBounds().has_value());
+  EXPECT_TRUE(monitor.sceneBounds()->empty());
 }
 
 }  // namespace

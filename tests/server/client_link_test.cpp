@@ -236,5 +236,33 @@ TEST(ClientLink, StopsWhileNoClientListens) {
   link.stop(0);  // a second stop does nothing
 }
 
+
+TEST(ClientLink, TileZerosSceneBoundsFollowItsHelloOnEveryConnection) {
+  constexpr std::uint64_t kFirst = 6001, kSecond = 6002;
+  auto hub = startHub(kFirst);
+  const std::uint16_t port = hub->port();
+  Box3 box;
+  box.extend({1e7 - 0.05, 2.0, -3.0});
+  box.extend({1e7 + 0.05, 2.1, -2.9});
+  ClientLink link("127.0.0.1", port, hello(0));
+  link.announceSceneBounds(proto::sceneBoundsMessage(box, 69451));
+  link.start();
+  const HubEvent bounds = waitFor(*hub, HubEvent::Kind::kSceneBounds);
+  ASSERT_EQ(bounds.tile, 0);
+  EXPECT_EQ(bounds.bounds.triangles, 69451u);
+  EXPECT_EQ(bounds.bounds.min, box.min);
+  EXPECT_EQ(bounds.bounds.max, box.max);
+  ASSERT_TRUE(welcomed(link, kFirst));
+
+  // A restarted client hears them too, before any camera.
+  hub.reset();
+  ASSERT_TRUE(eventually([&] { return !link.state().connected; }));
+  auto restarted = startHub(kSecond, port);
+  const HubEvent again = waitFor(*restarted, HubEvent::Kind::kSceneBounds);
+  ASSERT_EQ(again.tile, 0);
+  EXPECT_EQ(again.bounds.max, box.max);
+  link.stop();
+}
+
 }  // namespace
 }  // namespace tessera
