@@ -9,7 +9,6 @@
 #include <iostream>
 #include <optional>
 
-
 #include "client/client_log.h"
 #include "client/client_options.h"
 #include "client/interactive.h"
@@ -50,7 +49,7 @@ std::chrono::milliseconds toMs(double s) {
 
 // Waits, in slices so that SIGINT/SIGTERM are noticed, until tile 0 has
 // reported the scene's bounds, applying the hub's events to `monitor`.
-// Returns false after `timeout_s`, a stop request, or a tile that left.
+// Returns false after `timeout_s` or a stop request.
 bool waitForSceneBounds(TileHub& hub, WallMonitor& monitor, double timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + toMs(timeout_s);
   std::vector<HubEvent> events;
@@ -201,7 +200,7 @@ int runClient(int argc, const char* const* argv) {
                  " s (--stall-timeout); they set the " + (options.orbit ? "orbit and the " : "") +
                  "depth range (or give --near and --far)");
       }
-      quitServers(hub, wall);
+      if (!options.keep_servers) quitServers(hub, wall);
       hub.stop();
       csv.discard();
       return interrupted ? kExitInterrupted : kExitRunFailed;
@@ -216,7 +215,7 @@ int runClient(int argc, const char* const* argv) {
     if (error.empty()) resolveDepthRange(options, monitor.sceneBounds(), depth, error);
     if (!error.empty()) {
       logError(error);
-      quitServers(hub, wall);
+      if (!options.keep_servers) quitServers(hub, wall);
       hub.stop();
       csv.discard();
       return kExitBadInput;

@@ -27,8 +27,10 @@ TEST(ThumbnailFactor, LargestThatStillFillsTheMosaicView) {
   EXPECT_EQ(autoThumbFactor(grid(3, 1, 1920, 1080)), 4);  // 5760 wide -> 1280 view
   EXPECT_EQ(autoThumbFactor(grid(1, 1, 1280, 1024)), 1);
   EXPECT_EQ(autoThumbFactor(grid(64, 64, 16384, 16384)), kMaxThumbFactor);
+  // The tighter direction decides: 5118 / 1280 px wide is 3, 256 / 64 high 4.
+  EXPECT_EQ(autoThumbFactor(grid(3, 1, 1706, 256)), 3);
   for (const WallConfig& w : {grid(2, 2, 1280, 1024), grid(4, 4, 1920, 1080), grid(8, 2, 640, 480),
-                              grid(1, 6, 1080, 1920), grid(3, 3, 333, 777)}) {
+                              grid(1, 6, 1080, 1920), grid(3, 3, 333, 777), grid(3, 1, 1706, 256)}) {
     const int f = autoThumbFactor(w);
     int view_w = 0, view_h = 0;
     mosaicViewSize(w, view_w, view_h);

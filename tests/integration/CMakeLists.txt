@@ -10,7 +10,7 @@ set(env
 
 function(tessera_integration_test name ranks script)
   tessera_add_mpi_test(NAME ${name} RANKS ${ranks}
-    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/${script})
+    COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${ARGN})
   set_tests_properties(${name} PROPERTIES ENVIRONMENT "${env}" TIMEOUT 900 SKIP_RETURN_CODE 77)
 endfunction()
 
@@ -22,6 +22,8 @@ tessera_integration_test(wall_windows 2 test_windows.py)
 tessera_integration_test(wall_interactive 4 test_interactive.py)
 tessera_integration_test(wall_slow_client 4 test_slow_client.py)
 tessera_integration_test(wall_main_command 4 test_main_command.py)
+tessera_integration_test(wall_camera_fit 4 test_camera_fit.py generated)
+tessera_integration_test(wall_camera_fit_bunny 4 test_camera_fit.py bunny)
 tessera_integration_test(ooc_conservative 4 test_ooc_conservative.py)
 tessera_integration_test(ooc_approximate 4 test_ooc_approximate.py)
 tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
