@@ -44,14 +44,46 @@ TEST(Protocol, EveryMessageRoundTrips) {
   EXPECT_EQ(h2.tile, 3u);
   EXPECT_EQ(h2.thumb_height_px, 128u);
 
+  // Every one of the 26 statistics fields, each with a value of its own
+  // (none the default, no two alike, 64-bit ones past 32 bits), so that a
+  // field the decoder drops, or two it swaps, shows.
   FrameStats s;
-  s.tile = 1, s.frame = 7, s.seq = 9, s.triangles = 123456789012ull, s.chunks_drawn = 5, s.chunks_total = 10;
+  s.tile = 1, s.frame = 0x100000007ull, s.seq = 0x200000009ull, s.triangles = 123456789012ull;
+  s.chunks_drawn = 5, s.chunks_total = 10;
   s.sync_ms = 0.5f, s.cull_ms = 0.25f, s.draw_ms = 12.0f, s.readback_ms = 0.75f, s.barrier_ms = 0.04f, s.frame_ms = 20.0f;
-  s.late_draws = 3;
-  auto s2 = std::get<FrameStats>(roundTrip(s));
+  s.nodes_visible = 11, s.nodes_drawn = 12, s.stalls = 13, s.cache_hits = 14, s.cache_misses = 15;
+  s.bytes_demand = 0x300000016ull, s.bytes_prefetch = 0x400000017ull, s.resident_bytes = 0x500000018ull;
+  s.visibility_ms = 1.5f, s.fetch_wait_ms = 2.5f, s.cpu_ms = 3.5f;
+  s.back_pixels = 0x600000019ll, s.back_pass = kBackPassDrawn, s.late_draws = 26;
+  const auto s2 = std::get<FrameStats>(roundTrip(s));
+  EXPECT_EQ(s2.tile, s.tile);
+  EXPECT_EQ(s2.frame, s.frame);
+  EXPECT_EQ(s2.seq, s.seq);
   EXPECT_EQ(s2.triangles, s.triangles);
+  EXPECT_EQ(s2.chunks_drawn, s.chunks_drawn);
+  EXPECT_EQ(s2.chunks_total, s.chunks_total);
+  EXPECT_EQ(s2.sync_ms, s.sync_ms);
+  EXPECT_EQ(s2.cull_ms, s.cull_ms);
+  EXPECT_EQ(s2.draw_ms, s.draw_ms);
+  EXPECT_EQ(s2.readback_ms, s.readback_ms);
   EXPECT_EQ(s2.barrier_ms, s.barrier_ms);
-  EXPECT_EQ(s2.late_draws, 3u);
+  EXPECT_EQ(s2.frame_ms, s.frame_ms);
+  EXPECT_EQ(s2.nodes_visible, s.nodes_visible);
+  EXPECT_EQ(s2.nodes_drawn, s.nodes_drawn);
+  EXPECT_EQ(s2.stalls, s.stalls);
+  EXPECT_EQ(s2.cache_hits, s.cache_hits);
+  EXPECT_EQ(s2.cache_misses, s.cache_misses);
+  EXPECT_EQ(s2.bytes_demand, s.bytes_demand);
+  EXPECT_EQ(s2.bytes_prefetch, s.bytes_prefetch);
+  EXPECT_EQ(s2.resident_bytes, s.resident_bytes);
+  EXPECT_EQ(s2.visibility_ms, s.visibility_ms);
+  EXPECT_EQ(s2.fetch_wait_ms, s.fetch_wait_ms);
+  EXPECT_EQ(s2.cpu_ms, s.cpu_ms);
+  EXPECT_EQ(s2.back_pixels, s.back_pixels);
+  EXPECT_EQ(s2.back_pass, s.back_pass);
+  EXPECT_EQ(s2.late_draws, s.late_draws);
+  // And nothing else: the decoded message encodes to the same bytes.
+  EXPECT_EQ(hex(encode(s2)), hex(encode(s)));
 
   Thumbnail t;
   t.tile = 2, t.frame = 1, t.seq = 2, t.width = 3, t.height = 2;
