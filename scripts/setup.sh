@@ -14,6 +14,7 @@ packages=(
   libmeshoptimizer-dev libzstd-dev liblz4-dev libxxhash-dev  # simplification, codecs, checksums
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
   libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
+  iproute2                                  # ss: the fault tests cut a link (test_faults_server_death.py)
   python3-matplotlib                        # benchmark plots (scripts/bench_quality.sh)
   clang libclang-rt-14-dev                  # fuzz targets with libFuzzer (scripts/fuzz.sh)
 )

@@ -6,7 +6,9 @@ the file system refuses even that, named as incomplete).
   1. a file-size limit (ulimit -f, RLIMIT_FSIZE) as a stand-in for a full
      disk: writes fail with EFBIG (the builder ignores SIGXFSZ). Always runs.
 The others run in a private mount namespace (unshare -m) on small tmpfs
-mounts, and are skipped with a message where that is not allowed:
+mounts. Where that is not allowed (no CAP_SYS_ADMIN, e.g. in an unprivileged
+container) they cannot run: after case 1 the test exits with CTest's skip
+code 77 and says why, so that it is reported as skipped, not passed:
   2. the output and spill files on a 1 MiB tmpfs: full while spilling;
   3. spill files elsewhere, the output on a 600 KiB tmpfs: full while the
      writer appends payloads;
@@ -17,6 +19,7 @@ mounts, and are skipped with a message where that is not allowed:
      temporary directory removed."""
 
 import os
+import shutil
 import subprocess
 from harness import *
 
@@ -45,12 +48,16 @@ check(not os.path.exists(out), "no dataset at the output path")
 check(os.listdir(base) == [], "the temporary names were removed: %s" % os.listdir(base))
 
 # 2-5 need a private mount namespace and tmpfs.
-probe = subprocess.run(["unshare", "-m", "sh", "-c", "mount -t tmpfs -o size=64k tmpfs %s && umount %s" %
-                        (base, base)], capture_output=True, text=True)
-if probe.returncode != 0:
-    print("skip: cases 2-5 need `unshare -m` and tmpfs mounts, not allowed here (%s)" % probe.stderr.strip(),
-          flush=True)
-    sys.exit(0)
+if shutil.which("unshare") is None:
+    why = "no `unshare` (util-linux) on PATH"
+else:
+    probe = subprocess.run(["unshare", "-m", "sh", "-c", "mount -t tmpfs -o size=64k tmpfs %s && umount %s" %
+                            (base, base)], capture_output=True, text=True)
+    why = None if probe.returncode == 0 else "`unshare -m` and tmpfs mounts are not allowed here (%s)" % \
+        probe.stderr.strip()
+if why is not None:
+    print("SKIP: case 1 passed, but cases 2-5 did not run: %s" % why, flush=True)
+    sys.exit(77)
 
 
 def in_namespace(script):

@@ -16,7 +16,13 @@ comes back each time on the same port:
   4. job C finishes the path. The client exits 0; its summary counts 3
      outages and 3 server runs (the cut link is not a restart); every camera
      of the path was drawn by all tiles in one frame, no frame mixes
-     cameras, and no server process of any job is left."""
+     cameras, and no server process of any job is left.
+
+Part 2 needs `ss` (iproute2, installed by scripts/setup.sh) and the right to
+destroy a socket (CAP_NET_ADMIN and a kernel with CONFIG_INET_DIAG_DESTROY).
+Without them the other parts still run and are checked, and the test then
+exits with CTest's skip code 77, saying why part 2 did not run: it is
+reported as skipped, not passed."""
 
 import os
 import shutil
@@ -154,16 +160,26 @@ try:
     ranks = job_servers(tags[1])
     check(sorted(ranks) == [0, 1, 2, 3], "job B runs ranks 0..3")
     cut_link = shutil.which("ss") is not None
-    if not cut_link:
-        print("skip: no `ss` (iproute2) to cut a link with; part 2 is left out", flush=True)
+    not_cut = None if cut_link else "no `ss` (iproute2; scripts/setup.sh installs it) to cut a link with"
     if cut_link:
-        sockets = subprocess.run(["ss", "-tnpH", "dst", "127.0.0.1:%d" % port], capture_output=True, text=True).stdout
-        local = [line.split()[3] for line in sockets.splitlines() if "pid=%d," % ranks[1] in line]
+        def tile1_links():
+            sockets = subprocess.run(["ss", "-tnpH", "dst", "127.0.0.1:%d" % port], capture_output=True,
+                                     text=True).stdout
+            return [line.split()[3] for line in sockets.splitlines() if "pid=%d," % ranks[1] in line]
+        local = tile1_links()
         check(len(local) == 1, "tile 1's link found: %s" % local)
         log_before = len(client_log())
         rows_before = rows_now(out)
-        subprocess.run(["ss", "-K", "src", "127.0.0.1", "sport", "=", ":" + local[0].rsplit(":", 1)[1]],
-                       capture_output=True)
+        killed = subprocess.run(["ss", "-K", "src", "127.0.0.1", "sport", "=", ":" + local[0].rsplit(":", 1)[1]],
+                                capture_output=True, text=True)
+        # Without CAP_NET_ADMIN or the kernel's socket destroy, ss -K leaves
+        # the socket as it was (and may still exit 0): nothing was cut.
+        if local[0] in tile1_links():
+            cut_link = False
+            not_cut = "`ss -K` could not destroy tile 1's socket (status %d, %s): no CAP_NET_ADMIN, or a kernel " \
+                      "without CONFIG_INET_DIAG_DESTROY" % (killed.returncode, killed.stderr.strip() or "no message")
+            print("part 2 left out: " + not_cut, flush=True)
+    if cut_link:
         wait_until(lambda: any("tile 1 (column 1, row 0) left the wall" in line and "3 of 4 tiles connected" in line
                                for line in client_log()[log_before:].splitlines()),
                    20, "the client sees tile 1 leave while 3 tiles stay connected")
@@ -233,3 +249,6 @@ frames = sorted(by_frame)
 # A dead run's last thumbnail may name a frame whose stats never came: the
 # next run starts after it, a gap of one frame per kill at most.
 check(frames[0] == 0 and frames[-1] + 1 - len(frames) <= 2, "wall frame numbers keep growing over the restarts")
+if not_cut is not None:
+    print("SKIP: parts 1, 3 and 4 passed, but part 2 (a cut link) did not run: %s" % not_cut, flush=True)
+    sys.exit(77)

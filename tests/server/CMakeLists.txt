@@ -84,7 +84,8 @@ gtest_discover_tests(server_extreme_tests PROPERTIES LABELS "render" DISCOVERY_T
 # status but 0. Both renders check their exit status and remove their image
 # before they draw, so the comparison never reads a stale one. The
 # tolerance fails the same dataset tile against the mesh drawn 1/30 s later
-# along the path (frame 4: 1.6% of pixels over 32/255).
+# along the path (frame 4: 23% of pixels over 32/255) and the dataset tile
+# with one of its 40 leaves in view left out (2.2%).
 find_program(TESSERA_IDIFF idiff REQUIRED)  # openimageio-tools, scripts/setup.sh
 set(dataset_out ${CMAKE_CURRENT_BINARY_DIR}/dataset_out)
 add_test(NAME tessera_render_dataset_setup
