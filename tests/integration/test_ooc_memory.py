@@ -1,7 +1,7 @@
 """Out of core for real (DESIGN invariant 4): 4 headless tile servers with
---cache-mb 8 --gpu-mb 8 fly through a plant of 1 M triangles whose finest
-levels alone decode to about 31 MiB (all levels about twice that), several
-times the 16 MiB a server may keep, and must stay within their budgets.
+--cache-mb 24 --gpu-mb 8 fly through a plant of 4 M triangles whose finest
+levels alone decode to about 120 MiB (all levels about twice that), several
+times the 32 MiB a server may keep, and must stay within their budgets.
 
 Each server prints "peak resident memory X MiB" (getrusage ru_maxrss) when it
 exits. The same servers first draw a tiny dataset along the same path: their
@@ -9,17 +9,28 @@ peak there is the constant (GL context and driver, libraries, framebuffer,
 threads; llvmpipe's arena is host memory it zeroes when created, so the
 constant holds the 8 MiB arena already). Checked per tile:
 
-  peak <= constant + cache + arena + slack, slack = 64 MiB,
+  peak <= constant + cache + arena + slack, slack = 48 MiB,
 
-the slack covering what grows with the triangles a frame draws rather than
-with the dataset (llvmpipe bins every triangle of a frame before it
-rasterizes; about 130 k triangles per tile here), the fetch threads' read and
-decode buffers, the upload staging copy and allocator fragmentation.
-Measured here: constant 217-223 MiB, peaks 247-282 MiB, so 10-45 MiB above
-constant + budgets. The statistics check the budget tightly: the resident
+the slack covering what grows with the frame rather than with the dataset
+(llvmpipe bins the 240 k triangles a tile draws here before it rasterizes),
+the fetch threads' read and decode buffers, the upload staging copy, and the
+heap's high-water mark (glibc keeps what was freed: M_TRIM_THRESHOLD). It is
+derived from the margin, peak - (constant + cache + arena), measured here
+over 6 runs: 33-38 MiB on tiles 0 and 1, 19-23 MiB on tiles 2 and 3, each
+tile's the same within 4 MiB from run to run; 48 MiB is the largest margin
+and a third. A cache that kept twice its budget without saying so adds
+about 24 MiB and fails tiles 0 and 1 (tried by hand, a cache that charged
+half of what it holds: margins 53-60 MiB there); the finest levels are 2.5
+times the slack, so a cache that kept them would fail every tile. The old
+slack, 64 MiB over a 1 M-triangle plant whose finest levels decoded to
+31 MiB, passed that cache (its largest margin 40.5 MiB).
+The statistics check the budget tightly: the resident
 geometry a server reports (CPU cache + GPU arena in use) never exceeds
-cache + arena in any frame, while each tile reads more than its budgets from
-disk over the path (levels were evicted and read again)."""
+cache + arena in any frame, while each tile reads more than its cache from
+disk over the path (stored bytes, which decode to several times as many:
+levels were evicted and read again). The tiles stall in most frames (they
+never wait for a level: --fetch-wait-ms 0 by default); that does not matter
+here."""
 
 import os
 import re
@@ -28,7 +39,7 @@ from harness import *
 
 wall = config("wall_2x2_small.json")
 path = config("paths/plant_flythrough.path")
-cache_mb, gpu_mb, slack_mb = 8, 8, 64
+cache_mb, gpu_mb, slack_mb = 24, 8, 48
 frames = 40
 
 out = tmpdir("ooc_memory")
@@ -66,7 +77,7 @@ def run_wall(name, dataset):
 
 
 tiny = build("plant:2000:1", "tiny.tess")
-big = build("plant:1000000:1", "plant.tess", "--max-triangles-per-leaf", "8192")
+big = build("plant:4000000:1", "plant.tess", "--max-triangles-per-leaf", "8192")
 _, constant, _ = run_wall("tiny", tiny)
 text, peaks, rows = run_wall("plant", big)
 
@@ -76,6 +87,7 @@ decoded_mib = float(decoded.group(2))
 print("finest levels: %s triangles, %.0f MiB decoded; budgets: cache %d MiB + arena %d MiB" %
       (decoded.group(1), decoded_mib, cache_mb, gpu_mb))
 check(decoded_mib >= 1.8 * (cache_mb + gpu_mb), "the finest levels alone are far larger than the budgets")
+check(decoded_mib >= 2 * slack_mb, "the finest levels are more than twice the slack: a cache that kept them fails")
 check("levels of detail on" in text, "the servers turned levels of detail on (the dataset does not fit)")
 
 budget = (cache_mb + gpu_mb) << 20
@@ -84,9 +96,10 @@ for t in range(4):
     resident = max(int(r["resident_bytes"]) for r in mine)
     read = sum(int(r["bytes_demand"]) + int(r["bytes_prefetch"]) for r in mine)
     limit = constant[t] + cache_mb + gpu_mb + slack_mb
-    print("tile %d: peak %.1f MiB, constant %.1f MiB, peak - constant %.1f MiB, limit %.1f MiB; resident geometry "
-          "at most %.1f MiB; %.1f MiB read from disk" % (t, peaks[t], constant[t], peaks[t] - constant[t], limit,
-                                                         resident / 2**20, read / 2**20))
+    print("tile %d: peak %.1f MiB, constant %.1f MiB, margin over constant + cache + arena %.1f MiB (slack %d), "
+          "limit %.1f MiB; resident geometry at most %.1f MiB; %.1f MiB read from disk" %
+          (t, peaks[t], constant[t], peaks[t] - constant[t] - cache_mb - gpu_mb, slack_mb, limit, resident / 2**20,
+           read / 2**20))
     check(resident <= budget, "tile %d: resident geometry never exceeded cache + arena" % t)
     check(read > (cache_mb << 20), "tile %d: read more than its cache from disk (levels were evicted)" % t)
     check(peaks[t] <= limit, "tile %d: peak resident memory within constant + cache + arena + %d MiB" % (t, slack_mb))
