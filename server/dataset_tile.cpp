@@ -578,6 +578,7 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
   s.threshold_px = settings.threshold_px;
   s.triangle_budget = settings.triangle_budget;
   s.coarse_share = settings.coarse_share;
+  s.stop_at_budget = settings.stop_at_budget;
   std::string cone_why;
   const Impl::ConeChoice cone = m.chooseCones(cone_why);
   s.cone_culling = cone == Impl::ConeChoice::kCull;
@@ -595,6 +596,10 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
     m.choices += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
                  ", a share of " + share + " of it for the coarsest levels of what the rest leaves out): as "
                  "asked; occlusion is estimated, not tested\n";
+    if (settings.stop_at_budget) {
+      m.choices += "front: in mean ray contribution order, stopped at the first node over the budget "
+                   "(--inject-weak-front stop, a testing aid)\n";
+    }
   } else if (settings.occlusion == AutoSwitch::kOff) {
     s.visibility = selection::VisibilityMode::kAll;
     m.choices += "visibility: frustum culling only, as asked\n";

@@ -83,6 +83,7 @@ struct DatasetTileSettings {
   std::uint64_t prefetch_bytes_per_frame = 2ull << 20;  // iWalk ch. 4.6
   double max_fetch_wait_ms = 0.0;
   double ray_fraction = 0.001;                // PLP priority rays: 0.1% of the tile's pixels
+  bool stop_at_budget = false;                // testing aid: SelectionSettings::stop_at_budget
   std::string log_prefix;                     // starts the lines it prints when it decides later
 };
 

@@ -448,6 +448,12 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1e6))->capture_default_str();
   testing->add_option("--inject-stall-rank", opt.stall_rank, "Testing aid: the rank that stalls")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
+  std::string weak_front = "none";
+  testing->add_option("--inject-weak-front", weak_front,
+                      "Testing aid: approximate visibility fills its budget from a worse front, for negative "
+                      "controls: stop (in mean ray contribution order, stopped at the first node over the "
+                      "budget), node-order (no priority rays: the front in node order), none")
+      ->check(CLI::IsMember({"none", "stop", "node-order"}))->capture_default_str();
   DatasetTileSettings& ds = opt.dataset;
   const auto group = app.add_option_group("out-of-core", "Drawing a dataset built by tessera-build");
   group->add_option("--dataset", ds.dataset_dir,
@@ -540,6 +546,8 @@ int main(int argc, char** argv) {
                  : visibility == "frustum"    ? AutoSwitch::kOff
                                               : AutoSwitch::kAuto;
   ds.approximate_only = visibility == "approximate";
+  ds.stop_at_budget = weak_front == "stop";
+  if (weak_front == "node-order") ds.ray_fraction = 0.0;
   ds.box_test = box_test == "queries" ? BoxTestMethod::kOcclusionQueries : BoxTestMethod::kFlagDraw;
   ds.prefetch = prefetch == "on";
   ds.predictor = predictor == "linear" ? selection::PredictorKind::kLinear : selection::PredictorKind::kQuadratic;

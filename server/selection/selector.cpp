@@ -70,7 +70,7 @@ float Selector::priority(std::uint32_t node) {
   const LodChoice choice = lodChoice(node);
   const NodeState& s = state(node);
   if (s.ray_hits == 0) return 0.0f;
-  if (fillsBudget()) {
+  if (fillsBudget() && !settings_.stop_at_budget) {
     // Value for cost: the rays' summed contribution (the node's expected
     // visible pixels, in rays) per triangle of the wanted level. Refining
     // draws nothing, so a node that a ray reached refines first.
@@ -146,7 +146,8 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
   // rule: what the budget leaves out is tested and drawn after.
   const bool first_always = settings_.visibility == VisibilityMode::kApproximate;
   // PLP keeps coarse_share of its budget for the nodes the rest leaves out.
-  const bool coarse_fill = fillsBudget() && settings_.lod && settings_.coarse_share > 0.0;
+  const bool coarse_fill =
+      fillsBudget() && !settings_.stop_at_budget && settings_.lod && settings_.coarse_share > 0.0;
   const std::uint64_t main_budget =
       coarse_fill ? static_cast<std::uint64_t>(static_cast<double>(settings_.triangle_budget) *
                                                (1.0 - std::min(settings_.coarse_share, 1.0)))
@@ -159,6 +160,11 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
     if (budgeted && choice.action == LodAction::kDraw && !(first_always && stats_.triangles_wanted == 0) &&
         stats_.triangles_wanted + h_.nodes[e.node].levels[choice.level].triangle_count > main_budget) {
       stats_.budget_reached = true;
+      if (fillsBudget() && settings_.stop_at_budget) {  // the weaker front of a negative control
+        stats_.front_left += 1 + front_.size();
+        front_.clear();
+        break;
+      }
       if (fillsBudget()) {  // PLP leaves this node out for now; a smaller one may still fit
         left_out_.push_back(e);
         continue;

@@ -74,6 +74,11 @@ struct SelectionSettings {
   bool lod = true;             // false: leaves at level 0, inner nodes always refined
   double threshold_px = 1.0;   // largest projected error on screen
   double ray_cutoff = 0.01;    // a priority ray stops when its contribution falls below this
+  // Testing aid, the weaker front a negative control must fail: kApproximate
+  // as iWalk's PLP first filled its budget (seeds/000 ch. 4.3.1), in mean
+  // ray contribution order and stopped at the first node over the budget
+  // (the rest left out, coarse_share ignored).
+  bool stop_at_budget = false;
 };
 
 // Whether `level` of `node` is in memory and may be drawn this frame. Called

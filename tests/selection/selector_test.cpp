@@ -243,6 +243,49 @@ TEST(Selector, PlpFillsItsBudgetInFallingValuePerTriangle) {
   for (std::size_t i = 0; i < got.size(); ++i) EXPECT_EQ(sel.draws()[i].node, got[i].node);
 }
 
+// The testing aid behind test_ooc_approximate.py's negative control: PLP as
+// it first filled its budget, in mean ray contribution order and stopped at
+// the first node over the budget, is exactly cPLP's seed without its tests;
+// at some budgets the front that goes on past that node fills more of it.
+TEST(Selector, StopAtBudgetIsTheConservativeSeedWithoutTests) {
+  const dataset::Hierarchy h = variedCoverageOctree(4);
+  const SelectionView view = tileView(grid(2, 2), cameras({0, 0, 0})[2], 2, 0.004);
+  SelectionSettings s;
+  s.visibility = VisibilityMode::kApproximate;
+  Selector all(h);
+  all.begin(view, s);  // no budget: what the view wants
+  const std::uint64_t wanted = all.stats().triangles_wanted;
+  int filled_more = 0;
+  for (const std::uint64_t budget : {wanted / 8, wanted / 5, wanted / 3, wanted / 2, wanted * 2 / 3}) {
+    SCOPED_TRACE(budget);
+    s.triangle_budget = budget;
+    s.visibility = VisibilityMode::kConservative;
+    s.stop_at_budget = false;
+    Selector seed(h);
+    seed.begin(view, s);
+    ASSERT_TRUE(seed.stats().budget_reached);
+    ASSERT_FALSE(seed.done()) << "cPLP stops with a front left to test";
+    s.visibility = VisibilityMode::kApproximate;
+    s.stop_at_budget = true;
+    Selector stopped(h);
+    stopped.begin(view, s);
+    EXPECT_TRUE(stopped.done());
+    EXPECT_TRUE(stopped.stats().budget_reached);
+    EXPECT_GT(stopped.stats().front_left, 0u);
+    ASSERT_EQ(stopped.draws().size(), seed.draws().size());
+    for (std::size_t i = 0; i < seed.draws().size(); ++i) {
+      EXPECT_EQ(stopped.draws()[i].node, seed.draws()[i].node) << i;
+      EXPECT_EQ(stopped.draws()[i].level, seed.draws()[i].level) << i;
+    }
+    s.stop_at_budget = false;
+    Selector filled(h);
+    filled.begin(view, s);
+    EXPECT_LE(filled.stats().triangles_wanted, budget);
+    filled_more += filled.stats().triangles_wanted > stopped.stats().triangles_wanted;
+  }
+  EXPECT_GT(filled_more, 0) << "no budget where the filled front differs: the test sees nothing";
+}
+
 // Looking down -z from the origin, 90 degrees wide, with one priority ray
 // through the middle of each half of the view.
 SelectionView twoRayView() {
