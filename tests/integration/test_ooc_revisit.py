@@ -14,12 +14,20 @@ drawn, some of them when the box tests find them visible. Checked:
   reading the disk: the arena had let them go and the cache had kept them;
 - the wall drawn back at A equals the wall drawn at A first (the same levels
   and the same selection: at most 0.02% of pixels differ, by at most one
-  step), and another camera's wall differs from it (negative control).
+  step), and another camera's wall differs from it (negative control);
+- and both equal what they should show, not only each other: the dataset
+  drawn whole at A by tessera-render --dataset (the stitching tolerance of
+  test_stitching.py), which in turn equals the in-memory plant drawn by
+  tessera-render --triangles --seed (the tolerance of
+  test_ooc_conservative.py for 16-bit positions and 8-bit normals: 8% of
+  pixels differing by a step, 0.1% by more than 0.05; measured here:
+  3.5% and 0.013%).
 
 The upload budget per frame is a tenth of a MiB, under what one frame
 uploads, so a frame only completes by waiting and drawing again."""
 
 import os
+import subprocess
 from harness import *
 
 wall = config("wall_2x2_small.json")
@@ -66,3 +74,24 @@ check(same[0.003] / wall_pixels <= 0.0002 and same[0.05] == 0,
       "camera A drawn again equals its first drawing (%d pixels differ)" % same[0.003])
 other = differing_pixels(walls[0], walls[2])
 check(other[0.05] / wall_pixels > 0.01, "another camera's wall is far from camera A's")
+
+
+def reference(*source):
+    image = os.path.join(out, "reference_%s.png" % ("dataset" if "--dataset" in source else "memory"))
+    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, *source, "--path", path, "--frame", "0", "--rate",
+           "1", "--output", image]
+    print("+ " + " ".join(cmd), flush=True)
+    check(subprocess.run(cmd).returncode == 0, "reference render of camera A")
+    return image
+
+
+whole = reference("--dataset", dataset)
+for k in (0, back[0]):
+    over = differing_pixels(walls[k], whole)
+    check(over[0.003] / wall_pixels <= 0.002 and over[0.05] / wall_pixels <= 0.0002,
+          "frame %d equals the dataset drawn whole at camera A (%d pixels differ, %d by more than 0.05)" %
+          (k, over[0.003], over[0.05]))
+memory = differing_pixels(whole, reference("--triangles", "400000", "--seed", "1"))
+check(memory[0.003] / wall_pixels <= 0.08 and memory[0.05] / wall_pixels <= 0.001,
+      "the dataset drawn whole equals the in-memory plant at camera A (%.2f%% of pixels differ, %.3f%% by more "
+      "than 0.05)" % (100 * memory[0.003] / wall_pixels, 100 * memory[0.05] / wall_pixels))
