@@ -15,7 +15,12 @@ degrees apart, one per frame, every frame captured. Two runs:
   tessera-render --dataset within the stitching tolerance of
   test_ooc_conservative.py (0.2% of pixels differing by a step or more,
   0.02% by more than 0.05). Drawing late must not lose what the box tests
-  would have hidden behind it, nor hide anything.
+  would have hidden behind it, nor hide anything. Each of those references
+  is itself checked against the in-memory plant drawn by tessera-render
+  --triangles --seed (the tolerance of test_ooc_conservative.py for 16-bit
+  positions and 8-bit normals: 8% of pixels differing by a step, 0.1% by
+  more than 0.05; measured here: 2.9-5.6% and 0.010-0.019%), so that the
+  dataset is not checked only against itself.
 - no cap and no fetch wait (negative control): the same cameras stall (the
   frame has no time to wait in), nothing is drawn late, and a stalled frame's
   image is outside the tolerance."""
@@ -58,6 +63,15 @@ def reference(k):
                "--frame", str(k), "--rate", "1", "--output", image]
         print("+ " + " ".join(cmd), flush=True)
         check(subprocess.run(cmd).returncode == 0, "reference render of frame %d" % k)
+        memory = os.path.join(out, "reference_memory_%d.png" % k)
+        cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--triangles", "60000", "--seed", "1", "--path",
+               path, "--frame", str(k), "--rate", "1", "--output", memory]
+        print("+ " + " ".join(cmd), flush=True)
+        check(subprocess.run(cmd).returncode == 0, "in-memory render of frame %d" % k)
+        over = differing_pixels(image, memory)
+        check(over[0.003] / wall_pixels <= 0.08 and over[0.05] / wall_pixels <= 0.001,
+              "frame %d: the dataset drawn whole equals the in-memory plant (%.2f%% of pixels differ, %.3f%% by "
+              "more than 0.05)" % (k, 100 * over[0.003] / wall_pixels, 100 * over[0.05] / wall_pixels))
     return image
 
 
