@@ -28,6 +28,9 @@ if(TESSERA_WITH_GLFW)
     add_test(NAME tessera_client_window_tests_under_xvfb
              COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24"
                      $<TARGET_FILE:tessera_client_window_tests>)
-    set_tests_properties(tessera_client_window_tests_under_xvfb PROPERTIES LABELS "window")
+    # A test that skips inside the binary leaves exit status 0: report it as
+    # skipped, not passed.
+    set_tests_properties(tessera_client_window_tests_under_xvfb PROPERTIES LABELS "window"
+                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endif()
 endif()

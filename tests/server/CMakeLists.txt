@@ -22,7 +22,10 @@ if(TESSERA_WITH_GLFW)
   if(TESSERA_XVFB_RUN)
     add_test(NAME server_window_tests_under_xvfb
              COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24" $<TARGET_FILE:server_window_tests>)
-    set_tests_properties(server_window_tests_under_xvfb PROPERTIES LABELS "render;window")
+    # The binary runs whole, so a test in it that skips (GTEST_SKIP) would
+    # leave exit status 0: report it as skipped, not passed.
+    set_tests_properties(server_window_tests_under_xvfb PROPERTIES LABELS "render;window"
+                         SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
   endif()
 endif()
 
