@@ -1,8 +1,8 @@
 # Fuzz targets (one fuzz_<name>.cpp per target, each defining
 # LLVMFuzzerTestOneInput). Every build replays the stored inputs: each target
 # is linked with replay_main.cpp into fuzz_replay_<name> and registered as the
-# test fuzz_replay_<name>, which runs every file of corpus/<name>/ and
-# regressions/<name>/ through it. With TESSERA_FUZZ (clang), the same sources
+# test fuzz_replay_<name>, which runs every file of corpus/<name>/ (which
+# must exist) and regressions/<name>/ (where there is one) through it. With TESSERA_FUZZ (clang), the same sources
 # are also linked with libFuzzer into fuzz_<name> (scripts/fuzz.sh runs them).
 set(tessera_fuzz_targets protocol ply obj stl wall_config camera_path hierarchy cells payload dataset_reader)
 set(tessera_fuzz_libs_protocol tessera_common)
@@ -24,7 +24,8 @@ foreach(t IN LISTS tessera_fuzz_targets)
   add_executable(fuzz_replay_${t} fuzz_${t}.cpp replay_main.cpp)
   target_link_libraries(fuzz_replay_${t} PRIVATE ${tessera_fuzz_libs_${t}} tessera_fuzz_util tessera_warnings)
   add_test(NAME fuzz_replay_${t}
-           COMMAND fuzz_replay_${t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t} ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
+           COMMAND fuzz_replay_${t} ${CMAKE_CURRENT_SOURCE_DIR}/corpus/${t}
+                   --optional ${CMAKE_CURRENT_SOURCE_DIR}/regressions/${t})
   set_tests_properties(fuzz_replay_${t} PROPERTIES LABELS "fuzz" TIMEOUT 300)
   if(TESSERA_FUZZ)
     add_executable(fuzz_${t} fuzz_${t}.cpp)

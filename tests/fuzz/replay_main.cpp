@@ -1,9 +1,11 @@
 // The main of the replay runners (ordinary builds, no libFuzzer): every file
 // named on the command line, and every regular file under every directory
 // named, goes once through the target's LLVMFuzzerTestOneInput, in sorted
-// order. A broken contract aborts (the test fails); a directory that does not
-// exist is skipped. Fails when no input was found at all, so that a corpus
-// that went missing is noticed.
+// order. A broken contract aborts (the test fails). A path that does not
+// exist fails the run, so that a corpus that went missing is noticed, unless
+// --optional precedes it (a target's regressions/ folder, which only some
+// targets have); so does finding no input at all.
+//   fuzz_replay_<name> PATH... [--optional PATH]...
 #include <algorithm>
 #include <cstdint>
 #include <cstdio>
@@ -19,6 +21,11 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   std::vector<fs::path> inputs;
   for (int i = 1; i < argc; ++i) {
+    const bool optional = std::string(argv[i]) == "--optional";
+    if (optional && ++i == argc) {
+      std::fprintf(stderr, "replay: --optional must be followed by a path\n");
+      return 1;
+    }
     const fs::path arg(argv[i]);
     std::error_code ec;
     if (fs::is_directory(arg, ec)) {
@@ -27,8 +34,11 @@ int main(int argc, char** argv) {
       }
     } else if (fs::is_regular_file(arg, ec)) {
       inputs.push_back(arg);
+    } else if (optional) {
+      std::printf("replay: %s does not exist (optional), skipped\n", argv[i]);
     } else {
-      std::printf("replay: %s does not exist, skipped\n", argv[i]);
+      std::fprintf(stderr, "replay: %s does not exist\n", argv[i]);
+      return 1;
     }
   }
   std::sort(inputs.begin(), inputs.end());
