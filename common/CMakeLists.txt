@@ -3,6 +3,7 @@
 add_library(tessera_common STATIC
   camera.cpp
   mesh.cpp
+  crease_normals.cpp
   camera_path.cpp
   wall.cpp
   protocol.cpp
@@ -13,6 +14,9 @@ target_link_libraries(tessera_common
   PUBLIC glm::glm nlohmann_json::nlohmann_json
   PRIVATE tessera_warnings)
 target_compile_definitions(tessera_common PUBLIC GLM_FORCE_XYZW_ONLY GLM_ENABLE_EXPERIMENTAL)
+# Normals must come out bit-identical on every path and compiler (a mesh in
+# memory and its dataset): no fused multiply-adds.
+set_source_files_properties(crease_normals.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 
 # Image files and comparison through OpenImageIO: kept out of tessera_common so
 # that the vocabulary library stays light.

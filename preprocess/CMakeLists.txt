@@ -8,6 +8,7 @@ add_library(tessera_input STATIC
   ply_reader.cpp
   stl_reader.cpp
   source_files.cpp
+  normal_table.cpp
   isosurface_generator.cpp
   source_plant.cpp
   mesh_reader.cpp

@@ -146,11 +146,7 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
                      static_cast<float>(z / len));
     }
   }
-  if (normals_ok) {
-    mesh.normals = std::move(normals);
-  } else if (file_had_normals) {
-    computeVertexNormals(mesh);
-  }
+  if (normals_ok) mesh.normals = std::move(normals);
   return mesh;
 }
 

@@ -53,7 +53,6 @@ struct MeshAssembly {
   std::vector<glm::vec3> normals;     // empty, or one per position
   std::vector<Rgba8> colors;          // empty, or one per position
   std::vector<std::uint32_t> corners; // three per triangle, not yet checked
-  bool file_had_normals = false;      // normals were in the file, usable or not
   ReadReport report;                  // readers count polygons_split
 
   static std::uint32_t toCorner(std::int64_t index) {
@@ -70,8 +69,8 @@ struct MeshAssembly {
   // Drops and counts bad triangles (index out of range first, then touching a
   // non-finite vertex, then repeated corners), removes vertices that no kept
   // triangle uses, keeps normals only when every kept vertex has a finite,
-  // non-zero one (renormalised), otherwise computes them when the file had
-  // normals, and keeps colours only when every vertex has one. Throws
+  // non-zero one (renormalised), otherwise leaves none (the caller computes
+  // them: applyCreaseNormals), and keeps colours only when every vertex has one. Throws
   // InputError naming `path` when no triangle is left. Fills `out_report`
   // when not null.
   Mesh finish(const std::string& path, ReadReport* out_report);

@@ -32,14 +32,16 @@ struct ReadReport {
 
 // The readers keep only vertices that some kept triangle uses (a file's
 // unused or NaN vertices are dropped), so vertex counts can be below what a
-// file declares. Normals are empty when the file has none; colours likewise.
+// file declares. Normals are the file's when every kept vertex has a usable
+// one, otherwise empty (the caller computes them with applyCreaseNormals, as
+// loadScene does); colours are kept when every vertex has one.
 // Record numbers in messages count from 0.
 Mesh readObj(const std::string& path, ReadReport* report = nullptr);
 Mesh readPly(const std::string& path, ReadReport* report = nullptr);
 // Binary or ascii STL (told apart by the binary size formula, see
 // stl_parser.h). STL shares no vertices: corners are welded where their
-// positions are bit-identical; normals are computed (area-weighted), not
-// taken from the facets; no colours.
+// positions are bit-identical; no normals (facet normals are not taken:
+// the caller computes vertex normals); no colours.
 Mesh readStl(const std::string& path, ReadReport* report = nullptr);
 // Chooses the reader by extension (.obj, .ply, .stl, case-insensitive). Throws
 // InputError naming the valid extensions otherwise.

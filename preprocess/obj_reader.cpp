@@ -8,6 +8,8 @@
 #include <string_view>
 #include <vector>
 
+#include <glm/geometric.hpp>
+
 #include "preprocess/file_reader.h"
 #include "preprocess/indexed_parser.h"
 #include "preprocess/mesh_assembly.h"
@@ -196,12 +198,23 @@ void ObjParser::face(std::string_view rest) {
   }
 }
 
+namespace {
+
+// The direction of a file normal, as finish() renormalises it.
+glm::dvec3 directionOf(const glm::vec3& n) {
+  const glm::dvec3 d(n);
+  const double len = std::sqrt(glm::dot(d, d));
+  return len > 0.0 && std::isfinite(len) ? d / len : d;
+}
+
+}  // namespace
+
 // The Mesh has one normal per position: file normals are used only when every
-// corner that uses a position names the same normal (by index or by value).
+// corner that uses a position names the same normal (by index, or by
+// direction: "vn 0 0 2" and "vn 0 0 1" agree).
 void ObjParser::resolveNormals() {
   if (file_normals_.empty()) return;
   has_normals_ = true;
-  mesh_.file_had_normals = true;
   const std::size_t n = mesh_.positions.size();
   std::vector<std::uint32_t> chosen(n, kNoNormal);
   const std::vector<std::uint32_t>& corners = mesh_.corners;
@@ -213,7 +226,7 @@ void ObjParser::resolveNormals() {
       std::uint32_t& mine = chosen[corners[k]];
       if (mine == kNoNormal) {
         mine = nrm;
-      } else if (mine != nrm && file_normals_[mine] != file_normals_[nrm]) {
+      } else if (mine != nrm && directionOf(file_normals_[mine]) != directionOf(file_normals_[nrm])) {
         return;  // the position has two different normals
       }
     }

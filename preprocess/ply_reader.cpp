@@ -616,7 +616,6 @@ Mesh PlyParser::parse(ReadReport* report) {
   open();
   while (parseMore(~std::size_t{0})) {
   }
-  mesh_.file_had_normals = vertex_normals_;
   return mesh_.finish(in_.path(), report);
 }
 

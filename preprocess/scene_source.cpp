@@ -1,6 +1,6 @@
 // The scene a server or the reference renderer draws: a mesh file or the
 // built-in plant, chosen on the command line. Cost: that of the reader or
-// generator plus one normal pass when the file has none.
+// generator plus one normal pass when the file has none (crease_normals.h).
 #include "preprocess/scene_source.h"
 
 #include <CLI/CLI.hpp>
@@ -12,7 +12,13 @@ namespace tessera {
 
 void addSceneOptions(CLI::App& app, SceneSource& source) {
   app.add_option("--mesh", source.mesh_path,
-                 "mesh file (.obj, .ply) to draw instead of the built-in plant");
+                 "mesh file (.obj, .ply, .stl) to draw instead of the built-in plant");
+  app.add_option("--crease-angle", source.crease_angle_deg,
+                 "a mesh file without normals gets vertex normals (area- and angle-weighted), split where its "
+                 "faces meet at more than this angle in degrees: a box stays faceted, a scan smooth; 180 smooths "
+                 "everything, 0 draws every face flat. The same rule and default as tessera-build's")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 180.0));
   app.add_option("--triangles", source.triangles,
                  "triangles of the built-in plant (more make it denser, not larger)")
       ->capture_default_str()
@@ -39,7 +45,7 @@ Mesh loadScene(const SceneSource& source, std::string* description) {
       what += " (" + report.summary() + ")";
     }
   }
-  computeVertexNormals(mesh);
+  applyCreaseNormals(mesh, CreaseNormalRule(source.crease_angle_deg));
   if (description != nullptr) {
     *description = what + ": " + std::to_string(mesh.triangleCount()) + " triangles, " +
                    std::to_string(mesh.vertexCount()) + " vertices";

@@ -6,11 +6,14 @@
 #include <cassert>
 #include <cctype>
 #include <cmath>
+#include <cstdio>
+#include <functional>
 
 #include <glm/geometric.hpp>
 
 #include "preprocess/indexed_parser.h"
 #include "preprocess/mesh_assembly.h"
+#include "preprocess/normal_table.h"
 #include "preprocess/sources.h"
 #include "preprocess/stl_parser.h"
 
@@ -40,9 +43,23 @@ bool usableNormal(glm::vec3 n, glm::vec3& out) {
   return true;
 }
 
+std::string creaseNote(const CreaseNormalRule& rule) {
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "computed (crease angle %g deg)", rule.creaseAngleDeg());
+  return buf;
+}
+
 class StlSource final : public TriangleSource {
  public:
-  explicit StlSource(const std::string& path) : parser_(path) {}
+  StlSource(const std::string& path, const NormalOptions& normals)
+      : parser_(path), rule_(normals.crease_angle_deg), mode_(normals.mode) {
+    if (mode_ == NormalOptions::Mode::kNone) {
+      note_ = "none (--normals none)";
+      return;
+    }
+    table_ = std::make_unique<StlNormalTable>(path, rule_, normals.memory_bytes, normals.progress);
+    note_ = table_->complete() ? creaseNote(rule_) : "facet normals: " + table_->note();
+  }
 
   bool next(TriangleBatch& out, std::size_t max_triangles) override {
     assert(max_triangles > 0);
@@ -61,29 +78,43 @@ class StlSource final : public TriangleSource {
                         a == b || b == c || a == c)) {
         continue;
       }
-      // A facet normal off unit length by more than 1e-3 is not trusted.
-      glm::vec3 n;
-      const double len = glm::length(glm::dvec3(f.normal));
-      if (!(std::fabs(len - 1.0) < 1e-3) || !usableNormal(f.normal, n)) n = flatNormal(a, b, c);
-      for (int k = 0; k < 3; ++k) {
-        out.corners.push_back(f.corners[k]);
-        out.normals.push_back(n);
+      for (int k = 0; k < 3; ++k) out.corners.push_back(f.corners[k]);
+      if (mode_ == NormalOptions::Mode::kNone) {
+        // no normals
+      } else if (table_->complete()) {
+        for (int k = 0; k < 3; ++k) {
+          glm::vec3 n;
+          rule_.cornerNormal(a, b, c, table_->at(f.corners[k]), n);
+          out.normals.push_back(n);
+        }
+      } else {
+        // A facet normal off unit length by more than 1e-3 is not trusted.
+        glm::vec3 n;
+        const double len = glm::length(glm::dvec3(f.normal));
+        if (!(std::fabs(len - 1.0) < 1e-3) || !usableNormal(f.normal, n)) n = flatNormal(a, b, c);
+        for (int k = 0; k < 3; ++k) out.normals.push_back(n);
       }
       ++report_.triangles;
     }
     return out.triangleCount() > 0;
   }
-  bool hasNormals() const override { return true; }
+  bool hasNormals() const override { return mode_ != NormalOptions::Mode::kNone; }
   bool hasColors() const override { return false; }
   std::uint64_t progressDone() const override { return parser_.offset(); }
   std::uint64_t progressTotal() const override { return parser_.size(); }
+  const char* progressUnit() const override { return "B"; }
   const ReadReport& report() const override { return report_; }
   std::string description() const override {
     return parser_.path() + (parser_.binary() ? " (binary STL)" : " (ascii STL)");
   }
+  std::string normalsNote() const override { return note_; }
 
  private:
   StlParser parser_;
+  CreaseNormalRule rule_;
+  NormalOptions::Mode mode_;
+  std::unique_ptr<StlNormalTable> table_;  // null under kNone
+  std::string note_;
   ReadReport report_;
   std::vector<StlFacet> facets_;
   std::size_t pos_ = 0;
@@ -91,14 +122,28 @@ class StlSource final : public TriangleSource {
 
 class IndexedSource final : public TriangleSource {
  public:
-  explicit IndexedSource(std::unique_ptr<IndexedParser> parser) : parser_(std::move(parser)) {}
+  // `reopen` opens another parser of the same file, for the normal pass.
+  IndexedSource(std::unique_ptr<IndexedParser> parser, const std::function<std::unique_ptr<IndexedParser>()>& reopen,
+                const VertexStoreOptions& vertex_store, const NormalOptions& normals)
+      : parser_(std::move(parser)), rule_(normals.crease_angle_deg), mode_(normals.mode), reopen_(reopen),
+        vertex_store_(vertex_store), progress_(normals.progress) {
+    vertex_store_.memory_bytes = normals.memory_bytes;
+    if (mode_ == NormalOptions::Mode::kNone) {
+      note_ = parser_->hasNormals() ? "none (--normals none; the file's dropped)" : "none (--normals none)";
+    } else if (parser_->hasNormals()) {
+      note_ = "from the file";
+    } else {
+      computeTable();
+    }
+  }
 
   bool next(TriangleBatch& out, std::size_t max_triangles) override {
     assert(max_triangles > 0);
     out.clear();
     MeshAssembly& m = parser_->assembly();
     VertexStore& vertices = parser_->vertices();
-    const bool normals = parser_->hasNormals();
+    const bool file_normals = parser_->hasNormals() && mode_ != NormalOptions::Mode::kNone;
+    const bool computed = table_ != nullptr;
     const bool colors = parser_->hasColors();
     StoredVertex v[3];
     while (out.triangleCount() < max_triangles) {
@@ -133,16 +178,29 @@ class IndexedSource final : public TriangleSource {
       out.corners.push_back(a);
       out.corners.push_back(b);
       out.corners.push_back(c);
-      if (normals) {
-        bool flat_done = false;
-        glm::vec3 flat{};
+      if (file_normals) {
+        const std::uint32_t index[3] = {ia, ib, ic};
         for (std::size_t j = 0; j < 3; ++j) {
           glm::vec3 file_normal, nrm;
           if (!parser_->cornerNormal(k + j, v[j], file_normal) || !usableNormal(file_normal, nrm)) {
-            if (!flat_done) flat = flatNormal(a, b, c);
-            flat_done = true;
-            nrm = flat;
+            // A corner the file gives no usable normal: the rule's, for
+            // which the whole file is read once more, when first needed.
+            if (table_ == nullptr) {
+              computeTable();
+              note_ = "from the file, computed where a corner has none (crease angle " +
+                      std::to_string(static_cast<int>(std::lround(rule_.creaseAngleDeg()))) + " deg)";
+            }
+            table_->get(index[j], slots_);
+            rule_.cornerNormal(a, b, c, slots_, nrm);
           }
+          out.normals.push_back(nrm);
+        }
+      } else if (computed) {
+        const std::uint32_t index[3] = {ia, ib, ic};
+        for (std::size_t j = 0; j < 3; ++j) {
+          glm::vec3 nrm;
+          table_->get(index[j], slots_);
+          rule_.cornerNormal(a, b, c, slots_, nrm);
           out.normals.push_back(nrm);
         }
       }
@@ -155,15 +213,31 @@ class IndexedSource final : public TriangleSource {
     }
     return out.triangleCount() > 0;
   }
-  bool hasNormals() const override { return parser_->hasNormals(); }
+  bool hasNormals() const override { return mode_ != NormalOptions::Mode::kNone; }
   bool hasColors() const override { return parser_->hasColors(); }
   std::uint64_t progressDone() const override { return parser_->offset(); }
   std::uint64_t progressTotal() const override { return parser_->size(); }
+  const char* progressUnit() const override { return "B"; }
   const ReadReport& report() const override { return report_; }
   std::string description() const override { return parser_->description(); }
+  std::string normalsNote() const override { return note_; }
 
  private:
+  void computeTable() {
+    table_ = std::make_unique<IndexedNormalTable>(reopen_, rule_, vertex_store_, progress_);
+    note_ = creaseNote(rule_);
+    if (table_->passes() > 1) note_ += ", in " + std::to_string(table_->passes()) + " passes over the file";
+  }
+
   std::unique_ptr<IndexedParser> parser_;
+  CreaseNormalRule rule_;
+  NormalOptions::Mode mode_;
+  std::function<std::unique_ptr<IndexedParser>()> reopen_;
+  VertexStoreOptions vertex_store_;  // of the normal pass: its memory is NormalOptions::memory_bytes
+  ProgressBytes progress_;
+  std::unique_ptr<IndexedNormalTable> table_;  // computed normals, else null
+  NormalSlots slots_;
+  std::string note_;
   ReadReport report_;
   std::size_t pos_ = 0;  // next pending corner
   bool ended_ = false;
@@ -171,12 +245,16 @@ class IndexedSource final : public TriangleSource {
 
 }  // namespace
 
-std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path, const VertexStoreOptions& options) {
+std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path, const VertexStoreOptions& options,
+                                                   const NormalOptions& normals) {
   const std::string ext = meshExtension(path);
-  if (ext == ".stl") return std::make_unique<StlSource>(path);
-  if (ext == ".obj") return std::make_unique<IndexedSource>(openObjParser(path, options));
-  if (ext == ".ply") return std::make_unique<IndexedSource>(openPlyParser(path, options));
-  refuseMeshExtension(path, ext);
+  if (ext == ".stl") return std::make_unique<StlSource>(path, normals);
+  const auto open = ext == ".obj" ? openObjParser : ext == ".ply" ? openPlyParser : nullptr;
+  if (open == nullptr) refuseMeshExtension(path, ext);
+  // The normal pass's parsers keep their vertices in a store of their own,
+  // of the same budget, gone before the main pass's first batch.
+  const auto reopen = [path, options, open] { return open(path, options); };
+  return std::make_unique<IndexedSource>(open(path, options), reopen, options, normals);
 }
 
 }  // namespace tessera

@@ -12,14 +12,29 @@
 // 8192 pending triangles. Faces are never held.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
+
+#include "common/crease_normals.h"
 
 #include "preprocess/plant_generator.h"
 #include "preprocess/triangle_source.h"
 #include "preprocess/vertex_store.h"
 
 namespace tessera {
+
+// How a streamed mesh file gets its normals.
+struct NormalOptions {
+  enum class Mode { kAuto, kNone };
+  Mode mode = Mode::kAuto;
+  double crease_angle_deg = kDefaultCreaseAngleDeg;
+  // Memory of the normal pass's groups (a window and the store of finished
+  // ones, half each); the store spills to VertexStoreOptions::spill_dir.
+  std::uint64_t memory_bytes = VertexStoreOptions::kDefaultMemoryBytes;
+  // Called during the normal pass with bytes read and the file's size.
+  std::function<void(std::uint64_t done, std::uint64_t total)> progress;
+};
 
 // Opens a mesh file by extension (.obj, .ply, .stl, case-insensitive) and
 // reads its header. Throws InputError naming the file and the valid
@@ -39,8 +54,20 @@ namespace tessera {
 // and PLY vertices and names the spill directory (STL needs neither); the
 // triangles are bit-identical whether or not the vertices spill. Errors of
 // the spill file (a full disk) throw InputError naming it.
+//
+// Normals (`normals`): a file's own where every corner has a usable one;
+// otherwise the crease-angle rule of common/crease_normals.h computes them,
+// giving the normals applyCreaseNormals() gives the Mesh readMesh() reads
+// (a corner without a usable file normal, in a file that has them, gets the
+// rule's normal for its vertex, where the Mesh path recomputes every normal
+// of such a file). That costs a pass over the file before the first batch
+// (normal_table.h): for OBJ and PLY one per window of vertices that
+// NormalOptions::memory_bytes holds, for STL one, with welding; an STL file
+// whose distinct positions do not fit keeps its facet normals (flat) and
+// says so in normalsNote(). kNone: no normals at all, the file's dropped.
 std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path,
-                                                   const VertexStoreOptions& vertex_store = {});
+                                                   const VertexStoreOptions& vertex_store = {},
+                                                   const NormalOptions& normals = {});
 
 // The built-in plant, streamed unit by unit (the ground, each plot's racks,
 // each cell, the bridges, the filler): the same triangles, in the same order,

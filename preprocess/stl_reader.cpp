@@ -200,7 +200,6 @@ std::size_t StlParser::read(std::vector<StlFacet>& out, std::size_t max_facets, 
 Mesh readStl(const std::string& path, ReadReport* report) {
   StlParser parser(path);
   MeshAssembly mesh;
-  mesh.file_had_normals = true;  // facet normals: vertex normals are computed
   struct Hash {
     std::size_t operator()(const glm::dvec3& p) const {
       std::uint64_t h = 0x9e3779b97f4a7c15ull;

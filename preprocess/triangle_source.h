@@ -46,8 +46,13 @@ class TriangleSource {
   virtual std::uint64_t progressDone() const = 0;
   virtual std::uint64_t progressTotal() const = 0;
   virtual const ReadReport& report() const = 0;
+  // The unit of progressDone(): "B" for bytes of a file, else "tri".
+  virtual const char* progressUnit() const { return "tri"; }
   // One line for summaries, e.g. "bunny.ply (binary little-endian PLY)".
   virtual std::string description() const = 0;
+  // Where the normals came from, e.g. "computed (crease angle 40 deg)";
+  // empty when the source has none to speak of (a generator's own).
+  virtual std::string normalsNote() const { return {}; }
 };
 
 }  // namespace tessera

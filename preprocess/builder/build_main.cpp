@@ -4,6 +4,7 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -13,11 +14,13 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 
 #include "common/dataset/dataset_format.h"
+#include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
 
@@ -51,10 +54,11 @@ void catchInterrupts() {
 // a later input with others is refused.
 class ConcatSource : public TriangleSource {
  public:
-  ConcatSource(std::vector<std::string> specs, VertexStoreOptions vertex_store)
-      : specs_(std::move(specs)), vertex_store_(std::move(vertex_store)) {
-    current_ = builder::openBuilderInput(specs_[0], vertex_store_);
+  ConcatSource(std::vector<std::string> specs, VertexStoreOptions vertex_store, NormalOptions normals)
+      : specs_(std::move(specs)), vertex_store_(std::move(vertex_store)), normal_options_(std::move(normals)) {
+    current_ = builder::openBuilderInput(specs_[0], vertex_store_, normal_options_);
     normals_ = current_->hasNormals(), colors_ = current_->hasColors();
+    noteNormals();
     description_ = current_->description();
     for (std::size_t i = 1; i < specs_.size(); ++i) description_ += " + " + specs_[i];
   }
@@ -64,11 +68,12 @@ class ConcatSource : public TriangleSource {
       accumulate();
       if (++index_ >= specs_.size()) return false;
       current_.reset();  // one input's vertex store at a time
-      current_ = builder::openBuilderInput(specs_[index_], vertex_store_);
+      current_ = builder::openBuilderInput(specs_[index_], vertex_store_, normal_options_);
       if (current_->hasNormals() != normals_ || current_->hasColors() != colors_) {
         throw InputError(specs_[index_] + ": has " + attributes(*current_) + " but " + specs_[0] + " has " +
                          attributes(normals_, colors_) + "; all inputs of one dataset must agree");
       }
+      noteNormals();
     }
   }
   bool hasNormals() const override { return normals_; }
@@ -77,6 +82,8 @@ class ConcatSource : public TriangleSource {
   std::uint64_t progressTotal() const override { return index_ < specs_.size() ? current_->progressTotal() : 0; }
   const ReadReport& report() const override { return report_; }
   std::string description() const override { return description_; }
+  const char* progressUnit() const override { return index_ < specs_.size() ? current_->progressUnit() : "tri"; }
+  std::string normalsNote() const override { return normals_note_; }
   std::size_t inputIndex() const { return index_; }
   std::size_t inputCount() const { return specs_.size(); }
 
@@ -85,6 +92,13 @@ class ConcatSource : public TriangleSource {
     return std::string(n ? "normals" : "no normals") + (c ? " and colours" : " and no colours");
   }
   static std::string attributes(const TriangleSource& s) { return attributes(s.hasNormals(), s.hasColors()); }
+  // One note per input whose normals say something, named when there are several.
+  void noteNormals() {
+    const std::string note = current_->normalsNote();
+    if (note.empty()) return;
+    if (!normals_note_.empty()) normals_note_ += "; ";
+    normals_note_ += specs_.size() > 1 ? specs_[index_] + ": " + note : note;
+  }
   void accumulate() {
     const ReadReport& r = current_->report();
     report_.triangles += r.triangles;
@@ -95,6 +109,8 @@ class ConcatSource : public TriangleSource {
   }
   std::vector<std::string> specs_;
   VertexStoreOptions vertex_store_;
+  NormalOptions normal_options_;
+  std::string normals_note_;
   std::size_t index_ = 0;
   std::unique_ptr<TriangleSource> current_;
   bool normals_ = false, colors_ = false;
@@ -136,18 +152,21 @@ std::string human(double v) {
 // Progress on stderr: a redrawn bar on a terminal, a line per 10% otherwise.
 class Progress {
  public:
-  Progress() : tty_(::isatty(STDERR_FILENO) == 1) {}
-  void operator()(const char* phase, std::uint64_t done, std::uint64_t total) {
+  Progress() : tty_(::isatty(STDERR_FILENO) == 1), last_call_(std::chrono::steady_clock::now()) {}
+  // `unit` names what `done` counts ("B", "tri").
+  void operator()(const char* phase, std::uint64_t done, std::uint64_t total, const char* unit) {
     const auto now = std::chrono::steady_clock::now();
     if (phase_ != phase) {
       finishLine();
-      phase_ = phase, start_ = now, last_decile_ = -1;
+      // A phase is first heard of after its first piece of work (a small
+      // input: at its end), so it started at the previous call.
+      phase_ = phase, start_ = last_call_, last_decile_ = -1;
     }
+    last_call_ = now;
     const double seconds = std::chrono::duration<double>(now - start_).count();
     const double fraction = total > 0 ? std::min(1.0, static_cast<double>(done) / static_cast<double>(total)) : 0.0;
     const double rate = seconds > 0 ? static_cast<double>(done) / seconds : 0.0;
     const double left = fraction > 0 ? seconds * (1 - fraction) / fraction : 0.0;
-    const char* unit = phase_ == "read" ? "units" : "tri";
     if (tty_) {
       if (now - last_draw_ < std::chrono::milliseconds(100) && done < total) return;
       last_draw_ = now;
@@ -175,11 +194,12 @@ class Progress {
   bool drawn_ = false;
   std::string phase_;
   int last_decile_ = -1;
-  std::chrono::steady_clock::time_point start_, last_draw_;
+  std::chrono::steady_clock::time_point start_, last_draw_, last_call_;
 };
 
 // OBJ and PLY inputs keep their vertices in a store of an eighth of the
 // budget (spilled beyond it, preprocess/vertex_store.h); the builder gets the rest.
+// Their normal pass, when they have no normals, gets another eighth.
 VertexStoreOptions vertexStoreFor(const std::vector<std::string>& inputs, const std::string& dir,
                                   std::uint64_t memory_bytes) {
   VertexStoreOptions v;
@@ -189,7 +209,16 @@ VertexStoreOptions vertexStoreFor(const std::vector<std::string>& inputs, const 
     v.memory_bytes = 0;  // generators only: no vertex store, the builder gets the whole budget
     return v;
   }
-  v.memory_bytes = memory_bytes / 8;
+  // A store never needs more than 40 bytes a vertex, and a file holds at
+  // least 6 bytes a vertex ("v 0 0 0\n"; binary PLY 12): a small input does
+  // not take its eighth from the builder.
+  std::uint64_t file_bytes = 0;
+  for (const std::string& in : inputs) {
+    std::error_code ec;
+    const std::uintmax_t size = std::filesystem::file_size(in, ec);
+    if (!ec) file_bytes += size;
+  }
+  v.memory_bytes = std::min(std::max<std::uint64_t>(file_bytes * 8, std::uint64_t{1} << 20), memory_bytes / 8);
   std::string clean = dir;
   while (clean.size() > 1 && clean.back() == '/') clean.pop_back();
   v.spill_dir = clean + ".vertices-" + std::to_string(::getpid());
@@ -230,7 +259,9 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   const double tin = static_cast<double>(s.triangles_in);
   std::printf("dataset          %s\n", dir.c_str());
   std::printf("input            %s\n", s.input.c_str());
-  std::printf("dropped on read  %s\n", s.read_report.c_str());
+  std::printf("read             %s\n", s.read_report.c_str());
+  if (!s.normals_note.empty()) std::printf("normals          %s\n", s.normals_note.c_str());
+  if (!s.memory_note.empty()) std::printf("memory           %s\n", s.memory_note.c_str());
   std::printf("triangles in     %llu\n", static_cast<unsigned long long>(s.triangles_in));
   if (s.appended) {
     std::printf("added to         %llu triangles already there; root cell grown %d times; %llu nodes copied "
@@ -276,24 +307,27 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
 // Streams `inputs` into a new dataset at `dir` (or, with `add`, into the
 // existing one), with the progress bar and the summary. Returns the exit status.
 int run(const char* tool, const std::vector<std::string>& inputs, const std::string& dir,
-        const builder::BuildOptions& options, bool add) {
+        const builder::BuildOptions& options, NormalOptions normals, bool add) {
   const VertexStoreOptions vertex_store = vertexStoreFor(inputs, dir, options.memory_bytes);
   builder::BuildOptions for_builder = options;
-  for_builder.memory_bytes -= vertex_store.memory_bytes;
+  normals.memory_bytes = vertex_store.memory_bytes;
+  for_builder.memory_bytes -= vertex_store.memory_bytes + normals.memory_bytes;
   for_builder.cancel = &interrupted;
   catchInterrupts();
+  Progress progress;
+  normals.progress = [&](std::uint64_t done, std::uint64_t total) { progress("normals", done, total, "B"); };
   std::unique_ptr<ConcatSource> source;
   try {
-    source = std::make_unique<ConcatSource>(inputs, vertex_store);
+    source = std::make_unique<ConcatSource>(inputs, vertex_store, normals);
   } catch (const InputError& e) {
+    progress.finishLine();
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
     return 1;
   }
-  Progress progress;
   builder::BuildSummary s;
   std::string error;
   const builder::ProgressFn report = [&](const char* phase, std::uint64_t done, std::uint64_t total) {
-    progress(phase, done, total);
+    progress(phase, done, total, std::string_view(phase) == "read" ? source->progressUnit() : "tri");
   };
   const bool ok = add ? builder::appendToDataset(dir, *source, for_builder, s, error, report)
                       : builder::buildDataset(*source, for_builder, s, error, report);
@@ -311,6 +345,7 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
     if (interrupted.load()) return 128 + static_cast<int>(interrupt_signal);  // the shell's convention
     return 1;
   }
+  s.normals_note = source->normalsNote();
   printSummary(dir, options, s);
   return 0;
 }
@@ -371,7 +406,21 @@ int buildMain(int argc, char** argv) {
                "skip the visibility coefficients (all 255) and normal cones (cos -1) of the leaves: faster");
   app.add_flag("--no-zstd", no_zstd, "store payloads without zstd");
   app.add_flag("--overwrite", options.overwrite, "replace an existing dataset at DIR (atomically)");
+  NormalOptions normals;
+  std::string normals_mode = "auto";
+  app.add_option("--normals", normals_mode,
+                 "auto: a mesh file's own normals, computed where it has none (by the rule of --crease-angle, "
+                 "the same as tessera-server --mesh draws with, at the cost of one more pass over the file); "
+                 "none: store no normals (smaller; drawn unlit)")
+      ->check(CLI::IsMember({"auto", "none"}))
+      ->capture_default_str();
+  app.add_option("--crease-angle", normals.crease_angle_deg,
+                 "computed normals are area- and angle-weighted vertex normals, split where faces meet at more "
+                 "than this angle in degrees: a box stays faceted, a scan smooth (180: all smooth, 0: all flat)")
+      ->check(CLI::Range(0.0, 180.0))
+      ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
+  if (normals_mode == "none") normals.mode = NormalOptions::Mode::kNone;
 
   if (!parseBytes(memory, options.memory_bytes)) {
     std::fprintf(stderr, "tessera-build: --memory %s: expected a positive size such as 512M, 2G or 1073741824\n",
@@ -386,7 +435,7 @@ int buildMain(int argc, char** argv) {
   options.visibility = !no_visibility;
   options.threads = threads;
 
-  return run("tessera-build", inputs, options.output_dir, options, false);
+  return run("tessera-build", inputs, options.output_dir, options, normals, false);
 }
 
 // tessera-build add DIR INPUT...: grows an existing dataset (appendToDataset).
@@ -417,7 +466,15 @@ int addMain(int argc, char** argv) {
                  memory.c_str());
     return 2;
   }
-  return run("tessera-build add", inputs, dir, options, true);
+  // New triangles get normals as the dataset's have them: computed by the
+  // rule at its default angle, or none in a dataset built without.
+  NormalOptions normals;
+  {
+    dataset::DatasetReader existing;
+    std::string ignored;  // a DIR that does not open is reported by the add itself
+    if (existing.open(dir, ignored) && !existing.hierarchy().hasNormals()) normals.mode = NormalOptions::Mode::kNone;
+  }
+  return run("tessera-build add", inputs, dir, options, normals, true);
 }
 
 }  // namespace

@@ -1502,6 +1502,22 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   threads_ = options_.threads != 0 ? options_.threads
                                    : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   summary_.threads = threads_;
+  // One worker per hardware thread unless that does not fit the budget:
+  // then as many as fit, said in the summary. Threads asked for are kept.
+  const int wanted_threads = threads_;
+  while (options_.threads == 0 && threads_ > 1 &&
+         options_.memory_bytes < memoryReserveBytes(options_.visibility, threads_) + kMinScaledBytes) {
+    --threads_;
+  }
+  if (threads_ != wanted_threads) {
+    summary_.threads = threads_;
+    summary_.memory_note =
+        std::to_string(options_.memory_bytes >> 20) + " MiB for the build fits " + std::to_string(threads_) +
+        " worker thread" + (threads_ == 1 ? "" : "s") + ", not one per hardware thread (" +
+        std::to_string(wanted_threads) + "): " + std::to_string(threads_) + " used; " +
+        std::to_string((memoryReserveBytes(options_.visibility, wanted_threads) + kMinScaledBytes) >> 20) +
+        " MiB would give " + std::to_string(wanted_threads);
+  }
   const std::uint64_t reserve = memoryReserveBytes(options_.visibility, threads_);
   if (options_.memory_bytes < reserve + kMinScaledBytes) {
     error = "memory budget " + std::to_string(options_.memory_bytes >> 20) + " MiB is under the floor of " +

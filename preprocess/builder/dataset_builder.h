@@ -92,6 +92,8 @@ struct BuildSummary {
                                         // llvmpipe's own rasterizer threads)
   std::string visibility_note;          // why coefficients are 255, when they are
   std::string read_report;             // the source's dropped primitives
+  std::string normals_note;            // where the normals came from (TriangleSource::normalsNote)
+  std::string memory_note;             // fewer worker threads than asked for, to fit the budget
   int threads = 0;                      // workers used
   // Where the time went: wall seconds of the read phase and of the
   // out-of-core splits, and CPU seconds summed over all threads of the rest.

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "common/mesh.h"
+#include "preprocess/sources.h"
 #include "preprocess/triangle_source.h"
 #include "preprocess/vertex_store.h"
 
@@ -34,8 +35,12 @@ class MeshTriangleSource : public TriangleSource {
   ReadReport report_;
 };
 
-// `plant:TRIANGLES[:SEED]` (the plant generator) or a mesh file path (OBJ,
-// PLY; read whole). Throws InputError naming the spec and the valid forms.
-std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec, const VertexStoreOptions& vertex_store = {});
+// `plant:TRIANGLES[:SEED]` (the plant generator), `iso:TRIANGLES[:SEED]`
+// (the isosurface) or a mesh file path (OBJ, PLY, STL; streamed, with
+// normals as `normals` says: sources.h). Under NormalOptions::Mode::kNone a
+// generator's normals are dropped too. Throws InputError naming the spec and
+// the valid forms.
+std::unique_ptr<TriangleSource> openBuilderInput(const std::string& spec, const VertexStoreOptions& vertex_store = {},
+                                                 const NormalOptions& normals = {});
 
 }  // namespace tessera::builder

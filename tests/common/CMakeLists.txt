@@ -3,6 +3,7 @@ add_executable(test_common
   wall_config_test.cpp
   protocol_test.cpp
   camera_path_test.cpp
+  crease_normals_test.cpp
   image_test.cpp
 )
 target_link_libraries(test_common PRIVATE tessera_image_io tessera_common GTest::gtest_main tessera_warnings)

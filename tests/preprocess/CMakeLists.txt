@@ -11,6 +11,7 @@ add_executable(tessera_input_tests
   generator_sources_test.cpp
   vertex_store_test.cpp
   input_throughput_test.cpp
+  normal_sources_test.cpp
 )
 target_link_libraries(tessera_input_tests PRIVATE tessera_input CLI11::CLI11 GTest::gtest_main tessera_warnings)
 # The real models live beside the checkout; the tests skip when they are absent.

@@ -88,7 +88,8 @@ TEST(StlSource, AsciiAndBinaryGiveTheSameTriangles) {
   ASSERT_EQ(da.triangles.size(), 4u);
   EXPECT_EQ(da.triangles, db.triangles);
   EXPECT_EQ(test::hashOf(da), test::hashOf(db));
-  // Facet normals per corner; the zero one recomputed from the corners.
+  // The crease rule's normals, not the facets' (one is zero): a
+  // tetrahedron's faces meet at 109 degrees, so each corner takes its face's.
   EXPECT_EQ(da.normals[0], glm::vec3(0, 0, -1));
   const float s = 1.0f / std::sqrt(3.0f);
   for (int k = 9; k < 12; ++k) {
@@ -104,7 +105,7 @@ TEST(StlSource, AsciiAndBinaryGiveTheSameTriangles) {
   const Mesh mesh = readMesh(binary, &report);
   EXPECT_EQ(mesh.vertexCount(), 4u);
   EXPECT_EQ(mesh.triangleCount(), 4u);
-  EXPECT_TRUE(mesh.hasNormals());
+  EXPECT_FALSE(mesh.hasNormals());  // left to applyCreaseNormals, as loadScene does
   EXPECT_EQ(sorted(test::triangles(mesh)), sorted(da.triangles));
   EXPECT_EQ(sorted(test::triangles(readStl(ascii))), sorted(da.triangles));
 }

@@ -4,8 +4,10 @@
 #include <cmath>
 #include <string>
 
-#include <gtest/gtest.h>
 #include <glm/geometric.hpp>
+#include <gtest/gtest.h>
+
+#include "common/crease_normals.h"
 
 #include "preprocess/mesh_reader.h"
 #include "test_files.h"
@@ -39,9 +41,12 @@ TEST(ObjReader, ReadsAllCornerForms) {
   EXPECT_EQ(mesh.vertexCount(), 5u);
   const std::vector<std::uint32_t> expected = {0, 1, 2, 0, 2, 3, 0, 1, 4, 1, 2, 4};
   EXPECT_EQ(mesh.indices, expected);
-  // Corners without a normal make the file normals unusable: computed instead.
-  ASSERT_TRUE(mesh.hasNormals());
-  for (const glm::vec3& n : mesh.normals) EXPECT_NEAR(glm::length(n), 1.0f, 1e-5f);
+  // Corners without a normal make the file normals unusable: none kept, and
+  // the crease rule (what loadScene applies) gives the z = 0 square +z.
+  ASSERT_FALSE(mesh.hasNormals());
+  Mesh lit = mesh;
+  applyCreaseNormals(lit);
+  for (std::size_t k = 0; k < 6; ++k) EXPECT_EQ(lit.normals[lit.indices[k]], glm::vec3(0, 0, 1)) << "corner " << k;
   EXPECT_FALSE(mesh.hasColors());
   EXPECT_EQ(report.polygons_split, 0u);
   EXPECT_EQ(report.degenerate_dropped + report.bad_index_dropped + report.non_finite_dropped, 0u);
@@ -88,7 +93,7 @@ TEST(ObjReader, ConsistentNormalsAreKeptAndNormalised) {
   for (const glm::vec3& n : mesh.normals) EXPECT_EQ(n, glm::vec3(0, 0, 1));
 }
 
-TEST(ObjReader, ConflictingNormalsAreRecomputed) {
+TEST(ObjReader, ConflictingNormalsAreLeftToTheCreaseRule) {
   TempDir dir;
   // Vertex 1 is given two different normals: the file's are ignored.
   const std::string path = dir.write("conflict.obj", std::string(kSquare) +
@@ -96,10 +101,11 @@ TEST(ObjReader, ConflictingNormalsAreRecomputed) {
                                                          "vn 0 1 0\n"
                                                          "f 1//1 2//1 3//1\n"
                                                          "f 1//2 3//1 4//1\n");
-  const Mesh mesh = readObj(path);
-  ASSERT_TRUE(mesh.hasNormals());
+  Mesh mesh = readObj(path);
+  ASSERT_FALSE(mesh.hasNormals());
+  applyCreaseNormals(mesh);
   for (const glm::vec3& n : mesh.normals) {
-    EXPECT_NEAR(n.z, 1.0f, 1e-6f);  // area-weighted face normals of the z = 0 square
+    EXPECT_EQ(n, glm::vec3(0, 0, 1));  // the faces of the z = 0 square
   }
 }
 

@@ -24,7 +24,7 @@ TEST(SceneSource, DefaultsAndParsing) {
     EXPECT_TRUE(source.mesh_path.empty());
     EXPECT_EQ(source.triangles, 2'000'000u);
     EXPECT_EQ(source.seed, 1u);
-    EXPECT_NE(app.help().find("mesh file (.obj, .ply) to draw instead of the built-in plant"),
+    EXPECT_NE(app.help().find("mesh file (.obj, .ply, .stl) to draw instead of the built-in plant"),
               std::string::npos);
   }
   CLI::App app;
