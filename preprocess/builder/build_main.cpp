@@ -281,8 +281,8 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n", static_cast<double>(s.dataset_bytes) / (1 << 20),
               static_cast<double>(s.dataset_bytes) / static_cast<double>(std::max<std::uint64_t>(s.triangles_finest, 1)));
   std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
-  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker threads\n",
-              s.seconds, human(tin / s.seconds).c_str(), s.threads);
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker thread%s\n",
+              s.seconds, human(tin / s.seconds).c_str(), s.threads, s.threads == 1 ? "" : "s");
   std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s,
               1e6 * cpu_s / tin);
   std::printf("time by phase    read %.2f s, disk splits %.2f s (wall); CPU: in-memory splits %.2f s, leaves %.2f s, "

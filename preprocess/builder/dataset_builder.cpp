@@ -1522,7 +1522,7 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   if (options_.memory_bytes < reserve + kMinScaledBytes) {
     error = "memory budget " + std::to_string(options_.memory_bytes >> 20) + " MiB is under the floor of " +
             std::to_string((reserve + kMinScaledBytes) >> 20) + " MiB for " + std::to_string(threads_) +
-            " worker threads" + (options_.visibility ? " with visibility coefficients" : "") +
+            (threads_ == 1 ? " worker thread" : " worker threads") + (options_.visibility ? " with visibility coefficients" : "") +
             " (the GL context, the program and each worker's leaf take that much whatever the input); give more, or "
             "fewer threads" + (options_.visibility ? ", or no visibility coefficients" : "");
     return false;
