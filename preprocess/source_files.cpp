@@ -108,6 +108,7 @@ class StlSource final : public TriangleSource {
     return parser_.path() + (parser_.binary() ? " (binary STL)" : " (ascii STL)");
   }
   std::string normalsNote() const override { return note_; }
+  bool normalsComputed() const override { return table_ != nullptr && table_->complete(); }
 
  private:
   StlParser parser_;
@@ -221,6 +222,7 @@ class IndexedSource final : public TriangleSource {
   const ReadReport& report() const override { return report_; }
   std::string description() const override { return parser_->description(); }
   std::string normalsNote() const override { return note_; }
+  bool normalsComputed() const override { return table_ != nullptr && !parser_->hasNormals(); }
 
  private:
   void computeTable() {

@@ -53,6 +53,8 @@ class TriangleSource {
   // Where the normals came from, e.g. "computed (crease angle 40 deg)";
   // empty when the source has none to speak of (a generator's own).
   virtual std::string normalsNote() const { return {}; }
+  // Whether every normal is computed by the crease rule (the input has none).
+  virtual bool normalsComputed() const { return false; }
 };
 
 }  // namespace tessera

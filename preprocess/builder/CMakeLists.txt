@@ -6,6 +6,7 @@ add_library(tessera_builder STATIC
   mesh_triangle_source.cpp
   spill_file.cpp
   lod_simplifier.cpp
+  level_normals.cpp
   vertex_clustering.cpp
   dataset_builder.cpp
   fine_cells.cpp

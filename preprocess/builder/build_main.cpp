@@ -84,6 +84,7 @@ class ConcatSource : public TriangleSource {
   std::string description() const override { return description_; }
   const char* progressUnit() const override { return index_ < specs_.size() ? current_->progressUnit() : "tri"; }
   std::string normalsNote() const override { return normals_note_; }
+  bool normalsComputed() const override { return computed_; }
   std::size_t inputIndex() const { return index_; }
   std::size_t inputCount() const { return specs_.size(); }
 
@@ -94,6 +95,7 @@ class ConcatSource : public TriangleSource {
   static std::string attributes(const TriangleSource& s) { return attributes(s.hasNormals(), s.hasColors()); }
   // One note per input whose normals say something, named when there are several.
   void noteNormals() {
+    computed_ = computed_ || current_->normalsComputed();
     const std::string note = current_->normalsNote();
     if (note.empty()) return;
     if (!normals_note_.empty()) normals_note_ += "; ";
@@ -111,6 +113,7 @@ class ConcatSource : public TriangleSource {
   VertexStoreOptions vertex_store_;
   NormalOptions normal_options_;
   std::string normals_note_;
+  bool computed_ = false;
   std::size_t index_ = 0;
   std::unique_ptr<TriangleSource> current_;
   bool normals_ = false, colors_ = false;
@@ -324,6 +327,9 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
     return 1;
   }
+  // Computed normals are computed again on every coarse level (the inputs
+  // opened so far tell; an add keeps the levels' own).
+  if (!add && source->normalsComputed()) for_builder.level_normals_crease_deg = normals.crease_angle_deg;
   builder::BuildSummary s;
   std::string error;
   const builder::ProgressFn report = [&](const char* phase, std::uint64_t done, std::uint64_t total) {

@@ -34,6 +34,7 @@
 #include <cassert>
 #include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <cstring>
 #include <deque>
 #include <filesystem>
@@ -49,6 +50,7 @@
 #include "common/dataset/dataset_writer.h"
 #include "common/dataset/octree_cells.h"
 #include "preprocess/builder/fine_cells.h"
+#include "preprocess/builder/level_normals.h"
 #include "preprocess/builder/lod_simplifier.h"
 #include "preprocess/builder/spill_file.h"
 #include "preprocess/builder/vertex_clustering.h"
@@ -482,6 +484,9 @@ class Builder {
                  TreeNode* node);
   void buildInner(TreeNode* node);
   std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
+  // Levels from `first` on get normals of their own (BuildOptions::level_normals_crease_deg).
+  void refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const;
+  std::string normalsOrigin() const;  // dataset.json's build_options "normals"
   // The level of a node that its parent's HLOD gathers, given the triangle
   // counts of its levels: the coarsest that keeps a sixteenth of a leaf, so
   // eight children give the parent half a leaf's worth or more. Not the
@@ -1232,6 +1237,7 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
     if (options_.lod == LodMethod::kCluster) {
       buildClusterChain(levels, std::vector<float>(levels[0].mesh.positions.size(), 0.f), node->box, chain_);
     }
+    refreshNormals(levels, 1);
   }
   if (!encodeLevels(node, levels)) return;
   Mesh to_measure;
@@ -1305,7 +1311,11 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
   }
   const std::size_t target =
       static_cast<std::size_t>(std::min<std::uint64_t>(options_.max_triangles_per_leaf, gathered / 2));
-  if (options_.lod == LodMethod::kCluster) return clusterGathered(inputs, box, std::max<std::size_t>(target, 1), chain_);
+  if (options_.lod == LodMethod::kCluster) {
+    std::vector<LodLevel> levels = clusterGathered(inputs, box, std::max<std::size_t>(target, 1), chain_);
+    refreshNormals(levels, 0);
+    return levels;
+  }
   std::vector<LodLevel> levels;
   levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
   coarse.clear();
@@ -1313,7 +1323,23 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
   LodChainOptions inner_chain = chain_;
   inner_chain.free_borders = true;
   buildLodChain(levels, inner_chain);
+  refreshNormals(levels, 0);
   return levels;
+}
+
+std::string Builder::normalsOrigin() const {
+  if (!layout_.normals) return "none";
+  if (options_.level_normals_crease_deg < 0.0) return "the input's";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "computed (crease angle %g deg), on every level from its own triangles",
+                options_.level_normals_crease_deg);
+  return buf;
+}
+
+void Builder::refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const {
+  if (options_.level_normals_crease_deg < 0.0 || !layout_.normals) return;
+  const CreaseNormalRule rule(options_.level_normals_crease_deg);
+  for (std::size_t l = first; l < levels.size(); ++l) refreshLevelNormals(levels[l].mesh, rule);
 }
 
 void Builder::buildInner(TreeNode* node) {
@@ -1575,6 +1601,7 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   wo.build_options = {{"max_triangles_per_leaf", options_.max_triangles_per_leaf},
                       {"max_cell_depth", options_.max_cell_depth},
                       {"lod", lodMethodName(options_.lod)},
+                      {"normals", normalsOrigin()},
                       {"partition", "octree, triangles by centroid, loose boxes"},
                       {"visibility", options_.visibility ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
                                                          : "not computed (255)"},

@@ -44,6 +44,10 @@ struct BuildOptions {
   // gathering); less than that plus 48 MiB is refused (2 workers with
   // coefficients: 304 MiB; 1 worker: 232 MiB; 2 without: 216 MiB).
   std::uint64_t memory_bytes = 2ull << 30;
+  // At or above 0: the input's normals were computed by the crease rule at
+  // this angle, and every coarse level gets its own (level_normals.h);
+  // below 0, levels keep the normals of the vertices they keep.
+  double level_normals_crease_deg = -1.0;
   std::uint64_t max_triangles_per_leaf = 32768;
   // Triangles read from the source or a spill file at once; 0: derived from
   // memory_bytes.
