@@ -27,4 +27,6 @@ add_library(tessera_image_io STATIC image_io.cpp)
 target_link_libraries(tessera_image_io
   PUBLIC tessera_common
   PRIVATE OpenImageIO::OpenImageIO tessera_warnings)
-add_subdirectory(dataset)
+if(TESSERA_PARTS STREQUAL "all")  # the client reads no dataset
+  add_subdirectory(dataset)
+endif()
