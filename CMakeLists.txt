@@ -52,7 +52,10 @@ find_package(Threads REQUIRED)
 find_package(glm REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(CLI11 REQUIRED)
-if(TESSERA_PARTS STREQUAL "client")
+if(TESSERA_PARTS STREQUAL "all")
+  # MPICH whatever mpicxx and mpiexec on PATH are; sets TESSERA_MPIEXEC.
+  include(cmake/TesseraMPI.cmake)
+else()
   message(STATUS "Parts: client: tessera-client alone (no servers, builder, benchmarks or tests)")
 endif()
 
