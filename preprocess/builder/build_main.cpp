@@ -56,7 +56,7 @@ class ConcatSource : public TriangleSource {
  public:
   ConcatSource(std::vector<std::string> specs, VertexStoreOptions vertex_store, NormalOptions normals)
       : specs_(std::move(specs)), vertex_store_(std::move(vertex_store)), normal_options_(std::move(normals)) {
-    current_ = builder::openBuilderInput(specs_[0], vertex_store_, normal_options_);
+    open(0);
     normals_ = current_->hasNormals(), colors_ = current_->hasColors();
     noteNormals();
     description_ = current_->description();
@@ -68,7 +68,7 @@ class ConcatSource : public TriangleSource {
       accumulate();
       if (++index_ >= specs_.size()) return false;
       current_.reset();  // one input's vertex store at a time
-      current_ = builder::openBuilderInput(specs_[index_], vertex_store_, normal_options_);
+      open(index_);
       if (current_->hasNormals() != normals_ || current_->hasColors() != colors_) {
         throw InputError(specs_[index_] + ": has " + attributes(*current_) + " but " + specs_[0] + " has " +
                          attributes(normals_, colors_) + "; all inputs of one dataset must agree");
@@ -86,6 +86,9 @@ class ConcatSource : public TriangleSource {
   std::string normalsNote() const override { return normals_note_; }
   bool normalsComputed() const override { return computed_; }
   std::size_t inputIndex() const { return index_; }
+  // Wall seconds spent opening the inputs: their headers, and the normal
+  // pass of those without normals.
+  double openSeconds() const { return open_seconds_; }
   std::size_t inputCount() const { return specs_.size(); }
 
  private:
@@ -93,6 +96,11 @@ class ConcatSource : public TriangleSource {
     return std::string(n ? "normals" : "no normals") + (c ? " and colours" : " and no colours");
   }
   static std::string attributes(const TriangleSource& s) { return attributes(s.hasNormals(), s.hasColors()); }
+  void open(std::size_t i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    current_ = builder::openBuilderInput(specs_[i], vertex_store_, normal_options_);
+    open_seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
   // One note per input whose normals say something, named when there are several.
   void noteNormals() {
     computed_ = computed_ || current_->normalsComputed();
@@ -114,6 +122,7 @@ class ConcatSource : public TriangleSource {
   NormalOptions normal_options_;
   std::string normals_note_;
   bool computed_ = false;
+  double open_seconds_ = 0.0;
   std::size_t index_ = 0;
   std::unique_ptr<TriangleSource> current_;
   bool normals_ = false, colors_ = false;
@@ -253,7 +262,8 @@ std::vector<std::string> leftovers(const std::string& dir, const std::string& sp
 }
 
 // The summary after a build or an add.
-void printSummary(const std::string& dir, const builder::BuildOptions& options, const builder::BuildSummary& s) {
+void printSummary(const std::string& dir, const builder::BuildOptions& options, const builder::BuildSummary& s,
+                  double open_seconds) {
   rusage ru{};
   ::getrusage(RUSAGE_SELF, &ru);
   const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
@@ -288,9 +298,9 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
               s.seconds, human(tin / s.seconds).c_str(), s.threads, s.threads == 1 ? "" : "s");
   std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s,
               1e6 * cpu_s / tin);
-  std::printf("time by phase    read %.2f s, disk splits %.2f s (wall); CPU: in-memory splits %.2f s, leaves %.2f s, "
-              "HLOD %.2f s, payload encoding %.2f s\n",
-              s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
+  std::printf("time by phase    open and normal pass %.2f s, read %.2f s, disk splits %.2f s (wall); CPU: in-memory "
+              "splits %.2f s, leaves %.2f s, HLOD %.2f s, payload encoding %.2f s\n",
+              open_seconds, s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
               s.encode_cpu_seconds);
   std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
               static_cast<double>(options.memory_bytes) / (1 << 20));
@@ -352,7 +362,7 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
     return 1;
   }
   s.normals_note = source->normalsNote();
-  printSummary(dir, options, s);
+  printSummary(dir, options, s, source->openSeconds());
   return 0;
 }
 
