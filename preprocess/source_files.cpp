@@ -179,8 +179,14 @@ class IndexedSource final : public TriangleSource {
       out.corners.push_back(a);
       out.corners.push_back(b);
       out.corners.push_back(c);
+      const std::uint32_t index[3] = {ia, ib, ic};
+      const auto rule_normal = [&](std::size_t j) {
+        glm::vec3 out_normal;
+        table_->get(index[j], slots_);
+        rule_.cornerNormal(a, b, c, slots_, out_normal);
+        return out_normal;
+      };
       if (file_normals) {
-        const std::uint32_t index[3] = {ia, ib, ic};
         for (std::size_t j = 0; j < 3; ++j) {
           glm::vec3 file_normal, nrm;
           if (!parser_->cornerNormal(k + j, v[j], file_normal) || !usableNormal(file_normal, nrm)) {
@@ -188,22 +194,14 @@ class IndexedSource final : public TriangleSource {
             // which the whole file is read once more, when first needed.
             if (table_ == nullptr) {
               computeTable();
-              note_ = "from the file, computed where a corner has none (crease angle " +
-                      std::to_string(static_cast<int>(std::lround(rule_.creaseAngleDeg()))) + " deg)";
+              note_ = "from the file, computed where a corner has none (" + note_ + ")";
             }
-            table_->get(index[j], slots_);
-            rule_.cornerNormal(a, b, c, slots_, nrm);
+            nrm = rule_normal(j);
           }
           out.normals.push_back(nrm);
         }
       } else if (computed) {
-        const std::uint32_t index[3] = {ia, ib, ic};
-        for (std::size_t j = 0; j < 3; ++j) {
-          glm::vec3 nrm;
-          table_->get(index[j], slots_);
-          rule_.cornerNormal(a, b, c, slots_, nrm);
-          out.normals.push_back(nrm);
-        }
+        for (std::size_t j = 0; j < 3; ++j) out.normals.push_back(rule_normal(j));
       }
       if (colors) {
         out.colors.push_back(v[0].color);
