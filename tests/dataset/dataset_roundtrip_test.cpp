@@ -7,7 +7,10 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <string>
 #include <tuple>
+#include <utility>
+#include <vector>
 
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
@@ -69,6 +72,64 @@ std::vector<glm::dvec3> worldPositions(const NodeGeometry& g, const glm::dvec3& 
   return w;
 }
 
+// Each triangle's corner normals, keyed and rotated as canonicalTriangles
+// keys and rotates its corners (winding kept), sorted by that key: the same
+// list for any vertex or triangle order. `normal(v)` is vertex v's normal.
+template <typename NormalOf>
+std::vector<std::pair<QuantizedTriangle, std::array<glm::vec3, 3>>> cornerNormals(
+    const std::vector<glm::dvec3>& world, const std::vector<std::uint32_t>& indices, const Box3& box,
+    NormalOf&& normal) {
+  std::vector<std::pair<QuantizedTriangle, std::array<glm::vec3, 3>>> out;
+  for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
+    std::array<std::array<std::uint16_t, 3>, 3> c;
+    for (int k = 0; k < 3; ++k) {
+      for (int a = 0; a < 3; ++a) c[k][a] = quantizeCoordinate(world[indices[t + k]][a], box.min[a], box.max[a]);
+    }
+    const int first = static_cast<int>(std::min_element(c.begin(), c.end()) - c.begin());
+    QuantizedTriangle q;
+    std::array<glm::vec3, 3> n;
+    for (int k = 0; k < 3; ++k) {
+      for (int a = 0; a < 3; ++a) q[3 * k + a] = c[(first + k) % 3][a];
+      n[k] = normal(indices[t + (first + k) % 3]);
+    }
+    out.push_back({q, n});
+  }
+  std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return out;
+}
+
+// Decoded level `g` of a node (`origin`, `box`) against the mesh it was
+// written from: one normal per vertex, and at every corner of every
+// triangle the decoded normal within `max_deg` of the source's (a dot
+// product, so a normal on another axis or flipped fails). Returns the
+// number of corners compared.
+std::size_t expectNormalsOfTheirCorners(const NodeGeometry& g, const glm::dvec3& origin, const Box3& box,
+                                        const Mesh& source, double max_deg, const std::string& what) {
+  EXPECT_EQ(g.normals.size(), g.vertexCount()) << what << ": the decoded level has a normal per vertex";
+  if (g.normals.size() != g.vertexCount()) return 0;
+  const auto decoded = cornerNormals(worldPositions(g, origin), g.indices, box, [&](std::uint32_t v) {
+    return glm::normalize(unpackNormal2101010(g.normals[v]));
+  });
+  const auto expected = cornerNormals(source.positions, source.indices, box,
+                                      [&](std::uint32_t v) { return glm::normalize(source.normals[v]); });
+  EXPECT_EQ(decoded.size(), expected.size()) << what;
+  if (decoded.size() != expected.size()) return 0;
+  const double min_dot = std::cos(max_deg * 3.14159265358979 / 180.0);
+  std::size_t corners = 0, off = 0;
+  double worst = 1.0;
+  for (std::size_t t = 0; t < decoded.size(); ++t) {
+    EXPECT_EQ(decoded[t].first, expected[t].first) << what << ": triangle " << t;
+    for (int k = 0; k < 3; ++k, ++corners) {
+      const double dot = glm::dot(decoded[t].second[k], expected[t].second[k]);
+      worst = std::min(worst, dot);
+      off += dot < min_dot;
+    }
+  }
+  EXPECT_EQ(off, 0u) << what << ": corners whose normal is more than " << max_deg
+                     << " degrees from the source's; worst dot " << worst;
+  return corners;
+}
+
 TEST(DatasetRoundTrip, SmallHandMadeDataset) {
   ScratchDir scratch;
   const std::string dir = scratch / "small.tess";
@@ -105,10 +166,9 @@ TEST(DatasetRoundTrip, SmallHandMadeDataset) {
   const Mesh expected = test::boxMesh(Box3{{2.5, 1, 1}, {3.5, 3, 3}});
   EXPECT_EQ(canonicalTriangles(worldPositions(g, h.nodes[2].origin), g.indices, h.nodes[2].box),
             canonicalTriangles(expected.positions, expected.indices, h.nodes[2].box));
-  for (std::uint32_t n : g.normals) {
-    const glm::vec3 v = unpackNormal2101010(n);
-    EXPECT_NEAR(std::abs(v.x) + std::abs(v.y) + std::abs(v.z), 1.0f, 0.01f);  // axis-aligned faces
-  }
+  // The box's face normals, corner by corner: 8-bit octahedral, then 10-bit
+  // GL packing, is exact for the axes to well under a degree.
+  EXPECT_EQ(expectNormalsOfTheirCorners(g, h.nodes[2].origin, h.nodes[2].box, expected, 1.0, "node 2"), 36u);
 }
 
 TEST(DatasetRoundTrip, PlantInPreservedOrderStaysWithinTheQuantizationBound) {
@@ -131,6 +191,8 @@ TEST(DatasetRoundTrip, PlantInPreservedOrderStaysWithinTheQuantizationBound) {
     NodeGeometry g;
     ASSERT_TRUE(reader.loadLevel(static_cast<std::uint32_t>(1 + c), 0, g, error)) << error;
     ASSERT_EQ(g.vertexCount(), in.vertexCount());
+    ASSERT_EQ(g.normals.size(), in.vertexCount()) << "child " << c;
+    ASSERT_EQ(g.colors.size(), in.vertexCount()) << "child " << c;
     // Same triangles in the same order; the index codec may rotate a
     // triangle's corners, keeping its winding.
     ASSERT_EQ(g.indices.size(), in.indices.size());
@@ -184,6 +246,10 @@ TEST(DatasetRoundTrip, PlantOptimizedKeepsEveryTriangle) {
       EXPECT_EQ(canonicalTriangles(worldPositions(g, n.origin), g.indices, n.box),
                 canonicalTriangles(scene.children[c].positions, scene.children[c].indices, n.box))
           << "child " << c << (compress ? " compressed" : "");
+      // Reordered vertices keep their normals: 8-bit octahedral under 2
+      // degrees, 16-bit under 0.5 (then 10-bit GL packing, about 0.2).
+      expectNormalsOfTheirCorners(g, n.origin, n.box, scene.children[c], compress ? 0.5 : 2.0,
+                                  "child " + std::to_string(c) + (compress ? " compressed" : ""));
     }
   }
 }
