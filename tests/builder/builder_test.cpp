@@ -1,7 +1,8 @@
 // The builder end to end on small generated inputs, read back with the
-// untrusted DatasetReader; builds cancelled on the way; and real
-// tessera-build runs: one stopped by SIGINT, one whose peak RSS is read
-// from the child's rusage.
+// untrusted DatasetReader: positions, normals and colours of every triangle,
+// and normals computed for mesh files without them; builds cancelled on the
+// way; and real tessera-build runs: one stopped by SIGINT, one whose peak RSS
+// is read from the child's rusage.
 #include <gtest/gtest.h>
 
 #include <fcntl.h>
@@ -10,15 +11,21 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <atomic>
+#include <cmath>
 #include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <memory>
 #include <string>
 #include <vector>
 
+#include <glm/geometric.hpp>
+
 #include "common/dataset/dataset_reader.h"
+#include "common/dataset/payload_codec.h"
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
 #include "preprocess/plant_generator.h"
@@ -74,21 +81,81 @@ pid_t startTool(const std::vector<std::string>& args, const std::string& log = {
 
 using Tri = std::array<glm::dvec3, 3>;
 
-// Corner-set equality within `tol` per axis (the codec may rotate corners).
+// Equality within `tol` per axis up to a rotation of the corners (the codec
+// may rotate them), winding kept: a triangle and its back-to-back twin (the
+// plant's thin walls have both) do not match.
 bool sameTriangle(const Tri& a, const Tri& b, double tol) {
   const auto near = [&](const glm::dvec3& p, const glm::dvec3& q) {
     return std::abs(p.x - q.x) <= tol && std::abs(p.y - q.y) <= tol && std::abs(p.z - q.z) <= tol;
   };
-  for (const glm::dvec3& p : a) {
-    if (!near(p, b[0]) && !near(p, b[1]) && !near(p, b[2])) return false;
+  for (int r = 0; r < 3; ++r) {
+    if (near(a[0], b[r]) && near(a[1], b[(r + 1) % 3]) && near(a[2], b[(r + 2) % 3])) return true;
   }
-  for (const glm::dvec3& p : b) {
-    if (!near(p, a[0]) && !near(p, a[1]) && !near(p, a[2])) return false;
-  }
-  return true;
+  return false;
 }
 
 glm::dvec3 centroid(const Tri& t) { return (t[0] + t[1] + t[2]) / 3.0; }
+
+// A triangle with its corners' normals and colours (those it has).
+struct Face {
+  Tri p;
+  std::array<glm::vec3, 3> n{};
+  std::array<Rgba8, 3> c{};
+};
+
+// Attributes of the corners of `stored` that differ from those of the same
+// corners (by position, within `tol`) of `input`: a normal more than
+// `max_deg` off (a dot product: another axis or a flipped normal fails), a
+// colour not equal. Adds to the counts.
+void compareCorners(const Face& input, const Face& stored, double tol, double max_deg, bool colors,
+                    std::size_t& normals_off, std::size_t& colors_off) {
+  const double min_dot = std::cos(max_deg * 3.14159265358979 / 180.0);
+  const auto near = [&](const glm::dvec3& a, const glm::dvec3& b) {
+    return std::abs(a.x - b.x) <= tol && std::abs(a.y - b.y) <= tol && std::abs(a.z - b.z) <= tol;
+  };
+  for (int k = 0; k < 3; ++k) {
+    int m = 0;
+    while (m < 3 && !near(stored.p[m], input.p[k])) ++m;
+    if (m == 3) {
+      ++normals_off, ++colors_off;
+      continue;
+    }
+    // A zero (missing) normal is off too: it would be NaN after normalize.
+    const bool zero = glm::dot(stored.n[m], stored.n[m]) == 0.0f;
+    normals_off += zero || !(glm::dot(glm::normalize(stored.n[m]), glm::normalize(input.n[k])) >= min_dot);
+    const Rgba8 a = stored.c[m], b = input.c[k];
+    colors_off += colors && (a.r != b.r || a.g != b.g || a.b != b.b || a.a != b.a);
+  }
+}
+
+// The triangles of every leaf's level 0 of dataset `dir`, in world metres,
+// with their decoded normals and colours; `tol` receives the largest
+// quantization step of those leaves (plus float offsets).
+std::vector<Face> finestFaces(const dataset::DatasetReader& reader, double& tol) {
+  const dataset::Hierarchy& h = reader.hierarchy();
+  std::vector<Face> faces;
+  std::string error;
+  tol = 0.0;
+  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
+    const dataset::NodeRecord& r = h.nodes[n];
+    if (r.child_count != 0 || r.level_count == 0) continue;
+    const glm::dvec3 ext = r.box.max - r.box.min;
+    tol = std::max(tol, std::max({ext.x, ext.y, ext.z}) / 65535.0 + 1e-5);
+    dataset::NodeGeometry g;
+    EXPECT_TRUE(reader.loadLevel(n, 0, g, error)) << error;
+    for (std::size_t t = 0; t < g.triangleCount(); ++t) {
+      Face f;
+      for (int c = 0; c < 3; ++c) {
+        const std::uint32_t v = g.indices[3 * t + c];
+        f.p[c] = r.origin + glm::dvec3(g.positions[v]);
+        if (v < g.normals.size()) f.n[c] = dataset::unpackNormal2101010(g.normals[v]);
+        if (v < g.colors.size()) f.c[c] = g.colors[v];
+      }
+      faces.push_back(f);
+    }
+  }
+  return faces;
+}
 
 // Every file of dataset `a` has the same bytes in `b`; returns the count.
 std::size_t expectSameDataset(const fs::path& a, const fs::path& b) {
@@ -102,13 +169,23 @@ std::size_t expectSameDataset(const fs::path& a, const fs::path& b) {
   return files;
 }
 
-TEST(Builder, EveryInputTriangleIsInTheFinestLevelsAndBoxesHoldTheirGeometry) {
+// Every input triangle is in level 0 of exactly one leaf, with its corners'
+// normals (8-bit octahedral: within 2 degrees) and colours (exact), and
+// every level's vertices lie in their node's box.
+TEST(Builder, EveryInputTriangleIsInTheFinestLevelsWithItsNormalsAndColours) {
   TempDir dir;
   const Mesh mesh = smallPlant();
-  std::vector<Tri> input;
+  ASSERT_TRUE(mesh.hasNormals() && mesh.hasColors());
+  std::vector<Face> input;
   for (std::size_t t = 0; t < mesh.triangleCount(); ++t) {
-    input.push_back({mesh.positions[mesh.indices[3 * t]], mesh.positions[mesh.indices[3 * t + 1]],
-                     mesh.positions[mesh.indices[3 * t + 2]]});
+    Face f;
+    for (int c = 0; c < 3; ++c) {
+      const std::uint32_t v = mesh.indices[3 * t + c];
+      f.p[c] = mesh.positions[v];
+      f.n[c] = mesh.normals[v];
+      f.c[c] = mesh.colors[v];
+    }
+    input.push_back(f);
   }
   MeshTriangleSource source(mesh, "small plant");
   BuildSummary s;
@@ -123,8 +200,8 @@ TEST(Builder, EveryInputTriangleIsInTheFinestLevelsAndBoxesHoldTheirGeometry) {
   ASSERT_TRUE(reader.open((dir.path / "d.tess").string(), error)) << error;  // validates monotonic errors too
   const dataset::Hierarchy& h = reader.hierarchy();
   EXPECT_EQ(h.total_triangles, input.size());
-  std::vector<Tri> finest;
-  double tol = 0;
+  EXPECT_TRUE(h.hasNormals());
+  EXPECT_TRUE(h.hasColors());
   for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
     const dataset::NodeRecord& r = h.nodes[n];
     const glm::dvec3 ext = r.box.max - r.box.min;
@@ -138,19 +215,13 @@ TEST(Builder, EveryInputTriangleIsInTheFinestLevelsAndBoxesHoldTheirGeometry) {
       }
       dataset::NodeGeometry g;
       ASSERT_TRUE(reader.loadLevel(n, l, g, error)) << error;
+      EXPECT_EQ(g.normals.size(), g.vertexCount()) << "node " << n << " level " << l;
+      EXPECT_EQ(g.colors.size(), g.vertexCount()) << "node " << n << " level " << l;
       for (const glm::vec3& p : g.positions) {
         const glm::dvec3 w = r.origin + glm::dvec3(p);
         for (int a = 0; a < 3; ++a) {
           EXPECT_GE(w[a], r.box.min[a] - q) << "node " << n << " level " << l;
           EXPECT_LE(w[a], r.box.max[a] + q) << "node " << n << " level " << l;
-        }
-      }
-      if (l == 0 && r.child_count == 0) {
-        tol = std::max(tol, q);
-        for (std::size_t t = 0; t < g.triangleCount(); ++t) {
-          Tri tri;
-          for (int c = 0; c < 3; ++c) tri[c] = r.origin + glm::dvec3(g.positions[g.indices[3 * t + c]]);
-          finest.push_back(tri);
         }
       }
     }
@@ -161,27 +232,160 @@ TEST(Builder, EveryInputTriangleIsInTheFinestLevelsAndBoxesHoldTheirGeometry) {
       }
     }
   }
+  double tol = 0;
+  std::vector<Face> finest = finestFaces(reader, tol);
   ASSERT_EQ(finest.size(), input.size());
   // Match as a multiset: both sorted by centroid x, candidates within the tolerance.
-  const auto by_x = [](const Tri& a, const Tri& b) { return centroid(a).x < centroid(b).x; };
+  const auto by_x = [](const Face& a, const Face& b) { return centroid(a.p).x < centroid(b.p).x; };
   std::sort(input.begin(), input.end(), by_x);
   std::sort(finest.begin(), finest.end(), by_x);
   std::vector<bool> used(finest.size(), false);
-  std::size_t missing = 0;
+  std::size_t missing = 0, normals_off = 0, colors_off = 0;
   std::size_t lo = 0;
-  for (const Tri& t : input) {
-    const double cx = centroid(t).x;
-    while (lo < finest.size() && centroid(finest[lo]).x < cx - 2 * tol) ++lo;
+  for (const Face& t : input) {
+    const double cx = centroid(t.p).x;
+    while (lo < finest.size() && centroid(finest[lo].p).x < cx - 2 * tol) ++lo;
     bool found = false;
-    for (std::size_t i = lo; i < finest.size() && centroid(finest[i]).x <= cx + 2 * tol; ++i) {
-      if (!used[i] && sameTriangle(t, finest[i], tol)) {
+    for (std::size_t i = lo; i < finest.size() && centroid(finest[i].p).x <= cx + 2 * tol; ++i) {
+      if (!used[i] && sameTriangle(t.p, finest[i].p, tol)) {
         used[i] = found = true;
+        compareCorners(t, finest[i], tol, 2.0, true, normals_off, colors_off);
         break;
       }
     }
     if (!found) ++missing;
   }
   EXPECT_EQ(missing, 0u) << "tolerance " << tol << " m";
+  EXPECT_EQ(normals_off, 0u) << "corners whose stored normal is more than 2 degrees from the input's";
+  EXPECT_EQ(colors_off, 0u) << "corners whose stored colour is not the input's";
+}
+
+// Mesh files without normals, read by the builder's file sources (what
+// tessera-build reads), are stored with normals computed from their
+// geometry: a box of 8 shared corners keeps its faces flat (its edges are
+// 90 degrees, beyond any crease angle), so every corner of a face has that
+// face's normal; a sphere of 12 rings of 24 quads (15 degrees between
+// neighbouring faces) is smooth, so every vertex has its outward radial
+// direction to within 5 degrees (area-weighted normals are up to 2.6
+// degrees off it, angle-weighted 0.6, 8-bit octahedral storage adds under
+// 2; a face's own normal is up to 10.5 degrees off, so faceted normals
+// fail). The sphere is an ascii PLY with vertex colours, which are kept.
+// Small leaves, so that the sphere's vertices on leaf borders count too.
+TEST(Builder, MeshFilesWithoutNormalsAreStoredWithNormalsFromTheirGeometry) {
+  TempDir dir;
+  const std::string box = (dir.path / "box.obj").string();
+  {
+    std::ofstream f(box);
+    f << "v 1 2 3\nv 3 2 3\nv 3 5 3\nv 1 5 3\nv 1 2 4\nv 3 2 4\nv 3 5 4\nv 1 5 4\n"
+         "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 3 4 8 7\nf 2 3 7 6\nf 1 5 8 4\n";
+  }
+  const glm::dvec3 center{-4.0, 6.0, 1.5};
+  const double radius = 2.0;
+  const int rings = 12, around = 24;
+  std::vector<glm::dvec3> sphere_positions;
+  std::vector<Rgba8> sphere_colors;
+  const std::string sphere = (dir.path / "sphere.ply").string();
+  {
+    sphere_positions.push_back(center + glm::dvec3(0, 0, -radius));
+    for (int k = 1; k < rings; ++k) {
+      const double lat = -3.14159265358979 / 2 + 3.14159265358979 * k / rings;
+      for (int i = 0; i < around; ++i) {
+        const double lon = 2 * 3.14159265358979 * i / around;
+        sphere_positions.push_back(
+            center + radius * glm::dvec3(std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)));
+      }
+    }
+    sphere_positions.push_back(center + glm::dvec3(0, 0, radius));
+    for (std::size_t v = 0; v < sphere_positions.size(); ++v) {
+      sphere_colors.push_back({static_cast<std::uint8_t>(v % 256), static_cast<std::uint8_t>(255 - v % 256),
+                               static_cast<std::uint8_t>(7 * v % 256), 255});
+    }
+    std::vector<std::array<int, 3>> faces;
+    const int top = static_cast<int>(sphere_positions.size()) - 1;
+    const auto ring = [&](int k, int i) { return 1 + (k - 1) * around + (i % around); };  // k in 1..rings-1
+    for (int i = 0; i < around; ++i) {
+      faces.push_back({0, ring(1, i + 1), ring(1, i)});
+      faces.push_back({top, ring(rings - 1, i), ring(rings - 1, i + 1)});
+      for (int k = 1; k + 1 < rings; ++k) {
+        faces.push_back({ring(k, i), ring(k, i + 1), ring(k + 1, i + 1)});
+        faces.push_back({ring(k, i), ring(k + 1, i + 1), ring(k + 1, i)});
+      }
+    }
+    std::ofstream f(sphere);
+    f << "ply\nformat ascii 1.0\nelement vertex " << sphere_positions.size()
+      << "\nproperty double x\nproperty double y\nproperty double z\nproperty uchar red\nproperty uchar green\n"
+         "property uchar blue\nelement face "
+      << faces.size() << "\nproperty list uchar int vertex_indices\nend_header\n";
+    f.precision(17);
+    for (std::size_t v = 0; v < sphere_positions.size(); ++v) {
+      const glm::dvec3& p = sphere_positions[v];
+      f << p.x << " " << p.y << " " << p.z << " " << int(sphere_colors[v].r) << " " << int(sphere_colors[v].g) << " "
+        << int(sphere_colors[v].b) << "\n";
+    }
+    for (const auto& t : faces) f << "3 " << t[0] << " " << t[1] << " " << t[2] << "\n";
+  }
+
+  const double min_dot_box = std::cos(2.0 * 3.14159265358979 / 180.0);
+  const double min_dot_sphere = std::cos(5.0 * 3.14159265358979 / 180.0);
+  for (const std::string& path : {box, sphere}) {
+    SCOPED_TRACE(path);
+    const bool is_box = path == box;
+    const fs::path out = dir.path / (is_box ? "box.tess" : "sphere.tess");
+    std::unique_ptr<TriangleSource> source = openBuilderInput(path);
+    BuildOptions o = smallOptions(out);
+    o.max_triangles_per_leaf = 64;
+    o.visibility = false;
+    BuildSummary s;
+    std::string error;
+    ASSERT_TRUE(buildDataset(*source, o, s, error)) << error;
+    dataset::DatasetReader reader;
+    ASSERT_TRUE(reader.open(out.string(), error)) << error;
+    EXPECT_TRUE(reader.hierarchy().hasNormals()) << "no normals stored: the dataset draws unlit";
+    EXPECT_EQ(reader.hierarchy().hasColors(), !is_box);
+    double tol = 0;
+    const std::vector<Face> faces = finestFaces(reader, tol);
+    EXPECT_EQ(faces.size(), is_box ? 12u : 2u * around * (rings - 1));
+    if (!is_box) {
+      EXPECT_GT(s.leaves, 4u);
+    }
+    std::size_t normals_off = 0, colors_off = 0, unmatched = 0;
+    double worst = 1.0;
+    for (const Face& f : faces) {
+      for (int c = 0; c < 3; ++c) {
+        glm::dvec3 expected;
+        if (is_box) {  // the face the triangle lies in: the axis on which its corners agree
+          const glm::dvec3 hi{3, 5, 4};  // the box spans (1, 2, 3) to hi
+          for (int a = 0; a < 3; ++a) {
+            if (std::abs(f.p[0][a] - f.p[1][a]) <= tol && std::abs(f.p[0][a] - f.p[2][a]) <= tol) {
+              expected = glm::dvec3(0.0);
+              expected[a] = std::abs(f.p[0][a] - hi[a]) <= tol ? 1.0 : -1.0;
+            }
+          }
+        } else {
+          expected = glm::normalize(f.p[c] - center);
+          std::size_t nearest = 0;
+          for (std::size_t v = 1; v < sphere_positions.size(); ++v) {
+            if (glm::length(sphere_positions[v] - f.p[c]) < glm::length(sphere_positions[nearest] - f.p[c])) nearest = v;
+          }
+          if (glm::length(sphere_positions[nearest] - f.p[c]) > 2 * tol) {
+            ++unmatched;
+          } else {
+            const Rgba8 want = sphere_colors[nearest], got = f.c[c];
+            colors_off += want.r != got.r || want.g != got.g || want.b != got.b;
+          }
+        }
+        const glm::vec3 n = f.n[c];
+        const double dot = glm::dot(n, n) > 0.0f ? glm::dot(glm::dvec3(glm::normalize(n)), expected) : -2.0;
+        worst = std::min(worst, dot);
+        normals_off += dot < (is_box ? min_dot_box : min_dot_sphere);
+      }
+    }
+    EXPECT_EQ(normals_off, 0u) << "of " << 3 * faces.size() << " corners have a normal more than "
+                               << (is_box ? 2 : 5) << " degrees from the " << (is_box ? "face's" : "radial direction")
+                               << "; worst dot " << worst;
+    EXPECT_EQ(unmatched, 0u);
+    EXPECT_EQ(colors_off, 0u);
+  }
 }
 
 TEST(Builder, InnerNodesCarryCoarserHlodLevels) {
