@@ -6,10 +6,11 @@ gtest_discover_tests(server_chunker_tests PROPERTIES LABELS "render" DISCOVERY_T
 
 # Headless rendering through EGL surfaceless (llvmpipe here); each test skips
 # when no OpenGL 4.5 core context can be made. Set TESSERA_TEST_DUMP=1 to
-# write the stitching images into the working directory.
+# write the stitching images into the working directory. The builder is
+# linked for the one test that draws a mesh file through a dataset.
 add_executable(server_render_tests scene_renderer_test.cpp)
 target_link_libraries(server_render_tests PRIVATE
-  tessera_render tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
+  tessera_render tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(server_render_tests PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)
 
 if(TESSERA_WITH_GLFW)

@@ -1,5 +1,6 @@
 // Headless rendering (EGL surfaceless, llvmpipe) of small hand-made meshes:
-// colours and background, chunk culling, reversed-Z depth precision,
+// colours and background, the headlight on a mesh without normals (in memory
+// and through a dataset), chunk culling, reversed-Z depth precision,
 // relative-to-eye precision far from the origin, and stitching of a 2x2
 // wall's tiles against one whole-wall render (invariant 1).
 // Each test skips (GTEST_SKIP) when no OpenGL 4.5 core context can be made.
@@ -10,16 +11,22 @@
 #include <memory>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "common/camera.h"
 #include "common/image.h"
 #include "common/image_io.h"
+#include "common/dataset/dataset_reader.h"
 #include "common/wall.h"
+#include "preprocess/builder/dataset_builder.h"
+#include "preprocess/builder/mesh_triangle_source.h"
 #include "server/render/back_faces.h"
+#include "server/render/node_renderer.h"
 #include "server/render/platform.h"
 #include "server/render/scene_renderer.h"
+#include "tests/common/test_dir.h"
 #include "tests/server/render_test_util.h"
 
 namespace tessera {
@@ -101,16 +108,127 @@ TEST_F(SceneRendererTest, RowsRunTopToBottom) {
   EXPECT_LT(bottom.r, 20);
 }
 
-TEST_F(SceneRendererTest, MeshWithoutNormalsOrColoursIsLitGrey) {
+// The headlight of gl_common.cpp's vertex shader for the default grey
+// (gl::kDefaultColor, 180): 180 * (0.25 + 0.75 * Lambert), Lambert =
+// |n . (eye - p)| / (|n| |eye - p|) in camera space, and 1 for a zero normal
+// (as if the vertex faced the eye).
+double headlightGrey(const glm::dvec3& normal, const glm::dvec3& position_cam) {
+  const double n2 = glm::dot(normal, normal);
+  const double lambert =
+      n2 > 0.0 ? std::abs(glm::dot(normal, -position_cam)) / std::sqrt(n2 * glm::dot(position_cam, position_cam))
+               : 1.0;
+  return 180.0 * (0.25 + 0.75 * lambert);
+}
+
+// A square 10 cm wide 5 m down -Z, tilted 60 degrees about the x axis
+// (normal (0, -sin 60, cos 60)): seen with a 1-degree field of view (the
+// square crosses the whole image, about 18 of 32 rows), so every vertex is
+// within 0.3 degrees of the view axis and its Lambert is cos 60 = 0.5 to
+// within 0.005. Positions only: no normals, no colours.
+constexpr double kTiltRad = 60.0 * kPi / 180.0;
+Mesh tiltedSquareWithoutNormals() {
   Mesh mesh;
-  addQuadZ(mesh, {0.0, 0.0, -5.0}, 0.3, 0.3, {});
-  mesh.normals.clear();
-  mesh.colors.clear();
+  const glm::dvec3 center{0.0, 0.0, -5.0};
+  const double corners[4][2] = {{-0.05, -0.05}, {0.05, -0.05}, {0.05, 0.05}, {-0.05, 0.05}};
+  for (const auto& [x, y] : corners) {
+    mesh.positions.push_back(center + glm::dvec3(x, y * std::cos(kTiltRad), y * std::sin(kTiltRad)));
+  }
+  mesh.indices = {0, 1, 2, 0, 2, 3};
+  return mesh;
+}
+
+// What the headlight gives the square's vertices with its plane's normal:
+// the smallest and the largest grey (a pixel inside interpolates them).
+std::pair<double, double> tiltedSquareGreys(const Mesh& square) {
+  const glm::dvec3 normal{0.0, -std::sin(kTiltRad), std::cos(kTiltRad)};
+  double lo = 255.0, hi = 0.0;
+  for (const glm::dvec3& p : square.positions) {  // the eye is at the origin
+    lo = std::min(lo, headlightGrey(normal, p));
+    hi = std::max(hi, headlightGrey(normal, p));
+  }
+  return {lo, hi};
+}
+
+::testing::AssertionResult greyWithin(const Rgb& got, double lo, double hi) {
+  if (got.r == got.g && got.g == got.b && got.r >= lo && got.r <= hi) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << "pixel (" << got.r << "," << got.g << "," << got.b
+                                       << ") is not a grey in [" << lo << ", " << hi << "]";
+}
+
+// A mesh without normals is lit from its geometry (the renderer computes the
+// plane's normal), and without colours it is grey: tilted 60 degrees, the
+// headlight gives 180 * (0.25 + 0.75 * 0.5) = 112.5. Drawn unlit (a zero
+// normal, Lambert 1) it would be 180; facing the eye it would be 180 too,
+// which is why the square is tilted.
+TEST_F(SceneRendererTest, MeshWithoutNormalsOrColoursIsLitGrey) {
+  const Mesh mesh = tiltedSquareWithoutNormals();
+  const auto [lo, hi] = tiltedSquareGreys(mesh);
+  ASSERT_LT(hi, 115.0);  // the expected value is far from unlit (180)
+  ASSERT_GT(lo, 110.0);
   auto renderer = makeRenderer(32, 32);
   renderer->setMesh(mesh);
-  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 10.0);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 1.0);
   renderer->draw(camera, symmetricFrustum(camera, 1.0));
-  EXPECT_TRUE(near(pixel(renderer->readback(), 16, 16), 180, 180, 180));
+  const RgbImage image = renderer->readback();
+  // One step of rounding and the 10-bit normal packing on either side.
+  EXPECT_TRUE(greyWithin(pixel(image, 16, 16), std::floor(lo) - 1, std::ceil(hi) + 1));
+  EXPECT_TRUE(greyWithin(pixel(image, 16, 10), std::floor(lo) - 1, std::ceil(hi) + 1));
+  EXPECT_TRUE(isSky(pixel(image, 16, 0)));  // the square is about 18 rows tall
+  EXPECT_TRUE(isSky(pixel(image, 16, 31)));
+}
+
+// The same square written as an OBJ file without normals, built into a
+// dataset by the builder's file source (what tessera-build reads) and drawn
+// leaf by leaf at level 0 by the tile servers' NodeRenderer: the same grey.
+// The dataset stores normals as 8-bit octahedral (under 2 degrees off), so
+// one step more either side. A dataset whose normals were dropped draws
+// every vertex unlit (180): that was the out-of-core path's flat silhouette.
+TEST_F(SceneRendererTest, DatasetOfAMeshWithoutNormalsIsLitGreyToo) {
+  test::TestDir dir("tessera_scene_renderer_test");
+  const Mesh mesh = tiltedSquareWithoutNormals();
+  const std::string obj = (dir.path / "square.obj").string();
+  {
+    std::FILE* f = std::fopen(obj.c_str(), "w");
+    ASSERT_NE(f, nullptr) << obj;
+    for (const glm::dvec3& p : mesh.positions) std::fprintf(f, "v %.9f %.9f %.9f\n", p.x, p.y, p.z);
+    std::fprintf(f, "f 1 2 3\nf 1 3 4\n");
+    std::fclose(f);
+  }
+  builder::BuildOptions options;
+  options.output_dir = (dir.path / "square.tess").string();
+  options.memory_bytes = 512u << 20;
+  options.threads = 1;
+  options.visibility = false;
+  builder::BuildSummary summary;
+  std::string error;
+  {
+    std::unique_ptr<TriangleSource> source = builder::openBuilderInput(obj);
+    ASSERT_TRUE(builder::buildDataset(*source, options, summary, error)) << error;
+  }
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open(options.output_dir, error)) << error;
+  const dataset::Hierarchy& h = reader.hierarchy();
+  EXPECT_TRUE(h.hasNormals()) << "the dataset of a mesh without normals stores none: it draws unlit";
+
+  NodeRenderer renderer;
+  ASSERT_TRUE(renderer.init(32, 32, {16ull << 20, 0}, error)) << error;
+  std::vector<NodeKey> keys;
+  for (std::uint32_t i = 0; i < h.nodes.size(); ++i) {
+    if (h.nodes[i].child_count != 0 || h.nodes[i].level_count == 0) continue;
+    auto geometry = std::make_shared<dataset::NodeGeometry>();
+    ASSERT_TRUE(reader.loadLevel(i, 0, *geometry, error)) << error;
+    ASSERT_EQ(renderer.upload({i, 0}, h.nodes[i].origin, geometry), UploadResult::kQueued);
+    keys.push_back({i, 0});
+  }
+  renderer.pumpUploads(0);
+  const Camera camera = cameraLookingDownZ({0.0, 0.0, 0.0}, 0.1, 100.0, 1.0);
+  renderer.beginFrame(camera, symmetricFrustum(camera, 1.0));
+  EXPECT_EQ(renderer.draw(keys).triangles, 2u);
+  const RgbImage image = renderer.readback();
+  const auto [lo, hi] = tiltedSquareGreys(mesh);
+  EXPECT_TRUE(greyWithin(pixel(image, 16, 16), std::floor(lo) - 2, std::ceil(hi) + 2));
+  EXPECT_TRUE(greyWithin(pixel(image, 16, 10), std::floor(lo) - 2, std::ceil(hi) + 2));
+  EXPECT_TRUE(isSky(pixel(image, 16, 0)));
 }
 
 TEST_F(SceneRendererTest, EmptySceneIsSkyAndMeshesCanBeReplacedAndResized) {
