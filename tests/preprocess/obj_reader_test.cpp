@@ -1,6 +1,8 @@
 // OBJ reader: every corner form, relative indices, polygons, colours, the
-// normal policy, what is dropped and counted, and the refusals with their
-// messages (file, line, text found).
+// normal policy (and the direction of computed normals: a flat quad's plane
+// normal, outward on a closed sphere), what is dropped and counted, and the
+// refusals with their messages (file, line, text found).
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -22,6 +24,15 @@ const char* const kSquare =
     "v 1 1 0\n"
     "v 0 1 0\n";
 
+// The unit normal of triangle t, by its winding (counter-clockwise seen from
+// the side it points to).
+glm::dvec3 faceNormal(const Mesh& mesh, std::size_t t) {
+  const glm::dvec3& a = mesh.positions[mesh.indices[3 * t]];
+  const glm::dvec3& b = mesh.positions[mesh.indices[3 * t + 1]];
+  const glm::dvec3& c = mesh.positions[mesh.indices[3 * t + 2]];
+  return glm::normalize(glm::cross(b - a, c - a));
+}
+
 TEST(ObjReader, ReadsAllCornerForms) {
   TempDir dir;
   const std::string path = dir.write("forms.obj", std::string(kSquare) +
@@ -40,8 +51,23 @@ TEST(ObjReader, ReadsAllCornerForms) {
   const std::vector<std::uint32_t> expected = {0, 1, 2, 0, 2, 3, 0, 1, 4, 1, 2, 4};
   EXPECT_EQ(mesh.indices, expected);
   // Corners without a normal make the file normals unusable: computed instead.
+  // Every corner's normal is on the side its triangle faces (a flipped or
+  // arbitrary one is not), and the corner (0, 1, 0), in the z = 0 square's
+  // triangle only, has the square's normal +Z.
   ASSERT_TRUE(mesh.hasNormals());
   for (const glm::vec3& n : mesh.normals) EXPECT_NEAR(glm::length(n), 1.0f, 1e-5f);
+  for (std::size_t t = 0; t < mesh.triangleCount(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = mesh.indices[3 * t + k];
+      EXPECT_GT(glm::dot(glm::dvec3(mesh.normals[v]), faceNormal(mesh, t)), 0.1) << "triangle " << t << " vertex " << v;
+    }
+  }
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    if (mesh.positions[v] != glm::dvec3(0, 1, 0)) continue;
+    EXPECT_NEAR(mesh.normals[v].x, 0.0f, 1e-6f);
+    EXPECT_NEAR(mesh.normals[v].y, 0.0f, 1e-6f);
+    EXPECT_NEAR(mesh.normals[v].z, 1.0f, 1e-6f);
+  }
   EXPECT_FALSE(mesh.hasColors());
   EXPECT_EQ(report.polygons_split, 0u);
   EXPECT_EQ(report.degenerate_dropped + report.bad_index_dropped + report.non_finite_dropped, 0u);
@@ -101,6 +127,78 @@ TEST(ObjReader, ConflictingNormalsAreRecomputed) {
   for (const glm::vec3& n : mesh.normals) {
     EXPECT_NEAR(n.z, 1.0f, 1e-6f);  // area-weighted face normals of the z = 0 square
   }
+}
+
+// A flat quad not aligned with any axis, in the plane with normal
+// (1, 2, 2) / 3, wound counter-clockwise seen from that side; its file
+// normals conflict, so they are computed: each is the plane's normal, not
+// its opposite or another axis.
+TEST(ObjReader, ComputedNormalsOfATiltedQuadAreItsPlaneNormal) {
+  TempDir dir;
+  const glm::dvec3 u = glm::normalize(glm::dvec3(2, -1, 0));  // two directions in the plane
+  const glm::dvec3 w = glm::cross(glm::dvec3(1, 2, 2) / 3.0, u);
+  const glm::dvec3 o{5, -3, 2};
+  std::string text;
+  for (const glm::dvec3& p : {o, o + 2.0 * u, o + 2.0 * u + w, o + w}) {
+    text += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
+  }
+  text += "vn 1 0 0\nvn 0 1 0\nf 1//1 2//1 3//1\nf 1//2 3//1 4//1\n";
+  const Mesh mesh = readObj(dir.write("tilted.obj", text));
+  ASSERT_TRUE(mesh.hasNormals());
+  for (const glm::vec3& n : mesh.normals) {
+    EXPECT_GT(glm::dot(glm::dvec3(n), glm::dvec3(1, 2, 2) / 3.0), 1.0 - 1e-5) << n.x << " " << n.y << " " << n.z;
+  }
+}
+
+// A closed sphere (12 rings of 24 quads, 15 degrees between neighbouring
+// faces, wound counter-clockwise seen from outside) whose file normals are
+// unusable (one face names one, the others none): the computed normals are
+// smooth and point outward, each within 3 degrees of its vertex's radial
+// direction (area-weighted normals are up to 2.6 degrees off it,
+// angle-weighted 0.6; a face's own normal up to 10.5, a flipped one 180).
+TEST(ObjReader, ComputedNormalsOfAClosedSpherePointOutward) {
+  TempDir dir;
+  const glm::dvec3 center{0.5, -2.0, 7.0};
+  const double radius = 3.0, pi = 3.14159265358979;
+  const int rings = 12, around = 24;
+  std::string text;
+  const auto vertex = [&](const glm::dvec3& p) {
+    text += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
+  };
+  vertex(center - glm::dvec3(0, 0, radius));
+  for (int k = 1; k < rings; ++k) {
+    const double lat = -pi / 2 + pi * k / rings;
+    for (int i = 0; i < around; ++i) {
+      const double lon = 2 * pi * i / around;
+      vertex(center + radius * glm::dvec3(std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)));
+    }
+  }
+  vertex(center + glm::dvec3(0, 0, radius));
+  text += "vn 0 0 1\n";
+  const int top = 2 + (rings - 1) * around;  // OBJ numbers from 1
+  const auto ring = [&](int k, int i) { return std::to_string(2 + (k - 1) * around + i % around); };
+  const auto face = [&](const std::string& a, const std::string& b, const std::string& c) {
+    text += "f " + a + " " + b + " " + c + "\n";
+  };
+  text += "f 1//1 " + ring(1, 1) + "//1 " + ring(1, 0) + "//1\n";
+  for (int i = 0; i < around; ++i) {
+    if (i > 0) face("1", ring(1, i + 1), ring(1, i));
+    face(std::to_string(top), ring(rings - 1, i), ring(rings - 1, i + 1));
+    for (int k = 1; k + 1 < rings; ++k) {
+      face(ring(k, i), ring(k, i + 1), ring(k + 1, i + 1));
+      face(ring(k, i), ring(k + 1, i + 1), ring(k + 1, i));
+    }
+  }
+  const Mesh mesh = readObj(dir.write("sphere.obj", text));
+  ASSERT_EQ(mesh.triangleCount(), static_cast<std::size_t>(2 * around * (rings - 1)));
+  ASSERT_TRUE(mesh.hasNormals());
+  const double min_dot = std::cos(3.0 * pi / 180.0);
+  double worst = 1.0;
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    worst = std::min(worst, glm::dot(glm::dvec3(mesh.normals[v]), glm::normalize(mesh.positions[v] - center)));
+  }
+  EXPECT_GT(worst, min_dot) << "a normal is " << std::acos(std::min(worst, 1.0)) * 180.0 / pi
+                            << " degrees from its vertex's outward radial direction";
 }
 
 TEST(ObjReader, NoNormalsInFileLeavesNone) {
