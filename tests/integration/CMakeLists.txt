@@ -30,6 +30,9 @@ tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
 tessera_integration_test(ooc_revisit 4 test_ooc_revisit.py)
 tessera_integration_test(ooc_cones 4 test_ooc_cones.py)
 tessera_integration_test(ooc_late 4 test_ooc_late.py)
+# No MPI: tessera-render --mesh against --dataset for meshes written at test
+# time (normal_meshes.py) and the bunny of ../shared when present.
+tessera_integration_test(ooc_mesh_normals 2 test_mesh_normals.py)
 # Faults: a server rank that dies or hangs, a cut link, a stalled tile, a disk
 # that fills up or is read-only during a build.
 function(tessera_fault_test name ranks script)

@@ -1,7 +1,12 @@
 // Reader dispatch by extension, the report summary, and the real models in
-// ../shared/data/models (skipped when that directory is absent).
+// ../shared/data/models (skipped when that directory is absent; the
+// environment variable TESSERA_MODELS_DIR names another). These tests parse
+// the models; tests/integration/test_mesh_normals.py (CTest ooc_mesh_normals)
+// builds each of them into a dataset and draws it out of core and in memory
+// with the same camera, and compares the images.
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 
@@ -53,13 +58,20 @@ TEST(MeshReader, SummaryNamesEveryCount) {
 
 // ---- Real models ------------------------------------------------------------
 
-std::string modelPath(const char* name) { return std::string(TESSERA_MODELS_DIR) + "/" + name; }
+// TESSERA_MODELS_DIR from the environment, else ../shared/data/models
+// beside the checkout (a worktree elsewhere has none there).
+std::string modelsDir() {
+  const char* dir = std::getenv("TESSERA_MODELS_DIR");
+  return dir != nullptr && *dir != '\0' ? dir : TESSERA_MODELS_DIR;
+}
 
-#define SKIP_WITHOUT_MODELS()                                                   \
-  do {                                                                          \
-    if (!std::filesystem::is_directory(TESSERA_MODELS_DIR)) {                   \
-      GTEST_SKIP() << "../shared/data/models not found: real-model tests skipped"; \
-    }                                                                           \
+std::string modelPath(const char* name) { return modelsDir() + "/" + name; }
+
+#define SKIP_WITHOUT_MODELS()                                                          \
+  do {                                                                                 \
+    if (!std::filesystem::is_directory(modelsDir())) {                                 \
+      GTEST_SKIP() << modelsDir() << " not found: real-model tests skipped"; \
+    }                                                                                  \
   } while (0)
 
 void expectSane(const Mesh& mesh) {
