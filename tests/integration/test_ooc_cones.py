@@ -19,10 +19,20 @@ Checked, with the defaults (--cone-culling auto, --back-faces auto):
 - "beside" (frame 25, after the calm frames) equals the same reference, and
   the tiles' main passes drew fewer triangles than with --cone-culling off,
   which draws the same image (the right slope's leaves were left out);
+- "below" and "beside" equal the roof file drawn in memory as well
+  (tessera-render --mesh, both sides), not only another dataset render
+  (same decoder, same node renderer): the roof has no normals, and a
+  dataset that stores none draws it unlit, which the dataset reference
+  shares;
 - negative control: --cone-culling on (as for data known to be one-sided)
   leaves "below" empty, so the comparison can fail.
 The tolerance is test_ooc_conservative.py's against the dataset drawn whole:
-0.2% of pixels differing by a step or more, 0.02% by more than 0.05."""
+0.2% of pixels differing by a step or more, 0.02% by more than 0.05.
+Against the mesh drawn in memory it is test_mesh_normals.py's: 0.2% of
+pixels by more than 0.05 (the dataset's 16-bit positions and 8-bit normals
+move edges by a fraction of a pixel and shades by a step or two). Seen from
+below and beside, the headlight meets the slopes at 30 to 70 degrees from
+their normals, so lit and unlit differ over the whole roof."""
 
 import os
 import subprocess
@@ -85,6 +95,23 @@ def reference(k):
     return image
 
 
+def mesh_reference(k):
+    image = os.path.join(out, "mesh_reference_%d.png" % k)
+    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--mesh", obj, "--path", path, "--frame", str(k),
+           "--rate", "1", "--back-faces", "draw", "--output", image]
+    print("+ " + " ".join(cmd), flush=True)
+    check(subprocess.run(cmd).returncode == 0, "in-memory reference render of frame %d" % k)
+    return image
+
+
+def matches_mesh(d, k, what):
+    over = differing_pixels(os.path.join(d, "wall_seq%06d.png" % (k + 1)), mesh_reference(k))
+    big_share = over[0.05] / wall_pixels
+    print("%s, frame %d, against the mesh in memory: %.4f%% of pixels differ, %.4f%% by more than 0.05" %
+          (what, k, 100 * over[0.003] / wall_pixels, 100 * big_share))
+    return big_share <= 0.002
+
+
 def matches(d, k, what):
     over = differing_pixels(os.path.join(d, "wall_seq%06d.png" % (k + 1)), reference(k))
     any_share, big_share = over[0.003] / wall_pixels, over[0.05] / wall_pixels
@@ -100,6 +127,8 @@ check("normal-cone culling: over 24 frames" in auto_log, "and report after 24 fr
 for k, what in ((2, "below"), (frames - 1, "beside")):
     ok, _ = matches(auto_dir, k, "auto, " + what)
     check(ok, "%s (frame %d) equals the dataset drawn whole with both sides" % (what, k))
+    check(matches_mesh(auto_dir, k, "auto, " + what),
+          "%s (frame %d) equals the roof file drawn in memory with both sides (tessera-render --mesh)" % (what, k))
 
 off_dir, off_log, off_tris = run("off", "--cone-culling", "off")
 check("normal-cone culling off: as asked" in off_log, "--cone-culling off is reported")
