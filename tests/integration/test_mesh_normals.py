@@ -31,7 +31,11 @@ The share of differing pixels of each mesh is printed, with the control's.
 Tolerance: the builder quantizes positions to 16 bits of a node box and
 normals to 8-bit octahedral, so edges move by a fraction of a pixel and
 shades by a step or two; 0.2% of the pixels by more than 0.05 leaves room
-for the edge pixels that took the other surface."""
+for the edge pixels that took the other surface. Measured here: at most
+0.002% (2 pixels of the bunny), the controls 20-35%; a dataset built with
+another crease angle than the image in memory (5 or 180 degrees against
+the default 40) is outside it for the bunny, Spot, the STL sphere and, at
+180, the fandisk and the CAD part (0.3-12%)."""
 
 import json
 import os
