@@ -16,9 +16,9 @@
 #include <gtest/gtest.h>
 
 #include "common/camera.h"
+#include "common/dataset/dataset_reader.h"
 #include "common/image.h"
 #include "common/image_io.h"
-#include "common/dataset/dataset_reader.h"
 #include "common/wall.h"
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
