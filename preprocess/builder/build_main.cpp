@@ -84,6 +84,7 @@ class ConcatSource : public TriangleSource {
   std::string description() const override { return description_; }
   const char* progressUnit() const override { return index_ < specs_.size() ? current_->progressUnit() : "tri"; }
   std::string normalsNote() const override { return normals_note_; }
+  bool normalsComputed() const override { return computed_; }
   std::size_t inputIndex() const { return index_; }
   std::size_t inputCount() const { return specs_.size(); }
 
@@ -94,6 +95,7 @@ class ConcatSource : public TriangleSource {
   static std::string attributes(const TriangleSource& s) { return attributes(s.hasNormals(), s.hasColors()); }
   // One note per input whose normals say something, named when there are several.
   void noteNormals() {
+    computed_ = computed_ || current_->normalsComputed();
     const std::string note = current_->normalsNote();
     if (note.empty()) return;
     if (!normals_note_.empty()) normals_note_ += "; ";
@@ -111,6 +113,7 @@ class ConcatSource : public TriangleSource {
   VertexStoreOptions vertex_store_;
   NormalOptions normal_options_;
   std::string normals_note_;
+  bool computed_ = false;
   std::size_t index_ = 0;
   std::unique_ptr<TriangleSource> current_;
   bool normals_ = false, colors_ = false;
@@ -281,8 +284,8 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n", static_cast<double>(s.dataset_bytes) / (1 << 20),
               static_cast<double>(s.dataset_bytes) / static_cast<double>(std::max<std::uint64_t>(s.triangles_finest, 1)));
   std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
-  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker threads\n",
-              s.seconds, human(tin / s.seconds).c_str(), s.threads);
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker thread%s\n",
+              s.seconds, human(tin / s.seconds).c_str(), s.threads, s.threads == 1 ? "" : "s");
   std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s,
               1e6 * cpu_s / tin);
   std::printf("time by phase    read %.2f s, disk splits %.2f s (wall); CPU: in-memory splits %.2f s, leaves %.2f s, "
@@ -324,6 +327,9 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
     return 1;
   }
+  // Computed normals are computed again on every coarse level (the inputs
+  // opened so far tell; an add keeps the levels' own).
+  if (!add && source->normalsComputed()) for_builder.level_normals_crease_deg = normals.crease_angle_deg;
   builder::BuildSummary s;
   std::string error;
   const builder::ProgressFn report = [&](const char* phase, std::uint64_t done, std::uint64_t total) {
