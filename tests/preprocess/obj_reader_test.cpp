@@ -1,6 +1,9 @@
 // OBJ reader: every corner form, relative indices, polygons, colours, the
-// normal policy, what is dropped and counted, and the refusals with their
-// messages (file, line, text found).
+// normal policy (and the direction of the normals the crease rule then
+// gives: each face's own where faces meet at a crease, a flat quad's plane
+// normal, outward on a closed sphere), what is dropped and counted, and the
+// refusals with their messages (file, line, text found).
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -24,6 +27,15 @@ const char* const kSquare =
     "v 1 1 0\n"
     "v 0 1 0\n";
 
+// The unit normal of triangle t, by its winding (counter-clockwise seen from
+// the side it points to).
+glm::dvec3 faceNormal(const Mesh& mesh, std::size_t t) {
+  const glm::dvec3& a = mesh.positions[mesh.indices[3 * t]];
+  const glm::dvec3& b = mesh.positions[mesh.indices[3 * t + 1]];
+  const glm::dvec3& c = mesh.positions[mesh.indices[3 * t + 2]];
+  return glm::normalize(glm::cross(b - a, c - a));
+}
+
 TEST(ObjReader, ReadsAllCornerForms) {
   TempDir dir;
   const std::string path = dir.write("forms.obj", std::string(kSquare) +
@@ -43,10 +55,19 @@ TEST(ObjReader, ReadsAllCornerForms) {
   EXPECT_EQ(mesh.indices, expected);
   // Corners without a normal make the file normals unusable: none kept, and
   // the crease rule (what loadScene applies) gives the z = 0 square +z.
+  // Its faces meet the other two at 45 and 90 degrees, and those two meet at
+  // 90, all beyond the default crease angle: every corner has its own face's
+  // normal, on the side its winding faces (a flipped or arbitrary one fails).
   ASSERT_FALSE(mesh.hasNormals());
   Mesh lit = mesh;
   applyCreaseNormals(lit);
   for (std::size_t k = 0; k < 6; ++k) EXPECT_EQ(lit.normals[lit.indices[k]], glm::vec3(0, 0, 1)) << "corner " << k;
+  for (std::size_t t = 0; t < lit.triangleCount(); ++t) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t v = lit.indices[3 * t + k];
+      EXPECT_GT(glm::dot(glm::dvec3(lit.normals[v]), faceNormal(lit, t)), 1.0 - 1e-6) << "triangle " << t << " corner " << k;
+    }
+  }
   EXPECT_FALSE(mesh.hasColors());
   EXPECT_EQ(report.polygons_split, 0u);
   EXPECT_EQ(report.degenerate_dropped + report.bad_index_dropped + report.non_finite_dropped, 0u);
@@ -107,6 +128,83 @@ TEST(ObjReader, ConflictingNormalsAreLeftToTheCreaseRule) {
   for (const glm::vec3& n : mesh.normals) {
     EXPECT_EQ(n, glm::vec3(0, 0, 1));  // the faces of the z = 0 square
   }
+}
+
+// The normals a mesh read without them gets from the crease rule (what
+// loadScene applies) follow the file's winding: a flat quad not aligned with
+// any axis, in the plane with normal (1, 2, 2) / 3 and wound
+// counter-clockwise seen from that side, has that normal at every vertex,
+// not its opposite or another axis.
+TEST(ObjReader, NormalsOfATiltedQuadWithoutThemAreItsPlaneNormal) {
+  TempDir dir;
+  const glm::dvec3 u = glm::normalize(glm::dvec3(2, -1, 0));  // two directions in the plane
+  const glm::dvec3 w = glm::cross(glm::dvec3(1, 2, 2) / 3.0, u);
+  const glm::dvec3 o{5, -3, 2};
+  std::string text;
+  for (const glm::dvec3& p : {o, o + 2.0 * u, o + 2.0 * u + w, o + w}) {
+    text += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
+  }
+  text += "f 1 2 3\nf 1 3 4\n";
+  Mesh mesh = readObj(dir.write("tilted.obj", text));
+  ASSERT_FALSE(mesh.hasNormals());
+  applyCreaseNormals(mesh);
+  ASSERT_EQ(mesh.normals.size(), 4u);
+  for (const glm::vec3& n : mesh.normals) {
+    EXPECT_GT(glm::dot(glm::dvec3(n), glm::dvec3(1, 2, 2) / 3.0), 1.0 - 1e-5) << n.x << " " << n.y << " " << n.z;
+  }
+}
+
+// A closed sphere without normals (12 rings of 24 quads, 15 degrees between
+// neighbouring faces, wound counter-clockwise seen from outside): the crease
+// rule keeps it smooth (no vertex split) and its normals point outward, each
+// within 3 degrees of its vertex's radial direction (area- and
+// angle-weighted normals are up to 1.1 degrees off it, area-weighted 2.6; a
+// face's own normal up to 10.5, a flipped one 180).
+TEST(ObjReader, NormalsOfAClosedSphereWithoutThemPointOutward) {
+  TempDir dir;
+  const glm::dvec3 center{0.5, -2.0, 7.0};
+  const double radius = 3.0, pi = 3.14159265358979;
+  const int rings = 12, around = 24;
+  std::string text;
+  const auto vertex = [&](const glm::dvec3& p) {
+    text += "v " + std::to_string(p.x) + " " + std::to_string(p.y) + " " + std::to_string(p.z) + "\n";
+  };
+  vertex(center - glm::dvec3(0, 0, radius));
+  for (int k = 1; k < rings; ++k) {
+    const double lat = -pi / 2 + pi * k / rings;
+    for (int i = 0; i < around; ++i) {
+      const double lon = 2 * pi * i / around;
+      vertex(center + radius * glm::dvec3(std::cos(lat) * std::cos(lon), std::cos(lat) * std::sin(lon), std::sin(lat)));
+    }
+  }
+  vertex(center + glm::dvec3(0, 0, radius));
+  const int top = 2 + (rings - 1) * around;  // OBJ numbers from 1
+  const auto ring = [&](int k, int i) { return std::to_string(2 + (k - 1) * around + i % around); };
+  const auto face = [&](const std::string& a, const std::string& b, const std::string& c) {
+    text += "f " + a + " " + b + " " + c + "\n";
+  };
+  for (int i = 0; i < around; ++i) {
+    face("1", ring(1, i + 1), ring(1, i));
+    face(std::to_string(top), ring(rings - 1, i), ring(rings - 1, i + 1));
+    for (int k = 1; k + 1 < rings; ++k) {
+      face(ring(k, i), ring(k, i + 1), ring(k + 1, i + 1));
+      face(ring(k, i), ring(k + 1, i + 1), ring(k + 1, i));
+    }
+  }
+  Mesh mesh = readObj(dir.write("sphere.obj", text));
+  ASSERT_EQ(mesh.triangleCount(), static_cast<std::size_t>(2 * around * (rings - 1)));
+  ASSERT_FALSE(mesh.hasNormals());
+  const std::size_t vertices = mesh.vertexCount();
+  applyCreaseNormals(mesh);
+  EXPECT_EQ(mesh.vertexCount(), vertices) << "the crease rule split a vertex of the smooth sphere";
+  ASSERT_EQ(mesh.normals.size(), mesh.vertexCount());
+  const double min_dot = std::cos(3.0 * pi / 180.0);
+  double worst = 1.0;
+  for (std::size_t v = 0; v < mesh.vertexCount(); ++v) {
+    worst = std::min(worst, glm::dot(glm::dvec3(mesh.normals[v]), glm::normalize(mesh.positions[v] - center)));
+  }
+  EXPECT_GT(worst, min_dot) << "a normal is " << std::acos(std::min(worst, 1.0)) * 180.0 / pi
+                            << " degrees from its vertex's outward radial direction";
 }
 
 TEST(ObjReader, NoNormalsInFileLeavesNone) {
