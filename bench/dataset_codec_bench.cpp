@@ -12,6 +12,7 @@
 
 #include <glm/common.hpp>
 
+#include "common/crease_normals.h"
 #include "common/dataset/payload_codec.h"
 #include "preprocess/mesh_reader.h"
 #include "preprocess/plant_generator.h"
@@ -149,7 +150,7 @@ int main(int argc, char** argv) {
   for (const std::string& f : files) {
     try {
       Mesh m = readMesh(f);
-      if (!m.hasNormals()) computeVertexNormals(m);
+      applyCreaseNormals(m);
       report(f.substr(f.find_last_of('/') + 1).c_str(), m, m.hasColors());
     } catch (const std::exception& e) {
       std::fprintf(stderr, "%s\n", e.what());

@@ -59,7 +59,6 @@ Box3 bounds(const Mesh& mesh);
 double triangleArea(const Mesh& mesh, std::size_t t);
 double surfaceArea(const Mesh& mesh);
 
-// Fills `mesh.normals` with area-weighted vertex normals when it has none.
-void computeVertexNormals(Mesh& mesh);
+// Normals for a mesh without them: applyCreaseNormals (common/crease_normals.h).
 
 }  // namespace tessera

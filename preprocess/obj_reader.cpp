@@ -22,18 +22,39 @@ namespace {
 
 constexpr std::uint32_t kNoNormal = 0xffffffffu;
 
+// 0..1 float colours become 0..255; a file whose largest channel is over 1
+// was written in 0..255 already (as some exporters do).
+float colourScale(float max_value) { return max_value > 1.0f ? 1.0f : 255.0f; }
+
+// A vertex colour as the Mesh path and the stream both convert it: each
+// channel as a float, scaled, rounded and clamped.
+Rgba8 channels(double r, double g, double b, float scale) {
+  const auto channel = [scale](double value) { return toChannel8(static_cast<float>(value) * scale); };
+  return Rgba8{channel(r), channel(g), channel(b), 255};
+}
+
 class ObjParser final : public IndexedParser {
  public:
-  // `streaming` not null: vertices and normals go to bounded stores (and
-  // colours are not collected: the Mesh path alone uses them); null: every
+  // `streaming` not null: vertices and normals go to bounded stores, and
+  // vertex colours too when `colour_scale` > 0 (the file's colourScale, from
+  // a scan: colours are kept only when every vertex has one); null: every
   // array stays in assembly() for readObj.
-  ObjParser(const std::string& path, const VertexStoreOptions* streaming)
-      : in_(path), streaming_(streaming != nullptr) {
+  ObjParser(const std::string& path, const VertexStoreOptions* streaming, float colour_scale = 0.0f)
+      : in_(path), streaming_(streaming != nullptr), colour_scale_(colour_scale) {
     if (streaming_) {
       budget_.bytes_left = streaming->memory_bytes;
-      positions_ = std::make_unique<VertexStore>(false, false, *streaming, &budget_);
+      positions_ = std::make_unique<VertexStore>(false, colour_scale_ > 0.0f, *streaming, &budget_);
       normal_store_ = std::make_unique<RecordStore>(sizeof(glm::vec3), *streaming, &budget_, "normals");
     }
+  }
+  // A pass over the whole file that reads only its vertices' colours: the
+  // scale their channels take, 0 when some vertex has none (or none has).
+  static float scanColours(const std::string& path) {
+    ObjParser scan(path, nullptr);
+    scan.scan_only_ = true;
+    while (scan.parseMore(~std::size_t{0})) {
+    }
+    return scan.all_colored_ && scan.scanned_vertices_ > 0 ? colourScale(scan.max_channel_) : 0.0f;
   }
 
   Mesh parse(ReadReport* report);
@@ -61,7 +82,7 @@ class ObjParser final : public IndexedParser {
     corner_normals_.clear();
   }
   bool hasNormals() const override { return has_normals_; }
-  bool hasColors() const override { return false; }
+  bool hasColors() const override { return colour_scale_ > 0.0f; }
   std::uint64_t offset() const override { return in_.offset(); }
   std::uint64_t size() const override { return in_.size(); }
   std::string description() const override { return in_.path() + " (OBJ)"; }
@@ -104,6 +125,10 @@ class ObjParser final : public IndexedParser {
 
   FileReader in_;
   bool streaming_;
+  float colour_scale_;           // streaming: > 0 when vertices carry colours
+  bool scan_only_ = false;       // scanColours: vertices' colour channels only
+  float max_channel_ = 0.0f;     // scanColours: the largest channel value
+  std::uint64_t scanned_vertices_ = 0;
   bool has_normals_ = false;
   MemoryBudget budget_;                       // shared by the two stores below
   std::unique_ptr<VertexStore> positions_;    // streaming: the v list
@@ -133,8 +158,19 @@ void ObjParser::vertex(std::string_view rest) {
     fail("expected 3, 4 or 6 numbers after 'v' (x y z [w] or x y z r g b), found " +
          std::to_string(count));
   }
+  if (scan_only_) {
+    ++scanned_vertices_;
+    if (count != 6) all_colored_ = false;
+    if (all_colored_) {
+      max_channel_ = std::max({max_channel_, static_cast<float>(v[3]), static_cast<float>(v[4]),
+                               static_cast<float>(v[5])});
+    }
+    return;
+  }
   if (streaming_) {
-    positions_->append(glm::dvec3(v[0], v[1], v[2]), glm::vec3(0.0f), Rgba8{});
+    Rgba8 colour{};
+    if (colour_scale_ > 0.0f) colour = channels(v[3], v[4], v[5], colour_scale_);
+    positions_->append(glm::dvec3(v[0], v[1], v[2]), glm::vec3(0.0f), colour);
     return;
   }
   mesh_.positions.emplace_back(v[0], v[1], v[2]);
@@ -256,6 +292,8 @@ bool ObjParser::parseMore(std::size_t min_triangles) {
     const std::string_view keyword = nextToken(rest);
     if (keyword == "v") {
       vertex(rest);
+    } else if (scan_only_) {
+      // scanColours reads vertices only
     } else if (keyword == "f") {
       face(rest);
     } else if (keyword == "vn") {
@@ -272,15 +310,11 @@ Mesh ObjParser::parse(ReadReport* report) {
   }
 
   if (all_colored_ && colors_.size() == mesh_.positions.size() && !colors_.empty()) {
-    // Colours are 0..1 floats; some exporters write 0..255 instead.
     float max_value = 0.0f;
     for (const glm::vec3& c : colors_) max_value = std::max({max_value, c.x, c.y, c.z});
-    const float scale = max_value > 1.0f ? 1.0f : 255.0f;
-    auto channel = [scale](float value) { return toChannel8(value * scale); };
+    const float scale = colourScale(max_value);
     mesh_.colors.reserve(colors_.size());
-    for (const glm::vec3& c : colors_) {
-      mesh_.colors.push_back(Rgba8{channel(c.x), channel(c.y), channel(c.z), 255});
-    }
+    for (const glm::vec3& c : colors_) mesh_.colors.push_back(channels(c.x, c.y, c.z, scale));
   }
   resolveNormals();
   return mesh_.finish(in_.path(), report);
@@ -293,8 +327,24 @@ Mesh readObj(const std::string& path, ReadReport* report) {
   return parser.parse(report);
 }
 
+// Whether the file's first vertex line has six numbers (x y z r g b): only
+// then is the whole file scanned for colours.
+bool firstVertexHasColour(const std::string& path) {
+  FileReader in(path);
+  std::string_view line;
+  while (in.readLine(line)) {
+    std::string_view rest = line.substr(0, line.find('#'));
+    if (nextToken(rest) != "v") continue;
+    int count = 0;
+    while (!nextToken(rest).empty()) ++count;
+    return count == 6;
+  }
+  return false;
+}
+
 std::unique_ptr<IndexedParser> openObjParser(const std::string& path, const VertexStoreOptions& options) {
-  auto parser = std::make_unique<ObjParser>(path, &options);
+  const float colour_scale = firstVertexHasColour(path) ? ObjParser::scanColours(path) : 0.0f;
+  auto parser = std::make_unique<ObjParser>(path, &options, colour_scale);
   parser->parseMore(1);  // up to the first face, so that hasNormals() is known
   parser->fixNormals();
   return parser;

@@ -44,8 +44,9 @@ struct NormalOptions {
 // counts in report() once the end is reached, except that:
 //  - OBJ: a face that names a vertex defined after it is dropped as an index
 //    out of range (readObj accepts it); file normals are used only when a
-//    "vn" line comes before the first face; OBJ vertex colours are not
-//    streamed;
+//    "vn" line comes before the first face; vertex colours ("v x y z r g
+//    b") cost a scan of the file's vertices first (their 0..1 or 0..255
+//    scale is the whole file's), made only when the first vertex has one;
 //  - PLY: a face element before the vertex element is refused;
 //  - STL: facet normals become the corners' normals (recomputed from the
 //    corners where the facet normal is zero, not finite or not unit).

@@ -24,6 +24,7 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/mat3x3.hpp>
 
+#include "common/crease_normals.h"
 #include "server/render/chunker.h"
 #include "server/render/gl_common.h"
 
@@ -133,19 +134,16 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
   Impl& s = *impl_;
   s.releaseMesh();
 
-  // Normals are needed per mesh vertex, across chunk borders; compute them on a
-  // copy of positions and indices only when the mesh has none.
-  std::vector<glm::vec3> computed_normals;
+  // A mesh without normals gets the crease rule's, as loadScene gives them,
+  // on a copy (the rule splits vertices along creases).
+  Mesh lit;
   if (!mesh.hasNormals()) {
-    Mesh shape;
-    shape.positions = mesh.positions;
-    shape.indices = mesh.indices;
-    computeVertexNormals(shape);
-    computed_normals = std::move(shape.normals);
+    lit = mesh;
+    applyCreaseNormals(lit);
   }
-  const std::vector<glm::vec3>& normals = mesh.hasNormals() ? mesh.normals : computed_normals;
+  const Mesh& drawn = mesh.hasNormals() ? mesh : lit;
 
-  std::vector<MeshChunk> pieces = splitIntoChunks(mesh, max_chunk_triangles);
+  std::vector<MeshChunk> pieces = splitIntoChunks(drawn, max_chunk_triangles);
   std::size_t vertex_total = 0, index_total = 0;
   for (const MeshChunk& piece : pieces) {
     vertex_total += piece.offsets.size();
@@ -181,8 +179,8 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
       const std::uint32_t source = piece.source_vertices[i];
       PackedVertex& v = packed[i];
       std::memcpy(v.offset, &piece.offsets[i], sizeof v.offset);
-      v.normal = gl::packNormal(normals[source]);
-      const Rgba8 c = mesh.hasColors() ? mesh.colors[source] : gl::kDefaultColor;
+      v.normal = gl::packNormal(drawn.normals[source]);
+      const Rgba8 c = drawn.hasColors() ? drawn.colors[source] : gl::kDefaultColor;
       v.color[0] = c.r;
       v.color[1] = c.g;
       v.color[2] = c.b;

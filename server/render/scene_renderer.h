@@ -37,8 +37,9 @@ class SceneRenderer {
   // DEPTH_COMPONENT32F) and shaders. Returns false with `error` on failure.
   bool init(int width_px, int height_px, std::string& error);
   // Splits `mesh` into chunks of at most `max_chunk_triangles` and uploads
-  // them; the mesh may be freed afterwards. Missing normals are computed,
-  // missing colours drawn grey.
+  // them; the mesh may be freed afterwards. Missing normals are computed by
+  // the crease rule (common/crease_normals.h) on a copy, missing colours
+  // drawn grey.
   void setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles = 65536);
   // Clears and draws every chunk that may intersect `frustum` (camera space
   // of `camera`). Decisions depend only on the camera and the frustum, so a

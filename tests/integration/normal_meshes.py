@@ -15,7 +15,8 @@ The meshes, of different shapes, scales and units:
 - terrain.ply: an open height field 100 m across, ascii PLY, no normals;
 - torus.obj: a torus 80 cm across with its analytic vertex normals (vn);
 - vase.ply: an open surface of revolution 1.2 m tall with vertex colours
-  and no normals, binary PLY.
+  and no normals, binary PLY; vase.obj: the same as OBJ with colours on its
+  vertex lines.
 
 Run on its own, `python3 normal_meshes.py DIR` writes them into DIR and
 prints each one's camera."""
@@ -221,8 +222,11 @@ def facet_normal(m, t):
 def write_obj(m, path):
     with open(path, "w") as f:
         f.write("# written by normal_meshes.py\n")
-        for p in m.positions:
-            f.write("v %.6f %.6f %.6f\n" % p)
+        for i, p in enumerate(m.positions):
+            if m.colors:  # "v x y z r g b" with 0..1 channels, as MeshLab writes them
+                f.write("v %.6f %.6f %.6f %.4f %.4f %.4f\n" % (p + tuple(c / 255.0 for c in m.colors[i][:3])))
+            else:
+                f.write("v %.6f %.6f %.6f\n" % p)
         if m.normals:
             for n in m.normals:
                 f.write("vn %.6f %.6f %.6f\n" % n)
@@ -351,6 +355,8 @@ def write_all(out):
          (10, 40, "z", 40, 1.3))
     case("vase.ply", vase(1.2, 64, 48), write_ply_binary, "open surface of revolution with vertex colours, "
          "binary PLY, no normals", (60, 30, "z", 40, 1.05))
+    case("vase.obj", vase(1.2, 64, 48), write_obj, "the same vase as OBJ with vertex colours (v x y z r g b)",
+         (60, 30, "z", 40, 1.05))
     return cases
 
 

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "common/crease_normals.h"
 #include "common/dataset/dataset_writer.h"
 
 namespace tessera::ooc::test {
@@ -27,7 +28,7 @@ Mesh gridMesh(const Box3& box, int k) {
       }
     }
   }
-  computeVertexNormals(m);
+  applyCreaseNormals(m);
   return m;
 }
 

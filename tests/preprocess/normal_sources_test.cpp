@@ -178,5 +178,42 @@ TEST(NormalSources, ThePassReportsItsProgressInBytes) {
   EXPECT_EQ(last, size);
 }
 
+
+// OBJ vertex colours ("v x y z r g b", as MeshLab writes them) stream as the
+// Mesh reader keeps them, in 0..1 and in 0..255, and a file where one vertex
+// has none streams none, as the reader keeps none.
+TEST(NormalSources, ObjVertexColoursStreamAsTheMeshReaderKeepsThem) {
+  TempDir dir;
+  const Mesh m = part({0, 0, 0}, 1.0, 12);
+  for (const double top : {1.0, 255.0}) {
+    std::string text;
+    char line[160];
+    for (std::size_t v = 0; v < m.vertexCount(); ++v) {
+      const glm::dvec3& p = m.positions[v];
+      std::snprintf(line, sizeof line, "v %.17g %.17g %.17g %.4f %.4f %.4f\n", p.x, p.y, p.z,
+                    top * static_cast<double>(v % 7) / 6.0, top * 0.5, top * static_cast<double>(v % 3) / 2.0);
+      text += line;
+    }
+    const std::string obj = objText(m);
+    text += obj.substr(obj.find("f "));
+    const std::string path = dir.write("coloured.obj", text);
+    const Mesh whole = readMesh(path);
+    ASSERT_TRUE(whole.hasColors());
+    auto source = openTriangleSource(path);
+    ASSERT_TRUE(source->hasColors()) << top;
+    const test::Drained d = test::drain(*source, 7);
+    ASSERT_EQ(d.colors.size(), whole.indices.size());
+    for (std::size_t k = 0; k < whole.indices.size(); ++k) {
+      const Rgba8 want = whole.colors[whole.indices[k]];
+      EXPECT_TRUE(d.colors[k].r == want.r && d.colors[k].g == want.g && d.colors[k].b == want.b) << "corner " << k;
+    }
+    // One vertex without a colour, after the others (found by the scan):
+    // neither path keeps any.
+    const std::string partial = dir.write("partial.obj", text + "v 0 0 0\n");
+    EXPECT_FALSE(readMesh(partial).hasColors());
+    EXPECT_FALSE(openTriangleSource(partial)->hasColors());
+  }
+}
+
 }  // namespace
 }  // namespace tessera

@@ -15,6 +15,7 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
+#include "common/crease_normals.h"
 #include "common/dataset/dataset_reader.h"
 #include "preprocess/builder/dataset_builder.h"
 #include "preprocess/builder/mesh_triangle_source.h"
@@ -70,7 +71,7 @@ class PlantDataset : public ::testing::Test {
         m.indices.insert(m.indices.end(), {a, b, c, a, c, d});  // counter-clockwise seen from +z
       }
     }
-    computeVertexNormals(m);
+    applyCreaseNormals(m);
     return m;
   }
   static void TearDownTestSuite() {
