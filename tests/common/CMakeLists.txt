@@ -5,6 +5,7 @@ add_executable(test_common
   camera_path_test.cpp
   camera_fit_test.cpp
   thumbnail_factor_test.cpp
+  crease_normals_test.cpp
   image_test.cpp
 )
 target_link_libraries(test_common PRIVATE tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
