@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
-"""Image error against frame time (issue 5); run by scripts/bench_quality.sh,
-which documents the options.
+"""Image error against frame time; run by scripts/bench_quality.sh, which
+documents the options.
 
-On one dataset and camera path: a reference run drawn conservatively at the
-finest level (--visibility conservative --lod off, waiting for every wanted
-node), the in-memory draw-everything path (the baseline of the speed-up), and
+On one scene (the generated plant, or a mesh file given with --mesh) and
+camera path: a reference run drawn conservatively at the finest level
+(--visibility conservative --lod off, waiting for every wanted node), the
+in-memory draw-everything path of the same triangles (the baseline of the
+speed-up; its images are compared with the reference's too, so the
+reference is checked against an independent renderer's), and
 one run per quality setting (triangle budget, screen-space error threshold,
 approximate against conservative visibility, LOD on or off). Every run
 captures the same frames; each setting's images are compared with the
@@ -23,22 +26,17 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import wall_bench as wb  # noqa: E402
 
-PATHS = {
-    "interior": "config/paths/plant_flythrough.path",
-    "exterior": "config/paths/plant_orbit.path",
-}
-
 COLUMNS = [
-    ("setting", "setting", 0), ("timed_frames", "timed", 0), ("frame_ms_median", "median ms", 1),
+    ("scene", "scene", 0), ("setting", "setting", 0), ("timed_frames", "timed", 0), ("frame_ms_median", "median ms", 1),
     ("frame_ms_p95", "p95 ms", 1), ("speedup_median", "speed-up", 1), ("compared_frames", "compared", 0),
     ("correct_pct_median", "correct % med", 2), ("correct_pct_mean", "correct % mean", 2),
     ("correct_pct_min", "correct % min", 2), ("psnr_db_median", "PSNR dB med", 1), ("mean_error_mean", "mean err", 4),
     ("stall_frames_pct", "stall %", 1), ("triangles_median", "triangles med", 0),
 ]
-CSV_COLUMNS = ["path", "setting", "server_options", "frames", "timed_frames", "frame_ms_median", "frame_ms_p95",
+CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "frames", "timed_frames", "frame_ms_median", "frame_ms_p95",
                "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median", "correct_pct_mean",
                "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median", "bytes_demand_mib",
-               "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "elapsed_s"]
+               "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "coverage_pct_min", "elapsed_s"]
 
 REFERENCE = ["--visibility", "conservative", "--lod", "off"]
 
@@ -77,12 +75,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.environ.get("TESSERA_BUILD_DIR", os.path.join(wb.ROOT, "build")))
     ap.add_argument("--out", default=os.path.join(wb.ROOT, "out", "bench_quality"))
-    ap.add_argument("--datasets", default=os.path.join(wb.ROOT, "out", "datasets"))
-    ap.add_argument("--dataset", help="use this dataset (built from plant:TRIANGLES:SEED) instead of building one")
+    wb.add_scene_options(ap, 20000000)
     ap.add_argument("--wall", default=os.path.join(wb.ROOT, "config", "wall_2x2.json"))
-    ap.add_argument("--triangles", type=int, default=20000000)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--path", default="interior", help="interior, exterior, or a .path file")
+    ap.add_argument("--path", help="the plant's interior (its default) or exterior, or a .path file (default for "
+                                   "another scene: its generated orbit)")
     ap.add_argument("--rate", type=float, default=10.0)
     ap.add_argument("--frames", type=int, default=0, help="frames of the path (0: all of it)")
     ap.add_argument("--compare-every", type=int, default=4,
@@ -92,20 +88,20 @@ def main(argv=None):
                     help="--fetch-wait-ms of the reference run: it draws every wanted node")
     ap.add_argument("--server-args", action="append", default=[],
                     help="more tessera-server options (repeatable) for every setting")
-    ap.add_argument("--small", action="store_true", help="four settings only")
+    ap.add_argument("--small", action="store_true",
+                    help="four settings only; --check then holds the plant's figures to the small mode's floors")
     ap.add_argument("--no-baseline", action="store_true", help="skip the in-memory draw-everything run")
     ap.add_argument("--check", action="store_true",
-                    help="after the run, check that the outputs exist and parse (no timing checked)")
+                    help="after the run, check that the outputs parse and name the scene; with --small on the "
+                         "plant, that its figures clear the small mode's floors (check_floors)")
     args = ap.parse_args(argv)
 
-    path = os.path.join(wb.ROOT, PATHS[args.path]) if args.path in PATHS else args.path
     try:
-        if not os.path.exists(path):
-            raise wb.BenchError("--path %s: no such file; valid: %s or a .path file" % (args.path, ", ".join(PATHS)))
         tools = wb.Tools(args.build_dir)
         os.makedirs(args.out, exist_ok=True)
-        dataset = args.dataset or wb.ensure_dataset(tools, args.triangles, args.seed, args.datasets)
-        rows, frame_entries = sweep(tools, args, path, dataset)
+        scene = wb.resolve_scene(tools, args, baseline=not args.no_baseline)
+        label, path = wb.resolve_path(tools, scene, args.path, args.wall, os.path.join(args.out, "paths"))
+        rows, frame_entries = sweep(tools, args, scene, label, path)
     except wb.BenchError as e:
         print("bench_quality: %s" % e, file=sys.stderr)
         return 1
@@ -113,20 +109,23 @@ def main(argv=None):
     csv_file = os.path.join(args.out, "quality.csv")
     wb.write_csv(csv_file, CSV_COLUMNS, rows)
     wb.write_frames_csv(os.path.join(args.out, "quality_frames.csv"), frame_entries)
-    title = ("Image error against frame time: plant of %d triangles (seed %d), %s, %s path, %d frames; reference: "
-             "conservative, finest level; correct pixel: every channel within %g"
-             % (args.triangles, args.seed, os.path.basename(args.wall), args.path, rows[0]["frames"], args.threshold))
+    title = ("Image error against frame time: %s, %s, %s path, %d frames; reference: conservative, finest level; "
+             "correct pixel: every channel within %g"
+             % (scene.description, os.path.basename(args.wall), label, rows[0]["frames"], args.threshold))
     wb.write_table(os.path.join(args.out, "quality_table.txt"), title, COLUMNS, rows)
     plot = os.path.join(args.out, "quality.png")
     plotted = plot_quality(csv_file, plot, title)
     print("CSV: %s, per frame: %s, plot: %s" % (csv_file, os.path.join(args.out, "quality_frames.csv"),
                                                 plot if plotted else "not drawn (" + plotted.reason + ")"))
     if args.check:
-        return check_outputs(args.out, len(rows), bool(plotted))
+        tiles, _, _ = wb.wall_tiles(args.wall)
+        return check_outputs(args.out, len(rows), bool(plotted), scene.name, not args.no_baseline,
+                             args.small and scene.plant, tiles)
     return 0
 
 
-def sweep(tools, args, path, dataset):
+def sweep(tools, args, scene, label, path):
+    dataset = scene.dataset
     tiles, _, _ = wb.wall_tiles(args.wall)
     frames = args.frames or wb.path_frame_count(path, args.rate)
     compare = list(range(0, frames, max(1, args.compare_every)))
@@ -134,8 +133,8 @@ def sweep(tools, args, path, dataset):
         compare.append(frames - 1)
     extra = " ".join(args.server_args).split()
     base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames, capture_frames=compare)
-    print("%s: %d frames, %d compared (every %d-th)" % (os.path.basename(path), frames, len(compare),
-                                                      args.compare_every))
+    print("%s path (%s): %d frames, %d compared (every %d-th)" % (label, os.path.relpath(path, wb.ROOT), frames,
+                                                                len(compare), args.compare_every))
     reference = wb.run_wall(tools, wb.RunSpec(
         "reference", scene=["--dataset", dataset],
         server_args=extra + REFERENCE + ["--fetch-wait-ms", "%g" % args.reference_wait_ms], **base),
@@ -143,26 +142,30 @@ def sweep(tools, args, path, dataset):
     runs = [("reference (conservative; finest level)", reference)]
     if not args.no_baseline:
         runs.append(("draw everything (in memory)", wb.run_wall(
-            tools, wb.RunSpec("draw everything", scene=["--triangles", args.triangles, "--seed", args.seed], **base),
+            tools, wb.RunSpec("draw everything", scene=scene.memory_args, **base),
             os.path.join(args.out, "runs", "everything"))))
-    for n, (label, options) in enumerate(settings(args.triangles, tiles, args.small)):
-        runs.append((label, wb.run_wall(tools, wb.RunSpec(label, scene=["--dataset", dataset],
-                                                          server_args=extra + [str(o) for o in options], **base),
-                                        os.path.join(args.out, "runs", "setting%02d" % n))))
+    for n, (setting, options) in enumerate(settings(scene.triangles, tiles, args.small)):
+        runs.append((setting, wb.run_wall(tools, wb.RunSpec(setting, scene=["--dataset", dataset],
+                                                            server_args=extra + [str(o) for o in options], **base),
+                                          os.path.join(args.out, "runs", "setting%02d" % n))))
+    covered = wb.coverage(tools, [reference.images[k] for k in sorted(reference.images)], args.threshold,
+                          os.path.join(args.out, "blank"))
     baseline = dict(runs).get("draw everything (in memory)")
     base_median = wb.median(baseline.timed()) if baseline else float("nan")
     base_p95 = wb.percentile(baseline.timed(), 95) if baseline else float("nan")
     rows, frame_entries = [], []
-    for label, run in runs:
+    for setting, run in runs:
         comparisons = wb.compare_runs(tools, run, reference, args.threshold)
-        row = dict(path=os.path.basename(path), setting=label, server_options=run.spec.describe(),
+        row = dict(scene=scene.name, path=label, path_file=path, setting=setting, server_options=run.spec.describe(),
                    elapsed_s=run.elapsed_s)
         row.update(wb.time_figures(run))
         row.update(wb.accuracy_figures(comparisons))
         row["speedup_median"] = base_median / row["frame_ms_median"]
         row["speedup_p95"] = base_p95 / row["frame_ms_p95"]
+        if run is reference:
+            row["coverage_pct_min"] = min(covered) if covered else float("nan")
         rows.append(row)
-        frame_entries.append(({"path": os.path.basename(path), "setting": label}, run, comparisons))
+        frame_entries.append(({"scene": scene.name, "path": label, "setting": setting}, run, comparisons))
     return rows, frame_entries
 
 
@@ -261,7 +264,11 @@ def plot_quality(csv_file, png, title):
     return True
 
 
-def check_outputs(out_dir, settings_count, plotted):
+def check_outputs(out_dir, settings_count, plotted, scene_name, baseline, floors, tiles):
+    """The outputs exist, parse and name the scene on every row (the
+    draw-everything row among them when `baseline`); with `floors` (the small
+    mode on the plant), the figures clear check_floors; on any scene the
+    reference's frames show it (COVERAGE_FLOOR_PCT)."""
     problems = []
     try:
         with open(os.path.join(out_dir, "quality.csv"), newline="") as f:
@@ -269,6 +276,9 @@ def check_outputs(out_dir, settings_count, plotted):
         if len(rows) != settings_count or not rows:
             problems.append("quality.csv has %d rows, expected %d" % (len(rows), settings_count))
         for row in rows:
+            if row["scene"] != scene_name:
+                problems.append("quality.csv row %r names scene %r, not %r" % (row["setting"], row["scene"],
+                                                                               scene_name))
             for key in ("frame_ms_median", "frame_ms_p95", "correct_pct_median", "correct_pct_min",
                         "mean_error_mean", "stall_frames_pct"):
                 float(row[key])
@@ -277,9 +287,17 @@ def check_outputs(out_dir, settings_count, plotted):
                                 (row["setting"], row["correct_pct_min"], row["correct_pct_median"]))
         if rows and float(rows[0]["correct_pct_min"]) != 100.0:
             problems.append("the reference compared with itself is not 100% correct")
+        if baseline and not any(r["setting"] == "draw everything (in memory)" for r in rows):
+            problems.append("quality.csv has no draw-everything row")
         with open(os.path.join(out_dir, "quality_frames.csv"), newline="") as f:
-            if not list(csv.DictReader(f)):
-                problems.append("quality_frames.csv has no rows")
+            frame_rows = list(csv.DictReader(f))
+        if not frame_rows:
+            problems.append("quality_frames.csv has no rows")
+        if any(r["scene"] != scene_name for r in frame_rows):
+            problems.append("quality_frames.csv has rows of another scene than %s" % scene_name)
+        with open(os.path.join(out_dir, "quality_table.txt")) as f:
+            if scene_name not in f.read():
+                problems.append("quality_table.txt does not name %s" % scene_name)
         png = os.path.join(out_dir, "quality.png")
         if plotted:
             with open(png, "rb") as f:
@@ -287,12 +305,69 @@ def check_outputs(out_dir, settings_count, plotted):
                     problems.append("quality.png is not a PNG")
         else:
             print("check: no plot to check (no plotting package installed)")
-    except (OSError, KeyError, ValueError) as e:
+        coverage_floor = wb.Floors()
+        coverage_floor.at_least("reference frames' coverage % min", wb.figure(rows[0], "coverage_pct_min"),
+                                COVERAGE_FLOOR_PCT)
+        problems += coverage_floor.missed
+        if floors:
+            problems += check_floors(rows, frame_rows, tiles)
+    except (OSError, KeyError, ValueError, IndexError) as e:
         problems.append(str(e))
     for p in problems:
         print("check: " + p, file=sys.stderr)
-    print("check: outputs %s" % ("parse" if not problems else "FAILED"))
+    print("check: outputs %s" % ("parse and clear the floors" if not problems and floors else
+                                 "parse" if not problems else "FAILED"))
     return 1 if problems else 0
+
+
+# Any scene: the reference's compared frames show it on at least this share
+# of the wall's pixels (pixels further than the threshold from the
+# background). A camera that looks away, a path of another scene (the
+# plant's paths never see a model at the origin) or servers that draw
+# nothing give 0%; every comparison of two empty walls says 100% correct.
+# Measured: the plant's interior walk 34.0%, spot.obj's orbit <SPOT>%.
+COVERAGE_FLOOR_PCT = 5.0
+
+# The small mode's floors (bench_quality.sh --small: the 300k plant, 20
+# frames of the interior walk on 2x2 tiles of 320x256, every 2nd compared,
+# 11 frames). Measured on main before they were set, correct pixels against
+# the reference (the lower of two runs): drawing everything in memory 99.95%
+# min; the defaults 100.00% min; conservative, LOD on, 2 px 99.90% min;
+# conservative, LOD off 100.00% min; approximate with a budget of 37500 a
+# tile 95.72% mean (93.46% min) with 146795 triangles a frame at most of the
+# 150000 the budget allows.
+CORRECT_MIN_FLOOR_PCT = {
+    # The only renderer independent of the dataset: unlit datasets (59% of
+    # pixels wrong on a mesh without normals), missing nodes, a baseline of
+    # other triangles (another seed or size) all miss it.
+    "draw everything (in memory)": 99.5,
+    "default (auto)": 99.5,
+    "conservative; LOD on; 2 px": 99.0,
+    "conservative; LOD off": 99.5,
+}
+APPROXIMATE_MEAN_FLOOR_PCT = 85.0     # drawing nothing: 100 - coverage, 52-66% on these frames
+APPROXIMATE_MEAN_CEILING_PCT = 99.5   # it draws 17% of the wanted triangles: no pixel wrong means
+                                      # something was compared with itself
+
+
+def check_floors(rows, frame_rows, tiles):
+    """The small mode's floors on the plant; returns the misses."""
+    floors = wb.Floors()
+    by_setting = {r["setting"]: r for r in rows}
+    for setting, floor in CORRECT_MIN_FLOOR_PCT.items():
+        floors.at_least("%s: correct %% min" % setting, wb.figure(by_setting.get(setting, {}), "correct_pct_min"),
+                        floor)
+    approximate = [s for s in by_setting if s.startswith("approximate; budget ")]
+    if not approximate:
+        floors.at_least("approximate settings in the sweep", 0, 1)
+    for setting in approximate:
+        correct = wb.figure(by_setting[setting], "correct_pct_mean")
+        floors.at_least("%s: correct %% mean" % setting, correct, APPROXIMATE_MEAN_FLOOR_PCT)
+        floors.at_most("%s: correct %% mean" % setting, correct, APPROXIMATE_MEAN_CEILING_PCT)
+        budget = int(setting.rsplit(" ", 1)[-1])
+        most = max(int(r["triangles"]) for r in frame_rows if r["setting"] == setting)
+        floors.at_most("%s: triangles a frame, max over frames (tiles x budget)" % setting, most, tiles * budget)
+    return floors.missed
 
 
 if __name__ == "__main__":

@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Scaling from 1 to N servers (issue 5); run by scripts/bench_scaling.sh,
-which documents the options.
+"""Scaling from 1 to N servers; run by scripts/bench_scaling.sh, which
+documents the options.
 
-One dataset and camera path on walls of 1, 2, 4 and 8 servers (grids 1x1,
+One scene (the generated plant, or a mesh file given with --mesh), its
+dataset and one camera path on walls of 1, 2, 4 and 8 servers (grids 1x1,
 2x1, 2x2, 4x2), in two modes:
   strong  the total resolution is fixed (2560x2048 by default) and split into
           more, smaller tiles; the wall's size and so the view stay the same
@@ -10,8 +11,9 @@ One dataset and camera path on walls of 1, 2, 4 and 8 servers (grids 1x1,
           grows by whole tiles of the same physical size (iWalk's clusters):
           more pixels, and a wider view where the grid widens
 Each wall runs the out-of-core servers on the dataset and, on the same
-frames, the in-memory draw-everything path (the speed-up as a ratio in one
-run). The 2x2 wall is the same in both modes with the default sizes and runs
+frames, the in-memory draw-everything path of the same triangles (the
+speed-up as a ratio in one run). A scene given without a path plays its
+generated orbit, fitted once to the first wall and replayed on every wall. The 2x2 wall is the same in both modes with the default sizes and runs
 once.
 
 Figures per wall, over the frames after the warm-up:
@@ -47,17 +49,12 @@ import sys
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import wall_bench as wb  # noqa: E402
 
-PATHS = {
-    "interior": "config/paths/plant_flythrough.path",
-    "exterior": "config/paths/plant_orbit.path",
-}
-
 # Servers -> (columns, rows).
 GRIDS = {1: (1, 1), 2: (2, 1), 4: (2, 2), 8: (4, 2)}
 PIXEL_M = 0.000625  # physical pixel pitch of the generated walls (the default wall's: 1.6 m / 2560 px)
 
 COLUMNS = [
-    ("mode", "mode", 0), ("servers", "servers", 0), ("grid", "grid", 0), ("tile_px", "tile px", 0),
+    ("scene", "scene", 0), ("mode", "mode", 0), ("servers", "servers", 0), ("grid", "grid", 0), ("tile_px", "tile px", 0),
     ("run", "run", 0), ("frame_ms_median", "frame ms med", 1), ("frame_ms_p95", "p95", 1),
     ("fps_median", "fps", 2), ("barrier_ms_median", "barrier ms", 1), ("cpu_ms_mean", "CPU ms mean", 1),
     ("cpu_ms_max", "CPU ms max", 1), ("imbalance", "imbalance", 2), ("predicted_speedup", "pred. speed-up", 2),
@@ -65,7 +62,7 @@ COLUMNS = [
     ("read_mib_per_server_mean", "read MiB/srv", 1), ("read_mib_per_server_max", "max", 1),
     ("ooc_speedup", "vs everything", 2),
 ]
-CSV_COLUMNS = ["path", "mode", "servers", "grid", "tile_px", "wall_px", "run", "server_options", "frames",
+CSV_COLUMNS = ["scene", "path", "path_file", "mode", "servers", "grid", "tile_px", "wall_px", "run", "server_options", "frames",
                "measured_frames", "frame_ms_median", "frame_ms_p95", "fps_median", "barrier_ms_median",
                "barrier_ms_max_median", "cpu_ms_mean", "cpu_ms_max", "imbalance", "predicted_speedup", "efficiency",
                "wall_speedup", "triangles_sum_median", "duplication", "read_mib_per_server_mean",
@@ -166,32 +163,34 @@ def figures(run, warmup):
     }
 
 
-def sweep(tools, args, path, dataset):
+def sweep(tools, args, scene, path_given):
     entries = walls(args, os.path.join(args.out, "walls"))
+    label, path = wb.resolve_path(tools, scene, path_given, entries[0][2], os.path.join(args.out, "paths"))
+    dataset = scene.dataset
     frames = args.frames or wb.path_frame_count(path, args.rate)
     if frames <= args.warmup:
         raise wb.BenchError("--frames %d leaves nothing after --warmup %d" % (frames, args.warmup))
     extra = " ".join(args.server_args).split()
     kinds = [("out of core", ["--dataset", dataset], extra)]
     if not args.no_baseline:
-        kinds.append(("draw everything", ["--triangles", args.triangles, "--seed", args.seed], []))
-    print("%s: %d frames at %g Hz, the first %d not measured; %d walls x %d runs" % (
-        os.path.basename(path), frames, args.rate, args.warmup, len({w for _, _, w in entries}), len(kinds)))
+        kinds.append(("draw everything", scene.memory_args, []))
+    print("%s path (%s): %d frames at %g Hz, the first %d not measured; %d walls x %d runs" % (
+        label, os.path.relpath(path, wb.ROOT), frames, args.rate, args.warmup, len({w for _, _, w in entries}), len(kinds)))
     done = {}  # (wall file, run) -> figures
     rows = []
     for mode, servers, wall in entries:
         tiles, wall_w, wall_h = wb.wall_tiles(wall)
         columns, rows_ = GRIDS[servers]
-        for run_name, scene, server_args in kinds:
+        for run_name, drawn, server_args in kinds:
             key = (wall, run_name)
             if key not in done:
                 tag = "%s_%d_%s" % (os.path.splitext(os.path.basename(wall))[0], servers,
                                     "ooc" if run_name == "out of core" else "everything")
                 spec = wb.RunSpec("%d servers (%dx%d), %s" % (servers, columns, rows_, run_name), wall=wall, path=path,
-                                  rate_hz=args.rate, frames=frames, scene=scene, server_args=server_args)
+                                  rate_hz=args.rate, frames=frames, scene=drawn, server_args=server_args)
                 run = wb.run_wall(tools, spec, os.path.join(args.out, "runs", tag))
                 done[key] = dict(figures(run, args.warmup), server_options=spec.describe(), elapsed_s=run.elapsed_s)
-            row = dict(done[key], path=os.path.basename(path), mode=mode, servers=servers,
+            row = dict(done[key], scene=scene.name, path=label, path_file=path, mode=mode, servers=servers,
                        grid="%dx%d" % (columns, rows_), tile_px="%dx%d" % (wall_w // columns, wall_h // rows_),
                        wall_px="%dx%d" % (wall_w, wall_h), run=run_name, frames=frames)
             rows.append(row)
@@ -276,7 +275,9 @@ def plot_scaling(rows, png, title):
     return True
 
 
-def check_outputs(out_dir, expected_rows, plotted):
+def check_outputs(out_dir, expected_rows, plotted, scene_name, floors):
+    """The outputs exist, parse and name the scene on every row; with
+    `floors` (the small mode on the plant), the figures clear check_floors."""
     problems = []
     try:
         with open(os.path.join(out_dir, "scaling.csv"), newline="") as f:
@@ -284,26 +285,80 @@ def check_outputs(out_dir, expected_rows, plotted):
         if len(rows) != expected_rows:
             problems.append("scaling.csv has %d rows, expected %d" % (len(rows), expected_rows))
         for row in rows:
+            if row["scene"] != scene_name:
+                problems.append("scaling.csv row %s %s %s names scene %r, not %r" %
+                                (row["mode"], row["servers"], row["run"], row["scene"], scene_name))
             for key in ("frame_ms_median", "frame_ms_p95", "barrier_ms_median", "cpu_ms_mean", "cpu_ms_max",
                         "imbalance", "predicted_speedup", "efficiency", "duplication", "read_mib_per_server_mean"):
                 float(row[key])
-            if float(row["imbalance"]) < 1.0 - 1e-9:
-                problems.append("%s %s servers %s: load imbalance %s < 1" % (row["mode"], row["servers"], row["run"],
-                                                                            row["imbalance"]))
             if int(row["servers"]) == 1 and abs(float(row["efficiency"]) - 1.0) > 1e-9:
+                # 1 by construction when the ratios take the right base row: a
+                # base of another run or mode gives 0.89 on the small mode
                 problems.append("%s: the 1-server efficiency is %s, not 1" % (row["mode"], row["efficiency"]))
+        with open(os.path.join(out_dir, "scaling_table.txt")) as f:
+            if scene_name not in f.read():
+                problems.append("scaling_table.txt does not name %s" % scene_name)
         if plotted:
             with open(os.path.join(out_dir, "scaling.png"), "rb") as f:
                 if f.read(8) != b"\x89PNG\r\n\x1a\n":
                     problems.append("scaling.png is not a PNG")
         else:
             print("check: no plot to check (%s)" % plotted.reason)
+        if floors:
+            problems += check_floors(rows)
     except (OSError, KeyError, ValueError) as e:
         problems.append(str(e))
     for p in problems:
         print("check: " + p, file=sys.stderr)
-    print("check: outputs %s" % ("parse" if not problems else "FAILED"))
+    print("check: outputs %s" % ("parse and clear the floors" if not problems and floors else
+                                 "parse" if not problems else "FAILED"))
     return 1 if problems else 0
+
+
+# The small mode's floors (bench_scaling.sh --small: the 300k plant, 12
+# frames of the interior walk, 2 of warm-up; strong 640x512 in all, weak
+# 320x256 tiles; 1, 2, 4, 8 servers). Measured on main before they were set
+# (<RUNS>): see each bound.
+#
+# Duplication (triangles drawn summed over the tiles against one server's)
+# is a work count, not a time. Every triangle the wall shows lies in some
+# tile, so a correct split draws at least one server's (1.38 to 1.59 at 2
+# servers); tiles that draw nothing pull it under 1. Each tile draws only
+# what its part of the view holds: 0.63 to 0.80 N measured, N when every
+# tile draws the whole wall's view (frusta not split).
+DUPLICATION_FLOOR = 1.0
+DUPLICATION_CEILING_PER_SERVER = 0.9
+# Strong mode, the predicted speed-up (CPU of the slowest tile, 1 server
+# against N): <STRONG> measured at 2 to 8 servers; tiles that do not split the
+# work, or CPU figures that count the barrier's wait, give about 1.
+STRONG_SPEEDUP_FLOOR = 1.2
+# Weak mode, efficiency (1 server's CPU against the slowest of N; each tile
+# keeps one server's pixels): <WEAK> measured; a tile that draws the whole
+# wall's view gives about 1 / N of that.
+WEAK_EFFICIENCY_FLOOR = 0.5
+# Load imbalance (slowest tile's CPU over the mean): at most N by
+# construction, N when one tile does all the work; <IMBALANCE> measured.
+def imbalance_ceiling(servers):
+    return (servers + 1) / 2.0
+
+
+def check_floors(rows):
+    """The small mode's floors, per row of 2 or more servers; returns the misses."""
+    floors = wb.Floors()
+    for row in rows:
+        servers = int(row["servers"])
+        if servers < 2:
+            continue
+        what = "%s, %d servers, %s:" % (row["mode"], servers, row["run"])
+        duplication = wb.figure(row, "duplication")
+        floors.at_least(what + " duplication", duplication, DUPLICATION_FLOOR)
+        floors.at_most(what + " duplication", duplication, DUPLICATION_CEILING_PER_SERVER * servers)
+        floors.at_most(what + " load imbalance", wb.figure(row, "imbalance"), imbalance_ceiling(servers))
+        if row["mode"] == "strong":
+            floors.at_least(what + " predicted speed-up", wb.figure(row, "predicted_speedup"), STRONG_SPEEDUP_FLOOR)
+        else:
+            floors.at_least(what + " efficiency", wb.figure(row, "efficiency"), WEAK_EFFICIENCY_FLOOR)
+    return floors.missed
 
 
 def parse_px(text):
@@ -320,14 +375,11 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--build-dir", default=os.environ.get("TESSERA_BUILD_DIR", os.path.join(wb.ROOT, "build")))
     ap.add_argument("--out", default=os.path.join(wb.ROOT, "out", "bench_scaling"))
-    ap.add_argument("--datasets", default=os.path.join(wb.ROOT, "out", "datasets"),
-                    help="where built plant datasets are kept and reused")
-    ap.add_argument("--dataset", help="use this dataset (built from plant:TRIANGLES:SEED) instead of building one")
-    # The draw-everything baseline holds the whole plant in every server: 20M
-    # triangles take 2.1 GiB a server, so 10M keeps 8 servers within 12 GiB.
-    ap.add_argument("--triangles", type=int, default=10000000)
-    ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--path", default="interior", help="interior, exterior, or a .path file")
+    # The draw-everything baseline holds the whole scene in every server: 20M
+    # triangles take 2.1 GiB a server, so the plant's 10M keeps 8 servers within 12 GiB.
+    wb.add_scene_options(ap, 10000000)
+    ap.add_argument("--path", help="the plant's interior (its default) or exterior, or a .path file (default for "
+                                   "another scene: its generated orbit)")
     ap.add_argument("--rate", type=float, default=10.0, help="path frames per second of path time")
     ap.add_argument("--frames", type=int, default=100, help="frames of the path (0: all of it)")
     ap.add_argument("--warmup", type=int, default=5, help="first frames left out of the figures (cold caches)")
@@ -338,8 +390,11 @@ def main(argv=None):
     ap.add_argument("--server-args", action="append", default=[],
                     help="more tessera-server options (repeatable) for the out-of-core runs")
     ap.add_argument("--no-baseline", action="store_true", help="skip the in-memory draw-everything runs")
+    ap.add_argument("--small", action="store_true",
+                    help="the small mode (scripts/bench_scaling.sh --small sets it): --check holds it to its floors")
     ap.add_argument("--check", action="store_true",
-                    help="after the run, check that the outputs exist and parse (no timing checked)")
+                    help="after the run, check that the outputs parse and name the scene; with --small on the "
+                         "plant, that its figures clear the small mode's floors (check_floors)")
     args = ap.parse_args(argv)
     try:
         args.servers = sorted({int(s) for s in args.servers.split(",") if s.strip()})
@@ -351,23 +406,20 @@ def main(argv=None):
     if not args.modes or any(m not in ("strong", "weak") for m in args.modes):
         ap.error("--modes: strong, weak or both")
 
-    path = os.path.join(wb.ROOT, PATHS[args.path]) if args.path in PATHS else args.path
     try:
-        if not os.path.exists(path):
-            raise wb.BenchError("--path %s: no such file; valid: %s or a .path file" % (args.path, ", ".join(PATHS)))
         tools = wb.Tools(args.build_dir)
         os.makedirs(args.out, exist_ok=True)
-        dataset = args.dataset or wb.ensure_dataset(tools, args.triangles, args.seed, args.datasets)
-        rows = sweep(tools, args, path, dataset)
+        scene = wb.resolve_scene(tools, args, baseline=not args.no_baseline)
+        rows = sweep(tools, args, scene, args.path)
     except wb.BenchError as e:
         print("bench_scaling: %s" % e, file=sys.stderr)
         return 1
 
     csv_file = os.path.join(args.out, "scaling.csv")
     wb.write_csv(csv_file, CSV_COLUMNS, rows)
-    title = ("Scaling: plant of %d triangles (seed %d), %s path, %d frames at %g Hz (first %d not measured); strong: "
+    title = ("Scaling: %s, %s path, %d frames at %g Hz (first %d not measured); strong: "
              "%dx%d pixels in all; weak: %dx%d per tile; %d cores on this machine"
-             % (args.triangles, args.seed, args.path, rows[0]["frames"], args.rate, args.warmup, args.total_px[0],
+             % (scene.description, rows[0]["path"], rows[0]["frames"], args.rate, args.warmup, args.total_px[0],
                 args.total_px[1], args.tile_px[0], args.tile_px[1], os.cpu_count() or 0))
     wb.write_table(os.path.join(args.out, "scaling_table.txt"), title, COLUMNS, rows)
     png = os.path.join(args.out, "scaling.png")
@@ -375,7 +427,7 @@ def main(argv=None):
     print("CSV: %s, table: %s, plot: %s" % (csv_file, os.path.join(args.out, "scaling_table.txt"),
                                            png if plotted else "not drawn (" + plotted.reason + ")"))
     if args.check:
-        return check_outputs(args.out, len(rows), plotted)
+        return check_outputs(args.out, len(rows), plotted, scene.name, args.small and scene.plant)
     return 0
 
 

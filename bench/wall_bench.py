@@ -4,12 +4,18 @@ headless tessera-client along a camera path, then reads back the per-frame
 statistics and the captured wall images, and compares images with
 OpenImageIO (oiiotool --diff, the comparison idiff makes).
 
-Two benchmarks use it (each has a shell wrapper in scripts/):
+Three benchmarks use it (each has a shell wrapper in scripts/):
   ooc      out-of-core default against the in-memory draw-everything path
            (frame times, image accuracy, stall frames with and without
            prefetching): scripts/bench_ooc.sh
   quality  image error against frame time over a sweep of quality settings,
            against a conservative finest-level reference: scripts/bench_quality.sh
+  scaling  1 to 8 servers, strong and weak: scripts/bench_scaling.sh
+
+Each draws one scene: the generated plant (the default, with its own camera
+paths) or a mesh file (--mesh), built once into a dataset cached by content;
+the draw-everything baseline draws the same triangles in memory, and a scene
+given without a path plays its generated orbit (one file for every run).
 
 Timing: frames whose camera was marked for capture also write PNGs inside
 their frame, so frame-time figures are taken over the other frames only, and
@@ -18,6 +24,7 @@ slowest tile's (frame_ms in stats.csv: camera to swap, barrier included).
 """
 
 import csv
+import hashlib
 import json
 import math
 import os
@@ -130,6 +137,200 @@ def ensure_dataset(tools, triangles, seed, cache_dir, log=print):
         raise BenchError("tessera-build failed (status %d), log: %s.build.log" % (code, out))
     log("  built in %.1f s" % (time.monotonic() - t0))
     return out
+
+
+def _sha256(file_name):
+    digest = hashlib.sha256()
+    with open(file_name, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def ensure_mesh_dataset(tools, mesh, build_args, cache_dir, log=print):
+    """The dataset of the mesh file `mesh` built with the tessera-build
+    options `build_args`, under cache_dir. Cached by content: its name holds
+    a hash of the mesh's bytes, the options and the tessera-build binary (a
+    dataset of an older builder is not today's): a second run reuses it, an
+    edited file or other options get a dataset of their own. It is built into a scratch directory, renamed
+    into place once tessera-build succeeded, and only then given its record
+    (NAME.source.json); a directory without its record (a build that was cut
+    short) is never used, it is built again."""
+    os.makedirs(cache_dir, exist_ok=True)
+    builder = tools.path("tessera-build")
+    record = {"mesh": os.path.abspath(mesh), "mesh_sha256": _sha256(mesh), "build_args": list(build_args),
+              "builder_sha256": _sha256(builder)}
+    key = hashlib.sha256(json.dumps([record["mesh_sha256"], record["build_args"], record["builder_sha256"]])
+                         .encode()).hexdigest()[:16]
+    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in os.path.splitext(os.path.basename(mesh))[0])
+    out = os.path.join(cache_dir, "%s-%s.tess" % (stem, key))
+    record_file = out + ".source.json"
+    if os.path.isdir(out) and os.path.exists(record_file):
+        log("dataset of %s: %s (built before from the same bytes and options)" % (os.path.basename(mesh), out))
+        return out
+    scratch = "%s.partial-%d" % (out, os.getpid())
+    for left in (out, scratch, record_file):  # an unrecorded directory: a build cut short
+        if os.path.isdir(left):
+            shutil.rmtree(left)
+        elif os.path.exists(left):
+            os.remove(left)
+    cmd = [builder, os.path.abspath(mesh), "-o", scratch, *build_args]
+    log("building dataset: " + " ".join(cmd))
+    t0 = time.monotonic()
+    with open(out + ".build.log", "w") as logfile:
+        code = subprocess.call(cmd, stdout=logfile, stderr=subprocess.STDOUT)
+    if code != 0 or not os.path.isdir(scratch):
+        if os.path.isdir(scratch):
+            shutil.rmtree(scratch)
+        raise BenchError("tessera-build %s failed (status %d), log: %s.build.log:\n%s" %
+                         (mesh, code, out, _tail(out + ".build.log", 8)))
+    os.rename(scratch, out)
+    with open(record_file + ".tmp", "w") as f:
+        json.dump(record, f, indent=2)
+        f.write("\n")
+    os.rename(record_file + ".tmp", record_file)
+    log("  built in %.1f s" % (time.monotonic() - t0))
+    return out
+
+
+def dataset_triangles(dataset):
+    """The finest levels' triangle count of a dataset (its dataset.json)."""
+    manifest = os.path.join(dataset, "dataset.json")
+    try:
+        with open(manifest) as f:
+            return int(json.load(f)["triangles_finest"])
+    except (OSError, ValueError, KeyError) as e:
+        raise BenchError("%s: cannot read the triangle count (%s); is %s a dataset made by tessera-build?" %
+                         (manifest, e, dataset))
+
+
+# [SECTION] scenes and camera paths
+
+# The plant's own camera paths, by name.
+PLANT_PATHS = {
+    "interior": "config/paths/plant_flythrough.path",
+    "exterior": "config/paths/plant_orbit.path",
+}
+
+
+class Scene:
+    """What a benchmark draws. `name` labels every row it measured (the mesh
+    file's name, or plant:TRIANGLES:SEED); `memory_args` are the
+    tessera-server options that draw the same triangles in memory (the
+    draw-everything baseline), None when nobody said what the dataset was
+    built from; `dataset` is the dataset directory; `triangles` its finest
+    levels' count; `plant` whether the plant's own paths apply."""
+
+    def __init__(self, name, memory_args, dataset, triangles, plant, description):
+        self.name = name
+        self.memory_args = memory_args
+        self.dataset = dataset
+        self.triangles = triangles
+        self.plant = plant
+        self.description = description
+
+
+def add_scene_options(ap, triangles_default):
+    """The options that choose the scene, the same in every wall benchmark."""
+    group = ap.add_argument_group("scene (default: the generated plant)")
+    group.add_argument("--mesh", help="a mesh file (.obj, .ply, .stl): built once into a dataset under --datasets "
+                                      "(cached by its bytes and the build options); the draw-everything baseline "
+                                      "draws the same file in memory (tessera-server --mesh)")
+    group.add_argument("--dataset", help="a dataset already built by tessera-build: of --mesh FILE when given, or "
+                                         "of the plant when --plant says so (the baseline draws what it came from)")
+    group.add_argument("--plant", action="store_true",
+                       help="with --dataset: it was built from plant:TRIANGLES:SEED (the baseline draws that plant)")
+    group.add_argument("--triangles", type=int, default=triangles_default, help="the generated plant's triangles")
+    group.add_argument("--seed", type=int, default=1, help="the generated plant's seed")
+    group.add_argument("--datasets", default=os.path.join(ROOT, "out", "datasets"),
+                       help="where built datasets are kept and reused")
+    group.add_argument("--build-args", default="",
+                       help="more tessera-build options for the dataset of --mesh (part of its cache key)")
+
+
+def resolve_scene(tools, args, baseline=True, log=print):
+    """The Scene the options name, its dataset built when needed. With
+    `baseline` (the benchmark draws everything in memory as well), a
+    --dataset must come with what it was built from (--mesh or --plant):
+    a dataset does not record it, and a baseline of other triangles would
+    make the speed-up and the image figures meaningless."""
+    if args.mesh:
+        if args.plant:
+            raise BenchError("--mesh and --plant name two scenes; give one")
+        if not os.path.isfile(args.mesh):
+            raise BenchError("--mesh %s: no such file" % args.mesh)
+        mesh = os.path.abspath(args.mesh)
+        dataset = args.dataset or ensure_mesh_dataset(tools, mesh, args.build_args.split(), args.datasets, log)
+        name = os.path.basename(mesh)
+        triangles = dataset_triangles(dataset)
+        scene = Scene(name, ["--mesh", mesh], dataset, triangles, False,
+                      "%s (%d triangles)" % (name, triangles))
+        how = "tessera-server --mesh %s" % mesh
+    elif args.dataset and not args.plant:
+        if baseline:
+            raise BenchError("--dataset %s: say what it was built from, for the draw-everything baseline to draw "
+                             "the same triangles in memory: --mesh FILE (the mesh it was built from) or --plant "
+                             "(it is plant:%d:%d, as --triangles and --seed say)%s" %
+                             (args.dataset, args.triangles, args.seed,
+                              "; or leave the baseline out with --no-baseline" if hasattr(args, "no_baseline") else ""))
+        name = os.path.basename(os.path.normpath(args.dataset))
+        triangles = dataset_triangles(args.dataset)
+        scene = Scene(name, None, args.dataset, triangles, False, "dataset %s (%d triangles)" % (name, triangles))
+        how = "none"
+    else:
+        dataset = args.dataset or ensure_dataset(tools, args.triangles, args.seed, args.datasets, log)
+        name = "plant:%d:%d" % (args.triangles, args.seed)
+        scene = Scene(name, ["--triangles", args.triangles, "--seed", args.seed], dataset, args.triangles, True,
+                      "plant of %d triangles (seed %d)" % (args.triangles, args.seed))
+        how = "the generated plant, tessera-server --triangles %d --seed %d" % (args.triangles, args.seed)
+    log("scene %s: dataset %s; draw-everything baseline: %s" % (scene.name, scene.dataset,
+                                                                how if baseline else "left out"))
+    return scene
+
+
+def scene_orbit(tools, scene, wall, out_dir, log=print):
+    """The scene's generated orbit for `wall` (the camera that fits the whole
+    model in view and circles it), written once into out_dir by
+    tessera-render --write-path, so that every run of a benchmark, the
+    baseline included, replays the same file. Returns its path."""
+    render = tools.path("tessera-render")
+    try:
+        helptext = subprocess.run([render, "--help"], capture_output=True, text=True, timeout=60).stdout
+    except (OSError, subprocess.TimeoutExpired) as e:
+        raise BenchError("%s --help: %s" % (render, e))
+    if "--write-path" not in helptext:
+        raise BenchError("no --path given, and %s cannot write a scene's orbit (it has no --write-path): give "
+                         "--path FILE" % render)
+    os.makedirs(out_dir, exist_ok=True)
+    stem = "".join(c if c.isalnum() or c in "-_." else "_" for c in scene.name)
+    path = os.path.join(out_dir, "%s_orbit.path" % stem)
+    cmd = [render, "--wall", wall, "--dataset", scene.dataset, "--write-path", path]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    if proc.returncode != 0 or not os.path.exists(path):
+        raise BenchError("%s exited %d without writing the orbit:\n%s%s" %
+                         (" ".join(cmd), proc.returncode, proc.stdout[-1500:], proc.stderr[-1500:]))
+    log("path: the generated orbit of %s, written by: %s" % (scene.name, " ".join(cmd)))
+    return path
+
+
+def resolve_path(tools, scene, given, wall, out_dir, log=print):
+    """(label, file) of the camera path `given`: a plant path's name, a
+    path file, or None for the scene's default (the plant's interior walk,
+    another scene's generated orbit)."""
+    if not given:
+        if scene.plant:
+            given = "interior"
+        else:
+            path = scene_orbit(tools, scene, wall, out_dir, log)
+            return "orbit", path
+    if given in PLANT_PATHS:
+        if scene.memory_args is not None and not scene.plant:
+            raise BenchError("--path %s is the plant's; %s needs --path FILE, or no --path for its generated "
+                             "orbit" % (given, scene.name))
+        return given, os.path.join(ROOT, PLANT_PATHS[given])
+    if not os.path.isfile(given):
+        raise BenchError("--path %s: no such file; valid: %s or a .path file" % (given, ", ".join(PLANT_PATHS)))
+    return os.path.splitext(os.path.basename(given))[0], os.path.abspath(given)
 
 
 # [SECTION] one wall run
@@ -400,6 +601,33 @@ def _png_size(file_name):
     return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
+# The renderer's clear colour (server/render/gl_common.h kBackground).
+BACKGROUND = (0.10, 0.12, 0.15)
+
+
+def coverage(tools, images, threshold, scratch_dir):
+    """Per image (in order), the share of its pixels (%) that the scene
+    covers: those with a channel more than `threshold` from the background
+    colour. Measured with compare_images against a blank image of the
+    background written into scratch_dir, so a comparison that called every
+    pair equal would say 0% here."""
+    images = list(images)
+    os.makedirs(scratch_dir, exist_ok=True)
+    blanks = {}
+    for image in images:
+        size = _png_size(image)
+        if size not in blanks:
+            blank = os.path.join(scratch_dir, "background_%dx%d.png" % size)
+            cmd = [tools.oiiotool, "--pattern", "constant:color=%g,%g,%g" % BACKGROUND, "%dx%d" % size, "3",
+                   "-d", "uint8", "-o", blank]
+            proc = subprocess.run(cmd, capture_output=True, text=True)
+            if proc.returncode != 0:
+                raise BenchError("%s: %s" % (" ".join(cmd), proc.stderr.strip()))
+            blanks[size] = blank
+    figures = compare_images(tools, [(image, blanks[_png_size(image)]) for image in images], threshold)
+    return [100.0 - f["correct_pct"] for f in figures]
+
+
 def compare_runs(tools, run, reference, threshold):
     """Per frame k captured by both runs: compare_images(run's, reference's)."""
     frames = [k for k in sorted(run.images) if k in reference.images]
@@ -505,8 +733,9 @@ def _csv_value(value):
 
 
 def write_frames_csv(file_name, entries):
-    """entries: [(labels dict, RunResult, comparisons dict)]: one row per path frame."""
-    columns = ["path", "setting", "frame", "captured", "frame_ms", "cpu_ms_max", "stalled", "triangles",
+    """entries: [(labels dict (scene, path, setting), RunResult, comparisons
+    dict)]: one row per path frame."""
+    columns = ["scene", "path", "setting", "frame", "captured", "frame_ms", "cpu_ms_max", "stalled", "triangles",
                "bytes_demand", "bytes_prefetch", "correct_pct", "psnr_db", "mean_error"]
     rows = []
     for labels, run, comparisons in entries:
@@ -518,6 +747,39 @@ def write_frames_csv(file_name, entries):
                              correct_pct=c.get("correct_pct"), psnr_db=c.get("psnr_db"),
                              mean_error=c.get("mean_error")))
     write_csv(file_name, columns, rows)
+
+
+class Floors:
+    """The floors of a benchmark's small mode under --check: each bound is
+    printed with its figure, and every miss is counted. A floor is a bound
+    that a correct run clears with a margin and a broken one misses; the
+    benchmark states next to each the figure measured and why the bound."""
+
+    def __init__(self):
+        self.missed = []
+
+    def _say(self, ok, what, value, relation, bound):
+        def number(v):
+            v = float(v)
+            return ("%.3f" % v).rstrip("0").rstrip(".") if v == v and abs(v) < 1e15 else fmt(v, 3)
+        line = "%s %s %s %s" % (what, number(value), relation, number(bound))
+        print("check: %s %s" % ("floor held:" if ok else "FLOOR MISSED:", line))
+        if not ok:
+            self.missed.append(line)
+
+    def at_least(self, what, value, bound):
+        self._say(value == value and value >= bound, what, value, ">=", bound)
+
+    def at_most(self, what, value, bound):
+        self._say(value == value and value <= bound, what, value, "<=", bound)
+
+
+def figure(row, key):
+    """A CSV field as a number: NaN when empty or not a number."""
+    try:
+        return float(row.get(key, ""))
+    except ValueError:
+        return float("nan")
 
 
 def evenly_spaced(frames, count, skip=0):

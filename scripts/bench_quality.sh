@@ -1,22 +1,30 @@
 #!/usr/bin/env bash
-# Image error against frame time (issue 5). On one plant dataset and camera
-# path, sweeps the quality settings (triangle budget, screen-space error
-# threshold, approximate against conservative visibility, LOD on or off) and
-# reports for each its median and 95th-percentile frame time and the image
-# error of every compared frame against a reference drawn conservatively at
-# the finest level (--visibility conservative --lod off, waiting for every
-# wanted node); the in-memory draw-everything path runs on the same frames for
-# the speed-up. Writes out/bench_quality/quality.csv, quality_frames.csv,
-# quality_table.txt and quality.png (error against median frame time, one
-# point per setting, the Pareto front marked).
+# Image error against frame time. On one scene (by default a generated plant,
+# built once and kept in out/datasets/; or a mesh file, --mesh) and camera
+# path (the plant's interior walk or exterior orbit; another scene's
+# generated orbit unless --path), sweeps the quality settings (triangle
+# budget, screen-space error threshold, approximate against conservative
+# visibility, LOD on or off) and reports for each its median and
+# 95th-percentile frame time and the image error of every compared frame
+# against a reference drawn conservatively at the finest level
+# (--visibility conservative --lod off, waiting for every wanted node); the
+# in-memory draw-everything path of the same triangles runs on the same
+# frames for the speed-up. Every row names its scene. Writes
+# out/bench_quality/quality.csv, quality_frames.csv, quality_table.txt and
+# quality.png (error against median frame time, one point per setting, the
+# Pareto front marked).
 #
 #   scripts/bench_quality.sh                   # 20M-triangle plant, interior path
 #   scripts/bench_quality.sh --path exterior
+#   scripts/bench_quality.sh --mesh scan.ply   # a mesh: built once (cached by its bytes), its orbit
 #   scripts/bench_quality.sh --small           # CI: 300k triangles, 20 frames, 320x256 tiles, 64 MiB
 #                                              # cache and arena, 4 settings; checks the outputs parse
+#                                              # and, on the plant, clear the small mode's floors
 #
 # Options (after --small, which only sets defaults, any of them may follow):
-#   --triangles N  --seed S  --dataset DIR  --wall FILE  --path interior|exterior|FILE
+#   --mesh FILE  --build-args "..." (tessera-build options for its dataset)  --datasets DIR (the cache)
+#   --triangles N  --seed S (the plant)  --wall FILE  --path interior|exterior|FILE
+#   --dataset DIR (built already: with --mesh FILE it came from, or --plant; alone only with --no-baseline)
 #   --rate HZ  --frames N  --compare-every K  --threshold T  --reference-wait-ms MS
 #   --server-args "..."  --no-baseline  --out DIR  --check  --no-build
 set -euo pipefail

@@ -52,8 +52,12 @@ set_tests_properties(load_short PROPERTIES ENVIRONMENT "${env}" TIMEOUT 600 RUN_
 set_property(TEST load_short APPEND PROPERTY LABELS "faults;load")
 
 # The benchmarks' small modes (scripts/bench_ooc.sh, scripts/bench_quality.sh,
-# scripts/bench_scaling.sh): every run completes and the CSV, table and plot
-# exist and parse; nothing is timed. The scaling one starts up to 8 ranks.
+# scripts/bench_scaling.sh): every run completes, the CSV, table and plot
+# exist, parse and name the scene, and the figures clear the small mode's
+# floors (image accuracy, coverage, triangle budgets, prefetch bytes,
+# duplication, predicted speed-up; each floor's measurement is stated in
+# bench/*_bench.py). No wall-clock time is checked. The scaling one starts up
+# to 8 ranks.
 foreach(bench ooc quality scaling)
   if(bench STREQUAL "scaling")
     set(ranks 8)
@@ -66,3 +70,10 @@ foreach(bench ooc quality scaling)
             --datasets ${PROJECT_BINARY_DIR}/test-output/datasets)
   set_tests_properties(bench_${bench}_small PROPERTIES ENVIRONMENT "${env}" TIMEOUT 900 RUN_SERIAL TRUE)
 endforeach()
+
+# bench_quality.sh --small on a mesh of ../shared (skipped when absent): the
+# draw-everything baseline draws that mesh in memory and its row names it;
+# the dataset cache reuses, and rebuilds what a cut-short build left.
+tessera_integration_test(bench_quality_mesh 4 test_bench_mesh.py)
+set_tests_properties(bench_quality_mesh PROPERTIES RUN_SERIAL TRUE
+  ENVIRONMENT "${env};TESSERA_MODELS_DIR=${PROJECT_SOURCE_DIR}/../shared/data/models")
