@@ -66,8 +66,8 @@ def main(argv=None):
     ap.add_argument("--small", action="store_true",
                     help="the small mode (scripts/bench_ooc.sh --small sets it): --check holds it to its floors")
     ap.add_argument("--check", action="store_true",
-                    help="after the run, check that the outputs parse and name the scene; with --small on the "
-                         "plant, that its figures clear the small mode's floors (check_floors)")
+                    help="after the run, check that the outputs parse and name the scene; with --small on the small "
+                         "mode's plant (plant:300000:1), that its figures clear the floors (check_floors)")
     args = ap.parse_args(argv)
 
     try:
@@ -101,7 +101,7 @@ def main(argv=None):
     if args.check:
         tiles, _, _ = wb.wall_tiles(args.wall)
         return check_outputs(args.out, len(paths) * rows_per_path, scene.name,
-                             args.small and scene.plant, tiles, args.plp_budget)
+                             args.small and scene.name == wb.SMALL_SCENE, tiles, args.plp_budget)
     return 0
 
 

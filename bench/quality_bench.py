@@ -92,8 +92,8 @@ def main(argv=None):
                     help="four settings only; --check then holds the plant's figures to the small mode's floors")
     ap.add_argument("--no-baseline", action="store_true", help="skip the in-memory draw-everything run")
     ap.add_argument("--check", action="store_true",
-                    help="after the run, check that the outputs parse and name the scene; with --small on the "
-                         "plant, that its figures clear the small mode's floors (check_floors)")
+                    help="after the run, check that the outputs parse and name the scene; with --small on the small "
+                         "mode's plant (plant:300000:1), that its figures clear the floors (check_floors)")
     args = ap.parse_args(argv)
 
     try:
@@ -120,7 +120,7 @@ def main(argv=None):
     if args.check:
         tiles, _, _ = wb.wall_tiles(args.wall)
         return check_outputs(args.out, len(rows), bool(plotted), scene.name, not args.no_baseline,
-                             args.small and scene.plant, tiles)
+                             args.small and scene.name == wb.SMALL_SCENE, tiles)
     return 0
 
 
@@ -310,7 +310,7 @@ def check_outputs(out_dir, settings_count, plotted, scene_name, baseline, floors
                                 COVERAGE_FLOOR_PCT)
         problems += coverage_floor.missed
         if floors:
-            problems += check_floors(rows, frame_rows, tiles)
+            problems += check_floors(rows, frame_rows, tiles, baseline)
     except (OSError, KeyError, ValueError, IndexError) as e:
         problems.append(str(e))
     for p in problems:
@@ -350,11 +350,14 @@ APPROXIMATE_MEAN_CEILING_PCT = 99.5   # it draws 17% of the wanted triangles: no
                                       # something was compared with itself
 
 
-def check_floors(rows, frame_rows, tiles):
-    """The small mode's floors on the plant; returns the misses."""
+def check_floors(rows, frame_rows, tiles, baseline):
+    """The small mode's floors on the plant (the draw-everything one only
+    with the baseline); returns the misses."""
     floors = wb.Floors()
     by_setting = {r["setting"]: r for r in rows}
     for setting, floor in CORRECT_MIN_FLOOR_PCT.items():
+        if setting.startswith("draw everything") and not baseline:
+            continue
         floors.at_least("%s: correct %% min" % setting, wb.figure(by_setting.get(setting, {}), "correct_pct_min"),
                         floor)
     approximate = [s for s in by_setting if s.startswith("approximate; budget ")]

@@ -293,7 +293,7 @@ def check_outputs(out_dir, expected_rows, plotted, scene_name, floors):
                 float(row[key])
             if int(row["servers"]) == 1 and abs(float(row["efficiency"]) - 1.0) > 1e-9:
                 # 1 by construction when the ratios take the right base row: a
-                # base of another run or mode gives 0.89 on the small mode
+                # base of the other run gives 0.96 on the small mode
                 problems.append("%s: the 1-server efficiency is %s, not 1" % (row["mode"], row["efficiency"]))
         with open(os.path.join(out_dir, "scaling_table.txt")) as f:
             if scene_name not in f.read():
@@ -393,8 +393,8 @@ def main(argv=None):
     ap.add_argument("--small", action="store_true",
                     help="the small mode (scripts/bench_scaling.sh --small sets it): --check holds it to its floors")
     ap.add_argument("--check", action="store_true",
-                    help="after the run, check that the outputs parse and name the scene; with --small on the "
-                         "plant, that its figures clear the small mode's floors (check_floors)")
+                    help="after the run, check that the outputs parse and name the scene; with --small on the small "
+                         "mode's plant (plant:300000:1), that its figures clear the floors (check_floors)")
     args = ap.parse_args(argv)
     try:
         args.servers = sorted({int(s) for s in args.servers.split(",") if s.strip()})
@@ -427,7 +427,7 @@ def main(argv=None):
     print("CSV: %s, table: %s, plot: %s" % (csv_file, os.path.join(args.out, "scaling_table.txt"),
                                            png if plotted else "not drawn (" + plotted.reason + ")"))
     if args.check:
-        return check_outputs(args.out, len(rows), plotted, scene.name, args.small and scene.plant)
+        return check_outputs(args.out, len(rows), plotted, scene.name, args.small and scene.name == wb.SMALL_SCENE)
     return 0
 
 

@@ -206,6 +206,10 @@ def dataset_triangles(dataset):
 
 # [SECTION] scenes and camera paths
 
+# The scene of the small modes (scripts/bench_*.sh --small), on which their
+# floors were measured: --check holds only it to them.
+SMALL_SCENE = "plant:300000:1"
+
 # The plant's own camera paths, by name.
 PLANT_PATHS = {
     "interior": "config/paths/plant_flythrough.path",

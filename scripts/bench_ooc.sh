@@ -15,7 +15,8 @@
 #
 #   scripts/bench_ooc.sh                      # 20M-triangle plant, both paths, whole paths
 #   scripts/bench_ooc.sh --small              # quick check: 300k triangles, 20 frames, 320x256 tiles,
-#                                             # 64 MiB cache and GPU arena, PLP budget 20000
+#                                             # 64 MiB cache and GPU arena, PLP budget 20000 (CI adds
+#                                             # --check: the outputs parse and clear the floors)
 #   scripts/bench_ooc.sh --mesh scan.ply      # a mesh: built once (cached by its bytes), its orbit
 #   scripts/bench_ooc.sh --mesh scan.ply --path walk.path --frames 100
 #   scripts/bench_ooc.sh --triangles 5000000 --frames 100 --server-args "--cache-mb 128"

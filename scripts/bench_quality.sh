@@ -17,7 +17,7 @@
 #   scripts/bench_quality.sh                   # 20M-triangle plant, interior path
 #   scripts/bench_quality.sh --path exterior
 #   scripts/bench_quality.sh --mesh scan.ply   # a mesh: built once (cached by its bytes), its orbit
-#   scripts/bench_quality.sh --small           # CI: 300k triangles, 20 frames, 320x256 tiles, 64 MiB
+#   scripts/bench_quality.sh --small --check   # CI: 300k triangles, 20 frames, 320x256 tiles, 64 MiB
 #                                              # cache and arena, 4 settings; checks the outputs parse
 #                                              # and, on the plant, clear the small mode's floors
 #
@@ -32,5 +32,5 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bench=quality_bench.py
 small_args=(--small --triangles 300000 --frames 20 --compare-every 2 --wall "$root/config/wall_2x2_small.json"
             --server-args "--gpu-mb 64 --cache-mb 64"
-            --out "$root/out/bench_quality_small" --check)
+            --out "$root/out/bench_quality_small")
 source "$root/scripts/bench_wrapper.sh" "$@"

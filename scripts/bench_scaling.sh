@@ -17,7 +17,7 @@
 #   scripts/bench_scaling.sh                   # 10M-triangle plant, 100 frames
 #   scripts/bench_scaling.sh --path exterior --frames 0
 #   scripts/bench_scaling.sh --mesh scan.ply --servers 1,2,4
-#   scripts/bench_scaling.sh --small           # CI: 300k triangles, 12 frames, 640x512 in all / 320x256
+#   scripts/bench_scaling.sh --small --check   # CI: 300k triangles, 12 frames, 640x512 in all / 320x256
 #                                              # tiles, 64 MiB cache and arena; checks the outputs parse
 #                                              # and, on the plant, clear the small mode's floors
 #

@@ -32,7 +32,7 @@ import wall_bench as wb  # noqa: E402
 
 out = tmpdir("bench_mesh")
 datasets = os.path.join(out, "datasets")
-cmd = [os.path.join(SOURCE, "scripts", "bench_quality.sh"), "--small", "--no-build", "--mesh", spot,
+cmd = [os.path.join(SOURCE, "scripts", "bench_quality.sh"), "--small", "--check", "--no-build", "--mesh", spot,
        "--out", os.path.join(out, "quality"), "--datasets", datasets]
 render_help = subprocess.run([os.path.join(BIN, "tessera-render"), "--help"], capture_output=True, text=True).stdout
 if "--write-path" not in render_help:
