@@ -222,13 +222,14 @@ def check_outputs(out_dir, expected_rows, scene_name, floors, tiles, plp_budget)
 
 
 # The small mode's floors (bench_ooc.sh --small: the 300k plant, 20 frames of
-# each path on 2x2 tiles of 320x256, 4 compared). Measured on main before
-# they were set (two runs; the lower figure): the draw-everything frames
+# each path on 2x2 tiles of 320x256, 4 compared). Measured before they were
+# set, in three runs that gave the same image figures and triangle counts
+# (two before and one after the shared normal rule): the draw-everything frames
 # cover 34.0% (interior) and 45.2% (exterior) of the wall at least; the
 # defaults' correct pixels 99.96% at least on both paths; approximate
 # visibility at 20000 a tile 88.3% (interior) and 69.1% (exterior) median,
 # 73394 and 77342 triangles a frame (median; 74563 and 78925 at most) of
-# the 80000 the budget allows; prefetching read 0.3 MiB ahead on each path.
+# the 80000 the budget allows; prefetching read 0.26 MiB ahead at least.
 COVERAGE_FLOOR_PCT = 20.0           # a camera looking away, or a baseline drawing nothing: 0%
 DEFAULT_CORRECT_FLOOR_PCT = 99.5    # unlit or missing geometry: 59% of pixels wrong on a mesh without normals
 APPROXIMATE_CORRECT_FLOOR_PCT = {"interior": 75.0, "exterior": 60.0}  # drawing nothing: 100 - coverage,

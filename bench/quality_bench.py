@@ -325,13 +325,13 @@ def check_outputs(out_dir, settings_count, plotted, scene_name, baseline, floors
 # background). A camera that looks away, a path of another scene (the
 # plant's paths never see a model at the origin) or servers that draw
 # nothing give 0%; every comparison of two empty walls says 100% correct.
-# Measured: the plant's interior walk 34.0%, spot.obj's orbit <SPOT>%.
+# Measured: the plant's interior walk 34.0%, spot.obj from 2.6 m 16.1%.
 COVERAGE_FLOOR_PCT = 5.0
 
 # The small mode's floors (bench_quality.sh --small: the 300k plant, 20
 # frames of the interior walk on 2x2 tiles of 320x256, every 2nd compared,
-# 11 frames). Measured on main before they were set, correct pixels against
-# the reference (the lower of two runs): drawing everything in memory 99.95%
+# 11 frames). Measured before they were set, correct pixels against the
+# reference (three runs, the same figures each time): drawing everything in memory 99.95%
 # min; the defaults 100.00% min; conservative, LOD on, 2 px 99.90% min;
 # conservative, LOD off 100.00% min; approximate with a budget of 37500 a
 # tile 95.72% mean (93.46% min) with 146795 triangles a frame at most of the

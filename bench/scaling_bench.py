@@ -317,27 +317,36 @@ def check_outputs(out_dir, expected_rows, plotted, scene_name, floors):
 
 # The small mode's floors (bench_scaling.sh --small: the 300k plant, 12
 # frames of the interior walk, 2 of warm-up; strong 640x512 in all, weak
-# 320x256 tiles; 1, 2, 4, 8 servers). Measured on main before they were set
-# (<RUNS>): see each bound.
+# 320x256 tiles; 1, 2, 4, 8 servers). Measured in three runs on 2 shared
+# cores before they were set (the work counts came out the same each time;
+# for the CPU figures the worst of the three is given at each bound).
 #
 # Duplication (triangles drawn summed over the tiles against one server's)
 # is a work count, not a time. Every triangle the wall shows lies in some
 # tile, so a correct split draws at least one server's (1.38 to 1.59 at 2
 # servers); tiles that draw nothing pull it under 1. Each tile draws only
-# what its part of the view holds: 0.63 to 0.80 N measured, N when every
-# tile draws the whole wall's view (frusta not split).
+# what its part of the view holds: 0.56 to 0.80 N measured, N when every
+# tile draws the whole wall's view (frusta not split: 2, 4 and 8 measured
+# with every tile's frustum made the wall's).
 DUPLICATION_FLOOR = 1.0
 DUPLICATION_CEILING_PER_SERVER = 0.9
 # Strong mode, the predicted speed-up (CPU of the slowest tile, 1 server
-# against N): <STRONG> measured at 2 to 8 servers; tiles that do not split the
-# work, or CPU figures that count the barrier's wait, give about 1.
+# against N): 1.53 / 1.67 / 2.61 at least at 2 / 4 / 8 servers; tiles that
+# do not split the work give about 1 (1.15 and 1.13 drawing everything with
+# every tile's frustum made the wall's; 1.01 and 0.5 when one tile draws 2 N
+# times).
 STRONG_SPEEDUP_FLOOR = 1.2
 # Weak mode, efficiency (1 server's CPU against the slowest of N; each tile
-# keeps one server's pixels): <WEAK> measured; a tile that draws the whole
-# wall's view gives about 1 / N of that.
+# keeps one server's pixels): 1.22 at least; one tile doing the work of 2 N
+# gives 0.36 and 0.45 at 4 and 8 servers, CPU figures that count the wait
+# at the barrier (wall-clock frame times) 0.35 to 0.50.
 WEAK_EFFICIENCY_FLOOR = 0.5
+
+
 # Load imbalance (slowest tile's CPU over the mean): at most N by
-# construction, N when one tile does all the work; <IMBALANCE> measured.
+# construction, N when one tile does all the work; measured at most 1.12 /
+# 1.46 / 1.86 at 2 / 4 / 8 servers, and 1.59 / 3.17 / 5.78 when one tile
+# draws 2 N times.
 def imbalance_ceiling(servers):
     return (servers + 1) / 2.0
 
