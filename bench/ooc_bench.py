@@ -23,7 +23,8 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import wall_bench as wb  # noqa: E402
 
 COLUMNS = [
-    ("scene", "scene", 0), ("path", "path", 0), ("setting", "setting", 0), ("frames", "frames", 0), ("timed_frames", "timed", 0),
+    ("scene", "scene", 0), ("path", "path", 0), ("setting", "setting", 0), ("frames", "frames", 0),
+    ("timed_frames", "timed", 0),
     ("frame_ms_median", "median ms", 1), ("frame_ms_p95", "p95 ms", 1), ("speedup_median", "speed-up med", 1),
     ("speedup_p95", "speed-up p95", 1), ("compared_frames", "compared", 0),
     ("correct_pct_median", "correct % med", 2), ("correct_pct_min", "correct % min", 2),
@@ -32,11 +33,11 @@ COLUMNS = [
     ("bytes_prefetch_mib", "prefetch MiB", 1), ("peak_rss_mib_max", "peak RSS MiB", 0),
     ("back_drawn_pct", "back faces drawn %", 1),
 ]
-CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "max_fps", "frames", "timed_frames", "frame_ms_median",
-               "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median",
-               "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median",
-               "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "back_drawn_pct",
-               "coverage_pct_min", "elapsed_s"]
+CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "max_fps", "frames", "timed_frames",
+               "frame_ms_median", "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames",
+               "correct_pct_median", "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean",
+               "stall_frames_pct", "triangles_median", "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib",
+               "peak_rss_mib_max", "back_drawn_pct", "coverage_pct_min", "elapsed_s"]
 
 
 def main(argv=None):

@@ -33,10 +33,11 @@ COLUMNS = [
     ("correct_pct_min", "correct % min", 2), ("psnr_db_median", "PSNR dB med", 1), ("mean_error_mean", "mean err", 4),
     ("stall_frames_pct", "stall %", 1), ("triangles_median", "triangles med", 0),
 ]
-CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "frames", "timed_frames", "frame_ms_median", "frame_ms_p95",
-               "speedup_median", "speedup_p95", "compared_frames", "correct_pct_median", "correct_pct_mean",
-               "correct_pct_min", "psnr_db_median", "mean_error_mean", "stall_frames_pct", "triangles_median", "bytes_demand_mib",
-               "bytes_prefetch_mib", "resident_max_mib", "peak_rss_mib_max", "coverage_pct_min", "elapsed_s"]
+CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "frames", "timed_frames",
+               "frame_ms_median", "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames",
+               "correct_pct_median", "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean",
+               "stall_frames_pct", "triangles_median", "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib",
+               "peak_rss_mib_max", "coverage_pct_min", "elapsed_s"]
 
 REFERENCE = ["--visibility", "conservative", "--lod", "off"]
 

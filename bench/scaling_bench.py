@@ -13,8 +13,8 @@ dataset and one camera path on walls of 1, 2, 4 and 8 servers (grids 1x1,
 Each wall runs the out-of-core servers on the dataset and, on the same
 frames, the in-memory draw-everything path of the same triangles (the
 speed-up as a ratio in one run). A scene given without a path plays its
-generated orbit, fitted once to the first wall and replayed on every wall. The 2x2 wall is the same in both modes with the default sizes and runs
-once.
+generated orbit, fitted once to the first wall and replayed on every wall.
+The 2x2 wall is the same in both modes with the default sizes and runs once.
 
 Figures per wall, over the frames after the warm-up:
   frame time      the slowest tile's camera-to-swap time, median and p95
@@ -54,7 +54,8 @@ GRIDS = {1: (1, 1), 2: (2, 1), 4: (2, 2), 8: (4, 2)}
 PIXEL_M = 0.000625  # physical pixel pitch of the generated walls (the default wall's: 1.6 m / 2560 px)
 
 COLUMNS = [
-    ("scene", "scene", 0), ("mode", "mode", 0), ("servers", "servers", 0), ("grid", "grid", 0), ("tile_px", "tile px", 0),
+    ("scene", "scene", 0), ("mode", "mode", 0), ("servers", "servers", 0), ("grid", "grid", 0),
+    ("tile_px", "tile px", 0),
     ("run", "run", 0), ("frame_ms_median", "frame ms med", 1), ("frame_ms_p95", "p95", 1),
     ("fps_median", "fps", 2), ("barrier_ms_median", "barrier ms", 1), ("cpu_ms_mean", "CPU ms mean", 1),
     ("cpu_ms_max", "CPU ms max", 1), ("imbalance", "imbalance", 2), ("predicted_speedup", "pred. speed-up", 2),
@@ -62,11 +63,12 @@ COLUMNS = [
     ("read_mib_per_server_mean", "read MiB/srv", 1), ("read_mib_per_server_max", "max", 1),
     ("ooc_speedup", "vs everything", 2),
 ]
-CSV_COLUMNS = ["scene", "path", "path_file", "mode", "servers", "grid", "tile_px", "wall_px", "run", "server_options", "frames",
-               "measured_frames", "frame_ms_median", "frame_ms_p95", "fps_median", "barrier_ms_median",
-               "barrier_ms_max_median", "cpu_ms_mean", "cpu_ms_max", "imbalance", "predicted_speedup", "efficiency",
-               "wall_speedup", "triangles_sum_median", "duplication", "read_mib_per_server_mean",
-               "read_mib_per_server_max", "stall_frames_pct", "peak_rss_mib_max", "ooc_speedup", "elapsed_s"]
+CSV_COLUMNS = ["scene", "path", "path_file", "mode", "servers", "grid", "tile_px", "wall_px", "run",
+               "server_options", "frames", "measured_frames", "frame_ms_median", "frame_ms_p95", "fps_median",
+               "barrier_ms_median", "barrier_ms_max_median", "cpu_ms_mean", "cpu_ms_max", "imbalance",
+               "predicted_speedup", "efficiency", "wall_speedup", "triangles_sum_median", "duplication",
+               "read_mib_per_server_mean", "read_mib_per_server_max", "stall_frames_pct", "peak_rss_mib_max",
+               "ooc_speedup", "elapsed_s"]
 
 
 def write_wall(file_name, name, columns, rows, tile_w, tile_h, pitch_m):
@@ -175,7 +177,8 @@ def sweep(tools, args, scene, path_given):
     if not args.no_baseline:
         kinds.append(("draw everything", scene.memory_args, []))
     print("%s path (%s): %d frames at %g Hz, the first %d not measured; %d walls x %d runs" % (
-        label, os.path.relpath(path, wb.ROOT), frames, args.rate, args.warmup, len({w for _, _, w in entries}), len(kinds)))
+        label, os.path.relpath(path, wb.ROOT), frames, args.rate, args.warmup, len({w for _, _, w in entries}),
+        len(kinds)))
     done = {}  # (wall file, run) -> figures
     rows = []
     for mode, servers, wall in entries:
