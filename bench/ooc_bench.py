@@ -114,7 +114,7 @@ def bench_path(tools, args, scene, name, path, frame_entries):
     extra = both + " ".join(args.server_args).split()
     base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames)
     out = lambda setting: os.path.join(args.out, name, setting)  # noqa: E731
-    print("%s path (%s): %d frames, comparing frames %s" % (name, os.path.relpath(path, wb.ROOT), frames,
+    print("%s path (%s): %d frames, comparing frames %s" % (name, wb.shown(path), frames,
                                                            ",".join(str(k) for k in compare)))
     everything = wb.run_wall(tools, wb.RunSpec("draw everything", scene=scene.memory_args, server_args=both,
                                                capture_frames=compare, **base),

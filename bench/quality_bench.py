@@ -134,7 +134,7 @@ def sweep(tools, args, scene, label, path):
         compare.append(frames - 1)
     extra = " ".join(args.server_args).split()
     base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames, capture_frames=compare)
-    print("%s path (%s): %d frames, %d compared (every %d-th)" % (label, os.path.relpath(path, wb.ROOT), frames,
+    print("%s path (%s): %d frames, %d compared (every %d-th)" % (label, wb.shown(path), frames,
                                                                 len(compare), args.compare_every))
     reference = wb.run_wall(tools, wb.RunSpec(
         "reference", scene=["--dataset", dataset],
@@ -326,7 +326,7 @@ def check_outputs(out_dir, settings_count, plotted, scene_name, baseline, floors
 # background). A camera that looks away, a path of another scene (the
 # plant's paths never see a model at the origin) or servers that draw
 # nothing give 0%; every comparison of two empty walls says 100% correct.
-# Measured: the plant's interior walk 34.0%, spot.obj from 2.6 m 16.1%.
+# Measured: the plant's interior walk 34.0%, spot.obj's generated orbit 12.7%.
 COVERAGE_FLOOR_PCT = 5.0
 
 # The small mode's floors (bench_quality.sh --small: the 300k plant, 20

@@ -177,7 +177,7 @@ def sweep(tools, args, scene, path_given):
     if not args.no_baseline:
         kinds.append(("draw everything", scene.memory_args, []))
     print("%s path (%s): %d frames at %g Hz, the first %d not measured; %d walls x %d runs" % (
-        label, os.path.relpath(path, wb.ROOT), frames, args.rate, args.warmup, len({w for _, _, w in entries}),
+        label, wb.shown(path), frames, args.rate, args.warmup, len({w for _, _, w in entries}),
         len(kinds)))
     done = {}  # (wall file, run) -> figures
     rows = []

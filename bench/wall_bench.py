@@ -317,6 +317,13 @@ def scene_orbit(tools, scene, wall, out_dir, log=print):
     return path
 
 
+def shown(file_name):
+    """A file's name as the benchmarks print it: relative to the checkout
+    when inside it, else absolute."""
+    relative = os.path.relpath(file_name, ROOT)
+    return os.path.abspath(file_name) if relative.startswith("..") else relative
+
+
 def resolve_path(tools, scene, given, wall, out_dir, log=print):
     """(label, file) of the camera path `given`: a plant path's name, a
     path file, or None for the scene's default (the plant's interior walk,
