@@ -233,8 +233,13 @@ def check_outputs(out_dir, expected_rows, scene_name, floors, tiles, plp_budget)
 # the 80000 the budget allows; prefetching read 0.26 MiB ahead at least.
 COVERAGE_FLOOR_PCT = 20.0           # a camera looking away, or a baseline drawing nothing: 0%
 DEFAULT_CORRECT_FLOOR_PCT = 99.5    # unlit or missing geometry: 59% of pixels wrong on a mesh without normals
-APPROXIMATE_CORRECT_FLOOR_PCT = {"interior": 75.0, "exterior": 60.0}  # drawing nothing: 100 - coverage,
-                                    # 52-66% interior and 50-55% exterior on these frames
+# Approximate visibility that draws nothing scores the background's share:
+# 59.6% (interior) and 51.9% (exterior) median, measured with its run
+# looking away from the plant. At budgets under what the coarsest levels in
+# view need (1000 a tile) the server draws those anyway (58512 and 65873
+# triangles, 84.0% and 66.1% correct): the budget bound below holds for the
+# small mode's 20000, not for every budget.
+APPROXIMATE_CORRECT_FLOOR_PCT = {"interior": 75.0, "exterior": 60.0}
 APPROXIMATE_CORRECT_CEILING_PCT = 99.5  # it draws 9% of the wanted triangles: a comparison that finds
                                         # nothing wrong compares something with itself
 

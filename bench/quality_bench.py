@@ -346,7 +346,8 @@ CORRECT_MIN_FLOOR_PCT = {
     "conservative; LOD on; 2 px": 99.0,
     "conservative; LOD off": 99.5,
 }
-APPROXIMATE_MEAN_FLOOR_PCT = 85.0     # drawing nothing: 100 - coverage, 52-66% on these frames
+APPROXIMATE_MEAN_FLOOR_PCT = 85.0     # drawing nothing: 100 - coverage, 52-66% on these frames;
+                                      # a budget of 1000 a tile: 82.4%
 APPROXIMATE_MEAN_CEILING_PCT = 99.5   # it draws 17% of the wanted triangles: no pixel wrong means
                                       # something was compared with itself
 
