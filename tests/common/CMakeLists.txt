@@ -3,6 +3,8 @@ add_executable(test_common
   wall_config_test.cpp
   protocol_test.cpp
   camera_path_test.cpp
+  camera_fit_test.cpp
+  thumbnail_factor_test.cpp
   crease_normals_test.cpp
   image_test.cpp
 )
