@@ -9,13 +9,14 @@ Checked:
 - the draw-everything row of quality.csv names spot.obj as its scene and
   drew it with tessera-server --mesh (the benchmark used to draw the
   generated plant there whatever the dataset: putting that back fails here);
+- given no --path, every run (the baseline's too) played the one orbit file
+  tessera-render --write-path wrote for the scene;
 - the dataset cache: a second request reuses the dataset without building;
   a directory without its record (a build cut short) is built again; a file
   with other bytes gets a dataset of its own.
 Skipped (77) when ../shared/data/models is absent."""
 
 import csv
-import math
 import os
 import shutil
 import subprocess
@@ -34,17 +35,6 @@ out = tmpdir("bench_mesh")
 datasets = os.path.join(out, "datasets")
 cmd = [os.path.join(SOURCE, "scripts", "bench_quality.sh"), "--small", "--check", "--no-build", "--mesh", spot,
        "--out", os.path.join(out, "quality"), "--datasets", datasets]
-render_help = subprocess.run([os.path.join(BIN, "tessera-render"), "--help"], capture_output=True, text=True).stdout
-if "--write-path" not in render_help:
-    # Until tessera-render writes a scene's orbit: one of the same kind, by hand
-    # (spot.obj spans x -0.47..0.47, y -0.74..0.95, z -0.67..1.05, Y up).
-    path = os.path.join(out, "spot_orbit.path")
-    with open(path, "w") as f:
-        f.write("# spot.obj, an orbit at 2.6 m around (0, 0.1, 0.2), Y up\n")
-        for i in range(13):
-            a = 2 * math.pi * i / 12
-            f.write("%.1f  %.4f 0.8 %.4f  0 0.1 0.2  0 1 0  50\n" % (i, 2.6 * math.sin(a), 0.2 + 2.6 * math.cos(a)))
-    cmd += ["--path", path]
 print("running: " + " ".join(cmd), flush=True)
 proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 print(proc.stdout[-6000:], flush=True)
@@ -65,6 +55,20 @@ if row["server_options"].split() != ["--mesh", os.path.abspath(spot)]:
     fail("the baseline drew %r, not --mesh %s" % (row["server_options"], os.path.abspath(spot)))
 if any(r["scene"] != "spot.obj" for r in rows):
     fail("rows of other scenes in quality.csv: %s" % sorted({r["scene"] for r in rows}))
+# No --path: every run, the baseline included, replayed the one orbit file
+# that tessera-render --write-path wrote for the scene.
+if {(r["path"], r["path_file"]) for r in rows} != {("orbit", row["path_file"])} or \
+        not os.path.isfile(row["path_file"]):
+    fail("the runs did not all play the scene's generated orbit: %s" %
+         sorted({(r["path"], r["path_file"]) for r in rows}))
+commands = set()
+for run in os.listdir(os.path.join(out, "quality", "runs")):
+    with open(os.path.join(out, "quality", "runs", run, "command.txt")) as f:
+        client = f.read().split(" &\n")[0].split()
+    commands.add(client[client.index("--path") + 1])
+if commands != {row["path_file"]}:
+    fail("the clients played %s, not only %s" % (sorted(commands), row["path_file"]))
+print("every run played %s" % row["path_file"])
 
 # The cache, through the function the benchmarks call.
 tools = wb.Tools(BUILD)
