@@ -320,9 +320,9 @@ def check_outputs(out_dir, expected_rows, plotted, scene_name, floors):
 
 # The small mode's floors (bench_scaling.sh --small: the 300k plant, 12
 # frames of the interior walk, 2 of warm-up; strong 640x512 in all, weak
-# 320x256 tiles; 1, 2, 4, 8 servers). Measured in three runs on 2 shared
+# 320x256 tiles; 1, 2, 4, 8 servers). Measured in four runs on 2 shared
 # cores before they were set (the work counts came out the same each time;
-# for the CPU figures the worst of the three is given at each bound).
+# for the CPU figures the worst of the four is given at each bound).
 #
 # Duplication (triangles drawn summed over the tiles against one server's)
 # is a work count, not a time. Every triangle the wall shows lies in some
@@ -334,7 +334,7 @@ def check_outputs(out_dir, expected_rows, plotted, scene_name, floors):
 DUPLICATION_FLOOR = 1.0
 DUPLICATION_CEILING_PER_SERVER = 0.9
 # Strong mode, the predicted speed-up (CPU of the slowest tile, 1 server
-# against N): 1.53 / 1.67 / 2.61 at least at 2 / 4 / 8 servers; tiles that
+# against N): 1.53 / 1.67 / 2.42 at least at 2 / 4 / 8 servers; tiles that
 # do not split the work give about 1 (1.15 and 1.13 drawing everything with
 # every tile's frustum made the wall's; 1.01 and 0.5 when one tile draws 2 N
 # times).
