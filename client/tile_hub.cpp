@@ -219,22 +219,24 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
       hub_.registerTile(shared_from_this(), *hello);
       return;
     }
-    if (auto* stats = std::get_if<proto::FrameStats>(&message)) {
-      if (!checkSender("kFrameStats", stats->tile)) return;
+    // An event of this connection's tile, received now.
+    const auto event_of = [&](HubEvent::Kind kind) {
       HubEvent event;
-      event.kind = HubEvent::Kind::kFrameStats;
+      event.kind = kind;
       event.tile = tile_;
       event.received = received;
+      return event;
+    };
+    if (auto* stats = std::get_if<proto::FrameStats>(&message)) {
+      if (!checkSender("kFrameStats", stats->tile)) return;
+      HubEvent event = event_of(HubEvent::Kind::kFrameStats);
       event.stats = *stats;
       hub_.pushEvent(std::move(event));
       return;
     }
     if (auto* thumbnail = std::get_if<proto::Thumbnail>(&message)) {
       if (!checkSender("kThumbnail", thumbnail->tile)) return;
-      HubEvent event;
-      event.kind = HubEvent::Kind::kThumbnail;
-      event.tile = tile_;
-      event.received = received;
+      HubEvent event = event_of(HubEvent::Kind::kThumbnail);
       event.thumbnail = std::move(*thumbnail);
       hub_.pushEvent(std::move(event));
       return;
@@ -246,10 +248,7 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
               true);
         return;
       }
-      HubEvent event;
-      event.kind = HubEvent::Kind::kSceneBounds;
-      event.tile = tile_;
-      event.received = received;
+      HubEvent event = event_of(HubEvent::Kind::kSceneBounds);
       event.bounds = *bounds;
       hub_.pushEvent(std::move(event));
       return;
