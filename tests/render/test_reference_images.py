@@ -169,7 +169,7 @@ def main():
     for name, scene in scenes(dataset).items():
         image = os.path.join(args.out, name + ".png")
         status = run([os.path.join(args.bin, "tessera-render"), "--wall", WALL, *scene, "--output", image], env)
-        check(status == 0 and os.path.getsize(image) > 0, "tessera-render drew %s" % name)
+        check(status == 0 and os.path.exists(image) and os.path.getsize(image) > 0, "tessera-render drew %s" % name)
         fresh[name] = image
 
     if args.record:
@@ -211,7 +211,7 @@ def record(fresh, dry_run):
         else:
             figures = compare(image, reference)
             if figures is None:
-                print("%s: cannot be compared with the stored one (size?); replaced" % name)
+                print("%s: cannot be compared with the stored one (another size?)" % name)
             elif figures[1] == 0:
                 print("%s: unchanged" % name)
                 continue
