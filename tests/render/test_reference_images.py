@@ -14,11 +14,12 @@ tessera-build makes of that mesh, drawn with --back-faces auto.
 Tolerance: at most 0.1% of an image's pixels (81 of 320x256) may differ by
 more than 2 steps of 255 in some channel. llvmpipe is deterministic on one
 machine: measured, every image is identical (no pixel differs at all) when
-drawn twice, with LP_NUM_THREADS=1 and the default thread count, and from a
-RelWithDebInfo and a Debug build. The allowance is for what another CPU or
-Mesa build may legitimately change: a rounding of one step in any number of
-pixels, and a few edge pixels whose coverage falls the other way (the
-stitching test measures 0.03-0.05% of them).
+drawn twice, with LP_NUM_THREADS=1 and the default thread count, and from
+GCC 12 RelWithDebInfo and Debug builds and a clang 14 Debug build (the
+compiler of scripts/sanitize.sh, which runs this test too). The allowance
+is for what another CPU or Mesa build may legitimately change: a rounding of
+one step in any number of pixels, and a few edge pixels whose coverage falls
+the other way (the stitching test measures 0.03-0.05% of them).
 
 What it catches (each tried by hand): the lighting's ambient term 0.25 ->
 0.30 (server/render/gl_common.cpp) moves 54% of the plant's pixels and
