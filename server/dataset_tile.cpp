@@ -15,6 +15,7 @@
 #include <unordered_map>
 #include <unordered_set>
 
+#include "common/clock.h"
 #include "common/dataset/dataset_reader.h"
 #include "server/ooc/geometry_cache.h"
 #include "server/ooc/geometry_fetcher.h"
@@ -24,10 +25,6 @@ namespace tessera {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // The cache's key for a renderer key: one 64-bit value per (node, level).
 std::uint64_t packed(NodeKey k) { return ooc::LevelKey{k.node, k.level}.packed(); }

@@ -12,12 +12,14 @@
 #include <cstdint>
 #include <thread>
 
+#include "common/clock.h"
+
 namespace tessera {
 
 bool waitPolledFor(MPI_Request& request, double timeout_ms, double& waited_ms) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto elapsed_ms = [&] {
-    return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    return msSince(t0);
   };
   for (int done = 0;;) {
     MPI_Test(&request, &done, MPI_STATUS_IGNORE);

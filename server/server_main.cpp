@@ -26,6 +26,7 @@
 #include <CLI/CLI.hpp>
 
 #include "common/camera_fit.h"
+#include "common/clock.h"
 #include "common/image_io.h"
 #include "common/thumbnail_factor.h"
 #include "common/wall.h"
@@ -42,10 +43,6 @@ namespace {
 
 using namespace tessera;
 using Clock = std::chrono::steady_clock;
-
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // The statistics' back_pixels and back_pass.
 void setBackFaceStats(const BackFaceFrame& f, proto::FrameStats& s) {

@@ -10,14 +10,9 @@
 #include <cassert>
 #include <cstdio>
 
+#include "common/clock.h"
+
 namespace tessera::ooc {
-namespace {
-
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-}  // namespace
 
 GeometryFetcher::GeometryFetcher(const dataset::DatasetReader& reader, GeometryCache& cache,
                                  const FetcherSettings& settings)

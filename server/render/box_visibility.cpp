@@ -16,6 +16,7 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/mat3x3.hpp>
 
+#include "common/clock.h"
 #include "server/render/gl_common.h"
 
 namespace tessera {
@@ -295,8 +296,7 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
     b.fence = glFenceSync(GL_SYNC_GPU_COMMANDS_COMPLETE, 0);
     glFlush();  // start the work now; poll() never blocks
   }
-  local.submit_ms =
-      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  local.submit_ms = msSince(start);
   if (stats != nullptr) *stats = local;
   return b.ticket;
 }

@@ -15,6 +15,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "common/clock.h"
 #include "server/render/gl_common.h"
 #include "server/render/range_allocator.h"
 
@@ -28,10 +29,6 @@ struct KeyHash {
     return std::hash<std::uint64_t>()((static_cast<std::uint64_t>(k.node) << 32) | k.level);
   }
 };
-
-double millisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
-}
 
 }  // namespace
 
@@ -263,7 +260,7 @@ UploadStats NodeRenderer::pumpUploads(std::uint64_t budget_bytes) {
     const auto found = s.levels_.find(key);
     stats.levels_pending += found != s.levels_.end() && !found->second.resident();
   }
-  stats.upload_ms = millisecondsSince(start);
+  stats.upload_ms = msSince(start);
   return stats;
 }
 
@@ -318,7 +315,7 @@ NodeDrawStats NodeRenderer::draw(std::span<const NodeKey> keys) {
   // Other passes (box tests) change state between draws of one frame.
   s.target_.bindForDrawing();
   s.drawLevels(keys, stats, &s.frame_keys_);
-  stats.draw_ms = millisecondsSince(start);
+  stats.draw_ms = msSince(start);
   return stats;
 }
 
@@ -342,7 +339,7 @@ NodeDrawStats NodeRenderer::drawBackPass() {
   s.drawLevels(s.frame_keys_, stats, nullptr);
   s.target_.backFaces().endBackPass();
   s.frame_keys_.clear();
-  stats.draw_ms = millisecondsSince(start);
+  stats.draw_ms = msSince(start);
   return stats;
 }
 

@@ -19,6 +19,7 @@
 #include "common/camera.h"
 #include "common/camera_fit.h"
 #include "common/camera_path.h"
+#include "common/clock.h"
 #include "common/dataset/dataset_reader.h"
 #include "common/image_io.h"
 #include "common/wall.h"
@@ -406,7 +407,7 @@ int run(int argc, char** argv) {
   } else {
     const auto load_start = std::chrono::steady_clock::now();
     mesh = loadScene(opt.scene, &scene_text);
-    load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+    load_ms = msSince(load_start);
     bounds = triangleBounds(*mesh);
   }
 
@@ -491,8 +492,7 @@ int run(int argc, char** argv) {
                              : finestLeaves(reader.hierarchy(), camera, frustum, frame);
         drawDatasetLevels(reader, nodes, camera, frustum, keys, opt.skip_bad, frame);
         nodes.finish();
-        frame_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+        frame_ms = msSince(frame_start);
       });
     }
     if (!writeImage(opt.output, nodes.readback(), error)) {
@@ -547,7 +547,7 @@ int run(int argc, char** argv) {
     const auto upload_start = std::chrono::steady_clock::now();
     renderer.setMesh(*mesh, opt.chunk_triangles);
     mesh.reset();  // the renderer keeps its own copy on the GPU
-    load_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - upload_start).count();
+    load_ms += msSince(upload_start);
   }
 
   RenderStats stats;
@@ -558,8 +558,7 @@ int run(int argc, char** argv) {
       const auto frame_start = std::chrono::steady_clock::now();
       stats = renderer.draw(camera, frustum);
       renderer.finish();
-      frame_ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+      frame_ms = msSince(frame_start);
     });
   }
   const RgbImage image = renderer.readback();

@@ -24,6 +24,7 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/mat3x3.hpp>
 
+#include "common/clock.h"
 #include "common/crease_normals.h"
 #include "server/render/chunker.h"
 #include "server/render/gl_common.h"
@@ -32,11 +33,6 @@ namespace tessera {
 namespace {
 
 using gl::PackedVertex;
-
-double millisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 }  // namespace
 
@@ -235,7 +231,7 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   std::sort(s.visible_.begin(), s.visible_.end(), [](const Impl::Visible& a, const Impl::Visible& b) {
     return a.distance2_m2 < b.distance2_m2 || (a.distance2_m2 == b.distance2_m2 && a.chunk < b.chunk);
   });
-  stats.cull_ms = millisecondsSince(cull_start);
+  stats.cull_ms = msSince(cull_start);
 
   const auto draw_start = std::chrono::steady_clock::now();
   s.target_.endFrame();  // a frame nobody finished
@@ -246,7 +242,7 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
     s.drawVisible(camera, frustum, nullptr, &s.target_.backFaces());
     s.target_.backFaces().endBackPass();
   }
-  stats.draw_ms = millisecondsSince(draw_start);
+  stats.draw_ms = msSince(draw_start);
   return stats;
 }
 

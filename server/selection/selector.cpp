@@ -14,6 +14,7 @@
 #include <chrono>
 #include <limits>
 
+#include "common/clock.h"
 #include "server/selection/normal_cone.h"
 
 namespace tessera::selection {
@@ -30,7 +31,7 @@ class Timer {
  public:
   explicit Timer(double& total_ms) : total_ms_(total_ms), start_(std::chrono::steady_clock::now()) {}
   ~Timer() {
-    total_ms_ += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start_).count();
+    total_ms_ += msSince(start_);
   }
 
  private:
