@@ -31,6 +31,7 @@
 
 #include "common/camera.h"
 #include "preprocess/builder/lod_simplifier.h"
+#include "server/render/gl_common.h"
 #include "server/render/platform.h"
 
 namespace tessera::builder {
@@ -249,25 +250,6 @@ layout(location = 0) out float o_covered;
 void main() { o_covered = 1.0; }
 )";
 
-bool compile(GLenum type, const char* source, GLuint program, std::string& error) {
-  const GLuint shader = glCreateShader(type);
-  glShaderSource(shader, 1, &source, nullptr);
-  glCompileShader(shader);
-  GLint ok = GL_FALSE;
-  glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
-  if (ok != GL_TRUE) {
-    char log[1024] = {0};
-    glGetShaderInfoLog(shader, sizeof log, nullptr, log);
-    error = std::string("coverage ") + (type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
-            " shader does not compile: " + log;
-    glDeleteShader(shader);
-    return false;
-  }
-  glAttachShader(program, shader);
-  glDeleteShader(shader);  // freed with the program
-  return true;
-}
-
 }  // namespace
 
 struct VisibilityRenderer::Impl {
@@ -279,16 +261,8 @@ struct VisibilityRenderer::Impl {
   std::vector<std::uint8_t> pixels;
 
   bool init(std::string& error) {
-    program = glCreateProgram();
-    if (!compile(GL_VERTEX_SHADER, kVertexShader, program, error) ||
-        !compile(GL_FRAGMENT_SHADER, kFragmentShader, program, error)) {
-      return false;
-    }
-    glLinkProgram(program);
-    GLint ok = GL_FALSE;
-    glGetProgramiv(program, GL_LINK_STATUS, &ok);
-    if (ok != GL_TRUE) {
-      error = "coverage program does not link";
+    if (!gl::compileProgram(kVertexShader, kFragmentShader, program, error)) {
+      error = "coverage " + error;  // "coverage vertex shader does not compile: <log>"
       return false;
     }
     u_x = glGetUniformLocation(program, "u_x");

@@ -2,7 +2,9 @@
 // (SceneRenderer) and the out-of-core path (NodeRenderer) shade alike by
 // construction: the 20-byte vertex, the headlight program, the framebuffer
 // object (RGBA8 + DEPTH_COMPONENT32F, reversed-Z) and its readback.
-// Internal to server/render; public headers do not include it.
+// Internal to tessera_render and the .cpp files that draw with it (the
+// builder's coverage pass compiles its program here); public headers do not
+// include it.
 //
 // All calls must come from the thread whose GL context is current.
 #pragma once
