@@ -60,6 +60,12 @@ FrustumPlanes frustumPlanes(const Frustum& f) {
   return p;
 }
 
+BoxPlaneCuller::BoxPlaneCuller(const Camera& camera, const Frustum& frustum)
+    : eye_(camera.position),
+      rotation_(viewRotation(camera)),
+      axes_cam_{rotation_[0], rotation_[1], rotation_[2]},
+      planes_(frustumPlanes(frustum)) {}
+
 bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam,
                      const glm::dvec3 axes_cam[3], const glm::dvec3& half_extent) {
   for (const glm::dvec4& pl : planes.planes) {

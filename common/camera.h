@@ -3,6 +3,7 @@
 #pragma once
 
 #include <glm/gtc/quaternion.hpp>
+#include <glm/mat3x3.hpp>
 #include <glm/mat4x4.hpp>
 #include <glm/vec3.hpp>
 
@@ -59,5 +60,35 @@ FrustumPlanes frustumPlanes(const Frustum& f);
 // Conservative: may return true for a box just outside a corner.
 bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam,
                      const glm::dvec3 axes_cam[3], const glm::dvec3& half_extent);
+
+// boxMayBeVisible for world-space axis-aligned boxes, prepared once for a
+// camera and a frustum: the renderers' culling (chunks, leaves, the boxes of
+// a visibility batch), in double precision and in camera space, where each
+// world box becomes an oriented box whose axes are the rotated world axes.
+// Conservative, as boxMayBeVisible. The selection's exact test
+// (selection::FrustumCuller) is kept apart on purpose: it also culls boxes
+// that miss the frustum beside a corner or an edge, so the renderers on it
+// would draw and count other chunks. Const after construction.
+class BoxPlaneCuller {
+ public:
+  BoxPlaneCuller(const Camera& camera, const Frustum& frustum);
+
+  // rotation * (world_m - eye): the difference is taken in double before the
+  // rotation, so large coordinates cancel first (invariant 7).
+  glm::dvec3 toCamera(const glm::dvec3& world_m) const { return rotation_ * (world_m - eye_); }
+  // Whether the box of centre `center_cam` (toCamera of its world centre) and
+  // half extents `half_extent_m` along the world axes may intersect the frustum.
+  bool mayBeVisible(const glm::dvec3& center_cam, const glm::dvec3& half_extent_m) const {
+    return boxMayBeVisible(planes_, center_cam, axes_cam_, half_extent_m);
+  }
+  // The world axes in camera space: the columns of the view rotation.
+  const glm::dvec3& axisCam(int i) const { return axes_cam_[i]; }
+
+ private:
+  glm::dvec3 eye_;
+  glm::dmat3 rotation_;
+  glm::dvec3 axes_cam_[3];
+  FrustumPlanes planes_;
+};
 
 }  // namespace tessera

@@ -205,10 +205,7 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
   local.boxes = static_cast<std::uint32_t>(boxes.size());
 
   // Classification in double, in camera space (each world box an oriented box).
-  const glm::dmat4 view_rotation = viewRotation(camera);
-  const glm::dmat3 rotation(view_rotation);
-  const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
-  const FrustumPlanes planes = frustumPlanes(frustum);
+  const BoxPlaneCuller culler(camera, frustum);
   for (std::size_t i = 0; i < boxes.size(); ++i) {
     const Box3& box = boxes[i];
     assert(!box.empty());
@@ -222,13 +219,13 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
       ++local.visible_untested;
       continue;
     }
-    const glm::dvec3 center_cam = rotation * center_rel;
-    if (!boxMayBeVisible(planes, center_cam, axes_cam, half)) {
+    const glm::dvec3 center_cam = culler.toCamera(box.center());
+    if (!culler.mayBeVisible(center_cam, half)) {
       ++local.outside_frustum;
       continue;
     }
-    const double reach_z = center_cam.z + std::abs(axes_cam[0].z) * half.x + std::abs(axes_cam[1].z) * half.y +
-                           std::abs(axes_cam[2].z) * half.z;
+    const double reach_z = center_cam.z + std::abs(culler.axisCam(0).z) * half.x +
+                           std::abs(culler.axisCam(1).z) * half.y + std::abs(culler.axisCam(2).z) * half.z;
     if (reach_z >= -frustum.near_m) {
       b.visible[i] = 1;  // crosses the near plane: its front faces may be clipped away
       ++local.visible_untested;
@@ -262,7 +259,7 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
     glCullFace(GL_BACK);
     glFrontFace(GL_CCW);
 
-    const glm::mat4 view_projection(projectionReversedZ(frustum) * view_rotation);
+    const glm::mat4 view_projection(projectionReversedZ(frustum) * viewRotation(camera));
     const GLuint program = method == BoxTestMethod::kFlagDraw ? s.flag_program_ : s.query_program_;
     glProgramUniformMatrix4fv(program, 0, 1, GL_FALSE, glm::value_ptr(view_projection));
     glUseProgram(program);

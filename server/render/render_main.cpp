@@ -117,16 +117,14 @@ struct DatasetFrame {
 // "finest level, draw everything" reference of the out-of-core path.
 std::vector<NodeKey> finestLeaves(const dataset::Hierarchy& h, const Camera& camera, const Frustum& frustum,
                                   DatasetFrame& frame) {
-  const glm::dmat3 rotation(viewRotation(camera));
-  const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
-  const FrustumPlanes planes = frustumPlanes(frustum);
+  const BoxPlaneCuller culler(camera, frustum);
   std::vector<std::pair<double, std::uint32_t>> leaves;
   for (std::uint32_t i = 0; i < h.nodes.size(); ++i) {
     const dataset::NodeRecord& n = h.nodes[i];
     if (n.child_count != 0 || n.level_count == 0) continue;
     ++frame.leaves_total;
-    const glm::dvec3 center_cam = rotation * (n.box.center() - camera.position);
-    if (boxMayBeVisible(planes, center_cam, axes_cam, n.box.size() * 0.5)) {
+    const glm::dvec3 center_cam = culler.toCamera(n.box.center());
+    if (culler.mayBeVisible(center_cam, n.box.size() * 0.5)) {
       leaves.push_back({glm::dot(center_cam, center_cam), i});
     }
   }

@@ -213,15 +213,12 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   // Culling in double precision, in camera space: each world box becomes an
   // oriented box whose axes are the rotated world axes.
   const auto cull_start = std::chrono::steady_clock::now();
-  const glm::dmat4 view_rotation = viewRotation(camera);
-  const glm::dmat3 rotation(view_rotation);
-  const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
-  const FrustumPlanes planes = frustumPlanes(frustum);
+  const BoxPlaneCuller culler(camera, frustum);
   s.visible_.clear();
   for (std::uint32_t i = 0; i < s.chunks_.size(); ++i) {
     const Impl::ChunkRecord& chunk = s.chunks_[i];
-    const glm::dvec3 center_cam = rotation * (chunk.center - camera.position);
-    if (boxMayBeVisible(planes, center_cam, axes_cam, chunk.half_extent)) {
+    const glm::dvec3 center_cam = culler.toCamera(chunk.center);
+    if (culler.mayBeVisible(center_cam, chunk.half_extent)) {
       s.visible_.push_back({glm::dot(center_cam, center_cam), i});
     }
   }
