@@ -19,6 +19,7 @@
 #include "common/camera.h"
 #include "common/camera_fit.h"
 #include "common/camera_path.h"
+#include "common/clock.h"
 #include "common/dataset/dataset_reader.h"
 #include "common/image_io.h"
 #include "common/wall.h"
@@ -116,16 +117,14 @@ struct DatasetFrame {
 // "finest level, draw everything" reference of the out-of-core path.
 std::vector<NodeKey> finestLeaves(const dataset::Hierarchy& h, const Camera& camera, const Frustum& frustum,
                                   DatasetFrame& frame) {
-  const glm::dmat3 rotation(viewRotation(camera));
-  const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
-  const FrustumPlanes planes = frustumPlanes(frustum);
+  const BoxPlaneCuller culler(camera, frustum);
   std::vector<std::pair<double, std::uint32_t>> leaves;
   for (std::uint32_t i = 0; i < h.nodes.size(); ++i) {
     const dataset::NodeRecord& n = h.nodes[i];
     if (n.child_count != 0 || n.level_count == 0) continue;
     ++frame.leaves_total;
-    const glm::dvec3 center_cam = rotation * (n.box.center() - camera.position);
-    if (boxMayBeVisible(planes, center_cam, axes_cam, n.box.size() * 0.5)) {
+    const glm::dvec3 center_cam = culler.toCamera(n.box.center());
+    if (culler.mayBeVisible(center_cam, n.box.size() * 0.5)) {
       leaves.push_back({glm::dot(center_cam, center_cam), i});
     }
   }
@@ -406,7 +405,7 @@ int run(int argc, char** argv) {
   } else {
     const auto load_start = std::chrono::steady_clock::now();
     mesh = loadScene(opt.scene, &scene_text);
-    load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - load_start).count();
+    load_ms = msSince(load_start);
     bounds = triangleBounds(*mesh);
   }
 
@@ -491,8 +490,7 @@ int run(int argc, char** argv) {
                              : finestLeaves(reader.hierarchy(), camera, frustum, frame);
         drawDatasetLevels(reader, nodes, camera, frustum, keys, opt.skip_bad, frame);
         nodes.finish();
-        frame_ms =
-            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+        frame_ms = msSince(frame_start);
       });
     }
     if (!writeImage(opt.output, nodes.readback(), error)) {
@@ -547,7 +545,7 @@ int run(int argc, char** argv) {
     const auto upload_start = std::chrono::steady_clock::now();
     renderer.setMesh(*mesh, opt.chunk_triangles);
     mesh.reset();  // the renderer keeps its own copy on the GPU
-    load_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - upload_start).count();
+    load_ms += msSince(upload_start);
   }
 
   RenderStats stats;
@@ -558,8 +556,7 @@ int run(int argc, char** argv) {
       const auto frame_start = std::chrono::steady_clock::now();
       stats = renderer.draw(camera, frustum);
       renderer.finish();
-      frame_ms =
-          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - frame_start).count();
+      frame_ms = msSince(frame_start);
     });
   }
   const RgbImage image = renderer.readback();

@@ -24,6 +24,7 @@
 #include <glm/gtc/type_ptr.hpp>
 #include <glm/mat3x3.hpp>
 
+#include "common/clock.h"
 #include "common/crease_normals.h"
 #include "server/render/chunker.h"
 #include "server/render/gl_common.h"
@@ -32,11 +33,6 @@ namespace tessera {
 namespace {
 
 using gl::PackedVertex;
-
-double millisecondsSince(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start)
-      .count();
-}
 
 }  // namespace
 
@@ -217,15 +213,12 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   // Culling in double precision, in camera space: each world box becomes an
   // oriented box whose axes are the rotated world axes.
   const auto cull_start = std::chrono::steady_clock::now();
-  const glm::dmat4 view_rotation = viewRotation(camera);
-  const glm::dmat3 rotation(view_rotation);
-  const glm::dvec3 axes_cam[3] = {rotation[0], rotation[1], rotation[2]};
-  const FrustumPlanes planes = frustumPlanes(frustum);
+  const BoxPlaneCuller culler(camera, frustum);
   s.visible_.clear();
   for (std::uint32_t i = 0; i < s.chunks_.size(); ++i) {
     const Impl::ChunkRecord& chunk = s.chunks_[i];
-    const glm::dvec3 center_cam = rotation * (chunk.center - camera.position);
-    if (boxMayBeVisible(planes, center_cam, axes_cam, chunk.half_extent)) {
+    const glm::dvec3 center_cam = culler.toCamera(chunk.center);
+    if (culler.mayBeVisible(center_cam, chunk.half_extent)) {
       s.visible_.push_back({glm::dot(center_cam, center_cam), i});
     }
   }
@@ -235,7 +228,7 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
   std::sort(s.visible_.begin(), s.visible_.end(), [](const Impl::Visible& a, const Impl::Visible& b) {
     return a.distance2_m2 < b.distance2_m2 || (a.distance2_m2 == b.distance2_m2 && a.chunk < b.chunk);
   });
-  stats.cull_ms = millisecondsSince(cull_start);
+  stats.cull_ms = msSince(cull_start);
 
   const auto draw_start = std::chrono::steady_clock::now();
   s.target_.endFrame();  // a frame nobody finished
@@ -246,7 +239,7 @@ RenderStats SceneRenderer::draw(const Camera& camera, const Frustum& frustum) {
     s.drawVisible(camera, frustum, nullptr, &s.target_.backFaces());
     s.target_.backFaces().endBackPass();
   }
-  stats.draw_ms = millisecondsSince(draw_start);
+  stats.draw_ms = msSince(draw_start);
   return stats;
 }
 
