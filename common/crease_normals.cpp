@@ -19,8 +19,8 @@ constexpr std::uint32_t kNoVertex = std::numeric_limits<std::uint32_t>::max();
 
 bool isZero(const glm::vec3& v) { return v.x == 0.0f && v.y == 0.0f && v.z == 0.0f; }
 
-// The face's unit normal, and its area and corner angles. False for a face
-// without area. Edges are scaled by their largest component first, so that
+// The face's unit normal and area, and its corner angles when asked. False
+// for a face without area. Edges are scaled by their largest component first, so that
 // coordinates near the double range neither overflow nor underflow.
 struct FaceShape {
   glm::dvec3 normal{0.0};

@@ -209,9 +209,9 @@ class Progress {
   std::chrono::steady_clock::time_point start_, last_draw_, last_call_;
 };
 
-// OBJ and PLY inputs keep their vertices in a store of an eighth of the
-// budget (spilled beyond it, preprocess/vertex_store.h); the builder gets the rest.
-// Their normal pass, when they have no normals, gets another eighth.
+// OBJ and PLY inputs keep their vertices in a store of at most an eighth of
+// the budget (spilled beyond it, preprocess/vertex_store.h), and their normal
+// pass (when they have no normals) as much again; the builder gets the rest.
 VertexStoreOptions vertexStoreFor(const std::vector<std::string>& inputs, const std::string& dir,
                                   std::uint64_t memory_bytes) {
   VertexStoreOptions v;

@@ -45,35 +45,14 @@ glm::dvec3 quantizationBound(const Box3& box, const glm::dvec3& origin) {
 
 using QuantizedTriangle = std::array<std::uint16_t, 9>;
 
-// Triangles as quantized corner coordinates, each rotated (winding kept) so
-// the smallest corner comes first, sorted: equal for any vertex or triangle order.
-std::vector<QuantizedTriangle> canonicalTriangles(const std::vector<glm::dvec3>& world,
-                                                  const std::vector<std::uint32_t>& indices, const Box3& box) {
-  std::vector<QuantizedTriangle> out;
-  for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
-    std::array<std::array<std::uint16_t, 3>, 3> c;
-    for (int k = 0; k < 3; ++k) {
-      for (int a = 0; a < 3; ++a) c[k][a] = quantizeCoordinate(world[indices[t + k]][a], box.min[a], box.max[a]);
-    }
-    const int first = static_cast<int>(std::min_element(c.begin(), c.end()) - c.begin());
-    QuantizedTriangle q;
-    for (int k = 0; k < 3; ++k) {
-      for (int a = 0; a < 3; ++a) q[3 * k + a] = c[(first + k) % 3][a];
-    }
-    out.push_back(q);
-  }
-  std::sort(out.begin(), out.end());
-  return out;
-}
-
 std::vector<glm::dvec3> worldPositions(const NodeGeometry& g, const glm::dvec3& origin) {
   std::vector<glm::dvec3> w(g.positions.size());
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = glm::dvec3(g.positions[i]) + origin;
   return w;
 }
 
-// Each triangle's corner normals, keyed and rotated as canonicalTriangles
-// keys and rotates its corners (winding kept), sorted by that key: the same
+// Each triangle's corner normals, keyed by its quantized corners rotated
+// (winding kept) so that the smallest comes first, sorted by that key: the same
 // list for any vertex or triangle order. `normal(v)` is vertex v's normal.
 template <typename NormalOf>
 std::vector<std::pair<QuantizedTriangle, std::array<glm::vec3, 3>>> cornerNormals(
@@ -95,6 +74,18 @@ std::vector<std::pair<QuantizedTriangle, std::array<glm::vec3, 3>>> cornerNormal
     out.push_back({q, n});
   }
   std::sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  return out;
+}
+
+// Triangles as quantized corner coordinates, each rotated (winding kept) so
+// the smallest corner comes first, sorted: equal for any vertex or triangle
+// order. The keys of cornerNormals.
+std::vector<QuantizedTriangle> canonicalTriangles(const std::vector<glm::dvec3>& world,
+                                                  const std::vector<std::uint32_t>& indices, const Box3& box) {
+  std::vector<QuantizedTriangle> out;
+  for (const auto& [key, normals] : cornerNormals(world, indices, box, [](std::uint32_t) { return glm::vec3(0.0f); })) {
+    out.push_back(key);
+  }
   return out;
 }
 
