@@ -23,8 +23,8 @@
 #include <malloc.h>
 #include <unistd.h>
 
-#include "common/dataset/dataset_reader.h"
-#include "preprocess/builder/visibility_coefficients.h"
+#include "dataset/dataset_reader.h"
+#include "builder/visibility_coefficients.h"
 
 namespace tessera {
 namespace {

@@ -13,9 +13,9 @@
 #include <glm/common.hpp>
 
 #include "common/crease_normals.h"
-#include "common/dataset/payload_codec.h"
-#include "preprocess/mesh_reader.h"
-#include "preprocess/plant_generator.h"
+#include "dataset/payload_codec.h"
+#include "input/mesh_reader.h"
+#include "input/plant_generator.h"
 
 using namespace tessera;
 using namespace tessera::dataset;

@@ -1,5 +1,5 @@
 // tessera-bench-visibility-test: the per-box cost of cPLP's image-space
-// visibility tests (server/render/box_visibility.h) on this machine's GL,
+// visibility tests (render/box_visibility.h) on this machine's GL,
 // occlusion queries against one flag-writing instanced draw, for batches of
 // 1, 16, 256 and 4096 boxes over a depth buffer that hides about half of
 // them. Prints a table of medians; the two methods alternate batch by batch
@@ -16,9 +16,9 @@
 #include <GL/gl.h>
 
 #include "common/camera.h"
-#include "server/render/box_visibility.h"
-#include "server/render/node_renderer.h"
-#include "server/render/platform.h"
+#include "render/box_visibility.h"
+#include "render/node_renderer.h"
+#include "render/platform.h"
 
 namespace tessera {
 namespace {

@@ -612,7 +612,7 @@ def _png_size(file_name):
     return int.from_bytes(head[16:20], "big"), int.from_bytes(head[20:24], "big")
 
 
-# The renderer's clear colour (server/render/gl_common.h kBackground).
+# The renderer's clear colour (render/gl_common.h kBackground).
 BACKGROUND = (0.10, 0.12, 0.15)
 
 

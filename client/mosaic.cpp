@@ -7,7 +7,7 @@
 #include <cassert>
 #include <cmath>
 
-#include "common/image_io.h"
+#include "image_io/image_io.h"
 
 namespace tessera::client {
 

@@ -12,7 +12,7 @@
 #include "client/client_log.h"
 #include "client/path_frames.h"
 #include "client/stop_signal.h"
-#include "common/image_io.h"
+#include "image_io/image_io.h"
 
 namespace tessera::client {
 

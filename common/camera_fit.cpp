@@ -36,7 +36,7 @@ Box3 triangleBounds(const Mesh& mesh) {
   const std::size_t n = mesh.positions.size();
   const auto first = std::find_if(mesh.indices.begin(), mesh.indices.end(), [n](std::uint32_t i) { return i < n; });
   if (first == mesh.indices.end()) return box;
-  // As the builder's spill records hold the corners (preprocess/builder/
+  // As the builder's spill records hold the corners (builder/
   // spill_file.h): floats relative to the first corner of the first triangle.
   const glm::dvec3 origin = mesh.positions[*first];
   for (std::uint32_t i : mesh.indices) {

@@ -1,5 +1,5 @@
 // An 8-bit RGB image in memory, rows top to bottom, and the few operations the
-// servers and client need on it. No file I/O here (see common/image_io.h).
+// servers and client need on it. No file I/O here (see image_io/image_io.h).
 #pragma once
 
 #include <cstdint>

@@ -129,7 +129,7 @@ struct FrameStats {
   float fetch_wait_ms = 0;          // the render loop waiting for geometry
   float cpu_ms = 0;                 // CPU time of the whole server process during this frame (all threads)
   // Pixels where the frame's back pass found a back face nearest
-  // (--back-faces auto, server/render/back_faces.h); -1: no back pass.
+  // (--back-faces auto, render/back_faces.h); -1: no back pass.
   std::int64_t back_pixels = -1;
   std::uint32_t back_pass = 0;  // BackPass: what that pass covered and did
   // Wanted levels that arrived while the frame waited and were drawn at its

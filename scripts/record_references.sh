@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Re-records the stored reference images of tests/render/reference/: builds
+# Re-records the stored reference images of tests/tools/reference/: builds
 # tessera-render and tessera-build, draws every scene of
-# tests/render/test_reference_images.py, prints per image what changed against
+# tests/tools/test_reference_images.py, prints per image what changed against
 # the stored one (pixels off by more than the test's 2/255, pixels that differ
 # at all, the largest difference) and overwrites those that differ at all.
 # Look at the changed images (and say why in the commit) before committing.
@@ -20,5 +20,5 @@ if [[ ! -f $build/CMakeCache.txt ]]; then
   cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo ${TESSERA_CMAKE_ARGS:-}
 fi
 cmake --build "$build" -j"$(nproc)" --target tessera-render tessera-build
-exec python3 "$root/tests/render/test_reference_images.py" --bin "$build/bin" \
+exec python3 "$root/tests/tools/test_reference_images.py" --bin "$build/bin" \
   --out "$build/test-output/record_references" --record "${extra[@]}"

@@ -177,7 +177,7 @@ last=$(ls "$out"/wall_seq*.png 2>/dev/null | sort | tail -n 1 || true)
 if [[ -n $last ]]; then
   mv -f "$last" "$out/wall_last_frame.png"
   echo "full-resolution wall image of the last frame: $out/wall_last_frame.png"
-  # Nothing but the background (server/render/gl_common.h kBackground) in the
+  # Nothing but the background (render/gl_common.h kBackground) in the
   # last frame: the camera missed the scene.
   if command -v oiiotool >/dev/null && command -v idiff >/dev/null; then
     size=$(oiiotool --info "$out/wall_last_frame.png" 2>/dev/null | sed -n 's/.* : *\([0-9]*\) x *\([0-9]*\),.*/\1x\2/p')

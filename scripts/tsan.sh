@@ -4,10 +4,10 @@
 # ThreadSanitizer report (system libraries that are not instrumented are
 # suppressed by name in scripts/sanitizers/tsan.supp). Only the targets those
 # tests need are built:
-#   tessera_ooc_tests    the geometry cache and its fetch threads (tests/ooc)
-#   server_link_tests    the server's camera link against the client's tile
+#   test_ooc    the geometry cache and its fetch threads (tests/ooc)
+#   test_server_link    the server's camera link against the client's tile
 #                        hub over loopback sockets, each on its Asio thread
-#   tessera_client_tests the tile hub against fake tiles, the write queues,
+#   test_client the tile hub against fake tiles, the write queues,
 #                        the client's statistics and monitor
 # Usage: scripts/tsan.sh [gtest arguments, e.g. --gtest_filter=CacheStorm*]
 # Environment: TESSERA_TSAN_BUILD_DIR (default build-tsan), TESSERA_TSAN_JOBS
@@ -19,7 +19,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_TSAN_BUILD_DIR:-$root/build-tsan}
 jobs=${TESSERA_TSAN_JOBS:-$(nproc)}
 flags="-fsanitize=thread -fno-omit-frame-pointer"
-targets=(tessera_ooc_tests server_link_tests tessera_client_tests)
+targets=(test_ooc test_server_link test_client)
 
 if [[ ! -f $build/CMakeCache.txt ]]; then
   mkdir -p "$build"

@@ -1,16 +1,17 @@
-add_subdirectory(render)
-add_subdirectory(ooc)
-add_subdirectory(selection)
-
-# The tile server: one MPI rank per tile.
+# The tile server: one MPI rank per tile. tessera_server holds the camera link
+# to the client, the frame agreement between ranks and the tile's drawing;
+# tessera-server is its command line.
 find_package(MPI REQUIRED COMPONENTS CXX)
 find_package(Boost 1.74 REQUIRED COMPONENTS system)
-add_executable(tessera-server
-  server_main.cpp
+add_library(tessera_server STATIC
   client_link.cpp
   frame_sync.cpp
   dataset_tile.cpp
 )
+target_link_libraries(tessera_server
+  PUBLIC tessera_ooc tessera_selection tessera_render tessera_common MPI::MPI_CXX Threads::Threads
+  PRIVATE Boost::system tessera_warnings)
+
+add_executable(tessera-server server_main.cpp)
 target_link_libraries(tessera-server PRIVATE
-  tessera_ooc tessera_selection tessera_render tessera_input tessera_image_io tessera_common
-  MPI::MPI_CXX Boost::system CLI11::CLI11 Threads::Threads tessera_warnings)
+  tessera_server tessera_input tessera_image_io CLI11::CLI11 tessera_warnings)

@@ -16,10 +16,10 @@
 #include <unordered_set>
 
 #include "common/clock.h"
-#include "common/dataset/dataset_reader.h"
-#include "server/ooc/geometry_cache.h"
-#include "server/ooc/geometry_fetcher.h"
-#include "server/render/node_renderer.h"
+#include "dataset/dataset_reader.h"
+#include "ooc/geometry_cache.h"
+#include "ooc/geometry_fetcher.h"
+#include "render/node_renderer.h"
 
 namespace tessera {
 namespace {

@@ -1,7 +1,7 @@
 // One tile server's out-of-core renderer of a dataset (issue 4): the
 // hierarchy in memory, levels of detail read on demand by fetch threads into
-// a CPU cache of decoded geometry (server/ooc), uploaded into a GPU arena
-// (NodeRenderer), chosen per frame by the selector (server/selection:
+// a CPU cache of decoded geometry (ooc/), uploaded into a GPU arena
+// (NodeRenderer), chosen per frame by the selector (selection/:
 // frustum, normal cones, screen-space error, PLP front, cPLP image-space
 // tests), and a look-ahead thread that prefetches what predicted cameras
 // will see.
@@ -34,10 +34,10 @@
 
 #include "common/camera.h"
 #include "common/image.h"
-#include "server/render/back_faces.h"
-#include "server/render/box_visibility.h"
-#include "server/selection/camera_predictor.h"
-#include "server/selection/selector.h"
+#include "render/back_faces.h"
+#include "render/box_visibility.h"
+#include "selection/camera_predictor.h"
+#include "selection/selector.h"
 
 namespace tessera {
 

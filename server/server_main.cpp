@@ -27,17 +27,17 @@
 
 #include "common/camera_fit.h"
 #include "common/clock.h"
-#include "common/image_io.h"
+#include "image_io/image_io.h"
 #include "common/thumbnail_factor.h"
 #include "common/wall.h"
-#include "preprocess/mesh_reader.h"
-#include "preprocess/scene_source.h"
+#include "input/mesh_reader.h"
+#include "input/scene_source.h"
 #include "server/client_link.h"
 #include "server/dataset_tile.h"
 #include "server/frame_sync.h"
-#include "server/render/platform.h"
-#include "server/render/scene_renderer.h"
-#include "server/selection/selection_view.h"
+#include "render/platform.h"
+#include "render/scene_renderer.h"
+#include "selection/selection_view.h"
 
 namespace {
 

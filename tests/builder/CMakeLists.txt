@@ -2,9 +2,9 @@
 # errors are monotonic, builds are deterministic, coincident clusters stop,
 # failures leave nothing behind, peak memory of a real build is bounded, and a
 # dataset grown by `add` in sections equals one built at once.
-add_executable(tessera_builder_tests builder_test.cpp visibility_test.cpp append_test.cpp vertex_clustering_test.cpp
+add_executable(test_builder builder_test.cpp visibility_test.cpp append_test.cpp vertex_clustering_test.cpp
   degenerate_test.cpp spill_file_test.cpp fine_cells_test.cpp build_tool_test.cpp)
-target_link_libraries(tessera_builder_tests PRIVATE tessera_builder tessera_render tessera_image_io GTest::gtest_main tessera_warnings)
-target_compile_definitions(tessera_builder_tests PRIVATE TESSERA_BUILD_TOOL="$<TARGET_FILE:tessera-build>")
-add_dependencies(tessera_builder_tests tessera-build)
-gtest_discover_tests(tessera_builder_tests DISCOVERY_TIMEOUT 60)
+target_link_libraries(test_builder PRIVATE tessera_builder tessera_render tessera_image_io GTest::gtest_main tessera_warnings)
+target_compile_definitions(test_builder PRIVATE TESSERA_BUILD_TOOL="$<TARGET_FILE:tessera-build>")
+add_dependencies(test_builder tessera-build)
+gtest_discover_tests(test_builder DISCOVERY_TIMEOUT 60)

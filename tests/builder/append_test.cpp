@@ -15,14 +15,14 @@
 #include <iterator>
 
 #include "common/camera.h"
-#include "common/dataset/dataset_reader.h"
-#include "common/dataset/octree_cells.h"
-#include "common/image_io.h"
-#include "preprocess/builder/dataset_builder.h"
-#include "preprocess/builder/mesh_triangle_source.h"
-#include "preprocess/plant_generator.h"
-#include "server/render/platform.h"
-#include "server/render/scene_renderer.h"
+#include "dataset/dataset_reader.h"
+#include "dataset/octree_cells.h"
+#include "image_io/image_io.h"
+#include "builder/dataset_builder.h"
+#include "builder/mesh_triangle_source.h"
+#include "input/plant_generator.h"
+#include "render/platform.h"
+#include "render/scene_renderer.h"
 #include "tests/common/test_dir.h"
 
 namespace tessera::builder {

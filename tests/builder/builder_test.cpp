@@ -24,11 +24,11 @@
 
 #include <glm/geometric.hpp>
 
-#include "common/dataset/dataset_reader.h"
-#include "common/dataset/payload_codec.h"
-#include "preprocess/builder/dataset_builder.h"
-#include "preprocess/builder/mesh_triangle_source.h"
-#include "preprocess/plant_generator.h"
+#include "dataset/dataset_reader.h"
+#include "dataset/payload_codec.h"
+#include "builder/dataset_builder.h"
+#include "builder/mesh_triangle_source.h"
+#include "input/plant_generator.h"
 #include "tests/common/test_dir.h"
 
 namespace tessera::builder {

@@ -17,10 +17,10 @@
 
 #include <glm/geometric.hpp>
 
-#include "common/dataset/dataset_reader.h"
-#include "preprocess/builder/dataset_builder.h"
-#include "preprocess/builder/lod_simplifier.h"
-#include "preprocess/builder/mesh_triangle_source.h"
+#include "dataset/dataset_reader.h"
+#include "builder/dataset_builder.h"
+#include "builder/lod_simplifier.h"
+#include "builder/mesh_triangle_source.h"
 #include "tests/common/test_dir.h"
 
 namespace tessera::builder {

@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "preprocess/builder/fine_cells.h"
+#include "builder/fine_cells.h"
 
 namespace tessera::builder {
 namespace {

@@ -12,7 +12,7 @@
 #include <random>
 #include <thread>
 
-#include "preprocess/builder/spill_file.h"
+#include "builder/spill_file.h"
 #include "tests/common/test_dir.h"
 
 namespace tessera::builder {

@@ -11,12 +11,12 @@
 
 #include <glm/geometric.hpp>
 
-#include "common/dataset/dataset_reader.h"
-#include "preprocess/builder/dataset_builder.h"
-#include "preprocess/builder/lod_simplifier.h"
-#include "preprocess/builder/mesh_triangle_source.h"
-#include "preprocess/builder/vertex_clustering.h"
-#include "preprocess/plant_generator.h"
+#include "dataset/dataset_reader.h"
+#include "builder/dataset_builder.h"
+#include "builder/lod_simplifier.h"
+#include "builder/mesh_triangle_source.h"
+#include "builder/vertex_clustering.h"
+#include "input/plant_generator.h"
 
 namespace tessera::builder {
 namespace {

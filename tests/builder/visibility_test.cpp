@@ -10,11 +10,11 @@
 #include <cmath>
 #include <filesystem>
 
-#include "common/dataset/dataset_reader.h"
-#include "preprocess/builder/dataset_builder.h"
-#include "preprocess/builder/mesh_triangle_source.h"
-#include "preprocess/builder/visibility_coefficients.h"
-#include "preprocess/plant_generator.h"
+#include "dataset/dataset_reader.h"
+#include "builder/dataset_builder.h"
+#include "builder/mesh_triangle_source.h"
+#include "builder/visibility_coefficients.h"
+#include "input/plant_generator.h"
 
 namespace tessera::builder {
 namespace {

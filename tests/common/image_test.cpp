@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "common/image.h"
-#include "common/image_io.h"
+#include "image_io/image_io.h"
 #include "tests/common/test_dir.h"
 
 namespace tessera {

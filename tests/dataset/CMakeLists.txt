@@ -1,7 +1,7 @@
 # The dataset format: stored bytes, round trips, rejection of hostile files,
 # atomic publishing, and a mutation fuzzer over the hierarchy and payloads.
 find_package(meshoptimizer REQUIRED)
-add_executable(tessera_dataset_tests
+add_executable(test_dataset
   dataset_test_util.cpp
   hierarchy_format_test.cpp
   dataset_roundtrip_test.cpp
@@ -9,6 +9,6 @@ add_executable(tessera_dataset_tests
   dataset_fuzz_test.cpp
   octree_cells_test.cpp
 )
-target_link_libraries(tessera_dataset_tests PRIVATE
+target_link_libraries(test_dataset PRIVATE
   tessera_dataset tessera_input meshoptimizer::meshoptimizer GTest::gtest_main tessera_warnings)
-gtest_discover_tests(tessera_dataset_tests DISCOVERY_TIMEOUT 60)
+gtest_discover_tests(test_dataset DISCOVERY_TIMEOUT 60)

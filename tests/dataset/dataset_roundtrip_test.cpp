@@ -16,7 +16,7 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
-#include "preprocess/plant_generator.h"
+#include "input/plant_generator.h"
 #include "tests/dataset/dataset_test_util.h"
 
 namespace tessera::dataset {

@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "common/dataset/dataset_reader.h"
-#include "common/dataset/dataset_writer.h"
+#include "dataset/dataset_reader.h"
+#include "dataset/dataset_writer.h"
 #include "common/mesh.h"
 
 namespace tessera::dataset::test {

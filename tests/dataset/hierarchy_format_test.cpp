@@ -6,7 +6,7 @@
 #include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 
-#include "common/dataset/dataset_format.h"
+#include "dataset/dataset_format.h"
 
 namespace tessera::dataset {
 namespace {

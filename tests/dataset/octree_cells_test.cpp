@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "common/dataset/octree_cells.h"
+#include "dataset/octree_cells.h"
 
 namespace tessera::dataset {
 namespace {

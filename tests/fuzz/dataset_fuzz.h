@@ -7,8 +7,8 @@
 #include <cstring>
 #include <vector>
 
-#include "common/dataset/dataset_format.h"
-#include "common/dataset/payload_codec.h"
+#include "dataset/dataset_format.h"
+#include "dataset/payload_codec.h"
 #include "tests/fuzz/fuzz_util.h"
 
 namespace tessera::fuzz {

@@ -1,4 +1,4 @@
-// Fuzz target: the cells.tsc decoder (common/dataset/octree_cells.h). Input:
+// Fuzz target: the cells.tsc decoder (dataset/octree_cells.h). Input:
 // byte 0 sets the node count N (1..256) and byte 1 the fan-out F (1..8) of
 // a breadth-first tree (each node gets up to F children until N nodes
 // exist), the hierarchy shape decodeOctreeCells() checks against; the rest is
@@ -10,7 +10,7 @@
 #include <string>
 #include <vector>
 
-#include "common/dataset/octree_cells.h"
+#include "dataset/octree_cells.h"
 #include "tests/fuzz/dataset_fuzz.h"
 
 namespace {

@@ -1,5 +1,5 @@
 // Fuzz target: a whole dataset directory through DatasetReader
-// (common/dataset/dataset_reader.h): open() and loadLevel() of every level.
+// (dataset/dataset_reader.h): open() and loadLevel() of every level.
 // Input: u32 n, then n bytes of hierarchy.tsh, then the bytes of
 // packs/pack_0000.tsp; both are written to a scratch directory (real files:
 // the reader opens a directory). To let mutations reach the payload
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "common/dataset/dataset_reader.h"
+#include "dataset/dataset_reader.h"
 #include "tests/fuzz/dataset_fuzz.h"
 
 namespace {

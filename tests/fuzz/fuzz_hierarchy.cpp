@@ -1,4 +1,4 @@
-// Fuzz target: the hierarchy file decoder (common/dataset/dataset_format.h).
+// Fuzz target: the hierarchy file decoder (dataset/dataset_format.h).
 // The input is a hierarchy.tsh file. It is decoded as it is (a mutation
 // almost always fails the trailer checksum, which must be refused), then
 // with the trailer resealed so that the mutation reaches the field and

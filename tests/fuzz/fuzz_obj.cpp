@@ -1,4 +1,4 @@
-// Fuzz target: the OBJ reader and the streaming OBJ source (preprocess/); the
+// Fuzz target: the OBJ reader and the streaming OBJ source (input/); the
 // input is a .obj file's bytes, checked as mesh_fuzz.h describes.
 #include "tests/fuzz/mesh_fuzz.h"
 

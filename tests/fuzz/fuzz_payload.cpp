@@ -1,4 +1,4 @@
-// Fuzz target: the payload decoder (common/dataset/payload_codec.h) and the
+// Fuzz target: the payload decoder (dataset/payload_codec.h) and the
 // reader's checksum gate in front of it (DatasetReader::decodeLevel). Input:
 // a 12-byte prefix that states what the hierarchy would expect
 //   u32 vertex_count, u32 triangle_count, u8 attributes (bit 0 normals,
@@ -11,7 +11,7 @@
 #include <string>
 #include <vector>
 
-#include "common/dataset/dataset_reader.h"
+#include "dataset/dataset_reader.h"
 #include "tests/fuzz/dataset_fuzz.h"
 
 namespace {

@@ -1,4 +1,4 @@
-// Fuzz target: the PLY reader and the streaming PLY source (preprocess/); the
+// Fuzz target: the PLY reader and the streaming PLY source (input/); the
 // input is a .ply file's bytes, checked as mesh_fuzz.h describes.
 #include "tests/fuzz/mesh_fuzz.h"
 

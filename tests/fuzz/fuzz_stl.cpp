@@ -1,4 +1,4 @@
-// Fuzz target: the STL reader and the streaming STL source (preprocess/); the
+// Fuzz target: the STL reader and the streaming STL source (input/); the
 // input is a .stl file's bytes, checked as mesh_fuzz.h describes.
 #include "tests/fuzz/mesh_fuzz.h"
 

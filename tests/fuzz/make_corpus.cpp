@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "common/dataset/dataset_writer.h"
-#include "common/dataset/octree_cells.h"
+#include "dataset/dataset_writer.h"
+#include "dataset/octree_cells.h"
 #include "common/protocol.h"
 #include "tests/dataset/dataset_test_util.h"
 #include "tests/fuzz/fuzz_util.h"

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "common/mesh.h"
-#include "preprocess/mesh_reader.h"
-#include "preprocess/sources.h"
+#include "input/mesh_reader.h"
+#include "input/sources.h"
 #include "tests/fuzz/fuzz_util.h"
 
 namespace tessera::fuzz {

@@ -20,7 +20,7 @@ import subprocess
 import sys
 from harness import *
 
-BACKGROUND = (26, 31, 38)  # server/render/gl_common.h kBackground (0.10, 0.12, 0.15) in 8 bits
+BACKGROUND = (26, 31, 38)  # render/gl_common.h kBackground (0.10, 0.12, 0.15) in 8 bits
 
 
 def model_share(png, out):

@@ -20,7 +20,7 @@ PLY), a torus with its own normals (OBJ) and a vase with vertex colours
 scan; Spot, a smooth cow; the fandisk, a CAD part with sharp creases; all
 OBJ without normals) when that directory is there (TESSERA_MODELS_DIR
 overrides where to look), else those cases are skipped with a message.
-tests/preprocess/mesh_reader_test.cpp parses the shared models; this is
+tests/input/mesh_reader_test.cpp parses the shared models; this is
 where they are built and drawn.
 
 Each camera sees its mesh obliquely (the headlight then lights its faces at

@@ -59,7 +59,7 @@ print(open(log_path).read())
 check("levels of detail on" in open(log_path).read(), "the servers draw with levels of detail")
 stats = {(int(r["frame"]), int(r["tile"])): r for r in read_stats(out)}
 # Back faces as the servers choose by default (--back-faces auto,
-# server/render/back_faces.h): every frame ends with a back pass that counts
+# render/back_faces.h): every frame ends with a back pass that counts
 # them, over everything on frame 0, then one slice a frame (or everything
 # drawn, after one found them), and stats.csv says which and what it found.
 for (k, t), row in sorted(stats.items()):

@@ -13,7 +13,7 @@
 
 #include <gtest/gtest.h>
 
-#include "server/ooc/geometry_fetcher.h"
+#include "ooc/geometry_fetcher.h"
 #include "tests/ooc/ooc_test_util.h"
 
 namespace tessera::ooc {

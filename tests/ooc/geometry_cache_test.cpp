@@ -1,7 +1,7 @@
 // The geometry cache on its own (no fetch threads): what it charges, LRU
 // order, entries that are busy (pinned or loading) are never evicted, and
 // loads that do not fit are refused without exceeding the budget.
-#include "server/ooc/geometry_cache.h"
+#include "ooc/geometry_cache.h"
 
 #include <gtest/gtest.h>
 

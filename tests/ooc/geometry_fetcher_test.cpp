@@ -2,7 +2,7 @@
 // duplicate requests, demand before prefetch, the per-frame prefetch byte
 // cap, superseded and aged prefetches, waiting for memory, refusal, a corrupt
 // payload reported once and never retried, and shutdown with work in flight.
-#include "server/ooc/geometry_fetcher.h"
+#include "ooc/geometry_fetcher.h"
 
 #include <algorithm>
 #include <mutex>

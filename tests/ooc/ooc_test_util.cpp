@@ -4,7 +4,7 @@
 #include <fstream>
 
 #include "common/crease_normals.h"
-#include "common/dataset/dataset_writer.h"
+#include "dataset/dataset_writer.h"
 
 namespace tessera::ooc::test {
 namespace {

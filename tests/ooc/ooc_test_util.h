@@ -5,8 +5,8 @@
 #include <string>
 #include <vector>
 
-#include "common/dataset/dataset_reader.h"
-#include "server/ooc/level_key.h"
+#include "dataset/dataset_reader.h"
+#include "ooc/level_key.h"
 #include "tests/dataset/dataset_test_util.h"
 
 namespace tessera::ooc::test {

@@ -7,7 +7,7 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
-#include "server/selection/camera_predictor.h"
+#include "selection/camera_predictor.h"
 
 namespace tessera::selection {
 namespace {

@@ -1,6 +1,6 @@
 // The conservative front (cPLP) through its data interface: boxes out,
 // visible/occluded flags in, until the front is empty. The image-space test
-// is another component's (server/render); here a CPU test double stands in
+// is another component's (render/); here a CPU test double stands in
 // for it: OccluderDouble answers from the geometry the selection has handed
 // out so far, treating chosen nodes as opaque quads on their front faces.
 #include <algorithm>
@@ -8,7 +8,7 @@
 
 #include <gtest/gtest.h>
 
-#include "server/selection/selector.h"
+#include "selection/selector.h"
 #include "test_hierarchy.h"
 
 namespace tessera::selection {

@@ -11,8 +11,8 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
-#include "server/selection/box_frustum.h"
-#include "server/selection/selector.h"
+#include "selection/box_frustum.h"
+#include "selection/selector.h"
 #include "test_hierarchy.h"
 
 namespace tessera::selection {

@@ -6,8 +6,8 @@
 
 #include <gtest/gtest.h>
 
-#include "server/selection/lod.h"
-#include "server/selection/selection_view.h"
+#include "selection/lod.h"
+#include "selection/selection_view.h"
 #include "test_hierarchy.h"
 
 namespace tessera::selection {

@@ -8,8 +8,8 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
-#include "server/selection/normal_cone.h"
-#include "server/selection/selector.h"
+#include "selection/normal_cone.h"
+#include "selection/selector.h"
 #include "test_hierarchy.h"
 
 namespace tessera::selection {

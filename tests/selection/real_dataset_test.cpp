@@ -16,12 +16,12 @@
 #include <glm/geometric.hpp>
 
 #include "common/crease_normals.h"
-#include "common/dataset/dataset_reader.h"
-#include "preprocess/builder/dataset_builder.h"
-#include "preprocess/builder/mesh_triangle_source.h"
-#include "preprocess/plant_generator.h"
-#include "server/selection/normal_cone.h"
-#include "server/selection/selector.h"
+#include "dataset/dataset_reader.h"
+#include "builder/dataset_builder.h"
+#include "builder/mesh_triangle_source.h"
+#include "input/plant_generator.h"
+#include "selection/normal_cone.h"
+#include "selection/selector.h"
 
 namespace tessera::selection {
 namespace {

@@ -12,7 +12,7 @@
 
 #include <gtest/gtest.h>
 
-#include "server/selection/selector.h"
+#include "selection/selector.h"
 #include "test_hierarchy.h"
 
 namespace tessera::selection {

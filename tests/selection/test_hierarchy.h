@@ -7,7 +7,7 @@
 #include <functional>
 #include <vector>
 
-#include "common/dataset/dataset_format.h"
+#include "dataset/dataset_format.h"
 
 namespace tessera::selection::testing {
 

@@ -1,0 +1,2034 @@
+// Out-of-core octree build (iWalk, 000 ch. 3.1) with HLOD (001 sec. 4.1).
+// 1. The source is streamed once into the root's spill segments (one writer
+//    thread encodes and writes while the calling thread reads); that pass
+//    also gives the exact root box (a TriangleSource cannot be rewound).
+// 2. A cell too large to load (over a tenth of the memory budget) is split
+//    into its 8 octants on disk, one task per spill segment; a triangle goes
+//    to the octant of its centroid (no clipping, no replication), so node
+//    boxes are the loose union of their triangles' boxes. Octants with
+//    nothing are not made; a cell whose centroids all fall in one octant
+//    shrinks to it without any I/O, up to max_cell_depth (coincident
+//    clusters stop there and are counted).
+// 3. A cell that fits is loaded whole and its subtree split in memory (the
+//    same rules, a stable counting sort per level of 32-byte centroid refs,
+//    then each record moved once into leaf order: loadAndSplit); each
+//    leaf is welded, simplified into its levels (lod_simplifier.h) and
+//    encoded by a worker, its coefficients measured on the GL thread; an
+//    inner node, once its children are done, gets the simplified union of
+//    one level of each (hlodInputLevel).
+// 4. The calling thread hands every node to the writer depth first, in the
+//    same order whatever the thread count, as the results arrive.
+// Cost: the triangles are written twice and read twice per disk split
+// level (60 B each for the plant), plus O(n log n) simplification; cells in
+// memory cost a pass over their refs per octree level.
+#include "builder/dataset_builder.h"
+
+#include <malloc.h>
+#include <sys/mman.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cassert>
+#include <chrono>
+#include <condition_variable>
+#include <cstdio>
+#include <cstring>
+#include <deque>
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <queue>
+#include <thread>
+
+#include <glm/common.hpp>
+
+#include "dataset/dataset_reader.h"
+#include "dataset/dataset_writer.h"
+#include "dataset/octree_cells.h"
+#include "builder/fine_cells.h"
+#include "builder/level_normals.h"
+#include "builder/lod_simplifier.h"
+#include "builder/spill_file.h"
+#include "builder/vertex_clustering.h"
+#include "builder/visibility_coefficients.h"
+
+namespace tessera::builder {
+namespace {
+
+namespace fs = std::filesystem;
+using dataset::NodeId;
+using Clock = std::chrono::steady_clock;
+
+const char* lodMethodName(LodMethod m) {
+  switch (m) {
+    case LodMethod::kMeshopt: return "meshopt";
+    case LodMethod::kCluster: return "cluster";
+    case LodMethod::kNone: return "none";
+  }
+  return "none";
+}
+
+double seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
+
+double threadCpuSeconds() {
+  timespec ts{};
+  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+// Adds the calling thread's CPU time since construction to `into` (an
+// atomic double updated by compare-exchange).
+class CpuTimer {
+ public:
+  explicit CpuTimer(std::atomic<double>& into) : into_(into), start_(threadCpuSeconds()) {}
+  ~CpuTimer() {
+    const double d = threadCpuSeconds() - start_;
+    double v = into_.load();
+    while (!into_.compare_exchange_weak(v, v + d)) {
+    }
+  }
+
+ private:
+  std::atomic<double>& into_;
+  double start_;
+};
+
+// What a build holds whatever its input and budget: the program and its
+// libraries, the GL context of the coefficients (llvmpipe: about 80 MiB
+// resident), and per worker the largest leaf or HLOD gathering in flight
+// (meshopt's simplifier included). Measured with the plant at 32768
+// triangles per leaf; the rest of the budget is scaled.
+constexpr std::uint64_t kProgramBytes = 24ull << 20, kGlContextBytes = 88ull << 20, kWorkerBytes = 72ull << 20;
+constexpr std::uint64_t kMinScaledBytes = 48ull << 20;
+std::uint64_t memoryReserveBytes(bool visibility, int threads) {
+  return kProgramBytes + (visibility ? kGlContextBytes : 0) + static_cast<std::uint64_t>(threads) * kWorkerBytes;
+}
+
+// Deletes a spill file whose records are now elsewhere (errors ignored: the
+// spill directory goes with everything in it at the end). Removed as soon
+// as it is read, not after the pass: its page cache pages go back to the
+// kernel while the pass is still writing, and the writes take them again
+// at once. On this machine a page the kernel has had free for a few
+// seconds is handed back to the hypervisor (free page reporting), and
+// writing into a fresh one costs about 1 ms a MiB more: 3000 MiB written
+// with dd took 3.5 s into new pages, 0.36 s right after deleting a file
+// of that size.
+void removeSpillFile(const std::string& path) {
+  std::error_code ec;
+  fs::remove(path, ec);
+}
+
+std::uint64_t meshBytes(const Mesh& m) {
+  return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
+         m.colors.size() * sizeof(Rgba8) + m.indices.size() * sizeof(std::uint32_t);
+}
+
+int octantOf(const glm::dvec3& p, const glm::dvec3& mid) {
+  return (p.x >= mid.x ? 1 : 0) | (p.y >= mid.y ? 2 : 0) | (p.z >= mid.z ? 4 : 0);
+}
+
+Box3 octantRegion(const Box3& region, int octant) {
+  const glm::dvec3 mid = region.center();
+  Box3 r;
+  for (int a = 0; a < 3; ++a) {
+    const bool upper = (octant >> a) & 1;
+    r.min[a] = upper ? mid[a] : region.min[a];
+    r.max[a] = upper ? region.max[a] : mid[a];
+  }
+  return r;
+}
+
+// What forEachRecord does with a file it has read to the end.
+enum class AfterRead { kKeep, kRemove };
+
+// Hands every record of the spill files paths[first, last) to
+// fn(record, file index, centroid, box), in order, `batch` records read at
+// a time. False with `error` set when a file cannot be read, when fn
+// returns false (having set `error`), or when *cancel (if given) is true
+// before a batch. kRemove deletes each file once read: a pass that copies
+// records into new files then writes into the page cache pages the old
+// ones just gave back, which this machine's hypervisor maps again only
+// slowly once they have been free a while (see removeSpillFile).
+template <class Fn>
+bool forEachRecord(const std::vector<std::string>& paths, std::size_t first, std::size_t last,
+                   const SpillLayout& layout, std::size_t batch, const std::atomic<bool>* cancel, std::string& error,
+                   AfterRead after, Fn&& fn) {
+  const std::size_t rb = layout.recordBytes();
+  std::vector<std::uint8_t> bytes;
+  for (std::size_t s = first; s < last; ++s) {
+    SpillReader in;
+    if (!in.open(paths[s], rb, error)) return false;
+    for (;;) {
+      if (cancel && cancel->load(std::memory_order_relaxed)) {
+        error = kInterrupted;
+        return false;
+      }
+      const long long got = in.read(bytes, batch, error);
+      if (got < 0) return false;
+      if (got == 0) break;
+      for (long long t = 0; t < got; ++t) {
+        const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
+        glm::dvec3 c;
+        Box3 b;
+        recordGeometry(rec, layout, c, b);
+        if (!fn(rec, s, c, b)) return false;
+      }
+    }
+    if (after == AfterRead::kRemove) removeSpillFile(paths[s]);
+  }
+  return true;
+}
+
+// What the split rules need of a cell, on disk or in memory.
+struct CellStats {
+  std::uint64_t count = 0;
+  Box3 loose;      // union of its triangles' boxes: the node box
+  Box3 centroids;  // box of its triangles' centroids: what a split can separate
+  void add(const glm::dvec3& c, const Box3& b) {
+    loose.extend(b);
+    centroids.extend(c);
+    ++count;
+  }
+  void addCentroid(const glm::dvec3& c) {  // the loose box is filled in later
+    centroids.extend(c);
+    ++count;
+  }
+  void add(const CellStats& o) {
+    if (o.count == 0) return;
+    loose.extend(o.loose);
+    centroids.extend(o.centroids);
+    count += o.count;
+  }
+};
+
+// A cell on disk: its triangles are the records of `segments`, in order.
+struct Cell {
+  std::vector<std::string> segments;
+  CellStats stats;
+  Box3 region;  // the octree cell; splits are at its centre
+  int cell_depth = 0;
+};
+
+// Memory of a loaded cell (its records, the split's refs), left
+// uninitialized (each byte is written before it is read). Large ones are
+// mapped on their own, asking for transparent huge pages: a fresh 4 KiB page
+// costs a fault when first written, and a cell of 90 MiB is 23,000 of them
+// each time a cell is loaded.
+class CellBuffer {
+ public:
+  CellBuffer() = default;
+  ~CellBuffer() { release(); }
+  CellBuffer(CellBuffer&& o) noexcept : data_(o.data_), bytes_(o.bytes_), mapped_(o.mapped_) { o.data_ = nullptr; }
+  CellBuffer& operator=(CellBuffer&& o) noexcept {
+    if (this != &o) {
+      release();
+      data_ = o.data_, bytes_ = o.bytes_, mapped_ = o.mapped_;
+      o.data_ = nullptr;
+    }
+    return *this;
+  }
+  void allocate(std::size_t bytes) {
+    release();
+    bytes_ = std::max<std::size_t>(bytes, 1);
+    mapped_ = false;
+#ifdef MADV_HUGEPAGE
+    if (bytes_ >= kMapBytes) {
+      void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+      if (p != MAP_FAILED) {
+        ::madvise(p, bytes_, MADV_HUGEPAGE);  // a hint: without it, 4 KiB pages
+        data_ = static_cast<std::uint8_t*>(p);
+        mapped_ = true;
+        return;
+      }
+    }
+#endif
+    data_ = static_cast<std::uint8_t*>(::operator new(bytes_, std::align_val_t{kAlign}));
+  }
+  void release() {
+    if (!data_) return;
+    if (mapped_) {
+      ::munmap(data_, bytes_);
+    } else {
+      ::operator delete(data_, std::align_val_t{kAlign});
+    }
+    data_ = nullptr;
+  }
+  // Gives back the pages past the first `used` bytes (a mapping only), so
+  // that what stays resident is what is charged.
+  void trimTo(std::size_t used) {
+    const std::size_t keep = (used + kMapBytes - 1) / kMapBytes * kMapBytes;
+    if (data_ && mapped_ && keep < bytes_) ::madvise(data_ + keep, bytes_ - keep, MADV_DONTNEED);
+  }
+  std::uint8_t* data() { return data_; }
+  template <class T>
+  T* as() {
+    static_assert(alignof(T) <= kAlign);
+    return reinterpret_cast<T*>(data_);
+  }
+
+ private:
+  static constexpr std::size_t kMapBytes = 4u << 20, kAlign = 64;  // kMapBytes: two huge pages
+  std::uint8_t* data_ = nullptr;
+  std::size_t bytes_ = 0;
+  bool mapped_ = false;
+};
+
+// A cell's records loaded whole, in leaf order once split; the last leaf to
+// decode its range releases them.
+struct LoadedCell {
+  CellBuffer records;
+  std::uint64_t charged_bytes = 0;
+  std::atomic<std::uint64_t> leaves_left{0};
+};
+
+// What the in-memory split moves instead of the records: a record's
+// centroid (the split rules' arithmetic works on it, in double, exactly as
+// on the records) and its index among the loaded records.
+struct CentroidRef {
+  glm::dvec3 centroid;
+  std::uint32_t record;
+};
+
+// The two buffers of the split's counting sorts, by octree level in turn:
+// the two halves of one mapping, which then takes the records in leaf
+// order (a record is at most 60 bytes, two refs 64). One fresh mapping a
+// cell less, and fresh pages are dear on this machine (see removeSpillFile).
+struct CentroidRefs {
+  CellBuffer storage;
+  CentroidRef* a = nullptr;
+  CentroidRef* b = nullptr;
+  void allocate(std::size_t n) {
+    storage.allocate(2 * n * sizeof(CentroidRef));
+    a = storage.as<CentroidRef>();
+    b = a + n;
+  }
+};
+constexpr std::uint64_t kCentroidRefsBytesPerRecord = 2 * sizeof(CentroidRef);
+
+// One node of the tree being built. The tree shape above and including
+// `shaped` nodes is fixed; results are filled by the tasks and read by the
+// emitter, all under Builder::mutex_.
+struct TreeNode {
+  Box3 box;
+  Box3 region;         // the octree cell after its shrink steps (cells.tsc)
+  int cell_depth = 0;
+  int depth = 0;
+  bool leaf = false;
+  bool depth_capped = false;
+  TreeNode* parent = nullptr;
+  std::vector<std::unique_ptr<TreeNode>> children;  // octant order
+  std::uint64_t key = 0;                            // scheduling priority: lower first
+
+  bool shaped = false;  // children (or leafness) known
+  bool levels_ready = false;
+  bool visibility_ready = false;
+  int children_pending = 0;
+
+  // Results.
+  std::vector<dataset::EncodedPayload> payloads;
+  std::vector<float> errors_m;
+  std::vector<std::uint64_t> level_triangles;
+  LodLevel coarsest;  // for the parent's HLOD, moved out by it
+  VisibilityCoefficients visibility{};
+  NormalCone cone;
+  bool has_cone = false;
+  bool visibility_measured = false;
+};
+
+std::uint64_t resultBytes(const TreeNode& n) {
+  std::uint64_t b = 0;
+  for (const auto& p : n.payloads) b += p.bytes.size();
+  return b;
+}
+
+// Tasks by priority (lower key first, then submission order).
+class TaskPool {
+ public:
+  using Fn = std::function<void()>;
+  explicit TaskPool(int threads) {
+    for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { loop(); });
+  }
+  ~TaskPool() { join(); }
+  // Runs what is queued, and what those tasks submit, then stops the
+  // workers. The pool stays usable for submit() until it returns.
+  void join() {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    for (auto& t : workers_) t.join();
+    workers_.clear();
+  }
+  void submit(std::uint64_t key, Fn fn) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      queue_.push(Task{key, next_++, std::move(fn)});
+    }
+    cv_.notify_one();
+  }
+  // Runs task(0) .. task(n - 1) on the workers at the first priority and
+  // returns when all have. Not from a worker.
+  void runAll(std::size_t n, const std::function<void(std::size_t)>& task) {
+    std::mutex m;
+    std::condition_variable done;
+    std::size_t left = n;
+    for (std::size_t i = 0; i < n; ++i) {
+      submit(0, [&, i] {
+        task(i);
+        std::lock_guard<std::mutex> lock(m);
+        if (--left == 0) done.notify_all();
+      });
+    }
+    std::unique_lock<std::mutex> lock(m);
+    done.wait(lock, [&] { return left == 0; });
+  }
+
+ private:
+  struct Task {
+    std::uint64_t key, seq;
+    Fn fn;
+    bool operator<(const Task& o) const { return key != o.key ? key > o.key : seq > o.seq; }
+  };
+  void loop() {
+    for (;;) {
+      Task t;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
+        if (queue_.empty()) return;
+        t = queue_.top();
+        queue_.pop();
+      }
+      t.fn();
+    }
+  }
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  std::priority_queue<Task> queue_;
+  std::uint64_t next_ = 0;
+  bool stop_ = false;
+  std::vector<std::thread> workers_;
+};
+
+class Builder {
+ public:
+  Builder(const BuildOptions& options, BuildSummary& summary, const ProgressFn& progress)
+      : options_(options), summary_(summary), progress_(progress) {}
+  ~Builder();
+
+  bool run(TriangleSource& source, std::string& error);
+  // `tessera-build add`: options_ already hold the dataset's parameters.
+  bool runAppend(const std::string& dir, TriangleSource& source, std::string& error);
+
+  // Builds the subtree of one cell (its spill segments, octree region and
+  // cell depth) and hands it to the writer under `parent` (kNoNode: the
+  // root): node ids written depth first from `node`, its coarsest level in
+  // `coarsest`, its visibility coefficients in `visibility`. Removes the
+  // cell's spill files. Calling thread only.
+  bool buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node, LodLevel& coarsest,
+                        VisibilityCoefficients& visibility, std::string& error);
+
+ private:
+  bool readSource(TriangleSource& source, Cell& root, std::string& error);
+  // Out-of-core part: splits `cell` on disk while it is too large to load;
+  // appends the cells to load, in depth-first order, to `frontier`.
+  bool splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                   std::string& error);
+  bool splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
+  // Small enough to be loaded whole and split in memory.
+  bool loadable(const CellStats& stats) const {
+    return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= load_limit_bytes_;
+  }
+  // The tasks of a pass over a cell's spill files: one per worker, each
+  // taking a run of consecutive segments.
+  std::size_t segmentGroups(const Cell& cell) const {
+    return std::min<std::size_t>(static_cast<std::size_t>(threads_), cell.segments.size());
+  }
+  // splitOnDisk's split of a cell too large to load (its region shrunk):
+  // several octree levels in one pass over its records (distributeOnDisk).
+  bool splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                         std::string& error);
+  struct PlannedCell;
+  static constexpr std::uint32_t kNoPlannedCell = 0xffffffffu;
+  void planSplit(const std::vector<CellStats>& fine, int levels, const Box3& region, int cell_depth, int rel,
+                 std::uint64_t prefix, TreeNode* node, std::vector<PlannedCell>& planned) const;
+  bool countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error);
+  bool distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& cell_of_fine,
+                        std::vector<PlannedCell>& planned, std::string& error);
+  // Shrinks the cell's region to the octant holding every centroid while
+  // that holds; true when the cell must stay a leaf (the depth cap). Each
+  // step appends its octant to `path` (x 8 + octant) when given.
+  bool shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth, std::uint64_t* path = nullptr) const;
+  void admitFrontier();  // under mutex_
+  void loadAndSplit(Cell cell, TreeNode* node);
+  struct LeafRange {
+    TreeNode* node;
+    std::size_t begin, count;  // records of the loaded cell, in leaf order
+    bool in_a;                 // whose refs the split left in CentroidRefs::a
+  };
+  void splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
+                     int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves);
+  // The charge of a loaded cell of `count` records while it is split: the
+  // records and the leaf order, with the refs while splitting, then with
+  // the records in leaf order.
+  std::uint64_t loadCost(std::uint64_t count) const {
+    const std::uint64_t rb = layout_.recordBytes();
+    return count * (rb + sizeof(std::uint32_t) + std::max(kCentroidRefsBytesPerRecord, rb));
+  }
+  void buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
+                 TreeNode* node);
+  void buildInner(TreeNode* node);
+  std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
+  // Levels from `first` on get normals of their own (BuildOptions::level_normals_crease_deg).
+  void refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const;
+  std::string normalsOrigin() const;  // dataset.json's build_options "normals"
+  // The level of a node that its parent's HLOD gathers, given the triangle
+  // counts of its levels: the coarsest that keeps a sixteenth of a leaf, so
+  // eight children give the parent half a leaf's worth or more. Not the
+  // coarsest: the parent's finest error starts from its input's, and a
+  // child's coarsest level (a few dozen triangles) carries an error near its
+  // size. An eighth (the levels a quarter apart: gatherings twice as large)
+  // cost 30% more HLOD time (4M plant: 3.07 against 2.36 s) for the same
+  // images: 2M plant, bench_quality --small, 60 frames, 2 px, 99.51 against
+  // 99.49% correct pixels inside (1.395 against 1.400M triangles drawn),
+  // 88.48 against 88.44% outside (1.090 against 1.103M). A thirty-second
+  // (tried on the 10M isosurface, whose leaves of 6k triangles then give
+  // their level 1 instead of level 0) cut its HLOD CPU from 4.7 to 2.2 s
+  // and its build from 11.5 to 9.6 s, but drew fewer correct pixels: 2M
+  // plant, same command, 99.38 against 99.49% inside, 88.15 against 88.44%
+  // outside, with as many triangles.
+  std::size_t hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const;
+  // That level's mesh and error.
+  LodLevel hlodInput(std::vector<LodLevel>& levels) const;
+  // Checks the options, sizes the buffers for layout_ (set by the caller),
+  // opens the writer on `dir` and creates the spill directory.
+  bool prepare(const std::string& dir, bool overwrite, std::string& error);
+  // Starts the pool and the GL thread, builds, joins the GL thread.
+  void startWorkers();
+  void stopVisibility();
+  bool publish(const std::string& dir, std::string& error);
+  static dataset::OctreeCell cellOf(const Box3& region, int cell_depth);
+
+  // add: one node of the dataset being grown, an old node or one of the
+  // roots added above the old root (grown = 1 is the old root's new parent).
+  struct OldRef {
+    std::int64_t index = -1;
+    int grown = 0;
+  };
+  bool mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLevel& coarsest,
+                 VisibilityCoefficients& visibility, std::string& error);
+  bool copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
+                   VisibilityCoefficients& visibility, std::string& error);
+  bool appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell, std::string& error);
+  bool appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error);
+  bool decodeOld(std::uint32_t index, std::uint32_t level, Mesh& mesh, std::string& error);
+  bool encodeLevels(TreeNode* node, std::vector<LodLevel>& levels);
+  void childDone(TreeNode* node);  // under mutex_
+  void visibilityLoop();
+  bool emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility, std::string& error);
+  void fail(const std::string& why);
+  void releaseLoaded(LoadedCell& loaded);
+  std::string newSpillPath() { return spill_.path() + "/c" + std::to_string(next_spill_++) + ".spill"; }
+  void report(const char* phase, std::uint64_t done, std::uint64_t total) {
+    if (progress_) progress_(phase, done, total);
+  }
+  bool cancelled() const { return options_.cancel && options_.cancel->load(std::memory_order_relaxed); }
+  // cv_.wait(lock, pred) for the emitter that turns a cancellation into a
+  // failure, checked before each wait and every 50 ms of one (a signal
+  // handler can only set the flag). `pred` must be true once failed_ is.
+  template <class Pred>
+  void waitForResult(std::unique_lock<std::mutex>& lock, Pred pred) {
+    for (;;) {
+      if (cancelled() && !failed_) {
+        failure_ = kInterrupted;
+        failed_ = true;
+        cv_.notify_all();
+        visibility_cv_.notify_all();
+      }
+      if (cv_.wait_for(lock, std::chrono::milliseconds(50), pred)) return;
+    }
+  }
+
+  const BuildOptions& options_;
+  BuildSummary& summary_;
+  const ProgressFn& progress_;
+  SpillLayout layout_;
+  std::size_t batch_triangles_ = 0;
+  std::size_t spill_buffer_bytes_ = 0;
+  std::uint64_t segment_records_ = 0;
+  std::uint64_t load_limit_bytes_ = 0;    // a cell larger than this is split on disk
+  std::uint64_t loaded_budget_bytes_ = 0;  // loaded cells together (each charged loadCost)
+  TempDirectory spill_;
+  std::atomic<std::uint64_t> next_spill_{0};
+  dataset::DatasetWriter writer_;
+  dataset::PayloadOptions payload_options_;
+  LodChainOptions chain_;
+  int threads_ = 1;
+  std::unique_ptr<TaskPool> pool_;
+
+  std::mutex mutex_;
+  std::condition_variable cv_;  // any change the emitter or admission waits for
+  bool failed_ = false;
+  std::string failure_;
+  std::deque<std::pair<Cell, TreeNode*>> pending_frontier_;
+  std::uint64_t loaded_bytes_ = 0;
+  // Results made but not yet written (payloads) or measured (meshes queued
+  // for the GL thread): they count against the same budget as loaded cells,
+  // so workers cannot run ahead of the writer or the GL thread unboundedly.
+  std::uint64_t results_bytes_ = 0;
+  std::vector<std::unique_ptr<TreeNode>> roots_;  // outlive the pool's tasks
+
+  // Visibility: jobs for the GL thread (leaf, mesh to draw, box).
+  struct VisibilityJob {
+    TreeNode* node;
+    Mesh mesh;
+  };
+  std::deque<VisibilityJob> visibility_jobs_;
+  std::condition_variable visibility_cv_;
+  bool visibility_stop_ = false;
+  std::thread visibility_thread_;
+  VisibilityRenderer visibility_;
+  std::uint64_t drawn_triangles_ = 0;  // GL thread only; read after it is joined
+  std::atomic<double> visibility_seconds_{0}, partition_cpu_{0}, leaf_cpu_{0}, hlod_cpu_{0}, encode_cpu_{0};
+  std::uint64_t build_total_ = 0;  // triangles the "build" phase places
+
+  // add: the dataset being grown
+  const dataset::DatasetReader* old_ = nullptr;
+  dataset::OctreeCells old_cells_;
+  std::vector<int> grow_octants_;  // octant the previous root takes in each added root, innermost first
+};
+
+Builder::~Builder() {
+  // Joins the workers while pool_ is still set: a task running when the
+  // build failed may still submit its parent (childDone); tasks left see
+  // failed_ and return.
+  if (pool_) pool_->join();
+  pool_.reset();
+  if (visibility_thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      visibility_stop_ = true;
+    }
+    visibility_cv_.notify_all();
+    visibility_thread_.join();
+  }
+}
+
+void Builder::fail(const std::string& why) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!failed_) failure_ = why;
+    failed_ = true;
+  }
+  cv_.notify_all();
+  visibility_cv_.notify_all();
+}
+
+bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error) {
+  // The calling thread reads; up to two threads encode batches and write
+  // each at its place in the spill files. On this machine the writes are
+  // the read's bottleneck, not the sources: the 50M plant's read took 6.4 s
+  // with one writer thread busy all along (60-70% of it in the kernel,
+  // copying into new page cache pages) and the reading thread a fifth busy.
+  const int writers = std::clamp(threads_, 1, 2);
+  constexpr std::size_t kInFlight = 3;  // batches queued or being written
+  struct Queued {
+    TriangleBatch batch;
+    std::uint64_t first = 0;  // its first record's place in the stream
+  };
+  std::mutex m;
+  std::condition_variable cv;
+  std::deque<Queued> full;
+  std::size_t writing = 0;
+  std::vector<TriangleBatch> spare;
+  bool done = false, write_failed = false;
+  std::string write_error;
+  SpillSegments segments(layout_.recordBytes(), segment_records_, [this] { return newSpillPath(); });
+  std::vector<CellStats> stats(static_cast<std::size_t>(writers));
+  std::vector<std::uint64_t> bytes_written(static_cast<std::size_t>(writers), 0);
+  std::vector<std::thread> threads;
+  for (int w = 0; w < writers; ++w) {
+    threads.emplace_back([&, w] {
+      std::vector<std::uint8_t> bytes;
+      std::string err;
+      const std::size_t rb = layout_.recordBytes();
+      CellStats& mine = stats[static_cast<std::size_t>(w)];
+      for (;;) {
+        Queued q;
+        {
+          std::unique_lock<std::mutex> lock(m);
+          cv.wait(lock, [&] { return done || write_failed || !full.empty(); });
+          if (write_failed || full.empty()) break;
+          q = std::move(full.front());
+          full.pop_front();
+          ++writing;
+        }
+        const std::size_t n = q.batch.triangleCount();
+        bytes.clear();
+        encodeRecords(q.batch, layout_, bytes);
+        for (std::size_t k = 0; k < n; ++k) {
+          glm::dvec3 c;
+          Box3 b;
+          recordGeometry(bytes.data() + k * rb, layout_, c, b);
+          mine.add(c, b);
+        }
+        const bool ok = segments.write(q.first, bytes.data(), n, err);
+        {
+          std::lock_guard<std::mutex> lock(m);
+          --writing;
+          bytes_written[static_cast<std::size_t>(w)] += bytes.size();
+          spare.push_back(std::move(q.batch));
+          if (!ok && !write_failed) write_failed = true, write_error = err;
+        }
+        cv.notify_all();
+        if (!ok) break;
+      }
+    });
+  }
+  const auto finishWriter = [&] {
+    {
+      std::lock_guard<std::mutex> lock(m);
+      done = true;
+    }
+    cv.notify_all();
+    for (std::thread& t : threads) t.join();
+  };
+  std::uint64_t next_record = 0;
+  bool have_origin = false;
+  try {
+    for (;;) {
+      TriangleBatch batch;
+      {
+        std::unique_lock<std::mutex> lock(m);
+        cv.wait(lock, [&] { return write_failed || full.size() + writing < kInFlight; });
+        if (write_failed) break;
+        if (!spare.empty()) {
+          batch = std::move(spare.back());
+          spare.pop_back();
+        }
+      }
+      if (cancelled()) {
+        finishWriter();
+        error = kInterrupted;
+        return false;
+      }
+      if (!source.next(batch, batch_triangles_)) break;
+      const std::size_t n = batch.triangleCount();
+      if (batch.corners.size() != 3 * n || (layout_.normals && batch.normals.size() != 3 * n) ||
+          (layout_.colors && batch.colors.size() != 3 * n)) {
+        finishWriter();
+        error = source.description() + ": a batch lacks the normals or colours the source announced";
+        return false;
+      }
+      if (!have_origin && n > 0) {
+        layout_.origin = batch.corners[0];  // read by the writer threads only after the push below
+        have_origin = true;
+      }
+      {
+        std::lock_guard<std::mutex> lock(m);
+        full.push_back({std::move(batch), next_record});
+      }
+      next_record += n;
+      cv.notify_all();
+      report("read", source.progressDone(), source.progressTotal());
+    }
+  } catch (...) {
+    finishWriter();
+    throw;
+  }
+  finishWriter();
+  if (write_failed) {
+    error = write_error;
+    return false;
+  }
+  if (!segments.close(root.segments, error)) return false;
+  for (int w = 0; w < writers; ++w) {
+    root.stats.add(stats[static_cast<std::size_t>(w)]);  // boxes and counts: the same in any order
+    summary_.spill_bytes_written += bytes_written[static_cast<std::size_t>(w)];
+  }
+  summary_.triangles_in = root.stats.count;
+  if (root.stats.count == 0) {
+    error = source.description() + ": no usable triangles (" + source.report().summary() + ")";
+    return false;
+  }
+  // The root cell is the cube around the data, so cells stay cubes.
+  const glm::dvec3 size = root.stats.loose.size();
+  const double half = 0.5 * std::max({size.x, size.y, size.z});
+  const glm::dvec3 c = root.stats.loose.center();
+  root.region.min = c - glm::dvec3(half);
+  root.region.max = c + glm::dvec3(half);
+  return true;
+}
+
+bool Builder::shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth, std::uint64_t* path) const {
+  // Arithmetic only, no I/O. A cluster no split separates ends at the cap.
+  for (;;) {
+    if (cell_depth >= options_.max_cell_depth) return true;
+    const glm::dvec3 mid = region.center();
+    const int lo = octantOf(stats.centroids.min, mid), hi = octantOf(stats.centroids.max, mid);
+    if (lo != hi) return false;
+    region = octantRegion(region, lo);
+    ++cell_depth;
+    if (path) *path = *path << 3 | static_cast<std::uint64_t>(lo);
+  }
+}
+
+bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error) {
+  const glm::dvec3 mid = cell.region.center();
+  const std::size_t rb = layout_.recordBytes();
+  struct Part {
+    std::array<std::string, 8> paths;
+    std::array<CellStats, 8> stats;
+    std::uint64_t bytes = 0;
+    std::string error;
+  };
+  const std::size_t n = cell.segments.size();
+  std::vector<Part> parts(n);
+  pool_->runAll(n, [&](std::size_t s) {
+    Part& part = parts[s];
+    std::array<std::unique_ptr<SpillWriter>, 8> outs;
+    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, options_.cancel, part.error,
+                                  AfterRead::kRemove,
+                                  [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                                    const int o = octantOf(c, mid);
+                                    if (!outs[o]) {
+                                      outs[o] = std::make_unique<SpillWriter>();
+                                      part.paths[o] = newSpillPath();
+                                      if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return false;
+                                    }
+                                    part.stats[o].add(c, b);
+                                    part.bytes += rb;
+                                    return outs[o]->append(rec, rb, part.error);
+                                  });
+    if (!ok) return;
+    for (auto& o : outs) {
+      if (o && !o->close(part.error)) return;
+    }
+  });
+  for (std::size_t s = 0; s < n; ++s) {
+    if (!parts[s].error.empty()) {
+      error = parts[s].error;
+      return false;
+    }
+    summary_.spill_bytes_written += parts[s].bytes;
+    for (int o = 0; o < 8; ++o) {
+      if (parts[s].paths[o].empty()) continue;
+      children[o].segments.push_back(parts[s].paths[o]);
+      children[o].stats.add(parts[s].stats[o]);
+    }
+  }
+  for (int o = 0; o < 8; ++o) {
+    children[o].region = octantRegion(cell.region, o);
+    children[o].cell_depth = cell.cell_depth + 1;
+  }
+  return true;  // the cell's files were removed as they were read
+}
+
+bool Builder::splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                          std::string& error) {
+  node.box = cell.stats.loose;
+  if (loadable(cell.stats) || shrinkRegion(cell.stats, cell.region, cell.cell_depth)) {
+    frontier.emplace_back(std::move(cell), &node);  // loaded whole; its split rules run again in memory
+    return true;
+  }
+  return splitLevelsOnDisk(cell, node, frontier, error);
+}
+
+// A cell of a split's plan: loaded next, or split on disk again when the
+// plan's levels do not reach far enough to separate it.
+struct Builder::PlannedCell {
+  Cell cell;
+  TreeNode* node = nullptr;
+  bool load = false;
+  std::uint32_t first_fine = 0, fine_count = 0;  // its cells of the count
+};
+
+// Splitting level by level wrote every record once per level (the 50M
+// plant at --memory 1G: 13 GB of spill files for 3 GB of records). Here one
+// pass counts the records per cell `levels` octree levels down (a few MiB
+// of stats), the split rules run on those counts as they would on the
+// records (the same cells, stats, shrink steps and depth cap: the same
+// tree), and a second pass writes each record once, to the cell it ends
+// in. Deeper than the counted levels, a cell is split on disk again.
+bool Builder::splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
+                                std::string& error) {
+  // Levels: at most 5 (32768 cells), while a count per group and their sum
+  // fit in a quarter of the loaded cells' share (nothing is loaded yet).
+  const std::size_t groups = segmentGroups(cell);
+  int levels = 5;
+  while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > loaded_budget_bytes_ / 4) {
+    --levels;
+  }
+  std::vector<CellStats> fine;
+  if (!countFineCells(cell, levels, fine, error)) return false;
+  // The writers of a pass: at most what the level-by-level split used
+  // (8 per group at spill_buffer_bytes_), none under 16 KiB, and few enough
+  // file descriptors.
+  const std::size_t max_cells = std::min<std::size_t>(8 * spill_buffer_bytes_ / (16u << 10), 512 / groups);
+  std::vector<PlannedCell> planned;
+  for (;;) {
+    planned.clear();
+    planSplit(fine, levels, cell.region, cell.cell_depth, 0, 0, nullptr, planned);
+    if (planned.size() <= max_cells || levels == 1) break;
+    std::vector<CellStats> coarser(fine.size() / 8);  // one level less
+    for (std::size_t i = 0; i < fine.size(); ++i) coarser[i / 8].add(fine[i]);
+    fine.swap(coarser);
+    --levels;
+  }
+  planned.clear();
+  planSplit(fine, levels, cell.region, cell.cell_depth, 0, 0, &node, planned);
+  std::vector<std::uint32_t> planned_of_fine(fine.size(), kNoPlannedCell);
+  for (std::size_t p = 0; p < planned.size(); ++p) {
+    for (std::uint32_t i = 0; i < planned[p].fine_count; ++i) {
+      planned_of_fine[planned[p].first_fine + i] = static_cast<std::uint32_t>(p);
+    }
+  }
+  if (!distributeOnDisk(cell, levels, planned_of_fine, planned, error)) return false;
+  for (PlannedCell& p : planned) {
+    if (p.load) {
+      frontier.emplace_back(std::move(p.cell), p.node);
+    } else if (!splitOnDisk(p.cell, *p.node, frontier, error)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+// The split rules of splitOnDisk on the counts: `region` (at `cell_depth`,
+// `rel` levels below the counted cell, its cells from `prefix` on) is split
+// into octants; each is planned to be loaded, split further here, or split
+// on disk again. Appends the planned cells in depth-first order; makes the
+// tree under `node` unless it is null (then it only counts).
+void Builder::planSplit(const std::vector<CellStats>& fine, int levels, const Box3& region, int cell_depth, int rel,
+                        std::uint64_t prefix, TreeNode* node, std::vector<PlannedCell>& planned) const {
+  if (node) {
+    node->region = region;
+    node->cell_depth = cell_depth;
+    node->shaped = true;
+  }
+  for (int o = 0; o < 8; ++o) {
+    const std::uint64_t path = prefix << 3 | static_cast<std::uint64_t>(o);
+    const int shift = 3 * (levels - rel - 1);
+    PlannedCell p;
+    p.first_fine = static_cast<std::uint32_t>(path << shift);
+    p.fine_count = std::uint32_t{1} << shift;
+    for (std::uint32_t i = 0; i < p.fine_count; ++i) p.cell.stats.add(fine[p.first_fine + i]);
+    if (p.cell.stats.count == 0) continue;
+    p.cell.region = octantRegion(region, o);
+    p.cell.cell_depth = cell_depth + 1;
+    if (node) {
+      auto c = std::make_unique<TreeNode>();
+      c->parent = node;
+      c->depth = node->depth + 1;
+      c->box = p.cell.stats.loose;
+      p.node = c.get();
+      node->children.push_back(std::move(c));
+      ++node->children_pending;
+    }
+    Box3 shrunk = p.cell.region;
+    int shrunk_depth = p.cell.cell_depth;
+    std::uint64_t shrunk_path = path;
+    if (loadable(p.cell.stats)) {
+      p.load = true;
+    } else if (shrinkRegion(p.cell.stats, shrunk, shrunk_depth, &shrunk_path)) {
+      p.load = true;  // the depth cap: loaded whole, as splitOnDisk hands it on
+      p.cell.region = shrunk;
+      p.cell.cell_depth = shrunk_depth;
+    } else if (const int shrunk_rel = rel + 1 + (shrunk_depth - p.cell.cell_depth); shrunk_rel < levels) {
+      planSplit(fine, levels, shrunk, shrunk_depth, shrunk_rel, shrunk_path, p.node, planned);
+      continue;  // its octants are planned instead
+    }
+    planned.push_back(std::move(p));  // split on disk again when !load: splitOnDisk redoes its rules
+  }
+}
+
+bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error) {
+  const std::size_t n = cell.segments.size();
+  const std::size_t groups = segmentGroups(cell);
+  std::vector<std::vector<CellStats>> counts(groups);
+  std::vector<std::string> errors(groups);
+  pool_->runAll(groups, [&](std::size_t g) {
+    std::vector<CellStats>& mine = counts[g];
+    mine.resize(std::size_t{1} << (3 * levels));
+    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel,
+                  errors[g], AfterRead::kKeep,
+                  [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t,
+                                                                 const glm::dvec3& c, const Box3& b) {
+                    mine[grid.cellOf(c)].add(c, b);
+                    return true;
+                  });
+  });
+  for (std::size_t g = 0; g < groups; ++g) {
+    if (!errors[g].empty()) {
+      error = errors[g];
+      return false;
+    }
+  }
+  fine = std::move(counts[0]);
+  for (std::size_t g = 1; g < groups; ++g) {
+    for (std::size_t i = 0; i < fine.size(); ++i) fine[i].add(counts[g][i]);
+  }
+  return true;
+}
+
+bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& planned_of_fine,
+                               std::vector<PlannedCell>& planned, std::string& error) {
+  // Groups of consecutive segments, each writing a file per planned cell:
+  // a cell's files in group order hold its records in the input's order,
+  // whatever the number of groups (threads).
+  const std::size_t rb = layout_.recordBytes();
+  const std::size_t n = cell.segments.size();
+  const std::size_t groups = segmentGroups(cell);
+  const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * spill_buffer_bytes_ / planned.size(), 16u << 10,
+                                                           spill_buffer_bytes_);
+  struct Part {
+    std::vector<std::string> paths;
+    std::vector<std::uint64_t> counts;
+    std::uint64_t bytes = 0;
+    std::string error;
+  };
+  std::vector<Part> parts(groups);
+  pool_->runAll(groups, [&](std::size_t g) {
+    Part& part = parts[g];
+    part.paths.resize(planned.size());
+    part.counts.resize(planned.size());
+    std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
+    const bool ok = forEachRecord(
+        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel, part.error,
+        AfterRead::kRemove,
+        [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c,
+                                                       const Box3&) {
+          const std::uint32_t p = planned_of_fine[grid.cellOf(c)];
+          if (p == kNoPlannedCell) {
+            part.error = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
+            return false;
+          }
+          if (!outs[p]) {
+            outs[p] = std::make_unique<SpillWriter>();
+            part.paths[p] = newSpillPath();
+            if (!outs[p]->open(part.paths[p], buffer_bytes, part.error)) return false;
+          }
+          ++part.counts[p];
+          part.bytes += rb;
+          return outs[p]->append(rec, rb, part.error);
+        });
+    if (!ok) return;
+    for (auto& o : outs) {
+      if (o && !o->close(part.error)) return;
+    }
+  });
+  for (const Part& part : parts) {
+    if (!part.error.empty()) {
+      error = part.error;
+      return false;
+    }
+    summary_.spill_bytes_written += part.bytes;
+  }
+  for (std::size_t p = 0; p < planned.size(); ++p) {
+    std::uint64_t written = 0;
+    for (const Part& part : parts) {
+      if (part.paths[p].empty()) continue;
+      planned[p].cell.segments.push_back(part.paths[p]);
+      written += part.counts[p];
+    }
+    if (written != planned[p].cell.stats.count) {
+      error = cell.segments.front() + ": the second pass over the cell's spill files found " +
+              std::to_string(written) + " records where the count found " +
+              std::to_string(planned[p].cell.stats.count) + " (the files changed)";
+      return false;
+    }
+  }
+  return true;  // the cell's files were removed as they were read
+}
+
+void Builder::releaseLoaded(LoadedCell& loaded) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    loaded_bytes_ -= loaded.charged_bytes;
+    loaded.charged_bytes = 0;
+    loaded.records.release();
+    admitFrontier();
+  }
+  cv_.notify_all();
+}
+
+void Builder::admitFrontier() {
+  // In depth-first order, while they fit (one always may, so a cell over
+  // the budget, a depth-capped cluster, still gets built).
+  while (!pending_frontier_.empty() && !failed_) {
+    const std::uint64_t cost = loadCost(pending_frontier_.front().first.stats.count);
+    if ((loaded_bytes_ > 0 || results_bytes_ > 0) && loaded_bytes_ + results_bytes_ + cost > loaded_budget_bytes_) break;
+    loaded_bytes_ += cost;
+    auto item = std::make_shared<std::pair<Cell, TreeNode*>>(std::move(pending_frontier_.front()));
+    pending_frontier_.pop_front();
+    const std::uint64_t key = item->second->key;
+    pool_->submit(key, [this, item] {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (failed_) return;
+      }
+      loadAndSplit(std::move(item->first), item->second);
+    });
+  }
+}
+
+void Builder::loadAndSplit(Cell cell, TreeNode* node) {
+  auto loaded = std::make_shared<LoadedCell>();
+  const std::size_t rb = layout_.recordBytes();
+  const std::size_t n = cell.stats.count;
+  loaded->charged_bytes = loadCost(n);
+  std::vector<LeafRange> leaves;
+  {
+    CpuTimer timer(partition_cpu_);
+    loaded->records.allocate(n * rb);
+    std::uint8_t* records = loaded->records.data();
+    std::size_t at = 0;  // records
+    std::string error;
+    for (const std::string& path : cell.segments) {
+      SpillReader in;
+      if (!in.open(path, rb, error)) return fail(error);
+      if (in.bytesLeft() > (n - at) * rb) {
+        return fail(path + ": spill file holds more records than counted");
+      }
+      const long long got = in.read(records + at * rb, n - at, error);  // straight into the cell
+      if (got < 0) return fail(error);
+      at += static_cast<std::size_t>(got);
+      removeSpillFile(path);  // its pages back before the next file's part of the cell faults in
+    }
+    if (at != n) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
+    CentroidRefs refs;
+    refs.allocate(n);
+    for (std::size_t t = 0; t < n; ++t) {
+      Box3 unused;
+      recordGeometry(records + t * rb, layout_, refs.a[t].centroid, unused);
+      refs.a[t].record = static_cast<std::uint32_t>(t);
+    }
+    std::uint64_t key = node->key + 1;
+    splitInMemory(refs, true, 0, cell.stats, cell.region, cell.cell_depth, node, key, leaves);
+    // The records into leaf order, in a second buffer (independent reads,
+    // where following the permutation's cycles in place would chain each
+    // cache miss on the last), and the node boxes on the way: each leaf's
+    // the union of its triangles' boxes, each inner node's the union of its
+    // children's (the subtree root's is set).
+    std::vector<std::uint32_t> order(n);
+    for (const LeafRange& r : leaves) {
+      const CentroidRef* from = (r.in_a ? refs.a : refs.b) + r.begin;
+      for (std::size_t i = 0; i < r.count; ++i) order[r.begin + i] = from[i].record;
+    }
+    static_assert(SpillLayout::kMaxRecordBytes <= kCentroidRefsBytesPerRecord);
+    CellBuffer sorted = std::move(refs.storage);  // the refs are done with
+    for (const LeafRange& r : leaves) {
+      Box3 box;
+      for (std::size_t i = r.begin; i < r.begin + r.count; ++i) {
+        std::uint8_t* to = sorted.data() + i * rb;
+        std::memcpy(to, records + static_cast<std::size_t>(order[i]) * rb, rb);
+        glm::dvec3 c;
+        Box3 b;
+        recordGeometry(to, layout_, c, b);
+        box.extend(b);
+      }
+      for (TreeNode* up = r.node; up != node; up = up->parent) up->box.extend(box);
+    }
+    sorted.trimTo(n * rb);  // the refs' second half, beyond the records
+    loaded->records = std::move(sorted);
+  }
+  loaded->leaves_left = leaves.size();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // The refs and the order are gone: only the records stay charged.
+    loaded_bytes_ -= loaded->charged_bytes - n * rb;
+    loaded->charged_bytes = n * rb;
+    admitFrontier();
+    // Shapes are published together: the emitter walks them from here.
+    std::vector<TreeNode*> stack{node};
+    while (!stack.empty()) {
+      TreeNode* t = stack.back();
+      stack.pop_back();
+      t->shaped = true;
+      for (auto& c : t->children) stack.push_back(c.get());
+    }
+  }
+  cv_.notify_all();
+  for (const LeafRange& r : leaves) {
+    const std::uint8_t* records = loaded->records.data() + r.begin * rb;
+    pool_->submit(r.node->key, [this, loaded, records, r] {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (failed_) return;
+      }
+      buildLeaf(loaded, records, r.count, r.node);
+    });
+  }
+}
+
+// Splits the refs [begin, begin + stats.count) of refs.a (in_a) or refs.b by
+// octant into the other buffer at the same offsets, stable (a counting
+// sort), and recurses; a leaf's refs stay where the last split put them.
+// Children get keys here; their boxes are filled in by loadAndSplit.
+void Builder::splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
+                            int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
+  const CentroidRef* src = (in_a ? refs.a : refs.b) + begin;
+  bool leaf = stats.count <= options_.max_triangles_per_leaf;
+  if (!leaf && shrinkRegion(stats, region, cell_depth)) {
+    leaf = true;
+    node->depth_capped = true;
+  }
+  node->region = region;
+  node->cell_depth = cell_depth;
+  if (leaf) {
+    node->leaf = true;
+    leaves.push_back({node, begin, static_cast<std::size_t>(stats.count), in_a});
+    return;
+  }
+  const glm::dvec3 mid = region.center();
+  std::array<CellStats, 8> child;
+  for (std::uint64_t t = 0; t < stats.count; ++t) child[octantOf(src[t].centroid, mid)].addCentroid(src[t].centroid);
+  std::array<std::size_t, 8> offset{};
+  for (int o = 1; o < 8; ++o) offset[o] = offset[o - 1] + child[o - 1].count;
+  CentroidRef* dst = (in_a ? refs.b : refs.a) + begin;
+  std::array<std::size_t, 8> cursor = offset;
+  for (std::uint64_t t = 0; t < stats.count; ++t) dst[cursor[octantOf(src[t].centroid, mid)]++] = src[t];
+  for (int o = 0; o < 8; ++o) {
+    if (child[o].count == 0) continue;
+    auto c = std::make_unique<TreeNode>();
+    c->parent = node;
+    c->depth = node->depth + 1;
+    c->key = key++;
+    TreeNode* ref = c.get();
+    node->children.push_back(std::move(c));
+    ++node->children_pending;
+    splitInMemory(refs, !in_a, begin + offset[o], child[o], octantRegion(region, o), cell_depth + 1, ref, key, leaves);
+  }
+}
+
+bool Builder::encodeLevels(TreeNode* node, std::vector<LodLevel>& levels) {
+  CpuTimer timer(encode_cpu_);
+  node->payloads.resize(levels.size());
+  node->errors_m.clear();
+  node->level_triangles.clear();
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    std::string why;
+    if (!dataset::encodePayload(dataset::MeshView::of(levels[l].mesh), node->box, payload_options_, node->payloads[l],
+                                why)) {
+      fail("node at depth " + std::to_string(node->depth) + " level " + std::to_string(l) + ": " + why);
+      return false;
+    }
+    node->errors_m.push_back(levels[l].error_m);
+    node->level_triangles.push_back(levels[l].mesh.triangleCount());
+  }
+  return true;
+}
+
+void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
+                        TreeNode* node) {
+  std::vector<LodLevel> levels(1);
+  {
+    CpuTimer timer(leaf_cpu_);
+    decodeRecords(records, count, layout_, levels[0].mesh);
+    if (--loaded->leaves_left == 0) releaseLoaded(*loaded);
+    weldVertices(levels[0].mesh);
+    levels[0].error_m = 0.f;
+    if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_);
+    if (options_.lod == LodMethod::kCluster) {
+      buildClusterChain(levels, std::vector<float>(levels[0].mesh.positions.size(), 0.f), node->box, chain_);
+    }
+    refreshNormals(levels, 1);
+  }
+  if (!encodeLevels(node, levels)) return;
+  Mesh to_measure;
+  if (options_.visibility) {
+    CpuTimer timer(leaf_cpu_);
+    node->cone = computeNormalCone(levels[0].mesh);
+    node->has_cone = true;
+    std::vector<float> errors_m;
+    std::vector<const Mesh*> meshes;
+    for (const LodLevel& l : levels) errors_m.push_back(l.error_m), meshes.push_back(&l.mesh);
+    to_measure = leafCoverageProxy(meshes, errors_m, node->box);
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (options_.lod != LodMethod::kNone) node->coarsest = hlodInput(levels);
+    node->levels_ready = true;
+    results_bytes_ += resultBytes(*node);
+    if (options_.visibility) {
+      results_bytes_ += meshBytes(to_measure);
+      visibility_jobs_.push_back({node, std::move(to_measure)});
+      visibility_cv_.notify_one();
+    } else {
+      node->visibility.fill(255);
+      node->visibility_ready = true;
+    }
+    if (node->parent) childDone(node->parent);
+  }
+  cv_.notify_all();
+}
+
+void Builder::childDone(TreeNode* node) {
+  if (--node->children_pending > 0) return;
+  if (options_.lod == LodMethod::kNone) {
+    node->levels_ready = true;  // inner nodes without geometry of their own
+    if (node->parent) childDone(node->parent);
+    return;
+  }
+  pool_->submit(node->key, [this, node] {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (failed_) return;
+    }
+    buildInner(node);
+  });
+}
+
+std::size_t Builder::hlodInputLevel(const std::vector<std::uint64_t>& triangle_counts) const {
+  assert(!triangle_counts.empty());
+  const std::uint64_t share = std::max<std::uint64_t>(options_.max_triangles_per_leaf / 16, 1);
+  std::size_t l = 0;
+  while (l + 1 < triangle_counts.size() && triangle_counts[l + 1] >= share) ++l;
+  return l;
+}
+
+LodLevel Builder::hlodInput(std::vector<LodLevel>& levels) const {
+  std::vector<std::uint64_t> counts;
+  for (const LodLevel& l : levels) counts.push_back(l.mesh.triangleCount());
+  return std::move(levels[hlodInputLevel(counts)]);
+}
+
+// An inner node's own levels: the simplified union of one level of each child
+// (HLOD), error = max(those levels' errors) + this step, then the chain.
+std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const Box3& box) const {
+  std::vector<const LodLevel*> inputs;
+  std::uint64_t gathered = 0;
+  float max_child_error = 0.f;
+  for (const LodLevel& l : coarse) {
+    inputs.push_back(&l);
+    gathered += l.mesh.triangleCount();
+    max_child_error = std::max(max_child_error, l.error_m);
+  }
+  const std::size_t target =
+      static_cast<std::size_t>(std::min<std::uint64_t>(options_.max_triangles_per_leaf, gathered / 2));
+  if (options_.lod == LodMethod::kCluster) {
+    std::vector<LodLevel> levels = clusterGathered(inputs, box, std::max<std::size_t>(target, 1), chain_);
+    refreshNormals(levels, 0);
+    return levels;
+  }
+  std::vector<LodLevel> levels;
+  levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
+  coarse.clear();
+  levels[0].error_m = std::max(levels[0].error_m, max_child_error);
+  LodChainOptions inner_chain = chain_;
+  inner_chain.free_borders = true;
+  buildLodChain(levels, inner_chain);
+  refreshNormals(levels, 0);
+  return levels;
+}
+
+std::string Builder::normalsOrigin() const {
+  if (!layout_.normals) return "none";
+  if (options_.level_normals_crease_deg < 0.0) return "the input's";
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "computed (crease angle %g deg), on every level from its own triangles",
+                options_.level_normals_crease_deg);
+  return buf;
+}
+
+void Builder::refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const {
+  if (options_.level_normals_crease_deg < 0.0 || !layout_.normals) return;
+  const CreaseNormalRule rule(options_.level_normals_crease_deg);
+  for (std::size_t l = first; l < levels.size(); ++l) refreshLevelNormals(levels[l].mesh, rule);
+}
+
+void Builder::buildInner(TreeNode* node) {
+  std::vector<LodLevel> levels;
+  {
+    CpuTimer timer(hlod_cpu_);
+    std::vector<LodLevel> coarse;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (auto& c : node->children) coarse.push_back(std::move(c->coarsest));
+    }
+    levels = innerLevels(std::move(coarse), node->box);
+    // A parent's coarsest error is at least its children's coarsest too
+    // (their chains may go further than the parent's): a bound raised is
+    // still a bound. mergeNode (add) does the same from the written children.
+    float children_coarsest = 0.f;
+    for (const auto& c : node->children) {
+      if (!c->errors_m.empty()) children_coarsest = std::max(children_coarsest, c->errors_m.back());
+    }
+    if (!levels.empty()) levels.back().error_m = std::max(levels.back().error_m, children_coarsest);
+  }
+  if (!encodeLevels(node, levels)) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    node->coarsest = hlodInput(levels);
+    node->levels_ready = true;
+    results_bytes_ += resultBytes(*node);
+    if (node->parent) childDone(node->parent);
+  }
+  cv_.notify_all();
+}
+
+void Builder::visibilityLoop() {
+  for (;;) {
+    VisibilityJob job;
+    {
+      std::unique_lock<std::mutex> lock(mutex_);
+      visibility_cv_.wait(lock, [&] { return visibility_stop_ || failed_ || !visibility_jobs_.empty(); });
+      if (visibility_stop_ || failed_) return;
+      job = std::move(visibility_jobs_.front());
+      visibility_jobs_.pop_front();
+    }
+    VisibilityCoefficients v;
+    v.fill(255);  // until measured: never cull on it
+    bool measured = false;
+    {
+      CpuTimer timer(visibility_seconds_);
+      measured = visibility_.compute(job.mesh, job.node->box, v);
+    }
+    drawn_triangles_ += job.mesh.triangleCount();
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      job.node->visibility = v;
+      job.node->visibility_measured = measured;
+      job.node->visibility_ready = true;
+      results_bytes_ -= meshBytes(job.mesh);
+      admitFrontier();
+    }
+    cv_.notify_all();
+  }
+}
+
+// Hands `node` and its subtree to the writer depth first: the node, its
+// children's subtrees, then its levels (the order of the one-thread build).
+bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility,
+                   std::string& error) {
+  id = writer_.addNode(parent, node->box);
+  ++summary_.nodes;
+  summary_.max_depth = std::max(summary_.max_depth, node->depth);
+  {
+    std::unique_lock<std::mutex> lock(mutex_);
+    waitForResult(lock, [&] { return failed_ || node->shaped; });
+    if (failed_) return false;
+  }
+  if (node->leaf) {
+    std::unique_lock<std::mutex> lock(mutex_);
+    waitForResult(lock, [&] { return failed_ || (node->levels_ready && node->visibility_ready); });
+    if (failed_) return false;
+    visibility = node->visibility;
+  } else {
+    visibility.fill(0);  // inner node: per-direction maximum of its children (conservative); cone stays -1
+    for (auto& child : node->children) {
+      NodeId child_id = 0;
+      VisibilityCoefficients child_visibility{};
+      if (!emit(child.get(), id, child_id, child_visibility, error)) return false;
+      mergeVisibility(visibility, child_visibility);
+    }
+    std::unique_lock<std::mutex> lock(mutex_);
+    waitForResult(lock, [&] { return failed_ || node->levels_ready; });
+    if (failed_) return false;
+  }
+  for (std::size_t l = 0; l < node->payloads.size(); ++l) {
+    if (!writer_.addEncodedLevel(id, node->payloads[l], node->errors_m[l], error)) return false;
+    summary_.triangles_stored += node->level_triangles[l];
+  }
+  writer_.setVisibility(id, visibility);
+  writer_.setCell(id, cellOf(node->region, node->cell_depth));
+  if (node->leaf) {
+    if (node->has_cone) writer_.setNormalCone(id, node->cone.axis, node->cone.cos_half_angle);
+    ++summary_.leaves;
+    if (node->visibility_measured) ++summary_.visibility_leaves;
+    if (node->depth_capped) ++summary_.depth_cap_hits;
+    const std::uint64_t finest = node->level_triangles.empty() ? 0 : node->level_triangles[0];
+    summary_.triangles_finest += finest;
+    summary_.largest_leaf = std::max(summary_.largest_leaf, finest);
+    report("build", summary_.triangles_finest, build_total_);
+  }
+  std::lock_guard<std::mutex> lock(mutex_);
+  results_bytes_ -= resultBytes(*node);
+  node->payloads = {};
+  node->children.clear();  // their results are written and their coarsest levels used
+  admitFrontier();
+  return true;
+}
+
+bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node, LodLevel& coarsest,
+                               VisibilityCoefficients& visibility, std::string& error) {
+  roots_.push_back(std::make_unique<TreeNode>());
+  TreeNode& root = *roots_.back();
+  root.depth = depth;
+  std::vector<std::pair<Cell, TreeNode*>> frontier;
+  {
+    const auto t0 = Clock::now();
+    if (!splitOnDisk(cell, root, frontier, error)) return false;
+    summary_.split_seconds += seconds(t0);
+  }
+  // Priorities follow the depth-first order: each frontier cell's subtree
+  // numbers its nodes from its key up (2^32 apart; more nodes than that
+  // under one cell only mix priorities, never the output).
+  std::uint64_t frontier_index = 0;
+  for (auto& [c, n] : frontier) n->key = (frontier_index++) << 32;
+  std::vector<TreeNode*> stack{&root};  // inner nodes above the frontier: after their last cell
+  while (!stack.empty()) {
+    TreeNode* n = stack.back();
+    stack.pop_back();
+    if (!n->shaped) continue;  // a frontier cell: keyed above
+    std::uint64_t last = 0;
+    std::vector<TreeNode*> sub{n};
+    while (!sub.empty()) {
+      TreeNode* s = sub.back();
+      sub.pop_back();
+      if (!s->shaped) last = std::max(last, s->key);
+      for (auto& c : s->children) sub.push_back(c.get());
+    }
+    n->key = last | 0xffffffffu;
+    for (auto& c : n->children) stack.push_back(c.get());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (auto& f : frontier) pending_frontier_.push_back(std::move(f));
+    admitFrontier();
+  }
+  bool ok = emit(&root, parent, node, visibility, error);
+  if (!ok) {
+    fail(error);  // stops the tasks; keeps an earlier failure's message
+    std::lock_guard<std::mutex> lock(mutex_);
+    error = failure_;
+    pending_frontier_.clear();
+  }
+  if (!ok) return false;
+  coarsest = std::move(root.coarsest);
+  return true;
+}
+
+bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error) {
+  std::string out = dir;
+  while (out.size() > 1 && out.back() == '/') out.pop_back();
+  if (out.empty()) {
+    error = "no output directory given";
+    return false;
+  }
+  if (options_.max_triangles_per_leaf < 1 || options_.max_triangles_per_leaf > dataset::kMaxLevelTriangles) {
+    error = "max_triangles_per_leaf must be in 1 .. " + std::to_string(dataset::kMaxLevelTriangles) + ", not " +
+            std::to_string(options_.max_triangles_per_leaf);
+    return false;
+  }
+  if (options_.max_cell_depth < 0 || options_.max_cell_depth > dataset::kMaxCellDepth) {
+    error = "max_cell_depth must be in 0 .. " + std::to_string(dataset::kMaxCellDepth) + ", not " +
+            std::to_string(options_.max_cell_depth);
+    return false;
+  }
+  if (options_.threads < 0 || options_.threads > 256) {
+    error = "threads must be in 0 .. 256 (0: one per hardware thread), not " + std::to_string(options_.threads);
+    return false;
+  }
+  threads_ = options_.threads != 0 ? options_.threads
+                                   : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  summary_.threads = threads_;
+  // One worker per hardware thread unless that does not fit the budget:
+  // then as many as fit, said in the summary. Threads asked for are kept.
+  const int wanted_threads = threads_;
+  while (options_.threads == 0 && threads_ > 1 &&
+         options_.memory_bytes < memoryReserveBytes(options_.visibility, threads_) + kMinScaledBytes) {
+    --threads_;
+  }
+  if (threads_ != wanted_threads) {
+    summary_.threads = threads_;
+    summary_.memory_note =
+        std::to_string(options_.memory_bytes >> 20) + " MiB for the build fits " + std::to_string(threads_) +
+        " worker thread" + (threads_ == 1 ? "" : "s") + ", not one per hardware thread (" +
+        std::to_string(wanted_threads) + "): " + std::to_string(threads_) + " used; " +
+        std::to_string((memoryReserveBytes(options_.visibility, wanted_threads) + kMinScaledBytes) >> 20) +
+        " MiB would give " + std::to_string(wanted_threads);
+  }
+  const std::uint64_t reserve = memoryReserveBytes(options_.visibility, threads_);
+  if (options_.memory_bytes < reserve + kMinScaledBytes) {
+    error = "memory budget " + std::to_string(options_.memory_bytes >> 20) + " MiB is under the floor of " +
+            std::to_string((reserve + kMinScaledBytes) >> 20) + " MiB for " + std::to_string(threads_) +
+            (threads_ == 1 ? " worker thread" : " worker threads") + (options_.visibility ? " with visibility coefficients" : "") +
+            " (the GL context, the program and each worker's leaf take that much whatever the input); give more, or "
+            "fewer threads" + (options_.visibility ? ", or no visibility coefficients" : "");
+    return false;
+  }
+  const std::uint64_t rb = layout_.recordBytes();
+  const std::uint64_t m = options_.memory_bytes - reserve;
+  // Of what the reserve leaves: a read batch (source batch in doubles +
+  // records) is about a sixteenth, three in flight; spill writers' buffers a
+  // sixty-fourth for 8 of them; loaded cells and waiting results 45% (a
+  // cell's records at most a tenth, charged with its split's refs and
+  // second buffer: loadCost).
+  batch_triangles_ = options_.batch_triangles != 0
+                         ? static_cast<std::size_t>(options_.batch_triangles)
+                         : static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 16 / (120 + rb), 1024, 1u << 17));
+  spill_buffer_bytes_ = static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 64 / 8, 64u << 10, 1u << 20));
+  segment_records_ = options_.segment_triangles != 0
+                         ? options_.segment_triangles
+                         : std::max<std::uint64_t>({batch_triangles_, options_.max_triangles_per_leaf, 1u << 16});
+  load_limit_bytes_ = std::max<std::uint64_t>(m / 10, options_.max_triangles_per_leaf * rb);
+  loaded_budget_bytes_ = m * 45 / 100;
+  // meshopt's scratch kept per worker between its calls (useMeshoptScratchCache):
+  // an eighth of what the reserve leaves, of the third that the shares above
+  // leave unassigned, at most 64 MiB a worker (an HLOD gathering of 250k
+  // vertices needs about that much).
+  useMeshoptScratchCache(static_cast<std::size_t>(std::min<std::uint64_t>(m / 8 / threads_, 64ull << 20)));
+#ifdef __GLIBC__
+  // glibc's heaps, set before the build starts any thread. A block over the
+  // mmap threshold is mapped when allocated and unmapped when freed, so the
+  // next cell or leaf faults its pages in again (a 10M plant at --memory 1G
+  // took 655k page faults and 10 s of system time); below it, freed blocks
+  // are reused. Every thread allocates from two shared arenas rather than
+  // glibc's own per-thread ones, where blocks freed by one worker were not
+  // reused by the next and piled up (peak RSS 20-40% over the budget before
+  // the threshold was held at 1 MiB). Both thresholds scale with what the
+  // reserve leaves: mmap at a sixteenth (1 to 64 MiB), free memory at a
+  // heap's top handed back above a quarter (1 to 256 MiB). Measured on that
+  // build with 64 and 256 MiB (the values at the default 2G): 134k faults,
+  // 4.4 s of system time, CPU 48.5 s against 59.6 s, peak RSS 537 against
+  // 548 MiB; a 5M plant at --memory 232M with one thread peaks at 218 MiB.
+  ::mallopt(M_ARENA_MAX, 2);
+  ::mallopt(M_MMAP_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 16, 1ull << 20, 64ull << 20)));
+  ::mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 4, 1ull << 20, 256ull << 20)));
+#endif
+
+  dataset::WriterOptions wo;
+  wo.has_normals = layout_.normals;
+  wo.has_colors = layout_.colors;
+  wo.overwrite = overwrite;
+  wo.compress = options_.compress;
+  wo.build_options = {{"max_triangles_per_leaf", options_.max_triangles_per_leaf},
+                      {"max_cell_depth", options_.max_cell_depth},
+                      {"lod", lodMethodName(options_.lod)},
+                      {"normals", normalsOrigin()},
+                      {"partition", "octree, triangles by centroid, loose boxes"},
+                      {"visibility", options_.visibility ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
+                                                         : "not computed (255)"},
+                      {"normal_cones", options_.visibility ? "leaves: area-weighted, -1 over 90 degrees; inner: -1"
+                                                           : "not computed (cos -1)"}};
+  wo.normal_bits = options_.normal_bits;
+  if (!writer_.open(out, wo, error)) return false;
+  dataset::CellBuildParameters cp;
+  cp.max_triangles_per_leaf = static_cast<std::uint32_t>(options_.max_triangles_per_leaf);
+  cp.max_cell_depth = static_cast<std::uint8_t>(options_.max_cell_depth);
+  cp.lod_meshopt = options_.lod == LodMethod::kMeshopt;
+  cp.lod_cluster = options_.lod == LodMethod::kCluster;
+  cp.visibility = options_.visibility;
+  cp.compress = options_.compress;
+  cp.normal_bits = static_cast<std::uint8_t>(options_.normal_bits);
+  writer_.setCellParameters(cp);
+  payload_options_ = writer_.payloadOptions();
+  const std::string spill_path =
+      options_.spill_dir.empty() ? out + ".spill-" + std::to_string(::getpid()) : options_.spill_dir;
+  if (!spill_.create(spill_path, options_.spill_dir.empty(), error)) return false;
+  return true;
+}
+
+void Builder::startWorkers() {
+  pool_ = std::make_unique<TaskPool>(threads_);
+  if (options_.visibility) visibility_thread_ = std::thread([this] { visibilityLoop(); });
+}
+
+void Builder::stopVisibility() {
+  summary_.visibility_seconds = visibility_seconds_.load();
+  summary_.partition_cpu_seconds = partition_cpu_.load();
+  summary_.leaf_cpu_seconds = leaf_cpu_.load();
+  summary_.hlod_cpu_seconds = hlod_cpu_.load();
+  summary_.encode_cpu_seconds = encode_cpu_.load();
+  if (visibility_thread_.joinable()) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      visibility_stop_ = true;
+    }
+    visibility_cv_.notify_all();
+    visibility_thread_.join();
+  }
+  summary_.visibility_triangles = drawn_triangles_;
+}
+
+bool Builder::publish(const std::string& dir, std::string& error) {
+  if (options_.visibility && !visibility_.available()) {
+    summary_.visibility_note = visibility_.unavailableReason() + "; visibility coefficients left at 255";
+    writer_.setBuildOption("visibility", "not computed (255): " + visibility_.unavailableReason());
+  }
+  if (!writer_.finish(error)) return false;
+  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
+    if (entry.is_regular_file()) summary_.dataset_bytes += entry.file_size();
+  }
+  return true;
+}
+
+dataset::OctreeCell Builder::cellOf(const Box3& region, int cell_depth) {
+  dataset::OctreeCell c;
+  c.min = region.min;
+  c.size_m = region.max.x - region.min.x;
+  c.cell_depth = static_cast<std::uint8_t>(std::clamp(cell_depth, 0, 255));
+  return c;
+}
+
+bool Builder::run(TriangleSource& source, std::string& error) {
+  layout_.normals = source.hasNormals();
+  layout_.colors = source.hasColors();
+  if (!prepare(options_.output_dir, options_.overwrite, error)) return false;
+  summary_.input = source.description();
+  Cell root;
+  try {
+    const auto t0 = Clock::now();
+    if (!readSource(source, root, error)) return false;
+    summary_.read_seconds = seconds(t0);
+  } catch (const InputError& e) {
+    error = e.what();
+    return false;
+  }
+  summary_.read_report = source.report().summary();
+  build_total_ = summary_.triangles_in;
+  startWorkers();
+  NodeId root_id = 0;
+  LodLevel coarsest;
+  VisibilityCoefficients root_visibility;
+  if (!buildCellSubtree(std::move(root), dataset::kNoNode, 0, root_id, coarsest, root_visibility, error)) return false;
+  stopVisibility();
+  std::string out = options_.output_dir;
+  while (out.size() > 1 && out.back() == '/') out.pop_back();
+  return publish(out, error);
+}
+
+// ---- add: growing an existing dataset (000 ch. 3.1) ----
+
+bool containsPoints(const Box3& region, const Box3& points) {
+  for (int a = 0; a < 3; ++a) {
+    if (points.min[a] < region.min[a] || points.max[a] > region.max[a]) return false;
+  }
+  return true;
+}
+
+// Level `level` of old node `index` as a world-space mesh, clamped into the
+// node box (float offsets from the origin may overshoot it by rounding).
+bool Builder::decodeOld(std::uint32_t index, std::uint32_t level, Mesh& mesh, std::string& error) {
+  dataset::NodeGeometry g;
+  if (!old_->loadLevel(index, level, g, error)) return false;
+  const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
+  mesh = Mesh{};
+  mesh.positions.resize(g.positions.size());
+  for (std::size_t v = 0; v < g.positions.size(); ++v) {
+    mesh.positions[v] = glm::clamp(r.origin + glm::dvec3(g.positions[v]), r.box.min, r.box.max);
+  }
+  mesh.normals.reserve(g.normals.size());
+  for (std::uint32_t n : g.normals) mesh.normals.push_back(dataset::unpackNormal2101010(n));
+  mesh.colors = std::move(g.colors);
+  mesh.indices = std::move(g.indices);
+  return true;
+}
+
+// Appends the finest triangles of every leaf under old node `index` to `out`.
+bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell, std::string& error) {
+  const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
+  if (r.child_count > 0) {
+    for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+      if (!appendOldLeaves(c, out, cell, error)) return false;
+    }
+    return true;
+  }
+  Mesh mesh;
+  if (!decodeOld(index, 0, mesh, error)) return false;
+  TriangleBatch batch;
+  for (std::uint32_t i : mesh.indices) {
+    batch.corners.push_back(mesh.positions[i]);
+    if (layout_.normals) batch.normals.push_back(mesh.normals[i]);
+    if (layout_.colors) batch.colors.push_back(mesh.colors[i]);
+  }
+  std::vector<std::uint8_t> bytes;
+  encodeRecords(batch, layout_, bytes);
+  const std::size_t rb = layout_.recordBytes();
+  for (std::size_t t = 0; t < batch.triangleCount(); ++t) {
+    glm::dvec3 c;
+    Box3 b;
+    recordGeometry(bytes.data() + t * rb, layout_, c, b);
+    cell.stats.add(c, b);
+  }
+  summary_.spill_bytes_written += bytes.size();
+  return out.append(bytes.data(), bytes.size(), error);
+}
+
+// Appends the records of `from`'s spill files to `out` (and removes them).
+bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
+  const std::size_t rb = layout_.recordBytes();
+  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, batch_triangles_, options_.cancel,
+                                error, AfterRead::kRemove,
+                                [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                                  cell.stats.add(c, b);
+                                  summary_.spill_bytes_written += rb;
+                                  return out.append(rec, rb, error);
+                                });
+  std::error_code ec;
+  for (const std::string& path : from.segments) fs::remove(path, ec);
+  return ok;
+}
+
+// An untouched subtree: boxes, cells, coefficients and payload bytes as they were.
+bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
+                          VisibilityCoefficients& visibility, std::string& error) {
+  const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
+  const NodeId node = writer_.addNode(parent, r.box);
+  writer_.setVisibility(node, r.visibility);
+  writer_.setNormalCone(node, r.cone_axis, r.cone_cos);
+  dataset::OctreeCell cell = old_cells_.cells[index];
+  const int cell_depth = cell.cell_depth + static_cast<int>(grow_octants_.size());
+  if (cell_depth > 255) {
+    error = "growing the root made a cell deeper than 255 subdivisions";
+    return false;
+  }
+  cell.cell_depth = static_cast<std::uint8_t>(cell_depth);
+  writer_.setCell(node, cell);
+  ++summary_.nodes, ++summary_.nodes_copied;
+  summary_.max_depth = std::max(summary_.max_depth, depth);
+  std::vector<std::uint8_t> raw;
+  for (std::uint32_t l = 0; l < r.level_count; ++l) {
+    if (!old_->readLevel(index, l, raw, error) || !writer_.addStoredLevel(node, r.levels[l], raw, error)) return false;
+    summary_.triangles_stored += r.levels[l].triangle_count;
+  }
+  if (r.child_count == 0) {
+    ++summary_.leaves;
+    summary_.triangles_finest += r.levels[0].triangle_count;
+    summary_.largest_leaf = std::max<std::uint64_t>(summary_.largest_leaf, r.levels[0].triangle_count);
+  }
+  for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+    LodLevel unused;
+    VisibilityCoefficients child_visibility;
+    if (!copySubtree(c, node, depth + 1, unused, child_visibility, error)) return false;
+  }
+  visibility = r.visibility;
+  coarsest = LodLevel{};
+  if (r.level_count > 0) {
+    std::vector<std::uint64_t> counts;
+    for (std::uint32_t l = 0; l < r.level_count; ++l) counts.push_back(r.levels[l].triangle_count);
+    const auto l = static_cast<std::uint32_t>(hlodInputLevel(counts));
+    if (!decodeOld(index, l, coarsest.mesh, error)) return false;
+    coarsest.error_m = r.levels[l].error_m;
+  }
+  return true;
+}
+
+// `fresh` holds the new triangles of this node, all centroids inside
+// fresh.region, which is the node's cell before any shrink step.
+bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLevel& coarsest,
+                        VisibilityCoefficients& visibility, std::string& error) {
+  const dataset::Hierarchy& h = old_->hierarchy();
+  if (ref.grown == 0 && fresh.stats.count == 0) {
+    return copySubtree(static_cast<std::uint32_t>(ref.index), parent, depth, coarsest, visibility, error);
+  }
+  if (ref.grown == 0) {
+    const auto index = static_cast<std::uint32_t>(ref.index);
+    const dataset::NodeRecord& r = h.nodes[index];
+    if (r.child_count == 0 || !containsPoints(old_cells_.cells[index].region(), fresh.stats.centroids)) {
+      // A leaf, or a shrunk inner cell the new data falls outside of: its old
+      // triangles and the new ones are built again as one cell.
+      Cell merged;
+      merged.segments.push_back(newSpillPath());
+      merged.region = fresh.region;
+      merged.cell_depth = fresh.cell_depth;
+      SpillWriter out;
+      if (!out.open(merged.segments.back(), spill_buffer_bytes_, error) ||
+          !appendOldLeaves(index, out, merged, error) || !appendSpill(fresh, out, merged, error) || !out.close(error)) {
+        return false;
+      }
+      ++(r.child_count == 0 ? summary_.leaves_merged : summary_.subtrees_rebuilt);
+      NodeId node = 0;
+      return buildCellSubtree(std::move(merged), parent, depth, node, coarsest, visibility, error);
+    }
+  }
+
+  // An inner node that stays: new triangles go to its octants.
+  Box3 box = fresh.stats.loose;
+  Box3 region;  // this node's cell, after the shrink steps of the old build
+  int cell_depth = 0;
+  std::array<std::int64_t, 8> old_children;
+  old_children.fill(-1);
+  if (ref.grown == 0) {
+    const auto index = static_cast<std::uint32_t>(ref.index);
+    const dataset::NodeRecord& r = h.nodes[index];
+    box.extend(r.box);
+    region = old_cells_.cells[index].region();
+    cell_depth = old_cells_.cells[index].cell_depth + static_cast<int>(grow_octants_.size());
+    const glm::dvec3 mid = region.center();
+    for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
+      old_children[octantOf(old_cells_.cells[c].region().center(), mid)] = c;
+    }
+  } else {
+    box.extend(h.nodes[0].box);
+    region = fresh.region;
+    cell_depth = fresh.cell_depth;
+    old_children[grow_octants_[ref.grown - 1]] = -2;  // the root below
+  }
+  const NodeId node = writer_.addNode(parent, box);
+  writer_.setCell(node, cellOf(region, cell_depth));
+  ++summary_.nodes;
+  summary_.max_depth = std::max(summary_.max_depth, depth);
+
+  std::array<Cell, 8> children;
+  if (fresh.stats.count > 0) {
+    fresh.region = region;
+    fresh.cell_depth = cell_depth;
+    if (!splitCellOnDisk(fresh, children, error)) return false;
+  } else {
+    for (int o = 0; o < 8; ++o) {
+      children[o].region = octantRegion(region, o);
+      children[o].cell_depth = cell_depth + 1;
+    }
+  }
+  std::vector<LodLevel> coarse;
+  visibility.fill(0);  // per-direction maximum of the children
+  for (int o = 0; o < 8; ++o) {
+    Cell& child = children[o];
+    LodLevel child_coarsest;
+    VisibilityCoefficients child_visibility{};
+    if (old_children[o] == -2) {
+      const OldRef below = ref.grown > 1 ? OldRef{-1, ref.grown - 1} : OldRef{0, 0};
+      if (!mergeNode(below, child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
+    } else if (old_children[o] >= 0) {
+      if (!mergeNode({old_children[o], 0}, child, node, depth + 1, child_coarsest, child_visibility, error)) {
+        return false;
+      }
+    } else if (child.stats.count > 0) {
+      NodeId child_id = 0;
+      if (!buildCellSubtree(std::move(child), node, depth + 1, child_id, child_coarsest, child_visibility, error)) {
+        return false;
+      }
+    } else {
+      continue;
+    }
+    coarse.push_back(std::move(child_coarsest));
+    mergeVisibility(visibility, child_visibility);
+  }
+  writer_.setVisibility(node, visibility);
+  if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
+  std::vector<LodLevel> levels = innerLevels(std::move(coarse), box);
+  // As buildInner: the coarsest error at least the children's coarsest
+  // (theirs are written: the children come first).
+  if (!levels.empty()) levels.back().error_m = std::max(levels.back().error_m, writer_.childrenCoarsestError(node));
+  for (const LodLevel& l : levels) {
+    if (!writer_.addLevel(node, dataset::MeshView::of(l.mesh), l.error_m, error)) return false;
+    summary_.triangles_stored += l.mesh.triangleCount();
+  }
+  coarsest = hlodInput(levels);
+  return true;
+}
+
+bool Builder::runAppend(const std::string& dir, TriangleSource& source, std::string& error) {
+  dataset::DatasetReader old;
+  if (!old.open(dir, error)) return false;
+  const dataset::Hierarchy& h = old.hierarchy();
+  if (!dataset::readOctreeCells(old.dir(), h, old_cells_, error)) return false;
+  old_ = &old;
+  summary_.appended = true;
+  summary_.triangles_existing = h.total_triangles;
+  layout_.normals = h.hasNormals();
+  layout_.colors = h.hasColors();
+  if (source.hasNormals() != layout_.normals || source.hasColors() != layout_.colors) {
+    const auto attributes = [](bool n, bool c) {
+      return std::string(n ? "normals" : "no normals") + (c ? " and colours" : ", no colours");
+    };
+    error = source.description() + " has " + attributes(source.hasNormals(), source.hasColors()) + ", but " + dir +
+            " has " + attributes(layout_.normals, layout_.colors) + ": a dataset keeps the attributes it was built with";
+    return false;
+  }
+  if (!prepare(dir, true, error)) return false;
+
+  summary_.input = source.description();
+  Cell fresh;
+  try {
+    const auto t0 = Clock::now();
+    if (!readSource(source, fresh, error)) return false;
+    summary_.read_seconds = seconds(t0);
+  } catch (const InputError& e) {
+    error = e.what();
+    return false;
+  }
+  summary_.read_report = source.report().summary();
+  build_total_ = summary_.triangles_in + summary_.triangles_existing;
+
+  // Grow the root cell towards the new data, the old root taking one octant
+  // of each new root, until it holds every new centroid.
+  Box3 region = old_cells_.cells[0].region();
+  while (!containsPoints(region, fresh.stats.centroids)) {
+    if (grow_octants_.size() >= 64) {
+      error = summary_.input + ": new data lies more than 2^64 root cells away from " + dir;
+      return false;
+    }
+    const double size = region.max.x - region.min.x;
+    int octant = 0;
+    for (int a = 0; a < 3; ++a) {
+      if (fresh.stats.centroids.min[a] < region.min[a]) {
+        octant |= 1 << a;  // the old root is the upper half on this axis
+        region.min[a] -= size;
+      } else {
+        region.max[a] += size;
+      }
+    }
+    grow_octants_.push_back(octant);
+  }
+  summary_.root_growth = static_cast<int>(grow_octants_.size());
+  fresh.region = region;
+  fresh.cell_depth = 0;
+  startWorkers();
+  const OldRef root = grow_octants_.empty() ? OldRef{0, 0} : OldRef{-1, static_cast<int>(grow_octants_.size())};
+  LodLevel coarsest;
+  VisibilityCoefficients root_visibility;
+  if (!mergeNode(root, fresh, dataset::kNoNode, 0, coarsest, root_visibility, error)) return false;
+  stopVisibility();
+  old.close();
+  return publish(dir, error);
+}
+
+}  // namespace
+
+bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSummary& summary, std::string& error,
+                  const ProgressFn& progress) {
+  const auto t0 = Clock::now();
+  summary = BuildSummary{};
+  useMeshoptScratchCache(0);  // installed before any thread of the build uses meshopt; prepare() sets its room
+  bool ok = false;
+  {
+    Builder b(options, summary, progress);
+    ok = b.run(source, error);
+    // ~Builder: joins the threads; the writer abort()s its temporary
+    // directory unless finish() succeeded, and the spill directory is
+    // removed in every case.
+  }
+  summary.seconds = seconds(t0);
+  return ok;
+}
+
+bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options,
+                     BuildSummary& summary, std::string& error, const ProgressFn& progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  summary = BuildSummary{};
+  useMeshoptScratchCache(0);  // installed before any thread of the build uses meshopt; prepare() sets its room
+  bool ok = false;
+  {
+    // The parameters of the first build, from its cells.tsc.
+    dataset::DatasetReader probe;
+    dataset::OctreeCells cells;
+    if (!probe.open(dir, error) || !dataset::readOctreeCells(probe.dir(), probe.hierarchy(), cells, error)) {
+      return false;
+    }
+    probe.close();
+    BuildOptions o = options;
+    o.output_dir = dir;
+    o.max_triangles_per_leaf = cells.parameters.max_triangles_per_leaf;
+    o.max_cell_depth = cells.parameters.max_cell_depth;
+    o.lod = cells.parameters.lod_cluster   ? LodMethod::kCluster
+            : cells.parameters.lod_meshopt ? LodMethod::kMeshopt
+                                           : LodMethod::kNone;
+    o.visibility = cells.parameters.visibility;
+    o.compress = cells.parameters.compress;
+    o.normal_bits = cells.parameters.normal_bits;
+    Builder b(o, summary, progress);
+    ok = b.runAppend(dir, source, error);
+  }
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return ok;
+}
+
+}  // namespace tessera::builder
