@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstring>
 
+#include "client/closed_file.h"
+
 namespace tessera::client {
 
 PathRecorder::~PathRecorder() {
@@ -64,13 +66,7 @@ bool PathRecorder::close(std::string& error) {
     write(std::max(held_time_s_, last_written_s_ + 1e-3), held_camera_, held_focus_m_);
     held_ = false;
   }
-  const bool closed = std::fclose(file_) == 0;
-  file_ = nullptr;
-  if (failed_ || !closed) {
-    error = "cannot write " + path_ + ": " + std::strerror(errno);
-    return false;
-  }
-  return true;
+  return closeWrittenFile(file_, failed_, path_, error);
 }
 
 }  // namespace tessera::client

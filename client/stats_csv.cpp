@@ -7,6 +7,8 @@
 #include <cinttypes>
 #include <cstring>
 
+#include "client/closed_file.h"
+
 namespace tessera::client {
 
 namespace {
@@ -68,13 +70,7 @@ bool StatsCsvWriter::close(std::string& error) {
     error = "stats file " + path_ + " was never opened";
     return false;
   }
-  const bool closed = std::fclose(file_) == 0;
-  file_ = nullptr;
-  if (failed_ || !closed) {
-    error = "cannot write " + path_ + ": " + std::strerror(errno);
-    return false;
-  }
-  return true;
+  return closeWrittenFile(file_, failed_, path_, error);
 }
 
 }  // namespace tessera::client

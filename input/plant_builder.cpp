@@ -63,24 +63,20 @@ void sinCosTurns(double turns, double& s, double& c) {
   const double k = std::floor(q + 0.5);
   const double a = (q - k) * 1.5707963267948966;  // [-pi/4, pi/4]
   const double x2 = a * a;
-  const double sa =
-      a * (1.0 + x2 * (-1.0 / 6.0 +
-                       x2 * (1.0 / 120.0 +
-                             x2 * (-1.0 / 5040.0 +
-                                   x2 * (1.0 / 362880.0 +
-                                         x2 * (-1.0 / 39916800.0 +
-                                               x2 * (1.0 / 6227020800.0 +
-                                                     x2 * (-1.0 / 1307674368000.0 +
-                                                           x2 * (1.0 / 355687428096000.0)))))))));
-  const double ca =
-      1.0 + x2 * (-0.5 +
-                  x2 * (1.0 / 24.0 +
-                        x2 * (-1.0 / 720.0 +
-                              x2 * (1.0 / 40320.0 +
-                                    x2 * (-1.0 / 3628800.0 +
-                                          x2 * (1.0 / 479001600.0 +
-                                                x2 * (-1.0 / 87178291200.0 +
-                                                      x2 * (1.0 / 20922789888000.0))))))));
+  // Taylor series of sin(a)/a and cos(a) in a^2, to a^16, by Horner's rule.
+  constexpr double kSin[] = {1.0,           -1.0 / 6.0,           1.0 / 120.0,           -1.0 / 5040.0,
+                             1.0 / 362880.0, -1.0 / 39916800.0,   1.0 / 6227020800.0,    -1.0 / 1307674368000.0,
+                             1.0 / 355687428096000.0};
+  constexpr double kCos[] = {1.0,           -0.5,                1.0 / 24.0,        -1.0 / 720.0,
+                             1.0 / 40320.0, -1.0 / 3628800.0,    1.0 / 479001600.0, -1.0 / 87178291200.0,
+                             1.0 / 20922789888000.0};
+  const auto series = [x2](const double (&terms)[9]) {
+    double r = terms[8];
+    for (int i = 7; i >= 0; --i) r = terms[i] + x2 * r;
+    return r;
+  };
+  const double sa = a * series(kSin);
+  const double ca = series(kCos);
   switch (static_cast<int>(k) & 3) {
     case 0: s = sa; c = ca; break;
     case 1: s = ca; c = -sa; break;

@@ -50,6 +50,17 @@ layout(location = 0) out vec4 o_color;
 void main() { o_color = vec4(v_color, 1.0); }
 )";
 
+// The info log of a shader (glGetShaderiv, glGetShaderInfoLog) or a program
+// (glGetProgramiv, glGetProgramInfoLog).
+std::string infoLog(GLuint object, void (*get_parameter)(GLuint, GLenum, GLint*),
+                    void (*get_log)(GLuint, GLsizei, GLsizei*, GLchar*)) {
+  GLint length = 0;
+  get_parameter(object, GL_INFO_LOG_LENGTH, &length);
+  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
+  get_log(object, length, nullptr, log.data());
+  return log.c_str();
+}
+
 bool compileShader(GLenum type, const char* source, GLuint& shader, std::string& error) {
   shader = glCreateShader(type);
   glShaderSource(shader, 1, &source, nullptr);
@@ -57,12 +68,8 @@ bool compileShader(GLenum type, const char* source, GLuint& shader, std::string&
   GLint ok = GL_FALSE;
   glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
   if (ok == GL_TRUE) return true;
-  GLint length = 0;
-  glGetShaderiv(shader, GL_INFO_LOG_LENGTH, &length);
-  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-  glGetShaderInfoLog(shader, length, nullptr, log.data());
   error = std::string(type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
-          " shader does not compile: " + log.c_str();
+          " shader does not compile: " + infoLog(shader, glGetShaderiv, glGetShaderInfoLog);
   glDeleteShader(shader);
   shader = 0;
   return false;
@@ -108,11 +115,7 @@ bool compileProgram(const char* vertex_source, const char* fragment_source, GLui
   GLint ok = GL_FALSE;
   glGetProgramiv(program, GL_LINK_STATUS, &ok);
   if (ok == GL_TRUE) return true;
-  GLint length = 0;
-  glGetProgramiv(program, GL_INFO_LOG_LENGTH, &length);
-  std::string log(static_cast<std::size_t>(std::max(length, 1)), '\0');
-  glGetProgramInfoLog(program, length, nullptr, log.data());
-  error = std::string("shader program does not link: ") + log.c_str();
+  error = "shader program does not link: " + infoLog(program, glGetProgramiv, glGetProgramInfoLog);
   glDeleteProgram(program);
   program = 0;
   return false;

@@ -17,6 +17,7 @@ packages=(
   iproute2                                  # ss: the fault tests cut a link (test_faults_server_death.py)
   python3-matplotlib                        # benchmark plots (scripts/bench_quality.sh)
   clang libclang-rt-14-dev                  # fuzz targets with libFuzzer (scripts/fuzz.sh)
+  clang-format                              # the code's layout (.clang-format, scripts/format.sh)
 )
 
 missing=()

@@ -1,6 +1,8 @@
 # The dataset format: stored bytes, round trips, rejection of hostile files,
 # atomic publishing, and a mutation fuzzer over the hierarchy and payloads.
 find_package(meshoptimizer REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(XXHASH REQUIRED IMPORTED_TARGET libxxhash)  # the fuzzer re-seals the files it mutates
 add_executable(test_dataset
   dataset_test_util.cpp
   hierarchy_format_test.cpp
@@ -10,5 +12,5 @@ add_executable(test_dataset
   octree_cells_test.cpp
 )
 target_link_libraries(test_dataset PRIVATE
-  tessera_dataset tessera_input meshoptimizer::meshoptimizer GTest::gtest_main tessera_warnings)
+  tessera_dataset tessera_input meshoptimizer::meshoptimizer PkgConfig::XXHASH GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_dataset DISCOVERY_TIMEOUT 60)
