@@ -8,6 +8,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <thread>
 #include <vector>
 
@@ -26,6 +27,14 @@ void report(const char* what, std::vector<double>& ms, int size) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  const bool help = argc == 2 && (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0);
+  if (help || argc > 2 || (argc == 2 && std::atoi(argv[1]) < 1)) {
+    std::fprintf(help ? stdout : stderr,
+                 "tessera-bench-barrier: a blocking MPI_Barrier against tessera-server's polled MPI_Iallreduce,\n"
+                 "with ranks arriving together and at rank-dependent times.\n"
+                 "Usage: mpiexec.mpich -n RANKS tessera-bench-barrier [FRAMES]   (FRAMES >= 1, default 300)\n");
+    return help ? 0 : 1;
+  }
   MPI_Init(&argc, &argv);
   int rank = 0, size = 0;
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);

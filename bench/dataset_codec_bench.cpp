@@ -139,6 +139,14 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--triangles") == 0 && i + 1 < argc) {
       triangles = std::stoull(argv[++i]);
+    } else if (argv[i][0] == '-') {
+      const bool help = std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0;
+      std::fprintf(help ? stdout : stderr,
+                   "%stessera-bench-dataset-codec: bytes and MB/s of the payload codec on the plant (cut into "
+                   "~64k-vertex pieces) and on mesh files.\nUsage: tessera-bench-dataset-codec [--triangles N] "
+                   "[MESH.obj|.ply|.stl ...]   (N: the plant's triangles, default 1000000)\n",
+                   help ? "" : ("unknown option " + std::string(argv[i]) + "\n").c_str());
+      return help ? 0 : 1;
     } else {
       files.emplace_back(argv[i]);
     }
