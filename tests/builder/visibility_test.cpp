@@ -57,6 +57,16 @@ VisibilityRenderer& renderer() {
   return r;
 }
 
+// A coverage pass that failed: a skip where the machine has no headless GL
+// context at all, a failure where the context exists and the pass does not
+// work (a shader that does not compile, a framebuffer that is incomplete).
+bool noGlContext(const std::string& reason) { return reason.rfind("no headless GL context", 0) == 0; }
+#define TESSERA_COMPUTE_OR_SKIP(mesh, box, v)                                      \
+  if (!renderer().compute(mesh, box, v)) {                                           \
+    if (noGlContext(renderer().unavailableReason())) GTEST_SKIP() << renderer().unavailableReason(); \
+    FAIL() << "the coverage pass failed with a GL context: " << renderer().unavailableReason();     \
+  }
+
 // The definition boxCoveragePixels() counts by: every pixel centre tested
 // against every edge of the corners' convex hull.
 int coveragePixelsOneByOne(const std::array<glm::dvec2, 8>& corners, int size) {
@@ -108,7 +118,7 @@ TEST(BuilderVisibility, BoxPixelsAreCountedAsAPixelByPixelTestWould) {
 TEST(BuilderVisibility, AFlatSquareIsOpaqueFaceOnAndEmptyEdgeOn) {
   const Mesh m = flatSquare();
   VisibilityCoefficients v;
-  if (!renderer().compute(m, bounds(m), v)) GTEST_SKIP() << renderer().unavailableReason();
+  TESSERA_COMPUTE_OR_SKIP(m, bounds(m), v)
   const auto& dirs = dataset::sampleDirections();
   for (std::size_t k = 0; k < dirs.size(); ++k) {
     const double z = std::abs(dirs[k].z);
@@ -131,7 +141,7 @@ TEST(BuilderVisibility, ASparseLeafIsMostlySeeThrough) {
   box.extend(glm::dvec3(0.0));
   box.extend(glm::dvec3(10.0));
   VisibilityCoefficients v;
-  if (!renderer().compute(m, box, v)) GTEST_SKIP() << renderer().unavailableReason();
+  TESSERA_COMPUTE_OR_SKIP(m, box, v)
   for (std::size_t k = 0; k < v.size(); ++k) EXPECT_LE(v[k], 60) << "direction " << k;
 }
 
@@ -217,7 +227,8 @@ TEST(BuilderVisibility, LeavesAreMeasuredAndInnerNodesBoundTheirChildren) {
   if (!s.visibility_note.empty()) {
     EXPECT_EQ(s.visibility_leaves, 0u);
     fs::remove_all(dir);
-    GTEST_SKIP() << s.visibility_note;
+    if (noGlContext(s.visibility_note)) GTEST_SKIP() << s.visibility_note;
+    FAIL() << "the build's coverage pass failed with a GL context: " << s.visibility_note;
   }
   EXPECT_EQ(s.visibility_leaves, s.leaves);
   bool some_below_255 = false;
