@@ -7,9 +7,12 @@ add_library(tessera_server STATIC
   client_link.cpp
   frame_sync.cpp
   dataset_tile.cpp
+  tile_scene.cpp
+  mesh_tile_scene.cpp
+  dataset_tile_scene.cpp
 )
 target_link_libraries(tessera_server
-  PUBLIC tessera_ooc tessera_selection tessera_render tessera_common MPI::MPI_CXX Threads::Threads
+  PUBLIC tessera_ooc tessera_selection tessera_render tessera_input tessera_common MPI::MPI_CXX Threads::Threads
   PRIVATE Boost::system tessera_warnings)
 
 add_executable(tessera-server server_main.cpp)

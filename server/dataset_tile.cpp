@@ -43,6 +43,13 @@ constexpr double kOcclusionKeepShare = 0.05;
 // The longest a frame with nothing drawable waits for its first geometry.
 constexpr double kColdStartWaitMs = 10000.0;
 
+// What the attempts at one frame add up; the frame's statistics come from it.
+struct FrameTally {
+  std::uint64_t triangles = 0;  // of the last attempt
+  std::uint32_t nodes_drawn = 0;
+  double visibility_ms = 0, fetch_wait_ms = 0, upload_ms = 0, draw_ms = 0;
+};
+
 }  // namespace
 
 struct DatasetTile::Impl {
@@ -107,15 +114,15 @@ struct DatasetTile::Impl {
                             std::unordered_set<std::uint64_t>* failed = nullptr);
   void requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
-  void drawRange(std::size_t& drawn, DatasetFrameStats& out);
-  void drawItems(std::span<const selection::DrawItem> items, DatasetFrameStats& out);
+  void drawRange(std::size_t& drawn, FrameTally& out);
+  void drawItems(std::span<const selection::DrawItem> items, FrameTally& out);
   // With may_defer: adds the selection's undrawn wanted draws to the
   // deferred ones, waits for their wanted levels until the wait limit or,
   // under a cap, until the end of the slack less the time they take to draw,
   // then draws each at its wanted level if it came, else at its fallback
   // (undrawn ones: not at all). Returns how many got their wanted level
   // (stalls avoided).
-  std::size_t drawDeferred(Clock::time_point wait_limit, Clock::time_point frame_end, DatasetFrameStats& out);
+  std::size_t drawDeferred(Clock::time_point wait_limit, Clock::time_point frame_end, FrameTally& out);
   // The selection's residency test: a level in the arena, or one the CPU
   // cache holds, uploaded now within the frame's upload budget so that it is
   // drawn in this frame (during the box tests an upload makes llvmpipe
@@ -124,7 +131,7 @@ struct DatasetTile::Impl {
   bool makeResident(NodeKey key);
   // Selection (with its uploads of CPU-cache hits), the draws and the cPLP
   // tests of one attempt at the frame; true when box tests ran.
-  bool drawOnce(const selection::SelectionView& view, DatasetFrameStats& out);
+  bool drawOnce(const selection::SelectionView& view, FrameTally& out);
   // The wanted levels this attempt drew coarser or not at all, less those
   // drawn late: now resident (a redraw would draw them), or still to come
   // (not marked bad, not waiting for arena space).
@@ -288,7 +295,7 @@ void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
   });
 }
 
-void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
+void DatasetTile::Impl::drawRange(std::size_t& drawn, FrameTally& out) {
   const auto& draws = selector->draws();
   if (drawn >= draws.size()) return;
   const std::size_t first = drawn;
@@ -310,7 +317,7 @@ void DatasetTile::Impl::drawRange(std::size_t& drawn, DatasetFrameStats& out) {
   drawItems(now, out);
 }
 
-void DatasetTile::Impl::drawItems(std::span<const selection::DrawItem> items, DatasetFrameStats& out) {
+void DatasetTile::Impl::drawItems(std::span<const selection::DrawItem> items, FrameTally& out) {
   if (items.empty()) return;
   std::vector<NodeKey> keys, away;
   keys.reserve(items.size());
@@ -327,7 +334,7 @@ void DatasetTile::Impl::drawItems(std::span<const selection::DrawItem> items, Da
 }
 
 std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock::time_point frame_end,
-                                            DatasetFrameStats& out) {
+                                            FrameTally& out) {
   if (!may_defer) return 0;
   const auto& undrawn = selector->undrawn();
   deferred.insert(deferred.end(), undrawn.begin(), undrawn.end());
@@ -404,7 +411,7 @@ bool DatasetTile::Impl::makeResident(NodeKey key) {
   return true;
 }
 
-bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, DatasetFrameStats& out) {
+bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, FrameTally& out) {
   out.triangles = 0;
   out.nodes_drawn = 0;
   attempt_draw_ms = 0.0;
@@ -633,9 +640,10 @@ void DatasetTile::finish() { impl_->renderer.finish(); }
 BackFaceFrame DatasetTile::backFaces() const { return impl_->renderer.backFaces(); }
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
-DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms) {
+void DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms,
+                       proto::FrameStats& stats) {
   Impl& m = *impl_;
-  DatasetFrameStats out;
+  FrameTally out;
   ++m.frame;
   m.fetcher->beginFrame();
 
@@ -732,16 +740,23 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
       std::fprintf(stderr, "%s%s", m.settings.log_prefix.c_str(), line);
     }
   }
-  out.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
-  out.stalls = static_cast<std::uint32_t>(st.stalls - late);
-  out.late_draws = static_cast<std::uint32_t>(late);
+  stats.triangles = out.triangles;
+  stats.chunks_drawn = out.nodes_drawn;
+  stats.chunks_total = static_cast<std::uint32_t>(m.reader.hierarchy().nodes.size());
+  stats.cull_ms = static_cast<float>(out.visibility_ms);
+  stats.draw_ms = static_cast<float>(out.draw_ms + out.upload_ms);
+  stats.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
+  stats.nodes_drawn = out.nodes_drawn;
+  stats.stalls = static_cast<std::uint32_t>(st.stalls - late);
+  stats.late_draws = static_cast<std::uint32_t>(late);
   const ooc::OocStats os = m.fetcher->endFrame();
-  out.cache_hits = static_cast<std::uint32_t>(os.hits);
-  out.cache_misses = static_cast<std::uint32_t>(os.misses);
-  out.bytes_demand = os.demand_bytes_read;
-  out.bytes_prefetch = os.prefetch_bytes_read;
-  out.resident_bytes = m.cache->accountedBytes() + m.renderer.usedBytes();
-  out.fetch_wait_ms += os.poll_wait_ms;
+  stats.cache_hits = static_cast<std::uint32_t>(os.hits);
+  stats.cache_misses = static_cast<std::uint32_t>(os.misses);
+  stats.bytes_demand = os.demand_bytes_read;
+  stats.bytes_prefetch = os.prefetch_bytes_read;
+  stats.resident_bytes = m.cache->accountedBytes() + m.renderer.usedBytes();
+  stats.visibility_ms = static_cast<float>(out.visibility_ms);
+  stats.fetch_wait_ms = static_cast<float>(out.fetch_wait_ms + os.poll_wait_ms);
 
   // The camera, for the look-ahead thread (gpu_set follows the arena as
   // levels are queued and released).
@@ -754,7 +769,6 @@ DatasetFrameStats DatasetTile::draw(const selection::SelectionView& view, double
     }
     m.lookahead_cv.notify_one();
   }
-  return out;
 }
 
 }  // namespace tessera

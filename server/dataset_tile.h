@@ -34,6 +34,7 @@
 
 #include "common/camera.h"
 #include "common/image.h"
+#include "common/protocol.h"
 #include "render/back_faces.h"
 #include "render/box_visibility.h"
 #include "selection/camera_predictor.h"
@@ -87,15 +88,6 @@ struct DatasetTileSettings {
   std::string log_prefix;                     // starts the lines it prints when it decides later
 };
 
-struct DatasetFrameStats {
-  std::uint64_t triangles = 0;
-  std::uint32_t nodes_visible = 0, nodes_drawn = 0, stalls = 0;
-  std::uint32_t late_draws = 0;  // wanted levels drawn at the end of the frame, once they arrived (not stalls)
-  std::uint32_t cache_hits = 0, cache_misses = 0;
-  std::uint64_t bytes_demand = 0, bytes_prefetch = 0, resident_bytes = 0;
-  double visibility_ms = 0, fetch_wait_ms = 0, upload_ms = 0, draw_ms = 0;
-};
-
 class DatasetTile {
  public:
   DatasetTile();
@@ -115,7 +107,10 @@ class DatasetTile {
   // time a frame-rate cap leaves this frame): for late draws until the end of
   // the slack less their draw time, for a redraw while one as long as the
   // last attempt still ends within it.
-  DatasetFrameStats draw(const selection::SelectionView& view, double time_s, double slack_ms = 0.0);
+  // Fills the frame's statistics of drawing: triangles, chunks (the nodes)
+  // drawn and total, cull_ms (= visibility_ms), draw_ms (uploads included)
+  // and the out-of-core fields; the back-face fields are finish()'s.
+  void draw(const selection::SelectionView& view, double time_s, double slack_ms, proto::FrameStats& stats);
   void finish();
   // What the last frame ended by finish() measured of its back faces.
   BackFaceFrame backFaces() const;

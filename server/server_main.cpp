@@ -33,27 +33,14 @@
 #include "input/mesh_reader.h"
 #include "input/scene_source.h"
 #include "server/client_link.h"
-#include "server/dataset_tile.h"
 #include "server/frame_sync.h"
+#include "server/tile_scene.h"
 #include "render/platform.h"
-#include "render/scene_renderer.h"
-#include "selection/selection_view.h"
 
 namespace {
 
 using namespace tessera;
 using Clock = std::chrono::steady_clock;
-
-// The statistics' back_pixels and back_pass.
-void setBackFaceStats(const BackFaceFrame& f, proto::FrameStats& s) {
-  s.back_pixels = f.back_pass ? static_cast<std::int64_t>(std::min<std::uint64_t>(
-                                    f.pixels, std::numeric_limits<std::int64_t>::max()))
-                              : -1;
-  s.back_pass = !f.back_pass ? proto::kBackPassNone
-                : f.shown    ? proto::kBackPassDrawn
-                : f.whole    ? proto::kBackPassCounted
-                             : proto::kBackPassSlice;
-}
 
 // CPU time of the whole process (every thread: fetches, the GL driver's), ms.
 double processCpuMs() {
@@ -67,13 +54,10 @@ struct Options {
   std::string client = "127.0.0.1:7450";
   std::string client_host;         // parsed from `client`
   std::uint16_t client_port = 0;
-  SceneSource scene;
   int thumb_factor = 0;  // 0: autoThumbFactor() of the wall
   double max_fps = 0.0;
   std::string capture_dir;
   std::string display = "config";
-  std::uint32_t chunk_triangles = 65536;
-  bool quiet = false;
   // Testing aid: rank `stall_rank` sleeps `stall_ms` after drawing each of
   // the frames stall_first .. stall_first + stall_count - 1 (frame numbers of
   // this server run, from 0), as a slow tile would.
@@ -81,8 +65,9 @@ struct Options {
   std::uint64_t stall_first = 0, stall_count = 0;
   int stall_rank = 0;
   double peer_timeout_s = 0.0;  // 0: wait for the other ranks for ever
-  // Out-of-core: draw a dataset directory (tessera-build) instead of a scene.
-  DatasetTileSettings dataset;
+  // What the tile draws: a scene in memory, or a dataset directory
+  // (tessera-build) out of core; and --quiet.
+  TileSceneOptions scene;
 };
 
 // Writes this rank's tile and gathers the whole wall on rank 0, which writes
@@ -165,59 +150,21 @@ int run(const Options& opt, int rank, int size) {
     platform = makeHeadlessPlatform();
   }
   std::string error;
-  const bool out_of_core = !opt.dataset.dataset_dir.empty();
-  SceneRenderer renderer;
-  DatasetTile dataset_tile;
-  // What tile 0 tells the client of the scene: the box of its triangles.
-  Box3 scene_box;
-  std::uint64_t scene_triangles = 0;
+  std::unique_ptr<TileScene> scene = chooseTileSceneKind(opt.scene).make(opt.scene, rank);
   bool ok = platform != nullptr;
   if (ok && !platform->init(width, height, error)) {
     std::fprintf(stderr, "[tile %d] %s platform: %s\n", rank, platform->name(), error.c_str());
     ok = false;
   }
-  if (ok && out_of_core) {
-    const auto t0 = Clock::now();
-    DatasetTileSettings settings = opt.dataset;
-    settings.log_prefix = "[tile " + std::to_string(rank) + "] ";
-    if (dataset_tile.init(settings, width, height, error)) {
-      scene_box = dataset_tile.hierarchy().bounds;
-      scene_triangles = dataset_tile.totalTriangles();
-      if (!opt.quiet) {
-        std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", rank,
-                     opt.dataset.dataset_dir.c_str(), static_cast<unsigned long long>(dataset_tile.totalTriangles()),
-                     dataset_tile.hierarchy().nodes.size(), msSince(t0) / 1000.0);
-        if (rank == 0) std::fprintf(stderr, "%s", dataset_tile.choices().c_str());
-      }
-    } else {
-      std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
-      ok = false;
-    }
-  } else if (ok && !renderer.init(width, height, error)) {
-    std::fprintf(stderr, "[tile %d] renderer: %s\n", rank, error.c_str());
+  if (ok && !scene->init(width, height, error)) {
+    std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
     ok = false;
-  } else if (ok) {
-    renderer.setBackFaces(opt.dataset.back_faces);
-    if (rank == 0 && !opt.quiet) std::fprintf(stderr, "%s\n", backFacesChoice(opt.dataset.back_faces).c_str());
   }
-  if (ok && !out_of_core) {
-    // Each rank reads its own copy of the scene (a shared or local path), so
-    // one rank can fail where the others succeed: agree before going on.
-    try {
-      const auto t0 = Clock::now();
-      std::string description;
-      Mesh mesh = loadScene(opt.scene, &description);
-      renderer.setMesh(mesh, opt.chunk_triangles);
-      scene_box = triangleBounds(mesh);
-      scene_triangles = mesh.triangleCount();
-      if (rank == 0 && !opt.quiet) {
-        std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
-                     msSince(t0) / 1000.0);
-      }
-    } catch (const InputError& e) {
-      std::fprintf(stderr, "[tile %d] %s\n", rank, e.what());
-      ok = false;
-    }
+  if (ok && rank == 0 && !opt.scene.quiet) std::fprintf(stderr, "%s", scene->choices().c_str());
+  // Agreed on below: one rank can fail where the others succeed.
+  if (ok && !scene->load(error)) {
+    std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
+    ok = false;
   }
   if (!allRanksOk(ok)) {
     if (rank == 0) std::fprintf(stderr, "tessera-server: a tile failed to start (see above); all tiles exit\n");
@@ -234,12 +181,12 @@ int run(const Options& opt, int rank, int size) {
   hello.thumb_height_px = static_cast<std::uint32_t>((height + thumb_factor - 1) / thumb_factor);
   ClientLink link(opt.client_host, opt.client_port, hello);
   if (rank == 0) {
-    const proto::SceneBounds bounds = proto::sceneBoundsMessage(scene_box, scene_triangles);
-    if (bounds.triangles == 0 && scene_triangles > 0) {
+    const proto::SceneBounds bounds = proto::sceneBoundsMessage(scene->bounds(), scene->triangleCount());
+    if (bounds.triangles == 0 && scene->triangleCount() > 0) {
       std::fprintf(stderr, "[tile 0] the scene's bounds reach beyond +-%g m: the client is told none, and a view "
                    "it fits looks at the origin\n", proto::kMaxBoundsM);
     }
-    if (!opt.quiet) {
+    if (!opt.scene.quiet) {
       std::fprintf(stderr, "[tile 0] scene bounds [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m; thumbnails 1/%d%s\n",
                    bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z,
                    thumb_factor, opt.thumb_factor > 0 ? "" : " (auto: they fill the mosaic view)");
@@ -278,7 +225,7 @@ int run(const Options& opt, int rank, int size) {
     }
 
     if (have_pending) {  // frame N: past the barrier, swap and report
-      platform->present(out_of_core ? dataset_tile.framebuffer() : renderer.framebuffer(), width, height);
+      scene->present(*platform);
       pending.barrier_ms = static_cast<float>(agreed.wait_ms);
       pending.frame_ms = static_cast<float>(msSince(frame_start));
       barrier_sum_ms += agreed.wait_ms;
@@ -324,53 +271,19 @@ int run(const Options& opt, int rank, int size) {
     if (stalled) std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(opt.stall_ms));
 
     pending = {};
-    const auto t_read = [&] {
-      if (out_of_core) {
-        const selection::SelectionView view = selection::tileView(wall, cam.camera, rank, opt.dataset.ray_fraction);
-        const double shown_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
-        // With a frame-rate cap, what is left of the frame (less a tenth for
-        // the readback and the barrier) may go to waiting for geometry and
-        // drawing again instead of sleeping at the end.
-        double slack_ms = 0.0;
-        if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.9 * (1000.0 / opt.max_fps - msSince(frame_start)));
-        const DatasetFrameStats ds = dataset_tile.draw(view, shown_s, slack_ms);
-        pending.triangles = ds.triangles;
-        pending.chunks_drawn = ds.nodes_drawn;
-        pending.chunks_total = static_cast<std::uint32_t>(dataset_tile.hierarchy().nodes.size());
-        pending.cull_ms = static_cast<float>(ds.visibility_ms);
-        pending.draw_ms = static_cast<float>(ds.draw_ms + ds.upload_ms);
-        pending.nodes_visible = ds.nodes_visible;
-        pending.nodes_drawn = ds.nodes_drawn;
-        pending.stalls = ds.stalls;
-        pending.late_draws = ds.late_draws;
-        pending.cache_hits = ds.cache_hits;
-        pending.cache_misses = ds.cache_misses;
-        pending.bytes_demand = ds.bytes_demand;
-        pending.bytes_prefetch = ds.bytes_prefetch;
-        pending.resident_bytes = ds.resident_bytes;
-        pending.visibility_ms = static_cast<float>(ds.visibility_ms);
-        pending.fetch_wait_ms = static_cast<float>(ds.fetch_wait_ms);
-        const auto t = Clock::now();
-        dataset_tile.finish();
-        setBackFaceStats(dataset_tile.backFaces(), pending);
-        return t;
-      }
-      const Frustum frustum = tileFrustum(wall, cam.camera, rank);
-      const RenderStats rs = renderer.draw(cam.camera, frustum);
-      pending.triangles = rs.triangles;
-      pending.chunks_drawn = rs.chunks_drawn;
-      pending.chunks_total = rs.chunks_total;
-      pending.cull_ms = static_cast<float>(rs.cull_ms);
-      pending.draw_ms = static_cast<float>(rs.draw_ms);
-      const auto t = Clock::now();
-      renderer.finish();
-      setBackFaceStats(renderer.backFaces(), pending);
-      return t;
-    }();
+    const double shown_s = std::chrono::duration<double>(Clock::now().time_since_epoch()).count();
+    // With a frame-rate cap, what is left of the frame (less a tenth for the
+    // readback and the barrier) may go to waiting for geometry and drawing
+    // again instead of sleeping at the end.
+    double slack_ms = 0.0;
+    if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.9 * (1000.0 / opt.max_fps - msSince(frame_start)));
+    scene->draw(TileFrame{wall, cam.camera, rank, shown_s, slack_ms}, pending);
+    const auto t_read = Clock::now();
+    scene->finish(pending);
     if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
     const bool want_thumb = link.thumbnailWanted();
     RgbImage pixels;
-    if (want_thumb || want_capture) pixels = out_of_core ? dataset_tile.readback() : renderer.readback();
+    if (want_thumb || want_capture) pixels = scene->readback();
     const double readback_ms = msSince(t_read);
     if (want_capture) capture(opt, wall, rank, agreed.seq, pixels);
     if (want_thumb) link.offerThumbnail(std::move(pixels), thumb_factor, frame, cam.seq, agreed.session);
@@ -397,7 +310,7 @@ int run(const Options& opt, int rank, int size) {
     }
   }
   link.stop(2000);
-  if (!opt.quiet) {
+  if (!opt.scene.quiet) {
     rusage ru{};
     ::getrusage(RUSAGE_SELF, &ru);
     std::fprintf(stderr, "[tile %d] exiting after %llu frames, mean barrier wait %.3f ms, thumbnails sent %llu, "
@@ -435,7 +348,7 @@ int main(int argc, char** argv) {
       "and swaps after a barrier shared by all ranks."};
   app.add_option("--wall", opt.wall_path, "Wall configuration (JSON), see config/")->required()->check(CLI::ExistingFile);
   app.add_option("--client", opt.client, "Address of tessera-client, HOST:PORT")->capture_default_str();
-  addSceneOptions(app, opt.scene);
+  addSceneOptions(app, opt.scene.source);
   std::string thumb_factor = "auto";
   app.add_option("--thumb-factor", thumb_factor,
                  "Thumbnails are the tile downsampled by this factor, 1..64, or auto: the largest whose "
@@ -457,8 +370,8 @@ int main(int argc, char** argv) {
                  "for capture into this folder");
   app.add_option("--display", opt.display, "Where tiles are shown: config (as the wall file says), headless, window")
       ->check(CLI::IsMember({"config", "headless", "window"}))->capture_default_str();
-  app.add_option("--chunk-triangles", opt.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
-  app.add_flag("--quiet", opt.quiet, "Print errors only");
+  app.add_option("--chunk-triangles", opt.scene.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
+  app.add_flag("--quiet", opt.scene.quiet, "Print errors only");
   std::string back_faces = "auto";
   app.add_option("--back-faces", back_faces,
                  "Back faces (triangles wound clockwise on screen), in both the in-memory and the out-of-core "
@@ -487,7 +400,7 @@ int main(int argc, char** argv) {
                       "controls: stop (in mean ray contribution order, stopped at the first node over the "
                       "budget), node-order (no priority rays: the front in node order), none")
       ->check(CLI::IsMember({"none", "stop", "node-order"}))->capture_default_str();
-  DatasetTileSettings& ds = opt.dataset;
+  DatasetTileSettings& ds = opt.scene.dataset;
   const auto group = app.add_option_group("out-of-core", "Drawing a dataset built by tessera-build");
   group->add_option("--dataset", ds.dataset_dir,
                     "Dataset directory (tessera-build) to draw out of core, instead of --mesh or the plant")

@@ -1,0 +1,109 @@
+// What one tile server draws, behind one interface: a scene in memory (a
+// mesh, drawn whole with SceneRenderer) or a dataset out of core (DatasetTile),
+// and later other renderers (ray-traced) and other kinds of scene (points,
+// volumes). The frame loop (tile_server.h) only talks to a TileScene; which
+// kind it gets is decided by the table of kinds below, from the command
+// line's scene options and the dataset, never by branches in the loop.
+//
+// A new kind is one file that defines its TileScene and its TileSceneKind
+// constant, plus one entry in the table (tile_scene.cpp).
+//
+// Thread: every call from the thread whose Platform context is current (the
+// frame loop's); a kind's own threads are internal to it.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "common/camera.h"
+#include "common/image.h"
+#include "common/mesh.h"
+#include "common/protocol.h"
+#include "common/wall.h"
+#include "input/scene_source.h"
+#include "render/back_faces.h"
+#include "server/dataset_tile.h"
+
+namespace tessera {
+
+class Platform;
+
+// What a tile's scene is made from: the command line's scene options.
+struct TileSceneOptions {
+  SceneSource source;                      // a scene in memory: the plant generator or a mesh file
+  std::uint32_t chunk_triangles = 65536;   // in memory: triangles per culling chunk
+  // Out of core when dataset.dataset_dir is set. dataset.back_faces is the
+  // back-face mode of every kind.
+  DatasetTileSettings dataset;
+  bool quiet = false;                      // print errors only
+};
+
+// One frame of one tile: the camera all ranks agreed on, on `tile` of `wall`.
+struct TileFrame {
+  const WallConfig& wall;
+  const Camera& camera;
+  int tile = 0;
+  // When the frame will be shown (seconds of steady_clock since its epoch),
+  // for kinds that predict the camera.
+  double shown_s = 0.0;
+  // Time a frame-rate cap leaves this frame, which a kind may spend waiting
+  // for geometry (0: none).
+  double slack_ms = 0.0;
+};
+
+class TileScene {
+ public:
+  virtual ~TileScene() = default;
+
+  // Sets up the drawing for a tile of width_px x height_px (GL objects, or a
+  // dataset opened and its caches sized). Returns false with `error`, which
+  // the caller prints after "[tile N] ".
+  virtual bool init(int width_px, int height_px, std::string& error) = 0;
+  // The lines (each ending in a newline) that say what the tile decided for
+  // the settings left to it, and why; after init(). Tile 0 prints them.
+  virtual std::string choices() const = 0;
+  // Reads what the tile draws where init() did not (a mesh, read whole and
+  // uploaded). Returns false with `error` as init() does.
+  virtual bool load(std::string& error) {
+    (void)error;
+    return true;
+  }
+  // What tile 0 tells the client of the scene, after load(): the box of its
+  // triangles (world metres) and how many there are.
+  virtual Box3 bounds() const = 0;
+  virtual std::uint64_t triangleCount() const = 0;
+
+  // Draws one frame and fills the statistics of its drawing: triangles,
+  // chunks drawn and total, cull_ms, draw_ms and the out-of-core fields (0 or
+  // untouched where the kind has none). The frame is ended by finish().
+  virtual void draw(const TileFrame& frame, proto::FrameStats& stats) = 0;
+  // Ends the frame (waits for it to be complete) and fills the back-face
+  // statistics (back_pixels, back_pass).
+  virtual void finish(proto::FrameStats& stats) = 0;
+  // The finished frame, rows top to bottom.
+  virtual RgbImage readback() = 0;
+  // Shows the last finished frame on `platform` (for a window: a blit and a
+  // swap).
+  virtual void present(Platform& platform) = 0;
+};
+
+// The statistics' back_pixels and back_pass of one frame's back faces.
+void setBackFaceStats(const BackFaceFrame& frame, proto::FrameStats& stats);
+
+// One kind of tile scene: its name, when it applies, how to make it.
+struct TileSceneKind {
+  const char* name;
+  bool (*applies)(const TileSceneOptions& options);
+  // `tile` is the rank's tile, for what the scene prints ("[tile N] ...").
+  std::unique_ptr<TileScene> (*make)(const TileSceneOptions& options, int tile);
+};
+
+// Every kind, in the order they are tried.
+std::span<const TileSceneKind* const> tileSceneKinds();
+// The first kind of tileSceneKinds() that applies to `options`; the last one
+// (a mesh in memory) applies to anything.
+const TileSceneKind& chooseTileSceneKind(const TileSceneOptions& options);
+
+}  // namespace tessera
