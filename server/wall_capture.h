@@ -1,0 +1,21 @@
+// Captures of the wall: every rank writes its tile of a frame, and rank 0
+// gathers the tiles into the whole wall's image (bezels black).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "common/image.h"
+#include "common/wall.h"
+
+namespace tessera {
+
+// Writes `tile` (this rank's tile of camera `seq`) as tile<rank>_seq<seq>.png
+// into `dir`, and gathers every tile on rank 0, which writes
+// wall_seq<seq>.png. A collective over MPI_COMM_WORLD: every rank calls it
+// for the same frames (the frame collective decides them). A file that
+// cannot be written is reported on stderr; the wall goes on.
+void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq,
+                 const RgbImage& tile);
+
+}  // namespace tessera
