@@ -8,6 +8,9 @@ add_library(tessera_server STATIC
   client_link.cpp
   frame_sync.cpp
   dataset_tile.cpp
+  dataset_choices.cpp
+  gpu_residency.cpp
+  look_ahead.cpp
   tile_scene.cpp
   mesh_tile_scene.cpp
   dataset_tile_scene.cpp

@@ -1,18 +1,16 @@
-// The out-of-core tile renderer (dataset_tile.h). Cost per frame: the
-// selection (O(nodes visited)), one upload pass bounded by its byte budget,
-// the draws, and for cPLP one batch of box tests per box_batch front nodes,
-// two batches in flight so the CPU never waits on one result.
+// The frame's drawing of an out-of-core tile (dataset_tile.h): the selection
+// against what is drawable, the draws, cPLP's box tests of the rest of the
+// front (iWalk, seeds/000 ch. 4.2 and 4.3.2), late draws and redraws while
+// the frame has time to wait. Cost per frame: the selection (O(nodes
+// visited)), one upload pass bounded by its byte budget, the draws, and for
+// cPLP one batch of box tests per box_batch front nodes, two batches in
+// flight so the CPU never waits on one result.
 #include "server/dataset_tile.h"
 
 #include <algorithm>
 #include <chrono>
-#include <condition_variable>
-#include <cstdio>
 #include <deque>
-#include <mutex>
 #include <span>
-#include <thread>
-#include <unordered_map>
 #include <unordered_set>
 
 #include "common/clock.h"
@@ -20,6 +18,9 @@
 #include "ooc/geometry_cache.h"
 #include "ooc/geometry_fetcher.h"
 #include "render/node_renderer.h"
+#include "server/dataset_choices.h"
+#include "server/gpu_residency.h"
+#include "server/look_ahead.h"
 
 namespace tessera {
 namespace {
@@ -29,17 +30,6 @@ using Clock = std::chrono::steady_clock;
 // The cache's key for a renderer key: one 64-bit value per (node, level).
 std::uint64_t packed(NodeKey k) { return ooc::LevelKey{k.node, k.level}.packed(); }
 
-std::string mib(std::uint64_t bytes) {
-  char text[32];
-  std::snprintf(text, sizeof text, "%.0f MiB", static_cast<double>(bytes) / (1 << 20));
-  return text;
-}
-
-// Frames over which the automatic occlusion choice is measured.
-constexpr int kOcclusionProbeFrames = 24;
-// Occlusion tests stay on when they cull at least this share of the nodes
-// they test (fewer: the tests cost more than the triangles they save).
-constexpr double kOcclusionKeepShare = 0.05;
 // The longest a frame with nothing drawable waits for its first geometry.
 constexpr double kColdStartWaitMs = 10000.0;
 
@@ -61,15 +51,9 @@ struct DatasetTile::Impl {
   BoxVisibilityTester tester;
   std::unique_ptr<selection::Selector> selector;
   selection::SelectionSettings selection;
-  std::string choices;
-
-  // GPU residency: the frame each level was last drawn or uploaded in.
-  std::unordered_map<std::uint64_t, std::uint64_t> gpu_last_used;
-  std::uint64_t frame = 0;
-  std::uint64_t frame_upload_bytes = 0;  // this frame's, against upload_bytes_per_frame
-  // Levels being uploaded or waiting for arena space, with the pins that keep
-  // their decoded geometry alive until then.
-  std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting_for_space;
+  DatasetChoices choices;
+  std::unique_ptr<GpuResidency> residency;
+  LookAhead lookahead;
   // Stall draws put off to the end of the frame: a visible node whose wanted
   // level is not resident, drawn after its level had the frame's remaining
   // time to arrive (drawDeferred), else at the coarser level it fell back to.
@@ -78,40 +62,6 @@ struct DatasetTile::Impl {
   std::vector<selection::DrawItem> deferred;
   std::unordered_set<std::uint64_t> late_keys;  // wanted levels drawn late this attempt
 
-  // Automatic occlusion choice.
-  bool occlusion_probe = false;
-  std::uint64_t probe_tests = 0, probe_culled = 0;
-  int probe_frames = 0;
-  // Normal cones under the back-face probe: what they kept out of the main
-  // pass over the first kOcclusionProbeFrames frames, reported once.
-  int cone_frames = 0;
-  std::uint64_t cone_triangles = 0, cone_drawn_triangles = 0;
-
-  // Look-ahead thread (prefetch): the render loop posts the cameras it drew.
-  std::thread lookahead;
-  std::mutex lookahead_mutex;
-  std::condition_variable lookahead_cv;
-  bool lookahead_stop = false;
-  bool lookahead_new = false;
-  selection::CameraPredictor predictor;  // guarded by lookahead_mutex
-  selection::SelectionView last_view;    // guarded by lookahead_mutex
-  // Levels in the arena (drawable or uploading), for the look-ahead thread.
-  std::mutex gpu_set_mutex;
-  std::unordered_set<std::uint64_t> gpu_set;
-
-  bool lodFitsEverything(std::string& why) const;
-  // What settings.cone_culling comes to for this dataset and back-face mode.
-  enum class ConeChoice { kNone, kCull, kMainPassOnly };
-  ConeChoice chooseCones(std::string& why) const;
-  void uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry);
-  void releaseLeastRecent(std::uint64_t needed_bytes);
-  void takeArrivals();
-  void uploadPinned(ooc::GeometryPin pin);
-  // Uploads every level the fetch threads delivered, waiting up to `wait` for
-  // the first; the keys of those that came bad or refused go to `failed` when
-  // given. Returns how many results came, uploaded or not.
-  std::size_t uploadFetched(std::chrono::microseconds wait = std::chrono::microseconds(0),
-                            std::unordered_set<std::uint64_t>* failed = nullptr);
   void requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
   void drawRange(std::size_t& drawn, FrameTally& out);
@@ -123,12 +73,6 @@ struct DatasetTile::Impl {
   // (undrawn ones: not at all). Returns how many got their wanted level
   // (stalls avoided).
   std::size_t drawDeferred(Clock::time_point wait_limit, Clock::time_point frame_end, FrameTally& out);
-  // The selection's residency test: a level in the arena, or one the CPU
-  // cache holds, uploaded now within the frame's upload budget so that it is
-  // drawn in this frame (during the box tests an upload makes llvmpipe
-  // finish the draws queued before it, which the next test result waits for
-  // anyway). Levels it answers yes for stay in the arena until the frame ends.
-  bool makeResident(NodeKey key);
   // Selection (with its uploads of CPU-cache hits), the draws and the cPLP
   // tests of one attempt at the frame; true when box tests ran.
   bool drawOnce(const selection::SelectionView& view, FrameTally& out);
@@ -139,138 +83,7 @@ struct DatasetTile::Impl {
     std::size_t arrived = 0, waitable = 0;
   };
   Misses missesLeft() const;
-  // A level not resident that may still arrive this frame: not marked bad,
-  // not waiting for arena space.
-  bool mayStillArrive(NodeKey key) const;
-  void lookaheadLoop();
-  void markGpu(NodeKey key, bool present);
 };
-
-DatasetTile::Impl::ConeChoice DatasetTile::Impl::chooseCones(std::string& why) const {
-  const dataset::Hierarchy& h = reader.hierarchy();
-  std::size_t leaves = 0, narrow = 0;
-  for (const dataset::NodeRecord& n : h.nodes) {
-    if (n.child_count != 0 || n.level_count == 0) continue;
-    ++leaves;
-    if (n.cone_cos > 0.0f) ++narrow;
-  }
-  const std::string count = std::to_string(narrow) + " of " + std::to_string(leaves) +
-                            " leaves have a normal cone under 90 degrees";
-  switch (settings.cone_culling) {
-    case AutoSwitch::kOn:
-      why = "on: as asked (one-sided data; " + count + ")";
-      return ConeChoice::kCull;
-    case AutoSwitch::kOff:
-      why = "off: as asked";
-      return ConeChoice::kNone;
-    case AutoSwitch::kAuto:
-      break;
-  }
-  if (narrow == 0) {
-    why = "off: none of the " + std::to_string(leaves) + " leaves has a normal cone under 90 degrees";
-    return ConeChoice::kNone;
-  }
-  switch (settings.back_faces) {
-    case BackFaces::kDraw:
-      why = "off: back faces are drawn (" + count + ")";
-      return ConeChoice::kNone;
-    case BackFaces::kCull:
-      why = "on: back faces are culled, so a leaf facing away draws nothing (" + count + ")";
-      return ConeChoice::kCull;
-    case BackFaces::kAuto:
-      break;
-  }
-  why = "with the back-face probe: leaves facing away skip the main pass, which culls back faces, and stay in "
-        "the back pass (" + count + ")";
-  return ConeChoice::kMainPassOnly;
-}
-
-bool DatasetTile::Impl::lodFitsEverything(std::string& why) const {
-  const dataset::Hierarchy& h = reader.hierarchy();
-  std::uint64_t bytes = 0;
-  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
-    if (h.nodes[n].child_count == 0 && h.nodes[n].level_count > 0) bytes += ooc::residentChargeBytes(h, {n, 0});
-  }
-  const bool fits = bytes <= settings.cache_bytes && bytes <= settings.gpu_bytes &&
-                    (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
-  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) +
-        " decoded) " + (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ") and arena (" +
-        mib(settings.gpu_bytes) + ")";
-  return fits;
-}
-
-void DatasetTile::Impl::markGpu(NodeKey key, bool present) {
-  std::lock_guard<std::mutex> lock(gpu_set_mutex);
-  if (present) {
-    gpu_set.insert(packed(key));
-  } else {
-    gpu_set.erase(packed(key));
-  }
-}
-
-// Frees arena space, least recently drawn first, never a level of this frame.
-void DatasetTile::Impl::releaseLeastRecent(std::uint64_t needed_bytes) {
-  std::vector<std::pair<std::uint64_t, std::uint64_t>> candidates;  // (last used, key)
-  for (const auto& [key, used] : gpu_last_used) {
-    if (used < frame) candidates.emplace_back(used, key);
-  }
-  std::sort(candidates.begin(), candidates.end());
-  for (const auto& [used, key] : candidates) {
-    if (renderer.largestFreeBytes() >= needed_bytes) break;
-    const NodeKey k{static_cast<std::uint32_t>(key >> 32), static_cast<std::uint32_t>(key & 0xffffffffu)};
-    renderer.release(k);
-    gpu_last_used.erase(key);
-    markGpu(k, false);
-  }
-}
-
-void DatasetTile::Impl::uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry) {
-  const dataset::NodeRecord& r = reader.hierarchy().nodes[key.node];
-  UploadResult result = renderer.upload(key, r.origin, geometry);
-  if (result == UploadResult::kNoSpace) {
-    const std::uint64_t need = 20 * geometry->vertexCount() + 4 * geometry->indices.size() + 20;
-    releaseLeastRecent(need);
-    result = renderer.upload(key, r.origin, geometry);
-  }
-  if (result == UploadResult::kQueued || result == UploadResult::kAlreadyPresent) {
-    gpu_last_used[packed(key)] = frame;
-    markGpu(key, true);
-  } else if (result == UploadResult::kNoSpace) {
-    waiting_for_space.emplace_back(key, std::move(geometry));  // everything in the arena is drawn this frame
-  } else if (result == UploadResult::kTooLarge) {
-    std::fprintf(stderr, "dataset tile: node %u level %u is larger than the GPU arena (%s); not drawn\n", key.node,
-                 key.level, mib(settings.gpu_bytes).c_str());
-  }
-}
-
-// Uploads a pinned level; the pin lives until the upload is complete.
-void DatasetTile::Impl::uploadPinned(ooc::GeometryPin pin) {
-  const ooc::LevelKey key = pin.key();
-  auto holder = std::make_shared<ooc::GeometryPin>(std::move(pin));
-  uploadGeometry({key.node, key.level}, std::shared_ptr<const dataset::NodeGeometry>(holder, &holder->geometry()));
-}
-
-std::size_t DatasetTile::Impl::uploadFetched(std::chrono::microseconds wait,
-                                             std::unordered_set<std::uint64_t>* failed) {
-  std::vector<ooc::FetchResult> results;
-  fetcher->poll(results, wait);  // counts the time it blocks as fetch wait
-  for (ooc::FetchResult& r : results) {
-    if (r.status == ooc::FetchStatus::Ready) {
-      uploadPinned(std::move(r.pin));
-    } else if (failed) {  // bad or refused: logged by the fetcher, drawn coarser
-      failed->insert(r.key.packed());
-    }
-  }
-  return results.size();
-}
-
-void DatasetTile::Impl::takeArrivals() {
-  // Levels that waited for arena space get the first chance.
-  std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting;
-  waiting.swap(waiting_for_space);
-  for (auto& [key, geometry] : waiting) uploadGeometry(key, std::move(geometry));
-  uploadFetched();
-}
 
 // Fetches what the selection wanted and was not drawable: a CPU-cache hit
 // (one the frame's upload budget left out) is queued for upload, a miss is
@@ -282,7 +95,7 @@ void DatasetTile::Impl::requestMissing(std::size_t& handled) {
     if (renderer.isPresent(key)) continue;  // uploading
     const ooc::LevelKey lk{key.node, key.level};
     if (ooc::GeometryPin pin = cache->tryPin(lk)) {
-      uploadPinned(std::move(pin));
+      residency->uploadPinned(std::move(pin));
     } else {
       fetcher->request(lk, ooc::Priority::Demand);
     }
@@ -291,7 +104,7 @@ void DatasetTile::Impl::requestMissing(std::size_t& handled) {
 
 void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
   selector->begin(view, selection, [this](std::uint32_t node, int level) {
-    return makeResident({node, static_cast<std::uint32_t>(level)});
+    return residency->makeResident({node, static_cast<std::uint32_t>(level)});
   });
 }
 
@@ -359,18 +172,18 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
   // now, so that no upload during the wait releases them.
   for (const selection::DrawItem& d : deferred) {
     const NodeKey k = wantedKey(d);
-    if (renderer.isPresent(k)) gpu_last_used[packed(k)] = frame;
+    if (renderer.isPresent(k)) residency->keep(k);
   }
   for (;;) {
-    frame_upload_bytes += renderer.pumpUploads(0).bytes;
+    residency->uploadAllQueued();
     std::size_t waitable = 0;
     for (const selection::DrawItem& d : deferred) {
       const NodeKey k = wantedKey(d);
-      if (!renderer.isResident(k) && !failed.count(packed(k)) && mayStillArrive(k)) ++waitable;
+      if (!renderer.isResident(k) && !failed.count(packed(k)) && residency->mayStillArrive(k)) ++waitable;
     }
     const auto now = Clock::now();
     if (waitable == 0 || now >= deadline) break;
-    const std::size_t came = uploadFetched(
+    const std::size_t came = residency->uploadFetched(
         std::chrono::duration_cast<std::chrono::microseconds>(
             std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))),
         &failed);
@@ -382,7 +195,7 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
   for (selection::DrawItem& d : deferred) {
     const NodeKey k = wantedKey(d);
     if (renderer.isResident(k)) {
-      gpu_last_used[packed(k)] = frame;
+      residency->keep(k);
       late_keys.insert(packed(k));
       d.node = d.wanted_node;
       d.level = d.wanted_level;
@@ -395,20 +208,6 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
   drawItems(items, out);
   deferred.clear();
   return avoided;
-}
-
-bool DatasetTile::Impl::makeResident(NodeKey key) {
-  if (!renderer.isResident(key)) {
-    const std::uint64_t budget = settings.upload_bytes_per_frame;
-    if (renderer.isPresent(key) || (budget != 0 && frame_upload_bytes >= budget)) return false;
-    ooc::GeometryPin pin = cache->tryPin({key.node, key.level});
-    if (!pin) return false;
-    uploadPinned(std::move(pin));
-    frame_upload_bytes += renderer.pumpUploads(budget == 0 ? 0 : budget - frame_upload_bytes).bytes;
-    if (!renderer.isResident(key)) return false;
-  }
-  gpu_last_used[packed(key)] = frame;
-  return true;
 }
 
 bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, FrameTally& out) {
@@ -476,14 +275,6 @@ bool DatasetTile::Impl::drawOnce(const selection::SelectionView& view, FrameTall
   return true;
 }
 
-bool DatasetTile::Impl::mayStillArrive(NodeKey key) const {
-  if (cache->isBad({key.node, key.level})) return false;
-  for (const auto& w : waiting_for_space) {
-    if (w.first == key) return false;
-  }
-  return true;
-}
-
 DatasetTile::Impl::Misses DatasetTile::Impl::missesLeft() const {
   Misses m;
   for (const selection::FetchRequest& r : selector->fetchRequests()) {
@@ -493,67 +284,20 @@ DatasetTile::Impl::Misses DatasetTile::Impl::missesLeft() const {
       ++m.arrived;
       continue;
     }
-    if (mayStillArrive(key)) ++m.waitable;
+    if (residency->mayStillArrive(key)) ++m.waitable;
   }
   return m;
-}
-
-void DatasetTile::Impl::lookaheadLoop() {
-  selection::Selector ahead(reader.hierarchy());
-  selection::SelectionSettings s = selection;
-  // What would be seen, without image-space tests. cPLP's budget only
-  // seeds its tests and it draws everything they find, so prefetching for
-  // it looks at the whole front, most likely visible first.
-  if (s.visibility == selection::VisibilityMode::kConservative) s.triangle_budget = 0;
-  s.visibility = selection::VisibilityMode::kApproximate;
-  const auto resident = [this](std::uint32_t node, int level) {
-    const ooc::LevelKey key{node, static_cast<std::uint32_t>(level)};
-    if (cache->isResident(key)) return true;
-    std::lock_guard<std::mutex> lock(gpu_set_mutex);
-    return gpu_set.count(key.packed()) > 0;
-  };
-  std::vector<ooc::LevelKey> keys;
-  std::unordered_set<std::uint64_t> seen;
-  for (;;) {
-    std::vector<selection::CameraSample> predicted;
-    selection::SelectionView view;
-    {
-      std::unique_lock<std::mutex> lock(lookahead_mutex);
-      lookahead_cv.wait(lock, [&] { return lookahead_stop || lookahead_new; });
-      if (lookahead_stop) return;
-      lookahead_new = false;
-      predicted = predictor.predict(settings.predictor, settings.prefetch_frames_ahead);
-      view = last_view;
-    }
-    keys.clear();
-    seen.clear();
-    for (const selection::CameraSample& sample : predicted) {
-      view.camera = sample.camera;
-      ahead.begin(view, s, resident);
-      for (const selection::FetchRequest& r : ahead.fetchRequests()) {
-        const ooc::LevelKey key{r.node, static_cast<std::uint32_t>(r.level)};
-        if (seen.insert(key.packed()).second) keys.push_back(key);
-      }
-    }
-    fetcher->replacePrefetches(keys);
-  }
 }
 
 DatasetTile::DatasetTile() : impl_(std::make_unique<Impl>()) {}
 
 DatasetTile::~DatasetTile() {
   Impl& m = *impl_;
-  if (m.lookahead.joinable()) {
-    {
-      std::lock_guard<std::mutex> lock(m.lookahead_mutex);
-      m.lookahead_stop = true;
-    }
-    m.lookahead_cv.notify_all();
-    m.lookahead.join();
-  }
-  m.waiting_for_space.clear();
+  m.lookahead.stop();
+  if (m.residency) m.residency->dropWaiting();
   if (m.fetcher) m.fetcher->stop();
   m.renderer.releaseAll();  // drops the pins of levels still uploading
+  m.residency.reset();
   m.fetcher.reset();
   m.cache.reset();
 }
@@ -578,61 +322,20 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
   if (!m.tester.init(error)) return false;
   m.selector = std::make_unique<selection::Selector>(h);
 
-  selection::SelectionSettings& s = m.selection;
-  s.threshold_px = settings.threshold_px;
-  s.triangle_budget = settings.triangle_budget;
-  s.coarse_share = settings.coarse_share;
-  s.stop_at_budget = settings.stop_at_budget;
-  std::string cone_why;
-  const Impl::ConeChoice cone = m.chooseCones(cone_why);
-  s.cone_culling = cone == Impl::ConeChoice::kCull;
-  s.cone_marking = cone == Impl::ConeChoice::kMainPassOnly;
-  std::string why;
-  const bool fits = m.lodFitsEverything(why);
-  s.lod = settings.lod == AutoSwitch::kOn || (settings.lod == AutoSwitch::kAuto && !fits);
-  m.choices += std::string("levels of detail ") + (s.lod ? "on" : "off") + ": " +
-               (settings.lod == AutoSwitch::kAuto ? why : "as asked") +
-               (s.lod ? ", error bound " + std::to_string(settings.threshold_px) + " px" : "") + "\n";
-  if (settings.approximate_only) {
-    s.visibility = selection::VisibilityMode::kApproximate;
-    char share[32];
-    std::snprintf(share, sizeof share, "%.2f", settings.coarse_share);
-    m.choices += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
-                 ", a share of " + share + " of it for the coarsest levels of what the rest leaves out): as "
-                 "asked; occlusion is estimated, not tested\n";
-    if (settings.stop_at_budget) {
-      m.choices += "front: in mean ray contribution order, stopped at the first node over the budget "
-                   "(--inject-weak-front stop, a testing aid)\n";
-    }
-  } else if (settings.occlusion == AutoSwitch::kOff) {
-    s.visibility = selection::VisibilityMode::kAll;
-    m.choices += "visibility: frustum culling only, as asked\n";
-  } else {
-    s.visibility = selection::VisibilityMode::kConservative;
-    if (s.triangle_budget == 0) s.triangle_budget = settings.cplp_seed_triangles;
-    m.occlusion_probe = settings.occlusion == AutoSwitch::kAuto;
-    m.choices += std::string("visibility conservative (cPLP: ") + std::to_string(s.triangle_budget) +
-                 " triangles by priority, then " + boxTestMethodName(settings.box_test) + " box tests in batches of " +
-                 std::to_string(settings.box_batch) + ")" +
-                 (m.occlusion_probe ? ": kept if the tests cull at least 5% of the nodes they test over the first " +
-                                          std::to_string(kOcclusionProbeFrames) + " frames"
-                                    : ": as asked") +
-                 "\n";
+  m.residency = std::make_unique<GpuResidency>(m.renderer, h, *m.cache, *m.fetcher, settings.gpu_bytes,
+                                                settings.upload_bytes_per_frame);
+  m.selection = m.choices.decide(settings, h);
+  if (settings.prefetch) {
+    m.lookahead.start(h, m.selection, settings.predictor, settings.prefetch_frames_ahead, *m.fetcher,
+                      [&m](std::uint32_t node, int level) {
+                        const ooc::LevelKey key{node, static_cast<std::uint32_t>(level)};
+                        return m.cache->isResident(key) || m.residency->inArena(key);
+                      });
   }
-  m.choices += "normal-cone culling " + cone_why + "\n";
-  m.choices += backFacesChoice(settings.back_faces) + "\n";
-  m.choices += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
-               (settings.prefetch ? std::string(settings.predictor == selection::PredictorKind::kQuadratic
-                                                    ? "quadratic" : "linear") +
-                                        " prediction " + std::to_string(settings.prefetch_frames_ahead) +
-                                        " frames ahead, " + mib(settings.prefetch_bytes_per_frame) + " per frame)"
-                                  : "") +
-               "; cache " + mib(settings.cache_bytes) + ", GPU arena " + mib(settings.gpu_bytes) + "\n";
-  if (settings.prefetch) m.lookahead = std::thread([&m] { m.lookaheadLoop(); });
   return true;
 }
 
-const std::string& DatasetTile::choices() const { return impl_->choices; }
+const std::string& DatasetTile::choices() const { return impl_->choices.text(); }
 const dataset::Hierarchy& DatasetTile::hierarchy() const { return impl_->reader.hierarchy(); }
 std::uint64_t DatasetTile::totalTriangles() const { return impl_->reader.hierarchy().total_triangles; }
 unsigned DatasetTile::framebuffer() const { return impl_->renderer.target().framebuffer; }
@@ -644,13 +347,11 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
                        proto::FrameStats& stats) {
   Impl& m = *impl_;
   FrameTally out;
-  ++m.frame;
   m.fetcher->beginFrame();
 
   // Geometry that arrived, then the selection against what is drawable.
   const auto t_upload = Clock::now();
-  m.takeArrivals();
-  m.frame_upload_bytes = m.renderer.pumpUploads().bytes;
+  m.residency->beginFrame();
   double fetch_wait_ms = m.settings.max_fetch_wait_ms;
   // A cold start (nothing drawable yet) waits for its geometry rather than
   // showing an empty first frame.
@@ -686,60 +387,19 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
     if (left.waitable > 0) {
       const auto time_left = std::chrono::duration_cast<std::chrono::milliseconds>(until - now);
       m.fetcher->waitIdle(std::max(time_left, std::chrono::milliseconds(1)));
-      m.uploadFetched();
+      m.residency->uploadFetched();
       // Also completes CPU-cache hits the attempt queued past its upload budget.
-      m.frame_upload_bytes += m.renderer.pumpUploads(0).bytes;
+      m.residency->uploadAllQueued();
       out.fetch_wait_ms += msSince(now);
       left = m.missesLeft();
     }
     if (left.arrived == 0) break;  // nothing more came in time
     m.may_defer = may_defer;
   }
-  if (tested) {
-    if (m.occlusion_probe) {
-      const selection::SelectionStats& st = m.selector->stats();
-      m.probe_tests += st.occlusion_tests;
-      m.probe_culled += st.culled_occlusion;
-      if (++m.probe_frames == kOcclusionProbeFrames) {
-        m.occlusion_probe = false;
-        const double share = m.probe_tests ? static_cast<double>(m.probe_culled) / m.probe_tests : 0.0;
-        char line[256];
-        const bool keep = share >= kOcclusionKeepShare;
-        std::snprintf(line, sizeof line,
-                      "occlusion tests %s: over %d frames they culled %llu of %llu tested nodes (%.1f%%)\n",
-                      keep ? "kept" : "turned off", kOcclusionProbeFrames,
-                      static_cast<unsigned long long>(m.probe_culled), static_cast<unsigned long long>(m.probe_tests),
-                      100.0 * share);
-        m.choices += line;
-        std::fprintf(stderr, "%s%s", m.settings.log_prefix.c_str(), line);
-        if (!keep) {
-          m.selection.visibility = selection::VisibilityMode::kAll;
-          m.selection.triangle_budget = m.settings.triangle_budget;
-        }
-      }
-    }
-  }
-
   out.draw_ms += m.renderer.drawBackPass().draw_ms;
 
   const selection::SelectionStats& st = m.selector->stats();
-  if (m.selection.cone_marking && m.cone_frames < kOcclusionProbeFrames) {
-    m.cone_triangles += st.triangles_marked_cone;
-    m.cone_drawn_triangles += st.triangles_drawn;
-    if (++m.cone_frames == kOcclusionProbeFrames) {
-      char line[256];
-      std::snprintf(line, sizeof line,
-                    "normal-cone culling: over %d frames %llu of %llu selected triangles (%.1f%%) were in leaves "
-                    "facing away, left out of the main pass\n",
-                    kOcclusionProbeFrames, static_cast<unsigned long long>(m.cone_triangles),
-                    static_cast<unsigned long long>(m.cone_drawn_triangles),
-                    m.cone_drawn_triangles ? 100.0 * static_cast<double>(m.cone_triangles) /
-                                                 static_cast<double>(m.cone_drawn_triangles)
-                                           : 0.0);
-      m.choices += line;
-      std::fprintf(stderr, "%s%s", m.settings.log_prefix.c_str(), line);
-    }
-  }
+  m.choices.afterFrame(tested, st, m.selection);
   stats.triangles = out.triangles;
   stats.chunks_drawn = out.nodes_drawn;
   stats.chunks_total = static_cast<std::uint32_t>(m.reader.hierarchy().nodes.size());
@@ -758,17 +418,9 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   stats.visibility_ms = static_cast<float>(out.visibility_ms);
   stats.fetch_wait_ms = static_cast<float>(out.fetch_wait_ms + os.poll_wait_ms);
 
-  // The camera, for the look-ahead thread (gpu_set follows the arena as
-  // levels are queued and released).
-  if (m.settings.prefetch) {
-    {
-      std::lock_guard<std::mutex> lock(m.lookahead_mutex);
-      m.predictor.add({time_s, view.camera});
-      m.last_view = view;
-      m.lookahead_new = true;
-    }
-    m.lookahead_cv.notify_one();
-  }
+  // The camera, for the look-ahead thread (GpuResidency::inArena follows the
+  // arena as levels are queued and released).
+  m.lookahead.post(time_s, view);
 }
 
 }  // namespace tessera

@@ -4,7 +4,9 @@
 // (NodeRenderer), chosen per frame by the selector (selection/:
 // frustum, normal cones, screen-space error, PLP front, cPLP image-space
 // tests), and a look-ahead thread that prefetches what predicted cameras
-// will see.
+// will see. Its parts: the look-ahead thread (look_ahead.h), GPU residency
+// (gpu_residency.h), the per-tile choices (dataset_choices.h) and the
+// frame's drawing (dataset_tile.cpp).
 //
 // Memory: the CPU cache never holds more than cache_bytes (decoded arrays,
 // see GeometryCache) and the GPU arena is gpu_bytes; besides those the tile

@@ -1,0 +1,181 @@
+// The per-tile choices of a dataset tile (dataset_choices.h). Cost: one pass
+// over the hierarchy's nodes when deciding; a few additions a frame while
+// the first frames are measured.
+#include "server/dataset_choices.h"
+
+#include <cstdio>
+
+#include "ooc/geometry_cache.h"
+
+namespace tessera {
+namespace {
+
+std::string mib(std::uint64_t bytes) {
+  char text[32];
+  std::snprintf(text, sizeof text, "%.0f MiB", static_cast<double>(bytes) / (1 << 20));
+  return text;
+}
+
+// Frames over which the automatic occlusion choice (and the normal cones'
+// report) is measured.
+constexpr int kOcclusionProbeFrames = 24;
+// Occlusion tests stay on when they cull at least this share of the nodes
+// they test (fewer: the tests cost more than the triangles they save).
+constexpr double kOcclusionKeepShare = 0.05;
+
+// What settings.cone_culling comes to for this dataset and back-face mode.
+enum class ConeChoice { kNone, kCull, kMainPassOnly };
+
+ConeChoice chooseCones(const DatasetTileSettings& settings, const dataset::Hierarchy& h, std::string& why) {
+  std::size_t leaves = 0, narrow = 0;
+  for (const dataset::NodeRecord& n : h.nodes) {
+    if (n.child_count != 0 || n.level_count == 0) continue;
+    ++leaves;
+    if (n.cone_cos > 0.0f) ++narrow;
+  }
+  const std::string count = std::to_string(narrow) + " of " + std::to_string(leaves) +
+                            " leaves have a normal cone under 90 degrees";
+  switch (settings.cone_culling) {
+    case AutoSwitch::kOn:
+      why = "on: as asked (one-sided data; " + count + ")";
+      return ConeChoice::kCull;
+    case AutoSwitch::kOff:
+      why = "off: as asked";
+      return ConeChoice::kNone;
+    case AutoSwitch::kAuto:
+      break;
+  }
+  if (narrow == 0) {
+    why = "off: none of the " + std::to_string(leaves) + " leaves has a normal cone under 90 degrees";
+    return ConeChoice::kNone;
+  }
+  switch (settings.back_faces) {
+    case BackFaces::kDraw:
+      why = "off: back faces are drawn (" + count + ")";
+      return ConeChoice::kNone;
+    case BackFaces::kCull:
+      why = "on: back faces are culled, so a leaf facing away draws nothing (" + count + ")";
+      return ConeChoice::kCull;
+    case BackFaces::kAuto:
+      break;
+  }
+  why = "with the back-face probe: leaves facing away skip the main pass, which culls back faces, and stay in "
+        "the back pass (" + count + ")";
+  return ConeChoice::kMainPassOnly;
+}
+
+bool lodFitsEverything(const DatasetTileSettings& settings, const dataset::Hierarchy& h, std::string& why) {
+  std::uint64_t bytes = 0;
+  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
+    if (h.nodes[n].child_count == 0 && h.nodes[n].level_count > 0) bytes += ooc::residentChargeBytes(h, {n, 0});
+  }
+  const bool fits = bytes <= settings.cache_bytes && bytes <= settings.gpu_bytes &&
+                    (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
+  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) +
+        " decoded) " + (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ") and arena (" +
+        mib(settings.gpu_bytes) + ")";
+  return fits;
+}
+
+}  // namespace
+
+selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& settings,
+                                                    const dataset::Hierarchy& h) {
+  log_prefix_ = settings.log_prefix;
+  triangle_budget_ = settings.triangle_budget;
+  selection::SelectionSettings s;
+  s.threshold_px = settings.threshold_px;
+  s.triangle_budget = settings.triangle_budget;
+  s.coarse_share = settings.coarse_share;
+  s.stop_at_budget = settings.stop_at_budget;
+  std::string cone_why;
+  const ConeChoice cone = chooseCones(settings, h, cone_why);
+  s.cone_culling = cone == ConeChoice::kCull;
+  s.cone_marking = cone == ConeChoice::kMainPassOnly;
+  std::string why;
+  const bool fits = lodFitsEverything(settings, h, why);
+  s.lod = settings.lod == AutoSwitch::kOn || (settings.lod == AutoSwitch::kAuto && !fits);
+  text_ += std::string("levels of detail ") + (s.lod ? "on" : "off") + ": " +
+           (settings.lod == AutoSwitch::kAuto ? why : "as asked") +
+           (s.lod ? ", error bound " + std::to_string(settings.threshold_px) + " px" : "") + "\n";
+  if (settings.approximate_only) {
+    s.visibility = selection::VisibilityMode::kApproximate;
+    char share[32];
+    std::snprintf(share, sizeof share, "%.2f", settings.coarse_share);
+    text_ += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
+             ", a share of " + share + " of it for the coarsest levels of what the rest leaves out): as "
+             "asked; occlusion is estimated, not tested\n";
+    if (settings.stop_at_budget) {
+      text_ += "front: in mean ray contribution order, stopped at the first node over the budget "
+               "(--inject-weak-front stop, a testing aid)\n";
+    }
+  } else if (settings.occlusion == AutoSwitch::kOff) {
+    s.visibility = selection::VisibilityMode::kAll;
+    text_ += "visibility: frustum culling only, as asked\n";
+  } else {
+    s.visibility = selection::VisibilityMode::kConservative;
+    if (s.triangle_budget == 0) s.triangle_budget = settings.cplp_seed_triangles;
+    occlusion_probe_ = settings.occlusion == AutoSwitch::kAuto;
+    text_ += std::string("visibility conservative (cPLP: ") + std::to_string(s.triangle_budget) +
+             " triangles by priority, then " + boxTestMethodName(settings.box_test) + " box tests in batches of " +
+             std::to_string(settings.box_batch) + ")" +
+             (occlusion_probe_ ? ": kept if the tests cull at least 5% of the nodes they test over the first " +
+                                     std::to_string(kOcclusionProbeFrames) + " frames"
+                               : ": as asked") +
+             "\n";
+  }
+  text_ += "normal-cone culling " + cone_why + "\n";
+  text_ += backFacesChoice(settings.back_faces) + "\n";
+  text_ += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
+           (settings.prefetch ? std::string(settings.predictor == selection::PredictorKind::kQuadratic
+                                                ? "quadratic" : "linear") +
+                                    " prediction " + std::to_string(settings.prefetch_frames_ahead) +
+                                    " frames ahead, " + mib(settings.prefetch_bytes_per_frame) + " per frame)"
+                              : "") +
+           "; cache " + mib(settings.cache_bytes) + ", GPU arena " + mib(settings.gpu_bytes) + "\n";
+  return s;
+}
+
+void DatasetChoices::afterFrame(bool tested, const selection::SelectionStats& st,
+                                selection::SelectionSettings& selection) {
+  if (tested && occlusion_probe_) {
+    probe_tests_ += st.occlusion_tests;
+    probe_culled_ += st.culled_occlusion;
+    if (++probe_frames_ == kOcclusionProbeFrames) {
+      occlusion_probe_ = false;
+      const double share = probe_tests_ ? static_cast<double>(probe_culled_) / probe_tests_ : 0.0;
+      char line[256];
+      const bool keep = share >= kOcclusionKeepShare;
+      std::snprintf(line, sizeof line,
+                    "occlusion tests %s: over %d frames they culled %llu of %llu tested nodes (%.1f%%)\n",
+                    keep ? "kept" : "turned off", kOcclusionProbeFrames,
+                    static_cast<unsigned long long>(probe_culled_), static_cast<unsigned long long>(probe_tests_),
+                    100.0 * share);
+      text_ += line;
+      std::fprintf(stderr, "%s%s", log_prefix_.c_str(), line);
+      if (!keep) {
+        selection.visibility = selection::VisibilityMode::kAll;
+        selection.triangle_budget = triangle_budget_;
+      }
+    }
+  }
+  if (selection.cone_marking && cone_frames_ < kOcclusionProbeFrames) {
+    cone_triangles_ += st.triangles_marked_cone;
+    cone_drawn_triangles_ += st.triangles_drawn;
+    if (++cone_frames_ == kOcclusionProbeFrames) {
+      char line[256];
+      std::snprintf(line, sizeof line,
+                    "normal-cone culling: over %d frames %llu of %llu selected triangles (%.1f%%) were in leaves "
+                    "facing away, left out of the main pass\n",
+                    kOcclusionProbeFrames, static_cast<unsigned long long>(cone_triangles_),
+                    static_cast<unsigned long long>(cone_drawn_triangles_),
+                    cone_drawn_triangles_ ? 100.0 * static_cast<double>(cone_triangles_) /
+                                                static_cast<double>(cone_drawn_triangles_)
+                                          : 0.0);
+      text_ += line;
+      std::fprintf(stderr, "%s%s", log_prefix_.c_str(), line);
+    }
+  }
+}
+
+}  // namespace tessera

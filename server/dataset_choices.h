@@ -1,0 +1,49 @@
+// The per-tile choices of a dataset tile: what the settings left to the tile
+// (AutoSwitch) come to for this dataset, and the lines that say so. Levels
+// of detail are off when the finest levels fit the budgets; visibility is
+// PLP or cPLP (iWalk, seeds/000 ch. 4.2-4.3), whose occlusion tests an
+// automatic choice drops once the first frames show they cull almost
+// nothing; normal-cone culling (Guthe et al., seeds/001 sec. 6.2) follows
+// the back-face mode.
+//
+// Thread: the render thread's.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "dataset/dataset_format.h"
+#include "selection/selector.h"
+#include "server/dataset_tile.h"
+
+namespace tessera {
+
+class DatasetChoices {
+ public:
+  // Decides for `settings` and the dataset of `hierarchy`, and writes the
+  // choices lines: returns the selection settings the tile starts with.
+  selection::SelectionSettings decide(const DatasetTileSettings& settings, const dataset::Hierarchy& hierarchy);
+  // After each frame, with its selection's `stats` and whether its box tests
+  // ran (`tested`): measures the automatic choices over the first frames and,
+  // when a measurement is complete, adds its line (also printed to stderr
+  // after settings.log_prefix) and applies it to `selection` (occlusion tests
+  // that cull too little are turned off).
+  void afterFrame(bool tested, const selection::SelectionStats& stats, selection::SelectionSettings& selection);
+  // The lines so far, each ending in a newline.
+  const std::string& text() const { return text_; }
+
+ private:
+  std::string log_prefix_;
+  std::uint64_t triangle_budget_ = 0;  // settings.triangle_budget, for the selection without tests
+  std::string text_;
+  // Automatic occlusion choice.
+  bool occlusion_probe_ = false;
+  std::uint64_t probe_tests_ = 0, probe_culled_ = 0;
+  int probe_frames_ = 0;
+  // Normal cones under the back-face probe: what they kept out of the main
+  // pass over the first frames, reported once.
+  int cone_frames_ = 0;
+  std::uint64_t cone_triangles_ = 0, cone_drawn_triangles_ = 0;
+};
+
+}  // namespace tessera
