@@ -370,7 +370,5 @@ RgbImage NodeRenderer::readback() {
 RenderTargetView NodeRenderer::target() const {
   return {impl_->target_.framebuffer(), impl_->target_.width(), impl_->target_.height()};
 }
-int NodeRenderer::width() const { return impl_->target_.width(); }
-int NodeRenderer::height() const { return impl_->target_.height(); }
 
 }  // namespace tessera

@@ -152,9 +152,9 @@ class NodeRenderer {
   void setBackFaces(BackFaces mode);
   // The framebuffer contents, rows top to bottom (finish() first).
   RgbImage readback();
+  // The framebuffer and its size (init()'s), for other passes and for
+  // presenting it.
   RenderTargetView target() const;
-  int width() const;
-  int height() const;
 
  private:
   struct Impl;
