@@ -84,9 +84,10 @@ class MeshTileScene final : public TileScene {
 
 }  // namespace
 
+// Whatever no other kind took: the scene in memory (the plant, or --mesh).
 extern const TileSceneKind kMeshTileScene{
     "mesh",
-    [](const TileSceneOptions& options) { return options.dataset.dataset_dir.empty(); },
+    [](const TileSceneOptions&) { return true; },
     [](const TileSceneOptions& options, int tile) -> std::unique_ptr<TileScene> {
       return std::make_unique<MeshTileScene>(options, tile);
     },

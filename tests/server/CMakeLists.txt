@@ -1,4 +1,5 @@
-# The server library: its camera link and its frame agreement.
+# The server library: its camera link, its frame agreement and its table of
+# tile-scene kinds.
 # The server's camera link against the client's tile hub over loopback
 # sockets (both real, each on its own Asio thread); scripts/tsan.sh runs it
 # under ThreadSanitizer.
@@ -6,6 +7,11 @@ add_executable(test_server_link client_link_test.cpp)
 target_link_libraries(test_server_link PRIVATE
   tessera_server tessera_client_lib GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_server_link PROPERTIES LABELS "net" DISCOVERY_TIMEOUT 60)
+
+# Which kind of tile scene draws for which scene options (no GL, no MPI).
+add_executable(test_server_tile_scene tile_scene_test.cpp)
+target_link_libraries(test_server_tile_scene PRIVATE tessera_server GTest::gtest_main tessera_warnings)
+gtest_discover_tests(test_server_tile_scene DISCOVERY_TIMEOUT 60)
 
 # MPI tests have their own main and are registered with the ranks they need.
 add_executable(test_server_frame_sync frame_sync_test.cpp)
