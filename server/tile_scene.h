@@ -93,6 +93,8 @@ class TileScene {
 void setBackFaceStats(const BackFaceFrame& frame, proto::FrameStats& stats);
 
 // One kind of tile scene: its name, when it applies, how to make it.
+// `applies` may look at what the options name (a dataset says what it
+// holds); it prints nothing and fails for nothing: init() reports errors.
 struct TileSceneKind {
   const char* name;
   bool (*applies)(const TileSceneOptions& options);
