@@ -32,6 +32,7 @@ EXTERNAL = [
     (re.compile(r"zstd\.h$"), "zstd::libzstd_shared"),
     (re.compile(r"xxhash\.h$"), "PkgConfig::XXHASH"),
     (re.compile(r"CLI/"), "CLI11::CLI11"),
+    (re.compile(r"embree3/"), "embree"),
     (re.compile(r"gtest/|gmock/"), "GTest::gtest"),
 ]
 # Targets that stand for one another (a test links gtest_main, which brings gtest).
