@@ -29,17 +29,18 @@ constexpr float kBackground[3] = {0.10f, 0.12f, 0.15f};
 // The colour of vertices that carry none.
 constexpr Rgba8 kDefaultColor{180, 180, 180, 255};
 
-// A normal as the GL vertex shader reads it: stored in 10 bits a component
-// (GL_INT_2_10_10_10_REV, signed normalized; render/gl_common.h's
-// packNormal), so each component is clamped to [-1, 1] (non-finite: 0) and
-// rounded to the nearest multiple of 1/511. All three 0 means "no normal"
-// (lit at full colour).
-inline glm::vec3 quantizeNormal(const glm::vec3& n) {
-  const auto component = [](float v) {
-    return static_cast<float>(std::lround((std::isfinite(v) ? std::clamp(v, -1.0f, 1.0f) : 0.0f) * 511.0f)) / 511.0f;
-  };
-  return {component(n.x), component(n.y), component(n.z)};
+// A normal component as the GL vertex stores it (GL_INT_2_10_10_10_REV,
+// signed normalized, 10 bits; render/gl_common.h's packNormal): clamped to
+// [-1, 1] (non-finite: 0) and rounded to the nearest step q / 511, q in
+// -511..511. Returns q. A normal of three zero steps is "no normal" (lit at
+// full colour).
+inline std::int16_t normalStep(float component) {
+  const float clamped = std::isfinite(component) ? std::clamp(component, -1.0f, 1.0f) : 0.0f;
+  return static_cast<std::int16_t>(std::lround(clamped * 511.0f));
 }
+// What the vertex shader reads of a step: q / 511 (at least -1, the OpenGL
+// 4.2+ rule for signed normalized integers, which -511..511 always is).
+inline float normalOfStep(std::int16_t q) { return static_cast<float>(q) / 511.0f; }
 
 // The factor a vertex's colour is multiplied by: kAmbient + (1 - kAmbient)
 // * |dot(n, -p)| / (|n| |p|), or 1 where the normal or the eye vector has

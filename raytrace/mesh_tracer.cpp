@@ -122,12 +122,17 @@ struct MeshTracer::Impl {
   std::mutex error_mutex_;
   std::string embree_error_;  // the device's last error message
 
-  // The mesh as the rays and the shading read it.
-  glm::dvec3 origin_{0.0};        // world metres
-  std::vector<float> positions_;  // 3 a vertex (offsets from origin_) and one float of padding
+  // The mesh as the rays and the shading read it: one vertex in one place,
+  // so that shading a hit touches three vertices, not nine arrays.
+  struct Vertex {
+    float position[3];         // metres from origin_ (Embree's vertex buffer, 24-byte stride)
+    std::int16_t normal[3];    // headlight::normalStep of each component
+    Rgba8 color;
+  };
+  static_assert(sizeof(Vertex) == 24);
+  glm::dvec3 origin_{0.0};  // world metres
+  std::vector<Vertex> vertices_;
   std::vector<std::uint32_t> indices_;
-  std::vector<glm::vec3> normals_;  // quantized as the GL vertex stores them
-  std::vector<Rgba8> colors_;
   TraceBuildStats build_;
 
   std::vector<ThreadStats> thread_stats_;
@@ -198,10 +203,12 @@ struct MeshTracer::Impl {
     const float weight[3] = {1.0f - u - v, u, v};
     glm::vec3 color(0.0f);
     for (int k = 0; k < 3; ++k) {
-      const std::size_t i = corner[k];
-      const glm::vec3 position = glm::vec3(positions_[3 * i], positions_[3 * i + 1], positions_[3 * i + 2]) - eye;
-      const Rgba8 c = colors_[i];
-      const glm::vec3 lit = glm::vec3(c.r, c.g, c.b) * (1.0f / 255.0f) * headlight::litFactor(normals_[i], position);
+      const Vertex& vertex = vertices_[corner[k]];
+      const glm::vec3 position = glm::vec3(vertex.position[0], vertex.position[1], vertex.position[2]) - eye;
+      const glm::vec3 normal(headlight::normalOfStep(vertex.normal[0]), headlight::normalOfStep(vertex.normal[1]),
+                             headlight::normalOfStep(vertex.normal[2]));
+      const Rgba8 c = vertex.color;
+      const glm::vec3 lit = glm::vec3(c.r, c.g, c.b) * (1.0f / 255.0f) * headlight::litFactor(normal, position);
       color += weight[k] * lit;
     }
     out[0] = headlight::toUnorm8(color.x);
@@ -250,6 +257,23 @@ struct MeshTracer::Impl {
       }
     }
     const auto shade_start = std::chrono::steady_clock::now();
+    // The corners of the block's hits lie anywhere in the mesh: ask for all
+    // their indices, then for all their vertices, before shading any, so
+    // that the cache misses overlap instead of following one another.
+    for (int p = 0; p < count; ++p) {
+      for (int lane = 0; lane < N; ++lane) {
+        if (packets[p].hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID) {
+          __builtin_prefetch(&indices_[3 * static_cast<std::size_t>(packets[p].hit.primID[lane])]);
+        }
+      }
+    }
+    for (int p = 0; p < count; ++p) {
+      for (int lane = 0; lane < N; ++lane) {
+        if (packets[p].hit.geomID[lane] == RTC_INVALID_GEOMETRY_ID) continue;
+        const std::uint32_t* corner = &indices_[3 * static_cast<std::size_t>(packets[p].hit.primID[lane])];
+        for (int k = 0; k < 3; ++k) __builtin_prefetch(&vertices_[corner[k]]);
+      }
+    }
     count = 0;
     for (int py = y0; py < y1; py += kH) {
       for (int px = x0; px < x1; px += kW) {
@@ -369,23 +393,22 @@ bool MeshTracer::setMesh(const Mesh& mesh, std::string& error) {
   const std::size_t vertices = m.vertexCount(), triangles = m.triangleCount();
   const Box3 box = bounds(m);
   s.origin_ = box.empty() ? glm::dvec3(0.0) : box.center();
-  // Embree reads vertices with 16-byte loads: one float of padding.
-  s.positions_.assign(3 * vertices + 1, 0.0f);
-  s.normals_.resize(vertices);
-  s.colors_.resize(vertices);
+  // Embree reads a vertex with a 16-byte load: the last one's normal and
+  // colour are its padding.
+  s.vertices_.resize(vertices);
   for (std::size_t i = 0; i < vertices; ++i) {
+    Impl::Vertex& v = s.vertices_[i];
     const glm::vec3 offset(m.positions[i] - s.origin_);
-    s.positions_[3 * i] = offset.x;
-    s.positions_[3 * i + 1] = offset.y;
-    s.positions_[3 * i + 2] = offset.z;
-    s.normals_[i] = headlight::quantizeNormal(m.normals[i]);
-    s.colors_[i] = m.hasColors() ? m.colors[i] : headlight::kDefaultColor;
+    v.position[0] = offset.x;
+    v.position[1] = offset.y;
+    v.position[2] = offset.z;
+    for (int c = 0; c < 3; ++c) v.normal[c] = headlight::normalStep(m.normals[i][c]);
+    v.color = m.hasColors() ? m.colors[i] : headlight::kDefaultColor;
   }
   s.indices_.assign(m.indices.begin(), m.indices.begin() + static_cast<std::ptrdiff_t>(3 * triangles));
   s.build_.vertices = vertices;
   s.build_.triangles = triangles;
-  s.build_.mesh_bytes = s.positions_.size() * sizeof(float) + s.indices_.size() * sizeof(std::uint32_t) +
-                        s.normals_.size() * sizeof(glm::vec3) + s.colors_.size() * sizeof(Rgba8);
+  s.build_.mesh_bytes = s.vertices_.size() * sizeof(Impl::Vertex) + s.indices_.size() * sizeof(std::uint32_t);
   if (triangles == 0) return true;
 
   const std::int64_t before = s.embree_bytes_.load();
@@ -394,8 +417,8 @@ bool MeshTracer::setMesh(const Mesh& mesh, std::string& error) {
   rtcSetSceneFlags(s.scene_, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
   rtcSetSceneBuildQuality(s.scene_, RTC_BUILD_QUALITY_MEDIUM);
   RTCGeometry geometry = rtcNewGeometry(s.device_, RTC_GEOMETRY_TYPE_TRIANGLE);
-  rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, s.positions_.data(), 0,
-                             3 * sizeof(float), vertices);
+  rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, s.vertices_.data(), 0,
+                             sizeof(Impl::Vertex), vertices);
   rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, s.indices_.data(), 0,
                              3 * sizeof(std::uint32_t), triangles);
   rtcCommitGeometry(geometry);
@@ -419,6 +442,8 @@ void MeshTracer::setCullBackFaces(bool cull) { impl_->cull_back_faces_ = cull; }
 TraceStats MeshTracer::draw(const Camera& camera, const Frustum& frustum) {
   Impl& s = *impl_;
   assert(s.device_ && "MeshTracer::init() must succeed before draw()");
+  assert(frustum.near_m > 0.0 && frustum.far_m > frustum.near_m && frustum.right > frustum.left &&
+         frustum.top > frustum.bottom && "a frustum with a window and 0 < near < far");
   const auto start = std::chrono::steady_clock::now();
   TraceStats stats;
   stats.rays = static_cast<std::uint64_t>(s.image_.width) * static_cast<std::uint64_t>(s.image_.height);

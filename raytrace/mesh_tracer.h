@@ -64,8 +64,8 @@ struct TraceBuildStats {
   // after the build (the BVH), and the most it held during it.
   std::uint64_t bvh_bytes = 0;
   std::uint64_t build_peak_bytes = 0;
-  // The tracer's copy of the mesh that the BVH and the shading read: float
-  // positions, indices, quantized normals, colours.
+  // The tracer's copy of the mesh that the BVH and the shading read: 24
+  // bytes a vertex (float position, quantized normal, colour), 12 a triangle.
   std::uint64_t mesh_bytes = 0;
 };
 

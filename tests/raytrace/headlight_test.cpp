@@ -194,7 +194,7 @@ TEST(HeadlightTest, ThreadsAndPacketWidthsGiveTheSameImage) {
       EXPECT_EQ(build.vertices, 480u);
       EXPECT_GT(build.bvh_bytes, 0u);
       EXPECT_GE(build.build_peak_bytes, build.bvh_bytes);
-      EXPECT_EQ(build.mesh_bytes, (3 * 480 + 1) * 4u + 240 * 12u + 480 * 12u + 480 * 4u);
+      EXPECT_EQ(build.mesh_bytes, 480 * 24u + 240 * 12u);
       const TraceStats stats = tracer.draw(camera, frustum);
       EXPECT_GT(stats.hits, 0u);
       EXPECT_LT(stats.hits, stats.rays);
