@@ -35,32 +35,22 @@ constexpr int kBlockPx = 16;  // a task: kBlockPx x kBlockPx pixels
 constexpr int kBlockPixels = kBlockPx * kBlockPx;
 
 // Embree's packet types by width, and the footprint of a packet in pixels.
+template <typename RayHitN, int kWidth, void (*kIntersect)(const int*, RTCScene, RTCIntersectContext*, RayHitN*)>
+struct PacketOf {
+  using RayHit = RayHitN;
+  static constexpr int kWidthPx = kWidth;
+  static void intersect(const int* valid, RTCScene scene, RTCIntersectContext* context, RayHit* rays) {
+    kIntersect(valid, scene, context, rays);
+  }
+};
 template <int N>
 struct Packet;
 template <>
-struct Packet<4> {
-  using RayHit = RTCRayHit4;
-  static constexpr int kWidthPx = 2;
-  static void intersect(const int* valid, RTCScene scene, RTCIntersectContext* context, RayHit* rays) {
-    rtcIntersect4(valid, scene, context, rays);
-  }
-};
+struct Packet<4> : PacketOf<RTCRayHit4, 2, rtcIntersect4> {};
 template <>
-struct Packet<8> {
-  using RayHit = RTCRayHit8;
-  static constexpr int kWidthPx = 4;
-  static void intersect(const int* valid, RTCScene scene, RTCIntersectContext* context, RayHit* rays) {
-    rtcIntersect8(valid, scene, context, rays);
-  }
-};
+struct Packet<8> : PacketOf<RTCRayHit8, 4, rtcIntersect8> {};
 template <>
-struct Packet<16> {
-  using RayHit = RTCRayHit16;
-  static constexpr int kWidthPx = 4;
-  static void intersect(const int* valid, RTCScene scene, RTCIntersectContext* context, RayHit* rays) {
-    rtcIntersect16(valid, scene, context, rays);
-  }
-};
+struct Packet<16> : PacketOf<RTCRayHit16, 4, rtcIntersect16> {};
 
 // A hit is on a back face when the ray runs along the geometric normal,
 // which Embree points to the side from which the triangle is wound

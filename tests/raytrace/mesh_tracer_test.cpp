@@ -284,10 +284,7 @@ TEST_F(MeshTracerTest, NearAThousandthAndFarTenThousandKilometres) {
   const Camera camera = test::cameraLookingDownZ({0.0, 0.0, 0.0}, 1.0e-3, 1.0e7, 60.0);
   const Frustum frustum = test::symmetricFrustum(camera, double(w) / h);
   for (double d : {0.01, 1.0, 100.0, 1.0e4, 1.0e6, 5.0e6}) {
-    const double half_h = d * std::tan(camera.fov_y_rad * 0.5), half_w = half_h * w / h;
-    Mesh mesh;
-    test::addQuadZ(mesh, {0.0, 0.0, -1.001 * d}, 2.0 * half_w * 1.001, 2.0 * half_h * 1.001, {40, 220, 40, 255});
-    test::addQuadZ(mesh, {-half_w, 0.0, -d}, half_w, 2.0 * half_h, {220, 40, 40, 255});
+    const Mesh mesh = test::quadsAThousandthApart(camera, double(w) / h, d);
     const RgbImage traced = traceImage(mesh, camera, frustum, w, h);
     long long red = 0, green = 0;
     for (std::size_t i = 0; i < traced.pixels.size(); i += 3) {

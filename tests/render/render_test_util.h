@@ -85,6 +85,18 @@ inline void addQuadZ(Mesh& mesh, glm::dvec3 center, double half_w, double half_h
   mesh.indices.insert(mesh.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
 }
 
+// Two quads facing the eye of `camera` (at the origin, looking down -Z) at
+// distance d: a red one over the left half of a view of `aspect`, and a
+// green one 0.1% of d behind it over the whole view, listed first so that
+// the draw order alone would show it on top.
+inline Mesh quadsAThousandthApart(const Camera& camera, double aspect, double d) {
+  const double half_h = d * std::tan(camera.fov_y_rad * 0.5), half_w = half_h * aspect;
+  Mesh mesh;
+  addQuadZ(mesh, {0.0, 0.0, -1.001 * d}, 2.0 * half_w * 1.001, 2.0 * half_h * 1.001, {40, 220, 40, 255});
+  addQuadZ(mesh, {-half_w, 0.0, -d}, half_w, 2.0 * half_h, {220, 40, 40, 255});
+  return mesh;
+}
+
 // A closed box: 12 triangles, per-face normals and colour.
 inline void addBox(Mesh& mesh, glm::dvec3 lo, glm::dvec3 hi, Rgba8 color) {
   const glm::dvec3 c[8] = {{lo.x, lo.y, lo.z}, {hi.x, lo.y, lo.z}, {hi.x, hi.y, lo.z}, {lo.x, hi.y, lo.z},
