@@ -119,37 +119,26 @@ int run(int argc, char** argv) {
     const Mesh mesh = generatePlant(options);
     const double generate_ms = msSince(generate_start);
 
-    // GL first, one image a view, then the mesh's GL buffers are freed.
-    std::vector<double> gl_ms(plantViews().size(), 0.0);
-    std::vector<RgbImage> gl_images(plantViews().size());
+    // Every renderer holds the mesh at once, and each frame of a view is
+    // drawn by each in turn, so that a machine whose load changes (other
+    // work on its cores) slows them alike.
+    std::unique_ptr<SceneRenderer> renderer;
+    std::string error;
     if (gl) {
-      SceneRenderer renderer;
-      std::string error;
-      if (!renderer.init(width, height, error)) {
+      renderer = std::make_unique<SceneRenderer>();
+      if (!renderer->init(width, height, error)) {
         std::fprintf(stderr, "tessera-bench-raytrace: SceneRenderer::init: %s\n", error.c_str());
         return 1;
       }
-      renderer.setMesh(mesh);
-      renderer.setBackFaces(cull ? BackFaces::kCull : BackFaces::kDraw);
-      for (std::size_t v = 0; v < plantViews().size(); ++v) {
-        const View view = plantViews()[v];
-        std::vector<double> ms;
-        for (int f = 0; f < frames + 1; ++f) {
-          const auto start = std::chrono::steady_clock::now();
-          renderer.draw(view.camera, frustumOf(view.camera, aspect));
-          gl_images[v] = renderer.readback();
-          if (f > 0) ms.push_back(msSince(start));  // the first frame warms the caches
-        }
-        gl_ms[v] = median(ms);
-      }
+      renderer->setMesh(mesh);
+      renderer->setBackFaces(cull ? BackFaces::kCull : BackFaces::kDraw);
     }
-
+    std::vector<MeshTracer> tracers;
     for (const int threads : thread_counts) {
       MeshTracerOptions tracer_options;
       tracer_options.threads = threads;
       tracer_options.packet_width = packet_width;
-      MeshTracer tracer(tracer_options);
-      std::string error;
+      MeshTracer& tracer = tracers.emplace_back(tracer_options);
       if (!tracer.init(width, height, error) || !tracer.setMesh(mesh, error)) {
         std::fprintf(stderr, "tessera-bench-raytrace: %s\n", error.c_str());
         return 1;
@@ -160,22 +149,34 @@ int run(int argc, char** argv) {
                   "mesh copy %.1f MB\n",
                   (unsigned long long)build.triangles, generate_ms, threads, build.build_ms, build.bvh_bytes / 1e6,
                   build.build_peak_bytes / 1e6, build.mesh_bytes / 1e6);
-      for (std::size_t v = 0; v < plantViews().size(); ++v) {
-        const View view = plantViews()[v];
-        std::vector<double> frame_ms, trace_ms, shade_ms;
-        TraceStats stats;
-        for (int f = 0; f < frames + 1; ++f) {
-          stats = tracer.draw(view.camera, frustumOf(view.camera, aspect));
-          if (f == 0) continue;
-          frame_ms.push_back(stats.frame_ms);
-          trace_ms.push_back(stats.trace_ms);
-          shade_ms.push_back(stats.shade_ms);
+    }
+    for (const View& view : plantViews()) {
+      const Frustum frustum = frustumOf(view.camera, aspect);
+      std::vector<double> gl_ms;
+      std::vector<std::vector<double>> frame_ms(tracers.size()), trace_ms(tracers.size()), shade_ms(tracers.size());
+      RgbImage gl_image;
+      for (int f = 0; f < frames + 1; ++f) {  // the first frame warms the caches
+        if (renderer) {
+          const auto start = std::chrono::steady_clock::now();
+          renderer->draw(view.camera, frustum);
+          gl_image = renderer->readback();
+          if (f > 0) gl_ms.push_back(msSince(start));
         }
-        const double ms = median(frame_ms);
-        const long long over = gl ? pixelsOver(tracer.image(), gl_images[v], 12) : -1;
-        std::printf("%-9llu %-8s %7d %6d %10.1f %9.1f %8.1f) %8.2f %9.1f %9lld\n", (unsigned long long)build.triangles,
-                    view.name, threads, tracer.packetWidth(), ms, median(trace_ms), median(shade_ms),
-                    double(stats.rays) / (ms * 1e3), gl ? gl_ms[v] : 0.0, over);
+        for (std::size_t t = 0; t < tracers.size(); ++t) {
+          const TraceStats stats = tracers[t].draw(view.camera, frustum);
+          if (f == 0) continue;
+          frame_ms[t].push_back(stats.frame_ms);
+          trace_ms[t].push_back(stats.trace_ms);
+          shade_ms[t].push_back(stats.shade_ms);
+        }
+      }
+      for (std::size_t t = 0; t < tracers.size(); ++t) {
+        const double ms = median(frame_ms[t]);
+        const long long over = renderer ? pixelsOver(tracers[t].image(), gl_image, 12) : -1;
+        std::printf("%-9llu %-8s %7d %6d %10.1f %9.1f %8.1f) %8.2f %9.1f %9lld\n",
+                    (unsigned long long)tracers[t].buildStats().triangles, view.name, tracers[t].threads(),
+                    tracers[t].packetWidth(), ms, median(trace_ms[t]), median(shade_ms[t]),
+                    double(width) * height / (ms * 1e3), renderer ? median(gl_ms) : 0.0, over);
       }
     }
   }
