@@ -85,7 +85,9 @@ int run(int argc, char** argv) {
   app.add_option("--triangles", triangle_counts, "plant sizes, e.g. 1000000,4000000")
       ->delimiter(',')
       ->check(CLI::Range(1000LL, 500000000LL));
-  app.add_option("--threads", thread_counts, "tracer thread counts, e.g. 1,2")->delimiter(',')->check(CLI::Range(1, 1024));
+  app.add_option("--threads", thread_counts, "tracer thread counts, e.g. 1,2")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1024));
   app.add_option("--width", width, "tile width in pixels")->capture_default_str()->check(CLI::Range(16, 16384));
   app.add_option("--height", height, "tile height in pixels")->capture_default_str()->check(CLI::Range(16, 16384));
   app.add_option("--frames", frames, "frames a measurement (the median is printed)")

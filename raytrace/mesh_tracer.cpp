@@ -164,7 +164,8 @@ struct MeshTracer::Impl {
 
   std::string takeError(const char* what) {
     std::lock_guard<std::mutex> lock(error_mutex_);
-    std::string message = std::string(what) + ": " + (embree_error_.empty() ? "Embree failed without a message" : embree_error_);
+    std::string message =
+        std::string(what) + ": " + (embree_error_.empty() ? "Embree failed without a message" : embree_error_);
     embree_error_.clear();
     return message;
   }

@@ -139,7 +139,7 @@ TEST(HeadlightTest, RowsRunTopToBottom) {
 }
 
 // A clockwise quad (a back face) in front of a counter-clockwise one.
-TEST(HeadlightTest, BackFacePixelsAreCountedWhenDrawnAndCulledAway) {
+TEST(TracerFiguresTest, BackFacePixelsAreCountedWhenDrawnAndCulledAway) {
   Mesh mesh;
   test::addQuadZ(mesh, {0.0, 0.0, -8.0}, 20.0, 20.0, {90, 90, 90, 255});
   Mesh back;
@@ -169,7 +169,7 @@ TEST(HeadlightTest, BackFacePixelsAreCountedWhenDrawnAndCulledAway) {
 
 // The same image whatever the threads and the packet width (each pixel's
 // ray is the same), and a frame's figures.
-TEST(HeadlightTest, ThreadsAndPacketWidthsGiveTheSameImage) {
+TEST(TracerFiguresTest, ThreadsAndPacketWidthsGiveTheSameImage) {
   Mesh mesh;
   for (int i = 0; i < 20; ++i) {
     test::addBox(mesh, {-3.0 + 0.31 * i, -1.0 + 0.07 * i, -6.0 - 0.2 * (i % 3)},
@@ -214,7 +214,7 @@ TEST(HeadlightTest, ThreadsAndPacketWidthsGiveTheSameImage) {
   std::printf("native packet width here: %d\n", native.packetWidth());
 }
 
-TEST(HeadlightTest, RefusedOptionsSayWhatIsValid) {
+TEST(TracerFiguresTest, RefusedOptionsSayWhatIsValid) {
   std::string error;
   MeshTracer sized;
   EXPECT_FALSE(sized.init(0, 10, error));

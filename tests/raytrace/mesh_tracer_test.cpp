@@ -125,8 +125,10 @@ void dump(const std::string& name, const RgbImage& traced, const RgbImage& gl) {
 // The comparison of one scene, printed and checked against the tolerance.
 Comparison expectSameImage(const std::string& scene, const RgbImage& traced, const RgbImage& gl) {
   const Comparison c = compare(traced, gl);
-  std::printf("%-40s %6lld px: %4lld over 12/255 (%.3f%%, %lld on edges), %4lld over 1/255, %5lld differ, max %3d/255\n",
-              scene.c_str(), c.total, c.over, 100.0 * c.overShare(), c.over_on_edges, c.over_one, c.differ, c.max_error);
+  std::printf("%-40s %6lld px: %4lld over 12/255 (%.3f%%, %lld on edges), %4lld over 1/255, %5lld differ, "
+              "max %3d/255\n",
+              scene.c_str(), c.total, c.over, 100.0 * c.overShare(), c.over_on_edges, c.over_one, c.differ,
+              c.max_error);
   dump(scene, traced, gl);
   EXPECT_LE(c.overShare(), kToleranceShare) << scene << ": " << c.over << " of " << c.total
                                             << " pixels differ by more than 12/255";
@@ -211,8 +213,8 @@ TEST_F(MeshTracerTest, VertexColoursAreInterpolatedAsGlDoes) {
     for (int i = 0; i <= n; ++i) {
       const double x = -4.0 + 8.0 * i / n, y = -4.0 + 8.0 * j / n;
       mesh.positions.push_back({x, y, 0.6 * std::sin(1.3 * x) * std::cos(0.9 * y)});
-      const glm::dvec3 normal = glm::normalize(
-          glm::dvec3(-0.6 * 1.3 * std::cos(1.3 * x) * std::cos(0.9 * y), 0.6 * 0.9 * std::sin(1.3 * x) * std::sin(0.9 * y), 1.0));
+      const glm::dvec3 normal = glm::normalize(glm::dvec3(-0.6 * 1.3 * std::cos(1.3 * x) * std::cos(0.9 * y),
+                                                          0.6 * 0.9 * std::sin(1.3 * x) * std::sin(0.9 * y), 1.0));
       mesh.normals.push_back(glm::vec3(normal));
       const unsigned k = static_cast<unsigned>(i * 7919 + j * 104729);
       mesh.colors.push_back({static_cast<std::uint8_t>(k % 251), static_cast<std::uint8_t>((k / 3) % 241),
@@ -310,7 +312,9 @@ TEST_F(MeshTracerTest, NearAndFarPlanesClipAsGlDoes) {
   camera.far_m = 60.0;
   const Frustum frustum = test::symmetricFrustum(camera, double(w) / h);
   const RgbImage gl = glImage(plant(), camera, frustum, w, h);
-  const RgbImage unclipped = glImage(plant(), plantInterior(100.0), test::symmetricFrustum(plantInterior(100.0), double(w) / h), w, h);
+  const Camera unclipped_camera = plantInterior(100.0);
+  const RgbImage unclipped =
+      glImage(plant(), unclipped_camera, test::symmetricFrustum(unclipped_camera, double(w) / h), w, h);
   // The control: the planes change the picture.
   EXPECT_GT(compare(gl, unclipped).overShare(), 10 * kToleranceShare);
   expectSameImage("plant, near 15 m, far 60 m, fov 100", traceImage(plant(), camera, frustum, w, h), gl);
@@ -387,7 +391,9 @@ TEST_F(MeshTracerTest, BackFacesCulledAndDrawnAsGlDoes) {
   mesh.colors = box.colors;
   Mesh clockwise;
   test::addQuadZ(clockwise, {1.4, 0.2, -6.0}, 0.5, 0.6, {60, 160, 220, 255});
-  for (std::size_t t = 0; t < clockwise.indices.size(); t += 3) std::swap(clockwise.indices[t + 1], clockwise.indices[t + 2]);
+  for (std::size_t t = 0; t < clockwise.indices.size(); t += 3) {
+    std::swap(clockwise.indices[t + 1], clockwise.indices[t + 2]);
+  }
   test::append(mesh, clockwise);
   test::addQuadZ(mesh, {0.0, 0.0, -9.0}, 4.0, 3.0, {150, 150, 120, 255});
 

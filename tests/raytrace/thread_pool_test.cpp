@@ -25,7 +25,9 @@ TEST(ThreadPoolTest, EveryTaskRunsOnceOnAThreadInRange) {
       runs[static_cast<std::size_t>(task)].fetch_add(1);
       if (thread < 0 || thread >= 3) bad_thread.fetch_add(1);
     });
-    for (int t = 0; t < count; ++t) EXPECT_EQ(runs[static_cast<std::size_t>(t)].load(), 1) << "round " << round << " task " << t;
+    for (int t = 0; t < count; ++t) {
+      EXPECT_EQ(runs[static_cast<std::size_t>(t)].load(), 1) << "round " << round << " task " << t;
+    }
     EXPECT_EQ(bad_thread.load(), 0);
   }
   pool.run(0, [](int, int) { ADD_FAILURE() << "no task to run"; });
