@@ -9,6 +9,7 @@ add_library(tessera_builder STATIC
   level_normals.cpp
   vertex_clustering.cpp
   dataset_builder.cpp
+  task_pool.cpp
   fine_cells.cpp
   visibility_coefficients.cpp
 )

@@ -25,7 +25,6 @@
 
 #include <malloc.h>
 #include <sys/mman.h>
-#include <time.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -41,7 +40,6 @@
 #include <functional>
 #include <memory>
 #include <mutex>
-#include <queue>
 #include <thread>
 
 #include <glm/common.hpp>
@@ -53,6 +51,7 @@
 #include "builder/level_normals.h"
 #include "builder/lod_simplifier.h"
 #include "builder/spill_file.h"
+#include "builder/task_pool.h"
 #include "builder/vertex_clustering.h"
 #include "builder/visibility_coefficients.h"
 
@@ -73,29 +72,6 @@ const char* lodMethodName(LodMethod m) {
 }
 
 double seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
-double threadCpuSeconds() {
-  timespec ts{};
-  ::clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
-// Adds the calling thread's CPU time since construction to `into` (an
-// atomic double updated by compare-exchange).
-class CpuTimer {
- public:
-  explicit CpuTimer(std::atomic<double>& into) : into_(into), start_(threadCpuSeconds()) {}
-  ~CpuTimer() {
-    const double d = threadCpuSeconds() - start_;
-    double v = into_.load();
-    while (!into_.compare_exchange_weak(v, v + d)) {
-    }
-  }
-
- private:
-  std::atomic<double>& into_;
-  double start_;
-};
 
 // What a build holds whatever its input and budget: the program and its
 // libraries, the GL context of the coefficients (llvmpipe: about 80 MiB
@@ -344,76 +320,6 @@ std::uint64_t resultBytes(const TreeNode& n) {
   for (const auto& p : n.payloads) b += p.bytes.size();
   return b;
 }
-
-// Tasks by priority (lower key first, then submission order).
-class TaskPool {
- public:
-  using Fn = std::function<void()>;
-  explicit TaskPool(int threads) {
-    for (int i = 0; i < threads; ++i) workers_.emplace_back([this] { loop(); });
-  }
-  ~TaskPool() { join(); }
-  // Runs what is queued, and what those tasks submit, then stops the
-  // workers. The pool stays usable for submit() until it returns.
-  void join() {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      stop_ = true;
-    }
-    cv_.notify_all();
-    for (auto& t : workers_) t.join();
-    workers_.clear();
-  }
-  void submit(std::uint64_t key, Fn fn) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      queue_.push(Task{key, next_++, std::move(fn)});
-    }
-    cv_.notify_one();
-  }
-  // Runs task(0) .. task(n - 1) on the workers at the first priority and
-  // returns when all have. Not from a worker.
-  void runAll(std::size_t n, const std::function<void(std::size_t)>& task) {
-    std::mutex m;
-    std::condition_variable done;
-    std::size_t left = n;
-    for (std::size_t i = 0; i < n; ++i) {
-      submit(0, [&, i] {
-        task(i);
-        std::lock_guard<std::mutex> lock(m);
-        if (--left == 0) done.notify_all();
-      });
-    }
-    std::unique_lock<std::mutex> lock(m);
-    done.wait(lock, [&] { return left == 0; });
-  }
-
- private:
-  struct Task {
-    std::uint64_t key, seq;
-    Fn fn;
-    bool operator<(const Task& o) const { return key != o.key ? key > o.key : seq > o.seq; }
-  };
-  void loop() {
-    for (;;) {
-      Task t;
-      {
-        std::unique_lock<std::mutex> lock(mutex_);
-        cv_.wait(lock, [&] { return stop_ || !queue_.empty(); });
-        if (queue_.empty()) return;
-        t = queue_.top();
-        queue_.pop();
-      }
-      t.fn();
-    }
-  }
-  std::mutex mutex_;
-  std::condition_variable cv_;
-  std::priority_queue<Task> queue_;
-  std::uint64_t next_ = 0;
-  bool stop_ = false;
-  std::vector<std::thread> workers_;
-};
 
 class Builder {
  public:
