@@ -10,6 +10,7 @@ add_library(tessera_builder STATIC
   vertex_clustering.cpp
   dataset_builder.cpp
   task_pool.cpp
+  split_rules.cpp
   fine_cells.cpp
   visibility_coefficients.cpp
 )

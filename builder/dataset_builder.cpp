@@ -51,7 +51,10 @@
 #include "builder/level_normals.h"
 #include "builder/lod_simplifier.h"
 #include "builder/spill_file.h"
+#include "builder/spill_pass.h"
+#include "builder/split_rules.h"
 #include "builder/task_pool.h"
+#include "builder/tree_node.h"
 #include "builder/vertex_clustering.h"
 #include "builder/visibility_coefficients.h"
 
@@ -84,110 +87,10 @@ std::uint64_t memoryReserveBytes(bool visibility, int threads) {
   return kProgramBytes + (visibility ? kGlContextBytes : 0) + static_cast<std::uint64_t>(threads) * kWorkerBytes;
 }
 
-// Deletes a spill file whose records are now elsewhere (errors ignored: the
-// spill directory goes with everything in it at the end). Removed as soon
-// as it is read, not after the pass: its page cache pages go back to the
-// kernel while the pass is still writing, and the writes take them again
-// at once. On this machine a page the kernel has had free for a few
-// seconds is handed back to the hypervisor (free page reporting), and
-// writing into a fresh one costs about 1 ms a MiB more: 3000 MiB written
-// with dd took 3.5 s into new pages, 0.36 s right after deleting a file
-// of that size.
-void removeSpillFile(const std::string& path) {
-  std::error_code ec;
-  fs::remove(path, ec);
-}
-
 std::uint64_t meshBytes(const Mesh& m) {
   return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
          m.colors.size() * sizeof(Rgba8) + m.indices.size() * sizeof(std::uint32_t);
 }
-
-int octantOf(const glm::dvec3& p, const glm::dvec3& mid) {
-  return (p.x >= mid.x ? 1 : 0) | (p.y >= mid.y ? 2 : 0) | (p.z >= mid.z ? 4 : 0);
-}
-
-Box3 octantRegion(const Box3& region, int octant) {
-  const glm::dvec3 mid = region.center();
-  Box3 r;
-  for (int a = 0; a < 3; ++a) {
-    const bool upper = (octant >> a) & 1;
-    r.min[a] = upper ? mid[a] : region.min[a];
-    r.max[a] = upper ? region.max[a] : mid[a];
-  }
-  return r;
-}
-
-// What forEachRecord does with a file it has read to the end.
-enum class AfterRead { kKeep, kRemove };
-
-// Hands every record of the spill files paths[first, last) to
-// fn(record, file index, centroid, box), in order, `batch` records read at
-// a time. False with `error` set when a file cannot be read, when fn
-// returns false (having set `error`), or when *cancel (if given) is true
-// before a batch. kRemove deletes each file once read: a pass that copies
-// records into new files then writes into the page cache pages the old
-// ones just gave back, which this machine's hypervisor maps again only
-// slowly once they have been free a while (see removeSpillFile).
-template <class Fn>
-bool forEachRecord(const std::vector<std::string>& paths, std::size_t first, std::size_t last,
-                   const SpillLayout& layout, std::size_t batch, const std::atomic<bool>* cancel, std::string& error,
-                   AfterRead after, Fn&& fn) {
-  const std::size_t rb = layout.recordBytes();
-  std::vector<std::uint8_t> bytes;
-  for (std::size_t s = first; s < last; ++s) {
-    SpillReader in;
-    if (!in.open(paths[s], rb, error)) return false;
-    for (;;) {
-      if (cancel && cancel->load(std::memory_order_relaxed)) {
-        error = kInterrupted;
-        return false;
-      }
-      const long long got = in.read(bytes, batch, error);
-      if (got < 0) return false;
-      if (got == 0) break;
-      for (long long t = 0; t < got; ++t) {
-        const std::uint8_t* rec = bytes.data() + static_cast<std::size_t>(t) * rb;
-        glm::dvec3 c;
-        Box3 b;
-        recordGeometry(rec, layout, c, b);
-        if (!fn(rec, s, c, b)) return false;
-      }
-    }
-    if (after == AfterRead::kRemove) removeSpillFile(paths[s]);
-  }
-  return true;
-}
-
-// What the split rules need of a cell, on disk or in memory.
-struct CellStats {
-  std::uint64_t count = 0;
-  Box3 loose;      // union of its triangles' boxes: the node box
-  Box3 centroids;  // box of its triangles' centroids: what a split can separate
-  void add(const glm::dvec3& c, const Box3& b) {
-    loose.extend(b);
-    centroids.extend(c);
-    ++count;
-  }
-  void addCentroid(const glm::dvec3& c) {  // the loose box is filled in later
-    centroids.extend(c);
-    ++count;
-  }
-  void add(const CellStats& o) {
-    if (o.count == 0) return;
-    loose.extend(o.loose);
-    centroids.extend(o.centroids);
-    count += o.count;
-  }
-};
-
-// A cell on disk: its triangles are the records of `segments`, in order.
-struct Cell {
-  std::vector<std::string> segments;
-  CellStats stats;
-  Box3 region;  // the octree cell; splits are at its centre
-  int cell_depth = 0;
-};
 
 // Memory of a loaded cell (its records, the split's refs), left
 // uninitialized (each byte is written before it is read). Large ones are
@@ -285,42 +188,6 @@ struct CentroidRefs {
 };
 constexpr std::uint64_t kCentroidRefsBytesPerRecord = 2 * sizeof(CentroidRef);
 
-// One node of the tree being built. The tree shape above and including
-// `shaped` nodes is fixed; results are filled by the tasks and read by the
-// emitter, all under Builder::mutex_.
-struct TreeNode {
-  Box3 box;
-  Box3 region;         // the octree cell after its shrink steps (cells.tsc)
-  int cell_depth = 0;
-  int depth = 0;
-  bool leaf = false;
-  bool depth_capped = false;
-  TreeNode* parent = nullptr;
-  std::vector<std::unique_ptr<TreeNode>> children;  // octant order
-  std::uint64_t key = 0;                            // scheduling priority: lower first
-
-  bool shaped = false;  // children (or leafness) known
-  bool levels_ready = false;
-  bool visibility_ready = false;
-  int children_pending = 0;
-
-  // Results.
-  std::vector<dataset::EncodedPayload> payloads;
-  std::vector<float> errors_m;
-  std::vector<std::uint64_t> level_triangles;
-  LodLevel coarsest;  // for the parent's HLOD, moved out by it
-  VisibilityCoefficients visibility{};
-  NormalCone cone;
-  bool has_cone = false;
-  bool visibility_measured = false;
-};
-
-std::uint64_t resultBytes(const TreeNode& n) {
-  std::uint64_t b = 0;
-  for (const auto& p : n.payloads) b += p.bytes.size();
-  return b;
-}
-
 class Builder {
  public:
   Builder(const BuildOptions& options, BuildSummary& summary, const ProgressFn& progress)
@@ -366,10 +233,6 @@ class Builder {
   bool countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error);
   bool distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& cell_of_fine,
                         std::vector<PlannedCell>& planned, std::string& error);
-  // Shrinks the cell's region to the octant holding every centroid while
-  // that holds; true when the cell must stay a leaf (the depth cap). Each
-  // step appends its octant to `path` (x 8 + octant) when given.
-  bool shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth, std::uint64_t* path = nullptr) const;
   void admitFrontier();  // under mutex_
   void loadAndSplit(Cell cell, TreeNode* node);
   struct LeafRange {
@@ -671,19 +534,6 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   return true;
 }
 
-bool Builder::shrinkRegion(const CellStats& stats, Box3& region, int& cell_depth, std::uint64_t* path) const {
-  // Arithmetic only, no I/O. A cluster no split separates ends at the cap.
-  for (;;) {
-    if (cell_depth >= options_.max_cell_depth) return true;
-    const glm::dvec3 mid = region.center();
-    const int lo = octantOf(stats.centroids.min, mid), hi = octantOf(stats.centroids.max, mid);
-    if (lo != hi) return false;
-    region = octantRegion(region, lo);
-    ++cell_depth;
-    if (path) *path = *path << 3 | static_cast<std::uint64_t>(lo);
-  }
-}
-
 bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error) {
   const glm::dvec3 mid = cell.region.center();
   const std::size_t rb = layout_.recordBytes();
@@ -738,7 +588,7 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
 bool Builder::splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
                           std::string& error) {
   node.box = cell.stats.loose;
-  if (loadable(cell.stats) || shrinkRegion(cell.stats, cell.region, cell.cell_depth)) {
+  if (loadable(cell.stats) || shrinkRegion(cell.stats, options_.max_cell_depth, cell.region, cell.cell_depth)) {
     frontier.emplace_back(std::move(cell), &node);  // loaded whole; its split rules run again in memory
     return true;
   }
@@ -841,7 +691,7 @@ void Builder::planSplit(const std::vector<CellStats>& fine, int levels, const Bo
     std::uint64_t shrunk_path = path;
     if (loadable(p.cell.stats)) {
       p.load = true;
-    } else if (shrinkRegion(p.cell.stats, shrunk, shrunk_depth, &shrunk_path)) {
+    } else if (shrinkRegion(p.cell.stats, options_.max_cell_depth, shrunk, shrunk_depth, &shrunk_path)) {
       p.load = true;  // the depth cap: loaded whole, as splitOnDisk hands it on
       p.cell.region = shrunk;
       p.cell.cell_depth = shrunk_depth;
@@ -1080,7 +930,7 @@ void Builder::splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, co
                             int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
   const CentroidRef* src = (in_a ? refs.a : refs.b) + begin;
   bool leaf = stats.count <= options_.max_triangles_per_leaf;
-  if (!leaf && shrinkRegion(stats, region, cell_depth)) {
+  if (!leaf && shrinkRegion(stats, options_.max_cell_depth, region, cell_depth)) {
     leaf = true;
     node->depth_capped = true;
   }
@@ -1601,13 +1451,6 @@ bool Builder::run(TriangleSource& source, std::string& error) {
 }
 
 // ---- add: growing an existing dataset (000 ch. 3.1) ----
-
-bool containsPoints(const Box3& region, const Box3& points) {
-  for (int a = 0; a < 3; ++a) {
-    if (points.min[a] < region.min[a] || points.max[a] > region.max[a]) return false;
-  }
-  return true;
-}
 
 // Level `level` of old node `index` as a world-space mesh, clamped into the
 // node box (float offsets from the origin may overshoot it by rounding).
