@@ -11,6 +11,7 @@ add_library(tessera_builder STATIC
   dataset_builder.cpp
   task_pool.cpp
   split_rules.cpp
+  build_plan.cpp
   fine_cells.cpp
   visibility_coefficients.cpp
 )

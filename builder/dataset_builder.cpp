@@ -23,7 +23,6 @@
 // memory cost a pass over their refs per octree level.
 #include "builder/dataset_builder.h"
 
-#include <malloc.h>
 #include <sys/mman.h>
 #include <unistd.h>
 
@@ -47,6 +46,7 @@
 #include "dataset/dataset_reader.h"
 #include "dataset/dataset_writer.h"
 #include "dataset/octree_cells.h"
+#include "builder/build_plan.h"
 #include "builder/fine_cells.h"
 #include "builder/level_normals.h"
 #include "builder/lod_simplifier.h"
@@ -75,17 +75,6 @@ const char* lodMethodName(LodMethod m) {
 }
 
 double seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
-
-// What a build holds whatever its input and budget: the program and its
-// libraries, the GL context of the coefficients (llvmpipe: about 80 MiB
-// resident), and per worker the largest leaf or HLOD gathering in flight
-// (meshopt's simplifier included). Measured with the plant at 32768
-// triangles per leaf; the rest of the budget is scaled.
-constexpr std::uint64_t kProgramBytes = 24ull << 20, kGlContextBytes = 88ull << 20, kWorkerBytes = 72ull << 20;
-constexpr std::uint64_t kMinScaledBytes = 48ull << 20;
-std::uint64_t memoryReserveBytes(bool visibility, int threads) {
-  return kProgramBytes + (visibility ? kGlContextBytes : 0) + static_cast<std::uint64_t>(threads) * kWorkerBytes;
-}
 
 std::uint64_t meshBytes(const Mesh& m) {
   return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
@@ -215,12 +204,12 @@ class Builder {
   bool splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
   // Small enough to be loaded whole and split in memory.
   bool loadable(const CellStats& stats) const {
-    return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= load_limit_bytes_;
+    return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= plan_.load_limit_bytes;
   }
   // The tasks of a pass over a cell's spill files: one per worker, each
   // taking a run of consecutive segments.
   std::size_t segmentGroups(const Cell& cell) const {
-    return std::min<std::size_t>(static_cast<std::size_t>(threads_), cell.segments.size());
+    return std::min<std::size_t>(static_cast<std::size_t>(plan_.threads), cell.segments.size());
   }
   // splitOnDisk's split of a cell too large to load (its region shrunk):
   // several octree levels in one pass over its records (distributeOnDisk).
@@ -327,17 +316,12 @@ class Builder {
   BuildSummary& summary_;
   const ProgressFn& progress_;
   SpillLayout layout_;
-  std::size_t batch_triangles_ = 0;
-  std::size_t spill_buffer_bytes_ = 0;
-  std::uint64_t segment_records_ = 0;
-  std::uint64_t load_limit_bytes_ = 0;    // a cell larger than this is split on disk
-  std::uint64_t loaded_budget_bytes_ = 0;  // loaded cells together (each charged loadCost)
+  BuildPlan plan_;
   TempDirectory spill_;
   std::atomic<std::uint64_t> next_spill_{0};
   dataset::DatasetWriter writer_;
   dataset::PayloadOptions payload_options_;
   LodChainOptions chain_;
-  int threads_ = 1;
   std::unique_ptr<TaskPool> pool_;
 
   std::mutex mutex_;
@@ -404,7 +388,7 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   // the read's bottleneck, not the sources: the 50M plant's read took 6.4 s
   // with one writer thread busy all along (60-70% of it in the kernel,
   // copying into new page cache pages) and the reading thread a fifth busy.
-  const int writers = std::clamp(threads_, 1, 2);
+  const int writers = std::clamp(plan_.threads, 1, 2);
   constexpr std::size_t kInFlight = 3;  // batches queued or being written
   struct Queued {
     TriangleBatch batch;
@@ -417,7 +401,7 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   std::vector<TriangleBatch> spare;
   bool done = false, write_failed = false;
   std::string write_error;
-  SpillSegments segments(layout_.recordBytes(), segment_records_, [this] { return newSpillPath(); });
+  SpillSegments segments(layout_.recordBytes(), plan_.segment_records, [this] { return newSpillPath(); });
   std::vector<CellStats> stats(static_cast<std::size_t>(writers));
   std::vector<std::uint64_t> bytes_written(static_cast<std::size_t>(writers), 0);
   std::vector<std::thread> threads;
@@ -486,7 +470,7 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
         error = kInterrupted;
         return false;
       }
-      if (!source.next(batch, batch_triangles_)) break;
+      if (!source.next(batch, plan_.batch_triangles)) break;
       const std::size_t n = batch.triangleCount();
       if (batch.corners.size() != 3 * n || (layout_.normals && batch.normals.size() != 3 * n) ||
           (layout_.colors && batch.colors.size() != 3 * n)) {
@@ -548,14 +532,14 @@ bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, s
   pool_->runAll(n, [&](std::size_t s) {
     Part& part = parts[s];
     std::array<std::unique_ptr<SpillWriter>, 8> outs;
-    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, batch_triangles_, options_.cancel, part.error,
+    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, plan_.batch_triangles, options_.cancel, part.error,
                                   AfterRead::kRemove,
                                   [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                     const int o = octantOf(c, mid);
                                     if (!outs[o]) {
                                       outs[o] = std::make_unique<SpillWriter>();
                                       part.paths[o] = newSpillPath();
-                                      if (!outs[o]->open(part.paths[o], spill_buffer_bytes_, part.error)) return false;
+                                      if (!outs[o]->open(part.paths[o], plan_.spill_buffer_bytes, part.error)) return false;
                                     }
                                     part.stats[o].add(c, b);
                                     part.bytes += rb;
@@ -617,15 +601,15 @@ bool Builder::splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pai
   // fit in a quarter of the loaded cells' share (nothing is loaded yet).
   const std::size_t groups = segmentGroups(cell);
   int levels = 5;
-  while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > loaded_budget_bytes_ / 4) {
+  while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > plan_.loaded_budget_bytes / 4) {
     --levels;
   }
   std::vector<CellStats> fine;
   if (!countFineCells(cell, levels, fine, error)) return false;
   // The writers of a pass: at most what the level-by-level split used
-  // (8 per group at spill_buffer_bytes_), none under 16 KiB, and few enough
+  // (8 per group at plan_.spill_buffer_bytes), none under 16 KiB, and few enough
   // file descriptors.
-  const std::size_t max_cells = std::min<std::size_t>(8 * spill_buffer_bytes_ / (16u << 10), 512 / groups);
+  const std::size_t max_cells = std::min<std::size_t>(8 * plan_.spill_buffer_bytes / (16u << 10), 512 / groups);
   std::vector<PlannedCell> planned;
   for (;;) {
     planned.clear();
@@ -711,7 +695,7 @@ bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats
   pool_->runAll(groups, [&](std::size_t g) {
     std::vector<CellStats>& mine = counts[g];
     mine.resize(std::size_t{1} << (3 * levels));
-    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel,
+    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, plan_.batch_triangles, options_.cancel,
                   errors[g], AfterRead::kKeep,
                   [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t,
                                                                  const glm::dvec3& c, const Box3& b) {
@@ -740,8 +724,8 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
   const std::size_t rb = layout_.recordBytes();
   const std::size_t n = cell.segments.size();
   const std::size_t groups = segmentGroups(cell);
-  const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * spill_buffer_bytes_ / planned.size(), 16u << 10,
-                                                           spill_buffer_bytes_);
+  const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * plan_.spill_buffer_bytes / planned.size(), 16u << 10,
+                                                           plan_.spill_buffer_bytes);
   struct Part {
     std::vector<std::string> paths;
     std::vector<std::uint64_t> counts;
@@ -755,7 +739,7 @@ bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<s
     part.counts.resize(planned.size());
     std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
     const bool ok = forEachRecord(
-        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, batch_triangles_, options_.cancel, part.error,
+        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, plan_.batch_triangles, options_.cancel, part.error,
         AfterRead::kRemove,
         [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c,
                                                        const Box3&) {
@@ -818,7 +802,7 @@ void Builder::admitFrontier() {
   // the budget, a depth-capped cluster, still gets built).
   while (!pending_frontier_.empty() && !failed_) {
     const std::uint64_t cost = loadCost(pending_frontier_.front().first.stats.count);
-    if ((loaded_bytes_ > 0 || results_bytes_ > 0) && loaded_bytes_ + results_bytes_ + cost > loaded_budget_bytes_) break;
+    if ((loaded_bytes_ > 0 || results_bytes_ > 0) && loaded_bytes_ + results_bytes_ + cost > plan_.loaded_budget_bytes) break;
     loaded_bytes_ += cost;
     auto item = std::make_shared<std::pair<Cell, TreeNode*>>(std::move(pending_frontier_.front()));
     pending_frontier_.pop_front();
@@ -1267,87 +1251,11 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
     error = "no output directory given";
     return false;
   }
-  if (options_.max_triangles_per_leaf < 1 || options_.max_triangles_per_leaf > dataset::kMaxLevelTriangles) {
-    error = "max_triangles_per_leaf must be in 1 .. " + std::to_string(dataset::kMaxLevelTriangles) + ", not " +
-            std::to_string(options_.max_triangles_per_leaf);
-    return false;
-  }
-  if (options_.max_cell_depth < 0 || options_.max_cell_depth > dataset::kMaxCellDepth) {
-    error = "max_cell_depth must be in 0 .. " + std::to_string(dataset::kMaxCellDepth) + ", not " +
-            std::to_string(options_.max_cell_depth);
-    return false;
-  }
-  if (options_.threads < 0 || options_.threads > 256) {
-    error = "threads must be in 0 .. 256 (0: one per hardware thread), not " + std::to_string(options_.threads);
-    return false;
-  }
-  threads_ = options_.threads != 0 ? options_.threads
-                                   : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  summary_.threads = threads_;
-  // One worker per hardware thread unless that does not fit the budget:
-  // then as many as fit, said in the summary. Threads asked for are kept.
-  const int wanted_threads = threads_;
-  while (options_.threads == 0 && threads_ > 1 &&
-         options_.memory_bytes < memoryReserveBytes(options_.visibility, threads_) + kMinScaledBytes) {
-    --threads_;
-  }
-  if (threads_ != wanted_threads) {
-    summary_.threads = threads_;
-    summary_.memory_note =
-        std::to_string(options_.memory_bytes >> 20) + " MiB for the build fits " + std::to_string(threads_) +
-        " worker thread" + (threads_ == 1 ? "" : "s") + ", not one per hardware thread (" +
-        std::to_string(wanted_threads) + "): " + std::to_string(threads_) + " used; " +
-        std::to_string((memoryReserveBytes(options_.visibility, wanted_threads) + kMinScaledBytes) >> 20) +
-        " MiB would give " + std::to_string(wanted_threads);
-  }
-  const std::uint64_t reserve = memoryReserveBytes(options_.visibility, threads_);
-  if (options_.memory_bytes < reserve + kMinScaledBytes) {
-    error = "memory budget " + std::to_string(options_.memory_bytes >> 20) + " MiB is under the floor of " +
-            std::to_string((reserve + kMinScaledBytes) >> 20) + " MiB for " + std::to_string(threads_) +
-            (threads_ == 1 ? " worker thread" : " worker threads") + (options_.visibility ? " with visibility coefficients" : "") +
-            " (the GL context, the program and each worker's leaf take that much whatever the input); give more, or "
-            "fewer threads" + (options_.visibility ? ", or no visibility coefficients" : "");
-    return false;
-  }
-  const std::uint64_t rb = layout_.recordBytes();
-  const std::uint64_t m = options_.memory_bytes - reserve;
-  // Of what the reserve leaves: a read batch (source batch in doubles +
-  // records) is about a sixteenth, three in flight; spill writers' buffers a
-  // sixty-fourth for 8 of them; loaded cells and waiting results 45% (a
-  // cell's records at most a tenth, charged with its split's refs and
-  // second buffer: loadCost).
-  batch_triangles_ = options_.batch_triangles != 0
-                         ? static_cast<std::size_t>(options_.batch_triangles)
-                         : static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 16 / (120 + rb), 1024, 1u << 17));
-  spill_buffer_bytes_ = static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 64 / 8, 64u << 10, 1u << 20));
-  segment_records_ = options_.segment_triangles != 0
-                         ? options_.segment_triangles
-                         : std::max<std::uint64_t>({batch_triangles_, options_.max_triangles_per_leaf, 1u << 16});
-  load_limit_bytes_ = std::max<std::uint64_t>(m / 10, options_.max_triangles_per_leaf * rb);
-  loaded_budget_bytes_ = m * 45 / 100;
-  // meshopt's scratch kept per worker between its calls (useMeshoptScratchCache):
-  // an eighth of what the reserve leaves, of the third that the shares above
-  // leave unassigned, at most 64 MiB a worker (an HLOD gathering of 250k
-  // vertices needs about that much).
-  useMeshoptScratchCache(static_cast<std::size_t>(std::min<std::uint64_t>(m / 8 / threads_, 64ull << 20)));
-#ifdef __GLIBC__
-  // glibc's heaps, set before the build starts any thread. A block over the
-  // mmap threshold is mapped when allocated and unmapped when freed, so the
-  // next cell or leaf faults its pages in again (a 10M plant at --memory 1G
-  // took 655k page faults and 10 s of system time); below it, freed blocks
-  // are reused. Every thread allocates from two shared arenas rather than
-  // glibc's own per-thread ones, where blocks freed by one worker were not
-  // reused by the next and piled up (peak RSS 20-40% over the budget before
-  // the threshold was held at 1 MiB). Both thresholds scale with what the
-  // reserve leaves: mmap at a sixteenth (1 to 64 MiB), free memory at a
-  // heap's top handed back above a quarter (1 to 256 MiB). Measured on that
-  // build with 64 and 256 MiB (the values at the default 2G): 134k faults,
-  // 4.4 s of system time, CPU 48.5 s against 59.6 s, peak RSS 537 against
-  // 548 MiB; a 5M plant at --memory 232M with one thread peaks at 218 MiB.
-  ::mallopt(M_ARENA_MAX, 2);
-  ::mallopt(M_MMAP_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 16, 1ull << 20, 64ull << 20)));
-  ::mallopt(M_TRIM_THRESHOLD, static_cast<int>(std::clamp<std::uint64_t>(m / 4, 1ull << 20, 256ull << 20)));
-#endif
+  const bool planned = planBuild(options_, layout_.recordBytes(), plan_, error);
+  summary_.threads = plan_.threads;
+  summary_.memory_note = plan_.memory_note;
+  if (!planned) return false;
+  applyPlan(plan_);
 
   dataset::WriterOptions wo;
   wo.has_normals = layout_.normals;
@@ -1382,7 +1290,7 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
 }
 
 void Builder::startWorkers() {
-  pool_ = std::make_unique<TaskPool>(threads_);
+  pool_ = std::make_unique<TaskPool>(plan_.threads);
   if (options_.visibility) visibility_thread_ = std::thread([this] { visibilityLoop(); });
 }
 
@@ -1503,7 +1411,7 @@ bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell,
 // Appends the records of `from`'s spill files to `out` (and removes them).
 bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
   const std::size_t rb = layout_.recordBytes();
-  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, batch_triangles_, options_.cancel,
+  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, plan_.batch_triangles, options_.cancel,
                                 error, AfterRead::kRemove,
                                 [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
                                   cell.stats.add(c, b);
@@ -1578,7 +1486,7 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLe
       merged.region = fresh.region;
       merged.cell_depth = fresh.cell_depth;
       SpillWriter out;
-      if (!out.open(merged.segments.back(), spill_buffer_bytes_, error) ||
+      if (!out.open(merged.segments.back(), plan_.spill_buffer_bytes, error) ||
           !appendOldLeaves(index, out, merged, error) || !appendSpill(fresh, out, merged, error) || !out.close(error)) {
         return false;
       }
