@@ -12,6 +12,7 @@ add_library(tessera_builder STATIC
   task_pool.cpp
   split_rules.cpp
   build_plan.cpp
+  output_dir.cpp
   fine_cells.cpp
   visibility_coefficients.cpp
 )

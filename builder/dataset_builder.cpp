@@ -50,6 +50,7 @@
 #include "builder/fine_cells.h"
 #include "builder/level_normals.h"
 #include "builder/lod_simplifier.h"
+#include "builder/output_dir.h"
 #include "builder/spill_file.h"
 #include "builder/spill_pass.h"
 #include "builder/split_rules.h"
@@ -64,15 +65,6 @@ namespace {
 namespace fs = std::filesystem;
 using dataset::NodeId;
 using Clock = std::chrono::steady_clock;
-
-const char* lodMethodName(LodMethod m) {
-  switch (m) {
-    case LodMethod::kMeshopt: return "meshopt";
-    case LodMethod::kCluster: return "cluster";
-    case LodMethod::kNone: return "none";
-  }
-  return "none";
-}
 
 double seconds(Clock::time_point since) { return std::chrono::duration<double>(Clock::now() - since).count(); }
 
@@ -244,7 +236,6 @@ class Builder {
   std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
   // Levels from `first` on get normals of their own (BuildOptions::level_normals_crease_deg).
   void refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const;
-  std::string normalsOrigin() const;  // dataset.json's build_options "normals"
   // The level of a node that its parent's HLOD gathers, given the triangle
   // counts of its levels: the coarsest that keeps a sixteenth of a leaf, so
   // eight children give the parent half a leaf's worth or more. Not the
@@ -270,7 +261,6 @@ class Builder {
   void startWorkers();
   void stopVisibility();
   bool publish(const std::string& dir, std::string& error);
-  static dataset::OctreeCell cellOf(const Box3& region, int cell_depth);
 
   // add: one node of the dataset being grown, an old node or one of the
   // roots added above the old root (grown = 1 is the old root's new parent).
@@ -1067,15 +1057,6 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
   return levels;
 }
 
-std::string Builder::normalsOrigin() const {
-  if (!layout_.normals) return "none";
-  if (options_.level_normals_crease_deg < 0.0) return "the input's";
-  char buf[96];
-  std::snprintf(buf, sizeof buf, "computed (crease angle %g deg), on every level from its own triangles",
-                options_.level_normals_crease_deg);
-  return buf;
-}
-
 void Builder::refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const {
   if (options_.level_normals_crease_deg < 0.0 || !layout_.normals) return;
   const CreaseNormalRule rule(options_.level_normals_crease_deg);
@@ -1245,8 +1226,7 @@ bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node
 }
 
 bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error) {
-  std::string out = dir;
-  while (out.size() > 1 && out.back() == '/') out.pop_back();
+  const std::string out = trimmedDir(dir);
   if (out.empty()) {
     error = "no output directory given";
     return false;
@@ -1257,31 +1237,8 @@ bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error
   if (!planned) return false;
   applyPlan(plan_);
 
-  dataset::WriterOptions wo;
-  wo.has_normals = layout_.normals;
-  wo.has_colors = layout_.colors;
-  wo.overwrite = overwrite;
-  wo.compress = options_.compress;
-  wo.build_options = {{"max_triangles_per_leaf", options_.max_triangles_per_leaf},
-                      {"max_cell_depth", options_.max_cell_depth},
-                      {"lod", lodMethodName(options_.lod)},
-                      {"normals", normalsOrigin()},
-                      {"partition", "octree, triangles by centroid, loose boxes"},
-                      {"visibility", options_.visibility ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
-                                                         : "not computed (255)"},
-                      {"normal_cones", options_.visibility ? "leaves: area-weighted, -1 over 90 degrees; inner: -1"
-                                                           : "not computed (cos -1)"}};
-  wo.normal_bits = options_.normal_bits;
-  if (!writer_.open(out, wo, error)) return false;
-  dataset::CellBuildParameters cp;
-  cp.max_triangles_per_leaf = static_cast<std::uint32_t>(options_.max_triangles_per_leaf);
-  cp.max_cell_depth = static_cast<std::uint8_t>(options_.max_cell_depth);
-  cp.lod_meshopt = options_.lod == LodMethod::kMeshopt;
-  cp.lod_cluster = options_.lod == LodMethod::kCluster;
-  cp.visibility = options_.visibility;
-  cp.compress = options_.compress;
-  cp.normal_bits = static_cast<std::uint8_t>(options_.normal_bits);
-  writer_.setCellParameters(cp);
+  if (!writer_.open(out, writerOptions(options_, layout_, overwrite), error)) return false;
+  writer_.setCellParameters(cellParameters(options_));
   payload_options_ = writer_.payloadOptions();
   const std::string spill_path =
       options_.spill_dir.empty() ? out + ".spill-" + std::to_string(::getpid()) : options_.spill_dir;
@@ -1317,18 +1274,8 @@ bool Builder::publish(const std::string& dir, std::string& error) {
     writer_.setBuildOption("visibility", "not computed (255): " + visibility_.unavailableReason());
   }
   if (!writer_.finish(error)) return false;
-  for (const auto& entry : fs::recursive_directory_iterator(dir)) {
-    if (entry.is_regular_file()) summary_.dataset_bytes += entry.file_size();
-  }
+  summary_.dataset_bytes += directoryBytes(dir);
   return true;
-}
-
-dataset::OctreeCell Builder::cellOf(const Box3& region, int cell_depth) {
-  dataset::OctreeCell c;
-  c.min = region.min;
-  c.size_m = region.max.x - region.min.x;
-  c.cell_depth = static_cast<std::uint8_t>(std::clamp(cell_depth, 0, 255));
-  return c;
 }
 
 bool Builder::run(TriangleSource& source, std::string& error) {
@@ -1353,9 +1300,7 @@ bool Builder::run(TriangleSource& source, std::string& error) {
   VisibilityCoefficients root_visibility;
   if (!buildCellSubtree(std::move(root), dataset::kNoNode, 0, root_id, coarsest, root_visibility, error)) return false;
   stopVisibility();
-  std::string out = options_.output_dir;
-  while (out.size() > 1 && out.back() == '/') out.pop_back();
-  return publish(out, error);
+  return publish(trimmedDir(options_.output_dir), error);
 }
 
 // ---- add: growing an existing dataset (000 ch. 3.1) ----
@@ -1671,16 +1616,8 @@ bool appendToDataset(const std::string& dir, TriangleSource& source, const Build
       return false;
     }
     probe.close();
-    BuildOptions o = options;
+    BuildOptions o = withCellParameters(options, cells.parameters);
     o.output_dir = dir;
-    o.max_triangles_per_leaf = cells.parameters.max_triangles_per_leaf;
-    o.max_cell_depth = cells.parameters.max_cell_depth;
-    o.lod = cells.parameters.lod_cluster   ? LodMethod::kCluster
-            : cells.parameters.lod_meshopt ? LodMethod::kMeshopt
-                                           : LodMethod::kNone;
-    o.visibility = cells.parameters.visibility;
-    o.compress = cells.parameters.compress;
-    o.normal_bits = cells.parameters.normal_bits;
     Builder b(o, summary, progress);
     ok = b.runAppend(dir, source, error);
   }
