@@ -13,6 +13,7 @@ add_library(tessera_builder STATIC
   split_rules.cpp
   build_plan.cpp
   output_dir.cpp
+  disk_split.cpp
   fine_cells.cpp
   visibility_coefficients.cpp
 )

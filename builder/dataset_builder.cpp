@@ -47,6 +47,7 @@
 #include "dataset/dataset_writer.h"
 #include "dataset/octree_cells.h"
 #include "builder/build_plan.h"
+#include "builder/disk_split.h"
 #include "builder/fine_cells.h"
 #include "builder/level_normals.h"
 #include "builder/lod_simplifier.h"
@@ -189,31 +190,9 @@ class Builder {
 
  private:
   bool readSource(TriangleSource& source, Cell& root, std::string& error);
-  // Out-of-core part: splits `cell` on disk while it is too large to load;
-  // appends the cells to load, in depth-first order, to `frontier`.
-  bool splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
-                   std::string& error);
-  bool splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
-  // Small enough to be loaded whole and split in memory.
-  bool loadable(const CellStats& stats) const {
-    return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= plan_.load_limit_bytes;
+  DiskSplitter diskSplitter() {
+    return DiskSplitter(options_, layout_, plan_, *pool_, [this] { return newSpillPath(); }, summary_.spill_bytes_written);
   }
-  // The tasks of a pass over a cell's spill files: one per worker, each
-  // taking a run of consecutive segments.
-  std::size_t segmentGroups(const Cell& cell) const {
-    return std::min<std::size_t>(static_cast<std::size_t>(plan_.threads), cell.segments.size());
-  }
-  // splitOnDisk's split of a cell too large to load (its region shrunk):
-  // several octree levels in one pass over its records (distributeOnDisk).
-  bool splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
-                         std::string& error);
-  struct PlannedCell;
-  static constexpr std::uint32_t kNoPlannedCell = 0xffffffffu;
-  void planSplit(const std::vector<CellStats>& fine, int levels, const Box3& region, int cell_depth, int rel,
-                 std::uint64_t prefix, TreeNode* node, std::vector<PlannedCell>& planned) const;
-  bool countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error);
-  bool distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& cell_of_fine,
-                        std::vector<PlannedCell>& planned, std::string& error);
   void admitFrontier();  // under mutex_
   void loadAndSplit(Cell cell, TreeNode* node);
   struct LeafRange {
@@ -506,274 +485,6 @@ bool Builder::readSource(TriangleSource& source, Cell& root, std::string& error)
   root.region.min = c - glm::dvec3(half);
   root.region.max = c + glm::dvec3(half);
   return true;
-}
-
-bool Builder::splitCellOnDisk(const Cell& cell, std::array<Cell, 8>& children, std::string& error) {
-  const glm::dvec3 mid = cell.region.center();
-  const std::size_t rb = layout_.recordBytes();
-  struct Part {
-    std::array<std::string, 8> paths;
-    std::array<CellStats, 8> stats;
-    std::uint64_t bytes = 0;
-    std::string error;
-  };
-  const std::size_t n = cell.segments.size();
-  std::vector<Part> parts(n);
-  pool_->runAll(n, [&](std::size_t s) {
-    Part& part = parts[s];
-    std::array<std::unique_ptr<SpillWriter>, 8> outs;
-    const bool ok = forEachRecord(cell.segments, s, s + 1, layout_, plan_.batch_triangles, options_.cancel, part.error,
-                                  AfterRead::kRemove,
-                                  [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
-                                    const int o = octantOf(c, mid);
-                                    if (!outs[o]) {
-                                      outs[o] = std::make_unique<SpillWriter>();
-                                      part.paths[o] = newSpillPath();
-                                      if (!outs[o]->open(part.paths[o], plan_.spill_buffer_bytes, part.error)) return false;
-                                    }
-                                    part.stats[o].add(c, b);
-                                    part.bytes += rb;
-                                    return outs[o]->append(rec, rb, part.error);
-                                  });
-    if (!ok) return;
-    for (auto& o : outs) {
-      if (o && !o->close(part.error)) return;
-    }
-  });
-  for (std::size_t s = 0; s < n; ++s) {
-    if (!parts[s].error.empty()) {
-      error = parts[s].error;
-      return false;
-    }
-    summary_.spill_bytes_written += parts[s].bytes;
-    for (int o = 0; o < 8; ++o) {
-      if (parts[s].paths[o].empty()) continue;
-      children[o].segments.push_back(parts[s].paths[o]);
-      children[o].stats.add(parts[s].stats[o]);
-    }
-  }
-  for (int o = 0; o < 8; ++o) {
-    children[o].region = octantRegion(cell.region, o);
-    children[o].cell_depth = cell.cell_depth + 1;
-  }
-  return true;  // the cell's files were removed as they were read
-}
-
-bool Builder::splitOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
-                          std::string& error) {
-  node.box = cell.stats.loose;
-  if (loadable(cell.stats) || shrinkRegion(cell.stats, options_.max_cell_depth, cell.region, cell.cell_depth)) {
-    frontier.emplace_back(std::move(cell), &node);  // loaded whole; its split rules run again in memory
-    return true;
-  }
-  return splitLevelsOnDisk(cell, node, frontier, error);
-}
-
-// A cell of a split's plan: loaded next, or split on disk again when the
-// plan's levels do not reach far enough to separate it.
-struct Builder::PlannedCell {
-  Cell cell;
-  TreeNode* node = nullptr;
-  bool load = false;
-  std::uint32_t first_fine = 0, fine_count = 0;  // its cells of the count
-};
-
-// Splitting level by level wrote every record once per level (the 50M
-// plant at --memory 1G: 13 GB of spill files for 3 GB of records). Here one
-// pass counts the records per cell `levels` octree levels down (a few MiB
-// of stats), the split rules run on those counts as they would on the
-// records (the same cells, stats, shrink steps and depth cap: the same
-// tree), and a second pass writes each record once, to the cell it ends
-// in. Deeper than the counted levels, a cell is split on disk again.
-bool Builder::splitLevelsOnDisk(Cell& cell, TreeNode& node, std::vector<std::pair<Cell, TreeNode*>>& frontier,
-                                std::string& error) {
-  // Levels: at most 5 (32768 cells), while a count per group and their sum
-  // fit in a quarter of the loaded cells' share (nothing is loaded yet).
-  const std::size_t groups = segmentGroups(cell);
-  int levels = 5;
-  while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > plan_.loaded_budget_bytes / 4) {
-    --levels;
-  }
-  std::vector<CellStats> fine;
-  if (!countFineCells(cell, levels, fine, error)) return false;
-  // The writers of a pass: at most what the level-by-level split used
-  // (8 per group at plan_.spill_buffer_bytes), none under 16 KiB, and few enough
-  // file descriptors.
-  const std::size_t max_cells = std::min<std::size_t>(8 * plan_.spill_buffer_bytes / (16u << 10), 512 / groups);
-  std::vector<PlannedCell> planned;
-  for (;;) {
-    planned.clear();
-    planSplit(fine, levels, cell.region, cell.cell_depth, 0, 0, nullptr, planned);
-    if (planned.size() <= max_cells || levels == 1) break;
-    std::vector<CellStats> coarser(fine.size() / 8);  // one level less
-    for (std::size_t i = 0; i < fine.size(); ++i) coarser[i / 8].add(fine[i]);
-    fine.swap(coarser);
-    --levels;
-  }
-  planned.clear();
-  planSplit(fine, levels, cell.region, cell.cell_depth, 0, 0, &node, planned);
-  std::vector<std::uint32_t> planned_of_fine(fine.size(), kNoPlannedCell);
-  for (std::size_t p = 0; p < planned.size(); ++p) {
-    for (std::uint32_t i = 0; i < planned[p].fine_count; ++i) {
-      planned_of_fine[planned[p].first_fine + i] = static_cast<std::uint32_t>(p);
-    }
-  }
-  if (!distributeOnDisk(cell, levels, planned_of_fine, planned, error)) return false;
-  for (PlannedCell& p : planned) {
-    if (p.load) {
-      frontier.emplace_back(std::move(p.cell), p.node);
-    } else if (!splitOnDisk(p.cell, *p.node, frontier, error)) {
-      return false;
-    }
-  }
-  return true;
-}
-
-// The split rules of splitOnDisk on the counts: `region` (at `cell_depth`,
-// `rel` levels below the counted cell, its cells from `prefix` on) is split
-// into octants; each is planned to be loaded, split further here, or split
-// on disk again. Appends the planned cells in depth-first order; makes the
-// tree under `node` unless it is null (then it only counts).
-void Builder::planSplit(const std::vector<CellStats>& fine, int levels, const Box3& region, int cell_depth, int rel,
-                        std::uint64_t prefix, TreeNode* node, std::vector<PlannedCell>& planned) const {
-  if (node) {
-    node->region = region;
-    node->cell_depth = cell_depth;
-    node->shaped = true;
-  }
-  for (int o = 0; o < 8; ++o) {
-    const std::uint64_t path = prefix << 3 | static_cast<std::uint64_t>(o);
-    const int shift = 3 * (levels - rel - 1);
-    PlannedCell p;
-    p.first_fine = static_cast<std::uint32_t>(path << shift);
-    p.fine_count = std::uint32_t{1} << shift;
-    for (std::uint32_t i = 0; i < p.fine_count; ++i) p.cell.stats.add(fine[p.first_fine + i]);
-    if (p.cell.stats.count == 0) continue;
-    p.cell.region = octantRegion(region, o);
-    p.cell.cell_depth = cell_depth + 1;
-    if (node) {
-      auto c = std::make_unique<TreeNode>();
-      c->parent = node;
-      c->depth = node->depth + 1;
-      c->box = p.cell.stats.loose;
-      p.node = c.get();
-      node->children.push_back(std::move(c));
-      ++node->children_pending;
-    }
-    Box3 shrunk = p.cell.region;
-    int shrunk_depth = p.cell.cell_depth;
-    std::uint64_t shrunk_path = path;
-    if (loadable(p.cell.stats)) {
-      p.load = true;
-    } else if (shrinkRegion(p.cell.stats, options_.max_cell_depth, shrunk, shrunk_depth, &shrunk_path)) {
-      p.load = true;  // the depth cap: loaded whole, as splitOnDisk hands it on
-      p.cell.region = shrunk;
-      p.cell.cell_depth = shrunk_depth;
-    } else if (const int shrunk_rel = rel + 1 + (shrunk_depth - p.cell.cell_depth); shrunk_rel < levels) {
-      planSplit(fine, levels, shrunk, shrunk_depth, shrunk_rel, shrunk_path, p.node, planned);
-      continue;  // its octants are planned instead
-    }
-    planned.push_back(std::move(p));  // split on disk again when !load: splitOnDisk redoes its rules
-  }
-}
-
-bool Builder::countFineCells(const Cell& cell, int levels, std::vector<CellStats>& fine, std::string& error) {
-  const std::size_t n = cell.segments.size();
-  const std::size_t groups = segmentGroups(cell);
-  std::vector<std::vector<CellStats>> counts(groups);
-  std::vector<std::string> errors(groups);
-  pool_->runAll(groups, [&](std::size_t g) {
-    std::vector<CellStats>& mine = counts[g];
-    mine.resize(std::size_t{1} << (3 * levels));
-    forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, plan_.batch_triangles, options_.cancel,
-                  errors[g], AfterRead::kKeep,
-                  [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t,
-                                                                 const glm::dvec3& c, const Box3& b) {
-                    mine[grid.cellOf(c)].add(c, b);
-                    return true;
-                  });
-  });
-  for (std::size_t g = 0; g < groups; ++g) {
-    if (!errors[g].empty()) {
-      error = errors[g];
-      return false;
-    }
-  }
-  fine = std::move(counts[0]);
-  for (std::size_t g = 1; g < groups; ++g) {
-    for (std::size_t i = 0; i < fine.size(); ++i) fine[i].add(counts[g][i]);
-  }
-  return true;
-}
-
-bool Builder::distributeOnDisk(const Cell& cell, int levels, const std::vector<std::uint32_t>& planned_of_fine,
-                               std::vector<PlannedCell>& planned, std::string& error) {
-  // Groups of consecutive segments, each writing a file per planned cell:
-  // a cell's files in group order hold its records in the input's order,
-  // whatever the number of groups (threads).
-  const std::size_t rb = layout_.recordBytes();
-  const std::size_t n = cell.segments.size();
-  const std::size_t groups = segmentGroups(cell);
-  const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * plan_.spill_buffer_bytes / planned.size(), 16u << 10,
-                                                           plan_.spill_buffer_bytes);
-  struct Part {
-    std::vector<std::string> paths;
-    std::vector<std::uint64_t> counts;
-    std::uint64_t bytes = 0;
-    std::string error;
-  };
-  std::vector<Part> parts(groups);
-  pool_->runAll(groups, [&](std::size_t g) {
-    Part& part = parts[g];
-    part.paths.resize(planned.size());
-    part.counts.resize(planned.size());
-    std::vector<std::unique_ptr<SpillWriter>> outs(planned.size());
-    const bool ok = forEachRecord(
-        cell.segments, g * n / groups, (g + 1) * n / groups, layout_, plan_.batch_triangles, options_.cancel, part.error,
-        AfterRead::kRemove,
-        [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c,
-                                                       const Box3&) {
-          const std::uint32_t p = planned_of_fine[grid.cellOf(c)];
-          if (p == kNoPlannedCell) {
-            part.error = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
-            return false;
-          }
-          if (!outs[p]) {
-            outs[p] = std::make_unique<SpillWriter>();
-            part.paths[p] = newSpillPath();
-            if (!outs[p]->open(part.paths[p], buffer_bytes, part.error)) return false;
-          }
-          ++part.counts[p];
-          part.bytes += rb;
-          return outs[p]->append(rec, rb, part.error);
-        });
-    if (!ok) return;
-    for (auto& o : outs) {
-      if (o && !o->close(part.error)) return;
-    }
-  });
-  for (const Part& part : parts) {
-    if (!part.error.empty()) {
-      error = part.error;
-      return false;
-    }
-    summary_.spill_bytes_written += part.bytes;
-  }
-  for (std::size_t p = 0; p < planned.size(); ++p) {
-    std::uint64_t written = 0;
-    for (const Part& part : parts) {
-      if (part.paths[p].empty()) continue;
-      planned[p].cell.segments.push_back(part.paths[p]);
-      written += part.counts[p];
-    }
-    if (written != planned[p].cell.stats.count) {
-      error = cell.segments.front() + ": the second pass over the cell's spill files found " +
-              std::to_string(written) + " records where the count found " +
-              std::to_string(planned[p].cell.stats.count) + " (the files changed)";
-      return false;
-    }
-  }
-  return true;  // the cell's files were removed as they were read
 }
 
 void Builder::releaseLoaded(LoadedCell& loaded) {
@@ -1181,10 +892,10 @@ bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node
   roots_.push_back(std::make_unique<TreeNode>());
   TreeNode& root = *roots_.back();
   root.depth = depth;
-  std::vector<std::pair<Cell, TreeNode*>> frontier;
+  Frontier frontier;
   {
     const auto t0 = Clock::now();
-    if (!splitOnDisk(cell, root, frontier, error)) return false;
+    if (!diskSplitter().split(cell, root, frontier, error)) return false;
     summary_.split_seconds += seconds(t0);
   }
   // Priorities follow the depth-first order: each frontier cell's subtree
@@ -1472,7 +1183,7 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLe
   if (fresh.stats.count > 0) {
     fresh.region = region;
     fresh.cell_depth = cell_depth;
-    if (!splitCellOnDisk(fresh, children, error)) return false;
+    if (!diskSplitter().splitOctants(fresh, children, error)) return false;
   } else {
     for (int o = 0; o < 8; ++o) {
       children[o].region = octantRegion(region, o);
