@@ -14,6 +14,7 @@ add_library(tessera_builder STATIC
   build_plan.cpp
   output_dir.cpp
   disk_split.cpp
+  memory_split.cpp
   fine_cells.cpp
   visibility_coefficients.cpp
 )

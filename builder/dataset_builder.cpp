@@ -51,6 +51,7 @@
 #include "builder/fine_cells.h"
 #include "builder/level_normals.h"
 #include "builder/lod_simplifier.h"
+#include "builder/memory_split.h"
 #include "builder/output_dir.h"
 #include "builder/spill_file.h"
 #include "builder/spill_pass.h"
@@ -73,102 +74,6 @@ std::uint64_t meshBytes(const Mesh& m) {
   return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
          m.colors.size() * sizeof(Rgba8) + m.indices.size() * sizeof(std::uint32_t);
 }
-
-// Memory of a loaded cell (its records, the split's refs), left
-// uninitialized (each byte is written before it is read). Large ones are
-// mapped on their own, asking for transparent huge pages: a fresh 4 KiB page
-// costs a fault when first written, and a cell of 90 MiB is 23,000 of them
-// each time a cell is loaded.
-class CellBuffer {
- public:
-  CellBuffer() = default;
-  ~CellBuffer() { release(); }
-  CellBuffer(CellBuffer&& o) noexcept : data_(o.data_), bytes_(o.bytes_), mapped_(o.mapped_) { o.data_ = nullptr; }
-  CellBuffer& operator=(CellBuffer&& o) noexcept {
-    if (this != &o) {
-      release();
-      data_ = o.data_, bytes_ = o.bytes_, mapped_ = o.mapped_;
-      o.data_ = nullptr;
-    }
-    return *this;
-  }
-  void allocate(std::size_t bytes) {
-    release();
-    bytes_ = std::max<std::size_t>(bytes, 1);
-    mapped_ = false;
-#ifdef MADV_HUGEPAGE
-    if (bytes_ >= kMapBytes) {
-      void* p = ::mmap(nullptr, bytes_, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-      if (p != MAP_FAILED) {
-        ::madvise(p, bytes_, MADV_HUGEPAGE);  // a hint: without it, 4 KiB pages
-        data_ = static_cast<std::uint8_t*>(p);
-        mapped_ = true;
-        return;
-      }
-    }
-#endif
-    data_ = static_cast<std::uint8_t*>(::operator new(bytes_, std::align_val_t{kAlign}));
-  }
-  void release() {
-    if (!data_) return;
-    if (mapped_) {
-      ::munmap(data_, bytes_);
-    } else {
-      ::operator delete(data_, std::align_val_t{kAlign});
-    }
-    data_ = nullptr;
-  }
-  // Gives back the pages past the first `used` bytes (a mapping only), so
-  // that what stays resident is what is charged.
-  void trimTo(std::size_t used) {
-    const std::size_t keep = (used + kMapBytes - 1) / kMapBytes * kMapBytes;
-    if (data_ && mapped_ && keep < bytes_) ::madvise(data_ + keep, bytes_ - keep, MADV_DONTNEED);
-  }
-  std::uint8_t* data() { return data_; }
-  template <class T>
-  T* as() {
-    static_assert(alignof(T) <= kAlign);
-    return reinterpret_cast<T*>(data_);
-  }
-
- private:
-  static constexpr std::size_t kMapBytes = 4u << 20, kAlign = 64;  // kMapBytes: two huge pages
-  std::uint8_t* data_ = nullptr;
-  std::size_t bytes_ = 0;
-  bool mapped_ = false;
-};
-
-// A cell's records loaded whole, in leaf order once split; the last leaf to
-// decode its range releases them.
-struct LoadedCell {
-  CellBuffer records;
-  std::uint64_t charged_bytes = 0;
-  std::atomic<std::uint64_t> leaves_left{0};
-};
-
-// What the in-memory split moves instead of the records: a record's
-// centroid (the split rules' arithmetic works on it, in double, exactly as
-// on the records) and its index among the loaded records.
-struct CentroidRef {
-  glm::dvec3 centroid;
-  std::uint32_t record;
-};
-
-// The two buffers of the split's counting sorts, by octree level in turn:
-// the two halves of one mapping, which then takes the records in leaf
-// order (a record is at most 60 bytes, two refs 64). One fresh mapping a
-// cell less, and fresh pages are dear on this machine (see removeSpillFile).
-struct CentroidRefs {
-  CellBuffer storage;
-  CentroidRef* a = nullptr;
-  CentroidRef* b = nullptr;
-  void allocate(std::size_t n) {
-    storage.allocate(2 * n * sizeof(CentroidRef));
-    a = storage.as<CentroidRef>();
-    b = a + n;
-  }
-};
-constexpr std::uint64_t kCentroidRefsBytesPerRecord = 2 * sizeof(CentroidRef);
 
 class Builder {
  public:
@@ -195,20 +100,6 @@ class Builder {
   }
   void admitFrontier();  // under mutex_
   void loadAndSplit(Cell cell, TreeNode* node);
-  struct LeafRange {
-    TreeNode* node;
-    std::size_t begin, count;  // records of the loaded cell, in leaf order
-    bool in_a;                 // whose refs the split left in CentroidRefs::a
-  };
-  void splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
-                     int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves);
-  // The charge of a loaded cell of `count` records while it is split: the
-  // records and the leaf order, with the refs while splitting, then with
-  // the records in leaf order.
-  std::uint64_t loadCost(std::uint64_t count) const {
-    const std::uint64_t rb = layout_.recordBytes();
-    return count * (rb + sizeof(std::uint32_t) + std::max(kCentroidRefsBytesPerRecord, rb));
-  }
   void buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::uint8_t* records, std::size_t count,
                  TreeNode* node);
   void buildInner(TreeNode* node);
@@ -502,7 +393,7 @@ void Builder::admitFrontier() {
   // In depth-first order, while they fit (one always may, so a cell over
   // the budget, a depth-capped cluster, still gets built).
   while (!pending_frontier_.empty() && !failed_) {
-    const std::uint64_t cost = loadCost(pending_frontier_.front().first.stats.count);
+    const std::uint64_t cost = loadCost(pending_frontier_.front().first.stats.count, layout_.recordBytes());
     if ((loaded_bytes_ > 0 || results_bytes_ > 0) && loaded_bytes_ + results_bytes_ + cost > plan_.loaded_budget_bytes) break;
     loaded_bytes_ += cost;
     auto item = std::make_shared<std::pair<Cell, TreeNode*>>(std::move(pending_frontier_.front()));
@@ -522,61 +413,12 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
   auto loaded = std::make_shared<LoadedCell>();
   const std::size_t rb = layout_.recordBytes();
   const std::size_t n = cell.stats.count;
-  loaded->charged_bytes = loadCost(n);
+  loaded->charged_bytes = loadCost(n, rb);
   std::vector<LeafRange> leaves;
   {
     CpuTimer timer(partition_cpu_);
-    loaded->records.allocate(n * rb);
-    std::uint8_t* records = loaded->records.data();
-    std::size_t at = 0;  // records
     std::string error;
-    for (const std::string& path : cell.segments) {
-      SpillReader in;
-      if (!in.open(path, rb, error)) return fail(error);
-      if (in.bytesLeft() > (n - at) * rb) {
-        return fail(path + ": spill file holds more records than counted");
-      }
-      const long long got = in.read(records + at * rb, n - at, error);  // straight into the cell
-      if (got < 0) return fail(error);
-      at += static_cast<std::size_t>(got);
-      removeSpillFile(path);  // its pages back before the next file's part of the cell faults in
-    }
-    if (at != n) return fail(cell.segments.front() + ": spill files hold fewer records than counted");
-    CentroidRefs refs;
-    refs.allocate(n);
-    for (std::size_t t = 0; t < n; ++t) {
-      Box3 unused;
-      recordGeometry(records + t * rb, layout_, refs.a[t].centroid, unused);
-      refs.a[t].record = static_cast<std::uint32_t>(t);
-    }
-    std::uint64_t key = node->key + 1;
-    splitInMemory(refs, true, 0, cell.stats, cell.region, cell.cell_depth, node, key, leaves);
-    // The records into leaf order, in a second buffer (independent reads,
-    // where following the permutation's cycles in place would chain each
-    // cache miss on the last), and the node boxes on the way: each leaf's
-    // the union of its triangles' boxes, each inner node's the union of its
-    // children's (the subtree root's is set).
-    std::vector<std::uint32_t> order(n);
-    for (const LeafRange& r : leaves) {
-      const CentroidRef* from = (r.in_a ? refs.a : refs.b) + r.begin;
-      for (std::size_t i = 0; i < r.count; ++i) order[r.begin + i] = from[i].record;
-    }
-    static_assert(SpillLayout::kMaxRecordBytes <= kCentroidRefsBytesPerRecord);
-    CellBuffer sorted = std::move(refs.storage);  // the refs are done with
-    for (const LeafRange& r : leaves) {
-      Box3 box;
-      for (std::size_t i = r.begin; i < r.begin + r.count; ++i) {
-        std::uint8_t* to = sorted.data() + i * rb;
-        std::memcpy(to, records + static_cast<std::size_t>(order[i]) * rb, rb);
-        glm::dvec3 c;
-        Box3 b;
-        recordGeometry(to, layout_, c, b);
-        box.extend(b);
-      }
-      for (TreeNode* up = r.node; up != node; up = up->parent) up->box.extend(box);
-    }
-    sorted.trimTo(n * rb);  // the refs' second half, beyond the records
-    loaded->records = std::move(sorted);
+    if (!loadAndSplitCell(cell, node, layout_, options_, loaded->records, leaves, error)) return fail(error);
   }
   loaded->leaves_left = leaves.size();
   {
@@ -604,46 +446,6 @@ void Builder::loadAndSplit(Cell cell, TreeNode* node) {
       }
       buildLeaf(loaded, records, r.count, r.node);
     });
-  }
-}
-
-// Splits the refs [begin, begin + stats.count) of refs.a (in_a) or refs.b by
-// octant into the other buffer at the same offsets, stable (a counting
-// sort), and recurses; a leaf's refs stay where the last split put them.
-// Children get keys here; their boxes are filled in by loadAndSplit.
-void Builder::splitInMemory(CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats, Box3 region,
-                            int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
-  const CentroidRef* src = (in_a ? refs.a : refs.b) + begin;
-  bool leaf = stats.count <= options_.max_triangles_per_leaf;
-  if (!leaf && shrinkRegion(stats, options_.max_cell_depth, region, cell_depth)) {
-    leaf = true;
-    node->depth_capped = true;
-  }
-  node->region = region;
-  node->cell_depth = cell_depth;
-  if (leaf) {
-    node->leaf = true;
-    leaves.push_back({node, begin, static_cast<std::size_t>(stats.count), in_a});
-    return;
-  }
-  const glm::dvec3 mid = region.center();
-  std::array<CellStats, 8> child;
-  for (std::uint64_t t = 0; t < stats.count; ++t) child[octantOf(src[t].centroid, mid)].addCentroid(src[t].centroid);
-  std::array<std::size_t, 8> offset{};
-  for (int o = 1; o < 8; ++o) offset[o] = offset[o - 1] + child[o - 1].count;
-  CentroidRef* dst = (in_a ? refs.b : refs.a) + begin;
-  std::array<std::size_t, 8> cursor = offset;
-  for (std::uint64_t t = 0; t < stats.count; ++t) dst[cursor[octantOf(src[t].centroid, mid)]++] = src[t];
-  for (int o = 0; o < 8; ++o) {
-    if (child[o].count == 0) continue;
-    auto c = std::make_unique<TreeNode>();
-    c->parent = node;
-    c->depth = node->depth + 1;
-    c->key = key++;
-    TreeNode* ref = c.get();
-    node->children.push_back(std::move(c));
-    ++node->children_pending;
-    splitInMemory(refs, !in_a, begin + offset[o], child[o], octantRegion(region, o), cell_depth + 1, ref, key, leaves);
   }
 }
 
