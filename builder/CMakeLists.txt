@@ -3,19 +3,25 @@
 find_package(meshoptimizer REQUIRED)
 
 add_library(tessera_builder STATIC
+  # the build, a stage a file (dataset_builder.cpp lists them)
+  dataset_builder.cpp
+  source_pass.cpp
+  disk_split.cpp
+  memory_split.cpp
+  hlod.cpp
+  visibility_stage.cpp
+  output_dir.cpp
+  append.cpp
+  build_plan.cpp
+  split_rules.cpp
+  task_pool.cpp
+  # the algorithms they use
   mesh_triangle_source.cpp
   spill_file.cpp
+  fine_cells.cpp
   lod_simplifier.cpp
   level_normals.cpp
   vertex_clustering.cpp
-  dataset_builder.cpp
-  task_pool.cpp
-  split_rules.cpp
-  build_plan.cpp
-  output_dir.cpp
-  disk_split.cpp
-  memory_split.cpp
-  fine_cells.cpp
   visibility_coefficients.cpp
 )
 target_link_libraries(tessera_builder

@@ -77,14 +77,15 @@ bool planBuild(const BuildOptions& options, std::uint64_t record_bytes, BuildPla
   // records) is about a sixteenth, three in flight; spill writers' buffers a
   // sixty-fourth for 8 of them; loaded cells and waiting results 45% (a
   // cell's records at most a tenth, charged with its split's refs and
-  // second buffer: Builder::loadCost).
+  // second buffer: loadCost in memory_split.h).
   plan.batch_triangles = options.batch_triangles != 0
                              ? static_cast<std::size_t>(options.batch_triangles)
                              : static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 16 / (120 + rb), 1024, 1u << 17));
   plan.spill_buffer_bytes = static_cast<std::size_t>(std::clamp<std::uint64_t>(m / 64 / 8, 64u << 10, 1u << 20));
-  plan.segment_records = options.segment_triangles != 0
-                             ? options.segment_triangles
-                             : std::max<std::uint64_t>({plan.batch_triangles, options.max_triangles_per_leaf, 1u << 16});
+  plan.segment_records =
+      options.segment_triangles != 0
+          ? options.segment_triangles
+          : std::max<std::uint64_t>({plan.batch_triangles, options.max_triangles_per_leaf, 1u << 16});
   plan.load_limit_bytes = std::max<std::uint64_t>(m / 10, options.max_triangles_per_leaf * rb);
   plan.loaded_budget_bytes = m * 45 / 100;
   return true;

@@ -1,8 +1,6 @@
-// What a build may use: the options checked, the worker count, and the
-// memory budget (BuildOptions::memory_bytes) shared out between the read
-// batch, the spill writers, the loaded cells and meshopt's scratch, after a
-// fixed reserve (the bounded footprint of 001 sec. 6.3, for the build).
-// Cost: arithmetic only.
+// What a build may use (iWalk, 000 ch. 3.1: the octree built in small
+// memory): the options checked, the worker count, and BuildOptions::memory_bytes
+// shared out after a fixed reserve. Cost: arithmetic only.
 #pragma once
 
 #include <cstddef>

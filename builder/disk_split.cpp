@@ -1,7 +1,6 @@
-// The out-of-core part of the partition (disk_split.h; iWalk, 000 ch. 3.1):
-// a count of the records per fine cell a few levels down, the split rules
-// run on the counts, then one pass that writes each record to its cell.
-// Cost: two reads and one write of the cell's records a split.
+// The out-of-core split (disk_split.h; iWalk, 000 ch. 3.1): the records counted
+// per fine cell a few levels down, the split rules run on the counts, then one
+// pass writes each record to its cell. Cost: two reads and one write a split.
 #include "builder/disk_split.h"
 
 #include <memory>
@@ -127,7 +126,8 @@ bool DiskSplitter::splitLevels(Cell& cell, TreeNode& node, Frontier& frontier, s
   // fit in a quarter of the loaded cells' share (nothing is loaded yet).
   const std::size_t groups = segmentGroups(cell);
   int levels = 5;
-  while (levels > 1 && (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > plan_.loaded_budget_bytes / 4) {
+  while (levels > 1 &&
+         (groups + 1) * (std::size_t{1} << (3 * levels)) * sizeof(CellStats) > plan_.loaded_budget_bytes / 4) {
     --levels;
   }
   std::vector<CellStats> fine;

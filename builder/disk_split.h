@@ -1,8 +1,6 @@
-// The out-of-core part of the partition (iWalk, 000 ch. 3.1; the split of
-// 001 sec. 4.2): a cell too large to load is split on disk by the split
-// rules (split_rules.h), several octree levels a pass, until its cells fit
-// the load limit. Cost: one counting pass and one writing pass over the
-// cell's records a split, each record written once.
+// The out-of-core split (iWalk, 000 ch. 3.1): a cell too large to load is
+// split on disk by the split rules, several octree levels a pass, until its
+// cells fit the load limit. Cost: two reads and one write of its records a split.
 #pragma once
 
 #include <algorithm>
@@ -60,7 +58,8 @@ class DiskSplitter {
 
   // Small enough to be loaded whole and split in memory.
   bool loadable(const CellStats& stats) const {
-    return stats.count <= options_.max_triangles_per_leaf || stats.count * layout_.recordBytes() <= plan_.load_limit_bytes;
+    return stats.count <= options_.max_triangles_per_leaf ||
+           stats.count * layout_.recordBytes() <= plan_.load_limit_bytes;
   }
   // The tasks of a pass over a cell's spill files: one per worker, each
   // taking a run of consecutive segments.

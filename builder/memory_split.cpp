@@ -1,7 +1,6 @@
-// The in-memory part of the partition (memory_split.h; iWalk, 000 ch. 3.1):
-// the cell's spill files read straight into one buffer, the subtree split
-// by counting sorts of centroid refs, the records copied once into leaf
-// order. Cost: O(records x levels) for the sorts, one copy of the records.
+// The in-memory split (memory_split.h; iWalk, 000 ch. 3.1): the cell read into
+// one buffer, split by counting sorts, copied once into leaf order; and the
+// admission of loaded cells under the budget. Cost: O(records x levels).
 #include "builder/memory_split.h"
 
 #include <sys/mman.h>
@@ -11,6 +10,7 @@
 #include <memory>
 #include <new>
 
+#include "builder/builder.h"
 #include "builder/spill_pass.h"
 
 namespace tessera::builder {
@@ -54,8 +54,9 @@ namespace {
 // octant into the other buffer at the same offsets, stable (a counting
 // sort), and recurses; a leaf's refs stay where the last split put them.
 // Children get keys here; their boxes are filled in by loadAndSplitCell.
-void splitInMemory(const BuildOptions& options, CentroidRefs& refs, bool in_a, std::size_t begin, const CellStats& stats,
-                   Box3 region, int cell_depth, TreeNode* node, std::uint64_t& key, std::vector<LeafRange>& leaves) {
+void splitInMemory(const BuildOptions& options, CentroidRefs& refs, bool in_a, std::size_t begin,
+                   const CellStats& stats, Box3 region, int cell_depth, TreeNode* node, std::uint64_t& key,
+                   std::vector<LeafRange>& leaves) {
   const CentroidRef* src = (in_a ? refs.a : refs.b) + begin;
   bool leaf = stats.count <= options.max_triangles_per_leaf;
   if (!leaf && shrinkRegion(stats, options.max_cell_depth, region, cell_depth)) {
@@ -152,6 +153,68 @@ bool loadAndSplitCell(const Cell& cell, TreeNode* node, const SpillLayout& layou
   sorted.trimTo(n * rb);  // the refs' second half, beyond the records
   records = std::move(sorted);
   return true;
+}
+
+void Builder::releaseLoaded(LoadedCell& loaded) {
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    loaded_bytes_ -= loaded.charged_bytes;
+    loaded.charged_bytes = 0;
+    loaded.records.release();
+    admitFrontier();
+  }
+  cv_.notify_all();
+}
+
+void Builder::admitFrontier() {
+  // In depth-first order, while they fit (one always may, so a cell over
+  // the budget, a depth-capped cluster, still gets built).
+  while (!pending_frontier_.empty() && !failed_) {
+    const std::uint64_t cost = loadCost(pending_frontier_.front().first.stats.count, layout_.recordBytes());
+    if ((loaded_bytes_ > 0 || results_bytes_ > 0) &&
+        loaded_bytes_ + results_bytes_ + cost > plan_.loaded_budget_bytes) {
+      break;
+    }
+    loaded_bytes_ += cost;
+    auto item = std::make_shared<std::pair<Cell, TreeNode*>>(std::move(pending_frontier_.front()));
+    pending_frontier_.pop_front();
+    const std::uint64_t key = item->second->key;
+    submitTask(key, [this, item] { loadAndSplit(std::move(item->first), item->second); });
+  }
+}
+
+void Builder::loadAndSplit(Cell cell, TreeNode* node) {
+  auto loaded = std::make_shared<LoadedCell>();
+  const std::size_t rb = layout_.recordBytes();
+  const std::size_t n = cell.stats.count;
+  loaded->charged_bytes = loadCost(n, rb);
+  std::vector<LeafRange> leaves;
+  {
+    CpuTimer timer(partition_cpu_);
+    std::string error;
+    if (!loadAndSplitCell(cell, node, layout_, options_, loaded->records, leaves, error)) return fail(error);
+  }
+  loaded->leaves_left = leaves.size();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    // The refs and the order are gone: only the records stay charged.
+    loaded_bytes_ -= loaded->charged_bytes - n * rb;
+    loaded->charged_bytes = n * rb;
+    admitFrontier();
+    // Shapes are published together: the emitter walks them from here.
+    std::vector<TreeNode*> stack{node};
+    while (!stack.empty()) {
+      TreeNode* t = stack.back();
+      stack.pop_back();
+      t->shaped = true;
+      for (auto& c : t->children) stack.push_back(c.get());
+    }
+  }
+  cv_.notify_all();
+  for (const LeafRange& r : leaves) {
+    const std::uint8_t* records = loaded->records.data() + r.begin * rb;
+    submitTask(r.node->key, [this, loaded, records, r] { buildLeaf(loaded, records, r.count, r.node); });
+  }
 }
 
 }  // namespace tessera::builder

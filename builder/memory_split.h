@@ -1,8 +1,6 @@
-// The in-memory part of the partition (iWalk, 000 ch. 3.1): a cell that
-// fits the load limit is read whole and its subtree split by the same rules
-// (split_rules.h), a stable counting sort per octree level of 32-byte
-// centroid refs, then each record moved once into leaf order. Cost: one read
-// of the cell, a pass over its refs per level, one copy of its records.
+// The in-memory split (iWalk, 000 ch. 3.1): a cell that fits is read whole
+// and its subtree split by the same rules, counting sorts of 32-byte centroid
+// refs, each record then moved once into leaf order. Cost: O(records x levels).
 #pragma once
 
 #include <algorithm>

@@ -1,11 +1,15 @@
-// The dataset directory a build writes (output_dir.h): the writer's options
-// and build_options, the cell parameters both ways, node cells, the size of
-// what was published. Cost: constant, but directoryBytes (one listing).
+// The dataset directory of a build (output_dir.h): the writer's options, the
+// cell parameters both ways, node cells, and the Builder's prepare (writer and
+// spill directory opened) and publish. Cost: a few fields and one listing.
 #include "builder/output_dir.h"
 
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
+
+#include <unistd.h>
+
+#include "builder/builder.h"
 
 namespace tessera::builder {
 namespace {
@@ -95,6 +99,37 @@ std::uint64_t directoryBytes(const std::string& dir) {
     if (entry.is_regular_file()) bytes += entry.file_size();
   }
   return bytes;
+}
+
+bool Builder::prepare(const std::string& dir, bool overwrite, std::string& error) {
+  const std::string out = trimmedDir(dir);
+  if (out.empty()) {
+    error = "no output directory given";
+    return false;
+  }
+  const bool planned = planBuild(options_, layout_.recordBytes(), plan_, error);
+  summary_.threads = plan_.threads;
+  summary_.memory_note = plan_.memory_note;
+  if (!planned) return false;
+  applyPlan(plan_);
+
+  if (!writer_.open(out, writerOptions(options_, layout_, overwrite), error)) return false;
+  writer_.setCellParameters(cellParameters(options_));
+  payload_options_ = writer_.payloadOptions();
+  const std::string spill_path =
+      options_.spill_dir.empty() ? out + ".spill-" + std::to_string(::getpid()) : options_.spill_dir;
+  if (!spill_.create(spill_path, options_.spill_dir.empty(), error)) return false;
+  return true;
+}
+
+bool Builder::publish(const std::string& dir, std::string& error) {
+  if (options_.visibility && !visibility_.available()) {
+    summary_.visibility_note = visibility_.unavailableReason() + "; visibility coefficients left at 255";
+    writer_.setBuildOption("visibility", "not computed (255): " + visibility_.unavailableReason());
+  }
+  if (!writer_.finish(error)) return false;
+  summary_.dataset_bytes += directoryBytes(dir);
+  return true;
 }
 
 }  // namespace tessera::builder

@@ -1,8 +1,6 @@
-// The dataset directory a build writes: what the writer is told of the
-// build (dataset.json's build_options, cells.tsc's parameters, each node's
-// octree cell) and how `add` reads the parameters back (iWalk's HS file,
-// 000 ch. 3.1, with the cells that let a later section be inserted).
-// Cost: a few fields; directoryBytes reads the directory's entries.
+// The dataset directory of a build (iWalk's HS file and node files, 000
+// ch. 3.1): what the writer is told of the build, the cell parameters that
+// `add` reads back, each node's cell. Cost: a few fields.
 #pragma once
 
 #include <cstdint>

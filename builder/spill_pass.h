@@ -1,6 +1,6 @@
-// One pass over spill files (spill_file.h): every record handed on in file
-// order with its centroid and box, the files deleted as they are read when
-// asked. Cost: one sequential read of the files, a batch of records at a time.
+// One pass over spill files (spill_file.h), the out-of-core step of iWalk's
+// build (000 ch. 3.1): every record handed on in file order with its centroid
+// and box, files deleted once read when asked. Cost: one sequential read.
 #pragma once
 
 #include <atomic>

@@ -1,6 +1,6 @@
-// The octree split rules of the partition (split_rules.h; iWalk, 000
-// ch. 3.1): octant regions, the shrink steps to the depth cap, containment.
-// Cost: O(1) a call, O(max_cell_depth) a shrink.
+// The octree split rules (split_rules.h; iWalk, 000 ch. 3.1): octant regions,
+// the shrink steps down to the depth cap, containment of centroids.
+// Cost: O(1) a call, a shrink O(max_cell_depth).
 #include "builder/split_rules.h"
 
 namespace tessera::builder {

@@ -1,8 +1,6 @@
-// The octree split rules of the partition (iWalk, 000 ch. 3.1), on disk and
-// in memory alike: a triangle goes to the octant of its centroid (no
-// clipping, no replication), node boxes are the loose union of their
-// triangles' boxes, and a cell whose centroids all fall in one octant
-// shrinks to it without a split, up to the depth cap. Cost: O(1) a record.
+// The octree split rules of the partition (iWalk, 000 ch. 3.1), the same on
+// disk and in memory: a triangle goes whole to the octant of its centroid, and
+// a cell whose centroids share one octant shrinks to it. Cost: O(1) a record.
 #pragma once
 
 #include <cstdint>

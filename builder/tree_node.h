@@ -51,4 +51,10 @@ inline std::uint64_t resultBytes(const TreeNode& n) {
   return b;
 }
 
+// The bytes of a mesh waiting for the GL thread, charged the same way.
+inline std::uint64_t meshBytes(const Mesh& m) {
+  return m.positions.size() * sizeof(glm::dvec3) + m.normals.size() * sizeof(glm::vec3) +
+         m.colors.size() * sizeof(Rgba8) + m.indices.size() * sizeof(std::uint32_t);
+}
+
 }  // namespace tessera::builder
