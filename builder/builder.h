@@ -1,6 +1,6 @@
 // One build or add of a dataset (dataset_builder.h): the state its stages
-// share and the stages as members, each group defined in the file named
-// beside it. The stages themselves say what they cost and follow.
+// share, and the stages as members grouped by the file that defines them;
+// each of those files says what its stage costs and which paper it follows.
 #pragma once
 
 #include <atomic>
