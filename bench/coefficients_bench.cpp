@@ -19,12 +19,12 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <malloc.h>
 #include <unistd.h>
+#include <CLI/CLI.hpp>
 
-#include "dataset/dataset_reader.h"
 #include "builder/visibility_coefficients.h"
+#include "dataset/dataset_reader.h"
 
 namespace tessera {
 namespace {
@@ -148,7 +148,7 @@ int run(int argc, char** argv) {
     for (Variant& v : variants) {
       t0 = cpuSeconds();
       const Mesh& source = levels[builder::coverageProxyLevel(errors_m, node.box, v.level_pixels)];
-      const Mesh proxy = v.leaf                  ? builder::leafCoverageProxy(level_pointers, errors_m, node.box)
+      const Mesh proxy = v.leaf                   ? builder::leafCoverageProxy(level_pointers, errors_m, node.box)
                          : v.cluster_pixels > 0.0 ? builder::coverageProxy(source, node.box, v.cluster_pixels)
                                                   : source;
       const double t1 = cpuSeconds();
@@ -182,8 +182,9 @@ int run(int argc, char** argv) {
                 v.proxy_s, v.draw_s, (v.proxy_s + v.draw_s) > 0 ? reference_s / (v.proxy_s + v.draw_s) : 0.0, mean, p99,
                 worst);
   }
-  std::printf("errors in 255ths of a coefficient against the finest level drawn whole; speedup = its draw time over"
-              " the variant's proxy + draw time\n");
+  std::printf(
+      "errors in 255ths of a coefficient against the finest level drawn whole; speedup = its draw time over"
+      " the variant's proxy + draw time\n");
   return 0;
 }
 

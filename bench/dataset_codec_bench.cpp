@@ -44,8 +44,8 @@ std::vector<Piece> cutIntoPieces(const Mesh& m, std::size_t max_vertices) {
   const glm::dvec3 e = glm::max(b.size(), glm::dvec3(1e-30));
   std::vector<std::pair<std::uint64_t, std::uint32_t>> order(m.triangleCount());
   for (std::uint32_t t = 0; t < order.size(); ++t) {
-    const glm::dvec3 c = (m.positions[m.indices[3 * t]] + m.positions[m.indices[3 * t + 1]] +
-                          m.positions[m.indices[3 * t + 2]]) / 3.0;
+    const glm::dvec3 c =
+        (m.positions[m.indices[3 * t]] + m.positions[m.indices[3 * t + 1]] + m.positions[m.indices[3 * t + 2]]) / 3.0;
     const glm::dvec3 u = (c - b.min) / e * 2097151.0;
     order[t] = {spread(static_cast<std::uint64_t>(u.x)) | spread(static_cast<std::uint64_t>(u.y)) << 1 |
                     spread(static_cast<std::uint64_t>(u.z)) << 2,
@@ -115,10 +115,12 @@ void run(const char* label, const std::vector<Piece>& pieces, bool colors, int n
   const double t_dec = seconds(t1);
   // MB/s of the decoded, GPU-ready form: 20-byte vertices and 4-byte indices.
   const double gpu_mb = (vertices * 20.0 + triangles * 12.0) / 1e6;
-  std::printf("%-8s colors=%d normals=oct%-2d zstd=%d  %7.2f B/vertex %6.2f B/triangle  encode %7.1f MB/s  decode %7.1f MB/s  (%zu pieces, %llu vertices, %llu triangles, %.2f MB)\n",
-              label, colors, normal_bits, zstd, double(bytes) / vertices, double(bytes) / triangles, gpu_mb / t_enc,
-              gpu_mb / t_dec, pieces.size(), static_cast<unsigned long long>(vertices),
-              static_cast<unsigned long long>(triangles), bytes / 1e6);
+  std::printf(
+      "%-8s colors=%d normals=oct%-2d zstd=%d  %7.2f B/vertex %6.2f B/triangle  encode %7.1f MB/s  decode %7.1f MB/s  "
+      "(%zu pieces, %llu vertices, %llu triangles, %.2f MB)\n",
+      label, colors, normal_bits, zstd, double(bytes) / vertices, double(bytes) / triangles, gpu_mb / t_enc,
+      gpu_mb / t_dec, pieces.size(), static_cast<unsigned long long>(vertices),
+      static_cast<unsigned long long>(triangles), bytes / 1e6);
 }
 
 void report(const char* label, const Mesh& m, bool has_colors) {

@@ -16,9 +16,9 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/input/mesh_generators.h"
 #include "input/isosurface_generator.h"
 #include "input/sources.h"
+#include "tests/input/mesh_generators.h"
 #include "tests/input/test_files.h"
 
 namespace tessera {
@@ -96,14 +96,14 @@ void compare(const std::string& label, const std::string& path, std::uint64_t ve
   for (std::size_t c = 0; c < cache_bytes.size(); ++c) {
     const Run& r = spilled[c];
     const double lookups = static_cast<double>(std::max<std::uint64_t>(r.stats.block_lookups, 1));
-    std::printf("  spilled, %5.1f MiB %6.2f s (cpu %6.2f)  %6.2f M triangles/s  %6.0f MB/s  x%.2f of in memory "
-                "(cpu x%.2f); %zu KiB blocks, %.0f MB spilled, %llu block reads (%.2f%% of block lookups)\n",
-                static_cast<double>(cache_bytes[c]) / 1048576.0, r.seconds, r.cpu_seconds,
-                static_cast<double>(r.triangles) / r.seconds * 1e-6, file_mb / r.seconds,
-                in_memory.seconds / r.seconds, in_memory.cpu_seconds / r.cpu_seconds, block_bytes >> 10,
-                static_cast<double>(r.stats.bytes_spilled) / 1e6,
-                static_cast<unsigned long long>(r.stats.block_reads),
-                100.0 * static_cast<double>(r.stats.block_reads) / lookups);
+    std::printf(
+        "  spilled, %5.1f MiB %6.2f s (cpu %6.2f)  %6.2f M triangles/s  %6.0f MB/s  x%.2f of in memory "
+        "(cpu x%.2f); %zu KiB blocks, %.0f MB spilled, %llu block reads (%.2f%% of block lookups)\n",
+        static_cast<double>(cache_bytes[c]) / 1048576.0, r.seconds, r.cpu_seconds,
+        static_cast<double>(r.triangles) / r.seconds * 1e-6, file_mb / r.seconds, in_memory.seconds / r.seconds,
+        in_memory.cpu_seconds / r.cpu_seconds, block_bytes >> 10, static_cast<double>(r.stats.bytes_spilled) / 1e6,
+        static_cast<unsigned long long>(r.stats.block_reads),
+        100.0 * static_cast<double>(r.stats.block_reads) / lookups);
     EXPECT_EQ(r.triangles, in_memory.triangles);
     EXPECT_TRUE(r.stats.spilled());
   }
@@ -156,13 +156,14 @@ TEST(InputThroughput, Isosurface) {
     while (source->next(batch, 65536)) triangles += batch.triangleCount();
     const double s = secondsSince(start), gen_cpu = threadCpuSeconds() - cpu;
     const double t = static_cast<double>(triangles);
-    std::printf("isosurface target %5.1f M: %llu triangles (%+.2f%%), grid %d^3, period %.2f m; "
-                "plan %.2f s (cpu %.2f), generation %.2f s (cpu %.2f): %.2f M triangles/s "
-                "(cpu: %.2f, with the plan %.2f), %.1f MB working memory\n",
-                static_cast<double>(options.target_triangles) * 1e-6, static_cast<unsigned long long>(triangles),
-                100.0 * (t / static_cast<double>(options.target_triangles) - 1.0), plan.cells, plan.period_m,
-                plan_s, plan_cpu, s, gen_cpu, t / s * 1e-6, t / gen_cpu * 1e-6, t / (gen_cpu + plan_cpu) * 1e-6,
-                static_cast<double>(plan.working_bytes) / 1e6);
+    std::printf(
+        "isosurface target %5.1f M: %llu triangles (%+.2f%%), grid %d^3, period %.2f m; "
+        "plan %.2f s (cpu %.2f), generation %.2f s (cpu %.2f): %.2f M triangles/s "
+        "(cpu: %.2f, with the plan %.2f), %.1f MB working memory\n",
+        static_cast<double>(options.target_triangles) * 1e-6, static_cast<unsigned long long>(triangles),
+        100.0 * (t / static_cast<double>(options.target_triangles) - 1.0), plan.cells, plan.period_m, plan_s, plan_cpu,
+        s, gen_cpu, t / s * 1e-6, t / gen_cpu * 1e-6, t / (gen_cpu + plan_cpu) * 1e-6,
+        static_cast<double>(plan.working_bytes) / 1e6);
   }
 }
 

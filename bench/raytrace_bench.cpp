@@ -147,10 +147,11 @@ int run(int argc, char** argv) {
       }
       tracer.setCullBackFaces(cull);
       const TraceBuildStats& build = tracer.buildStats();
-      std::printf("%-9llu plant generated in %.0f ms; BVH of %d threads built in %.0f ms: %.1f MB (peak %.1f MB), "
-                  "mesh copy %.1f MB\n",
-                  (unsigned long long)build.triangles, generate_ms, threads, build.build_ms, build.bvh_bytes / 1e6,
-                  build.build_peak_bytes / 1e6, build.mesh_bytes / 1e6);
+      std::printf(
+          "%-9llu plant generated in %.0f ms; BVH of %d threads built in %.0f ms: %.1f MB (peak %.1f MB), "
+          "mesh copy %.1f MB\n",
+          (unsigned long long)build.triangles, generate_ms, threads, build.build_ms, build.bvh_bytes / 1e6,
+          build.build_peak_bytes / 1e6, build.mesh_bytes / 1e6);
     }
     for (const View& view : plantViews()) {
       const Frustum frustum = frustumOf(view.camera, aspect);

@@ -12,8 +12,8 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
 #include <GL/gl.h>
+#include <CLI/CLI.hpp>
 
 #include "common/camera.h"
 #include "render/box_visibility.h"
@@ -71,13 +71,19 @@ int run(int argc, char** argv) {
       "hidden); their size sets\n"
       "their footprint (0.6 m: about 15-60 pixels a side at 1280x1024).");
   app.add_option("--width", width, "framebuffer width in pixels")->capture_default_str()->check(CLI::Range(16, 8192));
-  app.add_option("--height", height, "framebuffer height in pixels")->capture_default_str()->check(CLI::Range(16, 8192));
+  app.add_option("--height", height, "framebuffer height in pixels")
+      ->capture_default_str()
+      ->check(CLI::Range(16, 8192));
   app.add_option("--box-size", box_m, "box edge in metres")->capture_default_str()->check(CLI::Range(1e-3, 10.0));
   app.add_option("--boxes", boxes_per_size, "boxes tested per batch size and method (sets the repetitions)")
       ->capture_default_str()
       ->check(CLI::Range(1.0, 1e7));
-  app.add_option("--batches", batches, "batch sizes to measure, e.g. 1,16,256,4096")->delimiter(',')->check(CLI::Range(1, 1 << 20));
-  app.add_option("--min-reps", min_reps, "least batches per size and method")->capture_default_str()->check(CLI::Range(1, 100000));
+  app.add_option("--batches", batches, "batch sizes to measure, e.g. 1,16,256,4096")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1 << 20));
+  app.add_option("--min-reps", min_reps, "least batches per size and method")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -122,8 +128,8 @@ int run(int argc, char** argv) {
   std::printf("tessera-bench-visibility-test: %dx%d on %s, boxes of %.2f m, 10-40 m ahead, wall at 20 m\n", width,
               height, gl_renderer ? reinterpret_cast<const char*>(gl_renderer) : "?", box_m);
   std::printf("per box, median over batches: submit = CPU time of submit(); total = submit to results collected\n");
-  std::printf("%6s %6s | %12s %12s | %12s %12s | %10s | %8s %10s %9s\n", "batch", "reps", "query submit",
-              "query total", "flag submit", "flag total", "query/flag", "visible", "query-only", "flag-only");
+  std::printf("%6s %6s | %12s %12s | %12s %12s | %10s | %8s %10s %9s\n", "batch", "reps", "query submit", "query total",
+              "flag submit", "flag total", "query/flag", "visible", "query-only", "flag-only");
 
   Lcg rng{2024};
   const double tan_x = frustum.right / frustum.near_m, tan_y = frustum.top / frustum.near_m;

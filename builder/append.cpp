@@ -68,13 +68,13 @@ bool Builder::appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell,
 // Appends the records of `from`'s spill files to `out` (and removes them).
 bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error) {
   const std::size_t rb = layout_.recordBytes();
-  const bool ok = forEachRecord(from.segments, 0, from.segments.size(), layout_, plan_.batch_triangles, options_.cancel,
-                                error, AfterRead::kRemove,
-                                [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
-                                  cell.stats.add(c, b);
-                                  summary_.spill_bytes_written += rb;
-                                  return out.append(rec, rb, error);
-                                });
+  const bool ok =
+      forEachRecord(from.segments, 0, from.segments.size(), layout_, plan_.batch_triangles, options_.cancel, error,
+                    AfterRead::kRemove, [&](const std::uint8_t* rec, std::size_t, const glm::dvec3& c, const Box3& b) {
+                      cell.stats.add(c, b);
+                      summary_.spill_bytes_written += rb;
+                      return out.append(rec, rb, error);
+                    });
   std::error_code ec;
   for (const std::string& path : from.segments) fs::remove(path, ec);
   return ok;
@@ -239,7 +239,8 @@ bool Builder::runAppend(const std::string& dir, TriangleSource& source, std::str
       return std::string(n ? "normals" : "no normals") + (c ? " and colours" : ", no colours");
     };
     error = source.description() + " has " + attributes(source.hasNormals(), source.hasColors()) + ", but " + dir +
-            " has " + attributes(layout_.normals, layout_.colors) + ": a dataset keeps the attributes it was built with";
+            " has " + attributes(layout_.normals, layout_.colors) +
+            ": a dataset keeps the attributes it was built with";
     return false;
   }
   if (!prepare(dir, true, error)) return false;
@@ -281,8 +282,8 @@ bool Builder::runAppend(const std::string& dir, TriangleSource& source, std::str
   return publish(dir, error);
 }
 
-bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options,
-                     BuildSummary& summary, std::string& error, const ProgressFn& progress) {
+bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options, BuildSummary& summary,
+                     std::string& error, const ProgressFn& progress) {
   return timedBuild(summary, [&] {
     // The parameters of the first build, from its cells.tsc.
     dataset::DatasetReader probe;

@@ -8,9 +8,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
-#include <cstdlib>
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <string>
@@ -19,10 +19,10 @@
 
 #include <CLI/CLI.hpp>
 
-#include "dataset/dataset_format.h"
-#include "dataset/dataset_reader.h"
 #include "builder/dataset_builder.h"
 #include "builder/mesh_triangle_source.h"
+#include "dataset/dataset_format.h"
+#include "dataset/dataset_reader.h"
 
 namespace {
 
@@ -277,31 +277,35 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   if (!s.memory_note.empty()) std::printf("memory           %s\n", s.memory_note.c_str());
   std::printf("triangles in     %llu\n", static_cast<unsigned long long>(s.triangles_in));
   if (s.appended) {
-    std::printf("added to         %llu triangles already there; root cell grown %d times; %llu nodes copied "
-                "unchanged, %llu leaves merged with new data, %llu shrunk subtrees rebuilt\n",
-                static_cast<unsigned long long>(s.triangles_existing), s.root_growth,
-                static_cast<unsigned long long>(s.nodes_copied), static_cast<unsigned long long>(s.leaves_merged),
-                static_cast<unsigned long long>(s.subtrees_rebuilt));
+    std::printf(
+        "added to         %llu triangles already there; root cell grown %d times; %llu nodes copied "
+        "unchanged, %llu leaves merged with new data, %llu shrunk subtrees rebuilt\n",
+        static_cast<unsigned long long>(s.triangles_existing), s.root_growth,
+        static_cast<unsigned long long>(s.nodes_copied), static_cast<unsigned long long>(s.leaves_merged),
+        static_cast<unsigned long long>(s.subtrees_rebuilt));
   }
-  std::printf("triangles out    %llu in the finest levels (replication 1.00: triangles go whole to one leaf), "
-              "%llu in all levels\n",
-              static_cast<unsigned long long>(s.triangles_finest), static_cast<unsigned long long>(s.triangles_stored));
+  std::printf(
+      "triangles out    %llu in the finest levels (replication 1.00: triangles go whole to one leaf), "
+      "%llu in all levels\n",
+      static_cast<unsigned long long>(s.triangles_finest), static_cast<unsigned long long>(s.triangles_stored));
   std::printf("nodes            %llu (%llu leaves, largest %llu triangles), depth %d\n",
               static_cast<unsigned long long>(s.nodes), static_cast<unsigned long long>(s.leaves),
               static_cast<unsigned long long>(s.largest_leaf), s.max_depth);
   std::printf("depth-cap hits   %llu%s\n", static_cast<unsigned long long>(s.depth_cap_hits),
               s.depth_cap_hits ? " (clusters that no split separates, kept whole as one leaf each)" : "");
-  std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n", static_cast<double>(s.dataset_bytes) / (1 << 20),
-              static_cast<double>(s.dataset_bytes) / static_cast<double>(std::max<std::uint64_t>(s.triangles_finest, 1)));
+  std::printf("on disk          %.1f MiB, %.2f bytes per finest triangle\n",
+              static_cast<double>(s.dataset_bytes) / (1 << 20),
+              static_cast<double>(s.dataset_bytes) /
+                  static_cast<double>(std::max<std::uint64_t>(s.triangles_finest, 1)));
   std::printf("spill traffic    %.1f MiB written\n", static_cast<double>(s.spill_bytes_written) / (1 << 20));
-  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker thread%s\n",
-              s.seconds, human(tin / s.seconds).c_str(), s.threads, s.threads == 1 ? "" : "s");
-  std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s,
-              1e6 * cpu_s / tin);
-  std::printf("time by phase    open and normal pass %.2f s, read %.2f s, disk splits %.2f s (wall); CPU: in-memory "
-              "splits %.2f s, leaves %.2f s, HLOD %.2f s, payload encoding %.2f s\n",
-              open_seconds, s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
-              s.encode_cpu_seconds);
+  std::printf("time             %.2f s, %s triangles/s (input triangles, end to end), %d worker thread%s\n", s.seconds,
+              human(tin / s.seconds).c_str(), s.threads, s.threads == 1 ? "" : "s");
+  std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s, 1e6 * cpu_s / tin);
+  std::printf(
+      "time by phase    open and normal pass %.2f s, read %.2f s, disk splits %.2f s (wall); CPU: in-memory "
+      "splits %.2f s, leaves %.2f s, HLOD %.2f s, payload encoding %.2f s\n",
+      open_seconds, s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
+      s.encode_cpu_seconds);
   std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
               static_cast<double>(options.memory_bytes) / (1 << 20));
   if (!options.visibility) {
@@ -309,11 +313,12 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   } else if (!s.visibility_note.empty()) {
     std::printf("visibility       %s; normal cones of the leaves computed\n", s.visibility_note.c_str());
   } else {
-    std::printf("visibility       %llu leaves measured (20 directions at 64x64, %llu proxy triangles drawn per "
-                "direction) and their normal cones, %.2f s CPU of the GL thread (%.2f s per 1000 leaves)\n",
-                static_cast<unsigned long long>(s.visibility_leaves),
-                static_cast<unsigned long long>(s.visibility_triangles), s.visibility_seconds,
-                s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
+    std::printf(
+        "visibility       %llu leaves measured (20 directions at 64x64, %llu proxy triangles drawn per "
+        "direction) and their normal cones, %.2f s CPU of the GL thread (%.2f s per 1000 leaves)\n",
+        static_cast<unsigned long long>(s.visibility_leaves), static_cast<unsigned long long>(s.visibility_triangles),
+        s.visibility_seconds,
+        s.visibility_leaves ? 1000.0 * s.visibility_seconds / static_cast<double>(s.visibility_leaves) : 0.0);
   }
 }
 
@@ -387,10 +392,9 @@ int buildMain(int argc, char** argv) {
   app.add_option("-o,--output", options.output_dir, "dataset directory to create")->required();
   app.add_option("--memory", memory, "memory budget, e.g. 512M, 2G (sets batch and buffer sizes)")
       ->capture_default_str();
-  const auto triangles_per_leaf =
-      app.add_option("--max-triangles-per-leaf", options.max_triangles_per_leaf,
-                     "a cell with more triangles is split into octants")
-          ->capture_default_str();
+  const auto triangles_per_leaf = app.add_option("--max-triangles-per-leaf", options.max_triangles_per_leaf,
+                                                 "a cell with more triangles is split into octants")
+                                      ->capture_default_str();
   std::uint64_t vertices_per_leaf = 0;
   app.add_option("--max-vertices-per-leaf", vertices_per_leaf,
                  "the same bound counted as iWalk counts it, in vertices of the triangle soup (3 a triangle): "
@@ -415,7 +419,9 @@ int buildMain(int argc, char** argv) {
                  "subtree (HLOD)")
       ->check(CLI::IsMember({"meshopt", "cluster", "none"}))
       ->capture_default_str();
-  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files, a new path: created, then removed with everything in it (default DIR.spill-PID)");
+  app.add_option("--spill-dir", options.spill_dir,
+                 "directory for the spill files, a new path: created, then removed with everything in it (default "
+                 "DIR.spill-PID)");
   bool no_zstd = false;
   bool no_visibility = false;
   app.add_flag("--no-visibility", no_visibility,
@@ -456,12 +462,12 @@ int buildMain(int argc, char** argv) {
 
 // tessera-build add DIR INPUT...: grows an existing dataset (appendToDataset).
 int addMain(int argc, char** argv) {
-  CLI::App app{
-      "tessera-build add: grows the dataset DIR with more triangles, as a section (iWalk ch. 3.1): the root cell\n"
-      "doubles towards new data outside it, new triangles are routed down the octree, only the leaves they reach\n"
-      "are re-read and rebuilt, and every other node is copied unchanged. The build parameters are those DIR was\n"
-      "built with (its cells.tsc). DIR is replaced atomically; on any failure it stays as it was.",
-      "tessera-build add"};
+  CLI::App
+      app{"tessera-build add: grows the dataset DIR with more triangles, as a section (iWalk ch. 3.1): the root cell\n"
+          "doubles towards new data outside it, new triangles are routed down the octree, only the leaves they reach\n"
+          "are re-read and rebuilt, and every other node is copied unchanged. The build parameters are those DIR was\n"
+          "built with (its cells.tsc). DIR is replaced atomically; on any failure it stays as it was.",
+          "tessera-build add"};
   std::string dir, memory = "2G";
   std::vector<std::string> inputs;
   tessera::builder::BuildOptions options;
@@ -475,7 +481,9 @@ int addMain(int argc, char** argv) {
   app.add_option("--threads", options.threads, "worker threads (0: one per hardware thread)")
       ->check(CLI::Range(0, 256))
       ->capture_default_str();
-  app.add_option("--spill-dir", options.spill_dir, "directory for the spill files, a new path: created, then removed with everything in it (default DIR.spill-PID)");
+  app.add_option("--spill-dir", options.spill_dir,
+                 "directory for the spill files, a new path: created, then removed with everything in it (default "
+                 "DIR.spill-PID)");
   CLI11_PARSE(app, argc, argv);
   if (!parseBytes(memory, options.memory_bytes)) {
     std::fprintf(stderr, "tessera-build add: --memory %s: expected a positive size such as 512M, 2G or 1073741824\n",

@@ -43,8 +43,8 @@ bool planBuild(const BuildOptions& options, std::uint64_t record_bytes, BuildPla
     error = "threads must be in 0 .. 256 (0: one per hardware thread), not " + std::to_string(options.threads);
     return false;
   }
-  int threads = options.threads != 0 ? options.threads
-                                     : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int threads =
+      options.threads != 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   // One worker per hardware thread unless that does not fit the budget:
   // then as many as fit, said in the summary. Threads asked for are kept.
   const int wanted_threads = threads;
@@ -65,9 +65,11 @@ bool planBuild(const BuildOptions& options, std::uint64_t record_bytes, BuildPla
   if (options.memory_bytes < reserve + kMinScaledBytes) {
     error = "memory budget " + std::to_string(options.memory_bytes >> 20) + " MiB is under the floor of " +
             std::to_string((reserve + kMinScaledBytes) >> 20) + " MiB for " + std::to_string(threads) +
-            (threads == 1 ? " worker thread" : " worker threads") + (options.visibility ? " with visibility coefficients" : "") +
+            (threads == 1 ? " worker thread" : " worker threads") +
+            (options.visibility ? " with visibility coefficients" : "") +
             " (the GL context, the program and each worker's leaf take that much whatever the input); give more, or "
-            "fewer threads" + (options.visibility ? ", or no visibility coefficients" : "");
+            "fewer threads" +
+            (options.visibility ? ", or no visibility coefficients" : "");
     return false;
   }
   const std::uint64_t rb = record_bytes;

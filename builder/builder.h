@@ -81,8 +81,8 @@ class Builder {
   }
   void fail(const std::string& why);
   DiskSplitter diskSplitter() {
-    return DiskSplitter(options_, layout_, plan_, *pool_, [this] { return newSpillPath(); },
-                        summary_.spill_bytes_written);
+    return DiskSplitter(
+        options_, layout_, plan_, *pool_, [this] { return newSpillPath(); }, summary_.spill_bytes_written);
   }
   std::string newSpillPath() { return spill_.path() + "/c" + std::to_string(next_spill_++) + ".spill"; }
   void report(const char* phase, std::uint64_t done, std::uint64_t total) {

@@ -143,8 +143,7 @@ bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node
 
 // Hands `node` and its subtree to the writer depth first: the node, its
 // children's subtrees, then its levels (the order of the one-thread build).
-bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility,
-                   std::string& error) {
+bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility, std::string& error) {
   id = writer_.addNode(parent, node->box);
   countNode(node->depth);
   {

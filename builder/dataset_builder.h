@@ -85,27 +85,27 @@ struct BuildSummary {
   std::uint64_t triangles_finest = 0;  // level 0 of the leaves (no clipping, no replication: = triangles_in)
   std::uint64_t triangles_stored = 0;  // all levels of all nodes
   std::uint64_t nodes = 0, leaves = 0;
-  int max_depth = 0;                   // tree depth of the deepest node
-  std::uint64_t depth_cap_hits = 0;    // leaves kept whole because no split separated them
-  std::uint64_t largest_leaf = 0;      // triangles
+  int max_depth = 0;                 // tree depth of the deepest node
+  std::uint64_t depth_cap_hits = 0;  // leaves kept whole because no split separated them
+  std::uint64_t largest_leaf = 0;    // triangles
   std::uint64_t spill_bytes_written = 0;
-  std::uint64_t dataset_bytes = 0;     // every file of the published directory
+  std::uint64_t dataset_bytes = 0;  // every file of the published directory
   double seconds = 0;
   std::uint64_t visibility_leaves = 0;  // leaves with measured coefficients
   double visibility_seconds = 0;        // CPU seconds of the GL thread measuring them (context included; not
                                         // llvmpipe's own rasterizer threads)
   std::string visibility_note;          // why coefficients are 255, when they are
-  std::string read_report;             // the source's dropped primitives
-  std::string normals_note;            // where the normals came from (TriangleSource::normalsNote)
-  std::string memory_note;             // fewer worker threads than asked for, to fit the budget
+  std::string read_report;              // the source's dropped primitives
+  std::string normals_note;             // where the normals came from (TriangleSource::normalsNote)
+  std::string memory_note;              // fewer worker threads than asked for, to fit the budget
   int threads = 0;                      // workers used
   // Where the time went: wall seconds of the read phase and of the
   // out-of-core splits, and CPU seconds summed over all threads of the rest.
   double read_seconds = 0, split_seconds = 0;
-  double partition_cpu_seconds = 0;     // cells loaded and split in memory
-  double leaf_cpu_seconds = 0;          // leaves: decode, weld, LOD chain
-  double hlod_cpu_seconds = 0;          // inner nodes: gather, simplify, chain
-  double encode_cpu_seconds = 0;        // payload encoding of every level
+  double partition_cpu_seconds = 0;        // cells loaded and split in memory
+  double leaf_cpu_seconds = 0;             // leaves: decode, weld, LOD chain
+  double hlod_cpu_seconds = 0;             // inner nodes: gather, simplify, chain
+  double encode_cpu_seconds = 0;           // payload encoding of every level
   std::uint64_t visibility_triangles = 0;  // drawn per direction for the coefficients
   // `tessera-build add` only (appendToDataset):
   bool appended = false;
@@ -135,7 +135,7 @@ bool buildDataset(TriangleSource& source, const BuildOptions& options, BuildSumm
 // parameters come from the dataset's cells.tsc; of `options` only
 // memory_bytes, batch_triangles, spill_dir and cancel are used. The dataset is
 // replaced atomically; on failure it is left as it was.
-bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options,
-                     BuildSummary& summary, std::string& error, const ProgressFn& progress = {});
+bool appendToDataset(const std::string& dir, TriangleSource& source, const BuildOptions& options, BuildSummary& summary,
+                     std::string& error, const ProgressFn& progress = {});
 
 }  // namespace tessera::builder

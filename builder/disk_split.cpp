@@ -37,20 +37,20 @@ bool DiskSplitter::routeRecords(const Cell& cell, std::size_t tasks, std::size_t
     part.paths.resize(outputs);
     part.counts.resize(outputs);
     std::vector<std::unique_ptr<SpillWriter>> outs(outputs);
-    const bool ok = forEachRecord(
-        cell.segments, t * n / tasks, (t + 1) * n / tasks, layout_, plan_.batch_triangles, options_.cancel, part.error,
-        AfterRead::kRemove, [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3& b) {
-          const std::uint32_t o = route(rec, s, c, b, t, part.error);
-          if (o == kNoPlannedCell) return false;
-          if (!outs[o]) {
-            outs[o] = std::make_unique<SpillWriter>();
-            part.paths[o] = new_spill_path_();
-            if (!outs[o]->open(part.paths[o], buffer_bytes, part.error)) return false;
-          }
-          ++part.counts[o];
-          part.bytes += rb;
-          return outs[o]->append(rec, rb, part.error);
-        });
+    const bool ok = forEachRecord(cell.segments, t * n / tasks, (t + 1) * n / tasks, layout_, plan_.batch_triangles,
+                                  options_.cancel, part.error, AfterRead::kRemove,
+                                  [&](const std::uint8_t* rec, std::size_t s, const glm::dvec3& c, const Box3& b) {
+                                    const std::uint32_t o = route(rec, s, c, b, t, part.error);
+                                    if (o == kNoPlannedCell) return false;
+                                    if (!outs[o]) {
+                                      outs[o] = std::make_unique<SpillWriter>();
+                                      part.paths[o] = new_spill_path_();
+                                      if (!outs[o]->open(part.paths[o], buffer_bytes, part.error)) return false;
+                                    }
+                                    ++part.counts[o];
+                                    part.bytes += rb;
+                                    return outs[o]->append(rec, rb, part.error);
+                                  });
     if (!ok) return;
     for (auto& o : outs) {
       if (o && !o->close(part.error)) return;
@@ -223,8 +223,8 @@ bool DiskSplitter::countFineCells(const Cell& cell, int levels, std::vector<Cell
     mine.resize(std::size_t{1} << (3 * levels));
     forEachRecord(cell.segments, g * n / groups, (g + 1) * n / groups, layout_, plan_.batch_triangles, options_.cancel,
                   errors[g], AfterRead::kKeep,
-                  [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t,
-                                                                 const glm::dvec3& c, const Box3& b) {
+                  [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t, const glm::dvec3& c,
+                                                                const Box3& b) {
                     mine[grid.cellOf(c)].add(c, b);
                     return true;
                   });
@@ -245,13 +245,13 @@ bool DiskSplitter::countFineCells(const Cell& cell, int levels, std::vector<Cell
 bool DiskSplitter::distribute(const Cell& cell, int levels, const std::vector<std::uint32_t>& planned_of_fine,
                               std::vector<PlannedCell>& planned, std::string& error) {
   // Groups of consecutive segments, each writing a file per planned cell.
-  const std::size_t buffer_bytes = std::clamp<std::size_t>(8 * plan_.spill_buffer_bytes / planned.size(), 16u << 10,
-                                                           plan_.spill_buffer_bytes);
+  const std::size_t buffer_bytes =
+      std::clamp<std::size_t>(8 * plan_.spill_buffer_bytes / planned.size(), 16u << 10, plan_.spill_buffer_bytes);
   std::vector<RoutedFiles> files;
   if (!routeRecords(
           cell, segmentGroups(cell), planned.size(), buffer_bytes,
           [&, grid = FineCellGrid(cell.region, levels)](const std::uint8_t*, std::size_t s, const glm::dvec3& c,
-                                                         const Box3&, std::size_t, std::string& why) {
+                                                        const Box3&, std::size_t, std::string& why) {
             const std::uint32_t p = planned_of_fine[grid.cellOf(c)];
             if (p == kNoPlannedCell) {
               why = cell.segments[s] + ": a record lies in a cell the count found empty (the file changed)";
@@ -269,9 +269,8 @@ bool DiskSplitter::distribute(const Cell& cell, int levels, const std::vector<st
       written += part.counts[p];
     }
     if (written != planned[p].cell.stats.count) {
-      error = cell.segments.front() + ": the second pass over the cell's spill files found " +
-              std::to_string(written) + " records where the count found " +
-              std::to_string(planned[p].cell.stats.count) + " (the files changed)";
+      error = cell.segments.front() + ": the second pass over the cell's spill files found " + std::to_string(written) +
+              " records where the count found " + std::to_string(planned[p].cell.stats.count) + " (the files changed)";
       return false;
     }
   }

@@ -46,8 +46,7 @@ std::uint32_t spreadBits(std::uint32_t v) {
 
 }  // namespace
 
-FineCellGrid::FineCellGrid(const Box3& region, int levels)
-    : last_((std::uint32_t{1} << levels) - 1) {
+FineCellGrid::FineCellGrid(const Box3& region, int levels) : last_((std::uint32_t{1} << levels) - 1) {
   assert(levels >= 1 && levels <= 10);
   for (int a = 0; a < 3; ++a) {
     centres_[a].reserve(last_);
@@ -65,7 +64,9 @@ std::uint32_t FineCellGrid::cellOf(const glm::dvec3& c) const {
     const double x = c[a];
     // The bisection's rank: centres[k - 1] <= x < centres[k].
     const double guess = scale_[a] > 0.0 ? (x - min_[a]) * scale_[a] : static_cast<double>(last_);
-    std::uint32_t k = guess <= 0.0 ? 0u : guess >= static_cast<double>(last_) ? last_ : static_cast<std::uint32_t>(guess);
+    std::uint32_t k = guess <= 0.0                          ? 0u
+                      : guess >= static_cast<double>(last_) ? last_
+                                                            : static_cast<std::uint32_t>(guess);
     while (k > 0 && !(x >= centres[k - 1])) --k;
     while (k < last_ && x >= centres[k]) ++k;
     index |= spreadBits(k) << a;

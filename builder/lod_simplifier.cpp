@@ -199,8 +199,9 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
   std::vector<std::array<std::uint32_t, 3>> tris;
   tris.reserve(indices.size() / 3);
   for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
-    rotated(indices[t], indices[t + 1], indices[t + 2],
-            [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) { tris.push_back({a, b, c}); });
+    rotated(indices[t], indices[t + 1], indices[t + 2], [&](std::uint32_t a, std::uint32_t b, std::uint32_t c) {
+      tris.push_back({a, b, c});
+    });
   }
   std::sort(tris.begin(), tris.end());
   tris.erase(std::unique(tris.begin(), tris.end()), tris.end());
@@ -225,7 +226,7 @@ struct PreparedMesh {
     for (std::size_t v = 0; v < in.positions.size(); ++v) {
       const glm::dvec3 p = in.positions[v] - centre;
       xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y),
-      xyz[3 * v + 2] = static_cast<float>(p.z);
+              xyz[3 * v + 2] = static_cast<float>(p.z);
     }
     scale = meshopt_simplifyScale(xyz.data(), in.positions.size(), 12);
     triangles = distinctTriangles(in.indices);
@@ -278,8 +279,8 @@ float simplifyPrepared(const PreparedMesh& in, std::size_t target_triangles, Sim
                                    3 * target_triangles, max_relative_error, &relative_error);
   } else {
     const unsigned int flags = mode == SimplifyMode::kLockBorder ? unsigned{meshopt_SimplifyLockBorder} : 0u;
-    count = meshopt_simplify(dst.data(), src.data(), src.size(), in.xyz.data(), vertex_count, 12,
-                             3 * target_triangles, max_relative_error, flags, &relative_error);
+    count = meshopt_simplify(dst.data(), src.data(), src.size(), in.xyz.data(), vertex_count, 12, 3 * target_triangles,
+                             max_relative_error, flags, &relative_error);
   }
   compactInto(*in.mesh, dst.data(), count, out);
   return relative_error * in.scale;
@@ -304,11 +305,13 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
     LodLevel next;
     const float cap = std::min(1.0f, std::ldexp(kFirstLevelRelativeError, static_cast<int>(levels.size()) - 1));
     const auto stalled = [&](const Mesh& m) {
-      return m.triangleCount() == 0 || static_cast<double>(m.triangleCount()) > options.min_progress * static_cast<double>(have);
+      return m.triangleCount() == 0 ||
+             static_cast<double>(m.triangleCount()) > options.min_progress * static_cast<double>(have);
     };
     const PreparedMesh prepared(prev.mesh);
-    float step_m = simplifyPrepared(prepared, target, options.free_borders ? SimplifyMode::kFree : SimplifyMode::kLockBorder,
-                                    next.mesh, cap);
+    float step_m =
+        simplifyPrepared(prepared, target, options.free_borders ? SimplifyMode::kFree : SimplifyMode::kLockBorder,
+                         next.mesh, cap);
     if (options.free_borders && stalled(next.mesh)) {
       step_m = simplifyPrepared(prepared, target, SimplifyMode::kSloppy, next.mesh, cap);
     }

@@ -59,10 +59,10 @@ float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mo
                    float max_relative_error = 1.0f);
 
 struct LodChainOptions {
-  std::size_t max_levels = 8;          // including the first
-  std::size_t min_triangles = 64;      // no coarser level below this
-  double ratio = 0.25;                 // each level about this fraction of the previous
-  double min_progress = 0.75;          // stop when a step keeps more than this fraction
+  std::size_t max_levels = 8;      // including the first
+  std::size_t min_triangles = 64;  // no coarser level below this
+  double ratio = 0.25;             // each level about this fraction of the previous
+  double min_progress = 0.75;      // stop when a step keeps more than this fraction
   // Inner nodes (HLOD): kFree, borders may move (their seams with the
   // neighbours were not kept by the gathering either), and a step that
   // kFree cannot take under the cap (a node of many small closed parts) is
@@ -83,11 +83,10 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
 // children merged and welded, simplified to about `target_triangles` under
 // an error cap that starts at twice the children's error (or 1/128 of the
 // extent) and grows eightfold until kFree gets within twice the target
-// (borders free: the gathering's outer seams are not kept); kSloppy without a cap is the last resort, taken already after
-// the first cap when kFree without a cap, carried on from that cap's
-// result, stays over twice the target too (then the parts and borders stop
-// the collapse, not the cap). The gathering is prepared for meshopt once for
-// all these calls. Error = max(the children's errors) + this step's error.
+// (borders free: the gathering's outer seams are not kept); kSloppy without a cap is the last resort, taken already
+// after the first cap when kFree without a cap, carried on from that cap's result, stays over twice the target too
+// (then the parts and borders stop the collapse, not the cap). The gathering is prepared for meshopt once for all these
+// calls. Error = max(the children's errors) + this step's error.
 LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
 
 }  // namespace tessera::builder

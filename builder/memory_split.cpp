@@ -30,7 +30,7 @@ void CellBuffer::allocate(std::size_t bytes) {
     }
   }
 #endif
-  data_ = static_cast<std::uint8_t*>(::operator new(bytes_, std::align_val_t{kAlign}));
+  data_ = static_cast<std::uint8_t*>(::operator new (bytes_, std::align_val_t{kAlign}));
 }
 
 void CellBuffer::release() {
@@ -38,7 +38,7 @@ void CellBuffer::release() {
   if (mapped_) {
     ::munmap(data_, bytes_);
   } else {
-    ::operator delete(data_, std::align_val_t{kAlign});
+    ::operator delete (data_, std::align_val_t{kAlign});
   }
   data_ = nullptr;
 }

@@ -16,9 +16,12 @@ namespace {
 
 const char* lodMethodName(LodMethod m) {
   switch (m) {
-    case LodMethod::kMeshopt: return "meshopt";
-    case LodMethod::kCluster: return "cluster";
-    case LodMethod::kNone: return "none";
+    case LodMethod::kMeshopt:
+      return "meshopt";
+    case LodMethod::kCluster:
+      return "cluster";
+    case LodMethod::kNone:
+      return "none";
   }
   return "none";
 }
@@ -52,8 +55,9 @@ dataset::WriterOptions writerOptions(const BuildOptions& options, const SpillLay
                       {"lod", lodMethodName(options.lod)},
                       {"normals", normalsOrigin(options, layout)},
                       {"partition", "octree, triangles by centroid, loose boxes"},
-                      {"visibility", options.visibility ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
-                                                        : "not computed (255)"},
+                      {"visibility", options.visibility
+                                         ? "leaves: coverage at 64x64 (iWalk 3.2), inner: max of children"
+                                         : "not computed (255)"},
                       {"normal_cones", options.visibility ? "leaves: area-weighted, -1 over 90 degrees; inner: -1"
                                                           : "not computed (cos -1)"}};
   wo.normal_bits = options.normal_bits;

@@ -37,7 +37,8 @@ void encodeRecords(const TriangleBatch& batch, const SpillLayout& layout, std::v
     float xyz[9];
     for (int c = 0; c < 3; ++c) {
       const glm::dvec3 p = batch.corners[3 * t + c] - layout.origin;
-      xyz[3 * c] = static_cast<float>(p.x), xyz[3 * c + 1] = static_cast<float>(p.y), xyz[3 * c + 2] = static_cast<float>(p.z);
+      xyz[3 * c] = static_cast<float>(p.x), xyz[3 * c + 1] = static_cast<float>(p.y),
+              xyz[3 * c + 2] = static_cast<float>(p.z);
     }
     std::memcpy(r, xyz, 36);
     std::size_t o = 36;
@@ -283,8 +284,9 @@ bool TempDirectory::create(const std::string& path, bool replace_stale, std::str
   if (replace_stale) {
     std::filesystem::remove_all(path, ec);
   } else if (std::filesystem::exists(path, ec)) {
-    error = path + ": already exists; the spill directory must be a new path (it is created, then removed with "
-                   "everything in it)";
+    error = path +
+            ": already exists; the spill directory must be a new path (it is created, then removed with "
+            "everything in it)";
     return false;
   }
   if (!std::filesystem::create_directories(path, ec)) {

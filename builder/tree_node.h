@@ -18,7 +18,7 @@ namespace tessera::builder {
 // filled by the tasks and read by the emitter, all under Builder::mutex_.
 struct TreeNode {
   Box3 box;
-  Box3 region;         // the octree cell after its shrink steps (cells.tsc)
+  Box3 region;  // the octree cell after its shrink steps (cells.tsc)
   int cell_depth = 0;
   int depth = 0;
   bool leaf = false;

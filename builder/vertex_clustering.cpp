@@ -44,7 +44,8 @@ float clusterOnce(const Mesh& in, const std::vector<float>& in_error_m, const Bo
   if (nv == 0 || nt == 0) return 0.f;
   const bool normals = in.hasNormals(), colors = in.hasColors();
   const glm::dvec3 extent = box.size();
-  cell_m = std::max(cell_m, std::max({extent.x, extent.y, extent.z}) / static_cast<double>(kMaxCell));  // the key's resolution
+  cell_m = std::max(cell_m,
+                    std::max({extent.x, extent.y, extent.z}) / static_cast<double>(kMaxCell));  // the key's resolution
 
   // Weights: the largest incident face area; a floor keeps a cell of only
   // degenerate faces' vertices defined (their plain average).

@@ -9,8 +9,8 @@
 #include <cstddef>
 #include <vector>
 
-#include "common/mesh.h"
 #include "builder/lod_simplifier.h"
+#include "common/mesh.h"
 
 namespace tessera::builder {
 

@@ -29,8 +29,8 @@
 
 #include <meshoptimizer.h>
 
-#include "common/camera.h"
 #include "builder/lod_simplifier.h"
+#include "common/camera.h"
 #include "render/gl_common.h"
 #include "render/platform.h"
 
@@ -76,9 +76,8 @@ double hullCross(const glm::dvec2& o, const glm::dvec2& a, const glm::dvec2& b) 
 ProjectedHull projectedHull(const std::array<glm::dvec2, 8>& corners) {
   // Andrew's monotone chain.
   std::array<glm::dvec2, 8> p = corners;
-  std::sort(p.begin(), p.end(), [](const glm::dvec2& a, const glm::dvec2& b) {
-    return a.x < b.x || (a.x == b.x && a.y < b.y);
-  });
+  std::sort(p.begin(), p.end(),
+            [](const glm::dvec2& a, const glm::dvec2& b) { return a.x < b.x || (a.x == b.x && a.y < b.y); });
   ProjectedHull h;
   int k = 0;
   for (int i = 0; i < 8; ++i) {
@@ -123,7 +122,8 @@ int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
         int lo = first, hi = last;  // inside(lo)
         while (lo < hi) {
           const int mid = lo + (hi - lo + 1) / 2;
-          if (inside(mid)) lo = mid; else hi = mid - 1;
+          if (inside(mid)) lo = mid;
+          else hi = mid - 1;
         }
         last = lo;
       } else {  // true from some x on: the first inside in [first, last]
@@ -134,7 +134,8 @@ int boxCoveragePixels(const std::array<glm::dvec2, 8>& corners_ndc, int size) {
         int lo = first, hi = last;  // inside(hi)
         while (lo < hi) {
           const int mid = lo + (hi - lo) / 2;
-          if (inside(mid)) hi = mid; else lo = mid + 1;
+          if (inside(mid)) hi = mid;
+          else lo = mid + 1;
         }
         first = hi;
       }
@@ -175,7 +176,8 @@ Mesh coverageProxy(const Mesh& mesh, const Box3& box, double pixels) {
   std::vector<float> xyz(3 * mesh.positions.size());
   for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
     const glm::dvec3 p = mesh.positions[v] - centre;
-    xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y), xyz[3 * v + 2] = static_cast<float>(p.z);
+    xyz[3 * v] = static_cast<float>(p.x), xyz[3 * v + 1] = static_cast<float>(p.y),
+            xyz[3 * v + 2] = static_cast<float>(p.z);
   }
   std::vector<unsigned int> dst(mesh.indices.size());
   std::size_t n = mesh.indices.size();
@@ -199,7 +201,8 @@ Mesh leafCoverageProxy(const std::vector<const Mesh*>& levels, const std::vector
   assert(!levels.empty() && levels.size() == errors_m.size());
   const Mesh& fine_source = *levels[coverageProxyLevel(errors_m, box, kCoverageProxyPixels)];
   Mesh coarse = coverageProxy(*levels[coverageProxyLevel(errors_m, box, kCoarseProxyPixels)], box, kCoarseProxyPixels);
-  if (coarse.triangleCount() > 0 && surfaceArea(coarse) >= kCoarseProxyMinArea * surfaceArea(fine_source)) return coarse;
+  if (coarse.triangleCount() > 0 && surfaceArea(coarse) >= kCoarseProxyMinArea * surfaceArea(fine_source))
+    return coarse;
   return coverageProxy(fine_source, box, kCoverageProxyPixels);
 }
 
@@ -342,7 +345,7 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
   for (std::size_t v = 0; v < mesh.positions.size(); ++v) {
     const glm::dvec3 p = mesh.positions[v] - center;
     g.xyz[3 * v] = static_cast<float>(p.x), g.xyz[3 * v + 1] = static_cast<float>(p.y),
-    g.xyz[3 * v + 2] = static_cast<float>(p.z);
+              g.xyz[3 * v + 2] = static_cast<float>(p.z);
   }
   g.upload(g.vertices, g.vertex_capacity, g.xyz.data(), g.xyz.size() * sizeof(float));
   g.upload(g.indices, g.index_capacity, mesh.indices.data(), mesh.indices.size() * sizeof(std::uint32_t));
@@ -351,8 +354,9 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
   const auto& views = drawnViews();
   std::array<glm::dvec3, 8> corners;
   for (int i = 0; i < 8; ++i) {
-    corners[i] = glm::dvec3((i & 1) ? box.max.x : box.min.x, (i & 2) ? box.max.y : box.min.y,
-                            (i & 4) ? box.max.z : box.min.z) - center;
+    corners[i] =
+        glm::dvec3((i & 1) ? box.max.x : box.min.x, (i & 2) ? box.max.y : box.min.y, (i & 4) ? box.max.z : box.min.z) -
+        center;
   }
   std::array<float, 4 * kViews> ux{}, uy{};
   std::array<int, kViews> box_pixels{};
@@ -373,8 +377,16 @@ bool VisibilityRenderer::compute(const Mesh& mesh, const Box3& box, VisibilityCo
     // A flat box seen edge-on projects to a segment: widen the window a
     // little so the mapping stays finite (its hull then covers ~no pixel).
     const double min_extent = 1e-3 * std::max(r - l, t - b) + 1e-12 * diag;
-    if (r - l < min_extent) { const double m = 0.5 * (l + r); l = m - 0.5 * min_extent; r = m + 0.5 * min_extent; }
-    if (t - b < min_extent) { const double m = 0.5 * (b + t); b = m - 0.5 * min_extent; t = m + 0.5 * min_extent; }
+    if (r - l < min_extent) {
+      const double m = 0.5 * (l + r);
+      l = m - 0.5 * min_extent;
+      r = m + 0.5 * min_extent;
+    }
+    if (t - b < min_extent) {
+      const double m = 0.5 * (b + t);
+      b = m - 0.5 * min_extent;
+      t = m + 0.5 * min_extent;
+    }
     std::array<glm::dvec2, 8> ndc;
     for (int i = 0; i < 8; ++i) {
       ndc[i] = glm::dvec2((on_view[i].x - l) / (r - l) * 2.0 - 1.0, (on_view[i].y - b) / (t - b) * 2.0 - 1.0);

@@ -19,8 +19,8 @@
 #include <glm/vec2.hpp>
 #include <glm/vec3.hpp>
 
-#include "dataset/dataset_format.h"
 #include "common/mesh.h"
+#include "dataset/dataset_format.h"
 
 namespace tessera::builder {
 

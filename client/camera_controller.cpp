@@ -11,8 +11,7 @@
 
 namespace tessera::client {
 
-CameraController::CameraController(const Camera& initial, const glm::dvec3& world_up,
-                                   double focus_distance_m) {
+CameraController::CameraController(const Camera& initial, const glm::dvec3& world_up, double focus_distance_m) {
   setView(initial, world_up, focus_distance_m);
 }
 
@@ -38,14 +37,12 @@ void CameraController::setView(const Camera& initial, const glm::dvec3& world_up
   e1_ = glm::normalize(horizontal);
   e2_ = glm::cross(up_, e1_);
   yaw_rad_ = 0.0;
-  pitch_rad_ = std::clamp(std::asin(std::clamp(glm::dot(f, up_), -1.0, 1.0)), -kMaxPitchRad,
-                          kMaxPitchRad);
+  pitch_rad_ = std::clamp(std::asin(std::clamp(glm::dot(f, up_), -1.0, 1.0)), -kMaxPitchRad, kMaxPitchRad);
   pivot_ = eye_ + forward() * orbit_distance_m_;
 }
 
 glm::dvec3 CameraController::forward() const {
-  return std::cos(pitch_rad_) * (std::cos(yaw_rad_) * e1_ + std::sin(yaw_rad_) * e2_) +
-         std::sin(pitch_rad_) * up_;
+  return std::cos(pitch_rad_) * (std::cos(yaw_rad_) * e1_ + std::sin(yaw_rad_) * e2_) + std::sin(pitch_rad_) * up_;
 }
 
 bool CameraController::update(const WindowInput& input, double dt_s) {
@@ -57,8 +54,7 @@ bool CameraController::update(const WindowInput& input, double dt_s) {
 
   if (input.look_dx_px != 0.0 || input.look_dy_px != 0.0) {
     yaw_rad_ -= input.look_dx_px * kLookRadPerPx;
-    pitch_rad_ = std::clamp(pitch_rad_ - input.look_dy_px * kLookRadPerPx, -kMaxPitchRad,
-                            kMaxPitchRad);
+    pitch_rad_ = std::clamp(pitch_rad_ - input.look_dy_px * kLookRadPerPx, -kMaxPitchRad, kMaxPitchRad);
     changed = true;
   }
 

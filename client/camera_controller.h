@@ -18,7 +18,7 @@ class CameraController {
   static constexpr double kLookRadPerPx = 0.004;
   static constexpr double kMaxPitchRad = 1.55;  // about 89 degrees: never looks along up
   static constexpr double kFastFactor = 5.0;
-  static constexpr double kZoomPerStep = 0.9;   // orbit distance factor per wheel step
+  static constexpr double kZoomPerStep = 0.9;  // orbit distance factor per wheel step
 
   // `initial` gives the eye, view direction, fov and depth range; `world_up`
   // (non-zero) is the axis the camera turns about; `focus_distance_m` (> 0) is

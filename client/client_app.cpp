@@ -121,8 +121,8 @@ int runClient(int argc, const char* const* argv) {
     for (int k : options.capture_frames) {
       if (k >= frame_count) {
         return fail("--capture-frames " + std::to_string(k) + " is beyond the last frame; valid 0.." +
-                    std::to_string(frame_count - 1) + " (" + std::to_string(frame_count) +
-                    " frames at " + seconds(options.rate_hz) + " Hz)");
+                    std::to_string(frame_count - 1) + " (" + std::to_string(frame_count) + " frames at " +
+                    seconds(options.rate_hz) + " Hz)");
       }
     }
   }
@@ -168,9 +168,9 @@ int runClient(int argc, const char* const* argv) {
           std::to_string(hub.session()) + ")");
 
   monitor.setCsv(&csv);
-  monitor.setRestartHint("start them with mpiexec -n " + std::to_string(wall.tileCount()) +
-                         " tessera-server --wall " + options.wall_path + " --client HOST:" +
-                         std::to_string(hub.port()) + "; this client keeps listening");
+  monitor.setRestartHint("start them with mpiexec -n " + std::to_string(wall.tileCount()) + " tessera-server --wall " +
+                         options.wall_path + " --client HOST:" + std::to_string(hub.port()) +
+                         "; this client keeps listening");
   RunSummary summary;
   summary.mode = headless ? "headless" : "interactive";
   summary.pace = headless ? (options.pace == Pace::kLockstep ? "lockstep" : "realtime") : "";
@@ -185,15 +185,13 @@ int runClient(int argc, const char* const* argv) {
       csv.discard();
       if (stopRequested()) return kExitInterrupted;
       logError("tiles not connected after " + seconds(options.connect_timeout_s) +
-               " s: " + describeTiles(wall, missing) + "; is tessera-server running with " +
-               "mpiexec -n " + std::to_string(wall.tileCount()) + " and --client HOST:" +
-               std::to_string(hub.port()) + "?");
+               " s: " + describeTiles(wall, missing) + "; is tessera-server running with " + "mpiexec -n " +
+               std::to_string(wall.tileCount()) + " and --client HOST:" + std::to_string(hub.port()) + "?");
       return kExitNotConnected;
     }
     // What the cameras need of the scene: tile 0 reports its bounds right
     // after its kHello.
-    if (needsSceneBounds(options, path.has_value()) &&
-        !waitForSceneBounds(hub, monitor, options.stall_timeout_s)) {
+    if (needsSceneBounds(options, path.has_value()) && !waitForSceneBounds(hub, monitor, options.stall_timeout_s)) {
       const bool interrupted = stopRequested();
       if (!interrupted) {
         logError("tile 0 did not report the scene's bounds within " + seconds(options.stall_timeout_s) +
@@ -229,8 +227,8 @@ int runClient(int argc, const char* const* argv) {
         output_failed = true;
       }
     }
-    HeadlessPlayer player(options, wall, *path, options.orbit ? "the generated orbit" : options.path_file, depth,
-                          hub, monitor);
+    HeadlessPlayer player(options, wall, *path, options.orbit ? "the generated orbit" : options.path_file, depth, hub,
+                          monitor);
     const PlaybackResult played = player.run();
     summary.status = played.status;
     summary.cameras_sent = played.cameras_sent;

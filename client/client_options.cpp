@@ -12,8 +12,7 @@ namespace tessera::client {
 
 namespace {
 
-void addVec3(CLI::App& app, const char* name, std::vector<double>& storage,
-             const std::string& help) {
+void addVec3(CLI::App& app, const char* name, std::vector<double>& storage, const std::string& help) {
   app.add_option(name, storage, help + "; three numbers, e.g. 1 2 3 or 1,2,3")
       ->expected(3)
       ->delimiter(',')
@@ -23,8 +22,8 @@ void addVec3(CLI::App& app, const char* name, std::vector<double>& storage,
 // CLI11's PositiveNumber and NonNegativeNumber print the range up to DBL_MAX;
 // these say what is meant.
 CLI::Validator numberAbove(double minimum, bool inclusive) {
-  const std::string description = inclusive ? ">= " + CLI::detail::to_string(minimum)
-                                            : "> " + CLI::detail::to_string(minimum);
+  const std::string description =
+      inclusive ? ">= " + CLI::detail::to_string(minimum) : "> " + CLI::detail::to_string(minimum);
   return CLI::Validator(
       [minimum, inclusive, description](std::string& input) -> std::string {
         double value = 0.0;
@@ -51,38 +50,36 @@ int badArgument(const std::string& message) {
 }  // namespace
 
 int parseClientOptions(int argc, const char* const* argv, ClientOptions& options) {
-  CLI::App app{
-      "tessera-client: streams cameras to the tile servers of a Tessera display wall and "
-      "shows their thumbnails as a mosaic of the wall.\n"
-      "The client listens; every tessera-server rank connects to it (--client HOST:PORT).\n"
-      "Headless (when --path or --orbit is given without --interactive): plays the camera path, "
-      "or the orbit generated around the scene, writes stats.csv, mosaic_<frame>.png and "
-      "summary.txt to --out, prints the summary, and exits.\n"
-      "Interactive (--interactive, or neither --path nor --orbit): a window with the live mosaic, "
-      "starting from the path's first keyframe or else from the view that fits the whole scene; "
-      "W/A/S/D move, Q/E down/up, Shift faster, left-drag looks, O toggles orbit mode (left-drag "
-      "orbits, scroll zooms), R re-fits the view to the whole scene, Esc quits.\n"
-      "The client never reads the scene: tile 0 reports its bounds, from which it fits views, the "
-      "orbit and the depth range (common/camera_fit.h).",
-      "tessera-client"};
+  CLI::App
+      app{"tessera-client: streams cameras to the tile servers of a Tessera display wall and "
+          "shows their thumbnails as a mosaic of the wall.\n"
+          "The client listens; every tessera-server rank connects to it (--client HOST:PORT).\n"
+          "Headless (when --path or --orbit is given without --interactive): plays the camera path, "
+          "or the orbit generated around the scene, writes stats.csv, mosaic_<frame>.png and "
+          "summary.txt to --out, prints the summary, and exits.\n"
+          "Interactive (--interactive, or neither --path nor --orbit): a window with the live mosaic, "
+          "starting from the path's first keyframe or else from the view that fits the whole scene; "
+          "W/A/S/D move, Q/E down/up, Shift faster, left-drag looks, O toggles orbit mode (left-drag "
+          "orbits, scroll zooms), R re-fits the view to the whole scene, Esc quits.\n"
+          "The client never reads the scene: tile 0 reports its bounds, from which it fits views, the "
+          "orbit and the depth range (common/camera_fit.h).",
+          "tessera-client"};
   app.footer(
       "Log lines (the listening address and port, tiles connecting and leaving, refused "
       "connections with their reason) go to stderr; the summary to stdout.\n"
       "Exit status: 0 done; 1 bad command line, configuration or environment (no display, "
       "port in use); 2 tiles did not connect within --connect-timeout (headless); 3 the run "
       "failed (tiles stopped answering within --stall-timeout, tiles that left did not come "
-      "back within --reconnect-timeout, an output file could not be written); 130 interrupted by SIGINT/SIGTERM (outputs written, servers told to quit "
+      "back within --reconnect-timeout, an output file could not be written); 130 interrupted by SIGINT/SIGTERM "
+      "(outputs written, servers told to quit "
       "unless --keep-servers).");
 
   std::string pace = "lockstep";
   std::vector<double> eye, target, up;
   double fov_deg = 50.0;
 
-  app.add_option("--wall", options.wall_path, "Wall configuration (JSON); required")
-      ->required()
-      ->type_name("FILE");
-  app.add_option("--port", options.port,
-                 "TCP port to listen on for the tile servers (0: any free port, printed)")
+  app.add_option("--wall", options.wall_path, "Wall configuration (JSON); required")->required()->type_name("FILE");
+  app.add_option("--port", options.port, "TCP port to listen on for the tile servers (0: any free port, printed)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
   app.add_option("--bind", options.bind_address, "Address to listen on (IPv4 or IPv6)")
@@ -141,8 +138,7 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->delimiter(',')
       ->check(numberAbove(0.0, true))
       ->type_name("K,K,...");
-  app.add_flag("--capture-last", options.capture_last,
-               "Set the capture flag on the last frame's camera");
+  app.add_flag("--capture-last", options.capture_last, "Set the capture flag on the last frame's camera");
   app.add_flag("--keep-servers", options.keep_servers,
                "Leave the servers running after the path (default: send them quit)");
   app.add_option("--stall-timeout", options.stall_timeout_s,
@@ -158,8 +154,7 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->check(numberAbove(0.0, false))
       ->type_name("SECONDS")
       ->capture_default_str();
-  app.add_option("--out", options.out_dir,
-                 "Output folder (created) for stats.csv, mosaic_<frame>.png and summary.txt")
+  app.add_option("--out", options.out_dir, "Output folder (created) for stats.csv, mosaic_<frame>.png and summary.txt")
       ->type_name("DIR")
       ->capture_default_str();
   app.add_option("--mosaic-every", options.mosaic_every,
@@ -167,8 +162,7 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
       ->check(numberAbove(0.0, true))
       ->type_name("K")
       ->capture_default_str();
-  app.add_option("--summary-json", options.summary_json,
-                 "Also write the end-of-run summary as JSON to FILE")
+  app.add_option("--summary-json", options.summary_json, "Also write the end-of-run summary as JSON to FILE")
       ->type_name("FILE");
   addVec3(app, "--eye", eye,
           "Interactive: initial eye position in world metres (default: the path's first "
@@ -198,17 +192,16 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
 
   options.pace = pace == "realtime" ? Pace::kRealtime : Pace::kLockstep;
   if (options.near_m && options.far_m && *options.far_m <= *options.near_m) {
-    return badArgument("--far " + number(*options.far_m) + " must be greater than --near " +
-                       number(*options.near_m));
+    return badArgument("--far " + number(*options.far_m) + " must be greater than --near " + number(*options.near_m));
   }
   if (!options.write_path.empty() && !options.headless()) {
-    return badArgument("--write-path needs a headless run (--path or --orbit, without --interactive); "
-                       "an interactive flight is written with --record-path");
+    return badArgument(
+        "--write-path needs a headless run (--path or --orbit, without --interactive); "
+        "an interactive flight is written with --record-path");
   }
   if (app.count("--fov") > 0) {
     if (!(fov_deg > 0.0 && fov_deg < 180.0)) {
-      return badArgument("--fov " + number(fov_deg) +
-                         " is out of range; valid: more than 0 and less than 180 degrees");
+      return badArgument("--fov " + number(fov_deg) + " is out of range; valid: more than 0 and less than 180 degrees");
     }
     options.fov_deg = fov_deg;
   }

@@ -16,16 +16,16 @@ enum class Pace {
 };
 
 struct ClientOptions {
-  std::string wall_path;               // --wall (required)
+  std::string wall_path;  // --wall (required)
   std::string bind_address = "0.0.0.0";
-  int port = 7450;                     // 0 picks a free port (printed)
+  int port = 7450;  // 0 picks a free port (printed)
   double connect_timeout_s = 60.0;
-  std::string path_file;               // --path; empty: none
-  bool orbit = false;                  // --orbit: play the generated orbit of the scene
-  std::string write_path;              // --write-path: the played path as a file; empty: none
-  bool interactive = false;            // also the mode when neither --path nor --orbit is given
+  std::string path_file;     // --path; empty: none
+  bool orbit = false;        // --orbit: play the generated orbit of the scene
+  std::string write_path;    // --write-path: the played path as a file; empty: none
+  bool interactive = false;  // also the mode when neither --path nor --orbit is given
   double rate_hz = 30.0;
-  int max_frames = 0;                  // --frames; 0: the whole path
+  int max_frames = 0;  // --frames; 0: the whole path
   // Depth range; unset: from the scene's size (common/camera_fit.h,
   // fitDepthRange() of the bounds tile 0 reports).
   std::optional<double> near_m, far_m;
@@ -38,12 +38,12 @@ struct ClientOptions {
   // back (e.g. the servers started again) before it gives up (exit 3).
   double reconnect_timeout_s = 300.0;
   std::string out_dir = "out";
-  int mosaic_every = 10;               // 0: no periodic mosaics
-  std::string summary_json;            // empty: none
+  int mosaic_every = 10;     // 0: no periodic mosaics
+  std::string summary_json;  // empty: none
   std::optional<glm::dvec3> eye, target, up;
   std::optional<double> fov_deg;
   bool quit_servers_on_exit = false;
-  std::string record_path;             // --record-path: the interactive flight as a path file; empty: none
+  std::string record_path;  // --record-path: the interactive flight as a path file; empty: none
 
   // Headless when a path (or the orbit) is given and --interactive is not.
   bool headless() const { return (!path_file.empty() || orbit) && !interactive; }

@@ -25,15 +25,12 @@ using Clock = std::chrono::steady_clock;
 constexpr double kPollTimeoutS = 1.0 / 120.0;
 constexpr double kRedrawIntervalS = 1.0 / 30.0;
 
-double secondsBetween(Clock::time_point a, Clock::time_point b) {
-  return std::chrono::duration<double>(b - a).count();
-}
+double secondsBetween(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 }  // namespace
 
 InteractiveSession::InteractiveSession(const ClientOptions& options, const WallConfig& wall,
-                                       const std::optional<CameraPath>& path, TileHub& hub,
-                                       WallMonitor& monitor)
+                                       const std::optional<CameraPath>& path, TileHub& hub, WallMonitor& monitor)
     : options_(options), wall_(wall), path_(path), hub_(hub), monitor_(monitor) {}
 
 std::string InteractiveSession::title(bool orbiting, std::uint64_t seq, bool started) const {
@@ -49,9 +46,8 @@ std::string InteractiveSession::title(bool orbiting, std::uint64_t seq, bool sta
   }
   char text[256];
   std::snprintf(text, sizeof text, "Tessera - %s - %d/%d tiles - frame %llu - %s - camera %llu - %s",
-                wall_.name.empty() ? "wall" : wall_.name.c_str(), monitor_.connectedCount(),
-                wall_.tileCount(), static_cast<unsigned long long>(monitor_.lastFrame()), fps_text,
-                static_cast<unsigned long long>(seq),
+                wall_.name.empty() ? "wall" : wall_.name.c_str(), monitor_.connectedCount(), wall_.tileCount(),
+                static_cast<unsigned long long>(monitor_.lastFrame()), fps_text, static_cast<unsigned long long>(seq),
                 !started   ? "waiting for the scene's bounds from tile 0"
                 : orbiting ? "orbit (O: fly, wheel: zoom, R: fit)"
                            : "fly (O: orbit, R: fit)");
@@ -170,13 +166,12 @@ InteractiveResult InteractiveSession::run() {
       if (!missing.empty()) {
         char seconds[32];
         std::snprintf(seconds, sizeof seconds, "%g", options_.connect_timeout_s);
-        logWarning(std::string("tiles not connected after ") + seconds +
-                   " s: " + describeTiles(wall_, missing) + "; the window keeps waiting");
+        logWarning(std::string("tiles not connected after ") + seconds + " s: " + describeTiles(wall_, missing) +
+                   "; the window keeps waiting");
       }
     }
 
-    if ((redraw || monitor_.version() != drawn_version) &&
-        secondsBetween(last_draw, now) >= kRedrawIntervalS) {
+    if ((redraw || monitor_.version() != drawn_version) && secondsBetween(last_draw, now) >= kRedrawIntervalS) {
       drawn_version = monitor_.version();
       redraw = false;
       last_draw = now;
@@ -184,9 +179,8 @@ InteractiveResult InteractiveSession::run() {
       int fb_width = 0, fb_height = 0;
       window.framebufferSize(fb_width, fb_height);
       const MosaicLayout& layout = monitor_.mosaic().layout();
-      const int zoom = std::clamp(std::min(fb_width / std::max(layout.width, 1),
-                                           fb_height / std::max(layout.height, 1)),
-                                  1, 16);
+      const int zoom =
+          std::clamp(std::min(fb_width / std::max(layout.width, 1), fb_height / std::max(layout.height, 1)), 1, 16);
       window.show(monitor_.composeMosaic(zoom));
       window.setTitle(title(controller && controller->orbiting(), seq, controller.has_value()));
     }

@@ -39,8 +39,7 @@ int estimatedTextWidth(const std::string& text, int text_px) {
 }
 
 // Joins consecutive label parts, two spaces apart, while a line still fits.
-std::vector<std::string> packLabel(const std::vector<std::string>& parts, int width_px,
-                                   int text_px) {
+std::vector<std::string> packLabel(const std::vector<std::string>& parts, int width_px, int text_px) {
   std::vector<std::string> lines;
   for (const std::string& part : parts) {
     if (!lines.empty() && estimatedTextWidth(lines.back() + "  " + part, text_px) <= width_px) {
@@ -64,8 +63,7 @@ void markMissing(RgbImage& image, MosaicCell cell, int zoom) {
       std::uint8_t* px = p + static_cast<std::size_t>(x) * 3;
       const bool edge = x - x0 < border || x1 - 1 - x < border || y - y0 < border || y1 - 1 - y < border;
       for (int c = 0; c < 3; ++c) {
-        px[c] = edge ? kMosaicMissingRgb[c]
-                     : static_cast<std::uint8_t>((2 * px[c] + kMosaicMissingRgb[c]) / 3);
+        px[c] = edge ? kMosaicMissingRgb[c] : static_cast<std::uint8_t>((2 * px[c] + kMosaicMissingRgb[c]) / 3);
       }
     }
   }
@@ -90,8 +88,7 @@ MosaicLayout layoutMosaic(const WallConfig& wall, int thumb_width_px, int thumb_
   return layout;
 }
 
-Mosaic::Mosaic(MosaicLayout layout)
-    : layout_(std::move(layout)), pictures_(layout_.cells.size()) {}
+Mosaic::Mosaic(MosaicLayout layout) : layout_(std::move(layout)), pictures_(layout_.cells.size()) {}
 
 void Mosaic::setThumbnail(int tile, RgbImage image, std::uint64_t frame, std::uint64_t seq) {
   assert(tile >= 0 && static_cast<std::size_t>(tile) < pictures_.size());
@@ -107,17 +104,11 @@ void Mosaic::setThumbnail(int tile, RgbImage image, std::uint64_t frame, std::ui
   picture.present = true;
 }
 
-bool Mosaic::hasThumbnail(int tile) const {
-  return pictures_[static_cast<std::size_t>(tile)].present;
-}
+bool Mosaic::hasThumbnail(int tile) const { return pictures_[static_cast<std::size_t>(tile)].present; }
 
-std::uint64_t Mosaic::thumbnailFrame(int tile) const {
-  return pictures_[static_cast<std::size_t>(tile)].frame;
-}
+std::uint64_t Mosaic::thumbnailFrame(int tile) const { return pictures_[static_cast<std::size_t>(tile)].frame; }
 
-std::uint64_t Mosaic::thumbnailSeq(int tile) const {
-  return pictures_[static_cast<std::size_t>(tile)].seq;
-}
+std::uint64_t Mosaic::thumbnailSeq(int tile) const { return pictures_[static_cast<std::size_t>(tile)].seq; }
 
 void Mosaic::setMissing(int tile, bool missing) {
   assert(tile >= 0 && static_cast<std::size_t>(tile) < pictures_.size());
@@ -126,8 +117,7 @@ void Mosaic::setMissing(int tile, bool missing) {
 
 bool Mosaic::missing(int tile) const { return pictures_[static_cast<std::size_t>(tile)].missing; }
 
-RgbImage Mosaic::compose(const std::vector<std::vector<std::string>>& labels,
-                         bool* labels_drawn, int zoom) const {
+RgbImage Mosaic::compose(const std::vector<std::vector<std::string>>& labels, bool* labels_drawn, int zoom) const {
   assert(zoom >= 1);
   RgbImage image(layout_.width, layout_.height, kMosaicGrey);
   for (std::size_t t = 0; t < pictures_.size(); ++t) {

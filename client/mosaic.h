@@ -64,8 +64,8 @@ class Mosaic {
   // (nearest) before the labels are drawn, so a window gets crisp text.
   // Missing tiles (setMissing()) are framed in kMosaicMissingRgb, 2 * zoom
   // pixels wide, and their picture is tinted a third of the way to it.
-  RgbImage compose(const std::vector<std::vector<std::string>>& labels,
-                   bool* labels_drawn = nullptr, int zoom = 1) const;
+  RgbImage compose(const std::vector<std::vector<std::string>>& labels, bool* labels_drawn = nullptr,
+                   int zoom = 1) const;
 
  private:
   struct TilePicture {

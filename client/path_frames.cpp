@@ -22,15 +22,12 @@ int pathFrameCount(const CameraPath& path, double rate_hz, int max_frames) {
 
 double pathFrameTime(const CameraPath& path, int k, double rate_hz) { return path.frameTime(k, rate_hz); }
 
-Camera pathFrameCamera(const CameraPath& path, int k, double rate_hz, double near_m,
-                       double far_m) {
+Camera pathFrameCamera(const CameraPath& path, int k, double rate_hz, double near_m, double far_m) {
   return path.sample(pathFrameTime(path, k, rate_hz), near_m, far_m);
 }
 
-std::uint32_t pathFrameFlags(int k, int frame_count, const std::vector<int>& capture_frames,
-                             bool capture_last) {
-  const bool listed = std::find(capture_frames.begin(), capture_frames.end(), k) !=
-                      capture_frames.end();
+std::uint32_t pathFrameFlags(int k, int frame_count, const std::vector<int>& capture_frames, bool capture_last) {
+  const bool listed = std::find(capture_frames.begin(), capture_frames.end(), k) != capture_frames.end();
   const bool last = capture_last && k == frame_count - 1;
   return listed || last ? proto::kCameraCapture : 0u;
 }

@@ -20,14 +20,12 @@ int pathFrameCount(const CameraPath& path, double rate_hz, int max_frames);
 double pathFrameTime(const CameraPath& path, int k, double rate_hz);
 
 // path.sample(pathFrameTime(k), near_m, far_m).
-Camera pathFrameCamera(const CameraPath& path, int k, double rate_hz, double near_m,
-                       double far_m);
+Camera pathFrameCamera(const CameraPath& path, int k, double rate_hz, double near_m, double far_m);
 
 constexpr std::uint64_t pathFrameSeq(int k) { return static_cast<std::uint64_t>(k) + 1; }
 
 // proto::kCameraCapture when `k` is listed in `capture_frames`, or is the last
 // of `frame_count` frames and `capture_last` is set; otherwise 0.
-std::uint32_t pathFrameFlags(int k, int frame_count, const std::vector<int>& capture_frames,
-                             bool capture_last);
+std::uint32_t pathFrameFlags(int k, int frame_count, const std::vector<int>& capture_frames, bool capture_last);
 
 }  // namespace tessera::client

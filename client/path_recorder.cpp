@@ -35,8 +35,8 @@ void PathRecorder::write(double time_s, const Camera& camera, double focus_dista
   const glm::dvec3 target = eye + camera.forward() * std::max(focus_distance_m, 1e-3);
   const glm::dvec3 up = camera.up();
   const double fov_deg = camera.fov_y_rad * 180.0 / 3.14159265358979323846;
-  if (std::fprintf(file_, "%.9f  %.6f %.6f %.6f  %.6f %.6f %.6f  %.6f %.6f %.6f  %.6f\n", time_s, eye.x, eye.y,
-                   eye.z, target.x, target.y, target.z, up.x, up.y, up.z, fov_deg) < 0 ||
+  if (std::fprintf(file_, "%.9f  %.6f %.6f %.6f  %.6f %.6f %.6f  %.6f %.6f %.6f  %.6f\n", time_s, eye.x, eye.y, eye.z,
+                   target.x, target.y, target.z, up.x, up.y, up.z, fov_deg) < 0 ||
       std::fflush(file_) != 0) {
     failed_ = true;
   }

@@ -36,9 +36,8 @@ std::string outageMosaicPath(const std::string& out_dir, std::uint64_t outage) {
   return out_dir + "/outage_" + std::to_string(outage) + ".png";
 }
 
-HeadlessPlayer::HeadlessPlayer(const ClientOptions& options, const WallConfig& wall,
-                               const CameraPath& path, std::string path_name, DepthRange depth,
-                               TileHub& hub, WallMonitor& monitor)
+HeadlessPlayer::HeadlessPlayer(const ClientOptions& options, const WallConfig& wall, const CameraPath& path,
+                               std::string path_name, DepthRange depth, TileHub& hub, WallMonitor& monitor)
     : options_(options),
       wall_(wall),
       path_(path),
@@ -66,8 +65,8 @@ PlaybackResult HeadlessPlayer::run() {
   bool stalled = false;
   for (int k = 0; k < frame_count && !stalled; ++k) {
     if (!lockstep) {
-      const auto due = start + std::chrono::duration_cast<Clock::duration>(
-                                   std::chrono::duration<double>(k / options_.rate_hz));
+      const auto due =
+          start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(k / options_.rate_hz));
       while (Clock::now() < due && !stopRequested()) pumpUntil(due);
       if (stopRequested()) {
         interrupted_ = true;
@@ -117,10 +116,9 @@ PlaybackResult HeadlessPlayer::run() {
 void HeadlessPlayer::pumpUntil(Clock::time_point deadline) {
   std::vector<HubEvent> events;
   const auto now = Clock::now();
-  const auto wait = deadline > now ? std::min(std::chrono::duration_cast<std::chrono::milliseconds>(
-                                                  deadline - now),
-                                              kPumpSlice)
-                                   : std::chrono::milliseconds(0);
+  const auto wait = deadline > now
+                        ? std::min(std::chrono::duration_cast<std::chrono::milliseconds>(deadline - now), kPumpSlice)
+                        : std::chrono::milliseconds(0);
   hub_.waitEvents(events, wait);
   for (const HubEvent& event : events) monitor_.apply(event);
   writeOutageMosaic();
@@ -129,10 +127,10 @@ void HeadlessPlayer::pumpUntil(Clock::time_point deadline) {
 }
 
 bool HeadlessPlayer::waitForSeq(std::uint64_t seq, const char* what) {
-  const auto stall_timeout = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(options_.stall_timeout_s));
-  const auto reconnect_timeout = std::chrono::duration_cast<Clock::duration>(
-      std::chrono::duration<double>(options_.reconnect_timeout_s));
+  const auto stall_timeout =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.stall_timeout_s));
+  const auto reconnect_timeout =
+      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.reconnect_timeout_s));
   // The stall clock runs only while the wall is whole: a missing tile is
   // waited for under --reconnect-timeout instead.
   Clock::time_point deadline = Clock::now() + stall_timeout;
@@ -172,15 +170,13 @@ bool HeadlessPlayer::waitForSeq(std::uint64_t seq, const char* what) {
       for (int t : monitor_.tilesBelowSeq(seq)) {
         if (!tiles.empty()) tiles += ", ";
         tiles += describeTiles(wall_, {t});
-        tiles += monitor_.connected(t) ? " [connected, last seq " +
-                                             std::to_string(monitor_.reportedSeq(t)) + "]"
+        tiles += monitor_.connected(t) ? " [connected, last seq " + std::to_string(monitor_.reportedSeq(t)) + "]"
                                        : " [disconnected]";
       }
       char seconds[32];
       std::snprintf(seconds, sizeof seconds, "%g", options_.stall_timeout_s);
-      logError(std::string("tiles stopped answering: no frame with camera seq ") +
-               std::to_string(seq) + " after " + seconds + " s (--stall-timeout), waiting for " +
-               what + ": " + tiles);
+      logError(std::string("tiles stopped answering: no frame with camera seq ") + std::to_string(seq) + " after " +
+               seconds + " s (--stall-timeout), waiting for " + what + ": " + tiles);
       return false;
     }
     pumpUntil(deadline);
@@ -208,8 +204,8 @@ void HeadlessPlayer::writeDueMosaics(bool force) {
         thumbnails_caught_up = false;
       }
     }
-    const bool due = force || thumbnails_caught_up || pending_mosaics_.size() > 1 ||
-                     Clock::now() - pending.since >= kMosaicGrace;
+    const bool due =
+        force || thumbnails_caught_up || pending_mosaics_.size() > 1 || Clock::now() - pending.since >= kMosaicGrace;
     if (!due) return;
     pending_mosaics_.pop_front();
     writeMosaic(pending.frame);
@@ -251,11 +247,9 @@ void HeadlessPlayer::logProgress(int sent, int total) {
   const Clock::time_point now = Clock::now();
   if (now - last_progress_ < kProgressEvery && sent != total) return;
   last_progress_ = now;
-  logInfo("sent " + std::to_string(sent) + "/" + std::to_string(total) +
-          " cameras; wall at frame " + std::to_string(monitor_.lastFrame()) +
-          (monitor_.tilesBelowSeq(static_cast<std::uint64_t>(sent)).empty()
-               ? ""
-               : " (some tiles behind)"));
+  logInfo("sent " + std::to_string(sent) + "/" + std::to_string(total) + " cameras; wall at frame " +
+          std::to_string(monitor_.lastFrame()) +
+          (monitor_.tilesBelowSeq(static_cast<std::uint64_t>(sent)).empty() ? "" : " (some tiles behind)"));
 }
 
 }  // namespace tessera::client

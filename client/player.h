@@ -45,8 +45,8 @@ class HeadlessPlayer {
   // All references must outlive the player. Every tile should be connected.
   // `path_name` names the path in the log (its file, or "the generated
   // orbit"); every camera gets the depth range `depth`.
-  HeadlessPlayer(const ClientOptions& options, const WallConfig& wall, const CameraPath& path,
-                 std::string path_name, DepthRange depth, TileHub& hub, WallMonitor& monitor);
+  HeadlessPlayer(const ClientOptions& options, const WallConfig& wall, const CameraPath& path, std::string path_name,
+                 DepthRange depth, TileHub& hub, WallMonitor& monitor);
 
   PlaybackResult run();
 
@@ -78,7 +78,7 @@ class HeadlessPlayer {
   PlaybackResult result_;
   std::deque<PendingMosaic> pending_mosaics_;
   Clock::time_point last_progress_;
-  bool interrupted_ = false;  // SIGINT/SIGTERM (stop_signal.h)
+  bool interrupted_ = false;          // SIGINT/SIGTERM (stop_signal.h)
   std::uint64_t outage_mosaics_ = 0;  // outages whose mosaic was written
 };
 

@@ -32,12 +32,10 @@ std::string summaryText(const RunSummary& s) {
   text << ", " << s.tiles << " tiles): " << s.status << '\n';
   text << "  frames drawn           " << f.frames_drawn << '\n';
   text << "  cameras sent           " << s.cameras_sent << '\n';
-  text << "  frame time             median " << fixed(f.frame_ms_median, 2) << " ms, p95 "
-       << fixed(f.frame_ms_p95, 2) << " ms (slowest tile of each frame)\n";
-  text << "  barrier wait           median " << fixed(f.barrier_ms_median, 3)
-       << " ms (all tiles, all frames)\n";
-  text << "  tile skew              " << f.tile_skew
-       << " frames where tiles drew different cameras";
+  text << "  frame time             median " << fixed(f.frame_ms_median, 2) << " ms, p95 " << fixed(f.frame_ms_p95, 2)
+       << " ms (slowest tile of each frame)\n";
+  text << "  barrier wait           median " << fixed(f.barrier_ms_median, 3) << " ms (all tiles, all frames)\n";
+  text << "  tile skew              " << f.tile_skew << " frames where tiles drew different cameras";
   if (!f.skewed_frames.empty()) {
     text << " (frames";
     for (std::uint64_t frame : f.skewed_frames) text << ' ' << frame;
@@ -48,13 +46,12 @@ std::string summaryText(const RunSummary& s) {
   text << "  frames missing a tile  " << f.frames_missing_tile << '\n';
   if (!f.hold_back.empty()) {
     const TileHoldBack& top = f.hold_back.front();
-    text << "  held the wall back     tile " << tileName(s, top.tile) << ": last at the barrier in "
-         << top.frames_last << " frames, the others waited " << fixed(top.others_waited_ms, 1)
-         << " ms more";
+    text << "  held the wall back     tile " << tileName(s, top.tile) << ": last at the barrier in " << top.frames_last
+         << " frames, the others waited " << fixed(top.others_waited_ms, 1) << " ms more";
     if (f.hold_back.size() > 1) {
       const TileHoldBack& next = f.hold_back[1];
-      text << " (next: tile " << next.tile << ", " << next.frames_last << " frames, "
-           << fixed(next.others_waited_ms, 1) << " ms)";
+      text << " (next: tile " << next.tile << ", " << next.frames_last << " frames, " << fixed(next.others_waited_ms, 1)
+           << " ms)";
     }
     text << '\n';
   }
@@ -64,12 +61,12 @@ std::string summaryText(const RunSummary& s) {
   }
   const WallMonitor::Faults& faults = s.faults;
   if (faults.outages > 0 || faults.server_runs > 1) {
-    text << "  tiles lost             " << faults.outages << " outage" << (faults.outages == 1 ? "" : "s")
-         << ", " << fixed(faults.outage_s, 1) << " s with a tile missing, " << faults.server_runs
-         << " server run" << (faults.server_runs == 1 ? "" : "s") << ":";
+    text << "  tiles lost             " << faults.outages << " outage" << (faults.outages == 1 ? "" : "s") << ", "
+         << fixed(faults.outage_s, 1) << " s with a tile missing, " << faults.server_runs << " server run"
+         << (faults.server_runs == 1 ? "" : "s") << ":";
     for (const WallMonitor::TileFaults& t : faults.tiles) {
-      text << " tile " << tileName(s, t.tile) << " left " << t.disconnects << "x, away "
-           << fixed(t.missing_s, 1) << " s;";
+      text << " tile " << tileName(s, t.tile) << " left " << t.disconnects << "x, away " << fixed(t.missing_s, 1)
+           << " s;";
     }
     text << '\n';
   }
@@ -100,8 +97,8 @@ std::string summaryText(const RunSummary& s) {
     first = false;
   }
   if (!s.mosaics.empty()) {
-    text << (first ? "" : ", ") << s.mosaics.size() << " mosaic PNG"
-         << (s.mosaics.size() == 1 ? "" : "s") << " (" << s.mosaics.front();
+    text << (first ? "" : ", ") << s.mosaics.size() << " mosaic PNG" << (s.mosaics.size() == 1 ? "" : "s") << " ("
+         << s.mosaics.front();
     if (s.mosaics.size() > 1) text << " .. " << s.mosaics.back();
     text << ')';
     first = false;

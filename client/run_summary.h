@@ -23,17 +23,17 @@
 namespace tessera::client {
 
 struct RunSummary {
-  std::string mode;            // "headless" or "interactive"
-  std::string pace;            // "lockstep", "realtime" or "" (interactive)
-  std::string status = "ok";   // "ok", "stalled", "lost" (see PlaybackResult), "failed"
+  std::string mode;           // "headless" or "interactive"
+  std::string pace;           // "lockstep", "realtime" or "" (interactive)
+  std::string status = "ok";  // "ok", "stalled", "lost" (see PlaybackResult), "failed"
   int tiles = 0;
   std::uint64_t session = 0;
-  double elapsed_s = 0.0;      // playback start to the end of the run
+  double elapsed_s = 0.0;  // playback start to the end of the run
   std::uint64_t cameras_sent = 0;
   std::uint64_t thumbnails_received = 0;
   StatsFigures figures;
   WallMonitor::Faults faults;
-  std::vector<std::string> tile_names;  // "2 (column 0, row 1)" per tile
+  std::vector<std::string> tile_names;    // "2 (column 0, row 1)" per tile
   std::vector<std::string> mosaics;       // the mosaic PNGs written, in order
   std::vector<std::string> output_files;  // every file written (mosaics included)
 };

@@ -26,8 +26,7 @@ bool validView(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3
     error = "--target must differ from --eye";
     return false;
   }
-  if (!(glm::length(up) >= 1e-12) ||
-      !(glm::length(glm::cross(glm::normalize(view_dir), glm::normalize(up))) >= 1e-6)) {
+  if (!(glm::length(up) >= 1e-12) || !(glm::length(glm::cross(glm::normalize(view_dir), glm::normalize(up))) >= 1e-6)) {
     error = "--up must not be zero or parallel to the view direction (--target - --eye)";
     return false;
   }
@@ -69,9 +68,8 @@ bool checkViewOptions(const ClientOptions& options, std::string& error) {
   // Without --up the up of the path or the fit is taken: any that is not
   // along the view is fine, so only an --up given can be wrong here.
   const glm::dvec3 view_dir = *options.target - *options.eye;
-  const glm::dvec3 up = options.up.value_or(std::abs(view_dir.z) < 0.9 * glm::length(view_dir)
-                                                ? glm::dvec3(0.0, 0.0, 1.0)
-                                                : glm::dvec3(0.0, 1.0, 0.0));
+  const glm::dvec3 up = options.up.value_or(
+      std::abs(view_dir.z) < 0.9 * glm::length(view_dir) ? glm::dvec3(0.0, 0.0, 1.0) : glm::dvec3(0.0, 1.0, 0.0));
   return validView(*options.eye, *options.target, up, error);
 }
 

@@ -21,8 +21,8 @@
 namespace tessera::client {
 
 struct StartView {
-  Camera camera;                 // eye, orientation, fov and depth range
-  glm::dvec3 up{0.0, 0.0, 1.0};  // the axis the fly camera turns about
+  Camera camera;                  // eye, orientation, fov and depth range
+  glm::dvec3 up{0.0, 0.0, 1.0};   // the axis the fly camera turns about
   double focus_distance_m = 1.0;  // orbit pivot distance (CameraController)
 };
 

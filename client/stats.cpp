@@ -30,9 +30,7 @@ double percentileNearestRank(std::vector<double> values, double p) {
   return values[std::min(index, values.size() - 1)];
 }
 
-StatsAggregator::StatsAggregator(int tile_count) : tile_count_(tile_count) {
-  assert(tile_count >= 1);
-}
+StatsAggregator::StatsAggregator(int tile_count) : tile_count_(tile_count) { assert(tile_count >= 1); }
 
 void StatsAggregator::add(const StatsRow& row) {
   assert(row.tile >= 0 && row.tile < tile_count_);

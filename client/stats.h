@@ -43,21 +43,21 @@ struct TileHoldBack {
 
 struct StatsFigures {
   std::uint64_t rows = 0;
-  std::uint64_t frames_drawn = 0;    // distinct `frame` values seen
-  double frame_ms_median = 0.0;      // per frame: the largest frame_ms over its tiles
-  double frame_ms_p95 = 0.0;         // nearest-rank 95th percentile of the same
-  double barrier_ms_median = 0.0;    // over all rows
-  std::uint64_t tile_skew = 0;       // frames whose tiles drew different seq values
-  std::uint64_t frames_missing_tile = 0;  // frames not reported by every tile
+  std::uint64_t frames_drawn = 0;            // distinct `frame` values seen
+  double frame_ms_median = 0.0;              // per frame: the largest frame_ms over its tiles
+  double frame_ms_p95 = 0.0;                 // nearest-rank 95th percentile of the same
+  double barrier_ms_median = 0.0;            // over all rows
+  std::uint64_t tile_skew = 0;               // frames whose tiles drew different seq values
+  std::uint64_t frames_missing_tile = 0;     // frames not reported by every tile
   std::vector<std::uint64_t> skewed_frames;  // the first few skewed frame numbers
   // Out-of-core figures (0 for an in-memory scene).
-  double triangles_median = 0.0;     // per frame: triangles drawn summed over its tiles
-  std::uint64_t stall_frames = 0;    // frames where some tile drew a node coarser than wanted, or not at all
-  std::uint64_t late_draws = 0;      // wanted levels drawn at the end of their frame once they arrived, all tiles
-  std::uint64_t bytes_demand = 0;    // read from disk on demand, all tiles
-  std::uint64_t bytes_prefetch = 0;  // read from disk by prefetching, all tiles
+  double triangles_median = 0.0;         // per frame: triangles drawn summed over its tiles
+  std::uint64_t stall_frames = 0;        // frames where some tile drew a node coarser than wanted, or not at all
+  std::uint64_t late_draws = 0;          // wanted levels drawn at the end of their frame once they arrived, all tiles
+  std::uint64_t bytes_demand = 0;        // read from disk on demand, all tiles
+  std::uint64_t bytes_prefetch = 0;      // read from disk by prefetching, all tiles
   std::uint64_t resident_bytes_max = 0;  // largest geometry cache of any tile
-  double cpu_ms_mean = 0.0;          // server CPU time per frame, mean over all rows
+  double cpu_ms_mean = 0.0;              // server CPU time per frame, mean over all rows
   // Over the frames every tile reported, for walls of two tiles or more; one
   // entry per tile, the one that held the wall back most (largest
   // others_waited_ms) first. Empty for one tile.

@@ -43,18 +43,19 @@ bool StatsCsvWriter::open(const std::string& path, std::string& error) {
 void StatsCsvWriter::write(const StatsRow& row) {
   if (file_ == nullptr) return;
   const proto::FrameStats& s = row.stats;
-  const int written = std::fprintf(
-      file_,
-      "%d,%d,%d,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%" PRIu32 ",%" PRIu32
-      ",%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.6f,%" PRIu32 ",%" PRIu32 ",%" PRIu32 ",%" PRIu32 ",%" PRIu32 ",%" PRIu32 ",%" PRIu64
-      ",%" PRIu64 ",%" PRIu64 ",%.3f,%.3f,%.3f,%" PRId64 ",%" PRIu32 ",%.3f,%.3f\n",
-      row.tile, row.column, row.row, s.frame, s.seq, s.triangles, s.chunks_drawn, s.chunks_total,
-      static_cast<double>(s.sync_ms), static_cast<double>(s.cull_ms),
-      static_cast<double>(s.draw_ms), static_cast<double>(s.readback_ms),
-      static_cast<double>(s.barrier_ms), static_cast<double>(s.frame_ms), row.received_s, s.nodes_visible,
-      s.nodes_drawn, s.stalls, s.late_draws, s.cache_hits, s.cache_misses, s.bytes_demand, s.bytes_prefetch, s.resident_bytes,
-      static_cast<double>(s.visibility_ms), static_cast<double>(s.fetch_wait_ms), static_cast<double>(s.cpu_ms),
-      s.back_pixels, s.back_pass, row.camera_age_ms, row.stale_ms);
+  const int written =
+      std::fprintf(file_,
+                   "%d,%d,%d,%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%" PRIu32 ",%" PRIu32
+                   ",%.3f,%.3f,%.3f,%.3f,%.3f,%.3f,%.6f,%" PRIu32 ",%" PRIu32 ",%" PRIu32 ",%" PRIu32 ",%" PRIu32
+                   ",%" PRIu32 ",%" PRIu64 ",%" PRIu64 ",%" PRIu64 ",%.3f,%.3f,%.3f,%" PRId64 ",%" PRIu32
+                   ",%.3f,%.3f\n",
+                   row.tile, row.column, row.row, s.frame, s.seq, s.triangles, s.chunks_drawn, s.chunks_total,
+                   static_cast<double>(s.sync_ms), static_cast<double>(s.cull_ms), static_cast<double>(s.draw_ms),
+                   static_cast<double>(s.readback_ms), static_cast<double>(s.barrier_ms),
+                   static_cast<double>(s.frame_ms), row.received_s, s.nodes_visible, s.nodes_drawn, s.stalls,
+                   s.late_draws, s.cache_hits, s.cache_misses, s.bytes_demand, s.bytes_prefetch, s.resident_bytes,
+                   static_cast<double>(s.visibility_ms), static_cast<double>(s.fetch_wait_ms),
+                   static_cast<double>(s.cpu_ms), s.back_pixels, s.back_pass, row.camera_age_ms, row.stale_ms);
   if (written < 0 || std::fflush(file_) != 0) failed_ = true;
 }
 

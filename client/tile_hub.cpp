@@ -168,11 +168,10 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
 
  private:
   void read() {
-    socket_.async_read_some(
-        asio::buffer(read_buffer_),
-        [self = shared_from_this()](const boost::system::error_code& ec, std::size_t bytes) {
-          self->onRead(ec, bytes);
-        });
+    socket_.async_read_some(asio::buffer(read_buffer_),
+                            [self = shared_from_this()](const boost::system::error_code& ec, std::size_t bytes) {
+                              self->onRead(ec, bytes);
+                            });
   }
 
   void onRead(const boost::system::error_code& ec, std::size_t bytes) {
@@ -244,8 +243,7 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
     if (auto* bounds = std::get_if<proto::SceneBounds>(&message)) {
       if (!checkSender("kSceneBounds", bounds->tile)) return;
       if (tile_ != 0) {
-        close("protocol error: kSceneBounds from tile " + std::to_string(tile_) + "; only tile 0 reports them",
-              true);
+        close("protocol error: kSceneBounds from tile " + std::to_string(tile_) + "; only tile 0 reports them", true);
         return;
       }
       HubEvent event = event_of(HubEvent::Kind::kSceneBounds);
@@ -253,12 +251,10 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
       hub_.pushEvent(std::move(event));
       return;
     }
-    const char* type = std::holds_alternative<proto::Welcome>(message) ? "kWelcome"
+    const char* type = std::holds_alternative<proto::Welcome>(message)     ? "kWelcome"
                        : std::holds_alternative<proto::CameraMsg>(message) ? "kCamera"
-                                                                          : "kControl";
-    close(std::string("protocol error: unexpected ") + type +
-              " (a client->server message) from a tile server",
-          true);
+                                                                           : "kControl";
+    close(std::string("protocol error: unexpected ") + type + " (a client->server message) from a tile server", true);
   }
 
   // A server message must follow kHello and name this connection's tile.
@@ -268,9 +264,8 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
       return false;
     }
     if (message_tile != static_cast<std::uint32_t>(tile_)) {
-      close(std::string("protocol error: ") + type + " names tile " +
-                std::to_string(message_tile) + " on the connection of tile " +
-                std::to_string(tile_),
+      close(std::string("protocol error: ") + type + " names tile " + std::to_string(message_tile) +
+                " on the connection of tile " + std::to_string(tile_),
             true);
       return false;
     }
@@ -281,8 +276,9 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
     writing_ = true;
     const Frame frame = queue_.front();
     asio::async_write(socket_, asio::buffer(*frame),
-                      [self = shared_from_this(), frame](const boost::system::error_code& ec,
-                                                         std::size_t) { self->onWritten(ec); });
+                      [self = shared_from_this(), frame](const boost::system::error_code& ec, std::size_t) {
+                        self->onWritten(ec);
+                      });
   }
 
   void onWritten(const boost::system::error_code& ec) {
@@ -368,28 +364,24 @@ std::string TileHub::Impl::validateHello(const proto::Hello& hello) const {
   const std::uint32_t tile_count = static_cast<std::uint32_t>(wall_.tileCount());
   std::ostringstream why;
   if (hello.tile_count != tile_count) {
-    why << "the server's wall has " << hello.tile_count << " tiles, this client's wall '"
-        << wall_.name << "' has " << tile_count
-        << " (do the server and the client use the same wall config?)";
+    why << "the server's wall has " << hello.tile_count << " tiles, this client's wall '" << wall_.name << "' has "
+        << tile_count << " (do the server and the client use the same wall config?)";
   } else if (hello.tile >= tile_count) {
     why << "tile " << hello.tile << " is out of range; valid 0.." << tile_count - 1;
   } else if (hello.tile_width_px != static_cast<std::uint32_t>(wall_.tile_width_px) ||
              hello.tile_height_px != static_cast<std::uint32_t>(wall_.tile_height_px)) {
     why << "tile " << hello.tile << " is " << hello.tile_width_px << "x" << hello.tile_height_px
-        << " px, this client's wall '" << wall_.name << "' has " << wall_.tile_width_px << "x"
-        << wall_.tile_height_px << " px tiles";
-  } else if (hello.thumb_width_px == 0 || hello.thumb_height_px == 0 ||
-             hello.thumb_width_px > hello.tile_width_px ||
+        << " px, this client's wall '" << wall_.name << "' has " << wall_.tile_width_px << "x" << wall_.tile_height_px
+        << " px tiles";
+  } else if (hello.thumb_width_px == 0 || hello.thumb_height_px == 0 || hello.thumb_width_px > hello.tile_width_px ||
              hello.thumb_height_px > hello.tile_height_px) {
     why << "thumbnail size " << hello.thumb_width_px << "x" << hello.thumb_height_px
-        << " px is invalid; valid 1x1 up to the tile size " << hello.tile_width_px << "x"
-        << hello.tile_height_px;
+        << " px is invalid; valid 1x1 up to the tile size " << hello.tile_width_px << "x" << hello.tile_height_px;
   }
   return why.str();
 }
 
-void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection,
-                                 const proto::Hello& hello) {
+void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection, const proto::Hello& hello) {
   const auto tile = static_cast<std::size_t>(hello.tile);
   std::shared_ptr<Connection> previous = std::move(by_tile_[tile]);
   by_tile_[tile] = connection;
@@ -410,8 +402,8 @@ void TileHub::Impl::registerTile(const std::shared_ptr<Connection>& connection,
     status_[tile].hello = hello;
     ++status_[tile].connections;
   }
-  logInfo(connection->name() + " connected (thumbnails " + std::to_string(hello.thumb_width_px) +
-          "x" + std::to_string(hello.thumb_height_px) + " px)");
+  logInfo(connection->name() + " connected (thumbnails " + std::to_string(hello.thumb_width_px) + "x" +
+          std::to_string(hello.thumb_height_px) + " px)");
   HubEvent event;
   event.kind = HubEvent::Kind::kTileConnected;
   event.tile = static_cast<int>(tile);
@@ -481,9 +473,8 @@ bool TileHub::start(const std::string& bind_address, std::uint16_t port, std::st
   }
   const tcp::endpoint endpoint(address, port);
   tcp::acceptor& acceptor = impl_->acceptor_;
-  if (acceptor.open(endpoint.protocol(), ec) ||
-      acceptor.set_option(tcp::acceptor::reuse_address(true), ec) || acceptor.bind(endpoint, ec) ||
-      acceptor.listen(asio::socket_base::max_listen_connections, ec)) {
+  if (acceptor.open(endpoint.protocol(), ec) || acceptor.set_option(tcp::acceptor::reuse_address(true), ec) ||
+      acceptor.bind(endpoint, ec) || acceptor.listen(asio::socket_base::max_listen_connections, ec)) {
     error = "cannot listen on " + where + ": " + ec.message();
     boost::system::error_code ignored;
     acceptor.close(ignored);
@@ -566,9 +557,8 @@ void TileHub::sendControl(const proto::Control& control) {
 
 bool TileHub::flush(std::chrono::milliseconds timeout) {
   std::unique_lock<std::mutex> lock(impl_->mutex_);
-  return impl_->changed_.wait_for(lock, timeout, [this] {
-    return impl_->pending_ops_ == 0 && impl_->pending_writes_ == 0;
-  });
+  return impl_->changed_.wait_for(lock, timeout,
+                                  [this] { return impl_->pending_ops_ == 0 && impl_->pending_writes_ == 0; });
 }
 
 bool TileHub::closeGracefully(std::chrono::milliseconds timeout) {
@@ -614,8 +604,7 @@ std::uint64_t TileHub::thumbnailsReceived() const {
 
 std::uint64_t sessionNow() {
   const auto since_epoch = std::chrono::system_clock::now().time_since_epoch();
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::microseconds>(since_epoch).count());
+  return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(since_epoch).count());
 }
 
 std::string describeTiles(const WallConfig& wall, const std::vector<int>& tiles) {

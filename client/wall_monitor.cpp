@@ -106,8 +106,8 @@ void WallMonitor::tileDisconnected(int t, std::chrono::steady_clock::time_point 
     wall_missing_since_ = when;
   }
   const int left = connectedCount();
-  logWarning("tile " + describeTiles(wall_, {t}) + " left the wall: " + reason + "; " + std::to_string(left) +
-             " of " + std::to_string(wall_.tileCount()) +
+  logWarning("tile " + describeTiles(wall_, {t}) + " left the wall: " + reason + "; " + std::to_string(left) + " of " +
+             std::to_string(wall_.tileCount()) +
              " tiles connected. The wall waits for it to come back; the mosaic keeps its last picture, marked");
   if (left == 0) {
     logWarning("every tile is gone (the server job ended?): waiting for the servers to be started again" +
@@ -135,8 +135,7 @@ WallMonitor::Faults WallMonitor::faults(std::chrono::steady_clock::time_point no
 }
 
 int WallMonitor::connectedCount() const {
-  return static_cast<int>(
-      std::count_if(tiles_.begin(), tiles_.end(), [](const TileState& t) { return t.connected; }));
+  return static_cast<int>(std::count_if(tiles_.begin(), tiles_.end(), [](const TileState& t) { return t.connected; }));
 }
 
 void WallMonitor::apply(const HubEvent& event) {
@@ -147,9 +146,8 @@ void WallMonitor::apply(const HubEvent& event) {
       if (!layout_from_hello_) {
         // The first kHello fixes the mosaic scale for the whole run.
         layout_from_hello_ = true;
-        mosaic_ = std::make_unique<Mosaic>(
-            layoutMosaic(wall_, static_cast<int>(event.hello.thumb_width_px),
-                         static_cast<int>(event.hello.thumb_height_px)));
+        mosaic_ = std::make_unique<Mosaic>(layoutMosaic(wall_, static_cast<int>(event.hello.thumb_width_px),
+                                                        static_cast<int>(event.hello.thumb_height_px)));
       }
       tileConnected(event.tile, event.received);
       ++version_;
@@ -185,13 +183,13 @@ void WallMonitor::apply(const HubEvent& event) {
       row.received_s = std::chrono::duration<double>(event.received - start_).count();
       if (!send_seqs_.empty() && send_seqs_[row.stats.seq % kSendTimes] == row.stats.seq) {
         row.camera_age_ms =
-            std::chrono::duration<double, std::milli>(event.received - send_times_[row.stats.seq % kSendTimes])
-                .count();
+            std::chrono::duration<double, std::milli>(event.received - send_times_[row.stats.seq % kSendTimes]).count();
       }
       if (const std::uint64_t newer = row.stats.seq + 1;
           !send_seqs_.empty() && send_seqs_[newer % kSendTimes] == newer) {
-        row.stale_ms = std::max(
-            0.0, std::chrono::duration<double, std::milli>(event.received - send_times_[newer % kSendTimes]).count());
+        row.stale_ms =
+            std::max(0.0, std::chrono::duration<double, std::milli>(event.received - send_times_[newer % kSendTimes])
+                              .count());
       }
       aggregator_.add(row);
       if (csv_ != nullptr) csv_->write(row);
@@ -216,7 +214,8 @@ void WallMonitor::apply(const HubEvent& event) {
       if (changed) {
         char text[256];
         if (box.empty()) {
-          std::snprintf(text, sizeof text, "tile 0 reports an empty scene (or one beyond +-1e12 m): views fit "
+          std::snprintf(text, sizeof text,
+                        "tile 0 reports an empty scene (or one beyond +-1e12 m): views fit "
                         "the unit sphere at the origin");
         } else {
           std::snprintf(text, sizeof text, "scene: %llu triangles within [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m",
@@ -233,8 +232,8 @@ void WallMonitor::apply(const HubEvent& event) {
         ++stale_thumbnails_;
         if (!tile.warned_stale_thumbnail) {
           tile.warned_stale_thumbnail = true;
-          logWarning("tile " + describeTiles(wall_, {event.tile}) + " sent a thumbnail of camera " +
-                     "seq " + std::to_string(thumbnail.seq) + ", which this client has not sent " +
+          logWarning("tile " + describeTiles(wall_, {event.tile}) + " sent a thumbnail of camera " + "seq " +
+                     std::to_string(thumbnail.seq) + ", which this client has not sent " +
                      "(left over from an earlier client?); ignoring such thumbnails");
         }
         break;
@@ -262,8 +261,8 @@ std::vector<int> WallMonitor::tilesBelowSeq(std::uint64_t seq) const {
 std::vector<int> WallMonitor::tilesWithThumbnailBelowSeq(std::uint64_t seq) const {
   std::vector<int> tiles;
   for (int t = 0; t < wall_.tileCount(); ++t) {
-    const bool current = mosaic_->hasThumbnail(t) && mosaic_->thumbnailSeq(t) >= seq &&
-                         mosaic_->thumbnailSeq(t) <= sent_seq_;
+    const bool current =
+        mosaic_->hasThumbnail(t) && mosaic_->thumbnailSeq(t) >= seq && mosaic_->thumbnailSeq(t) <= sent_seq_;
     if (!current) tiles.push_back(t);
   }
   return tiles;
@@ -302,8 +301,9 @@ RgbImage WallMonitor::composeMosaic(int zoom) {
   RgbImage image = mosaic_->compose(labels(), &labels_drawn, zoom);
   if (!labels_drawn && !warned_no_font_) {
     warned_no_font_ = true;
-    logWarning("no font found for the mosaic labels (install fonts-dejavu-core); "
-               "mosaics are written without them");
+    logWarning(
+        "no font found for the mosaic labels (install fonts-dejavu-core); "
+        "mosaics are written without them");
   }
   return image;
 }

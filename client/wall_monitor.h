@@ -85,9 +85,7 @@ class WallMonitor {
   Faults faults(std::chrono::steady_clock::time_point now) const;
   std::uint64_t outages() const { return outages_; }
   // Highest seq the tile reported in a kFrameStats; 0 before its first.
-  std::uint64_t reportedSeq(int tile) const {
-    return tiles_[static_cast<std::size_t>(tile)].reported_seq;
-  }
+  std::uint64_t reportedSeq(int tile) const { return tiles_[static_cast<std::size_t>(tile)].reported_seq; }
   // Tiles whose reportedSeq() is below `seq`, ascending.
   std::vector<int> tilesBelowSeq(std::uint64_t seq) const;
   // Tiles whose newest thumbnail is older than `seq`, absent, or newer than
@@ -109,9 +107,7 @@ class WallMonitor {
 
   const StatsAggregator& aggregator() const { return aggregator_; }
   const Mosaic& mosaic() const { return *mosaic_; }
-  const TileRecentStats& recent(int tile) const {
-    return tiles_[static_cast<std::size_t>(tile)].recent;
-  }
+  const TileRecentStats& recent(int tile) const { return tiles_[static_cast<std::size_t>(tile)].recent; }
 
   // Label parts of every tile, e.g. {"2 (0,1)", "14.2 fps", "bar 0.05 ms"}
   // (see Mosaic::compose).
@@ -129,8 +125,8 @@ class WallMonitor {
     std::uint64_t reported_seq = 0;
     TileRecentStats recent;
     // Server run bookkeeping (see the file comment).
-    bool check_restart = false;  // reconnected: the next frame number tells run from link
-    bool any_stats = false;           // a stats row was taken from this tile
+    bool check_restart = false;          // reconnected: the next frame number tells run from link
+    bool any_stats = false;              // a stats row was taken from this tile
     std::uint64_t last_stats_frame = 0;  // its frame, as the server numbers it
     bool any_server_frame = false;
     std::uint64_t max_server_frame = 0;  // as the server numbers it, this run

@@ -17,9 +17,9 @@ namespace tessera::client {
 // What the user did since the previous poll(). Held keys are sampled at poll
 // time; motion and scroll accumulate.
 struct WindowInput {
-  bool close_requested = false;  // window closed or Esc pressed
-  bool toggle_orbit = false;     // O pressed (an odd number of times)
-  bool refit = false;            // R pressed: back to the view that fits the whole scene
+  bool close_requested = false;                  // window closed or Esc pressed
+  bool toggle_orbit = false;                     // O pressed (an odd number of times)
+  bool refit = false;                            // R pressed: back to the view that fits the whole scene
   bool move_forward = false, move_back = false;  // W, S
   bool move_left = false, move_right = false;    // A, D
   bool move_down = false, move_up = false;       // Q, E

@@ -31,9 +31,7 @@ struct MosaicWindow::Impl {
   bool dragging_ = false;
   double cursor_x_ = 0.0, cursor_y_ = 0.0;
 
-  static Impl& of(GLFWwindow* window) {
-    return *static_cast<Impl*>(glfwGetWindowUserPointer(window));
-  }
+  static Impl& of(GLFWwindow* window) { return *static_cast<Impl*>(glfwGetWindowUserPointer(window)); }
 
   static void onKey(GLFWwindow* window, int key, int, int action, int) {
     Impl& impl = of(window);
@@ -76,19 +74,16 @@ MosaicWindow::~MosaicWindow() {
   if (impl_->glfw_initialised_) glfwTerminate();
 }
 
-bool MosaicWindow::open(const std::string& title, int width_px, int height_px,
-                        std::string& error) {
+bool MosaicWindow::open(const std::string& title, int width_px, int height_px, std::string& error) {
   glfwSetErrorCallback(onGlfwError);
   if (glfwInit() != GLFW_TRUE) {
-    error = "cannot start GLFW (is DISPLAY set? run under xvfb-run for tests): " +
-            lastGlfwError();
+    error = "cannot start GLFW (is DISPLAY set? run under xvfb-run for tests): " + lastGlfwError();
     return false;
   }
   impl_->glfw_initialised_ = true;
   glfwWindowHint(GLFW_CONTEXT_VERSION_MAJOR, 2);
   glfwWindowHint(GLFW_CONTEXT_VERSION_MINOR, 1);
-  impl_->window_ = glfwCreateWindow(std::max(width_px, 64), std::max(height_px, 64), title.c_str(),
-                                   nullptr, nullptr);
+  impl_->window_ = glfwCreateWindow(std::max(width_px, 64), std::max(height_px, 64), title.c_str(), nullptr, nullptr);
   if (impl_->window_ == nullptr) {
     error = "cannot open a window with an OpenGL 2.1 context: " + lastGlfwError();
     return false;
@@ -127,8 +122,7 @@ void MosaicWindow::poll(double timeout_s, WindowInput& input) {
   input.move_right = glfwGetKey(w, GLFW_KEY_D) == GLFW_PRESS;
   input.move_down = glfwGetKey(w, GLFW_KEY_Q) == GLFW_PRESS;
   input.move_up = glfwGetKey(w, GLFW_KEY_E) == GLFW_PRESS;
-  input.fast = glfwGetKey(w, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS ||
-               glfwGetKey(w, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
+  input.fast = glfwGetKey(w, GLFW_KEY_LEFT_SHIFT) == GLFW_PRESS || glfwGetKey(w, GLFW_KEY_RIGHT_SHIFT) == GLFW_PRESS;
 }
 
 void MosaicWindow::show(const RgbImage& image) {
@@ -144,18 +138,17 @@ void MosaicWindow::show(const RgbImage& image) {
   glBindTexture(GL_TEXTURE_2D, impl_->texture_);
   glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
   if (image.width != impl_->texture_width_ || image.height != impl_->texture_height_) {
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, image.width, image.height, 0, GL_RGB,
-                 GL_UNSIGNED_BYTE, image.pixels.data());
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, image.width, image.height, 0, GL_RGB, GL_UNSIGNED_BYTE,
+                 image.pixels.data());
     impl_->texture_width_ = image.width;
     impl_->texture_height_ = image.height;
   } else {
-    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, image.width, image.height, GL_RGB, GL_UNSIGNED_BYTE,
-                    image.pixels.data());
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, image.width, image.height, GL_RGB, GL_UNSIGNED_BYTE, image.pixels.data());
   }
 
   // Letterbox: the largest scale that fits, centred, in normalised coordinates.
-  const double scale = std::min(static_cast<double>(fb_width) / image.width,
-                                static_cast<double>(fb_height) / image.height);
+  const double scale =
+      std::min(static_cast<double>(fb_width) / image.width, static_cast<double>(fb_height) / image.height);
   const auto half_w = static_cast<float>(image.width * scale / fb_width);
   const auto half_h = static_cast<float>(image.height * scale / fb_height);
   glMatrixMode(GL_PROJECTION);

@@ -12,8 +12,7 @@
 
 namespace tessera {
 
-Camera lookAt(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up,
-              double fov_y_rad) {
+Camera lookAt(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up, double fov_y_rad) {
   const glm::dvec3 f = glm::normalize(target - eye);
   glm::dvec3 r = glm::cross(f, up);
   assert(glm::length(r) > 1e-12 && "up must not be parallel to the view direction");
@@ -51,12 +50,12 @@ FrustumPlanes frustumPlanes(const Frustum& f) {
   FrustumPlanes p;
   const double n = f.near_m;
   // Side planes pass through the eye; their inward normals.
-  p.planes[0] = glm::dvec4(glm::normalize(glm::dvec3(n, 0.0, f.left)), 0.0);      // left
-  p.planes[1] = glm::dvec4(glm::normalize(glm::dvec3(-n, 0.0, -f.right)), 0.0);   // right
-  p.planes[2] = glm::dvec4(glm::normalize(glm::dvec3(0.0, n, f.bottom)), 0.0);    // bottom
-  p.planes[3] = glm::dvec4(glm::normalize(glm::dvec3(0.0, -n, -f.top)), 0.0);     // top
-  p.planes[4] = glm::dvec4(0.0, 0.0, -1.0, -n);                                   // near: z <= -n
-  p.planes[5] = glm::dvec4(0.0, 0.0, 1.0, f.far_m);                               // far: z >= -far
+  p.planes[0] = glm::dvec4(glm::normalize(glm::dvec3(n, 0.0, f.left)), 0.0);     // left
+  p.planes[1] = glm::dvec4(glm::normalize(glm::dvec3(-n, 0.0, -f.right)), 0.0);  // right
+  p.planes[2] = glm::dvec4(glm::normalize(glm::dvec3(0.0, n, f.bottom)), 0.0);   // bottom
+  p.planes[3] = glm::dvec4(glm::normalize(glm::dvec3(0.0, -n, -f.top)), 0.0);    // top
+  p.planes[4] = glm::dvec4(0.0, 0.0, -1.0, -n);                                  // near: z <= -n
+  p.planes[5] = glm::dvec4(0.0, 0.0, 1.0, f.far_m);                              // far: z >= -far
   return p;
 }
 
@@ -66,8 +65,8 @@ BoxPlaneCuller::BoxPlaneCuller(const Camera& camera, const Frustum& frustum)
       axes_cam_{rotation_[0], rotation_[1], rotation_[2]},
       planes_(frustumPlanes(frustum)) {}
 
-bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam,
-                     const glm::dvec3 axes_cam[3], const glm::dvec3& half_extent) {
+bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam, const glm::dvec3 axes_cam[3],
+                     const glm::dvec3& half_extent) {
   for (const glm::dvec4& pl : planes.planes) {
     const glm::dvec3 n(pl);
     const double dist = glm::dot(n, center_cam) + pl.w;

@@ -28,8 +28,7 @@ struct Camera {
 
 // A camera at `eye` looking at `target`, with `up` as close to the camera's +Y
 // as the view direction allows. `up` must not be parallel to target - eye.
-Camera lookAt(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up,
-              double fov_y_rad);
+Camera lookAt(const glm::dvec3& eye, const glm::dvec3& target, const glm::dvec3& up, double fov_y_rad);
 
 // An off-axis frustum in camera space: the window [left,right]x[bottom,top]
 // on the plane z = -near, and the far distance. Units are metres.
@@ -58,8 +57,8 @@ FrustumPlanes frustumPlanes(const Frustum& f);
 // True when the box (given in camera space as centre and half extents along
 // camera axes after rotation, i.e. an oriented box) may intersect the frustum.
 // Conservative: may return true for a box just outside a corner.
-bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam,
-                     const glm::dvec3 axes_cam[3], const glm::dvec3& half_extent);
+bool boxMayBeVisible(const FrustumPlanes& planes, const glm::dvec3& center_cam, const glm::dvec3 axes_cam[3],
+                     const glm::dvec3& half_extent);
 
 // boxMayBeVisible for world-space axis-aligned boxes, prepared once for a
 // camera and a frustum: the renderers' culling (chunks, leaves, the boxes of

@@ -24,7 +24,7 @@ void horizontalBasis(const glm::dvec3& up, glm::dvec3& front, glm::dvec3& right)
   if (up.z != 0.0) {
     front = {0.0, -1.0, 0.0};  // Z up: the front view looks along +Y
   } else {
-    front = {0.0, 0.0, 1.0};   // Y (or X) up: looking down -Z, as ParaView starts
+    front = {0.0, 0.0, 1.0};  // Y (or X) up: looking down -Z, as ParaView starts
   }
   right = glm::cross(-front, up);
 }
@@ -106,8 +106,7 @@ ViewFit fitView(const Box3& bounds, double aspect, double fov_y_deg, double azim
   glm::dvec3 front, right;
   horizontalBasis(v.up, front, right);
   const double az = radians(azimuth_deg), el = radians(kFitElevationDeg);
-  const glm::dvec3 dir =
-      std::cos(el) * (std::cos(az) * front + std::sin(az) * right) + std::sin(el) * v.up;
+  const glm::dvec3 dir = std::cos(el) * (std::cos(az) * front + std::sin(az) * right) + std::sin(el) * v.up;
   v.eye = v.target + v.distance_m * dir;
   return v;
 }

@@ -82,8 +82,7 @@ struct ViewFit {
 // (WallConfig::widthM() / heightM(), bezels included: the whole wall's
 // frustum, common/wall.h) and vertical field of view `fov_y_deg` in (0, 180).
 // `azimuth_deg` turns the eye about the up axis through the centre.
-ViewFit fitView(const Box3& bounds, double aspect, double fov_y_deg = kFitFovYDeg,
-                double azimuth_deg = kFitAzimuthDeg);
+ViewFit fitView(const Box3& bounds, double aspect, double fov_y_deg = kFitFovYDeg, double azimuth_deg = kFitAzimuthDeg);
 ViewFit fitView(const Box3& bounds, const WallConfig& wall, double fov_y_deg = kFitFovYDeg);
 
 // The generated orbit: the fitted view turned once about the up axis through

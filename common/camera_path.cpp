@@ -5,9 +5,9 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -102,8 +102,8 @@ CameraPath CameraPath::fromKeyframes(std::vector<Keyframe> keys, const std::stri
   for (std::size_t i = 0; i < keys.size(); ++i) {
     const Keyframe& k = keys[i];
     const std::string where = source + ": keyframe " + std::to_string(i) + ": ";
-    for (double d : {k.time_s, k.eye.x, k.eye.y, k.eye.z, k.target.x, k.target.y, k.target.z, k.up.x, k.up.y,
-                     k.up.z, k.fov_y_deg}) {
+    for (double d : {k.time_s, k.eye.x, k.eye.y, k.eye.z, k.target.x, k.target.y, k.target.z, k.up.x, k.up.y, k.up.z,
+                     k.fov_y_deg}) {
       if (!std::isfinite(d) || std::fabs(d) > kMaxMagnitude) {
         std::ostringstream text;
         text << std::setprecision(17) << where << d << " is not a finite number within +-1e12";
@@ -135,8 +135,8 @@ Camera CameraPath::sample(double t_s, double near_m, double far_m) const {
       eye = keys_.back().eye, target = keys_.back().target, up = keys_.back().up;
       fov = keys_.back().fov_y_deg;
     } else {
-      const auto it = std::upper_bound(keys_.begin(), keys_.end(), t_s,
-                                       [](double t, const Keyframe& k) { return t < k.time_s; });
+      const auto it =
+          std::upper_bound(keys_.begin(), keys_.end(), t_s, [](double t, const Keyframe& k) { return t < k.time_s; });
       const std::size_t i1 = static_cast<std::size_t>(it - keys_.begin());  // first key after t
       const std::size_t i0 = i1 - 1;
       const Keyframe& k1 = keys_[i0];
@@ -187,9 +187,8 @@ std::string CameraPath::toText() const {
          "# time_s  eye_x eye_y eye_z  target_x target_y target_z  up_x up_y up_z  fov_y_deg\n";
   out << std::setprecision(17);
   for (const Keyframe& k : keys_) {
-    out << k.time_s << "  " << k.eye.x << ' ' << k.eye.y << ' ' << k.eye.z << "  " << k.target.x << ' '
-        << k.target.y << ' ' << k.target.z << "  " << k.up.x << ' ' << k.up.y << ' ' << k.up.z << "  "
-        << k.fov_y_deg << '\n';
+    out << k.time_s << "  " << k.eye.x << ' ' << k.eye.y << ' ' << k.eye.z << "  " << k.target.x << ' ' << k.target.y
+        << ' ' << k.target.z << "  " << k.up.x << ' ' << k.up.y << ' ' << k.up.z << "  " << k.fov_y_deg << '\n';
   }
   return out.str();
 }

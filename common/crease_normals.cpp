@@ -32,8 +32,7 @@ double angleBetween(const glm::dvec3& u, const glm::dvec3& v) {
   return std::atan2(glm::length(glm::cross(u, v)), glm::dot(u, v));
 }
 
-bool faceShape(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, FaceShape& out,
-               bool with_angles) {
+bool faceShape(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, FaceShape& out, bool with_angles) {
   glm::dvec3 ab = b - a, ac = c - a, bc = c - b;
   double scale = 0.0;
   for (const glm::dvec3* e : {&ab, &ac, &bc}) {

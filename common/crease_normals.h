@@ -49,8 +49,8 @@ class CreaseNormalRule {
   // Adds the triangle (a, b, c) to the groups of its three vertices. A
   // triangle without area (or with coordinates whose differences overflow)
   // adds nothing.
-  void addFace(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, NormalSlots& sa,
-               NormalSlots& sb, NormalSlots& sc) const;
+  void addFace(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3& c, NormalSlots& sa, NormalSlots& sb,
+               NormalSlots& sc) const;
 
   // Index of the group of `slots` that the corner of the face (a, b, c) at
   // that vertex takes, and its unit normal in `out`. A vertex with no group

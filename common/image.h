@@ -17,9 +17,7 @@ struct RgbImage {
   RgbImage(int w, int h, std::uint8_t fill = 0)
       : width(w), height(h), pixels(static_cast<std::size_t>(w) * h * 3, fill) {}
   std::uint8_t* row(int y) { return pixels.data() + static_cast<std::size_t>(y) * width * 3; }
-  const std::uint8_t* row(int y) const {
-    return pixels.data() + static_cast<std::size_t>(y) * width * 3;
-  }
+  const std::uint8_t* row(int y) const { return pixels.data() + static_cast<std::size_t>(y) * width * 3; }
 };
 
 // Box-filters `src` by an integer factor (>= 1); the result is

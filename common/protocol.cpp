@@ -6,8 +6,8 @@
 
 #include "common/byte_io.h"
 
-#include <cmath>
 #include <bit>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <type_traits>
@@ -119,12 +119,24 @@ bool isKnownType(std::uint16_t t) {
 bool lengthAllowed(MessageType type, std::uint32_t length, std::string& error) {
   std::size_t expected = 0;
   switch (type) {
-    case MessageType::kHello: expected = kHelloBytes; break;
-    case MessageType::kFrameStats: expected = kStatsBytes; break;
-    case MessageType::kWelcome: expected = kWelcomeBytes; break;
-    case MessageType::kCamera: expected = kCameraBytes; break;
-    case MessageType::kControl: expected = kControlBytes; break;
-    case MessageType::kSceneBounds: expected = kSceneBoundsBytes; break;
+    case MessageType::kHello:
+      expected = kHelloBytes;
+      break;
+    case MessageType::kFrameStats:
+      expected = kStatsBytes;
+      break;
+    case MessageType::kWelcome:
+      expected = kWelcomeBytes;
+      break;
+    case MessageType::kCamera:
+      expected = kCameraBytes;
+      break;
+    case MessageType::kControl:
+      expected = kControlBytes;
+      break;
+    case MessageType::kSceneBounds:
+      expected = kSceneBoundsBytes;
+      break;
     case MessageType::kThumbnail:
       if (length < kThumbHeaderBytes) {
         error = "thumbnail payload of " + std::to_string(length) + " bytes is shorter than its 24-byte header";
@@ -152,9 +164,8 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
         error = "hello names tile " + std::to_string(h.tile) + " of " + std::to_string(h.tile_count);
         return false;
       }
-      if (h.tile_width_px == 0 || h.tile_height_px == 0 || h.tile_width_px > 16384 ||
-          h.tile_height_px > 16384 || h.thumb_width_px > h.tile_width_px ||
-          h.thumb_height_px > h.tile_height_px) {
+      if (h.tile_width_px == 0 || h.tile_height_px == 0 || h.tile_width_px > 16384 || h.tile_height_px > 16384 ||
+          h.thumb_width_px > h.tile_width_px || h.thumb_height_px > h.tile_height_px) {
         error = "hello has impossible tile or thumbnail sizes";
         return false;
       }
@@ -175,7 +186,8 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       s.visibility_ms = r.get<float>(), s.fetch_wait_ms = r.get<float>(), s.cpu_ms = r.get<float>();
       s.back_pixels = r.get<std::int64_t>(), s.back_pass = r.get<std::uint32_t>();
       s.late_draws = r.get<std::uint32_t>();
-      if (s.back_pixels < -1 || s.back_pass > kBackPassDrawn || (s.back_pass == kBackPassNone) != (s.back_pixels == -1)) {
+      if (s.back_pixels < -1 || s.back_pass > kBackPassDrawn ||
+          (s.back_pass == kBackPassNone) != (s.back_pixels == -1)) {
         error = "frame statistics hold back_pixels " + std::to_string(s.back_pixels) + " with back_pass " +
                 std::to_string(s.back_pass) + " (-1 exactly without a back pass, back_pass 0..3)";
         return false;
@@ -234,10 +246,9 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
         error = "camera " + std::to_string(c.seq) + " has a non-finite position or a non-unit orientation";
         return false;
       }
-      if (!(cam.fov_y_rad > 0.0 && cam.fov_y_rad < kPi) || !(cam.near_m > 0.0) ||
-          !(cam.far_m > cam.near_m) || !std::isfinite(cam.far_m)) {
-        error = "camera " + std::to_string(c.seq) +
-                " needs 0 < fov_y_rad < pi and 0 < near_m < far_m < infinity";
+      if (!(cam.fov_y_rad > 0.0 && cam.fov_y_rad < kPi) || !(cam.near_m > 0.0) || !(cam.far_m > cam.near_m) ||
+          !std::isfinite(cam.far_m)) {
+        error = "camera " + std::to_string(c.seq) + " needs 0 < fov_y_rad < pi and 0 < near_m < far_m < infinity";
         return false;
       }
       if (c.flags & ~kCameraCapture) {
@@ -299,13 +310,20 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
 
 const char* messageTypeName(MessageType type) {
   switch (type) {
-    case MessageType::kHello: return "hello";
-    case MessageType::kFrameStats: return "frame-stats";
-    case MessageType::kThumbnail: return "thumbnail";
-    case MessageType::kWelcome: return "welcome";
-    case MessageType::kCamera: return "camera";
-    case MessageType::kControl: return "control";
-    case MessageType::kSceneBounds: return "scene-bounds";
+    case MessageType::kHello:
+      return "hello";
+    case MessageType::kFrameStats:
+      return "frame-stats";
+    case MessageType::kThumbnail:
+      return "thumbnail";
+    case MessageType::kWelcome:
+      return "welcome";
+    case MessageType::kCamera:
+      return "camera";
+    case MessageType::kControl:
+      return "control";
+    case MessageType::kSceneBounds:
+      return "scene-bounds";
   }
   return "unknown";
 }

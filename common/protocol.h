@@ -120,14 +120,14 @@ struct FrameStats {
   // Out-of-core rendering of a dataset (all 0 for an in-memory scene).
   std::uint32_t nodes_visible = 0;  // nodes the selection found visible (frustum, cone, occlusion)
   std::uint32_t nodes_drawn = 0;
-  std::uint32_t stalls = 0;         // nodes wanted at a level that was not resident: drawn coarser or not at all
+  std::uint32_t stalls = 0;  // nodes wanted at a level that was not resident: drawn coarser or not at all
   std::uint32_t cache_hits = 0, cache_misses = 0;
-  std::uint64_t bytes_demand = 0;   // read from disk for this frame's fetches
-  std::uint64_t bytes_prefetch = 0; // read from disk by prefetching
-  std::uint64_t resident_bytes = 0; // geometry cache, after the frame
-  float visibility_ms = 0;          // choosing the nodes (culling, LOD, visibility tests)
-  float fetch_wait_ms = 0;          // the render loop waiting for geometry
-  float cpu_ms = 0;                 // CPU time of the whole server process during this frame (all threads)
+  std::uint64_t bytes_demand = 0;    // read from disk for this frame's fetches
+  std::uint64_t bytes_prefetch = 0;  // read from disk by prefetching
+  std::uint64_t resident_bytes = 0;  // geometry cache, after the frame
+  float visibility_ms = 0;           // choosing the nodes (culling, LOD, visibility tests)
+  float fetch_wait_ms = 0;           // the render loop waiting for geometry
+  float cpu_ms = 0;                  // CPU time of the whole server process during this frame (all threads)
   // Pixels where the frame's back pass found a back face nearest
   // (--back-faces auto, render/back_faces.h); -1: no back pass.
   std::int64_t back_pixels = -1;

@@ -108,11 +108,11 @@ void checkSquarePixels(const WallConfig& cfg, const std::string& source) {
   const double aspect_m = tile_w_m / tile_h_m;
   const double aspect_px = static_cast<double>(cfg.tile_width_px) / cfg.tile_height_px;
   if (std::abs(aspect_m / aspect_px - 1.0) > 0.01) {
-    refuse(source, "wall", "each tile is " + std::to_string(tile_w_m) + " m x " + std::to_string(tile_h_m) +
-                               " m (aspect " + std::to_string(aspect_m) + ") but " +
-                               std::to_string(cfg.tile_width_px) + "x" + std::to_string(cfg.tile_height_px) +
-                               " pixels (aspect " + std::to_string(aspect_px) +
-                               "); corners, bezels and tile_pixels must agree within 1%");
+    refuse(source, "wall",
+           "each tile is " + std::to_string(tile_w_m) + " m x " + std::to_string(tile_h_m) + " m (aspect " +
+               std::to_string(aspect_m) + ") but " + std::to_string(cfg.tile_width_px) + "x" +
+               std::to_string(cfg.tile_height_px) + " pixels (aspect " + std::to_string(aspect_px) +
+               "); corners, bezels and tile_pixels must agree within 1%");
   }
 }
 
@@ -196,12 +196,11 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
   if (!wall.is_object()) refuse(source, "wall", "expected an object describing the wall");
   refuseUnknownKeys(wall, "wall", source,
                     {"bottom_left_m", "bottom_right_m", "top_left_m", "columns", "rows", "tile_pixels", "bezel_m"});
-  cfg.bottom_left_m = point3(need(wall, "bottom_left_m", "wall", source, "[x, y, z] in metres"),
-                             "wall.bottom_left_m", source);
-  cfg.bottom_right_m = point3(need(wall, "bottom_right_m", "wall", source, "[x, y, z] in metres"),
-                              "wall.bottom_right_m", source);
-  cfg.top_left_m = point3(need(wall, "top_left_m", "wall", source, "[x, y, z] in metres"),
-                          "wall.top_left_m", source);
+  cfg.bottom_left_m =
+      point3(need(wall, "bottom_left_m", "wall", source, "[x, y, z] in metres"), "wall.bottom_left_m", source);
+  cfg.bottom_right_m =
+      point3(need(wall, "bottom_right_m", "wall", source, "[x, y, z] in metres"), "wall.bottom_right_m", source);
+  cfg.top_left_m = point3(need(wall, "top_left_m", "wall", source, "[x, y, z] in metres"), "wall.top_left_m", source);
   cfg.columns = positiveInt(need(wall, "columns", "wall", source, "an integer >= 1"), "wall.columns", source, 64);
   cfg.rows = positiveInt(need(wall, "rows", "wall", source, "an integer >= 1"), "wall.rows", source, 64);
   const json& px = need(wall, "tile_pixels", "wall", source, "[width, height] in pixels");
@@ -231,12 +230,12 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     refuse(source, "wall", "bottom_right_m - bottom_left_m must be perpendicular to top_left_m - bottom_left_m");
   }
   if (cfg.bezel_x_m * (cfg.columns - 1) >= cfg.widthM()) {
-    refuse(source, "wall.bezel_m[0]", "bezels leave no room for the tiles; the wall is " +
-                                           std::to_string(cfg.widthM()) + " m wide");
+    refuse(source, "wall.bezel_m[0]",
+           "bezels leave no room for the tiles; the wall is " + std::to_string(cfg.widthM()) + " m wide");
   }
   if (cfg.bezel_y_m * (cfg.rows - 1) >= cfg.heightM()) {
-    refuse(source, "wall.bezel_m[1]", "bezels leave no room for the tiles; the wall is " +
-                                           std::to_string(cfg.heightM()) + " m high");
+    refuse(source, "wall.bezel_m[1]",
+           "bezels leave no room for the tiles; the wall is " + std::to_string(cfg.heightM()) + " m high");
   }
 
   // The full wall image (wallWidthPx/wallHeightPx) must stay small enough for
@@ -247,12 +246,14 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     return static_cast<double>(count) * tile_px + (count - 1) * std::round(bezel_m * tile_px / tile_m);
   };
   if (!(wallPx(cfg.columns, cfg.tile_width_px, cfg.widthM(), cfg.bezel_x_m) <= kMaxWallImagePx)) {
-    refuse(source, "wall.bezel_m[0]", "the whole wall would be wider than " + std::to_string(kMaxWallImagePx) +
-                                          " pixels at the tiles' pixel density");
+    refuse(source, "wall.bezel_m[0]",
+           "the whole wall would be wider than " + std::to_string(kMaxWallImagePx) +
+               " pixels at the tiles' pixel density");
   }
   if (!(wallPx(cfg.rows, cfg.tile_height_px, cfg.heightM(), cfg.bezel_y_m) <= kMaxWallImagePx)) {
-    refuse(source, "wall.bezel_m[1]", "the whole wall would be higher than " + std::to_string(kMaxWallImagePx) +
-                                          " pixels at the tiles' pixel density");
+    refuse(source, "wall.bezel_m[1]",
+           "the whole wall would be higher than " + std::to_string(kMaxWallImagePx) +
+               " pixels at the tiles' pixel density");
   }
 
   const int n = cfg.columns * cfg.rows;
@@ -267,9 +268,9 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
   }
   if (!tiles_it->is_array()) refuse(source, "tiles", "expected an array of tile objects");
   if (static_cast<int>(tiles_it->size()) != n) {
-    refuse(source, "tiles", "lists " + std::to_string(tiles_it->size()) + " tiles; the " +
-                                std::to_string(cfg.columns) + "x" + std::to_string(cfg.rows) +
-                                " grid needs exactly " + std::to_string(n));
+    refuse(source, "tiles",
+           "lists " + std::to_string(tiles_it->size()) + " tiles; the " + std::to_string(cfg.columns) + "x" +
+               std::to_string(cfg.rows) + " grid needs exactly " + std::to_string(n));
   }
   std::vector<TileConfig> by_rank(n);
   std::vector<int> cell_owner(n, -1), rank_owner(n, -1);
@@ -282,8 +283,7 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     auto cell = [&](const char* key, int limit) {
       const json& v = need(t, key, field, source, "an integer");
       if (!v.is_number_integer() || v.get<long long>() < 0 || v.get<long long>() >= limit) {
-        refuse(source, field + "." + key,
-               v.dump() + " is out of range; valid 0.." + std::to_string(limit - 1));
+        refuse(source, field + "." + key, v.dump() + " is out of range; valid 0.." + std::to_string(limit - 1));
       }
       return v.get<int>();
     };
@@ -294,13 +294,14 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     tc.display = parseDisplay(t, field, source);
     const int c = tc.row * cfg.columns + tc.column;
     if (cell_owner[c] >= 0) {
-      refuse(source, field, "overlaps tiles[" + std::to_string(cell_owner[c]) + "]: both are column " +
-                                std::to_string(tc.column) + ", row " + std::to_string(tc.row));
+      refuse(source, field,
+             "overlaps tiles[" + std::to_string(cell_owner[c]) + "]: both are column " + std::to_string(tc.column) +
+                 ", row " + std::to_string(tc.row));
     }
     if (rank_owner[tc.rank] >= 0) {
-      refuse(source, field + ".rank", std::to_string(tc.rank) + " is already used by tiles[" +
-                                          std::to_string(rank_owner[tc.rank]) + "]; ranks must be 0.." +
-                                          std::to_string(n - 1) + ", each once");
+      refuse(source, field + ".rank",
+             std::to_string(tc.rank) + " is already used by tiles[" + std::to_string(rank_owner[tc.rank]) +
+                 "]; ranks must be 0.." + std::to_string(n - 1) + ", each once");
     }
     cell_owner[c] = i;
     rank_owner[tc.rank] = i;

@@ -26,7 +26,7 @@ enum class DisplayMode { kHeadless, kWindow };
 // Where one tile is shown. Window fields are only used for kWindow.
 struct TileDisplay {
   DisplayMode mode = DisplayMode::kHeadless;
-  int monitor = 0;         // GLFW monitor index
+  int monitor = 0;              // GLFW monitor index
   int position_px[2] = {0, 0};  // window position on the desktop
   bool fullscreen = false;
 };
@@ -56,8 +56,8 @@ struct WallConfig {
   int rows = 1;
   int tile_width_px = 1280;
   int tile_height_px = 1024;
-  double bezel_x_m = 0.0;  // gap between neighbouring columns (both mullions together)
-  double bezel_y_m = 0.0;  // gap between neighbouring rows
+  double bezel_x_m = 0.0;         // gap between neighbouring columns (both mullions together)
+  double bezel_y_m = 0.0;         // gap between neighbouring rows
   std::vector<TileConfig> tiles;  // indexed by rank: tiles[r].rank == r
 
   double widthM() const;
@@ -97,7 +97,6 @@ Frustum tileFrustum(const WallConfig& wall, const Camera& camera, int tile);
 
 // The sub-frustum covering a pixel rectangle of the full wall image
 // (x0,y0 top-left inclusive, x1,y1 exclusive), used by the reference renderer.
-Frustum pixelRectFrustum(const WallConfig& wall, const Camera& camera, int x0, int y0, int x1,
-                         int y1);
+Frustum pixelRectFrustum(const WallConfig& wall, const Camera& camera, int x0, int y0, int x1, int y1);
 
 }  // namespace tessera

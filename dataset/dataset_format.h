@@ -31,7 +31,7 @@ constexpr std::uint16_t kFormatVersion = 1;
 
 constexpr std::size_t kHeaderBytes = 80;
 constexpr std::size_t kLevelRecordBytes = 36;
-constexpr std::size_t kMaxLevels = 8;  // level 0 is the finest
+constexpr std::size_t kMaxLevels = 8;                                           // level 0 is the finest
 constexpr std::size_t kNodeRecordBytes = 120 + kMaxLevels * kLevelRecordBytes;  // 408
 constexpr std::size_t kTrailerBytes = 12;  // u64 XXH64 of all bytes before it, "TSDE"
 constexpr std::size_t kPackHeaderBytes = 64;
@@ -39,8 +39,8 @@ constexpr std::size_t kVisibilitySamples = 20;
 constexpr std::size_t kMaxChildren = 8;
 
 // Sanity limits a reader enforces before it allocates anything.
-constexpr std::uint32_t kMaxNodes = 1u << 21;            // 856 MB of node records
-constexpr std::uint32_t kMaxPacks = 65535;                // pack index is a u16
+constexpr std::uint32_t kMaxNodes = 1u << 21;  // 856 MB of node records
+constexpr std::uint32_t kMaxPacks = 65535;     // pack index is a u16
 constexpr std::uint32_t kMaxLevelVertices = 1u << 24;
 constexpr std::uint32_t kMaxLevelTriangles = 1u << 25;
 
@@ -55,21 +55,21 @@ constexpr std::uint16_t kKnownHeaderFlags = kHasNormals | kHasColors;
 struct LevelRecord {
   std::uint32_t triangle_count = 0;
   std::uint32_t vertex_count = 0;
-  std::uint16_t pack = 0;          // pack file index: packs/pack_NNNN.tsp
-  std::uint64_t offset = 0;        // byte offset of the payload in that pack
-  std::uint32_t length = 0;        // payload bytes
-  float error_m = 0.0f;            // geometric error against the finest input, object-space metres
-  std::uint64_t checksum = 0;      // XXH64 (seed 0) of the payload bytes
+  std::uint16_t pack = 0;      // pack file index: packs/pack_NNNN.tsp
+  std::uint64_t offset = 0;    // byte offset of the payload in that pack
+  std::uint32_t length = 0;    // payload bytes
+  float error_m = 0.0f;        // geometric error against the finest input, object-space metres
+  std::uint64_t checksum = 0;  // XXH64 (seed 0) of the payload bytes
 };
 
 struct NodeRecord {
-  Box3 box;                        // conservative bounds of every level and of the children, world metres
-  glm::dvec3 origin{0.0};          // decoded positions are relative to this, world metres
+  Box3 box;                // conservative bounds of every level and of the children, world metres
+  glm::dvec3 origin{0.0};  // decoded positions are relative to this, world metres
   std::uint32_t parent = kNoParent;
-  std::uint32_t first_child = 0;   // children are nodes [first_child, first_child + child_count)
+  std::uint32_t first_child = 0;  // children are nodes [first_child, first_child + child_count)
   std::uint8_t child_count = 0;
-  std::uint8_t depth = 0;          // root 0
-  std::uint8_t level_count = 0;    // 0: a node without geometry of its own
+  std::uint8_t depth = 0;        // root 0
+  std::uint8_t level_count = 0;  // 0: a node without geometry of its own
   // Coverage ratio of the node's geometry to its box, 0..255 = 0..1, seen
   // from sampleDirections()[k] (iWalk ch. 3.2).
   std::array<std::uint8_t, kVisibilitySamples> visibility{};
@@ -85,10 +85,10 @@ struct NodeRecord {
 // always greater than its parent's.
 struct Hierarchy {
   std::uint16_t version = kFormatVersion;
-  std::uint16_t flags = 0;                 // kHasNormals | kHasColors
-  Box3 bounds;                             // equals the root's box
-  std::uint64_t total_triangles = 0;       // sum of level-0 triangles over leaves
-  std::vector<std::uint64_t> pack_bytes;   // exact size of each pack file
+  std::uint16_t flags = 0;                // kHasNormals | kHasColors
+  Box3 bounds;                            // equals the root's box
+  std::uint64_t total_triangles = 0;      // sum of level-0 triangles over leaves
+  std::vector<std::uint64_t> pack_bytes;  // exact size of each pack file
   std::vector<NodeRecord> nodes;
   // Not stored: the path the hierarchy was read from, used in messages.
   std::string source;

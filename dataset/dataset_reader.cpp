@@ -92,15 +92,16 @@ bool DatasetReader::open(const std::string& dir, std::string& error) {
   for (std::uint32_t k = 0; k < h.pack_bytes.size(); ++k) {
     const std::string path = clean + "/" + packFileName(k);
     const int pfd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-    if (pfd < 0) return fail(sysError(path, "cannot open") + " (hierarchy.tsh lists " +
-                             std::to_string(h.pack_bytes.size()) + " packs)");
+    if (pfd < 0)
+      return fail(sysError(path, "cannot open") + " (hierarchy.tsh lists " + std::to_string(h.pack_bytes.size()) +
+                  " packs)");
     fds.push_back(pfd);
     struct stat ps {};
     if (::fstat(pfd, &ps) != 0 || !S_ISREG(ps.st_mode)) return fail(path + ": not a regular file");
     if (static_cast<std::uint64_t>(ps.st_size) != h.pack_bytes[k]) {
-      return fail(path + ": byte " + std::to_string(std::min<std::uint64_t>(ps.st_size, h.pack_bytes[k])) + ": file is " +
-                  std::to_string(ps.st_size) + " bytes, hierarchy.tsh says " + std::to_string(h.pack_bytes[k]) +
-                  " (truncated or replaced?)");
+      return fail(path + ": byte " + std::to_string(std::min<std::uint64_t>(ps.st_size, h.pack_bytes[k])) +
+                  ": file is " + std::to_string(ps.st_size) + " bytes, hierarchy.tsh says " +
+                  std::to_string(h.pack_bytes[k]) + " (truncated or replaced?)");
     }
     std::uint8_t header[kPackHeaderBytes];
     if (!preadAll(pfd, header, sizeof header, 0)) return fail(sysError(path, "read"));
@@ -132,9 +133,9 @@ bool DatasetReader::readLevel(std::uint32_t node, std::uint32_t level, std::vect
   const LevelRecord& l = h.nodes[node].levels[level];
   raw.resize(l.length);
   if (!preadAll(pack_fds_[l.pack], raw.data(), raw.size(), l.offset)) {
-    error = sysError(dir_ + "/" + packFileName(l.pack),
-                     "byte " + std::to_string(l.offset) + ": node " + std::to_string(node) + " level " +
-                         std::to_string(level) + ": read of " + std::to_string(l.length) + " bytes");
+    error = sysError(dir_ + "/" + packFileName(l.pack), "byte " + std::to_string(l.offset) + ": node " +
+                                                            std::to_string(node) + " level " + std::to_string(level) +
+                                                            ": read of " + std::to_string(l.length) + " bytes");
     return false;
   }
   return true;

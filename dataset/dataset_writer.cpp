@@ -149,8 +149,8 @@ bool DatasetWriter::closePack(std::string& error) {
   return ok;
 }
 
-bool DatasetWriter::appendPayload(const std::vector<std::uint8_t>& bytes, std::uint16_t& pack,
-                                  std::uint64_t& offset, std::string& error) {
+bool DatasetWriter::appendPayload(const std::vector<std::uint8_t>& bytes, std::uint16_t& pack, std::uint64_t& offset,
+                                  std::string& error) {
   const std::uint64_t align = options_.payload_alignment;
   const auto aligned = [&](std::uint64_t v) { return (v + align - 1) / align * align; };
   if (pack_fd_ >= 0) {
@@ -205,8 +205,7 @@ PayloadOptions DatasetWriter::payloadOptions() const {
   return po;
 }
 
-bool DatasetWriter::addLevel(NodeId node, const MeshView& mesh, float error_m, std::string& error,
-                             LevelStats* stats) {
+bool DatasetWriter::addLevel(NodeId node, const MeshView& mesh, float error_m, std::string& error, LevelStats* stats) {
   assert(open_ && node < nodes_.size());
   EncodedPayload encoded;
   std::string why;
@@ -319,7 +318,8 @@ bool DatasetWriter::finish(std::string& error) {
   for (std::size_t i = 0; i < order.size(); ++i) file_index_[order[i]] = static_cast<std::uint32_t>(i);
 
   Hierarchy h;
-  h.flags = static_cast<std::uint16_t>((options_.has_normals ? kHasNormals : 0) | (options_.has_colors ? kHasColors : 0));
+  h.flags =
+      static_cast<std::uint16_t>((options_.has_normals ? kHasNormals : 0) | (options_.has_colors ? kHasColors : 0));
   h.pack_bytes = pack_bytes_;
   h.nodes.resize(order.size());
   std::uint64_t first_free = 1;
@@ -412,8 +412,10 @@ bool DatasetWriter::finish(std::string& error) {
     error = dir_ + ": appeared while building; nothing was published (choose another name, or overwrite)";
     return false;
   }
-  int rc = ::renameat2(AT_FDCWD, temp_dir_.c_str(), AT_FDCWD, dir_.c_str(), exists ? RENAME_EXCHANGE : RENAME_NOREPLACE);
-  if (rc != 0 && errno == EINVAL && !exists) rc = ::rename(temp_dir_.c_str(), dir_.c_str());  // file system without renameat2 flags
+  int rc =
+      ::renameat2(AT_FDCWD, temp_dir_.c_str(), AT_FDCWD, dir_.c_str(), exists ? RENAME_EXCHANGE : RENAME_NOREPLACE);
+  if (rc != 0 && errno == EINVAL && !exists)
+    rc = ::rename(temp_dir_.c_str(), dir_.c_str());  // file system without renameat2 flags
   if (rc != 0) {
     error = sysError(dir_, exists ? "swap in the new dataset" : "rename the finished dataset into place");
     return false;

@@ -23,13 +23,13 @@ struct WriterOptions {
   // Payload offsets are multiples of this (zero padding), so readers that
   // round ranges out to 4 KiB pages or 64 KiB reads waste little.
   std::uint32_t payload_alignment = 64;
-  bool has_normals = true;   // store normals (every level must have them)
-  bool has_colors = false;   // store colours (every level must have them)
-  int normal_bits = 8;       // 8 or 16, octahedral
+  bool has_normals = true;  // store normals (every level must have them)
+  bool has_colors = false;  // store colours (every level must have them)
+  int normal_bits = 8;      // 8 or 16, octahedral
   bool optimize_order = true;
-  bool compress = true;      // zstd
+  bool compress = true;  // zstd
   int zstd_level = 3;
-  bool overwrite = false;    // replace an existing `dir` at finish()
+  bool overwrite = false;  // replace an existing `dir` at finish()
   // Copied into dataset.json as "build_options"; informative only. Put no
   // time stamps here unless the user asks for them (invariant 6).
   nlohmann::json build_options = nlohmann::json::object();
@@ -116,7 +116,7 @@ class DatasetWriter {
 
  private:
   struct PendingNode {
-    NodeRecord record;               // parent/child fields filled at finish()
+    NodeRecord record;  // parent/child fields filled at finish()
     NodeId parent = kNoNode;
     std::vector<NodeId> children;
     OctreeCell cell;

@@ -19,12 +19,11 @@ using detail::ByteWriter;
 using detail::load;
 
 // Offsets inside a node record and a level record (docs/dataset_format.md).
-constexpr std::size_t kNodeBoxMin = 0, kNodeBoxMax = 24, kNodeOrigin = 48, kNodeParent = 72,
-                      kNodeFirstChild = 76, kNodeChildCount = 80, kNodeDepth = 81, kNodeLevelCount = 82,
-                      kNodeReserved = 83, kNodeConeAxis = 84, kNodeConeCos = 96, kNodeVisibility = 100,
-                      kNodeLevels = 120;
-constexpr std::size_t kLevelTriangles = 0, kLevelVertices = 4, kLevelPack = 8, kLevelReserved = 10,
-                      kLevelOffset = 12, kLevelLength = 20, kLevelError = 24, kLevelChecksum = 28;
+constexpr std::size_t kNodeBoxMin = 0, kNodeBoxMax = 24, kNodeOrigin = 48, kNodeParent = 72, kNodeFirstChild = 76,
+                      kNodeChildCount = 80, kNodeDepth = 81, kNodeLevelCount = 82, kNodeReserved = 83,
+                      kNodeConeAxis = 84, kNodeConeCos = 96, kNodeVisibility = 100, kNodeLevels = 120;
+constexpr std::size_t kLevelTriangles = 0, kLevelVertices = 4, kLevelPack = 8, kLevelReserved = 10, kLevelOffset = 12,
+                      kLevelLength = 20, kLevelError = 24, kLevelChecksum = 28;
 static_assert(kNodeLevels + kMaxLevels * kLevelRecordBytes == kNodeRecordBytes);
 static_assert(kLevelChecksum + 8 == kLevelRecordBytes);
 
@@ -269,15 +268,15 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
       const glm::dvec3 extent = n.box.max - n.box.min;
       const double largest = std::max({extent.x, extent.y, extent.z});
       if (!(largest < static_cast<double>(std::numeric_limits<float>::max()))) {
-        error = atNode(name, base + kNodeBoxMin, i) + "box extent " + fmt(largest) +
-                " m is too large for float positions";
+        error =
+            atNode(name, base + kNodeBoxMin, i) + "box extent " + fmt(largest) + " m is too large for float positions";
         return false;
       }
       const double tol = 1e-6 * largest + 1e-9;
       for (int a = 0; a < 3; ++a) {
         if (!(n.origin[a] >= n.box.min[a] - tol && n.origin[a] <= n.box.max[a] + tol)) {
-          error = atNode(name, base + kNodeOrigin + 8 * a, i) + "origin " + fmt(n.origin[a]) + " on axis " +
-                  "xyz"[a] + " is outside the box";
+          error = atNode(name, base + kNodeOrigin + 8 * a, i) + "origin " + fmt(n.origin[a]) + " on axis " + "xyz"[a] +
+                  " is outside the box";
           return false;
         }
       }
@@ -320,23 +319,23 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
       const double tol = 1e-6 * std::max({extent.x, extent.y, extent.z}) + 1e-9;
       for (int a = 0; a < 3; ++a) {
         if (n.box.min[a] < p.box.min[a] - tol || n.box.max[a] > p.box.max[a] + tol) {
-          error = atNode(name, base + kNodeBoxMin + 8 * a, i) + "box [" + fmt(n.box.min[a]) + ", " +
-                  fmt(n.box.max[a]) + "] on axis " + "xyz"[a] + " is outside parent " + std::to_string(n.parent) +
-                  "'s [" + fmt(p.box.min[a]) + ", " + fmt(p.box.max[a]) + "]";
+          error = atNode(name, base + kNodeBoxMin + 8 * a, i) + "box [" + fmt(n.box.min[a]) + ", " + fmt(n.box.max[a]) +
+                  "] on axis " + "xyz"[a] + " is outside parent " + std::to_string(n.parent) + "'s [" +
+                  fmt(p.box.min[a]) + ", " + fmt(p.box.max[a]) + "]";
           return false;
         }
       }
     }
     if (n.child_count > kMaxChildren) {
-      error = atNode(name, base + kNodeChildCount, i) + "child count " + std::to_string(n.child_count) +
-              " exceeds " + std::to_string(kMaxChildren);
+      error = atNode(name, base + kNodeChildCount, i) + "child count " + std::to_string(n.child_count) + " exceeds " +
+              std::to_string(kMaxChildren);
       return false;
     }
     if (n.child_count > 0) {
       if (n.first_child <= i || std::uint64_t{n.first_child} + n.child_count > count) {
         error = atNode(name, base + kNodeFirstChild, i) + "child range " + std::to_string(n.first_child) + ".." +
-                std::to_string(std::uint64_t{n.first_child} + n.child_count) + " must lie after the node and inside the " +
-                std::to_string(count) + " nodes";
+                std::to_string(std::uint64_t{n.first_child} + n.child_count) +
+                " must lie after the node and inside the " + std::to_string(count) + " nodes";
         return false;
       }
       for (std::uint32_t c = n.first_child; c < n.first_child + n.child_count; ++c) {
@@ -356,16 +355,16 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
       return false;
     }
     if (n.cone_cos > -1.0f) {
-      const float len = std::sqrt(n.cone_axis.x * n.cone_axis.x + n.cone_axis.y * n.cone_axis.y +
-                                  n.cone_axis.z * n.cone_axis.z);
+      const float len =
+          std::sqrt(n.cone_axis.x * n.cone_axis.x + n.cone_axis.y * n.cone_axis.y + n.cone_axis.z * n.cone_axis.z);
       if (std::abs(len - 1.0f) > 1e-3f) {
         error = atNode(name, base + kNodeConeAxis, i) + "normal cone axis has length " + fmt(len) + ", expected 1";
         return false;
       }
     }
     if (n.level_count > kMaxLevels) {
-      error = atNode(name, base + kNodeLevelCount, i) + "level count " + std::to_string(n.level_count) +
-              " exceeds " + std::to_string(kMaxLevels);
+      error = atNode(name, base + kNodeLevelCount, i) + "level count " + std::to_string(n.level_count) + " exceeds " +
+              std::to_string(kMaxLevels);
       return false;
     }
     for (std::size_t l = 0; l < kMaxLevels; ++l) {
@@ -396,12 +395,12 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
       const std::uint64_t pack_size = h.pack_bytes[lv.pack];
       if (lv.offset < kPackHeaderBytes || lv.offset > pack_size || lv.length > pack_size - lv.offset) {
         const std::string file = packFileName(lv.pack).substr(6);  // drop "packs/"
-        const std::string range = std::to_string(lv.offset) + ".." +
-                                  (lv.offset > pack_size ? "" : std::to_string(lv.offset + lv.length));
+        const std::string range =
+            std::to_string(lv.offset) + ".." + (lv.offset > pack_size ? "" : std::to_string(lv.offset + lv.length));
         error = atLevel(name, lbase + kLevelOffset, i, l) + "byte range " + range +
-                (lv.offset < kPackHeaderBytes ? " starts inside the " + std::to_string(kPackHeaderBytes) +
-                                                    "-byte header of " + file
-                                              : " exceeds " + file + " (" + std::to_string(pack_size) + " bytes)");
+                (lv.offset < kPackHeaderBytes
+                     ? " starts inside the " + std::to_string(kPackHeaderBytes) + "-byte header of " + file
+                     : " exceeds " + file + " (" + std::to_string(pack_size) + " bytes)");
         return false;
       }
       if (lv.length == 0) {
@@ -438,8 +437,8 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
     if (n.child_count == 0 && n.level_count > 0) leaf_triangles += n.levels[0].triangle_count;
   }
   if (leaf_triangles != h.total_triangles) {
-    error = at(name, 72) + "total triangles " + std::to_string(h.total_triangles) + ", the leaves' finest levels hold " +
-            std::to_string(leaf_triangles);
+    error = at(name, 72) + "total triangles " + std::to_string(h.total_triangles) +
+            ", the leaves' finest levels hold " + std::to_string(leaf_triangles);
     return false;
   }
   return true;

@@ -39,10 +39,9 @@ std::vector<std::uint8_t> encodeOctreeCells(const OctreeCells& c) {
   std::vector<std::uint8_t> out;
   detail::ByteWriter w(out);
   const CellBuildParameters& p = c.parameters;
-  const std::uint16_t flags = static_cast<std::uint16_t>((p.lod_meshopt ? kCellLodMeshopt : 0) |
-                                                         (p.visibility ? kCellVisibility : 0) |
-                                                         (p.compress ? kCellZstd : 0) |
-                                                         (p.lod_cluster ? kCellLodCluster : 0));
+  const std::uint16_t flags =
+      static_cast<std::uint16_t>((p.lod_meshopt ? kCellLodMeshopt : 0) | (p.visibility ? kCellVisibility : 0) |
+                                 (p.compress ? kCellZstd : 0) | (p.lod_cluster ? kCellLodCluster : 0));
   w.put(kCellsMagic), w.put(kCellsVersion), w.put(flags);
   w.put(static_cast<std::uint32_t>(c.cells.size()));
   w.put(p.max_triangles_per_leaf);
@@ -86,13 +85,13 @@ bool decodeOctreeCells(const std::uint8_t* p, std::size_t size, const std::strin
     return false;
   }
   if (load<std::uint32_t>(p, 8) != n) {
-    error = at(name, 8) + std::to_string(load<std::uint32_t>(p, 8)) + " cells for a hierarchy of " +
-            std::to_string(n) + " nodes (the file belongs to another dataset)";
+    error = at(name, 8) + std::to_string(load<std::uint32_t>(p, 8)) + " cells for a hierarchy of " + std::to_string(n) +
+            " nodes (the file belongs to another dataset)";
     return false;
   }
   if (size != expected) {
-    error = at(name, std::min(size, expected)) + "file is " + std::to_string(size) + " bytes, " +
-            std::to_string(n) + " cells take " + std::to_string(expected);
+    error = at(name, std::min(size, expected)) + "file is " + std::to_string(size) + " bytes, " + std::to_string(n) +
+            " cells take " + std::to_string(expected);
     return false;
   }
   const std::size_t body = size - kTrailerBytes;

@@ -42,8 +42,8 @@ struct CellBuildParameters {
 };
 
 struct OctreeCell {
-  glm::dvec3 min{0.0};       // metres, world
-  double size_m = 0.0;       // edge of the cube, > 0
+  glm::dvec3 min{0.0};          // metres, world
+  double size_m = 0.0;          // edge of the cube, > 0
   std::uint8_t cell_depth = 0;  // subdivisions from the root cell (shrink steps included)
 
   Box3 region() const { return {min, min + glm::dvec3(size_m)}; }

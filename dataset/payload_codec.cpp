@@ -226,7 +226,8 @@ bool encodePayload(const MeshView& mesh, const Box3& box, const PayloadOptions& 
   }
   std::vector<std::uint8_t> body;
   body.reserve(body_size);
-  for (const auto* s : {&pos_stream, &nrm_stream, &col_stream, &idx_stream}) body.insert(body.end(), s->begin(), s->end());
+  for (const auto* s : {&pos_stream, &nrm_stream, &col_stream, &idx_stream})
+    body.insert(body.end(), s->begin(), s->end());
 
   std::uint8_t flags = 0;
   if (!normals.empty()) flags |= kPayloadNormals;
@@ -355,8 +356,8 @@ bool decodePayload(const std::uint8_t* data, std::size_t size, const PayloadExpe
     inflated.resize(body_size);
     const std::size_t got = ZSTD_decompress(inflated.data(), inflated.size(), src, src_size);
     if (ZSTD_isError(got) || got != body_size) {
-      error = at(kPayloadHeaderBytes) + "zstd: " +
-              (ZSTD_isError(got) ? std::string(ZSTD_getErrorName(got)) : "short frame");
+      error = at(kPayloadHeaderBytes) +
+              "zstd: " + (ZSTD_isError(got) ? std::string(ZSTD_getErrorName(got)) : "short frame");
       return false;
     }
     body = inflated.data();

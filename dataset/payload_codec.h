@@ -48,8 +48,12 @@ struct MeshView {
   std::size_t index_count = 0;
 
   static MeshView of(const Mesh& m) {
-    return {m.positions.data(), m.positions.size(), m.hasNormals() ? m.normals.data() : nullptr,
-            m.hasColors() ? m.colors.data() : nullptr, m.indices.data(), m.indices.size()};
+    return {m.positions.data(),
+            m.positions.size(),
+            m.hasNormals() ? m.normals.data() : nullptr,
+            m.hasColors() ? m.colors.data() : nullptr,
+            m.indices.data(),
+            m.indices.size()};
   }
 };
 
@@ -63,8 +67,8 @@ struct NodeGeometry {
   // Unit normals packed as GL_INT_2_10_10_10_REV signed normalized x, y, z
   // (bits 0-9, 10-19, 20-29), w = 0. Empty when the dataset has no normals.
   std::vector<std::uint32_t> normals;
-  std::vector<Rgba8> colors;            // empty when the dataset has no colours
-  std::vector<std::uint32_t> indices;   // triangle list, each < positions.size()
+  std::vector<Rgba8> colors;           // empty when the dataset has no colours
+  std::vector<std::uint32_t> indices;  // triangle list, each < positions.size()
 
   std::size_t vertexCount() const { return positions.size(); }
   std::size_t triangleCount() const { return indices.size() / 3; }
@@ -81,7 +85,7 @@ struct PayloadOptions {
 
 struct EncodedPayload {
   std::vector<std::uint8_t> bytes;
-  std::uint32_t vertex_count = 0;    // after optimization drops unreferenced vertices
+  std::uint32_t vertex_count = 0;  // after optimization drops unreferenced vertices
   std::uint32_t triangle_count = 0;
 };
 

@@ -69,8 +69,7 @@ bool readImage(const std::string& path, RgbImage& image, std::string& error) {
   return true;
 }
 
-bool compareImages(const RgbImage& a, const RgbImage& b, double threshold, ImageDifference& out,
-                   std::string& error) {
+bool compareImages(const RgbImage& a, const RgbImage& b, double threshold, ImageDifference& out, std::string& error) {
   if (a.width != b.width || a.height != b.height) {
     error = "images differ in size: " + std::to_string(a.width) + "x" + std::to_string(a.height) + " vs " +
             std::to_string(b.width) + "x" + std::to_string(b.height);
@@ -101,8 +100,7 @@ bool drawText(RgbImage& image, int x, int y, const std::string& text, int height
   // DejaVu comes with fonts-dejavu-core (scripts/setup.sh); OpenImageIO
   // searches /usr/share/fonts for it.
   if (!OIIO::ImageBufAlgo::render_text(buf, x, y, text, height_px, "DejaVuSans", color,
-                                       OIIO::ImageBufAlgo::TextAlignX::Left,
-                                       OIIO::ImageBufAlgo::TextAlignY::Top, 1)) {
+                                       OIIO::ImageBufAlgo::TextAlignX::Left, OIIO::ImageBufAlgo::TextAlignY::Top, 1)) {
     OIIO::geterror();  // clear the message; a missing font is not fatal
     return false;
   }

@@ -3,10 +3,10 @@
 // O(file size) time, O(buffer + longest line) memory.
 #include "input/file_reader.h"
 
+#include <sys/stat.h>
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
-#include <sys/stat.h>
 
 #include "input/mesh_reader.h"
 
@@ -48,8 +48,7 @@ bool FileReader::refill() {
   end_ = std::fread(buffer_.get(), 1, capacity_, file_);
   if (end_ == 0 && std::ferror(file_)) {
     const int err = errno;
-    throw InputError(path_ + ": byte " + std::to_string(buffer_offset_) +
-                     ": read error: " + std::strerror(err));
+    throw InputError(path_ + ": byte " + std::to_string(buffer_offset_) + ": read error: " + std::strerror(err));
   }
   return end_ > 0;
 }
@@ -66,8 +65,8 @@ bool FileReader::readLine(std::string_view& out, std::size_t max_bytes) {
     if (nl != nullptr) {
       const std::size_t len = static_cast<const char*>(nl) - start;
       if (long_line_.size() + len > max_bytes) {
-        throw InputError(path_ + ": line " + std::to_string(line_ + 1) + ": longer than " +
-                         std::to_string(max_bytes) + " bytes (not a text line?)");
+        throw InputError(path_ + ": line " + std::to_string(line_ + 1) + ": longer than " + std::to_string(max_bytes) +
+                         " bytes (not a text line?)");
       }
       pos_ += len + 1;
       ++line_;
@@ -83,8 +82,8 @@ bool FileReader::readLine(std::string_view& out, std::size_t max_bytes) {
     long_line_.append(start, end_ - pos_);
     pos_ = end_;
     if (long_line_.size() > max_bytes) {
-      throw InputError(path_ + ": line " + std::to_string(line_ + 1) + ": longer than " +
-                       std::to_string(max_bytes) + " bytes (not a text line?)");
+      throw InputError(path_ + ": line " + std::to_string(line_ + 1) + ": longer than " + std::to_string(max_bytes) +
+                       " bytes (not a text line?)");
     }
   }
   if (!any) return false;

@@ -54,8 +54,8 @@ class FileReader {
   std::uint64_t size_ = 0;
   std::unique_ptr<char[]> buffer_;  // not zero-filled: small files stay cheap
   std::size_t capacity_ = 0;
-  std::size_t pos_ = 0;   // next unread byte in buffer_
-  std::size_t end_ = 0;   // bytes valid in buffer_
+  std::size_t pos_ = 0;              // next unread byte in buffer_
+  std::size_t end_ = 0;              // bytes valid in buffer_
   std::uint64_t buffer_offset_ = 0;  // file offset of buffer_[0]
   std::uint64_t line_ = 0;
   std::string long_line_;  // a line that spans buffer refills

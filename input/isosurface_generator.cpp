@@ -29,16 +29,16 @@ namespace {
 
 using glm::dvec3;
 
-constexpr double kHalf = 50.0;        // the grid spans [-kHalf, kHalf]^3
-constexpr double kBall = 45.0;        // radius where the shell term takes over
-constexpr double kShell = 3.0;        // shell term at kBall, beyond |gyroid + noise|
-constexpr int kWaves = 3;             // noise terms
+constexpr double kHalf = 50.0;            // the grid spans [-kHalf, kHalf]^3
+constexpr double kBall = 45.0;            // radius where the shell term takes over
+constexpr double kShell = 3.0;            // shell term at kBall, beyond |gyroid + noise|
+constexpr int kWaves = 3;                 // noise terms
 constexpr double kCellsPerPeriod = 14.0;  // nominal gyroid period in grid cells
 constexpr double kMinCellsPerPeriod = 8.0, kMaxCellsPerPeriod = 24.0;
-constexpr int kMinCells = 16;         // coarsest grid
-constexpr int kMaxCells = 4096;       // finest grid (about 4e10 triangles)
-constexpr int kDensityGrid = 48;      // grid of the first density count
-constexpr int kSampleRows = 4096;     // rows counted on a larger grid
+constexpr int kMinCells = 16;      // coarsest grid
+constexpr int kMaxCells = 4096;    // finest grid (about 4e10 triangles)
+constexpr int kDensityGrid = 48;   // grid of the first density count
+constexpr int kSampleRows = 4096;  // rows counted on a larger grid
 // Largest grid whose every row is counted: beyond, the sample costs less
 // (4 rows of field values per sampled row against one per row).
 constexpr int kMaxCountedGrid = 127;
@@ -127,8 +127,7 @@ int cubeTriangles(const double f[8]);
 
 // The six tetrahedra of a cube around its diagonal 0-7 (corner bits: x 1,
 // y 2, z 4), each as a path 0 -> one axis -> two axes -> 7.
-constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7},
-                             {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}};
+constexpr int kTets[6][4] = {{0, 1, 3, 7}, {0, 1, 5, 7}, {0, 2, 3, 7}, {0, 2, 6, 7}, {0, 4, 5, 7}, {0, 4, 6, 7}};
 
 int cubeTriangles(const double f[8]) {
   int count = 0;
@@ -145,9 +144,12 @@ int cubeTriangles(const double f[8]) {
 class Marcher {
  public:
   explicit Marcher(const Field& field)
-      : field_(field), n_(field.cells()),
+      : field_(field),
+        n_(field.cells()),
         lower_(static_cast<std::size_t>(n_ + 1) * (n_ + 1)),
-        upper_(lower_.size()), lower_grad_(lower_.size()), upper_grad_(lower_.size()) {}
+        upper_(lower_.size()),
+        lower_grad_(lower_.size()),
+        upper_grad_(lower_.size()) {}
 
   static std::uint64_t workingBytes(int cells) {
     const std::uint64_t slice =
@@ -231,8 +233,7 @@ class Marcher {
     return pa + t * (pb - pa);
   }
 
-  std::uint64_t tetrahedron(const int tet[4], const Cube& q, int i, TriangleBatch* out,
-                            std::uint64_t* degenerate) {
+  std::uint64_t tetrahedron(const int tet[4], const Cube& q, int i, TriangleBatch* out, std::uint64_t* degenerate) {
     int in[4], outside[4];
     int n_in = 0, n_out = 0;
     for (int v = 0; v < 4; ++v) {
@@ -286,8 +287,8 @@ class Marcher {
 
   const Field& field_;
   int n_;
-  int j_ = 0, k_ = 0;  // next row and slab
-  std::vector<double> lower_, upper_;  // field on slices k_ and k_ + 1
+  int j_ = 0, k_ = 0;                               // next row and slab
+  std::vector<double> lower_, upper_;               // field on slices k_ and k_ + 1
   std::vector<glm::vec3> lower_grad_, upper_grad_;  // its gradient there
 };
 
@@ -347,10 +348,8 @@ class IsosurfaceSource final : public TriangleSource {
         continue;
       }
       const std::size_t take = std::min(max_triangles - out.triangleCount(), row_.triangleCount() - pos_);
-      out.corners.insert(out.corners.end(), row_.corners.begin() + 3 * pos_,
-                         row_.corners.begin() + 3 * (pos_ + take));
-      out.normals.insert(out.normals.end(), row_.normals.begin() + 3 * pos_,
-                         row_.normals.begin() + 3 * (pos_ + take));
+      out.corners.insert(out.corners.end(), row_.corners.begin() + 3 * pos_, row_.corners.begin() + 3 * (pos_ + take));
+      out.normals.insert(out.normals.end(), row_.normals.begin() + 3 * pos_, row_.normals.begin() + 3 * (pos_ + take));
       pos_ += take;
       report_.triangles += take;
     }
@@ -396,8 +395,10 @@ IsosurfacePlan planIsosurface(const IsosurfaceOptions& options) {
   const double goal = static_cast<double>(std::max<std::uint64_t>(options.target_triangles, 1));
   // Triangles per cell at the nominal period, from a small grid.
   const double density =
-      static_cast<double>(std::max<std::uint64_t>(
-          countTriangles(Field(options.seed, periodMetres(kDensityGrid, kCellsPerPeriod), kDensityGrid)), 1)) /
+      static_cast<double>(
+          std::max<std::uint64_t>(countTriangles(
+                                      Field(options.seed, periodMetres(kDensityGrid, kCellsPerPeriod), kDensityGrid)),
+                                  1)) /
       (static_cast<double>(kDensityGrid) * kDensityGrid * kDensityGrid);
   // The grid whose cube is nearest the goal at that density.
   int cells = kMinCells;

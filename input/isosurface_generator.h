@@ -29,11 +29,11 @@ struct IsosurfaceOptions {
 // 3 x 128^3 field values, or 3 x 4096 x 4 x (cells + 1): at 1 M triangles
 // about as much as the generation, at 100 M about a tenth.
 struct IsosurfacePlan {
-  int cells = 0;                         // grid cells per axis over the box
-  double period_m = 0.0;                 // the gyroid's period
-  std::uint64_t triangles = 0;           // expected count, within 2% of the target
-  bool exact = false;                    // `triangles` was counted on every row of the final grid
-  std::uint64_t working_bytes = 0;       // the source's peak working memory
+  int cells = 0;                    // grid cells per axis over the box
+  double period_m = 0.0;            // the gyroid's period
+  std::uint64_t triangles = 0;      // expected count, within 2% of the target
+  bool exact = false;               // `triangles` was counted on every row of the final grid
+  std::uint64_t working_bytes = 0;  // the source's peak working memory
 };
 IsosurfacePlan planIsosurface(const IsosurfaceOptions& options);
 

@@ -72,8 +72,7 @@ std::string quoted(std::string_view text) {
 Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
   const std::size_t n = positions.size();
   if (n >= kBadIndex) {
-    throw InputError(path + ": " + std::to_string(n) +
-                     " vertices: more than 32-bit indices can address");
+    throw InputError(path + ": " + std::to_string(n) + " vertices: more than 32-bit indices can address");
   }
   std::vector<std::uint8_t> non_finite(n, 0);
   for (std::size_t i = 0; i < n; ++i) {
@@ -86,8 +85,7 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
   for (std::size_t t = 0; t + 2 < corners.size(); t += 3) {
     const std::uint32_t a = corners[t], b = corners[t + 1], c = corners[t + 2];
     const bool bad_index = a >= n || b >= n || c >= n;
-    if (keepTriangle(report, bad_index,
-                     !bad_index && (non_finite[a] || non_finite[b] || non_finite[c]),
+    if (keepTriangle(report, bad_index, !bad_index && (non_finite[a] || non_finite[b] || non_finite[c]),
                      a == b || b == c || a == c)) {
       corners[kept++] = a;
       corners[kept++] = b;
@@ -99,8 +97,7 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
   if (out_report != nullptr) *out_report = report;
   if (kept == 0) {
     if (report.degenerate_dropped + report.bad_index_dropped + report.non_finite_dropped == 0) {
-      throw InputError(path + ": no faces: the file has " + std::to_string(n) +
-                       " vertices and no triangles to draw");
+      throw InputError(path + ": no faces: the file has " + std::to_string(n) + " vertices and no triangles to draw");
     }
     throw InputError(path + ": no usable triangles: " + report.summary());
   }
@@ -142,8 +139,7 @@ Mesh MeshAssembly::finish(const std::string& path, ReadReport* out_report) {
         normals_ok = false;
         break;
       }
-      nv = glm::vec3(static_cast<float>(x / len), static_cast<float>(y / len),
-                     static_cast<float>(z / len));
+      nv = glm::vec3(static_cast<float>(x / len), static_cast<float>(y / len), static_cast<float>(z / len));
     }
   }
   if (normals_ok) mesh.normals = std::move(normals);
@@ -168,8 +164,7 @@ std::string meshExtension(const std::string& path) {
 }
 
 void refuseMeshExtension(const std::string& path, const std::string& ext) {
-  throw InputError(path + ": unknown mesh file extension " +
-                   (ext.empty() ? std::string("(none)") : "'" + ext + "'") +
+  throw InputError(path + ": unknown mesh file extension " + (ext.empty() ? std::string("(none)") : "'" + ext + "'") +
                    "; valid extensions: .obj, .ply, .stl (case-insensitive)");
 }
 

@@ -50,15 +50,13 @@ struct MeshAssembly {
   static constexpr std::uint32_t kBadIndex = 0xffffffffu;
 
   std::vector<glm::dvec3> positions;
-  std::vector<glm::vec3> normals;     // empty, or one per position
-  std::vector<Rgba8> colors;          // empty, or one per position
-  std::vector<std::uint32_t> corners; // three per triangle, not yet checked
-  ReadReport report;                  // readers count polygons_split
+  std::vector<glm::vec3> normals;      // empty, or one per position
+  std::vector<Rgba8> colors;           // empty, or one per position
+  std::vector<std::uint32_t> corners;  // three per triangle, not yet checked
+  ReadReport report;                   // readers count polygons_split
 
   static std::uint32_t toCorner(std::int64_t index) {
-    return index < 0 || index >= static_cast<std::int64_t>(kBadIndex)
-               ? kBadIndex
-               : static_cast<std::uint32_t>(index);
+    return index < 0 || index >= static_cast<std::int64_t>(kBadIndex) ? kBadIndex : static_cast<std::uint32_t>(index);
   }
   void addTriangle(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
     corners.push_back(a);

@@ -17,9 +17,9 @@ std::string ReadReport::summary() const {
   if (dropped == 0) {
     out += ", none dropped";
   } else {
-    out += ", " + std::to_string(dropped) + " dropped (" + std::to_string(degenerate_dropped) +
-           " degenerate, " + std::to_string(bad_index_dropped) + " with an index out of range, " +
-           std::to_string(non_finite_dropped) + " touching a NaN/inf vertex)";
+    out += ", " + std::to_string(dropped) + " dropped (" + std::to_string(degenerate_dropped) + " degenerate, " +
+           std::to_string(bad_index_dropped) + " with an index out of range, " + std::to_string(non_finite_dropped) +
+           " touching a NaN/inf vertex)";
   }
   return out;
 }

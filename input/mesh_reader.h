@@ -22,11 +22,11 @@ class InputError : public std::runtime_error {
 // What a reader skipped; reading goes on past bad primitives and fails only
 // when nothing usable remains.
 struct ReadReport {
-  std::uint64_t triangles = 0;             // triangles kept
-  std::uint64_t polygons_split = 0;        // faces with > 3 corners fan-triangulated
-  std::uint64_t degenerate_dropped = 0;    // repeated corner indices
-  std::uint64_t bad_index_dropped = 0;     // corner index out of range
-  std::uint64_t non_finite_dropped = 0;    // triangles touching a NaN/inf vertex
+  std::uint64_t triangles = 0;           // triangles kept
+  std::uint64_t polygons_split = 0;      // faces with > 3 corners fan-triangulated
+  std::uint64_t degenerate_dropped = 0;  // repeated corner indices
+  std::uint64_t bad_index_dropped = 0;   // corner index out of range
+  std::uint64_t non_finite_dropped = 0;  // triangles touching a NaN/inf vertex
   std::string summary() const;
 };
 

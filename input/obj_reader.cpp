@@ -125,19 +125,19 @@ class ObjParser final : public IndexedParser {
 
   FileReader in_;
   bool streaming_;
-  float colour_scale_;           // streaming: > 0 when vertices carry colours
-  bool scan_only_ = false;       // scanColours: vertices' colour channels only
-  float max_channel_ = 0.0f;     // scanColours: the largest channel value
+  float colour_scale_;        // streaming: > 0 when vertices carry colours
+  bool scan_only_ = false;    // scanColours: vertices' colour channels only
+  float max_channel_ = 0.0f;  // scanColours: the largest channel value
   std::uint64_t scanned_vertices_ = 0;
   bool has_normals_ = false;
-  MemoryBudget budget_;                       // shared by the two stores below
-  std::unique_ptr<VertexStore> positions_;    // streaming: the v list
-  std::unique_ptr<RecordStore> normal_store_; // streaming: the vn list
-  std::string joined_;  // a logical line continued with a trailing backslash
+  MemoryBudget budget_;                        // shared by the two stores below
+  std::unique_ptr<VertexStore> positions_;     // streaming: the v list
+  std::unique_ptr<RecordStore> normal_store_;  // streaming: the vn list
+  std::string joined_;                         // a logical line continued with a trailing backslash
   MeshAssembly mesh_;
-  std::vector<glm::vec3> colors_;        // as read; one per vertex while all have one
+  std::vector<glm::vec3> colors_;  // as read; one per vertex while all have one
   bool all_colored_ = true;
-  std::vector<glm::vec3> file_normals_;  // the vn list (readObj)
+  std::vector<glm::vec3> file_normals_;        // the vn list (readObj)
   std::vector<std::uint32_t> corner_normals_;  // parallel to mesh_.corners
   std::vector<std::uint32_t> face_pos_, face_nrm_;
 };
@@ -147,7 +147,7 @@ void ObjParser::vertex(std::string_view rest) {
   int count = 0;
   static const char* const kWhat[7] = {"the x coordinate of a vertex", "the y coordinate of a vertex",
                                        "the z coordinate of a vertex", "a vertex's 4th value",
-                                       "a vertex's 5th value", "a vertex's 6th value",
+                                       "a vertex's 5th value",         "a vertex's 6th value",
                                        "a vertex's 7th value"};
   for (std::string_view token = nextToken(rest); !token.empty(); token = nextToken(rest)) {
     if (count == 7) fail("too many values after 'v': expected x y z [w] or x y z r g b");
@@ -155,15 +155,14 @@ void ObjParser::vertex(std::string_view rest) {
     ++count;
   }
   if (count != 3 && count != 4 && count != 6) {
-    fail("expected 3, 4 or 6 numbers after 'v' (x y z [w] or x y z r g b), found " +
-         std::to_string(count));
+    fail("expected 3, 4 or 6 numbers after 'v' (x y z [w] or x y z r g b), found " + std::to_string(count));
   }
   if (scan_only_) {
     ++scanned_vertices_;
     if (count != 6) all_colored_ = false;
     if (all_colored_) {
-      max_channel_ = std::max({max_channel_, static_cast<float>(v[3]), static_cast<float>(v[4]),
-                               static_cast<float>(v[5])});
+      max_channel_ =
+          std::max({max_channel_, static_cast<float>(v[3]), static_cast<float>(v[4]), static_cast<float>(v[5])});
     }
     return;
   }

@@ -59,18 +59,30 @@ std::uint64_t mixSeed(std::uint64_t seed, std::uint64_t salt) {
 
 void sinCosTurns(double turns, double& s, double& c) {
   const double t = turns - std::floor(turns);  // [0, 1)
-  const double q = t * 4.0;                     // quarter turns, exact
+  const double q = t * 4.0;                    // quarter turns, exact
   const double k = std::floor(q + 0.5);
   const double a = (q - k) * 1.5707963267948966;  // [-pi/4, pi/4]
   const double x2 = a * a;
   // Taylor series of sin(a)/a and cos(a) in a^2, to a^16, by Horner's rule.
-  constexpr double kSin[] = {1.0,           -1.0 / 6.0,           1.0 / 120.0,           -1.0 / 5040.0,
-                             1.0 / 362880.0, -1.0 / 39916800.0,   1.0 / 6227020800.0,    -1.0 / 1307674368000.0,
+  constexpr double kSin[] = {1.0,
+                             -1.0 / 6.0,
+                             1.0 / 120.0,
+                             -1.0 / 5040.0,
+                             1.0 / 362880.0,
+                             -1.0 / 39916800.0,
+                             1.0 / 6227020800.0,
+                             -1.0 / 1307674368000.0,
                              1.0 / 355687428096000.0};
-  constexpr double kCos[] = {1.0,           -0.5,                1.0 / 24.0,        -1.0 / 720.0,
-                             1.0 / 40320.0, -1.0 / 3628800.0,    1.0 / 479001600.0, -1.0 / 87178291200.0,
+  constexpr double kCos[] = {1.0,
+                             -0.5,
+                             1.0 / 24.0,
+                             -1.0 / 720.0,
+                             1.0 / 40320.0,
+                             -1.0 / 3628800.0,
+                             1.0 / 479001600.0,
+                             -1.0 / 87178291200.0,
                              1.0 / 20922789888000.0};
-  const auto series = [x2](const double (&terms)[9]) {
+  const auto series = [x2](const double(&terms)[9]) {
     double r = terms[8];
     for (int i = 7; i >= 0; --i) r = terms[i] + x2 * r;
     return r;
@@ -78,10 +90,22 @@ void sinCosTurns(double turns, double& s, double& c) {
   const double sa = a * series(kSin);
   const double ca = series(kCos);
   switch (static_cast<int>(k) & 3) {
-    case 0: s = sa; c = ca; break;
-    case 1: s = ca; c = -sa; break;
-    case 2: s = -sa; c = -ca; break;
-    default: s = -ca; c = sa; break;
+    case 0:
+      s = sa;
+      c = ca;
+      break;
+    case 1:
+      s = ca;
+      c = -sa;
+      break;
+    case 2:
+      s = -sa;
+      c = -ca;
+      break;
+    default:
+      s = -ca;
+      c = sa;
+      break;
   }
 }
 
@@ -120,8 +144,7 @@ void MeshBuilder::reserveCheck(std::uint64_t add_vertices) {
 
 void MeshBuilder::vertex(const glm::dvec3& p, const glm::dvec3& n, Rgba8 color) {
   out_->positions.push_back(p);
-  out_->normals.emplace_back(static_cast<float>(n.x), static_cast<float>(n.y),
-                             static_cast<float>(n.z));
+  out_->normals.emplace_back(static_cast<float>(n.x), static_cast<float>(n.y), static_cast<float>(n.z));
   out_->colors.push_back(color);
 }
 
@@ -131,8 +154,8 @@ void MeshBuilder::triangle(std::uint32_t a, std::uint32_t b, std::uint32_t c) {
   out_->indices.push_back(c);
 }
 
-void MeshBuilder::box(const glm::dvec3& corner, const glm::dvec3& e0, const glm::dvec3& e1,
-                      const glm::dvec3& e2, Rgba8 color) {
+void MeshBuilder::box(const glm::dvec3& corner, const glm::dvec3& e0, const glm::dvec3& e1, const glm::dvec3& e2,
+                      Rgba8 color) {
   reserveCheck(24);
   if (!counting()) {
     glm::dvec3 p[8];
@@ -170,8 +193,7 @@ void MeshBuilder::beam(const glm::dvec3& a, const glm::dvec3& b, double w, doubl
   box(a - y * (0.5 * w) - z * (0.5 * h), d, y * w, z * h, color);
 }
 
-void MeshBuilder::groundGrid(double x0, double y0, double x1, double y1, double z, int nx, int ny,
-                             Rgba8 color) {
+void MeshBuilder::groundGrid(double x0, double y0, double x1, double y1, double z, int nx, int ny, Rgba8 color) {
   const std::uint64_t nv = static_cast<std::uint64_t>(nx + 1) * (ny + 1);
   reserveCheck(nv);
   if (!counting()) {
@@ -197,9 +219,8 @@ void MeshBuilder::groundGrid(double x0, double y0, double x1, double y1, double 
   triangles_ += 2ull * nx * ny;
 }
 
-void MeshBuilder::lathe(const glm::dvec3& origin, const glm::dvec3& u, const glm::dvec3& v,
-                        const glm::dvec3& w, const ProfilePoint* profile, int n, int segments,
-                        Rgba8 color) {
+void MeshBuilder::lathe(const glm::dvec3& origin, const glm::dvec3& u, const glm::dvec3& v, const glm::dvec3& w,
+                        const ProfilePoint* profile, int n, int segments, Rgba8 color) {
   std::uint64_t tris = 0;
   for (int i = 1; i < n; ++i) {
     if (!profile[i].join) continue;
@@ -216,8 +237,8 @@ void MeshBuilder::lathe(const glm::dvec3& origin, const glm::dvec3& u, const glm
       const ProfilePoint& pt = profile[i];
       for (int k = 0; k < segments; ++k) {
         const glm::dvec3 radial = table[k].first * u + table[k].second * v;
-        vertex(origin + pt.height * w + pt.radius * radial,
-               unit(pt.normal_radial * radial + pt.normal_axial * w), color);
+        vertex(origin + pt.height * w + pt.radius * radial, unit(pt.normal_radial * radial + pt.normal_axial * w),
+               color);
       }
     }
     for (int i = 1; i < n; ++i) {
@@ -244,8 +265,8 @@ void MeshBuilder::countTube(std::size_t rings, int segments, bool cap_start, boo
   triangles_ += 2ull * segments * (rings - 1) + caps * segments;
 }
 
-void MeshBuilder::tube(const std::vector<Ring>& rings, double radius, int segments, Rgba8 color,
-                       bool cap_start, bool cap_end) {
+void MeshBuilder::tube(const std::vector<Ring>& rings, double radius, int segments, Rgba8 color, bool cap_start,
+                       bool cap_end) {
   assert(rings.size() >= 2);
   if (counting()) {
     countTube(rings.size(), segments, cap_start, cap_end);
@@ -344,18 +365,15 @@ void flange(MeshBuilder& builder, const Ring& ring, const PipeStyle& style, Rgba
   const double rf = r * 1.6;
   const double t = std::max(0.03, 0.3 * r);
   const ProfilePoint profile[6] = {
-      {r, -0.5 * t, 0.0, -1.0, false},  {rf, -0.5 * t, 0.0, -1.0, true},
-      {rf, -0.5 * t, 1.0, 0.0, false},  {rf, 0.5 * t, 1.0, 0.0, true},
-      {rf, 0.5 * t, 0.0, 1.0, false},   {r, 0.5 * t, 0.0, 1.0, true},
+      {r, -0.5 * t, 0.0, -1.0, false}, {rf, -0.5 * t, 0.0, -1.0, true}, {rf, -0.5 * t, 1.0, 0.0, false},
+      {rf, 0.5 * t, 1.0, 0.0, true},   {rf, 0.5 * t, 0.0, 1.0, false},  {r, 0.5 * t, 0.0, 1.0, true},
   };
-  builder.lathe(ring.center, ring.u, ring.v, glm::cross(ring.u, ring.v), profile, 6,
-                style.segments, color);
+  builder.lathe(ring.center, ring.u, ring.v, glm::cross(ring.u, ring.v), profile, 6, style.segments, color);
 }
 
 }  // namespace
 
-void pipe(MeshBuilder& builder, const std::vector<glm::dvec3>& points, const PipeStyle& style,
-          Rgba8 color) {
+void pipe(MeshBuilder& builder, const std::vector<glm::dvec3>& points, const PipeStyle& style, Rgba8 color) {
   const std::vector<Leg> legs = planLegs(points, style);
   if (legs.empty()) return;
   for (std::size_t i = 1; i < legs.size(); ++i) {
@@ -410,8 +428,8 @@ void pipe(MeshBuilder& builder, const std::vector<glm::dvec3>& points, const Pip
     const glm::dvec3 axis = glm::cross(d1, d2);
     for (int k = 1; k <= style.bend_pieces; ++k) {
       const double c = bend_table[k].first, s = bend_table[k].second;
-      rings.push_back(Ring{centre - d2 * (r * c) + d1 * (r * s), rotateAbout(u, axis, s, c),
-                           rotateAbout(v, axis, s, c)});
+      rings.push_back(
+          Ring{centre - d2 * (r * c) + d1 * (r * s), rotateAbout(u, axis, s, c), rotateAbout(v, axis, s, c)});
     }
     u = rings.back().u;
     v = rings.back().v;

@@ -20,9 +20,9 @@ class Rng {
  public:
   explicit Rng(std::uint64_t seed);
   std::uint64_t next();
-  double uniform();                                            // [0, 1), 53 bits
+  double uniform();  // [0, 1), 53 bits
   double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  int below(int n);                                            // [0, n), n > 0
+  int below(int n);  // [0, n), n > 0
   bool chance(double p) { return uniform() < p; }
 
  private:
@@ -69,8 +69,7 @@ class MeshBuilder {
   // Parallelepiped at `corner` spanned by e0, e1, e2 with (e0 x e1) . e2 > 0;
   // a face of its own (4 vertices, flat normal) per side: 24 vertices, 12
   // triangles.
-  void box(const glm::dvec3& corner, const glm::dvec3& e0, const glm::dvec3& e1,
-           const glm::dvec3& e2, Rgba8 color);
+  void box(const glm::dvec3& corner, const glm::dvec3& e0, const glm::dvec3& e1, const glm::dvec3& e2, Rgba8 color);
   void axisBox(const glm::dvec3& lo, const glm::dvec3& hi, Rgba8 color) {
     box(lo, {hi.x - lo.x, 0.0, 0.0}, {0.0, hi.y - lo.y, 0.0}, {0.0, 0.0, hi.z - lo.z}, color);
   }
@@ -82,20 +81,18 @@ class MeshBuilder {
   // Horizontal grid of nx x ny upward-facing quads at height z over
   // [x0, x1] x [y0, y1] with shared vertices: (nx+1)(ny+1) vertices, 2 nx ny
   // triangles.
-  void groundGrid(double x0, double y0, double x1, double y1, double z, int nx, int ny,
-                  Rgba8 color);
+  void groundGrid(double x0, double y0, double x1, double y1, double z, int nx, int ny, Rgba8 color);
 
   // Surface of revolution of `profile` (n points) around the axis through
   // `origin` along w = u x v, with `segments` around. Triangles: per joined
   // pair, 2 x segments, or segments when one end has radius 0.
-  void lathe(const glm::dvec3& origin, const glm::dvec3& u, const glm::dvec3& v,
-             const glm::dvec3& w, const ProfilePoint* profile, int n, int segments, Rgba8 color);
+  void lathe(const glm::dvec3& origin, const glm::dvec3& u, const glm::dvec3& v, const glm::dvec3& w,
+             const ProfilePoint* profile, int n, int segments, Rgba8 color);
 
   // Tube of `radius` through `rings` (smooth normals, segments vertices per
   // ring), optionally closed with flat caps: 2 x segments triangles per
   // consecutive ring pair, segments per cap.
-  void tube(const std::vector<Ring>& rings, double radius, int segments, Rgba8 color,
-            bool cap_start, bool cap_end);
+  void tube(const std::vector<Ring>& rings, double radius, int segments, Rgba8 color, bool cap_start, bool cap_end);
   void countTube(std::size_t rings, int segments, bool cap_start, bool cap_end);
 
  private:
@@ -122,8 +119,7 @@ struct PipeStyle {
   bool cap_start = true, cap_end = true;
   bool flanges = false;
 };
-void pipe(MeshBuilder& builder, const std::vector<glm::dvec3>& points, const PipeStyle& style,
-          Rgba8 color);
+void pipe(MeshBuilder& builder, const std::vector<glm::dvec3>& points, const PipeStyle& style, Rgba8 color);
 
 // Unit length of v, in double (IEEE sqrt, so deterministic).
 glm::dvec3 unit(const glm::dvec3& v);

@@ -26,11 +26,11 @@ namespace tessera {
 
 namespace {
 
+using glm::dvec3;
 using plant::MeshBuilder;
 using plant::PipeStyle;
 using plant::ProfilePoint;
 using plant::Rng;
-using glm::dvec3;
 
 // ---- [SITE] -----------------------------------------------------------------
 //
@@ -43,13 +43,13 @@ using glm::dvec3;
 // their tops below 14 m, only within a block's length less kStripWidth + 1.5
 // at either end (|c| in (14, 48) or (72, 93) along the road); so a camera at
 // z = 2..10 on a road centre line never meets a solid. The roads cross at
-// (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60), where paths can turn. Racks and cells keep kRoadMargin from a road edge; the bridge
-// portals' columns stand 0.25 m from it.
+// (0, 0), (+-60, 0), (0, +-60) and (+-60, +-60), where paths can turn. Racks and cells keep kRoadMargin from a road
+// edge; the bridge portals' columns stand 0.25 m from it.
 
 constexpr double kSiteHalf = 100.0;
 constexpr double kSiteTop = 40.0;
-constexpr double kClearZ = 12.0;    // roads are free of solids below this
-constexpr double kBridgeZ = 12.5;   // underside of the bridge beams
+constexpr double kClearZ = 12.0;   // roads are free of solids below this
+constexpr double kBridgeZ = 12.5;  // underside of the bridge beams
 static_assert(kBridgeZ > kClearZ, "bridges must clear the corridors");
 // Roads between the four plot columns (and rows): centre and half width.
 constexpr double kRoadCenter[3] = {-60.0, 0.0, 60.0};
@@ -58,10 +58,10 @@ constexpr int kMainRoad = 1;
 // Plot extents along either axis, road edge to road edge.
 constexpr double kPlotLo[4] = {-100.0, -55.0, 7.0, 65.0};
 constexpr double kPlotHi[4] = {-65.0, -7.0, 55.0, 100.0};
-constexpr double kRoadMargin = 0.6;   // plots start this far from a road edge
-constexpr double kEdgeMargin = 0.5;   // and end this far from the site edge
-constexpr double kStripWidth = 6.0;   // pipe rack strips along the roads
-constexpr double kStripGap = 1.0;     // between a strip and the cells behind it
+constexpr double kRoadMargin = 0.6;  // plots start this far from a road edge
+constexpr double kEdgeMargin = 0.5;  // and end this far from the site edge
+constexpr double kStripWidth = 6.0;  // pipe rack strips along the roads
+constexpr double kStripGap = 1.0;    // between a strip and the cells behind it
 
 enum class PlotKind { kTankFarm, kProcess, kUtility };
 enum Side { kWest, kEast, kSouth, kNorth };
@@ -74,15 +74,15 @@ struct Rect {
 
 struct Strip {
   Rect rect;
-  bool along_x;   // runs along x (faces a road at constant y)
-  int inward;     // +1 or -1: direction from the road into the plot, across the strip
+  bool along_x;  // runs along x (faces a road at constant y)
+  int inward;    // +1 or -1: direction from the road into the plot, across the strip
 };
 
 struct Plot {
   int ix, iy;
   PlotKind kind;
-  Rect area;          // inside the margins
-  Rect interior;      // behind the strips
+  Rect area;      // inside the margins
+  Rect interior;  // behind the strips
   bool strip[4] = {false, false, false, false};
   Strip strips[4];
 };
@@ -102,10 +102,10 @@ struct Detail {
   bool ring_strips;    // racks along the ring roads, and bridges over them
   bool longitudinals;  // rack beams along the strip
   bool flanges;
-  bool rungs;          // ladder rungs and stair steps every 0.25 m
-  bool ibeams;         // columns as three-plate I sections
-  double post_m;       // railing post spacing
-  double ground_m;     // largest ground quad
+  bool rungs;       // ladder rungs and stair steps every 0.25 m
+  bool ibeams;      // columns as three-plate I sections
+  double post_m;    // railing post spacing
+  double ground_m;  // largest ground quad
 };
 constexpr double kThinPipe = 0.12;
 
@@ -114,8 +114,12 @@ double fourthRoot(double x) { return std::sqrt(std::sqrt(x)); }
 
 Detail detailFor(std::uint64_t target) {
   Detail d{};
-  d.segments = target < 150'000 ? 8 : target < 600'000 ? 12 : target < 4'000'000 ? 16
-             : target < 15'000'000 ? 20 : target < 40'000'000 ? 24 : 32;
+  d.segments = target < 150'000      ? 8
+               : target < 600'000    ? 12
+               : target < 4'000'000  ? 16
+               : target < 15'000'000 ? 20
+               : target < 40'000'000 ? 24
+                                     : 32;
   d.thin_segments = std::max(8, d.segments / 2);
   d.tank_segments = 2 * d.segments;
   d.bend_pieces = std::max(3, d.segments / 4);
@@ -136,8 +140,7 @@ Detail detailFor(std::uint64_t target) {
 // ---- Colours ----------------------------------------------------------------
 
 constexpr Rgba8 rgb(int r, int g, int b) {
-  return Rgba8{static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g),
-               static_cast<std::uint8_t>(b), 255};
+  return Rgba8{static_cast<std::uint8_t>(r), static_cast<std::uint8_t>(g), static_cast<std::uint8_t>(b), 255};
 }
 constexpr Rgba8 kConcrete = rgb(156, 156, 150);
 constexpr Rgba8 kAsphalt = rgb(68, 70, 74);
@@ -155,9 +158,8 @@ constexpr Rgba8 kVessel = rgb(196, 198, 200);
 constexpr Rgba8 kRoof = rgb(92, 92, 98);
 constexpr Rgba8 kWindow = rgb(40, 60, 86);
 constexpr Rgba8 kWall[3] = {rgb(204, 192, 168), rgb(164, 182, 200), rgb(190, 190, 184)};
-constexpr Rgba8 kPipeColors[7] = {rgb(228, 188, 38), rgb(190, 40, 34),  rgb(58, 140, 70),
-                                  rgb(48, 90, 170),  rgb(150, 150, 150), rgb(214, 214, 208),
-                                  rgb(220, 120, 40)};
+constexpr Rgba8 kPipeColors[7] = {rgb(228, 188, 38),  rgb(190, 40, 34),   rgb(58, 140, 70), rgb(48, 90, 170),
+                                  rgb(150, 150, 150), rgb(214, 214, 208), rgb(220, 120, 40)};
 
 Rgba8 vary(Rgba8 c, Rng& rng, int amount) {
   auto channel = [&](std::uint8_t v) {
@@ -314,8 +316,8 @@ void PlantLayout::ground() {
     for (double s = -99.0; s + 3.0 <= 99.0; s += 8.0) {
       bool crossing = false;
       for (int m = 0; m < 3; ++m) {
-        crossing = crossing || (s + 3.0 > kRoadCenter[m] - kRoadHalf[m] - 1.0 &&
-                                s < kRoadCenter[m] + kRoadHalf[m] + 1.0);
+        crossing =
+            crossing || (s + 3.0 > kRoadCenter[m] - kRoadHalf[m] - 1.0 && s < kRoadCenter[m] + kRoadHalf[m] + 1.0);
       }
       if (crossing) continue;
       const double c = kRoadCenter[k];
@@ -364,8 +366,7 @@ void PlantLayout::ladder(const dvec3& base, const dvec3& out, double height) {
   }
   if (d_.rungs) {
     for (double z = 0.3; z < height - 0.1; z += 0.3) {
-      b_.beam(base - side * 0.22 + dvec3(0.0, 0.0, z), base + side * 0.22 + dvec3(0.0, 0.0, z),
-              0.03, 0.03, kRailing);
+      b_.beam(base - side * 0.22 + dvec3(0.0, 0.0, z), base + side * 0.22 + dvec3(0.0, 0.0, z), 0.03, 0.03, kRailing);
     }
   }
 }
@@ -402,8 +403,8 @@ void PlantLayout::rackStrip(const Plot& plot, int side) {
   const dvec3 along = s.along_x ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
   const dvec3 across = s.along_x ? dvec3(0, s.inward, 0) : dvec3(s.inward, 0, 0);
   // Road-side edge, at the strip start.
-  const dvec3 origin = s.along_x ? dvec3(r.x0, s.inward > 0 ? r.y0 : r.y1, 0.0)
-                                 : dvec3(s.inward > 0 ? r.x0 : r.x1, r.y0, 0.0);
+  const dvec3 origin =
+      s.along_x ? dvec3(r.x0, s.inward > 0 ? r.y0 : r.y1, 0.0) : dvec3(s.inward > 0 ? r.x0 : r.x1, r.y0, 0.0);
   auto at = [&](double a, double c, double z) { return origin + along * a + across * c + dvec3(0, 0, z); };
 
   const int tiers = std::clamp(1 + static_cast<int>(std::floor(r_ * rng.uniform(0.3, 0.7))), 1, 4);
@@ -464,7 +465,7 @@ void PlantLayout::rackStrip(const Plot& plot, int side) {
 // beams keep above kBridgeZ, pipes rising behind one strip and falling behind
 // the other.
 void PlantLayout::bridges() {
-  for (int axis = 0; axis < 2; ++axis) {      // 0: roads at constant x, 1: constant y
+  for (int axis = 0; axis < 2; ++axis) {  // 0: roads at constant x, 1: constant y
     for (int road = 0; road < 3; ++road) {
       if (road != kMainRoad && !d_.ring_strips) continue;
       for (int seg = 0; seg < 4; ++seg) {
@@ -489,22 +490,22 @@ void PlantLayout::bridges() {
           for (double f : {s - 0.5 * span, s + 0.5 * span}) {
             column(pt(edge_a + 0.2, f, 0.0), kBridgeZ + 0.4, 0.3, steel);
             column(pt(edge_b - 0.2, f, 0.0), kBridgeZ + 0.4, 0.3, steel);
-            b_.beam(pt(edge_a + 0.05, f, kBridgeZ + 0.2), pt(edge_b - 0.05, f, kBridgeZ + 0.2), 0.3,
-                    0.4, steel);
+            b_.beam(pt(edge_a + 0.05, f, kBridgeZ + 0.2), pt(edge_b - 0.05, f, kBridgeZ + 0.2), 0.3, 0.4, steel);
           }
-          b_.beam(pt(edge_a + 0.2, s - 0.5 * span, kBridgeZ + 0.2),
-                  pt(edge_a + 0.2, s + 0.5 * span, kBridgeZ + 0.2), 0.25, 0.3, steel);
-          b_.beam(pt(edge_b - 0.2, s - 0.5 * span, kBridgeZ + 0.2),
-                  pt(edge_b - 0.2, s + 0.5 * span, kBridgeZ + 0.2), 0.25, 0.3, steel);
-          const double fall_a = edge_a - kStripWidth - 0.5;   // behind strip A
+          b_.beam(pt(edge_a + 0.2, s - 0.5 * span, kBridgeZ + 0.2), pt(edge_a + 0.2, s + 0.5 * span, kBridgeZ + 0.2),
+                  0.25, 0.3, steel);
+          b_.beam(pt(edge_b - 0.2, s - 0.5 * span, kBridgeZ + 0.2), pt(edge_b - 0.2, s + 0.5 * span, kBridgeZ + 0.2),
+                  0.25, 0.3, steel);
+          const double fall_a = edge_a - kStripWidth - 0.5;  // behind strip A
           const double fall_b = edge_b + kStripWidth + 0.5;
           for (int p = 0; p < pipes; ++p) {
             const double rad = std::min(0.3, pipeRadius(rng));
             const Rgba8 color = pipeColor(rng);
             const double along_s = s - 0.5 * span + 0.3 + spacing * (p + 0.5);
             const double z = kBridgeZ + 0.4 + rad + 0.02;
-            plant::pipe(b_, {pt(fall_a, along_s, rad + 0.2), pt(fall_a, along_s, z),
-                             pt(fall_b, along_s, z), pt(fall_b, along_s, rad + 0.2)},
+            plant::pipe(b_,
+                        {pt(fall_a, along_s, rad + 0.2), pt(fall_a, along_s, z), pt(fall_b, along_s, z),
+                         pt(fall_b, along_s, rad + 0.2)},
                         pipeStyle(rad), color);
           }
         }
@@ -538,8 +539,7 @@ void PlantLayout::tank(const dvec3& centre, double radius, double height, double
     profile.push_back({radius, height, rise, radius, false});
     profile.push_back({0.0, height + rise, rise, radius, true});
   }
-  b_.lathe(centre, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, profile.data(), static_cast<int>(profile.size()),
-           segs, color);
+  b_.lathe(centre, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, profile.data(), static_cast<int>(profile.size()), segs, color);
 
   // Roof edge rail: posts and rails on a polygon just inside the rim.
   const int posts = std::max(4, segs / 4);
@@ -629,14 +629,14 @@ void PlantLayout::equipment(const Rect& area, double z, double max_height, Rng& 
       // normal (head cos, rad sin).
       prof.push_back({i == lat ? 0.0 : rad * cs, height - head + head * sn, head * cs, rad * sn, true});
     }
-    b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, prof.data(), static_cast<int>(prof.size()),
-             d_.tank_segments / 2, vary(kVessel, rng, 10));
+    b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, prof.data(), static_cast<int>(prof.size()), d_.tank_segments / 2,
+             vary(kVessel, rng, 10));
   } else if (kind < 11) {
     // Horizontal drum or exchanger on two saddles.
     const bool along_x = rng.chance(0.5);
     const double len = std::min(0.85 * (along_x ? area.width() : area.height()), rng.uniform(2.0, 6.0));
-    const double rad = std::min({0.45 * (along_x ? area.height() : area.width()) * 0.5,
-                                 0.25 * len, rng.uniform(0.3, 1.0), 0.5 * (max_height - 0.4)});
+    const double rad = std::min({0.45 * (along_x ? area.height() : area.width()) * 0.5, 0.25 * len,
+                                 rng.uniform(0.3, 1.0), 0.5 * (max_height - 0.4)});
     if (rad < 0.15 || len < 1.0) return;
     const dvec3 ax = along_x ? dvec3(1, 0, 0) : dvec3(0, 1, 0);
     const dvec3 ux = along_x ? dvec3(0, 1, 0) : dvec3(0, 0, 1);
@@ -678,11 +678,10 @@ void PlantLayout::equipment(const Rect& area, double z, double max_height, Rng& 
     const dvec3 c(area.x0 + 0.5 * lx + px * (area.width() - lx), area.y0 + 0.5 * lx + py * (area.height() - lx), z);
     b_.axisBox(c + dvec3(-0.5 * lx, -0.5 * ly, 0.0), c + dvec3(0.5 * lx, 0.5 * ly, 0.15), kSteelGrey);
     const Rgba8 blue = vary(kPump, rng, 12);
-    b_.axisBox(c + dvec3(-0.5 * lx + 0.05, -0.35 * ly, 0.15), c + dvec3(-0.1 * lx, 0.35 * ly, 0.75 * ly + 0.15),
-               blue);
+    b_.axisBox(c + dvec3(-0.5 * lx + 0.05, -0.35 * ly, 0.15), c + dvec3(-0.1 * lx, 0.35 * ly, 0.75 * ly + 0.15), blue);
     const double mr = 0.22 * ly + 0.05;
-    const ProfilePoint motor[6] = {{0.0, 0.0, 0.0, -1.0, true},   {mr, 0.0, 0.0, -1.0, true},
-                                   {mr, 0.0, 1.0, 0.0, false},    {mr, 0.5 * lx, 1.0, 0.0, true},
+    const ProfilePoint motor[6] = {{0.0, 0.0, 0.0, -1.0, true},     {mr, 0.0, 0.0, -1.0, true},
+                                   {mr, 0.0, 1.0, 0.0, false},      {mr, 0.5 * lx, 1.0, 0.0, true},
                                    {mr, 0.5 * lx, 0.0, 1.0, false}, {0.0, 0.5 * lx, 0.0, 1.0, true}};
     b_.lathe(c + dvec3(-0.05 * lx, 0.0, 0.2 + mr), {0, 1, 0}, {0, 0, 1}, {1, 0, 0}, motor, 6,
              std::max(8, d_.thin_segments), vary(kMotor, rng, 10));
@@ -764,16 +763,16 @@ void PlantLayout::moduleCell(const Rect& rect, Rng& rng) {
       const double rad = std::min(1.2, 0.2 * std::min(inner.width(), inner.height()));
       const double height = std::min(34.0, top + rng.uniform(2.0, 8.0));
       const double ux = rng.uniform(), uy = rng.uniform();  // drawn in a fixed order
-      const dvec3 c(inner.x0 + rad + ux * (inner.width() - 2 * rad),
-                    inner.y0 + rad + uy * (inner.height() - 2 * rad), 0.0);
+      const dvec3 c(inner.x0 + rad + ux * (inner.width() - 2 * rad), inner.y0 + rad + uy * (inner.height() - 2 * rad),
+                    0.0);
       const int pieces = std::max(1, static_cast<int>(std::ceil(height / d_.max_piece_m)));
       std::vector<ProfilePoint> prof;
       for (int i = 0; i <= pieces; ++i) prof.push_back({rad, height * i / pieces, 1.0, 0.0, true});
       prof.push_back({rad, height, 0.3, 1.0, false});
       prof.push_back({0.0, height + 0.3 * rad, 0.3, 1.0, true});
       if (rad > 0.25) {
-        b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, prof.data(), static_cast<int>(prof.size()),
-                 d_.tank_segments / 2, vary(kVessel, rng, 8));
+        b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, prof.data(), static_cast<int>(prof.size()), d_.tank_segments / 2,
+                 vary(kVessel, rng, 8));
       }
     }
     // Pipes: up from a floor, across, along, down to another floor.
@@ -839,8 +838,10 @@ void PlantLayout::buildingCell(const Rect& rect, Rng& rng) {
     const double uh = rng.uniform(0.8, 1.6);
     b_.axisBox({ux, uy, height + 0.25}, {ux + lx, uy + ly, height + 0.25 + uh}, vary(kGalvanized, rng, 10));
     const double fr = 0.4 * std::min(lx, ly);
-    const ProfilePoint fan[4] = {{fr, 0.0, 1.0, 0.0, true}, {fr, 0.25, 1.0, 0.0, true},
-                                 {fr, 0.25, 0.0, 1.0, false}, {0.0, 0.25, 0.0, 1.0, true}};
+    const ProfilePoint fan[4] = {{fr, 0.0, 1.0, 0.0, true},
+                                 {fr, 0.25, 1.0, 0.0, true},
+                                 {fr, 0.25, 0.0, 1.0, false},
+                                 {0.0, 0.25, 0.0, 1.0, true}};
     b_.lathe({ux + 0.5 * lx, uy + 0.5 * ly, height + 0.25 + uh}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, fan, 4,
              d_.thin_segments, kSteelGrey);
   }
@@ -851,8 +852,8 @@ void PlantLayout::buildingCell(const Rect& rect, Rng& rng) {
     const double x = x0 + 0.5 + rng.uniform() * (bw - 1.0);
     PipeStyle style = pipeStyle(rad);
     style.cap_end = false;
-    plant::pipe(b_, {{x, y0 + 0.2, height - 0.3}, {x, y0 - rad - 0.05, height - 0.3}, {x, y0 - rad - 0.05, 0.1}},
-                style, pipeColor(rng));
+    plant::pipe(b_, {{x, y0 + 0.2, height - 0.3}, {x, y0 - rad - 0.05, height - 0.3}, {x, y0 - rad - 0.05, 0.1}}, style,
+                pipeColor(rng));
   }
 }
 
@@ -869,14 +870,13 @@ void PlantLayout::stackCell(const Rect& rect, Rng& rng) {
   prof.push_back({rad, height, 0.0, 1.0, false});
   prof.push_back({0.0, height, 0.0, 1.0, true});
   const Rgba8 color = rng.chance(0.5) ? vary(kTankGrey, rng, 8) : vary(kPipeColors[1], rng, 8);
-  b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, prof.data(), static_cast<int>(prof.size()), d_.tank_segments,
-           color);
+  b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, prof.data(), static_cast<int>(prof.size()), d_.tank_segments, color);
   b_.axisBox(c + dvec3(-1.6 * rad, -1.6 * rad, 0.0), c + dvec3(1.6 * rad, 1.6 * rad, 0.6), kConcrete);
   for (double z : {0.6 * height, height - 2.0}) {
     const double ro = rad + 1.2;
     const ProfilePoint deck[6] = {{rad, z - 0.1, 0.0, -1.0, true}, {ro, z - 0.1, 0.0, -1.0, true},
                                   {ro, z - 0.1, 1.0, 0.0, false},  {ro, z, 1.0, 0.0, true},
-                                  {ro, z, 0.0, 1.0, false},         {rad, z, 0.0, 1.0, true}};
+                                  {ro, z, 0.0, 1.0, false},        {rad, z, 0.0, 1.0, true}};
     b_.lathe(c, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, deck, 6, d_.tank_segments, kGrating);
     const int posts = std::max(6, d_.tank_segments / 4);
     dvec3 prev{};
@@ -960,8 +960,8 @@ void PlantLayout::buildUnit(std::size_t u) {
       const Plot& plot = plots_[static_cast<std::size_t>(unit.plot)];
       const Rect& in = plot.interior;
       const int i = unit.i, j = unit.j, nx = unit.nx, ny = unit.ny;
-      const Rect rect{in.x0 + in.width() * i / nx, in.y0 + in.height() * j / ny,
-                      in.x0 + in.width() * (i + 1) / nx, in.y0 + in.height() * (j + 1) / ny};
+      const Rect rect{in.x0 + in.width() * i / nx, in.y0 + in.height() * j / ny, in.x0 + in.width() * (i + 1) / nx,
+                      in.y0 + in.height() * (j + 1) / ny};
       const Rect inset{rect.x0 + 0.4, rect.y0 + 0.4, rect.x1 - 0.4, rect.y1 - 0.4};
       cell(plot, inset, j * nx + i);
       break;
@@ -988,8 +988,7 @@ void PlantLayout::fill(std::uint64_t triangles) {
     const Plot& p = plots_[rng.below(static_cast<int>(plots_.size()))];
     const Rect& a = p.interior;
     const double ux = rng.uniform(), uy = rng.uniform();
-    return dvec3(a.x0 + margin + ux * (a.width() - 2 * margin), a.y0 + margin + uy * (a.height() - 2 * margin),
-                 0.0);
+    return dvec3(a.x0 + margin + ux * (a.width() - 2 * margin), a.y0 + margin + uy * (a.height() - 2 * margin), 0.0);
   };
   while (left >= post_tris + 12) {
     const dvec3 p = spot(0.5);
@@ -1077,8 +1076,7 @@ static PlantPlan planPlant(const PlantOptions& options) {
       if (static_cast<double>(best_t) >= goal * 0.985) break;
       // Secant step towards `aim`, kept inside the bracket.
       const double span = static_cast<double>(hi_t) - static_cast<double>(lo_t);
-      double r = span > 0.0 ? lo_r + (hi_r - lo_r) * (aim - static_cast<double>(lo_t)) / span
-                            : 0.5 * (lo_r + hi_r);
+      double r = span > 0.0 ? lo_r + (hi_r - lo_r) * (aim - static_cast<double>(lo_t)) / span : 0.5 * (lo_r + hi_r);
       const double margin = 0.02 * (hi_r - lo_r);
       r = std::clamp(r, lo_r + margin, hi_r - margin);
       const std::uint64_t t = countMain(detail, r, options.seed);

@@ -30,11 +30,11 @@ struct PlyTypeName {
   PlyType type;
 };
 constexpr PlyTypeName kTypeNames[] = {
-    {"char", PlyType::kInt8},     {"uchar", PlyType::kUint8},    {"short", PlyType::kInt16},
-    {"ushort", PlyType::kUint16}, {"int", PlyType::kInt32},      {"uint", PlyType::kUint32},
-    {"float", PlyType::kFloat32}, {"double", PlyType::kFloat64}, {"int8", PlyType::kInt8},
-    {"uint8", PlyType::kUint8},   {"int16", PlyType::kInt16},    {"uint16", PlyType::kUint16},
-    {"int32", PlyType::kInt32},   {"uint32", PlyType::kUint32},  {"float32", PlyType::kFloat32},
+    {"char", PlyType::kInt8},       {"uchar", PlyType::kUint8},    {"short", PlyType::kInt16},
+    {"ushort", PlyType::kUint16},   {"int", PlyType::kInt32},      {"uint", PlyType::kUint32},
+    {"float", PlyType::kFloat32},   {"double", PlyType::kFloat64}, {"int8", PlyType::kInt8},
+    {"uint8", PlyType::kUint8},     {"int16", PlyType::kInt16},    {"uint16", PlyType::kUint16},
+    {"int32", PlyType::kInt32},     {"uint32", PlyType::kUint32},  {"float32", PlyType::kFloat32},
     {"float64", PlyType::kFloat64},
 };
 constexpr const char* kTypeList =
@@ -44,13 +44,17 @@ constexpr const char* kTypeList =
 std::size_t typeBytes(PlyType t) {
   switch (t) {
     case PlyType::kInt8:
-    case PlyType::kUint8: return 1;
+    case PlyType::kUint8:
+      return 1;
     case PlyType::kInt16:
-    case PlyType::kUint16: return 2;
+    case PlyType::kUint16:
+      return 2;
     case PlyType::kInt32:
     case PlyType::kUint32:
-    case PlyType::kFloat32: return 4;
-    case PlyType::kFloat64: return 8;
+    case PlyType::kFloat32:
+      return 4;
+    case PlyType::kFloat64:
+      return 8;
   }
   return 0;
 }
@@ -142,8 +146,7 @@ class PlyParser final : public IndexedParser {
     throw InputError(in_.path() + ": byte " + std::to_string(in_.offset()) + ": " + what);
   }
   std::string where() const {
-    return std::string(element_->name) + " " + std::to_string(record_) + " of " +
-           std::to_string(element_->count);
+    return std::string(element_->name) + " " + std::to_string(record_) + " of " + std::to_string(element_->count);
   }
 
   void parseHeader();
@@ -163,7 +166,7 @@ class PlyParser final : public IndexedParser {
   VertexStoreOptions store_options_;
   MemoryBudget budget_;
   std::unique_ptr<VertexStore> store_;  // streaming: the vertex element
-  std::size_t element_index_ = 0;    // the element parseMore() is in
+  std::size_t element_index_ = 0;       // the element parseMore() is in
   bool element_begun_ = false;
   bool vertices_read_ = false;
   PlyFormat format_ = PlyFormat::kAscii;
@@ -172,8 +175,8 @@ class PlyParser final : public IndexedParser {
   MeshAssembly mesh_;
   const PlyElement* element_ = nullptr;  // the element being read, for messages
   std::uint64_t record_ = 0;
-  std::string_view ascii_rest_;         // unread tokens of the current ascii line
-  std::vector<std::int64_t> list_;      // the indices of the current face or strip
+  std::string_view ascii_rest_;     // unread tokens of the current ascii line
+  std::vector<std::int64_t> list_;  // the indices of the current face or strip
   bool vertex_normals_ = false, vertex_colors_ = false;
 };
 
@@ -203,8 +206,7 @@ void PlyParser::parseHeader() {
       } else if (name == "binary_big_endian") {
         format_ = PlyFormat::kBinaryBig;
       } else {
-        failLine("unknown format " + quoted(name) +
-                 "; expected ascii, binary_little_endian or binary_big_endian");
+        failLine("unknown format " + quoted(name) + "; expected ascii, binary_little_endian or binary_big_endian");
       }
       const std::string_view version = nextToken(rest);
       double v = 0.0;
@@ -238,8 +240,7 @@ void PlyParser::parseHeader() {
         prop.is_list = true;
         prop.count_type = parseType(nextToken(rest));
         if (isFloat(prop.count_type)) {
-          failLine("list count type " + quoted(typeName(prop.count_type)) +
-                   " is not an integer type");
+          failLine("list count type " + quoted(typeName(prop.count_type)) + " is not an integer type");
         }
         type = nextToken(rest);
       }
@@ -257,8 +258,7 @@ void PlyParser::parseHeader() {
 
 void PlyParser::assignRoles() {
   auto missing = [&](const PlyElement& e, const std::string& what) {
-    throw InputError(in_.path() + ": line " + std::to_string(e.header_line) + ": element '" +
-                     e.name + "' " + what);
+    throw InputError(in_.path() + ": line " + std::to_string(e.header_line) + ": element '" + e.name + "' " + what);
   };
   bool have_vertex = false;
   for (PlyElement& e : elements_) {
@@ -293,16 +293,35 @@ void PlyParser::assignRoles() {
           if (n == r.name) p.role = r.role;
         }
         switch (p.role) {
-          case Role::kX: xyz[0] = true; break;
-          case Role::kY: xyz[1] = true; break;
-          case Role::kZ: xyz[2] = true; break;
-          case Role::kNx: nrm[0] = true; break;
-          case Role::kNy: nrm[1] = true; break;
-          case Role::kNz: nrm[2] = true; break;
-          case Role::kRed: rgb[0] = true; break;
-          case Role::kGreen: rgb[1] = true; break;
-          case Role::kBlue: rgb[2] = true; break;
-          default: break;
+          case Role::kX:
+            xyz[0] = true;
+            break;
+          case Role::kY:
+            xyz[1] = true;
+            break;
+          case Role::kZ:
+            xyz[2] = true;
+            break;
+          case Role::kNx:
+            nrm[0] = true;
+            break;
+          case Role::kNy:
+            nrm[1] = true;
+            break;
+          case Role::kNz:
+            nrm[2] = true;
+            break;
+          case Role::kRed:
+            rgb[0] = true;
+            break;
+          case Role::kGreen:
+            rgb[1] = true;
+            break;
+          case Role::kBlue:
+            rgb[2] = true;
+            break;
+          default:
+            break;
         }
       }
       static const char* const kAxis[3] = {"x", "y", "z"};
@@ -377,14 +396,22 @@ Value PlyParser::readBinary(PlyType type) {
   if (in_.read(b, n) != n) failAt("file ends inside " + where() + " (truncated?)");
   const bool swap = (format_ == PlyFormat::kBinaryBig) != (std::endian::native == std::endian::big);
   switch (type) {
-    case PlyType::kInt8: return fromInt(static_cast<std::int8_t>(b[0]));
-    case PlyType::kUint8: return fromInt(b[0]);
-    case PlyType::kInt16: return fromInt(load<std::int16_t>(b, swap));
-    case PlyType::kUint16: return fromInt(load<std::uint16_t>(b, swap));
-    case PlyType::kInt32: return fromInt(load<std::int32_t>(b, swap));
-    case PlyType::kUint32: return fromInt(load<std::uint32_t>(b, swap));
-    case PlyType::kFloat32: return fromFloat(load<float>(b, swap));
-    case PlyType::kFloat64: return fromFloat(load<double>(b, swap));
+    case PlyType::kInt8:
+      return fromInt(static_cast<std::int8_t>(b[0]));
+    case PlyType::kUint8:
+      return fromInt(b[0]);
+    case PlyType::kInt16:
+      return fromInt(load<std::int16_t>(b, swap));
+    case PlyType::kUint16:
+      return fromInt(load<std::uint16_t>(b, swap));
+    case PlyType::kInt32:
+      return fromInt(load<std::int32_t>(b, swap));
+    case PlyType::kUint32:
+      return fromInt(load<std::uint32_t>(b, swap));
+    case PlyType::kFloat32:
+      return fromFloat(load<float>(b, swap));
+    case PlyType::kFloat64:
+      return fromFloat(load<double>(b, swap));
   }
   return Value{};
 }
@@ -398,28 +425,42 @@ Value PlyParser::readAscii(PlyType type, const PlyProperty& prop) {
   if (isFloat(type)) {
     double f = 0.0;
     if (!parseDouble(token, f)) {
-      failLine("expected a number for property '" + prop.name + "' of " + where() + ", found " +
-               quoted(token));
+      failLine("expected a number for property '" + prop.name + "' of " + where() + ", found " + quoted(token));
     }
     return fromFloat(type == PlyType::kFloat32 ? static_cast<double>(static_cast<float>(f)) : f);
   }
   std::int64_t i = 0;
   if (!parseInt(token, i)) {
-    failLine("expected an integer (" + std::string(typeName(type)) + ") for property '" +
-             prop.name + "' of " + where() + ", found " + quoted(token));
+    failLine("expected an integer (" + std::string(typeName(type)) + ") for property '" + prop.name + "' of " +
+             where() + ", found " + quoted(token));
   }
   std::int64_t lo = 0, hi = 0;
   switch (type) {
-    case PlyType::kInt8: lo = -128; hi = 127; break;
-    case PlyType::kUint8: hi = 255; break;
-    case PlyType::kInt16: lo = -32768; hi = 32767; break;
-    case PlyType::kUint16: hi = 65535; break;
-    case PlyType::kInt32: lo = -2147483648LL; hi = 2147483647LL; break;
-    default: hi = 4294967295LL; break;
+    case PlyType::kInt8:
+      lo = -128;
+      hi = 127;
+      break;
+    case PlyType::kUint8:
+      hi = 255;
+      break;
+    case PlyType::kInt16:
+      lo = -32768;
+      hi = 32767;
+      break;
+    case PlyType::kUint16:
+      hi = 65535;
+      break;
+    case PlyType::kInt32:
+      lo = -2147483648LL;
+      hi = 2147483647LL;
+      break;
+    default:
+      hi = 4294967295LL;
+      break;
   }
   if (i < lo || i > hi) {
-    failLine("value " + quoted(token) + " of property '" + prop.name + "' of " + where() +
-             " is out of range for " + typeName(type));
+    failLine("value " + quoted(token) + " of property '" + prop.name + "' of " + where() + " is out of range for " +
+             typeName(type));
   }
   return fromInt(i);
 }
@@ -431,15 +472,12 @@ Value PlyParser::readValue(PlyType type, const PlyProperty& prop) {
 std::uint64_t PlyParser::listCount(const PlyProperty& prop) {
   const Value v = readValue(prop.count_type, prop);
   if (v.i < 0) {
-    failAt("negative list length " + std::to_string(v.i) + " for property '" + prop.name +
-           "' of " + where());
+    failAt("negative list length " + std::to_string(v.i) + " for property '" + prop.name + "' of " + where());
   }
   const std::uint64_t count = static_cast<std::uint64_t>(v.i);
-  if (format_ != PlyFormat::kAscii &&
-      count * typeBytes(prop.type) > in_.size() - std::min(in_.size(), in_.offset())) {
-    throw InputError(in_.path() + ": byte " + std::to_string(in_.size()) + ": file ends inside " +
-                     where() + " (list '" + prop.name + "' of " + std::to_string(count) +
-                     " items; truncated?)");
+  if (format_ != PlyFormat::kAscii && count * typeBytes(prop.type) > in_.size() - std::min(in_.size(), in_.offset())) {
+    throw InputError(in_.path() + ": byte " + std::to_string(in_.size()) + ": file ends inside " + where() +
+                     " (list '" + prop.name + "' of " + std::to_string(count) + " items; truncated?)");
   }
   return count;
 }
@@ -518,10 +556,8 @@ bool PlyParser::beginElement(const PlyElement& element) {
     }
     return false;
   }
-  if (streaming_ && !is_vertex && !vertices_read_ &&
-      (element.name == "face" || element.name == "tristrips")) {
-    throw InputError(in_.path() + ": line " + std::to_string(element.header_line) +
-                     ": element '" + element.name +
+  if (streaming_ && !is_vertex && !vertices_read_ && (element.name == "face" || element.name == "tristrips")) {
+    throw InputError(in_.path() + ": line " + std::to_string(element.header_line) + ": element '" + element.name +
                      "' comes before the vertices: faces cannot be streamed; expected the "
                      "'vertex' element first (readPly reads such files whole)");
   }
@@ -530,8 +566,8 @@ bool PlyParser::beginElement(const PlyElement& element) {
     // Reserve no more than the file can hold, whatever the header claims.
     const std::uint64_t min_bytes = binary ? std::max<std::uint64_t>(record_bytes, 1) : 2;
     constexpr std::uint64_t kMaxReserve = std::uint64_t{1} << 26;  // beyond: grow as read
-    const std::size_t reserve = static_cast<std::size_t>(
-        std::min({element.count, in_.size() / min_bytes, kMaxReserve}));
+    const std::size_t reserve =
+        static_cast<std::size_t>(std::min({element.count, in_.size() / min_bytes, kMaxReserve}));
     mesh_.positions.reserve(reserve);
     if (vertex_normals_) mesh_.normals.reserve(reserve);
     if (vertex_colors_) mesh_.colors.reserve(reserve);
@@ -565,17 +601,38 @@ void PlyParser::readRecord(const PlyElement& element) {
     }
     const Value v = readValue(p.type, p);
     switch (p.role) {
-      case Role::kX: pos.x = v.f; break;
-      case Role::kY: pos.y = v.f; break;
-      case Role::kZ: pos.z = v.f; break;
-      case Role::kNx: nrm.x = v.f; break;
-      case Role::kNy: nrm.y = v.f; break;
-      case Role::kNz: nrm.z = v.f; break;
-      case Role::kRed: color.r = colorChannel(v, p.type); break;
-      case Role::kGreen: color.g = colorChannel(v, p.type); break;
-      case Role::kBlue: color.b = colorChannel(v, p.type); break;
-      case Role::kAlpha: color.a = colorChannel(v, p.type); break;
-      default: break;
+      case Role::kX:
+        pos.x = v.f;
+        break;
+      case Role::kY:
+        pos.y = v.f;
+        break;
+      case Role::kZ:
+        pos.z = v.f;
+        break;
+      case Role::kNx:
+        nrm.x = v.f;
+        break;
+      case Role::kNy:
+        nrm.y = v.f;
+        break;
+      case Role::kNz:
+        nrm.z = v.f;
+        break;
+      case Role::kRed:
+        color.r = colorChannel(v, p.type);
+        break;
+      case Role::kGreen:
+        color.g = colorChannel(v, p.type);
+        break;
+      case Role::kBlue:
+        color.b = colorChannel(v, p.type);
+        break;
+      case Role::kAlpha:
+        color.a = colorChannel(v, p.type);
+        break;
+      default:
+        break;
     }
   }
   if (is_vertex && streaming_) {

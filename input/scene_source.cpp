@@ -11,16 +11,14 @@
 namespace tessera {
 
 void addSceneOptions(CLI::App& app, SceneSource& source) {
-  app.add_option("--mesh", source.mesh_path,
-                 "mesh file (.obj, .ply, .stl) to draw instead of the built-in plant");
+  app.add_option("--mesh", source.mesh_path, "mesh file (.obj, .ply, .stl) to draw instead of the built-in plant");
   app.add_option("--crease-angle", source.crease_angle_deg,
                  "a mesh file without normals gets vertex normals (area- and angle-weighted), split where its "
                  "faces meet at more than this angle in degrees: a box stays faceted, a scan smooth; 180 smooths "
                  "everything, 0 draws every face flat. The same rule and default as tessera-build's")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 180.0));
-  app.add_option("--triangles", source.triangles,
-                 "triangles of the built-in plant (more make it denser, not larger)")
+  app.add_option("--triangles", source.triangles, "triangles of the built-in plant (more make it denser, not larger)")
       ->capture_default_str()
       ->check(CLI::Range(std::uint64_t{1}, std::uint64_t{1'000'000'000}));
   app.add_option("--seed", source.seed, "seed of the built-in plant")->capture_default_str();
@@ -39,9 +37,7 @@ Mesh loadScene(const SceneSource& source, std::string* description) {
     ReadReport report;
     mesh = readMesh(source.mesh_path, &report);
     what = source.mesh_path;
-    if (report.polygons_split + report.degenerate_dropped + report.bad_index_dropped +
-            report.non_finite_dropped !=
-        0) {
+    if (report.polygons_split + report.degenerate_dropped + report.bad_index_dropped + report.non_finite_dropped != 0) {
       what += " (" + report.summary() + ")";
     }
   }

@@ -16,9 +16,9 @@ class App;
 namespace tessera {
 
 struct SceneSource {
-  std::string mesh_path;                  // empty: the plant generator
-  std::uint64_t triangles = 2'000'000;    // plant only
-  std::uint64_t seed = 1;                 // plant only
+  std::string mesh_path;                             // empty: the plant generator
+  std::uint64_t triangles = 2'000'000;               // plant only
+  std::uint64_t seed = 1;                            // plant only
   double crease_angle_deg = kDefaultCreaseAngleDeg;  // a mesh without normals (common/crease_normals.h)
 };
 

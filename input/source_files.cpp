@@ -38,8 +38,7 @@ glm::vec3 flatNormal(const glm::dvec3& a, const glm::dvec3& b, const glm::dvec3&
 bool usableNormal(glm::vec3 n, glm::vec3& out) {
   const double len = std::sqrt(double{n.x} * n.x + double{n.y} * n.y + double{n.z} * n.z);
   if (!std::isfinite(len) || len < 1e-20) return false;
-  out = glm::vec3(static_cast<float>(n.x / len), static_cast<float>(n.y / len),
-                  static_cast<float>(n.z / len));
+  out = glm::vec3(static_cast<float>(n.x / len), static_cast<float>(n.y / len), static_cast<float>(n.z / len));
   return true;
 }
 
@@ -74,8 +73,7 @@ class StlSource final : public TriangleSource {
       const glm::dvec3& a = f.corners[0];
       const glm::dvec3& b = f.corners[1];
       const glm::dvec3& c = f.corners[2];
-      if (!keepTriangle(report_, false, !(finite(a) && finite(b) && finite(c)),
-                        a == b || b == c || a == c)) {
+      if (!keepTriangle(report_, false, !(finite(a) && finite(b) && finite(c)), a == b || b == c || a == c)) {
         continue;
       }
       for (int k = 0; k < 3; ++k) out.corners.push_back(f.corners[k]);
@@ -126,8 +124,12 @@ class IndexedSource final : public TriangleSource {
   // `reopen` opens another parser of the same file, for the normal pass.
   IndexedSource(std::unique_ptr<IndexedParser> parser, const std::function<std::unique_ptr<IndexedParser>()>& reopen,
                 const VertexStoreOptions& vertex_store, const NormalOptions& normals)
-      : parser_(std::move(parser)), rule_(normals.crease_angle_deg), mode_(normals.mode), reopen_(reopen),
-        vertex_store_(vertex_store), progress_(normals.progress) {
+      : parser_(std::move(parser)),
+        rule_(normals.crease_angle_deg),
+        mode_(normals.mode),
+        reopen_(reopen),
+        vertex_store_(vertex_store),
+        progress_(normals.progress) {
     vertex_store_.memory_bytes = normals.memory_bytes;
     if (mode_ == NormalOptions::Mode::kNone) {
       note_ = parser_->hasNormals() ? "none (--normals none; the file's dropped)" : "none (--normals none)";
@@ -170,8 +172,7 @@ class IndexedSource final : public TriangleSource {
         vertices.get(ib, v[1]);
         vertices.get(ic, v[2]);
       }
-      const bool non_finite =
-          !bad_index && !(finite(v[0].position) && finite(v[1].position) && finite(v[2].position));
+      const bool non_finite = !bad_index && !(finite(v[0].position) && finite(v[1].position) && finite(v[2].position));
       if (!keepTriangle(report_, bad_index, non_finite, ia == ib || ib == ic || ia == ic)) continue;
       const glm::dvec3& a = v[0].position;
       const glm::dvec3& b = v[1].position;

@@ -45,8 +45,7 @@ class PlantSource final : public TriangleSource {
   std::uint64_t progressTotal() const override { return stream_.totalTriangles(); }
   const ReadReport& report() const override { return report_; }
   std::string description() const override {
-    return "plant seed " + std::to_string(seed_) + " (" + std::to_string(stream_.totalTriangles()) +
-           " triangles)";
+    return "plant seed " + std::to_string(seed_) + " (" + std::to_string(stream_.totalTriangles()) + " triangles)";
   }
 
  private:

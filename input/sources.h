@@ -66,8 +66,7 @@ struct NormalOptions {
 // NormalOptions::memory_bytes holds, for STL one, with welding; an STL file
 // whose distinct positions do not fit keeps its facet normals (flat) and
 // says so in normalsNote(). kNone: no normals at all, the file's dropped.
-std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path,
-                                                   const VertexStoreOptions& vertex_store = {},
+std::unique_ptr<TriangleSource> openTriangleSource(const std::string& path, const VertexStoreOptions& vertex_store = {},
                                                    const NormalOptions& normals = {});
 
 // The built-in plant, streamed unit by unit (the ground, each plot's racks,

@@ -45,7 +45,7 @@ class StlParser {
 
  private:
   [[noreturn]] void failLine(const std::string& what) const;
-  std::string_view token();          // next ascii token across lines; empty at the end
+  std::string_view token();  // next ascii token across lines; empty at the end
   void expect(std::string_view word);
   double number(const char* what);
   bool readAsciiFacet(std::vector<StlFacet>& out, ReadReport& report);
@@ -53,10 +53,10 @@ class StlParser {
   FileReader in_;
   bool binary_ = false;
   std::uint64_t declared_ = 0;
-  std::uint64_t done_ = 0;           // binary facets read
-  std::string_view rest_;            // unread part of the current ascii line
+  std::uint64_t done_ = 0;  // binary facets read
+  std::string_view rest_;   // unread part of the current ascii line
   bool in_solid_ = false;
-  std::vector<glm::dvec3> loop_;     // vertices of the current ascii facet
+  std::vector<glm::dvec3> loop_;  // vertices of the current ascii facet
 };
 
 }  // namespace tessera

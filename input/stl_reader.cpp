@@ -5,8 +5,8 @@
 // Mesh path holds a hash map of the distinct positions.
 #include <bit>
 #include <cctype>
-#include <cstdio>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <unordered_map>
 
@@ -22,8 +22,8 @@ constexpr std::uint64_t kHeaderBytes = 84;
 constexpr std::uint64_t kRecordBytes = 50;
 
 float loadFloatLe(const unsigned char* b) {
-  std::uint32_t u = std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 | std::uint32_t{b[2]} << 16 |
-                    std::uint32_t{b[3]} << 24;
+  std::uint32_t u =
+      std::uint32_t{b[0]} | std::uint32_t{b[1]} << 8 | std::uint32_t{b[2]} << 16 | std::uint32_t{b[3]} << 24;
   return std::bit_cast<float>(u);
 }
 
@@ -67,13 +67,12 @@ StlParser::StlParser(const std::string& path) : in_(path) {
   if (size != kHeaderBytes + kRecordBytes * count) {
     const std::uint64_t room = (size - kHeaderBytes) / kRecordBytes;
     if (size < kHeaderBytes + kRecordBytes * count) {
-      throw InputError(path + ": byte " + std::to_string(size) + ": file ends inside facet " +
-                       std::to_string(room) + " of " + std::to_string(count) +
-                       " that the header declares (truncated, or the count lies?)");
+      throw InputError(path + ": byte " + std::to_string(size) + ": file ends inside facet " + std::to_string(room) +
+                       " of " + std::to_string(count) + " that the header declares (truncated, or the count lies?)");
     }
     throw InputError(path + ": byte " + std::to_string(kHeaderBytes + kRecordBytes * count) + ": " +
-                     std::to_string(size - kHeaderBytes - kRecordBytes * count) +
-                     " bytes after the last of the " + std::to_string(count) +
+                     std::to_string(size - kHeaderBytes - kRecordBytes * count) + " bytes after the last of the " +
+                     std::to_string(count) +
                      " facets the header declares (the count lies?); expected a file of 84 + 50 * " +
                      std::to_string(count) + " bytes");
   }
@@ -177,9 +176,8 @@ std::size_t StlParser::read(std::vector<StlFacet>& out, std::size_t max_facets, 
     while (out.size() - start < max_facets && done_ < declared_) {
       if (in_.read(rec, kRecordBytes) != kRecordBytes) {
         // The size was checked at open: only a file that shrank since gets here.
-        throw InputError(in_.path() + ": byte " + std::to_string(in_.offset()) +
-                         ": file ends inside facet " + std::to_string(done_) + " of " +
-                         std::to_string(declared_) + " (truncated while reading?)");
+        throw InputError(in_.path() + ": byte " + std::to_string(in_.offset()) + ": file ends inside facet " +
+                         std::to_string(done_) + " of " + std::to_string(declared_) + " (truncated while reading?)");
       }
       StlFacet f;
       f.normal = {loadFloatLe(rec), loadFloatLe(rec + 4), loadFloatLe(rec + 8)};

@@ -32,9 +32,9 @@ namespace tessera {
 
 // Counters of the spill path, summed over the stores of one source.
 struct VertexSpillStats {
-  std::uint64_t bytes_spilled = 0;   // written to spill files
-  std::uint64_t block_lookups = 0;   // spilled-path block changes (cache hits + misses)
-  std::uint64_t block_reads = 0;     // cache misses: blocks read back with pread
+  std::uint64_t bytes_spilled = 0;      // written to spill files
+  std::uint64_t block_lookups = 0;      // spilled-path block changes (cache hits + misses)
+  std::uint64_t block_reads = 0;        // cache misses: blocks read back with pread
   std::uint64_t peak_memory_bytes = 0;  // block slots allocated (the store's memory)
   bool spilled() const { return bytes_spilled > 0; }
 };
@@ -88,8 +88,7 @@ class RecordStore {
   // `budget` (not owned) must outlive the store; it may be shared with other
   // stores of the same source. `what` names the records in messages
   // ("vertices").
-  RecordStore(std::size_t record_bytes, const VertexStoreOptions& options, MemoryBudget* budget,
-              std::string what);
+  RecordStore(std::size_t record_bytes, const VertexStoreOptions& options, MemoryBudget* budget, std::string what);
   ~RecordStore();
   RecordStore(const RecordStore&) = delete;
   RecordStore& operator=(const RecordStore&) = delete;
@@ -129,8 +128,8 @@ class RecordStore {
   [[noreturn]] void fail(const std::string& what, int err) const;
 
   std::size_t record_bytes_;
-  int shift_ = 0;            // log2 of the records per block
-  std::uint64_t mask_ = 0;   // records per block - 1
+  int shift_ = 0;           // log2 of the records per block
+  std::uint64_t mask_ = 0;  // records per block - 1
   std::size_t block_bytes_ = 0;
   VertexStoreOptions options_;
   MemoryBudget* budget_;
@@ -168,9 +167,10 @@ struct StoredVertex {
 class VertexStore {
  public:
   VertexStore(bool normals, bool colors, const VertexStoreOptions& options, MemoryBudget* budget)
-      : normals_(normals), colors_(colors),
-        records_(sizeof(glm::dvec3) + (normals ? sizeof(glm::vec3) : 0) + (colors ? sizeof(Rgba8) : 0),
-                 options, budget, "vertices") {}
+      : normals_(normals),
+        colors_(colors),
+        records_(sizeof(glm::dvec3) + (normals ? sizeof(glm::vec3) : 0) + (colors ? sizeof(Rgba8) : 0), options, budget,
+                 "vertices") {}
 
   bool hasNormals() const { return normals_; }
   bool hasColors() const { return colors_; }

@@ -237,8 +237,8 @@ bool GeometryCache::commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, b
   reserved_bytes_ -= e->charge_bytes + e->read_bytes;
   --loading_count_;
   if (charge > e->charge_bytes) {
-    error = toString(key) + ": decoded arrays take " + std::to_string(charge) + " bytes with overhead, the hierarchy's counts allow " +
-            std::to_string(e->charge_bytes);
+    error = toString(key) + ": decoded arrays take " + std::to_string(charge) +
+            " bytes with overhead, the hierarchy's counts allow " + std::to_string(e->charge_bytes);
     entries_.erase(it);
     noteChange();
     return false;
@@ -368,7 +368,8 @@ std::string GeometryCache::checkLocked() const {
     if (++n_lru > entries_.size()) return "the LRU list has a cycle";
     if (e->lru_next && e->lru_next->lru_prev != e) return "the LRU list is broken after " + toString(e->key);
   }
-  if (n_lru != n_idle) return "the LRU list holds " + std::to_string(n_lru) + " entries, " + std::to_string(n_idle) + " are idle";
+  if (n_lru != n_idle)
+    return "the LRU list holds " + std::to_string(n_lru) + " entries, " + std::to_string(n_idle) + " are idle";
   if (resident != resident_bytes_ || reserved != reserved_bytes_) {
     return "byte totals drifted: resident " + std::to_string(resident_bytes_) + " (entries sum to " +
            std::to_string(resident) + "), reserved " + std::to_string(reserved_bytes_) + " (entries sum to " +

@@ -147,10 +147,10 @@ class GeometryCache {
 
   // ---- state ---------------------------------------------------------------
   std::uint64_t budgetBytes() const { return budget_bytes_; }
-  std::uint64_t residentBytes() const;   // resident entries
-  std::uint64_t accountedBytes() const;  // resident + loading: never > budgetBytes()
+  std::uint64_t residentBytes() const;       // resident entries
+  std::uint64_t accountedBytes() const;      // resident + loading: never > budgetBytes()
   std::uint64_t peakAccountedBytes() const;  // since construction
-  std::size_t entryCount() const;        // resident entries
+  std::size_t entryCount() const;            // resident entries
   std::size_t pinnedCount() const;
   std::size_t loadingCount() const;
   // Adds the cache's counters to `stats`, sets its gauges, and resets the

@@ -192,9 +192,8 @@ void GeometryFetcher::resume() {
 bool GeometryFetcher::awaitingResults() {
   std::lock_guard lock(mutex_);
   if (!ready_.empty()) return true;
-  return std::any_of(pending_.begin(), pending_.end(), [](const auto& p) {
-    return p.second.deliver && p.second.where != Pending::Where::Parked;
-  });
+  return std::any_of(pending_.begin(), pending_.end(),
+                     [](const auto& p) { return p.second.deliver && p.second.where != Pending::Where::Parked; });
 }
 
 bool GeometryFetcher::waitIdle(std::chrono::milliseconds timeout) {
@@ -369,8 +368,8 @@ void GeometryFetcher::worker() {
     {
       std::vector<std::uint8_t> raw;
       read_ok = reader_.readLevel(job.key.node, job.key.level, raw, error);
-      ok = read_ok && dataset::DatasetReader::decodeLevel(reader_.hierarchy(), job.key.node, job.key.level,
-                                                          raw.data(), raw.size(), geometry, error);
+      ok = read_ok && dataset::DatasetReader::decodeLevel(reader_.hierarchy(), job.key.node, job.key.level, raw.data(),
+                                                          raw.size(), geometry, error);
     }
 
     lock.lock();

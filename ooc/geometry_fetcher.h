@@ -77,21 +77,21 @@ enum class FetchStatus : std::uint8_t {
 struct FetchResult {
   LevelKey key;
   FetchStatus status = FetchStatus::Ready;
-  bool hit = false;     // resident when requested: no read
-  GeometryPin pin;      // non-empty exactly when status == Ready
-  std::string reason;   // for Bad and Refused
+  bool hit = false;    // resident when requested: no read
+  GeometryPin pin;     // non-empty exactly when status == Ready
+  std::string reason;  // for Bad and Refused
 };
 
 // What request() did, decided on the caller's thread.
 enum class RequestOutcome : std::uint8_t {
-  Hit,        // demand: resident, a pinned result is in the ready queue
-  Queued,     // a new pending request
-  Merged,     // joined the pending request for this level
-  Resident,   // prefetch: already resident, LRU position refreshed
-  Bad,        // marked bad (a demand request also gets a Bad result)
-  Refused,    // demand: larger than the budget (a Refused result is queued)
+  Hit,          // demand: resident, a pinned result is in the ready queue
+  Queued,       // a new pending request
+  Merged,       // joined the pending request for this level
+  Resident,     // prefetch: already resident, LRU position refreshed
+  Bad,          // marked bad (a demand request also gets a Bad result)
+  Refused,      // demand: larger than the budget (a Refused result is queued)
   NoSuchLevel,  // the node or level is not in the hierarchy (nothing queued)
-  Stopped,    // stop() was called
+  Stopped,      // stop() was called
 };
 
 struct FetcherSettings {
@@ -157,10 +157,10 @@ class GeometryFetcher {
   struct Pending {
     Priority priority = Priority::Prefetch;  // queue it is in, or that started its read
     enum class Where : std::uint8_t { Queued, Parked, Reading } where = Where::Queued;
-    bool deliver = false;       // a demand request wants a result
+    bool deliver = false;  // a demand request wants a result
     bool waited_for_memory = false;
-    std::uint64_t seq = 0;      // matches the live queue item
-    std::uint64_t frame = 0;    // frame a prefetch was queued in
+    std::uint64_t seq = 0;    // matches the live queue item
+    std::uint64_t frame = 0;  // frame a prefetch was queued in
     std::chrono::steady_clock::time_point demanded;
   };
   struct Item {
@@ -174,11 +174,11 @@ class GeometryFetcher {
   };
 
   void worker();
-  bool takeJob(Job& job);                     // lock held
-  bool tryStart(Item item, Pending& p, Job& job);  // lock held
+  bool takeJob(Job& job);                                                                             // lock held
+  bool tryStart(Item item, Pending& p, Job& job);                                                     // lock held
   void finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& g, std::string& error);  // lock held
-  bool prefetchEligible() const;              // lock held
-  void unpark();                              // lock held
+  bool prefetchEligible() const;                                                                      // lock held
+  void unpark();                                                                                      // lock held
   void onMemoryReleased();
   void deliver(LevelKey key, FetchStatus status, bool hit, GeometryPin&& pin, std::string reason);  // lock held
   bool validKey(LevelKey key) const;
@@ -187,7 +187,7 @@ class GeometryFetcher {
   GeometryCache& cache_;
   const FetcherSettings settings_;
 
-  std::mutex mutex_;  // lock order: cache listener lock, then this, then the cache's own lock
+  std::mutex mutex_;                  // lock order: cache listener lock, then this, then the cache's own lock
   std::condition_variable work_cv_;   // fetch threads
   std::condition_variable ready_cv_;  // poll()
   std::condition_variable idle_cv_;   // waitIdle()
@@ -206,7 +206,7 @@ class GeometryFetcher {
   bool paused_ = false;
   bool stop_ = false;
   std::size_t live_prefetches_ = 0;  // queued prefetch entries in pending_
-  OocStats counters_;  // fetcher's counters since the last takeStats()
+  OocStats counters_;                // fetcher's counters since the last takeStats()
   std::vector<std::thread> threads_;
 };
 

@@ -15,7 +15,7 @@ struct OocStats {
   // flight, which also counts as merged).
   std::uint64_t hits = 0;
   std::uint64_t misses = 0;
-  std::uint64_t merged = 0;            // requests that joined a pending request for the same level
+  std::uint64_t merged = 0;  // requests that joined a pending request for the same level
   // Prefetch requests received, those that found the level resident (which
   // only refreshes its place in the LRU order), and those dropped unread:
   // superseded, older than the age limit, or cancelled.
@@ -57,7 +57,7 @@ struct OocStats {
   std::uint64_t entries = 0;               // resident entries
   std::uint64_t pinned_entries = 0;
   std::uint64_t loading_entries = 0;
-  std::uint64_t queued_demand = 0;         // waiting for a fetch thread or for memory
+  std::uint64_t queued_demand = 0;  // waiting for a fetch thread or for memory
   std::uint64_t queued_prefetch = 0;
 };
 

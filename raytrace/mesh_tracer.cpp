@@ -68,13 +68,20 @@ void cullBackFaces(const RTCFilterFunctionNArguments* args) {
 
 const char* embreeErrorName(RTCError code) {
   switch (code) {
-    case RTC_ERROR_NONE: return "no error";
-    case RTC_ERROR_UNKNOWN: return "RTC_ERROR_UNKNOWN";
-    case RTC_ERROR_INVALID_ARGUMENT: return "RTC_ERROR_INVALID_ARGUMENT";
-    case RTC_ERROR_INVALID_OPERATION: return "RTC_ERROR_INVALID_OPERATION";
-    case RTC_ERROR_OUT_OF_MEMORY: return "RTC_ERROR_OUT_OF_MEMORY";
-    case RTC_ERROR_UNSUPPORTED_CPU: return "RTC_ERROR_UNSUPPORTED_CPU";
-    case RTC_ERROR_CANCELLED: return "RTC_ERROR_CANCELLED";
+    case RTC_ERROR_NONE:
+      return "no error";
+    case RTC_ERROR_UNKNOWN:
+      return "RTC_ERROR_UNKNOWN";
+    case RTC_ERROR_INVALID_ARGUMENT:
+      return "RTC_ERROR_INVALID_ARGUMENT";
+    case RTC_ERROR_INVALID_OPERATION:
+      return "RTC_ERROR_INVALID_OPERATION";
+    case RTC_ERROR_OUT_OF_MEMORY:
+      return "RTC_ERROR_OUT_OF_MEMORY";
+    case RTC_ERROR_UNSUPPORTED_CPU:
+      return "RTC_ERROR_UNSUPPORTED_CPU";
+    case RTC_ERROR_CANCELLED:
+      return "RTC_ERROR_CANCELLED";
   }
   return "unknown Embree error";
 }
@@ -84,8 +91,8 @@ const char* embreeErrorName(RTCError code) {
 struct MeshTracer::Impl {
   // What a frame's rays share, computed in double once a draw().
   struct Frame {
-    glm::vec3 origin{0.0f};  // eye - mesh origin, taken in double
-    glm::dvec3 dir00{0.0};   // the ray through pixel (0, 0)'s centre, world frame, camera depth 1
+    glm::vec3 origin{0.0f};               // eye - mesh origin, taken in double
+    glm::dvec3 dir00{0.0};                // the ray through pixel (0, 0)'s centre, world frame, camera depth 1
     glm::dvec3 step_x{0.0}, step_y{0.0};  // to the next pixel right, and down
     float t_near = 0.0f, t_far = 0.0f;
   };
@@ -115,8 +122,8 @@ struct MeshTracer::Impl {
   // The mesh as the rays and the shading read it: one vertex in one place,
   // so that shading a hit touches three vertices, not nine arrays.
   struct Vertex {
-    float position[3];         // metres from origin_ (Embree's vertex buffer, 24-byte stride)
-    std::int16_t normal[3];    // headlight::normalStep of each component
+    float position[3];       // metres from origin_ (Embree's vertex buffer, 24-byte stride)
+    std::int16_t normal[3];  // headlight::normalStep of each component
     Rgba8 color;
   };
   static_assert(sizeof(Vertex) == 24);
@@ -450,9 +457,15 @@ TraceStats MeshTracer::draw(const Camera& camera, const Frustum& frustum) {
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   context.filter = s.cull_back_faces_ ? &cullBackFaces : nullptr;
   switch (s.packet_width_) {
-    case 4: s.traceFrame<4>(frame, &context); break;
-    case 8: s.traceFrame<8>(frame, &context); break;
-    default: s.traceFrame<16>(frame, &context); break;
+    case 4:
+      s.traceFrame<4>(frame, &context);
+      break;
+    case 8:
+      s.traceFrame<8>(frame, &context);
+      break;
+    default:
+      s.traceFrame<16>(frame, &context);
+      break;
   }
   for (const Impl::ThreadStats& t : s.thread_stats_) {
     stats.hits += t.hits;

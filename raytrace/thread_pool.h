@@ -33,7 +33,8 @@ class ThreadPool {
   // it). Allocates nothing.
   template <typename Fn>
   void run(int count, Fn&& fn) {
-    runErased(count, [](void* context, int task, int thread) { (*static_cast<Fn*>(context))(task, thread); }, &fn);
+    runErased(
+        count, [](void* context, int task, int thread) { (*static_cast<Fn*>(context))(task, thread); }, &fn);
   }
 
  private:

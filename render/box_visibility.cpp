@@ -65,8 +65,10 @@ static_assert(sizeof(BoxInstance) == 24);
 
 const char* boxTestMethodName(BoxTestMethod method) {
   switch (method) {
-    case BoxTestMethod::kOcclusionQueries: return "occlusion queries";
-    case BoxTestMethod::kFlagDraw: return "flag draw";
+    case BoxTestMethod::kOcclusionQueries:
+      return "occlusion queries";
+    case BoxTestMethod::kFlagDraw:
+      return "flag draw";
   }
   return "unknown";
 }
@@ -76,13 +78,13 @@ struct BoxVisibilityTester::Impl {
     Ticket ticket = 0;
     bool busy = false;
     BoxTestMethod method = BoxTestMethod::kFlagDraw;
-    std::vector<std::uint8_t> visible;   // per submitted box
-    std::vector<std::uint32_t> drawn;    // submitted index of each drawn box
+    std::vector<std::uint8_t> visible;  // per submitted box
+    std::vector<std::uint32_t> drawn;   // submitted index of each drawn box
     std::vector<BoxInstance> instances;
     GLuint instance_buffer = 0, flag_buffer = 0;
-    std::size_t capacity = 0;            // boxes both buffers hold
+    std::size_t capacity = 0;  // boxes both buffers hold
     std::vector<GLuint> queries;
-    std::vector<GLuint> flags;           // readback of the flag buffer
+    std::vector<GLuint> flags;  // readback of the flag buffer
     GLsync fence = nullptr;
   };
 
@@ -211,8 +213,7 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
     assert(!box.empty());
     const glm::dvec3 center_rel = box.center() - camera.position;
     glm::dvec3 half = box.size() * 0.5;
-    const double margin =
-        kRelativeMargin * (glm::length(center_rel) + std::max({half.x, half.y, half.z}));
+    const double margin = kRelativeMargin * (glm::length(center_rel) + std::max({half.x, half.y, half.z}));
     half += glm::dvec3(margin);
     if (std::abs(center_rel.x) <= half.x && std::abs(center_rel.y) <= half.y && std::abs(center_rel.z) <= half.z) {
       b.visible[i] = 1;  // contains the eye
@@ -232,9 +233,9 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
       continue;
     }
     b.drawn.push_back(static_cast<std::uint32_t>(i));
-    b.instances.push_back({{static_cast<float>(center_rel.x), static_cast<float>(center_rel.y),
-                            static_cast<float>(center_rel.z)},
-                           {static_cast<float>(half.x), static_cast<float>(half.y), static_cast<float>(half.z)}});
+    b.instances.push_back(
+        {{static_cast<float>(center_rel.x), static_cast<float>(center_rel.y), static_cast<float>(center_rel.z)},
+         {static_cast<float>(half.x), static_cast<float>(half.y), static_cast<float>(half.z)}});
   }
   local.drawn = static_cast<std::uint32_t>(b.drawn.size());
 
@@ -266,8 +267,8 @@ BoxVisibilityTester::Ticket BoxVisibilityTester::submit(BoxTestMethod method, co
     glBindVertexArray(s.vertex_array_);
     if (method == BoxTestMethod::kFlagDraw) {
       const GLuint zero = 0;
-      glClearNamedBufferSubData(b.flag_buffer, GL_R32UI, 0, static_cast<GLsizeiptr>(n * sizeof(GLuint)),
-                                GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
+      glClearNamedBufferSubData(b.flag_buffer, GL_R32UI, 0, static_cast<GLsizeiptr>(n * sizeof(GLuint)), GL_RED_INTEGER,
+                                GL_UNSIGNED_INT, &zero);
       glBindBufferRange(GL_SHADER_STORAGE_BUFFER, 0, b.flag_buffer, 0, static_cast<GLsizeiptr>(n * sizeof(GLuint)));
       glDrawArraysInstanced(GL_TRIANGLES, 0, 36, static_cast<GLsizei>(n));
       // Shader writes must land before glGetNamedBufferSubData reads them.
@@ -322,8 +323,8 @@ void BoxVisibilityTester::wait(Ticket ticket, std::vector<std::uint8_t>& visible
 }
 
 std::size_t BoxVisibilityTester::batchesInFlight() const {
-  return static_cast<std::size_t>(std::count_if(impl_->batches_.begin(), impl_->batches_.end(),
-                                                [](const auto& b) { return b->busy; }));
+  return static_cast<std::size_t>(
+      std::count_if(impl_->batches_.begin(), impl_->batches_.end(), [](const auto& b) { return b->busy; }));
 }
 
 }  // namespace tessera

@@ -49,7 +49,7 @@ struct BoxTestStats {
   std::uint32_t drawn = 0;             // sent to the GL
   std::uint32_t visible_untested = 0;  // contain the eye or reach the near plane
   std::uint32_t outside_frustum = 0;
-  double submit_ms = 0.0;              // CPU time of submit()
+  double submit_ms = 0.0;  // CPU time of submit()
 };
 
 class BoxVisibilityTester {
@@ -68,8 +68,8 @@ class BoxVisibilityTester {
   // `target` as it stands now, for the camera and the tile frustum (camera
   // space of `camera`) the depth buffer was drawn with. The boxes are copied;
   // the ticket is valid until poll() returned true or wait() returned.
-  Ticket submit(BoxTestMethod method, const RenderTargetView& target, const Camera& camera,
-                const Frustum& frustum, std::span<const Box3> boxes, BoxTestStats* stats = nullptr);
+  Ticket submit(BoxTestMethod method, const RenderTargetView& target, const Camera& camera, const Frustum& frustum,
+                std::span<const Box3> boxes, BoxTestStats* stats = nullptr);
   // Without blocking: false while the GL has not finished the batch; true
   // once it has, with `visible` resized to the batch's box count and 1 for
   // each visible box, 0 for the others, in submission order.

@@ -30,10 +30,8 @@ class Splitter {
     keys_.resize(triangle_count);
     for (std::size_t t = 0; t < triangle_count; ++t) {
       const std::uint32_t* tri = &mesh_.indices[3 * t];
-      assert(tri[0] < mesh_.vertexCount() && tri[1] < mesh_.vertexCount() &&
-             tri[2] < mesh_.vertexCount());
-      const glm::dvec3 c =
-          (mesh_.positions[tri[0]] + mesh_.positions[tri[1]] + mesh_.positions[tri[2]]) / 3.0 - center;
+      assert(tri[0] < mesh_.vertexCount() && tri[1] < mesh_.vertexCount() && tri[2] < mesh_.vertexCount());
+      const glm::dvec3 c = (mesh_.positions[tri[0]] + mesh_.positions[tri[1]] + mesh_.positions[tri[2]]) / 3.0 - center;
       Key& key = keys_[t];
       for (int a = 0; a < 3; ++a) {
         // A non-finite key would break the strict weak order nth_element needs.
@@ -71,13 +69,12 @@ class Splitter {
     // Ties on the coordinate are broken by triangle index: a strict total
     // order, so the two halves (as sets) do not depend on the library.
     const auto less = [axis](const Key& a, const Key& b) {
-      return a.centroid[axis] < b.centroid[axis] ||
-             (a.centroid[axis] == b.centroid[axis] && a.triangle < b.triangle);
+      return a.centroid[axis] < b.centroid[axis] || (a.centroid[axis] == b.centroid[axis] && a.triangle < b.triangle);
     };
     const std::size_t mid = begin + count / 2;
     std::nth_element(keys_.begin() + static_cast<std::ptrdiff_t>(begin),
-                     keys_.begin() + static_cast<std::ptrdiff_t>(mid),
-                     keys_.begin() + static_cast<std::ptrdiff_t>(end), less);
+                     keys_.begin() + static_cast<std::ptrdiff_t>(mid), keys_.begin() + static_cast<std::ptrdiff_t>(end),
+                     less);
     split(begin, mid);
     split(mid, end);
   }
@@ -111,8 +108,8 @@ class Splitter {
   const Mesh& mesh_;
   const std::uint32_t max_triangles_;
   std::vector<MeshChunk>& out_;
-  std::vector<Key> keys_;               // one per triangle, permuted by the splits
-  std::vector<std::uint32_t> remap_;    // mesh vertex -> local index in the chunk being built
+  std::vector<Key> keys_;             // one per triangle, permuted by the splits
+  std::vector<std::uint32_t> remap_;  // mesh vertex -> local index in the chunk being built
 };
 
 }  // namespace

@@ -15,8 +15,8 @@
 namespace tessera {
 
 struct MeshChunk {
-  Box3 bounds;                    // world metres, exactly the box of the chunk's vertices
-  glm::dvec3 origin{0.0};         // bounds.center()
+  Box3 bounds;             // world metres, exactly the box of the chunk's vertices
+  glm::dvec3 origin{0.0};  // bounds.center()
   // Per local vertex: its offset from `origin` in metres, and the index of the
   // mesh vertex it copies (for normals and colours).
   std::vector<glm::vec3> offsets;

@@ -88,17 +88,22 @@ std::uint32_t packNormal(const glm::vec3& n) {
 
 const char* errorName(GLenum code) {
   switch (code) {
-    case GL_INVALID_ENUM: return "GL_INVALID_ENUM";
-    case GL_INVALID_VALUE: return "GL_INVALID_VALUE";
-    case GL_INVALID_OPERATION: return "GL_INVALID_OPERATION";
-    case GL_OUT_OF_MEMORY: return "GL_OUT_OF_MEMORY";
-    case GL_INVALID_FRAMEBUFFER_OPERATION: return "GL_INVALID_FRAMEBUFFER_OPERATION";
-    default: return "unknown GL error";
+    case GL_INVALID_ENUM:
+      return "GL_INVALID_ENUM";
+    case GL_INVALID_VALUE:
+      return "GL_INVALID_VALUE";
+    case GL_INVALID_OPERATION:
+      return "GL_INVALID_OPERATION";
+    case GL_OUT_OF_MEMORY:
+      return "GL_OUT_OF_MEMORY";
+    case GL_INVALID_FRAMEBUFFER_OPERATION:
+      return "GL_INVALID_FRAMEBUFFER_OPERATION";
+    default:
+      return "unknown GL error";
   }
 }
 
-bool compileProgram(const char* vertex_source, const char* fragment_source, GLuint& program,
-                    std::string& error) {
+bool compileProgram(const char* vertex_source, const char* fragment_source, GLuint& program, std::string& error) {
   program = 0;
   GLuint vs = 0, fs = 0;
   if (!compileShader(GL_VERTEX_SHADER, vertex_source, vs, error)) return false;
@@ -332,9 +337,12 @@ namespace tessera {
 
 const char* backFacesName(BackFaces mode) {
   switch (mode) {
-    case BackFaces::kDraw: return "draw";
-    case BackFaces::kCull: return "cull";
-    case BackFaces::kAuto: return "auto";
+    case BackFaces::kDraw:
+      return "draw";
+    case BackFaces::kCull:
+      return "cull";
+    case BackFaces::kAuto:
+      return "auto";
   }
   return "unknown";
 }
@@ -348,9 +356,12 @@ std::optional<BackFaces> parseBackFaces(std::string_view name) {
 
 std::string backFacesChoice(BackFaces mode) {
   switch (mode) {
-    case BackFaces::kDraw: return "back faces drawn: as asked";
-    case BackFaces::kCull: return "back faces culled: as asked (closed surfaces seen from outside)";
-    case BackFaces::kAuto: break;
+    case BackFaces::kDraw:
+      return "back faces drawn: as asked";
+    case BackFaces::kCull:
+      return "back faces culled: as asked (closed surfaces seen from outside)";
+    case BackFaces::kAuto:
+      break;
   }
   char line[320];
   std::snprintf(line, sizeof line,

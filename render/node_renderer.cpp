@@ -34,11 +34,16 @@ struct KeyHash {
 
 const char* uploadResultName(UploadResult result) {
   switch (result) {
-    case UploadResult::kQueued: return "queued";
-    case UploadResult::kAlreadyPresent: return "already present";
-    case UploadResult::kNoSpace: return "no space in the arena";
-    case UploadResult::kTooLarge: return "larger than the arena";
-    case UploadResult::kEmpty: return "empty";
+    case UploadResult::kQueued:
+      return "queued";
+    case UploadResult::kAlreadyPresent:
+      return "already present";
+    case UploadResult::kNoSpace:
+      return "no space in the arena";
+    case UploadResult::kTooLarge:
+      return "larger than the arena";
+    case UploadResult::kEmpty:
+      return "empty";
   }
   return "unknown";
 }
@@ -124,8 +129,8 @@ struct NodeRenderer::Impl {
     const dataset::NodeGeometry& g = *l.geometry;
     std::uint64_t copied = 0;
     if (l.vertices_done < l.vertex_count) {
-      const std::uint32_t n = static_cast<std::uint32_t>(
-          std::min<std::uint64_t>(l.vertex_count - l.vertices_done, budget / kUnitBytes));
+      const std::uint32_t n =
+          static_cast<std::uint32_t>(std::min<std::uint64_t>(l.vertex_count - l.vertices_done, budget / kUnitBytes));
       staging_.resize(n);
       const bool has_normals = !g.normals.empty(), has_colors = !g.colors.empty();
       for (std::uint32_t i = 0; i < n; ++i) {
@@ -185,8 +190,8 @@ bool NodeRenderer::init(int width_px, int height_px, const NodeRendererSettings&
   glNamedBufferStorage(s.arena_, static_cast<GLsizeiptr>(units * kUnitBytes), nullptr, GL_DYNAMIC_STORAGE_BIT);
   const GLenum gl_error = glGetError();
   if (gl_error != GL_NO_ERROR) {
-    error = "glNamedBufferStorage of the " + std::to_string(units * kUnitBytes) + "-byte node arena failed: " +
-            gl::errorName(gl_error);
+    error = "glNamedBufferStorage of the " + std::to_string(units * kUnitBytes) +
+            "-byte node arena failed: " + gl::errorName(gl_error);
     s.releaseGl();
     return false;
   }
@@ -235,8 +240,8 @@ UploadStats NodeRenderer::pumpUploads(std::uint64_t budget_bytes) {
   const auto start = std::chrono::steady_clock::now();
   UploadStats stats;
   // At least one vertex per call, so that any budget makes progress.
-  std::uint64_t budget = budget_bytes == 0 ? std::numeric_limits<std::uint64_t>::max()
-                                           : std::max<std::uint64_t>(budget_bytes, kUnitBytes);
+  std::uint64_t budget =
+      budget_bytes == 0 ? std::numeric_limits<std::uint64_t>::max() : std::max<std::uint64_t>(budget_bytes, kUnitBytes);
   while (!s.queue_.empty() && budget >= sizeof(std::uint32_t)) {
     const auto found = s.levels_.find(s.queue_.front());
     if (found == s.levels_.end() || found->second.resident()) {  // released, or released and re-queued

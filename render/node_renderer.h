@@ -26,8 +26,8 @@
 #include <glm/vec3.hpp>
 
 #include "common/camera.h"
-#include "dataset/payload_codec.h"
 #include "common/image.h"
+#include "dataset/payload_codec.h"
 #include "render/back_faces.h"
 
 namespace tessera {
@@ -60,9 +60,9 @@ enum class UploadResult {
 const char* uploadResultName(UploadResult result);
 
 struct UploadStats {
-  std::uint64_t bytes = 0;              // copied into the arena by this call
-  std::uint32_t levels_completed = 0;   // became drawable in this call
-  std::uint32_t levels_pending = 0;     // still queued after it
+  std::uint64_t bytes = 0;             // copied into the arena by this call
+  std::uint32_t levels_completed = 0;  // became drawable in this call
+  std::uint32_t levels_pending = 0;    // still queued after it
   double upload_ms = 0.0;
 };
 
@@ -98,8 +98,7 @@ class NodeRenderer {
   // are relative to it. The renderer keeps the shared pointer only until the
   // level is fully uploaded. Levels without colours are drawn grey
   // (gl::kDefaultColor, as SceneRenderer); levels without normals unlit.
-  UploadResult upload(NodeKey key, const glm::dvec3& origin_m,
-                      std::shared_ptr<const dataset::NodeGeometry> geometry);
+  UploadResult upload(NodeKey key, const glm::dvec3& origin_m, std::shared_ptr<const dataset::NodeGeometry> geometry);
   // Copies queued bytes into the arena, oldest level first, up to the budget.
   // Call it between frames (before beginFrame()): a write into the arena
   // while the frame that reads it is still being rasterized makes llvmpipe
@@ -111,12 +110,12 @@ class NodeRenderer {
   void release(NodeKey key);
   void releaseAll();
 
-  bool isResident(NodeKey key) const;  // fully uploaded: draw() will draw it
-  bool isPresent(NodeKey key) const;   // resident or queued
-  std::uint64_t arenaBytes() const;    // the arena's capacity
-  std::uint64_t usedBytes() const;     // held by resident and queued levels
+  bool isResident(NodeKey key) const;      // fully uploaded: draw() will draw it
+  bool isPresent(NodeKey key) const;       // resident or queued
+  std::uint64_t arenaBytes() const;        // the arena's capacity
+  std::uint64_t usedBytes() const;         // held by resident and queued levels
   std::uint64_t largestFreeBytes() const;  // largest level that can be queued now
-  std::size_t levelCount() const;      // resident and queued
+  std::size_t levelCount() const;          // resident and queued
   std::uint64_t pendingUploadBytes() const;
 
   // Binds the framebuffer, clears it, and fixes the camera and tile frustum

@@ -64,8 +64,7 @@ class WindowPlatform final : public Platform {
       GLFWmonitor** monitors = glfwGetMonitors(&monitor_count);
       if (options_.monitor < 0 || options_.monitor >= monitor_count) {
         error = "monitor " + std::to_string(options_.monitor) + " does not exist; valid 0.." +
-                std::to_string(monitor_count - 1) + " (glfwGetMonitors found " +
-                std::to_string(monitor_count) + ")";
+                std::to_string(monitor_count - 1) + " (glfwGetMonitors found " + std::to_string(monitor_count) + ")";
         return false;
       }
       monitor = monitors[options_.monitor];
@@ -90,11 +89,10 @@ class WindowPlatform final : public Platform {
     // Windowed tiles are placed before they are shown.
     glfwWindowHint(GLFW_VISIBLE, options_.fullscreen ? GLFW_TRUE : GLFW_FALSE);
 
-    window_ = glfwCreateWindow(width_px, height_px, options_.title.c_str(),
-                               monitor, nullptr);
+    window_ = glfwCreateWindow(width_px, height_px, options_.title.c_str(), monitor, nullptr);
     if (window_ == nullptr) {
-      error = withGlfwError("glfwCreateWindow(" + std::to_string(width_px) + "x" +
-                            std::to_string(height_px) + ", OpenGL 4.5 core) failed");
+      error = withGlfwError("glfwCreateWindow(" + std::to_string(width_px) + "x" + std::to_string(height_px) +
+                            ", OpenGL 4.5 core) failed");
       return false;
     }
     if (!options_.fullscreen) {
@@ -110,8 +108,7 @@ class WindowPlatform final : public Platform {
     int target_w = 0, target_h = 0;
     glfwGetFramebufferSize(window_, &target_w, &target_h);
     const GLenum filter = (target_w == width_px && target_h == height_px) ? GL_NEAREST : GL_LINEAR;
-    glBlitNamedFramebuffer(fbo, 0, 0, 0, width_px, height_px, 0, 0, target_w, target_h,
-                           GL_COLOR_BUFFER_BIT, filter);
+    glBlitNamedFramebuffer(fbo, 0, 0, 0, width_px, height_px, 0, 0, target_w, target_h, GL_COLOR_BUFFER_BIT, filter);
     glfwSwapBuffers(window_);
   }
 

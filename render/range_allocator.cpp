@@ -57,8 +57,6 @@ void RangeAllocator::free(std::uint64_t start, std::uint64_t units) {
   insertRun(run_start, run_units);
 }
 
-std::uint64_t RangeAllocator::largestFreeUnits() const {
-  return by_length_.empty() ? 0 : by_length_.rbegin()->first;
-}
+std::uint64_t RangeAllocator::largestFreeUnits() const { return by_length_.empty() ? 0 : by_length_.rbegin()->first; }
 
 }  // namespace tessera

@@ -34,7 +34,7 @@ class RangeAllocator {
   void eraseRun(std::map<std::uint64_t, std::uint64_t>::iterator run);
 
   std::uint64_t capacity_ = 0, used_ = 0;
-  std::map<std::uint64_t, std::uint64_t> by_start_;          // start -> length
+  std::map<std::uint64_t, std::uint64_t> by_start_;              // start -> length
   std::set<std::pair<std::uint64_t, std::uint64_t>> by_length_;  // (length, start)
 };
 

@@ -39,7 +39,7 @@ using gl::PackedVertex;
 struct SceneRenderer::Impl {
   // What draw() keeps of a chunk once its vertices are on the GPU.
   struct ChunkRecord {
-    glm::dvec3 center{0.0};       // box centre, world metres (also the origin)
+    glm::dvec3 center{0.0};  // box centre, world metres (also the origin)
     glm::dvec3 half_extent{0.0};
     GLsizei index_count = 0;
     std::size_t first_index = 0;  // in the shared index buffer
@@ -119,8 +119,7 @@ bool SceneRenderer::init(int width_px, int height_px, std::string& error) {
 
   const GLenum gl_error = glGetError();
   if (gl_error != GL_NO_ERROR) {
-    error = std::string("OpenGL error while creating the framebuffer and shaders: ") +
-            gl::errorName(gl_error);
+    error = std::string("OpenGL error while creating the framebuffer and shaders: ") + gl::errorName(gl_error);
     return false;
   }
   return true;
@@ -149,18 +148,16 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
   assert(vertex_total <= static_cast<std::size_t>(std::numeric_limits<GLint>::max()));
 
   glCreateBuffers(1, &s.vertex_buffer_);
-  glNamedBufferStorage(s.vertex_buffer_, static_cast<GLsizeiptr>(vertex_total * sizeof(PackedVertex)),
-                       nullptr, GL_DYNAMIC_STORAGE_BIT);
+  glNamedBufferStorage(s.vertex_buffer_, static_cast<GLsizeiptr>(vertex_total * sizeof(PackedVertex)), nullptr,
+                       GL_DYNAMIC_STORAGE_BIT);
   glCreateBuffers(1, &s.index_buffer_);
-  glNamedBufferStorage(s.index_buffer_,
-                       static_cast<GLsizeiptr>(index_total * sizeof(std::uint32_t)), nullptr,
+  glNamedBufferStorage(s.index_buffer_, static_cast<GLsizeiptr>(index_total * sizeof(std::uint32_t)), nullptr,
                        GL_DYNAMIC_STORAGE_BIT);
   const GLenum storage_error = glGetError();
   if (storage_error != GL_NO_ERROR) {
     s.releaseMesh();
     throw std::runtime_error("SceneRenderer::setMesh: glNamedBufferStorage of " +
-                             std::to_string(vertex_total * sizeof(PackedVertex) +
-                                            index_total * sizeof(std::uint32_t)) +
+                             std::to_string(vertex_total * sizeof(PackedVertex) + index_total * sizeof(std::uint32_t)) +
                              " bytes failed: " + gl::errorName(storage_error));
   }
 
@@ -182,14 +179,10 @@ void SceneRenderer::setMesh(const Mesh& mesh, std::uint32_t max_chunk_triangles)
       v.color[2] = c.b;
       v.color[3] = c.a;
     }
-    glNamedBufferSubData(s.vertex_buffer_,
-                         static_cast<GLintptr>(vertex_cursor * sizeof(PackedVertex)),
-                         static_cast<GLsizeiptr>(packed.size() * sizeof(PackedVertex)),
-                         packed.data());
-    glNamedBufferSubData(s.index_buffer_,
-                         static_cast<GLintptr>(index_cursor * sizeof(std::uint32_t)),
-                         static_cast<GLsizeiptr>(piece.indices.size() * sizeof(std::uint32_t)),
-                         piece.indices.data());
+    glNamedBufferSubData(s.vertex_buffer_, static_cast<GLintptr>(vertex_cursor * sizeof(PackedVertex)),
+                         static_cast<GLsizeiptr>(packed.size() * sizeof(PackedVertex)), packed.data());
+    glNamedBufferSubData(s.index_buffer_, static_cast<GLintptr>(index_cursor * sizeof(std::uint32_t)),
+                         static_cast<GLsizeiptr>(piece.indices.size() * sizeof(std::uint32_t)), piece.indices.data());
     Impl::ChunkRecord record;
     record.center = piece.origin;
     record.half_extent = piece.bounds.size() * 0.5;

@@ -19,11 +19,11 @@
 namespace tessera {
 
 struct RenderStats {
-  std::uint64_t triangles = 0;     // triangles submitted after culling
+  std::uint64_t triangles = 0;  // triangles submitted after culling
   std::uint32_t chunks_drawn = 0;
   std::uint32_t chunks_total = 0;
   double cull_ms = 0.0;
-  double draw_ms = 0.0;            // GL submission, not completion
+  double draw_ms = 0.0;  // GL submission, not completion
 };
 
 class SceneRenderer {

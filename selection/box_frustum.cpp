@@ -19,9 +19,10 @@ FrustumCuller::FrustumCuller(const Camera& camera, const Frustum& frustum)
       frustum_(frustum),
       planes_(frustumPlanes(frustum)) {
   const double n = frustum.near_m, scale = frustum.far_m / frustum.near_m;
-  const glm::dvec3 near_corners[4] = {
-      {frustum.left, frustum.bottom, -n}, {frustum.right, frustum.bottom, -n},
-      {frustum.left, frustum.top, -n}, {frustum.right, frustum.top, -n}};
+  const glm::dvec3 near_corners[4] = {{frustum.left, frustum.bottom, -n},
+                                      {frustum.right, frustum.bottom, -n},
+                                      {frustum.left, frustum.top, -n},
+                                      {frustum.right, frustum.top, -n}};
   for (int i = 0; i < 4; ++i) {
     corners_[i] = near_corners[i];
     corners_[4 + i] = near_corners[i] * scale;

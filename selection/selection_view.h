@@ -9,8 +9,8 @@
 namespace tessera::selection {
 
 struct SelectionView {
-  Camera camera;             // world metres, double precision
-  Frustum frustum;           // camera space; used for culling and for the priority rays only
+  Camera camera;                      // world metres, double precision
+  Frustum frustum;                    // camera space; used for culling and for the priority rays only
   double pixels_per_radian = 1000.0;  // used for the level of detail only: the whole wall's
   // The sparse rays that estimate visibility priorities (iWalk, seeds/000
   // ch. 4.3.1) form a ray_columns x ray_rows grid over `frustum`'s window,

@@ -30,9 +30,7 @@ bool lowerInFront(float pa, std::uint32_t na, float pb, std::uint32_t nb) {
 class Timer {
  public:
   explicit Timer(double& total_ms) : total_ms_(total_ms), start_(std::chrono::steady_clock::now()) {}
-  ~Timer() {
-    total_ms_ += msSince(start_);
-  }
+  ~Timer() { total_ms_ += msSince(start_); }
 
  private:
   double& total_ms_;
@@ -147,12 +145,11 @@ void Selector::begin(const SelectionView& view, const SelectionSettings& setting
   // rule: what the budget leaves out is tested and drawn after.
   const bool first_always = settings_.visibility == VisibilityMode::kApproximate;
   // PLP keeps coarse_share of its budget for the nodes the rest leaves out.
-  const bool coarse_fill =
-      fillsBudget() && !settings_.stop_at_budget && settings_.lod && settings_.coarse_share > 0.0;
-  const std::uint64_t main_budget =
-      coarse_fill ? static_cast<std::uint64_t>(static_cast<double>(settings_.triangle_budget) *
-                                               (1.0 - std::min(settings_.coarse_share, 1.0)))
-                  : settings_.triangle_budget;
+  const bool coarse_fill = fillsBudget() && !settings_.stop_at_budget && settings_.lod && settings_.coarse_share > 0.0;
+  const std::uint64_t main_budget = coarse_fill
+                                        ? static_cast<std::uint64_t>(static_cast<double>(settings_.triangle_budget) *
+                                                                     (1.0 - std::min(settings_.coarse_share, 1.0)))
+                                        : settings_.triangle_budget;
   left_out_.clear();
   while (!front_.empty()) {
     FrontEntry e = pop();
@@ -195,8 +192,7 @@ void Selector::drawCoarsestLeftOut() {
     const dataset::NodeRecord& n = h_.nodes[e.node];
     const int level = n.level_count - 1;
     // A node no priority ray reached is most likely hidden.
-    if (e.priority <= 0.0f ||
-        stats_.triangles_wanted + n.levels[level].triangle_count > settings_.triangle_budget) {
+    if (e.priority <= 0.0f || stats_.triangles_wanted + n.levels[level].triangle_count > settings_.triangle_budget) {
       ++stats_.front_left;
       continue;
     }

@@ -65,15 +65,15 @@ struct SelectionSettings {
   // at all. 0, or lod false: left out.
   double coarse_share = 0.0;
   bool frustum_culling = true;
-  bool cone_culling = false;   // only for one-sided scenes
+  bool cone_culling = false;  // only for one-sided scenes
   // The selection of cone_culling false, with the draws of wholly
   // back-facing leaves marked (DrawItem::cone_away) for a renderer that culls
   // back faces and leaves them out of its main pass. Ignored when
   // cone_culling is set.
   bool cone_marking = false;
-  bool lod = true;             // false: leaves at level 0, inner nodes always refined
-  double threshold_px = 1.0;   // largest projected error on screen
-  double ray_cutoff = 0.01;    // a priority ray stops when its contribution falls below this
+  bool lod = true;            // false: leaves at level 0, inner nodes always refined
+  double threshold_px = 1.0;  // largest projected error on screen
+  double ray_cutoff = 0.01;   // a priority ray stops when its contribution falls below this
   // Testing aid, the weaker front a negative control must fail: kApproximate
   // as iWalk's PLP first filled its budget (seeds/000 ch. 4.3.1), in mean
   // ray contribution order and stopped at the first node over the budget
@@ -128,23 +128,23 @@ struct SelectionStats {
   std::uint64_t triangles_drawn = 0;   // of the draw items
   std::uint64_t culled_frustum = 0;
   std::uint64_t culled_cone = 0;
-  std::uint64_t marked_cone = 0;       // draw items marked cone_away
+  std::uint64_t marked_cone = 0;            // draw items marked cone_away
   std::uint64_t triangles_marked_cone = 0;  // of those items
   std::uint64_t culled_occlusion = 0;
-  std::uint64_t occlusion_tests = 0;   // boxes handed out in batches
+  std::uint64_t occlusion_tests = 0;  // boxes handed out in batches
   std::uint64_t occlusion_batches = 0;
   std::uint64_t near_plane_visible = 0;  // front nodes reaching the near plane: taken as visible untested
   bool budget_reached = false;
-  std::uint64_t front_left = 0;        // front nodes the budget left out (kApproximate)
-  std::uint64_t coarse_fill = 0;       // left-out nodes drawn at their coarsest level (coarse_share)
-  std::uint64_t stalls = 0;            // wanted levels not resident
-  std::uint64_t fallback_coarser = 0;  // drawn at a coarser resident level of the same node
-  std::uint64_t fallback_ancestor = 0; // an ancestor drawn in place of its subtree
-  std::uint64_t fallback_none = 0;     // nothing resident to draw in its place
-  std::uint64_t covered = 0;           // wanted draws inside an ancestor drawn in their place
+  std::uint64_t front_left = 0;         // front nodes the budget left out (kApproximate)
+  std::uint64_t coarse_fill = 0;        // left-out nodes drawn at their coarsest level (coarse_share)
+  std::uint64_t stalls = 0;             // wanted levels not resident
+  std::uint64_t fallback_coarser = 0;   // drawn at a coarser resident level of the same node
+  std::uint64_t fallback_ancestor = 0;  // an ancestor drawn in place of its subtree
+  std::uint64_t fallback_none = 0;      // nothing resident to draw in its place
+  std::uint64_t covered = 0;            // wanted draws inside an ancestor drawn in their place
   std::uint64_t rays = 0;
   std::uint64_t ray_node_visits = 0;
-  double select_ms = 0.0;              // wall time spent inside this selector's calls
+  double select_ms = 0.0;  // wall time spent inside this selector's calls
 };
 
 // Not thread-safe: one thread drives a Selector. Several Selectors (the render
@@ -209,8 +209,8 @@ class Selector {
     bool lod_known = false;
     bool cone_known = false;
     bool cone_away = false;
-    bool inside = false;       // box wholly inside the frustum
-    bool substitute = false;   // drawn in place of its subtree
+    bool inside = false;      // box wholly inside the frustum
+    bool substitute = false;  // drawn in place of its subtree
     LodChoice lod;
     std::uint32_t ray_hits = 0;
     float ray_sum = 0.0f;
@@ -227,7 +227,7 @@ class Selector {
   NodeState& state(std::uint32_t node);
   bool coneAway(std::uint32_t node);
   bool markedAway(std::uint32_t node);  // DrawItem::cone_away for a draw of `node`
-  bool fillsBudget() const;  // budgeted kApproximate
+  bool fillsBudget() const;             // budgeted kApproximate
   void push(std::uint32_t node, bool parent_inside);
   FrontEntry pop();
   // PLP after its front: the coarsest levels of left_out_ (coarse_share).
@@ -249,7 +249,7 @@ class Selector {
   std::optional<FrustumCuller> culler_;
   std::vector<NodeState> state_;
   std::uint32_t frame_ = 0;
-  std::vector<FrontEntry> front_;  // a binary heap
+  std::vector<FrontEntry> front_;     // a binary heap
   std::vector<FrontEntry> left_out_;  // PLP: the nodes over the budget, in priority order
   std::vector<DrawItem> draws_;
   std::vector<DrawItem> undrawn_;

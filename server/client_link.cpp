@@ -65,9 +65,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   std::uint64_t thumbs_sent = 0, thumbs_dropped = 0;
   bool stopping = false;
 
-  void log(const std::string& what) {
-    std::fprintf(stderr, "[tile %u] %s\n", hello.tile, what.c_str());
-  }
+  void log(const std::string& what) { std::fprintf(stderr, "[tile %u] %s\n", hello.tile, what.c_str()); }
 
   void connect() {
     tcp::resolver resolver(io);

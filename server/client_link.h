@@ -21,7 +21,7 @@ struct LinkState {
   std::uint64_t session = 0;     // 0: never welcomed by a client
   std::uint64_t latest_seq = 0;  // newest camera of `session`, 0: none yet
   bool connected = false;
-  bool quit = false;             // a client asked the servers to exit
+  bool quit = false;  // a client asked the servers to exit
 };
 
 class ClientLink {
@@ -62,8 +62,7 @@ class ClientLink {
   // downsamples it by `factor`, encodes and sends it, unless the client of
   // that session is gone by then. Replaces a thumbnail that is still waiting
   // (dropped, never queued).
-  void offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq,
-                      std::uint64_t session);
+  void offerThumbnail(RgbImage tile, int factor, std::uint64_t frame, std::uint64_t seq, std::uint64_t session);
 
   std::uint64_t thumbnailsSent() const;
   std::uint64_t thumbnailsDropped() const;

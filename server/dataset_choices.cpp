@@ -33,8 +33,8 @@ ConeChoice chooseCones(const DatasetTileSettings& settings, const dataset::Hiera
     ++leaves;
     if (n.cone_cos > 0.0f) ++narrow;
   }
-  const std::string count = std::to_string(narrow) + " of " + std::to_string(leaves) +
-                            " leaves have a normal cone under 90 degrees";
+  const std::string count =
+      std::to_string(narrow) + " of " + std::to_string(leaves) + " leaves have a normal cone under 90 degrees";
   switch (settings.cone_culling) {
     case AutoSwitch::kOn:
       why = "on: as asked (one-sided data; " + count + ")";
@@ -59,8 +59,10 @@ ConeChoice chooseCones(const DatasetTileSettings& settings, const dataset::Hiera
     case BackFaces::kAuto:
       break;
   }
-  why = "with the back-face probe: leaves facing away skip the main pass, which culls back faces, and stay in "
-        "the back pass (" + count + ")";
+  why =
+      "with the back-face probe: leaves facing away skip the main pass, which culls back faces, and stay in "
+      "the back pass (" +
+      count + ")";
   return ConeChoice::kMainPassOnly;
 }
 
@@ -71,16 +73,15 @@ bool lodFitsEverything(const DatasetTileSettings& settings, const dataset::Hiera
   }
   const bool fits = bytes <= settings.cache_bytes && bytes <= settings.gpu_bytes &&
                     (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
-  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) +
-        " decoded) " + (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ") and arena (" +
+  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) + " decoded) " +
+        (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ") and arena (" +
         mib(settings.gpu_bytes) + ")";
   return fits;
 }
 
 }  // namespace
 
-selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& settings,
-                                                    const dataset::Hierarchy& h) {
+selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& settings, const dataset::Hierarchy& h) {
   log_prefix_ = settings.log_prefix;
   triangle_budget_ = settings.triangle_budget;
   selection::SelectionSettings s;
@@ -103,11 +104,13 @@ selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& s
     char share[32];
     std::snprintf(share, sizeof share, "%.2f", settings.coarse_share);
     text_ += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
-             ", a share of " + share + " of it for the coarsest levels of what the rest leaves out): as "
+             ", a share of " + share +
+             " of it for the coarsest levels of what the rest leaves out): as "
              "asked; occlusion is estimated, not tested\n";
     if (settings.stop_at_budget) {
-      text_ += "front: in mean ray contribution order, stopped at the first node over the budget "
-               "(--inject-weak-front stop, a testing aid)\n";
+      text_ +=
+          "front: in mean ray contribution order, stopped at the first node over the budget "
+          "(--inject-weak-front stop, a testing aid)\n";
     }
   } else if (settings.occlusion == AutoSwitch::kOff) {
     s.visibility = selection::VisibilityMode::kAll;
@@ -127,11 +130,11 @@ selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& s
   text_ += "normal-cone culling " + cone_why + "\n";
   text_ += backFacesChoice(settings.back_faces) + "\n";
   text_ += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
-           (settings.prefetch ? std::string(settings.predictor == selection::PredictorKind::kQuadratic
-                                                ? "quadratic" : "linear") +
-                                    " prediction " + std::to_string(settings.prefetch_frames_ahead) +
-                                    " frames ahead, " + mib(settings.prefetch_bytes_per_frame) + " per frame)"
-                              : "") +
+           (settings.prefetch
+                ? std::string(settings.predictor == selection::PredictorKind::kQuadratic ? "quadratic" : "linear") +
+                      " prediction " + std::to_string(settings.prefetch_frames_ahead) + " frames ahead, " +
+                      mib(settings.prefetch_bytes_per_frame) + " per frame)"
+                : "") +
            "; cache " + mib(settings.cache_bytes) + ", GPU arena " + mib(settings.gpu_bytes) + "\n";
   return s;
 }
@@ -148,9 +151,8 @@ void DatasetChoices::afterFrame(bool tested, const selection::SelectionStats& st
       const bool keep = share >= kOcclusionKeepShare;
       std::snprintf(line, sizeof line,
                     "occlusion tests %s: over %d frames they culled %llu of %llu tested nodes (%.1f%%)\n",
-                    keep ? "kept" : "turned off", kOcclusionProbeFrames,
-                    static_cast<unsigned long long>(probe_culled_), static_cast<unsigned long long>(probe_tests_),
-                    100.0 * share);
+                    keep ? "kept" : "turned off", kOcclusionProbeFrames, static_cast<unsigned long long>(probe_culled_),
+                    static_cast<unsigned long long>(probe_tests_), 100.0 * share);
       text_ += line;
       std::fprintf(stderr, "%s%s", log_prefix_.c_str(), line);
       if (!keep) {
@@ -169,9 +171,9 @@ void DatasetChoices::afterFrame(bool tested, const selection::SelectionStats& st
                     "facing away, left out of the main pass\n",
                     kOcclusionProbeFrames, static_cast<unsigned long long>(cone_triangles_),
                     static_cast<unsigned long long>(cone_drawn_triangles_),
-                    cone_drawn_triangles_ ? 100.0 * static_cast<double>(cone_triangles_) /
-                                                static_cast<double>(cone_drawn_triangles_)
-                                          : 0.0);
+                    cone_drawn_triangles_
+                        ? 100.0 * static_cast<double>(cone_triangles_) / static_cast<double>(cone_drawn_triangles_)
+                        : 0.0);
       text_ += line;
       std::fprintf(stderr, "%s%s", log_prefix_.c_str(), line);
     }

@@ -161,12 +161,12 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
   for (const selection::DrawItem& d : deferred) {
     wanted_triangles += reader.hierarchy().nodes[d.wanted_node].levels[d.wanted_level].triangle_count;
   }
-  const double draw_ms = out.triangles ? attempt_draw_ms * static_cast<double>(wanted_triangles) /
-                                             static_cast<double>(out.triangles)
-                                       : 0.0;
-  const Clock::time_point deadline = std::max(
-      wait_limit, frame_end - std::chrono::duration_cast<Clock::duration>(
-                                  std::chrono::duration<double, std::milli>(2.0 * draw_ms)));
+  const double draw_ms =
+      out.triangles ? attempt_draw_ms * static_cast<double>(wanted_triangles) / static_cast<double>(out.triangles)
+                    : 0.0;
+  const Clock::time_point deadline =
+      std::max(wait_limit, frame_end - std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double, std::milli>(2.0 * draw_ms)));
   std::unordered_set<std::uint64_t> failed;  // bad or refused this frame: drawn as they are
   // Wanted levels queued for upload in an earlier frame are this frame's
   // now, so that no upload during the wait releases them.
@@ -183,10 +183,10 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
     }
     const auto now = Clock::now();
     if (waitable == 0 || now >= deadline) break;
-    const std::size_t came = residency->uploadFetched(
-        std::chrono::duration_cast<std::chrono::microseconds>(
-            std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))),
-        &failed);
+    const std::size_t came =
+        residency->uploadFetched(std::chrono::duration_cast<std::chrono::microseconds>(
+                                     std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))),
+                                 &failed);
     if (came == 0 && !fetcher->awaitingResults()) break;  // nothing more will come
   }
   std::size_t avoided = 0;
@@ -202,7 +202,7 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
       ++avoided;
     } else if (d.level == d.wanted_level) {
       continue;  // undrawn: nothing stands in for it
-    }  // else the fallback, which makeResident kept in the arena
+    }            // else the fallback, which makeResident kept in the arena
     items.push_back(d);
   }
   drawItems(items, out);
@@ -323,7 +323,7 @@ bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int he
   m.selector = std::make_unique<selection::Selector>(h);
 
   m.residency = std::make_unique<GpuResidency>(m.renderer, h, *m.cache, *m.fetcher, settings.gpu_bytes,
-                                                settings.upload_bytes_per_frame);
+                                               settings.upload_bytes_per_frame);
   m.selection = m.choices.decide(settings, h);
   if (settings.prefetch) {
     m.lookahead.start(h, m.selection, settings.predictor, settings.prefetch_frames_ahead, *m.fetcher,
@@ -343,8 +343,7 @@ void DatasetTile::finish() { impl_->renderer.finish(); }
 BackFaceFrame DatasetTile::backFaces() const { return impl_->renderer.backFaces(); }
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
-void DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms,
-                       proto::FrameStats& stats) {
+void DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms, proto::FrameStats& stats) {
   Impl& m = *impl_;
   FrameTally out;
   m.fetcher->beginFrame();

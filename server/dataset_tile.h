@@ -49,13 +49,13 @@ enum class AutoSwitch { kAuto, kOn, kOff };
 
 struct DatasetTileSettings {
   std::string dataset_dir;
-  std::uint64_t cache_bytes = 256ull << 20;   // decoded geometry in CPU memory (iWalk used 256 MB)
-  std::uint64_t gpu_bytes = 256ull << 20;     // GPU arena of drawable levels
+  std::uint64_t cache_bytes = 256ull << 20;  // decoded geometry in CPU memory (iWalk used 256 MB)
+  std::uint64_t gpu_bytes = 256ull << 20;    // GPU arena of drawable levels
   std::uint64_t upload_bytes_per_frame = 32ull << 20;
   unsigned fetch_threads = 2;
-  double threshold_px = 1.0;                  // screen-space error bound
-  std::uint64_t triangle_budget = 0;          // per tile and frame for the PLP front; 0: none
-  double coarse_share = 0.35;                 // of the PLP budget, for coarse levels of what it leaves out
+  double threshold_px = 1.0;          // screen-space error bound
+  std::uint64_t triangle_budget = 0;  // per tile and frame for the PLP front; 0: none
+  double coarse_share = 0.35;         // of the PLP budget, for coarse levels of what it leaves out
   // cPLP without a budget: PLP draws this many triangles first (the most
   // likely visible), then the rest of the front is tested against them.
   // Measured on the 20M plant's interior walk (2x2 of 1280x1024, median of
@@ -66,8 +66,8 @@ struct DatasetTileSettings {
   // kAuto: conservative (cPLP) until measured; occlusion tests are dropped
   // when, over the first frames, they cull almost nothing.
   AutoSwitch occlusion = AutoSwitch::kAuto;
-  bool approximate_only = false;              // PLP without image-space tests (accuracy reported, not guaranteed)
-  AutoSwitch lod = AutoSwitch::kAuto;         // kAuto: off when the finest levels fit the budgets
+  bool approximate_only = false;       // PLP without image-space tests (accuracy reported, not guaranteed)
+  AutoSwitch lod = AutoSwitch::kAuto;  // kAuto: off when the finest levels fit the budgets
   // Normal cones (leaves whose faces all turn away from the eye). kOn: not
   // read, not drawn (one-sided data). kAuto follows back_faces: as kOn under
   // kCull, as kOff under kDraw, and under kAuto such leaves are selected as
@@ -77,7 +77,7 @@ struct DatasetTileSettings {
   // levels are not bounded by it (measured: meshoptimizer 0.18's locked-border
   // steps fold over a triangle now and then).
   AutoSwitch cone_culling = AutoSwitch::kAuto;
-  BackFaces back_faces = BackFaces::kAuto;    // what the renderer does with back faces (back_faces.h)
+  BackFaces back_faces = BackFaces::kAuto;  // what the renderer does with back faces (back_faces.h)
   BoxTestMethod box_test = BoxTestMethod::kFlagDraw;
   std::size_t box_batch = 256;
   bool prefetch = true;
@@ -85,9 +85,9 @@ struct DatasetTileSettings {
   int prefetch_frames_ahead = 4;
   std::uint64_t prefetch_bytes_per_frame = 2ull << 20;  // iWalk ch. 4.6
   double max_fetch_wait_ms = 0.0;
-  double ray_fraction = 0.001;                // PLP priority rays: 0.1% of the tile's pixels
-  bool stop_at_budget = false;                // testing aid: SelectionSettings::stop_at_budget
-  std::string log_prefix;                     // starts the lines it prints when it decides later
+  double ray_fraction = 0.001;  // PLP priority rays: 0.1% of the tile's pixels
+  bool stop_at_budget = false;  // testing aid: SelectionSettings::stop_at_budget
+  std::string log_prefix;       // starts the lines it prints when it decides later
 };
 
 class DatasetTile {

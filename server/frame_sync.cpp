@@ -18,9 +18,7 @@ namespace tessera {
 
 bool waitPolledFor(MPI_Request& request, double timeout_ms, double& waited_ms) {
   const auto t0 = std::chrono::steady_clock::now();
-  const auto elapsed_ms = [&] {
-    return msSince(t0);
-  };
+  const auto elapsed_ms = [&] { return msSince(t0); };
   for (int done = 0;;) {
     MPI_Test(&request, &done, MPI_STATUS_IGNORE);
     if (done) break;

@@ -27,12 +27,12 @@ struct SyncResult {
   // True when every rank follows the same session and has a camera of it.
   bool ready = false;
   std::uint64_t session = 0;
-  std::uint64_t seq = 0;   // the minimum of the ranks' latest cameras
-  bool quit = false;       // some rank was asked to quit
+  std::uint64_t seq = 0;  // the minimum of the ranks' latest cameras
+  bool quit = false;      // some rank was asked to quit
   // The smallest flagged seq any rank holds: the frame drawn with `seq` is
   // captured by every rank when capture_seq <= seq.
   std::uint64_t capture_seq = kNoCapture;
-  double wait_ms = 0.0;    // time spent in the collective
+  double wait_ms = 0.0;  // time spent in the collective
   // The collective did not complete within the timeout (setTimeoutMs()):
   // some rank died or hangs. The other fields are meaningless then, and the
   // request is left pending: the caller can only exit.
@@ -64,7 +64,7 @@ class FrameSync {
   // tile still draws the agreed camera.
   struct ShareResult {
     bool all_had = true;
-    int root = -1;       // the rank whose copy was broadcast; -1: none was
+    int root = -1;  // the rank whose copy was broadcast; -1: none was
     bool none_had = false;
     bool timed_out = false;  // as SyncResult::timed_out
   };

@@ -17,8 +17,7 @@ std::uint64_t packed(NodeKey k) { return ooc::LevelKey{k.node, k.level}.packed()
 }  // namespace
 
 GpuResidency::GpuResidency(NodeRenderer& renderer, const dataset::Hierarchy& hierarchy, ooc::GeometryCache& cache,
-                           ooc::GeometryFetcher& fetcher, std::uint64_t gpu_bytes,
-                           std::uint64_t upload_bytes_per_frame)
+                           ooc::GeometryFetcher& fetcher, std::uint64_t gpu_bytes, std::uint64_t upload_bytes_per_frame)
     : renderer_(renderer),
       hierarchy_(hierarchy),
       cache_(cache),

@@ -14,10 +14,10 @@ LookAhead::~LookAhead() { stop(); }
 void LookAhead::start(const dataset::Hierarchy& hierarchy, const selection::SelectionSettings& selection,
                       selection::PredictorKind predictor, int frames_ahead, ooc::GeometryFetcher& fetcher,
                       selection::ResidencyFn resident) {
-  thread_ = std::thread([this, &hierarchy, selection, predictor, frames_ahead, &fetcher,
-                         resident = std::move(resident)] {
-    loop(hierarchy, selection, predictor, frames_ahead, fetcher, resident);
-  });
+  thread_ =
+      std::thread([this, &hierarchy, selection, predictor, frames_ahead, &fetcher, resident = std::move(resident)] {
+        loop(hierarchy, selection, predictor, frames_ahead, fetcher, resident);
+      });
 }
 
 void LookAhead::post(double time_s, const selection::SelectionView& view) {

@@ -54,7 +54,7 @@ class LookAhead {
   std::mutex mutex_;
   std::condition_variable cv_;
   bool stop_ = false;
-  bool posted_ = false;                  // a camera came since the thread last looked
+  bool posted_ = false;                   // a camera came since the thread last looked
   selection::CameraPredictor predictor_;  // guarded by mutex_
   selection::SelectionView last_view_;    // guarded by mutex_
 };

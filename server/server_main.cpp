@@ -42,7 +42,9 @@ int main(int argc, char** argv) {
       "  mpiexec -n 4 tessera-server --wall config/wall_2x2.json --client 127.0.0.1:7450\n"
       "Each rank connects to tessera-client, draws its tile of the camera all ranks agreed on,\n"
       "and swaps after a barrier shared by all ranks."};
-  app.add_option("--wall", opt.wall_path, "Wall configuration (JSON), see config/")->required()->check(CLI::ExistingFile);
+  app.add_option("--wall", opt.wall_path, "Wall configuration (JSON), see config/")
+      ->required()
+      ->check(CLI::ExistingFile);
   app.add_option("--client", client, "Address of tessera-client, HOST:PORT")->capture_default_str();
   addSceneOptions(app, opt.scene.source);
   std::string thumb_factor = "auto";
@@ -65,7 +67,8 @@ int main(int argc, char** argv) {
                  "Write full-resolution tiles and the gathered wall image of camera frames the client marks "
                  "for capture into this folder");
   app.add_option("--display", opt.display, "Where tiles are shown: config (as the wall file says), headless, window")
-      ->check(CLI::IsMember({"config", "headless", "window"}))->capture_default_str();
+      ->check(CLI::IsMember({"config", "headless", "window"}))
+      ->capture_default_str();
   app.add_option("--chunk-triangles", opt.scene.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
   app.add_flag("--quiet", opt.scene.quiet, "Print errors only");
   std::string back_faces = "auto";
@@ -73,13 +76,16 @@ int main(int argc, char** argv) {
                  "Back faces (triangles wound clockwise on screen), in both the in-memory and the out-of-core "
                  "paths: draw (both sides, any data), cull (closed surfaces seen from outside), auto (" +
                      backFacesChoice(BackFaces::kAuto) + ")")
-      ->check(CLI::IsMember({"auto", "cull", "draw"}))->capture_default_str();
+      ->check(CLI::IsMember({"auto", "cull", "draw"}))
+      ->capture_default_str();
   std::string stall_frames;
   const auto testing = app.add_option_group("testing", "Fault injection, for tests of the wall");
-  testing->add_option("--inject-stall-ms", opt.stall_ms,
-                      "Testing aid: one rank sleeps this long after drawing each stalled frame, so the other "
-                      "tiles wait for it at the barrier (0: never)")
-      ->check(CLI::Range(0.0, 600000.0))->capture_default_str();
+  testing
+      ->add_option("--inject-stall-ms", opt.stall_ms,
+                   "Testing aid: one rank sleeps this long after drawing each stalled frame, so the other "
+                   "tiles wait for it at the barrier (0: never)")
+      ->check(CLI::Range(0.0, 600000.0))
+      ->capture_default_str();
   testing->add_option("--inject-stall-frames", stall_frames,
                       "Testing aid: the frames to stall, FIRST:COUNT (frame numbers of this server run, from 0; "
                       "default 0:1000000000 with --inject-stall-ms)");
@@ -87,67 +93,93 @@ int main(int argc, char** argv) {
                  "Exit (status 3) when the other ranks have not met this rank at the frame barrier for this "
                  "many seconds: a rank died or hangs and the launcher left this one running (mpiexec.mpich "
                  "kills the others itself unless -disable-auto-cleanup). 0: wait for ever")
-      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
   testing->add_option("--inject-stall-rank", opt.stall_rank, "Testing aid: the rank that stalls")
-      ->check(CLI::NonNegativeNumber)->capture_default_str();
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   std::string weak_front = "none";
-  testing->add_option("--inject-weak-front", weak_front,
-                      "Testing aid: approximate visibility fills its budget from a worse front, for negative "
-                      "controls: stop (in mean ray contribution order, stopped at the first node over the "
-                      "budget), node-order (no priority rays: the front in node order), none")
-      ->check(CLI::IsMember({"none", "stop", "node-order"}))->capture_default_str();
+  testing
+      ->add_option("--inject-weak-front", weak_front,
+                   "Testing aid: approximate visibility fills its budget from a worse front, for negative "
+                   "controls: stop (in mean ray contribution order, stopped at the first node over the "
+                   "budget), node-order (no priority rays: the front in node order), none")
+      ->check(CLI::IsMember({"none", "stop", "node-order"}))
+      ->capture_default_str();
   DatasetTileSettings& ds = opt.scene.dataset;
   const auto group = app.add_option_group("out-of-core", "Drawing a dataset built by tessera-build");
-  group->add_option("--dataset", ds.dataset_dir,
-                    "Dataset directory (tessera-build) to draw out of core, instead of --mesh or the plant")
+  group
+      ->add_option("--dataset", ds.dataset_dir,
+                   "Dataset directory (tessera-build) to draw out of core, instead of --mesh or the plant")
       ->check(CLI::ExistingDirectory);
   double cache_mb = static_cast<double>(ds.cache_bytes >> 20), gpu_mb = static_cast<double>(ds.gpu_bytes >> 20);
   double prefetch_mb = 2.0, upload_mb = static_cast<double>(ds.upload_bytes_per_frame >> 20);
   std::string visibility = "auto", lod = "auto", cones = "auto", box_test = "flags", prefetch = "on",
               predictor = "quadratic";
   group->add_option("--cache-mb", cache_mb, "CPU geometry cache (decoded levels), MiB; never exceeded")
-      ->check(CLI::Range(1.0, 1e7))->capture_default_str();
+      ->check(CLI::Range(1.0, 1e7))
+      ->capture_default_str();
   group->add_option("--gpu-mb", gpu_mb, "GPU arena for drawable levels, MiB")
-      ->check(CLI::Range(1.0, 1e7))->capture_default_str();
+      ->check(CLI::Range(1.0, 1e7))
+      ->capture_default_str();
   group->add_option("--upload-mb-per-frame", upload_mb, "Bytes uploaded to the GPU per frame at most, MiB")
-      ->check(CLI::Range(0.0, 1e7))->capture_default_str();
+      ->check(CLI::Range(0.0, 1e7))
+      ->capture_default_str();
   group->add_option("--error-px", ds.threshold_px, "Largest projected geometric error on screen, pixels")
-      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
-  group->add_option("--triangle-budget", ds.triangle_budget,
-                    "Triangles per tile and frame: approximate visibility fills it, the most visible per "
-                    "triangle first (0: none); with conservative visibility what is drawn before the box tests "
-                    "(0: 500000)")->capture_default_str();
-  group->add_option("--coarse-share", ds.coarse_share,
-                    "Approximate visibility: share of the triangle budget kept for the nodes the rest leaves out, "
-                    "each drawn at its coarsest level while the budget allows (0, or --lod off: left out)")
-      ->check(CLI::Range(0.0, 1.0))->capture_default_str();
-  group->add_option("--visibility", visibility,
-                    "auto (conservative cPLP, occlusion tests dropped if they cull under 5%), conservative, "
-                    "approximate (PLP to the triangle budget, no tests), frustum (frustum culling only)")
-      ->check(CLI::IsMember({"auto", "conservative", "approximate", "frustum"}))->capture_default_str();
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
+  group
+      ->add_option("--triangle-budget", ds.triangle_budget,
+                   "Triangles per tile and frame: approximate visibility fills it, the most visible per "
+                   "triangle first (0: none); with conservative visibility what is drawn before the box tests "
+                   "(0: 500000)")
+      ->capture_default_str();
+  group
+      ->add_option("--coarse-share", ds.coarse_share,
+                   "Approximate visibility: share of the triangle budget kept for the nodes the rest leaves out, "
+                   "each drawn at its coarsest level while the budget allows (0, or --lod off: left out)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  group
+      ->add_option("--visibility", visibility,
+                   "auto (conservative cPLP, occlusion tests dropped if they cull under 5%), conservative, "
+                   "approximate (PLP to the triangle budget, no tests), frustum (frustum culling only)")
+      ->check(CLI::IsMember({"auto", "conservative", "approximate", "frustum"}))
+      ->capture_default_str();
   group->add_option("--box-test", box_test, "Image-space box tests: flags (one draw writes flags) or queries")
-      ->check(CLI::IsMember({"flags", "queries"}))->capture_default_str();
+      ->check(CLI::IsMember({"flags", "queries"}))
+      ->capture_default_str();
   group->add_option("--lod", lod, "Levels of detail: auto (off when the finest levels fit the budgets), on, off")
-      ->check(CLI::IsMember({"auto", "on", "off"}))->capture_default_str();
-  group->add_option("--cone-culling", cones,
-                    "Leaves whose faces all turn away from the eye (normal cones): on (neither read nor drawn: "
-                    "one-sided data), off, or auto: as on with --back-faces cull, off with draw, and with auto "
-                    "selected as usual but left out of the main pass (whose culling would draw nothing of them) "
-                    "and drawn in the back pass, whose probe still finds them")
-      ->check(CLI::IsMember({"auto", "on", "off"}))->capture_default_str();
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
+  group
+      ->add_option("--cone-culling", cones,
+                   "Leaves whose faces all turn away from the eye (normal cones): on (neither read nor drawn: "
+                   "one-sided data), off, or auto: as on with --back-faces cull, off with draw, and with auto "
+                   "selected as usual but left out of the main pass (whose culling would draw nothing of them) "
+                   "and drawn in the back pass, whose probe still finds them")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
   group->add_option("--prefetch", prefetch, "Look-ahead prefetching: on or off")
-      ->check(CLI::IsMember({"on", "off"}))->capture_default_str();
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
   group->add_option("--predictor", predictor, "Camera prediction for prefetching: quadratic or linear")
-      ->check(CLI::IsMember({"quadratic", "linear"}))->capture_default_str();
+      ->check(CLI::IsMember({"quadratic", "linear"}))
+      ->capture_default_str();
   group->add_option("--prefetch-frames", ds.prefetch_frames_ahead, "Frames predicted ahead")
-      ->check(CLI::Range(1, 64))->capture_default_str();
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
   group->add_option("--prefetch-mb-per-frame", prefetch_mb, "Prefetch reads started per frame at most, MiB")
-      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
   group->add_option("--fetch-threads", ds.fetch_threads, "Threads reading the dataset")
-      ->check(CLI::Range(1u, 64u))->capture_default_str();
-  group->add_option("--fetch-wait-ms", ds.max_fetch_wait_ms,
-                    "Wait up to this long per frame for wanted geometry (0: never, draw coarser: a stall)")
-      ->check(CLI::Range(0.0, 1e7))->capture_default_str();
+      ->check(CLI::Range(1u, 64u))
+      ->capture_default_str();
+  group
+      ->add_option("--fetch-wait-ms", ds.max_fetch_wait_ms,
+                   "Wait up to this long per frame for wanted geometry (0: never, draw coarser: a stall)")
+      ->check(CLI::Range(0.0, 1e7))
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -169,8 +201,10 @@ int main(int argc, char** argv) {
     if (first.empty() || count.empty() || *end_first != '\0' || *end_count != '\0' || first[0] == '-' ||
         count[0] == '-') {
       if (rank == 0) {
-        std::fprintf(stderr, "tessera-server: --inject-stall-frames must be FIRST:COUNT (two non-negative "
-                     "integers, e.g. 30:20), got \"%s\"\n", stall_frames.c_str());
+        std::fprintf(stderr,
+                     "tessera-server: --inject-stall-frames must be FIRST:COUNT (two non-negative "
+                     "integers, e.g. 30:20), got \"%s\"\n",
+                     stall_frames.c_str());
       }
       MPI_Finalize();
       return 1;

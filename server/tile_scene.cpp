@@ -33,9 +33,10 @@ const TileSceneKind& chooseTileSceneKind(const TileSceneOptions& options) {
 }
 
 void setBackFaceStats(const BackFaceFrame& f, proto::FrameStats& s) {
-  s.back_pixels = f.back_pass ? static_cast<std::int64_t>(std::min<std::uint64_t>(
-                                    f.pixels, std::numeric_limits<std::int64_t>::max()))
-                              : -1;
+  s.back_pixels =
+      f.back_pass
+          ? static_cast<std::int64_t>(std::min<std::uint64_t>(f.pixels, std::numeric_limits<std::int64_t>::max()))
+          : -1;
   s.back_pass = !f.back_pass ? proto::kBackPassNone
                 : f.shown    ? proto::kBackPassDrawn
                 : f.whole    ? proto::kBackPassCounted

@@ -32,12 +32,12 @@ class Platform;
 
 // What a tile's scene is made from: the command line's scene options.
 struct TileSceneOptions {
-  SceneSource source;                      // a scene in memory: the plant generator or a mesh file
-  std::uint32_t chunk_triangles = 65536;   // in memory: triangles per culling chunk
+  SceneSource source;                     // a scene in memory: the plant generator or a mesh file
+  std::uint32_t chunk_triangles = 65536;  // in memory: triangles per culling chunk
   // Out of core when dataset.dataset_dir is set. dataset.back_faces is the
   // back-face mode of every kind.
   DatasetTileSettings dataset;
-  bool quiet = false;                      // print errors only
+  bool quiet = false;  // print errors only
 };
 
 // One frame of one tile: the camera all ranks agreed on, on `tile` of `wall`.

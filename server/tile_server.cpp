@@ -53,8 +53,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   const WallConfig wall = loadWallConfig(opt.wall_path);
   if (opt.stall_ms > 0.0 && opt.stall_rank >= size) {
     if (rank == 0) {
-      std::fprintf(stderr, "tessera-server: --inject-stall-rank %d: valid ranks are 0..%d\n", opt.stall_rank,
-                   size - 1);
+      std::fprintf(stderr, "tessera-server: --inject-stall-rank %d: valid ranks are 0..%d\n", opt.stall_rank, size - 1);
     }
     return 1;
   }
@@ -64,8 +63,8 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
                    "tessera-server: %s has %d tiles but %d MPI rank%s started; run `mpiexec -n %d "
                    "tessera-server ...`. (If you did start %d, your mpirun belongs to another MPI than "
                    "the one tessera-server was built with: use mpiexec.mpich.)\n",
-                   opt.wall_path.c_str(), wall.tileCount(), size, size == 1 ? " was" : "s were",
-                   wall.tileCount(), wall.tileCount());
+                   opt.wall_path.c_str(), wall.tileCount(), size, size == 1 ? " was" : "s were", wall.tileCount(),
+                   wall.tileCount());
     }
     return 1;
   }
@@ -123,13 +122,15 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   if (rank == 0) {
     const proto::SceneBounds bounds = proto::sceneBoundsMessage(scene->bounds(), scene->triangleCount());
     if (bounds.triangles == 0 && scene->triangleCount() > 0) {
-      std::fprintf(stderr, "[tile 0] the scene's bounds reach beyond +-%g m: the client is told none, and a view "
-                   "it fits looks at the origin\n", proto::kMaxBoundsM);
+      std::fprintf(stderr,
+                   "[tile 0] the scene's bounds reach beyond +-%g m: the client is told none, and a view "
+                   "it fits looks at the origin\n",
+                   proto::kMaxBoundsM);
     }
     if (!opt.scene.quiet) {
       std::fprintf(stderr, "[tile 0] scene bounds [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m; thumbnails 1/%d%s\n",
-                   bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z,
-                   thumb_factor, opt.thumb_factor > 0 ? "" : " (auto: they fill the mosaic view)");
+                   bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z, thumb_factor,
+                   opt.thumb_factor > 0 ? "" : " (auto: they fill the mosaic view)");
     }
     link.announceSceneBounds(bounds);
   }
@@ -186,8 +187,10 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
     const FrameSync::ShareResult shared = sync.share(have_camera, &cam, static_cast<int>(sizeof cam));
     if (shared.timed_out) {
-      std::fprintf(stderr, "[tile %d] the other ranks did not share the camera within %g s (--peer-timeout); "
-                   "exiting\n", rank, opt.peer_timeout_s);
+      std::fprintf(stderr,
+                   "[tile %d] the other ranks did not share the camera within %g s (--peer-timeout); "
+                   "exiting\n",
+                   rank, opt.peer_timeout_s);
       std::fflush(stderr);
       std::_Exit(3);
     }
@@ -253,9 +256,10 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   if (!opt.scene.quiet) {
     rusage ru{};
     ::getrusage(RUSAGE_SELF, &ru);
-    std::fprintf(stderr, "[tile %d] exiting after %llu frames, mean barrier wait %.3f ms, thumbnails sent %llu, "
-                 "dropped %llu, cameras taken from another rank %llu, peak resident memory %.1f MiB\n", rank,
-                 static_cast<unsigned long long>(frame), frame ? barrier_sum_ms / frame : 0.0,
+    std::fprintf(stderr,
+                 "[tile %d] exiting after %llu frames, mean barrier wait %.3f ms, thumbnails sent %llu, "
+                 "dropped %llu, cameras taken from another rank %llu, peak resident memory %.1f MiB\n",
+                 rank, static_cast<unsigned long long>(frame), frame ? barrier_sum_ms / frame : 0.0,
                  static_cast<unsigned long long>(link.thumbnailsSent()),
                  static_cast<unsigned long long>(link.thumbnailsDropped()),
                  static_cast<unsigned long long>(cameras_shared), static_cast<double>(ru.ru_maxrss) / 1024.0);

@@ -25,8 +25,8 @@
 namespace tessera {
 
 struct TileServerOptions {
-  std::string wall_path;           // wall configuration (JSON)
-  std::string client_host;         // tessera-client's address
+  std::string wall_path;    // wall configuration (JSON)
+  std::string client_host;  // tessera-client's address
   std::uint16_t client_port = 0;
   int thumb_factor = 0;            // 0: autoThumbFactor() of the wall
   double max_fps = 0.0;            // 0: no cap
@@ -38,7 +38,7 @@ struct TileServerOptions {
   double stall_ms = 0.0;
   std::uint64_t stall_first = 0, stall_count = 0;
   int stall_rank = 0;
-  double peer_timeout_s = 0.0;     // 0: wait for the other ranks for ever
+  double peer_timeout_s = 0.0;  // 0: wait for the other ranks for ever
   // What the tile draws: a scene in memory, or a dataset directory
   // (tessera-build) out of core; and --quiet.
   TileSceneOptions scene;

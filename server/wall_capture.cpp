@@ -15,8 +15,7 @@
 
 namespace tessera {
 
-void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq,
-                 const RgbImage& tile) {
+void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile) {
   char name[64];
   std::snprintf(name, sizeof name, "tile%d_seq%06llu.png", rank, static_cast<unsigned long long>(seq));
   std::string error;
@@ -27,8 +26,8 @@ void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::
   const std::size_t bytes = tile.pixels.size();
   std::vector<std::uint8_t> all(rank == 0 ? bytes * n : 0);
   MPI_Request request;
-  MPI_Igather(tile.pixels.data(), static_cast<int>(bytes), MPI_BYTE, all.data(), static_cast<int>(bytes),
-              MPI_BYTE, 0, MPI_COMM_WORLD, &request);
+  MPI_Igather(tile.pixels.data(), static_cast<int>(bytes), MPI_BYTE, all.data(), static_cast<int>(bytes), MPI_BYTE, 0,
+              MPI_COMM_WORLD, &request);
   waitPolled(request);
   if (rank != 0) return;
   RgbImage image(wall.wallWidthPx(), wall.wallHeightPx(), 0);

@@ -15,7 +15,6 @@ namespace tessera {
 // wall_seq<seq>.png. A collective over MPI_COMM_WORLD: every rank calls it
 // for the same frames (the frame collective decides them). A file that
 // cannot be written is reported on stderr; the wall goes on.
-void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq,
-                 const RgbImage& tile);
+void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile);
 
 }  // namespace tessera

@@ -20,9 +20,9 @@
 #include "common/camera_fit.h"
 #include "common/camera_path.h"
 #include "common/clock.h"
+#include "common/wall.h"
 #include "dataset/dataset_reader.h"
 #include "image_io/image_io.h"
-#include "common/wall.h"
 #include "input/mesh_reader.h"
 #include "input/scene_source.h"
 #include "render/node_renderer.h"
@@ -176,8 +176,7 @@ std::vector<NodeKey> lodLevels(const dataset::Hierarchy& h, const WallConfig& wa
 // reported on stderr and left out: what a tile server draws when it marks a
 // level bad and has nothing coarser resident.
 void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& renderer, const Camera& camera,
-                       const Frustum& frustum, const std::vector<NodeKey>& keys, bool skip_bad,
-                       DatasetFrame& frame) {
+                       const Frustum& frustum, const std::vector<NodeKey>& keys, bool skip_bad, DatasetFrame& frame) {
   const dataset::Hierarchy& h = reader.hierarchy();
   frame.levels_wanted = static_cast<std::uint32_t>(keys.size());
   renderer.releaseAll();
@@ -202,9 +201,9 @@ void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& rende
       const UploadResult result = renderer.upload(key, h.nodes[key.node].origin, geometry);
       if (result == UploadResult::kNoSpace && !pass.empty()) break;  // draw this pass, then retry
       if (result == UploadResult::kNoSpace || result == UploadResult::kTooLarge) {
-        throw InputError(reader.dir() + ": node " + std::to_string(key.node) + " level " +
-                         std::to_string(key.level) + " (" + std::to_string(geometry->vertexCount()) +
-                         " vertices, " + std::to_string(geometry->triangleCount()) + " triangles) does not fit the " +
+        throw InputError(reader.dir() + ": node " + std::to_string(key.node) + " level " + std::to_string(key.level) +
+                         " (" + std::to_string(geometry->vertexCount()) + " vertices, " +
+                         std::to_string(geometry->triangleCount()) + " triangles) does not fit the " +
                          std::to_string(renderer.arenaBytes()) + "-byte arena; raise --arena-mib");
       }
       frame.bytes_read += h.nodes[key.node].levels[key.level].length;
@@ -225,38 +224,37 @@ void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& rende
 
 int run(int argc, char** argv) {
   Options opt;
-  CLI::App app(
-      "tessera-render: the reference renderer. Draws one frame of a scene with the tile servers'\n"
-      "renderer (headless EGL) into an image file: the whole wall at full resolution (bezels\n"
-      "included, the pixels a bezel hides are drawn too), or with --tile N only that tile.\n"
-      "The camera comes from a camera path (--path, at --frame K of a --rate HZ playback, or at\n"
-      "--time T seconds), from --eye/--target/--up/--fov, or, given neither, is the view that fits\n"
-      "the whole scene (common/camera_fit.h: its bounding sphere in the whole wall's view, from\n"
-      "20 degrees above), the first camera of the scene's generated orbit. Frame K of a path is\n"
-      "the camera at t0 + K / rate, exactly as tessera-client samples it, so the image can be\n"
-      "compared with the wall's own capture of that frame. The depth range follows the scene's\n"
-      "size unless --near and --far say otherwise, as in tessera-client.\n\n"
-      "With --write-path FILE it writes the scene's generated orbit for the wall (the camera path\n"
-      "tessera-client --orbit plays: a full turn in 24 s about the fitted view) and, without\n"
-      "--output, exits without drawing (and without needing EGL):\n"
-      "  tessera-render --wall config/wall_2x2.json --mesh bunny.obj --write-path bunny.path\n\n"
-      "With --dataset DIR it draws a dataset (tessera-build) instead: every leaf at level 0 through\n"
-      "the tile servers' node renderer, the out-of-core path's \"finest level\" reference. With\n"
-      "--lod-error-px PX as well it draws the levels of detail the tile servers choose with\n"
-      "--lod on --error-px PX --visibility frustum (chosen from the whole wall's pixel density, so\n"
-      "the same for every tile), everything resident: the reference with levels of detail.\n\n"
-      "Vectors are X,Y,Z; one that starts with a minus sign needs '=': --eye=-80,-60,25.\n"
-      "Errors (bad wall file, path, mesh, options, no EGL) print a message and exit with 1.\n\n"
-      "Examples:\n"
-      "  tessera-render --wall config/wall_2x2.json --path config/paths/plant_orbit.path\n"
-      "                 --frame 30 --rate 30 --output whole.png\n"
-      "  tessera-render --wall config/wall_2x2.json --eye=-80,-60,25 --target 0,0,5 --tile 1\n"
-      "                 --output tile1.png\n"
-      "  tessera-render --wall config/wall_2x2.json --dataset plant.tess --path config/paths/plant_orbit.path\n"
-      "                 --frame 30 --output whole-dataset.png",
-      "tessera-render");
-  app.add_option("--wall", opt.wall_path, "wall configuration (JSON), e.g. config/wall_2x2.json")
-      ->required();
+  CLI::App
+      app("tessera-render: the reference renderer. Draws one frame of a scene with the tile servers'\n"
+          "renderer (headless EGL) into an image file: the whole wall at full resolution (bezels\n"
+          "included, the pixels a bezel hides are drawn too), or with --tile N only that tile.\n"
+          "The camera comes from a camera path (--path, at --frame K of a --rate HZ playback, or at\n"
+          "--time T seconds), from --eye/--target/--up/--fov, or, given neither, is the view that fits\n"
+          "the whole scene (common/camera_fit.h: its bounding sphere in the whole wall's view, from\n"
+          "20 degrees above), the first camera of the scene's generated orbit. Frame K of a path is\n"
+          "the camera at t0 + K / rate, exactly as tessera-client samples it, so the image can be\n"
+          "compared with the wall's own capture of that frame. The depth range follows the scene's\n"
+          "size unless --near and --far say otherwise, as in tessera-client.\n\n"
+          "With --write-path FILE it writes the scene's generated orbit for the wall (the camera path\n"
+          "tessera-client --orbit plays: a full turn in 24 s about the fitted view) and, without\n"
+          "--output, exits without drawing (and without needing EGL):\n"
+          "  tessera-render --wall config/wall_2x2.json --mesh bunny.obj --write-path bunny.path\n\n"
+          "With --dataset DIR it draws a dataset (tessera-build) instead: every leaf at level 0 through\n"
+          "the tile servers' node renderer, the out-of-core path's \"finest level\" reference. With\n"
+          "--lod-error-px PX as well it draws the levels of detail the tile servers choose with\n"
+          "--lod on --error-px PX --visibility frustum (chosen from the whole wall's pixel density, so\n"
+          "the same for every tile), everything resident: the reference with levels of detail.\n\n"
+          "Vectors are X,Y,Z; one that starts with a minus sign needs '=': --eye=-80,-60,25.\n"
+          "Errors (bad wall file, path, mesh, options, no EGL) print a message and exit with 1.\n\n"
+          "Examples:\n"
+          "  tessera-render --wall config/wall_2x2.json --path config/paths/plant_orbit.path\n"
+          "                 --frame 30 --rate 30 --output whole.png\n"
+          "  tessera-render --wall config/wall_2x2.json --eye=-80,-60,25 --target 0,0,5 --tile 1\n"
+          "                 --output tile1.png\n"
+          "  tessera-render --wall config/wall_2x2.json --dataset plant.tess --path config/paths/plant_orbit.path\n"
+          "                 --frame 30 --output whole-dataset.png",
+          "tessera-render");
+  app.add_option("--wall", opt.wall_path, "wall configuration (JSON), e.g. config/wall_2x2.json")->required();
   addSceneOptions(app, opt.scene);
 
   auto* path_opt = app.add_option("--path", opt.path_file, "camera path file (see common/camera_path.h)")
@@ -307,8 +305,7 @@ int run(int argc, char** argv) {
       ->check(CLI::PositiveNumber);
   app.add_option("--far", opt.far_m, "far plane distance in metres (default: 1000 times the scene's bounding radius)")
       ->check(CLI::PositiveNumber);
-  app.add_option("--tile", opt.tile, "render only tile N (its rank) at the tile's size")
-      ->check(CLI::NonNegativeNumber);
+  app.add_option("--tile", opt.tile, "render only tile N (its rank) at the tile's size")->check(CLI::NonNegativeNumber);
   app.add_option("--chunk-triangles", opt.chunk_triangles,
                  "triangles per culling chunk (as tessera-server's option of that name)")
       ->capture_default_str()
@@ -358,7 +355,8 @@ int run(int argc, char** argv) {
     return 1;
   }
   if (opt.output.empty() && opt.write_path.empty()) {
-    std::fprintf(stderr, "tessera-render: --output FILE is required (or --write-path FILE alone, to write the "
+    std::fprintf(stderr,
+                 "tessera-render: --output FILE is required (or --write-path FILE alone, to write the "
                  "scene's orbit without drawing)\n");
     return 1;
   }
@@ -415,19 +413,21 @@ int run(int argc, char** argv) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
       return 1;
     }
-    std::printf("tessera-render: wrote the generated orbit of %s (bounds [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m) "
-                "for %s: %zu keyframes over %g s -> %s\n",
-                scene_text.c_str(), bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y,
-                bounds.max.z, opt.wall_path.c_str(), orbit.keyframes().size(), orbit.durationS(),
-                opt.write_path.c_str());
+    std::printf(
+        "tessera-render: wrote the generated orbit of %s (bounds [%.9g, %.9g, %.9g] .. [%.9g, %.9g, %.9g] m) "
+        "for %s: %zu keyframes over %g s -> %s\n",
+        scene_text.c_str(), bounds.min.x, bounds.min.y, bounds.min.z, bounds.max.x, bounds.max.y, bounds.max.z,
+        opt.wall_path.c_str(), orbit.keyframes().size(), orbit.durationS(), opt.write_path.c_str());
     if (!draw) return 0;
   }
 
   const DepthRange fitted_depth = fitDepthRange(bounds);
   const DepthRange depth{opt.near_m.value_or(fitted_depth.near_m), opt.far_m.value_or(fitted_depth.far_m)};
   if (!(depth.far_m > depth.near_m)) {
-    std::fprintf(stderr, "tessera-render: the far plane (%g m) must lie beyond the near plane (%g m); the one not "
-                 "given comes from the scene's size: give both --near and --far\n", depth.far_m, depth.near_m);
+    std::fprintf(stderr,
+                 "tessera-render: the far plane (%g m) must lie beyond the near plane (%g m); the one not "
+                 "given comes from the scene's size: give both --near and --far\n",
+                 depth.far_m, depth.near_m);
     return 1;
   }
   Camera camera;
@@ -441,8 +441,7 @@ int run(int argc, char** argv) {
     if (opt.time_s) {
       std::snprintf(buffer, sizeof buffer, "t=%.6g s", t);
     } else {
-      std::snprintf(buffer, sizeof buffer, "frame %d at %g Hz (t=%.6g s)", opt.frame.value_or(0),
-                    opt.rate_hz, t);
+      std::snprintf(buffer, sizeof buffer, "frame %d at %g Hz (t=%.6g s)", opt.frame.value_or(0), opt.rate_hz, t);
     }
     camera_text = opt.path_file + " " + buffer;
   } else if (!opt.eye.empty()) {
@@ -464,8 +463,8 @@ int run(int argc, char** argv) {
     // The first camera of the orbit: the same numbers a written path holds.
     camera = orbitPath(bounds, wall, opt.fov_deg).sample(0.0, depth.near_m, depth.far_m);
     char buffer[160];
-    std::snprintf(buffer, sizeof buffer, "the fitted view (eye %.9g,%.9g,%.9g)", camera.position.x,
-                  camera.position.y, camera.position.z);
+    std::snprintf(buffer, sizeof buffer, "the fitted view (eye %.9g,%.9g,%.9g)", camera.position.x, camera.position.y,
+                  camera.position.z);
     camera_text = buffer;
   }
 
@@ -522,15 +521,16 @@ int run(int argc, char** argv) {
       // same level-of-detail choice): selection only, no drawing.
       for (int t = 0; t < wall.tileCount(); ++t) {
         DatasetFrame tile_frame;
-        const std::vector<NodeKey> keys = lodLevels(reader.hierarchy(), wall, camera, tileFrustum(wall, camera, t),
-                                                    *opt.lod_error_px, tile_frame);
+        const std::vector<NodeKey> keys =
+            lodLevels(reader.hierarchy(), wall, camera, tileFrustum(wall, camera, t), *opt.lod_error_px, tile_frame);
         std::uint64_t triangles = 0;
         for (const NodeKey& k : keys) triangles += reader.hierarchy().nodes[k.node].levels[k.level].triangle_count;
-        std::printf("tessera-render: tile %d at pixel %d,%d (%dx%d): %llu triangles in %zu node levels with LOD, "
-                    "%llu at the finest level\n",
-                    t, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t), wall.tile_width_px, wall.tile_height_px,
-                    static_cast<unsigned long long>(triangles), keys.size(),
-                    static_cast<unsigned long long>(tile_frame.finest_triangles));
+        std::printf(
+            "tessera-render: tile %d at pixel %d,%d (%dx%d): %llu triangles in %zu node levels with LOD, "
+            "%llu at the finest level\n",
+            t, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t), wall.tile_width_px, wall.tile_height_px,
+            static_cast<unsigned long long>(triangles), keys.size(),
+            static_cast<unsigned long long>(tile_frame.finest_triangles));
       }
     }
     return 0;
@@ -570,9 +570,8 @@ int run(int argc, char** argv) {
       "frame %.1f ms (%.2f M triangles/s), scene load and upload %.0f ms -> %s\n",
       what.c_str(), width, height, camera_text.c_str(), scene_text.c_str(),
       static_cast<unsigned long long>(stats.triangles), stats.chunks_drawn, stats.chunks_total,
-      backFacesText(back_faces, back).c_str(),
-      stats.cull_ms, frame_ms, frame_ms > 0.0 ? stats.triangles / frame_ms * 1e-3 : 0.0, load_ms,
-      opt.output.c_str());
+      backFacesText(back_faces, back).c_str(), stats.cull_ms, frame_ms,
+      frame_ms > 0.0 ? stats.triangles / frame_ms * 1e-3 : 0.0, load_ms, opt.output.c_str());
   return 0;
 }
 

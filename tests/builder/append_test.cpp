@@ -14,12 +14,12 @@
 #include <fstream>
 #include <iterator>
 
+#include "builder/dataset_builder.h"
+#include "builder/mesh_triangle_source.h"
 #include "common/camera.h"
 #include "dataset/dataset_reader.h"
 #include "dataset/octree_cells.h"
 #include "image_io/image_io.h"
-#include "builder/dataset_builder.h"
-#include "builder/mesh_triangle_source.h"
 #include "input/plant_generator.h"
 #include "render/platform.h"
 #include "render/scene_renderer.h"
@@ -92,8 +92,8 @@ std::string readFile(const fs::path& p) {
 std::vector<glm::dvec3> sortedCentroids(const Mesh& m) {
   std::vector<glm::dvec3> c;
   for (std::size_t t = 0; t < m.triangleCount(); ++t) {
-    c.push_back((m.positions[m.indices[3 * t]] + m.positions[m.indices[3 * t + 1]] +
-                 m.positions[m.indices[3 * t + 2]]) / 3.0);
+    c.push_back(
+        (m.positions[m.indices[3 * t]] + m.positions[m.indices[3 * t + 1]] + m.positions[m.indices[3 * t + 2]]) / 3.0);
   }
   std::sort(c.begin(), c.end(), [](const glm::dvec3& a, const glm::dvec3& b) {
     return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;

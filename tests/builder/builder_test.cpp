@@ -24,10 +24,10 @@
 
 #include <glm/geometric.hpp>
 
-#include "dataset/dataset_reader.h"
-#include "dataset/payload_codec.h"
 #include "builder/dataset_builder.h"
 #include "builder/mesh_triangle_source.h"
+#include "dataset/dataset_reader.h"
+#include "dataset/payload_codec.h"
 #include "input/plant_generator.h"
 #include "tests/common/test_dir.h"
 
@@ -353,7 +353,7 @@ TEST(Builder, MeshFilesWithoutNormalsAreStoredWithNormalsFromTheirGeometry) {
     for (const Face& f : faces) {
       for (int c = 0; c < 3; ++c) {
         glm::dvec3 expected;
-        if (is_box) {  // the face the triangle lies in: the axis on which its corners agree
+        if (is_box) {                    // the face the triangle lies in: the axis on which its corners agree
           const glm::dvec3 hi{3, 5, 4};  // the box spans (1, 2, 3) to hi
           for (int a = 0; a < 3; ++a) {
             if (std::abs(f.p[0][a] - f.p[1][a]) <= tol && std::abs(f.p[0][a] - f.p[2][a]) <= tol) {
@@ -365,7 +365,8 @@ TEST(Builder, MeshFilesWithoutNormalsAreStoredWithNormalsFromTheirGeometry) {
           expected = glm::normalize(f.p[c] - center);
           std::size_t nearest = 0;
           for (std::size_t v = 1; v < sphere_positions.size(); ++v) {
-            if (glm::length(sphere_positions[v] - f.p[c]) < glm::length(sphere_positions[nearest] - f.p[c])) nearest = v;
+            if (glm::length(sphere_positions[v] - f.p[c]) < glm::length(sphere_positions[nearest] - f.p[c]))
+              nearest = v;
           }
           if (glm::length(sphere_positions[nearest] - f.p[c]) > 2 * tol) {
             ++unmatched;
@@ -380,9 +381,9 @@ TEST(Builder, MeshFilesWithoutNormalsAreStoredWithNormalsFromTheirGeometry) {
         normals_off += dot < (is_box ? min_dot_box : min_dot_sphere);
       }
     }
-    EXPECT_EQ(normals_off, 0u) << "of " << 3 * faces.size() << " corners have a normal more than "
-                               << (is_box ? 2 : 5) << " degrees from the " << (is_box ? "face's" : "radial direction")
-                               << "; worst dot " << worst;
+    EXPECT_EQ(normals_off, 0u) << "of " << 3 * faces.size() << " corners have a normal more than " << (is_box ? 2 : 5)
+                               << " degrees from the " << (is_box ? "face's" : "radial direction") << "; worst dot "
+                               << worst;
     EXPECT_EQ(unmatched, 0u);
     EXPECT_EQ(colors_off, 0u);
   }
@@ -542,8 +543,8 @@ TEST(Builder, AnExistingOutputIsRefusedAndKept) {
 
 TEST(Builder, TheToolRefusesABadInputAndWritesNothing) {
   TempDir dir;
-  const std::string cmd = std::string(TESSERA_BUILD_TOOL) + " plant:lots -o " + (dir.path / "d.tess").string() +
-                          " > " + (dir.path.parent_path() / "tessera_bad_input.log").string() + " 2>&1";
+  const std::string cmd = std::string(TESSERA_BUILD_TOOL) + " plant:lots -o " + (dir.path / "d.tess").string() + " > " +
+                          (dir.path.parent_path() / "tessera_bad_input.log").string() + " 2>&1";
   EXPECT_NE(std::system(cmd.c_str()), 0);
   EXPECT_TRUE(dir.entries().empty());
   fs::remove(dir.path.parent_path() / "tessera_bad_input.log");
@@ -556,7 +557,7 @@ TEST(Builder, TheToolTakesTheLeafBoundInVerticesToo) {
   TempDir dir;
   const auto build = [&](const std::vector<std::string>& bound, const std::string& name) {
     std::vector<std::string> args{"plant:20000:1", "-o", (dir.path / name).string(), "--memory", "512M",
-                                  "--threads", "2"};
+                                  "--threads",     "2"};
     args.insert(args.end(), bound.begin(), bound.end());
     const pid_t pid = startTool(args);
     int status = 0;
@@ -652,7 +653,7 @@ TEST(Builder, ADenseClusterFinerThanTheCountedLevelsIsSplitOnDiskAgain) {
     addTriangle(o, o + glm::dvec3(0.5, 0, 0), o + glm::dvec3(0, 0, 0.5));
   }
   const BuildSummary s = buildSplitOnDiskAndInMemory(mesh, dir.path, 2);
-  const std::uint64_t record_bytes = 36;  // corners only
+  const std::uint64_t record_bytes = 36;                                // corners only
   EXPECT_GT(s.spill_bytes_written, 2 * s.triangles_in * record_bytes);  // the cluster went through twice
   EXPECT_GT(s.leaves, 20u);
 }

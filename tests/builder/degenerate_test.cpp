@@ -17,10 +17,10 @@
 
 #include <glm/geometric.hpp>
 
-#include "dataset/dataset_reader.h"
 #include "builder/dataset_builder.h"
 #include "builder/lod_simplifier.h"
 #include "builder/mesh_triangle_source.h"
+#include "dataset/dataset_reader.h"
 #include "tests/common/test_dir.h"
 
 namespace tessera::builder {
@@ -157,9 +157,9 @@ TEST(Degenerate, AMillionCoincidentTrianglesEndAtTheDepthCap) {
 TEST(Degenerate, DistinctTrianglesDropsRepeatsAndDegeneratesWhateverTheIndexRange) {
   // Repeats (also rotated), a reversed copy (another triangle: its winding
   // differs), triangles that use a vertex twice, in a scrambled order.
-  const std::vector<std::uint32_t> small{7, 3, 5,  3, 5, 7,  5, 7, 3,  7, 5, 3,  1, 1, 2,  4, 9, 4,
-                                         0, 1, 2,  2, 0, 1,  9, 8, 6,  6, 9, 8,  3, 3, 3,  0, 2, 1};
-  const std::vector<std::uint32_t> expected{0, 1, 2,  0, 2, 1,  3, 5, 7,  3, 7, 5,  6, 9, 8};
+  const std::vector<std::uint32_t> small{7, 3, 5, 3, 5, 7, 5, 7, 3, 7, 5, 3, 1, 1, 2, 4, 9, 4,
+                                         0, 1, 2, 2, 0, 1, 9, 8, 6, 6, 9, 8, 3, 3, 3, 0, 2, 1};
+  const std::vector<std::uint32_t> expected{0, 1, 2, 0, 2, 1, 3, 5, 7, 3, 7, 5, 6, 9, 8};
   EXPECT_EQ(distinctTriangles(small), expected);
   // Up to 2^21 - 1 (the largest index: 9 + offset) the triangles sort as
   // packed keys; past it, as index triples. The same triangles either way.
@@ -178,7 +178,8 @@ TEST(Degenerate, DistinctTrianglesDropsRepeatsAndDegeneratesWhateverTheIndexRang
     for (const std::uint32_t largest : {(1u << bits) - 1, 1u << bits}) {
       std::vector<std::uint32_t> tris;
       for (int t = 0; t < 600; ++t) {
-        for (int c = 0; c < 3; ++c) tris.push_back(t % 50 == 0 ? largest : static_cast<std::uint32_t>(rng() % (largest + 1)));
+        for (int c = 0; c < 3; ++c)
+          tris.push_back(t % 50 == 0 ? largest : static_cast<std::uint32_t>(rng() % (largest + 1)));
         if (t % 3 == 0) tris.insert(tris.end(), tris.end() - 3, tris.end());  // a repeat
       }
       std::vector<std::array<std::uint32_t, 3>> reference;

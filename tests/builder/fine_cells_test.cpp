@@ -39,7 +39,7 @@ TEST(FineCells, TheGridGivesTheBisectionsCell) {
       box({0, 0, 0}, {1, 1, 1}),
       box({-3.7, 12.25, -0.001}, {9.1, 25.05, 12.849}),
       box({1e7 + 0.1, -2e7, 5e6}, {1e7 + 1234.5, -2e7 + 1234.4, 5e6 + 1234.4}),  // far from the origin
-      box({2, 2, 2}, {2, 3, 5}),                                            // flat along x
+      box({2, 2, 2}, {2, 3, 5}),                                                 // flat along x
       box({-1e-9, -1e-9, -1e-9}, {1e-9, 1e-9, 1e-9}),
   };
   long checked = 0;

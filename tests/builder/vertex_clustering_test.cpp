@@ -11,11 +11,11 @@
 
 #include <glm/geometric.hpp>
 
-#include "dataset/dataset_reader.h"
 #include "builder/dataset_builder.h"
 #include "builder/lod_simplifier.h"
 #include "builder/mesh_triangle_source.h"
 #include "builder/vertex_clustering.h"
+#include "dataset/dataset_reader.h"
 #include "input/plant_generator.h"
 
 namespace tessera::builder {
@@ -71,8 +71,8 @@ TEST(VertexClustering, ChainLevelsShrinkByAboutAQuarterWithErrorsThatNeverDecrea
   buildClusterChain(levels, std::vector<float>(levels[0].mesh.positions.size(), 0.f), box, o);
   ASSERT_GE(levels.size(), 3u);
   for (std::size_t l = 1; l < levels.size(); ++l) {
-    const double kept = static_cast<double>(levels[l].mesh.triangleCount()) /
-                        static_cast<double>(levels[l - 1].mesh.triangleCount());
+    const double kept =
+        static_cast<double>(levels[l].mesh.triangleCount()) / static_cast<double>(levels[l - 1].mesh.triangleCount());
     EXPECT_LE(kept, 0.5) << "level " << l;
     EXPECT_GE(kept, 0.08) << "level " << l;
     EXPECT_GE(levels[l].error_m, levels[l - 1].error_m) << "level " << l;

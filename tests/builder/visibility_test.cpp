@@ -10,10 +10,10 @@
 #include <cmath>
 #include <filesystem>
 
-#include "dataset/dataset_reader.h"
 #include "builder/dataset_builder.h"
 #include "builder/mesh_triangle_source.h"
 #include "builder/visibility_coefficients.h"
+#include "dataset/dataset_reader.h"
 #include "input/plant_generator.h"
 
 namespace tessera::builder {
@@ -61,10 +61,10 @@ VisibilityRenderer& renderer() {
 // context at all, a failure where the context exists and the pass does not
 // work (a shader that does not compile, a framebuffer that is incomplete).
 bool noGlContext(const std::string& reason) { return reason.rfind("no headless GL context", 0) == 0; }
-#define TESSERA_COMPUTE_OR_SKIP(mesh, box, v)                                      \
-  if (!renderer().compute(mesh, box, v)) {                                           \
+#define TESSERA_COMPUTE_OR_SKIP(mesh, box, v)                                                        \
+  if (!renderer().compute(mesh, box, v)) {                                                           \
     if (noGlContext(renderer().unavailableReason())) GTEST_SKIP() << renderer().unavailableReason(); \
-    FAIL() << "the coverage pass failed with a GL context: " << renderer().unavailableReason();     \
+    FAIL() << "the coverage pass failed with a GL context: " << renderer().unavailableReason();      \
   }
 
 // The definition boxCoveragePixels() counts by: every pixel centre tested
@@ -162,7 +162,8 @@ Mesh thinTubes(int tubes, double radius) {
     for (int r = 0; r < kRings; ++r) {
       for (int s = 0; s < kSides; ++s) {
         const auto i = [&](int rr, int ss) { return base + static_cast<std::uint32_t>(rr * kSides + ss % kSides); };
-        m.indices.insert(m.indices.end(), {i(r, s), i(r + 1, s), i(r + 1, s + 1), i(r, s), i(r + 1, s + 1), i(r, s + 1)});
+        m.indices.insert(m.indices.end(),
+                         {i(r, s), i(r + 1, s), i(r + 1, s + 1), i(r, s), i(r + 1, s + 1), i(r, s + 1)});
       }
     }
   }
@@ -187,7 +188,8 @@ TEST(BuilderVisibility, TheLeafProxyIsCoarseOnASmoothSurfaceAndFineOnThinTubes) 
     const Mesh tubes = thinTubes(30, 0.02);  // 1.3 pixels across
     const Mesh fine = coverageProxy(tubes, box, kCoverageProxyPixels);
     const Mesh coarse = coverageProxy(tubes, box, kCoarseProxyPixels);
-    EXPECT_LT(surfaceArea(coarse), kCoarseProxyMinArea * surfaceArea(tubes)) << "clustering at 2 pixels flattens the tubes";
+    EXPECT_LT(surfaceArea(coarse), kCoarseProxyMinArea * surfaceArea(tubes))
+        << "clustering at 2 pixels flattens the tubes";
     const Mesh chosen = leafCoverageProxy({&tubes}, errors, box);
     EXPECT_EQ(chosen.triangleCount(), fine.triangleCount());
     EXPECT_EQ(chosen.positions, fine.positions);

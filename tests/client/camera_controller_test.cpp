@@ -86,7 +86,6 @@ TEST(CameraController, OrbitKeepsThePivotAndZooms) {
   EXPECT_FALSE(controller.orbiting());
 }
 
-
 // What R does: the controller starts again from a fitted view, keeping its mode.
 TEST(CameraController, SetViewStartsAgainKeepingTheMode) {
   CameraController controller(start(), {0.0, 0.0, 1.0}, 10.0);

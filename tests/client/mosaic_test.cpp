@@ -65,8 +65,8 @@ TEST(MosaicLayout, ThreeByOneKeepsBezelGaps) {
 TEST(MosaicLayout, NonIntegerFactorRoundsTheMosaicUp) {
   const WallConfig wall = wall2x2();
   const MosaicLayout layout = layoutMosaic(wall, 100, 80);  // factor 3.2
-  EXPECT_EQ(layout.width, 200);   // 640 / 3.2
-  EXPECT_EQ(layout.height, 160);  // 512 / 3.2
+  EXPECT_EQ(layout.width, 200);                             // 640 / 3.2
+  EXPECT_EQ(layout.height, 160);                            // 512 / 3.2
   EXPECT_EQ(layout.cells[static_cast<std::size_t>(wall.tileAt(1, 1))].x, 100);
   EXPECT_EQ(layout.cells[static_cast<std::size_t>(wall.tileAt(1, 1))].y, 80);
 }
@@ -88,7 +88,7 @@ TEST(Mosaic, PlacesThumbnailsAndLeavesGapsGrey) {
   const std::array<std::uint8_t, 3> red = {200, 0, 0}, blue = {0, 0, 200};
   EXPECT_EQ(pixel(image, 0, 0), red);
   EXPECT_EQ(pixel(image, 49, 39), red);
-  EXPECT_EQ(pixel(image, 50, 0), kGrey);   // first bezel
+  EXPECT_EQ(pixel(image, 50, 0), kGrey);  // first bezel
   EXPECT_EQ(pixel(image, 59, 39), kGrey);
   EXPECT_EQ(pixel(image, 60, 20), kGrey);  // middle tile: no thumbnail yet
   EXPECT_EQ(pixel(image, 109, 20), kGrey);

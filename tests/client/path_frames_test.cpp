@@ -25,7 +25,7 @@ TEST(PathFrames, CountIsFloorOfDurationTimesRatePlusOne) {
   const CameraPath path = fourSecondPath();
   EXPECT_EQ(pathFrameCount(path, 30.0, 0), 121);
   EXPECT_EQ(pathFrameCount(path, 1.0, 0), 5);
-  EXPECT_EQ(pathFrameCount(path, 0.3, 0), 2);   // floor(1.2) + 1
+  EXPECT_EQ(pathFrameCount(path, 0.3, 0), 2);     // floor(1.2) + 1
   EXPECT_EQ(pathFrameCount(path, 30.0, 50), 50);  // --frames caps
   EXPECT_EQ(pathFrameCount(path, 30.0, 500), 121);
 }

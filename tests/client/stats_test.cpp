@@ -131,12 +131,10 @@ TEST(RunSummary, TextAndJsonCarryTheFigures) {
   summary.figures.frame_ms_p95 = 40.5;
   summary.figures.barrier_ms_median = 0.05;
   summary.mosaics = {"out/mosaic_000000.png", "out/mosaic_000010.png"};
-  summary.output_files = {"out/stats.csv", "out/mosaic_000000.png", "out/mosaic_000010.png",
-                          "out/summary.txt"};
+  summary.output_files = {"out/stats.csv", "out/mosaic_000000.png", "out/mosaic_000010.png", "out/summary.txt"};
   const std::string text = summaryText(summary);
-  for (const char* word : {"frames drawn", "cameras sent", "median 31.25 ms", "p95 40.50 ms",
-                           "barrier", "tile skew", "missing", "thumbnails received",
-                           "out/stats.csv", "2 mosaic PNGs"}) {
+  for (const char* word : {"frames drawn", "cameras sent", "median 31.25 ms", "p95 40.50 ms", "barrier", "tile skew",
+                           "missing", "thumbnails received", "out/stats.csv", "2 mosaic PNGs"}) {
     EXPECT_NE(text.find(word), std::string::npos) << word << " in\n" << text;
   }
   const nlohmann::json json = summaryJson(summary);
@@ -150,9 +148,7 @@ TEST(RunSummary, TextAndJsonCarryTheFigures) {
 
 TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   const std::string path =
-      (std::filesystem::temp_directory_path() / ("tessera_stats_test_" +
-                                                 std::to_string(::getpid()) + ".csv"))
-          .string();
+      (std::filesystem::temp_directory_path() / ("tessera_stats_test_" + std::to_string(::getpid()) + ".csv")).string();
   StatsCsvWriter csv;
   std::string error;
   ASSERT_TRUE(csv.open(path, error)) << error;

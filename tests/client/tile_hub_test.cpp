@@ -387,8 +387,8 @@ TEST(TileHubStart, RefusesAnAddressInUse) {
 TEST(DescribeTiles, NamesIndexColumnAndRow) {
   const WallConfig wall = test::wall2x2Small();
   const int a = wall.tileAt(1, 0), b = wall.tileAt(1, 1);
-  EXPECT_EQ(describeTiles(wall, {a, b}), std::to_string(a) + " (column 1, row 0), " +
-                                             std::to_string(b) + " (column 1, row 1)");
+  EXPECT_EQ(describeTiles(wall, {a, b}),
+            std::to_string(a) + " (column 1, row 0), " + std::to_string(b) + " (column 1, row 1)");
 }
 
 }  // namespace

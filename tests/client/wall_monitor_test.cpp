@@ -68,8 +68,7 @@ TEST(WallMonitor, TracksSeqsCompletedFramesAndTheLayout) {
 
   const auto labels = monitor.labels();
   ASSERT_EQ(labels.size(), 2u);
-  EXPECT_EQ(labels[static_cast<std::size_t>(wall.tileAt(1, 0))][0],
-            std::to_string(wall.tileAt(1, 0)) + " (1,0)");
+  EXPECT_EQ(labels[static_cast<std::size_t>(wall.tileAt(1, 0))][0], std::to_string(wall.tileAt(1, 0)) + " (1,0)");
   ASSERT_EQ(labels[0].size(), 3u);
   EXPECT_NE(labels[0][1].find(" fps"), std::string::npos);
   EXPECT_NE(labels[0][2].find("bar "), std::string::npos);
@@ -242,7 +241,6 @@ TEST(WallMonitor, CameraAgeIsFromSendToReport) {
   EXPECT_EQ(second.substr(second.rfind(',') + 1), "0.000");  // seq 3 was never sent
   std::remove(path.c_str());
 }
-
 
 TEST(WallMonitor, KeepsTheSceneBoundsTileZeroReports) {
   const WallConfig wall = wall2x1();

@@ -9,9 +9,7 @@ namespace tessera::client {
 namespace {
 
 // A one-byte frame holding `tag`, so that tests can tell frames apart.
-EncodedFrame tagged(std::uint8_t tag) {
-  return std::make_shared<const std::vector<std::uint8_t>>(1, tag);
-}
+EncodedFrame tagged(std::uint8_t tag) { return std::make_shared<const std::vector<std::uint8_t>>(1, tag); }
 
 std::vector<std::uint8_t> tags(FrameWriteQueue queue) {
   std::vector<std::uint8_t> out;

@@ -67,8 +67,8 @@ Framing frame(const Box3& b, const WallConfig& w, const Camera& camera) {
     if (!(depth > f.near_m && depth < f.far_m) || !(x > f.left && x < f.right) || !(y > f.bottom && y < f.top)) {
       out.inside = false;
       out.why = "corner at depth " + std::to_string(depth) + " (near " + std::to_string(f.near_m) + ", far " +
-                std::to_string(f.far_m) + "), x " + std::to_string(x / f.right) + ", y " +
-                std::to_string(y / f.top) + " of the half-width and half-height";
+                std::to_string(f.far_m) + "), x " + std::to_string(x / f.right) + ", y " + std::to_string(y / f.top) +
+                " of the half-width and half-height";
     }
     x_lo = std::min(x_lo, x), x_hi = std::max(x_hi, x), y_lo = std::min(y_lo, y), y_hi = std::max(y_hi, y);
   }
@@ -109,8 +109,9 @@ double sphereFill(const Box3& b, const WallConfig& w, const Camera& camera) {
 }
 
 TEST(CameraFit, EveryCornerInViewOnEveryWallAndFov) {
-  const std::vector<std::pair<const char*, WallConfig>> walls = {
-      {"wall_2x2", wall("wall_2x2.json")}, {"wall_3x1_bezels", wall("wall_3x1_bezels.json")}, {"tall", tallWall()}};
+  const std::vector<std::pair<const char*, WallConfig>> walls = {{"wall_2x2", wall("wall_2x2.json")},
+                                                                 {"wall_3x1_bezels", wall("wall_3x1_bezels.json")},
+                                                                 {"tall", tallWall()}};
   for (const auto& [wall_name, w] : walls) {
     for (double fov : {50.0, 20.0, 90.0, 0.5}) {
       for (const Case& c : cases()) {
@@ -141,8 +142,8 @@ TEST(CameraFit, LooksAtTheCentreFromTheFrontAboveAtTheFittingDistance) {
   EXPECT_NEAR(glm::length(v.eye - v.target), v.distance_m, 1e-8);
   const glm::dvec3 dir = glm::normalize(v.eye - v.target);
   EXPECT_NEAR(std::asin(dir.y), kFitElevationDeg * M_PI / 180.0, 1e-6);  // above
-  EXPECT_GT(dir.z, 0.0);  // in front (+Z, as ParaView's first view)
-  EXPECT_GT(dir.x, 0.0);  // and turned to the right
+  EXPECT_GT(dir.z, 0.0);                                                 // in front (+Z, as ParaView's first view)
+  EXPECT_GT(dir.x, 0.0);                                                 // and turned to the right
   // The camera looks straight at the centre.
   const Camera c = v.camera();
   EXPECT_NEAR(glm::dot(c.forward(), -dir), 1.0, 1e-12);
@@ -166,7 +167,7 @@ TEST(CameraFit, DepthRangeFollowsTheSceneSize) {
 }
 
 TEST(CameraFit, UpIsTheThinAxisOfAFlatSceneElseY) {
-  EXPECT_EQ(fitUpAxis(box({0, 0, 20}, {200, 200, 40})), glm::dvec3(0, 0, 1));  // the plant
+  EXPECT_EQ(fitUpAxis(box({0, 0, 20}, {200, 200, 40})), glm::dvec3(0, 0, 1));        // the plant
   EXPECT_EQ(fitUpAxis(box({0, 0, 0}, {0.156, 0.154, 0.121})), glm::dvec3(0, 1, 0));  // the bunny
   EXPECT_EQ(fitUpAxis(box({0, 0, 0}, {0.001, 2, 3})), glm::dvec3(1, 0, 0));
   EXPECT_EQ(fitUpAxis(box({0, 0, 0}, {10, 0.2, 0.2})), glm::dvec3(0, 1, 0));  // a stick: no flat side

@@ -53,10 +53,8 @@ std::string refusal(const std::string& text) {
 
 TEST(CameraPath, RefusesWithLineNumbers) {
   EXPECT_NE(refusal("0 0 0 0 0 1 0 0 0 1\n").find("bad.path:1: expected 11 numbers"), std::string::npos);
-  EXPECT_NE(refusal("0 0 0 0 0 1 0 0 0 1 50\n0 1 0 0 1 1 0 0 0 1 50\n").find("bad.path:2: time"),
-            std::string::npos);
-  EXPECT_NE(refusal("0 0 0 0 0 1 0 0 0 1 abc\n").find("bad.path:1: \"abc\" is not a finite number"),
-            std::string::npos);
+  EXPECT_NE(refusal("0 0 0 0 0 1 0 0 0 1 50\n0 1 0 0 1 1 0 0 0 1 50\n").find("bad.path:2: time"), std::string::npos);
+  EXPECT_NE(refusal("0 0 0 0 0 1 0 0 0 1 abc\n").find("bad.path:1: \"abc\" is not a finite number"), std::string::npos);
   EXPECT_NE(refusal("0 0 0 0 0 0 1 0 0 1 50\n").find("up is zero or parallel"), std::string::npos);
   EXPECT_NE(refusal("0 0 0 0 0 1 0 0 0 1 180\n").find("fov_y_deg must be in (0, 180)"), std::string::npos);
   EXPECT_NE(refusal("# nothing\n").find("at least one keyframe"), std::string::npos);
@@ -69,7 +67,6 @@ TEST(CameraPath, ShippedPathsParse) {
     EXPECT_GE(p.durationS(), 5.0);
   }
 }
-
 
 // Generated keyframes obey the rules of a parsed file and say which one broke them.
 TEST(CameraPath, FromKeyframesChecksLikeParse) {

@@ -5,8 +5,8 @@
 #include <cmath>
 #include <map>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 namespace tessera {
 namespace {
@@ -18,7 +18,8 @@ constexpr double kPi = 3.14159265358979323846;
 Mesh box(glm::dvec3 origin, double size) {
   Mesh m;
   for (int i = 0; i < 8; ++i) m.positions.push_back(origin + size * glm::dvec3(i & 1, (i >> 1) & 1, (i >> 2) & 1));
-  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4}, {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
+  const std::uint32_t quads[6][4] = {{0, 2, 3, 1}, {4, 5, 7, 6}, {0, 1, 5, 4},
+                                     {2, 6, 7, 3}, {0, 4, 6, 2}, {1, 3, 7, 5}};
   for (const auto& q : quads) m.indices.insert(m.indices.end(), {q[0], q[1], q[2], q[0], q[2], q[3]});
   return m;
 }
@@ -121,8 +122,8 @@ Mesh sphere(int levels) {
                               glm::dvec3(p, 0, -1), glm::dvec3(p, 0, 1), glm::dvec3(-p, 0, -1), glm::dvec3(-p, 0, 1)}) {
     m.positions.push_back(glm::normalize(v));
   }
-  m.indices = {0, 11, 5, 0, 5, 1,  0, 1, 7,   0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
-               3, 9,  4, 3, 4, 2,  3, 2, 6,   3, 6, 8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
+  m.indices = {0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9, 5, 11, 4,  11, 10, 2,  10, 7, 6, 7, 1, 8,
+               3, 9,  4, 3, 4, 2, 3, 2, 6, 3, 6, 8,  3, 8,  9,  4, 9, 5, 2, 4,  11, 6,  2,  10, 8,  6, 7, 9, 8, 1};
   for (int l = 0; l < levels; ++l) {
     std::map<std::pair<std::uint32_t, std::uint32_t>, std::uint32_t> mid;
     auto middle = [&](std::uint32_t a, std::uint32_t b) {

@@ -88,7 +88,8 @@ TEST(ImageIo, WritesAtomicallyAndReadsBack) {
 TEST(ImageIo, DrawsLabels) {
   RgbImage img(200, 40, 0);
   const float white[3] = {1, 1, 1};
-  if (!drawText(img, 2, 2, "tile 0 12.5 fps", 16, white)) GTEST_SKIP() << "no DejaVu font installed (fonts-dejavu-core)";
+  if (!drawText(img, 2, 2, "tile 0 12.5 fps", 16, white))
+    GTEST_SKIP() << "no DejaVu font installed (fonts-dejavu-core)";
   long lit = 0;
   for (std::uint8_t v : img.pixels) lit += v > 128;
   EXPECT_GT(lit, 50);

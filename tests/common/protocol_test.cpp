@@ -50,7 +50,8 @@ TEST(Protocol, EveryMessageRoundTrips) {
   FrameStats s;
   s.tile = 1, s.frame = 0x100000007ull, s.seq = 0x200000009ull, s.triangles = 123456789012ull;
   s.chunks_drawn = 5, s.chunks_total = 10;
-  s.sync_ms = 0.5f, s.cull_ms = 0.25f, s.draw_ms = 12.0f, s.readback_ms = 0.75f, s.barrier_ms = 0.04f, s.frame_ms = 20.0f;
+  s.sync_ms = 0.5f, s.cull_ms = 0.25f, s.draw_ms = 12.0f, s.readback_ms = 0.75f, s.barrier_ms = 0.04f,
+  s.frame_ms = 20.0f;
   s.nodes_visible = 11, s.nodes_drawn = 12, s.stalls = 13, s.cache_hits = 14, s.cache_misses = 15;
   s.bytes_demand = 0x300000016ull, s.bytes_prefetch = 0x400000017ull, s.resident_bytes = 0x500000018ull;
   s.visibility_ms = 1.5f, s.fetch_wait_ms = 2.5f, s.cpu_ms = 3.5f;
@@ -129,23 +130,59 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   s.visibility_ms = 32.0f, s.fetch_wait_ms = 64.0f, s.cpu_ms = 0.25f;
   s.back_pixels = 15, s.back_pass = kBackPassSlice, s.late_draws = 16;
   EXPECT_EQ(hex(encode(s)),
-            "5453524105000200" "84000000"  // type 2, length 132
-            "01000000" "0200000000000000" "0300000000000000" "0400000000000000" "05000000" "06000000"
-            "0000003f" "0000803f" "00000040" "00008040" "00000041" "00008041"
-            "07000000" "08000000" "09000000" "0a000000" "0b000000"
-            "0c00000000000000" "0d00000000000000" "0e00000000000000"
-            "00000042" "00008042" "0000803e" "0f00000000000000" "01000000" "10000000");
+            "5453524105000200"
+            "84000000"  // type 2, length 132
+            "01000000"
+            "0200000000000000"
+            "0300000000000000"
+            "0400000000000000"
+            "05000000"
+            "06000000"
+            "0000003f"
+            "0000803f"
+            "00000040"
+            "00008040"
+            "00000041"
+            "00008041"
+            "07000000"
+            "08000000"
+            "09000000"
+            "0a000000"
+            "0b000000"
+            "0c00000000000000"
+            "0d00000000000000"
+            "0e00000000000000"
+            "00000042"
+            "00008042"
+            "0000803e"
+            "0f00000000000000"
+            "01000000"
+            "10000000");
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),
-            "5453524105000300" "1e000000"  // type 3, length 24 + 6
-            "01000000" "0200000000000000" "0300000000000000" "0200" "0100" "0a141e28323c");
+            "5453524105000300"
+            "1e000000"  // type 3, length 24 + 6
+            "01000000"
+            "0200000000000000"
+            "0300000000000000"
+            "0200"
+            "0100"
+            "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
             "54535241050011005c000000"
-            "2a00000000000000" "01000000"
-            "000000000000f83f" "00000000000000c0" "00000000d0126341"
-            "000000000000e03f" "000000000000e03f" "000000000000e03f" "000000000000e03f"
-            "000000000000f03f" "000000000000d03f" "0000000000408f40");
+            "2a00000000000000"
+            "01000000"
+            "000000000000f83f"
+            "00000000000000c0"
+            "00000000d0126341"
+            "000000000000e03f"
+            "000000000000e03f"
+            "000000000000e03f"
+            "000000000000e03f"
+            "000000000000f03f"
+            "000000000000d03f"
+            "0000000000408f40");
 }
 
 std::vector<std::uint8_t> withHeader(std::uint32_t magic, std::uint16_t version, std::uint16_t type,
@@ -184,9 +221,11 @@ TEST(Protocol, RefusesUnknownType) {
 TEST(Protocol, RefusesLyingLengths) {
   // A camera is exactly 92 bytes; a length that says otherwise is refused
   // before any payload is read.
-  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 91, 91)).find("camera payload must be 92 bytes, length field says 91"),
+  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 91, 91))
+                .find("camera payload must be 92 bytes, length field says 91"),
             std::string::npos);
-  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 0xfffffff0u, 0)).find("exceeds the limit"), std::string::npos);
+  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 0xfffffff0u, 0)).find("exceeds the limit"),
+            std::string::npos);
   // A thumbnail whose pixel count disagrees with its width and height.
   Thumbnail t;
   t.width = 4, t.height = 4, t.rgb.assign(10, 0);
@@ -307,7 +346,6 @@ TEST(Protocol, ErrorIsFinal) {
   EXPECT_EQ(d.next(m), FrameDecoder::Result::kError);
 }
 
-
 // ---- kSceneBounds (version 5): tile 0 tells the client the scene's box.
 
 SceneBounds sampleBounds() {
@@ -333,10 +371,16 @@ TEST(Protocol, SceneBoundsRoundTrip) {
 // These bytes are the format of the message (see StoredBytesPinTheFormat).
 TEST(Protocol, StoredBytesPinSceneBounds) {
   EXPECT_EQ(hex(encode(sampleBounds())),
-            "5453524105000400" "3c000000"  // version 5, type 4, length 60
-            "00000000" "0300000000000000"
-            "000000000000f0bf" "00000000000000c0" "000000000000e03f"
-            "000000000000f03f" "0000000000000040" "0000000000001040");
+            "5453524105000400"
+            "3c000000"  // version 5, type 4, length 60
+            "00000000"
+            "0300000000000000"
+            "000000000000f0bf"
+            "00000000000000c0"
+            "000000000000e03f"
+            "000000000000f03f"
+            "0000000000000040"
+            "0000000000001040");
 }
 
 TEST(Protocol, RefusesLyingSceneBoundsLengths) {

@@ -59,7 +59,8 @@ TEST(WallConfig, RefusesMissingField) {
 }
 
 TEST(WallConfig, RefusesOverlappingTiles) {
-  const std::string msg = refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")", R"({"column": 0, "row": 0, "display")"));
+  const std::string msg =
+      refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")", R"({"column": 0, "row": 0, "display")"));
   EXPECT_NE(msg.find("tiles[1]: overlaps tiles[0]"), std::string::npos) << msg;
 }
 
@@ -70,7 +71,8 @@ TEST(WallConfig, RefusesNegativeBezelAsOverlap) {
 }
 
 TEST(WallConfig, RefusesOutOfRangeCellWithValidRange) {
-  const std::string msg = refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")", R"({"column": 5, "row": 0, "display")"));
+  const std::string msg =
+      refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")", R"({"column": 5, "row": 0, "display")"));
   EXPECT_NE(msg.find("tiles[1].column: 5 is out of range; valid 0..1"), std::string::npos) << msg;
 }
 
@@ -118,7 +120,8 @@ TEST(WallConfig, HeadlessTilesKeepTheirWindowPlacement) {
 
 TEST(WallConfig, DefaultTilesAreHeadlessRowMajor) {
   const WallConfig w = parseWallConfig(R"({"wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [2,0,0],
-      "top_left_m": [0,1,0], "columns": 2, "rows": 2, "tile_pixels": [64, 32]}})", "t.json");
+      "top_left_m": [0,1,0], "columns": 2, "rows": 2, "tile_pixels": [64, 32]}})",
+                                       "t.json");
   ASSERT_EQ(w.tileCount(), 4);
   EXPECT_EQ(w.tiles[3].column, 1);
   EXPECT_EQ(w.tiles[3].row, 1);

@@ -78,7 +78,8 @@ TEST(DatasetFuzz, PayloadMutationsNeverCrash) {
   // Real payloads with every attribute, compressed and not.
   Mesh m = test::boxMesh(Box3{{0, 0, 0}, {1, 2, 3}});
   for (int k = 0; k < 5; ++k) {  // more vertices than one codec group
-    Mesh more = test::boxMesh(Box3{{0.1 * k, 0.1, 0.2}, {0.1 * k + 0.5, 1.5, 2.5}}, {Rgba8{static_cast<std::uint8_t>(k * 40), 7, 9, 255}});
+    Mesh more = test::boxMesh(Box3{{0.1 * k, 0.1, 0.2}, {0.1 * k + 0.5, 1.5, 2.5}},
+                              {Rgba8{static_cast<std::uint8_t>(k * 40), 7, 9, 255}});
     const auto base = static_cast<std::uint32_t>(m.positions.size());
     m.positions.insert(m.positions.end(), more.positions.begin(), more.positions.end());
     m.normals.insert(m.normals.end(), more.normals.begin(), more.normals.end());

@@ -12,9 +12,9 @@
 #include <utility>
 #include <vector>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
 #include <unistd.h>
+#include <glm/geometric.hpp>
 
 #include "input/plant_generator.h"
 #include "tests/dataset/dataset_test_util.h"
@@ -37,9 +37,9 @@ const test::SplitScene& plantScene() {
 // origin-relative value.
 glm::dvec3 quantizationBound(const Box3& box, const glm::dvec3& origin) {
   const glm::dvec3 e = box.max - box.min;
-  const double far = std::max({std::abs(box.min.x - origin.x), std::abs(box.max.x - origin.x),
-                               std::abs(box.min.y - origin.y), std::abs(box.max.y - origin.y),
-                               std::abs(box.min.z - origin.z), std::abs(box.max.z - origin.z)});
+  const double far =
+      std::max({std::abs(box.min.x - origin.x), std::abs(box.max.x - origin.x), std::abs(box.min.y - origin.y),
+                std::abs(box.max.y - origin.y), std::abs(box.min.z - origin.z), std::abs(box.max.z - origin.z)});
   return e / 65535.0 / 2.0 + glm::dvec3(far * 1.2e-7 + 1e-12);
 }
 

@@ -11,8 +11,8 @@ namespace fs = std::filesystem;
 
 ScratchDir::ScratchDir() {
   static int counter = 0;
-  path_ = (fs::temp_directory_path() / ("tessera_dataset_test_" + std::to_string(::getpid()) + "_" +
-                                        std::to_string(counter++)))
+  path_ = (fs::temp_directory_path() /
+           ("tessera_dataset_test_" + std::to_string(::getpid()) + "_" + std::to_string(counter++)))
               .string();
   fs::remove_all(path_);
   fs::create_directories(path_);
@@ -71,8 +71,7 @@ SplitScene splitByOctant(const Mesh& mesh, std::size_t coarse_triangles) {
   std::vector<std::vector<std::uint32_t>> remap(8, std::vector<std::uint32_t>(mesh.vertexCount(), ~0u));
   for (std::size_t t = 0; t < mesh.triangleCount(); ++t) {
     const std::uint32_t* tri = &mesh.indices[3 * t];
-    const glm::dvec3 centroid =
-        (mesh.positions[tri[0]] + mesh.positions[tri[1]] + mesh.positions[tri[2]]) / 3.0;
+    const glm::dvec3 centroid = (mesh.positions[tri[0]] + mesh.positions[tri[1]] + mesh.positions[tri[2]]) / 3.0;
     const int o = (centroid.x >= c.x ? 1 : 0) | (centroid.y >= c.y ? 2 : 0) | (centroid.z >= c.z ? 4 : 0);
     Mesh& m = oct[o];
     for (int k = 0; k < 3; ++k) {
@@ -96,8 +95,8 @@ SplitScene splitByOctant(const Mesh& mesh, std::size_t coarse_triangles) {
   }
   std::vector<std::uint32_t> idx(mesh.indices.size());
   float rel_error = 0.0f;
-  idx.resize(meshopt_simplify(idx.data(), mesh.indices.data(), mesh.indices.size(), xyz.data(), mesh.vertexCount(),
-                              12, coarse_triangles * 3, 1.0f, 0, &rel_error));
+  idx.resize(meshopt_simplify(idx.data(), mesh.indices.data(), mesh.indices.size(), xyz.data(), mesh.vertexCount(), 12,
+                              coarse_triangles * 3, 1.0f, 0, &rel_error));
   s.coarse = mesh;
   s.coarse.indices = idx;
   s.coarse_error_m = rel_error * meshopt_simplifyScale(xyz.data(), mesh.vertexCount(), 12);

@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "common/mesh.h"
 #include "dataset/dataset_reader.h"
 #include "dataset/dataset_writer.h"
-#include "common/mesh.h"
 
 namespace tessera::dataset::test {
 
@@ -43,8 +43,7 @@ struct SplitScene {
 SplitScene splitByOctant(const Mesh& mesh, std::size_t coarse_triangles);
 
 // Writes root + children; the root holds the coarse level, children level 0.
-bool writeSplitScene(const std::string& dir, const SplitScene& scene, const WriterOptions& options,
-                     std::string& error);
+bool writeSplitScene(const std::string& dir, const SplitScene& scene, const WriterOptions& options, std::string& error);
 
 std::vector<std::uint8_t> readFile(const std::string& path);
 void writeBytes(const std::string& path, const std::vector<std::uint8_t>& bytes);

@@ -3,8 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 #include "dataset/dataset_format.h"
 
@@ -37,23 +37,49 @@ TEST(HierarchyFormat, StoredBytesPinTheHeaderAndRecordLayout) {
   // Header: "TSDH", version 1, flags 0x0001, 1 node, 0 packs, record size 408
   // (0x198), reserved 0, bounds min (-1, 0, 0) and max (2, 1, 3) as f64, 0 triangles.
   EXPECT_EQ(hexOf(bytes.data(), 80),
-            "54534448" "0100" "0100" "01000000" "00000000" "98010000" "00000000"
-            "000000000000f0bf" "0000000000000000" "0000000000000000"
-            "0000000000000040" "000000000000f03f" "0000000000000840"
+            "54534448"
+            "0100"
+            "0100"
+            "01000000"
+            "00000000"
+            "98010000"
+            "00000000"
+            "000000000000f0bf"
+            "0000000000000000"
+            "0000000000000000"
+            "0000000000000040"
+            "000000000000f03f"
+            "0000000000000840"
             "0000000000000000");
   // Node record: box, origin (0.5, 0.5, 1.5), parent 0xffffffff, first child
   // 0, counts 0, cone axis (0, 0, 1), cone cos -1, visibility[0] = 0xab.
   EXPECT_EQ(hexOf(bytes.data() + 80, 120),
-            "000000000000f0bf" "0000000000000000" "0000000000000000"
-            "0000000000000040" "000000000000f03f" "0000000000000840"
-            "000000000000e03f" "000000000000e03f" "000000000000f83f"
-            "ffffffff" "00000000" "00" "00" "00" "00"
-            "00000000" "00000000" "0000803f" "000080bf"
+            "000000000000f0bf"
+            "0000000000000000"
+            "0000000000000000"
+            "0000000000000040"
+            "000000000000f03f"
+            "0000000000000840"
+            "000000000000e03f"
+            "000000000000e03f"
+            "000000000000f83f"
+            "ffffffff"
+            "00000000"
+            "00"
+            "00"
+            "00"
+            "00"
+            "00000000"
+            "00000000"
+            "0000803f"
+            "000080bf"
             "ab00000000000000000000000000000000000000");
   // Unused level slots are zero.
   for (std::size_t i = 200; i < 488; ++i) ASSERT_EQ(bytes[i], 0) << "byte " << i;
   // Trailer: XXH64 of bytes 0..487, then "TSDE".
-  EXPECT_EQ(hexOf(bytes.data() + 488, 12), "466617072c267404" "54534445");
+  EXPECT_EQ(hexOf(bytes.data() + 488, 12),
+            "466617072c267404"
+            "54534445");
 }
 
 TEST(HierarchyFormat, RoundTripOfAHandMadeHierarchy) {

@@ -46,11 +46,23 @@ TEST(OctreeCells, StoredBytesPinTheLayout) {
   ASSERT_EQ(bytes.size(), 32u + 3 * 40u + 12u);
   // "TSDC", version 1, flags 5 (lod meshopt | zstd), 3 cells, 1000 triangles
   // per leaf (0x3e8), depth cap 20, 8 normal bits, 14 zero bytes.
-  EXPECT_EQ(hexOf(bytes.data(), 32), "54534443" "0100" "0500" "03000000" "e8030000" "14" "08"
-                                     "0000000000000000000000000000");
+  EXPECT_EQ(hexOf(bytes.data(), 32),
+            "54534443"
+            "0100"
+            "0500"
+            "03000000"
+            "e8030000"
+            "14"
+            "08"
+            "0000000000000000000000000000");
   // Third cell: min (4, 4, 4), size 2 as f64, depth 2, 7 zero bytes.
-  EXPECT_EQ(hexOf(bytes.data() + 32 + 80, 40), "0000000000001040" "0000000000001040" "0000000000001040"
-                                               "0000000000000040" "02" "00000000000000");
+  EXPECT_EQ(hexOf(bytes.data() + 32 + 80, 40),
+            "0000000000001040"
+            "0000000000001040"
+            "0000000000001040"
+            "0000000000000040"
+            "02"
+            "00000000000000");
   EXPECT_EQ(hexOf(bytes.data() + bytes.size() - 4, 4), "54534445");  // "TSDE"
 }
 

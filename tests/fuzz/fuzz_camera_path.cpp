@@ -22,8 +22,7 @@ bool sameKeys(const tessera::CameraPath& a, const tessera::CameraPath& b) {
   if (a.keyframes().size() != b.keyframes().size()) return false;
   for (std::size_t i = 0; i < a.keyframes().size(); ++i) {
     const tessera::Keyframe &x = a.keyframes()[i], &y = b.keyframes()[i];
-    if (x.time_s != y.time_s || x.eye != y.eye || x.target != y.target || x.up != y.up ||
-        x.fov_y_deg != y.fov_y_deg) {
+    if (x.time_s != y.time_s || x.eye != y.eye || x.target != y.target || x.up != y.up || x.fov_y_deg != y.fov_y_deg) {
       return false;
     }
   }
@@ -44,8 +43,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto& keys = path.keyframes();
   FUZZ_CHECK(!keys.empty());
   for (std::size_t i = 0; i < keys.size(); ++i) {
-    FUZZ_CHECK(std::isfinite(keys[i].time_s) && finite3(keys[i].eye) && finite3(keys[i].target) &&
-               finite3(keys[i].up));
+    FUZZ_CHECK(std::isfinite(keys[i].time_s) && finite3(keys[i].eye) && finite3(keys[i].target) && finite3(keys[i].up));
     FUZZ_CHECK(keys[i].fov_y_deg > 0 && keys[i].fov_y_deg < 180);
     if (i > 0) FUZZ_CHECK(keys[i].time_s > keys[i - 1].time_s);
   }

@@ -21,10 +21,14 @@ using namespace tessera::dataset;
 
 Box3 boxOf(std::uint8_t k) {
   switch (k % 4) {
-    case 0: return {{0, 0, 0}, {1, 1, 1}};
-    case 1: return {{-2.5, 10, -7}, {4, 12.5, 3}};
-    case 2: return {{6.4e6, -3.2e6, 1.0e7}, {6.4e6 + 40, -3.2e6 + 25, 1.0e7 + 0.5}};  // far from the origin
-    default: return {{-1, -1, 0}, {1, 1, 0}};  // flat
+    case 0:
+      return {{0, 0, 0}, {1, 1, 1}};
+    case 1:
+      return {{-2.5, 10, -7}, {4, 12.5, 3}};
+    case 2:
+      return {{6.4e6, -3.2e6, 1.0e7}, {6.4e6 + 40, -3.2e6 + 25, 1.0e7 + 0.5}};  // far from the origin
+    default:
+      return {{-1, -1, 0}, {1, 1, 0}};  // flat
   }
 }
 

@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "common/protocol.h"
 #include "dataset/dataset_writer.h"
 #include "dataset/octree_cells.h"
-#include "common/protocol.h"
 #include "tests/dataset/dataset_test_util.h"
 #include "tests/fuzz/fuzz_util.h"
 
@@ -168,7 +168,8 @@ void textSeeds(const fs::path& source_dir) {
     }
   }
   for (const auto& e : fs::directory_iterator(source_dir / "config" / "paths")) {
-    if (e.is_regular_file()) put("camera_path", e.path().filename().string(), dataset::test::readFile(e.path().string()));
+    if (e.is_regular_file())
+      put("camera_path", e.path().filename().string(), dataset::test::readFile(e.path().string()));
   }
   put("camera_path", "extreme_times.path", "-1e308  0 0 5  1 0 5  0 0 1  50\n1e308  0 0 5  1 0 5  0 0 1  50\n");
   put("camera_path", "one_key.path", "0 0 0 5  0 0 0  0 1 0  60\n");

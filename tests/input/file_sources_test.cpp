@@ -54,8 +54,7 @@ std::string binaryStl(const std::vector<Facet>& facets, const std::string& heade
                       std::uint32_t count_override = 0xffffffffu) {
   std::string out = header_text;
   out.resize(80, ' ');
-  put<std::uint32_t>(out, count_override == 0xffffffffu ? static_cast<std::uint32_t>(facets.size())
-                                                        : count_override,
+  put<std::uint32_t>(out, count_override == 0xffffffffu ? static_cast<std::uint32_t>(facets.size()) : count_override,
                      false);
   for (const Facet& f : facets) {
     for (float x : f.n) put<float>(out, x, false);
@@ -140,27 +139,23 @@ TEST(StlSource, RefusesTruncatedFilesAndLyingCountsWithTheByteOffset) {
 
   const std::string lies = dir.write("lies.stl", binaryStl(kTetra, "tetra", 3));
   msg = errorOf([&] { openTriangleSource(lies); });
-  EXPECT_NE(msg.find("lies.stl: byte 234: 50 bytes after the last of the 3 facets"), std::string::npos)
-      << msg;
+  EXPECT_NE(msg.find("lies.stl: byte 234: 50 bytes after the last of the 3 facets"), std::string::npos) << msg;
   const std::string too_many = dir.write("many.stl", binaryStl(kTetra, "tetra", 1000));
   msg = errorOf([&] { openTriangleSource(too_many); });
   EXPECT_NE(msg.find("byte 284: file ends inside facet 4 of 1000"), std::string::npos) << msg;
 
   const std::string header = dir.write("header.stl", std::string(40, '\0'));
   msg = errorOf([&] { openTriangleSource(header); });
-  EXPECT_NE(msg.find("byte 40: file ends inside the 84-byte binary STL header"), std::string::npos)
-      << msg;
+  EXPECT_NE(msg.find("byte 40: file ends inside the 84-byte binary STL header"), std::string::npos) << msg;
 
   std::string ascii = kAsciiTetra;
   const std::string ascii_cut = dir.write("acut.stl", ascii.substr(0, ascii.find("endloop")));
   msg = errorOf([&] { drain(*openTriangleSource(ascii_cut), 10); });
-  EXPECT_NE(msg.find("acut.stl: line 7: expected 'vertex' or 'endloop', found the end of the file"),
-            std::string::npos)
+  EXPECT_NE(msg.find("acut.stl: line 7: expected 'vertex' or 'endloop', found the end of the file"), std::string::npos)
       << msg;
   const std::string garbage = dir.write("g.stl", "solid x\n facet normal 0 0 1\n outer loop\n vertex 0 zero 0\n");
   msg = errorOf([&] { drain(*openTriangleSource(garbage), 10); });
-  EXPECT_NE(msg.find("line 4: expected a number for the y coordinate of a vertex, found 'zero'"),
-            std::string::npos)
+  EXPECT_NE(msg.find("line 4: expected a number for the y coordinate of a vertex, found 'zero'"), std::string::npos)
       << msg;
 }
 
@@ -212,8 +207,7 @@ TEST(FileSources, ObjStreamMatchesReadObj) {
 }
 
 std::string plyHeader(const char* format, int vertices, int faces, bool strips) {
-  std::string h = std::string("ply\nformat ") + format +
-                  " 1.0\nelement vertex " + std::to_string(vertices) +
+  std::string h = std::string("ply\nformat ") + format + " 1.0\nelement vertex " + std::to_string(vertices) +
                   "\nproperty float x\nproperty float y\nproperty float z\nproperty float quality\n"
                   "property float nx\nproperty float ny\nproperty float nz\n"
                   "property uchar red\nproperty uchar green\nproperty uchar blue\n";
@@ -257,7 +251,8 @@ TEST(FileSources, PlyStreamMatchesReadPlyInEveryFormat) {
         }
       };
       for (int j = 0; j < kGrid; ++j) {
-        for (int i = 0; i < kGrid; ++i) vertex(static_cast<float>(i), static_cast<float>(j), 0.1f * static_cast<float>(i * j));
+        for (int i = 0; i < kGrid; ++i)
+          vertex(static_cast<float>(i), static_cast<float>(j), 0.1f * static_cast<float>(i * j));
       }
       vertex(std::numeric_limits<float>::quiet_NaN(), 0.0f, 0.0f);
       if (strips) {
@@ -293,15 +288,14 @@ TEST(FileSources, PlyStreamMatchesReadPlyInEveryFormat) {
 
 TEST(FileSources, PlyFacesBeforeVerticesAreRefusedForStreaming) {
   TempDir dir;
-  const std::string path = dir.write(
-      "late.ply",
-      "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
-      "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
-      "3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n");
+  const std::string path =
+      dir.write("late.ply",
+                "ply\nformat ascii 1.0\nelement face 1\nproperty list uchar int vertex_indices\n"
+                "element vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n"
+                "3 0 1 2\n0 0 0\n1 0 0\n0 1 0\n");
   EXPECT_EQ(readPly(path).triangleCount(), 1u);
   const std::string msg = errorOf([&] { drain(*openTriangleSource(path), 10); });
-  EXPECT_NE(msg.find("late.ply: line 3: element 'face' comes before the vertices"), std::string::npos)
-      << msg;
+  EXPECT_NE(msg.find("late.ply: line 3: element 'face' comes before the vertices"), std::string::npos) << msg;
 }
 
 TEST(FileSources, RealModelsMatchTheMeshReaders) {

@@ -31,8 +31,8 @@ TEST(IsosurfaceSource, MeetsTheTargetWithinFivePercent) {
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const double ratio = static_cast<double>(d.triangles.size()) / static_cast<double>(target);
     std::printf("isosurface target %llu: %zu triangles (%+.2f%%), grid %d^3, %.2f M triangles/s\n",
-                static_cast<unsigned long long>(target), d.triangles.size(), 100.0 * (ratio - 1.0),
-                plan.cells, static_cast<double>(d.triangles.size()) / s * 1e-6);
+                static_cast<unsigned long long>(target), d.triangles.size(), 100.0 * (ratio - 1.0), plan.cells,
+                static_cast<double>(d.triangles.size()) / s * 1e-6);
     EXPECT_NEAR(ratio, 1.0, 0.05) << target;
     EXPECT_TRUE(plan.exact);
     EXPECT_EQ(source->report().triangles + source->report().degenerate_dropped, plan.triangles);
@@ -51,8 +51,8 @@ TEST(IsosurfaceSource, MeetsTheTargetWithinFivePercent) {
         unit = unit && std::fabs(glm::length(d.normals[3 * t + k]) - 1.0f) < 1e-5f;
       }
       const glm::dvec3 n = glm::cross(p[1] - p[0], p[2] - p[0]);
-      const glm::dvec3 m = glm::dvec3(d.normals[3 * t]) + glm::dvec3(d.normals[3 * t + 1]) +
-                           glm::dvec3(d.normals[3 * t + 2]);
+      const glm::dvec3 m =
+          glm::dvec3(d.normals[3 * t]) + glm::dvec3(d.normals[3 * t + 1]) + glm::dvec3(d.normals[3 * t + 2]);
       facing = facing && glm::dot(n, m) >= 0.0;
     }
     EXPECT_TRUE(inside);
@@ -89,8 +89,8 @@ TEST(IsosurfaceSource, WorkPerTriangleDoesNotGrowWithTheTarget) {
     const double n1 = plan.cells + 1.0;
     const double per_triangle = n1 * n1 * n1 / static_cast<double>(plan.triangles);
     std::printf("isosurface target %llu: grid %d^3, period %.3f m = %.1f cells, %.2f field values per triangle\n",
-                static_cast<unsigned long long>(target), plan.cells, plan.period_m,
-                plan.period_m * plan.cells / 100.0, per_triangle);
+                static_cast<unsigned long long>(target), plan.cells, plan.period_m, plan.period_m * plan.cells / 100.0,
+                per_triangle);
     EXPECT_GT(per_triangle, 1.0) << target;
     EXPECT_LT(per_triangle, 2.5) << target;
   }

@@ -80,8 +80,8 @@ inline void writeGridObj(const std::string& path, const GridMesh& g, int bad_eve
       std::snprintf(line, sizeof line, "f %lld %lld %lld\nf %lld %lld %lld\n", a - n - 1, b - n - 1, c - n - 1,
                     a - n - 1, c - n - 1, d - n - 1);
     } else {
-      std::snprintf(line, sizeof line, "f %lld//%lld %lld//%lld %lld//%lld\nf %lld %lld %lld\n", a, a, b, b, c, c,
-                    a, c, d);
+      std::snprintf(line, sizeof line, "f %lld//%lld %lld//%lld %lld//%lld\nf %lld %lld %lld\n", a, a, b, b, c, c, a, c,
+                    d);
     }
     w.buffer() += line;
     if (bad_every > 0 && count % static_cast<std::size_t>(bad_every) == 0) {

@@ -67,11 +67,11 @@ std::string modelsDir() {
 
 std::string modelPath(const char* name) { return modelsDir() + "/" + name; }
 
-#define SKIP_WITHOUT_MODELS()                                                          \
-  do {                                                                                 \
-    if (!std::filesystem::is_directory(modelsDir())) {                                 \
+#define SKIP_WITHOUT_MODELS()                                                \
+  do {                                                                       \
+    if (!std::filesystem::is_directory(modelsDir())) {                       \
       GTEST_SKIP() << modelsDir() << " not found: real-model tests skipped"; \
-    }                                                                                  \
+    }                                                                        \
   } while (0)
 
 void expectSane(const Mesh& mesh) {
@@ -87,8 +87,8 @@ TEST(RealModels, StanfordBunny) {
   SKIP_WITHOUT_MODELS();
   ReadReport report;
   const Mesh mesh = readMesh(modelPath("stanford-bunny.obj"), &report);
-  std::printf("stanford-bunny.obj: %zu triangles, %zu vertices; %s\n", mesh.triangleCount(),
-              mesh.vertexCount(), report.summary().c_str());
+  std::printf("stanford-bunny.obj: %zu triangles, %zu vertices; %s\n", mesh.triangleCount(), mesh.vertexCount(),
+              report.summary().c_str());
   // The common zippered bunny (bun_zipper): 35947 vertices, 69451 faces, of
   // which 1113 vertices no face uses; the reader drops those.
   EXPECT_EQ(mesh.triangleCount(), 69451u);
@@ -115,8 +115,8 @@ TEST(RealModels, Fandisk) {
   SKIP_WITHOUT_MODELS();
   ReadReport report;
   const Mesh mesh = readMesh(modelPath("fandisk.obj"), &report);
-  std::printf("fandisk.obj: %zu triangles, %zu vertices; %s\n", mesh.triangleCount(),
-              mesh.vertexCount(), report.summary().c_str());
+  std::printf("fandisk.obj: %zu triangles, %zu vertices; %s\n", mesh.triangleCount(), mesh.vertexCount(),
+              report.summary().c_str());
   EXPECT_EQ(mesh.triangleCount(), 12946u);
   EXPECT_EQ(mesh.vertexCount(), 6475u);
   expectSane(mesh);

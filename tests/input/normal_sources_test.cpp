@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <string>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 #include "common/crease_normals.h"
 #include "input/sources.h"
@@ -31,7 +31,8 @@ Mesh part(glm::dvec3 origin, double scale, int sides) {
     return static_cast<std::uint32_t>(m.positions.size() - 1);
   };
   std::uint32_t b[8];
-  for (int i = 0; i < 8; ++i) b[i] = add(glm::dvec3(2.0 * (i & 1) - 1, 2.0 * ((i >> 1) & 1) - 1, -((i >> 2) & 1) * 0.5));
+  for (int i = 0; i < 8; ++i)
+    b[i] = add(glm::dvec3(2.0 * (i & 1) - 1, 2.0 * ((i >> 1) & 1) - 1, -((i >> 2) & 1) * 0.5));
   const int quads[6][4] = {{4, 6, 7, 5}, {0, 1, 3, 2}, {0, 4, 5, 1}, {2, 3, 7, 6}, {0, 2, 6, 4}, {1, 5, 7, 3}};
   for (const auto& q : quads) m.indices.insert(m.indices.end(), {b[q[0]], b[q[1]], b[q[2]], b[q[0]], b[q[2]], b[q[3]]});
   std::vector<std::uint32_t> lo, hi;
@@ -177,7 +178,6 @@ TEST(NormalSources, ThePassReportsItsProgressInBytes) {
   EXPECT_GT(size, 0u);
   EXPECT_EQ(last, size);
 }
-
 
 // OBJ vertex colours ("v x y z r g b", as MeshLab writes them) stream as the
 // Mesh reader keeps them, in 0..1 and in 0..255, and a file where one vertex

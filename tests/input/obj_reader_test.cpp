@@ -7,8 +7,8 @@
 #include <cmath>
 #include <string>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 #include "common/crease_normals.h"
 
@@ -65,7 +65,8 @@ TEST(ObjReader, ReadsAllCornerForms) {
   for (std::size_t t = 0; t < lit.triangleCount(); ++t) {
     for (int k = 0; k < 3; ++k) {
       const std::uint32_t v = lit.indices[3 * t + k];
-      EXPECT_GT(glm::dot(glm::dvec3(lit.normals[v]), faceNormal(lit, t)), 1.0 - 1e-6) << "triangle " << t << " corner " << k;
+      EXPECT_GT(glm::dot(glm::dvec3(lit.normals[v]), faceNormal(lit, t)), 1.0 - 1e-6)
+          << "triangle " << t << " corner " << k;
     }
   }
   EXPECT_FALSE(mesh.hasColors());
@@ -271,14 +272,14 @@ TEST(ObjReader, DropsAndCountsBadTriangles) {
   const std::string path = dir.write("bad.obj", std::string(kSquare) +
                                                     "v nan 0 0\n"
                                                     "v 2 2 inf\n"
-                                                    "f 1 2 3\n"      // kept
-                                                    "f 1 1 2\n"      // repeated corner
-                                                    "f 1 2 9\n"      // out of range
-                                                    "f 0 1 2\n"      // 0 is no index
-                                                    "f 1 2 -9\n"     // before the first vertex
-                                                    "f 1 2 5\n"      // NaN vertex
-                                                    "f 6 2 3\n"      // inf vertex
-                                                    "f 1 2\n");      // too few corners
+                                                    "f 1 2 3\n"   // kept
+                                                    "f 1 1 2\n"   // repeated corner
+                                                    "f 1 2 9\n"   // out of range
+                                                    "f 0 1 2\n"   // 0 is no index
+                                                    "f 1 2 -9\n"  // before the first vertex
+                                                    "f 1 2 5\n"   // NaN vertex
+                                                    "f 6 2 3\n"   // inf vertex
+                                                    "f 1 2\n");   // too few corners
   ReadReport report;
   const Mesh mesh = readObj(path, &report);
   EXPECT_EQ(report.triangles, 1u);

@@ -33,9 +33,8 @@ Mesh timedPlant(std::uint64_t target, std::uint64_t seed = 1) {
   const Mesh mesh = generatePlant({target, seed});
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::printf("plant target %llu seed %llu: %zu triangles (%+.3f%%), %zu vertices, %.3f s\n",
-              static_cast<unsigned long long>(target), static_cast<unsigned long long>(seed),
-              mesh.triangleCount(), 100.0 * (static_cast<double>(mesh.triangleCount()) / target - 1.0),
-              mesh.vertexCount(), s);
+              static_cast<unsigned long long>(target), static_cast<unsigned long long>(seed), mesh.triangleCount(),
+              100.0 * (static_cast<double>(mesh.triangleCount()) / target - 1.0), mesh.vertexCount(), s);
   return mesh;
 }
 
@@ -57,8 +56,7 @@ void expectWellFormed(const Mesh& mesh) {
   std::size_t inverted = 0;
   for (std::size_t t = 0; t < mesh.indices.size(); t += 3) {
     const std::uint32_t a = mesh.indices[t], b = mesh.indices[t + 1], c = mesh.indices[t + 2];
-    if (a >= mesh.vertexCount() || b >= mesh.vertexCount() || c >= mesh.vertexCount() || a == b ||
-        b == c || a == c) {
+    if (a >= mesh.vertexCount() || b >= mesh.vertexCount() || c >= mesh.vertexCount() || a == b || b == c || a == c) {
       ++bad_triangles;
       continue;
     }
@@ -148,7 +146,7 @@ TEST(PlantGenerator, RoadCorridorsAreClear) {
     int axis;  // 0: the band limits x, 1: it limits y
     double lo, hi;
   };
-  const Band bands[] = {{1, -7.0, 7.0},  {0, -7.0, 7.0},  {1, 55.0, 65.0},
+  const Band bands[] = {{1, -7.0, 7.0},    {0, -7.0, 7.0},  {1, 55.0, 65.0},
                         {1, -65.0, -55.0}, {0, 55.0, 65.0}, {0, -65.0, -55.0}};
   const PlantOptions cases[] = {{20'000, 1}, {20'000, 2}, {400'000, 1}, {2'000'000, 2}};
   for (const PlantOptions& options : cases) {

@@ -62,33 +62,32 @@ TEST(PlyReader, AsciiWithExtrasQuadsAndPentagons) {
 // The same small mesh in either byte order, with properties of many types
 // and lists to skip around the used ones.
 std::string binaryPly(bool big_endian, int truncate_to = -1) {
-  std::string out =
-      std::string("ply\n") + "format " + (big_endian ? "binary_big_endian" : "binary_little_endian") +
-      " 1.0\n"
-      "comment extra elements before and after\n"
-      "element material 1\n"
-      "property list uint16 float32 params\n"
-      "property uchar id\n"
-      "element vertex 4\n"
-      "property double x\n"
-      "property int16 y\n"
-      "property float z\n"
-      "property float nx\n"
-      "property float ny\n"
-      "property float nz\n"
-      "property list int8 uint32 ring\n"
-      "property uchar red\n"
-      "property uchar green\n"
-      "property uchar blue\n"
-      "property uchar alpha\n"
-      "property float64 quality\n"
-      "element face 2\n"
-      "property list uint8 int32 vertex_indices\n"
-      "property list int short skipped\n"
-      "element edge 1\n"
-      "property int vertex1\n"
-      "property int vertex2\n"
-      "end_header\n";
+  std::string out = std::string("ply\n") + "format " + (big_endian ? "binary_big_endian" : "binary_little_endian") +
+                    " 1.0\n"
+                    "comment extra elements before and after\n"
+                    "element material 1\n"
+                    "property list uint16 float32 params\n"
+                    "property uchar id\n"
+                    "element vertex 4\n"
+                    "property double x\n"
+                    "property int16 y\n"
+                    "property float z\n"
+                    "property float nx\n"
+                    "property float ny\n"
+                    "property float nz\n"
+                    "property list int8 uint32 ring\n"
+                    "property uchar red\n"
+                    "property uchar green\n"
+                    "property uchar blue\n"
+                    "property uchar alpha\n"
+                    "property float64 quality\n"
+                    "element face 2\n"
+                    "property list uint8 int32 vertex_indices\n"
+                    "property list int short skipped\n"
+                    "element edge 1\n"
+                    "property int vertex1\n"
+                    "property int vertex2\n"
+                    "end_header\n";
   // material: 3 params + id
   put<std::uint16_t>(out, 3, big_endian);
   for (float f : {1.0f, 2.0f, 3.0f}) put(out, f, big_endian);
@@ -265,20 +264,17 @@ TEST(PlyReader, HeaderErrorsNameTheLine) {
   };
   const Case cases[] = {
       {"plx\nformat ascii 1.0\n", "line 1", "expected 'ply'"},
-      {"ply\nformat binary_middle_endian 1.0\n", "line 2",
-       "expected ascii, binary_little_endian or binary_big_endian"},
+      {"ply\nformat binary_middle_endian 1.0\n", "line 2", "expected ascii, binary_little_endian or binary_big_endian"},
       {"ply\nformat ascii 2.0\n", "line 2", "expected 1.0"},
       {"ply\nformat ascii 1.0\nelement vertex many\n", "line 3", "'many'"},
       {"ply\nformat ascii 1.0\nproperty float x\n", "line 3", "before any 'element'"},
-      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\n", "line 4",
-       "expected one of char, uchar"},
-      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty list float int x\n", "line 4",
-       "not an integer type"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float128 x\n", "line 4", "expected one of char, uchar"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty list float int x\n", "line 4", "not an integer type"},
       {"ply\nformat ascii 1.0\nelement vertex 1\nbanana\n", "line 4", "unknown header keyword 'banana'"},
       {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\n", "line 4", "no end_header"},
       {"ply\nelement vertex 1\nend_header\n", "line 3", "before any format"},
-      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n",
-       "line 3", "has no property z"},
+      {"ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n0 0\n", "line 3",
+       "has no property z"},
       {"ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float y\nproperty float z\n"
        "element face 0\nproperty list uchar int corners\nend_header\n",
        "line 7", "no list property vertex_indices or vertex_index"},

@@ -84,8 +84,7 @@ void fuzz(const std::string& sample, const std::string& ext, std::uint64_t seed)
     const int edits = 1 + next() % 4;
     for (int e = 0; e < edits; ++e) {
       const std::size_t at = next() % bytes.size();
-      bytes[at] = (next() % 2) ? static_cast<char>(next() & 0xff)
-                               : kInteresting[next() % sizeof(kInteresting)];
+      bytes[at] = (next() % 2) ? static_cast<char>(next() & 0xff) : kInteresting[next() % sizeof(kInteresting)];
     }
     const std::string path = dir.write("m" + std::to_string(iter) + ext, bytes);
     ASSERT_TRUE(survives(path)) << ext << " mutation " << iter;

@@ -2,8 +2,8 @@
 // choice between a mesh file and the plant, with its description line.
 #include <string>
 
-#include <CLI/CLI.hpp>
 #include <gtest/gtest.h>
+#include <CLI/CLI.hpp>
 
 #include "input/mesh_reader.h"
 #include "input/scene_source.h"
@@ -24,8 +24,7 @@ TEST(SceneSource, DefaultsAndParsing) {
     EXPECT_TRUE(source.mesh_path.empty());
     EXPECT_EQ(source.triangles, 2'000'000u);
     EXPECT_EQ(source.seed, 1u);
-    EXPECT_NE(app.help().find("mesh file (.obj, .ply, .stl) to draw instead of the built-in plant"),
-              std::string::npos);
+    EXPECT_NE(app.help().find("mesh file (.obj, .ply, .stl) to draw instead of the built-in plant"), std::string::npos);
   }
   CLI::App app;
   SceneSource source;

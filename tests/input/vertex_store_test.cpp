@@ -10,10 +10,10 @@
 
 #include <gtest/gtest.h>
 
-#include "mesh_generators.h"
 #include "input/mesh_reader.h"
 #include "input/sources.h"
 #include "input/vertex_store.h"
+#include "mesh_generators.h"
 #include "source_testing.h"
 #include "test_files.h"
 
@@ -32,7 +32,9 @@ struct Rec {
 };
 static_assert(sizeof(Rec) == 24);
 
-Rec makeRec(std::uint64_t i) { return {i, 0.5 * static_cast<double>(i) - 3.0, static_cast<std::uint32_t>(i * 2654435761u)}; }
+Rec makeRec(std::uint64_t i) {
+  return {i, 0.5 * static_cast<double>(i) - 3.0, static_cast<std::uint32_t>(i * 2654435761u)};
+}
 
 // Appends `count` records, reading back random earlier ones between appends
 // (as faces do), then reads all of them in random order.

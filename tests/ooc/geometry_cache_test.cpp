@@ -62,8 +62,8 @@ TEST_F(GeometryCacheTest, ChargeIsTheDecodedArraysPlusAFixedOverhead) {
   std::uint64_t sum = 0;
   for (LevelKey k : test::allLevels(h)) {
     dataset::NodeGeometry g = load(k);
-    const std::uint64_t arrays = g.positions.size() * 12 + g.normals.size() * 4 + g.colors.size() * 4 +
-                                 g.indices.size() * 4;
+    const std::uint64_t arrays =
+        g.positions.size() * 12 + g.normals.size() * 4 + g.colors.size() * 4 + g.indices.size() * 4;
     EXPECT_EQ(residentChargeBytes(h, k), arrays + kEntryOverheadBytes) << toString(k);
     sum += arrays + kEntryOverheadBytes;
     insert(cache, k, false);
@@ -85,8 +85,8 @@ TEST_F(GeometryCacheTest, EvictsTheLeastRecentlyUsedIdleEntry) {
   insert(cache, d, false);       // evicts b
   EXPECT_FALSE(cache.isResident(b));
   EXPECT_TRUE(cache.isResident(a) && cache.isResident(c) && cache.isResident(d));
-  EXPECT_TRUE(cache.touch(c));   // LRU order a, d, c
-  insert(cache, e, false);       // evicts a
+  EXPECT_TRUE(cache.touch(c));  // LRU order a, d, c
+  insert(cache, e, false);      // evicts a
   EXPECT_FALSE(cache.isResident(a));
   EXPECT_TRUE(cache.isResident(c) && cache.isResident(d) && cache.isResident(e));
   OocStats s;

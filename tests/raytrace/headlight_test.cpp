@@ -63,9 +63,9 @@ MeshTracer makeTracer(int w, int h, int threads = 2, int packet_width = 0) {
     for (int x = 0; x < image.width; ++x) {
       const std::uint8_t* p = image.row(y) + 3 * x;
       if (p[0] != r || p[1] != g || p[2] != b) {
-        return ::testing::AssertionFailure() << "pixel (" << x << ", " << y << ") is (" << int(p[0]) << ", "
-                                             << int(p[1]) << ", " << int(p[2]) << "), not (" << r << ", " << g
-                                             << ", " << b << ")";
+        return ::testing::AssertionFailure()
+               << "pixel (" << x << ", " << y << ") is (" << int(p[0]) << ", " << int(p[1]) << ", " << int(p[2])
+               << "), not (" << r << ", " << g << ", " << b << ")";
       }
     }
   }

@@ -49,8 +49,8 @@ constexpr double kToleranceShare = 0.005;
 // of these scenes differ by more than 1/255, nearly all of them on edges).
 constexpr double kOneStepShare = 0.01;
 
-RgbImage traceImage(const Mesh& mesh, const Camera& camera, const Frustum& frustum, int w, int h,
-                    bool cull = false, int threads = 2) {
+RgbImage traceImage(const Mesh& mesh, const Camera& camera, const Frustum& frustum, int w, int h, bool cull = false,
+                    int threads = 2) {
   MeshTracerOptions options;
   options.threads = threads;
   MeshTracer tracer(options);
@@ -125,15 +125,15 @@ void dump(const std::string& name, const RgbImage& traced, const RgbImage& gl) {
 // The comparison of one scene, printed and checked against the tolerance.
 Comparison expectSameImage(const std::string& scene, const RgbImage& traced, const RgbImage& gl) {
   const Comparison c = compare(traced, gl);
-  std::printf("%-40s %6lld px: %4lld over 12/255 (%.3f%%, %lld on edges), %4lld over 1/255, %5lld differ, "
-              "max %3d/255\n",
-              scene.c_str(), c.total, c.over, 100.0 * c.overShare(), c.over_on_edges, c.over_one, c.differ,
-              c.max_error);
+  std::printf(
+      "%-40s %6lld px: %4lld over 12/255 (%.3f%%, %lld on edges), %4lld over 1/255, %5lld differ, "
+      "max %3d/255\n",
+      scene.c_str(), c.total, c.over, 100.0 * c.overShare(), c.over_on_edges, c.over_one, c.differ, c.max_error);
   dump(scene, traced, gl);
-  EXPECT_LE(c.overShare(), kToleranceShare) << scene << ": " << c.over << " of " << c.total
-                                            << " pixels differ by more than 12/255";
-  EXPECT_LE(c.overOneShare(), kOneStepShare) << scene << ": " << c.over_one << " of " << c.total
-                                             << " pixels differ by more than 1/255";
+  EXPECT_LE(c.overShare(), kToleranceShare)
+      << scene << ": " << c.over << " of " << c.total << " pixels differ by more than 12/255";
+  EXPECT_LE(c.overOneShare(), kOneStepShare)
+      << scene << ": " << c.over_one << " of " << c.total << " pixels differ by more than 1/255";
   return c;
 }
 
@@ -174,9 +174,8 @@ WallConfig wallOf(int columns, int rows, int tile_w, int tile_h) {
   const std::string json = R"({"name": "test", "wall": {"bottom_left_m": [0, 0, 0], "bottom_right_m": [)" +
                            std::to_string(0.4 * columns) + R"(, 0, 0], "top_left_m": [0, )" +
                            std::to_string(0.4 * rows * tile_h / tile_w) + R"(, 0], "columns": )" +
-                           std::to_string(columns) + R"(, "rows": )" + std::to_string(rows) +
-                           R"(, "tile_pixels": [)" + std::to_string(tile_w) + ", " + std::to_string(tile_h) +
-                           R"(], "bezel_m": [0, 0]}})";
+                           std::to_string(columns) + R"(, "rows": )" + std::to_string(rows) + R"(, "tile_pixels": [)" +
+                           std::to_string(tile_w) + ", " + std::to_string(tile_h) + R"(], "bezel_m": [0, 0]}})";
   return parseWallConfig(json, "test-wall.json");
 }
 

@@ -7,8 +7,8 @@
 #include <random>
 #include <vector>
 
-#include <glm/geometric.hpp>
 #include <gtest/gtest.h>
+#include <glm/geometric.hpp>
 
 #include "render/chunker.h"
 
@@ -29,9 +29,9 @@ Mesh randomMesh(std::uint32_t triangles, std::uint32_t seed, glm::dvec3 center =
   for (std::uint32_t t = 0; t < triangles; ++t) {
     // A strip in index order plus some random far-reaching triangles.
     if (t % 5 == 4) {
-      mesh.indices.insert(mesh.indices.end(), {static_cast<std::uint32_t>(rng() % vertices),
-                                               static_cast<std::uint32_t>(rng() % vertices),
-                                               static_cast<std::uint32_t>(rng() % vertices)});
+      mesh.indices.insert(mesh.indices.end(),
+                          {static_cast<std::uint32_t>(rng() % vertices), static_cast<std::uint32_t>(rng() % vertices),
+                           static_cast<std::uint32_t>(rng() % vertices)});
     } else {
       mesh.indices.insert(mesh.indices.end(), {t, t + 1, t + 2});
     }
@@ -39,8 +39,7 @@ Mesh randomMesh(std::uint32_t triangles, std::uint32_t seed, glm::dvec3 center =
   return mesh;
 }
 
-void expectValidChunks(const Mesh& mesh, const std::vector<MeshChunk>& chunks,
-                       std::uint32_t max_triangles) {
+void expectValidChunks(const Mesh& mesh, const std::vector<MeshChunk>& chunks, std::uint32_t max_triangles) {
   std::vector<std::uint32_t> all;
   for (const MeshChunk& chunk : chunks) {
     ASSERT_GT(chunk.triangleCount(), 0u);
@@ -148,9 +147,7 @@ TEST(Chunker, FarFromTheOriginOffsetsStaySmall) {
   }
 }
 
-TEST(Chunker, EmptyMeshGivesNoChunks) {
-  EXPECT_TRUE(splitIntoChunks(Mesh{}, 10).empty());
-}
+TEST(Chunker, EmptyMeshGivesNoChunks) { EXPECT_TRUE(splitIntoChunks(Mesh{}, 10).empty()); }
 
 }  // namespace
 }  // namespace tessera

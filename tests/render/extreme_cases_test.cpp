@@ -24,19 +24,19 @@
 #include <string>
 #include <vector>
 
-#include "common/camera.h"
-#include "dataset/dataset_reader.h"
-#include "common/wall.h"
 #include "builder/dataset_builder.h"
 #include "builder/mesh_triangle_source.h"
+#include "common/camera.h"
+#include "common/wall.h"
+#include "dataset/dataset_reader.h"
 #include "input/plant_generator.h"
 #include "render/node_renderer.h"
 #include "render/scene_renderer.h"
 #include "selection/lod.h"
 #include "selection/selection_view.h"
 #include "selection/selector.h"
-#include "tests/render/render_test_util.h"
 #include "tests/common/test_dir.h"
+#include "tests/render/render_test_util.h"
 
 namespace tessera {
 namespace {
@@ -117,7 +117,8 @@ TEST_F(ExtremeCasesTest, APathFarFromTheOriginDrawsEveryFrameAsAtTheOrigin) {
   const Mesh near_mesh = boxField(glm::dvec3(0.0)), far_mesh = boxField(shift);
   const int w = 96, h = 72;
   const auto frame = [&](const Mesh& mesh, glm::dvec3 offset, int k) {
-    Camera camera = lookAt(orbitEye(k) + offset, offset + glm::dvec3(0.0, 0.0, -3.5), {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
+    Camera camera =
+        lookAt(orbitEye(k) + offset, offset + glm::dvec3(0.0, 0.0, -3.5), {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
     camera.near_m = 0.01;
     camera.far_m = 1000.0;
     return render(mesh, camera, test::symmetricFrustum(camera, double(w) / h), w, h);
@@ -177,8 +178,8 @@ TEST_F(ExtremeCasesTest, FieldsOfViewOfOneAndHundredSeventyDegreesCoverThePredic
     test::addQuadZ(mesh, {0.0, 0.0, -d}, 2.0 * half_view * w / h, 0.5 * half_view, {220, 40, 40, 255});
     const RgbImage image = render(mesh, camera, frustum, w, h);
     EXPECT_EQ(redRows(image), h / 2) << fov_deg << " degrees";
-    std::printf("fov %g deg: a quad of half the view's height at %g m covers %d of %d rows (expected %d)\n", fov_deg,
-                d, redRows(image), h, h / 2);
+    std::printf("fov %g deg: a quad of half the view's height at %g m covers %d of %d rows (expected %d)\n", fov_deg, d,
+                redRows(image), h, h / 2);
   }
 }
 
@@ -207,7 +208,8 @@ TEST_F(ExtremeCasesTest, ASixteenByOneWallStitchesIntoTheWholeImage) {
   camera.far_m = 500.0;
   RgbImage stitched(wall_w, wall_h);
   for (int tile = 0; tile < wall.tileCount(); ++tile) {
-    const RgbImage part = render(mesh, camera, tileFrustum(wall, camera, tile), wall.tile_width_px, wall.tile_height_px);
+    const RgbImage part =
+        render(mesh, camera, tileFrustum(wall, camera, tile), wall.tile_width_px, wall.tile_height_px);
     for (int y = 0; y < part.height; ++y) {
       std::copy(part.row(y), part.row(y) + 3 * part.width,
                 stitched.row(wall.tileOffsetYPx(tile) + y) + 3 * wall.tileOffsetXPx(tile));
@@ -219,8 +221,8 @@ TEST_F(ExtremeCasesTest, ASixteenByOneWallStitchesIntoTheWholeImage) {
   const RgbImage whole = render(mesh, camera, pixelRectFrustum(wall, camera, 0, 0, wall_w, wall_h), wall_w, wall_h);
   const test::Difference d = test::difference(stitched, whole);
   const long long total = static_cast<long long>(wall_w) * wall_h;
-  std::printf("16x1 wall of %dx%d tiles: %lld of %lld pixels differ, %lld by more than one step\n",
-              wall.tile_width_px, wall.tile_height_px, d.pixels_over(0), total, d.pixels_over(1));
+  std::printf("16x1 wall of %dx%d tiles: %lld of %lld pixels differ, %lld by more than one step\n", wall.tile_width_px,
+              wall.tile_height_px, d.pixels_over(0), total, d.pixels_over(1));
   EXPECT_LE(d.pixels_over(0), total / 500);
   EXPECT_LE(d.pixels_over(1), total / 5000);
 }
@@ -313,10 +315,11 @@ TEST_F(ExtremeCasesTest, ACameraOnANodeFaceOrInsideTheModelDrawsWhatTheMeshDraws
     const RgbImage from_mesh = render(mesh, camera, tileFrustum(wall, camera, 0), w, h);
     const test::Difference d = test::difference(from_dataset, from_mesh);
     const long long total = static_cast<long long>(w) * h;
-    std::printf("eye %s: %zu of %zu nodes drawn, PSNR %.1f dB, %lld over 2/255, %lld over 32/255 of %lld pixels; "
-                "%d%% sky\n",
-                c.name, keys.size(), hier.nodes.size(), d.stats.psnr_db, d.pixels_over(2), d.pixels_over(32), total,
-                static_cast<int>(100 * test::skyShare(from_mesh)));
+    std::printf(
+        "eye %s: %zu of %zu nodes drawn, PSNR %.1f dB, %lld over 2/255, %lld over 32/255 of %lld pixels; "
+        "%d%% sky\n",
+        c.name, keys.size(), hier.nodes.size(), d.stats.psnr_db, d.pixels_over(2), d.pixels_over(32), total,
+        static_cast<int>(100 * test::skyShare(from_mesh)));
     EXPECT_LT(test::skyShare(from_mesh), 0.95) << "the view must show some of the plant";
     EXPECT_GE(d.stats.psnr_db, 40.0);
     EXPECT_LE(d.pixels_over(2), total / 200);

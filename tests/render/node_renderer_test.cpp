@@ -16,18 +16,18 @@
 #include <utility>
 #include <vector>
 
+#include "builder/dataset_builder.h"
+#include "builder/mesh_triangle_source.h"
 #include "common/camera.h"
 #include "dataset/dataset_reader.h"
 #include "dataset/dataset_writer.h"
 #include "image_io/image_io.h"
-#include "builder/dataset_builder.h"
-#include "builder/mesh_triangle_source.h"
 #include "input/plant_generator.h"
 #include "render/node_renderer.h"
 #include "render/platform.h"
 #include "render/scene_renderer.h"
-#include "tests/render/render_test_util.h"
 #include "tests/common/test_dir.h"
+#include "tests/render/render_test_util.h"
 
 namespace tessera {
 namespace {
@@ -108,10 +108,11 @@ TEST_F(NodeRendererTest, DatasetLeavesAtLevelZeroMatchTheInMemoryRenderer) {
 
   const test::Difference d = test::difference(out_of_core, in_memory);
   const long long total = static_cast<long long>(w) * h;
-  std::printf("dataset level 0 vs in-memory: PSNR %.1f dB, %lld of %lld pixels over 2/255, %lld over 32/255, "
-              "max %d/255; %d%% of the image is sky\n",
-              d.stats.psnr_db, d.pixels_over(2), total, d.pixels_over(32), d.max_error,
-              static_cast<int>(100 * test::skyShare(in_memory)));
+  std::printf(
+      "dataset level 0 vs in-memory: PSNR %.1f dB, %lld of %lld pixels over 2/255, %lld over 32/255, "
+      "max %d/255; %d%% of the image is sky\n",
+      d.stats.psnr_db, d.pixels_over(2), total, d.pixels_over(32), d.max_error,
+      static_cast<int>(100 * test::skyShare(in_memory)));
   if (std::getenv("TESSERA_TEST_DUMP") != nullptr) {
     writeImage("dataset-level0.png", out_of_core, error);
     writeImage("in-memory.png", in_memory, error);
@@ -266,13 +267,11 @@ TEST_F(NodeRendererTest, NodeFarFromTheOriginRendersAsAtTheOrigin) {
   const RgbImage far_away = render(far_dir, shift);
   const test::Difference d = test::difference(at_origin, far_away);
   const long long total = 96 * 72;
-  std::printf("dataset at 1e7 m: %lld of %lld pixels differ, max error %d/255\n", d.pixels_over(0), total,
-              d.max_error);
+  std::printf("dataset at 1e7 m: %lld of %lld pixels differ, max error %d/255\n", d.pixels_over(0), total, d.max_error);
   EXPECT_LE(d.max_error, 1);
   EXPECT_LE(d.pixels_over(0), total / 200);
   EXPECT_LT(test::skyShare(far_away), 0.5);
 }
-
 
 // kAuto's back pass covers every level drawn since beginFrame(), over
 // several draw() calls, and those coverInBackPass() names without drawing

@@ -14,8 +14,8 @@
 
 #include "common/camera.h"
 #include "common/image.h"
-#include "image_io/image_io.h"
 #include "common/mesh.h"
+#include "image_io/image_io.h"
 #include "render/platform.h"
 
 namespace tessera::test {
@@ -40,7 +40,7 @@ class GlTest : public ::testing::Test {
 struct Difference {
   std::vector<int> errors;  // per pixel, in 1/255 steps
   int max_error = 0;
-  ImageDifference stats;    // compareImages: PSNR, RMS
+  ImageDifference stats;  // compareImages: PSNR, RMS
   long long pixels_over(int steps) const {
     return std::count_if(errors.begin(), errors.end(), [steps](int e) { return e > steps; });
   }

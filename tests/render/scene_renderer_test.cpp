@@ -15,13 +15,13 @@
 
 #include <gtest/gtest.h>
 
-#include "common/camera.h"
-#include "dataset/dataset_reader.h"
-#include "common/image.h"
-#include "image_io/image_io.h"
-#include "common/wall.h"
 #include "builder/dataset_builder.h"
 #include "builder/mesh_triangle_source.h"
+#include "common/camera.h"
+#include "common/image.h"
+#include "common/wall.h"
+#include "dataset/dataset_reader.h"
+#include "image_io/image_io.h"
 #include "render/back_faces.h"
 #include "render/node_renderer.h"
 #include "render/platform.h"
@@ -44,13 +44,11 @@ Rgb pixel(const RgbImage& image, int x, int y) {
 }
 
 ::testing::AssertionResult near(const Rgb& got, int r, int g, int b, int tolerance = 1) {
-  if (std::abs(got.r - r) <= tolerance && std::abs(got.g - g) <= tolerance &&
-      std::abs(got.b - b) <= tolerance) {
+  if (std::abs(got.r - r) <= tolerance && std::abs(got.g - g) <= tolerance && std::abs(got.b - b) <= tolerance) {
     return ::testing::AssertionSuccess();
   }
-  return ::testing::AssertionFailure() << "pixel (" << got.r << "," << got.g << "," << got.b
-                                       << ") is not (" << r << "," << g << "," << b << ") +-"
-                                       << tolerance;
+  return ::testing::AssertionFailure() << "pixel (" << got.r << "," << got.g << "," << got.b << ") is not (" << r << ","
+                                       << g << "," << b << ") +-" << tolerance;
 }
 
 bool isSky(const Rgb& p) { return near(p, kSky[0], kSky[1], kSky[2]); }
@@ -115,8 +113,7 @@ TEST_F(SceneRendererTest, RowsRunTopToBottom) {
 double headlightGrey(const glm::dvec3& normal, const glm::dvec3& position_cam) {
   const double n2 = glm::dot(normal, normal);
   const double lambert =
-      n2 > 0.0 ? std::abs(glm::dot(normal, -position_cam)) / std::sqrt(n2 * glm::dot(position_cam, position_cam))
-               : 1.0;
+      n2 > 0.0 ? std::abs(glm::dot(normal, -position_cam)) / std::sqrt(n2 * glm::dot(position_cam, position_cam)) : 1.0;
   return 180.0 * (0.25 + 0.75 * lambert);
 }
 
@@ -151,8 +148,8 @@ std::pair<double, double> tiltedSquareGreys(const Mesh& square) {
 
 ::testing::AssertionResult greyWithin(const Rgb& got, double lo, double hi) {
   if (got.r == got.g && got.g == got.b && got.r >= lo && got.r <= hi) return ::testing::AssertionSuccess();
-  return ::testing::AssertionFailure() << "pixel (" << got.r << "," << got.g << "," << got.b
-                                       << ") is not a grey in [" << lo << ", " << hi << "]";
+  return ::testing::AssertionFailure() << "pixel (" << got.r << "," << got.g << "," << got.b << ") is not a grey in ["
+                                       << lo << ", " << hi << "]";
 }
 
 // A mesh without normals is lit from its geometry (the renderer computes the
@@ -347,10 +344,8 @@ TEST_F(SceneRendererTest, FarFromTheOriginRendersTheSameImage) {
   static_assert(static_cast<float>(1e7 + 0.3) == static_cast<float>(1e7));
   const auto scene = [](glm::dvec3 shift) {
     Mesh mesh;
-    addBox(mesh, shift + glm::dvec3(-0.73, -0.41, -3.3), shift + glm::dvec3(0.29, 0.37, -2.1),
-           {220, 60, 40, 255});
-    addBox(mesh, shift + glm::dvec3(0.13, -0.9, -4.7), shift + glm::dvec3(1.1, 0.7, -3.9),
-           {40, 200, 90, 255});
+    addBox(mesh, shift + glm::dvec3(-0.73, -0.41, -3.3), shift + glm::dvec3(0.29, 0.37, -2.1), {220, 60, 40, 255});
+    addBox(mesh, shift + glm::dvec3(0.13, -0.9, -4.7), shift + glm::dvec3(1.1, 0.7, -3.9), {40, 200, 90, 255});
     addQuadZ(mesh, shift + glm::dvec3(0.1, 0.1, -6.3), 3.3, 2.7, {90, 90, 230, 255});
     return mesh;
   };
@@ -443,8 +438,8 @@ TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
   std::printf(
       "stitching 2x2 of %dx%d: %lld of %lld pixels differ (%lld by more than 1/255), "
       "max error %d/255, PSNR %.1f dB\n",
-      wall.tile_width_px, wall.tile_height_px, diff.pixels_over(0), total,
-      diff.pixels_over(1), diff.max_error, diff.stats.psnr_db);
+      wall.tile_width_px, wall.tile_height_px, diff.pixels_over(0), total, diff.pixels_over(1), diff.max_error,
+      diff.stats.psnr_db);
   RecordProperty("pixels_differing", std::to_string(diff.pixels_over(0)));
   if (std::getenv("TESSERA_TEST_DUMP") != nullptr) {
     std::string ignored;
@@ -454,7 +449,6 @@ TEST_F(SceneRendererTest, TilesStitchIntoTheWholeWallImage) {
   EXPECT_LE(diff.pixels_over(0), total / 500);
   EXPECT_LE(diff.pixels_over(1), total / 5000);
 }
-
 
 // Back faces (back_faces.h). The boxes of addBox are wound counter-clockwise
 // seen from outside; a quad whose corners run clockwise seen from the camera
@@ -497,7 +491,8 @@ TEST_F(SceneRendererTest, BackFacesCulledOrNotGiveOneImageOfClosedBoxes) {
 
 TEST_F(SceneRendererTest, BackFacesAutoProbesClosedBoxesASliceAFrameAndNeverDrawsThem) {
   Mesh mesh;
-  for (int i = 0; i < 6; ++i) addBox(mesh, {-1.5 + 0.5 * i, -0.5, -7.0}, {-1.1 + 0.5 * i, 0.5, -6.0}, {200, 120, 60, 255});
+  for (int i = 0; i < 6; ++i)
+    addBox(mesh, {-1.5 + 0.5 * i, -0.5, -7.0}, {-1.1 + 0.5 * i, 0.5, -6.0}, {200, 120, 60, 255});
   auto renderer = makeRenderer(64, 48), reference = makeRenderer(64, 48);
   renderer->setMesh(mesh, 24);  // a few chunks, so the slices differ
   reference->setMesh(mesh, 24);
@@ -571,7 +566,6 @@ TEST_F(SceneRendererTest, BackFacesAutoDrawsWhatItFindsUntilItIsGone) {
     EXPECT_EQ(automatic->backFaces().pixels, 0u) << "frame " << frame;
   }
 }
-
 
 TEST_F(SceneRendererTest, BackFacesAutoAddsUpTheSlicesOfARound) {
   // Two back-facing quads in two chunks, each under the threshold alone,

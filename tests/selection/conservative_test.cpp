@@ -63,9 +63,9 @@ class OccluderDouble {
 // 1: an opaque wall 5 m ahead; 2, 3: boxes hidden behind it; 4, 5: boxes
 // that reach past its edge; 6: a transparent box around the eye.
 dataset::Hierarchy wallScene() {
-  const std::vector<Box3> leaves = {
-      box({-4, -4, -5.1}, {4, 4, -5}),  box({-1, -1, -11}, {1, 1, -9}),     box({2, -1, -12}, {3, 1, -10}),
-      box({7, -1, -11}, {8, 1, -9}),    box({8.5, -1, -11}, {9.5, 1, -10}), box({-0.5, -0.5, -1.5}, {0.5, 0.5, 0.5})};
+  const std::vector<Box3> leaves = {box({-4, -4, -5.1}, {4, 4, -5}),    box({-1, -1, -11}, {1, 1, -9}),
+                                    box({2, -1, -12}, {3, 1, -10}),     box({7, -1, -11}, {8, 1, -9}),
+                                    box({8.5, -1, -11}, {9.5, 1, -10}), box({-0.5, -0.5, -1.5}, {0.5, 0.5, 0.5})};
   std::uint32_t id = 1;
   return testing::makeFlat(box({-4, -4, -12}, {9.5, 4, 0.5}), leaves, [&](dataset::NodeRecord& n, bool) {
     testing::setLevels(n, {0.0f}, {100});

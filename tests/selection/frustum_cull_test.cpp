@@ -55,8 +55,8 @@ bool referenceIntersects(const Camera& cam, const Frustum& f, const Box3& b) {
   const glm::dvec3 corner(f.left, f.bottom, -f.near_m);
   const glm::dmat3 to_world = glm::transpose(rot);
   const glm::dvec3 w = cam.position + to_world * corner;
-  return w.x >= b.min.x && w.x <= b.max.x && w.y >= b.min.y && w.y <= b.max.y && w.z >= b.min.z &&
-         w.z <= b.max.z && inside(corner);
+  return w.x >= b.min.x && w.x <= b.max.x && w.y >= b.min.y && w.y <= b.max.y && w.z >= b.min.z && w.z <= b.max.z &&
+         inside(corner);
 }
 
 bool referenceInside(const Camera& cam, const Frustum& f, const Box3& b) {
@@ -90,14 +90,14 @@ Frustum symmetric(double half_w, double half_h, double near_m, double far_m) {
 }
 
 TEST(FrustumCull, KnownBoxes) {
-  const Camera cam;  // at the origin looking down -z
+  const Camera cam;                                   // at the origin looking down -z
   const Frustum f = symmetric(1.0, 1.0, 1.0, 100.0);  // 90 degrees both ways
   const FrustumCuller culler(cam, f);
   EXPECT_EQ(culler.classify(box({-1, -1, -11}, {1, 1, -9})), BoxFrustum::kInside);
-  EXPECT_EQ(culler.classify(box({-1, -1, 2}, {1, 1, 4})), BoxFrustum::kOutside);       // behind the eye
-  EXPECT_EQ(culler.classify(box({-1, -1, -201}, {1, 1, -199})), BoxFrustum::kOutside); // beyond far
-  EXPECT_EQ(culler.classify(box({8, -1, -11}, {12, 1, -9})), BoxFrustum::kIntersect);  // across x = -z
-  EXPECT_EQ(culler.classify(box({-1, -1, -1.5}, {1, 1, 0.5})), BoxFrustum::kIntersect); // around the eye
+  EXPECT_EQ(culler.classify(box({-1, -1, 2}, {1, 1, 4})), BoxFrustum::kOutside);         // behind the eye
+  EXPECT_EQ(culler.classify(box({-1, -1, -201}, {1, 1, -199})), BoxFrustum::kOutside);   // beyond far
+  EXPECT_EQ(culler.classify(box({8, -1, -11}, {12, 1, -9})), BoxFrustum::kIntersect);    // across x = -z
+  EXPECT_EQ(culler.classify(box({-1, -1, -1.5}, {1, 1, 0.5})), BoxFrustum::kIntersect);  // around the eye
   // Beyond the far right corner (x = 100, z = -100): the right plane keeps
   // it (x + z <= 0 at x = 101, z = -102) and the far plane keeps it (z up to
   // -99), but where z >= -100 the box starts at x = 101 > -z. The box's own

@@ -41,10 +41,10 @@ TEST(NormalCone, AngleBudget) {
 
 TEST(NormalCone, NeverCullCases) {
   const Box3 b = box({-0.5, -0.5, -10.5}, {0.5, 0.5, -9.5});
-  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), -1.0f, {0, 0, 0}));  // the dataset's "no cone"
-  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), 0.0f, {0, 0, 0}));   // a hemisphere of normals
-  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, 0), 1.0f, {0, 0, 0}));    // no axis
-  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), 1.0f, {0, 0, -10})); // eye inside
+  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), -1.0f, {0, 0, 0}));     // the dataset's "no cone"
+  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), 0.0f, {0, 0, 0}));      // a hemisphere of normals
+  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, 0), 1.0f, {0, 0, 0}));       // no axis
+  EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), 1.0f, {0, 0, -10}));    // eye inside
   EXPECT_FALSE(coneFacesAway(b, glm::vec3(0, 0, -1), 1.0f, {0.8, 0, -10}));  // eye inside the sphere
 }
 
@@ -63,7 +63,8 @@ TEST(NormalCone, CulledNodesHaveNoFaceTurnedToTheEye) {
     if (!coneFacesAway(b, glm::vec3(axis), cc, eye)) continue;
     ++culled;
     // Sample normals on the cone's rim (the worst case) and points of the box.
-    const glm::dvec3 p = glm::normalize(glm::cross(axis, std::abs(axis.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0)));
+    const glm::dvec3 p =
+        glm::normalize(glm::cross(axis, std::abs(axis.x) < 0.9 ? glm::dvec3(1, 0, 0) : glm::dvec3(0, 1, 0)));
     const glm::dvec3 q = glm::cross(axis, p);
     const double sin_a = std::sqrt(1.0 - static_cast<double>(cc) * cc);
     for (int k = 0; k < 64; ++k) {
@@ -85,13 +86,13 @@ TEST(NormalCone, SelectorDropsBackFacingLeaves) {
   std::vector<Box3> leaves;
   for (int i = 0; i < 4; ++i) leaves.push_back(box({-2.0 + i, -0.5, -10.5}, {-1.0 + i, 0.5, -9.5}));
   int k = 0;
-  const dataset::Hierarchy h = testing::makeFlat(box({-2, -0.5, -10.5}, {2, 0.5, -9.5}), leaves,
-                                                 [&](dataset::NodeRecord& n, bool) {
-                                                   testing::setLevels(n, {0.0f}, {100});
-                                                   n.cone_axis = glm::vec3(0, 0, k % 2 ? -1.0f : 1.0f);
-                                                   n.cone_cos = 0.9f;
-                                                   ++k;
-                                                 });
+  const dataset::Hierarchy h =
+      testing::makeFlat(box({-2, -0.5, -10.5}, {2, 0.5, -9.5}), leaves, [&](dataset::NodeRecord& n, bool) {
+        testing::setLevels(n, {0.0f}, {100});
+        n.cone_axis = glm::vec3(0, 0, k % 2 ? -1.0f : 1.0f);
+        n.cone_cos = 0.9f;
+        ++k;
+      });
   SelectionView view;
   view.frustum.left = view.frustum.bottom = -1.0;
   view.frustum.right = view.frustum.top = 1.0;

@@ -15,10 +15,10 @@
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
 
-#include "common/crease_normals.h"
-#include "dataset/dataset_reader.h"
 #include "builder/dataset_builder.h"
 #include "builder/mesh_triangle_source.h"
+#include "common/crease_normals.h"
+#include "dataset/dataset_reader.h"
 #include "input/plant_generator.h"
 #include "selection/normal_cone.h"
 #include "selection/selector.h"
@@ -229,9 +229,9 @@ TEST_F(PlantDataset, ConeCulledLeavesHaveNoFaceTurnedToTheEye) {
   // The plant's pipes face every way: its leaves keep wide cones.
   std::size_t plant = 0;
   for (const Camera& cam : plantCameras()) plant += checkConeCulls(*reader_, cam.position, faces);
-  const std::size_t leaves = std::count_if(terrain_reader_->hierarchy().nodes.begin(),
-                                           terrain_reader_->hierarchy().nodes.end(),
-                                           [](const dataset::NodeRecord& n) { return n.child_count == 0; });
+  const std::size_t leaves =
+      std::count_if(terrain_reader_->hierarchy().nodes.begin(), terrain_reader_->hierarchy().nodes.end(),
+                    [](const dataset::NodeRecord& n) { return n.child_count == 0; });
   EXPECT_GT(below, leaves / 2);
   std::printf("sheet: %zu of %zu leaves culled from below; plant: %zu over 4 cameras; %zu faces checked\n", below,
               leaves, plant, faces);

@@ -302,9 +302,11 @@ SelectionView twoRayView() {
 TEST(Selector, PlpTakesTheCheaperOfTwoEquallyVisibleNodesFirst) {
   // Two 2 m cubes side by side, one priority ray through the middle of each;
   // the first has ten times the triangles.
-  const dataset::Hierarchy h = testing::makeFlat(
-      box({-3.5, -1, -6}, {3.5, 1, -4}), {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4})},
-      [](dataset::NodeRecord& n, bool) { testing::setLevels(n, {0.0f}, {n.box.min.x < 0 ? 1000u : 100u}); });
+  const dataset::Hierarchy h = testing::makeFlat(box({-3.5, -1, -6}, {3.5, 1, -4}),
+                                                 {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4})},
+                                                 [](dataset::NodeRecord& n, bool) {
+                                                   testing::setLevels(n, {0.0f}, {n.box.min.x < 0 ? 1000u : 100u});
+                                                 });
   const SelectionView v = twoRayView();
   SelectionSettings s;
   s.visibility = VisibilityMode::kApproximate;
@@ -333,13 +335,14 @@ TEST(Selector, PlpKeepsAShareOfItsBudgetForTheCoarsestLevelsOfWhatItLeavesOut) {
   // Two 2 m cubes side by side, one priority ray through the middle of each,
   // and a third above them in view that no ray reaches. Level 0 (exact) is
   // wanted; level 1 is coarse.
-  const dataset::Hierarchy h = testing::makeFlat(
-      box({-3.5, -1, -6}, {3.5, 4, -4}),
-      {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4}), box({-1, 2, -6}, {1, 4, -4})},
-      [](dataset::NodeRecord& n, bool) {
-        const bool big = n.box.min.x < 0;
-        testing::setLevels(n, {0.0f, 10.0f}, {big ? 1000u : 100u, big ? 40u : 10u});
-      });
+  const dataset::Hierarchy h =
+      testing::makeFlat(box({-3.5, -1, -6}, {3.5, 4, -4}),
+                        {box({-3.5, -1, -6}, {-1.5, 1, -4}), box({1.5, -1, -6}, {3.5, 1, -4}),
+                         box({-1, 2, -6}, {1, 4, -4})},
+                        [](dataset::NodeRecord& n, bool) {
+                          const bool big = n.box.min.x < 0;
+                          testing::setLevels(n, {0.0f, 10.0f}, {big ? 1000u : 100u, big ? 40u : 10u});
+                        });
   const SelectionView v = twoRayView();
   SelectionSettings s;
   s.visibility = VisibilityMode::kApproximate;
@@ -422,8 +425,8 @@ TEST(Selector, ABudgetUnderOneNodeStillDrawsTheHighestPriorityNode) {
 dataset::Hierarchy occluderScene(std::uint8_t near_coverage, bool near_first) {
   const Box3 near_box = box({-1, -1, -3}, {1, 1, -1}), far_box = box({-1, -1, -7}, {1, 1, -5});
   const Box3 side = box({3, -1, -7}, {5, 1, -5});
-  const std::vector<Box3> leaves = near_first ? std::vector<Box3>{near_box, far_box, side}
-                                              : std::vector<Box3>{far_box, near_box, side};
+  const std::vector<Box3> leaves =
+      near_first ? std::vector<Box3>{near_box, far_box, side} : std::vector<Box3>{far_box, near_box, side};
   return testing::makeFlat(box({-1, -1, -7}, {5, 1, -1}), leaves, [&](dataset::NodeRecord& n, bool) {
     testing::setLevels(n, {0.0f}, {100});
     n.visibility.fill(n.box.max.z == -1 ? near_coverage : 255);
@@ -479,9 +482,10 @@ TEST(Selector, PrioritiesAccumulateOpacityAlongTheRays) {
 
 // A root with its own levels and two leaves, all wanted at level 0 from 2 m.
 dataset::Hierarchy residencyScene() {
-  return testing::makeFlat(box({-2, -1, -6}, {2, 1, -4}),
-                           {box({-2, -1, -6}, {0, 1, -4}), box({0, -1, -6}, {2, 1, -4})},
-                           [](dataset::NodeRecord& n, bool) { testing::setLevels(n, {0.0f, 0.1f, 0.5f}, {800, 200, 50}); });
+  return testing::makeFlat(box({-2, -1, -6}, {2, 1, -4}), {box({-2, -1, -6}, {0, 1, -4}), box({0, -1, -6}, {2, 1, -4})},
+                           [](dataset::NodeRecord& n, bool) {
+                             testing::setLevels(n, {0.0f, 0.1f, 0.5f}, {800, 200, 50});
+                           });
 }
 
 dataset::Hierarchy residencySceneWithRootLevels() {

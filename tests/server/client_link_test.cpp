@@ -236,7 +236,6 @@ TEST(ClientLink, StopsWhileNoClientListens) {
   link.stop(0);  // a second stop does nothing
 }
 
-
 TEST(ClientLink, TileZerosSceneBoundsFollowItsHelloOnEveryConnection) {
   constexpr std::uint64_t kFirst = 6001, kSecond = 6002;
   auto hub = startHub(kFirst);
