@@ -47,6 +47,16 @@ bool allRanksOk(bool ok) {
   return all == 1;
 }
 
+// A rank that died leaves the collectives pending for good (MPI has no way
+// back from that); mpiexec normally kills the others itself. Exits with
+// status 3 without MPI_Finalize, which would wait for the dead rank too.
+[[noreturn]] void exitOnPeerTimeout(int rank, const char* what, double timeout_s) {
+  std::fprintf(stderr, "[tile %d] %s within %g s (--peer-timeout): another rank died or hangs; exiting\n", rank, what,
+               timeout_s);
+  std::fflush(stderr);
+  std::_Exit(3);
+}
+
 }  // namespace
 
 int runTileServer(const TileServerOptions& opt, int rank, int size) {
@@ -153,17 +163,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       in.capture_seq = link.firstCaptureAfter(st.session, st.session == drawn_session ? drawn_seq : 0);
     }
     const SyncResult agreed = sync.exchange(in);
-    if (agreed.timed_out) {
-      // A rank that died leaves the collective pending for good (MPI has no
-      // way back from that); mpiexec normally kills the others itself. Exit
-      // without MPI_Finalize, which would wait for the dead rank too.
-      std::fprintf(stderr,
-                   "[tile %d] the frame collective did not complete within %g s (--peer-timeout): another "
-                   "rank died or hangs; exiting\n",
-                   rank, opt.peer_timeout_s);
-      std::fflush(stderr);
-      std::_Exit(3);
-    }
+    if (agreed.timed_out) exitOnPeerTimeout(rank, "the frame collective did not complete", opt.peer_timeout_s);
 
     if (have_pending) {  // frame N: past the barrier, swap and report
       scene->present(*platform);
@@ -186,14 +186,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     proto::CameraMsg cam{};
     const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
     const FrameSync::ShareResult shared = sync.share(have_camera, &cam, static_cast<int>(sizeof cam));
-    if (shared.timed_out) {
-      std::fprintf(stderr,
-                   "[tile %d] the other ranks did not share the camera within %g s (--peer-timeout); "
-                   "exiting\n",
-                   rank, opt.peer_timeout_s);
-      std::fflush(stderr);
-      std::_Exit(3);
-    }
+    if (shared.timed_out) exitOnPeerTimeout(rank, "the other ranks did not share the camera", opt.peer_timeout_s);
     if (!have_camera && shared.root >= 0) ++cameras_shared;
     if (shared.none_had) {
       // No rank holds the agreed camera any more: impossible while the rank
