@@ -5,6 +5,8 @@ find_package(embree 3 REQUIRED)
 add_library(tessera_raytrace STATIC
   mesh_tracer.cpp
   thread_pool.cpp
+  tile_trace.cpp
+  trace_device.cpp
 )
 target_link_libraries(tessera_raytrace
   PUBLIC tessera_common Threads::Threads
