@@ -33,6 +33,7 @@
 #include "common/image.h"
 #include "common/mesh.h"
 #include "raytrace/headlight.h"
+#include "raytrace/level_scene.h"
 #include "raytrace/mesh_tracer.h"
 #include "raytrace/thread_pool.h"
 #include "raytrace/trace_device.h"
@@ -138,6 +139,15 @@ inline void shadeHit(const TraceVertex* vertices, const std::uint32_t* indices, 
 // `error` when Embree refuses (out of memory).
 RTCScene buildTriangleScene(TraceDevice::Impl& device, const TraceVertex* vertices, std::size_t vertex_count,
                             const std::uint32_t* indices, std::size_t triangle_count, std::string& error);
+
+// A LevelScene's Embree scene and the arrays it shares with the shading.
+struct LevelScene::Impl {
+  std::shared_ptr<TraceDevice> device;
+  RTCScene scene = nullptr;
+  std::vector<TraceVertex> vertices;  // metres from the node's origin
+  std::vector<std::uint32_t> indices;
+  LevelSceneStats stats;
+};
 
 // A filter that drops hits on back faces (render/back_faces.h's kCull): a
 // hit is on a back face when the ray runs along the geometric normal, which
@@ -250,9 +260,12 @@ class TilePass {
     std::byte bytes[64];
   };
 
+  // `shared` is copied: traversal writes the instance stack into its
+  // context, so each block has its own.
   template <int N, typename Shader>
-  void traceBlock(int block, int thread, RTCScene scene, RTCIntersectContext* context, const TraceFrame& frame,
+  void traceBlock(int block, int thread, RTCScene scene, const RTCIntersectContext* shared, const TraceFrame& frame,
                   const Shader& shader) {
+    RTCIntersectContext context = *shared;
     using P = Packet<N>;
     constexpr int kW = P::kWidthPx, kH = N / P::kWidthPx;
     static_assert(kBlockPx % kW == 0 && kBlockPx % kH == 0);
@@ -288,7 +301,7 @@ class TilePass {
           rh.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
           rh.hit.instID[0][lane] = RTC_INVALID_GEOMETRY_ID;
         }
-        P::intersect(valid, scene, context, &rh);
+        P::intersect(valid, scene, &context, &rh);
       }
     }
     const auto shade_start = std::chrono::steady_clock::now();

@@ -7,3 +7,12 @@ add_executable(test_raytrace mesh_tracer_test.cpp headlight_test.cpp thread_pool
 target_link_libraries(test_raytrace PRIVATE
   tessera_raytrace tessera_render tessera_input tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_raytrace PROPERTIES LABELS "raytrace" DISCOVERY_TIMEOUT 60)
+
+# The ray tracer of a dataset out of core against NodeRenderer, on datasets
+# the real builder makes of the plant in a temporary directory; its level
+# scenes' bytes, and their builds on several threads, without GL.
+add_executable(test_raytrace_nodes node_tracer_test.cpp)
+target_link_libraries(test_raytrace_nodes PRIVATE
+  tessera_raytrace tessera_render tessera_selection tessera_builder tessera_input tessera_image_io tessera_common
+  GTest::gtest_main tessera_warnings)
+gtest_discover_tests(test_raytrace_nodes PROPERTIES LABELS "raytrace" DISCOVERY_TIMEOUT 60)
