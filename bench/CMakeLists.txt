@@ -14,4 +14,5 @@ if(TESSERA_BUILD_TESTS)
   target_link_libraries(tessera-bench-input PRIVATE tessera_input GTest::gtest_main tessera_warnings)
 endif()
 add_executable(tessera-bench-raytrace raytrace_bench.cpp)
-target_link_libraries(tessera-bench-raytrace PRIVATE tessera_raytrace tessera_render tessera_input CLI11::CLI11 tessera_warnings)
+target_link_libraries(tessera-bench-raytrace PRIVATE
+  tessera_raytrace tessera_render tessera_selection tessera_builder tessera_input CLI11::CLI11 tessera_warnings)
