@@ -14,6 +14,7 @@ add_library(tessera_builder STATIC
   append.cpp
   build_plan.cpp
   split_rules.cpp
+  cell_cubes.cpp
   task_pool.cpp
   # the algorithms they use
   mesh_triangle_source.cpp

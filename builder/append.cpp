@@ -10,6 +10,7 @@
 #include <glm/common.hpp>
 
 #include "builder/builder.h"
+#include "builder/cell_cubes.h"
 #include "builder/output_dir.h"
 #include "builder/spill_pass.h"
 
@@ -80,6 +81,18 @@ bool Builder::appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::s
   return ok;
 }
 
+// Old node `index`'s cell as it was, deeper by the growth steps above the old root.
+bool Builder::oldCell(std::uint32_t index, dataset::OctreeCell& cell, std::string& error) const {
+  cell = old_cells_.cells[index];
+  const int cell_depth = cell.cell_depth + static_cast<int>(grow_octants_.size());
+  if (cell_depth > 255) {
+    error = "growing the root made a cell deeper than 255 subdivisions";
+    return false;
+  }
+  cell.cell_depth = static_cast<std::uint8_t>(cell_depth);
+  return true;
+}
+
 // An untouched subtree: boxes, cells, coefficients and payload bytes as they were.
 bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
                           VisibilityCoefficients& visibility, std::string& error) {
@@ -87,13 +100,8 @@ bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLeve
   const NodeId node = writer_.addNode(parent, r.box);
   writer_.setVisibility(node, r.visibility);
   writer_.setNormalCone(node, r.cone_axis, r.cone_cos);
-  dataset::OctreeCell cell = old_cells_.cells[index];
-  const int cell_depth = cell.cell_depth + static_cast<int>(grow_octants_.size());
-  if (cell_depth > 255) {
-    error = "growing the root made a cell deeper than 255 subdivisions";
-    return false;
-  }
-  cell.cell_depth = static_cast<std::uint8_t>(cell_depth);
+  dataset::OctreeCell cell;
+  if (!oldCell(index, cell, error)) return false;
   writer_.setCell(node, cell);
   countNode(depth);
   ++summary_.nodes_copied;
@@ -121,9 +129,10 @@ bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLeve
 }
 
 // `fresh` holds the new triangles of this node, all centroids inside
-// fresh.region, which is the node's cell before any shrink step.
-bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLevel& coarsest,
-                        VisibilityCoefficients& visibility, std::string& error) {
+// fresh.region, the part of the parent's region routed here (an octant of
+// it); `parent_cell` is the parent's cell in cells.tsc (null for the root).
+bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, const dataset::OctreeCell* parent_cell, int depth,
+                        LodLevel& coarsest, VisibilityCoefficients& visibility, std::string& error) {
   const dataset::Hierarchy& h = old_->hierarchy();
   if (ref.grown == 0 && fresh.stats.count == 0) {
     return copySubtree(static_cast<std::uint32_t>(ref.index), parent, depth, coarsest, visibility, error);
@@ -145,44 +154,52 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLe
       }
       ++(r.child_count == 0 ? summary_.leaves_merged : summary_.subtrees_rebuilt);
       NodeId node = 0;
-      return buildCellSubtree(std::move(merged), parent, depth, node, coarsest, visibility, error);
+      return buildCellSubtree(std::move(merged), parent, parent_cell, depth, node, coarsest, visibility, error);
     }
   }
 
-  // An inner node that stays: new triangles go to its octants.
+  // An inner node that stays: new triangles go to its octants, split at `mid`.
   Box3 box = fresh.stats.loose;
-  Box3 region;  // this node's cell, after the shrink steps of the old build
-  int cell_depth = 0;
+  Box3 region;               // where its new triangles may lie
+  glm::dvec3 mid;            // the corner its octants share
+  dataset::OctreeCell cell;  // its cell in cells.tsc
   std::array<std::int64_t, 8> old_children;
   old_children.fill(-1);
   if (ref.grown == 0) {
+    // An old node keeps its cell, after the shrink steps of the old build.
     const auto index = static_cast<std::uint32_t>(ref.index);
     const dataset::NodeRecord& r = h.nodes[index];
     box.extend(r.box);
-    region = old_cells_.cells[index].region();
-    cell_depth = old_cells_.cells[index].cell_depth + static_cast<int>(grow_octants_.size());
-    const glm::dvec3 mid = region.center();
+    if (!oldCell(index, cell, error)) return false;
+    region = cell.region();
+    mid = region.center();
     for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
       old_children[octantOf(old_cells_.cells[c].region().center(), mid)] = c;
     }
   } else {
+    // A grown root: its cube holds the one below (grownCell), and the split
+    // point puts exactly the points of that one's cube in its octant.
+    const int below = grow_octants_[ref.grown - 1];
     box.extend(h.nodes[0].box);
+    cell = grown_cells_[ref.grown];
+    cell.cell_depth = static_cast<std::uint8_t>(grow_octants_.size() - ref.grown);
     region = fresh.region;
-    cell_depth = fresh.cell_depth;
-    old_children[grow_octants_[ref.grown - 1]] = -2;  // the root below
+    mid = grownSplitPoint(grown_cells_[ref.grown - 1], below);
+    old_children[below] = -2;  // the root below
   }
+  const int cell_depth = cell.cell_depth;
   const NodeId node = writer_.addNode(parent, box);
-  writer_.setCell(node, cellOf(region, cell_depth));
+  writer_.setCell(node, cell);
   countNode(depth);
 
   std::array<Cell, 8> children;
   if (fresh.stats.count > 0) {
     fresh.region = region;
     fresh.cell_depth = cell_depth;
-    if (!diskSplitter().splitOctants(fresh, children, error)) return false;
+    if (!diskSplitter().splitOctants(fresh, mid, children, error)) return false;
   } else {
     for (int o = 0; o < 8; ++o) {
-      children[o].region = octantRegion(region, o);
+      children[o].region = octantRegion(region, mid, o);
       children[o].cell_depth = cell_depth + 1;
     }
   }
@@ -194,14 +211,15 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLe
     VisibilityCoefficients child_visibility{};
     if (old_children[o] == -2) {
       const OldRef below = ref.grown > 1 ? OldRef{-1, ref.grown - 1} : OldRef{0, 0};
-      if (!mergeNode(below, child, node, depth + 1, child_coarsest, child_visibility, error)) return false;
+      if (!mergeNode(below, child, node, &cell, depth + 1, child_coarsest, child_visibility, error)) return false;
     } else if (old_children[o] >= 0) {
-      if (!mergeNode({old_children[o], 0}, child, node, depth + 1, child_coarsest, child_visibility, error)) {
+      if (!mergeNode({old_children[o], 0}, child, node, &cell, depth + 1, child_coarsest, child_visibility, error)) {
         return false;
       }
     } else if (child.stats.count > 0) {
       NodeId child_id = 0;
-      if (!buildCellSubtree(std::move(child), node, depth + 1, child_id, child_coarsest, child_visibility, error)) {
+      if (!buildCellSubtree(std::move(child), node, &cell, depth + 1, child_id, child_coarsest, child_visibility,
+                            error)) {
         return false;
       }
     } else {
@@ -250,33 +268,31 @@ bool Builder::runAppend(const std::string& dir, TriangleSource& source, std::str
   build_total_ = summary_.triangles_in + summary_.triangles_existing;
 
   // Grow the root cell towards the new data, the old root taking one octant
-  // of each new root, until it holds every new centroid.
-  Box3 region = old_cells_.cells[0].region();
-  while (!containsPoints(region, fresh.stats.centroids)) {
+  // of each new root, until it holds every new centroid. Each new root is
+  // made from the cube below it (grownCell), never halved back down from the
+  // top: rounding then cannot move the old root out of its new parent.
+  grown_cells_ = {old_cells_.cells[0]};
+  while (!containsPoints(grown_cells_.back().region(), fresh.stats.centroids)) {
     if (grow_octants_.size() >= 64) {
       error = summary_.input + ": new data lies more than 2^64 root cells away from " + dir;
       return false;
     }
-    const double size = region.max.x - region.min.x;
+    const Box3 region = grown_cells_.back().region();
     int octant = 0;
     for (int a = 0; a < 3; ++a) {
-      if (fresh.stats.centroids.min[a] < region.min[a]) {
-        octant |= 1 << a;  // the old root is the upper half on this axis
-        region.min[a] -= size;
-      } else {
-        region.max[a] += size;
-      }
+      if (fresh.stats.centroids.min[a] < region.min[a]) octant |= 1 << a;  // the old root is the upper half
     }
+    grown_cells_.push_back(grownCell(grown_cells_.back(), octant));
     grow_octants_.push_back(octant);
   }
   summary_.root_growth = static_cast<int>(grow_octants_.size());
-  fresh.region = region;
+  fresh.region = grown_cells_.back().region();
   fresh.cell_depth = 0;
   startWorkers();
   const OldRef root = grow_octants_.empty() ? OldRef{0, 0} : OldRef{-1, static_cast<int>(grow_octants_.size())};
   LodLevel coarsest;
   VisibilityCoefficients root_visibility;
-  if (!mergeNode(root, fresh, dataset::kNoNode, 0, coarsest, root_visibility, error)) return false;
+  if (!mergeNode(root, fresh, dataset::kNoNode, nullptr, 0, coarsest, root_visibility, error)) return false;
   finishWorkers();
   old.close();
   return publish(dir, error);

@@ -54,12 +54,14 @@ class Builder {
   // ---- the calling thread's part (dataset_builder.cpp) ----
   // Builds the subtree of one cell (its spill segments, octree region and
   // cell depth) and hands it to the writer under `parent` (kNoNode: the
-  // root): node ids written depth first from `node`, its coarsest level in
+  // root), whose cell in cells.tsc is `parent_cell` (null for the root):
+  // node ids written depth first from `node`, its coarsest level in
   // `coarsest`, its visibility coefficients in `visibility`. Removes the
   // cell's spill files. Calling thread only.
-  bool buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node, LodLevel& coarsest,
-                        VisibilityCoefficients& visibility, std::string& error);
-  bool emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility, std::string& error);
+  bool buildCellSubtree(Cell cell, NodeId parent, const dataset::OctreeCell* parent_cell, int depth, NodeId& node,
+                        LodLevel& coarsest, VisibilityCoefficients& visibility, std::string& error);
+  bool emit(TreeNode* node, NodeId parent, const dataset::OctreeCell* parent_cell, NodeId& id,
+            VisibilityCoefficients& visibility, std::string& error);
   // A node (and a leaf with level 0 of `finest` triangles) in the summary.
   void countNode(int depth);
   void countLeaf(std::uint64_t finest);
@@ -161,8 +163,9 @@ class Builder {
     std::int64_t index = -1;
     int grown = 0;
   };
-  bool mergeNode(OldRef ref, Cell& fresh, NodeId parent, int depth, LodLevel& coarsest,
-                 VisibilityCoefficients& visibility, std::string& error);
+  bool mergeNode(OldRef ref, Cell& fresh, NodeId parent, const dataset::OctreeCell* parent_cell, int depth,
+                 LodLevel& coarsest, VisibilityCoefficients& visibility, std::string& error);
+  bool oldCell(std::uint32_t index, dataset::OctreeCell& cell, std::string& error) const;
   bool copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
                    VisibilityCoefficients& visibility, std::string& error);
   bool appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell, std::string& error);
@@ -210,7 +213,8 @@ class Builder {
   // add: the dataset being grown
   const dataset::DatasetReader* old_ = nullptr;
   dataset::OctreeCells old_cells_;
-  std::vector<int> grow_octants_;  // octant the previous root takes in each added root, innermost first
+  std::vector<int> grow_octants_;                 // octant the previous root takes in each added root, innermost first
+  std::vector<dataset::OctreeCell> grown_cells_;  // [0] the old root's cell, [k] the root k growth steps above it
 };
 
 // What both entry points do around their Builder, which `build` makes and

@@ -33,6 +33,7 @@
 #include <thread>
 
 #include "builder/builder.h"
+#include "builder/cell_cubes.h"
 #include "builder/output_dir.h"
 #include "common/clock.h"
 
@@ -92,8 +93,9 @@ void Builder::finishWorkers() {
   summary_.visibility_triangles = drawn_triangles_;
 }
 
-bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node, LodLevel& coarsest,
-                               VisibilityCoefficients& visibility, std::string& error) {
+bool Builder::buildCellSubtree(Cell cell, NodeId parent, const dataset::OctreeCell* parent_cell, int depth,
+                               NodeId& node, LodLevel& coarsest, VisibilityCoefficients& visibility,
+                               std::string& error) {
   roots_.push_back(std::make_unique<TreeNode>());
   TreeNode& root = *roots_.back();
   root.depth = depth;
@@ -129,7 +131,7 @@ bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node
     for (auto& f : frontier) pending_frontier_.push_back(std::move(f));
     admitFrontier();
   }
-  bool ok = emit(&root, parent, node, visibility, error);
+  bool ok = emit(&root, parent, parent_cell, node, visibility, error);
   if (!ok) {
     fail(error);  // stops the tasks; keeps an earlier failure's message
     std::lock_guard<std::mutex> lock(mutex_);
@@ -143,7 +145,9 @@ bool Builder::buildCellSubtree(Cell cell, NodeId parent, int depth, NodeId& node
 
 // Hands `node` and its subtree to the writer depth first: the node, its
 // children's subtrees, then its levels (the order of the one-thread build).
-bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoefficients& visibility, std::string& error) {
+// Its cell is its region's cube, fitted into `parent_cell` (null: the root).
+bool Builder::emit(TreeNode* node, NodeId parent, const dataset::OctreeCell* parent_cell, NodeId& id,
+                   VisibilityCoefficients& visibility, std::string& error) {
   id = writer_.addNode(parent, node->box);
   countNode(node->depth);
   {
@@ -151,6 +155,8 @@ bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoeffici
     waitForResult(lock, [&] { return failed_ || node->shaped; });
     if (failed_) return false;
   }
+  dataset::OctreeCell cell = cellOf(node->region, node->cell_depth);  // the region is final once shaped
+  if (parent_cell != nullptr) cell = fittedCell(cell, *parent_cell);
   if (node->leaf) {
     std::unique_lock<std::mutex> lock(mutex_);
     waitForResult(lock, [&] { return failed_ || (node->levels_ready && node->visibility_ready); });
@@ -161,7 +167,7 @@ bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoeffici
     for (auto& child : node->children) {
       NodeId child_id = 0;
       VisibilityCoefficients child_visibility{};
-      if (!emit(child.get(), id, child_id, child_visibility, error)) return false;
+      if (!emit(child.get(), id, &cell, child_id, child_visibility, error)) return false;
       mergeVisibility(visibility, child_visibility);
     }
     std::unique_lock<std::mutex> lock(mutex_);
@@ -173,7 +179,7 @@ bool Builder::emit(TreeNode* node, NodeId parent, NodeId& id, VisibilityCoeffici
     summary_.triangles_stored += node->level_triangles[l];
   }
   writer_.setVisibility(id, visibility);
-  writer_.setCell(id, cellOf(node->region, node->cell_depth));
+  writer_.setCell(id, cell);
   if (node->leaf) {
     if (node->has_cone) writer_.setNormalCone(id, node->cone.axis, node->cone.cos_half_angle);
     countLeaf(node->level_triangles.empty() ? 0 : node->level_triangles[0]);
@@ -200,7 +206,9 @@ bool Builder::run(TriangleSource& source, std::string& error) {
   NodeId root_id = 0;
   LodLevel coarsest;
   VisibilityCoefficients root_visibility;
-  if (!buildCellSubtree(std::move(root), dataset::kNoNode, 0, root_id, coarsest, root_visibility, error)) return false;
+  if (!buildCellSubtree(std::move(root), dataset::kNoNode, nullptr, 0, root_id, coarsest, root_visibility, error)) {
+    return false;
+  }
   finishWorkers();
   return publish(trimmedDir(options_.output_dir), error);
 }

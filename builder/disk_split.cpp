@@ -66,9 +66,9 @@ bool DiskSplitter::routeRecords(const Cell& cell, std::size_t tasks, std::size_t
   return true;  // the cell's files were removed as they were read
 }
 
-bool DiskSplitter::splitOctants(const Cell& cell, std::array<Cell, 8>& children, std::string& error) {
+bool DiskSplitter::splitOctants(const Cell& cell, const glm::dvec3& mid, std::array<Cell, 8>& children,
+                                std::string& error) {
   // A task per segment.
-  const glm::dvec3 mid = cell.region.center();
   const std::size_t n = cell.segments.size();
   std::vector<std::array<CellStats, 8>> stats(n);
   std::vector<RoutedFiles> files;
@@ -90,7 +90,7 @@ bool DiskSplitter::splitOctants(const Cell& cell, std::array<Cell, 8>& children,
     }
   }
   for (int o = 0; o < 8; ++o) {
-    children[o].region = octantRegion(cell.region, o);
+    children[o].region = octantRegion(cell.region, mid, o);
     children[o].cell_depth = cell.cell_depth + 1;
   }
   return true;

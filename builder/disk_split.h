@@ -47,9 +47,10 @@ class DiskSplitter {
   // under `node` (whose box is set to the cell's); appends the cells to
   // load to `frontier`, in depth-first order.
   bool split(Cell& cell, TreeNode& node, Frontier& frontier, std::string& error);
-  // One level: the cell's records into its 8 octants' cells (each octant's
-  // region and cell depth set; no segments where it has no records).
-  bool splitOctants(const Cell& cell, std::array<Cell, 8>& children, std::string& error);
+  // One level: the cell's records into its 8 octants' cells, split at `mid`
+  // (a point of its region: its centre, or where a grown root is split), each
+  // octant's region and cell depth set; no segments where it has no records.
+  bool splitOctants(const Cell& cell, const glm::dvec3& mid, std::array<Cell, 8>& children, std::string& error);
 
  private:
   struct PlannedCell;

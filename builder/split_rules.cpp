@@ -5,8 +5,9 @@
 
 namespace tessera::builder {
 
-Box3 octantRegion(const Box3& region, int octant) {
-  const glm::dvec3 mid = region.center();
+Box3 octantRegion(const Box3& region, int octant) { return octantRegion(region, region.center(), octant); }
+
+Box3 octantRegion(const Box3& region, const glm::dvec3& mid, int octant) {
   Box3 r;
   for (int a = 0; a < 3; ++a) {
     const bool upper = (octant >> a) & 1;

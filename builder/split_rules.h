@@ -49,6 +49,9 @@ inline int octantOf(const glm::dvec3& p, const glm::dvec3& mid) {
 
 // One octant of `region`, split at its centre.
 Box3 octantRegion(const Box3& region, int octant);
+// One octant of `region` split at `mid`, a point inside it (the split of a
+// root grown by `add`, cell_cubes.h).
+Box3 octantRegion(const Box3& region, const glm::dvec3& mid, int octant);
 
 // Shrinks the cell's region to the octant holding every centroid while that
 // holds; true when the cell must stay a leaf (`max_cell_depth` reached).
