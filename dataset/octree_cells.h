@@ -7,9 +7,11 @@
 // A cell is an axis-aligned cube. The root's is the cube around the first
 // section's data; a child's is an octant of its parent's, halved again for
 // every shrink step (the builder shrinks a cell to the one octant that holds
-// all its triangles' centroids). A triangle belongs to the cell that holds
-// its centroid; the node box (hierarchy.tsh) is the looser union of its
-// triangles' boxes.
+// all its triangles' centroids), to within a rounding step: the builder
+// moves a written cube down just enough to lie inside its parent's, as the
+// reader checks exactly (builder/cell_cubes.h). A triangle belongs to the
+// cell that holds its centroid; the node box (hierarchy.tsh) is the looser
+// union of its triangles' boxes.
 #pragma once
 
 #include <cstddef>
