@@ -1,6 +1,8 @@
 # The one OpenGL renderer (tile servers, reference renderer, and later the
 # builder's visibility coefficients) and its platform layer. CMake picks the
-# platform implementation files; the renderer itself has no #ifdefs.
+# platform implementation files; the renderer itself has no #ifdefs. The
+# ray-traced tiles take two things from here: the back-face rule and a
+# framebuffer that shows an image made on the CPU.
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 set(platform_sources platform_egl.cpp)
 set(platform_libs OpenGL::EGL)
@@ -14,6 +16,8 @@ endif()
 
 add_library(tessera_render STATIC
   gl_common.cpp
+  back_faces.cpp
+  image_framebuffer.cpp
   scene_renderer.cpp
   chunker.cpp
   range_allocator.cpp

@@ -1,7 +1,8 @@
 // What the renderers do with back faces (triangles wound clockwise on the
-// screen), and what one frame measured of them. Both renderers (SceneRenderer,
-// NodeRenderer) take the same setting, so the in-memory and the out-of-core
-// paths give the same image of the same triangles.
+// screen), and what one frame measured of them. Every renderer takes the same
+// setting (the GL ones, SceneRenderer and NodeRenderer, and the ray-traced
+// tiles through WholeTileBackFaces), so the in-memory and the out-of-core
+// paths, rasterized or traced, give the same image of the same triangles.
 #pragma once
 
 #include <cstdint>
@@ -47,6 +48,8 @@ const char* backFacesName(BackFaces mode);  // "draw", "cull", "auto"
 std::optional<BackFaces> parseBackFaces(std::string_view name);
 // One line for the server's report of its choices: what `mode` does, and why.
 std::string backFacesChoice(BackFaces mode);
+// The same line for a renderer that follows WholeTileBackFaces.
+std::string wholeTileBackFacesChoice(BackFaces mode);
 
 // One frame's back faces, for the statistics.
 struct BackFaceFrame {
@@ -55,6 +58,56 @@ struct BackFaceFrame {
   bool shown = false;        // it drew the back faces (else it only counted them)
   bool found = false;        // more than kBackFaceVisibleShare: the next frames draw them
   std::uint64_t pixels = 0;  // pixels where a back face is the nearest surface (back_pass only)
+};
+
+// kAuto for a renderer whose probe sees the whole tile in one go: the ray
+// tracer, where one trace with both sides drawn finds the nearest surface of
+// every pixel and so counts the pixels whose nearest surface is a back face,
+// exactly the pixels GL's back pass marks. The same thresholds as the GL
+// passes': more than kBackFaceVisibleShare of the tile's pixels is "found",
+// and found back faces are drawn on every frame until kBackFaceCalmFrames
+// probes in a row find no more. A probe covers the whole tile, so it runs on
+// frame 0, then on every kBackFaceProbeSlices-th frame while back faces are
+// culled (the whole view once in that many frames, as GL's slices probe all
+// of the geometry), and on every frame while they are drawn (the trace that
+// draws them counts them). kDraw and kCull draw as asked and probe nothing.
+//
+// Threads: one at a time, the renderer's.
+class WholeTileBackFaces {
+ public:
+  // Starts the probe schedule again; `tile_pixels` sets what counts as found.
+  void set(BackFaces mode, std::uint64_t tile_pixels);
+  BackFaces mode() const { return mode_; }
+
+  // Draws one frame through draw(bool cull), which draws the whole image with
+  // back faces culled (true) or drawn, and returns the pixels whose nearest
+  // surface is a back face (counted when they are drawn). Called once, or
+  // twice on a probe frame that shows them culled and found some: the probe
+  // (drawn), then the image (culled). Returns the frame's figures.
+  template <typename Draw>
+  BackFaceFrame drawFrame(Draw&& draw) {
+    if (mode_ != BackFaces::kAuto) {
+      draw(mode_ == BackFaces::kCull);
+      return {};
+    }
+    if (!probes()) {
+      draw(true);
+      return endFrame(false, 0);
+    }
+    const std::uint64_t pixels = draw(false);
+    if (!shows() && pixels > 0) draw(true);
+    return endFrame(true, pixels);
+  }
+
+ private:
+  bool shows() const { return calm_left_ > 0; }
+  bool probes() const { return shows() || frame_ % kBackFaceProbeSlices == 0; }
+  BackFaceFrame endFrame(bool probed, std::uint64_t pixels);
+
+  BackFaces mode_ = BackFaces::kDraw;
+  std::uint64_t found_pixels_ = 0;  // more than this is "back faces found"
+  std::uint64_t frame_ = 0;
+  int calm_left_ = 0;  // frames still drawn after the last probe that found back faces
 };
 
 }  // namespace tessera

@@ -154,8 +154,7 @@ GLuint createPackedVertexArray() {
   return vao;
 }
 
-bool RenderTarget::create(int width_px, int height_px, std::string& error) {
-  release();
+bool checkTargetSize(int width_px, int height_px, std::string& error) {
   if (width_px <= 0 || height_px <= 0) {
     error = "render size " + std::to_string(width_px) + "x" + std::to_string(height_px) + " is not positive";
     return false;
@@ -179,6 +178,12 @@ bool RenderTarget::create(int width_px, int height_px, std::string& error) {
             " exceeds the driver's limit of " + std::to_string(limit) + " pixels a side";
     return false;
   }
+  return true;
+}
+
+bool RenderTarget::create(int width_px, int height_px, std::string& error) {
+  release();
+  if (!checkTargetSize(width_px, height_px, error)) return false;
   width_ = width_px;
   height_ = height_px;
   glCreateRenderbuffers(1, &color_buffer_);

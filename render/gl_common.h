@@ -106,6 +106,10 @@ class BackFacePolicy {
   bool whole() const { return frame_ == 0 || calm_left_ > 0; }
 };
 
+// Whether the current context is OpenGL 4.5 and a framebuffer of width_px x
+// height_px is within the driver's limits; false with `error` saying which.
+bool checkTargetSize(int width_px, int height_px, std::string& error);
+
 // The offscreen framebuffer every renderer draws into.
 class RenderTarget {
  public:

@@ -28,6 +28,9 @@ class Platform {
   // Shows the framebuffer `fbo` of the given size: for a window, a blit to the
   // back buffer and a swap; nothing for headless.
   virtual void present(unsigned fbo, int width_px, int height_px) = 0;
+  // Whether present() shows anything (false for headless): a renderer that
+  // draws on the CPU needs to copy its image into a framebuffer only then.
+  virtual bool showsFrames() const = 0;
   // Processes window events; true once the user asked to close the window.
   virtual bool pollCloseRequested() = 0;
   virtual const char* name() const = 0;

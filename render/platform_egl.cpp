@@ -150,6 +150,7 @@ class HeadlessPlatform final : public Platform {
   }
 
   void present(unsigned /*fbo*/, int /*width_px*/, int /*height_px*/) override {}
+  bool showsFrames() const override { return false; }
   bool pollCloseRequested() override { return false; }
   const char* name() const override { return "headless EGL (surfaceless)"; }
 

@@ -112,6 +112,8 @@ class WindowPlatform final : public Platform {
     glfwSwapBuffers(window_);
   }
 
+  bool showsFrames() const override { return true; }
+
   bool pollCloseRequested() override {
     glfwPollEvents();
     return glfwWindowShouldClose(window_) != 0;

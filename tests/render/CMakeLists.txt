@@ -9,8 +9,10 @@ gtest_discover_tests(test_render_chunker PROPERTIES LABELS "render" DISCOVERY_TI
 # Headless rendering through EGL surfaceless (llvmpipe here); each test skips
 # when no OpenGL 4.5 core context can be made. Set TESSERA_TEST_DUMP=1 to
 # write the stitching images into the working directory. The builder is
-# linked for the one test that draws a mesh file through a dataset.
-add_executable(test_render_scene scene_renderer_test.cpp)
+# linked for the one test that draws a mesh file through a dataset. Beside
+# them: the framebuffer that shows a CPU image, and the back-face rule of
+# whole-tile probes (no GL).
+add_executable(test_render_scene scene_renderer_test.cpp image_framebuffer_test.cpp back_faces_test.cpp)
 target_link_libraries(test_render_scene PRIVATE
   tessera_render tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_render_scene PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)

@@ -1,7 +1,8 @@
 // The GLFW window platform: under an X server (xvfb-run in CTest) it opens a
 // 4.5 core window, the renderer draws into its FBO and present() blits and
-// swaps; without DISPLAY, init() fails with a message that says what to do.
-// The drawing test skips cleanly when there is no DISPLAY.
+// swaps, and so it does for an image made on the CPU (ImageFramebuffer);
+// without DISPLAY, init() fails with a message that says what to do. The
+// drawing tests skip cleanly when there is no DISPLAY.
 #include <cstdlib>
 #include <memory>
 #include <string>
@@ -10,6 +11,7 @@
 #include <GL/glext.h>
 #include <gtest/gtest.h>
 
+#include "render/image_framebuffer.h"
 #include "render/platform.h"
 #include "render/scene_renderer.h"
 
@@ -57,6 +59,25 @@ TEST(WindowPlatform, DrawsAndPresentsUnderX) {
   EXPECT_NEAR(centre[0], 20, 1);
   EXPECT_NEAR(centre[1], 200, 1);
   EXPECT_NEAR(centre[2], 100, 1);
+}
+
+TEST(WindowPlatform, PresentsAnImageMadeOnTheCpu) {
+  if (std::getenv("DISPLAY") == nullptr) GTEST_SKIP() << "no DISPLAY (run under xvfb-run -a)";
+  std::unique_ptr<Platform> platform = makeWindowPlatform(WindowOptions{});
+  ASSERT_NE(platform, nullptr);
+  std::string error;
+  ASSERT_TRUE(platform->init(64, 48, error)) << error;
+  EXPECT_TRUE(platform->showsFrames());
+  RgbImage image(64, 48);
+  for (std::size_t i = 0; i < image.pixels.size(); ++i) image.pixels[i] = static_cast<std::uint8_t>(i * 7);
+  ImageFramebuffer shown;
+  ASSERT_TRUE(shown.init(64, 48, error)) << error;
+  for (int frame = 0; frame < 3; ++frame) {
+    shown.upload(image);
+    platform->present(shown.framebuffer(), shown.width(), shown.height());
+    EXPECT_FALSE(platform->pollCloseRequested());
+  }
+  EXPECT_EQ(glGetError(), static_cast<GLenum>(GL_NO_ERROR));
 }
 
 TEST(WindowPlatform, NoDisplayIsAClearError) {
