@@ -11,6 +11,7 @@
 #   scripts/run_wall.sh --mesh my.obj        # your mesh, the orbit fitted to its bounds
 #   scripts/run_wall.sh --window --interactive   # real windows per tile + the interactive client
 #   scripts/run_wall.sh --dataset out/plant20m.tess   # out of core, a dataset from tessera-build
+#   scripts/run_wall.sh --renderer embree    # the tiles ray-traced on the CPU
 #
 # Every option is listed by --help.
 set -euo pipefail
@@ -31,6 +32,7 @@ interactive=0
 mesh=
 dataset=
 write_path=
+renderer=gl
 server_args=()
 thumb=
 mosaic_every=10
@@ -47,6 +49,8 @@ Usage: scripts/run_wall.sh [options]
   --mesh FILE        draw this .obj/.ply/.stl instead of the plant
   --dataset DIR      draw this dataset (tessera-build) out of core instead of a scene in memory
   --write-path FILE  also write the camera path played (e.g. the generated orbit) to FILE
+  --renderer R       tessera-server --renderer: gl (OpenGL, default) or embree (ray-traced on the CPU;
+                     a scene in memory only, not --dataset)
   --server-args "A"  more tessera-server options, e.g. "--cache-mb 256 --error-px 2" (see tessera-server --help)
   --frames N         play at most N frames of the path (default: all of it)
   --rate HZ          path sampling rate, frames per second of path time (default 10)
@@ -68,6 +72,7 @@ while (($#)); do
     --wall) wall=$2; shift 2 ;;
     --path) path=$2; shift 2 ;;
     --write-path) write_path=$2; shift 2 ;;
+    --renderer) renderer=$2; shift 2 ;;
     --triangles) triangles=$2; shift 2 ;;
     --seed) seed=$2; shift 2 ;;
     --mesh) mesh=$2; shift 2 ;;
@@ -131,13 +136,13 @@ what=${dataset:+dataset $dataset}
 flight=${path:-the orbit generated around the scene}
 [[ -z $path && -z $mesh && -z $dataset ]] && flight=$plant_path
 ((interactive)) && [[ -z $path && ( -n $mesh || -n $dataset ) ]] && flight="the view that fits the scene"
-echo "Tessera: $tiles tiles ($(basename "$wall")), scene: ${what:-${mesh:-plant of $triangles triangles}}, camera: $flight, output: $out"
+echo "Tessera: $tiles tiles ($(basename "$wall")), scene: ${what:-${mesh:-plant of $triangles triangles}}, camera: $flight, renderer: $renderer, output: $out"
 "${client[@]}" &
 client_pid=$!
 # llvmpipe threads per rank: the machine's cores shared among the ranks.
 lp_threads=$(( $(nproc) / tiles )); ((lp_threads >= 1)) || lp_threads=1
 LP_NUM_THREADS=$lp_threads "$mpiexec" -n "$tiles" "$build/bin/tessera-server" --wall "$wall" \
-  --client "127.0.0.1:$port" "${scene[@]}" ${thumb_args[@]+"${thumb_args[@]}"} --capture-dir "$out" \
+  --client "127.0.0.1:$port" "${scene[@]}" --renderer "$renderer" ${thumb_args[@]+"${thumb_args[@]}"} --capture-dir "$out" \
   --display "$display" ${quiet[@]+"${quiet[@]}"} ${server_args[@]+"${server_args[@]}"} &
 servers_pid=$!
 

@@ -7,7 +7,6 @@
 
 #include "common/camera_fit.h"
 #include "common/clock.h"
-#include "input/mesh_reader.h"
 #include "render/platform.h"
 #include "render/scene_renderer.h"
 #include "server/tile_scene.h"
@@ -33,20 +32,16 @@ class MeshTileScene final : public TileScene {
   // Each rank reads its own copy of the scene (a shared or local path), so
   // one rank can fail where the others succeed.
   bool load(std::string& error) override {
-    try {
-      const auto t0 = std::chrono::steady_clock::now();
-      std::string description;
-      Mesh mesh = loadScene(options_.source, &description);
-      renderer_.setMesh(mesh, options_.chunk_triangles);
-      bounds_ = triangleBounds(mesh);
-      triangles_ = mesh.triangleCount();
-      if (tile_ == 0 && !options_.quiet) {
-        std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
-                     msSince(t0) / 1000.0);
-      }
-    } catch (const InputError& e) {
-      error = e.what();
-      return false;
+    const auto t0 = std::chrono::steady_clock::now();
+    Mesh mesh;
+    std::string description;
+    if (!readTileMesh(options_, mesh, description, error)) return false;
+    renderer_.setMesh(mesh, options_.chunk_triangles);
+    bounds_ = triangleBounds(mesh);
+    triangles_ = mesh.triangleCount();
+    if (tile_ == 0 && !options_.quiet) {
+      std::fprintf(stderr, "[tile 0] scene: %s (loaded and uploaded in %.2f s)\n", description.c_str(),
+                   msSince(t0) / 1000.0);
     }
     return true;
   }

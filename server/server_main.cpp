@@ -70,6 +70,18 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"config", "headless", "window"}))
       ->capture_default_str();
   app.add_option("--chunk-triangles", opt.scene.chunk_triangles, "Triangles per culling chunk")->capture_default_str();
+  std::string renderer = "gl";
+  app.add_option("--renderer", renderer,
+                 "What makes the tiles' pixels: gl (OpenGL through the platform's context) or embree (ray-traced "
+                 "on the CPU; a scene in memory only so far, a dataset is refused)")
+      ->check(CLI::IsMember({"gl", "embree"}))
+      ->capture_default_str();
+  app.add_option("--render-threads", opt.render_threads,
+                 "Threads each rank ray-traces with under --renderer embree (Embree's own threads too); 0: the "
+                 "host's cores shared among its ranks, at least 1 each. A warning says when the ranks on a host "
+                 "run more threads than it has cores")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   app.add_flag("--quiet", opt.scene.quiet, "Print errors only");
   std::string back_faces = "auto";
   app.add_option("--back-faces", back_faces,
@@ -212,6 +224,7 @@ int main(int argc, char** argv) {
     opt.stall_first = f;
     opt.stall_count = c;
   }
+  opt.scene.renderer = renderer == "embree" ? TileRenderer::kEmbree : TileRenderer::kGl;
   ds.back_faces = *parseBackFaces(back_faces);  // checked by CLI::IsMember
   ds.cache_bytes = static_cast<std::uint64_t>(cache_mb * (1 << 20));
   ds.gpu_bytes = static_cast<std::uint64_t>(gpu_mb * (1 << 20));

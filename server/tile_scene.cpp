@@ -1,26 +1,42 @@
 // The table of tile-scene kinds (tile_scene.h): the first that applies to the
 // scene options draws the tile. Out of core before in memory, since a
-// dataset directory given on the command line replaces the mesh or plant.
+// dataset directory given on the command line replaces the mesh or plant;
+// ray-traced before rasterized, since the GL mesh takes anything left.
 #include "server/tile_scene.h"
 
 #include <algorithm>
 #include <cassert>
 #include <limits>
 
+#include "input/mesh_reader.h"
+
 namespace tessera {
 
-extern const TileSceneKind kDatasetTileScene;  // dataset_tile_scene.cpp
-extern const TileSceneKind kMeshTileScene;     // mesh_tile_scene.cpp
+extern const TileSceneKind kDatasetTileScene;     // dataset_tile_scene.cpp
+extern const TileSceneKind kTracedMeshTileScene;  // traced_mesh_scene.cpp
+extern const TileSceneKind kMeshTileScene;        // mesh_tile_scene.cpp
 
 namespace {
 
 // Tried in this order; the last applies to anything.
 const TileSceneKind* const kKinds[] = {
     &kDatasetTileScene,
+    &kTracedMeshTileScene,
     &kMeshTileScene,
 };
 
 }  // namespace
+
+const char* tileRendererName(TileRenderer renderer) { return renderer == TileRenderer::kEmbree ? "embree" : "gl"; }
+
+std::string unsupportedSceneOptions(const TileSceneOptions& options) {
+  if (options.renderer == TileRenderer::kEmbree && !options.dataset.dataset_dir.empty()) {
+    return "--renderer embree does not draw a dataset (--dataset " + options.dataset.dataset_dir +
+           ") yet: it ray-traces a scene in memory (the plant, or --mesh FILE); draw the dataset out of core "
+           "with --renderer gl (ray-traced out-of-core tiles are not supported yet)";
+  }
+  return {};
+}
 
 std::span<const TileSceneKind* const> tileSceneKinds() { return kKinds; }
 
@@ -30,6 +46,16 @@ const TileSceneKind& chooseTileSceneKind(const TileSceneOptions& options) {
   }
   assert(false && "the last tile-scene kind applies to any options");
   return *kKinds[std::size(kKinds) - 1];
+}
+
+bool readTileMesh(const TileSceneOptions& options, Mesh& mesh, std::string& description, std::string& error) {
+  try {
+    mesh = loadScene(options.source, &description);
+  } catch (const InputError& e) {
+    error = e.what();
+    return false;
+  }
+  return true;
 }
 
 void setBackFaceStats(const BackFaceFrame& f, proto::FrameStats& s) {

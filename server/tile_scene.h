@@ -1,6 +1,6 @@
 // What one tile server draws, behind one interface: a scene in memory (a
-// mesh, drawn whole with SceneRenderer) or a dataset out of core (DatasetTile),
-// and later other renderers (ray-traced) and other kinds of scene (points,
+// mesh, drawn whole with SceneRenderer or ray-traced with MeshTracer) or a
+// dataset out of core (DatasetTile), and later other kinds of scene (points,
 // volumes). The frame loop (tile_server.h) only talks to a TileScene; which
 // kind it gets is decided by the table of kinds below, from the command
 // line's scene options and the dataset, never by branches in the loop.
@@ -30,10 +30,21 @@ namespace tessera {
 
 class Platform;
 
+// Which renderer makes a tile's pixels: OpenGL (rasterized through the
+// platform's context) or Embree (ray-traced on the CPU, raytrace/).
+enum class TileRenderer { kGl, kEmbree };
+const char* tileRendererName(TileRenderer renderer);  // "gl", "embree"
+
 // What a tile's scene is made from: the command line's scene options.
 struct TileSceneOptions {
   SceneSource source;                     // a scene in memory: the plant generator or a mesh file
   std::uint32_t chunk_triangles = 65536;  // in memory: triangles per culling chunk
+  TileRenderer renderer = TileRenderer::kGl;
+  // The threads a CPU renderer (kEmbree) traces with, the caller's included,
+  // at least 1; and why that many, for the choices line (e.g. "auto: 2 cores
+  // / 2 ranks on this host"). The tile server resolves --render-threads.
+  int render_threads = 1;
+  std::string render_threads_reason = "as asked";
   // Out of core when dataset.dataset_dir is set. dataset.back_faces is the
   // back-face mode of every kind.
   DatasetTileSettings dataset;
@@ -89,6 +100,11 @@ class TileScene {
   virtual void present(Platform& platform) = 0;
 };
 
+// Reads the scene in memory that `options` name (the plant, or a mesh file,
+// as loadScene() does) into `mesh`, with loadScene's `description`. Returns
+// false with `error` naming the file and what is wrong with it.
+bool readTileMesh(const TileSceneOptions& options, Mesh& mesh, std::string& description, std::string& error);
+
 // The statistics' back_pixels and back_pass of one frame's back faces.
 void setBackFaceStats(const BackFaceFrame& frame, proto::FrameStats& stats);
 
@@ -101,6 +117,11 @@ struct TileSceneKind {
   // `tile` is the rank's tile, for what the scene prints ("[tile N] ...").
   std::unique_ptr<TileScene> (*make)(const TileSceneOptions& options, int tile);
 };
+
+// Why no kind draws what `options` ask for yet, or empty when one does: a
+// dataset under --renderer embree (the ray tracer draws scenes in memory
+// only, so far). The tile server checks it at start, before choosing a kind.
+std::string unsupportedSceneOptions(const TileSceneOptions& options);
 
 // Every kind, in the order they are tried.
 std::span<const TileSceneKind* const> tileSceneKinds();

@@ -57,6 +57,39 @@ bool allRanksOk(bool ok) {
   std::_Exit(3);
 }
 
+// The threads of a CPU renderer for this rank: `requested`, or for 0 the
+// cores of this host shared among the ranks on it (those that share its
+// memory, MPI_COMM_TYPE_SHARED), at least 1. The first rank of each host
+// warns when its ranks run more threads than it has cores. A collective:
+// every rank calls it.
+void resolveRenderThreads(int requested, int rank, bool quiet, TileSceneOptions& scene) {
+  MPI_Comm host = MPI_COMM_NULL;
+  MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, rank, MPI_INFO_NULL, &host);
+  int host_ranks = 1, host_rank = 0;
+  MPI_Comm_size(host, &host_ranks);
+  MPI_Comm_rank(host, &host_rank);
+  MPI_Comm_free(&host);
+  const int cores = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+  if (requested > 0) {
+    scene.render_threads = requested;
+    scene.render_threads_reason = "--render-threads " + std::to_string(requested);
+  } else {
+    scene.render_threads = std::max(1, cores / host_ranks);
+    scene.render_threads_reason = "auto: " + std::to_string(cores) + " cores / " + std::to_string(host_ranks) +
+                                  " rank" + (host_ranks == 1 ? "" : "s") + " on this host";
+  }
+  const long long total = static_cast<long long>(host_ranks) * scene.render_threads;
+  if (host_rank == 0 && !quiet && total > cores) {
+    std::fprintf(stderr,
+                 "[tile %d] warning: %d rank%s on this host x %d render thread%s = %lld threads on its %d cores: "
+                 "they take turns (%s)\n",
+                 rank, host_ranks, host_ranks == 1 ? "" : "s", scene.render_threads,
+                 scene.render_threads == 1 ? "" : "s", total, cores,
+                 requested > 0 ? "lower --render-threads, or start fewer ranks on a host"
+                               : "start fewer ranks on a host");
+  }
+}
+
 }  // namespace
 
 int runTileServer(const TileServerOptions& opt, int rank, int size) {
@@ -77,6 +110,14 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
                    wall.tileCount());
     }
     return 1;
+  }
+  TileSceneOptions scene_options = opt.scene;
+  if (const std::string refused = unsupportedSceneOptions(scene_options); !refused.empty()) {
+    if (rank == 0) std::fprintf(stderr, "tessera-server: %s\n", refused.c_str());
+    return 1;
+  }
+  if (scene_options.renderer == TileRenderer::kEmbree) {
+    resolveRenderThreads(opt.render_threads, rank, scene_options.quiet, scene_options);
   }
   const TileConfig& tile = wall.tiles[rank];
   const int width = wall.tile_width_px, height = wall.tile_height_px;
@@ -99,7 +140,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     platform = makeHeadlessPlatform();
   }
   std::string error;
-  std::unique_ptr<TileScene> scene = chooseTileSceneKind(opt.scene).make(opt.scene, rank);
+  std::unique_ptr<TileScene> scene = chooseTileSceneKind(scene_options).make(scene_options, rank);
   bool ok = platform != nullptr;
   if (ok && !platform->init(width, height, error)) {
     std::fprintf(stderr, "[tile %d] %s platform: %s\n", rank, platform->name(), error.c_str());

@@ -39,6 +39,9 @@ struct TileServerOptions {
   std::uint64_t stall_first = 0, stall_count = 0;
   int stall_rank = 0;
   double peer_timeout_s = 0.0;  // 0: wait for the other ranks for ever
+  // Threads of a CPU renderer (--renderer embree) per rank; 0: the host's
+  // cores shared among the ranks on it, at least 1 each.
+  int render_threads = 0;
   // What the tile draws: a scene in memory, or a dataset directory
   // (tessera-build) out of core; and --quiet.
   TileSceneOptions scene;
@@ -46,8 +49,9 @@ struct TileServerOptions {
 
 // Runs this rank's tile of the wall in MPI_COMM_WORLD (`size` ranks, one a
 // tile) until a client or the tile's window asks to quit. Returns the exit
-// status: 0, or 1 when the options do not fit the wall or a tile failed to
-// start (every rank returns 1 alike, after saying why). Exits the process
+// status: 0, or 1 when the options do not fit the wall, ask for what no
+// tile scene draws (unsupportedSceneOptions()) or a tile failed to start
+// (every rank returns 1 alike, after saying why). Exits the process
 // (status 3) when the other ranks stop meeting it within peer_timeout_s.
 // Throws ConfigError for a bad wall file (every rank alike).
 int runTileServer(const TileServerOptions& options, int rank, int size);

@@ -26,6 +26,27 @@ TEST(TileSceneKinds, ADatasetIsDrawnOutOfCoreEvenWithAMeshGiven) {
   EXPECT_STREQ(chooseTileSceneKind(options).name, "dataset");
 }
 
+TEST(TileSceneKinds, TheEmbreeRendererRayTracesASceneInMemory) {
+  TileSceneOptions options;
+  options.renderer = TileRenderer::kEmbree;
+  EXPECT_STREQ(chooseTileSceneKind(options).name, "traced-mesh");
+  options.source.mesh_path = "model.ply";
+  EXPECT_STREQ(chooseTileSceneKind(options).name, "traced-mesh");
+  EXPECT_EQ(unsupportedSceneOptions(options), "");
+}
+
+TEST(TileSceneKinds, ADatasetUnderTheEmbreeRendererIsRefusedNamingWhatIsSupported) {
+  TileSceneOptions options;
+  options.dataset.dataset_dir = "plant.tess";
+  EXPECT_EQ(unsupportedSceneOptions(options), "") << "GL draws a dataset";
+  options.renderer = TileRenderer::kEmbree;
+  const std::string refused = unsupportedSceneOptions(options);
+  EXPECT_NE(refused.find("--renderer embree does not draw a dataset (--dataset plant.tess) yet"), std::string::npos)
+      << refused;
+  EXPECT_NE(refused.find("a scene in memory (the plant, or --mesh FILE)"), std::string::npos) << refused;
+  EXPECT_NE(refused.find("--renderer gl"), std::string::npos) << refused;
+}
+
 TEST(TileSceneKinds, NamesAreUniqueAndTheLastKindTakesAnything) {
   std::set<std::string> names;
   for (const TileSceneKind* kind : tileSceneKinds()) {
@@ -41,9 +62,12 @@ TEST(TileSceneKinds, NamesAreUniqueAndTheLastKindTakesAnything) {
 }
 
 TEST(TileSceneKinds, EveryKindMakesAScene) {
-  TileSceneOptions options;
-  for (const TileSceneKind* kind : tileSceneKinds()) {
-    EXPECT_NE(kind->make(options, 0), nullptr) << kind->name;
+  for (TileRenderer renderer : {TileRenderer::kGl, TileRenderer::kEmbree}) {
+    TileSceneOptions options;
+    options.renderer = renderer;
+    for (const TileSceneKind* kind : tileSceneKinds()) {
+      EXPECT_NE(kind->make(options, 0), nullptr) << kind->name << " under " << tileRendererName(renderer);
+    }
   }
 }
 
