@@ -1,7 +1,7 @@
 // tessera-render: the reference renderer. One process draws the whole wall at
 // full resolution (or a single tile) of the same scene with the same renderer
-// as the tile servers, into an image file: the other side of the stitching
-// test (invariant 1). With --dataset it draws a dataset at its finest level or,
+// as the tile servers (OpenGL, or the ray tracer), into an image file: the
+// other side of the stitching test (invariant 1). With --dataset it draws a dataset at its finest level or,
 // with --lod-error-px, at the levels of detail the tile servers choose: the
 // out-of-core tests' references. Cost: one scene load and one frame.
 #include <algorithm>
@@ -25,6 +25,8 @@
 #include "image_io/image_io.h"
 #include "input/mesh_reader.h"
 #include "input/scene_source.h"
+#include "raytrace/mesh_tracer.h"
+#include "render/back_faces.h"
 #include "render/node_renderer.h"
 #include "render/platform.h"
 #include "render/scene_renderer.h"
@@ -83,6 +85,8 @@ struct Options {
   std::optional<double> lod_error_px;
   bool skip_bad = false;
   std::string back_faces = "auto";
+  std::string renderer = "gl";
+  int render_threads = 0;
 };
 
 // Draws one image as a tile server shows it once it has measured the view:
@@ -97,6 +101,32 @@ BackFaceFrame drawMeasured(Renderer& renderer, BackFaces mode, DrawFrame&& draw_
   if (first.found) draw_frame();
   return first;
 }
+
+// The ray tracer under the tile servers' back-face rule (WholeTileBackFaces),
+// with the calls drawMeasured() makes of a GL renderer.
+struct TracedRenderer {
+  explicit TracedRenderer(MeshTracer& traced) : tracer(traced) {}
+
+  MeshTracer& tracer;
+  WholeTileBackFaces rule;
+  BackFaceFrame last;
+  TraceStats stats;  // the last frame's image; frame_ms summed over the frame's traces
+
+  void setBackFaces(BackFaces mode) {
+    rule.set(mode, static_cast<std::uint64_t>(tracer.width()) * static_cast<std::uint64_t>(tracer.height()));
+  }
+  BackFaceFrame backFaces() const { return last; }
+  void draw(const Camera& camera, const Frustum& frustum) {
+    double frame_ms = 0.0;
+    last = rule.drawFrame([&](bool cull) {
+      tracer.setCullBackFaces(cull);
+      stats = tracer.draw(camera, frustum);
+      frame_ms += stats.frame_ms;
+      return stats.back_face_pixels;
+    });
+    stats.frame_ms = frame_ms;
+  }
+};
 
 // What an image's back faces came to, for the report line.
 std::string backFacesText(BackFaces mode, const BackFaceFrame& f) {
@@ -226,7 +256,8 @@ int run(int argc, char** argv) {
   Options opt;
   CLI::App
       app("tessera-render: the reference renderer. Draws one frame of a scene with the tile servers'\n"
-          "renderer (headless EGL) into an image file: the whole wall at full resolution (bezels\n"
+          "renderer (--renderer gl: OpenGL, headless EGL; embree: ray-traced on the CPU, a scene in\n"
+          "memory only) into an image file: the whole wall at full resolution (bezels\n"
           "included, the pixels a bezel hides are drawn too), or with --tile N only that tile.\n"
           "The camera comes from a camera path (--path, at --frame K of a --rate HZ playback, or at\n"
           "--time T seconds), from --eye/--target/--up/--fov, or, given neither, is the view that fits\n"
@@ -342,6 +373,14 @@ int run(int argc, char** argv) {
                  "image a tile server shows once it has measured this view")
       ->check(CLI::IsMember({"auto", "cull", "draw"}))
       ->capture_default_str();
+  app.add_option("--renderer", opt.renderer,
+                 "as tessera-server's option: gl (OpenGL) or embree (ray-traced on the CPU; not with --dataset)")
+      ->check(CLI::IsMember({"gl", "embree"}))
+      ->capture_default_str();
+  app.add_option("--render-threads", opt.render_threads,
+                 "threads the ray tracer (--renderer embree) draws with; 0: one a core of this machine")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   app.add_option("--output", opt.output, "image file to write (.png, .exr, ...); required unless --write-path");
 
   try {
@@ -364,6 +403,14 @@ int run(int argc, char** argv) {
     std::fprintf(stderr, "tessera-render: --dataset and --mesh exclude each other; give one\n");
     return 1;
   }
+  const bool traced = opt.renderer == "embree";
+  if (traced && !opt.dataset_dir.empty()) {
+    std::fprintf(stderr,
+                 "tessera-render: --renderer embree does not draw a dataset (--dataset %s) yet: it ray-traces a "
+                 "scene in memory (the plant, or --mesh FILE); draw the dataset with --renderer gl\n",
+                 opt.dataset_dir.c_str());
+    return 1;
+  }
 
   const WallConfig wall = loadWallConfig(opt.wall_path);
   if (opt.tile && *opt.tile >= wall.tileCount()) {
@@ -375,10 +422,11 @@ int run(int argc, char** argv) {
   const BackFaces back_faces = *parseBackFaces(opt.back_faces);  // checked by CLI::IsMember
   const int width = opt.tile ? wall.tile_width_px : wall.wallWidthPx();
   const int height = opt.tile ? wall.tile_height_px : wall.wallHeightPx();
-  // The context first, so that a missing EGL fails before a long scene load.
+  // The context first, so that a missing EGL fails before a long scene load
+  // (the ray tracer needs none).
   std::unique_ptr<Platform> platform;
   std::string error;
-  if (draw) {
+  if (draw && !traced) {
     platform = makeHeadlessPlatform();
     if (!platform->init(width, height, error)) {
       std::fprintf(stderr, "tessera-render: %s platform: %s\n", platform->name(), error.c_str());
@@ -533,6 +581,44 @@ int run(int argc, char** argv) {
             static_cast<unsigned long long>(tile_frame.finest_triangles));
       }
     }
+    return 0;
+  }
+
+  if (traced) {
+    MeshTracer tracer(MeshTracerOptions{opt.render_threads, 0});
+    if (!tracer.init(width, height, error)) {
+      std::fprintf(stderr, "tessera-render: ray tracer: %s\n", error.c_str());
+      return 1;
+    }
+    {
+      const auto build_start = std::chrono::steady_clock::now();
+      const bool built = tracer.setMesh(*mesh, error);
+      mesh.reset();  // the tracer keeps its own copy
+      load_ms += msSince(build_start);
+      if (!built) {
+        std::fprintf(stderr, "tessera-render: ray tracer: %s\n", error.c_str());
+        return 1;
+      }
+    }
+    TracedRenderer renderer(tracer);
+    BackFaceFrame back;
+    for (int i = 0; i < opt.repeat; ++i) {
+      back = drawMeasured(renderer, back_faces, [&] { renderer.draw(camera, frustum); });
+    }
+    if (!writeImage(opt.output, tracer.image(), error)) {
+      std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+      return 1;
+    }
+    const TraceStats& stats = renderer.stats;
+    std::printf(
+        "tessera-render: %s %dx%d, %s; %s; ray-traced (embree, %d thread%s, packets of %d): %llu triangles in "
+        "the BVH, %llu rays (%llu hit), %s, frame %.1f ms (%.2f M rays/s), scene load and BVH build %.0f ms -> "
+        "%s\n",
+        what.c_str(), width, height, camera_text.c_str(), scene_text.c_str(), tracer.threads(),
+        tracer.threads() == 1 ? "" : "s", tracer.packetWidth(),
+        static_cast<unsigned long long>(tracer.buildStats().triangles), static_cast<unsigned long long>(stats.rays),
+        static_cast<unsigned long long>(stats.hits), backFacesText(back_faces, back).c_str(), stats.frame_ms,
+        stats.frame_ms > 0.0 ? stats.rays / stats.frame_ms * 1e-3 : 0.0, load_ms, opt.output.c_str());
     return 0;
   }
 
