@@ -8,7 +8,7 @@ packages=(
   mpich libmpich-dev                        # process start and frame sync
   libboost-dev libboost-system-dev          # camera and thumbnail sockets (Asio)
   libegl-dev libgl-dev libegl-mesa0 libgl1-mesa-dri   # headless OpenGL 4.5 (llvmpipe)
-  libglfw3-dev xvfb xauth xdotool           # windows on real screens; Xvfb and key presses for tests
+  libglfw3-dev libx11-dev xvfb xauth xdotool  # windows on real screens; Xvfb, key presses, screen reads for tests
   libglm-dev                                # math
   libopenimageio-dev openimageio-tools fonts-dejavu-core  # images, image error, labels
   libmeshoptimizer-dev libzstd-dev liblz4-dev libxxhash-dev  # simplification, codecs, checksums

@@ -3,20 +3,24 @@ real client on loopback. Every tile's drawn camera sequence number agrees at
 every swap, both when the client waits for the wall (lockstep, 120 frames)
 and when it streams cameras faster than the wall draws (realtime, 10 s),
 where the ranks' newest cameras differ and only the per-frame agreement
-keeps them together."""
+keeps them together.
+
+  test_one_frame_one_camera.py [gl|embree]    the tiles' renderer (default gl)"""
 
 import os
+import sys
 from harness import *
 
+renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 wall = config("wall_2x2_small.json")
-scene = ["--triangles", "20000", "--thumb-factor", "4"]
+scene = ["--triangles", "20000", "--thumb-factor", "4", "--renderer", renderer]
 
 # Realtime streams for 10 s: the wall draws only while cameras come (each
 # tile takes the newest), so the stream's length and the machine's speed set
 # how many frames are drawn (about 300 here, 170 under AddressSanitizer,
 # fewer on a loaded machine): at least 50 are asked for.
 for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 2000)):
-    out = tmpdir("sync_" + pace)
+    out = tmpdir("sync_" + pace + ("" if renderer == "gl" else "_" + renderer))
     port = free_port()
     client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--rate", str(rate),
                           "--frames", str(frames), "--pace", pace, "--mosaic-every", "0")

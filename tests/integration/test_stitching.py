@@ -13,19 +13,33 @@ are identical. (Drawing each tile with the whole-wall projection and a
 shifted viewport does not remove it either.) Measured: 0.03-0.05% of pixels
 differ at all on this 640x512 wall, 0.08% on the 2560x2048 wall, isolated
 single pixels. Allowed: 0.2% of pixels differing by one step or more, 0.02%
-by more than 12 steps (0.05)."""
+by more than 12 steps (0.05).
+
+  test_stitching.py [gl|embree]    the renderer of the tiles and of the reference (default gl)
+
+Ray-traced (embree), a pixel is the ray through its centre, whose direction
+each tile computes in double from its own sub-frustum and rounds once to
+float, as the whole wall's image does from the wall's frustum: the two
+directions differ by a rounding at most, so a pixel can differ only where
+its ray grazes an edge. Measured: no pixel differs at all in these frames;
+allowed: 0.02% of the pixels differing by one step or more. Each tile's
+sub-frustum shifted by a hundredth of a pixel fails it (frame 0: 4.5% of
+the pixels differ, 0.24% by more than 0.05)."""
 
 import os
 import subprocess
+import sys
 from harness import *
 
+renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 wall = config("wall_2x2_small.json")
 path = config("paths/plant_orbit.path")
-scene = ["--triangles", "200000", "--seed", "3"]
+scene = ["--triangles", "200000", "--seed", "3", "--renderer", renderer]
 rate = 1.0
 frames = [0, 4, 9]
+any_allowed = 0.002 if renderer == "gl" else 0.0002
 
-out = tmpdir("stitching")
+out = tmpdir("stitching" if renderer == "gl" else "stitching_" + renderer)
 port = free_port()
 client = start_client(port, wall, out, "--path", path, "--rate", str(rate), "--frames", "10",
                       "--capture-frames", ",".join(map(str, frames)), "--mosaic-every", "0")
@@ -53,7 +67,7 @@ for k in frames:
     worst = max(worst, any_share)
     print("frame %d: %d of %d pixels differ (%.4f%%), %d by more than 0.05" % (k, over[0.003], total,
           100 * any_share, over[0.05]))
-    check(any_share <= 0.002 and big_share <= 0.0002,
+    check(any_share <= any_allowed and big_share <= 0.0002,
           "frame %d: tiles stitch to the whole-wall image (within the stated tolerance)" % k)
 # The comparison can fail: the wall of frame 0 against the reference of frame 4.
 wrong = differing_pixels(os.path.join(out, "wall_seq%06d.png" % 1), os.path.join(out, "reference_4.png"))

@@ -1,23 +1,37 @@
 """The real-wall variant: each tile in its own GLFW window on an X display
 (Xvfb in CI), swapping after the shared barrier. The windowed tiles' capture
 of the last frame must equal the headless reference render of the whole
-wall, within the stitching test's tolerance."""
+wall, within the stitching test's tolerance.
 
+And the windows show what the tiles drew: while the tiles draw a camera that
+holds still, the X screen is read (test_screen_dump) and each window's
+rectangle (position_px of the wall file) is compared with that tile's
+capture of the same camera. Measured: identical, both renderers. It can
+fail: tile 0's window against tile 1's capture is far outside.
+
+  test_windows.py [gl|embree]    the tiles' renderer (default gl); ray-traced
+                                 tiles upload each frame into a texture that
+                                 the window blits"""
+
+import json
 import os
 import subprocess
 import sys
+import time
 from harness import *
+
+renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 
 if not os.environ.get("DISPLAY"):
     print("SKIP: no X display (DISPLAY unset); scripts/test.sh runs the suite under xvfb-run")
     sys.exit(77)
 
 wall = config("wall_1x2_windows.json")
-out = tmpdir("windows")
+out = tmpdir("windows" if renderer == "gl" else "windows_" + renderer)
 port = free_port()
 client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--frames", "15",
                       "--capture-last")
-scene = ["--triangles", "50000"]
+scene = ["--triangles", "50000", "--renderer", renderer]
 servers = start_servers(port, wall, 2, *scene, "--display", "window", "--capture-dir", out)
 check(wait(client, 300, "client") == 0, "client drove two windowed tiles")
 check(wait(servers, 60, "servers") == 0, "windowed servers exited")
@@ -32,3 +46,48 @@ over = differing_pixels(captured, ref)
 total = 640 * 256
 print("windowed capture vs reference: %d of %d pixels differ, %d by more than 0.05" % (over[0.003], total, over[0.05]))
 check(over[0.003] <= 0.002 * total and over[0.05] <= 0.0002 * total, "windowed tiles equal the reference render")
+
+# What the windows show: a camera held still (the orbit's first keyframe, at
+# 0 and 1000 s), the screen read while the tiles draw it, each window
+# against its tile's capture of the last frame (the same camera).
+still = os.path.join(out, "still.path")
+key = path_keys(config("paths/plant_orbit.path"))[0]
+with open(still, "w") as f:
+    f.write("# the orbit's first camera, held\n0 %s\n1000 %s\n" % (" ".join(key[1:]), " ".join(key[1:])))
+shown = os.path.join(out, "still")
+os.makedirs(shown)
+frames = 400
+port = free_port()
+client = start_client(port, wall, shown, "--path", still, "--rate", "30", "--frames", str(frames), "--capture-last",
+                      "--mosaic-every", "0")
+servers = start_servers(port, wall, 2, *scene, "--display", "window", "--capture-dir", shown)
+deadline = time.time() + 120
+while time.time() < deadline and len(seqs_by_frame(read_stats(shown) if os.path.exists(
+        os.path.join(shown, "stats.csv")) else [])) < 20 and client.poll() is None:
+    time.sleep(0.1)
+screen = os.path.join(shown, "screen.ppm")
+dumped = subprocess.run([os.path.join(BIN, "test_screen_dump"), screen], capture_output=True, text=True)
+print(dumped.stderr, end="")
+check(client.poll() is None, "the screen was read while the tiles still drew (%d frames)" % frames)
+check(wait(client, 300, "client") == 0, "client drove the held camera")
+check(wait(servers, 60, "servers") == 0, "windowed servers exited")
+if dumped.returncode == 2:
+    print("SKIP: the X screen is not 8 bits a channel; what the windows show is not compared")
+    sys.exit(77)
+check(dumped.returncode == 0, "test_screen_dump read the X screen")
+with open(wall) as f:
+    tiles = json.load(f)["tiles"]
+captures = [os.path.join(shown, "tile%d_seq%06d.png" % (t, frames)) for t in range(2)]
+windows = []
+for t, tile in enumerate(tiles):
+    x, y = tile["position_px"]
+    window = os.path.join(shown, "window%d.png" % t)
+    check(subprocess.run(["oiiotool", screen, "--cut", "320x256+%d+%d" % (x, y), "-o", window]).returncode == 0,
+          "window %d cut from the screen" % t)
+    windows.append(window)
+    over = differing_pixels(window, captures[t])
+    print("window %d against tile %d's capture: %d pixels differ, %d by more than 0.05" % (t, t, over[0.003],
+                                                                                         over[0.05]))
+    check(over[0.003] <= 0.002 * 320 * 256, "window %d shows what tile %d drew" % (t, t))
+wrong = differing_pixels(windows[0], captures[1])
+check(wrong[0.05] > 0.05 * 320 * 256, "a window against another tile's capture is far outside the tolerance")
