@@ -9,6 +9,8 @@
 #                        hub over loopback sockets, each on its Asio thread
 #   test_client the tile hub against fake tiles, the write queues,
 #                        the client's statistics and monitor
+#   test_raytrace_pool   the ray tracer's per-rank thread pool (the traced
+#                        images stay out: Embree and TBB are not instrumented)
 # Usage: scripts/tsan.sh [gtest arguments, e.g. --gtest_filter=CacheStorm*]
 # Environment: TESSERA_TSAN_BUILD_DIR (default build-tsan), TESSERA_TSAN_JOBS
 # (default: the cores), CC and CXX (default clang and clang++, which build
@@ -19,7 +21,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_TSAN_BUILD_DIR:-$root/build-tsan}
 jobs=${TESSERA_TSAN_JOBS:-$(nproc)}
 flags="-fsanitize=thread -fno-omit-frame-pointer"
-targets=(test_ooc test_server_link test_client)
+targets=(test_ooc test_server_link test_client test_raytrace_pool)
 
 if [[ ! -f $build/CMakeCache.txt ]]; then
   mkdir -p "$build"

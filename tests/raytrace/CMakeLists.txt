@@ -16,3 +16,9 @@ target_link_libraries(test_raytrace_nodes PRIVATE
   tessera_raytrace tessera_render tessera_selection tessera_builder tessera_input tessera_image_io tessera_common
   GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_raytrace_nodes PROPERTIES LABELS "raytrace" DISCOVERY_TIMEOUT 60)
+
+# The pool alone, for scripts/tsan.sh: Embree and TBB are not built with
+# ThreadSanitizer, so the tracer's own tests stay out of it. Its tests also
+# run in test_raytrace above; this program is not registered twice.
+add_executable(test_raytrace_pool thread_pool_test.cpp)
+target_link_libraries(test_raytrace_pool PRIVATE tessera_raytrace GTest::gtest_main tessera_warnings)
