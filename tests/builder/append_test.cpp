@@ -33,6 +33,7 @@
 #include "render/platform.h"
 #include "render/scene_renderer.h"
 #include "tests/common/test_dir.h"
+#include "tests/render/render_test_util.h"
 
 namespace tessera::builder {
 namespace {
@@ -132,17 +133,6 @@ std::size_t unmatchedCentroids(const Mesh& a, const Mesh& b, double tol_m) {
   return unmatched;
 }
 
-Frustum symmetricFrustum(const Camera& camera, double aspect) {
-  Frustum f;
-  f.near_m = camera.near_m;
-  f.far_m = camera.far_m;
-  f.top = camera.near_m * std::tan(camera.fov_y_rad * 0.5);
-  f.bottom = -f.top;
-  f.right = f.top * aspect;
-  f.left = -f.right;
-  return f;
-}
-
 // Draws `a` and `b` from each of `views` at 320x240 and expects the same
 // images: both are quantized to their own leaf boxes, so a few edge pixels
 // may move (allowed: 0.1% over 0.05, PSNR over 30 dB). False, with `why`,
@@ -161,8 +151,8 @@ bool expectSameImages(const Mesh& a, const Mesh& b, const std::vector<Camera>& v
   ra.setMesh(a);
   rb.setMesh(b);
   for (const Camera& camera : views) {
-    ra.draw(camera, symmetricFrustum(camera, double(w) / h));
-    rb.draw(camera, symmetricFrustum(camera, double(w) / h));
+    ra.draw(camera, test::symmetricFrustum(camera, double(w) / h));
+    rb.draw(camera, test::symmetricFrustum(camera, double(w) / h));
     const RgbImage ia = ra.readback(), ib = rb.readback();
     std::size_t drawn = 0;  // pixels unlike the top left one: the view shows something
     for (std::size_t p = 3; p < ia.pixels.size(); p += 3) {
