@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "common/clock.h"
 #include "server/frame_sync.h"
 
 namespace {
@@ -56,7 +57,7 @@ int main(int argc, char** argv) {
       work(f);
       const auto t0 = Clock::now();
       MPI_Barrier(MPI_COMM_WORLD);
-      blocking.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+      blocking.push_back(tessera::msSince(t0));
     }
     for (int f = 0; f < frames; ++f) {
       work(f);

@@ -21,8 +21,16 @@ namespace fs = std::filesystem;
 // Level `level` of old node `index` as a world-space mesh, clamped into the
 // node box (float offsets from the origin may overshoot it by rounding).
 bool Builder::decodeOld(std::uint32_t index, std::uint32_t level, Mesh& mesh, std::string& error) {
+  std::vector<std::uint8_t> raw;
+  return old_->readLevel(index, level, raw, error) && decodeOld(index, level, raw, mesh, error);
+}
+
+bool Builder::decodeOld(std::uint32_t index, std::uint32_t level, const std::vector<std::uint8_t>& raw, Mesh& mesh,
+                        std::string& error) {
   dataset::NodeGeometry g;
-  if (!old_->loadLevel(index, level, g, error)) return false;
+  if (!dataset::DatasetReader::decodeLevel(old_->hierarchy(), index, level, raw.data(), raw.size(), g, error)) {
+    return false;
+  }
   const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
   mesh = Mesh{};
   mesh.positions.resize(g.positions.size());
@@ -93,8 +101,11 @@ bool Builder::oldCell(std::uint32_t index, dataset::OctreeCell& cell, std::strin
   return true;
 }
 
-// An untouched subtree: boxes, cells, coefficients and payload bytes as they were.
-bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
+// An untouched subtree: boxes, cells, coefficients and payload bytes as they
+// were. `coarsest` (null where the caller needs none: the nodes under the
+// subtree's top) gets the level the parent's HLOD step reads, decoded from
+// the bytes copied.
+bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel* coarsest,
                           VisibilityCoefficients& visibility, std::string& error) {
   const dataset::NodeRecord& r = old_->hierarchy().nodes[index];
   const NodeId node = writer_.addNode(parent, r.box);
@@ -105,25 +116,26 @@ bool Builder::copySubtree(std::uint32_t index, NodeId parent, int depth, LodLeve
   writer_.setCell(node, cell);
   countNode(depth);
   ++summary_.nodes_copied;
-  std::vector<std::uint8_t> raw;
+  std::vector<std::uint64_t> counts;
+  for (std::uint32_t l = 0; l < r.level_count; ++l) counts.push_back(r.levels[l].triangle_count);
+  const std::uint32_t input_level = r.level_count > 0 ? static_cast<std::uint32_t>(hlodInputLevel(counts)) : 0;
+  std::vector<std::uint8_t> raw, input_raw;
   for (std::uint32_t l = 0; l < r.level_count; ++l) {
     if (!old_->readLevel(index, l, raw, error) || !writer_.addStoredLevel(node, r.levels[l], raw, error)) return false;
     summary_.triangles_stored += r.levels[l].triangle_count;
+    if (coarsest != nullptr && l == input_level) input_raw = raw;
   }
   if (r.child_count == 0) countLeaf(r.levels[0].triangle_count);
   for (std::uint32_t c = r.first_child; c < r.first_child + r.child_count; ++c) {
-    LodLevel unused;
     VisibilityCoefficients child_visibility;
-    if (!copySubtree(c, node, depth + 1, unused, child_visibility, error)) return false;
+    if (!copySubtree(c, node, depth + 1, nullptr, child_visibility, error)) return false;
   }
   visibility = r.visibility;
-  coarsest = LodLevel{};
+  if (coarsest == nullptr) return true;
+  *coarsest = LodLevel{};
   if (r.level_count > 0) {
-    std::vector<std::uint64_t> counts;
-    for (std::uint32_t l = 0; l < r.level_count; ++l) counts.push_back(r.levels[l].triangle_count);
-    const auto l = static_cast<std::uint32_t>(hlodInputLevel(counts));
-    if (!decodeOld(index, l, coarsest.mesh, error)) return false;
-    coarsest.error_m = r.levels[l].error_m;
+    if (!decodeOld(index, input_level, input_raw, coarsest->mesh, error)) return false;
+    coarsest->error_m = r.levels[input_level].error_m;
   }
   return true;
 }
@@ -135,7 +147,7 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, const dataset::O
                         LodLevel& coarsest, VisibilityCoefficients& visibility, std::string& error) {
   const dataset::Hierarchy& h = old_->hierarchy();
   if (ref.grown == 0 && fresh.stats.count == 0) {
-    return copySubtree(static_cast<std::uint32_t>(ref.index), parent, depth, coarsest, visibility, error);
+    return copySubtree(static_cast<std::uint32_t>(ref.index), parent, depth, &coarsest, visibility, error);
   }
   if (ref.grown == 0) {
     const auto index = static_cast<std::uint32_t>(ref.index);

@@ -166,11 +166,14 @@ class Builder {
   bool mergeNode(OldRef ref, Cell& fresh, NodeId parent, const dataset::OctreeCell* parent_cell, int depth,
                  LodLevel& coarsest, VisibilityCoefficients& visibility, std::string& error);
   bool oldCell(std::uint32_t index, dataset::OctreeCell& cell, std::string& error) const;
-  bool copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel& coarsest,
+  bool copySubtree(std::uint32_t index, NodeId parent, int depth, LodLevel* coarsest,
                    VisibilityCoefficients& visibility, std::string& error);
   bool appendOldLeaves(std::uint32_t index, SpillWriter& out, Cell& cell, std::string& error);
   bool appendSpill(const Cell& from, SpillWriter& out, Cell& cell, std::string& error);
   bool decodeOld(std::uint32_t index, std::uint32_t level, Mesh& mesh, std::string& error);
+  // The same from the level's stored bytes, already read.
+  bool decodeOld(std::uint32_t index, std::uint32_t level, const std::vector<std::uint8_t>& raw, Mesh& mesh,
+                 std::string& error);
 
   const BuildOptions& options_;
   BuildSummary& summary_;

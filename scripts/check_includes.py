@@ -15,6 +15,7 @@ Usage: scripts/check_includes.py [--root DIR] [--list]
 """
 import argparse
 import collections
+import functools
 import os
 import re
 import subprocess
@@ -131,6 +132,7 @@ class Layout:
                     else:
                         self.deps[args[0]].append((scope, a))
 
+    @functools.lru_cache(maxsize=None)
     def visible(self, target):
         """What a file of `target` may include: itself, what it links, and what
         those pass on (their PUBLIC and INTERFACE dependencies, recursively)."""
@@ -143,7 +145,7 @@ class Layout:
             seen.add(t)
             todo.extend(ALIASES.get(t, []))
             todo.extend(d for scope, d in self.deps.get(t, []) if scope != "PRIVATE")
-        return seen
+        return frozenset(seen)
 
     def owners(self, path, includers):
         """The targets a file is compiled for: those that list it, else (a
@@ -210,9 +212,10 @@ def main():
     if args.list:
         for t in sorted(layout.sources):
             print(f"{t}: {len(layout.sources[t])} sources; may include {sorted(layout.visible(t) - {t})}")
+    file_includes = {path: list(includes(root, path)) for path in files}
     includers = collections.defaultdict(set)
     for path in files:
-        for _, _, _, header in includes(root, path):
+        for _, _, _, header in file_includes[path]:
             if header:
                 includers[header].add(path)
     problems = []
@@ -222,7 +225,7 @@ def main():
         if not owners:
             unowned.append(path)
             continue
-        for number, kind, name, header in includes(root, path):
+        for number, kind, name, header in file_includes[path]:
             if kind == '"':
                 if header is None:
                     continue  # a generated or system header in quotes

@@ -57,7 +57,6 @@ class TracedMeshScene final : public TileScene {
       return false;
     }
     bounds_ = triangleBounds(mesh);
-    triangles_ = mesh.triangleCount();
     if (tile_ == 0 && !options_.quiet) {
       const TraceBuildStats& b = tracer_.buildStats();
       std::fprintf(stderr, "[tile 0] scene: %s (loaded in %.2f s; BVH built in %.2f s, %.1f MiB)\n",
@@ -67,7 +66,7 @@ class TracedMeshScene final : public TileScene {
   }
 
   Box3 bounds() const override { return bounds_; }
-  std::uint64_t triangleCount() const override { return triangles_; }
+  std::uint64_t triangleCount() const override { return tracer_.buildStats().triangles; }
 
   // triangles: every triangle of the scene, all of which the rays may hit
   // (the BVH holds them all; none is culled before tracing); no chunks.
@@ -80,7 +79,7 @@ class TracedMeshScene final : public TileScene {
       trace_ms += traced.frame_ms;
       return traced.back_face_pixels;
     });
-    stats.triangles = triangles_;
+    stats.triangles = tracer_.buildStats().triangles;
     stats.chunks_drawn = 0;
     stats.chunks_total = 0;
     stats.cull_ms = 0.0f;
@@ -117,7 +116,6 @@ class TracedMeshScene final : public TileScene {
   ImageFramebuffer framebuffer_;
   bool framebuffer_failed_ = false;
   Box3 bounds_;
-  std::uint64_t triangles_ = 0;
 };
 
 }  // namespace

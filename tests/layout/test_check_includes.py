@@ -58,9 +58,9 @@ def main():
         if code != 1 or missing:
             print(f"FAIL: {sorted(change)}: exit {code}, expected lines missing {missing}:\n{out}")
             failures += 1
-    code, out = subprocess.run([sys.executable, CHECK, "--root", ROOT], capture_output=True, text=True).returncode, None
-    if code != 0:
-        print(subprocess.run([sys.executable, CHECK, "--root", ROOT], capture_output=True, text=True).stdout)
+    tree = subprocess.run([sys.executable, CHECK, "--root", ROOT], capture_output=True, text=True)
+    if tree.returncode != 0:
+        print(tree.stdout)
         print("FAIL: this tree breaks its include rule (above)")
         failures += 1
     print(f"{1 + len(BROKEN)} small trees and this one checked, {failures} failed")
