@@ -7,6 +7,8 @@
 #include <cstring>
 #include <sstream>
 
+#include "client/closed_file.h"
+
 namespace tessera::client {
 
 namespace {
@@ -164,9 +166,7 @@ bool writeFileAtomically(const std::string& path, const std::string& text, std::
     return false;
   }
   const bool written = std::fwrite(text.data(), 1, text.size(), file) == text.size();
-  const bool closed = std::fclose(file) == 0;
-  if (!written || !closed) {
-    error = "cannot write " + tmp + ": " + std::strerror(errno);
+  if (!closeWrittenFile(file, !written, tmp, error)) {
     std::remove(tmp.c_str());
     return false;
   }

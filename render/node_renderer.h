@@ -36,6 +36,9 @@ namespace tessera {
 struct NodeKey {
   std::uint32_t node = 0;
   std::uint32_t level = 0;
+  // One 64-bit value per key, the same as the geometry cache's
+  // ooc::LevelKey::packed() of the same node and level.
+  std::uint64_t packed() const { return (std::uint64_t{node} << 32) | level; }
   friend bool operator==(const NodeKey&, const NodeKey&) = default;
 };
 

@@ -27,9 +27,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The cache's key for a renderer key: one 64-bit value per (node, level).
-std::uint64_t packed(NodeKey k) { return ooc::LevelKey{k.node, k.level}.packed(); }
-
 // The longest a frame with nothing drawable waits for its first geometry.
 constexpr double kColdStartWaitMs = 10000.0;
 
@@ -179,7 +176,7 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
     std::size_t waitable = 0;
     for (const selection::DrawItem& d : deferred) {
       const NodeKey k = wantedKey(d);
-      if (!renderer.isResident(k) && !failed.count(packed(k)) && residency->mayStillArrive(k)) ++waitable;
+      if (!renderer.isResident(k) && !failed.count(k.packed()) && residency->mayStillArrive(k)) ++waitable;
     }
     const auto now = Clock::now();
     if (waitable == 0 || now >= deadline) break;
@@ -196,7 +193,7 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
     const NodeKey k = wantedKey(d);
     if (renderer.isResident(k)) {
       residency->keep(k);
-      late_keys.insert(packed(k));
+      late_keys.insert(k.packed());
       d.node = d.wanted_node;
       d.level = d.wanted_level;
       ++avoided;
@@ -279,7 +276,7 @@ DatasetTile::Impl::Misses DatasetTile::Impl::missesLeft() const {
   Misses m;
   for (const selection::FetchRequest& r : selector->fetchRequests()) {
     const NodeKey key{r.node, static_cast<std::uint32_t>(r.level)};
-    if (late_keys.count(packed(key))) continue;
+    if (late_keys.count(key.packed())) continue;
     if (renderer.isResident(key)) {
       ++m.arrived;
       continue;

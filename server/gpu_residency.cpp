@@ -9,12 +9,6 @@
 #include <vector>
 
 namespace tessera {
-namespace {
-
-// The cache's key for a renderer key: one 64-bit value per (node, level).
-std::uint64_t packed(NodeKey k) { return ooc::LevelKey{k.node, k.level}.packed(); }
-
-}  // namespace
 
 GpuResidency::GpuResidency(NodeRenderer& renderer, const dataset::Hierarchy& hierarchy, ooc::GeometryCache& cache,
                            ooc::GeometryFetcher& fetcher, std::uint64_t gpu_bytes, std::uint64_t upload_bytes_per_frame)
@@ -28,9 +22,9 @@ GpuResidency::GpuResidency(NodeRenderer& renderer, const dataset::Hierarchy& hie
 void GpuResidency::markInArena(NodeKey key, bool present) {
   std::lock_guard<std::mutex> lock(in_arena_mutex_);
   if (present) {
-    in_arena_.insert(packed(key));
+    in_arena_.insert(key.packed());
   } else {
-    in_arena_.erase(packed(key));
+    in_arena_.erase(key.packed());
   }
 }
 
@@ -64,7 +58,7 @@ void GpuResidency::uploadGeometry(NodeKey key, std::shared_ptr<const dataset::No
     result = renderer_.upload(key, r.origin, geometry);
   }
   if (result == UploadResult::kQueued || result == UploadResult::kAlreadyPresent) {
-    last_used_[packed(key)] = frame_;
+    last_used_[key.packed()] = frame_;
     markInArena(key, true);
   } else if (result == UploadResult::kNoSpace) {
     waiting_for_space_.emplace_back(key, std::move(geometry));  // everything in the arena is drawn this frame
@@ -104,7 +98,7 @@ void GpuResidency::beginFrame() {
 
 void GpuResidency::uploadAllQueued() { frame_upload_bytes_ += renderer_.pumpUploads(0).bytes; }
 
-void GpuResidency::keep(NodeKey key) { last_used_[packed(key)] = frame_; }
+void GpuResidency::keep(NodeKey key) { last_used_[key.packed()] = frame_; }
 
 bool GpuResidency::makeResident(NodeKey key) {
   if (!renderer_.isResident(key)) {
