@@ -22,6 +22,7 @@ struct CacheEntry {
   CacheEntry* lru_prev = nullptr;
   CacheEntry* lru_next = nullptr;
   dataset::NodeGeometry geometry;
+  std::unique_ptr<const DerivedLevel> derived;
 };
 }  // namespace detail
 
@@ -50,6 +51,15 @@ std::uint64_t residentChargeBytes(const dataset::Hierarchy& h, LevelKey key) {
   return decodedArrayBytes(l.vertex_count, l.triangle_count, h.hasNormals(), h.hasColors()) + kEntryOverheadBytes;
 }
 
+namespace {
+
+// What a resident entry holding these is charged.
+std::uint64_t entryCharge(const dataset::NodeGeometry& geometry, const DerivedLevel* derived) {
+  return decodedArrayBytes(geometry) + (derived ? derived->bytes() : 0) + kEntryOverheadBytes;
+}
+
+}  // namespace
+
 // ---- GeometryPin ------------------------------------------------------------
 
 GeometryPin& GeometryPin::operator=(GeometryPin&& other) noexcept {
@@ -64,6 +74,11 @@ GeometryPin& GeometryPin::operator=(GeometryPin&& other) noexcept {
 const dataset::NodeGeometry& GeometryPin::geometry() const {
   assert(entry_ != nullptr);
   return entry_->geometry;
+}
+
+const DerivedLevel* GeometryPin::derived() const {
+  assert(entry_ != nullptr);
+  return entry_->derived.get();
 }
 
 LevelKey GeometryPin::key() const {
@@ -109,14 +124,16 @@ void GeometryCache::lruRemove(Entry* e) {
   e->in_lru = false;
 }
 
-void GeometryCache::evict(Entry* e) {
+void GeometryCache::evict(Entry* e, std::vector<std::unique_ptr<Entry>>& evicted) {
   assert(e->state == State::Resident && e->pins == 0);
   lruRemove(e);
   resident_bytes_ -= e->charge_bytes;
   --resident_count_;
   ++evictions_;
   evicted_bytes_ += e->charge_bytes;
-  entries_.erase(e->key.packed());  // frees e
+  const auto it = entries_.find(e->key.packed());
+  evicted.push_back(std::move(it->second));
+  entries_.erase(it);
 }
 
 void GeometryCache::noteChange() {
@@ -192,6 +209,9 @@ bool GeometryCache::isBad(LevelKey key, std::string* reason) const {
 }
 
 GeometryCache::Reserve GeometryCache::beginLoad(LevelKey key, std::uint64_t charge_bytes, std::uint64_t read_bytes) {
+  // Freed after the lock: releasing a derived level may wait (an Embree
+  // scene's release waits for a build in progress on its device).
+  std::vector<std::unique_ptr<Entry>> evicted;
   std::lock_guard lock(mutex_);
   if (bad_.count(key.packed())) return Reserve::Bad;
   const auto it = entries_.find(key.packed());
@@ -209,7 +229,7 @@ GeometryCache::Reserve GeometryCache::beginLoad(LevelKey key, std::uint64_t char
       memory_wanted_ = true;
       return Reserve::NoRoom;
     }
-    while (resident_bytes_ + reserved_bytes_ + need > budget_bytes_) evict(lru_head_);
+    while (resident_bytes_ + reserved_bytes_ + need > budget_bytes_) evict(lru_head_, evicted);
   }
   auto e = std::make_unique<Entry>();
   e->key = key;
@@ -223,13 +243,14 @@ GeometryCache::Reserve GeometryCache::beginLoad(LevelKey key, std::uint64_t char
   return Reserve::Reserved;
 }
 
-bool GeometryCache::commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, bool pin, GeometryPin* out,
+bool GeometryCache::commitLoad(LevelKey key, dataset::NodeGeometry&& geometry,
+                               std::unique_ptr<const DerivedLevel> derived, bool pin, GeometryPin* out,
                                std::string& error) {
   geometry.positions.shrink_to_fit();
   geometry.normals.shrink_to_fit();
   geometry.colors.shrink_to_fit();
   geometry.indices.shrink_to_fit();
-  const std::uint64_t charge = decodedArrayBytes(geometry) + kEntryOverheadBytes;
+  const std::uint64_t charge = entryCharge(geometry, derived.get());
   std::lock_guard lock(mutex_);
   const auto it = entries_.find(key.packed());
   assert(it != entries_.end() && it->second->state == State::Loading);
@@ -237,13 +258,15 @@ bool GeometryCache::commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, b
   reserved_bytes_ -= e->charge_bytes + e->read_bytes;
   --loading_count_;
   if (charge > e->charge_bytes) {
-    error = toString(key) + ": decoded arrays take " + std::to_string(charge) +
-            " bytes with overhead, the hierarchy's counts allow " + std::to_string(e->charge_bytes);
+    error = toString(key) + ": " + (derived ? "the decoded arrays and the level derived from them" : "decoded arrays") +
+            " take " + std::to_string(charge) + " bytes with overhead, the hierarchy's counts allow " +
+            std::to_string(e->charge_bytes);
     entries_.erase(it);
     noteChange();
-    return false;
+    return false;  // `derived` is released after the lock
   }
   e->geometry = std::move(geometry);
+  e->derived = std::move(derived);
   e->charge_bytes = charge;
   e->read_bytes = 0;
   e->state = State::Resident;
@@ -351,9 +374,9 @@ std::string GeometryCache::checkLocked() const {
     ++n_resident;
     resident += e->charge_bytes;
     if (e->read_bytes != 0) return toString(e->key) + " is resident with read bytes reserved";
-    if (decodedArrayBytes(e->geometry) + kEntryOverheadBytes != e->charge_bytes) {
+    if (entryCharge(e->geometry, e->derived.get()) != e->charge_bytes) {
       return toString(e->key) + " is charged " + std::to_string(e->charge_bytes) + " bytes but holds " +
-             std::to_string(decodedArrayBytes(e->geometry) + kEntryOverheadBytes);
+             std::to_string(entryCharge(e->geometry, e->derived.get()));
     }
     if (e->pins > 0) {
       ++n_pinned;

@@ -11,6 +11,10 @@
 //   entry being read: the same, computed from the hierarchy's vertex and
 //     triangle counts before the read starts, + the stored payload bytes (the
 //     read buffer), released when the entry becomes resident.
+//   derived level (DerivedLevel, optional): what a loader made of the
+//     decoded arrays (an Embree scene of the level), charged its own bytes();
+//     a loader that keeps only the derived level is charged it and the
+//     overhead, the arrays it decoded it from while it was read.
 // Not charged: the decoder's scratch while a payload is decoded (decompressed
 // body and quantized positions, two to three times the stored payload, one
 // payload per fetch thread at a time), the hierarchy, and the bad-level
@@ -36,6 +40,7 @@
 #include <mutex>
 #include <string>
 #include <unordered_map>
+#include <vector>
 
 #include "dataset/dataset_format.h"
 #include "dataset/payload_codec.h"
@@ -71,6 +76,15 @@ struct CacheSettings {
 
 class GeometryCache;
 
+// What a loader may make of a level's decoded arrays and keep in the cache
+// with them or in their place (an acceleration structure for a ray tracer):
+// immutable once made, charged bytes() for as long as it is resident.
+class DerivedLevel {
+ public:
+  virtual ~DerivedLevel() = default;
+  virtual std::uint64_t bytes() const = 0;
+};
+
 // A pin on one resident entry: while it lives, the entry is not evicted and
 // geometry() stays valid and unchanged. Move-only; destroying or reset()ting
 // it unpins. Pins may be created, moved and destroyed on any thread, and
@@ -85,8 +99,10 @@ class GeometryPin {
   ~GeometryPin() { reset(); }
 
   explicit operator bool() const { return entry_ != nullptr; }
-  // Only on a non-empty pin.
+  // Only on a non-empty pin. geometry() is empty when the loader kept only
+  // a derived level; derived() is null when it made none.
   const dataset::NodeGeometry& geometry() const;
+  const DerivedLevel* derived() const;
   LevelKey key() const;
   void reset();
 
@@ -132,7 +148,13 @@ class GeometryCache {
   // fit first), releasing the read bytes. With `pin`, returns it pinned (not
   // on the LRU list); otherwise idle. Fails, aborting the load, when the
   // arrays take more than the reserved charge (a hierarchy that lies).
-  bool commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, bool pin, GeometryPin* out, std::string& error);
+  bool commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, bool pin, GeometryPin* out, std::string& error) {
+    return commitLoad(key, std::move(geometry), nullptr, pin, out, error);
+  }
+  // The same with a derived level kept beside `geometry` (which may be
+  // empty), charged the arrays, derived->bytes() and the overhead.
+  bool commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, std::unique_ptr<const DerivedLevel> derived, bool pin,
+                  GeometryPin* out, std::string& error);
   // Drops the loading entry and its reservation.
   void abortLoad(LevelKey key);
   // Records that `key` cannot be loaded; the first reason is kept. Returns
@@ -169,7 +191,7 @@ class GeometryCache {
   void unpin(Entry* e);
   void lruPushBack(Entry* e);  // most recently used at the back
   void lruRemove(Entry* e);
-  void evict(Entry* e);
+  void evict(Entry* e, std::vector<std::unique_ptr<Entry>>& evicted);  // appends the entry for release after the lock
   void noteChange();  // peak tracking and the optional invariant check; lock held
   std::string checkLocked() const;
 

@@ -290,12 +290,25 @@ bool GeometryFetcher::takeJob(Job& job) {
   return false;
 }
 
-bool GeometryFetcher::tryStart(Item item, Pending& p, Job& job) {
-  const LevelKey key = item.key;
+void GeometryFetcher::reservation(LevelKey key, std::uint64_t& charge_bytes, std::uint64_t& read_bytes) const {
   const dataset::Hierarchy& h = reader_.hierarchy();
   const dataset::LevelRecord& l = h.nodes[key.node].levels[key.level];
+  charge_bytes = residentChargeBytes(h, key);
+  read_bytes = l.length;
+  const LevelDeriver& d = settings_.deriver;
+  if (!d.derive) return;
+  const std::uint64_t arrays = charge_bytes - kEntryOverheadBytes;
+  charge_bytes += d.bound_bytes(l.vertex_count, l.triangle_count);
+  if (!d.keep_geometry) charge_bytes -= arrays, read_bytes += arrays;
+}
+
+bool GeometryFetcher::tryStart(Item item, Pending& p, Job& job) {
+  const LevelKey key = item.key;
+  const dataset::LevelRecord& l = reader_.hierarchy().nodes[key.node].levels[key.level];
   const bool demand = p.priority == Priority::Demand;
-  switch (cache_.beginLoad(key, residentChargeBytes(h, key), l.length)) {
+  std::uint64_t charge_bytes = 0, read_bytes = 0;
+  reservation(key, charge_bytes, read_bytes);
+  switch (cache_.beginLoad(key, charge_bytes, read_bytes)) {
     case GeometryCache::Reserve::Reserved:
       p.where = Pending::Where::Reading;
       job = Job{key, p.priority, l.length};
@@ -363,6 +376,7 @@ void GeometryFetcher::worker() {
     if (settings_.on_read_start) settings_.on_read_start(job.key, job.priority);
     std::string error;
     dataset::NodeGeometry geometry;
+    std::unique_ptr<const DerivedLevel> derived;
     bool ok = false;
     bool read_ok = false;
     {
@@ -371,9 +385,15 @@ void GeometryFetcher::worker() {
       ok = read_ok && dataset::DatasetReader::decodeLevel(reader_.hierarchy(), job.key.node, job.key.level, raw.data(),
                                                           raw.size(), geometry, error);
     }
+    if (ok && settings_.deriver.derive) {
+      derived = settings_.deriver.derive(job.key, geometry, error);
+      ok = derived != nullptr;
+      if (!ok) error = toString(job.key) + ": " + error;
+      if (!settings_.deriver.keep_geometry) geometry = {};
+    }
 
     lock.lock();
-    finish(job, read_ok, ok, std::move(geometry), error);
+    finish(job, read_ok, ok, std::move(geometry), std::move(derived), error);
     if (!error.empty()) {
       ++logging_;  // waitIdle() waits for the line as well as for the read
       lock.unlock();
@@ -387,7 +407,7 @@ void GeometryFetcher::worker() {
 }
 
 void GeometryFetcher::finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& geometry,
-                             std::string& error) {
+                             std::unique_ptr<const DerivedLevel> derived, std::string& error) {
   const LevelKey key = job.key;
   const auto it = pending_.find(key.packed());
   assert(it != pending_.end() && it->second.where == Pending::Where::Reading);
@@ -398,7 +418,8 @@ void GeometryFetcher::finish(const Job& job, bool read_ok, bool ok, dataset::Nod
   }
   GeometryPin pin;
   if (ok) {
-    ok = cache_.commitLoad(key, std::move(geometry), p.deliver, &pin, error);  // on failure the entry is gone
+    // On failure the entry is gone.
+    ok = cache_.commitLoad(key, std::move(geometry), std::move(derived), p.deliver, &pin, error);
   } else {
     cache_.abortLoad(key);
   }

@@ -34,8 +34,11 @@
 //   Queued prefetches are dropped by replacePrefetches(), cancelPrefetches()
 //   and by age; reads already started finish. A prefetch produces no result
 //   unless a demand request was merged into it.
+// - With a LevelDeriver, a fetch thread makes the derived level right after
+//   decoding; the cache reserves its bound and the decoded arrays (which it
+//   is made from) while the level is read.
 // - A level that fails to load (read error, checksum mismatch, decode
-//   failure) is marked bad in the cache once, logged once with the node,
+//   failure, a derived level that cannot be made) is marked bad in the cache once, logged once with the node,
 //   level, pack file and byte offset, and never read again: later demand
 //   requests get FetchStatus::Bad at once, so the caller draws a coarser level.
 //
@@ -94,6 +97,23 @@ enum class RequestOutcome : std::uint8_t {
   Stopped,      // stop() was called
 };
 
+// What the fetch threads make of each level once decoded, kept in the cache
+// in place of its arrays (or beside them): an Embree scene for the ray-traced
+// tiles. Set both functions or neither.
+struct LevelDeriver {
+  // The most bytes() the derived level of a level with these counts may
+  // take: reserved in the cache before its read starts. A derived level
+  // over it fails the level (it is marked bad).
+  std::function<std::uint64_t(std::uint64_t vertices, std::uint64_t triangles)> bound_bytes;
+  // Runs on a fetch thread with no lock held. Null with `error`: the level
+  // is marked bad, as for a payload that does not decode.
+  std::function<std::unique_ptr<const DerivedLevel>(LevelKey key, const dataset::NodeGeometry& geometry,
+                                                    std::string& error)>
+      derive;
+  // Keeps the decoded arrays as well (charged too).
+  bool keep_geometry = false;
+};
+
 struct FetcherSettings {
   unsigned fetch_threads = 4;  // iWalk used 8 for fetches and 1 for prefetches on one disk
   // Stored payload bytes that prefetch reads may start between two beginFrame()s (000 ch. 4.6: 2 MB).
@@ -104,6 +124,8 @@ struct FetcherSettings {
   std::function<void(const std::string&)> log;
   // Called on a fetch thread just before each read, with no lock held (tracing, tests).
   std::function<void(LevelKey, Priority)> on_read_start;
+  // Empty: the cache keeps the decoded arrays.
+  LevelDeriver deriver;
 };
 
 class GeometryFetcher {
@@ -174,11 +196,14 @@ class GeometryFetcher {
   };
 
   void worker();
-  bool takeJob(Job& job);                                                                             // lock held
-  bool tryStart(Item item, Pending& p, Job& job);                                                     // lock held
-  void finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& g, std::string& error);  // lock held
-  bool prefetchEligible() const;                                                                      // lock held
-  void unpark();                                                                                      // lock held
+  bool takeJob(Job& job);                          // lock held
+  bool tryStart(Item item, Pending& p, Job& job);  // lock held
+  void finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& g,
+              std::unique_ptr<const DerivedLevel> derived, std::string& error);  // lock held
+  // What the cache reserves for `key`: its resident charge and, while read, its extra bytes.
+  void reservation(LevelKey key, std::uint64_t& charge_bytes, std::uint64_t& read_bytes) const;
+  bool prefetchEligible() const;  // lock held
+  void unpark();                  // lock held
   void onMemoryReleased();
   void deliver(LevelKey key, FetchStatus status, bool hit, GeometryPin&& pin, std::string reason);  // lock held
   bool validKey(LevelKey key) const;

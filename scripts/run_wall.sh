@@ -49,8 +49,8 @@ Usage: scripts/run_wall.sh [options]
   --mesh FILE        draw this .obj/.ply/.stl instead of the plant
   --dataset DIR      draw this dataset (tessera-build) out of core instead of a scene in memory
   --write-path FILE  also write the camera path played (e.g. the generated orbit) to FILE
-  --renderer R       tessera-server --renderer: gl (OpenGL, default) or embree (ray-traced on the CPU;
-                     a scene in memory only, not --dataset)
+  --renderer R       tessera-server --renderer: gl (OpenGL, default) or embree (ray-traced on the CPU,
+                     a scene in memory or --dataset)
   --server-args "A"  more tessera-server options, e.g. "--cache-mb 256 --error-px 2" (see tessera-server --help)
   --frames N         play at most N frames of the path (default: all of it)
   --rate HZ          path sampling rate, frames per second of path time (default 10)

@@ -15,6 +15,7 @@ add_library(tessera_server STATIC
   mesh_tile_scene.cpp
   traced_mesh_scene.cpp
   dataset_tile_scene.cpp
+  traced_dataset_scene.cpp
   wall_capture.cpp
   tile_server.cpp
 )

@@ -66,17 +66,40 @@ ConeChoice chooseCones(const DatasetTileSettings& settings, const dataset::Hiera
   return ConeChoice::kMainPassOnly;
 }
 
-bool lodFitsEverything(const DatasetTileSettings& settings, const dataset::Hierarchy& h, std::string& why) {
+// Whether every leaf's finest level fits the budgets at once, each charged
+// `leaf_bytes` (the GPU arena too when `gpu_bytes` is not 0).
+template <typename LeafBytes>
+bool lodFitsEverything(const DatasetTileSettings& settings, const dataset::Hierarchy& h, std::uint64_t gpu_bytes,
+                       const char* charged_as, LeafBytes&& leaf_bytes, std::string& why) {
   std::uint64_t bytes = 0;
   for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
-    if (h.nodes[n].child_count == 0 && h.nodes[n].level_count > 0) bytes += ooc::residentChargeBytes(h, {n, 0});
+    if (h.nodes[n].child_count == 0 && h.nodes[n].level_count > 0) bytes += leaf_bytes(ooc::LevelKey{n, 0});
   }
-  const bool fits = bytes <= settings.cache_bytes && bytes <= settings.gpu_bytes &&
+  const bool fits = bytes <= settings.cache_bytes && (gpu_bytes == 0 || bytes <= gpu_bytes) &&
                     (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
-  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) + " decoded) " +
-        (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ") and arena (" +
-        mib(settings.gpu_bytes) + ")";
+  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) + " " + charged_as +
+        ") " + (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ")" +
+        (gpu_bytes ? " and arena (" + mib(gpu_bytes) + ")" : "");
   return fits;
+}
+
+// The levels-of-detail line and choice.
+bool decideLod(const DatasetTileSettings& settings, bool fits, const std::string& why, std::string& text) {
+  const bool lod = settings.lod == AutoSwitch::kOn || (settings.lod == AutoSwitch::kAuto && !fits);
+  text += std::string("levels of detail ") + (lod ? "on" : "off") + ": " +
+          (settings.lod == AutoSwitch::kAuto ? why : "as asked") +
+          (lod ? ", error bound " + std::to_string(settings.threshold_px) + " px" : "") + "\n";
+  return lod;
+}
+
+std::string prefetchLine(const DatasetTileSettings& settings, bool arena) {
+  return std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
+         (settings.prefetch
+              ? std::string(settings.predictor == selection::PredictorKind::kQuadratic ? "quadratic" : "linear") +
+                    " prediction " + std::to_string(settings.prefetch_frames_ahead) + " frames ahead, " +
+                    mib(settings.prefetch_bytes_per_frame) + " per frame)"
+              : "") +
+         "; cache " + mib(settings.cache_bytes) + (arena ? ", GPU arena " + mib(settings.gpu_bytes) : "") + "\n";
 }
 
 }  // namespace
@@ -94,11 +117,10 @@ selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& s
   s.cone_culling = cone == ConeChoice::kCull;
   s.cone_marking = cone == ConeChoice::kMainPassOnly;
   std::string why;
-  const bool fits = lodFitsEverything(settings, h, why);
-  s.lod = settings.lod == AutoSwitch::kOn || (settings.lod == AutoSwitch::kAuto && !fits);
-  text_ += std::string("levels of detail ") + (s.lod ? "on" : "off") + ": " +
-           (settings.lod == AutoSwitch::kAuto ? why : "as asked") +
-           (s.lod ? ", error bound " + std::to_string(settings.threshold_px) + " px" : "") + "\n";
+  const bool fits = lodFitsEverything(
+      settings, h, settings.gpu_bytes, "decoded", [&h](ooc::LevelKey k) { return ooc::residentChargeBytes(h, k); },
+      why);
+  s.lod = decideLod(settings, fits, why, text_);
   if (settings.approximate_only) {
     s.visibility = selection::VisibilityMode::kApproximate;
     char share[32];
@@ -129,13 +151,43 @@ selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& s
   }
   text_ += "normal-cone culling " + cone_why + "\n";
   text_ += backFacesChoice(settings.back_faces) + "\n";
-  text_ += std::string("prefetching ") + (settings.prefetch ? "on (" : "off") +
-           (settings.prefetch
-                ? std::string(settings.predictor == selection::PredictorKind::kQuadratic ? "quadratic" : "linear") +
-                      " prediction " + std::to_string(settings.prefetch_frames_ahead) + " frames ahead, " +
-                      mib(settings.prefetch_bytes_per_frame) + " per frame)"
-                : "") +
-           "; cache " + mib(settings.cache_bytes) + ", GPU arena " + mib(settings.gpu_bytes) + "\n";
+  text_ += prefetchLine(settings, true);
+  return s;
+}
+
+selection::SelectionSettings DatasetChoices::decideTraced(
+    const DatasetTileSettings& settings, const dataset::Hierarchy& h,
+    const std::function<std::uint64_t(ooc::LevelKey)>& level_bytes) {
+  log_prefix_ = settings.log_prefix;
+  triangle_budget_ = settings.triangle_budget;
+  selection::SelectionSettings s;
+  s.threshold_px = settings.threshold_px;
+  s.triangle_budget = settings.triangle_budget;
+  s.coarse_share = settings.coarse_share;
+  s.stop_at_budget = settings.stop_at_budget;
+  std::string why;
+  const bool fits = lodFitsEverything(settings, h, 0, "as ray-traced scenes at most", level_bytes, why);
+  s.lod = decideLod(settings, fits, why, text_);
+  if (settings.approximate_only) {
+    s.visibility = selection::VisibilityMode::kApproximate;
+    text_ += "visibility approximate (PLP, triangle budget " + std::to_string(settings.triangle_budget) +
+             "): as asked; no occlusion tests, which rays make needless\n";
+  } else {
+    s.visibility = selection::VisibilityMode::kAll;
+    text_ +=
+        "visibility: frustum culling only; no occlusion culling (PLP, cPLP): each ray stops at its nearest "
+        "surface, so hidden levels cost only their share of the top-level BVH\n";
+  }
+  // Normal cones only where a leaf facing away would draw nothing.
+  s.cone_culling = settings.cone_culling == AutoSwitch::kOn ||
+                   (settings.cone_culling == AutoSwitch::kAuto && settings.back_faces == BackFaces::kCull);
+  text_ += std::string("normal-cone culling ") + (s.cone_culling ? "on" : "off") + ": " +
+           (settings.cone_culling != AutoSwitch::kAuto ? "as asked"
+            : s.cone_culling                           ? "back faces are culled, so a leaf facing away draws nothing"
+                                                       : "back faces may be drawn") +
+           "\n";
+  text_ += wholeTileBackFacesChoice(settings.back_faces) + "\n";
+  text_ += prefetchLine(settings, false);
   return s;
 }
 

@@ -10,9 +10,11 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "dataset/dataset_format.h"
+#include "ooc/level_key.h"
 #include "selection/selector.h"
 #include "server/dataset_tile.h"
 
@@ -23,6 +25,13 @@ class DatasetChoices {
   // Decides for `settings` and the dataset of `hierarchy`, and writes the
   // choices lines: returns the selection settings the tile starts with.
   selection::SelectionSettings decide(const DatasetTileSettings& settings, const dataset::Hierarchy& hierarchy);
+  // The same for a ray-traced tile, whose levels are charged `level_bytes`
+  // in the cache and drawn without an arena: levels of detail as decide()
+  // (against the cache alone), frustum culling only (PLP when asked for
+  // with approximate_only), normal cones only when back faces are culled, the
+  // whole-tile back-face probe.
+  selection::SelectionSettings decideTraced(const DatasetTileSettings& settings, const dataset::Hierarchy& hierarchy,
+                                            const std::function<std::uint64_t(ooc::LevelKey)>& level_bytes);
   // After each frame, with its selection's `stats` and whether its box tests
   // ran (`tested`): measures the automatic choices over the first frames and,
   // when a measurement is complete, adds its line (also printed to stderr

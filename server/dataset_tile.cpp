@@ -27,9 +27,6 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// The longest a frame with nothing drawable waits for its first geometry.
-constexpr double kColdStartWaitMs = 10000.0;
-
 // What the attempts at one frame add up; the frame's statistics come from it.
 struct FrameTally {
   std::uint64_t triangles = 0;  // of the last attempt
@@ -352,7 +349,7 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   // A cold start (nothing drawable yet) waits for its geometry rather than
   // showing an empty first frame.
   const bool cold = m.renderer.levelCount() == 0;
-  if (cold) fetch_wait_ms = std::max(fetch_wait_ms, kColdStartWaitMs);
+  if (cold) fetch_wait_ms = std::max(fetch_wait_ms, kDatasetColdStartWaitMs);
   out.upload_ms += msSince(t_upload);
   const auto start = Clock::now();
   const auto after = [&](double ms) {

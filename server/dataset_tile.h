@@ -44,6 +44,9 @@
 
 namespace tessera {
 
+// The longest a frame with nothing drawable waits for its first geometry.
+constexpr double kDatasetColdStartWaitMs = 10000.0;
+
 // A setting the server may decide from the dataset or from measurements.
 enum class AutoSwitch { kAuto, kOn, kOff };
 

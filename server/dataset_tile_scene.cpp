@@ -3,7 +3,6 @@
 // priority rays: seeds/000 ch. 4.3.1 and 5.3) finds, from the geometry cache.
 // Cost: that of DatasetTile::draw(); this file only adapts it.
 #include <chrono>
-#include <cstdio>
 
 #include "common/clock.h"
 #include "render/platform.h"
@@ -24,11 +23,7 @@ class DatasetTileScene final : public TileScene {
     if (!dataset_.init(settings, width_px, height_px, error)) return false;
     width_px_ = width_px;
     height_px_ = height_px;
-    if (!options_.quiet) {
-      std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", tile_,
-                   settings.dataset_dir.c_str(), static_cast<unsigned long long>(dataset_.totalTriangles()),
-                   dataset_.hierarchy().nodes.size(), msSince(t0) / 1000.0);
-    }
+    if (!options_.quiet) reportDatasetOpened(tile_, settings.dataset_dir, dataset_.hierarchy(), msSince(t0));
     return true;
   }
 

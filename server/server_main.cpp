@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
   std::string renderer = "gl";
   app.add_option("--renderer", renderer,
                  "What makes the tiles' pixels: gl (OpenGL through the platform's context) or embree (ray-traced "
-                 "on the CPU; a scene in memory only so far, a dataset is refused)")
+                 "on the CPU: a scene in memory, or a dataset with each level's BVH built as it arrives)")
       ->check(CLI::IsMember({"gl", "embree"}))
       ->capture_default_str();
   app.add_option("--render-threads", opt.render_threads,
@@ -128,7 +128,9 @@ int main(int argc, char** argv) {
   double prefetch_mb = 2.0, upload_mb = static_cast<double>(ds.upload_bytes_per_frame >> 20);
   std::string visibility = "auto", lod = "auto", cones = "auto", box_test = "flags", prefetch = "on",
               predictor = "quadratic";
-  group->add_option("--cache-mb", cache_mb, "CPU geometry cache (decoded levels), MiB; never exceeded")
+  group
+      ->add_option("--cache-mb", cache_mb,
+                   "CPU geometry cache (decoded levels; under --renderer embree their BVHs), MiB; never exceeded")
       ->check(CLI::Range(1.0, 1e7))
       ->capture_default_str();
   group->add_option("--gpu-mb", gpu_mb, "GPU arena for drawable levels, MiB")

@@ -1,25 +1,28 @@
 // The table of tile-scene kinds (tile_scene.h): the first that applies to the
 // scene options draws the tile. Out of core before in memory, since a
 // dataset directory given on the command line replaces the mesh or plant;
-// ray-traced before rasterized, since the GL mesh takes anything left.
+// ray-traced before rasterized, since the GL kinds take any renderer.
 #include "server/tile_scene.h"
 
 #include <algorithm>
 #include <cassert>
+#include <cstdio>
 #include <limits>
 
 #include "input/mesh_reader.h"
 
 namespace tessera {
 
-extern const TileSceneKind kDatasetTileScene;     // dataset_tile_scene.cpp
-extern const TileSceneKind kTracedMeshTileScene;  // traced_mesh_scene.cpp
-extern const TileSceneKind kMeshTileScene;        // mesh_tile_scene.cpp
+extern const TileSceneKind kTracedDatasetTileScene;  // traced_dataset_scene.cpp
+extern const TileSceneKind kDatasetTileScene;        // dataset_tile_scene.cpp
+extern const TileSceneKind kTracedMeshTileScene;     // traced_mesh_scene.cpp
+extern const TileSceneKind kMeshTileScene;           // mesh_tile_scene.cpp
 
 namespace {
 
 // Tried in this order; the last applies to anything.
 const TileSceneKind* const kKinds[] = {
+    &kTracedDatasetTileScene,
     &kDatasetTileScene,
     &kTracedMeshTileScene,
     &kMeshTileScene,
@@ -28,15 +31,6 @@ const TileSceneKind* const kKinds[] = {
 }  // namespace
 
 const char* tileRendererName(TileRenderer renderer) { return renderer == TileRenderer::kEmbree ? "embree" : "gl"; }
-
-std::string unsupportedSceneOptions(const TileSceneOptions& options) {
-  if (options.renderer == TileRenderer::kEmbree && !options.dataset.dataset_dir.empty()) {
-    return "--renderer embree does not draw a dataset (--dataset " + options.dataset.dataset_dir +
-           ") yet: it ray-traces a scene in memory (the plant, or --mesh FILE); draw the dataset out of core "
-           "with --renderer gl (ray-traced out-of-core tiles are not supported yet)";
-  }
-  return {};
-}
 
 std::span<const TileSceneKind* const> tileSceneKinds() { return kKinds; }
 
@@ -56,6 +50,11 @@ bool readTileMesh(const TileSceneOptions& options, Mesh& mesh, std::string& desc
     return false;
   }
   return true;
+}
+
+void reportDatasetOpened(int tile, const std::string& dataset_dir, const dataset::Hierarchy& hierarchy, double ms) {
+  std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", tile, dataset_dir.c_str(),
+               static_cast<unsigned long long>(hierarchy.total_triangles), hierarchy.nodes.size(), ms / 1000.0);
 }
 
 void setBackFaceStats(const BackFaceFrame& f, proto::FrameStats& s) {

@@ -1,7 +1,7 @@
 // What one tile server draws, behind one interface: a scene in memory (a
 // mesh, drawn whole with SceneRenderer or ray-traced with MeshTracer) or a
-// dataset out of core (DatasetTile), and later other kinds of scene (points,
-// volumes). The frame loop (tile_server.h) only talks to a TileScene; which
+// dataset out of core (DatasetTile on GL, NodeTracer's levels ray-traced),
+// and later other kinds of scene (points, volumes). The frame loop (tile_server.h) only talks to a TileScene; which
 // kind it gets is decided by the table of kinds below, from the command
 // line's scene options and the dataset, never by branches in the loop.
 //
@@ -105,6 +105,9 @@ class TileScene {
 // false with `error` naming the file and what is wrong with it.
 bool readTileMesh(const TileSceneOptions& options, Mesh& mesh, std::string& description, std::string& error);
 
+// The line a dataset tile prints once it opened its dataset in `ms`.
+void reportDatasetOpened(int tile, const std::string& dataset_dir, const dataset::Hierarchy& hierarchy, double ms);
+
 // The statistics' back_pixels and back_pass of one frame's back faces.
 void setBackFaceStats(const BackFaceFrame& frame, proto::FrameStats& stats);
 
@@ -117,11 +120,6 @@ struct TileSceneKind {
   // `tile` is the rank's tile, for what the scene prints ("[tile N] ...").
   std::unique_ptr<TileScene> (*make)(const TileSceneOptions& options, int tile);
 };
-
-// Why no kind draws what `options` ask for yet, or empty when one does: a
-// dataset under --renderer embree (the ray tracer draws scenes in memory
-// only, so far). The tile server checks it at start, before choosing a kind.
-std::string unsupportedSceneOptions(const TileSceneOptions& options);
 
 // Every kind, in the order they are tried.
 std::span<const TileSceneKind* const> tileSceneKinds();

@@ -112,10 +112,6 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     return 1;
   }
   TileSceneOptions scene_options = opt.scene;
-  if (const std::string refused = unsupportedSceneOptions(scene_options); !refused.empty()) {
-    if (rank == 0) std::fprintf(stderr, "tessera-server: %s\n", refused.c_str());
-    return 1;
-  }
   if (scene_options.renderer == TileRenderer::kEmbree) {
     resolveRenderThreads(opt.render_threads, rank, scene_options.quiet, scene_options);
   }

@@ -49,8 +49,7 @@ struct TileServerOptions {
 
 // Runs this rank's tile of the wall in MPI_COMM_WORLD (`size` ranks, one a
 // tile) until a client or the tile's window asks to quit. Returns the exit
-// status: 0, or 1 when the options do not fit the wall, ask for what no
-// tile scene draws (unsupportedSceneOptions()) or a tile failed to start
+// status: 0, or 1 when the options do not fit the wall or a tile failed to start
 // (every rank returns 1 alike, after saying why). Exits the process
 // (status 3) when the other ranks stop meeting it within peer_timeout_s.
 // Throws ConfigError for a bad wall file (every rank alike).

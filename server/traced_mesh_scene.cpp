@@ -11,8 +11,7 @@
 #include "common/camera_fit.h"
 #include "common/clock.h"
 #include "raytrace/mesh_tracer.h"
-#include "render/image_framebuffer.h"
-#include "render/platform.h"
+#include "server/image_presenter.h"
 #include "server/tile_scene.h"
 
 namespace tessera {
@@ -91,21 +90,7 @@ class TracedMeshScene final : public TileScene {
 
   RgbImage readback() override { return tracer_.image(); }
 
-  // A window shows the image through a framebuffer made on first use;
-  // headless, nothing is uploaded.
-  void present(Platform& platform) override {
-    if (!platform.showsFrames() || framebuffer_failed_) return;
-    if (framebuffer_.framebuffer() == 0) {
-      std::string error;
-      if (!framebuffer_.init(tracer_.width(), tracer_.height(), error)) {
-        std::fprintf(stderr, "[tile %d] the traced image cannot be shown in the window: %s\n", tile_, error.c_str());
-        framebuffer_failed_ = true;
-        return;
-      }
-    }
-    framebuffer_.upload(tracer_.image());
-    platform.present(framebuffer_.framebuffer(), framebuffer_.width(), framebuffer_.height());
-  }
+  void present(Platform& platform) override { presenter_.present(platform, tracer_.image(), tile_); }
 
  private:
   const TileSceneOptions options_;
@@ -113,15 +98,14 @@ class TracedMeshScene final : public TileScene {
   MeshTracer tracer_;
   WholeTileBackFaces back_faces_;
   BackFaceFrame back_;
-  ImageFramebuffer framebuffer_;
-  bool framebuffer_failed_ = false;
+  ImagePresenter presenter_;
   Box3 bounds_;
 };
 
 }  // namespace
 
-// A scene in memory under --renderer embree (a dataset with it is refused
-// at start: unsupportedSceneOptions()).
+// A scene in memory under --renderer embree (a dataset under it is the
+// traced-dataset kind's, tried first).
 extern const TileSceneKind kTracedMeshTileScene{
     "traced-mesh",
     [](const TileSceneOptions& options) { return options.renderer == TileRenderer::kEmbree; },

@@ -1,14 +1,17 @@
 // tessera-render: the reference renderer. One process draws the whole wall at
 // full resolution (or a single tile) of the same scene with the same renderer
 // as the tile servers (OpenGL, or the ray tracer), into an image file: the
-// other side of the stitching test (invariant 1). With --dataset it draws a dataset at its finest level or,
-// with --lod-error-px, at the levels of detail the tile servers choose: the
-// out-of-core tests' references. Cost: one scene load and one frame.
+// other side of the stitching test (invariant 1). With --dataset it draws a
+// dataset at its finest level or, with --lod-error-px, at the levels of
+// detail the tile servers choose, rasterized or ray-traced: the out-of-core
+// tests' references. Cost: one scene load and one frame.
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <functional>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -25,7 +28,10 @@
 #include "image_io/image_io.h"
 #include "input/mesh_reader.h"
 #include "input/scene_source.h"
+#include "raytrace/level_scene.h"
 #include "raytrace/mesh_tracer.h"
+#include "raytrace/node_tracer.h"
+#include "raytrace/trace_device.h"
 #include "render/back_faces.h"
 #include "render/node_renderer.h"
 #include "render/platform.h"
@@ -102,25 +108,25 @@ BackFaceFrame drawMeasured(Renderer& renderer, BackFaces mode, DrawFrame&& draw_
   return first;
 }
 
-// The ray tracer under the tile servers' back-face rule (WholeTileBackFaces),
-// with the calls drawMeasured() makes of a GL renderer.
+// A ray tracer under the tile servers' back-face rule (WholeTileBackFaces),
+// with the calls drawMeasured() makes of a GL renderer: `trace(cull)` traces
+// the whole image with back faces culled or drawn.
 struct TracedRenderer {
-  explicit TracedRenderer(MeshTracer& traced) : tracer(traced) {}
+  TracedRenderer(std::function<TraceStats(bool cull)> trace_image, int width, int height)
+      : trace(std::move(trace_image)), pixels(static_cast<std::uint64_t>(width) * static_cast<std::uint64_t>(height)) {}
 
-  MeshTracer& tracer;
+  std::function<TraceStats(bool cull)> trace;
+  std::uint64_t pixels;
   WholeTileBackFaces rule;
   BackFaceFrame last;
   TraceStats stats;  // the last frame's image; frame_ms summed over the frame's traces
 
-  void setBackFaces(BackFaces mode) {
-    rule.set(mode, static_cast<std::uint64_t>(tracer.width()) * static_cast<std::uint64_t>(tracer.height()));
-  }
+  void setBackFaces(BackFaces mode) { rule.set(mode, pixels); }
   BackFaceFrame backFaces() const { return last; }
-  void draw(const Camera& camera, const Frustum& frustum) {
+  void draw() {
     double frame_ms = 0.0;
     last = rule.drawFrame([&](bool cull) {
-      tracer.setCullBackFaces(cull);
-      stats = tracer.draw(camera, frustum);
+      stats = trace(cull);
       frame_ms += stats.frame_ms;
       return stats.back_face_pixels;
     });
@@ -252,13 +258,49 @@ void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& rende
   }
 }
 
+// The scenes of `keys` as a ray-traced tile server's fetch threads build
+// them (LevelScene, one per level), all at once (a traced frame needs no
+// passes), and the levels to trace: each scene at its node's origin. Bad
+// payloads as drawDatasetLevels(); a level Embree refuses throws.
+std::vector<std::shared_ptr<const LevelScene>> buildLevelScenes(const dataset::DatasetReader& reader,
+                                                                const std::shared_ptr<TraceDevice>& device,
+                                                                const std::vector<NodeKey>& keys, bool skip_bad,
+                                                                std::vector<TracedLevel>& levels, DatasetFrame& frame) {
+  const dataset::Hierarchy& h = reader.hierarchy();
+  frame.levels_wanted = static_cast<std::uint32_t>(keys.size());
+  std::vector<std::shared_ptr<const LevelScene>> scenes;
+  scenes.reserve(keys.size());
+  std::string error;
+  for (const NodeKey key : keys) {
+    dataset::NodeGeometry geometry;
+    if (!reader.loadLevel(key.node, key.level, geometry, error)) {
+      if (!skip_bad) throw InputError(error);
+      std::fprintf(stderr, "tessera-render: left out: %s\n", error.c_str());
+      ++frame.skipped_bad;
+      continue;
+    }
+    std::shared_ptr<const LevelScene> scene = LevelScene::build(device, geometry, error);
+    if (!scene) {
+      throw InputError(reader.dir() + ": node " + std::to_string(key.node) + " level " + std::to_string(key.level) +
+                       ": ray tracer: " + error);
+    }
+    frame.bytes_read += h.nodes[key.node].levels[key.level].length;
+    frame.triangles += scene->triangleCount();
+    ++frame.levels_drawn;
+    levels.push_back({scene.get(), h.nodes[key.node].origin});
+    scenes.push_back(std::move(scene));
+  }
+  frame.passes = 1;
+  return scenes;
+}
+
 int run(int argc, char** argv) {
   Options opt;
   CLI::App
       app("tessera-render: the reference renderer. Draws one frame of a scene with the tile servers'\n"
-          "renderer (--renderer gl: OpenGL, headless EGL; embree: ray-traced on the CPU, a scene in\n"
-          "memory only) into an image file: the whole wall at full resolution (bezels\n"
-          "included, the pixels a bezel hides are drawn too), or with --tile N only that tile.\n"
+          "renderer (--renderer gl: OpenGL, headless EGL; embree: ray-traced on the CPU) into an\n"
+          "image file: the whole wall at full resolution (bezels included, the pixels a bezel hides\n"
+          "are drawn too), or with --tile N only that tile.\n"
           "The camera comes from a camera path (--path, at --frame K of a --rate HZ playback, or at\n"
           "--time T seconds), from --eye/--target/--up/--fov, or, given neither, is the view that fits\n"
           "the whole scene (common/camera_fit.h: its bounding sphere in the whole wall's view, from\n"
@@ -271,7 +313,8 @@ int run(int argc, char** argv) {
           "--output, exits without drawing (and without needing EGL):\n"
           "  tessera-render --wall config/wall_2x2.json --mesh bunny.obj --write-path bunny.path\n\n"
           "With --dataset DIR it draws a dataset (tessera-build) instead: every leaf at level 0 through\n"
-          "the tile servers' node renderer, the out-of-core path's \"finest level\" reference. With\n"
+          "the tile servers' node renderer (or, with --renderer embree, their node tracer, one BVH a\n"
+          "level as their fetch threads build it), the out-of-core path's \"finest level\" reference. With\n"
           "--lod-error-px PX as well it draws the levels of detail the tile servers choose with\n"
           "--lod on --error-px PX --visibility frustum (chosen from the whole wall's pixel density, so\n"
           "the same for every tile), everything resident: the reference with levels of detail.\n\n"
@@ -374,7 +417,7 @@ int run(int argc, char** argv) {
       ->check(CLI::IsMember({"auto", "cull", "draw"}))
       ->capture_default_str();
   app.add_option("--renderer", opt.renderer,
-                 "as tessera-server's option: gl (OpenGL) or embree (ray-traced on the CPU; not with --dataset)")
+                 "as tessera-server's option: gl (OpenGL) or embree (ray-traced on the CPU, a scene or --dataset)")
       ->check(CLI::IsMember({"gl", "embree"}))
       ->capture_default_str();
   app.add_option("--render-threads", opt.render_threads,
@@ -404,14 +447,6 @@ int run(int argc, char** argv) {
     return 1;
   }
   const bool traced = opt.renderer == "embree";
-  if (traced && !opt.dataset_dir.empty()) {
-    std::fprintf(stderr,
-                 "tessera-render: --renderer embree does not draw a dataset (--dataset %s) yet: it ray-traces a "
-                 "scene in memory (the plant, or --mesh FILE); draw the dataset with --renderer gl\n",
-                 opt.dataset_dir.c_str());
-    return 1;
-  }
-
   const WallConfig wall = loadWallConfig(opt.wall_path);
   if (opt.tile && *opt.tile >= wall.tileCount()) {
     std::fprintf(stderr, "tessera-render: --tile %d does not exist in %s; valid 0..%d\n", *opt.tile,
@@ -520,27 +555,73 @@ int run(int argc, char** argv) {
       opt.tile ? tileFrustum(wall, camera, *opt.tile) : pixelRectFrustum(wall, camera, 0, 0, width, height);
   const std::string what = opt.tile ? "tile " + std::to_string(*opt.tile) : std::string("whole wall");
   if (!opt.dataset_dir.empty()) {
-    NodeRenderer nodes;
-    if (!nodes.init(width, height, {opt.arena_mib << 20, 0}, error)) {
-      std::fprintf(stderr, "tessera-render: node renderer: %s\n", error.c_str());
-      return 1;
-    }
+    const dataset::Hierarchy& h = reader.hierarchy();
+    const auto selectLevels = [&](DatasetFrame& frame) {
+      return opt.lod_error_px ? lodLevels(h, wall, camera, frustum, *opt.lod_error_px, frame)
+                              : finestLeaves(h, camera, frustum, frame);
+    };
     DatasetFrame frame;
     double frame_ms = 0.0;
     BackFaceFrame back;
-    for (int i = 0; i < opt.repeat; ++i) {
-      back = drawMeasured(nodes, back_faces, [&] {
-        const auto frame_start = std::chrono::steady_clock::now();
-        frame = DatasetFrame{};
-        const std::vector<NodeKey> keys =
-            opt.lod_error_px ? lodLevels(reader.hierarchy(), wall, camera, frustum, *opt.lod_error_px, frame)
-                             : finestLeaves(reader.hierarchy(), camera, frustum, frame);
-        drawDatasetLevels(reader, nodes, camera, frustum, keys, opt.skip_bad, frame);
-        nodes.finish();
-        frame_ms = msSince(frame_start);
-      });
+    RgbImage image;
+    std::string frame_text;  // how it was drawn and what that took
+    if (traced) {
+      auto device = std::make_shared<TraceDevice>(TraceDeviceOptions{opt.render_threads, 0});
+      if (!device->init(error)) {
+        std::fprintf(stderr, "tessera-render: ray tracer: %s\n", error.c_str());
+        return 1;
+      }
+      NodeTracer tracer(device);
+      if (!tracer.init(width, height, error)) {
+        std::fprintf(stderr, "tessera-render: ray tracer: %s\n", error.c_str());
+        return 1;
+      }
+      const auto build_start = std::chrono::steady_clock::now();
+      std::vector<TracedLevel> levels;
+      const std::vector<std::shared_ptr<const LevelScene>> scenes =
+          buildLevelScenes(reader, device, selectLevels(frame), opt.skip_bad, levels, frame);
+      load_ms = msSince(build_start);
+      std::uint64_t scene_bytes = 0;
+      for (const auto& scene : scenes) scene_bytes += scene->bytes();
+      TracedRenderer renderer(
+          [&](bool cull) {
+            tracer.setCullBackFaces(cull);
+            NodeTraceStats traced_stats;
+            if (!tracer.draw(camera, frustum, levels, traced_stats, error)) throw InputError("ray tracer: " + error);
+            return traced_stats.trace;
+          },
+          width, height);
+      for (int i = 0; i < opt.repeat; ++i) back = drawMeasured(renderer, back_faces, [&] { renderer.draw(); });
+      frame_ms = renderer.stats.frame_ms;
+      image = tracer.image();
+      char buffer[192];
+      std::snprintf(buffer, sizeof buffer,
+                    "ray-traced (embree, %d thread%s, packets of %d): reads and level BVHs (%.1f MiB) %.0f ms, "
+                    "frame %.1f ms",
+                    tracer.threads(), tracer.threads() == 1 ? "" : "s", tracer.packetWidth(),
+                    static_cast<double>(scene_bytes) / (1 << 20), load_ms, frame_ms);
+      frame_text = buffer;
+    } else {
+      NodeRenderer nodes;
+      if (!nodes.init(width, height, {opt.arena_mib << 20, 0}, error)) {
+        std::fprintf(stderr, "tessera-render: node renderer: %s\n", error.c_str());
+        return 1;
+      }
+      for (int i = 0; i < opt.repeat; ++i) {
+        back = drawMeasured(nodes, back_faces, [&] {
+          const auto frame_start = std::chrono::steady_clock::now();
+          frame = DatasetFrame{};
+          drawDatasetLevels(reader, nodes, camera, frustum, selectLevels(frame), opt.skip_bad, frame);
+          nodes.finish();
+          frame_ms = msSince(frame_start);
+        });
+      }
+      image = nodes.readback();
+      char buffer[64];
+      std::snprintf(buffer, sizeof buffer, "frame with reads %.1f ms", frame_ms);
+      frame_text = buffer;
     }
-    if (!writeImage(opt.output, nodes.readback(), error)) {
+    if (!writeImage(opt.output, image, error)) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
       return 1;
     }
@@ -559,11 +640,11 @@ int run(int argc, char** argv) {
     if (frame.skipped_bad > 0) drawn_text += ", " + std::to_string(frame.skipped_bad) + " bad payloads left out";
     std::printf(
         "tessera-render: %s %dx%d, %s; dataset %s: %llu triangles drawn (%s, %u pass%s, %.1f MB read; %s), "
-        "frame with reads %.1f ms -> %s\n",
+        "%s -> %s\n",
         what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
         static_cast<unsigned long long>(frame.triangles), drawn_text.c_str(), frame.passes,
-        frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, backFacesText(back_faces, back).c_str(), frame_ms,
-        opt.output.c_str());
+        frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6, backFacesText(back_faces, back).c_str(),
+        frame_text.c_str(), opt.output.c_str());
     if (opt.lod_error_px && !opt.tile) {
       // What each tile server draws of this camera (its own sub-frustum, the
       // same level-of-detail choice): selection only, no drawing.
@@ -600,11 +681,14 @@ int run(int argc, char** argv) {
         return 1;
       }
     }
-    TracedRenderer renderer(tracer);
+    TracedRenderer renderer(
+        [&](bool cull) {
+          tracer.setCullBackFaces(cull);
+          return tracer.draw(camera, frustum);
+        },
+        width, height);
     BackFaceFrame back;
-    for (int i = 0; i < opt.repeat; ++i) {
-      back = drawMeasured(renderer, back_faces, [&] { renderer.draw(camera, frustum); });
-    }
+    for (int i = 0; i < opt.repeat; ++i) back = drawMeasured(renderer, back_faces, [&] { renderer.draw(); });
     if (!writeImage(opt.output, tracer.image(), error)) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
       return 1;

@@ -38,6 +38,9 @@ tessera_integration_test(wall_camera_fit_bunny 4 test_camera_fit.py bunny)
 tessera_integration_test(ooc_conservative 4 test_ooc_conservative.py)
 tessera_integration_test(ooc_approximate 4 test_ooc_approximate.py)
 tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
+# The same wall out of core with the tiles ray-traced: the levels each tile
+# chose against tessera-render --renderer embree's whole-wall reference.
+tessera_integration_test(ooc_lod_embree 4 test_ooc_lod.py embree)
 tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
 tessera_integration_test(ooc_revisit 4 test_ooc_revisit.py)

@@ -23,6 +23,12 @@ would differ along the seams. Checked per captured frame:
   default) in stats.csv: a count over everything on frame 0, then a slice
   or a drawn pass.
 
+  test_ooc_lod.py [gl|embree]   the renderer of the tiles and of the references
+With embree the tiles ray-trace their levels (one BVH a level, built by the
+fetch threads) and the references are tessera-render --renderer embree; the
+back-face statistics are the whole-tile probe's (a count on probe frames,
+none between them).
+
 The dataset is the isosurface generator's (iso:60000:1), not the plant: the
 plant's coarser levels carry errors of metres (thin pipes collapse), so at 2
 pixels along this orbit its tiles choose coarser levels for under 3% of the
@@ -33,7 +39,10 @@ image), and the wall against another camera's reference."""
 import os
 import re
 import subprocess
+import sys
 from harness import *
+
+renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 
 wall = config("wall_2x2_small.json")
 path = config("paths/plant_orbit.path")
@@ -42,7 +51,7 @@ frames = [0, 2, 4]
 error_px = "2"
 wall_w, wall_h = 640, 512
 
-out = tmpdir("ooc_lod")
+out = tmpdir("ooc_lod" if renderer == "gl" else "ooc_lod_" + renderer)
 dataset = build_dataset(out, "iso:60000:1", "iso.tess")
 
 port = free_port()
@@ -50,7 +59,8 @@ log_path = os.path.join(out, "servers.log")
 with open(log_path, "w") as log:
     client = start_client(port, wall, out, "--path", path, "--rate", str(rate), "--frames", str(frames[-1] + 1),
                           "--capture-frames", ",".join(map(str, frames)), "--mosaic-every", "0")
-    servers = start_servers(port, wall, 4, "--dataset", dataset, "--lod", "on", "--error-px", error_px,
+    servers = start_servers(port, wall, 4, "--renderer", renderer, "--dataset", dataset, "--lod", "on",
+                            "--error-px", error_px,
                             "--visibility", "frustum", "--cone-culling", "off", "--fetch-wait-ms", "60000", "--capture-dir", out,
                             log=log)
     check(wait(client, 300, "client") == 0, "client finished")
@@ -62,16 +72,21 @@ stats = {(int(r["frame"]), int(r["tile"])): r for r in read_stats(out)}
 # render/back_faces.h): every frame ends with a back pass that counts
 # them, over everything on frame 0, then one slice a frame (or everything
 # drawn, after one found them), and stats.csv says which and what it found.
+# Ray-traced tiles probe the whole tile on frame 0 and every few frames.
 for (k, t), row in sorted(stats.items()):
     back_pass, back_pixels = int(row["back_pass"]), int(row["back_pixels"])
-    check(back_pixels >= 0 and back_pass in ((2,) if k == 0 else (1, 3)),
-          "frame %d tile %d: back pass %d (0 none, 1 slice, 2 counted everything, 3 drawn), %d pixels" %
+    if renderer == "gl":
+        ok = back_pixels >= 0 and back_pass in ((2,) if k == 0 else (1, 3))
+    else:
+        ok = back_pass in ((2, 3) if k == 0 else (0, 2, 3)) and (back_pixels >= 0) == (back_pass != 0)
+    check(ok, "frame %d tile %d: back pass %d (0 none, 1 slice, 2 counted everything, 3 drawn), %d pixels" %
           (k, t, back_pass, back_pixels))
 
 
 def render(k, image, *options):
     """Draws the reference; returns its per-tile lines: tile -> (x, y, triangles, finest triangles)."""
-    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", path,
+    cmd = [os.path.join(BIN, "tessera-render"), "--renderer", renderer, "--wall", wall, "--dataset", dataset,
+           "--path", path,
            "--frame", str(k), "--rate", str(rate), "--output", image, *options]
     print("+ " + " ".join(cmd), flush=True)
     r = subprocess.run(cmd, capture_output=True, text=True)

@@ -2,8 +2,8 @@
   - a rank count that does not match the wall's tile count;
   - a wall file with a bad field;
   - a client whose tiles never connect (names the missing tiles);
-  - a dataset under --renderer embree (not supported yet: names what is),
-    said once by rank 0, every rank exiting with 1."""
+  - a ray-traced tile (--renderer embree) on a directory that holds no
+    dataset: every rank exits with 1 after its tile said which file is missing."""
 
 import os
 import subprocess
@@ -40,14 +40,12 @@ check(r.returncode == 2, "client without tiles exits with status 2")
 check("0 (column 0, row 0)" in r.stderr + r.stdout and "3 (column 1, row 1)" in r.stderr + r.stdout,
       "the client names the missing tiles")
 
-dataset = tmpdir("refusals_dataset")  # refused before anything in it is read
+
+empty = tmpdir("refusals_dataset")
 r = subprocess.run([MPIEXEC, "-n", "4", os.path.join(BIN, "tessera-server"), "--wall", wall,
-                    "--client", "127.0.0.1:%d" % port, "--renderer", "embree", "--dataset", dataset],
+                    "--client", "127.0.0.1:%d" % port, "--renderer", "embree", "--dataset", empty],
                    capture_output=True, text=True, timeout=120)
 print(r.stderr)
-check(r.returncode == 1, "--renderer embree --dataset: refused, exit status 1 (%d)" % r.returncode)
-said = "--renderer embree does not draw a dataset (--dataset %s) yet" % dataset
-check(r.stderr.count(said) == 1, "said once (by rank 0), naming the option and the dataset")
-check("it ray-traces a scene in memory (the plant, or --mesh FILE)" in r.stderr and "--renderer gl" in r.stderr,
-      "the message names what --renderer embree draws and what draws a dataset")
-check("connected to tessera-client" not in r.stderr, "refused at start, before any tile connects")
+check(r.returncode == 1, "--renderer embree --dataset EMPTY_DIR: exit status 1 (%d)" % r.returncode)
+check(empty in r.stderr and "[tile 0]" in r.stderr, "the tile names the directory that holds no dataset")
+check("connected to tessera-client" not in r.stderr, "stopped at start, before any tile connects")

@@ -1,7 +1,9 @@
 // The fetch threads over a real dataset: misses and hits, merging of
 // duplicate requests, demand before prefetch, the per-frame prefetch byte
 // cap, superseded and aged prefetches, waiting for memory, refusal, a corrupt
-// payload reported once and never retried, and shutdown with work in flight.
+// payload reported once and never retried, levels derived on the fetch
+// threads (charged their own bytes, failures marked bad, released after the
+// cache's lock), and shutdown with work in flight.
 #include "ooc/geometry_fetcher.h"
 
 #include <algorithm>
@@ -332,6 +334,124 @@ TEST_F(GeometryFetcherTest, ALevelLargerThanTheBudgetIsRefused) {
   EXPECT_EQ(s.refusals, 1u);
   EXPECT_EQ(s.prefetch_refusals, 1u);
   EXPECT_EQ(s.demand_reads + s.prefetch_reads, 0u);
+}
+
+// A derived level that records what it was made from and calls back into
+// the cache when released (which must not deadlock: the cache releases
+// evicted entries after its lock).
+class CountingLevel final : public DerivedLevel {
+ public:
+  CountingLevel(std::uint64_t triangles, std::uint64_t bytes, const GeometryCache* cache)
+      : triangles_(triangles), bytes_(bytes), cache_(cache) {}
+  ~CountingLevel() override {
+    if (cache_) (void)cache_->accountedBytes();
+  }
+  std::uint64_t bytes() const override { return bytes_; }
+  std::uint64_t triangles() const { return triangles_; }
+
+ private:
+  std::uint64_t triangles_, bytes_;
+  const GeometryCache* cache_;
+};
+
+constexpr std::uint64_t kBytesPerTriangle = 100;
+
+LevelDeriver countingDeriver(const GeometryCache& cache, std::uint64_t extra_bytes = 0) {
+  LevelDeriver d;
+  d.bound_bytes = [](std::uint64_t, std::uint64_t triangles) { return triangles * kBytesPerTriangle; };
+  d.derive = [&cache, extra_bytes](LevelKey, const dataset::NodeGeometry& g,
+                                   std::string& error) -> std::unique_ptr<const DerivedLevel> {
+    if (g.indices.empty()) {
+      error = "no triangles";
+      return nullptr;
+    }
+    const std::uint64_t triangles = g.indices.size() / 3;
+    return std::make_unique<CountingLevel>(triangles, triangles * kBytesPerTriangle + extra_bytes, &cache);
+  };
+  return d;
+}
+
+TEST_F(GeometryFetcherTest, ADerivedLevelReplacesTheArraysAndIsChargedItsOwnBytes) {
+  GeometryCache cache(cacheSettings());
+  FetcherSettings fs = fetcherSettings();
+  fs.deriver = countingDeriver(cache);
+  GeometryFetcher fetcher(data_.reader, cache, fs);
+  const LevelKey k{1, 0};
+  const std::uint64_t triangles = data_.hierarchy().nodes[k.node].levels[k.level].triangle_count;
+  ASSERT_EQ(fetcher.request(k, Priority::Demand), RequestOutcome::Queued);
+  std::vector<FetchResult> r = pollFor(fetcher, 1);
+  ASSERT_EQ(r.size(), 1u);
+  ASSERT_EQ(r[0].status, FetchStatus::Ready) << r[0].reason;
+  EXPECT_TRUE(r[0].pin.geometry().positions.empty()) << "the arrays are not kept";
+  EXPECT_TRUE(r[0].pin.geometry().indices.empty());
+  const auto* level = dynamic_cast<const CountingLevel*>(r[0].pin.derived());
+  ASSERT_NE(level, nullptr);
+  EXPECT_EQ(level->triangles(), triangles);
+  EXPECT_EQ(cache.residentBytes(), triangles * kBytesPerTriangle + kEntryOverheadBytes);
+  r.clear();
+  EXPECT_EQ(cache.invariantViolations(), 0u) << cache.firstViolation();
+}
+
+TEST_F(GeometryFetcherTest, ADerivedLevelKeptBesideTheArraysIsChargedBoth) {
+  GeometryCache cache(cacheSettings());
+  FetcherSettings fs = fetcherSettings();
+  fs.deriver = countingDeriver(cache);
+  fs.deriver.keep_geometry = true;
+  GeometryFetcher fetcher(data_.reader, cache, fs);
+  const LevelKey k{2, 0};
+  const std::uint64_t triangles = data_.hierarchy().nodes[k.node].levels[k.level].triangle_count;
+  ASSERT_EQ(fetcher.request(k, Priority::Demand), RequestOutcome::Queued);
+  std::vector<FetchResult> r = pollFor(fetcher, 1);
+  ASSERT_EQ(r.size(), 1u);
+  ASSERT_EQ(r[0].status, FetchStatus::Ready) << r[0].reason;
+  EXPECT_EQ(r[0].pin.geometry().indices.size(), 3 * triangles);
+  ASSERT_NE(r[0].pin.derived(), nullptr);
+  EXPECT_EQ(cache.residentBytes(), residentChargeBytes(data_.hierarchy(), k) + triangles * kBytesPerTriangle);
+  r.clear();
+  EXPECT_EQ(cache.invariantViolations(), 0u) << cache.firstViolation();
+}
+
+TEST_F(GeometryFetcherTest, ALevelThatCannotBeDerivedIsMarkedBadOnce) {
+  GeometryCache cache(cacheSettings());
+  FetcherSettings fs = fetcherSettings(1);
+  // Over its bound by a byte: the commit fails and the level is bad.
+  fs.deriver = countingDeriver(cache, 1);
+  GeometryFetcher fetcher(data_.reader, cache, fs);
+  const LevelKey k{3, 0};
+  ASSERT_EQ(fetcher.request(k, Priority::Demand), RequestOutcome::Queued);
+  std::vector<FetchResult> r = pollFor(fetcher, 1);
+  ASSERT_EQ(r.size(), 1u);
+  EXPECT_EQ(r[0].status, FetchStatus::Bad);
+  EXPECT_NE(r[0].reason.find("derived"), std::string::npos) << r[0].reason;
+  EXPECT_EQ(fetcher.request(k, Priority::Demand), RequestOutcome::Bad) << "never read again";
+  ASSERT_TRUE(fetcher.waitIdle(10s));
+  const std::vector<std::string> log = logLines();
+  ASSERT_EQ(log.size(), 1u);
+  EXPECT_NE(log[0].find("marked bad"), std::string::npos) << log[0];
+  EXPECT_EQ(cache.accountedBytes(), 0u) << "the reservation is returned";
+  EXPECT_EQ(cache.invariantViolations(), 0u) << cache.firstViolation();
+}
+
+TEST_F(GeometryFetcherTest, DerivedLevelsAreEvictedUnderTheBudgetAndReleasedAfterTheLock) {
+  // Room for about three box levels' derived bytes (12 triangles each) and
+  // one more while it is read (its decoded arrays and payload).
+  const std::uint64_t derived_charge = 12 * kBytesPerTriangle + kEntryOverheadBytes;
+  const std::uint64_t budget = 3 * derived_charge + box_charge_ + box_read_;
+  GeometryCache cache(cacheSettings(budget));
+  FetcherSettings fs = fetcherSettings(2);
+  fs.deriver = countingDeriver(cache);
+  GeometryFetcher fetcher(data_.reader, cache, fs);
+  for (const LevelKey k : boxes_) {
+    ASSERT_EQ(fetcher.request(k, Priority::Demand), RequestOutcome::Queued);
+    std::vector<FetchResult> r = pollFor(fetcher, 1);
+    ASSERT_EQ(r.size(), 1u);
+    ASSERT_EQ(r[0].status, FetchStatus::Ready) << r[0].reason;
+  }
+  ASSERT_TRUE(fetcher.waitIdle(10s));
+  const OocStats s = fetcher.takeStats();
+  EXPECT_GE(s.evictions, boxes_.size() - 4);
+  EXPECT_LE(cache.peakAccountedBytes(), budget);
+  EXPECT_EQ(cache.invariantViolations(), 0u) << cache.firstViolation();
 }
 
 TEST(GeometryFetcherShutdown, StopsCleanlyWithRequestsQueuedAndInFlight) {

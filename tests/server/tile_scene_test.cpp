@@ -32,19 +32,16 @@ TEST(TileSceneKinds, TheEmbreeRendererRayTracesASceneInMemory) {
   EXPECT_STREQ(chooseTileSceneKind(options).name, "traced-mesh");
   options.source.mesh_path = "model.ply";
   EXPECT_STREQ(chooseTileSceneKind(options).name, "traced-mesh");
-  EXPECT_EQ(unsupportedSceneOptions(options), "");
 }
 
-TEST(TileSceneKinds, ADatasetUnderTheEmbreeRendererIsRefusedNamingWhatIsSupported) {
+TEST(TileSceneKinds, ADatasetUnderTheEmbreeRendererIsRayTracedOutOfCore) {
   TileSceneOptions options;
   options.dataset.dataset_dir = "plant.tess";
-  EXPECT_EQ(unsupportedSceneOptions(options), "") << "GL draws a dataset";
+  EXPECT_STREQ(chooseTileSceneKind(options).name, "dataset") << "GL draws a dataset";
   options.renderer = TileRenderer::kEmbree;
-  const std::string refused = unsupportedSceneOptions(options);
-  EXPECT_NE(refused.find("--renderer embree does not draw a dataset (--dataset plant.tess) yet"), std::string::npos)
-      << refused;
-  EXPECT_NE(refused.find("a scene in memory (the plant, or --mesh FILE)"), std::string::npos) << refused;
-  EXPECT_NE(refused.find("--renderer gl"), std::string::npos) << refused;
+  EXPECT_STREQ(chooseTileSceneKind(options).name, "traced-dataset");
+  options.source.mesh_path = "model.ply";
+  EXPECT_STREQ(chooseTileSceneKind(options).name, "traced-dataset") << "a dataset replaces the mesh";
 }
 
 TEST(TileSceneKinds, NamesAreUniqueAndTheLastKindTakesAnything) {

@@ -86,17 +86,12 @@ set_tests_properties(render_reference_images PROPERTIES LABELS "render" TIMEOUT 
 
 # The ray tracer against the GL renderer: tessera-render --renderer embree and
 # --renderer gl of the same scenes and frames (the plant's whole wall outside
-# and inside, one tile, a mesh with vertex colours), at most 0.5% of the
+# and inside, one tile, a mesh with vertex colours; datasets of them), at most 0.5% of the
 # pixels over 0.05 apart, and a different frame far outside that
-# (test_traced_images.py says where they differ and why). A dataset under
-# --renderer embree is refused, naming what it draws.
+# (test_traced_images.py says where they differ and why); out of core, the
+# node tracer against the node renderer on datasets built from those scenes.
 add_test(NAME render_traced_images
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_traced_images.py
                  --bin $<TARGET_FILE_DIR:tessera-render> --idiff ${TESSERA_IDIFF} --source ${PROJECT_SOURCE_DIR}
                  --out ${PROJECT_BINARY_DIR}/test-output/render_traced_images)
 set_tests_properties(render_traced_images PROPERTIES LABELS "render;raytrace" TIMEOUT 300 SKIP_RETURN_CODE 77)
-add_test(NAME tessera_render_traced_rejects_dataset
-         COMMAND ${expect_output} 1 "--renderer embree does not draw a dataset .* yet: it ray-traces a scene in memory"
-                 $<TARGET_FILE:tessera-render> --wall ${PROJECT_SOURCE_DIR}/config/wall_2x2_small.json
-                 --dataset ${render_out} --renderer embree --output ${render_out}/never.png)
-set_tests_properties(tessera_render_traced_rejects_dataset PROPERTIES LABELS "render;raytrace")

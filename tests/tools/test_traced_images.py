@@ -4,7 +4,11 @@ of the same scene, camera and frame: the whole 2x2 wall of the 20k-triangle
 plant on the orbit (outside) and on the fly-through (inside, among the pipe
 racks), one tile of it, and a mesh with vertex colours (the reference mesh
 box_and_tube.obj with a colour per vertex from its position, written here)
-with back faces drawn (the tube's inside shows) and measured (auto).
+with back faces drawn (the tube's inside shows) and measured (auto); and out
+of core, datasets tessera-build makes of these (the plant's fly-through at
+every leaf's level 0 and with levels of detail at 2 px, the coloured mesh),
+drawn by the node tracer (one BVH a level) against the node renderer, and
+the Stanford bunny of ../shared/data/models as a dataset when it is there.
 
 Tolerance, the ray tracer's own: at most 0.5% of an image's pixels may
 differ by more than 0.05 in some channel. Where they differ and why: on
@@ -48,13 +52,13 @@ def coloured_mesh(path):
                 out.write(line)
 
 
-def scenes(source, mesh):
+def scenes(source, mesh, datasets):
     """name -> (wall, tessera-render arguments besides --wall, --renderer and --output)."""
     wall = os.path.join(source, "config", "wall_2x2_small.json")
     orbit = os.path.join(source, "config", "paths", "plant_orbit.path")
     walk = os.path.join(source, "config", "paths", "plant_flythrough.path")
     plant = ["--triangles", "20000"]
-    return {
+    cases = {
         "plant_orbit": (wall, [*plant, "--path", orbit, "--frame", "3", "--rate", "30"]),
         "plant_orbit_next": (wall, [*plant, "--path", orbit, "--frame", "4", "--rate", "30"]),
         "plant_walk": (wall, [*plant, "--path", walk, "--frame", "20", "--rate", "10"]),
@@ -62,6 +66,13 @@ def scenes(source, mesh):
         "colours_back_faces_draw": (common.WALL, ["--mesh", mesh, *common.MESH_CAMERA, "--back-faces", "draw"]),
         "colours_back_faces_auto": (common.WALL, ["--mesh", mesh, *common.MESH_CAMERA, "--back-faces", "auto"]),
     }
+    walk_frame = ["--path", walk, "--frame", "20", "--rate", "10"]
+    cases["dataset_plant_walk"] = (wall, ["--dataset", datasets["plant"], *walk_frame])
+    cases["dataset_plant_walk_lod"] = (wall, ["--dataset", datasets["plant"], *walk_frame, "--lod-error-px", "2"])
+    cases["dataset_colours"] = (common.WALL, ["--dataset", datasets["colours"], *common.MESH_CAMERA])
+    if "bunny" in datasets:
+        cases["dataset_bunny"] = (wall, ["--dataset", datasets["bunny"]])  # the fitted view
+    return cases
 
 
 def over_threshold(a, b):
@@ -94,8 +105,22 @@ def main():
     mesh = os.path.join(args.out, "box_and_tube_colours.obj")
     coloured_mesh(mesh)
 
+    datasets = {}
+    inputs = {"plant": "plant:20000:1", "colours": mesh}
+    bunny = os.path.join(args.source, "..", "shared", "data", "models", "stanford-bunny.obj")
+    if os.path.exists(bunny):
+        inputs["bunny"] = bunny
+    else:
+        print("the Stanford bunny (%s) is not here: its dataset case is left out" % bunny, flush=True)
+    for name, source in inputs.items():
+        datasets[name] = os.path.join(args.out, name + ".tess")
+        status = common.run([os.path.join(args.bin, "tessera-build"), source, "-o", datasets[name],
+                             "--max-triangles-per-leaf", "2000"], env)
+        common.check(status == 0, "tessera-build made a dataset of %s" % os.path.basename(source))
+    cases = scenes(args.source, mesh, datasets)
+
     images = {}
-    for name, (wall, scene) in scenes(args.source, mesh).items():
+    for name, (wall, scene) in cases.items():
         for renderer in ("gl", "embree"):
             image = os.path.join(args.out, "%s_%s.png" % (name, renderer))
             status = common.run([os.path.join(args.bin, "tessera-render"), "--wall", wall, *scene, "--renderer",
@@ -105,7 +130,7 @@ def main():
 
     # Every pair is compared and printed before the verdict.
     outside = []
-    for name in scenes(args.source, mesh):
+    for name in cases:
         over, total = over_threshold(images[name, "embree"], images[name, "gl"])
         print("%s: %d of %d pixels (%.3f%%) differ by more than %.2f" % (name, over, total, 100.0 * over / total,
                                                                           THRESHOLD), flush=True)
