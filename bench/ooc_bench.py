@@ -13,6 +13,20 @@ scene's generated orbit, or --path FILE), five wall runs on the same frames:
                     look-ahead thread), once with and once without prefetching
 The first three capture the same frames; the out-of-core images are compared
 with the draw-everything ones (share of correct pixels, PSNR, mean error).
+
+With --renderer embree the out-of-core runs ray-trace their tiles
+(tessera-server --renderer embree) and one more run captures the same frames:
+  ray-traced everything  the scene in memory, ray-traced whole (every
+                    triangle at its finest): the reference the ray-traced
+                    out-of-core images are compared with
+while "draw everything" (GL, in memory) stays the speed baseline: every
+speed-up is against it.
+
+With --grown-triangles N (the plant only) one more out-of-core run, with the
+same options, draws the plant of N triangles (the same site, denser) along
+the same frames: its "x default" column is its frame time over the default
+out-of-core run's, what a larger model costs on the same path within the
+same per-server memory budget.
 """
 
 import argparse
@@ -31,13 +45,13 @@ COLUMNS = [
     ("psnr_db_median", "PSNR dB med", 1), ("stall_frames_pct", "stall %", 2),
     ("triangles_median", "triangles med", 0), ("bytes_demand_mib", "demand MiB", 1),
     ("bytes_prefetch_mib", "prefetch MiB", 1), ("peak_rss_mib_max", "peak RSS MiB", 0),
-    ("back_drawn_pct", "back faces drawn %", 1),
+    ("back_drawn_pct", "back faces drawn %", 1), ("growth_median", "x default", 2),
 ]
 CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "max_fps", "frames", "timed_frames",
                "frame_ms_median", "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames",
                "correct_pct_median", "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean",
                "stall_frames_pct", "triangles_median", "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib",
-               "peak_rss_mib_max", "back_drawn_pct", "coverage_pct_min", "elapsed_s"]
+               "peak_rss_mib_max", "back_drawn_pct", "coverage_pct_min", "growth_median", "growth_p95", "elapsed_s"]
 
 
 def main(argv=None):
@@ -61,6 +75,12 @@ def main(argv=None):
                     help="a pixel is correct when every channel is within this of the reference (0..1)")
     ap.add_argument("--server-args", action="append", default=[],
                     help="more tessera-server options (repeatable) for every out-of-core run")
+    ap.add_argument("--renderer", choices=["gl", "embree"], default="gl",
+                    help="tessera-server --renderer of the out-of-core runs; embree adds the ray-traced "
+                         "draw-everything reference (default gl)")
+    ap.add_argument("--grown-triangles", type=int, default=0,
+                    help="the plant only: one more out-of-core run on the plant of this many triangles, its frame "
+                         "time against the default run's (0: none)")
     ap.add_argument("--back-faces", choices=["auto", "cull", "draw"],
                     help="tessera-server --back-faces for every run, drawing everything included "
                          "(default: the server's, auto)")
@@ -75,24 +95,30 @@ def main(argv=None):
         tools = wb.Tools(args.build_dir)
         os.makedirs(args.out, exist_ok=True)
         scene = wb.resolve_scene(tools, args)
+        grown = None
+        if args.grown_triangles:
+            if not scene.plant:
+                raise wb.BenchError("--grown-triangles is for the plant (its generator makes the same site denser)")
+            grown = wb.ensure_dataset(tools, args.grown_triangles, args.seed, args.datasets, print)
         given = [p for p in args.paths.split(",") if p] + args.path
         if not given:
             given = ["interior", "exterior"] if scene.plant else [None]
         paths = [wb.resolve_path(tools, scene, p, args.wall, os.path.join(args.out, "paths")) for p in given]
         rows, frame_entries = [], []
         for label, path in paths:
-            rows += bench_path(tools, args, scene, label, path, frame_entries)
+            rows += bench_path(tools, args, scene, label, path, frame_entries, grown)
     except wb.BenchError as e:
         print("bench_ooc: %s" % e, file=sys.stderr)
         return 1
 
     csv_file = os.path.join(args.out, "ooc.csv")
-    rows_per_path = 5 if args.plp_budget > 0 else 4
+    rows_per_path = ((5 if args.plp_budget > 0 else 4) + (1 if args.renderer == "embree" else 0) +
+                     (1 if args.grown_triangles else 0))
     wb.write_csv(csv_file, CSV_COLUMNS, rows)
     wb.write_frames_csv(os.path.join(args.out, "ooc_frames.csv"), frame_entries)
     print()
-    print("Out of core against drawing everything: %s, %s, rate %g Hz; correct pixel: every channel within %g" %
-          (scene.description, os.path.basename(args.wall), args.rate, args.threshold))
+    print("Out of core (renderer %s) against drawing everything: %s, %s, rate %g Hz; correct pixel: every channel "
+          "within %g" % (args.renderer, scene.description, os.path.basename(args.wall), args.rate, args.threshold))
     with open(os.path.join(args.out, "ooc_table.txt"), "w") as table:
         for out in (sys.stdout, table):
             wb.print_table(COLUMNS, rows, out)
@@ -106,12 +132,13 @@ def main(argv=None):
     return 0
 
 
-def bench_path(tools, args, scene, name, path, frame_entries):
+def bench_path(tools, args, scene, name, path, frame_entries, grown=None):
     dataset = scene.dataset
     frames = args.frames or wb.path_frame_count(path, args.rate)
     compare = wb.evenly_spaced(frames, args.compare_frames)
     both = ["--back-faces", args.back_faces] if args.back_faces else []
-    extra = both + " ".join(args.server_args).split()
+    traced = ["--renderer", "embree"] if args.renderer == "embree" else []
+    extra = both + traced + " ".join(args.server_args).split()
     base = dict(wall=args.wall, path=path, rate_hz=args.rate, frames=frames)
     out = lambda setting: os.path.join(args.out, name, setting)  # noqa: E731
     print("%s path (%s): %d frames, comparing frames %s" % (name, wb.shown(path), frames,
@@ -120,18 +147,28 @@ def bench_path(tools, args, scene, name, path, frame_entries):
                                                capture_frames=compare, **base),
                              out("everything"))
     coverage = wb.coverage(tools, everything.images.values(), args.threshold, os.path.join(args.out, "blank"))
+    reference, traced_vs_gl = everything, None
+    if traced:
+        reference = wb.run_wall(tools, wb.RunSpec("ray-traced everything", scene=scene.memory_args,
+                                                  server_args=both + traced, capture_frames=compare, **base),
+                                out("traced_everything"))
+        traced_vs_gl = wb.compare_runs(tools, reference, everything, args.threshold)
     ooc = wb.run_wall(tools, wb.RunSpec("out of core", scene=["--dataset", dataset], server_args=extra,
                                         capture_frames=compare, **base), out("ooc"))
     for line in ooc.choices:
         print("    " + line)
-    accuracy = wb.compare_runs(tools, ooc, everything, args.threshold)
+    accuracy = wb.compare_runs(tools, ooc, reference, args.threshold)
+    grown_run = None
+    if grown:
+        grown_run = wb.run_wall(tools, wb.RunSpec("grown plant", scene=["--dataset", grown], server_args=extra, **base),
+                                out("grown"))
     plp = plp_accuracy = None
     if args.plp_budget > 0:
         plp = wb.run_wall(tools, wb.RunSpec("approximate", scene=["--dataset", dataset],
                                             server_args=extra + ["--visibility", "approximate", "--triangle-budget",
                                                                  args.plp_budget],
                                             capture_frames=compare, **base), out("approximate"))
-        plp_accuracy = wb.compare_runs(tools, plp, everything, args.threshold)
+        plp_accuracy = wb.compare_runs(tools, plp, reference, args.threshold)
     ooc_median = wb.median(ooc.timed())
     max_fps = args.max_fps or round(max(0.1, 0.5 * 1000.0 / ooc_median), 1)
     capped = {}
@@ -143,7 +180,13 @@ def bench_path(tools, args, scene, name, path, frame_entries):
 
     ref_time = wb.time_figures(everything)
     rows = []
-    settings = [("draw everything (in memory)", everything, None), ("out of core (default)", ooc, accuracy)]
+    settings = [("draw everything (in memory)", everything, None)]
+    if traced:
+        # Its accuracy: against GL drawing everything.
+        settings.append(("ray-traced everything (in memory)", reference, traced_vs_gl))
+    settings.append(("out of core (default)", ooc, accuracy))
+    if grown_run is not None:
+        settings.append(("out of core (default), plant of %d" % args.grown_triangles, grown_run, None))
     if plp is not None:
         settings.append(("out of core; approximate, %d per tile" % args.plp_budget, plp, plp_accuracy))
     settings += [("out of core; %g fps cap; prefetch on" % max_fps, capped["on"], None),
@@ -157,6 +200,10 @@ def bench_path(tools, args, scene, name, path, frame_entries):
             row["speedup_p95"] = ref_time["frame_ms_p95"] / row["frame_ms_p95"]
         if comparisons is not None:
             row.update(wb.accuracy_figures(comparisons))
+        if run is grown_run:
+            ooc_time = wb.time_figures(ooc)
+            row["growth_median"] = row["frame_ms_median"] / ooc_time["frame_ms_median"]
+            row["growth_p95"] = row["frame_ms_p95"] / ooc_time["frame_ms_p95"]
         if run is everything:
             row["coverage_pct_min"] = min(coverage) if coverage else float("nan")
         rows.append(row)

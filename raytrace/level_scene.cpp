@@ -26,12 +26,15 @@ std::int16_t normalStepOf(std::uint32_t packed, int field) {
   return static_cast<std::int16_t>(std::max(bits >= 512 ? bits - 1024 : bits, -511));
 }
 
-// Embree 3.13's BVH of a level (2 build threads, AVX-512 here) held 68-76
-// bytes a triangle on the levels of 4096 to 32768 triangles of the 1M and
-// 4M plants, up to 103 on levels of a few thousand and 288 on a level of 4
-// (tessera-bench-raytrace; tests/raytrace's LevelScenesChargeWhatTheyHold
-// checks every level of a 60k plant against the bound: at most 82% of it).
-constexpr std::uint64_t kBvhBytesPerTriangle = 96;
+// Embree 3.13's compact BVH of a level (RTC_SCENE_FLAG_COMPACT: leaves
+// index the level's vertices instead of copying them; 2 build threads,
+// AVX-512 here) held 36-37 bytes a triangle on levels 0-3 of the 20M plant,
+// up to 50 on its smallest levels (tessera-bench-raytrace), where the
+// default BVH held 70-73 and up to 95; it built in 21-24 ms per 100k
+// triangles instead of 25-31 and traced as fast (71-119 ms a tile against
+// 88-121, the same views). tests/raytrace's LevelScenesChargeWhatTheyHold
+// checks every level of a 60k plant against the bound.
+constexpr std::uint64_t kBvhBytesPerTriangle = 56;
 constexpr std::uint64_t kBvhFixedBytes = 16u << 10;
 
 }  // namespace
@@ -99,8 +102,8 @@ std::shared_ptr<const LevelScene> LevelScene::build(std::shared_ptr<TraceDevice>
   BuildLock lock(s.device->impl(), false);
   stats.lock_wait_ms = lock.waitedMs();
   const auto build_start = std::chrono::steady_clock::now();
-  s.scene =
-      buildTriangleScene(s.device->impl(), s.vertices.data(), vertex_count, s.indices.data(), stats.triangles, error);
+  s.scene = buildTriangleScene(s.device->impl(), s.vertices.data(), vertex_count, s.indices.data(), stats.triangles,
+                               /*compact=*/true, error);
   stats.build_ms = copy_ms + msSince(build_start);
   if (!s.scene) return nullptr;
   stats.bvh_bytes = static_cast<std::uint64_t>(std::max<std::int64_t>(0, lock.bytes()));

@@ -1,7 +1,9 @@
 // One decoded level of detail of one node (dataset::NodeGeometry) as an
 // Embree scene of its own, the bottom level that NodeTracer instances: its
-// BVH and the copy of the level's attributes that the shading reads. The
-// out-of-core counterpart of a level's upload into NodeRenderer's arena.
+// BVH (compact: its leaves index the level's vertices, about half the bytes
+// of the default BVH, traced as fast) and the copy of the level's
+// attributes that the shading reads. The out-of-core counterpart of a
+// level's upload into NodeRenderer's arena.
 //
 // Frames and units: positions stay in metres relative to the node's origin
 // (NodeRecord::origin), float, as decoded; NodeTracer places the scene
@@ -58,7 +60,7 @@ class LevelScene {
                                                  const dataset::NodeGeometry& geometry, std::string& error);
 
   // The largest bytes() a level of these counts gives on this machine
-  // (Embree 3.13's default BVH of the level, measured in tests/raytrace
+  // (Embree 3.13's compact BVH of the level, measured in tests/raytrace
   // over the plant's levels, with a margin): what a cache reserves before
   // it reads a level whose scene it will build.
   static std::uint64_t chargeBoundBytes(std::uint64_t vertices, std::uint64_t triangles);

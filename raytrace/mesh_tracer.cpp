@@ -123,7 +123,8 @@ bool MeshTracer::setMesh(const Mesh& mesh, std::string& error) {
 
   BuildLock lock(s.device_->impl(), false);
   const auto build_start = std::chrono::steady_clock::now();
-  s.scene_ = buildTriangleScene(s.device_->impl(), s.vertices_.data(), vertices, s.indices_.data(), triangles, error);
+  s.scene_ =
+      buildTriangleScene(s.device_->impl(), s.vertices_.data(), vertices, s.indices_.data(), triangles, false, error);
   s.build_.build_ms = msSince(build_start);
   if (!s.scene_) return false;
   s.build_.bvh_bytes = static_cast<std::uint64_t>(std::max<std::int64_t>(0, lock.bytes()));

@@ -45,8 +45,9 @@ struct TraceStats {
   std::uint64_t rays = 0;  // primary rays, one a pixel
   std::uint64_t hits = 0;  // of them, rays that hit a triangle (the rest show the background)
   // Pixels whose nearest surface is a back face (wound clockwise on the
-  // screen): what BackFaces::kAuto's probe counts. Counted while back faces
-  // are drawn; 0 while they are culled.
+  // screen): what BackFaces::kAuto's probe counts. Counted whether back
+  // faces are drawn (the hits on them) or culled (the pixels where a culled
+  // back face lay nearer than the surface shown, or in front of nothing).
   std::uint64_t back_face_pixels = 0;
   double frame_ms = 0.0;  // draw() from call to return
   // Thread time, summed over the pool: ray generation and traversal

@@ -5,30 +5,39 @@
 // triangles) to build), and the pass's buffers.
 #include "raytrace/tile_trace.h"
 
+#include <algorithm>
+
 #include <glm/gtc/quaternion.hpp>
 #include <glm/mat3x3.hpp>
 
 namespace tessera {
 
 void cullBackFaces(const RTCFilterFunctionNArguments* args) {
+  float* nearest_back = reinterpret_cast<const CullContext*>(args->context)->nearest_back;
   const unsigned n = args->N;
   for (unsigned i = 0; i < n; ++i) {
     if (args->valid[i] != -1) continue;
     const float facing = RTCHitN_Ng_x(args->hit, n, i) * RTCRayN_dir_x(args->ray, n, i) +
                          RTCHitN_Ng_y(args->hit, n, i) * RTCRayN_dir_y(args->ray, n, i) +
                          RTCHitN_Ng_z(args->hit, n, i) * RTCRayN_dir_z(args->ray, n, i);
-    if (facing > 0.0f) args->valid[i] = 0;
+    if (facing <= 0.0f) continue;
+    args->valid[i] = 0;
+    // The potential hit's distance is the ray's tfar while the filter runs.
+    float& nearest = nearest_back[RTCRayN_id(args->ray, n, i)];
+    nearest = std::min(nearest, RTCRayN_tfar(args->ray, n, i));
   }
 }
 
 RTCScene buildTriangleScene(TraceDevice::Impl& device, const TraceVertex* vertices, std::size_t vertex_count,
-                            const std::uint32_t* indices, std::size_t triangle_count, std::string& error) {
+                            const std::uint32_t* indices, std::size_t triangle_count, bool compact,
+                            std::string& error) {
   RTCScene scene = device.newScene();
   if (!scene) {
     error = device.takeError("rtcNewScene");
     return nullptr;
   }
-  rtcSetSceneFlags(scene, RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
+  rtcSetSceneFlags(scene, compact ? RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION | RTC_SCENE_FLAG_COMPACT
+                                  : RTC_SCENE_FLAG_CONTEXT_FILTER_FUNCTION);
   rtcSetSceneBuildQuality(scene, RTC_BUILD_QUALITY_MEDIUM);
   RTCGeometry geometry = rtcNewGeometry(device.device, RTC_GEOMETRY_TYPE_TRIANGLE);
   rtcSetSharedGeometryBuffer(geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, vertices, 0, sizeof(TraceVertex),
@@ -82,6 +91,7 @@ void TilePass::init(int width_px, int height_px, int threads, int packet_width) 
   // One block's packets: 20 floats a ray (RTCRayHitN), kBlockPixels rays.
   packets_.assign(static_cast<std::size_t>(threads),
                   std::vector<Line>(kBlockPixels * 20 * sizeof(float) / sizeof(Line)));
+  nearest_back_.assign(static_cast<std::size_t>(threads), std::vector<float>(kBlockPixels));
 }
 
 void TilePass::fillBackground() {

@@ -135,10 +135,12 @@ inline void shadeHit(const TraceVertex* vertices, const std::uint32_t* indices, 
 
 // A triangle mesh of TraceVertex on `device` as a scene of its own (one
 // geometry, ID 0), committed. The arrays are shared, not copied: they must
-// outlive the scene. Call under the device's build lock; returns null with
-// `error` when Embree refuses (out of memory).
+// outlive the scene. With `compact`, Embree's compact BVH (leaves that
+// index the shared vertices rather than copy them: less memory, slower
+// rays). Call under the device's build lock; returns null with `error` when
+// Embree refuses (out of memory).
 RTCScene buildTriangleScene(TraceDevice::Impl& device, const TraceVertex* vertices, std::size_t vertex_count,
-                            const std::uint32_t* indices, std::size_t triangle_count, std::string& error);
+                            const std::uint32_t* indices, std::size_t triangle_count, bool compact, std::string& error);
 
 // A LevelScene's Embree scene and the arrays it shares with the shading.
 struct LevelScene::Impl {
@@ -153,8 +155,21 @@ struct LevelScene::Impl {
 // hit is on a back face when the ray runs along the geometric normal, which
 // Embree points to the side from which the triangle is wound counter-
 // clockwise (GL's front). A culled face lets the ray go on, as
-// GL_CULL_FACE does.
+// GL_CULL_FACE does. It records the nearest back face each ray passed, in
+// the CullContext the ray was traced with: a pixel whose nearest back face
+// lies nearer than its hit (or that hit nothing else) has a back face as
+// its nearest surface, the pixels a trace with both sides drawn counts.
+// (Every triangle a ray meets nearer than its final hit is tested, so the
+// record is exact.)
 void cullBackFaces(const RTCFilterFunctionNArguments* args);
+
+// The intersect context of a packet under cullBackFaces: Embree's context
+// first, then where the filter writes the nearest culled back face's t of
+// each lane (ray.id), +infinity where there is none.
+struct CullContext {
+  RTCIntersectContext context;
+  float* nearest_back = nullptr;
+};
 
 // ---- a tile's rays ------------------------------------------------------------
 
@@ -226,10 +241,10 @@ class TilePass {
   template <typename Shader>
   void trace(RTCScene scene, bool cull_back_faces, const TraceFrame& frame, const Shader& shader, TraceStats& stats) {
     for (ThreadStats& t : thread_stats_) t = ThreadStats();
-    RTCIntersectContext context;
-    rtcInitIntersectContext(&context);
-    context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-    context.filter = cull_back_faces ? &cullBackFaces : nullptr;
+    CullContext context;
+    rtcInitIntersectContext(&context.context);
+    context.context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    context.context.filter = cull_back_faces ? &cullBackFaces : nullptr;
     const int blocks = ((image_.width + kBlockPx - 1) / kBlockPx) * ((image_.height + kBlockPx - 1) / kBlockPx);
     switch (packet_width_) {
       case 4:
@@ -263,9 +278,11 @@ class TilePass {
   // `shared` is copied: traversal writes the instance stack into its
   // context, so each block has its own.
   template <int N, typename Shader>
-  void traceBlock(int block, int thread, RTCScene scene, const RTCIntersectContext* shared, const TraceFrame& frame,
+  void traceBlock(int block, int thread, RTCScene scene, const CullContext* shared, const TraceFrame& frame,
                   const Shader& shader) {
-    RTCIntersectContext context = *shared;
+    CullContext context = *shared;
+    const bool culling = context.context.filter != nullptr;
+    float* nearest_back = nearest_back_[thread].data();
     using P = Packet<N>;
     constexpr int kW = P::kWidthPx, kH = N / P::kWidthPx;
     static_assert(kBlockPx % kW == 0 && kBlockPx % kH == 0);
@@ -300,8 +317,10 @@ class TilePass {
           rh.ray.flags[lane] = 0;
           rh.hit.geomID[lane] = RTC_INVALID_GEOMETRY_ID;
           rh.hit.instID[0][lane] = RTC_INVALID_GEOMETRY_ID;
+          nearest_back[(count - 1) * N + lane] = std::numeric_limits<float>::infinity();
         }
-        P::intersect(valid, scene, &context, &rh);
+        context.nearest_back = nearest_back + (count - 1) * N;
+        P::intersect(valid, scene, &context.context, &rh);
       }
     }
     const auto shade_start = std::chrono::steady_clock::now();
@@ -330,16 +349,22 @@ class TilePass {
           const int x = px + lane % kW, y = py + lane / kW;
           if (x >= x1 || y >= y1) continue;
           std::uint8_t* out = image_.row(y) + 3 * x;
-          if (rh.hit.geomID[lane] == RTC_INVALID_GEOMETRY_ID) {
+          const bool hit = rh.hit.geomID[lane] != RTC_INVALID_GEOMETRY_ID;
+          if (culling) {
+            stats.back_face_pixels += nearest_back[(count - 1) * N + lane] < (hit ? rh.ray.tfar[lane] : frame.t_far);
+          }
+          if (!hit) {
             out[0] = background_[0];
             out[1] = background_[1];
             out[2] = background_[2];
             continue;
           }
           ++stats.hits;
-          const float facing = rh.hit.Ng_x[lane] * rh.ray.dir_x[lane] + rh.hit.Ng_y[lane] * rh.ray.dir_y[lane] +
-                               rh.hit.Ng_z[lane] * rh.ray.dir_z[lane];
-          stats.back_face_pixels += facing > 0.0f;
+          if (!culling) {
+            const float facing = rh.hit.Ng_x[lane] * rh.ray.dir_x[lane] + rh.hit.Ng_y[lane] * rh.ray.dir_y[lane] +
+                                 rh.hit.Ng_z[lane] * rh.ray.dir_z[lane];
+            stats.back_face_pixels += facing > 0.0f;
+          }
           shader.shade(rh.hit.instID[0][lane], rh.hit.primID[lane], rh.hit.u[lane], rh.hit.v[lane], out);
         }
       }
@@ -354,7 +379,8 @@ class TilePass {
   RgbImage image_;
   std::uint8_t background_[3] = {0, 0, 0};
   std::vector<ThreadStats> thread_stats_;
-  std::vector<std::vector<Line>> packets_;  // per thread: one block's packets
+  std::vector<std::vector<Line>> packets_;        // per thread: one block's packets
+  std::vector<std::vector<float>> nearest_back_;  // per thread: cullBackFaces' record of one block's rays
 };
 
 }  // namespace tessera

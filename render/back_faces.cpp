@@ -85,7 +85,7 @@ std::string backFacesChoice(BackFaces mode) {
 }
 
 std::string wholeTileBackFacesChoice(BackFaces mode) {
-  return choiceLine(mode, "a probe traces both sides and counts them over the whole tile: on frame 0, then every " +
+  return choiceLine(mode, "a probe counts them over the whole tile as it traces the frame: on frame 0, then every " +
                               std::to_string(kBackFaceProbeSlices) + "th frame");
 }
 

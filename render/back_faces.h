@@ -69,8 +69,10 @@ struct BackFaceFrame {
 // probes in a row find no more. A probe covers the whole tile, so it runs on
 // frame 0, then on every kBackFaceProbeSlices-th frame while back faces are
 // culled (the whole view once in that many frames, as GL's slices probe all
-// of the geometry), and on every frame while they are drawn (the trace that
-// draws them counts them). kDraw and kCull draw as asked and probe nothing.
+// of the geometry), and on every frame while they are drawn. The trace that
+// draws the frame counts them either way (culled: the pixels where a culled
+// back face lay nearer than the surface shown), so a probe costs no second
+// trace. kDraw and kCull draw as asked and probe nothing.
 //
 // Threads: one at a time, the renderer's.
 class WholeTileBackFaces {
@@ -79,24 +81,19 @@ class WholeTileBackFaces {
   void set(BackFaces mode, std::uint64_t tile_pixels);
   BackFaces mode() const { return mode_; }
 
-  // Draws one frame through draw(bool cull), which draws the whole image with
-  // back faces culled (true) or drawn, and returns the pixels whose nearest
-  // surface is a back face (counted when they are drawn). Called once, or
-  // twice on a probe frame that shows them culled and found some: the probe
-  // (drawn), then the image (culled). Returns the frame's figures.
+  // Draws one frame through draw(bool cull), called once, which draws the
+  // whole image with back faces culled (true) or drawn and returns the
+  // pixels whose nearest surface is a back face (culled or drawn). Returns
+  // the frame's figures.
   template <typename Draw>
   BackFaceFrame drawFrame(Draw&& draw) {
     if (mode_ != BackFaces::kAuto) {
       draw(mode_ == BackFaces::kCull);
       return {};
     }
-    if (!probes()) {
-      draw(true);
-      return endFrame(false, 0);
-    }
-    const std::uint64_t pixels = draw(false);
-    if (!shows() && pixels > 0) draw(true);
-    return endFrame(true, pixels);
+    const bool probe = probes();
+    const std::uint64_t pixels = draw(!shows());
+    return endFrame(probe, pixels);
   }
 
  private:

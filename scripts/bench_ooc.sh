@@ -14,6 +14,7 @@
 # images are under out/bench_ooc/<path>/<setting>/.
 #
 #   scripts/bench_ooc.sh                      # 20M-triangle plant, both paths, whole paths
+#   scripts/bench_ooc.sh --renderer embree    # the out-of-core tiles ray-traced
 #   scripts/bench_ooc.sh --small              # quick check: 300k triangles, 20 frames, 320x256 tiles,
 #                                             # 64 MiB cache and GPU arena, PLP budget 20000 (CI adds
 #                                             # --check: the outputs parse and clear the floors)
@@ -27,6 +28,10 @@
 #   --wall FILE  --paths interior,exterior,FILE  --path FILE (repeatable)
 #   --rate HZ  --frames N  --compare-frames K  --max-fps F  --threshold T
 #   --plp-budget N (triangles per tile of the approximate-visibility run, default 400000; 0: no such run)
+#   --renderer gl|embree (tessera-server's option for the out-of-core runs; embree adds a ray-traced
+#   draw-everything run, the reference of their images; GL drawing everything stays the speed baseline)
+#   --grown-triangles N (the plant: one more out-of-core run on the plant of N triangles; "x default" is
+#   its frame time over the default run's)
 #   --back-faces auto|cull|draw (tessera-server's option for every run, drawing everything included)
 #   --server-args "..." (more options for the out-of-core runs)  --out DIR
 #   --check (the outputs parse and name the scene; after --small on the plant, the figures clear the

@@ -128,11 +128,14 @@ int main(int argc, char** argv) {
   double prefetch_mb = 2.0, upload_mb = static_cast<double>(ds.upload_bytes_per_frame >> 20);
   std::string visibility = "auto", lod = "auto", cones = "auto", box_test = "flags", prefetch = "on",
               predictor = "quadratic";
-  group
-      ->add_option("--cache-mb", cache_mb,
-                   "CPU geometry cache (decoded levels; under --renderer embree their BVHs), MiB; never exceeded")
-      ->check(CLI::Range(1.0, 1e7))
-      ->capture_default_str();
+  auto* cache_opt =
+      group
+          ->add_option("--cache-mb", cache_mb,
+                       "CPU geometry cache (decoded levels), MiB; never exceeded. Under --renderer embree it holds "
+                       "their BVHs and defaults to --cache-mb and --gpu-mb together (no GPU arena: the same memory "
+                       "a GL server takes)")
+          ->check(CLI::Range(1.0, 1e7))
+          ->capture_default_str();
   group->add_option("--gpu-mb", gpu_mb, "GPU arena for drawable levels, MiB")
       ->check(CLI::Range(1.0, 1e7))
       ->capture_default_str();
@@ -228,6 +231,8 @@ int main(int argc, char** argv) {
   }
   opt.scene.renderer = renderer == "embree" ? TileRenderer::kEmbree : TileRenderer::kGl;
   ds.back_faces = *parseBackFaces(back_faces);  // checked by CLI::IsMember
+  // A traced tile has no arena: by default its cache takes the arena's share too.
+  if (opt.scene.renderer == TileRenderer::kEmbree && cache_opt->count() == 0) cache_mb += gpu_mb;
   ds.cache_bytes = static_cast<std::uint64_t>(cache_mb * (1 << 20));
   ds.gpu_bytes = static_cast<std::uint64_t>(gpu_mb * (1 << 20));
   ds.upload_bytes_per_frame = static_cast<std::uint64_t>(upload_mb * (1 << 20));

@@ -145,14 +145,12 @@ class TracedDatasetScene final : public TileScene {
     // showing an empty first frame.
     double wait_ms = options_.dataset.max_fetch_wait_ms;
     if (cache_->entryCount() == 0) wait_ms = std::max(wait_ms, kDatasetColdStartWaitMs);
-    const auto deadline =
-        start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
-                    std::max(wait_ms, frame.slack_ms - last_trace_ms_)));
+    const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
+                                      std::max(wait_ms, frame.slack_ms - last_trace_ms_)));
 
     double select_ms = select(view);
     const std::uint64_t first_stalls = selector_->stats().stalls;
-    while (selector_->stats().stalls > 0 && anyWaitable() && Clock::now() < deadline &&
-           fetcher_->awaitingResults()) {
+    while (selector_->stats().stalls > 0 && anyWaitable() && Clock::now() < deadline && fetcher_->awaitingResults()) {
       const auto t_wait = Clock::now();
       const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - t_wait);
       const std::size_t came = takeResults(std::min<std::chrono::microseconds>(left, std::chrono::milliseconds(20)));

@@ -19,20 +19,27 @@ culling only and --fetch-wait-ms 1000. Checked:
   tessera-render --triangles --seed (the tolerance of
   test_ooc_conservative.py: 8% of pixels differing by a step, 0.1% by more
   than 0.05; measured here: 4.0% and 0.012%), so that the references are not
-  checked only against the dataset they come from."""
+  checked only against the dataset they come from.
+
+  test_ooc_corrupt.py [gl|embree]   the renderer of the tiles and of the references
+With embree the fetch threads that find the bad payload never build its
+level's BVH, and the references are tessera-render --renderer embree."""
 
 import os
 import re
 import shutil
 import struct
 import subprocess
+import sys
 from harness import *
+
+renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 
 wall = config("wall_2x2_small.json")
 orbit = config("paths/plant_orbit.path")
 wall_pixels = 640 * 512
 
-out = tmpdir("ooc_corrupt")
+out = tmpdir("ooc_corrupt" if renderer == "gl" else "ooc_corrupt_" + renderer)
 intact = build_dataset(out, "plant:60000:1", "plant.tess")
 corrupt = os.path.join(out, "corrupt.tess")
 shutil.copytree(intact, corrupt)
@@ -83,7 +90,8 @@ log_path = os.path.join(out, "servers.log")
 with open(log_path, "w") as log:
     client = start_client(port, wall, out, "--path", path, "--rate", "1", "--capture-frames", str(captured),
                           "--mosaic-every", "0")
-    servers = start_servers(port, wall, 4, "--dataset", corrupt, "--lod", "off", "--visibility", "frustum",
+    servers = start_servers(port, wall, 4, "--renderer", renderer, "--dataset", corrupt, "--lod", "off",
+                            "--visibility", "frustum",
                             "--fetch-wait-ms", "1000", "--capture-dir", out, log=log)
     check(wait(client, 300, "client") == 0, "client finished: the wall kept answering")
     check(wait(servers, 60, "servers") == 0, "servers exited cleanly")
@@ -112,8 +120,8 @@ check(len(stalls) == 4 and max(stalls) <= 1 and sum(stalls) >= 1,
 
 
 def render(dataset, image, *options):
-    cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", path, "--frame",
-           str(captured), "--rate", "1", "--output", image, *options]
+    cmd = [os.path.join(BIN, "tessera-render"), "--renderer", renderer, "--wall", wall, "--dataset", dataset,
+           "--path", path, "--frame", str(captured), "--rate", "1", "--output", image, *options]
     print("+ " + " ".join(cmd), flush=True)
     r = subprocess.run(cmd, capture_output=True, text=True)
     print(r.stdout + r.stderr, end="")
@@ -138,8 +146,8 @@ print("frame %d against the intact dataset: %d pixels differ, %d by more than 0.
       (captured, missing[0.003], missing[0.05]))
 check(missing[0.05] / wall_pixels > 0.002, "the bad leaf was in view: the intact image differs")
 memory = os.path.join(out, "reference_memory.png")
-cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--triangles", "60000", "--seed", "1", "--path", path,
-       "--frame", str(captured), "--rate", "1", "--output", memory]
+cmd = [os.path.join(BIN, "tessera-render"), "--renderer", renderer, "--wall", wall, "--triangles", "60000", "--seed",
+       "1", "--path", path, "--frame", str(captured), "--rate", "1", "--output", memory]
 print("+ " + " ".join(cmd), flush=True)
 check(subprocess.run(cmd).returncode == 0, "in-memory render of frame %d" % captured)
 over = differing_pixels(whole, memory)

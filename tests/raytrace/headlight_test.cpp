@@ -139,7 +139,7 @@ TEST(HeadlightTest, RowsRunTopToBottom) {
 }
 
 // A clockwise quad (a back face) in front of a counter-clockwise one.
-TEST(TracerFiguresTest, BackFacePixelsAreCountedWhenDrawnAndCulledAway) {
+TEST(TracerFiguresTest, BackFacePixelsAreCountedWhenDrawnAndWhenCulled) {
   Mesh mesh;
   test::addQuadZ(mesh, {0.0, 0.0, -8.0}, 20.0, 20.0, {90, 90, 90, 255});
   Mesh back;
@@ -160,7 +160,7 @@ TEST(TracerFiguresTest, BackFacePixelsAreCountedWhenDrawnAndCulledAway) {
   EXPECT_GT(drawn.back_face_pixels, 300u);
   EXPECT_LT(drawn.back_face_pixels, 600u);
   EXPECT_EQ(drawn.hits, std::uint64_t(w) * h);
-  EXPECT_EQ(culled.back_face_pixels, 0u);
+  EXPECT_EQ(culled.back_face_pixels, drawn.back_face_pixels) << "culled back faces nearer than the hit are counted";
   EXPECT_EQ(culled.hits, std::uint64_t(w) * h) << "culled rays go on to the quad behind";
   const std::uint8_t* centre = tracer.image().row(h / 2) + 3 * (w / 2);
   EXPECT_EQ(int(centre[0]), int(centre[1])) << "the grey quad behind shows where the back face was culled";

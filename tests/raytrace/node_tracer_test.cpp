@@ -324,7 +324,9 @@ TEST_F(NodeTracerTest, BackFacesCulledAndDrawnAsGlDoes) {
               (unsigned long long)drawn_stats.trace.back_face_pixels,
               (unsigned long long)culled_stats.trace.back_face_pixels);
   EXPECT_GT(drawn_stats.trace.back_face_pixels, drawn_stats.trace.rays / 10);
-  EXPECT_EQ(culled_stats.trace.back_face_pixels, 0u);
+  // Culling counts the pixels whose nearest surface it culled: those the
+  // drawn image shows as back faces.
+  EXPECT_EQ(culled_stats.trace.back_face_pixels, drawn_stats.trace.back_face_pixels);
   const RgbImage gl_drawn = glLevels(plant, leaves, camera, frustum, false, nullptr, reversed);
   const RgbImage gl_culled = glLevels(plant, leaves, camera, frustum, true, nullptr, reversed);
   expectSameImage("half the leaves reversed, back faces drawn", drawn, gl_drawn);

@@ -1,6 +1,6 @@
 // kAuto's rule for renderers whose probe sees the whole tile
 // (WholeTileBackFaces, render/back_faces.h): which frames probe, what each
-// frame draws (culled or both sides, once or twice) and its figures, against
+// frame draws (culled or both sides, always once) and its figures, against
 // the thresholds the GL back pass uses. No GL: the draws are recorded.
 #include <cstdint>
 #include <string>
@@ -17,12 +17,13 @@ constexpr std::uint64_t kTilePixels = 100000;  // found: more than 100 pixels
 constexpr std::uint64_t kFound = 101, kFew = 100;
 
 // One frame through `rule`, its draws as a string ("c": culled, "d": both
-// sides) and `pixels` the count a draw of both sides returns.
+// sides) and `pixels` the count every draw returns (a tracer counts the
+// back faces nearest in a pixel whether it culls or draws them).
 std::string frame(WholeTileBackFaces& rule, std::uint64_t pixels, BackFaceFrame* figures = nullptr) {
   std::string draws;
   const BackFaceFrame f = rule.drawFrame([&](bool cull) {
     draws += cull ? "c" : "d";
-    return cull ? std::uint64_t{0} : pixels;
+    return pixels;
   });
   if (figures) *figures = f;
   return draws;
@@ -45,13 +46,11 @@ TEST(WholeTileBackFacesTest, CulledViewsAreProbedWholeOnceInEightFrames) {
   for (int i = 0; i < 3 * kBackFaceProbeSlices; ++i) {
     BackFaceFrame f;
     const std::string draws = frame(rule, 0, &f);
+    EXPECT_EQ(draws, "c") << "frame " << i;
     if (i % kBackFaceProbeSlices == 0) {
-      // Nothing found: the image of both sides is the culled one.
-      EXPECT_EQ(draws, "d") << "frame " << i;
       EXPECT_TRUE(f.back_pass && f.whole && !f.shown && !f.found) << "frame " << i;
       EXPECT_EQ(f.pixels, 0u);
     } else {
-      EXPECT_EQ(draws, "c") << "frame " << i;
       EXPECT_FALSE(f.back_pass) << "frame " << i;
     }
   }
@@ -61,7 +60,7 @@ TEST(WholeTileBackFacesTest, AFewBackFacesAreCountedAndTheImageStaysCulled) {
   WholeTileBackFaces rule;
   rule.set(BackFaces::kAuto, kTilePixels);
   BackFaceFrame f;
-  EXPECT_EQ(frame(rule, kFew, &f), "dc");  // the probe, then the culled image
+  EXPECT_EQ(frame(rule, kFew, &f), "c");  // the probe is the culled image's trace
   EXPECT_TRUE(f.back_pass && !f.shown && !f.found);
   EXPECT_EQ(f.pixels, kFew);
   EXPECT_EQ(frame(rule, kFew), "c");
@@ -72,7 +71,7 @@ TEST(WholeTileBackFacesTest, FoundBackFacesAreDrawnUntilEightProbesInARowFindNoM
   rule.set(BackFaces::kAuto, kTilePixels);
   BackFaceFrame f;
   // As GL's first frame: found, but shown from the next frame on.
-  EXPECT_EQ(frame(rule, kFound, &f), "dc");
+  EXPECT_EQ(frame(rule, kFound, &f), "c");
   EXPECT_TRUE(f.found && !f.shown);
   EXPECT_EQ(frame(rule, kFound, &f), "d");  // frame 1: drawn, and still found
   EXPECT_TRUE(f.back_pass && f.whole && f.shown && f.found);
@@ -82,12 +81,14 @@ TEST(WholeTileBackFacesTest, FoundBackFacesAreDrawnUntilEightProbesInARowFindNoM
   }
   // Frame 10: culled again; the next probe is frame 16's.
   for (int i = 10; i < 16; ++i) EXPECT_EQ(frame(rule, kFound), "c") << "frame " << i;
-  EXPECT_EQ(frame(rule, kFound, &f), "dc");
-  EXPECT_TRUE(f.found);
-  // set() starts the schedule again: frame 0 probes, culled.
+  EXPECT_EQ(frame(rule, kFound, &f), "c");
+  EXPECT_TRUE(f.back_pass && f.found);
+  // set() starts the schedule again: frame 0 probes (culled), frame 1 not.
   rule.set(BackFaces::kAuto, kTilePixels);
-  EXPECT_EQ(frame(rule, 0), "d");
-  EXPECT_EQ(frame(rule, 0), "c");
+  EXPECT_EQ(frame(rule, 0, &f), "c");
+  EXPECT_TRUE(f.back_pass);
+  EXPECT_EQ(frame(rule, 0, &f), "c");
+  EXPECT_FALSE(f.back_pass);
 }
 
 TEST(WholeTileBackFacesTest, TheChoiceLineNamesTheRule) {
