@@ -4,7 +4,7 @@
 # ray-traced tiles take two things from here: the back-face rule and a
 # framebuffer that shows an image made on the CPU.
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
-set(platform_sources platform_egl.cpp)
+set(platform_sources platform_egl.cpp platform_none.cpp)
 set(platform_libs OpenGL::EGL)
 if(TESSERA_WITH_GLFW)
   find_package(glfw3 3.3 REQUIRED)

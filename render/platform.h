@@ -1,5 +1,6 @@
 // Where a renderer's OpenGL 4.5 core context comes from: a headless EGL
-// context on the surfaceless Mesa platform, or a GLFW window on a screen.
+// context on the surfaceless Mesa platform, or a GLFW window on a screen (or
+// none, for a headless renderer that draws on the CPU).
 // The renderer always draws into its own framebuffer object; a platform only
 // creates the context and, for windows, shows that framebuffer.
 //
@@ -37,6 +38,9 @@ class Platform {
 };
 
 std::unique_ptr<Platform> makeHeadlessPlatform();
+// Headless with no context: for a renderer that never calls OpenGL (the ray
+// tracer); present() shows nothing.
+std::unique_ptr<Platform> makeNoContextPlatform();
 // nullptr when the build has no GLFW (TESSERA_WITH_GLFW=OFF).
 std::unique_ptr<Platform> makeWindowPlatform(const WindowOptions& options);
 

@@ -132,6 +132,8 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     w.fullscreen = tile.display.fullscreen;
     platform = makeWindowPlatform(w);
     if (!platform) std::fprintf(stderr, "[tile %d] this build has no window support (TESSERA_WITH_GLFW=OFF)\n", rank);
+  } else if (scene_options.renderer == TileRenderer::kEmbree) {
+    platform = makeNoContextPlatform();  // the tracer's image is in memory: no EGL needed
   } else {
     platform = makeHeadlessPlatform();
   }

@@ -5,14 +5,22 @@ and when it streams cameras faster than the wall draws (realtime, 10 s),
 where the ranks' newest cameras differ and only the per-frame agreement
 keeps them together.
 
-  test_one_frame_one_camera.py [gl|embree]    the tiles' renderer (default gl)"""
+  test_one_frame_one_camera.py [gl|embree]    the tiles' renderer (default gl)
+
+Ray-traced headless tiles make no OpenGL context: with embree the servers
+run with EGL unable to find any driver (__EGL_VENDOR_LIBRARY_FILENAMES names
+a file that does not exist), and, as the control, a GL server started the
+same way fails at start naming its platform."""
 
 import os
+import subprocess
 import sys
 from harness import *
 
 renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 wall = config("wall_2x2_small.json")
+if renderer == "embree":
+    os.environ["__EGL_VENDOR_LIBRARY_FILENAMES"] = os.path.join(tmpdir("no_egl"), "no_such_vendor.json")
 scene = ["--triangles", "20000", "--thumb-factor", "4", "--renderer", renderer]
 
 # Realtime streams for 10 s: the wall draws only while cameras come (each
@@ -41,3 +49,11 @@ for pace, rate, frames in (("lockstep", 30, 120), ("realtime", 200, 2000)):
         check(seqs == list(range(1, frames + 1)), "lockstep: every camera drawn exactly once")
     summary = read_summary(out)
     check(summary.get("tile_skew") == 0, "%s: client summary reports tile skew 0" % pace)
+
+if renderer == "embree":
+    r = subprocess.run([MPIEXEC, "-n", "4", os.path.join(BIN, "tessera-server"), "--wall", wall, "--client",
+                        "127.0.0.1:%d" % free_port(), "--triangles", "2000"], capture_output=True, text=True,
+                       timeout=120)
+    print(r.stderr)
+    check(r.returncode == 1 and "headless EGL (surfaceless) platform:" in r.stderr,
+          "control: a GL server without an EGL driver fails at start, naming its platform (status %d)" % r.returncode)
