@@ -42,6 +42,7 @@ tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
 # chose against tessera-render --renderer embree's whole-wall reference.
 tessera_integration_test(ooc_lod_embree 4 test_ooc_lod.py embree)
 tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
+tessera_integration_test(ooc_memory_embree 4 test_ooc_memory.py embree)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
 tessera_integration_test(ooc_corrupt_embree 4 test_ooc_corrupt.py embree)
 tessera_integration_test(ooc_revisit 4 test_ooc_revisit.py)

@@ -11,6 +11,10 @@ constant holds the 8 MiB arena already). Checked per tile:
 
   peak <= constant + cache + arena + slack, slack = 48 MiB,
 
+(with embree, test_ooc_memory.py embree: the tiles ray-traced, --cache-mb 32
+and no arena, the cache holding the levels' BVHs in the same 32 MiB; margins
+measured 11.7-12.6 MiB, the BVH builds' temporaries included; slack 24 MiB)
+
 the slack covering what grows with the frame rather than with the dataset
 (llvmpipe bins the 240 k triangles a tile draws here before it rasterizes),
 the fetch threads' read and decode buffers, the upload staging copy, and the
@@ -35,14 +39,24 @@ here."""
 import os
 import re
 import subprocess
+import sys
 from harness import *
+
+renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
 
 wall = config("wall_2x2_small.json")
 path = config("paths/plant_flythrough.path")
 cache_mb, gpu_mb, slack_mb = 24, 8, 48
 frames = 40
+budget_options = ["--cache-mb", str(cache_mb), "--gpu-mb", str(gpu_mb)]
+if renderer == "embree":
+    # No arena: the cache holds the levels' BVHs in the same 32 MiB.
+    # Slack: twice the margins measured (no llvmpipe bins here), so that a
+    # cache keeping twice its budget (32 MiB more) fails.
+    cache_mb, gpu_mb, slack_mb = cache_mb + gpu_mb, 0, 24
+    budget_options = ["--renderer", "embree", "--cache-mb", str(cache_mb)]
 
-out = tmpdir("ooc_memory")
+out = tmpdir("ooc_memory" if renderer == "gl" else "ooc_memory_" + renderer)
 
 
 def build(source, name, *options):
@@ -61,8 +75,7 @@ def run_wall(name, dataset):
     with open(log_path, "w") as log:
         client = start_client(port, wall, run_out, "--path", path, "--rate", "2", "--frames", str(frames),
                               "--mosaic-every", "0")
-        servers = start_servers(port, wall, 4, "--dataset", dataset, "--cache-mb", str(cache_mb), "--gpu-mb",
-                                str(gpu_mb), log=log)
+        servers = start_servers(port, wall, 4, "--dataset", dataset, *budget_options, log=log)
         check(wait(client, 300, "client") == 0, name + ": client finished")
         check(wait(servers, 60, "servers") == 0, name + ": servers exited")
     text = open(log_path).read()
@@ -81,8 +94,9 @@ big = build("plant:4000000:1", "plant.tess", "--max-triangles-per-leaf", "8192")
 _, constant, _ = run_wall("tiny", tiny)
 text, peaks, rows = run_wall("plant", big)
 
-decoded = re.search(r"the finest levels \((\d+) triangles, ([0-9.]+) MiB decoded\)", text)
-check(decoded is not None, "the servers state the decoded size of the finest levels")
+decoded = re.search(r"the finest levels \((\d+) triangles, ([0-9.]+) MiB (?:decoded|as ray-traced scenes at most)\)",
+                    text)
+check(decoded is not None, "the servers state the size of the finest levels")
 decoded_mib = float(decoded.group(2))
 print("finest levels: %s triangles, %.0f MiB decoded; budgets: cache %d MiB + arena %d MiB" %
       (decoded.group(1), decoded_mib, cache_mb, gpu_mb))
@@ -101,5 +115,13 @@ for t in range(4):
           (t, peaks[t], constant[t], peaks[t] - constant[t] - cache_mb - gpu_mb, slack_mb, limit, resident / 2**20,
            read / 2**20))
     check(resident <= budget, "tile %d: resident geometry never exceeded cache + arena" % t)
-    check(read > (cache_mb << 20), "tile %d: read more than its cache from disk (levels were evicted)" % t)
+    if renderer == "gl":
+        check(read > (cache_mb << 20), "tile %d: read more than its cache from disk (levels were evicted)" % t)
+    else:
+        # A level's scene is charged 70-78 bytes a triangle, its payload is
+        # about 4 bytes a triangle on disk: what a quarter of the cache's
+        # size in payloads builds is more than the cache holds.
+        check(read > (cache_mb << 20) // 4,
+              "tile %d: read more than a quarter of its cache from disk, whose scenes are more than it holds (levels "
+              "were evicted)" % t)
     check(peaks[t] <= limit, "tile %d: peak resident memory within constant + cache + arena + %d MiB" % (t, slack_mb))
