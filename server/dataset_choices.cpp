@@ -104,7 +104,7 @@ std::string prefetchLine(const DatasetTileSettings& settings, bool arena) {
 
 }  // namespace
 
-selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& settings, const dataset::Hierarchy& h) {
+selection::SelectionSettings DatasetChoices::startDecision(const DatasetTileSettings& settings) {
   log_prefix_ = settings.log_prefix;
   triangle_budget_ = settings.triangle_budget;
   selection::SelectionSettings s;
@@ -112,6 +112,11 @@ selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& s
   s.triangle_budget = settings.triangle_budget;
   s.coarse_share = settings.coarse_share;
   s.stop_at_budget = settings.stop_at_budget;
+  return s;
+}
+
+selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& settings, const dataset::Hierarchy& h) {
+  selection::SelectionSettings s = startDecision(settings);
   std::string cone_why;
   const ConeChoice cone = chooseCones(settings, h, cone_why);
   s.cone_culling = cone == ConeChoice::kCull;
@@ -158,13 +163,7 @@ selection::SelectionSettings DatasetChoices::decide(const DatasetTileSettings& s
 selection::SelectionSettings DatasetChoices::decideTraced(
     const DatasetTileSettings& settings, const dataset::Hierarchy& h,
     const std::function<std::uint64_t(ooc::LevelKey)>& level_bytes) {
-  log_prefix_ = settings.log_prefix;
-  triangle_budget_ = settings.triangle_budget;
-  selection::SelectionSettings s;
-  s.threshold_px = settings.threshold_px;
-  s.triangle_budget = settings.triangle_budget;
-  s.coarse_share = settings.coarse_share;
-  s.stop_at_budget = settings.stop_at_budget;
+  selection::SelectionSettings s = startDecision(settings);
   std::string why;
   const bool fits = lodFitsEverything(settings, h, 0, "as ray-traced scenes at most", level_bytes, why);
   s.lod = decideLod(settings, fits, why, text_);

@@ -42,6 +42,9 @@ class DatasetChoices {
   const std::string& text() const { return text_; }
 
  private:
+  // The settings both decisions take as given; notes the log prefix and budget.
+  selection::SelectionSettings startDecision(const DatasetTileSettings& settings);
+
   std::string log_prefix_;
   std::uint64_t triangle_budget_ = 0;  // settings.triangle_budget, for the selection without tests
   std::string text_;

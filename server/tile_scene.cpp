@@ -52,6 +52,12 @@ bool readTileMesh(const TileSceneOptions& options, Mesh& mesh, std::string& desc
   return true;
 }
 
+std::string tracedRendererLine(int threads, const std::string& threads_reason, int packet_width, const char* what) {
+  return "renderer embree: tiles ray-traced on the CPU with " + std::to_string(threads) +
+         (threads == 1 ? " thread (" : " threads (") + threads_reason + "), packets of " +
+         std::to_string(packet_width) + " rays (the widest the CPU runs natively); " + what + "\n";
+}
+
 void reportDatasetOpened(int tile, const std::string& dataset_dir, const dataset::Hierarchy& hierarchy, double ms) {
   std::fprintf(stderr, "[tile %d] dataset %s: %llu triangles, %zu nodes, opened in %.2f s\n", tile, dataset_dir.c_str(),
                static_cast<unsigned long long>(hierarchy.total_triangles), hierarchy.nodes.size(), ms / 1000.0);

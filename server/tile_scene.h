@@ -105,6 +105,10 @@ class TileScene {
 // false with `error` naming the file and what is wrong with it.
 bool readTileMesh(const TileSceneOptions& options, Mesh& mesh, std::string& description, std::string& error);
 
+// The first choices line of a ray-traced tile: its threads and why that
+// many, its packet width, then `what` (how it draws).
+std::string tracedRendererLine(int threads, const std::string& threads_reason, int packet_width, const char* what);
+
 // The line a dataset tile prints once it opened its dataset in `ms`.
 void reportDatasetOpened(int tile, const std::string& dataset_dir, const dataset::Hierarchy& hierarchy, double ms);
 

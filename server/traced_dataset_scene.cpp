@@ -121,13 +121,10 @@ class TracedDatasetScene final : public TileScene {
   }
 
   std::string choices() const override {
-    char line[400];
-    std::snprintf(line, sizeof line,
-                  "renderer embree: tiles ray-traced on the CPU with %d thread%s (%s), packets of %d rays; each "
-                  "level's BVH built on the fetch threads when it arrives, a top-level BVH of the drawn levels "
-                  "per frame\n",
-                  tracer_->threads(), tracer_->threads() == 1 ? "" : "s", options_.render_threads_reason.c_str(),
-                  tracer_->packetWidth());
+    const std::string line =
+        tracedRendererLine(tracer_->threads(), options_.render_threads_reason, tracer_->packetWidth(),
+                           "each level's BVH built on the fetch threads when it arrives, a top-level BVH of the drawn "
+                           "levels per frame");
     return line + choices_.text();
   }
 

@@ -33,13 +33,11 @@ class TracedMeshScene final : public TileScene {
   }
 
   std::string choices() const override {
-    char line[400];
-    std::snprintf(line, sizeof line,
-                  "renderer embree: tiles ray-traced on the CPU with %d thread%s (%s), packets of %d rays (the "
-                  "widest the CPU runs natively); no occlusion culling or chunks: each ray stops at its nearest "
-                  "surface, so hidden triangles cost nothing to cull\n",
-                  tracer_.threads(), tracer_.threads() == 1 ? "" : "s", options_.render_threads_reason.c_str(),
-                  tracer_.packetWidth());
+    const std::string line =
+        tracedRendererLine(tracer_.threads(), options_.render_threads_reason, tracer_.packetWidth(),
+                           "no occlusion culling or chunks: each ray stops at its nearest surface, so hidden triangles "
+                           "cost nothing to "
+                           "cull");
     return line + wholeTileBackFacesChoice(options_.dataset.back_faces) + "\n";
   }
 
