@@ -69,6 +69,7 @@ class TracedDatasetScene final : public TileScene {
     lookahead_.stop();
     if (fetcher_) fetcher_->stop();
     pins_.clear();
+    results_.clear();
     fetcher_.reset();
     cache_.reset();
   }
