@@ -244,7 +244,7 @@ GeometryCache::Reserve GeometryCache::beginLoad(LevelKey key, std::uint64_t char
 }
 
 bool GeometryCache::commitLoad(LevelKey key, dataset::NodeGeometry&& geometry,
-                               std::unique_ptr<const DerivedLevel> derived, bool pin, GeometryPin* out,
+                               std::unique_ptr<const DerivedLevel>& derived, bool pin, GeometryPin* out,
                                std::string& error) {
   geometry.positions.shrink_to_fit();
   geometry.normals.shrink_to_fit();
@@ -263,7 +263,7 @@ bool GeometryCache::commitLoad(LevelKey key, dataset::NodeGeometry&& geometry,
             std::to_string(e->charge_bytes);
     entries_.erase(it);
     noteChange();
-    return false;  // `derived` is released after the lock
+    return false;  // `derived` stays the caller's
   }
   e->geometry = std::move(geometry);
   e->derived = std::move(derived);

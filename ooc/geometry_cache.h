@@ -149,12 +149,14 @@ class GeometryCache {
   // on the LRU list); otherwise idle. Fails, aborting the load, when the
   // arrays take more than the reserved charge (a hierarchy that lies).
   bool commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, bool pin, GeometryPin* out, std::string& error) {
-    return commitLoad(key, std::move(geometry), nullptr, pin, out, error);
+    std::unique_ptr<const DerivedLevel> none;
+    return commitLoad(key, std::move(geometry), none, pin, out, error);
   }
   // The same with a derived level kept beside `geometry` (which may be
-  // empty), charged the arrays, derived->bytes() and the overhead.
-  bool commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, std::unique_ptr<const DerivedLevel> derived, bool pin,
-                  GeometryPin* out, std::string& error);
+  // empty), charged the arrays, derived->bytes() and the overhead. Takes
+  // `derived` only on success: on failure the caller still holds it.
+  bool commitLoad(LevelKey key, dataset::NodeGeometry&& geometry, std::unique_ptr<const DerivedLevel>& derived,
+                  bool pin, GeometryPin* out, std::string& error);
   // Drops the loading entry and its reservation.
   void abortLoad(LevelKey key);
   // Records that `key` cannot be loaded; the first reason is kept. Returns

@@ -393,12 +393,18 @@ void GeometryFetcher::worker() {
     }
 
     lock.lock();
-    finish(job, read_ok, ok, std::move(geometry), std::move(derived), error);
-    if (!error.empty()) {
-      ++logging_;  // waitIdle() waits for the line as well as for the read
+    finish(job, read_ok, ok, std::move(geometry), derived, error);
+    // A derived level the cache did not take is released, and the log
+    // line written, with no lock held (a release may wait for its device);
+    // waitIdle() waits for both as well as for the read.
+    if (derived || !error.empty()) {
+      ++logging_;
       lock.unlock();
-      if (settings_.log) settings_.log(error);
-      else std::fprintf(stderr, "%s\n", error.c_str());
+      derived.reset();
+      if (!error.empty()) {
+        if (settings_.log) settings_.log(error);
+        else std::fprintf(stderr, "%s\n", error.c_str());
+      }
       lock.lock();
       --logging_;
       idle_cv_.notify_all();
@@ -407,7 +413,7 @@ void GeometryFetcher::worker() {
 }
 
 void GeometryFetcher::finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& geometry,
-                             std::unique_ptr<const DerivedLevel> derived, std::string& error) {
+                             std::unique_ptr<const DerivedLevel>& derived, std::string& error) {
   const LevelKey key = job.key;
   const auto it = pending_.find(key.packed());
   assert(it != pending_.end() && it->second.where == Pending::Where::Reading);
@@ -419,7 +425,7 @@ void GeometryFetcher::finish(const Job& job, bool read_ok, bool ok, dataset::Nod
   GeometryPin pin;
   if (ok) {
     // On failure the entry is gone.
-    ok = cache_.commitLoad(key, std::move(geometry), std::move(derived), p.deliver, &pin, error);
+    ok = cache_.commitLoad(key, std::move(geometry), derived, p.deliver, &pin, error);
   } else {
     cache_.abortLoad(key);
   }

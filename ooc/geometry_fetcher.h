@@ -150,6 +150,13 @@ class GeometryFetcher {
 
   // Opens the next frame's prefetch allowance and ages queued prefetches.
   void beginFrame();
+  // What the cache is charged for `key` once resident, as the fetch threads
+  // reserve it (with a deriver: its bound and the overhead). `key` must exist.
+  std::uint64_t residentCharge(LevelKey key) const {
+    std::uint64_t charge_bytes = 0, read_bytes = 0;
+    reservation(key, charge_bytes, read_bytes);
+    return charge_bytes;
+  }
   // takeStats(): the counters since the previous call, and the gauges now.
   OocStats endFrame() { return takeStats(); }
   OocStats takeStats();
@@ -198,8 +205,10 @@ class GeometryFetcher {
   void worker();
   bool takeJob(Job& job);                          // lock held
   bool tryStart(Item item, Pending& p, Job& job);  // lock held
+  // Lock held. `derived` is moved into the cache on success; on failure it
+  // is left to the caller, to release with no lock held.
   void finish(const Job& job, bool read_ok, bool ok, dataset::NodeGeometry&& g,
-              std::unique_ptr<const DerivedLevel> derived, std::string& error);  // lock held
+              std::unique_ptr<const DerivedLevel>& derived, std::string& error);
   // What the cache reserves for `key`: its resident charge and, while read, its extra bytes.
   void reservation(LevelKey key, std::uint64_t& charge_bytes, std::uint64_t& read_bytes) const;
   bool prefetchEligible() const;  // lock held
@@ -227,7 +236,7 @@ class GeometryFetcher {
   bool prefetch_blocked_ = false;  // nothing queued fits this frame's remaining cap
   unsigned demand_reading_ = 0;
   unsigned reading_ = 0;
-  unsigned logging_ = 0;  // finished reads whose log line a fetch thread is writing, no lock held
+  unsigned logging_ = 0;  // finished reads whose log line or release a fetch thread is doing, no lock held
   bool paused_ = false;
   bool stop_ = false;
   std::size_t live_prefetches_ = 0;  // queued prefetch entries in pending_

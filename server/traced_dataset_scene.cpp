@@ -56,11 +56,6 @@ class TracedLevelEntry final : public ooc::DerivedLevel {
   std::shared_ptr<const LevelScene> scene_;
 };
 
-// What the cache reserves for a level's scene before it is read.
-std::uint64_t levelBoundBytes(std::uint64_t vertices, std::uint64_t triangles) {
-  return LevelScene::chargeBoundBytes(vertices, triangles);
-}
-
 class TracedDatasetScene final : public TileScene {
  public:
   TracedDatasetScene(const TileSceneOptions& options, int tile) : options_(options), tile_(tile) {}
@@ -97,7 +92,7 @@ class TracedDatasetScene final : public TileScene {
     ooc::FetcherSettings fs;
     fs.fetch_threads = std::max(1u, settings.fetch_threads);
     fs.prefetch_bytes_per_frame = settings.prefetch_bytes_per_frame;
-    fs.deriver.bound_bytes = levelBoundBytes;
+    fs.deriver.bound_bytes = LevelScene::chargeBoundBytes;
     fs.deriver.derive = [device = device_](ooc::LevelKey, const dataset::NodeGeometry& geometry,
                                            std::string& why) -> std::unique_ptr<const ooc::DerivedLevel> {
       std::shared_ptr<const LevelScene> scene = LevelScene::build(device, geometry, why);
@@ -106,10 +101,7 @@ class TracedDatasetScene final : public TileScene {
     };
     fetcher_ = std::make_unique<ooc::GeometryFetcher>(reader_, *cache_, fs);
     selector_ = std::make_unique<selection::Selector>(h);
-    selection_ = choices_.decideTraced(settings, h, [&h](ooc::LevelKey k) {
-      const dataset::LevelRecord& l = h.nodes[k.node].levels[k.level];
-      return levelBoundBytes(l.vertex_count, l.triangle_count) + ooc::kEntryOverheadBytes;
-    });
+    selection_ = choices_.decideTraced(settings, h, [this](ooc::LevelKey k) { return fetcher_->residentCharge(k); });
     back_faces_.set(settings.back_faces, static_cast<std::uint64_t>(width_px) * static_cast<std::uint64_t>(height_px));
     if (settings.prefetch) {
       lookahead_.start(h, selection_, settings.predictor, settings.prefetch_frames_ahead, *fetcher_,
@@ -208,11 +200,11 @@ class TracedDatasetScene final : public TileScene {
 
  private:
   // Runs the selection with "resident" = in the cache, pinning what it
-  // finds until the frame is traced, and asks the fetch threads for what it
+  // finds until the frame is traced (a selection run again while the frame
+  // waits keeps the pins it has), and asks the fetch threads for what it
   // wanted and did not find. Returns its milliseconds.
   double select(const selection::SelectionView& view) {
     const auto t0 = Clock::now();
-    pins_.clear();
     selector_->begin(view, selection_, [this](std::uint32_t node, int level) {
       const ooc::LevelKey key{node, static_cast<std::uint32_t>(level)};
       if (pins_.count(key.packed())) return true;
