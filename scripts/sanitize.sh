@@ -68,7 +68,7 @@ ctest_args=(-E "$rss_tests" "${ctest_args[@]}")
 
 run_ctest() {
   if [[ -z ${DISPLAY:-} ]] && command -v xvfb-run >/dev/null; then
-    xvfb-run -a -s "-screen 0 1920x1200x24" ctest "$@"
+    xvfb-run -a -s "-screen 0 1920x1200x24 -noreset" ctest "$@"
   else
     ctest "$@"
   fi

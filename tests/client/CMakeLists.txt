@@ -27,7 +27,7 @@ if(TESSERA_WITH_GLFW)
   find_program(TESSERA_XVFB_RUN xvfb-run)
   if(TESSERA_XVFB_RUN)
     add_test(NAME test_client_window_under_xvfb
-             COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24"
+             COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24 -noreset"
                      $<TARGET_FILE:test_client_window>)
     # A test that skips inside the binary leaves exit status 0: report it as
     # skipped, not passed.

@@ -19,14 +19,15 @@ gtest_discover_tests(test_render_scene PROPERTIES LABELS "render" DISCOVERY_TIME
 
 if(TESSERA_WITH_GLFW)
   # The window platform. Without DISPLAY the drawing test skips; under
-  # xvfb-run (when installed) it runs for real.
+  # xvfb-run (when installed) it runs for real. -noreset: the binary opens a
+  # display again after closing one, and a resetting server refuses it.
   add_executable(test_render_window window_platform_test.cpp)
   target_link_libraries(test_render_window PRIVATE tessera_render GTest::gtest_main tessera_warnings)
   gtest_discover_tests(test_render_window PROPERTIES LABELS "render;window" DISCOVERY_TIMEOUT 60)
   find_program(TESSERA_XVFB_RUN xvfb-run)
   if(TESSERA_XVFB_RUN)
     add_test(NAME test_render_window_under_xvfb
-             COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24" $<TARGET_FILE:test_render_window>)
+             COMMAND ${TESSERA_XVFB_RUN} -a -s "-screen 0 1024x768x24 -noreset" $<TARGET_FILE:test_render_window>)
     # The binary runs whole, so a test in it that skips (GTEST_SKIP) would
     # leave exit status 0: report it as skipped, not passed.
     set_tests_properties(test_render_window_under_xvfb PROPERTIES LABELS "render;window"
