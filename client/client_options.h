@@ -32,6 +32,10 @@ struct ClientOptions {
   Pace pace = Pace::kLockstep;
   std::vector<int> capture_frames;
   bool capture_last = false;
+  // Headless: after the last camera, how long the camera rests while the
+  // run waits for the wall's exact image (the servers refine it, see
+  // tessera-server --refine-at-rest); 0: not waited for.
+  double rest_s = 0.0;
   bool keep_servers = false;
   double stall_timeout_s = 30.0;
   // Headless: how long the run waits for tiles that left the wall to come

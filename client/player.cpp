@@ -94,6 +94,7 @@ PlaybackResult HeadlessPlayer::run() {
     while (!monitor_.tilesWithThumbnailBelowSeq(last_seq).empty() && Clock::now() < deadline) {
       pumpUntil(deadline);
     }
+    if (options_.rest_s > 0.0) rest(last_seq);
   }
   writeDueMosaics(true);
   if (monitor_.anyFrame()) {
@@ -111,6 +112,28 @@ PlaybackResult HeadlessPlayer::run() {
     result_.status = "stalled";
   }
   return result_;
+}
+
+void HeadlessPlayer::rest(std::uint64_t seq) {
+  result_.rested = true;
+  char text[128];
+  std::snprintf(text, sizeof text, "the camera rests: waiting up to %g s for the wall's exact image", options_.rest_s);
+  logInfo(text);
+  const Clock::time_point deadline =
+      Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.rest_s));
+  while (!monitor_.exactAfterS(seq) && Clock::now() < deadline && !stopRequested()) pumpUntil(deadline);
+  result_.exact_after_s = monitor_.exactAfterS(seq);
+  if (!result_.exact_after_s) {
+    std::snprintf(text, sizeof text, "no exact image within %g s of rest (--rest-s)", options_.rest_s);
+    logWarning(text);
+    return;
+  }
+  std::snprintf(text, sizeof text, "the wall drew the exact image %.2f s after the last camera",
+                *result_.exact_after_s);
+  logInfo(text);
+  // The exact frame's thumbnails follow its stats.
+  const Clock::time_point thumbnails = Clock::now() + kMosaicGrace;
+  while (Clock::now() < thumbnails) pumpUntil(thumbnails);
 }
 
 void HeadlessPlayer::pumpUntil(Clock::time_point deadline) {

@@ -34,6 +34,17 @@ std::string summaryText(const RunSummary& s) {
   text << ", " << s.tiles << " tiles): " << s.status << '\n';
   text << "  frames drawn           " << f.frames_drawn << '\n';
   text << "  cameras sent           " << s.cameras_sent << '\n';
+  if (s.rested || f.rest_frames > 0) {
+    text << "  at rest                " << f.rest_frames << " frames drawn again, finer";
+    if (s.rested) {
+      if (s.exact_after_s) {
+        text << "; the exact image " << fixed(*s.exact_after_s, 2) << " s after the last camera";
+      } else {
+        text << "; no exact image within " << fixed(s.rest_s, 1) << " s (--rest-s)";
+      }
+    }
+    text << '\n';
+  }
   text << "  frame time             median " << fixed(f.frame_ms_median, 2) << " ms, p95 " << fixed(f.frame_ms_p95, 2)
        << " ms (slowest tile of each frame)\n";
   text << "  barrier wait           median " << fixed(f.barrier_ms_median, 3) << " ms (all tiles, all frames)\n";
@@ -128,6 +139,9 @@ nlohmann::json summaryJson(const RunSummary& s) {
       {"session", s.session},
       {"elapsed_s", s.elapsed_s},
       {"frames_drawn", f.frames_drawn},
+      {"rest_frames", f.rest_frames},
+      {"rested", s.rested},
+      {"exact_after_s", s.exact_after_s ? nlohmann::json(*s.exact_after_s) : nlohmann::json(nullptr)},
       {"cameras_sent", s.cameras_sent},
       {"frame_ms_median", f.frame_ms_median},
       {"frame_ms_p95", f.frame_ms_p95},

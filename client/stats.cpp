@@ -56,6 +56,7 @@ void StatsAggregator::add(const StatsRow& row) {
   }
   frame.triangles += row.stats.triangles;
   frame.stalled = frame.stalled || row.stats.stalls > 0;
+  frame.rest = frame.rest || (row.stats.refine & proto::kRefineRest) != 0;
   late_draws_ += row.stats.late_draws;
   bytes_demand_ += row.stats.bytes_demand;
   bytes_prefetch_ += row.stats.bytes_prefetch;
@@ -80,7 +81,8 @@ int StatsAggregator::tilesReported(std::uint64_t frame) const {
 StatsFigures StatsAggregator::figures() const {
   StatsFigures figures;
   figures.rows = rows_;
-  figures.frames_drawn = frames_.size();
+  for (const auto& [number, frame] : frames_) figures.rest_frames += frame.rest;
+  figures.frames_drawn = frames_.size() - figures.rest_frames;
   std::vector<TileHoldBack> hold_back;
   if (tile_count_ > 1) {
     hold_back.resize(static_cast<std::size_t>(tile_count_));
@@ -90,6 +92,7 @@ StatsFigures StatsAggregator::figures() const {
   frame_ms.reserve(frames_.size());
   triangles.reserve(frames_.size());
   for (const auto& [number, frame] : frames_) {
+    if (frame.rest) continue;
     frame_ms.push_back(frame.max_frame_ms);
     triangles.push_back(static_cast<double>(frame.triangles));
     figures.stall_frames += frame.stalled;

@@ -41,9 +41,14 @@ struct TileHoldBack {
   double others_waited_ms = 0.0;
 };
 
+// Frames drawn at rest (refine has kRefineRest: the tiles drew the resting
+// camera again, finer) are counted apart: every figure below but rows,
+// rest_frames, the barrier wait, bytes, the cache and CPU time is over the
+// frames drawn for cameras that moved.
 struct StatsFigures {
   std::uint64_t rows = 0;
-  std::uint64_t frames_drawn = 0;            // distinct `frame` values seen
+  std::uint64_t frames_drawn = 0;            // distinct `frame` values seen, rest frames left out
+  std::uint64_t rest_frames = 0;             // distinct `frame` values drawn at rest
   double frame_ms_median = 0.0;              // per frame: the largest frame_ms over its tiles
   double frame_ms_p95 = 0.0;                 // nearest-rank 95th percentile of the same
   double barrier_ms_median = 0.0;            // over all rows
@@ -100,6 +105,7 @@ class StatsAggregator {
     int distinct_tiles = 0;
     float min_barrier_ms = 0.0f, max_barrier_ms = 0.0f;
     int min_barrier_tile = 0;
+    bool rest = false;  // some tile drew it at rest
   };
   int tile_count_;
   std::uint64_t rows_ = 0;

@@ -5,7 +5,7 @@
 //   tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,
 //   cull_ms,draw_ms,readback_ms,barrier_ms,frame_ms,received_s, the
 //   out-of-core figures (StatsCsvWriter::header()), then camera_age_ms and
-//   stale_ms (StatsRow)
+//   stale_ms (StatsRow), refine (refineName()) and lod_px
 // Times in milliseconds with 3 decimals; received_s in seconds since playback
 // start with 6 decimals. Not thread-safe.
 #pragma once
@@ -17,6 +17,11 @@
 #include "client/stats.h"
 
 namespace tessera::client {
+
+// The refine column: "moving" (drawn for a camera that moved), "exact" (the
+// same, and its image exact), "refining" (drawn at rest, not yet exact),
+// "rest-exact" (drawn at rest, exact).
+const char* refineName(std::uint32_t refine);
 
 class StatsCsvWriter {
  public:

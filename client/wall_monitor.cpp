@@ -195,6 +195,11 @@ void WallMonitor::apply(const HubEvent& event) {
       if (csv_ != nullptr) csv_->write(row);
       tile.recent.add(row.received_s, row.stats.frame_ms, row.stats.barrier_ms);
       tile.reported_seq = std::max(tile.reported_seq, row.stats.seq);
+      tile.refine = row.stats.refine;
+      if ((row.stats.refine & proto::kRefineExact) != 0 && tile.exact_seq != row.stats.seq) {
+        tile.exact_seq = row.stats.seq;
+        tile.exact_at = event.received;
+      }
       tile.any_stats = true;
       tile.last_stats_frame = event.stats.frame;
       if (!any_frame_ || row.stats.frame > last_frame_) last_frame_ = row.stats.frame;
@@ -274,6 +279,16 @@ std::vector<std::uint64_t> WallMonitor::takeCompletedFrames() {
   return frames;
 }
 
+std::optional<double> WallMonitor::exactAfterS(std::uint64_t seq) const {
+  if (send_seqs_.empty() || send_seqs_[seq % kSendTimes] != seq) return std::nullopt;
+  std::chrono::steady_clock::time_point last = send_times_[seq % kSendTimes];
+  for (const TileState& tile : tiles_) {
+    if (tile.exact_seq != seq) return std::nullopt;
+    last = std::max(last, tile.exact_at);
+  }
+  return std::chrono::duration<double>(last - send_times_[seq % kSendTimes]).count();
+}
+
 std::vector<std::vector<std::string>> WallMonitor::labels() const {
   std::vector<std::vector<std::string>> labels(tiles_.size());
   for (std::size_t t = 0; t < tiles_.size(); ++t) {
@@ -291,6 +306,9 @@ std::vector<std::vector<std::string>> WallMonitor::labels() const {
       labels[t].push_back(line);
       std::snprintf(line, sizeof line, "bar %.2f ms", tile.recent.barrierMedianMs());
       labels[t].push_back(line);
+      if ((tile.refine & proto::kRefineRest) != 0) {
+        labels[t].push_back((tile.refine & proto::kRefineExact) != 0 ? "exact" : "refining");
+      }
     }
   }
   return labels;

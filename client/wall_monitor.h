@@ -91,6 +91,11 @@ class WallMonitor {
   // Tiles whose newest thumbnail is older than `seq`, absent, or newer than
   // any camera sent (see setSentSeq()).
   std::vector<int> tilesWithThumbnailBelowSeq(std::uint64_t seq) const;
+  // Refinement at rest: once every tile has reported an exact frame of camera
+  // `seq`, the seconds from sending `seq` to the last of those reports (the
+  // time from the stop to the exact image); nullopt before, or when the send
+  // time of `seq` is no longer known.
+  std::optional<double> exactAfterS(std::uint64_t seq) const;
   // The largest frame number reported by any tile; 0 before any.
   std::uint64_t lastFrame() const { return last_frame_; }
   bool anyFrame() const { return any_frame_; }
@@ -109,7 +114,8 @@ class WallMonitor {
   const Mosaic& mosaic() const { return *mosaic_; }
   const TileRecentStats& recent(int tile) const { return tiles_[static_cast<std::size_t>(tile)].recent; }
 
-  // Label parts of every tile, e.g. {"2 (0,1)", "14.2 fps", "bar 0.05 ms"}
+  // Label parts of every tile, e.g. {"2 (0,1)", "14.2 fps", "bar 0.05 ms"},
+  // and "refining" or "exact" while the tile draws a resting camera again
   // (see Mosaic::compose).
   std::vector<std::vector<std::string>> labels() const;
   // The mosaic with labels, enlarged `zoom` times (see Mosaic::compose). The
@@ -124,6 +130,11 @@ class WallMonitor {
     bool warned_stale_thumbnail = false;
     std::uint64_t reported_seq = 0;
     TileRecentStats recent;
+    // Refinement at rest: the newest row's refine bits, and the first exact
+    // frame of the newest camera drawn exact (seq, when it arrived).
+    std::uint32_t refine = 0;
+    std::uint64_t exact_seq = 0;
+    std::chrono::steady_clock::time_point exact_at;
     // Server run bookkeeping (see the file comment).
     bool check_restart = false;          // reconnected: the next frame number tells run from link
     bool any_stats = false;              // a stats row was taken from this tile

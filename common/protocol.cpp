@@ -42,7 +42,7 @@ class Reader {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr std::size_t kHelloBytes = 24;
-constexpr std::size_t kStatsBytes = 132;
+constexpr std::size_t kStatsBytes = 140;
 constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 92;
@@ -76,6 +76,7 @@ void encodePayload(const Message& m, ByteWriter& w) {
     w.put(s->bytes_demand), w.put(s->bytes_prefetch), w.put(s->resident_bytes);
     w.put(s->visibility_ms), w.put(s->fetch_wait_ms), w.put(s->cpu_ms);
     w.put(s->back_pixels), w.put(s->back_pass), w.put(s->late_draws);
+    w.put(s->refine), w.put(s->lod_px);
   } else if (auto* t = std::get_if<Thumbnail>(&m)) {
     w.put(t->tile), w.put(t->frame), w.put(t->seq), w.put(t->width), w.put(t->height);
     w.putBytes(t->rgb.data(), t->rgb.size());
@@ -186,6 +187,15 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       s.visibility_ms = r.get<float>(), s.fetch_wait_ms = r.get<float>(), s.cpu_ms = r.get<float>();
       s.back_pixels = r.get<std::int64_t>(), s.back_pass = r.get<std::uint32_t>();
       s.late_draws = r.get<std::uint32_t>();
+      s.refine = r.get<std::uint32_t>(), s.lod_px = r.get<float>();
+      if (s.refine > (kRefineRest | kRefineExact)) {
+        error = "frame statistics hold refine " + std::to_string(s.refine) + " (bits 1 and 2 only)";
+        return false;
+      }
+      if (!(s.lod_px >= 0.0f) || !std::isfinite(s.lod_px)) {
+        error = "frame statistics hold lod_px " + std::to_string(s.lod_px) + " (finite, >= 0)";
+        return false;
+      }
       if (s.back_pixels < -1 || s.back_pass > kBackPassDrawn ||
           (s.back_pass == kBackPassNone) != (s.back_pixels == -1)) {
         error = "frame statistics hold back_pixels " + std::to_string(s.back_pixels) + " with back_pass " +

@@ -29,9 +29,12 @@
 //                   u32 cache_hits, u32 cache_misses, u64 bytes_demand,
 //                   u64 bytes_prefetch, u64 resident_bytes, f32 visibility_ms,
 //                   f32 fetch_wait_ms, f32 cpu_ms,
-//                   then i64 back_pixels, u32 back_pass, u32 late_draws  (132 bytes)
+//                   then i64 back_pixels, u32 back_pass, u32 late_draws,
+//                   u32 refine, f32 lod_px                               (140 bytes)
 //                   One per drawn frame. `frame` counts drawn frames, the same
-//                   on every rank; `seq` is the camera drawn.
+//                   on every rank; `seq` is the camera drawn. While the camera
+//                   rests the tiles draw it again, finer (refinement frames:
+//                   the same seq, new frame numbers).
 //   kThumbnail (3)  u32 tile, u64 frame, u64 seq, u16 width, u16 height,
 //                   width*height*3 bytes RGB8, rows top to bottom   (24 + w*h*3)
 //                   Sent when the link is free; dropped otherwise.
@@ -46,7 +49,8 @@
 //                   empty scene, or one the server cannot describe) with all
 //                   six coordinates 0.
 // Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
-// 3 adds back_pixels and back_pass; 4 adds late_draws; 5 adds kSceneBounds.
+// 3 adds back_pixels and back_pass; 4 adds late_draws; 5 adds kSceneBounds;
+// 6 adds refine and lod_px.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -70,7 +74,7 @@
 namespace tessera::proto {
 
 constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
-constexpr std::uint16_t kProtocolVersion = 5;
+constexpr std::uint16_t kProtocolVersion = 6;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
@@ -112,6 +116,12 @@ enum BackPass : std::uint32_t {
   kBackPassDrawn = 3,    // drawn, over everything drawn, and counted
 };
 
+// FrameStats::refine, bits.
+enum RefineBits : std::uint32_t {
+  kRefineRest = 1u,   // drawn because the camera rested: the last camera again, finer
+  kRefineExact = 2u,  // this tile's image is exact: the finest levels, conservative visibility, nothing missing
+};
+
 struct FrameStats {
   std::uint32_t tile = 0;
   std::uint64_t frame = 0, seq = 0, triangles = 0;
@@ -135,6 +145,11 @@ struct FrameStats {
   // Wanted levels that arrived while the frame waited and were drawn at its
   // end, after the rest (not stalls; 0 for an in-memory scene).
   std::uint32_t late_draws = 0;
+  std::uint32_t refine = 0;  // RefineBits; 0: drawn for a camera that moved, not exact
+  // The screen-space error bound the frame's levels of detail were chosen
+  // with, pixels; 0: the finest levels (no levels of detail, or a scene in
+  // memory).
+  float lod_px = 0.0f;
 };
 
 struct Thumbnail {

@@ -231,4 +231,21 @@ void DatasetChoices::afterFrame(bool tested, const selection::SelectionStats& st
   }
 }
 
+selection::SelectionSettings restSelection(selection::SelectionSettings moving, selection::VisibilityMode conservative,
+                                           std::uint64_t cplp_seed_triangles) {
+  if (moving.visibility == selection::VisibilityMode::kApproximate) {
+    moving.visibility = conservative;
+    moving.triangle_budget = cplp_seed_triangles;  // kConservative's first phase; kAll has none
+  }
+  moving.coarse_share = 0.0;
+  moving.stop_at_budget = false;
+  moving.lod = false;
+  return moving;
+}
+
+bool exactSelection(const selection::SelectionSettings& s) {
+  // kConservative's budget only orders its first phase; the tests draw the rest.
+  return !s.lod && s.visibility != selection::VisibilityMode::kApproximate;
+}
+
 }  // namespace tessera

@@ -20,6 +20,17 @@
 
 namespace tessera {
 
+// The settings of a frame drawn while the camera rests, from those of the
+// moving camera: the exact image's, the finest levels (no LOD, no budget)
+// with conservative visibility: `conservative` where the moving frames
+// approximate (kConservative with image-space tests after a first phase of
+// `cplp_seed_triangles`, or kAll where there are none), else the moving
+// frames' own mode.
+selection::SelectionSettings restSelection(selection::SelectionSettings moving, selection::VisibilityMode conservative,
+                                           std::uint64_t cplp_seed_triangles);
+// Whether `s` are settings of the exact image (restSelection() changes nothing).
+bool exactSelection(const selection::SelectionSettings& s);
+
 class DatasetChoices {
  public:
   // Decides for `settings` and the dataset of `hierarchy`, and writes the

@@ -55,6 +55,11 @@ struct DatasetTile::Impl {
   double attempt_draw_ms = 0.0;  // draw time of the attempt so far (drawOnce resets it)
   std::vector<selection::DrawItem> deferred;
   std::unordered_set<std::uint64_t> late_keys;  // wanted levels drawn late this attempt
+  // The frame's FrameRest::moved: a newer camera ends the waits.
+  std::function<bool()> moved;
+  RestProgress rest_progress;
+
+  bool interrupted() const { return moved && moved(); }
 
   void requestMissing(std::size_t& handled);
   void runSelection(const selection::SelectionView& view);
@@ -176,7 +181,7 @@ std::size_t DatasetTile::Impl::drawDeferred(Clock::time_point wait_limit, Clock:
       if (!renderer.isResident(k) && !failed.count(k.packed()) && residency->mayStillArrive(k)) ++waitable;
     }
     const auto now = Clock::now();
-    if (waitable == 0 || now >= deadline) break;
+    if (waitable == 0 || now >= deadline || interrupted()) break;
     const std::size_t came =
         residency->uploadFetched(std::chrono::duration_cast<std::chrono::microseconds>(
                                      std::min<Clock::duration>(deadline - now, std::chrono::milliseconds(20))),
@@ -296,6 +301,21 @@ DatasetTile::~DatasetTile() {
   m.cache.reset();
 }
 
+void RestProgress::frameDrawn(bool rest, bool exact, std::uint64_t stalls) {
+  exact_ = exact;
+  if (!rest) {
+    fewest_stalls_ = ~0ull;
+    frames_without_progress_ = 0;
+  } else if (stalls < fewest_stalls_) {
+    fewest_stalls_ = stalls;
+    frames_without_progress_ = 0;
+  } else {
+    ++frames_without_progress_;
+  }
+}
+
+bool DatasetTile::settled() const { return impl_->rest_progress.settled(); }
+
 bool DatasetTile::init(const DatasetTileSettings& settings, int width_px, int height_px, std::string& error) {
   Impl& m = *impl_;
   m.settings = settings;
@@ -337,10 +357,18 @@ void DatasetTile::finish() { impl_->renderer.finish(); }
 BackFaceFrame DatasetTile::backFaces() const { return impl_->renderer.backFaces(); }
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
-void DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms, proto::FrameStats& stats) {
+void DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms, const FrameRest& rest,
+                       proto::FrameStats& stats) {
   Impl& m = *impl_;
   FrameTally out;
   m.fetcher->beginFrame();
+  m.moved = rest.moved;
+  // At rest the frame draws the exact image's settings; the moving ones
+  // (which the automatic choices keep measuring) come back after it.
+  const selection::SelectionSettings moving = m.selection;
+  if (rest.rest) {
+    m.selection = restSelection(moving, selection::VisibilityMode::kConservative, m.settings.cplp_seed_triangles);
+  }
 
   // Geometry that arrived, then the selection against what is drawable.
   const auto t_upload = Clock::now();
@@ -350,6 +378,7 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   // showing an empty first frame.
   const bool cold = m.renderer.levelCount() == 0;
   if (cold) fetch_wait_ms = std::max(fetch_wait_ms, kDatasetColdStartWaitMs);
+  if (rest.rest) fetch_wait_ms = std::max(fetch_wait_ms, kRestFrameWaitMs);
   out.upload_ms += msSince(t_upload);
   const auto start = Clock::now();
   const auto after = [&](double ms) {
@@ -376,10 +405,14 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
     if (left.arrived == 0 && left.waitable == 0) break;
     const auto now = Clock::now();
     const auto until = std::max(wait_limit, frame_end - (now - t_attempt));
-    if (now >= until) break;
+    if (now >= until || m.interrupted()) break;
     if (left.waitable > 0) {
-      const auto time_left = std::chrono::duration_cast<std::chrono::milliseconds>(until - now);
-      m.fetcher->waitIdle(std::max(time_left, std::chrono::milliseconds(1)));
+      // In slices, so that a newer camera ends the wait.
+      for (bool idle = false; !idle && !m.interrupted();) {
+        const auto time_left = std::chrono::duration_cast<std::chrono::milliseconds>(until - Clock::now());
+        if (time_left.count() <= 0) break;
+        idle = m.fetcher->waitIdle(std::min(time_left, std::chrono::milliseconds(20)));
+      }
       m.residency->uploadFetched();
       // Also completes CPU-cache hits the attempt queued past its upload budget.
       m.residency->uploadAllQueued();
@@ -392,7 +425,13 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   out.draw_ms += m.renderer.drawBackPass().draw_ms;
 
   const selection::SelectionStats& st = m.selector->stats();
-  m.choices.afterFrame(tested, st, m.selection);
+  const bool exact_settings = exactSelection(m.selection);
+  stats.lod_px = m.selection.lod ? static_cast<float>(m.selection.threshold_px) : 0.0f;
+  if (rest.rest) {
+    m.selection = moving;
+  } else {
+    m.choices.afterFrame(tested, st, m.selection);
+  }
   stats.triangles = out.triangles;
   stats.chunks_drawn = out.nodes_drawn;
   stats.chunks_total = static_cast<std::uint32_t>(m.reader.hierarchy().nodes.size());
@@ -402,6 +441,10 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   stats.nodes_drawn = out.nodes_drawn;
   stats.stalls = static_cast<std::uint32_t>(st.stalls - late);
   stats.late_draws = static_cast<std::uint32_t>(late);
+  const bool exact = exact_settings && stats.stalls == 0;
+  if (exact) stats.refine |= proto::kRefineExact;
+  m.rest_progress.frameDrawn(rest.rest, exact, stats.stalls);
+  m.moved = nullptr;
   const ooc::OocStats os = m.fetcher->endFrame();
   stats.cache_hits = static_cast<std::uint32_t>(os.hits);
   stats.cache_misses = static_cast<std::uint32_t>(os.misses);

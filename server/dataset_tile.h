@@ -31,6 +31,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -46,6 +47,40 @@ namespace tessera {
 
 // The longest a frame with nothing drawable waits for its first geometry.
 constexpr double kDatasetColdStartWaitMs = 10000.0;
+
+// The longest a frame drawn while the camera rests waits for its geometry
+// (less when a newer camera comes): the wall shows its progress this often.
+constexpr double kRestFrameWaitMs = 1000.0;
+// After this many frames at rest that drew no more than the one before, a
+// tile stops refining: what it still misses does not come (the cache or the
+// arena cannot hold the exact image's levels, or they are bad).
+constexpr int kRestFramesWithoutProgress = 3;
+
+// How a frame relates to the camera's motion (refinement while it rests,
+// seeds/002 sec. 4).
+struct FrameRest {
+  // The camera rests: draw it again with the exact image's settings (the
+  // finest levels, conservative visibility, no budget; dataset_choices.h
+  // restSelection()) and wait up to kRestFrameWaitMs for what they want.
+  bool rest = false;
+  // True once a newer camera came: a wait ends at once. Empty: never.
+  std::function<bool()> moved;
+};
+
+// When a tile at rest has drawn all it can: its last frame was exact, or
+// kRestFramesWithoutProgress frames at rest left as many stalls as the one
+// before them.
+class RestProgress {
+ public:
+  // After each frame: whether it was drawn at rest, exact, and its stalls.
+  void frameDrawn(bool rest, bool exact, std::uint64_t stalls);
+  bool settled() const { return exact_ || frames_without_progress_ >= kRestFramesWithoutProgress; }
+
+ private:
+  bool exact_ = false;
+  std::uint64_t fewest_stalls_ = ~0ull;  // of this rest's frames so far
+  int frames_without_progress_ = 0;
+};
 
 // A setting the server may decide from the dataset or from measurements.
 enum class AutoSwitch { kAuto, kOn, kOff };
@@ -115,7 +150,13 @@ class DatasetTile {
   // Fills the frame's statistics of drawing: triangles, chunks (the nodes)
   // drawn and total, cull_ms (= visibility_ms), draw_ms (uploads included)
   // and the out-of-core fields; the back-face fields are finish()'s.
-  void draw(const selection::SelectionView& view, double time_s, double slack_ms, proto::FrameStats& stats);
+  // A rest frame (see FrameRest) sets stats.refine's kRefineExact when it
+  // drew everything its exact settings wanted; so does a moving frame whose
+  // own settings are those. stats.lod_px is the threshold the frame used.
+  void draw(const selection::SelectionView& view, double time_s, double slack_ms, const FrameRest& rest,
+            proto::FrameStats& stats);
+  // Whether drawing the last camera again would change nothing (RestProgress).
+  bool settled() const;
   void finish();
   // What the last frame ended by finish() measured of its back faces.
   BackFaceFrame backFaces() const;

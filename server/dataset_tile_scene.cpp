@@ -34,8 +34,10 @@ class DatasetTileScene final : public TileScene {
   void draw(const TileFrame& frame, proto::FrameStats& stats) override {
     const selection::SelectionView view =
         selection::tileView(frame.wall, frame.camera, frame.tile, options_.dataset.ray_fraction);
-    dataset_.draw(view, frame.shown_s, frame.slack_ms, stats);
+    dataset_.draw(view, frame.shown_s, frame.slack_ms, frame.rest, stats);
   }
+
+  bool settled() const override { return dataset_.settled(); }
 
   void finish(proto::FrameStats& stats) override {
     dataset_.finish();

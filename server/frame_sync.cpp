@@ -1,5 +1,5 @@
-// One MPI_Iallreduce(MIN) over five int64 per frame: (-session, session, seq,
-// -quit, capture_seq). min(-session) = -max(session), so max == min tells every rank
+// One MPI_Iallreduce(MIN) over eight int64 per frame: (-session, session, seq,
+// -quit, capture_seq, rest, settled, exact). min(-session) = -max(session), so max == min tells every rank
 // follows one client session; min(seq) is a camera every rank has received
 // (TCP delivers each rank's stream in order). Polled: MPI_Test + sched_yield,
 // and short sleeps once the wait exceeds 2 ms so idle ranks leave the cores
@@ -46,11 +46,17 @@ double waitPolled(MPI_Request& request) {
 SyncResult FrameSync::exchange(const SyncInput& in) {
   // Sessions and seqs come from the decoder, which refuses values >= 2^63.
   const std::int64_t session = static_cast<std::int64_t>(in.session);
-  std::int64_t send[5] = {-session, session, in.session ? static_cast<std::int64_t>(in.latest_seq) : 0,
-                          in.quit ? -1 : 0, static_cast<std::int64_t>(in.capture_seq)};
-  std::int64_t recv[5] = {0, 0, 0, 0, 0};
+  std::int64_t send[8] = {-session,
+                          session,
+                          in.session ? static_cast<std::int64_t>(in.latest_seq) : 0,
+                          in.quit ? -1 : 0,
+                          static_cast<std::int64_t>(in.capture_seq),
+                          in.rest ? 1 : 0,
+                          in.settled ? 1 : 0,
+                          in.exact ? 1 : 0};
+  std::int64_t recv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
   MPI_Request request;
-  MPI_Iallreduce(send, recv, 5, MPI_INT64_T, MPI_MIN, comm_, &request);
+  MPI_Iallreduce(send, recv, 8, MPI_INT64_T, MPI_MIN, comm_, &request);
   SyncResult r;
   if (!waitPolledFor(request, timeout_ms_, r.wait_ms)) {
     r.timed_out = true;
@@ -62,6 +68,9 @@ SyncResult FrameSync::exchange(const SyncInput& in) {
   r.ready = max_session == min_session && max_session > 0 && recv[2] > 0;
   r.quit = recv[3] < 0;
   r.capture_seq = static_cast<std::uint64_t>(recv[4]);
+  r.rest = recv[5] == 1;
+  r.settled = recv[6] == 1;
+  r.exact = recv[7] == 1;
   return r;
 }
 

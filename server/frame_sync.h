@@ -21,6 +21,13 @@ struct SyncInput {
   // The smallest camera seq after the last drawn one that carries the capture
   // flag, among the cameras this rank holds; kNoCapture when none.
   std::uint64_t capture_seq = kNoCapture;
+  // The camera rests on this rank: no newer camera than the one drawn last,
+  // for at least one frame's time (tile_server.cpp decides).
+  bool rest = false;
+  // This rank's last drawn frame: drawing it again at rest would change
+  // nothing (TileScene::settled()), and it was exact.
+  bool settled = true;
+  bool exact = false;
 };
 
 struct SyncResult {
@@ -32,6 +39,9 @@ struct SyncResult {
   // The smallest flagged seq any rank holds: the frame drawn with `seq` is
   // captured by every rank when capture_seq <= seq.
   std::uint64_t capture_seq = kNoCapture;
+  bool rest = false;     // every rank's camera rests
+  bool settled = false;  // every rank's last frame was settled
+  bool exact = false;    // every rank's last frame was exact
   double wait_ms = 0.0;  // time spent in the collective
   // The collective did not complete within the timeout (setTimeoutMs()):
   // some rank died or hangs. The other fields are meaningless then, and the

@@ -56,6 +56,7 @@ class MeshTileScene final : public TileScene {
     stats.chunks_total = rs.chunks_total;
     stats.cull_ms = static_cast<float>(rs.cull_ms);
     stats.draw_ms = static_cast<float>(rs.draw_ms);
+    stats.refine |= proto::kRefineExact;  // every triangle in view, always
   }
 
   void finish(proto::FrameStats& stats) override {

@@ -197,6 +197,15 @@ int main(int argc, char** argv) {
                    "Wait up to this long per frame for wanted geometry (0: never, draw coarser: a stall)")
       ->check(CLI::Range(0.0, 1e7))
       ->capture_default_str();
+  std::string refine_at_rest = "on";
+  group
+      ->add_option("--refine-at-rest", refine_at_rest,
+                   "While the camera rests (no newer camera for the recent interval between cameras, at least "
+                   "100 ms), draw it again frame after frame with the exact image's settings (the finest levels, "
+                   "conservative visibility, no budget), each frame waiting up to 1 s for its geometry, until every "
+                   "tile's image is exact or stops improving; a newer camera ends it at once: on or off")
+      ->check(CLI::IsMember({"on", "off"}))
+      ->capture_default_str();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -247,6 +256,7 @@ int main(int argc, char** argv) {
   if (weak_front == "node-order") ds.ray_fraction = 0.0;
   ds.box_test = box_test == "queries" ? BoxTestMethod::kOcclusionQueries : BoxTestMethod::kFlagDraw;
   ds.prefetch = prefetch == "on";
+  opt.refine_at_rest = refine_at_rest == "on";
   ds.predictor = predictor == "linear" ? selection::PredictorKind::kLinear : selection::PredictorKind::kQuadratic;
   {
     const auto colon = client.rfind(':');

@@ -62,6 +62,9 @@ struct TileFrame {
   // Time a frame-rate cap leaves this frame, which a kind may spend waiting
   // for geometry (0: none).
   double slack_ms = 0.0;
+  // Whether the camera rests (the frame refines the last image), and what
+  // ends its waits early.
+  FrameRest rest;
 };
 
 class TileScene {
@@ -88,8 +91,15 @@ class TileScene {
 
   // Draws one frame and fills the statistics of its drawing: triangles,
   // chunks drawn and total, cull_ms, draw_ms and the out-of-core fields (0 or
-  // untouched where the kind has none). The frame is ended by finish().
+  // untouched where the kind has none), lod_px, and refine's kRefineExact
+  // when the image is exact (the finest geometry, everything visible drawn:
+  // always for a scene in memory). The frame is ended by finish().
   virtual void draw(const TileFrame& frame, proto::FrameStats& stats) = 0;
+  // Whether drawing the last camera again, at rest, would change nothing:
+  // the last image was exact, or the rest has stopped making progress
+  // (RestProgress). The frame loop draws the resting camera again while
+  // some tile is not settled.
+  virtual bool settled() const { return true; }
   // Ends the frame (waits for it to be complete) and fills the back-face
   // statistics (back_pixels, back_pass).
   virtual void finish(proto::FrameStats& stats) = 0;

@@ -15,9 +15,11 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "common/clock.h"
 #include "common/thumbnail_factor.h"
@@ -88,6 +90,42 @@ void resolveRenderThreads(int requested, int rank, bool quiet, TileSceneOptions&
                  requested > 0 ? "lower --render-threads, or start fewer ranks on a host"
                                : "start fewer ranks on a host");
   }
+}
+
+// The camera rests once no newer camera came for the recent interval between
+// the client's cameras (the median of the last kPaceFrames starts of moving
+// frames) after the last swap, and for at least kMinRestMs: a client that
+// sends cameras at a steady rate, or one after each frame, never looks at
+// rest between two of them.
+constexpr double kMinRestMs = 100.0;
+constexpr std::size_t kPaceFrames = 8;
+
+class CameraPace {
+ public:
+  void movingFrameStarted(Clock::time_point t) {
+    if (have_last_) {
+      intervals_ms_.push_back(std::chrono::duration<double, std::milli>(t - last_).count());
+      if (intervals_ms_.size() > kPaceFrames) intervals_ms_.pop_front();
+    }
+    last_ = t;
+    have_last_ = true;
+  }
+  double restAfterMs() const {
+    if (intervals_ms_.empty()) return kMinRestMs;
+    std::vector<double> sorted(intervals_ms_.begin(), intervals_ms_.end());
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    return std::max(kMinRestMs, sorted[sorted.size() / 2]);
+  }
+
+ private:
+  std::deque<double> intervals_ms_;
+  Clock::time_point last_;
+  bool have_last_ = false;
+};
+
+bool sameCamera(const Camera& a, const Camera& b) {
+  return a.position == b.position && a.orientation == b.orientation && a.fov_y_rad == b.fov_y_rad &&
+         a.near_m == b.near_m && a.far_m == b.far_m;
 }
 
 }  // namespace
@@ -193,7 +231,16 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   proto::FrameStats pending;
   double barrier_sum_ms = 0.0;
   std::uint64_t cameras_shared = 0;  // agreed cameras this rank lacked and got from another rank
+  // Refinement while the camera rests (seeds/002 sec. 4): every decision
+  // below comes from reduced values, so every rank draws the same frames.
+  CameraPace pace;
+  bool pending_rest = false;   // the pending frame was drawn at rest
+  bool settled = true;         // this rank's last frame: drawing it again would change nothing
+  bool exact = false;          // this rank's last frame was exact
+  bool wall_settled = true;    // every rank's last frame was settled: no rest frame is wanted
+  bool capture_exact = false;  // the resting camera was captured: capture its exact image too
   auto frame_start = Clock::now();
+  auto last_swap = frame_start;
   for (;;) {
     const LinkState st = link.state();
     const bool close_requested = platform->pollCloseRequested();
@@ -201,20 +248,33 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     if (!opt.capture_dir.empty()) {
       in.capture_seq = link.firstCaptureAfter(st.session, st.session == drawn_session ? drawn_seq : 0);
     }
+    in.rest = opt.refine_at_rest && frame > 0 && !have_pending && st.session == drawn_session &&
+              st.latest_seq == drawn_seq && msSince(last_swap) >= pace.restAfterMs();
+    in.settled = settled;
+    in.exact = exact;
     const SyncResult agreed = sync.exchange(in);
     if (agreed.timed_out) exitOnPeerTimeout(rank, "the frame collective did not complete", opt.peer_timeout_s);
 
     if (have_pending) {  // frame N: past the barrier, swap and report
       scene->present(*platform);
+      last_swap = Clock::now();
       pending.barrier_ms = static_cast<float>(agreed.wait_ms);
       pending.frame_ms = static_cast<float>(msSince(frame_start));
       barrier_sum_ms += agreed.wait_ms;
       link.sendStats(pending, drawn_session);
       have_pending = false;
+      wall_settled = agreed.settled;
+      if (pending_rest && agreed.exact && capture_exact) {
+        captureWall(opt.capture_dir, wall, rank, drawn_seq, scene->readback(), "_exact");
+        capture_exact = false;
+      }
     }
     if (agreed.quit) break;
     const bool is_new = agreed.ready && (agreed.session != drawn_session || agreed.seq != drawn_seq);
-    if (!is_new) {
+    // A rest frame draws the last camera again, finer, while the wall rests
+    // and some tile is not settled; a newer camera on any rank ends the rest.
+    bool at_rest = !is_new && agreed.rest && !wall_settled;
+    if (!is_new && !at_rest) {
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
       continue;
     }
@@ -222,22 +282,29 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     // Frame N+1.
     frame_start = Clock::now();
     const double cpu_start_ms = processCpuMs();
-    proto::CameraMsg cam{};
-    const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
-    const FrameSync::ShareResult shared = sync.share(have_camera, &cam, static_cast<int>(sizeof cam));
-    if (shared.timed_out) exitOnPeerTimeout(rank, "the other ranks did not share the camera", opt.peer_timeout_s);
-    if (!have_camera && shared.root >= 0) ++cameras_shared;
-    if (shared.none_had) {
-      // No rank holds the agreed camera any more: impossible while the rank
-      // whose latest camera was the minimum keeps its history. Every tile
-      // redraws its last camera and reports that seq, so the client sees it.
-      std::fprintf(stderr, "[tile %d] camera %llu of session %llu is held by no rank; redrawing camera %llu\n", rank,
-                   static_cast<unsigned long long>(agreed.seq), static_cast<unsigned long long>(agreed.session),
-                   static_cast<unsigned long long>(drawn.seq));
-      cam = drawn;
+    proto::CameraMsg cam = drawn;
+    if (is_new) {
+      const bool have_camera = link.camera(agreed.session, agreed.seq, cam);
+      const FrameSync::ShareResult shared = sync.share(have_camera, &cam, static_cast<int>(sizeof cam));
+      if (shared.timed_out) exitOnPeerTimeout(rank, "the other ranks did not share the camera", opt.peer_timeout_s);
+      if (!have_camera && shared.root >= 0) ++cameras_shared;
+      if (shared.none_had) {
+        // No rank holds the agreed camera any more: impossible while the rank
+        // whose latest camera was the minimum keeps its history. Every tile
+        // redraws its last camera and reports that seq, so the client sees it.
+        std::fprintf(stderr, "[tile %d] camera %llu of session %llu is held by no rank; redrawing camera %llu\n", rank,
+                     static_cast<unsigned long long>(agreed.seq), static_cast<unsigned long long>(agreed.session),
+                     static_cast<unsigned long long>(drawn.seq));
+        cam = drawn;
+      }
+      // A new camera where the last one was is a rest too (a client that
+      // keeps sending a camera that does not move).
+      at_rest = opt.refine_at_rest && frame > 0 && sameCamera(cam.camera, drawn.camera);
+      if (!at_rest) pace.movingFrameStarted(frame_start);
     }
     // Decided from reduced values only, so every rank enters capture() alike.
-    const bool want_capture = !opt.capture_dir.empty() && agreed.capture_seq <= agreed.seq;
+    const bool want_capture = is_new && !opt.capture_dir.empty() && agreed.capture_seq <= agreed.seq;
+    if (is_new && !at_rest) capture_exact = want_capture;
     const double sync_ms = msSince(frame_start);
 
     // Counted as drawing time: to the statistics it is a tile that draws slowly.
@@ -252,9 +319,21 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     // again instead of sleeping at the end.
     double slack_ms = 0.0;
     if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.9 * (1000.0 / opt.max_fps - msSince(frame_start)));
-    scene->draw(TileFrame{wall, cam.camera, rank, shown_s, slack_ms}, pending);
+    FrameRest rest;
+    if (at_rest) {
+      pending.refine = proto::kRefineRest;
+      rest.rest = true;
+      rest.moved = [&link, session = agreed.session, seq = agreed.seq] {
+        const LinkState now = link.state();
+        return now.quit || now.session != session || now.latest_seq != seq;
+      };
+    }
+    scene->draw(TileFrame{wall, cam.camera, rank, shown_s, slack_ms, std::move(rest)}, pending);
     const auto t_read = Clock::now();
     scene->finish(pending);
+    settled = scene->settled();
+    exact = (pending.refine & proto::kRefineExact) != 0;
+    pending_rest = at_rest;
     if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
     const bool want_thumb = link.thumbnailWanted();
     RgbImage pixels;

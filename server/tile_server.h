@@ -10,7 +10,9 @@
 //               some rank does not (its client link dropped that camera)
 //   present N   (swap), send N's statistics (with its barrier wait)
 //   draw N+1    if the agreed camera is new: draw, finish, read back for a
-//               thumbnail or a capture
+//               thumbnail or a capture; if the camera rests on every rank
+//               and some tile is not settled: draw it again, finer (a rest
+//               frame, seeds/002 sec. 4)
 //
 // Thread: runTileServer() runs on the thread that called MPI_Init, which
 // becomes the thread of the tile's context; the client link and the scene
@@ -42,6 +44,9 @@ struct TileServerOptions {
   // Threads of a CPU renderer (--renderer embree) per rank; 0: the host's
   // cores shared among the ranks on it, at least 1 each.
   int render_threads = 0;
+  // While the camera rests, draw it again with the exact image's settings
+  // until every tile is settled (TileScene::settled()).
+  bool refine_at_rest = true;
   // What the tile draws: a scene in memory, or a dataset directory
   // (tessera-build) out of core; and --quiet.
   TileSceneOptions scene;

@@ -131,16 +131,23 @@ class TracedDatasetScene final : public TileScene {
     fetcher_->beginFrame();
     double fetch_wait_ms = 0.0;
     takeResults({});
+    // At rest the frame draws the exact image's settings; the moving ones
+    // come back after it.
+    const selection::SelectionSettings moving = selection_;
+    if (frame.rest.rest) selection_ = restSelection(moving, selection::VisibilityMode::kAll, 0);
     // A cold start (nothing resident yet) waits for its geometry rather than
     // showing an empty first frame.
     double wait_ms = options_.dataset.max_fetch_wait_ms;
     if (cache_->entryCount() == 0) wait_ms = std::max(wait_ms, kDatasetColdStartWaitMs);
+    if (frame.rest.rest) wait_ms = std::max(wait_ms, kRestFrameWaitMs);
+    const auto moved = [&] { return frame.rest.moved && frame.rest.moved(); };
     const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
                                       std::max(wait_ms, frame.slack_ms - last_trace_ms_)));
 
     double select_ms = select(view);
     const std::uint64_t first_stalls = selector_->stats().stalls;
-    while (selector_->stats().stalls > 0 && anyWaitable() && Clock::now() < deadline && fetcher_->awaitingResults()) {
+    while (selector_->stats().stalls > 0 && anyWaitable() && Clock::now() < deadline && fetcher_->awaitingResults() &&
+           !moved()) {
       const auto t_wait = Clock::now();
       const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - t_wait);
       const std::size_t came = takeResults(std::min<std::chrono::microseconds>(left, std::chrono::milliseconds(20)));
@@ -149,6 +156,11 @@ class TracedDatasetScene final : public TileScene {
     }
     const selection::SelectionStats& st = selector_->stats();
     const std::uint64_t late = first_stalls > st.stalls ? first_stalls - st.stalls : 0;
+    const bool exact = exactSelection(selection_) && st.stalls == 0;
+    stats.lod_px = selection_.lod ? static_cast<float>(selection_.threshold_px) : 0.0f;
+    selection_ = moving;
+    if (exact) stats.refine |= proto::kRefineExact;
+    rest_progress_.frameDrawn(frame.rest.rest, exact, st.stalls);
 
     const dataset::Hierarchy& h = reader_.hierarchy();
     levels_.clear();
@@ -193,6 +205,7 @@ class TracedDatasetScene final : public TileScene {
     lookahead_.post(frame.shown_s, view);
   }
 
+  bool settled() const override { return rest_progress_.settled(); }
   // The image is complete when draw() returns.
   void finish(proto::FrameStats& stats) override { setBackFaceStats(back_, stats); }
   RgbImage readback() override { return tracer_->image(); }
@@ -263,6 +276,7 @@ class TracedDatasetScene final : public TileScene {
   std::unordered_set<std::uint64_t> unloadable_;  // bad or refused: never waited for
   double last_trace_ms_ = 0.0;
   bool reported_trace_error_ = false;
+  RestProgress rest_progress_;
 };
 
 }  // namespace

@@ -81,6 +81,7 @@ class TracedMeshScene final : public TileScene {
     stats.chunks_total = 0;
     stats.cull_ms = 0.0f;
     stats.draw_ms = static_cast<float>(trace_ms);
+    stats.refine |= proto::kRefineExact;  // every triangle in the BVH, always
   }
 
   // The image is complete when draw() returns.

@@ -15,9 +15,10 @@
 
 namespace tessera {
 
-void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile) {
+void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile,
+                 const char* suffix) {
   char name[64];
-  std::snprintf(name, sizeof name, "tile%d_seq%06llu.png", rank, static_cast<unsigned long long>(seq));
+  std::snprintf(name, sizeof name, "tile%d_seq%06llu%s.png", rank, static_cast<unsigned long long>(seq), suffix);
   std::string error;
   if (!writeImage((std::filesystem::path(dir) / name).string(), tile, error)) {
     std::fprintf(stderr, "[tile %d] capture failed: %s\n", rank, error.c_str());
@@ -37,7 +38,7 @@ void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::
               all.begin() + static_cast<std::ptrdiff_t>(bytes * (t + 1)), part.pixels.begin());
     blit(part, image, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t));
   }
-  std::snprintf(name, sizeof name, "wall_seq%06llu.png", static_cast<unsigned long long>(seq));
+  std::snprintf(name, sizeof name, "wall_seq%06llu%s.png", static_cast<unsigned long long>(seq), suffix);
   if (!writeImage((std::filesystem::path(dir) / name).string(), image, error)) {
     std::fprintf(stderr, "[tile 0] wall capture failed: %s\n", error.c_str());
   }

@@ -10,11 +10,13 @@
 
 namespace tessera {
 
-// Writes `tile` (this rank's tile of camera `seq`) as tile<rank>_seq<seq>.png
+// Writes `tile` (this rank's tile of camera `seq`) as tile<rank>_seq<seq><suffix>.png
 // into `dir`, and gathers every tile on rank 0, which writes
-// wall_seq<seq>.png. A collective over MPI_COMM_WORLD: every rank calls it
+// wall_seq<seq><suffix>.png (suffix "_exact": the exact image the wall
+// refined to while that camera rested). A collective over MPI_COMM_WORLD: every rank calls it
 // for the same frames (the frame collective decides them). A file that
 // cannot be written is reported on stderr; the wall goes on.
-void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile);
+void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile,
+                 const char* suffix = "");
 
 }  // namespace tessera

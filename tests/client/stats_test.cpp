@@ -100,6 +100,32 @@ TEST(StatsAggregator, CountsStallFramesAndLateDraws) {
   EXPECT_EQ(figures.late_draws, 9u);
 }
 
+TEST(StatsAggregator, RestFramesAreCountedApartFromTheMovingOnes) {
+  StatsAggregator aggregator(2);
+  // Frames 0..2 follow moving cameras (10 ms, 20 ms, 30 ms); frames 3..4
+  // draw camera 3 again at rest, slower, one tile stalling, and frame 4
+  // reaches the client from one tile only.
+  for (std::uint64_t f = 0; f < 3; ++f) {
+    for (int t = 0; t < 2; ++t) aggregator.add(row(t, f, f + 1, 10.0f * static_cast<float>(f + 1), 0.0f));
+  }
+  StatsRow a = row(0, 3, 3, 900.0f, 0.0f), b = row(1, 3, 3, 900.0f, 0.0f), c = row(0, 4, 3, 800.0f, 0.0f);
+  for (StatsRow* r : {&a, &b, &c}) r->stats.refine = proto::kRefineRest, r->stats.triangles = 1000000;
+  b.stats.stalls = 2;
+  c.stats.refine |= proto::kRefineExact;
+  aggregator.add(a);
+  aggregator.add(b);
+  aggregator.add(c);
+  const StatsFigures figures = aggregator.figures();
+  EXPECT_EQ(figures.frames_drawn, 3u);
+  EXPECT_EQ(figures.rest_frames, 2u);
+  EXPECT_EQ(figures.rows, 9u);
+  EXPECT_EQ(figures.frame_ms_median, 20.0);
+  EXPECT_EQ(figures.frame_ms_p95, 30.0);
+  EXPECT_EQ(figures.stall_frames, 0u);
+  EXPECT_EQ(figures.frames_missing_tile, 0u);
+  EXPECT_LT(figures.triangles_median, 1000000.0);
+}
+
 TEST(StatsAggregator, ADuplicateRowDoesNotCountAsAnotherTile) {
   StatsAggregator aggregator(2);
   aggregator.add(row(0, 3, 4, 1.0f, 0.0f));
@@ -164,6 +190,7 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
   r.stats.bytes_demand = 1000, r.stats.bytes_prefetch = 2000, r.stats.resident_bytes = 3000000;
   r.stats.visibility_ms = 1.5f, r.stats.fetch_wait_ms = 0.25f, r.stats.cpu_ms = 40.0f;
   r.stats.back_pixels = 12, r.stats.back_pass = proto::kBackPassDrawn;
+  r.stats.refine = proto::kRefineRest, r.stats.lod_px = 0.25f;
   r.received_s = 1.5;
   csv.write(r);
   // Readable before close: each row is flushed whole.
@@ -173,9 +200,10 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
     text << in.rdbuf();
     return text.str();
   };
-  const std::string expected = std::string(StatsCsvWriter::header()) + "\n" +
-                               "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
-                               "1.500000,40,38,2,5,36,4,1000,2000,3000000,1.500,0.250,40.000,12,3,-1.000,0.000\n";
+  const std::string expected =
+      std::string(StatsCsvWriter::header()) + "\n" +
+      "3,1,1,17,18,123456,7,9,0.000,0.000,30.250,0.000,0.125,33.500,"
+      "1.500000,40,38,2,5,36,4,1000,2000,3000000,1.500,0.250,40.000,12,3,-1.000,0.000,refining,0.25\n";
   EXPECT_EQ(readAll(), expected);
   ASSERT_TRUE(csv.close(error)) << error;
   EXPECT_EQ(readAll(), expected);
@@ -183,7 +211,7 @@ TEST(StatsCsvWriter, HeaderAndOneLinePerRowVisibleAtOnce) {
             "tile,column,row,frame,seq,triangles,chunks_drawn,chunks_total,sync_ms,cull_ms,"
             "draw_ms,readback_ms,barrier_ms,frame_ms,received_s,nodes_visible,nodes_drawn,stalls,late_draws,"
             "cache_hits,cache_misses,bytes_demand,bytes_prefetch,resident_bytes,visibility_ms,fetch_wait_ms,cpu_ms,"
-            "back_pixels,back_pass,camera_age_ms,stale_ms");
+            "back_pixels,back_pass,camera_age_ms,stale_ms,refine,lod_px");
   std::remove(path.c_str());
 }
 

@@ -44,7 +44,7 @@ TEST(Protocol, EveryMessageRoundTrips) {
   EXPECT_EQ(h2.tile, 3u);
   EXPECT_EQ(h2.thumb_height_px, 128u);
 
-  // Every one of the 26 statistics fields, each with a value of its own
+  // Every one of the 28 statistics fields, each with a value of its own
   // (none the default, no two alike, 64-bit ones past 32 bits), so that a
   // field the decoder drops, or two it swaps, shows.
   FrameStats s;
@@ -56,6 +56,7 @@ TEST(Protocol, EveryMessageRoundTrips) {
   s.bytes_demand = 0x300000016ull, s.bytes_prefetch = 0x400000017ull, s.resident_bytes = 0x500000018ull;
   s.visibility_ms = 1.5f, s.fetch_wait_ms = 2.5f, s.cpu_ms = 3.5f;
   s.back_pixels = 0x600000019ll, s.back_pass = kBackPassDrawn, s.late_draws = 26;
+  s.refine = kRefineRest | kRefineExact, s.lod_px = 27.5f;
   const auto s2 = std::get<FrameStats>(roundTrip(s));
   EXPECT_EQ(s2.tile, s.tile);
   EXPECT_EQ(s2.frame, s.frame);
@@ -83,6 +84,8 @@ TEST(Protocol, EveryMessageRoundTrips) {
   EXPECT_EQ(s2.back_pixels, s.back_pixels);
   EXPECT_EQ(s2.back_pass, s.back_pass);
   EXPECT_EQ(s2.late_draws, s.late_draws);
+  EXPECT_EQ(s2.refine, s.refine);
+  EXPECT_EQ(s2.lod_px, s.lod_px);
   // And nothing else: the decoded message encodes to the same bytes.
   EXPECT_EQ(hex(encode(s2)), hex(encode(s)));
 
@@ -114,13 +117,13 @@ TEST(Protocol, CameraMessageFitsInvariant3) {
 // kProtocolVersion.
 TEST(Protocol, StoredBytesPinTheFormat) {
   EXPECT_EQ(hex(encode(Hello{3, 4, 1280, 1024, 160, 128})),
-            "545352410500010018000000"  // "TSRA", version 5, type 1, length 24
+            "545352410600010018000000"  // "TSRA", version 6, type 1, length 24
             "03000000040000000005000000040000a000000080000000");
   EXPECT_EQ(hex(encode(Welcome{0x0123456789abcdefull, 4})),
-            "54535241050010000c000000"
+            "54535241060010000c000000"
             "efcdab896745230104000000");
   EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
-            "54535241050012000c000000"
+            "54535241060012000c000000"
             "010000001100000000000000");
   FrameStats s;
   s.tile = 1, s.frame = 2, s.seq = 3, s.triangles = 4, s.chunks_drawn = 5, s.chunks_total = 6;
@@ -129,9 +132,10 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   s.bytes_demand = 12, s.bytes_prefetch = 13, s.resident_bytes = 14;
   s.visibility_ms = 32.0f, s.fetch_wait_ms = 64.0f, s.cpu_ms = 0.25f;
   s.back_pixels = 15, s.back_pass = kBackPassSlice, s.late_draws = 16;
+  s.refine = kRefineRest, s.lod_px = 0.5f;
   EXPECT_EQ(hex(encode(s)),
-            "5453524105000200"
-            "84000000"  // type 2, length 132
+            "5453524106000200"
+            "8c000000"  // type 2, length 140
             "01000000"
             "0200000000000000"
             "0300000000000000"
@@ -157,11 +161,13 @@ TEST(Protocol, StoredBytesPinTheFormat) {
             "0000803e"
             "0f00000000000000"
             "01000000"
-            "10000000");
+            "10000000"
+            "01000000"
+            "0000003f");
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),
-            "5453524105000300"
+            "5453524106000300"
             "1e000000"  // type 3, length 24 + 6
             "01000000"
             "0200000000000000"
@@ -170,7 +176,7 @@ TEST(Protocol, StoredBytesPinTheFormat) {
             "0100"
             "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
-            "54535241050011005c000000"
+            "54535241060011005c000000"
             "2a00000000000000"
             "01000000"
             "000000000000f83f"
@@ -371,8 +377,8 @@ TEST(Protocol, SceneBoundsRoundTrip) {
 // These bytes are the format of the message (see StoredBytesPinTheFormat).
 TEST(Protocol, StoredBytesPinSceneBounds) {
   EXPECT_EQ(hex(encode(sampleBounds())),
-            "5453524105000400"
-            "3c000000"  // version 5, type 4, length 60
+            "5453524106000400"
+            "3c000000"  // version 6, type 4, length 60
             "00000000"
             "0300000000000000"
             "000000000000f0bf"

@@ -48,6 +48,8 @@ tessera_integration_test(ooc_corrupt_embree 4 test_ooc_corrupt.py embree)
 tessera_integration_test(ooc_revisit 4 test_ooc_revisit.py)
 tessera_integration_test(ooc_cones 4 test_ooc_cones.py)
 tessera_integration_test(ooc_late 4 test_ooc_late.py)
+tessera_integration_test(ooc_refine 4 test_ooc_refine.py)
+tessera_integration_test(ooc_refine_embree 4 test_ooc_refine.py embree)
 # No MPI: tessera-render --mesh against --dataset for meshes written at test
 # time (normal_meshes.py) and the bunny of ../shared when present.
 tessera_integration_test(ooc_mesh_normals 2 test_mesh_normals.py)

@@ -14,7 +14,7 @@ import struct
 import time
 from harness import *
 
-MAGIC, VERSION = 0x41525354, 5  # common/protocol.h kProtocolVersion
+MAGIC, VERSION = 0x41525354, 6  # common/protocol.h kProtocolVersion
 HELLO, STATS, THUMB, WELCOME, CAMERA, CONTROL = 1, 2, 3, 16, 17, 18
 
 

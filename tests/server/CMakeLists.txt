@@ -18,3 +18,10 @@ add_executable(test_server_frame_sync frame_sync_test.cpp)
 target_link_libraries(test_server_frame_sync PRIVATE tessera_server tessera_warnings)
 tessera_add_mpi_test(NAME frame_sync_4_ranks RANKS 4
   COMMAND ${TESSERA_MPIEXEC} -n 4 $<TARGET_FILE:test_server_frame_sync>)
+
+# Frames drawn while the camera rests, through a ray-traced dataset tile (no
+# GL, no MPI; the dataset from the real builder).
+add_executable(test_server_rest_frame rest_frame_test.cpp)
+target_link_libraries(test_server_rest_frame PRIVATE tessera_server tessera_builder tessera_input GTest::gtest_main
+                      tessera_warnings)
+gtest_discover_tests(test_server_rest_frame PROPERTIES LABELS "raytrace" DISCOVERY_TIMEOUT 60)

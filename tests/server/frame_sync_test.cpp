@@ -1,6 +1,7 @@
 // FrameSync under real MPI ranks (own main; registered with 4 ranks): the
 // agreed camera is the minimum of the ranks' newest, a session mismatch or a
-// rank without a camera holds the wall, and one rank's quit stops all.
+// rank without a camera holds the wall, one rank's quit stops all, and the
+// wall rests (and its frame is complete) only when every rank's does.
 #include <mpi.h>
 
 #include <cstdio>
@@ -53,6 +54,18 @@ int main(int argc, char** argv) {
   expect(r.capture_seq == 3, "the smallest flagged camera reaches every rank", rank);
   r = sync.exchange({9, 4, false, tessera::kNoCapture});
   expect(r.capture_seq == tessera::kNoCapture, "no capture when no rank holds a flagged camera", rank);
+
+  // Rest, settled and exact: every rank must say so; one that does not
+  // holds the wall (a newer camera on one rank interrupts refinement
+  // everywhere, one tile still refining keeps every tile refining).
+  r = sync.exchange({9, 4, false, tessera::kNoCapture, true, true, true});
+  expect(r.rest && r.settled && r.exact, "rest, settled and exact when every rank says so", rank);
+  r = sync.exchange({9, 4, false, tessera::kNoCapture, rank != size - 1, true, true});
+  expect(!r.rest && r.settled && r.exact, "one rank that does not rest keeps the wall moving", rank);
+  r = sync.exchange({9, 4, false, tessera::kNoCapture, true, rank != 0, true});
+  expect(r.rest && !r.settled && r.exact, "one tile not settled keeps the wall refining", rank);
+  r = sync.exchange({9, 4, false, tessera::kNoCapture, true, true, rank != 1 % size});
+  expect(r.rest && r.settled && !r.exact, "one tile not exact: the wall is not", rank);
 
   // Polled wait stays cheap: 200 exchanges, report the mean.
   double total_ms = 0.0;
