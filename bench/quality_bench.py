@@ -13,11 +13,16 @@ approximate against conservative visibility, LOD on or off). Every run
 captures the same frames; each setting's images are compared with the
 reference's. Output: quality.csv (one row per setting), quality_frames.csv
 (one row per frame and setting), a table, and quality.png (error against
-median frame time, one point per setting, the Pareto front drawn).
+median frame time, one point per setting, the Pareto front drawn). With
+--rest-stops N, one more run of the defaults in which the camera rests at N
+of the compared frames (tessera-client --rest-at, --rest-s): the time from
+each stop to the wall's exact image, and that image against the reference
+(quality_rest.csv, quality_rest.txt).
 """
 
 import argparse
 import csv
+import json
 import os
 import shutil
 import subprocess
@@ -40,6 +45,8 @@ CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "frame
                "peak_rss_mib_max", "coverage_pct_min", "elapsed_s"]
 
 REFERENCE = ["--visibility", "conservative", "--lod", "off"]
+REST_COLUMNS = [("frame", "stop frame", 0), ("exact_after_s", "exact after s", 2), ("rest_frames", "rest frames", 0),
+                ("correct_pct", "exact image correct %", 3), ("psnr_db", "PSNR dB", 1)]
 
 
 def settings(total_triangles, tiles, small):
@@ -92,6 +99,12 @@ def main(argv=None):
     ap.add_argument("--small", action="store_true",
                     help="four settings only; --check then holds the plant's figures to the small mode's floors")
     ap.add_argument("--no-baseline", action="store_true", help="skip the in-memory draw-everything run")
+    ap.add_argument("--rest-stops", type=int, default=4,
+                    help="one more run of the defaults in which the camera rests at this many of the compared "
+                         "frames, up to --rest-s each: the time to the exact image (0: no such run)")
+    ap.add_argument("--rest-s", type=float, default=30.0, help="the longest a rest waits for the exact image")
+    ap.add_argument("--only-rest", action="store_true",
+                    help="the reference and the resting run only (no sweep of settings, no draw-everything run)")
     ap.add_argument("--check", action="store_true",
                     help="after the run, check that the outputs parse and name the scene; with --small on the small "
                          "mode's plant (plant:300000:1), that its figures clear the floors (check_floors)")
@@ -102,7 +115,7 @@ def main(argv=None):
         os.makedirs(args.out, exist_ok=True)
         scene = wb.resolve_scene(tools, args, baseline=not args.no_baseline)
         label, path = wb.resolve_path(tools, scene, args.path, args.wall, os.path.join(args.out, "paths"))
-        rows, frame_entries = sweep(tools, args, scene, label, path)
+        rows, frame_entries, rest_rows = sweep(tools, args, scene, label, path)
     except wb.BenchError as e:
         print("bench_quality: %s" % e, file=sys.stderr)
         return 1
@@ -114,6 +127,12 @@ def main(argv=None):
              "correct pixel: every channel within %g"
              % (scene.description, os.path.basename(args.wall), label, rows[0]["frames"], args.threshold))
     wb.write_table(os.path.join(args.out, "quality_table.txt"), title, COLUMNS, rows)
+    if rest_rows:
+        rest_title = ("Refinement while the camera rests: %s, %s, %s path; the defaults, the camera resting at %d "
+                      "frames; time from the stop's camera to the exact image, which is compared with the reference"
+                      % (scene.description, os.path.basename(args.wall), label, len(rest_rows)))
+        wb.write_csv(os.path.join(args.out, "quality_rest.csv"), [c[0] for c in REST_COLUMNS], rest_rows)
+        wb.write_table(os.path.join(args.out, "quality_rest.txt"), rest_title, REST_COLUMNS, rest_rows)
     plot = os.path.join(args.out, "quality.png")
     plotted = plot_quality(csv_file, plot, title)
     print("CSV: %s, per frame: %s, plot: %s" % (csv_file, os.path.join(args.out, "quality_frames.csv"),
@@ -141,6 +160,9 @@ def sweep(tools, args, scene, label, path):
         server_args=extra + REFERENCE + ["--fetch-wait-ms", "%g" % args.reference_wait_ms], **base),
         os.path.join(args.out, "runs", "reference"))
     runs = [("reference (conservative; finest level)", reference)]
+    rest_rows = rest(tools, args, dataset, extra, base, compare, reference) if args.rest_stops > 0 else []
+    if args.only_rest:
+        return [], [], rest_rows
     if not args.no_baseline:
         runs.append(("draw everything (in memory)", wb.run_wall(
             tools, wb.RunSpec("draw everything", scene=scene.memory_args, **base),
@@ -167,7 +189,47 @@ def sweep(tools, args, scene, label, path):
             row["coverage_pct_min"] = min(covered) if covered else float("nan")
         rows.append(row)
         frame_entries.append(({"scene": scene.name, "path": label, "setting": setting}, run, comparisons))
-    return rows, frame_entries
+    return rows, frame_entries, rest_rows
+
+
+def rest(tools, args, dataset, extra, base, compare, reference):
+    """The defaults along the path, the camera resting at args.rest_stops of
+    the compared frames: per stop, the time from its camera to the wall's
+    exact image (the client's summary), the frames drawn at rest, and the
+    exact image against the reference's frame."""
+    stops = [compare[i] for i in wb.evenly_spaced(len(compare), args.rest_stops, skip=1)]
+    spec = dict(base, capture_frames=stops)
+    run = wb.run_wall(tools, wb.RunSpec(
+        "default (auto), resting", scene=["--dataset", dataset], server_args=extra,
+        client_args=["--rest-s", "%g" % args.rest_s, "--rest-at", ",".join(map(str, stops))],
+        timeout_s=120 + 30.0 * base["frames"] + (args.rest_s + 10) * len(stops), **spec),
+        os.path.join(args.out, "runs", "resting"))
+    with open(os.path.join(run.out_dir, "summary.json")) as f:
+        rests = json.load(f)["rests"]
+    # Frames drawn at rest, per camera.
+    rest_frames = {}
+    with open(os.path.join(run.out_dir, "stats.csv"), newline="") as f:
+        for row in csv.DictReader(f):
+            if wb.drawn_at_rest(row):
+                rest_frames.setdefault(int(row["seq"]), set()).add(int(row["frame"]))
+    rows, pairs = [], []
+    for r in rests:
+        row = dict(frame=r["frame"], exact_after_s=r["exact_after_s"], rest_frames=len(rest_frames.get(r["seq"], ())))
+        exact = os.path.join(run.out_dir, "capture", "wall_seq%06d_exact.png" % r["seq"])
+        if r["exact_after_s"] is not None:
+            # A stop whose moving frame was exact already drew no rest frame and wrote no _exact image.
+            pairs.append((exact if os.path.exists(exact) else run.images[r["frame"]], reference.images[r["frame"]]))
+        rows.append(row)
+    figures = iter(wb.compare_images(tools, pairs, args.threshold))
+    for row in rows:
+        if row["exact_after_s"] is not None:
+            compared = next(figures)
+            row["correct_pct"], row["psnr_db"] = compared["correct_pct"], compared["psnr_db"]
+    times = [r["exact_after_s"] for r in rows if r["exact_after_s"] is not None]
+    print("at rest: %d of %d stops exact within %g s; time to the exact image median %s s, max %s s" %
+          (len(times), len(rows), args.rest_s, wb.fmt(wb.median(times), 2) if times else "-",
+           wb.fmt(max(times), 2) if times else "-"))
+    return rows
 
 
 def pareto(points):

@@ -121,10 +121,13 @@ def walls(args, out_dir):
 
 
 def tile_rows(stats_csv, warmup):
-    """Per path frame k >= warmup: the rows of its tiles (dicts of floats)."""
+    """Per path frame k >= warmup: the rows of its tiles (dicts of floats).
+    Frames the tiles drew again while the camera rested are left out."""
     frames = {}
     with open(stats_csv, newline="") as f:
         for row in csv.DictReader(f):
+            if wb.drawn_at_rest(row):
+                continue
             k = int(row["seq"]) - 1
             if k >= warmup:
                 frames.setdefault(k, []).append({key: float(row[key]) for key in (

@@ -350,10 +350,11 @@ def resolve_path(tools, scene, given, wall, out_dir, log=print):
 class RunSpec:
     """One wall configuration: what the servers draw and how the client plays
     the path. `scene` is ["--dataset", DIR] or ["--triangles", N, "--seed", S];
-    `server_args` are further tessera-server options."""
+    `server_args` are further tessera-server options, `client_args` further
+    tessera-client options."""
 
     def __init__(self, name, wall, path, rate_hz, frames, scene, server_args=(), capture_frames=(),
-                 max_fps=0.0, pace="lockstep", timeout_s=None):
+                 max_fps=0.0, pace="lockstep", timeout_s=None, client_args=()):
         self.name = name
         self.wall = wall
         self.path = path
@@ -365,6 +366,7 @@ class RunSpec:
         self.max_fps = max_fps
         self.pace = pace
         self.timeout_s = timeout_s
+        self.client_args = [str(v) for v in client_args]
 
     def describe(self):
         return " ".join(self.scene + self.server_args + (["--max-fps", "%g" % self.max_fps] if self.max_fps else []))
@@ -420,13 +422,22 @@ def _tail(file_name, lines=25):
         return "(no log)"
 
 
+def drawn_at_rest(row):
+    """Whether a stats.csv row is of a frame the tiles drew again, finer,
+    while the camera rested (tessera-server --refine-at-rest)."""
+    return row.get("refine") in ("refining", "rest-exact")
+
+
 def _read_frames(stats_csv, tiles):
     """Per path frame k (seq - 1): the slowest tile's frame time and the wall's
-    sums. Raises when a frame misses a tile or tiles drew different cameras."""
+    sums, over the frame drawn when camera k arrived (frames drawn again at
+    rest are left out). Raises when a frame misses a tile or tiles drew
+    different cameras."""
     by_frame = {}
     with open(stats_csv, newline="") as f:
         for row in csv.DictReader(f):
-            by_frame.setdefault(int(row["frame"]), []).append(row)
+            if not drawn_at_rest(row):
+                by_frame.setdefault(int(row["frame"]), []).append(row)
     frames = {}
     for number, rows in sorted(by_frame.items()):
         seqs = {int(r["seq"]) for r in rows}
@@ -473,7 +484,7 @@ def run_wall(tools, spec, out_dir, log=print):
                "--summary-json", os.path.join(out_dir, "summary.json")]
         if spec.capture_frames:
             cmd += ["--capture-frames", ",".join(str(k) for k in spec.capture_frames)]
-        return cmd
+        return cmd + spec.client_args
 
     port = _free_port()
     client_cmd = client_cmd_for(port)

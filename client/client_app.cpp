@@ -233,9 +233,8 @@ int runClient(int argc, const char* const* argv) {
     summary.status = played.status;
     summary.cameras_sent = played.cameras_sent;
     summary.elapsed_s = played.elapsed_s;
-    summary.rested = played.rested;
+    summary.rests = played.rests;
     summary.rest_s = options.rest_s;
-    summary.exact_after_s = played.exact_after_s;
     summary.mosaics = played.mosaics;
     output_failed = output_failed || played.output_failed;
   } else {

@@ -142,12 +142,18 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
                "Set the capture flag on the last frame's camera (with --rest-s the servers also write the exact "
                "image they refine it to, wall_seq<seq>_exact.png)");
   app.add_option("--rest-s", options.rest_s,
-                 "Headless: after the last camera the camera rests up to this long while the run waits for the "
-                 "wall's exact image (the servers refine a resting camera, tessera-server --refine-at-rest); the "
-                 "summary reports the time from the last camera to the exact image (0: not waited for)")
+                 "Headless: after the last camera (or each of --rest-at) the camera rests up to this long while "
+                 "the run waits for the wall's exact image (the servers refine a resting camera, tessera-server "
+                 "--refine-at-rest); the summary reports the time from that camera to the exact image (0: no rest)")
       ->check(numberAbove(0.0, true))
       ->type_name("SECONDS")
       ->capture_default_str();
+  app.add_option("--rest-at", options.rest_at,
+                 "Headless, with --rest-s: the path frames (0-based, comma-separated) after which the camera rests, "
+                 "then the path goes on (default: the last frame)")
+      ->delimiter(',')
+      ->check(numberAbove(0.0, true))
+      ->type_name("K,K,...");
   app.add_flag("--keep-servers", options.keep_servers,
                "Leave the servers running after the path (default: send them quit)");
   app.add_option("--stall-timeout", options.stall_timeout_s,

@@ -32,10 +32,12 @@ struct ClientOptions {
   Pace pace = Pace::kLockstep;
   std::vector<int> capture_frames;
   bool capture_last = false;
-  // Headless: after the last camera, how long the camera rests while the
-  // run waits for the wall's exact image (the servers refine it, see
-  // tessera-server --refine-at-rest); 0: not waited for.
+  // Headless: how long the camera rests after the path frames `rest_at`
+  // (empty: the last one) while the run waits for the wall's exact image
+  // (the servers refine it, see tessera-server --refine-at-rest); 0: it
+  // does not rest.
   double rest_s = 0.0;
+  std::vector<int> rest_at;
   bool keep_servers = false;
   double stall_timeout_s = 30.0;
   // Headless: how long the run waits for tiles that left the wall to come

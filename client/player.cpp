@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <set>
 
 #include "client/client_log.h"
 #include "client/path_frames.h"
@@ -61,12 +62,21 @@ PlaybackResult HeadlessPlayer::run() {
   const Clock::time_point start = Clock::now();
   monitor_.setPlaybackStart(start);
   last_progress_ = start;
+  // Where the camera rests (--rest-s): after --rest-at's frames, else the last.
+  std::set<int> rests_at(options_.rest_at.begin(), options_.rest_at.end());
+  if (rests_at.empty()) rests_at.insert(frame_count - 1);
+  if (options_.rest_s > 0.0 && *rests_at.rbegin() >= frame_count) {
+    logWarning("--rest-at frame " + std::to_string(*rests_at.rbegin()) + " is past the last frame played (" +
+               std::to_string(frame_count - 1) + "): the camera does not rest there");
+  }
+  // Realtime playback: cameras are due on this schedule, which a rest delays.
+  Clock::time_point schedule = start;
 
   bool stalled = false;
   for (int k = 0; k < frame_count && !stalled; ++k) {
     if (!lockstep) {
       const auto due =
-          start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(k / options_.rate_hz));
+          schedule + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(k / options_.rate_hz));
       while (Clock::now() < due && !stopRequested()) pumpUntil(due);
       if (stopRequested()) {
         interrupted_ = true;
@@ -83,6 +93,12 @@ PlaybackResult HeadlessPlayer::run() {
     if (lockstep) stalled = !waitForSeq(camera.seq, "the next camera");
     pumpUntil(Clock::now());
     logProgress(k + 1, frame_count);
+    if (options_.rest_s > 0.0 && k + 1 < frame_count && rests_at.count(k) && !stalled) {
+      const Clock::time_point rest_start = Clock::now();
+      stalled = !waitForSeq(camera.seq, "the camera that rests");
+      if (!stalled) rest(k, camera.seq);
+      schedule += Clock::now() - rest_start;
+    }
   }
 
   if (interrupted_) stalled = true;
@@ -94,7 +110,7 @@ PlaybackResult HeadlessPlayer::run() {
     while (!monitor_.tilesWithThumbnailBelowSeq(last_seq).empty() && Clock::now() < deadline) {
       pumpUntil(deadline);
     }
-    if (options_.rest_s > 0.0) rest(last_seq);
+    if (options_.rest_s > 0.0 && rests_at.count(frame_count - 1)) rest(frame_count - 1, last_seq);
   }
   writeDueMosaics(true);
   if (monitor_.anyFrame()) {
@@ -114,22 +130,25 @@ PlaybackResult HeadlessPlayer::run() {
   return result_;
 }
 
-void HeadlessPlayer::rest(std::uint64_t seq) {
-  result_.rested = true;
-  char text[128];
-  std::snprintf(text, sizeof text, "the camera rests: waiting up to %g s for the wall's exact image", options_.rest_s);
+void HeadlessPlayer::rest(int frame, std::uint64_t seq) {
+  char text[160];
+  std::snprintf(text, sizeof text, "the camera rests after frame %d: waiting up to %g s for the wall's exact image",
+                frame, options_.rest_s);
   logInfo(text);
+  RestOutcome& outcome = result_.rests.emplace_back();
+  outcome.frame = frame;
+  outcome.seq = seq;
   const Clock::time_point deadline =
       Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(options_.rest_s));
   while (!monitor_.exactAfterS(seq) && Clock::now() < deadline && !stopRequested()) pumpUntil(deadline);
-  result_.exact_after_s = monitor_.exactAfterS(seq);
-  if (!result_.exact_after_s) {
+  outcome.exact_after_s = monitor_.exactAfterS(seq);
+  if (!outcome.exact_after_s) {
     std::snprintf(text, sizeof text, "no exact image within %g s of rest (--rest-s)", options_.rest_s);
     logWarning(text);
     return;
   }
-  std::snprintf(text, sizeof text, "the wall drew the exact image %.2f s after the last camera",
-                *result_.exact_after_s);
+  std::snprintf(text, sizeof text, "the wall drew the exact image %.2f s after camera %llu", *outcome.exact_after_s,
+                static_cast<unsigned long long>(seq));
   logInfo(text);
   // The exact frame's thumbnails follow its stats.
   const Clock::time_point thumbnails = Clock::now() + kMosaicGrace;

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "client/client_options.h"
+#include "client/run_summary.h"
 #include "client/tile_hub.h"
 #include "client/wall_monitor.h"
 #include "common/camera_fit.h"
@@ -32,11 +33,7 @@ struct PlaybackResult {
   std::vector<std::string> mosaics;  // files written, in order
   bool output_failed = false;        // a mosaic could not be written
   double elapsed_s = 0.0;
-  // With --rest-s: the camera rested after the last one, and the seconds from
-  // sending the last camera to the wall's exact image (nullopt: not exact
-  // within --rest-s).
-  bool rested = false;
-  std::optional<double> exact_after_s;
+  std::vector<RestOutcome> rests;  // with --rest-s: each rest of the camera
 };
 
 // The name of the mosaic of `frame` in `out_dir`: mosaic_<frame, 6 digits>.png.
@@ -68,9 +65,10 @@ class HeadlessPlayer {
   // Waits until every tile reported `seq`; false (logged) after the stall timeout.
   bool waitForSeq(std::uint64_t seq, const char* what);
   void scheduleMosaics();
-  // With --rest-s: waits while the camera rests for the wall's exact image of
-  // `seq` (up to --rest-s), then for the thumbnails drawn by then.
-  void rest(std::uint64_t seq);
+  // With --rest-s: after path frame `frame` (camera `seq`, which every tile
+  // drew), waits while the camera rests for the wall's exact image (up to
+  // --rest-s), then for the thumbnails drawn by then.
+  void rest(int frame, std::uint64_t seq);
   void writeDueMosaics(bool force);
   void writeMosaic(std::uint64_t frame);
   void writeOutageMosaic();

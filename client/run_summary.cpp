@@ -34,16 +34,16 @@ std::string summaryText(const RunSummary& s) {
   text << ", " << s.tiles << " tiles): " << s.status << '\n';
   text << "  frames drawn           " << f.frames_drawn << '\n';
   text << "  cameras sent           " << s.cameras_sent << '\n';
-  if (s.rested || f.rest_frames > 0) {
-    text << "  at rest                " << f.rest_frames << " frames drawn again, finer";
-    if (s.rested) {
-      if (s.exact_after_s) {
-        text << "; the exact image " << fixed(*s.exact_after_s, 2) << " s after the last camera";
-      } else {
-        text << "; no exact image within " << fixed(s.rest_s, 1) << " s (--rest-s)";
-      }
+  if (!s.rests.empty() || f.rest_frames > 0) {
+    text << "  at rest                " << f.rest_frames << " frames drawn again, finer\n";
+  }
+  for (const RestOutcome& r : s.rests) {
+    text << "  rest after frame " << r.frame << "   ";
+    if (r.exact_after_s) {
+      text << "the exact image " << fixed(*r.exact_after_s, 2) << " s after its camera\n";
+    } else {
+      text << "no exact image within " << fixed(s.rest_s, 1) << " s (--rest-s)\n";
     }
-    text << '\n';
   }
   text << "  frame time             median " << fixed(f.frame_ms_median, 2) << " ms, p95 " << fixed(f.frame_ms_p95, 2)
        << " ms (slowest tile of each frame)\n";
@@ -131,6 +131,12 @@ nlohmann::json summaryJson(const RunSummary& s) {
   for (const WallMonitor::TileFaults& t : s.faults.tiles) {
     fault_tiles.push_back({{"tile", t.tile}, {"disconnects", t.disconnects}, {"missing_s", t.missing_s}});
   }
+  nlohmann::json rests = nlohmann::json::array();
+  for (const RestOutcome& r : s.rests) {
+    rests.push_back({{"frame", r.frame},
+                     {"seq", r.seq},
+                     {"exact_after_s", r.exact_after_s ? nlohmann::json(*r.exact_after_s) : nlohmann::json(nullptr)}});
+  }
   return nlohmann::json{
       {"mode", s.mode},
       {"pace", s.pace},
@@ -140,8 +146,7 @@ nlohmann::json summaryJson(const RunSummary& s) {
       {"elapsed_s", s.elapsed_s},
       {"frames_drawn", f.frames_drawn},
       {"rest_frames", f.rest_frames},
-      {"rested", s.rested},
-      {"exact_after_s", s.exact_after_s ? nlohmann::json(*s.exact_after_s) : nlohmann::json(nullptr)},
+      {"rests", rests},
       {"cameras_sent", s.cameras_sent},
       {"frame_ms_median", f.frame_ms_median},
       {"frame_ms_p95", f.frame_ms_p95},

@@ -4,8 +4,8 @@
 // JSON keys: mode, pace, status ("ok", "stalled", "lost", "failed",
 // "interrupted"), tiles, session, elapsed_s, frames_drawn, cameras_sent,
 // frame_ms_median, frame_ms_p95, barrier_ms_median, tile_skew, skewed_frames,
-// rest_frames, rested, exact_after_s (null: not exact within --rest-s, or
-// no rest), frames_missing_tile, held_back (per tile: tile, frames_last,
+// rest_frames, rests (per rest: frame, seq, exact_after_s, null when not
+// exact within --rest-s), frames_missing_tile, held_back (per tile: tile, frames_last,
 // others_waited_ms; the tile that held the wall back most first),
 // slowest_tile (-1: one tile), camera_age_ms_max, camera_age_ms_mean, faults
 // (outages, outage_s, server_runs, tiles: [{tile, disconnects, missing_s}]),
@@ -24,6 +24,15 @@
 
 namespace tessera::client {
 
+// One rest of the camera (tessera-client --rest-s): after path frame `frame`
+// (camera `seq`), the seconds from sending that camera to the wall's exact
+// image; nullopt: not exact within --rest-s.
+struct RestOutcome {
+  int frame = 0;
+  std::uint64_t seq = 0;
+  std::optional<double> exact_after_s;
+};
+
 struct RunSummary {
   std::string mode;           // "headless" or "interactive"
   std::string pace;           // "lockstep", "realtime" or "" (interactive)
@@ -33,11 +42,9 @@ struct RunSummary {
   double elapsed_s = 0.0;  // playback start to the end of the run
   std::uint64_t cameras_sent = 0;
   std::uint64_t thumbnails_received = 0;
-  // Headless with --rest-s: the camera rested after the last one; the time
-  // from sending it to the wall's exact image (nullopt: not within --rest-s).
-  bool rested = false;
+  // Headless with --rest-s: each time the camera rested, and --rest-s.
+  std::vector<RestOutcome> rests;
   double rest_s = 0.0;
-  std::optional<double> exact_after_s;
   StatsFigures figures;
   WallMonitor::Faults faults;
   std::vector<std::string> tile_names;    // "2 (column 0, row 1)" per tile

@@ -37,6 +37,7 @@ class DatasetTileScene final : public TileScene {
     dataset_.draw(view, frame.shown_s, frame.slack_ms, frame.rest, stats);
   }
 
+  bool refines() const override { return true; }
   bool settled() const override { return dataset_.settled(); }
 
   void finish(proto::FrameStats& stats) override {

@@ -95,6 +95,10 @@ class TileScene {
   // when the image is exact (the finest geometry, everything visible drawn:
   // always for a scene in memory). The frame is ended by finish().
   virtual void draw(const TileFrame& frame, proto::FrameStats& stats) = 0;
+  // Whether a frame may be less than exact, so that the camera resting is
+  // worth frames drawn again (false: every frame is exact, as a scene in
+  // memory is; the frame loop then never draws a rest frame).
+  virtual bool refines() const { return false; }
   // Whether drawing the last camera again, at rest, would change nothing:
   // the last image was exact, or the rest has stopped making progress
   // (RestProgress). The frame loop draws the resting camera again while

@@ -234,6 +234,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   // Refinement while the camera rests (seeds/002 sec. 4): every decision
   // below comes from reduced values, so every rank draws the same frames.
   CameraPace pace;
+  const bool refine_at_rest = opt.refine_at_rest && scene->refines();
   bool pending_rest = false;   // the pending frame was drawn at rest
   bool settled = true;         // this rank's last frame: drawing it again would change nothing
   bool exact = false;          // this rank's last frame was exact
@@ -248,7 +249,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     if (!opt.capture_dir.empty()) {
       in.capture_seq = link.firstCaptureAfter(st.session, st.session == drawn_session ? drawn_seq : 0);
     }
-    in.rest = opt.refine_at_rest && frame > 0 && !have_pending && st.session == drawn_session &&
+    in.rest = refine_at_rest && frame > 0 && !have_pending && st.session == drawn_session &&
               st.latest_seq == drawn_seq && msSince(last_swap) >= pace.restAfterMs();
     in.settled = settled;
     in.exact = exact;
@@ -299,7 +300,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       }
       // A new camera where the last one was is a rest too (a client that
       // keeps sending a camera that does not move).
-      at_rest = opt.refine_at_rest && frame > 0 && sameCamera(cam.camera, drawn.camera);
+      at_rest = refine_at_rest && frame > 0 && sameCamera(cam.camera, drawn.camera);
       if (!at_rest) pace.movingFrameStarted(frame_start);
     }
     // Decided from reduced values only, so every rank enters capture() alike.

@@ -205,6 +205,7 @@ class TracedDatasetScene final : public TileScene {
     lookahead_.post(frame.shown_s, view);
   }
 
+  bool refines() const override { return true; }
   bool settled() const override { return rest_progress_.settled(); }
   // The image is complete when draw() returns.
   void finish(proto::FrameStats& stats) override { setBackFaceStats(back_, stats); }

@@ -5,6 +5,7 @@
 
 #include <cstdio>
 #include <fstream>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -235,10 +236,19 @@ TEST(WallMonitor, CameraAgeIsFromSendToReport) {
   std::getline(in, header);
   std::getline(in, first);
   std::getline(in, second);
-  const double stale_first = std::stod(first.substr(first.rfind(',') + 1));
+  // The stale_ms column, by its place in the header.
+  const auto column = [&header](const std::string& line) {
+    std::stringstream names(header), values(line);
+    std::string name, value;
+    while (std::getline(names, name, ',') && std::getline(values, value, ',')) {
+      if (name == "stale_ms") return value;
+    }
+    return std::string("(no stale_ms)");
+  };
+  const double stale_first = std::stod(column(first));
   EXPECT_GE(stale_first, 30.0);
   EXPECT_LT(stale_first, 1000.0);
-  EXPECT_EQ(second.substr(second.rfind(',') + 1), "0.000");  // seq 3 was never sent
+  EXPECT_EQ(column(second), "0.000");  // seq 3 was never sent
   std::remove(path.c_str());
 }
 

@@ -88,15 +88,18 @@ def wait(proc, timeout, what):
         fail("%s did not finish within %d s" % (what, timeout))
 
 
-def read_stats(out):
+def read_stats(out, rest=False):
     """The rows of `out`/stats.csv. The client may be writing it: only whole
-    lines count (a file without its whole header line has no rows)."""
+    lines count (a file without its whole header line has no rows). Rows of
+    frames the tiles drew again while the camera rested (refine "refining" or
+    "rest-exact": tessera-server --refine-at-rest) are left out unless
+    `rest`."""
     with open(os.path.join(out, "stats.csv"), newline="") as f:
         text = f.read()
     lines = text.splitlines(keepends=True)
     if lines and not lines[-1].endswith("\n"):
         lines.pop()
-    return list(csv.DictReader(lines))
+    return [r for r in csv.DictReader(lines) if rest or r.get("refine") not in ("refining", "rest-exact")]
 
 
 def read_summary(out):

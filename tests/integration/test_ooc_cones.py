@@ -72,7 +72,8 @@ path = os.path.join(out, "held.path")
 write_held_path(path, [["-"] + (below if k < 3 else beside) for k in range(frames)],
                 "under the roof, then beside its left slope")
 captured = [2, frames - 1]
-common = ["--dataset", dataset, "--lod", "off", "--fetch-wait-ms", "60000"]
+# The held cameras are drawn with the settings given, not refined at rest.
+common = ["--dataset", dataset, "--lod", "off", "--fetch-wait-ms", "60000", "--refine-at-rest", "off"]
 
 
 def run(name, *args):

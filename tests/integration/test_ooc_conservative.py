@@ -43,7 +43,9 @@ path = os.path.join(out, "dwell.path")
 write_held_path(path, [k for k in held for _ in range(2)], "cameras of plant_orbit.path, each held for two frames")
 frames = list(range(2 * len(held)))
 
-log = play_captured(out, wall, path, frames, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
+# The held cameras are drawn with the settings given, not refined at rest.
+log = play_captured(out, wall, path, frames, "--refine-at-rest", "off", "--dataset", dataset, "--visibility",
+                    "conservative", "--lod", "off",
                     "--triangle-budget", "4000", "--fetch-wait-ms", "60000")
 check("visibility conservative" in log, "the servers use conservative visibility")
 

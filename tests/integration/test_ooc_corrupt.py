@@ -90,7 +90,9 @@ log_path = os.path.join(out, "servers.log")
 with open(log_path, "w") as log:
     client = start_client(port, wall, out, "--path", path, "--rate", "1", "--capture-frames", str(captured),
                           "--mosaic-every", "0")
-    servers = start_servers(port, wall, 4, "--renderer", renderer, "--dataset", corrupt, "--lod", "off",
+    # The held camera is drawn with the settings given, not refined at rest.
+    servers = start_servers(port, wall, 4, "--refine-at-rest", "off", "--renderer", renderer, "--dataset", corrupt,
+                            "--lod", "off",
                             "--visibility", "frustum",
                             "--fetch-wait-ms", "1000", "--capture-dir", out, log=log)
     check(wait(client, 300, "client") == 0, "client finished: the wall kept answering")

@@ -57,7 +57,7 @@ def run(name, rest_s, *extra):
         servers = start_servers(port, wall, 4, *moving, *extra, "--capture-dir", run_out, log=log)
         check(wait(client, 300, "client") == 0, "%s: client finished" % name)
         check(wait(servers, 60, "servers") == 0, "%s: servers exited" % name)
-    rows = read_stats(run_out)
+    rows = read_stats(run_out, rest=True)
     by_seq = {}
     for r in rows:
         by_seq.setdefault(int(r["seq"]), []).append(r)
@@ -111,15 +111,17 @@ check(not within_tolerance(os.path.join(run_out, "wall_seq000002.png"), 1) and
       "the moving captures are outside the tolerance (the comparison sees the moving settings)")
 check(summary["frames_drawn"] == 3 and summary["rest_frames"] >= 3 and summary["cameras_sent"] == 5,
       "summary: 3 frames for moving cameras, %d at rest" % summary["rest_frames"])
-check(summary["rested"] and summary["exact_after_s"] is not None and 0 < summary["exact_after_s"] < 60,
-      "summary: the exact image %.2f s after the last camera" % (summary["exact_after_s"] or -1))
+rests = summary["rests"]
+check(len(rests) == 1 and rests[0]["frame"] == 4 and rests[0]["seq"] == 5 and rests[0]["exact_after_s"] is not None
+      and 0 < rests[0]["exact_after_s"] < 60,
+      "summary: one rest, after frame 4, the exact image %.2f s after its camera" % (rests[0]["exact_after_s"] or -1))
 text = open(os.path.join(run_out, "summary.txt")).read()
 check("the exact image" in text and "at rest" in text, "summary.txt reports the rest")
 
 off_out, off_seq, off_summary = run("off", 3, "--refine-at-rest", "off")
 check(all(r["refine"] == "moving" for rows in off_seq.values() for r in rows), "off: every frame is a moving one")
 check(off_summary["frames_drawn"] == 5 and off_summary["rest_frames"] == 0, "off: 5 frames, none at rest")
-check(off_summary["exact_after_s"] is None, "off: no exact image")
+check([r["exact_after_s"] for r in off_summary["rests"]] == [None], "off: no exact image")
 check(not os.path.exists(os.path.join(off_out, "wall_seq000005_exact.png")), "off: no exact image written")
 check(not within_tolerance(os.path.join(off_out, "wall_seq000004.png"), 3),
       "off: camera 4 keeps the moving settings' image")

@@ -47,7 +47,9 @@ path = os.path.join(out, "revisit.path")
 write_held_path(path, [keys[k] for k in order], "keys %s of plant_flythrough.path" % order)
 frames = list(range(len(order)))
 
-play_captured(out, wall, path, frames, "--dataset", dataset, "--visibility", "conservative", "--lod", "off",
+# The held cameras are drawn with the settings given, not refined at rest.
+play_captured(out, wall, path, frames, "--refine-at-rest", "off", "--dataset", dataset, "--visibility",
+              "conservative", "--lod", "off",
               "--triangle-budget", "4000", "--gpu-mb", "8", "--cache-mb", "64", "--upload-mb-per-frame", "0.1",
               "--prefetch", "off", "--fetch-wait-ms", "60000")
 
