@@ -120,6 +120,14 @@ def main(argv=None):
         print("bench_quality: %s" % e, file=sys.stderr)
         return 1
 
+    if rest_rows:
+        rest_title = ("Refinement while the camera rests: %s, %s, %s path; the defaults, the camera resting at %d "
+                      "frames; time from the stop's camera to the exact image, which is compared with the reference"
+                      % (scene.description, os.path.basename(args.wall), label, len(rest_rows)))
+        wb.write_csv(os.path.join(args.out, "quality_rest.csv"), [c[0] for c in REST_COLUMNS], rest_rows)
+        wb.write_table(os.path.join(args.out, "quality_rest.txt"), rest_title, REST_COLUMNS, rest_rows)
+    if not rows:
+        return 0
     csv_file = os.path.join(args.out, "quality.csv")
     wb.write_csv(csv_file, CSV_COLUMNS, rows)
     wb.write_frames_csv(os.path.join(args.out, "quality_frames.csv"), frame_entries)
@@ -127,12 +135,6 @@ def main(argv=None):
              "correct pixel: every channel within %g"
              % (scene.description, os.path.basename(args.wall), label, rows[0]["frames"], args.threshold))
     wb.write_table(os.path.join(args.out, "quality_table.txt"), title, COLUMNS, rows)
-    if rest_rows:
-        rest_title = ("Refinement while the camera rests: %s, %s, %s path; the defaults, the camera resting at %d "
-                      "frames; time from the stop's camera to the exact image, which is compared with the reference"
-                      % (scene.description, os.path.basename(args.wall), label, len(rest_rows)))
-        wb.write_csv(os.path.join(args.out, "quality_rest.csv"), [c[0] for c in REST_COLUMNS], rest_rows)
-        wb.write_table(os.path.join(args.out, "quality_rest.txt"), rest_title, REST_COLUMNS, rest_rows)
     plot = os.path.join(args.out, "quality.png")
     plotted = plot_quality(csv_file, plot, title)
     print("CSV: %s, per frame: %s, plot: %s" % (csv_file, os.path.join(args.out, "quality_frames.csv"),

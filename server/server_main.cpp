@@ -200,8 +200,8 @@ int main(int argc, char** argv) {
   std::string refine_at_rest = "on";
   group
       ->add_option("--refine-at-rest", refine_at_rest,
-                   "While the camera rests (no newer camera for the recent interval between cameras, at least "
-                   "100 ms), draw it again frame after frame with the exact image's settings (the finest levels, "
+                   "While the camera rests (no newer camera for twice the wall's recent idle time between "
+                   "cameras, at least 100 ms), draw it again frame after frame with the exact image's settings (the finest levels, "
                    "conservative visibility, no budget), each frame waiting up to 1 s for its geometry, until every "
                    "tile's image is exact or stops improving; a newer camera ends it at once: on or off")
       ->check(CLI::IsMember({"on", "off"}))

@@ -92,35 +92,32 @@ void resolveRenderThreads(int requested, int rank, bool quiet, TileSceneOptions&
   }
 }
 
-// The camera rests once no newer camera came for the recent interval between
-// the client's cameras (the median of the last kPaceFrames starts of moving
-// frames) after the last swap, and for at least kMinRestMs: a client that
-// sends cameras at a steady rate, or one after each frame, never looks at
-// rest between two of them.
+// The camera rests once no newer camera came, after the last swap, for
+// twice the recent idle time before a new camera (the median over the last
+// kPaceFrames moving frames of the time from the swap before each to its
+// start), and for at least kMinRestMs. A client that sends a camera after
+// each frame leaves the wall idle for a few milliseconds between them; one
+// that sends at a steady rate the same time every frame: neither looks at
+// rest between two cameras.
 constexpr double kMinRestMs = 100.0;
 constexpr std::size_t kPaceFrames = 8;
 
 class CameraPace {
  public:
-  void movingFrameStarted(Clock::time_point t) {
-    if (have_last_) {
-      intervals_ms_.push_back(std::chrono::duration<double, std::milli>(t - last_).count());
-      if (intervals_ms_.size() > kPaceFrames) intervals_ms_.pop_front();
-    }
-    last_ = t;
-    have_last_ = true;
+  // A frame for a camera that moved starts `idle_ms` after the last swap.
+  void movingFrameStarted(double idle_ms) {
+    idle_ms_.push_back(idle_ms);
+    if (idle_ms_.size() > kPaceFrames) idle_ms_.pop_front();
   }
   double restAfterMs() const {
-    if (intervals_ms_.empty()) return kMinRestMs;
-    std::vector<double> sorted(intervals_ms_.begin(), intervals_ms_.end());
+    if (idle_ms_.empty()) return kMinRestMs;
+    std::vector<double> sorted(idle_ms_.begin(), idle_ms_.end());
     std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
-    return std::max(kMinRestMs, sorted[sorted.size() / 2]);
+    return std::max(kMinRestMs, 2.0 * sorted[sorted.size() / 2]);
   }
 
  private:
-  std::deque<double> intervals_ms_;
-  Clock::time_point last_;
-  bool have_last_ = false;
+  std::deque<double> idle_ms_;
 };
 
 bool sameCamera(const Camera& a, const Camera& b) {
@@ -301,7 +298,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       // A new camera where the last one was is a rest too (a client that
       // keeps sending a camera that does not move).
       at_rest = refine_at_rest && frame > 0 && sameCamera(cam.camera, drawn.camera);
-      if (!at_rest) pace.movingFrameStarted(frame_start);
+      if (!at_rest && frame > 0) pace.movingFrameStarted(msSince(last_swap) - msSince(frame_start));
     }
     // Decided from reduced values only, so every rank enters capture() alike.
     const bool want_capture = is_new && !opt.capture_dir.empty() && agreed.capture_seq <= agreed.seq;
