@@ -84,6 +84,10 @@ std::string summaryText(const RunSummary& s) {
     text << '\n';
   }
   text << "  triangles per frame    median " << fixed(f.triangles_median, 0) << " (all tiles)\n";
+  if (f.lod_px_max > 0.0) {
+    text << "  LOD threshold          median " << fixed(f.lod_px_median, 2) << " px (" << fixed(f.lod_px_min, 2)
+         << " .. " << fixed(f.lod_px_max, 2) << ")\n";
+  }
   text << "  server CPU per frame   mean " << fixed(f.cpu_ms_mean, 2) << " ms per tile\n";
   if (f.bytes_demand + f.bytes_prefetch + f.resident_bytes_max > 0) {
     const double frames = f.frames_drawn > 0 ? static_cast<double>(f.frames_drawn) : 1.0;
@@ -164,6 +168,9 @@ nlohmann::json summaryJson(const RunSummary& s) {
         {"server_runs", s.faults.server_runs},
         {"tiles", fault_tiles}}},
       {"triangles_median", f.triangles_median},
+      {"lod_px_median", f.lod_px_median},
+      {"lod_px_min", f.lod_px_min},
+      {"lod_px_max", f.lod_px_max},
       {"cpu_ms_mean", f.cpu_ms_mean},
       {"stall_frames", f.stall_frames},
       {"late_draws", f.late_draws},

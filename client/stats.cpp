@@ -57,6 +57,7 @@ void StatsAggregator::add(const StatsRow& row) {
   frame.triangles += row.stats.triangles;
   frame.stalled = frame.stalled || row.stats.stalls > 0;
   frame.rest = frame.rest || (row.stats.refine & proto::kRefineRest) != 0;
+  frame.lod_px = std::max(frame.lod_px, row.stats.lod_px);
   late_draws_ += row.stats.late_draws;
   bytes_demand_ += row.stats.bytes_demand;
   bytes_prefetch_ += row.stats.bytes_prefetch;
@@ -88,12 +89,13 @@ StatsFigures StatsAggregator::figures() const {
     hold_back.resize(static_cast<std::size_t>(tile_count_));
     for (int t = 0; t < tile_count_; ++t) hold_back[static_cast<std::size_t>(t)].tile = t;
   }
-  std::vector<double> frame_ms, triangles;
+  std::vector<double> frame_ms, triangles, lod_px;
   frame_ms.reserve(frames_.size());
   triangles.reserve(frames_.size());
   for (const auto& [number, frame] : frames_) {
     if (frame.rest) continue;
     frame_ms.push_back(frame.max_frame_ms);
+    lod_px.push_back(frame.lod_px);
     triangles.push_back(static_cast<double>(frame.triangles));
     figures.stall_frames += frame.stalled;
     if (frame.min_seq != frame.max_seq) {
@@ -119,6 +121,11 @@ StatsFigures StatsAggregator::figures() const {
     figures.camera_age_ms_mean = camera_age_ms_sum_ / static_cast<double>(camera_age_rows_);
   }
   figures.triangles_median = median(std::move(triangles));
+  if (!lod_px.empty()) {
+    figures.lod_px_min = *std::min_element(lod_px.begin(), lod_px.end());
+    figures.lod_px_max = *std::max_element(lod_px.begin(), lod_px.end());
+    figures.lod_px_median = median(std::move(lod_px));
+  }
   figures.late_draws = late_draws_;
   figures.bytes_demand = bytes_demand_;
   figures.bytes_prefetch = bytes_prefetch_;

@@ -56,7 +56,10 @@ struct StatsFigures {
   std::uint64_t frames_missing_tile = 0;     // frames not reported by every tile
   std::vector<std::uint64_t> skewed_frames;  // the first few skewed frame numbers
   // Out-of-core figures (0 for an in-memory scene).
-  double triangles_median = 0.0;         // per frame: triangles drawn summed over its tiles
+  double triangles_median = 0.0;  // per frame: triangles drawn summed over its tiles
+  // The LOD threshold the frames chose (the largest of a frame's tiles; all
+  // 0 without levels of detail).
+  double lod_px_median = 0.0, lod_px_min = 0.0, lod_px_max = 0.0;
   std::uint64_t stall_frames = 0;        // frames where some tile drew a node coarser than wanted, or not at all
   std::uint64_t late_draws = 0;          // wanted levels drawn at the end of their frame once they arrived, all tiles
   std::uint64_t bytes_demand = 0;        // read from disk on demand, all tiles
@@ -106,6 +109,7 @@ class StatsAggregator {
     float min_barrier_ms = 0.0f, max_barrier_ms = 0.0f;
     int min_barrier_tile = 0;
     bool rest = false;  // some tile drew it at rest
+    float lod_px = 0.0f;
   };
   int tile_count_;
   std::uint64_t rows_ = 0;

@@ -7,6 +7,7 @@ find_package(Boost 1.74 REQUIRED COMPONENTS system)
 add_library(tessera_server STATIC
   client_link.cpp
   frame_sync.cpp
+  frame_rate_target.cpp
   dataset_tile.cpp
   dataset_choices.cpp
   gpu_residency.cpp

@@ -57,6 +57,11 @@ struct DatasetTile::Impl {
   std::unordered_set<std::uint64_t> late_keys;  // wanted levels drawn late this attempt
   // The frame's FrameRest::moved: a newer camera ends the waits.
   std::function<bool()> moved;
+  // At rest only the exact image's levels (leaves at level 0) count as
+  // resident: a coarser stand-in drawn meanwhile would hold arena space the
+  // exact levels need until the next frame. A level that does not come in
+  // the wait is left out of that frame instead.
+  bool exact_levels_only = false;
   RestProgress rest_progress;
 
   bool interrupted() const { return moved && moved(); }
@@ -103,6 +108,7 @@ void DatasetTile::Impl::requestMissing(std::size_t& handled) {
 
 void DatasetTile::Impl::runSelection(const selection::SelectionView& view) {
   selector->begin(view, selection, [this](std::uint32_t node, int level) {
+    if (exact_levels_only && (level != 0 || reader.hierarchy().nodes[node].child_count != 0)) return false;
     return residency->makeResident({node, static_cast<std::uint32_t>(level)});
   });
 }
@@ -358,17 +364,20 @@ BackFaceFrame DatasetTile::backFaces() const { return impl_->renderer.backFaces(
 RgbImage DatasetTile::readback() { return impl_->renderer.readback(); }
 
 void DatasetTile::draw(const selection::SelectionView& view, double time_s, double slack_ms, const FrameRest& rest,
-                       proto::FrameStats& stats) {
+                       double error_px, proto::FrameStats& stats) {
   Impl& m = *impl_;
   FrameTally out;
   m.fetcher->beginFrame();
   m.moved = rest.moved;
+  if (error_px > 0.0) m.selection.threshold_px = error_px;
   // At rest the frame draws the exact image's settings; the moving ones
   // (which the automatic choices keep measuring) come back after it.
   const selection::SelectionSettings moving = m.selection;
   if (rest.rest) {
     m.selection = restSelection(moving, selection::VisibilityMode::kConservative, m.settings.cplp_seed_triangles);
   }
+  m.exact_levels_only = rest.rest;
+  m.residency->liftUploadBudget(rest.rest);
 
   // Geometry that arrived, then the selection against what is drawable.
   const auto t_upload = Clock::now();

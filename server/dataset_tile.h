@@ -153,8 +153,10 @@ class DatasetTile {
   // A rest frame (see FrameRest) sets stats.refine's kRefineExact when it
   // drew everything its exact settings wanted; so does a moving frame whose
   // own settings are those. stats.lod_px is the threshold the frame used.
+  // `error_px` > 0 replaces settings.threshold_px from this frame on (a
+  // frame-rate target's choice).
   void draw(const selection::SelectionView& view, double time_s, double slack_ms, const FrameRest& rest,
-            proto::FrameStats& stats);
+            double error_px, proto::FrameStats& stats);
   // Whether drawing the last camera again would change nothing (RestProgress).
   bool settled() const;
   void finish();

@@ -34,7 +34,7 @@ class DatasetTileScene final : public TileScene {
   void draw(const TileFrame& frame, proto::FrameStats& stats) override {
     const selection::SelectionView view =
         selection::tileView(frame.wall, frame.camera, frame.tile, options_.dataset.ray_fraction);
-    dataset_.draw(view, frame.shown_s, frame.slack_ms, frame.rest, stats);
+    dataset_.draw(view, frame.shown_s, frame.slack_ms, frame.rest, frame.error_px, stats);
   }
 
   bool refines() const override { return true; }

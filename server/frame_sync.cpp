@@ -1,14 +1,15 @@
-// One MPI_Iallreduce(MIN) over eight int64 per frame: (-session, session, seq,
-// -quit, capture_seq, rest, settled, exact). min(-session) = -max(session), so max == min tells every rank
-// follows one client session; min(seq) is a camera every rank has received
-// (TCP delivers each rank's stream in order). Polled: MPI_Test + sched_yield,
-// and short sleeps once the wait exceeds 2 ms so idle ranks leave the cores
+// One MPI_Iallreduce(MIN) over nine int64 per frame: (-session, session, seq,
+// -quit, capture_seq, rest, settled, exact, -work in microseconds). min(-session) = -max(session), so max == min tells
+// every rank follows one client session; min(seq) is a camera every rank has received (TCP delivers each rank's stream
+// in order). Polled: MPI_Test + sched_yield, and short sleeps once the wait exceeds 2 ms so idle ranks leave the cores
 // to the ones still drawing.
 #include "server/frame_sync.h"
 
 #include <sched.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <thread>
 
@@ -46,17 +47,18 @@ double waitPolled(MPI_Request& request) {
 SyncResult FrameSync::exchange(const SyncInput& in) {
   // Sessions and seqs come from the decoder, which refuses values >= 2^63.
   const std::int64_t session = static_cast<std::int64_t>(in.session);
-  std::int64_t send[8] = {-session,
+  std::int64_t send[9] = {-session,
                           session,
                           in.session ? static_cast<std::int64_t>(in.latest_seq) : 0,
                           in.quit ? -1 : 0,
                           static_cast<std::int64_t>(in.capture_seq),
                           in.rest ? 1 : 0,
                           in.settled ? 1 : 0,
-                          in.exact ? 1 : 0};
-  std::int64_t recv[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+                          in.exact ? 1 : 0,
+                          -std::llround(std::max(0.0, in.work_ms) * 1e3)};
+  std::int64_t recv[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
   MPI_Request request;
-  MPI_Iallreduce(send, recv, 8, MPI_INT64_T, MPI_MIN, comm_, &request);
+  MPI_Iallreduce(send, recv, 9, MPI_INT64_T, MPI_MIN, comm_, &request);
   SyncResult r;
   if (!waitPolledFor(request, timeout_ms_, r.wait_ms)) {
     r.timed_out = true;
@@ -71,6 +73,7 @@ SyncResult FrameSync::exchange(const SyncInput& in) {
   r.rest = recv[5] == 1;
   r.settled = recv[6] == 1;
   r.exact = recv[7] == 1;
+  r.work_ms = static_cast<double>(-recv[8]) * 1e-3;
   return r;
 }
 

@@ -28,6 +28,9 @@ struct SyncInput {
   // nothing (TileScene::settled()), and it was exact.
   bool settled = true;
   bool exact = false;
+  // This rank's work on its last drawn frame (from the camera to the
+  // finished image), ms.
+  double work_ms = 0.0;
 };
 
 struct SyncResult {
@@ -42,6 +45,7 @@ struct SyncResult {
   bool rest = false;     // every rank's camera rests
   bool settled = false;  // every rank's last frame was settled
   bool exact = false;    // every rank's last frame was exact
+  double work_ms = 0.0;  // the slowest rank's work on its last frame, ms (to the microsecond)
   double wait_ms = 0.0;  // time spent in the collective
   // The collective did not complete within the timeout (setTimeoutMs()):
   // some rank died or hangs. The other fields are meaningless then, and the

@@ -102,7 +102,7 @@ void GpuResidency::keep(NodeKey key) { last_used_[key.packed()] = frame_; }
 
 bool GpuResidency::makeResident(NodeKey key) {
   if (!renderer_.isResident(key)) {
-    const std::uint64_t budget = upload_bytes_per_frame_;
+    const std::uint64_t budget = budget_lifted_ ? 0 : upload_bytes_per_frame_;
     if (renderer_.isPresent(key) || (budget != 0 && frame_upload_bytes_ >= budget)) return false;
     ooc::GeometryPin pin = cache_.tryPin({key.node, key.level});
     if (!pin) return false;

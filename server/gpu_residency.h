@@ -67,6 +67,9 @@ class GpuResidency {
   bool inArena(ooc::LevelKey key) const;
   // Drops the levels waiting for arena space (and their pins).
   void dropWaiting();
+  // While lifted, makeResident() uploads CPU-cache hits whatever the frame's
+  // upload budget (a frame drawn at rest waits for its levels anyway).
+  void liftUploadBudget(bool lifted) { budget_lifted_ = lifted; }
 
  private:
   void uploadGeometry(NodeKey key, std::shared_ptr<const dataset::NodeGeometry> geometry);
@@ -83,6 +86,7 @@ class GpuResidency {
   std::unordered_map<std::uint64_t, std::uint64_t> last_used_;
   std::uint64_t frame_ = 0;
   std::uint64_t frame_upload_bytes_ = 0;  // this frame's, against upload_bytes_per_frame_
+  bool budget_lifted_ = false;
   // Levels waiting for arena space, with the pins that keep their decoded
   // geometry alive until then.
   std::deque<std::pair<NodeKey, std::shared_ptr<const dataset::NodeGeometry>>> waiting_for_space_;

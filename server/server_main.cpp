@@ -63,6 +63,14 @@ int main(int argc, char** argv) {
           "auto|1..64"))
       ->capture_default_str();
   app.add_option("--max-fps", opt.max_fps, "Frame-rate cap in frames per second (0: none)")->capture_default_str();
+  app.add_option("--target-fps", opt.target_fps,
+                 "Hold the wall at this many frames per second (0: no target): every frame of a dataset for a "
+                 "moving camera takes its LOD threshold from the slowest tile's last frame (the same on every "
+                 "tile), coarser when that was slower than the target, finer when faster, between 0.25 and "
+                 "1024 px, starting at --error-px; the frame rate is capped there too (unless --max-fps); "
+                 "--lod auto means on")
+      ->check(CLI::Range(0.0, 1000.0))
+      ->capture_default_str();
   app.add_option("--capture-dir", opt.capture_dir,
                  "Write full-resolution tiles and the gathered wall image of camera frames the client marks "
                  "for capture into this folder");
@@ -201,7 +209,8 @@ int main(int argc, char** argv) {
   group
       ->add_option("--refine-at-rest", refine_at_rest,
                    "While the camera rests (no newer camera for twice the wall's recent idle time between "
-                   "cameras, at least 100 ms), draw it again frame after frame with the exact image's settings (the finest levels, "
+                   "cameras, at least 100 ms), draw it again frame after frame with the exact image's settings (the "
+                   "finest levels, "
                    "conservative visibility, no budget), each frame waiting up to 1 s for its geometry, until every "
                    "tile's image is exact or stops improving; a newer camera ends it at once: on or off")
       ->check(CLI::IsMember({"on", "off"}))
@@ -247,6 +256,7 @@ int main(int argc, char** argv) {
   ds.upload_bytes_per_frame = static_cast<std::uint64_t>(upload_mb * (1 << 20));
   ds.prefetch_bytes_per_frame = static_cast<std::uint64_t>(prefetch_mb * (1 << 20));
   ds.lod = lod == "on" ? AutoSwitch::kOn : lod == "off" ? AutoSwitch::kOff : AutoSwitch::kAuto;
+  if (opt.target_fps > 0.0 && ds.lod == AutoSwitch::kAuto) ds.lod = AutoSwitch::kOn;  // the target's knob
   ds.cone_culling = cones == "on" ? AutoSwitch::kOn : cones == "off" ? AutoSwitch::kOff : AutoSwitch::kAuto;
   ds.occlusion = visibility == "conservative" ? AutoSwitch::kOn
                  : visibility == "frustum"    ? AutoSwitch::kOff

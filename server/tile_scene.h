@@ -65,6 +65,10 @@ struct TileFrame {
   // Whether the camera rests (the frame refines the last image), and what
   // ends its waits early.
   FrameRest rest;
+  // > 0: the screen-space error threshold of this frame's levels of detail
+  // (a frame-rate target chose it, the same on every tile); 0: the tile's
+  // own. Ignored at rest.
+  double error_px = 0.0;
 };
 
 class TileScene {

@@ -17,6 +17,7 @@
 #include <cstdlib>
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -26,6 +27,7 @@
 #include "common/wall.h"
 #include "render/platform.h"
 #include "server/client_link.h"
+#include "server/frame_rate_target.h"
 #include "server/frame_sync.h"
 #include "server/wall_capture.h"
 
@@ -100,6 +102,8 @@ void resolveRenderThreads(int requested, int rank, bool quiet, TileSceneOptions&
 // that sends at a steady rate the same time every frame: neither looks at
 // rest between two cameras.
 constexpr double kMinRestMs = 100.0;
+// The LOD thresholds a frame-rate target chooses from, pixels.
+constexpr double kTargetMinPx = 0.25, kTargetMaxPx = 1024.0;
 constexpr std::size_t kPaceFrames = 8;
 
 class CameraPace {
@@ -147,6 +151,8 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     return 1;
   }
   TileSceneOptions scene_options = opt.scene;
+  // A frame-rate target caps the frame rate too, unless --max-fps does.
+  const double cap_fps = opt.max_fps > 0.0 ? opt.max_fps : opt.target_fps;
   if (scene_options.renderer == TileRenderer::kEmbree) {
     resolveRenderThreads(opt.render_threads, rank, scene_options.quiet, scene_options);
   }
@@ -183,7 +189,20 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
     ok = false;
   }
-  if (ok && rank == 0 && !opt.scene.quiet) std::fprintf(stderr, "%s", scene->choices().c_str());
+  if (ok && rank == 0 && !opt.scene.quiet) {
+    std::fprintf(stderr, "%s", scene->choices().c_str());
+    if (opt.target_fps > 0.0) {
+      if (scene->refines()) {
+        std::fprintf(stderr,
+                     "frame-rate target %g fps: each moving frame's LOD threshold from the slowest tile's last "
+                     "frame (%.0f ms allowed), starting at %g px; capped at %g fps\n",
+                     opt.target_fps, 0.9 * 1000.0 / opt.target_fps, opt.scene.dataset.threshold_px, cap_fps);
+      } else {
+        std::fprintf(stderr, "frame-rate target %g fps: a scene in memory has no levels of detail; capped only\n",
+                     opt.target_fps);
+      }
+    }
+  }
   // Agreed on below: one rank can fail where the others succeed.
   if (ok && !scene->load(error)) {
     std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
@@ -232,6 +251,13 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   // below comes from reduced values, so every rank draws the same frames.
   CameraPace pace;
   const bool refine_at_rest = opt.refine_at_rest && scene->refines();
+  // A frame-rate target chooses each moving frame's LOD threshold from the
+  // wall's last work time.
+  std::optional<FrameRateTarget> target;
+  if (opt.target_fps > 0.0 && scene->refines()) {
+    target.emplace(0.9 * 1000.0 / opt.target_fps, opt.scene.dataset.threshold_px, kTargetMinPx, kTargetMaxPx);
+  }
+  double work_ms = 0.0;        // this rank's work on its last frame
   bool pending_rest = false;   // the pending frame was drawn at rest
   bool settled = true;         // this rank's last frame: drawing it again would change nothing
   bool exact = false;          // this rank's last frame was exact
@@ -250,6 +276,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
               st.latest_seq == drawn_seq && msSince(last_swap) >= pace.restAfterMs();
     in.settled = settled;
     in.exact = exact;
+    in.work_ms = work_ms;
     const SyncResult agreed = sync.exchange(in);
     if (agreed.timed_out) exitOnPeerTimeout(rank, "the frame collective did not complete", opt.peer_timeout_s);
 
@@ -262,6 +289,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       link.sendStats(pending, drawn_session);
       have_pending = false;
       wall_settled = agreed.settled;
+      if (target && !pending_rest) target->frameDone(agreed.work_ms);
       if (pending_rest && agreed.exact && capture_exact) {
         captureWall(opt.capture_dir, wall, rank, drawn_seq, scene->readback(), "_exact");
         capture_exact = false;
@@ -316,7 +344,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     // readback and the barrier) may go to waiting for geometry and drawing
     // again instead of sleeping at the end.
     double slack_ms = 0.0;
-    if (opt.max_fps > 0.0) slack_ms = std::max(0.0, 0.9 * (1000.0 / opt.max_fps - msSince(frame_start)));
+    if (cap_fps > 0.0) slack_ms = std::max(0.0, 0.9 * (1000.0 / cap_fps - msSince(frame_start)));
     FrameRest rest;
     if (at_rest) {
       pending.refine = proto::kRefineRest;
@@ -326,9 +354,13 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
         return now.quit || now.session != session || now.latest_seq != seq;
       };
     }
-    scene->draw(TileFrame{wall, cam.camera, rank, shown_s, slack_ms, std::move(rest)}, pending);
+    const double error_px = target && !at_rest ? target->thresholdPx() : 0.0;
+    scene->draw(TileFrame{wall, cam.camera, rank, shown_s, slack_ms, std::move(rest), error_px}, pending);
     const auto t_read = Clock::now();
     scene->finish(pending);
+    // What the frame-rate target weighs: the drawing, not the waits for
+    // geometry (which only the time a cap leaves pays for).
+    work_ms = std::max(0.0, msSince(frame_start) - pending.fetch_wait_ms);
     settled = scene->settled();
     exact = (pending.refine & proto::kRefineExact) != 0;
     pending_rest = at_rest;
@@ -353,8 +385,8 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     drawn_seq = agreed.seq;
     drawn = cam;
 
-    if (opt.max_fps > 0.0) {
-      const double budget_ms = 1000.0 / opt.max_fps;
+    if (cap_fps > 0.0) {
+      const double budget_ms = 1000.0 / cap_fps;
       const double used_ms = msSince(frame_start);
       if (used_ms < budget_ms) {
         std::this_thread::sleep_for(std::chrono::duration<double, std::milli>(budget_ms - used_ms));

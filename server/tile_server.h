@@ -30,8 +30,12 @@ struct TileServerOptions {
   std::string wall_path;    // wall configuration (JSON)
   std::string client_host;  // tessera-client's address
   std::uint16_t client_port = 0;
-  int thumb_factor = 0;            // 0: autoThumbFactor() of the wall
-  double max_fps = 0.0;            // 0: no cap
+  int thumb_factor = 0;  // 0: autoThumbFactor() of the wall
+  double max_fps = 0.0;  // 0: no cap
+  // > 0: hold the wall at this frame rate (a cap too, unless max_fps is set)
+  // by each moving frame's LOD threshold (frame_rate_target.h); a scene in
+  // memory is only capped.
+  double target_fps = 0.0;
   std::string capture_dir;         // empty: no captures; else an existing folder
   std::string display = "config";  // config (as the wall file says), headless, window
   // Testing aid: rank `stall_rank` sleeps `stall_ms` after drawing each of

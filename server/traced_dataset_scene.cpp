@@ -131,6 +131,7 @@ class TracedDatasetScene final : public TileScene {
     fetcher_->beginFrame();
     double fetch_wait_ms = 0.0;
     takeResults({});
+    if (frame.error_px > 0.0) selection_.threshold_px = frame.error_px;
     // At rest the frame draws the exact image's settings; the moving ones
     // come back after it.
     const selection::SelectionSettings moving = selection_;

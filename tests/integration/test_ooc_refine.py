@@ -24,7 +24,12 @@ refines camera 5 to (wall_seq000005_exact.png).
   image.
 - --refine-at-rest off (negative control): every frame is a moving one,
   camera 4's capture is outside the tolerance, no exact image comes and none
-  is written."""
+  is written.
+- --target-fps along eight cameras of the orbit, one per frame, then a rest:
+  every tile draws each frame with the same LOD threshold (seams agree); a
+  target no wall reaches (1000 fps) makes it coarser frame after frame, one
+  every wall beats (2 fps) finer; the rest still ends in the exact image,
+  which equals the dataset drawn whole, and the summary reports its time."""
 
 import os
 import subprocess
@@ -47,12 +52,12 @@ moving = ["--dataset", dataset, "--lod", "on", "--error-px", "8", "--visibility"
           "--triangle-budget", "20000", "--prefetch", "off", *renderer]
 
 
-def run(name, rest_s, *extra):
+def run(name, rest_s, *extra, camera_path=path, captured="1,3,4"):
     run_out = os.path.join(out, name)
     os.makedirs(run_out)
     port = free_port()
     with open(os.path.join(run_out, "servers.log"), "w") as log:
-        client = start_client(port, wall, run_out, "--path", path, "--rate", "1", "--capture-frames", "1,3,4",
+        client = start_client(port, wall, run_out, "--path", camera_path, "--rate", "1", "--capture-frames", captured,
                               "--mosaic-every", "0", "--rest-s", str(rest_s))
         servers = start_servers(port, wall, 4, *moving, *extra, "--capture-dir", run_out, log=log)
         check(wait(client, 300, "client") == 0, "%s: client finished" % name)
@@ -68,18 +73,18 @@ def run(name, rest_s, *extra):
     return run_out, by_seq, read_summary(run_out)
 
 
-def reference(k):
-    image = os.path.join(out, "reference_%d.png" % k)
+def reference(k, camera_path=path):
+    image = os.path.join(out, "reference_%s_%d.png" % (os.path.basename(camera_path), k))
     if not os.path.exists(image):
-        cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", path,
+        cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", camera_path,
                "--frame", str(k), "--rate", "1", "--output", image, *renderer]
         print("+ " + " ".join(cmd), flush=True)
         check(subprocess.run(cmd).returncode == 0, "reference render of frame %d" % k)
     return image
 
 
-def within_tolerance(image, k):
-    over = differing_pixels(image, reference(k))
+def within_tolerance(image, k, camera_path=path):
+    over = differing_pixels(image, reference(k, camera_path))
     any_share, big_share = over[0.003] / wall_pixels, over[0.05] / wall_pixels
     print("%s: %.4f%% of pixels differ from the dataset drawn whole, %.4f%% by more than 0.05" %
           (os.path.relpath(image, out), 100 * any_share, 100 * big_share))
@@ -125,4 +130,35 @@ check([r["exact_after_s"] for r in off_summary["rests"]] == [None], "off: no exa
 check(not os.path.exists(os.path.join(off_out, "wall_seq000005_exact.png")), "off: no exact image written")
 check(not within_tolerance(os.path.join(off_out, "wall_seq000004.png"), 3),
       "off: camera 4 keeps the moving settings' image")
+# A frame-rate target along eight cameras that move, one per frame.
+walk = os.path.join(out, "walk.path")
+write_held_path(walk, keys[:8], "keys 0..7 of plant_orbit.path, one per frame")
+
+
+def thresholds(by_seq):
+    """Per moving camera, the LOD threshold its first frame was drawn with, which every tile must share."""
+    chosen = []
+    for seq in sorted(by_seq):
+        first = first_frame(by_seq[seq])
+        check(len({r["lod_px"] for r in first}) == 1, "camera %d: every tile drew the same LOD threshold" % seq)
+        chosen.append(float(first[0]["lod_px"]))
+    return chosen
+
+
+fast_out, fast_seq, fast_summary = run("target_1000", 60, "--target-fps", "1000", camera_path=walk, captured="7")
+rising = thresholds(fast_seq)
+print("1000 fps: thresholds %s" % rising)
+check(rising[0] == 8 and all(b > a for a, b in zip(rising, rising[1:])),
+      "a target no wall reaches makes every frame coarser than the last")
+check(any(r["refine"] == "rest-exact" for r in fast_seq[8]) and
+      within_tolerance(os.path.join(fast_out, "wall_seq000008_exact.png"), 7, walk),
+      "after the path the rest still ends in the exact image")
+check(fast_summary["rests"][0]["exact_after_s"] is not None and
+      abs(fast_summary["lod_px_max"] - rising[-1]) <= 0.001 * rising[-1],
+      "the summary reports the rest's time and the thresholds chosen")
+slow_out, slow_seq, slow_summary = run("target_2", 0, "--target-fps", "2", camera_path=walk, captured="7")
+falling = thresholds(slow_seq)
+print("2 fps: thresholds %s" % falling)
+check(falling[0] == 8 and all(b < a for a, b in zip(falling[:5], falling[1:5])),
+      "a target every wall beats makes the frames finer")
 print("PASSED")

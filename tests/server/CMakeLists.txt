@@ -25,3 +25,8 @@ add_executable(test_server_rest_frame rest_frame_test.cpp)
 target_link_libraries(test_server_rest_frame PRIVATE tessera_server tessera_builder tessera_input GTest::gtest_main
                       tessera_warnings)
 gtest_discover_tests(test_server_rest_frame PROPERTIES LABELS "raytrace" DISCOVERY_TIMEOUT 60)
+
+# The frame-rate target's threshold against model walls.
+add_executable(test_server_frame_rate_target frame_rate_target_test.cpp)
+target_link_libraries(test_server_frame_rate_target PRIVATE tessera_server GTest::gtest_main tessera_warnings)
+gtest_discover_tests(test_server_frame_rate_target DISCOVERY_TIMEOUT 60)

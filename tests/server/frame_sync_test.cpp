@@ -67,6 +67,12 @@ int main(int argc, char** argv) {
   r = sync.exchange({9, 4, false, tessera::kNoCapture, true, true, rank != 1 % size});
   expect(r.rest && r.settled && !r.exact, "one tile not exact: the wall is not", rank);
 
+  // The slowest rank's work reaches every rank, to the microsecond.
+  tessera::SyncInput work{9, 4, false};
+  work.work_ms = 10.0 + 2.5 * rank;
+  r = sync.exchange(work);
+  expect(r.work_ms == 10.0 + 2.5 * (size - 1), "the slowest rank's work time", rank);
+
   // Polled wait stays cheap: 200 exchanges, report the mean.
   double total_ms = 0.0;
   for (int i = 0; i < 200; ++i) total_ms += sync.exchange({9, 4, false}).wait_ms;
