@@ -42,9 +42,14 @@ CSV_COLUMNS = ["scene", "path", "path_file", "setting", "server_options", "frame
                "frame_ms_median", "frame_ms_p95", "speedup_median", "speedup_p95", "compared_frames",
                "correct_pct_median", "correct_pct_mean", "correct_pct_min", "psnr_db_median", "mean_error_mean",
                "stall_frames_pct", "triangles_median", "bytes_demand_mib", "bytes_prefetch_mib", "resident_max_mib",
-               "peak_rss_mib_max", "coverage_pct_min", "elapsed_s"]
+               "peak_rss_mib_max", "coverage_pct_min", "lod_px_median", "elapsed_s"]
 
 REFERENCE = ["--visibility", "conservative", "--lod", "off"]
+TARGET_COLUMNS = [("target_fps", "target fps", 2), ("target_ms", "target ms", 1), ("frame_ms_median", "median ms", 1),
+                  ("time_ratio", "median / target", 2), ("frame_ms_p95", "p95 ms", 1),
+                  ("lod_px_median", "LOD px med", 2), ("correct_pct_median", "correct % med", 2),
+                  ("correct_pct_min", "correct % min", 2), ("triangles_median", "triangles med", 0),
+                  ("stall_frames_pct", "stall %", 1)]
 REST_COLUMNS = [("frame", "stop frame", 0), ("exact_after_s", "exact after s", 2), ("rest_frames", "rest frames", 0),
                 ("correct_pct", "exact image correct %", 3), ("psnr_db", "PSNR dB", 1)]
 
@@ -99,16 +104,23 @@ def main(argv=None):
     ap.add_argument("--small", action="store_true",
                     help="four settings only; --check then holds the plant's figures to the small mode's floors")
     ap.add_argument("--no-baseline", action="store_true", help="skip the in-memory draw-everything run")
-    ap.add_argument("--rest-stops", type=int, default=4,
+    ap.add_argument("--rest-stops", type=int,
                     help="one more run of the defaults in which the camera rests at this many of the compared "
-                         "frames, up to --rest-s each: the time to the exact image (0: no such run)")
+                         "frames, up to --rest-s each: the time to the exact image (0: no such run; default 4, "
+                         "with --small 1)")
     ap.add_argument("--rest-s", type=float, default=30.0, help="the longest a rest waits for the exact image")
-    ap.add_argument("--only-rest", action="store_true",
-                    help="the reference and the resting run only (no sweep of settings, no draw-everything run)")
+    ap.add_argument("--targets", default="",
+                    help="comma-separated frame rates: one more setting each, the defaults with --target-fps F "
+                         "(quality_targets.txt and quality_targets.png: frame time and error against the target)")
+    ap.add_argument("--no-sweep", action="store_true",
+                    help="leave out the sweep of settings: the reference, the --targets settings and the resting "
+                         "run only (and the draw-everything run unless --no-baseline)")
     ap.add_argument("--check", action="store_true",
                     help="after the run, check that the outputs parse and name the scene; with --small on the small "
                          "mode's plant (plant:300000:1), that its figures clear the floors (check_floors)")
     args = ap.parse_args(argv)
+    if args.rest_stops is None:
+        args.rest_stops = 1 if args.small else 4
 
     try:
         tools = wb.Tools(args.build_dir)
@@ -130,6 +142,15 @@ def main(argv=None):
         return 0
     csv_file = os.path.join(args.out, "quality.csv")
     wb.write_csv(csv_file, CSV_COLUMNS, rows)
+    targets = target_rows(rows)
+    if targets:
+        target_title = ("Frame-rate targets: %s, %s, %s path; the defaults with --target-fps; error against the "
+                        "reference (every channel within %g)" % (scene.description, os.path.basename(args.wall),
+                                                                 label, args.threshold))
+        wb.write_table(os.path.join(args.out, "quality_targets.txt"), target_title, TARGET_COLUMNS, targets)
+        drawn = plot_targets(targets, os.path.join(args.out, "quality_targets.png"), target_title)
+        if not drawn:
+            print("quality_targets.png not drawn: %s" % drawn.reason)
     wb.write_frames_csv(os.path.join(args.out, "quality_frames.csv"), frame_entries)
     title = ("Image error against frame time: %s, %s, %s path, %d frames; reference: conservative, finest level; "
              "correct pixel: every channel within %g"
@@ -163,13 +184,15 @@ def sweep(tools, args, scene, label, path):
         os.path.join(args.out, "runs", "reference"))
     runs = [("reference (conservative; finest level)", reference)]
     rest_rows = rest(tools, args, dataset, extra, base, compare, reference) if args.rest_stops > 0 else []
-    if args.only_rest:
+    chosen = [] if args.no_sweep else settings(scene.triangles, tiles, args.small)
+    chosen += [("target %g fps" % fps, ["--target-fps", fps]) for fps in target_rates(args.targets)]
+    if not chosen:
         return [], [], rest_rows
     if not args.no_baseline:
         runs.append(("draw everything (in memory)", wb.run_wall(
             tools, wb.RunSpec("draw everything", scene=scene.memory_args, **base),
             os.path.join(args.out, "runs", "everything"))))
-    for n, (setting, options) in enumerate(settings(scene.triangles, tiles, args.small)):
+    for n, (setting, options) in enumerate(chosen):
         runs.append((setting, wb.run_wall(tools, wb.RunSpec(setting, scene=["--dataset", dataset],
                                                             server_args=extra + [str(o) for o in options], **base),
                                           os.path.join(args.out, "runs", "setting%02d" % n))))
@@ -189,9 +212,75 @@ def sweep(tools, args, scene, label, path):
         row["speedup_p95"] = base_p95 / row["frame_ms_p95"]
         if run is reference:
             row["coverage_pct_min"] = min(covered) if covered else float("nan")
+        with open(os.path.join(run.out_dir, "summary.json")) as f:
+            row["lod_px_median"] = json.load(f).get("lod_px_median", float("nan"))
         rows.append(row)
         frame_entries.append(({"scene": scene.name, "path": label, "setting": setting}, run, comparisons))
     return rows, frame_entries, rest_rows
+
+
+def target_rates(text):
+    """The frame rates of --targets."""
+    try:
+        rates = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise wb.BenchError("--targets %r: comma-separated frame rates, e.g. 1,2,4" % text)
+    if any(r <= 0 for r in rates):
+        raise wb.BenchError("--targets %r: every frame rate must be above 0" % text)
+    return rates
+
+
+def target_rows(rows):
+    """The --targets settings' rows with the frame time they were held to."""
+    out = []
+    for row in rows:
+        if row["setting"].startswith("target "):
+            fps = float(row["setting"].split()[1])
+            target_ms = 1000.0 / fps
+            out.append(dict(row, target_fps=fps, target_ms=target_ms,
+                            time_ratio=row["frame_ms_median"] / target_ms))
+    return out
+
+
+def plot_targets(rows, png, title):
+    """quality_targets.png: per target, the median frame time against the
+    target's, and the share of incorrect pixels. True, or a false value
+    whose .reason says why nothing was drawn."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return wb.NotPlotted("python3-matplotlib is not installed; scripts/setup.sh installs it")
+    fps = [r["target_fps"] for r in rows]
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 5))
+    left.plot(fps, [r["frame_ms_median"] for r in rows], "o-", label="median frame time")
+    left.plot(fps, [r["target_ms"] for r in rows], "k--", lw=1, label="the target's frame time")
+    left.fill_between(fps, [0.85 * r["target_ms"] for r in rows], [1.15 * r["target_ms"] for r in rows],
+                      color="gray", alpha=0.2, label="within 15%")
+    left.set_xscale("log")
+    left.set_yscale("log")
+    left.set_xlabel("target (frames per second)")
+    left.set_ylabel("frame time (ms)")
+    left.legend(fontsize=8)
+    left.grid(True, which="both", alpha=0.3)
+    right.plot(fps, [100.0 - r["correct_pct_median"] for r in rows], "o-", label="median frame")
+    right.plot(fps, [100.0 - r["correct_pct_min"] for r in rows], "s--", label="worst frame")
+    right.set_xscale("log")
+    right.set_xlabel("target (frames per second)")
+    right.set_ylabel("incorrect pixels against the reference (%)")
+    right.legend(fontsize=8)
+    right.grid(True, which="both", alpha=0.3)
+    return save_figure(plt, fig, title, png)
+
+
+def save_figure(plt, fig, title, png):
+    """Titles `fig`, writes it to `png` and closes it; True."""
+    fig.suptitle(title, fontsize=9, wrap=True)
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
+    return True
 
 
 def rest(tools, args, dataset, extra, base, compare, reference):
@@ -300,11 +389,7 @@ def plot_quality(csv_file, png, title):
             ax.set_xlabel("median frame time (ms, log scale)")
             ax.set_ylabel(ylabel + "; dotted: no error")
             ax.grid(True, which="both", alpha=0.3)
-        fig.suptitle(title, fontsize=9, wrap=True)
-        fig.tight_layout()
-        fig.savefig(png, dpi=110)
-        plt.close(fig)
-        return True
+        return save_figure(plt, fig, title, png)
     gnuplot = shutil.which("gnuplot")
     if gnuplot is None:
         return wb.NotPlotted("neither python3-matplotlib nor gnuplot is installed; scripts/setup.sh installs them")

@@ -4,8 +4,9 @@
 // JSON keys: mode, pace, status ("ok", "stalled", "lost", "failed",
 // "interrupted"), tiles, session, elapsed_s, frames_drawn, cameras_sent,
 // frame_ms_median, frame_ms_p95, barrier_ms_median, tile_skew, skewed_frames,
-// lod_px_median, lod_px_min, lod_px_max, rest_frames, rests (per rest: frame, seq, exact_after_s, null when not
-// exact within --rest-s), frames_missing_tile, held_back (per tile: tile, frames_last,
+// lod_px_median, lod_px_min, lod_px_max, rest_frames, rests (per rest:
+// frame, seq, exact_after_s, null when not exact within --rest-s),
+// frames_missing_tile, held_back (per tile: tile, frames_last,
 // others_waited_ms; the tile that held the wall back most first),
 // slowest_tile (-1: one tile), camera_age_ms_max, camera_age_ms_mean, faults
 // (outages, outage_s, server_runs, tiles: [{tile, disconnects, missing_s}]),

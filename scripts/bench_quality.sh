@@ -12,7 +12,12 @@
 # frames for the speed-up. Every row names its scene. Writes
 # out/bench_quality/quality.csv, quality_frames.csv, quality_table.txt and
 # quality.png (error against median frame time, one point per setting, the
-# Pareto front marked).
+# Pareto front marked). With --targets F,F,...: the defaults held at each
+# frame rate (--target-fps), in quality_targets.txt and quality_targets.png
+# (frame time and error against the target). And one run of the defaults in
+# which the camera rests at --rest-stops of the compared frames
+# (tessera-client --rest-at): the time from each stop to the wall's exact
+# image, and that image against the reference (quality_rest.txt).
 #
 #   scripts/bench_quality.sh                   # 20M-triangle plant, interior path
 #   scripts/bench_quality.sh --path exterior
@@ -27,6 +32,9 @@
 #   --dataset DIR (built already: with --mesh FILE it came from, or --plant; alone only with --no-baseline)
 #   --rate HZ  --frames N  --compare-every K  --threshold T  --reference-wait-ms MS
 #   --server-args "..."  --no-baseline  --out DIR  --check  --no-build
+#   --targets F,F,...  --rest-stops N (4; --small: 1; 0: none)  --rest-s S (30)
+#   --no-sweep (the reference, the targets and the resting run only)
+#   scripts/bench_quality.sh --no-sweep --no-baseline --path exterior --targets 0.5,1,2 --rest-stops 0
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 bench=quality_bench.py

@@ -29,7 +29,12 @@ refines camera 5 to (wall_seq000005_exact.png).
   every tile draws each frame with the same LOD threshold (seams agree); a
   target no wall reaches (1000 fps) makes it coarser frame after frame, one
   every wall beats (2 fps) finer; the rest still ends in the exact image,
-  which equals the dataset drawn whole, and the summary reports its time."""
+  which equals the dataset drawn whole, and the summary reports its time.
+
+With the argument "embree" the tiles are ray-traced (--renderer embree),
+approximate visibility is PLP without image-space tests and the references
+are tessera-render --renderer embree --dataset; the first run only (the frame
+loop's part is the same for both renderers)."""
 
 import os
 import subprocess
@@ -122,6 +127,10 @@ check(len(rests) == 1 and rests[0]["frame"] == 4 and rests[0]["seq"] == 5 and re
       "summary: one rest, after frame 4, the exact image %.2f s after its camera" % (rests[0]["exact_after_s"] or -1))
 text = open(os.path.join(run_out, "summary.txt")).read()
 check("the exact image" in text and "at rest" in text, "summary.txt reports the rest")
+
+if renderer:
+    print("PASSED")
+    sys.exit(0)
 
 off_out, off_seq, off_summary = run("off", 3, "--refine-at-rest", "off")
 check(all(r["refine"] == "moving" for rows in off_seq.values() for r in rows), "off: every frame is a moving one")

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <vector>
@@ -52,10 +53,12 @@ TEST(FrameRateTarget, HoldsTheMedianUnderNoise) {
 
 TEST(FrameRateTarget, StaysWithinItsBoundsWhenTheTargetCannotBeMet) {
   FrameRateTarget slow(100.0, 1.0, 0.25, 64.0);
-  play(slow, [](double) { return 500.0; }, 40);  // the fixed part alone exceeds the target
+  play(
+      slow, [](double) { return 500.0; }, 40);  // the fixed part alone exceeds the target
   EXPECT_EQ(slow.thresholdPx(), 64.0);
   FrameRateTarget fast(100.0, 4.0, 0.25, 64.0);
-  play(fast, [](double) { return 10.0; }, 40);  // faster than the target at any threshold
+  play(
+      fast, [](double) { return 10.0; }, 40);  // faster than the target at any threshold
   EXPECT_EQ(fast.thresholdPx(), 0.25);
 }
 
