@@ -252,6 +252,37 @@ TEST(WallMonitor, CameraAgeIsFromSendToReport) {
   std::remove(path.c_str());
 }
 
+TEST(WallMonitor, TheExactImageOfARestIsTimedFromItsCamera) {
+  const WallConfig wall = wall2x1();
+  WallMonitor monitor(wall);
+  monitor.apply(connected(0));
+  monitor.apply(connected(1));
+  monitor.setSentSeq(1);
+  const auto sent = std::chrono::steady_clock::now();
+  // Camera 1 drawn moving on both tiles, then again at rest: tile 0 exact
+  // first, tile 1 a frame later.
+  for (int t = 0; t < 2; ++t) monitor.apply(frame(t, 0, 1));
+  EXPECT_FALSE(monitor.exactAfterS(1));
+  EXPECT_EQ(monitor.labels()[0].size(), 3u) << "a moving frame says nothing of rest";
+  HubEvent exact0 = frame(0, 1, 1), refining1 = frame(1, 1, 1), exact1 = frame(1, 2, 1);
+  exact0.stats.refine = proto::kRefineRest | proto::kRefineExact;
+  refining1.stats.refine = proto::kRefineRest;
+  exact1.stats.refine = proto::kRefineRest | proto::kRefineExact;
+  exact1.received = sent + std::chrono::milliseconds(1500);
+  monitor.apply(exact0);
+  monitor.apply(refining1);
+  EXPECT_FALSE(monitor.exactAfterS(1)) << "tile 1 is still refining";
+  EXPECT_EQ(monitor.labels()[0].back(), "exact");
+  EXPECT_EQ(monitor.labels()[1].back(), "refining");
+  monitor.apply(exact1);
+  ASSERT_TRUE(monitor.exactAfterS(1));
+  EXPECT_GE(*monitor.exactAfterS(1), 1.5);
+  EXPECT_LT(*monitor.exactAfterS(1), 10.0);
+  EXPECT_FALSE(monitor.exactAfterS(2)) << "a camera never sent";
+  EXPECT_EQ(monitor.aggregator().figures().rest_frames, 2u);
+  EXPECT_EQ(monitor.aggregator().figures().frames_drawn, 1u);
+}
+
 TEST(WallMonitor, KeepsTheSceneBoundsTileZeroReports) {
   const WallConfig wall = wall2x1();
   WallMonitor monitor(wall);
