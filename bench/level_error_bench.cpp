@@ -77,7 +77,8 @@ class TriangleGrid {
     cells_.resize(static_cast<std::size_t>(n_[0]) * n_[1] * n_[2]);
     for (std::size_t i = 0; i < count; ++i) {
       glm::dvec3 bmin = t.corners[3 * i], bmax = bmin;
-      for (int k = 1; k < 3; ++k) bmin = glm::min(bmin, t.corners[3 * i + k]), bmax = glm::max(bmax, t.corners[3 * i + k]);
+      for (int k = 1; k < 3; ++k)
+        bmin = glm::min(bmin, t.corners[3 * i + k]), bmax = glm::max(bmax, t.corners[3 * i + k]);
       const glm::ivec3 c0 = cellOf(bmin), c1 = cellOf(bmax);
       for (int z = c0.z; z <= c1.z; ++z)
         for (int y = c0.y; y <= c1.y; ++y)
@@ -268,8 +269,8 @@ int main(int argc, char** argv) {
       measured.push_back(m);
       if (list) {
         std::printf("node %u depth %u %s (%.3g m) level %u: %u triangles, stored %.4g m, away %.4g m, missing %.4g m\n",
-                    m.node, m.depth, m.leaf ? "leaf" : "inner", m.size_m, l, node.levels[l].triangle_count,
-                    m.stored_m, m.away_m, m.missing_m);
+                    m.node, m.depth, m.leaf ? "leaf" : "inner", m.size_m, l, node.levels[l].triangle_count, m.stored_m,
+                    m.away_m, m.missing_m);
       }
     }
     // A child's finest triangles are its parent's now.
@@ -279,12 +280,13 @@ int main(int argc, char** argv) {
       }
     }
   }
-  std::printf("%s: %zu levels measured (%llu left out: subtrees over %llu triangles); sampled two-sided Hausdorff "
-              "distance to the finest geometry under the node, %zu points a side plus every vertex\n",
-              dir.c_str(), measured.size(), static_cast<unsigned long long>(skipped),
-              static_cast<unsigned long long>(max_triangles), samples);
-  std::printf("%-6s %-6s %7s %12s %12s %12s %12s %12s %10s\n", "depth", "kind", "levels", "stored/meas", "min",
-              "max", "away med m", "missing med", "below");
+  std::printf(
+      "%s: %zu levels measured (%llu left out: subtrees over %llu triangles); sampled two-sided Hausdorff "
+      "distance to the finest geometry under the node, %zu points a side plus every vertex\n",
+      dir.c_str(), measured.size(), static_cast<unsigned long long>(skipped),
+      static_cast<unsigned long long>(max_triangles), samples);
+  std::printf("%-6s %-6s %7s %12s %12s %12s %12s %12s %10s\n", "depth", "kind", "levels", "stored/meas", "min", "max",
+              "away med m", "missing med", "below");
   std::map<std::pair<std::uint32_t, bool>, std::vector<const Measured*>> groups;
   for (const Measured& m : measured) groups[{m.depth, m.leaf}].push_back(&m);
   for (const auto& [key, ms] : groups) {
@@ -296,9 +298,9 @@ int main(int argc, char** argv) {
       missing.push_back(m->missing_m);
       below += m->stored_m < m->deviation();
     }
-    std::printf("%-6u %-6s %7zu %12.3f %12.3f %12.3f %12.4g %12.4g %6zu/%zu\n", key.first, key.second ? "leaf" : "inner",
-                ms.size(), quantile(ratio, 0.5), quantile(ratio, 0.0), quantile(ratio, 1.0), quantile(away, 0.5),
-                quantile(missing, 0.5), below, ms.size());
+    std::printf("%-6u %-6s %7zu %12.3f %12.3f %12.3f %12.4g %12.4g %6zu/%zu\n", key.first,
+                key.second ? "leaf" : "inner", ms.size(), quantile(ratio, 0.5), quantile(ratio, 0.0),
+                quantile(ratio, 1.0), quantile(away, 0.5), quantile(missing, 0.5), below, ms.size());
   }
   return 0;
 }
