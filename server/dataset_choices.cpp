@@ -3,6 +3,8 @@
 // the first frames are measured.
 #include "server/dataset_choices.h"
 
+#include <algorithm>
+
 #include <cstdio>
 
 #include "ooc/geometry_cache.h"
@@ -246,6 +248,25 @@ selection::SelectionSettings restSelection(selection::SelectionSettings moving, 
 bool exactSelection(const selection::SelectionSettings& s) {
   // kConservative's budget only orders its first phase; the tests draw the rest.
   return !s.lod && s.visibility != selection::VisibilityMode::kApproximate;
+}
+
+FrameSelection::FrameSelection(selection::SelectionSettings& settings, const FrameRest& rest, double error_px,
+                               selection::VisibilityMode conservative, std::uint64_t cplp_seed_triangles)
+    : settings_(settings), rest_(rest.rest) {
+  if (error_px > 0.0) settings_.threshold_px = error_px;
+  moving_ = settings_;
+  if (rest_) settings_ = restSelection(moving_, conservative, cplp_seed_triangles);
+}
+
+double FrameSelection::waitMs(double wait_ms) const { return rest_ ? std::max(wait_ms, kRestFrameWaitMs) : wait_ms; }
+
+bool FrameSelection::end(std::uint64_t stalls, RestProgress& progress, proto::FrameStats& stats) {
+  const bool exact = exactSelection(settings_) && stalls == 0;
+  stats.lod_px = settings_.lod ? static_cast<float>(settings_.threshold_px) : 0.0f;
+  if (exact) stats.refine |= proto::kRefineExact;
+  progress.frameDrawn(rest_, exact, stalls);
+  settings_ = moving_;
+  return exact;
 }
 
 }  // namespace tessera

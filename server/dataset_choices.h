@@ -31,6 +31,27 @@ selection::SelectionSettings restSelection(selection::SelectionSettings moving, 
 // Whether `s` are settings of the exact image (restSelection() changes nothing).
 bool exactSelection(const selection::SelectionSettings& s);
 
+// One frame's selection settings, for both dataset kinds: the tile's moving
+// settings (with a frame-rate target's threshold, which stays), or for a rest
+// frame the exact image's (restSelection() with `conservative`), which end()
+// swaps back for the moving ones.
+class FrameSelection {
+ public:
+  FrameSelection(selection::SelectionSettings& settings, const FrameRest& rest, double error_px,
+                 selection::VisibilityMode conservative, std::uint64_t cplp_seed_triangles);
+  // The frame's wait for geometry: `wait_ms`, at rest at least kRestFrameWaitMs.
+  double waitMs(double wait_ms) const;
+  // After the frame's selection, which left `stalls`: fills stats.lod_px and
+  // refine's kRefineExact, tells `progress`, puts the moving settings back.
+  // Returns whether the frame was exact.
+  bool end(std::uint64_t stalls, RestProgress& progress, proto::FrameStats& stats);
+
+ private:
+  selection::SelectionSettings& settings_;
+  selection::SelectionSettings moving_;
+  const bool rest_;
+};
+
 class DatasetChoices {
  public:
   // Decides for `settings` and the dataset of `hierarchy`, and writes the

@@ -369,13 +369,10 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   FrameTally out;
   m.fetcher->beginFrame();
   m.moved = rest.moved;
-  if (error_px > 0.0) m.selection.threshold_px = error_px;
   // At rest the frame draws the exact image's settings; the moving ones
   // (which the automatic choices keep measuring) come back after it.
-  const selection::SelectionSettings moving = m.selection;
-  if (rest.rest) {
-    m.selection = restSelection(moving, selection::VisibilityMode::kConservative, m.settings.cplp_seed_triangles);
-  }
+  FrameSelection frame_selection(m.selection, rest, error_px, selection::VisibilityMode::kConservative,
+                                 m.settings.cplp_seed_triangles);
   m.exact_levels_only = rest.rest;
   m.residency->liftUploadBudget(rest.rest);
 
@@ -387,7 +384,7 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   // showing an empty first frame.
   const bool cold = m.renderer.levelCount() == 0;
   if (cold) fetch_wait_ms = std::max(fetch_wait_ms, kDatasetColdStartWaitMs);
-  if (rest.rest) fetch_wait_ms = std::max(fetch_wait_ms, kRestFrameWaitMs);
+  fetch_wait_ms = frame_selection.waitMs(fetch_wait_ms);
   out.upload_ms += msSince(t_upload);
   const auto start = Clock::now();
   const auto after = [&](double ms) {
@@ -434,13 +431,6 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   out.draw_ms += m.renderer.drawBackPass().draw_ms;
 
   const selection::SelectionStats& st = m.selector->stats();
-  const bool exact_settings = exactSelection(m.selection);
-  stats.lod_px = m.selection.lod ? static_cast<float>(m.selection.threshold_px) : 0.0f;
-  if (rest.rest) {
-    m.selection = moving;
-  } else {
-    m.choices.afterFrame(tested, st, m.selection);
-  }
   stats.triangles = out.triangles;
   stats.chunks_drawn = out.nodes_drawn;
   stats.chunks_total = static_cast<std::uint32_t>(m.reader.hierarchy().nodes.size());
@@ -450,9 +440,8 @@ void DatasetTile::draw(const selection::SelectionView& view, double time_s, doub
   stats.nodes_drawn = out.nodes_drawn;
   stats.stalls = static_cast<std::uint32_t>(st.stalls - late);
   stats.late_draws = static_cast<std::uint32_t>(late);
-  const bool exact = exact_settings && stats.stalls == 0;
-  if (exact) stats.refine |= proto::kRefineExact;
-  m.rest_progress.frameDrawn(rest.rest, exact, stats.stalls);
+  frame_selection.end(stats.stalls, m.rest_progress, stats);
+  if (!rest.rest) m.choices.afterFrame(tested, st, m.selection);
   m.moved = nullptr;
   const ooc::OocStats os = m.fetcher->endFrame();
   stats.cache_hits = static_cast<std::uint32_t>(os.hits);

@@ -151,8 +151,11 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     return 1;
   }
   TileSceneOptions scene_options = opt.scene;
-  // A frame-rate target caps the frame rate too, unless --max-fps does.
+  // A frame-rate target caps the frame rate too, unless --max-fps does, and
+  // allows each frame's work nine tenths of its time (the rest is the
+  // readback, the barrier and the swap).
   const double cap_fps = opt.max_fps > 0.0 ? opt.max_fps : opt.target_fps;
+  const double target_work_ms = opt.target_fps > 0.0 ? 0.9 * 1000.0 / opt.target_fps : 0.0;
   if (scene_options.renderer == TileRenderer::kEmbree) {
     resolveRenderThreads(opt.render_threads, rank, scene_options.quiet, scene_options);
   }
@@ -196,7 +199,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
         std::fprintf(stderr,
                      "frame-rate target %g fps: each moving frame's LOD threshold from the slowest tile's last "
                      "frame (%.0f ms allowed), starting at %g px; capped at %g fps\n",
-                     opt.target_fps, 0.9 * 1000.0 / opt.target_fps, opt.scene.dataset.threshold_px, cap_fps);
+                     opt.target_fps, target_work_ms, opt.scene.dataset.threshold_px, cap_fps);
       } else {
         std::fprintf(stderr, "frame-rate target %g fps: a scene in memory has no levels of detail; capped only\n",
                      opt.target_fps);
@@ -255,7 +258,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   // wall's last work time.
   std::optional<FrameRateTarget> target;
   if (opt.target_fps > 0.0 && scene->refines()) {
-    target.emplace(0.9 * 1000.0 / opt.target_fps, opt.scene.dataset.threshold_px, kTargetMinPx, kTargetMaxPx);
+    target.emplace(target_work_ms, opt.scene.dataset.threshold_px, kTargetMinPx, kTargetMaxPx);
   }
   double work_ms = 0.0;        // this rank's work on its last frame
   bool pending_rest = false;   // the pending frame was drawn at rest

@@ -131,16 +131,14 @@ class TracedDatasetScene final : public TileScene {
     fetcher_->beginFrame();
     double fetch_wait_ms = 0.0;
     takeResults({});
-    if (frame.error_px > 0.0) selection_.threshold_px = frame.error_px;
-    // At rest the frame draws the exact image's settings; the moving ones
-    // come back after it.
-    const selection::SelectionSettings moving = selection_;
-    if (frame.rest.rest) selection_ = restSelection(moving, selection::VisibilityMode::kAll, 0);
+    // At rest the frame draws the exact image's settings (every level in
+    // the frustum: no image-space tests); the moving ones come back after it.
+    FrameSelection frame_selection(selection_, frame.rest, frame.error_px, selection::VisibilityMode::kAll, 0);
     // A cold start (nothing resident yet) waits for its geometry rather than
     // showing an empty first frame.
     double wait_ms = options_.dataset.max_fetch_wait_ms;
     if (cache_->entryCount() == 0) wait_ms = std::max(wait_ms, kDatasetColdStartWaitMs);
-    if (frame.rest.rest) wait_ms = std::max(wait_ms, kRestFrameWaitMs);
+    wait_ms = frame_selection.waitMs(wait_ms);
     const auto moved = [&] { return frame.rest.moved && frame.rest.moved(); };
     const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
                                       std::max(wait_ms, frame.slack_ms - last_trace_ms_)));
@@ -157,11 +155,7 @@ class TracedDatasetScene final : public TileScene {
     }
     const selection::SelectionStats& st = selector_->stats();
     const std::uint64_t late = first_stalls > st.stalls ? first_stalls - st.stalls : 0;
-    const bool exact = exactSelection(selection_) && st.stalls == 0;
-    stats.lod_px = selection_.lod ? static_cast<float>(selection_.threshold_px) : 0.0f;
-    selection_ = moving;
-    if (exact) stats.refine |= proto::kRefineExact;
-    rest_progress_.frameDrawn(frame.rest.rest, exact, st.stalls);
+    frame_selection.end(st.stalls, rest_progress_, stats);
 
     const dataset::Hierarchy& h = reader_.hierarchy();
     levels_.clear();
