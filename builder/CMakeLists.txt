@@ -9,6 +9,7 @@ add_library(tessera_builder STATIC
   disk_split.cpp
   memory_split.cpp
   hlod.cpp
+  level_errors.cpp
   visibility_stage.cpp
   output_dir.cpp
   append.cpp

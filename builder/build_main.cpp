@@ -303,9 +303,10 @@ void printSummary(const std::string& dir, const builder::BuildOptions& options, 
   std::printf("cpu              %.2f s user+sys, all threads (%.2f us per input triangle)\n", cpu_s, 1e6 * cpu_s / tin);
   std::printf(
       "time by phase    open and normal pass %.2f s, read %.2f s, disk splits %.2f s (wall); CPU: in-memory "
-      "splits %.2f s, leaves %.2f s, HLOD %.2f s, payload encoding %.2f s\n",
+      "splits %.2f s, leaves %.2f s, HLOD %.2f s (of these two, measuring level errors %.2f s), payload encoding "
+      "%.2f s\n",
       open_seconds, s.read_seconds, s.split_seconds, s.partition_cpu_seconds, s.leaf_cpu_seconds, s.hlod_cpu_seconds,
-      s.encode_cpu_seconds);
+      s.level_error_cpu_seconds, s.encode_cpu_seconds);
   std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
               static_cast<double>(options.memory_bytes) / (1 << 20));
   if (!options.visibility) {

@@ -130,6 +130,11 @@ class Builder {
   void childDone(TreeNode* node);  // under mutex_
   void buildInner(TreeNode* node);
   bool encodeLevels(TreeNode* node, std::vector<LodLevel>& levels);
+  // measureLevelErrors() of levels[first..], its CPU time counted apart;
+  // the sampling's seed comes from the node's box, so a build and an `add`
+  // measure a node the same way whatever the order of the work.
+  void measureErrors(std::vector<LodLevel>& levels, std::size_t first, const std::vector<const Mesh*>& finest,
+                     float base_error_m, const Box3& box) const;
   std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
   // Levels from `first` on get normals of their own (BuildOptions::level_normals_crease_deg).
   void refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const;
@@ -211,7 +216,8 @@ class Builder {
   VisibilityRenderer visibility_;
   std::uint64_t drawn_triangles_ = 0;  // GL thread only; read after it is joined
   std::atomic<double> visibility_seconds_{0}, partition_cpu_{0}, leaf_cpu_{0}, hlod_cpu_{0}, encode_cpu_{0};
-  std::uint64_t build_total_ = 0;  // triangles the "build" phase places
+  mutable std::atomic<double> level_error_cpu_{0};  // charged by the const measureErrors
+  std::uint64_t build_total_ = 0;                   // triangles the "build" phase places
 
   // add: the dataset being grown
   const dataset::DatasetReader* old_ = nullptr;

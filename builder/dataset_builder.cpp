@@ -88,6 +88,7 @@ void Builder::finishWorkers() {
   summary_.partition_cpu_seconds = partition_cpu_.load();
   summary_.leaf_cpu_seconds = leaf_cpu_.load();
   summary_.hlod_cpu_seconds = hlod_cpu_.load();
+  summary_.level_error_cpu_seconds = level_error_cpu_.load();
   summary_.encode_cpu_seconds = encode_cpu_.load();
   joinVisibility();
   summary_.visibility_triangles = drawn_triangles_;

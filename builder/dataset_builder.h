@@ -105,6 +105,7 @@ struct BuildSummary {
   double partition_cpu_seconds = 0;        // cells loaded and split in memory
   double leaf_cpu_seconds = 0;             // leaves: decode, weld, LOD chain
   double hlod_cpu_seconds = 0;             // inner nodes: gather, simplify, chain
+  double level_error_cpu_seconds = 0;      // measuring the levels' errors (within leaves and HLOD)
   double encode_cpu_seconds = 0;           // payload encoding of every level
   std::uint64_t visibility_triangles = 0;  // drawn per direction for the coefficients
   // `tessera-build add` only (appendToDataset):

@@ -1,12 +1,14 @@
 // Levels of detail of each leaf (iWalk, 000 ch. 3.3: vertex clustering, or
 // meshopt's edge collapse) and the HLOD of each inner node (001 sec. 4.1, 4.3:
-// the simplified union of one level of each child, its error bounded by
-// theirs), encoded as payloads. Cost: O(n log n) simplification a level.
+// the simplified union of one level of each child), each level's error
+// measured against what it stands for (level_errors.h), encoded as payloads.
+// Cost: O(n log n) simplification a level, a few thousand distance queries.
 #include <algorithm>
 #include <cassert>
 #include <mutex>
 
 #include "builder/builder.h"
+#include "builder/level_errors.h"
 #include "builder/level_normals.h"
 #include "builder/vertex_clustering.h"
 
@@ -43,6 +45,7 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
     if (options_.lod == LodMethod::kCluster) {
       buildClusterChain(levels, std::vector<float>(levels[0].mesh.positions.size(), 0.f), node->box, chain_);
     }
+    measureErrors(levels, 1, {&levels[0].mesh}, 0.f, node->box);
     refreshNormals(levels, 1);
   }
   if (!encodeLevels(node, levels)) return;
@@ -99,13 +102,16 @@ LodLevel Builder::hlodInput(std::vector<LodLevel>& levels) const {
 }
 
 // An inner node's own levels: the simplified union of one level of each child
-// (HLOD), error = max(those levels' errors) + this step, then the chain.
+// (HLOD), then the chain; each level's error = max(those children's levels'
+// errors) + its measured distance from their union.
 std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const Box3& box) const {
   std::vector<const LodLevel*> inputs;
+  std::vector<const Mesh*> gathered_meshes;
   std::uint64_t gathered = 0;
   float max_child_error = 0.f;
   for (const LodLevel& l : coarse) {
     inputs.push_back(&l);
+    gathered_meshes.push_back(&l.mesh);
     gathered += l.mesh.triangleCount();
     max_child_error = std::max(max_child_error, l.error_m);
   }
@@ -113,18 +119,26 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
       static_cast<std::size_t>(std::min<std::uint64_t>(options_.max_triangles_per_leaf, gathered / 2));
   if (options_.lod == LodMethod::kCluster) {
     std::vector<LodLevel> levels = clusterGathered(inputs, box, std::max<std::size_t>(target, 1), chain_);
+    measureErrors(levels, 0, gathered_meshes, max_child_error, box);
     refreshNormals(levels, 0);
     return levels;
   }
   std::vector<LodLevel> levels;
   levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
-  coarse.clear();
   levels[0].error_m = std::max(levels[0].error_m, max_child_error);
   LodChainOptions inner_chain = chain_;
   inner_chain.free_borders = true;
   buildLodChain(levels, inner_chain);
+  measureErrors(levels, 0, gathered_meshes, max_child_error, box);
   refreshNormals(levels, 0);
   return levels;
+}
+
+void Builder::measureErrors(std::vector<LodLevel>& levels, std::size_t first, const std::vector<const Mesh*>& finest,
+                            float base_error_m, const Box3& box) const {
+  if (options_.lod == LodMethod::kNone) return;
+  CpuTimer timer(level_error_cpu_);
+  measureLevelErrors(levels, first, finest, base_error_m, boxSeed(box));
 }
 
 void Builder::refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const {

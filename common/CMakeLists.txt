@@ -10,6 +10,7 @@ add_library(tessera_common STATIC
   wall.cpp
   protocol.cpp
   image.cpp
+  surface_distance.cpp
 )
 target_include_directories(tessera_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tessera_common

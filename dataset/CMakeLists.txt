@@ -12,6 +12,7 @@ add_library(tessera_dataset STATIC
   dataset_writer.cpp
   dataset_reader.cpp
   octree_cells.cpp
+  level_deviation.cpp
 )
 target_link_libraries(tessera_dataset
   PUBLIC tessera_common

@@ -7,6 +7,7 @@ add_executable(test_common
   thumbnail_factor_test.cpp
   crease_normals_test.cpp
   image_test.cpp
+  surface_distance_test.cpp
 )
 target_link_libraries(test_common PRIVATE tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_common DISCOVERY_TIMEOUT 60)
