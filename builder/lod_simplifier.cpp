@@ -308,18 +308,38 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
       return m.triangleCount() == 0 ||
              static_cast<double>(m.triangleCount()) > options.min_progress * static_cast<double>(have);
     };
-    const PreparedMesh prepared(prev.mesh);
-    float step_m =
-        simplifyPrepared(prepared, target, options.free_borders ? SimplifyMode::kFree : SimplifyMode::kLockBorder,
-                         next.mesh, cap);
-    if (options.free_borders && stalled(next.mesh)) {
-      step_m = simplifyPrepared(prepared, target, SimplifyMode::kSloppy, next.mesh, cap);
-    }
+    const float step_m = simplifyPrepared(PreparedMesh(prev.mesh), target, SimplifyMode::kLockBorder, next.mesh, cap);
     if (stalled(next.mesh)) break;
     next.error_m = prev.error_m + step_m;
     levels.push_back(std::move(next));
   }
 }
+
+namespace {
+
+// Edges used by one triangle of `triangles` (three indices each), counted
+// by sorting the edges as packed keys.
+std::size_t borderEdges(const std::vector<std::uint32_t>& triangles) {
+  std::vector<std::uint64_t> edges;
+  edges.reserve(triangles.size());
+  for (std::size_t t = 0; t + 2 < triangles.size(); t += 3) {
+    for (int k = 0; k < 3; ++k) {
+      const std::uint64_t a = triangles[t + k], b = triangles[t + (k + 1) % 3];
+      edges.push_back(std::min(a, b) << 32 | std::max(a, b));
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  std::size_t border = 0;
+  for (std::size_t i = 0; i < edges.size();) {
+    std::size_t j = i + 1;
+    while (j < edges.size() && edges[j] == edges[i]) ++j;
+    border += j - i == 1;
+    i = j;
+  }
+  return border;
+}
+
+}  // namespace
 
 LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles) {
   assert(!children.empty());
@@ -358,9 +378,31 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
   float step_m = 0.f;
   const glm::dvec3 size = bounds(soup).size();
   const double extent = std::max({size.x, size.y, size.z});  // what meshopt_simplifyScale measures
-  float cap = kFirstLevelRelativeError;
-  if (extent > 0.0) cap = std::max(cap, static_cast<float>(2.0 * child_error_m / extent));
+  float first_cap = kFirstLevelRelativeError;
+  if (extent > 0.0) first_cap = std::max(first_cap, static_cast<float>(2.0 * child_error_m / extent));
+  // Borders locked first: the gathering's outer border is the children's,
+  // which kept their finest border vertices, so a node simplified so meets
+  // its neighbours at any level without cracks.
+  // As kFree below: when the first cap's result, carried on without a cap,
+  // stays over twice the target, the borders stop the collapse (a node of
+  // many small open parts) and kFree takes over, seams and all.
+  // A locked border edge stays, each in a triangle of its own mostly: with
+  // more of them than four times the target, no locked result gets within
+  // twice it, and the locked passes are not tried.
   bool done = false;
+  const bool lockable = borderEdges(prepared.triangles) <= 4 * target_triangles;
+  for (float cap = first_cap; lockable && !done && cap < 1.0f; cap *= 8.0f) {
+    Mesh locked;
+    const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kLockBorder, locked, cap);
+    if (near_target(locked)) {
+      out.mesh = std::move(locked), step_m = e, done = true;
+    } else if (cap == first_cap && locked.triangleCount() > 0) {
+      Mesh unbounded;
+      simplifyPrepared(PreparedMesh(locked), target_triangles, SimplifyMode::kLockBorder, unbounded, 1.0f);
+      if (!near_target(unbounded)) break;
+    }
+  }
+  float cap = first_cap;
   for (bool first = true; !done && cap < 1.0f; cap *= 8.0f, first = false) {
     Mesh free_result;
     const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kFree, free_result, cap);

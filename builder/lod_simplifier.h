@@ -63,15 +63,11 @@ struct LodChainOptions {
   std::size_t min_triangles = 64;  // no coarser level below this
   double ratio = 0.25;             // each level about this fraction of the previous
   double min_progress = 0.75;      // stop when a step keeps more than this fraction
-  // Inner nodes (HLOD): kFree, borders may move (their seams with the
-  // neighbours were not kept by the gathering either), and a step that
-  // kFree cannot take under the cap (a node of many small closed parts) is
-  // taken by kSloppy under the same cap.
-  bool free_borders = false;
 };
 
 // levels[0] must be set (its mesh and error). Appends coarser levels made
-// with kLockBorder (free_borders: kFree, then kSloppy), each error =
+// with kLockBorder, leaves' and inner nodes' alike (a border vertex is the
+// finest one on both sides of a seam, at any level), each error =
 // previous error + this step's error. Level l
 // may cost at most 2^(l-1)/128 of the mesh's extent: meshoptimizer reaches a
 // triangle target at any error it must (a pipe or box collapsed whole), and
@@ -82,11 +78,16 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
 // Coarse version of a subtree (HLOD, 001 sec. 4.1): the given levels of the
 // children merged and welded, simplified to about `target_triangles` under
 // an error cap that starts at twice the children's error (or 1/128 of the
-// extent) and grows eightfold until kFree gets within twice the target
-// (borders free: the gathering's outer seams are not kept); kSloppy without a cap is the last resort, taken already
-// after the first cap when kFree without a cap, carried on from that cap's result, stays over twice the target too
-// (then the parts and borders stop the collapse, not the cap). The gathering is prepared for meshopt once for all these
-// calls. Error = max(the children's errors) + this step's error.
+// extent) and grows eightfold until a result is within twice the target.
+// First with kLockBorder: the gathering's outer border is the children's,
+// which kept their finest border vertices, so the node meets its neighbours
+// at any level without cracks. Where the borders stop that (the first cap's
+// result, carried on without a cap, stays over twice the target: a node of
+// many small open parts), kFree in the same way, borders free; kSloppy
+// without a cap is the last resort, taken already after the first cap when
+// kFree without a cap stays over twice the target too. The gathering is
+// prepared for meshopt once for all these calls. Error = max(the children's
+// errors) + this step's error.
 LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
 
 }  // namespace tessera::builder

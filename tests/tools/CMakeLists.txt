@@ -95,3 +95,13 @@ add_test(NAME render_traced_images
                  --bin $<TARGET_FILE_DIR:tessera-render> --idiff ${TESSERA_IDIFF} --source ${PROJECT_SOURCE_DIR}
                  --out ${PROJECT_BINARY_DIR}/test-output/render_traced_images)
 set_tests_properties(render_traced_images PROPERTIES LABELS "render;raytrace" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# Levels of detail that meet without cracks: tessera-render --lod-error-px
+# at 2, 4 and 8 px against every leaf at level 0, on the isosurface, the plant
+# and the bunny (when ../shared is there): no background inside the finest
+# silhouette (test_lod_seams.py).
+add_test(NAME render_lod_seams
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/test_lod_seams.py
+                 --bin $<TARGET_FILE_DIR:tessera-render> --source ${PROJECT_SOURCE_DIR}
+                 --out ${PROJECT_BINARY_DIR}/test-output/render_lod_seams)
+set_tests_properties(render_lod_seams PROPERTIES LABELS "render" TIMEOUT 300 SKIP_RETURN_CODE 77)
