@@ -110,7 +110,11 @@ TriangleGrid::TriangleGrid(const TriangleCorners& corners) : corners_(corners) {
 
 glm::ivec3 TriangleGrid::cellOf(const glm::dvec3& p) const {
   glm::ivec3 c;
-  for (int a = 0; a < 3; ++a) c[a] = std::clamp(static_cast<int>(std::floor((p[a] - lo_[a]) / cell_)), 0, n_[a] - 1);
+  for (int a = 0; a < 3; ++a) {
+    // Clamped as a double first: a point far outside would overflow an int.
+    const double cell = std::clamp(std::floor((p[a] - lo_[a]) / cell_), 0.0, static_cast<double>(n_[a] - 1));
+    c[a] = static_cast<int>(cell);
+  }
   return c;
 }
 
