@@ -78,6 +78,11 @@ TEST(SurfaceDistance, GridDistanceIsTheNearestTriangleByBruteForce) {
       EXPECT_NEAR(d, expected, 1e-9 * std::max(1.0, expected));
     }
   }
+  // Far outside the grid (its cell clamped, not overflowed).
+  for (const glm::dvec3& far : {origin + glm::dvec3(1e15, -3e14, 0.0), origin - glm::dvec3(0.0, 0.0, 1e18)}) {
+    const double expected = bruteDistance(far, soup);
+    EXPECT_NEAR(grid.distance(far), expected, 1e-9 * expected);
+  }
   EXPECT_GT(TriangleGrid(TriangleCorners{}).distance(origin), 1e299);
 }
 
