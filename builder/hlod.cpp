@@ -125,7 +125,6 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
   }
   std::vector<LodLevel> levels;
   levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
-  levels[0].error_m = std::max(levels[0].error_m, max_child_error);
   buildLodChain(levels, chain_);  // borders locked, as the leaves': a step they stop ends the chain
   measureErrors(levels, 0, gathered_meshes, max_child_error, box);
   refreshNormals(levels, 0);
