@@ -74,7 +74,7 @@ void measureLevelErrors(std::vector<LodLevel>& levels, std::size_t first, const 
   for (std::size_t l = first; l < levels.size(); ++l) {
     TriangleCorners level;
     corners(levels[l].mesh, level);
-    Deviation d;
+    double deviation_m = 0.0;  // the larger side: away (the level from the finer) or missing (the finer from the level)
     if (!level.empty()) {
       const TriangleGrid level_grid(level);
       // By area, and in as many triangles as the level has (at most
@@ -85,10 +85,9 @@ void measureLevelErrors(std::vector<LodLevel>& levels, std::size_t first, const 
       const std::vector<glm::dvec3>& vertices = levels[l].mesh.positions;
       const std::size_t stride = (vertices.size() + kLevelVertices - 1) / kLevelVertices;
       for (std::size_t v = 0; v < vertices.size(); v += stride) points.push_back(vertices[v]);
-      d.away_m = largestDistance(points, fine_grid);
-      d.missing_m = largestDistance(fine_points, level_grid);
+      deviation_m = std::max(largestDistance(points, fine_grid), largestDistance(fine_points, level_grid));
     }
-    const float measured = base_error_m + static_cast<float>(d.largest());
+    const float measured = base_error_m + static_cast<float>(deviation_m);
     levels[l].error_m = std::max(floor, measured);
     floor = levels[l].error_m;
   }

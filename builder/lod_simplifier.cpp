@@ -380,48 +380,37 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
   const double extent = std::max({size.x, size.y, size.z});  // what meshopt_simplifyScale measures
   float first_cap = kFirstLevelRelativeError;
   if (extent > 0.0) first_cap = std::max(first_cap, static_cast<float>(2.0 * child_error_m / extent));
+  // One mode under caps growing eightfold from the first until a result is
+  // within twice the target. When the first cap's result, carried on
+  // without a cap (a pass over a fraction of the gathering), stays over
+  // twice the target too, the parts and borders stop the collapse, not the
+  // cap, and the larger caps (each another pass over the whole gathering)
+  // would not get there either: the mode gives up.
+  const auto under_caps = [&](SimplifyMode mode) {
+    for (float cap = first_cap; cap < 1.0f; cap *= 8.0f) {
+      Mesh result;
+      const float e = simplifyPrepared(prepared, target_triangles, mode, result, cap);
+      if (near_target(result)) {
+        out.mesh = std::move(result);
+        step_m = e;
+        return true;
+      }
+      if (cap != first_cap || cap * 8.0f >= 1.0f || result.triangleCount() == 0) continue;
+      Mesh unbounded;
+      simplifyPrepared(PreparedMesh(result), target_triangles, mode, unbounded, 1.0f);
+      if (!near_target(unbounded)) return false;
+    }
+    return false;
+  };
   // Borders locked first: the gathering's outer border is the children's,
   // which kept their finest border vertices, so a node simplified so meets
-  // its neighbours at any level without cracks.
-  // As kFree below: when the first cap's result, carried on without a cap,
-  // stays over twice the target, the borders stop the collapse (a node of
-  // many small open parts) and kFree takes over, seams and all.
-  // A locked border edge stays, each in a triangle of its own mostly: with
-  // more of them than four times the target, no locked result gets within
-  // twice it, and the locked passes are not tried.
-  bool done = false;
+  // its neighbours at any level without cracks. A locked border edge stays,
+  // each in a triangle of its own mostly: with more of them than four times
+  // the target no locked result gets within twice it, and locking is not
+  // tried. Then borders free (the seams may open), and kSloppy without a
+  // cap as the last resort.
   const bool lockable = borderEdges(prepared.triangles) <= 4 * target_triangles;
-  for (float cap = first_cap; lockable && !done && cap < 1.0f; cap *= 8.0f) {
-    Mesh locked;
-    const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kLockBorder, locked, cap);
-    if (near_target(locked)) {
-      out.mesh = std::move(locked), step_m = e, done = true;
-    } else if (cap == first_cap && locked.triangleCount() > 0) {
-      Mesh unbounded;
-      simplifyPrepared(PreparedMesh(locked), target_triangles, SimplifyMode::kLockBorder, unbounded, 1.0f);
-      if (!near_target(unbounded)) break;
-    }
-  }
-  float cap = first_cap;
-  for (bool first = true; !done && cap < 1.0f; cap *= 8.0f, first = false) {
-    Mesh free_result;
-    const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kFree, free_result, cap);
-    if (near_target(free_result)) {
-      out.mesh = std::move(free_result);
-      step_m = e;
-      done = true;
-      continue;
-    }
-    if (done || !first || cap * 8.0f >= 1.0f || free_result.triangleCount() == 0) continue;
-    // Over twice the target at the first cap. kFree without a cap, carried
-    // on from where the first cap stopped (a fraction of the gathering):
-    // when that stays over twice the target too, the parts and borders stop
-    // the collapse, not the cap, and the larger caps (each another pass
-    // over the whole gathering) would not get there either: kSloppy next.
-    Mesh unbounded;
-    simplifyPrepared(PreparedMesh(free_result), target_triangles, SimplifyMode::kFree, unbounded, 1.0f);
-    if (!near_target(unbounded)) break;
-  }
+  const bool done = (lockable && under_caps(SimplifyMode::kLockBorder)) || under_caps(SimplifyMode::kFree);
   if (!done) {
     Mesh candidate;
     const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kSloppy, candidate, 1.0f);

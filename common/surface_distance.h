@@ -67,11 +67,4 @@ std::vector<glm::dvec3> samplePoints(const TriangleCorners& corners, const Sampl
 // the sampled Hausdorff distance.
 double largestDistance(const std::vector<glm::dvec3>& points, const TriangleGrid& to);
 
-// The two sides between a simplified surface and the one it stands for.
-struct Deviation {
-  double away_m = 0.0;     // from the simplified surface to the finer: geometry it adds or moves
-  double missing_m = 0.0;  // from the finer surface to the simplified: geometry it lost
-  double largest() const { return away_m > missing_m ? away_m : missing_m; }
-};
-
 }  // namespace tessera

@@ -122,9 +122,17 @@ def main():
         return dataset
 
     def render(dataset, image, view, *extra):
+        """Draws `image`; returns what tessera-render printed."""
         cmd = [os.path.join(args.bin, "tessera-render"), "--wall", wall, "--dataset", dataset, *view,
                "--output", image, *extra]
-        common.check(common.run(cmd, env) == 0, "drew " + os.path.basename(image))
+        print("+ " + " ".join(cmd), flush=True)
+        result = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        print(result.stdout, end="", flush=True)
+        if result.returncode == 1 and " platform: " in result.stdout:  # as common.run: no headless GL is a skip
+            print("SKIP: tessera-render has no headless OpenGL context here (EGL and Mesa: scripts/setup.sh)")
+            sys.exit(77)
+        common.check(result.returncode == 0, "drew " + os.path.basename(image))
+        return result.stdout
 
     cases = [("iso", build("iso:60000:1", "iso", 1500), []),
              ("plant", build("plant:60000:1", "plant", 1500), ["--path", orbit, "--frame", "3", "--rate", "30"])]
@@ -141,15 +149,10 @@ def main():
         mixed = 0
         for px in (2.0, 4.0, 8.0):
             png = os.path.join(args.out, "%s_lod_%g.png" % (name, px))
-            cmd = [os.path.join(args.bin, "tessera-render"), "--wall", wall, "--dataset", dataset, *view,
-                   "--output", png, "--lod-error-px", "%g" % px]
-            print("+ " + " ".join(cmd), flush=True)
-            result = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-            print(result.stdout, end="", flush=True)
-            common.check(result.returncode == 0, "drew " + os.path.basename(png))
-            m = re.search(r"(\d+) node levels \((\d+) of them inner-node HLODs\), (\d+) triangles at the finest", result.stdout)
+            printed = render(dataset, png, view, "--lod-error-px", "%g" % px)
+            m = re.search(r"(\d+) node levels \((\d+) of them inner-node HLODs\), (\d+) triangles at the finest", printed)
             common.check(m is not None, "tessera-render reports the levels it drew")
-            drawn = int(re.search(r": (\d+) triangles drawn", result.stdout).group(1))
+            drawn = int(re.search(r": (\d+) triangles drawn", printed).group(1))
             levels, inner, finest_triangles = int(m.group(1)), int(m.group(2)), int(m.group(3))
             if levels > 1 and drawn < finest_triangles:  # coarser levels beside finer ones
                 mixed += 1
