@@ -23,9 +23,9 @@ using TriangleCorners = std::vector<glm::dvec3>;
 // Nearest-triangle distances: cells of a uniform grid list the triangles
 // whose boxes overlap them; a query searches shells of cells outwards until
 // the nearest triangle found is closer than the next shell can be. (A
-// bounding-volume hierarchy searched depth first took three times as long
-// a query on the builder's levels: most points lie within a cell or two of
-// the other surface.)
+// bounding-volume hierarchy searched depth first took twice as long
+// measuring the builder's levels, 6.3 against 3.1 s of CPU on the 3M
+// plant: most points lie within a cell or two of the other surface.)
 class TriangleGrid {
  public:
   explicit TriangleGrid(const TriangleCorners& corners);  // keeps a reference: `corners` must outlive the grid
