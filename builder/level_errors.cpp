@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <bit>
 
+#include <meshoptimizer.h>
+
 #include "common/surface_distance.h"
 
 namespace tessera::builder {
@@ -14,12 +16,22 @@ constexpr std::size_t kLevelVertices = 64;     // at most this many of a level's
 constexpr std::size_t kLevelTriangles = 2048;  // at most this many points in a level's triangles
 constexpr std::size_t kPartVertices = 4;       // at most this many vertices of each connected part
 
-// Appends up to kPartVertices vertices of each connected part of `mesh`
-// (triangles sharing vertices, by union-find), spread over the part's
-// vertex order.
+// Appends up to kPartVertices vertices of each connected part of `mesh`:
+// triangles sharing vertices or vertex positions (a box whose faces have
+// normals of their own is one part, not six), found by union-find, the
+// vertices spread over the part's vertex order.
 void appendPartVertices(const Mesh& mesh, std::vector<glm::dvec3>& out) {
-  std::vector<std::uint32_t> parent(mesh.positions.size());
-  for (std::uint32_t v = 0; v < parent.size(); ++v) parent[v] = v;
+  // Vertices at one position start in one set, the first of them its root
+  // (meshopt numbers the distinct positions in order of first use).
+  const std::size_t n = mesh.positions.size();
+  std::vector<std::uint32_t> position(n), parent(n);
+  const std::size_t distinct =
+      meshopt_generateVertexRemap(position.data(), nullptr, n, mesh.positions.data(), n, sizeof(glm::dvec3));
+  std::vector<std::uint32_t> first(distinct, 0);  // vertex 0 is the first at position 0, and only there
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (position[v] != 0 && first[position[v]] == 0) first[position[v]] = v;
+    parent[v] = first[position[v]];
+  }
   const auto root = [&](std::uint32_t v) {
     while (parent[v] != v) v = parent[v] = parent[parent[v]];
     return v;
@@ -85,7 +97,11 @@ void measureLevelErrors(std::vector<LodLevel>& levels, std::size_t first, const 
       const std::vector<glm::dvec3>& vertices = levels[l].mesh.positions;
       const std::size_t stride = (vertices.size() + kLevelVertices - 1) / kLevelVertices;
       for (std::size_t v = 0; v < vertices.size(); v += stride) points.push_back(vertices[v]);
-      deviation_m = std::max(largestDistance(points, fine_grid), largestDistance(fine_points, level_grid));
+      // Distances under what the level will be raised to anyway need not
+      // be found, and the second side need only be searched above the first.
+      const double enough = std::max(0.0, static_cast<double>(floor) - static_cast<double>(base_error_m));
+      const double missing = largestDistance(fine_points, level_grid, enough);
+      deviation_m = largestDistance(points, fine_grid, missing);
     }
     const float measured = base_error_m + static_cast<float>(deviation_m);
     levels[l].error_m = std::max(floor, measured);

@@ -16,6 +16,8 @@
 
 #include <meshoptimizer.h>
 
+#include "common/radix_sort.h"
+
 namespace tessera::builder {
 
 namespace {
@@ -134,28 +136,6 @@ void compactVertices(Mesh& mesh) {
   mesh = std::move(out);
 }
 
-namespace {
-
-// Sorts `keys` (each under 2^bits) by least significant digit first, 11
-// bits a pass, through `scratch`: the same order as std::sort, in
-// ceil(bits / 11) passes over them.
-void radixSort(std::vector<std::uint64_t>& keys, int bits, std::vector<std::uint64_t>& scratch) {
-  constexpr int kDigitBits = 11;
-  constexpr std::size_t kBuckets = std::size_t{1} << kDigitBits;
-  scratch.resize(keys.size());
-  std::vector<std::size_t> count(kBuckets);
-  for (int shift = 0; shift < bits; shift += kDigitBits) {
-    std::fill(count.begin(), count.end(), 0);
-    for (const std::uint64_t k : keys) ++count[(k >> shift) & (kBuckets - 1)];
-    std::size_t at = 0;
-    for (std::size_t& c : count) at += std::exchange(c, at);
-    for (const std::uint64_t k : keys) scratch[count[(k >> shift) & (kBuckets - 1)]++] = k;
-    keys.swap(scratch);
-  }
-}
-
-}  // namespace
-
 std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& indices) {
   // Each triangle rotated so its smallest index comes first (winding kept),
   // then sorted: equal triangles meet. Indices under 2^21 (every leaf and
@@ -175,8 +155,7 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
   const std::uint32_t largest = indices.empty() ? 0 : *std::max_element(indices.begin(), indices.end());
   std::vector<std::uint32_t> out;
   if (largest < (1u << kMaxKeyBits)) {
-    int bits = 1;
-    while ((largest >> bits) != 0) ++bits;
+    const int bits = bitsFor(largest);
     std::vector<std::uint64_t> keys;
     keys.reserve(indices.size() / 3);
     for (std::size_t t = 0; t + 2 < indices.size(); t += 3) {
@@ -320,15 +299,17 @@ namespace {
 // Edges used by one triangle of `triangles` (three indices each), counted
 // by sorting the edges as packed keys.
 std::size_t borderEdges(const std::vector<std::uint32_t>& triangles) {
-  std::vector<std::uint64_t> edges;
+  const std::uint32_t largest = triangles.empty() ? 0 : *std::max_element(triangles.begin(), triangles.end());
+  const int bits = bitsFor(largest);
+  std::vector<std::uint64_t> edges, scratch;
   edges.reserve(triangles.size());
   for (std::size_t t = 0; t + 2 < triangles.size(); t += 3) {
     for (int k = 0; k < 3; ++k) {
       const std::uint64_t a = triangles[t + k], b = triangles[t + (k + 1) % 3];
-      edges.push_back(std::min(a, b) << 32 | std::max(a, b));
+      edges.push_back(std::min(a, b) << bits | std::max(a, b));
     }
   }
-  std::sort(edges.begin(), edges.end());
+  radixSort(edges, 2 * bits, scratch);
   std::size_t border = 0;
   for (std::size_t i = 0; i < edges.size();) {
     std::size_t j = i + 1;

@@ -7,6 +7,8 @@
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
 
+#include "common/radix_sort.h"
+
 namespace tessera {
 
 namespace {
@@ -218,8 +220,8 @@ std::uint32_t spreadBits(std::uint32_t v) {
 
 }  // namespace
 
-double largestDistance(const std::vector<glm::dvec3>& points, const TriangleGrid& to) {
-  if (points.empty()) return 0.0;
+double largestDistance(const std::vector<glm::dvec3>& points, const TriangleGrid& to, double at_least) {
+  if (points.empty()) return at_least;
   // Distance to a surface moves no faster than the point: a point within
   // `largest` of the last point queried, less that point's distance (an
   // upper bound, from the triangle its query stopped at), cannot raise the
@@ -228,19 +230,21 @@ double largestDistance(const std::vector<glm::dvec3>& points, const TriangleGrid
   glm::dvec3 lo(1e300), hi(-1e300);
   for (const glm::dvec3& p : points) lo = glm::min(lo, p), hi = glm::max(hi, p);
   const glm::dvec3 scale = 1023.0 / glm::max(hi - lo, glm::dvec3(1e-300));
-  std::vector<std::pair<std::uint32_t, std::uint32_t>> order(points.size());
+  // Each key the point's index over its 30-bit Morton code.
+  std::vector<std::uint64_t> order(points.size()), scratch;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const glm::dvec3 q = (points[i] - lo) * scale;
-    order[i] = {spreadBits(static_cast<std::uint32_t>(q.x)) | spreadBits(static_cast<std::uint32_t>(q.y)) << 1 |
-                    spreadBits(static_cast<std::uint32_t>(q.z)) << 2,
-                static_cast<std::uint32_t>(i)};
+    const std::uint64_t code = spreadBits(static_cast<std::uint32_t>(q.x)) |
+                               spreadBits(static_cast<std::uint32_t>(q.y)) << 1 |
+                               spreadBits(static_cast<std::uint32_t>(q.z)) << 2;
+    order[i] = static_cast<std::uint64_t>(i) << 30 | code;
   }
-  std::sort(order.begin(), order.end());
-  double largest = 0.0, last_bound = 0.0;
+  radixSort(order, 30, scratch);
+  double largest = at_least, last_bound = 0.0;
   glm::dvec3 last(0.0);
   bool any = false;
-  for (const auto& [key, i] : order) {
-    const glm::dvec3& p = points[i];
+  for (const std::uint64_t key : order) {
+    const glm::dvec3& p = points[key >> 30];
     if (any && last_bound + glm::length(p - last) <= largest) continue;
     last_bound = to.distance(p, largest);
     last = p;

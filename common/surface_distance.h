@@ -64,7 +64,10 @@ struct SampleCounts {
 std::vector<glm::dvec3> samplePoints(const TriangleCorners& corners, const SampleCounts& counts, std::uint64_t seed);
 
 // The largest distance from `points` to the surface of `to`: one side of
-// the sampled Hausdorff distance.
-double largestDistance(const std::vector<glm::dvec3>& points, const TriangleGrid& to);
+// the sampled Hausdorff distance. A caller that needs only distances over
+// `at_least` (the other side's, or what the result will be raised to
+// anyway) passes it: the queries stop there, and `at_least` is returned
+// when no point is further.
+double largestDistance(const std::vector<glm::dvec3>& points, const TriangleGrid& to, double at_least = 0.0);
 
 }  // namespace tessera
