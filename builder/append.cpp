@@ -242,7 +242,7 @@ bool Builder::mergeNode(OldRef ref, Cell& fresh, NodeId parent, const dataset::O
   }
   writer_.setVisibility(node, visibility);
   if (options_.lod == LodMethod::kNone) return true;  // inner nodes without geometry of their own
-  std::vector<LodLevel> levels = innerLevels(std::move(coarse), box);
+  std::vector<LodLevel> levels = innerLevels(std::move(coarse), box, region);
   // As buildInner: the coarsest error at least the children's coarsest
   // (theirs are written: the children come first).
   if (!levels.empty()) levels.back().error_m = std::max(levels.back().error_m, writer_.childrenCoarsestError(node));

@@ -40,7 +40,10 @@ namespace tessera::builder {
 class Builder {
  public:
   Builder(const BuildOptions& options, BuildSummary& summary, const ProgressFn& progress)
-      : options_(options), summary_(summary), progress_(progress) {}
+      : options_(options),
+        summary_(summary),
+        progress_(progress),
+        chain_(options.lod == LodMethod::kMeshopt ? edgeCollapseChain() : LodChainOptions{}) {}
   ~Builder();
 
   // The whole build of options_.output_dir from `source` (dataset_builder.cpp).
@@ -135,7 +138,8 @@ class Builder {
   // measure a node the same way whatever the order of the work.
   void measureErrors(std::vector<LodLevel>& levels, std::size_t first, const std::vector<const Mesh*>& finest,
                      float base_error_m, const Box3& box) const;
-  std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box) const;
+  // `region`: the node's cell, whose cuts the levels keep (kLockCuts).
+  std::vector<LodLevel> innerLevels(std::vector<LodLevel> coarse, const Box3& box, const Box3& region) const;
   // Levels from `first` on get normals of their own (BuildOptions::level_normals_crease_deg).
   void refreshNormals(std::vector<LodLevel>& levels, std::size_t first) const;
   // The level of a node that its parent's HLOD gathers, given the triangle

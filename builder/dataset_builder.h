@@ -28,7 +28,7 @@
 
 namespace tessera::builder {
 
-// kMeshopt: quadric edge collapse (meshopt_simplify, LockBorder chains);
+// kMeshopt: quadric edge collapse (meshopt_simplify, cuts locked: lod_simplifier.h);
 // kCluster: vertex clustering on grids over the node box (iWalk ch. 3.3,
 // vertex_clustering.h); kNone: leaves hold level 0 only.
 enum class LodMethod { kMeshopt, kCluster, kNone };

@@ -41,7 +41,7 @@ void Builder::buildLeaf(const std::shared_ptr<LoadedCell>& loaded, const std::ui
     if (--loaded->leaves_left == 0) releaseLoaded(*loaded);
     weldVertices(levels[0].mesh);
     levels[0].error_m = 0.f;
-    if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_);
+    if (options_.lod == LodMethod::kMeshopt) buildLodChain(levels, chain_, node->region);
     if (options_.lod == LodMethod::kCluster) {
       buildClusterChain(levels, std::vector<float>(levels[0].mesh.positions.size(), 0.f), node->box, chain_);
     }
@@ -104,7 +104,7 @@ LodLevel Builder::hlodInput(std::vector<LodLevel>& levels) const {
 // An inner node's own levels: the simplified union of one level of each child
 // (HLOD), then the chain; each level's error = max(those children's levels'
 // errors) + its measured distance from their union.
-std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const Box3& box) const {
+std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const Box3& box, const Box3& region) const {
   std::vector<const LodLevel*> inputs;
   std::vector<const Mesh*> gathered_meshes;
   std::uint64_t gathered = 0;
@@ -124,8 +124,8 @@ std::vector<LodLevel> Builder::innerLevels(std::vector<LodLevel> coarse, const B
     return levels;
   }
   std::vector<LodLevel> levels;
-  levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1)));
-  buildLodChain(levels, chain_);  // borders locked, as the leaves': a step they stop ends the chain
+  levels.push_back(simplifyGathered(inputs, std::max<std::size_t>(target, 1), region));
+  buildLodChain(levels, chain_, region);  // cuts locked, as the leaves': a step they stop ends the chain
   measureErrors(levels, 0, gathered_meshes, max_child_error, box);
   refreshNormals(levels, 0);
   return levels;
@@ -153,7 +153,7 @@ void Builder::buildInner(TreeNode* node) {
       std::lock_guard<std::mutex> lock(mutex_);
       for (auto& c : node->children) coarse.push_back(std::move(c->coarsest));
     }
-    levels = innerLevels(std::move(coarse), node->box);
+    levels = innerLevels(std::move(coarse), node->box, node->region);
     // A parent's coarsest error is at least its children's coarsest too
     // (their chains may go further than the parent's): a bound raised is
     // still a bound. mergeNode (add) does the same from the written children.

@@ -13,7 +13,7 @@ namespace tessera::builder {
 namespace {
 
 constexpr std::size_t kLevelVertices = 64;     // at most this many of a level's vertices are measured
-constexpr std::size_t kLevelTriangles = 2048;  // at most this many points in a level's triangles
+constexpr std::size_t kLevelTriangles = 2048;  // points in a level's triangles picked uniformly
 constexpr std::size_t kPartVertices = 4;       // at most this many vertices of each connected part
 
 // Appends up to kPartVertices vertices of each connected part of `mesh`:
@@ -79,8 +79,10 @@ void measureLevelErrors(std::vector<LodLevel>& levels, std::size_t first, const 
   // The finer side's points once for every level: by area, by triangle, and
   // a few vertices of every connected part (a level that drops a small part
   // is furthest from the finest there, and a part of a few dozen triangles
-  // among thousands may get no sample by area or by triangle).
-  std::vector<glm::dvec3> fine_points = samplePoints(fine, SampleCounts{false, 512, 1024}, seed);
+  // among thousands may get no sample by area or by triangle). Mostly by
+  // area: 512 by area let a leaf of the 100k plant whose pipe ends moved
+  // store half its error.
+  std::vector<glm::dvec3> fine_points = samplePoints(fine, SampleCounts{false, 2048, 512}, seed);
   for (const Mesh* m : finest) appendPartVertices(*m, fine_points);
   float floor = first > 0 ? levels[first - 1].error_m : 0.f;
   for (std::size_t l = first; l < levels.size(); ++l) {
@@ -89,11 +91,12 @@ void measureLevelErrors(std::vector<LodLevel>& levels, std::size_t first, const 
     double deviation_m = 0.0;  // the larger side: away (the level from the finer) or missing (the finer from the level)
     if (!level.empty()) {
       const TriangleGrid level_grid(level);
-      // By area, and in as many triangles as the level has (at most
-      // kLevelTriangles): a coarse triangle is furthest from the finer
-      // surface inside it, its vertices being the finer surface's own.
-      const std::size_t triangles = std::min(level.size() / 3, kLevelTriangles);
-      std::vector<glm::dvec3> points = samplePoints(level, SampleCounts{false, 256, triangles}, seed + l);
+      // By area, and in kLevelTriangles triangles picked uniformly (several
+      // in each triangle of a coarse level): a coarse triangle is furthest
+      // from the finer surface inside it, its vertices being the finer
+      // surface's own. (One point a triangle of a coarse level let a level of
+      // the seam test's isosurface store two thirds of its error.)
+      std::vector<glm::dvec3> points = samplePoints(level, SampleCounts{false, 256, kLevelTriangles}, seed + l);
       const std::vector<glm::dvec3>& vertices = levels[l].mesh.positions;
       const std::size_t stride = (vertices.size() + kLevelVertices - 1) / kLevelVertices;
       for (std::size_t v = 0; v < vertices.size(); v += stride) points.push_back(vertices[v]);

@@ -12,9 +12,11 @@
 #include <cstdlib>
 #include <mutex>
 #include <new>
+#include <optional>
 #include <utility>
 
 #include <meshoptimizer.h>
+#include <glm/geometric.hpp>
 
 #include "common/radix_sort.h"
 
@@ -191,15 +193,89 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
 
 namespace {
 
+// The lock triangles (v, v, v) of every vertex on a cut of `region` (see
+// kLockCuts): a vertex of an open border by position (an edge that one
+// triangle uses, wedges of one position counting as one vertex) within
+// kCutBand times the longest edge of its triangles of the region's outside.
+// A triangle of another cell that shares the vertex has its centroid
+// outside the region, within two thirds of its own longest edge of the
+// vertex: three times covers neighbours up to four and a half times the
+// size of the triangles here. (Twice the vertex's longest edge left a crack
+// on the isosurface of the seam test.) meshopt 0.18 locks a vertex that has
+// a self edge (its classification treats one as two open edges) and drops
+// such triangles from its output: the vertices stay where they are, and the
+// lock triangles leave no trace.
+constexpr double kCutBand = 3.0;
+
+std::vector<std::uint32_t> cutLocks(const Mesh& mesh, const std::vector<std::uint32_t>& triangles, const Box3& region) {
+  const std::size_t n = mesh.positions.size();
+  std::vector<std::uint32_t> position(n);
+  const std::size_t distinct =
+      meshopt_generateVertexRemap(position.data(), nullptr, n, mesh.positions.data(), n, sizeof(glm::dvec3));
+  const int bits = bitsFor(distinct);
+  std::vector<std::uint64_t> edges, scratch;
+  edges.reserve(triangles.size());
+  std::vector<double> longest2(distinct, 0.0);  // squared
+  for (std::size_t t = 0; t + 2 < triangles.size(); t += 3) {
+    double triangle2 = 0.0;  // the triangle's longest edge
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t va = triangles[t + k], vb = triangles[t + (k + 1) % 3];
+      const std::uint64_t a = position[va], b = position[vb];
+      edges.push_back(std::min(a, b) << bits | std::max(a, b));
+      const glm::dvec3 d = mesh.positions[va] - mesh.positions[vb];
+      triangle2 = std::max(triangle2, glm::dot(d, d));
+    }
+    for (int k = 0; k < 3; ++k) {
+      const std::uint32_t p = position[triangles[t + k]];
+      longest2[p] = std::max(longest2[p], triangle2);
+    }
+  }
+  radixSort(edges, 2 * bits, scratch);
+  std::vector<std::uint8_t> locked(distinct, 0);
+  const std::uint64_t mask = (std::uint64_t{1} << bits) - 1;
+  std::vector<std::uint32_t> first(distinct);  // a vertex at each position
+  for (std::uint32_t v = n; v-- > 0;) first[position[v]] = v;
+  const auto on_cut = [&](std::uint64_t p) {
+    const glm::dvec3& at = mesh.positions[first[p]];
+    const glm::dvec3 inside = glm::min(at - region.min, region.max - at);  // negative outside
+    const double nearest = std::min({inside.x, inside.y, inside.z});
+    return nearest <= 0.0 || nearest * nearest <= kCutBand * kCutBand * longest2[p];
+  };
+  for (std::size_t i = 0; i < edges.size();) {
+    std::size_t j = i + 1;
+    while (j < edges.size() && edges[j] == edges[i]) ++j;
+    if (j - i == 1) {
+      const std::uint64_t a = edges[i] >> bits, b = edges[i] & mask;
+      if (!locked[a] && on_cut(a)) locked[a] = 1;
+      if (!locked[b] && on_cut(b)) locked[b] = 1;
+    }
+    i = j;
+  }
+  std::vector<std::uint32_t> locks;
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (locked[position[v]]) locks.insert(locks.end(), {v, v, v});
+  }
+  return locks;
+}
+
 // A mesh handed to meshopt one or more times: positions as floats relative
 // to its box centre (a model far from the origin keeps its precision),
-// meshopt's scale of them, and distinctTriangles() of its indices.
+// meshopt's scale of them, distinctTriangles() of its indices, and, given
+// the node's cell, those triangles followed by the lock triangles of its
+// cuts (kLockCuts).
 struct PreparedMesh {
   const Mesh* mesh = nullptr;
   std::vector<float> xyz;
   float scale = 0.f;
   std::vector<std::uint32_t> triangles;
+  std::vector<std::uint32_t> with_cut_locks;
 
+  PreparedMesh(const Mesh& in, const Box3* region) : PreparedMesh(in) {
+    if (!region) return;
+    with_cut_locks = triangles;
+    const std::vector<std::uint32_t> locks = cutLocks(in, triangles, *region);
+    with_cut_locks.insert(with_cut_locks.end(), locks.begin(), locks.end());
+  }
   explicit PreparedMesh(const Mesh& in) : mesh(&in), xyz(3 * in.positions.size()) {
     const glm::dvec3 centre = bounds(in).center();
     for (std::size_t v = 0; v < in.positions.size(); ++v) {
@@ -256,10 +332,23 @@ float simplifyPrepared(const PreparedMesh& in, std::size_t target_triangles, Sim
   if (mode == SimplifyMode::kSloppy) {
     count = meshopt_simplifySloppy(dst.data(), src.data(), src.size(), in.xyz.data(), vertex_count, 12,
                                    3 * target_triangles, max_relative_error, &relative_error);
+  } else if (mode == SimplifyMode::kLockCuts) {
+    assert(!in.with_cut_locks.empty() || src.empty() || in.mesh->positions.empty());
+    const std::vector<std::uint32_t>& locked = in.with_cut_locks;
+    dst.resize(locked.size());
+    count = meshopt_simplify(dst.data(), locked.data(), locked.size(), in.xyz.data(), vertex_count, 12,
+                             3 * target_triangles, max_relative_error, 0, &relative_error);
+    // A call that stops before its first pass returns the lock triangles too.
+    std::size_t kept = 0;
+    for (std::size_t i = 0; i < count; i += 3) {
+      if (dst[i] == dst[i + 1]) continue;
+      for (int k = 0; k < 3; ++k) dst[kept + k] = dst[i + k];
+      kept += 3;
+    }
+    count = kept;
   } else {
-    const unsigned int flags = mode == SimplifyMode::kLockBorder ? unsigned{meshopt_SimplifyLockBorder} : 0u;
     count = meshopt_simplify(dst.data(), src.data(), src.size(), in.xyz.data(), vertex_count, 12, 3 * target_triangles,
-                             max_relative_error, flags, &relative_error);
+                             max_relative_error, 0, &relative_error);
   }
   compactInto(*in.mesh, dst.data(), count, out);
   return relative_error * in.scale;
@@ -267,62 +356,41 @@ float simplifyPrepared(const PreparedMesh& in, std::size_t target_triangles, Sim
 
 }  // namespace
 
-float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
-                   float max_relative_error) {
-  return simplifyPrepared(PreparedMesh(in), target_triangles, mode, out, max_relative_error);
+float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out, float max_relative_error,
+                   const Box3* region) {
+  return simplifyPrepared(PreparedMesh(in, region), target_triangles, mode, out, max_relative_error);
 }
 
-constexpr float kFirstLevelRelativeError = 1.0f / 128.0f;
+constexpr float kFirstLevelRelativeError = 1.0f / 128.0f;  // a gathering's first cap
+constexpr float kFirstChainRelativeError = 1.0f / 512.0f;  // a chain's
 
-void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options) {
+LodChainOptions edgeCollapseChain() {
+  LodChainOptions o;
+  o.ratio = 0.5;
+  o.min_progress = 0.8;
+  return o;
+}
+
+void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options, const Box3& region) {
   assert(!levels.empty());
-  while (levels.size() < options.max_levels) {
-    const LodLevel& prev = levels.back();
-    const std::size_t have = prev.mesh.triangleCount();
+  std::optional<PreparedMesh> prepared;  // levels.back(), once for every cap tried on it
+  for (float cap = kFirstChainRelativeError; cap < 1.0f && levels.size() < options.max_levels; cap *= 2.0f) {
+    const std::size_t have = levels.back().mesh.triangleCount();
     const auto target = static_cast<std::size_t>(static_cast<double>(have) * options.ratio);
     if (target < options.min_triangles) break;
+    if (!prepared) prepared.emplace(levels.back().mesh, &region);
     LodLevel next;
-    const float cap = std::min(1.0f, std::ldexp(kFirstLevelRelativeError, static_cast<int>(levels.size()) - 1));
-    const auto stalled = [&](const Mesh& m) {
-      return m.triangleCount() == 0 ||
-             static_cast<double>(m.triangleCount()) > options.min_progress * static_cast<double>(have);
-    };
-    const float step_m = simplifyPrepared(PreparedMesh(prev.mesh), target, SimplifyMode::kLockBorder, next.mesh, cap);
-    if (stalled(next.mesh)) break;
-    next.error_m = prev.error_m + step_m;
+    const float step_m = simplifyPrepared(*prepared, target, SimplifyMode::kLockCuts, next.mesh, cap);
+    const std::size_t got = next.mesh.triangleCount();
+    if (got == 0 || static_cast<double>(got) > options.min_progress * static_cast<double>(have)) continue;
+    next.error_m = levels.back().error_m + step_m;
+    prepared.reset();
     levels.push_back(std::move(next));
   }
 }
 
-namespace {
-
-// Edges used by one triangle of `triangles` (three indices each), counted
-// by sorting the edges as packed keys.
-std::size_t borderEdges(const std::vector<std::uint32_t>& triangles) {
-  const std::uint32_t largest = triangles.empty() ? 0 : *std::max_element(triangles.begin(), triangles.end());
-  const int bits = bitsFor(largest);
-  std::vector<std::uint64_t> edges, scratch;
-  edges.reserve(triangles.size());
-  for (std::size_t t = 0; t + 2 < triangles.size(); t += 3) {
-    for (int k = 0; k < 3; ++k) {
-      const std::uint64_t a = triangles[t + k], b = triangles[t + (k + 1) % 3];
-      edges.push_back(std::min(a, b) << bits | std::max(a, b));
-    }
-  }
-  radixSort(edges, 2 * bits, scratch);
-  std::size_t border = 0;
-  for (std::size_t i = 0; i < edges.size();) {
-    std::size_t j = i + 1;
-    while (j < edges.size() && edges[j] == edges[i]) ++j;
-    border += j - i == 1;
-    i = j;
-  }
-  return border;
-}
-
-}  // namespace
-
-LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles) {
+LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles,
+                          const Box3& region) {
   assert(!children.empty());
   Mesh soup;
   float child_error_m = 0.f;
@@ -352,7 +420,7 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
     out.mesh = std::move(soup);
     return out;
   }
-  const PreparedMesh prepared(soup);
+  const PreparedMesh prepared(soup, &region);
   const auto near_target = [&](const Mesh& m) {
     return m.triangleCount() > 0 && m.triangleCount() <= 2 * target_triangles;
   };
@@ -378,20 +446,21 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
       }
       if (cap != first_cap || cap * 8.0f >= 1.0f || result.triangleCount() == 0) continue;
       Mesh unbounded;
-      simplifyPrepared(PreparedMesh(result), target_triangles, mode, unbounded, 1.0f);
+      simplifyPrepared(PreparedMesh(result, &region), target_triangles, mode, unbounded, 1.0f);
       if (!near_target(unbounded)) return false;
     }
     return false;
   };
-  // Borders locked first: the gathering's outer border is the children's,
-  // which kept their finest border vertices, so a node simplified so meets
-  // its neighbours at any level without cracks. A locked border edge stays,
-  // each in a triangle of its own mostly: with more of them than four times
-  // the target no locked result gets within twice it, and locking is not
-  // tried. Then borders free (the seams may open), and kSloppy without a
-  // cap as the last resort.
-  const bool lockable = borderEdges(prepared.triangles) <= 4 * target_triangles;
-  const bool done = (lockable && under_caps(SimplifyMode::kLockBorder)) || under_caps(SimplifyMode::kFree);
+  // Cuts locked first: the gathering's cuts are the children's, which kept
+  // their finest vertices there, so a node simplified so meets its
+  // neighbours at any level without cracks. A locked vertex stays, with a
+  // triangle or two of its own mostly: with more of them than four times the
+  // target no such result gets within twice it, and locking is not tried.
+  // Then borders free (the seams may open), and kSloppy without a cap as the
+  // last resort.
+  const std::size_t locked = (prepared.with_cut_locks.size() - prepared.triangles.size()) / 3;
+  const bool lockable = locked <= 4 * target_triangles;
+  const bool done = (lockable && under_caps(SimplifyMode::kLockCuts)) || under_caps(SimplifyMode::kFree);
   if (!done) {
     Mesh candidate;
     const float e = simplifyPrepared(prepared, target_triangles, SimplifyMode::kSloppy, candidate, 1.0f);

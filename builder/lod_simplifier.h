@@ -37,9 +37,15 @@ void weldVertices(Mesh& soup);
 void compactVertices(Mesh& mesh);
 
 enum class SimplifyMode {
-  kLockBorder,  // meshopt_simplify with meshopt_SimplifyLockBorder: neighbours' seams stay shared
-  kFree,        // meshopt_simplify, borders may move
-  kSloppy,      // meshopt_simplifySloppy: any topology, reaches the target
+  // meshopt_simplify with the vertices locked where the node's cell may cut
+  // the surface (an open border near the cell's outside, where a triangle
+  // of a neighbouring cell may share the edge), so neighbours' seams stay
+  // shared; open borders inside the cell (a pipe's open end) move like any
+  // other vertex, which meshopt_SimplifyLockBorder would keep (the plant's
+  // leaves stopped at a third of their triangles so). Needs the cell.
+  kLockCuts,
+  kFree,    // meshopt_simplify, borders may move
+  kSloppy,  // meshopt_simplifySloppy: any topology, reaches the target
 };
 
 // The triangles of `indices` without repeats and without those that use a
@@ -54,9 +60,10 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
 // alone decides). `out` is compact and must not be `in`. Returns the error
 // in metres that meshopt reports (relative error x meshopt_simplifyScale).
 // Positions are handed to meshopt as floats relative to the mesh's box
-// centre, so a model far from the origin keeps its precision.
+// centre, so a model far from the origin keeps its precision. `region`, the
+// node's cell, is what kLockCuts locks against.
 float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
-                   float max_relative_error = 1.0f);
+                   float max_relative_error = 1.0f, const Box3* region = nullptr);
 
 struct LodChainOptions {
   std::size_t max_levels = 8;      // including the first
@@ -65,29 +72,41 @@ struct LodChainOptions {
   double min_progress = 0.75;      // stop when a step keeps more than this fraction
 };
 
+// The options buildLodChain is made for: each level about half the
+// previous, kept when it drops at least a fifth.
+LodChainOptions edgeCollapseChain();
+
 // levels[0] must be set (its mesh and error). Appends coarser levels made
-// with kLockBorder, leaves' and inner nodes' alike (a border vertex is the
-// finest one on both sides of a seam, at any level), each error =
-// previous error + this step's error. Level l
-// may cost at most 2^(l-1)/128 of the mesh's extent: meshoptimizer reaches a
-// triangle target at any error it must (a pipe or box collapsed whole), and
-// a level that is off by half its node is never drawn; the chain stops where
-// the cap holds the step under min_progress.
-void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options);
+// with kLockCuts against the node's cell `region`, leaves' and inner nodes'
+// alike (a vertex on a cut is the finest one on both sides of the seam, at
+// any level), each error = previous error + this step's error (which the
+// builder replaces by the measured one, level_errors.h). A step may move
+// the surface by at most its cap, and the caps double from 1/512 of the
+// mesh's extent, one step each: a step that keeps more than min_progress of
+// the level it starts from is not kept, and the next cap is tried from that
+// level. So the levels come at errors about twice apart, each as small as
+// the cap allows. (Quarters under caps of 1/128 went from a leaf's finest
+// straight to a level off by 0.1-0.3 m: on the 20M plant's orbit at 1 px
+// most leaves were drawn at level 0. Halves without a cap drew the
+// isosurface of the seam test with holes over 5 px at 4 px.) The chain ends
+// at max_levels, at a target under min_triangles, or when the cap reaches
+// the whole extent.
+void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options, const Box3& region);
 
 // Coarse version of a subtree (HLOD, 001 sec. 4.1): the given levels of the
 // children merged and welded, simplified to about `target_triangles` under
 // an error cap that starts at twice the children's error (or 1/128 of the
 // extent) and grows eightfold until a result is within twice the target.
-// First with kLockBorder: the gathering's outer border is the children's,
-// which kept their finest border vertices, so the node meets its neighbours
-// at any level without cracks. Where the borders stop that (the first cap's
-// result, carried on without a cap, stays over twice the target: a node of
-// many small open parts), kFree in the same way, borders free; kSloppy
+// First with kLockCuts against the node's cell `region`: the gathering's
+// cuts are the children's, which kept their finest vertices there, so the
+// node meets its neighbours at any level without cracks. Where the locks
+// stop that (the first cap's result, carried on without a cap, stays over
+// twice the target), kFree in the same way, borders free; kSloppy
 // without a cap is the last resort, taken already after the first cap when
 // kFree without a cap stays over twice the target too. The gathering is
 // prepared for meshopt once for all these calls. Error = max(the children's
 // errors) + this step's error.
-LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles);
+LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::size_t target_triangles,
+                          const Box3& region);
 
 }  // namespace tessera::builder

@@ -101,7 +101,7 @@ TEST(LevelErrors, TheSimplifiersOwnErrorsMissTheDroppedParts) {
   std::vector<LodLevel> levels(1);
   levels[0].mesh = generatePlant(po);
   weldVertices(levels[0].mesh);
-  buildLodChain(levels, LodChainOptions{});
+  buildLodChain(levels, edgeCollapseChain(), bounds(levels[0].mesh));
   ASSERT_GE(levels.size(), 2u);
   std::vector<float> simplifier;
   for (const LodLevel& l : levels) simplifier.push_back(l.error_m);
