@@ -378,7 +378,19 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
     const std::size_t have = levels.back().mesh.triangleCount();
     const auto target = static_cast<std::size_t>(static_cast<double>(have) * options.ratio);
     if (target < options.min_triangles) break;
-    if (!prepared) prepared.emplace(levels.back().mesh, &region);
+    if (!prepared) {
+      prepared.emplace(levels.back().mesh, &region);
+      // The error at which a step first keeps min_progress (one pass or two
+      // of meshopt): a smaller cap could not make a level, so the ladder
+      // moves on to the first cap at or above it.
+      Mesh probe;
+      const auto keep = static_cast<std::size_t>(options.min_progress * static_cast<double>(have));
+      const float needed = simplifyPrepared(*prepared, keep, SimplifyMode::kLockCuts, probe, 1.0f);
+      if (prepared->scale > 0.f) {
+        while (cap < 1.0f && cap * prepared->scale < needed) cap *= 2.0f;
+      }
+      if (cap >= 1.0f) break;
+    }
     LodLevel next;
     const float step_m = simplifyPrepared(*prepared, target, SimplifyMode::kLockCuts, next.mesh, cap);
     const std::size_t got = next.mesh.triangleCount();
@@ -446,7 +458,8 @@ LodLevel simplifyGathered(const std::vector<const LodLevel*>& children, std::siz
       }
       if (cap != first_cap || cap * 8.0f >= 1.0f || result.triangleCount() == 0) continue;
       Mesh unbounded;
-      simplifyPrepared(PreparedMesh(result, &region), target_triangles, mode, unbounded, 1.0f);
+      simplifyPrepared(PreparedMesh(result, mode == SimplifyMode::kLockCuts ? &region : nullptr), target_triangles,
+                       mode, unbounded, 1.0f);
       if (!near_target(unbounded)) return false;
     }
     return false;

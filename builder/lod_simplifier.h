@@ -84,8 +84,10 @@ LodChainOptions edgeCollapseChain();
 // the surface by at most its cap, and the caps double from 1/512 of the
 // mesh's extent, one step each: a step that keeps more than min_progress of
 // the level it starts from is not kept, and the next cap is tried from that
-// level. So the levels come at errors about twice apart, each as small as
-// the cap allows. (Quarters under caps of 1/128 went from a leaf's finest
+// level; the caps under the error at which meshopt first reaches
+// min_progress from it (one call towards that count) are passed over. So
+// the levels come at errors about twice apart, each as small as the cap
+// allows. (Quarters under caps of 1/128 went from a leaf's finest
 // straight to a level off by 0.1-0.3 m: on the 20M plant's orbit at 1 px
 // most leaves were drawn at level 0. Halves without a cap drew the
 // isosurface of the seam test with holes over 5 px at 4 px.) The chain ends
