@@ -1,8 +1,9 @@
 // Levels of detail of one octree node with meshoptimizer 0.18: welding a
 // triangle soup, one simplification step on compact buffers (0.18 clears
 // arrays sized by the whole vertex count on every call), and the chain of
-// coarser levels, each about a quarter of the previous, with errors in
-// object-space metres that never decrease. Pure functions, any thread.
+// coarser levels that keep the node's cuts, each at about twice the
+// previous error, with errors in object-space metres that never decrease.
+// Pure functions, any thread.
 #pragma once
 
 #include <cstddef>
