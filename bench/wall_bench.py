@@ -121,22 +121,11 @@ def path_frame_count(path_file, rate_hz):
 
 
 def ensure_dataset(tools, triangles, seed, cache_dir, log=print):
-    """The plant dataset of `triangles` and `seed` under cache_dir, built by
-    tessera-build when it is not there yet (the builder swaps a finished
-    dataset into place, so an existing directory is complete)."""
-    os.makedirs(cache_dir, exist_ok=True)
-    out = os.path.join(cache_dir, "plant_%d_%d.tess" % (triangles, seed))
-    if os.path.isdir(out):
-        return out
-    cmd = [tools.path("tessera-build"), "plant:%d:%d" % (triangles, seed), "-o", out]
-    log("building dataset: " + " ".join(cmd))
-    t0 = time.monotonic()
-    with open(out + ".build.log", "w") as logfile:
-        code = subprocess.call(cmd, stdout=logfile, stderr=subprocess.STDOUT)
-    if code != 0 or not os.path.isdir(out):
-        raise BenchError("tessera-build failed (status %d), log: %s.build.log" % (code, out))
-    log("  built in %.1f s" % (time.monotonic() - t0))
-    return out
+    """The plant dataset of `triangles` and `seed` under cache_dir, cached
+    as ensure_mesh_dataset() caches a mesh's: by the tessera-build binary
+    too, so a dataset of an older builder is not taken for today's."""
+    return _cached_build(tools, "plant:%d:%d" % (triangles, seed), "plant_%d_%d" % (triangles, seed),
+                         {"plant": {"triangles": triangles, "seed": seed}}, {}, [], cache_dir, log)
 
 
 def _sha256(file_name):
@@ -149,24 +138,31 @@ def _sha256(file_name):
 
 def ensure_mesh_dataset(tools, mesh, build_args, cache_dir, log=print):
     """The dataset of the mesh file `mesh` built with the tessera-build
-    options `build_args`, under cache_dir. Cached by content: its name holds
-    a hash of the mesh's bytes, the options and the tessera-build binary (a
-    dataset of an older builder is not today's): a second run reuses it, an
-    edited file or other options get a dataset of their own. It is built into a scratch directory, renamed
-    into place once tessera-build succeeded, and only then given its record
-    (NAME.source.json); a directory without its record (a build that was cut
-    short) is never used, it is built again."""
+    options `build_args`, under cache_dir, cached by content: a second run
+    reuses it, an edited file or other options get a dataset of their own."""
+    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in os.path.splitext(os.path.basename(mesh))[0])
+    return _cached_build(tools, os.path.abspath(mesh), stem, {"mesh_sha256": _sha256(mesh)},
+                         {"mesh": os.path.abspath(mesh)}, build_args, cache_dir, log)
+
+
+def _cached_build(tools, source, stem, what, also, build_args, cache_dir, log):
+    """The dataset tessera-build makes of `source` with `build_args`, under
+    cache_dir. Its name holds a hash of `what` (the input: a file's bytes, a
+    generator's parameters), the options and the tessera-build binary (a
+    dataset of an older builder is not today's); `also` goes into the record
+    only (where a file was). It is built into a scratch
+    directory, renamed into place once tessera-build succeeded, and only then
+    given its record (NAME.source.json); a directory without its record (a
+    build that was cut short) is never used, it is built again."""
     os.makedirs(cache_dir, exist_ok=True)
     builder = tools.path("tessera-build")
-    record = {"mesh": os.path.abspath(mesh), "mesh_sha256": _sha256(mesh), "build_args": list(build_args),
-              "builder_sha256": _sha256(builder)}
-    key = hashlib.sha256(json.dumps([record["mesh_sha256"], record["build_args"], record["builder_sha256"]])
-                         .encode()).hexdigest()[:16]
-    stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in os.path.splitext(os.path.basename(mesh))[0])
+    keyed = dict(what, build_args=list(build_args), builder_sha256=_sha256(builder))
+    key = hashlib.sha256(json.dumps(keyed, sort_keys=True).encode()).hexdigest()[:16]
+    record = dict(also, **keyed)
     out = os.path.join(cache_dir, "%s-%s.tess" % (stem, key))
     record_file = out + ".source.json"
     if os.path.isdir(out) and os.path.exists(record_file):
-        log("dataset of %s: %s (built before from the same bytes and options)" % (os.path.basename(mesh), out))
+        log("dataset of %s: %s (built before from the same input, options and builder)" % (stem, out))
         return out
     scratch = "%s.partial-%d" % (out, os.getpid())
     for left in (out, scratch, record_file):  # an unrecorded directory: a build cut short
@@ -174,7 +170,7 @@ def ensure_mesh_dataset(tools, mesh, build_args, cache_dir, log=print):
             shutil.rmtree(left)
         elif os.path.exists(left):
             os.remove(left)
-    cmd = [builder, os.path.abspath(mesh), "-o", scratch, *build_args]
+    cmd = [builder, source, "-o", scratch, *build_args]
     log("building dataset: " + " ".join(cmd))
     t0 = time.monotonic()
     with open(out + ".build.log", "w") as logfile:
@@ -183,7 +179,7 @@ def ensure_mesh_dataset(tools, mesh, build_args, cache_dir, log=print):
         if os.path.isdir(scratch):
             shutil.rmtree(scratch)
         raise BenchError("tessera-build %s failed (status %d), log: %s.build.log:\n%s" %
-                         (mesh, code, out, _tail(out + ".build.log", 8)))
+                         (source, code, out, _tail(out + ".build.log", 8)))
     os.rename(scratch, out)
     with open(record_file + ".tmp", "w") as f:
         json.dump(record, f, indent=2)

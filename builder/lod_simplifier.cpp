@@ -378,19 +378,7 @@ void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options
     const std::size_t have = levels.back().mesh.triangleCount();
     const auto target = static_cast<std::size_t>(static_cast<double>(have) * options.ratio);
     if (target < options.min_triangles) break;
-    if (!prepared) {
-      prepared.emplace(levels.back().mesh, &region);
-      // The error at which a step first keeps min_progress (one pass or two
-      // of meshopt): a smaller cap could not make a level, so the ladder
-      // moves on to the first cap at or above it.
-      Mesh probe;
-      const auto keep = static_cast<std::size_t>(options.min_progress * static_cast<double>(have));
-      const float needed = simplifyPrepared(*prepared, keep, SimplifyMode::kLockCuts, probe, 1.0f);
-      if (prepared->scale > 0.f) {
-        while (cap < 1.0f && cap * prepared->scale < needed) cap *= 2.0f;
-      }
-      if (cap >= 1.0f) break;
-    }
+    if (!prepared) prepared.emplace(levels.back().mesh, &region);
     LodLevel next;
     const float step_m = simplifyPrepared(*prepared, target, SimplifyMode::kLockCuts, next.mesh, cap);
     const std::size_t got = next.mesh.triangleCount();

@@ -27,7 +27,7 @@ inline void radixSort(std::vector<std::uint64_t>& keys, int bits, std::vector<st
   }
 }
 
-// The number of bits the largest of `values` needs (at least one).
+// The number of bits `largest` needs (at least one).
 inline int bitsFor(std::uint64_t largest) {
   int bits = 1;
   while (bits < 64 && (largest >> bits) != 0) ++bits;
