@@ -80,8 +80,8 @@ void measureLevelErrors(std::vector<LodLevel>& levels, std::size_t first, const 
   // a few vertices of every connected part (a level that drops a small part
   // is furthest from the finest there, and a part of a few dozen triangles
   // among thousands may get no sample by area or by triangle). Mostly by
-  // area: 512 by area let a leaf of the 100k plant whose pipe ends moved
-  // store half its error.
+  // area: with 512 by area a leaf level of the 100k plant stored half its
+  // error (1.07 m against 2.17 m sampled densely).
   std::vector<glm::dvec3> fine_points = samplePoints(fine, SampleCounts{false, 2048, 512}, seed);
   for (const Mesh* m : finest) appendPartVertices(*m, fine_points);
   float floor = first > 0 ? levels[first - 1].error_m : 0.f;

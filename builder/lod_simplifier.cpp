@@ -200,8 +200,8 @@ namespace {
 // A triangle of another cell that shares the vertex has its centroid
 // outside the region, within two thirds of its own longest edge of the
 // vertex: three times covers neighbours up to four and a half times the
-// size of the triangles here. (Twice the vertex's longest edge left a crack
-// on the isosurface of the seam test.) meshopt 0.18 locks a vertex that has
+// size of the triangles here (slivers beside larger triangles, as marching
+// cubes makes them). meshopt 0.18 locks a vertex that has
 // a self edge (its classification treats one as two open edges) and drops
 // such triangles from its output: the vertices stay where they are, and the
 // lock triangles leave no trace.
