@@ -201,10 +201,10 @@ namespace {
 // outside the region, within two thirds of its own longest edge of the
 // vertex: three times covers neighbours up to four and a half times the
 // size of the triangles here (slivers beside larger triangles, as marching
-// cubes makes them). meshopt 0.18 locks a vertex that has
-// a self edge (its classification treats one as two open edges) and drops
-// such triangles from its output: the vertices stay where they are, and the
-// lock triangles leave no trace.
+// cubes makes them). meshopt 0.18 locks a vertex that has a self edge (its
+// classification treats one as two open edges) and drops such triangles
+// from its output: the vertices stay where they are, and the lock
+// triangles leave no trace.
 constexpr double kCutBand = 3.0;
 
 std::vector<std::uint32_t> cutLocks(const Mesh& mesh, const std::vector<std::uint32_t>& triangles, const Box3& region) {

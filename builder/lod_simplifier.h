@@ -86,13 +86,15 @@ LodChainOptions edgeCollapseChain();
 // mesh's extent, one step each: a step that keeps more than min_progress of
 // the level it starts from is not kept, and the next cap is tried from that
 // level. So the levels come at errors about twice apart, each as small as
-// the cap allows. (Passing over the caps under the error at which meshopt
-// first reaches min_progress, found by one call towards that count, saved
-// a tenth of the bytes but skipped caps that would have made a level: the
-// coarser steps left holes of 5 px at 4 px in the seam test's isosurface.) (Quarters under caps of 1/128 went from a
-// leaf's finest straight to a level off by 0.1-0.3 m: on the 20M plant's orbit at 1 px most leaves were drawn at level
-// 0. Halves without a cap drew the isosurface of the seam test with holes over 5 px at 4 px.) The chain ends at
-// max_levels, at a target under min_triangles, or when the cap reaches the whole extent.
+// the cap allows. The chain ends at max_levels, at a target under
+// min_triangles, or when the cap reaches the whole extent.
+//
+// Tried before: quarters under caps of 1/128 went from a leaf's finest
+// straight to a level off by 0.1-0.3 m (on the 20M plant's orbit at 1 px
+// most leaves were drawn at level 0); halves without a cap, and passing
+// over the caps under the error at which meshopt first reaches min_progress
+// (one call towards that count: a tenth fewer bytes), both left holes over
+// 5 px at 4 px in the seam test's isosurface.
 void buildLodChain(std::vector<LodLevel>& levels, const LodChainOptions& options, const Box3& region);
 
 // Coarse version of a subtree (HLOD, 001 sec. 4.1): the given levels of the
