@@ -4,8 +4,6 @@
 #include <algorithm>
 #include <bit>
 
-#include <meshoptimizer.h>
-
 #include "common/surface_distance.h"
 
 namespace tessera::builder {
@@ -21,17 +19,8 @@ constexpr std::size_t kPartVertices = 4;       // at most this many vertices of 
 // normals of their own is one part, not six), found by union-find, the
 // vertices spread over the part's vertex order.
 void appendPartVertices(const Mesh& mesh, std::vector<glm::dvec3>& out) {
-  // Vertices at one position start in one set, the first of them its root
-  // (meshopt numbers the distinct positions in order of first use).
-  const std::size_t n = mesh.positions.size();
-  std::vector<std::uint32_t> position(n), parent(n);
-  const std::size_t distinct =
-      meshopt_generateVertexRemap(position.data(), nullptr, n, mesh.positions.data(), n, sizeof(glm::dvec3));
-  std::vector<std::uint32_t> first(distinct, 0);  // vertex 0 is the first at position 0, and only there
-  for (std::uint32_t v = 0; v < n; ++v) {
-    if (position[v] != 0 && first[position[v]] == 0) first[position[v]] = v;
-    parent[v] = first[position[v]];
-  }
+  // Vertices at one position start in one set, the first of them its root.
+  std::vector<std::uint32_t> parent = firstAtPosition(mesh);
   const auto root = [&](std::uint32_t v) {
     while (parent[v] != v) v = parent[v] = parent[parent[v]];
     return v;

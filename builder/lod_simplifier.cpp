@@ -191,6 +191,18 @@ std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& i
   return out;
 }
 
+std::vector<std::uint32_t> firstAtPosition(const Mesh& mesh) {
+  // meshopt numbers the distinct positions in order of first use.
+  const std::size_t n = mesh.positions.size();
+  std::vector<std::uint32_t> position(n), first(n);
+  const std::size_t distinct =
+      meshopt_generateVertexRemap(position.data(), nullptr, n, mesh.positions.data(), n, sizeof(glm::dvec3));
+  std::vector<std::uint32_t> first_of(distinct);
+  for (std::uint32_t v = n; v-- > 0;) first_of[position[v]] = v;
+  for (std::uint32_t v = 0; v < n; ++v) first[v] = first_of[position[v]];
+  return first;
+}
+
 namespace {
 
 // The lock triangles (v, v, v) of every vertex on a cut of `region` (see
@@ -209,13 +221,11 @@ constexpr double kCutBand = 3.0;
 
 std::vector<std::uint32_t> cutLocks(const Mesh& mesh, const std::vector<std::uint32_t>& triangles, const Box3& region) {
   const std::size_t n = mesh.positions.size();
-  std::vector<std::uint32_t> position(n);
-  const std::size_t distinct =
-      meshopt_generateVertexRemap(position.data(), nullptr, n, mesh.positions.data(), n, sizeof(glm::dvec3));
-  const int bits = bitsFor(distinct);
+  const std::vector<std::uint32_t> position = firstAtPosition(mesh);
+  const int bits = bitsFor(n);
   std::vector<std::uint64_t> edges, scratch;
   edges.reserve(triangles.size());
-  std::vector<double> longest2(distinct, 0.0);  // squared
+  std::vector<double> longest2(n, 0.0);  // squared, by position
   for (std::size_t t = 0; t + 2 < triangles.size(); t += 3) {
     double triangle2 = 0.0;  // the triangle's longest edge
     for (int k = 0; k < 3; ++k) {
@@ -231,12 +241,10 @@ std::vector<std::uint32_t> cutLocks(const Mesh& mesh, const std::vector<std::uin
     }
   }
   radixSort(edges, 2 * bits, scratch);
-  std::vector<std::uint8_t> locked(distinct, 0);
+  std::vector<std::uint8_t> locked(n, 0);
   const std::uint64_t mask = (std::uint64_t{1} << bits) - 1;
-  std::vector<std::uint32_t> first(distinct);  // a vertex at each position
-  for (std::uint32_t v = n; v-- > 0;) first[position[v]] = v;
   const auto on_cut = [&](std::uint64_t p) {
-    const glm::dvec3& at = mesh.positions[first[p]];
+    const glm::dvec3& at = mesh.positions[p];
     const glm::dvec3 inside = glm::min(at - region.min, region.max - at);  // negative outside
     const double nearest = std::min({inside.x, inside.y, inside.z});
     return nearest <= 0.0 || nearest * nearest <= kCutBand * kCutBand * longest2[p];
@@ -355,11 +363,6 @@ float simplifyPrepared(const PreparedMesh& in, std::size_t target_triangles, Sim
 }
 
 }  // namespace
-
-float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out, float max_relative_error,
-                   const Box3* region) {
-  return simplifyPrepared(PreparedMesh(in, region), target_triangles, mode, out, max_relative_error);
-}
 
 constexpr float kFirstLevelRelativeError = 1.0f / 128.0f;  // a gathering's first cap
 constexpr float kFirstChainRelativeError = 1.0f / 512.0f;  // a chain's

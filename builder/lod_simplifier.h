@@ -56,15 +56,9 @@ enum class SimplifyMode {
 // meshoptimizer's edge collapse, and copies add nothing to a coarser level.
 std::vector<std::uint32_t> distinctTriangles(const std::vector<std::uint32_t>& indices);
 
-// One step towards `target_triangles` from distinctTriangles() of `in`, at
-// most `max_relative_error` of the mesh's extent (1: the triangle target
-// alone decides). `out` is compact and must not be `in`. Returns the error
-// in metres that meshopt reports (relative error x meshopt_simplifyScale).
-// Positions are handed to meshopt as floats relative to the mesh's box
-// centre, so a model far from the origin keeps its precision. `region`, the
-// node's cell, is what kLockCuts locks against.
-float simplifyOnce(const Mesh& in, std::size_t target_triangles, SimplifyMode mode, Mesh& out,
-                   float max_relative_error = 1.0f, const Box3* region = nullptr);
+// For each vertex of `mesh`, the first vertex at its position (bit for bit):
+// wedges of one position (normals or colours of their own) share it.
+std::vector<std::uint32_t> firstAtPosition(const Mesh& mesh);
 
 struct LodChainOptions {
   std::size_t max_levels = 8;      // including the first
