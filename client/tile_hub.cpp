@@ -614,8 +614,7 @@ std::string describeTiles(const WallConfig& wall, const std::vector<int>& tiles)
     if (i > 0) text << ", ";
     text << t;
     if (t >= 0 && t < wall.tileCount()) {
-      const TileConfig& tile = wall.tiles[static_cast<std::size_t>(t)];
-      text << " (column " << tile.column << ", row " << tile.row << ")";
+      text << " (" << wall.tileLabel(t) << ")";
     }
   }
   return text.str();

@@ -295,7 +295,11 @@ std::vector<std::vector<std::string>> WallMonitor::labels() const {
     const TileConfig& config = wall_.tiles[t];
     const TileState& tile = tiles_[t];
     char line[96];
-    std::snprintf(line, sizeof line, "%zu (%d,%d)", t, config.column, config.row);
+    if (wall_.layout == WallLayout::kAreas) {  // a projector: its area is too long a label for a thumbnail
+      std::snprintf(line, sizeof line, "%zu", t);
+    } else {
+      std::snprintf(line, sizeof line, "%zu (%d,%d)", t, config.column, config.row);
+    }
     labels[t].push_back(line);
     if (!tile.connected) {
       labels[t].push_back(tile.hello_seen ? "MISSING: disconnected" : "not connected");

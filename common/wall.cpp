@@ -4,7 +4,10 @@
 // skewed sub-frustum, seeds/000 ch. 5.1). Everything in double precision.
 #include "common/wall.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <sstream>
@@ -116,6 +119,34 @@ void checkSquarePixels(const WallConfig& cfg, const std::string& source) {
   }
 }
 
+// A grid wall's bezels leave room for the tiles, and its whole image stays
+// small enough for int pixel arithmetic everywhere (bezels far wider than the
+// tiles would overflow it).
+void checkGridBezels(const WallConfig& cfg, const std::string& source) {
+  if (cfg.bezel_x_m * (cfg.columns - 1) >= cfg.widthM()) {
+    refuse(source, "wall.bezel_m[0]",
+           "bezels leave no room for the tiles; the wall is " + std::to_string(cfg.widthM()) + " m wide");
+  }
+  if (cfg.bezel_y_m * (cfg.rows - 1) >= cfg.heightM()) {
+    refuse(source, "wall.bezel_m[1]",
+           "bezels leave no room for the tiles; the wall is " + std::to_string(cfg.heightM()) + " m high");
+  }
+  const auto wallPx = [](int count, int tile_px, double span_m, double bezel_m) {
+    const double tile_m = (span_m - bezel_m * (count - 1)) / count;
+    return static_cast<double>(count) * tile_px + (count - 1) * std::round(bezel_m * tile_px / tile_m);
+  };
+  if (!(wallPx(cfg.columns, cfg.tile_width_px, cfg.widthM(), cfg.bezel_x_m) <= kMaxWallImagePx)) {
+    refuse(source, "wall.bezel_m[0]",
+           "the whole wall would be wider than " + std::to_string(kMaxWallImagePx) +
+               " pixels at the tiles' pixel density");
+  }
+  if (!(wallPx(cfg.rows, cfg.tile_height_px, cfg.heightM(), cfg.bezel_y_m) <= kMaxWallImagePx)) {
+    refuse(source, "wall.bezel_m[1]",
+           "the whole wall would be higher than " + std::to_string(kMaxWallImagePx) +
+               " pixels at the tiles' pixel density");
+  }
+}
+
 }  // namespace
 
 double WallConfig::widthM() const { return glm::length(bottom_right_m - bottom_left_m); }
@@ -128,8 +159,27 @@ int WallConfig::tileAt(int column, int row) const {
   return -1;
 }
 
+std::string WallConfig::tileLabel(int tile) const {
+  const TileConfig& t = tiles.at(tile);
+  char text[128];
+  if (layout == WallLayout::kAreas) {
+    std::snprintf(text, sizeof text, "area %.2f..%.2f x %.2f..%.2f m", t.area_m[0], t.area_m[2], t.area_m[1],
+                  t.area_m[3]);
+  } else {
+    std::snprintf(text, sizeof text, "column %d, row %d", t.column, t.row);
+  }
+  return text;
+}
+
 TileRect WallConfig::tileRect(int tile) const {
   const TileConfig& t = tiles.at(tile);
+  if (layout == WallLayout::kAreas) {
+    // The pixel rectangle parsing rounded the area to, in the arithmetic of
+    // pixelRectFrustum(): a tile draws exactly those pixels of the whole wall.
+    const double w = area_wall_px[0], h = area_wall_px[1];
+    return {t.offset_px[0] / w, (t.offset_px[0] + tile_width_px) / w, 1.0 - (t.offset_px[1] + tile_height_px) / h,
+            1.0 - t.offset_px[1] / h};
+  }
   const double w = widthM(), h = heightM();
   const double tile_w = (w - bezel_x_m * (columns - 1)) / columns;
   const double tile_h = (h - bezel_y_m * (rows - 1)) / rows;
@@ -151,24 +201,127 @@ int bezelPx(double bezel_m, double tile_m, int tile_px) {
 }  // namespace
 
 int WallConfig::wallWidthPx() const {
+  if (layout == WallLayout::kAreas) return area_wall_px[0];
   const double tile_w = (widthM() - bezel_x_m * (columns - 1)) / columns;
   return columns * tile_width_px + (columns - 1) * bezelPx(bezel_x_m, tile_w, tile_width_px);
 }
 
 int WallConfig::wallHeightPx() const {
+  if (layout == WallLayout::kAreas) return area_wall_px[1];
   const double tile_h = (heightM() - bezel_y_m * (rows - 1)) / rows;
   return rows * tile_height_px + (rows - 1) * bezelPx(bezel_y_m, tile_h, tile_height_px);
 }
 
 int WallConfig::tileOffsetXPx(int tile) const {
+  if (layout == WallLayout::kAreas) return tiles.at(tile).offset_px[0];
   const double tile_w = (widthM() - bezel_x_m * (columns - 1)) / columns;
   return tiles.at(tile).column * (tile_width_px + bezelPx(bezel_x_m, tile_w, tile_width_px));
 }
 
 int WallConfig::tileOffsetYPx(int tile) const {
+  if (layout == WallLayout::kAreas) return tiles.at(tile).offset_px[1];
   const double tile_h = (heightM() - bezel_y_m * (rows - 1)) / rows;
   return tiles.at(tile).row * (tile_height_px + bezelPx(bezel_y_m, tile_h, tile_height_px));
 }
+
+namespace {
+
+// The wall's "blend" object.
+BlendConfig parseBlend(const json& b, const std::string& source) {
+  if (!b.is_object()) refuse(source, "wall.blend", "expected an object (curve, gamma, black_lift), found " + b.dump());
+  refuseUnknownKeys(b, "wall.blend", source, {"curve", "gamma", "black_lift"});
+  BlendConfig blend;
+  blend.enabled = true;
+  const auto within = [&](const char* key, double lo, double hi, double& value) {
+    auto it = b.find(key);
+    if (it == b.end()) return;
+    const std::string field = std::string("wall.blend.") + key;
+    value = number(*it, field, source);
+    if (!(value >= lo && value <= hi)) {
+      refuse(source, field, it->dump() + " is out of range; valid " + json(lo).dump() + ".." + json(hi).dump());
+    }
+  };
+  within("curve", 0.25, 16.0, blend.curve);
+  within("gamma", 1.0, 4.0, blend.gamma);
+  within("black_lift", 0.0, 0.25, blend.black_lift);
+  return blend;
+}
+
+std::string resolvedPath(const json& v, const std::string& field, const std::string& source) {
+  if (!v.is_string() || v.get<std::string>().empty()) refuse(source, field, "expected a file name, found " + v.dump());
+  const std::filesystem::path p(v.get<std::string>());
+  if (p.is_absolute()) return p.string();
+  return (std::filesystem::path(source).parent_path() / p).string();
+}
+
+// A tile's "warp" object: {"homography": [9 numbers]} or {"grid": "file"}.
+WarpConfig parseWarp(const json& w, const std::string& field, const std::string& source) {
+  if (!w.is_object() || w.size() != 1) {
+    refuse(source, field, "expected {\"homography\": [9 numbers]} or {\"grid\": \"file\"}, found " + w.dump());
+  }
+  refuseUnknownKeys(w, field, source, {"homography", "grid"});
+  WarpConfig warp;
+  if (auto g = w.find("grid"); g != w.end()) {
+    warp.kind = WarpConfig::Kind::kGrid;
+    warp.grid_path = resolvedPath(*g, field + ".grid", source);
+    return warp;
+  }
+  const json& h = w["homography"];
+  if (!h.is_array() || h.size() != 9) {
+    refuse(source, field + ".homography", "expected 9 numbers (a row-major 3x3 matrix), found " + h.dump());
+  }
+  warp.kind = WarpConfig::Kind::kHomography;
+  for (int i = 0; i < 9; ++i) {
+    warp.homography[i] = number(h[i], field + ".homography[" + std::to_string(i) + "]", source);
+  }
+  const double* m = warp.homography;
+  const double det =
+      m[0] * (m[4] * m[8] - m[5] * m[7]) - m[1] * (m[3] * m[8] - m[5] * m[6]) + m[2] * (m[3] * m[7] - m[4] * m[6]);
+  if (!(std::abs(det) > 1e-12)) refuse(source, field + ".homography", "is singular (determinant 0)");
+  return warp;
+}
+
+// A projector wall's areas: each inside the wall and of its pixels' aspect,
+// all at one pixel density, rounded to the whole wall's pixel grid.
+void placeAreas(WallConfig& cfg, const std::string& source) {
+  const double w = cfg.widthM(), h = cfg.heightM();
+  const int tw = cfg.tile_width_px, th = cfg.tile_height_px;
+  double density_sum = 0.0;
+  for (const TileConfig& t : cfg.tiles) {
+    density_sum += tw / (t.area_m[2] - t.area_m[0]) + th / (t.area_m[3] - t.area_m[1]);
+  }
+  const double density = density_sum / (2.0 * cfg.tileCount());  // pixels per metre
+  for (int i = 0; i < cfg.tileCount(); ++i) {
+    const TileConfig& t = cfg.tiles[i];
+    const std::string field = "tiles[" + std::to_string(i) + "].area_m";
+    const double dx = tw / (t.area_m[2] - t.area_m[0]), dy = th / (t.area_m[3] - t.area_m[1]);
+    if (std::abs(dx / dy - 1.0) > 0.01) {
+      refuse(source, field,
+             "is " + std::to_string(t.area_m[2] - t.area_m[0]) + " m x " + std::to_string(t.area_m[3] - t.area_m[1]) +
+                 " m but its pixels are " + std::to_string(tw) + "x" + std::to_string(th) +
+                 "; the area and tile_pixels must have the same aspect within 1%");
+    }
+    if (std::abs(dx / density - 1.0) > 0.01) {
+      refuse(source, field,
+             "has " + std::to_string(dx) + " pixels a metre where the wall's tiles have " + std::to_string(density) +
+                 " on average; every tile of one wall must have the same pixel density within 1%");
+    }
+  }
+  if (!(w * density <= kMaxWallImagePx) || !(h * density <= kMaxWallImagePx)) {
+    refuse(source, "tiles",
+           "the whole wall would be more than " + std::to_string(kMaxWallImagePx) +
+               " pixels a side at the tiles' pixel density");
+  }
+  cfg.area_wall_px[0] = std::max(tw, static_cast<int>(std::lround(w * density)));
+  cfg.area_wall_px[1] = std::max(th, static_cast<int>(std::lround(h * density)));
+  for (TileConfig& t : cfg.tiles) {
+    const long x = std::lround(t.area_m[0] * density), y = std::lround((h - t.area_m[3]) * density);
+    t.offset_px[0] = static_cast<int>(std::clamp<long>(x, 0, cfg.area_wall_px[0] - tw));
+    t.offset_px[1] = static_cast<int>(std::clamp<long>(y, 0, cfg.area_wall_px[1] - th));
+  }
+}
+
+}  // namespace
 
 WallConfig parseWallConfig(const std::string& json_text, const std::string& source) {
   json root;
@@ -194,15 +347,35 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
   if (auto n = root.find("name"); n != root.end() && n->is_string()) cfg.name = *n;
   const json& wall = need(root, "wall", "", source, "an object describing the wall");
   if (!wall.is_object()) refuse(source, "wall", "expected an object describing the wall");
-  refuseUnknownKeys(wall, "wall", source,
-                    {"bottom_left_m", "bottom_right_m", "top_left_m", "columns", "rows", "tile_pixels", "bezel_m"});
+  auto tiles_it = root.find("tiles");
+  // A projector wall: its tiles say where they are ("area_m"), it has no grid.
+  const bool by_area = tiles_it != root.end() && tiles_it->is_array() && !tiles_it->empty() &&
+                       (*tiles_it)[0].is_object() && (*tiles_it)[0].contains("area_m");
+  if (by_area) {
+    cfg.layout = WallLayout::kAreas;
+    cfg.columns = cfg.rows = 0;
+    for (const char* grid_key : {"columns", "rows", "bezel_m"}) {
+      if (wall.contains(grid_key)) {
+        refuse(source, std::string("wall.") + grid_key,
+               "a wall whose tiles give their area_m has no grid; remove it (or give the tiles column and row "
+               "instead of area_m)");
+      }
+    }
+    refuseUnknownKeys(wall, "wall", source, {"bottom_left_m", "bottom_right_m", "top_left_m", "tile_pixels", "blend"});
+  } else {
+    refuseUnknownKeys(wall, "wall", source,
+                      {"bottom_left_m", "bottom_right_m", "top_left_m", "columns", "rows", "tile_pixels", "bezel_m",
+                       "blend"});
+  }
   cfg.bottom_left_m =
       point3(need(wall, "bottom_left_m", "wall", source, "[x, y, z] in metres"), "wall.bottom_left_m", source);
   cfg.bottom_right_m =
       point3(need(wall, "bottom_right_m", "wall", source, "[x, y, z] in metres"), "wall.bottom_right_m", source);
   cfg.top_left_m = point3(need(wall, "top_left_m", "wall", source, "[x, y, z] in metres"), "wall.top_left_m", source);
-  cfg.columns = positiveInt(need(wall, "columns", "wall", source, "an integer >= 1"), "wall.columns", source, 64);
-  cfg.rows = positiveInt(need(wall, "rows", "wall", source, "an integer >= 1"), "wall.rows", source, 64);
+  if (!by_area) {
+    cfg.columns = positiveInt(need(wall, "columns", "wall", source, "an integer >= 1"), "wall.columns", source, 64);
+    cfg.rows = positiveInt(need(wall, "rows", "wall", source, "an integer >= 1"), "wall.rows", source, 64);
+  }
   const json& px = need(wall, "tile_pixels", "wall", source, "[width, height] in pixels");
   if (!px.is_array() || px.size() != 2) {
     refuse(source, "wall.tile_pixels", "expected [width, height] in pixels, found " + px.dump());
@@ -216,9 +389,12 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     cfg.bezel_x_m = number((*b)[0], "wall.bezel_m[0]", source);
     cfg.bezel_y_m = number((*b)[1], "wall.bezel_m[1]", source);
     if (cfg.bezel_x_m < 0 || cfg.bezel_y_m < 0) {
-      refuse(source, "wall.bezel_m", "must be >= 0 (a negative bezel makes neighbouring tiles overlap)");
+      refuse(source, "wall.bezel_m",
+             "must be >= 0 (a negative bezel makes neighbouring tiles overlap; overlapping projectors give each "
+             "tile its area_m instead of a grid)");
     }
   }
+  if (auto b = wall.find("blend"); b != wall.end()) cfg.blend = parseBlend(*b, source);
 
   const glm::dvec3 right = cfg.bottom_right_m - cfg.bottom_left_m;
   const glm::dvec3 up = cfg.top_left_m - cfg.bottom_left_m;
@@ -229,56 +405,48 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
   if (std::abs(glm::dot(glm::normalize(right), glm::normalize(up))) > 1e-6) {
     refuse(source, "wall", "bottom_right_m - bottom_left_m must be perpendicular to top_left_m - bottom_left_m");
   }
-  if (cfg.bezel_x_m * (cfg.columns - 1) >= cfg.widthM()) {
-    refuse(source, "wall.bezel_m[0]",
-           "bezels leave no room for the tiles; the wall is " + std::to_string(cfg.widthM()) + " m wide");
-  }
-  if (cfg.bezel_y_m * (cfg.rows - 1) >= cfg.heightM()) {
-    refuse(source, "wall.bezel_m[1]",
-           "bezels leave no room for the tiles; the wall is " + std::to_string(cfg.heightM()) + " m high");
-  }
+  if (!by_area) checkGridBezels(cfg, source);
 
-  // The full wall image (wallWidthPx/wallHeightPx) must stay small enough for
-  // int pixel arithmetic everywhere: bezels far wider than the tiles would
-  // overflow it.
-  const auto wallPx = [](int count, int tile_px, double span_m, double bezel_m) {
-    const double tile_m = (span_m - bezel_m * (count - 1)) / count;
-    return static_cast<double>(count) * tile_px + (count - 1) * std::round(bezel_m * tile_px / tile_m);
-  };
-  if (!(wallPx(cfg.columns, cfg.tile_width_px, cfg.widthM(), cfg.bezel_x_m) <= kMaxWallImagePx)) {
-    refuse(source, "wall.bezel_m[0]",
-           "the whole wall would be wider than " + std::to_string(kMaxWallImagePx) +
-               " pixels at the tiles' pixel density");
-  }
-  if (!(wallPx(cfg.rows, cfg.tile_height_px, cfg.heightM(), cfg.bezel_y_m) <= kMaxWallImagePx)) {
-    refuse(source, "wall.bezel_m[1]",
-           "the whole wall would be higher than " + std::to_string(kMaxWallImagePx) +
-               " pixels at the tiles' pixel density");
-  }
-
-  const int n = cfg.columns * cfg.rows;
-  auto tiles_it = root.find("tiles");
   if (tiles_it == root.end()) {
     // All tiles headless, rank = row-major index.
     for (int r = 0; r < cfg.rows; ++r) {
-      for (int c = 0; c < cfg.columns; ++c) cfg.tiles.push_back({c, r, r * cfg.columns + c, {}});
+      for (int c = 0; c < cfg.columns; ++c) cfg.tiles.emplace_back(c, r, r * cfg.columns + c);
     }
     checkSquarePixels(cfg, source);
     return cfg;
   }
   if (!tiles_it->is_array()) refuse(source, "tiles", "expected an array of tile objects");
+  constexpr int kMaxAreaTiles = 4096;
+  const int n =
+      by_area ? static_cast<int>(std::min<std::size_t>(tiles_it->size(), kMaxAreaTiles + 1)) : cfg.columns * cfg.rows;
+  if (by_area && n > kMaxAreaTiles) {
+    refuse(source, "tiles", "lists more than " + std::to_string(kMaxAreaTiles) + " tiles");
+  }
   if (static_cast<int>(tiles_it->size()) != n) {
     refuse(source, "tiles",
            "lists " + std::to_string(tiles_it->size()) + " tiles; the " + std::to_string(cfg.columns) + "x" +
                std::to_string(cfg.rows) + " grid needs exactly " + std::to_string(n));
   }
   std::vector<TileConfig> by_rank(n);
-  std::vector<int> cell_owner(n, -1), rank_owner(n, -1);
+  std::vector<int> cell_owner(by_area ? 0 : n, -1), rank_owner(n, -1);
   for (int i = 0; i < n; ++i) {
     const json& t = (*tiles_it)[i];
     const std::string field = "tiles[" + std::to_string(i) + "]";
-    if (!t.is_object()) refuse(source, field, "expected an object with column, row");
-    refuseUnknownKeys(t, field, source, {"column", "row", "rank", "display", "monitor", "position_px", "fullscreen"});
+    if (!t.is_object()) {
+      refuse(source, field, by_area ? "expected an object with area_m" : "expected an object with column, row");
+    }
+    if (!by_area && t.contains("area_m")) {
+      refuse(source, field + ".area_m",
+             "tiles[0] has none: either every tile gives its area_m (a projector wall, no grid) or none does");
+    }
+    if (by_area) {
+      refuseUnknownKeys(t, field, source,
+                        {"area_m", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask", "warp"});
+    } else {
+      refuseUnknownKeys(t, field, source,
+                        {"column", "row", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask",
+                         "warp"});
+    }
     TileConfig tc;
     auto cell = [&](const char* key, int limit) {
       const json& v = need(t, key, field, source, "an integer");
@@ -287,28 +455,59 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
       }
       return v.get<int>();
     };
-    tc.column = cell("column", cfg.columns);
-    tc.row = cell("row", cfg.rows);
+    if (by_area) {
+      tc.column = tc.row = -1;
+      const json& a = need(t, "area_m", field, source, "[left, bottom, right, top] in metres");
+      if (!a.is_array() || a.size() != 4) {
+        refuse(source, field + ".area_m",
+               "expected [left, bottom, right, top] in metres from the wall's bottom-left corner, found " + a.dump());
+      }
+      for (int k = 0; k < 4; ++k) tc.area_m[k] = number(a[k], field + ".area_m[" + std::to_string(k) + "]", source);
+      // Half a pixel of slack: areas measured to the millimetre may reach
+      // that far past the wall's edge (they are rounded to its pixels).
+      const double slack = 0.5 * std::abs(tc.area_m[2] - tc.area_m[0]) / cfg.tile_width_px;
+      if (!(tc.area_m[0] < tc.area_m[2]) || !(tc.area_m[1] < tc.area_m[3]) || tc.area_m[0] < -slack ||
+          tc.area_m[1] < -slack || tc.area_m[2] > cfg.widthM() + slack || tc.area_m[3] > cfg.heightM() + slack) {
+        refuse(source, field + ".area_m",
+               a.dump() + " is not a rectangle inside the wall; valid left < right within 0.." +
+                   std::to_string(cfg.widthM()) + " m, bottom < top within 0.." + std::to_string(cfg.heightM()) + " m");
+      }
+    } else {
+      tc.column = cell("column", cfg.columns);
+      tc.row = cell("row", cfg.rows);
+    }
     tc.rank = i;
     if (t.contains("rank")) tc.rank = cell("rank", n);
     tc.display = parseDisplay(t, field, source);
-    const int c = tc.row * cfg.columns + tc.column;
-    if (cell_owner[c] >= 0) {
-      refuse(source, field,
-             "overlaps tiles[" + std::to_string(cell_owner[c]) + "]: both are column " + std::to_string(tc.column) +
-                 ", row " + std::to_string(tc.row));
+    if (auto m = t.find("blend_mask"); m != t.end())
+      tc.blend_mask_path = resolvedPath(*m, field + ".blend_mask", source);
+    if (auto w = t.find("warp"); w != t.end()) tc.warp = parseWarp(*w, field + ".warp", source);
+    if (!by_area) {
+      const int c = tc.row * cfg.columns + tc.column;
+      if (cell_owner[c] >= 0) {
+        refuse(source, field,
+               "overlaps tiles[" + std::to_string(cell_owner[c]) + "]: both are column " + std::to_string(tc.column) +
+                   ", row " + std::to_string(tc.row));
+      }
+      cell_owner[c] = i;
     }
     if (rank_owner[tc.rank] >= 0) {
       refuse(source, field + ".rank",
              std::to_string(tc.rank) + " is already used by tiles[" + std::to_string(rank_owner[tc.rank]) +
                  "]; ranks must be 0.." + std::to_string(n - 1) + ", each once");
     }
-    cell_owner[c] = i;
     rank_owner[tc.rank] = i;
     by_rank[tc.rank] = tc;
   }
+  if (by_area) {  // checked in the file's order, so that messages name the entries as written
+    std::vector<TileConfig> in_file_order(n);
+    for (const TileConfig& tc : by_rank) in_file_order[rank_owner[tc.rank]] = tc;
+    cfg.tiles = std::move(in_file_order);
+    placeAreas(cfg, source);
+    for (const TileConfig& tc : cfg.tiles) by_rank[tc.rank] = tc;
+  }
   cfg.tiles = std::move(by_rank);
-  checkSquarePixels(cfg, source);
+  if (!by_area) checkSquarePixels(cfg, source);
   return cfg;
 }
 

@@ -1,7 +1,8 @@
 // A display wall as its users describe it, read from config/*.json: the
-// physical rectangle, the grid of tiles, each tile's pixels, the bezels, and
-// where each tile is shown. Also each tile's off-axis sub-frustum of the
-// camera's whole-wall frustum.
+// physical rectangle, the tiles (a grid with bezels, or projectors each
+// lighting an area of its own, overlapping their neighbours), each tile's
+// pixels, where it is shown and its final pass (edge blending, warping).
+// Also each tile's off-axis sub-frustum of the camera's whole-wall frustum.
 #pragma once
 
 #include <stdexcept>
@@ -31,13 +32,56 @@ struct TileDisplay {
   bool fullscreen = false;
 };
 
-// One tile: its cell in the grid (column 0 is the left, row 0 the top), the MPI
-// rank that draws it, and its display.
+// How a tile's final pass moves its picture before the projector shows it
+// (a projector not square on to its screen, a curved screen). Coordinates
+// are fractions of the tile's image, (0,0) its top-left corner, (1,1) its
+// bottom-right: each pixel of the projector shows the tile's picture at the
+// point its output coordinate maps to (black outside the picture).
+struct WarpConfig {
+  enum class Kind { kNone, kHomography, kGrid };
+  Kind kind = Kind::kNone;
+  // Row-major 3x3 matrix: output (s, t, 1) -> source (u w, v w, w).
+  double homography[9] = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  // A grid of source coordinates in a file (projector/warp.h reads it),
+  // resolved against the wall file's folder.
+  std::string grid_path;
+};
+
+// One tile: where it is (a grid wall: its cell, column 0 the left, row 0 the
+// top; a projector wall: the area it lights), the MPI rank that draws it,
+// its display and its final pass.
 struct TileConfig {
-  int column = 0;
-  int row = 0;
+  TileConfig() = default;
+  // A grid tile.
+  TileConfig(int column_, int row_, int rank_, TileDisplay display_ = {})
+      : column(column_), row(row_), rank(rank_), display(display_) {}
+
+  int column = 0;  // -1 on a projector wall
+  int row = 0;     // -1 on a projector wall
   int rank = 0;
   TileDisplay display;
+  // A projector wall's tile: the area it lights, in metres from the wall's
+  // bottom-left corner (x along bottom_right_m - bottom_left_m, y along
+  // top_left_m - bottom_left_m), and its top-left pixel in the whole wall's
+  // image, where parsing rounded the area to (the tile's frustum is that
+  // pixel rectangle's, so overlapping tiles draw the same pixels).
+  double area_m[4] = {0, 0, 0, 0};  // left, bottom, right, top
+  int offset_px[2] = {0, 0};
+  // An image (the tile's size) that multiplies the tile's pixels in the final
+  // pass, as calibration tools write blend masks; resolved against the wall
+  // file's folder. Empty: the blend comes from the wall's areas.
+  std::string blend_mask_path;
+  WarpConfig warp;
+};
+
+// Edge blending where projectors overlap: each projector's share of the
+// light falls off towards its edges inside the overlap, so the shares at
+// any point add up to one (projector/blend.h computes them from the areas).
+struct BlendConfig {
+  bool enabled = false;
+  double curve = 2.0;       // exponent of the ramp: 1 linear, larger flatter at both ends
+  double gamma = 2.2;       // the projectors' response: light = value^gamma
+  double black_lift = 0.0;  // one projector's black, a fraction of its white: raised to the overlaps' black
 };
 
 // A tile's place on the wall as fractions of the wall's width and height,
@@ -46,25 +90,33 @@ struct TileRect {
   double u0 = 0.0, u1 = 1.0, v0 = 0.0, v1 = 1.0;
 };
 
+enum class WallLayout { kGrid, kAreas };
+
 struct WallConfig {
   std::string name;
+  WallLayout layout = WallLayout::kGrid;
   // Physical corners in metres (any frame; only the rectangle they span
   // matters for the frusta). bottom_right - bottom_left and top_left -
   // bottom_left must be perpendicular.
   glm::dvec3 bottom_left_m{0.0}, bottom_right_m{1.0, 0.0, 0.0}, top_left_m{0.0, 1.0, 0.0};
-  int columns = 1;
+  int columns = 1;  // a grid wall's; 0 on a projector wall
   int rows = 1;
   int tile_width_px = 1280;
   int tile_height_px = 1024;
   double bezel_x_m = 0.0;         // gap between neighbouring columns (both mullions together)
   double bezel_y_m = 0.0;         // gap between neighbouring rows
   std::vector<TileConfig> tiles;  // indexed by rank: tiles[r].rank == r
+  BlendConfig blend;
+  int area_wall_px[2] = {0, 0};  // a projector wall's whole image, in pixels
 
   double widthM() const;
   double heightM() const;
   int tileCount() const { return static_cast<int>(tiles.size()); }
-  // Index into `tiles` of the tile at (column,row), or -1.
+  // Index into `tiles` of the tile at (column,row), or -1 (always on a
+  // projector wall).
   int tileAt(int column, int row) const;
+  // "column 1, row 0" or "area 1.20..2.40 x 0.00..0.90 m": a tile in messages.
+  std::string tileLabel(int tile) const;
   TileRect tileRect(int tile) const;
   // Pixel size of the whole wall when rendered at the tiles' pixel density,
   // bezels included (the reference renderer's full-resolution image).
@@ -83,8 +135,12 @@ constexpr int kMaxWallImagePx = 1 << 24;
 // the field. Checks: required fields present with the right types, positive
 // grid and pixel sizes, non-negative bezels that leave room for the tiles,
 // perpendicular corners spanning a finite rectangle, a whole-wall image of at
-// most kMaxWallImagePx a side, every (column,row) in range and used exactly
-// once (tiles never overlap), ranks a permutation of 0..n-1.
+// most kMaxWallImagePx a side, ranks a permutation of 0..n-1. A grid wall:
+// every (column,row) in range and used exactly once (grid tiles never
+// overlap). A projector wall (tiles with "area_m", no grid): every area inside
+// the wall, of the aspect of the tile's pixels, all at one pixel density
+// (within 1%). Paths in the file (blend masks, warp grids) are resolved
+// against the folder of `source`.
 WallConfig parseWallConfig(const std::string& json_text, const std::string& source);
 WallConfig loadWallConfig(const std::string& path);
 

@@ -22,7 +22,7 @@ add_library(tessera_server STATIC
 )
 target_link_libraries(tessera_server
   PUBLIC tessera_ooc tessera_selection tessera_render tessera_input tessera_common MPI::MPI_CXX Threads::Threads
-  PRIVATE Boost::system tessera_image_io tessera_raytrace tessera_warnings)
+  PRIVATE Boost::system tessera_image_io tessera_projector tessera_raytrace tessera_warnings)
 
 # The command line around runTileServer().
 add_executable(tessera-server server_main.cpp)

@@ -25,10 +25,12 @@
 #include "common/clock.h"
 #include "common/thumbnail_factor.h"
 #include "common/wall.h"
+#include "projector/final_pass.h"
 #include "render/platform.h"
 #include "server/client_link.h"
 #include "server/frame_rate_target.h"
 #include "server/frame_sync.h"
+#include "server/image_presenter.h"
 #include "server/wall_capture.h"
 
 namespace tessera {
@@ -168,8 +170,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   std::unique_ptr<Platform> platform;
   if (mode == DisplayMode::kWindow) {
     WindowOptions w;
-    w.title = "Tessera tile " + std::to_string(rank) + " (column " + std::to_string(tile.column) + ", row " +
-              std::to_string(tile.row) + ")";
+    w.title = "Tessera tile " + std::to_string(rank) + " (" + wall.tileLabel(rank) + ")";
     w.monitor = tile.display.monitor;
     w.x = tile.display.position_px[0];
     w.y = tile.display.position_px[1];
@@ -192,6 +193,19 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
     ok = false;
   }
+  // What the projector shows: the same decision on every rank (captures of
+  // projected tiles are collective), from the wall file alone.
+  const bool final_passes = wallHasFinalPasses(wall);
+  FinalPass final_pass;
+  if (ok && final_passes && !final_pass.init(wall, rank, error)) {
+    std::fprintf(stderr, "[tile %d] final pass: %s\n", rank, error.c_str());
+    ok = false;
+  }
+  if (ok && final_pass.active() && !opt.scene.quiet) {
+    std::fprintf(stderr, "[tile %d] final pass: %s\n", rank, final_pass.description().c_str());
+  }
+  const bool show_projected = final_pass.active() && platform && platform->showsFrames();
+  ImagePresenter projected_presenter;
   if (ok && rank == 0 && !opt.scene.quiet) {
     std::fprintf(stderr, "%s", scene->choices().c_str());
     if (opt.target_fps > 0.0) {
@@ -248,6 +262,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   proto::CameraMsg drawn{};   // the camera of the last drawn frame
   bool have_pending = false;  // a drawn frame waits for its swap
   proto::FrameStats pending;
+  RgbImage pending_projected;  // what the projector shows of the pending frame, on a wall with final passes
   double barrier_sum_ms = 0.0;
   std::uint64_t cameras_shared = 0;  // agreed cameras this rank lacked and got from another rank
   // Refinement while the camera rests (seeds/002 sec. 4): every decision
@@ -284,7 +299,11 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     if (agreed.timed_out) exitOnPeerTimeout(rank, "the frame collective did not complete", opt.peer_timeout_s);
 
     if (have_pending) {  // frame N: past the barrier, swap and report
-      scene->present(*platform);
+      if (show_projected) {
+        projected_presenter.present(*platform, pending_projected, rank);
+      } else {
+        scene->present(*platform);
+      }
       last_swap = Clock::now();
       pending.barrier_ms = static_cast<float>(agreed.wait_ms);
       pending.frame_ms = static_cast<float>(msSince(frame_start));
@@ -294,7 +313,10 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       wall_settled = agreed.settled;
       if (target && !pending_rest) target->frameDone(agreed.work_ms);
       if (pending_rest && agreed.exact && capture_exact) {
-        captureWall(opt.capture_dir, wall, rank, drawn_seq, scene->readback(), "_exact");
+        const RgbImage exact_pixels = scene->readback();
+        const RgbImage exact_projected = final_passes ? final_pass.apply(exact_pixels) : RgbImage();
+        captureWall(opt.capture_dir, wall, rank, drawn_seq, exact_pixels, "_exact",
+                    final_passes ? &exact_projected : nullptr, wall.blend.gamma);
         capture_exact = false;
       }
     }
@@ -370,9 +392,13 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
     const bool want_thumb = link.thumbnailWanted();
     RgbImage pixels;
-    if (want_thumb || want_capture) pixels = scene->readback();
+    if (want_thumb || want_capture || show_projected) pixels = scene->readback();
+    if (show_projected || (want_capture && final_passes)) pending_projected = final_pass.apply(pixels);
     const double readback_ms = msSince(t_read);
-    if (want_capture) captureWall(opt.capture_dir, wall, rank, agreed.seq, pixels);
+    if (want_capture) {
+      captureWall(opt.capture_dir, wall, rank, agreed.seq, pixels, "", final_passes ? &pending_projected : nullptr,
+                  wall.blend.gamma);
+    }
     if (want_thumb) link.offerThumbnail(std::move(pixels), thumb_factor, frame, cam.seq, agreed.session);
 
     pending.tile = static_cast<std::uint32_t>(rank);

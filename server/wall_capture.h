@@ -16,7 +16,14 @@ namespace tessera {
 // refined to while that camera rested). A collective over MPI_COMM_WORLD: every rank calls it
 // for the same frames (the frame collective decides them). A file that
 // cannot be written is reported on stderr; the wall goes on.
+//
+// On a wall with final passes (`projected` given on every rank, or on none:
+// what each projector shows, projector/final_pass.h), each rank also writes
+// tile<rank>_seq<seq><suffix>_projected.png, and rank 0 the wall as its
+// projectors light it, wall_seq<seq><suffix>_lit.png: every projected tile
+// at its place, summed in light (values to the power `gamma`, added, and
+// back), as if every projector were square on to the wall.
 void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::uint64_t seq, const RgbImage& tile,
-                 const char* suffix = "");
+                 const char* suffix = "", const RgbImage* projected = nullptr, double gamma = 2.2);
 
 }  // namespace tessera

@@ -46,10 +46,18 @@ TEST(WallConfig, ParsesEveryField) {
 }
 
 TEST(WallConfig, ShippedExamplesParse) {
-  for (const char* name : {"wall_2x2.json", "wall_3x1_bezels.json", "desktop_1x1.json", "wall_2x2_small.json"}) {
+  for (const char* name :
+       {"wall_2x2.json", "wall_3x1_bezels.json", "desktop_1x1.json", "wall_2x2_small.json", "wall_1x2_windows.json"}) {
     SCOPED_TRACE(name);
     const WallConfig w = loadWallConfig(std::string(TESSERA_SOURCE_DIR) + "/config/" + name);
     EXPECT_EQ(w.tileCount(), w.columns * w.rows);
+  }
+  for (const char* name : {"projectors_2.json", "projectors_2_small.json"}) {
+    SCOPED_TRACE(name);
+    const WallConfig w = loadWallConfig(std::string(TESSERA_SOURCE_DIR) + "/config/" + name);
+    EXPECT_EQ(w.layout, WallLayout::kAreas);
+    EXPECT_EQ(w.tileCount(), 2);
+    EXPECT_TRUE(w.blend.enabled);
   }
 }
 
@@ -126,6 +134,67 @@ TEST(WallConfig, DefaultTilesAreHeadlessRowMajor) {
   EXPECT_EQ(w.tiles[3].column, 1);
   EXPECT_EQ(w.tiles[3].row, 1);
   EXPECT_EQ(w.tileAt(1, 0), 1);
+}
+
+// Two 1280x800 projectors on a 3.75 x 1.25 m wall (640 pixels a metre),
+// overlapping by 0.25 m.
+const char* kProjectors = R"({
+  "wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [3.75,0,0], "top_left_m": [0,1.25,0],
+           "tile_pixels": [1280, 800], "blend": {"curve": 3, "gamma": 2.4, "black_lift": 0.002}},
+  "tiles": [{"area_m": [1.75, 0, 3.75, 1.25], "rank": 1, "warp": {"homography": [1, 0, 0.01, 0, 1, 0, 0, 0, 1]}},
+            {"area_m": [0, 0, 2.0, 1.25], "rank": 0, "blend_mask": "masks/left.png"}]
+})";
+
+TEST(WallConfig, ProjectorsArePlacedByTheirAreasOnTheWallsPixels) {
+  const WallConfig w = parseWallConfig(kProjectors, "walls/two.json");
+  EXPECT_EQ(w.layout, WallLayout::kAreas);
+  EXPECT_EQ(w.wallWidthPx(), 2400);
+  EXPECT_EQ(w.wallHeightPx(), 800);
+  EXPECT_EQ(w.tileOffsetXPx(0), 0);
+  EXPECT_EQ(w.tileOffsetXPx(1), 1120);
+  EXPECT_EQ(w.tileOffsetYPx(1), 0);
+  EXPECT_EQ(w.tileAt(0, 0), -1);
+  EXPECT_EQ(w.tileLabel(1), "area 1.75..3.75 x 0.00..1.25 m");
+  EXPECT_DOUBLE_EQ(w.blend.curve, 3.0);
+  EXPECT_DOUBLE_EQ(w.blend.gamma, 2.4);
+  EXPECT_DOUBLE_EQ(w.blend.black_lift, 0.002);
+  EXPECT_EQ(w.tiles[0].blend_mask_path, "walls/masks/left.png");  // against the wall file's folder
+  EXPECT_EQ(w.tiles[1].warp.kind, WarpConfig::Kind::kHomography);
+  EXPECT_DOUBLE_EQ(w.tiles[1].warp.homography[2], 0.01);
+  const TileRect r = w.tileRect(1);
+  EXPECT_DOUBLE_EQ(r.u0, 1120.0 / 2400.0);
+  EXPECT_DOUBLE_EQ(r.u1, 1.0);
+  // An area a fraction of a pixel off the pixel grid is rounded to it.
+  const WallConfig off =
+      parseWallConfig(replaced(kProjectors, "[1.75, 0, 3.75, 1.25]", "[1.7496, 0, 3.7496, 1.25]"), "t.json");
+  EXPECT_EQ(off.tileOffsetXPx(1), 1120);
+}
+
+TEST(WallConfig, RefusesProjectorWallsThatCannotBeDrawn) {
+  const std::string grid_field = refusal(replaced(kProjectors, R"("tile_pixels")", R"("columns": 2, "tile_pixels")"));
+  EXPECT_NE(grid_field.find("wall.columns: a wall whose tiles give their area_m has no grid"), std::string::npos)
+      << grid_field;
+  const std::string outside = refusal(replaced(kProjectors, "[1.75, 0, 3.75, 1.25]", "[1.8, 0, 3.8, 1.25]"));
+  EXPECT_NE(outside.find("tiles[0].area_m: [1.8,0,3.8,1.25] is not a rectangle inside the wall"), std::string::npos)
+      << outside;
+  const std::string aspect = refusal(replaced(kProjectors, "[1.75, 0, 3.75, 1.25]", "[1.75, 0, 3.75, 1.0]"));
+  EXPECT_NE(aspect.find("tiles[0].area_m: is 2.000000 m x 1.000000 m but its pixels are 1280x800"), std::string::npos)
+      << aspect;
+  const std::string density = refusal(replaced(kProjectors, "[1.75, 0, 3.75, 1.25]", "[2.15, 0, 3.75, 1.0]"));
+  EXPECT_NE(density.find("tiles[0].area_m: has 800.000000 pixels a metre"), std::string::npos) << density;
+  EXPECT_NE(density.find("the same pixel density within 1%"), std::string::npos) << density;
+  const std::string mixed = refusal(replaced(kBase, R"({"column": 1, "row": 0, "display")",
+                                             R"({"column": 1, "row": 0, "area_m": [0, 0, 1, 1], "display")"));
+  EXPECT_NE(mixed.find("tiles[1].area_m: tiles[0] has none"), std::string::npos) << mixed;
+  const std::string gamma = refusal(replaced(kProjectors, R"("gamma": 2.4)", R"("gamma": 0.5)"));
+  EXPECT_NE(gamma.find("wall.blend.gamma: 0.5 is out of range; valid 1.0..4.0"), std::string::npos) << gamma;
+  const std::string singular =
+      refusal(replaced(kProjectors, "[1, 0, 0.01, 0, 1, 0, 0, 0, 1]", "[1, 0, 0, 2, 0, 0, 0, 0, 1]"));
+  EXPECT_NE(singular.find("tiles[0].warp.homography: is singular"), std::string::npos) << singular;
+  const std::string two_warps = refusal(replaced(kProjectors, R"("warp": {)", R"("warp": {"grid": "g.json", )"));
+  EXPECT_NE(two_warps.find("tiles[0].warp: expected {\"homography\": [9 numbers]} or {\"grid\": \"file\"}"),
+            std::string::npos)
+      << two_warps;
 }
 
 }  // namespace

@@ -1,0 +1,5 @@
+add_executable(test_projector blend_test.cpp final_pass_test.cpp)
+target_link_libraries(test_projector PRIVATE tessera_projector tessera_image_io tessera_common GTest::gtest_main
+  tessera_warnings)
+target_include_directories(test_projector PRIVATE ${PROJECT_SOURCE_DIR})
+gtest_discover_tests(test_projector DISCOVERY_TIMEOUT 60)
