@@ -12,6 +12,7 @@
 #   scripts/run_wall.sh --window --interactive   # real windows per tile + the interactive client
 #   scripts/run_wall.sh --dataset out/plant20m.tess   # out of core, a dataset from tessera-build
 #   scripts/run_wall.sh --renderer embree    # the tiles ray-traced on the CPU
+#   scripts/run_wall.sh --window --wall config/projectors_2_small.json   # two blended projectors
 #
 # Every option is listed by --help.
 set -euo pipefail
@@ -59,7 +60,8 @@ Usage: scripts/run_wall.sh [options]
   --thumb-factor F   thumbnail downsampling factor, 1..64 (default auto: the largest whose mosaic
                      still fills the client's ~1280x800 mosaic view at 1:1 or better)
   --mosaic-every K   write a mosaic PNG every K frames (default 10)
-  --window           show each tile in its own window (needs X; DISPLAY must be set)
+  --window           show each tile in its own window, where the wall file places it; without a
+                     DISPLAY, on a virtual X screen (xvfb-run), whose windows the captures show
   --interactive      run the interactive client instead of playing the path (it starts from the
                      path's first keyframe, or from the view that fits the scene; R re-fits)
 The depth range of every camera follows the scene's size (tessera-client --near/--far).
@@ -67,6 +69,7 @@ A last frame that shows nothing but the background is warned about.
 USAGE
 }
 
+all_args=("$@")
 while (($#)); do
   case $1 in
     --wall) wall=$2; shift 2 ;;
@@ -91,11 +94,21 @@ while (($#)); do
   esac
 done
 
+if [[ $display == window && -z ${DISPLAY:-} && -z ${TESSERA_UNDER_XVFB:-} ]]; then
+  if ! command -v xvfb-run >/dev/null; then
+    echo "run_wall.sh: --window needs an X display: DISPLAY is unset and xvfb-run is missing (scripts/setup.sh)" >&2
+    exit 1
+  fi
+  echo "run_wall.sh: no DISPLAY; the windows open on a virtual X screen (xvfb-run)"
+  TESSERA_UNDER_XVFB=1 exec xvfb-run -a -s "-screen 0 1920x1200x24 -noreset" "$0" "${all_args[@]}"
+fi
+
 "$root/scripts/build.sh" >/dev/null
 mpiexec=$(sed -n 's/^TESSERA_MPIEXEC:INTERNAL=//p' "$build/CMakeCache.txt")
 mpiexec=${mpiexec:-mpiexec.mpich}
-tiles=$(python3 -c 'import json,sys; w=json.load(open(sys.argv[1]))["wall"]; print(int(w["columns"])*int(w["rows"]))' \
-  "$wall" 2>/dev/null || echo 0)
+# A grid wall's columns x rows, or a projector wall's tiles.
+tiles=$(python3 -c 'import json,sys; f=json.load(open(sys.argv[1])); w=f["wall"]
+print(int(w["columns"])*int(w["rows"]) if "columns" in w else len(f["tiles"]))' "$wall" 2>/dev/null || echo 0)
 if ((tiles < 1)); then
   # Let the client say what is wrong with the file (field, valid values).
   "$build/bin/tessera-client" --wall "$wall" --path "${path:-$plant_path}" --connect-timeout 1 --out "$(mktemp -d)" >&2 || exit 1
@@ -103,7 +116,7 @@ if ((tiles < 1)); then
 fi
 
 mkdir -p "$out"
-rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall_last_frame.png \
+rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall_last_frame.png "$out"/wall_last_frame_lit.png \
   "$out"/stats.csv "$out"/summary.txt "$out"/summary.json
 scene=(--triangles "$triangles" --seed "$seed")
 [[ -n $mesh ]] && scene=(--mesh "$mesh")
@@ -178,10 +191,15 @@ if kill -0 "$servers_pid" 2>/dev/null; then
 fi
 servers_status=0
 wait "$servers_pid" || servers_status=$?
-last=$(ls "$out"/wall_seq*.png 2>/dev/null | sort | tail -n 1 || true)
+last=$(ls "$out"/wall_seq??????.png 2>/dev/null | sort | tail -n 1 || true)
 if [[ -n $last ]]; then
   mv -f "$last" "$out/wall_last_frame.png"
   echo "full-resolution wall image of the last frame: $out/wall_last_frame.png"
+  # A projector wall: also the wall as its blended projectors light it.
+  if [[ -f ${last%.png}_lit.png ]]; then
+    mv -f "${last%.png}_lit.png" "$out/wall_last_frame_lit.png"
+    echo "the same frame as the projectors light the wall (final passes summed in light): $out/wall_last_frame_lit.png"
+  fi
   # Nothing but the background (render/gl_common.h kBackground) in the
   # last frame: the camera missed the scene.
   if command -v oiiotool >/dev/null && command -v idiff >/dev/null; then

@@ -9,9 +9,13 @@ rectangle (position_px of the wall file) is compared with that tile's
 capture of the same camera. Measured: identical, both renderers. It can
 fail: tile 0's window against tile 1's capture is far outside.
 
-  test_windows.py [gl|embree]    the tiles' renderer (default gl); ray-traced
-                                 tiles upload each frame into a texture that
-                                 the window blits"""
+  test_windows.py [gl|embree] [projectors]
+      the tiles' renderer (default gl); ray-traced tiles upload each frame
+      into a texture that the window blits. With "projectors", the wall is
+      config/projectors_2_small.json, two edge-blended projectors
+      overlapping by 40 pixels: each window must show what its projector
+      shows (tile<N>_seq<S>_projected.png, the blend applied), and it can
+      fail: against the unblended capture the overlap differs."""
 
 import json
 import os
@@ -21,13 +25,19 @@ import time
 from harness import *
 
 renderer = sys.argv[1] if len(sys.argv) > 1 else "gl"
+projectors = len(sys.argv) > 2 and sys.argv[2] == "projectors"
 
 if not os.environ.get("DISPLAY"):
     print("SKIP: no X display (DISPLAY unset); scripts/test.sh runs the suite under xvfb-run")
     sys.exit(77)
 
-wall = config("wall_1x2_windows.json")
-out = tmpdir("windows" if renderer == "gl" else "windows_" + renderer)
+wall = config("projectors_2_small.json" if projectors else "wall_1x2_windows.json")
+with open(wall) as f:
+    wall_file = json.load(f)
+tile_w, tile_h = wall_file["wall"]["tile_pixels"]
+# The whole wall's image: two tiles side by side, or two projectors overlapping by 40 pixels.
+wall_w = 2 * tile_w - (40 if projectors else 0)
+out = tmpdir(("windows" if renderer == "gl" else "windows_" + renderer) + ("_projectors" if projectors else ""))
 port = free_port()
 client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--frames", "15",
                       "--capture-last")
@@ -43,7 +53,7 @@ check(subprocess.run([os.path.join(BIN, "tessera-render"), "--wall", wall, *scen
                       config("paths/plant_orbit.path"), "--frame", "14", "--rate", "30", "--output", ref]).returncode == 0,
       "reference render of the last frame")
 over = differing_pixels(captured, ref)
-total = 640 * 256
+total = wall_w * tile_h
 print("windowed capture vs reference: %d of %d pixels differ, %d by more than 0.05" % (over[0.003], total, over[0.05]))
 check(over[0.003] <= 0.002 * total and over[0.05] <= 0.0002 * total, "windowed tiles equal the reference render")
 
@@ -75,19 +85,25 @@ if dumped.returncode == 2:
     print("SKIP: the X screen is not 8 bits a channel; what the windows show is not compared")
     sys.exit(77)
 check(dumped.returncode == 0, "test_screen_dump read the X screen")
-with open(wall) as f:
-    tiles = json.load(f)["tiles"]
-captures = [os.path.join(shown, "tile%d_seq%06d.png" % (t, frames)) for t in range(2)]
+tiles = wall_file["tiles"]
+suffix = "_projected" if projectors else ""
+captures = [os.path.join(shown, "tile%d_seq%06d%s.png" % (t, frames, suffix)) for t in range(2)]
 windows = []
+pixels = tile_w * tile_h
 for t, tile in enumerate(tiles):
     x, y = tile["position_px"]
     window = os.path.join(shown, "window%d.png" % t)
-    check(subprocess.run(["oiiotool", screen, "--cut", "320x256+%d+%d" % (x, y), "-o", window]).returncode == 0,
-          "window %d cut from the screen" % t)
+    check(subprocess.run(["oiiotool", screen, "--cut", "%dx%d+%d+%d" % (tile_w, tile_h, x, y), "-o",
+                          window]).returncode == 0, "window %d cut from the screen" % t)
     windows.append(window)
     over = differing_pixels(window, captures[t])
     print("window %d against tile %d's capture: %d pixels differ, %d by more than 0.05" % (t, t, over[0.003],
                                                                                          over[0.05]))
-    check(over[0.003] <= 0.002 * 320 * 256, "window %d shows what tile %d drew" % (t, t))
+    check(over[0.003] <= 0.002 * pixels, "window %d shows what tile %d %s" % (t, t, "projects" if projectors else "drew"))
 wrong = differing_pixels(windows[0], captures[1])
-check(wrong[0.05] > 0.05 * 320 * 256, "a window against another tile's capture is far outside the tolerance")
+check(wrong[0.05] > 0.05 * pixels, "a window against another tile's capture is far outside the tolerance")
+if projectors:
+    # The blend is on the screen: against the unblended capture, the 40
+    # columns of the overlap (an eighth of the window) differ.
+    unblended = differing_pixels(windows[0], os.path.join(shown, "tile0_seq%06d.png" % frames))
+    check(unblended[0.003] > 0.05 * pixels, "window 0 against the unblended capture differs in the overlap")
