@@ -19,3 +19,8 @@ endif()
 add_executable(tessera-bench-raytrace raytrace_bench.cpp)
 target_link_libraries(tessera-bench-raytrace PRIVATE
   tessera_raytrace tessera_render tessera_selection tessera_builder tessera_input CLI11::CLI11 tessera_warnings)
+# A projector's final pass (blend, warp) a frame, on the CPU.
+add_executable(tessera-bench-final-pass final_pass_bench.cpp)
+target_link_libraries(tessera-bench-final-pass PRIVATE tessera_projector CLI11::CLI11 tessera_warnings)
+target_include_directories(tessera-bench-final-pass PRIVATE ${PROJECT_SOURCE_DIR})
+target_compile_definitions(tessera-bench-final-pass PRIVATE TESSERA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
