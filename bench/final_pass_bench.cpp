@@ -34,7 +34,8 @@ double medianMs(const FinalPass& pass, const RgbImage& picture, int frames) {
 int run(int argc, char** argv) {
   std::string wall_path = std::string(TESSERA_SOURCE_DIR) + "/config/projectors_2.json";
   int tile = 0, frames = 50;
-  CLI::App app("tessera-bench-final-pass: the CPU time of a projector's final pass a frame", "tessera-bench-final-pass");
+  CLI::App app("tessera-bench-final-pass: the CPU time of a projector's final pass a frame",
+               "tessera-bench-final-pass");
   app.add_option("--wall", wall_path, "wall file (default config/projectors_2.json)");
   app.add_option("--tile", tile, "the tile (default 0)")->check(CLI::NonNegativeNumber);
   app.add_option("--frames", frames, "applications timed (default 50)")->check(CLI::PositiveNumber);

@@ -17,6 +17,7 @@ add_library(tessera_client_lib STATIC
   client_app.cpp
   client_log.cpp
   client_options.cpp
+  head_source.cpp
   interactive.cpp
   mosaic.cpp
   path_frames.cpp

@@ -144,12 +144,22 @@ int runClient(int argc, const char* const* argv) {
     if (!csv.open(csv_path, error)) return fail(error);
   }
 
+  HeadSource heads;
+  {
+    std::string error;
+    if (!heads.open(options, error)) {
+      csv.discard();
+      return fail(error);
+    }
+    if (!heads.address().empty()) logInfo("head poses: listening for UDP datagrams on " + heads.address());
+  }
   installStopSignal();
   TileHub hub(wall, sessionNow());
   WallMonitor monitor(wall);
   std::optional<InteractiveSession> interactive;
   if (!headless) {
     interactive.emplace(options, wall, path, hub, monitor);
+    if (heads.active()) interactive->setHeads(&heads);
     std::string error;
     if (!interactive->openWindow(error)) {
       csv.discard();
@@ -229,6 +239,7 @@ int runClient(int argc, const char* const* argv) {
     }
     HeadlessPlayer player(options, wall, *path, options.orbit ? "the generated orbit" : options.path_file, depth, hub,
                           monitor);
+    if (heads.active()) player.setHeads(&heads);
     const PlaybackResult played = player.run();
     summary.status = played.status;
     summary.cameras_sent = played.cameras_sent;
@@ -244,6 +255,7 @@ int runClient(int argc, const char* const* argv) {
     summary.elapsed_s = result.elapsed_s;
   }
 
+  if (heads.active()) logInfo(heads.summary());
   const bool quit_servers = headless ? !options.keep_servers : options.quit_servers_on_exit;
   summary.faults = monitor.faults(std::chrono::steady_clock::now());
   monitor.setClosing();

@@ -197,6 +197,16 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
                  "with --path");
   app.add_flag("--quit-servers-on-exit", options.quit_servers_on_exit,
                "Interactive: send the servers quit when the window closes");
+  auto* head_path = app.add_option("--head-path", options.head_path,
+                                   "A tracked viewer's recorded head (common/head_path.h: time, x y z [qw qx qy qz] in "
+                                   "the wall file's frame), sent with each camera at its path time (interactive: "
+                                   "seconds since the start); every tile's frustum follows the eye")
+                        ->check(CLI::ExistingFile);
+  app.add_option("--head-udp", options.head_udp,
+                 "Live head poses for a tracked viewer: UDP datagrams \"x y z [qw qx qy qz]\" (the wall file's "
+                 "frame, metres) on [HOST:]PORT (host 127.0.0.1 unless given); the latest goes with each camera")
+      ->excludes(head_path)
+      ->type_name("[HOST:]PORT");
 
   try {
     app.parse(argc, argv);

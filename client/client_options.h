@@ -50,6 +50,8 @@ struct ClientOptions {
   std::optional<double> fov_deg;
   bool quit_servers_on_exit = false;
   std::string record_path;  // --record-path: the interactive flight as a path file; empty: none
+  std::string head_path;    // --head-path: a recorded head (common/head_path.h); empty: none
+  std::string head_udp;     // --head-udp [HOST:]PORT: live head poses; empty: none
 
   // Headless when a path (or the orbit) is given and --interactive is not.
   bool headless() const { return (!path_file.empty() || orbit) && !interactive; }

@@ -85,6 +85,7 @@ InteractiveResult InteractiveSession::run() {
     proto::CameraMsg message;
     message.seq = ++seq;
     message.camera = controller->camera();
+    if (heads_) message.head = heads_->at(secondsBetween(start, Clock::now()));
     monitor_.setSentSeq(message.seq);
     hub_.sendCamera(message);
     ++result.cameras_sent;

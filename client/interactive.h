@@ -17,6 +17,7 @@
 #include <glm/vec3.hpp>
 
 #include "client/client_options.h"
+#include "client/head_source.h"
 #include "client/tile_hub.h"
 #include "client/wall_monitor.h"
 #include "client/window.h"
@@ -45,6 +46,8 @@ class InteractiveSession {
   bool openWindow(std::string& error);
   // Runs until the window closes, Esc, or SIGINT/SIGTERM. Call after openWindow().
   InteractiveResult run();
+  // The tracked head sent with each camera (none: untracked); must outlive the session.
+  void setHeads(HeadSource* heads) { heads_ = heads; }
 
   // `started` false: the first camera still waits for the scene's bounds.
   std::string title(bool orbiting, std::uint64_t seq, bool started = true) const;
@@ -56,6 +59,7 @@ class InteractiveSession {
   TileHub& hub_;
   WallMonitor& monitor_;
   MosaicWindow window_;
+  HeadSource* heads_ = nullptr;
 };
 
 }  // namespace tessera::client

@@ -87,6 +87,7 @@ PlaybackResult HeadlessPlayer::run() {
     camera.seq = pathFrameSeq(k);
     camera.flags = pathFrameFlags(k, frame_count, options_.capture_frames, options_.capture_last);
     camera.camera = pathFrameCamera(path_, k, options_.rate_hz, depth_.near_m, depth_.far_m);
+    if (heads_) camera.head = heads_->at(pathFrameTime(path_, k, options_.rate_hz));
     monitor_.setSentSeq(camera.seq);
     hub_.sendCamera(camera);
     ++result_.cameras_sent;

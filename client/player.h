@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "client/client_options.h"
+#include "client/head_source.h"
 #include "client/run_summary.h"
 #include "client/tile_hub.h"
 #include "client/wall_monitor.h"
@@ -50,6 +51,9 @@ class HeadlessPlayer {
   // orbit"); every camera gets the depth range `depth`.
   HeadlessPlayer(const ClientOptions& options, const WallConfig& wall, const CameraPath& path, std::string path_name,
                  DepthRange depth, TileHub& hub, WallMonitor& monitor);
+
+  // The tracked head sent with each camera (none: untracked); must outlive the player.
+  void setHeads(HeadSource* heads) { heads_ = heads; }
 
   PlaybackResult run();
 
@@ -87,6 +91,7 @@ class HeadlessPlayer {
   Clock::time_point last_progress_;
   bool interrupted_ = false;          // SIGINT/SIGTERM (stop_signal.h)
   std::uint64_t outage_mosaics_ = 0;  // outages whose mosaic was written
+  HeadSource* heads_ = nullptr;
 };
 
 }  // namespace tessera::client

@@ -6,6 +6,7 @@ add_library(tessera_common STATIC
   mesh.cpp
   crease_normals.cpp
   camera_path.cpp
+  head_path.cpp
   thumbnail_factor.cpp
   wall.cpp
   protocol.cpp

@@ -20,10 +20,25 @@ struct Camera {
   double fov_y_rad = 0.8726646259971648;  // 50 degrees
   double near_m = 0.1;
   double far_m = 10000.0;
+  // An eye of a tracked or stereo viewer (eyeCamera(), common/wall.h): when
+  // set, `position` is that eye, and the wall's frusta are those the wall's
+  // rectangle makes seen from `eye_wall_m`, the eye relative to the wall's
+  // centre in the wall's axes (x right, y up, z towards the viewer; metres,
+  // z > 0), instead of the symmetric frustum of fov_y_rad. Never on the wire.
+  bool off_axis = false;
+  glm::dvec3 eye_wall_m{0.0};
 
   glm::dvec3 forward() const { return orientation * glm::dvec3(0.0, 0.0, -1.0); }
   glm::dvec3 up() const { return orientation * glm::dvec3(0.0, 1.0, 0.0); }
   glm::dvec3 right() const { return orientation * glm::dvec3(1.0, 0.0, 0.0); }
+};
+
+// The viewer's head as a tracker reports it: its position in the wall file's
+// frame (the frame its corners are given in), metres, and its orientation
+// there (+X the head's right, towards the right eye; +Y up; looking down -Z).
+struct HeadPose {
+  glm::dvec3 position{0.0};
+  glm::dquat orientation{1.0, 0.0, 0.0, 0.0};
 };
 
 // A camera at `eye` looking at `target`, with `up` as close to the camera's +Y

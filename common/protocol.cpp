@@ -45,10 +45,11 @@ constexpr std::size_t kHelloBytes = 24;
 constexpr std::size_t kStatsBytes = 140;
 constexpr std::size_t kThumbHeaderBytes = 24;
 constexpr std::size_t kWelcomeBytes = 12;
-constexpr std::size_t kCameraBytes = 92;
+constexpr std::size_t kCameraBytes = 116;
 constexpr std::size_t kControlBytes = 12;
 constexpr std::size_t kSceneBoundsBytes = 60;
 static_assert(kHeaderBytes + kCameraBytes <= kMaxCameraFrameBytes);
+static_assert(kHeaderBytes + kCameraBytes == kMaxCameraFrameBytes, "a camera frame uses all of its 128 bytes");
 
 MessageType typeOf(const Message& m) {
   struct V {
@@ -83,11 +84,20 @@ void encodePayload(const Message& m, ByteWriter& w) {
   } else if (auto* wl = std::get_if<Welcome>(&m)) {
     w.put(wl->session), w.put(wl->tile_count);
   } else if (auto* c = std::get_if<CameraMsg>(&m)) {
-    w.put(c->seq), w.put(c->flags);
+    w.put(c->seq), w.put(c->head ? c->flags | kCameraHead : c->flags & ~kCameraHead);
     const Camera& cam = c->camera;
     w.put(cam.position.x), w.put(cam.position.y), w.put(cam.position.z);
     w.put(cam.orientation.w), w.put(cam.orientation.x), w.put(cam.orientation.y), w.put(cam.orientation.z);
     w.put(cam.fov_y_rad), w.put(cam.near_m), w.put(cam.far_m);
+    glm::vec3 head_position(0.0f), head_xyz(0.0f);
+    if (c->head) {
+      head_position = glm::vec3(c->head->position);
+      // The quaternion with w >= 0 (q and -q are the same rotation).
+      const glm::dquat q = glm::normalize(c->head->orientation);
+      head_xyz = glm::vec3(q.w < 0 ? -q.x : q.x, q.w < 0 ? -q.y : q.y, q.w < 0 ? -q.z : q.z);
+    }
+    w.put(head_position.x), w.put(head_position.y), w.put(head_position.z);
+    w.put(head_xyz.x), w.put(head_xyz.y), w.put(head_xyz.z);
   } else if (auto* k = std::get_if<Control>(&m)) {
     w.put(static_cast<std::uint32_t>(k->command)), w.put(k->argument);
   } else if (auto* b = std::get_if<SceneBounds>(&m)) {
@@ -261,9 +271,30 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
         error = "camera " + std::to_string(c.seq) + " needs 0 < fov_y_rad < pi and 0 < near_m < far_m < infinity";
         return false;
       }
-      if (c.flags & ~kCameraCapture) {
+      if (c.flags & ~(kCameraCapture | kCameraHead)) {
         error = "camera " + std::to_string(c.seq) + " has unknown flags " + hex32(c.flags);
         return false;
+      }
+      float head[6];
+      for (float& v : head) v = r.get<float>();
+      const double xyz2 = static_cast<double>(head[3]) * head[3] + static_cast<double>(head[4]) * head[4] +
+                          static_cast<double>(head[5]) * head[5];
+      bool head_ok = xyz2 <= 1.0 + 1e-6;
+      for (int i = 0; i < 3; ++i) head_ok = head_ok && std::abs(head[i]) <= kMaxHeadM;  // false for NaN too
+      if (!(c.flags & kCameraHead)) {
+        for (float v : head) head_ok = head_ok && v == 0.0f;
+      }
+      if (!head_ok) {
+        error = "camera " + std::to_string(c.seq) +
+                ((c.flags & kCameraHead) ? " has a head outside +-1e4 m or a non-unit head orientation"
+                                         : " has head fields without kCameraHead");
+        return false;
+      }
+      if (c.flags & kCameraHead) {
+        HeadPose pose;
+        pose.position = glm::dvec3(head[0], head[1], head[2]);
+        pose.orientation = glm::dquat(std::sqrt(std::max(0.0, 1.0 - xyz2)), head[3], head[4], head[5]);
+        c.head = pose;
       }
       out = c;
       break;

@@ -50,20 +50,27 @@
 //                   six coordinates 0.
 // Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
 // 3 adds back_pixels and back_pass; 4 adds late_draws; 5 adds kSceneBounds;
-// 6 adds refine and lod_px.
+// 6 adds refine and lod_px; 7 adds the tracked head to kCamera.
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
 //                   session in 1..2^63-1, larger for a later client.
 //   kCamera (17)    u64 seq, u32 flags, f64 position[3], f64 orientation[4] (w,x,y,z),
-//                   f64 fov_y_rad, f64 near_m, f64 far_m                (92 bytes)
+//                   f64 fov_y_rad, f64 near_m, f64 far_m,
+//                   f32 head_position[3], f32 head_orientation[3] (x,y,z) (116 bytes)
 //                   seq in 1..2^63-1, increasing within a session.
-//                   flags: kCameraCapture.
+//                   flags: kCameraCapture, kCameraHead. With kCameraHead the
+//                   tracked head (HeadPose, in the wall file's frame): its
+//                   position, within +-kMaxHeadM, and its orientation as a unit
+//                   quaternion's x, y, z (w = sqrt(1 - x^2 - y^2 - z^2) >= 0,
+//                   so x^2 + y^2 + z^2 <= 1); without it, all six are 0. The
+//                   frame is 128 bytes, kMaxCameraFrameBytes.
 //   kControl (18)   u32 command (ControlCommand), u64 argument          (12 bytes)
 #pragma once
 
 #include <cstddef>
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <variant>
 #include <vector>
@@ -74,7 +81,7 @@
 namespace tessera::proto {
 
 constexpr std::uint32_t kMagic = 0x41525354u;  // "TSRA" little-endian
-constexpr std::uint16_t kProtocolVersion = 6;
+constexpr std::uint16_t kProtocolVersion = 7;
 constexpr std::size_t kHeaderBytes = 12;
 constexpr std::uint32_t kMaxPayloadBytes = 64u << 20;
 constexpr std::size_t kMaxCameraFrameBytes = 128;  // invariant 3
@@ -97,6 +104,9 @@ enum class MessageType : std::uint16_t {
 
 // Camera flags.
 constexpr std::uint32_t kCameraCapture = 1u;  // write this frame's tiles and wall image
+constexpr std::uint32_t kCameraHead = 2u;     // the message carries the tracked head
+// Largest magnitude of a tracked head's coordinate, metres.
+constexpr double kMaxHeadM = 1e4;
 
 enum class ControlCommand : std::uint32_t {
   kQuit = 1,  // servers finish the frame in flight and exit
@@ -179,8 +189,9 @@ struct Welcome {
 
 struct CameraMsg {
   std::uint64_t seq = 0;
-  std::uint32_t flags = 0;
+  std::uint32_t flags = 0;  // kCameraCapture; kCameraHead is set by encode() when `head` is
   Camera camera;
+  std::optional<HeadPose> head;  // the tracked viewer's head, in f32 on the wire
 };
 
 struct Control {

@@ -361,11 +361,12 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
                "instead of area_m)");
       }
     }
-    refuseUnknownKeys(wall, "wall", source, {"bottom_left_m", "bottom_right_m", "top_left_m", "tile_pixels", "blend"});
+    refuseUnknownKeys(wall, "wall", source,
+                      {"bottom_left_m", "bottom_right_m", "top_left_m", "tile_pixels", "blend", "stereo"});
   } else {
     refuseUnknownKeys(wall, "wall", source,
                       {"bottom_left_m", "bottom_right_m", "top_left_m", "columns", "rows", "tile_pixels", "bezel_m",
-                       "blend"});
+                       "blend", "stereo"});
   }
   cfg.bottom_left_m =
       point3(need(wall, "bottom_left_m", "wall", source, "[x, y, z] in metres"), "wall.bottom_left_m", source);
@@ -395,6 +396,16 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     }
   }
   if (auto b = wall.find("blend"); b != wall.end()) cfg.blend = parseBlend(*b, source);
+  if (auto s = wall.find("stereo"); s != wall.end()) {
+    if (!s->is_object()) refuse(source, "wall.stereo", "expected an object (eye_separation_m), found " + s->dump());
+    refuseUnknownKeys(*s, "wall.stereo", source, {"eye_separation_m"});
+    if (auto e = s->find("eye_separation_m"); e != s->end()) {
+      cfg.eye_separation_m = number(*e, "wall.stereo.eye_separation_m", source);
+      if (!(cfg.eye_separation_m >= 0.0 && cfg.eye_separation_m <= 1.0)) {
+        refuse(source, "wall.stereo.eye_separation_m", e->dump() + " is out of range; valid 0..1 (metres)");
+      }
+    }
+  }
 
   const glm::dvec3 right = cfg.bottom_right_m - cfg.bottom_left_m;
   const glm::dvec3 up = cfg.top_left_m - cfg.bottom_left_m;
@@ -417,18 +428,23 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
   }
   if (!tiles_it->is_array()) refuse(source, "tiles", "expected an array of tile objects");
   constexpr int kMaxAreaTiles = 4096;
-  const int n =
-      by_area ? static_cast<int>(std::min<std::size_t>(tiles_it->size(), kMaxAreaTiles + 1)) : cfg.columns * cfg.rows;
-  if (by_area && n > kMaxAreaTiles) {
+  const int cells = cfg.columns * cfg.rows;
+  if (by_area && tiles_it->size() > kMaxAreaTiles) {
     refuse(source, "tiles", "lists more than " + std::to_string(kMaxAreaTiles) + " tiles");
   }
-  if (static_cast<int>(tiles_it->size()) != n) {
+  // A grid cell holds one tile, or a stereo pair (a tile for each eye).
+  if (!by_area &&
+      (tiles_it->size() < static_cast<std::size_t>(cells) || tiles_it->size() > 2 * static_cast<std::size_t>(cells))) {
     refuse(source, "tiles",
            "lists " + std::to_string(tiles_it->size()) + " tiles; the " + std::to_string(cfg.columns) + "x" +
-               std::to_string(cfg.rows) + " grid needs exactly " + std::to_string(n));
+               std::to_string(cfg.rows) + " grid needs exactly " + std::to_string(cells) +
+               " (or up to twice as many, for stereo pairs of \"eye\": \"left\" and \"right\")");
   }
+  const int n = static_cast<int>(tiles_it->size());
   std::vector<TileConfig> by_rank(n);
-  std::vector<int> cell_owner(by_area ? 0 : n, -1), rank_owner(n, -1);
+  std::vector<int> cell_owner(by_area ? 0 : cells, -1), rank_owner(n, -1);
+  std::vector<int> cell_eyes(cell_owner.size(), 0);
+  std::vector<bool> cell_paired(cell_owner.size(), false);
   for (int i = 0; i < n; ++i) {
     const json& t = (*tiles_it)[i];
     const std::string field = "tiles[" + std::to_string(i) + "]";
@@ -441,11 +457,12 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     }
     if (by_area) {
       refuseUnknownKeys(t, field, source,
-                        {"area_m", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask", "warp"});
+                        {"area_m", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask", "warp",
+                         "eye"});
     } else {
       refuseUnknownKeys(t, field, source,
                         {"column", "row", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask",
-                         "warp"});
+                         "warp", "eye"});
     }
     TileConfig tc;
     auto cell = [&](const char* key, int limit) {
@@ -482,14 +499,27 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     if (auto m = t.find("blend_mask"); m != t.end())
       tc.blend_mask_path = resolvedPath(*m, field + ".blend_mask", source);
     if (auto w = t.find("warp"); w != t.end()) tc.warp = parseWarp(*w, field + ".warp", source);
+    if (auto e = t.find("eye"); e != t.end()) {
+      if (!e->is_string() || (*e != "left" && *e != "right" && *e != "both")) {
+        refuse(source, field + ".eye", e->dump() + " is not an eye; valid: \"left\", \"right\", \"both\"");
+      }
+      tc.eye = *e == "left" ? Eye::kLeft : *e == "right" ? Eye::kRight : Eye::kMono;
+    }
     if (!by_area) {
+      // A cell holds one tile, or a stereo pair: one tile for each eye.
       const int c = tc.row * cfg.columns + tc.column;
-      if (cell_owner[c] >= 0) {
+      if (cell_owner[c] >= 0 && tc.eye != Eye::kMono && cell_eyes[c] != static_cast<int>(tc.eye) &&
+          cell_eyes[c] != static_cast<int>(Eye::kMono) && !cell_paired[c]) {
+        cell_paired[c] = true;
+      } else if (cell_owner[c] >= 0) {
         refuse(source, field,
                "overlaps tiles[" + std::to_string(cell_owner[c]) + "]: both are column " + std::to_string(tc.column) +
                    ", row " + std::to_string(tc.row));
       }
-      cell_owner[c] = i;
+      if (cell_owner[c] < 0) {
+        cell_owner[c] = i;
+        cell_eyes[c] = static_cast<int>(tc.eye);
+      }
     }
     if (rank_owner[tc.rank] >= 0) {
       refuse(source, field + ".rank",
@@ -498,6 +528,14 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     }
     rank_owner[tc.rank] = i;
     by_rank[tc.rank] = tc;
+  }
+  for (int c = 0; c < static_cast<int>(cell_owner.size()); ++c) {
+    const std::string where = "column " + std::to_string(c % cfg.columns) + ", row " + std::to_string(c / cfg.columns);
+    if (cell_owner[c] < 0) refuse(source, "tiles", "no tile is at " + where + "; every cell of the grid needs one");
+    if (cell_eyes[c] != static_cast<int>(Eye::kMono) && !cell_paired[c]) {
+      refuse(source, "tiles[" + std::to_string(cell_owner[c]) + "].eye",
+             "is the only tile at " + where + "; a stereo tile needs one of the other eye in its cell");
+    }
   }
   if (by_area) {  // checked in the file's order, so that messages name the entries as written
     std::vector<TileConfig> in_file_order(n);
@@ -523,11 +561,69 @@ Frustum wallFrustum(const WallConfig& wall, const Camera& camera) {
   Frustum f;
   f.near_m = camera.near_m;
   f.far_m = camera.far_m;
+  if (camera.off_axis) {
+    // The wall's rectangle, centred on the origin of its frame, seen from the
+    // eye and scaled onto the near plane (seen from an eye, a tile's part of
+    // it stays the same fraction, so tileFrustum() holds as it is).
+    const glm::dvec3& e = camera.eye_wall_m;
+    const double k = camera.near_m / e.z, w = wall.widthM(), h = wall.heightM();
+    f.left = (-0.5 * w - e.x) * k;
+    f.right = (0.5 * w - e.x) * k;
+    f.bottom = (-0.5 * h - e.y) * k;
+    f.top = (0.5 * h - e.y) * k;
+    return f;
+  }
   f.top = camera.near_m * std::tan(camera.fov_y_rad * 0.5);
   f.bottom = -f.top;
   f.right = f.top * wall.widthM() / wall.heightM();
   f.left = -f.right;
   return f;
+}
+
+namespace {
+
+// The wall's axes in the wall file's frame: right, up, and towards the viewer.
+void wallAxes(const WallConfig& wall, glm::dvec3& x, glm::dvec3& y, glm::dvec3& z) {
+  x = glm::normalize(wall.bottom_right_m - wall.bottom_left_m);
+  y = glm::normalize(wall.top_left_m - wall.bottom_left_m);
+  z = glm::cross(x, y);
+}
+
+}  // namespace
+
+glm::dvec3 wallFromFile(const WallConfig& wall, const glm::dvec3& point_m) {
+  glm::dvec3 x, y, z;
+  wallAxes(wall, x, y, z);
+  const glm::dvec3 centre = wall.bottom_left_m + 0.5 * (wall.bottom_right_m - wall.bottom_left_m) +
+                            0.5 * (wall.top_left_m - wall.bottom_left_m);
+  const glm::dvec3 d = point_m - centre;
+  return {glm::dot(d, x), glm::dot(d, y), glm::dot(d, z)};
+}
+
+glm::dvec3 nominalEye(const WallConfig& wall, const Camera& camera) {
+  return {0.0, 0.0, 0.5 * wall.heightM() / std::tan(0.5 * camera.fov_y_rad)};
+}
+
+Camera eyeCamera(const WallConfig& wall, const Camera& viewer, const HeadPose* head, Eye eye) {
+  if (!head && eye == Eye::kMono) return viewer;
+  const glm::dvec3 nominal = nominalEye(wall, viewer);
+  glm::dvec3 e = head ? wallFromFile(wall, head->position) : nominal;
+  if (eye != Eye::kMono) {
+    glm::dvec3 right{1.0, 0.0, 0.0};
+    if (head) {
+      glm::dvec3 x, y, z;
+      wallAxes(wall, x, y, z);
+      const glm::dvec3 r = head->orientation * glm::dvec3(1.0, 0.0, 0.0);
+      right = {glm::dot(r, x), glm::dot(r, y), glm::dot(r, z)};
+    }
+    e += (eye == Eye::kLeft ? -0.5 : 0.5) * wall.eye_separation_m * right;
+  }
+  e.z = std::max(e.z, kMinEyeDistance * wall.heightM());
+  Camera c = viewer;
+  c.off_axis = true;
+  c.eye_wall_m = e;
+  c.position = viewer.position + viewer.orientation * (e - nominal);
+  return c;
 }
 
 namespace {

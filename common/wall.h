@@ -47,6 +47,11 @@ struct WarpConfig {
   std::string grid_path;
 };
 
+// Which of the viewer's eyes a tile shows: both (one picture, from between
+// them) or one of a stereo pair (passive stereo: two tiles, or projectors,
+// over one screen area).
+enum class Eye { kMono, kLeft, kRight };
+
 // One tile: where it is (a grid wall: its cell, column 0 the left, row 0 the
 // top; a projector wall: the area it lights), the MPI rank that draws it,
 // its display and its final pass.
@@ -72,6 +77,7 @@ struct TileConfig {
   // file's folder. Empty: the blend comes from the wall's areas.
   std::string blend_mask_path;
   WarpConfig warp;
+  Eye eye = Eye::kMono;
 };
 
 // Edge blending where projectors overlap: each projector's share of the
@@ -107,7 +113,8 @@ struct WallConfig {
   double bezel_y_m = 0.0;         // gap between neighbouring rows
   std::vector<TileConfig> tiles;  // indexed by rank: tiles[r].rank == r
   BlendConfig blend;
-  int area_wall_px[2] = {0, 0};  // a projector wall's whole image, in pixels
+  double eye_separation_m = 0.064;  // wall.stereo: between the eyes of stereo tiles
+  int area_wall_px[2] = {0, 0};     // a projector wall's whole image, in pixels
 
   double widthM() const;
   double heightM() const;
@@ -145,8 +152,32 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
 WallConfig loadWallConfig(const std::string& path);
 
 // The camera's frustum for the whole wall: vertical field of view fov_y_rad,
-// aspect = wall width / wall height (bezels included), symmetric.
+// aspect = wall width / wall height (bezels included), symmetric; for an
+// eye camera (Camera::off_axis), the wall's rectangle seen from its eye.
 Frustum wallFrustum(const WallConfig& wall, const Camera& camera);
+
+// A point of the wall file's frame in the wall's own: relative to the
+// wall's centre, along its axes (x right, y up, z towards the viewer).
+glm::dvec3 wallFromFile(const WallConfig& wall, const glm::dvec3& point_m);
+
+// Where the untracked viewer's eye is in the wall's frame: (0, 0, D), at
+// the distance D = height / (2 tan(fov_y / 2)) from which the wall fills the
+// camera's field of view. The camera's world pose places this point.
+glm::dvec3 nominalEye(const WallConfig& wall, const Camera& camera);
+
+// The closest an eye may be to the wall's plane, as a fraction of the
+// wall's height: a head nearer (or behind it) is held there.
+constexpr double kMinEyeDistance = 0.01;
+
+// The camera a tile draws with: `viewer` itself for one eye untracked (the
+// symmetric frustum, exactly as without tracking); else an off-axis eye
+// camera. Its eye is the tracked head's position (`head`, in the wall file's
+// frame; the nominal eye without one), moved half the eye separation along
+// the head's right axis (the wall's without a head) for Eye::kLeft and
+// kRight; its world position is the viewer's plus that eye's offset from the
+// nominal eye, along the viewer's axes, one metre for one metre (the world
+// is in metres); its orientation the viewer's.
+Camera eyeCamera(const WallConfig& wall, const Camera& viewer, const HeadPose* head, Eye eye);
 
 // The off-axis part of wallFrustum() that `tile` covers, bezels excluded.
 Frustum tileFrustum(const WallConfig& wall, const Camera& camera, int tile);

@@ -53,16 +53,23 @@ double weight(const PixelRect& r, const EdgeDepths& d, double curve, double x, d
   return w;
 }
 
-std::vector<PixelRect> allRects(const WallConfig& wall) {
+// The rectangles of the tiles that show `eye`: tiles of the other eye of a
+// stereo pair light the same screen for the other eye, and never blend with
+// these. With `index`, each rectangle's tile.
+std::vector<PixelRect> eyeRects(const WallConfig& wall, Eye eye, std::vector<int>* index = nullptr) {
   std::vector<PixelRect> rects;
-  for (int t = 0; t < wall.tileCount(); ++t) rects.push_back(rectOf(wall, t));
+  for (int t = 0; t < wall.tileCount(); ++t) {
+    if (wall.tiles[t].eye != eye) continue;
+    rects.push_back(rectOf(wall, t));
+    if (index) index->push_back(t);
+  }
   return rects;
 }
 
 }  // namespace
 
-int mostCoveringTiles(const WallConfig& wall) {
-  const std::vector<PixelRect> rects = allRects(wall);
+int mostCoveringTiles(const WallConfig& wall, Eye eye) {
+  const std::vector<PixelRect> rects = eyeRects(wall, eye);
   // The deepest point of an arrangement of rectangles lies just inside some
   // rectangle's left edge and some rectangle's top edge.
   std::vector<int> xs, ys;
@@ -91,13 +98,16 @@ int mostCoveringTiles(const WallConfig& wall) {
 }
 
 BlendMap blendMap(const WallConfig& wall, int tile) {
-  const std::vector<PixelRect> rects = allRects(wall);
-  const PixelRect& own = rects.at(tile);
-  // The tiles over some pixel of this one, this one first.
-  std::vector<int> near{tile};
-  for (int s = 0; s < wall.tileCount(); ++s) {
+  const Eye eye = wall.tiles.at(tile).eye;
+  std::vector<int> tile_of;
+  const std::vector<PixelRect> rects = eyeRects(wall, eye, &tile_of);
+  const int own_index = static_cast<int>(std::find(tile_of.begin(), tile_of.end(), tile) - tile_of.begin());
+  const PixelRect& own = rects[own_index];
+  // The tiles over some pixel of this one, this one first (indices into rects).
+  std::vector<int> near{own_index};
+  for (int s = 0; s < static_cast<int>(rects.size()); ++s) {
     const PixelRect& o = rects[s];
-    if (s != tile && o.x0 < own.x1 && own.x0 < o.x1 && o.y0 < own.y1 && own.y0 < o.y1) near.push_back(s);
+    if (s != own_index && o.x0 < own.x1 && own.x0 < o.x1 && o.y0 < own.y1 && own.y0 < o.y1) near.push_back(s);
   }
   std::vector<EdgeDepths> depths;
   for (const int s : near) depths.push_back(edgeDepths(rects, s));
@@ -108,7 +118,7 @@ BlendMap blendMap(const WallConfig& wall, int tile) {
   const std::size_t pixels = static_cast<std::size_t>(map.width) * map.height;
   map.share.assign(pixels, 1.0f);
   map.covering.assign(pixels, 1);
-  map.most_covering = wall.blend.black_lift > 0.0 ? mostCoveringTiles(wall) : 1;
+  map.most_covering = wall.blend.black_lift > 0.0 ? mostCoveringTiles(wall, eye) : 1;
   if (near.size() == 1) return map;
   const double curve = wall.blend.curve;
   for (int y = 0; y < map.height; ++y) {

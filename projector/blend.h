@@ -10,7 +10,8 @@
 // and its share is r(p) over the sum of r(p) of every tile covering p. Two
 // projectors side by side thus blend as x^c / (x^c + (1 - x)^c) across
 // their overlap (x from 1 at one projector's inner edge to 0 at the other's);
-// edges on the wall's border never fall off. Everything is in the whole
+// edges on the wall's border never fall off. Only tiles of the same eye
+// (TileConfig::eye) blend together. Everything is in the whole
 // wall's pixels, at pixel centres, which never lie on an edge: every covered
 // pixel has some r > 0.
 #pragma once
@@ -33,8 +34,9 @@ struct BlendMap {
 // do not overlap every share is 1.
 BlendMap blendMap(const WallConfig& wall, int tile);
 
-// The most tiles of the wall that cover one point: the overlaps' black level
-// that wall.blend.black_lift raises the rest of the wall to.
-int mostCoveringTiles(const WallConfig& wall);
+// The most tiles of the wall showing `eye` that cover one point: the
+// overlaps' black level that wall.blend.black_lift raises the rest of the
+// wall to. Tiles of different eyes (a stereo pair) never blend together.
+int mostCoveringTiles(const WallConfig& wall, Eye eye = Eye::kMono);
 
 }  // namespace tessera

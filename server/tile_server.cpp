@@ -20,6 +20,7 @@
 #include <optional>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "common/clock.h"
@@ -129,6 +130,14 @@ class CameraPace {
 bool sameCamera(const Camera& a, const Camera& b) {
   return a.position == b.position && a.orientation == b.orientation && a.fov_y_rad == b.fov_y_rad &&
          a.near_m == b.near_m && a.far_m == b.far_m;
+}
+
+// The agreed camera is shared between ranks as bytes (FrameSync::share).
+static_assert(std::is_trivially_copyable_v<proto::CameraMsg>);
+
+bool sameHead(const std::optional<HeadPose>& a, const std::optional<HeadPose>& b) {
+  if (!a || !b) return a.has_value() == b.has_value();
+  return a->position == b->position && a->orientation == b->orientation;
 }
 
 }  // namespace
@@ -350,7 +359,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       }
       // A new camera where the last one was is a rest too (a client that
       // keeps sending a camera that does not move).
-      at_rest = refine_at_rest && frame > 0 && sameCamera(cam.camera, drawn.camera);
+      at_rest = refine_at_rest && frame > 0 && sameCamera(cam.camera, drawn.camera) && sameHead(cam.head, drawn.head);
       if (!at_rest && frame > 0) pace.movingFrameStarted(msSince(last_swap) - msSince(frame_start));
     }
     // Decided from reduced values only, so every rank enters capture() alike.
@@ -380,7 +389,9 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       };
     }
     const double error_px = target && !at_rest ? target->thresholdPx() : 0.0;
-    scene->draw(TileFrame{wall, cam.camera, rank, shown_s, slack_ms, std::move(rest), error_px}, pending);
+    // The eye this tile shows of the viewer (tracked, or one of a stereo pair).
+    const Camera eye = eyeCamera(wall, cam.camera, cam.head ? &*cam.head : nullptr, wall.tiles[rank].eye);
+    scene->draw(TileFrame{wall, eye, rank, shown_s, slack_ms, std::move(rest), error_px}, pending);
     const auto t_read = Clock::now();
     scene->finish(pending);
     // What the frame-rate target weighs: the drawing, not the waits for

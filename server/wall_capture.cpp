@@ -91,11 +91,18 @@ void captureWall(const std::string& dir, const WallConfig& wall, int rank, std::
   std::vector<RgbImage> projected_parts;
   if (projected) projected_parts = gatherTiles(wall, rank, *projected);
   if (rank != 0) return;
-  RgbImage image(wall.wallWidthPx(), wall.wallHeightPx(), 0);
+  // A stereo wall: the left eye's tiles (and any of both eyes) in one image,
+  // the right eye's in another.
+  RgbImage image(wall.wallWidthPx(), wall.wallHeightPx(), 0), right_eye = image;
+  bool stereo = false;
   for (int t = 0; t < static_cast<int>(parts.size()); ++t) {
-    blit(parts[t], image, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t));
+    const Eye eye = wall.tiles[t].eye;
+    stereo = stereo || eye == Eye::kRight;
+    if (eye != Eye::kRight) blit(parts[t], image, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t));
+    if (eye != Eye::kLeft) blit(parts[t], right_eye, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t));
   }
   writeWall(dir, seq, suffix, image);
+  if (stereo) writeWall(dir, seq, std::string(suffix) + "_right", right_eye);
   if (projected) writeWall(dir, seq, std::string(suffix) + "_lit", litWall(wall, projected_parts, gamma));
 }
 

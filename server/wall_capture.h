@@ -13,7 +13,9 @@ namespace tessera {
 // Writes `tile` (this rank's tile of camera `seq`) as tile<rank>_seq<seq><suffix>.png
 // into `dir`, and gathers every tile on rank 0, which writes
 // wall_seq<seq><suffix>.png (suffix "_exact": the exact image the wall
-// refined to while that camera rested). A collective over MPI_COMM_WORLD: every rank calls it
+// refined to while that camera rested). On a stereo wall that image is the
+// left eye's, and wall_seq<seq><suffix>_right.png the right eye's.
+// A collective over MPI_COMM_WORLD: every rank calls it
 // for the same frames (the frame collective decides them). A file that
 // cannot be written is reported on stderr; the wall goes on.
 //

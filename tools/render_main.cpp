@@ -23,6 +23,7 @@
 #include "common/camera_fit.h"
 #include "common/camera_path.h"
 #include "common/clock.h"
+#include "common/head_path.h"
 #include "common/wall.h"
 #include "dataset/dataset_reader.h"
 #include "image_io/image_io.h"
@@ -93,6 +94,8 @@ struct Options {
   std::string back_faces = "auto";
   std::string renderer = "gl";
   int render_threads = 0;
+  std::string head, head_path;  // a tracked head: one pose, or a head path sampled at the frame's time
+  std::string stereo_eye;       // left, right, both; unset: --tile's own eye, else both
 };
 
 // Draws one image as a tile server shows it once it has measured the view:
@@ -380,6 +383,18 @@ int run(int argc, char** argv) {
   app.add_option("--far", opt.far_m, "far plane distance in metres (default: 1000 times the scene's bounding radius)")
       ->check(CLI::PositiveNumber);
   app.add_option("--tile", opt.tile, "render only tile N (its rank) at the tile's size")->check(CLI::NonNegativeNumber);
+  auto* head_opt = app.add_option("--head", opt.head,
+                                  "a tracked viewer's head, x,y,z[,qw,qx,qy,qz] in the wall file's frame (metres):\n"
+                                  "every frustum is seen from it, as tessera-client --head-path makes the tiles do");
+  app.add_option("--head-path", opt.head_path,
+                 "a head path (common/head_path.h), sampled at the frame's time (--path's, else --time or\n"
+                 "--frame / --rate)")
+      ->check(CLI::ExistingFile)
+      ->excludes(head_opt);
+  app.add_option("--stereo-eye", opt.stereo_eye,
+                 "draw this eye of the viewer: left, right or both (default: --tile's own eye, else both;\n"
+                 "the eyes are wall.stereo.eye_separation_m apart)")
+      ->check(CLI::IsMember({"left", "right", "both"}));
   app.add_option("--chunk-triangles", opt.chunk_triangles,
                  "triangles per culling chunk (as tessera-server's option of that name)")
       ->capture_default_str()
@@ -551,6 +566,38 @@ int run(int argc, char** argv) {
     camera_text = buffer;
   }
 
+  // The eye drawn: a tracked head's, one of a stereo pair, as the tiles' (eyeCamera()).
+  {
+    std::optional<HeadPose> head;
+    if (!opt.head.empty()) {
+      std::string text = opt.head, why;
+      std::replace(text.begin(), text.end(), ',', ' ');
+      HeadPose pose;
+      if (!parseHeadPose(text, pose, why)) {
+        std::fprintf(stderr, "tessera-render: --head %s: %s\n", opt.head.c_str(), why.c_str());
+        return 1;
+      }
+      head = pose;
+    } else if (!opt.head_path.empty()) {
+      double t = opt.time_s.value_or(opt.frame.value_or(0) / opt.rate_hz);
+      if (!opt.path_file.empty() && !opt.time_s)
+        t = CameraPath::load(opt.path_file).frameTime(opt.frame.value_or(0), opt.rate_hz);
+      head = HeadPath::load(opt.head_path).sample(t);
+    }
+    Eye eye = opt.tile && *opt.tile < wall.tileCount() ? wall.tiles[*opt.tile].eye : Eye::kMono;
+    if (!opt.stereo_eye.empty())
+      eye = opt.stereo_eye == "left" ? Eye::kLeft : opt.stereo_eye == "right" ? Eye::kRight : Eye::kMono;
+    camera = eyeCamera(wall, camera, head ? &*head : nullptr, eye);
+    if (head || eye != Eye::kMono) {
+      char buffer[160];
+      std::snprintf(buffer, sizeof buffer, ", %s eye at %.4g,%.4g,%.4g m from the wall's centre",
+                    eye == Eye::kLeft    ? "left"
+                    : eye == Eye::kRight ? "right"
+                                         : "the",
+                    camera.eye_wall_m.x, camera.eye_wall_m.y, camera.eye_wall_m.z);
+      camera_text += buffer;
+    }
+  }
   const Frustum frustum =
       opt.tile ? tileFrustum(wall, camera, *opt.tile) : pixelRectFrustum(wall, camera, 0, 0, width, height);
   const std::string what = opt.tile ? "tile " + std::to_string(*opt.tile) : std::string("whole wall");

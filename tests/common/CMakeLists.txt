@@ -1,6 +1,7 @@
 add_executable(test_common
   wall_frustum_test.cpp
   wall_config_test.cpp
+  tracked_eye_test.cpp
   protocol_test.cpp
   camera_path_test.cpp
   camera_fit_test.cpp

@@ -110,20 +110,23 @@ TEST(Protocol, EveryMessageRoundTrips) {
 
 TEST(Protocol, CameraMessageFitsInvariant3) {
   EXPECT_LE(encode(sampleCamera()).size(), kMaxCameraFrameBytes);
-  EXPECT_EQ(encode(sampleCamera()).size(), 104u);
+  EXPECT_EQ(encode(sampleCamera()).size(), 128u);
+  CameraMsg tracked = sampleCamera();
+  tracked.head = HeadPose{};
+  EXPECT_EQ(encode(tracked).size(), kMaxCameraFrameBytes);
 }
 
 // These bytes are the format. A change here is a protocol change: bump
 // kProtocolVersion.
 TEST(Protocol, StoredBytesPinTheFormat) {
   EXPECT_EQ(hex(encode(Hello{3, 4, 1280, 1024, 160, 128})),
-            "545352410600010018000000"  // "TSRA", version 6, type 1, length 24
+            "545352410700010018000000"  // "TSRA", version 6, type 1, length 24
             "03000000040000000005000000040000a000000080000000");
   EXPECT_EQ(hex(encode(Welcome{0x0123456789abcdefull, 4})),
-            "54535241060010000c000000"
+            "54535241070010000c000000"
             "efcdab896745230104000000");
   EXPECT_EQ(hex(encode(Control{ControlCommand::kQuit, 17})),
-            "54535241060012000c000000"
+            "54535241070012000c000000"
             "010000001100000000000000");
   FrameStats s;
   s.tile = 1, s.frame = 2, s.seq = 3, s.triangles = 4, s.chunks_drawn = 5, s.chunks_total = 6;
@@ -134,7 +137,7 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   s.back_pixels = 15, s.back_pass = kBackPassSlice, s.late_draws = 16;
   s.refine = kRefineRest, s.lod_px = 0.5f;
   EXPECT_EQ(hex(encode(s)),
-            "5453524106000200"
+            "5453524107000200"
             "8c000000"  // type 2, length 140
             "01000000"
             "0200000000000000"
@@ -167,7 +170,7 @@ TEST(Protocol, StoredBytesPinTheFormat) {
   Thumbnail t;
   t.tile = 1, t.frame = 2, t.seq = 3, t.width = 2, t.height = 1, t.rgb = {10, 20, 30, 40, 50, 60};
   EXPECT_EQ(hex(encode(t)),
-            "5453524106000300"
+            "5453524107000300"
             "1e000000"  // type 3, length 24 + 6
             "01000000"
             "0200000000000000"
@@ -176,7 +179,8 @@ TEST(Protocol, StoredBytesPinTheFormat) {
             "0100"
             "0a141e28323c");
   EXPECT_EQ(hex(encode(sampleCamera())),
-            "54535241060011005c000000"
+            "5453524107001100"
+            "74000000"
             "2a00000000000000"
             "01000000"
             "000000000000f83f"
@@ -188,7 +192,9 @@ TEST(Protocol, StoredBytesPinTheFormat) {
             "000000000000e03f"
             "000000000000f03f"
             "000000000000d03f"
-            "0000000000408f40");
+            "0000000000408f40"
+            "000000000000000000000000"  // no head: six f32 zeros
+            "000000000000000000000000");
 }
 
 std::vector<std::uint8_t> withHeader(std::uint32_t magic, std::uint16_t version, std::uint16_t type,
@@ -217,7 +223,7 @@ TEST(Protocol, RefusesBadMagicAtOnce) {
 }
 
 TEST(Protocol, RefusesWrongVersion) {
-  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 92, 92)).find("protocol version 1"), std::string::npos);
+  EXPECT_NE(refusal(withHeader(kMagic, 1, 17, 116, 116)).find("protocol version 1"), std::string::npos);
 }
 
 TEST(Protocol, RefusesUnknownType) {
@@ -225,10 +231,10 @@ TEST(Protocol, RefusesUnknownType) {
 }
 
 TEST(Protocol, RefusesLyingLengths) {
-  // A camera is exactly 92 bytes; a length that says otherwise is refused
+  // A camera is exactly 116 bytes; a length that says otherwise is refused
   // before any payload is read.
-  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 91, 91))
-                .find("camera payload must be 92 bytes, length field says 91"),
+  EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 92, 92))
+                .find("camera payload must be 116 bytes, length field says 92"),
             std::string::npos);
   EXPECT_NE(refusal(withHeader(kMagic, kProtocolVersion, 17, 0xfffffff0u, 0)).find("exceeds the limit"),
             std::string::npos);
@@ -260,6 +266,33 @@ TEST(Protocol, RefusesInvalidCameraValues) {
   c = sampleCamera();
   c.flags = 0x80;
   EXPECT_NE(refusal(encode(c)).find("unknown flags 0x00000080"), std::string::npos);
+}
+
+TEST(Protocol, TheTrackedHeadTravelsInSinglePrecision) {
+  CameraMsg c = sampleCamera();
+  EXPECT_FALSE(std::get<CameraMsg>(roundTrip(c)).head.has_value());
+  HeadPose head;
+  head.position = {0.25, 1.625, 2.0};  // exact in f32
+  // A head turned 30 degrees to the left, written with w < 0: the same rotation.
+  head.orientation = -glm::angleAxis(glm::radians(30.0), glm::dvec3(0.0, 1.0, 0.0));
+  c.head = head;
+  const CameraMsg back = std::get<CameraMsg>(roundTrip(c));
+  ASSERT_TRUE(back.head.has_value());
+  EXPECT_EQ(back.flags, kCameraCapture | kCameraHead);
+  EXPECT_EQ(back.head->position, head.position);
+  const glm::dvec3 right = back.head->orientation * glm::dvec3(1.0, 0.0, 0.0);
+  const glm::dvec3 expected = head.orientation * glm::dvec3(1.0, 0.0, 0.0);
+  EXPECT_NEAR(glm::distance(right, expected), 0.0, 1e-7);
+  EXPECT_GE(back.head->orientation.w, 0.0);
+
+  // Refused: a head beyond +-1e4 m, a non-finite one, head fields without the flag.
+  c.head->position.x = 2e4;
+  EXPECT_NE(refusal(encode(c)).find("has a head outside +-1e4 m"), std::string::npos);
+  c.head->position.x = std::nan("");
+  EXPECT_NE(refusal(encode(c)).find("has a head outside"), std::string::npos);
+  std::vector<std::uint8_t> bytes = encode(sampleCamera());
+  bytes[kHeaderBytes + 92] = 0x3f;  // head_position[0] without kCameraHead
+  EXPECT_NE(refusal(bytes).find("has head fields without kCameraHead"), std::string::npos);
 }
 
 TEST(Protocol, RefusesSequencesOutsideTheReducibleRange) {
@@ -377,7 +410,7 @@ TEST(Protocol, SceneBoundsRoundTrip) {
 // These bytes are the format of the message (see StoredBytesPinTheFormat).
 TEST(Protocol, StoredBytesPinSceneBounds) {
   EXPECT_EQ(hex(encode(sampleBounds())),
-            "5453524106000400"
+            "5453524107000400"
             "3c000000"  // version 6, type 4, length 60
             "00000000"
             "0300000000000000"
@@ -433,12 +466,6 @@ TEST(Protocol, SceneBoundsMessageOfABox) {
   const SceneBounds huge = sceneBoundsMessage(box, 3);
   EXPECT_EQ(huge.triangles, 0u);
   EXPECT_EQ(refusal(encode(huge)), "(accepted)");
-}
-
-TEST(Protocol, CameraMessageStillFitsInvariant3) {
-  // Version 5 changed only server-to-client traffic.
-  EXPECT_EQ(encode(sampleCamera()).size(), 104u);
-  EXPECT_LE(encode(sampleCamera()).size(), kMaxCameraFrameBytes);
 }
 
 TEST(Protocol, MutatedBoundsStreamsNeverCrash) {
