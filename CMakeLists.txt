@@ -63,6 +63,7 @@ endif()
 # headers of the libraries its target links (scripts/check_includes.py).
 add_subdirectory(common)
 add_subdirectory(image_io)
+add_subdirectory(auth)
 if(TESSERA_PARTS STREQUAL "all")
   add_subdirectory(projector)
   add_subdirectory(dataset)

@@ -35,7 +35,7 @@ add_library(tessera_client_lib STATIC
 )
 target_include_directories(tessera_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tessera_client_lib
-  PUBLIC tessera_image_io tessera_common nlohmann_json::nlohmann_json Threads::Threads
+  PUBLIC tessera_image_io tessera_auth tessera_common nlohmann_json::nlohmann_json Threads::Threads
   PRIVATE Boost::system CLI11::CLI11 tessera_warnings)
 if(TESSERA_WITH_GLFW)
   target_link_libraries(tessera_client_lib PRIVATE glfw OpenGL::GL)

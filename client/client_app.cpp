@@ -144,6 +144,14 @@ int runClient(int argc, const char* const* argv) {
     if (!csv.open(csv_path, error)) return fail(error);
   }
 
+  auth::SharedSecret secret;
+  if (!options.secret_path.empty()) {
+    std::string error;
+    if (!secret.load(options.secret_path, error)) {
+      csv.discard();
+      return fail("--secret " + error);
+    }
+  }
   HeadSource heads;
   {
     std::string error;
@@ -156,6 +164,10 @@ int runClient(int argc, const char* const* argv) {
   installStopSignal();
   TileHub hub(wall, sessionNow());
   WallMonitor monitor(wall);
+  if (secret.loaded()) {
+    hub.requireSecret(&secret);
+    monitor.setProvenTiles(true);
+  }
   std::optional<InteractiveSession> interactive;
   if (!headless) {
     interactive.emplace(options, wall, path, hub, monitor);

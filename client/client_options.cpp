@@ -82,7 +82,9 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
   app.add_option("--port", options.port, "TCP port to listen on for the tile servers (0: any free port, printed)")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
-  app.add_option("--bind", options.bind_address, "Address to listen on (IPv4 or IPv6)")
+  app.add_option("--bind", options.bind_address,
+                 "Address to listen on (IPv4 or IPv6); loopback unless given: 0.0.0.0 (or the address of one "
+                 "interface) for tile servers on other hosts, with --secret")
       ->type_name("ADDR")
       ->capture_default_str();
   app.add_option("--connect-timeout", options.connect_timeout_s,
@@ -197,6 +199,11 @@ int parseClientOptions(int argc, const char* const* argv, ClientOptions& options
                  "with --path");
   app.add_flag("--quit-servers-on-exit", options.quit_servers_on_exit,
                "Interactive: send the servers quit when the window closes");
+  app.add_option("--secret", options.secret_path,
+                 "A key file shared with the tile servers' --secret (readable by its owner only, at least 16 "
+                 "bytes): each tile proves it before it joins the wall, and a connection that cannot is refused "
+                 "(the reason logged; the wall goes on with the proven tiles)")
+      ->type_name("FILE");
   auto* head_path = app.add_option("--head-path", options.head_path,
                                    "A tracked viewer's recorded head (common/head_path.h: time, x y z [qw qx qy qz] in "
                                    "the wall file's frame), sent with each camera at its path time (interactive: "

@@ -16,9 +16,9 @@ enum class Pace {
 };
 
 struct ClientOptions {
-  std::string wall_path;  // --wall (required)
-  std::string bind_address = "0.0.0.0";
-  int port = 7450;  // 0 picks a free port (printed)
+  std::string wall_path;                   // --wall (required)
+  std::string bind_address = "127.0.0.1";  // loopback unless told: --bind 0.0.0.0 for servers on other hosts
+  int port = 7450;                         // 0 picks a free port (printed)
   double connect_timeout_s = 60.0;
   std::string path_file;     // --path; empty: none
   bool orbit = false;        // --orbit: play the generated orbit of the scene
@@ -52,6 +52,7 @@ struct ClientOptions {
   std::string record_path;  // --record-path: the interactive flight as a path file; empty: none
   std::string head_path;    // --head-path: a recorded head (common/head_path.h); empty: none
   std::string head_udp;     // --head-udp [HOST:]PORT: live head poses; empty: none
+  std::string secret_path;  // --secret: a key file the tiles must prove they share; empty: none
 
   // Headless when a path (or the orbit) is given and --interactive is not.
   bool headless() const { return (!path_file.empty() || orbit) && !interactive; }

@@ -67,6 +67,7 @@ struct TileHub::Impl {
 
   const WallConfig wall_;
   const std::uint64_t session_;
+  const auth::SharedSecret* secret_ = nullptr;  // null: tiles join without a proof
 
   // Networking thread only.
   std::vector<std::shared_ptr<Connection>> by_tile_;
@@ -105,7 +106,10 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
     hello_timer_.expires_after(kHelloTimeout);
     hello_timer_.async_wait([self = shared_from_this()](const boost::system::error_code& ec) {
       if (ec || self->closed_ || self->tile_ >= 0) return;
-      self->close("no kHello within " + std::to_string(kHelloTimeout.count()) + " s", true);
+      self->close(self->challenged_ ? "no proof of the shared secret within " + std::to_string(kHelloTimeout.count()) +
+                                          " s of the challenge"
+                                    : "no kHello within " + std::to_string(kHelloTimeout.count()) + " s",
+                  true);
     });
     read();
   }
@@ -115,6 +119,7 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
   // "tile 2 (127.0.0.1:40000)" or "connection from 127.0.0.1:40000 (no kHello yet)".
   std::string name() const {
     if (tile_ >= 0) return "tile " + std::to_string(tile_) + " (" + peer_ + ")";
+    if (challenged_) return "connection from " + peer_ + " (claims tile " + std::to_string(hello_.tile) + ")";
     return "connection from " + peer_ + " (no kHello yet)";
   }
 
@@ -205,7 +210,7 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
   void handle(proto::Message&& message) {
     const auto received = std::chrono::steady_clock::now();
     if (auto* hello = std::get_if<proto::Hello>(&message)) {
-      if (tile_ >= 0) {
+      if (tile_ >= 0 || challenged_) {
         close("protocol error: a second kHello on one connection", true);
         return;
       }
@@ -214,8 +219,36 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
         close("refused kHello: " + refusal, true);
         return;
       }
+      if (hub_.secret_) {  // the tile proves the secret before it joins
+        hello_ = *hello;
+        challenged_ = true;
+        proto::Challenge challenge;
+        challenge.client_nonce = client_nonce_ = auth::freshNonce();
+        queue(encodeShared(challenge), false);
+        return;
+      }
       tile_ = static_cast<int>(hello->tile);
       hub_.registerTile(shared_from_this(), *hello);
+      return;
+    }
+    if (auto* proof = std::get_if<proto::TileProof>(&message)) {
+      if (!hub_.secret_) {
+        close("refused: the tile offers a proof of a shared secret; this client has none (--secret FILE)", true);
+        return;
+      }
+      if (!challenged_ || tile_ >= 0 || proof->tile != hello_.tile) {
+        close("protocol error: a tile proof out of turn", true);
+        return;
+      }
+      if (!auth::sameProof(proof->proof, hub_.secret_->tileProof(hello_.tile, client_nonce_, proof->tile_nonce))) {
+        close("refused: its proof does not match this client's secret (a wrong key, or a replayed handshake)", true);
+        return;
+      }
+      proto::ClientProof mine;
+      mine.proof = hub_.secret_->clientProof(hello_.tile, client_nonce_, proof->tile_nonce);
+      queue(encodeShared(mine), false);
+      tile_ = static_cast<int>(hello_.tile);
+      hub_.registerTile(shared_from_this(), hello_);
       return;
     }
     // An event of this connection's tile, received now.
@@ -251,16 +284,18 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
       hub_.pushEvent(std::move(event));
       return;
     }
-    const char* type = std::holds_alternative<proto::Welcome>(message)     ? "kWelcome"
-                       : std::holds_alternative<proto::CameraMsg>(message) ? "kCamera"
-                                                                           : "kControl";
-    close(std::string("protocol error: unexpected ") + type + " (a client->server message) from a tile server", true);
+    close(std::string("protocol error: unexpected ") + proto::messageTypeName(proto::typeOfMessage(message)) +
+              " (a client->server message) from a tile server",
+          true);
   }
 
-  // A server message must follow kHello and name this connection's tile.
+  // A server message must follow kHello (and the proof of the secret) and
+  // name this connection's tile.
   bool checkSender(const char* type, std::uint32_t message_tile) {
     if (tile_ < 0) {
-      close(std::string("protocol error: ") + type + " before kHello", true);
+      close(std::string(challenged_ ? "refused: " : "protocol error: ") + type +
+                (challenged_ ? " before proving the shared secret" : " before kHello"),
+            true);
       return false;
     }
     if (message_tile != static_cast<std::uint32_t>(tile_)) {
@@ -313,6 +348,11 @@ class TileHub::Impl::Connection : public std::enable_shared_from_this<Connection
   bool shutdown_requested_ = false;
   bool closed_ = false;
   int tile_ = -1;
+  // The shared secret's handshake: the hello awaiting a proof, and the
+  // challenge it must answer.
+  bool challenged_ = false;
+  proto::Hello hello_{};
+  auth::Nonce client_nonce_{};
 };
 
 // ---- Impl ------------------------------------------------------------------
@@ -461,6 +501,8 @@ TileHub::TileHub(const WallConfig& wall, std::uint64_t session)
     : session_(session), impl_(std::make_unique<Impl>(wall, session)) {}
 
 TileHub::~TileHub() { stop(); }
+
+void TileHub::requireSecret(const auth::SharedSecret* secret) { impl_->secret_ = secret; }
 
 bool TileHub::start(const std::string& bind_address, std::uint16_t port, std::string& error) {
   assert(!impl_->running_ && "TileHub::start() is called once");

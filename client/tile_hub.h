@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "auth/shared_secret.h"
 #include "common/protocol.h"
 #include "common/wall.h"
 
@@ -55,6 +56,12 @@ class TileHub {
   // client run to the next (see sessionNow()).
   TileHub(const WallConfig& wall, std::uint64_t session);
   ~TileHub();  // stop()
+  // With a shared secret (auth/shared_secret.h), every tile must prove it
+  // before it joins the wall (its kHello is answered with a challenge, and
+  // nothing else is taken from it until its proof matches); one that cannot
+  // is refused, the reason logged, and the tile it claims to be is left as
+  // it was. Call before start(); `secret` must outlive the hub.
+  void requireSecret(const auth::SharedSecret* secret);
   TileHub(const TileHub&) = delete;
   TileHub& operator=(const TileHub&) = delete;
 

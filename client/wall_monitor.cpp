@@ -295,10 +295,12 @@ std::vector<std::vector<std::string>> WallMonitor::labels() const {
     const TileConfig& config = wall_.tiles[t];
     const TileState& tile = tiles_[t];
     char line[96];
-    if (wall_.layout == WallLayout::kAreas) {  // a projector: its area is too long a label for a thumbnail
-      std::snprintf(line, sizeof line, "%zu", t);
+    // A projector's area is too long a label for a thumbnail: its number alone.
+    const char* proven = proven_ && tile.connected ? " proven" : "";
+    if (wall_.layout == WallLayout::kAreas) {
+      std::snprintf(line, sizeof line, "%zu%s", t, proven);
     } else {
-      std::snprintf(line, sizeof line, "%zu (%d,%d)", t, config.column, config.row);
+      std::snprintf(line, sizeof line, "%zu (%d,%d)%s", t, config.column, config.row, proven);
     }
     labels[t].push_back(line);
     if (!tile.connected) {

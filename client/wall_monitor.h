@@ -58,6 +58,9 @@ class WallMonitor {
   // From now on disconnections are the expected end of the run (the servers
   // were told to quit): neither logged nor counted as faults.
   void setClosing() { closing_ = true; }
+  // The client requires a shared secret: a connected tile has proved it,
+  // and its label says so.
+  void setProvenTiles(bool proven) { proven_ = proven; }
 
   void apply(const HubEvent& event);
   // kFrameStats and kThumbnail ignored by the rule above.
@@ -172,6 +175,7 @@ class WallMonitor {
   std::uint64_t max_wall_frame_ = 0;
   bool any_wall_frame_ = false;
   std::string restart_hint_;
+  bool proven_ = false;
   bool closing_ = false;
   std::optional<Box3> scene_bounds_;
   std::uint64_t scene_triangles_ = 0;

@@ -48,10 +48,13 @@ constexpr std::size_t kWelcomeBytes = 12;
 constexpr std::size_t kCameraBytes = 116;
 constexpr std::size_t kControlBytes = 12;
 constexpr std::size_t kSceneBoundsBytes = 60;
+constexpr std::size_t kChallengeBytes = 32;
+constexpr std::size_t kTileProofBytes = 68;
+constexpr std::size_t kClientProofBytes = 32;
 static_assert(kHeaderBytes + kCameraBytes <= kMaxCameraFrameBytes);
 static_assert(kHeaderBytes + kCameraBytes == kMaxCameraFrameBytes, "a camera frame uses all of its 128 bytes");
 
-MessageType typeOf(const Message& m) {
+MessageType typeOfImpl(const Message& m) {
   struct V {
     MessageType operator()(const Hello&) { return MessageType::kHello; }
     MessageType operator()(const FrameStats&) { return MessageType::kFrameStats; }
@@ -60,6 +63,9 @@ MessageType typeOf(const Message& m) {
     MessageType operator()(const CameraMsg&) { return MessageType::kCamera; }
     MessageType operator()(const Control&) { return MessageType::kControl; }
     MessageType operator()(const SceneBounds&) { return MessageType::kSceneBounds; }
+    MessageType operator()(const Challenge&) { return MessageType::kChallenge; }
+    MessageType operator()(const TileProof&) { return MessageType::kTileProof; }
+    MessageType operator()(const ClientProof&) { return MessageType::kClientProof; }
   };
   return std::visit(V{}, m);
 }
@@ -103,6 +109,14 @@ void encodePayload(const Message& m, ByteWriter& w) {
   } else if (auto* b = std::get_if<SceneBounds>(&m)) {
     w.put(b->tile), w.put(b->triangles);
     w.put(b->min.x), w.put(b->min.y), w.put(b->min.z), w.put(b->max.x), w.put(b->max.y), w.put(b->max.z);
+  } else if (auto* ch = std::get_if<Challenge>(&m)) {
+    w.putBytes(ch->client_nonce.data(), ch->client_nonce.size());
+  } else if (auto* tp = std::get_if<TileProof>(&m)) {
+    w.put(tp->tile);
+    w.putBytes(tp->tile_nonce.data(), tp->tile_nonce.size());
+    w.putBytes(tp->proof.data(), tp->proof.size());
+  } else if (auto* cp = std::get_if<ClientProof>(&m)) {
+    w.putBytes(cp->proof.data(), cp->proof.size());
   }
 }
 
@@ -121,6 +135,9 @@ bool isKnownType(std::uint16_t t) {
     case MessageType::kCamera:
     case MessageType::kControl:
     case MessageType::kSceneBounds:
+    case MessageType::kTileProof:
+    case MessageType::kChallenge:
+    case MessageType::kClientProof:
       return true;
   }
   return false;
@@ -147,6 +164,15 @@ bool lengthAllowed(MessageType type, std::uint32_t length, std::string& error) {
       break;
     case MessageType::kSceneBounds:
       expected = kSceneBoundsBytes;
+      break;
+    case MessageType::kChallenge:
+      expected = kChallengeBytes;
+      break;
+    case MessageType::kTileProof:
+      expected = kTileProofBytes;
+      break;
+    case MessageType::kClientProof:
+      expected = kClientProofBytes;
       break;
     case MessageType::kThumbnail:
       if (length < kThumbHeaderBytes) {
@@ -339,6 +365,26 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
       out = b;
       break;
     }
+    case MessageType::kChallenge: {
+      Challenge c;
+      c.client_nonce = r.get<std::array<std::uint8_t, 32>>();
+      out = c;
+      break;
+    }
+    case MessageType::kTileProof: {
+      TileProof t;
+      t.tile = r.get<std::uint32_t>();
+      t.tile_nonce = r.get<std::array<std::uint8_t, 32>>();
+      t.proof = r.get<std::array<std::uint8_t, 32>>();
+      out = t;
+      break;
+    }
+    case MessageType::kClientProof: {
+      ClientProof c;
+      c.proof = r.get<std::array<std::uint8_t, 32>>();
+      out = c;
+      break;
+    }
   }
   if (!r.ok()) {  // unreachable after lengthAllowed(); kept as a guard
     error = "payload shorter than its fields";
@@ -348,6 +394,8 @@ bool decodePayload(MessageType type, const std::uint8_t* p, std::size_t n, Messa
 }
 
 }  // namespace
+
+MessageType typeOfMessage(const Message& message) { return typeOfImpl(message); }
 
 const char* messageTypeName(MessageType type) {
   switch (type) {
@@ -365,6 +413,12 @@ const char* messageTypeName(MessageType type) {
       return "control";
     case MessageType::kSceneBounds:
       return "scene-bounds";
+    case MessageType::kChallenge:
+      return "challenge";
+    case MessageType::kTileProof:
+      return "tile-proof";
+    case MessageType::kClientProof:
+      return "client-proof";
   }
   return "unknown";
 }
@@ -396,7 +450,7 @@ std::vector<std::uint8_t> encode(const Message& message) {
   ByteWriter w(out);
   w.put(kMagic);
   w.put(kProtocolVersion);
-  w.put(static_cast<std::uint16_t>(typeOf(message)));
+  w.put(static_cast<std::uint16_t>(typeOfImpl(message)));
   w.put(std::uint32_t{0});  // length, patched below
   encodePayload(message, w);
   const std::uint32_t length = static_cast<std::uint32_t>(out.size() - kHeaderBytes);

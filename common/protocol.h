@@ -48,9 +48,13 @@
 //                   +-kMaxBoundsM, min <= max on each axis; triangles == 0 (an
 //                   empty scene, or one the server cannot describe) with all
 //                   six coordinates 0.
+//   kTileProof (5)  u32 tile, u8 tile_nonce[32], u8 proof[32]           (68 bytes)
+//                   Only with a shared secret (auth/shared_secret.h): the
+//                   answer to kChallenge, before anything else but kHello.
 // Version history: 1 (first); 2 adds the out-of-core figures to kFrameStats;
 // 3 adds back_pixels and back_pass; 4 adds late_draws; 5 adds kSceneBounds;
-// 6 adds refine and lod_px; 7 adds the tracked head to kCamera.
+// 6 adds refine and lod_px; 7 adds the tracked head to kCamera and the
+// shared secret's handshake (kChallenge, kTileProof, kClientProof).
 // Messages, client -> server (invariant 3: cameras and control only):
 //   kWelcome (16)   u64 session, u32 tile_count                         (12 bytes)
 //                   Reply to kHello. tile_count must match the server's wall;
@@ -66,8 +70,15 @@
 //                   so x^2 + y^2 + z^2 <= 1); without it, all six are 0. The
 //                   frame is 128 bytes, kMaxCameraFrameBytes.
 //   kControl (18)   u32 command (ControlCommand), u64 argument          (12 bytes)
+//   kChallenge (19) u8 client_nonce[32]                                 (32 bytes)
+//                   With a shared secret: the reply to kHello, instead of
+//                   kWelcome until the tile has proved it.
+//   kClientProof (20) u8 proof[32]                                      (32 bytes)
+//                   With a shared secret: the client's proof, right before
+//                   kWelcome. A tile takes nothing else before it.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
@@ -97,9 +108,12 @@ enum class MessageType : std::uint16_t {
   kFrameStats = 2,
   kThumbnail = 3,
   kSceneBounds = 4,
+  kTileProof = 5,
   kWelcome = 16,
   kCamera = 17,
   kControl = 18,
+  kChallenge = 19,
+  kClientProof = 20,
 };
 
 // Camera flags.
@@ -199,7 +213,21 @@ struct Control {
   std::uint64_t argument = 0;
 };
 
-using Message = std::variant<Hello, FrameStats, Thumbnail, Welcome, CameraMsg, Control, SceneBounds>;
+// The shared secret's handshake (auth/shared_secret.h); the bytes as they are.
+struct Challenge {
+  std::array<std::uint8_t, 32> client_nonce{};
+};
+struct TileProof {
+  std::uint32_t tile = 0;
+  std::array<std::uint8_t, 32> tile_nonce{};
+  std::array<std::uint8_t, 32> proof{};
+};
+struct ClientProof {
+  std::array<std::uint8_t, 32> proof{};
+};
+
+using Message = std::variant<Hello, FrameStats, Thumbnail, Welcome, CameraMsg, Control, SceneBounds, Challenge,
+                             TileProof, ClientProof>;
 
 // One complete frame, header included.
 std::vector<std::uint8_t> encode(const Message& message);
@@ -233,5 +261,7 @@ class FrameDecoder {
 bool decodeFrame(const std::uint8_t* data, std::size_t size, Message& out, std::string& error);
 
 const char* messageTypeName(MessageType type);
+// The type `message` is sent as.
+MessageType typeOfMessage(const Message& message);
 
 }  // namespace tessera::proto

@@ -34,6 +34,7 @@ EXTERNAL = [
     (re.compile(r"xxhash\.h$"), "PkgConfig::XXHASH"),
     (re.compile(r"CLI/"), "CLI11::CLI11"),
     (re.compile(r"embree3/"), "embree"),
+    (re.compile(r"openssl/"), "OpenSSL::Crypto"),
     (re.compile(r"gtest/|gmock/"), "GTest::gtest"),
 ]
 # Targets that stand for one another (a test links gtest_main, which brings gtest).

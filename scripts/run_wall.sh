@@ -106,9 +106,10 @@ fi
 "$root/scripts/build.sh" >/dev/null
 mpiexec=$(sed -n 's/^TESSERA_MPIEXEC:INTERNAL=//p' "$build/CMakeCache.txt")
 mpiexec=${mpiexec:-mpiexec.mpich}
-# A grid wall's columns x rows, or a projector wall's tiles.
+# The tiles listed (a projector wall's, or a grid's with stereo pairs), else
+# a grid wall's columns x rows.
 tiles=$(python3 -c 'import json,sys; f=json.load(open(sys.argv[1])); w=f["wall"]
-print(int(w["columns"])*int(w["rows"]) if "columns" in w else len(f["tiles"]))' "$wall" 2>/dev/null || echo 0)
+print(len(f["tiles"]) if "tiles" in f else int(w["columns"])*int(w["rows"]))' "$wall" 2>/dev/null || echo 0)
 if ((tiles < 1)); then
   # Let the client say what is wrong with the file (field, valid values).
   "$build/bin/tessera-client" --wall "$wall" --path "${path:-$plant_path}" --connect-timeout 1 --out "$(mktemp -d)" >&2 || exit 1
@@ -116,7 +117,7 @@ if ((tiles < 1)); then
 fi
 
 mkdir -p "$out"
-rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall_last_frame.png "$out"/wall_last_frame_lit.png \
+rm -f "$out"/mosaic_*.png "$out"/tile*_seq*.png "$out"/wall_seq*.png "$out"/wall_last_frame.png "$out"/wall_last_frame_lit.png "$out"/wall_last_frame_right.png \
   "$out"/stats.csv "$out"/summary.txt "$out"/summary.json
 scene=(--triangles "$triangles" --seed "$seed")
 [[ -n $mesh ]] && scene=(--mesh "$mesh")
@@ -195,10 +196,15 @@ last=$(ls "$out"/wall_seq??????.png 2>/dev/null | sort | tail -n 1 || true)
 if [[ -n $last ]]; then
   mv -f "$last" "$out/wall_last_frame.png"
   echo "full-resolution wall image of the last frame: $out/wall_last_frame.png"
-  # A projector wall: also the wall as its blended projectors light it.
+  # A projector wall: also the wall as its blended projectors light it; a
+  # stereo wall: the right eye's (wall_last_frame.png is the left eye's).
   if [[ -f ${last%.png}_lit.png ]]; then
     mv -f "${last%.png}_lit.png" "$out/wall_last_frame_lit.png"
     echo "the same frame as the projectors light the wall (final passes summed in light): $out/wall_last_frame_lit.png"
+  fi
+  if [[ -f ${last%.png}_right.png ]]; then
+    mv -f "${last%.png}_right.png" "$out/wall_last_frame_right.png"
+    echo "the right eye's (wall_last_frame.png is the left eye's): $out/wall_last_frame_right.png"
   fi
   # Nothing but the background (render/gl_common.h kBackground) in the
   # last frame: the camera missed the scene.

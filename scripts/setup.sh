@@ -14,6 +14,7 @@ packages=(
   libmeshoptimizer-dev libzstd-dev liblz4-dev libxxhash-dev  # simplification, codecs, checksums
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
   libembree-dev                             # ray-traced tiles (Embree 3.13; pulls in TBB)
+  libssl-dev                                # shared secrets: HMAC-SHA256 and nonces (auth/)
   libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
   iproute2                                  # ss: the fault tests cut a link (test_faults_server_death.py)
   python3-matplotlib                        # benchmark plots (scripts/bench_quality.sh)

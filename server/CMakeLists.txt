@@ -21,7 +21,8 @@ add_library(tessera_server STATIC
   tile_server.cpp
 )
 target_link_libraries(tessera_server
-  PUBLIC tessera_ooc tessera_selection tessera_render tessera_input tessera_common MPI::MPI_CXX Threads::Threads
+  PUBLIC tessera_ooc tessera_selection tessera_render tessera_input tessera_auth tessera_common MPI::MPI_CXX
+    Threads::Threads
   PRIVATE Boost::system tessera_image_io tessera_projector tessera_raytrace tessera_warnings)
 
 # The command line around runTileServer().

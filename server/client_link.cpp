@@ -24,13 +24,14 @@ namespace asio = boost::asio;
 using asio::ip::tcp;
 
 struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
-  Impl(std::string h, std::uint16_t p, proto::Hello hi)
-      : host(std::move(h)), port(p), hello(hi), socket(io), retry(io) {}
+  Impl(std::string h, std::uint16_t p, proto::Hello hi, const auth::SharedSecret* s)
+      : host(std::move(h)), port(p), hello(hi), secret(s), socket(io), retry(io) {}
 
   // ---- configuration
   std::string host;
   std::uint16_t port;
   proto::Hello hello;
+  const auth::SharedSecret* secret;        // null: no handshake
   std::vector<std::uint8_t> bounds_frame;  // empty: not announced (tiles other than 0)
 
   // ---- Asio objects, touched only on the link thread
@@ -43,6 +44,12 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   std::array<std::uint8_t, 64 * 1024> read_buf{};
   bool writing = false;
   bool announced_waiting = false;
+  // The shared secret's handshake on this connection (link thread only).
+  bool challenged = false;  // kTileProof sent for the client's challenge
+  bool proven = false;      // the client proved the secret: it may drive the tile
+  auth::Nonce client_nonce{}, tile_nonce{};
+  // The hello, tile 0's bounds and the handshake, ahead of everything else.
+  std::deque<std::vector<std::uint8_t>> handshake_queue;
   std::vector<std::uint8_t> write_buf;
 
   // ---- shared with the render thread, under `mutex`
@@ -115,10 +122,12 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
         std::lock_guard<std::mutex> lock(mutex);
         st.connected = true;
         welcomed = false;
+        challenged = proven = false;
         // The hello goes first, ahead of anything queued, then tile 0's
-        // scene bounds.
-        if (!bounds_frame.empty()) stats_queue.push_front(bounds_frame);
-        stats_queue.push_front(proto::encode(hello));
+        // scene bounds (with a secret, once the client has proved it).
+        handshake_queue.clear();
+        handshake_queue.push_back(proto::encode(hello));
+        if (!bounds_frame.empty() && !secret) handshake_queue.push_back(bounds_frame);
       }
       log("connected to tessera-client at " + host + ":" + std::to_string(port));
       readMore();
@@ -183,8 +192,52 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
     });
   }
 
+  // The shared secret's handshake: true when `m` was part of it (handled),
+  // false otherwise; `dropped` when the connection was dropped.
+  bool handshake(const proto::Message& m, bool& dropped) {
+    dropped = false;
+    const auto refuse = [&](const std::string& why) {
+      drop(why);
+      dropped = true;
+      return true;
+    };
+    if (auto* c = std::get_if<proto::Challenge>(&m)) {
+      if (!secret) return refuse("the client asks for a shared secret (--secret FILE); this server has none");
+      if (challenged) return refuse("a second challenge on one connection");
+      client_nonce = c->client_nonce;
+      tile_nonce = auth::freshNonce();
+      proto::TileProof proof;
+      proof.tile = hello.tile;
+      proof.tile_nonce = tile_nonce;
+      proof.proof = secret->tileProof(hello.tile, client_nonce, tile_nonce);
+      challenged = true;
+      handshake_queue.push_back(proto::encode(proof));
+      asio::post(io, [self = shared_from_this()] { self->pump(); });
+      return true;
+    }
+    if (auto* p = std::get_if<proto::ClientProof>(&m)) {
+      if (!secret) return refuse("the client sent a proof; this server has no shared secret");
+      if (!challenged || proven) return refuse("a client proof out of turn");
+      if (!auth::sameProof(p->proof, secret->clientProof(hello.tile, client_nonce, tile_nonce))) {
+        return refuse("the client's proof does not match this server's secret: not the wall's client");
+      }
+      proven = true;
+      log("the client proved the shared secret");
+      if (!bounds_frame.empty()) handshake_queue.push_back(bounds_frame);
+      asio::post(io, [self = shared_from_this()] { self->pump(); });
+      return true;
+    }
+    if (secret && !proven) {
+      return refuse(std::string("the client sent a ") + proto::messageTypeName(typeOfMessage(m)) +
+                    " message before proving the shared secret (does it have --secret?)");
+    }
+    return false;
+  }
+
   // Returns false when the connection was dropped.
   bool handle(const proto::Message& m) {
+    bool dropped = false;
+    if (handshake(m, dropped)) return !dropped;
     if (auto* w = std::get_if<proto::Welcome>(&m)) {
       if (w->tile_count != hello.tile_count) {
         drop("client drives a wall of " + std::to_string(w->tile_count) + " tiles, this one has " +
@@ -229,9 +282,7 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
       }
       return true;
     }
-    static const char* const kNames[] = {"hello",  "frame-stats", "thumbnail",   "welcome",
-                                         "camera", "control",     "scene-bounds"};
-    drop(std::string("unexpected ") + kNames[m.index()] + " message from the client");
+    drop(std::string("unexpected ") + proto::messageTypeName(typeOfMessage(m)) + " message from the client");
     return false;
   }
 
@@ -241,8 +292,8 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
     asio::post(io, [this, self, why = std::move(why)] { drop(why); });
   }
 
-  // Starts the next write if none is in flight: hello/statistics first, then
-  // the thumbnail.
+  // Starts the next write if none is in flight: the hello and the handshake
+  // first, then statistics, then the thumbnail.
   void pump() {
     if (writing || !socket.is_open()) return;
     RgbImage tile;
@@ -251,7 +302,12 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
     {
       std::lock_guard<std::mutex> lock(mutex);
       if (!st.connected) return;
-      if (!stats_queue.empty()) {
+      if (!handshake_queue.empty()) {
+        write_buf = std::move(handshake_queue.front());
+        handshake_queue.pop_front();
+      } else if (secret && !proven) {
+        return;  // nothing but the handshake before the client has proved the secret
+      } else if (!stats_queue.empty()) {
         write_buf = std::move(stats_queue.front());
         stats_queue.pop_front();
       } else if (thumb_pending && welcomed && thumb_session == st.session) {
@@ -287,8 +343,8 @@ struct ClientLink::Impl : std::enable_shared_from_this<ClientLink::Impl> {
   }
 };
 
-ClientLink::ClientLink(std::string host, std::uint16_t port, proto::Hello hello)
-    : impl_(std::make_shared<Impl>(std::move(host), port, hello)) {}
+ClientLink::ClientLink(std::string host, std::uint16_t port, proto::Hello hello, const auth::SharedSecret* secret)
+    : impl_(std::make_shared<Impl>(std::move(host), port, hello, secret)) {}
 
 ClientLink::~ClientLink() { stop(0); }
 

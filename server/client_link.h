@@ -1,7 +1,11 @@
 // A tile server's TCP link to tessera-client: connects (and reconnects, for
 // as long as the server runs), announces the tile (and, on tile 0, the
 // scene's bounds), receives the camera
-// stream, and sends frame statistics and thumbnails back.
+// stream, and sends frame statistics and thumbnails back. With a shared
+// secret (auth/shared_secret.h) the client and the tile prove it to each
+// other first: nothing but the handshake crosses the link before, and a
+// client that cannot prove it is dropped, its reason logged, and the link
+// tries again.
 //
 // Threads: the link runs its own Asio thread. Every public method may be
 // called from the render thread; none of them blocks on the network.
@@ -12,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "auth/shared_secret.h"
 #include "common/image.h"
 #include "common/protocol.h"
 
@@ -26,8 +31,9 @@ struct LinkState {
 
 class ClientLink {
  public:
-  // `hello` is what the link announces on every (re)connection.
-  ClientLink(std::string host, std::uint16_t port, proto::Hello hello);
+  // `hello` is what the link announces on every (re)connection. `secret`
+  // (may be null: none) must outlive the link.
+  ClientLink(std::string host, std::uint16_t port, proto::Hello hello, const auth::SharedSecret* secret = nullptr);
   ~ClientLink();
   ClientLink(const ClientLink&) = delete;
   ClientLink& operator=(const ClientLink&) = delete;

@@ -74,6 +74,11 @@ int main(int argc, char** argv) {
   app.add_option("--capture-dir", opt.capture_dir,
                  "Write full-resolution tiles and the gathered wall image of camera frames the client marks "
                  "for capture into this folder");
+  app.add_option("--secret", opt.secret_path,
+                 "A key file shared with tessera-client --secret (readable by its owner only, at least 16 bytes, "
+                 "e.g. from `openssl rand -hex 32`): client and tiles prove it to each other before any frame, "
+                 "and a client that cannot is refused")
+      ->type_name("FILE");
   app.add_option("--display", opt.display, "Where tiles are shown: config (as the wall file says), headless, window")
       ->check(CLI::IsMember({"config", "headless", "window"}))
       ->capture_default_str();

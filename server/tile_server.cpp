@@ -23,6 +23,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "auth/shared_secret.h"
 #include "common/clock.h"
 #include "common/thumbnail_factor.h"
 #include "common/wall.h"
@@ -214,6 +215,11 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     std::fprintf(stderr, "[tile %d] final pass: %s\n", rank, final_pass.description().c_str());
   }
   const bool show_projected = final_pass.active() && platform && platform->showsFrames();
+  auth::SharedSecret secret;
+  if (ok && !opt.secret_path.empty() && !secret.load(opt.secret_path, error)) {
+    std::fprintf(stderr, "[tile %d] --secret %s\n", rank, error.c_str());
+    ok = false;
+  }
   ImagePresenter projected_presenter;
   if (ok && rank == 0 && !opt.scene.quiet) {
     std::fprintf(stderr, "%s", scene->choices().c_str());
@@ -247,7 +253,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   hello.tile_height_px = static_cast<std::uint32_t>(height);
   hello.thumb_width_px = static_cast<std::uint32_t>((width + thumb_factor - 1) / thumb_factor);
   hello.thumb_height_px = static_cast<std::uint32_t>((height + thumb_factor - 1) / thumb_factor);
-  ClientLink link(opt.client_host, opt.client_port, hello);
+  ClientLink link(opt.client_host, opt.client_port, hello, secret.loaded() ? &secret : nullptr);
   if (rank == 0) {
     const proto::SceneBounds bounds = proto::sceneBoundsMessage(scene->bounds(), scene->triangleCount());
     if (bounds.triangles == 0 && scene->triangleCount() > 0) {

@@ -37,6 +37,7 @@ struct TileServerOptions {
   // memory is only capped.
   double target_fps = 0.0;
   std::string capture_dir;         // empty: no captures; else an existing folder
+  std::string secret_path;         // --secret: a key file shared with the client; empty: none
   std::string display = "config";  // config (as the wall file says), headless, window
   // Testing aid: rank `stall_rank` sleeps `stall_ms` after drawing each of
   // the frames stall_first .. stall_first + stall_count - 1 (frame numbers of

@@ -137,6 +137,16 @@ HubEvent disconnected(int tile, std::chrono::steady_clock::time_point when) {
 // again and are renumbered after the wall's last frame; a link that merely
 // reconnected keeps its numbers. The missing tile is marked in the mosaic and
 // its time away counted.
+TEST(WallMonitor, WithASecretTheLabelsSayWhichTilesAreProven) {
+  const WallConfig wall = wall2x1();
+  WallMonitor monitor(wall);
+  monitor.setProvenTiles(true);
+  monitor.apply(connected(0));  // the hub registers a tile only once it has proved the secret
+  EXPECT_EQ(monitor.labels()[0][0], "0 (0,0) proven");
+  EXPECT_EQ(monitor.labels()[1][0], "1 (1,0)");
+  EXPECT_EQ(monitor.labels()[1][1], "not connected");
+}
+
 TEST(WallMonitor, ServerRestartsAreNewRunsAndOutagesAreCounted) {
   const WallConfig wall = wall2x1();
   WallMonitor monitor(wall);

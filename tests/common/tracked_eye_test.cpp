@@ -95,7 +95,8 @@ glm::dvec2 wallPixel(const WallConfig& wall, const Camera& eye, const glm::dvec3
   const Frustum f = pixelRectFrustum(wall, eye, 0, 0, wall.wallWidthPx(), wall.wallHeightPx());
   const glm::dvec3 p = glm::inverse(eye.orientation) * (world - eye.position);
   const double x = p.x * f.near_m / -p.z, y = p.y * f.near_m / -p.z;
-  return {(x - f.left) / (f.right - f.left) * wall.wallWidthPx(), (f.top - y) / (f.top - f.bottom) * wall.wallHeightPx()};
+  return {(x - f.left) / (f.right - f.left) * wall.wallWidthPx(),
+          (f.top - y) / (f.top - f.bottom) * wall.wallHeightPx()};
 }
 
 TEST(TrackedEye, StereoEyesMeetOnTheScreenAndPartByTheParallaxBehindIt) {
@@ -163,8 +164,9 @@ TEST(TrackedEye, StereoPairsShareAGridCellAndNothingElseDoes) {
 }
 
 TEST(HeadPath, SamplesBetweenKeysAndHoldsBeyondThem) {
-  const HeadPath p = HeadPath::parse(
-      "# t x y z [qw qx qy qz]\n0 0 1.5 2\n2 1 1.5 1  0.7071067811865476 0 0.7071067811865476 0\n", "h.path");
+  const HeadPath p =
+      HeadPath::parse("# t x y z [qw qx qy qz]\n0 0 1.5 2\n2 1 1.5 1  0.7071067811865476 0 0.7071067811865476 0\n",
+                      "h.path");
   ASSERT_EQ(p.samples().size(), 2u);
   EXPECT_NEAR(p.sample(1.0).position.x, 0.5, kEps);
   EXPECT_NEAR(p.sample(1.0).position.z, 1.5, kEps);
