@@ -17,7 +17,7 @@ TEST(ClientOptions, Defaults) {
   ASSERT_EQ(parse({"--wall", "w.json"}, o), -1);
   EXPECT_EQ(o.wall_path, "w.json");
   EXPECT_EQ(o.port, 7450);
-  EXPECT_EQ(o.bind_address, "0.0.0.0");
+  EXPECT_EQ(o.bind_address, "127.0.0.1");  // loopback unless told otherwise
   EXPECT_DOUBLE_EQ(o.connect_timeout_s, 60.0);
   EXPECT_DOUBLE_EQ(o.rate_hz, 30.0);
   EXPECT_EQ(o.max_frames, 0);

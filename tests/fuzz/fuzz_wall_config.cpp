@@ -25,7 +25,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const bool grid = wall.layout == tessera::WallLayout::kGrid;
   if (grid) {
     FUZZ_CHECK(wall.columns >= 1 && wall.rows >= 1);
-    FUZZ_CHECK(wall.tileCount() == wall.columns * wall.rows);
+    // One tile a cell, or a stereo pair.
+    FUZZ_CHECK(wall.tileCount() >= wall.columns * wall.rows && wall.tileCount() <= 2 * wall.columns * wall.rows);
   } else {
     FUZZ_CHECK(wall.columns == 0 && wall.rows == 0 && wall.tileCount() >= 1);
   }
@@ -45,14 +46,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   tessera::Camera camera;
   const tessera::Frustum whole = tessera::wallFrustum(wall, camera);
   FUZZ_CHECK(std::isfinite(whole.left) && std::isfinite(whole.right) && whole.left < whole.right);
-  std::vector<int> cell_used(grid ? wall.tileCount() : 0, 0);
+  std::vector<int> cell_used(grid ? wall.columns * wall.rows : 0, 0), cell_eyes(cell_used.size(), 0);
   for (int i = 0; i < wall.tileCount(); ++i) {
     const tessera::TileConfig& t = wall.tiles[i];
     FUZZ_CHECK(t.rank == i);
     if (grid) {
       FUZZ_CHECK(t.column >= 0 && t.column < wall.columns && t.row >= 0 && t.row < wall.rows);
-      FUZZ_CHECK(wall.tileAt(t.column, t.row) == i);
+      FUZZ_CHECK(wall.tileAt(t.column, t.row) >= 0);
       ++cell_used[t.row * wall.columns + t.column];
+      cell_eyes[t.row * wall.columns + t.column] |= 1 << static_cast<int>(t.eye);
     }
     if (t.warp.kind == tessera::WarpConfig::Kind::kGrid) FUZZ_CHECK(!t.warp.grid_path.empty());
     for (double h : t.warp.homography) FUZZ_CHECK(std::isfinite(h));
@@ -69,6 +71,11 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
         tessera::pixelRectFrustum(wall, camera, x, y, x + wall.tile_width_px, y + wall.tile_height_px);
     FUZZ_CHECK(std::isfinite(p.left) && std::isfinite(p.top) && p.left < p.right && p.bottom < p.top);
   }
-  for (int used : cell_used) FUZZ_CHECK(used == 1);
+  for (std::size_t c = 0; c < cell_used.size(); ++c) {
+    // A cell holds one tile, or the left and the right eye's.
+    FUZZ_CHECK(cell_used[c] == 1 ||
+               (cell_used[c] == 2 && cell_eyes[c] == ((1 << static_cast<int>(tessera::Eye::kLeft)) |
+                                                      (1 << static_cast<int>(tessera::Eye::kRight)))));
+  }
   return 0;
 }

@@ -14,7 +14,7 @@ import struct
 import time
 from harness import *
 
-MAGIC, VERSION = 0x41525354, 6  # common/protocol.h kProtocolVersion
+MAGIC, VERSION = 0x41525354, 7  # common/protocol.h kProtocolVersion
 HELLO, STATS, THUMB, WELCOME, CAMERA, CONTROL = 1, 2, 3, 16, 17, 18
 
 
@@ -30,7 +30,8 @@ def camera(seq, t):
     pitch = math.radians(70)
     cy, sy, cp, sp = math.cos(yaw / 2), math.sin(yaw / 2), math.cos(pitch / 2), math.sin(pitch / 2)
     w, x, y, z = cy * cp, cy * sp, sy * sp, sy * cp
-    return frame(CAMERA, struct.pack("<QI3d4d3d", seq, 0, *eye, w, x, y, z, math.radians(50), 0.1, 5000.0))
+    # No tracked head: its six f32 fields are zero.
+    return frame(CAMERA, struct.pack("<QI3d4d3d6f", seq, 0, *eye, w, x, y, z, math.radians(50), 0.1, 5000.0, *[0.0] * 6))
 
 
 class Reader:
