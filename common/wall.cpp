@@ -458,11 +458,11 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
     if (by_area) {
       refuseUnknownKeys(t, field, source,
                         {"area_m", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask", "warp",
-                         "eye"});
+                         "eye", "stereo_layout"});
     } else {
       refuseUnknownKeys(t, field, source,
                         {"column", "row", "rank", "display", "monitor", "position_px", "fullscreen", "blend_mask",
-                         "warp", "eye"});
+                         "warp", "eye", "stereo_layout"});
     }
     TileConfig tc;
     auto cell = [&](const char* key, int limit) {
@@ -504,6 +504,31 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
         refuse(source, field + ".eye", e->dump() + " is not an eye; valid: \"left\", \"right\", \"both\"");
       }
       tc.eye = *e == "left" ? Eye::kLeft : *e == "right" ? Eye::kRight : Eye::kMono;
+    }
+    if (auto l = t.find("stereo_layout"); l != t.end()) {
+      if (!l->is_string() || (*l != "side_by_side" && *l != "top_bottom" && *l != "quad_buffer")) {
+        refuse(source, field + ".stereo_layout",
+               l->dump() + " is not a stereo layout; valid: \"side_by_side\", \"top_bottom\", \"quad_buffer\"");
+      }
+      tc.stereo_layout = *l == "side_by_side" ? StereoLayout::kSideBySide
+                         : *l == "top_bottom" ? StereoLayout::kTopBottom
+                                              : StereoLayout::kQuadBuffer;
+      if (tc.eye != Eye::kMono) {
+        refuse(source, field + ".stereo_layout", "a tile with a stereo layout shows both eyes; drop its \"eye\"");
+      }
+      const bool packed = tc.stereo_layout != StereoLayout::kQuadBuffer;
+      if (packed && (!tc.blend_mask_path.empty() || tc.warp.kind != WarpConfig::Kind::kNone || cfg.blend.enabled)) {
+        refuse(source, field + ".stereo_layout",
+               "a tile that packs both eyes into its picture has no final pass (blend, blend_mask, warp); "
+               "quad_buffer has one for each eye");
+      }
+      if ((tc.stereo_layout == StereoLayout::kSideBySide && cfg.tile_width_px % 2 != 0) ||
+          (tc.stereo_layout == StereoLayout::kTopBottom && cfg.tile_height_px % 2 != 0)) {
+        refuse(source, field + ".stereo_layout",
+               std::string("halves the tile's ") +
+                   (tc.stereo_layout == StereoLayout::kSideBySide ? "width" : "height") +
+                   ": tile_pixels must be even there");
+      }
     }
     if (!by_area) {
       // A cell holds one tile, or a stereo pair: one tile for each eye.

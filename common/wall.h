@@ -52,6 +52,13 @@ struct WarpConfig {
 // over one screen area).
 enum class Eye { kMono, kLeft, kRight };
 
+// A tile that shows both eyes itself (a stereo display, an active-stereo
+// projector): each frame it draws the left and the right eye, packed side by
+// side or one above the other into its picture (each eye at half the width
+// or height, the whole tile's view, as stereo displays expect), or into the
+// left and right back buffers of a quad-buffered window.
+enum class StereoLayout { kNone, kSideBySide, kTopBottom, kQuadBuffer };
+
 // One tile: where it is (a grid wall: its cell, column 0 the left, row 0 the
 // top; a projector wall: the area it lights), the MPI rank that draws it,
 // its display and its final pass.
@@ -78,6 +85,7 @@ struct TileConfig {
   std::string blend_mask_path;
   WarpConfig warp;
   Eye eye = Eye::kMono;
+  StereoLayout stereo_layout = StereoLayout::kNone;  // with eye kMono only
 };
 
 // Edge blending where projectors overlap: each projector's share of the

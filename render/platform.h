@@ -18,6 +18,9 @@ struct WindowOptions {
   int monitor = 0;
   int x = 0, y = 0;
   bool fullscreen = false;
+  // Ask for a quad-buffered (stereo) window; quadBuffered() says whether
+  // the display gave one.
+  bool stereo = false;
 };
 
 class Platform {
@@ -32,6 +35,15 @@ class Platform {
   // Whether present() shows anything (false for headless): a renderer that
   // draws on the CPU needs to copy its image into a framebuffer only then.
   virtual bool showsFrames() const = 0;
+  // Whether the window has left and right back buffers (WindowOptions::stereo
+  // and a display that offers them).
+  virtual bool quadBuffered() const { return false; }
+  // Shows `left_fbo` to the left eye and `right_fbo` to the right one, then
+  // swaps; without quad buffers the left one alone.
+  virtual void presentStereo(unsigned left_fbo, unsigned right_fbo, int width_px, int height_px) {
+    (void)right_fbo;
+    present(left_fbo, width_px, height_px);
+  }
   // Processes window events; true once the user asked to close the window.
   virtual bool pollCloseRequested() = 0;
   virtual const char* name() const = 0;

@@ -89,7 +89,15 @@ class WindowPlatform final : public Platform {
     // Windowed tiles are placed before they are shown.
     glfwWindowHint(GLFW_VISIBLE, options_.fullscreen ? GLFW_TRUE : GLFW_FALSE);
 
-    window_ = glfwCreateWindow(width_px, height_px, options_.title.c_str(), monitor, nullptr);
+    if (options_.stereo) {
+      glfwWindowHint(GLFW_STEREO, GLFW_TRUE);
+      window_ = glfwCreateWindow(width_px, height_px, options_.title.c_str(), monitor, nullptr);
+      glfwWindowHint(GLFW_STEREO, GLFW_FALSE);
+      // No stereo visual on this display: the plain window below, and
+      // quadBuffered() says so.
+      if (window_ == nullptr) glfwGetError(nullptr);
+    }
+    if (window_ == nullptr) window_ = glfwCreateWindow(width_px, height_px, options_.title.c_str(), monitor, nullptr);
     if (window_ == nullptr) {
       error = withGlfwError("glfwCreateWindow(" + std::to_string(width_px) + "x" + std::to_string(height_px) +
                             ", OpenGL 4.5 core) failed");
@@ -101,7 +109,28 @@ class WindowPlatform final : public Platform {
     }
     glfwMakeContextCurrent(window_);
     glfwSwapInterval(0);
+    GLboolean stereo = GL_FALSE;
+    glGetBooleanv(GL_STEREO, &stereo);
+    quad_buffered_ = stereo == GL_TRUE;
     return true;
+  }
+
+  bool quadBuffered() const override { return quad_buffered_; }
+
+  void presentStereo(unsigned left_fbo, unsigned right_fbo, int width_px, int height_px) override {
+    if (!quad_buffered_) {
+      present(left_fbo, width_px, height_px);
+      return;
+    }
+    int target_w = 0, target_h = 0;
+    glfwGetFramebufferSize(window_, &target_w, &target_h);
+    const GLenum filter = (target_w == width_px && target_h == height_px) ? GL_NEAREST : GL_LINEAR;
+    for (const auto& [fbo, buffer] : {std::pair{left_fbo, GL_BACK_LEFT}, std::pair{right_fbo, GL_BACK_RIGHT}}) {
+      glNamedFramebufferDrawBuffer(0, buffer);
+      glBlitNamedFramebuffer(fbo, 0, 0, 0, width_px, height_px, 0, 0, target_w, target_h, GL_COLOR_BUFFER_BIT, filter);
+    }
+    glNamedFramebufferDrawBuffer(0, GL_BACK_LEFT);
+    glfwSwapBuffers(window_);
   }
 
   void present(unsigned fbo, int width_px, int height_px) override {
@@ -125,6 +154,7 @@ class WindowPlatform final : public Platform {
   WindowOptions options_;
   GLFWwindow* window_ = nullptr;
   bool initialized_ = false;
+  bool quad_buffered_ = false;
 };
 
 }  // namespace

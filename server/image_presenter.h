@@ -32,8 +32,24 @@ class ImagePresenter {
     platform.present(framebuffer_.framebuffer(), framebuffer_.width(), framebuffer_.height());
   }
 
+  // The two eyes of a quad-buffered window (Platform::presentStereo).
+  void presentStereo(Platform& platform, const RgbImage& left, const RgbImage& right, int tile) {
+    if (!platform.showsFrames() || failed_) return;
+    if (right_.framebuffer() == 0) {
+      std::string error;
+      if (!framebuffer_.init(left.width, left.height, error) || !right_.init(right.width, right.height, error)) {
+        std::fprintf(stderr, "[tile %d] the eyes' images cannot be shown in the window: %s\n", tile, error.c_str());
+        failed_ = true;
+        return;
+      }
+    }
+    framebuffer_.upload(left);
+    right_.upload(right);
+    platform.presentStereo(framebuffer_.framebuffer(), right_.framebuffer(), left.width, left.height);
+  }
+
  private:
-  ImageFramebuffer framebuffer_;
+  ImageFramebuffer framebuffer_, right_;
   bool failed_ = false;
 };
 

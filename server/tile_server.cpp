@@ -133,6 +133,40 @@ bool sameCamera(const Camera& a, const Camera& b) {
          a.near_m == b.near_m && a.far_m == b.far_m;
 }
 
+// A tile with a stereo layout draws twice a frame: the second eye's figures
+// added to the first's (its times and counts), the residency as it ended.
+void addEyeStats(proto::FrameStats& into, const proto::FrameStats& eye) {
+  into.triangles += eye.triangles;
+  into.chunks_drawn += eye.chunks_drawn;
+  into.chunks_total += eye.chunks_total;
+  into.cull_ms += eye.cull_ms;
+  into.draw_ms += eye.draw_ms;
+  into.nodes_visible += eye.nodes_visible;
+  into.nodes_drawn += eye.nodes_drawn;
+  into.stalls += eye.stalls;
+  into.cache_hits += eye.cache_hits;
+  into.cache_misses += eye.cache_misses;
+  into.bytes_demand += eye.bytes_demand;
+  into.bytes_prefetch += eye.bytes_prefetch;
+  into.resident_bytes = eye.resident_bytes;
+  into.visibility_ms += eye.visibility_ms;
+  into.fetch_wait_ms += eye.fetch_wait_ms;
+  into.late_draws += eye.late_draws;
+  if (into.back_pixels >= 0 && eye.back_pixels >= 0) into.back_pixels += eye.back_pixels;
+  into.refine &= eye.refine | ~proto::kRefineExact;  // exact when both eyes are
+  into.lod_px = std::max(into.lod_px, eye.lod_px);
+}
+
+// Both eyes' images in one: side by side (left eye on the left) or one above
+// the other (left eye on top), each in its half.
+RgbImage packEyes(const RgbImage& left, const RgbImage& right, bool top_bottom) {
+  RgbImage out(top_bottom ? left.width : left.width + right.width,
+               top_bottom ? left.height + right.height : left.height);
+  blit(left, out, 0, 0);
+  blit(right, out, top_bottom ? 0 : left.width, top_bottom ? left.height : 0);
+  return out;
+}
+
 // The agreed camera is shared between ranks as bytes (FrameSync::share).
 static_assert(std::is_trivially_copyable_v<proto::CameraMsg>);
 
@@ -185,6 +219,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     w.x = tile.display.position_px[0];
     w.y = tile.display.position_px[1];
     w.fullscreen = tile.display.fullscreen;
+    w.stereo = tile.stereo_layout == StereoLayout::kQuadBuffer;
     platform = makeWindowPlatform(w);
     if (!platform) std::fprintf(stderr, "[tile %d] this build has no window support (TESSERA_WITH_GLFW=OFF)\n", rank);
   } else if (scene_options.renderer == TileRenderer::kEmbree) {
@@ -199,7 +234,18 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     std::fprintf(stderr, "[tile %d] %s platform: %s\n", rank, platform->name(), error.c_str());
     ok = false;
   }
-  if (ok && !scene->init(width, height, error)) {
+  // A tile that shows both eyes draws each at the size its layout gives it;
+  // a quad-buffered one without quad buffers (headless, or a display that
+  // has none) packs them side by side instead.
+  StereoLayout layout = tile.stereo_layout;
+  if (ok && layout == StereoLayout::kQuadBuffer && !platform->quadBuffered()) {
+    std::fprintf(stderr, "[tile %d] %s: no quad-buffered stereo; the eyes are packed side by side instead\n", rank,
+                 mode == DisplayMode::kWindow ? "the display offers no stereo visual" : "headless");
+    layout = StereoLayout::kSideBySide;
+  }
+  const int eye_width = layout == StereoLayout::kSideBySide ? width / 2 : width;
+  const int eye_height = layout == StereoLayout::kTopBottom ? height / 2 : height;
+  if (ok && !scene->init(eye_width, eye_height, error)) {
     std::fprintf(stderr, "[tile %d] %s\n", rank, error.c_str());
     ok = false;
   }
@@ -214,7 +260,10 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   if (ok && final_pass.active() && !opt.scene.quiet) {
     std::fprintf(stderr, "[tile %d] final pass: %s\n", rank, final_pass.description().c_str());
   }
-  const bool show_projected = final_pass.active() && platform && platform->showsFrames();
+  // Shown as an image (not the scene's own framebuffer): a final pass's, or
+  // both eyes'.
+  const bool show_projected =
+      (final_pass.active() || layout != StereoLayout::kNone) && platform && platform->showsFrames();
   auth::SharedSecret secret;
   if (ok && !opt.secret_path.empty() && !secret.load(opt.secret_path, error)) {
     std::fprintf(stderr, "[tile %d] --secret %s\n", rank, error.c_str());
@@ -278,6 +327,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   bool have_pending = false;  // a drawn frame waits for its swap
   proto::FrameStats pending;
   RgbImage pending_projected;  // what the projector shows of the pending frame, on a wall with final passes
+  RgbImage pending_right;      // a quad-buffered tile's right eye (pending_projected its left)
   double barrier_sum_ms = 0.0;
   std::uint64_t cameras_shared = 0;  // agreed cameras this rank lacked and got from another rank
   // Refinement while the camera rests (seeds/002 sec. 4): every decision
@@ -314,7 +364,9 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
     if (agreed.timed_out) exitOnPeerTimeout(rank, "the frame collective did not complete", opt.peer_timeout_s);
 
     if (have_pending) {  // frame N: past the barrier, swap and report
-      if (show_projected) {
+      if (layout == StereoLayout::kQuadBuffer) {
+        projected_presenter.presentStereo(*platform, pending_projected, pending_right, rank);
+      } else if (show_projected) {
         projected_presenter.present(*platform, pending_projected, rank);
       } else {
         scene->present(*platform);
@@ -395,22 +447,50 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       };
     }
     const double error_px = target && !at_rest ? target->thresholdPx() : 0.0;
-    // The eye this tile shows of the viewer (tracked, or one of a stereo pair).
-    const Camera eye = eyeCamera(wall, cam.camera, cam.head ? &*cam.head : nullptr, wall.tiles[rank].eye);
+    // The eye this tile shows of the viewer (tracked, or one of a stereo
+    // pair); a tile with a stereo layout draws the left eye, then the right.
+    const HeadPose* head = cam.head ? &*cam.head : nullptr;
+    const bool both_eyes = layout != StereoLayout::kNone;
+    FrameRest right_rest = rest;
+    const Camera eye = eyeCamera(wall, cam.camera, head, both_eyes ? Eye::kLeft : wall.tiles[rank].eye);
     scene->draw(TileFrame{wall, eye, rank, shown_s, slack_ms, std::move(rest), error_px}, pending);
-    const auto t_read = Clock::now();
+    auto t_read = Clock::now();
     scene->finish(pending);
+    RgbImage left_eye, right_eye;
+    bool left_settled = true;
+    if (both_eyes) {
+      left_eye = scene->readback();
+      left_settled = scene->settled();
+      proto::FrameStats right_stats;
+      const Camera right = eyeCamera(wall, cam.camera, head, Eye::kRight);
+      scene->draw(TileFrame{wall, right, rank, shown_s, slack_ms, std::move(right_rest), error_px}, right_stats);
+      t_read = Clock::now();
+      scene->finish(right_stats);
+      right_eye = scene->readback();
+      addEyeStats(pending, right_stats);
+    }
     // What the frame-rate target weighs: the drawing, not the waits for
     // geometry (which only the time a cap leaves pays for).
     work_ms = std::max(0.0, msSince(frame_start) - pending.fetch_wait_ms);
-    settled = scene->settled();
+    settled = scene->settled() && left_settled;
     exact = (pending.refine & proto::kRefineExact) != 0;
     pending_rest = at_rest;
     if (stalled) pending.draw_ms += static_cast<float>(opt.stall_ms);
     const bool want_thumb = link.thumbnailWanted();
     RgbImage pixels;
-    if (want_thumb || want_capture || show_projected) pixels = scene->readback();
-    if (show_projected || (want_capture && final_passes)) pending_projected = final_pass.apply(pixels);
+    if (layout == StereoLayout::kQuadBuffer) {
+      pixels = left_eye;  // thumbnails and captures: the left eye
+    } else if (both_eyes) {
+      pixels = packEyes(left_eye, right_eye, layout == StereoLayout::kTopBottom);
+    } else if (want_thumb || want_capture || show_projected) {
+      pixels = scene->readback();
+    }
+    if (layout == StereoLayout::kQuadBuffer && show_projected) {
+      pending_projected = final_pass.apply(left_eye);
+      pending_right = final_pass.apply(right_eye);
+    } else if (show_projected || (want_capture && final_passes)) {
+      pending_projected = final_pass.apply(pixels);
+    }
     const double readback_ms = msSince(t_read);
     if (want_capture) {
       captureWall(opt.capture_dir, wall, rank, agreed.seq, pixels, "", final_passes ? &pending_projected : nullptr,

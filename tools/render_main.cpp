@@ -96,6 +96,7 @@ struct Options {
   int render_threads = 0;
   std::string head, head_path;  // a tracked head: one pose, or a head path sampled at the frame's time
   std::string stereo_eye;       // left, right, both; unset: --tile's own eye, else both
+  std::string tile_pixels;      // with --tile: draw its view at W,H instead of the tile's size
 };
 
 // Draws one image as a tile server shows it once it has measured the view:
@@ -395,6 +396,10 @@ int run(int argc, char** argv) {
                  "draw this eye of the viewer: left, right or both (default: --tile's own eye, else both;\n"
                  "the eyes are wall.stereo.eye_separation_m apart)")
       ->check(CLI::IsMember({"left", "right", "both"}));
+  app.add_option("--tile-pixels", opt.tile_pixels,
+                 "with --tile: draw the tile's view at W,H pixels instead of its size (one eye of a tile whose\n"
+                 "stereo_layout packs both: half its width or height)")
+      ->type_name("W,H");
   app.add_option("--chunk-triangles", opt.chunk_triangles,
                  "triangles per culling chunk (as tessera-server's option of that name)")
       ->capture_default_str()
@@ -470,8 +475,20 @@ int run(int argc, char** argv) {
   }
   const bool draw = !opt.output.empty();
   const BackFaces back_faces = *parseBackFaces(opt.back_faces);  // checked by CLI::IsMember
-  const int width = opt.tile ? wall.tile_width_px : wall.wallWidthPx();
-  const int height = opt.tile ? wall.tile_height_px : wall.wallHeightPx();
+  int width = opt.tile ? wall.tile_width_px : wall.wallWidthPx();
+  int height = opt.tile ? wall.tile_height_px : wall.wallHeightPx();
+  if (!opt.tile_pixels.empty()) {
+    int w = 0, h = 0;
+    char tail = 0;
+    if (!opt.tile || std::sscanf(opt.tile_pixels.c_str(), "%d,%d%c", &w, &h, &tail) != 2 || w < 1 || h < 1 ||
+        w > 16384 || h > 16384) {
+      std::fprintf(stderr, "tessera-render: --tile-pixels %s: expected W,H (1..16384 each), with --tile\n",
+                   opt.tile_pixels.c_str());
+      return 1;
+    }
+    width = w;
+    height = h;
+  }
   // The context first, so that a missing EGL fails before a long scene load
   // (the ray tracer needs none).
   std::unique_ptr<Platform> platform;

@@ -163,6 +163,28 @@ TEST(TrackedEye, StereoPairsShareAGridCellAndNothingElseDoes) {
   EXPECT_NE(refusal(bad).find("tiles[0].eye: \"middle\" is not an eye"), std::string::npos) << refusal(bad);
 }
 
+TEST(TrackedEye, StereoLayoutsAreRefusedWhereTheyCannotWork) {
+  const auto refusal = [](const std::string& tile) {
+    try {
+      parseWallConfig(R"({"wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [1.25,0,0], "top_left_m": [0,1,0],
+          "columns": 1, "rows": 1, "tile_pixels": [320, 256]}, "tiles": [{"column": 0, "row": 0, )" +
+                          tile + "}]}",
+                      "layout.json");
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(accepted)");
+  };
+  EXPECT_EQ(refusal(R"("stereo_layout": "side_by_side")"), "(accepted)");
+  EXPECT_EQ(refusal(R"("stereo_layout": "quad_buffer", "warp": {"homography": [1,0,0,0,1,0,0,0,1]})"), "(accepted)");
+  EXPECT_NE(refusal(R"("eye": "left", "stereo_layout": "top_bottom")").find("shows both eyes; drop its \"eye\""),
+            std::string::npos);
+  EXPECT_NE(refusal(R"("warp": {"homography": [1,0,0,0,1,0,0,0,1]}, "stereo_layout": "side_by_side")")
+                .find("has no final pass"),
+            std::string::npos);
+  EXPECT_NE(refusal(R"("stereo_layout": "anaglyph")").find("\"anaglyph\" is not a stereo layout"), std::string::npos);
+}
+
 TEST(HeadPath, SamplesBetweenKeysAndHoldsBeyondThem) {
   const HeadPath p =
       HeadPath::parse("# t x y z [qw qx qy qz]\n0 0 1.5 2\n2 1 1.5 1  0.7071067811865476 0 0.7071067811865476 0\n",

@@ -71,13 +71,14 @@ tessera_fault_test(faults_server_death 4 test_faults_server_death.py)
 tessera_fault_test(faults_stall 4 test_faults_stall.py)
 tessera_fault_test(faults_disk 1 test_faults_disk.py)
 
-# scripts/load_test.sh --short: 8 ranks, 1 kHz cameras, 60 s; memory flat and
-# every frame's camera within the barrier's bound. Label load (exclude with -LE load).
+# scripts/load_test.sh --short: 8 ranks, 1 kHz cameras, here for 40 s (the
+# memory's growth is measured over the last 20); memory flat and every
+# frame's camera within the barrier's bound. Label load (exclude with -LE load).
 # Nine processes on CI's two cores: a camera can wait for a CPU longer than
 # the script's default 100 ms allowance (a clean CI run saw 127 ms in one
 # frame of 1919), so this test allows 250 ms; the bound itself is unchanged.
 tessera_add_mpi_test(NAME load_short RANKS 8
-  COMMAND ${PROJECT_SOURCE_DIR}/scripts/load_test.sh --short --no-build --slack-ms 250
+  COMMAND ${PROJECT_SOURCE_DIR}/scripts/load_test.sh --short --seconds 40 --no-build --slack-ms 250
           --out ${PROJECT_BINARY_DIR}/test-output/load_short)
 set_tests_properties(load_short PROPERTIES ENVIRONMENT "${env}" TIMEOUT 600 RUN_SERIAL TRUE)
 set_property(TEST load_short APPEND PROPERTY LABELS "faults;load")

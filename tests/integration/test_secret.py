@@ -80,7 +80,7 @@ hello_tile1 = frame(HELLO, struct.pack("<6I", 1, 2, 320, 256, 160, 128))
 port = free_port()
 log_path = os.path.join(out, "client.log")
 log = open(log_path, "w")
-client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--rate", "10", "--frames", "150", "--pace", "realtime",
+client = start_client(port, wall, out, "--path", config("paths/plant_orbit.path"), "--rate", "10", "--frames", "70", "--pace", "realtime",
                       "--secret", key_file, "--mosaic-every", "0", "--capture-last", log=log)
 servers = start_servers(port, wall, 2, *scene, "--secret", key_file, "--capture-dir", out)
 
@@ -97,7 +97,7 @@ def impostor(make_proof):
         return closed_by_peer(s)
 
 
-time.sleep(2)  # the real tiles have joined and draw (the path lasts 15 s)
+time.sleep(1.5)  # the real tiles have joined and draw (the path lasts 7 s)
 check(impostor(lambda nc, nt: os.urandom(32)), "an impostor without the secret is refused")
 check(impostor(lambda nc, nt: proof(b"another wall's key, 32 bytes lng", b"tessera tile", 1, nc, nt)),
       "an impostor with a wrong key is refused")

@@ -119,3 +119,41 @@ for eye, name in (("left", "wall_seq%06d.png" % 4), ("right", "wall_seq%06d_righ
     stitches(os.path.join(out, name), ref, 640 * 256, "the %s eye's screens stitch" % eye)
 eyes = differing_pixels(os.path.join(out, "tile0_seq%06d.png" % 4), os.path.join(out, "tile1_seq%06d.png" % 4))
 check(eyes[0.05] > 0.001 * 320 * 256, "the two eyes' images differ (%d pixels by more than 0.05)" % eyes[0.05])
+
+# 4. Tiles that show both eyes: side by side, one above the other, and
+# quad-buffered (headless here: packed side by side instead, and said so).
+out = tmpdir("tracked_layouts")
+wall = os.path.join(out, "layouts.json")
+with open(wall, "w") as f:
+    f.write("""{"name": "three stereo layouts", "wall": {"bottom_left_m": [-1.2, 0, 0], "bottom_right_m": [1.2, 0, 0],
+      "top_left_m": [-1.2, 0.64, 0], "columns": 3, "rows": 1, "tile_pixels": [320, 256]},
+      "tiles": [{"column": 0, "row": 0, "stereo_layout": "side_by_side"},
+                {"column": 1, "row": 0, "stereo_layout": "top_bottom"},
+                {"column": 2, "row": 0, "stereo_layout": "quad_buffer"}]}""")
+port = free_port()
+server_log_path = os.path.join(out, "servers.log")
+server_log = open(server_log_path, "w")
+client = start_client(port, wall, out, "--path", path, "--rate", str(rate), "--frames", "4", "--capture-last",
+                      "--mosaic-every", "0")
+servers = start_servers(port, wall, 3, *scene, "--capture-dir", out, log=server_log)
+check(wait(client, 300, "client") == 0, "client drove the tiles that show both eyes")
+check(wait(servers, 60, "servers") == 0, "servers exited")
+server_log.close()
+with open(server_log_path) as f:
+    check("[tile 2] headless: no quad-buffered stereo; the eyes are packed side by side instead" in f.read(),
+          "the headless quad-buffered tile says it packs the eyes side by side")
+halves = {0: [("160x256+0+0", "160,256"), ("160x256+160+0", "160,256")],
+          1: [("320x128+0+0", "320,128"), ("320x128+0+128", "320,128")],
+          2: [("160x256+0+0", "160,256"), ("160x256+160+0", "160,256")]}
+for t, parts in halves.items():
+    capture = os.path.join(out, "tile%d_seq%06d.png" % (t, 4))
+    for (cut, size), eye in zip(parts, ("left", "right")):
+        half = os.path.join(out, "tile%d_%s.png" % (t, eye))
+        check(subprocess.run(["oiiotool", capture, "--cut", cut, "--origin", "+0+0", "-o", half]).returncode == 0,
+              "tile %d's %s eye cut" % (t, eye))
+        ref = reference(out, wall, "reference_tile%d_%s.png" % (t, eye), "--frame", "3", "--tile", str(t),
+                        "--stereo-eye", eye, "--tile-pixels", size)
+        w, h = map(int, size.split(","))
+        stitches(half, ref, w * h, "tile %d's %s half is its %s eye" % (t, eye, eye))
+swapped = differing_pixels(os.path.join(out, "tile0_left.png"), os.path.join(out, "reference_tile0_right.png"))
+check(swapped[0.05] > 0.001 * 160 * 256, "a half against the other eye's reference differs (%d pixels)" % swapped[0.05])
