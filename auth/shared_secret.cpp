@@ -1,13 +1,13 @@
 // The shared secret's key file, proofs and nonces on OpenSSL's libcrypto.
 #include "auth/shared_secret.h"
 
+#include <fcntl.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <stdexcept>
 
 #include <openssl/crypto.h>
@@ -18,27 +18,39 @@
 namespace tessera::auth {
 
 bool SharedSecret::load(const std::string& path, std::string& error) {
-  struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) {
+  key_.clear();
+  // Opened first (no link followed) and the permissions checked on what was
+  // opened, so that the file read is the file checked.
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+  if (fd < 0) {
     error = path + ": cannot read the secret: " + std::strerror(errno);
     return false;
   }
-  if (!S_ISREG(st.st_mode)) {
-    error = path + ": the secret must be a regular file";
+  const auto fail = [&](const std::string& why) {
+    ::close(fd);
+    key_.clear();
+    error = path + ": " + why;
     return false;
-  }
+  };
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) return fail(std::string("cannot read the secret: ") + std::strerror(errno));
+  if (!S_ISREG(st.st_mode)) return fail("the secret must be a regular file");
   if ((st.st_mode & 077) != 0) {
     char mode[8];
     std::snprintf(mode, sizeof mode, "%04o", static_cast<unsigned>(st.st_mode & 07777));
-    error = path + ": readable by its group or others (mode " + mode + "); chmod 600 it";
-    return false;
+    return fail(std::string("readable by its group or others (mode ") + mode + "); chmod 600 it");
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    error = path + ": cannot read the secret";
-    return false;
+  constexpr std::size_t kMaxKeyBytes = 1 << 20;
+  std::uint8_t buffer[4096];
+  for (;;) {
+    const ssize_t n = ::read(fd, buffer, sizeof buffer);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) return fail(std::string("cannot read the secret: ") + std::strerror(errno));
+    if (n == 0) break;
+    key_.insert(key_.end(), buffer, buffer + n);
+    if (key_.size() > kMaxKeyBytes) return fail("the secret is larger than 1 MiB; a key file holds one key");
   }
-  key_.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  ::close(fd);
   if (key_.size() < kMinKeyBytes) {
     error = path + ": the secret is " + std::to_string(key_.size()) + " bytes; at least " +
             std::to_string(kMinKeyBytes) + " are needed (e.g. openssl rand -hex 32 > " + path + ")";

@@ -314,6 +314,27 @@ void placeAreas(WallConfig& cfg, const std::string& source) {
   }
   cfg.area_wall_px[0] = std::max(tw, static_cast<int>(std::lround(w * density)));
   cfg.area_wall_px[1] = std::max(th, static_cast<int>(std::lround(h * density)));
+  // The whole wall's image is gathered in memory by a capture.
+  constexpr double kMaxWallImagePixels = 1 << 28;
+  if (static_cast<double>(cfg.area_wall_px[0]) * cfg.area_wall_px[1] > kMaxWallImagePixels) {
+    refuse(source, "tiles",
+           "the whole wall would be " + std::to_string(cfg.area_wall_px[0]) + "x" +
+               std::to_string(cfg.area_wall_px[1]) + " pixels at the tiles' pixel density, more than 2^28");
+  }
+  // A tile for both eyes over a stereo pair's screen would light both eyes
+  // there twice: stereo pairs and tiles for both eyes must not overlap.
+  for (int i = 0; i < cfg.tileCount(); ++i) {
+    for (int j = 0; j < cfg.tileCount(); ++j) {
+      const TileConfig &a = cfg.tiles[i], &b = cfg.tiles[j];
+      if (a.eye != Eye::kMono || b.eye == Eye::kMono) continue;
+      if (a.area_m[0] < b.area_m[2] && b.area_m[0] < a.area_m[2] && a.area_m[1] < b.area_m[3] &&
+          b.area_m[1] < a.area_m[3]) {
+        refuse(source, "tiles[" + std::to_string(i) + "].area_m",
+               "overlaps tiles[" + std::to_string(j) +
+                   "], one eye of a stereo pair; a tile for both eyes must not light a stereo screen");
+      }
+    }
+  }
   for (TileConfig& t : cfg.tiles) {
     const long x = std::lround(t.area_m[0] * density), y = std::lround((h - t.area_m[3]) * density);
     t.offset_px[0] = static_cast<int>(std::clamp<long>(x, 0, cfg.area_wall_px[0] - tw));
@@ -522,11 +543,11 @@ WallConfig parseWallConfig(const std::string& json_text, const std::string& sour
                "a tile that packs both eyes into its picture has no final pass (blend, blend_mask, warp); "
                "quad_buffer has one for each eye");
       }
-      if ((tc.stereo_layout == StereoLayout::kSideBySide && cfg.tile_width_px % 2 != 0) ||
+      // quad_buffer too: without quad buffers it packs the eyes side by side.
+      if ((tc.stereo_layout != StereoLayout::kTopBottom && cfg.tile_width_px % 2 != 0) ||
           (tc.stereo_layout == StereoLayout::kTopBottom && cfg.tile_height_px % 2 != 0)) {
         refuse(source, field + ".stereo_layout",
-               std::string("halves the tile's ") +
-                   (tc.stereo_layout == StereoLayout::kSideBySide ? "width" : "height") +
+               std::string("halves the tile's ") + (tc.stereo_layout != StereoLayout::kTopBottom ? "width" : "height") +
                    ": tile_pixels must be even there");
       }
     }

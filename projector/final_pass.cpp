@@ -60,6 +60,10 @@ bool FinalPass::init(const WallConfig& wall, int tile, std::string& error) {
     for (std::size_t i = 0; i < blend.share.size(); ++i) {
       const int step = static_cast<int>(std::lround(blend.share[i] * kShareSteps));
       const int covering = std::min<int>(blend.covering[i], blend.most_covering);
+      if (table_of.size() >= 65535) {
+        error = "the blend needs more than 65535 tables (shares times overlapping tiles); too many tiles overlap";
+        return false;
+      }
       const auto [it, added] = table_of.try_emplace({step, covering}, static_cast<std::uint16_t>(table_of.size()));
       if (added) {
         const double share = static_cast<double>(step) / kShareSteps;

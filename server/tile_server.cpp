@@ -239,10 +239,15 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   // has none) packs them side by side instead.
   StereoLayout layout = tile.stereo_layout;
   if (ok && layout == StereoLayout::kQuadBuffer && !platform->quadBuffered()) {
-    std::fprintf(stderr, "[tile %d] %s: no quad-buffered stereo; the eyes are packed side by side instead\n", rank,
-                 mode == DisplayMode::kWindow ? "the display offers no stereo visual" : "headless");
+    std::fprintf(stderr, "[tile %d] %s: no quad-buffered stereo; the eyes are packed side by side instead%s\n", rank,
+                 mode == DisplayMode::kWindow ? "the display offers no stereo visual" : "headless",
+                 wallHasFinalPasses(wall) ? ", without a final pass" : "");
     layout = StereoLayout::kSideBySide;
   }
+  // A pass made for the whole tile does not fit two packed eyes: a
+  // quad-buffered tile packing them has none (the parser refuses passes on
+  // packed layouts; every rank still captures alike, with a plain copy).
+  const bool packed_fallback = tile.stereo_layout == StereoLayout::kQuadBuffer && layout == StereoLayout::kSideBySide;
   const int eye_width = layout == StereoLayout::kSideBySide ? width / 2 : width;
   const int eye_height = layout == StereoLayout::kTopBottom ? height / 2 : height;
   if (ok && !scene->init(eye_width, eye_height, error)) {
@@ -253,7 +258,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   // projected tiles are collective), from the wall file alone.
   const bool final_passes = wallHasFinalPasses(wall);
   FinalPass final_pass;
-  if (ok && final_passes && !final_pass.init(wall, rank, error)) {
+  if (ok && final_passes && !packed_fallback && !final_pass.init(wall, rank, error)) {
     std::fprintf(stderr, "[tile %d] final pass: %s\n", rank, error.c_str());
     ok = false;
   }
@@ -328,6 +333,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
   proto::FrameStats pending;
   RgbImage pending_projected;  // what the projector shows of the pending frame, on a wall with final passes
   RgbImage pending_right;      // a quad-buffered tile's right eye (pending_projected its left)
+  RgbImage pending_eyes;       // a tile that shows both eyes: its pending frame's picture
   double barrier_sum_ms = 0.0;
   std::uint64_t cameras_shared = 0;  // agreed cameras this rank lacked and got from another rank
   // Refinement while the camera rests (seeds/002 sec. 4): every decision
@@ -380,7 +386,9 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       wall_settled = agreed.settled;
       if (target && !pending_rest) target->frameDone(agreed.work_ms);
       if (pending_rest && agreed.exact && capture_exact) {
-        const RgbImage exact_pixels = scene->readback();
+        // A tile that shows both eyes keeps its frame's picture: the scene
+        // holds only the right eye's.
+        const RgbImage exact_pixels = layout != StereoLayout::kNone ? pending_eyes : scene->readback();
         const RgbImage exact_projected = final_passes ? final_pass.apply(exact_pixels) : RgbImage();
         captureWall(opt.capture_dir, wall, rank, drawn_seq, exact_pixels, "_exact",
                     final_passes ? &exact_projected : nullptr, wall.blend.gamma);
@@ -496,6 +504,7 @@ int runTileServer(const TileServerOptions& opt, int rank, int size) {
       captureWall(opt.capture_dir, wall, rank, agreed.seq, pixels, "", final_passes ? &pending_projected : nullptr,
                   wall.blend.gamma);
     }
+    if (both_eyes && refine_at_rest) pending_eyes = pixels;  // for an exact capture after the barrier
     if (want_thumb) link.offerThumbnail(std::move(pixels), thumb_factor, frame, cam.seq, agreed.session);
 
     pending.tile = static_cast<std::uint32_t>(rank);

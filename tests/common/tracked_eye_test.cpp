@@ -183,6 +183,18 @@ TEST(TrackedEye, StereoLayoutsAreRefusedWhereTheyCannotWork) {
                 .find("has no final pass"),
             std::string::npos);
   EXPECT_NE(refusal(R"("stereo_layout": "anaglyph")").find("\"anaglyph\" is not a stereo layout"), std::string::npos);
+
+  // A tile for both eyes over one eye of a stereo pair of projectors.
+  const std::string overlapping = R"({"wall": {"bottom_left_m": [0,0,0], "bottom_right_m": [3,0,0],
+      "top_left_m": [0,1,0], "tile_pixels": [200, 100]}, "tiles": [{"area_m": [0, 0, 2, 1], "eye": "left"},
+      {"area_m": [0, 0, 2, 1], "eye": "right"}, {"area_m": [1, 0, 3, 1]}]})";
+  std::string why;
+  try {
+    parseWallConfig(overlapping, "mixed.json");
+  } catch (const ConfigError& e) {
+    why = e.what();
+  }
+  EXPECT_NE(why.find("tiles[2].area_m: overlaps tiles[0], one eye of a stereo pair"), std::string::npos) << why;
 }
 
 TEST(HeadPath, SamplesBetweenKeysAndHoldsBeyondThem) {
