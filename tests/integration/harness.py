@@ -159,6 +159,33 @@ def build_dataset(out, source, name):
     return dataset
 
 
+def shared_dataset(source, name, *options):
+    """A dataset built by tessera-build from `source` with `options`, shared by
+    the tests that draw the same one (ooc_memory and ooc_memory_embree):
+    built once into test-output/datasets/, under a name that holds the
+    builder binary's and the arguments' hash, so that a new builder or other
+    options build again. Built under a temporary name and renamed, so that a
+    test stopped mid-build leaves nothing another would take for whole."""
+    import hashlib
+    builder = os.path.join(BIN, "tessera-build")
+    key = hashlib.sha256()
+    with open(builder, "rb") as f:
+        key.update(f.read())
+    key.update(repr((source, options)).encode())
+    folder = os.path.join(BUILD, "test-output", "datasets")
+    os.makedirs(folder, exist_ok=True)
+    dataset = os.path.join(folder, "%s-%s.tess" % (name, key.hexdigest()[:16]))
+    if os.path.exists(dataset):
+        print("dataset %s: built before by this tessera-build, reused" % dataset, flush=True)
+        return dataset
+    partial = dataset + ".partial-%d" % os.getpid()
+    cmd = [builder, source, "-o", partial, *options]
+    print("+ " + " ".join(cmd), flush=True)
+    check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "dataset built from " + source)
+    os.rename(partial, dataset)
+    return dataset
+
+
 def path_keys(path):
     """The keyframes of a camera path file, each as its list of fields."""
     return [line.split() for line in open(path) if line.strip() and not line.startswith("#")]

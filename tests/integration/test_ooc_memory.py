@@ -90,7 +90,8 @@ def run_wall(name, dataset):
 
 
 tiny = build("plant:2000:1", "tiny.tess")
-big = build("plant:4000000:1", "plant.tess", "--max-triangles-per-leaf", "8192")
+# The same dataset for both renderers' runs of this test: built once.
+big = shared_dataset("plant:4000000:1", "plant_4m", "--memory", "512M", "--max-triangles-per-leaf", "8192")
 _, constant, _ = run_wall("tiny", tiny)
 text, peaks, rows = run_wall("plant", big)
 
