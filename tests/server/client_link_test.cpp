@@ -9,6 +9,8 @@
 #include "server/client_link.h"
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <thread>
 
@@ -21,6 +23,7 @@
 #include "server/no_capture.h"
 #include "tests/client/hub_test_util.h"
 #include "tests/client/test_walls.h"
+#include "tests/common/test_dir.h"
 
 namespace tessera {
 namespace {
@@ -260,6 +263,72 @@ TEST(ClientLink, TileZerosSceneBoundsFollowItsHelloOnEveryConnection) {
   const HubEvent again = waitFor(*restarted, HubEvent::Kind::kSceneBounds);
   ASSERT_EQ(again.tile, 0);
   EXPECT_EQ(again.bounds.max, box.max);
+  link.stop();
+}
+
+// A key file of `text`, readable by its owner only.
+std::string keyFile(const test::TestDir& dir, const std::string& name, const std::string& text) {
+  const std::string path = (dir.path / name).string();
+  {
+    std::ofstream out(path);
+    out << text;
+  }
+  std::filesystem::permissions(path, std::filesystem::perms::owner_read | std::filesystem::perms::owner_write,
+                               std::filesystem::perm_options::replace);
+  return path;
+}
+
+TEST(ClientLink, WithASharedSecretATileJoinsOnlyOnceBothSidesHaveProvedIt) {
+  test::TestDir dir("client_link");
+  auth::SharedSecret ours, theirs;
+  std::string error;
+  ASSERT_TRUE(ours.load(keyFile(dir, "wall.key", "0123456789abcdef0123456789abcdef"), error)) << error;
+  ASSERT_TRUE(theirs.load(keyFile(dir, "other.key", "another wall's key, 32 bytes lng"), error)) << error;
+  constexpr std::uint64_t kSession = 7001;
+  auto hub = std::make_unique<TileHub>(client::test::wall2x1(), kSession);
+  hub->requireSecret(&ours);
+  ASSERT_TRUE(hub->start("127.0.0.1", 0, error)) << error;
+
+  // A tile with another key never joins, and is never welcomed.
+  ClientLink stranger("127.0.0.1", hub->port(), hello(1), &theirs);
+  stranger.start();
+  std::this_thread::sleep_for(500ms);
+  EXPECT_EQ(hub->tileStatus(1).connections, 0) << "the stranger never joins";
+  EXPECT_EQ(stranger.state().session, 0u);
+
+  // The wall's tile proves the key; its bounds, cameras and statistics follow.
+  Box3 box;
+  box.extend({-1.0, -2.0, -3.0});
+  box.extend({1.0, 2.0, 3.0});
+  ClientLink link("127.0.0.1", hub->port(), hello(0), &ours);
+  link.announceSceneBounds(proto::sceneBoundsMessage(box, 12));
+  link.start();
+  const HubEvent connected = waitFor(*hub, HubEvent::Kind::kTileConnected);
+  ASSERT_EQ(connected.tile, 0);
+  EXPECT_EQ(waitFor(*hub, HubEvent::Kind::kSceneBounds).bounds.triangles, 12u);
+  ASSERT_TRUE(welcomed(link, kSession));
+  hub->sendCamera(camera(1));
+  ASSERT_TRUE(eventually([&] { return link.state().latest_seq == 1; }));
+  link.sendStats(stats(0, 1), kSession);
+  EXPECT_EQ(waitFor(*hub, HubEvent::Kind::kFrameStats).stats.seq, 1u);
+  EXPECT_EQ(stranger.state().latest_seq, 0u) << "the stranger got no camera";
+  stranger.stop();
+  link.stop();
+}
+
+TEST(ClientLink, ATileWithASecretRefusesAClientWithout) {
+  test::TestDir dir("client_link");
+  auth::SharedSecret secret;
+  std::string error;
+  ASSERT_TRUE(secret.load(keyFile(dir, "wall.key", "0123456789abcdef0123456789abcdef"), error)) << error;
+  auto hub = startHub(8001);  // no secret: it welcomes the tile at once
+  ClientLink link("127.0.0.1", hub->port(), hello(0), &secret);
+  link.start();
+  std::this_thread::sleep_for(500ms);
+  hub->sendCamera(camera(1));
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(link.state().session, 0u) << "a client that did not prove the secret is never taken";
+  EXPECT_EQ(link.state().latest_seq, 0u);
   link.stop();
 }
 
