@@ -61,7 +61,8 @@ Usage: scripts/run_wall.sh [options]
                      still fills the client's ~1280x800 mosaic view at 1:1 or better)
   --mosaic-every K   write a mosaic PNG every K frames (default 10)
   --window           show each tile in its own window, where the wall file places it; without a
-                     DISPLAY, on a virtual X screen (xvfb-run), whose windows the captures show
+                     DISPLAY (and without --interactive), on a virtual X screen (xvfb-run), whose
+                     windows the captures show
   --interactive      run the interactive client instead of playing the path (it starts from the
                      path's first keyframe, or from the view that fits the scene; R re-fits)
 The depth range of every camera follows the scene's size (tessera-client --near/--far).
@@ -94,6 +95,10 @@ while (($#)); do
   esac
 done
 
+if ((interactive)) && [[ -z ${DISPLAY:-} ]]; then
+  echo "run_wall.sh: --interactive needs an X display for its window, and DISPLAY is unset" >&2
+  exit 1
+fi
 if [[ $display == window && -z ${DISPLAY:-} && -z ${TESSERA_UNDER_XVFB:-} ]]; then
   if ! command -v xvfb-run >/dev/null; then
     echo "run_wall.sh: --window needs an X display: DISPLAY is unset and xvfb-run is missing (scripts/setup.sh)" >&2
