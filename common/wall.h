@@ -151,11 +151,13 @@ constexpr int kMaxWallImagePx = 1 << 24;
 // grid and pixel sizes, non-negative bezels that leave room for the tiles,
 // perpendicular corners spanning a finite rectangle, a whole-wall image of at
 // most kMaxWallImagePx a side, ranks a permutation of 0..n-1. A grid wall:
-// every (column,row) in range and used exactly once (grid tiles never
-// overlap). A projector wall (tiles with "area_m", no grid): every area inside
-// the wall, of the aspect of the tile's pixels, all at one pixel density
-// (within 1%). Paths in the file (blend masks, warp grids) are resolved
-// against the folder of `source`.
+// every (column,row) in range and used by exactly one tile, or by a stereo
+// pair (one tile for each eye). A projector wall (tiles with "area_m", no
+// grid): every area inside the wall, of the aspect of the tile's pixels, all
+// at one pixel density (within 1%), the whole image at most 2^28 pixels, and
+// no tile for both eyes over a stereo pair. Stereo layouts need even sizes
+// and, when they pack both eyes, no final pass. Paths in the file (blend
+// masks, warp grids) are resolved against the folder of `source`.
 WallConfig parseWallConfig(const std::string& json_text, const std::string& source);
 WallConfig loadWallConfig(const std::string& path);
 
