@@ -303,9 +303,12 @@ TEST(ClientLink, WithASharedSecretATileJoinsOnlyOnceBothSidesHaveProvedIt) {
   ClientLink link("127.0.0.1", hub->port(), hello(0), &ours);
   link.announceSceneBounds(proto::sceneBoundsMessage(box, 12));
   link.start();
-  const HubEvent connected = waitFor(*hub, HubEvent::Kind::kTileConnected);
-  ASSERT_EQ(connected.tile, 0);
-  EXPECT_EQ(waitFor(*hub, HubEvent::Kind::kSceneBounds).bounds.triangles, 12u);
+  // The bounds follow the proof (waiting for the connection first could pass
+  // over them: a wait takes the events before the one it waits for).
+  const HubEvent bounds = waitFor(*hub, HubEvent::Kind::kSceneBounds);
+  ASSERT_EQ(bounds.tile, 0);
+  EXPECT_EQ(bounds.bounds.triangles, 12u);
+  EXPECT_TRUE(hub->tileStatus(0).connected);
   ASSERT_TRUE(welcomed(link, kSession));
   hub->sendCamera(camera(1));
   ASSERT_TRUE(eventually([&] { return link.state().latest_seq == 1; }));
