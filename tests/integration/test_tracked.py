@@ -76,6 +76,11 @@ sending = True
 
 
 def send_poses():
+    # Only once the client listens (a datagram before would be lost, and with
+    # it the malformed one this test counts on).
+    deadline = time.time() + 60
+    while time.time() < deadline and "listening for UDP datagrams" not in open(log_path).read():
+        time.sleep(0.05)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.sendto(b"not a pose", ("127.0.0.1", head_port))
         while sending:
@@ -84,7 +89,6 @@ def send_poses():
 
 
 sender = threading.Thread(target=send_poses)
-time.sleep(0.5)  # the client binds its socket before it waits for the tiles
 sender.start()
 servers = start_servers(port, wall, 4, *scene, "--capture-dir", out)
 status = wait(client, 300, "client")
