@@ -547,10 +547,14 @@ int run(int argc, char** argv) {
   }
   Camera camera;
   std::string camera_text;
+  // The frame's time: a head path is sampled at it too (without a camera
+  // path, --time or --frame / --rate).
+  double frame_time_s = opt.time_s.value_or(opt.frame.value_or(0) / opt.rate_hz);
   if (!opt.path_file.empty()) {
     const CameraPath path = CameraPath::load(opt.path_file);
     // CameraPath::frameTime is how the client samples frame K too.
     const double t = opt.time_s ? *opt.time_s : path.frameTime(opt.frame.value_or(0), opt.rate_hz);
+    frame_time_s = t;
     camera = path.sample(t, depth.near_m, depth.far_m);
     char buffer[96];
     if (opt.time_s) {
@@ -596,10 +600,7 @@ int run(int argc, char** argv) {
       }
       head = pose;
     } else if (!opt.head_path.empty()) {
-      double t = opt.time_s.value_or(opt.frame.value_or(0) / opt.rate_hz);
-      if (!opt.path_file.empty() && !opt.time_s)
-        t = CameraPath::load(opt.path_file).frameTime(opt.frame.value_or(0), opt.rate_hz);
-      head = HeadPath::load(opt.head_path).sample(t);
+      head = HeadPath::load(opt.head_path).sample(frame_time_s);
     }
     Eye eye = opt.tile && *opt.tile < wall.tileCount() ? wall.tiles[*opt.tile].eye : Eye::kMono;
     if (!opt.stereo_eye.empty())
