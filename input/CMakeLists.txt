@@ -1,5 +1,5 @@
-# Inputs: mesh readers (OBJ, PLY, STL), streaming triangle sources and the
-# built-in scene generators.
+# Inputs: mesh readers (OBJ, PLY, STL), streaming triangle sources, point
+# sources (PLY point clouds) and the built-in scene and point generators.
 add_library(tessera_input STATIC
   file_reader.cpp
   vertex_store.cpp
@@ -15,9 +15,10 @@ add_library(tessera_input STATIC
   plant_builder.cpp
   plant_generator.cpp
   scene_source.cpp
+  point_generators.cpp
 )
 target_link_libraries(tessera_input PUBLIC tessera_common PRIVATE CLI11::CLI11 tessera_warnings)
 # The plant and the isosurface must come out bit-identical everywhere: no fused multiply-adds
 # (clang contracts a*b+c by default, and so does GCC outside ISO mode).
-set_source_files_properties(plant_builder.cpp plant_generator.cpp isosurface_generator.cpp PROPERTIES
+set_source_files_properties(plant_builder.cpp plant_generator.cpp isosurface_generator.cpp point_generators.cpp PROPERTIES
   COMPILE_OPTIONS -ffp-contract=off)

@@ -17,6 +17,7 @@
 #include "input/indexed_parser.h"
 #include "input/mesh_assembly.h"
 #include "input/mesh_reader.h"
+#include "input/point_source.h"
 #include "input/vertex_store.h"
 
 namespace tessera {
@@ -69,7 +70,23 @@ const char* typeName(PlyType t) {
 bool isFloat(PlyType t) { return t == PlyType::kFloat32 || t == PlyType::kFloat64; }
 
 // What a property is used for; kSkip for everything the Mesh does not hold.
-enum class Role : std::uint8_t { kSkip, kX, kY, kZ, kNx, kNy, kNz, kRed, kGreen, kBlue, kAlpha, kIndices };
+// kRadius and kScalar: point clouds only.
+enum class Role : std::uint8_t {
+  kSkip,
+  kX,
+  kY,
+  kZ,
+  kNx,
+  kNy,
+  kNz,
+  kRed,
+  kGreen,
+  kBlue,
+  kAlpha,
+  kIndices,
+  kRadius,
+  kScalar,
+};
 
 struct PlyProperty {
   std::string name;
@@ -104,6 +121,44 @@ class PlyParser final : public IndexedParser {
       : in_(path), streaming_(streaming != nullptr) {
     if (streaming_) store_options_ = *streaming;
   }
+  // A point cloud: vertex records go to the batch parsePoints() is given,
+  // with their radius and the scalar named `scalar_property` (empty: a usual
+  // name); an element of faces with records is refused.
+  struct PointMode {
+    std::string scalar_property;
+  };
+  PlyParser(const std::string& path, const PointMode& mode)
+      : in_(path), streaming_(false), point_mode_(true), scalar_property_(mode.scalar_property) {}
+  // Parses vertex records into `out` until it holds `max_points` or the
+  // file ends; false once it has ended.
+  bool parsePoints(PointBatch& out, std::size_t max_points) {
+    points_ = &out;
+    max_points_ = max_points;
+    const bool more = parseMore(0);
+    points_ = nullptr;
+    return more;
+  }
+  // The header alone (a point cloud's, or to tell what a file holds).
+  void openHeader() {
+    parseHeader();
+    assignRoles();
+  }
+  bool declaresFaces() const {
+    for (const PlyElement& e : elements_) {
+      if ((e.name == "face" || e.name == "tristrips") && e.count > 0) return true;
+    }
+    return false;
+  }
+  std::uint64_t declaredVertices() const {
+    for (const PlyElement& e : elements_) {
+      if (e.name == "vertex") return e.count;
+    }
+    return 0;
+  }
+  bool hasRadii() const { return vertex_radii_; }
+  const std::string& scalarName() const { return scalar_name_; }
+  const PointReport& pointReport() const { return point_report_; }
+  std::uint64_t verticesRead() const { return vertices_seen_; }
   Mesh parse(ReadReport* report);
   void open() {
     parseHeader();
@@ -134,7 +189,7 @@ class PlyParser final : public IndexedParser {
     const char* kind = format_ == PlyFormat::kAscii          ? "ascii"
                        : format_ == PlyFormat::kBinaryLittle ? "binary little-endian"
                                                              : "binary big-endian";
-    return in_.path() + " (" + kind + " PLY)";
+    return in_.path() + " (" + kind + (point_mode_ ? " PLY, points)" : " PLY)");
   }
 
  private:
@@ -151,6 +206,7 @@ class PlyParser final : public IndexedParser {
 
   void parseHeader();
   void assignRoles();
+  void assignPointRoles(PlyElement& vertex);
   bool beginElement(const PlyElement& element);  // false: nothing to read record by record
   void readRecord(const PlyElement& element);
   Value readValue(PlyType type, const PlyProperty& prop);
@@ -160,6 +216,7 @@ class PlyParser final : public IndexedParser {
   std::uint64_t listCount(const PlyProperty& prop);
   void addPolygon();
   void addStrip();
+  void addPoint(const glm::dvec3& pos, const glm::dvec3& normal, const Rgba8& color, double radius, double scalar);
 
   FileReader in_;
   bool streaming_;
@@ -178,6 +235,15 @@ class PlyParser final : public IndexedParser {
   std::string_view ascii_rest_;     // unread tokens of the current ascii line
   std::vector<std::int64_t> list_;  // the indices of the current face or strip
   bool vertex_normals_ = false, vertex_colors_ = false;
+  // Point clouds.
+  bool point_mode_ = false;
+  std::string scalar_property_;  // asked for; empty: a usual name
+  std::string scalar_name_;      // the property that gives the scalar
+  bool vertex_radii_ = false;
+  PointBatch* points_ = nullptr;  // during parsePoints()
+  std::size_t max_points_ = 0;
+  PointReport point_report_;
+  std::uint64_t vertices_seen_ = 0;
 };
 
 // ---- Header ---------------------------------------------------------------
@@ -340,6 +406,7 @@ void PlyParser::assignRoles() {
           if (p.role >= Role::kRed && p.role <= Role::kAlpha) p.role = Role::kSkip;
         }
       }
+      if (point_mode_) assignPointRoles(e);
     } else if (e.name == "face" || e.name == "tristrips") {
       bool found = false;
       for (PlyProperty& p : e.properties) {
@@ -358,6 +425,45 @@ void PlyParser::assignRoles() {
   }
   if (!have_vertex) {
     throw InputError(in_.path() + ": header has no 'vertex' element");
+  }
+}
+
+void PlyParser::assignPointRoles(PlyElement& vertex) {
+  auto free = [](const PlyProperty& p) { return !p.is_list && p.role == Role::kSkip; };
+  for (PlyProperty& p : vertex.properties) {
+    if (free(p) && p.name == "radius") {
+      p.role = Role::kRadius;
+      vertex_radii_ = true;
+    }
+  }
+  PlyProperty* scalar = nullptr;
+  if (!scalar_property_.empty()) {
+    for (PlyProperty& p : vertex.properties) {
+      if (p.name == scalar_property_ && free(p)) scalar = &p;
+    }
+    if (scalar == nullptr) {
+      std::string names;
+      for (const PlyProperty& p : vertex.properties) {
+        if (free(p)) names += (names.empty() ? "" : ", ") + p.name;
+      }
+      throw InputError(in_.path() + ": line " + std::to_string(vertex.header_line) +
+                       ": the vertex element has no free numeric property " + quoted(scalar_property_) +
+                       " to take the scalar from; it has: " + (names.empty() ? "none" : names));
+    }
+  } else {
+    static constexpr const char* kUsual[] = {"intensity", "scalar", "value", "density", "temperature"};
+    for (const char* name : kUsual) {
+      for (PlyProperty& p : vertex.properties) {
+        if (scalar == nullptr && free(p) && p.name == name) scalar = &p;
+      }
+    }
+    for (PlyProperty& p : vertex.properties) {
+      if (scalar == nullptr && free(p) && p.name.rfind("scalar_", 0) == 0) scalar = &p;
+    }
+  }
+  if (scalar != nullptr) {
+    scalar->role = Role::kScalar;
+    scalar_name_ = scalar->name;
   }
 }
 
@@ -562,7 +668,7 @@ bool PlyParser::beginElement(const PlyElement& element) {
                      "'vertex' element first (readPly reads such files whole)");
   }
 
-  if (is_vertex && !streaming_) {
+  if (is_vertex && !streaming_ && !point_mode_) {
     // Reserve no more than the file can hold, whatever the header claims.
     const std::uint64_t min_bytes = binary ? std::max<std::uint64_t>(record_bytes, 1) : 2;
     constexpr std::uint64_t kMaxReserve = std::uint64_t{1} << 26;  // beyond: grow as read
@@ -583,6 +689,7 @@ void PlyParser::readRecord(const PlyElement& element) {
   glm::dvec3 pos(0.0);
   glm::dvec3 nrm(0.0);
   Rgba8 color;
+  double radius = 0.0, scalar = 0.0;
   list_.clear();
   for (const PlyProperty& p : element.properties) {
     if (p.is_list) {
@@ -631,11 +738,19 @@ void PlyParser::readRecord(const PlyElement& element) {
       case Role::kAlpha:
         color.a = colorChannel(v, p.type);
         break;
+      case Role::kRadius:
+        radius = v.f;
+        break;
+      case Role::kScalar:
+        scalar = v.f;
+        break;
       default:
         break;
     }
   }
-  if (is_vertex && streaming_) {
+  if (is_vertex && point_mode_) {
+    addPoint(pos, nrm, color, radius, scalar);
+  } else if (is_vertex && streaming_) {
     store_->append(pos, glm::vec3(nrm), color);
   } else if (is_vertex) {
     mesh_.positions.push_back(pos);
@@ -648,6 +763,34 @@ void PlyParser::readRecord(const PlyElement& element) {
   }
 }
 
+void PlyParser::addPoint(const glm::dvec3& pos, const glm::dvec3& normal, const Rgba8& color, double radius,
+                         double scalar) {
+  ++vertices_seen_;
+  if (!std::isfinite(pos.x) || !std::isfinite(pos.y) || !std::isfinite(pos.z)) {
+    ++point_report_.non_finite_dropped;
+    return;
+  }
+  PointBatch& out = *points_;
+  out.positions.push_back(pos);
+  if (vertex_normals_) {
+    const double length = std::sqrt(normal.x * normal.x + normal.y * normal.y + normal.z * normal.z);
+    const bool usable = std::isfinite(length) && length > 0.0;
+    out.normals.push_back(usable ? glm::vec3(normal / length) : glm::vec3(0.0f));
+  }
+  if (vertex_colors_) out.colors.push_back(color);
+  if (vertex_radii_) {
+    if (!(radius >= 0.0 && radius <= 3.0e38)) {  // NaN, negative, infinite or past float
+      ++point_report_.bad_radius;
+      radius = 0.0;  // the builder's default radius
+    }
+    out.radii.push_back(static_cast<float>(radius));
+  }
+  if (!scalar_name_.empty()) {
+    out.scalars.push_back(std::isfinite(scalar) ? static_cast<float>(std::clamp(scalar, -3.0e38, 3.0e38)) : 0.0f);
+  }
+  ++point_report_.points;
+}
+
 bool PlyParser::parseMore(std::size_t min_triangles) {
   while (element_index_ < elements_.size()) {
     const PlyElement& e = elements_[element_index_];
@@ -658,7 +801,9 @@ bool PlyParser::parseMore(std::size_t min_triangles) {
     }
     element_ = &e;
     while (record_ < e.count) {
-      if (mesh_.corners.size() / 3 >= min_triangles) return true;
+      if (points_ != nullptr ? points_->size() >= max_points_ : mesh_.corners.size() / 3 >= min_triangles) {
+        return true;
+      }
       readRecord(e);
       ++record_;
     }
@@ -681,6 +826,61 @@ Mesh PlyParser::parse(ReadReport* report) {
 Mesh readPly(const std::string& path, ReadReport* report) {
   PlyParser parser(path, nullptr);
   return parser.parse(report);
+}
+
+namespace {
+
+class PlyPointSource final : public PointSource {
+ public:
+  PlyPointSource(const std::string& path, const std::string& scalar_property)
+      : parser_(path, PlyParser::PointMode{scalar_property}) {
+    parser_.openHeader();
+    if (parser_.declaresFaces()) {
+      throw InputError(path + ": has faces: it is a mesh, not a point cloud (build it as a mesh)");
+    }
+    if (parser_.declaredVertices() == 0) throw InputError(path + ": the vertex element has no records: no points");
+  }
+  bool next(PointBatch& out, std::size_t max_points) override {
+    out.clear();
+    if (ended_) return false;
+    while (out.size() == 0) {
+      if (!parser_.parsePoints(out, std::max<std::size_t>(max_points, 1))) {
+        ended_ = true;
+        break;
+      }
+    }
+    if (ended_ && parser_.pointReport().points == 0) {
+      throw InputError(parser_.description() + ": no point with finite coordinates (" +
+                       std::to_string(parser_.pointReport().non_finite_dropped) + " dropped)");
+    }
+    return out.size() > 0;
+  }
+  bool hasNormals() const override { return parser_.hasNormals(); }
+  bool hasColors() const override { return parser_.hasColors(); }
+  bool hasRadii() const override { return parser_.hasRadii(); }
+  std::string scalarName() const override { return parser_.scalarName(); }
+  std::uint64_t expectedPoints() const override { return parser_.declaredVertices(); }
+  std::uint64_t progressDone() const override { return parser_.verticesRead(); }
+  const PointReport& report() const override { return parser_.pointReport(); }
+  std::string description() const override { return parser_.description(); }
+  // Normals say the points lie on a surface.
+  bool surfaceSamples() const override { return parser_.hasNormals(); }
+
+ private:
+  PlyParser parser_;
+  bool ended_ = false;
+};
+
+}  // namespace
+
+bool isPointCloudPly(const std::string& path) {
+  PlyParser parser(path, nullptr);
+  parser.openHeader();
+  return !parser.declaresFaces();
+}
+
+std::unique_ptr<PointSource> openPlyPointSource(const std::string& path, const std::string& scalar_property) {
+  return std::make_unique<PlyPointSource>(path, scalar_property);
 }
 
 std::unique_ptr<IndexedParser> openPlyParser(const std::string& path, const VertexStoreOptions& options) {

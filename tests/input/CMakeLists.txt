@@ -11,6 +11,7 @@ add_executable(test_input
   generator_sources_test.cpp
   vertex_store_test.cpp
   normal_sources_test.cpp
+  point_sources_test.cpp
 )
 target_link_libraries(test_input PRIVATE tessera_input CLI11::CLI11 GTest::gtest_main tessera_warnings)
 # The real models live beside the checkout; the tests skip when they are absent.
