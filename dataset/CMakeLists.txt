@@ -9,6 +9,7 @@ add_library(tessera_dataset STATIC
   sample_directions.cpp
   hierarchy_codec.cpp
   payload_codec.cpp
+  point_payload.cpp
   dataset_writer.cpp
   dataset_reader.cpp
   octree_cells.cpp

@@ -46,10 +46,17 @@ constexpr std::uint32_t kMaxLevelTriangles = 1u << 25;
 
 constexpr std::uint32_t kNoParent = 0xffffffffu;
 
-// Header flags: which vertex attributes every payload of the dataset carries.
+// Header flags: which vertex attributes every payload of the dataset carries,
+// and whether its payloads are points (point_payload.h) instead of triangles.
 constexpr std::uint16_t kHasNormals = 1u << 0;
 constexpr std::uint16_t kHasColors = 1u << 1;
-constexpr std::uint16_t kKnownHeaderFlags = kHasNormals | kHasColors;
+constexpr std::uint16_t kPoints = 1u << 2;
+constexpr std::uint16_t kHasScalars = 1u << 3;  // points only: one scalar per point
+constexpr std::uint16_t kScattered = 1u << 4;   // points only: scattered data (blended), not samples of surfaces
+constexpr std::uint16_t kKnownHeaderFlags = kHasNormals | kHasColors | kPoints | kHasScalars | kScattered;
+// A point dataset's header is followed by this block: f32 scalar_min,
+// f32 scalar_max (both 0 without scalars), 8 zero bytes.
+constexpr std::size_t kPointBlockBytes = 16;
 
 // Where one level of detail of one node lives and what it holds.
 struct LevelRecord {
@@ -85,16 +92,20 @@ struct NodeRecord {
 // always greater than its parent's.
 struct Hierarchy {
   std::uint16_t version = kFormatVersion;
-  std::uint16_t flags = 0;                // kHasNormals | kHasColors
-  Box3 bounds;                            // equals the root's box
-  std::uint64_t total_triangles = 0;      // sum of level-0 triangles over leaves
-  std::vector<std::uint64_t> pack_bytes;  // exact size of each pack file
+  std::uint16_t flags = 0;                     // kHasNormals | kHasColors
+  Box3 bounds;                                 // equals the root's box
+  std::uint64_t total_triangles = 0;           // sum of level-0 triangles (points, in a point dataset) over leaves
+  float scalar_min = 0.0f, scalar_max = 0.0f;  // points with scalars: the range over the finest levels
+  std::vector<std::uint64_t> pack_bytes;       // exact size of each pack file
   std::vector<NodeRecord> nodes;
   // Not stored: the path the hierarchy was read from, used in messages.
   std::string source;
 
   bool hasNormals() const { return (flags & kHasNormals) != 0; }
   bool hasColors() const { return (flags & kHasColors) != 0; }
+  bool isPoints() const { return (flags & kPoints) != 0; }
+  bool hasScalars() const { return (flags & kHasScalars) != 0; }
+  bool scattered() const { return (flags & kScattered) != 0; }
 };
 
 // The 20 sample directions of the visibility coefficients: the vertices of a
@@ -128,8 +139,11 @@ bool decodeHierarchy(const std::uint8_t* data, std::size_t size, const std::stri
 // field sits in the file.
 bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string& error);
 
-// Byte offset of node `node`'s record in the hierarchy file.
-std::uint64_t nodeRecordOffset(std::size_t pack_count, std::uint64_t node);
+// Bytes before the pack sizes: the header, and a point dataset's block.
+std::size_t headerBytes(std::uint16_t flags);
+// Byte offset of node `node`'s record in the hierarchy file (of a triangle
+// dataset without `flags`).
+std::uint64_t nodeRecordOffset(std::size_t pack_count, std::uint64_t node, std::uint16_t flags = 0);
 
 // "packs/pack_0007.tsp"
 std::string packFileName(std::uint32_t pack);

@@ -146,19 +146,21 @@ bool DatasetReader::loadLevel(std::uint32_t node, std::uint32_t level, NodeGeome
   return readLevel(node, level, raw, error) && decodeLevel(hierarchy_, node, level, raw.data(), raw.size(), out, error);
 }
 
-bool DatasetReader::decodeLevel(const Hierarchy& h, std::uint32_t node, std::uint32_t level, const std::uint8_t* data,
-                                std::size_t size, NodeGeometry& out, std::string& error) {
+namespace {
+
+// Where a level's payload is and whether its bytes are the stored ones: the
+// message prefix of what follows, "<pack>: byte <offset>: node N level L: ".
+bool checkStored(const Hierarchy& h, std::uint32_t node, std::uint32_t level, const std::uint8_t* data,
+                 std::size_t size, std::string& prefix, std::string& error) {
   if (node >= h.nodes.size() || level >= h.nodes[node].level_count) {
     error = h.source + ": node " + std::to_string(node) + " level " + std::to_string(level) + " does not exist";
     return false;
   }
-  const NodeRecord& n = h.nodes[node];
-  const LevelRecord& l = n.levels[level];
-  const std::string file = datasetDirOf(h) + "/" + packFileName(l.pack);
-  const std::string where = ": node " + std::to_string(node) + " level " + std::to_string(level) + ": ";
+  const LevelRecord& l = h.nodes[node].levels[level];
+  prefix = datasetDirOf(h) + "/" + packFileName(l.pack) + ": byte " + std::to_string(l.offset) + ": node " +
+           std::to_string(node) + " level " + std::to_string(level) + ": ";
   if (size != l.length) {
-    error = file + ": byte " + std::to_string(l.offset) + where + "got " + std::to_string(size) +
-            " bytes, the hierarchy says " + std::to_string(l.length);
+    error = prefix + "got " + std::to_string(size) + " bytes, the hierarchy says " + std::to_string(l.length);
     return false;
   }
   const std::uint64_t sum = checksum64(data, size);
@@ -166,9 +168,24 @@ bool DatasetReader::decodeLevel(const Hierarchy& h, std::uint32_t node, std::uin
     char buf[80];
     std::snprintf(buf, sizeof buf, "checksum mismatch: XXH64 %016llx, the hierarchy says %016llx",
                   static_cast<unsigned long long>(sum), static_cast<unsigned long long>(l.checksum));
-    error = file + ": byte " + std::to_string(l.offset) + where + buf + " (corrupt payload)";
+    error = prefix + buf + " (corrupt payload)";
     return false;
   }
+  return true;
+}
+
+}  // namespace
+
+bool DatasetReader::decodeLevel(const Hierarchy& h, std::uint32_t node, std::uint32_t level, const std::uint8_t* data,
+                                std::size_t size, NodeGeometry& out, std::string& error) {
+  std::string prefix;
+  if (!checkStored(h, node, level, data, size, prefix, error)) return false;
+  if (h.isPoints()) {
+    error = prefix + "a point dataset's level holds points, not triangles";
+    return false;
+  }
+  const NodeRecord& n = h.nodes[node];
+  const LevelRecord& l = n.levels[level];
   PayloadExpectation expect;
   expect.box = n.box;
   expect.origin = n.origin;
@@ -178,7 +195,37 @@ bool DatasetReader::decodeLevel(const Hierarchy& h, std::uint32_t node, std::uin
   expect.has_colors = h.hasColors();
   std::string why;
   if (!decodePayload(data, size, expect, out, why)) {
-    error = file + ": byte " + std::to_string(l.offset) + where + why;
+    error = prefix + why;
+    return false;
+  }
+  return true;
+}
+
+bool DatasetReader::loadPointLevel(std::uint32_t node, std::uint32_t level, NodePoints& out, std::string& error) const {
+  std::vector<std::uint8_t> raw;
+  return readLevel(node, level, raw, error) &&
+         decodePointLevel(hierarchy_, node, level, raw.data(), raw.size(), out, error);
+}
+
+bool DatasetReader::decodePointLevel(const Hierarchy& h, std::uint32_t node, std::uint32_t level,
+                                     const std::uint8_t* data, std::size_t size, NodePoints& out, std::string& error) {
+  std::string prefix;
+  if (!checkStored(h, node, level, data, size, prefix, error)) return false;
+  if (!h.isPoints()) {
+    error = prefix + "a triangle dataset's level holds triangles, not points";
+    return false;
+  }
+  const NodeRecord& n = h.nodes[node];
+  PointExpectation expect;
+  expect.box = n.box;
+  expect.origin = n.origin;
+  expect.point_count = n.levels[level].vertex_count;
+  expect.has_normals = h.hasNormals();
+  expect.has_colors = h.hasColors();
+  expect.has_scalars = h.hasScalars();
+  std::string why;
+  if (!decodePointPayload(data, size, expect, out, why)) {
+    error = prefix + why;
     return false;
   }
   return true;

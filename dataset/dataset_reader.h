@@ -9,6 +9,7 @@
 
 #include "dataset/dataset_format.h"
 #include "dataset/payload_codec.h"
+#include "dataset/point_payload.h"
 
 namespace tessera::dataset {
 
@@ -39,6 +40,10 @@ class DatasetReader {
   // it. Safe on any bytes. Messages name the pack file and byte offset.
   static bool decodeLevel(const Hierarchy& h, std::uint32_t node, std::uint32_t level, const std::uint8_t* data,
                           std::size_t size, NodeGeometry& out, std::string& error);
+  // The same for a point dataset's levels (Hierarchy::isPoints()).
+  bool loadPointLevel(std::uint32_t node, std::uint32_t level, NodePoints& out, std::string& error) const;
+  static bool decodePointLevel(const Hierarchy& h, std::uint32_t node, std::uint32_t level, const std::uint8_t* data,
+                               std::size_t size, NodePoints& out, std::string& error);
 
  private:
   std::string dir_;

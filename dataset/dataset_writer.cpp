@@ -216,6 +216,41 @@ bool DatasetWriter::addLevel(NodeId node, const MeshView& mesh, float error_m, s
   return addEncodedLevel(node, encoded, error_m, error, stats);
 }
 
+PointPayloadOptions DatasetWriter::pointPayloadOptions() const {
+  PointPayloadOptions po;
+  po.keep_normals = options_.has_normals;
+  po.keep_colors = options_.has_colors;
+  po.keep_scalars = options_.has_scalars;
+  po.compress = options_.compress;
+  po.zstd_level = options_.zstd_level;
+  return po;
+}
+
+bool DatasetWriter::addPointLevel(NodeId node, const PointView& points, float error_m, std::string& error,
+                                  LevelStats* stats) {
+  assert(open_ && node < nodes_.size() && options_.points);
+  EncodedPayload encoded;
+  std::string why;
+  if (!encodePointPayload(points, nodes_[node].record.box, pointPayloadOptions(), encoded, why)) {
+    error = "node " + std::to_string(node) + " level " + std::to_string(nodes_[node].record.level_count) + ": " + why;
+    return false;
+  }
+  if (options_.has_scalars) {
+    for (std::size_t i = 0; i < points.count; ++i) noteScalar(points.scalars[i]);
+  }
+  return addEncodedLevel(node, encoded, error_m, error, stats);
+}
+
+void DatasetWriter::noteScalar(float value) {
+  if (!std::isfinite(value)) return;
+  if (!have_scalars_) {
+    scalar_min_ = scalar_max_ = value;
+    have_scalars_ = true;
+  }
+  scalar_min_ = std::min(scalar_min_, value);
+  scalar_max_ = std::max(scalar_max_, value);
+}
+
 bool DatasetWriter::addEncodedLevel(NodeId node, const EncodedPayload& encoded, float error_m, std::string& error,
                                     LevelStats* stats) {
   assert(open_ && node < nodes_.size());
@@ -320,6 +355,10 @@ bool DatasetWriter::finish(std::string& error) {
   Hierarchy h;
   h.flags =
       static_cast<std::uint16_t>((options_.has_normals ? kHasNormals : 0) | (options_.has_colors ? kHasColors : 0));
+  if (options_.points) {
+    h.flags |= kPoints | (options_.has_scalars ? kHasScalars : 0) | (options_.scattered ? kScattered : 0);
+    if (options_.has_scalars && have_scalars_) h.scalar_min = scalar_min_, h.scalar_max = scalar_max_;
+  }
   h.pack_bytes = pack_bytes_;
   h.nodes.resize(order.size());
   std::uint64_t first_free = 1;
@@ -342,7 +381,7 @@ bool DatasetWriter::finish(std::string& error) {
     r.first_child = p.children.empty() ? 0 : static_cast<std::uint32_t>(first_free);
     first_free += p.children.size();
     if (r.child_count == 0 && r.level_count > 0) {
-      h.total_triangles += r.levels[0].triangle_count;
+      h.total_triangles += options_.points ? r.levels[0].vertex_count : r.levels[0].triangle_count;
       vertices_finest += r.levels[0].vertex_count;
     }
     level_total += r.level_count;
@@ -365,13 +404,19 @@ bool DatasetWriter::finish(std::string& error) {
       {"nodes", h.nodes.size()},
       {"levels", level_total},
       {"packs", pack_bytes_.size()},
-      {"triangles_finest", h.total_triangles},
+      {options_.points ? "points_finest" : "triangles_finest", h.total_triangles},
       {"vertices_finest", vertices_finest},
       {"payload_bytes", stored_bytes},
       {"pack_bytes", pack_total},
       {"hierarchy_bytes", bytes.size()},
       {"bounds_m", boxJson(h.bounds)},
-      {"attributes", {{"normals", options_.has_normals}, {"colors", options_.has_colors}}},
+      {"attributes", options_.points
+                         ? nlohmann::json{{"normals", options_.has_normals},
+                                          {"colors", options_.has_colors},
+                                          {"scalar", options_.scalar_name},
+                                          {"scalar_range", {h.scalar_min, h.scalar_max}},
+                                          {"splats", options_.scattered ? "scattered" : "surface"}}
+                         : nlohmann::json{{"normals", options_.has_normals}, {"colors", options_.has_colors}}},
       {"encoding",
        {{"normal_bits", options_.normal_bits},
         {"optimize_order", options_.optimize_order},

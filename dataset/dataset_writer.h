@@ -13,6 +13,7 @@
 #include "dataset/dataset_format.h"
 #include "dataset/octree_cells.h"
 #include "dataset/payload_codec.h"
+#include "dataset/point_payload.h"
 
 namespace tessera::dataset {
 
@@ -30,6 +31,12 @@ struct WriterOptions {
   bool compress = true;  // zstd
   int zstd_level = 3;
   bool overwrite = false;  // replace an existing `dir` at finish()
+  // A point dataset (addPointLevel): its payloads carry a scalar named
+  // scalar_name when has_scalars; scattered: particles, not surface samples.
+  bool points = false;
+  bool has_scalars = false;
+  bool scattered = false;
+  std::string scalar_name;
   // Copied into dataset.json as "build_options"; informative only. Put no
   // time stamps here unless the user asks for them (invariant 6).
   nlohmann::json build_options = nlohmann::json::object();
@@ -89,6 +96,13 @@ class DatasetWriter {
   // bytes as addLevel() of that mesh.
   bool addEncodedLevel(NodeId node, const EncodedPayload& encoded, float error_m, std::string& error,
                        LevelStats* stats = nullptr);
+  // A point dataset's next level (WriterOptions::points): encoded with
+  // pointPayloadOptions(); its scalars widen the dataset's scalar range.
+  bool addPointLevel(NodeId node, const PointView& points, float error_m, std::string& error,
+                     LevelStats* stats = nullptr);
+  PointPayloadOptions pointPayloadOptions() const;
+  // For levels encoded elsewhere (addEncodedLevel): widens the scalar range.
+  void noteScalar(float value);
   // The largest error of the coarsest levels added so far to the children
   // of `node` (0 when none has a level).
   float childrenCoarsestError(NodeId node) const;
@@ -137,6 +151,8 @@ class DatasetWriter {
   std::vector<std::uint32_t> file_index_;
   bool write_cells_ = false;
   CellBuildParameters cell_parameters_;
+  bool have_scalars_ = false;
+  float scalar_min_ = 0.0f, scalar_max_ = 0.0f;
 };
 
 }  // namespace tessera::dataset

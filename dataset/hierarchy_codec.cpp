@@ -67,8 +67,10 @@ float finestError(const NodeRecord& n) { return n.levels[0].error_m; }
 
 std::uint64_t checksum64(const void* data, std::size_t size) { return XXH64(data, size, 0); }
 
-std::uint64_t nodeRecordOffset(std::size_t pack_count, std::uint64_t node) {
-  return kHeaderBytes + 8ull * pack_count + node * kNodeRecordBytes;
+std::size_t headerBytes(std::uint16_t flags) { return kHeaderBytes + ((flags & kPoints) ? kPointBlockBytes : 0); }
+
+std::uint64_t nodeRecordOffset(std::size_t pack_count, std::uint64_t node, std::uint16_t flags) {
+  return headerBytes(flags) + 8ull * pack_count + node * kNodeRecordBytes;
 }
 
 std::string packFileName(std::uint32_t pack) {
@@ -79,7 +81,7 @@ std::string packFileName(std::uint32_t pack) {
 
 std::vector<std::uint8_t> encodeHierarchy(const Hierarchy& h) {
   std::vector<std::uint8_t> out;
-  out.reserve(nodeRecordOffset(h.pack_bytes.size(), h.nodes.size()) + kTrailerBytes);
+  out.reserve(nodeRecordOffset(h.pack_bytes.size(), h.nodes.size(), h.flags) + kTrailerBytes);
   ByteWriter w(out);
   w.put(kHierarchyMagic);
   w.put(h.version);
@@ -91,6 +93,10 @@ std::vector<std::uint8_t> encodeHierarchy(const Hierarchy& h) {
   putVec(w, h.bounds.min);
   putVec(w, h.bounds.max);
   w.put(h.total_triangles);
+  if (h.flags & kPoints) {
+    w.put(h.scalar_min), w.put(h.scalar_max);
+    w.putZeros(8);
+  }
   for (std::uint64_t b : h.pack_bytes) w.put(b);
   for (const NodeRecord& n : h.nodes) {
     putVec(w, n.box.min);
@@ -130,7 +136,17 @@ bool decodeHierarchy(const std::uint8_t* p, std::size_t size, const std::string&
   }
   const std::uint16_t flags = load<std::uint16_t>(p, 6);
   if (flags & ~kKnownHeaderFlags) {
-    error = at(name, 6) + "unknown header flags " + hex(flags, 4) + " (known: 0x0001 normals, 0x0002 colours)";
+    error = at(name, 6) + "unknown header flags " + hex(flags, 4) +
+            " (known: 0x0001 normals, 0x0002 colours, 0x0004 points, 0x0008 scalars, 0x0010 scattered)";
+    return false;
+  }
+  if ((flags & (kHasScalars | kScattered)) && !(flags & kPoints)) {
+    error = at(name, 6) + "header flags " + hex(flags, 4) + ": scalars and scattered (0x0018) need points (0x0004)";
+    return false;
+  }
+  const std::size_t header = headerBytes(flags);
+  if (size < header) {
+    error = at(name, size) + "file ends inside the " + std::to_string(header) + "-byte header of a point dataset";
     return false;
   }
   const std::uint32_t node_count = load<std::uint32_t>(p, 8);
@@ -153,7 +169,7 @@ bool decodeHierarchy(const std::uint8_t* p, std::size_t size, const std::string&
     error = at(name, 12) + "pack count " + std::to_string(pack_count) + " exceeds " + std::to_string(kMaxPacks);
     return false;
   }
-  const std::uint64_t expected = nodeRecordOffset(pack_count, node_count) + kTrailerBytes;
+  const std::uint64_t expected = nodeRecordOffset(pack_count, node_count, flags) + kTrailerBytes;
   if (size != expected) {
     error = at(name, size < expected ? size : expected) + std::to_string(node_count) + " nodes and " +
             std::to_string(pack_count) + " packs need a file of " + std::to_string(expected) + " bytes, file has " +
@@ -180,11 +196,19 @@ bool decodeHierarchy(const std::uint8_t* p, std::size_t size, const std::string&
   h.bounds.min = loadVec(p, 24);
   h.bounds.max = loadVec(p, 48);
   h.total_triangles = load<std::uint64_t>(p, 72);
+  if (flags & kPoints) {
+    h.scalar_min = load<float>(p, kHeaderBytes);
+    h.scalar_max = load<float>(p, kHeaderBytes + 4);
+    if (load<std::uint64_t>(p, kHeaderBytes + 8) != 0) {
+      error = at(name, kHeaderBytes + 8) + "reserved bytes of the point block are not zero";
+      return false;
+    }
+  }
   h.pack_bytes.resize(pack_count);
-  for (std::uint32_t i = 0; i < pack_count; ++i) h.pack_bytes[i] = load<std::uint64_t>(p, kHeaderBytes + 8 * i);
+  for (std::uint32_t i = 0; i < pack_count; ++i) h.pack_bytes[i] = load<std::uint64_t>(p, header + 8 * i);
   h.nodes.resize(node_count);
   for (std::uint32_t i = 0; i < node_count; ++i) {
-    const std::uint64_t base = nodeRecordOffset(pack_count, i);
+    const std::uint64_t base = nodeRecordOffset(pack_count, i, flags);
     const std::uint8_t* r = p + base;
     NodeRecord& n = h.nodes[i];
     n.box.min = loadVec(r, kNodeBoxMin);
@@ -236,9 +260,19 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
     error = at(name, 24) + "dataset bounding box is not finite or has min > max";
     return false;
   }
+  if (h.isPoints()) {
+    const bool range_ok =
+        h.hasScalars() ? std::isfinite(h.scalar_min) && std::isfinite(h.scalar_max) && h.scalar_min <= h.scalar_max
+                       : h.scalar_min == 0.0f && h.scalar_max == 0.0f;
+    if (!range_ok) {
+      error = at(name, kHeaderBytes) + "scalar range " + fmt(h.scalar_min) + " .. " + fmt(h.scalar_max) +
+              (h.hasScalars() ? " is not finite with min <= max" : " must be 0 .. 0 without scalars");
+      return false;
+    }
+  }
   for (std::size_t k = 0; k < packs; ++k) {
     if (h.pack_bytes[k] < kPackHeaderBytes) {
-      error = at(name, kHeaderBytes + 8 * k) + "pack " + std::to_string(k) + " size " +
+      error = at(name, headerBytes(h.flags) + 8 * k) + "pack " + std::to_string(k) + " size " +
               std::to_string(h.pack_bytes[k]) + " is below its " + std::to_string(kPackHeaderBytes) + "-byte header";
       return false;
     }
@@ -246,7 +280,7 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
   std::uint64_t leaf_triangles = 0;
   for (std::size_t i = 0; i < count; ++i) {
     const NodeRecord& n = h.nodes[i];
-    const std::uint64_t base = nodeRecordOffset(packs, i);
+    const std::uint64_t base = nodeRecordOffset(packs, i, h.flags);
     if (!finite(n.box.min) || !finite(n.box.max)) {
       error = atNode(name, base + kNodeBoxMin, i) + "box is not finite";
       return false;
@@ -377,14 +411,15 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
         }
         continue;
       }
-      if (lv.triangle_count == 0 || lv.triangle_count > kMaxLevelTriangles) {
-        error = atLevel(name, lbase + kLevelTriangles, i, l) + "triangle count " + std::to_string(lv.triangle_count) +
-                " outside 1.." + std::to_string(kMaxLevelTriangles);
+      if (h.isPoints() ? lv.triangle_count != 0 : lv.triangle_count == 0 || lv.triangle_count > kMaxLevelTriangles) {
+        error =
+            atLevel(name, lbase + kLevelTriangles, i, l) + "triangle count " + std::to_string(lv.triangle_count) +
+            (h.isPoints() ? " in a point dataset (must be 0)" : " outside 1.." + std::to_string(kMaxLevelTriangles));
         return false;
       }
       if (lv.vertex_count == 0 || lv.vertex_count > kMaxLevelVertices) {
-        error = atLevel(name, lbase + kLevelVertices, i, l) + "vertex count " + std::to_string(lv.vertex_count) +
-                " outside 1.." + std::to_string(kMaxLevelVertices);
+        error = atLevel(name, lbase + kLevelVertices, i, l) + (h.isPoints() ? "point count " : "vertex count ") +
+                std::to_string(lv.vertex_count) + " outside 1.." + std::to_string(kMaxLevelVertices);
         return false;
       }
       if (lv.pack >= packs) {
@@ -434,10 +469,13 @@ bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string&
         break;  // the nearest ancestor with geometry; it was checked against its own in turn
       }
     }
-    if (n.child_count == 0 && n.level_count > 0) leaf_triangles += n.levels[0].triangle_count;
+    if (n.child_count == 0 && n.level_count > 0) {
+      leaf_triangles += h.isPoints() ? n.levels[0].vertex_count : n.levels[0].triangle_count;
+    }
   }
   if (leaf_triangles != h.total_triangles) {
-    error = at(name, 72) + "total triangles " + std::to_string(h.total_triangles) +
+    const char* what = h.isPoints() ? "points" : "triangles";
+    error = at(name, 72) + "total " + what + " " + std::to_string(h.total_triangles) +
             ", the leaves' finest levels hold " + std::to_string(leaf_triangles);
     return false;
   }

@@ -14,6 +14,7 @@
 
 #include "dataset/byte_io.h"
 #include "dataset/dataset_format.h"
+#include "dataset/payload_body.h"
 
 namespace tessera::dataset {
 namespace {
@@ -235,14 +236,7 @@ bool encodePayload(const MeshView& mesh, const Box3& box, const PayloadOptions& 
   if (!colors.empty()) flags |= kPayloadColors;
   std::vector<std::uint8_t> compressed;
   if (options.compress) {
-    compressed.resize(ZSTD_compressBound(body.size()));
-    const std::size_t written =
-        ZSTD_compress(compressed.data(), compressed.size(), body.data(), body.size(), options.zstd_level);
-    if (ZSTD_isError(written)) {
-      error = std::string("zstd: ") + ZSTD_getErrorName(written);
-      return false;
-    }
-    compressed.resize(written);
+    if (!detail::compressBody(body, options.zstd_level, compressed, error)) return false;
     if (compressed.size() < body.size()) flags |= kPayloadZstd;
   }
 
@@ -327,43 +321,10 @@ bool decodePayload(const std::uint8_t* data, std::size_t size, const PayloadExpe
     return false;
   }
 
-  const std::uint8_t* src = data + kPayloadHeaderBytes;
-  const std::size_t src_size = size - kPayloadHeaderBytes;
   std::vector<std::uint8_t> inflated;
-  const std::uint8_t* body = src;
-  if (flags & kPayloadZstd) {
-    // zstd blocks hold at most 128 KiB each behind a 3-byte header.
-    if (body_size / 131072 > src_size / 3 + 1) {
-      error = at(kPayloadHeaderBytes) + "a " + std::to_string(src_size) + "-byte zstd frame cannot inflate to " +
-              std::to_string(body_size) + " bytes";
-      return false;
-    }
-    const std::size_t frame_size = ZSTD_findFrameCompressedSize(src, src_size);
-    if (!ZSTD_isError(frame_size) && frame_size != src_size) {
-      error = at(kPayloadHeaderBytes + frame_size) + std::to_string(src_size - frame_size) +
-              " trailing bytes after the zstd frame";
-      return false;
-    }
-    const unsigned long long content = ZSTD_getFrameContentSize(src, src_size);
-    if (content != body_size) {
-      error = at(kPayloadHeaderBytes) + "zstd frame " +
-              (content == ZSTD_CONTENTSIZE_ERROR     ? std::string("is malformed")
-               : content == ZSTD_CONTENTSIZE_UNKNOWN ? std::string("does not state its size")
-                                                     : "holds " + std::to_string(content) + " bytes") +
-              ", the streams need " + std::to_string(body_size);
-      return false;
-    }
-    inflated.resize(body_size);
-    const std::size_t got = ZSTD_decompress(inflated.data(), inflated.size(), src, src_size);
-    if (ZSTD_isError(got) || got != body_size) {
-      error = at(kPayloadHeaderBytes) +
-              "zstd: " + (ZSTD_isError(got) ? std::string(ZSTD_getErrorName(got)) : "short frame");
-      return false;
-    }
-    body = inflated.data();
-  } else if (src_size != body_size) {
-    error = at(kPayloadHeaderBytes) + "body of " + std::to_string(src_size) + " bytes, the stream lengths add up to " +
-            std::to_string(body_size);
+  const std::uint8_t* body = nullptr;
+  if (!detail::payloadBody(data + kPayloadHeaderBytes, size - kPayloadHeaderBytes, body_size,
+                           (flags & kPayloadZstd) != 0, kPayloadHeaderBytes, inflated, body, error)) {
     return false;
   }
 
@@ -433,5 +394,62 @@ bool decodePayload(const std::uint8_t* data, std::size_t size, const PayloadExpe
   out = std::move(g);
   return true;
 }
+
+namespace detail {
+
+bool compressBody(const std::vector<std::uint8_t>& body, int level, std::vector<std::uint8_t>& out,
+                  std::string& error) {
+  out.resize(ZSTD_compressBound(body.size()));
+  const std::size_t written = ZSTD_compress(out.data(), out.size(), body.data(), body.size(), level);
+  if (ZSTD_isError(written)) {
+    error = std::string("zstd: ") + ZSTD_getErrorName(written);
+    return false;
+  }
+  out.resize(written);
+  return true;
+}
+
+bool payloadBody(const std::uint8_t* src, std::size_t src_size, std::uint64_t body_size, bool zstd,
+                 std::size_t header_bytes, std::vector<std::uint8_t>& inflated, const std::uint8_t*& body,
+                 std::string& error) {
+  body = src;
+  if (!zstd) {
+    if (src_size == body_size) return true;
+    error = at(header_bytes) + "body of " + std::to_string(src_size) + " bytes, the stream lengths add up to " +
+            std::to_string(body_size);
+    return false;
+  }
+  // zstd blocks hold at most 128 KiB each behind a 3-byte header.
+  if (body_size / 131072 > src_size / 3 + 1) {
+    error = at(header_bytes) + "a " + std::to_string(src_size) + "-byte zstd frame cannot inflate to " +
+            std::to_string(body_size) + " bytes";
+    return false;
+  }
+  const std::size_t frame_size = ZSTD_findFrameCompressedSize(src, src_size);
+  if (!ZSTD_isError(frame_size) && frame_size != src_size) {
+    error =
+        at(header_bytes + frame_size) + std::to_string(src_size - frame_size) + " trailing bytes after the zstd frame";
+    return false;
+  }
+  const unsigned long long content = ZSTD_getFrameContentSize(src, src_size);
+  if (content != body_size) {
+    error = at(header_bytes) + "zstd frame " +
+            (content == ZSTD_CONTENTSIZE_ERROR     ? std::string("is malformed")
+             : content == ZSTD_CONTENTSIZE_UNKNOWN ? std::string("does not state its size")
+                                                   : "holds " + std::to_string(content) + " bytes") +
+            ", the streams need " + std::to_string(body_size);
+    return false;
+  }
+  inflated.resize(body_size);
+  const std::size_t got = ZSTD_decompress(inflated.data(), inflated.size(), src, src_size);
+  if (ZSTD_isError(got) || got != body_size) {
+    error = at(header_bytes) + "zstd: " + (ZSTD_isError(got) ? std::string(ZSTD_getErrorName(got)) : "short frame");
+    return false;
+  }
+  body = inflated.data();
+  return true;
+}
+
+}  // namespace detail
 
 }  // namespace tessera::dataset

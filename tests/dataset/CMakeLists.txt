@@ -10,6 +10,7 @@ add_executable(test_dataset
   dataset_rejection_test.cpp
   dataset_fuzz_test.cpp
   octree_cells_test.cpp
+  point_dataset_test.cpp
 )
 target_link_libraries(test_dataset PRIVATE
   tessera_dataset tessera_input meshoptimizer::meshoptimizer PkgConfig::XXHASH GTest::gtest_main tessera_warnings)
