@@ -31,4 +31,4 @@ target_link_libraries(tessera_builder
   PRIVATE meshoptimizer::meshoptimizer tessera_render tessera_warnings)
 
 add_executable(tessera-build build_main.cpp)
-target_link_libraries(tessera-build PRIVATE tessera_builder CLI11::CLI11 tessera_warnings)
+target_link_libraries(tessera-build PRIVATE tessera_builder tessera_points CLI11::CLI11 tessera_warnings)

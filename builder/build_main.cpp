@@ -23,6 +23,9 @@
 #include "builder/mesh_triangle_source.h"
 #include "dataset/dataset_format.h"
 #include "dataset/dataset_reader.h"
+#include "input/point_generators.h"
+#include "input/point_source.h"
+#include "points/point_builder.h"
 
 namespace {
 
@@ -372,6 +375,103 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
   return 0;
 }
 
+// Whether `input` is a point cloud: a point generator, or a PLY file whose
+// header has no faces. A file that does not open is left to the mesh path,
+// which names it.
+bool isPointInput(const std::string& input) {
+  if (input.rfind("points:", 0) == 0) return true;
+  const std::string ext = std::filesystem::path(input).extension().string();
+  if (ext != ".ply" && ext != ".PLY") return false;
+  try {
+    return isPointCloudPly(input);
+  } catch (const InputError&) {
+    return false;
+  }
+}
+
+std::unique_ptr<PointSource> openPointInput(const std::string& input, const std::string& scalar) {
+  if (auto generated = openPointGenerator(input)) return generated;
+  return openPlyPointSource(input, scalar);
+}
+
+void printPointSummary(const std::string& dir, const points::PointBuildOptions& options,
+                       const points::PointBuildSummary& s, bool splats_asked) {
+  rusage ru{};
+  ::getrusage(RUSAGE_SELF, &ru);
+  const double peak_mib = static_cast<double>(ru.ru_maxrss) / 1024.0;
+  const double cpu_s = static_cast<double>(ru.ru_utime.tv_sec + ru.ru_stime.tv_sec) +
+                       1e-6 * static_cast<double>(ru.ru_utime.tv_usec + ru.ru_stime.tv_usec);
+  const double n = static_cast<double>(std::max<std::uint64_t>(s.points_read, 1));
+  std::printf("dataset          %s (points)\n", dir.c_str());
+  std::printf("input            %s\n", s.input.c_str());
+  std::printf("points in        %llu", static_cast<unsigned long long>(s.points_read));
+  if (s.non_finite_dropped) {
+    std::printf(" (%llu with a NaN or infinite coordinate dropped)",
+                static_cast<unsigned long long>(s.non_finite_dropped));
+  }
+  std::printf("\npoints out       %llu in the finest levels", static_cast<unsigned long long>(s.points_stored));
+  if (s.merged_at_cap) {
+    std::printf(", %llu merged into representatives at the depth cap (coincident points)",
+                static_cast<unsigned long long>(s.merged_at_cap));
+  }
+  std::printf("\nsplats           %s (%s)\n",
+              s.scattered ? "scattered: blended back to front" : "surface: opaque discs",
+              splats_asked  ? "--splats"
+              : s.scattered ? "from the input: it has no normals, so not samples of a surface"
+                            : "from the input: it has normals, so samples of a surface");
+  std::printf("radii            %s\n",
+              s.radii_estimated
+                  ? ("estimated from the neighbours for " + std::to_string(s.radii_estimated) + " points").c_str()
+                  : "the input's");
+  if (!s.scalar_name.empty()) std::printf("scalar           %s\n", s.scalar_name.c_str());
+  std::printf("nodes            %llu (%llu leaves of at most %u points), %llu levels, depth %d\n",
+              static_cast<unsigned long long>(s.nodes), static_cast<unsigned long long>(s.leaves), options.leaf_points,
+              static_cast<unsigned long long>(s.levels), s.depth);
+  std::printf("on disk          %.1f MiB of payloads, %.2f bytes per input point\n",
+              static_cast<double>(s.payload_bytes) / (1 << 20), static_cast<double>(s.payload_bytes) / n);
+  std::printf("spill traffic    %.1f MiB written (%llu cells split on disk, %llu built in memory)\n",
+              static_cast<double>(s.spill_bytes_written) / (1 << 20), static_cast<unsigned long long>(s.disk_splits),
+              static_cast<unsigned long long>(s.cells_in_memory));
+  std::printf("time             %.2f s, %s points/s end to end (read %.2f s, build %.2f s), %d thread%s\n", s.seconds,
+              human(n / s.seconds).c_str(), s.read_seconds, s.build_seconds, s.threads, s.threads == 1 ? "" : "s");
+  std::printf("cpu              %.2f s user+sys (%.2f us per input point)\n", cpu_s, 1e6 * cpu_s / n);
+  std::printf("peak memory      %.1f MiB resident (getrusage ru_maxrss), budget %.0f MiB\n", peak_mib,
+              static_cast<double>(options.memory_bytes) / (1 << 20));
+}
+
+int runPoints(const char* tool, const std::string& input, points::PointBuildOptions options, const std::string& scalar,
+              bool splats_asked) {
+  options.cancel = &interrupted;
+  catchInterrupts();
+  Progress progress;
+  std::unique_ptr<PointSource> source;
+  try {
+    source = openPointInput(input, scalar);
+  } catch (const InputError& e) {
+    std::fprintf(stderr, "%s: %s\n", tool, e.what());
+    return 1;
+  }
+  points::PointBuildSummary s;
+  std::string error;
+  const points::PointProgressFn report = [&](const char* phase, std::uint64_t done, std::uint64_t total) {
+    progress(phase, done, total, "pt");
+  };
+  const bool ok = points::buildPointDataset(*source, options, s, report, error);
+  progress.finishLine();
+  if (!ok) {
+    if (error == "interrupted") error += interrupt_signal == SIGTERM ? " by SIGTERM" : " by SIGINT";
+    std::fprintf(stderr, "%s: %s\nno dataset was published at %s\n", tool, error.c_str(), options.output_dir.c_str());
+    for (const std::string& left : leftovers(options.output_dir, options.spill_dir)) {
+      std::fprintf(stderr, "%s: could not remove %s (incomplete, not a dataset): remove it by hand\n", tool,
+                   left.c_str());
+    }
+    if (interrupted.load()) return 128 + static_cast<int>(interrupt_signal);
+    return 1;
+  }
+  printPointSummary(options.output_dir, options, s, splats_asked);
+  return 0;
+}
+
 int buildMain(int argc, char** argv) {
   CLI::App app{
       "tessera-build: turns meshes or generated scenes into a Tessera dataset directory (docs/dataset_format.md):\n"
@@ -388,7 +488,9 @@ int buildMain(int argc, char** argv) {
   app.add_option("INPUT", inputs,
                  "mesh files (.obj, .ply, .stl; streamed), plant:TRIANGLES[:SEED] for the generated plant "
                  "(e.g. plant:2000000:1) or iso:TRIANGLES[:SEED] for the generated isosurface; several inputs "
-                 "go into one dataset")
+                 "go into one dataset. Or one point cloud: a .ply without faces, points:clustered:N[:SEED] "
+                 "(n-body-like particles) or points:scanned:N[:SEED] (a scan of the plant), which makes a point "
+                 "dataset (docs/point-clouds.md)")
       ->required();
   app.add_option("-o,--output", options.output_dir, "dataset directory to create")->required();
   app.add_option("--memory", memory, "memory budget, e.g. 512M, 2G (sets batch and buffer sizes)")
@@ -442,6 +544,22 @@ int buildMain(int argc, char** argv) {
                  "than this angle in degrees: a box stays faceted, a scan smooth (180: all smooth, 0: all flat)")
       ->check(CLI::Range(0.0, 180.0))
       ->capture_default_str();
+  tessera::points::PointBuildOptions point_options;
+  std::string splats = "auto", scalar;
+  app.add_option("--leaf-points", point_options.leaf_points,
+                 "point clouds: a cell with more points is split into octants")
+      ->check(CLI::Range(64u, tessera::dataset::kMaxLevelVertices / 4))
+      ->capture_default_str();
+  const auto splats_option =
+      app.add_option("--splats", splats,
+                     "point clouds: surface (opaque discs; clusters keep the discs' area), scattered (blended "
+                     "back to front; clusters keep the flux, seed 003 eq. 2) or auto (surface when the input "
+                     "has normals)")
+          ->check(CLI::IsMember({"auto", "surface", "scattered"}))
+          ->capture_default_str();
+  app.add_option("--scalar", scalar,
+                 "point clouds: the PLY vertex property that holds the scalar (default: intensity, scalar, value, "
+                 "density, temperature or scalar_*, the first there)");
   CLI11_PARSE(app, argc, argv);
   if (normals_mode == "none") normals.mode = NormalOptions::Mode::kNone;
 
@@ -458,6 +576,27 @@ int buildMain(int argc, char** argv) {
   options.visibility = !no_visibility;
   options.threads = threads;
 
+  std::size_t point_inputs = 0;
+  for (const std::string& in : inputs) point_inputs += isPointInput(in);
+  if (point_inputs > 0) {
+    if (inputs.size() > 1) {
+      std::fprintf(stderr,
+                   "tessera-build: a point dataset is built from one point cloud, and meshes and points do not "
+                   "mix in one dataset; got %zu inputs (%zu point clouds)\n",
+                   inputs.size(), point_inputs);
+      return 2;
+    }
+    point_options.output_dir = options.output_dir;
+    point_options.memory_bytes = options.memory_bytes;
+    point_options.overwrite = options.overwrite;
+    point_options.spill_dir = options.spill_dir;
+    point_options.compress = !no_zstd;
+    point_options.threads = threads;
+    point_options.splats = splats == "surface"     ? tessera::points::SplatKind::kSurface
+                           : splats == "scattered" ? tessera::points::SplatKind::kScattered
+                                                   : tessera::points::SplatKind::kAuto;
+    return runPoints("tessera-build", inputs[0], point_options, scalar, splats_option->count() > 0 && splats != "auto");
+  }
   return run("tessera-build", inputs, options.output_dir, options, normals, false);
 }
 

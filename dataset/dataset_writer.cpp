@@ -85,6 +85,8 @@ bool DatasetWriter::open(const std::string& dir, const WriterOptions& options, s
   }
   options_ = options;
   nodes_.clear();
+  have_scalars_ = false;
+  scalar_min_ = scalar_max_ = 0.0f;
   pack_bytes_.clear();
   file_index_.clear();
   pack_fd_ = -1;
@@ -105,6 +107,12 @@ NodeId DatasetWriter::addNode(NodeId parent, const Box3& box) {
   n.parent = parent;
   if (parent != kNoNode) nodes_[parent].children.push_back(id);
   return id;
+}
+
+void DatasetWriter::setNodeBox(NodeId node, const Box3& box) {
+  assert(open_ && node < nodes_.size() && nodes_[node].record.level_count == 0);
+  nodes_[node].record.box = box;
+  nodes_[node].record.origin = box.center();
 }
 
 float DatasetWriter::childrenCoarsestError(NodeId node) const {

@@ -76,6 +76,10 @@ class DatasetWriter {
   // of its children (checked at finish()). The node origin is the box centre.
   // parent == kNoNode for the root, which must be the first node.
   NodeId addNode(NodeId parent, const Box3& box);
+  // Replaces the box (and the origin, its centre) of `node`, which has no
+  // level yet: for a builder that knows a node's bounds only once its levels
+  // are made, after its children's.
+  void setNodeBox(NodeId node, const Box3& box);
   void setVisibility(NodeId node, const std::array<std::uint8_t, kVisibilitySamples>& coverage);
   void setNormalCone(NodeId node, const glm::vec3& axis, float cos_half_angle);
   // The octree cell of `node` (octree_cells.h). When setCellParameters() was

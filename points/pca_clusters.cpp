@@ -75,14 +75,25 @@ glm::dvec3 principalAxis(const double a[9]) {
   double length = glm::length(v);
   if (!(length > 0.0) || !std::isfinite(length)) return {1.0, 0.0, 0.0};
   v /= length;
-  for (int iteration = 0; iteration < 64; ++iteration) {
-    glm::dvec3 next = multiply(a, v);
+  // A split needs the axis's direction to about a degree, not to the last
+  // bit: squaring the matrix twice makes each step four power steps, and
+  // the iteration stops once the direction moves less than 1e-4.
+  double a2[9], a4[9];
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) a2[r * 3 + c] = a[r * 3] * a[c] + a[r * 3 + 1] * a[3 + c] + a[r * 3 + 2] * a[6 + c];
+  }
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c)
+      a4[r * 3 + c] = a2[r * 3] * a2[c] + a2[r * 3 + 1] * a2[3 + c] + a2[r * 3 + 2] * a2[6 + c];
+  }
+  for (int iteration = 0; iteration < 16; ++iteration) {
+    glm::dvec3 next = multiply(a4, v);
     length = glm::length(next);
     if (!(length > 0.0) || !std::isfinite(length)) break;
     next /= length;
     const double change = glm::dot(next - v, next - v);
     v = next;
-    if (change < 1e-20) break;
+    if (change < 1e-8) break;
   }
   return v;
 }
@@ -130,6 +141,9 @@ void appendRepresentative(const PointSet& in, const std::uint32_t* indices, std:
     radius = rule == RadiusRule::kScattered ? s_m + 0.5 * std::sqrt(spread / static_cast<double>(count - 1))
                                             : std::max(s_m, std::sqrt(area));
   }
+  // Saturation (seed 003 sec. 4: the size grows where the intensity would
+  // overflow): a weight past kMaxWeight widens the splat instead.
+  if (radius > 0.0 && flux / (radius * radius) > kMaxWeight) radius = std::sqrt(flux / kMaxWeight);
   out.positions.push_back(center);
   out.radii.push_back(static_cast<float>(radius));
   out.weights.push_back(radius > 0.0 ? static_cast<float>(flux / (radius * radius)) : 0.0f);
@@ -168,7 +182,7 @@ void appendRepresentative(const PointSet& in, const std::uint32_t* indices, std:
 }
 
 PointSet clusterPoints(const PointSet& in, std::size_t target, RadiusRule rule, ClusterStats* stats,
-                       std::vector<std::uint32_t>* cluster_of) {
+                       std::vector<std::uint32_t>* cluster_of, std::size_t runs) {
   const std::size_t n = in.size();
   target = std::max<std::size_t>(target, 1);
   std::vector<std::uint32_t> index(n), scratch(n);
@@ -183,12 +197,17 @@ PointSet clusterPoints(const PointSet& in, std::size_t target, RadiusRule rule, 
     if (d > 0.0) heap.emplace(d, -static_cast<std::int64_t>(clusters.size() - 1));
   };
   ClusterStats local;
-  if (n > 0) {
-    Cluster root;
-    root.end = static_cast<std::uint32_t>(n);
-    root.origin = in.positions[0];
-    for (std::size_t i = 0; i < n; ++i) root.moments.add(in.positions[i] - root.origin, in.radii[i]);
-    push(root);
+  // The first clusters: the whole set, or runs of `runs` consecutive points
+  // (spatially coherent input) when that leaves fewer clusters than the target.
+  const std::size_t run = runs > 0 && n / runs < target ? runs : n;
+  for (std::size_t begin = 0; begin < n; begin += run) {
+    Cluster first;
+    first.begin = static_cast<std::uint32_t>(begin);
+    first.end = static_cast<std::uint32_t>(std::min(n, begin + run));
+    first.origin = in.positions[begin];
+    for (std::size_t i = first.begin; i < first.end; ++i)
+      first.moments.add(in.positions[i] - first.origin, in.radii[i]);
+    push(first);
   }
   while (clusters.size() < target && !heap.empty()) {
     const std::size_t c = static_cast<std::size_t>(-heap.top().second);
@@ -249,20 +268,20 @@ PointSet clusterPoints(const PointSet& in, std::size_t target, RadiusRule rule, 
     push(Cluster{f, parent.end, center, back});
   }
 
-  // Representatives in the order of the index array.
-  std::vector<std::size_t> order(clusters.size());
-  for (std::size_t k = 0; k < order.size(); ++k) order[k] = k;
-  std::sort(order.begin(), order.end(),
-            [&](std::size_t x, std::size_t y) { return clusters[x].begin < clusters[y].begin; });
+  // Representatives in the order of the index array: clusters are its
+  // ranges, found by their first entry (a pass in order, no sort).
+  std::vector<std::uint32_t> cluster_at(n + 1, 0xffffffffu);
+  for (std::size_t c = 0; c < clusters.size(); ++c) cluster_at[clusters[c].begin] = static_cast<std::uint32_t>(c);
   PointSet out;
   out.reserve(clusters.size(), in.hasNormals(), in.hasColors(), in.hasScalars());
   if (cluster_of) cluster_of->assign(n, 0);
-  for (std::size_t k = 0; k < order.size(); ++k) {
-    const Cluster& c = clusters[order[k]];
+  for (std::size_t begin = 0, k = 0; begin < n; ++k) {
+    const Cluster& c = clusters[cluster_at[begin]];
     appendRepresentative(in, index.data() + c.begin, c.end - c.begin, rule, out);
     if (cluster_of) {
       for (std::uint32_t j = c.begin; j < c.end; ++j) (*cluster_of)[index[j]] = static_cast<std::uint32_t>(k);
     }
+    begin = c.end;
   }
   local.clusters = clusters.size();
   if (clusters.size() < target) {

@@ -28,7 +28,9 @@
 //             surfaces: s_j = max(s_m, sqrt(sum s_i^2)), the discs' area.
 //   weight    w_j = sum s_i^2 w_i / s_j^2: the flux sum s_i^2 w_i is kept
 //             (eq. 1), so cumulative blending of a level gives the light of
-//             the points it stands for.
+//             the points it stands for. Where w_j would pass kMaxWeight
+//             (many points at one place), the radius grows to keep w_j
+//             there: the seed's answer to saturation (sec. 4).
 //   colour, scalar  flux-weighted means (weights s_i^2 w_i), rounded.
 //   normal    the flux-weighted sum of the unit normals, made unit (zero
 //             when they cancel or none is known).
@@ -43,6 +45,8 @@
 #include "points/point_set.h"
 
 namespace tessera::points {
+
+constexpr double kMaxWeight = 1024.0;
 
 enum class RadiusRule {
   kScattered,  // eq. 2: particles, blended
@@ -61,8 +65,14 @@ struct ClusterStats {
 // `target` clusters (at least 1), in the order of the index array (clusters
 // split in place stay near each other). `cluster_of`, when given, receives
 // each input point's cluster.
+//
+// `runs` > 0 (a speed-up for points in a spatially coherent order, such as
+// Morton order): the splits start from runs of that many consecutive points
+// instead of from one cluster, so a set clustered to a quarter of its size
+// in runs of 64 costs about log2(16) passes over its points, not log2(n / 4);
+// every cluster then lies inside one run. 0: the seed's algorithm as it is.
 PointSet clusterPoints(const PointSet& in, std::size_t target, RadiusRule rule, ClusterStats* stats = nullptr,
-                       std::vector<std::uint32_t>* cluster_of = nullptr);
+                       std::vector<std::uint32_t>* cluster_of = nullptr, std::size_t runs = 0);
 
 // The representative of the points `indices` of `in` (at least one), as
 // clusterPoints makes it; appended to `out`.

@@ -126,6 +126,26 @@ TEST(Clusters, FluxIsKeptAndEveryPointIsWithinItsRepresentativesExtent) {
   }
 }
 
+TEST(Clusters, StartingFromRunsKeepsEveryClusterInsideOneRun) {
+  const PointSet in = cloud(10000);
+  ClusterStats stats;
+  std::vector<std::uint32_t> cluster_of;
+  const PointSet out = clusterPoints(in, 2500, RadiusRule::kScattered, &stats, &cluster_of, 64);
+  ASSERT_EQ(out.size(), 2500u);
+  EXPECT_EQ(stats.splits, 2500u - (10000u + 63) / 64);
+  std::vector<std::uint32_t> run_of(out.size(), 0xffffffffu);
+  for (std::size_t i = 0; i < in.size(); ++i) {
+    const std::uint32_t run = static_cast<std::uint32_t>(i / 64);
+    if (run_of[cluster_of[i]] == 0xffffffffu) run_of[cluster_of[i]] = run;
+    ASSERT_EQ(run_of[cluster_of[i]], run) << "point " << i;
+    ASSERT_LE(glm::length(in.positions[i] - out.positions[cluster_of[i]]) + in.extents[i],
+              out.extents[cluster_of[i]] * (1 + 1e-6));
+  }
+  // More runs than the target: the runs are not used.
+  EXPECT_EQ(clusterPoints(in, 100, RadiusRule::kScattered, &stats, nullptr, 64).size(), 100u);
+  EXPECT_EQ(stats.splits, 99u);
+}
+
 TEST(Clusters, ASplitFollowsThePrincipalAxis) {
   // Two groups along (1, 2, 3), each spread a little across it.
   const glm::dvec3 axis = glm::normalize(glm::dvec3(1, 2, 3));

@@ -1,0 +1,282 @@
+// The point-cloud builder (points/point_builder.h) end to end on generated
+// and hand-written clouds: the dataset validates and holds every input
+// point; flux is kept at every level of the root (seed 003 eq. 1, against
+// the sum over the input); every input point lies within a level's stored
+// error of one of its splats; the same bytes whatever the threads and
+// whether cells are split on disk; coincident points end in a capped leaf,
+// counted; a failed build leaves nothing.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+
+#include "dataset/dataset_reader.h"
+#include "input/point_generators.h"
+#include "input/point_source.h"
+#include "points/point_builder.h"
+
+namespace tessera::points {
+namespace {
+
+namespace fs = std::filesystem;
+
+class Scratch {
+ public:
+  Scratch() {
+    std::string pattern = (fs::temp_directory_path() / "tessera-points-XXXXXX").string();
+    if (mkdtemp(pattern.data()) == nullptr) throw std::runtime_error("mkdtemp");
+    path_ = pattern;
+  }
+  ~Scratch() {
+    std::error_code ec;
+    fs::remove_all(path_, ec);
+  }
+  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+// Every input point of `spec`.
+PointBatch readAll(const std::string& spec) {
+  auto source = openPointGenerator(spec);
+  PointBatch all, part;
+  while (source->next(part, 65536)) {
+    all.positions.insert(all.positions.end(), part.positions.begin(), part.positions.end());
+    all.radii.insert(all.radii.end(), part.radii.begin(), part.radii.end());
+  }
+  return all;
+}
+
+bool build(PointSource& source, const std::string& dir, PointBuildOptions options, PointBuildSummary& summary,
+           std::string& error) {
+  options.output_dir = dir;
+  return buildPointDataset(source, options, summary, nullptr, error);
+}
+
+std::vector<char> bytesOf(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// The files of a dataset directory and their bytes.
+std::vector<std::pair<std::string, std::vector<char>>> filesOf(const std::string& dir) {
+  std::vector<std::pair<std::string, std::vector<char>>> files;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    if (!e.is_regular_file() || e.path().filename() == "dataset.json") continue;
+    files.emplace_back(fs::relative(e.path(), dir).string(), bytesOf(e.path().string()));
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+TEST(PointBuilder, AClusteredCloudKeepsItsFluxAndEveryPointIsWithinTheStoredError) {
+  Scratch scratch;
+  const std::string spec = "points:clustered:60000:2";
+  auto source = openPointGenerator(spec);
+  PointBuildOptions options;
+  options.leaf_points = 2048;
+  PointBuildSummary summary;
+  std::string error;
+  ASSERT_TRUE(build(*source, scratch / "c.tess", options, summary, error)) << error;
+  EXPECT_EQ(summary.points_read, 60000u);
+  EXPECT_EQ(summary.points_stored, 60000u);
+  EXPECT_TRUE(summary.scattered);
+  EXPECT_EQ(summary.radii_estimated, 0u);
+  EXPECT_GT(summary.leaves, 16u);
+
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open(scratch / "c.tess", error)) << error;
+  const dataset::Hierarchy& h = reader.hierarchy();
+  ASSERT_TRUE(h.isPoints() && h.scattered() && h.hasScalars());
+  EXPECT_EQ(h.total_triangles, 60000u);
+  EXPECT_LT(h.scalar_min, h.scalar_max);
+
+  const PointBatch input = readAll(spec);
+  double flux_in = 0.0;
+  for (float r : input.radii) flux_in += double(r) * r;
+  const dataset::NodeRecord& root = h.nodes[0];
+  ASSERT_GE(root.level_count, 2);
+  const double step = (root.box.max.x - root.box.min.x) / 65535.0 * std::sqrt(3.0);
+  for (std::uint32_t l = 0; l < root.level_count; ++l) {
+    dataset::NodePoints level;
+    ASSERT_TRUE(reader.loadPointLevel(0, l, level, error)) << error;
+    double flux = 0.0;
+    for (std::size_t i = 0; i < level.size(); ++i) flux += double(level.radii[i]) * level.radii[i] * level.weights[i];
+    // Half floats: 11 significant bits a radius and a weight.
+    EXPECT_NEAR(flux / flux_in, 1.0, 0.005) << "root level " << l;
+    // Each input point lies within the level's error of one of its splats.
+    const double allowed = root.levels[l].error_m + step;
+    double worst = 0.0;
+    for (std::size_t i = 0; i < input.size(); i += 7) {
+      double nearest = 1e300;
+      for (std::size_t j = 0; j < level.size(); ++j) {
+        nearest = std::min(nearest, glm::length(glm::dvec3(level.positions[j]) + root.origin - input.positions[i]));
+      }
+      worst = std::max(worst, nearest);
+    }
+    EXPECT_LE(worst, allowed) << "root level " << l << " of " << level.size() << " points";
+    EXPECT_GT(worst, 0.1 * allowed) << "a stored error far above what the level deviates is no use to the selection";
+  }
+  // The leaves' finest levels are the input points, each within the
+  // quantization step of its box.
+  std::size_t leaf_points = 0;
+  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
+    if (h.nodes[n].child_count != 0) continue;
+    EXPECT_EQ(h.nodes[n].levels[0].error_m, 0.0f);
+    leaf_points += h.nodes[n].levels[0].vertex_count;
+  }
+  EXPECT_EQ(leaf_points, 60000u);
+}
+
+TEST(PointBuilder, TheSameBytesForAnyThreadsAndWhetherCellsSplitOnDisk) {
+  Scratch scratch;
+  PointBuildOptions options;
+  options.leaf_points = 256;
+  std::string error;
+  PointBuildSummary one, three, disk;
+  {
+    auto s = openPointGenerator("points:clustered:20000:5");
+    options.threads = 1;
+    ASSERT_TRUE(build(*s, scratch / "one.tess", options, one, error)) << error;
+  }
+  {
+    auto s = openPointGenerator("points:clustered:20000:5");
+    options.threads = 3;
+    ASSERT_TRUE(build(*s, scratch / "three.tess", options, three, error)) << error;
+  }
+  {
+    auto s = openPointGenerator("points:clustered:20000:5");
+    options.memory_bytes = 1;  // cells of 4 leaves at most: split on disk
+    ASSERT_TRUE(build(*s, scratch / "disk.tess", options, disk, error)) << error;
+  }
+  EXPECT_EQ(one.disk_splits, 0u);
+  EXPECT_GT(disk.disk_splits, 10u);
+  EXPECT_GT(disk.cells_in_memory, 10u);
+  const auto a = filesOf(scratch / "one.tess");
+  EXPECT_EQ(a, filesOf(scratch / "three.tess"));
+  EXPECT_EQ(a, filesOf(scratch / "disk.tess"));
+  EXPECT_EQ(disk.points_stored, 20000u);
+}
+
+TEST(PointBuilder, ScannedPointsGetRadiiFromTheirNeighbours) {
+  Scratch scratch;
+  auto source = openPointGenerator("points:scanned:40000:1");
+  PointBuildOptions options;
+  options.leaf_points = 4096;
+  PointBuildSummary summary;
+  std::string error;
+  ASSERT_TRUE(build(*source, scratch / "s.tess", options, summary, error)) << error;
+  EXPECT_FALSE(summary.scattered);
+  EXPECT_EQ(summary.radii_estimated, 40000u);
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open(scratch / "s.tess", error)) << error;
+  const dataset::Hierarchy& h = reader.hierarchy();
+  EXPECT_TRUE(h.isPoints() && !h.scattered() && h.hasNormals() && h.hasColors() && !h.hasScalars());
+  // A scan of 40000 points over the plant's surface: the discs' total area is
+  // of the order of the surface's (a disc a point, overlapping).
+  double area = 0.0;
+  std::size_t leaves = 0;
+  for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
+    if (h.nodes[n].child_count != 0) continue;
+    dataset::NodePoints leaf;
+    ASSERT_TRUE(reader.loadPointLevel(n, 0, leaf, error)) << error;
+    for (float r : leaf.radii) area += 3.14159265 * double(r) * r;
+    ++leaves;
+  }
+  // The ground alone is 200 m x 200 m.
+  EXPECT_GT(area, 40000.0);
+  EXPECT_LT(area, 40.0 * 40000.0);
+  EXPECT_GT(leaves, 8u);
+}
+
+// A source of hand-made points, for what generators do not make.
+class ListSource final : public PointSource {
+ public:
+  explicit ListSource(PointBatch points, std::size_t fail_after = ~std::size_t{0})
+      : points_(std::move(points)), fail_after_(fail_after) {}
+  bool next(PointBatch& out, std::size_t max_points) override {
+    out.clear();
+    if (done_ >= fail_after_) throw InputError("list.ply: byte 1234: file ends inside vertex 9 of 10 (truncated?)");
+    const std::size_t end = std::min(points_.size(), done_ + std::min(max_points, std::size_t{1000}));
+    for (; done_ < end; ++done_) {
+      out.positions.push_back(points_.positions[done_]);
+      out.radii.push_back(points_.radii[done_]);
+    }
+    return !out.positions.empty();
+  }
+  bool hasNormals() const override { return false; }
+  bool hasColors() const override { return false; }
+  bool hasRadii() const override { return true; }
+  std::string scalarName() const override { return {}; }
+  std::uint64_t expectedPoints() const override { return points_.size(); }
+  std::uint64_t progressDone() const override { return done_; }
+  const PointReport& report() const override { return report_; }
+  std::string description() const override { return "list"; }
+  bool surfaceSamples() const override { return false; }
+
+ private:
+  PointBatch points_;
+  std::size_t fail_after_;
+  std::size_t done_ = 0;
+  PointReport report_;
+};
+
+TEST(PointBuilder, AMillionCoincidentPointsEndInOneCappedLeafAndAreCounted) {
+  Scratch scratch;
+  PointBatch points;
+  points.positions.assign(1000000, glm::dvec3(1.0e6, 2.0, -3.0));
+  points.radii.assign(1000000, 0.01f);
+  for (int i = 0; i < 5000; ++i) {
+    points.positions.emplace_back(1.0e6 + 10.0 * std::sin(i), 2.0 + 10.0 * std::cos(0.7 * i), -3.0 + 0.001 * i);
+    points.radii.push_back(0.02f);
+  }
+  ListSource source(points);
+  PointBuildOptions options;
+  options.leaf_points = 1024;
+  options.memory_bytes = 64ull << 20;  // 400k points a cell: the coincident ones are reduced on disk first
+  PointBuildSummary summary;
+  std::string error;
+  ASSERT_TRUE(build(source, scratch / "one.tess", options, summary, error)) << error;
+  EXPECT_EQ(summary.points_read, 1005000u);
+  EXPECT_GT(summary.merged_at_cap, 990000u);
+  EXPECT_EQ(summary.points_stored + summary.merged_at_cap, 1005000u);
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open(scratch / "one.tess", error)) << error;
+  // The flux of the million is kept: the root's coarsest level carries it.
+  const dataset::Hierarchy& h = reader.hierarchy();
+  dataset::NodePoints coarsest;
+  ASSERT_TRUE(reader.loadPointLevel(0, h.nodes[0].level_count - 1, coarsest, error)) << error;
+  double flux = 0.0;
+  for (std::size_t i = 0; i < coarsest.size(); ++i) {
+    flux += double(coarsest.radii[i]) * coarsest.radii[i] * coarsest.weights[i];
+  }
+  EXPECT_NEAR(flux / (1.0e6 * 1e-4 + 5000 * 4e-4), 1.0, 0.01);
+}
+
+TEST(PointBuilder, AFailedBuildLeavesNoDatasetAndNoSpillFiles) {
+  Scratch scratch;
+  PointBatch points;
+  for (int i = 0; i < 5000; ++i) {
+    points.positions.emplace_back(i, 0.5 * i, 0.0);
+    points.radii.push_back(0.1f);
+  }
+  ListSource source(points, 3000);
+  PointBuildOptions options;
+  PointBuildSummary summary;
+  std::string error;
+  EXPECT_FALSE(build(source, scratch / "bad.tess", options, summary, error));
+  EXPECT_NE(error.find("list.ply: byte 1234: file ends inside vertex 9"), std::string::npos) << error;
+  std::vector<std::string> left;
+  for (const auto& e : fs::directory_iterator(scratch.path())) left.push_back(e.path().filename().string());
+  EXPECT_TRUE(left.empty()) << left.front();
+}
+
+}  // namespace
+}  // namespace tessera::points
