@@ -12,6 +12,7 @@ add_library(tessera_common STATIC
   protocol.cpp
   image.cpp
   surface_distance.cpp
+  color_map.cpp
 )
 target_include_directories(tessera_common PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(tessera_common

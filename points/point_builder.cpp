@@ -46,10 +46,15 @@ constexpr std::size_t kMinLevelPoints = 64;  // a chain stops at this size
 constexpr std::size_t kRuns = 64;            // clusterPoints' first clusters: runs of the Morton order
 
 // A record: f64 x3 position, f32 radius (0: to estimate), f32 scalar, s16 x2
-// octahedral normal (kNoNormal: none), RGBA8, f32 weight, f32 extent (1 and
-// 0 for an input point; a cell reduced at the depth cap keeps its
-// representatives' flux and bounds).
-void encodeRecord(const PointBatch& b, std::size_t i, std::uint8_t* out, float weight = 1.0f, float extent = 0.0f) {
+// octahedral normal (kNoNormal: none), RGBA8, f32 weight, f32 extent
+// (kInputWeight and 0 for an input point; a cell reduced at the depth cap
+// keeps its representatives' flux and bounds).
+// An input point's weight before its radius is known (kInputWeight):
+// weightOf() sets it once the radii are there.
+constexpr float kInputWeight = -1.0f;
+
+void encodeRecord(const PointBatch& b, std::size_t i, std::uint8_t* out, float weight = kInputWeight,
+                  float extent = 0.0f) {
   std::memcpy(out + 40, &weight, 4);
   std::memcpy(out + 44, &extent, 4);
   std::memcpy(out, &b.positions[i], 24);
@@ -200,7 +205,8 @@ class PointBuilder {
     wo.compress = options_.compress;
     wo.zstd_level = options_.zstd_level;
     wo.overwrite = options_.overwrite;
-    wo.build_options = {{"leaf_points", options_.leaf_points},
+    wo.build_options = {{"reference_radius_m", reference_radius_},
+                        {"leaf_points", options_.leaf_points},
                         {"memory_bytes", options_.memory_bytes},
                         {"splats", summary_.scattered ? "scattered" : "surface"},
                         {"input", summary_.input}};
@@ -243,6 +249,40 @@ class PointBuilder {
   void report(const char* phase, std::uint64_t done, std::uint64_t total) {
     if (progress_) progress_(phase, done, total);
   }
+  // Scattered data: every input point carries the same light (n-body
+  // particles of equal mass), so its splat's brightness per area, its
+  // weight, is (r_ref / r)^2; r_ref is the input's median radius (to 1/16
+  // of an octave), or half the mean spacing of points spread evenly over
+  // the bounds when the input has no radii. Surfaces: 1 (opaque splats take
+  // no light from it).
+  static int radiusBin(float r) {
+    return std::clamp(static_cast<int>(std::floor(std::log2(r) * 16.0)) + 2048, 0, 4095);
+  }
+  double referenceRadius(const CellFile& root) const {
+    std::uint64_t total = 0;
+    for (std::uint64_t c : radius_histogram_) total += c;
+    if (total > 0) {
+      std::uint64_t seen = 0;
+      for (int b = 0; b < 4096; ++b) {
+        seen += radius_histogram_[b];
+        if (2 * seen >= total) return std::exp2((b - 2048 + 0.5) / 16.0);
+      }
+    }
+    const glm::dvec3 e = root.bounds.max - root.bounds.min;
+    const double side = std::max({e.x, e.y, e.z, 1e-30});
+    return 0.5 * side / std::cbrt(static_cast<double>(std::max<std::uint64_t>(root.count, 1)));
+  }
+  void setInputWeights(PointSet& points) const {
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      if (points.weights[i] != kInputWeight) continue;
+      const double r = points.radii[i];
+      points.weights[i] =
+          rule_ == RadiusRule::kScattered && r > 0.0
+              ? static_cast<float>(std::clamp(reference_radius_ * reference_radius_ / (r * r), 1e-4, 1e4))
+              : 1.0f;
+    }
+  }
+
   std::string newSpillPath() { return spill_.path() + "/p" + std::to_string(next_spill_++) + ".spill"; }
 
   // ---- pass 1: the source into one spill file ----
@@ -260,6 +300,7 @@ class PointBuilder {
         for (std::size_t i = 0; i < batch.size(); ++i) {
           encodeRecord(batch, i, records.data() + i * kRecordBytes);
           grow(root.bounds, batch.positions[i], 0.0);
+          if (!batch.radii.empty() && batch.radii[i] > 0.0f) ++radius_histogram_[radiusBin(batch.radii[i])];
         }
         if (!out.append(records.data(), records.size(), error)) return false;
         root.count += batch.size();
@@ -270,6 +311,7 @@ class PointBuilder {
       return false;
     }
     summary_.points_read = root.count;
+    reference_radius_ = referenceRadius(root);
     summary_.non_finite_dropped = source.report().non_finite_dropped;
     summary_.spill_bytes_written += root.count * kRecordBytes;
     return out.close(error);
@@ -344,6 +386,7 @@ class PointBuilder {
         PointSet points = decodeChunk(chunk.data(), static_cast<std::size_t>(got));
         sortByMorton(points, cubeAround(boundsOf(points)), nullptr);
         estimateRadii(points);
+        setInputWeights(points);
         const PointSet merged =
             clusterPoints(points, std::max<std::size_t>(points.size() / 8, 1), rule_, nullptr, nullptr, kRuns);
         summary_.merged_at_cap += points.size() - merged.size();
@@ -414,6 +457,7 @@ class PointBuilder {
     std::vector<std::uint64_t> codes;
     sortByMorton(points, root_cube_, &codes);
     estimateRadii(points);
+    setInputWeights(points);
     Built root;
     computeSubtree(points, codes, 0, points.size(), cube, depth, root);
     points = PointSet{};
@@ -703,6 +747,8 @@ class PointBuilder {
   std::uint64_t capacity_ = 0;
   Attributes attributes_;
   Box3 root_cube_;
+  std::vector<std::uint64_t> radius_histogram_ = std::vector<std::uint64_t>(4096, 0);
+  double reference_radius_ = 1.0;
   RadiusRule rule_ = RadiusRule::kSurface;
   builder::TempDirectory spill_;
   std::uint64_t next_spill_ = 0;

@@ -18,6 +18,9 @@
 //     there is more, and its chain goes on by quarters. A level's error is the largest extent of
 //     its points: a bound on the distance from a splat to every input point
 //     it stands for (pca_clusters.h), 0 for the input points.
+//     Scattered data: every input point carries the same light, so its
+//     weight (brightness per area) is (r_ref / r)^2, r_ref the input's
+//     median radius; representatives keep the sum (seed 003 eq. 1).
 //     A node's box holds every splat of its levels and subtree whole
 //     (centre +- radius), so a tile that culls a node sees none of its discs.
 //  4. the writer publishes the directory atomically; a failed or

@@ -22,6 +22,7 @@ add_library(tessera_render STATIC
   chunker.cpp
   range_allocator.cpp
   node_renderer.cpp
+  point_renderer.cpp
   box_visibility.cpp
   ${platform_sources}
 )

@@ -23,6 +23,7 @@
 #include "common/camera_fit.h"
 #include "common/camera_path.h"
 #include "common/clock.h"
+#include "common/color_map.h"
 #include "common/head_path.h"
 #include "common/wall.h"
 #include "dataset/dataset_reader.h"
@@ -36,6 +37,7 @@
 #include "render/back_faces.h"
 #include "render/node_renderer.h"
 #include "render/platform.h"
+#include "render/point_renderer.h"
 #include "render/scene_renderer.h"
 #include "selection/selection_view.h"
 #include "selection/selector.h"
@@ -97,6 +99,12 @@ struct Options {
   std::string head, head_path;  // a tracked head: one pose, or a head path sampled at the frame's time
   std::string stereo_eye;       // left, right, both; unset: --tile's own eye, else both
   std::string tile_pixels;      // with --tile: draw its view at W,H instead of the tile's size
+  // A point dataset's splats (render/point_renderer.h).
+  std::string splats = "auto";  // opaque, additive; auto: the dataset's kind
+  std::string color_map = "viridis";
+  std::string scalar_range;  // MIN,MAX; empty: the dataset's
+  float exposure = 0.25f;
+  float splat_scale = 1.0f;
 };
 
 // Draws one image as a tile server shows it once it has measured the view:
@@ -260,6 +268,81 @@ void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& rende
       renderer.releaseAll();
     }
   }
+}
+
+// Draws `keys` of a point dataset in order, in passes when they do not fit
+// the GPU budget at once (the depth buffer carries over; additive splats
+// add up across passes alike). Bad payloads as drawDatasetLevels().
+void drawPointLevels(const dataset::DatasetReader& reader, PointRenderer& renderer, const Camera& camera,
+                     const Frustum& frustum, const std::vector<NodeKey>& keys, bool skip_bad, DatasetFrame& frame) {
+  const dataset::Hierarchy& h = reader.hierarchy();
+  frame.levels_wanted = static_cast<std::uint32_t>(keys.size());
+  renderer.releaseAll();
+  renderer.beginFrame(camera, frustum);
+  std::vector<NodeKey> pass;
+  std::string error;
+  std::size_t next = 0;
+  bool first_pass = true;
+  while (first_pass || next < keys.size()) {
+    first_pass = false;
+    pass.clear();
+    while (next < keys.size()) {
+      const NodeKey key = keys[next];
+      dataset::NodePoints points;
+      if (!reader.loadPointLevel(key.node, key.level, points, error)) {
+        if (!skip_bad) throw InputError(error);
+        std::fprintf(stderr, "tessera-render: left out: %s\n", error.c_str());
+        ++frame.skipped_bad;
+        ++next;
+        continue;
+      }
+      const std::uint64_t bytes = PointRenderer::levelBytes(points.size());
+      if (bytes > renderer.budgetBytes()) {
+        throw InputError(reader.dir() + ": node " + std::to_string(key.node) + " level " + std::to_string(key.level) +
+                         " (" + std::to_string(points.size()) + " points) does not fit the " +
+                         std::to_string(renderer.budgetBytes()) + "-byte arena; raise --arena-mib");
+      }
+      if (renderer.residentBytes() + bytes > renderer.budgetBytes() && !pass.empty()) break;  // draw this pass first
+      renderer.upload(key, h.nodes[key.node].origin, points);
+      frame.bytes_read += h.nodes[key.node].levels[key.level].length;
+      pass.push_back(key);
+      ++next;
+    }
+    const PointDrawStats stats = renderer.draw(pass);
+    frame.triangles += stats.points;
+    frame.levels_drawn += stats.levels_drawn;
+    ++frame.passes;
+    if (next < keys.size()) renderer.releaseAll();
+  }
+}
+
+// How a point dataset is drawn: the dataset's kind unless the options say.
+bool pointStyle(const Options& opt, const dataset::Hierarchy& h, PointStyle& style, std::string& error) {
+  style.mode = opt.splats == "additive" ? SplatMode::kAdditive
+               : opt.splats == "opaque" ? SplatMode::kOpaque
+               : h.scattered()          ? SplatMode::kAdditive
+                                        : SplatMode::kOpaque;
+  if (!colorMapByName(opt.color_map, style.color_map)) {
+    error = "--color-map " + opt.color_map + ": no such colour map; known: " + colorMapNames();
+    return false;
+  }
+  style.color_by_scalar = h.hasScalars();
+  style.scalar_min = h.scalar_min;
+  style.scalar_max = h.scalar_max;
+  if (!opt.scalar_range.empty()) {
+    double lo = 0, hi = 0;
+    char comma = 0, extra = 0;
+    if (std::sscanf(opt.scalar_range.c_str(), "%lf %c %lf %c", &lo, &comma, &hi, &extra) != 3 || comma != ',' ||
+        !(hi > lo)) {
+      error = "--scalar-range " + opt.scalar_range + ": expected MIN,MAX with MIN < MAX, e.g. 0,1";
+      return false;
+    }
+    style.scalar_min = static_cast<float>(lo);
+    style.scalar_max = static_cast<float>(hi);
+  }
+  style.exposure = opt.exposure;
+  style.size_scale = opt.splat_scale;
+  return true;
 }
 
 // The scenes of `keys` as a ray-traced tile server's fetch threads build
@@ -431,6 +514,32 @@ int run(int argc, char** argv) {
                "without it, as a tile server does with nothing coarser resident (default: exit with 1)")
       ->needs(dataset_opt)
       ->group("Dataset");
+  app.add_option("--splats", opt.splats,
+                 "a point dataset's splats: opaque (depth-tested discs, oriented where the points have normals),\n"
+                 "additive (cumulative blending of scattered data) or auto (the dataset's kind)")
+      ->check(CLI::IsMember({"auto", "opaque", "additive"}))
+      ->capture_default_str()
+      ->needs(dataset_opt)
+      ->group("Points");
+  app.add_option("--color-map", opt.color_map,
+                 "a point dataset with a scalar: the colour map (viridis, inferno, coolwarm, grey)")
+      ->capture_default_str()
+      ->needs(dataset_opt)
+      ->group("Points");
+  app.add_option("--scalar-range", opt.scalar_range,
+                 "MIN,MAX of the scalar the colour map spans (default: the dataset's range)")
+      ->needs(dataset_opt)
+      ->group("Points");
+  app.add_option("--exposure", opt.exposure, "additive splats: the light one input point's splat adds")
+      ->check(CLI::Range(1e-6, 1e6))
+      ->capture_default_str()
+      ->needs(dataset_opt)
+      ->group("Points");
+  app.add_option("--splat-scale", opt.splat_scale, "every splat's radius times this")
+      ->check(CLI::Range(1e-3, 1e3))
+      ->capture_default_str()
+      ->needs(dataset_opt)
+      ->group("Points");
   app.add_option("--back-faces", opt.back_faces,
                  "as tessera-server's option (its --help says how auto measures): draw, cull, or auto, the\n"
                  "image a tile server shows once it has measured this view")
@@ -630,6 +739,45 @@ int run(int argc, char** argv) {
     BackFaceFrame back;
     RgbImage image;
     std::string frame_text;  // how it was drawn and what that took
+    if (h.isPoints()) {
+      if (traced) {
+        std::fprintf(stderr, "tessera-render: %s holds points: --renderer embree draws triangles; use gl\n",
+                     opt.dataset_dir.c_str());
+        return 1;
+      }
+      PointStyle style;
+      if (!pointStyle(opt, h, style, error)) {
+        std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+        return 1;
+      }
+      PointRenderer points;
+      if (!points.init(width, height, style, opt.arena_mib << 20, error)) {
+        std::fprintf(stderr, "tessera-render: point renderer: %s\n", error.c_str());
+        return 1;
+      }
+      for (int i = 0; i < opt.repeat; ++i) {
+        const auto frame_start = std::chrono::steady_clock::now();
+        frame = DatasetFrame{};
+        drawPointLevels(reader, points, camera, frustum, selectLevels(frame), opt.skip_bad, frame);
+        points.finish();
+        frame_ms = msSince(frame_start);
+      }
+      image = points.readback();
+      if (!writeImage(opt.output, image, error)) {
+        std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
+        return 1;
+      }
+      std::printf(
+          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats (%s, %u of %u "
+          "leaves' levels wanted drawn, %u pass%s, %.1f MB read), frame with reads %.1f ms -> %s\n",
+          what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
+          static_cast<unsigned long long>(frame.triangles), splatModeName(style.mode),
+          opt.lod_error_px ? ("levels of detail at " + std::to_string(*opt.lod_error_px) + " px").c_str()
+                           : "every leaf at level 0",
+          frame.levels_drawn, frame.levels_wanted, frame.passes, frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6,
+          frame_ms, opt.output.c_str());
+      return 0;
+    }
     if (traced) {
       auto device = std::make_shared<TraceDevice>(TraceDeviceOptions{opt.render_threads, 0});
       if (!device->init(error)) {

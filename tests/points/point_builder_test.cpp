@@ -14,6 +14,7 @@
 
 #include <gtest/gtest.h>
 #include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 
 #include "dataset/dataset_reader.h"
 #include "input/point_generators.h"
@@ -98,9 +99,16 @@ TEST(PointBuilder, AClusteredCloudKeepsItsFluxAndEveryPointIsWithinTheStoredErro
   EXPECT_EQ(h.total_triangles, 60000u);
   EXPECT_LT(h.scalar_min, h.scalar_max);
 
+  // Every input point carries the same light: weight (r_ref / r)^2, r_ref
+  // the median radius the build reports, within [1e-4, 1e4].
   const PointBatch input = readAll(spec);
+  std::ifstream manifest(scratch / "c.tess/dataset.json");
+  const double r_ref = nlohmann::json::parse(manifest)["build_options"]["reference_radius_m"].get<double>();
+  std::vector<float> sorted = input.radii;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  EXPECT_NEAR(r_ref / sorted[sorted.size() / 2], 1.0, 0.05) << "the median radius, to 1/16 of an octave";
   double flux_in = 0.0;
-  for (float r : input.radii) flux_in += double(r) * r;
+  for (float r : input.radii) flux_in += double(r) * r * std::clamp(r_ref * r_ref / (double(r) * r), 1e-4, 1e4);
   const dataset::NodeRecord& root = h.nodes[0];
   ASSERT_GE(root.level_count, 2);
   const double step = (root.box.max.x - root.box.min.x) / 65535.0 * std::sqrt(3.0);
@@ -257,7 +265,12 @@ TEST(PointBuilder, AMillionCoincidentPointsEndInOneCappedLeafAndAreCounted) {
   for (std::size_t i = 0; i < coarsest.size(); ++i) {
     flux += double(coarsest.radii[i]) * coarsest.radii[i] * coarsest.weights[i];
   }
-  EXPECT_NEAR(flux / (1.0e6 * 1e-4 + 5000 * 4e-4), 1.0, 0.01);
+  // Weights (r_ref / r)^2 with r_ref the median radius (0.01 to 1/16 of an
+  // octave): every point's flux is r_ref^2.
+  std::ifstream manifest(scratch / "one.tess/dataset.json");
+  const double r_ref = nlohmann::json::parse(manifest)["build_options"]["reference_radius_m"].get<double>();
+  EXPECT_NEAR(r_ref / 0.01, 1.0, 0.05);
+  EXPECT_NEAR(flux / (1005000 * r_ref * r_ref), 1.0, 0.01);
 }
 
 TEST(PointBuilder, AFailedBuildLeavesNoDatasetAndNoSpillFiles) {

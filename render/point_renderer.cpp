@@ -1,0 +1,335 @@
+// The renderer of point datasets (point_renderer.h).
+#include "render/point_renderer.h"
+
+#include <algorithm>
+#include <cassert>
+#include <cstring>
+#include <unordered_map>
+#include <vector>
+
+#include <glm/gtc/matrix_transform.hpp>
+#include <glm/gtc/type_ptr.hpp>
+
+#include "render/gl_common.h"
+
+namespace tessera {
+namespace {
+
+// 32 bytes a point: offset from the node origin, radius, normal
+// (GL_INT_2_10_10_10_REV; 0 for none), RGBA8, weight, scalar.
+struct SplatVertex {
+  float offset[3];
+  float radius;
+  std::uint32_t normal;
+  std::uint8_t color[4];
+  float weight;
+  float scalar;
+};
+static_assert(sizeof(SplatVertex) == 32);
+
+constexpr GLint kModelView = 0, kProjection = 1, kPixelScale = 2, kViewport = 3, kScalarRange = 4, kColorSource = 5,
+                kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10;
+
+const char* const kSplatVertexShader = R"(#version 450 core
+layout(location = 0) in vec3 a_offset;  // metres from the node origin
+layout(location = 1) in float a_radius;
+layout(location = 2) in vec4 a_normal;  // world frame; zero: none
+layout(location = 3) in vec4 a_color;
+layout(location = 4) in float a_weight;
+layout(location = 5) in float a_scalar;
+layout(location = 0) uniform mat4 u_model_view;  // view rotation * (origin - eye)
+layout(location = 1) uniform mat4 u_projection;
+layout(location = 2) uniform float u_pixel_scale;  // pixels per unit of (size / depth)
+layout(location = 3) uniform vec2 u_viewport;
+layout(location = 4) uniform vec2 u_scalar_range;
+layout(location = 5) uniform int u_color_source;  // 0 colours, 1 scalar, 2 grey
+layout(location = 6) uniform int u_mode;          // 0 opaque, 1 additive
+layout(location = 7) uniform float u_exposure;
+layout(location = 8) uniform float u_size_scale;
+layout(binding = 0) uniform sampler1D u_color_map;
+out vec2 v_uv;  // the disc is |v_uv| <= 1
+flat out vec3 v_color;
+flat out vec3 v_center;  // camera space
+flat out vec3 v_normal;  // camera space
+flat out float v_radius;
+flat out float v_size;  // projected diameter, pixels
+const float kAmbient = 0.25;
+void main() {
+  vec3 center = (u_model_view * vec4(a_offset, 1.0)).xyz;
+  float radius = a_radius * u_size_scale;
+  float depth = -center.z;
+  vec4 clip = u_projection * vec4(center, 1.0);
+  // The projected diameter of the sphere around the disc bounds the disc's
+  // at any angle.
+  float size = 2.0 * radius * u_pixel_scale / max(depth - radius, 0.5 * depth);
+  float half_px = max(0.5 * size, 0.5);  // at least one pixel across: it holds one pixel centre
+  vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * 2.0 - 1.0;
+  clip.xy += corner * (2.0 * half_px / u_viewport) * clip.w;
+  gl_Position = depth > 0.0 && radius > 0.0 ? clip : vec4(0.0, 0.0, 0.0, -1.0);
+  v_uv = corner * (half_px / max(0.5 * size, 1e-30));
+  vec3 base = u_color_source == 1
+                  ? texture(u_color_map, clamp((a_scalar - u_scalar_range.x) /
+                                                   max(u_scalar_range.y - u_scalar_range.x, 1e-30), 0.0, 1.0)).rgb
+              : u_color_source == 0 ? a_color.rgb
+                                    : vec3(180.0 / 255.0);
+  vec3 normal = mat3(u_model_view) * a_normal.xyz;
+  if (u_mode == 0) {
+    float n2 = dot(normal, normal), c2 = dot(center, center);
+    float lambert = n2 > 0.0 && c2 > 0.0 ? abs(dot(normal, -center)) * inversesqrt(n2 * c2) : 1.0;
+    v_color = base * (kAmbient + (1.0 - kAmbient) * lambert);
+  } else {
+    // A splat under a pixel lights one pixel with its area's share.
+    float coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
+    v_color = base * (a_weight * u_exposure * coverage);
+  }
+  v_center = center;
+  v_normal = normal;
+  v_radius = radius;
+  v_size = size;
+}
+)";
+
+const char* const kSplatFragmentShader = R"(#version 450 core
+in vec2 v_uv;
+flat in vec3 v_color;
+flat in vec3 v_center;
+flat in vec3 v_normal;
+flat in float v_radius;
+flat in float v_size;
+layout(location = 1) uniform mat4 u_projection;
+layout(location = 3) uniform vec2 u_viewport;
+layout(location = 6) uniform int u_mode;
+layout(location = 9) uniform vec4 u_window;  // the frustum's left, right, bottom, top at z = -near
+layout(location = 10) uniform float u_near;
+layout(location = 0) out vec4 o_color;
+void main() {
+  if (v_size >= 1.0 && dot(v_uv, v_uv) > 1.0) discard;
+  float depth = gl_FragCoord.z;
+  if (u_mode == 0 && v_size >= 2.0 && dot(v_normal, v_normal) > 0.0) {
+    // An oriented disc: where this pixel's ray meets the disc's plane.
+    vec2 s = gl_FragCoord.xy / u_viewport;
+    vec3 ray = vec3(mix(u_window.x, u_window.y, s.x), mix(u_window.z, u_window.w, s.y), -u_near);
+    float facing = dot(ray, v_normal);
+    if (facing == 0.0) discard;
+    float t = dot(v_center, v_normal) / facing;
+    vec3 hit = t * ray;
+    if (t <= 0.0 || distance(hit, v_center) > v_radius) discard;
+    vec4 clip = u_projection * vec4(hit, 1.0);
+    depth = clip.z / clip.w;
+  }
+  gl_FragDepth = depth;
+  o_color = vec4(v_color, 1.0);
+}
+)";
+
+}  // namespace
+
+const char* splatModeName(SplatMode mode) { return mode == SplatMode::kAdditive ? "additive" : "opaque"; }
+
+struct PointRenderer::Impl {
+  struct Level {
+    GLuint buffer = 0;
+    GLsizei count = 0;
+    glm::dvec3 origin{0.0};
+    std::uint64_t bytes = 0;
+    std::uint64_t last_used = 0;
+    bool has_colors = false, has_scalars = false;
+  };
+
+  gl::RenderTarget target;
+  PointStyle style;
+  GLuint program = 0, vertex_array = 0, color_map = 0;
+  std::unordered_map<std::uint64_t, Level> levels;
+  std::uint64_t budget = 0, resident = 0, clock = 0;
+  Camera camera;
+  Frustum frustum;
+  glm::dmat4 projection{1.0}, view_rotation{1.0};
+  std::vector<SplatVertex> staging;
+
+  ~Impl() {
+    for (auto& [key, level] : levels) glDeleteBuffers(1, &level.buffer);
+    if (color_map) glDeleteTextures(1, &color_map);
+    if (vertex_array) glDeleteVertexArrays(1, &vertex_array);
+    if (program) glDeleteProgram(program);
+  }
+
+  void uploadColorMap() {
+    const std::vector<Rgba8> table = style.color_map.table(256);
+    if (!color_map) {
+      glCreateTextures(GL_TEXTURE_1D, 1, &color_map);
+      glTextureStorage1D(color_map, 1, GL_RGBA8, 256);
+      glTextureParameteri(color_map, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+      glTextureParameteri(color_map, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+      glTextureParameteri(color_map, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    }
+    glTextureSubImage1D(color_map, 0, 0, 256, GL_RGBA, GL_UNSIGNED_BYTE, table.data());
+  }
+
+  void releaseLevel(std::unordered_map<std::uint64_t, Level>::iterator it) {
+    glDeleteBuffers(1, &it->second.buffer);
+    resident -= it->second.bytes;
+    levels.erase(it);
+  }
+};
+
+PointRenderer::PointRenderer() : impl_(std::make_unique<Impl>()) {}
+PointRenderer::~PointRenderer() = default;
+
+bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, std::uint64_t gpu_bytes,
+                         std::string& error) {
+  Impl& s = *impl_;
+  if (!s.target.create(width_px, height_px, error)) return false;
+  if (!gl::compileProgram(kSplatVertexShader, kSplatFragmentShader, s.program, error)) return false;
+  glCreateVertexArrays(1, &s.vertex_array);
+  const GLuint vao = s.vertex_array;
+  const auto attribute = [vao](GLuint index, GLint size, GLenum type, GLboolean normalized, GLuint offset) {
+    glEnableVertexArrayAttrib(vao, index);
+    glVertexArrayAttribFormat(vao, index, size, type, normalized, offset);
+    glVertexArrayAttribBinding(vao, index, 0);
+  };
+  attribute(0, 3, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, offset));
+  attribute(1, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, radius));
+  attribute(2, 4, GL_INT_2_10_10_10_REV, GL_TRUE, offsetof(SplatVertex, normal));
+  attribute(3, 4, GL_UNSIGNED_BYTE, GL_TRUE, offsetof(SplatVertex, color));
+  attribute(4, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, weight));
+  attribute(5, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, scalar));
+  glVertexArrayBindingDivisor(vao, 0, 1);  // one point an instance of the quad
+  s.budget = gpu_bytes;
+  setStyle(style);
+  const GLenum code = glGetError();
+  if (code != GL_NO_ERROR) {
+    error = std::string("point renderer set-up: GL error ") + gl::errorName(code);
+    return false;
+  }
+  return true;
+}
+
+void PointRenderer::setStyle(const PointStyle& style) {
+  impl_->style = style;
+  impl_->uploadColorMap();
+}
+
+const PointStyle& PointRenderer::style() const { return impl_->style; }
+
+bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const dataset::NodePoints& points) {
+  Impl& s = *impl_;
+  if (s.levels.count(key.packed())) return true;
+  const std::uint64_t bytes = levelBytes(points.size());
+  if (bytes > s.budget) return false;
+  while (s.resident + bytes > s.budget && !s.levels.empty()) {
+    auto oldest = s.levels.begin();
+    for (auto it = s.levels.begin(); it != s.levels.end(); ++it) {
+      if (it->second.last_used < oldest->second.last_used) oldest = it;
+    }
+    s.releaseLevel(oldest);
+  }
+  const std::size_t n = points.size();
+  s.staging.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    SplatVertex& v = s.staging[i];
+    std::memcpy(v.offset, &points.positions[i], 12);
+    v.radius = points.radii[i];
+    v.normal = points.normals.empty() ? 0u : points.normals[i];
+    const Rgba8 c = points.colors.empty() ? gl::kDefaultColor : points.colors[i];
+    v.color[0] = c.r, v.color[1] = c.g, v.color[2] = c.b, v.color[3] = c.a;
+    v.weight = points.weights[i];
+    v.scalar = points.scalars.empty() ? 0.0f : points.scalars[i];
+  }
+  Impl::Level level;
+  glCreateBuffers(1, &level.buffer);
+  glNamedBufferStorage(level.buffer, static_cast<GLsizeiptr>(std::max<std::uint64_t>(bytes, 32)),
+                       n > 0 ? s.staging.data() : nullptr, 0);
+  level.count = static_cast<GLsizei>(n);
+  level.origin = origin_m;
+  level.bytes = bytes;
+  level.last_used = ++s.clock;
+  level.has_colors = !points.colors.empty();
+  level.has_scalars = !points.scalars.empty();
+  s.resident += bytes;
+  s.levels.emplace(key.packed(), level);
+  return true;
+}
+
+bool PointRenderer::isResident(NodeKey key) const { return impl_->levels.count(key.packed()) != 0; }
+
+void PointRenderer::release(NodeKey key) {
+  const auto it = impl_->levels.find(key.packed());
+  if (it != impl_->levels.end()) impl_->releaseLevel(it);
+}
+
+void PointRenderer::releaseAll() {
+  while (!impl_->levels.empty()) impl_->releaseLevel(impl_->levels.begin());
+}
+
+std::uint64_t PointRenderer::residentBytes() const { return impl_->resident; }
+std::uint64_t PointRenderer::budgetBytes() const { return impl_->budget; }
+
+void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
+  Impl& s = *impl_;
+  s.camera = camera;
+  s.frustum = frustum;
+  s.projection = projectionReversedZ(frustum);
+  s.view_rotation = viewRotation(camera);
+  s.target.beginFrame();
+}
+
+PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
+  Impl& s = *impl_;
+  PointDrawStats stats;
+  s.target.bindForDrawing();
+  glDisable(GL_CULL_FACE);
+  const bool additive = s.style.mode == SplatMode::kAdditive;
+  if (additive) {
+    glEnable(GL_BLEND);
+    glBlendFunc(GL_ONE, GL_ONE);
+    glDisable(GL_DEPTH_TEST);
+    glDepthMask(GL_FALSE);
+  }
+  glUseProgram(s.program);
+  glBindVertexArray(s.vertex_array);
+  glBindTextureUnit(0, s.color_map);
+  const GLuint p = s.program;
+  const glm::mat4 projection(s.projection);
+  glProgramUniformMatrix4fv(p, kProjection, 1, GL_FALSE, glm::value_ptr(projection));
+  glProgramUniform1f(p, kPixelScale, static_cast<float>(s.projection[1][1] * 0.5 * s.target.height()));
+  glProgramUniform2f(p, kViewport, static_cast<float>(s.target.width()), static_cast<float>(s.target.height()));
+  glProgramUniform2f(p, kScalarRange, s.style.scalar_min, s.style.scalar_max);
+  glProgramUniform1i(p, kMode, additive ? 1 : 0);
+  glProgramUniform1f(p, kExposure, s.style.exposure);
+  glProgramUniform1f(p, kSizeScale, s.style.size_scale);
+  glProgramUniform4f(p, kFrustumWindow, static_cast<float>(s.frustum.left), static_cast<float>(s.frustum.right),
+                     static_cast<float>(s.frustum.bottom), static_cast<float>(s.frustum.top));
+  glProgramUniform1f(p, kNear, static_cast<float>(s.frustum.near_m));
+  for (const NodeKey& key : keys) {
+    const auto found = s.levels.find(key.packed());
+    if (found == s.levels.end()) {
+      ++stats.levels_not_resident;
+      continue;
+    }
+    Impl::Level& level = found->second;
+    level.last_used = ++s.clock;
+    const glm::dmat4 model_view = s.view_rotation * glm::translate(glm::dmat4(1.0), level.origin - s.camera.position);
+    const glm::mat4 mv(model_view);
+    glProgramUniformMatrix4fv(p, kModelView, 1, GL_FALSE, glm::value_ptr(mv));
+    glProgramUniform1i(p, kColorSource, s.style.color_by_scalar && level.has_scalars ? 1 : level.has_colors ? 0 : 2);
+    glVertexArrayVertexBuffer(s.vertex_array, 0, level.buffer, 0, sizeof(SplatVertex));
+    glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, level.count);
+    stats.points += static_cast<std::uint64_t>(level.count);
+    ++stats.levels_drawn;
+  }
+  glBindVertexArray(0);
+  glUseProgram(0);
+  if (additive) {
+    glDisable(GL_BLEND);
+    glEnable(GL_DEPTH_TEST);
+    glDepthMask(GL_TRUE);
+  }
+  glEnable(GL_CULL_FACE);
+  return stats;
+}
+
+void PointRenderer::finish() { impl_->target.endFrame(); }
+RgbImage PointRenderer::readback() { return impl_->target.readback(); }
+unsigned PointRenderer::framebuffer() const { return impl_->target.framebuffer(); }
+
+}  // namespace tessera

@@ -1,0 +1,95 @@
+// The renderer of point datasets: node levels of splats (dataset::NodePoints)
+// drawn for a camera and a tile frustum into the same framebuffer, reversed-Z
+// depth and background as the triangle renderers, relative to the eye
+// (invariant 7). Two modes:
+//   opaque    depth-tested discs: oriented in their normal's plane where the
+//             points have normals (each fragment intersects its pixel's ray
+//             with the disc and writes that depth), facing the eye where
+//             they do not; lit by the headlight as triangles are.
+//   additive  scattered data, order-independent cumulative blending (seed
+//             003 sec. 4, C = c1 + c2): each splat adds colour x weight x
+//             exposure over its disc; one smaller than a pixel adds its
+//             area's share to one pixel (seed 003 eq. 3), so a level and the
+//             points it stands for give the same light (their flux is equal).
+// Every splat is a screen-aligned quad (an instance of a 4-vertex strip)
+// around its projected disc, at least a pixel wide: triangles clip at the
+// tile's edges where wide GL points would vanish with their centre, so a disc
+// that straddles two tiles is drawn by both (invariant 1).
+//
+// GPU memory: one buffer per resident level, 32 bytes a point, least
+// recently drawn levels released first to stay under `gpu_bytes`.
+//
+// All calls must come from the thread whose GL context is current.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+
+#include <glm/vec3.hpp>
+
+#include "common/camera.h"
+#include "common/color_map.h"
+#include "common/image.h"
+#include "dataset/point_payload.h"
+#include "render/node_renderer.h"
+
+namespace tessera {
+
+enum class SplatMode { kOpaque, kAdditive };
+const char* splatModeName(SplatMode mode);  // "opaque", "additive"
+
+struct PointStyle {
+  SplatMode mode = SplatMode::kOpaque;
+  // Colour from the scalar through `color_map` over [scalar_min, scalar_max]
+  // (when the points have scalars), else the points' colours, else grey.
+  bool color_by_scalar = false;
+  ColorMap color_map;
+  float scalar_min = 0.0f, scalar_max = 1.0f;
+  float exposure = 0.25f;   // additive: light of one input point's splat
+  float size_scale = 1.0f;  // every radius times this
+};
+
+struct PointDrawStats {
+  std::uint64_t points = 0;
+  std::uint32_t levels_drawn = 0;
+  std::uint32_t levels_not_resident = 0;
+};
+
+class PointRenderer {
+ public:
+  PointRenderer();
+  ~PointRenderer();
+  PointRenderer(const PointRenderer&) = delete;
+  PointRenderer& operator=(const PointRenderer&) = delete;
+
+  // The framebuffer and programs; needs a current OpenGL 4.5 context.
+  bool init(int width_px, int height_px, const PointStyle& style, std::uint64_t gpu_bytes, std::string& error);
+  void setStyle(const PointStyle& style);
+  const PointStyle& style() const;
+
+  // Makes `points` of `key` (whose node origin is `origin_m`) resident, if
+  // it is not, releasing least recently drawn levels to stay under the
+  // budget. False when the level alone exceeds it.
+  bool upload(NodeKey key, const glm::dvec3& origin_m, const dataset::NodePoints& points);
+  bool isResident(NodeKey key) const;
+  void release(NodeKey key);
+  void releaseAll();
+  std::uint64_t residentBytes() const;
+  std::uint64_t budgetBytes() const;
+  static std::uint64_t levelBytes(std::size_t points) { return 32ull * points; }
+
+  // Clears the frame; draw() may be called several times before finish().
+  void beginFrame(const Camera& camera, const Frustum& frustum);
+  PointDrawStats draw(std::span<const NodeKey> keys);
+  void finish();
+  RgbImage readback();
+  unsigned framebuffer() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace tessera
