@@ -37,7 +37,8 @@ endif()
 
 # The out-of-core renderer and the box visibility tests, headless like the
 # above; the dataset comes from the real builder in a temporary directory.
-add_executable(test_render_nodes node_renderer_test.cpp box_visibility_test.cpp range_allocator_test.cpp)
+add_executable(test_render_nodes node_renderer_test.cpp box_visibility_test.cpp range_allocator_test.cpp
+  point_renderer_test.cpp)
 target_link_libraries(test_render_nodes PRIVATE
   tessera_render tessera_builder tessera_image_io tessera_common GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_render_nodes PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)

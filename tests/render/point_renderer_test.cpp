@@ -1,0 +1,350 @@
+// The point renderer (render/point_renderer.h) against independent
+// references: opaque discs sampled on a square and on a sphere against the
+// in-memory triangle renderer's image of the same surfaces (coverage: no
+// hole inside, nothing outside beyond a splat's radius; shade: the same
+// headlight) and against the sphere's analytic silhouette; additive splats
+// against a CPU rasterizer of the same splats; a tile of a wall against the
+// same pixels of the whole wall.
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+#include <glm/geometric.hpp>
+
+#include "common/wall.h"
+#include "render/point_renderer.h"
+#include "render/scene_renderer.h"
+#include "render_test_util.h"
+
+namespace tessera {
+namespace {
+
+using test::kPi;
+
+class PointRendererTest : public test::GlTest {};
+
+bool isSky(const RgbImage& image, int x, int y) {
+  const std::uint8_t* p = &image.pixels[3 * (static_cast<std::size_t>(y) * image.width + x)];
+  return std::abs(p[0] - test::kSky[0]) <= 1 && std::abs(p[1] - test::kSky[1]) <= 1 &&
+         std::abs(p[2] - test::kSky[2]) <= 1;
+}
+
+// Points on a square grid of spacing h over [-1, 1]^2 at z = 0, each moved
+// up to a quarter of h along each axis, facing +Z, radius 1.1 h: no point of
+// the square is farther than 0.75 sqrt(2) h = 1.06 h from a sample.
+dataset::NodePoints squareSamples(double h, bool normals) {
+  dataset::NodePoints p;
+  std::uint64_t state = 7;
+  auto jitter = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return (static_cast<double>(state >> 11) * 0x1.0p-53 - 0.5) * 0.5 * h;
+  };
+  const int n = static_cast<int>(std::round(2.0 / h));
+  for (int j = 0; j <= n; ++j) {
+    for (int i = 0; i <= n; ++i) {
+      const double x = std::clamp(-1.0 + i * h + jitter(), -1.0, 1.0);
+      const double y = std::clamp(-1.0 + j * h + jitter(), -1.0, 1.0);
+      p.positions.emplace_back(static_cast<float>(x), static_cast<float>(y), 0.0f);
+      p.radii.push_back(static_cast<float>(1.1 * h));
+      p.weights.push_back(1.0f);
+      if (normals) p.normals.push_back(dataset::packNormal2101010({0.0f, 0.0f, 1.0f}));
+      p.colors.push_back({200, 120, 60, 255});
+    }
+  }
+  return p;
+}
+
+Mesh squareMesh() {
+  Mesh m;
+  test::addQuadZ(m, {0.0, 0.0, 0.0}, 1.0, 1.0, {200, 120, 60, 255});
+  return m;
+}
+
+RgbImage drawPoints(const dataset::NodePoints& points, const PointStyle& style, const Camera& camera,
+                    const Frustum& frustum, int w, int h) {
+  PointRenderer renderer;
+  std::string error;
+  EXPECT_TRUE(renderer.init(w, h, style, 64ull << 20, error)) << error;
+  EXPECT_TRUE(renderer.upload({0, 0}, glm::dvec3(0.0), points));
+  renderer.beginFrame(camera, frustum);
+  const NodeKey key{0, 0};
+  const PointDrawStats stats = renderer.draw({&key, 1});
+  EXPECT_EQ(stats.points, points.size());
+  renderer.finish();
+  return renderer.readback();
+}
+
+RgbImage drawMesh(const Mesh& mesh, const Camera& camera, const Frustum& frustum, int w, int h) {
+  SceneRenderer renderer;
+  std::string error;
+  EXPECT_TRUE(renderer.init(w, h, error)) << error;
+  renderer.setMesh(mesh);
+  renderer.draw(camera, frustum);
+  renderer.finish();
+  return renderer.readback();
+}
+
+// Pixels the mesh covers and the splats leave open, farther than `band` px
+// from the mesh's silhouette (holes), and pixels the splats cover farther
+// than `band` from it outside (spill).
+struct Coverage {
+  long holes = 0, spill = 0, covered = 0;
+};
+
+Coverage compare(const RgbImage& splats, const RgbImage& mesh, int band) {
+  Coverage c;
+  const int w = mesh.width, h = mesh.height;
+  auto near_edge = [&](int x, int y) {
+    const bool inside = !isSky(mesh, x, y);
+    for (int dy = -band; dy <= band; ++dy) {
+      for (int dx = -band; dx <= band; ++dx) {
+        const int u = std::clamp(x + dx, 0, w - 1), v = std::clamp(y + dy, 0, h - 1);
+        if (!isSky(mesh, u, v) != inside) return true;
+      }
+    }
+    return false;
+  };
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const bool in_mesh = !isSky(mesh, x, y), in_splats = !isSky(splats, x, y);
+      c.covered += in_splats;
+      if (in_mesh == in_splats && !in_mesh) continue;
+      if (near_edge(x, y)) continue;
+      if (in_mesh && !in_splats) ++c.holes;
+      if (!in_mesh && in_splats) ++c.spill;
+    }
+  }
+  return c;
+}
+
+// The largest difference, over the pixels the splats cover, from the
+// headlight's analytic shade of the plane z = 0 (normal +Z) where the
+// pixel's ray meets it: colour x (0.25 + 0.75 |cos|), the cosine between the
+// normal and the direction to the eye. (The triangles' shade is
+// interpolated across their corners, so it is no reference for this.)
+int analyticShadeError(const RgbImage& image, const Camera& camera, const Frustum& f) {
+  const glm::dmat4 rotation = viewRotation(camera);
+  const glm::dmat3 to_world = glm::transpose(glm::dmat3(rotation));
+  int worst = 0;
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width; ++x) {
+      if (isSky(image, x, y)) continue;
+      const double sx = (x + 0.5) / image.width, sy = 1.0 - (y + 0.5) / image.height;
+      const glm::dvec3 ray = glm::normalize(
+          to_world * glm::dvec3(f.left + sx * (f.right - f.left), f.bottom + sy * (f.top - f.bottom), -f.near_m));
+      if (!(ray.z < 0.0)) continue;
+      const double cosine = std::abs(ray.z);  // the eye direction is -ray wherever it meets the plane
+      const double light = 0.25 + 0.75 * cosine;
+      const int expected[3] = {static_cast<int>(std::lround(200 * light)), static_cast<int>(std::lround(120 * light)),
+                               static_cast<int>(std::lround(60 * light))};
+      const std::uint8_t* p = &image.pixels[3 * (static_cast<std::size_t>(y) * image.width + x)];
+      for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(p[k] - expected[k]));
+    }
+  }
+  return worst;
+}
+
+TEST_F(PointRendererTest, OpaqueDiscsOnASquareCoverWhatItsTrianglesCoverSeenFromAboveAndAslant) {
+  constexpr int kW = 256, kH = 256;
+  const dataset::NodePoints oriented = squareSamples(0.02, true);
+  const dataset::NodePoints facing = squareSamples(0.02, false);
+  PointStyle style;
+  struct View {
+    glm::dvec3 eye;
+    glm::dvec3 target;
+  };
+  for (const View& v : {View{{0.0, 0.0, 3.0}, {0.0, 0.0, 0.0}}, View{{0.0, -2.4, 1.6}, {0.0, 0.0, 0.0}}}) {
+    Camera camera = lookAt(v.eye, v.target, {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
+    camera.near_m = 0.1;
+    camera.far_m = 100.0;
+    const Frustum frustum = test::symmetricFrustum(camera, 1.0);
+    const RgbImage mesh = drawMesh(squareMesh(), camera, frustum, kW, kH);
+    // A splat reaches 1.1 h = 0.022 m past the square: about 2.3 px here.
+    for (const dataset::NodePoints* points : {&oriented, &facing}) {
+      const RgbImage image = drawPoints(*points, style, camera, frustum, kW, kH);
+      const Coverage c = compare(image, mesh, 3);
+      EXPECT_EQ(c.holes, 0) << "eye z " << v.eye.z << (points == &oriented ? " oriented" : " facing");
+      EXPECT_EQ(c.spill, 0);
+      EXPECT_GT(c.covered, kW * kH / 10);
+      if (points == &oriented) {
+        EXPECT_LE(analyticShadeError(image, camera, frustum), 3) << "eye z " << v.eye.z;
+      }
+    }
+  }
+  // Negative control: discs of 0.44 h leave holes.
+  Camera camera = lookAt({0.0, 0.0, 3.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
+  camera.near_m = 0.1;
+  camera.far_m = 100.0;
+  const Frustum frustum = test::symmetricFrustum(camera, 1.0);
+  style.size_scale = 0.4f;
+  const Coverage thin = compare(drawPoints(squareSamples(0.02, true), style, camera, frustum, 512, 512),
+                                drawMesh(squareMesh(), camera, frustum, 512, 512), 3);
+  EXPECT_GT(thin.holes, 1000);
+}
+
+TEST_F(PointRendererTest, ASampledSphereFillsItsAnalyticSilhouetteAndNoMore) {
+  // Fibonacci points on a sphere of radius 1 at the origin, outward normals.
+  constexpr int kN = 40000, kW = 256, kH = 256;
+  dataset::NodePoints p;
+  const double spacing = std::sqrt(4.0 * kPi / kN);
+  for (int i = 0; i < kN; ++i) {
+    const double z = 1.0 - 2.0 * (i + 0.5) / kN;
+    const double r = std::sqrt(1.0 - z * z), phi = i * kPi * (3.0 - std::sqrt(5.0));
+    const glm::dvec3 x(r * std::cos(phi), r * std::sin(phi), z);
+    p.positions.emplace_back(x);
+    p.radii.push_back(static_cast<float>(0.8 * spacing));
+    p.weights.push_back(1.0f);
+    p.normals.push_back(dataset::packNormal2101010(glm::vec3(x)));
+  }
+  const double distance = 4.0;
+  Camera camera = lookAt({0.0, 0.0, distance}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 40.0 * kPi / 180.0);
+  camera.near_m = 0.1;
+  camera.far_m = 100.0;
+  const Frustum frustum = test::symmetricFrustum(camera, 1.0);
+  const RgbImage image = drawPoints(p, PointStyle{}, camera, frustum, kW, kH);
+  // The silhouette: a disc of angular radius asin(1 / distance) around the
+  // image centre, in pixels through the projection.
+  const double pixels_per_tan = kH / 2.0 / std::tan(camera.fov_y_rad / 2.0);
+  const double silhouette_px = std::tan(std::asin(1.0 / distance)) * pixels_per_tan;
+  const double splat_px = 0.8 * spacing * pixels_per_tan / (distance - 1.0);
+  long holes = 0, spill = 0;
+  for (int y = 0; y < kH; ++y) {
+    for (int x = 0; x < kW; ++x) {
+      const double d = std::hypot(x + 0.5 - kW / 2.0, y + 0.5 - kH / 2.0);
+      const bool sky = isSky(image, x, y);
+      if (d < silhouette_px - 1.5 && sky) ++holes;
+      if (d > silhouette_px + splat_px + 1.5 && !sky) ++spill;
+    }
+  }
+  EXPECT_EQ(holes, 0) << "silhouette " << silhouette_px << " px";
+  EXPECT_EQ(spill, 0);
+}
+
+// The CPU reference of additive splats: each splat's quad, disc and light as
+// point_renderer.h states them, summed per pixel in 8-bit steps (GL blends
+// into RGBA8, rounding each fragment), over the sky.
+RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style, const Camera& camera,
+                           const Frustum& frustum, int w, int h) {
+  RgbImage out;
+  out.width = w;
+  out.height = h;
+  std::vector<int> sum(static_cast<std::size_t>(w) * h * 3, 0);
+  for (std::size_t k = 0; k < sum.size(); ++k) sum[k] = test::kSky[k % 3];
+  const glm::dmat4 projection = projectionReversedZ(frustum);
+  const glm::dmat4 view = viewRotation(camera);
+  const double pixel_scale = projection[1][1] * 0.5 * h;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    const glm::dvec3 center = glm::dvec3(view * glm::dvec4(glm::dvec3(p.positions[i]) - camera.position, 1.0));
+    const double depth = -center.z, radius = p.radii[i] * style.size_scale;
+    if (!(depth > 0.0) || !(radius > 0.0)) continue;
+    const glm::dvec4 clip = projection * glm::dvec4(center, 1.0);
+    const double cx = (clip.x / clip.w * 0.5 + 0.5) * w, cy = (clip.y / clip.w * 0.5 + 0.5) * h;
+    const double size = 2.0 * radius * pixel_scale / std::max(depth - radius, 0.5 * depth);
+    const double half_px = std::max(0.5 * size, 0.5);
+    const double coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
+    const Rgba8 c = p.colors[i];
+    const double light = p.weights[i] * style.exposure * coverage;
+    for (int y = static_cast<int>(std::floor(cy - half_px)); y <= static_cast<int>(std::ceil(cy + half_px)); ++y) {
+      for (int x = static_cast<int>(std::floor(cx - half_px)); x <= static_cast<int>(std::ceil(cx + half_px)); ++x) {
+        if (x < 0 || y < 0 || x >= w || y >= h) continue;
+        const double px = x + 0.5, py = y + 0.5;
+        if (px < cx - half_px || px >= cx + half_px || py < cy - half_px || py >= cy + half_px) continue;
+        const double u = (px - cx) / std::max(0.5 * size, 1e-30), v = (py - cy) / std::max(0.5 * size, 1e-30);
+        if (size >= 1.0 && u * u + v * v > 1.0) continue;
+        for (int k = 0; k < 3; ++k) {
+          const double channel = (k == 0 ? c.r : k == 1 ? c.g : c.b) / 255.0 * light;
+          int& s = sum[3 * (static_cast<std::size_t>(y) * w + x) + k];
+          s = std::min(255, s + static_cast<int>(std::lround(channel * 255.0)));
+        }
+      }
+    }
+  }
+  out.pixels.resize(sum.size());
+  // Rows top to bottom, as readback() gives them.
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < 3 * w; ++x) {
+      out.pixels[static_cast<std::size_t>(h - 1 - y) * 3 * w + x] =
+          static_cast<std::uint8_t>(sum[static_cast<std::size_t>(y) * 3 * w + x]);
+    }
+  }
+  return out;
+}
+
+TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
+  constexpr int kW = 200, kH = 160;
+  dataset::NodePoints p;
+  std::uint64_t state = 3;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  for (int i = 0; i < 3000; ++i) {
+    p.positions.emplace_back(static_cast<float>(uniform() * 4 - 2), static_cast<float>(uniform() * 3 - 1.5),
+                             static_cast<float>(uniform() * 2 - 1));
+    // Radii from a hundredth of a pixel to about twenty pixels.
+    p.radii.push_back(static_cast<float>(0.0002 * std::pow(1000.0, uniform() * uniform())));
+    p.weights.push_back(static_cast<float>(0.2 + uniform()));
+    p.colors.push_back({static_cast<std::uint8_t>(uniform() * 255), static_cast<std::uint8_t>(uniform() * 255),
+                        static_cast<std::uint8_t>(uniform() * 255), 255});
+  }
+  Camera camera = lookAt({0.3, 0.2, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
+  camera.near_m = 0.5;
+  camera.far_m = 50.0;
+  const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
+  PointStyle style;
+  style.mode = SplatMode::kAdditive;
+  style.exposure = 0.3f;
+  const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH);
+  const RgbImage cpu = additiveReference(p, style, camera, frustum, kW, kH);
+  const test::Difference d = test::difference(gl, cpu);
+  // A pixel centre on a disc's or quad's edge may fall either side in float
+  // and in double; a fragment's rounding may differ by a step.
+  EXPECT_LE(d.pixels_over(2), kW * kH / 200) << "max error " << d.max_error;
+  EXPECT_GT(1.0 - test::skyShare(gl), 0.1);
+  // Negative control: twice the exposure is another image.
+  style.exposure = 0.6f;
+  EXPECT_GT(test::difference(drawPoints(p, style, camera, frustum, kW, kH), cpu).pixels_over(2), kW * kH / 20);
+}
+
+TEST_F(PointRendererTest, ATileIsItsPixelsOfTheWholeWallEvenWhereDiscsStraddleItsEdge) {
+  // Large discs on a 2x1 wall: those around the seam have their centres in
+  // one tile and parts in the other.
+  const WallConfig wall = parseWallConfig(R"({"wall": {"bottom_left_m": [-1.2, 0, 0], "bottom_right_m": [1.2, 0, 0],
+      "top_left_m": [-1.2, 1.0, 0], "columns": 2, "rows": 1, "tile_pixels": [120, 100]}})",
+                                          "a 2x1 wall");
+  dataset::NodePoints p = squareSamples(0.1, true);
+  for (std::size_t i = 0; i < p.size(); ++i) p.colors[i] = {static_cast<std::uint8_t>(i * 37 % 256), 90, 200, 255};
+  Camera camera = lookAt({0.2, 0.1, 2.5}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
+  camera.near_m = 0.1;
+  camera.far_m = 100.0;
+  for (SplatMode mode : {SplatMode::kOpaque, SplatMode::kAdditive}) {
+    PointStyle style;
+    style.mode = mode;
+    const RgbImage whole =
+        drawPoints(p, style, camera, pixelRectFrustum(wall, camera, 0, 0, wall.wallWidthPx(), wall.wallHeightPx()),
+                   wall.wallWidthPx(), wall.wallHeightPx());
+    for (int t = 0; t < 2; ++t) {
+      const RgbImage tile = drawPoints(p, style, camera, tileFrustum(wall, camera, t), 120, 100);
+      // The two projections round differently: a pixel centre on a disc's
+      // edge may fall either side. A disc missing from the tile it reaches
+      // into would leave a hundred pixels or more (measured: 0 to 23 drawn
+      // right, 171 to 315 with splats dropped whose centre is off the tile).
+      long differ = 0;
+      for (int y = 0; y < 100; ++y) {
+        for (int x = 0; x < 120; ++x) {
+          int worst = 0;
+          for (int k = 0; k < 3; ++k) {
+            worst = std::max(worst, std::abs(tile.pixels[3 * (y * 120 + x) + k] -
+                                             whole.pixels[3 * (y * wall.wallWidthPx() + x + 120 * t) + k]));
+          }
+          differ += worst > 2;
+        }
+      }
+      EXPECT_LE(differ, 60) << splatModeName(mode) << " tile " << t;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace tessera
