@@ -4,6 +4,7 @@
 // sized entries. Cost: O(1) per pin, unpin and touch; O(evicted entries) per
 // beginLoad; O(entries) per change only with check_invariants.
 #include "ooc/geometry_cache.h"
+#include "ooc/point_level.h"
 
 #include <cassert>
 #include <cstdio>
@@ -48,7 +49,23 @@ std::uint64_t decodedArrayBytes(const dataset::NodeGeometry& g) {
 std::uint64_t residentChargeBytes(const dataset::Hierarchy& h, LevelKey key) {
   assert(key.node < h.nodes.size() && key.level < h.nodes[key.node].level_count);
   const dataset::LevelRecord& l = h.nodes[key.node].levels[key.level];
+  if (h.isPoints()) return pointArrayBytes(l.vertex_count, h) + kEntryOverheadBytes;
   return decodedArrayBytes(l.vertex_count, l.triangle_count, h.hasNormals(), h.hasColors()) + kEntryOverheadBytes;
+}
+
+std::uint64_t pointArrayBytes(std::uint64_t points, const dataset::Hierarchy& h) {
+  std::uint64_t per_point = sizeof(glm::vec3) + 2 * sizeof(float);
+  if (h.hasNormals()) per_point += sizeof(std::uint32_t);
+  if (h.hasColors()) per_point += sizeof(Rgba8);
+  if (h.hasScalars()) per_point += sizeof(float);
+  return points * per_point;
+}
+
+std::uint64_t PointLevel::bytes() const {
+  const dataset::NodePoints& p = points_;
+  return p.positions.capacity() * sizeof(glm::vec3) + (p.radii.capacity() + p.weights.capacity()) * sizeof(float) +
+         p.normals.capacity() * sizeof(std::uint32_t) + p.colors.capacity() * sizeof(Rgba8) +
+         p.scalars.capacity() * sizeof(float);
 }
 
 namespace {

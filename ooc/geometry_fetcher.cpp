@@ -11,6 +11,7 @@
 #include <cstdio>
 
 #include "common/clock.h"
+#include "ooc/point_level.h"
 
 namespace tessera::ooc {
 
@@ -382,8 +383,16 @@ void GeometryFetcher::worker() {
     {
       std::vector<std::uint8_t> raw;
       read_ok = reader_.readLevel(job.key.node, job.key.level, raw, error);
-      ok = read_ok && dataset::DatasetReader::decodeLevel(reader_.hierarchy(), job.key.node, job.key.level, raw.data(),
-                                                          raw.size(), geometry, error);
+      if (reader_.hierarchy().isPoints()) {
+        // A point level is kept as a derived level in place of triangle arrays.
+        dataset::NodePoints points;
+        ok = read_ok && dataset::DatasetReader::decodePointLevel(reader_.hierarchy(), job.key.node, job.key.level,
+                                                                 raw.data(), raw.size(), points, error);
+        if (ok) derived = std::make_unique<PointLevel>(std::move(points));
+      } else {
+        ok = read_ok && dataset::DatasetReader::decodeLevel(reader_.hierarchy(), job.key.node, job.key.level,
+                                                            raw.data(), raw.size(), geometry, error);
+      }
     }
     if (ok && settings_.deriver.derive) {
       derived = settings_.deriver.derive(job.key, geometry, error);

@@ -79,9 +79,9 @@ bool lodFitsEverything(const DatasetTileSettings& settings, const dataset::Hiera
   }
   const bool fits = bytes <= settings.cache_bytes && (gpu_bytes == 0 || bytes <= gpu_bytes) &&
                     (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
-  why = "the finest levels (" + std::to_string(h.total_triangles) + " triangles, " + mib(bytes) + " " + charged_as +
-        ") " + (fits ? "fit" : "do not fit") + " the cache (" + mib(settings.cache_bytes) + ")" +
-        (gpu_bytes ? " and arena (" + mib(gpu_bytes) + ")" : "");
+  why = "the finest levels (" + std::to_string(h.total_triangles) + (h.isPoints() ? " points, " : " triangles, ") +
+        mib(bytes) + " " + charged_as + ") " + (fits ? "fit" : "do not fit") + " the cache (" +
+        mib(settings.cache_bytes) + ")" + (gpu_bytes ? " and arena (" + mib(gpu_bytes) + ")" : "");
   return fits;
 }
 
@@ -189,6 +189,23 @@ selection::SelectionSettings DatasetChoices::decideTraced(
            "\n";
   text_ += wholeTileBackFacesChoice(settings.back_faces) + "\n";
   text_ += prefetchLine(settings, false);
+  return s;
+}
+
+selection::SelectionSettings DatasetChoices::decidePoints(const DatasetTileSettings& settings,
+                                                          const dataset::Hierarchy& h, std::uint64_t gpu_bytes) {
+  selection::SelectionSettings s = startDecision(settings);
+  std::string why;
+  const bool fits = lodFitsEverything(
+      settings, h, gpu_bytes, "as splats", [&h](ooc::LevelKey k) { return ooc::residentChargeBytes(h, k); }, why);
+  s.lod = decideLod(settings, fits, why, text_);
+  s.visibility = selection::VisibilityMode::kAll;
+  text_ +=
+      "visibility: frustum culling only; no occlusion culling (PLP, cPLP): splats are not tested against the "
+      "depth buffer\n";
+  s.cone_culling = false;
+  text_ += "normal-cone culling off: splats are drawn from both sides\n";
+  text_ += prefetchLine(settings, true);
   return s;
 }
 

@@ -64,6 +64,10 @@ class DatasetChoices {
   // whole-tile back-face probe.
   selection::SelectionSettings decideTraced(const DatasetTileSettings& settings, const dataset::Hierarchy& hierarchy,
                                             const std::function<std::uint64_t(ooc::LevelKey)>& level_bytes);
+  // The same for a point dataset's tile: levels of detail as decide() against
+  // the cache and `gpu_bytes` of splats, frustum culling only, no normal cones.
+  selection::SelectionSettings decidePoints(const DatasetTileSettings& settings, const dataset::Hierarchy& hierarchy,
+                                            std::uint64_t gpu_bytes);
   // After each frame, with its selection's `stats` and whether its box tests
   // ran (`tested`): measures the automatic choices over the first frames and,
   // when a measurement is complete, adds its line (also printed to stderr

@@ -1,7 +1,8 @@
 // The table of tile-scene kinds (tile_scene.h): the first that applies to the
 // scene options draws the tile. Out of core before in memory, since a
 // dataset directory given on the command line replaces the mesh or plant;
-// ray-traced before rasterized, since the GL kinds take any renderer.
+// points first among datasets (a dataset says what it holds); ray-traced
+// before rasterized, since the GL kinds take any renderer.
 #include "server/tile_scene.h"
 
 #include <algorithm>
@@ -13,6 +14,7 @@
 
 namespace tessera {
 
+extern const TileSceneKind kPointDatasetTileScene;   // point_dataset_scene.cpp
 extern const TileSceneKind kTracedDatasetTileScene;  // traced_dataset_scene.cpp
 extern const TileSceneKind kDatasetTileScene;        // dataset_tile_scene.cpp
 extern const TileSceneKind kTracedMeshTileScene;     // traced_mesh_scene.cpp
@@ -22,10 +24,7 @@ namespace {
 
 // Tried in this order; the last applies to anything.
 const TileSceneKind* const kKinds[] = {
-    &kTracedDatasetTileScene,
-    &kDatasetTileScene,
-    &kTracedMeshTileScene,
-    &kMeshTileScene,
+    &kPointDatasetTileScene, &kTracedDatasetTileScene, &kDatasetTileScene, &kTracedMeshTileScene, &kMeshTileScene,
 };
 
 }  // namespace

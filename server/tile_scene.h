@@ -1,7 +1,8 @@
 // What one tile server draws, behind one interface: a scene in memory (a
-// mesh, drawn whole with SceneRenderer or ray-traced with MeshTracer) or a
+// mesh, drawn whole with SceneRenderer or ray-traced with MeshTracer), a
 // dataset out of core (DatasetTile on GL, NodeTracer's levels ray-traced),
-// and later other kinds of scene (points, volumes). The frame loop (tile_server.h) only talks to a TileScene; which
+// or a point dataset (splats, point_dataset_scene.cpp), and later other
+// kinds of scene (volumes). The frame loop (tile_server.h) only talks to a TileScene; which
 // kind it gets is decided by the table of kinds below, from the command
 // line's scene options and the dataset, never by branches in the loop.
 //
@@ -48,6 +49,16 @@ struct TileSceneOptions {
   // Out of core when dataset.dataset_dir is set. dataset.back_faces is the
   // back-face mode of every kind.
   DatasetTileSettings dataset;
+  // A point dataset's splats (render/point_renderer.h): `splats` "opaque",
+  // "additive" or "auto" (the dataset's kind); the colour map of its scalar
+  // over scalar_min .. scalar_max (both 0: the dataset's range).
+  struct PointOptions {
+    std::string splats = "auto";
+    std::string color_map = "viridis";
+    float scalar_min = 0.0f, scalar_max = 0.0f;
+    float exposure = 0.25f;
+    float splat_scale = 1.0f;
+  } points;
   bool quiet = false;  // print errors only
 };
 

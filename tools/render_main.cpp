@@ -776,6 +776,24 @@ int run(int argc, char** argv) {
                            : "every leaf at level 0",
           frame.levels_drawn, frame.levels_wanted, frame.passes, frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6,
           frame_ms, opt.output.c_str());
+      if (opt.lod_error_px && !opt.tile) {
+        // What each tile server draws of this camera: selection only.
+        for (int t = 0; t < wall.tileCount(); ++t) {
+          DatasetFrame tile_frame;
+          const Frustum tile_frustum = tileFrustum(wall, camera, t);
+          std::uint64_t drawn = 0, finest = 0;
+          const std::vector<NodeKey> keys = lodLevels(h, wall, camera, tile_frustum, *opt.lod_error_px, tile_frame);
+          for (const NodeKey& k : keys) drawn += h.nodes[k.node].levels[k.level].vertex_count;
+          for (const NodeKey& k : finestLeaves(h, camera, tile_frustum, tile_frame)) {
+            finest += h.nodes[k.node].levels[0].vertex_count;
+          }
+          std::printf(
+              "tessera-render: tile %d at pixel %d,%d (%dx%d): %llu points in %zu node levels with LOD, %llu at "
+              "the finest level\n",
+              t, wall.tileOffsetXPx(t), wall.tileOffsetYPx(t), wall.tile_width_px, wall.tile_height_px,
+              static_cast<unsigned long long>(drawn), keys.size(), static_cast<unsigned long long>(finest));
+        }
+      }
       return 0;
     }
     if (traced) {

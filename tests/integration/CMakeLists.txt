@@ -49,6 +49,9 @@ tessera_integration_test(ooc_lod 4 test_ooc_lod.py)
 # The same wall out of core with the tiles ray-traced: the levels each tile
 # chose against tessera-render --renderer embree's whole-wall reference.
 tessera_integration_test(ooc_lod_embree 4 test_ooc_lod.py embree)
+# Point datasets on the wall: stitching with levels of detail, one camera a
+# frame, additive and opaque splats.
+tessera_integration_test(points_wall 4 test_points_wall.py)
 tessera_integration_test(ooc_memory 4 test_ooc_memory.py)
 tessera_integration_test(ooc_memory_embree 4 test_ooc_memory.py embree)
 tessera_integration_test(ooc_corrupt 4 test_ooc_corrupt.py)
