@@ -23,6 +23,7 @@
 #include "builder/mesh_triangle_source.h"
 #include "dataset/dataset_format.h"
 #include "dataset/dataset_reader.h"
+#include "input/hdf5_point_source.h"
 #include "input/point_generators.h"
 #include "input/point_source.h"
 #include "points/point_builder.h"
@@ -375,11 +376,22 @@ int run(const char* tool, const std::vector<std::string>& inputs, const std::str
   return 0;
 }
 
-// Whether `input` is a point cloud: a point generator, or a PLY file whose
-// header has no faces. A file that does not open is left to the mesh path,
-// which names it.
+// An HDF5 file by its extension, or by its signature when named otherwise.
+bool isHdf5Input(const std::string& input) {
+  const std::string ext = std::filesystem::path(input).extension().string();
+  for (const char* e : {".hdf5", ".h5", ".hdf", ".HDF5", ".H5", ".HDF"}) {
+    if (ext == e) return true;
+  }
+  return isHdf5File(input);
+}
+
+// Whether `input` is a point cloud: a point generator, an HDF5 file (by its
+// name or its signature: the HDF5 reader names what is wrong with it), or a
+// PLY file whose header has no faces. A PLY file that does not open is left
+// to the mesh path, which names it.
 bool isPointInput(const std::string& input) {
   if (input.rfind("points:", 0) == 0) return true;
+  if (isHdf5Input(input)) return true;
   const std::string ext = std::filesystem::path(input).extension().string();
   if (ext != ".ply" && ext != ".PLY") return false;
   try {
@@ -389,8 +401,10 @@ bool isPointInput(const std::string& input) {
   }
 }
 
-std::unique_ptr<PointSource> openPointInput(const std::string& input, const std::string& scalar) {
+std::unique_ptr<PointSource> openPointInput(const std::string& input, const std::string& scalar,
+                                            const std::vector<std::string>& hdf5_groups) {
   if (auto generated = openPointGenerator(input)) return generated;
+  if (isHdf5Input(input)) return openHdf5PointSource(input, Hdf5PointOptions{hdf5_groups, scalar});
   return openPlyPointSource(input, scalar);
 }
 
@@ -440,13 +454,13 @@ void printPointSummary(const std::string& dir, const points::PointBuildOptions& 
 }
 
 int runPoints(const char* tool, const std::string& input, points::PointBuildOptions options, const std::string& scalar,
-              bool splats_asked) {
+              const std::vector<std::string>& hdf5_groups, bool splats_asked) {
   options.cancel = &interrupted;
   catchInterrupts();
   Progress progress;
   std::unique_ptr<PointSource> source;
   try {
-    source = openPointInput(input, scalar);
+    source = openPointInput(input, scalar, hdf5_groups);
   } catch (const InputError& e) {
     std::fprintf(stderr, "%s: %s\n", tool, e.what());
     return 1;
@@ -488,9 +502,10 @@ int buildMain(int argc, char** argv) {
   app.add_option("INPUT", inputs,
                  "mesh files (.obj, .ply, .stl; streamed), plant:TRIANGLES[:SEED] for the generated plant "
                  "(e.g. plant:2000000:1) or iso:TRIANGLES[:SEED] for the generated isosurface; several inputs "
-                 "go into one dataset. Or one point cloud: a .ply without faces, points:clustered:N[:SEED] "
-                 "(n-body-like particles) or points:scanned:N[:SEED] (a scan of the plant), which makes a point "
-                 "dataset (docs/point-clouds.md)")
+                 "go into one dataset. Or one point cloud: a .ply without faces, an HDF5 n-body snapshot (.hdf5, "
+                 ".h5, .hdf: the groups PartType0..PartType5), points:clustered:N[:SEED] (n-body-like particles) "
+                 "or points:scanned:N[:SEED] (a scan of the plant), which makes a point dataset "
+                 "(docs/point-clouds.md)")
       ->required();
   app.add_option("-o,--output", options.output_dir, "dataset directory to create")->required();
   app.add_option("--memory", memory, "memory budget, e.g. 512M, 2G (sets batch and buffer sizes)")
@@ -558,8 +573,15 @@ int buildMain(int argc, char** argv) {
           ->check(CLI::IsMember({"auto", "surface", "scattered"}))
           ->capture_default_str();
   app.add_option("--scalar", scalar,
-                 "point clouds: the PLY vertex property that holds the scalar (default: intensity, scalar, value, "
-                 "density, temperature or scalar_*, the first there)");
+                 "point clouds: the PLY vertex property, or the HDF5 dataset of each group, that holds the "
+                 "scalar (default, PLY: intensity, scalar, value, density, temperature or scalar_*; HDF5: Density, "
+                 "Masses, InternalEnergy or Potential; the first there)");
+  std::vector<std::string> hdf5_groups;
+  app.add_option("--hdf5-groups", hdf5_groups,
+                 "HDF5 snapshots: the root groups to read, comma-separated, e.g. PartType1,PartType4 (default: "
+                 "those of PartType0..PartType5 the file has); the scalar is the --scalar dataset, else the "
+                 "first of Density, Masses, InternalEnergy, Potential, and every group read must have the same")
+      ->delimiter(',');
   CLI11_PARSE(app, argc, argv);
   if (normals_mode == "none") normals.mode = NormalOptions::Mode::kNone;
 
@@ -595,7 +617,8 @@ int buildMain(int argc, char** argv) {
     point_options.splats = splats == "surface"     ? tessera::points::SplatKind::kSurface
                            : splats == "scattered" ? tessera::points::SplatKind::kScattered
                                                    : tessera::points::SplatKind::kAuto;
-    return runPoints("tessera-build", inputs[0], point_options, scalar, splats_option->count() > 0 && splats != "auto");
+    return runPoints("tessera-build", inputs[0], point_options, scalar, hdf5_groups,
+                     splats_option->count() > 0 && splats != "auto");
   }
   return run("tessera-build", inputs, options.output_dir, options, normals, false);
 }

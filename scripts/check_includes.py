@@ -35,6 +35,7 @@ EXTERNAL = [
     (re.compile(r"CLI/"), "CLI11::CLI11"),
     (re.compile(r"embree3/"), "embree"),
     (re.compile(r"openssl/"), "OpenSSL::Crypto"),
+    (re.compile(r"^hdf5\.h$"), "HDF5::HDF5"),
     (re.compile(r"gtest/|gmock/"), "GTest::gtest"),
 ]
 # Targets that stand for one another (a test links gtest_main, which brings gtest).

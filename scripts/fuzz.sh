@@ -20,7 +20,7 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build=${TESSERA_FUZZ_BUILD_DIR:-$root/build-fuzz}
 jobs=${TESSERA_FUZZ_JOBS:-$(nproc)}
-all_targets=(protocol ply obj stl wall_config camera_path hierarchy cells payload dataset_reader)
+all_targets=(protocol ply obj stl wall_config camera_path hierarchy cells payload dataset_reader point_payload hdf5_plan)
 seconds=20
 targets=()
 do_build=1

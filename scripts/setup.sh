@@ -15,6 +15,7 @@ packages=(
   libcli11-dev nlohmann-json3-dev           # command lines and configuration
   libembree-dev                             # ray-traced tiles (Embree 3.13; pulls in TBB)
   libssl-dev                                # shared secrets: HMAC-SHA256 and nonces (auth/)
+  libhdf5-dev                               # n-body snapshots (HDF5 1.10, input/hdf5_point_source.cpp)
   libgtest-dev libgmock-dev libbenchmark-dev python3  # tests and benchmarks
   iproute2                                  # ss: the fault tests cut a link (test_faults_server_death.py)
   python3-matplotlib                        # benchmark plots (scripts/bench_quality.sh)

@@ -4,7 +4,8 @@
 # test fuzz_replay_<name>, which runs every file of corpus/<name>/ (which
 # must exist) and regressions/<name>/ (where there is one) through it. With TESSERA_FUZZ (clang), the same sources
 # are also linked with libFuzzer into fuzz_<name> (scripts/fuzz.sh runs them).
-set(tessera_fuzz_targets protocol ply obj stl wall_config camera_path hierarchy cells payload dataset_reader)
+set(tessera_fuzz_targets protocol ply obj stl wall_config camera_path hierarchy cells payload dataset_reader
+  point_payload hdf5_plan)
 set(tessera_fuzz_libs_protocol tessera_common)
 set(tessera_fuzz_libs_ply tessera_input)
 set(tessera_fuzz_libs_obj tessera_input)
@@ -15,6 +16,8 @@ set(tessera_fuzz_libs_hierarchy tessera_dataset)
 set(tessera_fuzz_libs_cells tessera_dataset)
 set(tessera_fuzz_libs_payload tessera_dataset)
 set(tessera_fuzz_libs_dataset_reader tessera_dataset)
+set(tessera_fuzz_libs_point_payload tessera_dataset)
+set(tessera_fuzz_libs_hdf5_plan tessera_input)
 
 add_library(tessera_fuzz_util STATIC fuzz_util.cpp)
 target_include_directories(tessera_fuzz_util PUBLIC ${PROJECT_SOURCE_DIR})

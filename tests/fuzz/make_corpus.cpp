@@ -11,8 +11,10 @@
 #include "common/protocol.h"
 #include "dataset/dataset_writer.h"
 #include "dataset/octree_cells.h"
+#include "dataset/point_payload.h"
 #include "tests/dataset/dataset_test_util.h"
 #include "tests/fuzz/fuzz_util.h"
+#include "tests/fuzz/hdf5_plan_fuzz.h"
 
 namespace {
 
@@ -252,6 +254,131 @@ void datasetSeeds() {
   }
 }
 
+// Point payloads with their expectation as the prefix (fuzz_point_payload.cpp):
+// every attribute combination the builder writes, raw and zstd, near and far
+// from the origin, one to a few hundred points.
+void pointSeeds() {
+  using namespace tessera::dataset;
+  struct Seed {
+    const char* name;
+    std::uint8_t box_index;
+    Box3 box;
+    std::size_t count;
+    PointPayloadOptions options;
+  };
+  const Box3 far{{6.4e6, -3.2e6, 1.0e7}, {6.4e6 + 40, -3.2e6 + 25, 1.0e7 + 0.5}};
+  const Seed seeds[] = {
+      {"unit_plain_zstd", 0, {{0, 0, 0}, {1, 1, 1}}, 200, {false, false, false, true, 3}},
+      {"box1_all_raw", 1, {{-2.5, 10, -7}, {4, 12.5, 3}}, 100, {true, true, true, false, 3}},
+      {"far_scalars_zstd", 2, far, 64, {false, false, true, true, 3}},
+      {"flat_one_point", 3, {{-1, -1, 0}, {1, 1, 0}}, 1, {true, false, false, true, 3}},
+  };
+  std::uint32_t state = 12345;  // a fixed LCG: the same seeds on every run
+  const auto uniform = [&state] {
+    state = state * 1664525u + 1013904223u;
+    return (state >> 8) / 16777216.0;
+  };
+  for (const Seed& seed : seeds) {
+    std::vector<glm::dvec3> positions(seed.count);
+    std::vector<float> radii(seed.count), weights(seed.count), scalars(seed.count);
+    std::vector<glm::vec3> normals(seed.count);
+    std::vector<Rgba8> colors(seed.count);
+    for (std::size_t i = 0; i < seed.count; ++i) {
+      for (int a = 0; a < 3; ++a) positions[i][a] = seed.box.min[a] + uniform() * (seed.box.max[a] - seed.box.min[a]);
+      radii[i] = static_cast<float>(0.01 * uniform() * pointRadiusScale(seed.box) * 256.0);
+      weights[i] = static_cast<float>(uniform() * 4.0);
+      scalars[i] = static_cast<float>(uniform() * 1000.0 - 500.0);
+      normals[i] = glm::vec3(0.0f, 0.6f, 0.8f);
+      colors[i] = {static_cast<std::uint8_t>(i), 100, 200, 255};
+    }
+    PointView view;
+    view.positions = positions.data();
+    view.count = seed.count;
+    view.radii = radii.data();
+    view.weights = weights.data();
+    view.normals = normals.data();
+    view.colors = colors.data();
+    view.scalars = scalars.data();
+    EncodedPayload enc;
+    std::string error;
+    if (!encodePointPayload(view, seed.box, seed.options, enc, error)) {
+      std::fprintf(stderr, "make_corpus: point payload %s: %s\n", seed.name, error.c_str());
+      std::exit(1);
+    }
+    Bytes prefix;
+    append(prefix, enc.vertex_count);
+    prefix.push_back(static_cast<std::uint8_t>((seed.options.keep_normals ? 1 : 0) |
+                                               (seed.options.keep_colors ? 2 : 0) |
+                                               (seed.options.keep_scalars ? 4 : 0)));
+    prefix.insert(prefix.end(), {seed.box_index, 0, 0});
+    put("point_payload", seed.name, cat({prefix, enc.bytes}));
+  }
+}
+
+// Listings of snapshots that plan (fuzz_hdf5_plan.cpp): gas with every
+// usual dataset, dark matter in double with an (N, 1) scalar, two types
+// with a header, and named groups (one spelt out, not in the name table)
+// with a named integer scalar.
+void hdf5Seeds() {
+  using tessera::Hdf5Class;
+  struct Seed {
+    const char* name;
+    Hdf5Listing listing;
+    Hdf5PointOptions options;
+  };
+  const auto column = [](const char* group, const char* name, std::uint64_t n, Hdf5Class c = Hdf5Class::kFloat,
+                         std::uint32_t bytes = 4) {
+    return Hdf5DatasetInfo{group, name, {n}, c, bytes};
+  };
+  const auto coordinates = [](const char* group, std::uint64_t n, std::uint32_t bytes) {
+    return Hdf5DatasetInfo{group, "Coordinates", {n, 3}, Hdf5Class::kFloat, bytes};
+  };
+  std::vector<Seed> seeds;
+  seeds.push_back({"gas",
+                   {{"Header", "PartType0"},
+                    {coordinates("PartType0", 1000, 4),
+                     column("PartType0", "Density", 1000),
+                     column("PartType0", "InternalEnergy", 1000),
+                     column("PartType0", "Masses", 1000),
+                     column("PartType0", "SmoothingLength", 1000),
+                     {"PartType0", "Velocities", {1000, 3}, Hdf5Class::kFloat, 4}},
+                    {1000, 0, 0, 0, 0, 0}},
+                   {}});
+  seeds.push_back({"dark_matter_double",
+                   {{"PartType1"},
+                    {coordinates("PartType1", 5000, 8),
+                     {"PartType1", "Potential", {5000, 1}, Hdf5Class::kFloat, 8},
+                     column("PartType1", "ParticleIDs", 5000, Hdf5Class::kInteger, 8)},
+                    {}},
+                   {}});
+  seeds.push_back({"two_types",
+                   {{"Header", "PartType1", "PartType2", "PartType4"},
+                    {coordinates("PartType1", 300, 8), column("PartType1", "Masses", 300, Hdf5Class::kFloat, 8),
+                     coordinates("PartType4", 20, 4), column("PartType4", "Masses", 20)},
+                    {0, 300, 0, 0, 20, 0}},
+                   {}});
+  seeds.push_back({"named",
+                   {{"Halo_000", "PartType1", "Tracers"},
+                    {coordinates("Tracers", 7, 4), column("Tracers", "ParticleIDs", 7, Hdf5Class::kInteger, 4),
+                     coordinates("Halo_000", 9, 8), column("Halo_000", "ParticleIDs", 9, Hdf5Class::kInteger, 4)},
+                    {0, 9}},
+                   {{"/Tracers", "Halo_000"}, "ParticleIDs"}});
+  for (const Seed& seed : seeds) {
+    const Bytes b = fuzz::encodeHdf5Listing(seed.listing, seed.options);
+    // A seed the target decodes to what was meant, and that plans.
+    Hdf5Listing listing;
+    Hdf5PointOptions options;
+    fuzz::Hdf5ListingDecoder(b.data(), b.size()).decode(listing, options);
+    Hdf5ReadPlan plan;
+    std::string error;
+    if (fuzz::encodeHdf5Listing(listing, options) != b || !planHdf5Read(listing, options, plan, error)) {
+      std::fprintf(stderr, "make_corpus: hdf5 listing %s does not plan: %s\n", seed.name, error.c_str());
+      std::exit(1);
+    }
+    put("hdf5_plan", seed.name, b);
+  }
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -264,5 +391,7 @@ int main(int argc, char** argv) {
   meshSeeds();
   textSeeds(argv[2]);
   datasetSeeds();
+  pointSeeds();
+  hdf5Seeds();
   return 0;
 }

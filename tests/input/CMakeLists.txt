@@ -12,8 +12,11 @@ add_executable(test_input
   vertex_store_test.cpp
   normal_sources_test.cpp
   point_sources_test.cpp
+  hdf5_points_test.cpp
 )
-target_link_libraries(test_input PRIVATE tessera_input CLI11::CLI11 GTest::gtest_main tessera_warnings)
+# The HDF5 tests write their snapshots with libhdf5 itself.
+find_package(HDF5 REQUIRED COMPONENTS C)
+target_link_libraries(test_input PRIVATE tessera_input CLI11::CLI11 HDF5::HDF5 GTest::gtest_main tessera_warnings)
 # The real models live beside the checkout; the tests skip when they are absent.
 target_compile_definitions(test_input PRIVATE
   TESSERA_MODELS_DIR="${PROJECT_SOURCE_DIR}/../shared/data/models")
