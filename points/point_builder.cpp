@@ -237,6 +237,7 @@ class PointBuilder {
   struct Gathered {
     Box3 box = emptyBox();
     PointSet points;
+    float finest_error = 0.0f;  // its level 0's
   };
 
   bool cancelled(std::string& error) const {
@@ -472,6 +473,7 @@ class PointBuilder {
     if (!writeSubtree(root, depth, parent, error)) return false;
     out.box = root.box;
     out.points = std::move(root.gather);
+    out.finest_error = root.errors.empty() ? 0.0f : root.errors.front();
     return true;
   }
 
@@ -616,13 +618,15 @@ class PointBuilder {
     for (const Built& child : node.children) total += child.gather.size();
     all.reserve(total, attributes_.normals, attributes_.colors, attributes_.scalars);
     Box3 box = emptyBox();
+    float floor_error = 0.0f;
     for (Built& child : node.children) {
       grow(box, child.box);
       for (std::size_t i = 0; i < child.gather.size(); ++i) all.append(child.gather, i);
       child.gather = PointSet{};
+      if (!child.errors.empty()) floor_error = std::max(floor_error, child.errors.front());
     }
     node.box = box;
-    makeLevels(innerFinest(std::move(all)), node);
+    makeLevels(innerFinest(std::move(all)), node, floor_error);
   }
 
   // An inner node's finest level: what its children gathered, clustered to
@@ -634,7 +638,7 @@ class PointBuilder {
 
   // The chain of `finest` (quarters), the node's box (grown from its
   // children's, in node.box), the encoded levels, and what its parent gathers.
-  void makeLevels(PointSet finest, Built& node) {
+  void makeLevels(PointSet finest, Built& node, float floor_error = 0.0f) {
     std::vector<PointSet> levels;
     levels.push_back(std::move(finest));
     while (levels.size() < dataset::kMaxLevels && levels.back().size() > kMinLevelPoints) {
@@ -650,7 +654,7 @@ class PointBuilder {
         node.scalar_max = std::max(node.scalar_max, v);
       }
     }
-    float error_m = 0.0f;
+    float error_m = floor_error;
     for (const PointSet& level : levels) {
       error_m = std::max(error_m, largestExtent(level));
       const dataset::PointView view{level.positions.data(),
@@ -719,12 +723,14 @@ class PointBuilder {
     for (const Gathered& g : children) total += g.points.size();
     all.reserve(total, attributes_.normals, attributes_.colors, attributes_.scalars);
     Built node;
+    float floor_error = 0.0f;
     for (Gathered& g : children) {
       grow(node.box, g.box);
       for (std::size_t i = 0; i < g.points.size(); ++i) all.append(g.points, i);
       g.points = PointSet{};
+      floor_error = std::max(floor_error, g.finest_error);
     }
-    makeLevels(innerFinest(std::move(all)), node);
+    makeLevels(innerFinest(std::move(all)), node, floor_error);
     if (!task_error_.empty()) {
       error = task_error_;
       return false;
@@ -733,6 +739,7 @@ class PointBuilder {
     if (!writeLevels(id, node, error)) return false;
     out.box = node.box;
     out.points = std::move(node.gather);
+    out.finest_error = node.errors.empty() ? 0.0f : node.errors.front();
     return true;
   }
 

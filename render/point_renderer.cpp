@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cassert>
 #include <cstring>
+#include <limits>
 #include <unordered_map>
 #include <vector>
 
@@ -28,7 +29,7 @@ struct SplatVertex {
 static_assert(sizeof(SplatVertex) == 32);
 
 constexpr GLint kModelView = 0, kProjection = 1, kPixelScale = 2, kViewport = 3, kScalarRange = 4, kColorSource = 5,
-                kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10;
+                kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10, kAsPoints = 11;
 
 const char* const kSplatVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 a_offset;  // metres from the node origin
@@ -46,6 +47,7 @@ layout(location = 5) uniform int u_color_source;  // 0 colours, 1 scalar, 2 grey
 layout(location = 6) uniform int u_mode;          // 0 opaque, 1 additive
 layout(location = 7) uniform float u_exposure;
 layout(location = 8) uniform float u_size_scale;
+layout(location = 11) uniform int u_as_points;  // 1: one GL point a splat (a level whose splats are all under a pixel)
 layout(binding = 0) uniform sampler1D u_color_map;
 out vec2 v_uv;  // the disc is |v_uv| <= 1
 flat out vec3 v_color;
@@ -64,6 +66,10 @@ void main() {
   float size = 2.0 * radius * u_pixel_scale / max(depth - radius, 0.5 * depth);
   float half_px = max(0.5 * size, 0.5);  // at least one pixel across: it holds one pixel centre
   vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * 2.0 - 1.0;
+  if (u_as_points == 1) {
+    corner = vec2(0.0);
+    gl_PointSize = 1.0;
+  }
   clip.xy += corner * (2.0 * half_px / u_viewport) * clip.w;
   gl_Position = depth > 0.0 && radius > 0.0 ? clip : vec4(0.0, 0.0, 0.0, -1.0);
   v_uv = corner * (half_px / max(0.5 * size, 1e-30));
@@ -134,11 +140,13 @@ struct PointRenderer::Impl {
     std::uint64_t bytes = 0;
     std::uint64_t last_used = 0;
     bool has_colors = false, has_scalars = false;
+    float max_radius = 0.0f;
+    Box3 box;  // of the splats' centres, relative to the origin
   };
 
   gl::RenderTarget target;
   PointStyle style;
-  GLuint program = 0, vertex_array = 0, color_map = 0;
+  GLuint program = 0, vertex_array = 0, point_array = 0, color_map = 0;
   std::unordered_map<std::uint64_t, Level> levels;
   std::uint64_t budget = 0, resident = 0, clock = 0;
   Camera camera;
@@ -150,6 +158,7 @@ struct PointRenderer::Impl {
     for (auto& [key, level] : levels) glDeleteBuffers(1, &level.buffer);
     if (color_map) glDeleteTextures(1, &color_map);
     if (vertex_array) glDeleteVertexArrays(1, &vertex_array);
+    if (point_array) glDeleteVertexArrays(1, &point_array);
     if (program) glDeleteProgram(program);
   }
 
@@ -180,20 +189,24 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
   Impl& s = *impl_;
   if (!s.target.create(width_px, height_px, error)) return false;
   if (!gl::compileProgram(kSplatVertexShader, kSplatFragmentShader, s.program, error)) return false;
-  glCreateVertexArrays(1, &s.vertex_array);
-  const GLuint vao = s.vertex_array;
-  const auto attribute = [vao](GLuint index, GLint size, GLenum type, GLboolean normalized, GLuint offset) {
-    glEnableVertexArrayAttrib(vao, index);
-    glVertexArrayAttribFormat(vao, index, size, type, normalized, offset);
-    glVertexArrayAttribBinding(vao, index, 0);
-  };
-  attribute(0, 3, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, offset));
-  attribute(1, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, radius));
-  attribute(2, 4, GL_INT_2_10_10_10_REV, GL_TRUE, offsetof(SplatVertex, normal));
-  attribute(3, 4, GL_UNSIGNED_BYTE, GL_TRUE, offsetof(SplatVertex, color));
-  attribute(4, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, weight));
-  attribute(5, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, scalar));
-  glVertexArrayBindingDivisor(vao, 0, 1);  // one point an instance of the quad
+  // The same attributes twice: one point an instance of the quad, and one
+  // point a vertex for levels drawn as GL points.
+  for (GLuint* array : {&s.vertex_array, &s.point_array}) {
+    glCreateVertexArrays(1, array);
+    const GLuint vao = *array;
+    const auto attribute = [vao](GLuint index, GLint size, GLenum type, GLboolean normalized, GLuint offset) {
+      glEnableVertexArrayAttrib(vao, index);
+      glVertexArrayAttribFormat(vao, index, size, type, normalized, offset);
+      glVertexArrayAttribBinding(vao, index, 0);
+    };
+    attribute(0, 3, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, offset));
+    attribute(1, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, radius));
+    attribute(2, 4, GL_INT_2_10_10_10_REV, GL_TRUE, offsetof(SplatVertex, normal));
+    attribute(3, 4, GL_UNSIGNED_BYTE, GL_TRUE, offsetof(SplatVertex, color));
+    attribute(4, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, weight));
+    attribute(5, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, scalar));
+  }
+  glVertexArrayBindingDivisor(s.vertex_array, 0, 1);
   s.budget = gpu_bytes;
   setStyle(style);
   const GLenum code = glGetError();
@@ -225,7 +238,11 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
   }
   const std::size_t n = points.size();
   s.staging.resize(n);
+  float max_radius = 0.0f;
+  Box3 box;
   for (std::size_t i = 0; i < n; ++i) {
+    max_radius = std::max(max_radius, points.radii[i]);
+    box.extend(glm::dvec3(points.positions[i]));
     SplatVertex& v = s.staging[i];
     std::memcpy(v.offset, &points.positions[i], 12);
     v.radius = points.radii[i];
@@ -244,6 +261,8 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
   level.bytes = bytes;
   level.last_used = ++s.clock;
   level.has_colors = !points.colors.empty();
+  level.max_radius = max_radius;
+  level.box = box;
   level.has_scalars = !points.scalars.empty();
   s.resident += bytes;
   s.levels.emplace(key.packed(), level);
@@ -291,7 +310,8 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   const GLuint p = s.program;
   const glm::mat4 projection(s.projection);
   glProgramUniformMatrix4fv(p, kProjection, 1, GL_FALSE, glm::value_ptr(projection));
-  glProgramUniform1f(p, kPixelScale, static_cast<float>(s.projection[1][1] * 0.5 * s.target.height()));
+  const double pixel_scale = s.projection[1][1] * 0.5 * s.target.height();
+  glProgramUniform1f(p, kPixelScale, static_cast<float>(pixel_scale));
   glProgramUniform2f(p, kViewport, static_cast<float>(s.target.width()), static_cast<float>(s.target.height()));
   glProgramUniform2f(p, kScalarRange, s.style.scalar_min, s.style.scalar_max);
   glProgramUniform1i(p, kMode, additive ? 1 : 0);
@@ -312,8 +332,30 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
     const glm::mat4 mv(model_view);
     glProgramUniformMatrix4fv(p, kModelView, 1, GL_FALSE, glm::value_ptr(mv));
     glProgramUniform1i(p, kColorSource, s.style.color_by_scalar && level.has_scalars ? 1 : level.has_colors ? 0 : 2);
-    glVertexArrayVertexBuffer(s.vertex_array, 0, level.buffer, 0, sizeof(SplatVertex));
-    glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, level.count);
+    // A level whose every splat projects under a pixel is drawn as GL points
+    // of one pixel: the same pixel (the one whose centre its quad holds) at
+    // a quarter of the vertices. Its nearest depth bounds every splat's size.
+    double nearest = std::numeric_limits<double>::infinity();
+    for (int corner = 0; corner < 8; ++corner) {
+      const glm::dvec3 c((corner & 1) ? level.box.max.x : level.box.min.x,
+                         (corner & 2) ? level.box.max.y : level.box.min.y,
+                         (corner & 4) ? level.box.max.z : level.box.min.z);
+      nearest = std::min(nearest, -(model_view * glm::dvec4(c, 1.0)).z);
+    }
+    const double radius = static_cast<double>(level.max_radius) * s.style.size_scale;
+    const bool as_points =
+        nearest > radius && 2.0 * radius * pixel_scale / std::max(nearest - radius, 0.5 * nearest) < 1.0;
+    glProgramUniform1i(p, kAsPoints, as_points ? 1 : 0);
+    if (as_points) {
+      glBindVertexArray(s.point_array);
+      glVertexArrayVertexBuffer(s.point_array, 0, level.buffer, 0, sizeof(SplatVertex));
+      glDrawArrays(GL_POINTS, 0, level.count);
+      ++stats.levels_as_points;
+    } else {
+      glBindVertexArray(s.vertex_array);
+      glVertexArrayVertexBuffer(s.vertex_array, 0, level.buffer, 0, sizeof(SplatVertex));
+      glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, level.count);
+    }
     stats.points += static_cast<std::uint64_t>(level.count);
     ++stats.levels_drawn;
   }

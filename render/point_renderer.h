@@ -14,7 +14,10 @@
 // Every splat is a screen-aligned quad (an instance of a 4-vertex strip)
 // around its projected disc, at least a pixel wide: triangles clip at the
 // tile's edges where wide GL points would vanish with their centre, so a disc
-// that straddles two tiles is drawn by both (invariant 1).
+// that straddles two tiles is drawn by both (invariant 1). A level whose
+// every splat projects under a pixel (its box's nearest depth says so) is
+// drawn as one-pixel GL points instead: the same pixels, a quarter of the
+// vertices, and a point that small never straddles a tile's edge.
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
 // recently drawn levels released first to stay under `gpu_bytes`.
@@ -55,6 +58,7 @@ struct PointDrawStats {
   std::uint64_t points = 0;
   std::uint32_t levels_drawn = 0;
   std::uint32_t levels_not_resident = 0;
+  std::uint32_t levels_as_points = 0;  // every splat under a pixel: drawn as one-pixel GL points
 };
 
 class PointRenderer {

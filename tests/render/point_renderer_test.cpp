@@ -62,7 +62,7 @@ Mesh squareMesh() {
 }
 
 RgbImage drawPoints(const dataset::NodePoints& points, const PointStyle& style, const Camera& camera,
-                    const Frustum& frustum, int w, int h) {
+                    const Frustum& frustum, int w, int h, PointDrawStats* out = nullptr) {
   PointRenderer renderer;
   std::string error;
   EXPECT_TRUE(renderer.init(w, h, style, 64ull << 20, error)) << error;
@@ -71,6 +71,7 @@ RgbImage drawPoints(const dataset::NodePoints& points, const PointStyle& style, 
   const NodeKey key{0, 0};
   const PointDrawStats stats = renderer.draw({&key, 1});
   EXPECT_EQ(stats.points, points.size());
+  if (out) *out = stats;
   renderer.finish();
   return renderer.readback();
 }
@@ -305,6 +306,39 @@ TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
   // Negative control: twice the exposure is another image.
   style.exposure = 0.6f;
   EXPECT_GT(test::difference(drawPoints(p, style, camera, frustum, kW, kH), cpu).pixels_over(2), kW * kH / 20);
+}
+
+TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferencesSum) {
+  constexpr int kW = 200, kH = 160;
+  dataset::NodePoints p;
+  std::uint64_t state = 11;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  for (int i = 0; i < 20000; ++i) {
+    p.positions.emplace_back(static_cast<float>(uniform() * 4 - 2), static_cast<float>(uniform() * 3 - 1.5),
+                             static_cast<float>(uniform() * 2 - 1));
+    p.radii.push_back(static_cast<float>(0.004 * uniform()));  // at most 0.39 px across here
+    p.weights.push_back(1.0f);
+    p.colors.push_back({static_cast<std::uint8_t>(uniform() * 255), 200, 90, 255});
+  }
+  Camera camera = lookAt({0.3, 0.2, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
+  camera.near_m = 0.5;
+  camera.far_m = 50.0;
+  const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
+  PointStyle style;
+  style.mode = SplatMode::kAdditive;
+  style.exposure = 2.0f;
+  PointDrawStats stats;
+  const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH, &stats);
+  EXPECT_EQ(stats.levels_as_points, 1u);
+  const test::Difference d = test::difference(gl, additiveReference(p, style, camera, frustum, kW, kH));
+  EXPECT_LE(d.pixels_over(2), kW * kH / 200) << "max error " << d.max_error;
+  // Four times as large (up to 1.5 px), they are drawn as quads.
+  style.size_scale = 4.0f;
+  drawPoints(p, style, camera, frustum, kW, kH, &stats);
+  EXPECT_EQ(stats.levels_as_points, 0u);
 }
 
 TEST_F(PointRendererTest, ATileIsItsPixelsOfTheWholeWallEvenWhereDiscsStraddleItsEdge) {
