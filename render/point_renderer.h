@@ -13,8 +13,9 @@
 //             points it stands for give the same light (their flux is equal).
 // Every splat is a screen-aligned quad (an instance of a 4-vertex strip)
 // around its projected disc, at least a pixel wide: triangles clip at the
-// tile's edges where wide GL points would vanish with their centre, so a disc
-// that straddles two tiles is drawn by both (invariant 1). A level whose
+// tile's edges where wide GL points vanish with their centre (measured on
+// llvmpipe: the seam test fails with them as it does when such splats are
+// dropped), so a disc that straddles two tiles is drawn by both (invariant 1). A level whose
 // every splat projects under a pixel (its box's nearest depth says so) is
 // drawn as one-pixel GL points instead: the same pixels, a quarter of the
 // vertices, and a point that small never straddles a tile's edge.
