@@ -10,6 +10,7 @@
 
 #include <meshoptimizer.h>
 
+#include "common/morton.h"
 #include "dataset/byte_io.h"
 #include "dataset/dataset_format.h"
 #include "dataset/payload_body.h"
@@ -25,17 +26,6 @@ constexpr std::size_t kStreams = 5;
 constexpr float kHalfMax = 65504.0f;
 
 std::string at(std::uint64_t offset) { return "payload byte " + std::to_string(offset) + ": "; }
-
-// The bits of x (21 at most) spread to every third bit.
-std::uint64_t spread3(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | (x << 32)) & 0x1f00000000ffffull;
-  x = (x | (x << 16)) & 0x1f0000ff0000ffull;
-  x = (x | (x << 8)) & 0x100f00f00f00f00full;
-  x = (x | (x << 4)) & 0x10c30c30c30c30c3ull;
-  x = (x | (x << 2)) & 0x1249249249249249ull;
-  return x;
-}
 
 }  // namespace
 
@@ -91,8 +81,7 @@ bool encodePointPayload(const PointView& points, const Box3& box, const PointPay
       error = "point " + std::to_string(i) + " has a radius or weight that is negative, not finite or too large";
       return false;
     }
-    order[i] = {(spread3(q[i * 4]) << 2) | (spread3(q[i * 4 + 1]) << 1) | spread3(q[i * 4 + 2]),
-                static_cast<std::uint32_t>(i)};
+    order[i] = {mortonCode3(q[i * 4], q[i * 4 + 1], q[i * 4 + 2]), static_cast<std::uint32_t>(i)};
   }
   std::sort(order.begin(), order.end());
 

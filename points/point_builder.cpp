@@ -19,6 +19,7 @@
 #include <glm/geometric.hpp>
 
 #include "builder/spill_file.h"
+#include "common/morton.h"
 #include "dataset/dataset_format.h"
 #include "dataset/dataset_writer.h"
 #include "dataset/payload_codec.h"
@@ -145,17 +146,6 @@ Box3 octantOf(const Box3& cube, int k) {
     }
   }
   return o;
-}
-
-// The bits of x (at most 21) spread to every third bit.
-std::uint64_t spread3(std::uint64_t x) {
-  x &= 0x1fffff;
-  x = (x | (x << 32)) & 0x1f00000000ffffull;
-  x = (x | (x << 16)) & 0x1f0000ff0000ffull;
-  x = (x | (x << 8)) & 0x100f00f00f00f00full;
-  x = (x | (x << 4)) & 0x10c30c30c30c30c3ull;
-  x = (x | (x << 2)) & 0x1249249249249249ull;
-  return x;
 }
 
 float largestExtent(const PointSet& s) {
@@ -488,7 +478,7 @@ class PointBuilder {
       const double t = side > 0.0 ? (p[a] - cube.min[a]) / side * cells : 0.0;
       q[a] = static_cast<std::uint64_t>(std::clamp(t, 0.0, cells - 1.0));
     }
-    return (spread3(q[0]) << 2) | (spread3(q[1]) << 1) | spread3(q[2]);
+    return mortonCode3(q[0], q[1], q[2]);
   }
 
   void sortByMorton(PointSet& points, const Box3& cube, std::vector<std::uint64_t>* codes) const {

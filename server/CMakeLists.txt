@@ -18,6 +18,7 @@ add_library(tessera_server STATIC
   dataset_tile_scene.cpp
   traced_dataset_scene.cpp
   point_dataset_scene.cpp
+  cache_waits.cpp
   wall_capture.cpp
   tile_server.cpp
 )

@@ -21,7 +21,6 @@
 #include <chrono>
 #include <cstdio>
 #include <unordered_map>
-#include <unordered_set>
 
 #include "common/clock.h"
 #include "dataset/dataset_reader.h"
@@ -31,6 +30,7 @@
 #include "render/platform.h"
 #include "render/point_renderer.h"
 #include "selection/selection_view.h"
+#include "server/cache_waits.h"
 #include "server/dataset_choices.h"
 #include "server/look_ahead.h"
 #include "server/tile_scene.h"
@@ -48,7 +48,7 @@ class PointDatasetScene final : public TileScene {
     lookahead_.stop();
     if (fetcher_) fetcher_->stop();
     pins_.clear();
-    results_.clear();
+    waits_.reset();
     fetcher_.reset();
     cache_.reset();
   }
@@ -79,6 +79,7 @@ class PointDatasetScene final : public TileScene {
     fs.fetch_threads = std::max(1u, settings.fetch_threads);
     fs.prefetch_bytes_per_frame = settings.prefetch_bytes_per_frame;
     fetcher_ = std::make_unique<ooc::GeometryFetcher>(reader_, *cache_, fs);
+    waits_ = std::make_unique<CacheWaits>(*cache_, *fetcher_);
     selector_ = std::make_unique<selection::Selector>(h);
     selection_ = choices_.decidePoints(settings, h, settings.gpu_bytes);
     style_line_ =
@@ -112,8 +113,7 @@ class PointDatasetScene final : public TileScene {
     const selection::SelectionView view = selection::tileView(frame.wall, frame.camera, frame.tile, 0.0);
     const auto start = Clock::now();
     fetcher_->beginFrame();
-    double fetch_wait_ms = 0.0;
-    takeResults({});
+    waits_->takeResults({});
     FrameSelection frame_selection(selection_, frame.rest, frame.error_px, selection::VisibilityMode::kAll, 0);
     double wait_ms = options_.dataset.max_fetch_wait_ms;
     if (cache_->entryCount() == 0) wait_ms = std::max(wait_ms, kDatasetColdStartWaitMs);
@@ -121,18 +121,9 @@ class PointDatasetScene final : public TileScene {
     const auto moved = [&] { return frame.rest.moved && frame.rest.moved(); };
     const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
                                       std::max(wait_ms, frame.slack_ms - last_draw_ms_)));
-    double select_ms = select(view);
-    const std::uint64_t first_stalls = selector_->stats().stalls;
-    while (selector_->stats().stalls > 0 && anyWaitable() && Clock::now() < deadline && fetcher_->awaitingResults() &&
-           !moved()) {
-      const auto t_wait = Clock::now();
-      const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - t_wait);
-      const std::size_t came = takeResults(std::min<std::chrono::microseconds>(left, std::chrono::milliseconds(20)));
-      fetch_wait_ms += msSince(t_wait);
-      if (came > 0) select_ms += select(view);
-    }
+    const CacheWaits::Frame waited = waits_->selectAndWait(
+        *selector_, [&] { return select(view); }, deadline, moved);
     const selection::SelectionStats& st = selector_->stats();
-    const std::uint64_t late = first_stalls > st.stalls ? first_stalls - st.stalls : 0;
     frame_selection.end(st.stalls, rest_progress_, stats);
 
     // What the selection found resident (and pinned) goes to the GPU if it
@@ -158,20 +149,9 @@ class PointDatasetScene final : public TileScene {
     stats.triangles = drawn.points;
     stats.chunks_drawn = drawn.levels_drawn;
     stats.chunks_total = static_cast<std::uint32_t>(h.nodes.size());
-    stats.cull_ms = static_cast<float>(select_ms);
     stats.draw_ms = static_cast<float>(last_draw_ms_);
-    stats.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
     stats.nodes_drawn = drawn.levels_drawn;
-    stats.stalls = static_cast<std::uint32_t>(st.stalls);
-    stats.late_draws = static_cast<std::uint32_t>(late);
-    const ooc::OocStats os = fetcher_->endFrame();
-    stats.cache_hits = static_cast<std::uint32_t>(os.hits);
-    stats.cache_misses = static_cast<std::uint32_t>(os.misses);
-    stats.bytes_demand = os.demand_bytes_read;
-    stats.bytes_prefetch = os.prefetch_bytes_read;
-    stats.resident_bytes = cache_->accountedBytes() + renderer_.residentBytes();
-    stats.visibility_ms = static_cast<float>(select_ms);
-    stats.fetch_wait_ms = static_cast<float>(fetch_wait_ms + os.poll_wait_ms);
+    waits_->fillStats(st, waited, cache_->accountedBytes() + renderer_.residentBytes(), stats);
     lookahead_.post(frame.shown_s, view);
   }
 
@@ -228,29 +208,12 @@ class PointDatasetScene final : public TileScene {
     return msSince(t0);
   }
 
-  std::size_t takeResults(std::chrono::microseconds wait) {
-    results_.clear();
-    const std::size_t came = fetcher_->poll(results_, wait);
-    for (const ooc::FetchResult& r : results_) {
-      if (r.status != ooc::FetchStatus::Ready) unloadable_.insert(r.key.packed());
-    }
-    results_.clear();
-    return came;
-  }
-
-  bool anyWaitable() const {
-    for (const selection::FetchRequest& r : selector_->fetchRequests()) {
-      const ooc::LevelKey key{r.node, static_cast<std::uint32_t>(r.level)};
-      if (!unloadable_.count(key.packed()) && !cache_->isBad(key)) return true;
-    }
-    return false;
-  }
-
   const TileSceneOptions options_;
   const int tile_;
   dataset::DatasetReader reader_;
   std::unique_ptr<ooc::GeometryCache> cache_;
   std::unique_ptr<ooc::GeometryFetcher> fetcher_;
+  std::unique_ptr<CacheWaits> waits_;
   std::unique_ptr<selection::Selector> selector_;
   selection::SelectionSettings selection_;
   DatasetChoices choices_;
@@ -260,8 +223,6 @@ class PointDatasetScene final : public TileScene {
   int width_px_ = 0, height_px_ = 0;
   std::unordered_map<std::uint64_t, ooc::GeometryPin> pins_;
   std::vector<NodeKey> keys_;
-  std::vector<ooc::FetchResult> results_;
-  std::unordered_set<std::uint64_t> unloadable_;
   double last_draw_ms_ = 0.0;
   RestProgress rest_progress_;
 };

@@ -25,7 +25,6 @@
 #include <chrono>
 #include <cstdio>
 #include <unordered_map>
-#include <unordered_set>
 
 #include "common/clock.h"
 #include "dataset/dataset_reader.h"
@@ -35,6 +34,7 @@
 #include "raytrace/node_tracer.h"
 #include "raytrace/trace_device.h"
 #include "selection/selection_view.h"
+#include "server/cache_waits.h"
 #include "server/dataset_choices.h"
 #include "server/image_presenter.h"
 #include "server/look_ahead.h"
@@ -64,7 +64,7 @@ class TracedDatasetScene final : public TileScene {
     lookahead_.stop();
     if (fetcher_) fetcher_->stop();
     pins_.clear();
-    results_.clear();
+    waits_.reset();
     fetcher_.reset();
     cache_.reset();
   }
@@ -100,6 +100,7 @@ class TracedDatasetScene final : public TileScene {
       return std::make_unique<TracedLevelEntry>(std::move(scene));
     };
     fetcher_ = std::make_unique<ooc::GeometryFetcher>(reader_, *cache_, fs);
+    waits_ = std::make_unique<CacheWaits>(*cache_, *fetcher_);
     selector_ = std::make_unique<selection::Selector>(h);
     selection_ = choices_.decideTraced(settings, h, [this](ooc::LevelKey k) { return fetcher_->residentCharge(k); });
     back_faces_.set(settings.back_faces, static_cast<std::uint64_t>(width_px) * static_cast<std::uint64_t>(height_px));
@@ -129,8 +130,7 @@ class TracedDatasetScene final : public TileScene {
         selection::tileView(frame.wall, frame.camera, frame.tile, options_.dataset.ray_fraction);
     const auto start = Clock::now();
     fetcher_->beginFrame();
-    double fetch_wait_ms = 0.0;
-    takeResults({});
+    waits_->takeResults({});
     // At rest the frame draws the exact image's settings (every level in
     // the frustum: no image-space tests); the moving ones come back after it.
     FrameSelection frame_selection(selection_, frame.rest, frame.error_px, selection::VisibilityMode::kAll, 0);
@@ -143,18 +143,9 @@ class TracedDatasetScene final : public TileScene {
     const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
                                       std::max(wait_ms, frame.slack_ms - last_trace_ms_)));
 
-    double select_ms = select(view);
-    const std::uint64_t first_stalls = selector_->stats().stalls;
-    while (selector_->stats().stalls > 0 && anyWaitable() && Clock::now() < deadline && fetcher_->awaitingResults() &&
-           !moved()) {
-      const auto t_wait = Clock::now();
-      const auto left = std::chrono::duration_cast<std::chrono::microseconds>(deadline - t_wait);
-      const std::size_t came = takeResults(std::min<std::chrono::microseconds>(left, std::chrono::milliseconds(20)));
-      fetch_wait_ms += msSince(t_wait);
-      if (came > 0) select_ms += select(view);
-    }
+    const CacheWaits::Frame waited = waits_->selectAndWait(
+        *selector_, [&] { return select(view); }, deadline, moved);
     const selection::SelectionStats& st = selector_->stats();
-    const std::uint64_t late = first_stalls > st.stalls ? first_stalls - st.stalls : 0;
     frame_selection.end(st.stalls, rest_progress_, stats);
 
     const dataset::Hierarchy& h = reader_.hierarchy();
@@ -183,20 +174,9 @@ class TracedDatasetScene final : public TileScene {
     stats.triangles = traced.triangles;
     stats.chunks_drawn = traced.instances;
     stats.chunks_total = static_cast<std::uint32_t>(h.nodes.size());
-    stats.cull_ms = static_cast<float>(select_ms);
     stats.draw_ms = static_cast<float>(trace_ms);
-    stats.nodes_visible = static_cast<std::uint32_t>(st.nodes_visible);
     stats.nodes_drawn = traced.instances;
-    stats.stalls = static_cast<std::uint32_t>(st.stalls);
-    stats.late_draws = static_cast<std::uint32_t>(late);
-    const ooc::OocStats os = fetcher_->endFrame();
-    stats.cache_hits = static_cast<std::uint32_t>(os.hits);
-    stats.cache_misses = static_cast<std::uint32_t>(os.misses);
-    stats.bytes_demand = os.demand_bytes_read;
-    stats.bytes_prefetch = os.prefetch_bytes_read;
-    stats.resident_bytes = cache_->accountedBytes();
-    stats.visibility_ms = static_cast<float>(select_ms);
-    stats.fetch_wait_ms = static_cast<float>(fetch_wait_ms + os.poll_wait_ms);
+    waits_->fillStats(st, waited, cache_->accountedBytes(), stats);
     lookahead_.post(frame.shown_s, view);
   }
 
@@ -228,28 +208,6 @@ class TracedDatasetScene final : public TileScene {
     return msSince(t0);
   }
 
-  // Takes the fetch threads' results (waiting up to `wait` for the first):
-  // the levels are in the cache, where the next selection pins them; the
-  // ones that cannot come are remembered. Returns how many came.
-  std::size_t takeResults(std::chrono::microseconds wait) {
-    results_.clear();
-    const std::size_t came = fetcher_->poll(results_, wait);
-    for (const ooc::FetchResult& r : results_) {
-      if (r.status != ooc::FetchStatus::Ready) unloadable_.insert(r.key.packed());
-    }
-    results_.clear();  // unpins
-    return came;
-  }
-
-  // A wanted level that was not resident and may still arrive.
-  bool anyWaitable() const {
-    for (const selection::FetchRequest& r : selector_->fetchRequests()) {
-      const ooc::LevelKey key{r.node, static_cast<std::uint32_t>(r.level)};
-      if (!unloadable_.count(key.packed()) && !cache_->isBad(key)) return true;
-    }
-    return false;
-  }
-
   const TileSceneOptions options_;
   const int tile_;
   std::shared_ptr<TraceDevice> device_;
@@ -257,6 +215,7 @@ class TracedDatasetScene final : public TileScene {
   dataset::DatasetReader reader_;
   std::unique_ptr<ooc::GeometryCache> cache_;
   std::unique_ptr<ooc::GeometryFetcher> fetcher_;
+  std::unique_ptr<CacheWaits> waits_;
   std::unique_ptr<selection::Selector> selector_;
   selection::SelectionSettings selection_;
   DatasetChoices choices_;
@@ -265,11 +224,9 @@ class TracedDatasetScene final : public TileScene {
   BackFaceFrame back_;
   ImagePresenter presenter_;
   // This frame's: the pins of the levels the selection found resident, the
-  // levels traced, the fetch results taken.
+  // levels traced.
   std::unordered_map<std::uint64_t, ooc::GeometryPin> pins_;
   std::vector<TracedLevel> levels_;
-  std::vector<ooc::FetchResult> results_;
-  std::unordered_set<std::uint64_t> unloadable_;  // bad or refused: never waited for
   double last_trace_ms_ = 0.0;
   bool reported_trace_error_ = false;
   RestProgress rest_progress_;
