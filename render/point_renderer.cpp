@@ -128,6 +128,21 @@ void main() {
 }
 )";
 
+// Additive splats sum in a float buffer; this adds the sum to the sky once,
+// with one rounding to 8 bits (blending ONE, ONE into the RGBA8 target).
+const char* const kCompositeVertexShader = R"(#version 450 core
+void main() {
+  vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
+  gl_Position = vec4(p * 2.0 - 1.0, 0.0, 1.0);
+}
+)";
+
+const char* const kCompositeFragmentShader = R"(#version 450 core
+layout(binding = 0) uniform sampler2D u_sum;
+layout(location = 0) out vec4 o_color;
+void main() { o_color = vec4(texelFetch(u_sum, ivec2(gl_FragCoord.xy), 0).rgb, 0.0); }
+)";
+
 }  // namespace
 
 const char* splatModeName(SplatMode mode) { return mode == SplatMode::kAdditive ? "additive" : "opaque"; }
@@ -147,6 +162,9 @@ struct PointRenderer::Impl {
   gl::RenderTarget target;
   PointStyle style;
   GLuint program = 0, vertex_array = 0, point_array = 0, color_map = 0;
+  // Additive mode: the float sum of the splats' light and its composite.
+  GLuint sum_texture = 0, sum_framebuffer = 0, composite_program = 0, empty_array = 0;
+  bool sum_pending = false;  // splats drawn into the sum since beginFrame(), not yet composited
   std::unordered_map<std::uint64_t, Level> levels;
   std::uint64_t budget = 0, resident = 0, clock = 0;
   Camera camera;
@@ -159,6 +177,10 @@ struct PointRenderer::Impl {
     if (color_map) glDeleteTextures(1, &color_map);
     if (vertex_array) glDeleteVertexArrays(1, &vertex_array);
     if (point_array) glDeleteVertexArrays(1, &point_array);
+    if (sum_framebuffer) glDeleteFramebuffers(1, &sum_framebuffer);
+    if (sum_texture) glDeleteTextures(1, &sum_texture);
+    if (composite_program) glDeleteProgram(composite_program);
+    if (empty_array) glDeleteVertexArrays(1, &empty_array);
     if (program) glDeleteProgram(program);
   }
 
@@ -172,6 +194,28 @@ struct PointRenderer::Impl {
       glTextureParameteri(color_map, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     }
     glTextureSubImage1D(color_map, 0, 0, 256, GL_RGBA, GL_UNSIGNED_BYTE, table.data());
+  }
+
+  // Adds the additive splats' float sum to the target (once a frame).
+  void composite() {
+    if (!sum_pending) return;
+    sum_pending = false;
+    target.bindForDrawing();
+    glDisable(GL_DEPTH_TEST);
+    glDepthMask(GL_FALSE);
+    glDisable(GL_CULL_FACE);
+    glEnable(GL_BLEND);
+    glBlendFunc(GL_ONE, GL_ONE);
+    glUseProgram(composite_program);
+    glBindTextureUnit(0, sum_texture);
+    glBindVertexArray(empty_array);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glBindVertexArray(0);
+    glUseProgram(0);
+    glDisable(GL_BLEND);
+    glEnable(GL_DEPTH_TEST);
+    glDepthMask(GL_TRUE);
+    glEnable(GL_CULL_FACE);
   }
 
   void releaseLevel(std::unordered_map<std::uint64_t, Level>::iterator it) {
@@ -207,6 +251,17 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
     attribute(5, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, scalar));
   }
   glVertexArrayBindingDivisor(s.vertex_array, 0, 1);
+  // The float sum of additive splats: 16 bytes a pixel.
+  if (!gl::compileProgram(kCompositeVertexShader, kCompositeFragmentShader, s.composite_program, error)) return false;
+  glCreateVertexArrays(1, &s.empty_array);
+  glCreateTextures(GL_TEXTURE_2D, 1, &s.sum_texture);
+  glTextureStorage2D(s.sum_texture, 1, GL_RGBA32F, width_px, height_px);
+  glCreateFramebuffers(1, &s.sum_framebuffer);
+  glNamedFramebufferTexture(s.sum_framebuffer, GL_COLOR_ATTACHMENT0, s.sum_texture, 0);
+  if (glCheckNamedFramebufferStatus(s.sum_framebuffer, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
+    error = "the additive splats' RGBA32F framebuffer is incomplete";
+    return false;
+  }
   s.budget = gpu_bytes;
   setStyle(style);
   const GLenum code = glGetError();
@@ -290,6 +345,11 @@ void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.projection = projectionReversedZ(frustum);
   s.view_rotation = viewRotation(camera);
   s.target.beginFrame();
+  if (s.style.mode == SplatMode::kAdditive) {
+    const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    glClearNamedFramebufferfv(s.sum_framebuffer, GL_COLOR, 0, zero);
+    s.sum_pending = true;
+  }
 }
 
 PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
@@ -297,6 +357,7 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   PointDrawStats stats;
   s.target.bindForDrawing();
   glDisable(GL_CULL_FACE);
+  if (s.style.mode == SplatMode::kAdditive) glBindFramebuffer(GL_DRAW_FRAMEBUFFER, s.sum_framebuffer);
   const bool additive = s.style.mode == SplatMode::kAdditive;
   if (additive) {
     glEnable(GL_BLEND);
@@ -370,8 +431,14 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   return stats;
 }
 
-void PointRenderer::finish() { impl_->target.endFrame(); }
-RgbImage PointRenderer::readback() { return impl_->target.readback(); }
+void PointRenderer::finish() {
+  impl_->composite();
+  impl_->target.endFrame();
+}
+RgbImage PointRenderer::readback() {
+  impl_->composite();
+  return impl_->target.readback();
+}
 unsigned PointRenderer::framebuffer() const { return impl_->target.framebuffer(); }
 
 }  // namespace tessera

@@ -11,6 +11,11 @@
 //             exposure over its disc; one smaller than a pixel adds its
 //             area's share to one pixel (seed 003 eq. 3), so a level and the
 //             points it stands for give the same light (their flux is equal).
+//             The light sums in a float buffer, added to the sky once at
+//             finish() with one rounding to 8 bits (the high dynamic range
+//             the seed's sec. 10 asks for): summed in 8 bits, light under
+//             half a step a splat was lost, and the same points grouped
+//             into other levels came out 7% brighter or darker (measured).
 // Every splat is a screen-aligned quad (an instance of a 4-vertex strip)
 // around its projected disc, at least a pixel wide: triangles clip at the
 // tile's edges where wide GL points vanish with their centre (measured on
@@ -21,7 +26,8 @@
 // vertices, and a point that small never straddles a tile's edge.
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
-// recently drawn levels released first to stay under `gpu_bytes`.
+// recently drawn levels released first to stay under `gpu_bytes`; the
+// framebuffer, and for additive splats a float sum (16 bytes a pixel).
 //
 // All calls must come from the thread whose GL context is current.
 #pragma once

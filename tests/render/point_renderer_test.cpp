@@ -223,15 +223,14 @@ TEST_F(PointRendererTest, ASampledSphereFillsItsAnalyticSilhouetteAndNoMore) {
 }
 
 // The CPU reference of additive splats: each splat's quad, disc and light as
-// point_renderer.h states them, summed per pixel in 8-bit steps (GL blends
-// into RGBA8, rounding each fragment), over the sky.
+// point_renderer.h states them, summed per pixel, added to the sky and
+// rounded to 8 bits once.
 RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style, const Camera& camera,
                            const Frustum& frustum, int w, int h) {
   RgbImage out;
   out.width = w;
   out.height = h;
-  std::vector<int> sum(static_cast<std::size_t>(w) * h * 3, 0);
-  for (std::size_t k = 0; k < sum.size(); ++k) sum[k] = test::kSky[k % 3];
+  std::vector<double> sum(static_cast<std::size_t>(w) * h * 3, 0.0);
   const glm::dmat4 projection = projectionReversedZ(frustum);
   const glm::dmat4 view = viewRotation(camera);
   const double pixel_scale = projection[1][1] * 0.5 * h;
@@ -254,9 +253,7 @@ RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style
         const double u = (px - cx) / std::max(0.5 * size, 1e-30), v = (py - cy) / std::max(0.5 * size, 1e-30);
         if (size >= 1.0 && u * u + v * v > 1.0) continue;
         for (int k = 0; k < 3; ++k) {
-          const double channel = (k == 0 ? c.r : k == 1 ? c.g : c.b) / 255.0 * light;
-          int& s = sum[3 * (static_cast<std::size_t>(y) * w + x) + k];
-          s = std::min(255, s + static_cast<int>(std::lround(channel * 255.0)));
+          sum[3 * (static_cast<std::size_t>(y) * w + x) + k] += (k == 0 ? c.r : k == 1 ? c.g : c.b) / 255.0 * light;
         }
       }
     }
@@ -265,8 +262,9 @@ RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style
   // Rows top to bottom, as readback() gives them.
   for (int y = 0; y < h; ++y) {
     for (int x = 0; x < 3 * w; ++x) {
+      const double value = test::kSky[x % 3] + 255.0 * sum[static_cast<std::size_t>(y) * 3 * w + x];
       out.pixels[static_cast<std::size_t>(h - 1 - y) * 3 * w + x] =
-          static_cast<std::uint8_t>(sum[static_cast<std::size_t>(y) * 3 * w + x]);
+          static_cast<std::uint8_t>(std::min(255l, std::lround(value)));
     }
   }
   return out;
@@ -306,6 +304,60 @@ TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
   // Negative control: twice the exposure is another image.
   style.exposure = 0.6f;
   EXPECT_GT(test::difference(drawPoints(p, style, camera, frustum, kW, kH), cpu).pixels_over(2), kW * kH / 20);
+}
+
+TEST_F(PointRendererTest, AdditiveSplatsGiveTheSameImageHoweverTheyAreGroupedIntoLevels) {
+  // Many faint splats: each adds well under one 8-bit step. Summed in 8 bits
+  // they were lost, and grouping the same points into other levels (other
+  // origins, other buffers) changed the image by several percent.
+  constexpr int kW = 160, kH = 128;
+  dataset::NodePoints all;
+  std::uint64_t state = 5;
+  auto uniform = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  };
+  for (int i = 0; i < 40000; ++i) {
+    all.positions.emplace_back(static_cast<float>(uniform() * 2 - 1), static_cast<float>(uniform() * 2 - 1),
+                               static_cast<float>(uniform() * 2 - 1));
+    all.radii.push_back(static_cast<float>(0.05 + 0.1 * uniform()));
+    all.weights.push_back(0.01f);
+    all.colors.push_back({255, 200, 100, 255});
+  }
+  Camera camera = lookAt({0.0, 0.0, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
+  camera.near_m = 0.5;
+  camera.far_m = 50.0;
+  const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
+  PointStyle style;
+  style.mode = SplatMode::kAdditive;
+  style.exposure = 0.25f;
+  const RgbImage one = drawPoints(all, style, camera, frustum, kW, kH);
+  // The same points as 10 levels about other origins.
+  PointRenderer renderer;
+  std::string error;
+  ASSERT_TRUE(renderer.init(kW, kH, style, 64ull << 20, error)) << error;
+  std::vector<NodeKey> keys;
+  for (std::uint32_t l = 0; l < 10; ++l) {
+    dataset::NodePoints part;
+    const glm::dvec3 origin(0.37 * l, -0.11 * l, 0.05 * l);
+    for (std::size_t i = l; i < all.size(); i += 10) {
+      part.positions.push_back(glm::vec3(glm::dvec3(all.positions[i]) - origin));
+      part.radii.push_back(all.radii[i]);
+      part.weights.push_back(all.weights[i]);
+      part.colors.push_back(all.colors[i]);
+    }
+    ASSERT_TRUE(renderer.upload({l, 0}, origin, part));
+    keys.push_back({l, 0});
+  }
+  renderer.beginFrame(camera, frustum);
+  renderer.draw(keys);
+  renderer.finish();
+  const test::Difference d = test::difference(one, renderer.readback());
+  EXPECT_LE(d.max_error, 1);
+  // And they are there: the sum is the CPU reference's, well above the sky.
+  const RgbImage cpu = additiveReference(all, style, camera, frustum, kW, kH);
+  EXPECT_LE(test::difference(one, cpu).pixels_over(2), kW * kH / 200);
+  EXPECT_LT(test::skyShare(one), 0.8);
 }
 
 TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferencesSum) {
