@@ -167,6 +167,7 @@ struct PointRenderer::Impl {
   bool sum_pending = false;  // splats drawn into the sum since beginFrame(), not yet composited
   std::unordered_map<std::uint64_t, Level> levels;
   std::uint64_t budget = 0, resident = 0, clock = 0;
+  std::uint64_t frame_clock = 0;  // the clock at beginFrame(): levels used after it are not evicted
   Camera camera;
   Frustum frustum;
   glm::dmat4 projection{1.0}, view_rotation{1.0};
@@ -281,14 +282,21 @@ const PointStyle& PointRenderer::style() const { return impl_->style; }
 
 bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const dataset::NodePoints& points) {
   Impl& s = *impl_;
-  if (s.levels.count(key.packed())) return true;
+  if (const auto found = s.levels.find(key.packed()); found != s.levels.end()) {
+    found->second.last_used = ++s.clock;
+    return true;
+  }
   const std::uint64_t bytes = levelBytes(points.size());
   if (bytes > s.budget) return false;
-  while (s.resident + bytes > s.budget && !s.levels.empty()) {
-    auto oldest = s.levels.begin();
+  // Least recently used first; a level kept since this frame began
+  // (keep(), upload()) stays, so the frame never loses what it will draw.
+  while (s.resident + bytes > s.budget) {
+    auto oldest = s.levels.end();
     for (auto it = s.levels.begin(); it != s.levels.end(); ++it) {
-      if (it->second.last_used < oldest->second.last_used) oldest = it;
+      if (it->second.last_used > s.frame_clock) continue;
+      if (oldest == s.levels.end() || it->second.last_used < oldest->second.last_used) oldest = it;
     }
+    if (oldest == s.levels.end()) return false;
     s.releaseLevel(oldest);
   }
   const std::size_t n = points.size();
@@ -326,6 +334,13 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
 
 bool PointRenderer::isResident(NodeKey key) const { return impl_->levels.count(key.packed()) != 0; }
 
+bool PointRenderer::keep(NodeKey key) {
+  const auto found = impl_->levels.find(key.packed());
+  if (found == impl_->levels.end()) return false;
+  found->second.last_used = ++impl_->clock;
+  return true;
+}
+
 void PointRenderer::release(NodeKey key) {
   const auto it = impl_->levels.find(key.packed());
   if (it != impl_->levels.end()) impl_->releaseLevel(it);
@@ -344,6 +359,7 @@ void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.frustum = frustum;
   s.projection = projectionReversedZ(frustum);
   s.view_rotation = viewRotation(camera);
+  s.frame_clock = s.clock;
   s.target.beginFrame();
   if (s.style.mode == SplatMode::kAdditive) {
     const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};

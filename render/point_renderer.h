@@ -81,17 +81,22 @@ class PointRenderer {
   const PointStyle& style() const;
 
   // Makes `points` of `key` (whose node origin is `origin_m`) resident, if
-  // it is not, releasing least recently drawn levels to stay under the
-  // budget. False when the level alone exceeds it.
+  // it is not, releasing least recently used levels to stay under the
+  // budget, but none used since beginFrame(). False when the level does
+  // not fit without those (or alone exceeds the budget).
   bool upload(NodeKey key, const glm::dvec3& origin_m, const dataset::NodePoints& points);
   bool isResident(NodeKey key) const;
+  // Marks a resident level as used this frame (so no upload evicts it before
+  // it is drawn); false when it is not resident.
+  bool keep(NodeKey key);
   void release(NodeKey key);
   void releaseAll();
   std::uint64_t residentBytes() const;
   std::uint64_t budgetBytes() const;
   static std::uint64_t levelBytes(std::size_t points) { return 32ull * points; }
 
-  // Clears the frame; draw() may be called several times before finish().
+  // Clears the frame (call it before the frame's uploads and keep()s);
+  // draw() may be called several times before finish().
   void beginFrame(const Camera& camera, const Frustum& frustum);
   PointDrawStats draw(std::span<const NodeKey> keys);
   void finish();

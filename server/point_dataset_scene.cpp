@@ -131,17 +131,23 @@ class PointDatasetScene final : public TileScene {
     const auto t_draw = Clock::now();
     const dataset::Hierarchy& h = reader_.hierarchy();
     keys_.clear();
+    std::uint32_t left_out = 0;
+    renderer_.beginFrame(view.camera, view.frustum);
     for (const selection::DrawItem& d : selector_->draws()) {
       const NodeKey key{d.node, static_cast<std::uint32_t>(d.level)};
-      if (!renderer_.isResident(key)) {
+      if (!renderer_.keep(key)) {
         const auto it = pins_.find(key.packed());
         if (it == pins_.end()) continue;
         const dataset::NodePoints* points = ooc::pointsOf(it->second);
-        if (points == nullptr || !renderer_.upload(key, h.nodes[d.node].origin, *points)) continue;
+        // A level the GPU budget cannot hold beside the rest of the frame
+        // is left out (counted: stats.stalls cannot see it).
+        if (points == nullptr || !renderer_.upload(key, h.nodes[d.node].origin, *points)) {
+          ++left_out;
+          continue;
+        }
       }
       keys_.push_back(key);
     }
-    renderer_.beginFrame(view.camera, view.frustum);
     const PointDrawStats drawn = renderer_.draw(keys_);
     last_draw_ms_ = msSince(t_draw);
     pins_.clear();  // uploaded: the levels may be evicted from the CPU cache
@@ -152,6 +158,14 @@ class PointDatasetScene final : public TileScene {
     stats.draw_ms = static_cast<float>(last_draw_ms_);
     stats.nodes_drawn = drawn.levels_drawn;
     waits_->fillStats(st, waited, cache_->accountedBytes() + renderer_.residentBytes(), stats);
+    stats.stalls += left_out;
+    if (left_out > 0 && !reported_gpu_budget_) {
+      std::fprintf(stderr,
+                   "[tile %d] the GPU budget (--gpu-mb, %.0f MiB) cannot hold this frame's splats: %u levels left "
+                   "out (counted as stalls)\n",
+                   tile_, static_cast<double>(renderer_.budgetBytes()) / (1 << 20), left_out);
+      reported_gpu_budget_ = true;
+    }
     lookahead_.post(frame.shown_s, view);
   }
 
@@ -224,6 +238,7 @@ class PointDatasetScene final : public TileScene {
   std::unordered_map<std::uint64_t, ooc::GeometryPin> pins_;
   std::vector<NodeKey> keys_;
   double last_draw_ms_ = 0.0;
+  bool reported_gpu_budget_ = false;
   RestProgress rest_progress_;
 };
 

@@ -393,6 +393,35 @@ TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferenc
   EXPECT_EQ(stats.levels_as_points, 0u);
 }
 
+TEST_F(PointRendererTest, TheGpuBudgetNeverEvictsWhatTheFrameUses) {
+  dataset::NodePoints level;
+  for (int i = 0; i < 1000; ++i) {
+    level.positions.emplace_back(0.001f * i, 0.0f, 0.0f);
+    level.radii.push_back(0.01f);
+    level.weights.push_back(1.0f);
+  }
+  const std::uint64_t bytes = PointRenderer::levelBytes(level.size());
+  PointRenderer renderer;
+  std::string error;
+  ASSERT_TRUE(renderer.init(32, 32, PointStyle{}, 2 * bytes, error)) << error;
+  Camera camera = lookAt({0.0, 0.0, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
+  const Frustum frustum = test::symmetricFrustum(camera, 1.0);
+  renderer.beginFrame(camera, frustum);
+  EXPECT_TRUE(renderer.upload({1, 0}, glm::dvec3(0.0), level));
+  EXPECT_TRUE(renderer.upload({2, 0}, glm::dvec3(0.0), level));
+  // A third does not fit beside two this frame uses.
+  EXPECT_FALSE(renderer.upload({3, 0}, glm::dvec3(0.0), level));
+  EXPECT_TRUE(renderer.isResident({1, 0}) && renderer.isResident({2, 0}));
+  // Next frame uses level 2 only: level 1, the least recently used, goes.
+  renderer.beginFrame(camera, frustum);
+  EXPECT_TRUE(renderer.keep({2, 0}));
+  EXPECT_TRUE(renderer.upload({3, 0}, glm::dvec3(0.0), level));
+  EXPECT_FALSE(renderer.isResident({1, 0}));
+  EXPECT_TRUE(renderer.isResident({2, 0}) && renderer.isResident({3, 0}));
+  EXPECT_FALSE(renderer.keep({1, 0}));
+  EXPECT_EQ(renderer.residentBytes(), 2 * bytes);
+}
+
 TEST_F(PointRendererTest, ATileIsItsPixelsOfTheWholeWallEvenWhereDiscsStraddleItsEdge) {
   // Large discs on a 2x1 wall: those around the seam have their centres in
   // one tile and parts in the other.
