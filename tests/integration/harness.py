@@ -142,6 +142,27 @@ def differing_pixels(a, b):
     return over
 
 
+def seam_strips(image, name, out, wall_w, wall_h):
+    """The 8-pixel strips across the vertical and the horizontal seam of a
+    2x2 wall image, written into `out`: ((seam, file, pixels), ...)."""
+    vertical, horizontal = os.path.join(out, name + "_vertical.png"), os.path.join(out, name + "_horizontal.png")
+    cmd = ["oiiotool", image, "--dup", "--cut", "8x%d+%d+0" % (wall_h, wall_w // 2 - 4), "-o", vertical, "--pop",
+           "--cut", "%dx8+0+%d" % (wall_w, wall_h // 2 - 4), "-o", horizontal]
+    check(subprocess.run(cmd).returncode == 0, "seam strips cut out of " + os.path.basename(image))
+    return (("vertical", vertical, 8 * wall_h), ("horizontal", horizontal, 8 * wall_w))
+
+
+def within_stitching(a, b, pixels, big_floor, what):
+    """Whether b is image a within the stitching tolerance of test_stitching.py
+    (0.2% of pixels a step or more, 0.02% by more than 0.05); at least
+    big_floor pixels may differ by more than 0.05."""
+    over = differing_pixels(a, b)
+    any_share = over[0.003] / pixels
+    print("%s: %d of %d pixels differ (%.4f%%), %d by more than 0.05" % (what, over[0.003], pixels,
+                                                                        100 * any_share, over[0.05]))
+    return any_share <= 0.002 and over[0.05] <= max(0.0002 * pixels, big_floor)
+
+
 def tmpdir(name):
     path = os.path.join(BUILD, "test-output", name)
     subprocess.run(["rm", "-rf", path], check=True)

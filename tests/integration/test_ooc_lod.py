@@ -100,21 +100,10 @@ def render(k, image, *options):
 
 
 def strips(image, name):
-    """The 8-pixel strips across the vertical and the horizontal seam of a wall image."""
-    vertical, horizontal = os.path.join(out, name + "_vertical.png"), os.path.join(out, name + "_horizontal.png")
-    cmd = ["oiiotool", image, "--dup", "--cut", "8x%d+%d+0" % (wall_h, wall_w // 2 - 4), "-o", vertical, "--pop",
-           "--cut", "%dx8+0+%d" % (wall_w, wall_h // 2 - 4), "-o", horizontal]
-    check(subprocess.run(cmd).returncode == 0, "seam strips cut out of " + os.path.basename(image))
-    return (("vertical", vertical, 8 * wall_h), ("horizontal", horizontal, 8 * wall_w))
+    return seam_strips(image, name, out, wall_w, wall_h)
 
 
-def within(a, b, pixels, big_floor, what):
-    """Whether b is image a within the stitching tolerance; at least big_floor pixels may differ by more than 0.05."""
-    over = differing_pixels(a, b)
-    any_share = over[0.003] / pixels
-    print("%s: %d of %d pixels differ (%.4f%%), %d by more than 0.05" % (what, over[0.003], pixels,
-                                                                        100 * any_share, over[0.05]))
-    return any_share <= 0.002 and over[0.05] <= max(0.0002 * pixels, big_floor)
+within = within_stitching
 
 
 def within_tolerance(a, b, pixels, what, big_floor=0):

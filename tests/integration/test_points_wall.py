@@ -56,18 +56,11 @@ def render(dataset, path, k, image, *options):
     return tiles
 
 
-def within(a, b, pixels, big_floor, what):
-    over = differing_pixels(a, b)
-    print("%s: %d of %d pixels differ, %d by more than 0.05" % (what, over[0.003], pixels, over[0.05]))
-    return over[0.003] / pixels <= 0.002 and over[0.05] <= max(0.0002 * pixels, big_floor)
-
-
 def strips(image, name):
-    vertical, horizontal = os.path.join(out, name + "_vertical.png"), os.path.join(out, name + "_horizontal.png")
-    cmd = ["oiiotool", image, "--dup", "--cut", "8x%d+%d+0" % (wall_h, wall_w // 2 - 4), "-o", vertical, "--pop",
-           "--cut", "%dx8+0+%d" % (wall_w, wall_h // 2 - 4), "-o", horizontal]
-    check(subprocess.run(cmd).returncode == 0, "seam strips cut out of " + os.path.basename(image))
-    return (("vertical", vertical, 8 * wall_h), ("horizontal", horizontal, 8 * wall_w))
+    return seam_strips(image, name, out, wall_w, wall_h)
+
+
+within = within_stitching
 
 
 for source, name, splats in (("points:clustered:60000:1", "clustered", "additive"),

@@ -24,6 +24,23 @@ using test::kPi;
 
 class PointRendererTest : public test::GlTest {};
 
+// A deterministic uniform stream in [0, 1) (an LCG): the same on every platform.
+struct Uniform {
+  std::uint64_t state;
+  double operator()() {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * 0x1.0p-53;
+  }
+};
+
+// A camera at `eye` looking at the origin, +Y up, a 45-degree field.
+Camera viewFrom(const glm::dvec3& eye) {
+  Camera camera = lookAt(eye, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
+  camera.near_m = 0.5;
+  camera.far_m = 50.0;
+  return camera;
+}
+
 bool isSky(const RgbImage& image, int x, int y) {
   const std::uint8_t* p = &image.pixels[3 * (static_cast<std::size_t>(y) * image.width + x)];
   return std::abs(p[0] - test::kSky[0]) <= 1 && std::abs(p[1] - test::kSky[1]) <= 1 &&
@@ -273,11 +290,7 @@ RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style
 TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
   constexpr int kW = 200, kH = 160;
   dataset::NodePoints p;
-  std::uint64_t state = 3;
-  auto uniform = [&] {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    return static_cast<double>(state >> 11) * 0x1.0p-53;
-  };
+  Uniform uniform{3};
   for (int i = 0; i < 3000; ++i) {
     p.positions.emplace_back(static_cast<float>(uniform() * 4 - 2), static_cast<float>(uniform() * 3 - 1.5),
                              static_cast<float>(uniform() * 2 - 1));
@@ -287,9 +300,7 @@ TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
     p.colors.push_back({static_cast<std::uint8_t>(uniform() * 255), static_cast<std::uint8_t>(uniform() * 255),
                         static_cast<std::uint8_t>(uniform() * 255), 255});
   }
-  Camera camera = lookAt({0.3, 0.2, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
-  camera.near_m = 0.5;
-  camera.far_m = 50.0;
+  const Camera camera = viewFrom({0.3, 0.2, 5.0});
   const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
   PointStyle style;
   style.mode = SplatMode::kAdditive;
@@ -312,11 +323,7 @@ TEST_F(PointRendererTest, AdditiveSplatsGiveTheSameImageHoweverTheyAreGroupedInt
   // origins, other buffers) changed the image by several percent.
   constexpr int kW = 160, kH = 128;
   dataset::NodePoints all;
-  std::uint64_t state = 5;
-  auto uniform = [&] {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    return static_cast<double>(state >> 11) * 0x1.0p-53;
-  };
+  Uniform uniform{5};
   for (int i = 0; i < 40000; ++i) {
     all.positions.emplace_back(static_cast<float>(uniform() * 2 - 1), static_cast<float>(uniform() * 2 - 1),
                                static_cast<float>(uniform() * 2 - 1));
@@ -324,9 +331,7 @@ TEST_F(PointRendererTest, AdditiveSplatsGiveTheSameImageHoweverTheyAreGroupedInt
     all.weights.push_back(0.01f);
     all.colors.push_back({255, 200, 100, 255});
   }
-  Camera camera = lookAt({0.0, 0.0, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
-  camera.near_m = 0.5;
-  camera.far_m = 50.0;
+  const Camera camera = viewFrom({0.0, 0.0, 5.0});
   const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
   PointStyle style;
   style.mode = SplatMode::kAdditive;
@@ -363,11 +368,7 @@ TEST_F(PointRendererTest, AdditiveSplatsGiveTheSameImageHoweverTheyAreGroupedInt
 TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferencesSum) {
   constexpr int kW = 200, kH = 160;
   dataset::NodePoints p;
-  std::uint64_t state = 11;
-  auto uniform = [&] {
-    state = state * 6364136223846793005ull + 1442695040888963407ull;
-    return static_cast<double>(state >> 11) * 0x1.0p-53;
-  };
+  Uniform uniform{11};
   for (int i = 0; i < 20000; ++i) {
     p.positions.emplace_back(static_cast<float>(uniform() * 4 - 2), static_cast<float>(uniform() * 3 - 1.5),
                              static_cast<float>(uniform() * 2 - 1));
@@ -375,9 +376,7 @@ TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferenc
     p.weights.push_back(1.0f);
     p.colors.push_back({static_cast<std::uint8_t>(uniform() * 255), 200, 90, 255});
   }
-  Camera camera = lookAt({0.3, 0.2, 5.0}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 45.0 * kPi / 180.0);
-  camera.near_m = 0.5;
-  camera.far_m = 50.0;
+  const Camera camera = viewFrom({0.3, 0.2, 5.0});
   const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
   PointStyle style;
   style.mode = SplatMode::kAdditive;
