@@ -5,6 +5,7 @@
 #include "dataset/dataset_reader.h"
 
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 
@@ -138,6 +139,17 @@ bool DatasetReader::readLevel(std::uint32_t node, std::uint32_t level, std::vect
                                                             ": read of " + std::to_string(l.length) + " bytes");
     return false;
   }
+  return true;
+}
+
+bool readDatasetFlags(const std::string& dir, std::uint16_t& flags) {
+  std::FILE* f = std::fopen((dir + "/hierarchy.tsh").c_str(), "rb");
+  if (f == nullptr) return false;
+  std::uint8_t header[8];
+  const bool read = std::fread(header, 1, sizeof header, f) == sizeof header;
+  std::fclose(f);
+  if (!read || detail::load<std::uint32_t>(header, 0) != kHierarchyMagic) return false;
+  flags = detail::load<std::uint16_t>(header, 6);
   return true;
 }
 

@@ -13,6 +13,11 @@
 
 namespace tessera::dataset {
 
+// The header flags of `dir`/hierarchy.tsh (kPoints, ...), from its first 8
+// bytes alone, magic checked: what a dataset holds, without reading or
+// validating the rest (open() does that). False when it cannot tell.
+bool readDatasetFlags(const std::string& dir, std::uint16_t& flags);
+
 // After a successful open(), hierarchy() and readLevel() may be called from
 // several threads at once (readLevel uses pread on shared descriptors).
 class DatasetReader {

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cassert>
+#include <cstdio>
 #include <cstring>
 #include <limits>
 #include <unordered_map>
@@ -146,6 +147,38 @@ void main() { o_color = vec4(texelFetch(u_sum, ivec2(gl_FragCoord.xy), 0).rgb, 0
 }  // namespace
 
 const char* splatModeName(SplatMode mode) { return mode == SplatMode::kAdditive ? "additive" : "opaque"; }
+
+bool parseScalarRange(const std::string& text, float& min, float& max) {
+  double lo = 0, hi = 0;
+  char comma = 0, extra = 0;
+  if (std::sscanf(text.c_str(), "%lf %c %lf %c", &lo, &comma, &hi, &extra) != 3 || comma != ',' || !(hi > lo)) {
+    return false;
+  }
+  min = static_cast<float>(lo);
+  max = static_cast<float>(hi);
+  return true;
+}
+
+bool pointStyleFor(const dataset::Hierarchy& h, const PointStyleOptions& o, PointStyle& style, std::string& error) {
+  style.mode = o.splats == "additive" ? SplatMode::kAdditive
+               : o.splats == "opaque" ? SplatMode::kOpaque
+               : h.scattered()        ? SplatMode::kAdditive
+                                      : SplatMode::kOpaque;
+  if (!colorMapByName(o.color_map, style.color_map)) {
+    error = "--color-map " + o.color_map + ": no such colour map; known: " + colorMapNames();
+    return false;
+  }
+  style.color_by_scalar = h.hasScalars();
+  style.scalar_min = h.scalar_min;
+  style.scalar_max = h.scalar_max;
+  if (!o.scalar_range.empty() && !parseScalarRange(o.scalar_range, style.scalar_min, style.scalar_max)) {
+    error = "--scalar-range " + o.scalar_range + ": expected MIN,MAX with MIN < MAX, e.g. 0,1";
+    return false;
+  }
+  style.exposure = o.exposure;
+  style.size_scale = o.splat_scale;
+  return true;
+}
 
 struct PointRenderer::Impl {
   struct Level {

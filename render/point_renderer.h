@@ -42,6 +42,7 @@
 #include "common/camera.h"
 #include "common/color_map.h"
 #include "common/image.h"
+#include "dataset/dataset_format.h"
 #include "dataset/point_payload.h"
 #include "render/node_renderer.h"
 
@@ -60,6 +61,26 @@ struct PointStyle {
   float exposure = 0.25f;   // additive: light of one input point's splat
   float size_scale = 1.0f;  // every radius times this
 };
+
+// A point dataset's splats as a command line asks for them (tessera-server
+// and tessera-render take the same options): `splats` "opaque", "additive"
+// or "auto" (the dataset's kind); the colour map of its scalar, over
+// `scalar_range` ("MIN,MAX"; empty: the dataset's range).
+struct PointStyleOptions {
+  std::string splats = "auto";
+  std::string color_map = "viridis";
+  std::string scalar_range;
+  float exposure = 0.25f;
+  float splat_scale = 1.0f;
+};
+
+// "MIN,MAX" with MIN < MAX; false for anything else.
+bool parseScalarRange(const std::string& text, float& min, float& max);
+
+// The style of the splats of `hierarchy` (a point dataset) under `options`.
+// False with `error` naming the option that is wrong.
+bool pointStyleFor(const dataset::Hierarchy& hierarchy, const PointStyleOptions& options, PointStyle& style,
+                   std::string& error);
 
 struct PointDrawStats {
   std::uint64_t points = 0;

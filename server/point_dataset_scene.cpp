@@ -65,7 +65,7 @@ class PointDatasetScene final : public TileScene {
     if (!reader_.open(settings.dataset_dir, error)) return false;
     const dataset::Hierarchy& h = reader_.hierarchy();
     PointStyle style;
-    if (!pointStyle(h, style, error)) return false;
+    if (!pointStyleFor(h, options_.points, style, error)) return false;
     if (!renderer_.init(width_px, height_px, style, settings.gpu_bytes, error)) {
       error = "point renderer: " + error;
       return false;
@@ -179,26 +179,6 @@ class PointDatasetScene final : public TileScene {
   void present(Platform& platform) override { platform.present(renderer_.framebuffer(), width_px_, height_px_); }
 
  private:
-  // The splats' style from the options and the dataset.
-  bool pointStyle(const dataset::Hierarchy& h, PointStyle& style, std::string& error) const {
-    const TileSceneOptions::PointOptions& o = options_.points;
-    style.mode = o.splats == "additive" ? SplatMode::kAdditive
-                 : o.splats == "opaque" ? SplatMode::kOpaque
-                 : h.scattered()        ? SplatMode::kAdditive
-                                        : SplatMode::kOpaque;
-    if (!colorMapByName(o.color_map, style.color_map)) {
-      error = "--color-map " + o.color_map + ": no such colour map; known: " + colorMapNames();
-      return false;
-    }
-    style.color_by_scalar = h.hasScalars();
-    const bool given = o.scalar_min != 0.0f || o.scalar_max != 0.0f;
-    style.scalar_min = given ? o.scalar_min : h.scalar_min;
-    style.scalar_max = given ? o.scalar_max : h.scalar_max;
-    style.exposure = o.exposure;
-    style.size_scale = o.splat_scale;
-    return true;
-  }
-
   // The selection with "resident" = in the CPU cache or already on the GPU,
   // pinning cache entries until they are uploaded; fetches what it wanted and
   // did not find. Returns its milliseconds.
@@ -242,13 +222,12 @@ class PointDatasetScene final : public TileScene {
   RestProgress rest_progress_;
 };
 
-// Whether `dir` holds a point dataset: its hierarchy's header says so. A
-// directory that does not open is left to the other kinds, whose init()
-// reports it.
+// Whether `dir` holds a point dataset: its hierarchy's header says so (read
+// alone: init() opens and validates the whole). A directory that does not
+// open is left to the other kinds, whose init() reports it.
 bool isPointDataset(const std::string& dir) {
-  dataset::DatasetReader reader;
-  std::string ignored;
-  return !dir.empty() && reader.open(dir, ignored) && reader.hierarchy().isPoints();
+  std::uint16_t flags = 0;
+  return !dir.empty() && dataset::readDatasetFlags(dir, flags) && (flags & dataset::kPoints) != 0;
 }
 
 }  // namespace

@@ -15,6 +15,7 @@
 #include "common/wall.h"
 #include "input/scene_source.h"
 #include "render/back_faces.h"
+#include "render/point_renderer.h"
 #include "server/dataset_tile.h"
 #include "server/tile_server.h"
 
@@ -220,7 +221,7 @@ int main(int argc, char** argv) {
                    "tile's image is exact or stops improving; a newer camera ends it at once: on or off")
       ->check(CLI::IsMember({"on", "off"}))
       ->capture_default_str();
-  TileSceneOptions::PointOptions& po = opt.scene.points;
+  PointStyleOptions& po = opt.scene.points;
   const auto points = app.add_option_group("points", "Drawing a point dataset (tessera-build of a point cloud)");
   points
       ->add_option("--splats", po.splats,
@@ -230,8 +231,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   points->add_option("--color-map", po.color_map, "colour map of the scalar: viridis, inferno, coolwarm or grey")
       ->capture_default_str();
-  std::string scalar_range;
-  points->add_option("--scalar-range", scalar_range,
+  points->add_option("--scalar-range", po.scalar_range,
                      "MIN,MAX of the scalar the colour map spans (default: the dataset's range)");
   points->add_option("--exposure", po.exposure, "additive splats: the light one input point's splat adds")
       ->check(CLI::Range(1e-6, 1e6))
@@ -246,20 +246,13 @@ int main(int argc, char** argv) {
     MPI_Finalize();
     return code;
   }
-  if (!scalar_range.empty()) {
-    double lo = 0, hi = 0;
-    char comma = 0, extra = 0;
-    if (std::sscanf(scalar_range.c_str(), "%lf %c %lf %c", &lo, &comma, &hi, &extra) != 3 || comma != ',' ||
-        !(hi > lo)) {
-      if (rank == 0) {
-        std::fprintf(stderr, "tessera-server: --scalar-range %s: expected MIN,MAX with MIN < MAX, e.g. 0,1\n",
-                     scalar_range.c_str());
-      }
-      MPI_Finalize();
-      return 2;
+  if (float lo = 0, hi = 0; !po.scalar_range.empty() && !parseScalarRange(po.scalar_range, lo, hi)) {
+    if (rank == 0) {
+      std::fprintf(stderr, "tessera-server: --scalar-range %s: expected MIN,MAX with MIN < MAX, e.g. 0,1\n",
+                   po.scalar_range.c_str());
     }
-    po.scalar_min = static_cast<float>(lo);
-    po.scalar_max = static_cast<float>(hi);
+    MPI_Finalize();
+    return 2;
   }
   opt.thumb_factor = thumb_factor == "auto" ? 0 : static_cast<int>(std::strtol(thumb_factor.c_str(), nullptr, 10));
   opt.stall_first = 0;

@@ -25,6 +25,7 @@
 #include "common/wall.h"
 #include "input/scene_source.h"
 #include "render/back_faces.h"
+#include "render/point_renderer.h"
 #include "server/dataset_tile.h"
 
 namespace tessera {
@@ -49,17 +50,8 @@ struct TileSceneOptions {
   // Out of core when dataset.dataset_dir is set. dataset.back_faces is the
   // back-face mode of every kind.
   DatasetTileSettings dataset;
-  // A point dataset's splats (render/point_renderer.h): `splats` "opaque",
-  // "additive" or "auto" (the dataset's kind); the colour map of its scalar
-  // over scalar_min .. scalar_max (both 0: the dataset's range).
-  struct PointOptions {
-    std::string splats = "auto";
-    std::string color_map = "viridis";
-    float scalar_min = 0.0f, scalar_max = 0.0f;
-    float exposure = 0.25f;
-    float splat_scale = 1.0f;
-  } points;
-  bool quiet = false;  // print errors only
+  PointStyleOptions points;  // a point dataset's splats (render/point_renderer.h)
+  bool quiet = false;        // print errors only
 };
 
 // One frame of one tile: the camera all ranks agreed on, on `tile` of `wall`.

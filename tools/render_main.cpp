@@ -99,12 +99,7 @@ struct Options {
   std::string head, head_path;  // a tracked head: one pose, or a head path sampled at the frame's time
   std::string stereo_eye;       // left, right, both; unset: --tile's own eye, else both
   std::string tile_pixels;      // with --tile: draw its view at W,H instead of the tile's size
-  // A point dataset's splats (render/point_renderer.h).
-  std::string splats = "auto";  // opaque, additive; auto: the dataset's kind
-  std::string color_map = "viridis";
-  std::string scalar_range;  // MIN,MAX; empty: the dataset's
-  float exposure = 0.25f;
-  float splat_scale = 1.0f;
+  PointStyleOptions points;     // a point dataset's splats
 };
 
 // Draws one image as a tile server shows it once it has measured the view:
@@ -316,35 +311,6 @@ void drawPointLevels(const dataset::DatasetReader& reader, PointRenderer& render
   }
 }
 
-// How a point dataset is drawn: the dataset's kind unless the options say.
-bool pointStyle(const Options& opt, const dataset::Hierarchy& h, PointStyle& style, std::string& error) {
-  style.mode = opt.splats == "additive" ? SplatMode::kAdditive
-               : opt.splats == "opaque" ? SplatMode::kOpaque
-               : h.scattered()          ? SplatMode::kAdditive
-                                        : SplatMode::kOpaque;
-  if (!colorMapByName(opt.color_map, style.color_map)) {
-    error = "--color-map " + opt.color_map + ": no such colour map; known: " + colorMapNames();
-    return false;
-  }
-  style.color_by_scalar = h.hasScalars();
-  style.scalar_min = h.scalar_min;
-  style.scalar_max = h.scalar_max;
-  if (!opt.scalar_range.empty()) {
-    double lo = 0, hi = 0;
-    char comma = 0, extra = 0;
-    if (std::sscanf(opt.scalar_range.c_str(), "%lf %c %lf %c", &lo, &comma, &hi, &extra) != 3 || comma != ',' ||
-        !(hi > lo)) {
-      error = "--scalar-range " + opt.scalar_range + ": expected MIN,MAX with MIN < MAX, e.g. 0,1";
-      return false;
-    }
-    style.scalar_min = static_cast<float>(lo);
-    style.scalar_max = static_cast<float>(hi);
-  }
-  style.exposure = opt.exposure;
-  style.size_scale = opt.splat_scale;
-  return true;
-}
-
 // The scenes of `keys` as a ray-traced tile server's fetch threads build
 // them (LevelScene, one per level), all at once (a traced frame needs no
 // passes), and the levels to trace: each scene at its node's origin. Bad
@@ -514,28 +480,28 @@ int run(int argc, char** argv) {
                "without it, as a tile server does with nothing coarser resident (default: exit with 1)")
       ->needs(dataset_opt)
       ->group("Dataset");
-  app.add_option("--splats", opt.splats,
+  app.add_option("--splats", opt.points.splats,
                  "a point dataset's splats: opaque (depth-tested discs, oriented where the points have normals),\n"
                  "additive (cumulative blending of scattered data) or auto (the dataset's kind)")
       ->check(CLI::IsMember({"auto", "opaque", "additive"}))
       ->capture_default_str()
       ->needs(dataset_opt)
       ->group("Points");
-  app.add_option("--color-map", opt.color_map,
+  app.add_option("--color-map", opt.points.color_map,
                  "a point dataset with a scalar: the colour map (viridis, inferno, coolwarm, grey)")
       ->capture_default_str()
       ->needs(dataset_opt)
       ->group("Points");
-  app.add_option("--scalar-range", opt.scalar_range,
+  app.add_option("--scalar-range", opt.points.scalar_range,
                  "MIN,MAX of the scalar the colour map spans (default: the dataset's range)")
       ->needs(dataset_opt)
       ->group("Points");
-  app.add_option("--exposure", opt.exposure, "additive splats: the light one input point's splat adds")
+  app.add_option("--exposure", opt.points.exposure, "additive splats: the light one input point's splat adds")
       ->check(CLI::Range(1e-6, 1e6))
       ->capture_default_str()
       ->needs(dataset_opt)
       ->group("Points");
-  app.add_option("--splat-scale", opt.splat_scale, "every splat's radius times this")
+  app.add_option("--splat-scale", opt.points.splat_scale, "every splat's radius times this")
       ->check(CLI::Range(1e-3, 1e3))
       ->capture_default_str()
       ->needs(dataset_opt)
@@ -746,7 +712,7 @@ int run(int argc, char** argv) {
         return 1;
       }
       PointStyle style;
-      if (!pointStyle(opt, h, style, error)) {
+      if (!pointStyleFor(h, opt.points, style, error)) {
         std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
         return 1;
       }
