@@ -30,7 +30,10 @@ struct SplatVertex {
 static_assert(sizeof(SplatVertex) == 32);
 
 constexpr GLint kModelView = 0, kProjection = 1, kPixelScale = 2, kViewport = 3, kScalarRange = 4, kColorSource = 5,
-                kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10, kAsPoints = 11;
+                kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10, kAsPoints = 11, kSorted = 12,
+                kOrderFirst = 13, kOpacity = 14;
+// Shader storage bindings of the sorted draw: a level's splats, the order.
+constexpr GLuint kSplatBinding = 1, kOrderBinding = 2;
 
 const char* const kSplatVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 a_offset;  // metres from the node origin
@@ -45,28 +48,53 @@ layout(location = 2) uniform float u_pixel_scale;  // pixels per unit of (size /
 layout(location = 3) uniform vec2 u_viewport;
 layout(location = 4) uniform vec2 u_scalar_range;
 layout(location = 5) uniform int u_color_source;  // 0 colours, 1 scalar, 2 grey
-layout(location = 6) uniform int u_mode;          // 0 opaque, 1 additive
+layout(location = 6) uniform int u_mode;          // 0 opaque, 1 additive, 2 blended
 layout(location = 7) uniform float u_exposure;
 layout(location = 8) uniform float u_size_scale;
 layout(location = 11) uniform int u_as_points;  // 1: one GL point a splat (a level whose splats are all under a pixel)
+// 1: the splats are read from the level's buffer in the frame's order (the
+// attributes are not bound), splat k of the draw at order[u_order_first + k].
+layout(location = 12) uniform int u_sorted;
+layout(location = 13) uniform int u_order_first;
+layout(location = 14) uniform float u_opacity;
 layout(binding = 0) uniform sampler1D u_color_map;
+struct Splat {
+  float x, y, z, radius;
+  uint normal, color;
+  float weight, scalar;
+};
+layout(std430, binding = 1) readonly buffer SplatBuffer { Splat splats[]; };
+layout(std430, binding = 2) readonly buffer OrderBuffer { uint order[]; };
 out vec2 v_uv;  // the disc is |v_uv| <= 1
 flat out vec3 v_color;
+flat out float v_alpha;
 flat out vec3 v_center;  // camera space
 flat out vec3 v_normal;  // camera space
 flat out float v_radius;
 flat out float v_size;  // projected diameter, pixels
 const float kAmbient = 0.25;
 void main() {
-  vec3 center = (u_model_view * vec4(a_offset, 1.0)).xyz;
-  float radius = a_radius * u_size_scale;
+  vec3 offset = a_offset;
+  float radius = a_radius;
+  vec4 color = a_color;
+  float weight = a_weight, scalar = a_scalar;
+  if (u_sorted == 1) {
+    Splat s = splats[order[u_order_first + (u_as_points == 1 ? gl_VertexID : gl_InstanceID)]];
+    offset = vec3(s.x, s.y, s.z);
+    radius = s.radius;
+    color = unpackUnorm4x8(s.color);
+    weight = s.weight;
+    scalar = s.scalar;
+  }
+  vec3 center = (u_model_view * vec4(offset, 1.0)).xyz;
+  radius *= u_size_scale;
   float depth = -center.z;
   vec4 clip = u_projection * vec4(center, 1.0);
   // The projected diameter of the sphere around the disc bounds the disc's
   // at any angle.
   float size = 2.0 * radius * u_pixel_scale / max(depth - radius, 0.5 * depth);
   float half_px = max(0.5 * size, 0.5);  // at least one pixel across: it holds one pixel centre
-  vec2 corner = vec2(float(gl_VertexID & 1), float(gl_VertexID >> 1)) * 2.0 - 1.0;
+  vec2 corner = vec2(float(gl_VertexID & 1), float((gl_VertexID >> 1) & 1)) * 2.0 - 1.0;
   if (u_as_points == 1) {
     corner = vec2(0.0);
     gl_PointSize = 1.0;
@@ -75,19 +103,26 @@ void main() {
   gl_Position = depth > 0.0 && radius > 0.0 ? clip : vec4(0.0, 0.0, 0.0, -1.0);
   v_uv = corner * (half_px / max(0.5 * size, 1e-30));
   vec3 base = u_color_source == 1
-                  ? texture(u_color_map, clamp((a_scalar - u_scalar_range.x) /
+                  ? texture(u_color_map, clamp((scalar - u_scalar_range.x) /
                                                    max(u_scalar_range.y - u_scalar_range.x, 1e-30), 0.0, 1.0)).rgb
-              : u_color_source == 0 ? a_color.rgb
+              : u_color_source == 0 ? color.rgb
                                     : vec3(180.0 / 255.0);
-  vec3 normal = mat3(u_model_view) * a_normal.xyz;
+  // Blended splats are read sorted, without their normals: they face the eye.
+  vec3 normal = u_sorted == 1 ? vec3(0.0) : mat3(u_model_view) * a_normal.xyz;
+  // A splat under a pixel covers one pixel with its area's share.
+  float coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
   if (u_mode == 0) {
     float n2 = dot(normal, normal), c2 = dot(center, center);
     float lambert = n2 > 0.0 && c2 > 0.0 ? abs(dot(normal, -center)) * inversesqrt(n2 * c2) : 1.0;
     v_color = base * (kAmbient + (1.0 - kAmbient) * lambert);
+    v_alpha = 1.0;
+  } else if (u_mode == 1) {
+    v_color = base * (weight * u_exposure * coverage);
+    v_alpha = 0.0;  // the float sum's alpha stays 0: the composite adds the light to the sky
   } else {
-    // A splat under a pixel lights one pixel with its area's share.
-    float coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
-    v_color = base * (a_weight * u_exposure * coverage);
+    // Premultiplied: weight input splats stacked.
+    v_alpha = coverage * (1.0 - pow(1.0 - u_opacity, max(weight, 0.0)));
+    v_color = base * v_alpha;
   }
   v_center = center;
   v_normal = normal;
@@ -99,6 +134,7 @@ void main() {
 const char* const kSplatFragmentShader = R"(#version 450 core
 in vec2 v_uv;
 flat in vec3 v_color;
+flat in float v_alpha;
 flat in vec3 v_center;
 flat in vec3 v_normal;
 flat in float v_radius;
@@ -125,12 +161,14 @@ void main() {
     depth = clip.z / clip.w;
   }
   gl_FragDepth = depth;
-  o_color = vec4(v_color, 1.0);
+  o_color = vec4(v_color, v_alpha);
 }
 )";
 
-// Additive splats sum in a float buffer; this adds the sum to the sky once,
-// with one rounding to 8 bits (blending ONE, ONE into the RGBA8 target).
+// Additive and blended splats gather in a float buffer of premultiplied
+// colour (alpha 0 for additive light); this lays it over the sky once, with
+// one rounding to 8 bits (blending ONE, ONE_MINUS_SRC_ALPHA into the RGBA8
+// target).
 const char* const kCompositeVertexShader = R"(#version 450 core
 void main() {
   vec2 p = vec2(float((gl_VertexID << 1) & 2), float(gl_VertexID & 2));
@@ -141,12 +179,62 @@ void main() {
 const char* const kCompositeFragmentShader = R"(#version 450 core
 layout(binding = 0) uniform sampler2D u_sum;
 layout(location = 0) out vec4 o_color;
-void main() { o_color = vec4(texelFetch(u_sum, ivec2(gl_FragCoord.xy), 0).rgb, 0.0); }
+void main() { o_color = texelFetch(u_sum, ivec2(gl_FragCoord.xy), 0); }
 )";
 
 }  // namespace
 
-const char* splatModeName(SplatMode mode) { return mode == SplatMode::kAdditive ? "additive" : "opaque"; }
+const char* splatModeName(SplatMode mode) {
+  switch (mode) {
+    case SplatMode::kOpaque:
+      return "opaque";
+    case SplatMode::kAdditive:
+      return "additive";
+    case SplatMode::kBlended:
+      return "blended";
+  }
+  return "?";
+}
+
+void orderBackToFront(const dataset::Hierarchy& h, const glm::dvec3& eye_m, std::vector<NodeKey>& keys) {
+  std::vector<std::pair<double, NodeKey>> keyed;
+  keyed.reserve(keys.size());
+  for (const NodeKey& k : keys) {
+    const glm::dvec3 d = h.nodes[k.node].box.center() - eye_m;
+    keyed.emplace_back(glm::dot(d, d), k);
+  }
+  std::sort(keyed.begin(), keyed.end(), [](const auto& a, const auto& b) {
+    if (a.first != b.first) return a.first > b.first;
+    return a.second.node != b.second.node ? a.second.node < b.second.node : a.second.level < b.second.level;
+  });
+  for (std::size_t i = 0; i < keys.size(); ++i) keys[i] = keyed[i].second;
+}
+
+void backToFrontOrder(std::span<const glm::vec3> eye_relative, std::vector<std::uint32_t>& counts,
+                      std::vector<std::uint32_t>& order) {
+  const std::size_t n = eye_relative.size();
+  if (n == 0) return;
+  const std::size_t first = order.size();
+  order.resize(first + n);
+  float nearest = std::numeric_limits<float>::infinity(), farthest = 0.0f;
+  std::vector<float> distance(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    distance[i] = glm::length(eye_relative[i]);
+    nearest = std::min(nearest, distance[i]);
+    farthest = std::max(farthest, distance[i]);
+  }
+  const std::size_t buckets = std::max<std::size_t>(4 * n, 1024);
+  counts.assign(buckets + 1, 0);
+  const double span = static_cast<double>(farthest) - nearest;
+  const double scale = span > 0.0 ? static_cast<double>(buckets - 1) / span : 0.0;
+  // Bucket 0 holds the farthest.
+  const auto bucket = [&](float d) {
+    return std::min(static_cast<std::size_t>((static_cast<double>(farthest) - d) * scale), buckets - 1);
+  };
+  for (std::size_t i = 0; i < n; ++i) ++counts[bucket(distance[i]) + 1];
+  for (std::size_t b = 1; b <= buckets; ++b) counts[b] += counts[b - 1];
+  for (std::size_t i = 0; i < n; ++i) order[first + counts[bucket(distance[i])]++] = static_cast<std::uint32_t>(i);
+}
 
 bool parseScalarRange(const std::string& text, float& min, float& max) {
   double lo = 0, hi = 0;
@@ -160,10 +248,11 @@ bool parseScalarRange(const std::string& text, float& min, float& max) {
 }
 
 bool pointStyleFor(const dataset::Hierarchy& h, const PointStyleOptions& o, PointStyle& style, std::string& error) {
-  style.mode = o.splats == "additive" ? SplatMode::kAdditive
-               : o.splats == "opaque" ? SplatMode::kOpaque
-               : h.scattered()        ? SplatMode::kAdditive
-                                      : SplatMode::kOpaque;
+  style.mode = o.splats == "additive"  ? SplatMode::kAdditive
+               : o.splats == "blended" ? SplatMode::kBlended
+               : o.splats == "opaque"  ? SplatMode::kOpaque
+               : h.scattered()         ? SplatMode::kAdditive
+                                       : SplatMode::kOpaque;
   if (!colorMapByName(o.color_map, style.color_map)) {
     error = "--color-map " + o.color_map + ": no such colour map; known: " + colorMapNames();
     return false;
@@ -176,6 +265,7 @@ bool pointStyleFor(const dataset::Hierarchy& h, const PointStyleOptions& o, Poin
     return false;
   }
   style.exposure = o.exposure;
+  style.opacity = o.opacity;
   style.size_scale = o.splat_scale;
   return true;
 }
@@ -189,7 +279,8 @@ struct PointRenderer::Impl {
     std::uint64_t last_used = 0;
     bool has_colors = false, has_scalars = false;
     float max_radius = 0.0f;
-    Box3 box;  // of the splats' centres, relative to the origin
+    Box3 box;                        // of the splats' centres, relative to the origin
+    std::vector<glm::vec3> offsets;  // blended: the centres again, for the sort
   };
 
   gl::RenderTarget target;
@@ -198,8 +289,12 @@ struct PointRenderer::Impl {
   // Additive mode: the float sum of the splats' light and its composite.
   GLuint sum_texture = 0, sum_framebuffer = 0, composite_program = 0, empty_array = 0;
   bool sum_pending = false;  // splats drawn into the sum since beginFrame(), not yet composited
+  // Blended: a draw's order of splats, levels one after another.
+  GLuint order_buffer = 0;
+  std::vector<std::uint32_t> order, order_counts;
+  std::vector<glm::vec3> eye_relative;
   std::unordered_map<std::uint64_t, Level> levels;
-  std::uint64_t budget = 0, resident = 0, clock = 0;
+  std::uint64_t budget = 0, resident = 0, host = 0, clock = 0;
   std::uint64_t frame_clock = 0;  // the clock at beginFrame(): levels used after it are not evicted
   Camera camera;
   Frustum frustum;
@@ -215,6 +310,7 @@ struct PointRenderer::Impl {
     if (sum_texture) glDeleteTextures(1, &sum_texture);
     if (composite_program) glDeleteProgram(composite_program);
     if (empty_array) glDeleteVertexArrays(1, &empty_array);
+    if (order_buffer) glDeleteBuffers(1, &order_buffer);
     if (program) glDeleteProgram(program);
   }
 
@@ -239,7 +335,7 @@ struct PointRenderer::Impl {
     glDepthMask(GL_FALSE);
     glDisable(GL_CULL_FACE);
     glEnable(GL_BLEND);
-    glBlendFunc(GL_ONE, GL_ONE);
+    glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
     glUseProgram(composite_program);
     glBindTextureUnit(0, sum_texture);
     glBindVertexArray(empty_array);
@@ -255,6 +351,7 @@ struct PointRenderer::Impl {
   void releaseLevel(std::unordered_map<std::uint64_t, Level>::iterator it) {
     glDeleteBuffers(1, &it->second.buffer);
     resident -= it->second.bytes;
+    host -= 12ull * it->second.offsets.size();
     levels.erase(it);
   }
 };
@@ -285,7 +382,8 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
     attribute(5, 1, GL_FLOAT, GL_FALSE, offsetof(SplatVertex, scalar));
   }
   glVertexArrayBindingDivisor(s.vertex_array, 0, 1);
-  // The float sum of additive splats: 16 bytes a pixel.
+  glCreateBuffers(1, &s.order_buffer);
+  // The float sum of additive and blended splats: 16 bytes a pixel.
   if (!gl::compileProgram(kCompositeVertexShader, kCompositeFragmentShader, s.composite_program, error)) return false;
   glCreateVertexArrays(1, &s.empty_array);
   glCreateTextures(GL_TEXTURE_2D, 1, &s.sum_texture);
@@ -293,7 +391,7 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
   glCreateFramebuffers(1, &s.sum_framebuffer);
   glNamedFramebufferTexture(s.sum_framebuffer, GL_COLOR_ATTACHMENT0, s.sum_texture, 0);
   if (glCheckNamedFramebufferStatus(s.sum_framebuffer, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
-    error = "the additive splats' RGBA32F framebuffer is incomplete";
+    error = "the splats' RGBA32F framebuffer is incomplete";
     return false;
   }
   s.budget = gpu_bytes;
@@ -307,6 +405,9 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
 }
 
 void PointRenderer::setStyle(const PointStyle& style) {
+  // Blended splats keep their positions on the host: levels uploaded under
+  // another mode are uploaded again.
+  if ((style.mode == SplatMode::kBlended) != (impl_->style.mode == SplatMode::kBlended)) releaseAll();
   impl_->style = style;
   impl_->uploadColorMap();
 }
@@ -360,6 +461,10 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
   level.max_radius = max_radius;
   level.box = box;
   level.has_scalars = !points.scalars.empty();
+  if (s.style.mode == SplatMode::kBlended) {
+    level.offsets = points.positions;
+    s.host += 12ull * n;
+  }
   s.resident += bytes;
   s.levels.emplace(key.packed(), level);
   return true;
@@ -385,6 +490,7 @@ void PointRenderer::releaseAll() {
 
 std::uint64_t PointRenderer::residentBytes() const { return impl_->resident; }
 std::uint64_t PointRenderer::budgetBytes() const { return impl_->budget; }
+std::uint64_t PointRenderer::hostBytes() const { return impl_->host; }
 
 void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   Impl& s = *impl_;
@@ -394,7 +500,7 @@ void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.view_rotation = viewRotation(camera);
   s.frame_clock = s.clock;
   s.target.beginFrame();
-  if (s.style.mode == SplatMode::kAdditive) {
+  if (s.style.mode != SplatMode::kOpaque) {
     const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
     glClearNamedFramebufferfv(s.sum_framebuffer, GL_COLOR, 0, zero);
     s.sum_pending = true;
@@ -404,18 +510,41 @@ void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
 PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   Impl& s = *impl_;
   PointDrawStats stats;
+  const SplatMode mode = s.style.mode;
+  const bool sorted = mode == SplatMode::kBlended;
+  // Blended: every resident level's splats back to front, one order buffer
+  // for the draw (firsts[i]: where keys[i]'s order starts; -1 not resident).
+  std::vector<std::int64_t> firsts(keys.size(), -1);
+  if (sorted) {
+    s.order.clear();
+    for (std::size_t i = 0; i < keys.size(); ++i) {
+      const auto found = s.levels.find(keys[i].packed());
+      if (found == s.levels.end()) continue;
+      const Impl::Level& level = found->second;
+      const glm::vec3 origin(level.origin - s.camera.position);
+      s.eye_relative.resize(level.offsets.size());
+      for (std::size_t j = 0; j < level.offsets.size(); ++j) s.eye_relative[j] = origin + level.offsets[j];
+      firsts[i] = static_cast<std::int64_t>(s.order.size());
+      backToFrontOrder(s.eye_relative, s.order_counts, s.order);
+    }
+    glNamedBufferData(s.order_buffer, static_cast<GLsizeiptr>(std::max<std::size_t>(s.order.size(), 1) * 4),
+                      s.order.empty() ? nullptr : s.order.data(), GL_STREAM_DRAW);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kOrderBinding, s.order_buffer);
+  }
   s.target.bindForDrawing();
   glDisable(GL_CULL_FACE);
-  if (s.style.mode == SplatMode::kAdditive) glBindFramebuffer(GL_DRAW_FRAMEBUFFER, s.sum_framebuffer);
-  const bool additive = s.style.mode == SplatMode::kAdditive;
-  if (additive) {
+  if (mode != SplatMode::kOpaque) {
+    glBindFramebuffer(GL_DRAW_FRAMEBUFFER, s.sum_framebuffer);
     glEnable(GL_BLEND);
-    glBlendFunc(GL_ONE, GL_ONE);
+    if (sorted) {
+      glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);  // premultiplied "over", back to front
+    } else {
+      glBlendFunc(GL_ONE, GL_ONE);
+    }
     glDisable(GL_DEPTH_TEST);
     glDepthMask(GL_FALSE);
   }
   glUseProgram(s.program);
-  glBindVertexArray(s.vertex_array);
   glBindTextureUnit(0, s.color_map);
   const GLuint p = s.program;
   const glm::mat4 projection(s.projection);
@@ -424,14 +553,16 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   glProgramUniform1f(p, kPixelScale, static_cast<float>(pixel_scale));
   glProgramUniform2f(p, kViewport, static_cast<float>(s.target.width()), static_cast<float>(s.target.height()));
   glProgramUniform2f(p, kScalarRange, s.style.scalar_min, s.style.scalar_max);
-  glProgramUniform1i(p, kMode, additive ? 1 : 0);
+  glProgramUniform1i(p, kMode, static_cast<int>(mode));
   glProgramUniform1f(p, kExposure, s.style.exposure);
+  glProgramUniform1f(p, kOpacity, s.style.opacity);
   glProgramUniform1f(p, kSizeScale, s.style.size_scale);
+  glProgramUniform1i(p, kSorted, sorted ? 1 : 0);
   glProgramUniform4f(p, kFrustumWindow, static_cast<float>(s.frustum.left), static_cast<float>(s.frustum.right),
                      static_cast<float>(s.frustum.bottom), static_cast<float>(s.frustum.top));
   glProgramUniform1f(p, kNear, static_cast<float>(s.frustum.near_m));
-  for (const NodeKey& key : keys) {
-    const auto found = s.levels.find(key.packed());
+  for (std::size_t i = 0; i < keys.size(); ++i) {
+    const auto found = s.levels.find(keys[i].packed());
     if (found == s.levels.end()) {
       ++stats.levels_not_resident;
       continue;
@@ -456,14 +587,20 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
     const bool as_points =
         nearest > radius && 2.0 * radius * pixel_scale / std::max(nearest - radius, 0.5 * nearest) < 1.0;
     glProgramUniform1i(p, kAsPoints, as_points ? 1 : 0);
+    // Sorted splats come from the level's buffer as storage, in the order's
+    // sequence; the others from the vertex arrays, in their stored order.
+    const GLuint array = sorted ? s.empty_array : as_points ? s.point_array : s.vertex_array;
+    glBindVertexArray(array);
+    if (sorted) {
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kSplatBinding, level.buffer);
+      glProgramUniform1i(p, kOrderFirst, static_cast<GLint>(firsts[i]));
+    } else {
+      glVertexArrayVertexBuffer(array, 0, level.buffer, 0, sizeof(SplatVertex));
+    }
     if (as_points) {
-      glBindVertexArray(s.point_array);
-      glVertexArrayVertexBuffer(s.point_array, 0, level.buffer, 0, sizeof(SplatVertex));
       glDrawArrays(GL_POINTS, 0, level.count);
       ++stats.levels_as_points;
     } else {
-      glBindVertexArray(s.vertex_array);
-      glVertexArrayVertexBuffer(s.vertex_array, 0, level.buffer, 0, sizeof(SplatVertex));
       glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, level.count);
     }
     stats.points += static_cast<std::uint64_t>(level.count);
@@ -471,7 +608,7 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   }
   glBindVertexArray(0);
   glUseProgram(0);
-  if (additive) {
+  if (mode != SplatMode::kOpaque) {
     glDisable(GL_BLEND);
     glEnable(GL_DEPTH_TEST);
     glDepthMask(GL_TRUE);

@@ -16,6 +16,17 @@
 //             the seed's sec. 10 asks for): summed in 8 bits, light under
 //             half a step a splat was lost, and the same points grouped
 //             into other levels came out 7% brighter or darker (measured).
+//   blended   scattered data seen as semi-transparent matter, the "over"
+//             operator (seed 003 sec. 6): each splat a disc of constant
+//             opacity 1 - (1 - opacity)^weight (a level's splat as opaque
+//             as the input splats it stands for, stacked), a sub-pixel one
+//             its area's share of that; drawn back to front: the caller
+//             gives the levels in that order (orderBackToFront), and each
+//             level's splats are bucket sorted by distance from the eye
+//             every frame (backToFrontOrder). Premultiplied colour blends
+//             into the float buffer, composited over the sky at finish().
+//             Distances from the eye, not depths along a tile's axis, so
+//             every tile of a wall sorts alike (invariant 1).
 // Every splat is a screen-aligned quad (an instance of a 4-vertex strip)
 // around its projected disc, at least a pixel wide: triangles clip at the
 // tile's edges where wide GL points vanish with their centre (measured on
@@ -27,7 +38,10 @@
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
 // recently drawn levels released first to stay under `gpu_bytes`; the
-// framebuffer, and for additive splats a float sum (16 bytes a pixel).
+// framebuffer, and for additive and blended splats a float sum (16 bytes a
+// pixel). Blended splats also keep each resident level's positions in host
+// memory for the sort (12 bytes a point, hostBytes()) and upload a frame's
+// order (4 bytes a drawn point).
 //
 // All calls must come from the thread whose GL context is current.
 #pragma once
@@ -36,6 +50,7 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <vector>
 
 #include <glm/vec3.hpp>
 
@@ -48,8 +63,8 @@
 
 namespace tessera {
 
-enum class SplatMode { kOpaque, kAdditive };
-const char* splatModeName(SplatMode mode);  // "opaque", "additive"
+enum class SplatMode { kOpaque = 0, kAdditive = 1, kBlended = 2 };  // the shader's u_mode
+const char* splatModeName(SplatMode mode);                          // "opaque", "additive", "blended"
 
 struct PointStyle {
   SplatMode mode = SplatMode::kOpaque;
@@ -59,18 +74,21 @@ struct PointStyle {
   ColorMap color_map;
   float scalar_min = 0.0f, scalar_max = 1.0f;
   float exposure = 0.25f;   // additive: light of one input point's splat
+  float opacity = 0.2f;     // blended: opacity of one input point's splat, (0, 1]
   float size_scale = 1.0f;  // every radius times this
 };
 
 // A point dataset's splats as a command line asks for them (tessera-server
-// and tessera-render take the same options): `splats` "opaque", "additive"
-// or "auto" (the dataset's kind); the colour map of its scalar, over
-// `scalar_range` ("MIN,MAX"; empty: the dataset's range).
+// and tessera-render take the same options): `splats` "opaque", "additive",
+// "blended" or "auto" (the dataset's kind: additive for scattered data,
+// opaque for surfaces); the colour map of its scalar, over `scalar_range`
+// ("MIN,MAX"; empty: the dataset's range).
 struct PointStyleOptions {
   std::string splats = "auto";
   std::string color_map = "viridis";
   std::string scalar_range;
   float exposure = 0.25f;
+  float opacity = 0.2f;
   float splat_scale = 1.0f;
 };
 
@@ -81,6 +99,21 @@ bool parseScalarRange(const std::string& text, float& min, float& max);
 // False with `error` naming the option that is wrong.
 bool pointStyleFor(const dataset::Hierarchy& hierarchy, const PointStyleOptions& options, PointStyle& style,
                    std::string& error);
+
+// The order in which blended splats are drawn: `keys` sorted by the
+// distance from `eye_m` to the centre of their node's box, farthest first
+// (ties by node, then level). Sorting the clusters' centres is how seed 003
+// sec. 6 orders them; it equals the octree's back-to-front order between
+// cells of one size, and may misorder a small cell beside a large one.
+void orderBackToFront(const dataset::Hierarchy& hierarchy, const glm::dvec3& eye_m, std::vector<NodeKey>& keys);
+
+// The back-to-front order of splats at `eye_relative` positions (metres
+// from the eye): indices by distance, farthest first, by a stable bucket
+// sort (O(n + buckets), seed 003 sec. 6) over max(4n, 1024) buckets
+// between the nearest and the farthest; splats in one bucket keep their
+// index order. Appends to `order`; `counts` is scratch.
+void backToFrontOrder(std::span<const glm::vec3> eye_relative, std::vector<std::uint32_t>& counts,
+                      std::vector<std::uint32_t>& order);
 
 struct PointDrawStats {
   std::uint64_t points = 0;
@@ -116,8 +149,11 @@ class PointRenderer {
   std::uint64_t budgetBytes() const;
   static std::uint64_t levelBytes(std::size_t points) { return 32ull * points; }
 
+  std::uint64_t hostBytes() const;  // blended: the resident levels' positions kept for the sort
+
   // Clears the frame (call it before the frame's uploads and keep()s);
-  // draw() may be called several times before finish().
+  // draw() may be called several times before finish(). Levels are drawn
+  // in the order given (blended splats: back to front, orderBackToFront).
   void beginFrame(const Camera& camera, const Frustum& frustum);
   PointDrawStats draw(std::span<const NodeKey> keys);
   void finish();

@@ -148,6 +148,7 @@ class PointDatasetScene final : public TileScene {
       }
       keys_.push_back(key);
     }
+    if (renderer_.style().mode == SplatMode::kBlended) orderBackToFront(h, view.camera.position, keys_);
     const PointDrawStats drawn = renderer_.draw(keys_);
     last_draw_ms_ = msSince(t_draw);
     pins_.clear();  // uploaded: the levels may be evicted from the CPU cache
@@ -157,7 +158,7 @@ class PointDatasetScene final : public TileScene {
     stats.chunks_total = static_cast<std::uint32_t>(h.nodes.size());
     stats.draw_ms = static_cast<float>(last_draw_ms_);
     stats.nodes_drawn = drawn.levels_drawn;
-    waits_->fillStats(st, waited, cache_->accountedBytes() + renderer_.residentBytes(), stats);
+    waits_->fillStats(st, waited, cache_->accountedBytes() + renderer_.residentBytes() + renderer_.hostBytes(), stats);
     stats.stalls += left_out;
     if (left_out > 0 && !reported_gpu_budget_) {
       std::fprintf(stderr,

@@ -226,8 +226,9 @@ int main(int argc, char** argv) {
   points
       ->add_option("--splats", po.splats,
                    "opaque (depth-tested discs, oriented where the points have normals), additive (cumulative "
-                   "blending of scattered data) or auto (the dataset's kind)")
-      ->check(CLI::IsMember({"auto", "opaque", "additive"}))
+                   "blending of scattered data), blended (semi-transparent discs sorted back to front) or auto "
+                   "(additive for scattered data, else opaque)")
+      ->check(CLI::IsMember({"auto", "opaque", "additive", "blended"}))
       ->capture_default_str();
   points->add_option("--color-map", po.color_map, "colour map of the scalar: viridis, inferno, coolwarm or grey")
       ->capture_default_str();
@@ -235,6 +236,9 @@ int main(int argc, char** argv) {
                      "MIN,MAX of the scalar the colour map spans (default: the dataset's range)");
   points->add_option("--exposure", po.exposure, "additive splats: the light one input point's splat adds")
       ->check(CLI::Range(1e-6, 1e6))
+      ->capture_default_str();
+  points->add_option("--opacity", po.opacity, "blended splats: the opacity of one input point's splat")
+      ->check(CLI::Range(1e-6, 1.0))
       ->capture_default_str();
   points->add_option("--splat-scale", po.splat_scale, "every splat's radius times this")
       ->check(CLI::Range(1e-3, 1e3))

@@ -265,12 +265,14 @@ void drawDatasetLevels(const dataset::DatasetReader& reader, NodeRenderer& rende
   }
 }
 
-// Draws `keys` of a point dataset in order, in passes when they do not fit
-// the GPU budget at once (the depth buffer carries over; additive splats
-// add up across passes alike). Bad payloads as drawDatasetLevels().
+// Draws `keys` of a point dataset, in passes when they do not fit the GPU
+// budget at once (the depth buffer carries over; additive splats add up
+// across passes alike; blended splats go back to front over all passes, as
+// a tile server orders them). Bad payloads as drawDatasetLevels().
 void drawPointLevels(const dataset::DatasetReader& reader, PointRenderer& renderer, const Camera& camera,
-                     const Frustum& frustum, const std::vector<NodeKey>& keys, bool skip_bad, DatasetFrame& frame) {
+                     const Frustum& frustum, std::vector<NodeKey> keys, bool skip_bad, DatasetFrame& frame) {
   const dataset::Hierarchy& h = reader.hierarchy();
+  if (renderer.style().mode == SplatMode::kBlended) orderBackToFront(h, camera.position, keys);
   frame.levels_wanted = static_cast<std::uint32_t>(keys.size());
   renderer.releaseAll();
   renderer.beginFrame(camera, frustum);
@@ -482,8 +484,9 @@ int run(int argc, char** argv) {
       ->group("Dataset");
   app.add_option("--splats", opt.points.splats,
                  "a point dataset's splats: opaque (depth-tested discs, oriented where the points have normals),\n"
-                 "additive (cumulative blending of scattered data) or auto (the dataset's kind)")
-      ->check(CLI::IsMember({"auto", "opaque", "additive"}))
+                 "additive (cumulative blending of scattered data), blended (semi-transparent discs sorted\n"
+                 "back to front) or auto (additive for scattered data, else opaque)")
+      ->check(CLI::IsMember({"auto", "opaque", "additive", "blended"}))
       ->capture_default_str()
       ->needs(dataset_opt)
       ->group("Points");
@@ -498,6 +501,11 @@ int run(int argc, char** argv) {
       ->group("Points");
   app.add_option("--exposure", opt.points.exposure, "additive splats: the light one input point's splat adds")
       ->check(CLI::Range(1e-6, 1e6))
+      ->capture_default_str()
+      ->needs(dataset_opt)
+      ->group("Points");
+  app.add_option("--opacity", opt.points.opacity, "blended splats: the opacity of one input point's splat")
+      ->check(CLI::Range(1e-6, 1.0))
       ->capture_default_str()
       ->needs(dataset_opt)
       ->group("Points");

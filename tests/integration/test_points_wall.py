@@ -1,8 +1,9 @@
 """Point datasets on the wall: 4 headless tile servers draw a point dataset
 with --lod on --error-px 2 and --fetch-wait-ms large (every frame waits for
-the levels it wants), one of scattered data (additive splats: the
-generated n-body-like set) and one of surface samples (opaque discs: the
-generated scan of the plant). The level of a node is chosen from the whole
+the levels it wants), one of scattered data (the generated n-body-like
+set, as additive splats and again as blended splats sorted back to front)
+and one of surface samples (opaque discs: the generated scan of the
+plant). The level of a node is chosen from the whole
 wall's pixel density, so, per captured frame:
 
 - the gathered wall (the tiles side by side) equals tessera-render
@@ -44,7 +45,7 @@ def build_points(source, name):
 def render(dataset, path, k, image, *options):
     """The reference; returns tile -> (points with LOD, points at the finest level)."""
     cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--path", path,
-           "--frame", str(k), "--rate", str(rate), "--output", image, *options]
+           "--frame", str(k), "--rate", str(rate), "--output", image, *splat_options, *options]
     print("+ " + " ".join(cmd), flush=True)
     r = subprocess.run(cmd, capture_output=True, text=True)
     print(r.stdout + r.stderr, end="")
@@ -63,9 +64,14 @@ def strips(image, name):
 within = within_stitching
 
 
+built = {}
 for source, name, splats in (("points:clustered:60000:1", "clustered", "additive"),
+                             ("points:clustered:60000:1", "clustered_blended", "blended"),
                              ("points:scanned:60000:1", "scanned", "opaque")):
-    dataset = build_points(source, name + ".tess")
+    splat_options = ["--splats", splats] if splats == "blended" else []
+    if source not in built:
+        built[source] = build_points(source, name + ".tess")
+    dataset = built[source]
     path = os.path.join(out, name + "_orbit.path")
     cmd = [os.path.join(BIN, "tessera-render"), "--wall", wall, "--dataset", dataset, "--write-path", path]
     check(subprocess.run(cmd, stdout=subprocess.DEVNULL).returncode == 0, "the orbit fitted to " + name)
@@ -77,7 +83,7 @@ for source, name, splats in (("points:clustered:60000:1", "clustered", "additive
         client = start_client(port, wall, run, "--path", path, "--rate", str(rate), "--frames", str(frames[-1] + 1),
                               "--capture-frames", ",".join(map(str, frames)), "--mosaic-every", "0")
         servers = start_servers(port, wall, 4, "--dataset", dataset, "--lod", "on", "--error-px", error_px,
-                                "--fetch-wait-ms", "60000", "--capture-dir", run, log=log)
+                                "--fetch-wait-ms", "60000", "--capture-dir", run, *splat_options, log=log)
         check(wait(client, 300, "client") == 0, name + ": client finished")
         check(wait(servers, 60, "servers") == 0, name + ": servers exited")
     text = open(log_path).read()

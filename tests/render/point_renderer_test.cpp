@@ -2,9 +2,9 @@
 // references: opaque discs sampled on a square and on a sphere against the
 // in-memory triangle renderer's image of the same surfaces (coverage: no
 // hole inside, nothing outside beyond a splat's radius; shade: the same
-// headlight) and against the sphere's analytic silhouette; additive splats
-// against a CPU rasterizer of the same splats; a tile of a wall against the
-// same pixels of the whole wall.
+// headlight) and against the sphere's analytic silhouette; additive splats,
+// and blended splats sorted back to front, against a CPU rasterizer of the
+// same splats; a tile of a wall against the same pixels of the whole wall.
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -239,52 +239,98 @@ TEST_F(PointRendererTest, ASampledSphereFillsItsAnalyticSilhouetteAndNoMore) {
   EXPECT_EQ(spill, 0);
 }
 
-// The CPU reference of additive splats: each splat's quad, disc and light as
-// point_renderer.h states them, summed per pixel, added to the sky and
-// rounded to 8 bits once.
-RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style, const Camera& camera,
-                           const Frustum& frustum, int w, int h) {
-  RgbImage out;
-  out.width = w;
-  out.height = h;
-  std::vector<double> sum(static_cast<std::size_t>(w) * h * 3, 0.0);
+// Calls covered(x, y, coverage) for every pixel (x right, y up) splat i of
+// `p` covers, its quad and disc as point_renderer.h states them; coverage
+// is the area's share of a splat under a pixel, else 1.
+template <typename Covered>
+void rasterizeSplat(const dataset::NodePoints& p, std::size_t i, const PointStyle& style, const Camera& camera,
+                    const Frustum& frustum, int w, int h, Covered&& covered) {
   const glm::dmat4 projection = projectionReversedZ(frustum);
   const glm::dmat4 view = viewRotation(camera);
   const double pixel_scale = projection[1][1] * 0.5 * h;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    const glm::dvec3 center = glm::dvec3(view * glm::dvec4(glm::dvec3(p.positions[i]) - camera.position, 1.0));
-    const double depth = -center.z, radius = p.radii[i] * style.size_scale;
-    if (!(depth > 0.0) || !(radius > 0.0)) continue;
-    const glm::dvec4 clip = projection * glm::dvec4(center, 1.0);
-    const double cx = (clip.x / clip.w * 0.5 + 0.5) * w, cy = (clip.y / clip.w * 0.5 + 0.5) * h;
-    const double size = 2.0 * radius * pixel_scale / std::max(depth - radius, 0.5 * depth);
-    const double half_px = std::max(0.5 * size, 0.5);
-    const double coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
-    const Rgba8 c = p.colors[i];
-    const double light = p.weights[i] * style.exposure * coverage;
-    for (int y = static_cast<int>(std::floor(cy - half_px)); y <= static_cast<int>(std::ceil(cy + half_px)); ++y) {
-      for (int x = static_cast<int>(std::floor(cx - half_px)); x <= static_cast<int>(std::ceil(cx + half_px)); ++x) {
-        if (x < 0 || y < 0 || x >= w || y >= h) continue;
-        const double px = x + 0.5, py = y + 0.5;
-        if (px < cx - half_px || px >= cx + half_px || py < cy - half_px || py >= cy + half_px) continue;
-        const double u = (px - cx) / std::max(0.5 * size, 1e-30), v = (py - cy) / std::max(0.5 * size, 1e-30);
-        if (size >= 1.0 && u * u + v * v > 1.0) continue;
-        for (int k = 0; k < 3; ++k) {
-          sum[3 * (static_cast<std::size_t>(y) * w + x) + k] += (k == 0 ? c.r : k == 1 ? c.g : c.b) / 255.0 * light;
-        }
+  const glm::dvec3 center = glm::dvec3(view * glm::dvec4(glm::dvec3(p.positions[i]) - camera.position, 1.0));
+  const double depth = -center.z, radius = p.radii[i] * style.size_scale;
+  if (!(depth > 0.0) || !(radius > 0.0)) return;
+  const glm::dvec4 clip = projection * glm::dvec4(center, 1.0);
+  const double cx = (clip.x / clip.w * 0.5 + 0.5) * w, cy = (clip.y / clip.w * 0.5 + 0.5) * h;
+  const double size = 2.0 * radius * pixel_scale / std::max(depth - radius, 0.5 * depth);
+  const double half_px = std::max(0.5 * size, 0.5);
+  const double coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
+  for (int y = static_cast<int>(std::floor(cy - half_px)); y <= static_cast<int>(std::ceil(cy + half_px)); ++y) {
+    for (int x = static_cast<int>(std::floor(cx - half_px)); x <= static_cast<int>(std::ceil(cx + half_px)); ++x) {
+      if (x < 0 || y < 0 || x >= w || y >= h) continue;
+      const double px = x + 0.5, py = y + 0.5;
+      if (px < cx - half_px || px >= cx + half_px || py < cy - half_px || py >= cy + half_px) continue;
+      const double u = (px - cx) / std::max(0.5 * size, 1e-30), v = (py - cy) / std::max(0.5 * size, 1e-30);
+      if (size >= 1.0 && u * u + v * v > 1.0) continue;
+      covered(x, y, coverage);
+    }
+  }
+}
+
+// `rgba` (premultiplied colour and alpha per pixel, rows bottom to top) laid
+// over the sky and rounded to 8 bits once, rows top to bottom as readback()
+// gives them.
+RgbImage overSky(const std::vector<double>& rgba, int w, int h) {
+  RgbImage out;
+  out.width = w;
+  out.height = h;
+  out.pixels.resize(static_cast<std::size_t>(w) * h * 3);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const double* c = &rgba[4 * (static_cast<std::size_t>(y) * w + x)];
+      for (int k = 0; k < 3; ++k) {
+        const double value = 255.0 * c[k] + test::kSky[k] * (1.0 - c[3]);
+        out.pixels[3 * (static_cast<std::size_t>(h - 1 - y) * w + x) + k] =
+            static_cast<std::uint8_t>(std::clamp(std::lround(value), 0l, 255l));
       }
     }
   }
-  out.pixels.resize(sum.size());
-  // Rows top to bottom, as readback() gives them.
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < 3 * w; ++x) {
-      const double value = test::kSky[x % 3] + 255.0 * sum[static_cast<std::size_t>(y) * 3 * w + x];
-      out.pixels[static_cast<std::size_t>(h - 1 - y) * 3 * w + x] =
-          static_cast<std::uint8_t>(std::min(255l, std::lround(value)));
-    }
-  }
   return out;
+}
+
+double channel(const Rgba8& c, int k) { return (k == 0 ? c.r : k == 1 ? c.g : c.b) / 255.0; }
+
+// The CPU reference of additive splats: each splat's light summed per
+// pixel, added to the sky.
+RgbImage additiveReference(const dataset::NodePoints& p, const PointStyle& style, const Camera& camera,
+                           const Frustum& frustum, int w, int h) {
+  std::vector<double> sum(static_cast<std::size_t>(w) * h * 4, 0.0);
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    rasterizeSplat(p, i, style, camera, frustum, w, h, [&](int x, int y, double coverage) {
+      const double light = p.weights[i] * style.exposure * coverage;
+      for (int k = 0; k < 3; ++k) sum[4 * (static_cast<std::size_t>(y) * w + x) + k] += channel(p.colors[i], k) * light;
+    });
+  }
+  return overSky(sum, w, h);
+}
+
+// The CPU reference of blended splats drawn in `order`: each splat's
+// opacity as point_renderer.h states it, composited "over" per pixel in
+// double precision.
+RgbImage blendedReference(const dataset::NodePoints& p, const std::vector<std::size_t>& order, const PointStyle& style,
+                          const Camera& camera, const Frustum& frustum, int w, int h) {
+  std::vector<double> rgba(static_cast<std::size_t>(w) * h * 4, 0.0);
+  for (const std::size_t i : order) {
+    const double opaque = 1.0 - std::pow(1.0 - static_cast<double>(style.opacity), std::max(0.0f, p.weights[i]));
+    rasterizeSplat(p, i, style, camera, frustum, w, h, [&](int x, int y, double coverage) {
+      double* c = &rgba[4 * (static_cast<std::size_t>(y) * w + x)];
+      const double alpha = coverage * opaque;
+      for (int k = 0; k < 3; ++k) c[k] = channel(p.colors[i], k) * alpha + (1.0 - alpha) * c[k];
+      c[3] = alpha + (1.0 - alpha) * c[3];
+    });
+  }
+  return overSky(rgba, w, h);
+}
+
+// `p`'s indices by exact distance from `eye`, farthest first.
+std::vector<std::size_t> exactBackToFront(const dataset::NodePoints& p, const glm::dvec3& eye) {
+  std::vector<std::size_t> order(p.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return glm::length(glm::dvec3(p.positions[a]) - eye) > glm::length(glm::dvec3(p.positions[b]) - eye);
+  });
+  return order;
 }
 
 TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
@@ -421,6 +467,128 @@ TEST_F(PointRendererTest, TheGpuBudgetNeverEvictsWhatTheFrameUses) {
   EXPECT_EQ(renderer.residentBytes(), 2 * bytes);
 }
 
+// Splats at distinct distances from `eye` (a ladder from 3 to 7 m, one
+// rung a splat, in shuffled order), scattered over the view, with radii from
+// under a pixel to about twenty, weights 0.2 to 3 and random colours: a
+// bucket sort of 4n buckets puts each in its own bucket, so its order is the
+// exact one.
+dataset::NodePoints distanceLadder(int n, const glm::dvec3& eye, std::uint64_t seed) {
+  dataset::NodePoints p;
+  Uniform uniform{seed};
+  std::vector<int> rung(n);
+  for (int i = 0; i < n; ++i) rung[i] = i;
+  for (int i = n - 1; i > 0; --i) std::swap(rung[i], rung[static_cast<int>(uniform() * (i + 1))]);
+  for (int i = 0; i < n; ++i) {
+    const double distance = 3.0 + 4.0 * rung[i] / (n - 1);
+    const glm::dvec3 direction = glm::normalize(glm::dvec3(uniform() * 0.7 - 0.35, uniform() * 0.56 - 0.28, -1.0));
+    p.positions.push_back(glm::vec3(eye + distance * direction));
+    p.radii.push_back(static_cast<float>(0.0005 * std::pow(300.0, uniform())));
+    p.weights.push_back(static_cast<float>(0.2 + 2.8 * uniform()));
+    p.colors.push_back({static_cast<std::uint8_t>(uniform() * 255), static_cast<std::uint8_t>(uniform() * 255),
+                        static_cast<std::uint8_t>(uniform() * 255), 255});
+  }
+  return p;
+}
+
+TEST_F(PointRendererTest, TheBucketSortPutsSplatsBackToFront) {
+  const glm::dvec3 eye(0.3, 0.2, 5.0);
+  const dataset::NodePoints p = distanceLadder(5000, eye, 17);
+  std::vector<glm::vec3> relative;
+  for (const glm::vec3& q : p.positions) relative.push_back(glm::vec3(glm::dvec3(q) - eye));
+  std::vector<std::uint32_t> counts, order = {7, 7};  // appends after what is there
+  backToFrontOrder(relative, counts, order);
+  ASSERT_EQ(order.size(), p.size() + 2);
+  const std::vector<std::size_t> exact = exactBackToFront(p, eye);
+  for (std::size_t i = 0; i < p.size(); ++i) ASSERT_EQ(order[i + 2], exact[i]) << i;
+  // One distance for all: one bucket, the index order kept.
+  const std::vector<glm::vec3> same(100, glm::vec3(1.0f, 2.0f, 2.0f));
+  order.clear();
+  backToFrontOrder(same, counts, order);
+  for (std::uint32_t i = 0; i < 100; ++i) ASSERT_EQ(order[i], i);
+  backToFrontOrder({}, counts, order);
+  EXPECT_EQ(order.size(), 100u);
+}
+
+TEST_F(PointRendererTest, BlendedSplatsAreTheCpuReferenceOfTheSameSortedSplats) {
+  constexpr int kW = 200, kH = 160;
+  const Camera camera = viewFrom({0.3, 0.2, 5.0});
+  const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
+  const dataset::NodePoints p = distanceLadder(3000, camera.position, 3);
+  PointStyle style;
+  style.mode = SplatMode::kBlended;
+  style.opacity = 0.35f;
+  const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH);
+  const RgbImage cpu = blendedReference(p, exactBackToFront(p, camera.position), style, camera, frustum, kW, kH);
+  const test::Difference d = test::difference(gl, cpu);
+  // Edges as for additive splats; float against double over up to a few
+  // dozen layers.
+  EXPECT_LE(d.pixels_over(2), kW * kH / 200) << "max error " << d.max_error;
+  EXPECT_GT(1.0 - test::skyShare(gl), 0.3);
+  // Negative controls: the splats in their stored order (unsorted), and
+  // front to back, are other images; so is another opacity.
+  std::vector<std::size_t> stored(p.size());
+  for (std::size_t i = 0; i < stored.size(); ++i) stored[i] = i;
+  std::vector<std::size_t> reversed = exactBackToFront(p, camera.position);
+  std::reverse(reversed.begin(), reversed.end());
+  for (const auto& order : {stored, reversed}) {
+    EXPECT_GT(test::difference(gl, blendedReference(p, order, style, camera, frustum, kW, kH)).pixels_over(2),
+              kW * kH / 50);
+  }
+  style.opacity = 0.7f;
+  EXPECT_GT(test::difference(drawPoints(p, style, camera, frustum, kW, kH), cpu).pixels_over(2), kW * kH / 50);
+}
+
+TEST_F(PointRendererTest, BlendedLevelsDrawnInTheOrderOfTheirNodesAreTheSortedImage) {
+  // The ladder's splats split into 6 nodes by distance (shells 2/3 m thick):
+  // orderBackToFront orders the nodes by their boxes' centres, whatever the
+  // order the keys come in, and then every splat is drawn back to front as
+  // one level of all of them is.
+  constexpr int kW = 200, kH = 160;
+  const Camera camera = viewFrom({0.3, 0.2, 5.0});
+  const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
+  const dataset::NodePoints all = distanceLadder(3000, camera.position, 9);
+  PointStyle style;
+  style.mode = SplatMode::kBlended;
+  style.opacity = 0.35f;
+  const RgbImage one = drawPoints(all, style, camera, frustum, kW, kH);
+  constexpr int kNodes = 6;
+  dataset::Hierarchy h;
+  h.nodes.resize(kNodes);
+  std::vector<dataset::NodePoints> parts(kNodes);
+  for (int n = 0; n < kNodes; ++n) h.nodes[n].origin = glm::dvec3(0.1 * n, -0.2 * n, 0.3);
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const double distance = glm::length(glm::dvec3(all.positions[i]) - camera.position);
+    const int n = std::min(kNodes - 1, static_cast<int>((distance - 3.0) / 4.0 * kNodes));
+    parts[n].positions.push_back(glm::vec3(glm::dvec3(all.positions[i]) - h.nodes[n].origin));
+    parts[n].radii.push_back(all.radii[i]);
+    parts[n].weights.push_back(all.weights[i]);
+    parts[n].colors.push_back(all.colors[i]);
+    h.nodes[n].box.extend(glm::dvec3(all.positions[i]));
+  }
+  PointRenderer renderer;
+  std::string error;
+  ASSERT_TRUE(renderer.init(kW, kH, style, 64ull << 20, error)) << error;
+  std::vector<NodeKey> keys;
+  for (const std::uint32_t n : {2u, 0u, 5u, 3u, 1u, 4u}) {
+    ASSERT_TRUE(renderer.upload({n, 0}, h.nodes[n].origin, parts[n]));
+    keys.push_back({n, 0});
+  }
+  const auto draw = [&](const std::vector<NodeKey>& in_order) {
+    renderer.beginFrame(camera, frustum);
+    renderer.draw(in_order);
+    renderer.finish();
+    return renderer.readback();
+  };
+  std::vector<NodeKey> sorted = keys;
+  orderBackToFront(h, camera.position, sorted);
+  for (int n = 0; n < kNodes; ++n) EXPECT_EQ(sorted[n].node, static_cast<std::uint32_t>(kNodes - 1 - n));
+  const test::Difference d = test::difference(one, draw(sorted));
+  EXPECT_LE(d.pixels_over(2), kW * kH / 1000) << "max error " << d.max_error;
+  // Negative control: the nodes front to back.
+  std::reverse(sorted.begin(), sorted.end());
+  EXPECT_GT(test::difference(one, draw(sorted)).pixels_over(2), kW * kH / 50);
+}
+
 TEST_F(PointRendererTest, ATileIsItsPixelsOfTheWholeWallEvenWhereDiscsStraddleItsEdge) {
   // Large discs on a 2x1 wall: those around the seam have their centres in
   // one tile and parts in the other.
@@ -432,7 +600,7 @@ TEST_F(PointRendererTest, ATileIsItsPixelsOfTheWholeWallEvenWhereDiscsStraddleIt
   Camera camera = lookAt({0.2, 0.1, 2.5}, {0.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, 50.0 * kPi / 180.0);
   camera.near_m = 0.1;
   camera.far_m = 100.0;
-  for (SplatMode mode : {SplatMode::kOpaque, SplatMode::kAdditive}) {
+  for (SplatMode mode : {SplatMode::kOpaque, SplatMode::kAdditive, SplatMode::kBlended}) {
     PointStyle style;
     style.mode = mode;
     const RgbImage whole =
