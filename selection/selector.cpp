@@ -231,7 +231,8 @@ void Selector::expand(std::uint32_t node) {
     case LodAction::kSkip:
       break;
     case LodAction::kDraw:
-      stats_.triangles_wanted += n.levels[choice.level].triangle_count;
+      stats_.triangles_wanted +=
+          h_.isPoints() ? n.levels[choice.level].vertex_count : n.levels[choice.level].triangle_count;
       emit(node, choice.level);
       break;
     case LodAction::kRefine: {
@@ -243,7 +244,8 @@ void Selector::expand(std::uint32_t node) {
 }
 
 void Selector::addDraw(std::uint32_t node, int level, std::uint32_t wanted_node, int wanted_level) {
-  const std::uint32_t tris = h_.nodes[node].levels[level].triangle_count;
+  const dataset::LevelRecord& drawn = h_.nodes[node].levels[level];
+  const std::uint32_t tris = h_.isPoints() ? drawn.vertex_count : drawn.triangle_count;
   // Tested on the node drawn: tessera-build gives inner nodes no cone, so an
   // ancestor standing in for a leaf is not marked.
   const bool away = markedAway(node);

@@ -121,11 +121,13 @@ struct OcclusionBatch {
 };
 
 struct SelectionStats {
-  std::uint64_t nodes_visited = 0;     // popped from the front and tested
-  std::uint64_t nodes_visible = 0;     // visited and not culled (inner nodes included)
-  std::uint64_t nodes_drawn = 0;       // draw items
-  std::uint64_t triangles_wanted = 0;  // of the wanted levels of all visible wanted draws
-  std::uint64_t triangles_drawn = 0;   // of the draw items
+  std::uint64_t nodes_visited = 0;  // popped from the front and tested
+  std::uint64_t nodes_visible = 0;  // visited and not culled (inner nodes included)
+  std::uint64_t nodes_drawn = 0;    // draw items
+  // Of the wanted levels of all visible wanted draws, and of the draw items:
+  // triangles, or points for a point dataset.
+  std::uint64_t triangles_wanted = 0;
+  std::uint64_t triangles_drawn = 0;
   std::uint64_t culled_frustum = 0;
   std::uint64_t culled_cone = 0;
   std::uint64_t marked_cone = 0;            // draw items marked cone_away

@@ -77,11 +77,15 @@ bool lodFitsEverything(const DatasetTileSettings& settings, const dataset::Hiera
   for (std::uint32_t n = 0; n < h.nodes.size(); ++n) {
     if (h.nodes[n].child_count == 0 && h.nodes[n].level_count > 0) bytes += leaf_bytes(ooc::LevelKey{n, 0});
   }
+  const std::uint64_t count_budget = h.isPoints() ? settings.point_budget : settings.triangle_budget;
   const bool fits = bytes <= settings.cache_bytes && (gpu_bytes == 0 || bytes <= gpu_bytes) &&
-                    (settings.triangle_budget == 0 || h.total_triangles <= settings.triangle_budget);
+                    (count_budget == 0 || h.total_triangles <= count_budget);
   why = "the finest levels (" + std::to_string(h.total_triangles) + (h.isPoints() ? " points, " : " triangles, ") +
         mib(bytes) + " " + charged_as + ") " + (fits ? "fit" : "do not fit") + " the cache (" +
-        mib(settings.cache_bytes) + ")" + (gpu_bytes ? " and arena (" + mib(gpu_bytes) + ")" : "");
+        mib(settings.cache_bytes) + ")" + (gpu_bytes ? " and arena (" + mib(gpu_bytes) + ")" : "") +
+        (count_budget ? std::string(" and the ") + (h.isPoints() ? "point" : "triangle") + " budget (" +
+                            std::to_string(count_budget) + ")"
+                      : std::string());
   return fits;
 }
 
@@ -200,6 +204,12 @@ selection::SelectionSettings DatasetChoices::decidePoints(const DatasetTileSetti
       settings, h, gpu_bytes, "as splats", [&h](ooc::LevelKey k) { return ooc::residentChargeBytes(h, k); }, why);
   s.lod = decideLod(settings, fits, why, text_);
   s.visibility = selection::VisibilityMode::kAll;
+  if (settings.point_budget > 0) {
+    text_ += "point budget " + std::to_string(settings.point_budget) +
+             (s.lod ? " per tile and frame: a frame over it is drawn at the smallest larger error threshold that fits "
+                      "(within 10%), each tile on its own\n"
+                    : ": not applied, levels of detail are off\n");
+  }
   text_ +=
       "visibility: frustum culling only; no occlusion culling (PLP, cPLP): splats are not tested against the "
       "depth buffer\n";

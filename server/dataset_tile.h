@@ -94,6 +94,9 @@ struct DatasetTileSettings {
   double threshold_px = 1.0;          // screen-space error bound
   std::uint64_t triangle_budget = 0;  // per tile and frame for the PLP front; 0: none
   double coarse_share = 0.35;         // of the PLP budget, for coarse levels of what it leaves out
+  // A point dataset: points per tile and frame; over it, the frame's error
+  // threshold is raised until what it wants fits. 0: none.
+  std::uint64_t point_budget = 0;
   // cPLP without a budget: PLP draws this many triangles first (the most
   // likely visible), then the rest of the front is tested against them.
   // Measured on the 20M plant's interior walk (2x2 of 1280x1024, median of

@@ -19,6 +19,7 @@
 // the GPU budget (gpu_bytes of splat buffers), the hierarchy.
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <unordered_map>
 
@@ -121,8 +122,10 @@ class PointDatasetScene final : public TileScene {
     const auto moved = [&] { return frame.rest.moved && frame.rest.moved(); };
     const auto deadline = start + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(
                                       std::max(wait_ms, frame.slack_ms - last_draw_ms_)));
+    const bool budgeted = options_.dataset.point_budget > 0 && !frame.rest.rest && selection_.lod;
+    const double asked_px = selection_.threshold_px;
     const CacheWaits::Frame waited = waits_->selectAndWait(
-        *selector_, [&] { return select(view); }, deadline, moved);
+        *selector_, [&] { return budgeted ? selectWithinBudget(view, asked_px) : select(view); }, deadline, moved);
     const selection::SelectionStats& st = selector_->stats();
     frame_selection.end(st.stalls, rest_progress_, stats);
 
@@ -182,8 +185,8 @@ class PointDatasetScene final : public TileScene {
  private:
   // The selection with "resident" = in the CPU cache or already on the GPU,
   // pinning cache entries until they are uploaded; fetches what it wanted and
-  // did not find. Returns its milliseconds.
-  double select(const selection::SelectionView& view) {
+  // did not find (unless `fetch` is false: a trial). Returns its milliseconds.
+  double select(const selection::SelectionView& view, bool fetch = true) {
     const auto t0 = Clock::now();
     selector_->begin(view, selection_, [this](std::uint32_t node, int level) {
       const ooc::LevelKey key{node, static_cast<std::uint32_t>(level)};
@@ -197,9 +200,44 @@ class PointDatasetScene final : public TileScene {
       pins_.emplace(key.packed(), std::move(pin));
       return true;
     });
-    for (const selection::FetchRequest& r : selector_->fetchRequests()) {
-      fetcher_->request({r.node, static_cast<std::uint32_t>(r.level)}, ooc::Priority::Demand);
+    if (fetch) {
+      for (const selection::FetchRequest& r : selector_->fetchRequests()) {
+        fetcher_->request({r.node, static_cast<std::uint32_t>(r.level)}, ooc::Priority::Demand);
+      }
     }
+    return msSince(t0);
+  }
+
+  // select() under the point budget: when the frame's threshold wants more
+  // points than the budget, trial selections (no fetches) double it until
+  // what they want fits, then bisect between the last two, geometrically,
+  // until they are within 10%; the fitting one is selected and fetched. It
+  // stays in selection_ for the frame (stats.lod_px reports it; the frame's
+  // end puts the asked threshold back). A tile decides alone, so tiles under
+  // the budget at different thresholds may disagree at their seams.
+  double selectWithinBudget(const selection::SelectionView& view, double asked) {
+    const std::uint64_t budget = options_.dataset.point_budget;
+    const auto wants = [&](double threshold_px) {
+      selection_.threshold_px = threshold_px;
+      select(view, false);
+      return selector_->stats().triangles_wanted;
+    };
+    const auto t0 = Clock::now();
+    double fits = asked, over = 0.0;
+    for (int doubling = 0; wants(fits) > budget && doubling < 24; ++doubling) {
+      over = fits;
+      fits *= 2.0;
+    }
+    while (over > 0.0 && fits > 1.1 * over) {
+      const double middle = std::sqrt(fits * over);
+      if (wants(middle) > budget) {
+        over = middle;
+      } else {
+        fits = middle;
+      }
+    }
+    selection_.threshold_px = fits;
+    select(view);
     return msSince(t0);
   }
 

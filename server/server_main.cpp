@@ -166,6 +166,12 @@ int main(int argc, char** argv) {
                    "(0: 500000)")
       ->capture_default_str();
   group
+      ->add_option("--point-budget", ds.point_budget,
+                   "A point dataset: points per tile and frame; a frame that wants more is drawn at a larger "
+                   "error threshold, the smallest (within 10%) that fits, each tile on its own (0: none; not at "
+                   "rest, where the exact image is drawn)")
+      ->capture_default_str();
+  group
       ->add_option("--coarse-share", ds.coarse_share,
                    "Approximate visibility: share of the triangle budget kept for the nodes the rest leaves out, "
                    "each drawn at its coarsest level while the budget allows (0, or --lod off: left out)")
