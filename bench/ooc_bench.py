@@ -14,6 +14,12 @@ scene's generated orbit, or --path FILE), five wall runs on the same frames:
 The first three capture the same frames; the out-of-core images are compared
 with the draw-everything ones (share of correct pixels, PSNR, mean error).
 
+A point cloud (--points, or --dataset of a point dataset) has no in-memory
+path: "draw everything" is every point at the finest level, out of core,
+each frame waiting for every level (its cache and GPU budgets from
+--server-args), and the approximate run is a point budget per tile
+(--plp-budget points, tessera-server --point-budget).
+
 With --renderer embree the out-of-core runs ray-trace their tiles
 (tessera-server --renderer embree) and one more run captures the same frames:
   ray-traced everything  the scene in memory, ray-traced whole (every
@@ -70,7 +76,8 @@ def main(argv=None):
     ap.add_argument("--max-fps", type=float, default=0.0,
                     help="frame-rate cap of the prefetch runs (0: half the uncapped out-of-core median rate)")
     ap.add_argument("--plp-budget", type=int, default=400000,
-                    help="triangles per tile and frame of the approximate-visibility run (0: no such run)")
+                    help="triangles per tile and frame of the approximate-visibility run, or a point cloud's "
+                         "point budget per tile (0: no such run)")
     ap.add_argument("--threshold", type=float, default=0.05,
                     help="a pixel is correct when every channel is within this of the reference (0..1)")
     ap.add_argument("--server-args", action="append", default=[],
@@ -95,6 +102,8 @@ def main(argv=None):
         tools = wb.Tools(args.build_dir)
         os.makedirs(args.out, exist_ok=True)
         scene = wb.resolve_scene(tools, args)
+        if scene.points and args.renderer == "embree":
+            raise wb.BenchError("--renderer embree draws triangles; %s holds points (drawn with gl)" % scene.name)
         grown = None
         if args.grown_triangles:
             if not scene.plant:
@@ -143,7 +152,10 @@ def bench_path(tools, args, scene, name, path, frame_entries, grown=None):
     out = lambda setting: os.path.join(args.out, name, setting)  # noqa: E731
     print("%s path (%s): %d frames, comparing frames %s" % (name, wb.shown(path), frames,
                                                            ",".join(str(k) for k in compare)))
-    everything = wb.run_wall(tools, wb.RunSpec("draw everything", scene=scene.memory_args, server_args=both,
+    # A point dataset's baseline reads the same dataset: it takes the runs'
+    # options (the cache and GPU budgets that hold every point).
+    everything = wb.run_wall(tools, wb.RunSpec("draw everything", scene=scene.memory_args,
+                                               server_args=extra if scene.points else both,
                                                capture_frames=compare, **base),
                              out("everything"))
     coverage = wb.coverage(tools, everything.images.values(), args.threshold, os.path.join(args.out, "blank"))
@@ -164,9 +176,9 @@ def bench_path(tools, args, scene, name, path, frame_entries, grown=None):
                                 out("grown"))
     plp = plp_accuracy = None
     if args.plp_budget > 0:
-        plp = wb.run_wall(tools, wb.RunSpec("approximate", scene=["--dataset", dataset],
-                                            server_args=extra + ["--visibility", "approximate", "--triangle-budget",
-                                                                 args.plp_budget],
+        budget = (["--point-budget", args.plp_budget] if scene.points else
+                  ["--visibility", "approximate", "--triangle-budget", args.plp_budget])
+        plp = wb.run_wall(tools, wb.RunSpec("approximate", scene=["--dataset", dataset], server_args=extra + budget,
                                             capture_frames=compare, **base), out("approximate"))
         plp_accuracy = wb.compare_runs(tools, plp, reference, args.threshold)
     ooc_median = wb.median(ooc.timed())
@@ -180,7 +192,7 @@ def bench_path(tools, args, scene, name, path, frame_entries, grown=None):
 
     ref_time = wb.time_figures(everything)
     rows = []
-    settings = [("draw everything (in memory)", everything, None)]
+    settings = [(scene.everything_label(), everything, None)]
     if traced:
         # Its accuracy: against GL drawing everything.
         settings.append(("ray-traced everything (in memory)", reference, traced_vs_gl))
@@ -188,7 +200,8 @@ def bench_path(tools, args, scene, name, path, frame_entries, grown=None):
     if grown_run is not None:
         settings.append(("out of core (default), plant of %d" % args.grown_triangles, grown_run, None))
     if plp is not None:
-        settings.append(("out of core; approximate, %d per tile" % args.plp_budget, plp, plp_accuracy))
+        settings.append((("out of core; point budget %d per tile" if scene.points else
+                          "out of core; approximate, %d per tile") % args.plp_budget, plp, plp_accuracy))
     settings += [("out of core; %g fps cap; prefetch on" % max_fps, capped["on"], None),
                  ("out of core; %g fps cap; prefetch off" % max_fps, capped["off"], None)]
     for setting, run, comparisons in settings:
@@ -244,7 +257,8 @@ def check_outputs(out_dir, expected_rows, scene_name, floors, tiles, plp_budget)
                 problems.append("ooc.csv row %r names scene %r, not %r" % (row["setting"], row["scene"], scene_name))
             for key in ("frame_ms_median", "frame_ms_p95", "stall_frames_pct"):
                 float(row[key])
-            if row["setting"].startswith("out of core (default)") or "approximate" in row["setting"]:
+            if row["setting"].startswith("out of core (default)") or "approximate" in row["setting"] or \
+                    "point budget" in row["setting"]:
                 float(row["speedup_median"])
                 if not 0.0 <= float(row["correct_pct_median"]) <= 100.0:
                     problems.append("correct_pct_median out of range: %s" % row["correct_pct_median"])

@@ -9,7 +9,10 @@ in-memory draw-everything path of the same triangles (the baseline of the
 speed-up; its images are compared with the reference's too, so the
 reference is checked against an independent renderer's), and
 one run per quality setting (triangle budget, screen-space error threshold,
-approximate against conservative visibility, LOD on or off). Every run
+approximate against conservative visibility, LOD on or off). A point
+cloud (--points, or --dataset of a point dataset) has no in-memory path: its
+baseline draws every point at the finest level out of core, waiting for each
+level, and its settings are error thresholds and point budgets. Every run
 captures the same frames; each setting's images are compared with the
 reference's. Output: quality.csv (one row per setting), quality_frames.csv
 (one row per frame and setting), a table, and quality.png (error against
@@ -54,14 +57,23 @@ REST_COLUMNS = [("frame", "stop frame", 0), ("exact_after_s", "exact after s", 2
                 ("correct_pct", "exact image correct %", 3), ("psnr_db", "PSNR dB", 1)]
 
 
-def settings(total_triangles, tiles, small):
-    """(label, tessera-server options) of the sweep. Triangle budgets are per
-    tile and frame, as shares of the dataset's triangles per tile."""
+def settings(total_triangles, tiles, small, points=False):
+    """(label, tessera-server options) of the sweep. Triangle (point)
+    budgets are per tile and frame, as shares of the dataset's triangles
+    (points) per tile."""
     per_tile = total_triangles / float(tiles)
 
     def budget(share):
         return max(1000, int(round(per_tile * share)))
 
+    if points:
+        out = [("default (auto)", [])]
+        for px in ((2,) if small else (1, 2, 4, 8)):
+            out.append(("LOD on; %g px" % px, ["--lod", "on", "--error-px", px]))
+        for share in ((0.2,) if small else (0.05, 0.1, 0.2)):
+            out.append(("LOD on; 1 px; point budget %d" % budget(share),
+                        ["--lod", "on", "--error-px", "1", "--point-budget", budget(share)]))
+        return out
     if small:
         return [
             ("default (auto)", []),
@@ -184,13 +196,16 @@ def sweep(tools, args, scene, label, path):
         os.path.join(args.out, "runs", "reference"))
     runs = [("reference (conservative; finest level)", reference)]
     rest_rows = rest(tools, args, dataset, extra, base, compare, reference) if args.rest_stops > 0 else []
-    chosen = [] if args.no_sweep else settings(scene.triangles, tiles, args.small)
+    chosen = [] if args.no_sweep else settings(scene.triangles, tiles, args.small, scene.points)
     chosen += [("target %g fps" % fps, ["--target-fps", fps]) for fps in target_rates(args.targets)]
     if not chosen:
         return [], [], rest_rows
     if not args.no_baseline:
-        runs.append(("draw everything (in memory)", wb.run_wall(
-            tools, wb.RunSpec("draw everything", scene=scene.memory_args, **base),
+        # A point dataset's baseline reads the same dataset: it takes the
+        # runs' options (the cache and GPU budgets that hold every point).
+        runs.append((scene.everything_label(), wb.run_wall(
+            tools, wb.RunSpec("draw everything", scene=scene.memory_args, server_args=extra if scene.points else [],
+                              **base),
             os.path.join(args.out, "runs", "everything"))))
     for n, (setting, options) in enumerate(chosen):
         runs.append((setting, wb.run_wall(tools, wb.RunSpec(setting, scene=["--dataset", dataset],
@@ -198,7 +213,7 @@ def sweep(tools, args, scene, label, path):
                                           os.path.join(args.out, "runs", "setting%02d" % n))))
     covered = wb.coverage(tools, [reference.images[k] for k in sorted(reference.images)], args.threshold,
                           os.path.join(args.out, "blank"))
-    baseline = dict(runs).get("draw everything (in memory)")
+    baseline = dict(runs).get(scene.everything_label())
     base_median = wb.median(baseline.timed()) if baseline else float("nan")
     base_p95 = wb.percentile(baseline.timed(), 95) if baseline else float("nan")
     rows, frame_entries = [], []
@@ -437,7 +452,8 @@ def check_outputs(out_dir, settings_count, plotted, scene_name, baseline, floors
                                 (row["setting"], row["correct_pct_min"], row["correct_pct_median"]))
         if rows and float(rows[0]["correct_pct_min"]) != 100.0:
             problems.append("the reference compared with itself is not 100% correct")
-        if baseline and not any(r["setting"] == "draw everything (in memory)" for r in rows):
+        if baseline and not any(r["setting"] in ("draw everything (in memory)", "draw every point (finest level)")
+                                for r in rows):
             problems.append("quality.csv has no draw-everything row")
         with open(os.path.join(out_dir, "quality_frames.csv"), newline="") as f:
             frame_rows = list(csv.DictReader(f))

@@ -189,15 +189,43 @@ def _cached_build(tools, source, stem, what, also, build_args, cache_dir, log):
     return out
 
 
-def dataset_triangles(dataset):
-    """The finest levels' triangle count of a dataset (its dataset.json)."""
+def _manifest(dataset):
     manifest = os.path.join(dataset, "dataset.json")
     try:
         with open(manifest) as f:
-            return int(json.load(f)["triangles_finest"])
-    except (OSError, ValueError, KeyError) as e:
-        raise BenchError("%s: cannot read the triangle count (%s); is %s a dataset made by tessera-build?" %
-                         (manifest, e, dataset))
+            return json.load(f)
+    except (OSError, ValueError) as e:
+        raise BenchError("%s: cannot read it (%s); is %s a dataset made by tessera-build?" % (manifest, e, dataset))
+
+
+def dataset_triangles(dataset):
+    """The finest levels' triangle count of a dataset (its dataset.json),
+    or its points for a point dataset."""
+    manifest = _manifest(dataset)
+    try:
+        return int(manifest["points_finest"] if "points_finest" in manifest else manifest["triangles_finest"])
+    except (ValueError, KeyError) as e:
+        raise BenchError("%s/dataset.json: no triangle or point count (%s)" % (dataset, e))
+
+
+def is_point_dataset(dataset):
+    """Whether tessera-build made `dataset` of a point cloud."""
+    return "points_finest" in _manifest(dataset)
+
+
+def ensure_point_dataset(tools, source, build_args, cache_dir, log=print):
+    """The point dataset of `source` (a generator, points:KIND:N[:SEED], or a
+    PLY or HDF5 file, cached by its bytes) built with `build_args`, under
+    cache_dir."""
+    if os.path.isfile(source):
+        stem = "".join(c if c.isalnum() or c in "-_" else "_" for c in os.path.splitext(os.path.basename(source))[0])
+        return _cached_build(tools, os.path.abspath(source), stem, {"points_sha256": _sha256(source)},
+                             {"points": os.path.abspath(source)}, build_args, cache_dir, log)
+    if not source.startswith("points:"):
+        raise BenchError("--points %s: neither a file nor a generator (points:clustered:N[:SEED], "
+                         "points:scanned:N[:SEED])" % source)
+    stem = "".join(c if c.isalnum() else "_" for c in source)
+    return _cached_build(tools, source, stem, {"points": source}, {}, build_args, cache_dir, log)
 
 
 # [SECTION] scenes and camera paths
@@ -219,15 +247,34 @@ class Scene:
     tessera-server options that draw the same triangles in memory (the
     draw-everything baseline), None when nobody said what the dataset was
     built from; `dataset` is the dataset directory; `triangles` its finest
-    levels' count; `plant` whether the plant's own paths apply."""
+    levels' count; `plant` whether the plant's own paths apply. A point
+    dataset (`points`) has no in-memory path: its draw-everything baseline
+    (`memory_args`, with the run's tessera-server options after them) is the
+    same dataset with every leaf at its finest level, each frame waiting for
+    every level it wants, so the cache and GPU budgets must hold them
+    (--server-args "--cache-mb M --gpu-mb M")."""
 
-    def __init__(self, name, memory_args, dataset, triangles, plant, description):
+    def __init__(self, name, memory_args, dataset, triangles, plant, description, points=False):
         self.name = name
         self.memory_args = memory_args
         self.dataset = dataset
         self.triangles = triangles
         self.plant = plant
         self.description = description
+        self.points = points
+
+    def everything_label(self):
+        return "draw every point (finest level)" if self.points else "draw everything (in memory)"
+
+
+# The baseline of a point dataset: every leaf's finest level, waited for.
+POINTS_EVERYTHING = ["--lod", "off", "--fetch-wait-ms", "600000"]
+
+
+def point_scene(name, dataset, what):
+    points = dataset_triangles(dataset)
+    return Scene(name, ["--dataset", dataset] + POINTS_EVERYTHING, dataset, points, False,
+                 "%s (%d points)" % (what, points), points=True)
 
 
 def add_scene_options(ap, triangles_default):
@@ -244,8 +291,14 @@ def add_scene_options(ap, triangles_default):
     group.add_argument("--seed", type=int, default=1, help="the generated plant's seed")
     group.add_argument("--datasets", default=os.path.join(ROOT, "out", "datasets"),
                        help="where built datasets are kept and reused")
+    group.add_argument("--points",
+                       help="a point cloud: a generator (points:clustered:N[:SEED], points:scanned:N[:SEED]) or a "
+                            "PLY or HDF5 file, built once into a point dataset under --datasets; the baseline draws "
+                            "every point of it at the finest level (give --server-args \"--cache-mb M --gpu-mb M\" "
+                            "that hold them)")
     group.add_argument("--build-args", default="",
-                       help="more tessera-build options for the dataset of --mesh (part of its cache key)")
+                       help="more tessera-build options for the dataset of --mesh or --points (part of its cache "
+                            "key)")
 
 
 def resolve_scene(tools, args, baseline=True, log=print):
@@ -254,7 +307,20 @@ def resolve_scene(tools, args, baseline=True, log=print):
     --dataset must come with what it was built from (--mesh or --plant):
     a dataset does not record it, and a baseline of other triangles would
     make the speed-up and the image figures meaningless."""
-    if args.mesh:
+    if getattr(args, "points", None):
+        if args.mesh or args.plant:
+            raise BenchError("--points names a scene of its own; leave out --mesh and --plant")
+        dataset = args.dataset or ensure_point_dataset(tools, args.points, args.build_args.split(), args.datasets, log)
+        if not is_point_dataset(dataset):
+            raise BenchError("--dataset %s holds triangles, not the points of --points %s" % (dataset, args.points))
+        name = os.path.basename(args.points) if os.path.isfile(args.points) else args.points
+        scene = point_scene(name, dataset, "point cloud " + name)
+        how = "every point at the finest level, tessera-server %s" % " ".join(POINTS_EVERYTHING)
+    elif args.dataset and not args.mesh and not args.plant and is_point_dataset(args.dataset):
+        name = os.path.basename(os.path.normpath(args.dataset))
+        scene = point_scene(name, args.dataset, "point dataset " + name)
+        how = "every point at the finest level, tessera-server %s" % " ".join(POINTS_EVERYTHING)
+    elif args.mesh:
         if args.plant:
             raise BenchError("--mesh and --plant name two scenes; give one")
         if not os.path.isfile(args.mesh):

@@ -22,12 +22,15 @@
 #   scripts/bench_quality.sh                   # 20M-triangle plant, interior path
 #   scripts/bench_quality.sh --path exterior
 #   scripts/bench_quality.sh --mesh scan.ply   # a mesh: built once (cached by its bytes), its orbit
+#   scripts/bench_quality.sh --points points:clustered:10000000:1 --server-args "--cache-mb 1024 --gpu-mb 1024"
+#                                              # a point cloud (a generator, PLY or HDF5 file): error
+#                                              # thresholds and point budgets against every point drawn
 #   scripts/bench_quality.sh --small --check   # CI: 300k triangles, 20 frames, 320x256 tiles, 64 MiB
 #                                              # cache and arena, 4 settings; checks the outputs parse
 #                                              # and, on the plant, clear the small mode's floors
 #
 # Options (after --small, which only sets defaults, any of them may follow):
-#   --mesh FILE  --build-args "..." (tessera-build options for its dataset)  --datasets DIR (the cache)
+#   --mesh FILE  --points SPEC|FILE  --build-args "..." (tessera-build options)  --datasets DIR (the cache)
 #   --triangles N  --seed S (the plant)  --wall FILE  --path interior|exterior|FILE
 #   --dataset DIR (built already: with --mesh FILE it came from, or --plant; alone only with --no-baseline)
 #   --rate HZ  --frames N  --compare-every K  --threshold T  --reference-wait-ms MS

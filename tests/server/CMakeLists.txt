@@ -34,6 +34,6 @@ gtest_discover_tests(test_server_frame_rate_target DISCOVERY_TIMEOUT 60)
 # The point budget of a point dataset's tile, through its TileScene (headless
 # GL, no MPI; the dataset from the real point builder).
 add_executable(test_server_point_budget point_budget_test.cpp)
-target_link_libraries(test_server_point_budget PRIVATE tessera_server tessera_points tessera_input GTest::gtest_main
-                      tessera_warnings)
+target_link_libraries(test_server_point_budget PRIVATE tessera_server tessera_points tessera_input tessera_image_io
+                      GTest::gtest_main tessera_warnings)
 gtest_discover_tests(test_server_point_budget PROPERTIES LABELS "render" DISCOVERY_TIMEOUT 60)

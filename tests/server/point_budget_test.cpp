@@ -16,22 +16,20 @@
 #include "dataset/dataset_reader.h"
 #include "input/point_generators.h"
 #include "points/point_builder.h"
-#include "render/platform.h"
 #include "server/tile_scene.h"
+#include "tests/render/render_test_util.h"
 
 namespace tessera {
 namespace {
 
 namespace fs = std::filesystem;
 
-class PointBudgetTest : public ::testing::Test {
+class PointBudgetTest : public test::GlTest {
  protected:
   void SetUp() override {
-    platform_ = makeHeadlessPlatform();
+    test::GlTest::SetUp();
+    if (IsSkipped()) return;
     std::string error;
-    if (!platform_->init(1, 1, error)) {
-      GTEST_SKIP() << "no headless OpenGL 4.5 core context (" << error << "); GL tests skipped";
-    }
     dir_ = fs::temp_directory_path() / ("tessera_point_budget_test_" + std::to_string(::getpid()));
     fs::remove_all(dir_);
     fs::create_directories(dir_);
@@ -76,7 +74,6 @@ class PointBudgetTest : public ::testing::Test {
     return stats;
   }
 
-  std::unique_ptr<Platform> platform_;
   fs::path dir_;
   Box3 bounds_;
   TileSceneOptions options_;
