@@ -2,7 +2,9 @@
 #include "render/point_renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <cassert>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <limits>
@@ -281,6 +283,10 @@ struct PointRenderer::Impl {
     float max_radius = 0.0f;
     Box3 box;                        // of the splats' centres, relative to the origin
     std::vector<glm::vec3> offsets;  // blended: the centres again, for the sort
+    // The buffer holds the splats by radius, smallest first; radius_steps[k]
+    // is the largest radius among the first (k + 1) / kRadiusSteps of them.
+    static constexpr std::size_t kRadiusSteps = 64;
+    std::array<float, kRadiusSteps> radius_steps{};
   };
 
   gl::RenderTarget target;
@@ -300,6 +306,7 @@ struct PointRenderer::Impl {
   Frustum frustum;
   glm::dmat4 projection{1.0}, view_rotation{1.0};
   std::vector<SplatVertex> staging;
+  std::vector<std::uint64_t> by_radius;  // upload's scratch: radius bits << 32 | index, then the index
 
   ~Impl() {
     for (auto& [key, level] : levels) glDeleteBuffers(1, &level.buffer);
@@ -435,12 +442,35 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
   }
   const std::size_t n = points.size();
   s.staging.resize(n);
+  Impl::Level level;
+  // Splats by radius, smallest first: a frame draws the prefix under a
+  // pixel as GL points (radius_steps says where it ends).
+  // Keys of radius bits (non-negative floats order as their bits; -0 as 0)
+  // over the index: one sort of plain integers, ties in stored order.
+  s.by_radius.resize(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t bits = 0;
+    std::memcpy(&bits, &points.radii[i], 4);
+    s.by_radius[i] = static_cast<std::uint64_t>(bits & 0x7fffffffu) << 32 | i;
+  }
+  std::sort(s.by_radius.begin(), s.by_radius.end());
+  for (std::uint64_t& key : s.by_radius) key &= 0xffffffffu;
+  for (std::size_t step = 1; step <= Impl::Level::kRadiusSteps; ++step) {
+    const std::size_t end = n * step / Impl::Level::kRadiusSteps;
+    level.radius_steps[step - 1] = end > 0 ? std::abs(points.radii[s.by_radius[end - 1]]) : 0.0f;
+  }
+  if (s.style.mode == SplatMode::kBlended) {
+    level.offsets.resize(n);
+    s.host += 12ull * n;
+  }
   float max_radius = 0.0f;
   Box3 box;
-  for (std::size_t i = 0; i < n; ++i) {
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::size_t i = s.by_radius[j];
     max_radius = std::max(max_radius, points.radii[i]);
     box.extend(glm::dvec3(points.positions[i]));
-    SplatVertex& v = s.staging[i];
+    if (!level.offsets.empty()) level.offsets[j] = points.positions[i];
+    SplatVertex& v = s.staging[j];
     std::memcpy(v.offset, &points.positions[i], 12);
     v.radius = points.radii[i];
     v.normal = points.normals.empty() ? 0u : points.normals[i];
@@ -449,7 +479,6 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
     v.weight = points.weights[i];
     v.scalar = points.scalars.empty() ? 0.0f : points.scalars[i];
   }
-  Impl::Level level;
   glCreateBuffers(1, &level.buffer);
   glNamedBufferStorage(level.buffer, static_cast<GLsizeiptr>(std::max<std::uint64_t>(bytes, 32)),
                        n > 0 ? s.staging.data() : nullptr, 0);
@@ -461,10 +490,6 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
   level.max_radius = max_radius;
   level.box = box;
   level.has_scalars = !points.scalars.empty();
-  if (s.style.mode == SplatMode::kBlended) {
-    level.offsets = points.positions;
-    s.host += 12ull * n;
-  }
   s.resident += bytes;
   s.levels.emplace(key.packed(), level);
   return true;
@@ -573,9 +598,12 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
     const glm::mat4 mv(model_view);
     glProgramUniformMatrix4fv(p, kModelView, 1, GL_FALSE, glm::value_ptr(mv));
     glProgramUniform1i(p, kColorSource, s.style.color_by_scalar && level.has_scalars ? 1 : level.has_colors ? 0 : 2);
-    // A level whose every splat projects under a pixel is drawn as GL points
-    // of one pixel: the same pixel (the one whose centre its quad holds) at
-    // a quarter of the vertices. Its nearest depth bounds every splat's size.
+    // Splats that project under a pixel are drawn as GL points of one pixel:
+    // the same pixel (the one whose centre its quad holds) at a quarter of
+    // the vertices and without a quad's two triangles. The level's nearest
+    // depth bounds every splat's size: under a pixel are the radii under
+    // nearest / (2 pixel_scale + 1) (then 2 r pixel_scale < nearest - r),
+    // a prefix of the level's splats by radius, rounded down to a step.
     double nearest = std::numeric_limits<double>::infinity();
     for (int corner = 0; corner < 8; ++corner) {
       const glm::dvec3 c((corner & 1) ? level.box.max.x : level.box.min.x,
@@ -583,25 +611,46 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
                          (corner & 4) ? level.box.max.z : level.box.min.z);
       nearest = std::min(nearest, -(model_view * glm::dvec4(c, 1.0)).z);
     }
-    const double radius = static_cast<double>(level.max_radius) * s.style.size_scale;
-    const bool as_points =
-        nearest > radius && 2.0 * radius * pixel_scale / std::max(nearest - radius, 0.5 * nearest) < 1.0;
-    glProgramUniform1i(p, kAsPoints, as_points ? 1 : 0);
+    const double under_pixel = nearest / (2.0 * pixel_scale + 1.0) / s.style.size_scale;
+    GLsizei as_points = 0;
+    if (level.count > 0 && nearest > 0.0) {
+      if (level.max_radius < under_pixel) {
+        as_points = level.count;
+      } else if (!sorted) {
+        // Blended splats keep one back-to-front sequence: points first would
+        // break it, so a level in part under a pixel is all quads.
+        std::size_t steps = 0;
+        while (steps < level.radius_steps.size() && level.radius_steps[steps] < under_pixel) ++steps;
+        as_points = static_cast<GLsizei>(static_cast<std::size_t>(level.count) * steps / Impl::Level::kRadiusSteps);
+      }
+    }
     // Sorted splats come from the level's buffer as storage, in the order's
     // sequence; the others from the vertex arrays, in their stored order.
-    const GLuint array = sorted ? s.empty_array : as_points ? s.point_array : s.vertex_array;
-    glBindVertexArray(array);
     if (sorted) {
+      glBindVertexArray(s.empty_array);
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kSplatBinding, level.buffer);
       glProgramUniform1i(p, kOrderFirst, static_cast<GLint>(firsts[i]));
-    } else {
-      glVertexArrayVertexBuffer(array, 0, level.buffer, 0, sizeof(SplatVertex));
     }
-    if (as_points) {
-      glDrawArrays(GL_POINTS, 0, level.count);
-      ++stats.levels_as_points;
-    } else {
-      glDrawArraysInstanced(GL_TRIANGLE_STRIP, 0, 4, level.count);
+    if (as_points > 0) {
+      if (!sorted) {
+        glBindVertexArray(s.point_array);
+        glVertexArrayVertexBuffer(s.point_array, 0, level.buffer, 0, sizeof(SplatVertex));
+      }
+      glProgramUniform1i(p, kAsPoints, 1);
+      glDrawArrays(GL_POINTS, 0, as_points);
+      stats.points_as_pixels += static_cast<std::uint64_t>(as_points);
+      if (as_points == level.count) ++stats.levels_as_points;
+    }
+    if (as_points < level.count) {
+      if (!sorted) {
+        glBindVertexArray(s.vertex_array);
+        glVertexArrayVertexBuffer(s.vertex_array, 0, level.buffer, 0, sizeof(SplatVertex));
+      }
+      glProgramUniform1i(p, kAsPoints, 0);
+      // The instances from as_points on: the splats from the first over a
+      // pixel (sorted splats start at 0: as_points is 0 for them here).
+      glDrawArraysInstancedBaseInstance(GL_TRIANGLE_STRIP, 0, 4, level.count - as_points,
+                                        static_cast<GLuint>(as_points));
     }
     stats.points += static_cast<std::uint64_t>(level.count);
     ++stats.levels_drawn;

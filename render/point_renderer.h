@@ -31,10 +31,14 @@
 // around its projected disc, at least a pixel wide: triangles clip at the
 // tile's edges where wide GL points vanish with their centre (measured on
 // llvmpipe: the seam test fails with them as it does when such splats are
-// dropped), so a disc that straddles two tiles is drawn by both (invariant 1). A level whose
-// every splat projects under a pixel (its box's nearest depth says so) is
-// drawn as one-pixel GL points instead: the same pixels, a quarter of the
-// vertices, and a point that small never straddles a tile's edge.
+// dropped), so a disc that straddles two tiles is drawn by both (invariant
+// 1). Splats that project under a pixel are drawn as one-pixel GL points
+// instead: the same pixels, a quarter of the vertices and no triangles, and
+// a point that small never straddles a tile's edge. A level's buffer holds
+// its splats by radius, smallest first, so those under a pixel at the
+// level's nearest depth are a prefix (found to 1/64 of the level from a
+// table of radii kept at upload); blended splats keep one back-to-front
+// sequence, so only a level wholly under a pixel goes as points.
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
 // recently drawn levels released first to stay under `gpu_bytes`; the
@@ -120,6 +124,7 @@ struct PointDrawStats {
   std::uint32_t levels_drawn = 0;
   std::uint32_t levels_not_resident = 0;
   std::uint32_t levels_as_points = 0;  // every splat under a pixel: drawn as one-pixel GL points
+  std::uint64_t points_as_pixels = 0;  // splats drawn as one-pixel GL points (those under a pixel)
 };
 
 class PointRenderer {

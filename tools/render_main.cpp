@@ -154,6 +154,7 @@ struct DatasetFrame {
   std::uint32_t levels_drawn = 0, levels_wanted = 0, inner_levels = 0, leaves_total = 0, passes = 0;
   std::uint32_t skipped_bad = 0;
   std::uint64_t bytes_read = 0;
+  std::uint64_t points_as_pixels = 0;  // a point dataset's splats under a pixel, drawn as one-pixel GL points
 };
 
 // The leaves at level 0 that may intersect the frustum, nearest first: the
@@ -307,6 +308,7 @@ void drawPointLevels(const dataset::DatasetReader& reader, PointRenderer& render
     }
     const PointDrawStats stats = renderer.draw(pass);
     frame.triangles += stats.points;
+    frame.points_as_pixels += stats.points_as_pixels;
     frame.levels_drawn += stats.levels_drawn;
     ++frame.passes;
     if (next < keys.size()) renderer.releaseAll();
@@ -742,10 +744,12 @@ int run(int argc, char** argv) {
         return 1;
       }
       std::printf(
-          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats (%s, %u of %u "
-          "leaves' levels wanted drawn, %u pass%s, %.1f MB read), frame with reads %.1f ms -> %s\n",
+          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats, %llu of them under "
+          "a pixel as one-pixel points (%s, %u of %u leaves' levels wanted drawn, %u pass%s, %.1f MB read), "
+          "frame with reads %.1f ms -> %s\n",
           what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
           static_cast<unsigned long long>(frame.triangles), splatModeName(style.mode),
+          static_cast<unsigned long long>(frame.points_as_pixels),
           opt.lod_error_px ? ("levels of detail at " + std::to_string(*opt.lod_error_px) + " px").c_str()
                            : "every leaf at level 0",
           frame.levels_drawn, frame.levels_wanted, frame.passes, frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6,

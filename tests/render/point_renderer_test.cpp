@@ -351,7 +351,11 @@ TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
   PointStyle style;
   style.mode = SplatMode::kAdditive;
   style.exposure = 0.3f;
-  const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH);
+  PointDrawStats stats;
+  const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH, &stats);
+  // The splats under a pixel went as one-pixel points, the others as quads.
+  EXPECT_GT(stats.points_as_pixels, p.size() / 10);
+  EXPECT_LT(stats.points_as_pixels, p.size() * 9 / 10);
   const RgbImage cpu = additiveReference(p, style, camera, frustum, kW, kH);
   const test::Difference d = test::difference(gl, cpu);
   // A pixel centre on a disc's or quad's edge may fall either side in float
