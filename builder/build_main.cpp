@@ -429,7 +429,7 @@ void printPointSummary(const std::string& dir, const points::PointBuildOptions& 
                 static_cast<unsigned long long>(s.merged_at_cap));
   }
   std::printf("\nsplats           %s (%s)\n",
-              s.scattered ? "scattered: blended back to front" : "surface: opaque discs",
+              s.scattered ? "scattered: additive splats (or blended, --splats blended)" : "surface: opaque discs",
               splats_asked  ? "--splats"
               : s.scattered ? "from the input: it has no normals, so not samples of a surface"
                             : "from the input: it has normals, so samples of a surface");

@@ -64,7 +64,7 @@ class PointSource {
   virtual std::string description() const = 0;
   // What a splat of this input should look like when the user does not say:
   // true for samples of surfaces (opaque, depth-tested), false for scattered
-  // data such as particles (blended back to front).
+  // data such as particles (additive or blended splats).
   virtual bool surfaceSamples() const = 0;
 };
 
