@@ -112,3 +112,8 @@ endforeach()
 tessera_integration_test(bench_quality_mesh 4 test_bench_mesh.py)
 set_tests_properties(bench_quality_mesh PROPERTIES RUN_SERIAL TRUE
   ENVIRONMENT "${env};TESSERA_MODELS_DIR=${PROJECT_SOURCE_DIR}/../shared/data/models")
+
+# bench_quality.sh --small on a generated point cloud: the baseline draws
+# every point at the finest level, the point budget holds on every tile.
+tessera_integration_test(bench_quality_points 4 test_bench_points.py)
+set_tests_properties(bench_quality_points PROPERTIES RUN_SERIAL TRUE ENVIRONMENT "${env}")
