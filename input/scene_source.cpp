@@ -3,12 +3,33 @@
 // generator plus one normal pass when the file has none (crease_normals.h).
 #include "input/scene_source.h"
 
+#include <cstdio>
+
 #include <CLI/CLI.hpp>
 
 #include "input/mesh_reader.h"
 #include "input/plant_generator.h"
 
 namespace tessera {
+
+void addConfigOption(CLI::App& app) {
+  app.set_config("--config", "",
+                 "read options from this TOML file: name = value, each name an option's long name without its "
+                 "dashes (e.g. color-map = \"inferno\"; config/points/); the command line overrides it")
+      ->check(CLI::ExistingFile);
+  app.allow_config_extras(false);
+}
+
+bool reportConfigError(const CLI::App& app, const CLI::ParseError& e, const char* program) {
+  if (dynamic_cast<const CLI::ConfigError*>(&e) == nullptr) return false;
+  if (program == nullptr) return true;
+  const CLI::Option* config = app.get_config_ptr();
+  const std::string file = config != nullptr && config->count() > 0 ? config->as<std::string>() : "";
+  std::fprintf(stderr,
+               "%s: --config %s: %s (each key is an option's long name without its dashes; --help lists them)\n",
+               program, file.c_str(), e.what());
+  return true;
+}
 
 void addSceneOptions(CLI::App& app, SceneSource& source) {
   app.add_option("--mesh", source.mesh_path, "mesh file (.obj, .ply, .stl) to draw instead of the built-in plant");

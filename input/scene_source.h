@@ -11,7 +11,8 @@
 
 namespace CLI {
 class App;
-}
+class ParseError;
+}  // namespace CLI
 
 namespace tessera {
 
@@ -24,6 +25,17 @@ struct SceneSource {
 
 // Adds --mesh, --triangles, --seed and --crease-angle to a command line.
 void addSceneOptions(CLI::App& app, SceneSource& source);
+
+// Adds --config FILE: any of the command line's options from a TOML file,
+// `name = value` with the long name without its dashes (a scene's look, e.g.
+// a point cloud's `color-map = "inferno"`; config/points/). The command line
+// overrides the file; a key that names no option is an error.
+void addConfigOption(CLI::App& app);
+
+// When `e` is an error of the --config file: prints it to stderr after
+// `program` (unless null: another rank prints it), naming the file, and
+// returns true.
+bool reportConfigError(const CLI::App& app, const CLI::ParseError& e, const char* program);
 
 // Loads or generates the scene; a mesh file without (usable) normals gets
 // them from the crease-angle rule, as tessera-build gives its dataset.

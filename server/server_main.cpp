@@ -47,6 +47,7 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--client", client, "Address of tessera-client, HOST:PORT")->capture_default_str();
+  addConfigOption(app);
   addSceneOptions(app, opt.scene.source);
   std::string thumb_factor = "auto";
   app.add_option("--thumb-factor", thumb_factor,
@@ -252,7 +253,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    const int code = rank == 0 ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 1);
+    int code = 2;
+    if (!reportConfigError(app, e, rank == 0 ? "tessera-server" : nullptr)) {
+      code = rank == 0 ? app.exit(e) : (e.get_exit_code() == 0 ? 0 : 1);
+    }
     MPI_Finalize();
     return code;
   }

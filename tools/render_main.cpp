@@ -375,6 +375,8 @@ int run(int argc, char** argv) {
           "--lod-error-px PX as well it draws the levels of detail the tile servers choose with\n"
           "--lod on --error-px PX --visibility frustum (chosen from the whole wall's pixel density, so\n"
           "the same for every tile), everything resident: the reference with levels of detail.\n\n"
+          "Options may also come from a TOML file, --config FILE, as tessera-server's (e.g. a point\n"
+          "cloud's look, config/points/): what the command line gives overrides it.\n"
           "Vectors are X,Y,Z; one that starts with a minus sign needs '=': --eye=-80,-60,25.\n"
           "Errors (bad wall file, path, mesh, options, no EGL) print a message and exit with 1.\n\n"
           "Examples:\n"
@@ -386,6 +388,7 @@ int run(int argc, char** argv) {
           "                 --frame 30 --output whole-dataset.png",
           "tessera-render");
   app.add_option("--wall", opt.wall_path, "wall configuration (JSON), e.g. config/wall_2x2.json")->required();
+  addConfigOption(app);
   addSceneOptions(app, opt.scene);
 
   auto* path_opt = app.add_option("--path", opt.path_file, "camera path file (see common/camera_path.h)")
@@ -534,6 +537,7 @@ int run(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
+    if (reportConfigError(app, e, "tessera-render")) return 1;
     return app.exit(e) == 0 ? 0 : 1;  // --help is not an error
   }
 

@@ -105,3 +105,11 @@ add_test(NAME render_lod_seams
                  --bin $<TARGET_FILE_DIR:tessera-render> --source ${PROJECT_SOURCE_DIR}
                  --out ${PROJECT_BINARY_DIR}/test-output/render_lod_seams)
 set_tests_properties(render_lod_seams PROPERTIES LABELS "render" TIMEOUT 300 SKIP_RETURN_CODE 77)
+
+# tessera-render --config (the scene's look from a TOML file, as
+# tessera-server reads it): the file's options equal the same on the command
+# line, the command line overrides the file, a bad key is refused.
+add_test(NAME tessera_render_config
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/test_render_config.sh $<TARGET_FILE:tessera-render>
+                 $<TARGET_FILE:tessera-build> ${PROJECT_SOURCE_DIR} ${CMAKE_CURRENT_BINARY_DIR}/config_out)
+set_tests_properties(tessera_render_config PROPERTIES LABELS "render")
