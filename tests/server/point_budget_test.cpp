@@ -18,6 +18,7 @@
 #include "points/point_builder.h"
 #include "server/tile_scene.h"
 #include "tests/render/render_test_util.h"
+#include "tests/server/one_tile_wall.h"
 
 namespace tessera {
 namespace {
@@ -77,10 +78,7 @@ class PointBudgetTest : public test::GlTest {
   fs::path dir_;
   Box3 bounds_;
   TileSceneOptions options_;
-  const WallConfig wall_ = parseWallConfig(
-      R"({"wall": {"bottom_left_m": [-0.8, 0, 0], "bottom_right_m": [0.8, 0, 0], "top_left_m": [-0.8, 1.28, 0],
-          "columns": 1, "rows": 1, "tile_pixels": [320, 256]}})",
-      "one tile");
+  const WallConfig wall_ = test::oneTileWall();
 };
 
 TEST_F(PointBudgetTest, AFrameOverTheBudgetIsDrawnAtTheSmallestThresholdThatFits) {

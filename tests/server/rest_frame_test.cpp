@@ -18,6 +18,7 @@
 #include "common/wall.h"
 #include "input/plant_generator.h"
 #include "server/tile_scene.h"
+#include "tests/server/one_tile_wall.h"
 
 namespace tessera {
 namespace {
@@ -80,10 +81,7 @@ class RestFrameTest : public ::testing::Test {
   fs::path dir_;
   Box3 bounds_;
   TileSceneOptions options_;
-  const WallConfig wall_ = parseWallConfig(
-      R"({"wall": {"bottom_left_m": [-0.8, 0, 0], "bottom_right_m": [0.8, 0, 0], "top_left_m": [-0.8, 1.28, 0],
-          "columns": 1, "rows": 1, "tile_pixels": [320, 256]}})",
-      "one tile");
+  const WallConfig wall_ = test::oneTileWall();
 };
 
 TEST_F(RestFrameTest, ARestFrameDrawsTheExactImageOfWhatItWaitedFor) {
