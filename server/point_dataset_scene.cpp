@@ -224,9 +224,14 @@ class PointDatasetScene final : public TileScene {
     };
     const auto t0 = Clock::now();
     double fits = asked, over = 0.0;
-    for (int doubling = 0; wants(fits) > budget && doubling < 24; ++doubling) {
-      over = fits;
-      fits *= 2.0;
+    if (wants(asked) > budget) {
+      // From a quarter pixel when asked for 0 (the finest levels).
+      over = asked;
+      fits = std::max(2.0 * asked, 0.25);
+      for (int doubling = 0; wants(fits) > budget && doubling < 24; ++doubling) {
+        over = fits;
+        fits *= 2.0;
+      }
     }
     while (over > 0.0 && fits > 1.1 * over) {
       const double middle = std::sqrt(fits * over);

@@ -104,6 +104,13 @@ TEST_F(PointBudgetTest, AFrameOverTheBudgetIsDrawnAtTheSmallestThresholdThatFits
   same.dataset.threshold_px = within.lod_px;
   EXPECT_EQ(draw(same).triangles, within.triangles);
 
+  // Asked for the finest levels (--error-px 0), the budget still holds.
+  TileSceneOptions finest = budgeted;
+  finest.dataset.threshold_px = 0.0;
+  const proto::FrameStats from_zero = draw(finest);
+  EXPECT_LE(from_zero.triangles, budget);
+  EXPECT_GT(from_zero.lod_px, 0.0f);
+
   // Under the budget nothing changes; at rest the exact image is drawn.
   budgeted.dataset.point_budget = free.triangles;
   const proto::FrameStats under = draw(budgeted);
