@@ -212,18 +212,16 @@ void orderBackToFront(const dataset::Hierarchy& h, const glm::dvec3& eye_m, std:
   for (std::size_t i = 0; i < keys.size(); ++i) keys[i] = keyed[i].second;
 }
 
-void backToFrontOrder(std::span<const glm::vec3> eye_relative, std::vector<std::uint32_t>& counts,
+void backToFrontOrder(std::span<const float> distance, std::vector<std::uint32_t>& counts,
                       std::vector<std::uint32_t>& order) {
-  const std::size_t n = eye_relative.size();
+  const std::size_t n = distance.size();
   if (n == 0) return;
   const std::size_t first = order.size();
   order.resize(first + n);
   float nearest = std::numeric_limits<float>::infinity(), farthest = 0.0f;
-  std::vector<float> distance(n);
-  for (std::size_t i = 0; i < n; ++i) {
-    distance[i] = glm::length(eye_relative[i]);
-    nearest = std::min(nearest, distance[i]);
-    farthest = std::max(farthest, distance[i]);
+  for (const float d : distance) {
+    nearest = std::min(nearest, d);
+    farthest = std::max(farthest, d);
   }
   const std::size_t buckets = std::max<std::size_t>(4 * n, 1024);
   counts.assign(buckets + 1, 0);
@@ -298,7 +296,7 @@ struct PointRenderer::Impl {
   // Blended: a draw's order of splats, levels one after another.
   GLuint order_buffer = 0;
   std::vector<std::uint32_t> order, order_counts;
-  std::vector<glm::vec3> eye_relative;
+  std::vector<float> distances;  // of a level's splats from the eye, for the sort
   std::unordered_map<std::uint64_t, Level> levels;
   std::uint64_t budget = 0, resident = 0, host = 0, clock = 0;
   std::uint64_t frame_clock = 0;  // the clock at beginFrame(): levels used after it are not evicted
@@ -547,10 +545,10 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
       if (found == s.levels.end()) continue;
       const Impl::Level& level = found->second;
       const glm::vec3 origin(level.origin - s.camera.position);
-      s.eye_relative.resize(level.offsets.size());
-      for (std::size_t j = 0; j < level.offsets.size(); ++j) s.eye_relative[j] = origin + level.offsets[j];
+      s.distances.resize(level.offsets.size());
+      for (std::size_t j = 0; j < level.offsets.size(); ++j) s.distances[j] = glm::length(origin + level.offsets[j]);
       firsts[i] = static_cast<std::int64_t>(s.order.size());
-      backToFrontOrder(s.eye_relative, s.order_counts, s.order);
+      backToFrontOrder(s.distances, s.order_counts, s.order);
     }
     glNamedBufferData(s.order_buffer, static_cast<GLsizeiptr>(std::max<std::size_t>(s.order.size(), 1) * 4),
                       s.order.empty() ? nullptr : s.order.data(), GL_STREAM_DRAW);

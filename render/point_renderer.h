@@ -111,12 +111,12 @@ bool pointStyleFor(const dataset::Hierarchy& hierarchy, const PointStyleOptions&
 // cells of one size, and may misorder a small cell beside a large one.
 void orderBackToFront(const dataset::Hierarchy& hierarchy, const glm::dvec3& eye_m, std::vector<NodeKey>& keys);
 
-// The back-to-front order of splats at `eye_relative` positions (metres
-// from the eye): indices by distance, farthest first, by a stable bucket
-// sort (O(n + buckets), seed 003 sec. 6) over max(4n, 1024) buckets
-// between the nearest and the farthest; splats in one bucket keep their
-// index order. Appends to `order`; `counts` is scratch.
-void backToFrontOrder(std::span<const glm::vec3> eye_relative, std::vector<std::uint32_t>& counts,
+// The back-to-front order of splats at `distances` from the eye (metres):
+// indices, farthest first, by a stable bucket sort (O(n + buckets), seed
+// 003 sec. 6) over max(4n, 1024) buckets between the nearest and the
+// farthest; splats in one bucket keep their index order. Appends to
+// `order`; `counts` is scratch.
+void backToFrontOrder(std::span<const float> distances, std::vector<std::uint32_t>& counts,
                       std::vector<std::uint32_t>& order);
 
 struct PointDrawStats {

@@ -497,15 +497,15 @@ dataset::NodePoints distanceLadder(int n, const glm::dvec3& eye, std::uint64_t s
 TEST_F(PointRendererTest, TheBucketSortPutsSplatsBackToFront) {
   const glm::dvec3 eye(0.3, 0.2, 5.0);
   const dataset::NodePoints p = distanceLadder(5000, eye, 17);
-  std::vector<glm::vec3> relative;
-  for (const glm::vec3& q : p.positions) relative.push_back(glm::vec3(glm::dvec3(q) - eye));
+  std::vector<float> distances;
+  for (const glm::vec3& q : p.positions) distances.push_back(glm::length(glm::vec3(glm::dvec3(q) - eye)));
   std::vector<std::uint32_t> counts, order = {7, 7};  // appends after what is there
-  backToFrontOrder(relative, counts, order);
+  backToFrontOrder(distances, counts, order);
   ASSERT_EQ(order.size(), p.size() + 2);
   const std::vector<std::size_t> exact = exactBackToFront(p, eye);
   for (std::size_t i = 0; i < p.size(); ++i) ASSERT_EQ(order[i + 2], exact[i]) << i;
   // One distance for all: one bucket, the index order kept.
-  const std::vector<glm::vec3> same(100, glm::vec3(1.0f, 2.0f, 2.0f));
+  const std::vector<float> same(100, 3.0f);
   order.clear();
   backToFrontOrder(same, counts, order);
   for (std::uint32_t i = 0; i < 100; ++i) ASSERT_EQ(order[i], i);
