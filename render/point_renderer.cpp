@@ -452,7 +452,7 @@ bool PointRenderer::upload(NodeKey key, const glm::dvec3& origin_m, const datase
     s.by_radius[i] = static_cast<std::uint64_t>(bits & 0x7fffffffu) << 32 | i;
   }
   std::sort(s.by_radius.begin(), s.by_radius.end());
-  for (std::uint64_t& key : s.by_radius) key &= 0xffffffffu;
+  for (std::uint64_t& entry : s.by_radius) entry &= 0xffffffffu;
   for (std::size_t step = 1; step <= Impl::Level::kRadiusSteps; ++step) {
     const std::size_t end = n * step / Impl::Level::kRadiusSteps;
     level.radius_steps[step - 1] = end > 0 ? std::abs(points.radii[s.by_radius[end - 1]]) : 0.0f;
