@@ -24,3 +24,6 @@ add_executable(tessera-bench-final-pass final_pass_bench.cpp)
 target_link_libraries(tessera-bench-final-pass PRIVATE tessera_projector CLI11::CLI11 tessera_warnings)
 target_include_directories(tessera-bench-final-pass PRIVATE ${PROJECT_SOURCE_DIR})
 target_compile_definitions(tessera-bench-final-pass PRIVATE TESSERA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The point renderer's cost a splat, by splat mode and projected size.
+add_executable(tessera-bench-point-draw point_draw_bench.cpp)
+target_link_libraries(tessera-bench-point-draw PRIVATE tessera_render CLI11::CLI11 tessera_warnings)

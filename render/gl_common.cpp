@@ -68,10 +68,23 @@ bool compileShader(GLenum type, const char* source, GLuint& shader, std::string&
   GLint ok = GL_FALSE;
   glGetShaderiv(shader, GL_COMPILE_STATUS, &ok);
   if (ok == GL_TRUE) return true;
-  error = std::string(type == GL_VERTEX_SHADER ? "vertex" : "fragment") +
+  error = std::string(type == GL_VERTEX_SHADER    ? "vertex"
+                      : type == GL_COMPUTE_SHADER ? "compute"
+                                                  : "fragment") +
           " shader does not compile: " + infoLog(shader, glGetShaderiv, glGetShaderInfoLog);
   glDeleteShader(shader);
   shader = 0;
+  return false;
+}
+
+// Whether `program` linked; if not, deletes it, leaves it 0 and says why.
+bool linked(GLuint& program, std::string& error) {
+  GLint ok = GL_FALSE;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (ok == GL_TRUE) return true;
+  error = "shader program does not link: " + infoLog(program, glGetProgramiv, glGetProgramInfoLog);
+  glDeleteProgram(program);
+  program = 0;
   return false;
 }
 
@@ -117,13 +130,18 @@ bool compileProgram(const char* vertex_source, const char* fragment_source, GLui
   glLinkProgram(program);
   glDeleteShader(vs);
   glDeleteShader(fs);
-  GLint ok = GL_FALSE;
-  glGetProgramiv(program, GL_LINK_STATUS, &ok);
-  if (ok == GL_TRUE) return true;
-  error = "shader program does not link: " + infoLog(program, glGetProgramiv, glGetProgramInfoLog);
-  glDeleteProgram(program);
+  return linked(program, error);
+}
+
+bool compileComputeProgram(const char* compute_source, GLuint& program, std::string& error) {
   program = 0;
-  return false;
+  GLuint cs = 0;
+  if (!compileShader(GL_COMPUTE_SHADER, compute_source, cs, error)) return false;
+  program = glCreateProgram();
+  glAttachShader(program, cs);
+  glLinkProgram(program);
+  glDeleteShader(cs);
+  return linked(program, error);
 }
 
 bool createLitProgram(GLuint& program, std::string& error) {

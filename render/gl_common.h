@@ -47,6 +47,8 @@ const char* errorName(GLenum code);
 // Compiles and links a vertex + fragment program. On failure returns false,
 // leaves `program` 0 and says which stage failed with the driver's log.
 bool compileProgram(const char* vertex_source, const char* fragment_source, GLuint& program, std::string& error);
+// The same for a compute program.
+bool compileComputeProgram(const char* compute_source, GLuint& program, std::string& error);
 
 // The headlight program: two-sided Lambert plus ambient, per vertex. Uniform
 // locations are fixed: kMvpLocation (projection * view rotation *

@@ -33,38 +33,68 @@ static_assert(sizeof(SplatVertex) == 32);
 
 constexpr GLint kModelView = 0, kProjection = 1, kPixelScale = 2, kViewport = 3, kScalarRange = 4, kColorSource = 5,
                 kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10, kAsPoints = 11, kSorted = 12,
-                kOrderFirst = 13, kOpacity = 14;
-// Shader storage bindings of the sorted draw: a level's splats, the order.
-constexpr GLuint kSplatBinding = 1, kOrderBinding = 2;
+                kOrderFirst = 13, kOpacity = 14, kCount = 15, kWidth = 16, kHasLight = 17, kHasSum = 18;
+// Shader storage bindings: a level's splats (the sorted draw and the
+// compute pass), the sorted draw's order, the compute pass's light.
+constexpr GLuint kSplatBinding = 1, kOrderBinding = 2, kLightBinding = 3;
 
-const char* const kSplatVertexShader = R"(#version 450 core
-layout(location = 0) in vec3 a_offset;  // metres from the node origin
-layout(location = 1) in float a_radius;
-layout(location = 2) in vec4 a_normal;  // world frame; zero: none
-layout(location = 3) in vec4 a_color;
-layout(location = 4) in float a_weight;
-layout(location = 5) in float a_scalar;
+// Additive splats under this diameter (pixels, at their level's nearest
+// depth) are summed by the compute pass instead of drawn: on llvmpipe a GL
+// point costs 0.35-0.7 us in the one thread that runs vertices and set-up,
+// a compute invocation about 0.06 us plus 0.03 us a pixel it adds to, on
+// every thread (tessera-bench-point-draw).
+constexpr float kComputeMaxPx = 8.0f;
+constexpr GLuint kComputeGroup = 64;
+
+// GLSL shared by the splats' vertex shader and the compute pass: the
+// projected size and the colour of a splat, so that both give a splat the
+// same pixels and light.
+const char* const kSplatCommon = R"(
+struct Splat {
+  float x, y, z, radius;
+  uint normal, color;
+  float weight, scalar;
+};
 layout(location = 0) uniform mat4 u_model_view;  // view rotation * (origin - eye)
 layout(location = 1) uniform mat4 u_projection;
 layout(location = 2) uniform float u_pixel_scale;  // pixels per unit of (size / depth)
 layout(location = 3) uniform vec2 u_viewport;
 layout(location = 4) uniform vec2 u_scalar_range;
 layout(location = 5) uniform int u_color_source;  // 0 colours, 1 scalar, 2 grey
-layout(location = 6) uniform int u_mode;          // 0 opaque, 1 additive, 2 blended
 layout(location = 7) uniform float u_exposure;
 layout(location = 8) uniform float u_size_scale;
+layout(binding = 0) uniform sampler1D u_color_map;
+// The projected diameter (pixels) of the sphere around a disc of `radius`
+// whose centre lies `depth` ahead: it bounds the disc's at any angle.
+float projectedSize(float radius, float depth) {
+  return 2.0 * radius * u_pixel_scale / max(depth - radius, 0.5 * depth);
+}
+vec3 baseColor(vec4 color, float scalar) {
+  return u_color_source == 1
+             ? textureLod(u_color_map,
+                          clamp((scalar - u_scalar_range.x) / max(u_scalar_range.y - u_scalar_range.x, 1e-30), 0.0, 1.0),
+                          0.0).rgb
+         : u_color_source == 0 ? color.rgb
+                               : vec3(180.0 / 255.0);
+}
+// A splat under a pixel covers one pixel with its area's share.
+float coverage(float size) { return size < 1.0 ? 0.78539816 * size * size : 1.0; }
+)";
+
+const char* const kSplatVertexShader = R"(
+layout(location = 0) in vec3 a_offset;  // metres from the node origin
+layout(location = 1) in float a_radius;
+layout(location = 2) in vec4 a_normal;  // world frame; zero: none
+layout(location = 3) in vec4 a_color;
+layout(location = 4) in float a_weight;
+layout(location = 5) in float a_scalar;
+layout(location = 6) uniform int u_mode;        // 0 opaque, 1 additive, 2 blended
 layout(location = 11) uniform int u_as_points;  // 1: one GL point a splat (a level whose splats are all under a pixel)
 // 1: the splats are read from the level's buffer in the frame's order (the
 // attributes are not bound), splat k of the draw at order[u_order_first + k].
 layout(location = 12) uniform int u_sorted;
 layout(location = 13) uniform int u_order_first;
 layout(location = 14) uniform float u_opacity;
-layout(binding = 0) uniform sampler1D u_color_map;
-struct Splat {
-  float x, y, z, radius;
-  uint normal, color;
-  float weight, scalar;
-};
 layout(std430, binding = 1) readonly buffer SplatBuffer { Splat splats[]; };
 layout(std430, binding = 2) readonly buffer OrderBuffer { uint order[]; };
 out vec2 v_uv;  // the disc is |v_uv| <= 1
@@ -92,9 +122,7 @@ void main() {
   radius *= u_size_scale;
   float depth = -center.z;
   vec4 clip = u_projection * vec4(center, 1.0);
-  // The projected diameter of the sphere around the disc bounds the disc's
-  // at any angle.
-  float size = 2.0 * radius * u_pixel_scale / max(depth - radius, 0.5 * depth);
+  float size = projectedSize(radius, depth);
   float half_px = max(0.5 * size, 0.5);  // at least one pixel across: it holds one pixel centre
   vec2 corner = vec2(float(gl_VertexID & 1), float((gl_VertexID >> 1) & 1)) * 2.0 - 1.0;
   if (u_as_points == 1) {
@@ -104,26 +132,20 @@ void main() {
   clip.xy += corner * (2.0 * half_px / u_viewport) * clip.w;
   gl_Position = depth > 0.0 && radius > 0.0 ? clip : vec4(0.0, 0.0, 0.0, -1.0);
   v_uv = corner * (half_px / max(0.5 * size, 1e-30));
-  vec3 base = u_color_source == 1
-                  ? texture(u_color_map, clamp((scalar - u_scalar_range.x) /
-                                                   max(u_scalar_range.y - u_scalar_range.x, 1e-30), 0.0, 1.0)).rgb
-              : u_color_source == 0 ? color.rgb
-                                    : vec3(180.0 / 255.0);
+  vec3 base = baseColor(color, scalar);
   // Blended splats are read sorted, without their normals: they face the eye.
   vec3 normal = u_sorted == 1 ? vec3(0.0) : mat3(u_model_view) * a_normal.xyz;
-  // A splat under a pixel covers one pixel with its area's share.
-  float coverage = size < 1.0 ? 0.78539816 * size * size : 1.0;
   if (u_mode == 0) {
     float n2 = dot(normal, normal), c2 = dot(center, center);
     float lambert = n2 > 0.0 && c2 > 0.0 ? abs(dot(normal, -center)) * inversesqrt(n2 * c2) : 1.0;
     v_color = base * (kAmbient + (1.0 - kAmbient) * lambert);
     v_alpha = 1.0;
   } else if (u_mode == 1) {
-    v_color = base * (weight * u_exposure * coverage);
+    v_color = base * (weight * u_exposure * coverage(size));
     v_alpha = 0.0;  // the float sum's alpha stays 0: the composite adds the light to the sky
   } else {
     // Premultiplied: weight input splats stacked.
-    v_alpha = coverage * (1.0 - pow(1.0 - u_opacity, max(weight, 0.0)));
+    v_alpha = coverage(size) * (1.0 - pow(1.0 - u_opacity, max(weight, 0.0)));
     v_color = base * v_alpha;
   }
   v_center = center;
@@ -167,9 +189,71 @@ void main() {
 }
 )";
 
+// The compute pass of additive splats under kComputeMaxPx: one invocation a
+// splat adds its light to the pixels whose centres its projected disc holds
+// (one pixel, its area's share, when it is under a pixel), the pixels the
+// vertex shader's quad or point would give it. The light buffer holds three
+// channels a pixel in fixed point, 2^24 units to 1: integer sums do not
+// depend on the order of the additions, so the image is the same every time
+// whatever the threads do. A channel at 128 or more (white many times over:
+// the composite clamps at 1) is brought back to 128 by the addition that
+// finds it there, so no sum wraps: a splat adds at most 1 to a channel (more
+// would show the same), and the additions in flight between one that finds
+// 128 and its atomicMin are far fewer than the 2^7 x 2^24 units to spare.
+const char* const kSplatComputeShader = R"(
+layout(local_size_x = 64) in;
+layout(location = 15) uniform uint u_count;
+layout(location = 16) uniform int u_width;
+layout(std430, binding = 1) readonly buffer SplatBuffer { Splat splats[]; };
+layout(std430, binding = 3) buffer LightBuffer { uint light[]; };
+const float kFixedOne = 16777216.0;
+const uint kSaturated = 0x80000000u;
+void addChannel(uint k, uint units) {
+  if (atomicAdd(light[k], units) >= kSaturated) atomicMin(light[k], kSaturated);
+}
+void addLight(int x, int y, uvec3 units) {
+  uint k = (uint(y) * uint(u_width) + uint(x)) * 3u;
+  addChannel(k, units.r);
+  addChannel(k + 1u, units.g);
+  addChannel(k + 2u, units.b);
+}
+void main() {
+  if (gl_GlobalInvocationID.x >= u_count) return;
+  Splat s = splats[gl_GlobalInvocationID.x];
+  vec3 center = (u_model_view * vec4(s.x, s.y, s.z, 1.0)).xyz;
+  float radius = s.radius * u_size_scale;
+  float depth = -center.z;
+  if (!(depth > 0.0 && radius > 0.0)) return;
+  vec4 clip = u_projection * vec4(center, 1.0);
+  if (clip.z < 0.0 || clip.z > clip.w) return;  // beyond the far plane or before the near one, as GL clips
+  vec2 window = (clip.xy / clip.w * 0.5 + 0.5) * u_viewport;
+  float size = projectedSize(radius, depth);
+  vec3 light = min(baseColor(unpackUnorm4x8(s.color), s.scalar) * (s.weight * u_exposure * coverage(size)), vec3(1.0));
+  uvec3 units = uvec3(light * kFixedOne + 0.5);
+  ivec2 last = ivec2(u_viewport) - 1;
+  if (size < 1.0) {
+    ivec2 p = ivec2(floor(window));
+    if (all(greaterThanEqual(p, ivec2(0))) && all(lessThanEqual(p, last))) addLight(p.x, p.y, units);
+    return;
+  }
+  float half_px = 0.5 * size;
+  // The pixels whose centres (x + 0.5, y + 0.5) lie within half_px of the
+  // splat's, at most the diameter's bound across.
+  ivec2 lo = max(ivec2(ceil(window - half_px - 0.5)), ivec2(0));
+  ivec2 hi = min(min(ivec2(floor(window + half_px - 0.5)), last), lo + ivec2(int(2.0 * kMaxHalf)));
+  for (int y = lo.y; y <= hi.y; ++y) {
+    for (int x = lo.x; x <= hi.x; ++x) {
+      vec2 d = vec2(x, y) + 0.5 - window;
+      if (dot(d, d) <= half_px * half_px) addLight(x, y, units);
+    }
+  }
+}
+)";
+
 // Additive and blended splats gather in a float buffer of premultiplied
-// colour (alpha 0 for additive light); this lays it over the sky once, with
-// one rounding to 8 bits (blending ONE, ONE_MINUS_SRC_ALPHA into the RGBA8
+// colour (alpha 0 for additive light), and the compute pass's additive
+// light in its own buffer; this lays both over the sky once, with one
+// rounding to 8 bits (blending ONE, ONE_MINUS_SRC_ALPHA into the RGBA8
 // target).
 const char* const kCompositeVertexShader = R"(#version 450 core
 void main() {
@@ -180,9 +264,28 @@ void main() {
 
 const char* const kCompositeFragmentShader = R"(#version 450 core
 layout(binding = 0) uniform sampler2D u_sum;
+layout(location = 16) uniform int u_width;
+layout(location = 17) uniform int u_has_light;
+layout(location = 18) uniform int u_has_sum;
+layout(std430, binding = 3) readonly buffer LightBuffer { uint light[]; };
 layout(location = 0) out vec4 o_color;
-void main() { o_color = texelFetch(u_sum, ivec2(gl_FragCoord.xy), 0); }
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  o_color = u_has_sum == 1 ? texelFetch(u_sum, p, 0) : vec4(0.0);
+  if (u_has_light == 1) {
+    uint k = (uint(p.y) * uint(u_width) + uint(p.x)) * 3u;
+    o_color.rgb += vec3(light[k], light[k + 1u], light[k + 2u]) * (1.0 / 16777216.0);
+  }
+}
 )";
+
+// A shader of the splats: the version line, the compute pass's bound on a
+// disc's half width (kComputeMaxPx / 2 and a pixel to spare), kSplatCommon,
+// then `stage`.
+std::string splatStage(const char* stage) {
+  return "#version 450 core\nconst float kMaxHalf = " + std::to_string(0.5 * kComputeMaxPx + 1.0) + ";\n" +
+         kSplatCommon + stage;
+}
 
 }  // namespace
 
@@ -289,10 +392,16 @@ struct PointRenderer::Impl {
 
   gl::RenderTarget target;
   PointStyle style;
-  GLuint program = 0, vertex_array = 0, point_array = 0, color_map = 0;
+  GLuint program = 0, compute_program = 0, vertex_array = 0, point_array = 0, color_map = 0;
+  // The compute pass's light: three fixed-point channels a pixel.
+  GLuint light_buffer = 0;
+  bool light_pending = false;  // the light buffer was cleared for this frame: the composite adds it
   // Additive mode: the float sum of the splats' light and its composite.
   GLuint sum_texture = 0, sum_framebuffer = 0, composite_program = 0, empty_array = 0;
-  bool sum_pending = false;  // splats drawn into the sum since beginFrame(), not yet composited
+  // The float sum was cleared for this frame (it is cleared only once a
+  // frame draws into it: 84 MB at 2560x2048, 40 ms on llvmpipe), so the
+  // composite adds it.
+  bool sum_pending = false;
   // Blended: a draw's order of splats, levels one after another.
   GLuint order_buffer = 0;
   std::vector<std::uint32_t> order, order_counts;
@@ -316,6 +425,8 @@ struct PointRenderer::Impl {
     if (composite_program) glDeleteProgram(composite_program);
     if (empty_array) glDeleteVertexArrays(1, &empty_array);
     if (order_buffer) glDeleteBuffers(1, &order_buffer);
+    if (light_buffer) glDeleteBuffers(1, &light_buffer);
+    if (compute_program) glDeleteProgram(compute_program);
     if (program) glDeleteProgram(program);
   }
 
@@ -331,10 +442,10 @@ struct PointRenderer::Impl {
     glTextureSubImage1D(color_map, 0, 0, 256, GL_RGBA, GL_UNSIGNED_BYTE, table.data());
   }
 
-  // Adds the additive splats' float sum to the target (once a frame).
+  // Adds the float sum and the compute pass's light to the target (once a
+  // frame).
   void composite() {
-    if (!sum_pending) return;
-    sum_pending = false;
+    if (!sum_pending && !light_pending) return;
     target.bindForDrawing();
     glDisable(GL_DEPTH_TEST);
     glDepthMask(GL_FALSE);
@@ -343,6 +454,14 @@ struct PointRenderer::Impl {
     glBlendFunc(GL_ONE, GL_ONE_MINUS_SRC_ALPHA);
     glUseProgram(composite_program);
     glBindTextureUnit(0, sum_texture);
+    glProgramUniform1i(composite_program, kHasSum, sum_pending ? 1 : 0);
+    glProgramUniform1i(composite_program, kHasLight, light_pending ? 1 : 0);
+    if (light_pending) {
+      glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);  // the compute pass's atomics, before the reads
+      glProgramUniform1i(composite_program, kWidth, target.width());
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, light_buffer);
+    }
+    sum_pending = light_pending = false;
     glBindVertexArray(empty_array);
     glDrawArrays(GL_TRIANGLES, 0, 3);
     glBindVertexArray(0);
@@ -368,7 +487,10 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
                          std::string& error) {
   Impl& s = *impl_;
   if (!s.target.create(width_px, height_px, error)) return false;
-  if (!gl::compileProgram(kSplatVertexShader, kSplatFragmentShader, s.program, error)) return false;
+  if (!gl::compileProgram(splatStage(kSplatVertexShader).c_str(), kSplatFragmentShader, s.program, error) ||
+      !gl::compileComputeProgram(splatStage(kSplatComputeShader).c_str(), s.compute_program, error)) {
+    return false;
+  }
   // The same attributes twice: one point an instance of the quad, and one
   // point a vertex for levels drawn as GL points.
   for (GLuint* array : {&s.vertex_array, &s.point_array}) {
@@ -393,6 +515,8 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
   glCreateVertexArrays(1, &s.empty_array);
   glCreateTextures(GL_TEXTURE_2D, 1, &s.sum_texture);
   glTextureStorage2D(s.sum_texture, 1, GL_RGBA32F, width_px, height_px);
+  glCreateBuffers(1, &s.light_buffer);
+  glNamedBufferStorage(s.light_buffer, static_cast<GLsizeiptr>(width_px) * height_px * 12, nullptr, 0);
   glCreateFramebuffers(1, &s.sum_framebuffer);
   glNamedFramebufferTexture(s.sum_framebuffer, GL_COLOR_ATTACHMENT0, s.sum_texture, 0);
   if (glCheckNamedFramebufferStatus(s.sum_framebuffer, GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE) {
@@ -523,10 +647,11 @@ void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.view_rotation = viewRotation(camera);
   s.frame_clock = s.clock;
   s.target.beginFrame();
-  if (s.style.mode != SplatMode::kOpaque) {
-    const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
-    glClearNamedFramebufferfv(s.sum_framebuffer, GL_COLOR, 0, zero);
-    s.sum_pending = true;
+  s.sum_pending = false;
+  s.light_pending = s.style.mode == SplatMode::kAdditive;
+  if (s.light_pending) {
+    const std::uint32_t zero = 0;
+    glClearNamedBufferData(s.light_buffer, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
   }
 }
 
@@ -567,41 +692,53 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
     glDisable(GL_DEPTH_TEST);
     glDepthMask(GL_FALSE);
   }
-  glUseProgram(s.program);
   glBindTextureUnit(0, s.color_map);
-  const GLuint p = s.program;
+  const GLuint p = s.program, cp = s.compute_program;
   const glm::mat4 projection(s.projection);
-  glProgramUniformMatrix4fv(p, kProjection, 1, GL_FALSE, glm::value_ptr(projection));
   const double pixel_scale = s.projection[1][1] * 0.5 * s.target.height();
-  glProgramUniform1f(p, kPixelScale, static_cast<float>(pixel_scale));
-  glProgramUniform2f(p, kViewport, static_cast<float>(s.target.width()), static_cast<float>(s.target.height()));
-  glProgramUniform2f(p, kScalarRange, s.style.scalar_min, s.style.scalar_max);
+  // The uniforms of kSplatCommon, in both programs.
+  for (const GLuint program : {p, cp}) {
+    glProgramUniformMatrix4fv(program, kProjection, 1, GL_FALSE, glm::value_ptr(projection));
+    glProgramUniform1f(program, kPixelScale, static_cast<float>(pixel_scale));
+    glProgramUniform2f(program, kViewport, static_cast<float>(s.target.width()), static_cast<float>(s.target.height()));
+    glProgramUniform2f(program, kScalarRange, s.style.scalar_min, s.style.scalar_max);
+    glProgramUniform1f(program, kExposure, s.style.exposure);
+    glProgramUniform1f(program, kSizeScale, s.style.size_scale);
+  }
+  glProgramUniform1i(cp, kWidth, s.target.width());
   glProgramUniform1i(p, kMode, static_cast<int>(mode));
-  glProgramUniform1f(p, kExposure, s.style.exposure);
   glProgramUniform1f(p, kOpacity, s.style.opacity);
-  glProgramUniform1f(p, kSizeScale, s.style.size_scale);
   glProgramUniform1i(p, kSorted, sorted ? 1 : 0);
   glProgramUniform4f(p, kFrustumWindow, static_cast<float>(s.frustum.left), static_cast<float>(s.frustum.right),
                      static_cast<float>(s.frustum.bottom), static_cast<float>(s.frustum.top));
   glProgramUniform1f(p, kNear, static_cast<float>(s.frustum.near_m));
+
+  // What each resident level draws how. A level's buffer holds its splats
+  // by radius, smallest first, and its nearest depth bounds every splat's
+  // size: those under D pixels are the radii under nearest / (2 pixel_scale
+  // / D + 1) (then 2 r pixel_scale < D (nearest - r)), a prefix of the
+  // level, rounded down to a step of radius_steps.
+  struct LevelPlan {
+    Impl::Level* level = nullptr;
+    glm::mat4 model_view{1.0f};
+    GLint color_source = 2;
+    GLsizei computed = 0;   // additive: the prefix summed by the compute pass
+    GLsizei as_points = 0;  // then, the prefix under a pixel drawn as GL points
+  };
+  std::vector<LevelPlan> plans(keys.size());
   for (std::size_t i = 0; i < keys.size(); ++i) {
     const auto found = s.levels.find(keys[i].packed());
     if (found == s.levels.end()) {
       ++stats.levels_not_resident;
       continue;
     }
+    LevelPlan& plan = plans[i];
     Impl::Level& level = found->second;
+    plan.level = &level;
     level.last_used = ++s.clock;
     const glm::dmat4 model_view = s.view_rotation * glm::translate(glm::dmat4(1.0), level.origin - s.camera.position);
-    const glm::mat4 mv(model_view);
-    glProgramUniformMatrix4fv(p, kModelView, 1, GL_FALSE, glm::value_ptr(mv));
-    glProgramUniform1i(p, kColorSource, s.style.color_by_scalar && level.has_scalars ? 1 : level.has_colors ? 0 : 2);
-    // Splats that project under a pixel are drawn as GL points of one pixel:
-    // the same pixel (the one whose centre its quad holds) at a quarter of
-    // the vertices and without a quad's two triangles. The level's nearest
-    // depth bounds every splat's size: under a pixel are the radii under
-    // nearest / (2 pixel_scale + 1) (then 2 r pixel_scale < nearest - r),
-    // a prefix of the level's splats by radius, rounded down to a step.
+    plan.model_view = glm::mat4(model_view);
+    plan.color_source = s.style.color_by_scalar && level.has_scalars ? 1 : level.has_colors ? 0 : 2;
     double nearest = std::numeric_limits<double>::infinity();
     for (int corner = 0; corner < 8; ++corner) {
       const glm::dvec3 c((corner & 1) ? level.box.max.x : level.box.min.x,
@@ -609,19 +746,61 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
                          (corner & 4) ? level.box.max.z : level.box.min.z);
       nearest = std::min(nearest, -(model_view * glm::dvec4(c, 1.0)).z);
     }
-    const double under_pixel = nearest / (2.0 * pixel_scale + 1.0) / s.style.size_scale;
-    GLsizei as_points = 0;
-    if (level.count > 0 && nearest > 0.0) {
-      if (level.max_radius < under_pixel) {
-        as_points = level.count;
-      } else if (!sorted) {
-        // Blended splats keep one back-to-front sequence: points first would
-        // break it, so a level in part under a pixel is all quads.
-        std::size_t steps = 0;
-        while (steps < level.radius_steps.size() && level.radius_steps[steps] < under_pixel) ++steps;
-        as_points = static_cast<GLsizei>(static_cast<std::size_t>(level.count) * steps / Impl::Level::kRadiusSteps);
-      }
+    // The prefix of splats under `pixels` across.
+    const auto prefixUnder = [&](double pixels) -> GLsizei {
+      if (level.count == 0 || !(nearest > 0.0)) return 0;
+      const double radius = nearest / (2.0 * pixel_scale / pixels + 1.0) / s.style.size_scale;
+      if (level.max_radius < radius) return level.count;
+      std::size_t steps = 0;
+      while (steps < level.radius_steps.size() && level.radius_steps[steps] < radius) ++steps;
+      return static_cast<GLsizei>(static_cast<std::size_t>(level.count) * steps / Impl::Level::kRadiusSteps);
+    };
+    if (mode == SplatMode::kAdditive) {
+      // Order-independent: the compute pass takes every splat it can.
+      plan.computed = prefixUnder(kComputeMaxPx);
+    } else {
+      // Splats under a pixel as GL points: the same pixel (the one whose
+      // centre its quad holds) at a quarter of the vertices and without a
+      // quad's two triangles. Blended splats keep one back-to-front
+      // sequence: points first would break it, so only a level wholly
+      // under a pixel goes as points.
+      plan.as_points = prefixUnder(1.0);
+      if (sorted && plan.as_points < level.count) plan.as_points = 0;
     }
+    stats.points += static_cast<std::uint64_t>(level.count);
+    stats.splats_computed += static_cast<std::uint64_t>(plan.computed);
+    ++stats.levels_drawn;
+  }
+
+  // The compute pass first (it writes the light buffer alone, so it needs
+  // no order with the draws).
+  if (mode == SplatMode::kAdditive) {
+    glUseProgram(cp);
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, s.light_buffer);
+    for (const LevelPlan& plan : plans) {
+      if (plan.computed == 0) continue;
+      glProgramUniformMatrix4fv(cp, kModelView, 1, GL_FALSE, glm::value_ptr(plan.model_view));
+      glProgramUniform1i(cp, kColorSource, plan.color_source);
+      glProgramUniform1ui(cp, kCount, static_cast<GLuint>(plan.computed));
+      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kSplatBinding, plan.level->buffer);
+      glDispatchCompute((static_cast<GLuint>(plan.computed) + kComputeGroup - 1) / kComputeGroup, 1, 1);
+    }
+  }
+
+  if (mode != SplatMode::kOpaque && !s.sum_pending &&
+      std::any_of(plans.begin(), plans.end(),
+                  [](const LevelPlan& plan) { return plan.level && plan.computed < plan.level->count; })) {
+    const float zero[4] = {0.0f, 0.0f, 0.0f, 0.0f};
+    glClearNamedFramebufferfv(s.sum_framebuffer, GL_COLOR, 0, zero);
+    s.sum_pending = true;
+  }
+  glUseProgram(p);
+  for (std::size_t i = 0; i < plans.size(); ++i) {
+    const LevelPlan& plan = plans[i];
+    if (!plan.level || plan.computed == plan.level->count) continue;
+    const Impl::Level& level = *plan.level;
+    glProgramUniformMatrix4fv(p, kModelView, 1, GL_FALSE, glm::value_ptr(plan.model_view));
+    glProgramUniform1i(p, kColorSource, plan.color_source);
     // Sorted splats come from the level's buffer as storage, in the order's
     // sequence; the others from the vertex arrays, in their stored order.
     if (sorted) {
@@ -629,29 +808,27 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
       glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kSplatBinding, level.buffer);
       glProgramUniform1i(p, kOrderFirst, static_cast<GLint>(firsts[i]));
     }
-    if (as_points > 0) {
+    if (plan.as_points > 0) {
       if (!sorted) {
         glBindVertexArray(s.point_array);
         glVertexArrayVertexBuffer(s.point_array, 0, level.buffer, 0, sizeof(SplatVertex));
       }
       glProgramUniform1i(p, kAsPoints, 1);
-      glDrawArrays(GL_POINTS, 0, as_points);
-      stats.points_as_pixels += static_cast<std::uint64_t>(as_points);
-      if (as_points == level.count) ++stats.levels_as_points;
+      glDrawArrays(GL_POINTS, 0, plan.as_points);
+      stats.points_as_pixels += static_cast<std::uint64_t>(plan.as_points);
+      if (plan.as_points == level.count) ++stats.levels_as_points;
     }
-    if (as_points < level.count) {
+    // The instances after both prefixes (one of them is 0); sorted splats
+    // start at 0, as_points being 0 for them here.
+    const GLsizei first = plan.computed + plan.as_points;
+    if (first < level.count) {
       if (!sorted) {
         glBindVertexArray(s.vertex_array);
         glVertexArrayVertexBuffer(s.vertex_array, 0, level.buffer, 0, sizeof(SplatVertex));
       }
       glProgramUniform1i(p, kAsPoints, 0);
-      // The instances from as_points on: the splats from the first over a
-      // pixel (sorted splats start at 0: as_points is 0 for them here).
-      glDrawArraysInstancedBaseInstance(GL_TRIANGLE_STRIP, 0, 4, level.count - as_points,
-                                        static_cast<GLuint>(as_points));
+      glDrawArraysInstancedBaseInstance(GL_TRIANGLE_STRIP, 0, 4, level.count - first, static_cast<GLuint>(first));
     }
-    stats.points += static_cast<std::uint64_t>(level.count);
-    ++stats.levels_drawn;
   }
   glBindVertexArray(0);
   glUseProgram(0);
@@ -668,6 +845,7 @@ void PointRenderer::finish() {
   impl_->composite();
   impl_->target.endFrame();
 }
+void PointRenderer::waitForDrawing() { glFinish(); }
 RgbImage PointRenderer::readback() {
   impl_->composite();
   return impl_->target.readback();

@@ -39,13 +39,23 @@
 // level's nearest depth are a prefix (found to 1/64 of the level from a
 // table of radii kept at upload); blended splats keep one back-to-front
 // sequence, so only a level wholly under a pixel goes as points.
+// Additive splats under 8 pixels (the prefix of a level under 8 pixels at
+// its nearest depth) are not drawn but summed by a compute pass: one
+// invocation a splat adds its light to the same pixels (the centres its disc
+// holds; one pixel, its area's share, under a pixel) in a buffer of fixed
+// point, integer sums that give the same bytes whatever the order. On
+// llvmpipe, which runs every vertex and primitive set-up in one thread, a
+// GL point costs 0.25-0.7 us and the compute pass 0.06-0.2 us a splat under
+// 3 px on every thread (tessera-bench-point-draw); the float sum is then
+// not touched unless a larger splat is drawn.
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
 // recently drawn levels released first to stay under `gpu_bytes`; the
-// framebuffer, and for additive and blended splats a float sum (16 bytes a
-// pixel). Blended splats also keep each resident level's positions in host
-// memory for the sort (12 bytes a point, hostBytes()) and upload a frame's
-// order (4 bytes a drawn point).
+// framebuffer, for additive and blended splats a float sum (16 bytes a
+// pixel) and the compute pass's light (12 bytes a pixel). Blended splats
+// also keep each resident level's positions in host memory for the sort
+// (12 bytes a point, hostBytes()) and upload a frame's order (4 bytes a
+// drawn point).
 //
 // All calls must come from the thread whose GL context is current.
 #pragma once
@@ -125,6 +135,7 @@ struct PointDrawStats {
   std::uint32_t levels_not_resident = 0;
   std::uint32_t levels_as_points = 0;  // every splat under a pixel: drawn as one-pixel GL points
   std::uint64_t points_as_pixels = 0;  // splats drawn as one-pixel GL points (those under a pixel)
+  std::uint64_t splats_computed = 0;   // additive splats under 8 pixels, summed by the compute pass
 };
 
 class PointRenderer {
@@ -162,6 +173,8 @@ class PointRenderer {
   void beginFrame(const Camera& camera, const Frustum& frustum);
   PointDrawStats draw(std::span<const NodeKey> keys);
   void finish();
+  // Returns once every draw so far has finished (glFinish): for timing.
+  void waitForDrawing();
   RgbImage readback();
   unsigned framebuffer() const;
 

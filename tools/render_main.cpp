@@ -155,6 +155,8 @@ struct DatasetFrame {
   std::uint32_t skipped_bad = 0;
   std::uint64_t bytes_read = 0;
   std::uint64_t points_as_pixels = 0;  // a point dataset's splats under a pixel, drawn as one-pixel GL points
+  std::uint64_t splats_computed = 0;   // a point dataset's additive splats summed by the compute pass
+  double draw_ms = 0.0;                // a point dataset: drawing alone (each pass's draw to glFinish)
 };
 
 // The leaves at level 0 that may intersect the frustum, nearest first: the
@@ -306,9 +308,15 @@ void drawPointLevels(const dataset::DatasetReader& reader, PointRenderer& render
       pass.push_back(key);
       ++next;
     }
+    // Timed to glFinish, so that the draw's time is not hidden in the next
+    // pass's reads (the GL queues the draw and returns).
+    const auto draw_start = std::chrono::steady_clock::now();
     const PointDrawStats stats = renderer.draw(pass);
+    renderer.waitForDrawing();
+    frame.draw_ms += msSince(draw_start);
     frame.triangles += stats.points;
     frame.points_as_pixels += stats.points_as_pixels;
+    frame.splats_computed += stats.splats_computed;
     frame.levels_drawn += stats.levels_drawn;
     ++frame.passes;
     if (next < keys.size()) renderer.releaseAll();
@@ -748,16 +756,18 @@ int run(int argc, char** argv) {
         return 1;
       }
       std::printf(
-          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats, %llu of them under "
-          "a pixel as one-pixel points (%s, %u of %u leaves' levels wanted drawn, %u pass%s, %.1f MB read), "
-          "frame with reads %.1f ms -> %s\n",
+          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats, %llu of them summed "
+          "by the compute pass, %llu under a pixel as one-pixel points (%s, %u of %u leaves' levels wanted drawn, "
+          "%u pass%s, %.1f MB read), "
+          "frame with reads %.1f ms (drawing %.1f ms) -> %s\n",
           what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
           static_cast<unsigned long long>(frame.triangles), splatModeName(style.mode),
+          static_cast<unsigned long long>(frame.splats_computed),
           static_cast<unsigned long long>(frame.points_as_pixels),
           opt.lod_error_px ? ("levels of detail at " + std::to_string(*opt.lod_error_px) + " px").c_str()
                            : "every leaf at level 0",
           frame.levels_drawn, frame.levels_wanted, frame.passes, frame.passes == 1 ? "" : "es", frame.bytes_read * 1e-6,
-          frame_ms, opt.output.c_str());
+          frame_ms, frame.draw_ms, opt.output.c_str());
       if (opt.lod_error_px && !opt.tile) {
         // What each tile server draws of this camera: selection only.
         for (int t = 0; t < wall.tileCount(); ++t) {

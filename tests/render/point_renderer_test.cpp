@@ -353,9 +353,11 @@ TEST_F(PointRendererTest, AdditiveSplatsAreTheCpuReferencesSum) {
   style.exposure = 0.3f;
   PointDrawStats stats;
   const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH, &stats);
-  // The splats under a pixel went as one-pixel points, the others as quads.
-  EXPECT_GT(stats.points_as_pixels, p.size() / 10);
-  EXPECT_LT(stats.points_as_pixels, p.size() * 9 / 10);
+  // The splats under 8 pixels went through the compute pass, the others as
+  // quads.
+  EXPECT_GT(stats.splats_computed, p.size() / 2);
+  EXPECT_LT(stats.splats_computed, p.size() - 20);
+  EXPECT_EQ(stats.points_as_pixels, 0u);
   const RgbImage cpu = additiveReference(p, style, camera, frustum, kW, kH);
   const test::Difference d = test::difference(gl, cpu);
   // A pixel centre on a disc's or quad's edge may fall either side in float
@@ -415,7 +417,7 @@ TEST_F(PointRendererTest, AdditiveSplatsGiveTheSameImageHoweverTheyAreGroupedInt
   EXPECT_LT(test::skyShare(one), 0.8);
 }
 
-TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferencesSum) {
+TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelIsComputedWhenAdditiveAndDrawnAsPointsWhenBlended) {
   constexpr int kW = 200, kH = 160;
   dataset::NodePoints p;
   Uniform uniform{11};
@@ -433,13 +435,65 @@ TEST_F(PointRendererTest, ALevelOfSplatsUnderAPixelDrawnAsPointsIsTheCpuReferenc
   style.exposure = 2.0f;
   PointDrawStats stats;
   const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH, &stats);
-  EXPECT_EQ(stats.levels_as_points, 1u);
+  EXPECT_EQ(stats.splats_computed, p.size());
+  EXPECT_EQ(stats.points_as_pixels, 0u);
   const test::Difference d = test::difference(gl, additiveReference(p, style, camera, frustum, kW, kH));
   EXPECT_LE(d.pixels_over(2), kW * kH / 200) << "max error " << d.max_error;
-  // Four times as large (up to 1.5 px), they are drawn as quads.
-  style.size_scale = 4.0f;
-  drawPoints(p, style, camera, frustum, kW, kH, &stats);
-  EXPECT_EQ(stats.levels_as_points, 0u);
+  // Forty times as large (up to 15 px), part of the level is drawn as quads,
+  // and the two parts are still the reference's sum.
+  style.size_scale = 40.0f;
+  style.exposure = 0.05f;
+  const RgbImage mixed = drawPoints(p, style, camera, frustum, kW, kH, &stats);
+  EXPECT_GT(stats.splats_computed, p.size() / 10);
+  EXPECT_LT(stats.splats_computed, p.size() * 9 / 10);
+  const test::Difference m = test::difference(mixed, additiveReference(p, style, camera, frustum, kW, kH));
+  EXPECT_LE(m.pixels_over(2), kW * kH / 200) << "max error " << m.max_error;
+  // Blended splats under a pixel go as one-pixel GL points, back to front.
+  dataset::NodePoints sparse;
+  for (std::size_t i = 0; i < 2000; ++i) {
+    sparse.positions.push_back(p.positions[i]);
+    sparse.radii.push_back(p.radii[i]);
+    sparse.weights.push_back(p.weights[i]);
+    sparse.colors.push_back(p.colors[i]);
+  }
+  style = PointStyle{};
+  style.mode = SplatMode::kBlended;
+  style.opacity = 0.6f;
+  const RgbImage blended = drawPoints(sparse, style, camera, frustum, kW, kH, &stats);
+  EXPECT_EQ(stats.levels_as_points, 1u);
+  EXPECT_EQ(stats.splats_computed, 0u);
+  const RgbImage reference =
+      blendedReference(sparse, exactBackToFront(sparse, camera.position), style, camera, frustum, kW, kH);
+  EXPECT_LE(test::difference(blended, reference).pixels_over(2), kW * kH / 200);
+  EXPECT_LT(test::skyShare(blended), 0.99);
+}
+
+TEST_F(PointRendererTest, ADenselyLitPixelOfTheComputePassIsWhiteAndNeverWrapsToDark) {
+  // 512 white splats of light 1 on the same pixels: 512, over the 256 that
+  // a fixed-point channel holds. They must come out white, as the sum of
+  // the CPU reference says, not the sky that the sum modulo 256 (0) gives.
+  constexpr int kW = 32, kH = 32;
+  dataset::NodePoints p;
+  for (int i = 0; i < 512; ++i) {
+    p.positions.emplace_back(0.0f, 0.0f, 0.0f);
+    p.radii.push_back(0.004f);
+    p.weights.push_back(1.0f);
+    p.colors.push_back({255, 255, 255, 255});
+  }
+  const Camera camera = viewFrom({0.0, 0.0, 5.0});
+  const Frustum frustum = test::symmetricFrustum(camera, 1.0);
+  PointStyle style;
+  style.mode = SplatMode::kAdditive;
+  style.exposure = 1.0f;
+  style.size_scale = 40.0f;  // about 2.5 px across: every splat lights the same four pixels fully
+  PointDrawStats stats;
+  const RgbImage gl = drawPoints(p, style, camera, frustum, kW, kH, &stats);
+  EXPECT_EQ(stats.splats_computed, p.size());
+  const RgbImage cpu = additiveReference(p, style, camera, frustum, kW, kH);
+  EXPECT_EQ(test::difference(gl, cpu).pixels_over(0), 0);
+  EXPECT_LT(test::skyShare(cpu), 1.0);  // something is lit
+  // The same frame again: integer sums, the same bytes whatever the threads did.
+  EXPECT_EQ(drawPoints(p, style, camera, frustum, kW, kH).pixels, gl.pixels);
 }
 
 TEST_F(PointRendererTest, TheGpuBudgetNeverEvictsWhatTheFrameUses) {
