@@ -139,6 +139,14 @@ bool decodeHierarchy(const std::uint8_t* data, std::size_t size, const std::stri
 // field sits in the file.
 bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string& error);
 
+// The box a view of the dataset should frame (the fitted view, the orbit,
+// the depth range): `bounds` for triangles; for points the union of the
+// leaves' boxes, since the root's box holds its coarse levels' splats too,
+// each as wide as the cluster it stands for (a scanned shell's root box is
+// 2.5 times its points' extent). A leaf's box is within its coarsest
+// splats' extent of its points.
+Box3 viewBounds(const Hierarchy& h);
+
 // Bytes before the pack sizes: the header, and a point dataset's block.
 std::size_t headerBytes(std::uint16_t flags);
 // Byte offset of node `node`'s record in the hierarchy file (of a triangle

@@ -248,6 +248,15 @@ bool decodeHierarchy(const std::uint8_t* p, std::size_t size, const std::string&
   return true;
 }
 
+Box3 viewBounds(const Hierarchy& h) {
+  if (!h.isPoints()) return h.bounds;
+  Box3 box;
+  for (const NodeRecord& n : h.nodes) {
+    if (n.child_count == 0 && n.level_count != 0) box.extend(n.box);
+  }
+  return box.empty() ? h.bounds : box;
+}
+
 bool validateHierarchy(const Hierarchy& h, const std::string& name, std::string& error) {
   const std::size_t packs = h.pack_bytes.size();
   const std::size_t count = h.nodes.size();

@@ -20,6 +20,7 @@
 
 #include "builder/spill_file.h"
 #include "common/morton.h"
+#include "common/radix_sort.h"
 #include "dataset/dataset_format.h"
 #include "dataset/dataset_writer.h"
 #include "dataset/payload_codec.h"
@@ -497,9 +498,16 @@ class PointBuilder {
     }
   }
 
-  // Points without a radius (0) get 0.75 x the distance to the 4th nearest
-  // of the 16 points around them in Morton order (points sorted so); where
-  // that is 0 (coincident points), the median of the others.
+  // Points without a radius (0) get 0.75 x the distance to their 4th
+  // nearest neighbour among the 8 points either side of them in three Morton
+  // orders: the set's own (points sorted so) and two over grids shifted by a
+  // third and by two thirds of the bounds' cube along every axis (shifted
+  // sorting: each order misses neighbours only where its curve jumps, and
+  // the three jump in other places). One order alone left the points where
+  // the curve passes a cell that clips a surface by a corner without near
+  // neighbours in their window: on a scanned sphere of 10M points, a few
+  // thousand discs a tenth of the sphere across. Where the distance is 0
+  // (coincident points), the median of the others.
   void estimateRadii(PointSet& points) {
     const std::size_t n = points.size();
     std::vector<std::size_t> missing;
@@ -508,21 +516,82 @@ class PointBuilder {
     }
     if (missing.empty()) return;
     summary_.radii_estimated += missing.size();
+    // The 4 nearest found so far of each point without a radius, nearest first.
+    constexpr int kNearest = 4;
+    constexpr std::size_t kWindow = 8, kShiftedWindow = 4;
+    constexpr std::uint32_t kNone = ~std::uint32_t{0};
+    struct Nearest {
+      std::array<float, kNearest> distance;
+      std::array<std::uint32_t, kNearest> point;
+    };
+    std::vector<std::uint32_t> slot(n, kNone);
+    std::vector<Nearest> nearest(missing.size());
+    for (std::size_t k = 0; k < missing.size(); ++k) {
+      slot[missing[k]] = static_cast<std::uint32_t>(k);
+      nearest[k].distance.fill(std::numeric_limits<float>::infinity());
+      nearest[k].point.fill(kNone);
+    }
+    const auto offer = [&](std::size_t i, std::size_t j) {
+      if (i == j || slot[i] == kNone) return;
+      Nearest& near = nearest[slot[i]];
+      const float d = static_cast<float>(glm::length(points.positions[j] - points.positions[i]));
+      if (!(d < near.distance[kNearest - 1])) return;
+      for (int k = 0; k < kNearest; ++k) {
+        if (near.point[k] == j) return;  // found by another order already
+      }
+      int at = kNearest - 1;
+      for (; at > 0 && near.distance[at - 1] > d; --at) {
+        near.distance[at] = near.distance[at - 1];
+        near.point[at] = near.point[at - 1];
+      }
+      near.distance[at] = d;
+      near.point[at] = static_cast<std::uint32_t>(j);
+    };
+    // The points in `order`, each offered the `window` either side of it,
+    // in runs on the build's threads (a point's entry is written only at its
+    // own place in the order, so the runs share nothing they write).
+    const auto scan = [&](const auto& order, std::size_t window) {
+      const auto run = [&](std::size_t begin, std::size_t end) {
+        for (std::size_t t = begin; t < end; ++t) {
+          const std::size_t lo = t >= window ? t - window : 0, hi = std::min(n, t + window + 1);
+          for (std::size_t u = lo; u < hi; ++u) offer(order(t), order(u));
+        }
+      };
+      const std::size_t runs = n < 65536 ? 1 : static_cast<std::size_t>(threads_);
+      std::vector<std::thread> helpers;
+      for (std::size_t r = 1; r < runs; ++r) helpers.emplace_back(run, n * r / runs, n * (r + 1) / runs);
+      run(0, n / runs);
+      for (std::thread& helper : helpers) helper.join();
+    };
+    scan([](std::size_t t) { return t; }, kWindow);
+    // The shifted orders: keys of a Morton code over the high bits and the
+    // point's index below it (so ties keep the set's order), radix sorted.
+    const int index_bits = bitsFor(n - 1), axis_bits = std::min(21, (64 - index_bits) / 3);
+    const Box3 cube = cubeAround(boundsOf(points));
+    const double side = cube.max.x - cube.min.x, cells = static_cast<double>(std::uint64_t{1} << axis_bits);
+    std::vector<std::uint64_t> keys(n), scratch;
+    for (const double shift : {1.0 / 3.0, 2.0 / 3.0}) {
+      for (std::size_t i = 0; i < n; ++i) {
+        std::uint64_t q[3];
+        for (int a = 0; a < 3; ++a) {
+          // The shifted positions lie in a cube twice the side.
+          const double t =
+              side > 0.0 ? (points.positions[i][a] - cube.min[a] + shift * side) / (2.0 * side) * cells : 0.0;
+          q[a] = static_cast<std::uint64_t>(std::clamp(t, 0.0, cells - 1.0));
+        }
+        keys[i] = mortonCode3(q[0], q[1], q[2]) << index_bits | i;
+      }
+      radixSort(keys, 3 * axis_bits + index_bits, scratch);
+      const std::uint64_t mask = (std::uint64_t{1} << index_bits) - 1;
+      scan([&](std::size_t t) { return static_cast<std::size_t>(keys[t] & mask); }, kShiftedWindow);
+    }
     std::vector<float> found;
-    for (std::size_t i : missing) {
-      double d[16];
+    for (std::size_t k = 0; k < missing.size(); ++k) {
+      const Nearest& near = nearest[k];
       int count = 0;
-      const std::size_t lo = i >= 8 ? i - 8 : 0, hi = std::min(n, i + 9);
-      for (std::size_t j = lo; j < hi; ++j) {
-        if (j != i) d[count++] = glm::length(points.positions[j] - points.positions[i]);
-      }
-      float r = 0.0f;
-      if (count > 0) {
-        const int k = std::min(count, 4) - 1;
-        std::nth_element(d, d + k, d + count);
-        r = static_cast<float>(0.75 * d[k]);
-      }
-      points.radii[i] = r;
+      while (count < kNearest && near.point[count] != kNone) ++count;
+      const float r = count > 0 ? 0.75f * near.distance[count - 1] : 0.0f;
+      points.radii[missing[k]] = r;
       if (r > 0.0f) found.push_back(r);
     }
     float fallback = 1.0e-3f;

@@ -107,7 +107,7 @@ class PointDatasetScene final : public TileScene {
   }
 
   std::string choices() const override { return style_line_ + choices_.text(); }
-  Box3 bounds() const override { return reader_.hierarchy().bounds; }
+  Box3 bounds() const override { return dataset::viewBounds(reader_.hierarchy()); }
   std::uint64_t triangleCount() const override { return reader_.hierarchy().total_triangles; }
 
   void draw(const TileFrame& frame, proto::FrameStats& stats) override {

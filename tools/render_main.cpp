@@ -610,7 +610,7 @@ int run(int argc, char** argv) {
       std::fprintf(stderr, "tessera-render: %s\n", error.c_str());
       return 1;
     }
-    bounds = reader.hierarchy().bounds;
+    bounds = dataset::viewBounds(reader.hierarchy());
     scene_text = "dataset " + opt.dataset_dir;
   } else {
     const auto load_start = std::chrono::steady_clock::now();

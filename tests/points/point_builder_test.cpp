@@ -291,5 +291,75 @@ TEST(PointBuilder, AFailedBuildLeavesNoDatasetAndNoSpillFiles) {
   EXPECT_TRUE(left.empty()) << left.front();
 }
 
+TEST(PointBuilder, RadiiFromNeighboursHaveNoOutliersAndTheViewFramesThePointsNotTheirClusters) {
+  // 200000 points spread evenly over a unit sphere, without radii, as a
+  // scan gives them. Each gets 0.75 x its 4th nearest neighbour's distance:
+  // about 0.0048 m here, within a factor of about 2 for every point. Found in
+  // one Morton order alone, some points had no near neighbours in their
+  // window, and discs up to a fifth of the sphere across.
+  Scratch scratch;
+  PointBatch points;
+  const std::size_t n = 200000;
+  for (std::size_t i = 0; i < n; ++i) {
+    // A Fibonacci sphere, each point nudged along it by a deterministic jitter.
+    const double z = 1.0 - 2.0 * (static_cast<double>(i) + 0.5) / n;
+    const double turn = 2.39996322972865332 * static_cast<double>(i) + 0.3 * std::sin(1.7 * static_cast<double>(i));
+    const double r = std::sqrt(1.0 - z * z);
+    points.positions.emplace_back(r * std::cos(turn), r * std::sin(turn), z);
+    points.radii.push_back(0.0f);
+  }
+  ListSource source(points);
+  PointBuildOptions options;
+  options.leaf_points = 4096;
+  PointBuildSummary summary;
+  std::string error;
+  ASSERT_TRUE(build(source, scratch / "sphere.tess", options, summary, error)) << error;
+  EXPECT_EQ(summary.radii_estimated, n);
+  dataset::DatasetReader reader;
+  ASSERT_TRUE(reader.open(scratch / "sphere.tess", error)) << error;
+  const dataset::Hierarchy& h = reader.hierarchy();
+  std::vector<float> radii;
+  for (std::uint32_t k = 0; k < h.nodes.size(); ++k) {
+    if (h.nodes[k].child_count != 0) continue;
+    dataset::NodePoints leaf;
+    ASSERT_TRUE(reader.loadPointLevel(k, 0, leaf, error)) << error;
+    radii.insert(radii.end(), leaf.radii.begin(), leaf.radii.end());
+  }
+  ASSERT_EQ(radii.size(), n);
+  std::sort(radii.begin(), radii.end());
+  const double median = radii[n / 2], spacing = std::sqrt(4.0 * 3.14159265 / n);
+  EXPECT_GT(median, 0.5 * spacing);
+  EXPECT_LT(median, 2.0 * spacing);
+  // One Morton order alone: the largest 17.6 times the median (measured).
+  EXPECT_LT(radii.back(), 4.0 * median) << "largest " << radii.back() << ", median " << median;
+  EXPECT_GT(radii.front(), 0.3 * median) << "smallest " << radii.front() << ", median " << median;
+  // The view frames the points: the leaves' boxes, within their coarsest
+  // splats of the unit sphere.
+  const Box3 view = dataset::viewBounds(h);
+  for (int a = 0; a < 3; ++a) {
+    EXPECT_LT(view.max[a], 1.15);
+    EXPECT_GT(view.min[a], -1.15);
+    EXPECT_GE(view.max[a], 1.0 - 1e-3);
+    EXPECT_LE(view.min[a], -1.0 + 1e-3);
+  }
+  // Not the root's box, which also holds the coarse levels' splats, each as
+  // wide as the cluster it stands for: a root of [-5, 5]^3 over two leaves.
+  dataset::Hierarchy made = h;
+  made.nodes.resize(3);
+  made.nodes[0].box = {glm::dvec3(-5.0), glm::dvec3(5.0)};
+  made.nodes[0].child_count = 2;
+  made.nodes[1].box = {glm::dvec3(-1.0), glm::dvec3(0.0, 0.5, 0.5)};
+  made.nodes[2].box = {glm::dvec3(0.0, -0.5, -0.5), glm::dvec3(1.0)};
+  for (const int k : {1, 2}) {
+    made.nodes[k].child_count = 0;
+    made.nodes[k].level_count = 1;
+  }
+  made.bounds = made.nodes[0].box;
+  EXPECT_EQ(dataset::viewBounds(made).min, glm::dvec3(-1.0));
+  EXPECT_EQ(dataset::viewBounds(made).max, glm::dvec3(1.0));
+  made.flags = 0;  // triangles: the root's box
+  EXPECT_EQ(dataset::viewBounds(made).max, glm::dvec3(5.0));
+}
+
 }  // namespace
 }  // namespace tessera::points
