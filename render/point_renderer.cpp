@@ -33,7 +33,7 @@ static_assert(sizeof(SplatVertex) == 32);
 
 constexpr GLint kModelView = 0, kProjection = 1, kPixelScale = 2, kViewport = 3, kScalarRange = 4, kColorSource = 5,
                 kMode = 6, kExposure = 7, kSizeScale = 8, kFrustumWindow = 9, kNear = 10, kAsPoints = 11, kSorted = 12,
-                kOrderFirst = 13, kOpacity = 14, kCount = 15, kWidth = 16, kHasLight = 17, kHasSum = 18;
+                kOrderFirst = 13, kOpacity = 14, kCount = 15, kWidth = 16, kHasLight = 17, kHasSum = 18, kPass = 19;
 // Shader storage bindings: a level's splats (the sorted draw and the
 // compute pass), the sorted draw's order, the compute pass's light.
 constexpr GLuint kSplatBinding = 1, kOrderBinding = 2, kLightBinding = 3;
@@ -44,7 +44,15 @@ constexpr GLuint kSplatBinding = 1, kOrderBinding = 2, kLightBinding = 3;
 // a compute invocation about 0.06 us plus 0.03 us a pixel it adds to, on
 // every thread (tessera-bench-point-draw).
 constexpr float kComputeMaxPx = 8.0f;
+// Opaque splats under this diameter take the compute pass's two passes (the
+// nearest depth, then the colour at it): on llvmpipe 0.08 us a sub-pixel
+// splat, 0.14 us at 1.5 px, 0.24 us at 3, against 0.25, 0.53 and 0.57 us
+// drawn; at 6 px quads are as cheap.
+constexpr float kOpaqueComputeMaxPx = 4.0f;
 constexpr GLuint kComputeGroup = 64;
+// The compute pass's u_pass: additive light, opaque splats' nearest depth,
+// opaque splats' colour where their depth is the nearest.
+constexpr GLint kLightPass = 0, kDepthPass = 1, kColorPass = 2;
 
 // GLSL shared by the splats' vertex shader and the compute pass: the
 // projected size and the colour of a splat, so that both give a splat the
@@ -202,20 +210,23 @@ void main() {
 // 128 and its atomicMin are far fewer than the 2^7 x 2^24 units to spare.
 const char* const kSplatComputeShader = R"(
 layout(local_size_x = 64) in;
+layout(location = 9) uniform vec4 u_window;  // the frustum's left, right, bottom, top at z = -near
+layout(location = 10) uniform float u_near;
 layout(location = 15) uniform uint u_count;
 layout(location = 16) uniform int u_width;
+layout(location = 19) uniform int u_pass;  // 0 additive light, 1 opaque depth, 2 opaque colour
 layout(std430, binding = 1) readonly buffer SplatBuffer { Splat splats[]; };
 layout(std430, binding = 3) buffer LightBuffer { uint light[]; };
 const float kFixedOne = 16777216.0;
 const uint kSaturated = 0x80000000u;
+const float kAmbient = 0.25;
 void addChannel(uint k, uint units) {
   if (atomicAdd(light[k], units) >= kSaturated) atomicMin(light[k], kSaturated);
 }
-void addLight(int x, int y, uvec3 units) {
-  uint k = (uint(y) * uint(u_width) + uint(x)) * 3u;
-  addChannel(k, units.r);
-  addChannel(k + 1u, units.g);
-  addChannel(k + 2u, units.b);
+// A GL_INT_2_10_10_10_REV normal (the vertex array's normalized attribute).
+vec3 unpackNormal(uint bits) {
+  ivec3 q = ivec3(int(bits << 22) >> 22, int(bits << 12) >> 22, int(bits << 2) >> 22);
+  return max(vec3(q) / 511.0, vec3(-1.0));
 }
 void main() {
   if (gl_GlobalInvocationID.x >= u_count) return;
@@ -228,25 +239,84 @@ void main() {
   if (clip.z < 0.0 || clip.z > clip.w) return;  // beyond the far plane or before the near one, as GL clips
   vec2 window = (clip.xy / clip.w * 0.5 + 0.5) * u_viewport;
   float size = projectedSize(radius, depth);
-  vec3 light = min(baseColor(unpackUnorm4x8(s.color), s.scalar) * (s.weight * u_exposure * coverage(size)), vec3(1.0));
-  uvec3 units = uvec3(light * kFixedOne + 0.5);
-  ivec2 last = ivec2(u_viewport) - 1;
-  if (size < 1.0) {
-    ivec2 p = ivec2(floor(window));
-    if (all(greaterThanEqual(p, ivec2(0))) && all(lessThanEqual(p, last))) addLight(p.x, p.y, units);
-    return;
+  vec3 base = baseColor(unpackUnorm4x8(s.color), s.scalar);
+  uvec3 units = uvec3(0u);
+  vec3 normal = vec3(0.0);
+  uint color = 0u;
+  bool oriented = false;
+  if (u_pass == 0) {
+    units = uvec3(min(base * (s.weight * u_exposure * coverage(size)), vec3(1.0)) * kFixedOne + 0.5);
+  } else {
+    // The vertex and fragment shaders' opaque disc: lit by the headlight,
+    // at its centre's depth, or where each pixel's ray meets it when it
+    // has a normal and is 2 px across or more.
+    normal = mat3(u_model_view) * unpackNormal(s.normal);
+    float n2 = dot(normal, normal), c2 = dot(center, center);
+    float lambert = n2 > 0.0 && c2 > 0.0 ? abs(dot(normal, -center)) * inversesqrt(n2 * c2) : 1.0;
+    color = packUnorm4x8(vec4(base * (kAmbient + (1.0 - kAmbient) * lambert), 1.0));
+    oriented = size >= 2.0 && n2 > 0.0;
   }
+  ivec2 last = ivec2(u_viewport) - 1;
+  ivec2 lo, hi;
   float half_px = 0.5 * size;
-  // The pixels whose centres (x + 0.5, y + 0.5) lie within half_px of the
-  // splat's, at most the diameter's bound across.
-  ivec2 lo = max(ivec2(ceil(window - half_px - 0.5)), ivec2(0));
-  ivec2 hi = min(min(ivec2(floor(window + half_px - 0.5)), last), lo + ivec2(int(2.0 * kMaxHalf)));
+  if (size < 1.0) {
+    lo = hi = ivec2(floor(window));
+  } else {
+    // The pixels whose centres (x + 0.5, y + 0.5) lie within half_px of the
+    // splat's, at most the diameter's bound across.
+    lo = ivec2(ceil(window - half_px - 0.5));
+    hi = min(ivec2(floor(window + half_px - 0.5)), lo + ivec2(int(2.0 * kMaxHalf)));
+  }
+  lo = max(lo, ivec2(0));
+  hi = min(hi, last);
   for (int y = lo.y; y <= hi.y; ++y) {
     for (int x = lo.x; x <= hi.x; ++x) {
       vec2 d = vec2(x, y) + 0.5 - window;
-      if (dot(d, d) <= half_px * half_px) addLight(x, y, units);
+      if (size >= 1.0 && dot(d, d) > half_px * half_px) continue;
+      uint k = (uint(y) * uint(u_width) + uint(x)) * 3u;
+      if (u_pass == 0) {
+        addChannel(k, units.r);
+        addChannel(k + 1u, units.g);
+        addChannel(k + 2u, units.b);
+        continue;
+      }
+      float z = clip.z / clip.w;
+      if (oriented) {
+        vec2 f = (vec2(x, y) + 0.5) / u_viewport;
+        vec3 ray = vec3(mix(u_window.x, u_window.y, f.x), mix(u_window.z, u_window.w, f.y), -u_near);
+        float facing = dot(ray, normal);
+        if (facing == 0.0) continue;
+        float t = dot(center, normal) / facing;
+        vec3 hit = t * ray;
+        if (t <= 0.0 || distance(hit, center) > radius) continue;
+        vec4 h = u_projection * vec4(hit, 1.0);
+        z = h.z / h.w;
+      }
+      // Reversed Z: nearer is larger; non-negative floats order as their bits.
+      uint bits = floatBitsToUint(max(z, 0.0));
+      if (u_pass == 1) {
+        atomicMax(light[k], bits);
+      } else if (light[k] == bits) {
+        atomicMax(light[k + 1u], color);  // ties: the same colour whatever the order
+      }
     }
   }
+}
+)";
+
+// Opaque splats of the compute pass into the target: each pixel the
+// passes reached at its nearest depth, depth tested against what was drawn.
+const char* const kOpaqueMergeFragmentShader = R"(#version 450 core
+layout(location = 16) uniform int u_width;
+layout(std430, binding = 3) readonly buffer LightBuffer { uint light[]; };
+layout(location = 0) out vec4 o_color;
+void main() {
+  ivec2 p = ivec2(gl_FragCoord.xy);
+  uint k = (uint(p.y) * uint(u_width) + uint(p.x)) * 3u;
+  uint bits = light[k];
+  if (bits == 0u) discard;
+  gl_FragDepth = uintBitsToFloat(bits);
+  o_color = unpackUnorm4x8(light[k + 1u]);
 }
 )";
 
@@ -392,10 +462,13 @@ struct PointRenderer::Impl {
 
   gl::RenderTarget target;
   PointStyle style;
-  GLuint program = 0, compute_program = 0, vertex_array = 0, point_array = 0, color_map = 0;
-  // The compute pass's light: three fixed-point channels a pixel.
+  GLuint program = 0, compute_program = 0, merge_program = 0, vertex_array = 0, point_array = 0, color_map = 0;
+  // The compute pass's buffer, three words a pixel: additive light in three
+  // fixed-point channels; opaque splats' nearest depth and its colour.
   GLuint light_buffer = 0;
-  bool light_pending = false;  // the light buffer was cleared for this frame: the composite adds it
+  // Additive: the buffer was cleared for this frame, finish() adds it.
+  // Opaque: each draw() merges it, then clears it.
+  bool light_pending = false;
   // Additive mode: the float sum of the splats' light and its composite.
   GLuint sum_texture = 0, sum_framebuffer = 0, composite_program = 0, empty_array = 0;
   // The float sum was cleared for this frame (it is cleared only once a
@@ -427,6 +500,7 @@ struct PointRenderer::Impl {
     if (order_buffer) glDeleteBuffers(1, &order_buffer);
     if (light_buffer) glDeleteBuffers(1, &light_buffer);
     if (compute_program) glDeleteProgram(compute_program);
+    if (merge_program) glDeleteProgram(merge_program);
     if (program) glDeleteProgram(program);
   }
 
@@ -445,7 +519,7 @@ struct PointRenderer::Impl {
   // Adds the float sum and the compute pass's light to the target (once a
   // frame).
   void composite() {
-    if (!sum_pending && !light_pending) return;
+    if (style.mode == SplatMode::kOpaque || (!sum_pending && !light_pending)) return;
     target.bindForDrawing();
     glDisable(GL_DEPTH_TEST);
     glDepthMask(GL_FALSE);
@@ -470,6 +544,29 @@ struct PointRenderer::Impl {
     glEnable(GL_DEPTH_TEST);
     glDepthMask(GL_TRUE);
     glEnable(GL_CULL_FACE);
+  }
+
+  // Merges the compute pass's opaque splats into the target, depth tested
+  // against what is drawn there, and clears its buffer for the next draw()
+  // (whose colour pass must not find this one's colours).
+  void mergeOpaque() {
+    glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);  // the compute pass's atomics, before the reads
+    target.bindForDrawing();
+    glDisable(GL_CULL_FACE);
+    glDisable(GL_BLEND);
+    glEnable(GL_DEPTH_TEST);
+    glDepthMask(GL_TRUE);
+    glUseProgram(merge_program);
+    glProgramUniform1i(merge_program, kWidth, target.width());
+    glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, light_buffer);
+    glBindVertexArray(empty_array);
+    glDrawArrays(GL_TRIANGLES, 0, 3);
+    glBindVertexArray(0);
+    glUseProgram(0);
+    glEnable(GL_CULL_FACE);
+    glMemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+    const std::uint32_t zero = 0;
+    glClearNamedBufferData(light_buffer, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
   }
 
   void releaseLevel(std::unordered_map<std::uint64_t, Level>::iterator it) {
@@ -511,7 +608,10 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
   glVertexArrayBindingDivisor(s.vertex_array, 0, 1);
   glCreateBuffers(1, &s.order_buffer);
   // The float sum of additive and blended splats: 16 bytes a pixel.
-  if (!gl::compileProgram(kCompositeVertexShader, kCompositeFragmentShader, s.composite_program, error)) return false;
+  if (!gl::compileProgram(kCompositeVertexShader, kCompositeFragmentShader, s.composite_program, error) ||
+      !gl::compileProgram(kCompositeVertexShader, kOpaqueMergeFragmentShader, s.merge_program, error)) {
+    return false;
+  }
   glCreateVertexArrays(1, &s.empty_array);
   glCreateTextures(GL_TEXTURE_2D, 1, &s.sum_texture);
   glTextureStorage2D(s.sum_texture, 1, GL_RGBA32F, width_px, height_px);
@@ -649,7 +749,7 @@ void PointRenderer::beginFrame(const Camera& camera, const Frustum& frustum) {
   s.target.beginFrame();
   s.sum_pending = false;
   s.light_pending = s.style.mode == SplatMode::kAdditive;
-  if (s.light_pending) {
+  if (s.style.mode != SplatMode::kBlended) {
     const std::uint32_t zero = 0;
     glClearNamedBufferData(s.light_buffer, GL_R32UI, GL_RED_INTEGER, GL_UNSIGNED_INT, &zero);
   }
@@ -706,12 +806,14 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
     glProgramUniform1f(program, kSizeScale, s.style.size_scale);
   }
   glProgramUniform1i(cp, kWidth, s.target.width());
+  for (const GLuint program : {p, cp}) {
+    glProgramUniform4f(program, kFrustumWindow, static_cast<float>(s.frustum.left), static_cast<float>(s.frustum.right),
+                       static_cast<float>(s.frustum.bottom), static_cast<float>(s.frustum.top));
+    glProgramUniform1f(program, kNear, static_cast<float>(s.frustum.near_m));
+  }
   glProgramUniform1i(p, kMode, static_cast<int>(mode));
   glProgramUniform1f(p, kOpacity, s.style.opacity);
   glProgramUniform1i(p, kSorted, sorted ? 1 : 0);
-  glProgramUniform4f(p, kFrustumWindow, static_cast<float>(s.frustum.left), static_cast<float>(s.frustum.right),
-                     static_cast<float>(s.frustum.bottom), static_cast<float>(s.frustum.top));
-  glProgramUniform1f(p, kNear, static_cast<float>(s.frustum.near_m));
 
   // What each resident level draws how. A level's buffer holds its splats
   // by radius, smallest first, and its nearest depth bounds every splat's
@@ -755,9 +857,15 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
       while (steps < level.radius_steps.size() && level.radius_steps[steps] < radius) ++steps;
       return static_cast<GLsizei>(static_cast<std::size_t>(level.count) * steps / Impl::Level::kRadiusSteps);
     };
-    if (mode == SplatMode::kAdditive) {
+    if (!s.style.compute_pass && mode != SplatMode::kBlended) {
+      plan.as_points = prefixUnder(1.0);
+    } else if (mode == SplatMode::kAdditive) {
       // Order-independent: the compute pass takes every splat it can.
       plan.computed = prefixUnder(kComputeMaxPx);
+    } else if (mode == SplatMode::kOpaque) {
+      // Depth tested: the compute pass's nearest depths merge with the
+      // quads' through the depth buffer.
+      plan.computed = prefixUnder(kOpaqueComputeMaxPx);
     } else {
       // Splats under a pixel as GL points: the same pixel (the one whose
       // centre its quad holds) at a quarter of the vertices and without a
@@ -772,18 +880,25 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
     ++stats.levels_drawn;
   }
 
-  // The compute pass first (it writes the light buffer alone, so it needs
-  // no order with the draws).
-  if (mode == SplatMode::kAdditive) {
+  // The compute pass first (it writes its buffer alone, so it needs no
+  // order with the draws): additive light, or opaque splats' nearest depth
+  // over every level, then their colour where they are the nearest.
+  if (mode != SplatMode::kBlended) {
     glUseProgram(cp);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, s.light_buffer);
-    for (const LevelPlan& plan : plans) {
-      if (plan.computed == 0) continue;
-      glProgramUniformMatrix4fv(cp, kModelView, 1, GL_FALSE, glm::value_ptr(plan.model_view));
-      glProgramUniform1i(cp, kColorSource, plan.color_source);
-      glProgramUniform1ui(cp, kCount, static_cast<GLuint>(plan.computed));
-      glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kSplatBinding, plan.level->buffer);
-      glDispatchCompute((static_cast<GLuint>(plan.computed) + kComputeGroup - 1) / kComputeGroup, 1, 1);
+    const std::vector<GLint> passes =
+        mode == SplatMode::kAdditive ? std::vector<GLint>{kLightPass} : std::vector<GLint>{kDepthPass, kColorPass};
+    for (const GLint pass : passes) {
+      if (pass == kColorPass) glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
+      glProgramUniform1i(cp, kPass, pass);
+      for (const LevelPlan& plan : plans) {
+        if (plan.computed == 0) continue;
+        glProgramUniformMatrix4fv(cp, kModelView, 1, GL_FALSE, glm::value_ptr(plan.model_view));
+        glProgramUniform1i(cp, kColorSource, plan.color_source);
+        glProgramUniform1ui(cp, kCount, static_cast<GLuint>(plan.computed));
+        glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kSplatBinding, plan.level->buffer);
+        glDispatchCompute((static_cast<GLuint>(plan.computed) + kComputeGroup - 1) / kComputeGroup, 1, 1);
+      }
     }
   }
 
@@ -830,6 +945,7 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
       glDrawArraysInstancedBaseInstance(GL_TRIANGLE_STRIP, 0, 4, level.count - first, static_cast<GLuint>(first));
     }
   }
+  if (mode == SplatMode::kOpaque && stats.splats_computed > 0) s.mergeOpaque();
   glBindVertexArray(0);
   glUseProgram(0);
   if (mode != SplatMode::kOpaque) {

@@ -39,15 +39,19 @@
 // level's nearest depth are a prefix (found to 1/64 of the level from a
 // table of radii kept at upload); blended splats keep one back-to-front
 // sequence, so only a level wholly under a pixel goes as points.
-// Additive splats under 8 pixels (the prefix of a level under 8 pixels at
-// its nearest depth) are not drawn but summed by a compute pass: one
-// invocation a splat adds its light to the same pixels (the centres its disc
-// holds; one pixel, its area's share, under a pixel) in a buffer of fixed
-// point, integer sums that give the same bytes whatever the order. On
-// llvmpipe, which runs every vertex and primitive set-up in one thread, a
-// GL point costs 0.25-0.7 us and the compute pass 0.06-0.2 us a splat under
-// 3 px on every thread (tessera-bench-point-draw); the float sum is then
-// not touched unless a larger splat is drawn.
+// Additive splats under 8 pixels and opaque ones under 4 (the prefix of a
+// level under that at its nearest depth) are not drawn but go through a
+// compute pass, one invocation a splat over the same pixels (the centres its
+// disc holds; one pixel under a pixel). Additive: it adds its light (its
+// area's share under a pixel) in a buffer of fixed point, integer sums that
+// give the same bytes whatever the order. Opaque: a pass keeps each pixel's
+// nearest depth (atomicMax of reversed-Z bits; an oriented disc's depth
+// where the pixel's ray meets it), a second the largest packed colour at
+// that depth (the same colour whatever the order), and a full-screen pass
+// merges them into the target through its depth test. On llvmpipe, which
+// runs every vertex and primitive set-up in one thread, a GL point costs
+// 0.25-0.7 us, the compute pass 0.07-0.24 us a splat under 3 px on every
+// thread (tessera-bench-point-draw).
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
 // recently drawn levels released first to stay under `gpu_bytes`; the
@@ -90,6 +94,9 @@ struct PointStyle {
   float exposure = 0.25f;   // additive: light of one input point's splat
   float opacity = 0.2f;     // blended: opacity of one input point's splat, (0, 1]
   float size_scale = 1.0f;  // every radius times this
+  // Small additive and opaque splats through the compute pass; false: every
+  // splat drawn by GL (the other half of the compute pass's tests).
+  bool compute_pass = true;
 };
 
 // A point dataset's splats as a command line asks for them (tessera-server

@@ -496,6 +496,51 @@ TEST_F(PointRendererTest, ADenselyLitPixelOfTheComputePassIsWhiteAndNeverWrapsTo
   EXPECT_EQ(drawPoints(p, style, camera, frustum, kW, kH).pixels, gl.pixels);
 }
 
+TEST_F(PointRendererTest, TheComputePassGivesTheSplatsTheSamePixelsAsGlDrawsThem) {
+  // Splats from a twentieth of a pixel to about 17 px across, overlapping, as
+  // opaque discs (half of them oriented) and as additive light: through the
+  // compute pass and drawn by GL alone (points and quads) they light the
+  // same pixels the same, but where a pixel centre lies on a disc's edge
+  // (GL snaps positions to 1/256 px; the compute pass does not).
+  constexpr int kW = 240, kH = 180;
+  dataset::NodePoints p;
+  Uniform uniform{17};
+  for (int i = 0; i < 6000; ++i) {
+    p.positions.emplace_back(static_cast<float>(uniform() * 4 - 2), static_cast<float>(uniform() * 3 - 1.5),
+                             static_cast<float>(uniform() * 2 - 1));
+    p.radii.push_back(static_cast<float>(0.0005 * std::pow(400.0, uniform())));
+    p.weights.push_back(static_cast<float>(0.3 + uniform()));
+    p.colors.push_back({static_cast<std::uint8_t>(uniform() * 255), static_cast<std::uint8_t>(uniform() * 255),
+                        static_cast<std::uint8_t>(uniform() * 255), 255});
+    const glm::vec3 n(uniform() - 0.5, uniform() - 0.5, uniform() + 0.2);
+    p.normals.push_back(i % 2 == 0 ? dataset::packNormal2101010(glm::normalize(n)) : 0u);
+  }
+  const Camera camera = viewFrom({0.3, 0.2, 5.0});
+  const Frustum frustum = test::symmetricFrustum(camera, double(kW) / kH);
+  for (const SplatMode mode : {SplatMode::kOpaque, SplatMode::kAdditive}) {
+    PointStyle style;
+    style.mode = mode;
+    style.exposure = 0.2f;
+    PointDrawStats computed_stats, drawn_stats;
+    const RgbImage computed = drawPoints(p, style, camera, frustum, kW, kH, &computed_stats);
+    style.compute_pass = false;
+    const RgbImage drawn = drawPoints(p, style, camera, frustum, kW, kH, &drawn_stats);
+    SCOPED_TRACE(splatModeName(mode));
+    EXPECT_GT(computed_stats.splats_computed, p.size() / 2);
+    EXPECT_LT(computed_stats.splats_computed, p.size());
+    EXPECT_EQ(drawn_stats.splats_computed, 0u);
+    EXPECT_GT(drawn_stats.points_as_pixels, 0u);
+    const test::Difference d = test::difference(computed, drawn);
+    // Measured: 2 (opaque) and 3 (additive) of 43200; 73 opaque with the
+    // oriented discs' depth and edge left out of the compute pass.
+    EXPECT_LE(d.pixels_over(2), kW * kH / 2000) << "max error " << d.max_error;
+    EXPECT_LT(test::skyShare(computed), 0.9);
+    // Negative control: the same splats a fifth larger are another image.
+    style.size_scale = 1.2f;
+    EXPECT_GT(test::difference(computed, drawPoints(p, style, camera, frustum, kW, kH)).pixels_over(2), kW * kH / 50);
+  }
+}
+
 TEST_F(PointRendererTest, TheGpuBudgetNeverEvictsWhatTheFrameUses) {
   dataset::NodePoints level;
   for (int i = 0; i < 1000; ++i) {
