@@ -295,7 +295,8 @@ void main() {
       // Reversed Z: nearer is larger; non-negative floats order as their bits.
       uint bits = floatBitsToUint(max(z, 0.0));
       if (u_pass == 1) {
-        atomicMax(light[k], bits);
+        // A nearer depth there already (levels come nearest first): no atomic.
+        if (light[k] < bits) atomicMax(light[k], bits);
       } else if (light[k] == bits) {
         atomicMax(light[k + 1u], color);  // ties: the same colour whatever the order
       }
