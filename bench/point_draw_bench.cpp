@@ -3,7 +3,8 @@
 // splats in levels of 32768 (each in a small cube, as a node's), the cubes
 // at random in a slab that fills the view, every splat the same size in
 // pixels (its radius scaled by its depth), then drawn again and again to
-// glFinish. The upload
+// glFinish, through the compute pass and drawn by GL alone (compute_pass
+// off). The upload
 // is timed apart. Prints a table of the median draw (ms a frame, ns a splat,
 // M splats/s). Figures, never assertions.
 #include <algorithm>
@@ -77,8 +78,8 @@ int run(int argc, char** argv) {
   CLI::App app{
       "tessera-bench-point-draw: the point renderer's cost a splat on this machine's GL, by splat mode and\n"
       "projected size (splats at random over the view, each the given pixels across; levels of 32768 as the\n"
-      "tile servers upload them). Prints the median frame of --repeats draws to glFinish; the upload is\n"
-      "timed apart."};
+      "tile servers upload them), with the compute pass and without it. Prints the median frame of --repeats\n"
+      "draws to glFinish; the upload is timed apart."};
   std::size_t points = 4'000'000;
   std::string size = "2560x2048", sizes_px = "0.5,1.5,3,6", modes = "opaque,additive,blended";
   int repeats = 5;
@@ -118,8 +119,11 @@ int run(int argc, char** argv) {
   const double pixel_scale = 0.5 * height / std::tan(0.5 * camera.fov_y_rad);
   const double half_height = std::tan(0.5 * camera.fov_y_rad), half_width = half_height * width / height;
 
-  std::printf("%zu splats a frame, %dx%d, median of %d frames\n", points, width, height, repeats);
-  std::printf("%-9s %8s %10s %10s %11s %10s\n", "mode", "size px", "upload ms", "frame ms", "ns a splat",
+  std::printf(
+      "%zu splats a frame, %dx%d, median of %d frames; drawn: the compute pass off, every splat a GL\n"
+      "point or quad (PointStyle::compute_pass)\n",
+      points, width, height, repeats);
+  std::printf("%-9s %8s %-9s %10s %10s %11s %10s\n", "mode", "size px", "path", "upload ms", "frame ms", "ns a splat",
               "M splats/s");
   for (const std::string& mode_name : split(modes)) {
     PointStyle style;
@@ -127,36 +131,41 @@ int run(int argc, char** argv) {
                  : mode_name == "blended" ? SplatMode::kBlended
                                           : SplatMode::kOpaque;
     for (const std::string& px_text : split(sizes_px)) {
-      const double px = std::stod(px_text);
-      const std::vector<dataset::NodePoints> levels =
-          makeLevels(points, px, pixel_scale, half_width, half_height, style.mode == SplatMode::kOpaque);
-      PointRenderer renderer;
-      if (!renderer.init(width, height, style, 64ull * points + (64u << 20), error)) {
-        std::fprintf(stderr, "tessera-bench-point-draw: %s\n", error.c_str());
-        return 1;
-      }
-      std::vector<NodeKey> keys;
-      const auto upload_start = std::chrono::steady_clock::now();
-      renderer.beginFrame(camera, frustum);
-      for (std::uint32_t i = 0; i < levels.size(); ++i) {
-        keys.push_back({i, 0});
-        renderer.upload(keys.back(), glm::dvec3(0.0), levels[i]);
-      }
-      renderer.waitForDrawing();
-      const double upload_ms = msSince(upload_start);
-      std::vector<double> frames;
-      for (int r = 0; r < repeats; ++r) {
-        const auto start = std::chrono::steady_clock::now();
+      for (const bool compute : {true, false}) {
+        if (!compute && style.mode == SplatMode::kBlended) continue;  // blended splats are always drawn
+        style.compute_pass = compute;
+        const double px = std::stod(px_text);
+        const std::vector<dataset::NodePoints> levels =
+            makeLevels(points, px, pixel_scale, half_width, half_height, style.mode == SplatMode::kOpaque);
+        PointRenderer renderer;
+        if (!renderer.init(width, height, style, 64ull * points + (64u << 20), error)) {
+          std::fprintf(stderr, "tessera-bench-point-draw: %s\n", error.c_str());
+          return 1;
+        }
+        std::vector<NodeKey> keys;
+        const auto upload_start = std::chrono::steady_clock::now();
         renderer.beginFrame(camera, frustum);
-        renderer.draw(keys);
-        renderer.finish();
+        for (std::uint32_t i = 0; i < levels.size(); ++i) {
+          keys.push_back({i, 0});
+          renderer.upload(keys.back(), glm::dvec3(0.0), levels[i]);
+        }
         renderer.waitForDrawing();
-        frames.push_back(msSince(start));
+        const double upload_ms = msSince(upload_start);
+        std::vector<double> frames;
+        for (int r = 0; r < repeats; ++r) {
+          const auto start = std::chrono::steady_clock::now();
+          renderer.beginFrame(camera, frustum);
+          renderer.draw(keys);
+          renderer.finish();
+          renderer.waitForDrawing();
+          frames.push_back(msSince(start));
+        }
+        const double frame_ms = median(frames);
+        std::printf("%-9s %8.2f %-9s %10.1f %10.1f %11.1f %10.1f\n", mode_name.c_str(), px,
+                    compute && style.mode != SplatMode::kBlended ? "computed" : "drawn", upload_ms, frame_ms,
+                    frame_ms * 1e6 / static_cast<double>(points), static_cast<double>(points) / frame_ms * 1e-3);
+        std::fflush(stdout);
       }
-      const double frame_ms = median(frames);
-      std::printf("%-9s %8.2f %10.1f %10.1f %11.1f %10.1f\n", mode_name.c_str(), px, upload_ms, frame_ms,
-                  frame_ms * 1e6 / static_cast<double>(points), static_cast<double>(points) / frame_ms * 1e-3);
-      std::fflush(stdout);
     }
   }
   return 0;
