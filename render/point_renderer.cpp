@@ -87,6 +87,22 @@ vec3 baseColor(vec4 color, float scalar) {
 }
 // A splat under a pixel covers one pixel with its area's share.
 float coverage(float size) { return size < 1.0 ? 0.78539816 * size * size : 1.0; }
+layout(location = 9) uniform vec4 u_window;  // the frustum's left, right, bottom, top at z = -near
+layout(location = 10) uniform float u_near;
+// An oriented disc of `radius` about `center` facing `normal` (camera
+// space): the clip-space depth where the ray through the window position
+// `pixel` meets it, or -1 where the ray misses it.
+float discDepth(vec2 pixel, vec3 center, vec3 normal, float radius) {
+  vec2 s = pixel / u_viewport;
+  vec3 ray = vec3(mix(u_window.x, u_window.y, s.x), mix(u_window.z, u_window.w, s.y), -u_near);
+  float facing = dot(ray, normal);
+  if (facing == 0.0) return -1.0;
+  float t = dot(center, normal) / facing;
+  vec3 hit = t * ray;
+  if (t <= 0.0 || distance(hit, center) > radius) return -1.0;
+  vec4 clip = u_projection * vec4(hit, 1.0);
+  return clip.z / clip.w;
+}
 )";
 
 const char* const kSplatVertexShader = R"(
@@ -163,7 +179,7 @@ void main() {
 }
 )";
 
-const char* const kSplatFragmentShader = R"(#version 450 core
+const char* const kSplatFragmentShader = R"(
 in vec2 v_uv;
 flat in vec3 v_color;
 flat in float v_alpha;
@@ -171,26 +187,14 @@ flat in vec3 v_center;
 flat in vec3 v_normal;
 flat in float v_radius;
 flat in float v_size;
-layout(location = 1) uniform mat4 u_projection;
-layout(location = 3) uniform vec2 u_viewport;
 layout(location = 6) uniform int u_mode;
-layout(location = 9) uniform vec4 u_window;  // the frustum's left, right, bottom, top at z = -near
-layout(location = 10) uniform float u_near;
 layout(location = 0) out vec4 o_color;
 void main() {
   if (v_size >= 1.0 && dot(v_uv, v_uv) > 1.0) discard;
   float depth = gl_FragCoord.z;
   if (u_mode == 0 && v_size >= 2.0 && dot(v_normal, v_normal) > 0.0) {
-    // An oriented disc: where this pixel's ray meets the disc's plane.
-    vec2 s = gl_FragCoord.xy / u_viewport;
-    vec3 ray = vec3(mix(u_window.x, u_window.y, s.x), mix(u_window.z, u_window.w, s.y), -u_near);
-    float facing = dot(ray, v_normal);
-    if (facing == 0.0) discard;
-    float t = dot(v_center, v_normal) / facing;
-    vec3 hit = t * ray;
-    if (t <= 0.0 || distance(hit, v_center) > v_radius) discard;
-    vec4 clip = u_projection * vec4(hit, 1.0);
-    depth = clip.z / clip.w;
+    depth = discDepth(gl_FragCoord.xy, v_center, v_normal, v_radius);
+    if (depth < 0.0) discard;
   }
   gl_FragDepth = depth;
   o_color = vec4(v_color, v_alpha);
@@ -210,8 +214,6 @@ void main() {
 // 128 and its atomicMin are far fewer than the 2^7 x 2^24 units to spare.
 const char* const kSplatComputeShader = R"(
 layout(local_size_x = 64) in;
-layout(location = 9) uniform vec4 u_window;  // the frustum's left, right, bottom, top at z = -near
-layout(location = 10) uniform float u_near;
 layout(location = 15) uniform uint u_count;
 layout(location = 16) uniform int u_width;
 layout(location = 19) uniform int u_pass;  // 0 additive light, 1 opaque depth, 2 opaque colour
@@ -280,20 +282,10 @@ void main() {
         addChannel(k + 2u, units.b);
         continue;
       }
-      float z = clip.z / clip.w;
-      if (oriented) {
-        vec2 f = (vec2(x, y) + 0.5) / u_viewport;
-        vec3 ray = vec3(mix(u_window.x, u_window.y, f.x), mix(u_window.z, u_window.w, f.y), -u_near);
-        float facing = dot(ray, normal);
-        if (facing == 0.0) continue;
-        float t = dot(center, normal) / facing;
-        vec3 hit = t * ray;
-        if (t <= 0.0 || distance(hit, center) > radius) continue;
-        vec4 h = u_projection * vec4(hit, 1.0);
-        z = h.z / h.w;
-      }
+      float z = oriented ? discDepth(vec2(x, y) + 0.5, center, normal, radius) : clip.z / clip.w;
+      if (z < 0.0) continue;
       // Reversed Z: nearer is larger; non-negative floats order as their bits.
-      uint bits = floatBitsToUint(max(z, 0.0));
+      uint bits = floatBitsToUint(z);
       if (u_pass == 1) {
         // A nearer depth there already (levels come nearest first): no atomic.
         if (light[k] < bits) atomicMax(light[k], bits);
@@ -585,7 +577,8 @@ bool PointRenderer::init(int width_px, int height_px, const PointStyle& style, s
                          std::string& error) {
   Impl& s = *impl_;
   if (!s.target.create(width_px, height_px, error)) return false;
-  if (!gl::compileProgram(splatStage(kSplatVertexShader).c_str(), kSplatFragmentShader, s.program, error) ||
+  if (!gl::compileProgram(splatStage(kSplatVertexShader).c_str(), splatStage(kSplatFragmentShader).c_str(), s.program,
+                          error) ||
       !gl::compileComputeProgram(splatStage(kSplatComputeShader).c_str(), s.compute_program, error)) {
     return false;
   }
