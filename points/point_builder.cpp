@@ -499,15 +499,16 @@ class PointBuilder {
   }
 
   // Points without a radius (0) get 0.75 x the distance to their 4th
-  // nearest neighbour among the 8 points either side of them in three Morton
-  // orders: the set's own (points sorted so) and two over grids shifted by a
-  // third and by two thirds of the bounds' cube along every axis (shifted
-  // sorting: each order misses neighbours only where its curve jumps, and
-  // the three jump in other places). One order alone left the points where
-  // the curve passes a cell that clips a surface by a corner without near
-  // neighbours in their window: on a scanned sphere of 10M points, a few
-  // thousand discs a tenth of the sphere across. Where the distance is 0
-  // (coincident points), the median of the others.
+  // nearest neighbour among the points around them in three Morton orders:
+  // 8 either side in the set's own (points sorted so), 4 either side in two
+  // over grids shifted by a third and by two thirds of the bounds' cube
+  // along every axis (shifted sorting: each order misses neighbours only
+  // where its curve jumps, and the three jump in other places). One order
+  // alone left the points where the curve passes a cell that clips a
+  // surface by a corner without near neighbours in their window: on a
+  // scanned pair of shells of 10M points, a few thousand discs up to a fifth
+  // of the inner shell across. Where the distance is 0 (coincident points),
+  // the median of the others.
   void estimateRadii(PointSet& points) {
     const std::size_t n = points.size();
     std::vector<std::size_t> missing;

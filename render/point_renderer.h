@@ -55,8 +55,8 @@
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
 // recently drawn levels released first to stay under `gpu_bytes`; the
-// framebuffer, for additive and blended splats a float sum (16 bytes a
-// pixel) and the compute pass's light (12 bytes a pixel). Blended splats
+// framebuffer, the compute pass's buffer (12 bytes a pixel) and, for
+// additive and blended splats, a float sum (16 bytes a pixel). Blended splats
 // also keep each resident level's positions in host memory for the sort
 // (12 bytes a point, hostBytes()) and upload a frame's order (4 bytes a
 // drawn point).
@@ -142,7 +142,7 @@ struct PointDrawStats {
   std::uint32_t levels_not_resident = 0;
   std::uint32_t levels_as_points = 0;  // every splat under a pixel: drawn as one-pixel GL points
   std::uint64_t points_as_pixels = 0;  // splats drawn as one-pixel GL points (those under a pixel)
-  std::uint64_t splats_computed = 0;   // additive splats under 8 pixels, summed by the compute pass
+  std::uint64_t splats_computed = 0;   // splats through the compute pass (additive under 8 px, opaque under 4)
 };
 
 class PointRenderer {

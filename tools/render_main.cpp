@@ -155,7 +155,7 @@ struct DatasetFrame {
   std::uint32_t skipped_bad = 0;
   std::uint64_t bytes_read = 0;
   std::uint64_t points_as_pixels = 0;  // a point dataset's splats under a pixel, drawn as one-pixel GL points
-  std::uint64_t splats_computed = 0;   // a point dataset's additive splats summed by the compute pass
+  std::uint64_t splats_computed = 0;   // a point dataset's splats through the compute pass
   double draw_ms = 0.0;                // a point dataset: drawing alone (each pass's draw to glFinish)
 };
 
@@ -756,8 +756,8 @@ int run(int argc, char** argv) {
         return 1;
       }
       std::printf(
-          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats, %llu of them summed "
-          "by the compute pass, %llu under a pixel as one-pixel points (%s, %u of %u leaves' levels wanted drawn, "
+          "tessera-render: %s %dx%d, %s; point dataset %s: %llu points drawn as %s splats, %llu of them through "
+          "the compute pass, %llu under a pixel as one-pixel points (%s, %u of %u leaves' levels wanted drawn, "
           "%u pass%s, %.1f MB read), "
           "frame with reads %.1f ms (drawing %.1f ms) -> %s\n",
           what.c_str(), width, height, camera_text.c_str(), opt.dataset_dir.c_str(),
