@@ -24,10 +24,16 @@ if ((check == 0)); then
   echo "format.sh: ${#files[@]} files laid out"
   exit 0
 fi
-differ=()
-for f in "${files[@]}"; do
-  if ! "$program" --dry-run -Werror "$f" >/dev/null 2>&1; then differ+=("$f"); fi
-done
+# One run over every file (a run a file cost 30 s of the suite); the files
+# that differ are those its diagnostics name.
+status=0
+report=$("$program" --dry-run -Werror "${files[@]}" 2>&1) || status=$?
+mapfile -t differ < <(grep -oE '^[^:]+:[0-9]+:[0-9]+: (error|warning): ' <<<"$report" | cut -d: -f1 | sort -u)
+if ((status != 0 && ${#differ[@]} == 0)); then
+  printf '%s\n' "$report" >&2
+  echo "format.sh: $program failed (exit $status) without naming a file" >&2
+  exit 1
+fi
 if ((${#differ[@]})); then
   printf '%s\n' "${differ[@]}"
   echo "format.sh: ${#differ[@]} of ${#files[@]} files differ from .clang-format's layout; scripts/format.sh lays them out" >&2
