@@ -45,9 +45,9 @@ constexpr GLuint kSplatBinding = 1, kOrderBinding = 2, kLightBinding = 3;
 // every thread (tessera-bench-point-draw).
 constexpr float kComputeMaxPx = 8.0f;
 // Opaque splats under this diameter take the compute pass's two passes (the
-// nearest depth, then the colour at it): on llvmpipe 0.08 us a sub-pixel
-// splat, 0.14 us at 1.5 px, 0.24 us at 3, against 0.25, 0.53 and 0.57 us
-// drawn; at 6 px quads are as cheap.
+// nearest depth, then the colour at it): on llvmpipe 0.13 us a sub-pixel
+// splat, 0.19 us at 1.5 px, 0.27 us at 3, against 0.27, 0.52 and 0.65 us
+// drawn (levels in random depth order); at 6 px quads are as cheap.
 constexpr float kOpaqueComputeMaxPx = 4.0f;
 constexpr GLuint kComputeGroup = 64;
 // The compute pass's u_pass: additive light, opaque splats' nearest depth,
