@@ -506,9 +506,10 @@ class PointBuilder {
   // where its curve jumps, and the three jump in other places). One order
   // alone left the points where the curve passes a cell that clips a
   // surface by a corner without near neighbours in their window: on a
-  // scanned pair of shells of 10M points, a few thousand discs up to a fifth
-  // of the inner shell across. Where the distance is 0 (coincident points),
-  // the median of the others.
+  // scanned pair of shells of 10M points, 1221 discs over 10 times the
+  // median radius, the largest 126 times (the inner shell's size; 5 and 14
+  // times with the three orders). Where the distance is 0 (coincident
+  // points), the median of the others.
   void estimateRadii(PointSet& points) {
     const std::size_t n = points.size();
     std::vector<std::size_t> missing;

@@ -294,9 +294,9 @@ TEST(PointBuilder, AFailedBuildLeavesNoDatasetAndNoSpillFiles) {
 TEST(PointBuilder, RadiiFromNeighboursHaveNoOutliersAndTheViewFramesThePointsNotTheirClusters) {
   // 200000 points spread evenly over a unit sphere, without radii, as a
   // scan gives them. Each gets 0.75 x its 4th nearest neighbour's distance:
-  // about 0.0048 m here, within a factor of about 2 for every point. Found in
-  // one Morton order alone, some points had no near neighbours in their
-  // window, and discs up to a fifth of the sphere across.
+  // a median of 0.0062 m here, the largest 2.6 times that (measured). Found
+  // in one Morton order alone, some points had no near neighbours in their
+  // window: the largest 17.6 times the median, a disc 0.27 m across.
   Scratch scratch;
   PointBatch points;
   const std::size_t n = 200000;
