@@ -880,8 +880,9 @@ PointDrawStats PointRenderer::draw(std::span<const NodeKey> keys) {
   if (mode != SplatMode::kBlended) {
     glUseProgram(cp);
     glBindBufferBase(GL_SHADER_STORAGE_BUFFER, kLightBinding, s.light_buffer);
-    const std::vector<GLint> passes =
-        mode == SplatMode::kAdditive ? std::vector<GLint>{kLightPass} : std::vector<GLint>{kDepthPass, kColorPass};
+    static constexpr GLint kAdditivePasses[] = {kLightPass}, kOpaquePasses[] = {kDepthPass, kColorPass};
+    const std::span<const GLint> passes =
+        mode == SplatMode::kAdditive ? std::span<const GLint>(kAdditivePasses) : std::span<const GLint>(kOpaquePasses);
     for (const GLint pass : passes) {
       if (pass == kColorPass) glMemoryBarrier(GL_SHADER_STORAGE_BARRIER_BIT);
       glProgramUniform1i(cp, kPass, pass);
