@@ -50,7 +50,7 @@
 // that depth (the same colour whatever the order), and a full-screen pass
 // merges them into the target through its depth test. On llvmpipe, which
 // runs every vertex and primitive set-up in one thread, a GL point costs
-// 0.25-0.7 us, the compute pass 0.07-0.24 us a splat under 3 px on every
+// 0.25-0.7 us, the compute pass 0.07-0.27 us a splat under 3 px on every
 // thread (tessera-bench-point-draw).
 //
 // GPU memory: one buffer per resident level, 32 bytes a point, least
